@@ -1,0 +1,28 @@
+# One doctest executable per tests/test_<area>.cpp (a stage folder each), sharing one main.
+# Natively ctest runs them directly; with Emscripten through node (CMAKE_CROSSCOMPILING_EMULATOR).
+add_library(icomp_test_main OBJECT main.cpp)
+target_link_libraries(icomp_test_main PUBLIC icomp::icomp doctest::doctest icomp_build_flags)
+
+get_filename_component(ICOMP_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+set(ICOMP_TEST_OUTPUT_DIR "${CMAKE_BINARY_DIR}/test-output")
+file(MAKE_DIRECTORY "${ICOMP_TEST_OUTPUT_DIR}")
+
+file(GLOB ICOMP_TEST_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp")
+foreach(src IN LISTS ICOMP_TEST_SOURCES)
+  get_filename_component(area "${src}" NAME_WE)
+  string(REGEX REPLACE "^test_" "" area "${area}")
+  set(target icomp_test_${area})
+  add_executable(${target} ${src} $<TARGET_OBJECTS:icomp_test_main>)
+  target_link_libraries(${target} PRIVATE icomp::icomp doctest::doctest icomp_build_flags)
+  target_compile_definitions(${target} PRIVATE
+    ICOMP_SHARED_DATA_DIR="${ICOMP_SHARED_DATA_DIR}"
+    ICOMP_TEST_OUTPUT_DIR="${ICOMP_TEST_OUTPUT_DIR}"
+    ICOMP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    DOCTEST_CONFIG_COLORS_NONE)
+  if(EMSCRIPTEN)
+    target_link_options(${target} PRIVATE -sALLOW_MEMORY_GROWTH=1 -sENVIRONMENT=node
+      -sWASM_ASYNC_COMPILATION=0 -sNODERAWFS=1 -sEXIT_RUNTIME=1 -sSTACK_SIZE=5MB)
+  endif()
+  add_test(NAME ${area} COMMAND ${target})
+  set_tests_properties(${area} PROPERTIES TIMEOUT 900)
+endforeach()
