@@ -4,7 +4,7 @@
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 apt_packages=(cmake g++ clang make libeigen3-dev libglm-dev libtinygltf-dev doctest-dev
-              nlohmann-json3-dev libstb-dev emscripten nodejs chromium admesh)
+              nlohmann-json3-dev libstb-dev emscripten nodejs chromium admesh ccache)
 missing=()
 for p in "${apt_packages[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
@@ -12,8 +12,8 @@ done
 if ((${#missing[@]})); then
   echo "setup: installing ${missing[*]}" >&2
   sudo_cmd=""; [ "$(id -u)" = 0 ] || sudo_cmd="sudo"
-  $sudo_cmd apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  $sudo_cmd apt-get -o DPkg::Lock::Timeout=600 update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get -o DPkg::Lock::Timeout=600 install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 if [ ! -d "$here/node_modules/manifold-3d" ] || [ ! -d "$here/node_modules/three" ] \
    || [ ! -d "$here/node_modules/gltf-validator" ] || [ ! -d "$here/node_modules/playwright-core" ]; then
