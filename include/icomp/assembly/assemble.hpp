@@ -1,0 +1,145 @@
+// Chimera assembly: given one component per slot (a "pick"), place every component rigidly through
+// the connection frames so that mating caps coincide, and merge them into one labelled mesh.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "icomp/assembly/kit.hpp"
+#include "icomp/core/error.hpp"
+#include "icomp/core/mesh.hpp"
+
+namespace icomp {
+
+using Pick = std::map<std::string, std::string>;  // slot name → mesh name
+
+struct Placement {
+  int component = -1;                               // index into Kit::components
+  Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  // component coordinates → assembly
+};
+
+// Checks a pick against the kit: every named slot and mesh exists and has a component; every
+// non-optional slot is picked. Errors name the slot or mesh.
+inline Status validate_pick(const Kit& kit, const Pick& pick) {
+  for (const auto& [slot, mesh] : pick) {
+    if (kit.slot_index(slot) < 0) {
+      std::string known;
+      for (const KitSlot& s : kit.slots) known += (known.empty() ? "" : ", ") + s.name;
+      return make_error(ErrorCode::InvalidArgument, "unknown slot \"" + slot + "\" (the kit has: " + known + ")");
+    }
+    if (kit.component_index(mesh, slot) < 0) {
+      std::string known;
+      for (const KitComponent& c : kit.components)
+        if (c.slot == slot) known += (known.empty() ? "" : ", ") + c.mesh;
+      return make_error(ErrorCode::InvalidArgument,
+                        "no component of mesh \"" + mesh + "\" for slot \"" + slot + "\" (available: " + known + ")");
+    }
+  }
+  for (const KitSlot& s : kit.slots)
+    if (!s.optional && !pick.count(s.name))
+      return make_error(ErrorCode::InvalidArgument, "slot \"" + s.name + "\" is not picked");
+  return {};
+}
+
+// A deterministic random pick (same seed, same pick on every platform: no std distributions).
+inline Pick random_pick(const Kit& kit, std::uint64_t seed) {
+  std::uint64_t state = seed * 0x9E3779B97F4A7C15ull + 0x2545F4914F6CDD1Dull;
+  auto next = [&state]() {  // splitmix64
+    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  };
+  Pick pick;
+  for (const KitSlot& s : kit.slots) {
+    std::vector<const KitComponent*> choices;
+    for (const KitComponent& c : kit.components)
+      if (c.slot == s.name) choices.push_back(&c);
+    if (choices.empty()) continue;
+    pick[s.name] = choices[next() % choices.size()]->mesh;
+  }
+  return pick;
+}
+
+// Places the picked components: the root is the picked slot with the most borders (ties: slot
+// order) at identity; a neighbour n across border b of a placed component c gets
+// T_n = T_c · F_c,b · F_n,b⁻¹, so both border frames coincide.
+inline Expected<std::vector<Placement>> place_components(const Kit& kit, const Pick& pick) {
+  ICOMP_TRY(validate_pick(kit, pick));
+  std::vector<int> chosen(kit.slots.size(), -1);
+  for (const auto& [slot, mesh] : pick) chosen[kit.slot_index(slot)] = kit.component_index(mesh, slot);
+  auto frame_of = [&](int component, const std::string& border) -> const KitConnection* {
+    for (const KitConnection& k : kit.components[component].connections)
+      if (k.border == border) return &k;
+    return nullptr;
+  };
+  int root = -1, root_degree = -1;
+  for (size_t s = 0; s < kit.slots.size(); ++s) {
+    if (chosen[s] < 0) continue;
+    int degree = 0;
+    for (const KitBorder& b : kit.borders) degree += (b.slot_a == kit.slots[s].name || b.slot_b == kit.slots[s].name);
+    if (degree > root_degree) { root = static_cast<int>(s); root_degree = degree; }
+  }
+  std::vector<Placement> placed;
+  if (root < 0) return placed;
+  std::vector<Eigen::Matrix4d> transform(kit.slots.size(), Eigen::Matrix4d::Identity());
+  std::vector<char> done(kit.slots.size(), 0);
+  std::vector<int> queue{root};
+  done[root] = 1;
+  for (size_t head = 0; head < queue.size(); ++head) {
+    const int s = queue[head];
+    placed.push_back({chosen[s], transform[s]});
+    for (const KitBorder& b : kit.borders) {
+      const bool is_a = b.slot_a == kit.slots[s].name, is_b = b.slot_b == kit.slots[s].name;
+      if (!is_a && !is_b) continue;
+      const int n = kit.slot_index(is_a ? b.slot_b : b.slot_a);
+      if (n < 0 || done[n] || chosen[n] < 0) continue;
+      const KitConnection* fc = frame_of(chosen[s], b.name);
+      const KitConnection* fn = frame_of(chosen[n], b.name);
+      if (!fc || !fn)
+        return make_error(ErrorCode::Parse, "border \"" + b.name + "\": component \"" +
+                                                kit.components[fc ? chosen[n] : chosen[s]].id + "\" has no connection frame");
+      transform[n] = transform[s] * fc->frame * fn->frame.inverse();
+      done[n] = 1;
+      queue.push_back(n);
+    }
+  }
+  return placed;
+}
+
+// One mesh of all placed components, labelled by slot (label_names = the kit's slot names).
+inline Expected<Mesh> assemble(const Kit& kit, const Pick& pick) {
+  ICOMP_TRY_ASSIGN(std::vector<Placement> placed, place_components(kit, pick));
+  Mesh out;
+  out.name = "chimera";
+  for (const KitSlot& s : kit.slots) out.label_names.push_back(s.name);
+  Eigen::Index nv = 0, nf = 0;
+  for (const Placement& p : placed) {
+    nv += kit.components[p.component].geometry.V.rows();
+    nf += kit.components[p.component].geometry.F.rows();
+  }
+  out.V.resize(nv, 3);
+  out.F.resize(nf, 3);
+  out.labels.resize(nf);
+  Eigen::Index v0 = 0, f0 = 0;
+  for (const Placement& p : placed) {
+    const KitComponent& c = kit.components[p.component];
+    if (c.geometry.V.rows() == 0)
+      return make_error(ErrorCode::InvalidArgument, "component \"" + c.id + "\" has no geometry loaded");
+    const Eigen::Matrix3d R = p.transform.topLeftCorner<3, 3>();
+    const Eigen::Vector3d t = p.transform.topRightCorner<3, 1>();
+    out.V.middleRows(v0, c.geometry.V.rows()) = (c.geometry.V * R.transpose()).rowwise() + t.transpose();
+    out.F.middleRows(f0, c.geometry.F.rows()) = c.geometry.F.array() + static_cast<int>(v0);
+    out.labels.segment(f0, c.geometry.F.rows()).setConstant(kit.slot_index(c.slot));
+    v0 += c.geometry.V.rows();
+    f0 += c.geometry.F.rows();
+  }
+  return out;
+}
+
+}  // namespace icomp

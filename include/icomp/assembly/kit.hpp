@@ -1,0 +1,237 @@
+// The kit (§6 output): slots, borders with their common loops, and one component per (mesh, slot)
+// with a connection frame per border. kit.json is the hand-off between the CLI, the wasm module and
+// the page; this header writes and parses it. Component geometry travels in separate files.
+#pragma once
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "icomp/core/error.hpp"
+#include "icomp/core/mesh.hpp"
+
+namespace icomp {
+
+struct KitSlot {
+  std::string name;      // "leg.front_left"
+  std::string label;     // "leg"
+  std::string instance;  // "front_left", empty for a single-patch label
+  bool optional = false;
+};
+
+struct KitBorder {
+  std::string name;            // "head|torso"
+  std::string slot_a, slot_b;  // slot_a < slot_b in slot order; the border frame's +z points into slot_b
+  std::string male_slot;       // which side carries the male connector
+  Eigen::MatrixXd common_loop; // K by 3, border frame, millimetres
+};
+
+// A component's connection on one border. frame maps the border frame (common loop in the
+// xy-plane, centroid at the origin, +z from slot_a into slot_b) into the component's coordinates.
+struct KitConnection {
+  std::string border;
+  std::string role;  // "male" or "female"
+  Eigen::Matrix4d frame = Eigen::Matrix4d::Identity();
+};
+
+struct KitComponent {
+  std::string id;    // "<mesh>/<slot>"
+  std::string mesh;  // source mesh name
+  std::string slot;
+  std::map<std::string, std::string> files;  // format ("stl", "glb", "3mf") → path relative to kit.json
+  double volume_mm3 = 0;
+  std::vector<KitConnection> connections;
+  Mesh geometry;     // millimetres, component coordinates; not part of kit.json
+};
+
+struct Kit {
+  std::string name;
+  std::vector<KitSlot> slots;
+  std::vector<KitBorder> borders;
+  std::vector<std::string> meshes;
+  std::vector<KitComponent> components;
+
+  int slot_index(const std::string& name) const {
+    for (size_t i = 0; i < slots.size(); ++i)
+      if (slots[i].name == name) return static_cast<int>(i);
+    return -1;
+  }
+  int border_index(const std::string& name) const {
+    for (size_t i = 0; i < borders.size(); ++i)
+      if (borders[i].name == name) return static_cast<int>(i);
+    return -1;
+  }
+  // The component of `mesh` for `slot`, or -1.
+  int component_index(const std::string& mesh, const std::string& slot) const {
+    for (size_t i = 0; i < components.size(); ++i)
+      if (components[i].mesh == mesh && components[i].slot == slot) return static_cast<int>(i);
+    return -1;
+  }
+};
+
+namespace detail {
+
+inline nlohmann::json matrix_rows_json(const Eigen::MatrixXd& M) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < M.rows(); ++i) {
+    nlohmann::json row = nlohmann::json::array();
+    for (Eigen::Index j = 0; j < M.cols(); ++j) row.push_back(M(i, j));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+// Reads `key` of `object` as a string; errors name the file and the JSON path.
+inline Expected<std::string> json_string(const nlohmann::json& object, const char* key,
+                                         const std::string& where) {
+  if (!object.is_object() || !object.contains(key) || !object[key].is_string())
+    return make_error(ErrorCode::Parse, where + ": missing string \"" + key + "\"");
+  return object[key].get<std::string>();
+}
+
+}  // namespace detail
+
+inline nlohmann::json kit_manifest_json(const Kit& kit) {
+  using nlohmann::json;
+  json slots = json::array(), borders = json::array(), components = json::array();
+  for (const KitSlot& s : kit.slots)
+    slots.push_back({{"name", s.name}, {"label", s.label}, {"instance", s.instance}, {"optional", s.optional}});
+  for (const KitBorder& b : kit.borders)
+    borders.push_back({{"name", b.name}, {"slot_a", b.slot_a}, {"slot_b", b.slot_b},
+                       {"male_slot", b.male_slot}, {"common_loop", detail::matrix_rows_json(b.common_loop)}});
+  for (const KitComponent& c : kit.components) {
+    json connections = json::array();
+    for (const KitConnection& k : c.connections) {
+      json frame = json::array();
+      for (int j = 0; j < 4; ++j)
+        for (int i = 0; i < 4; ++i) frame.push_back(k.frame(i, j));  // column-major, as three.js reads it
+      connections.push_back({{"border", k.border}, {"role", k.role}, {"frame", frame}});
+    }
+    json files = json::object();
+    for (const auto& [format, path] : c.files) files[format] = path;
+    components.push_back({{"id", c.id}, {"mesh", c.mesh}, {"slot", c.slot}, {"files", files},
+                          {"volume_mm3", c.volume_mm3}, {"connections", connections}});
+  }
+  json meshes = json::array();
+  for (const std::string& m : kit.meshes) meshes.push_back({{"name", m}});
+  return {{"format", "icomp-kit"}, {"version", 1}, {"units", "mm"}, {"name", kit.name},
+          {"slots", slots}, {"borders", borders}, {"meshes", meshes}, {"components", components}};
+}
+
+// Parses kit.json (without component geometry). `filename` names the file in errors.
+inline Expected<Kit> parse_kit_manifest(const std::string& text, const std::string& filename) {
+  using nlohmann::json;
+  const json j = json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object())
+    return make_error(ErrorCode::Parse, filename + ": not a JSON object");
+  if (!j.contains("format") || j["format"] != "icomp-kit")
+    return make_error(ErrorCode::Parse, filename + ": \"format\" is not \"icomp-kit\"");
+  if (!j.contains("version") || j["version"] != 1)
+    return make_error(ErrorCode::Parse, filename + ": unsupported kit version (this icomp reads version 1)");
+  Kit kit;
+  if (j.contains("name") && j["name"].is_string()) kit.name = j["name"].get<std::string>();
+  auto array = [&](const char* key) -> const json* {
+    return j.contains(key) && j[key].is_array() ? &j[key] : nullptr;
+  };
+  const json* slots = array("slots");
+  const json* borders = array("borders");
+  const json* meshes = array("meshes");
+  const json* components = array("components");
+  if (!slots || !borders || !meshes || !components)
+    return make_error(ErrorCode::Parse, filename + ": needs arrays \"slots\", \"borders\", \"meshes\", \"components\"");
+  for (size_t i = 0; i < slots->size(); ++i) {
+    const json& s = (*slots)[i];
+    const std::string where = filename + ": slots[" + std::to_string(i) + "]";
+    KitSlot slot;
+    ICOMP_TRY_ASSIGN(slot.name, detail::json_string(s, "name", where));
+    ICOMP_TRY_ASSIGN(slot.label, detail::json_string(s, "label", where));
+    ICOMP_TRY_ASSIGN(slot.instance, detail::json_string(s, "instance", where));
+    slot.optional = s.contains("optional") && s["optional"].is_boolean() && s["optional"].get<bool>();
+    kit.slots.push_back(slot);
+  }
+  for (size_t i = 0; i < borders->size(); ++i) {
+    const json& b = (*borders)[i];
+    const std::string where = filename + ": borders[" + std::to_string(i) + "]";
+    KitBorder border;
+    ICOMP_TRY_ASSIGN(border.name, detail::json_string(b, "name", where));
+    ICOMP_TRY_ASSIGN(border.slot_a, detail::json_string(b, "slot_a", where));
+    ICOMP_TRY_ASSIGN(border.slot_b, detail::json_string(b, "slot_b", where));
+    ICOMP_TRY_ASSIGN(border.male_slot, detail::json_string(b, "male_slot", where));
+    if (kit.slot_index(border.slot_a) < 0 || kit.slot_index(border.slot_b) < 0)
+      return make_error(ErrorCode::Parse, where + ": names a slot the kit does not list");
+    if (b.contains("common_loop") && b["common_loop"].is_array()) {
+      const json& loop = b["common_loop"];
+      border.common_loop.resize(static_cast<Eigen::Index>(loop.size()), 3);
+      for (size_t k = 0; k < loop.size(); ++k) {
+        if (!loop[k].is_array() || loop[k].size() != 3)
+          return make_error(ErrorCode::Parse, where + ": common_loop[" + std::to_string(k) + "] is not [x, y, z]");
+        for (int c = 0; c < 3; ++c) {
+          if (!loop[k][c].is_number())
+            return make_error(ErrorCode::Parse, where + ": common_loop[" + std::to_string(k) + "] is not numeric");
+          border.common_loop(static_cast<Eigen::Index>(k), c) = loop[k][c].get<double>();
+        }
+      }
+    }
+    kit.borders.push_back(border);
+  }
+  for (size_t i = 0; i < meshes->size(); ++i) {
+    std::string name;
+    ICOMP_TRY_ASSIGN(name, detail::json_string((*meshes)[i], "name", filename + ": meshes[" + std::to_string(i) + "]"));
+    kit.meshes.push_back(name);
+  }
+  for (size_t i = 0; i < components->size(); ++i) {
+    const json& c = (*components)[i];
+    const std::string where = filename + ": components[" + std::to_string(i) + "]";
+    KitComponent component;
+    ICOMP_TRY_ASSIGN(component.id, detail::json_string(c, "id", where));
+    ICOMP_TRY_ASSIGN(component.mesh, detail::json_string(c, "mesh", where));
+    ICOMP_TRY_ASSIGN(component.slot, detail::json_string(c, "slot", where));
+    if (kit.slot_index(component.slot) < 0)
+      return make_error(ErrorCode::Parse, where + ": unknown slot \"" + component.slot + "\"");
+    if (c.contains("volume_mm3") && c["volume_mm3"].is_number()) component.volume_mm3 = c["volume_mm3"].get<double>();
+    if (c.contains("files") && c["files"].is_object())
+      for (auto it = c["files"].begin(); it != c["files"].end(); ++it)
+        if (it.value().is_string()) component.files[it.key()] = it.value().get<std::string>();
+    if (c.contains("connections") && c["connections"].is_array()) {
+      for (size_t k = 0; k < c["connections"].size(); ++k) {
+        const json& cj = c["connections"][k];
+        const std::string cw = where + ".connections[" + std::to_string(k) + "]";
+        KitConnection connection;
+        ICOMP_TRY_ASSIGN(connection.border, detail::json_string(cj, "border", cw));
+        ICOMP_TRY_ASSIGN(connection.role, detail::json_string(cj, "role", cw));
+        if (kit.border_index(connection.border) < 0)
+          return make_error(ErrorCode::Parse, cw + ": unknown border \"" + connection.border + "\"");
+        if (!cj.contains("frame") || !cj["frame"].is_array() || cj["frame"].size() != 16)
+          return make_error(ErrorCode::Parse, cw + ": \"frame\" must be 16 numbers");
+        for (int n = 0; n < 16; ++n) {
+          if (!cj["frame"][n].is_number()) return make_error(ErrorCode::Parse, cw + ": \"frame\" must be 16 numbers");
+          connection.frame(n % 4, n / 4) = cj["frame"][n].get<double>();
+        }
+        component.connections.push_back(connection);
+      }
+    }
+    kit.components.push_back(std::move(component));
+  }
+  return kit;
+}
+
+// How many distinct objects the kit assembles: the product over slots of the number of
+// components available for that slot (an optional slot may also stay empty). Saturates at
+// UINT64_MAX rather than overflowing.
+inline std::uint64_t count_combinations(const Kit& kit) {
+  std::uint64_t total = 1;
+  for (const KitSlot& slot : kit.slots) {
+    std::uint64_t choices = slot.optional ? 1 : 0;
+    for (const KitComponent& c : kit.components) choices += c.slot == slot.name ? 1 : 0;
+    if (choices == 0) return 0;
+    if (total > UINT64_MAX / choices) return UINT64_MAX;
+    total *= choices;
+  }
+  return total;
+}
+
+}  // namespace icomp
