@@ -1,0 +1,129 @@
+// The Collection (§3): labelled meshes aligned to one frame, the slots (semantic regions, one per
+// label instance) that become components, and for every pair of adjacent slots each mesh's
+// semantic border as an individual edge loop. Plain data; built by build_collection.hpp.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "icomp/core/mesh.hpp"
+
+namespace icomp {
+
+enum class Severity {
+  Note,     // a decision the default policy took (a merge, an absorbed patch): the user may disagree
+  Warning,  // something later stages handle but the user should know (a cycle, a left-out mesh)
+  Error,    // the collection cannot be built
+};
+
+inline const char* to_string(Severity s) {
+  switch (s) {
+    case Severity::Note: return "note";
+    case Severity::Warning: return "warning";
+    case Severity::Error: return "error";
+  }
+  return "error";
+}
+
+// One finding, in plain words. `mesh` is the mesh's name (empty when the finding concerns the
+// whole collection); `slot`/`border` name the slot or border it concerns, `vertex` a vertex of
+// that mesh (-1 when none).
+struct Problem {
+  Severity severity = Severity::Error;
+  std::string message;
+  std::string mesh;
+  std::string border;
+  int vertex = -1;
+};
+
+// A slot is one (label, instance): a semantic region every mesh (or, for an optional slot, some
+// meshes) provides and that becomes an interchangeable component.
+struct Slot {
+  std::string name;       // "leg.front_left", or the label alone when it has one instance
+  std::string label;      // "leg"
+  std::string instance;   // "front_left", empty for a single-instance label
+  bool optional = false;  // meshes may lack it
+  std::vector<int> meshes;  // indices of the meshes that provide this slot (sorted)
+};
+
+// A semantic border between two adjacent slots, slot_a < slot_b.
+struct Border {
+  std::string name;  // "slot_a|slot_b"
+  int slot_a = -1, slot_b = -1;
+  // Per mesh (indexed like Collection::meshes): the border as an ordered, closed, simple vertex
+  // loop, slot_a's faces on the LEFT of the loop direction seen from outside (the loop runs
+  // counter-clockwise around slot_a). Empty when the mesh lacks this border or its border is not
+  // a single simple loop (then a Problem says why).
+  std::vector<std::vector<int>> loops;
+  int num_loops() const {
+    int n = 0;
+    for (const auto& l : loops) n += l.empty() ? 0 : 1;
+    return n;
+  }
+};
+
+// Per mesh facts the report prints.
+struct MeshInfo {
+  std::string source;      // file it came from (or the name given to build_collection)
+  int genus = -1;          // -1 when the mesh is not a closed manifold
+  bool closed_manifold = false;
+  double residual = 0;     // RMS alignment residual of its labelled-region centroids, in aligned units
+  bool reference = false;  // the mesh the others were aligned to
+  bool transform_given = false;  // the manifest fixed its transform instead of the fit
+};
+
+// The slot adjacency graph: a tree is the basic case (§3); cycles need §7.2.
+struct SlotGraph {
+  std::vector<std::vector<int>> adjacency;  // per slot, the neighbouring slots (sorted)
+  int components = 0;
+  std::vector<std::vector<int>> cycles;     // a cycle basis, each cycle as slot ids in order
+  bool is_tree() const { return components == 1 && cycles.empty(); }
+};
+
+struct Collection {
+  std::string name;
+  // Aligned copies of the input meshes: V transformed by `transforms`, F unchanged, labels
+  // re-indexed into the collection-wide label list after merges and absorbed patches.
+  std::vector<Mesh> meshes;
+  std::vector<std::string> label_names;  // collection-wide labels (Mesh::label_names equals this)
+  std::vector<Eigen::Matrix4d> transforms;  // per mesh: input coordinates -> aligned (similarity)
+  std::vector<double> weights;               // per mesh w_m ∈ [0,1] of §5.2, default 1
+  std::vector<MeshInfo> info;
+  std::vector<Slot> slots;
+  std::vector<Eigen::VectorXi> face_slot;    // per mesh, #F slot ids, -1 = in no slot
+  std::vector<Border> borders;               // sorted by (slot_a, slot_b)
+  SlotGraph graph;
+  std::vector<Problem> problems;             // every finding, in the order the stages met them
+
+  bool buildable() const {
+    for (const auto& p : problems)
+      if (p.severity == Severity::Error) return false;
+    return !meshes.empty();
+  }
+  int slot_index(const std::string& slot_name) const {
+    for (size_t s = 0; s < slots.size(); ++s)
+      if (slots[s].name == slot_name) return static_cast<int>(s);
+    return -1;
+  }
+  int border_index(const std::string& border_name) const {
+    for (size_t b = 0; b < borders.size(); ++b)
+      if (borders[b].name == border_name) return static_cast<int>(b);
+    return -1;
+  }
+};
+
+// One Error listing every error-severity problem (for callers that only need pass/fail).
+inline Status collection_status(const Collection& c) {
+  std::string msg;
+  int n = 0;
+  for (const auto& p : c.problems)
+    if (p.severity == Severity::Error) {
+      msg += (n++ ? "\n" : "") + p.message;
+    }
+  if (c.meshes.empty() && n == 0) msg = "the collection has no meshes", n = 1;
+  if (n == 0) return {};
+  return make_error(ErrorCode::Collection, msg);
+}
+
+}  // namespace icomp

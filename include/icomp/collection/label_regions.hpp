@@ -1,0 +1,105 @@
+// Labelled regions of one mesh (§3): the connected patches of each label, the length of the
+// border every pair of regions shares, and merging a region into a neighbour. The label policy
+// (absorbing tiny patches, merging labels some meshes lack) is built from these.
+#pragma once
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <map>
+#include <utility>
+#include <vector>
+
+#include "icomp/core/mesh.hpp"
+#include "icomp/core/topology.hpp"
+
+namespace icomp {
+
+// Edge-connected patches of equal region id. `region` is #F (ids >= 0; faces with id < 0 belong to
+// no patch and get patch -1). Fills patch (#F) and returns, per patch, its region id.
+inline std::vector<int> region_patches(const Topology& t, const Eigen::VectorXi& region, Eigen::VectorXi& patch) {
+  const int nf = t.num_faces();
+  patch = Eigen::VectorXi::Constant(nf, -1);
+  std::vector<int> patch_region;
+  std::vector<int> stack;
+  for (int seed = 0; seed < nf; ++seed) {
+    if (patch(seed) >= 0 || region(seed) < 0) continue;
+    const int id = static_cast<int>(patch_region.size());
+    patch_region.push_back(region(seed));
+    patch(seed) = id;
+    stack.push_back(seed);
+    while (!stack.empty()) {
+      const int f = stack.back();
+      stack.pop_back();
+      for (int k = 0; k < 3; ++k) {
+        const int e = t.FE(f, k);
+        if (t.edge_face_count[e] != 2) continue;
+        const int g = t.opposite_face(e, f);
+        if (g >= 0 && patch(g) < 0 && region(g) == region(f)) {
+          patch(g) = id;
+          stack.push_back(g);
+        }
+      }
+    }
+  }
+  return patch_region;
+}
+
+// Total length of the border between every pair of ids (key (lo, hi)) over manifold edges whose
+// two faces carry different ids >= 0. `id` is #F (labels, patches or slots).
+inline std::map<std::pair<int, int>, double> shared_border_lengths(const Mesh& mesh, const Topology& t,
+                                                                   const Eigen::VectorXi& id) {
+  std::map<std::pair<int, int>, double> length;
+  for (int e = 0; e < t.num_edges(); ++e) {
+    if (t.edge_face_count[e] != 2) continue;
+    const int a = id(t.EF(e, 0)), b = id(t.EF(e, 1));
+    if (a == b || a < 0 || b < 0) continue;
+    length[{std::min(a, b), std::max(a, b)}] += (mesh.V.row(t.E(e, 0)) - mesh.V.row(t.E(e, 1))).norm();
+  }
+  return length;
+}
+
+// The id (other than `id_of`) sharing the longest border with `id_of`, or -1 when it touches none.
+inline int longest_border_neighbour(const std::map<std::pair<int, int>, double>& lengths, int id_of) {
+  int best = -1;
+  double best_length = 0;
+  for (const auto& [key, len] : lengths) {
+    if (key.first != id_of && key.second != id_of) continue;
+    const int other = key.first == id_of ? key.second : key.first;
+    if (len > best_length) { best_length = len; best = other; }
+  }
+  return best;
+}
+
+// Area-weighted centroid and second-moment (covariance) of the faces with region id r.
+struct RegionMoments {
+  double area = 0;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+};
+
+// Moments of every region id in [0, count): triangle centroids weighted by area, plus the
+// triangles' own spread so coarse and fine tessellations of one shape agree.
+inline std::vector<RegionMoments> region_moments(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                                                 const Eigen::VectorXi& region, int count) {
+  std::vector<RegionMoments> m(std::max(count, 0));
+  std::vector<Eigen::Matrix3d> second(m.size(), Eigen::Matrix3d::Zero());
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const int r = region(f);
+    if (r < 0 || r >= count) continue;
+    const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+    const double area = 0.5 * (b - a).cross(c - a).norm();
+    const Eigen::Vector3d g = (a + b + c) / 3.0;
+    m[r].area += area;
+    m[r].centroid += area * g;
+    // Exact second moment of a triangle about the origin: (aa'+bb'+cc'+9gg')/12 per unit area.
+    second[r] += area * (a * a.transpose() + b * b.transpose() + c * c.transpose() + 9.0 * g * g.transpose()) / 12.0;
+  }
+  for (size_t r = 0; r < m.size(); ++r) {
+    if (m[r].area <= 0) continue;
+    m[r].centroid /= m[r].area;
+    m[r].covariance = second[r] / m[r].area - m[r].centroid * m[r].centroid.transpose();
+  }
+  return m;
+}
+
+}  // namespace icomp
