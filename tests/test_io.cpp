@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "icomp/core/topology.hpp"
+#define ICOMP_GLTF_IMPLEMENTATION  // this test is the one TU compiling tinygltf
 #include "icomp/io/mesh_io.hpp"
 #include "test_support.hpp"
 
@@ -40,6 +41,55 @@ std::string error_of(const Expected<T>& e) {
 
 bool contains(const std::string& haystack, const std::string& needle) {
   return haystack.find(needle) != std::string::npos;
+}
+
+// Per-face label names, the labelling a format must keep even where it renumbers label ids.
+std::vector<std::string> face_label_names(const Mesh& m) {
+  std::vector<std::string> names;
+  for (Eigen::Index f = 0; f < m.labels.size(); ++f) names.push_back(m.label_names[static_cast<size_t>(m.labels(f))]);
+  return names;
+}
+
+// A labelled torus grid (genus 1, 2·n·m triangles) whose labels interleave in face order.
+Mesh labelled_torus(int n, int m) {
+  Mesh t;
+  t.name = "torus";
+  t.V.resize(n * m, 3);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < m; ++j) {
+      const double u = 2 * M_PI * i / n, v = 2 * M_PI * j / m;
+      t.V.row(i * m + j) << (2 + std::cos(v)) * std::cos(u), (2 + std::cos(v)) * std::sin(u), std::sin(v);
+    }
+  t.F.resize(2 * n * m, 3);
+  t.labels.resize(2 * n * m);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < m; ++j) {
+      const int a = i * m + j, b = ((i + 1) % n) * m + j, c = ((i + 1) % n) * m + (j + 1) % m, d = i * m + (j + 1) % m;
+      t.F.row(2 * (i * m + j)) << a, b, c;
+      t.F.row(2 * (i * m + j) + 1) << a, c, d;
+      t.labels(2 * (i * m + j)) = t.labels(2 * (i * m + j) + 1) = (j < m / 2 ? 0 : 1) + (i < n / 2 ? 0 : 2);
+    }
+  t.label_names = {"inner left", "outer left", "inner right", "outer right"};
+  return t;
+}
+
+// Largest distance between corresponding face corners, relative to the vertex's magnitude.
+double max_relative_corner_error(const Mesh& a, const Mesh& b) {
+  double worst = 0;
+  for (Eigen::Index f = 0; f < a.F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::RowVector3d p = a.V.row(a.F(f, k)), q = b.V.row(b.F(f, k));
+      worst = std::max(worst, (p - q).norm() / std::max(1.0, p.norm()));
+    }
+  return worst;
+}
+
+void check_errors(const std::vector<std::pair<std::string, std::string>>& cases, const std::string& filename) {
+  for (const auto& c : cases) {
+    auto m = read_mesh_bytes(c.first, filename);
+    CHECK_MESSAGE(!m, c.second);
+    if (!m) CHECK_MESSAGE(contains(m.error().message, c.second), m.error().message, " lacks ", c.second);
+  }
 }
 
 }  // namespace
@@ -77,7 +127,8 @@ TEST_CASE("OFF errors name the file and the line") {
       {"", "a.off:1: empty file"},
       {"PLY\n", "a.off:1: expected 'OFF' header"},
       {"OFF\n3 1 0\n0 0 0\n1 0 0\n", "a.off:2: header claims 3 vertices and 1 faces but only"},
-      {"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n", "a.off:5: file ends after 0 of 1 faces"},
+      {"OFF\n3 1 0\n0.000 0.000 0.000\n1.000 0.000 0.000\n0.000 1.000 0.000\n", "a.off:6: file ends after 0 of 1 faces"},
+      {"OFF\n3 1 0\n0.000 0.000 0.000\n1.000 0.000 0.000\n", "a.off:5: file ends after 2 of 3 vertices"},
       {"OFF\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 1 99\n",
        "a.off:8: face 1 has index 99 but the mesh has 4 vertices"},
       {"OFF\n3 1 0\n0 0 0\n1 nan 0\n0 1 0\n3 0 1 2\n", "a.off:4: vertex 1 has a non-finite coordinate"},
@@ -176,4 +227,84 @@ TEST_CASE("all 48 Labeled-PSB meshes load with their labels as closed connected 
     }
   }
   CHECK(loaded == 48);
+}
+
+TEST_CASE("exact formats (OBJ, OFF, PLY binary and ASCII) round-trip positions bit-exact, faces and labels") {
+  const Mesh m = labelled_torus(12, 8);
+  const std::vector<std::pair<std::string, std::string>> formats = {
+      {"t.obj", write_obj_bytes(m)}, {"t.off", write_off_bytes(m)}, {"t.ply", write_ply_binary(m)},
+      {"t.ply", write_ply_ascii(m)}};
+  for (const auto& [name, bytes] : formats) {
+    CAPTURE(name);
+    auto back = read_mesh_bytes(bytes, name);
+    REQUIRE_MESSAGE(back, error_of(back));
+    CHECK(back->V == m.V);
+    CHECK(back->F == m.F);
+    if (name != "t.off") CHECK(face_label_names(*back) == face_label_names(m));
+  }
+}
+
+TEST_CASE("STL round trip welds corners back into the closed mesh within float precision") {
+  const Mesh m = labelled_torus(12, 8);
+  for (const std::string& bytes : {write_stl_binary(m), write_stl_ascii(m)}) {
+    auto back = read_mesh_bytes(bytes, "t.stl");
+    REQUIRE_MESSAGE(back, error_of(back));
+    CHECK(back->num_vertices() == m.num_vertices());  // 3·#F corners welded to #V
+    CHECK(back->num_faces() == m.num_faces());
+    const ManifoldReport r = check_manifold(*back, build_topology(*back));
+    CHECK(r.is_closed_manifold());
+    CHECK(r.genus() == 1);
+    if (back->has_labels()) {  // ASCII: one solid per label, faces grouped by label
+      CHECK(back->label_names == m.label_names);
+    } else {
+      CHECK(max_relative_corner_error(m, *back) < 1e-7);  // float32 keeps 24 bits: 6e-8 relative
+    }
+  }
+}
+
+TEST_CASE("binary STL whose header starts with 'solid' is still read as binary") {
+  std::string bytes = write_stl_binary(labelled_octahedron());
+  bytes.replace(0, 5, "solid");
+  auto back = read_mesh_bytes(bytes, "s.stl");
+  REQUIRE_MESSAGE(back, error_of(back));
+  CHECK(back->num_faces() == 8);
+  CHECK(back->num_vertices() == 6);
+}
+
+TEST_CASE("GLB round trip keeps positions to float precision, labels from primitive extras, colours optional") {
+  const Mesh m = labelled_torus(12, 8);
+  GlbWriteOptions options;
+  options.vertex_colors = Eigen::MatrixXd::Constant(m.num_vertices(), 3, 0.5);
+  auto bytes = write_glb_bytes(m, options);
+  REQUIRE_MESSAGE(bytes, error_of(bytes));
+  CHECK(bytes->substr(0, 4) == "glTF");
+  auto back = read_mesh_bytes(*bytes, "t.glb");
+  REQUIRE_MESSAGE(back, error_of(back));
+  REQUIRE(back->num_faces() == m.num_faces());
+  CHECK(back->num_vertices() == m.num_vertices());
+  CHECK(back->label_names == m.label_names);
+  // Faces come back grouped by label, in their original order within each label.
+  std::vector<int> order(static_cast<size_t>(m.num_faces()));
+  for (size_t f = 0; f < order.size(); ++f) order[f] = static_cast<int>(f);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return m.labels(a) < m.labels(b); });
+  Mesh grouped = m;
+  for (size_t f = 0; f < order.size(); ++f) {
+    grouped.F.row(static_cast<Eigen::Index>(f)) = m.F.row(order[f]);
+    grouped.labels(static_cast<Eigen::Index>(f)) = m.labels(order[f]);
+  }
+  CHECK(back->F == grouped.F);
+  CHECK(back->labels == grouped.labels);
+  CHECK((back->V - m.V).cwiseAbs().maxCoeff() < 3 * 1.2e-7);  // |x| <= 3, float32 rounding
+}
+
+TEST_CASE("an unlabelled mesh round-trips through GLB without inventing labels") {
+  Mesh m = labelled_octahedron();
+  m.labels.resize(0);
+  m.label_names.clear();
+  auto bytes = write_mesh_bytes(m, "o.glb");
+  REQUIRE(bytes);
+  auto back = read_mesh_bytes(*bytes, "o.glb");
+  REQUIRE_MESSAGE(back, error_of(back));
+  CHECK_FALSE(back->has_labels());
+  CHECK(back->F == m.F);
 }

@@ -70,6 +70,52 @@ inline int longest_border_neighbour(const std::map<std::pair<int, int>, double>&
   return best;
 }
 
+// A patch that absorb_small_patches merged into a neighbour.
+struct AbsorbedPatch {
+  int label = -1;        // its label before
+  int into_label = -1;   // the neighbouring label that took it
+  int faces = 0;
+  int first_face = -1;
+};
+
+// Relabels every patch of fewer than min_faces faces that is not its label's largest patch with
+// the neighbouring label it shares the longest border with (spurious islands of a segmentation or
+// of a nearest-primitive labelling). Repeats until no such patch is left. labels is #F.
+inline std::vector<AbsorbedPatch> absorb_small_patches(const Mesh& mesh, const Topology& t, Eigen::VectorXi& labels,
+                                                       int min_faces) {
+  std::vector<AbsorbedPatch> absorbed;
+  for (int round = 0; round < 8; ++round) {
+    Eigen::VectorXi patch;
+    const std::vector<int> patch_label = region_patches(t, labels, patch);
+    const int np = static_cast<int>(patch_label.size());
+    std::vector<int> size(np, 0), first(np, -1);
+    for (int f = 0; f < t.num_faces(); ++f) {
+      if (patch(f) < 0) continue;
+      if (size[patch(f)]++ == 0) first[patch(f)] = f;
+    }
+    std::map<int, int> largest;  // label -> its largest patch (lowest id on ties)
+    for (int p = 0; p < np; ++p) {
+      auto it = largest.find(patch_label[p]);
+      if (it == largest.end() || size[p] > size[it->second]) largest[patch_label[p]] = p;
+    }
+    const auto lengths = shared_border_lengths(mesh, t, patch);
+    bool changed = false;
+    std::vector<int> new_label(np, -1);
+    for (int p = 0; p < np; ++p) {
+      if (size[p] >= min_faces || largest[patch_label[p]] == p) continue;
+      const int q = longest_border_neighbour(lengths, p);
+      if (q < 0 || new_label[q] >= 0) continue;  // never chain two merges in one round
+      new_label[p] = patch_label[q];
+      absorbed.push_back({patch_label[p], patch_label[q], size[p], first[p]});
+      changed = true;
+    }
+    if (!changed) break;
+    for (int f = 0; f < t.num_faces(); ++f)
+      if (patch(f) >= 0 && new_label[patch(f)] >= 0) labels(f) = new_label[patch(f)];
+  }
+  return absorbed;
+}
+
 // Area-weighted centroid and second-moment (covariance) of the faces with region id r.
 struct RegionMoments {
   double area = 0;

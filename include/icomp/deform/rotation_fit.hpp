@@ -48,14 +48,19 @@ inline Eigen::Matrix3d closest_rotation(const Eigen::Matrix3d& S, double rank_to
   V << v1, v2, v1.cross(v2);
   Eigen::Matrix3d R = U * V.transpose();
   // Newton step for max tr((R exp[ω])ᵀ S): gradient is the axial vector of M − Mᵀ, M = Rᵀ S;
-  // Hessian is tr(M) I − sym(M), positive definite near the optimum.
+  // Hessian is tr(M) I − sym(M), positive definite near the optimum. The step is applied as a
+  // Cayley rotation (exactly orthogonal, no trigonometry): I + 2/(1+|c|²)([c] + [c]²), c = ω/2.
   const Eigen::Matrix3d M = R.transpose() * S;
   const Eigen::Vector3d g(M(2, 1) - M(1, 2), M(0, 2) - M(2, 0), M(1, 0) - M(0, 1));
   const Eigen::Matrix3d H = M.trace() * Eigen::Matrix3d::Identity() - 0.5 * (M + M.transpose());
-  const Eigen::Vector3d omega = H.ldlt().solve(g);
-  const double angle = omega.norm();
-  if (angle > 0 && angle < 1e-2) R = R * Eigen::AngleAxisd(angle, omega / angle).toRotationMatrix();
-  return R;
+  const double det = H.determinant();
+  if (!(det > 0)) return R;
+  const Eigen::Vector3d c = 0.5 * (H.inverse() * g);
+  const double c2 = c.squaredNorm();
+  if (!(c2 < 1e-4)) return R;  // far from the optimum: the Newton model does not hold
+  Eigen::Matrix3d C;
+  C << 0, -c.z(), c.y(), c.z(), 0, -c.x(), -c.y(), c.x(), 0;
+  return R * (Eigen::Matrix3d::Identity() + (2 / (1 + c2)) * (C + C * C));
 }
 
 struct RigidMotion {

@@ -28,13 +28,13 @@ inline Expected<Mesh> read_off_bytes(std::string_view bytes, const std::string& 
     if (!in.skip_to_token() || !in.read_int(counts[k]) || counts[k] < 0)
       return in.error(std::string("expected the ") + count_names[k] + ", found " + in.what_is_here());
   }
-  in.skip_line();  // the edge count, which nobody keeps consistent
   const int64_t nv = counts[0], nf = counts[1];
   // A vertex takes at least 6 bytes ("0 0 0\n"), a face at least 8: a larger claim is a lie.
   if (nv > static_cast<int64_t>(in.remaining() / 6 + 1) || nf > static_cast<int64_t>(in.remaining() / 8 + 1) ||
       6 * nv + 8 * nf > static_cast<int64_t>(in.remaining()) + 2)
     return in.error("header claims " + std::to_string(nv) + " vertices and " + std::to_string(nf) +
                     " faces but only " + std::to_string(in.remaining()) + " bytes follow");
+  in.skip_line();  // the edge count, which nobody keeps consistent
   std::vector<double> xyz;
   xyz.reserve(static_cast<size_t>(3 * nv));
   for (int64_t i = 0; i < nv; ++i) {

@@ -99,6 +99,7 @@ class TextScanner {
   int line() const { return line_; }
   bool at_end() const { return pos_ >= text_.size(); }
   size_t remaining() const { return text_.size() - pos_; }
+  size_t position() const { return pos_; }
   char peek() const { return at_end() ? '\0' : text_[pos_]; }
   void advance() {
     if (!at_end()) {

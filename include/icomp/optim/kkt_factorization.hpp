@@ -43,8 +43,9 @@ class KktFactorization {
       d = sparse_.vectorD();
     }
     if (!d.allFinite()) return false;
-    // A pivot this small relative to the largest is a numerically singular direction.
-    const double zero_level = 1e-14 * std::max(1.0, d.cwiseAbs().maxCoeff());
+    // A pivot this small relative to the largest is a numerically singular direction. (Regularized
+    // pivots, e.g. −1e-10 against 1e10 from a barrier term, must still count as nonzero.)
+    const double zero_level = 1e-25 * std::max(1.0, d.cwiseAbs().maxCoeff());
     inertia_ = {};
     for (Eigen::Index i = 0; i < d.size(); ++i) {
       if (std::abs(d[i]) <= zero_level) ++inertia_.zero;

@@ -1,0 +1,754 @@
+// Builds a Collection (§3) from labelled meshes, purely (no file I/O): label policy (renames,
+// merges, tiny patches, labels some meshes lack), alignment from labelled regions, label
+// instances, slots, and every mesh's semantic borders as individual edge loops, with every problem.
+#pragma once
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <optional>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "icomp/collection/alignment.hpp"
+#include "icomp/collection/canonical_frame.hpp"
+#include "icomp/collection/collection.hpp"
+#include "icomp/collection/label_instances.hpp"
+#include "icomp/collection/label_regions.hpp"
+#include "icomp/collection/semantic_borders.hpp"
+#include "icomp/core/progress.hpp"
+#include "icomp/core/topology.hpp"
+
+namespace icomp {
+
+struct CollectionOptions {
+  std::string name = "collection";
+  // Label policy, applied in this order before anything else. A rename gives a label a new name;
+  // a merge folds a label into another existing label (both must exist in some mesh).
+  std::map<std::string, std::string> label_renames;
+  std::map<std::string, std::string> label_merges;
+  std::vector<double> weights;  // per mesh w_m ∈ [0,1] (§5.2); empty = all 1
+  // Per mesh 4×4 transform to the collection frame; when given it replaces the fit (and the
+  // collection keeps the given frame: no canonical rotation, no rescaling).
+  std::vector<std::optional<Eigen::Matrix4d>> transforms;
+  std::vector<std::string> slots;           // when non-empty, the exact slot list, in this order
+  std::vector<std::string> optional_slots;  // slot or label names some meshes may lack
+  bool align = true;                // false: keep the input coordinates
+  int reference_mesh = -1;          // -1: chosen automatically (the mesh with the most labels)
+  double common_size = 1.0;         // bounding-box diagonal of the reference mesh once aligned
+  int tiny_patch_faces = 10;        // smaller label patches (not a label's largest) join their neighbour
+  bool merge_missing_labels = true; // a label some meshes lack merges into its longest-border neighbour
+  AlignmentOptions alignment;
+  CanonicalFrameOptions frame;
+  InstanceOptions instances;
+};
+
+namespace collection_detail {
+
+inline std::string join(const std::vector<std::string>& items, const std::string& sep = ", ") {
+  std::string out;
+  for (size_t i = 0; i < items.size(); ++i) out += (i ? sep : "") + items[i];
+  return out;
+}
+
+inline std::string quoted(const std::string& s) { return "'" + s + "'"; }
+
+// Per mesh working state while the collection is built.
+struct Work {
+  bool usable = true;
+  Topology topology;
+  Eigen::VectorXi labels;  // collection-wide label ids
+};
+
+inline void add(Collection& c, Severity s, const std::string& message, const std::string& mesh = {},
+                const std::string& border = {}, int vertex = -1) {
+  c.problems.push_back({s, message, mesh, border, vertex});
+}
+
+inline std::vector<std::string> mesh_names(const Collection& c, const std::vector<int>& ids) {
+  std::vector<std::string> out;
+  for (int m : ids) out.push_back(c.meshes[m].name);
+  return out;
+}
+
+inline bool is_optional(const CollectionOptions& o, const std::string& label, const std::string& slot) {
+  for (const auto& s : o.optional_slots)
+    if (s == label || s == slot) return true;
+  return false;
+}
+
+inline Eigen::MatrixXd apply(const Eigen::Matrix4d& T, const Eigen::MatrixXd& V) {
+  Eigen::MatrixXd out(V.rows(), 3);
+  for (Eigen::Index i = 0; i < V.rows(); ++i)
+    out.row(i) = (T.topLeftCorner<3, 3>() * V.row(i).transpose() + T.topRightCorner<3, 1>()).transpose();
+  return out;
+}
+
+// Mesh-boundary or non-manifold vertex: where an open border chain may legitimately stop.
+inline std::vector<char> rim_vertices(const Topology& t) {
+  std::vector<char> rim(t.num_vertices, 0);
+  for (int e = 0; e < t.num_edges(); ++e)
+    if (t.edge_face_count[e] != 2) rim[t.E(e, 0)] = rim[t.E(e, 1)] = 1;
+  return rim;
+}
+
+}  // namespace collection_detail
+
+// Stage 1: names, weights, validity, and collection-wide label ids after renames and merges.
+inline void collection_labels(Collection& c, std::vector<collection_detail::Work>& work, const CollectionOptions& o) {
+  using namespace collection_detail;
+  const int nm = static_cast<int>(c.meshes.size());
+  std::map<std::string, int> seen;  // label -> first mesh having it
+  for (int m = 0; m < nm; ++m) {
+    Mesh& mesh = c.meshes[m];
+    if (mesh.name.empty()) mesh.name = "mesh " + std::to_string(m);
+    const Status valid = validate_mesh(mesh);
+    if (!valid) { add(c, Severity::Error, valid.error().message, mesh.name); work[m].usable = false; continue; }
+    if (!mesh.has_labels()) {
+      add(c, Severity::Error, mesh.name + " has no face labels (give it a label file, or use OBJ groups / glTF primitives)", mesh.name);
+      work[m].usable = false;
+      continue;
+    }
+    work[m].topology = build_topology(mesh);
+    const ManifoldReport report = check_manifold(mesh, work[m].topology);
+    c.info[m].closed_manifold = report.is_closed_manifold();
+    c.info[m].genus = report.is_closed_manifold() ? report.genus() : -1;
+    if (!report.is_closed_manifold()) {
+      std::string d = report.describe(mesh.name);
+      while (!d.empty() && d.back() == '\n') d.pop_back();
+      add(c, Severity::Warning, mesh.name + " is not a closed manifold; borders crossing these places are unusable: " + d, mesh.name);
+    }
+    for (const auto& n : mesh.label_names) seen.emplace(n, m);
+  }
+  auto check_known = [&](const std::string& what, const std::string& label) {
+    if (seen.count(label)) return true;
+    std::vector<std::string> known;
+    for (const auto& [n, m] : seen) known.push_back(n);
+    add(c, Severity::Error, what + " names unknown label " + quoted(label) + " (the meshes' labels are: " + join(known) + ")");
+    return false;
+  };
+  std::map<std::string, std::string> rename;
+  for (const auto& [from, to] : o.label_renames)
+    if (check_known("rename", from)) rename[from] = to;
+  std::map<std::string, std::string> merge;
+  for (const auto& [from, to] : o.label_merges) {
+    const std::string f = rename.count(from) ? rename[from] : from, t = rename.count(to) ? rename[to] : to;
+    bool ok = check_known("merge", from);
+    ok = check_known("merge into", to) && ok;
+    if (ok) merge[f] = t;
+  }
+  auto final_name = [&](std::string n) {
+    if (rename.count(n)) n = rename[n];
+    for (int guard = 0; guard < 64 && merge.count(n); ++guard) n = merge[n];
+    return n;
+  };
+  for (const auto& [from, to] : rename)
+    if (seen.count(to) && !merge.count(to))
+      add(c, Severity::Note, "rename " + quoted(from) + " -> " + quoted(to) + " joins an existing label " + quoted(to));
+  for (const auto& [from, to] : merge)
+    add(c, Severity::Note, "label " + quoted(from) + " merged into " + quoted(final_name(to)) + " (manifest)");
+  std::map<std::string, int> id;
+  for (int m = 0; m < nm; ++m) {
+    if (!work[m].usable) continue;
+    const Mesh& mesh = c.meshes[m];
+    work[m].labels.resize(mesh.num_faces());
+    for (int f = 0; f < mesh.num_faces(); ++f) {
+      const std::string n = final_name(mesh.label_names[mesh.labels(f)]);
+      auto it = id.find(n);
+      if (it == id.end()) {
+        it = id.emplace(n, static_cast<int>(c.label_names.size())).first;
+        c.label_names.push_back(n);
+      }
+      work[m].labels(f) = it->second;
+    }
+  }
+}
+
+// Stage 2: meshes sharing no label with the others; tiny patches; labels some meshes lack.
+inline void label_policy(Collection& c, std::vector<collection_detail::Work>& work, const CollectionOptions& o) {
+  using namespace collection_detail;
+  const int nm = static_cast<int>(c.meshes.size());
+  const int nl = static_cast<int>(c.label_names.size());
+  auto present_in = [&](int m) {
+    std::vector<char> p(nl, 0);
+    for (int f = 0; f < work[m].labels.size(); ++f) p[work[m].labels(f)] = 1;
+    return p;
+  };
+  int usable = 0;
+  for (int m = 0; m < nm; ++m) usable += work[m].usable;
+  if (usable > 1)
+    for (int m = 0; m < nm; ++m) {
+      if (!work[m].usable) continue;
+      const auto mine = present_in(m);
+      bool shared = false;
+      for (int n = 0; n < nm && !shared; ++n) {
+        if (n == m || !work[n].usable) continue;
+        const auto theirs = present_in(n);
+        for (int l = 0; l < nl; ++l) shared |= mine[l] && theirs[l];
+      }
+      if (!shared) {
+        std::vector<std::string> names;
+        for (int l = 0; l < nl; ++l)
+          if (mine[l]) names.push_back(c.label_names[l]);
+        add(c, Severity::Error, c.meshes[m].name + " has no label in common with the other meshes (its labels: " +
+                                    join(names) + "); is it from another collection?", c.meshes[m].name);
+        work[m].usable = false;
+      }
+    }
+  for (int m = 0; m < nm; ++m) {
+    if (!work[m].usable) continue;
+    const auto absorbed = absorb_small_patches(c.meshes[m], work[m].topology, work[m].labels, o.tiny_patch_faces);
+    if (absorbed.empty()) continue;
+    std::vector<std::string> what;
+    for (const auto& a : absorbed)
+      what.push_back(c.label_names[a.label] + " (" + std::to_string(a.faces) + " faces at face " + std::to_string(a.first_face) +
+                     ") into " + c.label_names[a.into_label]);
+    add(c, Severity::Note, c.meshes[m].name + ": tiny patches absorbed into the surrounding label: " + join(what), c.meshes[m].name);
+  }
+  // Labels missing from some meshes, rarest first.
+  for (int round = 0; round < nl; ++round) {
+    std::vector<int> count(nl, 0);
+    std::vector<std::vector<char>> present(nm);
+    for (int m = 0; m < nm; ++m) {
+      if (!work[m].usable) continue;
+      present[m] = present_in(m);
+      for (int l = 0; l < nl; ++l) count[l] += present[m][l];
+    }
+    usable = 0;
+    for (int m = 0; m < nm; ++m) usable += work[m].usable;
+    int label = -1;
+    for (int l = 0; l < nl; ++l)
+      if (count[l] > 0 && count[l] < usable && !is_optional(o, c.label_names[l], c.label_names[l]) &&
+          (label < 0 || count[l] < count[label]))
+        label = l;
+    if (label < 0) break;
+    std::vector<int> lacking;
+    for (int m = 0; m < nm; ++m)
+      if (work[m].usable && !present[m][label]) lacking.push_back(m);
+    const std::string missing = quoted(c.label_names[label]) + " is missing in " + join(mesh_names(c, lacking)) + " (" +
+                                std::to_string(lacking.size()) + " of " + std::to_string(usable) + " meshes)";
+    if (!o.merge_missing_labels) {
+      add(c, Severity::Error, "label " + missing + ": merge it into a neighbour or mark it optional");
+      break;
+    }
+    std::map<int, double> border_with;
+    for (int m = 0; m < nm; ++m) {
+      if (!work[m].usable || !present[m][label]) continue;
+      for (const auto& [key, len] : shared_border_lengths(c.meshes[m], work[m].topology, work[m].labels))
+        if (key.first == label || key.second == label) border_with[key.first == label ? key.second : key.first] += len;
+    }
+    int target = -1;
+    for (const auto& [l, len] : border_with)
+      if (target < 0 || len > border_with[target]) target = l;
+    if (target < 0) {
+      add(c, Severity::Error, "label " + missing + " and touches no other label, so it cannot be merged");
+      break;
+    }
+    add(c, Severity::Note, "label " + missing + ": merged into " + quoted(c.label_names[target]) +
+                               " (the label it shares the longest border with) in every mesh");
+    for (int m = 0; m < nm; ++m)
+      if (work[m].usable)
+        for (int f = 0; f < work[m].labels.size(); ++f)
+          if (work[m].labels(f) == label) work[m].labels(f) = target;
+  }
+}
+
+// Stage 3: per mesh transform into the shared frame (fit, given, or identity).
+inline void align_meshes(Collection& c, std::vector<collection_detail::Work>& work, const CollectionOptions& o,
+                         const std::vector<std::vector<RegionFeature>>& features, bool canonicalize) {
+  using namespace collection_detail;
+  const int nm = static_cast<int>(c.meshes.size());
+  bool any_given = false;
+  for (int m = 0; m < nm; ++m) any_given |= m < static_cast<int>(o.transforms.size()) && o.transforms[m].has_value();
+  int ref = o.reference_mesh;
+  if (ref >= nm || (ref >= 0 && !work[ref].usable)) {
+    add(c, Severity::Error, "reference mesh " + std::to_string(ref) + " is not a usable mesh of the collection");
+    ref = -1;
+  }
+  if (ref < 0)
+    for (int m = 0; m < nm; ++m) {
+      if (!work[m].usable) continue;
+      const bool given = m < static_cast<int>(o.transforms.size()) && o.transforms[m].has_value();
+      if (any_given ? given && ref < 0 : (ref < 0 || features[m].size() > features[ref].size())) ref = m;
+    }
+  if (ref < 0) return;
+  c.info[ref].reference = true;
+  std::vector<RegionMoments> shape(nm);
+  for (int m = 0; m < nm; ++m)
+    if (work[m].usable) shape[m] = shape_moments(c.meshes[m].V, c.meshes[m].F);
+  Eigen::Matrix4d ref_T = Eigen::Matrix4d::Identity();
+  if (any_given) ref_T = *o.transforms[ref];
+  std::vector<RegionFeature> ref_features = features[ref];
+  RegionMoments ref_shape = shape[ref];
+  Similarity ref_sim;
+  ref_sim.rotation = ref_T.topLeftCorner<3, 3>();
+  ref_sim.translation = ref_T.topRightCorner<3, 1>();
+  if (any_given) {  // fit the others straight into the given frame
+    const double det = ref_T.topLeftCorner<3, 3>().determinant();
+    ref_sim.scale = std::cbrt(std::abs(det));
+    if (ref_sim.scale > 0) ref_sim.rotation /= ref_sim.scale;
+    for (auto& f : ref_features) f.moments = transformed(f.moments, ref_sim);
+    ref_shape = transformed(ref_shape, ref_sim);
+  }
+  for (int m = 0; m < nm; ++m) {
+    if (!work[m].usable) continue;
+    if (m < static_cast<int>(o.transforms.size()) && o.transforms[m].has_value()) {
+      const Eigen::Matrix4d& T = *o.transforms[m];
+      const double det = T.topLeftCorner<3, 3>().determinant();
+      if (!(det > 0)) {
+        add(c, Severity::Error, c.meshes[m].name + ": the given transform " +
+                                    (det < 0 ? std::string("reflects (determinant < 0), which would turn the mesh inside out")
+                                             : std::string("is singular")), c.meshes[m].name);
+        continue;
+      }
+      c.transforms[m] = T;
+      c.info[m].transform_given = true;
+      continue;
+    }
+    if (!o.align || m == ref) continue;
+    const AlignmentFit fit = fit_alignment(features[m], ref_features, shape[m], ref_shape, o.alignment);
+    c.transforms[m] = fit.transform.matrix();
+  }
+  // The shared up/front frame and common size, unless the user fixed the frame.
+  if (!(o.align && canonicalize && !any_given)) {
+    for (int m = 0; m < nm; ++m)
+      if (work[m].usable) c.meshes[m].V = apply(c.transforms[m], c.meshes[m].V);
+    return;
+  }
+  std::vector<Mesh> aligned;
+  for (int m = 0; m < nm; ++m) {
+    if (!work[m].usable) continue;
+    Mesh a;
+    a.V = apply(c.transforms[m], c.meshes[m].V);
+    a.F = c.meshes[m].F;
+    a.labels = work[m].labels;
+    aligned.push_back(std::move(a));
+  }
+  CanonicalFrame frame = canonical_frame(aligned, c.label_names, o.frame);
+  {
+    const Eigen::MatrixXd ref_V = apply(frame.transform.matrix() * c.transforms[ref], c.meshes[ref].V);
+    const double diag = bounding_box_diagonal(ref_V);
+    if (diag > 0) {
+      frame.transform.scale = o.common_size / diag;
+      frame.transform.translation *= frame.transform.scale;
+    }
+  }
+  for (int m = 0; m < nm; ++m) {
+    if (!work[m].usable) continue;
+    c.transforms[m] = frame.transform.matrix() * c.transforms[m];
+    c.meshes[m].V = apply(c.transforms[m], c.meshes[m].V);
+  }
+  if (frame.up_from == "shape" || frame.front_from == "shape")
+    add(c, Severity::Note, "the " + std::string(frame.up_from == "shape" ? "up" : "front") +
+                               " direction was guessed from the shape (no label said where it is); instance names "
+                               "may read mirrored, but they agree across meshes");
+}
+
+// Residual of every mesh's regions against the reference's, in aligned units.
+inline void alignment_residuals(Collection& c, const std::vector<collection_detail::Work>& work,
+                                const std::vector<std::vector<RegionFeature>>& aligned_features) {
+  int ref = -1;
+  for (size_t m = 0; m < c.info.size(); ++m)
+    if (c.info[m].reference) ref = static_cast<int>(m);
+  if (ref < 0) return;
+  for (size_t m = 0; m < c.meshes.size(); ++m) {
+    if (!work[m].usable) continue;
+    double d2 = 0;
+    int n = 0;
+    for (const auto& a : aligned_features[m])
+      for (const auto& b : aligned_features[ref])
+        if (a.name == b.name) { d2 += (a.moments.centroid - b.moments.centroid).squaredNorm(); ++n; }
+    c.info[m].residual = n ? std::sqrt(d2 / n) : 0.0;
+  }
+}
+
+// Per mesh, per label: its patches and their aligned centroids.
+struct LabelPatches {
+  Eigen::VectorXi patch;                  // #F
+  std::vector<int> patch_label;
+  std::vector<Eigen::Vector3d> centroid;  // per patch
+};
+
+inline LabelPatches label_patches(const Mesh& mesh, const Topology& t, const Eigen::VectorXi& labels) {
+  LabelPatches lp;
+  lp.patch_label = region_patches(t, labels, lp.patch);
+  const auto mom = region_moments(mesh.V, mesh.F, lp.patch, static_cast<int>(lp.patch_label.size()));
+  for (const auto& m : mom) lp.centroid.push_back(m.centroid);
+  return lp;
+}
+
+// Which slot every face of every mesh belongs to, by slot name.
+struct SlotAssignment {
+  std::vector<std::string> names;          // slot names, in order of first use
+  std::vector<Eigen::VectorXi> face_name;  // per mesh, #F index into names, -1 = in no slot
+};
+
+// Stage 4: instances and slots. Per label the usual patch count k (the mode over meshes) defines
+// k instances named on the reference mesh; other meshes' patches are matched by position. A
+// surplus patch joins the neighbouring patch it shares the longest border with (its label and
+// slot); a mesh with fewer patches (touching parts fused) is left out of that label's slots.
+inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::Work>& work, const CollectionOptions& o,
+                                  bool report) {
+  using namespace collection_detail;
+  const int nm = static_cast<int>(c.meshes.size());
+  const int nl = static_cast<int>(c.label_names.size());
+  std::vector<LabelPatches> lp(nm);
+  std::vector<std::vector<int>> patch_name(nm);   // per patch: index into names, -1 none
+  std::vector<std::vector<int>> surplus_into(nm); // per patch: the neighbour patch it joins, -1 none
+  SlotAssignment out;
+  std::map<std::string, int> name_id;
+  auto id_of = [&](const std::string& n) {
+    auto it = name_id.find(n);
+    if (it == name_id.end()) { it = name_id.emplace(n, static_cast<int>(out.names.size())).first; out.names.push_back(n); }
+    return it->second;
+  };
+  int ref = 0;
+  for (int m = 0; m < nm; ++m) {
+    if (c.info[m].reference) ref = m;
+    if (!work[m].usable) continue;
+    lp[m] = label_patches(c.meshes[m], work[m].topology, work[m].labels);
+    patch_name[m].assign(lp[m].patch_label.size(), -1);
+    surplus_into[m].assign(lp[m].patch_label.size(), -1);
+  }
+  for (int l = 0; l < nl; ++l) {
+    const std::string& label = c.label_names[l];
+    std::vector<std::vector<int>> patches(nm);  // patch ids of label l per mesh
+    std::map<int, int> histogram;
+    for (int m = 0; m < nm; ++m) {
+      if (!work[m].usable) continue;
+      for (size_t p = 0; p < lp[m].patch_label.size(); ++p)
+        if (lp[m].patch_label[p] == l) patches[m].push_back(static_cast<int>(p));
+      if (!patches[m].empty()) ++histogram[static_cast<int>(patches[m].size())];
+    }
+    if (histogram.empty()) continue;
+    int k = histogram.begin()->first;
+    for (const auto& [count, meshes] : histogram)
+      if (meshes > histogram[k] || (meshes == histogram[k] && static_cast<int>(patches[ref].size()) == count)) k = count;
+    int name_mesh = static_cast<int>(patches[ref].size()) == k ? ref : -1;
+    for (int m = 0; m < nm && name_mesh < 0; ++m)
+      if (static_cast<int>(patches[m].size()) == k) name_mesh = m;
+    std::vector<Eigen::Vector3d> ref_centroids;
+    for (int p : patches[name_mesh]) ref_centroids.push_back(lp[name_mesh].centroid[p]);
+    const std::vector<std::string> names = instance_names(ref_centroids, o.instances);
+    std::vector<std::string> fewer, more;
+    for (int m = 0; m < nm; ++m) {
+      const int n = static_cast<int>(patches[m].size());
+      if (n == 0) continue;
+      if (n < k) {
+        fewer.push_back(c.meshes[m].name + " has " + std::to_string(n));
+        continue;
+      }
+      std::vector<Eigen::Vector3d> cents;
+      for (int p : patches[m]) cents.push_back(lp[m].centroid[p]);
+      const std::vector<int> match = match_instances(ref_centroids, cents, o.instances);
+      std::vector<std::string> extra;
+      for (int i = 0; i < n; ++i) {
+        const int p = patches[m][i];
+        if (match[i] >= 0) {
+          patch_name[m][p] = id_of(names[match[i]].empty() ? label : label + "." + names[match[i]]);
+          continue;
+        }
+        const int q = longest_border_neighbour(shared_border_lengths(c.meshes[m], work[m].topology, lp[m].patch), p);
+        if (q < 0) continue;
+        surplus_into[m][p] = q;
+        int faces = 0;
+        for (int f = 0; f < c.meshes[m].num_faces(); ++f) faces += lp[m].patch(f) == p;
+        extra.push_back(std::to_string(faces) + "-face patch into " + quoted(c.label_names[lp[m].patch_label[q]]));
+      }
+      if (!extra.empty())
+        more.push_back(c.meshes[m].name + " has " + std::to_string(n) + " (merged the unmatched " + join(extra, ", ") + ")");
+    }
+    if (!report) continue;
+    const std::string usual = "label " + quoted(label) + " usually forms " + std::to_string(k) + " patch" +
+                              (k == 1 ? "" : "es") + " (in " + std::to_string(histogram[k]) + " meshes), but ";
+    if (!more.empty())
+      add(c, Severity::Note, usual + join(more, "; ") + ": the surplus patches joined the neighbour they share the longest border with");
+    if (!fewer.empty())
+      add(c, Severity::Warning, usual + join(fewer, "; ") + " (touching parts fused into one patch): " +
+                                    (fewer.size() == 1 ? "that mesh is" : "those meshes are") + " left out of the " +
+                                    quoted(label) + " slots");
+  }
+  for (int m = 0; m < nm; ++m) {
+    if (!work[m].usable) { out.face_name.emplace_back(); continue; }
+    Eigen::VectorXi fn = Eigen::VectorXi::Constant(c.meshes[m].num_faces(), -1);
+    for (int f = 0; f < c.meshes[m].num_faces(); ++f) {
+      int p = lp[m].patch(f);
+      for (int guard = 0; guard < 8 && p >= 0 && surplus_into[m][p] >= 0; ++guard) p = surplus_into[m][p];
+      if (p < 0) continue;
+      fn(f) = patch_name[m][p];
+      work[m].labels(f) = lp[m].patch_label[p];
+    }
+    out.face_name.push_back(std::move(fn));
+  }
+  return out;
+}
+
+// Stage 5: borders of every mesh, their problems, and the slot graph.
+inline void collection_borders(Collection& c, const std::vector<collection_detail::Work>& work) {
+  using namespace collection_detail;
+  const int nm = static_cast<int>(c.meshes.size());
+  const int ns = static_cast<int>(c.slots.size());
+  std::map<std::pair<int, int>, int> border_id;
+  std::vector<std::vector<MeshBorder>> per_mesh(nm);
+  for (int m = 0; m < nm; ++m) {
+    if (!work[m].usable) continue;
+    per_mesh[m] = mesh_borders(c.meshes[m], work[m].topology, c.face_slot[m]);
+    for (const auto& mb : per_mesh[m]) border_id.emplace(std::make_pair(mb.slot_a, mb.slot_b), 0);
+  }
+  for (auto& [key, id] : border_id) {
+    id = static_cast<int>(c.borders.size());
+    Border b;
+    b.slot_a = key.first;
+    b.slot_b = key.second;
+    b.name = c.slots[key.first].name + "|" + c.slots[key.second].name;
+    b.loops.assign(nm, {});
+    c.borders.push_back(std::move(b));
+  }
+  std::vector<std::vector<char>> has(c.borders.size(), std::vector<char>(nm, 0));
+  for (int m = 0; m < nm; ++m) {
+    if (!work[m].usable) continue;
+    const std::vector<char> rim = rim_vertices(work[m].topology);
+    const std::string& who = c.meshes[m].name;
+    for (auto& mb : per_mesh[m]) {
+      const int id = border_id[{mb.slot_a, mb.slot_b}];
+      Border& b = c.borders[id];
+      has[id][m] = 1;
+      const std::string where = "border " + b.name + " of " + who;
+      if (mb.is_simple_loop()) { b.loops[m] = std::move(mb.closed_chains[0]); continue; }
+      if (!mb.pinch_vertices.empty())
+        add(c, Severity::Error, where + " pinches through vertex " + std::to_string(mb.pinch_vertices[0]) +
+                                    " (the two slots touch there at a single vertex); relabel a face near it", who, b.name,
+            mb.pinch_vertices[0]);
+      if (mb.closed_chains.size() > 1) {
+        std::vector<std::string> sizes;
+        for (const auto& ch : mb.closed_chains) sizes.push_back(std::to_string(ch.size()));
+        add(c, Severity::Error, where + " forms " + std::to_string(mb.closed_chains.size()) + " separate loops (" +
+                                    join(sizes) + " vertices, the first through vertex " +
+                                    std::to_string(mb.closed_chains[1][0]) + "): the slots touch in several places",
+            who, b.name, mb.closed_chains[1][0]);
+      }
+      for (const auto& ch : mb.open_chains) {
+        const int end = ch.back();
+        if (rim[ch.front()] || rim[end]) {
+          add(c, Severity::Error, where + " is not closed: it runs into the mesh boundary (or a non-manifold edge) at vertex " +
+                                      std::to_string(rim[end] ? end : ch.front()), who, b.name, rim[end] ? end : ch.front());
+        } else {
+          // An open arc ends where a third slot meets both: the three slots form a cycle.
+          std::set<int> third;
+          for (int v : {ch.front(), end})
+            for (int i = work[m].topology.vf_start[v]; i < work[m].topology.vf_start[v + 1]; ++i) {
+              const int s = c.face_slot[m](work[m].topology.vf[i]);
+              if (s != mb.slot_a && s != mb.slot_b) third.insert(s);
+            }
+          std::vector<std::string> names;
+          for (int s : third) names.push_back(s >= 0 ? c.slots[s].name : std::string("(no slot)"));
+          add(c, Severity::Warning, where + " is an open arc from vertex " + std::to_string(ch.front()) + " to " +
+                                        std::to_string(end) + ", not a loop: " + join(names) +
+                                        " meets both slots there, so the slots form a cycle (needs §7.2 cyclic connectivity)",
+              who, b.name, ch.front());
+        }
+      }
+    }
+  }
+  // Borders some meshes have and others (having both slots) lack.
+  for (size_t id = 0; id < c.borders.size(); ++id) {
+    const Border& b = c.borders[id];
+    std::vector<int> with, without;
+    for (int m = 0; m < nm; ++m) {
+      if (!work[m].usable || c.face_slot[m].size() == 0) continue;
+      const auto& sm_a = c.slots[b.slot_a].meshes, &sm_b = c.slots[b.slot_b].meshes;
+      if (!std::binary_search(sm_a.begin(), sm_a.end(), m) || !std::binary_search(sm_b.begin(), sm_b.end(), m)) continue;
+      (has[id][m] ? with : without).push_back(m);
+    }
+    if (without.empty()) continue;
+    if (with.size() >= without.size())
+      add(c, Severity::Warning, "border " + b.name + " is missing in " + join(mesh_names(c, without)) +
+                                    ": the two slots do not touch there", {}, b.name);
+    else
+      add(c, Severity::Warning, "border " + b.name + " exists only in " + join(mesh_names(c, with)) + " (" +
+                                    std::to_string(with.size()) + " of " + std::to_string(with.size() + without.size()) +
+                                    " meshes): the slots touch there but not in the others", {}, b.name);
+  }
+  // The slot graph: components, and a cycle basis from a breadth-first spanning forest.
+  SlotGraph& g = c.graph;
+  g.adjacency.assign(ns, {});
+  for (const auto& b : c.borders) {
+    g.adjacency[b.slot_a].push_back(b.slot_b);
+    g.adjacency[b.slot_b].push_back(b.slot_a);
+  }
+  for (auto& a : g.adjacency) std::sort(a.begin(), a.end());
+  std::vector<int> parent(ns, -2), depth(ns, 0);
+  for (int root = 0; root < ns; ++root) {
+    if (parent[root] != -2) continue;
+    ++g.components;
+    parent[root] = -1;
+    std::vector<int> queue{root};
+    for (size_t q = 0; q < queue.size(); ++q)
+      for (int w : g.adjacency[queue[q]])
+        if (parent[w] == -2) { parent[w] = queue[q]; depth[w] = depth[queue[q]] + 1; queue.push_back(w); }
+  }
+  for (const auto& b : c.borders) {
+    const int a = b.slot_a, d = b.slot_b;
+    if (parent[a] == d || parent[d] == a) continue;
+    std::vector<int> up_a{a}, up_d{d};
+    while (up_a.back() != up_d.back()) {
+      if (depth[up_a.back()] >= depth[up_d.back()]) up_a.push_back(parent[up_a.back()]);
+      else up_d.push_back(parent[up_d.back()]);
+    }
+    up_d.pop_back();
+    std::vector<int> cycle = up_a;
+    cycle.insert(cycle.end(), up_d.rbegin(), up_d.rend());
+    g.cycles.push_back(cycle);
+    std::vector<std::string> names;
+    for (int s : cycle) names.push_back(c.slots[s].name);
+    add(c, Severity::Warning, "slots " + join(names) + " form a cycle (each touches the next and the last touches the "
+                                  "first), not a tree: cyclic connectivity (§7.2) must keep their loops consistent");
+  }
+  if (g.components > 1) {
+    std::vector<std::string> names;
+    for (int s = 0; s < ns; ++s)
+      if (parent[s] == -1 && s != 0) names.push_back(c.slots[s].name);
+    add(c, Severity::Error, "the slot graph falls apart into " + std::to_string(g.components) +
+                                " pieces: no border connects " + join(names) + " to " + c.slots[0].name);
+  }
+}
+
+// The whole collection from labelled meshes (names as given; aligned copies are returned).
+inline Expected<Collection> build_collection(std::vector<Mesh> meshes, const CollectionOptions& o,
+                                             const Progress& progress = {}) {
+  using namespace collection_detail;
+  Collection c;
+  c.name = o.name;
+  const int nm = static_cast<int>(meshes.size());
+  c.meshes = std::move(meshes);
+  c.transforms.assign(nm, Eigen::Matrix4d::Identity());
+  c.info.resize(nm);
+  for (int m = 0; m < nm; ++m) c.info[m].source = c.meshes[m].name;
+  c.weights.assign(nm, 1.0);
+  if (nm == 0) {
+    add(c, Severity::Error, "the collection has no meshes");
+    return c;
+  }
+  if (!o.weights.empty() && static_cast<int>(o.weights.size()) != nm)
+    add(c, Severity::Error, std::to_string(o.weights.size()) + " weights for " + std::to_string(nm) + " meshes");
+  for (int m = 0; m < nm && m < static_cast<int>(o.weights.size()); ++m) {
+    if (o.weights[m] >= 0 && o.weights[m] <= 1) c.weights[m] = o.weights[m];
+    else add(c, Severity::Error, c.meshes[m].name + ": weight " + std::to_string(o.weights[m]) + " is outside [0, 1]", c.meshes[m].name);
+  }
+  if (!o.transforms.empty() && static_cast<int>(o.transforms.size()) != nm)
+    add(c, Severity::Error, std::to_string(o.transforms.size()) + " transforms for " + std::to_string(nm) + " meshes");
+  std::vector<Work> work(nm);
+  collection_labels(c, work, o);
+  ICOMP_TRY(progress.report("collection", 0.1));
+  label_policy(c, work, o);
+  ICOMP_TRY(progress.report("collection", 0.2));
+
+  // Align on label centroids, name instances, then refit on instance centroids (more, and
+  // non-collinear: four legs pin the rotation) and match instances afresh.
+  std::vector<std::vector<RegionFeature>> features(nm);
+  for (int m = 0; m < nm; ++m)
+    if (work[m].usable) features[m] = region_features(c.meshes[m].V, c.meshes[m].F, work[m].labels, c.label_names);
+  const std::vector<Mesh> input = c.meshes;  // input coordinates, for the refit
+  align_meshes(c, work, o, features, true);
+  ICOMP_TRY(progress.report("collection", 0.4));
+  const bool refit = o.align && std::none_of(o.transforms.begin(), o.transforms.end(), [](const auto& t) { return t.has_value(); });
+  if (refit) {
+    std::vector<Work> trial = work;  // the first matching only positions regions for the refit
+    const SlotAssignment first = label_slots(c, trial, o, false);
+    int ref = 0;
+    for (int m = 0; m < nm; ++m)
+      if (c.info[m].reference) ref = m;
+    const std::vector<RegionFeature> ref_features =
+        region_features(c.meshes[ref].V, c.meshes[ref].F, first.face_name[ref], first.names);
+    const RegionMoments ref_shape = shape_moments(c.meshes[ref].V, c.meshes[ref].F);
+    for (int m = 0; m < nm; ++m) {
+      if (!work[m].usable || m == ref) continue;
+      const AlignmentFit fit = fit_alignment(region_features(input[m].V, input[m].F, first.face_name[m], first.names),
+                                             ref_features, shape_moments(input[m].V, input[m].F), ref_shape, o.alignment);
+      c.transforms[m] = fit.transform.matrix();
+      c.meshes[m].V = apply(c.transforms[m], input[m].V);
+    }
+  }
+  const SlotAssignment assignment = label_slots(c, work, o, true);
+  ICOMP_TRY(progress.report("collection", 0.6));
+
+  // Slots: every slot name some mesh has, sorted (or in the manifest's order).
+  std::set<std::string> found;
+  std::map<std::string, std::string> slot_label;
+  for (int m = 0; m < nm; ++m) {
+    if (!work[m].usable) continue;
+    for (int f = 0; f < c.meshes[m].num_faces(); ++f) {
+      const int n = assignment.face_name[m](f);
+      if (n < 0) continue;
+      found.insert(assignment.names[n]);
+      slot_label[assignment.names[n]] = c.label_names[work[m].labels(f)];
+    }
+  }
+  std::vector<std::string> order(found.begin(), found.end());
+  if (!o.slots.empty()) {
+    std::vector<std::string> unknown, unlisted;
+    for (const auto& s : o.slots)
+      if (!found.count(s)) unknown.push_back(s);
+    for (const auto& s : order)
+      if (std::find(o.slots.begin(), o.slots.end(), s) == o.slots.end()) unlisted.push_back(s);
+    if (!unknown.empty())
+      add(c, Severity::Error, "the manifest's slot list names slots no mesh has: " + join(unknown) + " (found: " + join(order) + ")");
+    if (!unlisted.empty())
+      add(c, Severity::Error, "the manifest's slot list leaves out slots the meshes have: " + join(unlisted));
+    if (unknown.empty() && unlisted.empty()) order = o.slots;
+  }
+  for (const auto& opt : o.optional_slots)
+    if (!found.count(opt) && std::none_of(slot_label.begin(), slot_label.end(), [&](const auto& kv) { return kv.second == opt; }))
+      add(c, Severity::Error, "optional names " + quoted(opt) + ", which is neither a slot nor a label (slots: " + join(order) + ")");
+  std::vector<int> slot_of_name(assignment.names.size(), -1);
+  for (const auto& name : order) {
+    Slot s;
+    s.name = name;
+    s.label = slot_label[name];
+    s.instance = name.size() > s.label.size() ? name.substr(s.label.size() + 1) : std::string();
+    s.optional = is_optional(o, s.label, name);
+    const auto it = std::find(assignment.names.begin(), assignment.names.end(), name);
+    slot_of_name[it - assignment.names.begin()] = static_cast<int>(c.slots.size());
+    c.slots.push_back(s);
+  }
+  c.face_slot.assign(nm, Eigen::VectorXi());
+  for (int m = 0; m < nm; ++m) {
+    c.meshes[m].label_names = c.label_names;
+    if (!work[m].usable) continue;
+    c.meshes[m].labels = work[m].labels;
+    c.face_slot[m] = Eigen::VectorXi::Constant(c.meshes[m].num_faces(), -1);
+    std::set<int> provided;
+    for (int f = 0; f < c.meshes[m].num_faces(); ++f) {
+      const int n = assignment.face_name[m](f);
+      if (n < 0 || slot_of_name[n] < 0) continue;
+      c.face_slot[m](f) = slot_of_name[n];
+      provided.insert(slot_of_name[n]);
+    }
+    for (int s : provided) c.slots[s].meshes.push_back(m);
+  }
+  for (const auto& s : c.slots) {
+    std::vector<int> lacking;
+    for (int m = 0; m < nm; ++m)
+      if (work[m].usable && !std::binary_search(s.meshes.begin(), s.meshes.end(), m)) lacking.push_back(m);
+    if (!lacking.empty() && s.optional)
+      add(c, Severity::Note, "optional slot " + s.name + " is absent in " + join(mesh_names(c, lacking)));
+  }
+  ICOMP_TRY(progress.report("collection", 0.7));
+
+  std::vector<std::vector<RegionFeature>> final_features(nm);
+  for (int m = 0; m < nm; ++m)
+    if (work[m].usable) {
+      std::vector<std::string> names;
+      for (const auto& s : c.slots) names.push_back(s.name);
+      final_features[m] = region_features(c.meshes[m].V, c.meshes[m].F, c.face_slot[m], names);
+    }
+  alignment_residuals(c, work, final_features);
+  collection_borders(c, work);
+  ICOMP_TRY(progress.report("collection", 1.0));
+  return c;
+}
+
+}  // namespace icomp

@@ -1,0 +1,182 @@
+// The collection's shared up/front frame (§4 fixes loop frames "by the meshes' shared up/front
+// axes"): +X the object's left, +Y up, +Z front (the glTF convention). Left/right is the normal of
+// the bilateral symmetry plane; up and front come from label hints (legs are down, the head is front).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "icomp/collection/alignment.hpp"
+#include "icomp/core/mesh.hpp"
+
+namespace icomp {
+
+struct CanonicalFrameOptions {
+  // Labels whose centroid marks a direction from the shape's centroid. Several labels of one
+  // kind are averaged; labels a collection lacks are ignored.
+  std::vector<std::string> down_labels = {"leg", "foot", "lowerleg", "upperleg"};
+  std::vector<std::string> up_labels = {"hair"};
+  std::vector<std::string> front_labels = {"head", "nose", "face", "mouth"};
+  std::vector<std::string> back_labels = {"tail", "back", "backsupport"};
+  int symmetry_samples = 600;  // face centroids per mesh compared under each candidate reflection
+  int symmetry_meshes = 4;     // meshes voting for the symmetry plane
+};
+
+struct CanonicalFrame {
+  Similarity transform;   // aligned (reference) coordinates -> canonical coordinates
+  double symmetry_error = 0;  // mean label-aware reflection distance / shape size (0 = mirror-symmetric)
+  std::string up_from, front_from;  // what decided each axis, for the report
+};
+
+namespace frame_detail {
+
+struct Sample {
+  Eigen::Vector3d p;
+  int label;
+};
+
+inline std::vector<Sample> face_samples(const Mesh& m, int count) {
+  std::vector<Sample> s;
+  const int nf = m.num_faces();
+  if (nf == 0) return s;
+  const int stride = std::max(1, nf / std::max(count, 1));
+  for (int f = 0; f < nf; f += stride) {
+    const Eigen::Vector3d g = (m.V.row(m.F(f, 0)) + m.V.row(m.F(f, 1)) + m.V.row(m.F(f, 2))).transpose() / 3.0;
+    s.push_back({g, m.has_labels() ? m.labels(f) : 0});
+  }
+  return s;
+}
+
+// Mean distance from each reflected sample to the nearest sample of the same label.
+inline double reflection_error(const std::vector<Sample>& s, const Eigen::Vector3d& c, const Eigen::Vector3d& n) {
+  double total = 0;
+  for (const auto& a : s) {
+    const Eigen::Vector3d r = a.p - 2.0 * (a.p - c).dot(n) * n;
+    double best = std::numeric_limits<double>::infinity();
+    for (const auto& b : s)
+      if (b.label == a.label) best = std::min(best, (b.p - r).squaredNorm());
+    total += std::sqrt(best);
+  }
+  return s.empty() ? 0 : total / static_cast<double>(s.size());
+}
+
+inline Eigen::Vector3d hint_vector(const std::vector<Mesh>& meshes, const std::vector<std::string>& names,
+                                   const std::vector<std::string>& hints, const Eigen::Vector3d& c, int& found) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  found = 0;
+  for (const auto& h : hints) {
+    const auto it = std::find(names.begin(), names.end(), h);
+    if (it == names.end()) continue;
+    const int label = static_cast<int>(it - names.begin());
+    Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+    double area = 0;
+    for (const auto& m : meshes) {
+      const auto mom = region_moments(m.V, m.F, m.labels, static_cast<int>(names.size()));
+      if (label < static_cast<int>(mom.size()) && mom[label].area > 0) {
+        acc += mom[label].area * mom[label].centroid;
+        area += mom[label].area;
+      }
+    }
+    if (area <= 0) continue;
+    sum += acc / area - c;
+    ++found;
+  }
+  return found ? Eigen::Vector3d(sum / found) : Eigen::Vector3d::Zero();
+}
+
+// Sign making the shape's third moment along axis a positive (a deterministic tie-break).
+inline double skew_sign(const std::vector<Mesh>& meshes, const Eigen::Vector3d& c, const Eigen::Vector3d& a) {
+  double m3 = 0;
+  for (const auto& m : meshes)
+    for (Eigen::Index v = 0; v < m.V.rows(); ++v) m3 += std::pow((m.V.row(v).transpose() - c).dot(a), 3);
+  return m3 < 0 ? -1.0 : 1.0;
+}
+
+}  // namespace frame_detail
+
+// `meshes` are already aligned to each other, sharing collection-wide `label_names`.
+inline CanonicalFrame canonical_frame(const std::vector<Mesh>& meshes, const std::vector<std::string>& label_names,
+                                      const CanonicalFrameOptions& options = {}) {
+  using namespace frame_detail;
+  CanonicalFrame frame;
+  RegionMoments all;
+  for (const auto& m : meshes) {
+    const RegionMoments s = shape_moments(m.V, m.F);
+    all.area += s.area;
+    all.centroid += s.area * s.centroid;
+    all.covariance += s.area * (s.covariance + s.centroid * s.centroid.transpose());
+  }
+  if (!(all.area > 0)) return frame;
+  const Eigen::Vector3d c = all.centroid / all.area;
+  const Eigen::Matrix3d cov = all.covariance / all.area - c * c.transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+  const double size = std::sqrt(std::max(es.eigenvalues().sum(), 1e-300));
+
+  // Symmetry normal: the principal axis whose mirror plane (through the centroid) maps each
+  // labelled region best onto itself.
+  int best_axis = 0;
+  double best_err = std::numeric_limits<double>::infinity();
+  for (int a = 0; a < 3; ++a) {
+    double err = 0;
+    const int nm = std::min<int>(static_cast<int>(meshes.size()), options.symmetry_meshes);
+    for (int m = 0; m < nm; ++m)
+      err += reflection_error(face_samples(meshes[m], options.symmetry_samples), c, es.eigenvectors().col(a));
+    if (err < best_err) { best_err = err; best_axis = a; }
+  }
+  const Eigen::Vector3d normal = es.eigenvectors().col(best_axis);
+  frame.symmetry_error = best_err / std::max<int>(1, std::min<int>(static_cast<int>(meshes.size()), options.symmetry_meshes)) / size;
+  auto in_plane = [&](Eigen::Vector3d v) { return Eigen::Vector3d(v - v.dot(normal) * normal); };
+
+  int n_down = 0, n_up = 0, n_front = 0, n_back = 0;
+  const Eigen::Vector3d u = in_plane(hint_vector(meshes, label_names, options.up_labels, c, n_up) -
+                                     hint_vector(meshes, label_names, options.down_labels, c, n_down));
+  const Eigen::Vector3d f = in_plane(hint_vector(meshes, label_names, options.front_labels, c, n_front) -
+                                     hint_vector(meshes, label_names, options.back_labels, c, n_back));
+  // Sagittal-plane axes in order of spread, the fallback when hints say nothing.
+  Eigen::Vector3d sag[2];
+  int k = 0;
+  for (int a = 2; a >= 0; --a)
+    if (a != best_axis) sag[k++] = es.eigenvectors().col(a);
+  Eigen::Vector3d up, front;
+  const double tiny = 0.02 * size;
+  if (u.norm() > tiny) {
+    up = u.normalized();
+    frame.up_from = "labels";
+    const Eigen::Vector3d fo = f - f.dot(up) * up;
+    if (fo.norm() > tiny && fo.norm() > 0.25 * f.norm()) {
+      front = fo.normalized();
+      frame.front_from = "labels";
+    } else {
+      front = normal.cross(up).normalized();
+      front *= skew_sign(meshes, c, front);
+      frame.front_from = "shape";
+    }
+  } else if (f.norm() > tiny) {
+    front = f.normalized();
+    frame.front_from = "labels";
+    up = normal.cross(front).normalized();
+    up *= skew_sign(meshes, c, up);
+    frame.up_from = "shape";
+  } else {
+    front = sag[0] * skew_sign(meshes, c, sag[0]);
+    up = sag[1] - sag[1].dot(front) * front;
+    up = up.normalized() * skew_sign(meshes, c, up);
+    frame.up_from = frame.front_from = "shape";
+  }
+  const Eigen::Vector3d left = up.cross(front).normalized();
+  Eigen::Matrix3d R;
+  R.row(0) = left.transpose();
+  R.row(1) = up.transpose();
+  R.row(2) = front.transpose();
+  frame.transform.rotation = R;
+  frame.transform.scale = 1.0;
+  frame.transform.translation = -R * c;
+  return frame;
+}
+
+}  // namespace icomp

@@ -1,0 +1,225 @@
+// The built-in example collection: a family of smooth four-legged creatures (head, neck, torso,
+// four legs, tail, two ears) in the spirit of the paper's animal kit (§8), each a smooth union of
+// capsules and ellipsoids meshed by marching tetrahedra and labelled by its nearest primitive.
+#pragma once
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "icomp/collection/isosurface.hpp"
+#include "icomp/collection/label_regions.hpp"
+#include "icomp/core/topology.hpp"
+#include "icomp/core/error.hpp"
+#include "icomp/core/mesh.hpp"
+
+namespace icomp {
+
+// Proportions of one creature, model units. Frame: +Y up, +Z front (the head), +X the
+// creature's left (the glTF convention), feet on y = 0.
+struct CreatureParams {
+  double body_length = 1.0;     // torso semi-axis along z
+  double body_width = 0.38;     // torso semi-axis along x
+  double body_height = 0.36;    // torso semi-axis along y
+  double leg_length = 0.8;      // from the torso's underside to the ground
+  double leg_radius = 0.11;     // at the hip; the leg tapers to 75% at the foot
+  double neck_length = 0.5;
+  double neck_radius = 0.15;
+  double neck_angle = 0.8;      // radians above horizontal
+  double head_radius = 0.27;
+  double head_elongation = 1.4; // snout: head semi-axis along z over head_radius
+  double tail_length = 0.6;
+  double tail_radius = 0.075;
+  double tail_angle = 0.3;      // radians above horizontal, pointing backwards
+  double ear_length = 0.18;
+  double blend = 0.08;          // smooth-union radius
+};
+
+struct ExampleOptions {
+  int count = 6;                 // creatures in the family
+  uint64_t seed = 1;             // same seed, same creatures
+  double cell_size = 0.095;      // marching-tetrahedra grid spacing (sets ~6k-8k faces each)
+  int relax_iterations = 8;
+  int min_patch_faces = 10;      // label islands smaller than this join their neighbour
+};
+
+// The part labels every creature carries, in label-id order.
+inline const std::vector<std::string>& creature_label_names() {
+  static const std::vector<std::string> names = {"torso", "head", "neck", "leg", "tail", "ear"};
+  return names;
+}
+
+namespace creature_detail {
+
+// splitmix64: a tiny PRNG with a fixed, platform-independent sequence.
+struct Random {
+  uint64_t state;
+  uint64_t next() {
+    uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  double uniform(double lo, double hi) { return lo + (hi - lo) * static_cast<double>(next() >> 11) * 0x1.0p-53; }
+};
+
+inline double smooth_min(double a, double b, double k) {
+  const double h = std::max(k - std::abs(a - b), 0.0) / k;
+  return std::min(a, b) - h * h * k * 0.25;
+}
+
+// A capsule whose radius varies linearly from ra (at a) to rb (at b).
+struct Capsule {
+  Eigen::Vector3d a, b;
+  double ra, rb;
+  double distance(const Eigen::Vector3d& p) const {
+    const Eigen::Vector3d ab = b - a;
+    const double t = std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+    return (p - (a + t * ab)).norm() - ((1 - t) * ra + t * rb);
+  }
+};
+
+struct Ellipsoid {
+  Eigen::Vector3d centre, radii;
+  double distance(const Eigen::Vector3d& p) const {
+    const Eigen::Vector3d q = (p - centre).cwiseQuotient(radii);
+    const double k0 = q.norm(), k1 = (p - centre).cwiseQuotient(radii.cwiseProduct(radii)).norm();
+    return k1 > 0 ? k0 * (k0 - 1.0) / k1 : -radii.minCoeff();
+  }
+};
+
+struct Primitive {
+  int label;
+  bool is_capsule;
+  Capsule capsule;
+  Ellipsoid ellipsoid;
+  double distance(const Eigen::Vector3d& p) const { return is_capsule ? capsule.distance(p) : ellipsoid.distance(p); }
+};
+
+inline std::vector<Primitive> creature_primitives(const CreatureParams& c) {
+  std::vector<Primitive> prims;
+  auto capsule = [&](int label, Eigen::Vector3d a, Eigen::Vector3d b, double ra, double rb) {
+    prims.push_back({label, true, {a, b, ra, rb}, {}});
+  };
+  auto ellipsoid = [&](int label, Eigen::Vector3d centre, Eigen::Vector3d radii) {
+    prims.push_back({label, false, {}, {centre, radii}});
+  };
+  const double torso_y = c.leg_length + c.body_height;
+  const Eigen::Vector3d torso(0, torso_y, 0);
+  ellipsoid(0, torso, {c.body_width, c.body_height, c.body_length});
+  // Neck from inside the torso's front-top, then the head at its end.
+  const Eigen::Vector3d neck_dir(0, std::sin(c.neck_angle), std::cos(c.neck_angle));
+  const Eigen::Vector3d neck_a = torso + Eigen::Vector3d(0, 0.45 * c.body_height, 0.75 * c.body_length);
+  const Eigen::Vector3d neck_b = neck_a + (c.neck_length + 0.3 * c.body_length) * neck_dir;
+  capsule(2, neck_a, neck_b, c.neck_radius, 0.85 * c.neck_radius);
+  const Eigen::Vector3d head = neck_b + Eigen::Vector3d(0, 0.35 * c.head_radius, 0.45 * c.head_radius * c.head_elongation);
+  ellipsoid(1, head, {0.85 * c.head_radius, c.head_radius, c.head_radius * c.head_elongation});
+  // Legs: hips inside the torso, feet slightly splayed.
+  for (int side = -1; side <= 1; side += 2)
+    for (int end = -1; end <= 1; end += 2) {
+      const Eigen::Vector3d hip(side * 0.55 * c.body_width, torso_y - 0.4 * c.body_height, end * 0.62 * c.body_length);
+      const Eigen::Vector3d foot(side * (0.55 * c.body_width + 0.06), 0.75 * c.leg_radius, end * 0.66 * c.body_length);
+      capsule(3, hip, foot, c.leg_radius, 0.75 * c.leg_radius);
+    }
+  const Eigen::Vector3d tail_dir(0, std::sin(c.tail_angle), -std::cos(c.tail_angle));
+  const Eigen::Vector3d tail_a = torso + Eigen::Vector3d(0, 0.3 * c.body_height, -0.85 * c.body_length);
+  capsule(4, tail_a, tail_a + (c.tail_length + 0.15 * c.body_length) * tail_dir, c.tail_radius, 0.8 * c.tail_radius);
+  if (c.ear_length > 0)
+    for (int side = -1; side <= 1; side += 2) {
+      // Bases far enough apart that the two ears never fuse, even on a small head.
+      const double x = std::max(0.45 * c.head_radius, 0.1 + c.blend);
+      const Eigen::Vector3d base = head + Eigen::Vector3d(side * x, 0.7 * c.head_radius, -0.2 * c.head_radius);
+      const Eigen::Vector3d tip = base + Eigen::Vector3d(side * 0.5, 1.0, -0.35).normalized() * (c.ear_length + 0.2 * c.head_radius);
+      capsule(5, base, tip, 0.1, 0.075);
+    }
+  return prims;
+}
+
+}  // namespace creature_detail
+
+// Proportions of creature `index` of the family drawn from `seed`; index 0..5 of seed 1 span
+// short-necked to giraffe-like, thin to stocky.
+inline CreatureParams random_creature(uint64_t seed, int index) {
+  creature_detail::Random r{seed * 0x100000001B3ull + static_cast<uint64_t>(index) * 0x9E3779B97F4A7C15ull};
+  CreatureParams c;
+  c.body_length = r.uniform(0.8, 1.25);
+  c.body_width = r.uniform(0.32, 0.45);
+  c.body_height = r.uniform(0.3, 0.42);
+  c.leg_length = r.uniform(0.55, 1.1);
+  c.leg_radius = r.uniform(0.09, 0.14);
+  c.neck_length = r.uniform(0.25, 0.9);
+  c.neck_radius = r.uniform(0.12, 0.18);
+  c.neck_angle = r.uniform(0.5, 1.1);
+  c.head_radius = r.uniform(0.22, 0.32);
+  c.head_elongation = r.uniform(1.1, 1.6);
+  c.tail_length = r.uniform(0.35, 0.9);
+  c.tail_radius = r.uniform(0.075, 0.1);
+  c.tail_angle = r.uniform(-0.4, 0.6);
+  c.ear_length = r.uniform(0.1, 0.25);
+  return c;
+}
+
+// The creature's signed distance function (negative inside).
+inline double creature_distance(const std::vector<creature_detail::Primitive>& prims, double blend,
+                                const Eigen::Vector3d& p) {
+  double d = prims[0].distance(p);
+  for (size_t i = 1; i < prims.size(); ++i) d = creature_detail::smooth_min(d, prims[i].distance(p), blend);
+  return d;
+}
+
+// One creature: closed, manifold, genus 0, labelled per face by its nearest primitive.
+inline Expected<Mesh> make_creature(const CreatureParams& params, const std::string& name,
+                                    const ExampleOptions& options = {}) {
+  const auto prims = creature_detail::creature_primitives(params);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e30), hi = Eigen::Vector3d::Constant(-1e30);
+  for (const auto& p : prims) {
+    if (p.is_capsule) {
+      const double r = std::max(p.capsule.ra, p.capsule.rb);
+      lo = lo.cwiseMin(p.capsule.a.cwiseMin(p.capsule.b) - Eigen::Vector3d::Constant(r));
+      hi = hi.cwiseMax(p.capsule.a.cwiseMax(p.capsule.b) + Eigen::Vector3d::Constant(r));
+    } else {
+      lo = lo.cwiseMin(p.ellipsoid.centre - p.ellipsoid.radii);
+      hi = hi.cwiseMax(p.ellipsoid.centre + p.ellipsoid.radii);
+    }
+  }
+  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(params.blend + 2 * options.cell_size);
+  IsosurfaceOptions iso;
+  iso.cell_size = options.cell_size;
+  iso.relax_iterations = options.relax_iterations;
+  const auto sdf = [&](const Eigen::Vector3d& p) { return creature_distance(prims, params.blend, p); };
+  ICOMP_TRY_ASSIGN(Mesh mesh, isosurface(sdf, lo - margin, hi + margin, iso));
+  mesh.name = name;
+  mesh.label_names = creature_label_names();
+  mesh.labels.resize(mesh.F.rows());
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
+    const Eigen::Vector3d g = (mesh.V.row(mesh.F(f, 0)) + mesh.V.row(mesh.F(f, 1)) + mesh.V.row(mesh.F(f, 2))) / 3.0;
+    int best = 0;
+    double best_d = prims[0].distance(g);
+    for (size_t i = 1; i < prims.size(); ++i) {
+      const double d = prims[i].distance(g);
+      if (d < best_d) { best_d = d; best = static_cast<int>(i); }
+    }
+    mesh.labels(f) = prims[best].label;
+  }
+  // Nearest-primitive regions leave the odd one- or two-face island where three parts blend.
+  absorb_small_patches(mesh, build_topology(mesh), mesh.labels, options.min_patch_faces);
+  return mesh;
+}
+
+// The family: `count` creatures named creature_00, creature_01, ...
+inline Expected<std::vector<Mesh>> example_creatures(const ExampleOptions& options = {}) {
+  if (options.count < 1 || options.count > 1000)
+    return make_error(ErrorCode::InvalidArgument, "example: count must be in 1..1000");
+  std::vector<Mesh> meshes;
+  for (int i = 0; i < options.count; ++i) {
+    const std::string name = std::string("creature_") + (i < 10 ? "0" : "") + std::to_string(i);
+    ICOMP_TRY_ASSIGN(Mesh m, make_creature(random_creature(options.seed, i), name, options));
+    meshes.push_back(std::move(m));
+  }
+  return meshes;
+}
+
+}  // namespace icomp

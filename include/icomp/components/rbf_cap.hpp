@@ -1,0 +1,216 @@
+// RBF cap (§6, Carr et al. 2001): one height field per border over the common loop's planar domain,
+// h(x,y) = Σ_j w_j φ(‖(x,y) − c_j‖) + a + b·x + c·y with polyharmonic φ, centres on a grid inside
+// the loop plus loop vertices. Weights fit the loop (least squares, small ‖w‖) subject to ray-cast
+// bounds z⁻ + margin ≤ h(s) ≤ z⁺ − margin at interior samples, so the cap penetrates no mesh:
+// a convex QP solved with the interior-point solver when the unconstrained fit violates a bound.
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "icomp/components/triangulate.hpp"
+#include "icomp/core/error.hpp"
+#include "icomp/optim/interior_point.hpp"
+#include "icomp/spatial/aabb_tree.hpp"
+
+namespace icomp {
+
+enum class RbfKernel { Cubic, ThinPlate };
+
+struct CapOptions {
+  RbfKernel kernel = RbfKernel::Cubic;  // φ(r) = r³; ThinPlate: r² log r (§6, Carr et al. 2001)
+  double centre_spacing = 0.125;        // RBF centre grid step, fraction of the loop's xy diameter
+  int max_loop_centres = 48;            // loop vertices used as centres (evenly subsampled)
+  double sample_spacing = 1.0 / 18;     // interior cap point / bound sample step, fraction of diameter
+  double smoothness = 1e-5;             // μ of μ‖w‖² against the loop fit (normalised units) (§6)
+  double margin = 0.2;                  // gap kept between cap and every mesh, in model units (mm)
+  InteriorPointOptions solver;          // for the constrained fit
+};
+
+struct RbfCap {
+  RbfKernel kernel = RbfKernel::Cubic;
+  double scale = 1;             // lengths are divided by this inside φ, for conditioning
+  Eigen::MatrixXd centres;      // #C by 2, common frame, divided by scale
+  Eigen::VectorXd weights;      // #C
+  Eigen::Vector3d affine = Eigen::Vector3d::Zero();  // a, b, c (normalised)
+  int bound_samples = 0;        // samples with at least one finite ray-cast bound
+  int active_bounds = 0;        // bounds met with equality (within 1e-6 of the scale)
+  bool constrained = false;     // the interior-point solve was needed
+
+  double height(double x, double y) const {
+    const double px = x / scale, py = y / scale;
+    double h = affine(0) + affine(1) * px + affine(2) * py;
+    for (Eigen::Index j = 0; j < centres.rows(); ++j) h += weights(j) * phi(std::hypot(px - centres(j, 0), py - centres(j, 1)));
+    return h * scale;
+  }
+  double phi(double r) const {
+    if (kernel == RbfKernel::Cubic) return r * r * r;
+    return r > 0 ? r * r * std::log(r) : 0.0;
+  }
+};
+
+// Regular grid points (#S by 2, step `spacing`) strictly inside the polygon loop2d (#L by 2) and at
+// least `clearance` from its boundary, row by row (deterministic order).
+inline Eigen::MatrixXd grid_inside(const Eigen::MatrixXd& loop2d, double spacing, double clearance) {
+  std::vector<int> idx(loop2d.rows());
+  for (int i = 0; i < static_cast<int>(idx.size()); ++i) idx[i] = i;
+  const Eigen::Vector2d lo = loop2d.colwise().minCoeff().transpose(), hi = loop2d.colwise().maxCoeff().transpose();
+  const Eigen::Vector2d centre = 0.5 * (lo + hi);
+  const int nx = static_cast<int>(std::ceil(0.5 * (hi.x() - lo.x()) / spacing)),
+            ny = static_cast<int>(std::ceil(0.5 * (hi.y() - lo.y()) / spacing));
+  std::vector<Eigen::Vector2d> pts;
+  for (int j = -ny; j <= ny; ++j)
+    for (int i = -nx; i <= nx; ++i) {
+      const Eigen::Vector2d p = centre + spacing * Eigen::Vector2d(i, j);
+      if (planar::inside_polygon(p, loop2d, idx) && planar::distance_to_polygon(p, loop2d, idx) >= clearance)
+        pts.push_back(p);
+    }
+  Eigen::MatrixXd out(static_cast<Eigen::Index>(pts.size()), 2);
+  for (size_t i = 0; i < pts.size(); ++i) out.row(i) = pts[i].transpose();
+  return out;
+}
+
+// The cap's interior points and bound samples for a common loop: one grid for the whole border.
+inline Eigen::MatrixXd cap_interior_points(const Eigen::MatrixXd& common_loop, const CapOptions& options) {
+  const Eigen::MatrixXd loop2d = common_loop.leftCols(2);
+  const double diameter = (loop2d.colwise().maxCoeff() - loop2d.colwise().minCoeff()).norm();
+  const double step = options.sample_spacing * diameter;
+  return grid_inside(loop2d, step, 0.6 * step);
+}
+
+// common_loop: #L by 3, the border's common loop in its frame (roughly in the xy-plane).
+// obstacles: every mesh on both sides of the border, in the same frame. samples: #S by 2 interior
+// points where the bounds apply (cap_interior_points). `border` names the border in errors.
+inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::vector<const TriangleTree*>& obstacles,
+                                const Eigen::MatrixXd& samples, const CapOptions& options, const std::string& border) {
+  const std::string who = "border '" + border + "'";
+  const int L = static_cast<int>(common_loop.rows());
+  if (L < 3 || common_loop.cols() != 3)
+    return make_error(ErrorCode::InvalidArgument, who + ": the common loop needs at least 3 points (#L by 3)");
+  if (!(options.centre_spacing > 0) || !(options.sample_spacing > 0) || !(options.smoothness > 0) ||
+      !(options.margin >= 0) || options.max_loop_centres < 3)
+    return make_error(ErrorCode::InvalidArgument, who + ": cap options must be positive (spacings, smoothness, margin)");
+  const Eigen::MatrixXd loop2d = common_loop.leftCols(2);
+  std::vector<int> idx(L);
+  for (int i = 0; i < L; ++i) idx[i] = i;
+  if (const auto crossing = planar::self_crossing(loop2d, idx))
+    return make_error(ErrorCode::Topology, who + ": the common loop does not project to a simple polygon in its "
+                                                 "frame's plane (edges " + std::to_string(crossing->first) + " and " +
+                                                 std::to_string(crossing->second) + " cross); the loop is too far from planar for a height-field cap");
+
+  RbfCap cap;
+  cap.kernel = options.kernel;
+  const double diameter = (loop2d.colwise().maxCoeff() - loop2d.colwise().minCoeff()).norm();
+  cap.scale = 0.5 * diameter;
+  const Eigen::MatrixXd grid = grid_inside(loop2d, options.centre_spacing * diameter, 0.25 * options.centre_spacing * diameter);
+  const int loop_centres = std::min(L, options.max_loop_centres);
+  cap.centres.resize(grid.rows() + loop_centres, 2);
+  cap.centres.topRows(grid.rows()) = grid / cap.scale;
+  for (int k = 0; k < loop_centres; ++k)
+    cap.centres.row(grid.rows() + k) = loop2d.row(static_cast<int>((static_cast<long>(k) * L) / loop_centres)) / cap.scale;
+  const int C = static_cast<int>(cap.centres.rows()), n = C + 3;
+
+  auto design_row = [&](double x, double y) {
+    Eigen::RowVectorXd row(n);
+    const double px = x / cap.scale, py = y / cap.scale;
+    for (int j = 0; j < C; ++j) row(j) = cap.phi(std::hypot(px - cap.centres(j, 0), py - cap.centres(j, 1)));
+    row(C) = 1;
+    row(C + 1) = px;
+    row(C + 2) = py;
+    return row;
+  };
+  Eigen::MatrixXd A(L, n);
+  Eigen::VectorXd z(L);
+  for (int i = 0; i < L; ++i) {
+    A.row(i) = design_row(common_loop(i, 0), common_loop(i, 1));
+    z(i) = common_loop(i, 2) / cap.scale;
+  }
+  // f(x) = ‖Ax − z‖² + μ‖w‖² = ½ xᵀHx + gᵀx + const.
+  Eigen::MatrixXd H = 2 * A.transpose() * A;
+  H.diagonal().head(C).array() += 2 * options.smoothness;
+  const Eigen::VectorXd g = -2 * A.transpose() * z;
+  Eigen::LDLT<Eigen::MatrixXd> ldlt(H);
+  Eigen::VectorXd x = ldlt.solve(-g);
+  if (ldlt.info() != Eigen::Success || !x.allFinite())
+    return make_error(ErrorCode::Numerical, who + ": the cap's least-squares fit is singular (degenerate loop?)");
+
+  // Bounds from rays cast along ±z from the unconstrained cap, against every mesh.
+  const int S = static_cast<int>(samples.rows());
+  Eigen::MatrixXd G(S, n);
+  Eigen::VectorXd lower = Eigen::VectorXd::Constant(S, -INFINITY), upper = Eigen::VectorXd::Constant(S, INFINITY);
+  for (int s = 0; s < S; ++s) {
+    G.row(s) = design_row(samples(s, 0), samples(s, 1));
+    const double h0 = G.row(s).dot(x) * cap.scale;
+    const Eigen::Vector3d origin(samples(s, 0), samples(s, 1), h0);
+    double up = INFINITY, down = INFINITY;
+    for (const TriangleTree* tree : obstacles) {
+      if (const auto hit = tree->first_hit(origin, Eigen::Vector3d::UnitZ())) up = std::min(up, hit->t);
+      if (const auto hit = tree->first_hit(origin, -Eigen::Vector3d::UnitZ())) down = std::min(down, hit->t);
+    }
+    if (std::isinf(up) && std::isinf(down)) continue;
+    ++cap.bound_samples;
+    // Where the meshes leave less than two margins of room, keep the cap midway between them.
+    const double margin = std::min(options.margin, 0.25 * (up + down));
+    if (std::isfinite(up)) upper(s) = (h0 + up - margin) / cap.scale;
+    if (std::isfinite(down)) lower(s) = (h0 - down + margin) / cap.scale;
+  }
+  const double tol = 1e-9;
+  auto violated = [&](const Eigen::VectorXd& v, std::vector<char>& in_set) {
+    bool any = false;
+    const Eigen::VectorXd gx = G * v;
+    for (int s = 0; s < S; ++s)
+      if (!in_set[s] && (gx(s) < lower(s) - tol || gx(s) > upper(s) + tol)) in_set[s] = 1, any = true;
+    return any;
+  };
+  // Constraint generation: solve with the bounds violated so far until none is violated.
+  std::vector<char> working(S, 0);
+  while (violated(x, working)) {
+    cap.constrained = true;
+    std::vector<int> rows;
+    for (int s = 0; s < S; ++s)
+      if (working[s]) rows.push_back(s);
+    const int m = static_cast<int>(rows.size());
+    Eigen::MatrixXd Gw(m, n);
+    NlpProblem qp;
+    qp.num_variables = n;
+    qp.g_lower.resize(m);
+    qp.g_upper.resize(m);
+    for (int r = 0; r < m; ++r) {
+      Gw.row(r) = G.row(rows[r]);
+      qp.g_lower(r) = lower(rows[r]);
+      qp.g_upper(r) = upper(rows[r]);
+    }
+    const Eigen::SparseMatrix<double> Gs = Gw.sparseView(0.0, 0.0);
+    Eigen::SparseMatrix<double> Hs = Eigen::MatrixXd(H.triangularView<Eigen::Lower>()).sparseView(0.0, 0.0);
+    qp.objective = [&](const Eigen::VectorXd& v, double& f) { f = 0.5 * v.dot(H * v) + g.dot(v); return true; };
+    qp.gradient = [&](const Eigen::VectorXd& v, Eigen::VectorXd& grad) { grad = H * v + g; return true; };
+    qp.constraints = [&](const Eigen::VectorXd& v, Eigen::VectorXd& c) { c = Gw * v; return true; };
+    qp.jacobian = [&](const Eigen::VectorXd&, Eigen::SparseMatrix<double>& J) { J = Gs; return true; };
+    qp.hessian = [&](const Eigen::VectorXd&, double sigma, const Eigen::VectorXd&, Eigen::SparseMatrix<double>& Hl) {
+      Hl = sigma * Hs;
+      return true;
+    };
+    InteriorPointOptions solver = options.solver;
+    solver.kkt_solver = KktSolver::Dense;
+    ICOMP_TRY_ASSIGN(const NlpResult result, solve_interior_point(qp, x, solver));
+    if (result.status != SolverStatus::Optimal && !(result.constraint_violation < 1e-7))
+      return make_error(ErrorCode::Numerical, who + ": the cap's constrained fit failed (" +
+                                                  std::string(to_string(result.status)) + ": " + result.message +
+                                                  "); the meshes leave no room for a cap between them");
+    x = result.x;
+  }
+  const Eigen::VectorXd gx = G * x;
+  for (int s = 0; s < S; ++s)
+    if (std::abs(gx(s) - lower(s)) < 1e-6 || std::abs(gx(s) - upper(s)) < 1e-6) ++cap.active_bounds;
+  cap.weights = x.head(C);
+  cap.affine = x.tail(3);
+  return cap;
+}
+
+}  // namespace icomp

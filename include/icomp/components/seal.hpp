@@ -1,0 +1,338 @@
+// Sealing a border (§6): one RBF cap and one connector per border, then per component a cap patch
+// (the cap's 2D domain triangulated with the component's own loop vertices as boundary, the
+// connector outline as a hole and the border's shared interior points), lifted by h, given the
+// prism walls (male, slot_b) or socket walls and floor (female, slot_a), and mapped by the
+// component's connection frame. Watertight by construction; close_component checks it.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/LU>
+#include <algorithm>
+#include <array>
+#include <map>
+#include <numeric>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "icomp/components/connector.hpp"
+#include "icomp/components/rbf_cap.hpp"
+#include "icomp/components/triangulate.hpp"
+#include "icomp/components/watertight.hpp"
+#include "icomp/core/error.hpp"
+#include "icomp/core/mesh.hpp"
+#include "icomp/spatial/aabb_tree.hpp"
+
+namespace icomp {
+
+// One component's side of a border.
+struct BorderComponent {
+  const Mesh* mesh = nullptr;  // the open component (partition_mesh output), its own coordinates
+  std::vector<int> loop;       // its loop on this border: component vertex ids (ComponentLoop::loop)
+  Eigen::Matrix4d frame = Eigen::Matrix4d::Identity();  // rigid: border frame → component coordinates
+  int slot = -1;               // the border's slot_a or slot_b
+};
+
+struct BorderInput {
+  std::string name;             // what errors call the border
+  int slot_a = -1, slot_b = -1;
+  Eigen::MatrixXd common_loop;  // #L by 3, border frame: loop near z = 0, +z from slot_a into slot_b
+  std::vector<BorderComponent> components;  // every component on either side, from every mesh
+};
+
+struct ComponentsOptions {
+  CapOptions cap;
+  ConnectorOptions connector;
+  bool add_connectors = true;  // one connector per cap (§6: one was stable enough)
+};
+
+// Geometry to add to one component to seal one border.
+struct CapPatch {
+  std::vector<int> boundary;  // the component's loop vertex ids; their positions are kept as they are
+  Eigen::MatrixXd V;          // #N by 3 new vertices, component coordinates
+  Eigen::MatrixXi F;          // faces; index i < #boundary is boundary[i], otherwise row i − #boundary of V
+  std::string role;           // "male", "female" or "" (no connector)
+  int first_interior = 0, num_interior = 0;  // rows of V holding the border's shared interior points
+};
+
+struct SealedBorder {
+  RbfCap cap;
+  bool has_connector = false;
+  Connector connector;             // border frame
+  int male_slot = -1;              // slot_b carries the male prism
+  Eigen::MatrixXd interior_points; // #S by 3 shared cap points, border frame
+  std::vector<CapPatch> patches;   // parallel to BorderInput::components
+};
+
+namespace seal_detail {
+
+inline Expected<Eigen::Matrix4d> checked_inverse(const Eigen::Matrix4d& F, const std::string& who) {
+  const Eigen::Matrix3d R = F.topLeftCorner<3, 3>();
+  const double err = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (!F.allFinite() || err > 1e-6 || R.determinant() <= 0 ||
+      (F.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-12)
+    return make_error(ErrorCode::InvalidArgument, who + ": the connection frame is not a rigid motion");
+  Eigen::Matrix4d inv = Eigen::Matrix4d::Identity();
+  inv.topLeftCorner<3, 3>() = R.transpose();
+  inv.topRightCorner<3, 1>() = -R.transpose() * F.topRightCorner<3, 1>();
+  return inv;
+}
+
+inline Eigen::MatrixXd transform_points(const Eigen::Matrix4d& T, const Eigen::MatrixXd& V) {
+  return ((V * T.topLeftCorner<3, 3>().transpose()).rowwise() + T.topRightCorner<3, 1>().transpose()).eval();
+}
+
+// Orients every face consistently with the seed (flood fill across shared edges).
+inline Status orient_from_seed(Eigen::MatrixXi& F, int seed, const std::string& who) {
+  std::map<std::pair<int, int>, std::vector<int>> edge_faces;
+  for (int f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, k), b = F(f, (k + 1) % 3);
+      edge_faces[{std::min(a, b), std::max(a, b)}].push_back(f);
+    }
+  for (const auto& [edge, faces] : edge_faces)
+    if (faces.size() > 2) return make_error(ErrorCode::Numerical, who + ": the cap patch has a non-manifold edge");
+  auto has = [&](int f, int a, int b) {
+    for (int k = 0; k < 3; ++k)
+      if (F(f, k) == a && F(f, (k + 1) % 3) == b) return true;
+    return false;
+  };
+  std::vector<char> done(F.rows(), 0);
+  std::vector<int> stack{seed};
+  done[seed] = 1;
+  while (!stack.empty()) {
+    const int f = stack.back();
+    stack.pop_back();
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, k), b = F(f, (k + 1) % 3);
+      for (int g : edge_faces[{std::min(a, b), std::max(a, b)}]) {
+        if (g == f) continue;
+        if (!done[g]) {
+          if (has(g, a, b)) std::swap(F(g, 1), F(g, 2));
+          done[g] = 1;
+          stack.push_back(g);
+        } else if (has(g, a, b)) {
+          return make_error(ErrorCode::Numerical, who + ": the cap patch is not orientable");
+        }
+      }
+    }
+  }
+  if (std::find(done.begin(), done.end(), 0) != done.end())
+    return make_error(ErrorCode::Numerical, who + ": the cap patch is not connected");
+  return {};
+}
+
+}  // namespace seal_detail
+
+// Builds the cap, the connector and every component's patch for one border.
+inline Expected<SealedBorder> seal_border(const BorderInput& in, const ComponentsOptions& options) {
+  using seal_detail::transform_points;
+  const std::string who = "border '" + in.name + "'";
+  if (in.components.empty()) return make_error(ErrorCode::InvalidArgument, who + ": no components");
+  if (in.slot_a < 0 || in.slot_b < 0 || in.slot_a == in.slot_b)
+    return make_error(ErrorCode::InvalidArgument, who + ": needs two different slots");
+  if (options.add_connectors) ICOMP_TRY(validate_connector_options(options.connector, in.name));
+
+  const size_t K = in.components.size();
+  std::vector<Eigen::MatrixXd> loops(K);  // each component's loop in the border frame
+  std::vector<TriangleTree> trees(K);
+  std::vector<int> forward(K);            // component faces traverse loop[i] → loop[i+1]
+  std::vector<const TriangleTree*> all, female, male;
+  for (size_t k = 0; k < K; ++k) {
+    const BorderComponent& bc = in.components[k];
+    const std::string cwho = who + ", component " + std::to_string(k) +
+                             (bc.mesh && !bc.mesh->name.empty() ? " ('" + bc.mesh->name + "')" : std::string());
+    if (!bc.mesh) return make_error(ErrorCode::InvalidArgument, cwho + ": no mesh");
+    if (bc.slot != in.slot_a && bc.slot != in.slot_b)
+      return make_error(ErrorCode::InvalidArgument, cwho + ": slot " + std::to_string(bc.slot) + " is neither side of the border");
+    if (bc.loop.size() < 3) return make_error(ErrorCode::InvalidArgument, cwho + ": the loop has fewer than 3 vertices");
+    for (int v : bc.loop)
+      if (v < 0 || v >= bc.mesh->num_vertices())
+        return make_error(ErrorCode::InvalidArgument, cwho + ": loop vertex " + std::to_string(v) + " is out of range");
+    ICOMP_TRY_ASSIGN(const Eigen::Matrix4d inverse, seal_detail::checked_inverse(bc.frame, cwho));
+    const Eigen::MatrixXd Vc = transform_points(inverse, bc.mesh->V);
+    trees[k] = TriangleTree(Vc, bc.mesh->F);
+    loops[k].resize(static_cast<Eigen::Index>(bc.loop.size()), 3);
+    for (size_t i = 0; i < bc.loop.size(); ++i) loops[k].row(i) = Vc.row(bc.loop[i]);
+    forward[k] = -1;
+    for (int f = 0; f < bc.mesh->num_faces() && forward[k] < 0; ++f)
+      for (int c = 0; c < 3; ++c) {
+        const int a = bc.mesh->F(f, c), b = bc.mesh->F(f, (c + 1) % 3);
+        if (a == bc.loop[0] && b == bc.loop[1]) forward[k] = 1;
+        if (a == bc.loop[1] && b == bc.loop[0]) forward[k] = 0;
+      }
+    if (forward[k] < 0) return make_error(ErrorCode::Topology, cwho + ": the loop's first edge is not an edge of the component");
+    // The cap's outward normal is +z exactly when the boundary runs clockwise seen from +z.
+    std::vector<int> idx(bc.loop.size());
+    std::iota(idx.begin(), idx.end(), 0);
+    const double area = planar::signed_area(loops[k], idx) * (forward[k] ? 1 : -1);
+    const bool below = area < 0;
+    if (below != (bc.slot == in.slot_a))
+      return make_error(ErrorCode::InvalidArgument, cwho + ": lies on the wrong side of the border frame (its +z must "
+                                                           "point from slot_a's part into slot_b's)");
+    if (const auto crossing = planar::self_crossing(loops[k], idx))
+      return make_error(ErrorCode::Topology, cwho + ": the loop does not project to a simple polygon in the border "
+                                                    "frame's plane (edges " + std::to_string(crossing->first) + " and " +
+                                                    std::to_string(crossing->second) + " cross)");
+    all.push_back(&trees[k]);
+    (bc.slot == in.slot_a ? female : male).push_back(&trees[k]);
+  }
+
+  SealedBorder out;
+  out.male_slot = in.slot_b;
+  const Eigen::MatrixXd samples = cap_interior_points(in.common_loop, options.cap);
+  ICOMP_TRY_ASSIGN(out.cap, fit_cap(in.common_loop, all, samples, options.cap, in.name));
+  const Eigen::MatrixXd loop2d = in.common_loop.leftCols(2);
+  const double diameter = (loop2d.colwise().maxCoeff() - loop2d.colwise().minCoeff()).norm();
+  const double step = options.cap.sample_spacing * diameter;
+  std::vector<int> keep;
+  if (options.add_connectors) {
+    ICOMP_TRY_ASSIGN(const ConnectorSearch search,
+                     place_connector(loop2d, out.cap, female, male, options.connector, step, in.name));
+    out.connector = search.connector;
+    out.has_connector = true;
+  }
+  {
+    Eigen::MatrixXd mouth;
+    std::vector<int> midx;
+    if (out.has_connector) {
+      mouth = out.connector.ring(out.connector.mouth_offset());
+      midx.resize(mouth.rows());
+      std::iota(midx.begin(), midx.end(), 0);
+    }
+    for (Eigen::Index s = 0; s < samples.rows(); ++s) {
+      const Eigen::Vector2d p = samples.row(s).transpose();
+      if (out.has_connector &&
+          (planar::inside_polygon(p, mouth, midx) || planar::distance_to_polygon(p, mouth, midx) < 0.6 * step))
+        continue;
+      keep.push_back(static_cast<int>(s));
+    }
+  }
+  const int ns = static_cast<int>(keep.size());
+  out.interior_points.resize(ns, 3);
+  for (int s = 0; s < ns; ++s) {
+    const double x = samples(keep[s], 0), y = samples(keep[s], 1);
+    out.interior_points.row(s) << x, y, out.cap.height(x, y);
+  }
+
+  for (size_t k = 0; k < K; ++k) {
+    const BorderComponent& bc = in.components[k];
+    const std::string cwho = who + ", component " + std::to_string(k) + (bc.mesh->name.empty() ? std::string() : " ('" + bc.mesh->name + "')");
+    const bool is_male = bc.slot == in.slot_b;
+    const int nb = static_cast<int>(bc.loop.size());
+    // Rings of the connector: the hole outline on the cap, then rings away from the cap; the last
+    // one is closed by a flat face (prism top or socket floor). z per ring vertex, border frame.
+    std::vector<std::pair<Eigen::MatrixXd, Eigen::VectorXd>> rings;
+    if (out.has_connector) {
+      const Connector& c = out.connector;
+      const Eigen::MatrixXd hole = is_male ? c.ring(0) : c.ring(c.mouth_offset());
+      Eigen::VectorXd zh(hole.rows());
+      for (Eigen::Index i = 0; i < hole.rows(); ++i) zh(i) = out.cap.height(hole(i, 0), hole(i, 1));
+      rings.push_back({hole, zh});
+      if (is_male) {
+        rings.push_back({hole, Eigen::VectorXd::Constant(hole.rows(), c.z_top + c.bevel)});
+        if (c.bevel > 0) rings.push_back({c.ring(-c.bevel), Eigen::VectorXd::Constant(hole.rows(), c.z_top)});
+      } else {
+        if (c.mouth_chamfer > 0) rings.push_back({c.ring(c.clearance), (zh.array() - c.mouth_chamfer).matrix()});
+        rings.push_back({c.ring(c.clearance), Eigen::VectorXd::Constant(hole.rows(), c.z_floor)});
+      }
+    }
+    const int nh = rings.empty() ? 0 : static_cast<int>(rings[0].first.rows());
+    Eigen::MatrixXd P2(nb + nh + ns, 2);
+    P2.topRows(nb) = loops[k].leftCols(2);
+    if (nh) P2.middleRows(nb, nh) = rings[0].first;
+    for (int s = 0; s < ns; ++s) P2.row(nb + nh + s) = out.interior_points.row(s).head(2);
+    std::vector<int> outer(nb), hole(nh), steiner(ns);
+    std::iota(outer.begin(), outer.end(), 0);
+    std::iota(hole.begin(), hole.end(), nb);
+    std::iota(steiner.begin(), steiner.end(), nb + nh);
+    std::vector<std::vector<int>> holes;
+    if (nh) holes.push_back(hole);
+    ICOMP_TRY_ASSIGN(const Eigen::MatrixXi T, triangulate_domain(P2, outer, holes, steiner, cwho + " cap"));
+
+    // Local vertices: boundary, hole ring, interior points, further rings (border frame).
+    int nv = nb + nh + ns;
+    for (size_t r = 1; r < rings.size(); ++r) nv += nh;
+    Eigen::MatrixXd local(nv, 3);
+    local.topRows(nb) = loops[k];
+    for (int i = 0; i < nh; ++i) local.row(nb + i) << P2(nb + i, 0), P2(nb + i, 1), rings[0].second(i);
+    for (int s = 0; s < ns; ++s) local.row(nb + nh + s) = out.interior_points.row(s);
+    std::vector<std::array<int, 3>> faces;
+    for (Eigen::Index t = 0; t < T.rows(); ++t) faces.push_back({T(t, 0), T(t, 1), T(t, 2)});
+    int ring_start = nb, next = nb + nh + ns;
+    for (size_t r = 1; r < rings.size(); ++r) {
+      for (int i = 0; i < nh; ++i) local.row(next + i) << rings[r].first(i, 0), rings[r].first(i, 1), rings[r].second(i);
+      for (int i = 0; i < nh; ++i) {
+        const int a = ring_start + i, b = ring_start + (i + 1) % nh, c = next + (i + 1) % nh, d = next + i;
+        faces.push_back({a, b, c});
+        faces.push_back({a, c, d});
+      }
+      ring_start = next;
+      next += nh;
+    }
+    if (nh) {
+      std::vector<int> last(nh);
+      std::iota(last.begin(), last.end(), 0);
+      ICOMP_TRY_ASSIGN(const Eigen::MatrixXi lid, triangulate_domain(rings.back().first, last, {}, {}, cwho + " connector"));
+      for (Eigen::Index t = 0; t < lid.rows(); ++t) faces.push_back({ring_start + lid(t, 0), ring_start + lid(t, 1), ring_start + lid(t, 2)});
+    }
+    CapPatch patch;
+    patch.boundary = bc.loop;
+    patch.role = out.has_connector ? (is_male ? "male" : "female") : "";
+    patch.first_interior = nh;
+    patch.num_interior = ns;
+    patch.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
+    int seed = -1;
+    for (size_t f = 0; f < faces.size(); ++f)
+      for (int c = 0; c < 3; ++c) {
+        patch.F(f, c) = faces[f][c];
+        const int a = faces[f][c], b = faces[f][(c + 1) % 3];
+        if (seed < 0 && ((a == 0 && b == 1) || (a == 1 && b == 0))) seed = static_cast<int>(f);
+      }
+    if (seed < 0) return make_error(ErrorCode::Numerical, cwho + ": the cap does not use the loop's first edge");
+    // The patch runs along the component's boundary edge the other way.
+    bool seed_forward = false;
+    for (int c = 0; c < 3; ++c) seed_forward |= patch.F(seed, c) == 0 && patch.F(seed, (c + 1) % 3) == 1;
+    if (seed_forward == static_cast<bool>(forward[k])) std::swap(patch.F(seed, 1), patch.F(seed, 2));
+    ICOMP_TRY(seal_detail::orient_from_seed(patch.F, seed, cwho));
+    patch.V = transform_points(bc.frame, local.bottomRows(nv - nb));
+    out.patches.push_back(std::move(patch));
+  }
+  return out;
+}
+
+// The component with every patch added (in order), checked to be a closed oriented 2-manifold with
+// positive volume; the error lists every problem.
+inline Expected<Mesh> close_component(const Mesh& open, const std::vector<const CapPatch*>& patches) {
+  Mesh m = open;
+  Eigen::Index nv = open.V.rows(), nf = open.F.rows();
+  for (const CapPatch* p : patches) nv += p->V.rows(), nf += p->F.rows();
+  m.V.conservativeResize(nv, 3);
+  m.F.conservativeResize(nf, 3);
+  Eigen::Index v = open.V.rows(), f = open.F.rows();
+  for (const CapPatch* p : patches) {
+    const int nb = static_cast<int>(p->boundary.size());
+    for (int b : p->boundary)
+      if (b < 0 || b >= open.V.rows())
+        return make_error(ErrorCode::InvalidArgument, open.name + ": a cap patch names vertex " + std::to_string(b) + " out of range");
+    m.V.middleRows(v, p->V.rows()) = p->V;
+    for (Eigen::Index t = 0; t < p->F.rows(); ++t, ++f)
+      for (int c = 0; c < 3; ++c) {
+        const int i = p->F(t, c);
+        m.F(f, c) = i < nb ? p->boundary[i] : static_cast<int>(v) + i - nb;
+      }
+    v += p->V.rows();
+  }
+  if (m.has_labels() || open.labels.size() != 0) {
+    m.labels.conservativeResize(nf);
+    const int fill = open.labels.size() ? open.labels(0) : 0;
+    for (Eigen::Index i = open.F.rows(); i < nf; ++i) m.labels(i) = fill;
+  }
+  const WatertightReport report = check_watertight(m);
+  if (!report.ok())
+    return make_error(ErrorCode::Topology, (open.name.empty() ? std::string("component") : open.name) +
+                                               ": not watertight after sealing:\n" + report.problems);
+  return m;
+}
+
+}  // namespace icomp

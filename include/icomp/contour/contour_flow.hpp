@@ -1,0 +1,296 @@
+// Contour optimization for compatibility (§4): per border, every mesh's loop becomes a surface
+// contour that flows (explicit Euler on the analytic gradient of E_dis, inside the intermediate
+// zone) until all loops are as alike as possible, then snaps back to a simple edge loop.
+#pragma once
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "icomp/contour/dissimilarity.hpp"
+#include "icomp/contour/intermediate_zone.hpp"
+#include "icomp/contour/local_frame.hpp"
+#include "icomp/contour/snap.hpp"
+#include "icomp/contour/surface_contour.hpp"
+#include "icomp/core/error.hpp"
+#include "icomp/core/mesh.hpp"
+#include "icomp/core/progress.hpp"
+#include "icomp/core/topology.hpp"
+#include "icomp/spatial/geodesic.hpp"
+
+namespace icomp {
+
+// One mesh's share of a border (plain data, independent of the collection's types).
+struct ContourInput {
+  const Mesh* mesh = nullptr;
+  Eigen::VectorXi side;           // #F: 0 = region of slot_a, 1 = region of slot_b, -1 = elsewhere
+  std::vector<int> loop;          // the original border, ordered vertex ids, side-0 faces on its left
+  std::vector<int> zone_faces;    // optional explicit intermediate zone (the user's edit, §4)
+
+  ContourInput() = default;
+  ContourInput(const Mesh& m, Eigen::VectorXi s, std::vector<int> l) : mesh(&m), side(std::move(s)), loop(std::move(l)) {}
+};
+
+struct ContourOptions {
+  bool optimize = true;         // false: the original borders pass through unchanged (evaluation baseline)
+  double alpha = 0.1;           // §4: λ = α·l, l = median bounding-box diagonal of the initial loops
+  int sample_count = 64;        // uniform arclength samples per contour for D (§4 "uniformly spaced")
+  ZoneOptions zone;             // §4 intermediate zone (50% of each region's area)
+  LocalFrameOptions frame;      // §4 alignment: shared up axis (+y, falling back to +z)
+  double stop_improvement = 0.05;  // §4: stop when E_dis improved by less than 5% (relative) ...
+  int stop_window = 100;           // ... over the last 100 iterations
+  int max_iterations = 1500;       // hard cap on iterations (attempted steps)
+  double initial_step = 0.2;    // largest move of a contour vertex per step, in edge-parameter units
+  double max_step = 0.5;
+  double min_step = 1e-3;       // the flow has converged when accepted steps would be smaller
+  double step_growth = 1.25;    // after an accepted step
+  double step_shrink = 0.5;     // after a rejected one (E_dis rose)
+  std::string border_name = "border";  // names the border in errors
+};
+
+// One mesh's result.
+struct IndividualLoop {
+  std::vector<int> loop;       // new individual edge loop: ordered vertex ids, side-0 faces on the left
+  Eigen::VectorXi side;        // #F new sides (0 / 1 / -1)
+  Eigen::MatrixXd contour;     // #C by 3 final contour (before snapping), for display
+  std::vector<int> zone_faces; // the intermediate zone used
+};
+
+struct BorderContours {
+  std::vector<IndividualLoop> meshes;
+  double lambda = 0;
+  double energy_before = 0;     // E_dis of the original loops
+  double energy_after = 0;      // E_dis of the final contours
+  double energy_snapped = 0;    // E_dis of the snapped edge loops
+  double normal_agreement_before = 1, normal_agreement_after = 1;  // see normal_agreement()
+  int iterations = 0, accepted_steps = 0, vertex_flips = 0;
+  double seconds = 0;
+  std::vector<double> energy_history;  // E_dis after each accepted step, starting with energy_before
+};
+
+// dE/dt per contour vertex (#C) from the gradient on its world positions and normals: the vertex is
+// (1-t)·V_a + t·V_b, so dE/dt = (∂E/∂x)·(V_b − V_a) plus the interpolated normal's share.
+inline Eigen::VectorXd contour_parameter_gradient(const Mesh& mesh, const Topology& topo, const Eigen::MatrixXd& vertex_normals,
+                                                  const SurfaceContour& c, const ContourGradient& g) {
+  Eigen::VectorXd gt(c.size());
+  for (int i = 0; i < c.size(); ++i) {
+    const int e = c.edges[i], a = topo.E(e, 0), b = topo.E(e, 1);
+    const double t = c.t[e];
+    const Eigen::Vector3d na = vertex_normals.row(a).transpose(), nb = vertex_normals.row(b).transpose();
+    const Eigen::Vector3d w = (1 - t) * na + t * nb;
+    gt(i) = g.points.row(i).dot(mesh.V.row(b) - mesh.V.row(a)) +
+            contour_detail::normalize_backward(w, g.normals.row(i).transpose()).dot(nb - na);
+  }
+  return gt;
+}
+
+// Mean over samples and ordered pairs of n_p · n_q(closest) in the local frames: how well the
+// contours' surface normals agree (1 = perfectly).
+inline double normal_agreement(const std::vector<FramedContour>& contours) {
+  double sum = 0;
+  int count = 0;
+  for (size_t p = 0; p < contours.size(); ++p)
+    for (size_t q = 0; q < contours.size(); ++q) {
+      if (p == q) continue;
+      const FramedContour& cq = contours[q];
+      const int nq = static_cast<int>(cq.local_points.rows());
+      for (Eigen::Index k = 0; k < contours[p].local_sample_points.rows(); ++k) {
+        const ClosestPoint cp = cq.tree.closest_point(contours[p].local_sample_points.row(k).transpose());
+        const double s = cp.barycentric(1);
+        const Eigen::Vector3d nu = contour_detail::normalized_or_zero(
+            (1 - s) * cq.local_normals.row(cp.primitive).transpose() + s * cq.local_normals.row((cp.primitive + 1) % nq).transpose());
+        sum += contours[p].local_sample_normals.row(k).dot(nu);
+        ++count;
+      }
+    }
+  return count ? sum / count : 1.0;
+}
+
+namespace contour_detail {
+
+// What stays fixed for one mesh during the flow.
+struct MeshContour {
+  const Mesh* mesh = nullptr;
+  Topology topo;
+  Eigen::MatrixXd vertex_normals;
+  std::vector<char> zone;
+  std::string who;
+};
+
+inline std::vector<FramedContour> frame_all(const std::vector<MeshContour>& m, const std::vector<SurfaceContour>& c,
+                                            int samples, const Eigen::Vector3d& up, const LocalFrameOptions& frame) {
+  std::vector<FramedContour> out;
+  out.reserve(m.size());
+  for (size_t i = 0; i < m.size(); ++i)
+    out.push_back(frame_contour(contour_points(*m[i].mesh, m[i].topo, c[i]),
+                                contour_normals(m[i].vertex_normals, m[i].topo, c[i]), samples, up, frame));
+  return out;
+}
+
+inline double energy_and_gradient(const std::vector<MeshContour>& m, const std::vector<SurfaceContour>& c,
+                                  const std::vector<FramedContour>& framed, double lambda, std::vector<Eigen::VectorXd>& gt) {
+  std::vector<ContourGradient> g(m.size());
+  for (size_t i = 0; i < m.size(); ++i) g[i].reset(framed[i].points.rows());
+  const double e = dissimilarity_energy(framed, lambda, &g);
+  gt.resize(m.size());
+  for (size_t i = 0; i < m.size(); ++i)
+    gt[i] = contour_parameter_gradient(*m[i].mesh, m[i].topo, m[i].vertex_normals, c[i], g[i]);
+  return e;
+}
+
+// One explicit Euler step of a contour: each vertex moves against its gradient, the largest move
+// being `step`; a vertex pushed past an edge end flips that mesh vertex when allowed, else stops there.
+inline Status euler_step(const MeshContour& mc, SurfaceContour& c, const Eigen::VectorXd& gt, double step, int& flips) {
+  const double largest = gt.cwiseAbs().maxCoeff();
+  if (!(largest > 0)) return {};
+  const double h = step / largest;
+  std::vector<std::pair<int, double>> passed;  // (mesh vertex, overshoot)
+  for (int i = 0; i < c.size(); ++i) {
+    const int e = c.edges[i];
+    const double t = c.t[e] - h * gt(i);
+    if (t < 0) { passed.push_back({mc.topo.E(e, 0), -t}); c.t[e] = 0; }
+    else if (t > 1) { passed.push_back({mc.topo.E(e, 1), t - 1}); c.t[e] = 1; }
+    else c.t[e] = t;
+  }
+  int created = -1;
+  for (const auto& [v, overshoot] : passed) {
+    if (!can_flip_vertex(*mc.mesh, mc.topo, c, mc.zone, v)) continue;
+    created = flip_vertex(mc.topo, c, v, std::min(overshoot, 0.5));
+    ++flips;
+  }
+  if (created < 0) return {};  // no flip: the order is unchanged
+  // Restart the walk at the first old vertex that survived, so the sampling start barely moves.
+  int seed = created;
+  for (int e : c.edges)
+    if (contour_edge_crosses(mc.topo, c, e)) { seed = e; break; }
+  Status ordered = order_contour(*mc.mesh, mc.topo, c, seed);
+  if (!ordered) return ordered.error().with_context(mc.who);
+  return {};
+}
+
+inline double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+}  // namespace contour_detail
+
+// The §4 stage for one border: meshes[i] is one mesh's region sides and original loop.
+inline Expected<BorderContours> optimize_border_contours(const std::vector<ContourInput>& meshes, const ContourOptions& options,
+                                                         const Progress& progress = {}) {
+  using clock = std::chrono::steady_clock;
+  const auto start_time = clock::now();
+  const std::string& border = options.border_name;
+  if (options.sample_count < 3 || options.stop_window < 1 || !(options.initial_step > 0) || !(options.min_step > 0) ||
+      !(options.step_shrink > 0 && options.step_shrink < 1) || !(options.step_growth >= 1) || options.max_iterations < 0)
+    return make_error(ErrorCode::InvalidArgument, border + ": contour options out of range");
+  BorderContours result;
+  const size_t n = meshes.size();
+  std::vector<contour_detail::MeshContour> m(n);
+  std::vector<SurfaceContour> contours(n);
+  std::vector<double> diagonals;
+  for (size_t i = 0; i < n; ++i) {
+    const ContourInput& in = meshes[i];
+    if (in.mesh == nullptr) return make_error(ErrorCode::InvalidArgument, border + ": input " + std::to_string(i) + " has no mesh");
+    contour_detail::MeshContour& mc = m[i];
+    mc.mesh = in.mesh;
+    mc.who = border + " on " + (in.mesh->name.empty() ? "mesh " + std::to_string(i) : in.mesh->name);
+    mc.topo = build_topology(*in.mesh);
+    mc.vertex_normals = vertex_normals(in.mesh->V, in.mesh->F);
+    ICOMP_TRY_ASSIGN(contours[i], contour_from_loop(*in.mesh, mc.topo, in.side, in.loop, mc.who));
+    Eigen::MatrixXd loop_points(in.loop.size(), 3);
+    for (size_t k = 0; k < in.loop.size(); ++k) loop_points.row(k) = in.mesh->V.row(in.loop[k]);
+    diagonals.push_back(bounding_box_diagonal(loop_points));
+  }
+  result.lambda = options.alpha * contour_detail::median(diagonals);
+  // One up axis for the whole border, from the mean side-0 → side-1 direction of its loops.
+  Eigen::Vector3d mean_direction = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < n; ++i)
+    mean_direction += side0_to_side1_direction(contour_points(*m[i].mesh, m[i].topo, contours[i])).normalized();
+  const Eigen::Vector3d up = frame_up_axis(mean_direction, options.frame);
+
+  std::vector<Eigen::VectorXd> gt;
+  std::vector<FramedContour> framed = contour_detail::frame_all(m, contours, options.sample_count, up, options.frame);
+  double energy = contour_detail::energy_and_gradient(m, contours, framed, result.lambda, gt);
+  result.normal_agreement_before = normal_agreement(framed);
+  result.energy_before = energy;
+  result.energy_history.push_back(energy);
+
+  if (options.optimize && n >= 2) {
+    for (size_t i = 0; i < n; ++i) {
+      contour_detail::MeshContour& mc = m[i];
+      if (!meshes[i].zone_faces.empty()) {
+        ICOMP_TRY_ASSIGN(mc.zone, zone_from_faces(*mc.mesh, meshes[i].side, meshes[i].zone_faces, mc.who));
+      } else {
+        ICOMP_TRY_ASSIGN(const GeodesicSolver geodesic, GeodesicSolver::build(mc.mesh->V, mc.mesh->F));
+        auto zone = intermediate_zone(*mc.mesh, geodesic, meshes[i].side, meshes[i].loop, options.zone);
+        if (!zone) return zone.error().with_context(mc.who);
+        mc.zone = std::move(*zone);
+      }
+      for (int f : contours[i].faces) mc.zone[f] = 1;  // the contour starts there, whatever the zone says
+    }
+    // E_dis + λ·(#ordered pairs) ≥ 0 (n_p·n_q ≤ 1): the relative stopping test uses this shift
+    // because E_dis itself is often negative once the normal term dominates.
+    const double shift = result.lambda * static_cast<double>(n * (n - 1));
+    std::vector<double> per_iteration{energy + shift};
+    double step = options.initial_step;
+    for (int iteration = 1; iteration <= options.max_iterations; ++iteration) {
+      result.iterations = iteration;
+      std::vector<SurfaceContour> trial = contours;
+      int flips = 0;
+      for (size_t i = 0; i < n; ++i) ICOMP_TRY(contour_detail::euler_step(m[i], trial[i], gt[i], step, flips));
+      std::vector<Eigen::VectorXd> trial_gt;
+      const double trial_energy = contour_detail::energy_and_gradient(
+          m, trial, contour_detail::frame_all(m, trial, options.sample_count, up, options.frame), result.lambda, trial_gt);
+      if (trial_energy <= energy) {
+        contours.swap(trial);
+        gt.swap(trial_gt);
+        energy = trial_energy;
+        ++result.accepted_steps;
+        result.vertex_flips += flips;
+        result.energy_history.push_back(energy);
+        step = std::min(options.max_step, step * options.step_growth);
+      } else {
+        step *= options.step_shrink;
+      }
+      per_iteration.push_back(energy + shift);
+      if (step < options.min_step) break;
+      if (iteration >= options.stop_window) {
+        const double old = per_iteration[iteration - options.stop_window];
+        if (old - (energy + shift) < options.stop_improvement * old) break;
+      }
+      if (iteration % 25 == 0) ICOMP_TRY(progress.report("contour flow: " + border, double(iteration) / options.max_iterations));
+    }
+  }
+  result.energy_after = energy;
+  result.normal_agreement_after = normal_agreement(contour_detail::frame_all(m, contours, options.sample_count, up, options.frame));
+
+  std::vector<SurfaceContour> snapped(n);
+  for (size_t i = 0; i < n; ++i) {
+    const contour_detail::MeshContour& mc = m[i];
+    IndividualLoop out;
+    out.contour = contour_points(*mc.mesh, mc.topo, contours[i]);
+    for (int f = 0; f < static_cast<int>(mc.zone.size()); ++f)
+      if (mc.zone[f]) out.zone_faces.push_back(f);
+    if (options.optimize) {
+      ICOMP_TRY_ASSIGN(SnappedLoop s, snap_contour(*mc.mesh, mc.topo, contours[i], meshes[i].side, mc.who));
+      out.loop = std::move(s.loop);
+      out.side = std::move(s.side);
+    } else {
+      out.loop = meshes[i].loop;
+      out.side = meshes[i].side;
+    }
+    ICOMP_TRY_ASSIGN(snapped[i], contour_from_loop(*mc.mesh, mc.topo, out.side, out.loop, mc.who));
+    result.meshes.push_back(std::move(out));
+  }
+  result.energy_snapped = dissimilarity_energy(contour_detail::frame_all(m, snapped, options.sample_count, up, options.frame), result.lambda);
+  result.seconds = std::chrono::duration<double>(clock::now() - start_time).count();
+  return result;
+}
+
+}  // namespace icomp

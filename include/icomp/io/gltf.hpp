@@ -1,0 +1,395 @@
+// glTF 2.0 / GLB meshes through tinygltf, the format the kit's components reach the browser in
+// (§6 output): primitives become face labels (a primitive's extras {"label": name} names it);
+// writing emits float32 positions, uint32 indices and one primitive per label.
+//
+// tiny_gltf.h is included here as declarations only. Exactly one translation unit of an executable
+// must `#define ICOMP_GLTF_IMPLEMENTATION` before including this header (or io/mesh_io.hpp), which
+// also compiles tinygltf's implementation there.
+#pragma once
+
+#ifndef TINYGLTF_NO_STB_IMAGE
+#define TINYGLTF_NO_STB_IMAGE
+#endif
+#ifndef TINYGLTF_NO_STB_IMAGE_WRITE
+#define TINYGLTF_NO_STB_IMAGE_WRITE
+#endif
+#ifndef TINYGLTF_NO_EXTERNAL_IMAGE
+#define TINYGLTF_NO_EXTERNAL_IMAGE
+#endif
+#if !defined(__cpp_exceptions) && !defined(__EXCEPTIONS)
+#ifndef TINYGLTF_NOEXCEPTION
+#define TINYGLTF_NOEXCEPTION
+#endif
+#ifndef JSON_NOEXCEPTION
+#define JSON_NOEXCEPTION
+#endif
+#endif
+
+#include <tiny_gltf.h>
+
+#ifdef ICOMP_GLTF_IMPLEMENTATION
+// Debian's tiny_gltf.h includes <nlohmann/json.hpp> itself; the implementation section sits
+// outside the header's include guard, so this second inclusion emits only it.
+#define TINYGLTF_IMPLEMENTATION
+#include <tiny_gltf.h>
+#endif
+
+#include <cstdint>
+#include <algorithm>
+#include <cstring>
+#include <limits>
+#include <map>
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include <glm/glm.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/gtc/type_ptr.hpp>
+
+#include "icomp/core/mesh.hpp"
+#include "icomp/io/file.hpp"
+#include "icomp/io/mesh_builder.hpp"
+
+namespace icomp {
+namespace io_detail {
+
+// The GLB container's own lengths, checked before tinygltf reads them.
+inline Status check_glb_container(std::string_view bytes, const std::string& filename) {
+  auto fail = [&](const std::string& why) { return make_error(ErrorCode::Parse, filename + ": " + why); };
+  if (bytes.size() < 20) return fail("truncated GLB (" + std::to_string(bytes.size()) + " bytes)");
+  if (bytes.substr(0, 4) != "glTF") return fail("not a GLB file (no 'glTF' magic)");
+  if (load_le32(bytes.data() + 4) != 2) return fail("GLB version " + std::to_string(load_le32(bytes.data() + 4)) + ", expected 2");
+  const uint64_t length = load_le32(bytes.data() + 8), json_length = load_le32(bytes.data() + 12);
+  if (length > bytes.size())
+    return fail("GLB header claims " + std::to_string(length) + " bytes but the file has " + std::to_string(bytes.size()));
+  if (20 + json_length > length) return fail("GLB JSON chunk of " + std::to_string(json_length) + " bytes overruns the file");
+  if (load_le32(bytes.data() + 16) != 0x4E4F534A) return fail("GLB's first chunk is not JSON");
+  return {};
+}
+
+// The bytes an accessor covers, after checking they lie inside its buffer view and buffer.
+struct AccessorData {
+  const unsigned char* data = nullptr;
+  size_t stride = 0, count = 0;
+};
+
+inline Expected<AccessorData> accessor_data(const tinygltf::Model& model, int index, int type,
+                                            const std::string& what) {
+  auto fail = [&](const std::string& why) { return make_error(ErrorCode::Parse, what + ": " + why); };
+  if (index < 0 || index >= static_cast<int>(model.accessors.size()))
+    return fail("accessor " + std::to_string(index) + " does not exist");
+  const tinygltf::Accessor& a = model.accessors[static_cast<size_t>(index)];
+  if (a.sparse.isSparse) return fail("sparse accessors are not supported");
+  if (a.type != type) return fail("accessor " + std::to_string(index) + " has the wrong type");
+  if (a.bufferView < 0 || a.bufferView >= static_cast<int>(model.bufferViews.size()))
+    return fail("accessor " + std::to_string(index) + " has no buffer view");
+  const tinygltf::BufferView& view = model.bufferViews[static_cast<size_t>(a.bufferView)];
+  if (view.buffer < 0 || view.buffer >= static_cast<int>(model.buffers.size()))
+    return fail("buffer view " + std::to_string(a.bufferView) + " has no buffer");
+  const std::vector<unsigned char>& buffer = model.buffers[static_cast<size_t>(view.buffer)].data;
+  const int stride = a.ByteStride(view);
+  const int element = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(a.componentType)) *
+                      tinygltf::GetNumComponentsInType(static_cast<uint32_t>(a.type));
+  if (stride <= 0 || element <= 0) return fail("accessor " + std::to_string(index) + " has a bad component type or stride");
+  const uint64_t view_end = uint64_t(view.byteOffset) + view.byteLength;
+  const uint64_t needed = a.count == 0 ? 0 : uint64_t(a.byteOffset) + uint64_t(stride) * (a.count - 1) + uint64_t(element);
+  if (view_end > buffer.size() || needed > view.byteLength)
+    return fail("accessor " + std::to_string(index) + " of " + std::to_string(a.count) +
+                " elements overruns its buffer (" + std::to_string(buffer.size()) + " bytes)");
+  return AccessorData{buffer.data() + view.byteOffset + a.byteOffset, static_cast<size_t>(stride), a.count};
+}
+
+inline glm::dmat4 node_matrix(const tinygltf::Node& node) {
+  if (node.matrix.size() == 16) return glm::make_mat4(node.matrix.data());
+  glm::dmat4 m(1.0);
+  if (node.translation.size() == 3) m = glm::translate(m, glm::make_vec3(node.translation.data()));
+  if (node.rotation.size() == 4)
+    m *= glm::mat4_cast(glm::dquat(node.rotation[3], node.rotation[0], node.rotation[1], node.rotation[2]));
+  if (node.scale.size() == 3) m = glm::scale(m, glm::make_vec3(node.scale.data()));
+  return m;
+}
+
+class GltfMeshBuilder {
+ public:
+  GltfMeshBuilder(const tinygltf::Model& model, std::string filename) : model_(model), filename_(std::move(filename)) {}
+
+  Status add_node(int index, const glm::dmat4& parent, int depth) {
+    if (index < 0 || index >= static_cast<int>(model_.nodes.size()))
+      return make_error(ErrorCode::Parse, filename_ + ": node " + std::to_string(index) + " does not exist");
+    if (depth > 64) return make_error(ErrorCode::Parse, filename_ + ": node hierarchy deeper than 64 (a cycle?)");
+    const tinygltf::Node& node = model_.nodes[static_cast<size_t>(index)];
+    const glm::dmat4 transform = parent * node_matrix(node);
+    if (node.mesh >= 0) ICOMP_TRY(add_mesh(node.mesh, transform));
+    for (int child : node.children) ICOMP_TRY(add_node(child, transform, depth + 1));
+    return {};
+  }
+
+  Status add_mesh(int index, const glm::dmat4& transform) {
+    if (index >= static_cast<int>(model_.meshes.size()))
+      return make_error(ErrorCode::Parse, filename_ + ": mesh " + std::to_string(index) + " does not exist");
+    ++instance_;
+    const tinygltf::Mesh& mesh = model_.meshes[static_cast<size_t>(index)];
+    for (size_t p = 0; p < mesh.primitives.size(); ++p)
+      ICOMP_TRY(add_primitive(mesh, index, static_cast<int>(p), transform));
+    return {};
+  }
+
+  Expected<Mesh> finish() {
+    if (triangles_.empty()) return make_error(ErrorCode::Parse, filename_ + ": no triangles in any mesh primitive");
+    weld_coincident_vertices(xyz_, triangles_);
+    if (names_.size() == 1 && !named_by_extras_)
+      return build_mesh(file_name_of(filename_), xyz_, triangles_);
+    return build_mesh(file_name_of(filename_), xyz_, triangles_, labels_, names_);
+  }
+
+ private:
+  std::string label_name(const tinygltf::Mesh& mesh, int mesh_index, int p) {
+    const tinygltf::Primitive& primitive = mesh.primitives[static_cast<size_t>(p)];
+    if (primitive.extras.IsObject() && primitive.extras.Has("label") && primitive.extras.Get("label").IsString()) {
+      named_by_extras_ = true;
+      return primitive.extras.Get("label").Get<std::string>();
+    }
+    const std::string mesh_name = mesh.name.empty() ? "mesh" + std::to_string(mesh_index) : mesh.name;
+    if (mesh.primitives.size() == 1) return mesh_name;
+    if (primitive.material >= 0 && primitive.material < static_cast<int>(model_.materials.size()) &&
+        !model_.materials[static_cast<size_t>(primitive.material)].name.empty())
+      return model_.materials[static_cast<size_t>(primitive.material)].name;
+    return mesh_name + "/" + std::to_string(p);
+  }
+
+  Status add_primitive(const tinygltf::Mesh& mesh, int mesh_index, int p, const glm::dmat4& transform) {
+    const tinygltf::Primitive& primitive = mesh.primitives[static_cast<size_t>(p)];
+    const std::string what = filename_ + ": mesh " + std::to_string(mesh_index) + " primitive " + std::to_string(p);
+    const int mode = primitive.mode < 0 ? TINYGLTF_MODE_TRIANGLES : primitive.mode;
+    if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP && mode != TINYGLTF_MODE_TRIANGLE_FAN)
+      return {};  // points and lines bound no surface
+    const auto position = primitive.attributes.find("POSITION");
+    if (position == primitive.attributes.end()) return make_error(ErrorCode::Parse, what + " has no POSITION");
+    ICOMP_TRY_ASSIGN(const AccessorData positions, accessor_data(model_, position->second, TINYGLTF_TYPE_VEC3, what));
+    if (model_.accessors[static_cast<size_t>(position->second)].componentType != TINYGLTF_COMPONENT_TYPE_FLOAT)
+      return make_error(ErrorCode::Parse, what + ": POSITION is not float (quantized meshes are not supported)");
+    // Primitives sharing a POSITION accessor in one mesh instance share its vertices.
+    const auto key = std::make_pair(instance_, position->second);
+    auto found = first_vertex_.find(key);
+    if (found == first_vertex_.end()) {
+      found = first_vertex_.emplace(key, static_cast<int>(xyz_.size() / 3)).first;
+      for (size_t i = 0; i < positions.count; ++i) {
+        float local[3];
+        std::memcpy(local, positions.data + i * positions.stride, sizeof local);
+        const glm::dvec4 world = transform * glm::dvec4(local[0], local[1], local[2], 1.0);
+        for (int c = 0; c < 3; ++c) {
+          if (!std::isfinite(world[c]))
+            return make_error(ErrorCode::Parse, what + ": vertex " + std::to_string(i) + " has a non-finite coordinate");
+          xyz_.push_back(world[c]);
+        }
+      }
+    }
+    const int base = found->second;
+    std::vector<uint32_t> indices;
+    if (primitive.indices < 0) {
+      indices.resize(positions.count);
+      for (size_t i = 0; i < positions.count; ++i) indices[i] = static_cast<uint32_t>(i);
+    } else {
+      ICOMP_TRY_ASSIGN(const AccessorData data, accessor_data(model_, primitive.indices, TINYGLTF_TYPE_SCALAR, what));
+      const int type = model_.accessors[static_cast<size_t>(primitive.indices)].componentType;
+      indices.resize(data.count);
+      for (size_t i = 0; i < data.count; ++i) {
+        const unsigned char* e = data.data + i * data.stride;
+        if (type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE) indices[i] = e[0];
+        else if (type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT) indices[i] = uint32_t(e[0]) | uint32_t(e[1]) << 8;
+        else if (type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT) indices[i] = load_le32(reinterpret_cast<const char*>(e));
+        else return make_error(ErrorCode::Parse, what + ": indices are not unsigned integers");
+        if (indices[i] >= positions.count)
+          return make_error(ErrorCode::Parse, what + ": index " + std::to_string(i) + " is " + std::to_string(indices[i]) +
+                                                  " but POSITION has " + std::to_string(positions.count) + " vertices");
+      }
+    }
+    const std::string name = label_name(mesh, mesh_index, p);
+    int label = static_cast<int>(std::find(names_.begin(), names_.end(), name) - names_.begin());
+    if (label == static_cast<int>(names_.size())) names_.push_back(name);
+    const bool mirrored = glm::determinant(glm::dmat3(transform)) < 0;  // keeps faces outward
+    auto emit = [&](uint32_t a, uint32_t b, uint32_t c) {
+      if (mirrored) std::swap(b, c);
+      for (uint32_t v : {a, b, c}) triangles_.push_back(base + static_cast<int>(v));
+      labels_.push_back(label);
+    };
+    const size_t n = indices.size();
+    if (mode == TINYGLTF_MODE_TRIANGLES) {
+      if (n % 3 != 0) return make_error(ErrorCode::Parse, what + ": " + std::to_string(n) + " indices, not a multiple of 3");
+      for (size_t i = 0; i + 2 < n; i += 3) emit(indices[i], indices[i + 1], indices[i + 2]);
+    } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
+      for (size_t i = 0; i + 2 < n; ++i)
+        i % 2 ? emit(indices[i + 1], indices[i], indices[i + 2]) : emit(indices[i], indices[i + 1], indices[i + 2]);
+    } else {
+      for (size_t i = 1; i + 1 < n; ++i) emit(indices[0], indices[i], indices[i + 1]);
+    }
+    return {};
+  }
+
+  const tinygltf::Model& model_;
+  std::string filename_;
+  int instance_ = 0;
+  std::map<std::pair<int, int>, int> first_vertex_;
+  std::vector<double> xyz_;
+  std::vector<int> triangles_, labels_;
+  std::vector<std::string> names_;
+  bool named_by_extras_ = false;
+};
+
+inline std::string directory_of(const std::string& path) {
+  const size_t slash = path.find_last_of("/\\");
+  return slash == std::string::npos ? std::string() : path.substr(0, slash);
+}
+
+}  // namespace io_detail
+
+// .glb (binary) or .gltf (JSON, buffers embedded or next to the file), by the file name. The
+// default scene's node transforms are applied; exactly coincident vertices are welded, since
+// exporters split vertices along primitive, UV and normal seams.
+inline Expected<Mesh> read_gltf_bytes(std::string_view bytes, const std::string& filename) {
+  tinygltf::Model model;
+  tinygltf::TinyGLTF loader;
+  std::string err, warn;
+  bool loaded;
+  if (extension_of(filename) == ".glb") {
+    ICOMP_TRY(io_detail::check_glb_container(bytes, filename));
+    loaded = loader.LoadBinaryFromMemory(&model, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
+                                         static_cast<unsigned int>(bytes.size()), io_detail::directory_of(filename));
+  } else {
+    if (bytes.empty()) return make_error(ErrorCode::Parse, filename + ": empty file");
+    loaded = loader.LoadASCIIFromString(&model, &err, &warn, bytes.data(), static_cast<unsigned int>(bytes.size()),
+                                        io_detail::directory_of(filename));
+  }
+  if (!loaded) {
+    while (!err.empty() && (err.back() == '\n' || err.back() == ' ')) err.pop_back();
+    return make_error(ErrorCode::Parse, filename + ": " + (err.empty() ? std::string("not a valid glTF") : err));
+  }
+  for (const std::string& ext : model.extensionsRequired)
+    if (ext != "KHR_materials_unlit" && ext != "KHR_texture_transform")
+      return make_error(ErrorCode::Parse, filename + ": requires unsupported extension " + ext);
+  io_detail::GltfMeshBuilder builder(model, filename);
+  const int scene = model.defaultScene >= 0 ? model.defaultScene : model.scenes.empty() ? -1 : 0;
+  if (scene >= static_cast<int>(model.scenes.size()))
+    return make_error(ErrorCode::Parse, filename + ": default scene " + std::to_string(scene) + " does not exist");
+  if (scene < 0) {
+    for (int m = 0; m < static_cast<int>(model.meshes.size()); ++m) ICOMP_TRY(builder.add_mesh(m, glm::dmat4(1.0)));
+  } else {
+    for (int node : model.scenes[static_cast<size_t>(scene)].nodes) ICOMP_TRY(builder.add_node(node, glm::dmat4(1.0), 0));
+  }
+  return builder.finish();
+}
+
+inline Expected<Mesh> read_gltf(const std::string& path) {
+  ICOMP_TRY_ASSIGN(const std::string bytes, read_file(path));
+  return read_gltf_bytes(bytes, path);
+}
+
+struct GlbWriteOptions {
+  Eigen::MatrixXd vertex_colors;  // #V by 3 (RGB) or 4 (RGBA) in [0, 1], written as COLOR_0; empty for none
+};
+
+// A GLB holding one mesh: float32 positions shared by one uint32-indexed primitive per label
+// (extras {"label": name}); faces come back grouped by label, each label's in their order.
+inline Expected<std::string> write_glb_bytes(const Mesh& mesh, const GlbWriteOptions& options = {}) {
+  ICOMP_TRY(validate_mesh(mesh));
+  const Eigen::MatrixXd& colors = options.vertex_colors;
+  if (colors.size() && (colors.rows() != mesh.V.rows() || (colors.cols() != 3 && colors.cols() != 4)))
+    return make_error(ErrorCode::InvalidArgument, io_detail::display_name(mesh) + ": vertex colours must be #V by 3 or 4");
+  if (mesh.F.rows() == 0) return make_error(ErrorCode::InvalidArgument, io_detail::display_name(mesh) + ": no faces to write");
+  tinygltf::Model model;
+  model.asset.version = "2.0";
+  model.asset.generator = "icomp";
+  std::string data;
+  auto add_view = [&](size_t begin, int target) {
+    tinygltf::BufferView view;
+    view.buffer = 0;
+    view.byteOffset = begin;
+    view.byteLength = data.size() - begin;
+    view.target = target;
+    model.bufferViews.push_back(view);
+    return static_cast<int>(model.bufferViews.size()) - 1;
+  };
+  auto add_accessor = [&](int view, int component, int type, size_t count) {
+    tinygltf::Accessor a;
+    a.bufferView = view;
+    a.byteOffset = 0;
+    a.componentType = component;
+    a.type = type;
+    a.count = count;
+    model.accessors.push_back(a);
+    return static_cast<int>(model.accessors.size()) - 1;
+  };
+  const size_t nv = static_cast<size_t>(mesh.V.rows());
+  std::vector<double> lo(3, std::numeric_limits<double>::infinity()), hi(3, -std::numeric_limits<double>::infinity());
+  for (size_t i = 0; i < nv; ++i)
+    for (int c = 0; c < 3; ++c) {
+      const float x = static_cast<float>(mesh.V(static_cast<Eigen::Index>(i), c));
+      io_detail::store_le_float(data, x);
+      lo[c] = std::min(lo[c], double(x));
+      hi[c] = std::max(hi[c], double(x));
+    }
+  const int position = add_accessor(add_view(0, TINYGLTF_TARGET_ARRAY_BUFFER), TINYGLTF_COMPONENT_TYPE_FLOAT,
+                                    TINYGLTF_TYPE_VEC3, nv);
+  model.accessors[static_cast<size_t>(position)].minValues = lo;
+  model.accessors[static_cast<size_t>(position)].maxValues = hi;
+  int color = -1;
+  if (colors.size()) {
+    const size_t begin = data.size();
+    for (size_t i = 0; i < nv; ++i)
+      for (int c = 0; c < colors.cols(); ++c)
+        io_detail::store_le_float(data, static_cast<float>(std::min(1.0, std::max(0.0, colors(static_cast<Eigen::Index>(i), c)))));
+    color = add_accessor(add_view(begin, TINYGLTF_TARGET_ARRAY_BUFFER), TINYGLTF_COMPONENT_TYPE_FLOAT,
+                         colors.cols() == 3 ? TINYGLTF_TYPE_VEC3 : TINYGLTF_TYPE_VEC4, nv);
+  }
+  tinygltf::Mesh out;
+  out.name = mesh.name;
+  const int groups = mesh.has_labels() ? static_cast<int>(mesh.label_names.size()) : 1;
+  for (int g = 0; g < groups; ++g) {
+    const size_t begin = data.size();
+    for (Eigen::Index f = 0; f < mesh.F.rows(); ++f)
+      if (!mesh.has_labels() || mesh.labels(f) == g)
+        for (int k = 0; k < 3; ++k) io_detail::store_le32(data, static_cast<uint32_t>(mesh.F(f, k)));
+    if (data.size() == begin) continue;  // glTF forbids empty accessors
+    tinygltf::Primitive primitive;
+    primitive.mode = TINYGLTF_MODE_TRIANGLES;
+    primitive.attributes["POSITION"] = position;
+    if (color >= 0) primitive.attributes["COLOR_0"] = color;
+    primitive.indices = add_accessor(add_view(begin, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
+                                     TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, (data.size() - begin) / 4);
+    if (mesh.has_labels()) {
+      tinygltf::Value::Object extras;
+      extras["label"] = tinygltf::Value(mesh.label_names[static_cast<size_t>(g)]);
+      primitive.extras = tinygltf::Value(std::move(extras));
+    }
+    out.primitives.push_back(std::move(primitive));
+  }
+  model.meshes.push_back(std::move(out));
+  tinygltf::Buffer buffer;
+  buffer.data.assign(data.begin(), data.end());
+  model.buffers.push_back(std::move(buffer));
+  tinygltf::Node node;
+  node.mesh = 0;
+  node.name = mesh.name;
+  model.nodes.push_back(std::move(node));
+  tinygltf::Scene scene;
+  scene.nodes.push_back(0);
+  model.scenes.push_back(std::move(scene));
+  model.defaultScene = 0;
+  std::ostringstream stream;
+  tinygltf::TinyGLTF writer;
+  if (!writer.WriteGltfSceneToStream(&model, stream, false, true))
+    return make_error(ErrorCode::Io, io_detail::display_name(mesh) + ": tinygltf could not write the GLB");
+  return stream.str();
+}
+
+inline Status write_glb(const std::string& path, const Mesh& mesh, const GlbWriteOptions& options = {}) {
+  auto bytes = write_glb_bytes(mesh, options);
+  if (!bytes) return bytes.error().with_context(path);
+  return write_file(path, *bytes);
+}
+
+}  // namespace icomp

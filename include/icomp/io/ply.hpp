@@ -1,0 +1,327 @@
+// PLY meshes, ASCII and binary (either byte order): vertex x y z, face vertex_indices lists (convex
+// polygons fanned) and an optional per-face integer "label" property carrying the segmentation
+// (§3); label names travel in "comment label <id> <name>" lines. Other elements and properties
+// are skipped (the input/output edge).
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
+#include <map>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "icomp/core/mesh.hpp"
+#include "icomp/io/file.hpp"
+#include "icomp/io/mesh_builder.hpp"
+#include "icomp/io/polygon.hpp"
+#include "icomp/io/text_scanner.hpp"
+
+namespace icomp {
+namespace io_detail {
+
+enum class PlyType { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64, Invalid };
+
+inline PlyType ply_type(std::string_view name) {
+  if (name == "char" || name == "int8") return PlyType::Int8;
+  if (name == "uchar" || name == "uint8") return PlyType::UInt8;
+  if (name == "short" || name == "int16") return PlyType::Int16;
+  if (name == "ushort" || name == "uint16") return PlyType::UInt16;
+  if (name == "int" || name == "int32") return PlyType::Int32;
+  if (name == "uint" || name == "uint32") return PlyType::UInt32;
+  if (name == "float" || name == "float32") return PlyType::Float32;
+  if (name == "double" || name == "float64") return PlyType::Float64;
+  return PlyType::Invalid;
+}
+
+inline size_t ply_size(PlyType t) {
+  switch (t) {
+    case PlyType::Int8: case PlyType::UInt8: return 1;
+    case PlyType::Int16: case PlyType::UInt16: return 2;
+    case PlyType::Int32: case PlyType::UInt32: case PlyType::Float32: return 4;
+    case PlyType::Float64: return 8;
+    case PlyType::Invalid: return 0;
+  }
+  return 0;
+}
+
+struct PlyProperty {
+  std::string name;
+  PlyType type = PlyType::Invalid;        // the item type of a list
+  PlyType count_type = PlyType::Invalid;  // Invalid for a scalar property
+  bool is_list() const { return count_type != PlyType::Invalid; }
+};
+
+struct PlyElement {
+  std::string name;
+  int64_t count = 0;
+  std::vector<PlyProperty> properties;
+  int line = 0;  // of its header line, for messages
+};
+
+// The body after end_header: values read one at a time, as text tokens or binary scalars.
+class PlyBody {
+ public:
+  PlyBody(TextScanner& header, std::string_view bytes, bool binary, bool big_endian)
+      : text_(header), bytes_(bytes), offset_(header.position()), binary_(binary), big_endian_(big_endian) {}
+
+  bool binary() const { return binary_; }
+  size_t remaining() const { return binary_ ? bytes_.size() - offset_ : text_.remaining(); }
+
+  bool read(PlyType t, double& value) {
+    if (!binary_) return text_.skip_to_token(false) && text_.read_double(value);
+    const size_t n = ply_size(t);
+    if (bytes_.size() - offset_ < n) return false;
+    unsigned char b[8];
+    std::memcpy(b, bytes_.data() + offset_, n);
+    offset_ += n;
+    if (big_endian_) std::reverse(b, b + n);
+    switch (t) {
+      case PlyType::Int8: value = static_cast<int8_t>(b[0]); break;
+      case PlyType::UInt8: value = b[0]; break;
+      case PlyType::Int16: { int16_t v; std::memcpy(&v, b, 2); value = v; break; }
+      case PlyType::UInt16: { uint16_t v; std::memcpy(&v, b, 2); value = v; break; }
+      case PlyType::Int32: { int32_t v; std::memcpy(&v, b, 4); value = v; break; }
+      case PlyType::UInt32: { uint32_t v; std::memcpy(&v, b, 4); value = v; break; }
+      case PlyType::Float32: { float v; std::memcpy(&v, b, 4); value = v; break; }
+      case PlyType::Float64: { std::memcpy(&value, b, 8); break; }
+      case PlyType::Invalid: return false;
+    }
+    return true;
+  }
+
+  // Text errors name the line; binary ones the element (the caller's message) and the byte offset.
+  Error error(const std::string& message) const {
+    if (!binary_) return text_.error(message);
+    return make_error(ErrorCode::Parse, text_.filename() + ": " + message + " (at byte " + std::to_string(offset_) + ")");
+  }
+
+ private:
+  TextScanner& text_;
+  std::string_view bytes_;
+  size_t offset_;
+  bool binary_, big_endian_;
+};
+
+}  // namespace io_detail
+
+inline Expected<Mesh> read_ply_bytes(std::string_view bytes, const std::string& filename) {
+  using namespace io_detail;
+  TextScanner in(bytes, filename);
+  if (!in.skip_to_token(false)) return in.error("empty file (expected 'ply')");
+  if (in.token() != "ply") return in.error("expected 'ply' header");
+  in.skip_line();
+  std::string format;
+  std::vector<PlyElement> elements;
+  std::map<int64_t, std::string> comment_names;  // "comment label <id> <name>"
+  for (;;) {
+    if (!in.skip_to_token(false)) return in.error("file ends inside the header (no 'end_header')");
+    const std::string_view keyword = in.token();
+    in.skip_blanks(false);
+    if (keyword == "end_header") {
+      in.rest_of_line();
+      if (in.peek() == '\n') in.advance();
+      break;
+    }
+    if (keyword == "format") {
+      format = std::string(in.token());
+      if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
+        return in.error("unknown format '" + format.substr(0, 24) + "'");
+    } else if (keyword == "comment") {
+      if (in.token() == "label") {
+        int64_t id;
+        if (in.skip_blanks(false) && in.read_int(id) && in.skip_blanks(false))
+          comment_names[id] = std::string(in.rest_of_line());
+      }
+    } else if (keyword == "element") {
+      PlyElement e;
+      e.name = std::string(in.token());
+      e.line = in.line();
+      if (!in.skip_blanks(false) || !in.read_int(e.count) || e.count < 0)
+        return in.error("element " + e.name + ": expected a count, found " + in.what_is_here());
+      elements.push_back(std::move(e));
+    } else if (keyword == "property") {
+      if (elements.empty()) return in.error("property before any element");
+      PlyProperty p;
+      std::string_view type = in.token();
+      if (type == "list") {
+        in.skip_blanks(false);
+        p.count_type = ply_type(in.token());
+        in.skip_blanks(false);
+        type = in.token();
+        if (p.count_type == PlyType::Invalid || p.count_type == PlyType::Float32 || p.count_type == PlyType::Float64)
+          return in.error("property list: bad count type");
+      }
+      p.type = ply_type(type);
+      if (p.type == PlyType::Invalid) return in.error("unknown property type '" + std::string(type.substr(0, 24)) + "'");
+      in.skip_blanks(false);
+      p.name = std::string(in.token());
+      elements.back().properties.push_back(std::move(p));
+    } else if (keyword != "obj_info") {
+      return in.error("unexpected '" + std::string(keyword.substr(0, 24)) + "' in the header");
+    }
+    in.skip_line();
+  }
+  if (format.empty()) return in.error("the header has no 'format' line");
+  PlyBody body(in, bytes, format != "ascii", format == "binary_big_endian");
+
+  std::vector<double> xyz;
+  std::vector<int> triangles, corners, face_values;
+  std::vector<int> triangle_values;  // the label property per triangle
+  bool have_vertices = false, have_labels = false;
+  for (const PlyElement& e : elements) {
+    // Each element takes at least its scalar bytes (binary) or 2 characters per value (text).
+    size_t least = 0;
+    for (const PlyProperty& p : e.properties)
+      least += body.binary() ? ply_size(p.is_list() ? p.count_type : p.type) : 2;
+    if (e.count > 0 && (least == 0 || uint64_t(e.count) > body.remaining() / least + 1))
+      return make_error(ErrorCode::Parse, filename + ":" + std::to_string(e.line) + ": element " + e.name +
+                                              " claims " + std::to_string(e.count) + " entries but only " +
+                                              std::to_string(body.remaining()) + " bytes follow");
+    const bool is_vertex = e.name == "vertex", is_face = e.name == "face";
+    int axis[3] = {-1, -1, -1}, indices = -1, label = -1;
+    for (int k = 0; k < static_cast<int>(e.properties.size()); ++k) {
+      const PlyProperty& p = e.properties[static_cast<size_t>(k)];
+      if (is_vertex && !p.is_list() && (p.name == "x" || p.name == "y" || p.name == "z")) axis[p.name[0] - 'x'] = k;
+      if (is_face && p.is_list() && (p.name == "vertex_indices" || p.name == "vertex_index")) indices = k;
+      if (is_face && !p.is_list() && p.name == "label") label = k;
+    }
+    if (is_vertex) {
+      if (axis[0] < 0 || axis[1] < 0 || axis[2] < 0)
+        return make_error(ErrorCode::Parse, filename + ":" + std::to_string(e.line) + ": vertex element lacks x, y or z");
+      xyz.reserve(static_cast<size_t>(3 * e.count));
+      have_vertices = true;
+    }
+    if (is_face) {
+      if (indices < 0)
+        return make_error(ErrorCode::Parse, filename + ":" + std::to_string(e.line) + ": face element has no vertex_indices list");
+      if (!have_vertices)
+        return make_error(ErrorCode::Parse, filename + ":" + std::to_string(e.line) + ": face element before the vertex element");
+      triangles.reserve(static_cast<size_t>(3 * e.count));
+      have_labels = label >= 0;
+    }
+    const int64_t nv = static_cast<int64_t>(xyz.size() / 3);
+    for (int64_t i = 0; i < e.count; ++i) {
+      const std::string what = e.name + " " + std::to_string(i);
+      double position[3] = {0, 0, 0}, label_value = 0;
+      corners.clear();
+      for (int k = 0; k < static_cast<int>(e.properties.size()); ++k) {
+        const PlyProperty& p = e.properties[static_cast<size_t>(k)];
+        double value;
+        if (!p.is_list()) {
+          if (!body.read(p.type, value)) return body.error(what + ": expected property " + p.name);
+          if (k == axis[0] || k == axis[1] || k == axis[2]) {
+            if (!std::isfinite(value)) return body.error(what + " has a non-finite coordinate");
+            position[p.name[0] - 'x'] = value;
+          }
+          if (k == label) label_value = value;
+          continue;
+        }
+        double n;
+        if (!body.read(p.count_type, n) || n < 0 || n != std::floor(n))
+          return body.error(what + ": expected the length of list " + p.name);
+        if (n * double(body.binary() ? ply_size(p.type) : 2) > double(body.remaining()) + 1)
+          return body.error(what + ": list " + p.name + " claims " + std::to_string(int64_t(n)) +
+                            " items, more than the file holds");
+        for (int64_t j = 0; j < int64_t(n); ++j) {
+          if (!body.read(p.type, value)) return body.error(what + ": expected item " + std::to_string(j + 1) + " of " + p.name);
+          if (k != indices) continue;
+          if (value < 0 || value >= double(nv) || value != std::floor(value))
+            return body.error(what + " has index " + std::to_string(int64_t(value)) + " but the mesh has " +
+                              std::to_string(nv) + " vertices");
+          corners.push_back(static_cast<int>(value));
+        }
+      }
+      if (is_vertex) xyz.insert(xyz.end(), position, position + 3);
+      if (is_face) {
+        const size_t before = triangles.size();
+        const std::string why = fan_triangulate(xyz, corners, triangles);
+        if (!why.empty()) return body.error(what + " " + why);
+        if (label_value < INT32_MIN || label_value > INT32_MAX || label_value != std::floor(label_value))
+          return body.error(what + " has label " + std::to_string(label_value) + ", not an integer");
+        triangle_values.insert(triangle_values.end(), (triangles.size() - before) / 3, static_cast<int>(label_value));
+      }
+    }
+  }
+  if (!have_vertices) return make_error(ErrorCode::Parse, filename + ": no vertex element");
+  std::vector<int> labels;
+  std::vector<std::string> names;
+  if (have_labels && !triangle_values.empty()) {
+    std::vector<int> distinct = triangle_values;
+    std::sort(distinct.begin(), distinct.end());
+    distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
+    for (int v : distinct) {
+      auto it = comment_names.find(v);
+      names.push_back(it == comment_names.end() ? std::to_string(v) : it->second);
+    }
+    for (int v : triangle_values)
+      labels.push_back(static_cast<int>(std::lower_bound(distinct.begin(), distinct.end(), v) - distinct.begin()));
+  }
+  return build_mesh(file_name_of(filename), xyz, triangles, labels, std::move(names));
+}
+
+inline Expected<Mesh> read_ply(const std::string& path) {
+  ICOMP_TRY_ASSIGN(const std::string bytes, read_file(path));
+  return read_ply_bytes(bytes, path);
+}
+
+namespace io_detail {
+
+inline std::string ply_header(const Mesh& mesh, const char* format) {
+  std::string h = std::string("ply\nformat ") + format + " 1.0\ncomment written by icomp\n";
+  if (mesh.has_labels())
+    for (size_t id = 0; id < mesh.label_names.size(); ++id)
+      h += "comment label " + std::to_string(id) + " " + mesh.label_names[id] + "\n";
+  h += "element vertex " + std::to_string(mesh.V.rows()) + "\nproperty double x\nproperty double y\nproperty double z\n";
+  h += "element face " + std::to_string(mesh.F.rows()) + "\nproperty list uchar int vertex_indices\n";
+  if (mesh.has_labels()) h += "property int label\n";
+  return h + "end_header\n";
+}
+
+}  // namespace io_detail
+
+// Binary little-endian PLY with double positions (exact) and the per-face label property.
+// The mesh must pass validate_mesh (write_ply checks it).
+inline std::string write_ply_binary(const Mesh& mesh) {
+  std::string out = io_detail::ply_header(mesh, "binary_little_endian");
+  out.reserve(out.size() + 24 * static_cast<size_t>(mesh.V.rows()) + 17 * static_cast<size_t>(mesh.F.rows()));
+  auto store_double = [&](double v) {
+    uint64_t bits;
+    std::memcpy(&bits, &v, 8);
+    io_detail::store_le32(out, static_cast<uint32_t>(bits));
+    io_detail::store_le32(out, static_cast<uint32_t>(bits >> 32));
+  };
+  for (Eigen::Index i = 0; i < mesh.V.rows(); ++i)
+    for (int c = 0; c < 3; ++c) store_double(mesh.V(i, c));
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
+    out += '\3';
+    for (int c = 0; c < 3; ++c) io_detail::store_le32(out, static_cast<uint32_t>(mesh.F(f, c)));
+    if (mesh.has_labels()) io_detail::store_le32(out, static_cast<uint32_t>(mesh.labels(f)));
+  }
+  return out;
+}
+
+inline std::string write_ply_ascii(const Mesh& mesh) {
+  std::string out = io_detail::ply_header(mesh, "ascii");
+  for (Eigen::Index i = 0; i < mesh.V.rows(); ++i) {
+    for (int c = 0; c < 3; ++c) {
+      if (c) out += ' ';
+      io_detail::append_double(out, mesh.V(i, c));
+    }
+    out += '\n';
+  }
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
+    out += "3 " + std::to_string(mesh.F(f, 0)) + " " + std::to_string(mesh.F(f, 1)) + " " + std::to_string(mesh.F(f, 2));
+    if (mesh.has_labels()) out += " " + std::to_string(mesh.labels(f));
+    out += '\n';
+  }
+  return out;
+}
+
+inline Status write_ply(const std::string& path, const Mesh& mesh) {
+  ICOMP_TRY(io_detail::validate_for_writing(path, mesh));
+  return write_file(path, write_ply_binary(mesh));
+}
+
+}  // namespace icomp

@@ -1,0 +1,404 @@
+#!/usr/bin/env node
+// Drives the configurator page (web/) in Debian's headless Chromium through playwright-core.
+//   node tests/browser/browser_test.mjs --test NAME [--out DIR] [--wasm-dir DIR] [--mock] [--timeout-min N]
+// NAME: open_kit | bad_kit | layout | build_example | bad_upload | paint | all
+//   open_kit, bad_kit, layout  need no wasm (they use the hand-made fixture kit);
+//   build_example, bad_upload, paint need build/wasm/wasm/icomp.mjs (or --mock: the JS test double in
+//   tests/browser/mock_wasm, which only exercises the page's worker/progress/error paths).
+// Prints one JSON summary; exit 0 = pass, 1 = fail, 77 = skipped (wasm module not built; ctest: SKIP_RETURN_CODE 77).
+import { chromium } from 'playwright-core';
+import { mkdtempSync, mkdirSync, rmSync, readFileSync, writeFileSync, existsSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { dirname, join, resolve } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { createRequire } from 'node:module';
+import { createIcompServer, defaultMounts, listen } from '../../web/serve.mjs';
+import { writeFixtureKit } from './make_fixture_kit.mjs';
+import { kitFileSet } from './fixture_kit.mjs';
+import { readZip, writeZip } from '../../web/lib/zip.js';
+
+const HERE = dirname(fileURLToPath(import.meta.url));
+const REPO = resolve(HERE, '..', '..');
+const require = createRequire(join(REPO, 'package.json'));
+
+// ------------------------------------------------------------------ arguments
+const argv = process.argv.slice(2);
+const opt = (k, d) => { const i = argv.indexOf(k); return i >= 0 ? argv[i + 1] : d; };
+const flag = (k) => argv.includes(k);
+const TESTS = ['open_kit', 'bad_kit', 'layout', 'build_example', 'bad_upload', 'paint'];
+const NEEDS_WASM = new Set(['build_example', 'bad_upload', 'paint']);
+const which = opt('--test', 'all');
+if (which !== 'all' && !TESTS.includes(which)) { console.error(`unknown --test ${which}; one of ${TESTS.join(', ')}, all`); process.exit(2); }
+const OUT = resolve(opt('--out', join(tmpdir(), 'icomp-browser-test')));
+const WASM_DIR = resolve(opt('--wasm-dir', join(REPO, 'build', 'wasm', 'wasm')));
+const MOCK = flag('--mock');
+const BUILD_TIMEOUT = Number(opt('--timeout-min', '20')) * 60000;
+mkdirSync(OUT, { recursive: true });
+
+const wasmBuilt = existsSync(join(WASM_DIR, 'icomp.mjs'));
+const selected = which === 'all' ? TESTS : [which];
+const runnable = selected.filter((t) => !NEEDS_WASM.has(t) || MOCK || wasmBuilt);
+if (!runnable.length) {
+  console.log(JSON.stringify({ test: which, skipped: true, reason: `wasm module not built (${join(WASM_DIR, 'icomp.mjs')}); use --mock for the test double` }));
+  process.exit(77);
+}
+
+// ------------------------------------------------------------------ helpers
+class Check {
+  constructor() { this.checks = []; this.metrics = {}; this.screenshots = []; }
+  ok(name, cond, detail) { this.checks.push({ name, ok: !!cond, ...(detail !== undefined ? { detail } : {}) }); return !!cond; }
+  get passed() { return this.checks.every((c) => c.ok); }
+}
+
+async function waitState(page, states, timeout) {
+  await page.waitForFunction((s) => window.__icomp && s.includes(window.__icomp.state), states, { timeout, polling: 100 });
+  return page.evaluate(() => ({ state: window.__icomp.state, error: window.__icomp.error }));
+}
+
+// Fraction of the central region (middle 50% x 50%) of the canvas whose colour differs clearly from
+// the background (sampled at the top-left corner).
+async function coverage(page) {
+  return page.evaluate(() => {
+    const c = document.getElementById('view');
+    const w = c.width, h = c.height;
+    const tmp = document.createElement('canvas');
+    tmp.width = w; tmp.height = h;
+    const g = tmp.getContext('2d');
+    g.drawImage(c, 0, 0);
+    const bg = g.getImageData(2, 2, 1, 1).data;
+    const x0 = Math.floor(w / 4), y0 = Math.floor(h / 4), ww = Math.floor(w / 2), hh = Math.floor(h / 2);
+    const d = g.getImageData(x0, y0, ww, hh).data;
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4) if (Math.abs(d[i] - bg[0]) + Math.abs(d[i + 1] - bg[1]) + Math.abs(d[i + 2] - bg[2]) > 40) n++;
+    return { fraction: n / (ww * hh), background: [bg[0], bg[1], bg[2]], size: [w, h] };
+  });
+}
+
+async function shot(page, t, name, fullPage = false) {
+  const p = join(OUT, `${name}.png`);
+  await page.screenshot({ path: p, fullPage });
+  t.screenshots.push(p);
+}
+
+async function validateGlb(bytes, name) {
+  const validator = require('gltf-validator');
+  const r = await validator.validateBytes(new Uint8Array(bytes), { uri: name, format: 'glb', maxIssues: 50 });
+  return { errors: r.issues.numErrors, warnings: r.issues.numWarnings, messages: r.issues.messages.filter((m) => m.severity === 0).slice(0, 5).map((m) => `${m.code} ${m.pointer ?? ''} ${m.message}`) };
+}
+
+function glbJson(bytes) {
+  const dv = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+  return JSON.parse(new TextDecoder().decode(bytes.subarray(20, 20 + dv.getUint32(12, true))));
+}
+
+async function downloadFrom(page, selector) {
+  const [dl] = await Promise.all([page.waitForEvent('download', { timeout: 30000 }), page.click(selector)]);
+  const p = await dl.path();
+  const bytes = new Uint8Array(readFileSync(p));
+  writeFileSync(join(OUT, dl.suggestedFilename()), bytes);
+  return { name: dl.suggestedFilename(), bytes };
+}
+
+// Chooses `value` (a component's mesh name) in a slot's select; returns in-page and wall times.
+async function changeSlot(page, slotName, mesh) {
+  const slug = slotName.replace(/[^A-Za-z0-9_-]+/g, '_');
+  const value = await page.evaluate(({ slug, mesh }) => {
+    const sel = document.querySelector(`[data-testid="slot-select-${slug}"]`);
+    return [...sel.options].find((o) => o.textContent === mesh.replace(/\.[a-z0-9]+$/i, ''))?.value ?? null;
+  }, { slug, mesh });
+  if (value === null) throw new Error(`slot ${slotName} has no option ${mesh}`);
+  const t0 = Date.now();
+  await page.selectOption(`[data-testid="slot-select-${slug}"]`, value);
+  await page.waitForFunction(({ slotName, mesh }) => window.__icomp.slots.find((s) => s.name === slotName)?.selected === mesh &&
+    window.__icomp.lastSwap?.frameMs != null, { slotName, mesh }, { timeout: 10000, polling: 'raf' });
+  const wall = Date.now() - t0;
+  const swap = await page.evaluate(() => window.__icomp.lastSwap);
+  return { swapMs: swap.ms, frameMs: swap.frameMs, wallMs: wall };
+}
+
+const boxOf = (placements, slotName) => placements.find((p) => p.slotName === slotName);
+
+async function openFixtureFolder(page, t) {
+  const kitDir = join(OUT, 'fixture-kit');
+  rmSync(kitDir, { recursive: true, force: true });
+  writeFixtureKit(kitDir);
+  await page.setInputFiles('#kit-folder', kitDir);
+  const st = await waitState(page, ['ready', 'error'], 60000);
+  t.ok('fixture kit folder opens', st.state === 'ready', st);
+  return kitDir;
+}
+
+// ------------------------------------------------------------------ sub-tests
+const suite = {
+  async open_kit(page, t) {
+    await openFixtureFolder(page, t);
+    const h = await page.evaluate(() => window.__icomp);
+    t.ok('three slot panels', h.slots.length === 3 && (await page.locator('.slot').count()) === 3, h.slots.map((s) => s.name));
+    t.ok('combinations = 2·2·2 = 8 (hook and text)', h.combinations === 8 && /8 combinations/.test(await page.textContent('[data-testid="combinations"]')), h.combinations);
+    const cov0 = await coverage(page);
+    t.ok('canvas centre shows the chimera', cov0.fraction > 0.03, cov0);
+    // frames stack the parts: head sits on the torso top, legs hang from the torso bottom (0.5 mm)
+    const stacked = (pl) => {
+      const torso = boxOf(pl, 'torso'), head = boxOf(pl, 'head'), legs = boxOf(pl, 'legs');
+      return { headOnTorso: Math.abs(head.min[1] - torso.max[1]), legsUnderTorso: Math.abs(legs.max[1] - torso.min[1]),
+               headCentred: Math.hypot(head.min[0] + head.max[0], head.min[2] + head.max[2]) / 2 };
+    };
+    let s = stacked(h.placements);
+    t.ok('blocky assembly: parts meet at the borders', s.headOnTorso < 0.5 && s.legsUnderTorso < 0.5 && s.headCentred < 0.5, s);
+    await shot(page, t, 'open_kit-1280-initial');
+
+    const a = await changeSlot(page, 'head', 'round'), b = await changeSlot(page, 'legs', 'round');
+    t.metrics.slotChange = [a, b];
+    t.ok('slot change re-renders within 100 ms (in-page swap+render)', a.swapMs < 100 && b.swapMs < 100, [a.swapMs, b.swapMs]);
+    const h2 = await page.evaluate(() => window.__icomp);
+    s = stacked(h2.placements);
+    t.ok('changed slots: round head and legs placed through their own frames', s.headOnTorso < 0.5 && s.legsUnderTorso < 0.5 && s.headCentred < 0.5, s);
+    t.ok('hooks report the new picks', h2.slots.map((x) => x.selected).join() === 'blocky,round,round', h2.slots.map((x) => x.selected));
+    const cov1 = await coverage(page);
+    t.ok('canvas still shows the chimera after the change', cov1.fraction > 0.03, cov1);
+    await shot(page, t, 'open_kit-1280-changed');
+
+    await page.click('#toggle-seams');
+    await shot(page, t, 'open_kit-1280-seams');
+    t.ok('seams toggle pressed', (await page.getAttribute('#toggle-seams', 'aria-pressed')) === 'true');
+    await page.click('#toggle-seams');
+    t.ok('heat toggle enabled (fixture GLBs carry COLOR_0)', !(await page.isDisabled('#toggle-heat')));
+    await page.click('#toggle-heat');
+    await shot(page, t, 'open_kit-1280-heat');
+    const covHeat = await coverage(page);
+    t.ok('heat map renders', covHeat.fraction > 0.03, covHeat);
+    await page.click('#toggle-heat');
+
+    const glb = await downloadFrom(page, '#export-glb');
+    const v = await validateGlb(glb.bytes, glb.name);
+    const gj = glbJson(glb.bytes);
+    t.ok('exported GLB validates with 0 errors', v.errors === 0, v);
+    t.ok('exported GLB has one mesh per slot', gj.meshes?.length === 3, gj.meshes?.map((m) => m.name));
+    const stl = await downloadFrom(page, '#export-stl');
+    const nTri = new DataView(stl.bytes.buffer).getUint32(80, true);
+    t.ok('exported STL is binary with 12 + 288 + 12 triangles', stl.bytes.length === 84 + 50 * nTri && nTri === 312, { nTri, size: stl.bytes.length });
+    const parts = await downloadFrom(page, '#export-components');
+    const entries = await readZip(parts.bytes, parts.name);
+    t.ok('parts zip holds 6 STL + 6 3MF files, byte-identical to the kit', entries.length === 12 &&
+      entries.every((e) => Buffer.compare(Buffer.from(e.bytes), readFileSync(join(OUT, 'fixture-kit', e.name))) === 0), entries.map((e) => e.name));
+
+    const before = (await page.evaluate(() => window.__icomp.slots.map((x) => x.selected))).join();
+    await page.click('#random');
+    const after = (await page.evaluate(() => window.__icomp.slots.map((x) => x.selected))).join();
+    t.ok('random picks another combination', before !== after, { before, after });
+
+    // the same kit as loose files (no folder) and as a zip
+    const flat = kitFileSet().map((f) => { const p = join(OUT, 'fixture-flat', f.name.split('/').pop()); mkdirSync(dirname(p), { recursive: true }); writeFileSync(p, f.bytes); return p; });
+    await page.setInputFiles('#kit-files', flat);
+    let st = await waitState(page, ['ready', 'error'], 60000);
+    t.ok('kit opens from loose files (multi-file input)', st.state === 'ready', st);
+    const zipPath = join(OUT, 'fixture-kit.zip');
+    writeFileSync(zipPath, writeZip(kitFileSet()));
+    await page.setInputFiles('#kit-files', zipPath);
+    st = await waitState(page, ['ready', 'error'], 60000);
+    t.ok('kit opens from a zip', st.state === 'ready' && (await page.evaluate(() => window.__icomp.combinations)) === 8, st);
+  },
+
+  async bad_kit(page, t) {
+    const bad = join(OUT, 'bad-kit');
+    mkdirSync(bad, { recursive: true });
+    writeFileSync(join(bad, 'kit.json'), '{"format": "icomp-kit", "version": 1, "slots": [ oops');
+    await page.setInputFiles('#kit-files', join(bad, 'kit.json'));
+    let st = await waitState(page, ['error'], 30000);
+    let text = await page.textContent('[data-testid="error-text"]');
+    t.ok('broken kit.json: banner names the file and the problem', (await page.isVisible('[data-testid="error-banner"]')) && /kit\.json/.test(text) && /JSON/.test(text), text);
+    await shot(page, t, 'bad_kit-json');
+    await page.click('#banner-close');
+    // valid JSON but a component GLB is missing
+    const files = kitFileSet().filter((f) => f.name !== 'components/head-round.glb');
+    const dir = join(OUT, 'bad-kit-missing');
+    for (const f of files) { const p = join(dir, f.name); mkdirSync(dirname(p), { recursive: true }); writeFileSync(p, f.bytes); }
+    await page.setInputFiles('#kit-folder', dir);
+    st = await waitState(page, ['error'], 30000);
+    text = await page.textContent('[data-testid="error-text"]');
+    t.ok('missing component GLB: banner names it', /head-round/.test(text), text);
+    // a GLB that is not a GLB
+    const dir2 = join(OUT, 'bad-kit-glb');
+    for (const f of kitFileSet()) { const p = join(dir2, f.name); mkdirSync(dirname(p), { recursive: true }); writeFileSync(p, f.name.endsWith('head-round.glb') ? 'not a glb' : f.bytes); }
+    await page.click('#banner-close');
+    await page.setInputFiles('#kit-folder', dir2);
+    st = await waitState(page, ['error'], 30000);
+    text = await page.textContent('[data-testid="error-text"]');
+    t.ok('corrupt GLB: banner names it', /head-round\.glb/.test(text), text);
+    t.ok('page is not blank after errors (header and sidebar visible)', (await page.isVisible('.app-header')) && (await page.isVisible('#slots-card')));
+  },
+
+  async layout(page, t) {
+    await openFixtureFolder(page, t);
+    const measure = () => page.evaluate(() => {
+      const r = (sel) => document.querySelector(sel).getBoundingClientRect();
+      return { scrollW: document.documentElement.scrollWidth, innerW: innerWidth, canvas: r('#view'), slots: r('#slots-card'), toolbar: r('.toolbar') };
+    });
+    let m = await measure();
+    t.ok('1280x800: no horizontal overflow', m.scrollW <= m.innerW, m);
+    t.ok('1280x800: side panel left of the view', m.slots.right <= m.canvas.left && m.canvas.height >= 450, { slots: m.slots, canvas: m.canvas });
+    await shot(page, t, 'layout-1280x800');
+    await page.setViewportSize({ width: 800, height: 1000 });
+    await page.waitForTimeout(300);
+    m = await measure();
+    t.ok('800 wide: no horizontal overflow', m.scrollW <= m.innerW, m);
+    t.ok('800 wide: panels stack (slots below the view)', m.slots.top >= m.canvas.bottom && m.canvas.height >= 300, { slots: m.slots, canvas: m.canvas });
+    await shot(page, t, 'layout-800-wide', true);
+    await page.setViewportSize({ width: 1280, height: 800 });
+    // keyboard: Tab reaches a slot select, and focus is visible
+    let reached = null;
+    for (let i = 0; i < 40 && !reached; ++i) {
+      await page.keyboard.press('Tab');
+      reached = await page.evaluate(() => {
+        const e = document.activeElement;
+        return e?.tagName === 'SELECT' && e.dataset.testid?.startsWith('slot-select') ? { id: e.dataset.testid, shadow: getComputedStyle(e).boxShadow, label: e.getAttribute('aria-label') } : null;
+      });
+    }
+    t.ok('Tab reaches a slot select with visible focus and an aria-label', reached && reached.shadow !== 'none' && reached.label, reached);
+    await page.keyboard.press('ArrowDown');
+    const changed = await page.evaluate(() => window.__icomp.slots.some((s) => s.selected === 'round'));
+    t.ok('arrow key on the focused select changes the component', changed);
+    const unlabeled = await page.evaluate(() => [...document.querySelectorAll('button, select, input')].filter((e) => {
+      if (e.type === 'file') return !e.getAttribute('aria-label');
+      return !(e.getAttribute('aria-label') || e.textContent.trim() || e.labels?.length);
+    }).map((e) => e.id || e.outerHTML.slice(0, 60)));
+    t.ok('every control has an accessible name', unlabeled.length === 0, unlabeled);
+  },
+
+  async build_example(page, t) {
+    await page.waitForFunction(() => window.__icomp.wasm !== 'loading', null, { timeout: 60000 });
+    const wasm = await page.evaluate(() => ({ wasm: window.__icomp.wasm, message: window.__icomp.wasmMessage, version: window.__icomp.version }));
+    if (!t.ok('wasm module loads in the worker', wasm.wasm === 'ready', wasm)) return;
+    await page.click('#load-example');
+    await page.waitForFunction(() => window.__icomp.inputs.some((i) => i.kind === 'mesh') || window.__icomp.state === 'error', null, { timeout: 120000 });
+    const inputs = await page.evaluate(() => window.__icomp.inputs);
+    t.ok('example collection arrives with meshes', inputs.some((i) => i.kind === 'mesh'), inputs.map((i) => i.name));
+    const t0 = Date.now();
+    await page.click('#build-kit');
+    // while the worker builds, the page must stay responsive and the progress bar must move
+    const lag = [], seen = new Set();
+    while (true) {
+      const s = Date.now();
+      const h = await page.evaluate(() => ({ state: window.__icomp.state, p: window.__icomp.progress }));
+      lag.push(Date.now() - s);
+      if (h.p) seen.add(`${h.p.stage}:${h.p.fraction.toFixed(2)}`);
+      if (h.state !== 'building') break;
+      if (Date.now() - t0 > BUILD_TIMEOUT) break;
+      await page.waitForTimeout(100);
+    }
+    const st = await page.evaluate(() => ({ state: window.__icomp.state, error: window.__icomp.error, buildMs: window.__icomp.buildMs }));
+    t.metrics.buildWallMs = Date.now() - t0;
+    t.metrics.buildMs = st.buildMs;
+    t.metrics.maxEvalLagMs = Math.max(...lag);
+    t.ok('kit builds in the worker', st.state === 'ready', st);
+    t.ok('progress was reported', seen.size >= 2, [...seen].slice(0, 12));
+    t.ok('page stays responsive during the build (eval round trip < 1 s)', Math.max(...lag) < 1000, Math.max(...lag));
+    if (st.state !== 'ready') return;
+    await shot(page, t, 'build_example-built');
+    const h = await page.evaluate(() => window.__icomp);
+    const multi = h.slots.filter((s) => s.options.length > 1);
+    t.ok('at least two slots offer a choice', multi.length >= 2, h.slots.map((s) => `${s.name}:${s.options.length}`));
+    const swaps = [];
+    for (const s of multi.slice(0, 2)) swaps.push(await changeSlot(page, s.name, s.options.find((o) => o !== s.selected)));
+    t.metrics.slotChange = swaps;
+    t.ok('slot change re-renders within 100 ms (in-page swap+render)', swaps.every((x) => x.swapMs < 100), swaps.map((x) => x.swapMs));
+    const cov = await coverage(page);
+    t.ok('canvas centre shows the chimera', cov.fraction > 0.03, cov);
+    await shot(page, t, 'build_example-changed');
+    const glb = await downloadFrom(page, '#export-glb');
+    const v = await validateGlb(glb.bytes, glb.name);
+    t.ok('exported GLB validates with 0 errors', v.errors === 0, v);
+  },
+
+  async bad_upload(page, t) {
+    await page.waitForFunction(() => window.__icomp.wasm !== 'loading', null, { timeout: 60000 });
+    if (!t.ok('wasm module loads in the worker', (await page.evaluate(() => window.__icomp.wasm)) === 'ready')) return;
+    const dir = join(OUT, 'bad-upload');
+    mkdirSync(dir, { recursive: true });
+    // a tetrahedron whose last face names vertex 7 of 4
+    writeFileSync(join(dir, 'bad.off'), 'OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 1 2 3\n3 0 3 7\n');
+    writeFileSync(join(dir, 'bad_labels.txt'), 'torso\n1 2\nhead\n3 4\n');
+    await page.setInputFiles('#mesh-files', [join(dir, 'bad.off'), join(dir, 'bad_labels.txt')]);
+    const inputs = await page.evaluate(() => window.__icomp.inputs);
+    t.ok('upload is listed (preview reports the bad index)', inputs.length === 2 && /vertex 7/.test(inputs[0].parseError ?? ''), inputs);
+    await page.click('#build-kit');
+    const st = await waitState(page, ['error', 'ready'], 120000);
+    const text = await page.textContent('[data-testid="error-text"]');
+    t.metrics.errorMessage = text;
+    t.ok('build fails with an error banner', st.state === 'error' && (await page.isVisible('[data-testid="error-banner"]')), st);
+    t.ok('the message comes from the engine and names the file', /bad\.off/.test(text) && text.length > 12, text);
+    t.ok('page is not blank (header, sidebar, view visible)', (await page.isVisible('.app-header')) && (await page.isVisible('#build-card')) && (await page.isVisible('#view')));
+    await shot(page, t, 'bad_upload-error');
+  },
+
+  async paint(page, t) {
+    await page.waitForFunction(() => window.__icomp.wasm !== 'loading', null, { timeout: 60000 });
+    if (!t.ok('wasm module loads in the worker', (await page.evaluate(() => window.__icomp.wasm)) === 'ready')) return;
+    await page.click('#load-example');
+    await page.waitForFunction(() => window.__icomp.inputs.some((i) => i.vertices), null, { timeout: 120000 });
+    const target = (await page.evaluate(() => window.__icomp.inputs)).find((i) => i.vertices);
+    const slug = target.name.replace(/[^A-Za-z0-9_-]+/g, '_');
+    await page.click(`[data-testid="paint-${slug}"]`);
+    t.ok('paint mode opens on the mesh', await page.isVisible('[data-testid="paint-bar"]'));
+    const box = await page.locator('#view').boundingBox();
+    const cx = box.x + box.width / 2, cy = box.y + box.height / 2;
+    await page.mouse.move(cx - 40, cy);
+    await page.mouse.down();
+    for (let i = 0; i <= 10; ++i) await page.mouse.move(cx - 40 + 8 * i, cy + 2 * i);
+    await page.mouse.up();
+    const painted = await page.evaluate(() => window.__icomp.paint.painted);
+    t.ok('dragging over the mesh paints vertices', painted > 0, painted);
+    await shot(page, t, 'paint-mode');
+    await page.click('[data-testid="paint-done"]');
+    t.ok('mesh is marked painted', (await page.evaluate(() => window.__icomp.inputs)).find((i) => i.name === target.name).painted);
+    await page.click('#build-kit');
+    const opts = await page.evaluate(() => window.__icomp.lastBuildOptions);
+    t.ok('buildKit gets {"weights": {mesh: one float per vertex}}', opts.weights[target.name] === target.vertices, { opts, vertices: target.vertices });
+    const st = await waitState(page, ['ready', 'error'], BUILD_TIMEOUT);
+    t.ok('kit builds with the painted weights', st.state === 'ready', st);
+  },
+};
+
+// ------------------------------------------------------------------ run
+const mounts = [...defaultMounts(WASM_DIR), ['/tests/browser/', HERE]];
+const server = createIcompServer(mounts);
+const base = await listen(server, 0);
+const pageUrl = `${base}/web/index.html${MOCK ? '?wasm=/tests/browser/mock_wasm/icomp.mjs' : ''}`;
+const profile = mkdtempSync(join(tmpdir(), 'icomp-chromium-'));
+const args = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+              '--disable-background-networking', '--disable-component-update', '--disable-sync'];
+const results = [];
+let ctx;
+try {
+  ctx = await chromium.launchPersistentContext(profile, {
+    executablePath: '/usr/bin/chromium', headless: true, args, viewport: { width: 1280, height: 800 }, acceptDownloads: true,
+  });
+  for (const name of selected) {
+    if (!runnable.includes(name)) { results.push({ test: name, skipped: true, reason: 'wasm module not built' }); continue; }
+    const t = new Check(), logs = [];
+    const page = await ctx.newPage();
+    await page.setViewportSize({ width: 1280, height: 800 });
+    page.on('console', (m) => { if (!/GPU stall due to ReadPixels/.test(m.text())) logs.push(`[${m.type()}] ${m.text()}`); });
+    page.on('pageerror', (e) => logs.push(`[pageerror] ${e.message}`));
+    const t0 = Date.now();
+    try {
+      await page.goto(pageUrl);
+      await page.waitForFunction(() => window.__icomp?.pageReady, null, { timeout: 30000 });
+      await suite[name](page, t);
+    } catch (e) {
+      t.ok('test ran to completion', false, String(e?.stack ?? e).split('\n').slice(0, 4).join(' | '));
+      try { await shot(page, t, `${name}-failure`); } catch { /* page may be gone */ }
+    }
+    t.ok('no uncaught page errors', !logs.some((l) => l.startsWith('[pageerror]')), logs.filter((l) => l.startsWith('[pageerror]')));
+    results.push({ test: name, ok: t.passed, seconds: (Date.now() - t0) / 1000, checks: t.checks, metrics: t.metrics, screenshots: t.screenshots, logs: logs.slice(-30) });
+    await page.close();
+  }
+} finally {
+  await ctx?.close();
+  rmSync(profile, { recursive: true, force: true });
+  server.close();
+}
+const ran = results.filter((r) => !r.skipped);
+const summary = { url: pageUrl, mock: MOCK, wasmDir: WASM_DIR, out: OUT, ok: ran.every((r) => r.ok), results };
+console.log(JSON.stringify(summary, null, 1));
+process.exitCode = summary.ok ? 0 : 1;

@@ -1,0 +1,42 @@
+// TEST DOUBLE of build/wasm/wasm/icomp.mjs (notes/apis.md "wasm module"), used only by the browser
+// tests' --mock mode while the real module is not built. It checks its inputs the way the real
+// module is expected to (mesh indices in range, weights one per vertex) and returns the hand-made
+// fixture kit; it does not compute anything from the meshes.
+import { kitFileSet, fixtureCollection } from '../fixture_kit.mjs';
+import { parseMesh, extensionOf, MESH_EXTENSIONS } from '../../../web/lib/meshparse.js';
+
+const enc = new TextEncoder();
+
+function busy(ms) { const t = performance.now(); while (performance.now() - t < ms) { /* emulate a synchronous stage */ } }
+
+export default async function createIcomp() {
+  return {
+    version: () => 'mock-0 (browser-test double)',
+    exampleCollection: (count, seed) => fixtureCollection(),
+    inspectCollection: (files) => JSON.stringify({ meshes: files.filter((f) => MESH_EXTENSIONS.includes(extensionOf(f.name))).map((f) => f.name) }),
+    buildKit(files, optionsJson, onProgress) {
+      let options = {};
+      try { options = optionsJson ? JSON.parse(optionsJson) : {}; } catch (e) { throw new Error(`options: not valid JSON: ${e.message}`); }
+      const meshes = files.filter((f) => MESH_EXTENSIONS.includes(extensionOf(f.name)));
+      if (!meshes.length) throw new Error('collection: no mesh files among the inputs');
+      const vertexCount = new Map();
+      for (const f of meshes) vertexCount.set(f.name, parseMesh(f.name, f.bytes).positions.length / 3);
+      for (const [name, w] of Object.entries(options.weights ?? {})) {
+        if (!vertexCount.has(name)) throw new Error(`options.weights: no input mesh named ${name}`);
+        if (w.length !== vertexCount.get(name)) throw new Error(`options.weights: ${name} has ${vertexCount.get(name)} vertices but ${w.length} weights`);
+      }
+      const stages = ['reading meshes', 'aligning', 'optimizing contours', 'deforming components', 'sealing caps', 'writing kit'];
+      for (const [i, s] of stages.entries()) {
+        for (let k = 0; k <= 4; ++k) {
+          if (onProgress(s, (i + k / 4) / stages.length) === false) throw new Error('build cancelled');
+          busy(40);
+        }
+      }
+      onProgress('done', 1);
+      const kit = kitFileSet().filter((f) => f.name !== 'report.json');
+      kit.push({ name: 'report.json', bytes: enc.encode(JSON.stringify({ generator: 'mock', options, inputs: meshes.map((f) => f.name) }) + '\n') });
+      return kit;
+    },
+    assemble() { throw new Error('assemble is not provided by the browser-test double'); },
+  };
+}

@@ -1,0 +1,523 @@
+// Components (§6): partition, RBF caps, connectors, watertightness, print scale, 3MF export.
+#define ICOMP_GLTF_IMPLEMENTATION
+#include <doctest/doctest.h>
+
+#include <Eigen/Geometry>
+#include <array>
+#include <cmath>
+#include <map>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <sys/stat.h>
+
+#include "icomp/components/partition.hpp"
+#include "icomp/components/print_scale.hpp"
+#include "icomp/components/rbf_cap.hpp"
+#include "icomp/components/seal.hpp"
+#include "icomp/components/triangulate.hpp"
+#include "icomp/components/watertight.hpp"
+#include "icomp/io/mesh_io.hpp"
+#include "icomp/io/threemf.hpp"
+#include "test_support.hpp"
+
+using namespace icomp;
+
+namespace {
+
+constexpr int kRing = 48;  // vertices per ring of the test tubes
+constexpr double kRadius = 12.0;
+
+// Shape of the border ring (mm): a lopsided, non-planar closed curve, the same in every tube.
+Eigen::Vector3d ring_point(double theta, double scale, double z) {
+  const double r = kRadius * scale * (1 + 0.1 * std::cos(theta) + 0.05 * std::sin(2 * theta));
+  return {r * std::cos(theta), r * std::sin(theta), z + 0.8 * std::sin(2 * theta)};
+}
+
+// A closed tube (capsule): rings at heights z[k] scaled by s[k], closed by a pole at each end.
+// Faces below ring `border_ring` are slot 0, the rest slot 1; the border loop runs clockwise seen
+// from +z, so slot 0 is on its left seen from outside.
+struct Tube {
+  Mesh mesh;
+  Eigen::VectorXi face_slot;
+  std::vector<int> loop;
+};
+
+Tube make_tube(const std::vector<double>& z, const std::vector<double>& s, int border_ring, const std::string& name) {
+  Tube t;
+  const int K = static_cast<int>(z.size());
+  t.mesh.name = name;
+  t.mesh.V.resize(K * kRing + 2, 3);
+  for (int k = 0; k < K; ++k)
+    for (int j = 0; j < kRing; ++j) t.mesh.V.row(k * kRing + j) = ring_point(2 * M_PI * j / kRing, s[k], z[k]).transpose();
+  const int bottom = K * kRing, top = bottom + 1;
+  t.mesh.V.row(bottom) << 0, 0, z.front() - 4;
+  t.mesh.V.row(top) << 0, 0, z.back() + 4;
+  std::vector<std::array<int, 4>> faces;  // a, b, c, slot
+  for (int j = 0; j < kRing; ++j) {
+    const int j1 = (j + 1) % kRing;
+    faces.push_back({bottom, j1, j, 0});
+    for (int k = 0; k + 1 < K; ++k) {
+      const int a = k * kRing + j, b = k * kRing + j1, c = (k + 1) * kRing + j1, d = (k + 1) * kRing + j;
+      const int slot = k < border_ring ? 0 : 1;
+      faces.push_back({a, b, c, slot});
+      faces.push_back({a, c, d, slot});
+    }
+    faces.push_back({top, (K - 1) * kRing + j, (K - 1) * kRing + j1, 1});
+  }
+  t.mesh.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  t.face_slot.resize(static_cast<Eigen::Index>(faces.size()));
+  for (size_t f = 0; f < faces.size(); ++f) {
+    t.mesh.F.row(f) << faces[f][0], faces[f][1], faces[f][2];
+    t.face_slot(f) = faces[f][3];
+  }
+  for (int j = kRing - 1; j >= 0; --j) t.loop.push_back(border_ring * kRing + j);
+  return t;
+}
+
+Eigen::Matrix4d rigid(const Eigen::Vector3d& axis, double angle, const Eigen::Vector3d& shift) {
+  Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
+  M.topLeftCorner<3, 3>() = Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
+  M.topRightCorner<3, 1>() = shift;
+  return M;
+}
+
+Eigen::MatrixXd apply(const Eigen::Matrix4d& T, const Eigen::MatrixXd& V) {
+  return ((V * T.topLeftCorner<3, 3>().transpose()).rowwise() + T.topRightCorner<3, 1>().transpose()).eval();
+}
+
+// Two differently shaped tubes sharing the border ring; the second is moved by a rigid motion.
+// Returns the border input for the ring border (components keep their own coordinates).
+struct Kit2 {
+  std::vector<Component> parts;  // tube 0 slot 0, tube 0 slot 1, tube 1 slot 0, tube 1 slot 1
+  Eigen::MatrixXd common_loop;
+  std::vector<Eigen::Matrix4d> frames;
+};
+
+Kit2 make_kit() {
+  Kit2 kit;
+  Tube t0 = make_tube({-24, -18, -12, -6, -2, 0, 2, 6, 12, 18}, {0.6, 0.9, 1.1, 1.15, 1.05, 1.0, 1.0, 1.1, 0.95, 0.6}, 5, "tube0");
+  Tube t1 = make_tube({-14, -9, -4, -1.5, 0, 1.5, 4, 9, 22}, {0.5, 0.95, 1.25, 1.05, 1.0, 0.95, 0.8, 1.2, 0.5}, 4, "tube1");
+  // The common frame: the ring's centroid at the origin (rings are identical before the motion).
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (int v : t0.loop) centroid += t0.mesh.V.row(v).transpose();
+  centroid /= static_cast<double>(t0.loop.size());
+  kit.common_loop.resize(static_cast<Eigen::Index>(t0.loop.size()), 3);
+  for (size_t i = 0; i < t0.loop.size(); ++i) kit.common_loop.row(i) = t0.mesh.V.row(t0.loop[i]) - centroid.transpose();
+  const Eigen::Matrix4d to_ring = rigid(Eigen::Vector3d::UnitZ(), 0, centroid);
+  const Eigen::Matrix4d motion = rigid(Eigen::Vector3d(1, 2, 0.5), 0.7, Eigen::Vector3d(40, -5, 3));
+  t1.mesh.V = apply(motion, t1.mesh.V);
+  for (Tube* t : {&t0, &t1}) {
+    auto parts = partition_mesh(t->mesh, t->face_slot, {{"torso|head", 0, 1, t->loop}});
+    REQUIRE_MESSAGE(parts.has_value(), parts.error().message);
+    for (Component& c : *parts) kit.parts.push_back(std::move(c));
+  }
+  kit.frames = {to_ring, to_ring, motion * to_ring, motion * to_ring};
+  return kit;
+}
+
+BorderInput border_input(const Kit2& kit) {
+  BorderInput in;
+  in.name = "torso|head";
+  in.slot_a = 0;
+  in.slot_b = 1;
+  in.common_loop = kit.common_loop;
+  for (size_t k = 0; k < kit.parts.size(); ++k)
+    in.components.push_back({&kit.parts[k].mesh, kit.parts[k].loops[0].loop, kit.frames[k], kit.parts[k].slot});
+  return in;
+}
+
+bool point_inside(const TriangleTree& tree, const Eigen::Vector3d& p) {
+  return tree.all_hits(p, Eigen::Vector3d(0.31, 0.57, 0.76)).size() % 2 == 1;
+}
+
+}  // namespace
+
+TEST_CASE("partition splits a tube along its ring into two components bounded by exactly that loop") {
+  Tube t = make_tube({-10, -5, 0, 5, 10}, {0.8, 1, 1, 1, 0.8}, 2, "tube");
+  auto parts = partition_mesh(t.mesh, t.face_slot, {{"a|b", 0, 1, t.loop}});
+  REQUIRE_MESSAGE(parts.has_value(), parts.error().message);
+  REQUIRE(parts->size() == 2);
+  int faces = 0;
+  for (const Component& c : *parts) {
+    faces += c.mesh.num_faces();
+    REQUIRE(c.loops.size() == 1);
+    const std::vector<int>& loop = c.loops[0].loop;
+    REQUIRE(loop.size() == t.loop.size());
+    for (size_t i = 0; i < loop.size(); ++i) {
+      CHECK(c.mesh_vertex(loop[i]) == t.loop[i]);
+      CHECK((c.mesh.V.row(loop[i]) - t.mesh.V.row(t.loop[i])).norm() == 0.0);
+    }
+    const Topology topo = build_topology(c.mesh);
+    const auto boundary = boundary_loops(c.mesh.F, topo);
+    REQUIRE(boundary.size() == 1);
+    CHECK(boundary[0].size() == t.loop.size());
+    // Vertex and face counts: one ring of loop vertices each, faces split as labelled.
+    for (Eigen::Index v = 0; v < c.mesh_vertex.size(); ++v)
+      CHECK((c.mesh.V.row(v) - t.mesh.V.row(c.mesh_vertex(v))).norm() == 0.0);
+  }
+  CHECK(faces == t.mesh.num_faces());
+  CHECK((*parts)[0].mesh.num_vertices() + (*parts)[1].mesh.num_vertices() == t.mesh.num_vertices() + kRing);
+
+  std::vector<int> reversed(t.loop.rbegin(), t.loop.rend());
+  auto wrong_way = partition_mesh(t.mesh, t.face_slot, {{"a|b", 0, 1, reversed}});
+  REQUIRE_FALSE(wrong_way.has_value());
+  CHECK(wrong_way.error().message.find("'a|b'") != std::string::npos);
+  std::vector<int> off_ring = t.loop;
+  off_ring[3] += kRing;  // a vertex of the next ring: no longer the slots' boundary
+  auto wrong_loop = partition_mesh(t.mesh, t.face_slot, {{"a|b", 0, 1, off_ring}});
+  REQUIRE_FALSE(wrong_loop.has_value());
+  CHECK(wrong_loop.error().message.find("'a|b'") != std::string::npos);
+}
+
+TEST_CASE("triangulated domain with a hole and interior points covers exactly the polygon area") {
+  // A wobbly 40-gon with a triangular hole and grid Steiner points; the triangle areas must sum to
+  // the polygon area minus the hole (1e-9 relative) and every boundary edge must be used once.
+  const int n = 40;
+  Eigen::MatrixXd loop(n, 2);
+  for (int i = 0; i < n; ++i) {
+    const double a = 2 * M_PI * i / n, r = 10 * (1 + 0.15 * std::cos(3 * a));
+    loop.row(i) << r * std::cos(a), r * std::sin(a);
+  }
+  std::vector<Eigen::Vector2d> hole = {{1, 0}, {-1.5, 2}, {-1.5, -2}};
+  const Eigen::MatrixXd grid = grid_inside(loop, 1.0, 0.6);
+  std::vector<Eigen::Vector2d> pts;
+  for (int i = 0; i < n; ++i) pts.push_back(loop.row(i).transpose());
+  for (const auto& h : hole) pts.push_back(h);
+  std::vector<int> steiner;
+  for (Eigen::Index i = 0; i < grid.rows(); ++i) {
+    const Eigen::Vector2d p = grid.row(i).transpose();
+    if (p.norm() < 3.5) continue;
+    steiner.push_back(static_cast<int>(pts.size()));
+    pts.push_back(p);
+  }
+  Eigen::MatrixXd P(static_cast<Eigen::Index>(pts.size()), 2);
+  for (size_t i = 0; i < pts.size(); ++i) P.row(i) = pts[i].transpose();
+  std::vector<int> outer(n), h{n, n + 1, n + 2};
+  for (int i = 0; i < n; ++i) outer[i] = i;
+  auto T = triangulate_domain(P, outer, {h}, steiner, "test domain");
+  REQUIRE_MESSAGE(T.has_value(), T.error().message);
+  double area = 0;
+  double min_area = INFINITY;
+  std::map<std::pair<int, int>, int> directed;
+  for (Eigen::Index t = 0; t < T->rows(); ++t) {
+    const double a = 0.5 * planar::orient(P.row((*T)(t, 0)).transpose(), P.row((*T)(t, 1)).transpose(), P.row((*T)(t, 2)).transpose());
+    area += a;
+    min_area = std::min(min_area, a);
+    for (int k = 0; k < 3; ++k) ++directed[{(*T)(t, k), (*T)(t, (k + 1) % 3)}];
+  }
+  const double expected = planar::signed_area(P, outer) - std::abs(planar::signed_area(P, h));
+  CHECK(std::abs(area - expected) < 1e-9 * expected);
+  CHECK(min_area > 0);
+  // Euler: boundary vertices + 2·interior points + 2·holes − 2 triangles.
+  CHECK(T->rows() == static_cast<Eigen::Index>(n + 3 + 2 * steiner.size() + 2 - 2));
+  for (const auto& [edge, count] : directed) CHECK(count == 1);
+  int used_outer = 0;
+  for (int i = 0; i < n; ++i) used_outer += directed.count({i, (i + 1) % n});
+  CHECK(used_outer == n);
+}
+
+TEST_CASE("a loop that folds over itself in the frame's plane is refused, naming the border") {
+  Eigen::MatrixXd loop(4, 3);
+  loop << 0, 0, 0, 1, 1, 0, 1, 0, 0, 0, 1, 0;  // a bow tie
+  auto cap = fit_cap(loop, {}, Eigen::MatrixXd(0, 2), CapOptions{}, "arm|hand");
+  REQUIRE_FALSE(cap.has_value());
+  CHECK(cap.error().message.find("'arm|hand'") != std::string::npos);
+  CHECK(cap.error().message.find("simple polygon") != std::string::npos);
+}
+
+TEST_CASE("rbf cap fits the loop and is pushed below an obstacle by the interior-point solve") {
+  // A saddle loop (z = 1.5 cos 2θ mm, radius 12 mm) and a flat plate 0.15 mm above the middle: the
+  // unconstrained cap rises above it there, the constrained cap keeps margin below it at every
+  // sample, and costs no more than the unconstrained cap lowered until feasible (a feasible point).
+  const int n = 64;
+  Eigen::MatrixXd loop(n, 3);
+  for (int i = 0; i < n; ++i) {
+    const double a = -2 * M_PI * i / n;
+    loop.row(i) << 12 * std::cos(a), 12 * std::sin(a), 1.5 * std::cos(2 * a);
+  }
+  Mesh plate;
+  plate.V.resize(4, 3);
+  plate.V << -7, -2, 0.15, 7, -2, 0.15, 7, 2, 0.15, -7, 2, 0.15;
+  plate.F.resize(2, 3);
+  plate.F << 0, 1, 2, 0, 2, 3;
+  const TriangleTree tree(plate.V, plate.F);
+  CapOptions options;
+  options.margin = 0.1;
+  const Eigen::MatrixXd samples = cap_interior_points(loop, options);
+  auto free_cap = fit_cap(loop, {}, samples, options, "saddle");
+  REQUIRE(free_cap.has_value());
+  CHECK_FALSE(free_cap->constrained);
+  double fit_error = 0;
+  for (int i = 0; i < n; ++i) fit_error = std::max(fit_error, std::abs(free_cap->height(loop(i, 0), loop(i, 1)) - loop(i, 2)));
+  CHECK(fit_error < 0.02);  // mm: the loop is fitted closely (smoothness trades a little)
+  double rise = -INFINITY;
+  for (Eigen::Index s = 0; s < samples.rows(); ++s)
+    if (std::abs(samples(s, 0)) < 7 && std::abs(samples(s, 1)) < 2) rise = std::max(rise, free_cap->height(samples(s, 0), samples(s, 1)));
+  REQUIRE(rise > 0.15 - 0.1);  // the obstacle matters
+
+  auto cap = fit_cap(loop, {&tree}, samples, options, "saddle");
+  REQUIRE_MESSAGE(cap.has_value(), cap.error().message);
+  CHECK(cap->constrained);
+  CHECK(cap->active_bounds > 0);
+  double worst = -INFINITY;
+  for (Eigen::Index s = 0; s < samples.rows(); ++s)
+    if (std::abs(samples(s, 0)) < 7 && std::abs(samples(s, 1)) < 2)
+      worst = std::max(worst, cap->height(samples(s, 0), samples(s, 1)) - (0.15 - options.margin));
+  CHECK(worst < 1e-6);
+  // Objective comparison in normalised units.
+  auto objective = [&](const RbfCap& c, double shift) {
+    double f = 0;
+    for (int i = 0; i < n; ++i) f += std::pow((c.height(loop(i, 0), loop(i, 1)) - shift - loop(i, 2)) / c.scale, 2);
+    return f + options.smoothness * c.weights.squaredNorm();
+  };
+  CHECK(objective(*cap, 0) <= objective(*free_cap, rise - (0.15 - options.margin)) + 1e-12);
+  CHECK(objective(*cap, 0) >= objective(*free_cap, 0) - 1e-12);
+}
+
+TEST_CASE("sealed tube components are closed oriented genus-0 solids with matching caps and connector") {
+  Kit2 kit = make_kit();
+  const BorderInput in = border_input(kit);
+  ComponentsOptions options;
+  auto sealed = seal_border(in, options);
+  REQUIRE_MESSAGE(sealed.has_value(), sealed.error().message);
+  REQUIRE(sealed->has_connector);
+  CHECK(sealed->male_slot == 1);
+  const Connector& c = sealed->connector;
+  // The most central position: within one candidate step of the loop's area centroid.
+  std::vector<int> idx(kit.common_loop.rows());
+  for (size_t i = 0; i < idx.size(); ++i) idx[i] = static_cast<int>(i);
+  CHECK((c.position - planar::area_centroid(kit.common_loop.leftCols(2), idx)).norm() <= options.connector.candidate_spacing);
+
+  std::vector<Mesh> closed;
+  for (size_t k = 0; k < kit.parts.size(); ++k) {
+    CHECK(sealed->patches[k].role == (kit.parts[k].slot == 1 ? "male" : "female"));
+    auto m = close_component(kit.parts[k].mesh, {&sealed->patches[k]});
+    REQUIRE_MESSAGE(m.has_value(), m.error().message);
+    const WatertightReport r = check_watertight(*m);
+    CHECK(r.ok());
+    CHECK(r.genus == 0);
+    CHECK(r.components == 1);
+    CHECK(r.volume > 0);
+    closed.push_back(std::move(*m));
+  }
+  const double size = bounding_box_diagonal(closed[0].V);
+
+  // Mating caps coincide: every shared interior point and loop vertex of a male, placed by frames
+  // onto each female, lands on the female's (1e-6 of the kit size).
+  for (size_t m = 0; m < kit.parts.size(); ++m)
+    for (size_t f = 0; f < kit.parts.size(); ++f) {
+      if (kit.parts[m].slot != 1 || kit.parts[f].slot != 0) continue;
+      const Eigen::Matrix4d place = kit.frames[m] * kit.frames[f].inverse();  // female → male coordinates
+      const CapPatch& pm = sealed->patches[m];
+      const CapPatch& pf = sealed->patches[f];
+      REQUIRE(pm.num_interior == pf.num_interior);
+      const Eigen::MatrixXd a = pm.V.middleRows(pm.first_interior, pm.num_interior);
+      const Eigen::MatrixXd b = apply(place, pf.V.middleRows(pf.first_interior, pf.num_interior));
+      CHECK((a - b).cwiseAbs().maxCoeff() < 1e-6 * size);
+      double loop_gap = 0;
+      for (size_t i = 0; i < pm.boundary.size(); ++i) {
+        const Eigen::Vector3d pa = kit.parts[m].mesh.V.row(pm.boundary[i]).transpose();
+        const Eigen::Vector3d pb = apply(place, kit.parts[f].mesh.V.row(pf.boundary[i])).row(0).transpose();
+        loop_gap = std::max(loop_gap, (pa - pb).norm());
+      }
+      CHECK(loop_gap < 1e-6 * size);
+
+      // Male and female interpenetrate by exactly the clearance: prism wall points (border frame,
+      // mid-depth) lie at distance |clearance| from the placed socket and outside its material.
+      const TriangleTree female_placed(apply(place, closed[f].V), closed[f].F);
+      double zlow = INFINITY;
+      const Eigen::MatrixXd mouth = c.ring(c.mouth_offset());
+      for (Eigen::Index i = 0; i < mouth.rows(); ++i) zlow = std::min(zlow, sealed->cap.height(mouth(i, 0), mouth(i, 1)) - c.mouth_chamfer);
+      const double z = 0.5 * (zlow + c.z_top + c.bevel);
+      const Eigen::MatrixXd wall = c.ring(0);
+      double dmin = INFINITY, dmax = 0;
+      int outside = 0;
+      for (Eigen::Index i = 0; i < wall.rows(); ++i) {
+        const Eigen::Vector3d p = apply(kit.frames[m], Eigen::RowVector3d(wall(i, 0), wall(i, 1), z)).row(0).transpose();
+        const double d = std::sqrt(female_placed.closest_point(p).squared_distance);
+        dmin = std::min(dmin, d);
+        dmax = std::max(dmax, d);
+        outside += point_inside(female_placed, p) ? 0 : 1;
+      }
+      CHECK(std::abs(dmin - options.connector.clearance) < 0.01);
+      CHECK(std::abs(dmax - options.connector.clearance) < 0.01);
+      CHECK(outside == wall.rows());
+      // The prism's top sits |clearance| above the socket floor.
+      const Eigen::Vector3d tip = apply(kit.frames[m], Eigen::RowVector3d(c.position.x(), c.position.y(), c.z_top)).row(0).transpose();
+      CHECK(std::abs(std::sqrt(female_placed.closest_point(tip).squared_distance) - std::abs(options.connector.clearance)) < 0.01);
+    }
+
+  // No cap crosses a mesh surface: every edge of every cap triangle, in the border frame, misses
+  // every open component's surface (away from its own loop endpoints).
+  std::vector<TriangleTree> opens;
+  for (size_t k = 0; k < kit.parts.size(); ++k) opens.emplace_back(apply(kit.frames[k].inverse(), kit.parts[k].mesh.V), kit.parts[k].mesh.F);
+  int crossings = 0, tested = 0;
+  for (size_t k = 0; k < kit.parts.size(); ++k) {
+    const CapPatch& p = sealed->patches[k];
+    const int nb = static_cast<int>(p.boundary.size());
+    const int cap_vertices = nb + p.first_interior + p.num_interior;  // boundary, hole ring, interior
+    Eigen::MatrixXd local(nb + p.V.rows(), 3);
+    for (int i = 0; i < nb; ++i) local.row(i) = kit.parts[k].mesh.V.row(p.boundary[i]);
+    local.bottomRows(p.V.rows()) = p.V;
+    local = apply(kit.frames[k].inverse(), local);
+    for (Eigen::Index t = 0; t < p.F.rows(); ++t) {
+      if (p.F.row(t).maxCoeff() >= cap_vertices) continue;  // a connector wall
+      for (int e = 0; e < 3; ++e) {
+        const Eigen::Vector3d a = local.row(p.F(t, e)).transpose(), b = local.row(p.F(t, (e + 1) % 3)).transpose();
+        ++tested;
+        for (const TriangleTree& tree : opens)
+          for (const RayHit& h : tree.all_hits(a, b - a))
+            if (h.t > 1e-6 && h.t < 1 - 1e-6) ++crossings;
+      }
+    }
+  }
+  CHECK(tested > 1000);
+  CHECK(crossings == 0);
+
+  // Export every component: binary STL, GLB (io) and 3MF, for tests/node/check_components.mjs.
+  const std::string dir = icomp_test::output_dir() + "/components";
+  ::mkdir(dir.c_str(), 0755);
+  for (size_t k = 0; k < closed.size(); ++k) {
+    const std::string stem = dir + "/tube" + std::to_string(k / 2) + "_slot" + std::to_string(kit.parts[k].slot);
+    CHECK(write_mesh(stem + ".stl", closed[k]).has_value());
+    CHECK(write_mesh(stem + ".glb", closed[k]).has_value());
+    CHECK(write_3mf(stem + ".3mf", closed[k]).has_value());
+  }
+}
+
+TEST_CASE("press fit: a negative clearance makes the prism wall sink into the socket wall by |clearance|") {
+  Kit2 kit = make_kit();
+  ComponentsOptions options;
+  options.connector.clearance = -0.1;
+  auto sealed = seal_border(border_input(kit), options);
+  REQUIRE_MESSAGE(sealed.has_value(), sealed.error().message);
+  auto female = close_component(kit.parts[0].mesh, {&sealed->patches[0]});
+  REQUIRE_MESSAGE(female.has_value(), female.error().message);
+  auto male = close_component(kit.parts[1].mesh, {&sealed->patches[1]});
+  REQUIRE_MESSAGE(male.has_value(), male.error().message);
+  const Connector& c = sealed->connector;
+  const TriangleTree tree(apply(kit.frames[0].inverse(), female->V), female->F);  // border frame
+  const double z = c.z_top + c.bevel + 0.5;
+  const Eigen::MatrixXd wall = c.ring(0);
+  for (Eigen::Index i = 0; i < wall.rows(); ++i) {
+    const Eigen::Vector3d p(wall(i, 0), wall(i, 1), z);
+    CHECK(std::abs(std::sqrt(tree.closest_point(p).squared_distance) - 0.1) < 0.01);
+    CHECK(point_inside(tree, p));
+  }
+}
+
+TEST_CASE("bad connector parameters and a connector larger than the cap give errors naming the border") {
+  Kit2 kit = make_kit();
+  const BorderInput in = border_input(kit);
+  auto fails_with = [&](ComponentsOptions o, const char* phrase) {
+    auto sealed = seal_border(in, o);
+    REQUIRE_FALSE(sealed.has_value());
+    CHECK(sealed.error().message.find("'torso|head'") != std::string::npos);
+    CHECK_MESSAGE(sealed.error().message.find(phrase) != std::string::npos, sealed.error().message);
+  };
+  ComponentsOptions o;
+  o.connector.size = 40;
+  o.connector.depth = 6;
+  fails_with(o, "larger than the cap");
+  o = {};
+  o.connector.clearance = 1.5;
+  fails_with(o, "absurd");
+  o = {};
+  o.connector.aspect = std::sqrt(3.0) / 2;
+  fails_with(o, "equilateral");
+  o = {};
+  o.connector.depth = 0.5;
+  fails_with(o, "depth");
+  o = {};
+  o.connector.min_wall = 30;  // fits nowhere in the parts
+  auto sealed = seal_border(in, o);
+  REQUIRE_FALSE(sealed.has_value());
+  CHECK(sealed.error().message.find("'torso|head'") != std::string::npos);
+}
+
+TEST_CASE("a frame whose +z points the wrong way is reported") {
+  Kit2 kit = make_kit();
+  BorderInput in = border_input(kit);
+  std::swap(in.slot_a, in.slot_b);
+  auto sealed = seal_border(in, ComponentsOptions{});
+  REQUIRE_FALSE(sealed.has_value());
+  CHECK(sealed.error().message.find("wrong side") != std::string::npos);
+}
+
+TEST_CASE("watertight check reports an open and an inside-out mesh") {
+  Mesh tet;
+  tet.name = "tet";
+  tet.V.resize(4, 3);
+  tet.V << 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1;
+  tet.F.resize(4, 3);
+  tet.F << 0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3;
+  WatertightReport r = check_watertight(tet);
+  CHECK(r.ok());
+  CHECK(r.genus == 0);
+  CHECK(std::abs(r.volume - 1.0 / 6) < 1e-15);
+  Mesh flipped = tet;
+  for (int f = 0; f < 4; ++f) std::swap(flipped.F(f, 1), flipped.F(f, 2));
+  r = check_watertight(flipped);
+  CHECK_FALSE(r.ok());
+  CHECK(r.problems.find("inside out") != std::string::npos);
+  Mesh open = tet;
+  open.F.conservativeResize(3, 3);
+  r = check_watertight(open);
+  CHECK_FALSE(r.closed);
+  CHECK(r.problems.find("boundary edges") != std::string::npos);
+}
+
+TEST_CASE("print scale maps the assembled height to print_height_mm") {
+  Eigen::MatrixXd V(2, 3);
+  V << 0, -1, 0, 3, 1.5, 2;
+  auto s = print_scale_factor(V);
+  REQUIRE(s.has_value());
+  CHECK(*s == doctest::Approx(80.0 / 2.5).epsilon(1e-15));
+  PrintScaleOptions o;
+  o.print_height_mm = 120;
+  o.up_axis = 2;
+  CHECK(*print_scale_factor(V, o) == doctest::Approx(60.0).epsilon(1e-15));
+  o.print_height_mm = -1;
+  CHECK_FALSE(print_scale_factor(V, o).has_value());
+  CHECK_FALSE(print_scale_factor(Eigen::Vector3d(1, 0, 1)).has_value());
+}
+
+TEST_CASE("3mf container: stored zip entries with correct CRC-32 and a millimetre model") {
+  CHECK(crc32("123456789") == 0xCBF43926u);  // the standard check value
+  Mesh tet;
+  tet.name = "tet <1>";
+  tet.V.resize(4, 3);
+  tet.V << 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1;
+  tet.F.resize(4, 3);
+  tet.F << 0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3;
+  auto bytes = threemf_bytes(tet);
+  REQUIRE(bytes.has_value());
+  const std::string& z = *bytes;
+  auto u16 = [&](size_t at) { return static_cast<uint32_t>(static_cast<unsigned char>(z[at])) | static_cast<uint32_t>(static_cast<unsigned char>(z[at + 1])) << 8; };
+  auto u32 = [&](size_t at) { return u16(at) | u16(at + 2) << 16; };
+  // Walk the local headers independently of the writer.
+  size_t at = 0;
+  std::vector<std::string> names;
+  while (u32(at) == 0x04034b50u) {
+    CHECK(u16(at + 8) == 0);  // STORED
+    const uint32_t crc = u32(at + 14), size = u32(at + 18), name_len = u16(at + 26), extra = u16(at + 28);
+    CHECK(u32(at + 22) == size);
+    const std::string name = z.substr(at + 30, name_len), data = z.substr(at + 30 + name_len + extra, size);
+    CHECK(crc32(data) == crc);
+    names.push_back(name);
+    if (name == "3D/3dmodel.model") {
+      CHECK(data.find("unit=\"millimeter\"") != std::string::npos);
+      CHECK(data.find("name=\"tet &lt;1&gt;\"") != std::string::npos);
+      CHECK(data.find("<triangle v1=\"1\" v2=\"2\" v3=\"3\"/>") != std::string::npos);
+    }
+    at += 30 + name_len + extra + size;
+  }
+  CHECK(names == std::vector<std::string>{"[Content_Types].xml", "_rels/.rels", "3D/3dmodel.model"});
+  CHECK(u32(at) == 0x02014b50u);  // central directory follows
+  CHECK(u32(z.size() - 22) == 0x06054b50u);
+  CHECK(u16(z.size() - 22 + 10) == 3);
+  Mesh bad = tet;
+  bad.F(0, 1) = bad.F(0, 0);
+  CHECK_FALSE(threemf_bytes(bad).has_value());
+}

@@ -1,0 +1,447 @@
+// Contour optimization (§4): local frames, surface contours and vertex flips, intermediate zones,
+// the dissimilarity D / E_dis and its gradient, the flow on tubes with a known answer, snapping,
+// and the flow on FourLeg borders.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <functional>
+#include <random>
+
+#include "icomp/contour/contour_flow.hpp"
+#include "icomp/contour/dissimilarity.hpp"
+#include "icomp/contour/intermediate_zone.hpp"
+#include "icomp/contour/local_frame.hpp"
+#include "icomp/contour/snap.hpp"
+#include "icomp/contour/surface_contour.hpp"
+#include "icomp/core/topology.hpp"
+#include "test_support.hpp"
+
+using namespace icomp;
+
+namespace {
+
+// A closed tube along z (surface of revolution): rings at z ∈ [-1, 1] with radius r(z), closed by a
+// pole vertex at each end. Region 0 = faces below z = 0, region 1 = above; the border is the z = 0 ring.
+struct Tube {
+  Mesh mesh;
+  Eigen::VectorXi side;
+  std::vector<int> loop;
+  int rings = 0, around = 0;
+};
+
+Tube make_tube(const std::function<double(double)>& radius, int rings, int around, const std::string& name) {
+  Tube tube;
+  tube.rings = rings;
+  tube.around = around;
+  Mesh& m = tube.mesh;
+  m.name = name;
+  const int nv = rings * around + 2;
+  m.V.resize(nv, 3);
+  for (int i = 0; i < rings; ++i) {
+    const double z = -1.0 + 2.0 * i / (rings - 1);
+    for (int j = 0; j < around; ++j) {
+      const double a = 2 * M_PI * (j + 0.5 * (i % 2)) / around;  // staggered rings: no symmetric diagonals
+      m.V.row(i * around + j) << radius(z) * std::cos(a), radius(z) * std::sin(a), z;
+    }
+  }
+  const int bottom = rings * around, top = bottom + 1;
+  m.V.row(bottom) << 0, 0, -1.0 - 0.5 * radius(-1.0);
+  m.V.row(top) << 0, 0, 1.0 + 0.5 * radius(1.0);
+  std::vector<Eigen::Vector3i> faces;
+  for (int i = 0; i + 1 < rings; ++i)
+    for (int j = 0; j < around; ++j) {
+      const int a = i * around + j, b = i * around + (j + 1) % around;
+      const int c = (i + 1) * around + (j + 1) % around, d = (i + 1) * around + j;
+      if (i % 2 == 0) {  // ring i+1 is shifted by half a step: split along the shorter diagonal
+        faces.push_back({a, b, d});
+        faces.push_back({b, c, d});
+      } else {
+        faces.push_back({a, b, c});
+        faces.push_back({a, c, d});
+      }
+    }
+  for (int j = 0; j < around; ++j) {
+    faces.push_back({bottom, (j + 1) % around, j});
+    faces.push_back({top, (rings - 1) * around + j, (rings - 1) * around + (j + 1) % around});
+  }
+  m.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f) m.F.row(f) = faces[f].transpose();
+  tube.side.resize(m.F.rows());
+  for (int f = 0; f < m.F.rows(); ++f) {
+    const double z = (m.V(m.F(f, 0), 2) + m.V(m.F(f, 1), 2) + m.V(m.F(f, 2), 2)) / 3;
+    tube.side(f) = z < 0 ? 0 : 1;
+  }
+  // Middle ring, ordered so region 0 (below) is on the left seen from outside: clockwise from +z.
+  const int mid = (rings - 1) / 2;
+  for (int j = around - 1; j >= 0; --j) tube.loop.push_back(mid * around + j);
+  return tube;
+}
+
+// Closest point on a closed polyline by checking every segment (independent of SegmentTree).
+ClosestPoint brute_closest(const Eigen::MatrixXd& P, const Eigen::Vector3d& x) {
+  ClosestPoint best;
+  best.squared_distance = std::numeric_limits<double>::infinity();
+  const int n = static_cast<int>(P.rows());
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d a = P.row(i).transpose(), b = P.row((i + 1) % n).transpose();
+    const Eigen::Vector3d d = b - a;
+    const double s = d.squaredNorm() > 0 ? std::clamp((x - a).dot(d) / d.squaredNorm(), 0.0, 1.0) : 0.0;
+    const Eigen::Vector3d c = a + s * d;
+    if ((x - c).squaredNorm() < best.squared_distance) {
+      best.squared_distance = (x - c).squaredNorm();
+      best.point = c;
+      best.primitive = i;
+      best.barycentric = Eigen::Vector3d(1 - s, s, 0);
+    }
+  }
+  return best;
+}
+
+// D(c_p, c_q) from the framed samples with brute-force closest points.
+double brute_dissimilarity(const FramedContour& p, const FramedContour& q, double lambda) {
+  double sum = 0;
+  const int n = static_cast<int>(q.local_points.rows());
+  for (Eigen::Index k = 0; k < p.local_sample_points.rows(); ++k) {
+    const ClosestPoint c = brute_closest(q.local_points, p.local_sample_points.row(k).transpose());
+    const double s = c.barycentric(1);
+    const Eigen::Vector3d nu =
+        ((1 - s) * q.local_normals.row(c.primitive) + s * q.local_normals.row((c.primitive + 1) % n)).normalized().transpose();
+    sum += c.squared_distance - lambda * p.local_sample_normals.row(k).dot(nu);
+  }
+  return sum / p.local_sample_points.rows();
+}
+
+// A planar circle of radius r about `center` in the plane with unit normal n (normals point outward in-plane).
+void circle(double r, const Eigen::Vector3d& center, const Eigen::Vector3d& n, int count, Eigen::MatrixXd& P, Eigen::MatrixXd& N) {
+  const Eigen::Vector3d u = n.unitOrthogonal(), v = n.cross(u);
+  P.resize(count, 3);
+  N.resize(count, 3);
+  for (int i = 0; i < count; ++i) {
+    const double a = 2 * M_PI * i / count;
+    const Eigen::Vector3d radial = std::cos(a) * u + std::sin(a) * v;
+    P.row(i) = (center + r * radial).transpose();
+    N.row(i) = radial.transpose();
+  }
+}
+
+// Checks a new individual loop: closed, simple, made of mesh edges with side-0 faces on the left
+// and side-1 faces on the right, and the sides each one connected piece.
+void check_individual_loop(const Mesh& mesh, const std::vector<int>& loop, const Eigen::VectorXi& side) {
+  const Topology topo = build_topology(mesh);
+  REQUIRE(loop.size() >= 3);
+  std::vector<int> seen(mesh.num_vertices(), 0);
+  for (int v : loop) ++seen[v];
+  for (int v : loop) CHECK(seen[v] == 1);
+  for (size_t i = 0; i < loop.size(); ++i) {
+    const int u = loop[i], v = loop[(i + 1) % loop.size()];
+    const int e = topo.edge_between(u, v);
+    REQUIRE(e >= 0);
+    int left = -1, right = -1;
+    for (int j = 0; j < 2; ++j) {
+      const int f = topo.EF(e, j);
+      for (int k = 0; k < 3; ++k)
+        if (mesh.F(f, k) == u && mesh.F(f, (k + 1) % 3) == v) left = f;
+        else if (mesh.F(f, k) == v && mesh.F(f, (k + 1) % 3) == u) right = f;
+    }
+    REQUIRE(left >= 0);
+    REQUIRE(right >= 0);
+    CHECK(side(left) == 0);
+    CHECK(side(right) == 1);
+  }
+  // Count 0|1 border edges: all of them are on the loop.
+  int border_edges = 0;
+  for (int e = 0; e < topo.num_edges(); ++e)
+    if (side(topo.EF(e, 0)) >= 0 && side(topo.EF(e, 1)) >= 0 && side(topo.EF(e, 0)) != side(topo.EF(e, 1))) ++border_edges;
+  CHECK(border_edges == static_cast<int>(loop.size()));
+  for (int s = 0; s < 2; ++s) {
+    Eigen::VectorXi only = side;
+    for (int f = 0; f < only.size(); ++f) only(f) = side(f) == s ? 0 : -1;
+    Mesh part;
+    std::vector<int> keep;
+    for (int f = 0; f < only.size(); ++f) if (only(f) == 0) keep.push_back(f);
+    part.V = mesh.V;
+    part.F.resize(static_cast<Eigen::Index>(keep.size()), 3);
+    for (size_t i = 0; i < keep.size(); ++i) part.F.row(i) = mesh.F.row(keep[i]);
+    Eigen::VectorXi comp;
+    CHECK(face_components(build_topology(part), comp) == 1);
+  }
+}
+
+std::vector<char> all_zone(const Mesh& m) { return std::vector<char>(m.num_faces(), 1); }
+
+}  // namespace
+
+TEST_CASE("local frame puts a tilted circle's centroid at the origin, its plane on xy, side 1 up and the up axis on +y") {
+  const Eigen::Vector3d n = Eigen::Vector3d(0.3, -0.2, 1.0).normalized(), center(1, 2, 3);
+  Eigen::MatrixXd P, N;
+  circle(0.7, center, n, 200, P, N);
+  const LocalFrame frame = fit_local_frame(P, n, Eigen::Vector3d::UnitY());
+  CHECK((frame.origin - center).norm() < 1e-12);
+  CHECK((frame.normal() - n).norm() < 1e-9);
+  const Eigen::MatrixXd L = frame.points_to_local(P);
+  CHECK(L.col(2).cwiseAbs().maxCoeff() < 1e-9);
+  // +y of the frame is the projection of world +y onto the plane (analytic).
+  const Eigen::Vector3d y = (Eigen::Vector3d::UnitY() - n.y() * n).normalized();
+  CHECK((frame.rotation.row(1).transpose() - y).norm() < 1e-9);
+  CHECK(std::abs(frame.rotation.determinant() - 1) < 1e-12);
+  // The normal flips with the side direction; an up axis parallel to the normal falls back to +z.
+  CHECK((fit_local_frame(P, -n, Eigen::Vector3d::UnitY()).normal() + n).norm() < 1e-9);
+  CHECK(frame_up_axis(Eigen::Vector3d(0, 1, 0.05), LocalFrameOptions{}).isApprox(Eigen::Vector3d::UnitZ()));
+  CHECK(frame_up_axis(Eigen::Vector3d(1, 0.2, 0), LocalFrameOptions{}).isApprox(Eigen::Vector3d::UnitY()));
+  // A loop with side 0 on its left seen from outside a tube: side0_to_side1_direction points to side 1 (+z).
+  Tube tube = make_tube([](double) { return 0.5; }, 21, 24, "tube");
+  Eigen::MatrixXd ring(tube.loop.size(), 3);
+  for (size_t i = 0; i < tube.loop.size(); ++i) ring.row(i) = tube.mesh.V.row(tube.loop[i]);
+  CHECK(side0_to_side1_direction(ring).normalized().z() > 0.999);
+}
+
+TEST_CASE("contour from a tube's border loop traces the loop and stays one loop through 400 random vertex flips") {
+  Tube tube = make_tube([](double z) { return 0.5 + 0.1 * z; }, 41, 32, "tube");
+  const Topology topo = build_topology(tube.mesh);
+  auto c = contour_from_loop(tube.mesh, topo, tube.side, tube.loop, "tube");
+  REQUIRE(c);
+  const std::vector<char> zone = all_zone(tube.mesh);
+  REQUIRE(check_contour(tube.mesh, topo, *c, zone));
+  // Every contour vertex sits on a loop vertex.
+  const Eigen::MatrixXd P = contour_points(tube.mesh, topo, *c);
+  for (Eigen::Index i = 0; i < P.rows(); ++i) CHECK(std::abs(P(i, 2)) < 1e-12);
+  std::mt19937 rng(7);
+  int flipped = 0;
+  for (int round = 0; round < 4000 && flipped < 400; ++round) {
+    const int e = c->edges[rng() % c->edges.size()];
+    const int v = topo.E(e, rng() % 2);
+    // Keep away from the poles so the curve wanders but does not collapse.
+    if (std::abs(tube.mesh.V(v, 2)) > 0.8 || !can_flip_vertex(tube.mesh, topo, *c, zone, v)) continue;
+    const int created = flip_vertex(topo, *c, v, 0.3);
+    REQUIRE(created >= 0);
+    REQUIRE(order_contour(tube.mesh, topo, *c, created));
+    REQUIRE(check_contour(tube.mesh, topo, *c, zone));
+    ++flipped;
+  }
+  CHECK(flipped == 400);
+  // The snapped loop of the wandering curve is a valid simple loop splitting the tube in two.
+  for (int e : c->edges) c->t[e] = std::uniform_real_distribution<double>(0, 1)(rng);
+  auto snapped = snap_contour(tube.mesh, topo, *c, tube.side, "tube");
+  REQUIRE(snapped);
+  check_individual_loop(tube.mesh, snapped->loop, snapped->side);
+}
+
+TEST_CASE("a vertex flip is allowed exactly when the curve stays one loop inside the zone") {
+  Tube tube = make_tube([](double) { return 0.5; }, 31, 24, "tube");
+  const Topology topo = build_topology(tube.mesh);
+  auto c = contour_from_loop(tube.mesh, topo, tube.side, tube.loop, "tube");
+  REQUIRE(c);
+  const std::vector<char> everywhere = all_zone(tube.mesh);
+  // Zone = faces touching the border ring: ring vertices may flip, their neighbours may not.
+  std::vector<char> zone(tube.mesh.num_faces(), 0);
+  const int mid = (tube.rings - 1) / 2;
+  for (int f = 0; f < tube.mesh.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k)
+      if (tube.mesh.F(f, k) < tube.rings * tube.around && tube.mesh.F(f, k) / tube.around == mid) zone[f] = 1;
+  CHECK(can_flip_vertex(tube.mesh, topo, *c, zone, tube.loop[0]));
+  CHECK_FALSE(can_flip_vertex(tube.mesh, topo, *c, zone, (mid + 1) * tube.around));
+  CHECK(can_flip_vertex(tube.mesh, topo, *c, everywhere, (mid + 1) * tube.around));
+  // Make the curve wiggle, then try every vertex near it: an allowed flip keeps one valid loop,
+  // a refused one (with the whole mesh as zone) would break it.
+  std::mt19937 rng(5);
+  for (int round = 0; round < 300; ++round) {
+    const int v = topo.E(c->edges[rng() % c->edges.size()], rng() % 2);
+    if (std::abs(tube.mesh.V(v, 2)) > 0.7 || !can_flip_vertex(tube.mesh, topo, *c, everywhere, v)) continue;
+    REQUIRE(order_contour(tube.mesh, topo, *c, flip_vertex(topo, *c, v, 0.5)));
+  }
+  int allowed = 0, refused = 0;
+  for (int v = 0; v < tube.rings * tube.around; ++v) {
+    bool near = false;
+    for (int i = topo.vv_start[v]; i < topo.vv_start[v + 1]; ++i) near |= c->side[topo.vv[i]] != c->side[v];
+    if (!near) continue;
+    SurfaceContour d = *c;
+    const bool ok = can_flip_vertex(tube.mesh, topo, d, everywhere, v);
+    const int created = flip_vertex(topo, d, v, 0.5);
+    const bool valid = created >= 0 && order_contour(tube.mesh, topo, d, created) && check_contour(tube.mesh, topo, d, everywhere);
+    CHECK(ok == valid);
+    (ok ? allowed : refused) += 1;
+  }
+  CHECK(allowed > 10);
+  CHECK(refused > 0);
+}
+
+TEST_CASE("intermediate zone holds just over half of each region's area, nearest faces first") {
+  Tube tube = make_tube([](double z) { return 0.5 + 0.2 * z; }, 41, 32, "tube");
+  Eigen::VectorXd distance(tube.mesh.num_vertices());
+  for (int v = 0; v < tube.mesh.num_vertices(); ++v) distance(v) = std::abs(tube.mesh.V(v, 2));  // distance-like
+  const std::vector<char> zone = intermediate_zone(tube.mesh, tube.side, distance, ZoneOptions{});
+  const Eigen::VectorXd area = face_areas(tube.mesh.V, tube.mesh.F);
+  for (int s = 0; s < 2; ++s) {
+    double total = 0, inside = 0, farthest_in = 0, nearest_out = 1e9;
+    for (int f = 0; f < tube.mesh.num_faces(); ++f) {
+      if (tube.side(f) != s) continue;
+      const double d = std::max({distance(tube.mesh.F(f, 0)), distance(tube.mesh.F(f, 1)), distance(tube.mesh.F(f, 2))});
+      total += area(f);
+      if (zone[f]) { inside += area(f); farthest_in = std::max(farthest_in, d); }
+      else nearest_out = std::min(nearest_out, d);
+    }
+    CHECK(inside > 0.5 * total);
+    CHECK(inside < 0.6 * total);  // one ring of faces holds < 5% of a region
+    CHECK(farthest_in < nearest_out);
+  }
+  ZoneOptions fixed;
+  fixed.distance = 0.2;
+  const std::vector<char> narrow = intermediate_zone(tube.mesh, tube.side, distance, fixed);
+  for (int f = 0; f < tube.mesh.num_faces(); ++f) {
+    const double d = std::max({distance(tube.mesh.F(f, 0)), distance(tube.mesh.F(f, 1)), distance(tube.mesh.F(f, 2))});
+    CHECK(static_cast<bool>(narrow[f]) == (d <= 0.2));
+  }
+}
+
+TEST_CASE("D matches brute-force closest points and the analytic (r1 - r2)^2 of concentric circles") {
+  Eigen::MatrixXd P1, N1, P2, N2;
+  circle(0.5, Eigen::Vector3d(0, 0, 0), Eigen::Vector3d::UnitZ(), 400, P1, N1);
+  circle(0.8, Eigen::Vector3d(3, 1, 2), Eigen::Vector3d(0.2, 0.1, 1).normalized(), 300, P2, N2);
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitY();
+  const FramedContour a = frame_contour(P1, N1, 128, up), b = frame_contour(P2, N2, 128, up);
+  // Concentric and coplanar in their frames: every closest distance is 0.3 (polygon error < 1e-4).
+  CHECK(directed_dissimilarity(a, b, 0.0) == doctest::Approx(0.09).epsilon(1e-3));
+  CHECK(directed_dissimilarity(b, a, 0.0) == doctest::Approx(0.09).epsilon(1e-3));
+  // Normals agree everywhere: the λ term subtracts λ.
+  CHECK(directed_dissimilarity(a, b, 0.2) == doctest::Approx(0.09 - 0.2).epsilon(1e-3));
+  // Irregular contours: tree and brute force agree to rounding.
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> jitter(-0.1, 0.1);
+  for (Eigen::Index i = 0; i < P1.rows(); i += 3) P1.row(i) += Eigen::RowVector3d(jitter(rng), jitter(rng), jitter(rng));
+  for (Eigen::Index i = 0; i < P2.rows(); i += 2) N2.row(i) = (N2.row(i) + Eigen::RowVector3d(0, 0, 0.5)).normalized();
+  const FramedContour c = frame_contour(P1, N1, 64, up), d = frame_contour(P2, N2, 64, up);
+  CHECK(directed_dissimilarity(c, d, 0.13) == doctest::Approx(brute_dissimilarity(c, d, 0.13)).epsilon(1e-12));
+  CHECK(directed_dissimilarity(d, c, 0.13) == doctest::Approx(brute_dissimilarity(d, c, 0.13)).epsilon(1e-12));
+  CHECK(symmetric_dissimilarity(P1, N1, P2, N2, 0.13, 64, up) ==
+        doctest::Approx(brute_dissimilarity(c, d, 0.13) + brute_dissimilarity(d, c, 0.13)).epsilon(1e-12));
+  // Samples are uniformly spaced in arclength: (k + 1/2)/N of the length, checked by walking the polyline.
+  const ContourSamples& s = c.samples;
+  for (int k = 0; k < 64; ++k) {
+    double walked = 0;
+    for (int j = 0; j < s.segment[k]; ++j) walked += (P1.row(j + 1) - P1.row(j)).norm();
+    walked += s.u[k] * (P1.row((s.segment[k] + 1) % P1.rows()) - P1.row(s.segment[k])).norm();
+    CHECK(walked == doctest::Approx((k + 0.5) / 64 * s.length).epsilon(1e-9));
+  }
+}
+
+TEST_CASE("analytic gradient of E_dis with respect to edge parameters matches central differences (frames fixed)") {
+  Tube t1 = make_tube([](double z) { return 0.5 + 0.2 * z; }, 21, 16, "a");
+  Tube t2 = make_tube([](double z) { return 0.4 + 0.1 * z * z; }, 21, 20, "b");
+  std::vector<Tube*> tubes{&t1, &t2};
+  std::vector<Topology> topo;
+  std::vector<SurfaceContour> c;
+  std::vector<Eigen::MatrixXd> normals;
+  std::mt19937 rng(11);
+  for (Tube* t : tubes) {
+    topo.push_back(build_topology(t->mesh));
+    auto s = contour_from_loop(t->mesh, topo.back(), t->side, t->loop, t->mesh.name);
+    REQUIRE(s);
+    for (int e : s->edges) s->t[e] = std::uniform_real_distribution<double>(0.2, 0.8)(rng);
+    c.push_back(*s);
+    normals.push_back(vertex_normals(t->mesh.V, t->mesh.F));
+  }
+  const double lambda = 0.07;
+  const int samples = 48;
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitY();
+  std::vector<LocalFrame> frames;
+  auto framed_with = [&](const std::vector<SurfaceContour>& cs, bool fit) {
+    std::vector<FramedContour> out;
+    for (size_t i = 0; i < cs.size(); ++i) {
+      const Eigen::MatrixXd P = contour_points(tubes[i]->mesh, topo[i], cs[i]);
+      const Eigen::MatrixXd N = contour_normals(normals[i], topo[i], cs[i]);
+      out.push_back(fit ? frame_contour(P, N, samples, up) : frame_contour(P, N, samples, frames[i]));
+    }
+    return out;
+  };
+  const std::vector<FramedContour> base = framed_with(c, true);
+  for (const auto& f : base) frames.push_back(f.frame);
+  // Tilt the frames so the check does not rely on them being exact fits.
+  for (auto& f : frames) f.rotation = f.rotation * Eigen::AngleAxisd(0.2, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
+  const std::vector<FramedContour> fixed = framed_with(c, false);
+  std::vector<ContourGradient> g(2);
+  for (int i = 0; i < 2; ++i) g[i].reset(fixed[i].points.rows());
+  dissimilarity_energy(fixed, lambda, &g);
+  int checked = 0;
+  for (int i = 0; i < 2; ++i) {
+    const Eigen::VectorXd gt = contour_parameter_gradient(tubes[i]->mesh, topo[i], normals[i], c[i], g[i]);
+    for (int v = 0; v < c[i].size(); v += 3) {
+      const int e = c[i].edges[v];
+      const double h = 1e-6;
+      std::vector<SurfaceContour> plus = c, minus = c;
+      plus[i].t[e] += h;
+      minus[i].t[e] -= h;
+      const double fd = (dissimilarity_energy(framed_with(plus, false), lambda) -
+                         dissimilarity_energy(framed_with(minus, false), lambda)) / (2 * h);
+      CHECK(gt(v) == doctest::Approx(fd).epsilon(1e-4).scale(1e-3 * std::abs(gt.maxCoeff())));
+      ++checked;
+    }
+  }
+  CHECK(checked > 10);
+  CHECK(g[0].points.cwiseAbs().maxCoeff() > 1e-3);
+}
+
+namespace {
+
+double mean_radius(const Eigen::MatrixXd& P) {
+  double r = 0;
+  for (Eigen::Index i = 0; i < P.rows(); ++i) r += P.row(i).head<2>().norm();
+  return r / P.rows();
+}
+
+void check_border_result(const std::vector<Tube*>& tubes, const BorderContours& r) {
+  REQUIRE(r.meshes.size() == tubes.size());
+  for (size_t i = 1; i < r.energy_history.size(); ++i) CHECK(r.energy_history[i] <= r.energy_history[i - 1]);
+  CHECK(r.energy_after <= r.energy_before);
+  for (size_t i = 0; i < tubes.size(); ++i) check_individual_loop(tubes[i]->mesh, r.meshes[i].loop, r.meshes[i].side);
+}
+
+}  // namespace
+
+TEST_CASE("flow moves two tubes' loops to cross-sections of matching radius, E_dis never rising, snapped loops valid") {
+  // r_a(z) = 0.55 + 0.2 z and r_b(z) = 0.45 + 0.2 z: the radii match when z_a - z_b = -0.5.
+  Tube a = make_tube([](double z) { return 0.55 + 0.2 * z; }, 41, 32, "a");
+  Tube b = make_tube([](double z) { return 0.45 + 0.2 * z; }, 41, 36, "b");
+  std::vector<ContourInput> in{{a.mesh, a.side, a.loop}, {b.mesh, b.side, b.loop}};
+  ContourOptions options;
+  options.border_name = "a|b";
+  auto r = optimize_border_contours(in, options);
+  REQUIRE(r);
+  MESSAGE("tubes: E_dis " << r->energy_before << " -> " << r->energy_after << " (snapped " << r->energy_snapped << "), "
+          << r->iterations << " iterations, " << r->accepted_steps << " accepted, " << r->vertex_flips << " flips");
+  check_border_result({&a, &b}, *r);
+  const double ra = mean_radius(r->meshes[0].contour), rb = mean_radius(r->meshes[1].contour);
+  CHECK(std::abs(ra - rb) < 0.01);  // was 0.1
+  for (const auto& m : r->meshes) {
+    // A cross-section: z spread within two ring spacings (0.05 each).
+    CHECK(m.contour.col(2).maxCoeff() - m.contour.col(2).minCoeff() < 0.1);
+  }
+  CHECK(r->vertex_flips > 50);
+  // The skip option passes the borders through.
+  ContourOptions skip = options;
+  skip.optimize = false;
+  auto s = optimize_border_contours(in, skip);
+  REQUIRE(s);
+  CHECK(s->meshes[0].loop == a.loop);
+  CHECK(s->meshes[1].side == b.side);
+  CHECK(s->energy_after == s->energy_before);
+}
+
+TEST_CASE("the normal term (alpha > 0) improves normal agreement over alpha = 0") {
+  // a: a cylinder of radius 0.5; b: r = 0.45 + 0.5 (z - 0.3)^2 matches radius 0.5 only where its
+  // wall is tilted (z ≈ -0.02), and is parallel to a's wall at z = 0.3 (radius 0.45).
+  Tube a = make_tube([](double) { return 0.5; }, 41, 32, "a");
+  Tube b = make_tube([](double z) { return 0.45 + 0.5 * (z - 0.3) * (z - 0.3); }, 41, 32, "b");
+  std::vector<ContourInput> in{{a.mesh, a.side, a.loop}, {b.mesh, b.side, b.loop}};
+  ContourOptions with_normals, without;
+  with_normals.alpha = 0.1;
+  without.alpha = 0.0;
+  auto r1 = optimize_border_contours(in, with_normals);
+  auto r0 = optimize_border_contours(in, without);
+  REQUIRE(r1);
+  REQUIRE(r0);
+  MESSAGE("normal agreement: alpha=0 " << r0->normal_agreement_after << ", alpha=0.1 " << r1->normal_agreement_after
+          << " (start " << r0->normal_agreement_before << ")");
+  CHECK(r1->normal_agreement_after > r0->normal_agreement_after + 0.005);
+  check_border_result({&a, &b}, *r1);
+  check_border_result({&a, &b}, *r0);
+}

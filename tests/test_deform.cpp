@@ -1,0 +1,304 @@
+// Deformation: rotation fits, clamped cotangent weights, ARAP (§5.2 E_def, §7.3 weights), joint
+// shape-preserving refinement of common loops (§5.2) and C1 continuity at the seams (§7.1).
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <functional>
+#include <random>
+#include <vector>
+
+#include "icomp/core/mesh.hpp"
+#include "icomp/deform/arap.hpp"
+#include "icomp/deform/cotangent_weights.hpp"
+#include "icomp/deform/rotation_fit.hpp"
+
+using namespace icomp;
+
+namespace {
+
+using Section = std::function<Eigen::Vector2d(double theta)>;
+
+Eigen::Vector2d circle(double theta) { return {std::cos(theta), std::sin(theta)}; }
+
+// A closed tube along z: `rings` rings of `segments` vertices from z = 0 to z = length, cross
+// section radius·section(θ), closed by an apex below the first and above the last ring. Vertex
+// ring·segments + s is segment s of ring `ring`; the apexes come last. Outward oriented.
+Mesh tube(int rings, int segments, double length, double radius, const Section& section = circle) {
+  Mesh m;
+  m.name = "tube";
+  m.V.resize(rings * segments + 2, 3);
+  for (int r = 0; r < rings; ++r)
+    for (int s = 0; s < segments; ++s) {
+      const Eigen::Vector2d xy = radius * section(2 * M_PI * s / segments);
+      m.V.row(r * segments + s) << xy.x(), xy.y(), length * r / (rings - 1);
+    }
+  const int bottom = rings * segments, top = bottom + 1;
+  m.V.row(bottom) << 0, 0, -0.5 * radius;
+  m.V.row(top) << 0, 0, length + 0.5 * radius;
+  std::vector<Eigen::Vector3i> faces;
+  for (int r = 0; r + 1 < rings; ++r)
+    for (int s = 0; s < segments; ++s) {
+      const int a = r * segments + s, b = r * segments + (s + 1) % segments;
+      const int c = b + segments, d = a + segments;
+      faces.emplace_back(a, b, c);
+      faces.emplace_back(a, c, d);
+    }
+  for (int s = 0; s < segments; ++s) {
+    faces.emplace_back(bottom, (s + 1) % segments, s);
+    faces.emplace_back(top, (rings - 1) * segments + s, (rings - 1) * segments + (s + 1) % segments);
+  }
+  m.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f) m.F.row(static_cast<Eigen::Index>(f)) = faces[f].transpose();
+  return m;
+}
+
+std::vector<int> ring_vertices(int ring, int segments) {
+  std::vector<int> ids(segments);
+  for (int s = 0; s < segments; ++s) ids[s] = ring * segments + s;
+  return ids;
+}
+
+Eigen::MatrixXd rows(const Eigen::MatrixXd& V, const std::vector<int>& ids) {
+  Eigen::MatrixXd out(static_cast<Eigen::Index>(ids.size()), 3);
+  for (size_t k = 0; k < ids.size(); ++k) out.row(static_cast<Eigen::Index>(k)) = V.row(ids[k]);
+  return out;
+}
+
+Eigen::MatrixXd transformed(const Eigen::MatrixXd& P, const Eigen::Matrix3d& R, const Eigen::Vector3d& s) {
+  return ((P * R.transpose()).rowwise() + s.transpose()).eval();
+}
+
+// Mean and max of |l' − l| / l over the edges of F.
+std::pair<double, double> edge_length_change(const Eigen::MatrixXd& rest, const Eigen::MatrixXd& V,
+                                             const Eigen::MatrixXi& F, const std::vector<char>* only = nullptr) {
+  double sum = 0, max = 0;
+  int count = 0;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, k), b = F(f, (k + 1) % 3);
+      if (only && (!(*only)[a] || !(*only)[b])) continue;
+      const double l0 = (rest.row(a) - rest.row(b)).norm(), l1 = (V.row(a) - V.row(b)).norm();
+      const double change = std::abs(l1 - l0) / l0;
+      sum += change;
+      max = std::max(max, change);
+      ++count;
+    }
+  return {sum / count, max};
+}
+
+// The bar of the bending tests: 31 rings of 16, length 6, radius 0.3; the two end rings on each
+// side are hard constraints, and the top pair is moved by the rigid motion that ends a quarter
+// circle of arc length 6 (so the bar should bend into roughly that arc).
+struct BentBar {
+  Mesh mesh = tube(31, 16, 6.0, 0.3);
+  std::vector<int> hard;
+  Eigen::MatrixXd hard_positions;
+  double bend_radius = 6.0 / (M_PI / 2);
+
+  BentBar() {
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    const Eigen::Vector3d top_centre(0, 0, 6.0), arc_end(0, bend_radius, bend_radius);
+    for (int ring : {0, 1, 29, 30})
+      for (int v : ring_vertices(ring, 16)) hard.push_back(v);
+    hard_positions = rows(mesh.V, hard);
+    for (Eigen::Index k = 32; k < hard_positions.rows(); ++k)
+      hard_positions.row(k) = (arc_end + R * (hard_positions.row(k).transpose() - top_centre)).transpose();
+  }
+};
+
+}  // namespace
+
+TEST_CASE("closest_rotation matches the SVD reference on random, planar, rank-deficient and reflected covariances") {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> normal(0, 1);
+  const double spectra[][3] = {{1, 1, 1}, {1, 1, 0}, {1, 0.5, 0.4999999}, {1, 1e-2, 1e-3}, {1, 2e-3, 0},
+                               {1, 1e-5, 0}, {1, 0, 0}, {1, 0.3, -0.2}, {1, 1, -1e-3}};
+  double worst = 0;
+  for (const auto& sigma : spectra)
+    for (int t = 0; t < 500; ++t) {
+      const Eigen::Vector3d a(normal(rng), normal(rng), normal(rng)), b(normal(rng), normal(rng), normal(rng));
+      const Eigen::Matrix3d Q1 = Eigen::AngleAxisd(normal(rng), a.normalized()).toRotationMatrix();
+      const Eigen::Matrix3d Q2 = Eigen::AngleAxisd(normal(rng), b.normalized()).toRotationMatrix();
+      const Eigen::Matrix3d S = Q1 * Eigen::Vector3d(sigma[0], sigma[1], sigma[2]).asDiagonal() * Q2;
+      const Eigen::Matrix3d R = closest_rotation(S);
+      CHECK(R.determinant() == doctest::Approx(1.0).epsilon(1e-12));
+      worst = std::max(worst, (R - closest_rotation_svd(S)).norm());
+    }
+  CHECK(worst < 1e-10);  // measured 5e-13
+}
+
+TEST_CASE("fit_rigid_motion recovers a known rotation and translation, never a reflection") {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> uniform(-1, 1);
+  Eigen::MatrixXd P(40, 3);
+  for (Eigen::Index i = 0; i < P.rows(); ++i) P.row(i) << uniform(rng), uniform(rng), uniform(rng);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(2.0, Eigen::Vector3d(1, -2, 0.5).normalized()).toRotationMatrix();
+  const Eigen::Vector3d s(0.3, -4, 2);
+  const RigidMotion motion = fit_rigid_motion(P, transformed(P, R, s));
+  CHECK((motion.R - R).norm() < 1e-12);
+  CHECK((motion.s - s).norm() < 1e-12);
+  // A mirrored copy: the best proper rotation has det +1.
+  Eigen::MatrixXd mirrored = P;
+  mirrored.col(2) *= -1;
+  CHECK(fit_rigid_motion(P, mirrored).R.determinant() == doctest::Approx(1.0));
+}
+
+TEST_CASE("clamped cotangent weights are 1/sqrt(3) on an equilateral fan and stay positive and bounded on slivers") {
+  // Hexagon of six equilateral triangles: spokes are interior (two 60° opposite corners), rims boundary.
+  Eigen::MatrixXd V(7, 3);
+  V.row(0) << 0, 0, 0;
+  for (int k = 0; k < 6; ++k) V.row(k + 1) << std::cos(k * M_PI / 3), std::sin(k * M_PI / 3), 0;
+  Eigen::MatrixXi F(6, 3);
+  for (int k = 0; k < 6; ++k) F.row(k) << 0, k + 1, (k + 1) % 6 + 1;
+  const auto w = cotangent_weights(V, F);
+  REQUIRE(w);
+  for (Eigen::Index e = 0; e < w->E.rows(); ++e) {
+    const double expected = w->E(e, 0) == 0 ? 1 / std::sqrt(3.0) : 0.5 / std::sqrt(3.0);
+    CHECK(w->w(e) == doctest::Approx(expected).epsilon(1e-12));
+  }
+  // A sliver pair: opposite angles near 180° give a hugely negative cotangent sum without clamping.
+  Eigen::MatrixXd S(4, 3);
+  S << 0, 0, 0, 1, 0, 0, 0.5, 1e-9, 0, 0.5, -1e-9, 0;
+  Eigen::MatrixXi G(2, 3);
+  G << 0, 1, 2, 0, 3, 1;
+  const auto ws = cotangent_weights(S, G);
+  REQUIRE(ws);
+  const double cot_min = 1 / std::tan(M_PI / 180.0);
+  for (Eigen::Index e = 0; e < ws->w.size(); ++e) {
+    CHECK(ws->w(e) > 0);
+    CHECK(ws->w(e) <= cot_min + 1e-9);
+  }
+}
+
+TEST_CASE("arap leaves the rest pose in place with zero energy when the constraints agree with it") {
+  const Mesh bar = tube(11, 12, 3.0, 0.5);
+  std::vector<int> hard = ring_vertices(0, 12);
+  for (int v : ring_vertices(10, 12)) hard.push_back(v);
+  const auto result = arap_deform(bar.V, bar.F, hard, rows(bar.V, hard));
+  REQUIRE(result);
+  CHECK(result->energy_history.front() < 1e-24);
+  CHECK(result->converged);
+  CHECK(result->iterations <= 1);
+  CHECK((result->V - bar.V).cwiseAbs().maxCoeff() < 1e-12 * bounding_box_diagonal(bar.V));
+}
+
+TEST_CASE("arap moves the whole mesh rigidly (to 1e-6 of the diagonal) when the constraints move rigidly") {
+  const Mesh bar = tube(11, 12, 3.0, 0.5);
+  std::vector<int> hard = ring_vertices(0, 12);
+  for (int v : ring_vertices(10, 12)) hard.push_back(v);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 1, 0.2).normalized()).toRotationMatrix();
+  const Eigen::Vector3d s(2, -1, 0.5);
+  ArapOptions options;
+  options.stopping.max_iterations = 2000;
+  options.stopping.relative_energy_tolerance = 1e-14;
+  const auto result = arap_deform(bar.V, bar.F, hard, transformed(rows(bar.V, hard), R, s), {}, options);
+  REQUIRE(result);
+  const double error = (result->V - transformed(bar.V, R, s)).rowwise().norm().maxCoeff();
+  MESSAGE("rigid: " << result->iterations << " iterations, energy " << result->energy << ", error " << error);
+  CHECK(error <= 1e-6 * bounding_box_diagonal(bar.V));
+  for (const Eigen::Matrix3d& Ri : result->rotations) CHECK((Ri - R).norm() < 1e-5);
+}
+
+TEST_CASE("arap bends a bar whose end is moved, keeping edge lengths, with non-increasing energy") {
+  const BentBar bar;
+  ArapOptions options;
+  options.stopping.relative_energy_tolerance = 1e-7;
+  options.stopping.max_iterations = 500;
+  const auto result = arap_deform(bar.mesh.V, bar.mesh.F, bar.hard, bar.hard_positions, {}, options);
+  REQUIRE(result);
+  const auto& history = result->energy_history;
+  for (size_t k = 1; k < history.size(); ++k) CHECK(history[k] <= history[k - 1] * (1 + 1e-12));
+  CHECK(history.back() < 0.2 * history[1]);
+  // The middle ring should sit near the 45° point of the quarter arc (0, ρ(1 − cos 45°), ρ sin 45°).
+  const Eigen::Vector3d middle = rows(result->V, ring_vertices(15, 16)).colwise().mean();
+  const Eigen::Vector3d arc_middle(0, bar.bend_radius * (1 - std::sqrt(0.5)), bar.bend_radius * std::sqrt(0.5));
+  MESSAGE("bar: " << result->iterations << " iterations (converged " << result->converged << "), middle ring at " << middle.transpose() << ", arc "
+                  << arc_middle.transpose());
+  CHECK((middle - arc_middle).norm() < 0.1 * 6.0);
+  // Edge lengths: ARAP keeps them within a few per cent (the tube's outer side must stretch by about
+  // radius/ρ = 8% in pure bending); the linear first step (rotations fixed at identity) is far worse.
+  const auto [mean_change, max_change] = edge_length_change(bar.mesh.V, result->V, bar.mesh.F);
+  ArapStopping one_step;
+  one_step.max_iterations = 1;
+  const auto linear = ArapSolver::precompute(bar.mesh.V, bar.mesh.F, {bar.hard, {}, {}})
+                          ->solve(bar.hard_positions, bar.mesh.V, {}, one_step);
+  REQUIRE(linear);
+  const auto [linear_mean, linear_max] = edge_length_change(bar.mesh.V, linear->V, bar.mesh.F);
+  MESSAGE("edge length change: arap mean " << mean_change << " max " << max_change << "; linear mean "
+                                           << linear_mean << " max " << linear_max);
+  CHECK(mean_change < 0.03);
+  CHECK(max_change < 0.12);
+  CHECK(mean_change < 0.5 * linear_mean);
+}
+
+TEST_CASE("stiff soft constraints reproduce the hard-constrained result and weak ones deform less") {
+  const BentBar bar;
+  ArapOptions options;
+  options.stopping.relative_energy_tolerance = 1e-9;
+  options.stopping.max_iterations = 1000;
+  const auto hard = arap_deform(bar.mesh.V, bar.mesh.F, bar.hard, bar.hard_positions, {}, options);
+  REQUIRE(hard);
+  auto soft_result = [&](double weight) {
+    ArapConstraints constraints;
+    constraints.soft = bar.hard;
+    constraints.soft_weight = Eigen::VectorXd::Constant(static_cast<Eigen::Index>(bar.hard.size()), weight);
+    auto solver = ArapSolver::precompute(bar.mesh.V, bar.mesh.F, constraints, {}, options);
+    REQUIRE(solver);
+    auto r = solver->solve(Eigen::MatrixXd(0, 3), bar.mesh.V, bar.hard_positions);
+    REQUIRE(r);
+    return r.value();
+  };
+  const ArapResult stiff = soft_result(1e7), weak = soft_result(1e-2);
+  const double diagonal = bounding_box_diagonal(bar.mesh.V);
+  CHECK((stiff.V - hard->V).rowwise().norm().maxCoeff() < 1e-3 * diagonal);
+  const double stiff_miss = (rows(stiff.V, bar.hard) - bar.hard_positions).rowwise().norm().maxCoeff();
+  const double weak_miss = (rows(weak.V, bar.hard) - bar.hard_positions).rowwise().norm().maxCoeff();
+  CHECK(stiff_miss < 1e-4 * diagonal);
+  CHECK(weak_miss > 100 * stiff_miss);
+  for (size_t k = 1; k < weak.energy_history.size(); ++k)
+    CHECK(weak.energy_history[k] <= weak.energy_history[k - 1] * (1 + 1e-12));
+}
+
+TEST_CASE("raising the painted vertex weights of a region lowers that region's distortion") {
+  const BentBar bar;
+  const int n = bar.mesh.num_vertices();
+  std::vector<char> middle(n, 0);
+  Eigen::VectorXd weights = Eigen::VectorXd::Ones(n);
+  for (int ring = 10; ring <= 20; ++ring)
+    for (int v : ring_vertices(ring, 16)) {
+      middle[v] = 1;
+      weights(v) = 20;
+    }
+  ArapOptions options;
+  options.stopping.relative_energy_tolerance = 1e-8;
+  options.stopping.max_iterations = 1000;
+  const auto uniform = arap_deform(bar.mesh.V, bar.mesh.F, bar.hard, bar.hard_positions, {}, options);
+  const auto painted = arap_deform(bar.mesh.V, bar.mesh.F, bar.hard, bar.hard_positions, weights, options);
+  REQUIRE(uniform);
+  REQUIRE(painted);
+  const double before = edge_length_change(bar.mesh.V, uniform->V, bar.mesh.F, &middle).first;
+  const double after = edge_length_change(bar.mesh.V, painted->V, bar.mesh.F, &middle).first;
+  MESSAGE("middle-region mean edge length change: uniform " << before << ", painted " << after);
+  CHECK(after < 0.7 * before);
+}
+
+TEST_CASE("arap reports unanchored components, bad weights and bad constraint ids as errors") {
+  const Mesh bar = tube(5, 8, 1.0, 0.5);
+  CHECK_FALSE(ArapSolver::precompute(bar.V, bar.F, {}));  // nothing anchors the mesh
+  CHECK_FALSE(ArapSolver::precompute(bar.V, bar.F, {{-1}, {}, {}}));
+  CHECK_FALSE(ArapSolver::precompute(bar.V, bar.F, {{3, 3}, {}, {}}));
+  CHECK_FALSE(ArapSolver::precompute(bar.V, bar.F, {{3}, {3}, {}}));
+  CHECK_FALSE(ArapSolver::precompute(bar.V, bar.F, {{3}, {}, {}}, Eigen::VectorXd::Zero(bar.num_vertices())));
+  // Two disjoint copies, only one constrained.
+  Mesh two;
+  two.V.resize(2 * bar.V.rows(), 3);
+  two.V << bar.V, bar.V.rowwise() + Eigen::RowVector3d(5, 0, 0);
+  two.F.resize(2 * bar.F.rows(), 3);
+  two.F << bar.F, bar.F.array() + static_cast<int>(bar.V.rows());
+  const auto error = ArapSolver::precompute(two.V, two.F, {{0}, {}, {}});
+  REQUIRE_FALSE(error);
+  CHECK(error.error().message.find("no constraint") != std::string::npos);
+  auto solver = ArapSolver::precompute(bar.V, bar.F, {{0, 1}, {}, {}});
+  REQUIRE(solver);
+  CHECK_FALSE(solver->solve(Eigen::MatrixXd::Zero(3, 3), bar.V));  // wrong row count
+}

@@ -1,0 +1,293 @@
+// Interior-point solver: Hock–Schittkowski problems to their published optima, exact and
+// quasi-Newton Hessians, dense and sparse KKT factorizations, inertia, termination reasons.
+#include <doctest/doctest.h>
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <string>
+
+#include "icomp/optim/hock_schittkowski.hpp"
+#include "icomp/optim/interior_point.hpp"
+#include "icomp/optim/kkt_factorization.hpp"
+
+using namespace icomp;
+
+namespace {
+
+// Published optima, from W. Hock, K. Schittkowski, "Test Examples for Nonlinear Programming Codes",
+// Lecture Notes in Economics and Mathematical Systems 187, Springer 1981 (problem number → f*, x*).
+// Closed forms where the optimum has one; x* is listed where we know it to the digits shown.
+struct Optimum {
+  double f;
+  std::vector<double> x;
+};
+const std::map<int, Optimum>& published_optima() {
+  static const std::map<int, Optimum> optima = {
+      {1, {0.0, {1, 1}}},
+      {2, {0.0504261879, {1.224370749, 1.5}}},
+      {3, {0.0, {0, 0}}},
+      {4, {8.0 / 3.0, {1, 0}}},
+      {5, {-std::sqrt(3.0) / 2 - M_PI / 3, {0.5 - M_PI / 3, -0.5 - M_PI / 3}}},
+      {6, {0.0, {1, 1}}},
+      {7, {-std::sqrt(3.0), {0, std::sqrt(3.0)}}},
+      {9, {-0.5, {-3, -4}}},
+      {10, {-1.0, {0, 1}}},
+      {11, {-8.498464223, {}}},
+      {12, {-30.0, {2, 3}}},
+      {14, {9 - 2.875 * std::sqrt(7.0), {0.5 * (std::sqrt(7.0) - 1), 0.25 * (std::sqrt(7.0) + 1)}}},
+      {15, {306.5, {0.5, 2}}},
+      {21, {-99.96, {2, 0}}},
+      {22, {1.0, {1, 1}}},
+      {23, {2.0, {1, 1}}},
+      {24, {-1.0, {3, std::sqrt(3.0)}}},
+      {27, {0.04, {-1, 1, 0}}},
+      {28, {0.0, {0.5, -0.5, 0.5}}},
+      {29, {-16 * std::sqrt(2.0), {4, 2 * std::sqrt(2.0), 2}}},
+      {30, {1.0, {1, 0, 0}}},
+      {32, {1.0, {0, 0, 1}}},
+      {35, {1.0 / 9.0, {4.0 / 3, 7.0 / 9, 4.0 / 9}}},
+      {38, {0.0, {1, 1, 1, 1}}},
+      {39, {-1.0, {1, 1, 0, 0}}},
+      {40, {-0.25, {std::pow(2.0, -1.0 / 3), std::pow(2.0, -0.5), std::pow(2.0, -11.0 / 12), std::pow(2.0, -0.25)}}},
+      {42, {28 - 10 * std::sqrt(2.0), {2, 2, 0.6 * std::sqrt(2.0), 0.8 * std::sqrt(2.0)}}},
+      {43, {-44.0, {0, 1, 2, -1}}},
+      {48, {0.0, {1, 1, 1, 1, 1}}},
+      {51, {0.0, {1, 1, 1, 1, 1}}},
+      {52, {1859.0 / 349.0, {-33.0 / 349, 11.0 / 349, 180.0 / 349, -158.0 / 349, 11.0 / 349}}},
+      {53, {176.0 / 43.0, {-33.0 / 43, 11.0 / 43, 27.0 / 43, -5.0 / 43, 11.0 / 43}}},
+      {65, {0.9535288567, {3.650461821, 3.650461821, 4.6204170507}}},
+      {71, {17.0140173, {1, 4.7429994, 3.8211503, 1.3794082}}},
+      {76, {-4.681818181, {3.0 / 11, 23.0 / 11, 0, 6.0 / 11}}},
+  };
+  return optima;
+}
+
+// |f − f*| relative to max(1, |f*|): the brief's 1e-6 criterion (absolute near f* = 0).
+double relative_gap(double f, double f_star) { return std::abs(f - f_star) / std::max(1.0, std::abs(f_star)); }
+
+Eigen::VectorXd to_vector(const std::vector<double>& v) {
+  return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+}
+
+}  // namespace
+
+TEST_CASE("the Hock-Schittkowski set holds 35 problems, each with a published optimum") {
+  const auto problems = hock_schittkowski_problems();
+  CHECK(problems.size() == 35);
+  for (const auto& p : problems) {
+    CAPTURE(p.number);
+    CHECK(published_optima().count(p.number) == 1);
+    CHECK(validate_nlp(p.nlp));
+  }
+}
+
+TEST_CASE("hand-written HS derivatives match central differences to 1e-6") {
+  for (const auto& p : hock_schittkowski_problems()) {
+    CAPTURE(p.number);
+    // A generic point near x0 (x0 itself is often special, e.g. zero) and generic multipliers.
+    Eigen::VectorXd x = p.x0;
+    for (Eigen::Index i = 0; i < x.size(); ++i) x[i] += 0.1 + 0.07 * static_cast<double>(i);
+    Eigen::VectorXd lambda(p.nlp.num_constraints());
+    for (Eigen::Index i = 0; i < lambda.size(); ++i) lambda[i] = 0.5 - 0.3 * static_cast<double>(i);
+    const auto check = check_derivatives(p.nlp, x, lambda);
+    REQUIRE(check);
+    CHECK(check->gradient < 1e-6);
+    CHECK(check->jacobian < 1e-6);
+    CHECK(check->hessian < 1e-6);
+  }
+}
+
+TEST_CASE("each published HS optimum is feasible and has the published objective value") {
+  for (const auto& p : hock_schittkowski_problems()) {
+    const Optimum& opt = published_optima().at(p.number);
+    if (opt.x.empty()) continue;
+    CAPTURE(p.number);
+    const Eigen::VectorXd x = to_vector(opt.x);
+    double f = 0;
+    REQUIRE(p.nlp.objective(x, f));
+    // x* is printed with 7 to 10 digits, so f(x*) matches f* to about that precision.
+    CHECK(relative_gap(f, opt.f) < 1e-7);
+    if (p.nlp.num_constraints() > 0) {
+      Eigen::VectorXd g;
+      REQUIRE(p.nlp.constraints(x, g));
+      for (Eigen::Index i = 0; i < g.size(); ++i) {
+        CHECK(g[i] >= p.nlp.g_lower[i] - 1e-6);
+        CHECK(g[i] <= p.nlp.g_upper[i] + 1e-6);
+      }
+    }
+  }
+}
+
+TEST_CASE("interior point reaches every published HS optimum to 1e-6 with exact Hessians") {
+  for (KktSolver solver : {KktSolver::Dense, KktSolver::Sparse}) {
+    InteriorPointOptions options;
+    options.kkt_solver = solver;
+    int passed = 0;
+    for (const auto& p : hock_schittkowski_problems()) {
+      CAPTURE(p.number);
+      CAPTURE(static_cast<int>(solver));
+      const auto r = solve_interior_point(p.nlp, p.x0, options);
+      REQUIRE(r);
+      CAPTURE(r->message);
+      CHECK(r->status == SolverStatus::Optimal);
+      CHECK(relative_gap(r->objective, published_optima().at(p.number).f) < 1e-6);
+      CHECK(r->constraint_violation <= 1e-8);
+      passed += r->status == SolverStatus::Optimal && relative_gap(r->objective, published_optima().at(p.number).f) < 1e-6;
+    }
+    MESSAGE("HS problems at the published optimum (" << std::string(solver == KktSolver::Dense ? "dense" : "sparse")
+                                                     << " KKT): " << passed);
+  }
+}
+
+TEST_CASE("HS071 multipliers match the KKT conditions and IPOPT's reported values") {
+  const auto problems = hock_schittkowski_problems();
+  const auto& p = *std::find_if(problems.begin(), problems.end(), [](const TestProblem& t) { return t.number == 71; });
+  const auto r = solve_interior_point(p.nlp, p.x0);
+  REQUIRE(r);
+  REQUIRE(r->status == SolverStatus::Optimal);
+  const Optimum& opt = published_optima().at(71);
+  CHECK((r->x - to_vector(opt.x)).lpNorm<Eigen::Infinity>() < 1e-6);
+  // ∇f + Jᵀλ − z_L + z_U = 0 (IPOPT's sign convention).
+  Eigen::VectorXd grad;
+  Eigen::SparseMatrix<double> J;
+  REQUIRE(p.nlp.gradient(r->x, grad));
+  REQUIRE(p.nlp.jacobian(r->x, J));
+  const Eigen::VectorXd stationarity = grad + J.transpose() * r->lambda - r->z_lower + r->z_upper;
+  CHECK(stationarity.lpNorm<Eigen::Infinity>() < 1e-7);
+  // IPOPT's hs071 example prints lambda = (-0.552294, 0.161469), z_L[0] = 1.087871.
+  CHECK(r->lambda[0] == doctest::Approx(-0.552294).epsilon(1e-5));
+  CHECK(r->lambda[1] == doctest::Approx(0.161469).epsilon(1e-5));
+  CHECK(r->z_lower[0] == doctest::Approx(1.087871).epsilon(1e-5));
+  CHECK(r->z_lower.tail(3).lpNorm<Eigen::Infinity>() < 1e-7);
+}
+
+TEST_CASE("damped BFGS reaches the HS optimum without second derivatives") {
+  InteriorPointOptions options;
+  options.hessian = HessianApproximation::DampedBfgs;
+  // Quasi-Newton converges superlinearly, not quadratically: a looser KKT tolerance, same 1e-6 on f.
+  options.tolerance = 1e-7;
+  int passed = 0, tried = 0;
+  for (const auto& p : hock_schittkowski_problems()) {
+    if (p.number != 6 && p.number != 12 && p.number != 14 && p.number != 21 && p.number != 28 && p.number != 35 &&
+        p.number != 43 && p.number != 48 && p.number != 65 && p.number != 71 && p.number != 76)
+      continue;
+    CAPTURE(p.number);
+    NlpProblem nlp = p.nlp;
+    nlp.hessian = nullptr;
+    const auto r = solve_interior_point(nlp, p.x0, options);
+    REQUIRE(r);
+    CAPTURE(r->message);
+    CHECK(r->status == SolverStatus::Optimal);
+    CHECK(relative_gap(r->objective, published_optima().at(p.number).f) < 1e-6);
+    ++tried;
+    passed += r->status == SolverStatus::Optimal && relative_gap(r->objective, published_optima().at(p.number).f) < 1e-6;
+  }
+  MESSAGE("quasi-Newton HS problems at the published optimum: " << passed << " of " << tried);
+}
+
+TEST_CASE("KKT factorization counts the inertia of a saddle-point matrix") {
+  // [H Aᵀ; A 0] with H = diag(2, −1, 3) and A = [1 1 0]: inertia checked against the eigenvalues.
+  Eigen::MatrixXd K(4, 4);
+  K << 2, 0, 0, 1, 0, -1, 0, 1, 0, 0, 3, 0, 1, 1, 0, 0;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(K);
+  int pos = 0, neg = 0;
+  for (int i = 0; i < 4; ++i) (eig.eigenvalues()[i] > 0 ? pos : neg)++;
+  for (bool dense : {true, false}) {
+    CAPTURE(dense);
+    KktFactorization f(dense);
+    Eigen::SparseMatrix<double> lower = Eigen::MatrixXd(K.triangularView<Eigen::Lower>()).sparseView();
+    REQUIRE(f.factor(lower));
+    CHECK(f.inertia().positive == pos);
+    CHECK(f.inertia().negative == neg);
+    CHECK(f.inertia().zero == 0);
+    const Eigen::Vector4d b(1, 2, 3, 4);
+    CHECK((K * f.solve(b) - b).norm() < 1e-12);
+  }
+}
+
+TEST_CASE("a nonconvex problem needs inertia correction and still reaches its minimum") {
+  // min −x² − y² + 0.1(x⁴ + y⁴) s.t. x + y = 1: the Hessian is indefinite at the start, and the
+  // two (symmetric) minima along the line are found by brute force below.
+  NlpProblem p;
+  p.num_variables = 2;
+  p.g_lower = Eigen::VectorXd::Constant(1, 1.0);
+  p.g_upper = p.g_lower;
+  p.objective = [](const Eigen::VectorXd& x, double& f) {
+    f = -x.squaredNorm() + 0.1 * x.array().pow(4).sum();
+    return true;
+  };
+  p.gradient = [](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
+    g = -2 * x + 0.4 * x.array().pow(3).matrix();
+    return true;
+  };
+  p.constraints = [](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
+    g = Eigen::VectorXd::Constant(1, x.sum());
+    return true;
+  };
+  p.jacobian = [](const Eigen::VectorXd&, Eigen::SparseMatrix<double>& J) {
+    J = Eigen::MatrixXd::Ones(1, 2).sparseView();
+    return true;
+  };
+  p.hessian = [](const Eigen::VectorXd& x, double s, const Eigen::VectorXd&, Eigen::SparseMatrix<double>& H) {
+    Eigen::MatrixXd D = (s * (-2 + 1.2 * x.array().square())).matrix().asDiagonal();
+    H = D.sparseView();
+    return true;
+  };
+  const auto r = solve_interior_point(p, Eigen::Vector2d(0.6, 0.4));
+  REQUIRE(r);
+  CHECK(r->status == SolverStatus::Optimal);
+  // Brute force over the line x + y = 1 (x = 0.5 + u, y = 0.5 − u), step 1e-5.
+  double best = INFINITY;
+  for (double u = -5; u <= 5; u += 1e-5) {
+    const double a = 0.5 + u, b = 0.5 - u;
+    best = std::min(best, -(a * a + b * b) + 0.1 * (a * a * a * a + b * b * b * b));
+  }
+  CHECK(r->objective == doctest::Approx(best).epsilon(1e-8));
+  CHECK(std::abs(r->x.sum() - 1) < 1e-9);
+}
+
+TEST_CASE("solver reports local infeasibility, iteration limits and invalid problems") {
+  // x² + 1 <= 0 has no solution.
+  NlpProblem p;
+  p.num_variables = 1;
+  p.g_lower = Eigen::VectorXd::Constant(1, -INFINITY);
+  p.g_upper = Eigen::VectorXd::Zero(1);
+  p.objective = [](const Eigen::VectorXd& x, double& f) { f = x[0]; return true; };
+  p.gradient = [](const Eigen::VectorXd&, Eigen::VectorXd& g) { g = Eigen::VectorXd::Ones(1); return true; };
+  p.constraints = [](const Eigen::VectorXd& x, Eigen::VectorXd& g) { g = Eigen::VectorXd::Constant(1, x[0] * x[0] + 1); return true; };
+  p.jacobian = [](const Eigen::VectorXd& x, Eigen::SparseMatrix<double>& J) {
+    J.resize(1, 1);
+    J.insert(0, 0) = 2 * x[0];
+    return true;
+  };
+  p.hessian = [](const Eigen::VectorXd&, double, const Eigen::VectorXd& l, Eigen::SparseMatrix<double>& H) {
+    H.resize(1, 1);
+    H.insert(0, 0) = 2 * l[0];
+    return true;
+  };
+  const auto infeasible = solve_interior_point(p, Eigen::VectorXd::Constant(1, 3.0));
+  REQUIRE(infeasible);
+  CHECK(infeasible->status == SolverStatus::Infeasible);
+  CHECK(std::abs(infeasible->x[0]) < 1e-3);
+
+  const auto problems = hock_schittkowski_problems();
+  InteriorPointOptions few;
+  few.max_iterations = 2;
+  const auto limited = solve_interior_point(problems[0].nlp, problems[0].x0, few);
+  REQUIRE(limited);
+  CHECK(limited->status == SolverStatus::IterationLimit);
+  CHECK(limited->iterations == 2);
+
+  NlpProblem bad = problems[0].nlp;
+  bad.x_lower[0] = 3;
+  bad.x_upper[0] = 2;
+  const auto invalid = solve_interior_point(bad, problems[0].x0);
+  REQUIRE_FALSE(invalid);
+  CHECK(invalid.error().message.find("variable 0") != std::string::npos);
+  const auto wrong_size = solve_interior_point(problems[0].nlp, Eigen::VectorXd::Zero(5));
+  REQUIRE_FALSE(wrong_size);
+  CHECK(wrong_size.error().code == ErrorCode::InvalidArgument);
+}

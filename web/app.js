@@ -1,0 +1,586 @@
+// The configurator page: opens kits (folder, files, zip, drag and drop), builds kits in a Web
+// Worker running the icomp wasm module, lets the user pick one component per slot, exports, and
+// paints preservation weights. Test hooks: window.__icomp (state, error, slots, ...).
+import { kitFileMap, parseKit, combinations } from './lib/kit.js';
+import { readZip, writeZip } from './lib/zip.js';
+import { parseMesh, extensionOf, MESH_EXTENSIONS } from './lib/meshparse.js';
+import { Viewer, SLOT_PALETTE } from './viewer.js';
+
+const $ = (id) => document.getElementById(id);
+const params = new URLSearchParams(location.search);
+const MODULE_URL = new URL(params.get('wasm') ?? '/wasm/icomp.mjs', location.href).href;
+
+const hooks = window.__icomp = {
+  state: 'idle', error: null, activity: null, wasm: 'loading', wasmMessage: null, version: null,
+  slots: [], combinations: 0, kit: null, placements: [], problems: [], lastSwap: null, renders: 0,
+  inputs: [], paint: { active: false, mesh: null }, progress: null, lastBuildOptions: null, lastDownload: null,
+  buildMs: null,
+};
+
+const ui = {
+  state: 'idle',
+  kit: null, kitLabel: '', pick: [],
+  inputs: [],              // {name, bytes, kind: 'mesh'|'labels'|'other', mesh, parseError, weights}
+  heatAvailable: false,
+};
+
+// ---------------------------------------------------------------- state, banner, busy
+function setState(s) {
+  ui.state = s;
+  hooks.state = s;
+  document.body.dataset.state = s;
+  const hasKit = !!ui.kit;
+  for (const id of ['random', 'toggle-seams', 'reset-view', 'export-glb', 'export-stl', 'export-components', 'export-kit']) $(id).disabled = !hasKit || s === 'building';
+  $('toggle-heat').disabled = !hasKit || !ui.heatAvailable || s === 'building';
+  $('toggle-heat').title = hasKit && !ui.heatAvailable ? 'This kit carries no heat map (no vertex colours in its GLBs)' : '';
+  refreshBuildButtons();
+}
+
+function showError(title, err) {
+  const message = typeof err === 'string' ? err : (err?.message ?? String(err));
+  $('banner').classList.remove('info');
+  $('banner-title').textContent = title;
+  $('banner-text').textContent = message;
+  $('banner').hidden = false;
+  hooks.error = message;
+  setState('error');
+  console.error(`${title}: ${message}`);
+}
+
+function clearError() {
+  $('banner').hidden = true;
+  hooks.error = null;
+  if (ui.state === 'error') setState(ui.kit ? 'ready' : 'idle');
+}
+
+function setBusy(text) {
+  hooks.activity = text;
+  $('busy-overlay').hidden = !text;
+  $('busy-text').textContent = text ?? '';
+}
+
+function info(text) { $('info').textContent = text; }
+
+// ---------------------------------------------------------------- viewer
+let viewer = null;
+try {
+  viewer = new Viewer($('view'), $('viewport'));
+} catch (e) {
+  showError('The 3D view could not start', `WebGL is not available in this browser (${e?.message ?? e}). Kits can still be opened and exported.`);
+}
+
+// ---------------------------------------------------------------- engine (worker + wasm)
+const engine = {
+  worker: null, ready: false, nextId: 1, pending: new Map(),
+  start() {
+    this.ready = false;
+    hooks.wasm = 'loading';
+    this.worker = new Worker(new URL('./worker.js', import.meta.url), { type: 'module' });
+    this.worker.onmessage = ({ data }) => this.onMessage(data);
+    this.worker.onerror = (e) => {
+      e.preventDefault?.();
+      this.unavailable(`the worker failed: ${e.message || 'script error'}`);
+    };
+    this.worker.postMessage({ type: 'init', moduleUrl: MODULE_URL });
+  },
+  restart(reason) {
+    this.worker?.terminate();
+    for (const p of this.pending.values()) p.reject(new Error(reason));
+    this.pending.clear();
+    this.start();
+  },
+  unavailable(message) {
+    this.ready = false;
+    hooks.wasm = 'unavailable';
+    hooks.wasmMessage = message;
+    for (const p of this.pending.values()) p.reject(new Error(message));
+    this.pending.clear();
+    const pill = $('engine-status');
+    pill.textContent = 'Engine: not built';
+    pill.className = 'pill warn';
+    pill.title = message;
+    const note = $('engine-note');
+    note.textContent = `Building kits needs the icomp WebAssembly engine, but ${message} ` +
+      'Build it (build/wasm/wasm/icomp.mjs) and reload. Opening kits made by `icomp build` works without it.';
+    note.hidden = false;
+    refreshBuildButtons();
+  },
+  onMessage(m) {
+    if (m.type === 'ready') {
+      this.ready = true;
+      hooks.wasm = 'ready';
+      hooks.version = m.version;
+      const pill = $('engine-status');
+      pill.textContent = `Engine ${m.version}`;
+      pill.className = 'pill ok';
+      pill.title = 'icomp WebAssembly module loaded in a worker';
+      $('engine-note').hidden = true;
+      refreshBuildButtons();
+      return;
+    }
+    if (m.type === 'unavailable') { this.unavailable(m.message); return; }
+    const p = this.pending.get(m.id);
+    if (!p) return;
+    if (m.type === 'progress') { p.onProgress?.(m.stage, m.fraction); return; }
+    this.pending.delete(m.id);
+    if (m.type === 'result') p.resolve(m);
+    else p.reject(new Error(m.message));
+  },
+  request(type, payload, onProgress, transfer = []) {
+    if (!this.ready) return Promise.reject(new Error(hooks.wasmMessage ?? 'the WebAssembly engine is still loading'));
+    const id = this.nextId++;
+    return new Promise((resolve, reject) => {
+      this.pending.set(id, { resolve, reject, onProgress });
+      this.worker.postMessage({ type, id, ...payload }, transfer);
+    });
+  },
+};
+engine.start();
+
+// ---------------------------------------------------------------- opening kits
+const baseName = (p) => p.slice(p.lastIndexOf('/') + 1);
+
+async function filesFromInput(fileList) {
+  return Promise.all([...fileList].map(async (f) => ({ name: f.webkitRelativePath || f.name, bytes: new Uint8Array(await f.arrayBuffer()) })));
+}
+
+async function openKit(fileSet, label) {
+  clearError();
+  if (!viewer) { showError("Couldn't open the kit", 'the 3D view is not available'); return; }
+  setState('building');
+  setBusy('Opening kit…');
+  try {
+    let files = fileSet;
+    const zips = files.filter((f) => /\.zip$/i.test(f.name));
+    if (!files.some((f) => baseName(f.name) === 'kit.json') && zips.length === 1) files = await readZip(zips[0].bytes, zips[0].name);
+    const kit = parseKit(kitFileMap(files));
+    const { hasHeat } = await viewer.loadKit(kit, (done, total) => setBusy(`Loading components ${done}/${total}…`));
+    exitPaintUi();
+    ui.kit = kit;
+    ui.kitLabel = label;
+    ui.heatAvailable = hasHeat;
+    ui.pick = kit.slots.map((s) => (s.components.length ? s.components[0] : null));
+    $('up-axis').value = kit.manifest.up === 'z' ? 'z' : 'y';
+    viewer.setUp($('up-axis').value);
+    if (!hasHeat && viewer.heatOn) setToggle('toggle-heat', false);
+    renderSlots();
+    applyPick({ fit: true });
+    $('empty-state').hidden = true;
+    $('kit-name').textContent = label;
+    hooks.kit = { label, slots: kit.slots.length, borders: kit.borders.length, components: kit.components.length, hasHeat };
+    info(`${kit.components.length} components in ${kit.slots.length} slots · ${kit.borders.length} borders · units ${kit.units}`);
+    setState('ready');
+  } catch (e) {
+    showError("Couldn't open the kit", e);
+  } finally {
+    setBusy(null);
+  }
+}
+
+// ---------------------------------------------------------------- slots
+const slug = (s) => String(s).replace(/[^A-Za-z0-9_-]+/g, '_');
+
+function renderSlots() {
+  const list = $('slot-list');
+  list.textContent = '';
+  const kit = ui.kit;
+  for (const s of kit.slots) {
+    const row = document.createElement('div');
+    row.className = 'slot';
+    row.dataset.testid = `slot-${slug(s.name)}`;
+    const selId = `slot-select-${s.index}`;
+    const head = document.createElement('label');
+    head.className = 'slot-name';
+    head.htmlFor = selId;
+    const sw = document.createElement('span');
+    sw.className = 'swatch';
+    sw.style.background = SLOT_PALETTE[s.index % SLOT_PALETTE.length];
+    head.append(sw, document.createTextNode(s.name));
+    if (s.label !== s.name || s.optional) {
+      const small = document.createElement('small');
+      small.textContent = [s.label !== s.name ? s.label : null, s.optional ? 'optional' : null].filter(Boolean).join(' · ');
+      head.append(small);
+    }
+    const count = document.createElement('span');
+    count.className = 'slot-count';
+    const n = s.components.length + (s.optional ? 1 : 0);
+    count.textContent = `${n} option${n === 1 ? '' : 's'}`;
+    const pickRow = document.createElement('div');
+    pickRow.className = 'slot-pick';
+    const sel = document.createElement('select');
+    sel.id = selId;
+    sel.dataset.testid = `slot-select-${slug(s.name)}`;
+    sel.dataset.slot = String(s.index);
+    sel.setAttribute('aria-label', `Component for ${s.name}`);
+    if (s.optional) sel.append(new Option('— none —', ''));
+    for (const ci of s.components) {
+      const c = kit.components[ci];
+      const o = new Option(c.mesh.replace(/\.[a-z0-9]+$/i, ''), String(ci));
+      o.title = `${c.id}${c.volume ? ` · ${Math.round(c.volume).toLocaleString()} mm³` : ''}`;
+      sel.append(o);
+    }
+    sel.value = ui.pick[s.index] === null ? '' : String(ui.pick[s.index]);
+    sel.addEventListener('change', () => selectSlot(s.index, sel.value === '' ? null : Number(sel.value)));
+    const step = (d, label) => {
+      const b = document.createElement('button');
+      b.type = 'button';
+      b.className = 'button ghost';
+      b.textContent = d < 0 ? '‹' : '›';
+      b.setAttribute('aria-label', `${label} ${s.name}`);
+      b.dataset.testid = `slot-${d < 0 ? 'prev' : 'next'}-${slug(s.name)}`;
+      b.disabled = n < 2;
+      b.addEventListener('click', () => {
+        const opts = [...sel.options].map((o) => o.value);
+        sel.value = opts[(opts.indexOf(sel.value) + d + opts.length) % opts.length];
+        selectSlot(s.index, sel.value === '' ? null : Number(sel.value));
+      });
+      return b;
+    };
+    pickRow.append(step(-1, 'Previous'), sel, step(1, 'Next'));
+    row.append(head, count, pickRow);
+    list.append(row);
+  }
+  const total = combinations(kit);
+  hooks.combinations = total;
+  $('combinations').hidden = false;
+  $('combinations').textContent = `${total.toLocaleString('en-US')} combination${total === 1 ? '' : 's'}`;
+  $('combinations').title = 'Product over slots of the number of choices (an optional slot can also be left empty)';
+}
+
+function selectSlot(slot, component) {
+  ui.pick[slot] = component;
+  applyPick({});
+}
+
+function applyPick({ fit = false }) {
+  const t0 = performance.now();
+  const r = viewer.setPick(ui.pick);
+  if (fit) viewer.fitCamera();
+  const swapMs = performance.now() - t0;
+  hooks.problems = r.problems;
+  if (r.problems.length) showError('Some components could not be placed', r.problems.join('\n'));
+  hooks.placements = viewer.placedBoxes().map((b) => ({ ...b, slotName: ui.kit.slots[b.slot].name, mesh: ui.kit.components[b.component].mesh }));
+  hooks.slots = ui.kit.slots.map((s) => ({
+    index: s.index, name: s.name, label: s.label, optional: s.optional,
+    options: s.components.map((ci) => ui.kit.components[ci].mesh),
+    selected: ui.pick[s.index] === null ? null : ui.kit.components[ui.pick[s.index]].mesh,
+  }));
+  for (const s of ui.kit.slots) {
+    const sel = $(`slot-select-${s.index}`);
+    if (sel) sel.value = ui.pick[s.index] === null ? '' : String(ui.pick[s.index]);
+  }
+  const swap = { ms: swapMs, frameMs: null, at: t0 };
+  hooks.lastSwap = swap;
+  hooks.renders = viewer.renderCount;
+  // The frame carrying the new chimera is on screen two animation frames later.
+  requestAnimationFrame(() => requestAnimationFrame(() => {
+    swap.frameMs = performance.now() - t0;
+    $('render-time').textContent = `slot change: ${swap.ms.toFixed(1)} ms swap+render · ${swap.frameMs.toFixed(0)} ms to screen`;
+  }));
+}
+
+function randomPick() {
+  const kit = ui.kit;
+  const before = ui.pick.join(',');
+  for (let attempt = 0; attempt < 12; ++attempt) {
+    ui.pick = kit.slots.map((s) => {
+      const choices = [...s.components, ...(s.optional ? [null] : [])];
+      return choices[Math.floor(Math.random() * choices.length)] ?? null;
+    });
+    if (ui.pick.join(',') !== before || combinations(kit) < 2) break;
+  }
+  applyPick({});
+}
+
+// ---------------------------------------------------------------- toolbar
+function setToggle(id, on) {
+  $(id).setAttribute('aria-pressed', String(on));
+  if (id === 'toggle-seams') viewer.setSeams(on);
+  if (id === 'toggle-heat') { viewer.setHeat(on); $('heat-legend').hidden = !on; }
+  hooks[id === 'toggle-seams' ? 'seams' : 'heat'] = on;
+  if (ui.kit) hooks.placements = viewer.placedBoxes().map((b) => ({ ...b, slotName: ui.kit.slots[b.slot].name, mesh: ui.kit.components[b.component].mesh }));
+}
+
+function download(name, bytes, mime) {
+  const url = URL.createObjectURL(new Blob([bytes], { type: mime }));
+  const a = document.createElement('a');
+  a.href = url;
+  a.download = name;
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 60000);
+  hooks.lastDownload = { name, size: bytes.length };
+  info(`Saved ${name} (${(bytes.length / 1024).toFixed(1)} KiB)`);
+}
+
+function chimeraName() {
+  return 'chimera-' + ui.kit.slots.map((s) => (ui.pick[s.index] === null ? 'none' : slug(ui.kit.components[ui.pick[s.index]].mesh.replace(/\.[a-z0-9]+$/i, '')))).join('-');
+}
+
+async function guarded(title, fn) {
+  try { await fn(); } catch (e) { showError(title, e); }
+}
+
+$('random').addEventListener('click', () => randomPick());
+$('toggle-seams').addEventListener('click', () => setToggle('toggle-seams', $('toggle-seams').getAttribute('aria-pressed') !== 'true'));
+$('toggle-heat').addEventListener('click', () => setToggle('toggle-heat', $('toggle-heat').getAttribute('aria-pressed') !== 'true'));
+$('reset-view').addEventListener('click', () => viewer.fitCamera());
+$('up-axis').addEventListener('change', () => viewer?.setUp($('up-axis').value));
+$('export-glb').addEventListener('click', () => guarded("Couldn't export GLB", async () => download(`${chimeraName()}.glb`, await viewer.exportGlb(), 'model/gltf-binary')));
+$('export-stl').addEventListener('click', () => guarded("Couldn't export STL", async () => download(`${chimeraName()}.stl`, viewer.exportStl(), 'model/stl')));
+$('export-components').addEventListener('click', () => guarded("Couldn't export the components", async () => {
+  const files = [];
+  for (const c of ui.kit.components) for (const p of [c.stl, c.threeMf]) if (p) files.push({ name: p, bytes: ui.kit.files.get(p) });
+  if (!files.length) throw new Error('this kit lists no STL or 3MF files for its components');
+  download('kit-components.zip', writeZip(files), 'application/zip');
+}));
+$('export-kit').addEventListener('click', () => guarded("Couldn't export the kit", async () => {
+  download('kit.zip', writeZip([...ui.kit.files].map(([name, bytes]) => ({ name, bytes }))), 'application/zip');
+}));
+$('banner-close').addEventListener('click', () => clearError());
+
+// ---------------------------------------------------------------- build inputs
+function refreshBuildButtons() {
+  const busy = ui.state === 'building';
+  const ok = engine.ready && !busy;
+  $('load-example').disabled = !ok;
+  $('build-kit').disabled = !ok || !ui.inputs.some((f) => f.kind === 'mesh');
+  $('clear-inputs').hidden = !ui.inputs.length || busy;
+}
+
+function addInputs(fileSet) {
+  for (const f of fileSet) {
+    const name = baseName(f.name), ext = extensionOf(name);
+    const kind = MESH_EXTENSIONS.includes(ext) || ext === 'gltf' ? 'mesh' : ['txt', 'seg'].includes(ext) ? 'labels' : 'other';
+    const rec = { name, bytes: f.bytes, kind, mesh: null, parseError: null, weights: null };
+    if (kind === 'mesh') {
+      try { rec.mesh = parseMesh(name, f.bytes); } catch (e) { rec.parseError = e.message; }
+    }
+    const i = ui.inputs.findIndex((x) => x.name === name);
+    if (i >= 0) ui.inputs[i] = rec; else ui.inputs.push(rec);
+  }
+  renderInputs();
+}
+
+function renderInputs() {
+  const list = $('input-list');
+  list.textContent = '';
+  for (const rec of ui.inputs) {
+    const li = document.createElement('li');
+    li.dataset.testid = `input-${slug(rec.name)}`;
+    const name = document.createElement('span');
+    name.className = 'file-name';
+    name.textContent = rec.name;
+    name.title = rec.name;
+    const meta = document.createElement('span');
+    meta.className = 'file-meta';
+    if (rec.kind === 'mesh' && rec.mesh) meta.textContent = `${(rec.mesh.positions.length / 3).toLocaleString('en-US')} v`;
+    else if (rec.kind === 'mesh') { meta.textContent = 'no preview'; meta.classList.add('file-warn'); meta.title = rec.parseError ?? ''; }
+    else meta.textContent = rec.kind === 'labels' ? 'labels' : extensionOf(rec.name) || 'file';
+    li.append(name);
+    if (rec.weights) {
+      const p = document.createElement('span');
+      p.className = 'painted';
+      p.textContent = 'painted';
+      p.title = 'carries painted preservation weights';
+      li.append(p);
+    }
+    li.append(meta);
+    if (rec.mesh) {
+      const b = document.createElement('button');
+      b.type = 'button';
+      b.className = 'button ghost';
+      b.textContent = 'Paint';
+      b.dataset.testid = `paint-${slug(rec.name)}`;
+      b.setAttribute('aria-label', `Paint preservation weights on ${rec.name}`);
+      b.addEventListener('click', () => enterPaintUi(rec));
+      li.append(b);
+    }
+    const x = document.createElement('button');
+    x.type = 'button';
+    x.className = 'icon-button';
+    x.textContent = '×';
+    x.setAttribute('aria-label', `Remove ${rec.name}`);
+    x.addEventListener('click', () => { ui.inputs = ui.inputs.filter((r) => r !== rec); if (viewer?.paint?.rec === rec) exitPaintUi(); renderInputs(); });
+    li.append(x);
+    list.append(li);
+  }
+  hooks.inputs = ui.inputs.map((r) => ({ name: r.name, kind: r.kind, vertices: r.mesh ? r.mesh.positions.length / 3 : null, parseError: r.parseError, painted: !!r.weights }));
+  refreshBuildButtons();
+}
+
+async function loadExample() {
+  clearError();
+  setBusy('Generating the example collection…');
+  try {
+    const count = Number($('example-count').value) || 3, seed = Number($('example-seed').value) || 0;
+    const r = await engine.request('example', { count, seed });
+    ui.inputs = [];
+    addInputs(r.files);
+    info(`Example collection: ${r.files.length} files (${count} meshes, seed ${seed}). Paint weights or build the kit.`);
+  } catch (e) {
+    showError("Couldn't create the example", e);
+  } finally {
+    setBusy(null);
+  }
+}
+
+let cancelFlag = null, cancelTimer = null;
+
+async function buildKit() {
+  clearError();
+  const files = ui.inputs.map((f) => ({ name: f.name, bytes: f.bytes.slice() }));
+  const weights = {};
+  for (const r of ui.inputs) if (r.weights) weights[r.name] = Array.from(r.weights, (w) => Math.round(w * 1000) / 1000);
+  const options = Object.keys(weights).length ? { weights } : {};
+  const optionsJson = JSON.stringify(options);
+  hooks.lastBuildOptions = { json: optionsJson.length > 4096 ? null : optionsJson, weights: Object.fromEntries(Object.entries(weights).map(([k, v]) => [k, v.length])) };
+  exitPaintUi();
+  setState('building');
+  const bar = $('progress-bar'), label = $('progress-label'), t0 = performance.now();
+  $('progress').hidden = false;
+  $('cancel-build').hidden = false;
+  bar.style.width = '0%';
+  label.textContent = 'Starting…';
+  cancelFlag = typeof SharedArrayBuffer !== 'undefined' && crossOriginIsolated ? new SharedArrayBuffer(4) : null;
+  const onProgress = (stage, fraction) => {
+    const pct = Math.max(0, Math.min(100, fraction * 100));
+    bar.style.width = `${pct}%`;
+    bar.setAttribute('aria-valuenow', String(Math.round(pct)));
+    label.textContent = `${stage} — ${pct.toFixed(0)}% · ${((performance.now() - t0) / 1000).toFixed(1)} s`;
+    hooks.progress = { stage, fraction };
+  };
+  try {
+    const r = await engine.request('build', { files, optionsJson, cancel: cancelFlag }, onProgress, files.map((f) => f.bytes.buffer));
+    hooks.buildMs = r.ms;
+    bar.style.width = '100%';
+    label.textContent = `Built in ${(r.ms / 1000).toFixed(1)} s`;
+    await openKit(r.files, `Kit built in the browser (${ui.inputs.filter((f) => f.kind === 'mesh').length} meshes)`);
+  } catch (e) {
+    label.textContent = 'Build failed';
+    showError("Couldn't build the kit", e);
+  } finally {
+    clearTimeout(cancelTimer);
+    $('cancel-build').hidden = true;
+    if (ui.state === 'building') setState(ui.kit ? 'ready' : 'idle');
+    refreshBuildButtons();
+  }
+}
+
+function cancelBuild() {
+  $('progress-label').textContent = 'Cancelling…';
+  if (cancelFlag) Atomics.store(new Int32Array(cancelFlag), 0, 1);
+  // A stage that does not report progress cannot see the flag: stop the worker after a grace period.
+  cancelTimer = setTimeout(() => engine.restart('build cancelled'), cancelFlag ? 1500 : 0);
+}
+
+$('load-example').addEventListener('click', () => loadExample());
+$('build-kit').addEventListener('click', () => buildKit());
+$('cancel-build').addEventListener('click', () => cancelBuild());
+$('clear-inputs').addEventListener('click', () => { exitPaintUi(); ui.inputs = []; renderInputs(); });
+$('mesh-files').addEventListener('change', async (ev) => {
+  addInputs(await filesFromInput(ev.target.files));
+  ev.target.value = '';
+});
+for (const id of ['kit-folder', 'kit-files']) {
+  $(id).addEventListener('change', async (ev) => {
+    const files = await filesFromInput(ev.target.files);
+    ev.target.value = '';
+    if (files.length) await openKit(files, kitLabelFrom(files));
+  });
+}
+
+function kitLabelFrom(files) {
+  const first = files.find((f) => f.name.includes('/'));
+  if (first) return first.name.split('/')[0];
+  const zip = files.find((f) => /\.zip$/i.test(f.name));
+  return zip ? zip.name : 'Kit';
+}
+
+// File-picker labels behave as buttons from the keyboard too.
+for (const l of document.querySelectorAll('label[role="button"]')) {
+  l.addEventListener('keydown', (ev) => {
+    if (ev.key === 'Enter' || ev.key === ' ') { ev.preventDefault(); $(l.htmlFor).click(); }
+  });
+}
+
+// ---------------------------------------------------------------- paint mode
+function enterPaintUi(rec) {
+  if (!viewer) return;
+  viewer.enterPaint(rec, () => {
+    hooks.paint.painted = rec.weights ? rec.weights.reduce((n, w) => n + (w !== 1), 0) : 0;
+    if (!document.querySelector(`[data-testid="input-${slug(rec.name)}"] .painted`)) renderInputs();
+  });
+  viewer.setBrush({ radiusPct: Number($('brush-radius').value), value: Number($('brush-weight').value), erase: $('brush-erase').checked });
+  $('paint-mesh-name').textContent = rec.name;
+  $('paint-bar').hidden = false;
+  $('empty-state').hidden = true;
+  $('heat-legend').hidden = true;
+  hooks.paint = { active: true, mesh: rec.name, painted: rec.weights ? rec.weights.reduce((n, w) => n + (w !== 1), 0) : 0 };
+  info(`Painting ${rec.name}: higher weight = that region keeps its shape when components are made compatible (§7.3).`);
+}
+
+function exitPaintUi() {
+  if (!viewer?.paint) return;
+  viewer.exitPaint();
+  $('paint-bar').hidden = true;
+  $('empty-state').hidden = !!ui.kit;
+  $('heat-legend').hidden = !viewer.heatOn;
+  hooks.paint = { active: false, mesh: null };
+  renderInputs();
+}
+
+$('brush-radius').addEventListener('input', () => { $('brush-radius-out').textContent = `${$('brush-radius').value}%`; viewer.setBrush({ radiusPct: Number($('brush-radius').value) }); });
+$('brush-weight').addEventListener('input', () => { $('brush-weight-out').textContent = $('brush-weight').value; viewer.setBrush({ value: Number($('brush-weight').value) }); });
+$('brush-erase').addEventListener('change', () => viewer.setBrush({ erase: $('brush-erase').checked }));
+$('paint-fill').addEventListener('click', () => viewer.fillPaint(Number($('brush-weight').value)));
+$('paint-clear').addEventListener('click', () => { viewer.fillPaint(1); renderInputs(); });
+$('paint-done').addEventListener('click', () => exitPaintUi());
+
+// ---------------------------------------------------------------- drag and drop
+async function droppedFiles(dt) {
+  const entries = [...dt.items].map((i) => i.webkitGetAsEntry?.()).filter(Boolean);
+  if (!entries.length) return filesFromInput(dt.files);
+  const out = [];
+  const walk = async (entry, prefix) => {
+    if (entry.isFile) {
+      const file = await new Promise((ok, fail) => entry.file(ok, fail));
+      out.push({ name: prefix + entry.name, bytes: new Uint8Array(await file.arrayBuffer()) });
+    } else if (entry.isDirectory) {
+      const reader = entry.createReader();
+      for (;;) {
+        const batch = await new Promise((ok, fail) => reader.readEntries(ok, fail));
+        if (!batch.length) break;
+        for (const e of batch) await walk(e, `${prefix}${entry.name}/`);
+      }
+    }
+  };
+  for (const e of entries) await walk(e, '');
+  return out;
+}
+
+let dragDepth = 0;
+window.addEventListener('dragenter', (ev) => { if (ev.dataTransfer?.types?.includes('Files')) { dragDepth++; $('drop-overlay').hidden = false; } });
+window.addEventListener('dragleave', () => { if (--dragDepth <= 0) { dragDepth = 0; $('drop-overlay').hidden = true; } });
+window.addEventListener('dragover', (ev) => ev.preventDefault());
+window.addEventListener('drop', async (ev) => {
+  ev.preventDefault();
+  dragDepth = 0;
+  $('drop-overlay').hidden = true;
+  try {
+    const files = await droppedFiles(ev.dataTransfer);
+    if (files.some((f) => baseName(f.name) === 'kit.json' || /\.zip$/i.test(f.name))) await openKit(files, kitLabelFrom(files));
+    else if (files.some((f) => MESH_EXTENSIONS.includes(extensionOf(f.name)))) { $('build-card').open = true; addInputs(files); }
+    else showError('Nothing to open', `none of the ${files.length} dropped file(s) is a kit (kit.json, .zip) or a mesh (${MESH_EXTENSIONS.join(', ')})`);
+  } catch (e) {
+    showError("Couldn't read the dropped files", e);
+  }
+});
+
+// ---------------------------------------------------------------- never a blank screen
+window.addEventListener('error', (ev) => { if (ev.error || ev.message) showError('Unexpected error', ev.error?.message ?? ev.message); });
+window.addEventListener('unhandledrejection', (ev) => showError('Unexpected error', ev.reason?.message ?? String(ev.reason)));
+
+setState('idle');
+hooks.pageReady = true;

@@ -1,0 +1,172 @@
+// Reads an icomp kit (kit.json + component files, see notes/apis.md "kit") into a resolved model
+// and plans its assembly: root = slot with most borders (ties: slot order); a neighbour n across
+// border b of a placed component c gets T_n = T_c · F_c,b · F_n,b^-1. No dependencies (pure JS).
+
+const dec = new TextDecoder();
+
+function baseName(p) { return p.slice(p.lastIndexOf('/') + 1); }
+
+// fileSet: [{name, bytes}] where names may carry a leading folder ("mykit/kit.json" from a folder
+// picker). Returns Map(path relative to the folder holding kit.json -> bytes).
+export function kitFileMap(fileSet) {
+  const norm = fileSet.map((f) => ({ name: f.name.replace(/\\/g, '/').replace(/^\.?\/+/, ''), bytes: f.bytes }));
+  const manifests = norm.filter((f) => baseName(f.name) === 'kit.json').sort((a, b) => a.name.length - b.name.length);
+  if (!manifests.length) {
+    throw new Error(`no kit.json among the ${norm.length} file(s) given (${norm.slice(0, 4).map((f) => f.name).join(', ')}${norm.length > 4 ? ', …' : ''}); ` +
+                    'choose the folder written by `icomp build`, or kit.json together with its components/*.glb');
+  }
+  const prefix = manifests[0].name.slice(0, manifests[0].name.length - 'kit.json'.length);
+  const map = new Map();
+  for (const f of norm) {
+    if (f.name.startsWith(prefix)) map.set(f.name.slice(prefix.length), f.bytes);
+    else if (!map.has(f.name)) map.set(f.name, f.bytes);
+  }
+  return map;
+}
+
+// Finds a kit-relative path; falls back to a unique base-name match (files picked without folders).
+export function lookupFile(files, path) {
+  if (!path) return null;
+  const clean = String(path).replace(/\\/g, '/').replace(/^\.?\/+/, '');
+  if (files.has(clean)) return clean;
+  const b = baseName(clean), hits = [...files.keys()].filter((k) => baseName(k) === b);
+  return hits.length === 1 ? hits[0] : null;
+}
+
+function isMatrix(a) { return Array.isArray(a) && a.length === 16 && a.every(Number.isFinite); }
+
+// Map(path -> bytes) -> resolved kit. Throws Error naming kit.json and the offending entry.
+export function parseKit(files) {
+  const bytes = files.get('kit.json');
+  if (!bytes) throw new Error('kit.json is missing');
+  let m;
+  try { m = JSON.parse(dec.decode(bytes)); } catch (e) { throw new Error(`kit.json is not valid JSON: ${e.message}`); }
+  const fail = (msg) => { throw new Error(`kit.json: ${msg}`); };
+  if (!m || typeof m !== 'object') fail('top level must be an object');
+  if (m.format !== 'icomp-kit') fail(`"format" is ${JSON.stringify(m.format)}, expected "icomp-kit"`);
+  if (m.version !== 1) fail(`unsupported version ${JSON.stringify(m.version)} (this page reads version 1)`);
+  for (const k of ['slots', 'borders', 'components']) if (!Array.isArray(m[k])) fail(`"${k}" must be an array`);
+
+  const slots = m.slots.map((s, i) => {
+    if (!s || typeof s.name !== 'string') fail(`slots[${i}] has no name`);
+    return { index: i, name: s.name, label: s.label ?? s.name, instance: s.instance ?? 0, optional: !!s.optional, components: [] };
+  });
+  const slotIndex = (ref, where) => {
+    const i = typeof ref === 'number' ? ref : slots.findIndex((s) => s.name === ref);
+    if (!Number.isInteger(i) || i < 0 || i >= slots.length) fail(`${where} refers to slot ${JSON.stringify(ref)}, which is not in "slots"`);
+    return i;
+  };
+  const borders = m.borders.map((b, i) => {
+    const name = b?.name ?? `border${i}`;
+    const slotA = slotIndex(b?.slot_a, `borders[${i}] (${name}).slot_a`), slotB = slotIndex(b?.slot_b, `borders[${i}] (${name}).slot_b`);
+    if (slotA === slotB) fail(`border ${name} joins slot ${slots[slotA].name} to itself`);
+    const loop = Array.isArray(b.common_loop) ? b.common_loop.filter((p) => Array.isArray(p) && p.length === 3 && p.every(Number.isFinite)) : [];
+    return { index: i, name, slotA, slotB, commonLoop: loop, maleSlot: b.male_slot ?? null };
+  });
+  const borderIndex = (ref, where) => {
+    const i = typeof ref === 'number' ? ref : borders.findIndex((b) => b.name === ref);
+    if (!Number.isInteger(i) || i < 0 || i >= borders.length) fail(`${where} refers to border ${JSON.stringify(ref)}, which is not in "borders"`);
+    return i;
+  };
+  const components = m.components.map((c, i) => {
+    const id = c?.id ?? `component${i}`;
+    const where = `component ${JSON.stringify(id)}`;
+    const slot = slotIndex(c?.slot, `${where}.slot`);
+    const f = c.files ?? {};
+    const glb = lookupFile(files, f.glb);
+    if (!glb) fail(`${where}: its GLB ${JSON.stringify(f.glb ?? null)} is not among the files given`);
+    const heatRef = f.heatmap ?? f.heatmap_glb ?? f.heat;
+    const heat = lookupFile(files, heatRef) ??
+      [...files.keys()].find((k) => k !== glb && /heat/i.test(k) && baseName(k).startsWith(`${id}.`) && k.endsWith('.glb')) ?? null;
+    const connections = new Map();
+    for (const [j, con] of (c.connections ?? []).entries()) {
+      const b = borderIndex(con?.border, `${where}.connections[${j}]`);
+      if (!isMatrix(con.frame)) fail(`${where}: the frame for border ${borders[b].name} must be 16 finite numbers (column-major 4x4)`);
+      connections.set(b, { role: con.role ?? null, frame: con.frame.slice() });
+    }
+    const comp = {
+      index: i, id: String(id), mesh: String(c.mesh ?? id), slot, volume: c.volume_mm3 ?? null, connections,
+      glb, heat, stl: lookupFile(files, f.stl), threeMf: lookupFile(files, f['3mf']),
+    };
+    slots[slot].components.push(i);
+    return comp;
+  });
+  for (const s of slots) if (!s.components.length && !s.optional) fail(`slot ${s.name} has no component`);
+  const degree = slots.map((s) => borders.filter((b) => b.slotA === s.index || b.slotB === s.index).length);
+  return { manifest: m, units: m.units ?? 'mm', slots, borders, components, degree, files };
+}
+
+export function combinations(kit) {
+  return kit.slots.reduce((n, s) => n * (s.components.length + (s.optional ? 1 : 0)), 1);
+}
+
+// --- 4x4 column-major matrices (the kit.json convention) ---------------------------------------
+export function multiply(a, b) {
+  const r = new Array(16).fill(0);
+  for (let c = 0; c < 4; ++c) for (let row = 0; row < 4; ++row) {
+    let s = 0;
+    for (let k = 0; k < 4; ++k) s += a[k * 4 + row] * b[c * 4 + k];
+    r[c * 4 + row] = s;
+  }
+  return r;
+}
+
+export function invert(m) {
+  const inv = new Array(16);
+  const [a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23, a30, a31, a32, a33] = m;
+  const b00 = a00 * a11 - a01 * a10, b01 = a00 * a12 - a02 * a10, b02 = a00 * a13 - a03 * a10;
+  const b03 = a01 * a12 - a02 * a11, b04 = a01 * a13 - a03 * a11, b05 = a02 * a13 - a03 * a12;
+  const b06 = a20 * a31 - a21 * a30, b07 = a20 * a32 - a22 * a30, b08 = a20 * a33 - a23 * a30;
+  const b09 = a21 * a32 - a22 * a31, b10 = a21 * a33 - a23 * a31, b11 = a22 * a33 - a23 * a32;
+  const det = b00 * b11 - b01 * b10 + b02 * b09 + b03 * b08 - b04 * b07 + b05 * b06;
+  if (!Number.isFinite(det) || Math.abs(det) < 1e-300) return null;
+  const d = 1 / det;
+  inv[0] = (a11 * b11 - a12 * b10 + a13 * b09) * d; inv[1] = (a02 * b10 - a01 * b11 - a03 * b09) * d;
+  inv[2] = (a31 * b05 - a32 * b04 + a33 * b03) * d; inv[3] = (a22 * b04 - a21 * b05 - a23 * b03) * d;
+  inv[4] = (a12 * b08 - a10 * b11 - a13 * b07) * d; inv[5] = (a00 * b11 - a02 * b08 + a03 * b07) * d;
+  inv[6] = (a32 * b02 - a30 * b05 - a33 * b01) * d; inv[7] = (a20 * b05 - a22 * b02 + a23 * b01) * d;
+  inv[8] = (a10 * b10 - a11 * b08 + a13 * b06) * d; inv[9] = (a01 * b08 - a00 * b10 - a03 * b06) * d;
+  inv[10] = (a30 * b04 - a31 * b02 + a33 * b00) * d; inv[11] = (a21 * b02 - a20 * b04 - a23 * b00) * d;
+  inv[12] = (a11 * b07 - a10 * b09 - a12 * b06) * d; inv[13] = (a00 * b09 - a01 * b07 + a02 * b06) * d;
+  inv[14] = (a31 * b01 - a30 * b03 - a32 * b00) * d; inv[15] = (a20 * b03 - a21 * b01 + a22 * b00) * d;
+  return inv;
+}
+
+export const IDENTITY = Object.freeze([1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
+
+// pick: array (per slot) of a component index or null (optional slot left empty).
+// Returns [{slot, component, transform: [16], via: {border, from: slot} | null}] in placement order,
+// plus the problems met (a missing frame leaves that neighbour unplaced rather than misplaced).
+export function planAssembly(kit, pick) {
+  const chosen = kit.slots.map((s) => pick[s.index] ?? null);
+  const order = kit.slots.map((s) => s.index).filter((i) => chosen[i] !== null)
+    .sort((a, b) => kit.degree[b] - kit.degree[a] || a - b);
+  const placed = new Map(), result = [], problems = [], broken = new Set();
+  for (const root of order) {
+    if (placed.has(root) || broken.has(root)) continue;
+    placed.set(root, IDENTITY.slice());
+    result.push({ slot: root, component: chosen[root], transform: IDENTITY.slice(), via: null });
+    const queue = [root];
+    while (queue.length) {
+      const s = queue.shift(), c = kit.components[chosen[s]];
+      for (const b of kit.borders) {
+        if (b.slotA !== s && b.slotB !== s) continue;
+        const t = b.slotA === s ? b.slotB : b.slotA;
+        if (chosen[t] === null || placed.has(t)) continue;
+        const n = kit.components[chosen[t]];
+        const fc = c.connections.get(b.index)?.frame, fn = n.connections.get(b.index)?.frame;
+        const fnInv = fn && invert(fn);
+        if (!fc || !fnInv) {
+          problems.push(`border ${b.name}: ${!fc ? c.id : n.id} has no usable connection frame`);
+          broken.add(t);
+          continue;
+        }
+        const T = multiply(multiply(placed.get(s), fc), fnInv);
+        placed.set(t, T);
+        result.push({ slot: t, component: chosen[t], transform: T, via: { border: b.index, from: s } });
+        queue.push(t);
+      }
+    }
+  }
+  return { placements: result, problems };
+}

@@ -1,0 +1,451 @@
+// The 3D view: renders the chimera assembled from a kit's component GLBs (cached, so a slot change
+// only swaps objects and moves holders), border loops on demand, the heat map (COLOR_0), exports
+// (GLB, STL) and a paint mode for per-vertex preservation weights (§7.3).
+import * as THREE from 'three';
+import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+import { GLTFExporter } from 'three/addons/exporters/GLTFExporter.js';
+import { STLExporter } from 'three/addons/exporters/STLExporter.js';
+import { planAssembly } from './lib/kit.js';
+
+export const SLOT_PALETTE = ['#4c6ef5', '#f08c00', '#12b886', '#e64980', '#7950f2', '#fab005', '#15aabf', '#82c91e', '#fa5252', '#a0522d', '#20c997', '#be4bdb'];
+const BACKGROUND = 0xeceff4;
+const SEAM_COLOUR = 0xff2d55;
+
+// Closed polyline parametrized by arc length (border loops have corners; a spline would round them).
+class LoopCurve extends THREE.Curve {
+  constructor(points) {
+    super();
+    this.points = points;
+    this.cum = [0];
+    for (let i = 0; i < points.length; ++i) this.cum.push(this.cum[i] + points[i].distanceTo(points[(i + 1) % points.length]));
+  }
+  getPoint(t, target = new THREE.Vector3()) {
+    const L = this.cum.at(-1), s = ((t % 1) + 1) % 1 * L;
+    let i = 0;
+    while (i < this.points.length - 1 && this.cum[i + 1] < s) ++i;
+    const seg = this.cum[i + 1] - this.cum[i], u = seg > 0 ? (s - this.cum[i]) / seg : 0;
+    return target.copy(this.points[i]).lerp(this.points[(i + 1) % this.points.length], u);
+  }
+}
+
+function paintColour(w, out, i) {
+  const base = [0.80, 0.82, 0.86], hi = [0.93, 0.30, 0.10], lo = [0.22, 0.45, 0.95];
+  const t = w >= 1 ? Math.min(1, (w - 1) / 19) : Math.min(1, 1 - w), to = w >= 1 ? hi : lo;
+  for (let k = 0; k < 3; ++k) out[i * 3 + k] = base[k] + (to[k] - base[k]) * Math.sqrt(t);
+}
+
+export class Viewer {
+  constructor(canvas, container) {
+    this.canvas = canvas;
+    this.container = container;
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+    this.renderer.shadowMap.enabled = true;
+    this.renderer.shadowMap.type = THREE.PCFSoftShadowMap;
+    this.scene = new THREE.Scene();
+    this.scene.background = new THREE.Color(BACKGROUND);
+    this.camera = new THREE.PerspectiveCamera(38, 1, 0.1, 10000);
+    this.camera.position.set(300, 200, 400);
+    this.controls = new OrbitControls(this.camera, canvas);
+    this.controls.enableDamping = true;
+    this.controls.dampingFactor = 0.12;
+    this.controls.addEventListener('change', () => this.requestRender());
+
+    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x9aa3b2, 2.1));
+    this.sun = new THREE.DirectionalLight(0xffffff, 2.2);
+    this.sun.castShadow = true;
+    this.sun.shadow.mapSize.set(1024, 1024);
+    this.sun.shadow.bias = -0.0004;
+    this.sun.shadow.normalBias = 0.02;
+    this.scene.add(this.sun, this.sun.target);
+    const fill = new THREE.DirectionalLight(0xdfe7ff, 0.6);
+    fill.position.set(-1, 0.4, -0.8);
+    this.scene.add(fill);
+
+    this.floor = new THREE.Mesh(new THREE.CircleGeometry(1, 64), new THREE.ShadowMaterial({ opacity: 0.16 }));
+    this.floor.rotation.x = -Math.PI / 2;
+    this.floor.receiveShadow = true;
+    this.grid = new THREE.PolarGridHelper(1, 8, 6, 64, 0xc5ccd8, 0xd6dbe4);
+    this.grid.material.transparent = true;
+    this.grid.material.opacity = 0.55;
+    this.scene.add(this.floor, this.grid);
+
+    this.modelRoot = new THREE.Group();        // carries the up-axis rotation; children are in kit coordinates
+    this.chimera = new THREE.Group();
+    this.seams = new THREE.Group();
+    this.modelRoot.add(this.chimera, this.seams);
+    this.scene.add(this.modelRoot);
+
+    this.kit = null;
+    this.entries = new Map();                   // component index -> {group, heatGroup, meshes, hasHeat}
+    this.holders = [];                          // per slot
+    this.placements = [];
+    this.seamsOn = false;
+    this.heatOn = false;
+    this.renderCount = 0;
+    this.paint = null;
+
+    new ResizeObserver(() => this.resize()).observe(container);
+    this.resize();
+  }
+
+  resize() {
+    const w = Math.max(1, this.container.clientWidth), h = Math.max(1, this.container.clientHeight);
+    this.renderer.setSize(w, h, false);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+    this.render();
+  }
+
+  requestRender() {
+    if (this.pending) return;
+    this.pending = true;
+    requestAnimationFrame(() => { this.pending = false; this.controls.update(); this.render(); });
+  }
+
+  render() {
+    this.renderer.render(this.scene, this.camera);
+    this.renderCount++;
+  }
+
+  // Parses every component GLB once. onProgress(done, total). Replaces the current kit only on success.
+  async loadKit(kit, onProgress = () => {}) {
+    const loader = new GLTFLoader();
+    const parse = async (path, what) => {
+      const b = kit.files.get(path);
+      try {
+        return await loader.parseAsync(b.buffer.slice(b.byteOffset, b.byteOffset + b.byteLength), '');
+      } catch (e) {
+        throw new Error(`${path} (${what}) is not a readable GLB: ${e?.message ?? e}`);
+      }
+    };
+    let done = 0;
+    const entries = new Map();
+    await Promise.all(kit.components.map(async (c) => {
+      const gltf = await parse(c.glb, `component ${c.id}`);
+      const heatGltf = c.heat ? await parse(c.heat, `heat map of ${c.id}`) : null;
+      entries.set(c.index, this.prepareEntry(gltf.scene, heatGltf?.scene ?? null, c));
+      onProgress(++done, kit.components.length);
+    }));
+    this.clear();
+    this.kit = kit;
+    this.entries = entries;
+    this.seamMaterials = kit.slots.map((s) => new THREE.MeshStandardMaterial({ color: SLOT_PALETTE[s.index % SLOT_PALETTE.length], roughness: 0.6, metalness: 0 }));
+    this.holders = kit.slots.map((s) => {
+      const h = new THREE.Group();
+      h.name = `slot:${s.name}`;
+      h.matrixAutoUpdate = false;
+      this.chimera.add(h);
+      return h;
+    });
+    return { hasHeat: [...entries.values()].some((e) => e.hasHeat) };
+  }
+
+  prepareEntry(group, heatGroup, comp) {
+    const meshes = [];
+    const prep = (root, isHeat) => root.traverse((o) => {
+      if (!o.isMesh) return;
+      o.castShadow = true;
+      o.receiveShadow = true;
+      if (!o.geometry.attributes.normal) o.geometry.computeVertexNormals();
+      if (isHeat) { o.material = new THREE.MeshStandardMaterial({ vertexColors: !!o.geometry.attributes.color, roughness: 0.85, metalness: 0 }); return; }
+      const orig = Array.isArray(o.material) ? o.material[0] : o.material;
+      const base = orig.clone();
+      base.vertexColors = false;               // glTF multiplies COLOR_0 into the base colour; the heat map is a separate mode
+      base.side = THREE.FrontSide;
+      const heat = o.geometry.attributes.color ? new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.85, metalness: 0 }) : null;
+      meshes.push({ mesh: o, base, heat });
+      o.material = base;
+    });
+    prep(group, false);
+    if (heatGroup) prep(heatGroup, true);
+    group.name = comp.id;
+    return { group, heatGroup, meshes, slot: comp.slot, hasHeat: !!heatGroup || meshes.some((m) => m.heat) };
+  }
+
+  clear() {
+    this.exitPaint();
+    for (const h of this.holders) this.chimera.remove(h);
+    this.holders = [];
+    this.placements = [];
+    for (const e of this.entries.values()) e.group.traverse((o) => { if (o.isMesh) { o.geometry.dispose(); } });
+    this.entries.clear();
+    this.clearSeams();
+    this.kit = null;
+    this.render();
+  }
+
+  // pick: per slot a component index or null. Synchronous: swaps cached objects, re-renders.
+  setPick(pick) {
+    const t0 = performance.now();
+    const { placements, problems } = planAssembly(this.kit, pick);
+    for (const h of this.holders) { h.clear(); h.visible = false; }
+    for (const p of placements) {
+      const h = this.holders[p.slot], e = this.entries.get(p.component);
+      h.matrix.fromArray(p.transform);
+      h.matrixWorldNeedsUpdate = true;
+      h.add(this.heatOn && e.heatGroup ? e.heatGroup : e.group);
+      h.visible = true;
+      this.applyMaterials(e);
+    }
+    this.placements = placements;
+    this.updateSeams();
+    this.updateGround(this.chimera);
+    this.render();
+    return { ms: performance.now() - t0, problems };
+  }
+
+  applyMaterials(e) {
+    for (const m of e.meshes) {
+      m.mesh.material = this.heatOn && m.heat ? m.heat : this.seamsOn ? this.seamMaterials[e.slot] : m.base;
+    }
+  }
+
+  placedBoxes() {
+    this.modelRoot.updateMatrixWorld(true);
+    return this.placements.map((p) => {
+      const b = new THREE.Box3().setFromObject(this.holders[p.slot]);
+      return { slot: p.slot, component: p.component, min: b.min.toArray(), max: b.max.toArray() };
+    });
+  }
+
+  setSeams(on) {
+    this.seamsOn = on;
+    for (const p of this.placements) this.applyMaterials(this.entries.get(p.component));
+    this.updateSeams();
+    this.render();
+  }
+
+  setHeat(on) {
+    this.heatOn = on;
+    if (this.kit) this.setPick(this.currentPick());
+  }
+
+  currentPick() {
+    const pick = this.kit.slots.map(() => null);
+    for (const p of this.placements) pick[p.slot] = p.component;
+    return pick;
+  }
+
+  clearSeams() {
+    for (const m of [...this.seams.children]) { m.geometry.dispose(); this.seams.remove(m); }
+  }
+
+  updateSeams() {
+    this.clearSeams();
+    if (!this.seamsOn || !this.kit) return;
+    const at = new Map(this.placements.map((p) => [p.slot, p]));
+    const size = this.sizeOf(this.chimera);
+    this.seamMaterial ??= new THREE.MeshBasicMaterial({ color: SEAM_COLOUR });
+    for (const b of this.kit.borders) {
+      const pa = at.get(b.slotA);
+      if (!pa || !at.has(b.slotB) || b.commonLoop.length < 2) continue;
+      const frame = this.kit.components[pa.component].connections.get(b.index)?.frame;
+      if (!frame) continue;
+      const M = new THREE.Matrix4().fromArray(pa.transform).multiply(new THREE.Matrix4().fromArray(frame));
+      const pts = b.commonLoop.map((p) => new THREE.Vector3(p[0], p[1], p[2]).applyMatrix4(M));
+      const tube = new THREE.TubeGeometry(new LoopCurve(pts), Math.min(2048, Math.max(64, pts.length * 4)), size * 0.0045, 8, true);
+      const mesh = new THREE.Mesh(tube, this.seamMaterial);
+      mesh.name = `border:${b.name}`;
+      this.seams.add(mesh);
+    }
+  }
+
+  sizeOf(obj) {
+    this.modelRoot.updateMatrixWorld(true);
+    const b = new THREE.Box3().setFromObject(obj);
+    return b.isEmpty() ? 1 : b.getSize(new THREE.Vector3()).length();
+  }
+
+  setUp(axis) {
+    this.modelRoot.rotation.x = axis === 'z' ? -Math.PI / 2 : 0;
+    this.modelRoot.updateMatrixWorld(true);
+    this.updateGround(this.paint ? this.paint.mesh : this.chimera);
+    this.fitCamera();
+  }
+
+  updateGround(obj) {
+    this.modelRoot.updateMatrixWorld(true);
+    const box = new THREE.Box3().setFromObject(obj);
+    if (box.isEmpty()) { this.floor.visible = this.grid.visible = false; return; }
+    const c = box.getCenter(new THREE.Vector3()), r = Math.max(1e-6, box.getSize(new THREE.Vector3()).length() / 2);
+    const y = box.min.y - r * 0.002;
+    this.floor.visible = this.grid.visible = true;
+    this.floor.position.set(c.x, y, c.z);
+    this.floor.scale.setScalar(r * 3);
+    this.grid.position.set(c.x, y + r * 0.001, c.z);
+    this.grid.scale.setScalar(r * 2.2);
+    this.sun.position.set(c.x + r * 1.2, c.y + r * 2.4, c.z + r * 1.6);
+    this.sun.target.position.copy(c);
+    const cam = this.sun.shadow.camera;
+    cam.left = cam.bottom = -r * 1.6; cam.right = cam.top = r * 1.6;
+    cam.near = r * 0.1; cam.far = r * 6;
+    cam.updateProjectionMatrix();
+    this.bounds = { centre: c, radius: r };
+  }
+
+  fitCamera() {
+    if (!this.bounds) return;
+    const { centre, radius } = this.bounds;
+    const fov = THREE.MathUtils.degToRad(this.camera.fov);
+    const fitH = radius / Math.sin(fov / 2), fitW = fitH / Math.min(1, this.camera.aspect);
+    const d = Math.max(fitH, fitW) * 1.05;
+    const dir = new THREE.Vector3(0.55, 0.38, 1).normalize();
+    this.camera.position.copy(centre).addScaledVector(dir, d);
+    this.camera.near = d / 100;
+    this.camera.far = d * 100;
+    this.camera.updateProjectionMatrix();
+    this.controls.target.copy(centre);
+    this.controls.update();
+    this.render();
+  }
+
+  // ---- export (kit coordinates, millimetres) ----
+  exportGroup() {
+    this.modelRoot.updateMatrixWorld(true);
+    const toKit = this.modelRoot.matrixWorld.clone().invert();
+    const root = new THREE.Group();
+    root.name = 'chimera';
+    for (const p of this.placements) {
+      const e = this.entries.get(p.component), comp = this.kit.components[p.component];
+      for (const m of e.meshes) {
+        const M = toKit.clone().multiply(m.mesh.matrixWorld);
+        const g = new THREE.BufferGeometry();
+        const keep = this.heatOn && m.heat ? ['position', 'normal', 'color'] : ['position', 'normal'];
+        for (const k of keep) if (m.mesh.geometry.attributes[k]) g.setAttribute(k, m.mesh.geometry.attributes[k].clone());
+        if (m.mesh.geometry.index) g.setIndex(m.mesh.geometry.index.clone());
+        g.applyMatrix4(M);
+        if (M.determinant() < 0) flipWinding(g);
+        const mat = this.heatOn && m.heat ? new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.85, metalness: 0 }) : m.base.clone();
+        const out = new THREE.Mesh(g, mat);
+        out.name = `${this.kit.slots[p.slot].name}: ${comp.mesh} (${comp.id})`;
+        root.add(out);
+      }
+    }
+    root.updateMatrixWorld(true);
+    return root;
+  }
+
+  async exportGlb() {
+    const buf = await new GLTFExporter().parseAsync(this.exportGroup(), { binary: true });
+    return new Uint8Array(buf);
+  }
+
+  exportStl() {
+    const dv = new STLExporter().parse(this.exportGroup(), { binary: true });
+    return new Uint8Array(dv.buffer, dv.byteOffset, dv.byteLength);
+  }
+
+  // ---- paint mode ----
+  // rec: {name, mesh: {positions, indices}, weights: Float32Array|null}; onPaint(rec) after each stroke step.
+  enterPaint(rec, onPaint) {
+    this.exitPaint();
+    const g = new THREE.BufferGeometry();
+    g.setAttribute('position', new THREE.BufferAttribute(rec.mesh.positions, 3));
+    g.setIndex(new THREE.BufferAttribute(rec.mesh.indices, 1));
+    g.computeVertexNormals();
+    g.computeBoundingBox();
+    const n = rec.mesh.positions.length / 3, colours = new Float32Array(n * 3);
+    for (let i = 0; i < n; ++i) paintColour(rec.weights ? rec.weights[i] : 1, colours, i);
+    g.setAttribute('color', new THREE.BufferAttribute(colours, 3));
+    const mesh = new THREE.Mesh(g, new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.8, metalness: 0, side: THREE.DoubleSide }));
+    mesh.castShadow = mesh.receiveShadow = true;
+    const diag = g.boundingBox.getSize(new THREE.Vector3()).length();
+    const cursor = new THREE.Mesh(new THREE.SphereGeometry(1, 24, 16),
+      new THREE.MeshBasicMaterial({ color: 0xf76707, transparent: true, opacity: 0.28, depthWrite: false }));
+    cursor.visible = false;
+    this.chimera.visible = this.seams.visible = false;
+    this.modelRoot.add(mesh, cursor);
+    this.paint = { rec, mesh, cursor, diag, radiusPct: 8, value: 10, erase: false, down: false, onPaint, ray: new THREE.Raycaster() };
+    this.controls.mouseButtons = { LEFT: null, MIDDLE: THREE.MOUSE.DOLLY, RIGHT: THREE.MOUSE.ROTATE };
+    this.canvas.style.cursor = 'crosshair';
+    this.onPointer ??= (ev) => this.paintPointer(ev);
+    for (const t of ['pointerdown', 'pointermove', 'pointerup', 'pointerleave']) this.canvas.addEventListener(t, this.onPointer);
+    this.updateGround(mesh);
+    this.fitCamera();
+  }
+
+  setBrush({ radiusPct, value, erase }) {
+    if (!this.paint) return;
+    if (radiusPct !== undefined) this.paint.radiusPct = radiusPct;
+    if (value !== undefined) this.paint.value = value;
+    if (erase !== undefined) this.paint.erase = erase;
+  }
+
+  paintPointer(ev) {
+    const P = this.paint;
+    if (!P) return;
+    if (ev.type === 'pointerdown' && ev.button === 0) { P.down = true; this.canvas.setPointerCapture?.(ev.pointerId); }
+    if (ev.type === 'pointerup' || ev.type === 'pointerleave') P.down = false;
+    const r = this.canvas.getBoundingClientRect();
+    const ndc = new THREE.Vector2((ev.clientX - r.left) / r.width * 2 - 1, -((ev.clientY - r.top) / r.height) * 2 + 1);
+    P.ray.setFromCamera(ndc, this.camera);
+    const hit = P.ray.intersectObject(P.mesh, false)[0];
+    const radius = P.diag * P.radiusPct / 100;
+    P.cursor.visible = !!hit;
+    if (hit) {
+      const local = P.mesh.worldToLocal(hit.point.clone());
+      P.cursor.position.copy(local);
+      P.cursor.scale.setScalar(radius);
+      if (P.down) this.paintAt(local, radius, P.erase ? 1 : P.value);
+    }
+    this.requestRender();
+  }
+
+  // Sets the weight of every vertex within `radius` of p (mesh coordinates).
+  paintAt(p, radius, value) {
+    const P = this.paint, pos = P.rec.mesh.positions, n = pos.length / 3;
+    P.rec.weights ??= new Float32Array(n).fill(1);
+    const w = P.rec.weights, col = P.mesh.geometry.attributes.color, r2 = radius * radius;
+    let changed = 0;
+    for (let i = 0; i < n; ++i) {
+      const dx = pos[3 * i] - p.x, dy = pos[3 * i + 1] - p.y, dz = pos[3 * i + 2] - p.z;
+      if (dx * dx + dy * dy + dz * dz <= r2 && w[i] !== value) { w[i] = value; paintColour(value, col.array, i); ++changed; }
+    }
+    if (changed) { col.needsUpdate = true; P.onPaint?.(P.rec); }
+  }
+
+  fillPaint(value) {
+    const P = this.paint;
+    if (!P) return;
+    const n = P.rec.mesh.positions.length / 3;
+    P.rec.weights = value === 1 ? null : new Float32Array(n).fill(value);
+    const col = P.mesh.geometry.attributes.color;
+    for (let i = 0; i < n; ++i) paintColour(value, col.array, i);
+    col.needsUpdate = true;
+    P.onPaint?.(P.rec);
+    this.render();
+  }
+
+  exitPaint() {
+    const P = this.paint;
+    if (!P) return;
+    for (const t of ['pointerdown', 'pointermove', 'pointerup', 'pointerleave']) this.canvas.removeEventListener(t, this.onPointer);
+    this.modelRoot.remove(P.mesh, P.cursor);
+    P.mesh.geometry.dispose();
+    P.cursor.geometry.dispose();
+    this.paint = null;
+    this.controls.mouseButtons = { LEFT: THREE.MOUSE.ROTATE, MIDDLE: THREE.MOUSE.DOLLY, RIGHT: THREE.MOUSE.PAN };
+    this.canvas.style.cursor = '';
+    this.chimera.visible = this.seams.visible = true;
+    this.updateGround(this.chimera);
+    if (this.kit) this.fitCamera(); else this.render();
+  }
+}
+
+function flipWinding(g) {
+  if (g.index) {
+    const a = g.index.array;
+    for (let i = 0; i + 2 < a.length; i += 3) { const t = a[i + 1]; a[i + 1] = a[i + 2]; a[i + 2] = t; }
+    g.index.needsUpdate = true;
+    return;
+  }
+  for (const attr of Object.values(g.attributes)) {
+    const a = attr.array, s = attr.itemSize;
+    for (let v = 0; v + 2 < attr.count; v += 3) for (let k = 0; k < s; ++k) {
+      const t = a[(v + 1) * s + k]; a[(v + 1) * s + k] = a[(v + 2) * s + k]; a[(v + 2) * s + k] = t;
+    }
+    attr.needsUpdate = true;
+  }
+}

@@ -1,0 +1,88 @@
+// Module worker that owns the icomp WebAssembly module (notes/apis.md "wasm module"), so long
+// kit builds never block the page. Protocol (postMessage):
+//   page -> worker {type:'init', moduleUrl} | {type:'example', id, count, seed}
+//                  {type:'build', id, files, optionsJson, cancel: SharedArrayBuffer|null}
+//   worker -> page {type:'ready', version} | {type:'unavailable', message}
+//                  {type:'progress', id, stage, fraction} | {type:'result', id, files, ms} | {type:'error', id, message}
+// A file set is [{name, bytes: Uint8Array}]; results are copied out of wasm memory and transferred.
+
+let icomp = null;
+
+function errorMessage(e) {
+  if (e instanceof Error) return e.message || String(e);
+  if (typeof e === 'number' && icomp?.getExceptionMessage) {
+    try { return String(icomp.getExceptionMessage(e)); } catch { /* fall through */ }
+  }
+  if (typeof e === 'number') return `the WebAssembly module aborted (C++ exception ${e}; build with -fexceptions to see its message)`;
+  return String(e?.message ?? e);
+}
+
+// The bindings may hand back a JS array or an embind vector; bytes may be a view into wasm memory
+// (invalid after the next memory growth), so every buffer is copied.
+function toFileSet(value, what) {
+  const list = Array.isArray(value) ? value
+    : value && typeof value.size === 'function' ? Array.from({ length: value.size() }, (_, i) => value.get(i)) : null;
+  if (!list) throw new Error(`${what} did not return a file set`);
+  return list.map((f, i) => {
+    if (!f || typeof f.name !== 'string') throw new Error(`${what} returned file ${i} without a name`);
+    const b = f.bytes;
+    const bytes = b instanceof Uint8Array ? b.slice() : b instanceof ArrayBuffer ? new Uint8Array(b.slice(0))
+      : typeof b === 'string' ? new TextEncoder().encode(b) : Array.isArray(b) ? Uint8Array.from(b) : null;
+    if (!bytes) throw new Error(`${what} returned ${f.name} without bytes`);
+    return { name: f.name, bytes };
+  });
+}
+
+function transferList(files) { return files.map((f) => f.bytes.buffer); }
+
+async function init(moduleUrl) {
+  let head;
+  try { head = await fetch(moduleUrl, { method: 'HEAD', cache: 'no-store' }); } catch (e) { head = null; }
+  if (!head || !head.ok) {
+    postMessage({ type: 'unavailable', message: `the WebAssembly module is not built (${moduleUrl} ${head ? `answered HTTP ${head.status}` : 'could not be fetched'}).` });
+    return;
+  }
+  try {
+    const mod = await import(moduleUrl);
+    const factory = mod.default ?? mod.createIcomp;
+    if (typeof factory !== 'function') throw new Error(`${moduleUrl} has no default export (expected the Emscripten module factory)`);
+    icomp = await factory();
+    postMessage({ type: 'ready', version: String(icomp.version?.() ?? 'unknown') });
+  } catch (e) {
+    postMessage({ type: 'unavailable', message: `the WebAssembly module failed to load: ${errorMessage(e)}` });
+  }
+}
+
+function build({ id, files, optionsJson, cancel }) {
+  const flag = cancel ? new Int32Array(cancel) : null;
+  let lastPost = 0, lastStage = '', lastFraction = -1;
+  const onProgress = (stage, fraction) => {
+    const now = performance.now(), f = Number(fraction) || 0;
+    if (stage !== lastStage || f - lastFraction >= 0.005 || now - lastPost > 100 || f >= 1) {
+      postMessage({ type: 'progress', id, stage: String(stage), fraction: f });
+      lastPost = now; lastStage = stage; lastFraction = f;
+    }
+    return !(flag && Atomics.load(flag, 0) !== 0);
+  };
+  const t0 = performance.now();
+  const kit = toFileSet(icomp.buildKit(files, optionsJson, onProgress), 'buildKit');
+  if (flag && Atomics.load(flag, 0) !== 0) throw new Error('build cancelled');
+  return { files: kit, ms: performance.now() - t0 };
+}
+
+self.onmessage = async ({ data }) => {
+  if (data.type === 'init') { await init(data.moduleUrl); return; }
+  const { id } = data;
+  try {
+    if (!icomp) throw new Error('the WebAssembly module is not loaded');
+    if (data.type === 'example') {
+      const files = toFileSet(icomp.exampleCollection(data.count, data.seed), 'exampleCollection');
+      postMessage({ type: 'result', id, files }, transferList(files));
+    } else if (data.type === 'build') {
+      const r = build(data);
+      postMessage({ type: 'result', id, files: r.files, ms: r.ms }, transferList(r.files));
+    } else throw new Error(`unknown request ${data.type}`);
+  } catch (e) {
+    postMessage({ type: 'error', id, message: errorMessage(e) });
+  }
+};
