@@ -400,11 +400,19 @@ TEST_CASE("press fit: a negative clearance makes the prism wall sink into the so
   const TriangleTree tree(apply(kit.frames[0].inverse(), female->V), female->F);  // border frame
   const double z = c.z_top + c.bevel + 0.5;
   const Eigen::MatrixXd wall = c.ring(0);
-  for (Eigen::Index i = 0; i < wall.rows(); ++i) {
+  const Eigen::Index n = wall.rows();
+  int edge_points = 0;
+  for (Eigen::Index i = 0; i < n; ++i) {
     const Eigen::Vector3d p(wall(i, 0), wall(i, 1), z);
-    CHECK(std::abs(std::sqrt(tree.closest_point(p).squared_distance) - 0.1) < 0.01);
     CHECK(point_inside(tree, p));
+    // At a corner of the prism the socket's (smaller) corner is farther: 0.1 / sin(angle / 2).
+    const Eigen::Vector2d a = wall.row((i + n - 1) % n).transpose(), b = wall.row(i).transpose(),
+                          d = wall.row((i + 1) % n).transpose();
+    if (std::abs(planar::orient(a, b, d)) > 1e-9) continue;
+    ++edge_points;
+    CHECK(std::abs(std::sqrt(tree.closest_point(p).squared_distance) - 0.1) < 0.01);
   }
+  CHECK(edge_points >= 6);
 }
 
 TEST_CASE("bad connector parameters and a connector larger than the cap give errors naming the border") {

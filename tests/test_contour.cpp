@@ -391,7 +391,8 @@ double mean_radius(const Eigen::MatrixXd& P) {
 void check_border_result(const std::vector<Tube*>& tubes, const BorderContours& r) {
   REQUIRE(r.meshes.size() == tubes.size());
   for (size_t i = 1; i < r.energy_history.size(); ++i) CHECK(r.energy_history[i] <= r.energy_history[i - 1]);
-  CHECK(r.energy_after <= r.energy_before);
+  CHECK(r.energy_after <= r.energy_history.front());
+  CHECK(r.energy_snapped < r.energy_before);
   for (size_t i = 0; i < tubes.size(); ++i) check_individual_loop(tubes[i]->mesh, r.meshes[i].loop, r.meshes[i].side);
 }
 

@@ -10,6 +10,7 @@
 #include "icomp/core/mesh.hpp"
 #include "icomp/deform/arap.hpp"
 #include "icomp/deform/cotangent_weights.hpp"
+#include "icomp/deform/joint_refinement.hpp"
 #include "icomp/deform/rotation_fit.hpp"
 
 using namespace icomp;
@@ -105,6 +106,107 @@ struct BentBar {
       hard_positions.row(k) = (arc_end + R * (hard_positions.row(k).transpose() - top_centre)).transpose();
   }
 };
+
+// Joint refinement scenes: tubes of different cross sections, sizes and resolutions, each placed
+// by its own rigid motion; border b is one ring of each tube that has it. A border's local frame
+// has the (unmoved) ring centred at the origin in the xy-plane.
+struct TubeSpec {
+  int rings, segments;
+  double length, radius;
+  Section section;
+  std::vector<int> border_ring;  // per border: the ring index, or -1 when the tube lacks the border
+  Eigen::Vector3d axis;          // placement rotation axis (angle = |axis|) and translation
+  Eigen::Vector3d shift;
+};
+
+struct Scene {
+  std::vector<JointMesh> meshes;
+  std::vector<Eigen::MatrixXd> common_loops;
+  std::vector<LoopBinding> bindings;
+  std::vector<int> binding_ring;
+};
+
+Eigen::Vector2d ellipse(double theta) { return {1.3 * std::cos(theta), 0.8 * std::sin(theta)}; }
+Eigen::Vector2d rounded_square(double theta) { return (1 + 0.12 * std::cos(4 * theta)) * circle(theta); }
+
+std::vector<TubeSpec> three_tubes() {
+  return {{25, 24, 4.0, 1.0, circle, {8, 16}, {0.3, -0.2, 0.1}, {0, 0, 0}},
+          {21, 32, 3.5, 0.9, ellipse, {7, 14}, {-0.5, 0.4, 0.2}, {3, 1, 0}},
+          {25, 28, 4.0, 1.1, rounded_square, {8, -1}, {0.1, 0.6, -0.4}, {-3, 0.5, 1}}};
+}
+
+// K points on the closed ring polygon `ring` (#S by 3) at uniform parameter k·S/K (the §5.1 x*).
+Eigen::MatrixXd resample_ring(const Eigen::MatrixXd& ring, int K) {
+  const Eigen::Index S = ring.rows();
+  Eigen::MatrixXd out(K, 3);
+  for (int k = 0; k < K; ++k) {
+    const double t = static_cast<double>(k) * S / K;
+    const Eigen::Index i = static_cast<Eigen::Index>(std::floor(t));
+    const double f = t - i;
+    out.row(k) = (1 - f) * ring.row(i % S) + f * ring.row((i + 1) % S);
+  }
+  return out;
+}
+
+Scene make_scene(const std::vector<TubeSpec>& specs, const std::vector<int>& K) {
+  Scene scene;
+  const int num_borders = static_cast<int>(K.size());
+  std::vector<std::vector<Eigen::MatrixXd>> correspondence(specs.size());
+  std::vector<std::vector<Eigen::MatrixXd>> local(specs.size());
+  scene.common_loops.assign(num_borders, Eigen::MatrixXd::Zero(0, 3));
+  for (int b = 0; b < num_borders; ++b) scene.common_loops[b] = Eigen::MatrixXd::Zero(K[b], 3);
+  std::vector<int> count(num_borders, 0);
+  for (size_t m = 0; m < specs.size(); ++m) {
+    const TubeSpec& spec = specs[m];
+    const Mesh rest = tube(spec.rings, spec.segments, spec.length, spec.radius, spec.section);
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(spec.axis.norm(), spec.axis.normalized()).toRotationMatrix();
+    JointMesh mesh;
+    mesh.name = "tube " + std::to_string(m);
+    mesh.V = transformed(rest.V, R, spec.shift);
+    mesh.F = rest.F;
+    scene.meshes.push_back(mesh);
+    correspondence[m].resize(num_borders);
+    local[m].resize(num_borders);
+    for (int b = 0; b < num_borders; ++b) {
+      if (spec.border_ring[b] < 0) continue;
+      Eigen::MatrixXd ring = rows(rest.V, ring_vertices(spec.border_ring[b], spec.segments));
+      ring.col(2).array() -= rest.V(spec.border_ring[b] * spec.segments, 2);
+      local[m][b] = ring;
+      correspondence[m][b] = resample_ring(ring, K[b]);
+      scene.common_loops[b] += correspondence[m][b];
+      ++count[b];
+    }
+  }
+  for (int b = 0; b < num_borders; ++b) scene.common_loops[b] /= count[b];
+  for (size_t m = 0; m < specs.size(); ++m)
+    for (int b = 0; b < num_borders; ++b) {
+      if (specs[m].border_ring[b] < 0) continue;
+      auto binding = make_loop_binding(static_cast<int>(m), b, ring_vertices(specs[m].border_ring[b], specs[m].segments),
+                                       scene.meshes[m].V, local[m][b], correspondence[m][b], scene.common_loops[b]);
+      REQUIRE(binding);
+      scene.bindings.push_back(*binding);
+      scene.binding_ring.push_back(specs[m].border_ring[b]);
+    }
+  return scene;
+}
+
+// Independent of loop_mismatch: distance of each final loop vertex from R(combination) + s with the
+// returned motion, relative to the mesh's rest diagonal.
+double worst_loop_gap(const Scene& scene, const JointRefinementResult& result) {
+  double worst = 0;
+  for (size_t q = 0; q < scene.bindings.size(); ++q) {
+    const LoopBinding& binding = scene.bindings[q];
+    const Eigen::MatrixXd& loop = result.common_loops[binding.border];
+    const double diagonal = bounding_box_diagonal(scene.meshes[binding.mesh].V);
+    for (size_t i = 0; i < binding.vertices.size(); ++i) {
+      const int k = binding.segment[i], k1 = (k + 1) % static_cast<int>(loop.rows());
+      const Eigen::Vector3d point = binding.alpha[i] * loop.row(k).transpose() + (1 - binding.alpha[i]) * loop.row(k1).transpose();
+      const Eigen::Vector3d x = result.V[binding.mesh].row(binding.vertices[i]).transpose();
+      worst = std::max(worst, (result.motions[q].apply(point) - x).norm() / diagonal);
+    }
+  }
+  return worst;
+}
 
 }  // namespace
 
@@ -301,4 +403,112 @@ TEST_CASE("arap reports unanchored components, bad weights and bad constraint id
   auto solver = ArapSolver::precompute(bar.V, bar.F, {{0, 1}, {}, {}});
   REQUIRE(solver);
   CHECK_FALSE(solver->solve(Eigen::MatrixXd::Zero(3, 3), bar.V));  // wrong row count
+}
+
+TEST_CASE("loop projection recovers known segment/alpha combinations and the binding recovers the placement") {
+  Eigen::MatrixXd polyline(6, 3);
+  for (int k = 0; k < 6; ++k) polyline.row(k) << 2 * std::cos(k * M_PI / 3), std::sin(k * M_PI / 3), 0.1 * k;
+  const std::vector<int> segment = {0, 2, 5, 3};
+  const std::vector<double> alpha = {0.25, 1.0, 0.6, 0.5};
+  const Eigen::MatrixXd points = combination_points(segment, alpha, polyline);
+  const auto combination = project_onto_correspondence(points, polyline);
+  REQUIRE(combination);
+  for (size_t i = 0; i < segment.size(); ++i) {
+    const Eigen::RowVector3d again = combination_points({combination->segment[i]}, {combination->alpha[i]}, polyline).row(0);
+    CHECK((again - points.row(static_cast<Eigen::Index>(i))).norm() < 1e-12);
+  }
+  CHECK(combination->segment[0] == 0);
+  CHECK(combination->alpha[0] == doctest::Approx(0.25));
+  CHECK(combination->segment[2] == 5);
+  CHECK(combination->alpha[2] == doctest::Approx(0.6));
+  // A loop placed by a known rigid motion: the binding's Procrustes recovers it.
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(1.1, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix();
+  const Eigen::Vector3d s(1, 2, 3);
+  const Eigen::MatrixXd mesh_V = transformed(points, R, s);
+  const auto binding = make_loop_binding(0, 0, {0, 1, 2, 3}, mesh_V, points, polyline, polyline);
+  REQUIRE(binding);
+  CHECK((binding->motion.R - R).norm() < 1e-12);
+  CHECK((binding->motion.s - s).norm() < 1e-12);
+}
+
+TEST_CASE("joint refinement keeps every loop on its common loop up to rigid motion and beats fixed initial loops") {
+  const Scene scene = make_scene(three_tubes(), {40, 36});
+  JointRefinementOptions options;
+  const auto joint = joint_refinement(scene.meshes, scene.common_loops, scene.bindings, options);
+  REQUIRE(joint);
+  JointRefinementOptions fixed_options;
+  fixed_options.refine_common_loops = false;
+  const auto fixed = joint_refinement(scene.meshes, scene.common_loops, scene.bindings, fixed_options);
+  REQUIRE(fixed);
+  MESSAGE("joint: " << joint->iterations << " iterations (converged " << joint->converged << "), energy "
+                    << joint->energy << "; fixed loops: " << fixed->iterations << " iterations, energy " << fixed->energy
+                    << "; ratio " << joint->energy / fixed->energy);
+  for (size_t b = 0; b < joint->max_loop_mismatch.size(); ++b) {
+    MESSAGE("border " << b << " mismatch " << joint->max_loop_mismatch[b]);
+    CHECK(joint->max_loop_mismatch[b] <= 1e-6);
+  }
+  CHECK(worst_loop_gap(scene, *joint) <= 1e-6);
+  CHECK(worst_loop_gap(scene, *fixed) <= 1e-6);
+  // Fig. 10: refining the common loops preserves shape markedly better than fixing them.
+  CHECK(joint->energy < 0.7 * fixed->energy);
+  for (size_t k = 1; k < joint->energy_history.size(); ++k)
+    CHECK(joint->energy_history[k] <= joint->energy_history[k - 1] * (1 + 1e-9));
+  // The energies reported per mesh are the ARAP energies of the returned shapes.
+  double total = 0;
+  for (size_t m = 0; m < scene.meshes.size(); ++m) {
+    const auto solver = ArapSolver::precompute(scene.meshes[m].V, scene.meshes[m].F, {{0}, {}, {}});
+    REQUIRE(solver);
+    CHECK(solver->deformation_energy(joint->V[m]) == doctest::Approx(joint->mesh_energy[m]).epsilon(1e-9));
+    total += scene.meshes[m].weight * joint->mesh_energy[m];
+    CHECK(joint->max_displacement[m] >= joint->mean_displacement[m]);
+    CHECK(joint->max_displacement[m] < 0.2);
+  }
+  CHECK(total == doctest::Approx(joint->energy).epsilon(1e-12));
+  // Gauge: each refined common loop keeps the centroid of its initial version.
+  for (size_t b = 0; b < scene.common_loops.size(); ++b)
+    CHECK((joint->common_loops[b].colwise().mean() - scene.common_loops[b].colwise().mean()).norm() < 1e-9);
+}
+
+TEST_CASE("joint refinement: raising a region's painted weight lowers that region's displacement") {
+  Scene scene = make_scene(three_tubes(), {40, 36});
+  const auto plain = joint_refinement(scene.meshes, scene.common_loops, scene.bindings);
+  REQUIRE(plain);
+  // The ellipse tube's rings within three rings of its first border.
+  const int segments = 32, border_ring = 7;
+  const int n = static_cast<int>(scene.meshes[1].V.rows());
+  Eigen::VectorXd weights = Eigen::VectorXd::Ones(n);
+  std::vector<int> region;
+  for (int ring = border_ring - 3; ring <= border_ring + 3; ++ring)
+    for (int v : ring_vertices(ring, segments)) {
+      weights(v) = 10;
+      region.push_back(v);
+    }
+  scene.meshes[1].vertex_weights = weights;
+  const auto painted = joint_refinement(scene.meshes, scene.common_loops, scene.bindings);
+  REQUIRE(painted);
+  auto region_displacement = [&](const JointRefinementResult& r) {
+    double sum = 0;
+    for (int v : region) sum += (r.V[1].row(v) - scene.meshes[1].V.row(v)).norm();
+    return sum / region.size();
+  };
+  const double before = region_displacement(*plain), after = region_displacement(*painted);
+  MESSAGE("region mean displacement: plain " << before << ", painted " << after);
+  CHECK(after < 0.8 * before);
+  for (double mismatch : painted->max_loop_mismatch) CHECK(mismatch <= 1e-6);
+}
+
+TEST_CASE("joint refinement rejects bindings that reuse a vertex, leave the mesh or have alpha outside [0, 1]") {
+  const Scene scene = make_scene(three_tubes(), {40, 36});
+  std::vector<LoopBinding> bad = scene.bindings;
+  bad.push_back(scene.bindings[0]);
+  CHECK_FALSE(joint_refinement(scene.meshes, scene.common_loops, bad));
+  bad = scene.bindings;
+  bad[0].alpha[3] = 1.5;
+  CHECK_FALSE(joint_refinement(scene.meshes, scene.common_loops, bad));
+  bad = scene.bindings;
+  bad[1].vertices[0] = 1 << 20;
+  CHECK_FALSE(joint_refinement(scene.meshes, scene.common_loops, bad));
+  bad = scene.bindings;
+  bad[0].border = 7;
+  CHECK_FALSE(joint_refinement(scene.meshes, scene.common_loops, bad));
 }

@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstring>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -307,4 +309,246 @@ TEST_CASE("an unlabelled mesh round-trips through GLB without inventing labels")
   REQUIRE_MESSAGE(back, error_of(back));
   CHECK_FALSE(back->has_labels());
   CHECK(back->F == m.F);
+}
+
+TEST_CASE("OBJ reader takes g groups over o and usemtl, relative and slashed indices, BOM and CRLF") {
+  const std::string text =
+      "\xEF\xBB\xBF# square pyramid\r\nmtllib x.mtl\r\no pyramid\r\nv 0 0 0\r\nv 1 0 0\r\nv 1 1 0\r\nv 0 1 0\r\n"
+      "v 0.5 0.5 1\r\nvt 0 0\r\nvn 0 0 1\r\nusemtl stone\r\nf 1/1/1 4/1/1 3/1/1 2/1/1\r\ng side\r\n"
+      "f 1//1 2//1 5//1\r\nf -4 -3 -1\r\ns off\r\nf 3 4 5\r\nusemtl moss\r\nf 4 1 5\r\n";
+  auto m = read_mesh_bytes(text, "p.obj");
+  REQUIRE_MESSAGE(m, error_of(m));
+  CHECK(m->num_vertices() == 5);
+  CHECK(m->num_faces() == 6);
+  CHECK(m->label_names == std::vector<std::string>{"default", "side"});
+  CHECK(m->labels == (Eigen::VectorXi(6) << 0, 0, 1, 1, 1, 1).finished());
+  CHECK(m->F.row(3) == Eigen::RowVector3i(1, 2, 4));
+  const ManifoldReport r = check_manifold(*m, build_topology(*m));
+  CHECK(r.is_closed_manifold());
+  CHECK(signed_volume(m->V, m->F) == doctest::Approx(1.0 / 3.0).epsilon(1e-12));
+  // Without g, materials label the faces.
+  auto by_material = read_mesh_bytes("v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\nusemtl b\nf 1 3 2\n", "q.obj");
+  REQUIRE(by_material);
+  CHECK(by_material->label_names == std::vector<std::string>{"a", "b"});
+}
+
+TEST_CASE("OBJ errors name the file and the line") {
+  check_errors({{"", "a.obj:1: empty file"},
+                {"# nothing\n", "a.obj: no vertices"},
+                {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n", "a.obj:5: face 2 has index 9 but the mesh has 3 vertices"},
+                {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 0\n", "a.obj:4: face 1 has index 0 but the mesh has 3 vertices"},
+                {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf -4 2 3\n", "a.obj:4: face 1 has index -4 but the mesh has 3 vertices"},
+                {"v 0 0 0\nv 1 nan 0\n", "a.obj:2: vertex 2 has a non-finite coordinate"},
+                {"v 0 0\n", "a.obj:1: vertex 1: expected coordinate 3 of 3, found end of line"},
+                {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 x\n", "a.obj:4: face 1: expected a vertex index, found 'x'"},
+                {"v 0 0 0\nv 1 0 0\nf 1 2\n", "a.obj:3: face 1 has 2 vertices"},
+                {"v 0 0 0\nv 2 0 0\nv 1 1 0\nv 2 2 0\nv 0 2 0\nf 1 2 3 4 5\n", "a.obj:6: face 1 is a non-convex polygon"},
+                {"v 0 0 0\nv 1 0 0\nv 1 1 0.5\nv 0 1 0\nf 1 2 3 4\n", "a.obj:5: face 1 is a non-planar polygon"},
+                {"v 0 1 0\nv 0.951 0.309 0\nv 0.588 -0.809 0\nv -0.588 -0.809 0\nv -0.951 0.309 0\nf 1 3 5 2 4\n",
+                 "a.obj:6: face 1 is a self-intersecting polygon"}},
+               "a.obj");
+}
+
+TEST_CASE("PLY reader skips unknown elements and properties, fans quads, names labels from comments") {
+  const std::string text =
+      "ply\r\nformat ascii 1.0\r\ncomment label 5 lid\r\nobj_info test\r\nelement vertex 8\r\nproperty float x\r\n"
+      "property float y\r\nproperty float z\r\nproperty uchar red\r\nelement face 6\r\n"
+      "property list uchar int vertex_indices\r\nproperty int label\r\nelement edge 1\r\nproperty int vertex1\r\n"
+      "property int vertex2\r\nend_header\r\n"
+      "0 0 0 1\r\n1 0 0 1\r\n1 1 0 1\r\n0 1 0 1\r\n0 0 1 1\r\n1 0 1 1\r\n1 1 1 1\r\n0 1 1 1\r\n"
+      "4 0 3 2 1 2\r\n4 4 5 6 7 5\r\n4 0 1 5 4 2\r\n4 1 2 6 5 2\r\n4 2 3 7 6 2\r\n4 3 0 4 7 2\r\n0 1\r\n";
+  auto m = read_mesh_bytes(text, "c.ply");
+  REQUIRE_MESSAGE(m, error_of(m));
+  CHECK(m->num_faces() == 12);
+  CHECK(m->label_names == std::vector<std::string>{"2", "lid"});
+  CHECK((m->labels.array() == 1).count() == 2);
+  CHECK(signed_volume(m->V, m->F) == doctest::Approx(1.0).epsilon(1e-12));
+}
+
+TEST_CASE("PLY reads big-endian binary") {
+  std::string header =
+      "ply\nformat binary_big_endian 1.0\nelement vertex 3\nproperty double x\nproperty double y\nproperty double z\n"
+      "element face 1\nproperty list uchar ushort vertex_indices\nend_header\n";
+  std::string body;
+  for (double v : {0.0, 0.0, 0.0, 1.5, 0.0, 0.0, 0.0, 2.5, 0.0}) {
+    uint64_t bits;
+    std::memcpy(&bits, &v, 8);
+    for (int k = 7; k >= 0; --k) body += static_cast<char>((bits >> (8 * k)) & 0xff);
+  }
+  body += std::string("\3\0\0\0\1\0\2", 7);
+  auto m = read_mesh_bytes(header + body, "be.ply");
+  REQUIRE_MESSAGE(m, error_of(m));
+  CHECK(m->V(1, 0) == 1.5);
+  CHECK(m->V(2, 1) == 2.5);
+  CHECK(m->F.row(0) == Eigen::RowVector3i(0, 1, 2));
+}
+
+TEST_CASE("PLY errors name the file and the line or element") {
+  const std::string head = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                           "element face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const Mesh octa = labelled_octahedron();
+  const std::string binary = write_ply_binary(octa);
+  check_errors({{"", "a.ply:1: empty file"},
+                {"off\n", "a.ply:1: expected 'ply' header"},
+                {"ply\nformat ascii 1.0\nelement vertex 3\n", "a.ply:4: file ends inside the header"},
+                {"ply\nformat ascii 1.0\nelement vertex 3\nproperty quad x\nend_header\n", "a.ply:4: unknown property type 'quad'"},
+                {"ply\nformat ascii 1.0\nelement vertex 99999999\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n",
+                 "a.ply:3: element vertex claims 99999999 entries but only 6 bytes follow"},
+                {head + "0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n", "a.ply:13: face 0 has index 7 but the mesh has 3 vertices"},
+                {head + "0 0 0\n1 inf 0\n0 1 0\n3 0 1 2\n", "a.ply:11: vertex 1 has a non-finite coordinate"},
+                {head + "0 0 0\n1 0 0\n0 1 0\n3 0 1\n", "a.ply:14: face 0: expected item 3 of vertex_indices"},
+                {head + "0 0 0\n1 0 0\n0 1 0\n", "a.ply:13: face 0: expected the length of list vertex_indices"},
+                {head + "0 0 0\n1 0 0\n0 1 0\n2 0 1\n", "a.ply:13: face 0 has 2 vertices"},
+                {binary.substr(0, binary.size() - 10), "a.ply: face 7: list vertex_indices claims 3 items, more than the file holds (at byte"},
+                {binary.substr(0, binary.find("end_header") + 11 + 24 * 6 + 3), "a.ply:10: element face claims 8 entries but only 3 bytes"},
+                {binary.substr(0, binary.size() - 2), "a.ply: face 7: expected property label"}},
+               "a.ply");
+}
+
+TEST_CASE("STL reader turns the solids of an ASCII file into labels") {
+  const std::string text =
+      "solid top\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   vertex 1 0 0\n   vertex 0 1 0\n  endloop\n"
+      " endfacet\nendsolid top\nsolid bottom\n facet normal 0 0 -1\n  outer loop\n   vertex 0 0 0\n   vertex 0 1 0\n"
+      "   vertex 1 0 0\n  endloop\n endfacet\nendsolid bottom\n";
+  auto m = read_mesh_bytes(text, "two.stl");
+  REQUIRE_MESSAGE(m, error_of(m));
+  CHECK(m->num_vertices() == 3);
+  CHECK(m->label_names == std::vector<std::string>{"top", "bottom"});
+  CHECK(m->labels == Eigen::Vector2i(0, 1));
+}
+
+TEST_CASE("STL errors name the file and the line or triangle") {
+  std::string binary = write_stl_binary(labelled_octahedron());
+  std::string nan_binary = binary;
+  const float nan = std::nanf("");
+  std::memcpy(&nan_binary[84 + 50 * 2 + 12 + 4], &nan, 4);
+  const std::string facet = "facet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n";
+  check_errors({{"", "a.stl: truncated binary STL (0 bytes"},
+                {binary.substr(0, 60), "a.stl: truncated binary STL (60 bytes"},
+                {binary.substr(0, 84 + 50 * 3 + 7), "a.stl: header claims 8 triangles but the file holds 3"},
+                {nan_binary, "a.stl: triangle 2 has a non-finite coordinate"},
+                {"solid x\n" + facet + "vertex 1 1 1\n", "a.stl:7: triangle 0 has more than 3 vertices"},
+                {"solid x\n" + facet + "endloop\nendfacet\n", "a.stl:9: file ends inside solid 'x'"},
+                {"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nendloop\nendfacet\nendsolid\n",
+                 "a.stl:6: triangle 0 has 1 vertices, not 3"},
+                {"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 nan 0\n", "a.stl:4: triangle 0 has a non-finite coordinate"},
+                {"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0\n", "a.stl:4: triangle 0: expected coordinate 3 of 3"},
+                {"solid x\nbanana\n", "a.stl:2: unexpected 'banana'"}},
+               "a.stl");
+}
+
+namespace {
+
+// A glTF model built by hand: one triangle per primitive, to test what our writer never emits.
+tinygltf::Model triangle_model(const std::vector<uint32_t>& indices) {
+  tinygltf::Model model;
+  tinygltf::Buffer buffer;
+  std::string data;
+  for (float v : {0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f, 0.f}) io_detail::store_le_float(data, v);
+  for (uint32_t i : indices) io_detail::store_le32(data, i);
+  buffer.data.assign(data.begin(), data.end());
+  model.buffers.push_back(buffer);
+  tinygltf::BufferView positions, index_view;
+  positions.buffer = index_view.buffer = 0;
+  positions.byteLength = 36;
+  index_view.byteOffset = 36;
+  index_view.byteLength = 4 * indices.size();
+  model.bufferViews = {positions, index_view};
+  tinygltf::Accessor p, i;
+  p.bufferView = 0;
+  p.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  p.type = TINYGLTF_TYPE_VEC3;
+  p.count = 3;
+  p.minValues = {0, 0, 0};
+  p.maxValues = {1, 1, 0};
+  i.bufferView = 1;
+  i.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+  i.type = TINYGLTF_TYPE_SCALAR;
+  i.count = indices.size();
+  model.accessors = {p, i};
+  tinygltf::Primitive primitive;
+  primitive.attributes["POSITION"] = 0;
+  primitive.indices = 1;
+  primitive.mode = TINYGLTF_MODE_TRIANGLES;
+  tinygltf::Mesh mesh;
+  mesh.name = "tri";
+  mesh.primitives = {primitive};
+  model.meshes = {mesh};
+  tinygltf::Node node;
+  node.mesh = 0;
+  model.nodes = {node};
+  tinygltf::Scene scene;
+  scene.nodes = {0};
+  model.scenes = {scene};
+  model.defaultScene = 0;
+  return model;
+}
+
+std::string serialize(const tinygltf::Model& model, bool binary) {
+  std::ostringstream stream;
+  tinygltf::TinyGLTF writer;
+  REQUIRE(writer.WriteGltfSceneToStream(&model, stream, false, binary));
+  return stream.str();
+}
+
+}  // namespace
+
+TEST_CASE("glTF reader applies node transforms, keeps mirrored faces outward, reads embedded .gltf") {
+  tinygltf::Model model = triangle_model({0, 1, 2});
+  model.nodes[0].translation = {10, 0, 0};
+  model.nodes[0].scale = {2, 2, -1};  // a mirror: winding must flip to keep the normal's side
+  auto m = read_mesh_bytes(serialize(model, false), "t.gltf");
+  REQUIRE_MESSAGE(m, error_of(m));
+  CHECK(m->V.row(1) == Eigen::RowVector3d(12, 0, 0));
+  CHECK(m->F.row(0) == Eigen::RowVector3i(0, 2, 1));
+  CHECK_FALSE(m->has_labels());
+  model.nodes[0].scale.clear();
+  model.nodes[0].rotation = {0, 0, std::sqrt(0.5), std::sqrt(0.5)};  // 90° about z
+  auto r = read_mesh_bytes(serialize(model, true), "t.glb");
+  REQUIRE_MESSAGE(r, error_of(r));
+  CHECK((r->V.row(1) - Eigen::RowVector3d(10, 1, 0)).norm() < 1e-12);
+}
+
+TEST_CASE("glTF errors name the file and the mesh, primitive and element") {
+  const std::string good = serialize(triangle_model({0, 1, 2}), true);
+  std::string bad_version = good;
+  bad_version[4] = 3;
+  check_errors({{"", "a.glb: truncated GLB (0 bytes)"},
+                {"glTF", "a.glb: truncated GLB (4 bytes)"},
+                {std::string(24, 'x'), "a.glb: not a GLB file"},
+                {bad_version, "a.glb: GLB version 3, expected 2"},
+                {good.substr(0, good.size() - 8), "a.glb: GLB header claims"},
+                {serialize(triangle_model({0, 1, 99}), true), "a.glb: mesh 0 primitive 0: index 2 is 99 but POSITION has 3 vertices"},
+                {serialize(triangle_model({0, 1}), true), "a.glb: mesh 0 primitive 0: 2 indices, not a multiple of 3"}},
+               "a.glb");
+  check_errors({{"", "a.gltf: empty file"}, {"{ not json", "a.gltf: "}}, "a.gltf");
+  tinygltf::Model overrun = triangle_model({0, 1, 2});
+  overrun.accessors[0].count = 4;
+  check_errors({{serialize(overrun, true), "a.glb: mesh 0 primitive 0: accessor 0 of 4 elements overruns its buffer"}}, "a.glb");
+}
+
+TEST_CASE("read_mesh and write_mesh go through files by extension; errors name the path") {
+  const Mesh m = labelled_octahedron();
+  for (const char* ext : {".obj", ".off", ".ply", ".stl", ".glb"}) {
+    const std::string path = icomp_test::output_dir() + "/io_octa" + ext;
+    REQUIRE_MESSAGE(write_mesh(path, m), ext);
+    auto back = read_mesh(path);
+    REQUIRE_MESSAGE(back, error_of(back));
+    CHECK(back->name == std::string("io_octa") + ext);
+    if (std::string(ext) != ".stl") CHECK(back->F == m.F);  // STL numbers vertices by first corner
+    CHECK(max_relative_corner_error(m, *back) < 1e-7);
+  }
+  const std::string labels = icomp_test::output_dir() + "/io_octa_labels.txt";
+  REQUIRE(write_labels(labels, m));
+  Mesh n = m;
+  n.labels.setZero();
+  REQUIRE(read_labels(labels, n));
+  CHECK(n.labels == m.labels);
+  const std::string nowhere = icomp_test::output_dir() + "/no/such/dir/x.off";
+  CHECK(contains(error_of(write_mesh(nowhere, m)), nowhere + ": cannot open for writing"));
+  CHECK(contains(error_of(read_mesh(nowhere)), nowhere + ": cannot open for reading"));
+  CHECK(contains(error_of(write_mesh("x.fbx", m)), "x.fbx: unknown mesh format '.fbx'"));
+  Mesh broken = m;
+  broken.F(3, 1) = 17;
+  CHECK(contains(error_of(write_mesh(icomp_test::output_dir() + "/broken.off", broken)), "broken.off: cannot write: octa: face 3"));
 }

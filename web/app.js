@@ -100,8 +100,7 @@ const engine = {
     pill.className = 'pill warn';
     pill.title = message;
     const note = $('engine-note');
-    note.textContent = `Building kits needs the icomp WebAssembly engine, but ${message} ` +
-      'Build it (build/wasm/wasm/icomp.mjs) and reload. Opening kits made by `icomp build` works without it.';
+    note.textContent = `Building kits here needs the WebAssembly engine — ${message} Opening kits works without it.`;
     note.hidden = false;
     refreshBuildButtons();
   },
@@ -166,6 +165,7 @@ async function openKit(fileSet, label) {
     renderSlots();
     applyPick({ fit: true });
     $('empty-state').hidden = true;
+    $('build-card').open = false;        // the slots matter now; the build inputs stay one click away
     $('kit-name').textContent = label;
     hooks.kit = { label, slots: kit.slots.length, borders: kit.borders.length, components: kit.components.length, hasHeat };
     info(`${kit.components.length} components in ${kit.slots.length} slots · ${kit.borders.length} borders · units ${kit.units}`);
@@ -275,7 +275,8 @@ function applyPick({ fit = false }) {
   // The frame carrying the new chimera is on screen two animation frames later.
   requestAnimationFrame(() => requestAnimationFrame(() => {
     swap.frameMs = performance.now() - t0;
-    $('render-time').textContent = `slot change: ${swap.ms.toFixed(1)} ms swap+render · ${swap.frameMs.toFixed(0)} ms to screen`;
+    $('render-time').textContent = `updated in ${swap.ms.toFixed(1)} ms`;
+    $('render-time').title = `swap + render ${swap.ms.toFixed(1)} ms; on screen after ${swap.frameMs.toFixed(0)} ms`;
   }));
 }
 
@@ -438,6 +439,7 @@ async function buildKit() {
   hooks.lastBuildOptions = { json: optionsJson.length > 4096 ? null : optionsJson, weights: Object.fromEntries(Object.entries(weights).map(([k, v]) => [k, v.length])) };
   exitPaintUi();
   setState('building');
+  hooks.activity = 'building kit';
   const bar = $('progress-bar'), label = $('progress-label'), t0 = performance.now();
   $('progress').hidden = false;
   $('cancel-build').hidden = false;
@@ -454,10 +456,12 @@ async function buildKit() {
   try {
     const r = await engine.request('build', { files, optionsJson, cancel: cancelFlag }, onProgress, files.map((f) => f.bytes.buffer));
     hooks.buildMs = r.ms;
+    hooks.activity = null;
     bar.style.width = '100%';
     label.textContent = `Built in ${(r.ms / 1000).toFixed(1)} s`;
     await openKit(r.files, `Kit built in the browser (${ui.inputs.filter((f) => f.kind === 'mesh').length} meshes)`);
   } catch (e) {
+    hooks.activity = null;
     label.textContent = 'Build failed';
     showError("Couldn't build the kit", e);
   } finally {
@@ -583,4 +587,5 @@ window.addEventListener('error', (ev) => { if (ev.error || ev.message) showError
 window.addEventListener('unhandledrejection', (ev) => showError('Unexpected error', ev.reason?.message ?? String(ev.reason)));
 
 setState('idle');
+Object.defineProperty(hooks, 'viewer', { value: viewer, enumerable: false });   // for profiling from tests
 hooks.pageReady = true;

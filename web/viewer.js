@@ -39,10 +39,13 @@ export class Viewer {
   constructor(canvas, container) {
     this.canvas = canvas;
     this.container = container;
-    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
-    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+    // A software rasterizer (SwiftShader, llvmpipe) spends most of a frame on multisampling and
+    // high-DPI fill; there the view renders without MSAA at one pixel per CSS pixel.
+    this.software = isSoftwareRenderer();
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: !this.software, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(this.software ? 1 : Math.min(window.devicePixelRatio || 1, 2));
     this.renderer.shadowMap.enabled = true;
-    this.renderer.shadowMap.type = THREE.PCFSoftShadowMap;
+    this.renderer.shadowMap.type = THREE.PCFShadowMap;
     this.scene = new THREE.Scene();
     this.scene.background = new THREE.Color(BACKGROUND);
     this.camera = new THREE.PerspectiveCamera(38, 1, 0.1, 10000);
@@ -52,12 +55,13 @@ export class Viewer {
     this.controls.dampingFactor = 0.12;
     this.controls.addEventListener('change', () => this.requestRender());
 
-    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x9aa3b2, 2.1));
-    this.sun = new THREE.DirectionalLight(0xffffff, 2.2);
+    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x9aa3b2, 1.7));
+    this.sun = new THREE.DirectionalLight(0xffffff, 2.0);
     this.sun.castShadow = true;
     this.sun.shadow.mapSize.set(1024, 1024);
     this.sun.shadow.bias = -0.0004;
     this.sun.shadow.normalBias = 0.02;
+    this.sun.shadow.radius = 4;
     this.scene.add(this.sun, this.sun.target);
     const fill = new THREE.DirectionalLight(0xdfe7ff, 0.6);
     fill.position.set(-1, 0.4, -0.8);
@@ -68,7 +72,7 @@ export class Viewer {
     this.floor.receiveShadow = true;
     this.grid = new THREE.PolarGridHelper(1, 8, 6, 64, 0xc5ccd8, 0xd6dbe4);
     this.grid.material.transparent = true;
-    this.grid.material.opacity = 0.55;
+    this.grid.material.opacity = 0.35;
     this.scene.add(this.floor, this.grid);
 
     this.modelRoot = new THREE.Group();        // carries the up-axis rotation; children are in kit coordinates
@@ -290,7 +294,7 @@ export class Viewer {
     const { centre, radius } = this.bounds;
     const fov = THREE.MathUtils.degToRad(this.camera.fov);
     const fitH = radius / Math.sin(fov / 2), fitW = fitH / Math.min(1, this.camera.aspect);
-    const d = Math.max(fitH, fitW) * 1.05;
+    const d = Math.max(fitH, fitW) * 1.2;
     const dir = new THREE.Vector3(0.55, 0.38, 1).normalize();
     this.camera.position.copy(centre).addScaledVector(dir, d);
     this.camera.near = d / 100;
@@ -350,7 +354,7 @@ export class Viewer {
     for (let i = 0; i < n; ++i) paintColour(rec.weights ? rec.weights[i] : 1, colours, i);
     g.setAttribute('color', new THREE.BufferAttribute(colours, 3));
     const mesh = new THREE.Mesh(g, new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.8, metalness: 0, side: THREE.DoubleSide }));
-    mesh.castShadow = mesh.receiveShadow = true;
+    mesh.castShadow = true;
     const diag = g.boundingBox.getSize(new THREE.Vector3()).length();
     const cursor = new THREE.Mesh(new THREE.SphereGeometry(1, 24, 16),
       new THREE.MeshBasicMaterial({ color: 0xf76707, transparent: true, opacity: 0.28, depthWrite: false }));
@@ -388,20 +392,22 @@ export class Viewer {
       const local = P.mesh.worldToLocal(hit.point.clone());
       P.cursor.position.copy(local);
       P.cursor.scale.setScalar(radius);
-      if (P.down) this.paintAt(local, radius, P.erase ? 1 : P.value);
+      if (P.down) this.paintAt(local, radius, P.erase ? 1 : P.value, hit.face);
     }
     this.requestRender();
   }
 
-  // Sets the weight of every vertex within `radius` of p (mesh coordinates).
-  paintAt(p, radius, value) {
+  // Sets the weight of every vertex within `radius` of p (mesh coordinates), and always of the hit
+  // face's nearest corner, so that coarse meshes can be painted with a small brush.
+  paintAt(p, radius, value, face) {
     const P = this.paint, pos = P.rec.mesh.positions, n = pos.length / 3;
     P.rec.weights ??= new Float32Array(n).fill(1);
     const w = P.rec.weights, col = P.mesh.geometry.attributes.color, r2 = radius * radius;
+    const d2 = (i) => (pos[3 * i] - p.x) ** 2 + (pos[3 * i + 1] - p.y) ** 2 + (pos[3 * i + 2] - p.z) ** 2;
+    const nearest = face ? [face.a, face.b, face.c].reduce((a, b) => (d2(b) < d2(a) ? b : a)) : -1;
     let changed = 0;
     for (let i = 0; i < n; ++i) {
-      const dx = pos[3 * i] - p.x, dy = pos[3 * i + 1] - p.y, dz = pos[3 * i + 2] - p.z;
-      if (dx * dx + dy * dy + dz * dz <= r2 && w[i] !== value) { w[i] = value; paintColour(value, col.array, i); ++changed; }
+      if ((i === nearest || d2(i) <= r2) && w[i] !== value) { w[i] = value; paintColour(value, col.array, i); ++changed; }
     }
     if (changed) { col.needsUpdate = true; P.onPaint?.(P.rec); }
   }
@@ -431,6 +437,19 @@ export class Viewer {
     this.chimera.visible = this.seams.visible = true;
     this.updateGround(this.chimera);
     if (this.kit) this.fitCamera(); else this.render();
+  }
+}
+
+function isSoftwareRenderer() {
+  try {
+    const gl = document.createElement('canvas').getContext('webgl2') ?? document.createElement('canvas').getContext('webgl');
+    if (!gl) return false;
+    const ext = gl.getExtension('WEBGL_debug_renderer_info');
+    const name = String(gl.getParameter(ext ? ext.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+    gl.getExtension('WEBGL_lose_context')?.loseContext();
+    return /swiftshader|llvmpipe|softpipe|software/i.test(name);
+  } catch {
+    return false;
   }
 }
 

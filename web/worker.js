@@ -39,14 +39,15 @@ async function init(moduleUrl) {
   let head;
   try { head = await fetch(moduleUrl, { method: 'HEAD', cache: 'no-store' }); } catch (e) { head = null; }
   if (!head || !head.ok) {
-    postMessage({ type: 'unavailable', message: `the WebAssembly module is not built (${moduleUrl} ${head ? `answered HTTP ${head.status}` : 'could not be fetched'}).` });
+    postMessage({ type: 'unavailable', message: `the module is not built yet (${new URL(moduleUrl).pathname}: ${head ? `HTTP ${head.status}` : 'unreachable'}); build it and reload.` });
     return;
   }
   try {
     const mod = await import(moduleUrl);
     const factory = mod.default ?? mod.createIcomp;
     if (typeof factory !== 'function') throw new Error(`${moduleUrl} has no default export (expected the Emscripten module factory)`);
-    icomp = await factory();
+    // The .wasm sits next to icomp.mjs, whatever URL this worker was loaded from.
+    icomp = await factory({ locateFile: (path) => new URL(path, moduleUrl).href });
     postMessage({ type: 'ready', version: String(icomp.version?.() ?? 'unknown') });
   } catch (e) {
     postMessage({ type: 'unavailable', message: `the WebAssembly module failed to load: ${errorMessage(e)}` });

@@ -279,8 +279,8 @@ const suite = {
     const lag = [], seen = new Set();
     while (true) {
       const s = Date.now();
-      const h = await page.evaluate(() => ({ state: window.__icomp.state, p: window.__icomp.progress }));
-      lag.push(Date.now() - s);
+      const h = await page.evaluate(() => ({ state: window.__icomp.state, p: window.__icomp.progress, activity: window.__icomp.activity }));
+      if (h.activity === 'building kit') lag.push(Date.now() - s);     // not the kit opening that follows
       if (h.p) seen.add(`${h.p.stage}:${h.p.fraction.toFixed(2)}`);
       if (h.state !== 'building') break;
       if (Date.now() - t0 > BUILD_TIMEOUT) break;
@@ -289,10 +289,11 @@ const suite = {
     const st = await page.evaluate(() => ({ state: window.__icomp.state, error: window.__icomp.error, buildMs: window.__icomp.buildMs }));
     t.metrics.buildWallMs = Date.now() - t0;
     t.metrics.buildMs = st.buildMs;
-    t.metrics.maxEvalLagMs = Math.max(...lag);
     t.ok('kit builds in the worker', st.state === 'ready', st);
     t.ok('progress was reported', seen.size >= 2, [...seen].slice(0, 12));
-    t.ok('page stays responsive during the build (eval round trip < 1 s)', Math.max(...lag) < 1000, Math.max(...lag));
+    lag.sort((a, b) => a - b);
+    t.metrics.evalLagMs = { samples: lag.length, median: lag[lag.length >> 1], max: lag.at(-1) };
+    t.ok('page stays responsive during the build (eval round trip < 1 s)', lag.length > 0 && lag.at(-1) < 1000, t.metrics.evalLagMs);
     if (st.state !== 'ready') return;
     await shot(page, t, 'build_example-built');
     const h = await page.evaluate(() => window.__icomp);
@@ -319,6 +320,7 @@ const suite = {
     writeFileSync(join(dir, 'bad.off'), 'OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 1 2 3\n3 0 3 7\n');
     writeFileSync(join(dir, 'bad_labels.txt'), 'torso\n1 2\nhead\n3 4\n');
     await page.setInputFiles('#mesh-files', [join(dir, 'bad.off'), join(dir, 'bad_labels.txt')]);
+    await page.waitForFunction(() => window.__icomp.inputs.length === 2, null, { timeout: 10000 });
     const inputs = await page.evaluate(() => window.__icomp.inputs);
     t.ok('upload is listed (preview reports the bad index)', inputs.length === 2 && /vertex 7/.test(inputs[0].parseError ?? ''), inputs);
     await page.click('#build-kit');

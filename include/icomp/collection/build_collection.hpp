@@ -390,8 +390,9 @@ struct SlotAssignment {
 // k instances named on the reference mesh; other meshes' patches are matched by position. A
 // surplus patch joins the neighbouring patch it shares the longest border with (its label and
 // slot); a mesh with fewer patches (touching parts fused) is left out of that label's slots.
+// `final` reports the findings and relabels surplus patches; otherwise this is a trial matching.
 inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::Work>& work, const CollectionOptions& o,
-                                  bool report) {
+                                  bool final) {
   using namespace collection_detail;
   const int nm = static_cast<int>(c.meshes.size());
   const int nl = static_cast<int>(c.label_names.size());
@@ -461,7 +462,7 @@ inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::
       if (!extra.empty())
         more.push_back(c.meshes[m].name + " has " + std::to_string(n) + " (merged the unmatched " + join(extra, ", ") + ")");
     }
-    if (!report) continue;
+    if (!final) continue;
     const std::string usual = "label " + quoted(label) + " usually forms " + std::to_string(k) + " patch" +
                               (k == 1 ? "" : "es") + " (in " + std::to_string(histogram[k]) + " meshes), but ";
     if (!more.empty())
@@ -479,7 +480,7 @@ inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::
       for (int guard = 0; guard < 8 && p >= 0 && surplus_into[m][p] >= 0; ++guard) p = surplus_into[m][p];
       if (p < 0) continue;
       fn(f) = patch_name[m][p];
-      work[m].labels(f) = lp[m].patch_label[p];
+      if (final) work[m].labels(f) = lp[m].patch_label[p];
     }
     out.face_name.push_back(std::move(fn));
   }
@@ -651,13 +652,13 @@ inline Expected<Collection> build_collection(std::vector<Mesh> meshes, const Col
   std::vector<std::vector<RegionFeature>> features(nm);
   for (int m = 0; m < nm; ++m)
     if (work[m].usable) features[m] = region_features(c.meshes[m].V, c.meshes[m].F, work[m].labels, c.label_names);
-  const std::vector<Mesh> input = c.meshes;  // input coordinates, for the refit
+  std::vector<Eigen::MatrixXd> input(nm);  // input coordinates, for the refit
+  for (int m = 0; m < nm; ++m) input[m] = c.meshes[m].V;
   align_meshes(c, work, o, features, true);
   ICOMP_TRY(progress.report("collection", 0.4));
   const bool refit = o.align && std::none_of(o.transforms.begin(), o.transforms.end(), [](const auto& t) { return t.has_value(); });
   if (refit) {
-    std::vector<Work> trial = work;  // the first matching only positions regions for the refit
-    const SlotAssignment first = label_slots(c, trial, o, false);
+    const SlotAssignment first = label_slots(c, work, o, false);
     int ref = 0;
     for (int m = 0; m < nm; ++m)
       if (c.info[m].reference) ref = m;
@@ -666,10 +667,11 @@ inline Expected<Collection> build_collection(std::vector<Mesh> meshes, const Col
     const RegionMoments ref_shape = shape_moments(c.meshes[ref].V, c.meshes[ref].F);
     for (int m = 0; m < nm; ++m) {
       if (!work[m].usable || m == ref) continue;
-      const AlignmentFit fit = fit_alignment(region_features(input[m].V, input[m].F, first.face_name[m], first.names),
-                                             ref_features, shape_moments(input[m].V, input[m].F), ref_shape, o.alignment);
+      const Eigen::MatrixXi& F = c.meshes[m].F;
+      const AlignmentFit fit = fit_alignment(region_features(input[m], F, first.face_name[m], first.names),
+                                             ref_features, shape_moments(input[m], F), ref_shape, o.alignment);
       c.transforms[m] = fit.transform.matrix();
-      c.meshes[m].V = apply(c.transforms[m], input[m].V);
+      c.meshes[m].V = apply(c.transforms[m], input[m]);
     }
   }
   const SlotAssignment assignment = label_slots(c, work, o, true);

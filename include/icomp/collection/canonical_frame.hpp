@@ -65,23 +65,24 @@ inline double reflection_error(const std::vector<Sample>& s, const Eigen::Vector
   return s.empty() ? 0 : total / static_cast<double>(s.size());
 }
 
-inline Eigen::Vector3d hint_vector(const std::vector<Mesh>& meshes, const std::vector<std::string>& names,
-                                   const std::vector<std::string>& hints, const Eigen::Vector3d& c, int& found) {
+// Mean over hinted labels of (label centroid - c), each label's centroid pooled over all meshes.
+// moments[m][l] are the label moments of mesh m.
+inline Eigen::Vector3d hint_vector(const std::vector<std::vector<RegionMoments>>& moments,
+                                   const std::vector<std::string>& names, const std::vector<std::string>& hints,
+                                   const Eigen::Vector3d& c, int& found) {
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   found = 0;
   for (const auto& h : hints) {
     const auto it = std::find(names.begin(), names.end(), h);
     if (it == names.end()) continue;
-    const int label = static_cast<int>(it - names.begin());
+    const size_t label = static_cast<size_t>(it - names.begin());
     Eigen::Vector3d acc = Eigen::Vector3d::Zero();
     double area = 0;
-    for (const auto& m : meshes) {
-      const auto mom = region_moments(m.V, m.F, m.labels, static_cast<int>(names.size()));
-      if (label < static_cast<int>(mom.size()) && mom[label].area > 0) {
+    for (const auto& mom : moments)
+      if (label < mom.size() && mom[label].area > 0) {
         acc += mom[label].area * mom[label].centroid;
         area += mom[label].area;
       }
-    }
     if (area <= 0) continue;
     sum += acc / area - c;
     ++found;
@@ -132,11 +133,14 @@ inline CanonicalFrame canonical_frame(const std::vector<Mesh>& meshes, const std
   frame.symmetry_error = best_err / std::max<int>(1, std::min<int>(static_cast<int>(meshes.size()), options.symmetry_meshes)) / size;
   auto in_plane = [&](Eigen::Vector3d v) { return Eigen::Vector3d(v - v.dot(normal) * normal); };
 
+  std::vector<std::vector<RegionMoments>> moments;
+  for (const auto& m : meshes)
+    moments.push_back(region_moments(m.V, m.F, m.labels, static_cast<int>(label_names.size())));
   int n_down = 0, n_up = 0, n_front = 0, n_back = 0;
-  const Eigen::Vector3d u = in_plane(hint_vector(meshes, label_names, options.up_labels, c, n_up) -
-                                     hint_vector(meshes, label_names, options.down_labels, c, n_down));
-  const Eigen::Vector3d f = in_plane(hint_vector(meshes, label_names, options.front_labels, c, n_front) -
-                                     hint_vector(meshes, label_names, options.back_labels, c, n_back));
+  const Eigen::Vector3d u = in_plane(hint_vector(moments, label_names, options.up_labels, c, n_up) -
+                                     hint_vector(moments, label_names, options.down_labels, c, n_down));
+  const Eigen::Vector3d f = in_plane(hint_vector(moments, label_names, options.front_labels, c, n_front) -
+                                     hint_vector(moments, label_names, options.back_labels, c, n_back));
   // Sagittal-plane axes in order of spread, the fallback when hints say nothing.
   Eigen::Vector3d sag[2];
   int k = 0;

@@ -140,14 +140,13 @@ inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::v
   if (ldlt.info() != Eigen::Success || !x.allFinite())
     return make_error(ErrorCode::Numerical, who + ": the cap's least-squares fit is singular (degenerate loop?)");
 
-  // Bounds from rays cast along ±z from the unconstrained cap, against every mesh.
+  // Bounds from rays cast along ±z from the frame's plane (s, 0), against every mesh (§6).
   const int S = static_cast<int>(samples.rows());
   Eigen::MatrixXd G(S, n);
   Eigen::VectorXd lower = Eigen::VectorXd::Constant(S, -INFINITY), upper = Eigen::VectorXd::Constant(S, INFINITY);
   for (int s = 0; s < S; ++s) {
     G.row(s) = design_row(samples(s, 0), samples(s, 1));
-    const double h0 = G.row(s).dot(x) * cap.scale;
-    const Eigen::Vector3d origin(samples(s, 0), samples(s, 1), h0);
+    const Eigen::Vector3d origin(samples(s, 0), samples(s, 1), 0.0);
     double up = INFINITY, down = INFINITY;
     for (const TriangleTree* tree : obstacles) {
       if (const auto hit = tree->first_hit(origin, Eigen::Vector3d::UnitZ())) up = std::min(up, hit->t);
@@ -157,8 +156,8 @@ inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::v
     ++cap.bound_samples;
     // Where the meshes leave less than two margins of room, keep the cap midway between them.
     const double margin = std::min(options.margin, 0.25 * (up + down));
-    if (std::isfinite(up)) upper(s) = (h0 + up - margin) / cap.scale;
-    if (std::isfinite(down)) lower(s) = (h0 - down + margin) / cap.scale;
+    if (std::isfinite(up)) upper(s) = (up - margin) / cap.scale;
+    if (std::isfinite(down)) lower(s) = (margin - down) / cap.scale;
   }
   const double tol = 1e-9;
   auto violated = [&](const Eigen::VectorXd& v, std::vector<char>& in_set) {

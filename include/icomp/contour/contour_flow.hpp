@@ -62,13 +62,15 @@ struct IndividualLoop {
 struct BorderContours {
   std::vector<IndividualLoop> meshes;
   double lambda = 0;
-  double energy_before = 0;     // E_dis of the original loops
+  double energy_before = 0;     // E_dis of the original loops (polylines through their vertices)
   double energy_after = 0;      // E_dis of the final contours
   double energy_snapped = 0;    // E_dis of the snapped edge loops
   double normal_agreement_before = 1, normal_agreement_after = 1;  // see normal_agreement()
   int iterations = 0, accepted_steps = 0, vertex_flips = 0;
   double seconds = 0;
-  std::vector<double> energy_history;  // E_dis after each accepted step, starting with energy_before
+  // E_dis of the contour after each accepted step, starting with the initial contour (the original
+  // loop traced on its vertices: energy_before up to border faces with all three corners on the loop).
+  std::vector<double> energy_history;
 };
 
 // dE/dt per contour vertex (#C) from the gradient on its world positions and normals: the vertex is
@@ -143,21 +145,25 @@ inline double energy_and_gradient(const std::vector<MeshContour>& m, const std::
 
 // One explicit Euler step of a contour: each vertex moves against its gradient, the largest move
 // being `step`; a vertex pushed past an edge end flips that mesh vertex when allowed, else stops there.
-inline Status euler_step(const MeshContour& mc, SurfaceContour& c, const Eigen::VectorXd& gt, double step, int& flips) {
+inline Status euler_step(const MeshContour& mc, SurfaceContour& c, const Eigen::VectorXd& gt, double step, bool allow_flips,
+                         int& flips) {
   const double largest = gt.cwiseAbs().maxCoeff();
   if (!(largest > 0)) return {};
   const double h = step / largest;
-  std::vector<std::pair<int, double>> passed;  // (mesh vertex, overshoot)
+  struct Passed { int edge, vertex; double overshoot; };
+  std::vector<Passed> passed;
   for (int i = 0; i < c.size(); ++i) {
     const int e = c.edges[i];
     const double t = c.t[e] - h * gt(i);
-    if (t < 0) { passed.push_back({mc.topo.E(e, 0), -t}); c.t[e] = 0; }
-    else if (t > 1) { passed.push_back({mc.topo.E(e, 1), t - 1}); c.t[e] = 1; }
+    if (t < 0) { passed.push_back({e, mc.topo.E(e, 0), -t}); c.t[e] = 0; }
+    else if (t > 1) { passed.push_back({e, mc.topo.E(e, 1), t - 1}); c.t[e] = 1; }
     else c.t[e] = t;
   }
   int created = -1;
-  for (const auto& [v, overshoot] : passed) {
-    if (!can_flip_vertex(*mc.mesh, mc.topo, c, mc.zone, v)) continue;
+  if (!allow_flips) passed.clear();
+  for (const auto& [e, v, overshoot] : passed) {
+    // An earlier flip may have moved v already (several contour vertices pass it) or removed e.
+    if (!contour_edge_crosses(mc.topo, c, e) || !can_flip_vertex(*mc.mesh, mc.topo, c, mc.zone, v)) continue;
     created = flip_vertex(mc.topo, c, v, std::min(overshoot, 0.5));
     ++flips;
   }
@@ -169,6 +175,22 @@ inline Status euler_step(const MeshContour& mc, SurfaceContour& c, const Eigen::
   Status ordered = order_contour(*mc.mesh, mc.topo, c, seed);
   if (!ordered) return ordered.error().with_context(mc.who);
   return {};
+}
+
+// E_dis of edge loops themselves (vertex positions and vertex normals), as the later stages see them.
+inline double loop_energy(const std::vector<MeshContour>& m, const std::vector<const std::vector<int>*>& loops, int samples,
+                          const Eigen::Vector3d& up, const LocalFrameOptions& frame, double lambda) {
+  std::vector<FramedContour> framed;
+  for (size_t i = 0; i < m.size(); ++i) {
+    const std::vector<int>& loop = *loops[i];
+    Eigen::MatrixXd P(loop.size(), 3), N(loop.size(), 3);
+    for (size_t k = 0; k < loop.size(); ++k) {
+      P.row(k) = m[i].mesh->V.row(loop[k]);
+      N.row(k) = m[i].vertex_normals.row(loop[k]);
+    }
+    framed.push_back(frame_contour(P, N, samples, up, frame));
+  }
+  return dissimilarity_energy(framed, lambda);
 }
 
 inline double median(std::vector<double> v) {
@@ -218,8 +240,10 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
   std::vector<FramedContour> framed = contour_detail::frame_all(m, contours, options.sample_count, up, options.frame);
   double energy = contour_detail::energy_and_gradient(m, contours, framed, result.lambda, gt);
   result.normal_agreement_before = normal_agreement(framed);
-  result.energy_before = energy;
   result.energy_history.push_back(energy);
+  std::vector<const std::vector<int>*> loops;
+  for (const ContourInput& in : meshes) loops.push_back(&in.loop);
+  result.energy_before = contour_detail::loop_energy(m, loops, options.sample_count, up, options.frame, result.lambda);
 
   if (options.optimize && n >= 2) {
     for (size_t i = 0; i < n; ++i) {
@@ -241,12 +265,20 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
     double step = options.initial_step;
     for (int iteration = 1; iteration <= options.max_iterations; ++iteration) {
       result.iterations = iteration;
-      std::vector<SurfaceContour> trial = contours;
-      int flips = 0;
-      for (size_t i = 0; i < n; ++i) ICOMP_TRY(contour_detail::euler_step(m[i], trial[i], gt[i], step, flips));
+      std::vector<SurfaceContour> trial;
       std::vector<Eigen::VectorXd> trial_gt;
-      const double trial_energy = contour_detail::energy_and_gradient(
-          m, trial, contour_detail::frame_all(m, trial, options.sample_count, up, options.frame), result.lambda, trial_gt);
+      double trial_energy = 0;
+      int flips = 0;
+      // A step whose vertex flips raise E_dis is retried once with every vertex stopped at its edge end:
+      // the flips' jump, not the direction, is then what failed.
+      for (bool allow_flips : {true, false}) {
+        trial = contours;
+        flips = 0;
+        for (size_t i = 0; i < n; ++i) ICOMP_TRY(contour_detail::euler_step(m[i], trial[i], gt[i], step, allow_flips, flips));
+        trial_energy = contour_detail::energy_and_gradient(
+            m, trial, contour_detail::frame_all(m, trial, options.sample_count, up, options.frame), result.lambda, trial_gt);
+        if (trial_energy <= energy || flips == 0) break;
+      }
       if (trial_energy <= energy) {
         contours.swap(trial);
         gt.swap(trial_gt);
@@ -270,7 +302,6 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
   result.energy_after = energy;
   result.normal_agreement_after = normal_agreement(contour_detail::frame_all(m, contours, options.sample_count, up, options.frame));
 
-  std::vector<SurfaceContour> snapped(n);
   for (size_t i = 0; i < n; ++i) {
     const contour_detail::MeshContour& mc = m[i];
     IndividualLoop out;
@@ -285,10 +316,11 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
       out.loop = meshes[i].loop;
       out.side = meshes[i].side;
     }
-    ICOMP_TRY_ASSIGN(snapped[i], contour_from_loop(*mc.mesh, mc.topo, out.side, out.loop, mc.who));
     result.meshes.push_back(std::move(out));
   }
-  result.energy_snapped = dissimilarity_energy(contour_detail::frame_all(m, snapped, options.sample_count, up, options.frame), result.lambda);
+  loops.clear();
+  for (const IndividualLoop& out : result.meshes) loops.push_back(&out.loop);
+  result.energy_snapped = contour_detail::loop_energy(m, loops, options.sample_count, up, options.frame, result.lambda);
   result.seconds = std::chrono::duration<double>(clock::now() - start_time).count();
   return result;
 }

@@ -155,13 +155,12 @@ inline Expected<SurfaceContour> contour_from_loop(const Mesh& mesh, const Topolo
   c.t.assign(topo.num_edges(), 0.0);
   for (int e = 0; e < topo.num_edges(); ++e)
     if (contour_edge_crosses(topo, c, e)) c.t[e] = c.side[topo.E(e, 0)] == 0 ? 0.0 : 1.0;
-  // Seed: an edge from the first loop vertex into side 1.
+  // Seed: an edge from the first loop vertex that has one into side 1.
   int seed = -1;
-  const int v0 = loop[0];
-  for (int i = topo.vv_start[v0]; i < topo.vv_start[v0 + 1] && seed < 0; ++i)
-    if (contour_edge_crosses(topo, c, topo.ve[i])) seed = topo.ve[i];
-  if (seed < 0)
-    return make_error(ErrorCode::Topology, who + ": loop vertex " + std::to_string(v0) + " has no edge into side 1");
+  for (size_t k = 0; k < loop.size() && seed < 0; ++k)
+    for (int i = topo.vv_start[loop[k]]; i < topo.vv_start[loop[k] + 1] && seed < 0; ++i)
+      if (contour_edge_crosses(topo, c, topo.ve[i])) seed = topo.ve[i];
+  if (seed < 0) return make_error(ErrorCode::Topology, who + ": no loop vertex has an edge into side 1");
   Status ordered = order_contour(mesh, topo, c, seed);
   if (!ordered) return ordered.error().with_context(who);
   const int crossing = count_crossing_edges(topo, c);

@@ -23,8 +23,9 @@ namespace icomp {
 
 // Energy (spokes cells; p rest, x deformed, w_ij clamped cotangent weights, W_i vertex weights):
 //   E(x, R) = (1/N) [ Σ_i W_i Σ_{j∈N(i)} w_ij ‖(x_i − x_j) − R_i (p_i − p_j)‖²  +  Σ_soft β_k ‖x_k − t_k‖² ]
-//   N = Σ_i W_i Σ_{j∈N(i)} w_ij ‖p_i − p_j‖²   (the weighted rest-shape total, so E is a dimensionless
-//   mean squared strain: meshes of any size and resolution weigh alike, and scaling all W changes nothing)
+//   N = Σ_i Σ_{j∈N(i)} w_ij ‖p_i − p_j‖²   (the rest-shape total, without W: E is a dimensionless
+//   mean squared strain, so meshes of any size and resolution weigh alike, while W_i stays an
+//   absolute multiplier of cell i: painting a region ×10 makes it ten times stiffer in Σ_m w_m E_m)
 //   β_k = soft_weight_k · (vertex k's diagonal of the global matrix), so a soft weight is relative to
 //   the vertex's own stiffness whatever the mesh scale and resolution.
 struct ArapStopping {
@@ -205,7 +206,7 @@ class ArapSolver {
         weight_[k] = weights.w(e);
         const Eigen::Vector3d d = V.row(i) - V.row(j);
         for (int c = 0; c < 3; ++c) rest_[3 * k + c] = d(c);
-        normalization_ += vertex_weight_(i) * weights.w(e) * d.squaredNorm();
+        normalization_ += weights.w(e) * d.squaredNorm();
       }
   }
 

@@ -45,22 +45,22 @@ inline Expected<Mesh> read_obj_bytes(std::string_view bytes, const std::string& 
       }
     } else if (keyword == "f") {
       const int64_t nv = static_cast<int64_t>(xyz.size() / 3);
-      const std::string name = "face " + std::to_string(face + 1);
+      auto name = [face] { return "face " + std::to_string(face + 1); };
       corners.clear();
       while (in.skip_blanks()) {
         int64_t index;
         if (!in.read_int(index))
-          return in.error(name + ": expected a vertex index, found " + in.what_is_here());
+          return in.error(name() + ": expected a vertex index, found " + in.what_is_here());
         in.token();  // the /vt/vn part, which positions do not need
         const int64_t resolved = index < 0 ? nv + index : index - 1;
         if (index == 0 || resolved < 0 || resolved >= nv)
-          return in.error(name + " has index " + std::to_string(index) + " but the mesh has " + std::to_string(nv) +
+          return in.error(name() + " has index " + std::to_string(index) + " but the mesh has " + std::to_string(nv) +
                           " vertices");
         corners.push_back(static_cast<int>(resolved));
       }
       const size_t before = triangles.size();
       const std::string why = io_detail::fan_triangulate(xyz, corners, triangles);
-      if (!why.empty()) return in.error(name + " " + why);
+      if (!why.empty()) return in.error(name() + " " + why);
       for (size_t t = before; t < triangles.size(); t += 3)
         for (int k = 0; k < 3; ++k) triangle_names[k].push_back(current[k]);
       ++face;

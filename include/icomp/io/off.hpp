@@ -53,26 +53,26 @@ inline Expected<Mesh> read_off_bytes(std::string_view bytes, const std::string& 
   std::vector<int> triangles, corners;
   triangles.reserve(static_cast<size_t>(3 * nf));
   for (int64_t f = 0; f < nf; ++f) {
-    const std::string face = "face " + std::to_string(f);
+    auto face = [f] { return "face " + std::to_string(f); };
     if (!in.skip_to_token())
       return in.error("file ends after " + std::to_string(f) + " of " + std::to_string(nf) + " faces");
     int64_t n;
-    if (!in.read_int(n) || n < 0) return in.error(face + ": expected a vertex count, found " + in.what_is_here());
+    if (!in.read_int(n) || n < 0) return in.error(face() + ": expected a vertex count, found " + in.what_is_here());
     if (n > static_cast<int64_t>(in.remaining() / 2 + 1))
-      return in.error(face + " claims " + std::to_string(n) + " vertices, more than the file holds");
+      return in.error(face() + " claims " + std::to_string(n) + " vertices, more than the file holds");
     corners.clear();
     for (int64_t k = 0; k < n; ++k) {
       int64_t index;
       if (!in.skip_blanks() || !in.read_int(index))
-        return in.error(face + ": expected vertex index " + std::to_string(k + 1) + " of " + std::to_string(n) +
+        return in.error(face() + ": expected vertex index " + std::to_string(k + 1) + " of " + std::to_string(n) +
                         ", found " + in.what_is_here());
       if (index < 0 || index >= nv)
-        return in.error(face + " has index " + std::to_string(index) + " but the mesh has " + std::to_string(nv) +
+        return in.error(face() + " has index " + std::to_string(index) + " but the mesh has " + std::to_string(nv) +
                         " vertices");
       corners.push_back(static_cast<int>(index));
     }
     const std::string why = io_detail::fan_triangulate(xyz, corners, triangles);
-    if (!why.empty()) return in.error(face + " " + why);
+    if (!why.empty()) return in.error(face() + " " + why);
     in.skip_line();
   }
   return io_detail::build_mesh(file_name_of(filename), xyz, triangles);

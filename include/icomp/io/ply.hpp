@@ -203,16 +203,16 @@ inline Expected<Mesh> read_ply_bytes(std::string_view bytes, const std::string& 
     }
     const int64_t nv = static_cast<int64_t>(xyz.size() / 3);
     for (int64_t i = 0; i < e.count; ++i) {
-      const std::string what = e.name + " " + std::to_string(i);
+      auto what = [&e, i] { return e.name + " " + std::to_string(i); };
       double position[3] = {0, 0, 0}, label_value = 0;
       corners.clear();
       for (int k = 0; k < static_cast<int>(e.properties.size()); ++k) {
         const PlyProperty& p = e.properties[static_cast<size_t>(k)];
         double value;
         if (!p.is_list()) {
-          if (!body.read(p.type, value)) return body.error(what + ": expected property " + p.name);
+          if (!body.read(p.type, value)) return body.error(what() + ": expected property " + p.name);
           if (k == axis[0] || k == axis[1] || k == axis[2]) {
-            if (!std::isfinite(value)) return body.error(what + " has a non-finite coordinate");
+            if (!std::isfinite(value)) return body.error(what() + " has a non-finite coordinate");
             position[p.name[0] - 'x'] = value;
           }
           if (k == label) label_value = value;
@@ -220,15 +220,15 @@ inline Expected<Mesh> read_ply_bytes(std::string_view bytes, const std::string& 
         }
         double n;
         if (!body.read(p.count_type, n) || n < 0 || n != std::floor(n))
-          return body.error(what + ": expected the length of list " + p.name);
+          return body.error(what() + ": expected the length of list " + p.name);
         if (n * double(body.binary() ? ply_size(p.type) : 2) > double(body.remaining()) + 1)
-          return body.error(what + ": list " + p.name + " claims " + std::to_string(int64_t(n)) +
+          return body.error(what() + ": list " + p.name + " claims " + std::to_string(int64_t(n)) +
                             " items, more than the file holds");
         for (int64_t j = 0; j < int64_t(n); ++j) {
-          if (!body.read(p.type, value)) return body.error(what + ": expected item " + std::to_string(j + 1) + " of " + p.name);
+          if (!body.read(p.type, value)) return body.error(what() + ": expected item " + std::to_string(j + 1) + " of " + p.name);
           if (k != indices) continue;
           if (value < 0 || value >= double(nv) || value != std::floor(value))
-            return body.error(what + " has index " + std::to_string(int64_t(value)) + " but the mesh has " +
+            return body.error(what() + " has index " + std::to_string(int64_t(value)) + " but the mesh has " +
                               std::to_string(nv) + " vertices");
           corners.push_back(static_cast<int>(value));
         }
@@ -237,9 +237,9 @@ inline Expected<Mesh> read_ply_bytes(std::string_view bytes, const std::string& 
       if (is_face) {
         const size_t before = triangles.size();
         const std::string why = fan_triangulate(xyz, corners, triangles);
-        if (!why.empty()) return body.error(what + " " + why);
+        if (!why.empty()) return body.error(what() + " " + why);
         if (label_value < INT32_MIN || label_value > INT32_MAX || label_value != std::floor(label_value))
-          return body.error(what + " has label " + std::to_string(label_value) + ", not an integer");
+          return body.error(what() + " has label " + std::to_string(label_value) + ", not an integer");
         triangle_values.insert(triangle_values.end(), (triangles.size() - before) / 3, static_cast<int>(label_value));
       }
     }

@@ -51,7 +51,7 @@ inline Expected<Mesh> read_stl_ascii_bytes(std::string_view bytes, const std::st
   bool in_solid = false;
   while (in.skip_to_token(false)) {
     const std::string_view keyword = in.token();
-    const std::string triangle = "triangle " + std::to_string(triangles.size() / 3);
+    auto triangle = [&triangles] { return "triangle " + std::to_string(triangles.size() / 3); };
     if (keyword == "solid") {
       if (in_solid) return in.error("'solid' inside an open solid");
       in_solid = true;
@@ -60,27 +60,27 @@ inline Expected<Mesh> read_stl_ascii_bytes(std::string_view bytes, const std::st
     } else if (!in_solid) {
       return in.error("expected 'solid', found '" + std::string(keyword.substr(0, 24)) + "'");
     } else if (keyword == "facet") {
-      if (corners >= 0) return in.error(triangle + ": 'facet' inside an open facet");
+      if (corners >= 0) return in.error(triangle() + ": 'facet' inside an open facet");
       corners = 0;
     } else if (keyword == "vertex") {
       if (corners < 0) return in.error("'vertex' outside a facet");
-      if (corners == 3) return in.error(triangle + " has more than 3 vertices");
+      if (corners == 3) return in.error(triangle() + " has more than 3 vertices");
       for (int c = 0; c < 3; ++c) {
         double x;
         if (!in.skip_blanks(false) || !in.read_double(x))
-          return in.error(triangle + ": expected coordinate " + std::to_string(c + 1) + " of 3, found " +
+          return in.error(triangle() + ": expected coordinate " + std::to_string(c + 1) + " of 3, found " +
                           in.what_is_here());
-        if (!std::isfinite(x)) return in.error(triangle + " has a non-finite coordinate");
+        if (!std::isfinite(x)) return in.error(triangle() + " has a non-finite coordinate");
         xyz.push_back(x);
       }
       ++corners;
     } else if (keyword == "endfacet") {
-      if (corners != 3) return in.error(triangle + " has " + std::to_string(std::max(corners, 0)) + " vertices, not 3");
+      if (corners != 3) return in.error(triangle() + " has " + std::to_string(std::max(corners, 0)) + " vertices, not 3");
       for (int k = 0; k < 3; ++k) triangles.push_back(static_cast<int>(xyz.size() / 3) - 3 + k);
       labels.push_back(static_cast<int>(solids.size()) - 1);
       corners = -1;
     } else if (keyword == "endsolid") {
-      if (corners >= 0) return in.error(triangle + ": 'endsolid' inside an open facet");
+      if (corners >= 0) return in.error(triangle() + ": 'endsolid' inside an open facet");
       in_solid = false;
     } else if (keyword != "outer" && keyword != "endloop") {
       return in.error("unexpected '" + std::string(keyword.substr(0, 24)) + "'");

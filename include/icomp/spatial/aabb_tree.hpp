@@ -37,64 +37,88 @@ inline Eigen::Vector3d closest_point_on_segment(const Eigen::Vector3d& p, const 
   return a + s * ab;
 }
 
-// Closest point on triangle abc with its barycentrics. The projection onto the plane is tried
-// first; when it falls outside, the closest point lies on an edge whose opposite barycentric is
-// negative (the edge's line separates the point from the triangle), so only those edges are tried.
-// Zero-area triangles (|ab × ac| below rounding noise) have no plane: all three edges are tried.
-inline Eigen::Vector3d closest_point_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                                                 const Eigen::Vector3d& b, const Eigen::Vector3d& c,
-                                                 Eigen::Vector3d& barycentric) {
-  const Eigen::Vector3d ab = b - a, ac = c - a;
-  const Eigen::Vector3d n = ab.cross(ac);
+// Per-triangle data for repeated closest-point queries: corner a, edges e1 = b − a, e2 = c − a, and
+// the dual vectors du, dv (du·e1 = dv·e2 = 1, du·e2 = dv·e1 = 0, both in the plane) that give the
+// barycentrics of p's projection onto the plane as two dot products. A zero-area triangle (|e1 × e2|
+// below rounding noise) has no plane and is treated as its three edges.
+struct TriangleQueryData {
+  Eigen::Vector3d a, e1, e2, du, dv;
+  bool degenerate = true;
+};
+
+inline TriangleQueryData triangle_query_data(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                             const Eigen::Vector3d& c) {
+  TriangleQueryData t;
+  t.a = a;
+  t.e1 = b - a;
+  t.e2 = c - a;
+  const Eigen::Vector3d n = t.e1.cross(t.e2);
   const double nn = n.squaredNorm();
-  bool outside[3] = {true, true, true};
-  if (nn > 1e-24 * ab.squaredNorm() * ac.squaredNorm()) {
-    const Eigen::Vector3d pa = a - p, pb = b - p, pc = c - p;
-    const double wa = n.dot(pb.cross(pc)) / nn, wb = n.dot(pc.cross(pa)) / nn;
-    const double wc = 1.0 - wa - wb;
-    if (wa >= 0.0 && wb >= 0.0 && wc >= 0.0) {
-      barycentric = Eigen::Vector3d(wa, wb, wc);
-      return wa * a + wb * b + wc * c;
+  t.degenerate = !(nn > 1e-24 * t.e1.squaredNorm() * t.e2.squaredNorm());
+  t.du = t.degenerate ? Eigen::Vector3d::Zero() : Eigen::Vector3d(t.e2.cross(n) / nn);
+  t.dv = t.degenerate ? Eigen::Vector3d::Zero() : Eigen::Vector3d(n.cross(t.e1) / nn);
+  return t;
+}
+
+// Closest point on a triangle with its barycentrics (weights of a, b, c). When the projection falls
+// outside, the closest point lies on an edge whose opposite barycentric is negative (that edge's
+// line separates the projection from the triangle), so only those edges are tried.
+inline Eigen::Vector3d closest_point_on_triangle(const Eigen::Vector3d& p, const TriangleQueryData& t,
+                                                 Eigen::Vector3d& barycentric) {
+  const Eigen::Vector3d ap = p - t.a;
+  bool beyond_ab = true, beyond_ac = true, beyond_bc = true;
+  if (!t.degenerate) {
+    const double u = t.du.dot(ap), v = t.dv.dot(ap);  // weights of b and c
+    if (u >= 0.0 && v >= 0.0 && u + v <= 1.0) {
+      barycentric = Eigen::Vector3d(1.0 - u - v, u, v);
+      return t.a + u * t.e1 + v * t.e2;
     }
-    outside[0] = wa < 0.0;
-    outside[1] = wb < 0.0;
-    outside[2] = wc < 0.0;
+    beyond_ab = v < 0.0;
+    beyond_ac = u < 0.0;
+    beyond_bc = u + v > 1.0;
   }
-  const Eigen::Vector3d* corner[3] = {&a, &b, &c};
   double best = std::numeric_limits<double>::infinity();
-  Eigen::Vector3d best_point = a;
+  Eigen::Vector3d best_point = t.a;
   barycentric = Eigen::Vector3d(1.0, 0.0, 0.0);
-  for (int k = 0; k < 3; ++k) {
-    if (!outside[k]) continue;
-    // The edge opposite corner k runs from corner k+1 to corner k+2.
-    const int i = (k + 1) % 3, j = (k + 2) % 3;
-    double s;
-    const Eigen::Vector3d q = closest_point_on_segment(p, *corner[i], *corner[j], s);
-    const double d2 = (q - p).squaredNorm();
+  auto try_edge = [&](const Eigen::Vector3d& from, const Eigen::Vector3d& edge, int i, int j) {
+    const double len2 = edge.squaredNorm();
+    const Eigen::Vector3d fp = p - from;
+    const double s = len2 > 0.0 ? std::clamp(fp.dot(edge) / len2, 0.0, 1.0) : 0.0;
+    const double d2 = (fp - s * edge).squaredNorm();
     if (d2 < best) {
       best = d2;
-      best_point = q;
+      best_point = from + s * edge;
       barycentric.setZero();
       barycentric[i] = 1.0 - s;
       barycentric[j] = s;
     }
-  }
+  };
+  if (beyond_ab) try_edge(t.a, t.e1, 0, 1);
+  if (beyond_ac) try_edge(t.a, t.e2, 0, 2);
+  if (beyond_bc) try_edge(t.a + t.e1, t.e2 - t.e1, 1, 2);
   return best_point;
 }
 
-// Möller–Trumbore ray/triangle test for t ≥ 0. Rays parallel to the triangle's plane (|det| below
-// 1e-13 of its scale, where t and the barycentrics are rounding noise) do not hit it: a crossing
-// of a surface in a face's plane is reported by the neighbouring faces. The barycentric tests
-// accept kSlack outside each edge so that a ray through a shared edge or vertex cannot slip between
-// the adjacent faces by rounding; all_hits merges the resulting duplicates.
+inline Eigen::Vector3d closest_point_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                                 const Eigen::Vector3d& b, const Eigen::Vector3d& c,
+                                                 Eigen::Vector3d& barycentric) {
+  return closest_point_on_triangle(p, triangle_query_data(a, b, c), barycentric);
+}
+
+// Möller–Trumbore ray/triangle test for t ≥ 0 against the triangle (a, a + e1, a + e2). Rays
+// parallel to the triangle's plane (|det| below 1e-13 of its scale, where t and the barycentrics
+// are rounding noise) do not hit it: a crossing of a surface in a face's plane is reported by the
+// neighbouring faces. The barycentric tests accept kSlack outside each edge so that a ray through a
+// shared edge or vertex cannot slip between the adjacent faces by rounding; all_hits merges the
+// resulting duplicates. (u, v) are the weights of a + e1 and a + e2.
 inline bool ray_triangle_intersection(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
-                                      const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                                      const Eigen::Vector3d& c, double& t, double& u, double& v) {
+                                      const Eigen::Vector3d& a, const Eigen::Vector3d& e1,
+                                      const Eigen::Vector3d& e2, double& t, double& u, double& v) {
   constexpr double kSlack = 1e-12;
-  const Eigen::Vector3d e1 = b - a, e2 = c - a;
   const Eigen::Vector3d pv = dir.cross(e2);
   const double det = e1.dot(pv);
-  if (!(std::abs(det) > 1e-13 * dir.norm() * e1.norm() * e2.norm())) return false;
+  if (!(std::abs(det) > 1e-13 * std::sqrt(dir.squaredNorm() * e1.squaredNorm() * e2.squaredNorm())))
+    return false;
   const double inv = 1.0 / det;
   const Eigen::Vector3d s = origin - a;
   u = s.dot(pv) * inv;
@@ -108,215 +132,219 @@ inline bool ray_triangle_intersection(const Eigen::Vector3d& origin, const Eigen
 
 namespace detail {
 
-// Flat, depth-first bounding-volume hierarchy: node i's left child is i+1, its right child is
-// `right`; a leaf holds primitives order[start .. start+count). Built top-down by median split on
-// the longest axis of the centroids, with ties broken by primitive id so that the tree (and every
-// query result) is the same on every platform and standard library.
+// Flat 4-wide bounding-volume hierarchy with one primitive per leaf. A node stores the boxes of its
+// up to four children side by side (float, rounded outwards; compared in double, so the bounds stay
+// exact), which lets one visit test four boxes in a vectorisable loop. A child code ≥ 0 is a node,
+// < 0 the leaf slot ~code (primitive order[slot]). Built top-down: a node's range is cut by median
+// splits on the longest centroid axis (ties broken by primitive id) into up to four parts, so the
+// tree, and every query result, is the same on every platform and standard library. Traversals use
+// an explicit stack: no recursion.
 class Bvh {
  public:
+  static constexpr int kWidth = 4;
   struct Node {
-    double lo[3], hi[3];
-    int32_t start = 0, count = 0;  // count > 0: leaf
-    int32_t right = -1;
+    float lo[3][kWidth], hi[3][kWidth];  // [axis][child]
+    int32_t child[kWidth];
+    int32_t count;
   };
-  static constexpr int kLeafSize = 4;
-  // A median split halves the primitive count per level, so depth ≤ 1 + log2(2^31) for int ids.
-  static constexpr int kMaxDepth = 64;
+  // Every split at most halves (rounding up) a part, so depth ≤ 1 + log2(#primitives) ≤ 32; a
+  // visit pops one entry and pushes at most four.
+  static constexpr int kMaxStack = 3 * 33 + 1;
 
-  // lo, hi: #primitives by 3 boxes; centroid: #primitives by 3.
+  // lo, hi: the primitives' boxes; centroid: their centres.
   void build(const std::vector<std::array<double, 3>>& lo, const std::vector<std::array<double, 3>>& hi,
              const std::vector<std::array<double, 3>>& centroid) {
     const int n = static_cast<int>(lo.size());
     nodes_.clear();
     order_.resize(n);
     for (int i = 0; i < n; ++i) order_[i] = i;
+    root_ = kNone;
     if (n == 0) return;
-    nodes_.reserve(2 * (n / kLeafSize + 1));
-    struct Task {
-      int begin, end, parent;  // parent ≥ 0: this task is the parent's right child
+    nodes_.reserve(n / 2 + 1);
+    auto bounds = [&](int begin, int end, float* box_lo, float* box_hi, int stride) {
+      for (int k = 0; k < 3; ++k) {
+        double l = std::numeric_limits<double>::infinity(), h = -l;
+        for (int i = begin; i < end; ++i) {
+          l = std::min(l, lo[order_[i]][k]);
+          h = std::max(h, hi[order_[i]][k]);
+        }
+        // A relative 1e-12 on top of the outward float rounding: the ray test's slack may put a hit
+        // that far outside a face's exact box.
+        const double pad = 1e-12 * (std::abs(l) + std::abs(h) + (h - l));
+        box_lo[k * stride] = round_down(l - pad);
+        box_hi[k * stride] = round_up(h + pad);
+      }
     };
-    std::vector<Task> stack{{0, n, -1}};
-    while (!stack.empty()) {
-      const Task task = stack.back();
-      stack.pop_back();
-      const int id = static_cast<int>(nodes_.size());
-      if (task.parent >= 0) nodes_[task.parent].right = id;
-      Node node;
+    auto split = [&](int begin, int end) {
       double clo[3], chi[3];
       for (int k = 0; k < 3; ++k) {
-        node.lo[k] = clo[k] = std::numeric_limits<double>::infinity();
-        node.hi[k] = chi[k] = -std::numeric_limits<double>::infinity();
-      }
-      for (int i = task.begin; i < task.end; ++i) {
-        const int p = order_[i];
-        for (int k = 0; k < 3; ++k) {
-          node.lo[k] = std::min(node.lo[k], lo[p][k]);
-          node.hi[k] = std::max(node.hi[k], hi[p][k]);
-          clo[k] = std::min(clo[k], centroid[p][k]);
-          chi[k] = std::max(chi[k], centroid[p][k]);
+        clo[k] = std::numeric_limits<double>::infinity();
+        chi[k] = -clo[k];
+        for (int i = begin; i < end; ++i) {
+          clo[k] = std::min(clo[k], centroid[order_[i]][k]);
+          chi[k] = std::max(chi[k], centroid[order_[i]][k]);
         }
-      }
-      pad(node);
-      const int count = task.end - task.begin;
-      if (count <= kLeafSize) {
-        node.start = task.begin;
-        node.count = count;
-        // Leaf contents in id order: nth_element leaves the order inside each half unspecified.
-        std::sort(order_.begin() + task.begin, order_.begin() + task.end);
-        nodes_.push_back(node);
-        continue;
       }
       int axis = 0;
       for (int k = 1; k < 3; ++k)
         if (chi[k] - clo[k] > chi[axis] - clo[axis]) axis = k;
-      const int mid = task.begin + count / 2;
-      std::nth_element(order_.begin() + task.begin, order_.begin() + mid, order_.begin() + task.end,
-                       [&](int x, int y) {
-                         return centroid[x][axis] < centroid[y][axis] ||
-                                (centroid[x][axis] == centroid[y][axis] && x < y);
-                       });
+      const int mid = begin + (end - begin) / 2;
+      std::nth_element(order_.begin() + begin, order_.begin() + mid, order_.begin() + end, [&](int x, int y) {
+        return centroid[x][axis] < centroid[y][axis] || (centroid[x][axis] == centroid[y][axis] && x < y);
+      });
+      return mid;
+    };
+    bounds(0, n, root_lo_, root_hi_, 1);
+    struct Task {
+      int begin, end, parent, slot;
+    };
+    std::vector<Task> stack{{0, n, -1, 0}};
+    while (!stack.empty()) {
+      const Task task = stack.back();
+      stack.pop_back();
+      const int code = task.end - task.begin == 1 ? ~task.begin : static_cast<int>(nodes_.size());
+      if (task.parent < 0) root_ = code;
+      else nodes_[task.parent].child[task.slot] = code;
+      if (code < 0) continue;
+      // Cut the largest part until there are four parts or only single primitives.
+      std::array<std::pair<int, int>, kWidth> parts;
+      int count = 1;
+      parts[0] = {task.begin, task.end};
+      while (count < kWidth) {
+        int largest = 0;
+        for (int i = 1; i < count; ++i)
+          if (parts[i].second - parts[i].first > parts[largest].second - parts[largest].first) largest = i;
+        const auto [begin, end] = parts[largest];
+        if (end - begin < 2) break;
+        const int mid = split(begin, end);
+        for (int i = count; i > largest + 1; --i) parts[i] = parts[i - 1];
+        parts[largest] = {begin, mid};
+        parts[largest + 1] = {mid, end};
+        ++count;
+      }
+      Node node;
+      node.count = count;
+      for (int i = 0; i < kWidth; ++i) {
+        node.child[i] = kNone;
+        for (int k = 0; k < 3; ++k) node.lo[k][i] = node.hi[k][i] = 0.0f;
+      }
+      for (int i = 0; i < count; ++i) bounds(parts[i].first, parts[i].second, &node.lo[0][i], &node.hi[0][i], kWidth);
       nodes_.push_back(node);
-      // Right pushed first so the left child is popped next and lands at id + 1.
-      stack.push_back({mid, task.end, id});
-      stack.push_back({task.begin, mid, -1});
+      for (int i = count - 1; i >= 0; --i) stack.push_back({parts[i].first, parts[i].second, code, i});
     }
   }
 
-  bool empty() const { return nodes_.empty(); }
-  const std::vector<Node>& nodes() const { return nodes_; }
   const std::vector<int>& order() const { return order_; }
 
-  static double box_squared_distance(const Node& node, const Eigen::Vector3d& p) {
-    double d2 = 0.0;
-    for (int k = 0; k < 3; ++k) {
-      const double e = std::max({node.lo[k] - p[k], 0.0, p[k] - node.hi[k]});
-      d2 += e * e;
-    }
-    return d2;
-  }
-
-  // Visits leaves nearest-first while their box is within `bound()` (squared distance) of p;
-  // leaf(start, count) tests the primitives order[start .. start+count) and may lower the bound.
-  // Boxes at exactly the bound are visited so that ties can be broken by primitive id.
+  // Visits leaves nearest-first while their box is within `bound()` (a squared distance) of p;
+  // leaf(slot) tests primitive order[slot] and may lower the bound. Boxes at exactly the bound are
+  // visited so that ties can be broken by primitive id.
   template <class Bound, class Leaf>
   void nearest(const Eigen::Vector3d& p, Bound&& bound, Leaf&& leaf) const {
-    if (nodes_.empty()) return;
-    std::array<std::pair<int, double>, kMaxDepth> stack;
+    if (root_ == kNone) return;
+    std::pair<double, int> stack[kMaxStack];
     int top = 0;
-    int node = 0;
-    if (box_squared_distance(nodes_[0], p) > bound()) return;
-    for (;;) {
-      const Node& nd = nodes_[node];
-      if (nd.count > 0) {
-        leaf(nd.start, nd.count);
-      } else {
-        int near = node + 1, far = nd.right;
-        double dn = box_squared_distance(nodes_[near], p), df = box_squared_distance(nodes_[far], p);
-        if (df < dn) {
-          std::swap(near, far);
-          std::swap(dn, df);
-        }
-        const double b = bound();
-        if (dn <= b) {
-          if (df <= b) stack[top++] = {far, df};
-          node = near;
-          continue;
-        }
-      }
-      for (;;) {
-        if (top == 0) return;
-        const auto entry = stack[--top];
-        if (entry.second <= bound()) {
-          node = entry.first;
-          break;
-        }
-      }
-    }
-  }
-
-  // Entry parameter of the ray into the node's box within [0, t_max], or false when it misses.
-  // Axes the ray does not move along are tested by position (their slab parameters would be 0·∞).
-  static bool ray_box(const Node& node, const Eigen::Vector3d& origin, const Eigen::Vector3d& inv_dir,
-                      const bool* flat, double t_max, double& t_enter) {
-    double t0 = 0.0, t1 = t_max;
+    double d2 = 0.0;
     for (int k = 0; k < 3; ++k) {
-      if (flat[k]) {
-        if (origin[k] < node.lo[k] || origin[k] > node.hi[k]) return false;
+      const double e = std::max(std::max(double(root_lo_[k]) - p[k], p[k] - double(root_hi_[k])), 0.0);
+      d2 += e * e;
+    }
+    stack[top++] = {d2, root_};
+    while (top > 0) {
+      const auto [dist, code] = stack[--top];
+      if (dist > bound()) continue;
+      if (code < 0) {
+        leaf(~code);
         continue;
       }
-      double a = (node.lo[k] - origin[k]) * inv_dir[k], b = (node.hi[k] - origin[k]) * inv_dir[k];
-      if (a > b) std::swap(a, b);
-      t0 = std::max(t0, a);
-      t1 = std::min(t1, b);
-      if (t0 > t1) return false;
+      const Node& node = nodes_[code];
+      double box[kWidth] = {0.0, 0.0, 0.0, 0.0};
+      for (int k = 0; k < 3; ++k)
+        for (int i = 0; i < kWidth; ++i) {
+          const double e = std::max(std::max(double(node.lo[k][i]) - p[k], p[k] - double(node.hi[k][i])), 0.0);
+          box[i] += e * e;
+        }
+      push_sorted(node, box, bound(), stack, top);
     }
-    t_enter = t0;
-    return true;
   }
 
-  // Visits every leaf whose box the ray enters before `bound()` (front to back along the ray).
+  // Visits, front to back, every leaf whose box the ray (t ≥ 0) enters at or before `bound()`.
   template <class Bound, class Leaf>
   void along_ray(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, Bound&& bound, Leaf&& leaf) const {
-    if (nodes_.empty()) return;
+    if (root_ == kNone) return;
+    bool flat[3];  // the ray does not move along this axis: its slab parameters would be 0·∞
     Eigen::Vector3d inv_dir;
-    bool flat[3];
     for (int k = 0; k < 3; ++k) {
       flat[k] = dir[k] == 0.0;
       inv_dir[k] = flat[k] ? 0.0 : 1.0 / dir[k];
     }
-    std::array<std::pair<int, double>, kMaxDepth> stack;
+    // Entry parameter of the ray into a box within [0, t_max], or +inf when it misses.
+    auto enter = [&](const float* lo, const float* hi, int stride, double t_max) {
+      double t0 = 0.0, t1 = t_max;
+      for (int k = 0; k < 3; ++k) {
+        const double l = lo[k * stride], h = hi[k * stride];
+        if (flat[k]) {
+          if (origin[k] < l || origin[k] > h) return std::numeric_limits<double>::infinity();
+          continue;
+        }
+        double a = (l - origin[k]) * inv_dir[k], b = (h - origin[k]) * inv_dir[k];
+        if (a > b) std::swap(a, b);
+        t0 = std::max(t0, a);
+        t1 = std::min(t1, b);
+      }
+      return t0 <= t1 ? t0 : std::numeric_limits<double>::infinity();
+    };
+    std::pair<double, int> stack[kMaxStack];
     int top = 0;
-    double t_enter;
-    if (!ray_box(nodes_[0], origin, inv_dir, flat, bound(), t_enter)) return;
-    int node = 0;
-    for (;;) {
-      const Node& nd = nodes_[node];
-      if (nd.count > 0) {
-        leaf(nd.start, nd.count);
-      } else {
-        int near = node + 1, far = nd.right;
-        double tn, tf;
-        const double b = bound();
-        const bool hn = ray_box(nodes_[near], origin, inv_dir, flat, b, tn);
-        const bool hf = ray_box(nodes_[far], origin, inv_dir, flat, b, tf);
-        if (hn && hf) {
-          if (tf < tn) {
-            std::swap(near, far);
-            std::swap(tn, tf);
-          }
-          stack[top++] = {far, tf};
-          node = near;
-          continue;
-        }
-        if (hn || hf) {
-          node = hn ? near : far;
-          continue;
-        }
+    const double t_root = enter(root_lo_, root_hi_, 1, bound());
+    if (t_root == std::numeric_limits<double>::infinity()) return;
+    stack[top++] = {t_root, root_};
+    while (top > 0) {
+      const auto [t, code] = stack[--top];
+      if (t > bound()) continue;
+      if (code < 0) {
+        leaf(~code);
+        continue;
       }
-      for (;;) {
-        if (top == 0) return;
-        const auto entry = stack[--top];
-        if (entry.second <= bound()) {
-          node = entry.first;
-          break;
-        }
-      }
+      const Node& node = nodes_[code];
+      const double b = bound();
+      double box[kWidth];
+      for (int i = 0; i < kWidth; ++i)
+        box[i] = i < node.count ? enter(&node.lo[0][i], &node.hi[0][i], kWidth, b) : std::numeric_limits<double>::infinity();
+      push_sorted(node, box, b, stack, top);
     }
   }
 
  private:
-  // Boxes grow by a relative 1e-12 so the slab test never rejects a hit that the exact
-  // primitive test accepts on the box boundary (flat triangles in axis planes, grazing rays).
-  static void pad(Node& node) {
-    for (int k = 0; k < 3; ++k) {
-      const double e = 1e-12 * (std::abs(node.lo[k]) + std::abs(node.hi[k]) + (node.hi[k] - node.lo[k]));
-      node.lo[k] -= e;
-      node.hi[k] += e;
+  static constexpr int kNone = std::numeric_limits<int32_t>::max();
+
+  // Pushes the children whose key is within bound, farthest first (the nearest is popped next);
+  // equal keys keep child order.
+  static void push_sorted(const Node& node, const double* key, double bound, std::pair<double, int>* stack, int& top) {
+    std::pair<double, int> kept[kWidth];
+    int m = 0;
+    for (int i = 0; i < node.count; ++i) {
+      if (!(key[i] <= bound)) continue;
+      int j = m++;
+      for (; j > 0 && kept[j - 1].first < key[i]; --j) kept[j] = kept[j - 1];
+      kept[j] = {key[i], node.child[i]};
     }
+    for (int i = 0; i < m; ++i) stack[top++] = kept[i];
+  }
+
+  static float round_down(double x) {
+    const float f = static_cast<float>(x);
+    return static_cast<double>(f) <= x ? f : std::nextafter(f, -std::numeric_limits<float>::infinity());
+  }
+  static float round_up(double x) {
+    const float f = static_cast<float>(x);
+    return static_cast<double>(f) >= x ? f : std::nextafter(f, std::numeric_limits<float>::infinity());
   }
 
   std::vector<Node> nodes_;
   std::vector<int> order_;  // leaf slot → primitive id
+  int root_ = kNone;
+  float root_lo_[3] = {0, 0, 0}, root_hi_[3] = {0, 0, 0};
 };
 
 }  // namespace detail
@@ -339,17 +367,18 @@ class TriangleTree {
         extent = std::max({extent, std::abs(x0), std::abs(x1), std::abs(x2)});
       }
     bvh_.build(lo, hi, centroid);
-    corners_.resize(n);
+    triangles_.resize(n);
     for (int slot = 0; slot < n; ++slot) {
       const int f = bvh_.order()[slot];
-      for (int c = 0; c < 3; ++c) corners_[slot][c] = V.row(F(f, c)).transpose();
+      triangles_[slot] = triangle_query_data(V.row(F(f, 0)).transpose(), V.row(F(f, 1)).transpose(),
+                                             V.row(F(f, 2)).transpose());
     }
     // Hits closer than this along the ray (in length units) are one surface crossing; see all_hits.
     merge_distance_ = 1e-10 * std::max(extent, 1e-300);
   }
 
-  int num_faces() const { return static_cast<int>(corners_.size()); }
-  bool empty() const { return corners_.empty(); }
+  int num_faces() const { return static_cast<int>(triangles_.size()); }
+  bool empty() const { return triangles_.empty(); }
 
   // The point of the surface nearest to p (ties: lowest face id). Empty tree: primitive = -1 and
   // infinite squared_distance.
@@ -358,19 +387,16 @@ class TriangleTree {
     const auto& order = bvh_.order();
     bvh_.nearest(
         p, [&] { return best.squared_distance; },
-        [&](int start, int count) {
-          for (int slot = start; slot < start + count; ++slot) {
-            const auto& t = corners_[slot];
-            Eigen::Vector3d bary;
-            const Eigen::Vector3d q = closest_point_on_triangle(p, t[0], t[1], t[2], bary);
-            const double d2 = (q - p).squaredNorm();
-            const int f = order[slot];
-            if (d2 < best.squared_distance || (d2 == best.squared_distance && f < best.primitive)) {
-              best.squared_distance = d2;
-              best.point = q;
-              best.primitive = f;
-              best.barycentric = bary;
-            }
+        [&](int slot) {
+          Eigen::Vector3d bary;
+          const Eigen::Vector3d q = closest_point_on_triangle(p, triangles_[slot], bary);
+          const double d2 = (q - p).squaredNorm();
+          const int f = order[slot];
+          if (d2 < best.squared_distance || (d2 == best.squared_distance && f < best.primitive)) {
+            best.squared_distance = d2;
+            best.point = q;
+            best.primitive = f;
+            best.barycentric = bary;
           }
         });
     return best;
@@ -383,14 +409,12 @@ class TriangleTree {
     const auto& order = bvh_.order();
     bvh_.along_ray(
         origin, dir, [&] { return best.t; },
-        [&](int start, int count) {
-          for (int slot = start; slot < start + count; ++slot) {
-            const auto& c = corners_[slot];
-            double t, u, v;
-            if (!ray_triangle_intersection(origin, dir, c[0], c[1], c[2], t, u, v)) continue;
-            const int f = order[slot];
-            if (t < best.t || (t == best.t && (best.face < 0 || f < best.face))) best = {t, f, barycentric(u, v)};
-          }
+        [&](int slot) {
+          const TriangleQueryData& tri = triangles_[slot];
+          double t, u, v;
+          if (!ray_triangle_intersection(origin, dir, tri.a, tri.e1, tri.e2, t, u, v)) return;
+          const int f = order[slot];
+          if (t < best.t || (t == best.t && (best.face < 0 || f < best.face))) best = {t, f, barycentric(u, v)};
         });
     if (best.face < 0) return std::nullopt;
     return best;
@@ -406,13 +430,11 @@ class TriangleTree {
     const auto& order = bvh_.order();
     bvh_.along_ray(
         origin, dir, [] { return std::numeric_limits<double>::infinity(); },
-        [&](int start, int count) {
-          for (int slot = start; slot < start + count; ++slot) {
-            const auto& c = corners_[slot];
-            double t, u, v;
-            if (ray_triangle_intersection(origin, dir, c[0], c[1], c[2], t, u, v))
-              hits.push_back({t, order[slot], barycentric(u, v)});
-          }
+        [&](int slot) {
+          const TriangleQueryData& tri = triangles_[slot];
+          double t, u, v;
+          if (ray_triangle_intersection(origin, dir, tri.a, tri.e1, tri.e2, t, u, v))
+            hits.push_back({t, order[slot], barycentric(u, v)});
         });
     std::sort(hits.begin(), hits.end(),
               [](const RayHit& x, const RayHit& y) { return x.t < y.t || (x.t == y.t && x.face < y.face); });
@@ -441,7 +463,7 @@ class TriangleTree {
   }
 
   detail::Bvh bvh_;
-  std::vector<std::array<Eigen::Vector3d, 3>> corners_;  // leaf slot → the face's three corners
+  std::vector<TriangleQueryData> triangles_;  // leaf slot → the face's query data
   double merge_distance_ = 0.0;
 };
 
@@ -480,18 +502,16 @@ class SegmentTree {
     const auto& order = bvh_.order();
     bvh_.nearest(
         p, [&] { return best.squared_distance; },
-        [&](int start, int count) {
-          for (int slot = start; slot < start + count; ++slot) {
-            double s;
-            const Eigen::Vector3d q = closest_point_on_segment(p, ends_[slot][0], ends_[slot][1], s);
-            const double d2 = (q - p).squaredNorm();
-            const int i = order[slot];
-            if (d2 < best.squared_distance || (d2 == best.squared_distance && i < best.primitive)) {
-              best.squared_distance = d2;
-              best.point = q;
-              best.primitive = i;
-              best.barycentric = Eigen::Vector3d(1.0 - s, s, 0.0);
-            }
+        [&](int slot) {
+          double s;
+          const Eigen::Vector3d q = closest_point_on_segment(p, ends_[slot][0], ends_[slot][1], s);
+          const double d2 = (q - p).squaredNorm();
+          const int i = order[slot];
+          if (d2 < best.squared_distance || (d2 == best.squared_distance && i < best.primitive)) {
+            best.squared_distance = d2;
+            best.point = q;
+            best.primitive = i;
+            best.barycentric = Eigen::Vector3d(1.0 - s, s, 0.0);
           }
         });
     return best;

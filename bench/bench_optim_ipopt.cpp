@@ -1,0 +1,215 @@
+// Interior-point solver against IPOPT (C++ TNLP interface) on the Hock–Schittkowski problems and
+// on §5.1 common-loop instances over synthetic perturbed loops: per problem the iterations,
+// objective and median wall time of both, and their ratio (target: same optimum, ours no slower).
+#include <IpIpoptApplication.hpp>
+#include <IpTNLP.hpp>
+
+#include <cmath>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "bench_support.hpp"
+#include "icomp/loops/common_loop.hpp"
+#include "icomp/optim/hock_schittkowski.hpp"
+#include "icomp/optim/interior_point.hpp"
+
+using namespace icomp;
+
+namespace {
+
+// Any NlpProblem as an IPOPT TNLP. Sparsity patterns are read from the callbacks at x0 (they are
+// constant for every problem here); values at other points are scattered into that pattern.
+class NlpAdapter : public Ipopt::TNLP {
+ public:
+  NlpAdapter(const NlpProblem& p, const Eigen::VectorXd& x0) : p_(p), x0_(x0) {
+    const int n = p.num_variables, m = p.num_constraints();
+    if (m > 0) {
+      Eigen::SparseMatrix<double> J(m, n);
+      p.jacobian(x0, J);
+      for (int k = 0; k < J.outerSize(); ++k)
+        for (Eigen::SparseMatrix<double>::InnerIterator it(J, k); it; ++it) add(jac_, it.row(), it.col());
+    }
+    Eigen::SparseMatrix<double> H(n, n);
+    p.hessian(x0, 1.0, Eigen::VectorXd::Ones(m), H);
+    for (int k = 0; k < H.outerSize(); ++k)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(H, k); it; ++it)
+        if (it.row() >= it.col()) add(hess_, it.row(), it.col());
+  }
+
+  double objective = NAN;
+  Eigen::VectorXd x;
+
+  bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac, Ipopt::Index& nnz_h,
+                    IndexStyleEnum& style) override {
+    n = p_.num_variables;
+    m = p_.num_constraints();
+    nnz_jac = static_cast<Ipopt::Index>(jac_.rows.size());
+    nnz_h = static_cast<Ipopt::Index>(hess_.rows.size());
+    style = C_STYLE;
+    return true;
+  }
+  bool get_bounds_info(Ipopt::Index n, Ipopt::Number* xl, Ipopt::Number* xu, Ipopt::Index m, Ipopt::Number* gl,
+                       Ipopt::Number* gu) override {
+    auto clip = [](double v) { return std::isfinite(v) ? v : (v > 0 ? 1e19 : -1e19); };
+    for (int i = 0; i < n; ++i) {
+      xl[i] = clip(p_.x_lower.size() ? p_.x_lower[i] : -INFINITY);
+      xu[i] = clip(p_.x_upper.size() ? p_.x_upper[i] : INFINITY);
+    }
+    for (int i = 0; i < m; ++i) {
+      gl[i] = clip(p_.g_lower[i]);
+      gu[i] = clip(p_.g_upper[i]);
+    }
+    return true;
+  }
+  bool get_starting_point(Ipopt::Index n, bool, Ipopt::Number* x, bool, Ipopt::Number*, Ipopt::Number*,
+                          Ipopt::Index, bool, Ipopt::Number*) override {
+    for (int i = 0; i < n; ++i) x[i] = x0_[i];
+    return true;
+  }
+  bool eval_f(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number& f) override {
+    return p_.objective(map(x, n), f);
+  }
+  bool eval_grad_f(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number* g) override {
+    Eigen::VectorXd v(n);
+    if (!p_.gradient(map(x, n), v)) return false;
+    for (int i = 0; i < n; ++i) g[i] = v[i];
+    return true;
+  }
+  bool eval_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index m, Ipopt::Number* g) override {
+    Eigen::VectorXd v(m);
+    if (!p_.constraints(map(x, n), v)) return false;
+    for (int i = 0; i < m; ++i) g[i] = v[i];
+    return true;
+  }
+  bool eval_jac_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index m, Ipopt::Index, Ipopt::Index* rows,
+                  Ipopt::Index* cols, Ipopt::Number* values) override {
+    if (!values) return structure(jac_, rows, cols);
+    Eigen::SparseMatrix<double> J(m, n);
+    if (!p_.jacobian(map(x, n), J)) return false;
+    return scatter(jac_, J, values, false);
+  }
+  bool eval_h(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number obj_factor, Ipopt::Index m,
+              const Ipopt::Number* lambda, bool, Ipopt::Index, Ipopt::Index* rows, Ipopt::Index* cols,
+              Ipopt::Number* values) override {
+    if (!values) return structure(hess_, rows, cols);
+    Eigen::SparseMatrix<double> H(n, n);
+    if (!p_.hessian(map(x, n), obj_factor, map(lambda, m), H)) return false;
+    return scatter(hess_, H, values, true);
+  }
+  void finalize_solution(Ipopt::SolverReturn, Ipopt::Index n, const Ipopt::Number* x, const Ipopt::Number*,
+                         const Ipopt::Number*, Ipopt::Index, const Ipopt::Number*, const Ipopt::Number*,
+                         Ipopt::Number obj, const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
+    objective = obj;
+    this->x = map(x, n);
+  }
+
+ private:
+  struct Pattern {
+    std::vector<Ipopt::Index> rows, cols;
+    std::map<std::pair<int, int>, int> slot;
+  };
+  static void add(Pattern& p, Eigen::Index r, Eigen::Index c) {
+    const auto key = std::make_pair(static_cast<int>(r), static_cast<int>(c));
+    if (p.slot.count(key)) return;
+    p.slot[key] = static_cast<int>(p.rows.size());
+    p.rows.push_back(key.first);
+    p.cols.push_back(key.second);
+  }
+  static bool structure(const Pattern& p, Ipopt::Index* rows, Ipopt::Index* cols) {
+    for (size_t k = 0; k < p.rows.size(); ++k) {
+      rows[k] = p.rows[k];
+      cols[k] = p.cols[k];
+    }
+    return true;
+  }
+  static bool scatter(const Pattern& p, const Eigen::SparseMatrix<double>& A, Ipopt::Number* values, bool lower) {
+    std::fill(values, values + p.rows.size(), 0.0);
+    for (int k = 0; k < A.outerSize(); ++k)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(A, k); it; ++it) {
+        if (lower && it.row() < it.col()) continue;
+        const auto s = p.slot.find({static_cast<int>(it.row()), static_cast<int>(it.col())});
+        if (s == p.slot.end()) return false;  // pattern changed: not supported by this adapter
+        values[s->second] += it.value();
+      }
+    return true;
+  }
+  static Eigen::VectorXd map(const Ipopt::Number* x, int n) { return Eigen::Map<const Eigen::VectorXd>(x, n); }
+
+  const NlpProblem& p_;
+  Eigen::VectorXd x0_;
+  Pattern jac_, hess_;
+};
+
+struct Outcome {
+  double seconds = 0, objective = NAN;
+  int iterations = 0;
+  bool optimal = false;
+};
+
+Outcome run_ours(const NlpProblem& p, const Eigen::VectorXd& x0, int repeats) {
+  Outcome o;
+  NlpResult r;
+  o.seconds = icomp_bench::median_seconds([&] { r = *solve_interior_point(p, x0); }, repeats);
+  o.objective = r.objective;
+  o.iterations = r.iterations;
+  o.optimal = r.status == SolverStatus::Optimal;
+  return o;
+}
+
+Outcome run_ipopt(const NlpProblem& p, const Eigen::VectorXd& x0, int repeats) {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  app->Options()->SetIntegerValue("print_level", 0);
+  app->Options()->SetStringValue("sb", "yes");
+  app->Options()->SetNumericValue("tol", 1e-8);
+  app->Initialize();
+  Ipopt::SmartPtr<NlpAdapter> nlp = new NlpAdapter(p, x0);
+  Outcome o;
+  Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
+  o.seconds = icomp_bench::median_seconds([&] { status = app->OptimizeTNLP(nlp); }, repeats);
+  o.objective = nlp->objective;
+  o.iterations = app->Statistics() ? app->Statistics()->IterationCount() : -1;
+  o.optimal = status == Ipopt::Solve_Succeeded;
+  return o;
+}
+
+void report_pair(icomp_bench::Report& report, const std::string& name, const std::string& size, const NlpProblem& p,
+                 const Eigen::VectorXd& x0, int repeats, std::vector<double>& ratios) {
+  const Outcome ours = run_ours(p, x0, repeats), ipopt = run_ipopt(p, x0, repeats);
+  const double ratio = ours.seconds / ipopt.seconds;
+  ratios.push_back(ratio);
+  report.add(name, size, ours.seconds, repeats,
+             {{"ours_iterations", ours.iterations}, {"ours_objective", ours.objective}, {"ours_optimal", ours.optimal},
+              {"ipopt_seconds", ipopt.seconds}, {"ipopt_iterations", ipopt.iterations},
+              {"ipopt_objective", ipopt.objective}, {"ipopt_optimal", ipopt.optimal},
+              {"objective_gap", std::abs(ours.objective - ipopt.objective) / std::max(1.0, std::abs(ipopt.objective))},
+              {"time_ratio_ours_over_ipopt", ratio}});
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? NAN : v[v.size() / 2];
+}
+
+}  // namespace
+
+int main() {
+  icomp_bench::Report report;
+  std::vector<double> hs_ratios, loop_ratios;
+  for (const auto& t : hock_schittkowski_problems())
+    report_pair(report, "HS" + std::to_string(t.number), std::to_string(t.nlp.num_variables) + " vars", t.nlp, t.x0, 21,
+                hs_ratios);
+  for (const auto& instance : synthetic_common_loop_instances()) {
+    const auto setup = common_loop_nlp(instance.loops, instance.options);
+    if (!setup) continue;
+    report_pair(report, "common_loop " + instance.name,
+                std::to_string(setup->nlp.num_variables) + " vars, " + std::to_string(setup->nlp.num_constraints()) + " cons",
+                setup->nlp, setup->x0, 5, loop_ratios);
+  }
+  report.add("summary", "", 0, 0,
+             {{"hs_median_time_ratio_ours_over_ipopt", median(hs_ratios)},
+              {"common_loop_median_time_ratio_ours_over_ipopt", median(loop_ratios)}});
+  report.print();
+  return 0;
+}

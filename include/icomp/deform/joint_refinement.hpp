@@ -1,0 +1,461 @@
+// Joint shape-preserving refinement (§5.2): minimizes Σ_m w_m E_def^m over all common loop vertices
+// V_c of every border and all interior vertices, where each individual loop vertex is pinned to
+// u = R_{m,b}(α v_k + (1 − α) v_{k+1}) + s_{m,b}. Alternates ARAP per mesh (loops fixed) with a linear
+// least-squares update of all V_c plus one Procrustes fit of (R, s) per (mesh, border).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "icomp/core/error.hpp"
+#include "icomp/core/mesh.hpp"
+#include "icomp/core/progress.hpp"
+#include "icomp/deform/arap.hpp"
+#include "icomp/deform/rotation_fit.hpp"
+
+namespace icomp {
+
+struct JointMesh {
+  std::string name;                // names the mesh in errors
+  Eigen::MatrixXd V;               // #V by 3 rest positions
+  Eigen::MatrixXi F;               // #F by 3
+  double weight = 1.0;             // w_m ∈ [0, 1] (§5.2, default 1)
+  Eigen::VectorXd vertex_weights;  // #V painted preservation weights (§7.3), empty = all 1
+};
+
+// One individual loop (mesh m, border b) bound to border b's common loop (K_b vertices).
+struct LoopBinding {
+  int mesh = -1;
+  int border = -1;
+  std::vector<int> vertices;  // the ordered loop vertex ids in the mesh
+  std::vector<int> segment;   // per loop vertex: k; it combines v_k and v_{(k+1) mod K}
+  std::vector<double> alpha;  // per loop vertex: u = R (α v_k + (1 − α) v_{k+1}) + s, α ∈ [0, 1]
+  RigidMotion motion;         // (R, s): the border's local frame → mesh m
+};
+
+struct LoopCombination {
+  std::vector<int> segment;
+  std::vector<double> alpha;
+};
+
+// Writes each loop vertex as a fixed combination of two consecutive common loop vertices (§5.2):
+// loop_local (#L by 3, the loop vertices in the border's local frame) is projected onto the closed
+// §5.1 correspondence polyline x*[m, ·] (K by 3, x*_k corresponds to v_k); the nearest segment
+// (x*_k, x*_{k+1}) and the parameter along it give (k, α), reused for (v_k, v_{k+1}).
+inline Expected<LoopCombination> project_onto_correspondence(const Eigen::MatrixXd& loop_local,
+                                                             const Eigen::MatrixXd& correspondence) {
+  const Eigen::Index K = correspondence.rows();
+  if (K < 3 || correspondence.cols() != 3 || loop_local.cols() != 3)
+    return make_error(ErrorCode::InvalidArgument,
+                      "loop projection: the correspondence needs at least 3 points and both inputs 3 columns");
+  LoopCombination out;
+  for (Eigen::Index i = 0; i < loop_local.rows(); ++i) {
+    const Eigen::Vector3d q = loop_local.row(i).transpose();
+    double best = std::numeric_limits<double>::infinity(), best_t = 0;
+    int best_k = 0;
+    for (Eigen::Index k = 0; k < K; ++k) {
+      const Eigen::Vector3d a = correspondence.row(k).transpose(), b = correspondence.row((k + 1) % K).transpose();
+      const double length2 = (b - a).squaredNorm();
+      const double t = length2 > 0 ? std::clamp((q - a).dot(b - a) / length2, 0.0, 1.0) : 0.0;
+      const double d2 = (a + t * (b - a) - q).squaredNorm();
+      if (d2 < best) {
+        best = d2;
+        best_t = t;
+        best_k = static_cast<int>(k);
+      }
+    }
+    out.segment.push_back(best_k);
+    out.alpha.push_back(1.0 - best_t);
+  }
+  return out;
+}
+
+// α v_k + (1 − α) v_{k+1} per loop vertex: #L by 3, in the border's local frame.
+inline Eigen::MatrixXd combination_points(const std::vector<int>& segment, const std::vector<double>& alpha,
+                                          const Eigen::MatrixXd& common_loop) {
+  const Eigen::Index K = common_loop.rows();
+  Eigen::MatrixXd P(static_cast<Eigen::Index>(segment.size()), 3);
+  for (size_t i = 0; i < segment.size(); ++i)
+    P.row(static_cast<Eigen::Index>(i)) =
+        alpha[i] * common_loop.row(segment[i]) + (1 - alpha[i]) * common_loop.row((segment[i] + 1) % K);
+  return P;
+}
+
+// A binding with (k, α) from project_onto_correspondence and the initial (R, s) from the Procrustes
+// fit of the combination points onto the loop's mesh positions. mesh_V: #V by 3 (mesh frame);
+// loop_local: the same loop vertices in the border's local frame; common_loop: K by 3 (§5.1 v*).
+inline Expected<LoopBinding> make_loop_binding(int mesh, int border, const std::vector<int>& vertices,
+                                               const Eigen::MatrixXd& mesh_V, const Eigen::MatrixXd& loop_local,
+                                               const Eigen::MatrixXd& correspondence,
+                                               const Eigen::MatrixXd& common_loop) {
+  const std::string who = "mesh " + std::to_string(mesh) + ", border " + std::to_string(border);
+  if (loop_local.rows() != static_cast<Eigen::Index>(vertices.size()) || vertices.size() < 3)
+    return make_error(ErrorCode::InvalidArgument, who + ": the loop needs at least 3 vertices, one local position each");
+  if (common_loop.rows() != correspondence.rows())
+    return make_error(ErrorCode::InvalidArgument, who + ": the correspondence and the common loop differ in length");
+  for (int v : vertices)
+    if (v < 0 || v >= mesh_V.rows())
+      return make_error(ErrorCode::InvalidArgument, who + ": loop vertex " + std::to_string(v) + " is not in the mesh");
+  auto combination = project_onto_correspondence(loop_local, correspondence);
+  if (!combination) return combination.error().with_context(who);
+  LoopBinding binding;
+  binding.mesh = mesh;
+  binding.border = border;
+  binding.vertices = vertices;
+  binding.segment = std::move(combination->segment);
+  binding.alpha = std::move(combination->alpha);
+  Eigen::MatrixXd positions(static_cast<Eigen::Index>(vertices.size()), 3);
+  for (size_t i = 0; i < vertices.size(); ++i) positions.row(static_cast<Eigen::Index>(i)) = mesh_V.row(vertices[i]);
+  binding.motion = fit_rigid_motion(combination_points(binding.segment, binding.alpha, common_loop), positions);
+  return binding;
+}
+
+// After the best rigid alignment of the binding's combination points (on common_loop) onto the
+// loop vertices' positions in V, the largest distance between the two, divided by scale.
+inline double loop_mismatch(const LoopBinding& binding, const Eigen::MatrixXd& common_loop, const Eigen::MatrixXd& V,
+                            double scale) {
+  const Eigen::MatrixXd points = combination_points(binding.segment, binding.alpha, common_loop);
+  Eigen::MatrixXd positions(points.rows(), 3);
+  for (size_t i = 0; i < binding.vertices.size(); ++i)
+    positions.row(static_cast<Eigen::Index>(i)) = V.row(binding.vertices[i]);
+  const RigidMotion fit = fit_rigid_motion(points, positions);
+  double worst = 0;
+  for (Eigen::Index i = 0; i < points.rows(); ++i)
+    worst = std::max(worst, (fit.apply(points.row(i).transpose()) - positions.row(i).transpose()).norm());
+  return worst / scale;
+}
+
+inline ArapOptions joint_refinement_arap_defaults() {
+  ArapOptions options;
+  options.stopping.max_iterations = 20;  // per outer step; the outer loop keeps alternating
+  options.stopping.relative_energy_tolerance = 1e-6;
+  return options;
+}
+
+struct JointRefinementOptions {
+  int max_iterations = 100;                 // outer alternations (a)+(b)
+  double relative_energy_tolerance = 1e-5;  // stop when E_prev − E ≤ tol · E_prev
+  bool refine_common_loops = true;          // false: only ARAP with loops fixed at the initial R(combination)+s
+                                            // (the Fig. 10 baseline the refinement must beat)
+  ArapOptions arap = joint_refinement_arap_defaults();  // per mesh; arap.stopping bounds each step (a)
+};
+
+struct JointRefinementResult {
+  std::vector<Eigen::MatrixXd> V;             // per mesh: #V by 3 deformed positions
+  std::vector<Eigen::MatrixXd> common_loops;  // per border: K_b by 3 refined common loop, local frame
+  std::vector<RigidMotion> motions;           // per binding: refined (R, s), local frame → mesh
+  std::vector<double> mesh_energy;            // per mesh: normalized E_def^m (see arap.hpp)
+  double energy = 0;                          // Σ_m w_m E_def^m
+  std::vector<double> energy_history;         // after each outer iteration; [0]: loops at the initial common loops
+  std::vector<double> max_displacement;       // per mesh: max ‖V' − V‖ / rest bbox diagonal
+  std::vector<double> mean_displacement;      // per mesh: mean ‖V' − V‖ / rest bbox diagonal
+  std::vector<double> max_loop_mismatch;      // per border: max over its bindings of loop_mismatch / rest diagonal
+  int iterations = 0;
+  bool converged = false;
+};
+
+namespace joint_detail {
+
+// A loop vertex position is affine in the stacked common loop vertices: Σ_t c_t R v_{index_t} + s.
+struct AffineTerm {
+  int index;  // into the stacked V_c of all borders
+  double coefficient;
+  const Eigen::Matrix3d* R;
+};
+
+inline Status validate(const std::vector<JointMesh>& meshes, const std::vector<Eigen::MatrixXd>& common_loops,
+                       const std::vector<LoopBinding>& bindings) {
+  for (size_t m = 0; m < meshes.size(); ++m) {
+    const std::string who = meshes[m].name.empty() ? "mesh " + std::to_string(m) : meshes[m].name;
+    if (!(meshes[m].weight >= 0 && meshes[m].weight <= 1))
+      return make_error(ErrorCode::InvalidArgument, who + ": mesh weight must be in [0, 1]");
+    if (meshes[m].V.cols() != 3 || meshes[m].V.rows() == 0)
+      return make_error(ErrorCode::InvalidArgument, who + ": V must be #V by 3");
+  }
+  for (size_t b = 0; b < common_loops.size(); ++b)
+    if (common_loops[b].rows() < 3 || common_loops[b].cols() != 3)
+      return make_error(ErrorCode::InvalidArgument, "border " + std::to_string(b) + ": the common loop must be K by 3, K >= 3");
+  std::vector<std::vector<char>> used(meshes.size());
+  for (size_t m = 0; m < meshes.size(); ++m) used[m].assign(meshes[m].V.rows(), 0);
+  for (const LoopBinding& binding : bindings) {
+    const std::string who = "mesh " + std::to_string(binding.mesh) + ", border " + std::to_string(binding.border);
+    if (binding.mesh < 0 || binding.mesh >= static_cast<int>(meshes.size()) || binding.border < 0 ||
+        binding.border >= static_cast<int>(common_loops.size()))
+      return make_error(ErrorCode::InvalidArgument, who + ": no such mesh or border");
+    const int K = static_cast<int>(common_loops[binding.border].rows());
+    if (binding.segment.size() != binding.vertices.size() || binding.alpha.size() != binding.vertices.size())
+      return make_error(ErrorCode::InvalidArgument, who + ": one segment and one alpha per loop vertex are needed");
+    for (size_t i = 0; i < binding.vertices.size(); ++i) {
+      const int v = binding.vertices[i];
+      if (v < 0 || v >= static_cast<int>(used[binding.mesh].size()))
+        return make_error(ErrorCode::InvalidArgument, who + ": loop vertex " + std::to_string(v) + " is not in the mesh");
+      if (used[binding.mesh][v])
+        return make_error(ErrorCode::InvalidArgument, who + ": vertex " + std::to_string(v) + " is on two loops");
+      used[binding.mesh][v] = 1;
+      if (binding.segment[i] < 0 || binding.segment[i] >= K || !(binding.alpha[i] >= 0 && binding.alpha[i] <= 1))
+        return make_error(ErrorCode::InvalidArgument,
+                          who + ": loop vertex " + std::to_string(v) + " needs segment in [0, K) and alpha in [0, 1]");
+    }
+  }
+  return {};
+}
+
+}  // namespace joint_detail
+
+// meshes: rest shapes; common_loops: per border the K_b by 3 initial common loop (§5.1) in the
+// border's local frame; bindings: one per (mesh, border) the mesh has, with its initial (R, s).
+inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointMesh>& meshes,
+                                                        const std::vector<Eigen::MatrixXd>& common_loops,
+                                                        const std::vector<LoopBinding>& bindings,
+                                                        const JointRefinementOptions& options = {},
+                                                        const Progress& progress = {}) {
+  using joint_detail::AffineTerm;
+  ICOMP_TRY(joint_detail::validate(meshes, common_loops, bindings));
+  const int num_meshes = static_cast<int>(meshes.size());
+  const int num_borders = static_cast<int>(common_loops.size());
+  const int num_bindings = static_cast<int>(bindings.size());
+
+  std::vector<int> offset(num_borders + 1, 0);  // border b's v_k is stacked unknown offset[b] + k
+  for (int b = 0; b < num_borders; ++b) offset[b + 1] = offset[b] + static_cast<int>(common_loops[b].rows());
+  std::vector<Eigen::MatrixXd> loops = common_loops;
+  std::vector<RigidMotion> motion(num_bindings);
+  for (int q = 0; q < num_bindings; ++q) motion[q] = bindings[q].motion;
+  // Per mesh: which binding (and position in it) owns each loop vertex, -1 for interior vertices.
+  std::vector<std::vector<int>> owner(num_meshes), owner_position(num_meshes);
+  std::vector<std::vector<int>> mesh_bindings(num_meshes);
+  for (int m = 0; m < num_meshes; ++m) {
+    owner[m].assign(meshes[m].V.rows(), -1);
+    owner_position[m].assign(meshes[m].V.rows(), -1);
+  }
+  for (int q = 0; q < num_bindings; ++q) {
+    mesh_bindings[bindings[q].mesh].push_back(q);
+    for (size_t i = 0; i < bindings[q].vertices.size(); ++i) {
+      owner[bindings[q].mesh][bindings[q].vertices[i]] = q;
+      owner_position[bindings[q].mesh][bindings[q].vertices[i]] = static_cast<int>(i);
+    }
+  }
+  auto local_point = [&](int q, int i) -> Eigen::Vector3d {
+    const LoopBinding& binding = bindings[q];
+    const Eigen::MatrixXd& loop = loops[binding.border];
+    const int k = binding.segment[i], k1 = (k + 1) % static_cast<int>(loop.rows());
+    return (binding.alpha[i] * loop.row(k) + (1 - binding.alpha[i]) * loop.row(k1)).transpose();
+  };
+  auto affine_terms = [&](int q, int i, AffineTerm* out) {
+    const LoopBinding& binding = bindings[q];
+    const int K = static_cast<int>(loops[binding.border].rows());
+    const int k = binding.segment[i];
+    out[0] = {offset[binding.border] + k, binding.alpha[i], &motion[q].R};
+    out[1] = {offset[binding.border] + (k + 1) % K, 1 - binding.alpha[i], &motion[q].R};
+  };
+
+  std::vector<ArapSolver> solvers;
+  std::vector<Eigen::MatrixXd> U(num_meshes);
+  std::vector<std::vector<Eigen::Matrix3d>> rotations(num_meshes);
+  std::vector<double> mesh_energy(num_meshes, 0.0);
+  for (int m = 0; m < num_meshes; ++m) {
+    ArapConstraints constraints;
+    for (int q : mesh_bindings[m]) constraints.hard.insert(constraints.hard.end(), bindings[q].vertices.begin(), bindings[q].vertices.end());
+    auto solver = ArapSolver::precompute(meshes[m].V, meshes[m].F, constraints, meshes[m].vertex_weights, options.arap);
+    if (!solver) return solver.error().with_context(meshes[m].name.empty() ? "mesh " + std::to_string(m) : meshes[m].name);
+    solvers.push_back(std::move(*solver));
+    U[m] = meshes[m].V;
+  }
+  auto place_loop = [&](int q) {
+    for (size_t i = 0; i < bindings[q].vertices.size(); ++i)
+      U[bindings[q].mesh].row(bindings[q].vertices[i]) = motion[q].apply(local_point(q, static_cast<int>(i))).transpose();
+  };
+
+  // (a) every mesh's ARAP with its loop vertices as hard constraints; returns Σ_m w_m E_def^m.
+  auto deform_meshes = [&]() -> Expected<double> {
+    double total = 0;
+    for (int m = 0; m < num_meshes; ++m) {
+      for (int q : mesh_bindings[m]) place_loop(q);
+      const std::vector<int>& hard = solvers[m].constraints().hard;
+      Eigen::MatrixXd hard_positions(static_cast<Eigen::Index>(hard.size()), 3);
+      for (size_t c = 0; c < hard.size(); ++c) hard_positions.row(static_cast<Eigen::Index>(c)) = U[m].row(hard[c]);
+      auto result = solvers[m].solve(hard_positions, U[m], Eigen::MatrixXd(), options.arap.stopping);
+      if (!result) return result.error().with_context(meshes[m].name.empty() ? "mesh " + std::to_string(m) : meshes[m].name);
+      U[m] = std::move(result->V);
+      rotations[m] = std::move(result->rotations);
+      mesh_energy[m] = result->energy;
+      total += meshes[m].weight * result->energy;
+    }
+    return total;
+  };
+
+  // Calls f(m, u, j, kappa, r) once per edge (u, j) touching a loop vertex u of mesh m: the two
+  // directed ARAP terms of the edge sum to kappa ‖x_u − x_j − r‖² + const for fixed cell rotations.
+  auto for_loop_edges = [&](int m, int q_only, auto&& f) {
+    const ArapSolver& solver = solvers[m];
+    const auto& start = solver.spoke_start();
+    const auto& neighbor = solver.spoke_neighbor();
+    const auto& weight = solver.spoke_weight();
+    const Eigen::VectorXd& W = solver.vertex_weights();
+    const double scale = 1.0 / solver.normalization();
+    for (int q : mesh_bindings[m]) {
+      if (q_only >= 0 && q != q_only) continue;
+      for (int u : bindings[q].vertices)
+        for (int k = start[u]; k < start[u + 1]; ++k) {
+          const int j = neighbor[k];
+          if (owner[m][j] >= 0 && j < u && (q_only < 0 || owner[m][j] == q_only)) continue;  // seen from j
+          const double c_uj = W(u) * weight[k], c_ju = W(j) * weight[k];
+          const Eigen::Vector3d e = solver.rest_edge(k);
+          const Eigen::Vector3d r = (c_uj * (rotations[m][u] * e) + c_ju * (rotations[m][j] * e)) / (c_uj + c_ju);
+          f(u, j, scale * (c_uj + c_ju), r);
+        }
+    }
+  };
+
+  // (b1) all common loop vertices at once: linear least squares for fixed interiors, cell rotations
+  // and (R, s). A tiny proximal term keeps common vertices no loop vertex uses where they are.
+  auto solve_common_loops = [&]() -> Status {
+    const int n = 3 * offset[num_borders];
+    if (n == 0) return {};
+    std::vector<Eigen::Triplet<double>> triplets;
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
+    for (int m = 0; m < num_meshes; ++m) {
+      if (meshes[m].weight == 0) continue;
+      for_loop_edges(m, -1, [&](int u, int j, double kappa, const Eigen::Vector3d& r) {
+        kappa *= meshes[m].weight;
+        AffineTerm terms[4];
+        int count = 2;
+        const int qu = owner[m][u], qj = owner[m][j];
+        affine_terms(qu, owner_position[m][u], terms);
+        Eigen::Vector3d constant = motion[qu].s - r;
+        if (qj >= 0) {
+          affine_terms(qj, owner_position[m][j], terms + 2);
+          terms[2].coefficient = -terms[2].coefficient;
+          terms[3].coefficient = -terms[3].coefficient;
+          count = 4;
+          constant -= motion[qj].s;
+        } else {
+          constant -= U[m].row(j).transpose();
+        }
+        for (int a = 0; a < count; ++a) {
+          if (terms[a].coefficient == 0) continue;
+          const Eigen::Vector3d ga = -kappa * terms[a].coefficient * (terms[a].R->transpose() * constant);
+          g.segment<3>(3 * terms[a].index) += ga;
+          for (int b = 0; b < count; ++b) {
+            if (terms[b].coefficient == 0) continue;
+            const Eigen::Matrix3d block =
+                kappa * terms[a].coefficient * terms[b].coefficient * (terms[a].R->transpose() * *terms[b].R);
+            for (int r0 = 0; r0 < 3; ++r0)
+              for (int c0 = 0; c0 < 3; ++c0)
+                triplets.emplace_back(3 * terms[a].index + r0, 3 * terms[b].index + c0, block(r0, c0));
+          }
+        }
+      });
+    }
+    Eigen::SparseMatrix<double> H(n, n);
+    H.setFromTriplets(triplets.begin(), triplets.end());
+    const double mu = 1e-10 * std::max(H.diagonal().cwiseAbs().maxCoeff(), 1e-300);
+    Eigen::VectorXd current(n);
+    for (int b = 0; b < num_borders; ++b)
+      for (Eigen::Index k = 0; k < loops[b].rows(); ++k) current.segment<3>(3 * (offset[b] + k)) = loops[b].row(k).transpose();
+    for (int i = 0; i < n; ++i) H.coeffRef(i, i) += mu;
+    g += mu * current;
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(H);
+    if (ldlt.info() != Eigen::Success)
+      return make_error(ErrorCode::Numerical, "joint refinement: the common loop least-squares system is singular");
+    const Eigen::VectorXd z = ldlt.solve(g);
+    if (!z.allFinite()) return make_error(ErrorCode::Numerical, "joint refinement: the common loop solve diverged");
+    for (int b = 0; b < num_borders; ++b)
+      for (Eigen::Index k = 0; k < loops[b].rows(); ++k) loops[b].row(k) = z.segment<3>(3 * (offset[b] + k)).transpose();
+    return {};
+  };
+
+  // (b2) per (mesh, border) the exact minimizer over (R, s) for fixed V_c, interiors and cell
+  // rotations: Σ κ ‖R p + σ s − y‖² with σ = 1 for edges to the outside of the loop (p = the loop
+  // point, y = x_j + r) and σ = 0 for edges along the loop (p = difference of loop points, y = r).
+  auto fit_loop_motions = [&]() {
+    for (int q = 0; q < num_bindings; ++q) {
+      const int m = bindings[q].mesh;
+      struct Term { Eigen::Vector3d p, y; double kappa; bool translated; };
+      std::vector<Term> terms;
+      for_loop_edges(m, q, [&](int u, int j, double kappa, const Eigen::Vector3d& r) {
+        const Eigen::Vector3d pu = local_point(q, owner_position[m][u]);
+        if (owner[m][j] == q) terms.push_back({pu - local_point(q, owner_position[m][j]), r, kappa, false});
+        else terms.push_back({pu, U[m].row(j).transpose() + r, kappa, true});
+      });
+      double total = 0;
+      Eigen::Vector3d p_mean = Eigen::Vector3d::Zero(), y_mean = Eigen::Vector3d::Zero();
+      for (const Term& t : terms)
+        if (t.translated) {
+          total += t.kappa;
+          p_mean += t.kappa * t.p;
+          y_mean += t.kappa * t.y;
+        }
+      if (!(total > 0)) continue;
+      p_mean /= total;
+      y_mean /= total;
+      Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+      for (const Term& t : terms)
+        M += t.translated ? Eigen::Matrix3d(t.kappa * (t.y - y_mean) * (t.p - p_mean).transpose())
+                          : Eigen::Matrix3d(t.kappa * t.y * t.p.transpose());
+      motion[q].R = closest_rotation_svd(M);
+      motion[q].s = y_mean - motion[q].R * p_mean;
+      place_loop(q);
+    }
+  };
+
+  // Gauge: V_c → Q V_c + t with R → R Qᵀ, s → s − R Qᵀ t leaves every loop vertex in place; choose
+  // (Q, t) so each common loop keeps the pose (centroid and orientation) of its initial version.
+  auto fix_gauge = [&]() {
+    for (int b = 0; b < num_borders; ++b) {
+      const RigidMotion back = fit_rigid_motion(loops[b], common_loops[b]);
+      loops[b] = ((loops[b] * back.R.transpose()).rowwise() + back.s.transpose()).eval();
+      for (int q = 0; q < num_bindings; ++q)
+        if (bindings[q].border == b) {
+          motion[q].R = motion[q].R * back.R.transpose();
+          motion[q].s -= motion[q].R * back.s;
+        }
+    }
+  };
+
+  JointRefinementResult result;
+  ICOMP_TRY_ASSIGN(double energy, deform_meshes());
+  result.energy_history.push_back(energy);
+  while (result.iterations < options.max_iterations) {
+    ICOMP_TRY(progress.report("joint refinement", static_cast<double>(result.iterations) / options.max_iterations));
+    if (options.refine_common_loops) {
+      ICOMP_TRY(solve_common_loops());
+      fit_loop_motions();
+      fix_gauge();
+    }
+    const double previous = energy;
+    ICOMP_TRY_ASSIGN(energy, deform_meshes());
+    result.energy_history.push_back(energy);
+    ++result.iterations;
+    if (previous - energy <= options.relative_energy_tolerance * previous) {
+      result.converged = true;
+      break;
+    }
+  }
+
+  result.energy = energy;
+  result.mesh_energy = mesh_energy;
+  result.common_loops = loops;
+  result.motions = motion;
+  result.max_loop_mismatch.assign(num_borders, 0.0);
+  for (int m = 0; m < num_meshes; ++m) {
+    const double diagonal = bounding_box_diagonal(meshes[m].V);
+    const Eigen::VectorXd displacement = (U[m] - meshes[m].V).rowwise().norm() / diagonal;
+    result.max_displacement.push_back(displacement.maxCoeff());
+    result.mean_displacement.push_back(displacement.mean());
+  }
+  for (int q = 0; q < num_bindings; ++q) {
+    const int m = bindings[q].mesh, b = bindings[q].border;
+    result.max_loop_mismatch[b] = std::max(result.max_loop_mismatch[b],
+                                           loop_mismatch(bindings[q], loops[b], U[m], bounding_box_diagonal(meshes[m].V)));
+  }
+  result.V = std::move(U);
+  return result;
+}
+
+}  // namespace icomp

@@ -1,0 +1,409 @@
+// §5.1 initial common edge loop: K common vertices V_c and per-mesh arclength parameters t[m,k] on
+// each individual loop minimizing λ·E_def + (1 − λ)·E_reg under the cyclic order t[m,k] < t[m,k+1],
+// solved with optim/interior_point.hpp (the paper uses IPOPT).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "icomp/core/error.hpp"
+#include "icomp/optim/interior_point.hpp"
+
+namespace icomp {
+
+struct CommonLoopOptions {
+  int K = 0;                  // common loop vertices; 0 = median individual loop vertex count, clamped below
+  int auto_K_min = 8, auto_K_max = 128;
+  double lambda = 0.9;        // §5.1 weight of E_def against E_reg
+  // The strict order t[m,k] < t[m,k+1] is imposed as increments >= min_increment_fraction / K.
+  double min_increment_fraction = 0.01;
+  int max_rounds = 50;        // segment-switching rounds (see initial_common_loop)
+  InteriorPointOptions solver;
+};
+
+struct CommonLoop {
+  Eigen::MatrixXd V_c;                // K by 3, centroid = mean centroid of the x[m]
+  std::vector<Eigen::VectorXd> t;     // per mesh K parameters in [0, 1), cyclically increasing from k = 0
+  std::vector<Eigen::MatrixXd> x;     // per mesh K by 3, x[m].row(k) = L_m(t[m][k])
+  double E_def = 0, E_reg = 0, energy = 0;  // energy = λ·E_def + (1 − λ)·E_reg
+  int iterations = 0;                 // interior-point iterations over all rounds
+  int rounds = 0;
+  SolverStatus status = SolverStatus::NumericalTrouble;
+};
+
+namespace common_loop_detail {
+
+// A closed polyline parameterized by normalized arclength t (period 1); segment q ∈ ℤ is segment
+// q mod n of the loop on the period floor(q / n).
+struct ArclengthLoop {
+  Eigen::MatrixXd V;        // n by 3, no zero-length edges
+  std::vector<double> s;    // n + 1 cumulative normalized arclengths, s[0] = 0, s[n] = 1
+  double length = 0;
+
+  int n() const { return static_cast<int>(V.rows()); }
+  int segment_of(double t) const {
+    const double w = std::floor(t), frac = t - w;
+    int i = static_cast<int>(std::upper_bound(s.begin(), s.end(), frac) - s.begin()) - 1;
+    i = std::min(std::max(i, 0), n() - 1);
+    return static_cast<int>(w) * n() + i;
+  }
+  double segment_start(int q) const { return floor_div(q) + s[mod(q)]; }
+  double segment_end(int q) const { return floor_div(q) + s[mod(q) + 1]; }
+  // dx/dt on segment q: the edge direction scaled by the loop length.
+  Eigen::Vector3d tangent(int q) const {
+    const int i = mod(q);
+    const Eigen::Vector3d e = V.row((i + 1) % n()) - V.row(i);
+    return e * (length / e.norm());
+  }
+  // The point at t, extended linearly beyond segment q's ends.
+  Eigen::Vector3d point(double t, int q) const {
+    return V.row(mod(q)).transpose() + (t - segment_start(q)) * tangent(q);
+  }
+  int mod(int q) const { return ((q % n()) + n()) % n(); }
+  int floor_div(int q) const { return (q - mod(q)) / n(); }
+};
+
+// Drops repeated consecutive vertices; fails for fewer than 3 distinct vertices or zero length.
+inline Expected<ArclengthLoop> make_arclength_loop(const Eigen::MatrixXd& L, int index) {
+  const std::string name = "common loop: loop " + std::to_string(index);
+  if (L.cols() != 3) return make_error(ErrorCode::InvalidArgument, name + " must have 3 columns");
+  if (L.rows() < 3) return make_error(ErrorCode::InvalidArgument, name + " has fewer than 3 vertices");
+  if (!L.allFinite()) return make_error(ErrorCode::InvalidArgument, name + " has non-finite coordinates");
+  double extent = 0;
+  for (Eigen::Index i = 0; i < L.rows(); ++i) extent = std::max(extent, (L.row(i) - L.row(0)).norm());
+  std::vector<Eigen::Index> keep;
+  for (Eigen::Index i = 0; i < L.rows(); ++i) {
+    const Eigen::Index prev = keep.empty() ? -1 : keep.back();
+    if (prev < 0 || (L.row(i) - L.row(prev)).norm() > 1e-12 * extent) keep.push_back(i);
+  }
+  while (keep.size() > 1 && (L.row(keep.back()) - L.row(keep.front())).norm() <= 1e-12 * extent) keep.pop_back();
+  if (!(extent > 0)) return make_error(ErrorCode::InvalidArgument, name + " is degenerate (zero length)");
+  if (keep.size() < 3) return make_error(ErrorCode::InvalidArgument, name + " has fewer than 3 distinct vertices");
+  ArclengthLoop a;
+  const int n = static_cast<int>(keep.size());
+  a.V.resize(n, 3);
+  for (int i = 0; i < n; ++i) a.V.row(i) = L.row(keep[i]);
+  a.s.assign(n + 1, 0.0);
+  for (int i = 0; i < n; ++i) a.s[i + 1] = a.s[i] + (a.V.row((i + 1) % n) - a.V.row(i)).norm();
+  a.length = a.s[n];
+  for (double& v : a.s) v /= a.length;
+  a.s[n] = 1.0;
+  return a;
+}
+
+// Parameter of the lexicographically largest vertex: a start that does not depend on vertex order.
+inline double canonical_start(const ArclengthLoop& a) {
+  int best = 0;
+  for (int i = 1; i < a.n(); ++i) {
+    const Eigen::Vector3d p = a.V.row(i), b = a.V.row(best);
+    if (std::lexicographical_compare(b.data(), b.data() + 3, p.data(), p.data() + 3)) best = i;
+  }
+  return a.s[best];
+}
+
+// The §5.1 energies for a fixed segment choice per parameter; V_c is eliminated (for fixed T its
+// optimum is v_k = mean_m x[m,k], which also fixes the translation gauge).
+class Energy {
+ public:
+  Energy(std::vector<ArclengthLoop> loops, int K, double lambda)
+      : loops_(std::move(loops)), M_(static_cast<int>(loops_.size())), K_(K), lambda_(lambda) {
+    double longest = 0;
+    for (const auto& l : loops_) longest = std::max(longest, l.length);
+    P_ = longest * longest;
+  }
+
+  int M() const { return M_; }
+  int K() const { return K_; }
+  int var(int m, int k) const { return m * K_ + ((k % K_) + K_) % K_; }
+  const ArclengthLoop& loop(int m) const { return loops_[m]; }
+  std::vector<int> segment;  // per variable, the segment q its point lies on
+
+  Eigen::MatrixXd points(const Eigen::VectorXd& t, int m) const {
+    Eigen::MatrixXd X(K_, 3);
+    for (int k = 0; k < K_; ++k) X.row(k) = loops_[m].point(t[var(m, k)], segment[var(m, k)]).transpose();
+    return X;
+  }
+  Eigen::MatrixXd common_vertices(const Eigen::VectorXd& t) const {
+    Eigen::MatrixXd V = Eigen::MatrixXd::Zero(K_, 3);
+    for (int m = 0; m < M_; ++m) V += points(t, m);
+    return V / M_;
+  }
+  // Increment δ[m,k] = t[m,k+1] − t[m,k], with the closing one through the period.
+  double increment(const Eigen::VectorXd& t, int m, int k) const {
+    return k + 1 < K_ ? t[var(m, k + 1)] - t[var(m, k)] : t[var(m, 0)] + 1 - t[var(m, K_ - 1)];
+  }
+
+  // Residuals r[m](k) = ((x[m,k+1] − v_{k+1}) − (x[m,k] − v_k)) / √P, each K by 3.
+  std::vector<Eigen::MatrixXd> residuals(const Eigen::VectorXd& t) const {
+    const Eigen::MatrixXd V = common_vertices(t);
+    std::vector<Eigen::MatrixXd> r(M_);
+    for (int m = 0; m < M_; ++m) {
+      const Eigen::MatrixXd Y = points(t, m) - V;
+      r[m].resize(K_, 3);
+      for (int k = 0; k < K_; ++k) r[m].row(k) = (Y.row((k + 1) % K_) - Y.row(k)) / std::sqrt(P_);
+    }
+    return r;
+  }
+  double E_def(const Eigen::VectorXd& t) const {
+    double e = 0;
+    for (const auto& r : residuals(t)) e += r.squaredNorm();
+    return e;
+  }
+  double E_reg(const Eigen::VectorXd& t) const {
+    double e = 0;
+    for (int m = 0; m < M_; ++m)
+      for (int k = 0; k < K_; ++k) e += std::pow(increment(t, m, k) - 1.0 / K_, 2);
+    return e;
+  }
+  double value(const Eigen::VectorXd& t) const { return lambda_ * E_def(t) + (1 - lambda_) * E_reg(t); }
+
+  // ∂/∂t[m,k] of the energy, using tangent(m, k) as dx[m,k]/dt (the assigned segment's by default).
+  // Since Σ_m (δ_mm' − 1/M) r[m,k] = r[m',k], ∂E_def/∂t[m,k] = 2 τ[m,k]·(r[m,k−1] − r[m,k]) / √P.
+  double partial(const std::vector<Eigen::MatrixXd>& r, const Eigen::VectorXd& t, int m, int k,
+                 const Eigen::Vector3d& tangent) const {
+    const double def = 2 * tangent.dot((r[m].row((k + K_ - 1) % K_) - r[m].row(k)).transpose()) / std::sqrt(P_);
+    const double reg = 2 * (increment(t, m, (k + K_ - 1) % K_) - 1.0 / K_) - 2 * (increment(t, m, k) - 1.0 / K_);
+    return lambda_ * def + (1 - lambda_) * reg;
+  }
+  Eigen::VectorXd gradient(const Eigen::VectorXd& t) const {
+    const auto r = residuals(t);
+    Eigen::VectorXd g(M_ * K_);
+    for (int m = 0; m < M_; ++m)
+      for (int k = 0; k < K_; ++k) g[var(m, k)] = partial(r, t, m, k, loops_[m].tangent(segment[var(m, k)]));
+    return g;
+  }
+  // Exact for a fixed segment choice (x is then affine in t): λ·2JᵀJ + (1 − λ)·2·(cyclic Laplacian).
+  Eigen::SparseMatrix<double> hessian() const {
+    const double w = 1 / std::sqrt(P_);
+    std::vector<Eigen::Triplet<double>> jt;
+    jt.reserve(static_cast<size_t>(6) * M_ * M_ * K_);
+    for (int m = 0; m < M_; ++m)
+      for (int k = 0; k < K_; ++k)
+        for (int mm = 0; mm < M_; ++mm) {
+          const double c = ((m == mm) - 1.0 / M_) * w;
+          const Eigen::Vector3d a = loops_[mm].tangent(segment[var(mm, k + 1)]);
+          const Eigen::Vector3d b = loops_[mm].tangent(segment[var(mm, k)]);
+          for (int d = 0; d < 3; ++d) {
+            const int row = 3 * var(m, k) + d;
+            jt.emplace_back(row, var(mm, k + 1), c * a[d]);
+            jt.emplace_back(row, var(mm, k), -c * b[d]);
+          }
+        }
+    const int n = M_ * K_;
+    Eigen::SparseMatrix<double> J(3 * n, n);
+    J.setFromTriplets(jt.begin(), jt.end());
+    Eigen::SparseMatrix<double> H = (2 * lambda_) * Eigen::SparseMatrix<double>(J.transpose() * J);
+    std::vector<Eigen::Triplet<double>> reg;
+    for (int m = 0; m < M_; ++m)
+      for (int k = 0; k < K_; ++k) {
+        reg.emplace_back(var(m, k), var(m, k), 4 * (1 - lambda_));
+        reg.emplace_back(var(m, k), var(m, k + 1), -2 * (1 - lambda_));
+        reg.emplace_back(var(m, k + 1), var(m, k), -2 * (1 - lambda_));
+      }
+    Eigen::SparseMatrix<double> R(n, n);
+    R.setFromTriplets(reg.begin(), reg.end());
+    return H + R;
+  }
+
+ private:
+  std::vector<ArclengthLoop> loops_;
+  int M_, K_;
+  double lambda_, P_ = 1;
+};
+
+// Uniform parameters from each loop's canonical start; loops after the first are shifted by the
+// best of 4K cyclic offsets against the first (centroids removed), which fixes each closed
+// loop's free start before the solve.
+inline Eigen::VectorXd initial_parameters(const Energy& e) {
+  const int M = e.M(), K = e.K();
+  Eigen::VectorXd t(M * K);
+  auto sample = [&](int m, double start) {
+    Eigen::MatrixXd X(K, 3);
+    for (int k = 0; k < K; ++k) {
+      const double tk = start + static_cast<double>(k) / K;
+      X.row(k) = e.loop(m).point(tk, e.loop(m).segment_of(tk)).transpose();
+    }
+    return Eigen::MatrixXd(X.rowwise() - X.colwise().mean());
+  };
+  const double start0 = canonical_start(e.loop(0));
+  const Eigen::MatrixXd ref = sample(0, start0);
+  for (int m = 0; m < M; ++m) {
+    double start = canonical_start(e.loop(m));
+    if (m > 0) {
+      double best = INFINITY, best_start = start;
+      for (int j = 0; j < 4 * K; ++j) {
+        const double s = start + j / (4.0 * K);
+        const double d = (sample(m, s) - ref).squaredNorm();
+        if (d < best) {
+          best = d;
+          best_start = s;
+        }
+      }
+      start = best_start - std::floor(best_start);
+    }
+    for (int k = 0; k < K; ++k) t[m * K + k] = start + static_cast<double>(k) / K;
+  }
+  return t;
+}
+
+// The NLP of one round: parameters bounded to their current segments, so every callback is smooth.
+inline NlpProblem round_nlp(const std::shared_ptr<Energy>& e, double epsilon) {
+  const int M = e->M(), K = e->K(), n = M * K;
+  NlpProblem p;
+  p.num_variables = n;
+  p.x_lower.resize(n);
+  p.x_upper.resize(n);
+  for (int i = 0; i < n; ++i) {
+    const int m = i / K;
+    p.x_lower[i] = e->loop(m).segment_start(e->segment[i]);
+    p.x_upper[i] = e->loop(m).segment_end(e->segment[i]);
+  }
+  p.g_lower = Eigen::VectorXd::Constant(n, epsilon);
+  p.g_upper = Eigen::VectorXd::Constant(n, INFINITY);
+  for (int m = 0; m < M; ++m) p.g_lower[m * K + K - 1] = epsilon - 1;
+  p.objective = [e](const Eigen::VectorXd& t, double& f) { f = e->value(t); return std::isfinite(f); };
+  p.gradient = [e](const Eigen::VectorXd& t, Eigen::VectorXd& g) { g = e->gradient(t); return true; };
+  // Row (m,k): t[m,k+1] − t[m,k] >= ε, and for k = K−1: t[m,0] − t[m,K−1] >= ε − 1.
+  p.constraints = [e](const Eigen::VectorXd& t, Eigen::VectorXd& g) {
+    const int M = e->M(), K = e->K();
+    g.resize(M * K);
+    for (int m = 0; m < M; ++m)
+      for (int k = 0; k < K; ++k) g[m * K + k] = t[e->var(m, k + 1)] - t[e->var(m, k)];
+    return true;
+  };
+  p.jacobian = [e](const Eigen::VectorXd&, Eigen::SparseMatrix<double>& J) {
+    const int M = e->M(), K = e->K();
+    std::vector<Eigen::Triplet<double>> tr;
+    for (int m = 0; m < M; ++m)
+      for (int k = 0; k < K; ++k) {
+        tr.emplace_back(m * K + k, e->var(m, k + 1), 1.0);
+        tr.emplace_back(m * K + k, e->var(m, k), -1.0);
+      }
+    J.resize(M * K, M * K);
+    J.setFromTriplets(tr.begin(), tr.end());
+    return true;
+  };
+  p.hessian = [e](const Eigen::VectorXd&, double sigma, const Eigen::VectorXd&, Eigen::SparseMatrix<double>& H) {
+    H = sigma * e->hessian();
+    return true;
+  };
+  return p;
+}
+
+struct Setup {
+  std::shared_ptr<Energy> energy;
+  Eigen::VectorXd t0;
+  double epsilon = 0;
+};
+
+inline Expected<Setup> setup(const std::vector<Eigen::MatrixXd>& loops, const CommonLoopOptions& o) {
+  if (loops.empty()) return make_error(ErrorCode::InvalidArgument, "common loop: no loops given");
+  if (!(o.lambda >= 0 && o.lambda <= 1)) return make_error(ErrorCode::InvalidArgument, "common loop: lambda must be in [0, 1]");
+  if (!(o.min_increment_fraction > 0 && o.min_increment_fraction < 1))
+    return make_error(ErrorCode::InvalidArgument, "common loop: min_increment_fraction must be in (0, 1)");
+  std::vector<ArclengthLoop> a;
+  std::vector<int> counts;
+  for (size_t m = 0; m < loops.size(); ++m) {
+    ICOMP_TRY_ASSIGN(ArclengthLoop l, make_arclength_loop(loops[m], static_cast<int>(m)));
+    counts.push_back(l.n());
+    a.push_back(std::move(l));
+  }
+  int K = o.K;
+  if (K == 0) {
+    std::sort(counts.begin(), counts.end());
+    K = std::min(std::max(counts[counts.size() / 2], o.auto_K_min), o.auto_K_max);
+  }
+  if (K < 3) return make_error(ErrorCode::InvalidArgument, "common loop: K = " + std::to_string(K) + " is too small (need >= 3)");
+  Setup s;
+  s.energy = std::make_shared<Energy>(std::move(a), K, o.lambda);
+  s.epsilon = o.min_increment_fraction / K;
+  s.t0 = initial_parameters(*s.energy);
+  s.energy->segment.resize(s.t0.size());
+  for (Eigen::Index i = 0; i < s.t0.size(); ++i) s.energy->segment[i] = s.energy->loop(static_cast<int>(i) / K).segment_of(s.t0[i]);
+  return s;
+}
+
+}  // namespace common_loop_detail
+
+// The first round's NLP and start (the aligned uniform parameters), e.g. to hand to another solver.
+struct CommonLoopNlp {
+  NlpProblem nlp;
+  Eigen::VectorXd x0;
+};
+inline Expected<CommonLoopNlp> common_loop_nlp(const std::vector<Eigen::MatrixXd>& loops, const CommonLoopOptions& options = {}) {
+  ICOMP_TRY_ASSIGN(auto s, common_loop_detail::setup(loops, options));
+  return CommonLoopNlp{common_loop_detail::round_nlp(s.energy, s.epsilon), s.t0};
+}
+
+// Because L_m(t) is piecewise linear, each round fixes every parameter's segment (bounds), which
+// makes the energy a convex quadratic with exact Hessian; a parameter that ends on a segment end,
+// pushing outward, moves to the neighbouring segment when the energy also decreases there (its
+// one-sided derivative with that segment's tangent, plus the order constraints' multipliers);
+// rounds repeat until no parameter moves — a stationary point of the piecewise-smooth problem.
+inline Expected<CommonLoop> initial_common_loop(const std::vector<Eigen::MatrixXd>& loops,
+                                                const CommonLoopOptions& options = {}) {
+  using namespace common_loop_detail;
+  ICOMP_TRY_ASSIGN(Setup s, setup(loops, options));
+  Energy& e = *s.energy;
+  const int M = e.M(), K = e.K(), n = M * K;
+  Eigen::VectorXd t = s.t0;
+  CommonLoop out;
+  for (out.rounds = 1;; ++out.rounds) {
+    const NlpProblem nlp = round_nlp(s.energy, s.epsilon);
+    ICOMP_TRY_ASSIGN(NlpResult r, solve_interior_point(nlp, t, options.solver));
+    out.iterations += r.iterations;
+    out.status = r.status;
+    if (r.status != SolverStatus::Optimal) {
+      if (r.x.allFinite()) t = r.x;
+      break;
+    }
+    t = r.x;
+    if (out.rounds >= options.max_rounds) break;
+    const auto res = e.residuals(t);
+    Eigen::SparseMatrix<double> J;
+    nlp.jacobian(t, J);
+    const Eigen::VectorXd constraint_force = J.transpose() * r.lambda;
+    int moved = 0;
+    for (int i = 0; i < n; ++i) {
+      const int m = i / K, k = i % K, q = e.segment[i];
+      // On a segment end: the barrier keeps an active bound's slack near mu / z, far below this.
+      const double a = nlp.x_lower[i], b = nlp.x_upper[i], tol = 1e-4 * (b - a);
+      if (t[i] >= b - tol) {
+        if (e.partial(res, t, m, k, e.loop(m).tangent(q + 1)) + constraint_force[i] < 0) {
+          e.segment[i] = q + 1;
+          ++moved;
+        }
+      } else if (t[i] <= a + tol) {
+        if (e.partial(res, t, m, k, e.loop(m).tangent(q - 1)) + constraint_force[i] > 0) {
+          e.segment[i] = q - 1;
+          ++moved;
+        }
+      }
+    }
+    if (moved == 0) break;
+  }
+  // Clamp into the final segments (the solver's bounds are relaxed by a hair) and report.
+  for (int i = 0; i < n; ++i) {
+    const int m = i / K;
+    t[i] = std::min(std::max(t[i], e.loop(m).segment_start(e.segment[i])), e.loop(m).segment_end(e.segment[i]));
+  }
+  out.V_c = e.common_vertices(t);
+  out.E_def = e.E_def(t);
+  out.E_reg = e.E_reg(t);
+  out.energy = e.value(t);
+  for (int m = 0; m < M; ++m) {
+    out.x.push_back(e.points(t, m));
+    Eigen::VectorXd tm = t.segment(m * K, K);
+    for (int k = 0; k < K; ++k) tm[k] -= std::floor(tm[k]);
+    out.t.push_back(tm);
+  }
+  return out;
+}
+
+}  // namespace icomp

@@ -1,0 +1,102 @@
+#!/usr/bin/env node
+// Node checks of the page's pure modules (web/lib): zip writer/reader, kit parsing and assembly
+// planning, mesh parsing for painting. No browser.   node tests/browser/lib_test.mjs
+import { deflateRawSync } from 'node:zlib';
+import { crc32, writeZip, readZip } from '../../web/lib/zip.js';
+import { kitFileMap, parseKit, planAssembly, combinations, multiply, invert, IDENTITY } from '../../web/lib/kit.js';
+import { parseMesh } from '../../web/lib/meshparse.js';
+import { kitFileSet, fixtureComponents, writeStl, writeGlb } from './fixture_kit.mjs';
+
+const enc = new TextEncoder();
+const checks = [];
+const check = (name, ok, detail) => checks.push({ name, ok: !!ok, ...(ok ? {} : { detail }) });
+const throwsWith = (fn, re) => { try { fn(); return false; } catch (e) { return re.test(e.message) ? true : e.message; } };
+const close = (a, b, tol = 1e-9) => a.length === b.length && a.every((x, i) => Math.abs(x - b[i]) <= tol);
+const apply = (M, [x, y, z]) => [0, 1, 2].map((i) => M[i] * x + M[4 + i] * y + M[8 + i] * z + M[12 + i]);
+
+// ---- zip
+check('CRC-32 of "123456789" is the standard check value 0xCBF43926', crc32(enc.encode('123456789')) === 0xcbf43926);
+const files = [{ name: 'a.txt', bytes: enc.encode('hello') }, { name: 'dir/b.bin', bytes: Uint8Array.from({ length: 1000 }, (_, i) => (i * 7) & 255) }, { name: 'empty', bytes: new Uint8Array() }];
+const back = await readZip(writeZip(files));
+check('STORED zip round-trips names and bytes', back.length === 3 && back.every((f, i) => f.name === files[i].name && Buffer.compare(Buffer.from(f.bytes), Buffer.from(files[i].bytes)) === 0));
+{
+  // hand-built DEFLATE entry (method 8), as written by common zip tools
+  const data = enc.encode('kit '.repeat(500)), comp = deflateRawSync(data), name = enc.encode('kit.txt');
+  const z = new Uint8Array(30 + name.length + comp.length + 46 + name.length + 22), dv = new DataView(z.buffer);
+  dv.setUint32(0, 0x04034b50, true); dv.setUint16(8, 8, true); dv.setUint32(14, crc32(data), true);
+  dv.setUint32(18, comp.length, true); dv.setUint32(22, data.length, true); dv.setUint16(26, name.length, true);
+  z.set(name, 30); z.set(comp, 30 + name.length);
+  const cd = 30 + name.length + comp.length;
+  dv.setUint32(cd, 0x02014b50, true); dv.setUint16(cd + 10, 8, true); dv.setUint32(cd + 16, crc32(data), true);
+  dv.setUint32(cd + 20, comp.length, true); dv.setUint32(cd + 24, data.length, true); dv.setUint16(cd + 28, name.length, true);
+  z.set(name, cd + 46);
+  const e = cd + 46 + name.length;
+  dv.setUint32(e, 0x06054b50, true); dv.setUint16(e + 8, 1, true); dv.setUint16(e + 10, 1, true);
+  dv.setUint32(e + 12, 46 + name.length, true); dv.setUint32(e + 16, cd, true);
+  const r = await readZip(z);
+  check('DEFLATE entries are inflated', r.length === 1 && new TextDecoder().decode(r[0].bytes) === 'kit '.repeat(500));
+  z[30 + name.length + 3] ^= 0xff;
+  let msg = '';
+  try { await readZip(z, 'broken.zip'); } catch (err) { msg = err.message; }
+  check('a damaged entry is reported with the archive name', /^broken\.zip: /.test(msg), msg);
+}
+
+// ---- kit
+check('4x4 inverse: M · M^-1 = I', (() => { const M = [0, 1, 0, 0, -1, 0, 0, 0, 0, 0, 2, 0, 5, -3, 7, 1]; return close(multiply(M, invert(M)), IDENTITY, 1e-12); })());
+const kit = parseKit(kitFileMap(kitFileSet().map((f) => ({ name: `mykit/${f.name}`, bytes: f.bytes }))));
+check('folder prefix is stripped and the fixture parses: 3 slots, 2 borders, 6 components', kit.slots.length === 3 && kit.borders.length === 2 && kit.components.length === 6);
+check('combinations = product of components per slot = 8', combinations(kit) === 8);
+{
+  // every combination: each neighbour's border frame must land on its parent's (mating caps coincide)
+  let worst = 0;
+  const comps = kit.slots.map((s) => s.components);
+  for (const t of comps[0]) for (const h of comps[1]) for (const l of comps[2]) {
+    const { placements, problems } = planAssembly(kit, [t, h, l]);
+    if (problems.length || placements[0].slot !== 0) { worst = Infinity; break; }
+    const T = new Map(placements.map((p) => [p.slot, p.transform]));
+    for (const b of kit.borders) {
+      const A = multiply(T.get(b.slotA), kit.components[[t, h, l][b.slotA]].connections.get(b.index).frame);
+      const B = multiply(T.get(b.slotB), kit.components[[t, h, l][b.slotB]].connections.get(b.index).frame);
+      worst = Math.max(worst, ...A.map((x, i) => Math.abs(x - B[i])));
+    }
+  }
+  check('all 8 assemblies: root = torso (most borders), border frames coincide (1e-9)', worst < 1e-9, worst);
+  const { placements } = planAssembly(kit, [0, 3, 5]);
+  const head = fixtureComponents()[3];
+  const bottom = apply(placements.find((p) => p.slot === 1).transform, [0, 0, 0]);
+  check('round head (frame = identity) lands with its neck on the blocky torso top (0, 60, 0)', close(bottom, [0, 60, 0], 1e-9) && head.id === 'head-round', bottom);
+}
+{
+  const m = JSON.parse(new TextDecoder().decode(kitFileSet()[0].bytes));
+  const bad = (mutate) => { const k = structuredClone(m); mutate(k); const map = kitFileMap(kitFileSet()); map.set('kit.json', enc.encode(JSON.stringify(k))); return () => parseKit(map); };
+  check('unknown slot reference is named', throwsWith(bad((k) => { k.components[2].slot = 'tail'; }), /component "head-blocky"\.slot refers to slot "tail"/) === true);
+  check('a frame that is not 16 numbers is named', throwsWith(bad((k) => { k.components[0].connections[0].frame = [1, 2]; }), /torso-blocky.*frame for border neck/) === true);
+  check('wrong format is rejected', throwsWith(bad((k) => { k.format = 'other'; }), /"format"/) === true);
+  check('no kit.json among the files says what to choose', throwsWith(() => kitFileMap([{ name: 'x.glb', bytes: new Uint8Array() }]), /no kit\.json/) === true);
+  const tree = structuredClone(m);
+  tree.components.find((c) => c.id === 'head-round').connections = [];
+  const map = kitFileMap(kitFileSet()); map.set('kit.json', enc.encode(JSON.stringify(tree)));
+  const r = planAssembly(parseKit(map), [0, 3, 4]);
+  check('a missing frame leaves that slot unplaced and is reported', r.placements.length === 2 && /neck: head-round/.test(r.problems[0]), r);
+}
+
+// ---- mesh parsing (vertex order must match the file for painted weights)
+{
+  const off = parseMesh('q.off', enc.encode('OFF\n# quad\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n'));
+  check('OFF: quad fans into 2 triangles, vertex order kept', off.positions.length === 12 && Array.from(off.indices).join() === '0,1,2,0,2,3');
+  const obj = parseMesh('q.obj', enc.encode('v 0 0 0\nv 1 0 0\nv 1 1 0\ng part\nf 1/1 2/2 3/3\nf -3 -1 -2\n'));
+  check('OBJ: slashes and negative indices', Array.from(obj.indices).join() === '0,1,2,0,2,1');
+  const ply = parseMesh('t.ply', enc.encode('ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n'));
+  check('PLY ascii', ply.positions.length === 9 && ply.indices.length === 3);
+  const geo = fixtureComponents()[0].geo;
+  const stl = parseMesh('box.stl', writeStl(geo, 'box'));
+  check('binary STL welds a closed box back to 8 vertices / 12 faces', stl.positions.length === 24 && stl.indices.length === 36);
+  const glb = parseMesh('box.glb', writeGlb(geo, { name: 'box' }));
+  check('GLB: flat-shaded box has 36 vertices / 12 faces', glb.positions.length === 108 && glb.indices.length === 36);
+  check('bad OFF index is reported with the file and face', throwsWith(() => parseMesh('bad.off', enc.encode('OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 9\n')), /^bad\.off: face 0 refers to vertex 9/) === true);
+  check('unsupported format is named', throwsWith(() => parseMesh('x.3ds', new Uint8Array(4)), /x\.3ds: cannot preview \.3ds/) === true);
+}
+
+const ok = checks.every((c) => c.ok);
+console.log(JSON.stringify({ test: 'lib', ok, passed: checks.filter((c) => c.ok).length, total: checks.length, failed: checks.filter((c) => !c.ok) }, null, 1));
+process.exitCode = ok ? 0 : 1;

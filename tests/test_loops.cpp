@@ -1,0 +1,259 @@
+// §5.1 initial common edge loop: exact recovery of a shared shape, strict order, invariance to each
+// loop's starting vertex, local optimality against a direct search, and input errors.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "icomp/loops/common_loop.hpp"
+
+using namespace icomp;
+
+namespace {
+
+// A closed blob r(θ) = 1 + a·cos 3θ + b·sin 2θ with a z bump, n vertices at uneven angles.
+Eigen::MatrixXd blob(int n, double a, double b, double z, double jitter) {
+  Eigen::MatrixXd L(n, 3);
+  for (int i = 0; i < n; ++i) {
+    const double u = 2 * M_PI * i / n, th = u + jitter * (2 * M_PI / n) * std::sin(3 * u);
+    const double r = 1 + a * std::cos(3 * th) + b * std::sin(2 * th);
+    L.row(i) << r * std::cos(th), r * std::sin(th), z * std::sin(2 * th);
+  }
+  return L;
+}
+
+Eigen::MatrixXd rotate_rows(const Eigen::MatrixXd& L, int s) {
+  Eigen::MatrixXd R(L.rows(), 3);
+  for (Eigen::Index i = 0; i < L.rows(); ++i) R.row(i) = L.row((i + s) % L.rows());
+  return R;
+}
+
+// Splits edge i of the closed polyline into 1 + (i·seed mod 3) pieces: the same curve, resampled.
+Eigen::MatrixXd subdivide(const Eigen::MatrixXd& B, int seed) {
+  std::vector<Eigen::RowVector3d> v;
+  for (Eigen::Index i = 0; i < B.rows(); ++i) {
+    const int pieces = 1 + static_cast<int>((i * seed) % 3);
+    for (int j = 0; j < pieces; ++j)
+      v.push_back(B.row(i) + (B.row((i + 1) % B.rows()) - B.row(i)) * (static_cast<double>(j) / pieces));
+  }
+  Eigen::MatrixXd L(static_cast<Eigen::Index>(v.size()), 3);
+  for (size_t i = 0; i < v.size(); ++i) L.row(static_cast<Eigen::Index>(i)) = v[i];
+  return L;
+}
+
+double point_segment_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  const Eigen::Vector3d ab = b - a;
+  const double s = std::min(1.0, std::max(0.0, (p - a).dot(ab) / ab.squaredNorm()));
+  return (p - (a + s * ab)).norm();
+}
+double distance_to_polyline(const Eigen::Vector3d& p, const Eigen::MatrixXd& L) {
+  double d = INFINITY;
+  for (Eigen::Index i = 0; i < L.rows(); ++i)
+    d = std::min(d, point_segment_distance(p, L.row(i), L.row((i + 1) % L.rows())));
+  return d;
+}
+
+// Independent evaluation of the paper's objective: arclength interpolation from scratch, V_c given.
+Eigen::Vector3d at_arclength(const Eigen::MatrixXd& L, double t) {
+  const Eigen::Index n = L.rows();
+  std::vector<double> s(n + 1, 0.0);
+  for (Eigen::Index i = 0; i < n; ++i) s[i + 1] = s[i] + (L.row((i + 1) % n) - L.row(i)).norm();
+  double target = (t - std::floor(t)) * s[n];
+  for (Eigen::Index i = 0; i < n; ++i)
+    if (target <= s[i + 1] || i == n - 1) {
+      const double f = s[i + 1] > s[i] ? (target - s[i]) / (s[i + 1] - s[i]) : 0.0;
+      return L.row(i).transpose() + f * (L.row((i + 1) % n) - L.row(i)).transpose();
+    }
+  return L.row(0).transpose();
+}
+double loop_length(const Eigen::MatrixXd& L) {
+  double l = 0;
+  for (Eigen::Index i = 0; i < L.rows(); ++i) l += (L.row((i + 1) % L.rows()) - L.row(i)).norm();
+  return l;
+}
+double cyclic_increment(const Eigen::VectorXd& t, int k) {
+  const int K = static_cast<int>(t.size());
+  const double d = t[(k + 1) % K] - t[k];
+  return d - std::floor(d);  // in [0, 1): the increment along the loop direction
+}
+struct Energies {
+  double def = 0, reg = 0;
+};
+Energies paper_energies(const std::vector<Eigen::MatrixXd>& loops, const std::vector<Eigen::VectorXd>& t,
+                        const Eigen::MatrixXd& V) {
+  double P = 0;
+  for (const auto& L : loops) P = std::max(P, std::pow(loop_length(L), 2));
+  const int K = static_cast<int>(V.rows());
+  Energies e;
+  for (size_t m = 0; m < loops.size(); ++m)
+    for (int k = 0; k < K; ++k) {
+      const int k1 = (k + 1) % K;
+      const Eigen::Vector3d d = at_arclength(loops[m], t[m][k1]) - at_arclength(loops[m], t[m][k]);
+      e.def += (d - (V.row(k1) - V.row(k)).transpose()).squaredNorm() / P;
+      e.reg += std::pow(cyclic_increment(t[m], k) - 1.0 / K, 2);
+    }
+  return e;
+}
+Eigen::MatrixXd mean_points(const std::vector<Eigen::MatrixXd>& loops, const std::vector<Eigen::VectorXd>& t) {
+  Eigen::MatrixXd V = Eigen::MatrixXd::Zero(t[0].size(), 3);
+  for (size_t m = 0; m < loops.size(); ++m)
+    for (Eigen::Index k = 0; k < V.rows(); ++k) V.row(k) += at_arclength(loops[m], t[m][k]).transpose();
+  return V / static_cast<double>(loops.size());
+}
+
+void check_strict_order(const CommonLoop& c, double epsilon) {
+  for (const auto& t : c.t) {
+    double total = 0;
+    for (Eigen::Index k = 0; k < t.size(); ++k) {
+      CHECK(t[k] >= 0.0);
+      CHECK(t[k] < 1.0);
+      const double d = cyclic_increment(t, static_cast<int>(k));
+      CHECK(d >= epsilon * (1 - 1e-6));
+      total += d;
+    }
+    CHECK(total == doctest::Approx(1.0).epsilon(1e-12));  // exactly one turn around the loop
+  }
+}
+
+std::vector<Eigen::MatrixXd> three_blobs() {
+  return {blob(40, 0.15, 0.05, 0.1, 0.3), blob(52, 0.12, 0.08, 0.05, -0.2), blob(47, 0.18, 0.02, 0.12, 0.25)};
+}
+
+}  // namespace
+
+TEST_CASE("loops of one shape, resampled with other start vertices, give that shape with E_def ~ 0") {
+  const Eigen::MatrixXd B = blob(24, 0.2, 0.1, 0.15, 0.3);
+  const std::vector<Eigen::MatrixXd> loops = {rotate_rows(subdivide(B, 1), 5), rotate_rows(subdivide(B, 2), 17),
+                                              rotate_rows(subdivide(B, 5), 30)};
+  CommonLoopOptions options;
+  options.K = 30;
+  const auto c = initial_common_loop(loops, options);
+  REQUIRE(c);
+  CHECK(c->status == SolverStatus::Optimal);
+  REQUIRE(c->V_c.rows() == 30);
+  // Every common vertex lies on the shape (tolerance 1e-6 of its size ~2) and E_def vanishes.
+  for (Eigen::Index k = 0; k < c->V_c.rows(); ++k) CHECK(distance_to_polyline(c->V_c.row(k), B) < 1e-6);
+  CHECK(c->E_def < 1e-10);
+  CHECK(c->E_reg < 1e-10);
+  check_strict_order(*c, options.min_increment_fraction / options.K);
+  // The reported x* are on their loops and the energies agree with an independent evaluation.
+  const Energies e = paper_energies(loops, c->t, c->V_c);
+  CHECK(e.def == doctest::Approx(c->E_def).epsilon(1e-9).scale(1e-12));
+  CHECK(e.reg == doctest::Approx(c->E_reg).epsilon(1e-9).scale(1e-12));
+}
+
+TEST_CASE("common loop of three different blobs: order holds strictly and energies match the paper's formula") {
+  const auto loops = three_blobs();
+  const auto c = initial_common_loop(loops);
+  REQUIRE(c);
+  CHECK(c->status == SolverStatus::Optimal);
+  CHECK(c->V_c.rows() == 47);  // auto K: the median vertex count
+  check_strict_order(*c, 0.01 / 47);
+  for (size_t m = 0; m < loops.size(); ++m)
+    for (Eigen::Index k = 0; k < c->V_c.rows(); ++k) {
+      CHECK((c->x[m].row(k).transpose() - at_arclength(loops[m], c->t[m][k])).norm() < 1e-9);
+    }
+  const Energies e = paper_energies(loops, c->t, c->V_c);
+  CHECK(e.def == doctest::Approx(c->E_def).epsilon(1e-9));
+  CHECK(e.reg == doctest::Approx(c->E_reg).epsilon(1e-9));
+  CHECK(c->energy == doctest::Approx(0.9 * e.def + 0.1 * e.reg).epsilon(1e-9));
+  // The translation gauge: centroid of V_c = mean centroid of the x*.
+  Eigen::RowVector3d mean_x = Eigen::RowVector3d::Zero();
+  for (const auto& x : c->x) mean_x += x.colwise().mean() / 3.0;
+  CHECK((c->V_c.colwise().mean() - mean_x).norm() < 1e-12);
+}
+
+TEST_CASE("rotating a loop's vertex order leaves the common loop unchanged up to a cyclic shift") {
+  const auto loops = three_blobs();
+  CommonLoopOptions options;
+  options.K = 32;
+  const auto base = initial_common_loop(loops, options);
+  REQUIRE(base);
+  for (int which : {0, 1, 2}) {
+    CAPTURE(which);
+    auto rotated = loops;
+    rotated[which] = rotate_rows(loops[which], 7 + 5 * which);
+    const auto c = initial_common_loop(rotated, options);
+    REQUIRE(c);
+    CHECK(c->energy == doctest::Approx(base->energy).epsilon(1e-8));
+    double best = INFINITY;
+    for (int shift = 0; shift < options.K; ++shift) {
+      double worst = 0;
+      for (int k = 0; k < options.K; ++k)
+        worst = std::max(worst, (c->V_c.row((k + shift) % options.K) - base->V_c.row(k)).norm());
+      best = std::min(best, worst);
+    }
+    CHECK(best < 1e-6);  // loops have size ~2
+  }
+}
+
+TEST_CASE("two-loop common loop is a local minimum: a fine direct search finds no lower energy") {
+  const std::vector<Eigen::MatrixXd> loops = {blob(36, 0.2, 0.05, 0.0, 0.3), rotate_rows(blob(29, 0.1, 0.12, 0.1, -0.3), 9)};
+  CommonLoopOptions options;
+  options.K = 10;
+  const auto c = initial_common_loop(loops, options);
+  REQUIRE(c);
+  CHECK(c->status == SolverStatus::Optimal);
+  const double eps = options.min_increment_fraction / options.K;
+  auto total = [&](const std::vector<Eigen::VectorXd>& t) {
+    const Energies e = paper_energies(loops, t, mean_points(loops, t));
+    return 0.9 * e.def + 0.1 * e.reg;
+  };
+  auto feasible = [&](const std::vector<Eigen::VectorXd>& t) {
+    for (const auto& tm : t) {
+      double sum = 0;
+      for (int k = 0; k < options.K; ++k) {
+        const double d = cyclic_increment(tm, k);
+        if (d < eps) return false;
+        sum += d;
+      }
+      if (std::abs(sum - 1) > 1e-9) return false;
+    }
+    return true;
+  };
+  // V_c is the least-squares optimum for the solver's T: the mean of the corresponding points.
+  CHECK((c->V_c - mean_points(loops, c->t)).lpNorm<Eigen::Infinity>() < 1e-12);
+  const double solver_energy = total(c->t);
+  CHECK(solver_energy == doctest::Approx(c->energy).epsilon(1e-9));
+  // Coordinate search with steps 1e-2 … 1e-7 (in units of the period), crossing segment ends freely.
+  std::vector<Eigen::VectorXd> t = c->t;
+  double best = solver_energy;
+  for (double h = 1e-2; h >= 1e-7; h /= 10)
+    for (bool improved = true; improved;) {
+      improved = false;
+      for (size_t m = 0; m < t.size(); ++m)
+        for (int k = 0; k < options.K; ++k)
+          for (double sign : {-1.0, 1.0}) {
+            auto trial = t;
+            trial[m][k] += sign * h;
+            trial[m][k] -= std::floor(trial[m][k]);
+            if (!feasible(trial)) continue;
+            const double v = total(trial);
+            if (v < best - 1e-15) {
+              best = v;
+              t = trial;
+              improved = true;
+            }
+          }
+    }
+  CHECK(best >= solver_energy - 1e-9 * solver_energy);
+}
+
+TEST_CASE("common loop input errors name the offending loop") {
+  CHECK_FALSE(initial_common_loop({}));
+  const Eigen::MatrixXd good = blob(20, 0.1, 0.1, 0, 0);
+  Eigen::MatrixXd two(2, 3);
+  two << 0, 0, 0, 1, 0, 0;
+  const auto few = initial_common_loop({good, two});
+  REQUIRE_FALSE(few);
+  CHECK(few.error().message.find("loop 1") != std::string::npos);
+  const auto degenerate = initial_common_loop({good, good, Eigen::MatrixXd::Ones(5, 3)});
+  REQUIRE_FALSE(degenerate);
+  CHECK(degenerate.error().message.find("loop 2") != std::string::npos);
+  CHECK(degenerate.error().message.find("degenerate") != std::string::npos);
+  CommonLoopOptions options;
+  options.K = 2;
+  const auto small = initial_common_loop({good, good}, options);
+  REQUIRE_FALSE(small);
+  CHECK(small.error().message.find("too small") != std::string::npos);
+}
