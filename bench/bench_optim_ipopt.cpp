@@ -4,8 +4,10 @@
 #include <IpIpoptApplication.hpp>
 #include <IpTNLP.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
+#include <random>
 #include <string>
 #include <utility>
 #include <vector>
@@ -187,6 +189,42 @@ void report_pair(icomp_bench::Report& report, const std::string& name, const std
               {"time_ratio_ours_over_ipopt", ratio}});
 }
 
+// Synthetic §5.1 inputs: perturbed ellipses with random harmonic bumps, uneven vertex spacing and
+// random start vertices (fixed seed), standing in for the FourLeg borders of later stages.
+struct LoopInstance {
+  std::string name;
+  std::vector<Eigen::MatrixXd> loops;
+  CommonLoopOptions options;
+};
+
+std::vector<LoopInstance> synthetic_common_loop_instances() {
+  std::mt19937 rng(20161205);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<LoopInstance> out;
+  for (int M : {2, 4, 8})
+    for (int K : {32, 64, 128}) {
+      LoopInstance inst;
+      inst.name = "M=" + std::to_string(M) + " K=" + std::to_string(K);
+      inst.options.K = K;
+      for (int m = 0; m < M; ++m) {
+        const int n = 40 + static_cast<int>(std::abs(u(rng)) * 80);
+        const double ax = 1.0 + 0.1 * u(rng), ay = 0.6 + 0.1 * u(rng);
+        const double h2 = 0.05 * u(rng), h3 = 0.05 * u(rng), h5 = 0.02 * u(rng), phase = M_PI * u(rng);
+        const int start = static_cast<int>(std::abs(u(rng)) * n) % n;
+        Eigen::MatrixXd L(n, 3);
+        for (int i = 0; i < n; ++i) {
+          const double v = 2 * M_PI * ((i + start) % n) / n;
+          const double th = v + 0.3 * (2 * M_PI / n) * std::sin(2 * v + phase);
+          const double r = 1 + h2 * std::cos(2 * th + phase) + h3 * std::sin(3 * th) + h5 * std::cos(5 * th);
+          L.row(i) << ax * r * std::cos(th), ay * r * std::sin(th), 0.05 * std::sin(3 * th + phase);
+        }
+        inst.loops.push_back(L);
+      }
+      out.push_back(std::move(inst));
+    }
+  return out;
+}
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? NAN : v[v.size() / 2];
@@ -203,9 +241,16 @@ int main() {
   for (const auto& instance : synthetic_common_loop_instances()) {
     const auto setup = common_loop_nlp(instance.loops, instance.options);
     if (!setup) continue;
-    report_pair(report, "common_loop " + instance.name,
-                std::to_string(setup->nlp.num_variables) + " vars, " + std::to_string(setup->nlp.num_constraints()) + " cons",
-                setup->nlp, setup->x0, 5, loop_ratios);
+    const std::string size =
+        std::to_string(setup->nlp.num_variables) + " vars, " + std::to_string(setup->nlp.num_constraints()) + " cons";
+    // One round's NLP (segments fixed) through both solvers, then our whole §5.1 stage.
+    report_pair(report, "common_loop_round " + instance.name, size, setup->nlp, setup->x0, 5, loop_ratios);
+    CommonLoop c;
+    const double seconds =
+        icomp_bench::median_seconds([&] { c = *initial_common_loop(instance.loops, instance.options); }, 5);
+    report.add("initial_common_loop " + instance.name, size, seconds, 5,
+               {{"rounds", c.rounds}, {"iterations", c.iterations}, {"energy", c.energy}, {"E_def", c.E_def},
+                {"E_reg", c.E_reg}, {"status", to_string(c.status)}});
   }
   report.add("summary", "", 0, 0,
              {{"hs_median_time_ratio_ours_over_ipopt", median(hs_ratios)},

@@ -382,10 +382,12 @@ TEST_CASE("analytic gradient of E_dis with respect to edge parameters matches ce
 
 namespace {
 
+// Arclength-weighted mean distance from the tube axis.
 double mean_radius(const Eigen::MatrixXd& P) {
+  const ContourSamples s = sample_closed_polyline(P, Eigen::MatrixXd::Zero(P.rows(), 3), 512);
   double r = 0;
-  for (Eigen::Index i = 0; i < P.rows(); ++i) r += P.row(i).head<2>().norm();
-  return r / P.rows();
+  for (Eigen::Index i = 0; i < s.points.rows(); ++i) r += s.points.row(i).head<2>().norm();
+  return r / s.points.rows();
 }
 
 void check_border_result(const std::vector<Tube*>& tubes, const BorderContours& r) {
@@ -405,6 +407,7 @@ TEST_CASE("flow moves two tubes' loops to cross-sections of matching radius, E_d
   std::vector<ContourInput> in{{a.mesh, a.side, a.loop}, {b.mesh, b.side, b.loop}};
   ContourOptions options;
   options.border_name = "a|b";
+  options.alpha = 0;  // the walls have equal slopes, so normals carry no information here; pure geometry
   auto r = optimize_border_contours(in, options);
   REQUIRE(r);
   MESSAGE("tubes: E_dis " << r->energy_before << " -> " << r->energy_after << " (snapped " << r->energy_snapped << "), "
@@ -412,6 +415,7 @@ TEST_CASE("flow moves two tubes' loops to cross-sections of matching radius, E_d
   check_border_result({&a, &b}, *r);
   const double ra = mean_radius(r->meshes[0].contour), rb = mean_radius(r->meshes[1].contour);
   CHECK(std::abs(ra - rb) < 0.01);  // was 0.1
+  CHECK(r->energy_after < 0.01 * r->energy_before);
   for (const auto& m : r->meshes) {
     // A cross-section: z spread within two ring spacings (0.05 each).
     CHECK(m.contour.col(2).maxCoeff() - m.contour.col(2).minCoeff() < 0.1);

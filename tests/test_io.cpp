@@ -552,3 +552,28 @@ TEST_CASE("read_mesh and write_mesh go through files by extension; errors name t
   broken.F(3, 1) = 17;
   CHECK(contains(error_of(write_mesh(icomp_test::output_dir() + "/broken.off", broken)), "broken.off: cannot write: octa: face 3"));
 }
+
+TEST_CASE("a .gltf file may reference a .bin beside it, but bytes in memory never reach the file system") {
+  const Mesh m = labelled_octahedron();
+  std::string bin;
+  for (Eigen::Index i = 0; i < m.V.rows(); ++i)
+    for (int c = 0; c < 3; ++c) io_detail::store_le_float(bin, static_cast<float>(m.V(i, c)));
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    for (int c = 0; c < 3; ++c) io_detail::store_le32(bin, static_cast<uint32_t>(m.F(f, c)));
+  const std::string json = R"({"asset":{"version":"2.0"},"buffers":[{"uri":"io_ext.bin","byteLength":168}],
+    "bufferViews":[{"buffer":0,"byteLength":72},{"buffer":0,"byteOffset":72,"byteLength":96}],
+    "accessors":[{"bufferView":0,"componentType":5126,"count":6,"type":"VEC3","min":[-1,-25000000000,-1],"max":[1.1,1,1.5]},
+                 {"bufferView":1,"componentType":5125,"count":24,"type":"SCALAR"}],
+    "meshes":[{"name":"octa","primitives":[{"attributes":{"POSITION":0},"indices":1}]}],
+    "nodes":[{"mesh":0}],"scenes":[{"nodes":[0]}],"scene":0})";
+  REQUIRE(write_file(icomp_test::output_dir() + "/io_ext.bin", bin));
+  const std::string path = icomp_test::output_dir() + "/io_ext.gltf";
+  REQUIRE(write_file(path, json));
+  auto from_file = read_mesh(path);
+  REQUIRE_MESSAGE(from_file, error_of(from_file));
+  CHECK(from_file->F == m.F);
+  CHECK(max_relative_corner_error(m, *from_file) < 1e-7);
+  auto from_bytes = read_mesh_bytes(json, path);
+  CHECK(contains(error_of(from_bytes), path + ": "));
+  CHECK(contains(error_of(from_bytes), "io_ext.bin"));
+}

@@ -427,7 +427,7 @@ async function loadExample() {
   }
 }
 
-let cancelFlag = null, cancelTimer = null;
+let cancelFlag = null, cancelTimer = null, cancelRequested = false;
 
 async function buildKit() {
   clearError();
@@ -462,9 +462,16 @@ async function buildKit() {
     await openKit(r.files, `Kit built in the browser (${ui.inputs.filter((f) => f.kind === 'mesh').length} meshes)`);
   } catch (e) {
     hooks.activity = null;
-    label.textContent = 'Build failed';
-    showError("Couldn't build the kit", e);
+    if (cancelRequested) {
+      label.textContent = 'Cancelled';
+      bar.style.width = '0%';
+      info('Build cancelled.');
+    } else {
+      label.textContent = 'Build failed';
+      showError("Couldn't build the kit", e);
+    }
   } finally {
+    cancelRequested = false;
     clearTimeout(cancelTimer);
     $('cancel-build').hidden = true;
     if (ui.state === 'building') setState(ui.kit ? 'ready' : 'idle');
@@ -473,6 +480,8 @@ async function buildKit() {
 }
 
 function cancelBuild() {
+  cancelRequested = true;
+  hooks.cancelRequested = true;
   $('progress-label').textContent = 'Cancelling…';
   if (cancelFlag) Atomics.store(new Int32Array(cancelFlag), 0, 1);
   // A stage that does not report progress cannot see the flag: stop the worker after a grace period.

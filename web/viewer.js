@@ -44,7 +44,9 @@ export class Viewer {
     this.software = isSoftwareRenderer();
     this.renderer = new THREE.WebGLRenderer({ canvas, antialias: !this.software, preserveDrawingBuffer: true });
     this.renderer.setPixelRatio(this.software ? 1 : Math.min(window.devicePixelRatio || 1, 2));
-    this.renderer.shadowMap.enabled = true;
+    // Shadow-map sampling costs a software rasterizer about 2/3 of a frame; there a soft blob under
+    // the model stands in for the cast shadow.
+    this.renderer.shadowMap.enabled = !this.software;
     this.renderer.shadowMap.type = THREE.PCFShadowMap;
     this.scene = new THREE.Scene();
     this.scene.background = new THREE.Color(BACKGROUND);
@@ -73,7 +75,12 @@ export class Viewer {
     this.grid = new THREE.PolarGridHelper(1, 8, 6, 64, 0xc5ccd8, 0xd6dbe4);
     this.grid.material.transparent = true;
     this.grid.material.opacity = 0.35;
-    this.scene.add(this.floor, this.grid);
+    this.blob = new THREE.Mesh(new THREE.PlaneGeometry(1, 1), new THREE.MeshBasicMaterial({
+      map: blobTexture(), transparent: true, depthWrite: false, opacity: 0.5, color: 0x1b2230 }));
+    this.blob.rotation.x = -Math.PI / 2;
+    this.blob.renderOrder = -1;
+    this.floor.visible = this.grid.visible = this.blob.visible = false;     // until there is something to stand on it
+    this.scene.add(this.floor, this.grid, this.blob);
 
     this.modelRoot = new THREE.Group();        // carries the up-axis rotation; children are in kit coordinates
     this.chimera = new THREE.Group();
@@ -272,10 +279,15 @@ export class Viewer {
   updateGround(obj) {
     this.modelRoot.updateMatrixWorld(true);
     const box = new THREE.Box3().setFromObject(obj);
-    if (box.isEmpty()) { this.floor.visible = this.grid.visible = false; return; }
-    const c = box.getCenter(new THREE.Vector3()), r = Math.max(1e-6, box.getSize(new THREE.Vector3()).length() / 2);
+    if (box.isEmpty()) { this.floor.visible = this.grid.visible = this.blob.visible = false; return; }
+    const size = box.getSize(new THREE.Vector3());
+    const c = box.getCenter(new THREE.Vector3()), r = Math.max(1e-6, size.length() / 2);
     const y = box.min.y - r * 0.002;
-    this.floor.visible = this.grid.visible = true;
+    this.floor.visible = !this.software;
+    this.grid.visible = true;
+    this.blob.visible = this.software;
+    this.blob.position.set(c.x, y + r * 0.002, c.z);
+    this.blob.scale.set(size.x * 1.5 + r * 0.1, size.z * 1.5 + r * 0.1, 1);
     this.floor.position.set(c.x, y, c.z);
     this.floor.scale.setScalar(r * 3);
     this.grid.position.set(c.x, y + r * 0.001, c.z);
@@ -438,6 +450,20 @@ export class Viewer {
     this.updateGround(this.chimera);
     if (this.kit) this.fitCamera(); else this.render();
   }
+}
+
+function blobTexture() {
+  const c = document.createElement('canvas');
+  c.width = c.height = 128;
+  const g = c.getContext('2d'), grad = g.createRadialGradient(64, 64, 0, 64, 64, 64);
+  grad.addColorStop(0, 'rgba(255,255,255,0.9)');
+  grad.addColorStop(0.45, 'rgba(255,255,255,0.45)');
+  grad.addColorStop(1, 'rgba(255,255,255,0)');
+  g.fillStyle = grad;
+  g.fillRect(0, 0, 128, 128);
+  const t = new THREE.CanvasTexture(c);
+  t.colorSpace = THREE.SRGBColorSpace;
+  return t;
 }
 
 function isSoftwareRenderer() {

@@ -1,9 +1,9 @@
 #!/usr/bin/env node
 // Drives the configurator page (web/) in Debian's headless Chromium through playwright-core.
 //   node tests/browser/browser_test.mjs --test NAME [--out DIR] [--wasm-dir DIR] [--mock] [--timeout-min N]
-// NAME: open_kit | bad_kit | layout | build_example | bad_upload | paint | all
+// NAME: open_kit | bad_kit | layout | build_example | bad_upload | paint | cancel | all
 //   open_kit, bad_kit, layout  need no wasm (they use the hand-made fixture kit);
-//   build_example, bad_upload, paint need build/wasm/wasm/icomp.mjs (or --mock: the JS test double in
+//   build_example, bad_upload, paint, cancel need build/wasm/wasm/icomp.mjs (or --mock: the JS test double in
 //   tests/browser/mock_wasm, which only exercises the page's worker/progress/error paths).
 // Prints one JSON summary; exit 0 = pass, 1 = fail, 77 = skipped (wasm module not built; ctest: SKIP_RETURN_CODE 77).
 import { chromium } from 'playwright-core';
@@ -25,8 +25,8 @@ const require = createRequire(join(REPO, 'package.json'));
 const argv = process.argv.slice(2);
 const opt = (k, d) => { const i = argv.indexOf(k); return i >= 0 ? argv[i + 1] : d; };
 const flag = (k) => argv.includes(k);
-const TESTS = ['open_kit', 'bad_kit', 'layout', 'build_example', 'bad_upload', 'paint'];
-const NEEDS_WASM = new Set(['build_example', 'bad_upload', 'paint']);
+const TESTS = ['open_kit', 'bad_kit', 'layout', 'build_example', 'bad_upload', 'paint', 'cancel'];
+const NEEDS_WASM = new Set(['build_example', 'bad_upload', 'paint', 'cancel']);
 const which = opt('--test', 'all');
 if (which !== 'all' && !TESTS.includes(which)) { console.error(`unknown --test ${which}; one of ${TESTS.join(', ')}, all`); process.exit(2); }
 const OUT = resolve(opt('--out', join(tmpdir(), 'icomp-browser-test')));
@@ -197,6 +197,15 @@ const suite = {
     await page.setInputFiles('#kit-files', zipPath);
     st = await waitState(page, ['ready', 'error'], 60000);
     t.ok('kit opens from a zip', st.state === 'ready' && (await page.evaluate(() => window.__icomp.combinations)) === 8, st);
+    // drag and drop (a synthetic drop carrying the zip as a File)
+    await page.evaluate((bytes) => {
+      const dt = new DataTransfer();
+      dt.items.add(new File([new Uint8Array(bytes)], 'dropped-kit.zip', { type: 'application/zip' }));
+      document.getElementById('viewport').dispatchEvent(new DragEvent('drop', { dataTransfer: dt, bubbles: true, cancelable: true }));
+    }, [...readFileSync(zipPath)]);
+    await page.waitForFunction(() => document.getElementById('kit-name').textContent === 'dropped-kit.zip' && window.__icomp.state !== 'building', null, { timeout: 60000 });
+    st = await waitState(page, ['ready', 'error'], 60000);
+    t.ok('kit opens when a zip is dropped on the view', st.state === 'ready', st);
   },
 
   async bad_kit(page, t) {
@@ -358,6 +367,25 @@ const suite = {
     t.ok('buildKit gets {"weights": {mesh: one float per vertex}}', opts.weights[target.name] === target.vertices, { opts, vertices: target.vertices });
     const st = await waitState(page, ['ready', 'error'], BUILD_TIMEOUT);
     t.ok('kit builds with the painted weights', st.state === 'ready', st);
+  },
+
+  async cancel(page, t) {
+    await page.waitForFunction(() => window.__icomp.wasm !== 'loading', null, { timeout: 60000 });
+    if (!t.ok('wasm module loads in the worker', (await page.evaluate(() => window.__icomp.wasm)) === 'ready')) return;
+    await page.click('#load-example');
+    await page.waitForFunction(() => window.__icomp.inputs.some((i) => i.kind === 'mesh'), null, { timeout: 120000 });
+    await page.click('#build-kit');
+    await page.waitForFunction(() => window.__icomp.progress || window.__icomp.state !== 'building', null, { timeout: 120000, polling: 20 });
+    const t0 = Date.now();
+    await page.click('#cancel-build');
+    await page.waitForFunction(() => window.__icomp.state !== 'building', null, { timeout: 10000 });
+    t.metrics.cancelMs = Date.now() - t0;
+    const h = await page.evaluate(() => ({ state: window.__icomp.state, error: window.__icomp.error, label: document.getElementById('progress-label').textContent }));
+    t.ok('cancel stops the build without an error banner', h.state === 'idle' && !h.error && /Cancelled/.test(h.label), h);
+    await page.waitForFunction(() => window.__icomp.wasm === 'ready', null, { timeout: 60000 });
+    await page.click('#build-kit');
+    const st = await waitState(page, ['ready', 'error'], BUILD_TIMEOUT);
+    t.ok('the engine builds again after a cancel', st.state === 'ready', st);
   },
 };
 

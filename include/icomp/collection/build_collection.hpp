@@ -414,42 +414,91 @@ inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::
     patch_name[m].assign(lp[m].patch_label.size(), -1);
     surplus_into[m].assign(lp[m].patch_label.size(), -1);
   }
-  for (int l = 0; l < nl; ++l) {
-    const std::string& label = c.label_names[l];
-    std::vector<std::vector<int>> patches(nm);  // patch ids of label l per mesh
-    std::map<int, int> histogram;
-    for (int m = 0; m < nm; ++m) {
-      if (!work[m].usable) continue;
-      for (size_t p = 0; p < lp[m].patch_label.size(); ++p)
-        if (lp[m].patch_label[p] == l) patches[m].push_back(static_cast<int>(p));
-      if (!patches[m].empty()) ++histogram[static_cast<int>(patches[m].size())];
+  // Per label: its patches in every mesh, the usual count k and the mesh its instances are named on.
+  std::vector<std::vector<std::vector<int>>> patches(nl, std::vector<std::vector<int>>(nm));
+  std::vector<std::map<int, int>> histogram(nl);
+  std::vector<int> k(nl, 0), name_mesh(nl, -1);
+  std::vector<std::vector<std::pair<int, int>>> adjacent(nm);  // per mesh: adjacent patch pairs
+  for (int m = 0; m < nm; ++m) {
+    if (!work[m].usable) continue;
+    for (size_t p = 0; p < lp[m].patch_label.size(); ++p) patches[lp[m].patch_label[p]][m].push_back(static_cast<int>(p));
+    for (const auto& [key, len] : shared_border_lengths(c.meshes[m], work[m].topology, lp[m].patch)) {
+      adjacent[m].push_back(key);
+      adjacent[m].push_back({key.second, key.first});
     }
-    if (histogram.empty()) continue;
-    int k = histogram.begin()->first;
-    for (const auto& [count, meshes] : histogram)
-      if (meshes > histogram[k] || (meshes == histogram[k] && static_cast<int>(patches[ref].size()) == count)) k = count;
-    int name_mesh = static_cast<int>(patches[ref].size()) == k ? ref : -1;
-    for (int m = 0; m < nm && name_mesh < 0; ++m)
-      if (static_cast<int>(patches[m].size()) == k) name_mesh = m;
+    std::sort(adjacent[m].begin(), adjacent[m].end());
+  }
+  for (int l = 0; l < nl; ++l) {
+    for (int m = 0; m < nm; ++m)
+      if (!patches[l][m].empty()) ++histogram[l][static_cast<int>(patches[l][m].size())];
+    if (histogram[l].empty()) continue;
+    k[l] = histogram[l].begin()->first;
+    for (const auto& [count, meshes] : histogram[l])
+      if (meshes > histogram[l][k[l]] || (meshes == histogram[l][k[l]] && static_cast<int>(patches[l][ref].size()) == count))
+        k[l] = count;
+    name_mesh[l] = static_cast<int>(patches[l][ref].size()) == k[l] ? ref : -1;
+    for (int m = 0; m < nm && name_mesh[l] < 0; ++m)
+      if (static_cast<int>(patches[l][m].size()) == k[l]) name_mesh[l] = m;
+  }
+  // Labels in breadth-first order from the single-instance ones, so a foot is matched after the
+  // lower leg it hangs from and can follow it (positions alone confuse crossed legs).
+  std::vector<int> order;
+  {
+    std::vector<char> queued(nl, 0);
+    for (int l = 0; l < nl; ++l)
+      if (k[l] == 1) { order.push_back(l); queued[l] = 1; }
+    for (size_t q = 0; q < order.size() || order.size() < static_cast<size_t>(nl); ++q) {
+      if (q == order.size()) {  // a part not reachable from a single-instance label
+        for (int l = 0; l < nl; ++l)
+          if (!queued[l]) { order.push_back(l); queued[l] = 1; break; }
+      }
+      const int a = order[q];
+      for (int m = 0; m < nm; ++m)
+        for (const auto& [p, r] : adjacent[m]) {
+          if (lp[m].patch_label[p] != a) continue;
+          const int b = lp[m].patch_label[r];
+          if (!queued[b]) { order.push_back(b); queued[b] = 1; }
+        }
+    }
+  }
+  for (int l : order) {
+    if (histogram[l].empty()) continue;
+    const std::string& label = c.label_names[l];
+    const int nmesh = name_mesh[l];
     std::vector<Eigen::Vector3d> ref_centroids;
-    for (int p : patches[name_mesh]) ref_centroids.push_back(lp[name_mesh].centroid[p]);
+    for (int p : patches[l][nmesh]) ref_centroids.push_back(lp[nmesh].centroid[p]);
     const std::vector<std::string> names = instance_names(ref_centroids, o.instances);
+    double spread2 = 0;
+    for (const auto& a : ref_centroids)
+      for (const auto& b : ref_centroids) spread2 = std::max(spread2, (a - b).squaredNorm());
+    // Named neighbours of each reference instance: matching a mesh's patch to instance i is
+    // cheaper for every already-named neighbour it shares with instance i.
+    std::vector<std::set<int>> ref_neighbours(k[l]);
+    for (int i = 0; i < k[l]; ++i)
+      for (const auto& [p, r] : adjacent[nmesh])
+        if (p == patches[l][nmesh][i] && patch_name[nmesh][r] >= 0) ref_neighbours[i].insert(patch_name[nmesh][r]);
     std::vector<std::string> fewer, more;
     for (int m = 0; m < nm; ++m) {
-      const int n = static_cast<int>(patches[m].size());
+      const std::vector<int>& mine = patches[l][m];
+      const int n = static_cast<int>(mine.size());
       if (n == 0) continue;
-      if (n < k) {
+      if (n < k[l]) {
         fewer.push_back(c.meshes[m].name + " has " + std::to_string(n));
         continue;
       }
-      std::vector<Eigen::Vector3d> cents;
-      for (int p : patches[m]) cents.push_back(lp[m].centroid[p]);
-      const std::vector<int> match = match_instances(ref_centroids, cents, o.instances);
+      Eigen::MatrixXd cost(k[l], n);
+      for (int i = 0; i < k[l]; ++i)
+        for (int j = 0; j < n; ++j) {
+          cost(i, j) = (ref_centroids[i] - lp[m].centroid[mine[j]]).squaredNorm();
+          for (const auto& [p, r] : adjacent[m])
+            if (p == mine[j] && patch_name[m][r] >= 0 && ref_neighbours[i].count(patch_name[m][r])) cost(i, j) -= 4 * spread2;
+        }
+      const std::vector<int> match = match_instances(cost, o.instances);
       std::vector<std::string> extra;
-      for (int i = 0; i < n; ++i) {
-        const int p = patches[m][i];
-        if (match[i] >= 0) {
-          patch_name[m][p] = id_of(names[match[i]].empty() ? label : label + "." + names[match[i]]);
+      for (int j = 0; j < n; ++j) {
+        const int p = mine[j];
+        if (match[j] >= 0) {
+          patch_name[m][p] = id_of(names[match[j]].empty() ? label : label + "." + names[match[j]]);
           continue;
         }
         const int q = longest_border_neighbour(shared_border_lengths(c.meshes[m], work[m].topology, lp[m].patch), p);
@@ -463,8 +512,8 @@ inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::
         more.push_back(c.meshes[m].name + " has " + std::to_string(n) + " (merged the unmatched " + join(extra, ", ") + ")");
     }
     if (!final) continue;
-    const std::string usual = "label " + quoted(label) + " usually forms " + std::to_string(k) + " patch" +
-                              (k == 1 ? "" : "es") + " (in " + std::to_string(histogram[k]) + " meshes), but ";
+    const std::string usual = "label " + quoted(label) + " usually forms " + std::to_string(k[l]) + " patch" +
+                              (k[l] == 1 ? "" : "es") + " (in " + std::to_string(histogram[l][k[l]]) + " meshes), but ";
     if (!more.empty())
       add(c, Severity::Note, usual + join(more, "; ") + ": the surplus patches joined the neighbour they share the longest border with");
     if (!fewer.empty())

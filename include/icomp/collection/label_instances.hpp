@@ -83,20 +83,16 @@ inline std::vector<std::string> instance_names(const std::vector<Eigen::Vector3d
   return names;
 }
 
-// Matches patch centroids to reference instance centroids minimising the summed squared distance.
-// Returns, per patch, the reference instance it becomes, or -1 when there are more patches than
-// instances and this one is left over. Exhaustive for small problems, greedy beyond.
-inline std::vector<int> match_instances(const std::vector<Eigen::Vector3d>& reference,
-                                        const std::vector<Eigen::Vector3d>& patches, const InstanceOptions& options = {}) {
-  const int k = static_cast<int>(reference.size()), n = static_cast<int>(patches.size());
+// Assigns patches to instances minimising the summed cost (cost(i, p): instance i, patch p; e.g.
+// squared distance of centroids). Returns, per patch, its instance, or -1 when there are more
+// patches than instances and this one is left over. Exhaustive for small problems, greedy beyond.
+inline std::vector<int> match_instances(const Eigen::MatrixXd& cost, const InstanceOptions& options = {}) {
+  const int k = static_cast<int>(cost.rows()), n = static_cast<int>(cost.cols());
   std::vector<int> result(n, -1);
   if (k == 0 || n == 0) return result;
-  const int take = std::min(k, n);
-  // Count injective maps (instances -> patches when n >= k, patches -> instances otherwise).
-  const int big = std::max(k, n);
-  double count = 1;
+  const int take = std::min(k, n), big = std::max(k, n);
+  double count = 1;  // injective maps from the smaller side into the bigger
   for (int i = 0; i < take; ++i) count *= big - i;
-  auto d2 = [&](int instance, int patch) { return (reference[instance] - patches[patch]).squaredNorm(); };
   if (count <= options.exhaustive_limit) {
     std::vector<int> perm(big);
     std::iota(perm.begin(), perm.end(), 0);
@@ -104,9 +100,9 @@ inline std::vector<int> match_instances(const std::vector<Eigen::Vector3d>& refe
     std::vector<int> best_perm;
     // Position i of perm pairs small-side element i with big-side element perm[i].
     do {
-      double cost = 0;
-      for (int i = 0; i < take; ++i) cost += n >= k ? d2(i, perm[i]) : d2(perm[i], i);
-      if (cost < best - 1e-15) { best = cost; best_perm.assign(perm.begin(), perm.begin() + take); }
+      double total = 0;
+      for (int i = 0; i < take; ++i) total += n >= k ? cost(i, perm[i]) : cost(perm[i], i);
+      if (total < best - 1e-12 * (1 + std::abs(best))) { best = total; best_perm.assign(perm.begin(), perm.begin() + take); }
       std::reverse(perm.begin() + take, perm.end());  // skip orderings of the unused tail
     } while (std::next_permutation(perm.begin(), perm.end()));
     for (int i = 0; i < take; ++i) {
@@ -117,7 +113,7 @@ inline std::vector<int> match_instances(const std::vector<Eigen::Vector3d>& refe
   }
   std::vector<std::pair<double, std::pair<int, int>>> pairs;
   for (int i = 0; i < k; ++i)
-    for (int p = 0; p < n; ++p) pairs.push_back({d2(i, p), {i, p}});
+    for (int p = 0; p < n; ++p) pairs.push_back({cost(i, p), {i, p}});
   std::sort(pairs.begin(), pairs.end());
   std::vector<char> used_instance(k, 0);
   for (const auto& [d, ip] : pairs) {

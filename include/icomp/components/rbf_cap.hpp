@@ -40,7 +40,7 @@ struct RbfCap {
   Eigen::VectorXd weights;      // #C
   Eigen::Vector3d affine = Eigen::Vector3d::Zero();  // a, b, c (normalised)
   int bound_samples = 0;        // samples with at least one finite ray-cast bound
-  int active_bounds = 0;        // bounds met with equality (within 1e-6 of the scale)
+  int active_bounds = 0;        // bounds met with equality (within 1e-5 of the scale)
   bool constrained = false;     // the interior-point solve was needed
 
   double height(double x, double y) const {
@@ -206,7 +206,7 @@ inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::v
   }
   const Eigen::VectorXd gx = G * x;
   for (int s = 0; s < S; ++s)
-    if (std::abs(gx(s) - lower(s)) < 1e-6 || std::abs(gx(s) - upper(s)) < 1e-6) ++cap.active_bounds;
+    if (std::abs(gx(s) - lower(s)) < 1e-5 || std::abs(gx(s) - upper(s)) < 1e-5) ++cap.active_bounds;
   cap.weights = x.head(C);
   cap.affine = x.tail(3);
   return cap;

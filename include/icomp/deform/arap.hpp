@@ -50,6 +50,11 @@ struct ArapConstraints {
   }
 };
 
+struct PrescribedRotations {
+  std::vector<int> vertices;               // cells whose rotation is fixed
+  std::vector<Eigen::Matrix3d> rotations;  // one per vertex
+};
+
 struct ArapResult {
   Eigen::MatrixXd V;                       // #V by 3 deformed positions
   std::vector<Eigen::Matrix3d> rotations;  // #V cell rotations R_i, fit to V (the last local step)
@@ -102,9 +107,17 @@ class ArapSolver {
     return solve(hard_positions, initial_guess, soft_targets, options_.stopping);
   }
 
+  // prescribed: cells whose rotation is given instead of fitted (the local step skips them); §7.1
+  // uses it to turn the surface frames at the loop vertices toward a target normal.
   Expected<ArapResult> solve(const Eigen::MatrixXd& hard_positions, const Eigen::MatrixXd& initial_guess,
-                             const Eigen::MatrixXd& soft_targets, const ArapStopping& stopping) const {
+                             const Eigen::MatrixXd& soft_targets, const ArapStopping& stopping,
+                             const PrescribedRotations& prescribed = {}) const {
     const int n = num_vertices();
+    if (prescribed.vertices.size() != prescribed.rotations.size())
+      return make_error(ErrorCode::InvalidArgument, "arap solve: one rotation per prescribed vertex is needed");
+    for (int v : prescribed.vertices)
+      if (v < 0 || v >= n)
+        return make_error(ErrorCode::InvalidArgument, "arap solve: prescribed rotation on missing vertex " + std::to_string(v));
     const int num_hard = static_cast<int>(constraints_.hard.size());
     const int num_soft = static_cast<int>(constraints_.soft.size());
     if (initial_guess.rows() != n || initial_guess.cols() != 3)
@@ -134,8 +147,13 @@ class ArapSolver {
     }
     ArapResult result;
     result.rotations.assign(n, Eigen::Matrix3d::Identity());
+    std::vector<char> fixed_rotation(n, 0);
+    for (size_t c = 0; c < prescribed.vertices.size(); ++c) {
+      fixed_rotation[prescribed.vertices[c]] = 1;
+      result.rotations[prescribed.vertices[c]] = prescribed.rotations[c];
+    }
     RowMatrix rhs(num_free_, 3);
-    double energy = local_step(X, soft_rows, result.rotations, &rhs);
+    double energy = local_step(X, soft_rows, result.rotations, &rhs, true, &fixed_rotation);
     result.energy_history.push_back(energy);
     // With every vertex hard there is nothing to solve for.
     result.converged = energy <= stopping.absolute_energy_tolerance || num_free_ == 0;
@@ -147,7 +165,7 @@ class ArapSolver {
         if (free_index_[i] >= 0) X.row(i) = x_free.row(free_index_[i]);
       ++result.iterations;
       const double previous = energy;
-      energy = local_step(X, soft_rows, result.rotations, &rhs);
+      energy = local_step(X, soft_rows, result.rotations, &rhs, true, &fixed_rotation);
       result.energy_history.push_back(energy);
       result.converged = energy <= stopping.absolute_energy_tolerance ||
                          previous - energy <= stopping.relative_energy_tolerance * previous;
@@ -316,10 +334,10 @@ class ArapSolver {
   // given it also fills the free rows of the next global step's right-hand side
   //   b_i = Σ_j w_ij (W_i R_i + W_j R_j)(p_i − p_j).
   double local_step(const RowMatrix& X, const RowMatrix& soft_rows, std::vector<Eigen::Matrix3d>& R,
-                    RowMatrix* rhs, bool with_soft = true) const {
+                    RowMatrix* rhs, bool with_soft = true, const std::vector<char>* fixed_rotation = nullptr) const {
     const int n = num_vertices();
     for (int i = 0; i < n; ++i) {
-      if (start_[i] == start_[i + 1]) continue;
+      if (start_[i] == start_[i + 1] || (fixed_rotation && (*fixed_rotation)[i])) continue;
       Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
       const Eigen::Vector3d xi = X.row(i).transpose();
       for (int k = start_[i]; k < start_[i + 1]; ++k) {

@@ -17,10 +17,21 @@ inline Expected<std::string> read_file(const std::string& path) {
   std::FILE* file = std::fopen(path.c_str(), "rb");
   if (!file)
     return make_error(ErrorCode::Io, path + ": cannot open for reading: " + std::strerror(errno));
+  // Read at the size the file reports, then on until EOF (pipes report none; files may grow).
   std::string bytes;
-  char chunk[1 << 16];
-  size_t n;
-  while ((n = std::fread(chunk, 1, sizeof chunk, file)) > 0) bytes.append(chunk, n);
+  if (std::fseek(file, 0, SEEK_END) == 0) {
+    const long size = std::ftell(file);
+    if (size > 0) bytes.resize(static_cast<size_t>(size));
+    std::rewind(file);
+  }
+  size_t used = std::fread(&bytes[0], 1, bytes.size(), file);
+  for (;;) {
+    if (used == bytes.size()) bytes.resize(bytes.size() + 4096);
+    const size_t n = std::fread(&bytes[used], 1, bytes.size() - used, file);
+    if (n == 0) break;
+    used += n;
+  }
+  bytes.resize(used);
   const bool failed = std::ferror(file) != 0;
   std::fclose(file);
   if (failed) return make_error(ErrorCode::Io, path + ": read failed");

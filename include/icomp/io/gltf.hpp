@@ -245,24 +245,37 @@ inline std::string directory_of(const std::string& path) {
   return slash == std::string::npos ? std::string() : path.substr(0, slash);
 }
 
-}  // namespace io_detail
+// Parsing bytes from memory must not reach the file system through a buffer's uri.
+inline tinygltf::FsCallbacks no_file_access() {
+  tinygltf::FsCallbacks fs;
+  fs.FileExists = [](const std::string&, void*) { return false; };
+  fs.ExpandFilePath = [](const std::string& path, void*) { return path; };
+  fs.ReadWholeFile = [](std::vector<unsigned char>*, std::string* err, const std::string& path, void*) {
+    if (err) *err = "external buffer " + path + " cannot be read from memory";
+    return false;
+  };
+  fs.WriteWholeFile = [](std::string* err, const std::string&, const std::vector<unsigned char>&, void*) {
+    if (err) *err = "no file access";
+    return false;
+  };
+  fs.user_data = nullptr;
+  return fs;
+}
 
-// .glb (binary) or .gltf (JSON, buffers embedded or next to the file), by the file name. The
-// default scene's node transforms are applied; exactly coincident vertices are welded, since
-// exporters split vertices along primitive, UV and normal seams.
-inline Expected<Mesh> read_gltf_bytes(std::string_view bytes, const std::string& filename) {
+inline Expected<Mesh> read_gltf(std::string_view bytes, const std::string& filename, bool allow_files) {
   tinygltf::Model model;
   tinygltf::TinyGLTF loader;
+  if (!allow_files) loader.SetFsCallbacks(no_file_access());
   std::string err, warn;
   bool loaded;
   if (extension_of(filename) == ".glb") {
-    ICOMP_TRY(io_detail::check_glb_container(bytes, filename));
+    ICOMP_TRY(check_glb_container(bytes, filename));
     loaded = loader.LoadBinaryFromMemory(&model, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
-                                         static_cast<unsigned int>(bytes.size()), io_detail::directory_of(filename));
+                                         static_cast<unsigned int>(bytes.size()), directory_of(filename));
   } else {
     if (bytes.empty()) return make_error(ErrorCode::Parse, filename + ": empty file");
     loaded = loader.LoadASCIIFromString(&model, &err, &warn, bytes.data(), static_cast<unsigned int>(bytes.size()),
-                                        io_detail::directory_of(filename));
+                                        directory_of(filename));
   }
   if (!loaded) {
     while (!err.empty() && (err.back() == '\n' || err.back() == ' ')) err.pop_back();
@@ -271,7 +284,7 @@ inline Expected<Mesh> read_gltf_bytes(std::string_view bytes, const std::string&
   for (const std::string& ext : model.extensionsRequired)
     if (ext != "KHR_materials_unlit" && ext != "KHR_texture_transform")
       return make_error(ErrorCode::Parse, filename + ": requires unsupported extension " + ext);
-  io_detail::GltfMeshBuilder builder(model, filename);
+  GltfMeshBuilder builder(model, filename);
   const int scene = model.defaultScene >= 0 ? model.defaultScene : model.scenes.empty() ? -1 : 0;
   if (scene >= static_cast<int>(model.scenes.size()))
     return make_error(ErrorCode::Parse, filename + ": default scene " + std::to_string(scene) + " does not exist");
@@ -283,9 +296,20 @@ inline Expected<Mesh> read_gltf_bytes(std::string_view bytes, const std::string&
   return builder.finish();
 }
 
+}  // namespace io_detail
+
+// .glb (binary) or .gltf (JSON) by the file name; buffers must be embedded (data: URIs or the GLB
+// chunk), since bytes in memory have no directory. The default scene's node transforms are
+// applied; exactly coincident vertices are welded, since exporters split vertices along
+// primitive, UV and normal seams.
+inline Expected<Mesh> read_gltf_bytes(std::string_view bytes, const std::string& filename) {
+  return io_detail::read_gltf(bytes, filename, false);
+}
+
+// From a file: a .gltf may also reference .bin buffers next to it.
 inline Expected<Mesh> read_gltf(const std::string& path) {
   ICOMP_TRY_ASSIGN(const std::string bytes, read_file(path));
-  return read_gltf_bytes(bytes, path);
+  return io_detail::read_gltf(bytes, path, true);
 }
 
 struct GlbWriteOptions {

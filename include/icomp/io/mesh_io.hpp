@@ -36,6 +36,7 @@ inline Expected<Mesh> read_mesh_bytes(std::string_view bytes, const std::string&
 
 // Mesh.name is the file name without its directory.
 inline Expected<Mesh> read_mesh(const std::string& path) {
+  if (extension_of(path) == ".gltf") return read_gltf(path);  // may reference .bin files beside it
   ICOMP_TRY_ASSIGN(const std::string bytes, read_file(path));
   return read_mesh_bytes(bytes, path);
 }

@@ -24,7 +24,14 @@ struct CommonLoopOptions {
   // The strict order t[m,k] < t[m,k+1] is imposed as increments >= min_increment_fraction / K.
   double min_increment_fraction = 0.01;
   int max_rounds = 50;        // segment-switching rounds (see initial_common_loop)
-  InteriorPointOptions solver;
+  // A tight KKT tolerance drives mu low enough that every active segment end is seen as one.
+  InteriorPointOptions solver = tight_solver_options();
+
+  static InteriorPointOptions tight_solver_options() {
+    InteriorPointOptions o;
+    o.tolerance = 1e-10;
+    return o;
+  }
 };
 
 struct CommonLoop {
@@ -373,7 +380,7 @@ inline Expected<CommonLoop> initial_common_loop(const std::vector<Eigen::MatrixX
     for (int i = 0; i < n; ++i) {
       const int m = i / K, k = i % K, q = e.segment[i];
       // On a segment end: the barrier keeps an active bound's slack near mu / z, far below this.
-      const double a = nlp.x_lower[i], b = nlp.x_upper[i], tol = 1e-4 * (b - a);
+      const double a = nlp.x_lower[i], b = nlp.x_upper[i], tol = 1e-3 * (b - a);
       if (t[i] >= b - tol) {
         if (e.partial(res, t, m, k, e.loop(m).tangent(q + 1)) + constraint_force[i] < 0) {
           e.segment[i] = q + 1;

@@ -133,8 +133,7 @@ inline bool ray_triangle_intersection(const Eigen::Vector3d& origin, const Eigen
 namespace detail {
 
 // Flat 4-wide bounding-volume hierarchy with one primitive per leaf. A node stores the boxes of its
-// up to four children side by side (float, rounded outwards; compared in double, so the bounds stay
-// exact), which lets one visit test four boxes in a vectorisable loop. A child code ≥ 0 is a node,
+// up to four children side by side, which lets one visit test four boxes in a vectorisable loop. A child code ≥ 0 is a node,
 // < 0 the leaf slot ~code (primitive order[slot]). Built top-down: a node's range is cut by median
 // splits on the longest centroid axis (ties broken by primitive id) into up to four parts, so the
 // tree, and every query result, is the same on every platform and standard library. Traversals use
@@ -143,13 +142,13 @@ class Bvh {
  public:
   static constexpr int kWidth = 4;
   struct Node {
-    float lo[3][kWidth], hi[3][kWidth];  // [axis][child]
+    double lo[3][kWidth], hi[3][kWidth];  // [axis][child]
     int32_t child[kWidth];
     int32_t count;
   };
-  // Every split at most halves (rounding up) a part, so depth ≤ 1 + log2(#primitives) ≤ 32; a
-  // visit pops one entry and pushes at most four.
-  static constexpr int kMaxStack = 3 * 33 + 1;
+  // A split leaves at most 3/4 of a part on either side and a node splits at least once, so the
+  // depth is at most log_{4/3}(2^31) < 75; a visit pops one entry and pushes at most four.
+  static constexpr int kMaxStack = 3 * 75 + 1;
 
   // lo, hi: the primitives' boxes; centroid: their centres.
   void build(const std::vector<std::array<double, 3>>& lo, const std::vector<std::array<double, 3>>& hi,
@@ -161,21 +160,28 @@ class Bvh {
     root_ = kNone;
     if (n == 0) return;
     nodes_.reserve(n / 2 + 1);
-    auto bounds = [&](int begin, int end, float* box_lo, float* box_hi, int stride) {
+    auto bounds = [&](int begin, int end, double* box_lo, double* box_hi, int stride) {
       for (int k = 0; k < 3; ++k) {
         double l = std::numeric_limits<double>::infinity(), h = -l;
         for (int i = begin; i < end; ++i) {
           l = std::min(l, lo[order_[i]][k]);
           h = std::max(h, hi[order_[i]][k]);
         }
-        // A relative 1e-12 on top of the outward float rounding: the ray test's slack may put a hit
-        // that far outside a face's exact box.
+        // Grown by a relative 1e-12: the ray test's slack may put a hit that far outside a face's
+        // exact box, and the slab test's rounding must not reject a hit on the box boundary.
         const double pad = 1e-12 * (std::abs(l) + std::abs(h) + (h - l));
-        box_lo[k * stride] = round_down(l - pad);
-        box_hi[k * stride] = round_up(h + pad);
+        box_lo[k * stride] = l - pad;
+        box_hi[k * stride] = h + pad;
       }
     };
+    // Binary split of order[begin, end): the binned surface-area heuristic over the three axes,
+    // restricted to cuts leaving at least a quarter on each side (so the depth stays below
+    // log_{4/3} #primitives and the traversal stack bounded); the median of the longest centroid
+    // axis when no bin boundary qualifies.
+    std::vector<int> scratch;
     auto split = [&](int begin, int end) {
+      constexpr int kBins = 16;
+      const int count = end - begin;
       double clo[3], chi[3];
       for (int k = 0; k < 3; ++k) {
         clo[k] = std::numeric_limits<double>::infinity();
@@ -185,10 +191,66 @@ class Bvh {
           chi[k] = std::max(chi[k], centroid[order_[i]][k]);
         }
       }
+      auto bin_of = [&](int prim, int k) {
+        const int b = static_cast<int>((centroid[prim][k] - clo[k]) / (chi[k] - clo[k]) * kBins);
+        return std::clamp(b, 0, kBins - 1);
+      };
+      double best_cost = std::numeric_limits<double>::infinity();
+      int best_axis = -1, best_bin = -1;
+      for (int k = 0; k < 3; ++k) {
+        if (!(chi[k] > clo[k])) continue;
+        int bin_count[kBins] = {};
+        double bin_lo[kBins][3], bin_hi[kBins][3];
+        for (int b = 0; b < kBins; ++b)
+          for (int j = 0; j < 3; ++j) {
+            bin_lo[b][j] = std::numeric_limits<double>::infinity();
+            bin_hi[b][j] = -bin_lo[b][j];
+          }
+        for (int i = begin; i < end; ++i) {
+          const int prim = order_[i], b = bin_of(prim, k);
+          ++bin_count[b];
+          for (int j = 0; j < 3; ++j) {
+            bin_lo[b][j] = std::min(bin_lo[b][j], lo[prim][j]);
+            bin_hi[b][j] = std::max(bin_hi[b][j], hi[prim][j]);
+          }
+        }
+        auto area = [](const double* l, const double* h) {
+          const double x = h[0] - l[0], y = h[1] - l[1], z = h[2] - l[2];
+          return x * y + y * z + z * x;
+        };
+        // Right-side areas for cuts after bin b (b = 0 .. kBins-2).
+        double right_area[kBins];
+        double rlo[3], rhi[3];
+        for (int j = 0; j < 3; ++j) rlo[j] = std::numeric_limits<double>::infinity(), rhi[j] = -rlo[j];
+        for (int b = kBins - 1; b > 0; --b) {
+          for (int j = 0; j < 3; ++j) rlo[j] = std::min(rlo[j], bin_lo[b][j]), rhi[j] = std::max(rhi[j], bin_hi[b][j]);
+          right_area[b - 1] = area(rlo, rhi);
+        }
+        double llo[3], lhi[3];
+        for (int j = 0; j < 3; ++j) llo[j] = std::numeric_limits<double>::infinity(), lhi[j] = -llo[j];
+        int left = 0;
+        for (int b = 0; b + 1 < kBins; ++b) {
+          left += bin_count[b];
+          for (int j = 0; j < 3; ++j) llo[j] = std::min(llo[j], bin_lo[b][j]), lhi[j] = std::max(lhi[j], bin_hi[b][j]);
+          if (4 * left < count || 4 * (count - left) < count) continue;
+          const double cost = area(llo, lhi) * left + right_area[b] * (count - left);
+          if (cost < best_cost) best_cost = cost, best_axis = k, best_bin = b;
+        }
+      }
+      if (best_axis >= 0) {
+        scratch.clear();
+        int mid = begin;
+        for (int i = begin; i < end; ++i) {
+          if (bin_of(order_[i], best_axis) <= best_bin) order_[mid++] = order_[i];
+          else scratch.push_back(order_[i]);
+        }
+        std::copy(scratch.begin(), scratch.end(), order_.begin() + mid);
+        return mid;
+      }
       int axis = 0;
       for (int k = 1; k < 3; ++k)
         if (chi[k] - clo[k] > chi[axis] - clo[axis]) axis = k;
-      const int mid = begin + (end - begin) / 2;
+      const int mid = begin + count / 2;
       std::nth_element(order_.begin() + begin, order_.begin() + mid, order_.begin() + end, [&](int x, int y) {
         return centroid[x][axis] < centroid[y][axis] || (centroid[x][axis] == centroid[y][axis] && x < y);
       });
@@ -226,7 +288,7 @@ class Bvh {
       node.count = count;
       for (int i = 0; i < kWidth; ++i) {
         node.child[i] = kNone;
-        for (int k = 0; k < 3; ++k) node.lo[k][i] = node.hi[k][i] = 0.0f;
+        for (int k = 0; k < 3; ++k) node.lo[k][i] = node.hi[k][i] = 0.0;
       }
       for (int i = 0; i < count; ++i) bounds(parts[i].first, parts[i].second, &node.lo[0][i], &node.hi[0][i], kWidth);
       nodes_.push_back(node);
@@ -242,11 +304,11 @@ class Bvh {
   template <class Bound, class Leaf>
   void nearest(const Eigen::Vector3d& p, Bound&& bound, Leaf&& leaf) const {
     if (root_ == kNone) return;
-    std::pair<double, int> stack[kMaxStack];
+    Entry stack[kMaxStack];
     int top = 0;
     double d2 = 0.0;
     for (int k = 0; k < 3; ++k) {
-      const double e = std::max(std::max(double(root_lo_[k]) - p[k], p[k] - double(root_hi_[k])), 0.0);
+      const double e = std::max(std::max(root_lo_[k] - p[k], p[k] - root_hi_[k]), 0.0);
       d2 += e * e;
     }
     stack[top++] = {d2, root_};
@@ -261,10 +323,10 @@ class Bvh {
       double box[kWidth] = {0.0, 0.0, 0.0, 0.0};
       for (int k = 0; k < 3; ++k)
         for (int i = 0; i < kWidth; ++i) {
-          const double e = std::max(std::max(double(node.lo[k][i]) - p[k], p[k] - double(node.hi[k][i])), 0.0);
+          const double e = std::max(std::max(node.lo[k][i] - p[k], p[k] - node.hi[k][i]), 0.0);
           box[i] += e * e;
         }
-      push_sorted(node, box, bound(), stack, top);
+      push_children(node, box, bound(), stack, top);
     }
   }
 
@@ -279,7 +341,7 @@ class Bvh {
       inv_dir[k] = flat[k] ? 0.0 : 1.0 / dir[k];
     }
     // Entry parameter of the ray into a box within [0, t_max], or +inf when it misses.
-    auto enter = [&](const float* lo, const float* hi, int stride, double t_max) {
+    auto enter = [&](const double* lo, const double* hi, int stride, double t_max) {
       double t0 = 0.0, t1 = t_max;
       for (int k = 0; k < 3; ++k) {
         const double l = lo[k * stride], h = hi[k * stride];
@@ -294,7 +356,7 @@ class Bvh {
       }
       return t0 <= t1 ? t0 : std::numeric_limits<double>::infinity();
     };
-    std::pair<double, int> stack[kMaxStack];
+    Entry stack[kMaxStack];
     int top = 0;
     const double t_root = enter(root_lo_, root_hi_, 1, bound());
     if (t_root == std::numeric_limits<double>::infinity()) return;
@@ -311,40 +373,37 @@ class Bvh {
       double box[kWidth];
       for (int i = 0; i < kWidth; ++i)
         box[i] = i < node.count ? enter(&node.lo[0][i], &node.hi[0][i], kWidth, b) : std::numeric_limits<double>::infinity();
-      push_sorted(node, box, b, stack, top);
+      push_children(node, box, b, stack, top);
     }
   }
 
  private:
   static constexpr int kNone = std::numeric_limits<int32_t>::max();
+  struct Entry {  // a stack entry: a child's key (squared distance or ray entry) and its code
+    double key;
+    int code;
+  };
 
-  // Pushes the children whose key is within bound, farthest first (the nearest is popped next);
-  // equal keys keep child order.
-  static void push_sorted(const Node& node, const double* key, double bound, std::pair<double, int>* stack, int& top) {
-    std::pair<double, int> kept[kWidth];
-    int m = 0;
+  // Pushes the children whose key is within bound, the nearest last so that it is popped next
+  // (the others are pruned again when popped; fully sorting them costs more than it saves).
+  static void push_children(const Node& node, const double* key, double bound, Entry* stack, int& top) {
+    int nearest = -1;
     for (int i = 0; i < node.count; ++i) {
       if (!(key[i] <= bound)) continue;
-      int j = m++;
-      for (; j > 0 && kept[j - 1].first < key[i]; --j) kept[j] = kept[j - 1];
-      kept[j] = {key[i], node.child[i]};
+      if (nearest < 0 || key[i] < key[nearest]) {
+        if (nearest >= 0) stack[top++] = {key[nearest], node.child[nearest]};
+        nearest = i;
+      } else {
+        stack[top++] = {key[i], node.child[i]};
+      }
     }
-    for (int i = 0; i < m; ++i) stack[top++] = kept[i];
-  }
-
-  static float round_down(double x) {
-    const float f = static_cast<float>(x);
-    return static_cast<double>(f) <= x ? f : std::nextafter(f, -std::numeric_limits<float>::infinity());
-  }
-  static float round_up(double x) {
-    const float f = static_cast<float>(x);
-    return static_cast<double>(f) >= x ? f : std::nextafter(f, std::numeric_limits<float>::infinity());
+    if (nearest >= 0) stack[top++] = {key[nearest], node.child[nearest]};
   }
 
   std::vector<Node> nodes_;
   std::vector<int> order_;  // leaf slot → primitive id
   int root_ = kNone;
-  float root_lo_[3] = {0, 0, 0}, root_hi_[3] = {0, 0, 0};
+  double root_lo_[3] = {0, 0, 0}, root_hi_[3] = {0, 0, 0};
 };
 
 }  // namespace detail

@@ -1,0 +1,150 @@
+// A built kit as files (the §6 hand-off): kit.json, report.json, per component STL, GLB and 3MF,
+// and per mesh a distortion heat-map GLB (Fig. 23). The same bytes serve the CLI (written to a
+// folder) and the wasm module (returned to the page); reading a kit back loads component geometry.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "icomp/assembly/kit.hpp"
+#include "icomp/core/error.hpp"
+#include "icomp/io/file.hpp"
+#include "icomp/io/gltf.hpp"
+#include "icomp/io/mesh_io.hpp"
+#include "icomp/io/stl.hpp"
+#include "icomp/io/threemf.hpp"
+#include "icomp/pipeline.hpp"
+
+namespace icomp {
+
+struct FileEntry {
+  std::string path;   // relative to the kit folder, '/'-separated
+  std::string bytes;
+};
+
+// report.json: what every stage measured. Timings make it differ between runs; the kit itself
+// (kit.json and the component files) is byte-identical for the same input and options.
+inline nlohmann::json build_report_json(const KitBuild& build, double peak_memory_mb = -1) {
+  using nlohmann::json;
+  const BuildReport& r = build.report;
+  json meshes = json::array(), borders = json::array(), components = json::array(), stages = json::array();
+  for (const MeshReport& m : r.meshes)
+    meshes.push_back({{"name", m.name}, {"vertices", m.vertices}, {"faces", m.faces}, {"arap_energy", m.arap_energy},
+                      {"max_displacement_rel", m.max_displacement_rel}, {"mean_displacement_rel", m.mean_displacement_rel}});
+  for (const BorderReport& b : r.borders)
+    borders.push_back({{"name", b.name}, {"meshes", b.meshes}, {"E_dis_initial", b.E_dis_initial},
+                       {"E_dis_final", b.E_dis_final}, {"contour_iterations", b.contour_iterations},
+                       {"common_loop_vertices", b.common_loop_vertices},
+                       {"max_loop_mismatch_rel", b.max_loop_mismatch_rel}, {"has_connector", b.has_connector}});
+  for (const ComponentReport& c : r.components) {
+    const int k = build.kit.component_index(c.mesh, c.slot);
+    const std::string file = k >= 0 && build.kit.components[k].files.count("stl") ? build.kit.components[k].files.at("stl") : "";
+    components.push_back({{"id", c.id}, {"file", file}, {"mesh", c.mesh}, {"slot", c.slot}, {"watertight", c.watertight},
+                          {"genus", c.genus}, {"volume_mm3", c.volume_mm3}});
+  }
+  for (const StageReport& s : r.stages) stages.push_back({{"name", s.name}, {"seconds", s.seconds}});
+  json out = {{"meshes", meshes}, {"borders", borders}, {"components", components}, {"stages", stages},
+              {"total_seconds", r.total_seconds}, {"mm_per_unit", r.mm_per_unit},
+              {"total_arap_energy", r.total_arap_energy},
+              {"combinations", static_cast<double>(count_combinations(build.kit))}};
+  if (peak_memory_mb >= 0) out["peak_memory_mb"] = peak_memory_mb;
+  return out;
+}
+
+namespace kit_io_detail {
+
+inline std::string component_file_stem(const KitComponent& c) {
+  std::string s = "components/" + c.mesh + "_" + c.slot;
+  for (char& ch : s)
+    if (ch == '|' || ch == ' ' || ch == '\\' || ch == ':') ch = '_';
+  return s;
+}
+
+// Blue (no distortion) → white → red (the collection's 95th-percentile distortion and above).
+inline Eigen::MatrixXd heat_colors(const Eigen::VectorXd& value, double high) {
+  Eigen::MatrixXd C(value.size(), 3);
+  for (Eigen::Index i = 0; i < value.size(); ++i) {
+    const double t = high > 0 ? std::min(1.0, value(i) / high) : 0.0;
+    if (t < 0.5) C.row(i) << 2 * t, 2 * t, 1.0;
+    else C.row(i) << 1.0, 2 - 2 * t, 2 - 2 * t;
+  }
+  return C;
+}
+
+}  // namespace kit_io_detail
+
+// Every file of the kit folder. Sets each component's `files` entries in `build.kit` first.
+inline Expected<std::vector<FileEntry>> kit_files(KitBuild& build, double peak_memory_mb = -1) {
+  using namespace kit_io_detail;
+  std::vector<FileEntry> files;
+  for (KitComponent& c : build.kit.components) {
+    const std::string stem = component_file_stem(c);
+    c.files = {{"stl", stem + ".stl"}, {"glb", stem + ".glb"}, {"3mf", stem + ".3mf"}};
+    files.push_back({c.files["stl"], write_stl_binary(c.geometry)});
+    ICOMP_TRY_ASSIGN(std::string glb, write_glb_bytes(c.geometry));
+    files.push_back({c.files["glb"], std::move(glb)});
+    ICOMP_TRY_ASSIGN(std::string threemf, threemf_bytes(c.geometry));
+    files.push_back({c.files["3mf"], std::move(threemf)});
+  }
+  std::vector<double> all;
+  for (const Eigen::VectorXd& d : build.distortion) all.insert(all.end(), d.data(), d.data() + d.size());
+  double high = 0;
+  if (!all.empty()) {
+    std::nth_element(all.begin(), all.begin() + all.size() * 95 / 100, all.end());
+    high = all[all.size() * 95 / 100];
+  }
+  for (size_t m = 0; m < build.deformed.size() && m < build.distortion.size(); ++m) {
+    GlbWriteOptions colors;
+    colors.vertex_colors = heat_colors(build.distortion[m], high);
+    Mesh heat = build.deformed[m];
+    heat.V *= build.report.mm_per_unit;
+    ICOMP_TRY_ASSIGN(std::string glb, write_glb_bytes(heat, colors));
+    files.push_back({"heatmaps/" + build.kit.meshes[m] + ".glb", std::move(glb)});
+  }
+  files.push_back({"kit.json", kit_manifest_json(build.kit).dump(1) + "\n"});
+  files.push_back({"report.json", build_report_json(build, peak_memory_mb).dump(1) + "\n"});
+  return files;
+}
+
+// A kit from its files (kit.json plus the component STL or GLB files it names), e.g. a folder the
+// CLI wrote or files the page uploaded. `where` names the kit in errors.
+inline Expected<Kit> kit_from_files(const std::map<std::string, std::string>& files, const std::string& where) {
+  const auto manifest = files.find("kit.json");
+  if (manifest == files.end()) return make_error(ErrorCode::Io, where + ": no kit.json");
+  ICOMP_TRY_ASSIGN(Kit kit, parse_kit_manifest(manifest->second, where + "/kit.json"));
+  for (KitComponent& c : kit.components) {
+    bool loaded = false;
+    for (const char* format : {"glb", "stl"}) {
+      const auto name = c.files.find(format);
+      if (name == c.files.end()) continue;
+      const auto bytes = files.find(name->second);
+      if (bytes == files.end()) continue;
+      ICOMP_TRY_ASSIGN(c.geometry, read_mesh_bytes(bytes->second, where + "/" + name->second));
+      loaded = true;
+      break;
+    }
+    if (!loaded) return make_error(ErrorCode::Io, where + ": component \"" + c.id + "\" has no STL or GLB file in the kit");
+  }
+  return kit;
+}
+
+// Reads kit.json and the component files it names from a folder.
+inline Expected<Kit> read_kit(const std::string& dir) {
+  ICOMP_TRY_ASSIGN(std::string manifest, read_file(dir + "/kit.json"));
+  ICOMP_TRY_ASSIGN(Kit listing, parse_kit_manifest(manifest, dir + "/kit.json"));
+  std::map<std::string, std::string> files{{"kit.json", manifest}};
+  for (const KitComponent& c : listing.components) {
+    const auto glb = c.files.find("glb");
+    const auto stl = c.files.find("stl");
+    const std::string name = glb != c.files.end() ? glb->second : stl != c.files.end() ? stl->second : "";
+    if (name.empty()) continue;
+    ICOMP_TRY_ASSIGN(files[name], read_file(dir + "/" + name));
+  }
+  return kit_from_files(files, dir);
+}
+
+}  // namespace icomp

@@ -1,0 +1,455 @@
+// build_kit: the whole run from a Collection to a printable Kit — §4 contour optimization, §5.1
+// initial common loops, §5.2 joint refinement, §6 partition, caps and connectors — each stage
+// plain data in, plain data out, with progress, cancellation and a report of what it measured.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "icomp/assembly/kit.hpp"
+#include "icomp/collection/collection.hpp"
+#include "icomp/components/partition.hpp"
+#include "icomp/components/print_scale.hpp"
+#include "icomp/components/seal.hpp"
+#include "icomp/components/watertight.hpp"
+#include "icomp/contour/contour_flow.hpp"
+#include "icomp/contour/local_frame.hpp"
+#include "icomp/core/error.hpp"
+#include "icomp/core/progress.hpp"
+#include "icomp/core/topology.hpp"
+#include "icomp/deform/joint_refinement.hpp"
+#include "icomp/deform/rotation_fit.hpp"
+#include "icomp/loops/common_loop.hpp"
+
+namespace icomp {
+
+struct BuildOptions {
+  ContourOptions contour;             // §4; contour.optimize = false keeps the semantic borders
+  CommonLoopOptions common_loop;      // §5.1
+  JointRefinementOptions refinement;  // §5.2
+  ComponentsOptions components;       // §6 caps and connectors (millimetres)
+  PrintScaleOptions print;            // assembled print height in millimetres (default 80)
+  std::map<std::string, Eigen::VectorXd> vertex_weights;  // §7.3 painted weights per mesh name (#V)
+  int loop_frame_samples = 64;        // uniform samples a loop's local frame is fitted to
+};
+
+struct MeshReport {
+  std::string name;
+  int vertices = 0, faces = 0;
+  double arap_energy = 0;           // normalized E_def^m after §5.2
+  double max_displacement_rel = 0;  // max ‖V' − V‖ / bbox diagonal
+  double mean_displacement_rel = 0;
+};
+
+struct BorderReport {
+  std::string name;
+  int meshes = 0;
+  double E_dis_initial = 0, E_dis_final = 0;  // §4 objective before and after (snapped loops)
+  int contour_iterations = 0;
+  int common_loop_vertices = 0;
+  double max_loop_mismatch_rel = 0;           // §5.2 interchangeability, relative to the bbox diagonal
+  bool has_connector = false;
+};
+
+struct ComponentReport {
+  std::string id, mesh, slot;
+  bool watertight = false;
+  int genus = -1;
+  double volume_mm3 = 0;
+};
+
+struct StageReport {
+  std::string name;
+  double seconds = 0;
+};
+
+struct BuildReport {
+  std::vector<MeshReport> meshes;
+  std::vector<BorderReport> borders;
+  std::vector<ComponentReport> components;
+  std::vector<StageReport> stages;
+  double total_seconds = 0;
+  double mm_per_unit = 1;       // print scale applied to the aligned collection
+  double total_arap_energy = 0; // Σ_m w_m E_def^m
+};
+
+struct KitBuild {
+  Kit kit;                              // components carry their geometry (millimetres)
+  BuildReport report;
+  std::vector<Mesh> deformed;           // per mesh, the deformed mesh in the collection frame (model units)
+  std::vector<Eigen::VectorXd> distortion;  // per mesh, per-vertex ARAP cell energy (the Fig. 23 heat map)
+};
+
+namespace pipeline_detail {
+
+inline double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+inline std::string stem(const std::string& name) {
+  const size_t slash = name.find_last_of("/\\");
+  std::string s = slash == std::string::npos ? name : name.substr(slash + 1);
+  const size_t dot = s.find_last_of('.');
+  return dot == std::string::npos || dot == 0 ? s : s.substr(0, dot);
+}
+
+// Restricts a border's intermediate zone to the part of each region that is nearer (in face hops)
+// to this border than to the region's other borders, so that two borders of one region (torso|head,
+// torso|leg) never move into the same faces and their new loops cannot cross. Returns #F sides:
+// 0 = slot_a, 1 = slot_b, -1 = elsewhere or nearer another border.
+inline Eigen::VectorXi border_sides(const Topology& topology, const Eigen::VectorXi& face_slot,
+                                    const std::vector<Border>& borders, int mesh, int border) {
+  const int nf = static_cast<int>(face_slot.size());
+  const Border& b = borders[border];
+  // Multi-source BFS over the dual graph from the faces touching each border of slot_a or slot_b.
+  std::vector<int> owner(nf, -1), queue;
+  queue.reserve(nf);
+  for (size_t o = 0; o < borders.size(); ++o) {
+    const Border& other = borders[o];
+    const bool shares = other.slot_a == b.slot_a || other.slot_b == b.slot_a ||
+                        other.slot_a == b.slot_b || other.slot_b == b.slot_b;
+    if (!shares || other.loops[mesh].empty()) continue;
+    const std::vector<int>& loop = other.loops[mesh];
+    for (size_t i = 0; i < loop.size(); ++i) {
+      const int e = topology.edge_between(loop[i], loop[(i + 1) % loop.size()]);
+      if (e < 0) continue;
+      for (int k = 0; k < 2; ++k) {
+        const int f = topology.EF(e, k);
+        if (f >= 0 && owner[f] < 0) { owner[f] = static_cast<int>(o); queue.push_back(f); }
+      }
+    }
+  }
+  for (size_t head = 0; head < queue.size(); ++head) {
+    const int f = queue[head];
+    for (int k = 0; k < 3; ++k) {
+      const int g = topology.opposite_face(topology.FE(f, k), f);
+      if (g >= 0 && owner[g] < 0 && face_slot(g) == face_slot(f)) { owner[g] = owner[f]; queue.push_back(g); }
+    }
+  }
+  Eigen::VectorXi side = Eigen::VectorXi::Constant(nf, -1);
+  for (int f = 0; f < nf; ++f) {
+    if (owner[f] != border) continue;
+    if (face_slot(f) == b.slot_a) side(f) = 0;
+    else if (face_slot(f) == b.slot_b) side(f) = 1;
+  }
+  // Faces of the two slots that BFS did not reach (cut off by other borders) keep their side but
+  // stay outside the zone: the contour flow only moves inside faces reachable from the border.
+  return side;
+}
+
+// #n by 3 points at uniform arclength along the closed polyline P.
+inline Eigen::MatrixXd resample_closed(const Eigen::MatrixXd& P, int n) {
+  const Eigen::Index m = P.rows();
+  std::vector<double> cumulative(m + 1, 0.0);
+  for (Eigen::Index i = 0; i < m; ++i) cumulative[i + 1] = cumulative[i] + (P.row((i + 1) % m) - P.row(i)).norm();
+  Eigen::MatrixXd out(n, 3);
+  const double total = cumulative[m];
+  Eigen::Index seg = 0;
+  for (int k = 0; k < n; ++k) {
+    const double s = total * k / n;
+    while (seg + 1 < m && cumulative[seg + 1] <= s) ++seg;
+    const double len = cumulative[seg + 1] - cumulative[seg];
+    const double t = len > 0 ? (s - cumulative[seg]) / len : 0.0;
+    out.row(k) = (1 - t) * P.row(seg) + t * P.row((seg + 1) % m);
+  }
+  return out;
+}
+
+inline Eigen::MatrixXd loop_positions(const Eigen::MatrixXd& V, const std::vector<int>& loop) {
+  Eigen::MatrixXd P(static_cast<Eigen::Index>(loop.size()), 3);
+  for (size_t i = 0; i < loop.size(); ++i) P.row(static_cast<Eigen::Index>(i)) = V.row(loop[i]);
+  return P;
+}
+
+inline Eigen::Matrix4d to_matrix(const RigidMotion& motion, double scale = 1.0) {
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T.topLeftCorner<3, 3>() = motion.R;
+  T.topRightCorner<3, 1>() = scale * motion.s;
+  return T;
+}
+
+// Per-vertex ARAP cell energy Σ_j w_ij ‖(x_i − x_j) − R_i (p_i − p_j)‖² with R_i fitted, divided by
+// the cell's rest energy Σ_j w_ij ‖p_i − p_j‖²: a dimensionless local distortion for the heat map.
+inline Eigen::VectorXd vertex_distortion(const Eigen::MatrixXd& rest, const Eigen::MatrixXd& deformed,
+                                         const Eigen::MatrixXi& F) {
+  const int nv = static_cast<int>(rest.rows());
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(nv);
+  auto weights = cotangent_weights(rest, F);
+  if (!weights) return out;
+  const EdgeWeights& w = *weights;
+  std::vector<Eigen::Matrix3d> S(nv, Eigen::Matrix3d::Zero());
+  for (Eigen::Index e = 0; e < w.E.rows(); ++e) {
+    const int i = w.E(e, 0), j = w.E(e, 1);
+    const Eigen::Vector3d p = (rest.row(i) - rest.row(j)).transpose(), x = (deformed.row(i) - deformed.row(j)).transpose();
+    S[i] += w.w(e) * p * x.transpose();
+    S[j] += w.w(e) * p * x.transpose();
+  }
+  std::vector<Eigen::Matrix3d> R(nv);
+  for (int i = 0; i < nv; ++i) R[i] = closest_rotation(S[i]);
+  Eigen::VectorXd rest_energy = Eigen::VectorXd::Zero(nv);
+  for (Eigen::Index e = 0; e < w.E.rows(); ++e) {
+    const int i = w.E(e, 0), j = w.E(e, 1);
+    const Eigen::Vector3d p = (rest.row(i) - rest.row(j)).transpose(), x = (deformed.row(i) - deformed.row(j)).transpose();
+    out(i) += w.w(e) * (x - R[i] * p).squaredNorm();
+    out(j) += w.w(e) * (x - R[j] * p).squaredNorm();
+    rest_energy(i) += w.w(e) * p.squaredNorm();
+    rest_energy(j) += w.w(e) * p.squaredNorm();
+  }
+  for (int i = 0; i < nv; ++i) out(i) = rest_energy(i) > 0 ? out(i) / rest_energy(i) : 0.0;
+  return out;
+}
+
+}  // namespace pipeline_detail
+
+// The whole run. Stage names reported to `progress`: "contours", "common loops", "refinement",
+// "components". Fails (with every reason) when the collection is not buildable.
+inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOptions& options,
+                                    const Progress& progress = {}) {
+  using namespace pipeline_detail;
+  using clock = std::chrono::steady_clock;
+  ICOMP_TRY(collection_status(collection));
+  const auto run_start = clock::now();
+  const int num_meshes = static_cast<int>(collection.meshes.size());
+  const int num_borders = static_cast<int>(collection.borders.size());
+  KitBuild out;
+  BuildReport& report = out.report;
+  std::vector<Eigen::VectorXi> face_slot = collection.face_slot;
+  std::vector<Border> borders = collection.borders;
+  std::vector<Topology> topology;
+  for (const Mesh& m : collection.meshes) topology.push_back(build_topology(m));
+  report.borders.resize(num_borders);
+
+  // §4: move every border's loops until they are as alike as possible. All zones are restricted
+  // from the original borders first, so each border's result only touches its own faces.
+  auto stage_start = clock::now();
+  {
+    std::vector<std::vector<Eigen::VectorXi>> sides(num_borders, std::vector<Eigen::VectorXi>(num_meshes));
+    for (int b = 0; b < num_borders; ++b)
+      for (int m = 0; m < num_meshes; ++m)
+        if (!borders[b].loops[m].empty()) sides[b][m] = border_sides(topology[m], face_slot[m], collection.borders, m, b);
+    std::vector<Border> moved = borders;
+    for (int b = 0; b < num_borders; ++b) {
+      ICOMP_TRY(progress.report("contours", double(b) / num_borders));
+      std::vector<ContourInput> inputs;
+      std::vector<int> which;
+      for (int m = 0; m < num_meshes; ++m) {
+        if (borders[b].loops[m].empty()) continue;
+        inputs.emplace_back(collection.meshes[m], sides[b][m], borders[b].loops[m]);
+        which.push_back(m);
+      }
+      ContourOptions contour_options = options.contour;
+      contour_options.border_name = borders[b].name;
+      ICOMP_TRY_ASSIGN(BorderContours result, optimize_border_contours(inputs, contour_options));
+      for (size_t i = 0; i < which.size(); ++i) {
+        const int m = which[i];
+        moved[b].loops[m] = result.meshes[i].loop;
+        const Eigen::VectorXi& new_side = result.meshes[i].side;
+        for (Eigen::Index f = 0; f < new_side.size(); ++f) {
+          if (sides[b][m](f) < 0) continue;  // outside this border's restricted region: untouched
+          if (new_side(f) == 0) face_slot[m](f) = borders[b].slot_a;
+          else if (new_side(f) == 1) face_slot[m](f) = borders[b].slot_b;
+        }
+      }
+      BorderReport& br = report.borders[b];
+      br.name = borders[b].name;
+      br.meshes = static_cast<int>(which.size());
+      br.E_dis_initial = result.energy_before;
+      br.E_dis_final = options.contour.optimize ? result.energy_snapped : result.energy_before;
+      br.contour_iterations = result.iterations;
+    }
+    borders = std::move(moved);
+  }
+  report.stages.push_back({"contours", seconds_since(stage_start)});
+
+  // §5.1: per border, every loop in its local frame, then the constrained solve for the common loop.
+  stage_start = clock::now();
+  std::vector<Eigen::MatrixXd> common_loops(num_borders);
+  std::vector<LoopBinding> bindings;
+  for (int b = 0; b < num_borders; ++b) {
+    ICOMP_TRY(progress.report("common loops", double(b) / num_borders));
+    std::vector<int> which;
+    std::vector<Eigen::MatrixXd> world, samples;
+    Eigen::Vector3d mean_direction = Eigen::Vector3d::Zero();
+    for (int m = 0; m < num_meshes; ++m) {
+      if (borders[b].loops[m].empty()) continue;
+      which.push_back(m);
+      world.push_back(loop_positions(collection.meshes[m].V, borders[b].loops[m]));
+      samples.push_back(resample_closed(world.back(), options.loop_frame_samples));
+      const Eigen::Vector3d d = side0_to_side1_direction(samples.back());
+      if (d.norm() > 0) mean_direction += d.normalized();
+    }
+    const Eigen::Vector3d up = frame_up_axis(mean_direction, options.contour.frame);
+    std::vector<Eigen::MatrixXd> local(which.size());
+    for (size_t i = 0; i < which.size(); ++i) {
+      const LocalFrame frame = fit_local_frame(samples[i], side0_to_side1_direction(samples[i]), up, options.contour.frame);
+      local[i] = frame.points_to_local(world[i]);
+    }
+    auto solved = initial_common_loop(local, options.common_loop);
+    if (!solved) return solved.error().with_context("border " + borders[b].name);
+    const CommonLoop common = std::move(*solved);
+    common_loops[b] = common.V_c;
+    for (size_t i = 0; i < which.size(); ++i) {
+      const int m = which[i];
+      auto binding = make_loop_binding(m, b, borders[b].loops[m], collection.meshes[m].V, local[i], common.x[i], common.V_c);
+      if (!binding) return binding.error().with_context(collection.meshes[m].name + ", border " + borders[b].name);
+      bindings.push_back(std::move(*binding));
+    }
+    report.borders[b].common_loop_vertices = static_cast<int>(common.V_c.rows());
+  }
+  report.stages.push_back({"common loops", seconds_since(stage_start)});
+
+  // §5.2 (+ §7.3 weights): refine all common loops and deform every mesh jointly.
+  stage_start = clock::now();
+  std::vector<JointMesh> joint(num_meshes);
+  for (int m = 0; m < num_meshes; ++m) {
+    joint[m].name = collection.meshes[m].name;
+    joint[m].V = collection.meshes[m].V;
+    joint[m].F = collection.meshes[m].F;
+    joint[m].weight = m < static_cast<int>(collection.weights.size()) ? collection.weights[m] : 1.0;
+    const auto painted = options.vertex_weights.find(stem(collection.meshes[m].name));
+    if (painted != options.vertex_weights.end()) {
+      if (painted->second.size() != collection.meshes[m].V.rows())
+        return make_error(ErrorCode::InvalidArgument,
+                          collection.meshes[m].name + ": " + std::to_string(painted->second.size()) +
+                              " painted weights for " + std::to_string(collection.meshes[m].V.rows()) + " vertices");
+      joint[m].vertex_weights = painted->second;
+    }
+  }
+  ICOMP_TRY_ASSIGN(JointRefinementResult refined,
+                   joint_refinement(joint, common_loops, bindings, options.refinement, progress));
+  for (int m = 0; m < num_meshes; ++m) {
+    MeshReport mr;
+    mr.name = stem(collection.meshes[m].name);
+    mr.vertices = collection.meshes[m].num_vertices();
+    mr.faces = collection.meshes[m].num_faces();
+    mr.arap_energy = refined.mesh_energy[m];
+    mr.max_displacement_rel = refined.max_displacement[m];
+    mr.mean_displacement_rel = refined.mean_displacement[m];
+    report.meshes.push_back(mr);
+    Mesh deformed = collection.meshes[m];
+    deformed.V = refined.V[m];
+    out.distortion.push_back(vertex_distortion(collection.meshes[m].V, deformed.V, deformed.F));
+    out.deformed.push_back(std::move(deformed));
+  }
+  report.total_arap_energy = refined.energy;
+  for (int b = 0; b < num_borders; ++b) report.borders[b].max_loop_mismatch_rel = refined.max_loop_mismatch[b];
+  report.stages.push_back({"refinement", seconds_since(stage_start)});
+
+  // Print scale: the reference mesh's deformed height becomes print_height_mm; everything after
+  // this point (caps, connectors, exports) is in millimetres.
+  stage_start = clock::now();
+  ICOMP_TRY(progress.report("components", 0.0));
+  int reference = 0;
+  for (int m = 0; m < num_meshes; ++m)
+    if (m < static_cast<int>(collection.info.size()) && collection.info[m].reference) reference = m;
+  ICOMP_TRY_ASSIGN(const double mm, print_scale_factor(refined.V[reference], options.print));
+  report.mm_per_unit = mm;
+
+  // §6: partition every deformed mesh into one open component per slot.
+  std::vector<std::vector<Component>> parts(num_meshes);
+  std::vector<std::vector<int>> partition_index(num_meshes, std::vector<int>(num_borders, -1));
+  for (int m = 0; m < num_meshes; ++m) {
+    Mesh scaled = out.deformed[m];
+    scaled.V *= mm;
+    std::vector<PartitionBorder> pb;
+    for (int b = 0; b < num_borders; ++b)
+      if (!borders[b].loops[m].empty()) {
+        partition_index[m][b] = static_cast<int>(pb.size());
+        pb.push_back({borders[b].name, borders[b].slot_a, borders[b].slot_b, borders[b].loops[m]});
+      }
+    ICOMP_TRY_ASSIGN(parts[m], partition_mesh(scaled, face_slot[m], pb));
+  }
+  auto component_of = [&](int m, int slot) -> int {
+    for (size_t i = 0; i < parts[m].size(); ++i)
+      if (parts[m][i].slot == slot) return static_cast<int>(i);
+    return -1;
+  };
+  auto motion_of = [&](int m, int b) -> const RigidMotion* {
+    for (size_t i = 0; i < bindings.size(); ++i)
+      if (bindings[i].mesh == m && bindings[i].border == b) return &refined.motions[i];
+    return nullptr;
+  };
+  // Per component: the patches that close it and its connection frames.
+  std::vector<std::vector<std::vector<CapPatch>>> patches(num_meshes);
+  std::vector<std::vector<std::vector<KitConnection>>> connections(num_meshes);
+  for (int m = 0; m < num_meshes; ++m) {
+    patches[m].resize(parts[m].size());
+    connections[m].resize(parts[m].size());
+  }
+  Kit& kit = out.kit;
+  kit.name = collection.name;
+  for (const Slot& s : collection.slots) kit.slots.push_back({s.name, s.label, s.instance, s.optional});
+  for (int b = 0; b < num_borders; ++b) {
+    ICOMP_TRY(progress.report("components", 0.8 * b / num_borders));
+    BorderInput in;
+    in.name = borders[b].name;
+    in.slot_a = borders[b].slot_a;
+    in.slot_b = borders[b].slot_b;
+    in.common_loop = refined.common_loops[b] * mm;
+    std::vector<std::pair<int, int>> owners;  // (mesh, component) per BorderInput component
+    for (int m = 0; m < num_meshes; ++m) {
+      if (borders[b].loops[m].empty()) continue;
+      const RigidMotion* motion = motion_of(m, b);
+      for (int slot : {borders[b].slot_a, borders[b].slot_b}) {
+        const int c = component_of(m, slot);
+        if (c < 0 || !motion) continue;
+        const Component& part = parts[m][c];
+        for (const ComponentLoop& cl : part.loops) {
+          if (cl.border != partition_index[m][b]) continue;
+          in.components.push_back({&part.mesh, cl.loop, to_matrix(*motion, mm), slot});
+          owners.push_back({m, c});
+        }
+      }
+    }
+    ICOMP_TRY_ASSIGN(SealedBorder sealed, seal_border(in, options.components));
+    for (size_t i = 0; i < owners.size(); ++i) {
+      const auto [m, c] = owners[i];
+      patches[m][c].push_back(sealed.patches[i]);
+      connections[m][c].push_back({borders[b].name, sealed.patches[i].role.empty() ? "none" : sealed.patches[i].role,
+                                   in.components[i].frame});
+    }
+    KitBorder kb;
+    kb.name = borders[b].name;
+    kb.slot_a = collection.slots[borders[b].slot_a].name;
+    kb.slot_b = collection.slots[borders[b].slot_b].name;
+    kb.male_slot = sealed.male_slot >= 0 ? collection.slots[sealed.male_slot].name : "";
+    kb.common_loop = in.common_loop;
+    kit.borders.push_back(kb);
+    report.borders[b].has_connector = sealed.has_connector;
+  }
+  for (int m = 0; m < num_meshes; ++m) kit.meshes.push_back(stem(collection.meshes[m].name));
+  for (int m = 0; m < num_meshes; ++m) {
+    for (size_t c = 0; c < parts[m].size(); ++c) {
+      std::vector<const CapPatch*> list;
+      for (const CapPatch& p : patches[m][c]) list.push_back(&p);
+      Expected<Mesh> closed = close_component(parts[m][c].mesh, list);
+      const std::string slot = collection.slots[parts[m][c].slot].name;
+      const std::string mesh_name = stem(collection.meshes[m].name);
+      if (!closed) return closed.error().with_context(mesh_name + "/" + slot);
+      KitComponent kc;
+      kc.id = mesh_name + "/" + slot;
+      kc.mesh = mesh_name;
+      kc.slot = slot;
+      kc.geometry = std::move(*closed);
+      kc.geometry.name = kc.id;
+      kc.volume_mm3 = signed_volume(kc.geometry.V, kc.geometry.F);
+      kc.connections = connections[m][c];
+      const WatertightReport w = check_watertight(kc.geometry);
+      report.components.push_back({kc.id, kc.mesh, kc.slot, w.ok(), w.genus, kc.volume_mm3});
+      kit.components.push_back(std::move(kc));
+    }
+  }
+  ICOMP_TRY(progress.report("components", 1.0));
+  report.stages.push_back({"components", seconds_since(stage_start)});
+  report.total_seconds = seconds_since(run_start);
+  return out;
+}
+
+}  // namespace icomp
