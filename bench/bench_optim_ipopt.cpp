@@ -2,6 +2,7 @@
 // on §5.1 common-loop instances over synthetic perturbed loops: per problem the iterations,
 // objective and median wall time of both, and their ratio (target: same optimum, ours no slower).
 #include <IpIpoptApplication.hpp>
+#include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
 
 #include <algorithm>
@@ -171,7 +172,7 @@ Outcome run_ipopt(const NlpProblem& p, const Eigen::VectorXd& x0, int repeats) {
   Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
   o.seconds = icomp_bench::median_seconds([&] { status = app->OptimizeTNLP(nlp); }, repeats);
   o.objective = nlp->objective;
-  o.iterations = app->Statistics() ? app->Statistics()->IterationCount() : -1;
+  o.iterations = IsValid(app->Statistics()) ? app->Statistics()->IterationCount() : -1;
   o.optimal = status == Ipopt::Solve_Succeeded;
   return o;
 }

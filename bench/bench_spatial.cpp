@@ -69,18 +69,22 @@ void bench_mesh(icomp_bench::Report& report, const Mesh& mesh, const std::string
   const double build = icomp_bench::median_seconds([&] { tree = TriangleTree(mesh.V, mesh.F); }, 5);
   report.add("aabb_build/" + role, size, build, 5);
 
-  // Queries near the surface: surface points displaced by 1% of the diagonal (per axis, Gaussian).
+  // Queries near the surface: surface points displaced (per axis, Gaussian) by 0.1% and by 1% of
+  // the diagonal (about a tenth of and about one mean edge length on these meshes).
   const int nq = 200000;
-  std::normal_distribution<double> offset(0.0, 0.01 * diagonal);
-  std::vector<Vector3d> near(nq);
-  for (auto& p : near) p = surface_point(mesh, rng) + Vector3d(offset(rng), offset(rng), offset(rng));
   double checksum = 0.0;
-  const double t_near = icomp_bench::median_seconds([&] {
-    for (const auto& p : near) checksum += tree.closest_point(p).squared_distance;
-  }, 5);
-  report.add("aabb_closest_point_near/" + role, size, t_near, 5,
-             {{"queries", nq}, {"queries_per_second", nq / t_near},
-              {"target_queries_per_second", 1e6}, {"meets_target", nq / t_near >= 1e6}});
+  for (const double offset_fraction : {0.001, 0.01}) {
+    std::normal_distribution<double> offset(0.0, offset_fraction * diagonal);
+    std::vector<Vector3d> near(nq);
+    for (auto& p : near) p = surface_point(mesh, rng) + Vector3d(offset(rng), offset(rng), offset(rng));
+    const double t_near = icomp_bench::median_seconds([&] {
+      for (const auto& p : near) checksum += tree.closest_point(p).squared_distance;
+    }, 5);
+    report.add("aabb_closest_point_near/" + role, size, t_near, 5,
+               {{"offset_sigma_over_diagonal", offset_fraction}, {"queries", nq},
+                {"queries_per_second", nq / t_near}, {"target_queries_per_second", 1e6},
+                {"meets_target", nq / t_near >= 1e6}});
+  }
 
   // Queries anywhere in the bounding box grown by half its diagonal.
   const Eigen::RowVector3d lo = mesh.V.colwise().minCoeff(), hi = mesh.V.colwise().maxCoeff();

@@ -26,3 +26,18 @@ foreach(src IN LISTS ICOMP_TEST_SOURCES)
   add_test(NAME ${area} COMMAND ${target})
   set_tests_properties(${area} PROPERTIES TIMEOUT 900)
 endforeach()
+
+# JavaScript side: the page's library checks (node), and browser tests of the configurator page in
+# Debian's headless Chromium against the wasm module this build makes. Each browser test starts a
+# Chromium, so they run serially; `ctest -R '^browser\.'` runs them alone.
+find_program(ICOMP_NODE node)
+if(ICOMP_NODE AND EXISTS "${PROJECT_SOURCE_DIR}/node_modules/playwright-core")
+  add_test(NAME browser.lib COMMAND ${ICOMP_NODE} "${PROJECT_SOURCE_DIR}/tests/browser/lib_test.mjs")
+  if(EMSCRIPTEN AND ICOMP_BUILD_WASM AND EXISTS /usr/bin/chromium)
+    foreach(t open_kit bad_kit layout build_example bad_upload paint cancel)
+      add_test(NAME browser.${t} COMMAND ${ICOMP_NODE} "${PROJECT_SOURCE_DIR}/tests/browser/browser_test.mjs"
+        --test ${t} --out "${ICOMP_TEST_OUTPUT_DIR}/browser/${t}" --wasm-dir "${CMAKE_BINARY_DIR}/wasm")
+      set_tests_properties(browser.${t} PROPERTIES TIMEOUT 1800 RUN_SERIAL ON)
+    endforeach()
+  endif()
+endif()

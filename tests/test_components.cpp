@@ -265,6 +265,7 @@ TEST_CASE("rbf cap fits the loop and is pushed below an obstacle by the interior
     if (std::abs(samples(s, 0)) < 7 && std::abs(samples(s, 1)) < 2)
       worst = std::max(worst, cap->height(samples(s, 0), samples(s, 1)) - (0.15 - options.margin));
   CHECK(worst < 1e-6);
+  CHECK(worst > -1e-3);  // the optimum touches the bound it was pushed by (within 1 µm)
   // Objective comparison in normalised units.
   auto objective = [&](const RbfCap& c, double shift) {
     double f = 0;
@@ -444,13 +445,19 @@ TEST_CASE("bad connector parameters and a connector larger than the cap give err
   CHECK(sealed.error().message.find("'torso|head'") != std::string::npos);
 }
 
-TEST_CASE("a frame whose +z points the wrong way is reported") {
+TEST_CASE("a frame whose +z points the wrong way, or that sees the loop edge-on, is reported") {
   Kit2 kit = make_kit();
   BorderInput in = border_input(kit);
   std::swap(in.slot_a, in.slot_b);
   auto sealed = seal_border(in, ComponentsOptions{});
   REQUIRE_FALSE(sealed.has_value());
   CHECK(sealed.error().message.find("wrong side") != std::string::npos);
+  in = border_input(kit);
+  in.components[2].frame = in.components[2].frame * rigid(Eigen::Vector3d::UnitX(), M_PI / 2, Eigen::Vector3d::Zero());
+  sealed = seal_border(in, ComponentsOptions{});
+  REQUIRE_FALSE(sealed.has_value());
+  CHECK(sealed.error().message.find("'torso|head'") != std::string::npos);
+  CHECK(sealed.error().message.find("simple polygon") != std::string::npos);
 }
 
 TEST_CASE("watertight check reports an open and an inside-out mesh") {

@@ -357,27 +357,30 @@ TEST_CASE("analytic gradient of E_dis with respect to edge parameters matches ce
   for (const auto& f : base) frames.push_back(f.frame);
   // Tilt the frames so the check does not rely on them being exact fits.
   for (auto& f : frames) f.rotation = f.rotation * Eigen::AngleAxisd(0.2, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
-  const std::vector<FramedContour> fixed = framed_with(c, false);
-  std::vector<ContourGradient> g(2);
-  for (int i = 0; i < 2; ++i) g[i].reset(fixed[i].points.rows());
-  dissimilarity_energy(fixed, lambda, &g);
-  int checked = 0;
-  for (int i = 0; i < 2; ++i) {
-    const Eigen::VectorXd gt = contour_parameter_gradient(tubes[i]->mesh, topo[i], normals[i], c[i], g[i]);
-    for (int v = 0; v < c[i].size(); v += 3) {
-      const int e = c[i].edges[v];
-      const double h = 1e-6;
-      std::vector<SurfaceContour> plus = c, minus = c;
-      plus[i].t[e] += h;
-      minus[i].t[e] -= h;
-      const double fd = (dissimilarity_energy(framed_with(plus, false), lambda) -
-                         dissimilarity_energy(framed_with(minus, false), lambda)) / (2 * h);
-      CHECK(gt(v) == doctest::Approx(fd).epsilon(1e-4).scale(1e-3 * std::abs(gt.maxCoeff())));
-      ++checked;
+  // Both with the frames held fixed (tilted) and with the frames refitted to the contours (the flow's E_dis).
+  for (bool refit : {false, true}) {
+    std::vector<ContourGradient> g;
+    dissimilarity_energy(framed_with(c, refit), lambda, &g);
+    int checked = 0;
+    double largest = 0;
+    for (int i = 0; i < 2; ++i) {
+      const Eigen::VectorXd gt = contour_parameter_gradient(tubes[i]->mesh, topo[i], normals[i], c[i], g[i]);
+      largest = std::max(largest, gt.cwiseAbs().maxCoeff());
+      for (int v = 0; v < c[i].size(); v += 3) {
+        const int e = c[i].edges[v];
+        const double h = 1e-6;
+        std::vector<SurfaceContour> plus = c, minus = c;
+        plus[i].t[e] += h;
+        minus[i].t[e] -= h;
+        const double fd = (dissimilarity_energy(framed_with(plus, refit), lambda) -
+                           dissimilarity_energy(framed_with(minus, refit), lambda)) / (2 * h);
+        CHECK(gt(v) == doctest::Approx(fd).epsilon(1e-4).scale(1e-3 * largest));
+        ++checked;
+      }
     }
+    CHECK(checked > 10);
+    CHECK(largest > 1e-3);
   }
-  CHECK(checked > 10);
-  CHECK(g[0].points.cwiseAbs().maxCoeff() > 1e-3);
 }
 
 namespace {

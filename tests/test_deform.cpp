@@ -9,6 +9,7 @@
 
 #include "icomp/core/mesh.hpp"
 #include "icomp/deform/arap.hpp"
+#include "icomp/deform/c1_continuity.hpp"
 #include "icomp/deform/cotangent_weights.hpp"
 #include "icomp/deform/joint_refinement.hpp"
 #include "icomp/deform/rotation_fit.hpp"
@@ -512,4 +513,26 @@ TEST_CASE("joint refinement rejects bindings that reuse a vertex, leave the mesh
   bad = scene.bindings;
   bad[0].border = 7;
   CHECK_FALSE(joint_refinement(scene.meshes, scene.common_loops, bad));
+}
+
+TEST_CASE("c1 continuity lowers the normal angle across every seam and keeps the loops exact") {
+  const Scene scene = make_scene(three_tubes(), {40, 36});
+  const auto refined = joint_refinement(scene.meshes, scene.common_loops, scene.bindings);
+  REQUIRE(refined);
+  const auto c1 = c1_continuity(scene.meshes, scene.bindings, *refined);
+  REQUIRE(c1);
+  for (size_t b = 0; b < c1->seam_angle_before.size(); ++b) {
+    MESSAGE("border " << b << ": seam angle " << c1->seam_angle_before[b] * 180 / M_PI << " deg -> "
+                      << c1->seam_angle_after[b] * 180 / M_PI << " deg, mismatch " << c1->max_loop_mismatch[b]);
+    CHECK(c1->seam_angle_after[b] < 0.5 * c1->seam_angle_before[b]);
+    CHECK(c1->max_loop_mismatch[b] <= 1e-6);
+  }
+  for (size_t m = 0; m < c1->max_change.size(); ++m) {
+    MESSAGE("mesh " << m << " max change " << c1->max_change[m]);
+    CHECK(c1->max_change[m] < 0.1);
+  }
+  // Loop vertices did not move at all.
+  for (const LoopBinding& binding : scene.bindings)
+    for (int v : binding.vertices)
+      CHECK((c1->V[binding.mesh].row(v) - refined->V[binding.mesh].row(v)).norm() == 0.0);
 }

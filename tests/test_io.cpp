@@ -236,7 +236,9 @@ TEST_CASE("exact formats (OBJ, OFF, PLY binary and ASCII) round-trip positions b
   const std::vector<std::pair<std::string, std::string>> formats = {
       {"t.obj", write_obj_bytes(m)}, {"t.off", write_off_bytes(m)}, {"t.ply", write_ply_binary(m)},
       {"t.ply", write_ply_ascii(m)}};
-  for (const auto& [name, bytes] : formats) {
+  for (const auto& format : formats) {
+    const std::string& name = format.first;
+    const std::string& bytes = format.second;
     CAPTURE(name);
     auto back = read_mesh_bytes(bytes, name);
     REQUIRE_MESSAGE(back, error_of(back));

@@ -1,16 +1,31 @@
 // embind bindings: icomp's public API for JavaScript, names mirroring the C++ functions
-// (read_mesh_bytes → readMeshBytes). Bytes cross as Uint8Array; a "file set" is an array of
-// {name, bytes}. An icomp::Error becomes a thrown JavaScript Error carrying the same message.
+// (read_mesh_bytes → readMeshBytes, build_kit → buildKit). Bytes cross as Uint8Array; a "file set"
+// is an array of {name, bytes}. An icomp::Error becomes a thrown JavaScript Error with the same
+// message. Collections arrive as file sets and are laid out in the module's in-memory file system,
+// so the exact loader the CLI uses reads them.
 #include <emscripten/bind.h>
 #include <emscripten/val.h>
 
 #include <nlohmann/json.hpp>
 
+#include <cstdio>
+#include <map>
 #include <string>
+#include <sys/stat.h>
 #include <vector>
 
+#define ICOMP_GLTF_IMPLEMENTATION
+#include "icomp/io/gltf.hpp"
+
+#include "icomp/assembly/assemble.hpp"
+#include "icomp/build_options_json.hpp"
+#include "icomp/collection/collection_report.hpp"
+#include "icomp/collection/example_files.hpp"
+#include "icomp/collection/load_collection.hpp"
 #include "icomp/icomp.hpp"
+#include "icomp/io/kit_io.hpp"
 #include "icomp/io/mesh_io.hpp"
+#include "icomp/pipeline.hpp"
 
 using emscripten::val;
 
@@ -26,6 +41,10 @@ T value_or_throw(icomp::Expected<T> result) {
   return std::move(*result);
 }
 
+void ok_or_throw(const icomp::Status& status) {
+  if (!status) throw_js_error(status.error());
+}
+
 std::string bytes_from_js(const val& bytes) {
   const size_t n = bytes["length"].as<size_t>();
   std::string out(n, '\0');
@@ -39,6 +58,42 @@ val bytes_to_js(const std::string& bytes) {
   out.call<void>("set", val(emscripten::typed_memory_view(bytes.size(),
                                                           reinterpret_cast<const unsigned char*>(bytes.data()))));
   return out;
+}
+
+std::vector<icomp::FileEntry> files_from_js(const val& file_set) {
+  std::vector<icomp::FileEntry> files;
+  const unsigned n = file_set["length"].as<unsigned>();
+  for (unsigned i = 0; i < n; ++i) {
+    const val f = file_set[i];
+    files.push_back({f["name"].as<std::string>(), bytes_from_js(f["bytes"])});
+  }
+  return files;
+}
+
+val files_to_js(const std::vector<icomp::FileEntry>& files) {
+  val out = val::array();
+  for (const icomp::FileEntry& f : files) {
+    val entry = val::object();
+    entry.set("name", f.path);
+    entry.set("bytes", bytes_to_js(f.bytes));
+    out.call<void>("push", entry);
+  }
+  return out;
+}
+
+// Lays a file set out in a fresh folder of the in-memory file system; returns the folder.
+std::string stage_files(const std::vector<icomp::FileEntry>& files) {
+  static int counter = 0;
+  const std::string dir = "/input-" + std::to_string(++counter);
+  ::mkdir(dir.c_str(), 0755);
+  for (const icomp::FileEntry& f : files) {
+    const size_t slash = f.path.find_last_of('/');
+    const std::string name = slash == std::string::npos ? f.path : f.path.substr(slash + 1);
+    if (name.empty() || name == "." || name == "..")
+      throw_js_error({icomp::ErrorCode::InvalidArgument, "file set: \"" + f.path + "\" is not a file name"});
+    ok_or_throw(icomp::write_file(dir + "/" + name, f.bytes));
+  }
+  return dir;
 }
 
 std::string version() { return "icomp 0.1.0"; }
@@ -57,10 +112,56 @@ std::string read_mesh_info(const val& bytes, const std::string& filename) {
   return j.dump();
 }
 
-// Round trip through the C++ writers: the mesh in `bytes` re-encoded in the format of `to_filename`.
+// The mesh in `bytes` re-encoded in the format of `to_filename`.
 val convert_mesh(const val& bytes, const std::string& filename, const std::string& to_filename) {
   const icomp::Mesh mesh = value_or_throw(icomp::read_mesh_bytes(bytes_from_js(bytes), filename));
   return bytes_to_js(value_or_throw(icomp::write_mesh_bytes(mesh, to_filename)));
+}
+
+val example_collection(int count, double seed) {
+  icomp::ExampleOptions options;
+  options.count = count;
+  options.seed = static_cast<uint64_t>(seed);
+  return files_to_js(value_or_throw(icomp::example_collection_files(options)));
+}
+
+icomp::Collection load_staged(const val& file_set, const icomp::Progress& progress = {}) {
+  const std::string dir = stage_files(files_from_js(file_set));
+  return value_or_throw(icomp::load_collection(dir, progress));
+}
+
+std::string inspect_collection(const val& file_set) {
+  return icomp::collection_report_json(load_staged(file_set)).dump();
+}
+
+val build_kit(const val& file_set, const std::string& options_json, const val& on_progress) {
+  icomp::BuildOptions options;
+  ok_or_throw(icomp::apply_build_options_json(options_json, options, "buildKit options"));
+  const icomp::Progress progress([&on_progress](const std::string& stage, double fraction) {
+    if (on_progress.isUndefined() || on_progress.isNull()) return true;
+    const val keep_going = on_progress(stage, fraction);
+    return keep_going.isUndefined() || keep_going.as<bool>();
+  });
+  const icomp::Collection collection = load_staged(file_set, progress);
+  ok_or_throw(icomp::collection_status(collection));
+  icomp::KitBuild build = value_or_throw(icomp::build_kit(collection, options, progress));
+  return files_to_js(value_or_throw(icomp::kit_files(build)));
+}
+
+val assemble(const val& kit_file_set, const std::string& pick_json, const std::string& format) {
+  std::map<std::string, std::string> files;
+  for (icomp::FileEntry& f : files_from_js(kit_file_set)) files[f.path] = std::move(f.bytes);
+  const icomp::Kit kit = value_or_throw(icomp::kit_from_files(files, "kit"));
+  const nlohmann::json j = nlohmann::json::parse(pick_json, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) throw_js_error({icomp::ErrorCode::InvalidArgument, "pick: not a JSON object"});
+  icomp::Pick pick;
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    if (!it.value().is_string())
+      throw_js_error({icomp::ErrorCode::InvalidArgument, "pick: slot \"" + it.key() + "\" must name a mesh"});
+    pick[it.key()] = it.value().get<std::string>();
+  }
+  const icomp::Mesh chimera = value_or_throw(icomp::assemble(kit, pick));
+  return bytes_to_js(value_or_throw(icomp::write_mesh_bytes(chimera, "chimera." + format)));
 }
 
 }  // namespace
@@ -69,4 +170,8 @@ EMSCRIPTEN_BINDINGS(icomp) {
   emscripten::function("version", &version);
   emscripten::function("readMeshInfo", &read_mesh_info);
   emscripten::function("convertMesh", &convert_mesh);
+  emscripten::function("exampleCollection", &example_collection);
+  emscripten::function("inspectCollection", &inspect_collection);
+  emscripten::function("buildKit", &build_kit);
+  emscripten::function("assemble", &assemble);
 }

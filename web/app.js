@@ -138,6 +138,7 @@ engine.start();
 
 // ---------------------------------------------------------------- opening kits
 const baseName = (p) => p.slice(p.lastIndexOf('/') + 1);
+const stem = (p) => { const b = baseName(p), dot = b.lastIndexOf('.'); return dot > 0 ? b.slice(0, dot) : b; };
 
 async function filesFromInput(fileList) {
   return Promise.all([...fileList].map(async (f) => ({ name: f.webkitRelativePath || f.name, bytes: new Uint8Array(await f.arrayBuffer()) })));
@@ -155,13 +156,14 @@ async function openKit(fileSet, label) {
     const kit = parseKit(kitFileMap(files));
     const { hasHeat } = await viewer.loadKit(kit, (done, total) => setBusy(`Loading components ${done}/${total}…`));
     exitPaintUi();
+    if (kit.manifest.name && kit.manifest.name !== label) label = `${kit.manifest.name} · ${label}`;
     ui.kit = kit;
     ui.kitLabel = label;
     ui.heatAvailable = hasHeat;
     ui.pick = kit.slots.map((s) => (s.components.length ? s.components[0] : null));
     $('up-axis').value = kit.manifest.up === 'z' ? 'z' : 'y';
     viewer.setUp($('up-axis').value);
-    if (!hasHeat && viewer.heatOn) setToggle('toggle-heat', false);
+    if (viewer.heatOn) await setToggle('toggle-heat', false);
     renderSlots();
     applyPick({ fit: true });
     $('empty-state').hidden = true;
@@ -195,10 +197,12 @@ function renderSlots() {
     const sw = document.createElement('span');
     sw.className = 'swatch';
     sw.style.background = SLOT_PALETTE[s.index % SLOT_PALETTE.length];
-    head.append(sw, document.createTextNode(s.name));
-    if (s.label !== s.name || s.optional) {
+    // "leg.front_left" (label leg, instance front_left) reads as "Leg  front left"
+    head.append(sw, document.createTextNode(s.instance ? s.label : s.name));
+    const note = [s.instance ? String(s.instance).replace(/_/g, ' ') : s.label !== s.name ? s.label : null, s.optional ? 'optional' : null].filter(Boolean);
+    if (note.length) {
       const small = document.createElement('small');
-      small.textContent = [s.label !== s.name ? s.label : null, s.optional ? 'optional' : null].filter(Boolean).join(' · ');
+      small.textContent = note.join(' · ');
       head.append(small);
     }
     const count = document.createElement('span');
@@ -294,10 +298,23 @@ function randomPick() {
 }
 
 // ---------------------------------------------------------------- toolbar
-function setToggle(id, on) {
+async function setToggle(id, on) {
   $(id).setAttribute('aria-pressed', String(on));
   if (id === 'toggle-seams') viewer.setSeams(on);
-  if (id === 'toggle-heat') { viewer.setHeat(on); $('heat-legend').hidden = !on; }
+  if (id === 'toggle-heat') {
+    if (on && !viewer.heatTransferred) setBusy('Preparing the heat map…');
+    try {
+      await viewer.setHeat(on);
+      hooks.heatInfo = viewer.heatTransferred;
+    } catch (e) {
+      $(id).setAttribute('aria-pressed', 'false');
+      showError("Couldn't show the heat map", e);
+      return;
+    } finally {
+      setBusy(null);
+    }
+    $('heat-legend').hidden = !on;
+  }
   hooks[id === 'toggle-seams' ? 'seams' : 'heat'] = on;
   if (ui.kit) hooks.placements = viewer.placedBoxes().map((b) => ({ ...b, slotName: ui.kit.slots[b.slot].name, mesh: ui.kit.components[b.component].mesh }));
 }
@@ -360,8 +377,29 @@ function addInputs(fileSet) {
     }
     const i = ui.inputs.findIndex((x) => x.name === name);
     if (i >= 0) ui.inputs[i] = rec; else ui.inputs.push(rec);
+    if (kind === 'mesh') checkWithEngine(rec);
   }
   renderInputs();
+}
+
+// Reads an uploaded mesh with icomp's own reader (when the engine is loaded): a file icomp cannot
+// read is reported at once, and painting is offered only when both readers agree on the vertices.
+async function checkWithEngine(rec) {
+  if (!engine.ready) return;
+  try {
+    const r = await engine.request('meshInfo', { name: rec.name, bytes: rec.bytes });
+    if (!r.json) return;
+    rec.info = JSON.parse(r.json);
+    if (rec.mesh && rec.info.vertices !== rec.mesh.positions.length / 3) {
+      rec.parseError = `the page reads ${rec.mesh.positions.length / 3} vertices but icomp reads ${rec.info.vertices}; painting is off for this file`;
+      rec.mesh = null;
+      rec.weights = null;
+    }
+  } catch (e) {
+    rec.engineError = e.message;
+    if (ui.inputs.includes(rec)) showError(`icomp cannot read ${rec.name}`, e);
+  }
+  if (ui.inputs.includes(rec)) renderInputs();
 }
 
 function renderInputs() {
@@ -376,7 +414,11 @@ function renderInputs() {
     name.title = rec.name;
     const meta = document.createElement('span');
     meta.className = 'file-meta';
-    if (rec.kind === 'mesh' && rec.mesh) meta.textContent = `${(rec.mesh.positions.length / 3).toLocaleString('en-US')} v`;
+    if (rec.engineError) { meta.textContent = 'unreadable'; meta.classList.add('file-warn'); meta.title = rec.engineError; }
+    else if (rec.kind === 'mesh' && rec.info) {
+      meta.textContent = `${rec.info.vertices.toLocaleString('en-US')} v · ${rec.info.faces.toLocaleString('en-US')} f`;
+      meta.title = [rec.info.labels?.length ? `labels: ${rec.info.labels.join(', ')}` : '', rec.info.closed_manifold === false ? 'not a closed manifold' : '', rec.parseError ?? ''].filter(Boolean).join('\n');
+    } else if (rec.kind === 'mesh' && rec.mesh) meta.textContent = `${(rec.mesh.positions.length / 3).toLocaleString('en-US')} v`;
     else if (rec.kind === 'mesh') { meta.textContent = 'no preview'; meta.classList.add('file-warn'); meta.title = rec.parseError ?? ''; }
     else meta.textContent = rec.kind === 'labels' ? 'labels' : extensionOf(rec.name) || 'file';
     li.append(name);
@@ -407,7 +449,8 @@ function renderInputs() {
     li.append(x);
     list.append(li);
   }
-  hooks.inputs = ui.inputs.map((r) => ({ name: r.name, kind: r.kind, vertices: r.mesh ? r.mesh.positions.length / 3 : null, parseError: r.parseError, painted: !!r.weights }));
+  hooks.inputs = ui.inputs.map((r) => ({ name: r.name, kind: r.kind, vertices: r.mesh ? r.mesh.positions.length / 3 : null, parseError: r.parseError,
+    engineError: r.engineError ?? null, engineVertices: r.info?.vertices ?? null, painted: !!r.weights }));
   refreshBuildButtons();
 }
 
@@ -433,7 +476,8 @@ async function buildKit() {
   clearError();
   const files = ui.inputs.map((f) => ({ name: f.name, bytes: f.bytes.slice() }));
   const weights = {};
-  for (const r of ui.inputs) if (r.weights) weights[r.name] = Array.from(r.weights, (w) => Math.round(w * 1000) / 1000);
+  // keyed by the mesh's stem ("381" for 381.off): the name icomp gives a mesh in the kit
+  for (const r of ui.inputs) if (r.weights) weights[stem(r.name)] = Array.from(r.weights, (w) => Math.round(w * 1000) / 1000);
   const options = Object.keys(weights).length ? { weights } : {};
   const optionsJson = JSON.stringify(options);
   hooks.lastBuildOptions = { json: optionsJson.length > 4096 ? null : optionsJson, weights: Object.fromEntries(Object.entries(weights).map(([k, v]) => [k, v.length])) };
@@ -595,6 +639,36 @@ window.addEventListener('drop', async (ev) => {
 window.addEventListener('error', (ev) => { if (ev.error || ev.message) showError('Unexpected error', ev.error?.message ?? ev.message); });
 window.addEventListener('unhandledrejection', (ev) => showError('Unexpected error', ev.reason?.message ?? String(ev.reason)));
 
+// ?kit=/url/of/kit/folder/ opens a kit served over HTTP (e.g. node web/serve.mjs --mount /kits/=DIR).
+async function openKitFromUrl(base) {
+  const root = new URL(base.endsWith('/') ? base : `${base}/`, location.href);
+  const fetchBytes = async (path, required) => {
+    const r = await fetch(new URL(path, root));
+    if (!r.ok) { if (required) throw new Error(`${new URL(path, root).pathname}: HTTP ${r.status}`); return null; }
+    return new Uint8Array(await r.arrayBuffer());
+  };
+  setBusy('Downloading kit…');
+  try {
+    const manifestBytes = await fetchBytes('kit.json', true);
+    let manifest;
+    try { manifest = JSON.parse(new TextDecoder().decode(manifestBytes)); } catch (e) { throw new Error(`kit.json is not valid JSON: ${e.message}`); }
+    const paths = new Set();
+    for (const c of manifest.components ?? []) for (const p of Object.values(c.files ?? {})) if (typeof p === 'string') paths.add(p);
+    for (const m of manifest.meshes ?? []) if (m?.name) paths.add(`heatmaps/${m.name}.glb`);
+    const files = [{ name: 'kit.json', bytes: manifestBytes }];
+    await Promise.all([...paths].map(async (p) => {
+      const bytes = await fetchBytes(p, !p.startsWith('heatmaps/'));
+      if (bytes) files.push({ name: p, bytes });
+    }));
+    await openKit(files, root.pathname.replace(/\/$/, '').split('/').pop() || 'kit');
+  } catch (e) {
+    showError("Couldn't open the kit", e);
+  } finally {
+    setBusy(null);
+  }
+}
+
 setState('idle');
+if (params.get('kit')) openKitFromUrl(params.get('kit'));
 Object.defineProperty(hooks, 'viewer', { value: viewer, enumerable: false });   // for profiling from tests
 hooks.pageReady = true;

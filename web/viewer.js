@@ -142,6 +142,7 @@ export class Viewer {
     this.clear();
     this.kit = kit;
     this.entries = entries;
+    this.heatTransferred = null;
     this.seamMaterials = kit.slots.map((s) => new THREE.MeshStandardMaterial({ color: SLOT_PALETTE[s.index % SLOT_PALETTE.length], roughness: 0.6, metalness: 0 }));
     this.holders = kit.slots.map((s) => {
       const h = new THREE.Group();
@@ -150,7 +151,63 @@ export class Viewer {
       this.chimera.add(h);
       return h;
     });
-    return { hasHeat: [...entries.values()].some((e) => e.hasHeat) };
+    return { hasHeat: kit.heatmaps.size > 0 || [...entries.values()].some((e) => e.hasHeat) };
+  }
+
+  // Colours every component lacking COLOR_0 from its source mesh's heat-map GLB: each vertex takes
+  // the colour of the nearest heat-map vertex (both are in that mesh's millimetre coordinates; cut
+  // and cap vertices lie on or near the surface). Vertices farther than 3% of the component's size
+  // (a connector's inside) stay neutral grey. Done once, on the first use of the heat map.
+  async ensureHeat() {
+    if (this.heatTransferred) return this.heatTransferred;
+    const loader = new GLTFLoader(), report = {};
+    for (const [mesh, path] of this.kit.heatmaps) {
+      const b = this.kit.files.get(path);
+      let gltf;
+      try { gltf = await loader.parseAsync(b.buffer.slice(b.byteOffset, b.byteOffset + b.byteLength), ''); }
+      catch (e) { throw new Error(`${path} (heat map of ${mesh}) is not a readable GLB: ${e?.message ?? e}`); }
+      const P = [], C = [];
+      gltf.scene.updateMatrixWorld(true);
+      gltf.scene.traverse((o) => {
+        const pos = o.isMesh && o.geometry.attributes.position, col = o.isMesh && o.geometry.attributes.color;
+        if (!pos || !col) return;
+        const v = new THREE.Vector3();
+        for (let i = 0; i < pos.count; ++i) {
+          v.fromBufferAttribute(pos, i).applyMatrix4(o.matrixWorld);
+          P.push(v.x, v.y, v.z);
+          C.push(col.getX(i), col.getY(i), col.getZ(i));
+        }
+      });
+      if (!P.length) continue;
+      const grid = new NearestGrid(Float32Array.from(P));
+      for (const [ci, e] of this.entries) {
+        const comp = this.kit.components[ci];
+        if (comp.mesh !== mesh || e.heatGroup) continue;
+        e.group.updateMatrixWorld(true);
+        const toGroup = e.group.matrixWorld.clone().invert();
+        let worst = 0;
+        for (const m of e.meshes) {
+          if (m.heat) continue;
+          const pos = m.mesh.geometry.attributes.position, rel = toGroup.clone().multiply(m.mesh.matrixWorld);
+          m.mesh.geometry.computeBoundingBox();
+          const tol = m.mesh.geometry.boundingBox.getSize(new THREE.Vector3()).length() * 0.03;
+          const colours = new Float32Array(pos.count * 3), v = new THREE.Vector3();
+          for (let i = 0; i < pos.count; ++i) {
+            v.fromBufferAttribute(pos, i).applyMatrix4(rel);
+            const { index, distance } = grid.nearest(v.x, v.y, v.z);
+            worst = Math.max(worst, distance);
+            if (index >= 0 && distance <= tol) colours.set(C.slice(3 * index, 3 * index + 3), 3 * i);
+            else colours.set([0.6, 0.6, 0.6], 3 * i);
+          }
+          m.mesh.geometry.setAttribute('color', new THREE.BufferAttribute(colours, 3));
+          m.heat = new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.85, metalness: 0 });
+        }
+        e.hasHeat = true;
+        report[comp.id] = { source: path, maxDistance: worst };
+      }
+    }
+    this.heatTransferred = report;
+    return report;
   }
 
   prepareEntry(group, heatGroup, comp) {
@@ -228,7 +285,8 @@ export class Viewer {
     this.render();
   }
 
-  setHeat(on) {
+  async setHeat(on) {
+    if (on && this.kit) await this.ensureHeat();
     this.heatOn = on;
     if (this.kit) this.setPick(this.currentPick());
   }
@@ -449,6 +507,50 @@ export class Viewer {
     this.chimera.visible = this.seams.visible = true;
     this.updateGround(this.chimera);
     if (this.kit) this.fitCamera(); else this.render();
+  }
+}
+
+// Nearest point queries on a uniform grid (cells hold ~2 points): rings of cells are searched
+// outwards until the ring is farther than the best point found.
+class NearestGrid {
+  constructor(P) {
+    this.P = P;
+    const n = P.length / 3, lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+    for (let i = 0; i < n; ++i) for (let k = 0; k < 3; ++k) { lo[k] = Math.min(lo[k], P[3 * i + k]); hi[k] = Math.max(hi[k], P[3 * i + k]); }
+    const ext = hi.map((h, k) => Math.max(h - lo[k], 1e-9));
+    const vol = ext[0] * ext[1] * ext[2];
+    this.cell = Math.max(Math.cbrt(vol / Math.max(1, n / 2)), Math.max(...ext) / 128);
+    this.lo = lo;
+    this.dims = ext.map((e) => Math.min(256, Math.floor(e / this.cell) + 1));
+    const cells = this.dims[0] * this.dims[1] * this.dims[2];
+    this.head = new Int32Array(cells).fill(-1);
+    this.next = new Int32Array(n);
+    for (let i = 0; i < n; ++i) {
+      const c = this.cellOf(P[3 * i], P[3 * i + 1], P[3 * i + 2]);
+      this.next[i] = this.head[c];
+      this.head[c] = i;
+    }
+  }
+  coord(x, k) { return Math.min(this.dims[k] - 1, Math.max(0, Math.floor((x - this.lo[k]) / this.cell))); }
+  cellOf(x, y, z) { return (this.coord(z, 2) * this.dims[1] + this.coord(y, 1)) * this.dims[0] + this.coord(x, 0); }
+  nearest(x, y, z) {
+    const [cx, cy, cz] = [this.coord(x, 0), this.coord(y, 1), this.coord(z, 2)], D = this.dims, P = this.P;
+    let best = -1, bestD2 = Infinity;
+    const maxR = Math.max(...D);
+    for (let r = 0; r <= maxR; ++r) {
+      for (let k = Math.max(0, cz - r); k <= Math.min(D[2] - 1, cz + r); ++k)
+        for (let j = Math.max(0, cy - r); j <= Math.min(D[1] - 1, cy + r); ++j)
+          for (let i = Math.max(0, cx - r); i <= Math.min(D[0] - 1, cx + r); ++i) {
+            if (Math.max(Math.abs(i - cx), Math.abs(j - cy), Math.abs(k - cz)) !== r) continue;   // ring shell only
+            for (let p = this.head[(k * D[1] + j) * D[0] + i]; p >= 0; p = this.next[p]) {
+              const d2 = (P[3 * p] - x) ** 2 + (P[3 * p + 1] - y) ** 2 + (P[3 * p + 2] - z) ** 2;
+              if (d2 < bestD2) { bestD2 = d2; best = p; }
+            }
+          }
+      // every point outside the searched cube is at least r·cell away from the query
+      if (best >= 0 && Math.sqrt(bestD2) <= r * this.cell) break;
+    }
+    return { index: best, distance: Math.sqrt(bestD2) };
   }
 }
 

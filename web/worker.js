@@ -1,6 +1,6 @@
 // Module worker that owns the icomp WebAssembly module (notes/apis.md "wasm module"), so long
 // kit builds never block the page. Protocol (postMessage):
-//   page -> worker {type:'init', moduleUrl} | {type:'example', id, count, seed}
+//   page -> worker {type:'init', moduleUrl} | {type:'example', id, count, seed} | {type:'meshInfo', id, name, bytes}
 //                  {type:'build', id, files, optionsJson, cancel: SharedArrayBuffer|null}
 //   worker -> page {type:'ready', version} | {type:'unavailable', message}
 //                  {type:'progress', id, stage, fraction} | {type:'result', id, files, ms} | {type:'error', id, message}
@@ -54,7 +54,7 @@ async function init(moduleUrl) {
   }
 }
 
-function build({ id, files, optionsJson, cancel }) {
+async function build({ id, files, optionsJson, cancel }) {
   const flag = cancel ? new Int32Array(cancel) : null;
   let lastPost = 0, lastStage = '', lastFraction = -1;
   const onProgress = (stage, fraction) => {
@@ -66,7 +66,7 @@ function build({ id, files, optionsJson, cancel }) {
     return !(flag && Atomics.load(flag, 0) !== 0);
   };
   const t0 = performance.now();
-  const kit = toFileSet(icomp.buildKit(files, optionsJson, onProgress), 'buildKit');
+  const kit = toFileSet(await icomp.buildKit(files, optionsJson, onProgress), 'buildKit');   // await: an ASYNCIFY build returns a promise
   if (flag && Atomics.load(flag, 0) !== 0) throw new Error('build cancelled');
   return { files: kit, ms: performance.now() - t0 };
 }
@@ -77,10 +77,14 @@ self.onmessage = async ({ data }) => {
   try {
     if (!icomp) throw new Error('the WebAssembly module is not loaded');
     if (data.type === 'example') {
-      const files = toFileSet(icomp.exampleCollection(data.count, data.seed), 'exampleCollection');
+      const files = toFileSet(await icomp.exampleCollection(data.count, data.seed), 'exampleCollection');
       postMessage({ type: 'result', id, files }, transferList(files));
+    } else if (data.type === 'meshInfo') {
+      // icomp's own reader: its vertex count is what painted weights must match
+      const json = typeof icomp.readMeshInfo === 'function' ? String(icomp.readMeshInfo(data.bytes, data.name)) : null;
+      postMessage({ type: 'result', id, json });
     } else if (data.type === 'build') {
-      const r = build(data);
+      const r = await build(data);
       postMessage({ type: 'result', id, files: r.files, ms: r.ms }, transferList(r.files));
     } else throw new Error(`unknown request ${data.type}`);
   } catch (e) {

@@ -162,8 +162,12 @@ const suite = {
     await shot(page, t, 'open_kit-1280-seams');
     t.ok('seams toggle pressed', (await page.getAttribute('#toggle-seams', 'aria-pressed')) === 'true');
     await page.click('#toggle-seams');
-    t.ok('heat toggle enabled (fixture GLBs carry COLOR_0)', !(await page.isDisabled('#toggle-heat')));
+    t.ok('heat toggle enabled (heatmaps/blocky.glb, COLOR_0 on round)', !(await page.isDisabled('#toggle-heat')));
     await page.click('#toggle-heat');
+    await page.waitForFunction(() => window.__icomp.heat === true, null, { timeout: 30000 });
+    const heatInfo = await page.evaluate(() => window.__icomp.heatInfo);
+    t.ok('blocky components take the colours of heatmaps/blocky.glb (nearest vertex, exact here)',
+      ['blocky/torso', 'blocky/head', 'blocky/legs'].every((id) => heatInfo[id]?.maxDistance < 1e-3), heatInfo);
     await shot(page, t, 'open_kit-1280-heat');
     const covHeat = await coverage(page);
     t.ok('heat map renders', covHeat.fraction > 0.03, covHeat);
@@ -179,7 +183,7 @@ const suite = {
     t.ok('exported STL is binary with 12 + 288 + 12 triangles', stl.bytes.length === 84 + 50 * nTri && nTri === 312, { nTri, size: stl.bytes.length });
     const parts = await downloadFrom(page, '#export-components');
     const entries = await readZip(parts.bytes, parts.name);
-    t.ok('parts zip holds 6 STL + 6 3MF files, byte-identical to the kit', entries.length === 12 &&
+    t.ok('parts zip holds 6 STL + 6 3MF files, byte-identical to the kit', entries.length === 12 && entries.every((e) => /\.(stl|3mf)$/.test(e.name)) &&
       entries.every((e) => Buffer.compare(Buffer.from(e.bytes), readFileSync(join(OUT, 'fixture-kit', e.name))) === 0), entries.map((e) => e.name));
 
     const before = (await page.evaluate(() => window.__icomp.slots.map((x) => x.selected))).join();
@@ -203,9 +207,14 @@ const suite = {
       dt.items.add(new File([new Uint8Array(bytes)], 'dropped-kit.zip', { type: 'application/zip' }));
       document.getElementById('viewport').dispatchEvent(new DragEvent('drop', { dataTransfer: dt, bubbles: true, cancelable: true }));
     }, [...readFileSync(zipPath)]);
-    await page.waitForFunction(() => document.getElementById('kit-name').textContent === 'dropped-kit.zip' && window.__icomp.state !== 'building', null, { timeout: 60000 });
+    await page.waitForFunction(() => document.getElementById('kit-name').textContent.includes('dropped-kit.zip') && window.__icomp.state !== 'building', null, { timeout: 60000 });
     st = await waitState(page, ['ready', 'error'], 60000);
     t.ok('kit opens when a zip is dropped on the view', st.state === 'ready', st);
+    // a kit folder served over HTTP: ?kit=URL
+    await page.goto(`${BASE}/web/index.html?kit=/out/fixture-kit/`);
+    st = await waitState(page, ['ready', 'error'], 60000);
+    const viaUrl = await page.evaluate(() => ({ combinations: window.__icomp.combinations, kit: window.__icomp.kit }));
+    t.ok('kit opens from ?kit=URL (with its heat maps)', st.state === 'ready' && viaUrl.combinations === 8 && viaUrl.kit.hasHeat, { st, viaUrl });
   },
 
   async bad_kit(page, t) {
@@ -219,21 +228,21 @@ const suite = {
     await shot(page, t, 'bad_kit-json');
     await page.click('#banner-close');
     // valid JSON but a component GLB is missing
-    const files = kitFileSet().filter((f) => f.name !== 'components/head-round.glb');
+    const files = kitFileSet().filter((f) => f.name !== 'components/round_head.glb');
     const dir = join(OUT, 'bad-kit-missing');
     for (const f of files) { const p = join(dir, f.name); mkdirSync(dirname(p), { recursive: true }); writeFileSync(p, f.bytes); }
     await page.setInputFiles('#kit-folder', dir);
     st = await waitState(page, ['error'], 30000);
     text = await page.textContent('[data-testid="error-text"]');
-    t.ok('missing component GLB: banner names it', /head-round/.test(text), text);
+    t.ok('missing component GLB: banner names it', /round_head\.glb/.test(text), text);
     // a GLB that is not a GLB
     const dir2 = join(OUT, 'bad-kit-glb');
-    for (const f of kitFileSet()) { const p = join(dir2, f.name); mkdirSync(dirname(p), { recursive: true }); writeFileSync(p, f.name.endsWith('head-round.glb') ? 'not a glb' : f.bytes); }
+    for (const f of kitFileSet()) { const p = join(dir2, f.name); mkdirSync(dirname(p), { recursive: true }); writeFileSync(p, f.name.endsWith('round_head.glb') ? 'not a glb' : f.bytes); }
     await page.click('#banner-close');
     await page.setInputFiles('#kit-folder', dir2);
     st = await waitState(page, ['error'], 30000);
     text = await page.textContent('[data-testid="error-text"]');
-    t.ok('corrupt GLB: banner names it', /head-round\.glb/.test(text), text);
+    t.ok('corrupt GLB: banner names it', /round_head\.glb/.test(text), text);
     t.ok('page is not blank after errors (header and sidebar visible)', (await page.isVisible('.app-header')) && (await page.isVisible('#slots-card')));
   },
 
@@ -332,6 +341,11 @@ const suite = {
     await page.waitForFunction(() => window.__icomp.inputs.length === 2, null, { timeout: 10000 });
     const inputs = await page.evaluate(() => window.__icomp.inputs);
     t.ok('upload is listed (preview reports the bad index)', inputs.length === 2 && /vertex 7/.test(inputs[0].parseError ?? ''), inputs);
+    await page.waitForFunction(() => window.__icomp.state === 'error', null, { timeout: 30000 }).catch(() => {});
+    const early = await page.evaluate(() => ({ state: window.__icomp.state, error: window.__icomp.error }));
+    t.metrics.uploadMessage = early.error;
+    t.ok('icomp\'s reader rejects the file right after the upload, naming it', early.state === 'error' && /bad\.off/.test(early.error ?? ''), early);
+    await page.click('#banner-close');
     await page.click('#build-kit');
     const st = await waitState(page, ['error', 'ready'], 120000);
     const text = await page.textContent('[data-testid="error-text"]');
@@ -364,7 +378,8 @@ const suite = {
     t.ok('mesh is marked painted', (await page.evaluate(() => window.__icomp.inputs)).find((i) => i.name === target.name).painted);
     await page.click('#build-kit');
     const opts = await page.evaluate(() => window.__icomp.lastBuildOptions);
-    t.ok('buildKit gets {"weights": {mesh: one float per vertex}}', opts.weights[target.name] === target.vertices, { opts, vertices: target.vertices });
+    const key = target.name.replace(/\.[^.]+$/, '');
+    t.ok('buildKit gets {"weights": {<mesh stem>: one float per vertex}}', opts.weights[key] === target.vertices, { opts, vertices: target.vertices });
     const st = await waitState(page, ['ready', 'error'], BUILD_TIMEOUT);
     t.ok('kit builds with the painted weights', st.state === 'ready', st);
   },
@@ -390,10 +405,10 @@ const suite = {
 };
 
 // ------------------------------------------------------------------ run
-const mounts = [...defaultMounts(WASM_DIR), ['/tests/browser/', HERE]];
+const mounts = [...defaultMounts(WASM_DIR), ['/tests/browser/', HERE], ['/out/', OUT]];
 const server = createIcompServer(mounts);
-const base = await listen(server, 0);
-const pageUrl = `${base}/web/index.html${MOCK ? '?wasm=/tests/browser/mock_wasm/icomp.mjs' : ''}`;
+const BASE = await listen(server, 0);
+const pageUrl = `${BASE}/web/index.html${MOCK ? '?wasm=/tests/browser/mock_wasm/icomp.mjs' : ''}`;
 const profile = mkdtempSync(join(tmpdir(), 'icomp-chromium-'));
 const args = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
               '--disable-background-networking', '--disable-component-update', '--disable-sync'];

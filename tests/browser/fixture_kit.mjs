@@ -1,7 +1,9 @@
 // A tiny, valid icomp kit written by hand (no icomp code involved), for testing the page's
 // kit-opening path before the wasm module exists: 3 slots (torso, head, legs), 2 borders
-// (neck, hip), 2 source meshes ("blocky", "round") whose components are stored in DIFFERENT
-// local coordinates, so only correct use of the connection frames stacks head/torso/legs.
+// (torso|head, torso|legs), 2 source meshes. "blocky" is laid out like a real kit (all its
+// components in that mesh's coordinates, plus a whole-mesh heat map heatmaps/blocky.glb); "round"
+// stores every component in its OWN local coordinates (and carries COLOR_0), so only correct use of
+// the connection frames stacks its parts on the others.
 // Pure ES module (browser, worker and node). kitFileSet() -> [{name, bytes}].
 import { writeZip } from '../../web/lib/zip.js';
 
@@ -75,9 +77,9 @@ function volume({ V, F }) {
 }
 
 // ---- writers ----
-const heatColour = (t) => {       // blue -> yellow -> red, t in [0,1]
+const heatColour = (t) => {       // blue -> white -> red, t in [0,1], like icomp's heat maps
   t = Math.min(1, Math.max(0, t));
-  return t < 0.5 ? [0.2 + 1.2 * t, 0.35 + 1.1 * t, 0.9 - 1.4 * t] : [0.8 + 0.4 * (t - 0.5), 0.9 - 1.6 * (t - 0.5), 0.2 - 0.3 * (t - 0.5)];
+  return t < 0.5 ? [2 * t, 2 * t, 1] : [1, 2 - 2 * t, 2 - 2 * t];
 };
 
 // Flat-shaded GLB (one node, one primitive), optional per-welded-vertex heat values -> COLOR_0.
@@ -168,46 +170,50 @@ export const SLOT_COLOURS = { blocky: [0.85, 0.62, 0.42, 1], round: [0.55, 0.7, 
 export function fixtureComponents() {
   // Each component lives in its own coordinates; the frames say where its borders are.
   return [
-    { id: 'torso-blocky', mesh: 'blocky', slot: 'torso', geo: box([-40, 0, -25], [40, 60, 25]),
+    { mesh: 'blocky', slot: 'torso', geo: box([-40, 0, -25], [40, 60, 25]),
       frames: { neck: mul(T(0, 60, 0), RX(-90)), hip: RX(90) } },
-    { id: 'torso-round', mesh: 'round', slot: 'torso', geo: octagonalPrismY(34, 0, 64),
+    { mesh: 'round', slot: 'torso', geo: octagonalPrismY(34, 0, 64),
       frames: { neck: mul(T(0, 64, 0), RX(-90)), hip: RX(90) } },
-    { id: 'head-blocky', mesh: 'blocky', slot: 'head', geo: box([-18, 0, -18], [18, 36, 18]),
-      frames: { neck: RX(-90) } },
+    { mesh: 'blocky', slot: 'head', geo: box([-18, 60, -18], [18, 96, 18]),
+      frames: { neck: mul(T(0, 60, 0), RX(-90)) } },
     // stored with its neck at the origin and +z as "up": the frame is the identity
-    { id: 'head-round', mesh: 'round', slot: 'head', geo: sphere([0, 0, 22], 22), frames: { neck: T(0, 0, 0) } },
-    { id: 'legs-blocky', mesh: 'blocky', slot: 'legs', geo: merge(box([-35, -50, -15], [-10, 0, 15]), box([10, -50, -15], [35, 0, 15])),
+    { mesh: 'round', slot: 'head', geo: sphere([0, 0, 22], 22), frames: { neck: T(0, 0, 0) } },
+    { mesh: 'blocky', slot: 'legs', geo: merge(box([-35, -50, -15], [-10, 0, 15]), box([10, -50, -15], [35, 0, 15])),
       frames: { hip: RX(90) } },
     // stored upside down (legs pointing +y, hip at the origin)
-    { id: 'legs-round', mesh: 'round', slot: 'legs', geo: frustumY(0, 45, [30, 20], [16, 12]), frames: { hip: RX(-90) } },
-  ];
+    { mesh: 'round', slot: 'legs', geo: frustumY(0, 45, [30, 20], [16, 12]), frames: { hip: RX(-90) } },
+  ].map((c) => ({ ...c, id: `${c.mesh}/${c.slot}`, stem: `components/${c.mesh}_${c.slot}` }));
 }
+const BORDER_NAMES = { neck: 'torso|head', hip: 'torso|legs' };
 
 export function kitFileSet() {
   const comps = fixtureComponents();
   const files = [];
+  const heatOf = (c) => { const ys = c.geo.V.map((p) => p[1]), lo = Math.min(...ys), hi = Math.max(...ys);
+    return c.geo.V.map((p) => (p[1] - lo) / (hi - lo || 1)); };
   const components = comps.map((c) => {
-    const ys = c.geo.V.map((p) => p[1]), lo = Math.min(...ys), hi = Math.max(...ys);
-    const heat = c.geo.V.map((p) => (p[1] - lo) / (hi - lo || 1) * (c.mesh === 'round' ? 1 : 0.4));
-    files.push({ name: `components/${c.id}.glb`, bytes: writeGlb(c.geo, { name: c.id, colour: SLOT_COLOURS[c.mesh], heat }) });
-    files.push({ name: `components/${c.id}.stl`, bytes: writeStl(c.geo, c.id) });
-    files.push({ name: `components/${c.id}.3mf`, bytes: write3mf(c.geo) });
+    // "round" carries its heat map as COLOR_0; "blocky" has the whole-mesh heat map below
+    const heat = c.mesh === 'round' ? heatOf(c) : null;
+    files.push({ name: `${c.stem}.glb`, bytes: writeGlb(c.geo, { name: c.id, colour: SLOT_COLOURS[c.mesh], heat }) });
+    files.push({ name: `${c.stem}.stl`, bytes: writeStl(c.geo, c.id) });
+    files.push({ name: `${c.stem}.3mf`, bytes: write3mf(c.geo) });
     return {
       id: c.id, mesh: c.mesh, slot: c.slot,
-      files: { stl: `components/${c.id}.stl`, glb: `components/${c.id}.glb`, '3mf': `components/${c.id}.3mf` },
+      files: { stl: `${c.stem}.stl`, glb: `${c.stem}.glb`, '3mf': `${c.stem}.3mf` },
       volume_mm3: Math.round(volume(c.geo) * 1000) / 1000,
-      connections: Object.entries(c.frames).map(([border, frame]) => ({
-        border, role: border === 'neck' ? (c.slot === 'head' ? 'female' : 'male') : (c.slot === 'legs' ? 'female' : 'male'), frame })),
+      connections: Object.entries(c.frames).map(([border, frame]) => ({ border: BORDER_NAMES[border], role: c.slot === 'torso' ? 'male' : 'female', frame })),
     };
   });
+  const blocky = merge(...comps.filter((c) => c.mesh === 'blocky').map((c) => c.geo));
+  files.push({ name: 'heatmaps/blocky.glb', bytes: writeGlb(blocky, { name: 'blocky', heat: heatOf({ geo: blocky }).map((t) => 0.8 * t) }) });
   const kit = {
-    format: 'icomp-kit', version: 1, units: 'mm',
-    slots: [{ name: 'torso', label: 'torso', instance: 0, optional: false },
-            { name: 'head', label: 'head', instance: 0, optional: false },
-            { name: 'legs', label: 'leg', instance: 0, optional: false }],
-    borders: [{ name: 'neck', slot_a: 'torso', slot_b: 'head', common_loop: NECK_LOOP, male_slot: 'torso' },
-              { name: 'hip', slot_a: 'torso', slot_b: 'legs', common_loop: HIP_LOOP, male_slot: 'torso' }],
-    meshes: [{ name: 'blocky', source: 'blocky.off' }, { name: 'round', source: 'round.off' }],
+    format: 'icomp-kit', version: 1, units: 'mm', name: 'fixture',
+    slots: [{ name: 'torso', label: 'torso', instance: '', optional: false },
+            { name: 'head', label: 'head', instance: '', optional: false },
+            { name: 'legs', label: 'leg', instance: '', optional: false }],
+    borders: [{ name: 'torso|head', slot_a: 'torso', slot_b: 'head', common_loop: NECK_LOOP, male_slot: 'torso' },
+              { name: 'torso|legs', slot_a: 'torso', slot_b: 'legs', common_loop: HIP_LOOP, male_slot: 'torso' }],
+    meshes: [{ name: 'blocky' }, { name: 'round' }],
     components,
   };
   files.unshift({ name: 'kit.json', bytes: enc.encode(JSON.stringify(kit, null, 1) + '\n') });

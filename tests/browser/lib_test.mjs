@@ -2,6 +2,10 @@
 // Node checks of the page's pure modules (web/lib): zip writer/reader, kit parsing and assembly
 // planning, mesh parsing for painting. No browser.   node tests/browser/lib_test.mjs
 import { deflateRawSync } from 'node:zlib';
+import { mkdtempSync, rmSync, writeFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { createIcompServer, defaultMounts, listen } from '../../web/serve.mjs';
 import { crc32, writeZip, readZip } from '../../web/lib/zip.js';
 import { kitFileMap, parseKit, planAssembly, combinations, multiply, invert, IDENTITY } from '../../web/lib/kit.js';
 import { parseMesh } from '../../web/lib/meshparse.js';
@@ -64,20 +68,23 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
   const { placements } = planAssembly(kit, [0, 3, 5]);
   const head = fixtureComponents()[3];
   const bottom = apply(placements.find((p) => p.slot === 1).transform, [0, 0, 0]);
-  check('round head (frame = identity) lands with its neck on the blocky torso top (0, 60, 0)', close(bottom, [0, 60, 0], 1e-9) && head.id === 'head-round', bottom);
+  check('round head (frame = identity) lands with its neck on the blocky torso top (0, 60, 0)', close(bottom, [0, 60, 0], 1e-9) && head.id === 'round/head', bottom);
+  const same = planAssembly(kit, [0, 2, 4]).placements;
+  check('components of one mesh (blocky, shared coordinates) assemble in place: all transforms = I', same.every((p) => close(p.transform, IDENTITY, 1e-9)), same);
 }
 {
   const m = JSON.parse(new TextDecoder().decode(kitFileSet()[0].bytes));
   const bad = (mutate) => { const k = structuredClone(m); mutate(k); const map = kitFileMap(kitFileSet()); map.set('kit.json', enc.encode(JSON.stringify(k))); return () => parseKit(map); };
-  check('unknown slot reference is named', throwsWith(bad((k) => { k.components[2].slot = 'tail'; }), /component "head-blocky"\.slot refers to slot "tail"/) === true);
-  check('a frame that is not 16 numbers is named', throwsWith(bad((k) => { k.components[0].connections[0].frame = [1, 2]; }), /torso-blocky.*frame for border neck/) === true);
+  check('unknown slot reference is named', throwsWith(bad((k) => { k.components[2].slot = 'tail'; }), /component "blocky\/head"\.slot refers to slot "tail"/) === true);
+  check('a frame that is not 16 numbers is named', throwsWith(bad((k) => { k.components[0].connections[0].frame = [1, 2]; }), /blocky\/torso.*frame for border torso\|head/) === true);
   check('wrong format is rejected', throwsWith(bad((k) => { k.format = 'other'; }), /"format"/) === true);
   check('no kit.json among the files says what to choose', throwsWith(() => kitFileMap([{ name: 'x.glb', bytes: new Uint8Array() }]), /no kit\.json/) === true);
   const tree = structuredClone(m);
-  tree.components.find((c) => c.id === 'head-round').connections = [];
+  tree.components.find((c) => c.id === 'round/head').connections = [];
   const map = kitFileMap(kitFileSet()); map.set('kit.json', enc.encode(JSON.stringify(tree)));
   const r = planAssembly(parseKit(map), [0, 3, 4]);
-  check('a missing frame leaves that slot unplaced and is reported', r.placements.length === 2 && /neck: head-round/.test(r.problems[0]), r);
+  check('a missing frame leaves that slot unplaced and is reported', r.placements.length === 2 && /torso\|head: round\/head/.test(r.problems[0]), r);
+  check('kit-level heat maps are found per mesh', kit.heatmaps.get('blocky') === 'heatmaps/blocky.glb' && !kit.heatmaps.has('round'));
 }
 
 // ---- mesh parsing (vertex order must match the file for painted weights)
@@ -95,6 +102,25 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
   check('GLB: flat-shaded box has 36 vertices / 12 faces', glb.positions.length === 108 && glb.indices.length === 36);
   check('bad OFF index is reported with the file and face', throwsWith(() => parseMesh('bad.off', enc.encode('OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 9\n')), /^bad\.off: face 0 refers to vertex 9/) === true);
   check('unsupported format is named', throwsWith(() => parseMesh('x.3ds', new Uint8Array(4)), /x\.3ds: cannot preview \.3ds/) === true);
+}
+
+// ---- serve.mjs
+{
+  const dir = mkdtempSync(join(tmpdir(), 'icomp-serve-'));
+  writeFileSync(join(dir, 'icomp.wasm'), new Uint8Array([0, 97, 115, 109, 1, 0, 0, 0]));
+  writeFileSync(join(dir, 'icomp.mjs'), 'export default 1;\n');
+  const server = createIcompServer(defaultMounts(dir));
+  const base = await listen(server, 0);
+  const get = async (path, method = 'GET') => { const r = await fetch(base + path, { method, redirect: 'manual' }); return { status: r.status, type: r.headers.get('content-type'), coep: r.headers.get('cross-origin-embedder-policy'), location: r.headers.get('location') }; };
+  check('serve: listens on 127.0.0.1 only', server.address().address === '127.0.0.1', server.address());
+  check('serve: .wasm is application/wasm', (await get('/wasm/icomp.wasm')).type === 'application/wasm');
+  check('serve: .mjs is JavaScript, HEAD works', /^text\/javascript/.test((await get('/wasm/icomp.mjs', 'HEAD')).type));
+  check('serve: three.js and the page are served', (await get('/three/build/three.module.js')).status === 200 && (await get('/web/index.html')).status === 200);
+  check('serve: / redirects to the page', (await get('/')).location === '/web/index.html');
+  check('serve: COOP/COEP headers (cross-origin isolation)', (await get('/web/index.html')).coep === 'require-corp');
+  check('serve: no escape from a mount (encoded ..)', (await get('/wasm/%2e%2e/%2e%2e/package.json')).status === 404 && (await get('/web/..%2f..%2fpackage.json')).status >= 400);
+  server.close();
+  rmSync(dir, { recursive: true, force: true });
 }
 
 const ok = checks.every((c) => c.ok);

@@ -76,8 +76,7 @@ export function parseKit(files) {
     const glb = lookupFile(files, f.glb);
     if (!glb) fail(`${where}: its GLB ${JSON.stringify(f.glb ?? null)} is not among the files given`);
     const heatRef = f.heatmap ?? f.heatmap_glb ?? f.heat;
-    const heat = lookupFile(files, heatRef) ??
-      [...files.keys()].find((k) => k !== glb && /heat/i.test(k) && baseName(k).startsWith(`${id}.`) && k.endsWith('.glb')) ?? null;
+    const heat = lookupFile(files, heatRef);
     const connections = new Map();
     for (const [j, con] of (c.connections ?? []).entries()) {
       const b = borderIndex(con?.border, `${where}.connections[${j}]`);
@@ -92,8 +91,16 @@ export function parseKit(files) {
     return comp;
   });
   for (const s of slots) if (!s.components.length && !s.optional) fail(`slot ${s.name} has no component`);
+  // Per source mesh, the distortion heat map of the whole deformed mesh (`icomp build` writes
+  // heatmaps/<mesh>.glb, in the same millimetre coordinates as that mesh's components).
+  const heatmaps = new Map();
+  for (const mesh of new Set(components.map((c) => c.mesh))) {
+    const path = lookupFile(files, `heatmaps/${mesh}.glb`) ??
+      [...files.keys()].find((k) => /heat/i.test(k) && baseName(k) === `${mesh}.glb`);
+    if (path) heatmaps.set(mesh, path);
+  }
   const degree = slots.map((s) => borders.filter((b) => b.slotA === s.index || b.slotB === s.index).length);
-  return { manifest: m, units: m.units ?? 'mm', slots, borders, components, degree, files };
+  return { manifest: m, units: m.units ?? 'mm', slots, borders, components, degree, files, heatmaps };
 }
 
 export function combinations(kit) {

@@ -477,7 +477,7 @@ inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::
     for (int i = 0; i < k[l]; ++i)
       for (const auto& [p, r] : adjacent[nmesh])
         if (p == patches[l][nmesh][i] && patch_name[nmesh][r] >= 0) ref_neighbours[i].insert(patch_name[nmesh][r]);
-    std::vector<std::string> fewer, more;
+    std::vector<std::string> fewer, more, bridging;
     for (int m = 0; m < nm; ++m) {
       const std::vector<int>& mine = patches[l][m];
       const int n = static_cast<int>(mine.size());
@@ -494,6 +494,22 @@ inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::
             if (p == mine[j] && patch_name[m][r] >= 0 && ref_neighbours[i].count(patch_name[m][r])) cost(i, j) -= 4 * spread2;
         }
       const std::vector<int> match = match_instances(cost, o.instances);
+      // A surplus patch may join its neighbour only when it has exactly one: merging a patch that
+      // bridges two slots would make them touch where no other mesh has them touch.
+      std::vector<int> into(n, -1);
+      bool mergeable = true;
+      for (int j = 0; j < n; ++j) {
+        if (match[j] >= 0) continue;
+        std::set<int> around;
+        for (const auto& [p, r] : adjacent[m])
+          if (p == mine[j]) around.insert(r);
+        if (around.size() == 1) into[j] = *around.begin();
+        else mergeable = false;
+      }
+      if (!mergeable) {
+        bridging.push_back(c.meshes[m].name + " has " + std::to_string(n));
+        continue;
+      }
       std::vector<std::string> extra;
       for (int j = 0; j < n; ++j) {
         const int p = mine[j];
@@ -501,12 +517,10 @@ inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::
           patch_name[m][p] = id_of(names[match[j]].empty() ? label : label + "." + names[match[j]]);
           continue;
         }
-        const int q = longest_border_neighbour(shared_border_lengths(c.meshes[m], work[m].topology, lp[m].patch), p);
-        if (q < 0) continue;
-        surplus_into[m][p] = q;
+        surplus_into[m][p] = into[j];
         int faces = 0;
         for (int f = 0; f < c.meshes[m].num_faces(); ++f) faces += lp[m].patch(f) == p;
-        extra.push_back(std::to_string(faces) + "-face patch into " + quoted(c.label_names[lp[m].patch_label[q]]));
+        extra.push_back(std::to_string(faces) + "-face patch into " + quoted(c.label_names[lp[m].patch_label[into[j]]]));
       }
       if (!extra.empty())
         more.push_back(c.meshes[m].name + " has " + std::to_string(n) + " (merged the unmatched " + join(extra, ", ") + ")");
@@ -520,6 +534,10 @@ inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::
       add(c, Severity::Warning, usual + join(fewer, "; ") + " (touching parts fused into one patch): " +
                                     (fewer.size() == 1 ? "that mesh is" : "those meshes are") + " left out of the " +
                                     quoted(label) + " slots");
+    if (!bridging.empty())
+      add(c, Severity::Warning, usual + join(bridging, "; ") + ", and a surplus patch touches several other parts, so it "
+                                    "cannot simply join one: " + (bridging.size() == 1 ? "that mesh is" : "those meshes are") +
+                                    " left out of the " + quoted(label) + " slots (or merge or split the patches in a manifest)");
   }
   for (int m = 0; m < nm; ++m) {
     if (!work[m].usable) { out.face_name.emplace_back(); continue; }

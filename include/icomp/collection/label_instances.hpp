@@ -102,7 +102,7 @@ inline std::vector<int> match_instances(const Eigen::MatrixXd& cost, const Insta
     do {
       double total = 0;
       for (int i = 0; i < take; ++i) total += n >= k ? cost(i, perm[i]) : cost(perm[i], i);
-      if (total < best - 1e-12 * (1 + std::abs(best))) { best = total; best_perm.assign(perm.begin(), perm.begin() + take); }
+      if (best_perm.empty() || total < best - 1e-12 * (1 + std::abs(best))) { best = total; best_perm.assign(perm.begin(), perm.begin() + take); }
       std::reverse(perm.begin() + take, perm.end());  // skip orderings of the unused tail
     } while (std::next_permutation(perm.begin(), perm.end()));
     for (int i = 0; i < take; ++i) {

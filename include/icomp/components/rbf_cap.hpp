@@ -7,6 +7,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/Geometry>  // cross products in spatial/aabb_tree.hpp
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <cmath>
@@ -28,9 +29,18 @@ struct CapOptions {
   double centre_spacing = 0.125;        // RBF centre grid step, fraction of the loop's xy diameter
   int max_loop_centres = 48;            // loop vertices used as centres (evenly subsampled)
   double sample_spacing = 1.0 / 18;     // interior cap point / bound sample step, fraction of diameter
-  double smoothness = 1e-5;             // μ of μ‖w‖² against the loop fit (normalised units) (§6)
+  double smoothness = 1e-3;             // μ of μ‖w‖² against the loop fit (normalised units) (§6)
   double margin = 0.2;                  // gap kept between cap and every mesh, in model units (mm)
-  InteriorPointOptions solver;          // for the constrained fit
+  InteriorPointOptions solver = tight_solver();  // for the constrained fit
+
+  // The cap's interior is only weakly pinned by μ‖w‖², so the QP needs a tighter KKT tolerance than
+  // the solver's default to land on its optimum rather than anywhere feasible.
+  static InteriorPointOptions tight_solver() {
+    InteriorPointOptions o;
+    o.tolerance = 1e-10;
+    o.kkt_solver = KktSolver::Dense;
+    return o;
+  }
 };
 
 struct RbfCap {
@@ -131,10 +141,11 @@ inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::v
     A.row(i) = design_row(common_loop(i, 0), common_loop(i, 1));
     z(i) = common_loop(i, 2) / cap.scale;
   }
-  // f(x) = ‖Ax − z‖² + μ‖w‖² = ½ xᵀHx + gᵀx + const.
-  Eigen::MatrixXd H = 2 * A.transpose() * A;
-  H.diagonal().head(C).array() += 2 * options.smoothness;
-  const Eigen::VectorXd g = -2 * A.transpose() * z;
+  // f(x) = (‖Ax − z‖² + μ‖w‖²) / μ = ½ xᵀHx + gᵀx + const; dividing by μ gives the weakly
+  // determined directions unit curvature, which is what the solver's tolerances are relative to.
+  Eigen::MatrixXd H = (2 / options.smoothness) * A.transpose() * A;
+  H.diagonal().head(C).array() += 2;
+  const Eigen::VectorXd g = (-2 / options.smoothness) * A.transpose() * z;
   Eigen::LDLT<Eigen::MatrixXd> ldlt(H);
   Eigen::VectorXd x = ldlt.solve(-g);
   if (ldlt.info() != Eigen::Success || !x.allFinite())
@@ -195,9 +206,7 @@ inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::v
       Hl = sigma * Hs;
       return true;
     };
-    InteriorPointOptions solver = options.solver;
-    solver.kkt_solver = KktSolver::Dense;
-    ICOMP_TRY_ASSIGN(const NlpResult result, solve_interior_point(qp, x, solver));
+    ICOMP_TRY_ASSIGN(const NlpResult result, solve_interior_point(qp, x, options.solver));
     if (result.status != SolverStatus::Optimal && !(result.constraint_violation < 1e-7))
       return make_error(ErrorCode::Numerical, who + ": the cap's constrained fit failed (" +
                                                   std::string(to_string(result.status)) + ": " + result.message +

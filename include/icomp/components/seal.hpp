@@ -166,14 +166,14 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const Component
     std::vector<int> idx(bc.loop.size());
     std::iota(idx.begin(), idx.end(), 0);
     const double area = planar::signed_area(loops[k], idx) * (forward[k] ? 1 : -1);
-    const bool below = area < 0;
-    if (below != (bc.slot == in.slot_a))
-      return make_error(ErrorCode::InvalidArgument, cwho + ": lies on the wrong side of the border frame (its +z must "
-                                                           "point from slot_a's part into slot_b's)");
     if (const auto crossing = planar::self_crossing(loops[k], idx))
       return make_error(ErrorCode::Topology, cwho + ": the loop does not project to a simple polygon in the border "
                                                     "frame's plane (edges " + std::to_string(crossing->first) + " and " +
                                                     std::to_string(crossing->second) + " cross)");
+    const bool below = area < 0;
+    if (below != (bc.slot == in.slot_a))
+      return make_error(ErrorCode::InvalidArgument, cwho + ": lies on the wrong side of the border frame (its +z must "
+                                                           "point from slot_a's part into slot_b's)");
     all.push_back(&trees[k]);
     (bc.slot == in.slot_a ? female : male).push_back(&trees[k]);
   }

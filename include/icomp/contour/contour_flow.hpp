@@ -134,8 +134,7 @@ inline std::vector<FramedContour> frame_all(const std::vector<MeshContour>& m, c
 
 inline double energy_and_gradient(const std::vector<MeshContour>& m, const std::vector<SurfaceContour>& c,
                                   const std::vector<FramedContour>& framed, double lambda, std::vector<Eigen::VectorXd>& gt) {
-  std::vector<ContourGradient> g(m.size());
-  for (size_t i = 0; i < m.size(); ++i) g[i].reset(framed[i].points.rows());
+  std::vector<ContourGradient> g;
   const double e = dissimilarity_energy(framed, lambda, &g);
   gt.resize(m.size());
   for (size_t i = 0; i < m.size(); ++i)

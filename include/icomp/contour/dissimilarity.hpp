@@ -114,6 +114,8 @@ struct FramedContour {
   Eigen::MatrixXd points, normals;  // #C by 3 world vertices and unit normals
   ContourSamples samples;           // world
   LocalFrame frame;
+  bool frame_fitted = false;        // the frame is fit_local_frame of the samples (gradients then include it)
+  LocalFrameFit fit;
   Eigen::MatrixXd local_points, local_normals;                // #C by 3
   Eigen::MatrixXd local_sample_points, local_sample_normals;  // N by 3
   SegmentTree tree;                                           // over local_points (closed)
@@ -140,23 +142,41 @@ inline FramedContour frame_contour(const Eigen::MatrixXd& points, const Eigen::M
 inline FramedContour frame_contour(const Eigen::MatrixXd& points, const Eigen::MatrixXd& normals, int sample_count,
                                    const Eigen::Vector3d& up, const LocalFrameOptions& frame_options = {}) {
   const ContourSamples samples = sample_closed_polyline(points, normals, sample_count);
-  const LocalFrame frame = fit_local_frame(samples.points, side0_to_side1_direction(samples.points), up, frame_options);
-  return frame_contour(points, normals, sample_count, frame);
+  const LocalFrameFit fit = fit_local_frame_with_basis(samples.points, side0_to_side1_direction(samples.points), up, frame_options);
+  FramedContour c = frame_contour(points, normals, sample_count, fit.frame);
+  c.frame_fitted = true;
+  c.fit = fit;
+  return c;
 }
 
-// Gradient of an energy with respect to a contour's world vertex positions and unit normals.
+// Gradient of an energy with respect to a contour's world vertex positions and unit normals
+// (`points`, `normals`, complete after finish_gradient), collected from its vertices, its samples
+// and its frame while the pairs are visited.
 struct ContourGradient {
-  Eigen::MatrixXd points, normals;  // #C by 3
-  void reset(Eigen::Index n) {
-    points = Eigen::MatrixXd::Zero(n, 3);
-    normals = Eigen::MatrixXd::Zero(n, 3);
+  Eigen::MatrixXd points, normals;                  // #C by 3
+  Eigen::MatrixXd sample_points, sample_normals;    // N by 3 (world)
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Zero();  // dE/d(frame rotation)
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();    // dE/d(frame origin)
+  void reset(const FramedContour& c) {
+    points = Eigen::MatrixXd::Zero(c.points.rows(), 3);
+    normals = Eigen::MatrixXd::Zero(c.points.rows(), 3);
+    sample_points = Eigen::MatrixXd::Zero(c.samples.points.rows(), 3);
+    sample_normals = Eigen::MatrixXd::Zero(c.samples.points.rows(), 3);
+    rotation.setZero();
+    origin.setZero();
   }
 };
 
-// D(c_p, c_q) (§4). With gp / gq non-null, adds its gradient with frames held fixed (the flow
-// re-aligns them every step): exact for the resampling of c_p; for the closest point on c_q the
-// distance term uses the envelope theorem (closest parameter fixed) and the normal term
-// differentiates the closest parameter's dependence on both contours.
+// Adds the frame's and the samples' shares to the vertex gradient (once, after every pair).
+inline void finish_gradient(const FramedContour& c, ContourGradient& g) {
+  if (c.frame_fitted) g.sample_points += local_frame_backward(c.fit, c.samples.points, g.rotation, g.origin);
+  sample_backward(c.samples, c.points, c.normals, g.sample_points, g.sample_normals, g.points, g.normals);
+}
+
+// D(c_p, c_q) (§4). With gp / gq non-null (reset for p and q), adds its gradient, to be completed by
+// finish_gradient: through the resampling and the local frames (when fitted) of both contours; for
+// the closest point on c_q the distance term uses the envelope theorem (closest parameter fixed)
+// and the normal term differentiates the closest parameter's dependence on both contours.
 inline double directed_dissimilarity(const FramedContour& p, const FramedContour& q, double lambda,
                                      ContourGradient* gp = nullptr, ContourGradient* gq = nullptr) {
   const int count = static_cast<int>(p.local_sample_points.rows());
@@ -203,26 +223,40 @@ inline double directed_dissimilarity(const FramedContour& p, const FramedContour
     }
   }
   if (grad) {
-    // Back to world: local = R (world − o), so world gradients are Rᵀ · local gradients.
-    const Eigen::MatrixXd gSw = gS * p.frame.rotation, gMw = gM * p.frame.rotation;
-    sample_backward(p.samples, p.points, p.normals, gSw, gMw, gp->points, gp->normals);
-    gq->points += gZ * q.frame.rotation;
-    gq->normals += gNu * q.frame.rotation;
+    // local = R (world − o): world gradients are Rᵀ · local ones; dE/dR = Σ g_local (world − o)ᵀ
+    // (directions: Σ g_local worldᵀ); dE/do = −Rᵀ Σ g_local.
+    const Eigen::Matrix3d& Rp = p.frame.rotation;
+    const Eigen::Matrix3d& Rq = q.frame.rotation;
+    gp->sample_points += gS * Rp;
+    gp->sample_normals += gM * Rp;
+    gp->rotation += gS.transpose() * (p.samples.points.rowwise() - p.frame.origin.transpose()) + gM.transpose() * p.samples.normals;
+    gp->origin -= (gS.colwise().sum() * Rp).transpose();
+    gq->points += gZ * Rq;
+    gq->normals += gNu * Rq;
+    gq->rotation += gZ.transpose() * (q.points.rowwise() - q.frame.origin.transpose()) + gNu.transpose() * q.normals;
+    gq->origin -= (gZ.colwise().sum() * Rq).transpose();
   }
   return sum * weight;
 }
 
-// E_dis(C) = Σ_{p<q} D(c_p, c_q) + D(c_q, c_p) (§4). gradients: null, or one per contour (reset by the caller).
+// E_dis(C) = Σ_{p<q} D(c_p, c_q) + D(c_q, c_p) (§4). gradients: null, or filled with one complete
+// gradient per contour.
 inline double dissimilarity_energy(const std::vector<FramedContour>& contours, double lambda,
                                    std::vector<ContourGradient>* gradients = nullptr) {
   double e = 0;
   const size_t n = contours.size();
+  if (gradients) {
+    gradients->resize(n);
+    for (size_t p = 0; p < n; ++p) (*gradients)[p].reset(contours[p]);
+  }
   for (size_t p = 0; p < n; ++p)
     for (size_t q = 0; q < n; ++q) {
       if (p == q) continue;
       e += gradients ? directed_dissimilarity(contours[p], contours[q], lambda, &(*gradients)[p], &(*gradients)[q])
                      : directed_dissimilarity(contours[p], contours[q], lambda);
     }
+  if (gradients)
+    for (size_t p = 0; p < n; ++p) finish_gradient(contours[p], (*gradients)[p]);
   return e;
 }
 

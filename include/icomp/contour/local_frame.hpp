@@ -59,32 +59,81 @@ inline Eigen::Vector3d side0_to_side1_direction(const Eigen::MatrixXd& P) {
   return -0.5 * area;
 }
 
+// A fitted frame with what its derivative needs: the covariance eigen-decomposition and the up axis used.
+struct LocalFrameFit {
+  LocalFrame frame;
+  Eigen::Vector3d eigenvalues = Eigen::Vector3d::Zero();      // ascending
+  Eigen::Matrix3d eigenvectors = Eigen::Matrix3d::Identity();  // columns
+  Eigen::Vector3d up = Eigen::Vector3d::UnitY();               // the axis actually projected to +y
+};
+
 // Frame of #P by 3 points (uniform samples of a loop work best: the fit then ignores tessellation).
 // `side_direction` orients the plane normal (side0_to_side1_direction of the loop); `up` is the axis
 // whose projection becomes +y (frame_up_axis); when up is parallel to the normal, fallback_up is used.
-inline LocalFrame fit_local_frame(const Eigen::MatrixXd& P, const Eigen::Vector3d& side_direction,
-                                  const Eigen::Vector3d& up, const LocalFrameOptions& options = {}) {
-  LocalFrame frame;
-  if (P.rows() == 0) return frame;
+// The result equals the minimal rotation taking the plane normal to +z followed by the spin about z
+// that takes the projected up axis to +y.
+inline LocalFrameFit fit_local_frame_with_basis(const Eigen::MatrixXd& P, const Eigen::Vector3d& side_direction,
+                                                const Eigen::Vector3d& up, const LocalFrameOptions& options = {}) {
+  LocalFrameFit fit;
+  LocalFrame& frame = fit.frame;
+  if (P.rows() == 0) return fit;
   frame.origin = P.colwise().mean().transpose();
   const Eigen::MatrixXd Q = P.rowwise() - frame.origin.transpose();
   const Eigen::Matrix3d covariance = Q.transpose() * Q;
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(covariance);
+  fit.eigenvalues = eig.eigenvalues();
+  fit.eigenvectors = eig.eigenvectors();
   Eigen::Vector3d normal = eig.eigenvectors().col(0);  // smallest eigenvalue: least-squares plane normal
   if (normal.dot(side_direction) < 0) normal = -normal;
-  Eigen::Vector3d y = up.normalized();
-  if (std::abs(y.dot(normal)) > options.parallel_threshold) y = options.fallback_up.normalized();
-  y = y - y.dot(normal) * normal;
-  if (y.norm() < 1e-12) {
-    // up and fallback both parallel to the normal cannot happen for distinct axes; guard anyway.
-    y = normal.unitOrthogonal();
-  }
+  fit.up = up.normalized();
+  if (std::abs(fit.up.dot(normal)) > options.parallel_threshold) fit.up = options.fallback_up.normalized();
+  Eigen::Vector3d y = fit.up - fit.up.dot(normal) * normal;
+  if (y.norm() < 1e-12) y = normal.unitOrthogonal();  // up == fallback_up given parallel to the normal
   y.normalize();
   const Eigen::Vector3d x = y.cross(normal);
   frame.rotation.row(0) = x.transpose();
   frame.rotation.row(1) = y.transpose();
   frame.rotation.row(2) = normal.transpose();
-  return frame;
+  return fit;
+}
+
+inline LocalFrame fit_local_frame(const Eigen::MatrixXd& P, const Eigen::Vector3d& side_direction,
+                                  const Eigen::Vector3d& up, const LocalFrameOptions& options = {}) {
+  return fit_local_frame_with_basis(P, side_direction, up, options).frame;
+}
+
+// Back-propagation through the fit: given dE/d(rotation) (3 by 3) and dE/d(origin), the gradient on
+// the fitted points (#P by 3), from the origin (the mean) and the plane normal (an eigenvector of
+// the covariance, perturbed as Σ_i e_i e_iᵀ dC n / (λ_0 − λ_i)); the up axis is held fixed.
+inline Eigen::MatrixXd local_frame_backward(const LocalFrameFit& fit, const Eigen::MatrixXd& P,
+                                            const Eigen::Matrix3d& g_rotation, const Eigen::Vector3d& g_origin) {
+  const Eigen::Index n = P.rows();
+  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(n, 3);
+  if (n == 0) return G;
+  const Eigen::Matrix3d& R = fit.frame.rotation;
+  const Eigen::Vector3d nu = R.row(2).transpose(), yhat = R.row(1).transpose();
+  const Eigen::Vector3d gx = g_rotation.row(0).transpose(), gy = g_rotation.row(1).transpose();
+  // x = y × ν, y = normalize(w), w = up − (up·ν)ν.
+  const Eigen::Vector3d w = fit.up - fit.up.dot(nu) * nu;
+  const double wn = w.norm();
+  Eigen::Vector3d g_nu = g_rotation.row(2).transpose() + gx.cross(yhat);
+  if (wn > 0) {
+    const Eigen::Vector3d g_y = gy + nu.cross(gx);
+    const Eigen::Vector3d g_w = (g_y - yhat * yhat.dot(g_y)) / wn;
+    g_nu += -fit.up * nu.dot(g_w) - fit.up.dot(nu) * g_w;
+  }
+  const Eigen::MatrixXd Q = P.rowwise() - fit.frame.origin.transpose();
+  const double scale = std::max(1e-300, fit.eigenvalues.cwiseAbs().maxCoeff());
+  for (int i = 1; i < 3; ++i) {
+    const double gap = fit.eigenvalues(0) - fit.eigenvalues(i);
+    if (std::abs(gap) < 1e-12 * scale) continue;  // plane normal undefined: no derivative
+    const Eigen::Vector3d e = fit.eigenvectors.col(i);
+    const double c = g_nu.dot(e) / gap;
+    // eᵀ dC ν with C = Σ q qᵀ: Σ_k (e·dq_k)(q_k·ν) + (e·q_k)(ν·dq_k); the mean's share cancels (Σ q_k = 0).
+    G += c * ((Q * nu) * e.transpose() + (Q * e) * nu.transpose());
+  }
+  G.rowwise() += (g_origin / static_cast<double>(n)).transpose();
+  return G;
 }
 
 }  // namespace icomp

@@ -94,10 +94,14 @@ inline Expected<AccessorData> accessor_data(const tinygltf::Model& model, int in
   const int stride = a.ByteStride(view);
   const int element = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(a.componentType)) *
                       tinygltf::GetNumComponentsInType(static_cast<uint32_t>(a.type));
-  if (stride <= 0 || element <= 0) return fail("accessor " + std::to_string(index) + " has a bad component type or stride");
-  const uint64_t view_end = uint64_t(view.byteOffset) + view.byteLength;
-  const uint64_t needed = a.count == 0 ? 0 : uint64_t(a.byteOffset) + uint64_t(stride) * (a.count - 1) + uint64_t(element);
-  if (view_end > buffer.size() || needed > view.byteLength)
+  if (stride <= 0 || stride > 256 || element <= 0)
+    return fail("accessor " + std::to_string(index) + " has a bad component type or stride");
+  // Every term is bounded before it is summed, so hostile sizes cannot wrap around.
+  const bool fits = view.byteOffset <= buffer.size() && view.byteLength <= buffer.size() - view.byteOffset &&
+                    a.byteOffset <= view.byteLength && a.count <= view.byteLength &&
+                    (a.count == 0 || uint64_t(a.byteOffset) + uint64_t(stride) * (a.count - 1) + uint64_t(element) <=
+                                         view.byteLength);
+  if (!fits)
     return fail("accessor " + std::to_string(index) + " of " + std::to_string(a.count) +
                 " elements overruns its buffer (" + std::to_string(buffer.size()) + " bytes)");
   return AccessorData{buffer.data() + view.byteOffset + a.byteOffset, static_cast<size_t>(stride), a.count};

@@ -3,6 +3,7 @@
 // labels. Writers emit float32 binary (or ASCII) with face normals (the input/output edge).
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -46,8 +47,9 @@ inline Expected<Mesh> read_stl_ascii_bytes(std::string_view bytes, const std::st
   TextScanner in(bytes, filename);
   std::vector<double> xyz;
   std::vector<int> triangles, labels;
-  std::vector<std::string> solids;
-  int corners = -1;  // corners of the open facet; -1 outside a facet
+  std::vector<std::string> solids;  // distinct names; solids sharing a name share a label
+  int corners = -1;                 // corners of the open facet; -1 outside a facet
+  int solid = -1;
   bool in_solid = false;
   while (in.skip_to_token(false)) {
     const std::string_view keyword = in.token();
@@ -56,7 +58,10 @@ inline Expected<Mesh> read_stl_ascii_bytes(std::string_view bytes, const std::st
       if (in_solid) return in.error("'solid' inside an open solid");
       in_solid = true;
       in.skip_blanks(false);
-      solids.emplace_back(in.rest_of_line());
+      std::string name(in.rest_of_line());
+      if (name.empty()) name = "solid";
+      solid = static_cast<int>(std::find(solids.begin(), solids.end(), name) - solids.begin());
+      if (solid == static_cast<int>(solids.size())) solids.push_back(name);
     } else if (!in_solid) {
       return in.error("expected 'solid', found '" + std::string(keyword.substr(0, 24)) + "'");
     } else if (keyword == "facet") {
@@ -77,7 +82,7 @@ inline Expected<Mesh> read_stl_ascii_bytes(std::string_view bytes, const std::st
     } else if (keyword == "endfacet") {
       if (corners != 3) return in.error(triangle() + " has " + std::to_string(std::max(corners, 0)) + " vertices, not 3");
       for (int k = 0; k < 3; ++k) triangles.push_back(static_cast<int>(xyz.size() / 3) - 3 + k);
-      labels.push_back(static_cast<int>(solids.size()) - 1);
+      labels.push_back(solid);
       corners = -1;
     } else if (keyword == "endsolid") {
       if (corners >= 0) return in.error(triangle() + ": 'endsolid' inside an open facet");
@@ -88,11 +93,9 @@ inline Expected<Mesh> read_stl_ascii_bytes(std::string_view bytes, const std::st
     in.skip_line();
   }
   if (solids.empty()) return in.error("empty file (expected 'solid')");
-  if (in_solid) return in.error("file ends inside solid '" + solids.back() + "' (no 'endsolid')");
+  if (in_solid) return in.error("file ends inside solid '" + solids[static_cast<size_t>(solid)] + "' (no 'endsolid')");
   weld_coincident_vertices(xyz, triangles);
   if (solids.size() < 2) return build_mesh(file_name_of(filename), xyz, triangles);
-  for (size_t s = 0; s < solids.size(); ++s)
-    if (solids[s].empty()) solids[s] = "solid" + std::to_string(s);
   return build_mesh(file_name_of(filename), xyz, triangles, labels, solids);
 }
 

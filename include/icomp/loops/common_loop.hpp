@@ -24,6 +24,7 @@ struct CommonLoopOptions {
   // The strict order t[m,k] < t[m,k+1] is imposed as increments >= min_increment_fraction / K.
   double min_increment_fraction = 0.01;
   int max_rounds = 50;        // segment-switching rounds (see initial_common_loop)
+  double warm_start_mu = 1e-3;  // initial barrier parameter of every round after the first
   // A tight KKT tolerance drives mu low enough that every active segment end is seen as one.
   InteriorPointOptions solver = tight_solver_options();
 
@@ -51,6 +52,7 @@ namespace common_loop_detail {
 struct ArclengthLoop {
   Eigen::MatrixXd V;        // n by 3, no zero-length edges
   std::vector<double> s;    // n + 1 cumulative normalized arclengths, s[0] = 0, s[n] = 1
+  std::vector<Eigen::Vector3d> tangents;  // per edge: its direction scaled by the loop length
   double length = 0;
 
   int n() const { return static_cast<int>(V.rows()); }
@@ -63,11 +65,7 @@ struct ArclengthLoop {
   double segment_start(int q) const { return floor_div(q) + s[mod(q)]; }
   double segment_end(int q) const { return floor_div(q) + s[mod(q) + 1]; }
   // dx/dt on segment q: the edge direction scaled by the loop length.
-  Eigen::Vector3d tangent(int q) const {
-    const int i = mod(q);
-    const Eigen::Vector3d e = V.row((i + 1) % n()) - V.row(i);
-    return e * (length / e.norm());
-  }
+  const Eigen::Vector3d& tangent(int q) const { return tangents[mod(q)]; }
   // The point at t, extended linearly beyond segment q's ends.
   Eigen::Vector3d point(double t, int q) const {
     return V.row(mod(q)).transpose() + (t - segment_start(q)) * tangent(q);
@@ -101,6 +99,10 @@ inline Expected<ArclengthLoop> make_arclength_loop(const Eigen::MatrixXd& L, int
   a.length = a.s[n];
   for (double& v : a.s) v /= a.length;
   a.s[n] = 1.0;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d e = a.V.row((i + 1) % n) - a.V.row(i);
+    a.tangents.push_back(e * (a.length / e.norm()));
+  }
   return a;
 }
 
@@ -296,8 +298,10 @@ inline NlpProblem round_nlp(const std::shared_ptr<Energy>& e, double epsilon) {
     J.setFromTriplets(tr.begin(), tr.end());
     return true;
   };
-  p.hessian = [e](const Eigen::VectorXd&, double sigma, const Eigen::VectorXd&, Eigen::SparseMatrix<double>& H) {
-    H = sigma * e->hessian();
+  // Constant while the segments are fixed: built once per round.
+  auto hessian = std::make_shared<const Eigen::SparseMatrix<double>>(e->hessian());
+  p.hessian = [hessian](const Eigen::VectorXd&, double sigma, const Eigen::VectorXd&, Eigen::SparseMatrix<double>& H) {
+    H = sigma * *hessian;
     return true;
   };
   return p;
@@ -363,7 +367,10 @@ inline Expected<CommonLoop> initial_common_loop(const std::vector<Eigen::MatrixX
   CommonLoop out;
   for (out.rounds = 1;; ++out.rounds) {
     const NlpProblem nlp = round_nlp(s.energy, s.epsilon);
-    ICOMP_TRY_ASSIGN(NlpResult r, solve_interior_point(nlp, t, options.solver));
+    // Later rounds start next to their optimum: a small initial mu saves most barrier iterations.
+    InteriorPointOptions solver = options.solver;
+    if (out.rounds > 1) solver.mu_initial = std::min(solver.mu_initial, options.warm_start_mu);
+    ICOMP_TRY_ASSIGN(NlpResult r, solve_interior_point(nlp, t, solver));
     out.iterations += r.iterations;
     out.status = r.status;
     if (r.status != SolverStatus::Optimal) {

@@ -133,7 +133,9 @@ inline bool ray_triangle_intersection(const Eigen::Vector3d& origin, const Eigen
 namespace detail {
 
 // Flat 4-wide bounding-volume hierarchy with one primitive per leaf. A node stores the boxes of its
-// up to four children side by side, which lets one visit test four boxes in a vectorisable loop. A child code ≥ 0 is a node,
+// up to four children side by side in float (rounded outwards), which lets one visit test four
+// boxes in one vectorisable loop; the float distances are turned into certain lower bounds (see
+// nearest), so pruning never changes a result. A child code ≥ 0 is a node,
 // < 0 the leaf slot ~code (primitive order[slot]). Built top-down: a node's range is cut by median
 // splits on the longest centroid axis (ties broken by primitive id) into up to four parts, so the
 // tree, and every query result, is the same on every platform and standard library. Traversals use
@@ -142,7 +144,7 @@ class Bvh {
  public:
   static constexpr int kWidth = 4;
   struct Node {
-    double lo[3][kWidth], hi[3][kWidth];  // [axis][child]
+    float lo[3][kWidth], hi[3][kWidth];  // [axis][child]
     int32_t child[kWidth];
     int32_t count;
   };
@@ -158,20 +160,22 @@ class Bvh {
     order_.resize(n);
     for (int i = 0; i < n; ++i) order_[i] = i;
     root_ = kNone;
+    extent_ = 0.0;
     if (n == 0) return;
     nodes_.reserve(n / 2 + 1);
-    auto bounds = [&](int begin, int end, double* box_lo, double* box_hi, int stride) {
+    auto bounds = [&](int begin, int end, float* box_lo, float* box_hi, int stride) {
       for (int k = 0; k < 3; ++k) {
         double l = std::numeric_limits<double>::infinity(), h = -l;
         for (int i = begin; i < end; ++i) {
           l = std::min(l, lo[order_[i]][k]);
           h = std::max(h, hi[order_[i]][k]);
         }
-        // Grown by a relative 1e-12: the ray test's slack may put a hit that far outside a face's
-        // exact box, and the slab test's rounding must not reject a hit on the box boundary.
+        // Grown by a relative 1e-12 before the outward rounding: the ray test's slack may put a hit
+        // that far outside a face's exact box.
         const double pad = 1e-12 * (std::abs(l) + std::abs(h) + (h - l));
-        box_lo[k * stride] = l - pad;
-        box_hi[k * stride] = h + pad;
+        box_lo[k * stride] = round_down(l - pad);
+        box_hi[k * stride] = round_up(h + pad);
+        extent_ = std::max({extent_, std::abs(double(box_lo[k * stride])), std::abs(double(box_hi[k * stride]))});
       }
     };
     // Binary split of order[begin, end): the binned surface-area heuristic over the three axes,
@@ -288,7 +292,7 @@ class Bvh {
       node.count = count;
       for (int i = 0; i < kWidth; ++i) {
         node.child[i] = kNone;
-        for (int k = 0; k < 3; ++k) node.lo[k][i] = node.hi[k][i] = 0.0;
+        for (int k = 0; k < 3; ++k) node.lo[k][i] = node.hi[k][i] = 0.0f;
       }
       for (int i = 0; i < count; ++i) bounds(parts[i].first, parts[i].second, &node.lo[0][i], &node.hi[0][i], kWidth);
       nodes_.push_back(node);
@@ -304,11 +308,17 @@ class Bvh {
   template <class Bound, class Leaf>
   void nearest(const Eigen::Vector3d& p, Bound&& bound, Leaf&& leaf) const {
     if (root_ == kNone) return;
+    // Per axis the float distance is off by at most 2^-23 (|p| + extent) (rounding p, then the
+    // subtraction), so shrinking it by twice that gives a lower bound; the float sum of three
+    // squares is at most 3·2^-24 too large, which the final factor 1 − 2^-20 absorbs.
+    float pf[3];
+    for (int k = 0; k < 3; ++k) pf[k] = static_cast<float>(p[k]);
+    const float slack = static_cast<float>(0x1p-22 * (p.cwiseAbs().maxCoeff() + extent_));
     Entry stack[kMaxStack];
     int top = 0;
     double d2 = 0.0;
     for (int k = 0; k < 3; ++k) {
-      const double e = std::max(std::max(root_lo_[k] - p[k], p[k] - root_hi_[k]), 0.0);
+      const double e = std::max(std::max(double(root_lo_[k]) - p[k], p[k] - double(root_hi_[k])), 0.0);
       d2 += e * e;
     }
     stack[top++] = {d2, root_};
@@ -320,12 +330,15 @@ class Bvh {
         continue;
       }
       const Node& node = nodes_[code];
-      double box[kWidth] = {0.0, 0.0, 0.0, 0.0};
-      for (int k = 0; k < 3; ++k)
-        for (int i = 0; i < kWidth; ++i) {
-          const double e = std::max(std::max(node.lo[k][i] - p[k], p[k] - node.hi[k][i]), 0.0);
-          box[i] += e * e;
-        }
+      // Eigen's fixed-size float4 arrays map to one SIMD register where the target has one.
+      Eigen::Array4f sum = Eigen::Array4f::Zero();
+      for (int k = 0; k < 3; ++k) {
+        const Eigen::Map<const Eigen::Array4f, Eigen::Unaligned> lo(node.lo[k]), hi(node.hi[k]);
+        const Eigen::Array4f e = ((lo - pf[k]).max(pf[k] - hi) - slack).max(0.0f);
+        sum += e * e;
+      }
+      double box[kWidth];
+      for (int i = 0; i < kWidth; ++i) box[i] = double(sum[i]) * (1.0 - 0x1p-20);
       push_children(node, box, bound(), stack, top);
     }
   }
@@ -341,7 +354,7 @@ class Bvh {
       inv_dir[k] = flat[k] ? 0.0 : 1.0 / dir[k];
     }
     // Entry parameter of the ray into a box within [0, t_max], or +inf when it misses.
-    auto enter = [&](const double* lo, const double* hi, int stride, double t_max) {
+    auto enter = [&](const float* lo, const float* hi, int stride, double t_max) {
       double t0 = 0.0, t1 = t_max;
       for (int k = 0; k < 3; ++k) {
         const double l = lo[k * stride], h = hi[k * stride];
@@ -400,10 +413,20 @@ class Bvh {
     if (nearest >= 0) stack[top++] = {key[nearest], node.child[nearest]};
   }
 
+  static float round_down(double x) {
+    const float f = static_cast<float>(x);
+    return static_cast<double>(f) <= x ? f : std::nextafter(f, -std::numeric_limits<float>::infinity());
+  }
+  static float round_up(double x) {
+    const float f = static_cast<float>(x);
+    return static_cast<double>(f) >= x ? f : std::nextafter(f, std::numeric_limits<float>::infinity());
+  }
+
   std::vector<Node> nodes_;
   std::vector<int> order_;  // leaf slot → primitive id
+  double extent_ = 0.0;     // largest |coordinate| of any box
   int root_ = kNone;
-  double root_lo_[3] = {0, 0, 0}, root_hi_[3] = {0, 0, 0};
+  float root_lo_[3] = {0, 0, 0}, root_hi_[3] = {0, 0, 0};
 };
 
 }  // namespace detail

@@ -13,6 +13,10 @@ export default async function createIcomp() {
   return {
     version: () => 'mock-0 (browser-test double)',
     exampleCollection: (count, seed) => fixtureCollection(),
+    readMeshInfo(bytes, filename) {
+      const m = parseMesh(filename, bytes);
+      return JSON.stringify({ name: filename, vertices: m.positions.length / 3, faces: m.indices.length / 3, labels: [], closed_manifold: true, genus: 0, problems: [] });
+    },
     inspectCollection: (files) => JSON.stringify({ meshes: files.filter((f) => MESH_EXTENSIONS.includes(extensionOf(f.name))).map((f) => f.name) }),
     buildKit(files, optionsJson, onProgress) {
       let options = {};
@@ -20,7 +24,7 @@ export default async function createIcomp() {
       const meshes = files.filter((f) => MESH_EXTENSIONS.includes(extensionOf(f.name)));
       if (!meshes.length) throw new Error('collection: no mesh files among the inputs');
       const vertexCount = new Map();
-      for (const f of meshes) vertexCount.set(f.name, parseMesh(f.name, f.bytes).positions.length / 3);
+      for (const f of meshes) vertexCount.set(f.name.replace(/^.*\//, '').replace(/\.[^.]+$/, ''), parseMesh(f.name, f.bytes).positions.length / 3);
       for (const [name, w] of Object.entries(options.weights ?? {})) {
         if (!vertexCount.has(name)) throw new Error(`options.weights: no input mesh named ${name}`);
         if (w.length !== vertexCount.get(name)) throw new Error(`options.weights: ${name} has ${vertexCount.get(name)} vertices but ${w.length} weights`);

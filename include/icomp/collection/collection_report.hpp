@@ -1,0 +1,125 @@
+// What `icomp inspect` shows about a Collection (§3): meshes, slots, borders with per-mesh loop
+// length and vertex count, the slot graph and every problem, as text or as one JSON object with
+// keys meshes, slots, borders, graph, problems, buildable.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "icomp/collection/collection.hpp"
+
+namespace icomp {
+
+// Length of a closed vertex loop.
+inline double loop_length(const Eigen::MatrixXd& V, const std::vector<int>& loop) {
+  double len = 0;
+  for (size_t i = 0; i < loop.size(); ++i) len += (V.row(loop[i]) - V.row(loop[(i + 1) % loop.size()])).norm();
+  return len;
+}
+
+inline nlohmann::json collection_report_json(const Collection& c) {
+  using nlohmann::json;
+  json meshes = json::array();
+  for (size_t m = 0; m < c.meshes.size(); ++m) {
+    const MeshInfo& info = c.info[m];
+    meshes.push_back({{"name", c.meshes[m].name}, {"source", info.source}, {"vertices", c.meshes[m].num_vertices()},
+                      {"faces", c.meshes[m].num_faces()}, {"closed_manifold", info.closed_manifold},
+                      {"genus", info.genus}, {"residual", info.residual}, {"reference", info.reference},
+                      {"transform_given", info.transform_given}, {"weight", c.weights[m]}});
+  }
+  json slots = json::array();
+  for (const auto& s : c.slots) {
+    json present = json::array();
+    for (int m : s.meshes) present.push_back(c.meshes[m].name);
+    slots.push_back({{"name", s.name}, {"label", s.label}, {"instance", s.instance}, {"optional", s.optional},
+                     {"meshes", present}});
+  }
+  json borders = json::array();
+  for (const auto& b : c.borders) {
+    json per = json::array();
+    for (size_t m = 0; m < c.meshes.size(); ++m) {
+      if (b.loops[m].empty()) continue;
+      per.push_back({{"mesh", c.meshes[m].name}, {"loop_vertices", b.loops[m].size()},
+                     {"loop_length", loop_length(c.meshes[m].V, b.loops[m])}});
+    }
+    borders.push_back({{"name", b.name}, {"slot_a", c.slots[b.slot_a].name}, {"slot_b", c.slots[b.slot_b].name},
+                       {"meshes", per}});
+  }
+  json cycles = json::array();
+  for (const auto& cycle : c.graph.cycles) {
+    json names = json::array();
+    for (int s : cycle) names.push_back(c.slots[s].name);
+    cycles.push_back(names);
+  }
+  json problems = json::array();
+  for (const auto& p : c.problems) {
+    json jp = {{"severity", to_string(p.severity)}, {"message", p.message}};
+    if (!p.mesh.empty()) jp["mesh"] = p.mesh;
+    if (!p.border.empty()) jp["border"] = p.border;
+    if (p.vertex >= 0) jp["vertex"] = p.vertex;
+    problems.push_back(jp);
+  }
+  return {{"name", c.name},
+          {"buildable", c.buildable()},
+          {"meshes", meshes},
+          {"slots", slots},
+          {"borders", borders},
+          {"graph", {{"is_tree", c.graph.is_tree()}, {"components", c.graph.components}, {"cycles", cycles}}},
+          {"problems", problems}};
+}
+
+inline std::string collection_report_text(const Collection& c) {
+  std::string out;
+  char line[512];
+  std::snprintf(line, sizeof line, "collection %s: %zu meshes, %zu slots, %zu borders\n\nmeshes\n", c.name.c_str(),
+                c.meshes.size(), c.slots.size(), c.borders.size());
+  out += line;
+  for (size_t m = 0; m < c.meshes.size(); ++m) {
+    const MeshInfo& info = c.info[m];
+    std::snprintf(line, sizeof line, "  %-24s %7d vertices %7d faces  genus %s  residual %.4f%s%s\n",
+                  c.meshes[m].name.c_str(), c.meshes[m].num_vertices(), c.meshes[m].num_faces(),
+                  info.genus >= 0 ? std::to_string(info.genus).c_str() : "-", info.residual,
+                  info.reference ? "  (reference)" : "", info.transform_given ? "  (transform given)" : "");
+    out += line;
+  }
+  out += "\nslots\n";
+  for (const auto& s : c.slots) {
+    std::snprintf(line, sizeof line, "  %-24s label %-12s in %zu of %zu meshes%s\n", s.name.c_str(), s.label.c_str(),
+                  s.meshes.size(), c.meshes.size(), s.optional ? "  (optional)" : "");
+    out += line;
+  }
+  out += "\nborders (per mesh: loop vertices / loop length)\n";
+  for (const auto& b : c.borders) {
+    std::snprintf(line, sizeof line, "  %s: %d loops\n", b.name.c_str(), b.num_loops());
+    out += line;
+    std::string row = "   ";
+    for (size_t m = 0; m < c.meshes.size(); ++m) {
+      if (b.loops[m].empty()) std::snprintf(line, sizeof line, " %s -", c.meshes[m].name.c_str());
+      else std::snprintf(line, sizeof line, " %s %zu/%.3f", c.meshes[m].name.c_str(), b.loops[m].size(),
+                         loop_length(c.meshes[m].V, b.loops[m]));
+      if (row.size() + std::string(line).size() > 100) { out += row + "\n"; row = "   "; }
+      row += line;
+    }
+    out += row + "\n";
+  }
+  out += "\nslot graph: ";
+  if (c.graph.is_tree()) out += "a tree\n";
+  else {
+    out += std::to_string(c.graph.components) + " component(s), " + std::to_string(c.graph.cycles.size()) + " cycle(s)\n";
+    for (const auto& cycle : c.graph.cycles) {
+      std::string names;
+      for (int s : cycle) names += (names.empty() ? "" : " - ") + c.slots[s].name;
+      out += "  cycle: " + names + "\n";
+    }
+  }
+  out += "\nproblems\n";
+  if (c.problems.empty()) out += "  none\n";
+  for (const auto& p : c.problems) out += std::string("  ") + to_string(p.severity) + ": " + p.message + "\n";
+  out += c.buildable() ? "\nthe collection can be built\n" : "\nthe collection cannot be built\n";
+  return out;
+}
+
+}  // namespace icomp

@@ -1,0 +1,199 @@
+// Reading a collection from disk (the input edge of §3): a manifest (collection.json) or a plain
+// folder of mesh + label files, read into labelled Meshes, then build_collection. The only
+// collection header touching files; the wasm bindings call build_collection on meshes from bytes.
+#pragma once
+
+#include <dirent.h>
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <string>
+#include <vector>
+
+#include "icomp/collection/build_collection.hpp"
+#include "icomp/collection/manifest.hpp"
+#include "icomp/io/mesh_io.hpp"
+
+namespace icomp {
+
+// What the files say, before any geometry: meshes read with their labels, options from the
+// manifest (or defaults for a folder), and every file problem found.
+struct CollectionInput {
+  std::vector<Mesh> meshes;
+  std::vector<std::string> sources;  // per mesh, the path it was read from
+  CollectionOptions options;
+  std::vector<Problem> problems;
+};
+
+namespace load_detail {
+
+inline bool is_directory(const std::string& path) {
+  struct stat st;
+  return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+inline bool is_file(const std::string& path) {
+  struct stat st;
+  return ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+}
+
+inline std::string join_path(const std::string& dir, const std::string& name) {
+  if (dir.empty() || (!name.empty() && name[0] == '/')) return name;
+  return dir.back() == '/' ? dir + name : dir + "/" + name;
+}
+
+inline std::string directory_of(const std::string& path) {
+  const size_t slash = path.find_last_of('/');
+  return slash == std::string::npos ? std::string(".") : path.substr(0, slash);
+}
+
+inline std::string stem_of(const std::string& name) {
+  const size_t dot = name.find_last_of('.');
+  return dot == std::string::npos ? name : name.substr(0, dot);
+}
+
+inline bool is_mesh_extension(const std::string& ext) {
+  return ext == ".obj" || ext == ".off" || ext == ".ply" || ext == ".stl" || ext == ".gltf" || ext == ".glb";
+}
+// Formats whose files can carry face labels themselves (OBJ groups, glTF primitives).
+inline bool carries_labels(const std::string& ext) { return ext == ".obj" || ext == ".gltf" || ext == ".glb"; }
+
+// Sorted file names in a folder.
+inline Expected<std::vector<std::string>> list_files(const std::string& dir) {
+  DIR* d = ::opendir(dir.c_str());
+  if (!d) return make_error(ErrorCode::Io, dir + ": cannot open the folder");
+  std::vector<std::string> names;
+  while (const dirent* e = ::readdir(d)) {
+    const std::string n = e->d_name;
+    if (n == "." || n == "..") continue;
+    if (is_file(join_path(dir, n))) names.push_back(n);
+  }
+  ::closedir(d);
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+// The sibling label file of a mesh: "<stem>_labels.txt" or "<stem>.seg", or "".
+inline std::string sibling_labels(const std::string& mesh_path) {
+  const std::string base = stem_of(mesh_path);
+  if (is_file(base + "_labels.txt")) return base + "_labels.txt";
+  if (is_file(base + ".seg")) return base + ".seg";
+  return "";
+}
+
+// Reads one mesh and its labels; a problem (Error) on failure.
+inline bool read_labelled(const std::string& mesh_path, std::string labels_path, Mesh& out, std::vector<Problem>& problems) {
+  Expected<Mesh> mesh = read_mesh(mesh_path);
+  if (!mesh) {
+    problems.push_back({Severity::Error, mesh.error().message, file_name_of(mesh_path), {}, -1});
+    return false;
+  }
+  if (labels_path.empty() && !mesh->has_labels()) labels_path = sibling_labels(mesh_path);
+  if (!labels_path.empty()) {
+    const Status s = read_labels(labels_path, *mesh);
+    if (!s) {
+      problems.push_back({Severity::Error, s.error().message, mesh->name, {}, -1});
+      return false;
+    }
+  }
+  if (!mesh->has_labels()) {
+    const std::string stem = stem_of(mesh_path);
+    problems.push_back({Severity::Error,
+                        mesh_path + ": no face labels: expected " + file_name_of(stem) + "_labels.txt or " +
+                            file_name_of(stem) + ".seg next to it" +
+                            (carries_labels(extension_of(mesh_path)) ? ", or groups in the file itself" : ""),
+                        mesh->name, {}, -1});
+    return false;
+  }
+  out = std::move(*mesh);
+  return true;
+}
+
+}  // namespace load_detail
+
+// Reads a manifest file, a folder holding collection.json, or a plain folder of labelled meshes.
+inline CollectionInput read_collection_input(const std::string& path) {
+  using namespace load_detail;
+  CollectionInput in;
+  std::string manifest_path;
+  if (is_directory(path)) {
+    if (is_file(join_path(path, "collection.json"))) manifest_path = join_path(path, "collection.json");
+  } else if (is_file(path)) {
+    manifest_path = path;
+  } else {
+    in.problems.push_back({Severity::Error, path + ": no such file or folder", {}, {}, -1});
+    return in;
+  }
+  std::string folder = path;
+  while (folder.size() > 1 && folder.back() == '/') folder.pop_back();
+  if (manifest_path.empty()) {  // a plain folder: every mesh file with its sibling labels
+    in.options.name = file_name_of(folder);
+    Expected<std::vector<std::string>> names = list_files(folder);
+    if (!names) {
+      in.problems.push_back({Severity::Error, names.error().message, {}, {}, -1});
+      return in;
+    }
+    for (const auto& n : *names) {
+      if (!is_mesh_extension(extension_of(n))) continue;
+      Mesh mesh;
+      if (read_labelled(join_path(folder, n), "", mesh, in.problems)) {
+        in.meshes.push_back(std::move(mesh));
+        in.sources.push_back(join_path(folder, n));
+      }
+    }
+    if (in.meshes.empty() && in.problems.empty())
+      in.problems.push_back({Severity::Error, folder + ": no mesh files (.obj .off .ply .stl .gltf .glb) in this folder", {}, {}, -1});
+    return in;
+  }
+  Expected<std::string> text = read_file(manifest_path);
+  if (!text) {
+    in.problems.push_back({Severity::Error, text.error().message, {}, {}, -1});
+    return in;
+  }
+  Expected<Manifest> manifest = parse_manifest(*text, manifest_path);
+  if (!manifest) {
+    in.problems.push_back({Severity::Error, manifest.error().message, {}, {}, -1});
+    return in;
+  }
+  const std::string dir = directory_of(manifest_path);
+  in.options = manifest->options;
+  if (in.options.name == "collection" || in.options.name.empty()) in.options.name = file_name_of(is_directory(path) ? folder : dir);
+  bool any_transform = false;
+  for (const auto& e : manifest->meshes) any_transform |= e.transform.has_value();
+  for (const auto& e : manifest->meshes) {
+    Mesh mesh;
+    const std::string labels = e.labels.empty() ? std::string() : join_path(dir, e.labels);
+    if (!read_labelled(join_path(dir, e.mesh), labels, mesh, in.problems)) continue;
+    if (!manifest->reference.empty() && (e.mesh == manifest->reference || mesh.name == manifest->reference))
+      in.options.reference_mesh = static_cast<int>(in.meshes.size());
+    in.meshes.push_back(std::move(mesh));
+    in.sources.push_back(join_path(dir, e.mesh));
+    in.options.weights.push_back(e.weight);
+    if (any_transform) in.options.transforms.push_back(e.transform);
+  }
+  if (!manifest->reference.empty() && in.options.reference_mesh < 0)
+    in.problems.push_back({Severity::Error, manifest_path + ": options.reference names " + manifest->reference +
+                                                ", which is not one of the manifest's readable meshes", {}, {}, -1});
+  return in;
+}
+
+// Reads and builds. File problems come first in Collection::problems; meshes that could not be
+// read are left out (and make the collection unbuildable).
+inline Expected<Collection> load_collection(const std::string& path, const Progress& progress = {}) {
+  CollectionInput in = read_collection_input(path);
+  const std::vector<std::string> sources = in.sources;
+  ICOMP_TRY_ASSIGN(Collection c, build_collection(std::move(in.meshes), in.options, progress));
+  for (size_t m = 0; m < c.info.size() && m < sources.size(); ++m) c.info[m].source = sources[m];
+  in.problems.insert(in.problems.end(), c.problems.begin(), c.problems.end());
+  c.problems = std::move(in.problems);
+  if (c.meshes.empty()) {  // build_collection said "no meshes"; the file problems say why
+    bool file_errors = false;
+    for (const auto& p : c.problems) file_errors |= p.severity == Severity::Error && p.message != "the collection has no meshes";
+    if (file_errors)
+      c.problems.erase(std::remove_if(c.problems.begin(), c.problems.end(),
+                                      [](const Problem& p) { return p.message == "the collection has no meshes"; }),
+                       c.problems.end());
+  }
+  return c;
+}
+
+}  // namespace icomp
