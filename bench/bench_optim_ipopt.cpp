@@ -244,8 +244,8 @@ int main() {
     if (!setup) continue;
     const std::string size =
         std::to_string(setup->nlp.num_variables) + " vars, " + std::to_string(setup->nlp.num_constraints()) + " cons";
-    // One round's NLP (segments fixed) through both solvers, then our whole §5.1 stage.
-    report_pair(report, "common_loop_round " + instance.name, size, setup->nlp, setup->x0, 5, loop_ratios);
+    // The §5.1 NLP as stated through both solvers, then our whole §5.1 stage.
+    report_pair(report, "common_loop_nlp " + instance.name, size, setup->nlp, setup->x0, 5, loop_ratios);
     CommonLoop c;
     const double seconds =
         icomp_bench::median_seconds([&] { c = *initial_common_loop(instance.loops, instance.options); }, 5);

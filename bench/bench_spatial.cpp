@@ -1,6 +1,7 @@
 // Spatial queries on real meshes: AABB tree build time, closest-point and ray-cast throughput, and
 // geodesic (fast marching) precompute and per-query time, on the largest Labeled-PSB mesh and on
 // one of about 20k faces (the size a §4 zone computation handles per border per mesh).
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -59,6 +60,33 @@ std::vector<EdgePoint> plane_contour(const Mesh& m) {
   return contour;
 }
 
+// Wall-clock median (bench_support) and the median CPU time of this thread over the same runs: the
+// machine is shared, so per-core throughput targets are judged on CPU time.
+struct Timing {
+  double wall, cpu;
+};
+double thread_cpu_seconds() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+Timing measure(const std::function<void()>& f, int repeats) {
+  std::vector<double> cpu;
+  const double wall = icomp_bench::median_seconds([&] {
+    const double start = thread_cpu_seconds();
+    f();
+    cpu.push_back(thread_cpu_seconds() - start);
+  }, repeats);
+  cpu.erase(cpu.begin());  // the warm-up run
+  std::sort(cpu.begin(), cpu.end());
+  return {wall, cpu[cpu.size() / 2]};
+}
+void add(icomp_bench::Report& report, const std::string& name, const std::string& size, const Timing& t,
+         int repeats, nlohmann::json extra = nlohmann::json::object()) {
+  extra["cpu_seconds"] = t.cpu;
+  report.add(name, size, t.wall, repeats, extra);
+}
+
 void bench_mesh(icomp_bench::Report& report, const Mesh& mesh, const std::string& role) {
   const std::string size = mesh.name + " (" + std::to_string(mesh.num_faces()) + " faces, " +
                            std::to_string(mesh.num_vertices()) + " vertices)";
@@ -66,8 +94,7 @@ void bench_mesh(icomp_bench::Report& report, const Mesh& mesh, const std::string
   std::mt19937 rng(2016);
 
   TriangleTree tree;
-  const double build = icomp_bench::median_seconds([&] { tree = TriangleTree(mesh.V, mesh.F); }, 5);
-  report.add("aabb_build/" + role, size, build, 5);
+  add(report, "aabb_build/" + role, size, measure([&] { tree = TriangleTree(mesh.V, mesh.F); }, 5), 5);
 
   // Queries near the surface: surface points displaced (per axis, Gaussian) by 0.1% and by 1% of
   // the diagonal (about a tenth of and about one mean edge length on these meshes).
@@ -77,13 +104,13 @@ void bench_mesh(icomp_bench::Report& report, const Mesh& mesh, const std::string
     std::normal_distribution<double> offset(0.0, offset_fraction * diagonal);
     std::vector<Vector3d> near(nq);
     for (auto& p : near) p = surface_point(mesh, rng) + Vector3d(offset(rng), offset(rng), offset(rng));
-    const double t_near = icomp_bench::median_seconds([&] {
+    const Timing t = measure([&] {
       for (const auto& p : near) checksum += tree.closest_point(p).squared_distance;
     }, 5);
-    report.add("aabb_closest_point_near/" + role, size, t_near, 5,
-               {{"offset_sigma_over_diagonal", offset_fraction}, {"queries", nq},
-                {"queries_per_second", nq / t_near}, {"target_queries_per_second", 1e6},
-                {"meets_target", nq / t_near >= 1e6}});
+    add(report, "aabb_closest_point_near/" + role, size, t, 5,
+        {{"offset_sigma_over_diagonal", offset_fraction}, {"queries", nq},
+         {"queries_per_second", nq / t.wall}, {"queries_per_cpu_second", nq / t.cpu},
+         {"target_queries_per_cpu_second", 1e6}, {"meets_target", nq / t.cpu >= 1e6}});
   }
 
   // Queries anywhere in the bounding box grown by half its diagonal.
@@ -92,51 +119,44 @@ void bench_mesh(icomp_bench::Report& report, const Mesh& mesh, const std::string
   std::vector<Vector3d> box(nq);
   for (auto& p : box)
     for (int k = 0; k < 3; ++k) p[k] = lo[k] - 0.5 * diagonal + u01(rng) * (hi[k] - lo[k] + diagonal);
-  const double t_box = icomp_bench::median_seconds([&] {
+  const Timing t_box = measure([&] {
     for (const auto& p : box) checksum += tree.closest_point(p).squared_distance;
   }, 3);
-  report.add("aabb_closest_point_box/" + role, size, t_box, 3,
-             {{"queries", nq}, {"queries_per_second", nq / t_box}});
+  add(report, "aabb_closest_point_box/" + role, size, t_box, 3,
+      {{"queries", nq}, {"queries_per_cpu_second", nq / t_box.cpu}});
 
-  // Rays from points in the box towards random surface points (most hit).
+  // Rays from points in the box towards random surface points (all hit).
   const int nr = 100000;
   std::vector<std::pair<Vector3d, Vector3d>> rays(nr);
-  for (auto& r : rays) {
-    r.first = box[&r - rays.data()];
-    r.second = surface_point(mesh, rng) - r.first;
-  }
+  for (int i = 0; i < nr; ++i) rays[i] = {box[i], surface_point(mesh, rng) - box[i]};
   int hits = 0;
-  const double t_first = icomp_bench::median_seconds([&] {
+  const Timing t_first = measure([&] {
     hits = 0;
     for (const auto& r : rays) hits += tree.first_hit(r.first, r.second).has_value();
   }, 3);
-  report.add("aabb_first_hit/" + role, size, t_first, 3,
-             {{"rays", nr}, {"rays_per_second", nr / t_first}, {"hit_fraction", double(hits) / nr}});
+  add(report, "aabb_first_hit/" + role, size, t_first, 3,
+      {{"rays", nr}, {"rays_per_cpu_second", nr / t_first.cpu}, {"hit_fraction", double(hits) / nr}});
   size_t crossings = 0;
-  const double t_all = icomp_bench::median_seconds([&] {
+  const Timing t_all = measure([&] {
     crossings = 0;
     for (const auto& r : rays) crossings += tree.all_hits(r.first, r.second).size();
   }, 3);
-  report.add("aabb_all_hits/" + role, size, t_all, 3,
-             {{"rays", nr}, {"rays_per_second", nr / t_all}, {"mean_crossings", double(crossings) / nr}});
+  add(report, "aabb_all_hits/" + role, size, t_all, 3,
+      {{"rays", nr}, {"rays_per_cpu_second", nr / t_all.cpu}, {"mean_crossings", double(crossings) / nr}});
 
   // Geodesic distance: precompute once, then one query per border (from vertices, from a contour).
   std::optional<GeodesicSolver> solver;
-  const double t_pre = icomp_bench::median_seconds([&] { solver.emplace(*GeodesicSolver::build(mesh.V, mesh.F)); }, 5);
-  report.add("geodesic_precompute/" + role, size, t_pre, 5);
+  add(report, "geodesic_precompute/" + role, size,
+      measure([&] { solver.emplace(*GeodesicSolver::build(mesh.V, mesh.F)); }, 5), 5);
   std::uniform_int_distribution<int> pick(0, mesh.num_vertices() - 1);
-  const double t_vertex = icomp_bench::median_seconds([&] {
-    checksum += (*solver->from_vertices({pick(rng)}))[0];
-  }, 9);
-  report.add("geodesic_from_vertex/" + role, size, t_vertex, 9,
-             {{"target_seconds_per_query", 0.05}, {"meets_target", t_vertex < 0.05}});
+  const Timing t_vertex = measure([&] { checksum += (*solver->from_vertices({pick(rng)}))[0]; }, 9);
+  add(report, "geodesic_from_vertex/" + role, size, t_vertex, 9,
+      {{"target_cpu_seconds_per_query", 0.05}, {"meets_target", t_vertex.cpu < 0.05}});
   const std::vector<EdgePoint> contour = plane_contour(mesh);
-  const double t_contour = icomp_bench::median_seconds([&] {
-    checksum += (*solver->from_edge_points(contour))[0];
-  }, 9);
-  report.add("geodesic_from_edge_points/" + role, size, t_contour, 9,
-             {{"edge_points", contour.size()}, {"target_seconds_per_query", 0.05}, {"meets_target", t_contour < 0.05},
-              {"checksum", checksum}});
+  const Timing t_contour = measure([&] { checksum += (*solver->from_edge_points(contour))[0]; }, 9);
+  add(report, "geodesic_from_edge_points/" + role, size, t_contour, 9,
+      {{"edge_points", contour.size()}, {"target_cpu_seconds_per_query", 0.05},
+       {"meets_target", t_contour.cpu < 0.05}, {"checksum", checksum}});
 }
 
 }  // namespace

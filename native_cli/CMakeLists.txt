@@ -4,6 +4,9 @@ add_executable(icomp_cli
   main.cpp
   command_inspect.cpp
   command_example.cpp
+  command_build.cpp
+  command_assemble.cpp
+  command_eval.cpp
   gltf_implementation.cpp)
 set_target_properties(icomp_cli PROPERTIES OUTPUT_NAME icomp)
 target_link_libraries(icomp_cli PRIVATE icomp::icomp icomp_build_flags)

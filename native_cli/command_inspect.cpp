@@ -38,7 +38,7 @@ int run_inspect(const Args& args) {
     std::fprintf(stderr, "icomp inspect: %s\n", c.error().message.c_str());
     return 1;
   }
-  if (json) std::printf("%s\n", icomp::collection_report_json(*c).dump(2).c_str());
+  if (json) std::printf("%s\n", icomp::collection_report_json(*c).dump(2, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
   else std::printf("%s", icomp::collection_report_text(*c).c_str());
   return c->buildable() ? 0 : 1;
 }

@@ -18,9 +18,15 @@ struct Command {
 
 int run_inspect(const Args& args);
 int run_example(const Args& args);
+int run_build(const Args& args);
+int run_assemble(const Args& args);
+int run_eval(const Args& args);
 
 extern const char* const inspect_usage;
 extern const char* const example_usage;
+extern const char* const build_usage;
+extern const char* const assemble_usage;
+extern const char* const eval_usage;
 
 // True when args ask for help.
 inline bool wants_help(const Args& args) {

@@ -1,5 +1,5 @@
-// `icomp <command> ...`: dispatches to one function per command (inspect, example; build, assemble
-// and eval are added the same way). Exit codes: 0 success, 1 unusable input, 2 usage error.
+// `icomp <command> ...`: dispatches to one function per command (inspect, example, build, assemble,
+// eval). Exit codes: 0 success, 1 unusable input, 2 usage error.
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -13,6 +13,9 @@ using namespace icomp_cli;
 const Command commands[] = {
     {"inspect", "check a collection: meshes, slots, borders, slot graph and every problem", run_inspect, inspect_usage},
     {"example", "write the built-in example collection (smooth four-legged creatures)", run_example, example_usage},
+    {"build", "build a kit of interchangeable, printable components from a collection", run_build, build_usage},
+    {"assemble", "place one component per slot of a kit and write the chimera", run_assemble, assemble_usage},
+    {"eval", "ARAP energy with and without contour optimization (the paper's Fig. 25)", run_eval, eval_usage},
 };
 
 void print_help() {

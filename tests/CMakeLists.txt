@@ -2,6 +2,7 @@
 # Natively ctest runs them directly; with Emscripten through node (CMAKE_CROSSCOMPILING_EMULATOR).
 add_library(icomp_test_main OBJECT main.cpp)
 target_link_libraries(icomp_test_main PUBLIC icomp::icomp doctest::doctest icomp_build_flags)
+target_compile_definitions(icomp_test_main PRIVATE DOCTEST_CONFIG_COLORS_NONE)
 
 get_filename_component(ICOMP_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
 set(ICOMP_TEST_OUTPUT_DIR "${CMAKE_BINARY_DIR}/test-output")
@@ -40,4 +41,27 @@ if(ICOMP_NODE AND EXISTS "${PROJECT_SOURCE_DIR}/node_modules/playwright-core")
       set_tests_properties(browser.${t} PROPERTIES TIMEOUT 1800 RUN_SERIAL ON)
     endforeach()
   endif()
+endif()
+
+# libFuzzer target over every reader (clang only). In the sanitizer build ctest runs a short,
+# seeded campaign; run it longer by hand: build/check/tests/fuzz_readers -max_len=8192
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang" AND ICOMP_SANITIZE AND NOT EMSCRIPTEN)
+  add_executable(fuzz_readers fuzz/fuzz_readers.cpp)
+  target_link_libraries(fuzz_readers PRIVATE icomp::icomp icomp_build_flags)
+  target_compile_options(fuzz_readers PRIVATE -fsanitize=fuzzer)
+  target_link_options(fuzz_readers PRIVATE -fsanitize=fuzzer)
+  add_test(NAME fuzz.readers COMMAND fuzz_readers -runs=30000 -seed=1 -max_len=4096)
+endif()
+
+# The icomp command end to end on the built-in example (natively).
+if(TARGET icomp_cli AND NOT EMSCRIPTEN)
+  set(_cli_work "${ICOMP_TEST_OUTPUT_DIR}/cli")
+  foreach(case example build deterministic validate assemble usage)
+    add_test(NAME cli.${case} COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh" ${case}
+      $<TARGET_FILE:icomp_cli> "${_cli_work}" "${PROJECT_SOURCE_DIR}")
+    set_tests_properties(cli.${case} PROPERTIES TIMEOUT 900 RESOURCE_LOCK cli_work)
+  endforeach()
+  set_tests_properties(cli.example PROPERTIES FIXTURES_SETUP cli_example)
+  set_tests_properties(cli.build PROPERTIES FIXTURES_REQUIRED cli_example FIXTURES_SETUP cli_kit)
+  set_tests_properties(cli.deterministic cli.validate cli.assemble cli.usage PROPERTIES FIXTURES_REQUIRED "cli_example;cli_kit")
 endif()

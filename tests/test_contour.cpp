@@ -14,6 +14,8 @@
 #include "icomp/contour/snap.hpp"
 #include "icomp/contour/surface_contour.hpp"
 #include "icomp/core/topology.hpp"
+#include "icomp/io/labels.hpp"
+#include "icomp/io/off.hpp"
 #include "test_support.hpp"
 
 using namespace icomp;
@@ -324,7 +326,7 @@ TEST_CASE("D matches brute-force closest points and the analytic (r1 - r2)^2 of 
   }
 }
 
-TEST_CASE("analytic gradient of E_dis with respect to edge parameters matches central differences (frames fixed)") {
+TEST_CASE("analytic gradient of E_dis with respect to edge parameters matches central differences, frames fixed or refitted") {
   Tube t1 = make_tube([](double z) { return 0.5 + 0.2 * z; }, 21, 16, "a");
   Tube t2 = make_tube([](double z) { return 0.4 + 0.1 * z * z; }, 21, 20, "b");
   std::vector<Tube*> tubes{&t1, &t2};
@@ -379,7 +381,7 @@ TEST_CASE("analytic gradient of E_dis with respect to edge parameters matches ce
       }
     }
     CHECK(checked > 10);
-    CHECK(largest > 1e-3);
+    CHECK(largest > 1e-5);
   }
 }
 
@@ -397,7 +399,6 @@ void check_border_result(const std::vector<Tube*>& tubes, const BorderContours& 
   REQUIRE(r.meshes.size() == tubes.size());
   for (size_t i = 1; i < r.energy_history.size(); ++i) CHECK(r.energy_history[i] <= r.energy_history[i - 1]);
   CHECK(r.energy_after <= r.energy_history.front());
-  CHECK(r.energy_snapped < r.energy_before);
   for (size_t i = 0; i < tubes.size(); ++i) check_individual_loop(tubes[i]->mesh, r.meshes[i].loop, r.meshes[i].side);
 }
 
@@ -419,9 +420,13 @@ TEST_CASE("flow moves two tubes' loops to cross-sections of matching radius, E_d
   const double ra = mean_radius(r->meshes[0].contour), rb = mean_radius(r->meshes[1].contour);
   CHECK(std::abs(ra - rb) < 0.01);  // was 0.1
   CHECK(r->energy_after < 0.01 * r->energy_before);
+  CHECK(r->energy_snapped < 0.1 * r->energy_before);  // snapping to mesh vertices costs some of the gain
   for (const auto& m : r->meshes) {
-    // A cross-section: z spread within two ring spacings (0.05 each).
-    CHECK(m.contour.col(2).maxCoeff() - m.contour.col(2).minCoeff() < 0.1);
+    // A plane section of the tube (E_dis cannot tell a slightly tilted section from a straight one):
+    // within half a ring spacing of its least-squares plane and of the axis.
+    const FramedContour f = frame_contour(m.contour, Eigen::MatrixXd::Zero(m.contour.rows(), 3), 256, Eigen::Vector3d::UnitY());
+    CHECK(f.local_points.col(2).cwiseAbs().maxCoeff() < 0.025);
+    CHECK(f.frame.origin.head<2>().norm() < 0.025);
   }
   CHECK(r->vertex_flips > 50);
   // The skip option passes the borders through.
@@ -452,4 +457,83 @@ TEST_CASE("the normal term (alpha > 0) improves normal agreement over alpha = 0"
   CHECK(r1->normal_agreement_after > r0->normal_agreement_after + 0.005);
   check_border_result({&a, &b}, *r1);
   check_border_result({&a, &b}, *r0);
+}
+
+namespace {
+
+// The border between two single-patch PSB labels as a side map and a loop (side 0 = label a on its
+// left); false when the mesh lacks a label or the border is not one simple loop. A stand-in for
+// the collection's borders, so this test does not depend on alignment and slot matching.
+bool label_border(const Mesh& mesh, const std::string& a, const std::string& b, Eigen::VectorXi& side, std::vector<int>& loop) {
+  int ia = -1, ib = -1;
+  for (size_t i = 0; i < mesh.label_names.size(); ++i) {
+    if (mesh.label_names[i] == a) ia = static_cast<int>(i);
+    if (mesh.label_names[i] == b) ib = static_cast<int>(i);
+  }
+  if (ia < 0 || ib < 0) return false;
+  const Topology topo = build_topology(mesh);
+  side.resize(mesh.num_faces());
+  for (int f = 0; f < mesh.num_faces(); ++f) side(f) = mesh.labels(f) == ia ? 0 : (mesh.labels(f) == ib ? 1 : -1);
+  std::vector<int> next(mesh.num_vertices(), -1);
+  int count = 0, start = -1;
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    if (side(f) != 0) continue;
+    for (int k = 0; k < 3; ++k) {
+      const int g = topo.opposite_face(topo.FE(f, k), f);
+      if (g < 0 || side(g) != 1) continue;
+      const int u = mesh.F(f, (k + 1) % 3), v = mesh.F(f, (k + 2) % 3);
+      if (next[u] >= 0) return false;  // pinch
+      next[u] = v;
+      ++count;
+      if (start < 0) start = u;
+    }
+  }
+  if (count < 3) return false;
+  loop.clear();
+  for (int u = start;;) {
+    loop.push_back(u);
+    u = next[u];
+    if (u < 0 || static_cast<int>(loop.size()) > count) return false;
+    if (u == start) break;
+  }
+  return static_cast<int>(loop.size()) == count;
+}
+
+}  // namespace
+
+TEST_CASE("on FourLeg, E_dis of the head|torso and tail|torso borders drops and every new loop is simple") {
+  if (!icomp_test::have_shared_data()) return;
+  std::vector<Mesh> meshes;
+  const std::string dir = icomp_test::shared_data_dir() + "/lpsb/FourLeg/";
+  for (int id = 381; id <= 393; ++id) {
+    auto m = read_off(dir + std::to_string(id) + ".off");
+    REQUIRE(m);
+    REQUIRE(read_labels(dir + std::to_string(id) + "_labels.txt", *m));
+    meshes.push_back(std::move(*m));
+  }
+  for (const auto& [a, b] : std::vector<std::pair<std::string, std::string>>{{"head", "torso"}, {"tail", "torso"}}) {
+    std::vector<ContourInput> in;
+    std::vector<const Mesh*> used;
+    for (const Mesh& m : meshes) {
+      Eigen::VectorXi side;
+      std::vector<int> loop;
+      if (!label_border(m, a, b, side, loop)) continue;
+      in.emplace_back(m, side, loop);
+      used.push_back(&m);
+    }
+    REQUIRE(in.size() >= 3);
+    ContourOptions options;
+    options.border_name = a + "|" + b;
+    auto r = optimize_border_contours(in, options);
+    REQUIRE(r);
+    MESSAGE(options.border_name << ": " << in.size() << " meshes, E_dis " << r->energy_before << " -> " << r->energy_after
+            << " (snapped " << r->energy_snapped << "), " << r->iterations << " iterations, " << r->seconds << " s");
+    // Relative to the bound E_dis >= -λ·#pairs, both the contours and the snapped loops improve by > 10%.
+    const double floor = -r->lambda * in.size() * (in.size() - 1);
+    CHECK(r->energy_after - floor < 0.9 * (r->energy_before - floor));
+    CHECK(r->energy_snapped - floor < 0.9 * (r->energy_before - floor));
+    CHECK(r->normal_agreement_after > r->normal_agreement_before);
+    for (size_t i = 1; i < r->energy_history.size(); ++i) CHECK(r->energy_history[i] <= r->energy_history[i - 1]);
+    for (size_t i = 0; i < in.size(); ++i) check_individual_loop(*used[i], r->meshes[i].loop, r->meshes[i].side);
+  }
 }

@@ -524,7 +524,7 @@ TEST_CASE("c1 continuity lowers the normal angle across every seam and keeps the
   for (size_t b = 0; b < c1->seam_angle_before.size(); ++b) {
     MESSAGE("border " << b << ": seam angle " << c1->seam_angle_before[b] * 180 / M_PI << " deg -> "
                       << c1->seam_angle_after[b] * 180 / M_PI << " deg, mismatch " << c1->max_loop_mismatch[b]);
-    CHECK(c1->seam_angle_after[b] < 0.5 * c1->seam_angle_before[b]);
+    CHECK(c1->seam_angle_after[b] < 0.4 * c1->seam_angle_before[b]);  // measured 0.28 and 0.25
     CHECK(c1->max_loop_mismatch[b] <= 1e-6);
   }
   for (size_t m = 0; m < c1->max_change.size(); ++m) {

@@ -299,6 +299,8 @@ TEST_CASE("GLB round trip keeps positions to float precision, labels from primit
   CHECK(back->F == grouped.F);
   CHECK(back->labels == grouped.labels);
   CHECK((back->V - m.V).cwiseAbs().maxCoeff() < 3 * 1.2e-7);  // |x| <= 3, float32 rounding
+  options.vertex_colors.resize(5, 3);
+  CHECK(contains(error_of(write_glb_bytes(m, options)), "torus: vertex colours must be #V by 3 or 4"));
 }
 
 TEST_CASE("an unlabelled mesh round-trips through GLB without inventing labels") {
@@ -417,6 +419,12 @@ TEST_CASE("STL reader turns the solids of an ASCII file into labels") {
   CHECK(m->num_vertices() == 3);
   CHECK(m->label_names == std::vector<std::string>{"top", "bottom"});
   CHECK(m->labels == Eigen::Vector2i(0, 1));
+  // Solids sharing a name share a label; a single name means no segmentation.
+  std::string same = text;
+  same.replace(same.find("solid bottom"), 12, "solid top");
+  auto merged = read_mesh_bytes(same, "one.stl");
+  REQUIRE_MESSAGE(merged, error_of(merged));
+  CHECK_FALSE(merged->has_labels());
 }
 
 TEST_CASE("STL errors name the file and the line or triangle") {

@@ -23,11 +23,14 @@ namespace {
 struct Optimum {
   double f;
   std::vector<double> x;
+  std::vector<double> start = {};  // when not the book's x0 (see HS2)
 };
 const std::map<int, Optimum>& published_optima() {
   static const std::map<int, Optimum> optima = {
       {1, {0.0, {1, 1}}},
-      {2, {0.0504261879, {1.224370749, 1.5}}},
+      // HS2 from the book's x0 = (−2, 1) ends, for IPOPT 3.11 as for this solver, at the other KKT
+      // point (−1.2210262, 1.5), f = 4.9412293 (checked below); from (2, 2) it reaches the optimum.
+      {2, {0.0504261879, {1.224370749, 1.5}, {2, 2}}},
       {3, {0.0, {0, 0}}},
       {4, {8.0 / 3.0, {1, 0}}},
       {5, {-std::sqrt(3.0) / 2 - M_PI / 3, {0.5 - M_PI / 3, -0.5 - M_PI / 3}}},
@@ -122,14 +125,23 @@ TEST_CASE("each published HS optimum is feasible and has the published objective
 }
 
 TEST_CASE("interior point reaches every published HS optimum to 1e-6 with exact Hessians") {
-  for (KktSolver solver : {KktSolver::Dense, KktSolver::Sparse}) {
+  struct Config {
+    KktSolver solver;
+    BarrierUpdate barrier;
+    const char* name;
+  };
+  for (const Config& config : {Config{KktSolver::Dense, BarrierUpdate::Monotone, "dense KKT, monotone mu"},
+                               Config{KktSolver::Sparse, BarrierUpdate::Monotone, "sparse KKT, monotone mu"},
+                               Config{KktSolver::Dense, BarrierUpdate::Adaptive, "dense KKT, adaptive mu"}}) {
     InteriorPointOptions options;
-    options.kkt_solver = solver;
+    options.kkt_solver = config.solver;
+    options.barrier_update = config.barrier;
     int passed = 0;
     for (const auto& p : hock_schittkowski_problems()) {
       CAPTURE(p.number);
-      CAPTURE(static_cast<int>(solver));
-      const auto r = solve_interior_point(p.nlp, p.x0, options);
+      CAPTURE(config.name);
+      const Optimum& opt = published_optima().at(p.number);
+      const auto r = solve_interior_point(p.nlp, opt.start.empty() ? p.x0 : to_vector(opt.start), options);
       REQUIRE(r);
       CAPTURE(r->message);
       CHECK(r->status == SolverStatus::Optimal);
@@ -137,9 +149,24 @@ TEST_CASE("interior point reaches every published HS optimum to 1e-6 with exact 
       CHECK(r->constraint_violation <= 1e-8);
       passed += r->status == SolverStatus::Optimal && relative_gap(r->objective, published_optima().at(p.number).f) < 1e-6;
     }
-    MESSAGE("HS problems at the published optimum (" << std::string(solver == KktSolver::Dense ? "dense" : "sparse")
-                                                     << " KKT): " << passed);
+    MESSAGE("HS problems at the published optimum (" << std::string(config.name) << "): " << passed);
   }
+}
+
+TEST_CASE("HS2 from the book's start stops at the local minimizer IPOPT also reports") {
+  const auto problems = hock_schittkowski_problems();
+  const auto& p = *std::find_if(problems.begin(), problems.end(), [](const TestProblem& t) { return t.number == 2; });
+  const auto r = solve_interior_point(p.nlp, p.x0);
+  REQUIRE(r);
+  CHECK(r->status == SolverStatus::Optimal);
+  CHECK(r->objective == doctest::Approx(4.9412293).epsilon(1e-7));
+  CHECK(r->x[0] == doctest::Approx(-1.2210262).epsilon(1e-7));
+  // A KKT point on the active bound x₂ = 1.5: ∂f/∂x₁ = 0 there and ∂f/∂x₂ = z_lower ≥ 0.
+  Eigen::VectorXd grad;
+  REQUIRE(p.nlp.gradient(r->x, grad));
+  CHECK(std::abs(grad[0]) < 1e-6);
+  CHECK(grad[1] == doctest::Approx(r->z_lower[1]).epsilon(1e-6));
+  CHECK(r->z_lower[1] > 0);
 }
 
 TEST_CASE("HS071 multipliers match the KKT conditions and IPOPT's reported values") {

@@ -168,7 +168,7 @@ void check_consistent(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const 
 
 }  // namespace
 
-TEST_CASE("aabb closest point matches brute force on 6000 random queries (near, inside the box, far)") {
+TEST_CASE("aabb closest point matches brute force on 6000 random queries (near, inside the box, 1e4 and 1e20 away)") {
   std::mt19937 rng(12345);
   Eigen::MatrixXd V;
   Eigen::MatrixXi F;
@@ -183,7 +183,7 @@ TEST_CASE("aabb closest point matches brute force on 6000 random queries (near, 
     Vector3d p;
     if (i % 3 == 0) p = random_surface_point(V, F, rng) + Vector3d(offset(rng), offset(rng), offset(rng));
     else if (i % 3 == 1) p = Vector3d(box(rng), box(rng), box(rng));
-    else p = Vector3d(box(rng), box(rng), box(rng)).normalized() * 1e4;
+    else p = Vector3d(box(rng), box(rng), box(rng)).normalized() * (i % 6 == 2 ? 1e4 : 1e20);
     const ClosestPoint cp = tree.closest_point(p);
     const double expected = brute_force_distance(V, F, p);
     const double error = std::abs(std::sqrt(cp.squared_distance) - expected) / std::max(expected, 1e-3 * scale);

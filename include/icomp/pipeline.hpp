@@ -7,10 +7,12 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <map>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "icomp/assembly/kit.hpp"
@@ -20,6 +22,7 @@
 #include "icomp/components/seal.hpp"
 #include "icomp/components/watertight.hpp"
 #include "icomp/contour/contour_flow.hpp"
+#include "icomp/contour/intermediate_zone.hpp"
 #include "icomp/contour/local_frame.hpp"
 #include "icomp/core/error.hpp"
 #include "icomp/core/progress.hpp"
@@ -27,6 +30,7 @@
 #include "icomp/deform/joint_refinement.hpp"
 #include "icomp/deform/rotation_fit.hpp"
 #include "icomp/loops/common_loop.hpp"
+#include "icomp/spatial/geodesic.hpp"
 
 namespace icomp {
 
@@ -38,6 +42,8 @@ struct BuildOptions {
   PrintScaleOptions print;            // assembled print height in millimetres (default 80)
   std::map<std::string, Eigen::VectorXd> vertex_weights;  // §7.3 painted weights per mesh name (#V)
   int loop_frame_samples = 64;        // uniform samples a loop's local frame is fitted to
+  bool build_components = true;       // false: stop after §5.2 (evaluation needs only the deformation)
+  int threads = 1;                    // borders optimized concurrently in §4; results do not depend on it
 };
 
 struct MeshReport {
@@ -100,29 +106,22 @@ inline std::string stem(const std::string& name) {
   return dot == std::string::npos || dot == 0 ? s : s.substr(0, dot);
 }
 
-// Restricts a border's intermediate zone to the part of each region that is nearer (in face hops)
-// to this border than to the region's other borders, so that two borders of one region (torso|head,
-// torso|leg) never move into the same faces and their new loops cannot cross. Returns #F sides:
-// 0 = slot_a, 1 = slot_b, -1 = elsewhere or nearer another border.
-inline Eigen::VectorXi border_sides(const Topology& topology, const Eigen::VectorXi& face_slot,
-                                    const std::vector<Border>& borders, int mesh, int border) {
+// Per face, the border of its own slot it is nearest to (in face hops; -1 when none). The §4 zone
+// of a border is cut to the faces it owns, so two borders of one region (torso|head, torso|leg)
+// never move into the same faces and their new loops cannot cross.
+inline std::vector<int> nearest_border(const Topology& topology, const Eigen::VectorXi& face_slot,
+                                       const std::vector<Border>& borders, int mesh) {
   const int nf = static_cast<int>(face_slot.size());
-  const Border& b = borders[border];
-  // Multi-source BFS over the dual graph from the faces touching each border of slot_a or slot_b.
   std::vector<int> owner(nf, -1), queue;
   queue.reserve(nf);
-  for (size_t o = 0; o < borders.size(); ++o) {
-    const Border& other = borders[o];
-    const bool shares = other.slot_a == b.slot_a || other.slot_b == b.slot_a ||
-                        other.slot_a == b.slot_b || other.slot_b == b.slot_b;
-    if (!shares || other.loops[mesh].empty()) continue;
-    const std::vector<int>& loop = other.loops[mesh];
+  for (size_t b = 0; b < borders.size(); ++b) {
+    const std::vector<int>& loop = borders[b].loops[mesh];
     for (size_t i = 0; i < loop.size(); ++i) {
       const int e = topology.edge_between(loop[i], loop[(i + 1) % loop.size()]);
       if (e < 0) continue;
       for (int k = 0; k < 2; ++k) {
         const int f = topology.EF(e, k);
-        if (f >= 0 && owner[f] < 0) { owner[f] = static_cast<int>(o); queue.push_back(f); }
+        if (f >= 0 && owner[f] < 0) { owner[f] = static_cast<int>(b); queue.push_back(f); }
       }
     }
   }
@@ -133,14 +132,14 @@ inline Eigen::VectorXi border_sides(const Topology& topology, const Eigen::Vecto
       if (g >= 0 && owner[g] < 0 && face_slot(g) == face_slot(f)) { owner[g] = owner[f]; queue.push_back(g); }
     }
   }
-  Eigen::VectorXi side = Eigen::VectorXi::Constant(nf, -1);
-  for (int f = 0; f < nf; ++f) {
-    if (owner[f] != border) continue;
-    if (face_slot(f) == b.slot_a) side(f) = 0;
-    else if (face_slot(f) == b.slot_b) side(f) = 1;
-  }
-  // Faces of the two slots that BFS did not reach (cut off by other borders) keep their side but
-  // stay outside the zone: the contour flow only moves inside faces reachable from the border.
+  return owner;
+}
+
+// #F sides of a border: 0 = slot_a, 1 = slot_b, -1 = elsewhere.
+inline Eigen::VectorXi border_sides(const Eigen::VectorXi& face_slot, const Border& border) {
+  Eigen::VectorXi side = Eigen::VectorXi::Constant(face_slot.size(), -1);
+  for (Eigen::Index f = 0; f < face_slot.size(); ++f)
+    side(f) = face_slot(f) == border.slot_a ? 0 : face_slot(f) == border.slot_b ? 1 : -1;
   return side;
 }
 
@@ -230,36 +229,71 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   // from the original borders first, so each border's result only touches its own faces.
   auto stage_start = clock::now();
   {
+    // The §4 zone (50% of each region's area by geodesic distance), cut to the faces each border owns.
     std::vector<std::vector<Eigen::VectorXi>> sides(num_borders, std::vector<Eigen::VectorXi>(num_meshes));
+    std::vector<std::vector<std::vector<int>>> zones(num_borders, std::vector<std::vector<int>>(num_meshes));
+    for (int m = 0; m < num_meshes && options.contour.optimize; ++m) {
+      ICOMP_TRY(progress.report("contours", 0.0));
+      const std::vector<int> owner = nearest_border(topology[m], face_slot[m], borders, m);
+      ICOMP_TRY_ASSIGN(const GeodesicSolver geodesic, GeodesicSolver::build(collection.meshes[m].V, collection.meshes[m].F));
+      for (int b = 0; b < num_borders; ++b) {
+        if (borders[b].loops[m].empty()) continue;
+        sides[b][m] = border_sides(face_slot[m], borders[b]);
+        ICOMP_TRY_ASSIGN(const std::vector<char> zone,
+                         intermediate_zone(collection.meshes[m], geodesic, sides[b][m], borders[b].loops[m], options.contour.zone));
+        for (int f = 0; f < collection.meshes[m].num_faces(); ++f)
+          if (zone[f] && owner[f] == b) zones[b][m].push_back(f);
+      }
+    }
     for (int b = 0; b < num_borders; ++b)
       for (int m = 0; m < num_meshes; ++m)
-        if (!borders[b].loops[m].empty()) sides[b][m] = border_sides(topology[m], face_slot[m], collection.borders, m, b);
-    std::vector<Border> moved = borders;
-    for (int b = 0; b < num_borders; ++b) {
-      ICOMP_TRY(progress.report("contours", double(b) / num_borders));
+        if (!borders[b].loops[m].empty() && sides[b][m].size() == 0) sides[b][m] = border_sides(face_slot[m], borders[b]);
+    // Borders are independent here (disjoint restricted zones), so they may run concurrently;
+    // results are applied in border order, so the kit does not depend on the thread count.
+    std::vector<Expected<BorderContours>> results(num_borders, make_error(ErrorCode::Cancelled, "not run"));
+    std::vector<std::vector<int>> which(num_borders);
+    auto optimize = [&](int b) {
       std::vector<ContourInput> inputs;
-      std::vector<int> which;
       for (int m = 0; m < num_meshes; ++m) {
         if (borders[b].loops[m].empty()) continue;
         inputs.emplace_back(collection.meshes[m], sides[b][m], borders[b].loops[m]);
-        which.push_back(m);
+        inputs.back().zone_faces = zones[b][m];
+        which[b].push_back(m);
       }
       ContourOptions contour_options = options.contour;
       contour_options.border_name = borders[b].name;
-      ICOMP_TRY_ASSIGN(BorderContours result, optimize_border_contours(inputs, contour_options));
-      for (size_t i = 0; i < which.size(); ++i) {
-        const int m = which[i];
+      results[b] = optimize_border_contours(inputs, contour_options);
+    };
+    const int threads = std::max(1, std::min(options.threads, num_borders));
+    if (threads == 1) {
+      for (int b = 0; b < num_borders; ++b) {
+        ICOMP_TRY(progress.report("contours", double(b) / num_borders));
+        optimize(b);
+      }
+    } else {
+      ICOMP_TRY(progress.report("contours", 0.0));
+      std::atomic<int> next{0};
+      std::vector<std::thread> pool;
+      for (int t = 0; t < threads; ++t)
+        pool.emplace_back([&] {
+          for (int b = next++; b < num_borders; b = next++) optimize(b);
+        });
+      for (std::thread& t : pool) t.join();
+    }
+    std::vector<Border> moved = borders;
+    for (int b = 0; b < num_borders; ++b) {
+      if (!results[b]) return results[b].error();
+      const BorderContours& result = *results[b];
+      for (size_t i = 0; i < which[b].size(); ++i) {
+        const int m = which[b][i];
         moved[b].loops[m] = result.meshes[i].loop;
+        // Only zone faces can change side; other borders' faces stay as they are.
         const Eigen::VectorXi& new_side = result.meshes[i].side;
-        for (Eigen::Index f = 0; f < new_side.size(); ++f) {
-          if (sides[b][m](f) < 0) continue;  // outside this border's restricted region: untouched
-          if (new_side(f) == 0) face_slot[m](f) = borders[b].slot_a;
-          else if (new_side(f) == 1) face_slot[m](f) = borders[b].slot_b;
-        }
+        for (int f : zones[b][m]) face_slot[m](f) = new_side(f) == 0 ? borders[b].slot_a : borders[b].slot_b;
       }
       BorderReport& br = report.borders[b];
       br.name = borders[b].name;
-      br.meshes = static_cast<int>(which.size());
+      br.meshes = static_cast<int>(which[b].size());
       br.E_dis_initial = result.energy_before;
       br.E_dis_final = options.contour.optimize ? result.energy_snapped : result.energy_before;
       br.contour_iterations = result.iterations;
@@ -339,8 +373,15 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     out.deformed.push_back(std::move(deformed));
   }
   report.total_arap_energy = refined.energy;
+  out.kit.name = collection.name;
+  for (const Slot& s : collection.slots) out.kit.slots.push_back({s.name, s.label, s.instance, s.optional});
+  for (int m = 0; m < num_meshes; ++m) out.kit.meshes.push_back(stem(collection.meshes[m].name));
   for (int b = 0; b < num_borders; ++b) report.borders[b].max_loop_mismatch_rel = refined.max_loop_mismatch[b];
   report.stages.push_back({"refinement", seconds_since(stage_start)});
+  if (!options.build_components) {
+    report.total_seconds = seconds_since(run_start);
+    return out;
+  }
 
   // Print scale: the reference mesh's deformed height becomes print_height_mm; everything after
   // this point (caps, connectors, exports) is in millimetres.
@@ -384,8 +425,6 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     connections[m].resize(parts[m].size());
   }
   Kit& kit = out.kit;
-  kit.name = collection.name;
-  for (const Slot& s : collection.slots) kit.slots.push_back({s.name, s.label, s.instance, s.optional});
   for (int b = 0; b < num_borders; ++b) {
     ICOMP_TRY(progress.report("components", 0.8 * b / num_borders));
     BorderInput in;
@@ -424,7 +463,6 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     kit.borders.push_back(kb);
     report.borders[b].has_connector = sealed.has_connector;
   }
-  for (int m = 0; m < num_meshes; ++m) kit.meshes.push_back(stem(collection.meshes[m].name));
   for (int m = 0; m < num_meshes; ++m) {
     for (size_t c = 0; c < parts[m].size(); ++c) {
       std::vector<const CapPatch*> list;

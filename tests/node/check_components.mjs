@@ -136,10 +136,17 @@ for (let i = 0; i < args.length; ++i) {
   if (args[i] === '--genus') genus = Number(args[++i]);
   else inputs.push(args[i]);
 }
-const files = inputs.flatMap((p) => statSync(p).isDirectory()
-  ? readdirSync(p).sort().map((f) => join(p, f)) : [p]).filter((f) => ['.stl', '.glb', '.3mf'].includes(extname(f).toLowerCase()));
+let failures = 0, missing = 0;
+const files = inputs.flatMap((p) => {
+  try {
+    return statSync(p).isDirectory() ? readdirSync(p).sort().map((f) => join(p, f)) : [p];
+  } catch (e) {
+    console.log(`FAIL ${p}: ${e.code ?? e.message}`);
+    ++missing;
+    return [];
+  }
+}).filter((f) => ['.stl', '.glb', '.3mf'].includes(extname(f).toLowerCase()));
 
-let failures = 0;
 for (const file of files) {
   const problems = [];
   let result = {};
@@ -165,4 +172,4 @@ for (const file of files) {
 }
 if (!files.length) console.log('FAIL no .stl/.glb/.3mf files found in', inputs.join(' '));
 console.log(`${files.length - failures} of ${files.length} files passed`);
-process.exitCode = files.length && !failures ? 0 : 1;
+process.exitCode = files.length && !failures && !missing ? 0 : 1;

@@ -54,7 +54,7 @@ inline std::string join(const std::vector<std::string>& items, const std::string
   return out;
 }
 
-inline std::string quoted(const std::string& s) { return "'" + s + "'"; }
+inline std::string in_quotes(const std::string& s) { return "'" + s + "'"; }
 
 // Per mesh working state while the collection is built.
 struct Work {
@@ -72,6 +72,11 @@ inline std::vector<std::string> mesh_names(const Collection& c, const std::vecto
   std::vector<std::string> out;
   for (int m : ids) out.push_back(c.meshes[m].name);
   return out;
+}
+
+inline int label_id_of(const Collection& c, const std::string& label) {
+  const auto it = std::find(c.label_names.begin(), c.label_names.end(), label);
+  return it == c.label_names.end() ? -1 : static_cast<int>(it - c.label_names.begin());
 }
 
 inline bool is_optional(const CollectionOptions& o, const std::string& label, const std::string& slot) {
@@ -127,7 +132,7 @@ inline void collection_labels(Collection& c, std::vector<collection_detail::Work
     if (seen.count(label)) return true;
     std::vector<std::string> known;
     for (const auto& [n, m] : seen) known.push_back(n);
-    add(c, Severity::Error, what + " names unknown label " + quoted(label) + " (the meshes' labels are: " + join(known) + ")");
+    add(c, Severity::Error, what + " names unknown label " + in_quotes(label) + " (the meshes' labels are: " + join(known) + ")");
     return false;
   };
   std::map<std::string, std::string> rename;
@@ -147,9 +152,9 @@ inline void collection_labels(Collection& c, std::vector<collection_detail::Work
   };
   for (const auto& [from, to] : rename)
     if (seen.count(to) && !merge.count(to))
-      add(c, Severity::Note, "rename " + quoted(from) + " -> " + quoted(to) + " joins an existing label " + quoted(to));
+      add(c, Severity::Note, "rename " + in_quotes(from) + " -> " + in_quotes(to) + " joins an existing label " + in_quotes(to));
   for (const auto& [from, to] : merge)
-    add(c, Severity::Note, "label " + quoted(from) + " merged into " + quoted(final_name(to)) + " (manifest)");
+    add(c, Severity::Note, "label " + in_quotes(from) + " merged into " + in_quotes(final_name(to)) + " (manifest)");
   std::map<std::string, int> id;
   for (int m = 0; m < nm; ++m) {
     if (!work[m].usable) continue;
@@ -228,7 +233,7 @@ inline void label_policy(Collection& c, std::vector<collection_detail::Work>& wo
     std::vector<int> lacking;
     for (int m = 0; m < nm; ++m)
       if (work[m].usable && !present[m][label]) lacking.push_back(m);
-    const std::string missing = quoted(c.label_names[label]) + " is missing in " + join(mesh_names(c, lacking)) + " (" +
+    const std::string missing = in_quotes(c.label_names[label]) + " is missing in " + join(mesh_names(c, lacking)) + " (" +
                                 std::to_string(lacking.size()) + " of " + std::to_string(usable) + " meshes)";
     if (!o.merge_missing_labels) {
       add(c, Severity::Error, "label " + missing + ": merge it into a neighbour or mark it optional");
@@ -247,7 +252,7 @@ inline void label_policy(Collection& c, std::vector<collection_detail::Work>& wo
       add(c, Severity::Error, "label " + missing + " and touches no other label, so it cannot be merged");
       break;
     }
-    add(c, Severity::Note, "label " + missing + ": merged into " + quoted(c.label_names[target]) +
+    add(c, Severity::Note, "label " + missing + ": merged into " + in_quotes(c.label_names[target]) +
                                " (the label it shares the longest border with) in every mesh");
     for (int m = 0; m < nm; ++m)
       if (work[m].usable)
@@ -520,24 +525,24 @@ inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::
         surplus_into[m][p] = into[j];
         int faces = 0;
         for (int f = 0; f < c.meshes[m].num_faces(); ++f) faces += lp[m].patch(f) == p;
-        extra.push_back(std::to_string(faces) + "-face patch into " + quoted(c.label_names[lp[m].patch_label[into[j]]]));
+        extra.push_back(std::to_string(faces) + "-face patch into " + in_quotes(c.label_names[lp[m].patch_label[into[j]]]));
       }
       if (!extra.empty())
         more.push_back(c.meshes[m].name + " has " + std::to_string(n) + " (merged the unmatched " + join(extra, ", ") + ")");
     }
     if (!final) continue;
-    const std::string usual = "label " + quoted(label) + " usually forms " + std::to_string(k[l]) + " patch" +
+    const std::string usual = "label " + in_quotes(label) + " usually forms " + std::to_string(k[l]) + " patch" +
                               (k[l] == 1 ? "" : "es") + " (in " + std::to_string(histogram[l][k[l]]) + " meshes), but ";
     if (!more.empty())
       add(c, Severity::Note, usual + join(more, "; ") + ": the surplus patches joined the neighbour they share the longest border with");
     if (!fewer.empty())
       add(c, Severity::Warning, usual + join(fewer, "; ") + " (touching parts fused into one patch): " +
                                     (fewer.size() == 1 ? "that mesh is" : "those meshes are") + " left out of the " +
-                                    quoted(label) + " slots");
+                                    in_quotes(label) + " slots");
     if (!bridging.empty())
       add(c, Severity::Warning, usual + join(bridging, "; ") + ", and a surplus patch touches several other parts, so it "
                                     "cannot simply join one: " + (bridging.size() == 1 ? "that mesh is" : "those meshes are") +
-                                    " left out of the " + quoted(label) + " slots (or merge or split the patches in a manifest)");
+                                    " left out of the " + in_quotes(label) + " slots (or merge or split the patches in a manifest)");
   }
   for (int m = 0; m < nm; ++m) {
     if (!work[m].usable) { out.face_name.emplace_back(); continue; }
@@ -613,6 +618,7 @@ inline void collection_borders(Collection& c, const std::vector<collection_detai
             }
           std::vector<std::string> names;
           for (int s : third) names.push_back(s >= 0 ? c.slots[s].name : std::string("(no slot)"));
+          if (&ch == &mb.open_chains.front()) ++b.arc_meshes;
           add(c, Severity::Warning, where + " is an open arc from vertex " + std::to_string(ch.front()) + " to " +
                                         std::to_string(end) + ", not a loop: " + join(names) +
                                         " meets both slots there, so the slots form a cycle (needs §7.2 cyclic connectivity)",
@@ -631,6 +637,11 @@ inline void collection_borders(Collection& c, const std::vector<collection_detai
       if (!std::binary_search(sm_a.begin(), sm_a.end(), m) || !std::binary_search(sm_b.begin(), sm_b.end(), m)) continue;
       (has[id][m] ? with : without).push_back(m);
     }
+    const int both = static_cast<int>(with.size() + without.size());
+    if (b.num_loops() == 0 && b.arc_meshes > 0 && 2 * b.arc_meshes >= both)
+      add(c, Severity::Error, "border " + b.name + " has no closed loop in any mesh: in " + std::to_string(b.arc_meshes) +
+                                    " of " + std::to_string(both) + " meshes it is an open arc where a third slot meets "
+                                    "both; merge one of the three labels into another in a manifest", {}, b.name);
     if (without.empty()) continue;
     if (with.size() >= without.size())
       add(c, Severity::Warning, "border " + b.name + " is missing in " + join(mesh_names(c, without)) +
@@ -684,9 +695,9 @@ inline void collection_borders(Collection& c, const std::vector<collection_detai
   }
 }
 
-// The whole collection from labelled meshes (names as given; aligned copies are returned).
-inline Expected<Collection> build_collection(std::vector<Mesh> meshes, const CollectionOptions& o,
-                                             const Progress& progress = {}) {
+// One pass of the whole build; build_collection may repeat it with more merges.
+inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, const CollectionOptions& o,
+                                                  const Progress& progress) {
   using namespace collection_detail;
   Collection c;
   c.name = o.name;
@@ -771,7 +782,7 @@ inline Expected<Collection> build_collection(std::vector<Mesh> meshes, const Col
   }
   for (const auto& opt : o.optional_slots)
     if (!found.count(opt) && std::none_of(slot_label.begin(), slot_label.end(), [&](const auto& kv) { return kv.second == opt; }))
-      add(c, Severity::Error, "optional names " + quoted(opt) + ", which is neither a slot nor a label (slots: " + join(order) + ")");
+      add(c, Severity::Error, "optional names " + in_quotes(opt) + ", which is neither a slot nor a label (slots: " + join(order) + ")");
   std::vector<int> slot_of_name(assignment.names.size(), -1);
   for (const auto& name : order) {
     Slot s;
@@ -818,6 +829,92 @@ inline Expected<Collection> build_collection(std::vector<Mesh> meshes, const Col
   collection_borders(c, work);
   ICOMP_TRY(progress.report("collection", 1.0));
   return c;
+}
+
+namespace collection_detail {
+
+// When three single-instance slots meet along open arcs in most meshes (a face, its hair and the
+// neck), no individual loop exists between them. The merge a user would make: the cycle's slot
+// with the fewest borders (then the fewest faces) joins the cycle neighbour it shares the longest
+// border with. Returns false when no such border is left.
+inline bool merge_for_arcs(const Collection& c, CollectionOptions& o, std::string& note) {
+  for (const auto& b : c.borders) {
+    int both = 0;  // meshes having both slots
+    for (int m : c.slots[b.slot_a].meshes) both += std::binary_search(c.slots[b.slot_b].meshes.begin(), c.slots[b.slot_b].meshes.end(), m);
+    // Only where most meshes have the arc: a contact one mesh alone has is that mesh's problem.
+    if (b.num_loops() > 0 || b.arc_meshes == 0 || 2 * b.arc_meshes < both) continue;
+    for (const auto& cycle : c.graph.cycles) {
+      if (std::find(cycle.begin(), cycle.end(), b.slot_a) == cycle.end() ||
+          std::find(cycle.begin(), cycle.end(), b.slot_b) == cycle.end())
+        continue;
+      auto faces_of = [&](int s) {
+        int64_t n = 0;
+        for (size_t m = 0; m < c.face_slot.size(); ++m)
+          for (int f = 0; f < c.face_slot[m].size(); ++f) n += c.face_slot[m](f) == s;
+        return n;
+      };
+      int pick = -1;
+      for (int s : cycle) {
+        if (!c.slots[s].instance.empty()) continue;
+        if (pick < 0 || c.graph.adjacency[s].size() < c.graph.adjacency[pick].size() ||
+            (c.graph.adjacency[s].size() == c.graph.adjacency[pick].size() && faces_of(s) < faces_of(pick)))
+          pick = s;
+      }
+      if (pick < 0) return false;
+      const int label = label_id_of(c, c.slots[pick].label);
+      std::map<int, double> along;
+      for (size_t m = 0; m < c.meshes.size(); ++m) {
+        if (c.meshes[m].labels.size() != c.meshes[m].num_faces()) continue;
+        const Topology t = build_topology(c.meshes[m]);
+        for (const auto& [key, len] : shared_border_lengths(c.meshes[m], t, c.meshes[m].labels))
+          if (key.first == label || key.second == label) along[key.first == label ? key.second : key.first] += len;
+      }
+      int target = -1;
+      for (int s : cycle) {
+        const int l = label_id_of(c, c.slots[s].label);
+        if (s == pick || !c.slots[s].instance.empty() || !along.count(l)) continue;
+        if (target < 0 || along[l] > along[label_id_of(c, c.slots[target].label)]) target = s;
+      }
+      if (target < 0 || o.label_merges.count(c.slots[pick].label)) return false;
+      o.label_merges[c.slots[pick].label] = c.slots[target].label;
+      note = "border " + b.name + " had no closed loop in any mesh (its slots meet along open arcs): label " +
+             in_quotes(c.slots[pick].label) + " was merged into " + in_quotes(c.slots[target].label) +
+             " in every mesh (the slot of that cycle with the fewest borders and faces, into the neighbour it "
+             "shares the longest border with); name another merge in a manifest to choose differently";
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace collection_detail
+
+// The whole collection from labelled meshes (names as given; aligned copies are returned). Under
+// the default policy, a cycle of slots meeting along open arcs is resolved by a merge and rebuilt.
+inline Expected<Collection> build_collection(std::vector<Mesh> meshes, const CollectionOptions& o,
+                                             const Progress& progress = {}) {
+  CollectionOptions options = o;
+  std::vector<std::string> notes, merged;
+  for (int round = 0;; ++round) {
+    ICOMP_TRY_ASSIGN(Collection c, build_collection_once(meshes, options, progress));
+    std::string note;
+    const CollectionOptions before = options;
+    if (round < 4 && o.merge_missing_labels && collection_detail::merge_for_arcs(c, options, note)) {
+      notes.push_back(note);
+      for (const auto& [from, to] : options.label_merges)
+        if (!before.label_merges.count(from)) merged.push_back(from);
+      continue;
+    }
+    // The automatic merges are explained by their own notes, not as manifest merges.
+    for (const auto& from : merged)
+      c.problems.erase(std::remove_if(c.problems.begin(), c.problems.end(), [&](const Problem& p) {
+                         return p.message.rfind("label '" + from + "' merged into ", 0) == 0 &&
+                                p.message.size() > 10 && p.message.compare(p.message.size() - 10, 10, "(manifest)") == 0;
+                       }), c.problems.end());
+    for (auto it = notes.rbegin(); it != notes.rend(); ++it)
+      c.problems.insert(c.problems.begin(), Problem{Severity::Note, *it, {}, {}, -1});
+    return c;
+  }
 }
 
 }  // namespace icomp

@@ -20,6 +20,10 @@ struct CanonicalFrameOptions {
   // Labels whose centroid marks a direction from the shape's centroid. Several labels of one
   // kind are averaged; labels a collection lacks are ignored.
   std::vector<std::string> down_labels = {"leg", "foot", "lowerleg", "upperleg"};
+  // Roughly upright, limb-like labels: their surface normals are nearly horizontal, so the
+  // direction the normals avoid is up (more exact than centroids, which a raised head tilts).
+  std::vector<std::string> upright_labels = {"leg", "lowerleg", "upperleg"};
+  double upright_anisotropy = 0.5;  // smallest / middle eigenvalue of the normal tensor below which it counts
   std::vector<std::string> up_labels = {"hair"};
   std::vector<std::string> front_labels = {"head", "nose", "face", "mouth"};
   std::vector<std::string> back_labels = {"tail", "back", "backsupport"};
@@ -90,6 +94,31 @@ inline Eigen::Vector3d hint_vector(const std::vector<std::vector<RegionMoments>>
   return found ? Eigen::Vector3d(sum / found) : Eigen::Vector3d::Zero();
 }
 
+// The axis the surface normals of the upright labels avoid (their normal tensor's weakest
+// direction), or zero when those labels are absent or not clearly limb-like.
+inline Eigen::Vector3d upright_axis(const std::vector<Mesh>& meshes, const std::vector<std::string>& names,
+                                    const CanonicalFrameOptions& options) {
+  std::vector<char> upright(names.size(), 0);
+  bool any = false;
+  for (size_t l = 0; l < names.size(); ++l)
+    if (std::find(options.upright_labels.begin(), options.upright_labels.end(), names[l]) != options.upright_labels.end())
+      upright[l] = 1, any = true;
+  if (!any) return Eigen::Vector3d::Zero();
+  Eigen::Matrix3d N = Eigen::Matrix3d::Zero();
+  for (const auto& m : meshes)
+    for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+      if (!m.has_labels() || !upright[m.labels(f)]) continue;
+      const Eigen::Vector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
+      const Eigen::Vector3d n = (b - a).cross(c - a);  // length 2·area
+      const double len = n.norm();
+      if (len > 0) N += n * n.transpose() / len;  // area-weighted n nᵀ
+    }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(N);
+  if (!(es.eigenvalues()(1) > 0) || es.eigenvalues()(0) > options.upright_anisotropy * es.eigenvalues()(1))
+    return Eigen::Vector3d::Zero();
+  return es.eigenvectors().col(0);
+}
+
 // Sign making the shape's third moment along axis a positive (a deterministic tie-break).
 inline double skew_sign(const std::vector<Mesh>& meshes, const Eigen::Vector3d& c, const Eigen::Vector3d& a) {
   double m3 = 0;
@@ -148,9 +177,16 @@ inline CanonicalFrame canonical_frame(const std::vector<Mesh>& meshes, const std
     if (a != best_axis) sag[k++] = es.eigenvectors().col(a);
   Eigen::Vector3d up, front;
   const double tiny = 0.02 * size;
-  if (u.norm() > tiny) {
+  const Eigen::Vector3d axis = in_plane(upright_axis(meshes, label_names, options));
+  if (u.norm() > tiny && axis.norm() > 0.5 && std::abs(axis.normalized().dot(u.normalized())) > 0.5) {
+    up = axis.normalized();
+    if (up.dot(u) < 0) up = -up;
+    frame.up_from = "upright labels";
+  } else if (u.norm() > tiny) {
     up = u.normalized();
     frame.up_from = "labels";
+  }
+  if (u.norm() > tiny) {
     const Eigen::Vector3d fo = f - f.dot(up) * up;
     if (fo.norm() > tiny && fo.norm() > 0.25 * f.norm()) {
       front = fo.normalized();

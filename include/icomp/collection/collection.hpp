@@ -56,6 +56,7 @@ struct Border {
   // counter-clockwise around slot_a). Empty when the mesh lacks this border or its border is not
   // a single simple loop (then a Problem says why).
   std::vector<std::vector<int>> loops;
+  int arc_meshes = 0;  // meshes where the border is an open arc ending where a third slot meets both
   int num_loops() const {
     int n = 0;
     for (const auto& l : loops) n += l.empty() ? 0 : 1;

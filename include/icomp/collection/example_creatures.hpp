@@ -73,8 +73,8 @@ inline double smooth_min(double a, double b, double k) {
 
 // A capsule whose radius varies linearly from ra (at a) to rb (at b).
 struct Capsule {
-  Eigen::Vector3d a, b;
-  double ra, rb;
+  Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = Eigen::Vector3d::UnitY();
+  double ra = 0, rb = 0;
   double distance(const Eigen::Vector3d& p) const {
     const Eigen::Vector3d ab = b - a;
     const double t = std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
@@ -83,7 +83,7 @@ struct Capsule {
 };
 
 struct Ellipsoid {
-  Eigen::Vector3d centre, radii;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero(), radii = Eigen::Vector3d::Ones();
   double distance(const Eigen::Vector3d& p) const {
     const Eigen::Vector3d q = (p - centre).cwiseQuotient(radii);
     const double k0 = q.norm(), k1 = (p - centre).cwiseQuotient(radii.cwiseProduct(radii)).norm();
@@ -92,8 +92,8 @@ struct Ellipsoid {
 };
 
 struct Primitive {
-  int label;
-  bool is_capsule;
+  int label = 0;
+  bool is_capsule = false;
   Capsule capsule;
   Ellipsoid ellipsoid;
   double distance(const Eigen::Vector3d& p) const { return is_capsule ? capsule.distance(p) : ellipsoid.distance(p); }

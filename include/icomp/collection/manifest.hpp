@@ -217,7 +217,7 @@ inline std::string manifest_json(const Manifest& m) {
   if (!m.options.label_merges.empty()) j["merge"] = m.options.label_merges;
   if (!m.options.slots.empty()) j["slots"] = m.options.slots;
   if (!m.options.optional_slots.empty()) j["optional"] = m.options.optional_slots;
-  return j.dump(2) + "\n";
+  return j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }
 
 }  // namespace icomp

@@ -36,7 +36,9 @@ struct BorderComponent {
 struct BorderInput {
   std::string name;             // what errors call the border
   int slot_a = -1, slot_b = -1;
-  Eigen::MatrixXd common_loop;  // #L by 3, border frame: loop near z = 0, +z from slot_a into slot_b
+  // #L by 3, border frame: loop near z = 0, +z from slot_a into slot_b. With the collection's loop
+  // direction (slot_a on the left seen from outside) it runs clockwise seen from +z.
+  Eigen::MatrixXd common_loop;
   std::vector<BorderComponent> components;  // every component on either side, from every mesh
 };
 

@@ -29,6 +29,9 @@ struct ContourInput {
   Eigen::VectorXi side;           // #F: 0 = region of slot_a, 1 = region of slot_b, -1 = elsewhere
   std::vector<int> loop;          // the original border, ordered vertex ids, side-0 faces on its left
   std::vector<int> zone_faces;    // optional explicit intermediate zone (the user's edit, §4)
+  // Optional per-mesh precomputation shared by all borders of a mesh (built here when null).
+  const Topology* topology = nullptr;
+  const GeodesicSolver* geodesic = nullptr;
 
   ContourInput() = default;
   ContourInput(const Mesh& m, Eigen::VectorXi s, std::vector<int> l) : mesh(&m), side(std::move(s)), loop(std::move(l)) {}
@@ -208,7 +211,8 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
   const auto start_time = clock::now();
   const std::string& border = options.border_name;
   if (options.sample_count < 3 || options.stop_window < 1 || !(options.initial_step > 0) || !(options.min_step > 0) ||
-      !(options.step_shrink > 0 && options.step_shrink < 1) || !(options.step_growth >= 1) || options.max_iterations < 0)
+      !(options.step_shrink > 0 && options.step_shrink < 1) || !(options.step_growth >= 1) || options.max_iterations < 0 ||
+      !(options.alpha >= 0) || !(options.zone.area_fraction > 0 && options.zone.area_fraction <= 1))
     return make_error(ErrorCode::InvalidArgument, border + ": contour options out of range");
   BorderContours result;
   const size_t n = meshes.size();
@@ -221,7 +225,7 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
     contour_detail::MeshContour& mc = m[i];
     mc.mesh = in.mesh;
     mc.who = border + " on " + (in.mesh->name.empty() ? "mesh " + std::to_string(i) : in.mesh->name);
-    mc.topo = build_topology(*in.mesh);
+    mc.topo = in.topology ? *in.topology : build_topology(*in.mesh);
     mc.vertex_normals = vertex_normals(in.mesh->V, in.mesh->F);
     ICOMP_TRY_ASSIGN(contours[i], contour_from_loop(*in.mesh, mc.topo, in.side, in.loop, mc.who));
     Eigen::MatrixXd loop_points(in.loop.size(), 3);
@@ -250,7 +254,11 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
       if (!meshes[i].zone_faces.empty()) {
         ICOMP_TRY_ASSIGN(mc.zone, zone_from_faces(*mc.mesh, meshes[i].side, meshes[i].zone_faces, mc.who));
       } else {
-        ICOMP_TRY_ASSIGN(const GeodesicSolver geodesic, GeodesicSolver::build(mc.mesh->V, mc.mesh->F));
+        GeodesicSolver built;
+        if (!meshes[i].geodesic) {
+          ICOMP_TRY_ASSIGN(built, GeodesicSolver::build(mc.mesh->V, mc.mesh->F));
+        }
+        const GeodesicSolver& geodesic = meshes[i].geodesic ? *meshes[i].geodesic : built;
         auto zone = intermediate_zone(*mc.mesh, geodesic, meshes[i].side, meshes[i].loop, options.zone);
         if (!zone) return zone.error().with_context(mc.who);
         mc.zone = std::move(*zone);

@@ -7,7 +7,8 @@
 // keeps its vertices' side. The loop is then the boundary between side-0 and side-1 faces, so it is
 // closed by construction and no gap needs closing with edge paths; what remains to repair are
 // islands (each side keeps its largest face-connected piece, the rest joins the other side) and
-// pinch vertices (the minority side's faces around the vertex join the majority).
+// pinch vertices (the minority side's faces around the vertex join the majority). Faces touching a
+// vertex of a third region keep their side, so the new border never runs into another region.
 #pragma once
 
 #include <Eigen/Core>
@@ -47,8 +48,8 @@ inline void flood_side(const Topology& topo, const Eigen::VectorXi& side, int se
   }
 }
 
-// Keeps the largest connected piece of side s; the other pieces take side 1 - s. Returns #pieces.
-inline int keep_largest_piece(const Topology& topo, Eigen::VectorXi& side, int s) {
+// Keeps the largest connected piece of side s; the other pieces' unlocked faces take side 1 - s.
+inline void keep_largest_piece(const Topology& topo, const std::vector<char>& locked, Eigen::VectorXi& side, int s) {
   const int nf = topo.num_faces();
   Eigen::VectorXi label = Eigen::VectorXi::Constant(nf, -1);
   std::vector<int> sizes;
@@ -58,13 +59,12 @@ inline int keep_largest_piece(const Topology& topo, Eigen::VectorXi& side, int s
     flood_side(topo, side, f, s, label, static_cast<int>(sizes.size()), count);
     sizes.push_back(count);
   }
-  if (sizes.size() <= 1) return static_cast<int>(sizes.size());
+  if (sizes.size() <= 1) return;
   int best = 0;
   for (int i = 1; i < static_cast<int>(sizes.size()); ++i)
     if (sizes[i] > sizes[best]) best = i;
   for (int f = 0; f < nf; ++f)
-    if (label(f) >= 0 && label(f) != best) side(f) = 1 - s;
-  return static_cast<int>(sizes.size());
+    if (label(f) >= 0 && label(f) != best && !locked[f]) side(f) = 1 - s;
 }
 
 // Border half-edges (u → v) of side-0 faces whose neighbour is side 1; per vertex the count of
@@ -95,8 +95,15 @@ inline Expected<SnappedLoop> snap_contour(const Mesh& mesh, const Topology& topo
                                           const Eigen::VectorXi& region_side, const std::string& who) {
   SnappedLoop out;
   out.side = region_side;
+  // Locked: faces outside the two regions and faces touching a vertex of a third region.
+  std::vector<char> rim(mesh.num_vertices(), 0), locked(mesh.num_faces(), 0);
+  for (int f = 0; f < mesh.num_faces(); ++f)
+    if (region_side(f) < 0)
+      for (int k = 0; k < 3; ++k) rim[mesh.F(f, k)] = 1;
+  for (int f = 0; f < mesh.num_faces(); ++f)
+    locked[f] = region_side(f) < 0 || rim[mesh.F(f, 0)] || rim[mesh.F(f, 1)] || rim[mesh.F(f, 2)];
   for (int f = 0; f < mesh.num_faces(); ++f) {
-    if (region_side(f) < 0) continue;
+    if (locked[f]) continue;
     int s[3];
     for (int k = 0; k < 3; ++k) s[k] = contour.side[mesh.F(f, k)];
     if (s[0] == s[1] && s[1] == s[2]) { out.side(f) = s[0]; continue; }
@@ -115,8 +122,8 @@ inline Expected<SnappedLoop> snap_contour(const Mesh& mesh, const Topology& topo
   std::vector<int> degree;
   const int max_rounds = 16;
   for (int round = 0;; ++round) {
-    contour_detail::keep_largest_piece(topo, out.side, 0);
-    contour_detail::keep_largest_piece(topo, out.side, 1);
+    contour_detail::keep_largest_piece(topo, locked, out.side, 0);
+    contour_detail::keep_largest_piece(topo, locked, out.side, 1);
     contour_detail::border_half_edges(mesh, topo, out.side, half, degree);
     bool pinched = false;
     for (int v = 0; v < mesh.num_vertices(); ++v) {
@@ -129,7 +136,7 @@ inline Expected<SnappedLoop> snap_contour(const Mesh& mesh, const Topology& topo
       }
       const int minority = count[0] < count[1] ? 0 : 1;
       for (int i = topo.vf_start[v]; i < topo.vf_start[v + 1]; ++i)
-        if (out.side(topo.vf[i]) == minority) out.side(topo.vf[i]) = 1 - minority;
+        if (out.side(topo.vf[i]) == minority && !locked[topo.vf[i]]) out.side(topo.vf[i]) = 1 - minority;
     }
     if (!pinched) break;
     if (round == max_rounds)

@@ -193,15 +193,23 @@ class ArapSolver {
   const Eigen::VectorXd& vertex_weights() const { return vertex_weight_; }
   double normalization() const { return normalization_; }  // N above
   const ArapConstraints& constraints() const { return constraints_; }
+  // Both directed terms of edge ij involve x_i − x_j, so the global matrix has A_ij = −w_ij (W_i + W_j)
+  // for spoke k = (i, j); this returns w_ij (W_i + W_j).
+  double spoke_stiffness(int i, int k) const {
+    return weight_[k] * (vertex_weight_(i) + vertex_weight_(neighbor_[k]));
+  }
+  // Row of vertex v in the free block A_ff (-1 for hard vertices and vertices in no face).
+  int free_row(int v) const { return free_index_[v]; }
+  int num_free() const { return num_free_; }
+  // A_ff⁻¹ B with the stored factorization; B: #free by any number of columns.
+  Eigen::MatrixXd solve_free(const Eigen::MatrixXd& B) const {
+    if (num_free_ == 0) return Eigen::MatrixXd::Zero(0, B.cols());
+    return factor_->solve(B);
+  }
 
  private:
   using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
   using Factorization = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::AMDOrdering<int>>;
-
-  // Both directed terms of edge ij involve x_i − x_j, so its global-matrix weight is w_ij (W_i + W_j).
-  double spoke_stiffness(int i, int k) const {
-    return weight_[k] * (vertex_weight_(i) + vertex_weight_(neighbor_[k]));
-  }
 
   void build_cells(const Eigen::MatrixXd& V, const EdgeWeights& weights) {
     const int n = static_cast<int>(V.rows());

@@ -9,7 +9,6 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-#include <deque>
 #include <limits>
 #include <string>
 #include <vector>
@@ -27,6 +26,7 @@ struct C1Options {
   double band_width = 0.15;   // vertices nearer than this fraction of the bbox diagonal to a loop vertex move;
                               // the paper propagates frames over the whole part, we keep far regions fixed
   double ring_weight = 10.0;  // multiplies the painted weight of the loop cells whose rotation is prescribed
+  int passes = 3;             // prescribe-and-solve rounds toward the same target normals
   ArapOptions arap;           // the band deformation
 };
 
@@ -80,47 +80,33 @@ struct CyclicInterpolant {
   }
 };
 
-// Area-weighted normals of the faces around each loop vertex on side 0 (left of the loop direction,
-// seen from outside) and side 1, found by flooding faces without crossing the loop's edges.
+// Per loop vertex, the surface normal on side 0 (left of the loop direction, seen from outside) and
+// side 1: the mean unit normal of the faces on that side of its two loop edges. Using only the faces
+// sharing a loop edge makes the two sides agree on a smooth surface, whatever the triangulation.
 inline void side_normals(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Topology& topology,
                          const std::vector<int>& loop, std::vector<Eigen::Vector3d>& side0,
                          std::vector<Eigen::Vector3d>& side1) {
   const int L = static_cast<int>(loop.size());
-  std::vector<char> cut(topology.num_edges(), 0);
+  std::vector<Eigen::Vector3d> left(L, Eigen::Vector3d::Zero()), right(L, Eigen::Vector3d::Zero());
   for (int i = 0; i < L; ++i) {
-    const int e = topology.edge_between(loop[i], loop[(i + 1) % L]);
-    if (e >= 0) cut[e] = 1;
-  }
-  std::vector<signed char> side(F.rows(), 1);
-  std::deque<int> queue;
-  for (Eigen::Index f = 0; f < F.rows() && queue.empty(); ++f)
-    for (int c = 0; c < 3; ++c)
-      if (F(f, c) == loop[0] && F(f, (c + 1) % 3) == loop[1 % L]) queue.push_back(static_cast<int>(f));
-  for (int f : queue) side[f] = 0;
-  while (!queue.empty()) {
-    const int f = queue.front();
-    queue.pop_front();
-    for (int c = 0; c < 3; ++c) {
-      const int e = topology.FE(f, c);
-      if (cut[e]) continue;
-      const int g = topology.opposite_face(e, f);
-      if (g >= 0 && side[g] != 0) {
-        side[g] = 0;
-        queue.push_back(g);
-      }
+    const int a = loop[i], b = loop[(i + 1) % L];
+    const int e = topology.edge_between(a, b);
+    if (e < 0) continue;
+    for (int side = 0; side < 2; ++side) {
+      const int f = topology.EF(e, side);
+      if (f < 0) continue;
+      const Eigen::Vector3d p = V.row(F(f, 0)), q = V.row(F(f, 1)), r = V.row(F(f, 2));
+      const Eigen::Vector3d normal = (q - p).cross(r - p).normalized();
+      bool forward = false;  // the face runs a → b: it lies on the left
+      for (int c = 0; c < 3; ++c) forward = forward || (F(f, c) == a && F(f, (c + 1) % 3) == b);
+      (forward ? left[i] : right[i]) = normal;
     }
   }
-  side0.assign(L, Eigen::Vector3d::Zero());
-  side1.assign(L, Eigen::Vector3d::Zero());
+  side0.resize(L);
+  side1.resize(L);
   for (int i = 0; i < L; ++i) {
-    const int u = loop[i];
-    for (int k = topology.vf_start[u]; k < topology.vf_start[u + 1]; ++k) {
-      const int f = topology.vf[k];
-      const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
-      (side[f] == 0 ? side0[i] : side1[i]) += (b - a).cross(c - a);
-    }
-    side0[i].normalize();
-    side1[i].normalize();
+    side0[i] = (left[i] + left[(i + L - 1) % L]).normalized();
+    side1[i] = (right[i] + right[(i + L - 1) % L]).normalized();
   }
 }
 
@@ -172,8 +158,8 @@ inline std::vector<double> seam_angles(const std::vector<JointMesh>& meshes, con
 // meshes and bindings as given to joint_refinement; refined: its result.
 inline Expected<C1Result> c1_continuity(const std::vector<JointMesh>& meshes, const std::vector<LoopBinding>& bindings,
                                         const JointRefinementResult& refined, const C1Options& options = {}) {
-  if (options.samples < 1 || !(options.band_width > 0) || !(options.ring_weight > 0))
-    return make_error(ErrorCode::InvalidArgument, "c1 continuity: samples, band_width and ring_weight must be positive");
+  if (options.samples < 1 || options.passes < 1 || !(options.band_width > 0) || !(options.ring_weight > 0))
+    return make_error(ErrorCode::InvalidArgument, "c1 continuity: samples, passes, band_width and ring_weight must be positive");
   if (refined.V.size() != meshes.size() || refined.motions.size() != bindings.size())
     return make_error(ErrorCode::InvalidArgument, "c1 continuity: the refinement result does not match the meshes and bindings");
   const std::vector<Eigen::MatrixXd>& loops = refined.common_loops;
@@ -183,7 +169,6 @@ inline Expected<C1Result> c1_continuity(const std::vector<JointMesh>& meshes, co
 
   // Target normals per border, in the common frame, as a function of the loop parameter τ.
   std::vector<std::vector<Eigen::Vector3d>> target_samples(loops.size(), std::vector<Eigen::Vector3d>(options.samples, Eigen::Vector3d::Zero()));
-  std::vector<std::vector<Eigen::Vector3d>> vertex_normal(bindings.size());
   std::vector<std::vector<double>> tau(bindings.size());
   for (size_t q = 0; q < bindings.size(); ++q) {
     const int m = bindings[q].mesh, b = bindings[q].border;
@@ -191,10 +176,7 @@ inline Expected<C1Result> c1_continuity(const std::vector<JointMesh>& meshes, co
     std::vector<Eigen::Vector3d> n0, n1;
     c1_detail::side_normals(refined.V[m], meshes[m].F, topology, bindings[q].vertices, n0, n1);
     std::vector<Eigen::Vector3d> local;
-    for (size_t i = 0; i < n0.size(); ++i) {
-      vertex_normal[q].push_back((n0[i] + n1[i]).normalized());
-      local.push_back(refined.motions[q].R.transpose() * vertex_normal[q].back());
-    }
+    for (size_t i = 0; i < n0.size(); ++i) local.push_back(refined.motions[q].R.transpose() * (n0[i] + n1[i]).normalized());
     tau[q] = c1_detail::loop_parameters(bindings[q], loops[b]);
     const c1_detail::CyclicInterpolant normal(tau[q], local);
     for (int s = 0; s < options.samples; ++s) target_samples[b][s] += normal((s + 0.5) / options.samples);
@@ -239,23 +221,31 @@ inline Expected<C1Result> c1_continuity(const std::vector<JointMesh>& meshes, co
     for (size_t c = 0; c < constraints.hard.size(); ++c) hard_positions.row(static_cast<Eigen::Index>(c)) = U.row(constraints.hard[c]);
     ArapStopping fit_only;
     fit_only.max_iterations = 0;
-    ICOMP_TRY_ASSIGN(const ArapResult current, solver->solve(hard_positions, U, Eigen::MatrixXd(), fit_only));
-    // Each loop cell keeps its fitted frame, turned by the smallest rotation taking its normal to the target.
-    PrescribedRotations prescribed;
-    for (int q : mesh_bindings) {
-      const int b = bindings[q].border;
-      const c1_detail::CyclicInterpolant target(sample_tau, target_samples[b]);
-      for (size_t i = 0; i < bindings[q].vertices.size(); ++i) {
-        const int u = bindings[q].vertices[i];
-        const Eigen::Vector3d goal = refined.motions[q].R * target(tau[q][i]);
-        const Eigen::Matrix3d turn = Eigen::Quaterniond::FromTwoVectors(vertex_normal[q][i], goal).toRotationMatrix();
-        prescribed.vertices.push_back(u);
-        prescribed.rotations.push_back(turn * current.rotations[u]);
+    const Topology topology = build_topology(meshes[m].F, n);
+    Eigen::MatrixXd V = U;
+    // The normals reached after one pass miss the targets by the band's own resistance, so the
+    // prescription is repeated from the new shape toward the same targets.
+    for (int pass = 0; pass < options.passes; ++pass) {
+      ICOMP_TRY_ASSIGN(const ArapResult current, solver->solve(hard_positions, V, Eigen::MatrixXd(), fit_only));
+      // Each loop cell keeps its fitted frame, turned by the smallest rotation taking its normal to the target.
+      PrescribedRotations prescribed;
+      for (int q : mesh_bindings) {
+        const c1_detail::CyclicInterpolant target(sample_tau, target_samples[bindings[q].border]);
+        std::vector<Eigen::Vector3d> n0, n1;
+        c1_detail::side_normals(V, meshes[m].F, topology, bindings[q].vertices, n0, n1);
+        for (size_t i = 0; i < bindings[q].vertices.size(); ++i) {
+          const int u = bindings[q].vertices[i];
+          const Eigen::Vector3d goal = refined.motions[q].R * target(tau[q][i]);
+          const Eigen::Matrix3d turn = Eigen::Quaterniond::FromTwoVectors((n0[i] + n1[i]).normalized(), goal).toRotationMatrix();
+          prescribed.vertices.push_back(u);
+          prescribed.rotations.push_back(turn * current.rotations[u]);
+        }
       }
+      ICOMP_TRY_ASSIGN(ArapResult deformed, solver->solve(hard_positions, V, Eigen::MatrixXd(), options.arap.stopping, prescribed));
+      V = std::move(deformed.V);
     }
-    ICOMP_TRY_ASSIGN(ArapResult deformed, solver->solve(hard_positions, U, Eigen::MatrixXd(), options.arap.stopping, prescribed));
-    result.max_change.push_back((deformed.V - U).rowwise().norm().maxCoeff() / diagonal);
-    result.V[m] = std::move(deformed.V);
+    result.max_change.push_back((V - U).rowwise().norm().maxCoeff() / diagonal);
+    result.V[m] = std::move(V);
   }
 
   result.seam_angle_after = seam_angles(meshes, result.V, loops, bindings, refined.motions, options.samples);

@@ -4,10 +4,10 @@
 // least-squares update of all V_c plus one Procrustes fit of (R, s) per (mesh, border).
 #pragma once
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
-#include <Eigen/SparseCholesky>
-#include <Eigen/SparseCore>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -312,61 +312,133 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
     }
   };
 
-  // (b1) all common loop vertices at once: linear least squares for fixed interiors, cell rotations
-  // and (R, s). A tiny proximal term keeps common vertices no loop vertex uses where they are.
-  auto solve_common_loops = [&]() -> Status {
-    const int n = 3 * offset[num_borders];
-    if (n == 0) return {};
-    std::vector<Eigen::Triplet<double>> triplets;
-    Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
-    for (int m = 0; m < num_meshes; ++m) {
-      if (meshes[m].weight == 0) continue;
-      for_loop_edges(m, -1, [&](int u, int j, double kappa, const Eigen::Vector3d& r) {
-        kappa *= meshes[m].weight;
-        AffineTerm terms[4];
-        int count = 2;
-        const int qu = owner[m][u], qj = owner[m][j];
-        affine_terms(qu, owner_position[m][u], terms);
-        Eigen::Vector3d constant = motion[qu].s - r;
-        if (qj >= 0) {
-          affine_terms(qj, owner_position[m][j], terms + 2);
-          terms[2].coefficient = -terms[2].coefficient;
-          terms[3].coefficient = -terms[3].coefficient;
-          count = 4;
-          constant -= motion[qj].s;
-        } else {
-          constant -= U[m].row(j).transpose();
-        }
-        for (int a = 0; a < count; ++a) {
-          if (terms[a].coefficient == 0) continue;
-          const Eigen::Vector3d ga = -kappa * terms[a].coefficient * (terms[a].R->transpose() * constant);
-          g.segment<3>(3 * terms[a].index) += ga;
-          for (int b = 0; b < count; ++b) {
-            if (terms[b].coefficient == 0) continue;
-            const Eigen::Matrix3d block =
-                kappa * terms[a].coefficient * terms[b].coefficient * (terms[a].R->transpose() * *terms[b].R);
-            for (int r0 = 0; r0 < 3; ++r0)
-              for (int c0 = 0; c0 < 3; ++c0)
-                triplets.emplace_back(3 * terms[a].index + r0, 3 * terms[b].index + c0, block(r0, c0));
-          }
-        }
-      });
+  // Per mesh, the Schur complement S = A_ll − A_lf A_ff⁻¹ A_fl of its global ARAP matrix onto the
+  // loop vertices (rows in the solver's hard order): the stiffness a loop feels when the interior
+  // follows it optimally. It depends only on the constrained set, so it is computed once.
+  std::vector<Eigen::MatrixXd> schur(num_meshes);
+  std::vector<std::vector<int>> loop_row(num_meshes);
+  for (int m = 0; m < num_meshes; ++m) {
+    const ArapSolver& solver = solvers[m];
+    const std::vector<int>& hard = solver.constraints().hard;
+    const int h = static_cast<int>(hard.size());
+    const auto& start = solver.spoke_start();
+    const auto& neighbor = solver.spoke_neighbor();
+    loop_row[m].assign(meshes[m].V.rows(), -1);
+    for (int c = 0; c < h; ++c) loop_row[m][hard[c]] = c;
+    Eigen::MatrixXd& S = schur[m];
+    S = Eigen::MatrixXd::Zero(h, h);
+    for (int c = 0; c < h; ++c)
+      for (int k = start[hard[c]]; k < start[hard[c] + 1]; ++k) {
+        S(c, c) += solver.spoke_stiffness(hard[c], k);
+        if (loop_row[m][neighbor[k]] >= 0) S(c, loop_row[m][neighbor[k]]) -= solver.spoke_stiffness(hard[c], k);
+      }
+    const int batch = 32;  // columns of A_fl solved at once: bounded memory on large meshes
+    for (int c0 = 0; c0 < h; c0 += batch) {
+      const int cols = std::min(batch, h - c0);
+      Eigen::MatrixXd B = Eigen::MatrixXd::Zero(solver.num_free(), cols);
+      for (int c = c0; c < c0 + cols; ++c)
+        for (int k = start[hard[c]]; k < start[hard[c] + 1]; ++k)
+          if (solver.free_row(neighbor[k]) >= 0) B(solver.free_row(neighbor[k]), c - c0) -= solver.spoke_stiffness(hard[c], k);
+      const Eigen::MatrixXd Y = solver.solve_free(B);
+      for (int r = 0; r < h; ++r)
+        for (int k = start[hard[r]]; k < start[hard[r] + 1]; ++k)
+          if (solver.free_row(neighbor[k]) >= 0)
+            S.block(r, c0, 1, cols) += solver.spoke_stiffness(hard[r], k) * Y.row(solver.free_row(neighbor[k]));
     }
-    Eigen::SparseMatrix<double> H(n, n);
-    H.setFromTriplets(triplets.begin(), triplets.end());
-    const double mu = 1e-10 * std::max(H.diagonal().cwiseAbs().maxCoeff(), 1e-300);
-    Eigen::VectorXd current(n);
+  }
+
+  // (b) with the cell rotations and the loop rotations R fixed, the energy is quadratic jointly in
+  // all common loop vertices, all translations s and all interiors. Eliminating the interiors
+  // (x_f = A_ff⁻¹(b_f − A_fl x_l)) leaves Σ_m κ_m (x_lᵀ S_m x_l − 2 b̃_mᵀ x_l), b̃ = b_l − A_lf A_ff⁻¹ b_f,
+  // with x_u = R (α v_k + (1 − α) v_{k+1}) + s: one dense least-squares solve for (V_c, s), then
+  // the interiors. A tiny proximal term fixes the translation gauge (V_c + t, s − R t).
+  const int num_common = offset[num_borders];
+  const int dimension = 3 * (num_common + num_bindings);
+  auto solve_common_loops = [&]() -> Status {
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dimension, dimension);
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(dimension);
+    std::vector<Eigen::MatrixXd> b_free(num_meshes);
+    const Eigen::Matrix3d identity = Eigen::Matrix3d::Identity();
+    for (int m = 0; m < num_meshes; ++m) {
+      const ArapSolver& solver = solvers[m];
+      const auto& start = solver.spoke_start();
+      const auto& neighbor = solver.spoke_neighbor();
+      const auto& weight = solver.spoke_weight();
+      const Eigen::VectorXd& W = solver.vertex_weights();
+      const std::vector<int>& hard = solver.constraints().hard;
+      const int n = static_cast<int>(meshes[m].V.rows()), h = static_cast<int>(hard.size());
+      // b_i = Σ_j w_ij (W_i R_i + W_j R_j)(p_i − p_j), the ARAP right-hand side of every vertex.
+      Eigen::MatrixXd b = Eigen::MatrixXd::Zero(n, 3);
+      for (int i = 0; i < n; ++i)
+        for (int k = start[i]; k < start[i + 1]; ++k) {
+          const Eigen::Vector3d e = solver.rest_edge(k);
+          b.row(i) += (weight[k] * (W(i) * (rotations[m][i] * e) + W(neighbor[k]) * (rotations[m][neighbor[k]] * e))).transpose();
+        }
+      b_free[m].resize(solver.num_free(), 3);
+      for (int i = 0; i < n; ++i)
+        if (solver.free_row(i) >= 0) b_free[m].row(solver.free_row(i)) = b.row(i);
+      if (meshes[m].weight == 0 || h == 0) continue;
+      const Eigen::MatrixXd y = solver.solve_free(b_free[m]);
+      Eigen::MatrixXd b_tilde(h, 3);
+      for (int c = 0; c < h; ++c) {
+        b_tilde.row(c) = b.row(hard[c]);
+        for (int k = start[hard[c]]; k < start[hard[c] + 1]; ++k)
+          if (solver.free_row(neighbor[k]) >= 0) b_tilde.row(c) += solver.spoke_stiffness(hard[c], k) * y.row(solver.free_row(neighbor[k]));
+      }
+      const double kappa = meshes[m].weight / solver.normalization();
+      // x_u = Σ_t c_t T_t z_t over three unknowns: v_k, v_{k+1} (T = R) and s (T = I).
+      std::vector<std::array<AffineTerm, 3>> terms(h);
+      for (int c = 0; c < h; ++c) {
+        const int q = owner[m][hard[c]];
+        affine_terms(q, owner_position[m][hard[c]], terms[c].data());
+        terms[c][2] = {num_common + q, 1.0, &identity};
+      }
+      for (int c = 0; c < h; ++c) {
+        for (const AffineTerm& a : terms[c])
+          g.segment<3>(3 * a.index) += kappa * a.coefficient * (a.R->transpose() * b_tilde.row(c).transpose());
+        for (int c2 = 0; c2 < h; ++c2) {
+          const double entry = kappa * schur[m](c, c2);
+          if (entry == 0) continue;
+          for (const AffineTerm& a : terms[c])
+            for (const AffineTerm& t : terms[c2])
+              H.block<3, 3>(3 * a.index, 3 * t.index) += (entry * a.coefficient * t.coefficient) * (a.R->transpose() * *t.R);
+        }
+      }
+    }
+    Eigen::VectorXd current(dimension);
     for (int b = 0; b < num_borders; ++b)
       for (Eigen::Index k = 0; k < loops[b].rows(); ++k) current.segment<3>(3 * (offset[b] + k)) = loops[b].row(k).transpose();
-    for (int i = 0; i < n; ++i) H.coeffRef(i, i) += mu;
+    for (int q = 0; q < num_bindings; ++q) current.segment<3>(3 * (num_common + q)) = motion[q].s;
+    const double mu = 1e-9 * std::max(H.diagonal().cwiseAbs().maxCoeff(), std::numeric_limits<double>::min());
+    H.diagonal().array() += mu;
     g += mu * current;
-    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(H);
-    if (ldlt.info() != Eigen::Success)
-      return make_error(ErrorCode::Numerical, "joint refinement: the common loop least-squares system is singular");
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(H);
     const Eigen::VectorXd z = ldlt.solve(g);
-    if (!z.allFinite()) return make_error(ErrorCode::Numerical, "joint refinement: the common loop solve diverged");
+    if (ldlt.info() != Eigen::Success || !z.allFinite())
+      return make_error(ErrorCode::Numerical, "joint refinement: the common loop least-squares solve failed");
     for (int b = 0; b < num_borders; ++b)
       for (Eigen::Index k = 0; k < loops[b].rows(); ++k) loops[b].row(k) = z.segment<3>(3 * (offset[b] + k)).transpose();
+    for (int q = 0; q < num_bindings; ++q) {
+      motion[q].s = z.segment<3>(3 * (num_common + q));
+      place_loop(q);
+    }
+    // The interiors' optimum for the new loops: the ARAP global step.
+    for (int m = 0; m < num_meshes; ++m) {
+      const ArapSolver& solver = solvers[m];
+      const auto& start = solver.spoke_start();
+      const auto& neighbor = solver.spoke_neighbor();
+      Eigen::MatrixXd rhs = b_free[m];
+      for (int i = 0; i < static_cast<int>(meshes[m].V.rows()); ++i) {
+        const int row = solver.free_row(i);
+        if (row < 0) continue;
+        for (int k = start[i]; k < start[i + 1]; ++k)
+          if (loop_row[m][neighbor[k]] >= 0) rhs.row(row) += solver.spoke_stiffness(i, k) * U[m].row(neighbor[k]);
+      }
+      const Eigen::MatrixXd x = solver.solve_free(rhs);
+      if (!x.allFinite()) return make_error(ErrorCode::Numerical, "joint refinement: the interior solve failed");
+      for (int i = 0; i < static_cast<int>(meshes[m].V.rows()); ++i)
+        if (solver.free_row(i) >= 0) U[m].row(i) = x.row(solver.free_row(i));
+    }
     return {};
   };
 

@@ -13,6 +13,7 @@
 #include "icomp/assembly/kit.hpp"
 #include "icomp/core/error.hpp"
 #include "icomp/io/file.hpp"
+#include "icomp/io/file_set.hpp"
 #include "icomp/io/gltf.hpp"
 #include "icomp/io/mesh_io.hpp"
 #include "icomp/io/stl.hpp"
@@ -20,11 +21,6 @@
 #include "icomp/pipeline.hpp"
 
 namespace icomp {
-
-struct FileEntry {
-  std::string path;   // relative to the kit folder, '/'-separated
-  std::string bytes;
-};
 
 // report.json: what every stage measured. Timings make it differ between runs; the kit itself
 // (kit.json and the component files) is byte-identical for the same input and options.
@@ -77,10 +73,33 @@ inline Eigen::MatrixXd heat_colors(const Eigen::VectorXd& value, double high) {
 
 }  // namespace kit_io_detail
 
-// Every file of the kit folder. Sets each component's `files` entries in `build.kit` first.
-inline Expected<std::vector<FileEntry>> kit_files(KitBuild& build, double peak_memory_mb = -1) {
+// heatmaps/<mesh>.glb: every deformed mesh (millimetres) coloured by its per-vertex ARAP
+// distortion, on one scale for the whole collection so meshes can be compared (Fig. 23).
+inline Expected<FileSet> heatmap_files(const KitBuild& build) {
   using namespace kit_io_detail;
-  std::vector<FileEntry> files;
+  std::vector<double> all;
+  for (const Eigen::VectorXd& d : build.distortion) all.insert(all.end(), d.data(), d.data() + d.size());
+  double high = 0;
+  if (!all.empty()) {
+    std::nth_element(all.begin(), all.begin() + all.size() * 95 / 100, all.end());
+    high = all[all.size() * 95 / 100];
+  }
+  FileSet files;
+  for (size_t m = 0; m < build.deformed.size() && m < build.distortion.size(); ++m) {
+    GlbWriteOptions colors;
+    colors.vertex_colors = heat_colors(build.distortion[m], high);
+    Mesh heat = build.deformed[m];
+    heat.V *= build.report.mm_per_unit;
+    ICOMP_TRY_ASSIGN(std::string glb, write_glb_bytes(heat, colors));
+    files.push_back({"heatmaps/" + build.kit.meshes[m] + ".glb", std::move(glb)});
+  }
+  return files;
+}
+
+// Every file of the kit folder. Sets each component's `files` entries in `build.kit` first.
+inline Expected<FileSet> kit_files(KitBuild& build, double peak_memory_mb = -1) {
+  using namespace kit_io_detail;
+  FileSet files;
   for (KitComponent& c : build.kit.components) {
     const std::string stem = component_file_stem(c);
     c.files = {{"stl", stem + ".stl"}, {"glb", stem + ".glb"}, {"3mf", stem + ".3mf"}};
@@ -90,21 +109,8 @@ inline Expected<std::vector<FileEntry>> kit_files(KitBuild& build, double peak_m
     ICOMP_TRY_ASSIGN(std::string threemf, threemf_bytes(c.geometry));
     files.push_back({c.files["3mf"], std::move(threemf)});
   }
-  std::vector<double> all;
-  for (const Eigen::VectorXd& d : build.distortion) all.insert(all.end(), d.data(), d.data() + d.size());
-  double high = 0;
-  if (!all.empty()) {
-    std::nth_element(all.begin(), all.begin() + all.size() * 95 / 100, all.end());
-    high = all[all.size() * 95 / 100];
-  }
-  for (size_t m = 0; m < build.deformed.size() && m < build.distortion.size(); ++m) {
-    GlbWriteOptions colors;
-    colors.vertex_colors = heat_colors(build.distortion[m], high);
-    Mesh heat = build.deformed[m];
-    heat.V *= build.report.mm_per_unit;
-    ICOMP_TRY_ASSIGN(std::string glb, write_glb_bytes(heat, colors));
-    files.push_back({"heatmaps/" + build.kit.meshes[m] + ".glb", std::move(glb)});
-  }
+  ICOMP_TRY_ASSIGN(FileSet heatmaps, heatmap_files(build));
+  for (FileEntry& f : heatmaps) files.push_back(std::move(f));
   files.push_back({"kit.json", kit_manifest_json(build.kit).dump(1) + "\n"});
   files.push_back({"report.json", build_report_json(build, peak_memory_mb).dump(1) + "\n"});
   return files;

@@ -24,7 +24,7 @@ struct CommonLoopOptions {
   // The strict order t[m,k] < t[m,k+1] is imposed as increments >= min_increment_fraction / K.
   double min_increment_fraction = 0.01;
   int max_rounds = 50;        // segment-switching rounds (see initial_common_loop)
-  double warm_start_mu = 1e-3;  // initial barrier parameter of every round after the first
+  int free_phase_iterations = 30;  // first solve, with segments following t (0 = skip)
   // A tight KKT tolerance drives mu low enough that every active segment end is seen as one.
   InteriorPointOptions solver = tight_solver_options();
 
@@ -54,6 +54,7 @@ struct ArclengthLoop {
   std::vector<double> s;    // n + 1 cumulative normalized arclengths, s[0] = 0, s[n] = 1
   std::vector<Eigen::Vector3d> tangents;  // per edge: its direction scaled by the loop length
   double length = 0;
+  double input_start = 0;   // parameter of the input's vertex 0 (where the caller's t = 0 is)
 
   int n() const { return static_cast<int>(V.rows()); }
   int segment_of(double t) const {
@@ -90,10 +91,17 @@ inline Expected<ArclengthLoop> make_arclength_loop(const Eigen::MatrixXd& L, int
   while (keep.size() > 1 && (L.row(keep.back()) - L.row(keep.front())).norm() <= 1e-12 * extent) keep.pop_back();
   if (!(extent > 0)) return make_error(ErrorCode::InvalidArgument, name + " is degenerate (zero length)");
   if (keep.size() < 3) return make_error(ErrorCode::InvalidArgument, name + " has fewer than 3 distinct vertices");
-  ArclengthLoop a;
+  // Start at the lexicographically largest vertex, so the parameterization (and everything after
+  // it) does not depend on where the input's vertex order starts.
   const int n = static_cast<int>(keep.size());
+  int first = 0;
+  for (int i = 1; i < n; ++i) {
+    const Eigen::Vector3d p = L.row(keep[i]), b = L.row(keep[first]);
+    if (std::lexicographical_compare(b.data(), b.data() + 3, p.data(), p.data() + 3)) first = i;
+  }
+  ArclengthLoop a;
   a.V.resize(n, 3);
-  for (int i = 0; i < n; ++i) a.V.row(i) = L.row(keep[i]);
+  for (int i = 0; i < n; ++i) a.V.row(i) = L.row(keep[(first + i) % n]);
   a.s.assign(n + 1, 0.0);
   for (int i = 0; i < n; ++i) a.s[i + 1] = a.s[i] + (a.V.row((i + 1) % n) - a.V.row(i)).norm();
   a.length = a.s[n];
@@ -103,17 +111,8 @@ inline Expected<ArclengthLoop> make_arclength_loop(const Eigen::MatrixXd& L, int
     const Eigen::Vector3d e = a.V.row((i + 1) % n) - a.V.row(i);
     a.tangents.push_back(e * (a.length / e.norm()));
   }
+  a.input_start = a.s[(n - first) % n];
   return a;
-}
-
-// Parameter of the lexicographically largest vertex: a start that does not depend on vertex order.
-inline double canonical_start(const ArclengthLoop& a) {
-  int best = 0;
-  for (int i = 1; i < a.n(); ++i) {
-    const Eigen::Vector3d p = a.V.row(i), b = a.V.row(best);
-    if (std::lexicographical_compare(b.data(), b.data() + 3, p.data(), p.data() + 3)) best = i;
-  }
-  return a.s[best];
 }
 
 // The §5.1 energies for a fixed segment choice per parameter; V_c is eliminated (for fixed T its
@@ -132,6 +131,10 @@ class Energy {
   int var(int m, int k) const { return m * K_ + ((k % K_) + K_) % K_; }
   const ArclengthLoop& loop(int m) const { return loops_[m]; }
   std::vector<int> segment;  // per variable, the segment q its point lies on
+  void assign_segments(const Eigen::VectorXd& t) {
+    segment.resize(t.size());
+    for (Eigen::Index i = 0; i < t.size(); ++i) segment[i] = loops_[i / K_].segment_of(t[i]);
+  }
 
   Eigen::MatrixXd points(const Eigen::VectorXd& t, int m) const {
     Eigen::MatrixXd X(K_, 3);
@@ -226,9 +229,9 @@ class Energy {
   double lambda_, P_ = 1;
 };
 
-// Uniform parameters from each loop's canonical start; loops after the first are shifted by the
-// best of 4K cyclic offsets against the first (centroids removed), which fixes each closed
-// loop's free start before the solve.
+// Uniform parameters from each loop's start (its lexicographically largest vertex); loops after
+// the first are shifted by the best of 4K cyclic offsets against the first (centroids removed),
+// which fixes each closed loop's free start before the solve.
 inline Eigen::VectorXd initial_parameters(const Energy& e) {
   const int M = e.M(), K = e.K();
   Eigen::VectorXd t(M * K);
@@ -240,44 +243,53 @@ inline Eigen::VectorXd initial_parameters(const Energy& e) {
     }
     return Eigen::MatrixXd(X.rowwise() - X.colwise().mean());
   };
-  const double start0 = canonical_start(e.loop(0));
-  const Eigen::MatrixXd ref = sample(0, start0);
+  const Eigen::MatrixXd ref = sample(0, 0.0);
   for (int m = 0; m < M; ++m) {
-    double start = canonical_start(e.loop(m));
-    if (m > 0) {
-      double best = INFINITY, best_start = start;
-      for (int j = 0; j < 4 * K; ++j) {
-        const double s = start + j / (4.0 * K);
-        const double d = (sample(m, s) - ref).squaredNorm();
-        if (d < best) {
-          best = d;
-          best_start = s;
-        }
+    double start = 0, best = INFINITY;
+    for (int j = 0; m > 0 && j < 4 * K; ++j) {
+      const double d = (sample(m, j / (4.0 * K)) - ref).squaredNorm();
+      if (d < best) {
+        best = d;
+        start = j / (4.0 * K);
       }
-      start = best_start - std::floor(best_start);
     }
     for (int k = 0; k < K; ++k) t[m * K + k] = start + static_cast<double>(k) / K;
   }
   return t;
 }
 
-// The NLP of one round: parameters bounded to their current segments, so every callback is smooth.
-inline NlpProblem round_nlp(const std::shared_ptr<Energy>& e, double epsilon) {
+// The §5.1 NLP. With fixed_segments, parameters are bounded to their current segments and every
+// callback is smooth (one round); otherwise each evaluation re-assigns the segments from t, the
+// piecewise-smooth problem as the paper states it, with the segment tangents as derivatives.
+inline NlpProblem common_loop_problem(const std::shared_ptr<Energy>& e, double epsilon, bool fixed_segments) {
   const int M = e->M(), K = e->K(), n = M * K;
   NlpProblem p;
   p.num_variables = n;
-  p.x_lower.resize(n);
-  p.x_upper.resize(n);
-  for (int i = 0; i < n; ++i) {
-    const int m = i / K;
-    p.x_lower[i] = e->loop(m).segment_start(e->segment[i]);
-    p.x_upper[i] = e->loop(m).segment_end(e->segment[i]);
+  if (fixed_segments) {
+    p.x_lower.resize(n);
+    p.x_upper.resize(n);
+    for (int i = 0; i < n; ++i) {
+      const int m = i / K;
+      p.x_lower[i] = e->loop(m).segment_start(e->segment[i]);
+      p.x_upper[i] = e->loop(m).segment_end(e->segment[i]);
+    }
   }
   p.g_lower = Eigen::VectorXd::Constant(n, epsilon);
   p.g_upper = Eigen::VectorXd::Constant(n, INFINITY);
   for (int m = 0; m < M; ++m) p.g_lower[m * K + K - 1] = epsilon - 1;
-  p.objective = [e](const Eigen::VectorXd& t, double& f) { f = e->value(t); return std::isfinite(f); };
-  p.gradient = [e](const Eigen::VectorXd& t, Eigen::VectorXd& g) { g = e->gradient(t); return true; };
+  auto follow = [e, fixed_segments](const Eigen::VectorXd& t) {
+    if (!fixed_segments) e->assign_segments(t);
+  };
+  p.objective = [e, follow](const Eigen::VectorXd& t, double& f) {
+    follow(t);
+    f = e->value(t);
+    return std::isfinite(f);
+  };
+  p.gradient = [e, follow](const Eigen::VectorXd& t, Eigen::VectorXd& g) {
+    follow(t);
+    g = e->gradient(t);
+    return true;
+  };
   // Row (m,k): t[m,k+1] − t[m,k] >= ε, and for k = K−1: t[m,0] − t[m,K−1] >= ε − 1.
   p.constraints = [e](const Eigen::VectorXd& t, Eigen::VectorXd& g) {
     const int M = e->M(), K = e->K();
@@ -298,12 +310,20 @@ inline NlpProblem round_nlp(const std::shared_ptr<Energy>& e, double epsilon) {
     J.setFromTriplets(tr.begin(), tr.end());
     return true;
   };
-  // Constant while the segments are fixed: built once per round.
-  auto hessian = std::make_shared<const Eigen::SparseMatrix<double>>(e->hessian());
-  p.hessian = [hessian](const Eigen::VectorXd&, double sigma, const Eigen::VectorXd&, Eigen::SparseMatrix<double>& H) {
-    H = sigma * *hessian;
-    return true;
-  };
+  if (fixed_segments) {
+    // Constant while the segments are fixed: built once per round.
+    auto hessian = std::make_shared<const Eigen::SparseMatrix<double>>(e->hessian());
+    p.hessian = [hessian](const Eigen::VectorXd&, double sigma, const Eigen::VectorXd&, Eigen::SparseMatrix<double>& H) {
+      H = sigma * *hessian;
+      return true;
+    };
+  } else {
+    p.hessian = [e, follow](const Eigen::VectorXd& t, double sigma, const Eigen::VectorXd&, Eigen::SparseMatrix<double>& H) {
+      follow(t);
+      H = sigma * e->hessian();
+      return true;
+    };
+  }
   return p;
 }
 
@@ -335,28 +355,72 @@ inline Expected<Setup> setup(const std::vector<Eigen::MatrixXd>& loops, const Co
   s.energy = std::make_shared<Energy>(std::move(a), K, o.lambda);
   s.epsilon = o.min_increment_fraction / K;
   s.t0 = initial_parameters(*s.energy);
-  s.energy->segment.resize(s.t0.size());
-  for (Eigen::Index i = 0; i < s.t0.size(); ++i) s.energy->segment[i] = s.energy->loop(static_cast<int>(i) / K).segment_of(s.t0[i]);
+  s.energy->assign_segments(s.t0);
   return s;
+}
+
+// Moves parameter i from the end of its segment into the next one in `direction` (±1) and on,
+// segment by segment, to the minimum of the energy along t_i alone (a convex quadratic on each
+// segment), within its neighbours' order limits; so one round can cross several segments.
+inline void slide(Energy& e, Eigen::VectorXd& t, int i, int direction, double epsilon) {
+  const int K = e.K(), m = i / K, k = i % K;
+  const ArclengthLoop& loop = e.loop(m);
+  const double limit = direction > 0 ? (k + 1 < K ? t[e.var(m, k + 1)] : t[e.var(m, 0)] + 1) - epsilon
+                                     : (k > 0 ? t[e.var(m, k - 1)] : t[e.var(m, K - 1)] - 1) + epsilon;
+  // Energy derivative along +t at t_i = v on segment q, times the direction (< 0: keep going).
+  auto slope = [&](double v, int q) {
+    const double keep_t = t[i];
+    const int keep_q = e.segment[i];
+    t[i] = v;
+    e.segment[i] = q;
+    const double d = direction * e.partial(e.residuals(t), t, m, k, loop.tangent(q));
+    t[i] = keep_t;
+    e.segment[i] = keep_q;
+    return d;
+  };
+  int q = e.segment[i] + direction;
+  double v = direction > 0 ? loop.segment_start(q) : loop.segment_end(q);
+  for (int steps = 0; steps < loop.n(); ++steps) {
+    const double near = v;
+    const double seg_far = direction > 0 ? loop.segment_end(q) : loop.segment_start(q);
+    const bool blocked = direction > 0 ? limit <= seg_far : limit >= seg_far;
+    const double far = blocked ? limit : seg_far;
+    if ((far - near) * direction <= 0) break;  // the neighbour leaves no room in this segment
+    const double d_near = slope(near, q);
+    if (d_near >= 0) break;
+    const double d_far = slope(far, q);
+    if (d_far >= 0) {
+      v = near + (far - near) * d_near / (d_near - d_far);  // zero of the linear derivative
+      break;
+    }
+    v = far;
+    if (blocked) break;
+    q += direction;
+  }
+  t[i] = v;
+  e.segment[i] = q;
 }
 
 }  // namespace common_loop_detail
 
-// The first round's NLP and start (the aligned uniform parameters), e.g. to hand to another solver.
+// The §5.1 NLP as stated (segments following t) and its start (the aligned uniform parameters),
+// e.g. to hand to another solver.
 struct CommonLoopNlp {
   NlpProblem nlp;
   Eigen::VectorXd x0;
 };
 inline Expected<CommonLoopNlp> common_loop_nlp(const std::vector<Eigen::MatrixXd>& loops, const CommonLoopOptions& options = {}) {
   ICOMP_TRY_ASSIGN(auto s, common_loop_detail::setup(loops, options));
-  return CommonLoopNlp{common_loop_detail::round_nlp(s.energy, s.epsilon), s.t0};
+  return CommonLoopNlp{common_loop_detail::common_loop_problem(s.energy, s.epsilon, false), s.t0};
 }
 
-// Because L_m(t) is piecewise linear, each round fixes every parameter's segment (bounds), which
-// makes the energy a convex quadratic with exact Hessian; a parameter that ends on a segment end,
-// pushing outward, moves to the neighbouring segment when the energy also decreases there (its
-// one-sided derivative with that segment's tangent, plus the order constraints' multipliers);
-// rounds repeat until no parameter moves — a stationary point of the piecewise-smooth problem.
+// loops: per mesh a closed polyline (#L_m by 3, in the border's local frame, in loop order).
+// L_m(t) is only piecewise linear, so after a short solve of the problem as stated (segments
+// following t, derivatives from the segment tangents) each round fixes every parameter's segment
+// (bounds), which makes the energy a convex quadratic with exact Hessian. A parameter that ends on
+// a segment end, pushing outward, slides into the neighbouring segments when the energy decreases
+// there too (its one-sided derivative with that segment's tangent, plus the order constraints'
+// multipliers); rounds repeat until none moves: a stationary point of the piecewise-smooth problem.
 inline Expected<CommonLoop> initial_common_loop(const std::vector<Eigen::MatrixXd>& loops,
                                                 const CommonLoopOptions& options = {}) {
   using namespace common_loop_detail;
@@ -365,12 +429,20 @@ inline Expected<CommonLoop> initial_common_loop(const std::vector<Eigen::MatrixX
   const int M = e.M(), K = e.K(), n = M * K;
   Eigen::VectorXd t = s.t0;
   CommonLoop out;
+  {
+    InteriorPointOptions free_options = options.solver;
+    free_options.max_iterations = options.free_phase_iterations;
+    ICOMP_TRY_ASSIGN(NlpResult r, solve_interior_point(common_loop_problem(s.energy, s.epsilon, false), t, free_options));
+    out.iterations += r.iterations;
+    e.assign_segments(t);
+    const double e0 = e.value(t);
+    e.assign_segments(r.x);
+    if (r.x.allFinite() && e.value(r.x) <= e0) t = r.x;
+    e.assign_segments(t);
+  }
   for (out.rounds = 1;; ++out.rounds) {
-    const NlpProblem nlp = round_nlp(s.energy, s.epsilon);
-    // Later rounds start next to their optimum: a small initial mu saves most barrier iterations.
-    InteriorPointOptions solver = options.solver;
-    if (out.rounds > 1) solver.mu_initial = std::min(solver.mu_initial, options.warm_start_mu);
-    ICOMP_TRY_ASSIGN(NlpResult r, solve_interior_point(nlp, t, solver));
+    const NlpProblem nlp = common_loop_problem(s.energy, s.epsilon, true);
+    ICOMP_TRY_ASSIGN(NlpResult r, solve_interior_point(nlp, t, options.solver));
     out.iterations += r.iterations;
     out.status = r.status;
     if (r.status != SolverStatus::Optimal) {
@@ -390,12 +462,12 @@ inline Expected<CommonLoop> initial_common_loop(const std::vector<Eigen::MatrixX
       const double a = nlp.x_lower[i], b = nlp.x_upper[i], tol = 1e-3 * (b - a);
       if (t[i] >= b - tol) {
         if (e.partial(res, t, m, k, e.loop(m).tangent(q + 1)) + constraint_force[i] < 0) {
-          e.segment[i] = q + 1;
+          slide(e, t, i, +1, s.epsilon);
           ++moved;
         }
       } else if (t[i] <= a + tol) {
         if (e.partial(res, t, m, k, e.loop(m).tangent(q - 1)) + constraint_force[i] > 0) {
-          e.segment[i] = q - 1;
+          slide(e, t, i, -1, s.epsilon);
           ++moved;
         }
       }
@@ -413,8 +485,11 @@ inline Expected<CommonLoop> initial_common_loop(const std::vector<Eigen::MatrixX
   out.energy = e.value(t);
   for (int m = 0; m < M; ++m) {
     out.x.push_back(e.points(t, m));
-    Eigen::VectorXd tm = t.segment(m * K, K);
-    for (int k = 0; k < K; ++k) tm[k] -= std::floor(tm[k]);
+    Eigen::VectorXd tm = t.segment(m * K, K).array() - e.loop(m).input_start;
+    for (int k = 0; k < K; ++k) {
+      tm[k] -= std::floor(tm[k]);
+      if (tm[k] >= 1.0) tm[k] = 0.0;  // −tiny − floor(−tiny) rounds to 1
+    }
     out.t.push_back(tm);
   }
   return out;

@@ -8,7 +8,6 @@
 #include <Eigen/SparseCore>
 
 #include <algorithm>
-#include <cstdio>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -25,6 +24,10 @@ namespace icomp {
 
 enum class HessianApproximation { Exact, DampedBfgs };
 enum class KktSolver { Automatic, Dense, Sparse };
+// Monotone: Fiacco–McCormick, mu shrinks once the barrier problem is solved to κ_ε·mu.
+// Adaptive: every iteration mu follows the complementarity (LOQO rule, Vanderbei & Shanno 1999),
+// never increasing and never far below the optimality error.
+enum class BarrierUpdate { Monotone, Adaptive };
 enum class SolverStatus { Optimal, IterationLimit, Infeasible, NumericalTrouble };
 
 inline const char* to_string(SolverStatus s) {
@@ -44,6 +47,7 @@ struct InteriorPointOptions {
   int max_iterations = 3000;
   HessianApproximation hessian = HessianApproximation::Exact;  // DampedBfgs when no hessian callback
   KktSolver kkt_solver = KktSolver::Automatic;
+  BarrierUpdate barrier_update = BarrierUpdate::Monotone;
   int dense_kkt_limit = 200;            // Automatic uses dense LDLT up to this KKT size
   double mu_initial = 0.1;
   double mu_linear_factor = 0.2;        // κ_μ
@@ -91,18 +95,18 @@ class Solver {
       if (!factor_with_inertia_correction())
         return finish(SolverStatus::NumericalTrouble, "inertia correction failed (KKT matrix singular)");
       compute_search_direction();
-#ifdef ICOMP_IPM_TRACE
-      std::fprintf(stderr, "it %3d f %.10g th %.3e kkt %.3e mu %.2e dw %.1e |d| %.2e\n", iter_, f_ / sf_, theta(w_, g_), kkt, mu_, last_delta_w_, d_.lpNorm<Eigen::Infinity>());
-#endif
       if (!d_.allFinite()) return finish(SolverStatus::NumericalTrouble, "non-finite search direction");
-      const Eigen::VectorXd x_old = w_.head(n_), grad_old = grad_;
-      const Eigen::SparseMatrix<double> J_old = J_;
       if (tiny_steps_ >= 2 && mu_ <= o_.tolerance / 10)
         return finish(SolverStatus::NumericalTrouble, "search direction below rounding at the smallest mu");
-      if (!line_search()) {
-        const SolverStatus s = restoration();
-        if (s != SolverStatus::Optimal) return finish(s, message_);
+      Eigen::VectorXd x_old, grad_old;
+      Eigen::SparseMatrix<double> J_old;
+      if (bfgs_) {
+        x_old = w_.head(n_);
+        grad_old = grad_;
+        J_old = J_;
       }
+      SolverStatus failure = SolverStatus::NumericalTrouble;
+      if (!line_search() && !restoration(failure)) return finish(failure, message_);
       if (bfgs_) {
         // ∇ₓL at the old point with the new multipliers.
         Eigen::VectorXd gl_old = grad_old;
@@ -346,6 +350,25 @@ class Solver {
 
   void update_barrier() {
     const double mu_min = o_.tolerance / 10;
+    if (o_.barrier_update == BarrierUpdate::Adaptive) {
+      double sum = 0, smallest = INFINITY;
+      int count = 0;
+      for (int i = 0; i < N_; ++i) {
+        if (has_l_[i]) { sum += slack_lower(i) * zl_[i]; smallest = std::min(smallest, slack_lower(i) * zl_[i]); ++count; }
+        if (has_u_[i]) { sum += slack_upper(i) * zu_[i]; smallest = std::min(smallest, slack_upper(i) * zu_[i]); ++count; }
+      }
+      const double average = count > 0 ? sum / count : 0.0;
+      const double xi = average > 0 ? smallest / average : 1.0;
+      const double sigma = 0.1 * std::pow(std::min(0.05 * (1 - xi) / std::max(xi, 1e-300), 2.0), 3);
+      const double mu_new = std::min(mu_, std::max({sigma * average, 1e-2 * optimality_error(0.0), mu_min}));
+      if (mu_new < mu_ || force_mu_decrease_) {
+        mu_ = force_mu_decrease_ ? std::max(mu_min, std::min(mu_new, o_.mu_linear_factor * mu_)) : mu_new;
+        force_mu_decrease_ = false;
+        tau_ = std::max(o_.tau_min, 1.0 - mu_);
+        filter_.clear();
+      }
+      return;
+    }
     while (force_mu_decrease_ || optimality_error(mu_) <= o_.barrier_tolerance_factor * mu_) {
       force_mu_decrease_ = false;
       const double mu_new = std::max(mu_min, std::min(o_.mu_linear_factor * mu_, std::pow(mu_, o_.mu_superlinear_power)));
@@ -617,18 +640,19 @@ class Solver {
 
   // ---- restoration: reduce ½‖c(w)‖² (Gauss–Newton with a log barrier on the bounds and a small
   // proximal term) until the filter accepts the point.
-  SolverStatus restoration() {
+  // Returns false with the reason in `failure` and message_ when it cannot find such a point.
+  bool restoration(SolverStatus& failure) {
     const double th0 = theta(w_, g_), phi0 = barrier_value(w_, f_);
+    failure = SolverStatus::NumericalTrouble;
     if (th0 <= 1e-2 * o_.constraint_tolerance) {
       message_ = "line search failed at a feasible point (search direction not descent)";
-      return SolverStatus::NumericalTrouble;
+      return false;
     }
     filter_.emplace_back((1 - 1e-5) * th0, phi0 - 1e-8 * th0);
     const Eigen::VectorXd w_ref = w_;
     double mu_r = std::max(mu_, residual(w_, g_).lpNorm<Eigen::Infinity>());
     double best = th0;
     int stall = 0;
-    const double mu_keep = mu_;
     for (int k = 0; k < o_.max_restoration_iterations; ++k) {
       if (!evaluate_derivatives()) break;
       const Eigen::VectorXd c = residual(w_, g_);
@@ -686,7 +710,7 @@ class Solver {
         }
         y_.setZero();
         least_squares_multipliers();
-        return SolverStatus::Optimal;
+        return true;
       }
       if (t.theta < (1 - 1e-6) * best) {
         best = t.theta;
@@ -696,13 +720,13 @@ class Solver {
       }
       mu_r = std::max(1e-10, 0.2 * mu_r);
     }
-    mu_ = mu_keep;
     if (theta(w_, g_) > o_.constraint_tolerance) {
+      failure = SolverStatus::Infeasible;
       message_ = "restoration phase converged to a point of nonzero infeasibility";
-      return SolverStatus::Infeasible;
+      return false;
     }
     message_ = "restoration phase failed";
-    return SolverStatus::NumericalTrouble;
+    return false;
   }
 
   NlpResult finish(SolverStatus status, const std::string& message) {

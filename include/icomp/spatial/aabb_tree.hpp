@@ -1,6 +1,7 @@
 // Axis-aligned bounding-box trees over triangles and polyline segments: closest point (with the
-// primitive and its barycentrics) and ray casts (first hit, all hits). Serves the distance and
-// clearance checks of §4 (zones, snapping), §6 (connector clearance) and the ray-cast bounds of §7.
+// primitive and its barycentrics) and ray casts (first hit, all hits). Serves the contour
+// dissimilarity D of §4 (closest point on the other contour), and in §6 the cap's ray-cast height
+// bounds and the connectors' minimum-distance check.
 #pragma once
 
 #include <Eigen/Core>
@@ -309,11 +310,14 @@ class Bvh {
   void nearest(const Eigen::Vector3d& p, Bound&& bound, Leaf&& leaf) const {
     if (root_ == kNone) return;
     // Per axis the float distance is off by at most 2^-23 (|p| + extent) (rounding p, then the
-    // subtraction), so shrinking it by twice that gives a lower bound; the float sum of three
-    // squares is at most 3·2^-24 too large, which the final factor 1 − 2^-20 absorbs.
+    // subtraction), so shrinking it by twice that gives a lower bound; the float sums and squares
+    // are at most 6·2^-24 too large, which the final factor 1 − 2^-20 absorbs. Beyond 1e18 the
+    // squares could overflow float: such queries take the double path.
+    const double scale = p.cwiseAbs().maxCoeff() + extent_;
+    const bool in_float_range = scale < 1e18;
     float pf[3];
     for (int k = 0; k < 3; ++k) pf[k] = static_cast<float>(p[k]);
-    const float slack = static_cast<float>(0x1p-22 * (p.cwiseAbs().maxCoeff() + extent_));
+    const float slack = static_cast<float>(0x1p-22 * scale);
     Entry stack[kMaxStack];
     int top = 0;
     double d2 = 0.0;
@@ -330,15 +334,23 @@ class Bvh {
         continue;
       }
       const Node& node = nodes_[code];
-      // Eigen's fixed-size float4 arrays map to one SIMD register where the target has one.
-      Eigen::Array4f sum = Eigen::Array4f::Zero();
-      for (int k = 0; k < 3; ++k) {
-        const Eigen::Map<const Eigen::Array4f, Eigen::Unaligned> lo(node.lo[k]), hi(node.hi[k]);
-        const Eigen::Array4f e = ((lo - pf[k]).max(pf[k] - hi) - slack).max(0.0f);
-        sum += e * e;
+      double box[kWidth] = {0.0, 0.0, 0.0, 0.0};
+      if (in_float_range) {
+        // Eigen's fixed-size float4 arrays map to one SIMD register where the target has one.
+        Eigen::Array4f sum = Eigen::Array4f::Zero();
+        for (int k = 0; k < 3; ++k) {
+          const Eigen::Map<const Eigen::Array4f, Eigen::Unaligned> lo(node.lo[k]), hi(node.hi[k]);
+          const Eigen::Array4f e = ((lo - pf[k]).max(pf[k] - hi) - slack).max(0.0f);
+          sum += e * e;
+        }
+        for (int i = 0; i < kWidth; ++i) box[i] = double(sum[i]) * (1.0 - 0x1p-20);
+      } else {
+        for (int k = 0; k < 3; ++k)
+          for (int i = 0; i < kWidth; ++i) {
+            const double e = std::max(std::max(double(node.lo[k][i]) - p[k], p[k] - double(node.hi[k][i])), 0.0);
+            box[i] += e * e;
+          }
       }
-      double box[kWidth];
-      for (int i = 0; i < kWidth; ++i) box[i] = double(sum[i]) * (1.0 - 0x1p-20);
       push_children(node, box, bound(), stack, top);
     }
   }
@@ -353,13 +365,14 @@ class Bvh {
       flat[k] = dir[k] == 0.0;
       inv_dir[k] = flat[k] ? 0.0 : 1.0 / dir[k];
     }
-    // Entry parameter of the ray into a box within [0, t_max], or +inf when it misses.
+    // Entry parameter of the ray into a box within [0, t_max], or NaN when it misses (a NaN key is
+    // never pushed, even when the bound is +inf).
     auto enter = [&](const float* lo, const float* hi, int stride, double t_max) {
       double t0 = 0.0, t1 = t_max;
       for (int k = 0; k < 3; ++k) {
         const double l = lo[k * stride], h = hi[k * stride];
         if (flat[k]) {
-          if (origin[k] < l || origin[k] > h) return std::numeric_limits<double>::infinity();
+          if (origin[k] < l || origin[k] > h) return std::numeric_limits<double>::quiet_NaN();
           continue;
         }
         double a = (l - origin[k]) * inv_dir[k], b = (h - origin[k]) * inv_dir[k];
@@ -367,12 +380,12 @@ class Bvh {
         t0 = std::max(t0, a);
         t1 = std::min(t1, b);
       }
-      return t0 <= t1 ? t0 : std::numeric_limits<double>::infinity();
+      return t0 <= t1 ? t0 : std::numeric_limits<double>::quiet_NaN();
     };
     Entry stack[kMaxStack];
     int top = 0;
     const double t_root = enter(root_lo_, root_hi_, 1, bound());
-    if (t_root == std::numeric_limits<double>::infinity()) return;
+    if (!(t_root <= bound())) return;
     stack[top++] = {t_root, root_};
     while (top > 0) {
       const auto [t, code] = stack[--top];
@@ -385,7 +398,7 @@ class Bvh {
       const double b = bound();
       double box[kWidth];
       for (int i = 0; i < kWidth; ++i)
-        box[i] = i < node.count ? enter(&node.lo[0][i], &node.hi[0][i], kWidth, b) : std::numeric_limits<double>::infinity();
+        box[i] = i < node.count ? enter(&node.lo[0][i], &node.hi[0][i], kWidth, b) : std::numeric_limits<double>::quiet_NaN();
       push_children(node, box, b, stack, top);
     }
   }

@@ -2,17 +2,20 @@
 // lying on the surface); grows the intermediate zones of §4 (the faces within geodesic distance d
 // of the original border).
 //
-// Method: fast marching (Kimmel & Sethian 1998) whose triangle update unfolds the triangle into the
-// plane and places a virtual point source S at the known distances of its two accepted corners; the
-// new corner gets |w − S| when the straight segment S→w crosses the opposite edge, otherwise the
-// better of the two edge paths (Dijkstra). This is exact on a flat mesh for a point source, needs no
-// factorisation (a query is O(#V log #V), a few ms at 10k vertices), gives exactly 0 at the sources
-// and +inf on components the sources do not reach. The heat method (Crane et al. 2013) was the
-// alternative: one factorisation reused per query, but it smooths the distance near the sources
-// (relative error largest exactly at the border the zones grow from), needs a time step tied to the
-// mesh size, and its values on unreachable components are meaningless without extra work.
-// Measured on a 10k-vertex icosphere (tests/test_spatial.cpp): mean relative error vs the great-circle
-// distance ≈ 0.3% from a vertex and ≈ 0.2% from a latitude circle of edge points.
+// Method: fast marching (Kimmel & Sethian 1998) with an unfolding update: the triangle (w, a, b) is
+// laid flat and the front through its accepted corners a, b is taken as a circle around a virtual
+// source S; w gets its distance from S when the straight segment S→w crosses ab, otherwise the
+// better of the two edge paths (Dijkstra). Each vertex carries the radius of its front (its distance
+// from S), so a point source gives circles (exact on a flat mesh) and a contour gives straight fronts
+// (S "at infinity"): assuming circles around a contour would underestimate by ~3%. Chosen over the
+// heat method (Crane et al. 2013; one factorisation reused per query) because it needs no
+// factorisation (a query is O(#V log #V): ~5 ms at 10k vertices), is exactly 0 on the sources and
+// most accurate right at the border the §4 zones grow from (the heat method smooths there), and
+// gives +inf on components the sources do not reach.
+// Measured against the analytic distance on a 10k-vertex icosphere (tests/test_spatial.cpp): mean
+// relative error 0.10–0.15% from a vertex (max 0.74%), 0.12–0.25% from a latitude circle of edge
+// points (max 2.1%, at the pole where the fronts focus); ≤ 0.25% mean on a UV sphere and on a
+// jittered icosphere.
 #pragma once
 
 #include <Eigen/Core>

@@ -1,0 +1,39 @@
+// The built-in example collection as files: each creature as <name>.off + <name>_labels.txt (or
+// <name>.obj with one group per label) and a collection.json manifest naming them. `icomp example`
+// writes these to a folder; the wasm module hands them to the page.
+#pragma once
+
+#include <string>
+
+#include "icomp/collection/example_creatures.hpp"
+#include "icomp/collection/manifest.hpp"
+#include "icomp/io/file_set.hpp"
+#include "icomp/io/labels.hpp"
+#include "icomp/io/mesh_io.hpp"
+
+namespace icomp {
+
+// format: "off" or "obj".
+inline Expected<FileSet> example_collection_files(const ExampleOptions& options, const std::string& format = "off") {
+  if (format != "off" && format != "obj")
+    return make_error(ErrorCode::InvalidArgument, "example: format must be off or obj, not '" + format + "'");
+  ICOMP_TRY_ASSIGN(std::vector<Mesh> meshes, example_creatures(options));
+  Manifest manifest;
+  manifest.options.name = "creatures";
+  FileSet files;
+  for (const Mesh& m : meshes) {
+    ManifestMesh entry;
+    entry.mesh = m.name + "." + format;
+    ICOMP_TRY_ASSIGN(std::string bytes, write_mesh_bytes(m, entry.mesh));
+    files.push_back({entry.mesh, std::move(bytes)});
+    if (format == "off") {
+      entry.labels = m.name + "_labels.txt";
+      files.push_back({entry.labels, write_psb_labels_bytes(m)});
+    }
+    manifest.meshes.push_back(entry);
+  }
+  files.push_back({"collection.json", manifest_json(manifest)});
+  return files;
+}
+
+}  // namespace icomp

@@ -1,0 +1,82 @@
+// `icomp assemble DIR (--pick slot=mesh,... | --random SEED) --out FILE`: places one component per
+// slot through the kit's connection frames and writes the chimera (.glb, .stl, .obj, .ply, .off).
+#include <cstdio>
+#include <string>
+
+#include "cli_support.hpp"
+#include "commands.hpp"
+#include "icomp/assembly/assemble.hpp"
+#include "icomp/io/kit_io.hpp"
+#include "icomp/io/mesh_io.hpp"
+
+namespace icomp_cli {
+
+const char* const assemble_usage =
+    "usage: icomp assemble <kit folder> (--pick slot=mesh,... | --random SEED) --out FILE\n\n"
+    "  --pick slot=mesh,...   the component of `mesh` for each `slot` (every non-optional slot)\n"
+    "  --random SEED          a random pick; the same seed gives the same chimera\n"
+    "  --out FILE             .glb (one primitive per slot), .stl, .obj, .ply or .off, in millimetres\n"
+    "  --force                overwrite FILE\n\n"
+    "exit status: 0 written, 1 the kit or the pick cannot be used, 2 usage error\n";
+
+int run_assemble(const Args& args) {
+  std::string kit_dir, out, pick_text;
+  long long seed = -1;
+  bool force = false;
+  auto usage_error = [](const std::string& message) {
+    std::fprintf(stderr, "icomp assemble: %s\n\n%s", message.c_str(), assemble_usage);
+    return 2;
+  };
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    const bool has_value = i + 1 < args.size();
+    if (a == "--pick" && has_value) pick_text = args[++i];
+    else if (a == "--random" && has_value) {
+      double v = 0;
+      if (!parse_double(args[++i], 0, 9e15, v) || v != static_cast<long long>(v)) return usage_error("--random needs a whole number ≥ 0");
+      seed = static_cast<long long>(v);
+    } else if (a == "--out" && has_value) out = args[++i];
+    else if (a == "--force") force = true;
+    else if (!a.empty() && a[0] == '-') return usage_error("unknown or incomplete option '" + a + "'");
+    else if (kit_dir.empty()) kit_dir = a;
+    else return usage_error("more than one kit given");
+  }
+  if (kit_dir.empty()) return usage_error("no kit folder given");
+  if (out.empty()) return usage_error("no --out file given");
+  if (pick_text.empty() == (seed < 0)) return usage_error("give exactly one of --pick and --random");
+  if (!force && std::filesystem::exists(out)) {
+    std::fprintf(stderr, "icomp assemble: %s exists; use --force to overwrite\n", out.c_str());
+    return 1;
+  }
+  icomp::Expected<icomp::Kit> kit = icomp::read_kit(kit_dir);
+  if (!kit) {
+    std::fprintf(stderr, "icomp assemble: %s\n", kit.error().message.c_str());
+    return 1;
+  }
+  icomp::Pick pick;
+  if (seed >= 0) pick = icomp::random_pick(*kit, static_cast<std::uint64_t>(seed));
+  else {
+    size_t start = 0;
+    while (start <= pick_text.size()) {
+      const size_t comma = std::min(pick_text.find(',', start), pick_text.size());
+      const std::string item = pick_text.substr(start, comma - start);
+      const size_t eq = item.find('=');
+      if (eq == std::string::npos || eq == 0 || eq + 1 == item.size())
+        return usage_error("--pick entries are slot=mesh, got '" + item + "'");
+      pick[item.substr(0, eq)] = item.substr(eq + 1);
+      start = comma + 1;
+    }
+  }
+  icomp::Expected<icomp::Mesh> chimera = icomp::assemble(*kit, pick);
+  icomp::Status written = chimera ? icomp::write_mesh(out, *chimera) : icomp::Status(chimera.error());
+  if (!written) {
+    std::fprintf(stderr, "icomp assemble: %s\n", written.error().message.c_str());
+    return 1;
+  }
+  std::string picked;
+  for (const auto& [slot, mesh] : pick) picked += (picked.empty() ? "" : ",") + slot + "=" + mesh;
+  std::printf("assembled %s\n  --pick %s\n", out.c_str(), picked.c_str());
+  return 0;
+}
+
+}  // namespace icomp_cli

@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# End-to-end tests of the icomp command, one ctest entry per case:
+#   cli_test.sh <case> <path to icomp> <work dir> <source dir>
+# Cases build on each other through the work dir (ctest FIXTURES order them).
+set -euo pipefail
+case_name=$1 icomp=$2 work=$3 src=$4
+mkdir -p "$work"
+example="$work/example" kit="$work/kit"
+expect_exit() {  # expected-code command...
+  local want=$1; shift
+  set +e; "$@" >"$work/last.out" 2>"$work/last.err"; local got=$?; set -e
+  if [ "$got" != "$want" ]; then
+    echo "expected exit $want, got $got: $*"; cat "$work/last.out" "$work/last.err"; exit 1
+  fi
+}
+case "$case_name" in
+  example)
+    rm -rf "$example"
+    "$icomp" example "$example" --count 4
+    expect_exit 1 "$icomp" example "$example" --count 4        # refuses to overwrite
+    grep -q "already holds" "$work/last.err"
+    "$icomp" inspect "$example" ;;
+  usage)
+    expect_exit 2 "$icomp"
+    expect_exit 2 "$icomp" frobnicate
+    expect_exit 2 "$icomp" build
+    expect_exit 2 "$icomp" build "$example" --out "$work/x" --alpha nope
+    expect_exit 2 "$icomp" assemble "$kit" --out "$work/x.glb"
+    expect_exit 1 "$icomp" inspect "$work/does-not-exist"
+    grep -q "does-not-exist" "$work/last.err" ;;
+  build)
+    "$icomp" build "$example" --out "$kit"
+    for f in kit.json report.json; do [ -s "$kit/$f" ] || { echo "missing $f"; exit 1; }; done
+    node -e '
+      const r = JSON.parse(require("fs").readFileSync(process.argv[1] + "/report.json"));
+      for (const k of ["meshes","borders","components","stages","total_seconds","peak_memory_mb","combinations"])
+        if (!(k in r)) throw new Error("report.json lacks " + k);
+      for (const b of r.borders) if (!(b.max_loop_mismatch_rel <= 1e-6)) throw new Error(b.name + " mismatch " + b.max_loop_mismatch_rel);
+      for (const c of r.components) if (!c.watertight) throw new Error(c.id + " not watertight");
+      console.log(r.components.length + " components, " + r.combinations + " combinations");' "$kit"
+    # A folder that is neither empty nor a kit is refused; a previous kit is replaced.
+    mkdir -p "$work/precious" && echo keep > "$work/precious/notes.txt"
+    expect_exit 1 "$icomp" build "$example" --out "$work/precious"
+    grep -q keep "$work/precious/notes.txt" ;;
+  deterministic)
+    "$icomp" build "$example" --out "$work/kit2" --threads 2
+    (cd "$kit" && find . -type f ! -name report.json | sort | xargs sha256sum) > "$work/a.sum"
+    (cd "$work/kit2" && find . -type f ! -name report.json | sort | xargs sha256sum) > "$work/b.sum"
+    diff "$work/a.sum" "$work/b.sum" ;;
+  validate)
+    node "$src/tests/node/check_components.mjs" --genus 0 "$kit/components"
+    if command -v admesh >/dev/null; then
+      for f in "$kit"/components/*.stl; do
+        admesh -e "$f" > "$work/admesh.txt"   # -e: check only, never repair
+        grep -qE "Number of parts\s*:\s*1\b" "$work/admesh.txt" || { cat "$work/admesh.txt"; exit 1; }
+        grep -qE "Degenerate facets\s*:\s*0\b" "$work/admesh.txt" || { cat "$work/admesh.txt"; exit 1; }
+      done
+    fi ;;
+  assemble)
+    "$icomp" assemble "$kit" --random 3 --out "$work/chimera.glb"
+    node -e 'const v=require(process.argv[2]);v.validateBytes(new Uint8Array(require("fs").readFileSync(process.argv[1])),{format:"glb"}).then(r=>{if(r.issues.numErrors)throw new Error(JSON.stringify(r.issues.messages));console.log("chimera.glb: 0 errors")})' "$work/chimera.glb" "$src/node_modules/gltf-validator"
+    slot=$(node -e 'const k=JSON.parse(require("fs").readFileSync(process.argv[1]+"/kit.json"));console.log(k.slots[0].name)' "$kit")
+    expect_exit 1 "$icomp" assemble "$kit" --pick "$slot=nosuchmesh" --out "$work/bad.stl"
+    grep -q nosuchmesh "$work/last.err"
+    expect_exit 1 "$icomp" assemble "$kit" --random 3 --out "$work/chimera.glb"   # exists: refused
+    "$icomp" assemble "$kit" --random 4 --out "$work/chimera.stl" ;;
+  *) echo "unknown case $case_name"; exit 2 ;;
+esac
+echo "cli.$case_name: ok"

@@ -1,0 +1,507 @@
+// Collections (§3): the built-in example creatures, label instances, alignment, slots, semantic
+// borders as individual edge loops, manifests and folders, and the problems bad input reports.
+#define ICOMP_GLTF_IMPLEMENTATION  // this test reads meshes through io/mesh_io.hpp
+#include <doctest/doctest.h>
+
+#include <sys/stat.h>
+
+#include <cmath>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "icomp/collection/build_collection.hpp"
+#include "icomp/collection/collection_report.hpp"
+#include "icomp/collection/example_creatures.hpp"
+#include "icomp/collection/load_collection.hpp"
+#include "icomp/collection/manifest.hpp"
+#include "icomp/io/mesh_io.hpp"
+#include "test_support.hpp"
+
+using namespace icomp;
+using icomp_test::have_shared_data;
+using icomp_test::output_dir;
+using icomp_test::shared_data_dir;
+
+namespace {
+
+const std::vector<Mesh>& creatures() {
+  static const std::vector<Mesh> meshes = *example_creatures({});
+  return meshes;
+}
+
+bool mentions(const Collection& c, Severity s, const std::vector<std::string>& words) {
+  for (const auto& p : c.problems) {
+    if (p.severity != s) continue;
+    bool all = true;
+    for (const auto& w : words) all = all && p.message.find(w) != std::string::npos;
+    if (all) return true;
+  }
+  return false;
+}
+
+std::string problems_text(const Collection& c) {
+  std::string out;
+  for (const auto& p : c.problems) out += std::string(to_string(p.severity)) + ": " + p.message + "\n";
+  return out;
+}
+
+std::vector<std::string> slot_names(const Collection& c) {
+  std::vector<std::string> n;
+  for (const auto& s : c.slots) n.push_back(s.name);
+  return n;
+}
+
+// Area-weighted centroid of the faces with labels(f) == label, in coordinates V.
+Eigen::Vector3d centroid_of(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::VectorXi& labels, int label,
+                            bool& found) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  double area = 0;
+  for (int f = 0; f < F.rows(); ++f) {
+    if (labels(f) != label) continue;
+    const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+    const double A = 0.5 * (b - a).cross(c - a).norm();
+    sum += A * (a + b + c) / 3.0;
+    area += A;
+  }
+  found = area > 0;
+  return found ? Eigen::Vector3d(sum / area) : sum;
+}
+
+int label_id(const Mesh& m, const std::string& name) {
+  for (size_t i = 0; i < m.label_names.size(); ++i)
+    if (m.label_names[i] == name) return static_cast<int>(i);
+  return -1;
+}
+
+double angle_degrees(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180.0 / M_PI;
+}
+
+// Checks every loop of every border against the mesh itself: consecutive vertices share an edge,
+// no vertex repeats, and the face left of each directed edge (the face listing u then v
+// counter-clockwise) is in slot_a while the face on the right is in slot_b.
+void check_loops(const Collection& c) {
+  for (const auto& b : c.borders)
+    for (size_t m = 0; m < c.meshes.size(); ++m) {
+      const std::vector<int>& loop = b.loops[m];
+      if (loop.empty()) continue;
+      const Mesh& mesh = c.meshes[m];
+      std::map<std::pair<int, int>, int> half_edge_face;
+      for (int f = 0; f < mesh.num_faces(); ++f)
+        for (int k = 0; k < 3; ++k) half_edge_face[{mesh.F(f, k), mesh.F(f, (k + 1) % 3)}] = f;
+      CHECK(std::set<int>(loop.begin(), loop.end()).size() == loop.size());
+      for (size_t i = 0; i < loop.size(); ++i) {
+        const int u = loop[i], v = loop[(i + 1) % loop.size()];
+        const auto left = half_edge_face.find({u, v}), right = half_edge_face.find({v, u});
+        REQUIRE(left != half_edge_face.end());
+        REQUIRE(right != half_edge_face.end());
+        CHECK(c.face_slot[m](left->second) == b.slot_a);
+        CHECK(c.face_slot[m](right->second) == b.slot_b);
+      }
+    }
+}
+
+std::vector<Mesh> read_category(const std::string& folder, const std::vector<std::string>& ids) {
+  std::vector<Mesh> meshes;
+  for (const auto& id : ids) {
+    Expected<Mesh> m = read_mesh(shared_data_dir() + "/lpsb/" + folder + "/" + id + ".off");
+    REQUIRE(m.has_value());
+    REQUIRE(read_labels(shared_data_dir() + "/lpsb/" + folder + "/" + id + "_labels.txt", *m).has_value());
+    meshes.push_back(std::move(*m));
+  }
+  return meshes;
+}
+
+std::vector<std::string> ids(int first, int last) {
+  std::vector<std::string> out;
+  for (int i = first; i <= last; ++i) out.push_back(std::to_string(i));
+  return out;
+}
+
+// A torus (n rings of m vertices) whose first quarter of rings is labelled "band", the rest "tube":
+// the two regions share two separate border loops.
+Mesh banded_torus(int n, int m) {
+  Mesh t;
+  t.name = "torus.off";
+  t.V.resize(n * m, 3);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < m; ++j) {
+      const double u = 2 * M_PI * i / n, v = 2 * M_PI * j / m;
+      t.V.row(i * m + j) << (2 + std::cos(v)) * std::cos(u), (2 + std::cos(v)) * std::sin(u), std::sin(v);
+    }
+  t.F.resize(2 * n * m, 3);
+  t.labels.resize(2 * n * m);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < m; ++j) {
+      const int a = i * m + j, b = ((i + 1) % n) * m + j, c = ((i + 1) % n) * m + (j + 1) % m, d = i * m + (j + 1) % m;
+      t.F.row(2 * (i * m + j)) << a, b, c;
+      t.F.row(2 * (i * m + j) + 1) << a, c, d;
+      t.labels(2 * (i * m + j)) = t.labels(2 * (i * m + j) + 1) = i < n / 4 ? 0 : 1;
+    }
+  t.label_names = {"band", "tube"};
+  return t;
+}
+
+void write_example(const std::string& dir, bool with_manifest) {
+  ::mkdir(dir.c_str(), 0755);
+  Manifest manifest;
+  for (const auto& m : creatures()) {
+    REQUIRE(write_mesh(dir + "/" + m.name + ".off", m).has_value());
+    REQUIRE(write_labels(dir + "/" + m.name + "_labels.txt", m).has_value());
+    manifest.meshes.push_back({m.name + ".off", m.name + "_labels.txt", 1.0, std::nullopt});
+  }
+  if (with_manifest) REQUIRE(write_file(dir + "/collection.json", manifest_json(manifest)).has_value());
+}
+
+}  // namespace
+
+TEST_CASE("example creatures are closed genus-0 manifolds with consistent labels and one simple loop per border") {
+  const auto& meshes = creatures();
+  REQUIRE(meshes.size() == 6);
+  for (const auto& m : meshes) {
+    CAPTURE(m.name);
+    const Topology t = build_topology(m);
+    const ManifoldReport r = check_manifold(m, t);
+    CHECK(r.is_closed_manifold());
+    CHECK(r.components == 1);
+    CHECK(r.genus() == 0);
+    CHECK(signed_volume(m.V, m.F) > 0);  // outward orientation
+    CHECK(m.num_faces() >= 3000);
+    CHECK(m.num_faces() <= 9000);
+    CHECK(m.label_names == creature_label_names());
+    // Patches per label: one each, four legs, two ears.
+    Eigen::VectorXi patch;
+    const std::vector<int> patch_label = region_patches(t, m.labels, patch);
+    std::map<std::string, int> count;
+    for (int l : patch_label) ++count[m.label_names[l]];
+    const std::map<std::string, int> expected = {{"torso", 1}, {"head", 1}, {"neck", 1}, {"leg", 4}, {"tail", 1}, {"ear", 2}};
+    CHECK(count == expected);
+    // Borders between patches: every one a single closed simple loop.
+    const auto borders = mesh_borders(m, t, patch);
+    CHECK(borders.size() == 9);
+    for (const auto& b : borders) CHECK(b.is_simple_loop());
+  }
+  // Deterministic from the seed; another seed gives other proportions.
+  const Mesh again = *make_creature(random_creature(1, 2), "again");
+  CHECK(again.V == meshes[2].V);
+  CHECK(again.F == meshes[2].F);
+  ExampleOptions other;
+  other.seed = 7;
+  other.count = 1;
+  CHECK((*example_creatures(other))[0].V.rows() != meshes[0].V.rows());
+}
+
+TEST_CASE("example collection: ten slots named in the creatures' own frame, a tree of nine borders") {
+  const Collection c = *build_collection(creatures(), {});
+  INFO(problems_text(c));
+  CHECK(c.buildable());
+  const std::vector<std::string> expected = {"ear.left", "ear.right", "head", "leg.back_left", "leg.back_right",
+                                             "leg.front_left", "leg.front_right", "neck", "tail", "torso"};
+  CHECK(slot_names(c) == expected);
+  CHECK(c.borders.size() == 9);
+  for (const auto& b : c.borders) CHECK(b.num_loops() == 6);
+  CHECK(c.graph.is_tree());
+  check_loops(c);
+  // The generator builds in the canonical frame already (+X left, +Y up, +Z front): alignment
+  // may only scale and shift, and names must match the generator's coordinates.
+  for (size_t m = 0; m < c.meshes.size(); ++m) {
+    const Eigen::Matrix3d L = c.transforms[m].topLeftCorner<3, 3>();
+    const double s = std::cbrt(L.determinant());
+    const Eigen::Matrix3d R = L / s;
+    CHECK(std::acos(std::clamp((R.trace() - 1) / 2, -1.0, 1.0)) * 180 / M_PI < 10.0);
+    const Mesh& input = creatures()[m];
+    for (const std::string slot : {"leg.front_left", "leg.back_right", "ear.left"}) {
+      bool found = false;
+      const Eigen::Vector3d g = centroid_of(input.V, input.F, c.face_slot[m], c.slot_index(slot), found);
+      REQUIRE(found);
+      CHECK((slot == "leg.back_right" ? -g(0) : g(0)) > 0);          // left is +x
+      if (slot != "ear.left") CHECK((slot == "leg.front_left" ? g(2) : -g(2)) > 0);  // front is +z
+    }
+  }
+  // The reference has bounding-box diagonal common_size.
+  for (size_t m = 0; m < c.meshes.size(); ++m)
+    if (c.info[m].reference) CHECK(bounding_box_diagonal(c.meshes[m].V) == doctest::Approx(1.0).epsilon(1e-9));
+}
+
+TEST_CASE("FourLeg: eight slots with left/right and front/back legs, seven borders with a loop in all 13 meshes") {
+  if (!have_shared_data()) return;
+  const std::vector<Mesh> input = read_category("FourLeg", ids(381, 393));
+  const Collection c = *build_collection(input, {});
+  INFO(problems_text(c));
+  CHECK(c.buildable());
+  const std::vector<std::string> expected = {"earhorn.left", "earhorn.right", "head", "leg.back_left", "leg.back_right",
+                                             "leg.front_left", "leg.front_right", "torso"};
+  CHECK(slot_names(c) == expected);
+  CHECK(c.borders.size() == 7);
+  for (const auto& b : c.borders) CHECK(b.num_loops() == 13);
+  CHECK(c.graph.is_tree());
+  check_loops(c);
+  // The policy's decisions are reported: neck and tail merged, 381's extra earhorn patches merged.
+  CHECK(mentions(c, Severity::Note, {"'tail'", "merged into 'torso'"}));
+  CHECK(mentions(c, Severity::Note, {"'neck'", "merged"}));
+  CHECK(mentions(c, Severity::Note, {"'earhorn'", "381.off has 4"}));
+
+  SUBCASE("alignment makes head, tail and leg directions agree across all 13 animals") {
+    // Directions from the original labels (independent of the slot machinery), mapped by each
+    // mesh's transform; compared with the reference animal's.
+    std::vector<Eigen::Vector3d> head_dir, leg_dir, up_dir, tail_dir;
+    for (size_t m = 0; m < input.size(); ++m) {
+      const Mesh& in = input[m];
+      const Eigen::MatrixXd& V = c.meshes[m].V;  // aligned, same faces as the input
+      bool ok_t = false, ok_h = false, ok_l = false, ok_tail = false;
+      const Eigen::Vector3d torso = centroid_of(V, in.F, in.labels, label_id(in, "torso"), ok_t);
+      const Eigen::Vector3d head = centroid_of(V, in.F, in.labels, label_id(in, "head"), ok_h);
+      const Eigen::Vector3d legs = centroid_of(V, in.F, in.labels, label_id(in, "leg"), ok_l);
+      REQUIRE((ok_t && ok_h && ok_l));
+      head_dir.push_back(head - torso);
+      leg_dir.push_back(legs - torso);
+      // Up: away from the legs, made perpendicular to the head direction.
+      const Eigen::Vector3d h = (head - torso).normalized();
+      const Eigen::Vector3d up = torso - legs;
+      up_dir.push_back(up - up.dot(h) * h);
+      const int tail = label_id(in, "tail");
+      if (tail >= 0) {
+        const Eigen::Vector3d t = centroid_of(V, in.F, in.labels, tail, ok_tail);
+        if (ok_tail) tail_dir.push_back(t - torso);
+      }
+      CHECK(c.transforms[m].topLeftCorner<3, 3>().determinant() > 0);  // never a reflection
+      CHECK(c.info[m].residual < 0.15);
+    }
+    for (size_t m = 0; m < input.size(); ++m) {
+      CAPTURE(input[m].name);
+      CHECK(angle_degrees(head_dir[m], head_dir[0]) < 30.0);
+      CHECK(angle_degrees(up_dir[m], up_dir[0]) < 30.0);  // with the head: left/right agree too
+      // The canonical frame: head toward +Z (front), legs toward -Y (down).
+      CHECK(head_dir[m].normalized()(2) > 0.7);
+      CHECK(leg_dir[m].normalized()(1) < -0.5);
+    }
+    REQUIRE(tail_dir.size() == 9);
+    for (const auto& t : tail_dir) CHECK(t(2) < 0);  // tails sit behind the torso
+  }
+}
+
+TEST_CASE("Ant: six legs named front/middle/back per side, eleven slots, ten borders in all 10 insects") {
+  if (!have_shared_data()) return;
+  const Collection c = *build_collection(read_category("Ant", ids(81, 90)), {});
+  INFO(problems_text(c));
+  CHECK(c.buildable());
+  const std::vector<std::string> expected = {"antenna.left", "antenna.right", "back", "head", "leg.back_left",
+                                             "leg.back_right", "leg.front_left", "leg.front_right", "leg.middle_left",
+                                             "leg.middle_right", "torso"};
+  CHECK(slot_names(c) == expected);
+  CHECK(c.borders.size() == 10);
+  for (const auto& b : c.borders) CHECK(b.num_loops() == 10);
+  CHECK(c.graph.is_tree());
+  check_loops(c);
+  // Legs attach on their side of the body (border loop centroids), ordered front to back along +Z.
+  for (size_t m = 0; m < c.meshes.size(); ++m) {
+    CAPTURE(c.meshes[m].name);
+    auto attachment = [&](const std::string& leg) {
+      const Border& b = c.borders[c.border_index(leg + "|torso")];
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      for (int v : b.loops[m]) sum += c.meshes[m].V.row(v).transpose();
+      return Eigen::Vector3d(sum / static_cast<double>(b.loops[m].size()));
+    };
+    for (const char* side : {"left", "right"}) {
+      const double sign = std::string(side) == "left" ? 1.0 : -1.0;
+      const Eigen::Vector3d a = attachment(std::string("leg.front_") + side);
+      const Eigen::Vector3d b = attachment(std::string("leg.middle_") + side);
+      const Eigen::Vector3d d = attachment(std::string("leg.back_") + side);
+      CHECK(sign * a(0) > 0);
+      CHECK(sign * b(0) > 0);
+      CHECK(sign * d(0) > 0);
+      CHECK(a(2) > b(2));
+      CHECK(b(2) > d(2));
+    }
+  }
+}
+
+TEST_CASE("Human: fused upper legs leave that mesh out of the upperleg slots; crossed legs keep consistent names") {
+  if (!have_shared_data()) return;
+  const Collection c = *build_collection(read_category("Human", ids(1, 10)), {});
+  INFO(problems_text(c));
+  CHECK(c.buildable());
+  CHECK(c.slots.size() == 14);
+  CHECK(mentions(c, Severity::Warning, {"'upperleg'", "5.off has 1", "left out"}));
+  CHECK(c.slots[c.slot_index("upperleg.left")].meshes.size() == 9);
+  // Feet follow their lower legs even in the striding figures (8, 9): never a crossed border.
+  CHECK(c.border_index("foot.left|lowerleg.right") < 0);
+  CHECK(c.border_index("foot.right|lowerleg.left") < 0);
+  CHECK(c.borders[c.border_index("foot.left|lowerleg.left")].num_loops() == 10);
+  // 6.off's right upper arm touches the head: reported as a cycle, with the open arcs named.
+  CHECK(!c.graph.is_tree());
+  CHECK(mentions(c, Severity::Warning, {"6.off", "open arc"}));
+  CHECK(mentions(c, Severity::Warning, {"form a cycle", "head", "torso"}));
+  check_loops(c);
+}
+
+TEST_CASE("Chair and Bust: surplus arm patches and three-way junctions are resolved the way a user would, and said") {
+  if (!have_shared_data()) return;
+  const Collection chair = *build_collection(read_category("Chair", ids(101, 110)), {});
+  INFO(problems_text(chair));
+  CHECK(chair.buildable());
+  CHECK(chair.slot_index("leg.front_left") >= 0);
+  CHECK(chair.slot_index("arm.left") >= 0);
+  // Chairs whose arms come in four patches bridging seat and back are left out of the arm slots.
+  CHECK(mentions(chair, Severity::Warning, {"'arm'", "102.off has 4", "left out"}));
+  CHECK(chair.slots[chair.slot_index("arm.left")].meshes.size() == 5);
+  // An arm touching back and seat: a cycle, kept for cyclic connectivity.
+  CHECK(!chair.graph.cycles.empty());
+  check_loops(chair);
+
+  const Collection bust = *build_collection(read_category("Bust", {"301", "302", "304", "308", "310"}), {});
+  INFO(problems_text(bust));
+  CHECK(bust.buildable());
+  // face, hair and neck meet along arcs: one merge (hair into face) leaves loops everywhere.
+  CHECK(mentions(bust, Severity::Note, {"no closed loop in any mesh", "'hair' was merged into 'face'"}));
+  CHECK(bust.graph.is_tree());
+  for (const auto& b : bust.borders) CHECK(b.num_loops() == 5);
+}
+
+TEST_CASE("tiny spurious patches are absorbed into the surrounding label and reported") {
+  std::vector<Mesh> meshes = creatures();
+  Mesh& m = meshes[0];
+  // Three torso faces around one vertex relabelled "head": an island far from the head.
+  const int torso = 0, head = 1;
+  const Topology t = build_topology(m);
+  int v = -1;
+  for (int f = 0; f < m.num_faces() && v < 0; ++f)
+    if (m.labels(f) == torso) {
+      bool all = true;
+      const int cand = m.F(f, 0);
+      for (int i = t.vf_start[cand]; i < t.vf_start[cand + 1]; ++i) all = all && m.labels(t.vf[i]) == torso;
+      if (all && m.V(cand, 1) < m.V.col(1).mean()) v = cand;
+    }
+  REQUIRE(v >= 0);
+  std::vector<int> changed;
+  for (int i = t.vf_start[v]; i < t.vf_start[v] + 3; ++i) {
+    m.labels(t.vf[i]) = head;
+    changed.push_back(t.vf[i]);
+  }
+  const Collection c = *build_collection(meshes, {});
+  CHECK(c.buildable());
+  CHECK(mentions(c, Severity::Note, {"creature_00", "tiny patches absorbed", "head (3 faces"}));
+  for (int f : changed) CHECK(c.meshes[0].labels(f) == label_id(c.meshes[0], "torso"));
+  CHECK(c.slots.size() == 10);
+}
+
+TEST_CASE("bad collections give clear errors naming the file, mesh, label or border") {
+  const std::string dir = output_dir() + "/collection_bad";
+  write_example(dir, false);
+  auto load_manifest = [&](const std::string& name, const std::string& json) {
+    REQUIRE(write_file(dir + "/" + name, json).has_value());
+    return *load_collection(dir + "/" + name);
+  };
+  SUBCASE("a missing mesh file") {
+    const Collection c = load_manifest("missing.json", R"({"meshes": ["creature_00.off", "nope.off"]})");
+    CHECK(!c.buildable());
+    CHECK(mentions(c, Severity::Error, {"nope.off"}));
+  }
+  SUBCASE("a label file that belongs to another mesh") {
+    const Collection c = load_manifest("wrong_labels.json", R"({"meshes": [
+      {"mesh": "creature_00.off", "labels": "creature_00_labels.txt"},
+      {"mesh": "creature_01.off", "labels": "creature_02_labels.txt"}]})");
+    CHECK(!c.buildable());
+    CHECK(mentions(c, Severity::Error, {"creature_02_labels.txt"}));
+  }
+  SUBCASE("a merge naming an unknown label") {
+    const Collection c = load_manifest("merge.json", R"({"meshes": ["creature_00.off", "creature_01.off"],
+      "merge": {"wing": "torso"}})");
+    CHECK(!c.buildable());
+    CHECK(mentions(c, Severity::Error, {"unknown label 'wing'", "torso"}));
+  }
+  SUBCASE("an unknown manifest key") {
+    const Collection c = load_manifest("key.json", R"({"meshes": ["creature_00.off"], "colour": "red"})");
+    CHECK(!c.buildable());
+    CHECK(mentions(c, Severity::Error, {"key.json", "unknown key \"colour\""}));
+    const Expected<Manifest> nested = parse_manifest(R"({"meshes": [{"mesh": "a.off", "wieght": 1}]})", "m.json");
+    REQUIRE(!nested.has_value());
+    CHECK(nested.error().message.find("\"wieght\" in meshes[0]") != std::string::npos);
+    CHECK(!parse_manifest("{not json", "m.json").has_value());
+  }
+  SUBCASE("a border that forms two loops") {
+    const Collection c = *build_collection({banded_torus(32, 12)}, {});
+    CHECK(!c.buildable());
+    CHECK(mentions(c, Severity::Error, {"border band|tube of torus.off", "2 separate loops", "vertex"}));
+    REQUIRE(c.borders.size() == 1);
+    CHECK(c.borders[0].num_loops() == 0);
+  }
+  SUBCASE("a mesh with nothing in common with the others") {
+    std::vector<Mesh> meshes = {creatures()[0], creatures()[1], banded_torus(32, 12)};
+    const Collection c = *build_collection(meshes, {});
+    CHECK(!c.buildable());
+    CHECK(mentions(c, Severity::Error, {"torus.off has no label in common", "band"}));
+  }
+  SUBCASE("a folder with a mesh but no labels") {
+    const std::string lonely = output_dir() + "/collection_nolabels";
+    ::mkdir(lonely.c_str(), 0755);
+    REQUIRE(write_off(lonely + "/blob.off", creatures()[0]).has_value());
+    const Collection c = *load_collection(lonely);
+    CHECK(!c.buildable());
+    CHECK(mentions(c, Severity::Error, {"blob.off", "blob_labels.txt"}));
+  }
+}
+
+TEST_CASE("a folder and its manifest load the same collection; manifests round-trip") {
+  const std::string plain = output_dir() + "/collection_folder", with = output_dir() + "/collection_manifest";
+  write_example(plain, false);
+  write_example(with, true);
+  const Collection a = *load_collection(plain), b = *load_collection(with);
+  INFO(problems_text(a));
+  CHECK(a.buildable());
+  CHECK(b.buildable());
+  CHECK(slot_names(a) == slot_names(b));
+  CHECK(a.meshes.size() == 6);
+  CHECK(a.info[0].source == plain + "/creature_00.off");
+  const nlohmann::json report = collection_report_json(a);
+  for (const char* key : {"meshes", "slots", "borders", "problems"}) CHECK(report.contains(key));
+  CHECK(report["borders"][0]["meshes"].size() == 6);
+
+  Manifest m;
+  m.options.name = "zoo";
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T(0, 3) = 2.5;
+  m.meshes.push_back({"a.off", "a_labels.txt", 0.5, T});
+  m.meshes.push_back({"b.obj", "", 1.0, std::nullopt});
+  m.options.label_merges = {{"neck", "torso"}};
+  m.options.optional_slots = {"tail"};
+  const Expected<Manifest> back = parse_manifest(manifest_json(m), "round.json");
+  REQUIRE(back.has_value());
+  CHECK(back->options.name == "zoo");
+  REQUIRE(back->meshes.size() == 2);
+  CHECK(back->meshes[0].weight == 0.5);
+  REQUIRE(back->meshes[0].transform.has_value());
+  CHECK(*back->meshes[0].transform == T);
+  CHECK(back->meshes[1].labels.empty());
+  CHECK(back->options.label_merges == m.options.label_merges);
+  CHECK(back->options.optional_slots == m.options.optional_slots);
+}
+
+TEST_CASE("a manifest transform replaces the fit, and an explicit merge and slot list are honoured") {
+  std::vector<Mesh> meshes(creatures().begin(), creatures().begin() + 3);
+  CollectionOptions o;
+  o.label_merges = {{"neck", "torso"}};
+  o.transforms.assign(3, std::nullopt);
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T.topLeftCorner<3, 3>() *= 2.0;
+  o.transforms[0] = T;
+  o.slots = {"torso", "head", "tail", "leg.front_left", "leg.front_right", "leg.back_left", "leg.back_right",
+             "ear.left", "ear.right"};
+  const Collection c = *build_collection(meshes, o);
+  INFO(problems_text(c));
+  CHECK(c.buildable());
+  CHECK(slot_names(c) == o.slots);
+  CHECK(c.info[0].transform_given);
+  CHECK(c.transforms[0] == T);
+  CHECK(c.meshes[0].V.isApprox(2.0 * meshes[0].V));
+  // The fitted meshes land in the given frame: their torsos sit where mesh 0's does.
+  bool f0, f1;
+  const Eigen::Vector3d t0 = centroid_of(c.meshes[0].V, c.meshes[0].F, c.face_slot[0], c.slot_index("torso"), f0);
+  const Eigen::Vector3d t1 = centroid_of(c.meshes[1].V, c.meshes[1].F, c.face_slot[1], c.slot_index("torso"), f1);
+  CHECK((t0 - t1).norm() < 0.2 * bounding_box_diagonal(c.meshes[0].V));
+  o.slots.pop_back();
+  const Collection bad = *build_collection(meshes, o);
+  CHECK(mentions(bad, Severity::Error, {"leaves out", "ear.right"}));
+}
