@@ -32,6 +32,14 @@ endforeach()
 # Debian's headless Chromium against the wasm module this build makes. Each browser test starts a
 # Chromium, so they run serially; `ctest -R '^browser\.'` runs them alone.
 find_program(ICOMP_NODE node)
+if(ICOMP_NODE AND TEST components AND EXISTS "${PROJECT_SOURCE_DIR}/node_modules/manifold-3d"
+   AND EXISTS "${PROJECT_SOURCE_DIR}/node_modules/gltf-validator")
+  # manifold-3d and gltf-validator judge the files the components suite exported.
+  add_test(NAME components.node COMMAND ${ICOMP_NODE} "${PROJECT_SOURCE_DIR}/tests/node/check_components.mjs"
+           --genus 0 "${ICOMP_TEST_OUTPUT_DIR}/components")
+  set_tests_properties(components PROPERTIES FIXTURES_SETUP components_files)
+  set_tests_properties(components.node PROPERTIES FIXTURES_REQUIRED components_files TIMEOUT 300)
+endif()
 if(ICOMP_NODE AND EXISTS "${PROJECT_SOURCE_DIR}/node_modules/playwright-core")
   add_test(NAME browser.lib COMMAND ${ICOMP_NODE} "${PROJECT_SOURCE_DIR}/tests/browser/lib_test.mjs")
   if(EMSCRIPTEN AND ICOMP_BUILD_WASM AND EXISTS /usr/bin/chromium)

@@ -295,26 +295,26 @@ TEST_CASE("Ant: six legs named front/middle/back per side, eleven slots, ten bor
   for (const auto& b : c.borders) CHECK(b.num_loops() == 10);
   CHECK(c.graph.is_tree());
   check_loops(c);
-  // Legs attach on their side of the body (border loop centroids), ordered front to back along +Z.
+  // Real ants walk: single legs may cross below the body, but per mesh the left legs lie left of
+  // the right legs, and each side's legs are ordered front to back along +Z.
   for (size_t m = 0; m < c.meshes.size(); ++m) {
     CAPTURE(c.meshes[m].name);
-    auto attachment = [&](const std::string& leg) {
-      const Border& b = c.borders[c.border_index(leg + "|torso")];
-      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-      for (int v : b.loops[m]) sum += c.meshes[m].V.row(v).transpose();
-      return Eigen::Vector3d(sum / static_cast<double>(b.loops[m].size()));
+    auto centroid = [&](const std::string& slot) {
+      bool found = false;
+      const Eigen::Vector3d g = centroid_of(c.meshes[m].V, c.meshes[m].F, c.face_slot[m], c.slot_index(slot), found);
+      REQUIRE(found);
+      return g;
     };
+    double x_left = 0, x_right = 0;
     for (const char* side : {"left", "right"}) {
-      const double sign = std::string(side) == "left" ? 1.0 : -1.0;
-      const Eigen::Vector3d a = attachment(std::string("leg.front_") + side);
-      const Eigen::Vector3d b = attachment(std::string("leg.middle_") + side);
-      const Eigen::Vector3d d = attachment(std::string("leg.back_") + side);
-      CHECK(sign * a(0) > 0);
-      CHECK(sign * b(0) > 0);
-      CHECK(sign * d(0) > 0);
+      const Eigen::Vector3d a = centroid(std::string("leg.front_") + side);
+      const Eigen::Vector3d b = centroid(std::string("leg.middle_") + side);
+      const Eigen::Vector3d d = centroid(std::string("leg.back_") + side);
+      (std::string(side) == "left" ? x_left : x_right) = (a(0) + b(0) + d(0)) / 3;
       CHECK(a(2) > b(2));
       CHECK(b(2) > d(2));
     }
+    CHECK(x_left > x_right + 0.05);  // the collection is about 1 across
   }
 }
 

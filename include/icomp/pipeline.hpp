@@ -30,6 +30,7 @@
 #include "icomp/deform/joint_refinement.hpp"
 #include "icomp/deform/rotation_fit.hpp"
 #include "icomp/loops/common_loop.hpp"
+#include "icomp/loops/loop_correspondence.hpp"
 #include "icomp/spatial/geodesic.hpp"
 
 namespace icomp {
@@ -331,9 +332,16 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     common_loops[b] = common.V_c;
     for (size_t i = 0; i < which.size(); ++i) {
       const int m = which[i];
-      auto binding = make_loop_binding(m, b, borders[b].loops[m], collection.meshes[m].V, local[i], common.x[i], common.V_c);
-      if (!binding) return binding.error().with_context(collection.meshes[m].name + ", border " + borders[b].name);
-      bindings.push_back(std::move(*binding));
+      const std::string who = collection.meshes[m].name + ", border " + borders[b].name;
+      ICOMP_TRY_ASSIGN(LoopCorrespondence correspondence, correspond_by_arclength(local[i], common.t[i], who));
+      LoopBinding binding;
+      binding.mesh = m;
+      binding.border = b;
+      binding.vertices = borders[b].loops[m];
+      binding.segment = std::move(correspondence.segment);
+      binding.alpha = std::move(correspondence.alpha);
+      binding.motion = fit_rigid_motion(combination_points(binding.segment, binding.alpha, common.V_c), world[i]);
+      bindings.push_back(std::move(binding));
     }
     report.borders[b].common_loop_vertices = static_cast<int>(common.V_c.rows());
   }

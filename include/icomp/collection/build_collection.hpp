@@ -380,8 +380,19 @@ struct LabelPatches {
 inline LabelPatches label_patches(const Mesh& mesh, const Topology& t, const Eigen::VectorXi& labels) {
   LabelPatches lp;
   lp.patch_label = region_patches(t, labels, lp.patch);
-  const auto mom = region_moments(mesh.V, mesh.F, lp.patch, static_cast<int>(lp.patch_label.size()));
-  for (const auto& m : mom) lp.centroid.push_back(m.centroid);
+  // Area-weighted centroids only (no second moments: this runs for every label pass).
+  std::vector<double> area(lp.patch_label.size(), 0.0);
+  lp.centroid.assign(lp.patch_label.size(), Eigen::Vector3d::Zero());
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const int p = lp.patch(f);
+    if (p < 0) continue;
+    const Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)), c = mesh.V.row(mesh.F(f, 2));
+    const double A = 0.5 * (b - a).cross(c - a).norm();
+    area[p] += A;
+    lp.centroid[p] += A * (a + b + c) / 3.0;
+  }
+  for (size_t p = 0; p < area.size(); ++p)
+    if (area[p] > 0) lp.centroid[p] /= area[p];
   return lp;
 }
 

@@ -51,6 +51,11 @@ inline ContourSamples sample_closed_polyline(const Eigen::MatrixXd& P, const Eig
   s.segment.assign(count, 0);
   s.u.assign(count, 0.0);
   s.segment_length.resize(n);
+  if (n == 0) {  // no polyline: every sample at the origin
+    s.points.setZero();
+    s.normals.setZero();
+    return s;
+  }
   for (int i = 0; i < n; ++i) {
     s.segment_length(i) = (P.row((i + 1) % n) - P.row(i)).norm();
     s.length += s.segment_length(i);

@@ -1,7 +1,9 @@
 // Joint shape-preserving refinement (§5.2): minimizes Σ_m w_m E_def^m over all common loop vertices
 // V_c of every border and all interior vertices, where each individual loop vertex is pinned to
-// u = R_{m,b}(α v_k + (1 − α) v_{k+1}) + s_{m,b}. Alternates ARAP per mesh (loops fixed) with a linear
-// least-squares update of all V_c plus one Procrustes fit of (R, s) per (mesh, border).
+// u = R_{m,b}(α v_k + (1 − α) v_{k+1}) + s_{m,b}. Alternates (a) ARAP per mesh with the loops fixed and
+// (b) a linear least-squares update of all V_c and s, the interiors eliminated through a Schur
+// complement computed once (so the loops move as if the interiors followed), then one Procrustes
+// fit of (R, s) per (mesh, border). Every step minimizes exactly in its block: the energy never rises.
 #pragma once
 
 #include <Eigen/Cholesky>
@@ -133,7 +135,7 @@ inline double loop_mismatch(const LoopBinding& binding, const Eigen::MatrixXd& c
 
 inline ArapOptions joint_refinement_arap_defaults() {
   ArapOptions options;
-  options.stopping.max_iterations = 20;  // per outer step; the outer loop keeps alternating
+  options.stopping.max_iterations = 5;  // per outer step (a); the outer loop keeps alternating
   options.stopping.relative_energy_tolerance = 1e-6;
   return options;
 }
@@ -152,7 +154,8 @@ struct JointRefinementResult {
   std::vector<RigidMotion> motions;           // per binding: refined (R, s), local frame → mesh
   std::vector<double> mesh_energy;            // per mesh: normalized E_def^m (see arap.hpp)
   double energy = 0;                          // Σ_m w_m E_def^m
-  std::vector<double> energy_history;         // after each outer iteration; [0]: loops at the initial common loops
+  std::vector<double> energy_history;         // after each outer iteration; [0]: after the first step (a),
+                                              // the loops still at the initial common loops
   std::vector<double> max_displacement;       // per mesh: max ‖V' − V‖ / rest bbox diagonal
   std::vector<double> mean_displacement;      // per mesh: mean ‖V' − V‖ / rest bbox diagonal
   std::vector<double> max_loop_mismatch;      // per border: max over its bindings of loop_mismatch / rest diagonal
@@ -289,27 +292,26 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
     return total;
   };
 
-  // Calls f(m, u, j, kappa, r) once per edge (u, j) touching a loop vertex u of mesh m: the two
-  // directed ARAP terms of the edge sum to kappa ‖x_u − x_j − r‖² + const for fixed cell rotations.
-  auto for_loop_edges = [&](int m, int q_only, auto&& f) {
+  // Calls f(u, j, kappa, r) once per edge (u, j) touching a loop vertex u of binding q: the two
+  // directed ARAP terms of the edge sum to kappa ‖x_u − x_j − r‖² + const for fixed cell rotations
+  // (kappa includes 1/N but not w_m, which does not change the per-binding minimizer).
+  auto for_loop_edges = [&](int q, auto&& f) {
+    const int m = bindings[q].mesh;
     const ArapSolver& solver = solvers[m];
     const auto& start = solver.spoke_start();
     const auto& neighbor = solver.spoke_neighbor();
     const auto& weight = solver.spoke_weight();
     const Eigen::VectorXd& W = solver.vertex_weights();
     const double scale = 1.0 / solver.normalization();
-    for (int q : mesh_bindings[m]) {
-      if (q_only >= 0 && q != q_only) continue;
-      for (int u : bindings[q].vertices)
-        for (int k = start[u]; k < start[u + 1]; ++k) {
-          const int j = neighbor[k];
-          if (owner[m][j] >= 0 && j < u && (q_only < 0 || owner[m][j] == q_only)) continue;  // seen from j
-          const double c_uj = W(u) * weight[k], c_ju = W(j) * weight[k];
-          const Eigen::Vector3d e = solver.rest_edge(k);
-          const Eigen::Vector3d r = (c_uj * (rotations[m][u] * e) + c_ju * (rotations[m][j] * e)) / (c_uj + c_ju);
-          f(u, j, scale * (c_uj + c_ju), r);
-        }
-    }
+    for (int u : bindings[q].vertices)
+      for (int k = start[u]; k < start[u + 1]; ++k) {
+        const int j = neighbor[k];
+        if (owner[m][j] == q && j < u) continue;  // an edge along the loop, seen from j
+        const double c_uj = W(u) * weight[k], c_ju = W(j) * weight[k];
+        const Eigen::Vector3d e = solver.rest_edge(k);
+        const Eigen::Vector3d r = (c_uj * (rotations[m][u] * e) + c_ju * (rotations[m][j] * e)) / (c_uj + c_ju);
+        f(u, j, scale * (c_uj + c_ju), r);
+      }
   };
 
   // Per mesh, the Schur complement S = A_ll − A_lf A_ff⁻¹ A_fl of its global ARAP matrix onto the
@@ -450,7 +452,7 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
       const int m = bindings[q].mesh;
       struct Term { Eigen::Vector3d p, y; double kappa; bool translated; };
       std::vector<Term> terms;
-      for_loop_edges(m, q, [&](int u, int j, double kappa, const Eigen::Vector3d& r) {
+      for_loop_edges(q, [&](int u, int j, double kappa, const Eigen::Vector3d& r) {
         const Eigen::Vector3d pu = local_point(q, owner_position[m][u]);
         if (owner[m][j] == q) terms.push_back({pu - local_point(q, owner_position[m][j]), r, kappa, false});
         else terms.push_back({pu, U[m].row(j).transpose() + r, kappa, true});

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -444,8 +445,9 @@ class Bvh {
 
 }  // namespace detail
 
-// Tree over the faces of a triangle mesh. V: #V by 3, F: #F by 3 (indices assumed valid, checked by
-// validate_mesh upstream). Copies the triangle corners in leaf order, so V and F may be dropped.
+// Tree over the faces of a triangle mesh. V: #V by 3 (finite), F: #F by 3 (indices assumed valid:
+// validate_mesh upstream). Keeps each face's query data (about 130 bytes a face) in leaf order, so V
+// and F may be dropped after construction.
 class TriangleTree {
  public:
   TriangleTree() = default;
