@@ -27,6 +27,8 @@ const char* const build_usage =
     "  --clearance MM               fit clearance, > 0 slip fit, < 0 press fit (default 0.15)\n"
     "  --min-wall MM                material kept around a connector (default 1.2)\n"
     "  --no-connectors              caps only\n"
+    "  --strict-connectors          a connector that does not fit its cap is an error (default: it is\n"
+    "                               shrunk, down to 2 mm, and dropped below that, with a warning)\n"
     "  --options FILE.json          options as JSON (keys as in the README); flags given after it win\n"
     "  --threads N                  worker threads for per-border work (default 1; same bytes for any N)\n\n"
     "progress goes to stderr; exit status: 0 kit written, 1 the collection or a stage failed, 2 usage error\n";
@@ -52,6 +54,7 @@ int run_build(const Args& args) {
     if (a == "--force") force = true;
     else if (a == "--no-contour-optimization") options.contour.optimize = false;
     else if (a == "--no-connectors") options.components.add_connectors = false;
+    else if (a == "--strict-connectors") options.fit_connectors = false;
     else if (a == "--out" && has_value) out = args[++i];
     else if (a == "--alpha") { if (!number(0, 100, options.contour.alpha)) return usage_error("--alpha needs a number ≥ 0"); }
     else if (a == "--lambda") { if (!number(0, 1, options.common_loop.lambda)) return usage_error("--lambda needs a number in [0, 1]"); }
@@ -103,6 +106,8 @@ int run_build(const Args& args) {
     std::fprintf(stderr, "icomp build: %s\n", written.error().message.c_str());
     return 1;
   }
+  for (const auto& b : build->report.borders)
+    for (const std::string& w : b.warnings) std::fprintf(stderr, "icomp build: warning: %s\n", w.c_str());
   int watertight = 0;
   double worst_mismatch = 0;
   for (const auto& c : build->report.components) watertight += c.watertight ? 1 : 0;

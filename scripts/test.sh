@@ -11,6 +11,8 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 jobs="${ICOMP_JOBS:-$(nproc)}"
 configs=("$@"); ((${#configs[@]})) || configs=(native check wasm consumer)
 launcher=(); command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+# Cache hits across clones in other folders (CI builds a fresh clone): paths relative to the root.
+export CCACHE_BASEDIR="$root" CCACHE_NOHASHDIR=1
 summary=()
 passed=0; failed=0
 
@@ -29,7 +31,7 @@ for config in "${configs[@]}"; do
   echo "=== $config ===" >&2
   case "$config" in
     native)
-      cmake -S "$root" -B "$root/build/native" -DCMAKE_BUILD_TYPE=Release "${launcher[@]}" >/dev/null
+      cmake -S "$root" -B "$root/build/native" -DCMAKE_BUILD_TYPE=Release -DICOMP_BUILD_BENCH=OFF "${launcher[@]}" >/dev/null
       cmake --build "$root/build/native" -j "$jobs"
       run_ctest native "$root/build/native" ;;
     check)

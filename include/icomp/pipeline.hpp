@@ -45,6 +45,9 @@ struct BuildOptions {
   int loop_frame_samples = 64;        // uniform samples a loop's local frame is fitted to
   bool build_components = true;       // false: stop after §5.2 (evaluation needs only the deformation)
   int threads = 1;                    // borders optimized concurrently in §4; results do not depend on it
+  bool fit_connectors = true;         // shrink a connector that does not fit its cap (false: that is an error)
+  double connector_shrink = 0.8;      // factor per attempt
+  double min_connector_size_mm = 2.0; // below this a border is sealed without a connector (and reported)
 };
 
 struct MeshReport {
@@ -63,6 +66,8 @@ struct BorderReport {
   int common_loop_vertices = 0;
   double max_loop_mismatch_rel = 0;           // §5.2 interchangeability, relative to the bbox diagonal
   bool has_connector = false;
+  double connector_size_mm = 0;      // 0 when the border has none
+  std::vector<std::string> warnings; // e.g. a connector shrunk or dropped to fit a small cap
 };
 
 struct ComponentReport {
@@ -455,7 +460,29 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
         }
       }
     }
-    ICOMP_TRY_ASSIGN(SealedBorder sealed, seal_border(in, options.components));
+    // A cap too small for the requested connector gets a proportionally smaller one, down to
+    // min_connector_size_mm, and none below that; the report says so for every such border.
+    ComponentsOptions border_options = options.components;
+    Expected<SealedBorder> attempt = seal_border(in, border_options);
+    while (!attempt && options.fit_connectors && border_options.add_connectors) {
+      ConnectorOptions& c = border_options.connector;
+      if (c.size * options.connector_shrink < options.min_connector_size_mm) {
+        border_options.add_connectors = false;
+        report.borders[b].warnings.push_back(attempt.error().message + "; sealed without a connector");
+      } else {
+        c.size *= options.connector_shrink;
+        c.depth *= options.connector_shrink;
+        c.bevel *= options.connector_shrink;
+        c.mouth_chamfer *= options.connector_shrink;
+      }
+      attempt = seal_border(in, border_options);
+    }
+    if (!attempt) return attempt.error();
+    const SealedBorder sealed = std::move(*attempt);
+    if (border_options.add_connectors && border_options.connector.size != options.components.connector.size)
+      report.borders[b].warnings.push_back("connector reduced to " + std::to_string(border_options.connector.size) +
+                                           " mm to fit the cap");
+    report.borders[b].connector_size_mm = border_options.add_connectors ? border_options.connector.size : 0.0;
     for (size_t i = 0; i < owners.size(); ++i) {
       const auto [m, c] = owners[i];
       patches[m][c].push_back(sealed.patches[i]);

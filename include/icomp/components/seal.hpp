@@ -202,12 +202,24 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const Component
       midx.resize(mouth.rows());
       std::iota(midx.begin(), midx.end(), 0);
     }
+    // Shared points must lie inside every component's own boundary polygon: a loop with fewer
+    // vertices than the common loop cuts chords across its bends, so a point near the common
+    // curve can fall outside that component's polygon.
+    std::vector<std::vector<int>> loop_index(loops.size());
+    for (size_t k = 0; k < loops.size(); ++k) {
+      loop_index[k].resize(static_cast<size_t>(loops[k].rows()));
+      std::iota(loop_index[k].begin(), loop_index[k].end(), 0);
+    }
     for (Eigen::Index s = 0; s < samples.rows(); ++s) {
       const Eigen::Vector2d p = samples.row(s).transpose();
       if (out.has_connector &&
           (planar::inside_polygon(p, mouth, midx) || planar::distance_to_polygon(p, mouth, midx) < 0.6 * step))
         continue;
-      keep.push_back(static_cast<int>(s));
+      bool inside_all = true;
+      for (size_t k = 0; k < loops.size() && inside_all; ++k)
+        inside_all = planar::inside_polygon(p, loops[k], loop_index[k]) &&
+                     planar::distance_to_polygon(p, loops[k], loop_index[k]) >= 0.3 * step;
+      if (inside_all) keep.push_back(static_cast<int>(s));
     }
   }
   const int ns = static_cast<int>(keep.size());
