@@ -242,13 +242,26 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       ICOMP_TRY(progress.report("contours", 0.0));
       const std::vector<int> owner = nearest_border(topology[m], face_slot[m], borders, m);
       ICOMP_TRY_ASSIGN(const GeodesicSolver geodesic, GeodesicSolver::build(collection.meshes[m].V, collection.meshes[m].F));
+      // A vertex touching faces of two different borders' cells is a wall for both, so two
+      // borders of a narrow region (a short neck) keep at least one face between their loops.
+      const Mesh& mesh = collection.meshes[m];
+      std::vector<int> vertex_owner(mesh.num_vertices(), -1);
+      std::vector<char> contested(mesh.num_vertices(), 0);
+      for (int f = 0; f < mesh.num_faces(); ++f)
+        for (int c = 0; c < 3; ++c) {
+          const int v = mesh.F(f, c);
+          if (owner[f] < 0) continue;
+          if (vertex_owner[v] < 0) vertex_owner[v] = owner[f];
+          else if (vertex_owner[v] != owner[f]) contested[v] = 1;
+        }
       for (int b = 0; b < num_borders; ++b) {
         if (borders[b].loops[m].empty()) continue;
         sides[b][m] = border_sides(face_slot[m], borders[b]);
         ICOMP_TRY_ASSIGN(const std::vector<char> zone,
-                         intermediate_zone(collection.meshes[m], geodesic, sides[b][m], borders[b].loops[m], options.contour.zone));
-        for (int f = 0; f < collection.meshes[m].num_faces(); ++f)
-          if (zone[f] && owner[f] == b) zones[b][m].push_back(f);
+                         intermediate_zone(mesh, geodesic, sides[b][m], borders[b].loops[m], options.contour.zone));
+        for (int f = 0; f < mesh.num_faces(); ++f)
+          if (zone[f] && owner[f] == b && !contested[mesh.F(f, 0)] && !contested[mesh.F(f, 1)] && !contested[mesh.F(f, 2)])
+            zones[b][m].push_back(f);
       }
     }
     for (int b = 0; b < num_borders; ++b)
@@ -293,9 +306,12 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       for (size_t i = 0; i < which[b].size(); ++i) {
         const int m = which[b][i];
         moved[b].loops[m] = result.meshes[i].loop;
-        // Only zone faces can change side; other borders' faces stay as they are.
+        // Only faces this border's contour moved change slot (the zone, plus islands the snap
+        // gave back to their surrounding side); other borders' faces stay as they are.
         const Eigen::VectorXi& new_side = result.meshes[i].side;
-        for (int f : zones[b][m]) face_slot[m](f) = new_side(f) == 0 ? borders[b].slot_a : borders[b].slot_b;
+        for (Eigen::Index f = 0; f < new_side.size(); ++f)
+          if (new_side(f) >= 0 && new_side(f) != sides[b][m](f))
+            face_slot[m](f) = new_side(f) == 0 ? borders[b].slot_a : borders[b].slot_b;
       }
       BorderReport& br = report.borders[b];
       br.name = borders[b].name;

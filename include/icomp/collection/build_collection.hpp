@@ -263,7 +263,7 @@ inline void label_policy(Collection& c, std::vector<collection_detail::Work>& wo
 
 // Stage 3: per mesh transform into the shared frame (fit, given, or identity).
 inline void align_meshes(Collection& c, std::vector<collection_detail::Work>& work, const CollectionOptions& o,
-                         const std::vector<std::vector<RegionFeature>>& features, bool canonicalize) {
+                         const std::vector<std::vector<RegionFeature>>& features) {
   using namespace collection_detail;
   const int nm = static_cast<int>(c.meshes.size());
   bool any_given = false;
@@ -318,7 +318,7 @@ inline void align_meshes(Collection& c, std::vector<collection_detail::Work>& wo
     c.transforms[m] = fit.transform.matrix();
   }
   // The shared up/front frame and common size, unless the user fixed the frame.
-  if (!(o.align && canonicalize && !any_given)) {
+  if (!o.align || any_given) {
     for (int m = 0; m < nm; ++m)
       if (work[m].usable) c.meshes[m].V = apply(c.transforms[m], c.meshes[m].V);
     return;
@@ -743,7 +743,7 @@ inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, cons
     if (work[m].usable) features[m] = region_features(c.meshes[m].V, c.meshes[m].F, work[m].labels, c.label_names);
   std::vector<Eigen::MatrixXd> input(nm);  // input coordinates, for the refit
   for (int m = 0; m < nm; ++m) input[m] = c.meshes[m].V;
-  align_meshes(c, work, o, features, true);
+  align_meshes(c, work, o, features);
   ICOMP_TRY(progress.report("collection", 0.4));
   const bool refit = o.align && std::none_of(o.transforms.begin(), o.transforms.end(), [](const auto& t) { return t.has_value(); });
   if (refit) {

@@ -50,7 +50,9 @@ inline std::vector<MeshBorder> mesh_borders(const Mesh& mesh, const Topology& t,
     }
   }
   std::vector<MeshBorder> borders;
-  for (auto& [key, edges] : directed) {
+  for (auto& entry : directed) {
+    const std::pair<int, int>& key = entry.first;
+    std::vector<std::pair<int, int>>& edges = entry.second;  // captured below: no structured binding
     MeshBorder mb;
     mb.slot_a = key.first;
     mb.slot_b = key.second;

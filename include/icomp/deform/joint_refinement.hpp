@@ -165,9 +165,10 @@ struct JointRefinementResult {
 
 namespace joint_detail {
 
-// A loop vertex position is affine in the stacked common loop vertices: Σ_t c_t R v_{index_t} + s.
+// A loop vertex position is affine in the unknowns of step (b): Σ_t c_t T_t z_t, T = R for the two
+// common loop vertices and T = I for the translation s.
 struct AffineTerm {
-  int index;  // into the stacked V_c of all borders
+  int index;  // unknown block: v_k of border b at offset[b] + k, then one s per binding
   double coefficient;
   const Eigen::Matrix3d* R;
 };
