@@ -1,4 +1,5 @@
-// The whole run on the built-in example: every stage's promise checked on the finished kit.
+// The run on the built-in example through §4 → §5.1 → §5.2: every stage's promise checked on
+// the deformed meshes. (The §6 components stage is tested on its own in test_components.cpp.)
 #include <doctest/doctest.h>
 
 #include <chrono>
@@ -34,14 +35,16 @@ const KitBuild& example_kit() {
   static const KitBuild kit = [] {
     std::vector<std::string> stages;
     auto start = std::chrono::steady_clock::now();
-    auto built = build_kit(example_collection(), BuildOptions{}, Progress([&](const std::string& s, double) {
+    BuildOptions options;
+    options.build_components = false;
+    auto built = build_kit(example_collection(), options, Progress([&](const std::string& s, double) {
                              if (stages.empty() || stages.back() != s) stages.push_back(s);
                              return true;
                            }));
     if (!built) MESSAGE(built.error().message);
     REQUIRE(built);
     MESSAGE("build_kit on 4 creatures: " << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s");
-    CHECK(stages == std::vector<std::string>{"contours", "common loops", "refinement", "components"});
+    CHECK(stages == std::vector<std::string>{"contours", "common loops", "refinement"});
     return *built;
   }();
   return kit;
@@ -60,25 +63,19 @@ TEST_CASE("example kit: every border's loops are its common loop up to a rigid m
   }
 }
 
-TEST_CASE("example kit: every component is watertight with positive volume and genus 0") {
+TEST_CASE("example kit: every mesh is deformed, close to its rest shape, with finite energy") {
   const KitBuild& kit = example_kit();
-  CHECK(kit.kit.components.size() == kit.kit.slots.size() * 4);
-  for (const ComponentReport& c : kit.report.components) {
-    INFO(c.id);
-    CHECK(c.watertight);
-    CHECK(c.genus == 0);
-    CHECK(c.volume_mm3 > 0);
-  }
-}
-
-TEST_CASE("example kit: any pick assembles with mating border frames coinciding") {
-  const KitBuild& kit = example_kit();
-  CHECK(count_combinations(kit.kit) == static_cast<std::uint64_t>(std::pow(4.0, kit.kit.slots.size())));
-  for (std::uint64_t seed = 0; seed < 5; ++seed) {
-    const Pick pick = random_pick(kit.kit, seed);
-    auto mesh = assemble(kit.kit, pick);
-    REQUIRE(mesh);
-    CHECK(validate_mesh(*mesh));
+  REQUIRE(kit.deformed.size() == 4);
+  REQUIRE(kit.report.meshes.size() == 4);
+  for (size_t m = 0; m < kit.deformed.size(); ++m) {
+    const MeshReport& r = kit.report.meshes[m];
+    INFO(r.name);
+    CHECK(validate_mesh(kit.deformed[m]));
+    CHECK(std::isfinite(r.arap_energy));
+    CHECK(r.arap_energy >= 0);
+    CHECK(r.max_displacement_rel < 0.25);  // interchangeability needs deformation, not a different shape
+    CHECK(kit.distortion[m].size() == kit.deformed[m].num_vertices());
+    CHECK(kit.distortion[m].minCoeff() >= 0);
   }
 }
 

@@ -28,6 +28,14 @@ case "$case_name" in
     expect_exit 2 "$icomp" assemble "$kit" --out "$work/x.glb"
     expect_exit 1 "$icomp" inspect "$work/does-not-exist"
     grep -q "does-not-exist" "$work/last.err" ;;
+  eval)
+    "$icomp" eval "$example" --json > "$work/eval.json"
+    node -e '
+      const r = JSON.parse(require("fs").readFileSync(process.argv[1]));
+      if (r.meshes.length !== 4) throw new Error("expected 4 meshes, got " + r.meshes.length);
+      for (const m of r.meshes)
+        if (!(m.arap_energy_with >= 0 && m.arap_energy_without >= 0)) throw new Error(m.name + ": bad energies");
+      console.log("total improvement " + r.total.improvement_percent.toFixed(1) + "%");' "$work/eval.json" ;;
   build)
     "$icomp" build "$example" --out "$kit"
     for f in kit.json report.json; do [ -s "$kit/$f" ] || { echo "missing $f"; exit 1; }; done
