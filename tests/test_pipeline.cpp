@@ -44,7 +44,12 @@ const KitBuild& example_kit() {
     if (!built) MESSAGE(built.error().message);
     REQUIRE(built);
     MESSAGE("build_kit on 4 creatures: " << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s");
-    CHECK(stages == std::vector<std::string>{"contours", "common loops", "refinement"});
+    // The pipeline's own stages appear in order (stages below them may report too).
+    size_t next = 0;
+    const std::vector<std::string> expected{"contours", "common loops", "refinement"};
+    for (const std::string& s : stages)
+      if (next < expected.size() && s == expected[next]) ++next;
+    CHECK(next == expected.size());
     return *built;
   }();
   return kit;

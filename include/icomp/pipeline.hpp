@@ -303,6 +303,20 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     for (int b = 0; b < num_borders; ++b) {
       if (!results[b]) return results[b].error();
       const BorderContours& result = *results[b];
+      BorderReport& br = report.borders[b];
+      br.name = borders[b].name;
+      br.meshes = static_cast<int>(which[b].size());
+      br.E_dis_initial = result.energy_before;
+      br.contour_iterations = result.iterations;
+      // Snapping to mesh edges can give back more than the flow gained; then the semantic
+      // borders are the better loops and stay.
+      if (!options.contour.optimize || result.energy_snapped > result.energy_before) {
+        br.E_dis_final = result.energy_before;
+        if (options.contour.optimize)
+          br.warnings.push_back("snapped contours were less alike than the original borders; kept the originals");
+        continue;
+      }
+      br.E_dis_final = result.energy_snapped;
       for (size_t i = 0; i < which[b].size(); ++i) {
         const int m = which[b][i];
         moved[b].loops[m] = result.meshes[i].loop;
@@ -313,12 +327,6 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
           if (new_side(f) >= 0 && new_side(f) != sides[b][m](f))
             face_slot[m](f) = new_side(f) == 0 ? borders[b].slot_a : borders[b].slot_b;
       }
-      BorderReport& br = report.borders[b];
-      br.name = borders[b].name;
-      br.meshes = static_cast<int>(which[b].size());
-      br.E_dis_initial = result.energy_before;
-      br.E_dis_final = options.contour.optimize ? result.energy_snapped : result.energy_before;
-      br.contour_iterations = result.iterations;
     }
     borders = std::move(moved);
   }

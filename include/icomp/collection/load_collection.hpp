@@ -179,6 +179,8 @@ inline CollectionInput read_collection_input(const std::string& path) {
 // Reads and builds. File problems come first in Collection::problems; meshes that could not be
 // read are left out (and make the collection unbuildable).
 inline Expected<Collection> load_collection(const std::string& path, const Progress& progress = {}) {
+  if (!load_detail::is_directory(path) && !load_detail::is_file(path))
+    return make_error(ErrorCode::Io, path + ": no such file or folder");
   CollectionInput in = read_collection_input(path);
   const std::vector<std::string> sources = in.sources;
   ICOMP_TRY_ASSIGN(Collection c, build_collection(std::move(in.meshes), in.options, progress));
