@@ -8,9 +8,7 @@
 #include <vector>
 
 #include "commands.hpp"
-#include "icomp/collection/example_creatures.hpp"
-#include "icomp/collection/manifest.hpp"
-#include "icomp/io/mesh_io.hpp"
+#include "icomp/collection/example_files.hpp"
 
 namespace icomp_cli {
 
@@ -74,50 +72,31 @@ int run_example(const Args& args) {
     std::fprintf(stderr, "icomp example: no folder given\n\n%s", example_usage);
     return 2;
   }
-  icomp::Expected<std::vector<icomp::Mesh>> meshes = icomp::example_creatures(options);
-  if (!meshes) {
-    std::fprintf(stderr, "icomp example: %s\n", meshes.error().message.c_str());
+  icomp::Expected<icomp::FileSet> files = icomp::example_collection_files(options, format);
+  if (!files) {
+    std::fprintf(stderr, "icomp example: %s\n", files.error().message.c_str());
     return 1;
   }
-  icomp::Manifest manifest;
-  manifest.options.name = "creatures";
-  std::vector<std::string> files;
-  for (const auto& m : *meshes) {
-    icomp::ManifestMesh entry;
-    entry.mesh = m.name + "." + format;
-    if (format == "off") entry.labels = m.name + "_labels.txt";
-    files.push_back(entry.mesh);
-    if (!entry.labels.empty()) files.push_back(entry.labels);
-    manifest.meshes.push_back(entry);
-  }
-  files.push_back("collection.json");
   if (!exists(dir) && ::mkdir(dir.c_str(), 0755) != 0) {
     std::fprintf(stderr, "icomp example: cannot create folder %s\n", dir.c_str());
     return 1;
   }
   std::vector<std::string> existing;
-  for (const auto& f : files)
-    if (exists(dir + "/" + f)) existing.push_back(f);
+  for (const auto& f : *files)
+    if (exists(dir + "/" + f.path)) existing.push_back(f.path);
   if (!existing.empty() && !force) {
     std::fprintf(stderr, "icomp example: %s already holds %s%s; use --force to overwrite\n", dir.c_str(),
                  existing[0].c_str(), existing.size() > 1 ? (" and " + std::to_string(existing.size() - 1) + " more").c_str() : "");
     return 1;
   }
-  for (size_t i = 0; i < meshes->size(); ++i) {
-    const icomp::Mesh& m = (*meshes)[i];
-    icomp::Status s = icomp::write_mesh(dir + "/" + manifest.meshes[i].mesh, m);
-    if (s && !manifest.meshes[i].labels.empty()) s = icomp::write_labels(dir + "/" + manifest.meshes[i].labels, m);
+  for (const auto& f : *files) {
+    const icomp::Status s = icomp::write_file(dir + "/" + f.path, f.bytes);
     if (!s) {
       std::fprintf(stderr, "icomp example: %s\n", s.error().message.c_str());
       return 1;
     }
   }
-  const icomp::Status s = icomp::write_file(dir + "/collection.json", icomp::manifest_json(manifest));
-  if (!s) {
-    std::fprintf(stderr, "icomp example: %s\n", s.error().message.c_str());
-    return 1;
-  }
-  std::printf("wrote %zu creatures and collection.json to %s\n", meshes->size(), dir.c_str());
+  std::printf("wrote %d creatures and collection.json to %s\n", options.count, dir.c_str());
   return 0;
 }
 

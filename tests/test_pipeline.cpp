@@ -64,7 +64,7 @@ TEST_CASE("example kit: every border's loops are its common loop up to a rigid m
     INFO(b.name);
     CHECK(b.meshes == 4);
     CHECK(b.max_loop_mismatch_rel <= 1e-6);
-    CHECK(b.E_dis_final <= b.E_dis_initial * (1 + 1e-9));
+    CHECK(b.E_dis_final <= b.E_dis_initial + 1e-9 * std::abs(b.E_dis_initial));  // E_dis may be negative
   }
 }
 

@@ -393,6 +393,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       joint[m].vertex_weights = painted->second;
     }
   }
+  ICOMP_TRY(progress.report("refinement", 0.0));
   ICOMP_TRY_ASSIGN(JointRefinementResult refined,
                    joint_refinement(joint, common_loops, bindings, options.refinement, progress));
   for (int m = 0; m < num_meshes; ++m) {
