@@ -21,6 +21,9 @@ foreach(src IN LISTS ICOMP_TEST_SOURCES)
     ICOMP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     DOCTEST_CONFIG_COLORS_NONE)
   if(EMSCRIPTEN)
+    # .cjs: the repository's package.json says "type": "module", under which node would refuse
+    # emscripten's CommonJS loader (__dirname is not defined).
+    set_target_properties(${target} PROPERTIES SUFFIX ".cjs")
     target_link_options(${target} PRIVATE -sALLOW_MEMORY_GROWTH=1 -sENVIRONMENT=node
       -sWASM_ASYNC_COMPILATION=0 -sNODERAWFS=1 -sEXIT_RUNTIME=1 -sTOTAL_STACK=8MB)
   endif()
