@@ -19,6 +19,7 @@ const char* const build_usage =
     "  --out DIR                    the kit folder: kit.json, report.json, components/, heatmaps/\n"
     "  --force                      replace DIR even when it holds something other than a kit\n"
     "  --no-contour-optimization    keep the semantic borders as they are (skip §4)\n"
+    "  --no-c1                      skip §7.1 (normals matched across every seam)\n"
     "  --alpha A                    §4 normal weight α (default 0.1)\n"
     "  --lambda L                   §5.1 weight of E_def against E_reg (default 0.9)\n"
     "  --print-height-mm H          assembled height of the reference mesh in mm (default 80)\n"
@@ -53,6 +54,7 @@ int run_build(const Args& args) {
     };
     if (a == "--force") force = true;
     else if (a == "--no-contour-optimization") options.contour.optimize = false;
+    else if (a == "--no-c1") options.c1_continuity = false;
     else if (a == "--no-connectors") options.components.add_connectors = false;
     else if (a == "--strict-connectors") options.fit_connectors = false;
     else if (a == "--out" && has_value) out = args[++i];

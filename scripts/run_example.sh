@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Sets up the machine, builds the icomp command and runs the main job on the built-in example:
-# writes the example creature collection (once), inspects it, and runs §4 contour optimization,
-# §5.1 common loops and §5.2 joint ARAP refinement with and without §4 (icomp eval), writing a
-# distortion heat map per creature.
+# writes the example creature collection (once), inspects it, builds the kit (§4 contours, §5.1
+# common loops, §5.2 joint ARAP refinement, §6 capped components with connectors; STL, 3MF and GLB
+# per component, distortion heat maps) and assembles two random chimeras from it.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/scripts/setup.sh"
@@ -11,15 +11,20 @@ cmake -S "$root" -B "$root/build/native" -DCMAKE_BUILD_TYPE=Release "${launcher[
 cmake --build "$root/build/native" --target icomp_cli -j "$(nproc)"
 icomp="$root/build/native/native_cli/icomp"
 out="$root/out"
-collection="$out/example-collection" heatmaps="$out/example-heatmaps"
+collection="$out/example-collection"
 [ -e "$collection/collection.json" ] || "$icomp" example "$collection"
 "$icomp" inspect "$collection"
-rm -rf "$heatmaps.previous"; [ -d "$heatmaps" ] && mv "$heatmaps" "$heatmaps.previous"
-"$icomp" eval "$collection" --heatmap "$heatmaps"
-rm -rf "$heatmaps.previous"
+kit="$out/example-kit"
+"$icomp" build "$collection" --out "$kit"   # a previous kit there is replaced
+for seed in 1 2; do
+  "$icomp" assemble "$kit" --random "$seed" --out "$out/chimera-$seed.glb" --force
+done
 cat <<MSG
 
 Done.
   collection  $collection   (meshes, label files, collection.json)
-  heat maps   $heatmaps/*.glb   (deformed creatures, per-vertex ARAP distortion as colour; any glTF viewer)
+  kit         $kit   (kit.json, report.json, components/*.stl|.3mf|.glb, heatmaps/*.glb)
+  chimeras    $out/chimera-1.glb $out/chimera-2.glb   (any glTF viewer)
+  page        node web/serve.mjs --mount /kits/=$out   then open
+              http://127.0.0.1:8080/web/index.html?kit=/kits/example-kit/
 MSG

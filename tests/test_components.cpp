@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <map>
@@ -384,6 +385,58 @@ TEST_CASE("sealed tube components are closed oriented genus-0 solids with matchi
     CHECK(write_mesh(stem + ".stl", closed[k]).has_value());
     CHECK(write_mesh(stem + ".glb", closed[k]).has_value());
     CHECK(write_3mf(stem + ".3mf", closed[k]).has_value());
+  }
+}
+
+TEST_CASE("a loop that turns around a single face still seals into closed manifold components") {
+  // Tube 0's loop is bent around one face of slot 0 (that face goes to slot 1), so slot 1's part
+  // has an edge joining two loop vertices that are not neighbours on the loop. A cap using that
+  // edge as a diagonal would give it four faces; the seal must avoid it.
+  Kit2 kit = make_kit();
+  Tube t0 = make_tube({-24, -18, -12, -6, -2, 0, 2, 6, 12, 18}, {0.6, 0.9, 1.1, 1.15, 1.05, 1.0, 1.0, 1.1, 0.95, 0.6}, 5, "tube0");
+  const int r = 5, j = 7, j1 = j + 1;
+  const int a = (r - 1) * kRing + j, c = r * kRing + j1, d = r * kRing + j;
+  int tooth = -1;
+  for (int f = 0; f < t0.mesh.num_faces(); ++f)
+    if (t0.mesh.F(f, 0) == a && t0.mesh.F(f, 1) == c && t0.mesh.F(f, 2) == d) tooth = f;
+  REQUIRE(tooth >= 0);
+  t0.face_slot(tooth) = 1;
+  const auto at = std::find(t0.loop.begin(), t0.loop.end(), d);
+  REQUIRE(at != t0.loop.end());
+  t0.loop.insert(at, a);
+  auto parts = partition_mesh(t0.mesh, t0.face_slot, {{"torso|head", 0, 1, t0.loop}});
+  REQUIRE_MESSAGE(parts.has_value(), parts.error().message);
+  // The chord c–d is an edge of slot 1's part.
+  const Component& upper = (*parts)[1];
+  bool chord = false;
+  const auto local = [&](int v) {
+    for (Eigen::Index i = 0; i < upper.mesh_vertex.size(); ++i)
+      if (upper.mesh_vertex(i) == v) return static_cast<int>(i);
+    return -1;
+  };
+  for (int f = 0; f < upper.mesh.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int u = upper.mesh.F(f, k), w = upper.mesh.F(f, (k + 1) % 3);
+      chord |= (u == local(c) && w == local(d)) || (u == local(d) && w == local(c));
+    }
+  REQUIRE(chord);
+  kit.parts[0] = (*parts)[0];
+  kit.parts[1] = (*parts)[1];
+  const BorderInput in = border_input(kit);
+  for (const bool connectors : {true, false}) {
+    ComponentsOptions options;
+    options.add_connectors = connectors;
+    auto sealed = seal_border(in, options);
+    REQUIRE_MESSAGE(sealed.has_value(), sealed.error().message);
+    for (size_t k = 0; k < kit.parts.size(); ++k) {
+      INFO("component " << k << (connectors ? " with" : " without") << " connector");
+      auto m = close_component(kit.parts[k].mesh, {&sealed->patches[k]});
+      REQUIRE_MESSAGE(m.has_value(), m.error().message);
+      const WatertightReport w = check_watertight(*m);
+      CHECK(w.ok());
+      CHECK(w.genus == 0);
+      CHECK(w.volume > 0);
+    }
   }
 }
 

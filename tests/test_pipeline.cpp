@@ -1,15 +1,19 @@
-// The run on the built-in example through §4 → §5.1 → §5.2: every stage's promise checked on
-// the deformed meshes. (The §6 components stage is tested on its own in test_components.cpp.)
+// The whole run on the built-in example, §4 → §5.1 → §5.2 → §6: every stage's promise checked on
+// its output (loops, deformed meshes, closed components, assembled pairs).
 #include <doctest/doctest.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <map>
+#include <utility>
 
 #include "icomp/assembly/assemble.hpp"
 #include "icomp/collection/build_collection.hpp"
 #include "icomp/collection/example_creatures.hpp"
+#include "icomp/components/watertight.hpp"
 #include "icomp/pipeline.hpp"
+#include "icomp/spatial/aabb_tree.hpp"
 #include "test_support.hpp"
 
 using namespace icomp;
@@ -36,7 +40,6 @@ const KitBuild& example_kit() {
     std::vector<std::string> stages;
     auto start = std::chrono::steady_clock::now();
     BuildOptions options;
-    options.build_components = false;
     auto built = build_kit(example_collection(), options, Progress([&](const std::string& s, double) {
                              if (stages.empty() || stages.back() != s) stages.push_back(s);
                              return true;
@@ -46,7 +49,7 @@ const KitBuild& example_kit() {
     MESSAGE("build_kit on 4 creatures: " << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s");
     // The pipeline's own stages appear in order (stages below them may report too).
     size_t next = 0;
-    const std::vector<std::string> expected{"contours", "common loops", "refinement"};
+    const std::vector<std::string> expected{"contours", "common loops", "refinement", "components"};
     for (const std::string& s : stages)
       if (next < expected.size() && s == expected[next]) ++next;
     CHECK(next == expected.size());
@@ -82,6 +85,94 @@ TEST_CASE("example kit: every mesh is deformed, close to its rest shape, with fi
     CHECK(kit.distortion[m].size() == kit.deformed[m].num_vertices());
     CHECK(kit.distortion[m].minCoeff() >= 0);
   }
+}
+
+TEST_CASE("example kit: every component is one closed oriented genus-0 solid with positive volume") {
+  const Kit& kit = example_kit().kit;
+  REQUIRE(kit.components.size() == 4 * kit.slots.size());  // every creature has every slot
+  for (const KitComponent& c : kit.components) {
+    INFO(c.id);
+    const WatertightReport w = check_watertight(c.geometry);
+    CHECK(w.ok());
+    CHECK(w.components == 1);
+    CHECK(w.genus == 0);
+    CHECK(w.volume > 0);
+    CHECK(std::abs(c.volume_mm3 - w.volume) <= 1e-9 * w.volume);
+  }
+  // Every border with a connector has one male side and one female side, the same in every mesh.
+  for (const KitBorder& b : kit.borders)
+    for (const KitComponent& c : kit.components)
+      for (const KitConnection& k : c.connections) {
+        if (k.border != b.name || k.role == "none") continue;
+        INFO(c.id << " on " << b.name);
+        CHECK(k.role == (c.slot == b.male_slot ? "male" : "female"));
+      }
+}
+
+// Whether p is inside the closed mesh of `tree` (ray parity; p away from the surface).
+bool inside(const TriangleTree& tree, const Eigen::Vector3d& p) {
+  return tree.all_hits(p, Eigen::Vector3d(0.31, 0.57, 0.76).normalized()).size() % 2 == 1;
+}
+
+TEST_CASE("example kit: mating components of different creatures meet on the common loop and do not overlap") {
+  const Kit& kit = example_kit().kit;
+  auto frame_of = [&](int component, const std::string& border) -> const KitConnection* {
+    for (const KitConnection& k : kit.components[component].connections)
+      if (k.border == border) return &k;
+    return nullptr;
+  };
+  auto place = [](const Eigen::Matrix4d& T, const Eigen::MatrixXd& V) {
+    return ((V * T.topLeftCorner<3, 3>().transpose()).rowwise() + T.topRightCorner<3, 1>().transpose()).eval();
+  };
+  double worst_touch = 0, worst_overlap = 0;
+  int pairs = 0;
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    const Pick pick = random_pick(kit, seed);
+    auto placed = place_components(kit, pick);
+    REQUIRE_MESSAGE(placed.has_value(), placed.error().message);
+    std::map<std::string, Placement> by_slot;
+    for (const Placement& p : *placed) by_slot[kit.components[p.component].slot] = p;
+    for (const KitBorder& b : kit.borders) {
+      const Placement& pa = by_slot.at(b.slot_a);
+      const Placement& pb = by_slot.at(b.slot_b);
+      const KitConnection* ca = frame_of(pa.component, b.name);
+      const KitConnection* cb = frame_of(pb.component, b.name);
+      REQUIRE(ca);
+      REQUIRE(cb);
+      const KitComponent& A = kit.components[pa.component];
+      const KitComponent& B = kit.components[pb.component];
+      INFO(b.name << ": " << A.id << " against " << B.id);
+      const Eigen::MatrixXd Va = place(pa.transform, A.geometry.V), Vb = place(pb.transform, B.geometry.V);
+      const TriangleTree ta(Va, A.geometry.F), tb(Vb, B.geometry.F);
+      // The common loop, carried into the assembly by A's frame, lies on both parts' surfaces.
+      const Eigen::MatrixXd loop = place(pa.transform * ca->frame, b.common_loop);
+      const Eigen::MatrixXd loop_b = place(pb.transform * cb->frame, b.common_loop);
+      CHECK((loop - loop_b).cwiseAbs().maxCoeff() < 1e-9 * (1 + loop.cwiseAbs().maxCoeff()));
+      double touch = 0;
+      for (Eigen::Index i = 0; i < loop.rows(); ++i) {
+        const Eigen::Vector3d q = loop.row(i).transpose();
+        touch = std::max({touch, std::sqrt(ta.closest_point(q).squared_distance), std::sqrt(tb.closest_point(q).squared_distance)});
+      }
+      // Neither part's vertices sit inside the other (the prism in its socket keeps the clearance).
+      double overlap = 0;
+      for (const auto& [V, other] : {std::pair<const Eigen::MatrixXd*, const TriangleTree*>{&Va, &tb}, {&Vb, &ta}})
+        for (Eigen::Index v = 0; v < V->rows(); ++v) {
+          const Eigen::Vector3d q = V->row(v).transpose();
+          const double d = std::sqrt(other->closest_point(q).squared_distance);
+          if (d > 0.02 && inside(*other, q)) overlap = std::max(overlap, d);
+        }
+      worst_touch = std::max(worst_touch, touch);
+      worst_overlap = std::max(worst_overlap, overlap);
+      // Loops of different meshes have different vertices on the same curve; a part's rim cuts
+      // the common loop's corners by the chord sag, well below printer resolution.
+      CHECK(touch < 0.05);
+      CHECK(overlap == 0);
+      ++pairs;
+    }
+  }
+  MESSAGE(pairs << " mating pairs: common loop within " << worst_touch << " mm of both parts, deepest overlap "
+                << worst_overlap << " mm");
+  CHECK(pairs == 3 * static_cast<int>(kit.borders.size()));
 }
 
 TEST_CASE("cancelling from the progress callback stops the run with a Cancelled error") {

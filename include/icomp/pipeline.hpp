@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -27,6 +28,7 @@
 #include "icomp/core/error.hpp"
 #include "icomp/core/progress.hpp"
 #include "icomp/core/topology.hpp"
+#include "icomp/deform/c1_continuity.hpp"
 #include "icomp/deform/joint_refinement.hpp"
 #include "icomp/deform/rotation_fit.hpp"
 #include "icomp/loops/common_loop.hpp"
@@ -39,6 +41,8 @@ struct BuildOptions {
   ContourOptions contour;             // §4; contour.optimize = false keeps the semantic borders
   CommonLoopOptions common_loop;      // §5.1
   JointRefinementOptions refinement;  // §5.2
+  bool c1_continuity = true;          // §7.1: matching normals across every seam after §5.2
+  C1Options c1;
   ComponentsOptions components;       // §6 caps and connectors (millimetres)
   PrintScaleOptions print;            // assembled print height in millimetres (default 80)
   std::map<std::string, Eigen::VectorXd> vertex_weights;  // §7.3 painted weights per mesh name (#V)
@@ -65,6 +69,8 @@ struct BorderReport {
   int contour_iterations = 0;
   int common_loop_vertices = 0;
   double max_loop_mismatch_rel = 0;           // §5.2 interchangeability, relative to the bbox diagonal
+  double seam_normal_angle_deg_before = 0;    // §7.1: mean angle between the two sides' normals across
+  double seam_normal_angle_deg_after = 0;     //   the seam, over all pairs of meshes (after = before without C1)
   bool has_connector = false;
   double connector_size_mm = 0;      // 0 when the border has none
   std::vector<std::string> warnings; // e.g. a connector shrunk or dropped to fit a small cap
@@ -211,10 +217,63 @@ inline Eigen::VectorXd vertex_distortion(const Eigen::MatrixXd& rest, const Eige
   return out;
 }
 
+// Seals one border with the largest connector that fits, trying both ways round: the paper's
+// male on slot_b, and the male on slot_a (the socket then goes into slot_b's parts, which is the
+// better side when slot_a's parts are thin, e.g. a leg against a torso). A connector that does not
+// fit is shrunk by connector_shrink down to min_connector_size_mm; below that the border is sealed
+// without one. The report says what was done.
+inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in, const BuildOptions& options,
+                                                          BorderReport& report) {
+  struct Attempt {
+    Expected<SealedBorder> sealed = make_error(ErrorCode::Cancelled, "not tried");
+    double size = 0;
+  };
+  auto search = [&](const BorderInput& input) {
+    Attempt a;
+    ComponentsOptions o = options.components;
+    a.sealed = seal_border(input, o);
+    while (!a.sealed && options.fit_connectors && o.add_connectors &&
+           o.connector.size * options.connector_shrink >= options.min_connector_size_mm) {
+      ConnectorOptions& c = o.connector;
+      c.size *= options.connector_shrink;
+      c.depth *= options.connector_shrink;
+      c.bevel *= options.connector_shrink;
+      c.mouth_chamfer *= options.connector_shrink;
+      a.sealed = seal_border(input, o);
+    }
+    if (a.sealed) a.size = o.add_connectors ? o.connector.size : 0.0;
+    return a;
+  };
+  Attempt best = search(in);
+  const bool full_size = best.sealed && best.size == options.components.connector.size;
+  if (options.components.add_connectors && !full_size) {
+    Attempt other = search(with_sides_exchanged(in));
+    if (other.sealed && other.size > best.size) best = std::move(other);
+  }
+  if (!best.sealed && options.components.add_connectors && options.fit_connectors) {
+    const std::string reason = best.sealed.error().message;
+    ComponentsOptions o = options.components;
+    o.add_connectors = false;
+    best.sealed = seal_border(in, o);
+    best.size = 0;
+    if (best.sealed) report.warnings.push_back(reason + "; sealed without a connector");
+  }
+  if (!best.sealed) return best.sealed.error();
+  if (best.sealed->cap.margin < options.components.cap.margin)
+    report.warnings.push_back("border '" + in.name + "': the meshes leave no room for the cap's " +
+                              std::to_string(options.components.cap.margin) + " mm margin; kept " +
+                              std::to_string(best.sealed->cap.margin) + " mm");
+  if (best.size > 0 && best.size != options.components.connector.size)
+    report.warnings.push_back("border '" + in.name + "': connector reduced to " + std::to_string(best.size) +
+                              " mm to fit the cap" + (best.sealed->male_slot == in.slot_b ? "" : " (male on slot_a's side)"));
+  report.connector_size_mm = best.size;
+  return std::move(*best.sealed);
+}
+
 }  // namespace pipeline_detail
 
 // The whole run. Stage names reported to `progress`: "contours", "common loops", "refinement",
-// "components". Fails (with every reason) when the collection is not buildable.
+// "seams" (§7.1, unless switched off), "components". Fails (with every reason) when the collection is not buildable.
 inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOptions& options,
                                     const Progress& progress = {}) {
   using namespace pipeline_detail;
@@ -313,13 +372,25 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       if (!options.contour.optimize || result.energy_snapped > result.energy_before) {
         br.E_dis_final = result.energy_before;
         if (options.contour.optimize)
-          br.warnings.push_back("snapped contours were less alike than the original borders; kept the originals");
+          br.warnings.push_back("border '" + borders[b].name +
+                                "': snapped contours were less alike than the original borders; kept the originals");
         continue;
       }
       br.E_dis_final = result.energy_snapped;
       for (size_t i = 0; i < which[b].size(); ++i) {
         const int m = which[b][i];
-        moved[b].loops[m] = result.meshes[i].loop;
+        // Loops of different borders must stay apart (each vertex on one loop at most); a flow that
+        // reached another border's loop is not applied on that mesh.
+        std::set<int> others;
+        for (int o = 0; o < num_borders; ++o)
+          if (o != b) others.insert(moved[o].loops[m].begin(), moved[o].loops[m].end());
+        const std::vector<int>& loop = result.meshes[i].loop;
+        if (std::any_of(loop.begin(), loop.end(), [&](int v) { return others.count(v) > 0; })) {
+          br.warnings.push_back("border '" + borders[b].name + "', mesh " + stem(collection.meshes[m].name) +
+                                ": the optimized loop touched another border's loop; kept the original there");
+          continue;
+        }
+        moved[b].loops[m] = loop;
         // Only faces this border's contour moved change slot (the zone, plus islands the snap
         // gave back to their surrounding side); other borders' faces stay as they are.
         const Eigen::VectorXi& new_side = result.meshes[i].side;
@@ -396,14 +467,38 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   ICOMP_TRY(progress.report("refinement", 0.0));
   ICOMP_TRY_ASSIGN(JointRefinementResult refined,
                    joint_refinement(joint, common_loops, bindings, options.refinement, progress));
+  report.stages.push_back({"refinement", seconds_since(stage_start)});
+
+  // §7.1: turn the surface near every seam to the meshes' mean normal there.
+  stage_start = clock::now();
+  if (options.c1_continuity) {
+    ICOMP_TRY(progress.report("seams", 0.0));
+    ICOMP_TRY_ASSIGN(C1Result c1, c1_continuity(joint, bindings, refined, options.c1));
+    for (int b = 0; b < num_borders; ++b) {
+      report.borders[b].seam_normal_angle_deg_before = c1.seam_angle_before[b] * 180 / M_PI;
+      report.borders[b].seam_normal_angle_deg_after = c1.seam_angle_after[b] * 180 / M_PI;
+      refined.max_loop_mismatch[b] = c1.max_loop_mismatch[b];
+    }
+    refined.V = std::move(c1.V);
+    report.stages.push_back({"seams", seconds_since(stage_start)});
+  } else {
+    const std::vector<double> angles =
+        seam_angles(joint, refined.V, refined.common_loops, bindings, refined.motions, options.c1.samples);
+    for (int b = 0; b < num_borders; ++b)
+      report.borders[b].seam_normal_angle_deg_before = report.borders[b].seam_normal_angle_deg_after = angles[b] * 180 / M_PI;
+  }
+
   for (int m = 0; m < num_meshes; ++m) {
     MeshReport mr;
     mr.name = stem(collection.meshes[m].name);
     mr.vertices = collection.meshes[m].num_vertices();
     mr.faces = collection.meshes[m].num_faces();
     mr.arap_energy = refined.mesh_energy[m];
-    mr.max_displacement_rel = refined.max_displacement[m];
-    mr.mean_displacement_rel = refined.mean_displacement[m];
+    // Displacements of the final shape (after §7.1 too), relative to the rest bbox diagonal.
+    const Eigen::VectorXd moved = (refined.V[m] - collection.meshes[m].V).rowwise().norm();
+    const double diagonal = bounding_box_diagonal(collection.meshes[m].V);
+    mr.max_displacement_rel = moved.size() ? moved.maxCoeff() / diagonal : 0.0;
+    mr.mean_displacement_rel = moved.size() ? moved.mean() / diagonal : 0.0;
     report.meshes.push_back(mr);
     Mesh deformed = collection.meshes[m];
     deformed.V = refined.V[m];
@@ -415,7 +510,6 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   for (const Slot& s : collection.slots) out.kit.slots.push_back({s.name, s.label, s.instance, s.optional});
   for (int m = 0; m < num_meshes; ++m) out.kit.meshes.push_back(stem(collection.meshes[m].name));
   for (int b = 0; b < num_borders; ++b) report.borders[b].max_loop_mismatch_rel = refined.max_loop_mismatch[b];
-  report.stages.push_back({"refinement", seconds_since(stage_start)});
   if (!options.build_components) {
     report.total_seconds = seconds_since(run_start);
     return out;
@@ -485,29 +579,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
         }
       }
     }
-    // A cap too small for the requested connector gets a proportionally smaller one, down to
-    // min_connector_size_mm, and none below that; the report says so for every such border.
-    ComponentsOptions border_options = options.components;
-    Expected<SealedBorder> attempt = seal_border(in, border_options);
-    while (!attempt && options.fit_connectors && border_options.add_connectors) {
-      ConnectorOptions& c = border_options.connector;
-      if (c.size * options.connector_shrink < options.min_connector_size_mm) {
-        border_options.add_connectors = false;
-        report.borders[b].warnings.push_back(attempt.error().message + "; sealed without a connector");
-      } else {
-        c.size *= options.connector_shrink;
-        c.depth *= options.connector_shrink;
-        c.bevel *= options.connector_shrink;
-        c.mouth_chamfer *= options.connector_shrink;
-      }
-      attempt = seal_border(in, border_options);
-    }
-    if (!attempt) return attempt.error();
-    const SealedBorder sealed = std::move(*attempt);
-    if (border_options.add_connectors && border_options.connector.size != options.components.connector.size)
-      report.borders[b].warnings.push_back("connector reduced to " + std::to_string(border_options.connector.size) +
-                                           " mm to fit the cap");
-    report.borders[b].connector_size_mm = border_options.add_connectors ? border_options.connector.size : 0.0;
+    ICOMP_TRY_ASSIGN(const SealedBorder sealed, seal_with_largest_connector(in, options, report.borders[b]));
     for (size_t i = 0; i < owners.size(); ++i) {
       const auto [m, c] = owners[i];
       patches[m][c].push_back(sealed.patches[i]);

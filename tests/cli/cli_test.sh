@@ -60,8 +60,10 @@ case "$case_name" in
     if command -v admesh >/dev/null; then
       for f in "$kit"/components/*.stl; do
         admesh -e "$f" > "$work/admesh.txt"   # -e: check only, never repair
-        grep -qE "Number of parts\s*:\s*1\b" "$work/admesh.txt" || { cat "$work/admesh.txt"; exit 1; }
-        grep -qE "Degenerate facets\s*:\s*0\b" "$work/admesh.txt" || { cat "$work/admesh.txt"; exit 1; }
+        # (-e does not count parts; manifold-3d above checks each file is one closed solid.)
+        for line in "Total disconnected facets\s*:\s*0\s+0" "Degenerate facets\s*:\s*0\b" "Backwards edges\s*:\s*0\b"; do
+          grep -qE "$line" "$work/admesh.txt" || { echo "admesh -e $f: expected '$line'"; cat "$work/admesh.txt"; exit 1; }
+        done
       done
     fi ;;
   assemble)

@@ -116,7 +116,11 @@ struct ConnectorSearch {
   Connector connector;
   int candidates = 0;       // positions tried in the cap
   int rejected_2d = 0;      // mouth not inside the cap with min_wall to the loop
-  int rejected_3d = 0;      // too close to a component's surface
+  int rejected_3d = 0;      // too close to a component's surface, for the first of these reasons:
+  int rejected_socket_wall = 0;   // a socket wall within min_wall of a female (slot_a) part's surface
+  int rejected_socket_floor = 0;  // the socket floor within min_wall of a female part's surface
+  int rejected_male_base = 0;     // a male (slot_b) part thinner than min_wall under the prism's base
+  int rejected_prism = 0;         // the prism within min_wall of a male part's surface (it would poke out)
 };
 
 // Chooses the most central valid position (closest to the loop's area centroid) for the border.
@@ -193,30 +197,34 @@ inline Expected<ConnectorSearch> place_connector(const Eigen::MatrixXd& loop2d, 
       return true;
     };
     const Eigen::MatrixXd socket = c.ring(c.clearance), base = c.ring(0), top = c.ring(-c.bevel);
-    bool ok = true;
-    for (Eigen::Index i = 0; i < socket.rows() && ok; ++i) {
+    bool wall = true, floor = true, under = true, prism = true;
+    for (Eigen::Index i = 0; i < socket.rows() && wall && floor && under && prism; ++i) {
       const double hm = cap.height(mouth(i, 0), mouth(i, 1));
       const double hs = cap.height(socket(i, 0), socket(i, 1));
       const double zs = hm - c.mouth_chamfer;
-      for (int l = 0; l <= 3 && ok; ++l) {
+      for (int l = 0; l <= 3 && wall; ++l) {
         const double z = zs + (c.z_floor - zs) * l / 3.0;
-        ok = far_from(female, Eigen::Vector3d(socket(i, 0), socket(i, 1), z));
+        wall = far_from(female, Eigen::Vector3d(socket(i, 0), socket(i, 1), z));
       }
-      ok = ok && far_from(female, Eigen::Vector3d(0.5 * (socket(i, 0) + c.position.x()), 0.5 * (socket(i, 1) + c.position.y()), c.z_floor));
-      ok = ok && depth_ok(female, Eigen::Vector3d(socket(i, 0), socket(i, 1), hs), -Eigen::Vector3d::UnitZ(),
-                          hs - c.z_floor + o.min_wall);
+      floor = far_from(female, Eigen::Vector3d(0.5 * (socket(i, 0) + c.position.x()), 0.5 * (socket(i, 1) + c.position.y()), c.z_floor)) &&
+              depth_ok(female, Eigen::Vector3d(socket(i, 0), socket(i, 1), hs), -Eigen::Vector3d::UnitZ(),
+                       hs - c.z_floor + o.min_wall);
       const double hb = cap.height(base(i, 0), base(i, 1));
-      ok = ok && depth_ok(male, Eigen::Vector3d(base(i, 0), base(i, 1), hb), Eigen::Vector3d::UnitZ(), o.min_wall);
-      ok = ok && far_from(male, Eigen::Vector3d(base(i, 0), base(i, 1), c.z_top + c.bevel)) &&
-           far_from(male, Eigen::Vector3d(top(i, 0), top(i, 1), c.z_top));
+      under = depth_ok(male, Eigen::Vector3d(base(i, 0), base(i, 1), hb), Eigen::Vector3d::UnitZ(), o.min_wall);
+      prism = far_from(male, Eigen::Vector3d(base(i, 0), base(i, 1), c.z_top + c.bevel)) &&
+              far_from(male, Eigen::Vector3d(top(i, 0), top(i, 1), c.z_top));
     }
     const double hc = cap.height(c.position.x(), c.position.y());
-    ok = ok && far_from(female, Eigen::Vector3d(c.position.x(), c.position.y(), c.z_floor)) &&
-         depth_ok(female, Eigen::Vector3d(c.position.x(), c.position.y(), hc), -Eigen::Vector3d::UnitZ(),
-                  hc - c.z_floor + o.min_wall) &&
-         depth_ok(male, Eigen::Vector3d(c.position.x(), c.position.y(), hc), Eigen::Vector3d::UnitZ(), o.min_wall);
-    if (!ok) {
+    floor = floor && far_from(female, Eigen::Vector3d(c.position.x(), c.position.y(), c.z_floor)) &&
+            depth_ok(female, Eigen::Vector3d(c.position.x(), c.position.y(), hc), -Eigen::Vector3d::UnitZ(),
+                     hc - c.z_floor + o.min_wall);
+    under = under && depth_ok(male, Eigen::Vector3d(c.position.x(), c.position.y(), hc), Eigen::Vector3d::UnitZ(), o.min_wall);
+    if (!(wall && floor && under && prism)) {
       ++search.rejected_3d;
+      search.rejected_socket_wall += !wall;
+      search.rejected_socket_floor += wall && !floor;
+      search.rejected_male_base += wall && floor && !under;
+      search.rejected_prism += wall && floor && under && !prism;
       continue;
     }
     search.connector = c;
@@ -230,7 +238,11 @@ inline Expected<ConnectorSearch> place_connector(const Eigen::MatrixXd& loop2d, 
   return make_error(ErrorCode::Collection,
                     who + ": no valid connector position: " + std::to_string(search.rejected_3d) + " of " +
                         std::to_string(search.candidates) + " candidate positions fit the cap but leave less than min_wall " +
-                        std::to_string(o.min_wall) + " mm of material to a component's surface");
+                        std::to_string(o.min_wall) + " mm of material to a component's surface (socket wall " +
+                        std::to_string(search.rejected_socket_wall) + ", socket floor " +
+                        std::to_string(search.rejected_socket_floor) + ", under the prism " +
+                        std::to_string(search.rejected_male_base) + ", prism " + std::to_string(search.rejected_prism) +
+                        "; connector size " + std::to_string(o.size) + " mm, depth " + std::to_string(o.depth) + " mm)");
 }
 
 }  // namespace icomp

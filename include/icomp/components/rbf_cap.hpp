@@ -52,6 +52,7 @@ struct RbfCap {
   int bound_samples = 0;        // samples with at least one finite ray-cast bound
   int active_bounds = 0;        // bounds met with equality (within 1e-5 of the scale)
   bool constrained = false;     // the interior-point solve was needed
+  double margin = 0;            // the gap to the meshes that was kept (options.margin, or less where none fit)
 
   double height(double x, double y) const {
     const double px = x / scale, py = y / scale;
@@ -154,64 +155,76 @@ inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::v
   // Bounds from rays cast along ±z from the frame's plane (s, 0), against every mesh (§6).
   const int S = static_cast<int>(samples.rows());
   Eigen::MatrixXd G(S, n);
-  Eigen::VectorXd lower = Eigen::VectorXd::Constant(S, -INFINITY), upper = Eigen::VectorXd::Constant(S, INFINITY);
+  Eigen::VectorXd up = Eigen::VectorXd::Constant(S, INFINITY), down = Eigen::VectorXd::Constant(S, INFINITY);
   for (int s = 0; s < S; ++s) {
     G.row(s) = design_row(samples(s, 0), samples(s, 1));
     const Eigen::Vector3d origin(samples(s, 0), samples(s, 1), 0.0);
-    double up = INFINITY, down = INFINITY;
     for (const TriangleTree* tree : obstacles) {
-      if (const auto hit = tree->first_hit(origin, Eigen::Vector3d::UnitZ())) up = std::min(up, hit->t);
-      if (const auto hit = tree->first_hit(origin, -Eigen::Vector3d::UnitZ())) down = std::min(down, hit->t);
+      if (const auto hit = tree->first_hit(origin, Eigen::Vector3d::UnitZ())) up(s) = std::min(up(s), hit->t);
+      if (const auto hit = tree->first_hit(origin, -Eigen::Vector3d::UnitZ())) down(s) = std::min(down(s), hit->t);
     }
-    if (std::isinf(up) && std::isinf(down)) continue;
-    ++cap.bound_samples;
-    // Where the meshes leave less than two margins of room, keep the cap midway between them.
-    const double margin = std::min(options.margin, 0.25 * (up + down));
-    if (std::isfinite(up)) upper(s) = (up - margin) / cap.scale;
-    if (std::isfinite(down)) lower(s) = (margin - down) / cap.scale;
+    if (std::isfinite(up(s)) || std::isfinite(down(s))) ++cap.bound_samples;
   }
-  const double tol = 1e-9;
-  auto violated = [&](const Eigen::VectorXd& v, std::vector<char>& in_set) {
-    bool any = false;
-    const Eigen::VectorXd gx = G * v;
-    for (int s = 0; s < S; ++s)
-      if (!in_set[s] && (gx(s) < lower(s) - tol || gx(s) > upper(s) + tol)) in_set[s] = 1, any = true;
-    return any;
-  };
-  // Constraint generation: solve with the bounds violated so far until none is violated.
-  std::vector<char> working(S, 0);
-  while (violated(x, working)) {
-    cap.constrained = true;
-    std::vector<int> rows;
-    for (int s = 0; s < S; ++s)
-      if (working[s]) rows.push_back(s);
-    const int m = static_cast<int>(rows.size());
-    Eigen::MatrixXd Gw(m, n);
-    NlpProblem qp;
-    qp.num_variables = n;
-    qp.g_lower.resize(m);
-    qp.g_upper.resize(m);
-    for (int r = 0; r < m; ++r) {
-      Gw.row(r) = G.row(rows[r]);
-      qp.g_lower(r) = lower(rows[r]);
-      qp.g_upper(r) = upper(rows[r]);
+  const Eigen::VectorXd unconstrained = x;
+  Eigen::VectorXd lower(S), upper(S);
+  // Many meshes can leave a cap no room to keep the full margin everywhere at once; the margin
+  // then shrinks (to a quarter, then none) before the fit is given up.
+  for (const double wanted : {options.margin, 0.25 * options.margin, 0.0}) {
+    x = unconstrained;
+    cap.margin = wanted;
+    for (int s = 0; s < S; ++s) {
+      // Where the meshes leave less than two margins of room, keep the cap midway between them.
+      const double margin = std::min(wanted, 0.25 * (up(s) + down(s)));
+      upper(s) = std::isfinite(up(s)) ? (up(s) - margin) / cap.scale : INFINITY;
+      lower(s) = std::isfinite(down(s)) ? (margin - down(s)) / cap.scale : -INFINITY;
     }
-    const Eigen::SparseMatrix<double> Gs = Gw.sparseView(0.0, 0.0);
-    Eigen::SparseMatrix<double> Hs = Eigen::MatrixXd(H.triangularView<Eigen::Lower>()).sparseView(0.0, 0.0);
-    qp.objective = [&](const Eigen::VectorXd& v, double& f) { f = 0.5 * v.dot(H * v) + g.dot(v); return true; };
-    qp.gradient = [&](const Eigen::VectorXd& v, Eigen::VectorXd& grad) { grad = H * v + g; return true; };
-    qp.constraints = [&](const Eigen::VectorXd& v, Eigen::VectorXd& c) { c = Gw * v; return true; };
-    qp.jacobian = [&](const Eigen::VectorXd&, Eigen::SparseMatrix<double>& J) { J = Gs; return true; };
-    qp.hessian = [&](const Eigen::VectorXd&, double sigma, const Eigen::VectorXd&, Eigen::SparseMatrix<double>& Hl) {
-      Hl = sigma * Hs;
-      return true;
+    const double tol = 1e-9;
+    auto violated = [&](const Eigen::VectorXd& v, std::vector<char>& in_set) {
+      bool any = false;
+      const Eigen::VectorXd gx = G * v;
+      for (int s = 0; s < S; ++s)
+        if (!in_set[s] && (gx(s) < lower(s) - tol || gx(s) > upper(s) + tol)) in_set[s] = 1, any = true;
+      return any;
     };
-    ICOMP_TRY_ASSIGN(const NlpResult result, solve_interior_point(qp, x, options.solver));
-    if (result.status != SolverStatus::Optimal && !(result.constraint_violation < 1e-7))
-      return make_error(ErrorCode::Numerical, who + ": the cap's constrained fit failed (" +
-                                                  std::string(to_string(result.status)) + ": " + result.message +
+    // Constraint generation: solve with the bounds violated so far until none is violated.
+    std::vector<char> working(S, 0);
+    std::string failure;
+    while (failure.empty() && violated(x, working)) {
+      cap.constrained = true;
+      std::vector<int> rows;
+      for (int s = 0; s < S; ++s)
+        if (working[s]) rows.push_back(s);
+      const int m = static_cast<int>(rows.size());
+      Eigen::MatrixXd Gw(m, n);
+      NlpProblem qp;
+      qp.num_variables = n;
+      qp.g_lower.resize(m);
+      qp.g_upper.resize(m);
+      for (int r = 0; r < m; ++r) {
+        Gw.row(r) = G.row(rows[r]);
+        qp.g_lower(r) = lower(rows[r]);
+        qp.g_upper(r) = upper(rows[r]);
+      }
+      const Eigen::SparseMatrix<double> Gs = Gw.sparseView(0.0, 0.0);
+      Eigen::SparseMatrix<double> Hs = Eigen::MatrixXd(H.triangularView<Eigen::Lower>()).sparseView(0.0, 0.0);
+      qp.objective = [&](const Eigen::VectorXd& v, double& f) { f = 0.5 * v.dot(H * v) + g.dot(v); return true; };
+      qp.gradient = [&](const Eigen::VectorXd& v, Eigen::VectorXd& grad) { grad = H * v + g; return true; };
+      qp.constraints = [&](const Eigen::VectorXd& v, Eigen::VectorXd& c) { c = Gw * v; return true; };
+      qp.jacobian = [&](const Eigen::VectorXd&, Eigen::SparseMatrix<double>& J) { J = Gs; return true; };
+      qp.hessian = [&](const Eigen::VectorXd&, double sigma, const Eigen::VectorXd&, Eigen::SparseMatrix<double>& Hl) {
+        Hl = sigma * Hs;
+        return true;
+      };
+      ICOMP_TRY_ASSIGN(const NlpResult result, solve_interior_point(qp, x, options.solver));
+      if (result.status != SolverStatus::Optimal && !(result.constraint_violation < 1e-7))
+        failure = std::string(to_string(result.status)) + ": " + result.message;
+      else
+        x = result.x;
+    }
+    if (failure.empty()) break;
+    if (wanted == 0.0)
+      return make_error(ErrorCode::Numerical, who + ": the cap's constrained fit failed (" + failure +
                                                   "); the meshes leave no room for a cap between them");
-    x = result.x;
   }
   const Eigen::VectorXd gx = G * x;
   for (int s = 0; s < S; ++s)

@@ -11,6 +11,7 @@
 #include <array>
 #include <map>
 #include <numeric>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -82,6 +83,17 @@ inline Expected<Eigen::Matrix4d> checked_inverse(const Eigen::Matrix4d& F, const
 
 inline Eigen::MatrixXd transform_points(const Eigen::Matrix4d& T, const Eigen::MatrixXd& V) {
   return ((V * T.topLeftCorner<3, 3>().transpose()).rowwise() + T.topRightCorner<3, 1>().transpose()).eval();
+}
+
+// Every undirected edge of F as (smaller, larger) vertex id.
+inline std::set<std::pair<int, int>> edge_set(const Eigen::MatrixXi& F) {
+  std::set<std::pair<int, int>> edges;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, k), b = F(f, (k + 1) % 3);
+      edges.insert({std::min(a, b), std::max(a, b)});
+    }
+  return edges;
 }
 
 // Orients every face consistently with the seed (flood fill across shared edges).
@@ -252,28 +264,56 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const Component
       }
     }
     const int nh = rings.empty() ? 0 : static_cast<int>(rings[0].first.rows());
-    Eigen::MatrixXd P2(nb + nh + ns, 2);
-    P2.topRows(nb) = loops[k].leftCols(2);
-    if (nh) P2.middleRows(nb, nh) = rings[0].first;
-    for (int s = 0; s < ns; ++s) P2.row(nb + nh + s) = out.interior_points.row(s).head(2);
-    std::vector<int> outer(nb), hole(nh), steiner(ns);
+    std::vector<int> outer(nb), hole(nh);
     std::iota(outer.begin(), outer.end(), 0);
     std::iota(hole.begin(), hole.end(), nb);
-    std::iota(steiner.begin(), steiner.end(), nb + nh);
     std::vector<std::vector<int>> holes;
     if (nh) holes.push_back(hole);
-    ICOMP_TRY_ASSIGN(const Eigen::MatrixXi T, triangulate_domain(P2, outer, holes, steiner, cwho + " cap"));
+    // A cap edge between two loop vertices that are already joined by an edge of the component
+    // (where the loop turns around a single face) would give that edge four faces. Such a
+    // diagonal gets a point of its own at its midpoint, on the cap surface, and the domain is
+    // triangulated again; the point splits the edge, and no flip can bring the edge back.
+    const auto component_edges = seal_detail::edge_set(bc.mesh->F);
+    std::vector<Eigen::Vector2d> extra;
+    Eigen::MatrixXd P2;
+    Eigen::MatrixXi T;
+    for (int round = 0;; ++round) {
+      const int ne = static_cast<int>(extra.size());
+      P2.resize(nb + nh + ns + ne, 2);
+      P2.topRows(nb) = loops[k].leftCols(2);
+      if (nh) P2.middleRows(nb, nh) = rings[0].first;
+      for (int s = 0; s < ns; ++s) P2.row(nb + nh + s) = out.interior_points.row(s).head(2);
+      for (int e = 0; e < ne; ++e) P2.row(nb + nh + ns + e) = extra[e].transpose();
+      std::vector<int> steiner(ns + ne);
+      std::iota(steiner.begin(), steiner.end(), nb + nh);
+      ICOMP_TRY_ASSIGN(T, triangulate_domain(P2, outer, holes, steiner, cwho + " cap"));
+      const size_t before = extra.size();
+      for (Eigen::Index t = 0; t < T.rows(); ++t)
+        for (int c = 0; c < 3; ++c) {
+          const int i = T(t, c), j = T(t, (c + 1) % 3);
+          if (i >= nb || j >= nb || i > j || j == i + 1 || (i == 0 && j == nb - 1)) continue;
+          if (component_edges.count({std::min(bc.loop[i], bc.loop[j]), std::max(bc.loop[i], bc.loop[j])}))
+            extra.push_back(0.5 * (P2.row(i) + P2.row(j)).transpose());
+        }
+      if (extra.size() == before) break;
+      if (round == 8)
+        return make_error(ErrorCode::Numerical, cwho + ": the cap keeps joining loop vertices that are already "
+                                                       "joined by an edge of the component");
+    }
+    const int ne = static_cast<int>(extra.size());
 
-    // Local vertices: boundary, hole ring, interior points, further rings (border frame).
-    int nv = nb + nh + ns;
+    // Local vertices: boundary, hole ring, interior points, the diagonals' points, further rings
+    // (border frame).
+    int nv = nb + nh + ns + ne;
     for (size_t r = 1; r < rings.size(); ++r) nv += nh;
     Eigen::MatrixXd local(nv, 3);
     local.topRows(nb) = loops[k];
     for (int i = 0; i < nh; ++i) local.row(nb + i) << P2(nb + i, 0), P2(nb + i, 1), rings[0].second(i);
     for (int s = 0; s < ns; ++s) local.row(nb + nh + s) = out.interior_points.row(s);
+    for (int e = 0; e < ne; ++e) local.row(nb + nh + ns + e) << extra[e].x(), extra[e].y(), out.cap.height(extra[e].x(), extra[e].y());
     std::vector<std::array<int, 3>> faces;
     for (Eigen::Index t = 0; t < T.rows(); ++t) faces.push_back({T(t, 0), T(t, 1), T(t, 2)});
-    int ring_start = nb, next = nb + nh + ns;
+    int ring_start = nb, next = nb + nh + ns + ne;
     for (size_t r = 1; r < rings.size(); ++r) {
       for (int i = 0; i < nh; ++i) local.row(next + i) << rings[r].first(i, 0), rings[r].first(i, 1), rings[r].second(i);
       for (int i = 0; i < nh; ++i) {
@@ -312,6 +352,22 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const Component
     patch.V = transform_points(bc.frame, local.bottomRows(nv - nb));
     out.patches.push_back(std::move(patch));
   }
+  return out;
+}
+
+// The same border with its sides exchanged, so that seal_border puts the male prism on the old
+// slot_a and digs the socket into the old slot_b: the frame turned half a turn about x (z and y
+// change sign, no reflection), the common loop reversed so slot_a stays on its left. The patches
+// come out in component coordinates either way, so they are used as they are.
+inline BorderInput with_sides_exchanged(const BorderInput& in) {
+  BorderInput out = in;
+  std::swap(out.slot_a, out.slot_b);
+  Eigen::Matrix4d half_turn = Eigen::Matrix4d::Identity();
+  half_turn(1, 1) = half_turn(2, 2) = -1;
+  out.common_loop = in.common_loop.colwise().reverse();
+  out.common_loop.col(1) *= -1;
+  out.common_loop.col(2) *= -1;
+  for (BorderComponent& c : out.components) c.frame = c.frame * half_turn;
   return out;
 }
 

@@ -35,7 +35,9 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
     borders.push_back({{"name", b.name}, {"meshes", b.meshes}, {"E_dis_initial", b.E_dis_initial},
                        {"E_dis_final", b.E_dis_final}, {"contour_iterations", b.contour_iterations},
                        {"common_loop_vertices", b.common_loop_vertices},
-                       {"max_loop_mismatch_rel", b.max_loop_mismatch_rel}, {"has_connector", b.has_connector},
+                       {"max_loop_mismatch_rel", b.max_loop_mismatch_rel},
+                       {"seam_normal_angle_deg_before", b.seam_normal_angle_deg_before},
+                       {"seam_normal_angle_deg_after", b.seam_normal_angle_deg_after}, {"has_connector", b.has_connector},
                        {"connector_size_mm", b.connector_size_mm}, {"warnings", b.warnings}});
   for (const ComponentReport& c : r.components) {
     const int k = build.kit.component_index(c.mesh, c.slot);
