@@ -68,7 +68,15 @@ int run_assemble(const Args& args) {
     }
   }
   icomp::Expected<icomp::Mesh> chimera = icomp::assemble(*kit, pick);
-  icomp::Status written = chimera ? icomp::write_mesh(out, *chimera) : icomp::Status(chimera.error());
+  icomp::Status written = chimera ? icomp::Status() : icomp::Status(chimera.error());
+  if (chimera && icomp::extension_of(out) == ".glb") {
+    // One node per component, so viewers list and select the parts.
+    icomp::GlbWriteOptions glb;
+    glb.node_per_label = true;
+    written = icomp::write_glb(out, *chimera, glb);
+  } else if (chimera) {
+    written = icomp::write_mesh(out, *chimera);
+  }
   if (!written) {
     std::fprintf(stderr, "icomp assemble: %s\n", written.error().message.c_str());
     return 1;

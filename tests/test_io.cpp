@@ -1,6 +1,7 @@
 // Mesh and label readers and writers: round trips through every format, every malformed-input case
 // reports the file and the line or element, and the Labeled-PSB meshes load as closed manifolds.
 #include <doctest/doctest.h>
+#include <nlohmann/json.hpp>
 
 #include <dirent.h>
 
@@ -301,6 +302,35 @@ TEST_CASE("GLB round trip keeps positions to float precision, labels from primit
   CHECK((back->V - m.V).cwiseAbs().maxCoeff() < 3 * 1.2e-7);  // |x| <= 3, float32 rounding
   options.vertex_colors.resize(5, 3);
   CHECK(contains(error_of(write_glb_bytes(m, options)), "torus: vertex colours must be #V by 3 or 4"));
+}
+
+TEST_CASE("GLB with a node per label: one named node each, the same triangles and labels") {
+  const Mesh m = labelled_torus(12, 8);
+  GlbWriteOptions options;
+  options.node_per_label = true;
+  auto bytes = write_glb_bytes(m, options);
+  REQUIRE_MESSAGE(bytes, error_of(bytes));
+  // The JSON chunk: length at byte 12, text from byte 20.
+  uint32_t length = 0;
+  std::memcpy(&length, bytes->data() + 12, 4);
+  const nlohmann::json gltf = nlohmann::json::parse(bytes->substr(20, length));
+  REQUIRE(gltf["nodes"].size() == m.label_names.size());
+  REQUIRE(gltf["scenes"][0]["nodes"].size() == m.label_names.size());
+  for (size_t n = 0; n < m.label_names.size(); ++n) CHECK(gltf["nodes"][n]["name"] == m.label_names[n]);
+  auto back = read_mesh_bytes(*bytes, "t.glb");
+  REQUIRE_MESSAGE(back, error_of(back));
+  REQUIRE(back->num_faces() == m.num_faces());
+  CHECK(back->label_names == m.label_names);
+  // Per label, the same triangles (by corner positions) in the same order.
+  int f_back = 0;
+  for (int g = 0; g < static_cast<int>(m.label_names.size()); ++g)
+    for (int f = 0; f < m.num_faces(); ++f) {
+      if (m.labels(f) != g) continue;
+      CHECK(back->labels(f_back) == g);
+      for (int k = 0; k < 3; ++k)
+        CHECK((back->V.row(back->F(f_back, k)) - m.V.row(m.F(f, k))).cwiseAbs().maxCoeff() < 3 * 1.2e-7);
+      ++f_back;
+    }
 }
 
 TEST_CASE("an unlabelled mesh round-trips through GLB without inventing labels") {

@@ -96,6 +96,7 @@ struct BuildReport {
   double total_seconds = 0;
   double mm_per_unit = 1;       // print scale applied to the aligned collection
   double total_arap_energy = 0; // Σ_m w_m E_def^m
+  std::vector<std::string> warnings;  // the collection's parts the kit leaves out, and why
 };
 
 struct KitBuild {
@@ -280,12 +281,17 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   using clock = std::chrono::steady_clock;
   ICOMP_TRY(collection_status(collection));
   const auto run_start = clock::now();
-  const int num_meshes = static_cast<int>(collection.meshes.size());
-  const int num_borders = static_cast<int>(collection.borders.size());
   KitBuild out;
+  const int num_meshes = static_cast<int>(collection.meshes.size());
+  // A border without a single loop in any mesh (slots that touch in one mesh only, along an arc)
+  // has nothing to make common; it is left out, and the parts that meet there with it.
+  std::vector<Border> borders;
+  for (const Border& b : collection.borders)
+    if (b.num_loops() > 0) borders.push_back(b);
+    else out.report.warnings.push_back("border '" + b.name + "' is a loop in no mesh; left out (the parts meeting there are too)");
+  const int num_borders = static_cast<int>(borders.size());
   BuildReport& report = out.report;
   std::vector<Eigen::VectorXi> face_slot = collection.face_slot;
-  std::vector<Border> borders = collection.borders;
   std::vector<Topology> topology;
   for (const Mesh& m : collection.meshes) topology.push_back(build_topology(m));
   report.borders.resize(num_borders);
@@ -338,6 +344,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
         inputs.back().zone_faces = zones[b][m];
         which[b].push_back(m);
       }
+      if (inputs.size() < 2) return;  // nothing to make alike
       ContourOptions contour_options = options.contour;
       contour_options.border_name = borders[b].name;
       results[b] = optimize_border_contours(inputs, contour_options);
@@ -360,6 +367,11 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     }
     std::vector<Border> moved = borders;
     for (int b = 0; b < num_borders; ++b) {
+      if (which[b].size() < 2) {
+        report.borders[b].name = borders[b].name;
+        report.borders[b].meshes = static_cast<int>(which[b].size());
+        continue;
+      }
       if (!results[b]) return results[b].error();
       const BorderContours& result = *results[b];
       BorderReport& br = report.borders[b];
@@ -537,7 +549,9 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
         partition_index[m][b] = static_cast<int>(pb.size());
         pb.push_back({borders[b].name, borders[b].slot_a, borders[b].slot_b, borders[b].loops[m]});
       }
-    ICOMP_TRY_ASSIGN(parts[m], partition_mesh(scaled, face_slot[m], pb));
+    std::vector<std::string> skipped;
+    ICOMP_TRY_ASSIGN(parts[m], partition_mesh(scaled, face_slot[m], pb, &skipped));
+    for (const std::string& why : skipped) report.warnings.push_back(why + "; that component is left out of the kit");
   }
   auto component_of = [&](int m, int slot) -> int {
     for (size_t i = 0; i < parts[m].size(); ++i)
@@ -578,6 +592,10 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
           owners.push_back({m, c});
         }
       }
+    }
+    if (in.components.empty()) {
+      report.warnings.push_back("border '" + in.name + "': every component on it was left out; the kit has no such border");
+      continue;
     }
     ICOMP_TRY_ASSIGN(const SealedBorder sealed, seal_with_largest_connector(in, options, report.borders[b]));
     for (size_t i = 0; i < owners.size(); ++i) {

@@ -39,6 +39,7 @@
 #include <cstring>
 #include <limits>
 #include <map>
+#include <numeric>
 #include <sstream>
 #include <string>
 #include <string_view>
@@ -318,10 +319,12 @@ inline Expected<Mesh> read_gltf(const std::string& path) {
 
 struct GlbWriteOptions {
   Eigen::MatrixXd vertex_colors;  // #V by 3 (RGB) or 4 (RGBA) in [0, 1], written as COLOR_0; empty for none
+  bool node_per_label = false;    // each label its own node and mesh (e.g. one per assembled component)
 };
 
 // A GLB holding one mesh: float32 positions shared by one uint32-indexed primitive per label
-// (extras {"label": name}); faces come back grouped by label, each label's in their order.
+// (extras {"label": name}); faces come back grouped by label, each label's in their order. With
+// node_per_label every label is a node of its own (named by the label) with only its vertices.
 inline Expected<std::string> write_glb_bytes(const Mesh& mesh, const GlbWriteOptions& options = {}) {
   ICOMP_TRY(validate_mesh(mesh));
   const Eigen::MatrixXd& colors = options.vertex_colors;
@@ -351,41 +354,72 @@ inline Expected<std::string> write_glb_bytes(const Mesh& mesh, const GlbWriteOpt
     model.accessors.push_back(a);
     return static_cast<int>(model.accessors.size()) - 1;
   };
-  const size_t nv = static_cast<size_t>(mesh.V.rows());
-  std::vector<double> lo(3, std::numeric_limits<double>::infinity()), hi(3, -std::numeric_limits<double>::infinity());
-  for (size_t i = 0; i < nv; ++i)
-    for (int c = 0; c < 3; ++c) {
-      const float x = static_cast<float>(mesh.V(static_cast<Eigen::Index>(i), c));
-      io_detail::store_le_float(data, x);
-      lo[c] = std::min(lo[c], double(x));
-      hi[c] = std::max(hi[c], double(x));
-    }
-  const int position = add_accessor(add_view(0, TINYGLTF_TARGET_ARRAY_BUFFER), TINYGLTF_COMPONENT_TYPE_FLOAT,
-                                    TINYGLTF_TYPE_VEC3, nv);
-  model.accessors[static_cast<size_t>(position)].minValues = lo;
-  model.accessors[static_cast<size_t>(position)].maxValues = hi;
-  int color = -1;
-  if (colors.size()) {
+  // Positions (and colours) of the given vertices; returns the POSITION and COLOR_0 accessors.
+  auto add_vertices = [&](const std::vector<int>& vertices) {
+    std::vector<double> lo(3, std::numeric_limits<double>::infinity()), hi(3, -std::numeric_limits<double>::infinity());
     const size_t begin = data.size();
-    for (size_t i = 0; i < nv; ++i)
-      for (int c = 0; c < colors.cols(); ++c)
-        io_detail::store_le_float(data, static_cast<float>(std::min(1.0, std::max(0.0, colors(static_cast<Eigen::Index>(i), c)))));
-    color = add_accessor(add_view(begin, TINYGLTF_TARGET_ARRAY_BUFFER), TINYGLTF_COMPONENT_TYPE_FLOAT,
-                         colors.cols() == 3 ? TINYGLTF_TYPE_VEC3 : TINYGLTF_TYPE_VEC4, nv);
-  }
+    for (int v : vertices)
+      for (int c = 0; c < 3; ++c) {
+        const float x = static_cast<float>(mesh.V(v, c));
+        io_detail::store_le_float(data, x);
+        lo[c] = std::min(lo[c], double(x));
+        hi[c] = std::max(hi[c], double(x));
+      }
+    const int position = add_accessor(add_view(begin, TINYGLTF_TARGET_ARRAY_BUFFER), TINYGLTF_COMPONENT_TYPE_FLOAT,
+                                      TINYGLTF_TYPE_VEC3, vertices.size());
+    model.accessors[static_cast<size_t>(position)].minValues = lo;
+    model.accessors[static_cast<size_t>(position)].maxValues = hi;
+    int color = -1;
+    if (colors.size()) {
+      const size_t cbegin = data.size();
+      for (int v : vertices)
+        for (int c = 0; c < colors.cols(); ++c)
+          io_detail::store_le_float(data, static_cast<float>(std::min(1.0, std::max(0.0, colors(v, c)))));
+      color = add_accessor(add_view(cbegin, TINYGLTF_TARGET_ARRAY_BUFFER), TINYGLTF_COMPONENT_TYPE_FLOAT,
+                           colors.cols() == 3 ? TINYGLTF_TYPE_VEC3 : TINYGLTF_TYPE_VEC4, vertices.size());
+    }
+    return std::pair<int, int>{position, color};
+  };
+  auto add_node = [&](tinygltf::Mesh m) {
+    tinygltf::Node node;
+    node.mesh = static_cast<int>(model.meshes.size());
+    node.name = m.name;
+    model.meshes.push_back(std::move(m));
+    model.nodes.push_back(std::move(node));
+  };
+  const int groups = mesh.has_labels() ? static_cast<int>(mesh.label_names.size()) : 1;
+  std::vector<int> all(static_cast<size_t>(mesh.V.rows()));
+  std::iota(all.begin(), all.end(), 0);
+  std::pair<int, int> shared{-1, -1};
+  if (!options.node_per_label || !mesh.has_labels()) shared = add_vertices(all);
   tinygltf::Mesh out;
   out.name = mesh.name;
-  const int groups = mesh.has_labels() ? static_cast<int>(mesh.label_names.size()) : 1;
+  std::vector<int> local(static_cast<size_t>(mesh.V.rows()), -1);
   for (int g = 0; g < groups; ++g) {
+    std::pair<int, int> attributes = shared;
+    std::vector<int> used;
+    if (shared.first < 0) {  // this label's own vertices, in first-use order
+      std::fill(local.begin(), local.end(), -1);
+      for (Eigen::Index f = 0; f < mesh.F.rows(); ++f)
+        if (mesh.labels(f) == g)
+          for (int k = 0; k < 3; ++k)
+            if (local[mesh.F(f, k)] < 0) {
+              local[mesh.F(f, k)] = static_cast<int>(used.size());
+              used.push_back(mesh.F(f, k));
+            }
+      if (used.empty()) continue;
+      attributes = add_vertices(used);
+    }
     const size_t begin = data.size();
     for (Eigen::Index f = 0; f < mesh.F.rows(); ++f)
       if (!mesh.has_labels() || mesh.labels(f) == g)
-        for (int k = 0; k < 3; ++k) io_detail::store_le32(data, static_cast<uint32_t>(mesh.F(f, k)));
+        for (int k = 0; k < 3; ++k)
+          io_detail::store_le32(data, static_cast<uint32_t>(shared.first < 0 ? local[mesh.F(f, k)] : mesh.F(f, k)));
     if (data.size() == begin) continue;  // glTF forbids empty accessors
     tinygltf::Primitive primitive;
     primitive.mode = TINYGLTF_MODE_TRIANGLES;
-    primitive.attributes["POSITION"] = position;
-    if (color >= 0) primitive.attributes["COLOR_0"] = color;
+    primitive.attributes["POSITION"] = attributes.first;
+    if (attributes.second >= 0) primitive.attributes["COLOR_0"] = attributes.second;
     primitive.indices = add_accessor(add_view(begin, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
                                      TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, (data.size() - begin) / 4);
     if (mesh.has_labels()) {
@@ -393,18 +427,21 @@ inline Expected<std::string> write_glb_bytes(const Mesh& mesh, const GlbWriteOpt
       extras["label"] = tinygltf::Value(mesh.label_names[static_cast<size_t>(g)]);
       primitive.extras = tinygltf::Value(std::move(extras));
     }
-    out.primitives.push_back(std::move(primitive));
+    if (shared.first < 0) {
+      tinygltf::Mesh part;
+      part.name = mesh.label_names[static_cast<size_t>(g)];
+      part.primitives.push_back(std::move(primitive));
+      add_node(std::move(part));
+    } else {
+      out.primitives.push_back(std::move(primitive));
+    }
   }
-  model.meshes.push_back(std::move(out));
+  if (shared.first >= 0) add_node(std::move(out));
   tinygltf::Buffer buffer;
   buffer.data.assign(data.begin(), data.end());
   model.buffers.push_back(std::move(buffer));
-  tinygltf::Node node;
-  node.mesh = 0;
-  node.name = mesh.name;
-  model.nodes.push_back(std::move(node));
   tinygltf::Scene scene;
-  scene.nodes.push_back(0);
+  for (size_t n = 0; n < model.nodes.size(); ++n) scene.nodes.push_back(static_cast<int>(n));
   model.scenes.push_back(std::move(scene));
   model.defaultScene = 0;
   std::ostringstream stream;

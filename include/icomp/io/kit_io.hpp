@@ -48,7 +48,7 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
   for (const StageReport& s : r.stages) stages.push_back({{"name", s.name}, {"seconds", s.seconds}});
   json out = {{"meshes", meshes}, {"borders", borders}, {"components", components}, {"stages", stages},
               {"total_seconds", r.total_seconds}, {"mm_per_unit", r.mm_per_unit},
-              {"total_arap_energy", r.total_arap_energy},
+              {"total_arap_energy", r.total_arap_energy}, {"warnings", r.warnings},
               {"combinations", static_cast<double>(count_combinations(build.kit))}};
   if (peak_memory_mb >= 0) out["peak_memory_mb"] = peak_memory_mb;
   return out;
