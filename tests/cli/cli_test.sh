@@ -67,13 +67,41 @@ case "$case_name" in
       done
     fi ;;
   assemble)
+    rm -f "$work/chimera.glb" "$work/chimera.stl"
     "$icomp" assemble "$kit" --random 3 --out "$work/chimera.glb"
+    # One node per component: as many nodes as the kit has slots (every slot of the example is filled).
+    node -e '
+      const fs = require("fs"); const b = fs.readFileSync(process.argv[1]);
+      const gltf = JSON.parse(b.subarray(20, 20 + b.readUInt32LE(12)).toString());
+      const kit = JSON.parse(fs.readFileSync(process.argv[2] + "/kit.json"));
+      if (gltf.nodes.length !== kit.slots.length) throw new Error(gltf.nodes.length + " nodes for " + kit.slots.length + " slots");
+      for (const n of gltf.nodes) if (!kit.slots.some(s => s.name === n.name)) throw new Error("node " + n.name + " is no slot");
+      console.log("chimera.glb: " + gltf.nodes.length + " nodes");' "$work/chimera.glb" "$kit"
     node -e 'const v=require(process.argv[2]);v.validateBytes(new Uint8Array(require("fs").readFileSync(process.argv[1])),{format:"glb"}).then(r=>{if(r.issues.numErrors)throw new Error(JSON.stringify(r.issues.messages));console.log("chimera.glb: 0 errors")})' "$work/chimera.glb" "$src/node_modules/gltf-validator"
     slot=$(node -e 'const k=JSON.parse(require("fs").readFileSync(process.argv[1]+"/kit.json"));console.log(k.slots[0].name)' "$kit")
     expect_exit 1 "$icomp" assemble "$kit" --pick "$slot=nosuchmesh" --out "$work/bad.stl"
     grep -q nosuchmesh "$work/last.err"
     expect_exit 1 "$icomp" assemble "$kit" --random 3 --out "$work/chimera.glb"   # exists: refused
     "$icomp" assemble "$kit" --random 4 --out "$work/chimera.stl" ;;
+  fourleg)
+    # The 13 FourLeg animals of ../shared/data, end to end, every component checked.
+    data="$src/../shared/data/lpsb/FourLeg"
+    [ -d "$data" ] || { echo "skipped: no ../shared/data"; exit 0; }
+    rm -rf "$work/fourleg"
+    "$icomp" build "$data" --out "$work/fourleg"
+    node -e '
+      const r = JSON.parse(require("fs").readFileSync(process.argv[1] + "/report.json"));
+      if (r.components.length !== 13 * 8) throw new Error(r.components.length + " components, expected 104");
+      for (const b of r.borders) if (!(b.max_loop_mismatch_rel <= 1e-6)) throw new Error(b.name + " mismatch " + b.max_loop_mismatch_rel);
+      for (const b of r.borders) if (!(b.seam_normal_angle_deg_after < b.seam_normal_angle_deg_before)) throw new Error(b.name + ": C1 did not lower the seam angle");
+      for (const c of r.components) if (!c.watertight) throw new Error(c.id + " not watertight");' "$work/fourleg"
+    node "$src/tests/node/check_components.mjs" --genus 0 "$work/fourleg/components"
+    for f in "$work/fourleg"/components/*.stl; do
+      admesh -e "$f" > "$work/admesh.txt"
+      for line in "Total disconnected facets\s*:\s*0\s+0" "Degenerate facets\s*:\s*0\b" "Backwards edges\s*:\s*0\b"; do
+        grep -qE "$line" "$work/admesh.txt" || { echo "admesh -e $f: expected '$line'"; cat "$work/admesh.txt"; exit 1; }
+      done
+    done ;;
   *) echo "unknown case $case_name"; exit 2 ;;
 esac
 echo "cli.$case_name: ok"
