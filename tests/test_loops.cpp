@@ -2,10 +2,13 @@
 // loop's starting vertex, local optimality against a direct search, and input errors.
 #include <doctest/doctest.h>
 
+#include <array>
 #include <cmath>
 #include <vector>
 
+#include "icomp/core/topology.hpp"
 #include "icomp/loops/common_loop.hpp"
+#include "icomp/loops/loop_refinement.hpp"
 
 using namespace icomp;
 
@@ -256,4 +259,102 @@ TEST_CASE("common loop input errors name the offending loop") {
   const auto small = initial_common_loop({good, good}, options);
   REQUIRE_FALSE(small);
   CHECK(small.error().message.find("too small") != std::string::npos);
+}
+
+// A closed tube (rings of `ring` vertices at z = 0..rings-1, capped by two poles); faces below z = 1
+// are slot 0. The loop is ring 1, counter-clockwise seen from +z.
+static Mesh ring_tube(int ring, int rings, Eigen::VectorXi& face_slot, std::vector<int>& loop) {
+  Mesh m;
+  m.name = "tube";
+  m.V.resize(ring * rings + 2, 3);
+  for (int k = 0; k < rings; ++k)
+    for (int j = 0; j < ring; ++j)
+      m.V.row(k * ring + j) << std::cos(2 * M_PI * j / ring), std::sin(2 * M_PI * j / ring), k;
+  const int bottom = ring * rings, top = bottom + 1;
+  m.V.row(bottom) << 0, 0, -1;
+  m.V.row(top) << 0, 0, rings;
+  std::vector<std::array<int, 4>> faces;
+  for (int j = 0; j < ring; ++j) {
+    const int j1 = (j + 1) % ring;
+    faces.push_back({bottom, j1, j, 0});
+    for (int k = 0; k + 1 < rings; ++k) {
+      const int a = k * ring + j, b = k * ring + j1, c = (k + 1) * ring + j1, d = (k + 1) * ring + j;
+      faces.push_back({a, b, c, k < 1 ? 0 : 1});
+      faces.push_back({a, c, d, k < 1 ? 0 : 1});
+    }
+    faces.push_back({top, (rings - 1) * ring + j, (rings - 1) * ring + j1, 1});
+  }
+  m.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  face_slot.resize(static_cast<Eigen::Index>(faces.size()));
+  for (size_t f = 0; f < faces.size(); ++f) {
+    m.F.row(f) << faces[f][0], faces[f][1], faces[f][2];
+    face_slot(f) = faces[f][3];
+  }
+  for (int j = 0; j < ring; ++j) loop.push_back(ring + j);
+  return m;
+}
+
+TEST_CASE("loop refinement puts every common-loop vertex on the loop and keeps the mesh a closed manifold") {
+  Eigen::VectorXi face_slot;
+  std::vector<int> loop;
+  Mesh mesh = ring_tube(8, 3, face_slot, loop);
+  const int nv = mesh.num_vertices(), nf = mesh.num_faces();
+  // K = 20 common-loop vertices; loop vertex i sits at u = 2.5 i (+0.3 at vertex 0's successor's
+  // side), so between consecutive loop vertices lie 2 or 3 common-loop vertices.
+  const int K = 20;
+  LoopBinding binding;
+  binding.vertices = loop;
+  for (int i = 0; i < 8; ++i) {
+    const double u = 2.5 * i + 0.25;
+    binding.segment.push_back(static_cast<int>(std::floor(u)));
+    binding.alpha.push_back(1.0 - (u - std::floor(u)));
+  }
+  Eigen::VectorXd weights = Eigen::VectorXd::LinSpaced(nv, 1.0, 2.0);
+  auto added = refine_loop_at_common_vertices(mesh, face_slot, weights, binding, K);
+  REQUIRE_MESSAGE(added, added.error().message);
+  CHECK(*added == K);  // none of the 20 integer positions coincides with a loop vertex
+  CHECK(mesh.num_vertices() == nv + K);
+  CHECK(mesh.num_faces() == nf + 2 * K);
+  CHECK(face_slot.size() == mesh.num_faces());
+  CHECK(weights.size() == mesh.num_vertices());
+  REQUIRE(binding.vertices.size() == 8 + static_cast<size_t>(K));
+  // Each common-loop vertex appears once, bound exactly (α = 1), in increasing cyclic order.
+  std::vector<int> exact;
+  for (size_t i = 0; i < binding.vertices.size(); ++i)
+    if (binding.alpha[i] == 1.0) exact.push_back(binding.segment[i]);
+  REQUIRE(exact.size() == static_cast<size_t>(K));
+  for (int k = 0; k < K; ++k) CHECK(exact[k] == (k + 1) % K);
+  // New vertices lie on the ring (the loop edges' chords), the mesh is still closed and manifold,
+  // and the loop still separates slot 0 from slot 1 with every loop edge a mesh edge.
+  const ManifoldReport r = check_manifold(mesh, build_topology(mesh));
+  CHECK(r.non_manifold_edges.empty());
+  CHECK(r.boundary_edges.empty());
+  CHECK(r.non_manifold_vertices.empty());
+  CHECK(r.inconsistent_edges.empty());
+  CHECK(r.degenerate_faces.empty());
+  CHECK(r.euler_characteristic == 2);
+  for (size_t i = 0; i < binding.vertices.size(); ++i) {
+    const int a = binding.vertices[i], b = binding.vertices[(i + 1) % binding.vertices.size()];
+    CHECK(std::abs(mesh.V(a, 2) - 1.0) < 1e-12);
+    int slots_seen = 0;
+    for (int f = 0; f < mesh.num_faces(); ++f)
+      for (int k = 0; k < 3; ++k)
+        if ((mesh.F(f, k) == a && mesh.F(f, (k + 1) % 3) == b) || (mesh.F(f, k) == b && mesh.F(f, (k + 1) % 3) == a))
+          slots_seen |= 1 << face_slot(f);
+    CHECK(slots_seen == 3);
+  }
+}
+
+TEST_CASE("loop refinement leaves a binding that does not go once around the common loop untouched") {
+  Eigen::VectorXi face_slot;
+  std::vector<int> loop;
+  Mesh mesh = ring_tube(8, 3, face_slot, loop);
+  LoopBinding binding;
+  binding.vertices = loop;
+  for (int i = 0; i < 8; ++i) binding.segment.push_back(i % 4), binding.alpha.push_back(1.0);  // twice around K = 8
+  Eigen::VectorXd none;
+  auto added = refine_loop_at_common_vertices(mesh, face_slot, none, binding, 8);
+  REQUIRE(added);
+  CHECK(*added == 0);
+  CHECK(binding.vertices == loop);
 }

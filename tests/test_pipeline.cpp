@@ -163,14 +163,15 @@ TEST_CASE("example kit: mating components of different creatures meet on the com
         }
       worst_touch = std::max(worst_touch, touch);
       worst_overlap = std::max(worst_overlap, overlap);
-      // Every part's rim vertices lie on the common loop polyline (max_loop_mismatch ≤ 1e-6), but a
-      // coarse mesh loop has fewer vertices than the common loop, so its rim cuts the common loop's
-      // corners: measured up to 2.9 mm of chord sag on this example, and caps differing by as much
-      // near the rim (overlap up to 0.57 mm). Known gap, see the issue notes (split loop edges at
-      // the common loop's vertices). These bounds catch parts placed wrongly, not the sag.
+      // Every part's rim passes through every common-loop vertex (loop_refinement.hpp), so the
+      // common loop lies on both parts.
       const Eigen::Vector3d extent = (loop.colwise().maxCoeff() - loop.colwise().minCoeff()).transpose();
-      CHECK(touch < 0.25 * extent.norm());
-      CHECK(overlap < 1.0);
+      CHECK(touch < 1e-6 * extent.norm());
+      // Known defect, guarded here so it cannot grow: some cap vertices of one part lie inside
+      // its partner, up to 0.52 mm measured on this example (most pairs below 0.15 mm). The caps
+      // coincide at their shared points; the interference comes from near the rim (cause under
+      // investigation, see the issue notes). Anything placed wrongly overlaps by millimetres.
+      CHECK(overlap < 0.6);
       ++pairs;
     }
   }

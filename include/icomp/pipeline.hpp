@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <numeric>
 #include <set>
 #include <string>
 #include <thread>
@@ -33,6 +34,7 @@
 #include "icomp/deform/rotation_fit.hpp"
 #include "icomp/loops/common_loop.hpp"
 #include "icomp/loops/loop_correspondence.hpp"
+#include "icomp/loops/loop_refinement.hpp"
 #include "icomp/spatial/geodesic.hpp"
 
 namespace icomp {
@@ -41,6 +43,7 @@ struct BuildOptions {
   ContourOptions contour;             // §4; contour.optimize = false keeps the semantic borders
   CommonLoopOptions common_loop;      // §5.1
   JointRefinementOptions refinement;  // §5.2
+  bool refine_loops = true;           // insert every common-loop vertex into every loop (loop_refinement.hpp)
   bool c1_continuity = true;          // §7.1: matching normals across every seam after §5.2
   C1Options c1;
   ComponentsOptions components;       // §6 caps and connectors (millimetres)
@@ -68,6 +71,7 @@ struct BorderReport {
   double E_dis_initial = 0, E_dis_final = 0;  // §4 objective before and after (snapped loops)
   int contour_iterations = 0;
   int common_loop_vertices = 0;
+  int loop_vertices_inserted = 0;             // mesh vertices added so every loop passes every common-loop vertex
   double max_loop_mismatch_rel = 0;           // §5.2 interchangeability, relative to the bbox diagonal
   double seam_normal_angle_deg_before = 0;    // §7.1: mean angle between the two sides' normals across
   double seam_normal_angle_deg_after = 0;     //   the seam, over all pairs of meshes (after = before without C1)
@@ -216,6 +220,33 @@ inline Eigen::VectorXd vertex_distortion(const Eigen::MatrixXd& rest, const Eige
   }
   for (int i = 0; i < nv; ++i) out(i) = rest_energy(i) > 0 ? out(i) / rest_energy(i) : 0.0;
   return out;
+}
+
+// A height-field cap needs the common loop to project to a simple polygon on the border frame's
+// xy-plane. The §5.1 frame's least-squares plane can fold a saddle-shaped loop; the plane of the
+// loop's vector area (½ Σ p_i × p_i+1) keeps the largest projected area and rarely does. When
+// the projection folds, the border frame is turned (minimal rotation, +z kept on slot_b's side)
+// to that plane; the frames and the loop change together, so the kit stays consistent.
+inline void face_cap_plane_to_vector_area(BorderInput& in) {
+  const Eigen::MatrixXd& L = in.common_loop;
+  std::vector<int> idx(static_cast<size_t>(L.rows()));
+  std::iota(idx.begin(), idx.end(), 0);
+  if (!planar::self_crossing(L, idx)) return;
+  const Eigen::Vector3d centroid = L.colwise().mean().transpose();
+  Eigen::Vector3d area = Eigen::Vector3d::Zero();
+  for (Eigen::Index i = 0; i < L.rows(); ++i) {
+    const Eigen::Vector3d p = L.row(i).transpose() - centroid, q = L.row((i + 1) % L.rows()).transpose() - centroid;
+    area += p.cross(q);
+  }
+  if (!(area.norm() > 0)) return;
+  // The collection's loops run clockwise seen from +z, so their vector area points along −z.
+  const Eigen::Vector3d normal = -area.normalized();
+  if (normal.z() <= 0) return;
+  const Eigen::Matrix3d R = Eigen::Quaterniond::FromTwoVectors(normal, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  in.common_loop = (L * R.transpose()).eval();
+  Eigen::Matrix4d back = Eigen::Matrix4d::Identity();
+  back.topLeftCorner<3, 3>() = R.transpose();
+  for (BorderComponent& c : in.components) c.frame = c.frame * back;
 }
 
 // Seals one border with the largest connector that fits, trying both ways round: the paper's
@@ -459,22 +490,37 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   }
   report.stages.push_back({"common loops", seconds_since(stage_start)});
 
+  // Painted §7.3 weights, one per vertex of the input mesh.
+  std::vector<Mesh> meshes = collection.meshes;
+  std::vector<Eigen::VectorXd> painted(num_meshes);
+  for (int m = 0; m < num_meshes; ++m) {
+    const auto weights = options.vertex_weights.find(stem(meshes[m].name));
+    if (weights == options.vertex_weights.end()) continue;
+    if (weights->second.size() != meshes[m].V.rows())
+      return make_error(ErrorCode::InvalidArgument, meshes[m].name + ": " + std::to_string(weights->second.size()) +
+                                                        " painted weights for " + std::to_string(meshes[m].V.rows()) + " vertices");
+    painted[m] = weights->second;
+  }
+  // Every loop through every vertex of its common loop, so all rims of a border trace the same
+  // polyline (loop_refinement.hpp); the meshes gain those vertices.
+  if (options.refine_loops)
+    for (LoopBinding& binding : bindings) {
+      ICOMP_TRY_ASSIGN(const int added,
+                       refine_loop_at_common_vertices(meshes[binding.mesh], face_slot[binding.mesh], painted[binding.mesh],
+                                                      binding, static_cast<int>(common_loops[binding.border].rows())));
+      borders[binding.border].loops[binding.mesh] = binding.vertices;
+      report.borders[binding.border].loop_vertices_inserted += added;
+    }
+
   // §5.2 (+ §7.3 weights): refine all common loops and deform every mesh jointly.
   stage_start = clock::now();
   std::vector<JointMesh> joint(num_meshes);
   for (int m = 0; m < num_meshes; ++m) {
-    joint[m].name = collection.meshes[m].name;
-    joint[m].V = collection.meshes[m].V;
-    joint[m].F = collection.meshes[m].F;
+    joint[m].name = meshes[m].name;
+    joint[m].V = meshes[m].V;
+    joint[m].F = meshes[m].F;
     joint[m].weight = m < static_cast<int>(collection.weights.size()) ? collection.weights[m] : 1.0;
-    const auto painted = options.vertex_weights.find(stem(collection.meshes[m].name));
-    if (painted != options.vertex_weights.end()) {
-      if (painted->second.size() != collection.meshes[m].V.rows())
-        return make_error(ErrorCode::InvalidArgument,
-                          collection.meshes[m].name + ": " + std::to_string(painted->second.size()) +
-                              " painted weights for " + std::to_string(collection.meshes[m].V.rows()) + " vertices");
-      joint[m].vertex_weights = painted->second;
-    }
+    joint[m].vertex_weights = painted[m];
   }
   ICOMP_TRY(progress.report("refinement", 0.0));
   ICOMP_TRY_ASSIGN(JointRefinementResult refined,
@@ -503,18 +549,18 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   for (int m = 0; m < num_meshes; ++m) {
     MeshReport mr;
     mr.name = stem(collection.meshes[m].name);
-    mr.vertices = collection.meshes[m].num_vertices();
-    mr.faces = collection.meshes[m].num_faces();
+    mr.vertices = meshes[m].num_vertices();
+    mr.faces = meshes[m].num_faces();
     mr.arap_energy = refined.mesh_energy[m];
     // Displacements of the final shape (after §7.1 too), relative to the rest bbox diagonal.
-    const Eigen::VectorXd moved = (refined.V[m] - collection.meshes[m].V).rowwise().norm();
-    const double diagonal = bounding_box_diagonal(collection.meshes[m].V);
+    const Eigen::VectorXd moved = (refined.V[m] - meshes[m].V).rowwise().norm();
+    const double diagonal = bounding_box_diagonal(meshes[m].V);
     mr.max_displacement_rel = moved.size() ? moved.maxCoeff() / diagonal : 0.0;
     mr.mean_displacement_rel = moved.size() ? moved.mean() / diagonal : 0.0;
     report.meshes.push_back(mr);
-    Mesh deformed = collection.meshes[m];
+    Mesh deformed = meshes[m];
     deformed.V = refined.V[m];
-    out.distortion.push_back(vertex_distortion(collection.meshes[m].V, deformed.V, deformed.F));
+    out.distortion.push_back(vertex_distortion(meshes[m].V, deformed.V, deformed.F));
     out.deformed.push_back(std::move(deformed));
   }
   report.total_arap_energy = refined.energy;
@@ -597,6 +643,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       report.warnings.push_back("border '" + in.name + "': every component on it was left out; the kit has no such border");
       continue;
     }
+    face_cap_plane_to_vector_area(in);
     ICOMP_TRY_ASSIGN(const SealedBorder sealed, seal_with_largest_connector(in, options, report.borders[b]));
     for (size_t i = 0; i < owners.size(); ++i) {
       const auto [m, c] = owners[i];
