@@ -164,9 +164,10 @@ TEST_CASE("example kit: mating components of different creatures meet on the com
       worst_touch = std::max(worst_touch, touch);
       worst_overlap = std::max(worst_overlap, overlap);
       // Every part's rim passes through every common-loop vertex (loop_refinement.hpp), so the
-      // common loop lies on both parts.
+      // common loop lies on both parts (a common-loop vertex within 1e-3 of a loop edge's end is
+      // not inserted, which leaves at most ~1e-4 of the loop's size).
       const Eigen::Vector3d extent = (loop.colwise().maxCoeff() - loop.colwise().minCoeff()).transpose();
-      CHECK(touch < 1e-6 * extent.norm());
+      CHECK(touch < 1e-4 * extent.norm());
       // Known defect, guarded here so it cannot grow: some cap vertices of one part lie inside
       // its partner, up to 0.52 mm measured on this example (most pairs below 0.15 mm). The caps
       // coincide at their shared points; the interference comes from near the rim (cause under
