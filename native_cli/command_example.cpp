@@ -3,6 +3,8 @@
 #include <sys/stat.h>
 
 #include <cstdio>
+#include <filesystem>
+#include <system_error>
 #include <cstdlib>
 #include <string>
 #include <vector>
@@ -77,8 +79,11 @@ int run_example(const Args& args) {
     std::fprintf(stderr, "icomp example: %s\n", files.error().message.c_str());
     return 1;
   }
-  if (!exists(dir) && ::mkdir(dir.c_str(), 0755) != 0) {
-    std::fprintf(stderr, "icomp example: cannot create folder %s\n", dir.c_str());
+  std::error_code created;
+  std::filesystem::create_directories(dir, created);  // parents too: `icomp example out/creatures`
+  if (created || !std::filesystem::is_directory(dir)) {
+    std::fprintf(stderr, "icomp example: cannot create folder %s%s%s\n", dir.c_str(), created ? ": " : "",
+                 created ? created.message().c_str() : "");
     return 1;
   }
   std::vector<std::string> existing;

@@ -19,7 +19,10 @@ case "$case_name" in
     "$icomp" example "$example" --count 4
     expect_exit 1 "$icomp" example "$example" --count 4        # refuses to overwrite
     grep -q "already holds" "$work/last.err"
-    "$icomp" inspect "$example" ;;
+    "$icomp" inspect "$example"
+    rm -rf "$work/nested"
+    "$icomp" example "$work/nested/deeper/creatures" --count 2    # missing parents are created
+    [ -s "$work/nested/deeper/creatures/collection.json" ] ;;
   usage)
     expect_exit 2 "$icomp"
     expect_exit 2 "$icomp" frobnicate
