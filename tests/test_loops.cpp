@@ -8,6 +8,7 @@
 
 #include "icomp/core/topology.hpp"
 #include "icomp/loops/common_loop.hpp"
+#include "icomp/loops/loop_correspondence.hpp"
 #include "icomp/loops/loop_refinement.hpp"
 
 using namespace icomp;
@@ -259,6 +260,44 @@ TEST_CASE("common loop input errors name the offending loop") {
   const auto small = initial_common_loop({good, good}, options);
   REQUIRE_FALSE(small);
   CHECK(small.error().message.find("too small") != std::string::npos);
+}
+
+TEST_CASE("loop correspondence: a vertex on a common-loop parameter, off by rounding, still finds its pair") {
+  // Unit square loop (arclength parameters 0, 0.25, 0.5, 0.75) and K = 4 parameters exactly on
+  // the vertices but one ulp off either way, as a clamp to a segment end leaves them.
+  Eigen::MatrixXd square(4, 3);
+  square << 0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0;
+  for (const double nudge : {-1.0, 0.0, 1.0}) {
+    Eigen::VectorXd t(4);
+    for (int k = 0; k < 4; ++k) t[k] = std::nextafter(0.25 * k, 0.25 * k + nudge);
+    if (t[0] < 0) t[0] += 1;  // parameters live in [0, 1)
+    const auto c = correspond_by_arclength(square, t, "square");
+    REQUIRE(c);
+    for (int i = 0; i < 4; ++i) {
+      // Vertex i is common vertex i (weight 1 on k = i) or the end of gap i - 1 (weight 0 on k = i - 1).
+      const bool own = c->segment[i] == i && std::abs(c->alpha[i] - 1) < 1e-12;
+      const bool previous_end = c->segment[i] == (i + 3) % 4 && std::abs(c->alpha[i]) < 1e-12;
+      CHECK_MESSAGE((own || previous_end), "vertex " << i << " nudge " << nudge << ": k " << c->segment[i] << " alpha " << c->alpha[i]);
+    }
+  }
+  // A midpoint: halfway along the first gap.
+  Eigen::MatrixXd octagon(8, 3);
+  for (int j = 0; j < 4; ++j) {
+    octagon.row(2 * j) = square.row(j);
+    octagon.row(2 * j + 1) = (square.row(j) + square.row((j + 1) % 4)) / 2;
+  }
+  Eigen::VectorXd t(4);
+  t << 0, 0.25, 0.5, 0.75;
+  const auto mid = correspond_by_arclength(octagon, t, "octagon");
+  REQUIRE(mid);
+  CHECK(mid->segment[1] == 0);
+  CHECK(mid->alpha[1] == doctest::Approx(0.5));
+  // Parameters out of cyclic order (two turns) are refused, naming the loop.
+  t << 0, 0.75, 0.5, 0.25;
+  const auto bad = correspond_by_arclength(square, t, "mesh a, border b");
+  REQUIRE_FALSE(bad);
+  CHECK(bad.error().message.find("mesh a, border b") != std::string::npos);
+  CHECK(bad.error().message.find("not increasing") != std::string::npos);
 }
 
 // A closed tube (rings of `ring` vertices at z = 0..rings-1, capped by two poles); faces below z = 1

@@ -472,6 +472,9 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     auto solved = initial_common_loop(local, options.common_loop);
     if (!solved) return solved.error().with_context("border " + borders[b].name);
     const CommonLoop common = std::move(*solved);
+    if (common.status != SolverStatus::Optimal)
+      report.borders[b].warnings.push_back("border '" + borders[b].name + "': the common loop solve ended with " + to_string(common.status) +
+                            " after " + std::to_string(common.iterations) + " iterations; the kit uses its last ordered point");
     common_loops[b] = common.V_c;
     for (size_t i = 0; i < which.size(); ++i) {
       const int m = which[i];

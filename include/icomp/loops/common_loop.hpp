@@ -401,6 +401,18 @@ inline void slide(Energy& e, Eigen::VectorXd& t, int i, int direction, double ep
   e.segment[i] = q;
 }
 
+// True when every loop's parameters are finite and increase strictly within one period, the
+// order the correspondence needs; a solve that stopped early may hand back a point that is not.
+inline bool parameters_ordered(const Energy& e, const Eigen::VectorXd& t) {
+  if (!t.allFinite()) return false;
+  for (int m = 0; m < e.M(); ++m) {
+    for (int k = 0; k + 1 < e.K(); ++k)
+      if (!(t[e.var(m, k + 1)] > t[e.var(m, k)])) return false;
+    if (!(t[e.var(m, 0)] + 1 > t[e.var(m, e.K() - 1)])) return false;
+  }
+  return true;
+}
+
 }  // namespace common_loop_detail
 
 // The §5.1 NLP as stated (segments following t) and its start (the aligned uniform parameters),
@@ -437,7 +449,7 @@ inline Expected<CommonLoop> initial_common_loop(const std::vector<Eigen::MatrixX
     e.assign_segments(t);
     const double e0 = e.value(t);
     e.assign_segments(r.x);
-    if (r.x.allFinite() && e.value(r.x) <= e0) t = r.x;
+    if (parameters_ordered(e, r.x) && e.value(r.x) <= e0) t = r.x;
     e.assign_segments(t);
   }
   for (out.rounds = 1;; ++out.rounds) {
@@ -446,7 +458,9 @@ inline Expected<CommonLoop> initial_common_loop(const std::vector<Eigen::MatrixX
     out.iterations += r.iterations;
     out.status = r.status;
     if (r.status != SolverStatus::Optimal) {
-      if (r.x.allFinite()) t = r.x;
+      // Keep the last ordered point (this round's start is one) and say the solve fell short.
+      if (parameters_ordered(e, r.x)) t = r.x;
+      e.assign_segments(t);
       break;
     }
     t = r.x;
@@ -475,9 +489,17 @@ inline Expected<CommonLoop> initial_common_loop(const std::vector<Eigen::MatrixX
     if (moved == 0) break;
   }
   // Clamp into the final segments (the solver's bounds are relaxed by a hair) and report.
+  Eigen::VectorXd clamped = t;
   for (int i = 0; i < n; ++i) {
     const int m = i / K;
-    t[i] = std::min(std::max(t[i], e.loop(m).segment_start(e.segment[i])), e.loop(m).segment_end(e.segment[i]));
+    clamped[i] = std::min(std::max(t[i], e.loop(m).segment_start(e.segment[i])), e.loop(m).segment_end(e.segment[i]));
+  }
+  if (parameters_ordered(e, clamped)) t = clamped;
+  if (!parameters_ordered(e, t)) {
+    // Nothing the solve produced keeps the order: the aligned uniform start always does.
+    t = s.t0;
+    e.assign_segments(t);
+    out.status = SolverStatus::NumericalTrouble;
   }
   out.V_c = e.common_vertices(t);
   out.E_def = e.E_def(t);

@@ -34,15 +34,23 @@ inline Expected<LoopCorrespondence> correspond_by_arclength(const Eigen::MatrixX
     if (i < L) s[i] = total;
   }
   if (!(total > 0)) return make_error(ErrorCode::InvalidArgument, who + ": the loop has zero length");
+  // Cyclically increasing parameters split the period into gaps that sum to exactly one turn.
+  std::vector<double> gap(K);
+  double turns = 0;
+  for (Eigen::Index k = 0; k < K; ++k) turns += gap[k] = frac(t((k + 1) % K) - t(k));
+  if (!t.allFinite() || std::abs(turns - 1.0) > 1e-9)
+    return make_error(ErrorCode::Numerical, who + ": the common loop parameters are not increasing");
   LoopCorrespondence out;
   for (Eigen::Index i = 0; i < L; ++i) {
     const double si = s[i] / total;
+    // A vertex on a parameter (t often sits exactly on a loop vertex) can round into no gap at
+    // all; it then belongs to the gap it overshoots least, at that gap's end.
     int best = -1;
-    double best_alpha = 0;
+    double best_alpha = 0, least_excess = 1e-9;
     for (Eigen::Index k = 0; k < K; ++k) {
-      const double gap = frac(t((k + 1) % K) - t(k));
       const double along = frac(si - t(k));
-      if (gap > 0 && along < gap) { best = static_cast<int>(k); best_alpha = 1.0 - along / gap; break; }
+      if (gap[k] > 0 && along < gap[k]) { best = static_cast<int>(k); best_alpha = 1.0 - along / gap[k]; break; }
+      if (along - gap[k] < least_excess) { least_excess = along - gap[k]; best = static_cast<int>(k); best_alpha = 0.0; }
     }
     if (best < 0) return make_error(ErrorCode::Numerical, who + ": the common loop parameters are not increasing");
     out.segment.push_back(best);
