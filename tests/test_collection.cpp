@@ -16,6 +16,7 @@
 #include "icomp/collection/example_creatures.hpp"
 #include "icomp/collection/load_collection.hpp"
 #include "icomp/collection/manifest.hpp"
+#include "icomp/collection/vertex_weights.hpp"
 #include "icomp/io/mesh_io.hpp"
 #include "test_support.hpp"
 
@@ -150,7 +151,7 @@ void write_example(const std::string& dir, bool with_manifest) {
   for (const auto& m : creatures()) {
     REQUIRE(write_mesh(dir + "/" + m.name + ".off", m).has_value());
     REQUIRE(write_labels(dir + "/" + m.name + "_labels.txt", m).has_value());
-    manifest.meshes.push_back({m.name + ".off", m.name + "_labels.txt", 1.0, std::nullopt});
+    manifest.meshes.push_back({m.name + ".off", m.name + "_labels.txt", 1.0, std::nullopt, {}, {}});
   }
   if (with_manifest) REQUIRE(write_file(dir + "/collection.json", manifest_json(manifest)).has_value());
 }
@@ -463,8 +464,8 @@ TEST_CASE("a folder and its manifest load the same collection; manifests round-t
   m.options.name = "zoo";
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
   T(0, 3) = 2.5;
-  m.meshes.push_back({"a.off", "a_labels.txt", 0.5, T});
-  m.meshes.push_back({"b.obj", "", 1.0, std::nullopt});
+  m.meshes.push_back({"a.off", "a_labels.txt", 0.5, T, {}, {}});
+  m.meshes.push_back({"b.obj", "", 1.0, std::nullopt, {}, {}});
   m.options.label_merges = {{"neck", "torso"}};
   m.options.optional_slots = {"tail"};
   const Expected<Manifest> back = parse_manifest(manifest_json(m), "round.json");
@@ -504,4 +505,292 @@ TEST_CASE("a manifest transform replaces the fit, and an explicit merge and slot
   o.slots.pop_back();
   const Collection bad = *build_collection(meshes, o);
   CHECK(mentions(bad, Severity::Error, {"leaves out", "ear.right"}));
+}
+
+namespace {
+
+// A closed UV sphere: a pole, rings - 1 rings of `segments` vertices, the other pole; face row r
+// (0 at the first pole, rings - 1 at the other) carries row_labels[r]. Vertex ring k touches
+// face rows k - 1 and k only, which gives the region rules an answer independent of the code.
+Mesh banded_sphere(const std::string& name, int segments, double radius, const std::vector<std::string>& row_labels) {
+  const int rings = static_cast<int>(row_labels.size());
+  Mesh s;
+  s.name = name;
+  s.V.resize(2 + (rings - 1) * segments, 3);
+  s.V.row(0) << 0, radius, 0;
+  for (int k = 1; k < rings; ++k)
+    for (int j = 0; j < segments; ++j) {
+      const double theta = M_PI * k / rings, phi = 2 * M_PI * j / segments;
+      s.V.row(1 + (k - 1) * segments + j) << radius * std::sin(theta) * std::cos(phi), radius * std::cos(theta),
+          -radius * std::sin(theta) * std::sin(phi);
+    }
+  const int last = static_cast<int>(s.V.rows()) - 1;
+  s.V.row(last) << 0, -radius, 0;
+  s.label_names.clear();
+  for (const auto& l : row_labels)
+    if (std::find(s.label_names.begin(), s.label_names.end(), l) == s.label_names.end()) s.label_names.push_back(l);
+  auto label_of_row = [&](int r) {
+    return static_cast<int>(std::find(s.label_names.begin(), s.label_names.end(), row_labels[r]) - s.label_names.begin());
+  };
+  auto ring = [&](int k, int j) { return 1 + (k - 1) * segments + (j % segments); };
+  std::vector<Eigen::Vector3i> faces;
+  std::vector<int> labels;
+  for (int j = 0; j < segments; ++j) {
+    faces.emplace_back(0, ring(1, j), ring(1, j + 1));
+    labels.push_back(label_of_row(0));
+  }
+  for (int k = 1; k + 1 < rings; ++k)
+    for (int j = 0; j < segments; ++j) {
+      faces.emplace_back(ring(k, j), ring(k + 1, j), ring(k + 1, j + 1));
+      faces.emplace_back(ring(k, j), ring(k + 1, j + 1), ring(k, j + 1));
+      labels.push_back(label_of_row(k));
+      labels.push_back(label_of_row(k));
+    }
+  for (int j = 0; j < segments; ++j) {
+    faces.emplace_back(last, ring(rings - 1, j + 1), ring(rings - 1, j));
+    labels.push_back(label_of_row(rings - 1));
+  }
+  s.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  s.labels.resize(static_cast<Eigen::Index>(faces.size()));
+  for (size_t f = 0; f < faces.size(); ++f) {
+    s.F.row(static_cast<Eigen::Index>(f)) = faces[f].transpose();
+    s.labels(static_cast<Eigen::Index>(f)) = labels[f];
+  }
+  return s;
+}
+
+// Which ring (0 = first pole, rings = other pole) vertex v of banded_sphere lies on.
+int sphere_ring(int v, int segments, int rings) {
+  return v == 0 ? 0 : std::min(1 + (v - 1) / segments, rings);
+}
+
+// The expected weight of a vertex on ring k: the largest rule among face rows k - 1 and k (1 without a rule).
+double expected_ring_weight(int k, const std::vector<std::string>& row_labels, const std::map<std::string, double>& rules) {
+  double w = -1;
+  for (int r : {k - 1, k}) {
+    if (r < 0 || r >= static_cast<int>(row_labels.size())) continue;
+    const auto rule = rules.find(row_labels[r]);
+    w = std::max(w, rule == rules.end() ? 1.0 : rule->second);
+  }
+  return w;
+}
+
+const std::vector<std::string> kSphereRows = {"cap", "cap", "torso", "torso", "tail", "tail"};
+
+}  // namespace
+
+TEST_CASE("manifest vertex weights: a weight file or region rules per mesh, top-level rules, and they round-trip") {
+  const Expected<Manifest> m = parse_manifest(R"({"meshes": [
+      "a.off",
+      {"mesh": "b.off", "vertex_weights": "b_weights.txt"},
+      {"mesh": "c.off", "region_weights": {"head": 2, "tail": 0}}],
+    "region_weights": {"head": 20, "ear": 1.5}})", "w.json");
+  REQUIRE_MESSAGE(m.has_value(), m.error().message);
+  REQUIRE(m->meshes.size() == 3);
+  CHECK(m->meshes[0].vertex_weights.empty());
+  CHECK(m->meshes[0].region_weights.empty());
+  CHECK(m->meshes[1].vertex_weights == "b_weights.txt");
+  CHECK(m->meshes[2].region_weights == std::map<std::string, double>{{"head", 2.0}, {"tail", 0.0}});
+  CHECK(m->options.region_weights == std::map<std::string, double>{{"head", 20.0}, {"ear", 1.5}});
+  const Expected<Manifest> back = parse_manifest(manifest_json(*m), "back.json");
+  REQUIRE(back.has_value());
+  CHECK(back->meshes[1].vertex_weights == "b_weights.txt");
+  CHECK(back->meshes[2].region_weights == m->meshes[2].region_weights);
+  CHECK(back->options.region_weights == m->options.region_weights);
+}
+
+TEST_CASE("region rules: every vertex takes the largest weight of its faces, 1 without a rule, a mesh's own rules override") {
+  SUBCASE("on one mesh, with a vertex in no face") {
+    Mesh s = banded_sphere("s.off", 8, 1.0, {"head", "head", "torso", "torso", "tail", "tail"});
+    s.V.conservativeResize(s.V.rows() + 1, 3);
+    s.V.row(s.V.rows() - 1) << 5, 5, 5;
+    const std::map<std::string, double> rules = {{"head", 4.0}, {"tail", 0.25}};
+    const Eigen::VectorXd W = region_vertex_weights(s, rules);
+    REQUIRE(W.size() == s.num_vertices());
+    for (int v = 0; v + 1 < s.num_vertices(); ++v) {
+      CAPTURE(v);
+      CHECK(W(v) == expected_ring_weight(sphere_ring(v, 8, 6), {"head", "head", "torso", "torso", "tail", "tail"}, rules));
+    }
+    CHECK(W(s.num_vertices() - 1) == 1.0);
+    // The rings by hand: head to the torso's first ring, 1 in the torso, tail from the torso's last ring on.
+    CHECK(W(0) == 4.0);                // pole, head only
+    CHECK(W(1 + 1 * 8) == 4.0);        // ring 2: head and torso faces
+    CHECK(W(1 + 2 * 8) == 1.0);        // ring 3: torso only
+    CHECK(W(1 + 3 * 8) == 1.0);        // ring 4: torso and tail
+    CHECK(W(s.num_vertices() - 2) == 0.25);  // the other pole, tail only
+  }
+  SUBCASE("in a collection, on the final labels, top-level rules and a mesh's own") {
+    // "cap" becomes "head" by a rename: rules name the final label.
+    std::vector<Mesh> meshes = {banded_sphere("a.off", 8, 1.0, kSphereRows), banded_sphere("b.off", 10, 1.2, kSphereRows)};
+    CollectionOptions o;
+    o.align = false;
+    o.label_renames = {{"cap", "head"}};
+    o.region_weights = {{"head", 4.0}, {"tail", 0.25}};
+    o.mesh_region_weights = {{}, {{"head", 2.0}, {"torso", 3.0}}};
+    const Collection c = *build_collection(meshes, o);
+    INFO(problems_text(c));
+    CHECK(c.buildable());
+    REQUIRE(c.vertex_weights.size() == 2);
+    const std::vector<std::string> rows = {"head", "head", "torso", "torso", "tail", "tail"};
+    const std::vector<std::map<std::string, double>> effective = {{{"head", 4.0}, {"tail", 0.25}},
+                                                                  {{"head", 2.0}, {"torso", 3.0}, {"tail", 0.25}}};
+    for (int m = 0; m < 2; ++m) {
+      CAPTURE(m);
+      CHECK(c.info[m].vertex_weights == VertexWeightSource::Rules);
+      REQUIRE(c.vertex_weights[m].size() == c.meshes[m].num_vertices());
+      const int segments = m == 0 ? 8 : 10;
+      for (int v = 0; v < c.meshes[m].num_vertices(); ++v)
+        CHECK(c.vertex_weights[m](v) == expected_ring_weight(sphere_ring(v, segments, 6), rows, effective[m]));
+    }
+    CHECK(c.vertex_weights[1].maxCoeff() == 3.0);
+    CHECK(c.vertex_weights[1].minCoeff() == 0.25);
+    const nlohmann::json report = collection_report_json(c);
+    CHECK(report["meshes"][1]["vertex_weights"]["source"] == "rules");
+    CHECK(report["meshes"][1]["vertex_weights"]["min"] == 0.25);
+    CHECK(report["meshes"][1]["vertex_weights"]["max"] == 3.0);
+  }
+  SUBCASE("a label only some meshes have, a weight of 0, and no rules at all") {
+    std::vector<Mesh> meshes = {banded_sphere("a.off", 8, 1.0, kSphereRows),
+                                banded_sphere("b.off", 8, 1.0, {"cap", "cap", "torso", "torso", "torso", "torso"})};
+    CollectionOptions o;
+    o.align = false;
+    o.optional_slots = {"tail"};
+    o.region_weights = {{"tail", 0.0}};
+    const Collection c = *build_collection(meshes, o);
+    INFO(problems_text(c));
+    CHECK(c.buildable());
+    CHECK(c.vertex_weights[0].minCoeff() == kMinimumVertexWeight);  // 0 reaches ARAP as the floor
+    CHECK(c.vertex_weights[1].minCoeff() == 1.0);
+    CHECK(c.info[1].vertex_weights == VertexWeightSource::Rules);
+    o.region_weights.clear();
+    const Collection plain = *build_collection(meshes, o);
+    CHECK(plain.vertex_weights.size() == 2);
+    CHECK(plain.vertex_weights[0].size() == 0);
+    CHECK(plain.info[0].vertex_weights == VertexWeightSource::None);
+    CHECK(collection_report_json(plain)["meshes"][0]["vertex_weights"]["source"] == "none");
+  }
+}
+
+TEST_CASE("a weight file: one number per vertex, blanks, line ends and # comments") {
+  const Expected<Eigen::VectorXd> W = parse_vertex_weights("# painted\n1 2.5\n\n0 # the tip\n1e1\r\n", "w.txt", "m.off", 4);
+  REQUIRE_MESSAGE(W.has_value(), W.error().message);
+  CHECK(*W == Eigen::Vector4d(1, 2.5, 0, 10));
+  const std::string path = output_dir() + "/vertex_weights_read.txt";
+  REQUIRE(write_file(path, "3\n4\n").has_value());
+  const Expected<Eigen::VectorXd> read = read_vertex_weights(path, "m.off", 2);
+  REQUIRE(read.has_value());
+  CHECK(*read == Eigen::Vector2d(3, 4));
+}
+
+TEST_CASE("bad vertex weights give errors naming the weight file, the mesh, the line or the label") {
+  auto error_of = [](const std::string& text, int vertices) {
+    const Expected<Eigen::VectorXd> W = parse_vertex_weights(text, "w.txt", "m.off", vertices);
+    REQUIRE(!W.has_value());
+    return W.error().message;
+  };
+  auto says = [](const std::string& message, const std::vector<std::string>& words) {
+    INFO(message);
+    for (const auto& w : words) CHECK(message.find(w) != std::string::npos);
+  };
+  says(error_of("1 2 3", 4), {"w.txt", "3 vertex weights", "m.off", "4 vertices"});
+  says(error_of("1 2 3 4 5", 4), {"w.txt", "5 vertex weights", "m.off", "4 vertices"});
+  says(error_of("1\n2\nheavy\n4", 4), {"w.txt:3", "weight of vertex 2 of mesh m.off", "'heavy'"});
+  says(error_of("1\n-2\n", 2), {"w.txt:2", "weight of vertex 1 of mesh m.off", "-2", ">= 0"});
+  says(error_of("1 nan", 2), {"w.txt:1", "weight of vertex 1", "nan"});
+  says(error_of("inf 1", 2), {"w.txt:1", "weight of vertex 0", "inf"});
+  says(read_vertex_weights(output_dir() + "/no_such_weights.txt", "m.off", 2).error().message, {"no_such_weights.txt"});
+
+  const Expected<Manifest> both = parse_manifest(R"({"meshes": [
+      {"mesh": "a.off", "vertex_weights": "a.txt", "region_weights": {"head": 2}}]})", "m.json");
+  REQUIRE(!both.has_value());
+  says(both.error().message, {"m.json", "meshes[0] (a.off)", "not both"});
+  const Expected<Manifest> negative = parse_manifest(R"({"meshes": [{"mesh": "a.off", "region_weights": {"head": -1}}]})", "m.json");
+  REQUIRE(!negative.has_value());
+  says(negative.error().message, {"m.json", "a.off", "\"head\"", ">= 0"});
+  const Expected<Manifest> not_number = parse_manifest(R"({"meshes": ["a.off"], "region_weights": {"head": "high"}})", "m.json");
+  REQUIRE(!not_number.has_value());
+  says(not_number.error().message, {"m.json", "\"head\""});
+  const Expected<Manifest> typo = parse_manifest(R"({"meshes": [{"mesh": "a.off", "vertex_weight": "a.txt"}]})", "m.json");
+  REQUIRE(!typo.has_value());
+  says(typo.error().message, {"unknown key \"vertex_weight\""});
+
+  std::vector<Mesh> meshes = {banded_sphere("a.off", 8, 1.0, kSphereRows), banded_sphere("b.off", 8, 1.0, kSphereRows)};
+  CollectionOptions o;
+  o.align = false;
+  SUBCASE("a rule naming a label no mesh has, or a label before its rename") {
+    o.region_weights = {{"wing", 2.0}, {"cap", 3.0}};
+    const Collection c = *build_collection(meshes, o);
+    CHECK(!c.buildable());
+    CHECK(mentions(c, Severity::Error, {"region_weights names label 'wing'", "no mesh has", "cap"}));
+    o.label_renames = {{"cap", "head"}};
+    o.region_weights = {{"cap", 3.0}};
+    const Collection renamed = *build_collection(meshes, o);
+    CHECK(mentions(renamed, Severity::Error, {"names label 'cap'", "head"}));
+  }
+  SUBCASE("a mesh's own rule naming a label no mesh has") {
+    o.mesh_region_weights = {{}, {{"wing", 2.0}}};
+    const Collection c = *build_collection(meshes, o);
+    CHECK(!c.buildable());
+    CHECK(mentions(c, Severity::Error, {"region_weights of b.off", "'wing'"}));
+  }
+  SUBCASE("given weights of the wrong count, or with own rules") {
+    o.vertex_weights = {Eigen::VectorXd::Ones(3), Eigen::VectorXd::Ones(meshes[1].num_vertices())};
+    o.mesh_region_weights = {{}, {{"torso", 2.0}}};
+    const Collection c = *build_collection(meshes, o);
+    CHECK(!c.buildable());
+    CHECK(mentions(c, Severity::Error, {"a.off", "3 vertex weights for " + std::to_string(meshes[0].num_vertices()) + " vertices"}));
+    CHECK(mentions(c, Severity::Error, {"b.off", "both per-vertex weights and region_weights"}));
+  }
+}
+
+TEST_CASE("vertex weights from a manifest survive load_collection: a weight file, rules, and the report says which") {
+  const std::string dir = output_dir() + "/collection_vertex_weights";
+  ::mkdir(dir.c_str(), 0755);
+  const std::vector<Mesh> meshes = {banded_sphere("a", 8, 1.0, kSphereRows), banded_sphere("b", 10, 1.2, kSphereRows),
+                                    banded_sphere("c", 12, 0.9, kSphereRows)};
+  for (const Mesh& m : meshes) {
+    REQUIRE(write_mesh(dir + "/" + m.name + ".off", m).has_value());
+    REQUIRE(write_labels(dir + "/" + m.name + "_labels.txt", m).has_value());
+  }
+  std::string file = "# one weight per vertex of a.off\n";
+  for (int v = 0; v < meshes[0].num_vertices(); ++v) file += std::to_string(0.5 * (v % 7)) + (v % 5 == 4 ? "\n" : " ");
+  REQUIRE(write_file(dir + "/a_weights.txt", file).has_value());
+  REQUIRE(write_file(dir + "/collection.json", R"({"meshes": [
+      {"mesh": "a.off", "labels": "a_labels.txt", "vertex_weights": "a_weights.txt"},
+      {"mesh": "b.off", "labels": "b_labels.txt", "region_weights": {"torso": 6}},
+      {"mesh": "c.off", "labels": "c_labels.txt"}],
+    "rename": {"cap": "head"},
+    "region_weights": {"head": 20},
+    "options": {"align": false}})").has_value());
+  const Collection c = *load_collection(dir);
+  INFO(problems_text(c));
+  CHECK(c.buildable());
+  REQUIRE(c.vertex_weights.size() == 3);
+  CHECK(c.info[0].vertex_weights == VertexWeightSource::File);  // the file replaces the top-level rule
+  REQUIRE(c.vertex_weights[0].size() == meshes[0].num_vertices());
+  for (int v = 0; v < meshes[0].num_vertices(); ++v) CHECK(c.vertex_weights[0](v) == std::max(0.5 * (v % 7), kMinimumVertexWeight));
+  const std::vector<std::string> rows = {"head", "head", "torso", "torso", "tail", "tail"};
+  const std::map<std::string, double> b_rules = {{"head", 20.0}, {"torso", 6.0}}, c_rules = {{"head", 20.0}};
+  for (int m : {1, 2}) {
+    CAPTURE(m);
+    CHECK(c.info[m].vertex_weights == VertexWeightSource::Rules);
+    REQUIRE(c.vertex_weights[m].size() == meshes[m].num_vertices());
+    for (int v = 0; v < meshes[m].num_vertices(); ++v)
+      CHECK(c.vertex_weights[m](v) == expected_ring_weight(sphere_ring(v, m == 1 ? 10 : 12, 6), rows, m == 1 ? b_rules : c_rules));
+  }
+  const nlohmann::json report = collection_report_json(c);
+  CHECK(report["meshes"][0]["vertex_weights"]["source"] == "file");
+  CHECK(report["meshes"][0]["vertex_weights"]["min"] == kMinimumVertexWeight);
+  CHECK(report["meshes"][0]["vertex_weights"]["max"] == 3.0);
+  CHECK(report["meshes"][2]["vertex_weights"]["max"] == 20.0);
+  CHECK(collection_report_text(c).find("vertex weights (file)") != std::string::npos);
+
+  SUBCASE("a bad weight file is an error naming the file, its line and the mesh") {
+    REQUIRE(write_file(dir + "/bad_weights.txt", "1 1\n1 x\n").has_value());
+    REQUIRE(write_file(dir + "/bad.json", R"({"meshes": [{"mesh": "a.off", "labels": "a_labels.txt", "vertex_weights": "bad_weights.txt"},
+                                                         {"mesh": "b.off", "labels": "b_labels.txt"}]})").has_value());
+    const Collection bad = *load_collection(dir + "/bad.json");
+    CHECK(!bad.buildable());
+    CHECK(mentions(bad, Severity::Error, {"bad_weights.txt:2", "weight of vertex 3 of mesh a.off", "'x'"}));
+  }
 }

@@ -351,18 +351,26 @@ TEST_CASE("loop refinement puts every common-loop vertex on the loop and keeps t
   Eigen::VectorXd weights = Eigen::VectorXd::LinSpaced(nv, 1.0, 2.0);
   auto added = refine_loop_at_common_vertices(mesh, face_slot, weights, binding, K);
   REQUIRE_MESSAGE(added, added.error().message);
-  CHECK(*added == K);  // none of the 20 integer positions coincides with a loop vertex
-  CHECK(mesh.num_vertices() == nv + K);
-  CHECK(mesh.num_faces() == nf + 2 * K);
+  // Per two loop edges (5 common-loop vertices at t = 0.3, 0.7 | 0.1, 0.5, 0.9 along the edges)
+  // three are inserted and two, within a quarter edge of an end, move that end onto themselves.
+  const int moved = 8;
+  CHECK(*added == K - moved);
+  CHECK(mesh.num_vertices() == nv + K - moved);
+  CHECK(mesh.num_faces() == nf + 2 * (K - moved));
   CHECK(face_slot.size() == mesh.num_faces());
   CHECK(weights.size() == mesh.num_vertices());
-  REQUIRE(binding.vertices.size() == 8 + static_cast<size_t>(K));
-  // Each common-loop vertex appears once, bound exactly (α = 1), in increasing cyclic order.
+  REQUIRE(binding.vertices.size() == 8 + static_cast<size_t>(K - moved));
+  // Each common-loop vertex appears once, bound exactly (α = 1), in increasing cyclic order, and
+  // no loop edge is shorter than a quarter of an original one (no slivers).
   std::vector<int> exact;
   for (size_t i = 0; i < binding.vertices.size(); ++i)
     if (binding.alpha[i] == 1.0) exact.push_back(binding.segment[i]);
   REQUIRE(exact.size() == static_cast<size_t>(K));
-  for (int k = 0; k < K; ++k) CHECK(exact[k] == (k + 1) % K);
+  for (int k = 0; k < K; ++k) CHECK(exact[k] == (exact[0] + k) % K);
+  const double edge = 2 * std::sin(M_PI / 8);
+  for (size_t i = 0; i < binding.vertices.size(); ++i)
+    CHECK((mesh.V.row(binding.vertices[i]) - mesh.V.row(binding.vertices[(i + 1) % binding.vertices.size()])).norm() >=
+          0.25 * edge - 1e-12);
   // New vertices lie on the ring (the loop edges' chords), the mesh is still closed and manifold,
   // and the loop still separates slot 0 from slot 1 with every loop edge a mesh edge.
   const ManifoldReport r = check_manifold(mesh, build_topology(mesh));

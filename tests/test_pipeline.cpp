@@ -11,6 +11,7 @@
 #include "icomp/assembly/assemble.hpp"
 #include "icomp/collection/build_collection.hpp"
 #include "icomp/collection/example_creatures.hpp"
+#include "icomp/collection/manifest.hpp"
 #include "icomp/components/watertight.hpp"
 #include "icomp/pipeline.hpp"
 #include "icomp/spatial/aabb_tree.hpp"
@@ -186,4 +187,47 @@ TEST_CASE("cancelling from the progress callback stops the run with a Cancelled 
                          Progress([](const std::string& stage, double) { return stage != "common loops"; }));
   REQUIRE_FALSE(built);
   CHECK(built.error().code == ErrorCode::Cancelled);
+}
+
+TEST_CASE("a manifest region rule giving the tail weight 20 (§7.3) makes the tails move less in the deformation") {
+  ExampleOptions eo;
+  eo.count = 3;
+  const std::vector<Mesh> meshes = *example_creatures(eo);
+  std::string entries;
+  for (const Mesh& m : meshes) entries += std::string(entries.empty() ? "" : ", ") + "\"" + m.name + ".off\"";
+  const Expected<Manifest> manifest =
+      parse_manifest("{\"meshes\": [" + entries + "], \"region_weights\": {\"tail\": 20}}", "collection.json");
+  REQUIRE_MESSAGE(manifest.has_value(), manifest.error().message);
+  BuildOptions options;
+  options.build_components = false;  // the deformation is all this compares
+  // Mean displacement of the tails' vertices (rest vertices only: loop refinement appends its
+  // own), relative to each mesh's bounding-box diagonal.
+  auto tail_displacement = [&](const CollectionOptions& co) {
+    const Collection c = *build_collection(meshes, co);
+    REQUIRE(c.buildable());
+    const Expected<KitBuild> built = build_kit(c, options);
+    REQUIRE_MESSAGE(built.has_value(), built.error().message);
+    double sum = 0;
+    int count = 0;
+    for (size_t m = 0; m < c.meshes.size(); ++m) {
+      const Mesh& rest = c.meshes[m];
+      const int tail = static_cast<int>(std::find(rest.label_names.begin(), rest.label_names.end(), "tail") - rest.label_names.begin());
+      std::vector<char> in_tail(rest.num_vertices(), 0);
+      for (int f = 0; f < rest.num_faces(); ++f)
+        if (rest.labels(f) == tail)
+          for (int k = 0; k < 3; ++k) in_tail[rest.F(f, k)] = 1;
+      const double diagonal = bounding_box_diagonal(rest.V);
+      for (int v = 0; v < rest.num_vertices(); ++v)
+        if (in_tail[v]) {
+          sum += (built->deformed[m].V.row(v) - rest.V.row(v)).norm() / diagonal;
+          ++count;
+        }
+    }
+    REQUIRE(count > 0);
+    return sum / count;
+  };
+  const double plain = tail_displacement(CollectionOptions{});
+  const double weighted = tail_displacement(manifest->options);
+  MESSAGE("mean tail displacement / bbox diagonal: " << plain << " plain, " << weighted << " with \"tail\": 20");
+  CHECK(weighted < plain);
 }

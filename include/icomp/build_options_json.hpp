@@ -13,13 +13,11 @@
 #include <set>
 #include <string>
 
+#include "icomp/collection/vertex_weights.hpp"
 #include "icomp/core/error.hpp"
 #include "icomp/pipeline.hpp"
 
 namespace icomp {
-
-// The smallest painted weight passed to ARAP (a painted 0 means "deform freely").
-constexpr double kMinimumPaintedWeight = 1e-3;
 
 namespace options_json_detail {
 
@@ -86,7 +84,7 @@ inline Status apply_build_options_json(const std::string& text, BuildOptions& op
         if (!x.is_number() || !(x.get<double>() >= 0) || !std::isfinite(x.get<double>()))
           return make_error(ErrorCode::InvalidArgument, ww + ": entry " + std::to_string(i) + " must be a number ≥ 0");
         // 0 paints "free to distort"; ARAP needs every cell weight positive, so it becomes a floor.
-        values(static_cast<Eigen::Index>(i)) = std::max(x.get<double>(), kMinimumPaintedWeight);
+        values(static_cast<Eigen::Index>(i)) = std::max(x.get<double>(), kMinimumVertexWeight);
       }
       options.vertex_weights[it.key()] = values;
     }

@@ -34,6 +34,7 @@
 #include "icomp/deform/rotation_fit.hpp"
 #include "icomp/loops/common_loop.hpp"
 #include "icomp/loops/loop_correspondence.hpp"
+#include "icomp/loops/loop_ears.hpp"
 #include "icomp/loops/loop_refinement.hpp"
 #include "icomp/spatial/geodesic.hpp"
 
@@ -444,6 +445,11 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     }
     borders = std::move(moved);
   }
+  // A loop edge pair around one face would flatten that face onto the common loop.
+  for (int b = 0; b < num_borders; ++b)
+    for (int m = 0; m < num_meshes; ++m)
+      if (!borders[b].loops[m].empty())
+        cut_loop_ears(collection.meshes[m].F, topology[m], face_slot[m], borders[b].slot_a, borders[b].slot_b, borders[b].loops[m]);
   report.stages.push_back({"contours", seconds_since(stage_start)});
 
   // §5.1: per border, every loop in its local frame, then the constrained solve for the common loop.
@@ -493,16 +499,18 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   }
   report.stages.push_back({"common loops", seconds_since(stage_start)});
 
-  // Painted §7.3 weights, one per vertex of the input mesh.
+  // Painted §7.3 weights, one per vertex of the input mesh: those painted on the page (the build
+  // options) replace the collection's (from its manifest) for their mesh.
   std::vector<Mesh> meshes = collection.meshes;
   std::vector<Eigen::VectorXd> painted(num_meshes);
   for (int m = 0; m < num_meshes; ++m) {
     const auto weights = options.vertex_weights.find(stem(meshes[m].name));
-    if (weights == options.vertex_weights.end()) continue;
-    if (weights->second.size() != meshes[m].V.rows())
-      return make_error(ErrorCode::InvalidArgument, meshes[m].name + ": " + std::to_string(weights->second.size()) +
+    const bool from_options = weights != options.vertex_weights.end();
+    if (from_options) painted[m] = weights->second;
+    else if (m < static_cast<int>(collection.vertex_weights.size())) painted[m] = collection.vertex_weights[m];
+    if ((from_options || painted[m].size() != 0) && painted[m].size() != meshes[m].V.rows())
+      return make_error(ErrorCode::InvalidArgument, meshes[m].name + ": " + std::to_string(painted[m].size()) +
                                                         " painted weights for " + std::to_string(meshes[m].V.rows()) + " vertices");
-    painted[m] = weights->second;
   }
   // Every loop through every vertex of its common loop, so all rims of a border trace the same
   // polyline (loop_refinement.hpp); the meshes gain those vertices.

@@ -19,6 +19,7 @@
 #include "icomp/collection/label_instances.hpp"
 #include "icomp/collection/label_regions.hpp"
 #include "icomp/collection/semantic_borders.hpp"
+#include "icomp/collection/vertex_weights.hpp"
 #include "icomp/core/progress.hpp"
 #include "icomp/core/topology.hpp"
 
@@ -34,6 +35,13 @@ struct CollectionOptions {
   // Per mesh 4×4 transform to the collection frame; when given it replaces the fit (and the
   // collection keeps the given frame: no canonical rotation, no rescaling).
   std::vector<std::optional<Eigen::Matrix4d>> transforms;
+  // Painted §7.3 vertex weights, per mesh either given (#V values, a manifest's weight file; an
+  // empty entry gives none) or from "label -> weight" rules on the final labels (after every
+  // merge), the mesh's own rules overriding the collection-wide ones label by label. Given values
+  // replace the collection-wide rules for their mesh; given values and own rules together are an error.
+  std::vector<Eigen::VectorXd> vertex_weights;
+  std::map<std::string, double> region_weights;
+  std::vector<std::map<std::string, double>> mesh_region_weights;
   std::vector<std::string> slots;           // when non-empty, the exact slot list, in this order
   std::vector<std::string> optional_slots;  // slot or label names some meshes may lack
   bool align = true;                // false: keep the input coordinates
@@ -706,6 +714,76 @@ inline void collection_borders(Collection& c, const std::vector<collection_detai
   }
 }
 
+// Stage 6: every mesh's painted §7.3 vertex weights, from given values or from region rules
+// evaluated on its final labels (after renames, merges and absorbed patches).
+inline void collection_vertex_weights(Collection& c, const std::vector<collection_detail::Work>& work,
+                                      const CollectionOptions& o) {
+  using namespace collection_detail;
+  const int nm = static_cast<int>(c.meshes.size());
+  c.vertex_weights.assign(nm, Eigen::VectorXd());
+  const int given_count = static_cast<int>(o.vertex_weights.size()), own_count = static_cast<int>(o.mesh_region_weights.size());
+  if (given_count != 0 && given_count != nm)
+    add(c, Severity::Error, std::to_string(given_count) + " vertex weight vectors for " + std::to_string(nm) + " meshes");
+  if (own_count != 0 && own_count != nm)
+    add(c, Severity::Error, std::to_string(own_count) + " sets of region weight rules for " + std::to_string(nm) + " meshes");
+  // A rule for a label no face carries any more would silently do nothing.
+  std::set<std::string> present;
+  for (int m = 0; m < nm; ++m)
+    if (work[m].usable)
+      for (int f = 0; f < work[m].labels.size(); ++f) present.insert(c.label_names[work[m].labels(f)]);
+  auto rules_valid = [&](const std::map<std::string, double>& rules, const std::string& whose, const std::string& mesh) {
+    bool valid = true;
+    for (const auto& [label, w] : rules) {
+      if (!is_vertex_weight(w)) {
+        std::string shown;
+        io_detail::append_double(shown, w);
+        add(c, Severity::Error, whose + " gives label " + in_quotes(label) + " the weight " + shown +
+                                    "; weights must be finite and >= 0", mesh);
+        valid = false;
+      }
+      if (!present.count(label)) {
+        add(c, Severity::Error, whose + " names label " + in_quotes(label) + ", which no mesh has (the collection's labels: " +
+                                    join(std::vector<std::string>(present.begin(), present.end())) + ")", mesh);
+        valid = false;
+      }
+    }
+    return valid;
+  };
+  const bool shared_valid = rules_valid(o.region_weights, "region_weights", {});
+  for (int m = 0; m < nm; ++m) {
+    if (!work[m].usable) continue;
+    const Mesh& mesh = c.meshes[m];
+    const Eigen::VectorXd given = m < given_count ? o.vertex_weights[m] : Eigen::VectorXd();
+    const std::map<std::string, double> own = m < own_count ? o.mesh_region_weights[m] : std::map<std::string, double>();
+    if (!rules_valid(own, "region_weights of " + mesh.name, mesh.name)) continue;
+    if (given.size() > 0) {
+      if (!own.empty()) {
+        add(c, Severity::Error, mesh.name + ": both per-vertex weights and region_weights rules are given; keep one", mesh.name);
+        continue;
+      }
+      if (given.size() != mesh.num_vertices()) {
+        add(c, Severity::Error, mesh.name + ": " + std::to_string(given.size()) + " vertex weights for " +
+                                    std::to_string(mesh.num_vertices()) + " vertices", mesh.name);
+        continue;
+      }
+      const Eigen::Index bad = std::find_if_not(given.data(), given.data() + given.size(), is_vertex_weight) - given.data();
+      if (bad < given.size()) {
+        add(c, Severity::Error, mesh.name + ": the weight of vertex " + std::to_string(bad) + " must be finite and >= 0",
+            mesh.name, {}, static_cast<int>(bad));
+        continue;
+      }
+      c.vertex_weights[m] = given.cwiseMax(kMinimumVertexWeight);
+      c.info[m].vertex_weights = VertexWeightSource::File;
+      continue;
+    }
+    std::map<std::string, double> rules = own;  // insert keeps the mesh's own rule for a label
+    rules.insert(o.region_weights.begin(), o.region_weights.end());
+    if (rules.empty() || !shared_valid) continue;
+    c.vertex_weights[m] = region_vertex_weights(mesh, rules).cwiseMax(kMinimumVertexWeight);
+    c.info[m].vertex_weights = VertexWeightSource::Rules;
+  }
+}
+
 // One pass of the whole build; build_collection may repeat it with more merges.
 inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, const CollectionOptions& o,
                                                   const Progress& progress) {
@@ -838,6 +916,7 @@ inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, cons
     }
   alignment_residuals(c, work, final_features);
   collection_borders(c, work);
+  collection_vertex_weights(c, work, o);
   ICOMP_TRY(progress.report("collection", 1.0));
   return c;
 }

@@ -64,6 +64,22 @@ struct Border {
   }
 };
 
+// Where a mesh's painted §7.3 vertex weights come from.
+enum class VertexWeightSource {
+  None,   // all 1
+  File,   // one given value per vertex (a manifest's weight file)
+  Rules,  // "label -> weight" rules on the final face labels
+};
+
+inline const char* to_string(VertexWeightSource s) {
+  switch (s) {
+    case VertexWeightSource::None: return "none";
+    case VertexWeightSource::File: return "file";
+    case VertexWeightSource::Rules: return "rules";
+  }
+  return "none";
+}
+
 // Per mesh facts the report prints.
 struct MeshInfo {
   std::string source;      // file it came from (or the name given to build_collection)
@@ -72,6 +88,7 @@ struct MeshInfo {
   double residual = 0;     // RMS alignment residual of its labelled-region centroids, in aligned units
   bool reference = false;  // the mesh the others were aligned to
   bool transform_given = false;  // the manifest fixed its transform instead of the fit
+  VertexWeightSource vertex_weights = VertexWeightSource::None;
 };
 
 // The slot adjacency graph: a tree is the basic case (§3); cycles need §7.2.
@@ -90,6 +107,7 @@ struct Collection {
   std::vector<std::string> label_names;  // collection-wide labels (Mesh::label_names equals this)
   std::vector<Eigen::Matrix4d> transforms;  // per mesh: input coordinates -> aligned (similarity)
   std::vector<double> weights;               // per mesh w_m ∈ [0,1] of §5.2, default 1
+  std::vector<Eigen::VectorXd> vertex_weights;  // per mesh #V painted §7.3 weights W_i > 0; empty = all 1
   std::vector<MeshInfo> info;
   std::vector<Slot> slots;
   std::vector<Eigen::VectorXi> face_slot;    // per mesh, #F slot ids, -1 = in no slot

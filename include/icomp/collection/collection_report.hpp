@@ -1,6 +1,6 @@
-// What `icomp inspect` shows about a Collection (§3): meshes, slots, borders with per-mesh loop
-// length and vertex count, the slot graph and every problem, as text or as one JSON object with
-// keys meshes, slots, borders, graph, problems, buildable.
+// What `icomp inspect` shows about a Collection (§3): meshes (with where their §7.3 vertex weights
+// come from), slots, borders with per-mesh loop length and vertex count, the slot graph and every
+// problem, as text or as one JSON object with keys meshes, slots, borders, graph, problems, buildable.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -20,15 +20,33 @@ inline double loop_length(const Eigen::MatrixXd& V, const std::vector<int>& loop
   return len;
 }
 
+// A mesh's painted §7.3 weights: their source and range (all 1 without any).
+struct VertexWeightSummary {
+  VertexWeightSource source = VertexWeightSource::None;
+  double min = 1, max = 1;
+};
+
+inline VertexWeightSummary vertex_weight_summary(const Collection& c, size_t m) {
+  VertexWeightSummary s;
+  s.source = c.info[m].vertex_weights;
+  if (m < c.vertex_weights.size() && c.vertex_weights[m].size() > 0) {
+    s.min = c.vertex_weights[m].minCoeff();
+    s.max = c.vertex_weights[m].maxCoeff();
+  }
+  return s;
+}
+
 inline nlohmann::json collection_report_json(const Collection& c) {
   using nlohmann::json;
   json meshes = json::array();
   for (size_t m = 0; m < c.meshes.size(); ++m) {
     const MeshInfo& info = c.info[m];
+    const VertexWeightSummary w = vertex_weight_summary(c, m);
     meshes.push_back({{"name", c.meshes[m].name}, {"source", info.source}, {"vertices", c.meshes[m].num_vertices()},
                       {"faces", c.meshes[m].num_faces()}, {"closed_manifold", info.closed_manifold},
                       {"genus", info.genus}, {"residual", info.residual}, {"reference", info.reference},
-                      {"transform_given", info.transform_given}, {"weight", c.weights[m]}});
+                      {"transform_given", info.transform_given}, {"weight", c.weights[m]},
+                      {"vertex_weights", {{"source", to_string(w.source)}, {"min", w.min}, {"max", w.max}}}});
   }
   json slots = json::array();
   for (const auto& s : c.slots) {
@@ -79,11 +97,17 @@ inline std::string collection_report_text(const Collection& c) {
   out += line;
   for (size_t m = 0; m < c.meshes.size(); ++m) {
     const MeshInfo& info = c.info[m];
-    std::snprintf(line, sizeof line, "  %-24s %7d vertices %7d faces  genus %s  residual %.4f%s%s\n",
+    std::snprintf(line, sizeof line, "  %-24s %7d vertices %7d faces  genus %s  residual %.4f%s%s",
                   c.meshes[m].name.c_str(), c.meshes[m].num_vertices(), c.meshes[m].num_faces(),
                   info.genus >= 0 ? std::to_string(info.genus).c_str() : "-", info.residual,
                   info.reference ? "  (reference)" : "", info.transform_given ? "  (transform given)" : "");
     out += line;
+    const VertexWeightSummary w = vertex_weight_summary(c, m);
+    if (w.source != VertexWeightSource::None) {
+      std::snprintf(line, sizeof line, "  vertex weights (%s) %g to %g", to_string(w.source), w.min, w.max);
+      out += line;
+    }
+    out += "\n";
   }
   out += "\nslots\n";
   for (const auto& s : c.slots) {

@@ -12,6 +12,7 @@
 
 #include "icomp/collection/build_collection.hpp"
 #include "icomp/collection/manifest.hpp"
+#include "icomp/collection/vertex_weights.hpp"
 #include "icomp/io/mesh_io.hpp"
 
 namespace icomp {
@@ -165,6 +166,13 @@ inline CollectionInput read_collection_input(const std::string& path) {
     if (!read_labelled(join_path(dir, e.mesh), labels, mesh, in.problems)) continue;
     if (!manifest->reference.empty() && (e.mesh == manifest->reference || mesh.name == manifest->reference))
       in.options.reference_mesh = static_cast<int>(in.meshes.size());
+    in.options.vertex_weights.emplace_back();
+    if (!e.vertex_weights.empty()) {
+      Expected<Eigen::VectorXd> weights = read_vertex_weights(join_path(dir, e.vertex_weights), mesh.name, mesh.num_vertices());
+      if (weights) in.options.vertex_weights.back() = std::move(*weights);
+      else in.problems.push_back({Severity::Error, weights.error().message, mesh.name, {}, -1});
+    }
+    in.options.mesh_region_weights.push_back(e.region_weights);
     in.meshes.push_back(std::move(mesh));
     in.sources.push_back(join_path(dir, e.mesh));
     in.options.weights.push_back(e.weight);

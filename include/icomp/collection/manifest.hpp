@@ -1,11 +1,13 @@
 // The collection manifest (collection.json, §3 input): which mesh and label files make the
-// collection, label renames and merges, per-mesh weights w_m (§5.2) and transforms, the slot list
-// and optional slots. Parsed from text without exceptions; unknown keys are errors. See MANIFEST.md.
+// collection, label renames and merges, per-mesh weights w_m (§5.2), transforms and painted vertex
+// weights (§7.3: a weight file or region rules), the slot list and optional slots. Parsed from text
+// without exceptions; unknown keys are errors. See MANIFEST.md.
 #pragma once
 
 #include <nlohmann/json.hpp>
 
 #include <Eigen/Core>
+#include <map>
 #include <optional>
 #include <set>
 #include <string>
@@ -13,6 +15,7 @@
 #include <vector>
 
 #include "icomp/collection/build_collection.hpp"
+#include "icomp/collection/vertex_weights.hpp"
 #include "icomp/core/error.hpp"
 
 namespace icomp {
@@ -22,13 +25,16 @@ struct ManifestMesh {
   std::string labels;  // label file (PSB "_labels.txt" or ".seg"); empty: a sibling file or the mesh's own groups
   double weight = 1.0;
   std::optional<Eigen::Matrix4d> transform;
+  std::string vertex_weights;  // §7.3 weight file, one number per vertex; empty: none
+  std::map<std::string, double> region_weights;  // §7.3 "label -> weight" rules for this mesh
 };
 
 struct Manifest {
   std::vector<ManifestMesh> meshes;
   std::string reference;   // mesh file the others align to (empty: automatic)
-  CollectionOptions options;  // name, renames, merges, slots, optional, align, sizes (weights and
-                              // transforms are per mesh above; load_collection fills them in)
+  CollectionOptions options;  // name, renames, merges, slots, optional, align, sizes, top-level
+                              // region_weights (weights, transforms and vertex weights are per
+                              // mesh above; load_collection fills them in)
 };
 
 namespace manifest_detail {
@@ -68,6 +74,19 @@ inline Status string_list(const nlohmann::json& j, const std::string& file, cons
   return {};
 }
 
+// {"label": w} with every w finite and >= 0.
+inline Status weight_map(const nlohmann::json& j, const std::string& file, const std::string& where,
+                         std::map<std::string, double>& out) {
+  if (!j.is_object()) return bad(file, where + ": \"region_weights\" must be an object {\"label\": weight}");
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const nlohmann::json& w = it.value();
+    if (!w.is_number() || !is_vertex_weight(w.get<double>()))
+      return bad(file, where + ": the region weight of \"" + it.key() + "\" must be a finite number >= 0");
+    out[it.key()] = w.get<double>();
+  }
+  return {};
+}
+
 inline Expected<Eigen::Matrix4d> matrix4(const nlohmann::json& j, const std::string& file, const std::string& where) {
   // 16 numbers row-major, or 4 rows of 4.
   std::vector<double> v;
@@ -103,7 +122,8 @@ inline Expected<Manifest> parse_manifest(std::string_view text, const std::strin
   const nlohmann::json j = nlohmann::json::parse(text.begin(), text.end(), nullptr, false);
   if (j.is_discarded()) return bad(file, "not valid JSON");
   if (!j.is_object()) return bad(file, "the manifest must be a JSON object");
-  ICOMP_TRY(only_keys(j, {"name", "meshes", "rename", "merge", "slots", "optional", "options", "version"}, file, "the manifest"));
+  ICOMP_TRY(only_keys(j, {"name", "meshes", "rename", "merge", "slots", "optional", "options", "version", "region_weights"},
+                      file, "the manifest"));
   Manifest m;
   if (j.contains("version") && !(j["version"].is_number_integer() && j["version"].get<int>() == 1))
     return bad(file, "\"version\" must be 1");
@@ -120,7 +140,7 @@ inline Expected<Manifest> parse_manifest(std::string_view text, const std::strin
     if (e.is_string()) {
       mm.mesh = e.get<std::string>();
     } else if (e.is_object()) {
-      ICOMP_TRY(only_keys(e, {"mesh", "labels", "weight", "transform"}, file, where));
+      ICOMP_TRY(only_keys(e, {"mesh", "labels", "weight", "transform", "vertex_weights", "region_weights"}, file, where));
       if (!e.contains("mesh") || !e["mesh"].is_string()) return bad(file, where + ": \"mesh\" (a file name) is required");
       mm.mesh = e["mesh"].get<std::string>();
       if (e.contains("labels")) {
@@ -135,12 +155,23 @@ inline Expected<Manifest> parse_manifest(std::string_view text, const std::strin
       if (e.contains("transform")) {
         ICOMP_TRY_ASSIGN(mm.transform, matrix4(e["transform"], file, where));
       }
+      if (e.contains("vertex_weights") && e.contains("region_weights"))
+        return bad(file, where + " (" + mm.mesh + "): give either \"vertex_weights\" (a weight file) or \"region_weights\" "
+                                 "(rules), not both");
+      if (e.contains("vertex_weights")) {
+        if (!e["vertex_weights"].is_string() || e["vertex_weights"].get<std::string>().empty())
+          return bad(file, where + ": \"vertex_weights\" must be a file name");
+        mm.vertex_weights = e["vertex_weights"].get<std::string>();
+      }
+      if (e.contains("region_weights"))
+        ICOMP_TRY(weight_map(e["region_weights"], file, where + " (" + mm.mesh + ")", mm.region_weights));
     } else {
       return bad(file, where + " must be a file name or an object {\"mesh\": ...}");
     }
     if (mm.mesh.empty()) return bad(file, where + ": empty mesh file name");
     m.meshes.push_back(std::move(mm));
   }
+  if (j.contains("region_weights")) ICOMP_TRY(weight_map(j["region_weights"], file, "the manifest", m.options.region_weights));
   if (j.contains("rename")) ICOMP_TRY(string_map(j["rename"], file, "rename", m.options.label_renames));
   if (j.contains("merge")) ICOMP_TRY(string_map(j["merge"], file, "merge", m.options.label_merges));
   if (j.contains("optional")) ICOMP_TRY(string_list(j["optional"], file, "optional", m.options.optional_slots));
@@ -210,6 +241,8 @@ inline std::string manifest_json(const Manifest& m) {
       for (int r = 0; r < 4; ++r) t.push_back({(*e.transform)(r, 0), (*e.transform)(r, 1), (*e.transform)(r, 2), (*e.transform)(r, 3)});
       me["transform"] = t;
     }
+    if (!e.vertex_weights.empty()) me["vertex_weights"] = e.vertex_weights;
+    if (!e.region_weights.empty()) me["region_weights"] = e.region_weights;
     meshes.push_back(me);
   }
   j["meshes"] = meshes;
@@ -217,6 +250,7 @@ inline std::string manifest_json(const Manifest& m) {
   if (!m.options.label_merges.empty()) j["merge"] = m.options.label_merges;
   if (!m.options.slots.empty()) j["slots"] = m.options.slots;
   if (!m.options.optional_slots.empty()) j["optional"] = m.options.optional_slots;
+  if (!m.options.region_weights.empty()) j["region_weights"] = m.options.region_weights;
   return j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }
 

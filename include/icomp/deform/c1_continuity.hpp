@@ -81,8 +81,9 @@ struct CyclicInterpolant {
 };
 
 // Per loop vertex, the surface normal on side 0 (left of the loop direction, seen from outside) and
-// side 1: the mean unit normal of the faces on that side of its two loop edges. Using only the faces
-// sharing a loop edge makes the two sides agree on a smooth surface, whatever the triangulation.
+// side 1: the area-weighted normal of the faces on that side of its two loop edges. Using only the
+// faces sharing a loop edge makes the two sides agree on a smooth surface, whatever the
+// triangulation; weighting by area keeps a thin face's unsteady normal from dominating.
 inline void side_normals(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Topology& topology,
                          const std::vector<int>& loop, std::vector<Eigen::Vector3d>& side0,
                          std::vector<Eigen::Vector3d>& side1) {
@@ -96,7 +97,7 @@ inline void side_normals(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, con
       const int f = topology.EF(e, side);
       if (f < 0) continue;
       const Eigen::Vector3d p = V.row(F(f, 0)), q = V.row(F(f, 1)), r = V.row(F(f, 2));
-      const Eigen::Vector3d normal = (q - p).cross(r - p).normalized();
+      const Eigen::Vector3d normal = (q - p).cross(r - p);
       bool forward = false;  // the face runs a → b: it lies on the left
       for (int c = 0; c < 3; ++c) forward = forward || (F(f, c) == a && F(f, (c + 1) % 3) == b);
       (forward ? left[i] : right[i]) = normal;

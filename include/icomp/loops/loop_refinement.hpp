@@ -2,7 +2,8 @@
 // loop's corners (the rim of its component a chord short of the common curve, by the sag, so
 // two mating parts would leave a gap). Every common-loop vertex that falls between two
 // consecutive loop vertices is therefore inserted into the mesh, by splitting that loop edge, and
-// bound to the common-loop vertex exactly. After this every loop passes through every vertex of
+// bound to the common-loop vertex exactly (or, within a quarter edge of an end, that end is bound
+// to it instead: no slivers). After this every loop passes through every vertex of
 // its common loop, and the rims of all components of a border trace the same polyline.
 #pragma once
 
@@ -72,6 +73,14 @@ inline Expected<int> refine_loop_at_common_vertices(Mesh& mesh, Eigen::VectorXi&
   }
   if (std::abs(turns - K) > 1e-6 * K) return 0;
 
+  // A common-loop vertex close to an end of its loop edge moves that end onto it instead of
+  // splitting the edge there: a split near an end leaves a sliver whose cotangent weights and
+  // normal are noise, and they made the seam stage amplify roundings into millimetres. An end is
+  // moved at most once and never when it already sits on a common-loop vertex.
+  const double snap = 0.25;
+  auto exact = [&](size_t i) { return binding.alpha[i] == 1.0 || binding.alpha[i] == 0.0; };
+  std::vector<char> moved(n, 0);
+  std::vector<long> move_to(n, -1);  // a later end moved back onto common vertex move_to[i]
   std::vector<int> vertices;
   std::vector<int> segment;
   std::vector<double> alpha;
@@ -79,13 +88,30 @@ inline Expected<int> refine_loop_at_common_vertices(Mesh& mesh, Eigen::VectorXi&
   for (size_t i = 0; i < n; ++i) {
     const int a = binding.vertices[i], b = binding.vertices[(i + 1) % n];
     vertices.push_back(a);
-    segment.push_back(binding.segment[i]);
-    alpha.push_back(binding.alpha[i]);
-    // Common-loop vertices strictly between u_i and u_i + gap_i (a small margin keeps new
-    // vertices off the edge's ends).
+    segment.push_back(move_to[i] >= 0 ? static_cast<int>(move_to[i] % K) : binding.segment[i]);
+    alpha.push_back(move_to[i] >= 0 ? 1.0 : binding.alpha[i]);
+    // Common-loop vertices strictly between u_i and u_i + gap_i.
     int previous = a;
-    for (long j = static_cast<long>(std::floor(u[i])) + 1; j < u[i] + gap[i]; ++j) {
+    const long first = static_cast<long>(std::floor(u[i])) + 1;
+    for (long j = first; j < u[i] + gap[i]; ++j) {
       const double t = (j - u[i]) / gap[i];
+      const size_t next = (i + 1) % n;
+      if (t < snap && j == first && !exact(i) && !moved[i]) {
+        moved[i] = 1;
+        segment.back() = static_cast<int>(j % K);
+        alpha.back() = 1.0;
+        continue;
+      }
+      if (t > 1 - snap && j + 1 >= u[i] + gap[i] && !exact(next) && !moved[next]) {
+        moved[next] = 1;
+        if (next == 0) {  // the loop's first entry is already written
+          segment[0] = static_cast<int>(j % K);
+          alpha[0] = 1.0;
+        } else {
+          move_to[next] = j;
+        }
+        continue;
+      }
       if (t < 1e-3 || t > 1 - 1e-3) continue;
       const int q = static_cast<int>(mesh.V.rows());
       mesh.V.conservativeResize(q + 1, 3);
