@@ -9,6 +9,7 @@
 #include "icomp/core/topology.hpp"
 #include "icomp/loops/common_loop.hpp"
 #include "icomp/loops/loop_correspondence.hpp"
+#include "icomp/loops/loop_ears.hpp"
 #include "icomp/loops/loop_refinement.hpp"
 
 using namespace icomp;
@@ -390,6 +391,34 @@ TEST_CASE("loop refinement puts every common-loop vertex on the loop and keeps t
           slots_seen |= 1 << face_slot(f);
     CHECK(slots_seen == 3);
   }
+}
+
+TEST_CASE("a loop that turns around one face loses that ear: the face changes side, the loop takes its third edge") {
+  Eigen::VectorXi face_slot;
+  std::vector<int> loop;
+  const Mesh mesh = ring_tube(8, 3, face_slot, loop);
+  const Topology topology = build_topology(mesh);
+  const Eigen::VectorXi original_slot = face_slot;
+  // Face (ring1 j, ring1 j+1, ring2 j+1) joins slot 0: the loop detours ring1 2 → ring2 3 → ring1 3.
+  const int j = 2, a = 8 + j, b = 8 + j + 1, c = 16 + j + 1;
+  int ear = -1;
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    int hits = 0;
+    for (int k = 0; k < 3; ++k) hits += mesh.F(f, k) == a || mesh.F(f, k) == b || mesh.F(f, k) == c;
+    if (hits == 3) ear = f;
+  }
+  REQUIRE(ear >= 0);
+  face_slot(ear) = 0;
+  std::vector<int> detour = loop;
+  detour.insert(detour.begin() + j + 1, c);
+  const int moved = cut_loop_ears(mesh.F, topology, face_slot, 0, 1, detour);
+  CHECK(moved == 1);
+  CHECK(detour == loop);
+  CHECK(face_slot == original_slot);
+  // A loop without ears is left alone.
+  std::vector<int> plain = loop;
+  CHECK(cut_loop_ears(mesh.F, topology, face_slot, 0, 1, plain) == 0);
+  CHECK(plain == loop);
 }
 
 TEST_CASE("loop refinement leaves a binding that does not go once around the common loop untouched") {

@@ -85,6 +85,17 @@ TEST_CASE("example kit: every mesh is deformed, close to its rest shape, with fi
     CHECK(r.max_displacement_rel < 0.25);  // interchangeability needs deformation, not a different shape
     CHECK(kit.distortion[m].size() == kit.deformed[m].num_vertices());
     CHECK(kit.distortion[m].minCoeff() >= 0);
+    // No face is flattened: a loop turning around a face once pinned all three corners to one
+    // common-loop segment (quality 1e-16). Quality 2√3·2A / Σ|e|², 1 for an equilateral triangle.
+    const Mesh& d = kit.deformed[m];
+    double worst = 1;
+    for (int f = 0; f < d.num_faces(); ++f) {
+      const Eigen::Vector3d a = d.V.row(d.F(f, 0)), b = d.V.row(d.F(f, 1)), c = d.V.row(d.F(f, 2));
+      worst = std::min(worst, 2 * std::sqrt(3.0) * (b - a).cross(c - a).norm() /
+                                  ((b - a).squaredNorm() + (c - b).squaredNorm() + (a - c).squaredNorm()));
+    }
+    MESSAGE(r.name << ": worst deformed face quality " << worst);
+    CHECK(worst > 0.02);  // measured 0.045–0.098 on these 4 creatures
   }
 }
 
@@ -164,16 +175,15 @@ TEST_CASE("example kit: mating components of different creatures meet on the com
         }
       worst_touch = std::max(worst_touch, touch);
       worst_overlap = std::max(worst_overlap, overlap);
-      // Every part's rim passes through every common-loop vertex (loop_refinement.hpp), so the
-      // common loop lies on both parts (a common-loop vertex within 1e-3 of a loop edge's end is
-      // not inserted, which leaves at most ~1e-4 of the loop's size).
+      // Every part's rim passes through every common-loop vertex (loop_refinement.hpp: inserted,
+      // or a loop vertex moved onto it), so the common loop lies on both parts (measured 2e-14 mm).
       const Eigen::Vector3d extent = (loop.colwise().maxCoeff() - loop.colwise().minCoeff()).transpose();
-      CHECK(touch < 1e-4 * extent.norm());
+      CHECK(touch < 1e-6 * extent.norm());
       // Known defect, guarded here so it cannot grow: some cap vertices of one part lie inside
-      // its partner, up to 0.52 mm measured on this example (most pairs below 0.15 mm). The caps
-      // coincide at their shared points; the interference comes from near the rim (cause under
-      // investigation, see the issue notes). Anything placed wrongly overlaps by millimetres.
-      CHECK(overlap < 0.6);
+      // its partner, up to 0.36 mm measured on this example (0.52 mm before loop ears were cut).
+      // The caps coincide at their shared points; the interference comes from near the rim (see
+      // the issue notes). Anything placed wrongly overlaps by millimetres.
+      CHECK(overlap < 0.4);
       ++pairs;
     }
   }
