@@ -9,4 +9,13 @@ set_property(TARGET icomp_wasm APPEND PROPERTY LINK_DEPENDS "${CMAKE_CURRENT_SOU
 if(ICOMP_BUILD_TESTS)
   add_test(NAME wasm.module COMMAND node "${PROJECT_SOURCE_DIR}/tests/node/wasm_module_test.mjs"
     "$<TARGET_FILE:icomp_wasm>")
+  # The bindings' kit against the native CLI's (scripts/test.sh builds the native configuration first).
+  set(ICOMP_NATIVE_CLI "${PROJECT_SOURCE_DIR}/build/native/native_cli/icomp" CACHE FILEPATH "native icomp for wasm.matches_cli")
+  if(EXISTS "${ICOMP_NATIVE_CLI}")
+    add_test(NAME wasm.matches_cli COMMAND node "${PROJECT_SOURCE_DIR}/tests/node/kit_matches_cli.mjs"
+      "$<TARGET_FILE:icomp_wasm>" "${ICOMP_NATIVE_CLI}" "${CMAKE_BINARY_DIR}/test-output/matches_cli")
+    set_tests_properties(wasm.matches_cli PROPERTIES TIMEOUT 600)
+  else()
+    message(STATUS "wasm.matches_cli not registered: no native icomp at ${ICOMP_NATIVE_CLI} (build the native configuration first)")
+  endif()
 endif()

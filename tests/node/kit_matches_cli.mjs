@@ -1,0 +1,84 @@
+// The bindings build the same kit as the native CLI from the same files: the built-in example
+// (3 creatures, seed 1) is written by the wasm module, built natively by `icomp build` and in wasm
+// by buildKit, and the two kits compared.
+//   - with §4 contour optimization off: same slots, borders, components, connector roles and
+//     triangle counts, every STL vertex and connector frame within TOLERANCE of the print height;
+//   - with it on: same slots, borders and components (the §4 snap to mesh edges turns last-bit
+//     libm and summation-order differences between wasm and x86 into other edges; see the notes).
+// usage: node kit_matches_cli.mjs <icomp.mjs> <native icomp executable> <work dir>
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { execFileSync } from 'node:child_process';
+import fs from 'node:fs';
+import path from 'node:path';
+import { pathToFileURL } from 'node:url';
+
+const [modulePath, cli, work] = process.argv.slice(2);
+const TOLERANCE = 1e-4;  // of the print height; measured 1e-5 (the §5.2 stopping tolerance)
+
+const { default: createIcomp } = await import(pathToFileURL(modulePath).href);
+const icomp = await createIcomp();
+fs.rmSync(work, { recursive: true, force: true });
+const input = path.join(work, 'input');
+fs.mkdirSync(input, { recursive: true });
+const collection = await icomp.exampleCollection(3, 1);
+for (const f of collection) fs.writeFileSync(path.join(input, f.name), f.bytes);
+
+function nativeKit(name, flags) {
+  const out = path.join(work, name);
+  execFileSync(cli, ['build', input, '--out', out, ...flags], { stdio: ['ignore', 'ignore', 'pipe'] });
+  const files = new Map();
+  const walk = (dir) => {
+    for (const e of fs.readdirSync(dir, { withFileTypes: true })) {
+      const p = path.join(dir, e.name);
+      if (e.isDirectory()) walk(p);
+      else files.set(path.relative(out, p).split(path.sep).join('/'), new Uint8Array(fs.readFileSync(p)));
+    }
+  };
+  walk(out);
+  return files;
+}
+async function wasmKit(options) {
+  const kit = await icomp.buildKit(collection, JSON.stringify(options), () => true);
+  return new Map(Array.from(kit, (f) => [f.name, f.bytes]));
+}
+const json = (files, name) => JSON.parse(new TextDecoder().decode(files.get(name)));
+function stlVertices(bytes) {
+  const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+  const triangles = view.getUint32(80, true), out = new Float64Array(triangles * 9);
+  for (let t = 0; t < triangles; ++t)
+    for (let k = 0; k < 9; ++k) out[t * 9 + k] = view.getFloat32(84 + t * 50 + 12 + k * 4, true);
+  return out;
+}
+const structure = (kit) => ({
+  slots: kit.slots,
+  borders: kit.borders.map((b) => b.name ?? b),
+  components: kit.components.map((c) => `${c.id} ${c.mesh} ${c.slot}`).sort(),
+});
+
+test('without §4: the same kit, geometry within 1e-4 of the print height', async () => {
+  const native = nativeKit('native-no-contour', ['--no-contour-optimization']);
+  const wasm = await wasmKit({ contour_optimization: false });
+  const a = json(native, 'kit.json'), b = json(wasm, 'kit.json');
+  assert.deepEqual(structure(b), structure(a));
+  const height = 80;  // the default print height (mm)
+  let worst = 0;
+  const byId = new Map(b.components.map((c) => [c.id, c]));
+  for (const ca of a.components) {
+    const cb = byId.get(ca.id);
+    assert.deepEqual(cb.connections.map((c) => `${c.border} ${c.role}`), ca.connections.map((c) => `${c.border} ${c.role}`), ca.id);
+    for (let i = 0; i < ca.connections.length; ++i)
+      for (let k = 0; k < 16; ++k) worst = Math.max(worst, Math.abs(ca.connections[i].frame[k] - cb.connections[i].frame[k]) / (k >= 12 ? height : 1));
+    const va = stlVertices(native.get(ca.files.stl)), vb = stlVertices(wasm.get(cb.files.stl));
+    assert.equal(vb.length, va.length, `${ca.id}: triangle count`);
+    for (let i = 0; i < va.length; ++i) worst = Math.max(worst, Math.abs(va[i] - vb[i]) / height);
+  }
+  console.log(`largest difference: ${worst.toExponential(2)} of the print height over ${a.components.length} components`);
+  assert.ok(worst <= TOLERANCE, `worst ${worst}`);
+});
+
+test('with §4: the same slots, borders and components', async () => {
+  const native = nativeKit('native', []);
+  const wasm = await wasmKit({});
+  assert.deepEqual(structure(json(wasm, 'kit.json')), structure(json(native, 'kit.json')));
+});
