@@ -499,6 +499,20 @@ TEST_CASE("joint refinement: raising a region's painted weight lowers that regio
   for (double mismatch : painted->max_loop_mismatch) CHECK(mismatch <= 1e-6);
 }
 
+TEST_CASE("joint refinement on two threads gives exactly the one-thread result") {
+  const Scene scene = make_scene(three_tubes(), {40, 36});
+  JointRefinementOptions two;
+  two.threads = 2;
+  const auto a = joint_refinement(scene.meshes, scene.common_loops, scene.bindings);
+  const auto b = joint_refinement(scene.meshes, scene.common_loops, scene.bindings, two);
+  REQUIRE(a);
+  REQUIRE(b);
+  CHECK(a->iterations == b->iterations);
+  CHECK(a->energy == b->energy);
+  for (size_t m = 0; m < a->V.size(); ++m) CHECK(a->V[m] == b->V[m]);
+  for (size_t l = 0; l < a->common_loops.size(); ++l) CHECK(a->common_loops[l] == b->common_loops[l]);
+}
+
 TEST_CASE("joint refinement rejects bindings that reuse a vertex, leave the mesh or have alpha outside [0, 1]") {
   const Scene scene = make_scene(three_tubes(), {40, 36});
   std::vector<LoopBinding> bad = scene.bindings;

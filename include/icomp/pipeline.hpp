@@ -7,14 +7,12 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <map>
 #include <numeric>
 #include <set>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "icomp/assembly/kit.hpp"
@@ -27,6 +25,7 @@
 #include "icomp/contour/intermediate_zone.hpp"
 #include "icomp/contour/local_frame.hpp"
 #include "icomp/core/error.hpp"
+#include "icomp/core/parallel.hpp"
 #include "icomp/core/progress.hpp"
 #include "icomp/core/topology.hpp"
 #include "icomp/deform/c1_continuity.hpp"
@@ -52,7 +51,7 @@ struct BuildOptions {
   std::map<std::string, Eigen::VectorXd> vertex_weights;  // §7.3 painted weights per mesh name (#V)
   int loop_frame_samples = 64;        // uniform samples a loop's local frame is fitted to
   bool build_components = true;       // false: stop after §5.2 (evaluation needs only the deformation)
-  int threads = 1;                    // borders optimized concurrently in §4; results do not depend on it
+  int threads = 1;                    // borders in §4 and meshes in §5.2 concurrently; results do not depend on it
   bool fit_connectors = true;         // shrink a connector that does not fit its cap (false: that is an error)
   double connector_shrink = 0.8;      // factor per attempt
   double min_connector_size_mm = 2.0; // below this a border is sealed without a connector (and reported)
@@ -389,13 +388,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       }
     } else {
       ICOMP_TRY(progress.report("contours", 0.0));
-      std::atomic<int> next{0};
-      std::vector<std::thread> pool;
-      for (int t = 0; t < threads; ++t)
-        pool.emplace_back([&] {
-          for (int b = next++; b < num_borders; b = next++) optimize(b);
-        });
-      for (std::thread& t : pool) t.join();
+      parallel_for(num_borders, threads, optimize);
     }
     std::vector<Border> moved = borders;
     for (int b = 0; b < num_borders; ++b) {
@@ -534,8 +527,10 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     joint[m].vertex_weights = painted[m];
   }
   ICOMP_TRY(progress.report("refinement", 0.0));
+  JointRefinementOptions refinement_options = options.refinement;
+  refinement_options.threads = options.threads;
   ICOMP_TRY_ASSIGN(JointRefinementResult refined,
-                   joint_refinement(joint, common_loops, bindings, options.refinement, progress));
+                   joint_refinement(joint, common_loops, bindings, refinement_options, progress));
   report.stages.push_back({"refinement", seconds_since(stage_start)});
 
   // §7.1: turn the surface near every seam to the meshes' mean normal there.

@@ -12,11 +12,13 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "icomp/core/error.hpp"
 #include "icomp/core/mesh.hpp"
+#include "icomp/core/parallel.hpp"
 #include "icomp/core/progress.hpp"
 #include "icomp/deform/arap.hpp"
 #include "icomp/deform/rotation_fit.hpp"
@@ -146,6 +148,7 @@ struct JointRefinementOptions {
   bool refine_common_loops = true;          // false: only ARAP with loops fixed at the initial R(combination)+s
                                             // (the Fig. 10 baseline the refinement must beat)
   ArapOptions arap = joint_refinement_arap_defaults();  // per mesh; arap.stopping bounds each step (a)
+  int threads = 1;                          // meshes factored and deformed concurrently; same result
 };
 
 struct JointRefinementResult {
@@ -258,16 +261,20 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
     out[1] = {offset[binding.border] + (k + 1) % K, 1 - binding.alpha[i], &motion[q].R};
   };
 
+  auto mesh_name = [&](int m) { return meshes[m].name.empty() ? "mesh " + std::to_string(m) : meshes[m].name; };
+  std::vector<std::optional<Expected<ArapSolver>>> factored(num_meshes);
+  parallel_for(num_meshes, options.threads, [&](int m) {
+    ArapConstraints constraints;
+    for (int q : mesh_bindings[m]) constraints.hard.insert(constraints.hard.end(), bindings[q].vertices.begin(), bindings[q].vertices.end());
+    factored[m].emplace(ArapSolver::precompute(meshes[m].V, meshes[m].F, constraints, meshes[m].vertex_weights, options.arap));
+  });
   std::vector<ArapSolver> solvers;
   std::vector<Eigen::MatrixXd> U(num_meshes);
   std::vector<std::vector<Eigen::Matrix3d>> rotations(num_meshes);
   std::vector<double> mesh_energy(num_meshes, 0.0);
   for (int m = 0; m < num_meshes; ++m) {
-    ArapConstraints constraints;
-    for (int q : mesh_bindings[m]) constraints.hard.insert(constraints.hard.end(), bindings[q].vertices.begin(), bindings[q].vertices.end());
-    auto solver = ArapSolver::precompute(meshes[m].V, meshes[m].F, constraints, meshes[m].vertex_weights, options.arap);
-    if (!solver) return solver.error().with_context(meshes[m].name.empty() ? "mesh " + std::to_string(m) : meshes[m].name);
-    solvers.push_back(std::move(*solver));
+    if (!*factored[m]) return factored[m]->error().with_context(mesh_name(m));
+    solvers.push_back(std::move(**factored[m]));
     U[m] = meshes[m].V;
   }
   auto place_loop = [&](int q) {
@@ -277,18 +284,25 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
 
   // (a) every mesh's ARAP with its loop vertices as hard constraints; returns Σ_m w_m E_def^m.
   auto deform_meshes = [&]() -> Expected<double> {
-    double total = 0;
-    for (int m = 0; m < num_meshes; ++m) {
+    std::vector<Status> status(num_meshes);
+    parallel_for(num_meshes, options.threads, [&](int m) {
       for (int q : mesh_bindings[m]) place_loop(q);
       const std::vector<int>& hard = solvers[m].constraints().hard;
       Eigen::MatrixXd hard_positions(static_cast<Eigen::Index>(hard.size()), 3);
       for (size_t c = 0; c < hard.size(); ++c) hard_positions.row(static_cast<Eigen::Index>(c)) = U[m].row(hard[c]);
       auto result = solvers[m].solve(hard_positions, U[m], Eigen::MatrixXd(), options.arap.stopping);
-      if (!result) return result.error().with_context(meshes[m].name.empty() ? "mesh " + std::to_string(m) : meshes[m].name);
+      if (!result) {
+        status[m] = result.error().with_context(mesh_name(m));
+        return;
+      }
       U[m] = std::move(result->V);
       rotations[m] = std::move(result->rotations);
       mesh_energy[m] = result->energy;
-      total += meshes[m].weight * result->energy;
+    });
+    double total = 0;  // summed in mesh order: the same with any thread count
+    for (int m = 0; m < num_meshes; ++m) {
+      ICOMP_TRY(status[m]);
+      total += meshes[m].weight * mesh_energy[m];
     }
     return total;
   };
@@ -320,7 +334,7 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
   // follows it optimally. It depends only on the constrained set, so it is computed once.
   std::vector<Eigen::MatrixXd> schur(num_meshes);
   std::vector<std::vector<int>> loop_row(num_meshes);
-  for (int m = 0; m < num_meshes; ++m) {
+  parallel_for(num_meshes, options.threads, [&](int m) {
     const ArapSolver& solver = solvers[m];
     const std::vector<int>& hard = solver.constraints().hard;
     const int h = static_cast<int>(hard.size());
@@ -348,7 +362,7 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
           if (solver.free_row(neighbor[k]) >= 0)
             S.block(r, c0, 1, cols) += solver.spoke_stiffness(hard[r], k) * Y.row(solver.free_row(neighbor[k]));
     }
-  }
+  });
 
   // (b) with the cell rotations and the loop rotations R fixed, the energy is quadratic jointly in
   // all common loop vertices, all translations s and all interiors. Eliminating the interiors
@@ -360,9 +374,10 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
   auto solve_common_loops = [&]() -> Status {
     Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dimension, dimension);
     Eigen::VectorXd g = Eigen::VectorXd::Zero(dimension);
-    std::vector<Eigen::MatrixXd> b_free(num_meshes);
-    const Eigen::Matrix3d identity = Eigen::Matrix3d::Identity();
-    for (int m = 0; m < num_meshes; ++m) {
+    std::vector<Eigen::MatrixXd> b_free(num_meshes), b_tilde(num_meshes);
+    // Per mesh (independent, the costly part): b_i = Σ_j w_ij (W_i R_i + W_j R_j)(p_i − p_j), the
+    // ARAP right-hand side of every vertex, and b̃ on its loop vertices.
+    parallel_for(num_meshes, options.threads, [&](int m) {
       const ArapSolver& solver = solvers[m];
       const auto& start = solver.spoke_start();
       const auto& neighbor = solver.spoke_neighbor();
@@ -370,7 +385,6 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
       const Eigen::VectorXd& W = solver.vertex_weights();
       const std::vector<int>& hard = solver.constraints().hard;
       const int n = static_cast<int>(meshes[m].V.rows()), h = static_cast<int>(hard.size());
-      // b_i = Σ_j w_ij (W_i R_i + W_j R_j)(p_i − p_j), the ARAP right-hand side of every vertex.
       Eigen::MatrixXd b = Eigen::MatrixXd::Zero(n, 3);
       for (int i = 0; i < n; ++i)
         for (int k = start[i]; k < start[i + 1]; ++k) {
@@ -380,14 +394,21 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
       b_free[m].resize(solver.num_free(), 3);
       for (int i = 0; i < n; ++i)
         if (solver.free_row(i) >= 0) b_free[m].row(solver.free_row(i)) = b.row(i);
-      if (meshes[m].weight == 0 || h == 0) continue;
+      if (meshes[m].weight == 0 || h == 0) return;
       const Eigen::MatrixXd y = solver.solve_free(b_free[m]);
-      Eigen::MatrixXd b_tilde(h, 3);
+      b_tilde[m].resize(h, 3);
       for (int c = 0; c < h; ++c) {
-        b_tilde.row(c) = b.row(hard[c]);
+        b_tilde[m].row(c) = b.row(hard[c]);
         for (int k = start[hard[c]]; k < start[hard[c] + 1]; ++k)
-          if (solver.free_row(neighbor[k]) >= 0) b_tilde.row(c) += solver.spoke_stiffness(hard[c], k) * y.row(solver.free_row(neighbor[k]));
+          if (solver.free_row(neighbor[k]) >= 0) b_tilde[m].row(c) += solver.spoke_stiffness(hard[c], k) * y.row(solver.free_row(neighbor[k]));
       }
+    });
+    const Eigen::Matrix3d identity = Eigen::Matrix3d::Identity();
+    for (int m = 0; m < num_meshes; ++m) {
+      const ArapSolver& solver = solvers[m];
+      const std::vector<int>& hard = solver.constraints().hard;
+      const int h = static_cast<int>(hard.size());
+      if (meshes[m].weight == 0 || h == 0) continue;
       const double kappa = meshes[m].weight / solver.normalization();
       // x_u = Σ_t c_t T_t z_t over three unknowns: v_k, v_{k+1} (T = R) and s (T = I).
       std::vector<std::array<AffineTerm, 3>> terms(h);
@@ -398,7 +419,7 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
       }
       for (int c = 0; c < h; ++c) {
         for (const AffineTerm& a : terms[c])
-          g.segment<3>(3 * a.index) += kappa * a.coefficient * (a.R->transpose() * b_tilde.row(c).transpose());
+          g.segment<3>(3 * a.index) += kappa * a.coefficient * (a.R->transpose() * b_tilde[m].row(c).transpose());
         for (int c2 = 0; c2 < h; ++c2) {
           const double entry = kappa * schur[m](c, c2);
           if (entry == 0) continue;
@@ -426,7 +447,8 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
       place_loop(q);
     }
     // The interiors' optimum for the new loops: the ARAP global step.
-    for (int m = 0; m < num_meshes; ++m) {
+    std::vector<char> finite(num_meshes, 1);
+    parallel_for(num_meshes, options.threads, [&](int m) {
       const ArapSolver& solver = solvers[m];
       const auto& start = solver.spoke_start();
       const auto& neighbor = solver.spoke_neighbor();
@@ -438,10 +460,12 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
           if (loop_row[m][neighbor[k]] >= 0) rhs.row(row) += solver.spoke_stiffness(i, k) * U[m].row(neighbor[k]);
       }
       const Eigen::MatrixXd x = solver.solve_free(rhs);
-      if (!x.allFinite()) return make_error(ErrorCode::Numerical, "joint refinement: the interior solve failed");
+      finite[m] = x.allFinite();
       for (int i = 0; i < static_cast<int>(meshes[m].V.rows()); ++i)
         if (solver.free_row(i) >= 0) U[m].row(i) = x.row(solver.free_row(i));
-    }
+    });
+    for (int m = 0; m < num_meshes; ++m)
+      if (!finite[m]) return make_error(ErrorCode::Numerical, mesh_name(m) + ": joint refinement: the interior solve failed");
     return {};
   };
 
