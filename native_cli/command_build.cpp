@@ -31,7 +31,7 @@ const char* const build_usage =
     "  --strict-connectors          a connector that does not fit its cap is an error (default: it is\n"
     "                               shrunk, down to 2 mm, and dropped below that, with a warning)\n"
     "  --options FILE.json          options as JSON (keys as in the README); flags given after it win\n"
-    "  --threads N                  worker threads for per-border work (default 1; same bytes for any N)\n\n"
+    "  --threads N                  worker threads: borders in §4, meshes in §5.2 (default 1; same bytes for any N)\n\n"
     "progress goes to stderr; exit status: 0 kit written, 1 the collection or a stage failed, 2 usage error\n";
 
 int run_build(const Args& args) {
