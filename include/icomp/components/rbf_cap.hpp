@@ -167,9 +167,13 @@ inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::v
   }
   const Eigen::VectorXd unconstrained = x;
   Eigen::VectorXd lower(S), upper(S);
+  // The QP's Hessian never changes: built once for every constraint-generation round.
+  const Eigen::SparseMatrix<double> Hs = Eigen::MatrixXd(H.triangularView<Eigen::Lower>()).sparseView(0.0, 0.0);
   // Many meshes can leave a cap no room to keep the full margin everywhere at once; the margin
   // then shrinks (to a quarter, then none) before the fit is given up.
-  for (const double wanted : {options.margin, 0.25 * options.margin, 0.0}) {
+  std::vector<double> margins{options.margin};
+  if (options.margin > 0) margins.insert(margins.end(), {0.25 * options.margin, 0.0});
+  for (const double wanted : margins) {
     x = unconstrained;
     cap.margin = wanted;
     for (int s = 0; s < S; ++s) {
@@ -206,7 +210,6 @@ inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::v
         qp.g_upper(r) = upper(rows[r]);
       }
       const Eigen::SparseMatrix<double> Gs = Gw.sparseView(0.0, 0.0);
-      Eigen::SparseMatrix<double> Hs = Eigen::MatrixXd(H.triangularView<Eigen::Lower>()).sparseView(0.0, 0.0);
       qp.objective = [&](const Eigen::VectorXd& v, double& f) { f = 0.5 * v.dot(H * v) + g.dot(v); return true; };
       qp.gradient = [&](const Eigen::VectorXd& v, Eigen::VectorXd& grad) { grad = H * v + g; return true; };
       qp.constraints = [&](const Eigen::VectorXd& v, Eigen::VectorXd& c) { c = Gw * v; return true; };
@@ -222,7 +225,7 @@ inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::v
         x = result.x;
     }
     if (failure.empty()) break;
-    if (wanted == 0.0)
+    if (wanted == margins.back())
       return make_error(ErrorCode::Numerical, who + ": the cap's constrained fit failed (" + failure +
                                                   "); the meshes leave no room for a cap between them");
   }

@@ -11,7 +11,6 @@
 #include <array>
 #include <map>
 #include <numeric>
-#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -22,6 +21,7 @@
 #include "icomp/components/watertight.hpp"
 #include "icomp/core/error.hpp"
 #include "icomp/core/mesh.hpp"
+#include "icomp/core/topology.hpp"
 #include "icomp/spatial/aabb_tree.hpp"
 
 namespace icomp {
@@ -83,17 +83,6 @@ inline Expected<Eigen::Matrix4d> checked_inverse(const Eigen::Matrix4d& F, const
 
 inline Eigen::MatrixXd transform_points(const Eigen::Matrix4d& T, const Eigen::MatrixXd& V) {
   return ((V * T.topLeftCorner<3, 3>().transpose()).rowwise() + T.topRightCorner<3, 1>().transpose()).eval();
-}
-
-// Every undirected edge of F as (smaller, larger) vertex id.
-inline std::set<std::pair<int, int>> edge_set(const Eigen::MatrixXi& F) {
-  std::set<std::pair<int, int>> edges;
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      const int a = F(f, k), b = F(f, (k + 1) % 3);
-      edges.insert({std::min(a, b), std::max(a, b)});
-    }
-  return edges;
 }
 
 // Orients every face consistently with the seed (flood fill across shared edges).
@@ -273,7 +262,7 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const Component
     // (where the loop turns around a single face) would give that edge four faces. Such a
     // diagonal gets a point of its own at its midpoint, on the cap surface, and the domain is
     // triangulated again; the point splits the edge, and no flip can bring the edge back.
-    const auto component_edges = seal_detail::edge_set(bc.mesh->F);
+    const Topology component = build_topology(*bc.mesh);
     std::vector<Eigen::Vector2d> extra;
     Eigen::MatrixXd P2;
     Eigen::MatrixXi T;
@@ -292,7 +281,7 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const Component
         for (int c = 0; c < 3; ++c) {
           const int i = T(t, c), j = T(t, (c + 1) % 3);
           if (i >= nb || j >= nb || i > j || j == i + 1 || (i == 0 && j == nb - 1)) continue;
-          if (component_edges.count({std::min(bc.loop[i], bc.loop[j]), std::max(bc.loop[i], bc.loop[j])}))
+          if (component.edge_between(bc.loop[i], bc.loop[j]) >= 0)
             extra.push_back(0.5 * (P2.row(i) + P2.row(j)).transpose());
         }
       if (extra.size() == before) break;
