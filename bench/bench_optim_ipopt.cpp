@@ -1,12 +1,19 @@
 // Interior-point solver against IPOPT (C++ TNLP interface) on the Hock–Schittkowski problems and
-// on §5.1 common-loop instances over synthetic perturbed loops: per problem the iterations,
-// objective and median wall time of both, and their ratio (target: same optimum, ours no slower).
+// on §5.1 common-loop instances: synthetic perturbed loops, and every border of the lpsb FourLeg
+// collection (its semantic borders, in their local frames as the pipeline builds them; skipped
+// without ../shared/data). Per problem the iterations, objective and median wall time of both, and
+// their ratio (target: same optimum, ours no slower).
+// usage: bench_optim_ipopt [FourLeg folder]
+#define ICOMP_GLTF_IMPLEMENTATION
+#include "icomp/io/gltf.hpp"
+
 #include <IpIpoptApplication.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <random>
 #include <string>
@@ -14,7 +21,9 @@
 #include <vector>
 
 #include "bench_support.hpp"
+#include "icomp/collection/load_collection.hpp"
 #include "icomp/loops/common_loop.hpp"
+#include "icomp/pipeline.hpp"
 #include "icomp/optim/hock_schittkowski.hpp"
 #include "icomp/optim/interior_point.hpp"
 
@@ -226,6 +235,26 @@ std::vector<LoopInstance> synthetic_common_loop_instances() {
   return out;
 }
 
+// Every border of a collection as a §5.1 instance (default options, K from the loops).
+std::vector<LoopInstance> collection_common_loop_instances(const std::string& folder, const std::string& tag) {
+  std::vector<LoopInstance> out;
+  const auto collection = load_collection(folder);
+  if (!collection) {
+    std::fprintf(stderr, "bench_optim_ipopt: %s (%s instances skipped)\n", collection.error().message.c_str(), tag.c_str());
+    return out;
+  }
+  const BuildOptions options;
+  for (const Border& border : collection->borders) {
+    if (border.num_loops() < 2) continue;
+    LoopInstance inst;
+    inst.name = tag + " " + border.name;
+    inst.loops = border_local_loops(collection->meshes, border, options).local;
+    inst.options = options.common_loop;
+    out.push_back(std::move(inst));
+  }
+  return out;
+}
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? NAN : v[v.size() / 2];
@@ -233,19 +262,25 @@ double median(std::vector<double> v) {
 
 }  // namespace
 
-int main() {
+int main(int argc, char** argv) {
   icomp_bench::Report report;
-  std::vector<double> hs_ratios, loop_ratios;
+  std::vector<double> hs_ratios, loop_ratios, fourleg_ratios;
   for (const auto& t : hock_schittkowski_problems())
     report_pair(report, "HS" + std::to_string(t.number), std::to_string(t.nlp.num_variables) + " vars", t.nlp, t.x0, 21,
                 hs_ratios);
-  for (const auto& instance : synthetic_common_loop_instances()) {
+  std::vector<LoopInstance> instances = synthetic_common_loop_instances();
+  const size_t synthetic = instances.size();
+  const std::string fourleg = argc > 1 ? argv[1] : std::string(ICOMP_SHARED_DATA_DIR) + "/lpsb/FourLeg";
+  for (LoopInstance& inst : collection_common_loop_instances(fourleg, "FourLeg")) instances.push_back(std::move(inst));
+  for (size_t i = 0; i < instances.size(); ++i) {
+    const LoopInstance& instance = instances[i];
     const auto setup = common_loop_nlp(instance.loops, instance.options);
     if (!setup) continue;
     const std::string size =
         std::to_string(setup->nlp.num_variables) + " vars, " + std::to_string(setup->nlp.num_constraints()) + " cons";
     // The §5.1 NLP as stated through both solvers, then our whole §5.1 stage.
-    report_pair(report, "common_loop_nlp " + instance.name, size, setup->nlp, setup->x0, 5, loop_ratios);
+    report_pair(report, "common_loop_nlp " + instance.name, size, setup->nlp, setup->x0, 5,
+                i < synthetic ? loop_ratios : fourleg_ratios);
     CommonLoop c;
     const double seconds =
         icomp_bench::median_seconds([&] { c = *initial_common_loop(instance.loops, instance.options); }, 5);
@@ -255,7 +290,9 @@ int main() {
   }
   report.add("summary", "", 0, 0,
              {{"hs_median_time_ratio_ours_over_ipopt", median(hs_ratios)},
-              {"common_loop_median_time_ratio_ours_over_ipopt", median(loop_ratios)}});
+              {"common_loop_median_time_ratio_ours_over_ipopt", median(loop_ratios)},
+              {"fourleg_common_loop_median_time_ratio_ours_over_ipopt", median(fourleg_ratios)},
+              {"fourleg_borders", static_cast<int>(instances.size() - synthetic)}});
   report.print();
   return 0;
 }

@@ -304,6 +304,33 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
 
 }  // namespace pipeline_detail
 
+// One border's loops as §5.1 takes them: per mesh having the loop, its vertex positions (mesh
+// frame) and the same points in the border's local frame (fitted per loop, one shared up axis).
+struct BorderLoops {
+  std::vector<int> meshes;
+  std::vector<Eigen::MatrixXd> world, local;
+};
+inline BorderLoops border_local_loops(const std::vector<Mesh>& meshes, const Border& border, const BuildOptions& options) {
+  using namespace pipeline_detail;
+  BorderLoops out;
+  std::vector<Eigen::MatrixXd> samples;
+  Eigen::Vector3d mean_direction = Eigen::Vector3d::Zero();
+  for (int m = 0; m < static_cast<int>(meshes.size()); ++m) {
+    if (border.loops[m].empty()) continue;
+    out.meshes.push_back(m);
+    out.world.push_back(loop_positions(meshes[m].V, border.loops[m]));
+    samples.push_back(resample_closed(out.world.back(), options.loop_frame_samples));
+    const Eigen::Vector3d d = side0_to_side1_direction(samples.back());
+    if (d.norm() > 0) mean_direction += d.normalized();
+  }
+  const Eigen::Vector3d up = frame_up_axis(mean_direction, options.contour.frame);
+  for (size_t i = 0; i < out.meshes.size(); ++i) {
+    const LocalFrame frame = fit_local_frame(samples[i], side0_to_side1_direction(samples[i]), up, options.contour.frame);
+    out.local.push_back(frame.points_to_local(out.world[i]));
+  }
+  return out;
+}
+
 // The whole run. Stage names reported to `progress`: "contours", "common loops", "refinement",
 // "seams" (§7.1, unless switched off), "components". Fails (with every reason) when the collection is not buildable.
 inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOptions& options,
@@ -451,23 +478,10 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   std::vector<LoopBinding> bindings;
   for (int b = 0; b < num_borders; ++b) {
     ICOMP_TRY(progress.report("common loops", double(b) / num_borders));
-    std::vector<int> which;
-    std::vector<Eigen::MatrixXd> world, samples;
-    Eigen::Vector3d mean_direction = Eigen::Vector3d::Zero();
-    for (int m = 0; m < num_meshes; ++m) {
-      if (borders[b].loops[m].empty()) continue;
-      which.push_back(m);
-      world.push_back(loop_positions(collection.meshes[m].V, borders[b].loops[m]));
-      samples.push_back(resample_closed(world.back(), options.loop_frame_samples));
-      const Eigen::Vector3d d = side0_to_side1_direction(samples.back());
-      if (d.norm() > 0) mean_direction += d.normalized();
-    }
-    const Eigen::Vector3d up = frame_up_axis(mean_direction, options.contour.frame);
-    std::vector<Eigen::MatrixXd> local(which.size());
-    for (size_t i = 0; i < which.size(); ++i) {
-      const LocalFrame frame = fit_local_frame(samples[i], side0_to_side1_direction(samples[i]), up, options.contour.frame);
-      local[i] = frame.points_to_local(world[i]);
-    }
+    const BorderLoops border_loops = border_local_loops(collection.meshes, borders[b], options);
+    const std::vector<int>& which = border_loops.meshes;
+    const std::vector<Eigen::MatrixXd>& world = border_loops.world;
+    const std::vector<Eigen::MatrixXd>& local = border_loops.local;
     auto solved = initial_common_loop(local, options.common_loop);
     if (!solved) return solved.error().with_context("border " + borders[b].name);
     const CommonLoop common = std::move(*solved);
