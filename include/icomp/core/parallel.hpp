@@ -13,6 +13,9 @@ namespace icomp {
 // own outputs, so results do not depend on the thread count.
 template <class Function>
 void parallel_for(int count, int threads, Function&& f) {
+#if defined(__EMSCRIPTEN__) && !defined(__EMSCRIPTEN_PTHREADS__)
+  threads = 1;  // no threads to start: std::thread's constructor would throw
+#endif
   threads = std::max(1, std::min(threads, count));
   if (threads == 1) {
     for (int i = 0; i < count; ++i) f(i);
