@@ -204,6 +204,7 @@ class ArapSolver {
   // A_ff⁻¹ B with the stored factorization; B: #free by any number of columns.
   Eigen::MatrixXd solve_free(const Eigen::MatrixXd& B) const {
     if (num_free_ == 0) return Eigen::MatrixXd::Zero(0, B.cols());
+    if (B.cols() == 3) return solve_three(B);  // positions: the one-traversal solve
     return factor_->solve(B);
   }
 

@@ -9,7 +9,6 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <limits>
 #include <optional>
@@ -168,14 +167,6 @@ struct JointRefinementResult {
 
 namespace joint_detail {
 
-// A loop vertex position is affine in the unknowns of step (b): Σ_t c_t T_t z_t, T = R for the two
-// common loop vertices and T = I for the translation s.
-struct AffineTerm {
-  int index;  // unknown block: v_k of border b at offset[b] + k, then one s per binding
-  double coefficient;
-  const Eigen::Matrix3d* R;
-};
-
 inline Status validate(const std::vector<JointMesh>& meshes, const std::vector<Eigen::MatrixXd>& common_loops,
                        const std::vector<LoopBinding>& bindings) {
   for (size_t m = 0; m < meshes.size(); ++m) {
@@ -222,7 +213,6 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
                                                         const std::vector<LoopBinding>& bindings,
                                                         const JointRefinementOptions& options = {},
                                                         const Progress& progress = {}) {
-  using joint_detail::AffineTerm;
   ICOMP_TRY(joint_detail::validate(meshes, common_loops, bindings));
   const int num_meshes = static_cast<int>(meshes.size());
   const int num_borders = static_cast<int>(common_loops.size());
@@ -252,13 +242,6 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
     const Eigen::MatrixXd& loop = loops[binding.border];
     const int k = binding.segment[i], k1 = (k + 1) % static_cast<int>(loop.rows());
     return (binding.alpha[i] * loop.row(k) + (1 - binding.alpha[i]) * loop.row(k1)).transpose();
-  };
-  auto affine_terms = [&](int q, int i, AffineTerm* out) {
-    const LoopBinding& binding = bindings[q];
-    const int K = static_cast<int>(loops[binding.border].rows());
-    const int k = binding.segment[i];
-    out[0] = {offset[binding.border] + k, binding.alpha[i], &motion[q].R};
-    out[1] = {offset[binding.border] + (k + 1) % K, 1 - binding.alpha[i], &motion[q].R};
   };
 
   auto mesh_name = [&](int m) { return meshes[m].name.empty() ? "mesh " + std::to_string(m) : meshes[m].name; };
@@ -371,9 +354,13 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
   // the interiors. A tiny proximal term fixes the translation gauge (V_c + t, s − R t).
   const int num_common = offset[num_borders];
   const int dimension = 3 * (num_common + num_bindings);
+  // Kept across iterations: a fresh dense H (and its factor) each time costs page faults.
+  Eigen::MatrixXd H(dimension, dimension);
+  Eigen::VectorXd g(dimension);
+  Eigen::LLT<Eigen::MatrixXd> llt(dimension);
   auto solve_common_loops = [&]() -> Status {
-    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dimension, dimension);
-    Eigen::VectorXd g = Eigen::VectorXd::Zero(dimension);
+    H.setZero();
+    g.setZero();
     std::vector<Eigen::MatrixXd> b_free(num_meshes), b_tilde(num_meshes);
     // Per mesh (independent, the costly part): b_i = Σ_j w_ij (W_i R_i + W_j R_j)(p_i − p_j), the
     // ARAP right-hand side of every vertex, and b̃ on its loop vertices.
@@ -403,29 +390,78 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
           if (solver.free_row(neighbor[k]) >= 0) b_tilde[m].row(c) += solver.spoke_stiffness(hard[c], k) * y.row(solver.free_row(neighbor[k]));
       }
     });
-    const Eigen::Matrix3d identity = Eigen::Matrix3d::Identity();
+    // Loop vertex c of binding q is x_c = R_q (C_q z_q) + s_q, where C_q (h_q by K_b) holds α and
+    // 1 − α on the columns of its two common loop vertices. The energy's quadratic part
+    // Σ x_cᵀ S_cc' x_c' then splits into blocks per pair of bindings (q, q') of one mesh: the scalar
+    // matrix P = [C_q 1]ᵀ S_qq' [C_q' 1] times the 3 by 3 products of R_q, R_q' and I, so the
+    // cost is quadratic in loop vertices with scalars, not with 3 by 3 matrix products.
     for (int m = 0; m < num_meshes; ++m) {
       const ArapSolver& solver = solvers[m];
       const std::vector<int>& hard = solver.constraints().hard;
       const int h = static_cast<int>(hard.size());
       if (meshes[m].weight == 0 || h == 0) continue;
       const double kappa = meshes[m].weight / solver.normalization();
-      // x_u = Σ_t c_t T_t z_t over three unknowns: v_k, v_{k+1} (T = R) and s (T = I).
-      std::vector<std::array<AffineTerm, 3>> terms(h);
-      for (int c = 0; c < h; ++c) {
-        const int q = owner[m][hard[c]];
-        affine_terms(q, owner_position[m][hard[c]], terms[c].data());
-        terms[c][2] = {num_common + q, 1.0, &identity};
+      // The solver's hard order lists each binding's loop vertices contiguously (see precompute).
+      std::vector<int> first(mesh_bindings[m].size() + 1, 0);
+      for (size_t i = 0; i < mesh_bindings[m].size(); ++i)
+        first[i + 1] = first[i] + static_cast<int>(bindings[mesh_bindings[m][i]].vertices.size());
+      // Column j < K of [C_q 1] is common vertex j, column K the translation.
+      auto unknown = [&](int q, int j) {
+        const int K = static_cast<int>(loops[bindings[q].border].rows());
+        return j < K ? offset[bindings[q].border] + j : num_common + q;
+      };
+      for (size_t i = 0; i < mesh_bindings[m].size(); ++i) {
+        const int q = mesh_bindings[m][i];
+        const int K = static_cast<int>(loops[bindings[q].border].rows());
+        for (int c = first[i]; c < first[i + 1]; ++c) {
+          const int position = c - first[i];
+          const Eigen::Vector3d rotated = motion[q].R.transpose() * b_tilde[m].row(c).transpose();
+          const int k = bindings[q].segment[position];
+          g.segment<3>(3 * (offset[bindings[q].border] + k)) += kappa * bindings[q].alpha[position] * rotated;
+          g.segment<3>(3 * (offset[bindings[q].border] + (k + 1) % K)) += kappa * (1 - bindings[q].alpha[position]) * rotated;
+          g.segment<3>(3 * (num_common + q)) += kappa * b_tilde[m].row(c).transpose();
+        }
       }
-      for (int c = 0; c < h; ++c) {
-        for (const AffineTerm& a : terms[c])
-          g.segment<3>(3 * a.index) += kappa * a.coefficient * (a.R->transpose() * b_tilde[m].row(c).transpose());
-        for (int c2 = 0; c2 < h; ++c2) {
-          const double entry = kappa * schur[m](c, c2);
-          if (entry == 0) continue;
-          for (const AffineTerm& a : terms[c])
-            for (const AffineTerm& t : terms[c2])
-              H.block<3, 3>(3 * a.index, 3 * t.index) += (entry * a.coefficient * t.coefficient) * (a.R->transpose() * *t.R);
+      for (size_t i = 0; i < mesh_bindings[m].size(); ++i) {
+        const int q = mesh_bindings[m][i];
+        const LoopBinding& bq = bindings[q];
+        const int K = static_cast<int>(loops[bq.border].rows());
+        for (size_t i2 = 0; i2 < mesh_bindings[m].size(); ++i2) {
+          const int q2 = mesh_bindings[m][i2];
+          const LoopBinding& bq2 = bindings[q2];
+          const int K2 = static_cast<int>(loops[bq2.border].rows());
+          // T = S_qq' [C_q' 1], then P = [C_q 1]ᵀ T.
+          Eigen::MatrixXd T = Eigen::MatrixXd::Zero(first[i + 1] - first[i], K2 + 1);
+          for (int c2 = first[i2]; c2 < first[i2 + 1]; ++c2) {
+            const int position = c2 - first[i2];
+            const int k = bq2.segment[position], k1 = (k + 1) % K2;
+            const double alpha = bq2.alpha[position];
+            for (int c = first[i]; c < first[i + 1]; ++c) {
+              const double entry = schur[m](c, c2);
+              T(c - first[i], k) += alpha * entry;
+              T(c - first[i], k1) += (1 - alpha) * entry;
+              T(c - first[i], K2) += entry;
+            }
+          }
+          Eigen::MatrixXd P = Eigen::MatrixXd::Zero(K + 1, K2 + 1);
+          for (int c = first[i]; c < first[i + 1]; ++c) {
+            const int position = c - first[i];
+            const int k = bq.segment[position], k1 = (k + 1) % K;
+            P.row(k) += bq.alpha[position] * T.row(c - first[i]);
+            P.row(k1) += (1 - bq.alpha[position]) * T.row(c - first[i]);
+            P.row(K) += T.row(c - first[i]);
+          }
+          // T_jᵀ T_j' for the four kinds of column pair: (vertex, vertex), (vertex, s), (s, vertex), (s, s).
+          const Eigen::Matrix3d& R = motion[q].R;
+          const Eigen::Matrix3d& R2 = motion[q2].R;
+          const Eigen::Matrix3d RR = R.transpose() * R2, Rt = R.transpose();
+          for (int j = 0; j <= K; ++j)
+            for (int j2 = 0; j2 <= K2; ++j2) {
+              const double entry = kappa * P(j, j2);
+              if (entry == 0) continue;
+              const Eigen::Matrix3d block = j < K ? (j2 < K2 ? RR : Rt) : (j2 < K2 ? R2 : Eigen::Matrix3d::Identity());
+              H.block<3, 3>(3 * unknown(q, j), 3 * unknown(q2, j2)) += entry * block;
+            }
         }
       }
     }
@@ -436,9 +472,17 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
     const double mu = 1e-9 * std::max(H.diagonal().cwiseAbs().maxCoeff(), std::numeric_limits<double>::min());
     H.diagonal().array() += mu;
     g += mu * current;
-    const Eigen::LDLT<Eigen::MatrixXd> ldlt(H);
-    const Eigen::VectorXd z = ldlt.solve(g);
-    if (ldlt.info() != Eigen::Success || !z.allFinite())
+    // H is positive definite with the proximal term; the blocked Cholesky is several times faster
+    // than the pivoting LDLT, which stays as the fallback for a numerically indefinite H.
+    llt.compute(H);
+    Eigen::VectorXd z;
+    if (llt.info() == Eigen::Success) z = llt.solve(g);
+    if (llt.info() != Eigen::Success || !z.allFinite()) {
+      const Eigen::LDLT<Eigen::MatrixXd> ldlt(H);
+      z = ldlt.solve(g);
+      if (ldlt.info() != Eigen::Success) z.setConstant(std::numeric_limits<double>::quiet_NaN());
+    }
+    if (!z.allFinite())
       return make_error(ErrorCode::Numerical, "joint refinement: the common loop least-squares solve failed");
     for (int b = 0; b < num_borders; ++b)
       for (Eigen::Index k = 0; k < loops[b].rows(); ++k) loops[b].row(k) = z.segment<3>(3 * (offset[b] + k)).transpose();
