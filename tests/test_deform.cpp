@@ -471,6 +471,25 @@ TEST_CASE("joint refinement keeps every loop on its common loop up to rigid moti
     CHECK((joint->common_loops[b].colwise().mean() - scene.common_loops[b].colwise().mean()).norm() < 1e-9);
 }
 
+TEST_CASE("Anderson-accelerated joint refinement reaches a lower energy in fewer outer steps than plain alternation") {
+  const Scene scene = make_scene(three_tubes(), {40, 36});
+  JointRefinementOptions accelerated, plain;
+  accelerated.relative_energy_tolerance = plain.relative_energy_tolerance = 1e-7;
+  accelerated.max_iterations = plain.max_iterations = 60;
+  plain.anderson_window = 0;
+  const auto a = joint_refinement(scene.meshes, scene.common_loops, scene.bindings, accelerated);
+  const auto p = joint_refinement(scene.meshes, scene.common_loops, scene.bindings, plain);
+  REQUIRE(a);
+  REQUIRE(p);
+  MESSAGE("accelerated: " << a->iterations << " steps, energy " << a->energy << "; plain: " << p->iterations
+                          << " steps, energy " << p->energy);
+  CHECK(a->energy <= p->energy);
+  CHECK(a->iterations <= p->iterations);
+  // The plain step is the fallback whenever a combination is worse: the energy still never rises.
+  for (size_t k = 1; k < a->energy_history.size(); ++k) CHECK(a->energy_history[k] <= a->energy_history[k - 1]);
+  for (double mismatch : a->max_loop_mismatch) CHECK(mismatch <= 1e-6);
+}
+
 TEST_CASE("joint refinement: raising a region's painted weight lowers that region's displacement") {
   Scene scene = make_scene(three_tubes(), {40, 36});
   const auto plain = joint_refinement(scene.meshes, scene.common_loops, scene.bindings);

@@ -3,12 +3,15 @@
 #include <doctest/doctest.h>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <Eigen/QR>
 
 #include <algorithm>
 #include <cmath>
 #include <map>
 #include <string>
 
+#include "icomp/optim/anderson.hpp"
 #include "icomp/optim/hock_schittkowski.hpp"
 #include "icomp/optim/interior_point.hpp"
 #include "icomp/optim/kkt_factorization.hpp"
@@ -317,4 +320,34 @@ TEST_CASE("solver reports local infeasibility, iteration limits and invalid prob
   const auto wrong_size = solve_interior_point(problems[0].nlp, Eigen::VectorXd::Zero(5));
   REQUIRE_FALSE(wrong_size);
   CHECK(wrong_size.error().code == ErrorCode::InvalidArgument);
+}
+
+TEST_CASE("Anderson acceleration solves a slow linear fixed point far sooner than plain iteration") {
+  // x → A x + b with A symmetric, eigenvalues spread over [0, 0.99]: plain iteration contracts the
+  // slowest mode by 0.99 per step (about 1,800 steps to 1e-8). The fixed point is (I − A)⁻¹ b.
+  const int n = 12;
+  Eigen::MatrixXd Q = Eigen::MatrixXd::Random(n, n);
+  Q = Eigen::HouseholderQR<Eigen::MatrixXd>(Q).householderQ();
+  Eigen::VectorXd lambda(n);
+  for (int i = 0; i < n; ++i) lambda(i) = 0.99 * i / (n - 1);
+  const Eigen::MatrixXd A = Q * lambda.asDiagonal() * Q.transpose();
+  const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, -1, 1);
+  const Eigen::VectorXd fixed = (Eigen::MatrixXd::Identity(n, n) - A).lu().solve(b);
+  auto steps_to = [&](int window) {
+    AndersonMixer mixer(window);
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
+    for (int k = 1; k <= 5000; ++k) {
+      const Eigen::VectorXd g = A * x + b;
+      const auto mixed = mixer.mix(x, g);
+      x = mixed ? *mixed : g;
+      if ((x - fixed).norm() < 1e-8 * fixed.norm()) return k;
+    }
+    return 5001;
+  };
+  const int plain = steps_to(0), accelerated = steps_to(5), full = steps_to(n);
+  MESSAGE("steps to 1e-8: plain " << plain << ", window 5 " << accelerated << ", window " << n << " " << full);
+  CHECK(plain > 1000);
+  CHECK(accelerated < plain / 10);
+  // On a linear map a window as large as the space is GMRES: exact after about n + 1 steps.
+  CHECK(full <= n + 3);
 }

@@ -21,6 +21,7 @@
 #include "icomp/core/progress.hpp"
 #include "icomp/deform/arap.hpp"
 #include "icomp/deform/rotation_fit.hpp"
+#include "icomp/optim/anderson.hpp"
 
 namespace icomp {
 
@@ -136,7 +137,10 @@ inline double loop_mismatch(const LoopBinding& binding, const Eigen::MatrixXd& c
 
 inline ArapOptions joint_refinement_arap_defaults() {
   ArapOptions options;
-  options.stopping.max_iterations = 5;  // per outer step (a); the outer loop keeps alternating
+  // One local/global step per outer step (a): with the outer loop accelerated, more inner steps
+  // cost more time than they save outer ones (FourLeg: 1 inner step 11 s, 5 inner steps 21 s, to
+  // within 0.01% of the same energy).
+  options.stopping.max_iterations = 1;
   options.stopping.relative_energy_tolerance = 1e-6;
   return options;
 }
@@ -148,6 +152,7 @@ struct JointRefinementOptions {
                                             // (the Fig. 10 baseline the refinement must beat)
   ArapOptions arap = joint_refinement_arap_defaults();  // per mesh; arap.stopping bounds each step (a)
   int threads = 1;                          // meshes factored and deformed concurrently; same result
+  int anderson_window = 5;                  // outer steps Anderson acceleration combines (0: plain alternation)
 };
 
 struct JointRefinementResult {
@@ -266,14 +271,14 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
   };
 
   // (a) every mesh's ARAP with its loop vertices as hard constraints; returns Σ_m w_m E_def^m.
-  auto deform_meshes = [&]() -> Expected<double> {
+  auto deform_meshes = [&](const ArapStopping& stopping) -> Expected<double> {
     std::vector<Status> status(num_meshes);
     parallel_for(num_meshes, options.threads, [&](int m) {
       for (int q : mesh_bindings[m]) place_loop(q);
       const std::vector<int>& hard = solvers[m].constraints().hard;
       Eigen::MatrixXd hard_positions(static_cast<Eigen::Index>(hard.size()), 3);
       for (size_t c = 0; c < hard.size(); ++c) hard_positions.row(static_cast<Eigen::Index>(c)) = U[m].row(hard[c]);
-      auto result = solvers[m].solve(hard_positions, U[m], Eigen::MatrixXd(), options.arap.stopping);
+      auto result = solvers[m].solve(hard_positions, U[m], Eigen::MatrixXd(), stopping);
       if (!result) {
         status[m] = result.error().with_context(mesh_name(m));
         return;
@@ -561,24 +566,84 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
     }
   };
 
+  // Anderson acceleration of the outer fixed-point map x → G(x) (one (b)+(a) alternation), on the
+  // state x = (every mesh's positions, the common loops, the loop motions), as in AA-ARAP (Peng et
+  // al. 2018): the next state is the combination of recent G(x) whose residuals G(x) − x cancel
+  // best. It is kept only when its energy is below that of the plain step G(x_k), so the energy
+  // still never rises; otherwise the plain step is taken and the history restarts.
+  const ArapStopping evaluate_only{0, 0.0, options.arap.stopping.absolute_energy_tolerance};
+  double rotation_scale = 0;  // R's entries are weighed like positions a loop's size away
+  for (const JointMesh& mesh : meshes) rotation_scale += bounding_box_diagonal(mesh.V) / num_meshes;
+  auto pack = [&]() {
+    Eigen::Index size = 12 * static_cast<Eigen::Index>(num_bindings) + 3 * num_common;
+    for (const Eigen::MatrixXd& u : U) size += u.size();
+    Eigen::VectorXd x(size);
+    Eigen::Index at = 0;
+    for (const Eigen::MatrixXd& u : U) { x.segment(at, u.size()) = u.reshaped(); at += u.size(); }
+    for (const Eigen::MatrixXd& loop : loops) { x.segment(at, loop.size()) = loop.reshaped(); at += loop.size(); }
+    for (const RigidMotion& mq : motion) {
+      x.segment<9>(at) = rotation_scale * mq.R.reshaped();
+      x.segment<3>(at + 9) = mq.s;
+      at += 12;
+    }
+    return x;
+  };
+  auto unpack = [&](const Eigen::VectorXd& x) {
+    Eigen::Index at = 0;
+    for (Eigen::MatrixXd& u : U) { u.reshaped() = x.segment(at, u.size()); at += u.size(); }
+    for (Eigen::MatrixXd& loop : loops) { loop.reshaped() = x.segment(at, loop.size()); at += loop.size(); }
+    for (RigidMotion& mq : motion) {
+      mq.R = closest_rotation_svd(Eigen::Matrix3d(x.segment<9>(at).reshaped(3, 3) / rotation_scale));
+      mq.s = x.segment<3>(at + 9);
+      at += 12;
+    }
+  };
+  AndersonMixer anderson(options.anderson_window);
+
   JointRefinementResult result;
-  ICOMP_TRY_ASSIGN(double energy, deform_meshes());
+  ICOMP_TRY_ASSIGN(double energy, deform_meshes(options.arap.stopping));
   result.energy_history.push_back(energy);
   while (result.iterations < options.max_iterations) {
     ICOMP_TRY(progress.report("joint refinement", static_cast<double>(result.iterations) / options.max_iterations));
+    const bool accelerate = options.anderson_window > 0 && options.refine_common_loops;
+    Eigen::VectorXd x;
+    if (accelerate) x = pack();
     if (options.refine_common_loops) {
       ICOMP_TRY(solve_common_loops());
       fit_loop_motions();
       fix_gauge();
     }
     const double previous = energy;
-    ICOMP_TRY_ASSIGN(energy, deform_meshes());
-    result.energy_history.push_back(energy);
+    ICOMP_TRY_ASSIGN(energy, deform_meshes(options.arap.stopping));
     ++result.iterations;
     if (previous - energy <= options.relative_energy_tolerance * previous) {
+      result.energy_history.push_back(energy);
       result.converged = true;
       break;
     }
+    if (accelerate) {
+      const Eigen::VectorXd g = pack();
+      const std::optional<Eigen::VectorXd> mixed = anderson.mix(x, g);
+      if (mixed) {
+        const std::vector<Eigen::MatrixXd> plain_U = U, plain_loops = loops;
+        const std::vector<RigidMotion> plain_motion = motion;
+        const std::vector<std::vector<Eigen::Matrix3d>> plain_rotations = rotations;
+        const std::vector<double> plain_energy = mesh_energy;
+        unpack(*mixed);
+        ICOMP_TRY_ASSIGN(const double mixed_energy, deform_meshes(evaluate_only));
+        if (mixed_energy < energy) {
+          energy = mixed_energy;
+        } else {
+          U = plain_U;
+          loops = plain_loops;
+          motion = plain_motion;
+          rotations = plain_rotations;
+          mesh_energy = plain_energy;
+          anderson.restart();
+        }
+      }
+    }
+    result.energy_history.push_back(energy);
   }
 
   result.energy = energy;
