@@ -260,10 +260,16 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
     Expected<SealedBorder> sealed = make_error(ErrorCode::Cancelled, "not tried");
     double size = 0;
   };
+  // The cap and the components' trees are the same for every connector size: prepared once per side.
   auto search = [&](const BorderInput& input) {
     Attempt a;
     ComponentsOptions o = options.components;
-    a.sealed = seal_border(input, o);
+    const Expected<BorderSealing> prepared = prepare_border_sealing(input, o);
+    if (!prepared) {
+      a.sealed = prepared.error();
+      return a;
+    }
+    a.sealed = seal_border(input, *prepared, o);
     while (!a.sealed && options.fit_connectors && o.add_connectors &&
            o.connector.size * options.connector_shrink >= options.min_connector_size_mm) {
       ConnectorOptions& c = o.connector;
@@ -271,7 +277,7 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
       c.depth *= options.connector_shrink;
       c.bevel *= options.connector_shrink;
       c.mouth_chamfer *= options.connector_shrink;
-      a.sealed = seal_border(input, o);
+      a.sealed = seal_border(input, *prepared, o);
     }
     if (a.sealed) a.size = o.add_connectors ? o.connector.size : 0.0;
     return a;

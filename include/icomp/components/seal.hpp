@@ -127,20 +127,30 @@ inline Status orient_from_seed(Eigen::MatrixXi& F, int seed, const std::string& 
 
 }  // namespace seal_detail
 
-// Builds the cap, the connector and every component's patch for one border.
-inline Expected<SealedBorder> seal_border(const BorderInput& in, const ComponentsOptions& options) {
+// What sealing one border needs whatever its connector: each component's loop in the border frame,
+// its surface as a closest-point tree, its topology, which way its faces run along the loop, and
+// the cap fitted to all of them. Trying connector sizes reuses it (the trees and the cap are most
+// of the cost).
+struct BorderSealing {
+  std::vector<Eigen::MatrixXd> loops;  // per component, #loop by 3, border frame
+  std::vector<TriangleTree> trees;     // per component, its surface in the border frame
+  std::vector<Topology> topology;      // per component
+  std::vector<int> forward;            // per component: 1 when its faces traverse loop[i] → loop[i+1]
+  Eigen::MatrixXd samples;             // candidate interior points of the cap's domain
+  RbfCap cap;
+};
+
+inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, const ComponentsOptions& options) {
   using seal_detail::transform_points;
   const std::string who = "border '" + in.name + "'";
   if (in.components.empty()) return make_error(ErrorCode::InvalidArgument, who + ": no components");
   if (in.slot_a < 0 || in.slot_b < 0 || in.slot_a == in.slot_b)
     return make_error(ErrorCode::InvalidArgument, who + ": needs two different slots");
-  if (options.add_connectors) ICOMP_TRY(validate_connector_options(options.connector, in.name));
-
   const size_t K = in.components.size();
-  std::vector<Eigen::MatrixXd> loops(K);  // each component's loop in the border frame
-  std::vector<TriangleTree> trees(K);
-  std::vector<int> forward(K);            // component faces traverse loop[i] → loop[i+1]
-  std::vector<const TriangleTree*> all, female, male;
+  BorderSealing out;
+  out.loops.resize(K);
+  out.trees.resize(K);
+  out.forward.resize(K);
   for (size_t k = 0; k < K; ++k) {
     const BorderComponent& bc = in.components[k];
     const std::string cwho = who + ", component " + std::to_string(k) +
@@ -154,22 +164,27 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const Component
         return make_error(ErrorCode::InvalidArgument, cwho + ": loop vertex " + std::to_string(v) + " is out of range");
     ICOMP_TRY_ASSIGN(const Eigen::Matrix4d inverse, seal_detail::checked_inverse(bc.frame, cwho));
     const Eigen::MatrixXd Vc = transform_points(inverse, bc.mesh->V);
-    trees[k] = TriangleTree(Vc, bc.mesh->F);
-    loops[k].resize(static_cast<Eigen::Index>(bc.loop.size()), 3);
-    for (size_t i = 0; i < bc.loop.size(); ++i) loops[k].row(i) = Vc.row(bc.loop[i]);
-    forward[k] = -1;
-    for (int f = 0; f < bc.mesh->num_faces() && forward[k] < 0; ++f)
-      for (int c = 0; c < 3; ++c) {
+    out.trees[k] = TriangleTree(Vc, bc.mesh->F);
+    out.topology.push_back(build_topology(*bc.mesh));
+    Eigen::MatrixXd& loop = out.loops[k];
+    loop.resize(static_cast<Eigen::Index>(bc.loop.size()), 3);
+    for (size_t i = 0; i < bc.loop.size(); ++i) loop.row(i) = Vc.row(bc.loop[i]);
+    const int first_edge = out.topology[k].edge_between(bc.loop[0], bc.loop[1]);
+    out.forward[k] = -1;
+    for (int side = 0; side < 2 && first_edge >= 0; ++side) {
+      const int f = out.topology[k].EF(first_edge, side);
+      for (int c = 0; c < 3 && f >= 0; ++c) {
         const int a = bc.mesh->F(f, c), b = bc.mesh->F(f, (c + 1) % 3);
-        if (a == bc.loop[0] && b == bc.loop[1]) forward[k] = 1;
-        if (a == bc.loop[1] && b == bc.loop[0]) forward[k] = 0;
+        if (a == bc.loop[0] && b == bc.loop[1]) out.forward[k] = 1;
+        if (a == bc.loop[1] && b == bc.loop[0] && out.forward[k] < 0) out.forward[k] = 0;
       }
-    if (forward[k] < 0) return make_error(ErrorCode::Topology, cwho + ": the loop's first edge is not an edge of the component");
+    }
+    if (out.forward[k] < 0) return make_error(ErrorCode::Topology, cwho + ": the loop's first edge is not an edge of the component");
     // The cap's outward normal is +z exactly when the boundary runs clockwise seen from +z.
     std::vector<int> idx(bc.loop.size());
     std::iota(idx.begin(), idx.end(), 0);
-    const double area = planar::signed_area(loops[k], idx) * (forward[k] ? 1 : -1);
-    if (const auto crossing = planar::self_crossing(loops[k], idx))
+    const double area = planar::signed_area(loop, idx) * (out.forward[k] ? 1 : -1);
+    if (const auto crossing = planar::self_crossing(loop, idx))
       return make_error(ErrorCode::Topology, cwho + ": the loop does not project to a simple polygon in the border "
                                                     "frame's plane (edges " + std::to_string(crossing->first) + " and " +
                                                     std::to_string(crossing->second) + " cross)");
@@ -177,14 +192,32 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const Component
     if (below != (bc.slot == in.slot_a))
       return make_error(ErrorCode::InvalidArgument, cwho + ": lies on the wrong side of the border frame (its +z must "
                                                            "point from slot_a's part into slot_b's)");
-    all.push_back(&trees[k]);
-    (bc.slot == in.slot_a ? female : male).push_back(&trees[k]);
   }
+  std::vector<const TriangleTree*> all;
+  for (const TriangleTree& tree : out.trees) all.push_back(&tree);
+  out.samples = cap_interior_points(in.common_loop, options.cap);
+  ICOMP_TRY_ASSIGN(out.cap, fit_cap(in.common_loop, all, out.samples, options.cap, in.name));
+  return out;
+}
+
+// Builds the connector and every component's patch for one border, on its prepared sealing (from
+// prepare_border_sealing with the same input and cap options).
+inline Expected<SealedBorder> seal_border(const BorderInput& in, const BorderSealing& prepared, const ComponentsOptions& options) {
+  using seal_detail::transform_points;
+  const std::string who = "border '" + in.name + "'";
+  if (options.add_connectors) ICOMP_TRY(validate_connector_options(options.connector, in.name));
+  const size_t K = in.components.size();
+  if (prepared.loops.size() != K)
+    return make_error(ErrorCode::InvalidArgument, who + ": the prepared sealing is of another border");
+  const std::vector<Eigen::MatrixXd>& loops = prepared.loops;
+  const std::vector<int>& forward = prepared.forward;
+  std::vector<const TriangleTree*> female, male;
+  for (size_t k = 0; k < K; ++k) (in.components[k].slot == in.slot_a ? female : male).push_back(&prepared.trees[k]);
+  const Eigen::MatrixXd& samples = prepared.samples;
 
   SealedBorder out;
   out.male_slot = in.slot_b;
-  const Eigen::MatrixXd samples = cap_interior_points(in.common_loop, options.cap);
-  ICOMP_TRY_ASSIGN(out.cap, fit_cap(in.common_loop, all, samples, options.cap, in.name));
+  out.cap = prepared.cap;
   const Eigen::MatrixXd loop2d = in.common_loop.leftCols(2);
   const double diameter = (loop2d.colwise().maxCoeff() - loop2d.colwise().minCoeff()).norm();
   const double step = options.cap.sample_spacing * diameter;
@@ -262,7 +295,7 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const Component
     // (where the loop turns around a single face) would give that edge four faces. Such a
     // diagonal gets a point of its own at its midpoint, on the cap surface, and the domain is
     // triangulated again; the point splits the edge, and no flip can bring the edge back.
-    const Topology component = build_topology(*bc.mesh);
+    const Topology& component = prepared.topology[k];
     std::vector<Eigen::Vector2d> extra;
     Eigen::MatrixXd P2;
     Eigen::MatrixXi T;
@@ -342,6 +375,11 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const Component
     out.patches.push_back(std::move(patch));
   }
   return out;
+}
+
+inline Expected<SealedBorder> seal_border(const BorderInput& in, const ComponentsOptions& options) {
+  ICOMP_TRY_ASSIGN(const BorderSealing prepared, prepare_border_sealing(in, options));
+  return seal_border(in, prepared, options);
 }
 
 // The same border with its sides exchanged, so that seal_border puts the male prism on the old
