@@ -302,6 +302,25 @@ TEST_CASE("arap moves the whole mesh rigidly (to 1e-6 of the diagonal) when the 
   for (const Eigen::Matrix3d& Ri : result->rotations) CHECK((Ri - R).norm() < 1e-5);
 }
 
+TEST_CASE("Anderson-accelerated arap reaches the plain local/global energy in fewer iterations") {
+  const BentBar bar;
+  ArapOptions accelerated, plain;
+  accelerated.stopping.relative_energy_tolerance = plain.stopping.relative_energy_tolerance = 1e-9;
+  accelerated.stopping.max_iterations = plain.stopping.max_iterations = 2000;
+  plain.stopping.anderson_window = 0;
+  const auto a = arap_deform(bar.mesh.V, bar.mesh.F, bar.hard, bar.hard_positions, {}, accelerated);
+  const auto p = arap_deform(bar.mesh.V, bar.mesh.F, bar.hard, bar.hard_positions, {}, plain);
+  REQUIRE(a);
+  REQUIRE(p);
+  MESSAGE("bent bar to 1e-9: accelerated " << a->iterations << " iterations, energy " << a->energy << "; plain "
+                                           << p->iterations << " iterations, energy " << p->energy);
+  CHECK(a->converged);
+  CHECK(a->iterations < p->iterations / 2);
+  CHECK(a->energy <= p->energy * (1 + 1e-6));
+  for (size_t k = 1; k < a->energy_history.size(); ++k) CHECK(a->energy_history[k] <= a->energy_history[k - 1]);
+  for (size_t c = 0; c < bar.hard.size(); ++c) CHECK(a->V.row(bar.hard[c]) == bar.hard_positions.row(c));
+}
+
 TEST_CASE("arap bends a bar whose end is moved, keeping edge lengths, with non-increasing energy") {
   const BentBar bar;
   ArapOptions options;

@@ -18,6 +18,7 @@
 #include "icomp/core/error.hpp"
 #include "icomp/deform/cotangent_weights.hpp"
 #include "icomp/deform/rotation_fit.hpp"
+#include "icomp/optim/anderson.hpp"
 
 namespace icomp {
 
@@ -32,6 +33,7 @@ struct ArapStopping {
   int max_iterations = 100;                  // cap on global solves; ArapResult::converged tells which stop fired
   double relative_energy_tolerance = 1e-6;   // stop when E_prev − E ≤ tol · E_prev
   double absolute_energy_tolerance = 1e-20;  // stop when E ≤ this (constraints agree with a rigid motion)
+  int anderson_window = 5;                   // local/global steps Anderson acceleration combines (0: plain)
 };
 
 struct ArapOptions {
@@ -157,7 +159,13 @@ class ArapSolver {
     result.energy_history.push_back(energy);
     // With every vertex hard there is nothing to solve for.
     result.converged = energy <= stopping.absolute_energy_tolerance || num_free_ == 0;
+    // Anderson acceleration of the local/global map (AA-ARAP, see optim/anderson.hpp): a combination
+    // of recent steps is kept only when its energy is below the plain step's.
+    AndersonMixer anderson(stopping.anderson_window);
+    RowMatrix mixed_rhs(num_free_, 3);
+    std::vector<Eigen::Matrix3d> mixed_rotations;
     while (!result.converged && result.iterations < stopping.max_iterations) {
+      const Eigen::VectorXd before = Eigen::Map<const Eigen::VectorXd>(X.data(), X.size());
       rhs += rhs_fixed;
       const RowMatrix x_free = solve_three(rhs);
       if (!x_free.allFinite()) return make_error(ErrorCode::Numerical, "arap solve: the global solve failed");
@@ -166,6 +174,24 @@ class ArapSolver {
       ++result.iterations;
       const double previous = energy;
       energy = local_step(X, soft_rows, result.rotations, &rhs, true, &fixed_rotation);
+      if (stopping.anderson_window > 0 && result.iterations < stopping.max_iterations &&
+          !(previous - energy <= stopping.relative_energy_tolerance * previous)) {
+        const std::optional<Eigen::VectorXd> mixed =
+            anderson.mix(before, Eigen::Map<const Eigen::VectorXd>(X.data(), X.size()));
+        if (mixed) {
+          RowMatrix Y = Eigen::Map<const RowMatrix>(mixed->data(), n, 3);
+          mixed_rotations = result.rotations;
+          const double mixed_energy = local_step(Y, soft_rows, mixed_rotations, &mixed_rhs, true, &fixed_rotation);
+          if (mixed_energy < energy) {
+            X = std::move(Y);
+            result.rotations.swap(mixed_rotations);
+            rhs.swap(mixed_rhs);
+            energy = mixed_energy;
+          } else {
+            anderson.restart();
+          }
+        }
+      }
       result.energy_history.push_back(energy);
       result.converged = energy <= stopping.absolute_energy_tolerance ||
                          previous - energy <= stopping.relative_energy_tolerance * previous;

@@ -117,12 +117,11 @@ inline void side_normals(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, con
 // (m, n) of different meshes having the border, of the angle between mesh m's side-0 normal and
 // mesh n's side-1 normal, compared in the common loop frame (a border with one mesh compares its
 // own two sides). V: per mesh #V by 3; motions: per binding (local frame → mesh).
-inline std::vector<double> seam_angles(const std::vector<JointMesh>& meshes, const std::vector<Eigen::MatrixXd>& V,
+inline std::vector<double> seam_angles(const std::vector<JointMesh>& meshes, const std::vector<Topology>& topology,
+                                       const std::vector<Eigen::MatrixXd>& V,
                                        const std::vector<Eigen::MatrixXd>& common_loops,
                                        const std::vector<LoopBinding>& bindings,
                                        const std::vector<RigidMotion>& motions, int samples) {
-  std::vector<Topology> topology;
-  for (const JointMesh& mesh : meshes) topology.push_back(build_topology(mesh.F, static_cast<int>(mesh.V.rows())));
   std::vector<double> angle(common_loops.size(), 0.0);
   for (size_t b = 0; b < common_loops.size(); ++b) {
     std::vector<c1_detail::CyclicInterpolant> side0, side1;
@@ -156,6 +155,19 @@ inline std::vector<double> seam_angles(const std::vector<JointMesh>& meshes, con
   return angle;
 }
 
+inline std::vector<Topology> mesh_topologies(const std::vector<JointMesh>& meshes) {
+  std::vector<Topology> topology;
+  for (const JointMesh& mesh : meshes) topology.push_back(build_topology(mesh.F, static_cast<int>(mesh.V.rows())));
+  return topology;
+}
+
+inline std::vector<double> seam_angles(const std::vector<JointMesh>& meshes, const std::vector<Eigen::MatrixXd>& V,
+                                       const std::vector<Eigen::MatrixXd>& common_loops,
+                                       const std::vector<LoopBinding>& bindings,
+                                       const std::vector<RigidMotion>& motions, int samples) {
+  return seam_angles(meshes, mesh_topologies(meshes), V, common_loops, bindings, motions, samples);
+}
+
 // meshes and bindings as given to joint_refinement; refined: its result.
 inline Expected<C1Result> c1_continuity(const std::vector<JointMesh>& meshes, const std::vector<LoopBinding>& bindings,
                                         const JointRefinementResult& refined, const C1Options& options = {}) {
@@ -166,16 +178,16 @@ inline Expected<C1Result> c1_continuity(const std::vector<JointMesh>& meshes, co
   const std::vector<Eigen::MatrixXd>& loops = refined.common_loops;
   const int num_meshes = static_cast<int>(meshes.size());
   C1Result result;
-  result.seam_angle_before = seam_angles(meshes, refined.V, loops, bindings, refined.motions, options.samples);
+  const std::vector<Topology> topology = mesh_topologies(meshes);
+  result.seam_angle_before = seam_angles(meshes, topology, refined.V, loops, bindings, refined.motions, options.samples);
 
   // Target normals per border, in the common frame, as a function of the loop parameter τ.
   std::vector<std::vector<Eigen::Vector3d>> target_samples(loops.size(), std::vector<Eigen::Vector3d>(options.samples, Eigen::Vector3d::Zero()));
   std::vector<std::vector<double>> tau(bindings.size());
   for (size_t q = 0; q < bindings.size(); ++q) {
     const int m = bindings[q].mesh, b = bindings[q].border;
-    const Topology topology = build_topology(meshes[m].F, static_cast<int>(meshes[m].V.rows()));
     std::vector<Eigen::Vector3d> n0, n1;
-    c1_detail::side_normals(refined.V[m], meshes[m].F, topology, bindings[q].vertices, n0, n1);
+    c1_detail::side_normals(refined.V[m], meshes[m].F, topology[m], bindings[q].vertices, n0, n1);
     std::vector<Eigen::Vector3d> local;
     for (size_t i = 0; i < n0.size(); ++i) local.push_back(refined.motions[q].R.transpose() * (n0[i] + n1[i]).normalized());
     tau[q] = c1_detail::loop_parameters(bindings[q], loops[b]);
@@ -222,7 +234,6 @@ inline Expected<C1Result> c1_continuity(const std::vector<JointMesh>& meshes, co
     for (size_t c = 0; c < constraints.hard.size(); ++c) hard_positions.row(static_cast<Eigen::Index>(c)) = U.row(constraints.hard[c]);
     ArapStopping fit_only;
     fit_only.max_iterations = 0;
-    const Topology topology = build_topology(meshes[m].F, n);
     Eigen::MatrixXd V = U;
     // The normals reached after one pass miss the targets by the band's own resistance, so the
     // prescription is repeated from the new shape toward the same targets.
@@ -233,7 +244,7 @@ inline Expected<C1Result> c1_continuity(const std::vector<JointMesh>& meshes, co
       for (int q : mesh_bindings) {
         const c1_detail::CyclicInterpolant target(sample_tau, target_samples[bindings[q].border]);
         std::vector<Eigen::Vector3d> n0, n1;
-        c1_detail::side_normals(V, meshes[m].F, topology, bindings[q].vertices, n0, n1);
+        c1_detail::side_normals(V, meshes[m].F, topology[m], bindings[q].vertices, n0, n1);
         for (size_t i = 0; i < bindings[q].vertices.size(); ++i) {
           const int u = bindings[q].vertices[i];
           const Eigen::Vector3d goal = refined.motions[q].R * target(tau[q][i]);
@@ -249,7 +260,7 @@ inline Expected<C1Result> c1_continuity(const std::vector<JointMesh>& meshes, co
     result.V[m] = std::move(V);
   }
 
-  result.seam_angle_after = seam_angles(meshes, result.V, loops, bindings, refined.motions, options.samples);
+  result.seam_angle_after = seam_angles(meshes, topology, result.V, loops, bindings, refined.motions, options.samples);
   result.max_loop_mismatch.assign(loops.size(), 0.0);
   for (size_t q = 0; q < bindings.size(); ++q) {
     const int m = bindings[q].mesh, b = bindings[q].border;
