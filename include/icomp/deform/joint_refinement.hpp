@@ -4,6 +4,7 @@
 // (b) a linear least-squares update of all V_c and s, the interiors eliminated through a Schur
 // complement computed once (so the loops move as if the interiors followed), then one Procrustes
 // fit of (R, s) per (mesh, border). Every step minimizes exactly in its block: the energy never rises.
+// The alternation is Anderson-accelerated (optim/anderson.hpp), with the plain step as fallback.
 #pragma once
 
 #include <Eigen/Cholesky>
@@ -406,7 +407,8 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
       const int h = static_cast<int>(hard.size());
       if (meshes[m].weight == 0 || h == 0) continue;
       const double kappa = meshes[m].weight / solver.normalization();
-      // The solver's hard order lists each binding's loop vertices contiguously (see precompute).
+      // The hard constraints were listed binding by binding (the factorization above), so each
+      // binding's loop vertices are one contiguous run of rows.
       std::vector<int> first(mesh_bindings[m].size() + 1, 0);
       for (size_t i = 0; i < mesh_bindings[m].size(); ++i)
         first[i + 1] = first[i] + static_cast<int>(bindings[mesh_bindings[m][i]].vertices.size());
