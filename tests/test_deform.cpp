@@ -230,6 +230,33 @@ TEST_CASE("closest_rotation matches the SVD reference on random, planar, rank-de
   CHECK(worst < 1e-10);  // measured 5e-13
 }
 
+TEST_CASE("closest_rotation_near matches the SVD reference from near, far and reflected-side guesses") {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> normal(0, 1);
+  const double spectra[][3] = {{1, 1, 1}, {1, 0.5, 0.2}, {1, 1e-2, 1e-3}, {1, 1e-5, 0}, {1, 0.3, -0.2}, {1, 1, -1e-3}};
+  const double guess_angles[] = {1e-6, 1e-3, 0.05, 0.3, 1.5, 3.1};
+  double worst = 0;
+  for (const auto& sigma : spectra)
+    for (double angle : guess_angles)
+      for (int t = 0; t < 200; ++t) {
+        const Eigen::Vector3d a(normal(rng), normal(rng), normal(rng)), b(normal(rng), normal(rng), normal(rng)),
+            d(normal(rng), normal(rng), normal(rng));
+        const Eigen::Matrix3d Q1 = Eigen::AngleAxisd(normal(rng), a.normalized()).toRotationMatrix();
+        const Eigen::Matrix3d Q2 = Eigen::AngleAxisd(normal(rng), b.normalized()).toRotationMatrix();
+        const Eigen::Matrix3d S = Q1 * Eigen::Vector3d(sigma[0], sigma[1], sigma[2]).asDiagonal() * Q2;
+        const Eigen::Matrix3d reference = closest_rotation_svd(S);
+        const Eigen::Matrix3d guess = reference * Eigen::AngleAxisd(angle, d.normalized()).toRotationMatrix();
+        const Eigen::Matrix3d R = closest_rotation_near(S, guess);
+        CHECK(R.determinant() == doctest::Approx(1.0).epsilon(1e-12));
+        // Where σ2 ≈ σ3 ≈ 0 the best rotation is not unique: compare the objective there.
+        const double gap = reference.cwiseProduct(S).sum() - R.cwiseProduct(S).sum();
+        CHECK(gap < 1e-12);
+        if (sigma[1] > 1e-4) worst = std::max(worst, (R - reference).norm());
+      }
+  MESSAGE("closest_rotation_near: worst distance to the SVD rotation " << worst);
+  CHECK(worst < 1e-10);
+}
+
 TEST_CASE("fit_rigid_motion recovers a known rotation and translation, never a reflection") {
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> uniform(-1, 1);

@@ -111,10 +111,15 @@ class ArapSolver {
 
   // prescribed: cells whose rotation is given instead of fitted (the local step skips them); §7.1
   // uses it to turn the surface frames at the loop vertices toward a target normal.
+  // rotation_guess: #V cell rotations near the ones to fit (a previous solve's), empty = identity;
+  // only the speed of the rotation fit depends on it.
   Expected<ArapResult> solve(const Eigen::MatrixXd& hard_positions, const Eigen::MatrixXd& initial_guess,
                              const Eigen::MatrixXd& soft_targets, const ArapStopping& stopping,
-                             const PrescribedRotations& prescribed = {}) const {
+                             const PrescribedRotations& prescribed = {},
+                             const std::vector<Eigen::Matrix3d>& rotation_guess = {}) const {
     const int n = num_vertices();
+    if (!rotation_guess.empty() && static_cast<int>(rotation_guess.size()) != n)
+      return make_error(ErrorCode::InvalidArgument, "arap solve: the rotation guess needs one rotation per vertex");
     if (prescribed.vertices.size() != prescribed.rotations.size())
       return make_error(ErrorCode::InvalidArgument, "arap solve: one rotation per prescribed vertex is needed");
     for (int v : prescribed.vertices)
@@ -148,7 +153,8 @@ class ArapSolver {
       if (soft_beta_[i] > 0) rhs_fixed.row(row) += soft_beta_[i] * soft_rows.row(i);
     }
     ArapResult result;
-    result.rotations.assign(n, Eigen::Matrix3d::Identity());
+    if (rotation_guess.empty()) result.rotations.assign(n, Eigen::Matrix3d::Identity());
+    else result.rotations = rotation_guess;
     std::vector<char> fixed_rotation(n, 0);
     for (size_t c = 0; c < prescribed.vertices.size(); ++c) {
       fixed_rotation[prescribed.vertices[c]] = 1;
@@ -203,7 +209,7 @@ class ArapSolver {
 
   // Normalized ARAP energy of positions U (#V by 3) with the best rotations, soft terms excluded.
   double deformation_energy(const Eigen::MatrixXd& U) const {
-    std::vector<Eigen::Matrix3d> rotations(num_vertices());
+    std::vector<Eigen::Matrix3d> rotations(num_vertices(), Eigen::Matrix3d::Identity());  // the rotation fit starts from these
     const RowMatrix X = U;
     return local_step(X, X, rotations, nullptr, false);
   }
@@ -379,7 +385,7 @@ class ArapSolver {
         const Eigen::Vector3d d = xi - X.row(neighbor_[k]).transpose();
         S.noalias() += (weight_[k] * d) * Eigen::Map<const Eigen::RowVector3d>(&rest_[3 * k]);
       }
-      R[i] = closest_rotation(S);
+      R[i] = closest_rotation_near(S, R[i]);  // R holds the previous step's rotations
     }
     double energy = 0;
     for (int i = 0; i < n; ++i) {

@@ -279,7 +279,7 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
       const std::vector<int>& hard = solvers[m].constraints().hard;
       Eigen::MatrixXd hard_positions(static_cast<Eigen::Index>(hard.size()), 3);
       for (size_t c = 0; c < hard.size(); ++c) hard_positions.row(static_cast<Eigen::Index>(c)) = U[m].row(hard[c]);
-      auto result = solvers[m].solve(hard_positions, U[m], Eigen::MatrixXd(), stopping);
+      auto result = solvers[m].solve(hard_positions, U[m], Eigen::MatrixXd(), stopping, {}, rotations[m]);
       if (!result) {
         status[m] = result.error().with_context(mesh_name(m));
         return;

@@ -63,6 +63,29 @@ inline Eigen::Matrix3d closest_rotation(const Eigen::Matrix3d& S, double rank_to
   return R * (Eigen::Matrix3d::Identity() + (2 / (1 + c2)) * (C + C * C));
 }
 
+// The same rotation found by Newton steps from a nearby guess (ARAP: the previous iteration's
+// rotation of the cell), which are several times cheaper than the closed form; it falls back to
+// closest_rotation when the guess is far, the Newton model indefinite, or four steps do not settle.
+inline Eigen::Matrix3d closest_rotation_near(const Eigen::Matrix3d& S, const Eigen::Matrix3d& guess) {
+  Eigen::Matrix3d R = guess;
+  for (int step = 0; step < 4; ++step) {
+    const Eigen::Matrix3d M = R.transpose() * S;
+    const Eigen::Vector3d g(M(2, 1) - M(1, 2), M(0, 2) - M(2, 0), M(1, 0) - M(0, 1));
+    const Eigen::Matrix3d H = M.trace() * Eigen::Matrix3d::Identity() - 0.5 * (M + M.transpose());
+    // Positive definite (Sylvester): only then is the stationary point Newton aims at the maximum.
+    const double minor2 = H(0, 0) * H(1, 1) - H(0, 1) * H(1, 0), det = H.determinant();
+    if (!(H(0, 0) > 0 && minor2 > 0 && det > 0)) break;
+    const Eigen::Vector3d c = 0.5 * (H.inverse() * g);
+    const double c2 = c.squaredNorm();
+    if (!(c2 < 1e-2)) break;
+    Eigen::Matrix3d C;
+    C << 0, -c.z(), c.y(), c.z(), 0, -c.x(), -c.y(), c.x(), 0;
+    R = R * (Eigen::Matrix3d::Identity() + (2 / (1 + c2)) * (C + C * C));
+    if (c2 < 1e-20) return R;  // quadratic convergence: the next step would be below rounding
+  }
+  return closest_rotation(S);
+}
+
 struct RigidMotion {
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
   Eigen::Vector3d s = Eigen::Vector3d::Zero();
