@@ -261,15 +261,10 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
     double size = 0;
   };
   // The cap and the components' trees are the same for every connector size: prepared once per side.
-  auto search = [&](const BorderInput& input) {
+  auto search = [&](const BorderInput& input, const BorderSealing& sealing) {
     Attempt a;
     ComponentsOptions o = options.components;
-    const Expected<BorderSealing> prepared = prepare_border_sealing(input, o);
-    if (!prepared) {
-      a.sealed = prepared.error();
-      return a;
-    }
-    a.sealed = seal_border(input, *prepared, o);
+    a.sealed = seal_border(input, sealing, o);
     while (!a.sealed && options.fit_connectors && o.add_connectors &&
            o.connector.size * options.connector_shrink >= options.min_connector_size_mm) {
       ConnectorOptions& c = o.connector;
@@ -277,22 +272,29 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
       c.depth *= options.connector_shrink;
       c.bevel *= options.connector_shrink;
       c.mouth_chamfer *= options.connector_shrink;
-      a.sealed = seal_border(input, *prepared, o);
+      a.sealed = seal_border(input, sealing, o);
     }
     if (a.sealed) a.size = o.add_connectors ? o.connector.size : 0.0;
     return a;
   };
-  Attempt best = search(in);
+  const Expected<BorderSealing> prepared = prepare_border_sealing(in, options.components);
+  Attempt best;
+  if (prepared) best = search(in, *prepared);
+  else best.sealed = prepared.error();
   const bool full_size = best.sealed && best.size == options.components.connector.size;
   if (options.components.add_connectors && !full_size) {
-    Attempt other = search(with_sides_exchanged(in));
-    if (other.sealed && other.size > best.size) best = std::move(other);
+    const BorderInput exchanged = with_sides_exchanged(in);
+    const Expected<BorderSealing> exchanged_prepared = prepare_border_sealing(exchanged, options.components);
+    if (exchanged_prepared) {
+      Attempt other = search(exchanged, *exchanged_prepared);
+      if (other.sealed && other.size > best.size) best = std::move(other);
+    }
   }
   if (!best.sealed && options.components.add_connectors && options.fit_connectors) {
     const std::string reason = best.sealed.error().message;
     ComponentsOptions o = options.components;
     o.add_connectors = false;
-    best.sealed = seal_border(in, o);
+    best.sealed = prepared ? seal_border(in, *prepared, o) : Expected<SealedBorder>(prepared.error());
     best.size = 0;
     if (best.sealed) report.warnings.push_back(reason + "; sealed without a connector");
   }

@@ -167,11 +167,14 @@ class ArapSolver {
     result.converged = energy <= stopping.absolute_energy_tolerance || num_free_ == 0;
     // Anderson acceleration of the local/global map (AA-ARAP, see optim/anderson.hpp): a combination
     // of recent steps is kept only when its energy is below the plain step's.
+    // With one iteration (§5.2's inner step) there is nothing to combine.
+    const bool accelerate = stopping.anderson_window > 0 && stopping.max_iterations > 1;
     AndersonMixer anderson(stopping.anderson_window);
-    RowMatrix mixed_rhs(num_free_, 3);
+    RowMatrix mixed_rhs(accelerate ? num_free_ : 0, 3);
     std::vector<Eigen::Matrix3d> mixed_rotations;
+    Eigen::VectorXd before;
     while (!result.converged && result.iterations < stopping.max_iterations) {
-      const Eigen::VectorXd before = Eigen::Map<const Eigen::VectorXd>(X.data(), X.size());
+      if (accelerate) before = Eigen::Map<const Eigen::VectorXd>(X.data(), X.size());
       rhs += rhs_fixed;
       const RowMatrix x_free = solve_three(rhs);
       if (!x_free.allFinite()) return make_error(ErrorCode::Numerical, "arap solve: the global solve failed");
@@ -180,7 +183,7 @@ class ArapSolver {
       ++result.iterations;
       const double previous = energy;
       energy = local_step(X, soft_rows, result.rotations, &rhs, true, &fixed_rotation);
-      if (stopping.anderson_window > 0 && result.iterations < stopping.max_iterations &&
+      if (accelerate && result.iterations < stopping.max_iterations &&
           !(previous - energy <= stopping.relative_energy_tolerance * previous)) {
         const std::optional<Eigen::VectorXd> mixed =
             anderson.mix(before, Eigen::Map<const Eigen::VectorXd>(X.data(), X.size()));

@@ -229,7 +229,7 @@ inline Expected<C1Result> c1_continuity(const std::vector<JointMesh>& meshes, co
     Eigen::VectorXd weights = meshes[m].vertex_weights.size() == n ? meshes[m].vertex_weights : Eigen::VectorXd::Ones(n);
     for (int u : loop_vertices) weights(u) *= options.ring_weight;
     auto solver = ArapSolver::precompute(meshes[m].V, meshes[m].F, constraints, weights, options.arap);
-    if (!solver) return solver.error().with_context(meshes[m].name.empty() ? "mesh " + std::to_string(m) : meshes[m].name);
+    if (!solver) return solver.error().with_context(display_name(meshes[m], m));
     Eigen::MatrixXd hard_positions(static_cast<Eigen::Index>(constraints.hard.size()), 3);
     for (size_t c = 0; c < constraints.hard.size(); ++c) hard_positions.row(static_cast<Eigen::Index>(c)) = U.row(constraints.hard[c]);
     ArapStopping fit_only;

@@ -34,6 +34,11 @@ struct JointMesh {
   Eigen::VectorXd vertex_weights;  // #V painted preservation weights (§7.3), empty = all 1
 };
 
+// What errors call mesh m: its name, or "mesh m" when it has none.
+inline std::string display_name(const JointMesh& mesh, int m) {
+  return mesh.name.empty() ? "mesh " + std::to_string(m) : mesh.name;
+}
+
 // One individual loop (mesh m, border b) bound to border b's common loop (K_b vertices).
 struct LoopBinding {
   int mesh = -1;
@@ -176,7 +181,7 @@ namespace joint_detail {
 inline Status validate(const std::vector<JointMesh>& meshes, const std::vector<Eigen::MatrixXd>& common_loops,
                        const std::vector<LoopBinding>& bindings) {
   for (size_t m = 0; m < meshes.size(); ++m) {
-    const std::string who = meshes[m].name.empty() ? "mesh " + std::to_string(m) : meshes[m].name;
+    const std::string who = display_name(meshes[m], static_cast<int>(m));
     if (!(meshes[m].weight >= 0 && meshes[m].weight <= 1))
       return make_error(ErrorCode::InvalidArgument, who + ": mesh weight must be in [0, 1]");
     if (meshes[m].V.cols() != 3 || meshes[m].V.rows() == 0)
@@ -250,7 +255,7 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
     return (binding.alpha[i] * loop.row(k) + (1 - binding.alpha[i]) * loop.row(k1)).transpose();
   };
 
-  auto mesh_name = [&](int m) { return meshes[m].name.empty() ? "mesh " + std::to_string(m) : meshes[m].name; };
+  auto mesh_name = [&](int m) { return display_name(meshes[m], m); };
   std::vector<std::optional<Expected<ArapSolver>>> factored(num_meshes);
   parallel_for(num_meshes, options.threads, [&](int m) {
     ArapConstraints constraints;
