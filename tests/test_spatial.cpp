@@ -570,6 +570,105 @@ TEST_CASE("geodesic distance stays within 1% on irregular spheres: a UV sphere a
   check_sphere(J, JF, "jittered icosphere");
 }
 
+namespace {
+
+// Rows of unit-spaced vertices `h` apart, every other row shifted by half a unit: isosceles
+// triangles whose apex angle 2·atan(1 / 2h) is obtuse for h < 1/2.
+void staggered_grid(int columns, int rows, double h, Eigen::MatrixXd& V, Eigen::MatrixXi& F) {
+  auto id = [&](int i, int j) { return i * (columns + 1) + j; };
+  V.resize((rows + 1) * (columns + 1), 3);
+  for (int i = 0; i <= rows; ++i)
+    for (int j = 0; j <= columns; ++j) V.row(id(i, j)) << j + 0.5 * (i % 2), i * h, 0;
+  std::vector<std::array<int, 3>> faces;
+  for (int i = 0; i < rows; ++i)
+    for (int j = 0; j < columns; ++j) {
+      if (i % 2 == 0) {
+        faces.push_back({id(i, j), id(i, j + 1), id(i + 1, j)});
+        if (j + 1 < columns) faces.push_back({id(i, j + 1), id(i + 1, j + 1), id(i + 1, j)});
+      } else {
+        faces.push_back({id(i, j), id(i + 1, j + 1), id(i + 1, j)});
+        faces.push_back({id(i, j), id(i, j + 1), id(i + 1, j + 1)});
+      }
+    }
+  F.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f) F.row(f) << faces[f][0], faces[f][1], faces[f][2];
+}
+
+}  // namespace
+
+TEST_CASE("geodesic distance stays exact on flat meshes of obtuse triangles, up to 175 degrees") {
+  // Without unfolding the obtuse corners the front crossed these rows along zigzag edges: distances
+  // 21% (136°) to 400% (175°) too long on average.
+  for (const double h : {0.2, 0.05, 0.02}) {
+    Eigen::MatrixXd V;
+    Eigen::MatrixXi F;
+    const int rows = static_cast<int>(std::lround(30 / h));
+    staggered_grid(30, rows, h, V, F);
+    const int source = (rows / 2) * 31 + 15;
+    const auto d = geodesic_distance(V, F, {source});
+    REQUIRE(d);
+    double sum = 0.0, worst = 0.0;
+    int count = 0;
+    for (int v = 0; v < V.rows(); ++v) {
+      const double truth = (V.row(v) - V.row(source)).norm();
+      if (truth < 2.0) continue;  // within two triangles the front is still a polygon
+      const double e = std::abs((*d)[v] - truth) / truth;
+      sum += e, worst = std::max(worst, e), ++count;
+    }
+    MESSAGE("apex angle " << 2 * std::atan(0.5 / h) * 180 / M_PI << " degrees: mean relative " << sum / count
+                          << ", max relative " << worst);
+    CHECK(sum / count < 1e-3);
+    CHECK(worst < 0.02);
+  }
+}
+
+TEST_CASE("geodesic distance stays within 1% on a sphere of 150-degree triangles") {
+  // UV sphere with every other latitude ring turned by half a segment: 32 segments, 128 rings,
+  // apex angles up to 152°. (More rings per segment would corrugate the surface itself: its
+  // geodesics would no longer follow the sphere's.)
+  const int segments = 32, rings = 128;
+  auto id = [&](int i, int j) { return 1 + (i - 1) * segments + ((j % segments) + segments) % segments; };
+  const int nv = 2 + (rings - 1) * segments;
+  Eigen::MatrixXd V(nv, 3);
+  V.row(0) << 0, 0, 1;
+  V.row(nv - 1) << 0, 0, -1;
+  for (int i = 1; i < rings; ++i)
+    for (int j = 0; j < segments; ++j) {
+      const double th = M_PI * i / rings, ph = 2 * M_PI * (j + 0.5 * (i % 2)) / segments;
+      V.row(id(i, j)) << std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th);
+    }
+  std::vector<std::array<int, 3>> faces;
+  for (int j = 0; j < segments; ++j) {
+    faces.push_back({0, id(1, j), id(1, j + 1)});
+    faces.push_back({nv - 1, id(rings - 1, j + 1), id(rings - 1, j)});
+  }
+  for (int i = 1; i + 1 < rings; ++i)
+    for (int j = 0; j < segments; ++j) {
+      if (i % 2 == 1) {
+        faces.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+        faces.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+      } else {
+        faces.push_back({id(i, j), id(i + 1, j), id(i, j + 1)});
+        faces.push_back({id(i, j + 1), id(i + 1, j), id(i + 1, j + 1)});
+      }
+    }
+  Eigen::MatrixXi F(static_cast<Eigen::Index>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f) F.row(f) << faces[f][0], faces[f][1], faces[f][2];
+  const int source = id(rings / 2, 0);
+  const auto d = geodesic_distance(V, F, {source});
+  REQUIRE(d);
+  const Vector3d s = V.row(source).transpose();
+  double sum = 0.0;
+  int count = 0;
+  for (int v = 0; v < nv; ++v) {
+    const double truth = std::acos(std::clamp(s.dot(V.row(v).transpose()), -1.0, 1.0));
+    if (truth < 0.2 || truth > M_PI - 0.2) continue;  // near the source, and where fronts focus
+    sum += std::abs((*d)[v] - truth) / truth, ++count;
+  }
+  MESSAGE("obtuse sphere: mean relative " << sum / count << " (22% without the unfolding)");
+  CHECK(sum / count < 0.01);
+}
+
 TEST_CASE("geodesic distance is +inf on components the sources do not reach, exact along a flat grid") {
   Eigen::MatrixXd V1;
   Eigen::MatrixXi F1;
