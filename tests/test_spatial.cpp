@@ -195,6 +195,32 @@ TEST_CASE("aabb closest point matches brute force on 6000 random queries (near, 
   MESSAGE("closest-point relative error vs brute force, worst of " << checked << ": " << worst);
 }
 
+TEST_CASE("aabb any_within answers as the closest point's distance does, at radii around it and exactly at it") {
+  std::mt19937 rng(321);
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  test_mesh(40, 20, 200, rng, V, F);
+  const TriangleTree tree(V, F);
+  std::normal_distribution<double> offset(0.0, 0.2);
+  std::uniform_real_distribution<double> box(-4.0, 4.0), factor(0.0, 2.0);
+  int inside = 0, outside = 0;
+  for (int i = 0; i < 4000; ++i) {
+    const Vector3d p = i % 2 ? Vector3d(box(rng), box(rng), box(rng))
+                             : Vector3d(random_surface_point(V, F, rng) + Vector3d(offset(rng), offset(rng), offset(rng)));
+    const double d2 = tree.closest_point(p).squared_distance;
+    const double brute = brute_force_distance(V, F, p);
+    for (const double r : {factor(rng) * brute, 0.999 * brute, 1.001 * brute, std::sqrt(d2), 0.0}) {
+      const bool expected = d2 < r * r;
+      CHECK(tree.any_within(p, r) == expected);
+      (expected ? inside : outside) += 1;
+    }
+  }
+  MESSAGE(inside << " queries within their radius, " << outside << " not");
+  CHECK(inside > 3000);
+  CHECK(outside > 3000);
+  CHECK(!TriangleTree().any_within(Vector3d::Zero(), 1e300));
+}
+
 TEST_CASE("aabb closest point of a point on the surface is itself, at zero distance") {
   std::mt19937 rng(7);
   Eigen::MatrixXd V;

@@ -185,13 +185,13 @@ inline Expected<ConnectorSearch> place_connector(const Eigen::MatrixXd& loop2d, 
     // the prism away from every male part, which has min_wall of material under its base.
     auto far_from = [&](const std::vector<const TriangleTree*>& trees, const Eigen::Vector3d& q) {
       for (const TriangleTree* t : trees)
-        if (t->closest_point(q).squared_distance < o.min_wall * o.min_wall) return false;
+        if (t->any_within(q, o.min_wall)) return false;
       return true;
     };
     auto depth_ok = [&](const std::vector<const TriangleTree*>& trees, const Eigen::Vector3d& q, const Eigen::Vector3d& d,
                         double need) {
       for (const TriangleTree* t : trees) {
-        const auto hit = t->first_hit(q, d);
+        const auto hit = t->first_hit(q, d, need);
         if (hit && hit->t < need) return false;
       }
       return true;

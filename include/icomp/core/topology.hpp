@@ -42,15 +42,24 @@ inline Topology build_topology(const Eigen::MatrixXi& F, int num_vertices) {
   Topology t;
   t.num_vertices = num_vertices;
   const int nf = static_cast<int>(F.rows());
-  // Sort half-edge keys to assign undirected edge ids deterministically.
-  std::vector<std::array<int, 4>> half;  // (lo, hi, face, corner)
-  half.reserve(3 * static_cast<size_t>(nf));
-  for (int f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k) {
-      const int a = F(f, (k + 1) % 3), b = F(f, (k + 2) % 3);
-      half.push_back({std::min(a, b), std::max(a, b), f, k});
-    }
-  std::sort(half.begin(), half.end());
+  // Half-edge keys (lo, hi, face, corner) in lexicographic order give the undirected edge ids,
+  // deterministically. Bucketed by lo first, then each (small) bucket sorted: the same order as
+  // sorting them all, at a fraction of the cost (topologies are rebuilt often, e.g. per border).
+  std::vector<std::array<int, 4>> half(3 * static_cast<size_t>(nf));
+  {
+    std::vector<int> start(num_vertices + 1, 0);
+    for (int f = 0; f < nf; ++f)
+      for (int k = 0; k < 3; ++k) ++start[std::min(F(f, (k + 1) % 3), F(f, (k + 2) % 3)) + 1];
+    std::partial_sum(start.begin(), start.end(), start.begin());
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (int f = 0; f < nf; ++f)
+      for (int k = 0; k < 3; ++k) {
+        const int a = F(f, (k + 1) % 3), b = F(f, (k + 2) % 3), lo = std::min(a, b);
+        half[fill[lo]++] = {lo, std::max(a, b), f, k};
+      }
+    for (int v = 0; v < num_vertices; ++v)
+      if (start[v + 1] - start[v] > 1) std::sort(half.begin() + start[v], half.begin() + start[v + 1]);
+  }
   t.FE.resize(nf, 3);
   std::vector<std::array<int, 2>> edges;
   std::vector<std::array<int, 2>> ef;

@@ -81,7 +81,9 @@ inline Eigen::Matrix3d closest_rotation_near(const Eigen::Matrix3d& S, const Eig
     Eigen::Matrix3d C;
     C << 0, -c.z(), c.y(), c.z(), 0, -c.x(), -c.y(), c.x(), 0;
     R = R * (Eigen::Matrix3d::Identity() + (2 / (1 + c2)) * (C + C * C));
-    if (c2 < 1e-20) return R;  // quadratic convergence: the next step would be below rounding
+    // Quadratic convergence: what this step left is of order c², below rounding; a further step
+    // (which most fits took before) would only confirm it.
+    if (c2 < 1e-16) return R;
   }
   return closest_rotation(S);
 }

@@ -499,6 +499,24 @@ class TriangleTree {
     return best;
   }
 
+  // Whether some point of the surface is closer to p than `distance` (strictly): the same answer
+  // as closest_point(p).squared_distance < distance², found without the nearest point — the search
+  // starts bounded by distance² and stops at the first face inside it.
+  bool any_within(const Eigen::Vector3d& p, double distance) const {
+    double bound = distance * distance;
+    bool found = false;
+    bvh_.nearest(
+        p, [&] { return bound; },
+        [&](int slot) {
+          Eigen::Vector3d bary;
+          if ((closest_point_on_triangle(p, triangles_[slot], bary) - p).squaredNorm() < bound) {
+            found = true;
+            bound = -1.0;  // prunes everything left on the stack
+          }
+        });
+    return found;
+  }
+
   // Nearest hit with 0 ≤ t ≤ t_max (ties: lowest face id).
   std::optional<RayHit> first_hit(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
                                   double t_max = std::numeric_limits<double>::infinity()) const {
