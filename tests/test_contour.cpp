@@ -6,7 +6,9 @@
 #include <cmath>
 #include <functional>
 #include <random>
+#include <set>
 
+#include "icomp/collection/build_collection.hpp"
 #include "icomp/contour/contour_flow.hpp"
 #include "icomp/contour/dissimilarity.hpp"
 #include "icomp/contour/intermediate_zone.hpp"
@@ -500,6 +502,47 @@ bool label_border(const Mesh& mesh, const std::string& a, const std::string& b, 
 }
 
 }  // namespace
+
+TEST_CASE("on Bust, a border loop that runs around pockets of the other side gives one contour") {
+  // 302.off's face|neck loop passes through every neighbour of some neck vertices (a neck fan
+  // joined to the rest of the neck only through a face whose corners are all loop vertices): with
+  // the loop taken to side 0 those vertices were cut off and made contours of their own (18 and 5
+  // crossing edges besides the loop's 350), and the build failed.
+  if (!icomp_test::have_shared_data()) return;
+  std::vector<Mesh> meshes;
+  const std::string dir = icomp_test::shared_data_dir() + "/lpsb/Bust/";
+  for (const int id : {301, 302, 304, 308, 310}) {
+    auto m = read_off(dir + std::to_string(id) + ".off");
+    REQUIRE(m);
+    REQUIRE(read_labels(dir + std::to_string(id) + "_labels.txt", *m));
+    meshes.push_back(std::move(*m));
+  }
+  auto collection = build_collection(meshes, CollectionOptions{});
+  REQUIRE(collection);
+  int checked = 0;
+  for (const Border& border : collection->borders)
+    for (size_t m = 0; m < collection->meshes.size(); ++m) {
+      if (border.loops[m].empty()) continue;
+      const Mesh& mesh = collection->meshes[m];
+      const Topology topo = build_topology(mesh);
+      Eigen::VectorXi side(mesh.num_faces());
+      for (int f = 0; f < mesh.num_faces(); ++f) {
+        const int slot = collection->face_slot[m](f);
+        side(f) = slot == border.slot_a ? 0 : slot == border.slot_b ? 1 : -1;
+      }
+      auto c = contour_from_loop(mesh, topo, side, border.loops[m], mesh.name);
+      REQUIRE_MESSAGE(c, border.name << " on " << mesh.name << ": " << c.error().message);
+      CHECK(check_contour(mesh, topo, *c, all_zone(mesh)));
+      // It still traces the loop: every contour point is a loop vertex.
+      const std::set<int> on_loop(border.loops[m].begin(), border.loops[m].end());
+      for (int e : c->edges) {
+        const int v = c->t[e] == 0.0 ? topo.E(e, 0) : topo.E(e, 1);
+        CHECK(on_loop.count(v) == 1);
+      }
+      ++checked;
+    }
+  CHECK(checked == 10);
+}
 
 TEST_CASE("on FourLeg, E_dis of the head|torso and tail|torso borders drops and every new loop is simple") {
   if (!icomp_test::have_shared_data()) return;

@@ -105,6 +105,21 @@ case "$case_name" in
         grep -qE "$line" "$work/admesh.txt" || { echo "admesh -e $f: expected '$line'"; cat "$work/admesh.txt"; exit 1; }
       done
     done ;;
+  lpsb)
+    # The other Labeled-PSB categories of ../shared/data (Human, Ant, Chair, Bust), end to end with
+    # the default label policy: every component watertight and accepted by manifold-3d, loops
+    # common. (No genus check: Human 5.off's head region has a handle, so its head part has one.)
+    [ -d "$src/../shared/data/lpsb" ] || { echo "skipped: no ../shared/data"; exit 0; }
+    for category in Human Ant Chair Bust; do
+      rm -rf "$work/$category"
+      "$icomp" build "$src/../shared/data/lpsb/$category" --out "$work/$category" --threads 2
+      node -e '
+        const r = JSON.parse(require("fs").readFileSync(process.argv[1] + "/report.json"));
+        if (r.components.length === 0) throw new Error("no components");
+        for (const b of r.borders) if (!(b.max_loop_mismatch_rel <= 1e-6)) throw new Error(b.name + " mismatch " + b.max_loop_mismatch_rel);
+        for (const c of r.components) if (!c.watertight) throw new Error(c.file + " not watertight");' "$work/$category"
+      node "$src/tests/node/check_components.mjs" "$work/$category/components" | tail -1
+    done ;;
   *) echo "unknown case $case_name"; exit 2 ;;
 esac
 echo "cli.$case_name: ok"

@@ -152,6 +152,33 @@ inline Expected<SurfaceContour> contour_from_loop(const Mesh& mesh, const Topolo
     if (v < 0 || v >= nv) return make_error(ErrorCode::InvalidArgument, who + ": loop vertex " + std::to_string(v) + " out of range");
     c.side[v] = 0;
   }
+  // Where the loop runs around a pocket of side 1 (a fan or strip of side-1 faces all of whose
+  // outer vertices are loop vertices; Bust 302's face|neck has two), taking the loop vertices to
+  // side 0 cuts the pocket's inner vertices off from side 1: each would be a contour loop of its
+  // own. They join side 0 too, as the loop vertices around them did: the side-1 vertices keep only
+  // their largest connected part.
+  {
+    std::vector<int> part(nv, -1), size, stack;
+    for (int s = 0; s < nv; ++s) {
+      if (c.side[s] != 1 || part[s] >= 0) continue;
+      const int id = static_cast<int>(size.size());
+      size.push_back(0);
+      part[s] = id;
+      stack.assign(1, s);
+      while (!stack.empty()) {
+        const int v = stack.back();
+        stack.pop_back();
+        ++size[id];
+        for (int i = topo.vv_start[v]; i < topo.vv_start[v + 1]; ++i)
+          if (c.side[topo.vv[i]] == 1 && part[topo.vv[i]] < 0) part[topo.vv[i]] = id, stack.push_back(topo.vv[i]);
+      }
+    }
+    if (size.size() > 1) {
+      const int keep = static_cast<int>(std::max_element(size.begin(), size.end()) - size.begin());
+      for (int v = 0; v < nv; ++v)
+        if (c.side[v] == 1 && part[v] != keep) c.side[v] = 0;
+    }
+  }
   c.t.assign(topo.num_edges(), 0.0);
   for (int e = 0; e < topo.num_edges(); ++e)
     if (contour_edge_crosses(topo, c, e)) c.t[e] = c.side[topo.E(e, 0)] == 0 ? 0.0 : 1.0;
