@@ -646,6 +646,18 @@ TEST_CASE("geodesic distance stays exact on flat meshes of obtuse triangles, up 
     CHECK(sum / count < 1e-3);
     CHECK(worst < 0.02);
   }
+  // Faces repeating a corner next to obtuse ones stop the unfolding there; nothing else changes.
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  staggered_grid(10, 50, 0.2, V, F);
+  const auto clean = geodesic_distance(V, F, {0});
+  Eigen::MatrixXi G(F.rows() + 2, 3);
+  G << F, F(0, 0), F(0, 1), F(0, 1), F(1, 2), F(1, 2), F(1, 2);
+  const auto with_degenerate = geodesic_distance(V, G, {0});
+  REQUIRE(clean);
+  REQUIRE(with_degenerate);
+  CHECK(with_degenerate->allFinite());
+  CHECK(((*with_degenerate) - (*clean)).cwiseAbs().maxCoeff() < 1e-9 * clean->maxCoeff());
 }
 
 TEST_CASE("geodesic distance stays within 1% on a sphere of 150-degree triangles") {

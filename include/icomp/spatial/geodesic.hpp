@@ -274,7 +274,8 @@ class GeodesicSolver {
       const int g = topology.opposite_face(e, face);
       if (g < 0) return;
       int k = 0;
-      while (F_(g, k) == p || F_(g, k) == q) ++k;
+      while (k < 3 && (F_(g, k) == p || F_(g, k) == q)) ++k;
+      if (k == 3) return;  // g repeats a corner: nothing to unfold
       const int x = F_(g, k);
       if (x == w) return;
       // |px| and |qx| are g's edges opposite q and p.
