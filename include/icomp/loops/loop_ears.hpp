@@ -28,7 +28,7 @@ inline int cut_loop_ears(const Eigen::MatrixXi& F, const Topology& topology, Eig
       int ear = -1;
       for (int side = 0; e >= 0 && side < 2; ++side)
         if (holds(topology.EF(e, side), c)) ear = topology.EF(e, side);
-      if (ear < 0 || topology.edge_between(a, c) < 0) {
+      if (ear < 0) {  // an ear face holds a, v and c, so edge (a, c) exists too
         ++i;
         continue;
       }
