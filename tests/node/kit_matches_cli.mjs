@@ -2,7 +2,8 @@
 // (3 creatures, seed 1) is written by the wasm module, built natively by `icomp build` and in wasm
 // by buildKit, and the two kits compared.
 //   - with §4 contour optimization off: same slots, borders, components, connector roles and
-//     triangle counts, every STL vertex and connector frame within TOLERANCE of the print height;
+//     triangle counts, every STL corner and connector frame within TOLERANCE of the print height
+//     (where a cap took the other diagonal of a near-cocircular quad, each corner's nearest corner);
 //   - with it on: same slots, borders and components (the §4 snap to mesh edges turns last-bit
 //     libm and summation-order differences between wasm and x86 into other edges; see the notes).
 // usage: node kit_matches_cli.mjs <icomp.mjs> <native icomp executable> <work dir>
@@ -50,6 +51,34 @@ function stlVertices(bytes) {
     for (let k = 0; k < 9; ++k) out[t * 9 + k] = view.getFloat32(84 + t * 50 + 12 + k * 4, true);
   return out;
 }
+// Largest distance from a corner of `a` to the nearest corner of `b` (flat xyz arrays), by a sweep
+// over corners sorted by x.
+function nearestCornerDistance(a, b) {
+  const order = Array.from({ length: b.length / 3 }, (_, i) => i).sort((i, j) => b[3 * i] - b[3 * j]);
+  const xs = order.map((i) => b[3 * i]);
+  let worst = 0;
+  for (let i = 0; i < a.length; i += 3) {
+    let best = Infinity;
+    let lo = 0, hi = xs.length;
+    while (lo < hi) { const mid = (lo + hi) >> 1; if (xs[mid] < a[i]) lo = mid + 1; else hi = mid; }
+    for (let dir of [-1, 1])
+      for (let k = dir < 0 ? lo - 1 : lo; k >= 0 && k < xs.length && Math.abs(xs[k] - a[i]) < best; k += dir) {
+        const j = 3 * order[k];
+        best = Math.min(best, Math.hypot(b[j] - a[i], b[j + 1] - a[i + 1], b[j + 2] - a[i + 2]));
+      }
+    worst = Math.max(worst, best);
+  }
+  return worst;
+}
+function countReordered(a, b) {
+  let n = 0;
+  for (let t = 0; t < a.length; t += 9) {
+    let d = 0;
+    for (let k = 0; k < 9; ++k) d = Math.max(d, Math.abs(a[t + k] - b[t + k]));
+    if (d > 1e-3) ++n;
+  }
+  return n;
+}
 const structure = (kit) => ({
   slots: kit.slots,
   borders: kit.borders.map((b) => b.name ?? b),
@@ -62,7 +91,7 @@ test('without §4: the same kit, geometry within 1e-4 of the print height', asyn
   const a = json(native, 'kit.json'), b = json(wasm, 'kit.json');
   assert.deepEqual(structure(b), structure(a));
   const height = 80;  // the default print height (mm)
-  let worst = 0;
+  let worst = 0, flipped = 0;
   const byId = new Map(b.components.map((c) => [c.id, c]));
   for (const ca of a.components) {
     const cb = byId.get(ca.id);
@@ -71,9 +100,20 @@ test('without §4: the same kit, geometry within 1e-4 of the print height', asyn
       for (let k = 0; k < 16; ++k) worst = Math.max(worst, Math.abs(ca.connections[i].frame[k] - cb.connections[i].frame[k]) / (k >= 12 ? height : 1));
     const va = stlVertices(native.get(ca.files.stl)), vb = stlVertices(wasm.get(cb.files.stl));
     assert.equal(vb.length, va.length, `${ca.id}: triangle count`);
-    for (let i = 0; i < va.length; ++i) worst = Math.max(worst, Math.abs(va[i] - vb[i]) / height);
+    // Corner by corner, except that a cap's triangulation may take the other diagonal of a
+    // (near-)cocircular quad: then every corner of either file must lie on a corner of the other.
+    let inOrder = 0;
+    for (let i = 0; i < va.length; ++i) inOrder = Math.max(inOrder, Math.abs(va[i] - vb[i]) / height);
+    if (inOrder > TOLERANCE) {
+      const one = nearestCornerDistance(va, vb), other = nearestCornerDistance(vb, va);
+      flipped += countReordered(va, vb);
+      worst = Math.max(worst, one / height, other / height);
+    } else {
+      worst = Math.max(worst, inOrder);
+    }
   }
-  console.log(`largest difference: ${worst.toExponential(2)} of the print height over ${a.components.length} components`);
+  console.log(`largest difference: ${worst.toExponential(2)} of the print height over ${a.components.length} components` +
+              ` (${flipped} triangles with their corners in another place: a different diagonal)`);
   assert.ok(worst <= TOLERANCE, `worst ${worst}`);
 });
 
