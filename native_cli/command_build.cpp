@@ -21,6 +21,8 @@ const char* const build_usage =
     "  --no-contour-optimization    keep the semantic borders as they are (skip §4)\n"
     "  --no-c1                      skip §7.1 (normals matched across every seam)\n"
     "  --alpha A                    §4 normal weight α (default 0.1)\n"
+    "  --contour-smoothness B       §4 length term β keeping the contours smooth (default 0.5; 0 = the paper's flow)\n"
+    "  --no-contour-cut             §4 snaps the contours to mesh vertices instead of cutting the mesh along them\n"
     "  --lambda L                   §5.1 weight of E_def against E_reg (default 0.9)\n"
     "  --print-height-mm H          assembled height of the reference mesh in mm (default 80)\n"
     "  --connector-size MM          base of the triangular connector (default 6)\n"
@@ -55,10 +57,14 @@ int run_build(const Args& args) {
     if (a == "--force") force = true;
     else if (a == "--no-contour-optimization") options.contour.optimize = false;
     else if (a == "--no-c1") options.c1_continuity = false;
+    else if (a == "--no-contour-cut") options.contour.cut_mesh = false;
     else if (a == "--no-connectors") options.components.add_connectors = false;
     else if (a == "--strict-connectors") options.fit_connectors = false;
     else if (a == "--out" && has_value) out = args[++i];
     else if (a == "--alpha") { if (!number(0, 100, options.contour.alpha)) return usage_error("--alpha needs a number ≥ 0"); }
+    else if (a == "--contour-smoothness") {
+      if (!number(0, 1e3, options.contour.smoothness)) return usage_error("--contour-smoothness needs a number ≥ 0");
+    }
     else if (a == "--lambda") { if (!number(0, 1, options.common_loop.lambda)) return usage_error("--lambda needs a number in [0, 1]"); }
     else if (a == "--print-height-mm") { if (!number(1e-3, 1e5, options.print.print_height_mm)) return usage_error("--print-height-mm needs a positive number"); }
     else if (a == "--connector-size") { if (!number(1e-3, 1e4, options.components.connector.size)) return usage_error("--connector-size needs a positive number"); }

@@ -13,16 +13,18 @@
 namespace icomp_cli {
 
 const char* const eval_usage =
-    "usage: icomp eval <collection> [--json] [--heatmap DIR]\n\n"
+    "usage: icomp eval <collection> [--json] [--heatmap DIR] [--threads N]\n\n"
     "  builds the collection twice up to the joint refinement (§5.2), with and without contour\n"
     "  optimization (§4), and prints per mesh the ARAP energy both ways and the improvement in %\n"
     "  --json         print one JSON object {meshes: [...], total: {...}}\n"
-    "  --heatmap DIR  write DIR/<mesh>.glb: the optimized deformation, per-vertex ARAP energy as colour\n\n"
+    "  --heatmap DIR  write DIR/<mesh>.glb: the optimized deformation, per-vertex ARAP energy as colour\n"
+    "  --threads N    worker threads (default 1; the energies do not depend on it)\n\n"
     "exit status: 0 done, 1 the collection or a stage failed, 2 usage error\n";
 
 int run_eval(const Args& args) {
   std::string path, heatmap_dir;
   bool json = false;
+  int threads = 1;
   auto usage_error = [](const std::string& message) {
     std::fprintf(stderr, "icomp eval: %s\n\n%s", message.c_str(), eval_usage);
     return 2;
@@ -31,6 +33,13 @@ int run_eval(const Args& args) {
     const std::string& a = args[i];
     if (a == "--json") json = true;
     else if (a == "--heatmap" && i + 1 < args.size()) heatmap_dir = args[++i];
+    else if (a == "--threads") {
+      double n = 0;
+      if (i + 1 >= args.size() || !parse_double(args[i + 1], 1, 256, n) || n != static_cast<int>(n))
+        return usage_error("--threads needs a whole number from 1 to 256");
+      threads = static_cast<int>(n);
+      ++i;
+    }
     else if (!a.empty() && a[0] == '-') return usage_error("unknown or incomplete option '" + a + "'");
     else if (path.empty()) path = a;
     else return usage_error("more than one collection given");
@@ -46,6 +55,7 @@ int run_eval(const Args& args) {
   }
   icomp::BuildOptions options;
   options.build_components = false;
+  options.threads = threads;
   icomp::KitBuild runs[2];
   for (int optimized = 0; optimized < 2; ++optimized) {
     options.contour.optimize = optimized == 1;

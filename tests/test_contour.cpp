@@ -9,6 +9,7 @@
 #include <set>
 
 #include "icomp/collection/build_collection.hpp"
+#include "icomp/contour/contour_cut.hpp"
 #include "icomp/contour/contour_flow.hpp"
 #include "icomp/contour/dissimilarity.hpp"
 #include "icomp/contour/intermediate_zone.hpp"
@@ -173,6 +174,43 @@ void check_individual_loop(const Mesh& mesh, const std::vector<int>& loop, const
 
 std::vector<char> all_zone(const Mesh& m) { return std::vector<char>(m.num_faces(), 1); }
 
+// An individual loop checked on the mesh it belongs to: the input cut along the contour (when the
+// result is a cut) or the input itself (a snapped loop).
+void check_individual_loop(const Mesh& input, const IndividualLoop& result) {
+  if (result.cut.loop.empty()) {
+    check_individual_loop(input, result.loop, result.side);
+    return;
+  }
+  Mesh cut = input;
+  Eigen::VectorXi side = result.side;
+  Eigen::VectorXd no_weights;
+  auto loop = apply_contour_cut(cut, result.cut, input.num_vertices(), {}, side, {0, 1}, no_weights);
+  REQUIRE(loop);
+  check_individual_loop(cut, *loop, side);
+}
+
+double closed_polyline_length(const Eigen::MatrixXd& P) {
+  double length = 0;
+  for (Eigen::Index i = 0; i < P.rows(); ++i) length += (P.row((i + 1) % P.rows()) - P.row(i)).norm();
+  return length;
+}
+
+Eigen::MatrixXd positions_of(const Eigen::MatrixXd& V, const std::vector<int>& loop) {
+  Eigen::MatrixXd P(static_cast<Eigen::Index>(loop.size()), 3);
+  for (size_t i = 0; i < loop.size(); ++i) P.row(static_cast<Eigen::Index>(i)) = V.row(loop[i]);
+  return P;
+}
+
+double surface_area(const Mesh& m) {
+  double area = 0;
+  for (int f = 0; f < m.num_faces(); ++f)
+  {
+    const Eigen::Vector3d a = m.V.row(m.F(f, 0)).transpose(), b = m.V.row(m.F(f, 1)).transpose(), c = m.V.row(m.F(f, 2)).transpose();
+    area += 0.5 * (b - a).cross(c - a).norm();
+  }
+  return area;
+}
+
 }  // namespace
 
 TEST_CASE("local frame puts a tilted circle's centroid at the origin, its plane on xy, side 1 up and the up axis on +y") {
@@ -228,6 +266,104 @@ TEST_CASE("contour from a tube's border loop traces the loop and stays one loop 
   auto snapped = snap_contour(tube.mesh, topo, *c, tube.side, "tube");
   REQUIRE(snapped);
   check_individual_loop(tube.mesh, snapped->loop, snapped->side);
+}
+
+TEST_CASE("cutting a tube along a wandering contour: the loop is the contour, the surface closed and unchanged") {
+  Tube tube = make_tube([](double z) { return 0.5 + 0.1 * z; }, 41, 32, "tube");
+  const Topology topo = build_topology(tube.mesh);
+  auto c = contour_from_loop(tube.mesh, topo, tube.side, tube.loop, "tube");
+  REQUIRE(c);
+  const std::vector<char> zone = all_zone(tube.mesh);
+  std::mt19937 rng(11);
+  for (int flipped = 0, round = 0; round < 4000 && flipped < 200; ++round) {
+    const int v = topo.E(c->edges[rng() % c->edges.size()], rng() % 2);
+    if (std::abs(tube.mesh.V(v, 2)) > 0.8 || !can_flip_vertex(tube.mesh, topo, *c, zone, v)) continue;
+    REQUIRE(order_contour(tube.mesh, topo, *c, flip_vertex(topo, *c, v, 0.3)));
+    ++flipped;
+  }
+  for (int e : c->edges) c->t[e] = std::uniform_real_distribution<double>(0.02, 0.98)(rng);
+  const Eigen::MatrixXd contour = contour_points(tube.mesh, topo, *c);
+  const double area = surface_area(tube.mesh);
+  auto snapped = snap_contour(tube.mesh, topo, *c, tube.side, "tube");
+  REQUIRE(snapped);
+  double snapped_length = 0;
+  for (size_t i = 0; i < snapped->loop.size(); ++i)
+    snapped_length += (tube.mesh.V.row(snapped->loop[i]) - tube.mesh.V.row(snapped->loop[(i + 1) % snapped->loop.size()])).norm();
+  for (double snap : {0.0, 0.15, 0.3}) {
+    CAPTURE(snap);
+    auto cut = cut_along_contour(tube.mesh, topo, *c, tube.side, snap, "tube");
+    REQUIRE_MESSAGE(cut, cut.error().message);
+    Mesh mesh = tube.mesh;
+    Eigen::VectorXi side = cut->side;
+    Eigen::VectorXd weights = tube.mesh.V.col(2);  // a weight that is the height interpolates to the height
+    auto loop = apply_contour_cut(mesh, *cut, tube.mesh.num_vertices(), {}, side, {0, 1}, weights);
+    REQUIRE(loop);
+    CHECK(mesh.num_vertices() == tube.mesh.num_vertices() + static_cast<int>(cut->vertices.size()));
+    CHECK((weights - mesh.V.col(2)).cwiseAbs().maxCoeff() < 1e-12);
+    // Closed, the same surface, and the loop splits it as the contour does.
+    const Topology after = build_topology(mesh);
+    for (int e = 0; e < after.num_edges(); ++e) REQUIRE(after.edge_face_count[e] == 2);
+    CHECK(surface_area(mesh) == doctest::Approx(area).epsilon(1e-12));
+    check_individual_loop(mesh, *loop, side);
+    // Every loop vertex is a contour point, or an edge end within `snap` of one.
+    double worst = 0;
+    for (int v : *loop) {
+      double nearest = 1e300;
+      for (Eigen::Index i = 0; i < contour.rows(); ++i) nearest = std::min(nearest, (mesh.V.row(v) - contour.row(i)).norm());
+      worst = std::max(worst, nearest);
+      if (v >= tube.mesh.num_vertices()) CHECK(nearest < 1e-12);
+    }
+    const double length = closed_polyline_length(positions_of(mesh.V, *loop));
+    MESSAGE("snap " << snap << ": " << cut->vertices.size() << " new vertices, loop " << loop->size() << " vertices, length "
+                    << length << " (contour " << closed_polyline_length(contour) << ", snapped loop " << snapped_length
+                    << "), farthest loop vertex from the contour " << worst);
+    if (snap == 0.0) {
+      CHECK(loop->size() == contour.rows());
+      CHECK(length == doctest::Approx(closed_polyline_length(contour)).epsilon(1e-12));
+    }
+    CHECK(worst <= snap * 0.2);  // edges here are shorter than 0.2
+  }
+}
+
+TEST_CASE("cut along a tilted plane section: the loop is as long as the section, the snapped loop zigzags") {
+  // The contour is the zero set of φ = z − 0.3·x − 0.013 (a tilted section of a cylinder: an
+  // ellipse), built directly as a level set: side by the sign of φ, t where φ crosses zero.
+  Tube tube = make_tube([](double) { return 0.5; }, 41, 32, "tube");
+  const Topology topo = build_topology(tube.mesh);
+  auto phi = [&](int v) { return tube.mesh.V(v, 2) - 0.3 * tube.mesh.V(v, 0) - 0.013; };
+  SurfaceContour c;
+  c.side.assign(tube.mesh.num_vertices(), 0);
+  for (int v = 0; v < tube.mesh.num_vertices(); ++v) c.side[v] = phi(v) < 0 ? 0 : 1;
+  c.t.assign(topo.num_edges(), 0.0);
+  int seed = -1;
+  for (int e = 0; e < topo.num_edges(); ++e)
+    if (contour_edge_crosses(topo, c, e)) {
+      const double a = phi(topo.E(e, 0)), b = phi(topo.E(e, 1));
+      c.t[e] = a / (a - b);
+      seed = e;
+    }
+  REQUIRE(order_contour(tube.mesh, topo, c, seed));
+  const double section = closed_polyline_length(contour_points(tube.mesh, topo, c));
+  // The ellipse with semi-axes 0.5 and 0.5·√(1 + 0.09) (Ramanujan's perimeter), the polyline a little shorter.
+  const double a = 0.5 * std::sqrt(1.09), b = 0.5, h = (a - b) * (a - b) / ((a + b) * (a + b));
+  const double ellipse = M_PI * (a + b) * (1 + 3 * h / (10 + std::sqrt(4 - 3 * h)));
+  CHECK(section == doctest::Approx(ellipse).epsilon(0.01));
+  auto snapped = snap_contour(tube.mesh, topo, c, tube.side, "tube");
+  REQUIRE(snapped);
+  const double snapped_length = closed_polyline_length(positions_of(tube.mesh.V, snapped->loop));
+  auto cut = cut_along_contour(tube.mesh, topo, c, tube.side, 0.15, "tube");
+  REQUIRE_MESSAGE(cut, cut.error().message);
+  Mesh mesh = tube.mesh;
+  Eigen::VectorXi side = cut->side;
+  Eigen::VectorXd no_weights;
+  auto loop = apply_contour_cut(mesh, *cut, tube.mesh.num_vertices(), {}, side, {0, 1}, no_weights);
+  REQUIRE(loop);
+  check_individual_loop(mesh, *loop, side);
+  const double cut_length = closed_polyline_length(positions_of(mesh.V, *loop));
+  MESSAGE("tilted section " << section << " (ellipse " << ellipse << "): cut loop " << cut_length << ", snapped loop "
+                            << snapped_length);
+  CHECK(std::abs(cut_length - section) < 0.01 * section);  // measured 0.2 %
+  CHECK(snapped_length > 1.04 * section);                  // measured 5.7 % longer
 }
 
 TEST_CASE("a vertex flip is allowed exactly when the curve stays one loop inside the zone") {
@@ -400,8 +536,8 @@ double mean_radius(const Eigen::MatrixXd& P) {
 void check_border_result(const std::vector<Tube*>& tubes, const BorderContours& r) {
   REQUIRE(r.meshes.size() == tubes.size());
   for (size_t i = 1; i < r.energy_history.size(); ++i) CHECK(r.energy_history[i] <= r.energy_history[i - 1]);
-  CHECK(r.energy_after <= r.energy_history.front());
-  for (size_t i = 0; i < tubes.size(); ++i) check_individual_loop(tubes[i]->mesh, r.meshes[i].loop, r.meshes[i].side);
+  CHECK(r.energy_after <= r.energy_before);
+  for (size_t i = 0; i < tubes.size(); ++i) check_individual_loop(tubes[i]->mesh, r.meshes[i]);
 }
 
 }  // namespace
@@ -422,7 +558,7 @@ TEST_CASE("flow moves two tubes' loops to cross-sections of matching radius, E_d
   const double ra = mean_radius(r->meshes[0].contour), rb = mean_radius(r->meshes[1].contour);
   CHECK(std::abs(ra - rb) < 0.01);  // was 0.1
   CHECK(r->energy_after < 0.01 * r->energy_before);
-  CHECK(r->energy_snapped < 0.1 * r->energy_before);  // snapping to mesh vertices costs some of the gain
+  CHECK(r->energy_snapped < 0.1 * r->energy_before);  // the cut's vertex snapping costs some of the gain
   for (const auto& m : r->meshes) {
     // A plane section of the tube (E_dis cannot tell a slightly tilted section from a straight one):
     // within half a ring spacing of its least-squares plane and of the axis.
@@ -577,6 +713,12 @@ TEST_CASE("on FourLeg, E_dis of the head|torso and tail|torso borders drops and 
     CHECK(r->energy_snapped - floor < 0.9 * (r->energy_before - floor));
     CHECK(r->normal_agreement_after > r->normal_agreement_before);
     for (size_t i = 1; i < r->energy_history.size(); ++i) CHECK(r->energy_history[i] <= r->energy_history[i - 1]);
-    for (size_t i = 0; i < in.size(); ++i) check_individual_loop(*used[i], r->meshes[i].loop, r->meshes[i].side);
+    int cut = 0;
+    for (size_t i = 0; i < in.size(); ++i) {
+      check_individual_loop(*used[i], r->meshes[i]);
+      cut += !r->meshes[i].cut.loop.empty();
+    }
+    MESSAGE(options.border_name << ": " << cut << " of " << in.size() << " meshes cut along their contour");
+    CHECK(cut == static_cast<int>(in.size()));
   }
 }

@@ -361,6 +361,20 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   std::vector<Topology> topology;
   for (const Mesh& m : collection.meshes) topology.push_back(build_topology(m));
   report.borders.resize(num_borders);
+  // The meshes as the stages after §4 see them: §4's cuts and the loop refinement add vertices and faces.
+  std::vector<Mesh> meshes = collection.meshes;
+  // Painted §7.3 weights, one per vertex of the input mesh: those painted on the page (the build
+  // options) replace the collection's (from its manifest) for their mesh.
+  std::vector<Eigen::VectorXd> painted(num_meshes);
+  for (int m = 0; m < num_meshes; ++m) {
+    const auto weights = options.vertex_weights.find(stem(meshes[m].name));
+    const bool from_options = weights != options.vertex_weights.end();
+    if (from_options) painted[m] = weights->second;
+    else if (m < static_cast<int>(collection.vertex_weights.size())) painted[m] = collection.vertex_weights[m];
+    if ((from_options || painted[m].size() != 0) && painted[m].size() != meshes[m].V.rows())
+      return make_error(ErrorCode::InvalidArgument, meshes[m].name + ": " + std::to_string(painted[m].size()) +
+                                                        " painted weights for " + std::to_string(meshes[m].V.rows()) + " vertices");
+  }
 
   // §4: move every border's loops until they are as alike as possible. All zones are restricted
   // from the original borders first, so each border's result only touches its own faces.
@@ -426,6 +440,11 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       parallel_for(num_borders, threads, optimize);
     }
     std::vector<Border> moved = borders;
+    // Per mesh, the input vertices of faces an applied border changed (split or moved to the other
+    // side): a later border whose changes reach them keeps its original loop there, so no face is
+    // cut twice and no loop loses an edge to another border's cut.
+    std::vector<std::vector<char>> changed(num_meshes);
+    for (int m = 0; m < num_meshes; ++m) changed[m].assign(collection.meshes[m].num_vertices(), 0);
     for (int b = 0; b < num_borders; ++b) {
       if (which[b].size() < 2) {
         report.borders[b].name = borders[b].name;
@@ -456,28 +475,49 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
         std::set<int> others;
         for (int o = 0; o < num_borders; ++o)
           if (o != b) others.insert(moved[o].loops[m].begin(), moved[o].loops[m].end());
-        const std::vector<int>& loop = result.meshes[i].loop;
-        if (std::any_of(loop.begin(), loop.end(), [&](int v) { return others.count(v) > 0; })) {
+        const IndividualLoop& individual = result.meshes[i];
+        const std::vector<int>& loop = individual.loop;
+        const int input_vertices = collection.meshes[m].num_vertices();  // ids above name the cut's new vertices
+        std::vector<int> faces_changed;
+        if (!individual.cut.loop.empty()) {
+          for (const CutFace& c : individual.cut.faces) faces_changed.push_back(c.face);
+          faces_changed.insert(faces_changed.end(), individual.cut.moved_faces.begin(), individual.cut.moved_faces.end());
+        } else {
+          for (Eigen::Index f = 0; f < individual.side.size(); ++f)
+            if (individual.side(f) >= 0 && individual.side(f) != sides[b][m](f)) faces_changed.push_back(static_cast<int>(f));
+        }
+        std::vector<int> reached;
+        for (int f : faces_changed)
+          for (int k = 0; k < 3; ++k) reached.push_back(collection.meshes[m].F(f, k));
+        if (std::any_of(loop.begin(), loop.end(), [&](int v) { return v < input_vertices && others.count(v) > 0; }) ||
+            std::any_of(reached.begin(), reached.end(), [&](int v) { return others.count(v) > 0 || changed[m][v]; })) {
           br.warnings.push_back("border '" + borders[b].name + "', mesh " + stem(collection.meshes[m].name) +
-                                ": the optimized loop touched another border's loop; kept the original there");
+                                ": the optimized loop reached another border's loop or changes; kept the original there");
+          continue;
+        }
+        for (int v : reached) changed[m][v] = 1;
+        if (!individual.snapped_because.empty())
+          br.warnings.push_back(individual.snapped_because + "; the contour was snapped to mesh vertices instead");
+        if (!individual.cut.loop.empty()) {
+          ICOMP_TRY_ASSIGN(moved[b].loops[m], apply_contour_cut(meshes[m], individual.cut, input_vertices, {&meshes[m].labels}, face_slot[m],
+                                                                {borders[b].slot_a, borders[b].slot_b}, painted[m]));
           continue;
         }
         moved[b].loops[m] = loop;
         // Only faces this border's contour moved change slot (the zone, plus islands the snap
         // gave back to their surrounding side); other borders' faces stay as they are.
-        const Eigen::VectorXi& new_side = result.meshes[i].side;
-        for (Eigen::Index f = 0; f < new_side.size(); ++f)
-          if (new_side(f) >= 0 && new_side(f) != sides[b][m](f))
-            face_slot[m](f) = new_side(f) == 0 ? borders[b].slot_a : borders[b].slot_b;
+        for (int f : faces_changed) face_slot[m](f) = individual.side(f) == 0 ? borders[b].slot_a : borders[b].slot_b;
       }
     }
     borders = std::move(moved);
+    for (int m = 0; m < num_meshes; ++m)
+      if (meshes[m].num_faces() != collection.meshes[m].num_faces()) topology[m] = build_topology(meshes[m]);
   }
   // A loop edge pair around one face would flatten that face onto the common loop.
   for (int b = 0; b < num_borders; ++b)
     for (int m = 0; m < num_meshes; ++m)
       if (!borders[b].loops[m].empty())
-        cut_loop_ears(collection.meshes[m].F, topology[m], face_slot[m], borders[b].slot_a, borders[b].slot_b, borders[b].loops[m]);
+        cut_loop_ears(meshes[m].F, topology[m], face_slot[m], borders[b].slot_a, borders[b].slot_b, borders[b].loops[m]);
   report.stages.push_back({"contours", seconds_since(stage_start)});
 
   // §5.1: per border, every loop in its local frame, then the constrained solve for the common loop.
@@ -486,7 +526,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   std::vector<LoopBinding> bindings;
   for (int b = 0; b < num_borders; ++b) {
     ICOMP_TRY(progress.report("common loops", double(b) / num_borders));
-    const BorderLoops border_loops = border_local_loops(collection.meshes, borders[b], options);
+    const BorderLoops border_loops = border_local_loops(meshes, borders[b], options);
     const std::vector<int>& which = border_loops.meshes;
     const std::vector<Eigen::MatrixXd>& world = border_loops.world;
     const std::vector<Eigen::MatrixXd>& local = border_loops.local;
@@ -514,19 +554,6 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   }
   report.stages.push_back({"common loops", seconds_since(stage_start)});
 
-  // Painted §7.3 weights, one per vertex of the input mesh: those painted on the page (the build
-  // options) replace the collection's (from its manifest) for their mesh.
-  std::vector<Mesh> meshes = collection.meshes;
-  std::vector<Eigen::VectorXd> painted(num_meshes);
-  for (int m = 0; m < num_meshes; ++m) {
-    const auto weights = options.vertex_weights.find(stem(meshes[m].name));
-    const bool from_options = weights != options.vertex_weights.end();
-    if (from_options) painted[m] = weights->second;
-    else if (m < static_cast<int>(collection.vertex_weights.size())) painted[m] = collection.vertex_weights[m];
-    if ((from_options || painted[m].size() != 0) && painted[m].size() != meshes[m].V.rows())
-      return make_error(ErrorCode::InvalidArgument, meshes[m].name + ": " + std::to_string(painted[m].size()) +
-                                                        " painted weights for " + std::to_string(meshes[m].V.rows()) + " vertices");
-  }
   // Every loop through every vertex of its common loop, so all rims of a border trace the same
   // polyline (loop_refinement.hpp); the meshes gain those vertices.
   if (options.refine_loops)

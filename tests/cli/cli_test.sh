@@ -105,6 +105,19 @@ case "$case_name" in
         grep -qE "$line" "$work/admesh.txt" || { echo "admesh -e $f: expected '$line'"; cat "$work/admesh.txt"; exit 1; }
       done
     done ;;
+  eval_fourleg)
+    # The paper's Fig. 25 on the 13 FourLeg animals: §4 lowers the ARAP energy for most meshes.
+    data="$src/../shared/data/lpsb/FourLeg"
+    [ -d "$data" ] || { echo "skipped: no ../shared/data"; exit 0; }
+    "$icomp" eval "$data" --json --threads 2 > "$work/eval_fourleg.json"
+    node -e '
+      const r = JSON.parse(require("fs").readFileSync(process.argv[1]));
+      if (r.meshes.length !== 13) throw new Error("expected 13 meshes, got " + r.meshes.length);
+      const better = r.meshes.filter(m => m.arap_energy_with < m.arap_energy_without).length;
+      for (const m of r.meshes) console.log(m.name, m.arap_energy_without.toFixed(6), m.arap_energy_with.toFixed(6), m.improvement_percent.toFixed(1) + "%");
+      console.log("total " + r.total.improvement_percent.toFixed(1) + "%, " + better + " of 13 meshes lower with §4");
+      if (!(2 * better > r.meshes.length)) throw new Error("§4 lowers the energy for only " + better + " of 13 meshes");
+      if (!(r.total.improvement_percent > 0)) throw new Error("§4 raises the total energy");' "$work/eval_fourleg.json" ;;
   lpsb)
     # The other Labeled-PSB categories of ../shared/data (Human, Ant, Chair, Bust), end to end with
     # the default label policy: every component watertight and accepted by manifold-3d, loops

@@ -1,6 +1,7 @@
 // Contour optimization for compatibility (§4): per border, every mesh's loop becomes a surface
 // contour that flows (explicit Euler on the analytic gradient of E_dis, inside the intermediate
-// zone) until all loops are as alike as possible, then snaps back to a simple edge loop.
+// zone) until all loops are as alike as possible; the mesh is then cut along it, and the cut is the
+// new edge loop (or, where the cut fails its checks, the contour snaps to mesh vertices).
 #pragma once
 
 #include <Eigen/Core>
@@ -10,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "icomp/contour/contour_cut.hpp"
 #include "icomp/contour/dissimilarity.hpp"
 #include "icomp/contour/intermediate_zone.hpp"
 #include "icomp/contour/local_frame.hpp"
@@ -51,13 +53,25 @@ struct ContourOptions {
   double min_step = 1e-3;       // the flow has converged when accepted steps would be smaller
   double step_growth = 1.25;    // after an accepted step
   double step_shrink = 0.5;     // after a rejected one (E_dis rose)
+  // Internal energy of the snake (Bischoff et al.): the flow minimizes E_dis + β·λ·(n−1)·Σ_p L_p/L⁰_p,
+  // L_p the contour's length and L⁰_p its initial length. E_dis alone is blind to zigzags (its
+  // sampled gradient moves neighbouring contour vertices independently), so without it the contours
+  // roughen — and §5.2 pays for every zigzag when it bends the loop onto the common shape.
+  double smoothness = 0.5;      // β; 0 is the paper's flow
+  // The new loop: the mesh cut along the final contour (contour_cut.hpp), or, when false or when
+  // the cut fails its checks, the contour snapped to mesh vertices (snap.hpp).
+  bool cut_mesh = true;
+  double cut_snap = 0.25;       // contour points this close to an edge end (edge fraction) go to that end
   std::string border_name = "border";  // names the border in errors
 };
 
 // One mesh's result.
 struct IndividualLoop {
   std::vector<int> loop;       // new individual edge loop: ordered vertex ids, side-0 faces on the left
+                               // (ids ≥ #V name cut.vertices: apply_contour_cut gives the mesh's ids)
   Eigen::VectorXi side;        // #F new sides (0 / 1 / -1)
+  ContourCut cut;              // the mesh cut along the contour; empty when the loop was snapped
+  std::string snapped_because; // why the cut was not used (empty when it was, or when cut_mesh is off)
   Eigen::MatrixXd contour;     // #C by 3 final contour (before snapping), for display
   std::vector<int> zone_faces; // the intermediate zone used
 };
@@ -67,12 +81,12 @@ struct BorderContours {
   double lambda = 0;
   double energy_before = 0;     // E_dis of the original loops (polylines through their vertices)
   double energy_after = 0;      // E_dis of the final contours
-  double energy_snapped = 0;    // E_dis of the snapped edge loops
+  double energy_snapped = 0;    // E_dis of the new edge loops (cut along the contours, or snapped)
   double normal_agreement_before = 1, normal_agreement_after = 1;  // see normal_agreement()
   int iterations = 0, accepted_steps = 0, vertex_flips = 0;
   double seconds = 0;
-  // E_dis of the contour after each accepted step, starting with the initial contour (the original
-  // loop traced on its vertices: energy_before up to border faces with all three corners on the loop).
+  // The flow's objective (E_dis + the length term) after each accepted step, starting with the
+  // initial contour (the original loop traced on its vertices).
   std::vector<double> energy_history;
 };
 
@@ -135,13 +149,35 @@ inline std::vector<FramedContour> frame_all(const std::vector<MeshContour>& m, c
   return out;
 }
 
+inline double closed_length(const Eigen::MatrixXd& P) {
+  double length = 0;
+  for (Eigen::Index i = 0; i < P.rows(); ++i) length += (P.row((i + 1) % P.rows()) - P.row(i)).norm();
+  return length;
+}
+
+// The flow's objective: E_dis plus the length term (ContourOptions::smoothness); length_weight[p]
+// is β·λ·(n−1)/L⁰_p. Adds the term's gradient to each contour's point gradient.
 inline double energy_and_gradient(const std::vector<MeshContour>& m, const std::vector<SurfaceContour>& c,
-                                  const std::vector<FramedContour>& framed, double lambda, std::vector<Eigen::VectorXd>& gt) {
+                                  const std::vector<FramedContour>& framed, double lambda, const std::vector<double>& length_weight,
+                                  std::vector<Eigen::VectorXd>& gt) {
   std::vector<ContourGradient> g;
-  const double e = dissimilarity_energy(framed, lambda, &g);
+  double e = dissimilarity_energy(framed, lambda, &g);
   gt.resize(m.size());
-  for (size_t i = 0; i < m.size(); ++i)
+  for (size_t i = 0; i < m.size(); ++i) {
+    const Eigen::MatrixXd& P = framed[i].points;
+    const Eigen::Index n = P.rows();
+    if (length_weight[i] > 0) {
+      e += length_weight[i] * closed_length(P);
+      for (Eigen::Index k = 0; k < n; ++k) {
+        const Eigen::RowVector3d d = P.row((k + 1) % n) - P.row(k);
+        const double len = d.norm();
+        if (len <= 0) continue;
+        g[i].points.row((k + 1) % n) += length_weight[i] / len * d;
+        g[i].points.row(k) -= length_weight[i] / len * d;
+      }
+    }
     gt[i] = contour_parameter_gradient(*m[i].mesh, m[i].topo, m[i].vertex_normals, c[i], g[i]);
+  }
   return e;
 }
 
@@ -180,15 +216,26 @@ inline Status euler_step(const MeshContour& mc, SurfaceContour& c, const Eigen::
 }
 
 // E_dis of edge loops themselves (vertex positions and vertex normals), as the later stages see them.
-inline double loop_energy(const std::vector<MeshContour>& m, const std::vector<const std::vector<int>*>& loops, int samples,
-                          const Eigen::Vector3d& up, const LocalFrameOptions& frame, double lambda) {
+// A loop id ≥ #V is a vertex of the mesh's cut (cuts[i], may be null): on its edge, normal interpolated.
+inline double loop_energy(const std::vector<MeshContour>& m, const std::vector<const std::vector<int>*>& loops,
+                          const std::vector<const ContourCut*>& cuts, int samples, const Eigen::Vector3d& up,
+                          const LocalFrameOptions& frame, double lambda) {
   std::vector<FramedContour> framed;
   for (size_t i = 0; i < m.size(); ++i) {
     const std::vector<int>& loop = *loops[i];
+    const Eigen::MatrixXd& V = m[i].mesh->V;
+    const Eigen::MatrixXd& VN = m[i].vertex_normals;
     Eigen::MatrixXd P(loop.size(), 3), N(loop.size(), 3);
     for (size_t k = 0; k < loop.size(); ++k) {
-      P.row(k) = m[i].mesh->V.row(loop[k]);
-      N.row(k) = m[i].vertex_normals.row(loop[k]);
+      const int v = loop[k];
+      if (v < V.rows()) {
+        P.row(k) = V.row(v);
+        N.row(k) = VN.row(v);
+      } else {
+        const CutVertex& c = cuts[i]->vertices[v - V.rows()];
+        P.row(k) = (1 - c.t) * V.row(c.a) + c.t * V.row(c.b);
+        N.row(k) = normalized_or_zero(((1 - c.t) * VN.row(c.a) + c.t * VN.row(c.b)).transpose()).transpose();
+      }
     }
     framed.push_back(frame_contour(P, N, samples, up, frame));
   }
@@ -212,7 +259,7 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
   const std::string& border = options.border_name;
   if (options.sample_count < 3 || options.stop_window < 1 || !(options.initial_step > 0) || !(options.min_step > 0) ||
       !(options.step_shrink > 0 && options.step_shrink < 1) || !(options.step_growth >= 1) || options.max_iterations < 0 ||
-      !(options.alpha >= 0) || !(options.zone.area_fraction > 0 && options.zone.area_fraction <= 1))
+      !(options.alpha >= 0) || !(options.smoothness >= 0) || !(options.cut_snap >= 0 && options.cut_snap < 0.5) || !(options.zone.area_fraction > 0 && options.zone.area_fraction <= 1))
     return make_error(ErrorCode::InvalidArgument, border + ": contour options out of range");
   BorderContours result;
   const size_t n = meshes.size();
@@ -241,12 +288,18 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
 
   std::vector<Eigen::VectorXd> gt;
   std::vector<FramedContour> framed = contour_detail::frame_all(m, contours, options.sample_count, up, options.frame);
-  double energy = contour_detail::energy_and_gradient(m, contours, framed, result.lambda, gt);
+  std::vector<double> length_weight(n, 0.0);
+  for (size_t i = 0; i < n; ++i) {
+    const double initial_length = contour_detail::closed_length(framed[i].points);
+    if (initial_length > 0) length_weight[i] = options.smoothness * result.lambda * double(n - 1) / initial_length;
+  }
+  double energy = contour_detail::energy_and_gradient(m, contours, framed, result.lambda, length_weight, gt);
   result.normal_agreement_before = normal_agreement(framed);
   result.energy_history.push_back(energy);
   std::vector<const std::vector<int>*> loops;
   for (const ContourInput& in : meshes) loops.push_back(&in.loop);
-  result.energy_before = contour_detail::loop_energy(m, loops, options.sample_count, up, options.frame, result.lambda);
+  result.energy_before = contour_detail::loop_energy(m, loops, std::vector<const ContourCut*>(n, nullptr), options.sample_count, up,
+                                                     options.frame, result.lambda);
 
   if (options.optimize && n >= 2) {
     for (size_t i = 0; i < n; ++i) {
@@ -283,7 +336,8 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
         flips = 0;
         for (size_t i = 0; i < n; ++i) ICOMP_TRY(contour_detail::euler_step(m[i], trial[i], gt[i], step, allow_flips, flips));
         trial_energy = contour_detail::energy_and_gradient(
-            m, trial, contour_detail::frame_all(m, trial, options.sample_count, up, options.frame), result.lambda, trial_gt);
+            m, trial, contour_detail::frame_all(m, trial, options.sample_count, up, options.frame), result.lambda, length_weight,
+            trial_gt);
         if (trial_energy <= energy || flips == 0) break;
       }
       if (trial_energy <= energy) {
@@ -306,8 +360,9 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
       if (iteration % 25 == 0) ICOMP_TRY(progress.report("contour flow: " + border, double(iteration) / options.max_iterations));
     }
   }
-  result.energy_after = energy;
-  result.normal_agreement_after = normal_agreement(contour_detail::frame_all(m, contours, options.sample_count, up, options.frame));
+  const std::vector<FramedContour> final_framed = contour_detail::frame_all(m, contours, options.sample_count, up, options.frame);
+  result.energy_after = dissimilarity_energy(final_framed, result.lambda);
+  result.normal_agreement_after = normal_agreement(final_framed);
 
   for (size_t i = 0; i < n; ++i) {
     const contour_detail::MeshContour& mc = m[i];
@@ -316,9 +371,20 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
     for (int f = 0; f < static_cast<int>(mc.zone.size()); ++f)
       if (mc.zone[f]) out.zone_faces.push_back(f);
     if (options.optimize) {
-      ICOMP_TRY_ASSIGN(SnappedLoop s, snap_contour(*mc.mesh, mc.topo, contours[i], meshes[i].side, mc.who));
-      out.loop = std::move(s.loop);
-      out.side = std::move(s.side);
+      Expected<ContourCut> cut = make_error(ErrorCode::InvalidArgument, "not cut");
+      if (options.cut_mesh) {
+        cut = cut_along_contour(*mc.mesh, mc.topo, contours[i], meshes[i].side, options.cut_snap, mc.who);
+        if (!cut) out.snapped_because = cut.error().message;
+      }
+      if (cut) {
+        out.loop = cut->loop;
+        out.side = cut->side;
+        out.cut = std::move(*cut);
+      } else {
+        ICOMP_TRY_ASSIGN(SnappedLoop s, snap_contour(*mc.mesh, mc.topo, contours[i], meshes[i].side, mc.who));
+        out.loop = std::move(s.loop);
+        out.side = std::move(s.side);
+      }
     } else {
       out.loop = meshes[i].loop;
       out.side = meshes[i].side;
@@ -326,8 +392,12 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
     result.meshes.push_back(std::move(out));
   }
   loops.clear();
-  for (const IndividualLoop& out : result.meshes) loops.push_back(&out.loop);
-  result.energy_snapped = contour_detail::loop_energy(m, loops, options.sample_count, up, options.frame, result.lambda);
+  std::vector<const ContourCut*> cuts;
+  for (const IndividualLoop& out : result.meshes) {
+    loops.push_back(&out.loop);
+    cuts.push_back(&out.cut);
+  }
+  result.energy_snapped = contour_detail::loop_energy(m, loops, cuts, options.sample_count, up, options.frame, result.lambda);
   result.seconds = std::chrono::duration<double>(clock::now() - start_time).count();
   return result;
 }
