@@ -464,7 +464,7 @@ TEST_CASE("D matches brute-force closest points and the analytic (r1 - r2)^2 of 
   }
 }
 
-TEST_CASE("analytic gradient of E_dis with respect to edge parameters matches central differences, frames fixed or refitted") {
+TEST_CASE("analytic gradient of E_dis (and of the flow's length term) with respect to edge parameters matches central differences, frames fixed or refitted") {
   Tube t1 = make_tube([](double z) { return 0.5 + 0.2 * z; }, 21, 16, "a");
   Tube t2 = make_tube([](double z) { return 0.4 + 0.1 * z * z; }, 21, 20, "b");
   std::vector<Tube*> tubes{&t1, &t2};
@@ -521,6 +521,31 @@ TEST_CASE("analytic gradient of E_dis with respect to edge parameters matches ce
     CHECK(checked > 10);
     CHECK(largest > 1e-5);
   }
+  // The flow's objective with the length term (ContourOptions::smoothness), frames refitted.
+  std::vector<contour_detail::MeshContour> mc(2);
+  for (int i = 0; i < 2; ++i) {
+    mc[i].mesh = &tubes[i]->mesh;
+    mc[i].topo = topo[i];
+    mc[i].vertex_normals = normals[i];
+  }
+  const std::vector<double> length_weight{0.3, 0.2};
+  std::vector<Eigen::VectorXd> gt, unused;
+  contour_detail::energy_and_gradient(mc, c, framed_with(c, true), lambda, length_weight, gt);
+  int checked = 0;
+  for (int i = 0; i < 2; ++i)
+    for (int v = 0; v < c[i].size(); v += 3) {
+      const int e = c[i].edges[v];
+      const double h = 1e-6;
+      std::vector<SurfaceContour> plus = c, minus = c;
+      plus[i].t[e] += h;
+      minus[i].t[e] -= h;
+      const double fd = (contour_detail::energy_and_gradient(mc, plus, framed_with(plus, true), lambda, length_weight, unused) -
+                         contour_detail::energy_and_gradient(mc, minus, framed_with(minus, true), lambda, length_weight, unused)) /
+                        (2 * h);
+      CHECK(gt[i](v) == doctest::Approx(fd).epsilon(1e-4).scale(1e-3 * gt[i].cwiseAbs().maxCoeff()));
+      ++checked;
+    }
+  CHECK(checked > 10);
 }
 
 namespace {

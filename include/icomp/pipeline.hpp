@@ -458,13 +458,13 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       br.meshes = static_cast<int>(which[b].size());
       br.E_dis_initial = result.energy_before;
       br.contour_iterations = result.iterations;
-      // Snapping to mesh edges can give back more than the flow gained; then the semantic
-      // borders are the better loops and stay.
+      // The new edge loops (the cut's vertex snapping, or a snapped fallback) can give back more
+      // than the flow gained; then the semantic borders are the better loops and stay.
       if (!options.contour.optimize || result.energy_snapped > result.energy_before) {
         br.E_dis_final = result.energy_before;
         if (options.contour.optimize)
           br.warnings.push_back("border '" + borders[b].name +
-                                "': snapped contours were less alike than the original borders; kept the originals");
+                                "': the new loops were less alike than the original borders; kept the originals");
         continue;
       }
       br.E_dis_final = result.energy_snapped;
