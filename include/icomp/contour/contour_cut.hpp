@@ -74,11 +74,18 @@ inline Expected<ContourCut> cut_along_contour(const Mesh& mesh, const Topology& 
   auto place_points = [&] {
     for (int e : contour.edges) {
       const int a = topo.E(e, 0), b = topo.E(e, 1);
-      // Both ends on the cut (each from another edge): the cut runs along this edge.
-      if (on_cut[a] && on_cut[b]) point_of[e] = contour.t[e] < 0.5 ? a : b;
-      else if (on_cut[a]) point_of[e] = a;
-      else if (on_cut[b]) point_of[e] = b;
-      else point_of[e] = nv;  // a new vertex
+      point_of[e] = on_cut[a] && on_cut[b] ? -1 : on_cut[a] ? a : on_cut[b] ? b : nv;  // nv: a new vertex
+    }
+    // Both ends on the cut (each from another edge): the point joins the end its neighbour along
+    // the contour went to — one always did, since the faces beside the edge are crossed through
+    // an edge of a or b — so the loop does not run along this edge.
+    for (int i = 0; i < num_points; ++i) {
+      const int e = contour.edges[i];
+      if (point_of[e] != -1) continue;
+      const int a = topo.E(e, 0), b = topo.E(e, 1);
+      const int previous = point_of[contour.edges[(i + num_points - 1) % num_points]];
+      const int next = point_of[contour.edges[(i + 1) % num_points]];
+      point_of[e] = previous == a || previous == b ? previous : next == a || next == b ? next : contour.t[e] < 0.5 ? a : b;
     }
   };
   // A vertex the contour passes near twice would pinch the loop there: it stays off the cut.
