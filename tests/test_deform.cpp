@@ -13,6 +13,7 @@
 #include "icomp/deform/cotangent_weights.hpp"
 #include "icomp/deform/joint_refinement.hpp"
 #include "icomp/deform/rotation_fit.hpp"
+#include "icomp/deform/vertex_distortion.hpp"
 
 using namespace icomp;
 
@@ -429,6 +430,42 @@ TEST_CASE("raising the painted vertex weights of a region lowers that region's d
   const double after = edge_length_change(bar.mesh.V, painted->V, bar.mesh.F, &middle).first;
   MESSAGE("middle-region mean edge length change: uniform " << before << ", painted " << after);
   CHECK(after < 0.7 * before);
+}
+
+TEST_CASE("vertex_distortion is zero under rigid motion, (s - 1)^2 under scaling by s, and sums to the ARAP energy") {
+  const Mesh bar = tube(31, 16, 30.0, 1.0);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, -2, 0.5).normalized()).toRotationMatrix();
+  const Eigen::Vector3d shift(3, -1, 4);
+  // A rotation far from symmetric: a rotation fitted the wrong way round (Rᵀ) shows as distortion.
+  const Eigen::VectorXd rigid = vertex_distortion(bar.V, transformed(bar.V, R, shift), bar.F);
+  CHECK(rigid.maxCoeff() < 1e-12);
+  const double s = 1.3;
+  const Eigen::VectorXd scaled = vertex_distortion(bar.V, transformed(bar.V, s * R, shift), bar.F);
+  CHECK(scaled.minCoeff() == doctest::Approx((s - 1) * (s - 1)).epsilon(1e-9));
+  CHECK(scaled.maxCoeff() == doctest::Approx((s - 1) * (s - 1)).epsilon(1e-9));
+  // A bend: the per-vertex figures, each times its cell's rest energy, add up to the solver's
+  // normalized energy of the same positions (its own rotation fit, its own sum).
+  const BentBar bent;
+  ArapOptions options;
+  options.stopping.max_iterations = 50;
+  const auto deformed = arap_deform(bent.mesh.V, bent.mesh.F, bent.hard, bent.hard_positions, {}, options);
+  REQUIRE(deformed);
+  const Eigen::MatrixXd moved = transformed(deformed->V, R, shift);
+  const Eigen::VectorXd d = vertex_distortion(bent.mesh.V, moved, bent.mesh.F);
+  const EdgeWeights w = *cotangent_weights(bent.mesh.V, bent.mesh.F);
+  Eigen::VectorXd rest_energy = Eigen::VectorXd::Zero(bent.mesh.num_vertices());
+  double normalization = 0;
+  for (Eigen::Index e = 0; e < w.E.rows(); ++e) {
+    const double l = w.w(e) * (bent.mesh.V.row(w.E(e, 0)) - bent.mesh.V.row(w.E(e, 1))).squaredNorm();
+    rest_energy(w.E(e, 0)) += l;
+    rest_energy(w.E(e, 1)) += l;
+    normalization += 2 * l;
+  }
+  const double summed = d.dot(rest_energy) / normalization;
+  const double solver_energy = ArapSolver::precompute(bent.mesh.V, bent.mesh.F, {bent.hard, {}, {}})->deformation_energy(moved);
+  MESSAGE("bent bar: distortion summed " << summed << ", solver energy " << solver_energy << ", max " << d.maxCoeff());
+  CHECK(summed > 0);
+  CHECK(summed == doctest::Approx(solver_energy).epsilon(1e-9));
 }
 
 TEST_CASE("arap reports unanchored components, bad weights and bad constraint ids as errors") {

@@ -199,34 +199,31 @@ TEST_CASE("cancelling from the progress callback stops the run with a Cancelled 
   CHECK(built.error().code == ErrorCode::Cancelled);
 }
 
-// Known to fail (found in session 6, not fixed): on the built-in creatures a tail weight of 20
-// raises the tails' distortion — and every other region's — in the whole run, with §4 on or off,
-// §7.1 on or off and §5.2 run to 1e-9; the joint-refinement test of painted weights on tubes
-// (test_deform) holds. Until the cause is found this case reports instead of failing the suite.
-TEST_CASE("a manifest region rule giving the tail weight 20 (§7.3) makes the tails distort less in the deformation" *
-          doctest::may_fail()) {
+// The heat map's distortion once fitted each cell's rotation transposed, so a tail that turned more
+// as a whole read as more distorted; test_deform now checks vertex_distortion on its own.
+// Weighting one mesh's tail makes the common tail loop follow that tail: its distortion falls and
+// the other meshes' tails take it over.
+TEST_CASE("a manifest region rule giving one mesh's tail the weight 20 (§7.3) keeps that tail's shape") {
   ExampleOptions eo;
   eo.count = 3;
   const std::vector<Mesh> meshes = *example_creatures(eo);
+  const int painted = 1;
   std::string entries;
-  for (const Mesh& m : meshes) entries += std::string(entries.empty() ? "" : ", ") + "\"" + m.name + ".off\"";
-  const Expected<Manifest> manifest =
-      parse_manifest("{\"meshes\": [" + entries + "], \"region_weights\": {\"tail\": 20}}", "collection.json");
+  for (size_t m = 0; m < meshes.size(); ++m)
+    entries += std::string(entries.empty() ? "" : ", ") + "{\"mesh\": \"" + meshes[m].name + ".off\"" +
+               (static_cast<int>(m) == painted ? ", \"region_weights\": {\"tail\": 20}" : "") + "}";
+  const Expected<Manifest> manifest = parse_manifest("{\"meshes\": [" + entries + "]}", "collection.json");
   REQUIRE_MESSAGE(manifest.has_value(), manifest.error().message);
   BuildOptions options;
   options.build_components = false;  // the deformation is all this compares
-  // Mean ARAP distortion (the heat map's per-vertex cell energy) and displacement relative to the
-  // bounding-box diagonal of the tails' vertices (input vertices only: §4's cut and the loop
-  // refinement append theirs). The weight preserves the tail's shape; where the tail goes is the
-  // rigid part of the motion, which the weight does not penalize.
-  struct TailMotion { double distortion = 0, displacement = 0; };
-  auto tail_motion = [&](const CollectionOptions& co) {
+  // Per mesh, the mean ARAP distortion (the heat map's per-vertex cell energy) of its tail's
+  // vertices (input vertices only: §4's cut and the loop refinement append theirs).
+  auto tail_distortion = [&](const CollectionOptions& co) {
     const Collection c = *build_collection(meshes, co);
     REQUIRE(c.buildable());
     const Expected<KitBuild> built = build_kit(c, options);
     REQUIRE_MESSAGE(built.has_value(), built.error().message);
-    TailMotion sum;
-    int count = 0;
+    std::vector<double> mean(c.meshes.size(), 0.0);
     for (size_t m = 0; m < c.meshes.size(); ++m) {
       const Mesh& rest = c.meshes[m];
       const int tail = static_cast<int>(std::find(rest.label_names.begin(), rest.label_names.end(), "tail") - rest.label_names.begin());
@@ -234,20 +231,29 @@ TEST_CASE("a manifest region rule giving the tail weight 20 (§7.3) makes the ta
       for (int f = 0; f < rest.num_faces(); ++f)
         if (rest.labels(f) == tail)
           for (int k = 0; k < 3; ++k) in_tail[rest.F(f, k)] = 1;
-      const double diagonal = bounding_box_diagonal(rest.V);
+      int count = 0;
       for (int v = 0; v < rest.num_vertices(); ++v)
         if (in_tail[v]) {
-          sum.distortion += built->distortion[m](v);
-          sum.displacement += (built->deformed[m].V.row(v) - rest.V.row(v)).norm() / diagonal;
+          mean[m] += built->distortion[m](v);
           ++count;
         }
+      REQUIRE(count > 0);
+      mean[m] /= count;
     }
-    REQUIRE(count > 0);
-    return TailMotion{sum.distortion / count, sum.displacement / count};
+    return mean;
   };
-  const TailMotion plain = tail_motion(CollectionOptions{});
-  const TailMotion weighted = tail_motion(manifest->options);
-  MESSAGE("tails: mean distortion " << plain.distortion << " plain, " << weighted.distortion << " with \"tail\": 20; mean displacement / bbox diagonal "
-          << plain.displacement << " and " << weighted.displacement);
-  CHECK(weighted.distortion < plain.distortion);
+  const std::vector<double> plain = tail_distortion(CollectionOptions{});
+  CollectionOptions rules = manifest->options;
+  for (const ManifestMesh& entry : manifest->meshes) rules.mesh_region_weights.push_back(entry.region_weights);  // as load_collection does
+  REQUIRE(rules.mesh_region_weights[painted].count("tail"));
+  const std::vector<double> weighted = tail_distortion(rules);
+  double others_plain = 0, others_weighted = 0;
+  for (size_t m = 0; m < plain.size(); ++m) {
+    MESSAGE("mesh " << m << " tail distortion " << plain[m] << " plain, " << weighted[m] << " with mesh " << painted << "'s tail at 20");
+    if (static_cast<int>(m) == painted) continue;
+    others_plain += plain[m];
+    others_weighted += weighted[m];
+  }
+  CHECK(weighted[painted] < 0.5 * plain[painted]);  // measured 0.0052 against 0.0298
+  CHECK(others_weighted > others_plain);
 }

@@ -30,7 +30,7 @@
 #include "icomp/core/topology.hpp"
 #include "icomp/deform/c1_continuity.hpp"
 #include "icomp/deform/joint_refinement.hpp"
-#include "icomp/deform/rotation_fit.hpp"
+#include "icomp/deform/vertex_distortion.hpp"
 #include "icomp/loops/common_loop.hpp"
 #include "icomp/loops/loop_correspondence.hpp"
 #include "icomp/loops/loop_ears.hpp"
@@ -189,37 +189,6 @@ inline Eigen::Matrix4d to_matrix(const RigidMotion& motion, double scale = 1.0) 
   T.topLeftCorner<3, 3>() = motion.R;
   T.topRightCorner<3, 1>() = scale * motion.s;
   return T;
-}
-
-// Per-vertex ARAP cell energy Σ_j w_ij ‖(x_i − x_j) − R_i (p_i − p_j)‖² with R_i fitted, divided by
-// the cell's rest energy Σ_j w_ij ‖p_i − p_j‖²: a dimensionless local distortion for the heat map.
-inline Eigen::VectorXd vertex_distortion(const Eigen::MatrixXd& rest, const Eigen::MatrixXd& deformed,
-                                         const Eigen::MatrixXi& F) {
-  const int nv = static_cast<int>(rest.rows());
-  Eigen::VectorXd out = Eigen::VectorXd::Zero(nv);
-  auto weights = cotangent_weights(rest, F);
-  if (!weights) return out;
-  const EdgeWeights& w = *weights;
-  std::vector<Eigen::Matrix3d> S(nv, Eigen::Matrix3d::Zero());
-  for (Eigen::Index e = 0; e < w.E.rows(); ++e) {
-    const int i = w.E(e, 0), j = w.E(e, 1);
-    const Eigen::Vector3d p = (rest.row(i) - rest.row(j)).transpose(), x = (deformed.row(i) - deformed.row(j)).transpose();
-    S[i] += w.w(e) * p * x.transpose();
-    S[j] += w.w(e) * p * x.transpose();
-  }
-  std::vector<Eigen::Matrix3d> R(nv);
-  for (int i = 0; i < nv; ++i) R[i] = closest_rotation(S[i]);
-  Eigen::VectorXd rest_energy = Eigen::VectorXd::Zero(nv);
-  for (Eigen::Index e = 0; e < w.E.rows(); ++e) {
-    const int i = w.E(e, 0), j = w.E(e, 1);
-    const Eigen::Vector3d p = (rest.row(i) - rest.row(j)).transpose(), x = (deformed.row(i) - deformed.row(j)).transpose();
-    out(i) += w.w(e) * (x - R[i] * p).squaredNorm();
-    out(j) += w.w(e) * (x - R[j] * p).squaredNorm();
-    rest_energy(i) += w.w(e) * p.squaredNorm();
-    rest_energy(j) += w.w(e) * p.squaredNorm();
-  }
-  for (int i = 0; i < nv; ++i) out(i) = rest_energy(i) > 0 ? out(i) / rest_energy(i) : 0.0;
-  return out;
 }
 
 // A height-field cap needs the common loop to project to a simple polygon on the border frame's
