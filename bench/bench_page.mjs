@@ -4,7 +4,9 @@
 //   node bench/bench_page.mjs [--repeats N] [--icomp PATH] [--wasm-dir DIR]
 // Each repeat builds the example once with the native CLI (`icomp build`, one thread, wall time)
 // and once in the page (tests/browser/browser_test.mjs --test build_example: the worker's own build
-// time, and the in-page swap + render time of two slot changes). The two kinds of build alternate,
+// time, the wall time from the click to the kit on screen, and the in-page swap + render time of
+// two slot changes). Both build the page's default example (3 creatures, seed 1; `icomp example`
+// alone writes 6). The two kinds of build alternate,
 // so drift of the machine's speed hits both alike. Prints one JSON document with the medians and
 // the ratio page / native.
 import { spawnSync } from 'node:child_process';
@@ -30,10 +32,12 @@ const run = (cmd, args) => {
   if (r.status !== 0) throw new Error(`${cmd} ${args.join(' ')} failed (${r.status}): ${(r.stderr || r.stdout).slice(-800)}`);
   return r.stdout;
 };
-const native = [], page = [], swaps = [];
+// The page's defaults (web/index.html: #example-count, #example-seed); checked in the page below.
+const PAGE_EXAMPLE = { count: 3, seed: 1 };
+const native = [], page = [], pageWall = [], swaps = [];
 try {
   const collection = join(work, 'example');
-  run(icomp, ['example', collection]);
+  run(icomp, ['example', collection, '--count', String(PAGE_EXAMPLE.count), '--seed', String(PAGE_EXAMPLE.seed)]);
   for (let k = 0; k < repeats; ++k) {
     const t0 = process.hrtime.bigint();
     run(icomp, ['build', collection, '--out', join(work, `kit-${k}`), '--threads', '1']);
@@ -42,7 +46,11 @@ try {
                                        '--wasm-dir', wasmDir, '--out', join(work, `page-${k}`)]);
     const result = JSON.parse(out).results[0];
     if (!result.ok || !(result.metrics.buildMs > 0)) throw new Error(`page build failed: ${JSON.stringify(result.checks.filter((c) => !c.ok))}`);
+    const used = result.metrics.example;
+    if (!used || used.count !== PAGE_EXAMPLE.count || used.seed !== PAGE_EXAMPLE.seed)
+      throw new Error(`the page built example ${JSON.stringify(used)}, the CLI ${JSON.stringify(PAGE_EXAMPLE)}: update PAGE_EXAMPLE`);
     page.push(result.metrics.buildMs / 1000);
+    pageWall.push(result.metrics.buildWallMs / 1000);
     for (const s of result.metrics.slotChange) swaps.push(s.swapMs);
   }
 } finally {
@@ -53,6 +61,9 @@ console.log(JSON.stringify({
   name: 'page_build_example', repeats,
   native_cli_seconds: { median: nativeMedian, runs: native },
   page_build_seconds: { median: pageMedian, runs: page },
-  page_over_native: pageMedian / nativeMedian, target_page_over_native: 2,
+  page_build_wall_seconds: { median: median(pageWall), runs: pageWall },
+  example: PAGE_EXAMPLE,
+  page_over_native: pageMedian / nativeMedian, page_wall_over_native: median(pageWall) / nativeMedian,
+  target_page_over_native: 2,
   slot_change_ms: { median: median(swaps), max: Math.max(...swaps), runs: swaps }, target_slot_change_ms: 100,
 }, null, 1));

@@ -42,7 +42,7 @@ for config in "${configs[@]}"; do
       ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 run_ctest check "$root/build/check" ;;
     wasm)
       emcmake cmake -S "$root" -B "$root/build/wasm" -DCMAKE_BUILD_TYPE=Release \
-        -DCMAKE_CROSSCOMPILING_EMULATOR=/usr/bin/node -DICOMP_BUILD_BENCH=OFF -DICOMP_BUILD_CLI=OFF >/dev/null
+        -DCMAKE_CROSSCOMPILING_EMULATOR=/usr/bin/node -DICOMP_BUILD_BENCH=OFF -DICOMP_BUILD_CLI=OFF "${launcher[@]}" >/dev/null
       cmake --build "$root/build/wasm" -j "$jobs"
       run_ctest wasm "$root/build/wasm" ;;
     consumer)

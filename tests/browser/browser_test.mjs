@@ -287,6 +287,7 @@ const suite = {
     await page.waitForFunction(() => window.__icomp.wasm !== 'loading', null, { timeout: 60000 });
     const wasm = await page.evaluate(() => ({ wasm: window.__icomp.wasm, message: window.__icomp.wasmMessage, version: window.__icomp.version }));
     if (!t.ok('wasm module loads in the worker', wasm.wasm === 'ready', wasm)) return;
+    t.metrics.example = await page.evaluate(() => ({ count: Number(document.getElementById('example-count').value), seed: Number(document.getElementById('example-seed').value) }));
     await page.click('#load-example');
     await page.waitForFunction(() => window.__icomp.inputs.some((i) => i.kind === 'mesh') || window.__icomp.state === 'error', null, { timeout: 120000 });
     const inputs = await page.evaluate(() => window.__icomp.inputs);
