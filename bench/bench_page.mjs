@@ -6,7 +6,8 @@
 // and once in the page (tests/browser/browser_test.mjs --test build_example: the worker's own build
 // time, the wall time from the click to the kit on screen, and the in-page swap + render time of
 // two slot changes). Both build the page's default example (3 creatures, seed 1; `icomp example`
-// alone writes 6). The two kinds of build alternate,
+// alone writes 6). The page is measured twice: cold (the example asked for at once, which stops the
+// engine's idle warm-up, web/worker.js) and warm (after the warm-up has finished). The two kinds of build alternate,
 // so drift of the machine's speed hits both alike. Prints one JSON document with the medians and
 // the ratio page / native.
 import { spawnSync } from 'node:child_process';
@@ -34,7 +35,7 @@ const run = (cmd, args) => {
 };
 // The page's defaults (web/index.html: #example-count, #example-seed); checked in the page below.
 const PAGE_EXAMPLE = { count: 3, seed: 1 };
-const native = [], page = [], pageWall = [], swaps = [];
+const native = [], page = [], pageWall = [], pageWarm = [], warmUp = [], swaps = [];
 try {
   const collection = join(work, 'example');
   run(icomp, ['example', collection, '--count', String(PAGE_EXAMPLE.count), '--seed', String(PAGE_EXAMPLE.seed)]);
@@ -42,10 +43,17 @@ try {
     const t0 = process.hrtime.bigint();
     run(icomp, ['build', collection, '--out', join(work, `kit-${k}`), '--threads', '1']);
     native.push(Number(process.hrtime.bigint() - t0) / 1e9);
-    const out = run(process.execPath, [join(REPO, 'tests', 'browser', 'browser_test.mjs'), '--test', 'build_example',
-                                       '--wasm-dir', wasmDir, '--out', join(work, `page-${k}`)]);
-    const result = JSON.parse(out).results[0];
-    if (!result.ok || !(result.metrics.buildMs > 0)) throw new Error(`page build failed: ${JSON.stringify(result.checks.filter((c) => !c.ok))}`);
+    const pageRun = (extra) => {
+      const out = run(process.execPath, [join(REPO, 'tests', 'browser', 'browser_test.mjs'), '--test', 'build_example',
+                                         '--wasm-dir', wasmDir, '--out', join(work, `page-${k}${extra.join('')}`), ...extra]);
+      const result = JSON.parse(out).results[0];
+      if (!result.ok || !(result.metrics.buildMs > 0)) throw new Error(`page build failed: ${JSON.stringify(result.checks.filter((c) => !c.ok))}`);
+      return result;
+    };
+    const warm = pageRun(['--warm']);
+    pageWarm.push(warm.metrics.buildMs / 1000);
+    warmUp.push(warm.metrics.warm.ms / 1000);
+    const result = pageRun([]);
     const used = result.metrics.example;
     if (!used || used.count !== PAGE_EXAMPLE.count || used.seed !== PAGE_EXAMPLE.seed)
       throw new Error(`the page built example ${JSON.stringify(used)}, the CLI ${JSON.stringify(PAGE_EXAMPLE)}: update PAGE_EXAMPLE`);
@@ -62,8 +70,11 @@ console.log(JSON.stringify({
   native_cli_seconds: { median: nativeMedian, runs: native },
   page_build_seconds: { median: pageMedian, runs: page },
   page_build_wall_seconds: { median: median(pageWall), runs: pageWall },
+  page_build_after_warm_up_seconds: { median: median(pageWarm), runs: pageWarm },
+  warm_up_seconds: { median: median(warmUp), runs: warmUp },
   example: PAGE_EXAMPLE,
   page_over_native: pageMedian / nativeMedian, page_wall_over_native: median(pageWall) / nativeMedian,
+  page_after_warm_up_over_native: median(pageWarm) / nativeMedian,
   target_page_over_native: 2,
   slot_change_ms: { median: median(swaps), max: Math.max(...swaps), runs: swaps }, target_slot_change_ms: 100,
 }, null, 1));

@@ -14,7 +14,7 @@ const hooks = window.__icomp = {
   state: 'idle', error: null, activity: null, wasm: 'loading', wasmMessage: null, version: null,
   slots: [], combinations: 0, kit: null, placements: [], problems: [], lastSwap: null, renders: 0,
   inputs: [], paint: { active: false, mesh: null }, progress: null, lastBuildOptions: null, lastDownload: null,
-  buildMs: null,
+  buildMs: null, warm: 'off', warmMs: null,
 };
 
 const ui = {
@@ -81,7 +81,13 @@ const engine = {
       e.preventDefault?.();
       this.unavailable(`the worker failed: ${e.message || 'script error'}`);
     };
-    this.worker.postMessage({ type: 'init', moduleUrl: MODULE_URL });
+    // The worker warms the engine up while the page is idle (worker.js warmUp); ?warm=0 turns it
+    // off, and it needs a SharedArrayBuffer (a cross-origin isolated page) to be stopped early.
+    this.warm = params.get('warm') !== '0' && typeof SharedArrayBuffer === 'function' && self.crossOriginIsolated
+      ? new SharedArrayBuffer(4) : null;
+    hooks.warm = this.warm ? 'pending' : 'off';
+    hooks.warmMs = null;
+    this.worker.postMessage({ type: 'init', moduleUrl: MODULE_URL, warm: this.warm });
   },
   restart(reason) {
     this.worker?.terminate();
@@ -118,6 +124,7 @@ const engine = {
       return;
     }
     if (m.type === 'unavailable') { this.unavailable(m.message); return; }
+    if (m.type === 'warm') { hooks.warm = m.state; hooks.warmMs = m.ms; return; }
     const p = this.pending.get(m.id);
     if (!p) return;
     if (m.type === 'progress') { p.onProgress?.(m.stage, m.fraction); return; }
@@ -128,6 +135,7 @@ const engine = {
   request(type, payload, onProgress, transfer = []) {
     if (!this.ready) return Promise.reject(new Error(hooks.wasmMessage ?? 'the WebAssembly engine is still loading'));
     const id = this.nextId++;
+    if (this.warm) Atomics.store(new Int32Array(this.warm), 0, 1);  // the user's work goes first
     return new Promise((resolve, reject) => {
       this.pending.set(id, { resolve, reject, onProgress });
       this.worker.postMessage({ type, id, ...payload }, transfer);

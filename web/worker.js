@@ -1,12 +1,35 @@
 // Module worker that owns the icomp WebAssembly module (notes/apis.md "wasm module"), so long
 // kit builds never block the page. Protocol (postMessage):
-//   page -> worker {type:'init', moduleUrl} | {type:'example', id, count, seed} | {type:'meshInfo', id, name, bytes}
+//   page -> worker {type:'init', moduleUrl, warm: SharedArrayBuffer|null} | {type:'example', id, count, seed} | {type:'meshInfo', id, name, bytes}
 //                  {type:'build', id, files, optionsJson, cancel: SharedArrayBuffer|null}
-//   worker -> page {type:'ready', version} | {type:'unavailable', message}
+//   worker -> page {type:'ready', version} | {type:'unavailable', message} | {type:'warm', state, ms}
 //                  {type:'progress', id, stage, fraction} | {type:'result', id, files, ms} | {type:'error', id, message}
 // A file set is [{name, bytes: Uint8Array}]; results are copied out of wasm memory and transferred.
 
 let icomp = null;
+let warmFlag = null;  // Int32Array on the page's SharedArrayBuffer: nonzero once the page has asked for anything
+
+// V8 compiles a wasm function when it is first called and optimizes it once it is hot, so the
+// first kit build in a fresh worker was about 1.4× slower than the next one (node: 3.5 s against
+// 2.4 s on the 3-creature example). While the page is idle a throwaway build of a small example
+// does that work; the page sets the flag before every request, and the build stops at its next
+// progress report, so a request waits at most for the example's generation.
+async function warmUp() {
+  const stopped = () => Atomics.load(warmFlag, 0) !== 0;
+  const t0 = performance.now();
+  let state = 'done';
+  try {
+    if (stopped()) state = 'aborted';
+    else {
+      const files = await icomp.exampleCollection(2, 2);
+      if (stopped()) state = 'aborted';
+      else await icomp.buildKit(files, '{}', () => !stopped());
+    }
+  } catch (e) {
+    state = stopped() ? 'aborted' : `failed: ${errorMessage(e)}`;
+  }
+  postMessage({ type: 'warm', state, ms: performance.now() - t0 });
+}
 
 function errorMessage(e) {
   if (e instanceof Error) return e.message || String(e);
@@ -49,6 +72,7 @@ async function init(moduleUrl) {
     // The .wasm sits next to icomp.mjs, whatever URL this worker was loaded from.
     icomp = await factory({ locateFile: (path) => new URL(path, moduleUrl).href });
     postMessage({ type: 'ready', version: String(icomp.version?.() ?? 'unknown') });
+    if (warmFlag) setTimeout(warmUp, 0);
   } catch (e) {
     postMessage({ type: 'unavailable', message: `the WebAssembly module failed to load: ${errorMessage(e)}` });
   }
@@ -72,7 +96,11 @@ async function build({ id, files, optionsJson, cancel }) {
 }
 
 self.onmessage = async ({ data }) => {
-  if (data.type === 'init') { await init(data.moduleUrl); return; }
+  if (data.type === 'init') {
+    warmFlag = data.warm ? new Int32Array(data.warm) : null;
+    await init(data.moduleUrl);
+    return;
+  }
   const { id } = data;
   try {
     if (!icomp) throw new Error('the WebAssembly module is not loaded');

@@ -1,6 +1,8 @@
 #!/usr/bin/env node
 // Drives the configurator page (web/) in Debian's headless Chromium through playwright-core.
-//   node tests/browser/browser_test.mjs --test NAME [--out DIR] [--wasm-dir DIR] [--mock] [--timeout-min N]
+//   node tests/browser/browser_test.mjs --test NAME [--out DIR] [--wasm-dir DIR] [--mock] [--timeout-min N] [--warm]
+//   --warm: build_example first waits for the engine's idle warm-up to finish (web/worker.js warmUp);
+//   without it the example is asked for at once, which stops the warm-up (a cold first build).
 // NAME: open_kit | bad_kit | layout | build_example | bad_upload | paint | cancel | all
 //   open_kit, bad_kit, layout  need no wasm (they use the hand-made fixture kit);
 //   build_example, bad_upload, paint, cancel need build/wasm/wasm/icomp.mjs (or --mock: the JS test double in
@@ -32,6 +34,7 @@ if (which !== 'all' && !TESTS.includes(which)) { console.error(`unknown --test $
 const OUT = resolve(opt('--out', join(tmpdir(), 'icomp-browser-test')));
 const WASM_DIR = resolve(opt('--wasm-dir', join(REPO, 'build', 'wasm', 'wasm')));
 const MOCK = flag('--mock');
+const WAIT_WARM = flag('--warm');
 const BUILD_TIMEOUT = Number(opt('--timeout-min', '20')) * 60000;
 mkdirSync(OUT, { recursive: true });
 
@@ -287,6 +290,12 @@ const suite = {
     await page.waitForFunction(() => window.__icomp.wasm !== 'loading', null, { timeout: 60000 });
     const wasm = await page.evaluate(() => ({ wasm: window.__icomp.wasm, message: window.__icomp.wasmMessage, version: window.__icomp.version }));
     if (!t.ok('wasm module loads in the worker', wasm.wasm === 'ready', wasm)) return;
+    if (WAIT_WARM) {
+      await page.waitForFunction(() => window.__icomp.warm !== 'pending', null, { timeout: 120000 });
+      const warm = await page.evaluate(() => ({ state: window.__icomp.warm, ms: window.__icomp.warmMs }));
+      t.metrics.warm = warm;
+      t.ok('the engine warms up while the page is idle', warm.state === 'done', warm);
+    }
     t.metrics.example = await page.evaluate(() => ({ count: Number(document.getElementById('example-count').value), seed: Number(document.getElementById('example-seed').value) }));
     await page.click('#load-example');
     await page.waitForFunction(() => window.__icomp.inputs.some((i) => i.kind === 'mesh') || window.__icomp.state === 'error', null, { timeout: 120000 });
@@ -308,6 +317,7 @@ const suite = {
     const st = await page.evaluate(() => ({ state: window.__icomp.state, error: window.__icomp.error, buildMs: window.__icomp.buildMs }));
     t.metrics.buildWallMs = Date.now() - t0;
     t.metrics.buildMs = st.buildMs;
+    t.metrics.warmState = await page.evaluate(() => window.__icomp.warm);
     t.ok('kit builds in the worker', st.state === 'ready', st);
     t.ok('progress was reported', seen.size >= 2, [...seen].slice(0, 12));
     lag.sort((a, b) => a - b);
