@@ -510,6 +510,15 @@ TEST_CASE("analytic gradient of E_dis (and of the flow's length term) with respe
   for (const auto& f : base) frames.push_back(f.frame);
   // Tilt the frames so the check does not rely on them being exact fits.
   for (auto& f : frames) f.rotation = f.rotation * Eigen::AngleAxisd(0.2, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
+  // d energy / d t at contour vertex v of contour i, by central differences of step h.
+  auto central_difference = [&](int i, int v, const auto& energy_of) {
+    const int e = c[i].edges[v];
+    const double h = 1e-6;
+    std::vector<SurfaceContour> plus = c, minus = c;
+    plus[i].t[e] += h;
+    minus[i].t[e] -= h;
+    return (energy_of(plus) - energy_of(minus)) / (2 * h);
+  };
   // Both with the frames held fixed (tilted) and with the frames refitted to the contours (the flow's E_dis).
   for (bool refit : {false, true}) {
     std::vector<ContourGradient> g;
@@ -520,13 +529,9 @@ TEST_CASE("analytic gradient of E_dis (and of the flow's length term) with respe
       const Eigen::VectorXd gt = contour_parameter_gradient(tubes[i]->mesh, topo[i], normals[i], c[i], g[i]);
       largest = std::max(largest, gt.cwiseAbs().maxCoeff());
       for (int v = 0; v < c[i].size(); v += 3) {
-        const int e = c[i].edges[v];
-        const double h = 1e-6;
-        std::vector<SurfaceContour> plus = c, minus = c;
-        plus[i].t[e] += h;
-        minus[i].t[e] -= h;
-        const double fd = (dissimilarity_energy(framed_with(plus, refit), lambda) -
-                           dissimilarity_energy(framed_with(minus, refit), lambda)) / (2 * h);
+        const double fd = central_difference(i, v, [&](const std::vector<SurfaceContour>& x) {
+          return dissimilarity_energy(framed_with(x, refit), lambda);
+        });
         CHECK(gt(v) == doctest::Approx(fd).epsilon(1e-4).scale(1e-3 * largest));
         ++checked;
       }
@@ -547,14 +552,9 @@ TEST_CASE("analytic gradient of E_dis (and of the flow's length term) with respe
   int checked = 0;
   for (int i = 0; i < 2; ++i)
     for (int v = 0; v < c[i].size(); v += 3) {
-      const int e = c[i].edges[v];
-      const double h = 1e-6;
-      std::vector<SurfaceContour> plus = c, minus = c;
-      plus[i].t[e] += h;
-      minus[i].t[e] -= h;
-      const double fd = (contour_detail::energy_and_gradient(mc, plus, framed_with(plus, true), lambda, length_weight, unused) -
-                         contour_detail::energy_and_gradient(mc, minus, framed_with(minus, true), lambda, length_weight, unused)) /
-                        (2 * h);
+      const double fd = central_difference(i, v, [&](const std::vector<SurfaceContour>& x) {
+        return contour_detail::energy_and_gradient(mc, x, framed_with(x, true), lambda, length_weight, unused);
+      });
       CHECK(gt[i](v) == doctest::Approx(fd).epsilon(1e-4).scale(1e-3 * gt[i].cwiseAbs().maxCoeff()));
       ++checked;
     }
