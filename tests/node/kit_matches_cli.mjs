@@ -1,17 +1,12 @@
 // The bindings build the same kit as the native CLI from the same files: the built-in example
 // (3 creatures, seed 1) is written by the wasm module, built natively by `icomp build` and in wasm
 // by buildKit, and the two kits compared.
-//   - with §4 contour optimization off: same slots, borders, components, connector roles and
-//     triangle counts, every STL corner and connector frame within TOLERANCE of the print height
-//     (where a cap took the other diagonal of a near-cocircular quad, each corner's nearest corner);
-//   - with it on: the same structure, but the geometry only within FLOW_TOLERANCE. Last-bit
-//     differences between the two builds (their libm and their summation orders differ; which one
-//     starts it is not pinned down) grow along the §4 flow until an accept/reject or stop decision
-//     goes the other way; measured on this
-//     example: neck|torso stops after 73 steps natively and 102 in wasm, its loops differ, the
-//     components around it are retriangulated (corners within 1.1e-2 of the print height of the
-//     other kit's) and, through §5.2's joint deformation, every component moves by up to 3.4e-2.
-//     A known gap (the configurator issue asks for 1e-9), not a tolerance to be proud of.
+//   with §4 contour optimization off and on: same slots, borders, components, connector roles and
+//   triangle counts, every STL corner and connector frame within TOLERANCE of the print height
+//   (where a cap took the other diagonal of a near-cocircular quad, each corner's nearest corner).
+//   With §4 the two builds once parted at the flow's first step (measured 3.4e-2 of the print
+//   height): coincident contour vertices made closest-segment near-ties that each build broke its
+//   own way; SegmentTree now treats distances within 1e-13 as ties (spatial/aabb_tree.hpp).
 // usage: node kit_matches_cli.mjs <icomp.mjs> <native icomp executable> <work dir>
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
@@ -22,7 +17,6 @@ import { pathToFileURL } from 'node:url';
 
 const [modulePath, cli, work] = process.argv.slice(2);
 const TOLERANCE = 1e-4;  // of the print height; measured 1e-5 (the §5.2 stopping tolerance)
-const FLOW_TOLERANCE = 5e-2;  // with §4, see above; measured 3.4e-2
 
 const { default: createIcomp } = await import(pathToFileURL(modulePath).href);
 const icomp = await createIcomp();
@@ -94,11 +88,11 @@ const structure = (kit) => ({
 
 // Same slots, borders, components, connector roles and triangle counts; returns the largest
 // difference of an STL corner or connector frame entry, relative to the print height.
-function compareKits(native, wasm, { retriangulated = false } = {}) {
+function compareKits(native, wasm) {
   const a = json(native, 'kit.json'), b = json(wasm, 'kit.json');
   assert.deepEqual(structure(b), structure(a));
   const height = 80;  // the default print height (mm)
-  let worst = 0, flipped = 0, worstRetriangulated = 0;
+  let worst = 0, flipped = 0;
   const byId = new Map(b.components.map((c) => [c.id, c]));
   for (const ca of a.components) {
     const cb = byId.get(ca.id);
@@ -106,12 +100,6 @@ function compareKits(native, wasm, { retriangulated = false } = {}) {
     for (let i = 0; i < ca.connections.length; ++i)
       for (let k = 0; k < 16; ++k) worst = Math.max(worst, Math.abs(ca.connections[i].frame[k] - cb.connections[i].frame[k]) / (k >= 12 ? height : 1));
     const va = stlVertices(native.get(ca.files.stl)), vb = stlVertices(wasm.get(cb.files.stl));
-    if (retriangulated && vb.length !== va.length) {
-      const d = Math.max(nearestCornerDistance(va, vb), nearestCornerDistance(vb, va)) / height;
-      console.log(`${ca.id}: ${va.length / 9} against ${vb.length / 9} triangles, corners within ${d.toExponential(2)} of the print height`);
-      worstRetriangulated = Math.max(worstRetriangulated, d);
-      continue;
-    }
     assert.equal(vb.length, va.length, `${ca.id}: triangle count`);
     // Corner by corner, except that a cap's triangulation may take the other diagonal of a
     // (near-)cocircular quad: then every corner of either file must lie on a corner of the other.
@@ -127,7 +115,7 @@ function compareKits(native, wasm, { retriangulated = false } = {}) {
   }
   console.log(`largest difference: ${worst.toExponential(2)} of the print height over ${a.components.length} components` +
               ` (${flipped} triangles with their corners in another place: a different diagonal)`);
-  return Math.max(worst, worstRetriangulated);
+  return worst;
 }
 
 test('without §4: the same kit, geometry within 1e-4 of the print height', async () => {
@@ -135,7 +123,7 @@ test('without §4: the same kit, geometry within 1e-4 of the print height', asyn
   assert.ok(worst <= TOLERANCE, `worst ${worst}`);
 });
 
-test('with §4: the same slots, borders and components, geometry within 5e-2 of the print height', async () => {
-  const worst = compareKits(nativeKit('native', []), await wasmKit({}), { retriangulated: true });
-  assert.ok(worst <= FLOW_TOLERANCE, `worst ${worst}`);
+test('with §4: the same kit, geometry within 1e-4 of the print height', async () => {
+  const worst = compareKits(nativeKit('native', []), await wasmKit({}));
+  assert.ok(worst <= TOLERANCE, `worst ${worst}`);
 });

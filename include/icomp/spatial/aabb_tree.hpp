@@ -612,17 +612,24 @@ class SegmentTree {
   bool empty() const { return ends_.empty(); }
 
   // primitive = segment i, point = (1-s)·P_i + s·P_{i+1}, barycentric = (1-s, s, 0); ties: lowest i.
+  // Distances within a relative kTie count as ties: where polyline vertices coincide (a contour
+  // through mesh vertices) several segments reach the same point and their distances differ only
+  // in the last bits, so without it the winner — and the §4 gradient, which goes to that segment's
+  // vertices — depended on the build (native and wasm flows diverged from the first step).
   ClosestPoint closest_point(const Eigen::Vector3d& p) const {
+    constexpr double kTie = 1e-13;
     ClosestPoint best;
     const auto& order = bvh_.order();
     bvh_.nearest(
-        p, [&] { return best.squared_distance; },
+        p, [&] { return best.squared_distance * (1 + 2 * kTie); },
         [&](int slot) {
           double s;
           const Eigen::Vector3d q = closest_point_on_segment(p, ends_[slot][0], ends_[slot][1], s);
           const double d2 = (q - p).squaredNorm();
           const int i = order[slot];
-          if (d2 < best.squared_distance || (d2 == best.squared_distance && i < best.primitive)) {
+          const double tie = kTie * (d2 + best.squared_distance);
+          if (best.primitive < 0 || d2 < best.squared_distance - tie ||
+              (d2 <= best.squared_distance + tie && i < best.primitive)) {
             best.squared_distance = d2;
             best.point = q;
             best.primitive = i;
