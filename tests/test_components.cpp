@@ -221,7 +221,7 @@ TEST_CASE("triangulated domain with a hole and interior points covers exactly th
 TEST_CASE("a loop that folds over itself in the frame's plane is refused, naming the border") {
   Eigen::MatrixXd loop(4, 3);
   loop << 0, 0, 0, 1, 1, 0, 1, 0, 0, 0, 1, 0;  // a bow tie
-  auto cap = fit_cap(loop, {}, Eigen::MatrixXd(0, 2), CapOptions{}, "arm|hand");
+  auto cap = fit_cap(loop, {}, {}, Eigen::MatrixXd(0, 2), CapOptions{}, "arm|hand");
   REQUIRE_FALSE(cap.has_value());
   CHECK(cap.error().message.find("'arm|hand'") != std::string::npos);
   CHECK(cap.error().message.find("simple polygon") != std::string::npos);
@@ -246,7 +246,7 @@ TEST_CASE("rbf cap fits the loop and is pushed below an obstacle by the interior
   CapOptions options;
   options.margin = 0.1;
   const Eigen::MatrixXd samples = cap_interior_points(loop, options);
-  auto free_cap = fit_cap(loop, {}, samples, options, "saddle");
+  auto free_cap = fit_cap(loop, {}, {}, samples, options, "saddle");
   REQUIRE(free_cap.has_value());
   CHECK_FALSE(free_cap->constrained);
   double fit_error = 0;
@@ -257,7 +257,7 @@ TEST_CASE("rbf cap fits the loop and is pushed below an obstacle by the interior
     if (std::abs(samples(s, 0)) < 7 && std::abs(samples(s, 1)) < 2) rise = std::max(rise, free_cap->height(samples(s, 0), samples(s, 1)));
   REQUIRE(rise > 0.15 - 0.1);  // the obstacle matters
 
-  auto cap = fit_cap(loop, {&tree}, samples, options, "saddle");
+  auto cap = fit_cap(loop, {}, {&tree}, samples, options, "saddle");
   REQUIRE_MESSAGE(cap.has_value(), cap.error().message);
   CHECK(cap->constrained);
   CHECK(cap->active_bounds > 0);
@@ -275,6 +275,46 @@ TEST_CASE("rbf cap fits the loop and is pushed below an obstacle by the interior
   };
   CHECK(objective(*cap, 0) <= objective(*free_cap, rise - (0.15 - options.margin)) + 1e-12);
   CHECK(objective(*cap, 0) >= objective(*free_cap, 0) - 1e-12);
+}
+
+TEST_CASE("a surface of slot_a's side that rises above the frame's plane pushes the cap up, not down") {
+  // A rim that is not planar can lift slot_a's surface above z = 0 inside the loop. The cap must
+  // pass above it (slot_a's part lies below the cap); a bound taken from the nearest surface
+  // whatever its side would press the cap below it, through the part.
+  const int n = 96;
+  Eigen::MatrixXd loop(n, 3);
+  for (int i = 0; i < n; ++i) {
+    const double a = -2 * M_PI * i / n;
+    loop.row(i) << 12 * std::cos(a), 12 * std::sin(a), 1.5 * std::cos(2 * a);
+  }
+  Mesh plate;
+  plate.V.resize(4, 3);
+  plate.V << -2, -7, 0.15, 2, -7, 0.15, 2, 7, 0.15, -2, 7, 0.15;  // along y, where the free cap dips
+  plate.F.resize(2, 3);
+  plate.F << 0, 1, 2, 0, 2, 3;
+  const TriangleTree tree(plate.V, plate.F);
+  CapOptions options;
+  options.margin = 0.1;
+  const Eigen::MatrixXd samples = cap_interior_points(loop, options);
+  auto over = [&](const RbfCap& cap) {  // lowest cap height over the plate, above the plate's top + margin
+    double low = INFINITY;
+    for (Eigen::Index s = 0; s < samples.rows(); ++s)
+      if (std::abs(samples(s, 0)) < 2 && std::abs(samples(s, 1)) < 7) low = std::min(low, cap.height(samples(s, 0), samples(s, 1)));
+    return low - (0.15 + options.margin);
+  };
+  auto free_cap = fit_cap(loop, {}, {}, samples, options, "saddle");
+  REQUIRE(free_cap.has_value());
+  REQUIRE(over(*free_cap) < -0.1);  // unconstrained, the cap passes through the plate
+  auto cap = fit_cap(loop, {&tree}, {}, samples, options, "saddle");
+  REQUIRE_MESSAGE(cap.has_value(), cap.error().message);
+  CHECK(cap->constrained);
+  CHECK(over(*cap) > -1e-6);  // above the plate by the margin at every sample over it
+  CHECK(over(*cap) < 1e-3);   // and touching that bound (the optimum is pushed, not free)
+  // The same plate on slot_b's side bounds the cap from above instead.
+  auto under = fit_cap(loop, {}, {&tree}, samples, options, "saddle");
+  REQUIRE(under.has_value());
+  for (Eigen::Index s = 0; s < samples.rows(); ++s)
+    if (std::abs(samples(s, 0)) < 2 && std::abs(samples(s, 1)) < 7) CHECK(under->height(samples(s, 0), samples(s, 1)) < 0.15 - options.margin + 1e-6);
 }
 
 TEST_CASE("sealed tube components are closed oriented genus-0 solids with matching caps and connector") {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <memory>
 #include <utility>
 
 #include "icomp/assembly/assemble.hpp"
@@ -171,7 +172,7 @@ TEST_CASE("example kit: mating components of different creatures meet on the com
         for (Eigen::Index v = 0; v < V->rows(); ++v) {
           const Eigen::Vector3d q = V->row(v).transpose();
           const double d = std::sqrt(other->closest_point(q).squared_distance);
-          if (d > 0.02 && inside(*other, q)) overlap = std::max(overlap, d);
+          if (d > 1e-3 && inside(*other, q)) overlap = std::max(overlap, d);
         }
       worst_touch = std::max(worst_touch, touch);
       worst_overlap = std::max(worst_overlap, overlap);
@@ -179,17 +180,84 @@ TEST_CASE("example kit: mating components of different creatures meet on the com
       // or a loop vertex moved onto it), so the common loop lies on both parts (measured 2e-14 mm).
       const Eigen::Vector3d extent = (loop.colwise().maxCoeff() - loop.colwise().minCoeff()).transpose();
       CHECK(touch < 1e-6 * extent.norm());
-      // Known defect, guarded here so it cannot grow: some cap vertices of one part lie inside
-      // its partner, up to 0.36 mm measured on this example (0.52 mm before loop ears were cut).
-      // The caps coincide at their shared points; the interference comes from near the rim (see
-      // the issue notes). Anything placed wrongly overlaps by millimetres.
-      CHECK(overlap < 0.4);
+      // No vertex of one part lies inside the other by more than 1 µm. (Until both sides cut the
+      // cap at the socket's mouth, the female's mouth vertices sat up to 0.17 mm inside the male.)
+      CHECK(overlap == 0);
       ++pairs;
     }
   }
   MESSAGE(pairs << " mating pairs: common loop within " << worst_touch << " mm of both parts, deepest overlap "
                 << worst_overlap << " mm");
   CHECK(pairs == 3 * static_cast<int>(kit.borders.size()));
+}
+
+TEST_CASE("example kit: no cap crosses the surface of any component on its border") {
+  // In the border frame every component of a border (both sides, every creature) shares one cap;
+  // each cap edge must miss every such component's own surface, except where it leaves the rim.
+  const KitBuild& build = example_kit();
+  const Kit& kit = build.kit;
+  for (const BorderReport& r : build.report.borders) CHECK(r.cap_crossings == 0);
+  int tested = 0, crossings = 0, seam_contacts = 0;
+  std::string first;
+  for (size_t b = 0; b < kit.borders.size(); ++b) {
+    struct Side {
+      Eigen::MatrixXd V;  // border frame
+      const KitComponent* component;
+      std::unique_ptr<TriangleTree> surface;           // the part's own faces (face_border −1)
+      std::vector<std::pair<int, int>> rim;            // boundary edges of those faces
+    };
+    std::vector<Side> sides;
+    for (const KitComponent& c : kit.components)
+      for (const KitConnection& k : c.connections) {
+        if (k.border != kit.borders[b].name) continue;
+        REQUIRE(c.face_border.size() == c.geometry.num_faces());
+        const Eigen::Matrix4d T = k.frame.inverse();
+        Side s{((c.geometry.V * T.topLeftCorner<3, 3>().transpose()).rowwise() + T.topRightCorner<3, 1>().transpose()).eval(), &c, nullptr, {}};
+        std::vector<int> own;
+        for (int f = 0; f < c.geometry.num_faces(); ++f)
+          if (c.face_border(f) == -1) own.push_back(f);
+        Eigen::MatrixXi F(static_cast<Eigen::Index>(own.size()), 3);
+        std::map<std::pair<int, int>, int> uses;
+        for (size_t r = 0; r < own.size(); ++r) {
+          F.row(r) = c.geometry.F.row(own[r]);
+          for (int e = 0; e < 3; ++e) ++uses[std::minmax(F(r, e), F(r, (e + 1) % 3))];
+        }
+        for (const auto& [edge, n] : uses)
+          if (n == 1) s.rim.push_back(edge);
+        s.surface = std::make_unique<TriangleTree>(s.V, F);
+        sides.push_back(std::move(s));
+      }
+    REQUIRE(sides.size() >= 2);
+    for (const Side& a : sides) {
+      const Mesh& g = a.component->geometry;
+      for (int f = 0; f < g.num_faces(); ++f) {
+        if (a.component->face_border(f) != static_cast<int>(b)) continue;
+        for (int e = 0; e < 3; ++e) {
+          const Eigen::Vector3d p = a.V.row(g.F(f, e)).transpose(), q = a.V.row(g.F(f, (e + 1) % 3)).transpose();
+          ++tested;
+          for (const Side& other : sides)
+            for (const RayHit& h : other.surface->all_hits(p, q - p)) {
+              if (!(h.t > 1e-9 && h.t < 1 - 1e-9)) continue;
+              const Eigen::Vector3d x = p + h.t * (q - p);
+              double rim = INFINITY, unused;
+              for (const auto& [u, w] : other.rim)
+                rim = std::min(rim, (closest_point_on_segment(x, other.V.row(u).transpose(), other.V.row(w).transpose(), unused) - x).norm());
+              // Every rim passes through the common loop's vertices, so caps meet other rims there.
+              if (rim < 1e-4) {
+                ++seam_contacts;
+              } else if (crossings++ == 0) {
+                first = kit.borders[b].name + ": a cap edge of " + a.component->id + " crosses " + other.component->id +
+                        " " + std::to_string(rim) + " mm from its rim";
+              }
+            }
+        }
+      }
+    }
+  }
+  MESSAGE(tested << " cap edges, " << crossings << " crossings, " << seam_contacts << " contacts on the rims");
+  CHECK(tested > 10000);
+  INFO(first);
+  CHECK(crossings == 0);
 }
 
 TEST_CASE("cancelling from the progress callback stops the run with a Cancelled error") {

@@ -77,6 +77,7 @@ struct BorderReport {
   double seam_normal_angle_deg_after = 0;     //   the seam, over all pairs of meshes (after = before without C1)
   bool has_connector = false;
   double connector_size_mm = 0;      // 0 when the border has none
+  int cap_crossings = 0;             // places a component's cap crosses its own surface (0 = none)
   std::vector<std::string> warnings; // e.g. a connector shrunk or dropped to fit a small cap
 };
 
@@ -268,6 +269,10 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
     if (best.sealed) report.warnings.push_back(reason + "; sealed without a connector");
   }
   if (!best.sealed) return best.sealed.error();
+  report.cap_crossings = best.sealed->cap_crossings;
+  if (best.sealed->cap_crossings > 0)
+    report.warnings.push_back("border '" + in.name + "': a cap still crosses its component's surface at " +
+                              std::to_string(best.sealed->cap_crossings) + " places near the rim");
   if (best.sealed->cap.margin < options.components.cap.margin)
     report.warnings.push_back("border '" + in.name + "': the meshes leave no room for the cap's " +
                               std::to_string(options.components.cap.margin) + " mm margin; kept " +
@@ -635,9 +640,11 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   };
   // Per component: the patches that close it and its connection frames.
   std::vector<std::vector<std::vector<CapPatch>>> patches(num_meshes);
+  std::vector<std::vector<std::vector<int>>> patch_border(num_meshes);  // index into kit.borders per patch
   std::vector<std::vector<std::vector<KitConnection>>> connections(num_meshes);
   for (int m = 0; m < num_meshes; ++m) {
     patches[m].resize(parts[m].size());
+    patch_border[m].resize(parts[m].size());
     connections[m].resize(parts[m].size());
   }
   Kit& kit = out.kit;
@@ -672,6 +679,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     for (size_t i = 0; i < owners.size(); ++i) {
       const auto [m, c] = owners[i];
       patches[m][c].push_back(sealed.patches[i]);
+      patch_border[m][c].push_back(static_cast<int>(kit.borders.size()));
       connections[m][c].push_back({borders[b].name, sealed.patches[i].role.empty() ? "none" : sealed.patches[i].role,
                                    in.components[i].frame});
     }
@@ -700,6 +708,13 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       kc.geometry.name = kc.id;
       kc.volume_mm3 = signed_volume(kc.geometry.V, kc.geometry.F);
       kc.connections = connections[m][c];
+      // close_component appends each patch's faces, in order, after the part's own.
+      kc.face_border = Eigen::VectorXi::Constant(kc.geometry.num_faces(), -1);
+      Eigen::Index face = parts[m][c].mesh.num_faces();
+      for (size_t p = 0; p < list.size(); ++p) {
+        kc.face_border.segment(face, list[p]->F.rows()).setConstant(patch_border[m][c][p]);
+        face += list[p]->F.rows();
+      }
       const WatertightReport w = check_watertight(kc.geometry);
       report.components.push_back({kc.id, kc.mesh, kc.slot, w.ok(), w.genus, kc.volume_mm3});
       kit.components.push_back(std::move(kc));

@@ -46,6 +46,9 @@ struct KitComponent {
   double volume_mm3 = 0;
   std::vector<KitConnection> connections;
   Mesh geometry;     // millimetres, component coordinates; not part of kit.json
+  // Per face of `geometry`: the index into Kit::borders whose cap (or connector) it belongs to, or
+  // −1 for the part's own surface. Filled by build_kit; empty for a kit read from files.
+  Eigen::VectorXi face_border;
 };
 
 struct Kit {

@@ -50,6 +50,8 @@ struct Connector {
     return R;
   }
   double mouth_offset() const { return clearance + mouth_chamfer; }
+  // Where both sides cut the cap: the wider of the prism (offset 0) and the socket's mouth.
+  double cap_hole_offset() const { return std::max(0.0, mouth_offset()); }
 };
 
 inline Status validate_connector_options(const ConnectorOptions& o, const std::string& border) {

@@ -1,7 +1,8 @@
 // RBF cap (§6, Carr et al. 2001): one height field per border over the common loop's planar domain,
 // h(x,y) = Σ_j w_j φ(‖(x,y) − c_j‖) + a + b·x + c·y with polyharmonic φ, centres on a grid inside
 // the loop plus loop vertices. Weights fit the loop (least squares, small ‖w‖) subject to ray-cast
-// bounds z⁻ + margin ≤ h(s) ≤ z⁺ − margin at interior samples, so the cap penetrates no mesh:
+// bounds z⁻ + margin ≤ h(s) ≤ z⁺ − margin at interior samples (z⁻ from slot_a's meshes below the
+// cap, z⁺ from slot_b's above), so the cap penetrates no mesh:
 // a convex QP solved with the interior-point solver when the unconstrained fit violates a bound.
 #pragma once
 
@@ -31,6 +32,7 @@ struct CapOptions {
   double sample_spacing = 1.0 / 18;     // interior cap point / bound sample step, fraction of diameter
   double smoothness = 1e-3;             // μ of μ‖w‖² against the loop fit (normalised units) (§6)
   double margin = 0.2;                  // gap kept between cap and every mesh, in model units (mm)
+  int crossing_rounds = 4;              // refits adding samples where a component's cap crosses its surface (seal.hpp)
   InteriorPointOptions solver = tight_solver();  // for the constrained fit
 
   // The cap's interior is only weakly pinned by μ‖w‖², so the QP needs a tighter KKT tolerance than
@@ -95,11 +97,13 @@ inline Eigen::MatrixXd cap_interior_points(const Eigen::MatrixXd& common_loop, c
   return grid_inside(loop2d, step, 0.6 * step);
 }
 
-// common_loop: #L by 3, the border's common loop in its frame (roughly in the xy-plane).
-// obstacles: every mesh on both sides of the border, in the same frame. samples: #S by 2 interior
-// points where the bounds apply (cap_interior_points). `border` names the border in errors.
-inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::vector<const TriangleTree*>& obstacles,
-                                const Eigen::MatrixXd& samples, const CapOptions& options, const std::string& border) {
+// common_loop: #L by 3, the border's common loop in its frame (roughly in the xy-plane). below,
+// above: every mesh of slot_a's side (−z) and of slot_b's side (+z), in the same frame. samples:
+// #S by 2 interior points where the bounds apply (cap_interior_points). `border` names the border
+// in errors.
+inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::vector<const TriangleTree*>& below,
+                                const std::vector<const TriangleTree*>& above, const Eigen::MatrixXd& samples,
+                                const CapOptions& options, const std::string& border) {
   const std::string who = "border '" + border + "'";
   const int L = static_cast<int>(common_loop.rows());
   if (L < 3 || common_loop.cols() != 3)
@@ -152,18 +156,33 @@ inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::v
   if (ldlt.info() != Eigen::Success || !x.allFinite())
     return make_error(ErrorCode::Numerical, who + ": the cap's least-squares fit is singular (degenerate loop?)");
 
-  // Bounds from rays cast along ±z from the frame's plane (s, 0), against every mesh (§6).
+  // Bounds from rays cast along ±z from the frame's plane (s, 0), against every mesh (§6). The
+  // cap must pass above slot_a's surfaces and below slot_b's: walking up from the plane, slot_a
+  // surfaces met before the first slot_b one push the cap up (a rim that is not planar can put
+  // them above the plane), and the first slot_b surface caps it; walking down, the same with the
+  // sides exchanged. Taking the nearest surface either way as the bound, whatever its side, put the
+  // cap on the wrong side of such a surface.
   const int S = static_cast<int>(samples.rows());
   Eigen::MatrixXd G(S, n);
-  Eigen::VectorXd up = Eigen::VectorXd::Constant(S, INFINITY), down = Eigen::VectorXd::Constant(S, INFINITY);
+  Eigen::VectorXd top = Eigen::VectorXd::Constant(S, INFINITY), bottom = Eigen::VectorXd::Constant(S, -INFINITY);
+  std::vector<std::pair<double, bool>> hits;  // (distance from the plane, on slot_a's side)
   for (int s = 0; s < S; ++s) {
     G.row(s) = design_row(samples(s, 0), samples(s, 1));
     const Eigen::Vector3d origin(samples(s, 0), samples(s, 1), 0.0);
-    for (const TriangleTree* tree : obstacles) {
-      if (const auto hit = tree->first_hit(origin, Eigen::Vector3d::UnitZ())) up(s) = std::min(up(s), hit->t);
-      if (const auto hit = tree->first_hit(origin, -Eigen::Vector3d::UnitZ())) down(s) = std::min(down(s), hit->t);
+    for (const double dir : {1.0, -1.0}) {
+      hits.clear();
+      for (const bool side_a : {true, false})
+        for (const TriangleTree* tree : side_a ? below : above)
+          for (const RayHit& h : tree->all_hits(origin, Eigen::Vector3d(0, 0, dir))) hits.push_back({h.t, side_a});
+      std::sort(hits.begin(), hits.end());
+      for (const auto& [t, side_a] : hits) {
+        const double z = dir * t;
+        if (side_a) bottom(s) = std::max(bottom(s), z);
+        else top(s) = std::min(top(s), z);
+        if (side_a != (dir > 0)) break;  // the other side's surface ends the walk
+      }
     }
-    if (std::isfinite(up(s)) || std::isfinite(down(s))) ++cap.bound_samples;
+    if (std::isfinite(top(s)) || std::isfinite(bottom(s))) ++cap.bound_samples;
   }
   const Eigen::VectorXd unconstrained = x;
   Eigen::VectorXd lower(S), upper(S);
@@ -177,10 +196,17 @@ inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::v
     x = unconstrained;
     cap.margin = wanted;
     for (int s = 0; s < S; ++s) {
-      // Where the meshes leave less than two margins of room, keep the cap midway between them.
-      const double margin = std::min(wanted, 0.25 * (up(s) + down(s)));
-      upper(s) = std::isfinite(up(s)) ? (up(s) - margin) / cap.scale : INFINITY;
-      lower(s) = std::isfinite(down(s)) ? (margin - down(s)) / cap.scale : -INFINITY;
+      // Where the meshes leave less than two margins of room, keep the cap midway between them;
+      // where they leave none (they cross each other there), the sample bounds nothing.
+      const double room = top(s) - bottom(s);
+      if (!(room > 0)) {
+        upper(s) = INFINITY;
+        lower(s) = -INFINITY;
+        continue;
+      }
+      const double margin = std::min(wanted, 0.25 * room);
+      upper(s) = std::isfinite(top(s)) ? (top(s) - margin) / cap.scale : INFINITY;
+      lower(s) = std::isfinite(bottom(s)) ? (bottom(s) + margin) / cap.scale : -INFINITY;
     }
     const double tol = 1e-9;
     auto violated = [&](const Eigen::VectorXd& v, std::vector<char>& in_set) {

@@ -64,6 +64,7 @@ struct SealedBorder {
   Connector connector;             // border frame
   int male_slot = -1;              // slot_b carries the male prism
   Eigen::MatrixXd interior_points; // #S by 3 shared cap points, border frame
+  int cap_crossings = 0;           // BorderSealing::cap_crossings: places a cap still crosses its own component
   std::vector<CapPatch> patches;   // parallel to BorderInput::components
 };
 
@@ -138,7 +139,79 @@ struct BorderSealing {
   std::vector<int> forward;            // per component: 1 when its faces traverse loop[i] → loop[i+1]
   Eigen::MatrixXd samples;             // candidate interior points of the cap's domain
   RbfCap cap;
+  int cap_crossings = 0;               // places a component's cap still crosses its own surface
+  int refinement_rounds = 0;           // refits that added points where a cap crossed a surface
 };
+
+// Which of `samples` every component's cap uses as shared interior points: inside every loop and at
+// least `clearance` from it, and (with a connector) outside the hole of its mouth by `mouth_clearance`.
+inline std::vector<int> shared_cap_points(const Eigen::MatrixXd& samples, const std::vector<Eigen::MatrixXd>& loops,
+                                          double clearance, const Eigen::MatrixXd& mouth, double mouth_clearance) {
+  // Shared points must lie inside every component's own boundary polygon: a loop with fewer
+  // vertices than the common loop cuts chords across its bends, so a point near the common
+  // curve can fall outside that component's polygon.
+  std::vector<std::vector<int>> loop_index(loops.size());
+  for (size_t k = 0; k < loops.size(); ++k) {
+    loop_index[k].resize(static_cast<size_t>(loops[k].rows()));
+    std::iota(loop_index[k].begin(), loop_index[k].end(), 0);
+  }
+  std::vector<int> midx(static_cast<size_t>(mouth.rows()));
+  std::iota(midx.begin(), midx.end(), 0);
+  std::vector<int> keep;
+  for (Eigen::Index s = 0; s < samples.rows(); ++s) {
+    const Eigen::Vector2d p = samples.row(s).transpose();
+    if (mouth.rows() && (planar::inside_polygon(p, mouth, midx) || planar::distance_to_polygon(p, mouth, midx) < mouth_clearance))
+      continue;
+    bool inside_all = true;
+    for (size_t k = 0; k < loops.size() && inside_all; ++k)
+      inside_all = planar::inside_polygon(p, loops[k], loop_index[k]) && planar::distance_to_polygon(p, loops[k], loop_index[k]) >= clearance;
+    if (inside_all) keep.push_back(static_cast<int>(s));
+  }
+  return keep;
+}
+
+// The shared points' clearance to every loop, as a fraction of the sample step.
+inline constexpr double kSharedPointClearance = 0.15;
+
+// Where a component's cap, without connector (its loop triangulated with the shared points
+// `keep` of `prepared.samples`, lifted onto the cap), crosses that component's own surface farther
+// than `rim_tolerance` from its loop: the crossing points, border frame. The cap's bounds hold at
+// the samples only; between them, and on the chords from the rim to the first points, a surface
+// that turns in under the cap can still be crossed.
+inline Expected<std::vector<Eigen::Vector3d>> cap_self_crossings(const BorderSealing& prepared, const std::vector<int>& keep,
+                                                                 double rim_tolerance, const std::string& who) {
+  std::vector<Eigen::Vector3d> crossings;
+  for (size_t k = 0; k < prepared.loops.size(); ++k) {
+    const Eigen::MatrixXd& loop = prepared.loops[k];
+    const int nb = static_cast<int>(loop.rows()), ns = static_cast<int>(keep.size());
+    Eigen::MatrixXd P(nb + ns, 3);
+    P.topRows(nb) = loop;
+    for (int s = 0; s < ns; ++s) {
+      const double x = prepared.samples(keep[s], 0), y = prepared.samples(keep[s], 1);
+      P.row(nb + s) << x, y, prepared.cap.height(x, y);
+    }
+    std::vector<int> outer(nb), steiner(ns);
+    std::iota(outer.begin(), outer.end(), 0);
+    std::iota(steiner.begin(), steiner.end(), nb);
+    ICOMP_TRY_ASSIGN(const Eigen::MatrixXi T, triangulate_domain(P.leftCols(2), outer, {}, steiner,
+                                                                 who + ", component " + std::to_string(k) + " cap"));
+    for (Eigen::Index t = 0; t < T.rows(); ++t)
+      for (int c = 0; c < 3; ++c) {
+        const int i = T(t, c), j = T(t, (c + 1) % 3);
+        if (i > j || (i < nb && j < nb && (j == i + 1 || (i == 0 && j == nb - 1)))) continue;  // each edge once; rim edges lie on the surface
+        const Eigen::Vector3d a = P.row(i).transpose(), b = P.row(j).transpose();
+        for (const RayHit& h : prepared.trees[k].all_hits(a, b - a)) {
+          if (!(h.t > 1e-9 && h.t < 1 - 1e-9)) continue;
+          const Eigen::Vector3d x = a + h.t * (b - a);
+          double rim = INFINITY, unused;
+          for (int v = 0; v < nb; ++v)
+            rim = std::min(rim, (closest_point_on_segment(x, loop.row(v).transpose(), loop.row((v + 1) % nb).transpose(), unused) - x).norm());
+          if (rim > rim_tolerance) crossings.push_back(x);
+        }
+      }
+  }
+  return crossings;
+}
 
 inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, const ComponentsOptions& options) {
   using seal_detail::transform_points;
@@ -193,10 +266,38 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
       return make_error(ErrorCode::InvalidArgument, cwho + ": lies on the wrong side of the border frame (its +z must "
                                                            "point from slot_a's part into slot_b's)");
   }
-  std::vector<const TriangleTree*> all;
-  for (const TriangleTree& tree : out.trees) all.push_back(&tree);
+  std::vector<const TriangleTree*> below, above;
+  for (size_t k = 0; k < K; ++k) (in.components[k].slot == in.slot_a ? below : above).push_back(&out.trees[k]);
   out.samples = cap_interior_points(in.common_loop, options.cap);
-  ICOMP_TRY_ASSIGN(out.cap, fit_cap(in.common_loop, all, out.samples, options.cap, in.name));
+  ICOMP_TRY_ASSIGN(out.cap, fit_cap(in.common_loop, below, above, out.samples, options.cap, in.name));
+  // Where a component's cap crosses its own surface, that point becomes a bound sample and a
+  // shared point, and the cap is fitted again; a few rounds, keeping the last cap that fitted.
+  const Eigen::MatrixXd loop2d = in.common_loop.leftCols(2);
+  const double diameter = (loop2d.colwise().maxCoeff() - loop2d.colwise().minCoeff()).norm();
+  const double step = options.cap.sample_spacing * diameter;
+  const double rim_tolerance = 1e-6 * diameter;
+  for (int round = 0;; ++round) {
+    const std::vector<int> keep = shared_cap_points(out.samples, out.loops, kSharedPointClearance * step, Eigen::MatrixXd(), 0);
+    ICOMP_TRY_ASSIGN(const std::vector<Eigen::Vector3d> crossings, cap_self_crossings(out, keep, rim_tolerance, who));
+    out.cap_crossings = static_cast<int>(crossings.size());
+    if (crossings.empty() || round == options.cap.crossing_rounds) break;
+    std::vector<Eigen::Vector2d> added;
+    for (const Eigen::Vector3d& x : crossings) {
+      bool near = false;  // one new sample per 0.25 step, none on top of an old one
+      for (const Eigen::Vector2d& a : added) near |= (a - x.head<2>()).norm() < 0.25 * step;
+      for (Eigen::Index r = 0; r < out.samples.rows() && !near; ++r) near = (out.samples.row(r).transpose() - x.head<2>()).norm() < 0.1 * step;
+      if (!near) added.push_back(x.head<2>());
+    }
+    if (added.empty()) break;
+    Eigen::MatrixXd samples(out.samples.rows() + static_cast<Eigen::Index>(added.size()), 2);
+    samples.topRows(out.samples.rows()) = out.samples;
+    for (size_t i = 0; i < added.size(); ++i) samples.row(out.samples.rows() + static_cast<Eigen::Index>(i)) = added[i].transpose();
+    Expected<RbfCap> refit = fit_cap(in.common_loop, below, above, samples, options.cap, in.name);
+    if (!refit) break;  // the meshes leave no room for the added bounds: keep the cap that fitted
+    out.samples = std::move(samples);
+    out.cap = std::move(*refit);
+    out.refinement_rounds = round + 1;
+  }
   return out;
 }
 
@@ -218,44 +319,19 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const BorderSea
   SealedBorder out;
   out.male_slot = in.slot_b;
   out.cap = prepared.cap;
+  out.cap_crossings = prepared.cap_crossings;
   const Eigen::MatrixXd loop2d = in.common_loop.leftCols(2);
   const double diameter = (loop2d.colwise().maxCoeff() - loop2d.colwise().minCoeff()).norm();
   const double step = options.cap.sample_spacing * diameter;
-  std::vector<int> keep;
   if (options.add_connectors) {
     ICOMP_TRY_ASSIGN(const ConnectorSearch search,
                      place_connector(loop2d, out.cap, female, male, options.connector, step, in.name));
     out.connector = search.connector;
     out.has_connector = true;
   }
-  {
-    Eigen::MatrixXd mouth;
-    std::vector<int> midx;
-    if (out.has_connector) {
-      mouth = out.connector.ring(out.connector.mouth_offset());
-      midx.resize(mouth.rows());
-      std::iota(midx.begin(), midx.end(), 0);
-    }
-    // Shared points must lie inside every component's own boundary polygon: a loop with fewer
-    // vertices than the common loop cuts chords across its bends, so a point near the common
-    // curve can fall outside that component's polygon.
-    std::vector<std::vector<int>> loop_index(loops.size());
-    for (size_t k = 0; k < loops.size(); ++k) {
-      loop_index[k].resize(static_cast<size_t>(loops[k].rows()));
-      std::iota(loop_index[k].begin(), loop_index[k].end(), 0);
-    }
-    for (Eigen::Index s = 0; s < samples.rows(); ++s) {
-      const Eigen::Vector2d p = samples.row(s).transpose();
-      if (out.has_connector &&
-          (planar::inside_polygon(p, mouth, midx) || planar::distance_to_polygon(p, mouth, midx) < 0.6 * step))
-        continue;
-      bool inside_all = true;
-      for (size_t k = 0; k < loops.size() && inside_all; ++k)
-        inside_all = planar::inside_polygon(p, loops[k], loop_index[k]) &&
-                     planar::distance_to_polygon(p, loops[k], loop_index[k]) >= 0.3 * step;
-      if (inside_all) keep.push_back(static_cast<int>(s));
-    }
-  }
+  const std::vector<int> keep = shared_cap_points(samples, loops, kSharedPointClearance * step,
+                                                  out.has_connector ? out.connector.ring(out.connector.cap_hole_offset()) : Eigen::MatrixXd(),
+                                                  0.6 * step);
   const int ns = static_cast<int>(keep.size());
   out.interior_points.resize(ns, 3);
   for (int s = 0; s < ns; ++s) {
@@ -270,19 +346,30 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const BorderSea
     const int nb = static_cast<int>(bc.loop.size());
     // Rings of the connector: the hole outline on the cap, then rings away from the cap; the last
     // one is closed by a flat face (prism top or socket floor). z per ring vertex, border frame.
+    // Both sides cut the cap at the same outline (the wider of prism and socket mouth), so their
+    // caps are triangulated alike outside it; a side whose own ring lies inside that outline
+    // gets a strip on the cap surface down to it. Cut at its own ring, the male's cap triangles
+    // spanned the socket mouth as chords, and the female's mouth vertices, on the curved cap,
+    // poked up to 0.17 mm into the male.
     std::vector<std::pair<Eigen::MatrixXd, Eigen::VectorXd>> rings;
     if (out.has_connector) {
       const Connector& c = out.connector;
-      const Eigen::MatrixXd hole = is_male ? c.ring(0) : c.ring(c.mouth_offset());
-      Eigen::VectorXd zh(hole.rows());
-      for (Eigen::Index i = 0; i < hole.rows(); ++i) zh(i) = out.cap.height(hole(i, 0), hole(i, 1));
-      rings.push_back({hole, zh});
+      auto on_cap = [&](const Eigen::MatrixXd& ring) {
+        Eigen::VectorXd z(ring.rows());
+        for (Eigen::Index i = 0; i < ring.rows(); ++i) z(i) = out.cap.height(ring(i, 0), ring(i, 1));
+        return std::pair<Eigen::MatrixXd, Eigen::VectorXd>{ring, z};
+      };
+      const double own = is_male ? 0.0 : c.mouth_offset();
+      rings.push_back(on_cap(c.ring(c.cap_hole_offset())));
+      if (own != c.cap_hole_offset()) rings.push_back(on_cap(c.ring(own)));
+      const Eigen::VectorXd zh = rings.back().second;  // copied: the pushes below move `rings`
+      const Eigen::Index nr = zh.size();
       if (is_male) {
-        rings.push_back({hole, Eigen::VectorXd::Constant(hole.rows(), c.z_top + c.bevel)});
-        if (c.bevel > 0) rings.push_back({c.ring(-c.bevel), Eigen::VectorXd::Constant(hole.rows(), c.z_top)});
+        rings.push_back({c.ring(0), Eigen::VectorXd::Constant(nr, c.z_top + c.bevel)});
+        if (c.bevel > 0) rings.push_back({c.ring(-c.bevel), Eigen::VectorXd::Constant(nr, c.z_top)});
       } else {
         if (c.mouth_chamfer > 0) rings.push_back({c.ring(c.clearance), (zh.array() - c.mouth_chamfer).matrix()});
-        rings.push_back({c.ring(c.clearance), Eigen::VectorXd::Constant(hole.rows(), c.z_floor)});
+        rings.push_back({c.ring(c.clearance), Eigen::VectorXd::Constant(nr, c.z_floor)});
       }
     }
     const int nh = rings.empty() ? 0 : static_cast<int>(rings[0].first.rows());
