@@ -78,6 +78,7 @@ struct BorderReport {
   bool has_connector = false;
   double connector_size_mm = 0;      // 0 when the border has none
   int cap_crossings = 0;             // places a component's cap crosses its own surface (0 = none)
+  double cap_crossing_from_rim_mm = 0;  // the farthest of them from its rim
   std::vector<std::string> warnings; // e.g. a connector shrunk or dropped to fit a small cap
 };
 
@@ -270,9 +271,11 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
   }
   if (!best.sealed) return best.sealed.error();
   report.cap_crossings = best.sealed->cap_crossings;
+  report.cap_crossing_from_rim_mm = best.sealed->cap_crossing_from_rim;
   if (best.sealed->cap_crossings > 0)
     report.warnings.push_back("border '" + in.name + "': a cap still crosses its component's surface at " +
-                              std::to_string(best.sealed->cap_crossings) + " places near the rim");
+                              std::to_string(best.sealed->cap_crossings) + " places, at most " +
+                              std::to_string(best.sealed->cap_crossing_from_rim) + " mm from the rim");
   if (best.sealed->cap.margin < options.components.cap.margin)
     report.warnings.push_back("border '" + in.name + "': the meshes leave no room for the cap's " +
                               std::to_string(options.components.cap.margin) + " mm margin; kept " +

@@ -65,6 +65,7 @@ struct SealedBorder {
   int male_slot = -1;              // slot_b carries the male prism
   Eigen::MatrixXd interior_points; // #S by 3 shared cap points, border frame
   int cap_crossings = 0;           // BorderSealing::cap_crossings: places a cap still crosses its own component
+  double cap_crossing_from_rim = 0;
   std::vector<CapPatch> patches;   // parallel to BorderInput::components
 };
 
@@ -140,7 +141,8 @@ struct BorderSealing {
   Eigen::MatrixXd samples;             // candidate interior points of the cap's domain
   RbfCap cap;
   int cap_crossings = 0;               // places a component's cap still crosses its own surface
-  int refinement_rounds = 0;           // refits that added points where a cap crossed a surface
+  double cap_crossing_from_rim = 0;    // the farthest of them from its rim (model units)
+  int refinement_rounds = 0;           // refits (adding points where a cap crossed a surface) behind the cap kept
 };
 
 // Which of `samples` every component's cap uses as shared interior points: inside every loop and at
@@ -175,12 +177,14 @@ inline constexpr double kSharedPointClearance = 0.15;
 
 // Where a component's cap, without connector (its loop triangulated with the shared points
 // `keep` of `prepared.samples`, lifted onto the cap), crosses that component's own surface farther
-// than `rim_tolerance` from its loop: the crossing points, border frame. The cap's bounds hold at
+// than `rim_tolerance` from its loop: the crossing points (border frame) and their distances from the
+// loop. The cap's bounds hold at
 // the samples only; between them, and on the chords from the rim to the first points, a surface
 // that turns in under the cap can still be crossed.
-inline Expected<std::vector<Eigen::Vector3d>> cap_self_crossings(const BorderSealing& prepared, const std::vector<int>& keep,
-                                                                 double rim_tolerance, const std::string& who) {
-  std::vector<Eigen::Vector3d> crossings;
+inline Expected<std::vector<std::pair<Eigen::Vector3d, double>>> cap_self_crossings(const BorderSealing& prepared,
+                                                                                     const std::vector<int>& keep,
+                                                                                     double rim_tolerance, const std::string& who) {
+  std::vector<std::pair<Eigen::Vector3d, double>> crossings;
   for (size_t k = 0; k < prepared.loops.size(); ++k) {
     const Eigen::MatrixXd& loop = prepared.loops[k];
     const int nb = static_cast<int>(loop.rows()), ns = static_cast<int>(keep.size());
@@ -206,7 +210,7 @@ inline Expected<std::vector<Eigen::Vector3d>> cap_self_crossings(const BorderSea
           double rim = INFINITY, unused;
           for (int v = 0; v < nb; ++v)
             rim = std::min(rim, (closest_point_on_segment(x, loop.row(v).transpose(), loop.row((v + 1) % nb).transpose(), unused) - x).norm());
-          if (rim > rim_tolerance) crossings.push_back(x);
+          if (rim > rim_tolerance) crossings.push_back({x, rim});
         }
       }
   }
@@ -271,18 +275,28 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
   out.samples = cap_interior_points(in.common_loop, options.cap);
   ICOMP_TRY_ASSIGN(out.cap, fit_cap(in.common_loop, below, above, out.samples, options.cap, in.name));
   // Where a component's cap crosses its own surface, that point becomes a bound sample and a
-  // shared point, and the cap is fitted again; a few rounds, keeping the last cap that fitted.
+  // shared point, and the cap is fitted again; a few rounds, keeping the cap that crossed least.
   const Eigen::MatrixXd loop2d = in.common_loop.leftCols(2);
   const double diameter = (loop2d.colwise().maxCoeff() - loop2d.colwise().minCoeff()).norm();
   const double step = options.cap.sample_spacing * diameter;
   const double rim_tolerance = 1e-6 * diameter;
+  struct Fit {
+    Eigen::MatrixXd samples;
+    RbfCap cap;
+    int crossings = -1, round = 0;
+    double from_rim = 0;
+  } best;
   for (int round = 0;; ++round) {
     const std::vector<int> keep = shared_cap_points(out.samples, out.loops, kSharedPointClearance * step, Eigen::MatrixXd(), 0);
-    ICOMP_TRY_ASSIGN(const std::vector<Eigen::Vector3d> crossings, cap_self_crossings(out, keep, rim_tolerance, who));
-    out.cap_crossings = static_cast<int>(crossings.size());
+    ICOMP_TRY_ASSIGN(const auto crossings, cap_self_crossings(out, keep, rim_tolerance, who));
+    if (best.crossings < 0 || static_cast<int>(crossings.size()) < best.crossings) {
+      best = {out.samples, out.cap, static_cast<int>(crossings.size()), round, 0.0};
+      for (const auto& c : crossings) best.from_rim = std::max(best.from_rim, c.second);
+    }
     if (crossings.empty() || round == options.cap.crossing_rounds) break;
     std::vector<Eigen::Vector2d> added;
-    for (const Eigen::Vector3d& x : crossings) {
+    for (const auto& crossing : crossings) {
+      const Eigen::Vector3d& x = crossing.first;
       bool near = false;  // one new sample per 0.25 step, none on top of an old one
       for (const Eigen::Vector2d& a : added) near |= (a - x.head<2>()).norm() < 0.25 * step;
       for (Eigen::Index r = 0; r < out.samples.rows() && !near; ++r) near = (out.samples.row(r).transpose() - x.head<2>()).norm() < 0.1 * step;
@@ -296,8 +310,12 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
     if (!refit) break;  // the meshes leave no room for the added bounds: keep the cap that fitted
     out.samples = std::move(samples);
     out.cap = std::move(*refit);
-    out.refinement_rounds = round + 1;
   }
+  out.samples = std::move(best.samples);
+  out.cap = std::move(best.cap);
+  out.cap_crossings = best.crossings;
+  out.cap_crossing_from_rim = best.from_rim;
+  out.refinement_rounds = best.round;
   return out;
 }
 
@@ -320,6 +338,7 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const BorderSea
   out.male_slot = in.slot_b;
   out.cap = prepared.cap;
   out.cap_crossings = prepared.cap_crossings;
+  out.cap_crossing_from_rim = prepared.cap_crossing_from_rim;
   const Eigen::MatrixXd loop2d = in.common_loop.leftCols(2);
   const double diameter = (loop2d.colwise().maxCoeff() - loop2d.colwise().minCoeff()).norm();
   const double step = options.cap.sample_spacing * diameter;

@@ -38,7 +38,9 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
                        {"max_loop_mismatch_rel", b.max_loop_mismatch_rel},
                        {"seam_normal_angle_deg_before", b.seam_normal_angle_deg_before},
                        {"seam_normal_angle_deg_after", b.seam_normal_angle_deg_after}, {"has_connector", b.has_connector},
-                       {"connector_size_mm", b.connector_size_mm}, {"warnings", b.warnings}});
+                       {"connector_size_mm", b.connector_size_mm}, {"cap_crossings", b.cap_crossings},
+                       {"cap_crossing_from_rim_mm", b.cap_crossing_from_rim_mm},
+                       {"warnings", b.warnings}});
   for (const ComponentReport& c : r.components) {
     const int k = build.kit.component_index(c.mesh, c.slot);
     const std::string file = k >= 0 && build.kit.components[k].files.count("stl") ? build.kit.components[k].files.at("stl") : "";
