@@ -97,7 +97,11 @@ case "$case_name" in
       if (r.components.length !== 13 * 8) throw new Error(r.components.length + " components, expected 104");
       for (const b of r.borders) if (!(b.max_loop_mismatch_rel <= 1e-6)) throw new Error(b.name + " mismatch " + b.max_loop_mismatch_rel);
       for (const b of r.borders) if (!(b.seam_normal_angle_deg_after < b.seam_normal_angle_deg_before)) throw new Error(b.name + ": C1 did not lower the seam angle");
-      for (const c of r.components) if (!c.watertight) throw new Error(c.id + " not watertight");' "$work/fourleg"
+      for (const c of r.components) if (!c.watertight) throw new Error(c.id + " not watertight");
+      // Not yet zero on FourLeg (issue #7): reported, so a change shows in the log.
+      for (const b of r.borders) if (!Number.isInteger(b.cap_crossings)) throw new Error(b.name + ": no cap_crossings in report.json");
+      console.log("cap crossings: " + r.borders.map(b => b.name + " " + b.cap_crossings +
+        (b.cap_crossings ? " (<= " + b.cap_crossing_from_rim_mm.toFixed(3) + " mm from the rim)" : "")).join(", "));' "$work/fourleg"
     node "$src/tests/node/check_components.mjs" --genus 0 "$work/fourleg/components"
     for f in "$work/fourleg"/components/*.stl; do
       admesh -e "$f" > "$work/admesh.txt"

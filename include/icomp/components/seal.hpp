@@ -294,20 +294,27 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
       for (const auto& c : crossings) best.from_rim = std::max(best.from_rim, c.second);
     }
     if (crossings.empty() || round == options.cap.crossing_rounds) break;
+    // The crossings farthest from the rim first, a few per round: many new bounds at once can
+    // leave the cap no room, where fewer (then one) still fit.
+    std::vector<std::pair<Eigen::Vector3d, double>> order = crossings;
+    std::stable_sort(order.begin(), order.end(), [](const auto& x, const auto& y) { return x.second > y.second; });
     std::vector<Eigen::Vector2d> added;
-    for (const auto& crossing : crossings) {
-      const Eigen::Vector3d& x = crossing.first;
+    for (const auto& crossing : order) {
+      const Eigen::Vector2d x = crossing.first.head<2>();
       bool near = false;  // one new sample per 0.25 step, none on top of an old one
-      for (const Eigen::Vector2d& a : added) near |= (a - x.head<2>()).norm() < 0.25 * step;
-      for (Eigen::Index r = 0; r < out.samples.rows() && !near; ++r) near = (out.samples.row(r).transpose() - x.head<2>()).norm() < 0.1 * step;
-      if (!near) added.push_back(x.head<2>());
+      for (const Eigen::Vector2d& a : added) near |= (a - x).norm() < 0.25 * step;
+      for (Eigen::Index r = 0; r < out.samples.rows() && !near; ++r) near = (out.samples.row(r).transpose() - x).norm() < 0.1 * step;
+      if (!near && added.size() < 8) added.push_back(x);
     }
-    if (added.empty()) break;
-    Eigen::MatrixXd samples(out.samples.rows() + static_cast<Eigen::Index>(added.size()), 2);
-    samples.topRows(out.samples.rows()) = out.samples;
-    for (size_t i = 0; i < added.size(); ++i) samples.row(out.samples.rows() + static_cast<Eigen::Index>(i)) = added[i].transpose();
-    Expected<RbfCap> refit = fit_cap(in.common_loop, below, above, samples, options.cap, in.name);
-    if (!refit) break;  // the meshes leave no room for the added bounds: keep the cap that fitted
+    Expected<RbfCap> refit = make_error(ErrorCode::Numerical, "no new samples");
+    Eigen::MatrixXd samples;
+    for (size_t count = added.size(); count > 0 && !refit; count = count > 1 ? 1 : 0) {
+      samples.resize(out.samples.rows() + static_cast<Eigen::Index>(count), 2);
+      samples.topRows(out.samples.rows()) = out.samples;
+      for (size_t i = 0; i < count; ++i) samples.row(out.samples.rows() + static_cast<Eigen::Index>(i)) = added[i].transpose();
+      refit = fit_cap(in.common_loop, below, above, samples, options.cap, in.name);
+    }
+    if (!refit) break;  // the meshes leave no room for the added bounds: keep the best cap that fitted
     out.samples = std::move(samples);
     out.cap = std::move(*refit);
   }
