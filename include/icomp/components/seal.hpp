@@ -204,7 +204,7 @@ inline Expected<std::vector<std::pair<Eigen::Vector3d, double>>> cap_self_crossi
         const int i = T(t, c), j = T(t, (c + 1) % 3);
         if (i > j || (i < nb && j < nb && (j == i + 1 || (i == 0 && j == nb - 1)))) continue;  // each edge once; rim edges lie on the surface
         const Eigen::Vector3d a = P.row(i).transpose(), b = P.row(j).transpose();
-        for (const RayHit& h : prepared.trees[k].all_hits(a, b - a)) {
+        for (const RayHit& h : prepared.trees[k].all_hits(a, b - a, 1.0)) {
           if (!(h.t > 1e-9 && h.t < 1 - 1e-9)) continue;
           const Eigen::Vector3d x = a + h.t * (b - a);
           double rim = INFINITY, unused;

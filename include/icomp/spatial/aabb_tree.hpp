@@ -535,20 +535,22 @@ class TriangleTree {
     return best;
   }
 
-  // Every crossing of the surface by the ray (t ≥ 0), sorted by t then face id. A ray through a
+  // Every crossing of the surface by the ray (0 ≤ t ≤ t_max; t_max = 1 for the segment origin →
+  // origin + dir), sorted by t then face id. A ray through a
   // shared edge or vertex hits each face there (the tests include the boundary, with slack): hits
   // whose t differ by less than 1e-10 of the mesh's coordinate scale and which both lie on their
   // face's boundary are on adjacent faces at one point and are reported once (the first of them in
   // this order).
-  std::vector<RayHit> all_hits(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir) const {
+  std::vector<RayHit> all_hits(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
+                               double t_max = std::numeric_limits<double>::infinity()) const {
     std::vector<RayHit> hits;
     const auto& order = bvh_.order();
     bvh_.along_ray(
-        origin, dir, [] { return std::numeric_limits<double>::infinity(); },
+        origin, dir, [t_max] { return t_max; },
         [&](int slot) {
           const TriangleQueryData& tri = triangles_[slot];
           double t, u, v;
-          if (ray_triangle_intersection(origin, dir, tri.a, tri.e1, tri.e2, t, u, v))
+          if (ray_triangle_intersection(origin, dir, tri.a, tri.e1, tri.e2, t, u, v) && t <= t_max)
             hits.push_back({t, order[slot], barycentric(u, v)});
         });
     std::sort(hits.begin(), hits.end(),
