@@ -227,21 +227,37 @@ TEST_CASE("a loop that folds over itself in the frame's plane is refused, naming
   CHECK(cap.error().message.find("simple polygon") != std::string::npos);
 }
 
-TEST_CASE("rbf cap fits the loop and is pushed below an obstacle by the interior-point solve") {
-  // A saddle loop (z = 1.5 cos 2θ mm, radius 12 mm) and a flat plate 0.15 mm above the middle: the
-  // unconstrained cap rises above it there, the constrained cap keeps margin below it at every
-  // sample, and costs no more than the unconstrained cap lowered until feasible (a feasible point).
-  const int n = 64;
+namespace {
+
+// A saddle loop, z = 1.5 cos 2θ mm at radius 12 mm, running clockwise seen from +z.
+Eigen::MatrixXd saddle_loop(int n) {
   Eigen::MatrixXd loop(n, 3);
   for (int i = 0; i < n; ++i) {
     const double a = -2 * M_PI * i / n;
     loop.row(i) << 12 * std::cos(a), 12 * std::sin(a), 1.5 * std::cos(2 * a);
   }
+  return loop;
+}
+
+// The rectangle |x| ≤ x_half, |y| ≤ y_half at height z, two triangles facing +z.
+Mesh flat_plate(double x_half, double y_half, double z) {
   Mesh plate;
   plate.V.resize(4, 3);
-  plate.V << -7, -2, 0.15, 7, -2, 0.15, 7, 2, 0.15, -7, 2, 0.15;
+  plate.V << -x_half, -y_half, z, x_half, -y_half, z, x_half, y_half, z, -x_half, y_half, z;
   plate.F.resize(2, 3);
   plate.F << 0, 1, 2, 0, 2, 3;
+  return plate;
+}
+
+}  // namespace
+
+TEST_CASE("rbf cap fits the loop and is pushed below an obstacle by the interior-point solve") {
+  // A saddle loop (z = 1.5 cos 2θ mm, radius 12 mm) and a flat plate 0.15 mm above the middle: the
+  // unconstrained cap rises above it there, the constrained cap keeps margin below it at every
+  // sample, and costs no more than the unconstrained cap lowered until feasible (a feasible point).
+  const int n = 64;
+  const Eigen::MatrixXd loop = saddle_loop(n);
+  const Mesh plate = flat_plate(7, 2, 0.15);
   const TriangleTree tree(plate.V, plate.F);
   CapOptions options;
   options.margin = 0.1;
@@ -282,16 +298,8 @@ TEST_CASE("a surface of slot_a's side that rises above the frame's plane pushes 
   // pass above it (slot_a's part lies below the cap); a bound taken from the nearest surface
   // whatever its side would press the cap below it, through the part.
   const int n = 96;
-  Eigen::MatrixXd loop(n, 3);
-  for (int i = 0; i < n; ++i) {
-    const double a = -2 * M_PI * i / n;
-    loop.row(i) << 12 * std::cos(a), 12 * std::sin(a), 1.5 * std::cos(2 * a);
-  }
-  Mesh plate;
-  plate.V.resize(4, 3);
-  plate.V << -2, -7, 0.15, 2, -7, 0.15, 2, 7, 0.15, -2, 7, 0.15;  // along y, where the free cap dips
-  plate.F.resize(2, 3);
-  plate.F << 0, 1, 2, 0, 2, 3;
+  const Eigen::MatrixXd loop = saddle_loop(n);
+  const Mesh plate = flat_plate(2, 7, 0.15);  // along y, where the free cap dips
   const TriangleTree tree(plate.V, plate.F);
   CapOptions options;
   options.margin = 0.1;
@@ -425,6 +433,53 @@ TEST_CASE("sealed tube components are closed oriented genus-0 solids with matchi
     CHECK(write_mesh(stem + ".stl", closed[k]).has_value());
     CHECK(write_mesh(stem + ".glb", closed[k]).has_value());
     CHECK(write_3mf(stem + ".3mf", closed[k]).has_value());
+  }
+}
+
+TEST_CASE("a prepared border turned to its other side seals as if prepared there: male on slot_a, closed parts") {
+  Kit2 kit = make_kit();
+  const BorderInput in = border_input(kit), exchanged = with_sides_exchanged(in);
+  ComponentsOptions options;
+  auto prepared = prepare_border_sealing(in, options);
+  REQUIRE_MESSAGE(prepared.has_value(), prepared.error().message);
+  const BorderSealing turned = with_sides_exchanged(*prepared);
+  auto fresh = prepare_border_sealing(exchanged, options);
+  REQUIRE_MESSAGE(fresh.has_value(), fresh.error().message);
+  // The turned preparation is the exchanged border's own in everything but the fit: the same loops
+  // and surfaces (distances from the fresh trees' loops to the turned trees are zero), and a cap
+  // that is the same surface seen from below, h'(x, y) = −h(x, −y).
+  REQUIRE(turned.loops.size() == fresh->loops.size());
+  double loop_gap = 0, tree_gap = 0, mirror_gap = 0, cap_gap = 0;
+  for (size_t k = 0; k < turned.loops.size(); ++k) {
+    loop_gap = std::max(loop_gap, (turned.loops[k] - fresh->loops[k]).cwiseAbs().maxCoeff());
+    for (Eigen::Index i = 0; i < fresh->loops[k].rows(); ++i)
+      tree_gap = std::max(tree_gap, turned.trees[k].closest_point(fresh->loops[k].row(i).transpose()).squared_distance);
+    CHECK(turned.forward[k] == fresh->forward[k]);
+  }
+  for (Eigen::Index s = 0; s < prepared->samples.rows(); ++s) {
+    const double x = prepared->samples(s, 0), y = prepared->samples(s, 1);
+    mirror_gap = std::max(mirror_gap, std::abs(turned.cap.height(x, -y) + prepared->cap.height(x, y)));
+    cap_gap = std::max(cap_gap, std::abs(turned.cap.height(x, -y) - fresh->cap.height(x, -y)));
+  }
+  CHECK(loop_gap < 1e-12);
+  CHECK(tree_gap < 1e-24);
+  CHECK(mirror_gap < 1e-12);
+  MESSAGE("turned cap against the exchanged border's own fit: ", cap_gap, " mm");
+  CHECK(cap_gap < 1e-6);  // mm: two fits of the same loop under the same bounds, to the solver's tolerance
+  CHECK(turned.cap_crossings == fresh->cap_crossings);
+
+  auto sealed = seal_border(exchanged, turned, options);
+  REQUIRE_MESSAGE(sealed.has_value(), sealed.error().message);
+  REQUIRE(sealed->has_connector);
+  CHECK(sealed->male_slot == in.slot_a);
+  for (size_t k = 0; k < kit.parts.size(); ++k) {
+    CHECK(sealed->patches[k].role == (kit.parts[k].slot == in.slot_a ? "male" : "female"));
+    auto m = close_component(kit.parts[k].mesh, {&sealed->patches[k]});
+    REQUIRE_MESSAGE(m.has_value(), m.error().message);
+    const WatertightReport r = check_watertight(*m);
+    CHECK(r.ok());
+    CHECK(r.genus == 0);
+    CHECK(r.volume > 0);
   }
 }
 

@@ -14,6 +14,7 @@
 #include "icomp/collection/example_creatures.hpp"
 #include "icomp/collection/manifest.hpp"
 #include "icomp/components/watertight.hpp"
+#include "icomp/core/topology.hpp"
 #include "icomp/pipeline.hpp"
 #include "icomp/spatial/aabb_tree.hpp"
 #include "test_support.hpp"
@@ -217,13 +218,10 @@ TEST_CASE("example kit: no cap crosses the surface of any component on its borde
         for (int f = 0; f < c.geometry.num_faces(); ++f)
           if (c.face_border(f) == -1) own.push_back(f);
         Eigen::MatrixXi F(static_cast<Eigen::Index>(own.size()), 3);
-        std::map<std::pair<int, int>, int> uses;
-        for (size_t r = 0; r < own.size(); ++r) {
-          F.row(r) = c.geometry.F.row(own[r]);
-          for (int e = 0; e < 3; ++e) ++uses[std::minmax(F(r, e), F(r, (e + 1) % 3))];
-        }
-        for (const auto& [edge, n] : uses)
-          if (n == 1) s.rim.push_back(edge);
+        for (size_t r = 0; r < own.size(); ++r) F.row(r) = c.geometry.F.row(own[r]);
+        const Topology own_topology = build_topology(F, c.geometry.num_vertices());
+        for (int e = 0; e < own_topology.num_edges(); ++e)
+          if (own_topology.is_boundary_edge(e)) s.rim.push_back({own_topology.E(e, 0), own_topology.E(e, 1)});
         s.surface = std::make_unique<TriangleTree>(s.V, F);
         sides.push_back(std::move(s));
       }

@@ -443,6 +443,35 @@ TEST_CASE("aabb queries are deterministic: rebuilt trees give identical answers"
   }
 }
 
+TEST_CASE("a tree turned half a turn about x answers exactly as the tree of the turned vertices") {
+  std::mt19937 rng(17);
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  test_mesh(20, 10, 50, rng, V, F);
+  Eigen::MatrixXd turned = V;
+  turned.col(1) *= -1;
+  turned.col(2) *= -1;
+  const TriangleTree original(V, F), built(turned, F), half_turned = original.half_turned_about_x();
+  auto turn = [](const Vector3d& p) { return Vector3d(p.x(), -p.y(), -p.z()); };
+  std::uniform_real_distribution<double> box(-4.0, 4.0);
+  int hits = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const Vector3d p(box(rng), box(rng), box(rng)), q(box(rng), box(rng), box(rng));
+    const ClosestPoint x = built.closest_point(p), y = half_turned.closest_point(p);
+    CHECK(x.primitive == y.primitive);
+    CHECK(x.squared_distance == y.squared_distance);
+    CHECK(std::abs(std::sqrt(x.squared_distance) - brute_force_distance(turned, F, p)) < 1e-12);
+    CHECK((x.point - y.point).norm() == 0.0);
+    const auto hx = built.all_hits(p, q - p), hy = half_turned.all_hits(p, q - p);
+    REQUIRE(hx.size() == hy.size());
+    for (size_t k = 0; k < hx.size(); ++k) CHECK((hx[k].face == hy[k].face && hx[k].t == hy[k].t));
+    hits += static_cast<int>(hx.size());
+    // And the original tree sees the same hits along the ray turned back.
+    CHECK(original.all_hits(turn(p), turn(q) - turn(p)).size() == hx.size());
+  }
+  CHECK(hits > 1000);
+}
+
 namespace {
 
 struct GeodesicError {

@@ -255,7 +255,8 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
   const bool full_size = best.sealed && best.size == options.components.connector.size;
   if (options.components.add_connectors && !full_size) {
     const BorderInput exchanged = with_sides_exchanged(in);
-    const Expected<BorderSealing> exchanged_prepared = prepare_border_sealing(exchanged, options.components);
+    const Expected<BorderSealing> exchanged_prepared =
+        prepared ? Expected<BorderSealing>(with_sides_exchanged(*prepared)) : prepare_border_sealing(exchanged, options.components);
     if (exchanged_prepared) {
       Attempt other = search(exchanged, *exchanged_prepared);
       if (other.sealed && other.size > best.size) best = std::move(other);

@@ -68,6 +68,17 @@ struct RbfCap {
   }
 };
 
+// The same surface in a frame turned half a turn about x, (x, y, z) → (x, −y, −z): the height
+// field h'(x, y) = −h(x, −y). Bounds, margin and counts carry over (the sides exchange below/above).
+inline RbfCap half_turned_about_x(const RbfCap& cap) {
+  RbfCap out = cap;
+  out.centres.col(1) *= -1;
+  out.weights *= -1;
+  out.affine(0) *= -1;
+  out.affine(1) *= -1;
+  return out;
+}
+
 // Regular grid points (#S by 2, step `spacing`) strictly inside the polygon loop2d (#L by 2) and at
 // least `clearance` from its boundary, row by row (deterministic order).
 inline Eigen::MatrixXd grid_inside(const Eigen::MatrixXd& loop2d, double spacing, double clearance) {
@@ -89,12 +100,16 @@ inline Eigen::MatrixXd grid_inside(const Eigen::MatrixXd& loop2d, double spacing
   return out;
 }
 
+// The step of the cap's sample grid: options.sample_spacing of the common loop's xy diameter.
+inline double cap_sample_step(const Eigen::MatrixXd& common_loop, const CapOptions& options) {
+  const Eigen::MatrixXd loop2d = common_loop.leftCols(2);
+  return options.sample_spacing * (loop2d.colwise().maxCoeff() - loop2d.colwise().minCoeff()).norm();
+}
+
 // The cap's interior points and bound samples for a common loop: one grid for the whole border.
 inline Eigen::MatrixXd cap_interior_points(const Eigen::MatrixXd& common_loop, const CapOptions& options) {
-  const Eigen::MatrixXd loop2d = common_loop.leftCols(2);
-  const double diameter = (loop2d.colwise().maxCoeff() - loop2d.colwise().minCoeff()).norm();
-  const double step = options.sample_spacing * diameter;
-  return grid_inside(loop2d, step, 0.6 * step);
+  const double step = cap_sample_step(common_loop, options);
+  return grid_inside(common_loop.leftCols(2), step, 0.6 * step);
 }
 
 // common_loop: #L by 3, the border's common loop in its frame (roughly in the xy-plane). below,

@@ -276,10 +276,8 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
   ICOMP_TRY_ASSIGN(out.cap, fit_cap(in.common_loop, below, above, out.samples, options.cap, in.name));
   // Where a component's cap crosses its own surface, that point becomes a bound sample and a
   // shared point, and the cap is fitted again; a few rounds, keeping the cap that crossed least.
-  const Eigen::MatrixXd loop2d = in.common_loop.leftCols(2);
-  const double diameter = (loop2d.colwise().maxCoeff() - loop2d.colwise().minCoeff()).norm();
-  const double step = options.cap.sample_spacing * diameter;
-  const double rim_tolerance = 1e-6 * diameter;
+  const double step = cap_sample_step(in.common_loop, options.cap);
+  const double rim_tolerance = 1e-6 * step / options.cap.sample_spacing;  // 1e-6 of the loop's diameter
   struct Fit {
     Eigen::MatrixXd samples;
     RbfCap cap;
@@ -293,7 +291,9 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
       best = {out.samples, out.cap, static_cast<int>(crossings.size()), round, 0.0};
       for (const auto& c : crossings) best.from_rim = std::max(best.from_rim, c.second);
     }
-    if (crossings.empty() || round == options.cap.crossing_rounds) break;
+    // A refit that crossed more than the best so far means the added bounds squeeze the cap (the
+    // FourLeg ear's cap went 47 → 75 → 109 crossings): more rounds only cost time.
+    if (crossings.empty() || round == options.cap.crossing_rounds || static_cast<int>(crossings.size()) > best.crossings) break;
     // The crossings farthest from the rim first, a few per round: many new bounds at once can
     // leave the cap no room, where fewer (then one) still fit.
     std::vector<std::pair<Eigen::Vector3d, double>> order = crossings;
@@ -306,12 +306,17 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
       for (Eigen::Index r = 0; r < out.samples.rows() && !near; ++r) near = (out.samples.row(r).transpose() - x).norm() < 0.1 * step;
       if (!near && added.size() < 8) added.push_back(x);
     }
-    Expected<RbfCap> refit = make_error(ErrorCode::Numerical, "no new samples");
-    Eigen::MatrixXd samples;
-    for (size_t count = added.size(); count > 0 && !refit; count = count > 1 ? 1 : 0) {
-      samples.resize(out.samples.rows() + static_cast<Eigen::Index>(count), 2);
+    if (added.empty()) break;
+    auto with_added = [&](size_t count) {
+      Eigen::MatrixXd samples(out.samples.rows() + static_cast<Eigen::Index>(count), 2);
       samples.topRows(out.samples.rows()) = out.samples;
       for (size_t i = 0; i < count; ++i) samples.row(out.samples.rows() + static_cast<Eigen::Index>(i)) = added[i].transpose();
+      return samples;
+    };
+    Eigen::MatrixXd samples = with_added(added.size());
+    Expected<RbfCap> refit = fit_cap(in.common_loop, below, above, samples, options.cap, in.name);
+    if (!refit && added.size() > 1) {
+      samples = with_added(1);
       refit = fit_cap(in.common_loop, below, above, samples, options.cap, in.name);
     }
     if (!refit) break;  // the meshes leave no room for the added bounds: keep the best cap that fitted
@@ -347,8 +352,7 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const BorderSea
   out.cap_crossings = prepared.cap_crossings;
   out.cap_crossing_from_rim = prepared.cap_crossing_from_rim;
   const Eigen::MatrixXd loop2d = in.common_loop.leftCols(2);
-  const double diameter = (loop2d.colwise().maxCoeff() - loop2d.colwise().minCoeff()).norm();
-  const double step = options.cap.sample_spacing * diameter;
+  const double step = cap_sample_step(in.common_loop, options.cap);
   if (options.add_connectors) {
     ICOMP_TRY_ASSIGN(const ConnectorSearch search,
                      place_connector(loop2d, out.cap, female, male, options.connector, step, in.name));
@@ -508,6 +512,21 @@ inline BorderInput with_sides_exchanged(const BorderInput& in) {
   out.common_loop.col(1) *= -1;
   out.common_loop.col(2) *= -1;
   for (BorderComponent& c : out.components) c.frame = c.frame * half_turn;
+  return out;
+}
+
+// prepare_border_sealing(with_sides_exchanged(in)) from prepare_border_sealing(in): the same cap,
+// samples and surfaces seen from the other side, so the exchange costs neither the trees, the fit
+// nor its crossing rounds again.
+inline BorderSealing with_sides_exchanged(const BorderSealing& prepared) {
+  BorderSealing out = prepared;
+  for (size_t k = 0; k < out.loops.size(); ++k) {
+    out.loops[k].col(1) *= -1;
+    out.loops[k].col(2) *= -1;
+    out.trees[k] = prepared.trees[k].half_turned_about_x();
+  }
+  out.samples.col(1) *= -1;
+  out.cap = half_turned_about_x(prepared.cap);
   return out;
 }
 

@@ -304,6 +304,23 @@ class Bvh {
 
   const std::vector<int>& order() const { return order_; }
 
+  // The tree of the primitives turned half a turn about x, (x, y, z) → (x, −y, −z): the y and z
+  // extents of every box change sign and swap ends, exactly (floats negate without rounding).
+  void turn_half_about_x() {
+    for (Node& node : nodes_)
+      for (int k = 1; k < 3; ++k)
+        for (int i = 0; i < kWidth; ++i) {
+          const float lo = node.lo[k][i];
+          node.lo[k][i] = -node.hi[k][i];
+          node.hi[k][i] = -lo;
+        }
+    for (int k = 1; k < 3; ++k) {
+      const float lo = root_lo_[k];
+      root_lo_[k] = -root_hi_[k];
+      root_hi_[k] = -lo;
+    }
+  }
+
   // Visits leaves nearest-first while their box is within `bound()` (a squared distance) of p;
   // leaf(slot) tests primitive order[slot] and may lower the bound. Boxes at exactly the bound are
   // visited so that ties can be broken by primitive id.
@@ -476,6 +493,17 @@ class TriangleTree {
 
   int num_faces() const { return static_cast<int>(triangles_.size()); }
   bool empty() const { return triangles_.empty(); }
+
+  // The tree of the same faces turned half a turn about x, (x, y, z) → (x, −y, −z), without a
+  // rebuild: the same as TriangleTree of the turned vertices (a proper rotation keeps each face's
+  // orientation, and the negations are exact).
+  TriangleTree half_turned_about_x() const {
+    TriangleTree out = *this;
+    out.bvh_.turn_half_about_x();
+    for (TriangleQueryData& t : out.triangles_)
+      for (Eigen::Vector3d* v : {&t.a, &t.e1, &t.e2, &t.du, &t.dv}) v->tail<2>() *= -1;
+    return out;
+  }
 
   // The point of the surface nearest to p (ties: lowest face id). Empty tree: primitive = -1 and
   // infinite squared_distance.
