@@ -381,6 +381,42 @@ TEST_CASE("arap bends a bar whose end is moved, keeping edge lengths, with non-i
   CHECK(mean_change < 0.5 * linear_mean);
 }
 
+TEST_CASE("arap counts the cells it fits once (hard vertex, hard neighbours) in every energy it reports") {
+  // Rings 0–11 and 19–30 of a bar hard, the top ones bent a quarter turn and widened by 20 %: most
+  // cells lie wholly inside the hard rings, and the widened ones hold energy of their own.
+  Mesh bar = tube(31, 16, 6.0, 0.3);
+  std::vector<int> hard;
+  for (int ring = 0; ring < 31; ++ring)
+    if (ring < 12 || ring > 18)
+      for (int v : ring_vertices(ring, 16)) hard.push_back(v);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  Eigen::MatrixXd positions = rows(bar.V, hard);
+  for (Eigen::Index k = 0; k < positions.rows(); ++k)
+    if (positions(k, 2) > 3.0) {
+      Eigen::Vector3d p = positions.row(k).transpose() - Eigen::Vector3d(0, 0, 3.0);
+      p.head<2>() *= 1.2;
+      positions.row(k) = (Eigen::Vector3d(0, 0, 3.0) + R * p).transpose();
+    }
+  auto solver = ArapSolver::precompute(bar.V, bar.F, {hard, {}, {}});
+  REQUIRE(solver);
+  const auto result = solver->solve(positions, bar.V);
+  REQUIRE(result);
+  const auto& history = result->energy_history;
+  for (size_t k = 1; k < history.size(); ++k) CHECK(history[k] <= history[k - 1] * (1 + 1e-12));
+  // Every cell fitted afresh from the identity: the same energy as the solve reported.
+  const double fresh = solver->deformation_energy(result->V);
+  CHECK(std::abs(result->energy - fresh) <= 1e-9 * fresh);
+  // Much of it sits in the widened rings' cells, which no solve can relax: bent alone, the bar's
+  // energy is about half (0.0075 against 0.0158).
+  Eigen::MatrixXd bent = rows(bar.V, hard);
+  for (Eigen::Index k = 0; k < bent.rows(); ++k)
+    if (bent(k, 2) > 3.0) bent.row(k) = (Eigen::Vector3d(0, 0, 3.0) + R * (bent.row(k).transpose() - Eigen::Vector3d(0, 0, 3.0))).transpose();
+  const auto bent_only = solver->solve(bent, bar.V);
+  REQUIRE(bent_only);
+  CHECK(std::abs(bent_only->energy - solver->deformation_energy(bent_only->V)) <= 1e-9 * bent_only->energy);
+  CHECK(result->energy > 1.5 * bent_only->energy);
+}
+
 TEST_CASE("stiff soft constraints reproduce the hard-constrained result and weak ones deform less") {
   const BentBar bar;
   ArapOptions options;

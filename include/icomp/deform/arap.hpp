@@ -161,7 +161,13 @@ class ArapSolver {
       result.rotations[prescribed.vertices[c]] = prescribed.rotations[c];
     }
     RowMatrix rhs(num_free_, 3);
-    double energy = local_step(X, soft_rows, result.rotations, &rhs, true, &fixed_rotation);
+    // A cell whose vertex and neighbours are all hard keeps its shape during the solve and feeds no
+    // free vertex's right-hand side: its rotation and energy are fitted once (C1 continuity frees
+    // only a band around the seams, so most cells are such).
+    const std::vector<int>* cells = frozen_cells_.empty() ? nullptr : &active_cells_;
+    const double frozen_energy =
+        cells ? local_step(X, soft_rows, result.rotations, nullptr, true, &fixed_rotation, &frozen_cells_) : 0.0;
+    double energy = frozen_energy + local_step(X, soft_rows, result.rotations, &rhs, true, &fixed_rotation, cells);
     result.energy_history.push_back(energy);
     // With every vertex hard there is nothing to solve for.
     result.converged = energy <= stopping.absolute_energy_tolerance || num_free_ == 0;
@@ -182,7 +188,7 @@ class ArapSolver {
         if (free_index_[i] >= 0) X.row(i) = x_free.row(free_index_[i]);
       ++result.iterations;
       const double previous = energy;
-      energy = local_step(X, soft_rows, result.rotations, &rhs, true, &fixed_rotation);
+      energy = frozen_energy + local_step(X, soft_rows, result.rotations, &rhs, true, &fixed_rotation, cells);
       if (accelerate && result.iterations < stopping.max_iterations &&
           !(previous - energy <= stopping.relative_energy_tolerance * previous)) {
         const std::optional<Eigen::VectorXd> mixed =
@@ -190,7 +196,8 @@ class ArapSolver {
         if (mixed) {
           RowMatrix Y = Eigen::Map<const RowMatrix>(mixed->data(), n, 3);
           mixed_rotations = result.rotations;
-          const double mixed_energy = local_step(Y, soft_rows, mixed_rotations, &mixed_rhs, true, &fixed_rotation);
+          const double mixed_energy =
+              frozen_energy + local_step(Y, soft_rows, mixed_rotations, &mixed_rhs, true, &fixed_rotation, cells);
           if (mixed_energy < energy) {
             X = std::move(Y);
             result.rotations.swap(mixed_rotations);
@@ -321,6 +328,14 @@ class ArapSolver {
     num_free_ = 0;
     for (int i = 0; i < n; ++i)
       if (!is_hard_[i] && start_[i] < start_[i + 1]) free_index_[i] = num_free_++;
+    active_cells_.clear();
+    frozen_cells_.clear();
+    for (int i = 0; i < n; ++i) {
+      if (start_[i] == start_[i + 1]) continue;
+      bool moves = free_index_[i] >= 0;
+      for (int k = start_[i]; k < start_[i + 1] && !moves; ++k) moves = free_index_[neighbor_[k]] >= 0;
+      (moves ? active_cells_ : frozen_cells_).push_back(i);
+    }
     std::vector<Eigen::Triplet<double>> triplets;
     triplets.reserve(static_cast<size_t>(neighbor_.size()) + num_free_);
     std::vector<double> diagonal(n, 0.0);
@@ -377,10 +392,13 @@ class ArapSolver {
   // Fits every R_i to X (the local step) and returns the normalized energy E(X, R). When rhs is
   // given it also fills the free rows of the next global step's right-hand side
   //   b_i = Σ_j w_ij (W_i R_i + W_j R_j)(p_i − p_j).
+  // With `cells`, only those cells (and their share of E) are visited.
   double local_step(const RowMatrix& X, const RowMatrix& soft_rows, std::vector<Eigen::Matrix3d>& R,
-                    RowMatrix* rhs, bool with_soft = true, const std::vector<char>* fixed_rotation = nullptr) const {
-    const int n = num_vertices();
-    for (int i = 0; i < n; ++i) {
+                    RowMatrix* rhs, bool with_soft = true, const std::vector<char>* fixed_rotation = nullptr,
+                    const std::vector<int>* cells = nullptr) const {
+    const int count = cells ? static_cast<int>(cells->size()) : num_vertices();
+    for (int c = 0; c < count; ++c) {
+      const int i = cells ? (*cells)[c] : c;
       if (start_[i] == start_[i + 1] || (fixed_rotation && (*fixed_rotation)[i])) continue;
       Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
       const Eigen::Vector3d xi = X.row(i).transpose();
@@ -391,7 +409,8 @@ class ArapSolver {
       R[i] = closest_rotation_near(S, R[i]);  // R holds the previous step's rotations
     }
     double energy = 0;
-    for (int i = 0; i < n; ++i) {
+    for (int c = 0; c < count; ++c) {
+      const int i = cells ? (*cells)[c] : c;
       const int row = free_index_[i];
       const Eigen::Vector3d xi = X.row(i).transpose();
       Eigen::Vector3d b = Eigen::Vector3d::Zero();
@@ -419,6 +438,7 @@ class ArapSolver {
   std::vector<char> is_hard_;
   std::vector<int> free_index_;
   int num_free_ = 0;
+  std::vector<int> active_cells_, frozen_cells_;  // cells with a free vertex among them and their neighbours; the rest
   std::vector<double> soft_beta_;
   std::shared_ptr<const Factorization> factor_;
 };
