@@ -163,7 +163,7 @@ class ArapSolver {
     RowMatrix rhs(num_free_, 3);
     // A cell whose vertex and neighbours are all hard keeps its shape during the solve and feeds no
     // free vertex's right-hand side: its rotation and energy are fitted once (C1 continuity frees
-    // only a band around the seams, so most cells are such).
+    // only a band around the seams).
     const std::vector<int>* cells = frozen_cells_.empty() ? nullptr : &active_cells_;
     const double frozen_energy =
         cells ? local_step(X, soft_rows, result.rotations, nullptr, true, &fixed_rotation, &frozen_cells_) : 0.0;
