@@ -585,7 +585,7 @@ TEST_CASE("manifest vertex weights: a weight file or region rules per mesh, top-
       {"mesh": "b.off", "vertex_weights": "b_weights.txt"},
       {"mesh": "c.off", "region_weights": {"head": 2, "tail": 0}}],
     "region_weights": {"head": 20, "ear": 1.5}})", "w.json");
-  REQUIRE_MESSAGE(m.has_value(), m.error().message);
+  REQUIRE_MESSAGE(m.has_value(), icomp_test::error_text(m));
   REQUIRE(m->meshes.size() == 3);
   CHECK(m->meshes[0].vertex_weights.empty());
   CHECK(m->meshes[0].region_weights.empty());
@@ -673,7 +673,7 @@ TEST_CASE("region rules: every vertex takes the largest weight of its faces, 1 w
 
 TEST_CASE("a weight file: one number per vertex, blanks, line ends and # comments") {
   const Expected<Eigen::VectorXd> W = parse_vertex_weights("# painted\n1 2.5\n\n0 # the tip\n1e1\r\n", "w.txt", "m.off", 4);
-  REQUIRE_MESSAGE(W.has_value(), W.error().message);
+  REQUIRE_MESSAGE(W.has_value(), icomp_test::error_text(W));
   CHECK(*W == Eigen::Vector4d(1, 2.5, 0, 10));
   const std::string path = output_dir() + "/vertex_weights_read.txt";
   REQUIRE(write_file(path, "3\n4\n").has_value());

@@ -110,7 +110,7 @@ Kit2 make_kit() {
   t1.mesh.V = apply(motion, t1.mesh.V);
   for (Tube* t : {&t0, &t1}) {
     auto parts = partition_mesh(t->mesh, t->face_slot, {{"torso|head", 0, 1, t->loop}});
-    REQUIRE_MESSAGE(parts.has_value(), parts.error().message);
+    REQUIRE_MESSAGE(parts.has_value(), icomp_test::error_text(parts));
     for (Component& c : *parts) kit.parts.push_back(std::move(c));
   }
   kit.frames = {to_ring, to_ring, motion * to_ring, motion * to_ring};
@@ -137,7 +137,7 @@ bool point_inside(const TriangleTree& tree, const Eigen::Vector3d& p) {
 TEST_CASE("partition splits a tube along its ring into two components bounded by exactly that loop") {
   Tube t = make_tube({-10, -5, 0, 5, 10}, {0.8, 1, 1, 1, 0.8}, 2, "tube");
   auto parts = partition_mesh(t.mesh, t.face_slot, {{"a|b", 0, 1, t.loop}});
-  REQUIRE_MESSAGE(parts.has_value(), parts.error().message);
+  REQUIRE_MESSAGE(parts.has_value(), icomp_test::error_text(parts));
   REQUIRE(parts->size() == 2);
   int faces = 0;
   for (const Component& c : *parts) {
@@ -197,7 +197,7 @@ TEST_CASE("triangulated domain with a hole and interior points covers exactly th
   std::vector<int> outer(n), h{n, n + 1, n + 2};
   for (int i = 0; i < n; ++i) outer[i] = i;
   auto T = triangulate_domain(P, outer, {h}, steiner, "test domain");
-  REQUIRE_MESSAGE(T.has_value(), T.error().message);
+  REQUIRE_MESSAGE(T.has_value(), icomp_test::error_text(T));
   double area = 0;
   double min_area = INFINITY;
   std::map<std::pair<int, int>, int> directed;
@@ -274,7 +274,7 @@ TEST_CASE("rbf cap fits the loop and is pushed below an obstacle by the interior
   REQUIRE(rise > 0.15 - 0.1);  // the obstacle matters
 
   auto cap = fit_cap(loop, {}, {&tree}, samples, options, "saddle");
-  REQUIRE_MESSAGE(cap.has_value(), cap.error().message);
+  REQUIRE_MESSAGE(cap.has_value(), icomp_test::error_text(cap));
   CHECK(cap->constrained);
   CHECK(cap->active_bounds > 0);
   double worst = -INFINITY;
@@ -314,7 +314,7 @@ TEST_CASE("a surface of slot_a's side that rises above the frame's plane pushes 
   REQUIRE(free_cap.has_value());
   REQUIRE(over(*free_cap) < -0.1);  // unconstrained, the cap passes through the plate
   auto cap = fit_cap(loop, {&tree}, {}, samples, options, "saddle");
-  REQUIRE_MESSAGE(cap.has_value(), cap.error().message);
+  REQUIRE_MESSAGE(cap.has_value(), icomp_test::error_text(cap));
   CHECK(cap->constrained);
   CHECK(over(*cap) > -1e-6);  // above the plate by the margin at every sample over it
   CHECK(over(*cap) < 1e-3);   // and touching that bound (the optimum is pushed, not free)
@@ -330,7 +330,7 @@ TEST_CASE("sealed tube components are closed oriented genus-0 solids with matchi
   const BorderInput in = border_input(kit);
   ComponentsOptions options;
   auto sealed = seal_border(in, options);
-  REQUIRE_MESSAGE(sealed.has_value(), sealed.error().message);
+  REQUIRE_MESSAGE(sealed.has_value(), icomp_test::error_text(sealed));
   REQUIRE(sealed->has_connector);
   CHECK(sealed->male_slot == 1);
   const Connector& c = sealed->connector;
@@ -343,7 +343,7 @@ TEST_CASE("sealed tube components are closed oriented genus-0 solids with matchi
   for (size_t k = 0; k < kit.parts.size(); ++k) {
     CHECK(sealed->patches[k].role == (kit.parts[k].slot == 1 ? "male" : "female"));
     auto m = close_component(kit.parts[k].mesh, {&sealed->patches[k]});
-    REQUIRE_MESSAGE(m.has_value(), m.error().message);
+    REQUIRE_MESSAGE(m.has_value(), icomp_test::error_text(m));
     const WatertightReport r = check_watertight(*m);
     CHECK(r.ok());
     CHECK(r.genus == 0);
@@ -441,10 +441,10 @@ TEST_CASE("a prepared border turned to its other side seals as if prepared there
   const BorderInput in = border_input(kit), exchanged = with_sides_exchanged(in);
   ComponentsOptions options;
   auto prepared = prepare_border_sealing(in, options);
-  REQUIRE_MESSAGE(prepared.has_value(), prepared.error().message);
+  REQUIRE_MESSAGE(prepared.has_value(), icomp_test::error_text(prepared));
   const BorderSealing turned = with_sides_exchanged(*prepared);
   auto fresh = prepare_border_sealing(exchanged, options);
-  REQUIRE_MESSAGE(fresh.has_value(), fresh.error().message);
+  REQUIRE_MESSAGE(fresh.has_value(), icomp_test::error_text(fresh));
   // The turned preparation is the exchanged border's own in everything but the fit: the same loops
   // and surfaces (distances from the fresh trees' loops to the turned trees are zero), and a cap
   // that is the same surface seen from below, h'(x, y) = −h(x, −y).
@@ -469,13 +469,13 @@ TEST_CASE("a prepared border turned to its other side seals as if prepared there
   CHECK(turned.cap_crossings == fresh->cap_crossings);
 
   auto sealed = seal_border(exchanged, turned, options);
-  REQUIRE_MESSAGE(sealed.has_value(), sealed.error().message);
+  REQUIRE_MESSAGE(sealed.has_value(), icomp_test::error_text(sealed));
   REQUIRE(sealed->has_connector);
   CHECK(sealed->male_slot == in.slot_a);
   for (size_t k = 0; k < kit.parts.size(); ++k) {
     CHECK(sealed->patches[k].role == (kit.parts[k].slot == in.slot_a ? "male" : "female"));
     auto m = close_component(kit.parts[k].mesh, {&sealed->patches[k]});
-    REQUIRE_MESSAGE(m.has_value(), m.error().message);
+    REQUIRE_MESSAGE(m.has_value(), icomp_test::error_text(m));
     const WatertightReport r = check_watertight(*m);
     CHECK(r.ok());
     CHECK(r.genus == 0);
@@ -500,7 +500,7 @@ TEST_CASE("a loop that turns around a single face still seals into closed manifo
   REQUIRE(at != t0.loop.end());
   t0.loop.insert(at, a);
   auto parts = partition_mesh(t0.mesh, t0.face_slot, {{"torso|head", 0, 1, t0.loop}});
-  REQUIRE_MESSAGE(parts.has_value(), parts.error().message);
+  REQUIRE_MESSAGE(parts.has_value(), icomp_test::error_text(parts));
   // The chord c–d is an edge of slot 1's part.
   const Component& upper = (*parts)[1];
   bool chord = false;
@@ -522,11 +522,11 @@ TEST_CASE("a loop that turns around a single face still seals into closed manifo
     ComponentsOptions options;
     options.add_connectors = connectors;
     auto sealed = seal_border(in, options);
-    REQUIRE_MESSAGE(sealed.has_value(), sealed.error().message);
+    REQUIRE_MESSAGE(sealed.has_value(), icomp_test::error_text(sealed));
     for (size_t k = 0; k < kit.parts.size(); ++k) {
       INFO("component " << k << (connectors ? " with" : " without") << " connector");
       auto m = close_component(kit.parts[k].mesh, {&sealed->patches[k]});
-      REQUIRE_MESSAGE(m.has_value(), m.error().message);
+      REQUIRE_MESSAGE(m.has_value(), icomp_test::error_text(m));
       const WatertightReport w = check_watertight(*m);
       CHECK(w.ok());
       CHECK(w.genus == 0);
@@ -540,11 +540,11 @@ TEST_CASE("press fit: a negative clearance makes the prism wall sink into the so
   ComponentsOptions options;
   options.connector.clearance = -0.1;
   auto sealed = seal_border(border_input(kit), options);
-  REQUIRE_MESSAGE(sealed.has_value(), sealed.error().message);
+  REQUIRE_MESSAGE(sealed.has_value(), icomp_test::error_text(sealed));
   auto female = close_component(kit.parts[0].mesh, {&sealed->patches[0]});
-  REQUIRE_MESSAGE(female.has_value(), female.error().message);
+  REQUIRE_MESSAGE(female.has_value(), icomp_test::error_text(female));
   auto male = close_component(kit.parts[1].mesh, {&sealed->patches[1]});
-  REQUIRE_MESSAGE(male.has_value(), male.error().message);
+  REQUIRE_MESSAGE(male.has_value(), icomp_test::error_text(male));
   const Connector& c = sealed->connector;
   const TriangleTree tree(apply(kit.frames[0].inverse(), female->V), female->F);  // border frame
   const double z = c.z_top + c.bevel + 0.5;
@@ -570,8 +570,9 @@ TEST_CASE("bad connector parameters and a connector larger than the cap give err
   auto fails_with = [&](ComponentsOptions o, const char* phrase) {
     auto sealed = seal_border(in, o);
     REQUIRE_FALSE(sealed.has_value());
-    CHECK(sealed.error().message.find("'torso|head'") != std::string::npos);
-    CHECK_MESSAGE(sealed.error().message.find(phrase) != std::string::npos, sealed.error().message);
+    const std::string message = icomp_test::error_text(sealed);
+    CHECK(message.find("'torso|head'") != std::string::npos);
+    CHECK_MESSAGE(message.find(phrase) != std::string::npos, message);
   };
   ComponentsOptions o;
   o.connector.size = 40;

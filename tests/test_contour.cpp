@@ -365,7 +365,7 @@ TEST_CASE("cut along a tilted plane section: the loop is as long as the section,
   REQUIRE(snapped);
   const double snapped_length = closed_polyline_length(positions_of(tube.mesh.V, snapped->loop));
   auto cut = cut_along_contour(tube.mesh, topo, c, tube.side, 0.15, "tube");
-  REQUIRE_MESSAGE(cut, cut.error().message);
+  REQUIRE_MESSAGE(cut, icomp_test::error_text(cut));
   Mesh mesh = tube.mesh;
   Eigen::VectorXi side = cut->side;
   Eigen::VectorXd no_weights;
@@ -705,7 +705,7 @@ TEST_CASE("on Bust, a border loop that runs around pockets of the other side giv
         side(f) = slot == border.slot_a ? 0 : slot == border.slot_b ? 1 : -1;
       }
       auto c = contour_from_loop(mesh, topo, side, border.loops[m], mesh.name);
-      REQUIRE_MESSAGE(c, border.name << " on " << mesh.name << ": " << c.error().message);
+      REQUIRE_MESSAGE(c, border.name << " on " << mesh.name << ": " << icomp_test::error_text(c));
       CHECK(check_contour(mesh, topo, *c, all_zone(mesh)));
       // It still traces the loop: every contour point is a loop vertex.
       const std::set<int> on_loop(border.loops[m].begin(), border.loops[m].end());

@@ -11,6 +11,7 @@
 #include "icomp/loops/loop_correspondence.hpp"
 #include "icomp/loops/loop_ears.hpp"
 #include "icomp/loops/loop_refinement.hpp"
+#include "test_support.hpp"
 
 using namespace icomp;
 
@@ -351,7 +352,7 @@ TEST_CASE("loop refinement puts every common-loop vertex on the loop and keeps t
   }
   Eigen::VectorXd weights = Eigen::VectorXd::LinSpaced(nv, 1.0, 2.0);
   auto added = refine_loop_at_common_vertices(mesh, face_slot, weights, binding, K);
-  REQUIRE_MESSAGE(added, added.error().message);
+  REQUIRE_MESSAGE(added, icomp_test::error_text(added));
   // Per two loop edges (5 common-loop vertices at t = 0.3, 0.7 | 0.1, 0.5, 0.9 along the edges)
   // three are inserted and two, within a quarter edge of an end, move that end onto themselves.
   const int moved = 8;

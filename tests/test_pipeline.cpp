@@ -143,7 +143,7 @@ TEST_CASE("example kit: mating components of different creatures meet on the com
   for (std::uint64_t seed = 1; seed <= 3; ++seed) {
     const Pick pick = random_pick(kit, seed);
     auto placed = place_components(kit, pick);
-    REQUIRE_MESSAGE(placed.has_value(), placed.error().message);
+    REQUIRE_MESSAGE(placed.has_value(), icomp_test::error_text(placed));
     std::map<std::string, Placement> by_slot;
     for (const Placement& p : *placed) by_slot[kit.components[p.component].slot] = p;
     for (const KitBorder& b : kit.borders) {
@@ -279,7 +279,7 @@ TEST_CASE("a manifest region rule giving one mesh's tail the weight 20 (§7.3) k
     entries += std::string(entries.empty() ? "" : ", ") + "{\"mesh\": \"" + meshes[m].name + ".off\"" +
                (static_cast<int>(m) == painted ? ", \"region_weights\": {\"tail\": 20}" : "") + "}";
   const Expected<Manifest> manifest = parse_manifest("{\"meshes\": [" + entries + "]}", "collection.json");
-  REQUIRE_MESSAGE(manifest.has_value(), manifest.error().message);
+  REQUIRE_MESSAGE(manifest.has_value(), icomp_test::error_text(manifest));
   BuildOptions options;
   options.build_components = false;  // the deformation is all this compares
   // Per mesh, the mean ARAP distortion (the heat map's per-vertex cell energy) of its tail's
@@ -288,7 +288,7 @@ TEST_CASE("a manifest region rule giving one mesh's tail the weight 20 (§7.3) k
     const Collection c = *build_collection(meshes, co);
     REQUIRE(c.buildable());
     const Expected<KitBuild> built = build_kit(c, options);
-    REQUIRE_MESSAGE(built.has_value(), built.error().message);
+    REQUIRE_MESSAGE(built.has_value(), icomp_test::error_text(built));
     std::vector<double> mean(c.meshes.size(), 0.0);
     for (size_t m = 0; m < c.meshes.size(); ++m) {
       const Mesh& rest = c.meshes[m];

@@ -7,6 +7,8 @@
 #include <string>
 #include <sys/stat.h>
 
+#include "icomp/core/error.hpp"
+
 namespace icomp_test {
 
 inline std::string shared_data_dir() { return ICOMP_SHARED_DATA_DIR; }
@@ -23,6 +25,13 @@ inline bool have_shared_data() {
   if (path_exists(shared_data_dir() + "/lpsb")) return true;
   MESSAGE("skipped: no ../shared/data");
   return false;
+}
+
+// The message of a failed result, "" for a value: for REQUIRE_MESSAGE(r, error_text(r)), whose
+// message doctest also builds when the check passes (with -s), where r.error() is no Error.
+template <class T>
+std::string error_text(const icomp::Expected<T>& result) {
+  return result ? std::string() : result.error().message;
 }
 
 }  // namespace icomp_test
