@@ -128,6 +128,17 @@ BorderInput border_input(const Kit2& kit) {
   return in;
 }
 
+// The part closed by its cap patch must be a closed oriented genus-0 solid of positive volume.
+void check_closed_solid(const Mesh& open, const CapPatch& patch) {
+  auto m = close_component(open, {&patch});
+  REQUIRE_MESSAGE(m.has_value(), icomp_test::error_text(m));
+  if (!m) return;
+  const WatertightReport r = check_watertight(*m);
+  CHECK(r.ok());
+  CHECK(r.genus == 0);
+  CHECK(r.volume > 0);
+}
+
 bool point_inside(const TriangleTree& tree, const Eigen::Vector3d& p) {
   return tree.all_hits(p, Eigen::Vector3d(0.31, 0.57, 0.76)).size() % 2 == 1;
 }
@@ -474,12 +485,7 @@ TEST_CASE("a prepared border turned to its other side seals as if prepared there
   CHECK(sealed->male_slot == in.slot_a);
   for (size_t k = 0; k < kit.parts.size(); ++k) {
     CHECK(sealed->patches[k].role == (kit.parts[k].slot == in.slot_a ? "male" : "female"));
-    auto m = close_component(kit.parts[k].mesh, {&sealed->patches[k]});
-    REQUIRE_MESSAGE(m.has_value(), icomp_test::error_text(m));
-    const WatertightReport r = check_watertight(*m);
-    CHECK(r.ok());
-    CHECK(r.genus == 0);
-    CHECK(r.volume > 0);
+    check_closed_solid(kit.parts[k].mesh, sealed->patches[k]);
   }
 }
 
@@ -525,12 +531,7 @@ TEST_CASE("a loop that turns around a single face still seals into closed manifo
     REQUIRE_MESSAGE(sealed.has_value(), icomp_test::error_text(sealed));
     for (size_t k = 0; k < kit.parts.size(); ++k) {
       INFO("component " << k << (connectors ? " with" : " without") << " connector");
-      auto m = close_component(kit.parts[k].mesh, {&sealed->patches[k]});
-      REQUIRE_MESSAGE(m.has_value(), icomp_test::error_text(m));
-      const WatertightReport w = check_watertight(*m);
-      CHECK(w.ok());
-      CHECK(w.genus == 0);
-      CHECK(w.volume > 0);
+      check_closed_solid(kit.parts[k].mesh, sealed->patches[k]);
     }
   }
 }
