@@ -1,6 +1,7 @@
-# One doctest executable per tests/test_<area>.cpp (a stage folder each), sharing one main.
+# One doctest executable per tests/test_<area>.cpp (a stage folder each), sharing one main and
+# one compiled tinygltf.
 # Natively ctest runs them directly; with Emscripten through node (CMAKE_CROSSCOMPILING_EMULATOR).
-add_library(icomp_test_main OBJECT main.cpp)
+add_library(icomp_test_main OBJECT main.cpp gltf_implementation.cpp)
 target_link_libraries(icomp_test_main PUBLIC icomp::icomp doctest::doctest icomp_build_flags)
 target_compile_definitions(icomp_test_main PRIVATE DOCTEST_CONFIG_COLORS_NONE)
 
@@ -24,8 +25,11 @@ foreach(src IN LISTS ICOMP_TEST_SOURCES)
     # .cjs: the repository's package.json says "type": "module", under which node would refuse
     # emscripten's CommonJS loader (__dirname is not defined).
     set_target_properties(${target} PROPERTIES SUFFIX ".cjs")
+    # -O1 at link (after the build type's -O3, so it wins) skips binaryen's whole-module passes:
+    # the pipeline suite links in 1.5 s instead of 16 s and runs as fast (10.9 s either way);
+    # the code is already optimized per object at -O3.
     target_link_options(${target} PRIVATE -sALLOW_MEMORY_GROWTH=1 -sENVIRONMENT=node
-      -sWASM_ASYNC_COMPILATION=0 -sNODERAWFS=1 -sEXIT_RUNTIME=1 -sTOTAL_STACK=8MB)
+      -sWASM_ASYNC_COMPILATION=0 -sNODERAWFS=1 -sEXIT_RUNTIME=1 -sTOTAL_STACK=8MB -O1)
   endif()
   add_test(NAME ${area} COMMAND ${target})
   set_tests_properties(${area} PROPERTIES TIMEOUT 900)

@@ -1,6 +1,5 @@
 // Collections (§3): the built-in example creatures, label instances, alignment, slots, semantic
 // borders as individual edge loops, manifests and folders, and the problems bad input reports.
-#define ICOMP_GLTF_IMPLEMENTATION  // this test reads meshes through io/mesh_io.hpp
 #include <doctest/doctest.h>
 
 #include <sys/stat.h>

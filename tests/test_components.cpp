@@ -1,5 +1,4 @@
 // Components (§6): partition, RBF caps, connectors, watertightness, print scale, 3MF export.
-#define ICOMP_GLTF_IMPLEMENTATION
 #include <doctest/doctest.h>
 
 #include <Eigen/Geometry>

@@ -13,7 +13,6 @@
 #include <vector>
 
 #include "icomp/core/topology.hpp"
-#define ICOMP_GLTF_IMPLEMENTATION  // this test is the one TU compiling tinygltf
 #include "icomp/io/mesh_io.hpp"
 #include "test_support.hpp"
 
