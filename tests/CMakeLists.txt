@@ -71,10 +71,16 @@ endif()
 # The icomp command on the built-in example (natively).
 if(TARGET icomp_cli AND NOT EMSCRIPTEN)
   set(_cli_work "${ICOMP_TEST_OUTPUT_DIR}/cli")
-  foreach(case example eval usage build deterministic validate assemble fourleg eval_fourleg lpsb)
+  foreach(case example eval usage build deterministic validate assemble)
     add_test(NAME cli.${case} COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh" ${case}
       $<TARGET_FILE:icomp_cli> "${_cli_work}" "${PROJECT_SOURCE_DIR}")
     set_tests_properties(cli.${case} PROPERTIES TIMEOUT 900 RESOURCE_LOCK cli_work)
+  endforeach()
+  # The cases on ../shared/data share nothing with the others: a work folder each, run alongside.
+  foreach(case fourleg eval_fourleg lpsb)
+    add_test(NAME cli.${case} COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh" ${case}
+      $<TARGET_FILE:icomp_cli> "${_cli_work}/${case}" "${PROJECT_SOURCE_DIR}")
+    set_tests_properties(cli.${case} PROPERTIES TIMEOUT 900)
   endforeach()
   # example → build → (deterministic, validate, assemble); usage and eval need the example only.
   set_tests_properties(cli.example PROPERTIES FIXTURES_SETUP cli_example)
