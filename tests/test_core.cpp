@@ -62,6 +62,18 @@ TEST_CASE("Expected carries a value or an error and ICOMP_TRY_ASSIGN propagates 
   CHECK(bad.error().with_context("a.off").message == "a.off: not positive: -1");
 }
 
+#ifdef NDEBUG  // with assert on, reading the error of a value stops the program
+TEST_CASE("the error of a value is a fixed placeholder, not the value's storage read as an Error") {
+  // A test expecting a failure checks the message; when the call succeeds instead, the check
+  // must fail on a readable message, not crash on garbage.
+  const Expected<std::string> value = std::string(64, 'x');
+  CHECK(value.error().message == "(no error: the result holds a value)");
+  CHECK(value.error().message.find("not positive") == std::string::npos);
+  const Status success;
+  CHECK(success.error().message == "(no error: the result holds a value)");
+}
+#endif
+
 TEST_CASE("validate_mesh names the mesh and the offending face or vertex") {
   Mesh m = tetrahedron();
   CHECK(validate_mesh(m));

@@ -28,7 +28,7 @@ inline bool have_shared_data() {
 }
 
 // The message of a failed result, "" for a value: for REQUIRE_MESSAGE(r, error_text(r)), whose
-// message doctest also builds when the check passes (with -s), where r.error() is no Error.
+// message doctest also builds when the check passes (with -s).
 template <class T>
 std::string error_text(const icomp::Expected<T>& result) {
   return result ? std::string() : result.error().message;

@@ -1,6 +1,7 @@
 // Errors as values: every fallible core function returns Expected<T>, a value or an Error whose
 // message names the input (file, mesh, label, face, border). The core builds with -fno-exceptions,
-// so nothing here throws; misuse (reading the value of an error) is caught by assert.
+// so nothing here throws; misuse (reading the value of an error, or the error of a value) is caught
+// by assert.
 #pragma once
 
 #include <cassert>
@@ -43,6 +44,14 @@ struct Error {
 
 inline Error make_error(ErrorCode code, std::string message) { return {code, std::move(message)}; }
 
+// What Expected::error() gives for a value where assert is compiled out (NDEBUG): a fixed error
+// instead of whatever the value's storage holds, so that a check that reads error() of a result it
+// expected to fail fails, rather than reading garbage.
+inline const Error& error_of_a_value() {
+  static const Error none{ErrorCode::InvalidArgument, "(no error: the result holds a value)"};
+  return none;
+}
+
 template <class T>
 class [[nodiscard]] Expected {
  public:
@@ -78,7 +87,10 @@ class [[nodiscard]] Expected {
   T* operator->() { return &value(); }
   const T* operator->() const { return &value(); }
 
-  const Error& error() const { assert(!ok_ && "Expected::error() on a value"); return error_; }
+  const Error& error() const {
+    assert(!ok_ && "Expected::error() on a value");
+    return ok_ ? error_of_a_value() : error_;
+  }
 
  private:
   void destroy() {
@@ -100,7 +112,10 @@ class [[nodiscard]] Expected<void> {
   Expected(Error error) : ok_(false), error_(std::move(error)) {}
   bool has_value() const { return ok_; }
   explicit operator bool() const { return ok_; }
-  const Error& error() const { assert(!ok_); return error_; }
+  const Error& error() const {
+    assert(!ok_ && "Status::error() on success");
+    return ok_ ? error_of_a_value() : error_;
+  }
 
  private:
   bool ok_ = true;
