@@ -51,14 +51,15 @@ endif()
 if(ICOMP_BUILD_CLI AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/native_cli/CMakeLists.txt)
   add_subdirectory(native_cli)
 endif()
+# The bindings before the tests: the module is one of the longest compiles, started first.
+if(ICOMP_BUILD_WASM AND EMSCRIPTEN AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/wasm/CMakeLists.txt)
+  add_subdirectory(wasm)
+endif()
 if(ICOMP_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 if(ICOMP_BUILD_BENCH AND NOT EMSCRIPTEN AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
-endif()
-if(ICOMP_BUILD_WASM AND EMSCRIPTEN AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/wasm/CMakeLists.txt)
-  add_subdirectory(wasm)
 endif()
 
 # Install: headers plus an icompConfig.cmake so downstream projects can find_package(icomp).

@@ -10,6 +10,19 @@ set(ICOMP_TEST_OUTPUT_DIR "${CMAKE_BINARY_DIR}/test-output")
 file(MAKE_DIRECTORY "${ICOMP_TEST_OUTPUT_DIR}")
 
 file(GLOB ICOMP_TEST_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp")
+# The pipeline suite compiles longest (about a quarter of the suites' time): defined first, it is
+# built first, so a parallel build does not end on it alone.
+list(SORT ICOMP_TEST_SOURCES)
+list(FIND ICOMP_TEST_SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/test_pipeline.cpp" _pipeline)
+if(_pipeline GREATER 0)
+  list(REMOVE_AT ICOMP_TEST_SOURCES ${_pipeline})
+  list(PREPEND ICOMP_TEST_SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/test_pipeline.cpp")
+endif()
+# Relative run times (measured): ctest -j starts the costliest first.
+set(ICOMP_TEST_COST_pipeline 100)
+set(ICOMP_TEST_COST_collection 50)
+set(ICOMP_TEST_COST_contour 25)
+set(ICOMP_TEST_COST_deform 25)
 foreach(src IN LISTS ICOMP_TEST_SOURCES)
   get_filename_component(area "${src}" NAME_WE)
   string(REGEX REPLACE "^test_" "" area "${area}")
@@ -33,6 +46,9 @@ foreach(src IN LISTS ICOMP_TEST_SOURCES)
   endif()
   add_test(NAME ${area} COMMAND ${target})
   set_tests_properties(${area} PROPERTIES TIMEOUT 900)
+  if(DEFINED ICOMP_TEST_COST_${area})
+    set_tests_properties(${area} PROPERTIES COST ${ICOMP_TEST_COST_${area}})
+  endif()
 endforeach()
 
 # JavaScript side: the page's library checks (node), and browser tests of the configurator page in
@@ -82,6 +98,8 @@ if(TARGET icomp_cli AND NOT EMSCRIPTEN)
       $<TARGET_FILE:icomp_cli> "${_cli_work}/${case}" "${PROJECT_SOURCE_DIR}")
     set_tests_properties(cli.${case} PROPERTIES TIMEOUT 900)
   endforeach()
+  set_tests_properties(cli.lpsb PROPERTIES COST 200)
+  set_tests_properties(cli.fourleg cli.eval_fourleg PROPERTIES COST 100)
   # example → build → (deterministic, validate, assemble); usage and eval need the example only.
   set_tests_properties(cli.example PROPERTIES FIXTURES_SETUP cli_example)
   set_tests_properties(cli.eval cli.usage cli.build PROPERTIES FIXTURES_REQUIRED cli_example)

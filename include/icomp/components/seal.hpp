@@ -523,7 +523,7 @@ inline BorderSealing with_sides_exchanged(const BorderSealing& prepared) {
   for (size_t k = 0; k < out.loops.size(); ++k) {
     out.loops[k].col(1) *= -1;
     out.loops[k].col(2) *= -1;
-    out.trees[k] = prepared.trees[k].half_turned_about_x();
+    out.trees[k].turn_half_about_x();
   }
   out.samples.col(1) *= -1;
   out.cap = half_turned_about_x(prepared.cap);

@@ -496,13 +496,16 @@ class TriangleTree {
 
   // The tree of the same faces turned half a turn about x, (x, y, z) → (x, −y, −z), without a
   // rebuild: the same as TriangleTree of the turned vertices (a proper rotation keeps each face's
-  // orientation, and the negations are exact).
+  // orientation, and the negations are exact). turn_half_about_x turns this tree in place.
   TriangleTree half_turned_about_x() const {
     TriangleTree out = *this;
-    out.bvh_.turn_half_about_x();
-    for (TriangleQueryData& t : out.triangles_)
-      for (Eigen::Vector3d* v : {&t.a, &t.e1, &t.e2, &t.du, &t.dv}) v->tail<2>() *= -1;
+    out.turn_half_about_x();
     return out;
+  }
+  void turn_half_about_x() {
+    bvh_.turn_half_about_x();
+    for (TriangleQueryData& t : triangles_)
+      for (Eigen::Vector3d* v : {&t.a, &t.e1, &t.e2, &t.du, &t.dv}) v->tail<2>() *= -1;
   }
 
   // The point of the surface nearest to p (ties: lowest face id). Empty tree: primitive = -1 and
