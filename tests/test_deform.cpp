@@ -389,14 +389,20 @@ TEST_CASE("arap counts the cells it fits once (hard vertex, hard neighbours) in 
   for (int ring = 0; ring < 31; ++ring)
     if (ring < 12 || ring > 18)
       for (int v : ring_vertices(ring, 16)) hard.push_back(v);
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  Eigen::MatrixXd positions = rows(bar.V, hard);
-  for (Eigen::Index k = 0; k < positions.rows(); ++k)
-    if (positions(k, 2) > 3.0) {
-      Eigen::Vector3d p = positions.row(k).transpose() - Eigen::Vector3d(0, 0, 3.0);
-      p.head<2>() *= 1.2;
-      positions.row(k) = (Eigen::Vector3d(0, 0, 3.0) + R * p).transpose();
-    }
+  // The hard vertices above the middle turned a quarter turn about the middle, widened by `widen`.
+  auto bent_top = [&](double widen) {
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    const Eigen::Vector3d middle(0, 0, 3.0);
+    Eigen::MatrixXd P = rows(bar.V, hard);
+    for (Eigen::Index k = 0; k < P.rows(); ++k)
+      if (P(k, 2) > middle.z()) {
+        Eigen::Vector3d p = P.row(k).transpose() - middle;
+        p.head<2>() *= widen;
+        P.row(k) = (middle + R * p).transpose();
+      }
+    return P;
+  };
+  const Eigen::MatrixXd positions = bent_top(1.2);
   auto solver = ArapSolver::precompute(bar.V, bar.F, {hard, {}, {}});
   REQUIRE(solver);
   const auto result = solver->solve(positions, bar.V);
@@ -408,10 +414,7 @@ TEST_CASE("arap counts the cells it fits once (hard vertex, hard neighbours) in 
   CHECK(std::abs(result->energy - fresh) <= 1e-9 * fresh);
   // Much of it sits in the widened rings' cells, which no solve can relax: bent alone, the bar's
   // energy is about half (0.0075 against 0.0158).
-  Eigen::MatrixXd bent = rows(bar.V, hard);
-  for (Eigen::Index k = 0; k < bent.rows(); ++k)
-    if (bent(k, 2) > 3.0) bent.row(k) = (Eigen::Vector3d(0, 0, 3.0) + R * (bent.row(k).transpose() - Eigen::Vector3d(0, 0, 3.0))).transpose();
-  const auto bent_only = solver->solve(bent, bar.V);
+  const auto bent_only = solver->solve(bent_top(1.0), bar.V);
   REQUIRE(bent_only);
   CHECK(std::abs(bent_only->energy - solver->deformation_energy(bent_only->V)) <= 1e-9 * bent_only->energy);
   CHECK(result->energy > 1.5 * bent_only->energy);
