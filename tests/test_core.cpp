@@ -1,8 +1,14 @@
 // Mesh core: errors as values, mesh validation, topology, manifold checks.
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <utility>
+#include <vector>
+
 #include "icomp/core/error.hpp"
 #include "icomp/core/mesh.hpp"
+#include "icomp/core/rotation_between.hpp"
 #include "icomp/core/topology.hpp"
 
 using namespace icomp;
@@ -171,4 +177,24 @@ TEST_CASE("manifold check reports non-manifold edges, bow-tie vertices, flips, d
   degenerate.F(1, 2) = 1;
   r = check_manifold(degenerate, build_topology(degenerate));
   CHECK(r.degenerate_faces.size() >= 1);
+}
+
+TEST_CASE("rotation_between takes one direction to the other by the smallest rotation") {
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> cases = {
+      {{1, 0, 0}, {0, 1, 0}},  {{0, 0, 2}, {0, 0, 5}},       {{1, 2, 3}, {-1, -2, -3}},
+      {{0, 0, 1}, {0, 0, -1}}, {{1, 1e-9, 0}, {-1, 0, 1e-9}}, {{0.3, -0.2, 0.9}, {-0.5, 0.7, 0.1}}};
+  for (int i = 0; i < 200; ++i) cases.push_back({Eigen::Vector3d::Random(), Eigen::Vector3d::Random()});
+  for (const auto& [from, to] : cases) {
+    CAPTURE(from.transpose());
+    CAPTURE(to.transpose());
+    const Eigen::Matrix3d R = rotation_between(from, to);
+    const Eigen::Vector3d a = from.normalized(), b = to.normalized();
+    CHECK((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() < 1e-12);
+    CHECK(R.determinant() == doctest::Approx(1).epsilon(1e-12));
+    CHECK((R * a - b).norm() < 1e-9);
+    // Smallest: the turn angle (from the trace) is the angle between the directions.
+    const double turn = std::acos(std::clamp((R.trace() - 1) / 2, -1.0, 1.0));
+    CHECK(turn == doctest::Approx(std::acos(std::clamp(a.dot(b), -1.0, 1.0))).epsilon(1e-6));
+  }
+  CHECK(rotation_between(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX()).isIdentity());
 }

@@ -27,6 +27,7 @@
 #include "icomp/core/error.hpp"
 #include "icomp/core/parallel.hpp"
 #include "icomp/core/progress.hpp"
+#include "icomp/core/rotation_between.hpp"
 #include "icomp/core/topology.hpp"
 #include "icomp/deform/c1_continuity.hpp"
 #include "icomp/deform/joint_refinement.hpp"
@@ -213,7 +214,7 @@ inline void face_cap_plane_to_vector_area(BorderInput& in) {
   // The collection's loops run clockwise seen from +z, so their vector area points along −z.
   const Eigen::Vector3d normal = -area.normalized();
   if (normal.z() <= 0) return;
-  const Eigen::Matrix3d R = Eigen::Quaterniond::FromTwoVectors(normal, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d R = rotation_between(normal, Eigen::Vector3d::UnitZ());
   in.common_loop = (L * R.transpose()).eval();
   Eigen::Matrix4d back = Eigen::Matrix4d::Identity();
   back.topLeftCorner<3, 3>() = R.transpose();

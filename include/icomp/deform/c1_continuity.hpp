@@ -15,6 +15,7 @@
 
 #include "icomp/core/error.hpp"
 #include "icomp/core/mesh.hpp"
+#include "icomp/core/rotation_between.hpp"
 #include "icomp/core/topology.hpp"
 #include "icomp/deform/arap.hpp"
 #include "icomp/deform/joint_refinement.hpp"
@@ -248,7 +249,7 @@ inline Expected<C1Result> c1_continuity(const std::vector<JointMesh>& meshes, co
         for (size_t i = 0; i < bindings[q].vertices.size(); ++i) {
           const int u = bindings[q].vertices[i];
           const Eigen::Vector3d goal = refined.motions[q].R * target(tau[q][i]);
-          const Eigen::Matrix3d turn = Eigen::Quaterniond::FromTwoVectors((n0[i] + n1[i]).normalized(), goal).toRotationMatrix();
+          const Eigen::Matrix3d turn = rotation_between(n0[i] + n1[i], goal);
           prescribed.vertices.push_back(u);
           prescribed.rotations.push_back(turn * current.rotations[u]);
         }
