@@ -184,7 +184,9 @@ TEST_CASE("rotation_between takes one direction to the other by the smallest rot
       {{1, 0, 0}, {0, 1, 0}},  {{0, 0, 2}, {0, 0, 5}},       {{1, 2, 3}, {-1, -2, -3}},
       {{0, 0, 1}, {0, 0, -1}}, {{1, 1e-9, 0}, {-1, 0, 1e-9}}, {{0.3, -0.2, 0.9}, {-0.5, 0.7, 0.1}}};
   for (int i = 0; i < 200; ++i) cases.push_back({Eigen::Vector3d::Random(), Eigen::Vector3d::Random()});
-  for (const auto& [from, to] : cases) {
+  for (const auto& pair : cases) {
+    // Plain variables: clang (C++17) does not let CAPTURE's lambda see structured bindings.
+    const Eigen::Vector3d from = pair.first, to = pair.second;
     CAPTURE(from.transpose());
     CAPTURE(to.transpose());
     const Eigen::Matrix3d R = rotation_between(from, to);
