@@ -442,7 +442,7 @@ inline bool parameters_ordered(const Energy& e, const Eigen::VectorXd& t) {
 // loop's residual moves by −c/M and loop m's by c(1 − 1/M); since Σ_m' r[m'] = 0 the change of
 // E_def is 2⟨r[m], c⟩ + |c|²(M − 1)/M.
 inline double energy_after_loop_change(const Energy& e, const std::vector<Eigen::MatrixXd>& r, double energy,
-                                       const Eigen::VectorXd& t, const Eigen::VectorXd& x, int m) {
+                                       const Eigen::VectorXd& t, const Eigen::VectorXd& x, int m, double lambda) {
   const int K = e.K(), M = e.M();
   Eigen::MatrixXd delta(K, 3);
   for (int k = 0; k < K; ++k) {
@@ -455,7 +455,7 @@ inline double energy_after_loop_change(const Energy& e, const std::vector<Eigen:
     def += 2 * r[m].row(k).dot(c) + c.squaredNorm() * (M - 1.0) / M;
     reg += std::pow(e.increment(x, m, k) - 1.0 / K, 2) - std::pow(e.increment(t, m, k) - 1.0 / K, 2);
   }
-  return energy + e.lambda() * def + (1 - e.lambda()) * reg;
+  return energy + lambda * def + (1 - lambda) * reg;
 }
 
 // One Newton step on loop m's K parameters alone (the others fixed) under the current segments,
@@ -478,7 +478,7 @@ inline bool loop_newton_step(Energy& e, const std::vector<Eigen::MatrixXd>& r, E
     bool ordered = true;
     for (int k = 0; k < K && ordered; ++k) ordered = e.increment(x, m, k) >= epsilon;
     if (!ordered) continue;
-    const double v = energy_after_loop_change(e, r, energy, t, x, m);
+    const double v = energy_after_loop_change(e, r, energy, t, x, m, e.lambda());
     if (v < energy) {
       t = x;
       energy = v;
