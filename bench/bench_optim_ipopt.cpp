@@ -285,7 +285,7 @@ int main(int argc, char** argv) {
     const double seconds =
         icomp_bench::median_seconds([&] { c = *initial_common_loop(instance.loops, instance.options); }, 5);
     report.add("initial_common_loop " + instance.name, size, seconds, 5,
-               {{"rounds", c.rounds}, {"switch_moves", c.switch_moves}, {"iterations", c.iterations}, {"energy", c.energy}, {"E_def", c.E_def},
+               {{"rounds", c.rounds}, {"iterations", c.iterations}, {"energy", c.energy}, {"E_def", c.E_def},
                 {"E_reg", c.E_reg}, {"status", to_string(c.status)}});
   }
   report.add("summary", "", 0, 0,

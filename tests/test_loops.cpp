@@ -4,7 +4,6 @@
 
 #include <array>
 #include <cmath>
-#include <random>
 #include <vector>
 
 #include "icomp/core/topology.hpp"
@@ -244,55 +243,6 @@ TEST_CASE("two-loop common loop is a local minimum: a fine direct search finds n
           }
     }
   CHECK(best >= solver_energy - 1e-9 * solver_energy);
-}
-
-TEST_CASE("a loop's Hessian block equals that block of the whole fixed-segment Hessian") {
-  const std::vector<Eigen::MatrixXd> loops = {blob(9, 0.2, 0.1, 0.1, 0.3), blob(14, 0.1, 0.2, 0.0, -0.2),
-                                              rotate_rows(blob(11, 0.3, 0.0, 0.2, 0.1), 4), blob(7, 0.0, 0.1, 0.3, 0.2)};
-  CommonLoopOptions options;
-  options.K = 12;
-  auto s = common_loop_detail::setup(loops, options);
-  REQUIRE(s);
-  common_loop_detail::Energy& e = *s->energy;
-  e.assign_segments(s->t0);  // K = 12 parameters on 7–14 segments: neighbours on one or on different segments
-  const Eigen::MatrixXd H(e.hessian());
-  for (int m = 0; m < e.M(); ++m) {
-    CAPTURE(m);
-    CHECK((e.loop_hessian(m) - H.block(m * e.K(), m * e.K(), e.K(), e.K())).norm() < 1e-12 * H.norm());
-  }
-}
-
-TEST_CASE("segment-switch moves never raise the energy and lower it on coarse loops, keeping the order") {
-  // Coarse loops (6–20 vertices) against a finer common loop, where parameters sit on vertices
-  // and one-parameter slides stop short (FourLeg's ear borders are like this).
-  std::mt19937 rng(51);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  int lowered = 0;
-  for (int trial = 0; trial < 8; ++trial) {
-    CAPTURE(trial);
-    std::vector<Eigen::MatrixXd> loops;
-    for (int m = 0; m < 6 + trial; ++m) {
-      const int n = 6 + static_cast<int>(std::abs(u(rng)) * 14);
-      loops.push_back(rotate_rows(blob(n, 0.25 * u(rng), 0.2 * u(rng), 0.3 * u(rng), 0.4 * u(rng)), m % n));
-    }
-    CommonLoopOptions plain;
-    plain.K = 14;
-    plain.switch_band = 0;
-    CommonLoopOptions moves = plain;
-    moves.switch_band = 0.25;
-    const auto a = initial_common_loop(loops, plain), b = initial_common_loop(loops, moves);
-    REQUIRE(a);
-    REQUIRE(b);
-    CHECK(a->switch_moves == 0);
-    CHECK(b->status == SolverStatus::Optimal);
-    CHECK(b->energy <= a->energy * (1 + 1e-12));
-    if (b->energy < a->energy * (1 - 1e-4)) ++lowered;
-    check_strict_order(*b, plain.min_increment_fraction / plain.K);
-    // The reported energy is the paper's, evaluated independently at the reported parameters.
-    const Energies p = paper_energies(loops, b->t, b->V_c);
-    CHECK(b->energy == doctest::Approx(0.9 * p.def + 0.1 * p.reg).epsilon(1e-9));
-  }
-  CHECK(lowered >= 6);  // 8 of 8 here
 }
 
 TEST_CASE("common loop input errors name the offending loop") {

@@ -25,10 +25,6 @@ struct CommonLoopOptions {
   double min_increment_fraction = 0.01;
   int max_rounds = 50;        // segment-switching rounds (see initial_common_loop)
   int free_phase_iterations = 30;  // first solve, with segments following t (0 = skip)
-  // Segment-switch moves after the rounds (see segment_switch_moves): parameters within this
-  // fraction of a segment end are tried on the neighbouring segment (0 = no moves).
-  double switch_band = 0.25;
-  int max_switch_passes = 20;
   // A tight KKT tolerance drives mu low enough that every active segment end is seen as one.
   InteriorPointOptions solver = tight_solver_options();
 
@@ -46,7 +42,6 @@ struct CommonLoop {
   double E_def = 0, E_reg = 0, energy = 0;  // energy = λ·E_def + (1 − λ)·E_reg
   int iterations = 0;                 // interior-point iterations over all rounds
   int rounds = 0;
-  int switch_moves = 0;               // segment-switch moves kept (see CommonLoopOptions::switch_band)
   SolverStatus status = SolverStatus::NumericalTrouble;
 };
 
@@ -179,8 +174,6 @@ class Energy {
     return e;
   }
   double value(const Eigen::VectorXd& t) const { return lambda_ * E_def(t) + (1 - lambda_) * E_reg(t); }
-  double lambda() const { return lambda_; }
-  double P() const { return P_; }  // squared length of the longest loop (E_def's normalization)
 
   // ∂/∂t[m,k] of the energy, using tangent(m, k) as dx[m,k]/dt (the assigned segment's by default).
   // Since Σ_m (δ_mm' − 1/M) r[m,k] = r[m',k], ∂E_def/∂t[m,k] = 2 τ[m,k]·(r[m,k−1] − r[m,k]) / √P.
@@ -197,23 +190,6 @@ class Energy {
       for (int k = 0; k < K_; ++k) g[var(m, k)] = partial(r, t, m, k, loops_[m].tangent(segment[var(m, k)]));
     return g;
   }
-  // The K×K block of hessian() for loop m's parameters, without forming the rest: x[m,k] moves v_k
-  // by 1/M of its step, so Σ_m' (δ_mm' − 1/M)² = (M − 1)/M scales loop m's own cyclic second
-  // differences τ_j·τ_l; E_reg adds its cyclic Laplacian.
-  Eigen::MatrixXd loop_hessian(int m) const {
-    const double w = 2 * lambda_ / P_ * (M_ - 1.0) / M_;
-    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(K_, K_);
-    for (int k = 0; k < K_; ++k) {
-      const int k1 = (k + 1) % K_;
-      const Eigen::Vector3d& a = loops_[m].tangent(segment[var(m, k)]);
-      const Eigen::Vector3d& b = loops_[m].tangent(segment[var(m, k1)]);
-      H(k, k) += 2 * w * a.squaredNorm() + 4 * (1 - lambda_);
-      H(k, k1) += -w * a.dot(b) - 2 * (1 - lambda_);
-      H(k1, k) += -w * a.dot(b) - 2 * (1 - lambda_);
-    }
-    return H;
-  }
-
   // Exact for a fixed segment choice (x is then affine in t): λ·2JᵀJ + (1 − λ)·2·(cyclic Laplacian).
   Eigen::SparseMatrix<double> hessian() const {
     const double w = 1 / std::sqrt(P_);
@@ -437,108 +413,6 @@ inline bool parameters_ordered(const Energy& e, const Eigen::VectorXd& t) {
   return true;
 }
 
-// The energy after loop m's parameters change from t to x (same segments), in O(K) from
-// the residuals r at t: with c = D(x_m(x) − x_m(t)) / √P (D the cyclic difference), every other
-// loop's residual moves by −c/M and loop m's by c(1 − 1/M); since Σ_m' r[m'] = 0 the change of
-// E_def is 2⟨r[m], c⟩ + |c|²(M − 1)/M.
-inline double energy_after_loop_change(const Energy& e, const std::vector<Eigen::MatrixXd>& r, double energy,
-                                       const Eigen::VectorXd& t, const Eigen::VectorXd& x, int m, double lambda) {
-  const int K = e.K(), M = e.M();
-  Eigen::MatrixXd delta(K, 3);
-  for (int k = 0; k < K; ++k) {
-    const int i = e.var(m, k), q = e.segment[i];
-    delta.row(k) = (e.loop(m).point(x[i], q) - e.loop(m).point(t[i], q)).transpose();
-  }
-  double def = 0, reg = 0;
-  for (int k = 0; k < K; ++k) {
-    const Eigen::RowVector3d c = (delta.row((k + 1) % K) - delta.row(k)) / std::sqrt(e.P());
-    def += 2 * r[m].row(k).dot(c) + c.squaredNorm() * (M - 1.0) / M;
-    reg += std::pow(e.increment(x, m, k) - 1.0 / K, 2) - std::pow(e.increment(t, m, k) - 1.0 / K, 2);
-  }
-  return energy + lambda * def + (1 - lambda) * reg;
-}
-
-// One Newton step on loop m's K parameters alone (the others fixed) under the current segments,
-// clamped into those segments and to the order (increments >= epsilon), halved up to 4 times;
-// true (and t, `energy` updated) when the energy drops below `energy`, the energy at t. r: the
-// residuals at t.
-inline bool loop_newton_step(Energy& e, const std::vector<Eigen::MatrixXd>& r, Eigen::VectorXd& t, int m,
-                             double epsilon, double& energy) {
-  const int K = e.K();
-  Eigen::VectorXd g(K);
-  for (int k = 0; k < K; ++k) g[k] = e.partial(r, t, m, k, e.loop(m).tangent(e.segment[e.var(m, k)]));
-  const Eigen::VectorXd step = -e.loop_hessian(m).ldlt().solve(g);
-  if (!step.allFinite()) return false;
-  Eigen::VectorXd x = t;
-  for (double a = 1; a >= 1.0 / 16; a /= 2) {
-    for (int k = 0; k < K; ++k) {
-      const int i = e.var(m, k), q = e.segment[i];
-      x[i] = std::min(std::max(t[i] + a * step[k], e.loop(m).segment_start(q)), e.loop(m).segment_end(q));
-    }
-    bool ordered = true;
-    for (int k = 0; k < K && ordered; ++k) ordered = e.increment(x, m, k) >= epsilon;
-    if (!ordered) continue;
-    const double v = energy_after_loop_change(e, r, energy, t, x, m, e.lambda());
-    if (v < energy) {
-      t = x;
-      energy = v;
-      return true;
-    }
-  }
-  return false;
-}
-
-// Moves the fixed-segment rounds cannot see. Their stopping rule lets one parameter at a segment
-// end slide on alone; on coarse loops the energy can still drop when several parameters of one loop
-// cross vertices together (FourLeg's earhorn.right|head: IPOPT ended 0.8 % lower by moving four
-// parameters of one loop into their next segments). Each parameter within `band` of a segment end
-// is put on the neighbouring segment at their shared vertex, then its loop takes one Newton step
-// (loop_newton_step); the move is kept when the piecewise energy drops. Passes repeat until one
-// keeps nothing. Returns the number of moves kept; t stays ordered and e's segments match it.
-inline int segment_switch_moves(Energy& e, Eigen::VectorXd& t, double epsilon, double band, int max_passes) {
-  const int K = e.K(), n = e.M() * K;
-  e.assign_segments(t);
-  double energy = e.value(t);
-  int kept = 0;
-  for (int pass = 0; pass < max_passes; ++pass) {
-    int kept_this_pass = 0;
-    for (int i = 0; i < n; ++i) {
-      const int m = i / K, k = i % K, q = e.segment[i];
-      const ArclengthLoop& loop = e.loop(m);
-      const double a = loop.segment_start(q), b = loop.segment_end(q), f = (t[i] - a) / (b - a);
-      for (const int direction : {+1, -1}) {
-        if (direction > 0 ? f < 1 - band : f > band) continue;
-        Eigen::VectorXd x = t;
-        x[i] = direction > 0 ? b : a;  // the vertex the two segments share
-        const double before = k > 0 ? x[i - 1] : x[e.var(m, K - 1)] - 1;
-        const double after = k + 1 < K ? x[i + 1] : x[e.var(m, 0)] + 1;
-        if (!(x[i] - before >= epsilon && after - x[i] >= epsilon)) continue;
-        // At the shared vertex the point is the same on either segment.
-        e.segment[i] = q + direction;
-        double v = e.value(x);
-        if (loop_newton_step(e, e.residuals(x), x, m, epsilon, v) && v < energy * (1 - 1e-12)) {
-          // Kept on the exact energy (the O(K) update only screens), which also stops drift.
-          const std::vector<int> segments = e.segment;
-          e.assign_segments(x);
-          const double exact = e.value(x);
-          if (exact < energy * (1 - 1e-12)) {
-            t = x;
-            energy = exact;
-            ++kept_this_pass;
-            break;
-          }
-          e.segment = segments;
-        }
-        e.segment[i] = q;
-      }
-    }
-    kept += kept_this_pass;
-    if (kept_this_pass == 0) break;
-  }
-  e.assign_segments(t);
-  return kept;
-}
-
 }  // namespace common_loop_detail
 
 // The §5.1 NLP as stated (segments following t) and its start (the aligned uniform parameters),
@@ -559,8 +433,6 @@ inline Expected<CommonLoopNlp> common_loop_nlp(const std::vector<Eigen::MatrixXd
 // a segment end, pushing outward, slides into the neighbouring segments when the energy decreases
 // there too (its one-sided derivative with that segment's tangent, plus the order constraints'
 // multipliers); rounds repeat until none moves: a stationary point of the piecewise-smooth problem.
-// Segment-switch moves (segment_switch_moves) then look for joint moves across vertices, and the
-// rounds run once more after any is kept.
 inline Expected<CommonLoop> initial_common_loop(const std::vector<Eigen::MatrixXd>& loops,
                                                 const CommonLoopOptions& options = {}) {
   using namespace common_loop_detail;
@@ -580,48 +452,41 @@ inline Expected<CommonLoop> initial_common_loop(const std::vector<Eigen::MatrixX
     if (parameters_ordered(e, r.x) && e.value(r.x) <= e0) t = r.x;
     e.assign_segments(t);
   }
-  // Rounds until no parameter slides; then segment-switch moves, and rounds once more after any.
-  for (int sweep = 0, round = 1;; ++sweep, round = 1) {
-    for (;; ++round) {
-      ++out.rounds;
-      const NlpProblem nlp = common_loop_problem(s.energy, s.epsilon, true);
-      ICOMP_TRY_ASSIGN(NlpResult r, solve_interior_point(nlp, t, options.solver));
-      out.iterations += r.iterations;
-      out.status = r.status;
-      if (r.status != SolverStatus::Optimal) {
-        // Keep the last ordered point (this round's start is one) and say the solve fell short.
-        if (parameters_ordered(e, r.x)) t = r.x;
-        e.assign_segments(t);
-        break;
-      }
-      t = r.x;
-      if (round >= options.max_rounds) break;
-      const auto res = e.residuals(t);
-      Eigen::SparseMatrix<double> J;
-      nlp.jacobian(t, J);
-      const Eigen::VectorXd constraint_force = J.transpose() * r.lambda;
-      int moved = 0;
-      for (int i = 0; i < n; ++i) {
-        const int m = i / K, k = i % K, q = e.segment[i];
-        // On a segment end: the barrier keeps an active bound's slack near mu / z, far below this.
-        const double a = nlp.x_lower[i], b = nlp.x_upper[i], tol = 1e-3 * (b - a);
-        if (t[i] >= b - tol) {
-          if (e.partial(res, t, m, k, e.loop(m).tangent(q + 1)) + constraint_force[i] < 0) {
-            slide(e, t, i, +1, s.epsilon);
-            ++moved;
-          }
-        } else if (t[i] <= a + tol) {
-          if (e.partial(res, t, m, k, e.loop(m).tangent(q - 1)) + constraint_force[i] > 0) {
-            slide(e, t, i, -1, s.epsilon);
-            ++moved;
-          }
+  for (out.rounds = 1;; ++out.rounds) {
+    const NlpProblem nlp = common_loop_problem(s.energy, s.epsilon, true);
+    ICOMP_TRY_ASSIGN(NlpResult r, solve_interior_point(nlp, t, options.solver));
+    out.iterations += r.iterations;
+    out.status = r.status;
+    if (r.status != SolverStatus::Optimal) {
+      // Keep the last ordered point (this round's start is one) and say the solve fell short.
+      if (parameters_ordered(e, r.x)) t = r.x;
+      e.assign_segments(t);
+      break;
+    }
+    t = r.x;
+    if (out.rounds >= options.max_rounds) break;
+    const auto res = e.residuals(t);
+    Eigen::SparseMatrix<double> J;
+    nlp.jacobian(t, J);
+    const Eigen::VectorXd constraint_force = J.transpose() * r.lambda;
+    int moved = 0;
+    for (int i = 0; i < n; ++i) {
+      const int m = i / K, k = i % K, q = e.segment[i];
+      // On a segment end: the barrier keeps an active bound's slack near mu / z, far below this.
+      const double a = nlp.x_lower[i], b = nlp.x_upper[i], tol = 1e-3 * (b - a);
+      if (t[i] >= b - tol) {
+        if (e.partial(res, t, m, k, e.loop(m).tangent(q + 1)) + constraint_force[i] < 0) {
+          slide(e, t, i, +1, s.epsilon);
+          ++moved;
+        }
+      } else if (t[i] <= a + tol) {
+        if (e.partial(res, t, m, k, e.loop(m).tangent(q - 1)) + constraint_force[i] > 0) {
+          slide(e, t, i, -1, s.epsilon);
+          ++moved;
         }
       }
-      if (moved == 0) break;
     }
-    if (sweep > 0 || out.status != SolverStatus::Optimal || !(options.switch_band > 0)) break;
-    out.switch_moves = segment_switch_moves(e, t, s.epsilon, options.switch_band, options.max_switch_passes);
-    if (out.switch_moves == 0) break;
+    if (moved == 0) break;
   }
   // Clamp into the final segments (the solver's bounds are relaxed by a hair) and report.
   Eigen::VectorXd clamped = t;
