@@ -451,7 +451,9 @@ TEST_CASE("a tree turned half a turn about x answers exactly as the tree of the 
   Eigen::MatrixXd turned = V;
   turned.col(1) *= -1;
   turned.col(2) *= -1;
-  const TriangleTree original(V, F), built(turned, F), half_turned = original.half_turned_about_x();
+  const TriangleTree original(V, F), built(turned, F);
+  TriangleTree half_turned = original;
+  half_turned.turn_half_about_x();
   auto turn = [](const Vector3d& p) { return Vector3d(p.x(), -p.y(), -p.z()); };
   std::uniform_real_distribution<double> box(-4.0, 4.0);
   int hits = 0;

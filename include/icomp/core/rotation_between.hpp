@@ -10,8 +10,8 @@ namespace icomp {
 // R · from/|from| = to/|to| (for opposite directions, a half turn about some axis normal to both);
 // the identity if either is zero.
 // Written out (Rodrigues' formula) rather than Eigen's Quaternion::FromTwoVectors, whose
-// opposite-direction branch instantiates a 2×3 JacobiSVD: ~4 s of compile in every translation
-// unit that reaches it, for a case a cross product settles.
+// opposite-direction branch instantiates a 2×3 JacobiSVD: 4 s (clang) to 11 s (g++) of compile
+// in every translation unit that reaches it, for a case a cross product settles.
 inline Eigen::Matrix3d rotation_between(const Eigen::Vector3d& from, const Eigen::Vector3d& to) {
   const Eigen::Vector3d a = from.normalized(), b = to.normalized();
   const Eigen::Vector3d v = a.cross(b);

@@ -494,14 +494,9 @@ class TriangleTree {
   int num_faces() const { return static_cast<int>(triangles_.size()); }
   bool empty() const { return triangles_.empty(); }
 
-  // The tree of the same faces turned half a turn about x, (x, y, z) → (x, −y, −z), without a
-  // rebuild: the same as TriangleTree of the turned vertices (a proper rotation keeps each face's
-  // orientation, and the negations are exact). turn_half_about_x turns this tree in place.
-  TriangleTree half_turned_about_x() const {
-    TriangleTree out = *this;
-    out.turn_half_about_x();
-    return out;
-  }
+  // Turns the tree half a turn about x, (x, y, z) → (x, −y, −z), in place and without a rebuild:
+  // the same as TriangleTree of the turned vertices (a proper rotation keeps each face's
+  // orientation, and the negations are exact).
   void turn_half_about_x() {
     bvh_.turn_half_about_x();
     for (TriangleQueryData& t : triangles_)
