@@ -281,12 +281,17 @@ int main(int argc, char** argv) {
     // The §5.1 NLP as stated through both solvers, then our whole §5.1 stage.
     report_pair(report, "common_loop_nlp " + instance.name, size, setup->nlp, setup->x0, 5,
                 i < synthetic ? loop_ratios : fourleg_ratios);
-    CommonLoop c;
-    const double seconds =
-        icomp_bench::median_seconds([&] { c = *initial_common_loop(instance.loops, instance.options); }, 5);
-    report.add("initial_common_loop " + instance.name, size, seconds, 5,
-               {{"rounds", c.rounds}, {"iterations", c.iterations}, {"energy", c.energy}, {"E_def", c.E_def},
-                {"E_reg", c.E_reg}, {"status", to_string(c.status)}});
+    // The stage as the pipeline runs it, and with the opt-in segment-switch moves.
+    for (const double band : {0.0, 0.25}) {
+      CommonLoopOptions options = instance.options;
+      options.switch_band = band;
+      CommonLoop c;
+      const double seconds = icomp_bench::median_seconds([&] { c = *initial_common_loop(instance.loops, options); }, 5);
+      report.add(std::string(band > 0 ? "initial_common_loop+moves " : "initial_common_loop ") + instance.name, size,
+                 seconds, 5,
+                 {{"rounds", c.rounds}, {"switch_moves", c.switch_moves}, {"iterations", c.iterations},
+                  {"energy", c.energy}, {"E_def", c.E_def}, {"E_reg", c.E_reg}, {"status", to_string(c.status)}});
+    }
   }
   report.add("summary", "", 0, 0,
              {{"hs_median_time_ratio_ours_over_ipopt", median(hs_ratios)},

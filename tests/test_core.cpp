@@ -6,6 +6,7 @@
 #include <utility>
 #include <vector>
 
+#include "icomp/core/cyclic_tridiagonal.hpp"
 #include "icomp/core/error.hpp"
 #include "icomp/core/mesh.hpp"
 #include "icomp/core/rotation_between.hpp"
@@ -199,4 +200,41 @@ TEST_CASE("rotation_between takes one direction to the other by the smallest rot
     CHECK(turn == doctest::Approx(std::acos(std::clamp(a.dot(b), -1.0, 1.0))).epsilon(1e-6));
   }
   CHECK(rotation_between(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX()).isIdentity());
+}
+
+TEST_CASE("SymmetricCyclicTridiagonal::solve matches a dense solve of the same cyclic matrix") {
+  // Two families: diagonally dominant, and a loop Hessian's form (second differences of random
+  // tangents plus a weak cyclic Laplacian: definite but not dominant; for n = 1 it is zero).
+  for (const int n : {1, 2, 3, 4, 5, 17, 64, 128}) {
+    for (const bool dominant : {true, false}) {
+      if (n == 1 && !dominant) continue;
+      CAPTURE(n);
+      CAPTURE(dominant);
+      SymmetricCyclicTridiagonal A(n);
+      Eigen::MatrixXd reference = Eigen::MatrixXd::Zero(n, n);  // built entry by entry, not by dense()
+      const Eigen::MatrixXd tangents = Eigen::MatrixXd::Random(n, 3);
+      for (int i = 0; i < n; ++i) {
+        const int j = (i + 1) % n;
+        const double r = Eigen::VectorXd::Random(1)[0];
+        A.diagonal[i] = dominant ? 3 + r : 2 * tangents.row(i).squaredNorm() + 4e-2;
+        A.off[i] = dominant ? r : -tangents.row(i).dot(tangents.row(j)) - 2e-2;
+      }
+      for (int i = 0; i < n; ++i) {
+        reference(i, i) += A.diagonal[i];
+        reference(i, (i + 1) % n) += A.off[i];
+        reference((i + 1) % n, i) += A.off[i];
+      }
+      CHECK((A.dense() - reference).norm() == 0);
+      const Eigen::VectorXd b = Eigen::VectorXd::Random(n);
+      const Eigen::VectorXd x = A.solve(b), expected = reference.ldlt().solve(b);
+      REQUIRE(x.allFinite());
+      CHECK((reference * x - b).norm() < 1e-12 * (reference.norm() * x.norm() + b.norm()));
+      CHECK((x - expected).norm() < 1e-8 * expected.norm());
+    }
+  }
+  // Not definite: a negative pivot gives NaN, never a silently wrong step.
+  SymmetricCyclicTridiagonal indefinite(5);
+  indefinite.diagonal << 1, -2, 1, 1, 1;
+  indefinite.off.setConstant(0.1);
+  CHECK_FALSE(indefinite.solve(Eigen::VectorXd::Ones(5)).allFinite());
 }

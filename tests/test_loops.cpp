@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cmath>
+#include <random>
 #include <vector>
 
 #include "icomp/core/topology.hpp"
@@ -139,8 +140,10 @@ TEST_CASE("loops of one shape, resampled with other start vertices, give that sh
   REQUIRE(c->V_c.rows() == 30);
   // Every common vertex lies on the shape (tolerance 1e-6 of its size ~2) and E_def vanishes.
   for (Eigen::Index k = 0; k < c->V_c.rows(); ++k) CHECK(distance_to_polyline(c->V_c.row(k), B) < 1e-6);
-  CHECK(c->E_def < 1e-10);
-  CHECK(c->E_reg < 1e-10);
+  // Exactly zero up to rounding: each round's barrier solution is polished to its QP's optimum (the
+  // barrier alone stopped at E_reg ~ 1e-10 here).
+  CHECK(c->E_def < 1e-16);
+  CHECK(c->E_reg < 1e-16);
   check_strict_order(*c, options.min_increment_fraction / options.K);
   // The reported x* are on their loops and the energies agree with an independent evaluation.
   const Energies e = paper_energies(loops, c->t, c->V_c);
@@ -243,6 +246,113 @@ TEST_CASE("two-loop common loop is a local minimum: a fine direct search finds n
           }
     }
   CHECK(best >= solver_energy - 1e-9 * solver_energy);
+}
+
+TEST_CASE("the fixed-segment Hessian is the gradient's derivative, and a loop's block is its block") {
+  const std::vector<Eigen::MatrixXd> loops = {blob(9, 0.2, 0.1, 0.1, 0.3), blob(14, 0.1, 0.2, 0.0, -0.2),
+                                              rotate_rows(blob(11, 0.3, 0.0, 0.2, 0.1), 4), blob(7, 0.0, 0.1, 0.3, 0.2)};
+  CommonLoopOptions options;
+  options.K = 12;
+  auto s = common_loop_detail::setup(loops, options);
+  REQUIRE(s);
+  common_loop_detail::Energy& e = *s->energy;
+  e.assign_segments(s->t0);  // K = 12 parameters on 7–14 segments: neighbours on one or on different segments
+  const Eigen::MatrixXd H(e.hessian());
+  // The energy is quadratic while the segments stay fixed, so central differences of the gradient
+  // are exact up to rounding (steps small enough to stay inside every segment).
+  const double h = 1e-6;
+  for (int i = 0; i < H.cols(); ++i) {
+    Eigen::VectorXd plus = s->t0, minus = s->t0;
+    plus[i] += h;
+    minus[i] -= h;
+    const Eigen::VectorXd column = (e.gradient(plus) - e.gradient(minus)) / (2 * h);
+    CAPTURE(i);
+    CHECK((H.col(i) - column).norm() < 1e-6 * H.norm());
+  }
+  for (int m = 0; m < e.M(); ++m) {
+    CAPTURE(m);
+    CHECK((e.loop_hessian(m).dense() - H.block(m * e.K(), m * e.K(), e.K(), e.K())).norm() < 1e-12 * H.norm());
+  }
+}
+
+TEST_CASE("a round's polished solution is its QP's KKT point") {
+  // Fixed segments make the energy a convex quadratic over boxes and order constraints, so the KKT
+  // conditions, checked here from the gradient alone, certify the optimum. The barrier's point is
+  // no better: it lies up to ~1e-8 outside its (relaxed) bounds, which buys it ~1e-8 relative.
+  const std::vector<Eigen::MatrixXd> loops = {blob(9, 0.2, 0.1, 0.1, 0.3), blob(14, 0.1, 0.2, 0.0, -0.2),
+                                              rotate_rows(blob(11, 0.3, 0.0, 0.2, 0.1), 4), blob(7, 0.0, 0.1, 0.3, 0.2)};
+  int polished = 0;
+  for (const int K : {8, 12, 20}) {
+    CAPTURE(K);
+    CommonLoopOptions options;
+    options.K = K;
+    auto s = common_loop_detail::setup(loops, options);
+    REQUIRE(s);
+    common_loop_detail::Energy& e = *s->energy;
+    e.assign_segments(s->t0);
+    const NlpProblem nlp = common_loop_detail::common_loop_problem(s->energy, s->epsilon, true);
+    const auto r = solve_interior_point(nlp, s->t0, options.solver);
+    REQUIRE(r);
+    REQUIRE(r->status == SolverStatus::Optimal);
+    Eigen::VectorXd t = r->x;
+    if (!common_loop_detail::polish_round_solution(e, nlp, *r, s->epsilon, t)) continue;
+    ++polished;
+    CHECK(e.value(t) <= e.value(r->x) * (1 + 1e-7));
+    const Eigen::VectorXd g = e.gradient(t);
+    const double tolerance = 1e-9 * e.gradient(s->t0).cwiseAbs().maxCoeff();  // of the start's gradient
+    int on_bounds = 0;
+    for (Eigen::Index i = 0; i < t.size(); ++i) {
+      CAPTURE(i);
+      REQUIRE(t[i] >= nlp.x_lower[i]);
+      REQUIRE(t[i] <= nlp.x_upper[i]);
+      if (t[i] == nlp.x_lower[i]) {
+        CHECK(g[i] >= -tolerance);
+        ++on_bounds;
+      } else if (t[i] == nlp.x_upper[i]) {
+        CHECK(g[i] <= tolerance);
+        ++on_bounds;
+      } else {
+        CHECK(std::abs(g[i]) < tolerance);
+      }
+    }
+    MESSAGE("K = " << K << ": " << on_bounds << " parameters on segment ends; energy " << e.value(t)
+                   << " against the barrier's " << e.value(r->x));
+    CHECK(common_loop_detail::parameters_ordered(e, t));
+  }
+  CHECK(polished == 3);
+}
+
+TEST_CASE("segment-switch moves never raise the energy and lower it on coarse loops, keeping the order") {
+  // Coarse loops (6–20 vertices) against a finer common loop, where parameters sit on vertices
+  // and one-parameter slides stop short (FourLeg's ear borders are like this).
+  std::mt19937 rng(51);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int lowered = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    CAPTURE(trial);
+    std::vector<Eigen::MatrixXd> loops;
+    for (int m = 0; m < 6 + trial; ++m) {
+      const int n = 6 + static_cast<int>(std::abs(u(rng)) * 14);
+      loops.push_back(rotate_rows(blob(n, 0.25 * u(rng), 0.2 * u(rng), 0.3 * u(rng), 0.4 * u(rng)), m % n));
+    }
+    CommonLoopOptions plain;
+    plain.K = 14;
+    plain.switch_band = 0;
+    CommonLoopOptions moves = plain;
+    moves.switch_band = 0.25;
+    const auto a = initial_common_loop(loops, plain), b = initial_common_loop(loops, moves);
+    REQUIRE(a);
+    REQUIRE(b);
+    CHECK(a->switch_moves == 0);
+    CHECK(b->status == SolverStatus::Optimal);
+    CHECK(b->energy <= a->energy * (1 + 1e-12));
+    if (b->energy < a->energy * (1 - 1e-4)) ++lowered;
+    check_strict_order(*b, plain.min_increment_fraction / plain.K);
+    // The reported energy is the paper's, evaluated independently at the reported parameters.
+    const Energies p = paper_energies(loops, b->t, b->V_c);
+    CHECK(b->energy == doctest::Approx(0.9 * p.def + 0.1 * p.reg).epsilon(1e-9));
+  }
+  CHECK(lowered >= 6);  // 8 of 8 here
 }
 
 TEST_CASE("common loop input errors name the offending loop") {

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 
 #include <algorithm>
@@ -12,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "icomp/core/cyclic_tridiagonal.hpp"
 #include "icomp/core/error.hpp"
 #include "icomp/optim/interior_point.hpp"
 
@@ -25,6 +27,16 @@ struct CommonLoopOptions {
   double min_increment_fraction = 0.01;
   int max_rounds = 50;        // segment-switching rounds (see initial_common_loop)
   int free_phase_iterations = 30;  // first solve, with segments following t (0 = skip)
+  // Segment-switch moves after the rounds (see segment_switch_moves): parameters within this
+  // fraction of a segment end are tried on the neighbouring segment; 0.25 is what was measured.
+  // Off by default: they lower the energy by 0.4–1.7 % on FourLeg (below IPOPT's optimum), but the
+  // common loops they give made the built-in example's native and WebAssembly kits differ by a cap
+  // triangle: the two builds' common loops agree to 1e-13 either way, and §5.2's Anderson steps then
+  // amplify that to ~1e-5, enough to move a cap sample across the rim clearance.
+  double switch_band = 0;
+  int max_switch_passes = 20;
+  // A move is kept only when it lowers the energy by more than this fraction, well above rounding.
+  double switch_min_gain = 1e-6;
   // A tight KKT tolerance drives mu low enough that every active segment end is seen as one.
   InteriorPointOptions solver = tight_solver_options();
 
@@ -42,6 +54,7 @@ struct CommonLoop {
   double E_def = 0, E_reg = 0, energy = 0;  // energy = λ·E_def + (1 − λ)·E_reg
   int iterations = 0;                 // interior-point iterations over all rounds
   int rounds = 0;
+  int switch_moves = 0;               // segment-switch moves kept (see CommonLoopOptions::switch_band)
   SolverStatus status = SolverStatus::NumericalTrouble;
 };
 
@@ -174,12 +187,15 @@ class Energy {
     return e;
   }
   double value(const Eigen::VectorXd& t) const { return lambda_ * E_def(t) + (1 - lambda_) * E_reg(t); }
+  double lambda() const { return lambda_; }
+  double P() const { return P_; }  // squared length of the longest loop (E_def's normalization)
 
-  // ∂/∂t[m,k] of the energy, using tangent(m, k) as dx[m,k]/dt (the assigned segment's by default).
-  // Since Σ_m (δ_mm' − 1/M) r[m,k] = r[m',k], ∂E_def/∂t[m,k] = 2 τ[m,k]·(r[m,k−1] − r[m,k]) / √P.
-  double partial(const std::vector<Eigen::MatrixXd>& r, const Eigen::VectorXd& t, int m, int k,
+  // ∂/∂t[m,k] of the energy, using tangent(m, k) as dx[m,k]/dt (the assigned segment's by default),
+  // from loop m's residuals r_m alone: since Σ_m (δ_mm' − 1/M) r[m,k] = r[m',k],
+  // ∂E_def/∂t[m,k] = 2 τ[m,k]·(r[m,k−1] − r[m,k]) / √P.
+  double partial(const Eigen::MatrixXd& r_m, const Eigen::VectorXd& t, int m, int k,
                  const Eigen::Vector3d& tangent) const {
-    const double def = 2 * tangent.dot((r[m].row((k + K_ - 1) % K_) - r[m].row(k)).transpose()) / std::sqrt(P_);
+    const double def = 2 * tangent.dot((r_m.row((k + K_ - 1) % K_) - r_m.row(k)).transpose()) / std::sqrt(P_);
     const double reg = 2 * (increment(t, m, (k + K_ - 1) % K_) - 1.0 / K_) - 2 * (increment(t, m, k) - 1.0 / K_);
     return lambda_ * def + (1 - lambda_) * reg;
   }
@@ -187,40 +203,54 @@ class Energy {
     const auto r = residuals(t);
     Eigen::VectorXd g(M_ * K_);
     for (int m = 0; m < M_; ++m)
-      for (int k = 0; k < K_; ++k) g[var(m, k)] = partial(r, t, m, k, loops_[m].tangent(segment[var(m, k)]));
+      for (int k = 0; k < K_; ++k) g[var(m, k)] = partial(r[m], t, m, k, loops_[m].tangent(segment[var(m, k)]));
     return g;
   }
-  // Exact for a fixed segment choice (x is then affine in t): λ·2JᵀJ + (1 − λ)·2·(cyclic Laplacian).
+  // The K×K block of hessian() for loop m's parameters, without forming the rest: x[m,k] moves v_k
+  // by 1/M of its step, so Σ_m' (δ_mm' − 1/M)² = (M − 1)/M scales loop m's own cyclic second
+  // differences τ_j·τ_l; E_reg adds its cyclic Laplacian. Both couple only cyclic neighbours.
+  SymmetricCyclicTridiagonal loop_hessian(int m) const {
+    const double w = 2 * lambda_ / P_ * (M_ - 1.0) / M_;
+    SymmetricCyclicTridiagonal H(K_);
+    for (int k = 0; k < K_; ++k) {
+      const Eigen::Vector3d& a = loops_[m].tangent(segment[var(m, k)]);
+      const Eigen::Vector3d& b = loops_[m].tangent(segment[var(m, (k + 1) % K_)]);
+      H.diagonal[k] = 2 * w * a.squaredNorm() + 4 * (1 - lambda_);
+      H.off[k] = -w * a.dot(b) - 2 * (1 - lambda_);
+    }
+    return H;
+  }
+
+  // Exact for a fixed segment choice (x is then affine in t): λ·2JᵀJ + (1 − λ)·2·(cyclic Laplacian),
+  // assembled entry by entry. Residual k of loop m changes by Σ_m' (δ_mm' − 1/M)(τ[m',k+1] dt[m',k+1] −
+  // τ[m',k] dt[m',k]) / √P, and Σ_m (δ_mm' − 1/M)(δ_mm'' − 1/M) = δ_m'm'' − 1/M, so JᵀJ couples
+  // (m',j) with (m'',j) by 2 c τ[m',j]·τ[m'',j] and with (m'',j+1) by −c τ[m',j]·τ[m'',j+1],
+  // c = (δ_m'm'' − 1/M) / P.
   Eigen::SparseMatrix<double> hessian() const {
-    const double w = 1 / std::sqrt(P_);
-    std::vector<Eigen::Triplet<double>> jt;
-    jt.reserve(static_cast<size_t>(6) * M_ * M_ * K_);
-    for (int m = 0; m < M_; ++m)
-      for (int k = 0; k < K_; ++k)
-        for (int mm = 0; mm < M_; ++mm) {
-          const double c = ((m == mm) - 1.0 / M_) * w;
-          const Eigen::Vector3d a = loops_[mm].tangent(segment[var(mm, k + 1)]);
-          const Eigen::Vector3d b = loops_[mm].tangent(segment[var(mm, k)]);
-          for (int d = 0; d < 3; ++d) {
-            const int row = 3 * var(m, k) + d;
-            jt.emplace_back(row, var(mm, k + 1), c * a[d]);
-            jt.emplace_back(row, var(mm, k), -c * b[d]);
-          }
-        }
     const int n = M_ * K_;
-    Eigen::SparseMatrix<double> J(3 * n, n);
-    J.setFromTriplets(jt.begin(), jt.end());
-    Eigen::SparseMatrix<double> H = (2 * lambda_) * Eigen::SparseMatrix<double>(J.transpose() * J);
-    std::vector<Eigen::Triplet<double>> reg;
+    std::vector<Eigen::Triplet<double>> entries;
+    entries.reserve(static_cast<size_t>(3) * M_ * M_ * K_ + 3 * n);
+    for (int a = 0; a < M_; ++a)
+      for (int b = 0; b < M_; ++b) {
+        const double c = 2 * lambda_ * ((a == b) - 1.0 / M_) / P_;
+        for (int j = 0; j < K_; ++j) {
+          const Eigen::Vector3d& ta = loops_[a].tangent(segment[var(a, j)]);
+          const double same = 2 * c * ta.dot(loops_[b].tangent(segment[var(b, j)]));
+          const double next = -c * ta.dot(loops_[b].tangent(segment[var(b, j + 1)]));
+          entries.emplace_back(var(a, j), var(b, j), same);
+          entries.emplace_back(var(a, j), var(b, j + 1), next);
+          entries.emplace_back(var(b, j + 1), var(a, j), next);
+        }
+      }
     for (int m = 0; m < M_; ++m)
       for (int k = 0; k < K_; ++k) {
-        reg.emplace_back(var(m, k), var(m, k), 4 * (1 - lambda_));
-        reg.emplace_back(var(m, k), var(m, k + 1), -2 * (1 - lambda_));
-        reg.emplace_back(var(m, k + 1), var(m, k), -2 * (1 - lambda_));
+        entries.emplace_back(var(m, k), var(m, k), 4 * (1 - lambda_));
+        entries.emplace_back(var(m, k), var(m, k + 1), -2 * (1 - lambda_));
+        entries.emplace_back(var(m, k + 1), var(m, k), -2 * (1 - lambda_));
       }
-    Eigen::SparseMatrix<double> R(n, n);
-    R.setFromTriplets(reg.begin(), reg.end());
-    return H + R;
+    Eigen::SparseMatrix<double> H(n, n);
+    H.setFromTriplets(entries.begin(), entries.end());
+    return H;
   }
 
  private:
@@ -373,7 +403,7 @@ inline void slide(Energy& e, Eigen::VectorXd& t, int i, int direction, double ep
     const int keep_q = e.segment[i];
     t[i] = v;
     e.segment[i] = q;
-    const double d = direction * e.partial(e.residuals(t), t, m, k, loop.tangent(q));
+    const double d = direction * e.partial(e.residuals(t)[m], t, m, k, loop.tangent(q));
     t[i] = keep_t;
     e.segment[i] = keep_q;
     return d;
@@ -413,6 +443,201 @@ inline bool parameters_ordered(const Energy& e, const Eigen::VectorXd& t) {
   return true;
 }
 
+// The energy after loop m's parameters change from t to x (same segments), in O(K) from loop m's
+// residuals r_m at t: with c = D(x_m(x) − x_m(t)) / √P (D the cyclic difference), every other
+// loop's residual moves by −c/M and loop m's by c(1 − 1/M); since Σ_m' r[m'] = 0 the change of
+// E_def is 2⟨r_m, c⟩ + |c|²(M − 1)/M.
+inline double energy_after_loop_change(const Energy& e, const Eigen::MatrixXd& r_m, double energy,
+                                       const Eigen::VectorXd& t, const Eigen::VectorXd& x, int m) {
+  const int K = e.K(), M = e.M();
+  Eigen::MatrixXd delta(K, 3);
+  for (int k = 0; k < K; ++k) {
+    const int i = e.var(m, k), q = e.segment[i];
+    delta.row(k) = (e.loop(m).point(x[i], q) - e.loop(m).point(t[i], q)).transpose();
+  }
+  double def = 0, reg = 0;
+  for (int k = 0; k < K; ++k) {
+    const Eigen::RowVector3d c = (delta.row((k + 1) % K) - delta.row(k)) / std::sqrt(e.P());
+    def += 2 * r_m.row(k).dot(c) + c.squaredNorm() * (M - 1.0) / M;
+    reg += std::pow(e.increment(x, m, k) - 1.0 / K, 2) - std::pow(e.increment(t, m, k) - 1.0 / K, 2);
+  }
+  return energy + e.lambda() * def + (1 - e.lambda()) * reg;
+}
+
+// Loop m's residuals after its point k moves by `shift` (the others fixed): v_k moves by shift/M,
+// so rows k − 1 and k of r_m change by ±shift(1 − 1/M)/√P.
+inline void shift_loop_residuals(const Energy& e, Eigen::MatrixXd& r_m, int k, const Eigen::Vector3d& shift) {
+  const int K = e.K();
+  const Eigen::RowVector3d d = shift.transpose() * ((1 - 1.0 / e.M()) / std::sqrt(e.P()));
+  r_m.row((k + K - 1) % K) += d;
+  r_m.row(k) -= d;
+}
+
+// One Newton step on loop m's K parameters alone (the others fixed) under the current segments,
+// clamped into those segments and to the order (increments >= epsilon), halved up to 4 times;
+// true (and t, `energy` updated) when the energy drops below `energy`, the energy at t. r_m: loop
+// m's residuals at t. O(K): the block is cyclic tridiagonal.
+inline bool loop_newton_step(const Energy& e, const Eigen::MatrixXd& r_m, Eigen::VectorXd& t, int m,
+                             double epsilon, double& energy) {
+  const int K = e.K();
+  Eigen::VectorXd g(K);
+  for (int k = 0; k < K; ++k) g[k] = e.partial(r_m, t, m, k, e.loop(m).tangent(e.segment[e.var(m, k)]));
+  const Eigen::VectorXd step = -e.loop_hessian(m).solve(g);
+  if (!step.allFinite()) return false;
+  Eigen::VectorXd x = t;
+  for (double a = 1; a >= 1.0 / 16; a /= 2) {
+    for (int k = 0; k < K; ++k) {
+      const int i = e.var(m, k), q = e.segment[i];
+      x[i] = std::min(std::max(t[i] + a * step[k], e.loop(m).segment_start(q)), e.loop(m).segment_end(q));
+    }
+    bool ordered = true;
+    for (int k = 0; k < K && ordered; ++k) ordered = e.increment(x, m, k) >= epsilon;
+    if (!ordered) continue;
+    const double v = energy_after_loop_change(e, r_m, energy, t, x, m);
+    if (v < energy) {
+      t = x;
+      energy = v;
+      return true;
+    }
+  }
+  return false;
+}
+
+// Moves the fixed-segment rounds cannot see. Their stopping rule lets one parameter at a segment
+// end slide on alone; on coarse loops the energy can still drop when several parameters of one loop
+// cross vertices together (FourLeg's earhorn.right|head: IPOPT ended 0.8 % lower by moving four
+// parameters of one loop into their next segments). Each parameter within `band` of a segment end
+// is put on the neighbouring segment at their shared vertex, then its loop takes one Newton step
+// (loop_newton_step); the move is kept when the piecewise energy, evaluated exactly, drops by more
+// than the fraction `min_gain`. Candidates are screened in O(K) each from the residuals at t.
+// Passes repeat until one keeps nothing. Returns the number of moves kept; t stays ordered and
+// e's segments match it.
+inline int segment_switch_moves(Energy& e, Eigen::VectorXd& t, double epsilon, double band, double min_gain,
+                                int max_passes) {
+  const int K = e.K(), n = e.M() * K;
+  e.assign_segments(t);
+  double energy = e.value(t);
+  std::vector<Eigen::MatrixXd> r = e.residuals(t);
+  int kept = 0;
+  for (int pass = 0; pass < max_passes; ++pass) {
+    int kept_this_pass = 0;
+    for (int i = 0; i < n; ++i) {
+      const int m = i / K, k = i % K, q = e.segment[i];
+      const ArclengthLoop& loop = e.loop(m);
+      const double a = loop.segment_start(q), b = loop.segment_end(q), f = (t[i] - a) / (b - a);
+      for (const int direction : {+1, -1}) {
+        if (direction > 0 ? f < 1 - band : f > band) continue;
+        Eigen::VectorXd x = t;
+        x[i] = direction > 0 ? b : a;  // the vertex the two segments share
+        const double before = k > 0 ? x[i - 1] : x[e.var(m, K - 1)] - 1;
+        const double after = k + 1 < K ? x[i + 1] : x[e.var(m, 0)] + 1;
+        if (!(x[i] - before >= epsilon && after - x[i] >= epsilon)) continue;
+        // The vertex lies on segment q too, so the O(K) update applies before the switch; at the
+        // vertex the point is the same on either segment.
+        double v = energy_after_loop_change(e, r[m], energy, t, x, m);
+        Eigen::MatrixXd r_m = r[m];
+        shift_loop_residuals(e, r_m, k, loop.point(x[i], q) - loop.point(t[i], q));
+        e.segment[i] = q + direction;
+        if (loop_newton_step(e, r_m, x, m, epsilon, v) && v < energy * (1 - min_gain)) {
+          // Kept on the exact energy (the O(K) updates only screen), which also stops drift.
+          const std::vector<int> segments = e.segment;
+          e.assign_segments(x);
+          const double exact = e.value(x);
+          if (exact < energy * (1 - min_gain)) {
+            t = x;
+            energy = exact;
+            r = e.residuals(t);
+            ++kept_this_pass;
+            break;
+          }
+          e.segment = segments;
+        }
+        e.segment[i] = q;
+      }
+    }
+    kept += kept_this_pass;
+    if (kept_this_pass == 0) break;
+  }
+  e.assign_segments(t);
+  return kept;
+}
+
+// The exact optimum of a round's convex QP, from the interior-point solution r: the barrier stops
+// with every bound still pushing by about mu / slack, which leaves t off the optimum by ~1e-6 (and
+// where it stops depends on the path, i.e. on rounding). Bounds the solution holds (multiplier above
+// the slack) are fixed there and the rest take the Newton step of the equality-constrained QP; a
+// free parameter the step carries out of its segment is fixed at that end and the step redone (an
+// optimum on a segment end with a vanishing multiplier looks free to the first test). The result
+// replaces t only when it is the QP's KKT point: inside the segments, in order, and every fixed
+// bound's gradient pushing outward. A round where an order constraint is active keeps r.x.
+inline bool polish_round_solution(const Energy& e, const NlpProblem& nlp, const NlpResult& r, double epsilon,
+                                  Eigen::VectorXd& t) {
+  const int n = nlp.num_variables, K = e.K();
+  for (Eigen::Index j = 0; j < r.lambda.size(); ++j) {
+    const double slack = e.increment(r.x, static_cast<int>(j) / K, static_cast<int>(j) % K) - epsilon;
+    if (std::abs(r.lambda[j]) > slack) return false;
+  }
+  std::vector<int> fixed(n, 0);  // −1 at the lower bound, +1 at the upper
+  for (int i = 0; i < n; ++i) {
+    if (r.z_lower[i] > r.x[i] - nlp.x_lower[i]) fixed[i] = -1;
+    else if (r.z_upper[i] > nlp.x_upper[i] - r.x[i]) fixed[i] = +1;
+  }
+  const Eigen::SparseMatrix<double> H = e.hessian();
+  double damping = 0;
+  for (int c = 0; c < n; ++c) damping = std::max(damping, 1e-9 * std::abs(H.coeff(c, c)));
+  for (int attempt = 0; attempt < 8; ++attempt) {
+    Eigen::VectorXd x = r.x;
+    std::vector<int> free_index(n, -1);
+    int free_count = 0;
+    for (int i = 0; i < n; ++i) {
+      if (fixed[i] == 0) free_index[i] = free_count++;
+      else x[i] = fixed[i] < 0 ? nlp.x_lower[i] : nlp.x_upper[i];
+    }
+    if (free_count == 0) return false;
+    // With the fixed ones on their bounds, the free ones solve H_FF d = −g_F (the energy is quadratic).
+    const Eigen::VectorXd g = e.gradient(x);
+    std::vector<Eigen::Triplet<double>> entries;
+    for (int c = 0; c < n; ++c)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(H, c); it; ++it)
+        if (free_index[it.row()] >= 0 && free_index[c] >= 0)
+          entries.emplace_back(free_index[it.row()], free_index[c], it.value());
+    // A hair of proximal damping: loops of one shape leave the energy flat along a common shift of
+    // all parameters, and that direction must not take the step anywhere.
+    for (int i = 0; i < free_count; ++i) entries.emplace_back(i, i, damping);
+    Eigen::SparseMatrix<double> H_free(free_count, free_count);
+    H_free.setFromTriplets(entries.begin(), entries.end());
+    Eigen::VectorXd g_free(free_count);
+    for (int i = 0; i < n; ++i)
+      if (free_index[i] >= 0) g_free[free_index[i]] = g[i];
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(H_free);
+    if (ldlt.info() != Eigen::Success) return false;
+    const Eigen::VectorXd d = ldlt.solve(-g_free);
+    if (!d.allFinite()) return false;
+    bool inside = true;
+    for (int i = 0; i < n; ++i) {
+      if (free_index[i] < 0) continue;
+      x[i] += d[free_index[i]];
+      if (x[i] < nlp.x_lower[i]) fixed[i] = -1, inside = false;
+      else if (x[i] > nlp.x_upper[i]) fixed[i] = +1, inside = false;
+    }
+    if (!inside) continue;
+    for (int m = 0; m < e.M(); ++m)
+      for (int k = 0; k < K; ++k)
+        if (!(e.increment(x, m, k) >= epsilon)) return false;
+    // At a fixed bound the energy must rise inward: g ≥ 0 at a lower bound, ≤ 0 at an upper one.
+    const Eigen::VectorXd g_at = e.gradient(x);
+    const double noise = 1e-9 * std::max(1.0, g.cwiseAbs().maxCoeff());
+    for (int i = 0; i < n; ++i)
+      if (fixed[i] * g_at[i] > noise) return false;
+    // A guard, not a test of optimality: the barrier's point may lie ~1e-8 outside its bounds (the
+    // solver relaxes them by a hair) and so a hair lower.
+    if (!(e.value(x) <= e.value(r.x) * (1 + 1e-6))) return false;
+    t = x;
+    return true;
+  }
+  return false;
+}
+
 }  // namespace common_loop_detail
 
 // The §5.1 NLP as stated (segments following t) and its start (the aligned uniform parameters),
@@ -433,6 +658,9 @@ inline Expected<CommonLoopNlp> common_loop_nlp(const std::vector<Eigen::MatrixXd
 // a segment end, pushing outward, slides into the neighbouring segments when the energy decreases
 // there too (its one-sided derivative with that segment's tangent, plus the order constraints'
 // multipliers); rounds repeat until none moves: a stationary point of the piecewise-smooth problem.
+// Each round's barrier solution is polished to its QP's exact optimum (polish_round_solution).
+// With switch_band > 0, segment-switch moves (segment_switch_moves) then look for joint moves
+// across vertices, and the rounds run once more after any is kept.
 inline Expected<CommonLoop> initial_common_loop(const std::vector<Eigen::MatrixXd>& loops,
                                                 const CommonLoopOptions& options = {}) {
   using namespace common_loop_detail;
@@ -452,41 +680,50 @@ inline Expected<CommonLoop> initial_common_loop(const std::vector<Eigen::MatrixX
     if (parameters_ordered(e, r.x) && e.value(r.x) <= e0) t = r.x;
     e.assign_segments(t);
   }
-  for (out.rounds = 1;; ++out.rounds) {
-    const NlpProblem nlp = common_loop_problem(s.energy, s.epsilon, true);
-    ICOMP_TRY_ASSIGN(NlpResult r, solve_interior_point(nlp, t, options.solver));
-    out.iterations += r.iterations;
-    out.status = r.status;
-    if (r.status != SolverStatus::Optimal) {
-      // Keep the last ordered point (this round's start is one) and say the solve fell short.
-      if (parameters_ordered(e, r.x)) t = r.x;
-      e.assign_segments(t);
-      break;
-    }
-    t = r.x;
-    if (out.rounds >= options.max_rounds) break;
-    const auto res = e.residuals(t);
-    Eigen::SparseMatrix<double> J;
-    nlp.jacobian(t, J);
-    const Eigen::VectorXd constraint_force = J.transpose() * r.lambda;
-    int moved = 0;
-    for (int i = 0; i < n; ++i) {
-      const int m = i / K, k = i % K, q = e.segment[i];
-      // On a segment end: the barrier keeps an active bound's slack near mu / z, far below this.
-      const double a = nlp.x_lower[i], b = nlp.x_upper[i], tol = 1e-3 * (b - a);
-      if (t[i] >= b - tol) {
-        if (e.partial(res, t, m, k, e.loop(m).tangent(q + 1)) + constraint_force[i] < 0) {
-          slide(e, t, i, +1, s.epsilon);
-          ++moved;
-        }
-      } else if (t[i] <= a + tol) {
-        if (e.partial(res, t, m, k, e.loop(m).tangent(q - 1)) + constraint_force[i] > 0) {
-          slide(e, t, i, -1, s.epsilon);
-          ++moved;
+  // Rounds until no parameter slides; then segment-switch moves, and rounds once more after any.
+  for (int sweep = 0, round = 1;; ++sweep, round = 1) {
+    for (;; ++round) {
+      ++out.rounds;
+      const NlpProblem nlp = common_loop_problem(s.energy, s.epsilon, true);
+      ICOMP_TRY_ASSIGN(NlpResult r, solve_interior_point(nlp, t, options.solver));
+      out.iterations += r.iterations;
+      out.status = r.status;
+      if (r.status != SolverStatus::Optimal) {
+        // Keep the last ordered point (this round's start is one) and say the solve fell short.
+        if (parameters_ordered(e, r.x)) t = r.x;
+        e.assign_segments(t);
+        break;
+      }
+      t = r.x;
+      polish_round_solution(e, nlp, r, s.epsilon, t);
+      if (round >= options.max_rounds) break;
+      const auto res = e.residuals(t);
+      Eigen::SparseMatrix<double> J;
+      nlp.jacobian(t, J);
+      const Eigen::VectorXd constraint_force = J.transpose() * r.lambda;
+      int moved = 0;
+      for (int i = 0; i < n; ++i) {
+        const int m = i / K, k = i % K, q = e.segment[i];
+        // On a segment end: the barrier keeps an active bound's slack near mu / z, far below this.
+        const double a = nlp.x_lower[i], b = nlp.x_upper[i], tol = 1e-3 * (b - a);
+        if (t[i] >= b - tol) {
+          if (e.partial(res[m], t, m, k, e.loop(m).tangent(q + 1)) + constraint_force[i] < 0) {
+            slide(e, t, i, +1, s.epsilon);
+            ++moved;
+          }
+        } else if (t[i] <= a + tol) {
+          if (e.partial(res[m], t, m, k, e.loop(m).tangent(q - 1)) + constraint_force[i] > 0) {
+            slide(e, t, i, -1, s.epsilon);
+            ++moved;
+          }
         }
       }
+      if (moved == 0) break;
     }
-    if (moved == 0) break;
+    if (sweep > 0 || out.status != SolverStatus::Optimal || !(options.switch_band > 0)) break;
+    out.switch_moves = segment_switch_moves(e, t, s.epsilon, options.switch_band, options.switch_min_gain,
+                                             options.max_switch_passes);
+    if (out.switch_moves == 0) break;
   }
   // Clamp into the final segments (the solver's bounds are relaxed by a hair) and report.
   Eigen::VectorXd clamped = t;
