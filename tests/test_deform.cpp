@@ -654,6 +654,33 @@ TEST_CASE("joint refinement on two threads gives exactly the one-thread result")
   for (size_t l = 0; l < a->common_loops.size(); ++l) CHECK(a->common_loops[l] == b->common_loops[l]);
 }
 
+TEST_CASE("joint refinement leaves no rigid drift, so a 1e-14 change of the input changes the result by rounding") {
+  // Moving a mesh and its loop placements rigidly changes no energy; unpinned, that drift soaked up
+  // rounding differences (5e-6 of the diagonal on the built-in example for a 1e-14 input change).
+  const Scene scene = make_scene(three_tubes(), {40, 36});
+  Scene nudged = scene;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (JointMesh& mesh : nudged.meshes)
+    for (Eigen::Index i = 0; i < mesh.V.size(); ++i) mesh.V.data()[i] *= 1 + 1e-14 * u(rng);
+  const auto a = joint_refinement(scene.meshes, scene.common_loops, scene.bindings);
+  const auto b = joint_refinement(nudged.meshes, nudged.common_loops, nudged.bindings);
+  REQUIRE(a);
+  REQUIRE(b);
+  for (size_t m = 0; m < scene.meshes.size(); ++m) {
+    CAPTURE(m);
+    const Eigen::MatrixXd& rest = scene.meshes[m].V;
+    const double diagonal = (rest.colwise().maxCoeff() - rest.colwise().minCoeff()).norm();
+    // Each result sits on its rest pose: the best rigid motion back is the identity.
+    const RigidMotion back = fit_rigid_motion(a->V[m], rest);
+    CHECK((back.R - Eigen::Matrix3d::Identity()).norm() < 1e-9);
+    CHECK(back.s.norm() < 1e-9 * diagonal);
+    const double moved = (a->V[m] - b->V[m]).rowwise().norm().maxCoeff() / diagonal;
+    MESSAGE("mesh " << m << ": a 1e-14 input change moves the result by " << moved << " of the diagonal");
+    CHECK(moved < 1e-9);
+  }
+}
+
 TEST_CASE("joint refinement rejects bindings that reuse a vertex, leave the mesh or have alpha outside [0, 1]") {
   const Scene scene = make_scene(three_tubes(), {40, 36});
   std::vector<LoopBinding> bad = scene.bindings;

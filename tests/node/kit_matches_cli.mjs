@@ -2,8 +2,12 @@
 // (3 creatures, seed 1) is written by the wasm module, built natively by `icomp build` and in wasm
 // by buildKit, and the two kits compared.
 //   with §4 contour optimization off and on: same slots, borders, components, connector roles and
-//   triangle counts, every STL corner and connector frame within TOLERANCE of the print height
-//   (where a cap took the other diagonal of a near-cocircular quad, each corner's nearest corner).
+//   triangle counts; every STL corner within STL_TOLERANCE of the print height (where a cap took
+//   the other diagonal of a near-cocircular quad, each corner's nearest corner); every connector
+//   frame and common-loop coordinate (doubles in kit.json) within the test's own tolerance.
+//   The two builds' arithmetic differs at rounding level (vectorized Eigen and glibc natively,
+//   scalar code and musl in wasm). Until §5.2 fitted each mesh back onto its rest pose, that
+//   difference grew to 4.6e-5 of the print height along the meshes' free rigid drift.
 //   With §4 the two builds once parted at the flow's first step (measured 3.4e-2 of the print
 //   height): coincident contour vertices made closest-segment near-ties that each build broke its
 //   own way; SegmentTree now treats distances within 1e-13 as ties (spatial/aabb_tree.hpp).
@@ -16,7 +20,9 @@ import path from 'node:path';
 import { pathToFileURL } from 'node:url';
 
 const [modulePath, cli, work] = process.argv.slice(2);
-const TOLERANCE = 1e-4;  // of the print height; measured 1e-5 (the §5.2 stopping tolerance)
+// Of the print height. STL corners are float32: measured 6e-9 without §4 and 4.8e-8 with it, the
+// float32 resolution of these coordinates (a float32 step at 100 mm is 1e-7 of the height).
+const STL_TOLERANCE = 1e-6;
 
 const { default: createIcomp } = await import(pathToFileURL(modulePath).href);
 const icomp = await createIcomp();
@@ -87,25 +93,31 @@ const structure = (kit) => ({
 });
 
 // Same slots, borders, components, connector roles and triangle counts; returns the largest
-// difference of an STL corner or connector frame entry, relative to the print height.
+// difference of an STL corner (stl) and of a connector frame entry or common-loop coordinate
+// (exact), relative to the print height.
 function compareKits(native, wasm) {
   const a = json(native, 'kit.json'), b = json(wasm, 'kit.json');
   assert.deepEqual(structure(b), structure(a));
   const height = 80;  // the default print height (mm)
-  let worst = 0, flipped = 0;
+  let worst = 0, exact = 0, flipped = 0;
+  a.borders.forEach((border, i) => {
+    const other = b.borders[i].common_loop;
+    assert.equal(other.length, border.common_loop.length, `${border.name}: common loop size`);
+    border.common_loop.forEach((p, k) => p.forEach((x, d) => { exact = Math.max(exact, Math.abs(x - other[k][d]) / height); }));
+  });
   const byId = new Map(b.components.map((c) => [c.id, c]));
   for (const ca of a.components) {
     const cb = byId.get(ca.id);
     assert.deepEqual(cb.connections.map((c) => `${c.border} ${c.role}`), ca.connections.map((c) => `${c.border} ${c.role}`), ca.id);
     for (let i = 0; i < ca.connections.length; ++i)
-      for (let k = 0; k < 16; ++k) worst = Math.max(worst, Math.abs(ca.connections[i].frame[k] - cb.connections[i].frame[k]) / (k >= 12 ? height : 1));
+      for (let k = 0; k < 16; ++k) exact = Math.max(exact, Math.abs(ca.connections[i].frame[k] - cb.connections[i].frame[k]) / (k >= 12 ? height : 1));
     const va = stlVertices(native.get(ca.files.stl)), vb = stlVertices(wasm.get(cb.files.stl));
     assert.equal(vb.length, va.length, `${ca.id}: triangle count`);
     // Corner by corner, except that a cap's triangulation may take the other diagonal of a
     // (near-)cocircular quad: then every corner of either file must lie on a corner of the other.
     let inOrder = 0;
     for (let i = 0; i < va.length; ++i) inOrder = Math.max(inOrder, Math.abs(va[i] - vb[i]) / height);
-    if (inOrder > TOLERANCE) {
+    if (inOrder > STL_TOLERANCE) {
       const one = nearestCornerDistance(va, vb), other = nearestCornerDistance(vb, va);
       flipped += countReordered(va, vb);
       worst = Math.max(worst, one / height, other / height);
@@ -113,17 +125,22 @@ function compareKits(native, wasm) {
       worst = Math.max(worst, inOrder);
     }
   }
-  console.log(`largest difference: ${worst.toExponential(2)} of the print height over ${a.components.length} components` +
-              ` (${flipped} triangles with their corners in another place: a different diagonal)`);
-  return worst;
+  console.log(`largest difference of the print height over ${a.components.length} components: STL corners ` +
+              `${worst.toExponential(2)} (${flipped} triangles with their corners in another place: a different diagonal), ` +
+              `connector frames and common loops ${exact.toExponential(2)}`);
+  return { stl: worst, exact };
 }
 
-test('without §4: the same kit, geometry within 1e-4 of the print height', async () => {
-  const worst = compareKits(nativeKit('native-no-contour', ['--no-contour-optimization']), await wasmKit({ contour_optimization: false }));
-  assert.ok(worst <= TOLERANCE, `worst ${worst}`);
+// Without §4 the kit.json doubles agree to 7.6e-12 (measured): #9 asks for 1e-9.
+test('without §4: the same kit, STL within 1e-6 of the print height, frames and loops within 1e-9', async () => {
+  const d = compareKits(nativeKit('native-no-contour', ['--no-contour-optimization']), await wasmKit({ contour_optimization: false }));
+  assert.ok(d.stl <= STL_TOLERANCE, `STL ${d.stl}`);
+  assert.ok(d.exact <= 1e-9, `frames and loops ${d.exact}`);
 });
 
-test('with §4: the same kit, geometry within 1e-4 of the print height', async () => {
-  const worst = compareKits(nativeKit('native', []), await wasmKit({}));
-  assert.ok(worst <= TOLERANCE, `worst ${worst}`);
+// §4's contour flow widens it to 8.6e-9 (measured); not yet the 1e-9 #9 asks for.
+test('with §4: the same kit, STL within 1e-6 of the print height, frames and loops within 1e-7', async () => {
+  const d = compareKits(nativeKit('native', []), await wasmKit({}));
+  assert.ok(d.stl <= STL_TOLERANCE, `STL ${d.stl}`);
+  assert.ok(d.exact <= 1e-7, `frames and loops ${d.exact}`);
 });

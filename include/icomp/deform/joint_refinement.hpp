@@ -573,6 +573,23 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
     }
   };
 
+  // Nothing here pins where a mesh sits: moving a mesh together with its loop placements rigidly
+  // changes no energy, so each mesh drifts along those six directions by whatever the iterations
+  // leave there, and that drift is where rounding differences grew (a 1e-14 change of the input moved
+  // deformed vertices by 5e-6 of the diagonal, all of it rigid). Every step (a) is followed by
+  // fitting each mesh rigidly back onto its rest pose, its loop motions and cell rotations with it.
+  auto remove_rigid_drift = [&]() {
+    for (int m = 0; m < num_meshes; ++m) {
+      const RigidMotion back = fit_rigid_motion(U[m], meshes[m].V);
+      U[m] = ((U[m] * back.R.transpose()).rowwise() + back.s.transpose()).eval();
+      for (int q : mesh_bindings[m]) {
+        motion[q].R = back.R * motion[q].R;
+        motion[q].s = back.R * motion[q].s + back.s;
+      }
+      for (Eigen::Matrix3d& r : rotations[m]) r = back.R * r;
+    }
+  };
+
   // Anderson acceleration of the outer fixed-point map x → G(x) (one (b)+(a) alternation), on the
   // state x = (every mesh's positions, the common loops, the loop motions), as in AA-ARAP (Peng et
   // al. 2018): the next state is the combination of recent G(x) whose residuals G(x) − x cancel
@@ -609,6 +626,7 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
 
   JointRefinementResult result;
   ICOMP_TRY_ASSIGN(double energy, deform_meshes(options.arap.stopping));
+  remove_rigid_drift();
   result.energy_history.push_back(energy);
   while (result.iterations < options.max_iterations) {
     ICOMP_TRY(progress.report("joint refinement", static_cast<double>(result.iterations) / options.max_iterations));
@@ -622,6 +640,7 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
     }
     const double previous = energy;
     ICOMP_TRY_ASSIGN(energy, deform_meshes(options.arap.stopping));
+    remove_rigid_drift();
     ++result.iterations;
     if (previous - energy <= options.relative_energy_tolerance * previous) {
       result.energy_history.push_back(energy);

@@ -29,10 +29,9 @@ struct CommonLoopOptions {
   int free_phase_iterations = 30;  // first solve, with segments following t (0 = skip)
   // Segment-switch moves after the rounds (see segment_switch_moves): parameters within this
   // fraction of a segment end are tried on the neighbouring segment; 0.25 is what was measured.
-  // Off by default: they lower the energy by 0.4–1.7 % on FourLeg (below IPOPT's optimum), but the
-  // common loops they give made the built-in example's native and WebAssembly kits differ by a cap
-  // triangle: the two builds' common loops agree to 1e-13 either way, and §5.2's Anderson steps then
-  // amplify that to ~1e-5, enough to move a cap sample across the rim clearance.
+  // Off by default for now: they lower the energy by 0.4–1.7 % on FourLeg (below IPOPT's optimum),
+  // but with §4 on, the built-in example's native and WebAssembly kits then differ by one cap's
+  // triangles (ear.left|head), while without the moves the two agree to 1e-8 of the print height.
   double switch_band = 0;
   int max_switch_passes = 20;
   // A move is kept only when it lowers the energy by more than this fraction, well above rounding.
