@@ -508,7 +508,8 @@ inline bool loop_newton_step(const Energy& e, const Eigen::MatrixXd& r_m, Eigen:
 // parameters of one loop into their next segments). Each parameter within `band` of a segment end
 // is put on the neighbouring segment at their shared vertex, then its loop takes one Newton step
 // (loop_newton_step); the move is kept when the piecewise energy, evaluated exactly, drops by more
-// than the fraction `min_gain`. Candidates are screened in O(K) each from the residuals at t.
+// than the fraction `min_gain`. Candidates are screened with O(K) arithmetic each from the
+// residuals at t (plus copies of the parameter vector).
 // Passes repeat until one keeps nothing. Returns the number of moves kept; t stays ordered and
 // e's segments match it.
 inline int segment_switch_moves(Energy& e, Eigen::VectorXd& t, double epsilon, double band, double min_gain,
@@ -581,7 +582,9 @@ inline bool polish_round_solution(const Energy& e, const NlpProblem& nlp, const 
     if (r.z_lower[i] > r.x[i] - nlp.x_lower[i]) fixed[i] = -1;
     else if (r.z_upper[i] > nlp.x_upper[i] - r.x[i]) fixed[i] = +1;
   }
-  const Eigen::SparseMatrix<double> H = e.hessian();
+  // The round's own Hessian (built once for its fixed segments), not a second assembly.
+  Eigen::SparseMatrix<double> H;
+  if (!nlp.hessian(r.x, 1.0, r.lambda, H)) return false;
   double damping = 0;
   for (int c = 0; c < n; ++c) damping = std::max(damping, 1e-9 * std::abs(H.coeff(c, c)));
   for (int attempt = 0; attempt < 8; ++attempt) {
