@@ -26,6 +26,16 @@ target_include_directories(icomp INTERFACE
   $<INSTALL_INTERFACE:include>)
 target_compile_features(icomp INTERFACE cxx_std_17)
 target_link_libraries(icomp INTERFACE Eigen3::Eigen glm::glm nlohmann_json::nlohmann_json tinygltf::headers)
+# Eigen's SIMD kernels (SSE2 on x86-64) sum dot products, norms and matrix products in another
+# order than its scalar code, and WebAssembly gets the scalar code (Eigen 3.4 has no wasm SIMD).
+# §4's contour flow amplifies that last-bit difference about 1e8-fold, so with SIMD a native kit
+# parted from the browser's by 1e-8 of the print height; without it both builds run the same
+# arithmetic (measured: the same §4 contours to the bit). FourLeg's bench_pipeline takes about 4 %
+# longer. Alignment stays at 16 bytes, the ABI of Eigen types in default builds of other code.
+option(ICOMP_EIGEN_SIMD "let Eigen use SIMD natively (faster; native kits then differ from the browser's in the last bits)" OFF)
+if(NOT ICOMP_EIGEN_SIMD AND NOT EMSCRIPTEN)
+  target_compile_definitions(icomp INTERFACE EIGEN_DONT_VECTORIZE EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
+endif()
 
 # Flags every project executable shares.
 add_library(icomp_build_flags INTERFACE)

@@ -3,7 +3,7 @@
 // collection (its semantic borders, in their local frames as the pipeline builds them; skipped
 // without ../shared/data). Per problem the iterations, objective and median wall time of both, and
 // their ratio (target: same optimum, ours no slower).
-// usage: bench_optim_ipopt [FourLeg folder]
+// usage: bench_optim_ipopt [FourLeg folder] [--only TEXT]   (--only: just the rows whose name holds TEXT)
 #define ICOMP_GLTF_IMPLEMENTATION
 #include "icomp/io/gltf.hpp"
 
@@ -263,17 +263,24 @@ double median(std::vector<double> v) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  std::string fourleg = std::string(ICOMP_SHARED_DATA_DIR) + "/lpsb/FourLeg", only;
+  for (int a = 1; a < argc; ++a) {
+    if (std::string(argv[a]) == "--only" && a + 1 < argc) only = argv[++a];
+    else fourleg = argv[a];
+  }
+  const auto wanted = [&](const std::string& name) { return name.find(only) != std::string::npos; };
   icomp_bench::Report report;
   std::vector<double> hs_ratios, loop_ratios, fourleg_ratios;
   for (const auto& t : hock_schittkowski_problems())
-    report_pair(report, "HS" + std::to_string(t.number), std::to_string(t.nlp.num_variables) + " vars", t.nlp, t.x0, 21,
-                hs_ratios);
+    if (wanted("HS" + std::to_string(t.number)))
+      report_pair(report, "HS" + std::to_string(t.number), std::to_string(t.nlp.num_variables) + " vars", t.nlp, t.x0, 21,
+                  hs_ratios);
   std::vector<LoopInstance> instances = synthetic_common_loop_instances();
   const size_t synthetic = instances.size();
-  const std::string fourleg = argc > 1 ? argv[1] : std::string(ICOMP_SHARED_DATA_DIR) + "/lpsb/FourLeg";
   for (LoopInstance& inst : collection_common_loop_instances(fourleg, "FourLeg")) instances.push_back(std::move(inst));
   for (size_t i = 0; i < instances.size(); ++i) {
     const LoopInstance& instance = instances[i];
+    if (!wanted(instance.name)) continue;
     const auto setup = common_loop_nlp(instance.loops, instance.options);
     if (!setup) continue;
     const std::string size =

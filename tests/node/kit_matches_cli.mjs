@@ -5,10 +5,11 @@
 //   triangle counts; every STL corner within STL_TOLERANCE of the print height (where a cap took
 //   the other diagonal of a near-cocircular quad, each corner's nearest corner); every connector
 //   frame and common-loop coordinate (doubles in kit.json) within the test's own tolerance.
-//   The two builds' arithmetic differs at rounding level (vectorized Eigen and glibc natively,
-//   scalar code and musl in wasm). Until §5.2 fitted each mesh back onto its rest pose, that
-//   difference grew to 4.6e-5 of the print height along the meshes' free rigid drift.
-//   With §4 the two builds once parted at the flow's first step (measured 3.4e-2 of the print
+//   Natively Eigen's SIMD is off (CMakeLists.txt, ICOMP_EIGEN_SIMD), so both builds run the same
+//   arithmetic up to the C libraries' (glibc against musl). With SIMD the kits parted by 8.6e-9 of
+//   the print height with §4 (its contour flow amplifies last-bit differences about 1e8-fold) and,
+//   before §5.2 fitted each mesh back onto its rest pose, by 4.6e-5 along the meshes' free rigid
+//   drift. With §4 the two builds once parted at the flow's first step (3.4e-2 of the print
 //   height): coincident contour vertices made closest-segment near-ties that each build broke its
 //   own way; SegmentTree now treats distances within 1e-13 as ties (spatial/aabb_tree.hpp).
 // usage: node kit_matches_cli.mjs <icomp.mjs> <native icomp executable> <work dir>
@@ -20,9 +21,10 @@ import path from 'node:path';
 import { pathToFileURL } from 'node:url';
 
 const [modulePath, cli, work] = process.argv.slice(2);
-// Of the print height. STL corners are float32: measured 6e-9 without §4 and 4.8e-8 with it, the
-// float32 resolution of these coordinates (a float32 step at 100 mm is 1e-7 of the height).
-const STL_TOLERANCE = 1e-6;
+// Of the print height. STL corners are float32, so two doubles a hair apart can round one step
+// apart: one step of a coordinate below 128 mm is at most 7.6e-6 mm, 9.5e-8 of the 80 mm height
+// (measured: 6e-9, one step of a coordinate between 4 and 8 mm).
+const STL_TOLERANCE = 1e-7;
 
 const { default: createIcomp } = await import(pathToFileURL(modulePath).href);
 const icomp = await createIcomp();
@@ -131,16 +133,15 @@ function compareKits(native, wasm) {
   return { stl: worst, exact };
 }
 
-// Without §4 the kit.json doubles agree to 7.6e-12 (measured): #9 asks for 1e-9.
-test('without §4: the same kit, STL within 1e-6 of the print height, frames and loops within 1e-9', async () => {
+// #9 asks for 1e-9. Measured 3.4e-12 without §4 and 1.1e-12 with it.
+test('without §4: the same kit, STL within one float32 step, frames and loops within 1e-9 of the print height', async () => {
   const d = compareKits(nativeKit('native-no-contour', ['--no-contour-optimization']), await wasmKit({ contour_optimization: false }));
   assert.ok(d.stl <= STL_TOLERANCE, `STL ${d.stl}`);
   assert.ok(d.exact <= 1e-9, `frames and loops ${d.exact}`);
 });
 
-// §4's contour flow widens it to 8.6e-9 (measured); not yet the 1e-9 #9 asks for.
-test('with §4: the same kit, STL within 1e-6 of the print height, frames and loops within 1e-7', async () => {
+test('with §4: the same kit, STL within one float32 step, frames and loops within 1e-9 of the print height', async () => {
   const d = compareKits(nativeKit('native', []), await wasmKit({}));
   assert.ok(d.stl <= STL_TOLERANCE, `STL ${d.stl}`);
-  assert.ok(d.exact <= 1e-7, `frames and loops ${d.exact}`);
+  assert.ok(d.exact <= 1e-9, `frames and loops ${d.exact}`);
 });

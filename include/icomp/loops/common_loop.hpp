@@ -28,11 +28,9 @@ struct CommonLoopOptions {
   int max_rounds = 50;        // segment-switching rounds (see initial_common_loop)
   int free_phase_iterations = 30;  // first solve, with segments following t (0 = skip)
   // Segment-switch moves after the rounds (see segment_switch_moves): parameters within this
-  // fraction of a segment end are tried on the neighbouring segment; 0.25 is what was measured.
-  // Off by default for now: they lower the energy by 0.4–1.7 % on FourLeg (below IPOPT's optimum),
-  // but with §4 on, the built-in example's native and WebAssembly kits then differ by one cap's
-  // triangles (ear.left|head), while without the moves the two agree to 1e-8 of the print height.
-  double switch_band = 0;
+  // fraction of a segment end are tried on the neighbouring segment (0 = none). They lower the
+  // energy by 0.4–1.7 % on FourLeg's borders, to or below IPOPT's optimum (bench_optim_ipopt).
+  double switch_band = 0.25;
   int max_switch_passes = 20;
   // A move is kept only when it lowers the energy by more than this fraction, well above rounding.
   double switch_min_gain = 1e-6;
@@ -442,23 +440,24 @@ inline bool parameters_ordered(const Energy& e, const Eigen::VectorXd& t) {
   return true;
 }
 
-// The energy after loop m's parameters change from t to x (same segments), in O(K) from loop m's
-// residuals r_m at t: with c = D(x_m(x) − x_m(t)) / √P (D the cyclic difference), every other
-// loop's residual moves by −c/M and loop m's by c(1 − 1/M); since Σ_m' r[m'] = 0 the change of
-// E_def is 2⟨r_m, c⟩ + |c|²(M − 1)/M.
+// The energy after loop m's parameters change from `before` (its K parameters at t) to those in x
+// (same segments), in O(K) from loop m's residuals r_m at t: with c = D(x_m(x) − x_m(t)) / √P (D the
+// cyclic difference), every other loop's residual moves by −c/M and loop m's by c(1 − 1/M); since
+// Σ_m' r[m'] = 0 the change of E_def is 2⟨r_m, c⟩ + |c|²(M − 1)/M.
 inline double energy_after_loop_change(const Energy& e, const Eigen::MatrixXd& r_m, double energy,
-                                       const Eigen::VectorXd& t, const Eigen::VectorXd& x, int m) {
+                                       const Eigen::VectorXd& before, const Eigen::VectorXd& x, int m) {
   const int K = e.K(), M = e.M();
   Eigen::MatrixXd delta(K, 3);
   for (int k = 0; k < K; ++k) {
     const int i = e.var(m, k), q = e.segment[i];
-    delta.row(k) = (e.loop(m).point(x[i], q) - e.loop(m).point(t[i], q)).transpose();
+    delta.row(k) = (e.loop(m).point(x[i], q) - e.loop(m).point(before[k], q)).transpose();
   }
   double def = 0, reg = 0;
   for (int k = 0; k < K; ++k) {
     const Eigen::RowVector3d c = (delta.row((k + 1) % K) - delta.row(k)) / std::sqrt(e.P());
     def += 2 * r_m.row(k).dot(c) + c.squaredNorm() * (M - 1.0) / M;
-    reg += std::pow(e.increment(x, m, k) - 1.0 / K, 2) - std::pow(e.increment(t, m, k) - 1.0 / K, 2);
+    const double old_increment = k + 1 < K ? before[k + 1] - before[k] : before[0] + 1 - before[K - 1];
+    reg += std::pow(e.increment(x, m, k) - 1.0 / K, 2) - std::pow(old_increment - 1.0 / K, 2);
   }
   return energy + e.lambda() * def + (1 - e.lambda()) * reg;
 }
@@ -474,8 +473,9 @@ inline void shift_loop_residuals(const Energy& e, Eigen::MatrixXd& r_m, int k, c
 
 // One Newton step on loop m's K parameters alone (the others fixed) under the current segments,
 // clamped into those segments and to the order (increments >= epsilon), halved up to 4 times;
-// true (and t, `energy` updated) when the energy drops below `energy`, the energy at t. r_m: loop
-// m's residuals at t. O(K): the block is cyclic tridiagonal.
+// true (and t's loop m, `energy` updated) when the energy drops below `energy`, the energy at t;
+// otherwise t is left as it was. r_m: loop m's residuals at t. O(K): the block is cyclic
+// tridiagonal, and only loop m's slice of t is read, written and restored.
 inline bool loop_newton_step(const Energy& e, const Eigen::MatrixXd& r_m, Eigen::VectorXd& t, int m,
                              double epsilon, double& energy) {
   const int K = e.K();
@@ -483,22 +483,22 @@ inline bool loop_newton_step(const Energy& e, const Eigen::MatrixXd& r_m, Eigen:
   for (int k = 0; k < K; ++k) g[k] = e.partial(r_m, t, m, k, e.loop(m).tangent(e.segment[e.var(m, k)]));
   const Eigen::VectorXd step = -e.loop_hessian(m).solve(g);
   if (!step.allFinite()) return false;
-  Eigen::VectorXd x = t;
+  const Eigen::VectorXd before = t.segment(e.var(m, 0), K);
   for (double a = 1; a >= 1.0 / 16; a /= 2) {
     for (int k = 0; k < K; ++k) {
       const int i = e.var(m, k), q = e.segment[i];
-      x[i] = std::min(std::max(t[i] + a * step[k], e.loop(m).segment_start(q)), e.loop(m).segment_end(q));
+      t[i] = std::min(std::max(before[k] + a * step[k], e.loop(m).segment_start(q)), e.loop(m).segment_end(q));
     }
     bool ordered = true;
-    for (int k = 0; k < K && ordered; ++k) ordered = e.increment(x, m, k) >= epsilon;
+    for (int k = 0; k < K && ordered; ++k) ordered = e.increment(t, m, k) >= epsilon;
     if (!ordered) continue;
-    const double v = energy_after_loop_change(e, r_m, energy, t, x, m);
+    const double v = energy_after_loop_change(e, r_m, energy, before, t, m);
     if (v < energy) {
-      t = x;
       energy = v;
       return true;
     }
   }
+  t.segment(e.var(m, 0), K) = before;
   return false;
 }
 
@@ -508,8 +508,9 @@ inline bool loop_newton_step(const Energy& e, const Eigen::MatrixXd& r_m, Eigen:
 // parameters of one loop into their next segments). Each parameter within `band` of a segment end
 // is put on the neighbouring segment at their shared vertex, then its loop takes one Newton step
 // (loop_newton_step); the move is kept when the piecewise energy, evaluated exactly, drops by more
-// than the fraction `min_gain`. Candidates are screened with O(K) arithmetic each from the
-// residuals at t (plus copies of the parameter vector).
+// than the fraction `min_gain`. Each candidate is screened in O(K) (loop m's slice of one scratch
+// copy of t, changed and restored in place; the residuals at t); only a move that passes is checked
+// on the whole energy, O(MK).
 // Passes repeat until one keeps nothing. Returns the number of moves kept; t stays ordered and
 // e's segments match it.
 inline int segment_switch_moves(Energy& e, Eigen::VectorXd& t, double epsilon, double band, double min_gain,
@@ -518,23 +519,27 @@ inline int segment_switch_moves(Energy& e, Eigen::VectorXd& t, double epsilon, d
   e.assign_segments(t);
   double energy = e.value(t);
   std::vector<Eigen::MatrixXd> r = e.residuals(t);
+  Eigen::VectorXd x = t;  // equals t outside the candidate's loop
   int kept = 0;
   for (int pass = 0; pass < max_passes; ++pass) {
     int kept_this_pass = 0;
     for (int i = 0; i < n; ++i) {
-      const int m = i / K, k = i % K, q = e.segment[i];
+      const int m = i / K, k = i % K, q = e.segment[i], first = e.var(m, 0);
       const ArclengthLoop& loop = e.loop(m);
       const double a = loop.segment_start(q), b = loop.segment_end(q), f = (t[i] - a) / (b - a);
       for (const int direction : {+1, -1}) {
         if (direction > 0 ? f < 1 - band : f > band) continue;
-        Eigen::VectorXd x = t;
         x[i] = direction > 0 ? b : a;  // the vertex the two segments share
         const double before = k > 0 ? x[i - 1] : x[e.var(m, K - 1)] - 1;
         const double after = k + 1 < K ? x[i + 1] : x[e.var(m, 0)] + 1;
-        if (!(x[i] - before >= epsilon && after - x[i] >= epsilon)) continue;
+        if (!(x[i] - before >= epsilon && after - x[i] >= epsilon)) {
+          x[i] = t[i];
+          continue;
+        }
         // The vertex lies on segment q too, so the O(K) update applies before the switch; at the
         // vertex the point is the same on either segment.
-        double v = energy_after_loop_change(e, r[m], energy, t, x, m);
+        const Eigen::VectorXd t_m = t.segment(first, K);
+        double v = energy_after_loop_change(e, r[m], energy, t_m, x, m);
         Eigen::MatrixXd r_m = r[m];
         shift_loop_residuals(e, r_m, k, loop.point(x[i], q) - loop.point(t[i], q));
         e.segment[i] = q + direction;
@@ -544,7 +549,7 @@ inline int segment_switch_moves(Energy& e, Eigen::VectorXd& t, double epsilon, d
           e.assign_segments(x);
           const double exact = e.value(x);
           if (exact < energy * (1 - min_gain)) {
-            t = x;
+            t.segment(first, K) = x.segment(first, K);
             energy = exact;
             r = e.residuals(t);
             ++kept_this_pass;
@@ -553,6 +558,7 @@ inline int segment_switch_moves(Energy& e, Eigen::VectorXd& t, double epsilon, d
           e.segment = segments;
         }
         e.segment[i] = q;
+        x.segment(first, K) = t_m;
       }
     }
     kept += kept_this_pass;

@@ -354,13 +354,14 @@ class Bvh {
       const Node& node = nodes_[code];
       double box[kWidth] = {0.0, 0.0, 0.0, 0.0};
       if (in_float_range) {
-        // Eigen's fixed-size float4 arrays map to one SIMD register where the target has one.
-        Eigen::Array4f sum = Eigen::Array4f::Zero();
-        for (int k = 0; k < 3; ++k) {
-          const Eigen::Map<const Eigen::Array4f, Eigen::Unaligned> lo(node.lo[k]), hi(node.hi[k]);
-          const Eigen::Array4f e = ((lo - pf[k]).max(pf[k] - hi) - slack).max(0.0f);
-          sum += e * e;
-        }
+        // Plain loops over the four children, lane by lane: the compiler maps them to one SIMD
+        // register where the target has one (Eigen's own vectorization is off, see CMakeLists.txt).
+        float sum[kWidth] = {0.0f, 0.0f, 0.0f, 0.0f};
+        for (int k = 0; k < 3; ++k)
+          for (int i = 0; i < kWidth; ++i) {
+            const float e = std::max(std::max(node.lo[k][i] - pf[k], pf[k] - node.hi[k][i]) - slack, 0.0f);
+            sum[i] += e * e;
+          }
         for (int i = 0; i < kWidth; ++i) box[i] = double(sum[i]) * (1.0 - 0x1p-20);
       } else {
         for (int k = 0; k < 3; ++k)
