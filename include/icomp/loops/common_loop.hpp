@@ -32,8 +32,10 @@ struct CommonLoopOptions {
   // energy by 0.4–1.7 % on FourLeg's borders, to or below IPOPT's optimum (bench_optim_ipopt).
   double switch_band = 0.25;
   int max_switch_passes = 20;
-  // A move is kept only when it lowers the energy by more than this fraction, well above rounding.
-  double switch_min_gain = 1e-6;
+  // A move is kept only when it lowers the energy by more than this fraction: any kept move costs
+  // a second sweep of rounds (as long as the first on bench_optim_ipopt's M=8 K=128), and gains
+  // below it change the loops imperceptibly (there, 2 moves of 4e-6 each; FourLeg's are ~1e-4).
+  double switch_min_gain = 1e-5;
   // A tight KKT tolerance drives mu low enough that every active segment end is seen as one.
   InteriorPointOptions solver = tight_solver_options();
 
