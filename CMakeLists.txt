@@ -30,8 +30,9 @@ target_link_libraries(icomp INTERFACE Eigen3::Eigen glm::glm nlohmann_json::nloh
 # order than its scalar code, and WebAssembly gets the scalar code (Eigen 3.4 has no wasm SIMD).
 # §4's contour flow amplifies that last-bit difference about 1e8-fold, so with SIMD a native kit
 # parted from the browser's by 1e-8 of the print height; without it both builds run the same
-# arithmetic (measured: the same §4 contours to the bit). FourLeg's bench_pipeline takes about 4 %
-# longer. Alignment stays at 16 bytes, the ABI of Eigen types in default builds of other code.
+# arithmetic (measured: the same §4 contours to the bit). FourLeg's bench_pipeline shows no
+# difference beyond the host's noise (back to back: 20.9 / 20.2 s and 19.7 / 19.9 s, without / with
+# SIMD). Alignment stays at 16 bytes, the ABI of Eigen types in default builds of other code.
 option(ICOMP_EIGEN_SIMD "let Eigen use SIMD natively (faster; native kits then differ from the browser's in the last bits)" OFF)
 if(NOT ICOMP_EIGEN_SIMD AND NOT EMSCRIPTEN)
   target_compile_definitions(icomp INTERFACE EIGEN_DONT_VECTORIZE EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
