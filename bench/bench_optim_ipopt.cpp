@@ -288,8 +288,8 @@ int main(int argc, char** argv) {
     // The §5.1 NLP as stated through both solvers, then our whole §5.1 stage.
     report_pair(report, "common_loop_nlp " + instance.name, size, setup->nlp, setup->x0, 5,
                 i < synthetic ? loop_ratios : fourleg_ratios);
-    // The stage as the pipeline runs it, and with the opt-in segment-switch moves.
-    for (const double band : {0.0, 0.25}) {
+    // The stage without the segment-switch moves, and as the pipeline runs it (with them).
+    for (const double band : {0.0, instance.options.switch_band}) {
       CommonLoopOptions options = instance.options;
       options.switch_band = band;
       CommonLoop c;

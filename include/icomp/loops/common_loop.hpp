@@ -159,8 +159,10 @@ class Energy {
     return V / M_;
   }
   // Increment δ[m,k] = t[m,k+1] − t[m,k], with the closing one through the period.
-  double increment(const Eigen::VectorXd& t, int m, int k) const {
-    return k + 1 < K_ ? t[var(m, k + 1)] - t[var(m, k)] : t[var(m, 0)] + 1 - t[var(m, K_ - 1)];
+  double increment(const Eigen::VectorXd& t, int m, int k) const { return cyclic_increment(t.data() + var(m, 0), K_, k); }
+  // The same on one loop's K parameters t_m.
+  static double cyclic_increment(const double* t_m, int K, int k) {
+    return k + 1 < K ? t_m[k + 1] - t_m[k] : t_m[0] + 1 - t_m[K - 1];
   }
 
   // Residuals r[m](k) = ((x[m,k+1] − v_{k+1}) − (x[m,k] − v_k)) / √P, each K by 3.
@@ -458,8 +460,7 @@ inline double energy_after_loop_change(const Energy& e, const Eigen::MatrixXd& r
   for (int k = 0; k < K; ++k) {
     const Eigen::RowVector3d c = (delta.row((k + 1) % K) - delta.row(k)) / std::sqrt(e.P());
     def += 2 * r_m.row(k).dot(c) + c.squaredNorm() * (M - 1.0) / M;
-    const double old_increment = k + 1 < K ? before[k + 1] - before[k] : before[0] + 1 - before[K - 1];
-    reg += std::pow(e.increment(x, m, k) - 1.0 / K, 2) - std::pow(old_increment - 1.0 / K, 2);
+    reg += std::pow(e.increment(x, m, k) - 1.0 / K, 2) - std::pow(Energy::cyclic_increment(before.data(), K, k) - 1.0 / K, 2);
   }
   return energy + e.lambda() * def + (1 - e.lambda()) * reg;
 }
@@ -648,6 +649,53 @@ inline bool polish_round_solution(const Energy& e, const NlpProblem& nlp, const 
   return false;
 }
 
+// Fixed-segment rounds from t (each a convex QP, polished) until no parameter at a segment end
+// slides on, max_rounds pass, or a solve falls short; adds its rounds and iterations to `out` and
+// sets out.status (on a shortfall t keeps the last ordered point).
+inline Status fixed_segment_rounds(const Setup& s, const CommonLoopOptions& options, Eigen::VectorXd& t, CommonLoop& out) {
+  Energy& e = *s.energy;
+  const int K = e.K(), n = e.M() * K;
+  for (int round = 1;; ++round) {
+    ++out.rounds;
+    const NlpProblem nlp = common_loop_problem(s.energy, s.epsilon, true);
+    ICOMP_TRY_ASSIGN(NlpResult r, solve_interior_point(nlp, t, options.solver));
+    out.iterations += r.iterations;
+    out.status = r.status;
+    if (r.status != SolverStatus::Optimal) {
+      // Keep the last ordered point (this round's start is one) and say the solve fell short.
+      if (parameters_ordered(e, r.x)) t = r.x;
+      e.assign_segments(t);
+      break;
+    }
+    t = r.x;
+    polish_round_solution(e, nlp, r, s.epsilon, t);
+    if (round >= options.max_rounds) break;
+    const auto res = e.residuals(t);
+    Eigen::SparseMatrix<double> J;
+    nlp.jacobian(t, J);
+    const Eigen::VectorXd constraint_force = J.transpose() * r.lambda;
+    int moved = 0;
+    for (int i = 0; i < n; ++i) {
+      const int m = i / K, k = i % K, q = e.segment[i];
+      // On a segment end: the barrier keeps an active bound's slack near mu / z, far below this.
+      const double a = nlp.x_lower[i], b = nlp.x_upper[i], tol = 1e-3 * (b - a);
+      if (t[i] >= b - tol) {
+        if (e.partial(res[m], t, m, k, e.loop(m).tangent(q + 1)) + constraint_force[i] < 0) {
+          slide(e, t, i, +1, s.epsilon);
+          ++moved;
+        }
+      } else if (t[i] <= a + tol) {
+        if (e.partial(res[m], t, m, k, e.loop(m).tangent(q - 1)) + constraint_force[i] > 0) {
+          slide(e, t, i, -1, s.epsilon);
+          ++moved;
+        }
+      }
+    }
+    if (moved == 0) break;
+  }
+  return {};
+}
+
 }  // namespace common_loop_detail
 
 // The §5.1 NLP as stated (segments following t) and its start (the aligned uniform parameters),
@@ -691,49 +739,11 @@ inline Expected<CommonLoop> initial_common_loop(const std::vector<Eigen::MatrixX
     e.assign_segments(t);
   }
   // Rounds until no parameter slides; then segment-switch moves, and rounds once more after any.
-  for (int sweep = 0, round = 1;; ++sweep, round = 1) {
-    for (;; ++round) {
-      ++out.rounds;
-      const NlpProblem nlp = common_loop_problem(s.energy, s.epsilon, true);
-      ICOMP_TRY_ASSIGN(NlpResult r, solve_interior_point(nlp, t, options.solver));
-      out.iterations += r.iterations;
-      out.status = r.status;
-      if (r.status != SolverStatus::Optimal) {
-        // Keep the last ordered point (this round's start is one) and say the solve fell short.
-        if (parameters_ordered(e, r.x)) t = r.x;
-        e.assign_segments(t);
-        break;
-      }
-      t = r.x;
-      polish_round_solution(e, nlp, r, s.epsilon, t);
-      if (round >= options.max_rounds) break;
-      const auto res = e.residuals(t);
-      Eigen::SparseMatrix<double> J;
-      nlp.jacobian(t, J);
-      const Eigen::VectorXd constraint_force = J.transpose() * r.lambda;
-      int moved = 0;
-      for (int i = 0; i < n; ++i) {
-        const int m = i / K, k = i % K, q = e.segment[i];
-        // On a segment end: the barrier keeps an active bound's slack near mu / z, far below this.
-        const double a = nlp.x_lower[i], b = nlp.x_upper[i], tol = 1e-3 * (b - a);
-        if (t[i] >= b - tol) {
-          if (e.partial(res[m], t, m, k, e.loop(m).tangent(q + 1)) + constraint_force[i] < 0) {
-            slide(e, t, i, +1, s.epsilon);
-            ++moved;
-          }
-        } else if (t[i] <= a + tol) {
-          if (e.partial(res[m], t, m, k, e.loop(m).tangent(q - 1)) + constraint_force[i] > 0) {
-            slide(e, t, i, -1, s.epsilon);
-            ++moved;
-          }
-        }
-      }
-      if (moved == 0) break;
-    }
-    if (sweep > 0 || out.status != SolverStatus::Optimal || !(options.switch_band > 0)) break;
+  ICOMP_TRY(fixed_segment_rounds(s, options, t, out));
+  if (out.status == SolverStatus::Optimal && options.switch_band > 0) {
     out.switch_moves = segment_switch_moves(e, t, s.epsilon, options.switch_band, options.switch_min_gain,
                                              options.max_switch_passes);
-    if (out.switch_moves == 0) break;
+    if (out.switch_moves > 0) ICOMP_TRY(fixed_segment_rounds(s, options, t, out));
   }
   // Clamp into the final segments (the solver's bounds are relaxed by a hair) and report.
   Eigen::VectorXd clamped = t;

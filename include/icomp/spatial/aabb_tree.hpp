@@ -355,7 +355,7 @@ class Bvh {
       double box[kWidth] = {0.0, 0.0, 0.0, 0.0};
       if (in_float_range) {
         // Plain loops over the four children, lane by lane: the compiler maps them to one SIMD
-        // register where the target has one (Eigen's own vectorization is off, see CMakeLists.txt).
+        // register where the target has one, whether or not Eigen vectorizes (CMakeLists.txt).
         float sum[kWidth] = {0.0f, 0.0f, 0.0f, 0.0f};
         for (int k = 0; k < 3; ++k)
           for (int i = 0; i < kWidth; ++i) {
