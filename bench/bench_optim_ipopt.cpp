@@ -2,7 +2,13 @@
 // on §5.1 common-loop instances: synthetic perturbed loops, and every border of the lpsb FourLeg
 // collection (its semantic borders, in their local frames as the pipeline builds them; skipped
 // without ../shared/data). Per problem the iterations, objective and median wall time of both, and
-// their ratio (target: same optimum, ours no slower).
+// their ratio (target: same optimum, ours no slower). Also a scalable sparse problem (the soap film of
+// optim/minimal_surface.hpp, up to 10,000 variables). Rows named "lbfgs ..." solve the HS and soap
+// film NLPs without second derivatives: our limited-memory BFGS against IPOPT's
+// hessian_approximation limited-memory (both keep 6 pairs). The §5.1 NLP as stated is only piecewise
+// smooth (its loops are polylines), where secant pairs that straddle a vertex mislead any
+// quasi-Newton method: on the M=2 instances neither solver's limited-memory mode converged in 3000
+// iterations, so those rows are left out.
 // usage: bench_optim_ipopt [FourLeg folder] [--only TEXT]   (--only: just the rows whose name holds TEXT)
 #define ICOMP_GLTF_IMPLEMENTATION
 #include "icomp/io/gltf.hpp"
@@ -25,6 +31,7 @@
 #include "icomp/loops/common_loop.hpp"
 #include "icomp/pipeline.hpp"
 #include "icomp/optim/hock_schittkowski.hpp"
+#include "icomp/optim/minimal_surface.hpp"
 #include "icomp/optim/interior_point.hpp"
 
 using namespace icomp;
@@ -160,21 +167,24 @@ struct Outcome {
   bool optimal = false;
 };
 
-Outcome run_ours(const NlpProblem& p, const Eigen::VectorXd& x0, int repeats) {
+Outcome run_ours(const NlpProblem& p, const Eigen::VectorXd& x0, int repeats, bool limited_memory) {
+  InteriorPointOptions options;
+  if (limited_memory) options.hessian = HessianApproximation::LimitedMemoryBfgs;
   Outcome o;
   NlpResult r;
-  o.seconds = icomp_bench::median_seconds([&] { r = *solve_interior_point(p, x0); }, repeats);
+  o.seconds = icomp_bench::median_seconds([&] { r = *solve_interior_point(p, x0, options); }, repeats);
   o.objective = r.objective;
   o.iterations = r.iterations;
   o.optimal = r.status == SolverStatus::Optimal;
   return o;
 }
 
-Outcome run_ipopt(const NlpProblem& p, const Eigen::VectorXd& x0, int repeats) {
+Outcome run_ipopt(const NlpProblem& p, const Eigen::VectorXd& x0, int repeats, bool limited_memory) {
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   app->Options()->SetIntegerValue("print_level", 0);
   app->Options()->SetStringValue("sb", "yes");
   app->Options()->SetNumericValue("tol", 1e-8);
+  if (limited_memory) app->Options()->SetStringValue("hessian_approximation", "limited-memory");
   app->Initialize();
   Ipopt::SmartPtr<NlpAdapter> nlp = new NlpAdapter(p, x0);
   Outcome o;
@@ -186,9 +196,14 @@ Outcome run_ipopt(const NlpProblem& p, const Eigen::VectorXd& x0, int repeats) {
   return o;
 }
 
+// limited_memory: both solvers approximate the Hessian (ours never sees p.hessian; IPOPT only reads
+// its sparsity pattern through the adapter and never evaluates it).
 void report_pair(icomp_bench::Report& report, const std::string& name, const std::string& size, const NlpProblem& p,
-                 const Eigen::VectorXd& x0, int repeats, std::vector<double>& ratios) {
-  const Outcome ours = run_ours(p, x0, repeats), ipopt = run_ipopt(p, x0, repeats);
+                 const Eigen::VectorXd& x0, int repeats, std::vector<double>& ratios, bool limited_memory = false) {
+  NlpProblem without_hessian = p;
+  if (limited_memory) without_hessian.hessian = nullptr;
+  const Outcome ours = run_ours(without_hessian, x0, repeats, limited_memory),
+                ipopt = run_ipopt(p, x0, repeats, limited_memory);
   const double ratio = ours.seconds / ipopt.seconds;
   ratios.push_back(ratio);
   report.add(name, size, ours.seconds, repeats,
@@ -270,32 +285,44 @@ int main(int argc, char** argv) {
   }
   const auto wanted = [&](const std::string& name) { return name.find(only) != std::string::npos; };
   icomp_bench::Report report;
-  std::vector<double> hs_ratios, loop_ratios, fourleg_ratios;
-  for (const auto& t : hock_schittkowski_problems())
-    if (wanted("HS" + std::to_string(t.number)))
-      report_pair(report, "HS" + std::to_string(t.number), std::to_string(t.nlp.num_variables) + " vars", t.nlp, t.x0, 21,
-                  hs_ratios);
+  std::vector<double> hs_ratios, loop_ratios, fourleg_ratios, lbfgs_hs_ratios;
+  for (const auto& t : hock_schittkowski_problems()) {
+    const std::string name = "HS" + std::to_string(t.number), size = std::to_string(t.nlp.num_variables) + " vars";
+    if (wanted(name)) report_pair(report, name, size, t.nlp, t.x0, 21, hs_ratios);
+    if (wanted("lbfgs " + name)) report_pair(report, "lbfgs " + name, size, t.nlp, t.x0, 21, lbfgs_hs_ratios, true);
+  }
+  std::vector<double> scalable_ratios, lbfgs_scalable_ratios;
+  for (const int N : {20, 45, 100}) {
+    const ScalableProblem problem = minimal_surface_problem(N);
+    const std::string size = std::to_string(N * N) + " vars, 1 cons", name = "minimal_surface " + size;
+    if (wanted(name)) report_pair(report, name, size, problem.nlp, problem.x0, 3, scalable_ratios);
+    if (wanted("lbfgs " + name))
+      report_pair(report, "lbfgs " + name, size, problem.nlp, problem.x0, 3, lbfgs_scalable_ratios, true);
+  }
   std::vector<LoopInstance> instances = synthetic_common_loop_instances();
   const size_t synthetic = instances.size();
   for (LoopInstance& inst : collection_common_loop_instances(fourleg, "FourLeg")) instances.push_back(std::move(inst));
   for (size_t i = 0; i < instances.size(); ++i) {
     const LoopInstance& instance = instances[i];
-    if (!wanted(instance.name)) continue;
+    const std::string nlp_row = "common_loop_nlp " + instance.name;
+    const std::string stage_row = "initial_common_loop " + instance.name, moves_row = "initial_common_loop+moves " + instance.name;
+    if (!wanted(nlp_row) && !wanted(stage_row) && !wanted(moves_row)) continue;
     const auto setup = common_loop_nlp(instance.loops, instance.options);
     if (!setup) continue;
     const std::string size =
         std::to_string(setup->nlp.num_variables) + " vars, " + std::to_string(setup->nlp.num_constraints()) + " cons";
     // The §5.1 NLP as stated through both solvers, then our whole §5.1 stage.
-    report_pair(report, "common_loop_nlp " + instance.name, size, setup->nlp, setup->x0, 5,
-                i < synthetic ? loop_ratios : fourleg_ratios);
+    if (wanted(nlp_row))
+      report_pair(report, nlp_row, size, setup->nlp, setup->x0, 5, i < synthetic ? loop_ratios : fourleg_ratios);
     // The stage without the segment-switch moves, and as the pipeline runs it (with them).
     for (const double band : {0.0, instance.options.switch_band}) {
+      const std::string& row = band > 0 ? moves_row : stage_row;
+      if (!wanted(row)) continue;
       CommonLoopOptions options = instance.options;
       options.switch_band = band;
       CommonLoop c;
       const double seconds = icomp_bench::median_seconds([&] { c = *initial_common_loop(instance.loops, options); }, 5);
-      report.add(std::string(band > 0 ? "initial_common_loop+moves " : "initial_common_loop ") + instance.name, size,
-                 seconds, 5,
+      report.add(row, size, seconds, 5,
                  {{"rounds", c.rounds}, {"switch_moves", c.switch_moves}, {"iterations", c.iterations},
                   {"energy", c.energy}, {"E_def", c.E_def}, {"E_reg", c.E_reg}, {"status", to_string(c.status)}});
     }
@@ -304,6 +331,9 @@ int main(int argc, char** argv) {
              {{"hs_median_time_ratio_ours_over_ipopt", median(hs_ratios)},
               {"common_loop_median_time_ratio_ours_over_ipopt", median(loop_ratios)},
               {"fourleg_common_loop_median_time_ratio_ours_over_ipopt", median(fourleg_ratios)},
+              {"lbfgs_hs_median_time_ratio_ours_over_ipopt", median(lbfgs_hs_ratios)},
+              {"minimal_surface_median_time_ratio_ours_over_ipopt", median(scalable_ratios)},
+              {"lbfgs_minimal_surface_median_time_ratio_ours_over_ipopt", median(lbfgs_scalable_ratios)},
               {"fourleg_borders", static_cast<int>(instances.size() - synthetic)}});
   report.print();
   return 0;

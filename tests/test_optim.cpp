@@ -10,11 +10,15 @@
 #include <cmath>
 #include <map>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "icomp/optim/anderson.hpp"
+#include "icomp/optim/minimal_surface.hpp"
 #include "icomp/optim/hock_schittkowski.hpp"
 #include "icomp/optim/interior_point.hpp"
 #include "icomp/optim/kkt_factorization.hpp"
+#include "icomp/optim/quasi_newton.hpp"
 
 using namespace icomp;
 
@@ -218,6 +222,144 @@ TEST_CASE("damped BFGS reaches the HS optimum without second derivatives") {
   MESSAGE("quasi-Newton HS problems at the published optimum: " << passed << " of " << tried);
 }
 
+namespace {
+
+// The BFGS recursion B ← B − BssᵀB / sᵀBs + rrᵀ / sᵀr from σI over the given pairs (oldest first):
+// the textbook form the compact representation must equal.
+Eigen::MatrixXd bfgs_recursion(double sigma, const std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>>& pairs, int n) {
+  Eigen::MatrixXd B = sigma * Eigen::MatrixXd::Identity(n, n);
+  for (const auto& [s, r] : pairs) {
+    const Eigen::VectorXd Bs = B * s;
+    B += -(Bs * Bs.transpose()) / s.dot(Bs) + (r * r.transpose()) / s.dot(r);
+  }
+  return B;
+}
+
+}  // namespace
+
+TEST_CASE("limited-memory BFGS in compact form equals the BFGS recursion over its last pairs") {
+  // Gradient changes from an indefinite matrix, so some pairs have sᵀy < 0 and must be damped.
+  const int n = 9, history = 4;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Random(n, n);
+  A = 0.5 * (A + A.transpose());
+  LimitedMemoryBfgs lbfgs(n, history);
+  std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> kept;
+  double sigma = 1;
+  int damped = 0;
+  for (int k = 0; k < 11; ++k) {
+    CAPTURE(k);
+    const Eigen::VectorXd s = Eigen::VectorXd::Random(n), y = A * s;
+    // The damped pair, computed independently from the dense recursion's current matrix.
+    if (kept.empty() && s.dot(y) > 0) sigma = y.squaredNorm() / s.dot(y);
+    const Eigen::VectorXd Bs = bfgs_recursion(sigma, kept, n) * s;
+    const double sBs = s.dot(Bs), theta = s.dot(y) >= 0.2 * sBs ? 1.0 : 0.8 * sBs / (sBs - s.dot(y));
+    damped += theta < 1;
+    const Eigen::VectorXd r = theta * y + (1 - theta) * Bs;
+    kept.emplace_back(s, r);
+    if (static_cast<int>(kept.size()) > history) kept.erase(kept.begin());
+    sigma = r.squaredNorm() / s.dot(r);
+    lbfgs.update(s, y);
+
+    REQUIRE(lbfgs.pairs() == static_cast<int>(kept.size()));
+    CHECK(lbfgs.sigma() == doctest::Approx(sigma).epsilon(1e-12));
+    const Eigen::MatrixXd B = bfgs_recursion(sigma, kept, n);
+    CHECK((lbfgs.dense() - B).norm() < 1e-9 * B.norm());
+    const Eigen::VectorXd v = Eigen::VectorXd::Random(n);
+    CHECK((lbfgs.times(v) - B * v).norm() < 1e-9 * B.norm() * v.norm());
+    // Positive definite although A is not, and the secant equation holds for the newest pair.
+    CHECK(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(lbfgs.dense()).eigenvalues().minCoeff() > 0);
+    CHECK((lbfgs.times(s) - r).norm() < 1e-9 * r.norm());
+  }
+  CHECK(damped > 0);
+}
+
+TEST_CASE("KKT factorization with a low-rank term solves and counts inertia as the assembled matrix does") {
+  // A = K0 + U·C·Uᵀ for a sparse saddle-point K0 and a rank-4 term of either sign; checked against
+  // the dense assembled A (its eigenvalues, and a residual of its solve).
+  const int N = 14, m = 5, r = 4;
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(N, N);
+  for (int i = 0; i < N; ++i) H(i, i) = 1 + 0.3 * i;
+  for (int i = 0; i + 1 < N; ++i) H(i + 1, i) = H(i, i + 1) = 0.2;
+  Eigen::MatrixXd J = Eigen::MatrixXd::Random(m, N);
+  for (int i = 0; i < m; ++i)
+    for (int j = 0; j < N; ++j)
+      if ((i + j) % 3 != 0) J(i, j) = 0;
+  Eigen::MatrixXd K0 = Eigen::MatrixXd::Zero(N + m, N + m);
+  K0.topLeftCorner(N, N) = H;
+  K0.bottomLeftCorner(m, N) = J;
+  K0.topRightCorner(N, m) = J.transpose();
+  Eigen::MatrixXd U = Eigen::MatrixXd::Zero(N + m, r);
+  U.topRows(N) = Eigen::MatrixXd::Random(N, r);
+  struct Case {
+    double scale;
+    const char* name;
+  };
+  for (const Case& c : {Case{1.0, "positive term"}, Case{-5.0, "negative term: wrong inertia"}}) {
+    Eigen::MatrixXd C = Eigen::MatrixXd::Random(r, r);
+    C = c.scale * (C * C.transpose() + Eigen::MatrixXd::Identity(r, r));
+    // M-like cores of mixed sign too: flip one direction.
+    C.row(0) *= -1;
+    C.col(0) *= -1;
+    const Eigen::MatrixXd A = K0 + U * C * U.transpose();
+    const Eigen::VectorXd ev = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(A).eigenvalues();
+    int pos = 0, neg = 0;
+    for (Eigen::Index i = 0; i < ev.size(); ++i) (ev[i] > 0 ? pos : neg)++;
+    const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(N + m, -1, 2);
+    for (bool dense : {true, false}) {
+      CAPTURE(c.name);
+      CAPTURE(dense);
+      KktFactorization f(dense);
+      Eigen::SparseMatrix<double> lower = Eigen::MatrixXd(K0.triangularView<Eigen::Lower>()).sparseView();
+      REQUIRE(f.factor(lower, U, C.inverse()));
+      CHECK(f.inertia().positive == pos);
+      CHECK(f.inertia().negative == neg);
+      CHECK(f.inertia().zero == 0);
+      CHECK((A * f.solve(b) - b).norm() < 1e-10 * b.norm());
+      // Factoring K0 alone again drops the term.
+      REQUIRE(f.factor(lower));
+      CHECK((K0 * f.solve(b) - b).norm() < 1e-10 * b.norm());
+    }
+  }
+  // A term that cancels a direction of K0 exactly makes A singular, and is reported so.
+  Eigen::MatrixXd D = Eigen::MatrixXd::Identity(3, 3);
+  Eigen::MatrixXd u = Eigen::MatrixXd::Zero(3, 1);
+  u(1, 0) = 1;
+  KktFactorization f(true);
+  REQUIRE(f.factor(Eigen::MatrixXd(D).sparseView(), u, -Eigen::MatrixXd::Identity(1, 1)));
+  CHECK(f.inertia().zero == 1);
+  CHECK(f.inertia().positive == 2);
+}
+
+TEST_CASE("limited-memory BFGS reaches the published HS optima without second derivatives") {
+  InteriorPointOptions options;
+  options.hessian = HessianApproximation::LimitedMemoryBfgs;
+  options.tolerance = 1e-7;
+  for (KktSolver solver : {KktSolver::Dense, KktSolver::Sparse}) {
+    options.kkt_solver = solver;
+    int passed = 0, total = 0;
+    std::string missed;
+    for (const auto& p : hock_schittkowski_problems()) {
+      CAPTURE(p.number);
+      const Optimum& opt = published_optima().at(p.number);
+      NlpProblem nlp = p.nlp;
+      nlp.hessian = nullptr;
+      // From the book's starting points, HS2's (−2, 1) included: the quasi-Newton path from there
+      // reaches the optimum (as IPOPT's limited-memory mode does, bench_optim_ipopt), while exact
+      // Newton stops at the other KKT point (test above).
+      const auto r = solve_interior_point(nlp, p.x0, options);
+      REQUIRE(r);
+      const bool ok = r->status == SolverStatus::Optimal && relative_gap(r->objective, opt.f) < 1e-6 &&
+                      r->constraint_violation <= 1e-8;
+      ++total;
+      passed += ok;
+      if (!ok) missed += " HS" + std::to_string(p.number) + " (" + r->message + ", f = " + std::to_string(r->objective) + ")";
+    }
+    MESSAGE("L-BFGS, " << std::string(solver == KktSolver::Dense ? "dense" : "sparse") << " KKT: " << passed << " of " << total
+                       << " HS problems at the published optimum;" << missed);
+    CHECK(passed == total);
+  }
+}
+
 TEST_CASE("KKT factorization counts the inertia of a saddle-point matrix") {
   // [H Aᵀ; A 0] with H = diag(2, −1, 3) and A = [1 1 0]: inertia checked against the eigenvalues.
   Eigen::MatrixXd K(4, 4);
@@ -350,4 +492,42 @@ TEST_CASE("Anderson acceleration solves a slow linear fixed point far sooner tha
   CHECK(accelerated < plain / 10);
   // On a linear map a window as large as the space is GMRES: exact after about n + 1 steps.
   CHECK(full <= n + 3);
+}
+
+TEST_CASE("limited-memory BFGS solves a 2,025-variable sparse problem to the exact-Hessian optimum") {
+  // A soap film over an obstacle with prescribed volume (convex, so one optimum): a dense
+  // quasi-Newton matrix would put 2,025² entries into the KKT factorization; the limited-memory one
+  // adds 12 columns to the sparse one. Its result must match the solve with exact second derivatives.
+  const ScalableProblem problem = minimal_surface_problem(45);
+  const int n = problem.nlp.num_variables;
+  REQUIRE(n == 2025);
+  const auto check = check_derivatives(problem.nlp, problem.x0 + Eigen::VectorXd::LinSpaced(n, 0, 0.3),
+                                       Eigen::VectorXd::Ones(1));
+  REQUIRE(check);
+  CHECK(check->gradient < 1e-6);
+  CHECK(check->jacobian < 1e-6);
+  CHECK(check->hessian < 1e-6);
+
+  const auto exact = solve_interior_point(problem.nlp, problem.x0);
+  REQUIRE(exact);
+  REQUIRE(exact->status == SolverStatus::Optimal);
+  NlpProblem without_hessian = problem.nlp;
+  without_hessian.hessian = nullptr;
+  const auto quasi = solve_interior_point(without_hessian, problem.x0);  // L-BFGS at this size by default
+  REQUIRE(quasi);
+  CAPTURE(quasi->message);
+  MESSAGE("minimal surface, 2025 variables: exact Hessian " << exact->iterations << " iterations, f = "
+                                                            << exact->objective << "; L-BFGS " << quasi->iterations
+                                                            << " iterations, f = " << quasi->objective);
+  CHECK(quasi->status == SolverStatus::Optimal);
+  CHECK(relative_gap(quasi->objective, exact->objective) < 1e-6);
+  CHECK((quasi->x - exact->x).lpNorm<Eigen::Infinity>() < 1e-4);
+  CHECK(quasi->constraint_violation <= 1e-8);
+  // Both constraint kinds bind: the film rests on the obstacle over a patch, and the volume
+  // constraint carries a multiplier.
+  const int on_obstacle = static_cast<int>(((exact->x - problem.nlp.x_lower).array() < 1e-6).count());
+  CHECK(on_obstacle > 100);
+  CHECK(((quasi->x - problem.nlp.x_lower).array() < 1e-6).count() == on_obstacle);
+  CHECK(std::abs(exact->lambda[0]) > 1e-2);
+  CHECK(quasi->lambda[0] == doctest::Approx(exact->lambda[0]).epsilon(1e-4));
 }

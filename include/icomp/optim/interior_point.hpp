@@ -22,7 +22,10 @@
 
 namespace icomp {
 
-enum class HessianApproximation { Exact, DampedBfgs };
+// Exact: the problem's hessian callback. DampedBfgs: a dense quasi-Newton matrix (small problems).
+// LimitedMemoryBfgs: the last limited_memory_history pairs in compact form, added to the sparse KKT
+// factorization as a low-rank term (large problems; IPOPT's hessian_approximation limited-memory).
+enum class HessianApproximation { Exact, DampedBfgs, LimitedMemoryBfgs };
 enum class KktSolver { Automatic, Dense, Sparse };
 // Monotone: Fiacco–McCormick, mu shrinks once the barrier problem is solved to κ_ε·mu.
 // Adaptive: every iteration mu follows the complementarity (LOQO rule, Vanderbei & Shanno 1999),
@@ -45,7 +48,10 @@ struct InteriorPointOptions {
   double tolerance = 1e-8;             // scaled KKT error at which the solve is optimal
   double constraint_tolerance = 1e-8;  // max violation of g and x bounds (relative to max(1, |bound|))
   int max_iterations = 3000;
-  HessianApproximation hessian = HessianApproximation::Exact;  // DampedBfgs when no hessian callback
+  // Without a hessian callback, Exact means DampedBfgs up to dense_kkt_limit variables and
+  // LimitedMemoryBfgs beyond.
+  HessianApproximation hessian = HessianApproximation::Exact;
+  int limited_memory_history = 6;       // pairs kept by LimitedMemoryBfgs (IPOPT's default)
   KktSolver kkt_solver = KktSolver::Automatic;
   BarrierUpdate barrier_update = BarrierUpdate::Monotone;
   int dense_kkt_limit = 200;            // Automatic uses dense LDLT up to this KKT size
@@ -100,19 +106,22 @@ class Solver {
         return finish(SolverStatus::NumericalTrouble, "search direction below rounding at the smallest mu");
       Eigen::VectorXd x_old, grad_old;
       Eigen::SparseMatrix<double> J_old;
-      if (bfgs_) {
+      const bool quasi_newton = bfgs_ || lbfgs_;
+      if (quasi_newton) {
         x_old = w_.head(n_);
         grad_old = grad_;
         J_old = J_;
       }
       SolverStatus failure = SolverStatus::NumericalTrouble;
       if (!line_search() && !restoration(failure)) return finish(failure, message_);
-      if (bfgs_) {
+      if (quasi_newton) {
         // ∇ₓL at the old point with the new multipliers.
         Eigen::VectorXd gl_old = grad_old;
         if (m_ > 0) gl_old += J_old.transpose() * y_;
         if (!evaluate_derivatives()) return finish(SolverStatus::NumericalTrouble, "derivative evaluation failed");
-        bfgs_->update(w_.head(n_) - x_old, lagrangian_gradient_x(y_) - gl_old);
+        const Eigen::VectorXd step = w_.head(n_) - x_old, gradient_change = lagrangian_gradient_x(y_) - gl_old;
+        if (bfgs_) bfgs_->update(step, gradient_change);
+        else lbfgs_->update(step, gradient_change);
       }
     }
   }
@@ -131,8 +140,11 @@ class Solver {
       }
     ns_ = static_cast<int>(slack_rows_.size());
     N_ = n_ + ns_;
-    const bool want_bfgs = o_.hessian == HessianApproximation::DampedBfgs || !p_.hessian;
-    if (want_bfgs) bfgs_.reset(new DampedBfgs(n_));
+    HessianApproximation h = o_.hessian;
+    if (h == HessianApproximation::Exact && !p_.hessian)
+      h = n_ <= o_.dense_kkt_limit ? HessianApproximation::DampedBfgs : HessianApproximation::LimitedMemoryBfgs;
+    if (h == HessianApproximation::DampedBfgs) bfgs_.reset(new DampedBfgs(n_));
+    if (h == HessianApproximation::LimitedMemoryBfgs) lbfgs_.reset(new LimitedMemoryBfgs(n_, o_.limited_memory_history));
     const int kkt_size = N_ + m_;
     const bool dense = o_.kkt_solver == KktSolver::Dense ||
                        (o_.kkt_solver == KktSolver::Automatic && kkt_size <= o_.dense_kkt_limit);
@@ -263,6 +275,11 @@ class Solver {
       const Eigen::MatrixXd& B = bfgs_->matrix();
       for (int j = 0; j < n_; ++j)
         for (int i = j; i < n_; ++i) W_.emplace_back(i, j, B(i, j));
+      return true;
+    }
+    if (lbfgs_) {
+      // σI here; the low-rank rest joins in factor().
+      for (int i = 0; i < n_; ++i) W_.emplace_back(i, i, lbfgs_->sigma());
       return true;
     }
     Eigen::SparseMatrix<double> H(n_, n_);
@@ -422,7 +439,16 @@ class Solver {
     for (int i = 0; i < m_; ++i) t.emplace_back(N_ + i, N_ + i, -delta_c);
     Eigen::SparseMatrix<double> K(N_ + m_, N_ + m_);
     K.setFromTriplets(t.begin(), t.end());
-    if (!kkt_->factor(K)) return Factored::Singular;
+    bool factored;
+    if (with_hessian && lbfgs_ && lbfgs_->pairs() > 0) {
+      // W = σI − V M⁻¹ Vᵀ: the term U·C·Uᵀ with U = [V; 0] and C⁻¹ = −M.
+      Eigen::MatrixXd U = Eigen::MatrixXd::Zero(N_ + m_, lbfgs_->low_rank().cols());
+      U.topRows(n_) = lbfgs_->low_rank();
+      factored = kkt_->factor(K, U, -lbfgs_->middle());
+    } else {
+      factored = kkt_->factor(K);
+    }
+    if (!factored) return Factored::Singular;
     const Inertia& in = kkt_->inertia();
     if (in.zero > 0) return Factored::Singular;
     return in.positive == N_ && in.negative == m_ ? Factored::Correct : Factored::WrongInertia;
@@ -760,6 +786,7 @@ class Solver {
   Eigen::SparseMatrix<double> J_;
   std::vector<Eigen::Triplet<double>> W_;
   std::unique_ptr<DampedBfgs> bfgs_;
+  std::unique_ptr<LimitedMemoryBfgs> lbfgs_;
   std::unique_ptr<KktFactorization> kkt_;
   Eigen::VectorXd d_, dy_, dzl_, dzu_;
   int tiny_steps_ = 0;

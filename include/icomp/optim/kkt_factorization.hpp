@@ -1,10 +1,14 @@
 // LDLᵀ factorization of a symmetric (indefinite) KKT matrix that also reports its inertia, read off
 // the signs of D (Sylvester's law of inertia) — what interior-point inertia correction needs.
 // Dense LDLT (diagonal pivoting) for small systems, SimplicialLDLT (AMD ordering) for large ones.
+// A low-rank term U·C·Uᵀ (a limited-memory quasi-Newton Hessian) is added without forming it: the
+// sparse part alone is factored and solves go through the Sherman–Morrison–Woodbury identity.
 #pragma once
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 
@@ -26,6 +30,7 @@ class KktFactorization {
   // Factors the symmetric matrix whose lower triangle (row >= column) is `lower`. Returns false when
   // a pivot is exactly zero or not finite; the caller then regularizes and retries.
   bool factor(const Eigen::SparseMatrix<double>& lower) {
+    U_.resize(0, 0);
     lower_ = lower;
     Eigen::VectorXd d;
     if (use_dense_) {
@@ -55,26 +60,87 @@ class KktFactorization {
     return true;
   }
 
+  // Factors A = lower + U·C·Uᵀ, with C (symmetric, as small as U is thin) given as its inverse, for
+  // solves with the capacitance T = C⁻¹ + Uᵀ·lower⁻¹·U. The inertia comes from Haynsworth's
+  // additivity on the bordered matrix [lower U; Uᵀ −C⁻¹], whose Schur complements are −T and A:
+  // In(A) = In(lower) + In(−T) − In(−C⁻¹). Returns false as factor(lower) does, or when C⁻¹ is
+  // singular; a singular T is reported as zero inertia.
+  bool factor(const Eigen::SparseMatrix<double>& lower, const Eigen::MatrixXd& U, const Eigen::MatrixXd& C_inverse) {
+    if (!factor(lower)) return false;
+    if (U.cols() == 0 || inertia_.zero > 0) return true;
+    const Inertia of_core = small_inertia(-C_inverse);
+    if (of_core.zero > 0) return false;
+    C_lu_.compute(C_inverse);
+    const auto solve_lower = [this](const Eigen::VectorXd& r) { return base_solve(r); };
+    const auto times_lower = [this](const Eigen::VectorXd& x) { return base_multiply(x); };
+    Z_.resize(U.rows(), U.cols());
+    for (Eigen::Index j = 0; j < U.cols(); ++j) Z_.col(j) = refined(solve_lower, times_lower, U.col(j), 3);
+    const Eigen::MatrixXd T = C_inverse + U.transpose() * Z_;
+    if (!T.allFinite()) return false;
+    const Inertia of_capacitance = small_inertia(-T);
+    inertia_.positive += of_capacitance.positive - of_core.positive;
+    inertia_.negative += of_capacitance.negative - of_core.negative;
+    inertia_.zero += of_capacitance.zero;
+    T_lu_.compute(T);
+    U_ = U;
+    return true;
+  }
+
   const Inertia& inertia() const { return inertia_; }
 
   // Solves with a few steps of iterative refinement against the factored matrix.
   Eigen::VectorXd solve(const Eigen::VectorXd& rhs, int refinement_steps = 3) const {
-    Eigen::VectorXd x = raw_solve(rhs);
+    return refined([this](const Eigen::VectorXd& r) { return raw_solve(r); },
+                   [this](const Eigen::VectorXd& x) { return multiply(x); }, rhs, refinement_steps);
+  }
+
+ private:
+  template <class Solve, class Multiply>
+  static Eigen::VectorXd refined(const Solve& solve_once, const Multiply& times, const Eigen::VectorXd& rhs, int steps) {
+    Eigen::VectorXd x = solve_once(rhs);
     const double rhs_norm = std::max(1e-300, rhs.lpNorm<Eigen::Infinity>());
-    for (int k = 0; k < refinement_steps; ++k) {
-      const Eigen::VectorXd r = rhs - multiply(x);
+    for (int k = 0; k < steps; ++k) {
+      const Eigen::VectorXd r = rhs - times(x);
       if (!(r.lpNorm<Eigen::Infinity>() > 1e-15 * rhs_norm)) break;
-      x += raw_solve(r);
+      x += solve_once(r);
     }
     return x;
   }
 
- private:
-  Eigen::VectorXd raw_solve(const Eigen::VectorXd& rhs) const {
+  // Inertia of a small dense symmetric matrix from the eigenvalues of its diagonally equilibrated
+  // congruent D·A·D (D = |diag A|^−½; congruence keeps the inertia), so that entries of very
+  // different scale, e.g. steps of 1 and 1e-8 in a quasi-Newton core, do not read as singular;
+  // |λ| within rounding of the largest then counts as zero.
+  static Inertia small_inertia(const Eigen::MatrixXd& A) {
+    Inertia in;
+    if (A.size() == 0) return in;
+    Eigen::VectorXd d(A.rows());
+    for (Eigen::Index i = 0; i < A.rows(); ++i) d[i] = std::abs(A(i, i)) > 0 ? 1 / std::sqrt(std::abs(A(i, i))) : 1.0;
+    const Eigen::MatrixXd B = d.asDiagonal() * A * d.asDiagonal();
+    const Eigen::VectorXd ev = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(B, Eigen::EigenvaluesOnly).eigenvalues();
+    const double zero_level = 1e-14 * std::max(1e-300, ev.cwiseAbs().maxCoeff());
+    for (Eigen::Index i = 0; i < ev.size(); ++i) {
+      if (!(std::abs(ev[i]) > zero_level)) ++in.zero;
+      else if (ev[i] > 0) ++in.positive;
+      else ++in.negative;
+    }
+    return in;
+  }
+
+  Eigen::VectorXd base_solve(const Eigen::VectorXd& rhs) const {
     return use_dense_ ? Eigen::VectorXd(dense_.solve(rhs)) : Eigen::VectorXd(sparse_.solve(rhs));
   }
+  Eigen::VectorXd base_multiply(const Eigen::VectorXd& x) const { return lower_.selfadjointView<Eigen::Lower>() * x; }
+  // Sherman–Morrison–Woodbury: A⁻¹b = lower⁻¹b − Z·T⁻¹·Uᵀ·lower⁻¹b with Z = lower⁻¹U.
+  Eigen::VectorXd raw_solve(const Eigen::VectorXd& rhs) const {
+    Eigen::VectorXd x = base_solve(rhs);
+    if (U_.cols() > 0) x -= Z_ * T_lu_.solve(U_.transpose() * x);
+    return x;
+  }
   Eigen::VectorXd multiply(const Eigen::VectorXd& x) const {
-    return lower_.selfadjointView<Eigen::Lower>() * x;
+    Eigen::VectorXd r = base_multiply(x);
+    if (U_.cols() > 0) r += U_ * C_lu_.solve(U_.transpose() * x);
+    return r;
   }
   bool same_pattern(const Eigen::SparseMatrix<double>& a) const {
     return static_cast<Eigen::Index>(pattern_outer_.size()) == a.outerSize() + 1 &&
@@ -88,6 +154,8 @@ class KktFactorization {
   Eigen::LDLT<Eigen::MatrixXd, Eigen::Lower> dense_;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> sparse_;
   std::vector<int> pattern_outer_, pattern_inner_;
+  Eigen::MatrixXd U_, Z_;                                 // low-rank term: U and lower⁻¹U
+  Eigen::FullPivLU<Eigen::MatrixXd> C_lu_, T_lu_;        // C⁻¹ and the capacitance T
   Inertia inertia_;
 };
 
