@@ -10,6 +10,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <optional>
 #include <vector>
@@ -354,14 +355,8 @@ class Bvh {
       const Node& node = nodes_[code];
       double box[kWidth] = {0.0, 0.0, 0.0, 0.0};
       if (in_float_range) {
-        // Plain loops over the four children, lane by lane: the compiler maps them to one SIMD
-        // register where the target has one, whether or not Eigen vectorizes (CMakeLists.txt).
-        float sum[kWidth] = {0.0f, 0.0f, 0.0f, 0.0f};
-        for (int k = 0; k < 3; ++k)
-          for (int i = 0; i < kWidth; ++i) {
-            const float e = std::max(std::max(node.lo[k][i] - pf[k], pf[k] - node.hi[k][i]) - slack, 0.0f);
-            sum[i] += e * e;
-          }
+        float sum[kWidth];
+        float_box_distances(node, pf, slack, sum);
         for (int i = 0; i < kWidth; ++i) box[i] = double(sum[i]) * (1.0 - 0x1p-20);
       } else {
         for (int k = 0; k < 3; ++k)
@@ -428,6 +423,40 @@ class Bvh {
     double key;
     int code;
   };
+
+  // Per child, Σ_k max(max(lo_k − p_k, p_k − hi_k) − slack, 0)² in float: the box test of nearest.
+#if defined(__GNUC__) || defined(__clang__)
+  // The four children as the lanes of one vector (GCC and Clang vector extensions): one SSE register
+  // natively, where g++ leaves the plain loops below scalar (measured: a third of a closest-point
+  // query's time); WebAssembly without SIMD lowers it to the same scalar operations. Lane by lane
+  // the same float operations in the same order as the plain loops, so results are bit-identical.
+  using Lanes = float __attribute__((vector_size(4 * sizeof(float))));
+  static void float_box_distances(const Node& node, const float* pf, float slack, float* sum_out) {
+    const Lanes zero = {0.0f, 0.0f, 0.0f, 0.0f}, shrink = {slack, slack, slack, slack};
+    Lanes sum = zero;
+    for (int k = 0; k < 3; ++k) {
+      Lanes lo, hi;
+      std::memcpy(&lo, node.lo[k], sizeof lo);
+      std::memcpy(&hi, node.hi[k], sizeof hi);
+      const Lanes p = {pf[k], pf[k], pf[k], pf[k]};
+      const Lanes below = lo - p, above = p - hi;
+      Lanes e = below < above ? above : below;  // std::max(below, above)
+      e -= shrink;
+      e = e < zero ? zero : e;                  // std::max(e, 0)
+      sum += e * e;
+    }
+    std::memcpy(sum_out, &sum, sizeof sum);
+  }
+#else
+  static void float_box_distances(const Node& node, const float* pf, float slack, float* sum) {
+    for (int i = 0; i < kWidth; ++i) sum[i] = 0.0f;
+    for (int k = 0; k < 3; ++k)
+      for (int i = 0; i < kWidth; ++i) {
+        const float e = std::max(std::max(node.lo[k][i] - pf[k], pf[k] - node.hi[k][i]) - slack, 0.0f);
+        sum[i] += e * e;
+      }
+  }
+#endif
 
   // Pushes the children whose key is within bound, the nearest last so that it is popped next
   // (the others are pruned again when popped; fully sorting them costs more than it saves).
