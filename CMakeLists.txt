@@ -48,6 +48,14 @@ elseif(EMSCRIPTEN)
   target_compile_options(icomp_build_flags INTERFACE -fexceptions)
   target_link_options(icomp_build_flags INTERFACE -fexceptions)
 endif()
+if(EMSCRIPTEN)
+  # WebAssembly SIMD (Chrome 91, Firefox 89, Safari 16.4, node 16.4): the Bvh's four-lane box test
+  # and LLVM's vectorized loops, IEEE operations lane by lane, so kits still match the native CLI
+  # (wasm.matches_cli). Measured in node on the built-in example: cold build 3.0 → 2.7 s, warm
+  # 2.35 → 2.0 s.
+  target_compile_options(icomp_build_flags INTERFACE -msimd128)
+  target_link_options(icomp_build_flags INTERFACE -msimd128)
+endif()
 if(ICOMP_SANITIZE)
   target_compile_options(icomp_build_flags INTERFACE -fsanitize=${ICOMP_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(icomp_build_flags INTERFACE -fsanitize=${ICOMP_SANITIZE})
