@@ -17,6 +17,7 @@
 #include "test_support.hpp"
 
 using namespace icomp;
+using icomp_test::error_text;
 
 namespace {
 
@@ -33,12 +34,6 @@ Mesh labelled_octahedron() {
   m.labels << 0, 0, 0, 0, 1, 1, 1, 1;
   m.label_names = {"top", "bottom"};
   return m;
-}
-
-std::string error_of(const Status& s) { return s ? std::string("<no error>") : s.error().message; }
-template <class T>
-std::string error_of(const Expected<T>& e) {
-  return e ? std::string("<no error>") : e.error().message;
 }
 
 bool contains(const std::string& haystack, const std::string& needle) {
@@ -101,7 +96,7 @@ TEST_CASE("OFF round trip keeps positions bit-exact and faces in order") {
   auto bytes = write_mesh_bytes(m, "octa.off");
   REQUIRE(bytes);
   auto back = read_mesh_bytes(*bytes, "octa.off");
-  REQUIRE_MESSAGE(back, error_of(back));
+  REQUIRE_MESSAGE(back, error_text(back));
   CHECK(back->name == "octa.off");
   CHECK(back->V == m.V);
   CHECK(back->F == m.F);
@@ -113,7 +108,7 @@ TEST_CASE("OFF reader fans convex polygons, skips comments, accepts a BOM and CR
       "0 0 0\r\n1 0 0\r\n1 1 0\r\n0 1 0\r\n0 0 1\r\n1 0 1\r\n1 1 1\r\n0 1 1\r\n"
       "4 0 3 2 1\r\n4 4 5 6 7\r\n4 0 1 5 4\r\n4 1 2 6 5\r\n4 2 3 7 6\r\n4 3 0 4 7 255 0 0\r\n";
   auto m = read_mesh_bytes(text, "cube.off");
-  REQUIRE_MESSAGE(m, error_of(m));
+  REQUIRE_MESSAGE(m, error_text(m));
   CHECK(m->num_vertices() == 8);
   CHECK(m->num_faces() == 12);
   CHECK(m->F.row(0) == Eigen::RowVector3i(0, 3, 2));
@@ -177,7 +172,7 @@ TEST_CASE("label file errors name the file, the line and the face") {
   for (const Case& c : cases) {
     Mesh m = labelled_octahedron();
     Status s = read_labels_bytes(c.text, "o_labels.txt", m);
-    CHECK_MESSAGE(contains(error_of(s), c.expected), error_of(s), " lacks ", c.expected);
+    CHECK_MESSAGE(contains(error_text(s), c.expected), error_text(s), " lacks ", c.expected);
     CHECK(m.label_names == std::vector<std::string>{"top", "bottom"});  // unchanged on error
   }
 }
@@ -191,11 +186,11 @@ TEST_CASE(".seg labels round trip and errors name the file and line") {
   REQUIRE(read_labels_bytes("7\n7\n3\n3\n3\n3\n3\n7\n", "o.seg", n));
   CHECK(n.label_names == std::vector<std::string>{"3", "7"});
   CHECK(n.labels == (Eigen::VectorXi(8) << 1, 1, 0, 0, 0, 0, 0, 1).finished());
-  CHECK(contains(error_of(read_labels_bytes("0\n0\n0\n", "o.seg", n)), "o.seg: 3 labels for the 8 faces of octa"));
-  CHECK(contains(error_of(read_labels_bytes("0\n0\n0\n0\n0\n0\n0\n0\n1\n", "o.seg", n)),
+  CHECK(contains(error_text(read_labels_bytes("0\n0\n0\n", "o.seg", n)), "o.seg: 3 labels for the 8 faces of octa"));
+  CHECK(contains(error_text(read_labels_bytes("0\n0\n0\n0\n0\n0\n0\n0\n1\n", "o.seg", n)),
                  "o.seg:9: more labels than the 8 faces of octa"));
-  CHECK(contains(error_of(read_labels_bytes("0\n0 1\n", "o.seg", n)), "o.seg:2: face 1: expected one label per line"));
-  CHECK(contains(error_of(read_labels_bytes("0\nleg\n", "o.seg", n)), "o.seg:2: face 1: expected an integer label"));
+  CHECK(contains(error_text(read_labels_bytes("0\n0 1\n", "o.seg", n)), "o.seg:2: face 1: expected one label per line"));
+  CHECK(contains(error_text(read_labels_bytes("0\nleg\n", "o.seg", n)), "o.seg:2: face 1: expected an integer label"));
 }
 
 TEST_CASE("all 48 Labeled-PSB meshes load with their labels as closed connected manifolds") {
@@ -215,10 +210,10 @@ TEST_CASE("all 48 Labeled-PSB meshes load with their labels as closed connected 
     std::sort(ids.begin(), ids.end());
     for (const std::string& id : ids) {
       auto mesh = read_mesh(dir + "/" + id + ".off");
-      REQUIRE_MESSAGE(mesh, error_of(mesh));
+      REQUIRE_MESSAGE(mesh, error_text(mesh));
       CHECK(mesh->name == id + ".off");
       const Status labelled = read_labels(dir + "/" + id + "_labels.txt", *mesh);
-      REQUIRE_MESSAGE(labelled, error_of(labelled));
+      REQUIRE_MESSAGE(labelled, error_text(labelled));
       CHECK(validate_mesh(*mesh));
       CHECK(mesh->label_names.size() >= 4);
       const Topology t = build_topology(*mesh);
@@ -241,7 +236,7 @@ TEST_CASE("exact formats (OBJ, OFF, PLY binary and ASCII) round-trip positions b
     const std::string& bytes = format.second;
     CAPTURE(name);
     auto back = read_mesh_bytes(bytes, name);
-    REQUIRE_MESSAGE(back, error_of(back));
+    REQUIRE_MESSAGE(back, error_text(back));
     CHECK(back->V == m.V);
     CHECK(back->F == m.F);
     if (name != "t.off") CHECK(face_label_names(*back) == face_label_names(m));
@@ -252,7 +247,7 @@ TEST_CASE("STL round trip welds corners back into the closed mesh within float p
   const Mesh m = labelled_torus(12, 8);
   for (const std::string& bytes : {write_stl_binary(m), write_stl_ascii(m)}) {
     auto back = read_mesh_bytes(bytes, "t.stl");
-    REQUIRE_MESSAGE(back, error_of(back));
+    REQUIRE_MESSAGE(back, error_text(back));
     CHECK(back->num_vertices() == m.num_vertices());  // 3·#F corners welded to #V
     CHECK(back->num_faces() == m.num_faces());
     const ManifoldReport r = check_manifold(*back, build_topology(*back));
@@ -270,7 +265,7 @@ TEST_CASE("binary STL whose header starts with 'solid' is still read as binary")
   std::string bytes = write_stl_binary(labelled_octahedron());
   bytes.replace(0, 5, "solid");
   auto back = read_mesh_bytes(bytes, "s.stl");
-  REQUIRE_MESSAGE(back, error_of(back));
+  REQUIRE_MESSAGE(back, error_text(back));
   CHECK(back->num_faces() == 8);
   CHECK(back->num_vertices() == 6);
 }
@@ -280,10 +275,10 @@ TEST_CASE("GLB round trip keeps positions to float precision, labels from primit
   GlbWriteOptions options;
   options.vertex_colors = Eigen::MatrixXd::Constant(m.num_vertices(), 3, 0.5);
   auto bytes = write_glb_bytes(m, options);
-  REQUIRE_MESSAGE(bytes, error_of(bytes));
+  REQUIRE_MESSAGE(bytes, error_text(bytes));
   CHECK(bytes->substr(0, 4) == "glTF");
   auto back = read_mesh_bytes(*bytes, "t.glb");
-  REQUIRE_MESSAGE(back, error_of(back));
+  REQUIRE_MESSAGE(back, error_text(back));
   REQUIRE(back->num_faces() == m.num_faces());
   CHECK(back->num_vertices() == m.num_vertices());
   CHECK(back->label_names == m.label_names);
@@ -300,7 +295,7 @@ TEST_CASE("GLB round trip keeps positions to float precision, labels from primit
   CHECK(back->labels == grouped.labels);
   CHECK((back->V - m.V).cwiseAbs().maxCoeff() < 3 * 1.2e-7);  // |x| <= 3, float32 rounding
   options.vertex_colors.resize(5, 3);
-  CHECK(contains(error_of(write_glb_bytes(m, options)), "torus: vertex colours must be #V by 3 or 4"));
+  CHECK(contains(error_text(write_glb_bytes(m, options)), "torus: vertex colours must be #V by 3 or 4"));
 }
 
 TEST_CASE("GLB with a node per label: one named node each, the same triangles and labels") {
@@ -308,7 +303,7 @@ TEST_CASE("GLB with a node per label: one named node each, the same triangles an
   GlbWriteOptions options;
   options.node_per_label = true;
   auto bytes = write_glb_bytes(m, options);
-  REQUIRE_MESSAGE(bytes, error_of(bytes));
+  REQUIRE_MESSAGE(bytes, error_text(bytes));
   // The JSON chunk: length at byte 12, text from byte 20.
   uint32_t length = 0;
   std::memcpy(&length, bytes->data() + 12, 4);
@@ -317,7 +312,7 @@ TEST_CASE("GLB with a node per label: one named node each, the same triangles an
   REQUIRE(gltf["scenes"][0]["nodes"].size() == m.label_names.size());
   for (size_t n = 0; n < m.label_names.size(); ++n) CHECK(gltf["nodes"][n]["name"] == m.label_names[n]);
   auto back = read_mesh_bytes(*bytes, "t.glb");
-  REQUIRE_MESSAGE(back, error_of(back));
+  REQUIRE_MESSAGE(back, error_text(back));
   REQUIRE(back->num_faces() == m.num_faces());
   CHECK(back->label_names == m.label_names);
   // Per label, the same triangles (by corner positions) in the same order.
@@ -339,7 +334,7 @@ TEST_CASE("an unlabelled mesh round-trips through GLB without inventing labels")
   auto bytes = write_mesh_bytes(m, "o.glb");
   REQUIRE(bytes);
   auto back = read_mesh_bytes(*bytes, "o.glb");
-  REQUIRE_MESSAGE(back, error_of(back));
+  REQUIRE_MESSAGE(back, error_text(back));
   CHECK_FALSE(back->has_labels());
   CHECK(back->F == m.F);
 }
@@ -350,7 +345,7 @@ TEST_CASE("OBJ reader takes g groups over o and usemtl, relative and slashed ind
       "v 0.5 0.5 1\r\nvt 0 0\r\nvn 0 0 1\r\nusemtl stone\r\nf 1/1/1 4/1/1 3/1/1 2/1/1\r\ng side\r\n"
       "f 1//1 2//1 5//1\r\nf -4 -3 -1\r\ns off\r\nf 3 4 5\r\nusemtl moss\r\nf 4 1 5\r\n";
   auto m = read_mesh_bytes(text, "p.obj");
-  REQUIRE_MESSAGE(m, error_of(m));
+  REQUIRE_MESSAGE(m, error_text(m));
   CHECK(m->num_vertices() == 5);
   CHECK(m->num_faces() == 6);
   CHECK(m->label_names == std::vector<std::string>{"default", "side"});
@@ -391,7 +386,7 @@ TEST_CASE("PLY reader skips unknown elements and properties, fans quads, names l
       "0 0 0 1\r\n1 0 0 1\r\n1 1 0 1\r\n0 1 0 1\r\n0 0 1 1\r\n1 0 1 1\r\n1 1 1 1\r\n0 1 1 1\r\n"
       "4 0 3 2 1 2\r\n4 4 5 6 7 5\r\n4 0 1 5 4 2\r\n4 1 2 6 5 2\r\n4 2 3 7 6 2\r\n4 3 0 4 7 2\r\n0 1\r\n";
   auto m = read_mesh_bytes(text, "c.ply");
-  REQUIRE_MESSAGE(m, error_of(m));
+  REQUIRE_MESSAGE(m, error_text(m));
   CHECK(m->num_faces() == 12);
   CHECK(m->label_names == std::vector<std::string>{"2", "lid"});
   CHECK((m->labels.array() == 1).count() == 2);
@@ -410,7 +405,7 @@ TEST_CASE("PLY reads big-endian binary") {
   }
   body += std::string("\3\0\0\0\1\0\2", 7);
   auto m = read_mesh_bytes(header + body, "be.ply");
-  REQUIRE_MESSAGE(m, error_of(m));
+  REQUIRE_MESSAGE(m, error_text(m));
   CHECK(m->V(1, 0) == 1.5);
   CHECK(m->V(2, 1) == 2.5);
   CHECK(m->F.row(0) == Eigen::RowVector3i(0, 1, 2));
@@ -444,7 +439,7 @@ TEST_CASE("STL reader turns the solids of an ASCII file into labels") {
       " endfacet\nendsolid top\nsolid bottom\n facet normal 0 0 -1\n  outer loop\n   vertex 0 0 0\n   vertex 0 1 0\n"
       "   vertex 1 0 0\n  endloop\n endfacet\nendsolid bottom\n";
   auto m = read_mesh_bytes(text, "two.stl");
-  REQUIRE_MESSAGE(m, error_of(m));
+  REQUIRE_MESSAGE(m, error_text(m));
   CHECK(m->num_vertices() == 3);
   CHECK(m->label_names == std::vector<std::string>{"top", "bottom"});
   CHECK(m->labels == Eigen::Vector2i(0, 1));
@@ -452,7 +447,7 @@ TEST_CASE("STL reader turns the solids of an ASCII file into labels") {
   std::string same = text;
   same.replace(same.find("solid bottom"), 12, "solid top");
   auto merged = read_mesh_bytes(same, "one.stl");
-  REQUIRE_MESSAGE(merged, error_of(merged));
+  REQUIRE_MESSAGE(merged, error_text(merged));
   CHECK_FALSE(merged->has_labels());
 }
 
@@ -537,14 +532,14 @@ TEST_CASE("glTF reader applies node transforms, keeps mirrored faces outward, re
   model.nodes[0].translation = {10, 0, 0};
   model.nodes[0].scale = {2, 2, -1};  // a mirror: winding must flip to keep the normal's side
   auto m = read_mesh_bytes(serialize(model, false), "t.gltf");
-  REQUIRE_MESSAGE(m, error_of(m));
+  REQUIRE_MESSAGE(m, error_text(m));
   CHECK(m->V.row(1) == Eigen::RowVector3d(12, 0, 0));
   CHECK(m->F.row(0) == Eigen::RowVector3i(0, 2, 1));
   CHECK_FALSE(m->has_labels());
   model.nodes[0].scale.clear();
   model.nodes[0].rotation = {0, 0, std::sqrt(0.5), std::sqrt(0.5)};  // 90° about z
   auto r = read_mesh_bytes(serialize(model, true), "t.glb");
-  REQUIRE_MESSAGE(r, error_of(r));
+  REQUIRE_MESSAGE(r, error_text(r));
   CHECK((r->V.row(1) - Eigen::RowVector3d(10, 1, 0)).norm() < 1e-12);
 }
 
@@ -572,7 +567,7 @@ TEST_CASE("read_mesh and write_mesh go through files by extension; errors name t
     const std::string path = icomp_test::output_dir() + "/io_octa" + ext;
     REQUIRE_MESSAGE(write_mesh(path, m), ext);
     auto back = read_mesh(path);
-    REQUIRE_MESSAGE(back, error_of(back));
+    REQUIRE_MESSAGE(back, error_text(back));
     CHECK(back->name == std::string("io_octa") + ext);
     if (std::string(ext) != ".stl") CHECK(back->F == m.F);  // STL numbers vertices by first corner
     CHECK(max_relative_corner_error(m, *back) < 1e-7);
@@ -584,12 +579,12 @@ TEST_CASE("read_mesh and write_mesh go through files by extension; errors name t
   REQUIRE(read_labels(labels, n));
   CHECK(n.labels == m.labels);
   const std::string nowhere = icomp_test::output_dir() + "/no/such/dir/x.off";
-  CHECK(contains(error_of(write_mesh(nowhere, m)), nowhere + ": cannot open for writing"));
-  CHECK(contains(error_of(read_mesh(nowhere)), nowhere + ": cannot open for reading"));
-  CHECK(contains(error_of(write_mesh("x.fbx", m)), "x.fbx: unknown mesh format '.fbx'"));
+  CHECK(contains(error_text(write_mesh(nowhere, m)), nowhere + ": cannot open for writing"));
+  CHECK(contains(error_text(read_mesh(nowhere)), nowhere + ": cannot open for reading"));
+  CHECK(contains(error_text(write_mesh("x.fbx", m)), "x.fbx: unknown mesh format '.fbx'"));
   Mesh broken = m;
   broken.F(3, 1) = 17;
-  CHECK(contains(error_of(write_mesh(icomp_test::output_dir() + "/broken.off", broken)), "broken.off: cannot write: octa: face 3"));
+  CHECK(contains(error_text(write_mesh(icomp_test::output_dir() + "/broken.off", broken)), "broken.off: cannot write: octa: face 3"));
 }
 
 TEST_CASE("a .gltf file may reference a .bin beside it, but bytes in memory never reach the file system") {
@@ -609,10 +604,10 @@ TEST_CASE("a .gltf file may reference a .bin beside it, but bytes in memory neve
   const std::string path = icomp_test::output_dir() + "/io_ext.gltf";
   REQUIRE(write_file(path, json));
   auto from_file = read_mesh(path);
-  REQUIRE_MESSAGE(from_file, error_of(from_file));
+  REQUIRE_MESSAGE(from_file, error_text(from_file));
   CHECK(from_file->F == m.F);
   CHECK(max_relative_corner_error(m, *from_file) < 1e-7);
   auto from_bytes = read_mesh_bytes(json, path);
-  CHECK(contains(error_of(from_bytes), path + ": "));
-  CHECK(contains(error_of(from_bytes), "io_ext.bin"));
+  CHECK(contains(error_text(from_bytes), path + ": "));
+  CHECK(contains(error_text(from_bytes), "io_ext.bin"));
 }

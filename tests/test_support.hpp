@@ -27,8 +27,9 @@ inline bool have_shared_data() {
   return false;
 }
 
-// The message of a failed result, "" for a value: for REQUIRE_MESSAGE(r, error_text(r)), whose
-// message doctest also builds when the check passes (with -s).
+// The message of a failed result or Status, "" for a value or success: for
+// REQUIRE_MESSAGE(r, error_text(r)), whose message doctest also builds when the check passes (with
+// -s), and for checking that an error names what it should.
 template <class T>
 std::string error_text(const icomp::Expected<T>& result) {
   return result ? std::string() : result.error().message;

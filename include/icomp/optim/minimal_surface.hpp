@@ -1,8 +1,8 @@
 // A scalable sparse NLP for validating and benchmarking optim/interior_point.hpp at sizes where a
 // dense Hessian approximation is out of the question: a soap film of prescribed volume over an
 // obstacle. The graph u of the unit square, zero on its boundary, piecewise linear on the grid's
-// right triangles (side h = 1/(N+1), N² interior unknowns), minimizes its area (MINPACK-2's minimal
-// surface problem, Averick et al. 1992) subject to
+// right triangles (side h = 1/(N+1), N² interior unknowns), minimizes its area (discretized as in
+// MINPACK-2's minimal surface problems, Averick et al. 1992, which have other boundary data) s.t.
 //   h² Σ u = volume   and   u ≥ φ,  φ(x, y) = 0.2 − 2((x − ½)² + (y − ½)²)   (a paraboloid cap).
 // The area is convex in u and the constraints are linear, so the optimum is unique: a solve with
 // exact second derivatives and one with a quasi-Newton approximation must agree.
