@@ -278,8 +278,11 @@ class Solver {
       return true;
     }
     if (lbfgs_) {
-      // σI here; the low-rank rest joins in factor().
+      // σI here; the rest, −V M⁻¹ Vᵀ, joins in factor() as the term U·C·Uᵀ with U = [V; 0] and
+      // C⁻¹ = −M, built once per iteration for every inertia-correction attempt.
       for (int i = 0; i < n_; ++i) W_.emplace_back(i, i, lbfgs_->sigma());
+      low_rank_.setZero(N_ + m_, lbfgs_->low_rank().cols());
+      low_rank_.topRows(n_) = lbfgs_->low_rank();
       return true;
     }
     Eigen::SparseMatrix<double> H(n_, n_);
@@ -440,11 +443,8 @@ class Solver {
     Eigen::SparseMatrix<double> K(N_ + m_, N_ + m_);
     K.setFromTriplets(t.begin(), t.end());
     bool factored;
-    if (with_hessian && lbfgs_ && lbfgs_->pairs() > 0) {
-      // W = σI − V M⁻¹ Vᵀ: the term U·C·Uᵀ with U = [V; 0] and C⁻¹ = −M.
-      Eigen::MatrixXd U = Eigen::MatrixXd::Zero(N_ + m_, lbfgs_->low_rank().cols());
-      U.topRows(n_) = lbfgs_->low_rank();
-      factored = kkt_->factor(K, U, -lbfgs_->middle());
+    if (with_hessian && low_rank_.cols() > 0) {
+      factored = kkt_->factor(K, low_rank_, -lbfgs_->middle());
     } else {
       factored = kkt_->factor(K);
     }
@@ -787,6 +787,7 @@ class Solver {
   std::vector<Eigen::Triplet<double>> W_;
   std::unique_ptr<DampedBfgs> bfgs_;
   std::unique_ptr<LimitedMemoryBfgs> lbfgs_;
+  Eigen::MatrixXd low_rank_;  // U = [V; 0] of lbfgs_'s term in the KKT matrix (evaluate_hessian)
   std::unique_ptr<KktFactorization> kkt_;
   Eigen::VectorXd d_, dy_, dzl_, dzu_;
   int tiny_steps_ = 0;
