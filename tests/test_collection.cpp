@@ -17,6 +17,7 @@
 #include "icomp/collection/manifest.hpp"
 #include "icomp/collection/vertex_weights.hpp"
 #include "icomp/io/mesh_io.hpp"
+#include "icomp/spatial/self_intersection.hpp"
 #include "test_support.hpp"
 
 using namespace icomp;
@@ -171,6 +172,8 @@ TEST_CASE("example creatures are closed genus-0 manifolds with consistent labels
     CHECK(m.num_faces() >= 3000);
     CHECK(m.num_faces() <= 9000);
     CHECK(m.label_names == creature_label_names());
+    // Nowhere does the surface pass through itself (the relaxation once folded thin tail tips).
+    CHECK(edge_face_crossings(m.V, m.F).empty());
     // Patches per label: one each, four legs, two ears.
     Eigen::VectorXi patch;
     const std::vector<int> patch_label = region_patches(t, m.labels, patch);
@@ -385,6 +388,31 @@ TEST_CASE("tiny spurious patches are absorbed into the surrounding label and rep
   CHECK(mentions(c, Severity::Note, {"creature_00", "tiny patches absorbed", "head (3 faces"}));
   for (int f : changed) CHECK(c.meshes[0].labels(f) == label_id(c.meshes[0], "torso"));
   CHECK(c.slots.size() == 10);
+}
+
+TEST_CASE("a mesh that passes through itself is reported by name with an edge and face, and still builds") {
+  std::vector<Mesh> meshes = creatures();
+  Mesh& m = meshes[1];
+  // The tip of the tail pushed back through the tail: a fold.
+  const int tail = label_id(m, "tail");
+  Eigen::Index tip = -1;
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    if (m.labels(f) == tail)
+      for (int c = 0; c < 3; ++c)
+        if (tip < 0 || m.V(m.F(f, c), 2) < m.V(tip, 2)) tip = m.F(f, c);
+  REQUIRE(tip >= 0);
+  const Eigen::RowVector3d start = m.V.row(tip);
+  for (Eigen::Index v = 0; v < m.V.rows(); ++v)
+    if ((m.V.row(v) - start).norm() < 0.12) m.V(v, 2) += 0.3;
+  const auto crossings = edge_face_crossings(m.V, m.F);
+  REQUIRE(!crossings.empty());
+  const Collection c = *build_collection(meshes, {});
+  CHECK(c.info[1].self_crossings == static_cast<int>(crossings.size()));
+  CHECK(c.info[0].self_crossings == 0);
+  CHECK(mentions(c, Severity::Warning, {"creature_01 passes through itself", std::to_string(crossings.size()) + " edges cross a face",
+                                        "through face " + std::to_string(crossings[0].face)}));
+  CHECK(c.buildable());
+  CHECK(collection_report_json(c)["meshes"][1]["self_crossings"] == crossings.size());
 }
 
 TEST_CASE("bad collections give clear errors naming the file, mesh, label or border") {

@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <map>
+#include <set>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -17,8 +18,10 @@
 #include "icomp/components/seal.hpp"
 #include "icomp/components/triangulate.hpp"
 #include "icomp/components/watertight.hpp"
+#include "icomp/core/topology.hpp"
 #include "icomp/io/mesh_io.hpp"
 #include "icomp/io/threemf.hpp"
+#include "icomp/spatial/self_intersection.hpp"
 #include "test_support.hpp"
 
 using namespace icomp;
@@ -533,6 +536,67 @@ TEST_CASE("a loop that turns around a single face still seals into closed manifo
       check_closed_solid(kit.parts[k].mesh, sealed->patches[k]);
     }
   }
+}
+
+TEST_CASE("a component passing through itself before sealing does not bound the shared cap, and is counted") {
+  // Tube 1's slot-0 part gets a lip: the ring below its rim pulled in to 40 % and 3 mm above the
+  // frame's plane, over the opening, where it holds the cap up. Alone that is a sound (if odd)
+  // part and the cap passes over the lip; with a fold lower down (a vertex pushed out through the
+  // opposite wall) the part is broken anyway, and the cap is the one fitted without it.
+  Kit2 kit = make_kit();
+  const int part = 2;  // tube 1, slot 0
+  REQUIRE(kit.parts[part].slot == 0);
+  Mesh& m = kit.parts[part].mesh;
+  const std::vector<int>& loop = kit.parts[part].loops[0].loop;
+  const Eigen::MatrixXd local = apply(kit.frames[part].inverse(), m.V);
+  auto place = [&](int v, const Eigen::Vector3d& p) { m.V.row(v) = apply(kit.frames[part], p.transpose()).row(0); };
+  // The ring below the rim: the loop's neighbours off the loop.
+  const Topology topology = build_topology(m);
+  std::set<int> ring;
+  for (int b : loop)
+    for (int k = topology.vv_start[b]; k < topology.vv_start[b + 1]; ++k)
+      if (std::find(loop.begin(), loop.end(), topology.vv[k]) == loop.end()) ring.insert(topology.vv[k]);
+  int lip = 0, fold = -1, opposite = -1;
+  for (int v : ring) place(v, Eigen::Vector3d(0.4 * local(v, 0), 0.4 * local(v, 1), 3)), ++lip;
+  for (Eigen::Index v = 0; v < local.rows(); ++v) {
+    const Eigen::Vector3d p = local.row(v).transpose();
+    if (p.z() < -6 && p.z() > -12 && std::abs(p.y()) < 1 && p.x() > 0 && fold < 0) fold = static_cast<int>(v);
+  }
+  REQUIRE(lip == kRing);
+  REQUIRE(fold >= 0);
+  for (Eigen::Index v = 0; v < local.rows(); ++v)
+    if (std::abs(local(v, 2) - local(fold, 2)) < 0.5 && local(v, 0) < 0 && std::abs(local(v, 1)) < 2) opposite = static_cast<int>(v);
+  REQUIRE(opposite >= 0);
+  REQUIRE(edge_face_crossings(m.V, m.F).empty());
+
+  ComponentsOptions options;
+  options.add_connectors = false;
+  BorderInput without = border_input(kit);
+  without.components.erase(without.components.begin() + part);
+  auto others = prepare_border_sealing(without, options);
+  REQUIRE_MESSAGE(others.has_value(), icomp_test::error_text(others));
+  auto difference = [&](const RbfCap& cap) {  // largest height difference to the others' cap over the samples
+    double d = 0;
+    for (Eigen::Index s = 0; s < others->samples.rows(); ++s)
+      d = std::max(d, std::abs(cap.height(others->samples(s, 0), others->samples(s, 1)) -
+                               others->cap.height(others->samples(s, 0), others->samples(s, 1))));
+    return d;
+  };
+  auto sound = prepare_border_sealing(border_input(kit), options);
+  REQUIRE_MESSAGE(sound.has_value(), icomp_test::error_text(sound));
+  CHECK(std::count(sound->folded.begin(), sound->folded.end(), 1) == 0);
+  CHECK(difference(sound->cap) > 1.0);  // the lip holds the cap up
+
+  place(fold, Eigen::Vector3d(local(opposite, 0) - 2, local(opposite, 1), local(opposite, 2)));
+  REQUIRE(!edge_face_crossings(m.V, m.F).empty());
+  auto prepared = prepare_border_sealing(border_input(kit), options);
+  REQUIRE_MESSAGE(prepared.has_value(), icomp_test::error_text(prepared));
+  CHECK(prepared->folded == std::vector<char>{0, 0, 1, 0});
+  CHECK(difference(prepared->cap) < 1e-9);  // the cap of the sound parts alone
+  CHECK(prepared->cap_crossings == 0);
+  auto sealed = seal_border(border_input(kit), *prepared, options);
+  REQUIRE_MESSAGE(sealed.has_value(), icomp_test::error_text(sealed));
+  CHECK(sealed->folded_components == 1);
 }
 
 TEST_CASE("press fit: a negative clearance makes the prism wall sink into the socket wall by |clearance|") {

@@ -17,6 +17,7 @@
 #include "icomp/core/topology.hpp"
 #include "icomp/pipeline.hpp"
 #include "icomp/spatial/aabb_tree.hpp"
+#include "icomp/spatial/self_intersection.hpp"
 #include "test_support.hpp"
 
 using namespace icomp;
@@ -98,6 +99,9 @@ TEST_CASE("example kit: every mesh is deformed, close to its rest shape, with fi
     }
     MESSAGE(r.name << ": worst deformed face quality " << worst);
     CHECK(worst > 0.02);  // measured 0.045–0.098 on these 4 creatures
+    // The deformation folds no surface through another.
+    CHECK(edge_face_crossings(d.V, d.F).empty());
+    CHECK(r.self_crossings == 0);
   }
 }
 
@@ -112,7 +116,10 @@ TEST_CASE("example kit: every component is one closed oriented genus-0 solid wit
     CHECK(w.genus == 0);
     CHECK(w.volume > 0);
     CHECK(std::abs(c.volume_mm3 - w.volume) <= 1e-9 * w.volume);
+    // A closed 2-manifold can still pass through itself (a cap through its own part, a fold).
+    CHECK(edge_face_crossings(c.geometry.V, c.geometry.F).empty());
   }
+  for (const ComponentReport& r : example_kit().report.components) CHECK(r.self_crossings == 0);
   // Every border with a connector has one male side and one female side, the same in every mesh.
   for (const KitBorder& b : kit.borders)
     for (const KitComponent& c : kit.components)

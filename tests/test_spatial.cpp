@@ -4,10 +4,13 @@
 
 #include <map>
 #include <random>
+#include <set>
+#include <tuple>
 
 #include "icomp/core/topology.hpp"
 #include "icomp/spatial/aabb_tree.hpp"
 #include "icomp/spatial/geodesic.hpp"
+#include "icomp/spatial/self_intersection.hpp"
 
 using namespace icomp;
 using Eigen::Vector3d;
@@ -504,6 +507,57 @@ double mean_edge_length(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
 }
 
 }  // namespace
+
+TEST_CASE("edge-face crossings: none on a sphere, exactly brute force on interpenetrating and folded spheres") {
+  // Brute force: every edge (once) against every face sharing no vertex with it, crossing inside both.
+  auto brute = [](const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
+    std::vector<std::tuple<int, int, int>> out;
+    std::set<std::pair<int, int>> edges;
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+      for (int c = 0; c < 3; ++c) edges.insert(std::minmax(F(f, c), F(f, (c + 1) % 3)));
+    for (const auto& [a, b] : edges)
+      for (Eigen::Index f = 0; f < F.rows(); ++f) {
+        if ((F.row(f).array() == a).any() || (F.row(f).array() == b).any()) continue;
+        const Eigen::Vector3d p = V.row(a).transpose(), o = V.row(F(f, 0)).transpose();
+        double t, u, v;
+        if (ray_triangle_intersection(p, V.row(b).transpose() - p, o, V.row(F(f, 1)).transpose() - o,
+                                      V.row(F(f, 2)).transpose() - o, t, u, v) &&
+            t > 1e-9 && t < 1 - 1e-9 && std::min({u, v, 1 - u - v}) > 1e-9)
+          out.emplace_back(a, b, static_cast<int>(f));
+      }
+    return out;
+  };
+  auto listed = [](const std::vector<EdgeFaceCrossing>& c) {
+    std::vector<std::tuple<int, int, int>> out;
+    for (const EdgeFaceCrossing& x : c) out.emplace_back(x.a, x.b, x.face);
+    return out;
+  };
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  icosphere(3, 1.0, V, F);
+  CHECK(edge_face_crossings(V, F).empty());
+
+  // Two spheres overlapping as one soup: their surfaces cross along a circle.
+  Eigen::MatrixXd V2(2 * V.rows(), 3);
+  V2 << V, (V.rowwise() + Eigen::RowVector3d(1.1, 0.2, 0.1));
+  Eigen::MatrixXi F2(2 * F.rows(), 3);
+  F2 << F, (F.array() + static_cast<int>(V.rows())).matrix();
+  const auto overlap = edge_face_crossings(V2, F2);
+  CHECK(overlap.size() > 20);
+  CHECK(listed(overlap) == brute(V2, F2));
+  for (const EdgeFaceCrossing& x : overlap)  // on both spheres: the circle where they meet
+    CHECK(std::abs(x.point.norm() - 1) < 0.05);
+
+  // One sphere with a cap pushed through the opposite side (a fold, as a bad deformation makes),
+  // a little sideways too: straight down, the icosphere's mirror symmetry in z = 0 would make every
+  // crossing pass exactly through an edge of the other sheet.
+  Eigen::MatrixXd Vf = V;
+  for (Eigen::Index v = 0; v < Vf.rows(); ++v)
+    if (Vf(v, 2) > 0.6) Vf(v, 2) -= 1.9, Vf(v, 0) += 0.05;
+  const auto folded = edge_face_crossings(Vf, F);
+  CHECK(folded.size() > 0);
+  CHECK(listed(folded) == brute(Vf, F));
+}
 
 TEST_CASE("geodesic distance from a vertex on a 10k-vertex icosphere is within 1% of the great-circle distance") {
   const double r = 2.0;

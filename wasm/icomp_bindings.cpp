@@ -98,7 +98,7 @@ std::string stage_files(const std::vector<icomp::FileEntry>& files) {
 
 std::string version() { return "icomp 0.1.0"; }
 
-// {name, vertices, faces, labels: [...], closed_manifold, genus, problems}
+// {name, vertices, faces, labels: [...], closed_manifold, genus, self_crossings, problems}
 std::string read_mesh_info(const val& bytes, const std::string& filename) {
   const icomp::Mesh mesh = value_or_throw(icomp::read_mesh_bytes(bytes_from_js(bytes), filename));
   const icomp::ManifoldReport report = icomp::check_manifold(mesh, icomp::build_topology(mesh));
@@ -108,6 +108,7 @@ std::string read_mesh_info(const val& bytes, const std::string& filename) {
                       {"labels", mesh.label_names},
                       {"closed_manifold", report.is_closed_manifold()},
                       {"genus", report.is_closed_manifold() ? report.genus() : -1},
+                      {"self_crossings", icomp::edge_face_crossings(mesh.V, mesh.F).size()},
                       {"problems", report.describe(mesh.name)}};
   return j.dump();
 }

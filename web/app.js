@@ -425,7 +425,7 @@ function renderInputs() {
     if (rec.engineError) { meta.textContent = 'unreadable'; meta.classList.add('file-warn'); meta.title = rec.engineError; }
     else if (rec.kind === 'mesh' && rec.info) {
       meta.textContent = `${rec.info.vertices.toLocaleString('en-US')} v · ${rec.info.faces.toLocaleString('en-US')} f`;
-      meta.title = [rec.info.labels?.length ? `labels: ${rec.info.labels.join(', ')}` : '', rec.info.closed_manifold === false ? 'not a closed manifold' : '', rec.parseError ?? ''].filter(Boolean).join('\n');
+      meta.title = [rec.info.labels?.length ? `labels: ${rec.info.labels.join(', ')}` : '', rec.info.closed_manifold === false ? 'not a closed manifold' : '', rec.info.self_crossings > 0 ? `passes through itself (${rec.info.self_crossings} edges cross a face)` : '', rec.parseError ?? ''].filter(Boolean).join('\n');
     } else if (rec.kind === 'mesh' && rec.mesh) meta.textContent = `${(rec.mesh.positions.length / 3).toLocaleString('en-US')} v`;
     else if (rec.kind === 'mesh') { meta.textContent = 'no preview'; meta.classList.add('file-warn'); meta.title = rec.parseError ?? ''; }
     else meta.textContent = rec.kind === 'labels' ? 'labels' : extensionOf(rec.name) || 'file';

@@ -37,6 +37,7 @@
 #include "icomp/loops/loop_ears.hpp"
 #include "icomp/loops/loop_refinement.hpp"
 #include "icomp/spatial/geodesic.hpp"
+#include "icomp/spatial/self_intersection.hpp"
 
 namespace icomp {
 
@@ -64,6 +65,7 @@ struct MeshReport {
   double arap_energy = 0;           // normalized E_def^m after §5.2
   double max_displacement_rel = 0;  // max ‖V' − V‖ / bbox diagonal
   double mean_displacement_rel = 0;
+  int self_crossings = 0;           // of the deformed mesh (spatial/self_intersection.hpp); the input's is in the collection
 };
 
 struct BorderReport {
@@ -80,6 +82,7 @@ struct BorderReport {
   double connector_size_mm = 0;      // 0 when the border has none
   int cap_crossings = 0;             // places a component's cap crosses its own surface (0 = none)
   double cap_crossing_from_rim_mm = 0;  // the farthest of them from its rim
+  int folded_components = 0;         // components passing through themselves before sealing: they do not bound the cap
   std::vector<std::string> warnings; // e.g. a connector shrunk or dropped to fit a small cap
 };
 
@@ -88,6 +91,7 @@ struct ComponentReport {
   bool watertight = false;
   int genus = -1;
   double volume_mm3 = 0;
+  int self_crossings = 0;  // the closed component passing through itself (0: none)
 };
 
 struct StageReport {
@@ -274,6 +278,11 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
   if (!best.sealed) return best.sealed.error();
   report.cap_crossings = best.sealed->cap_crossings;
   report.cap_crossing_from_rim_mm = best.sealed->cap_crossing_from_rim;
+  report.folded_components = best.sealed->folded_components;
+  if (report.folded_components > 0)
+    report.warnings.push_back("border '" + in.name + "': " + std::to_string(report.folded_components) +
+                              " of its components pass through themselves before sealing (the deformation folded them); "
+                              "the cap is fitted to the others");
   if (best.sealed->cap_crossings > 0)
     report.warnings.push_back("border '" + in.name + "': a cap still crosses its component's surface at " +
                               std::to_string(best.sealed->cap_crossings) + " places, at most " +
@@ -591,9 +600,15 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     const double diagonal = bounding_box_diagonal(meshes[m].V);
     mr.max_displacement_rel = moved.size() ? moved.maxCoeff() / diagonal : 0.0;
     mr.mean_displacement_rel = moved.size() ? moved.mean() / diagonal : 0.0;
-    report.meshes.push_back(mr);
     Mesh deformed = meshes[m];
     deformed.V = refined.V[m];
+    mr.self_crossings = static_cast<int>(edge_face_crossings(deformed.V, deformed.F).size());
+    const int before = m < static_cast<int>(collection.info.size()) ? collection.info[m].self_crossings : 0;
+    if (mr.self_crossings > before)
+      report.warnings.push_back(mr.name + ": the deformed mesh passes through itself (" + std::to_string(mr.self_crossings) +
+                                " edges cross a face, " + std::to_string(before) + " before the deformation): a part folds, "
+                                "or two of its parts overlap when assembled as they were");
+    report.meshes.push_back(mr);
     out.distortion.push_back(vertex_distortion(meshes[m].V, deformed.V, deformed.F));
     out.deformed.push_back(std::move(deformed));
   }
@@ -647,7 +662,11 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   std::vector<std::vector<std::vector<CapPatch>>> patches(num_meshes);
   std::vector<std::vector<std::vector<int>>> patch_border(num_meshes);  // index into kit.borders per patch
   std::vector<std::vector<std::vector<KitConnection>>> connections(num_meshes);
+  // Per component, its part with the caps of the borders sealed so far: a later border's cap and
+  // connector keep clear of them as of the part's own surface (two leg caps of one torso crossed).
+  std::vector<std::vector<Mesh>> sealed_so_far(num_meshes);
   for (int m = 0; m < num_meshes; ++m) {
+    for (const Component& part : parts[m]) sealed_so_far[m].push_back(part.mesh);
     patches[m].resize(parts[m].size());
     patch_border[m].resize(parts[m].size());
     connections[m].resize(parts[m].size());
@@ -670,7 +689,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
         const Component& part = parts[m][c];
         for (const ComponentLoop& cl : part.loops) {
           if (cl.border != partition_index[m][b]) continue;
-          in.components.push_back({&part.mesh, cl.loop, to_matrix(*motion, mm), slot});
+          in.components.push_back({&sealed_so_far[m][c], cl.loop, to_matrix(*motion, mm), slot});
           owners.push_back({m, c});
         }
       }
@@ -683,6 +702,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     ICOMP_TRY_ASSIGN(const SealedBorder sealed, seal_with_largest_connector(in, options, report.borders[b]));
     for (size_t i = 0; i < owners.size(); ++i) {
       const auto [m, c] = owners[i];
+      ICOMP_TRY_ASSIGN(sealed_so_far[m][c], add_patches(sealed_so_far[m][c], {&sealed.patches[i]}));
       patches[m][c].push_back(sealed.patches[i]);
       patch_border[m][c].push_back(static_cast<int>(kit.borders.size()));
       connections[m][c].push_back({borders[b].name, sealed.patches[i].role.empty() ? "none" : sealed.patches[i].role,
@@ -721,7 +741,11 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
         face += list[p]->F.rows();
       }
       const WatertightReport w = check_watertight(kc.geometry);
-      report.components.push_back({kc.id, kc.mesh, kc.slot, w.ok(), w.genus, kc.volume_mm3});
+      const int self_crossings = static_cast<int>(edge_face_crossings(kc.geometry.V, kc.geometry.F).size());
+      if (self_crossings > 0)
+        report.warnings.push_back(kc.id + ": the closed component passes through itself (" + std::to_string(self_crossings) +
+                                  " edges cross a face); it may not print as one solid");
+      report.components.push_back({kc.id, kc.mesh, kc.slot, w.ok(), w.genus, kc.volume_mm3, self_crossings});
       kit.components.push_back(std::move(kc));
     }
   }

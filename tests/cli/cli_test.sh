@@ -101,7 +101,12 @@ case "$case_name" in
       // Not yet zero on FourLeg (issue #7): reported, so a change shows in the log.
       for (const b of r.borders) if (!Number.isInteger(b.cap_crossings)) throw new Error(b.name + ": no cap_crossings in report.json");
       console.log("cap crossings: " + r.borders.map(b => b.name + " " + b.cap_crossings +
-        (b.cap_crossings ? " (<= " + b.cap_crossing_from_rim_mm.toFixed(3) + " mm from the rim)" : "")).join(", "));' "$work/fourleg"
+        (b.cap_crossings ? " (<= " + b.cap_crossing_from_rim_mm.toFixed(3) + " mm from the rim)" : "")).join(", "));
+      // Not yet zero either (issue #7): parts and deformed meshes passing through themselves.
+      for (const x of [...r.components, ...r.meshes]) if (!Number.isInteger(x.self_crossings)) throw new Error((x.id || x.name) + ": no self_crossings");
+      const folded = m => m.filter(x => x.self_crossings > 0).map(x => (x.id || x.name) + " " + x.self_crossings).join(", ");
+      console.log("deformed meshes passing through themselves: " + (folded(r.meshes) || "none"));
+      console.log("components passing through themselves: " + (folded(r.components) || "none"));' "$work/fourleg"
     node "$src/tests/node/check_components.mjs" --genus 0 "$work/fourleg/components"
     for f in "$work/fourleg"/components/*.stl; do
       admesh -e "$f" > "$work/admesh.txt"

@@ -22,6 +22,7 @@
 #include "icomp/collection/vertex_weights.hpp"
 #include "icomp/core/progress.hpp"
 #include "icomp/core/topology.hpp"
+#include "icomp/spatial/self_intersection.hpp"
 
 namespace icomp {
 
@@ -134,6 +135,13 @@ inline void collection_labels(Collection& c, std::vector<collection_detail::Work
       while (!d.empty() && d.back() == '\n') d.pop_back();
       add(c, Severity::Warning, mesh.name + " is not a closed manifold; borders crossing these places are unusable: " + d, mesh.name);
     }
+    const std::vector<EdgeFaceCrossing> crossings = edge_face_crossings(mesh.V, mesh.F);
+    c.info[m].self_crossings = static_cast<int>(crossings.size());
+    if (!crossings.empty())
+      add(c, Severity::Warning, mesh.name + " passes through itself: " + std::to_string(crossings.size()) +
+                                    " edges cross a face (e.g. edge " + std::to_string(crossings[0].a) + "-" +
+                                    std::to_string(crossings[0].b) + " through face " + std::to_string(crossings[0].face) +
+                                    "); components cut from there will not print as one solid", mesh.name);
     for (const auto& n : mesh.label_names) seen.emplace(n, m);
   }
   auto check_known = [&](const std::string& what, const std::string& label) {

@@ -85,6 +85,7 @@ struct MeshInfo {
   std::string source;      // file it came from (or the name given to build_collection)
   int genus = -1;          // -1 when the mesh is not a closed manifold
   bool closed_manifold = false;
+  int self_crossings = 0;  // edges passing through a face they do not touch (spatial/self_intersection.hpp)
   double residual = 0;     // RMS alignment residual of its labelled-region centroids, in aligned units
   bool reference = false;  // the mesh the others were aligned to
   bool transform_given = false;  // the manifest fixed its transform instead of the fit

@@ -44,7 +44,7 @@ inline nlohmann::json collection_report_json(const Collection& c) {
     const VertexWeightSummary w = vertex_weight_summary(c, m);
     meshes.push_back({{"name", c.meshes[m].name}, {"source", info.source}, {"vertices", c.meshes[m].num_vertices()},
                       {"faces", c.meshes[m].num_faces()}, {"closed_manifold", info.closed_manifold},
-                      {"genus", info.genus}, {"residual", info.residual}, {"reference", info.reference},
+                      {"genus", info.genus}, {"self_crossings", info.self_crossings}, {"residual", info.residual}, {"reference", info.reference},
                       {"transform_given", info.transform_given}, {"weight", c.weights[m]},
                       {"vertex_weights", {{"source", to_string(w.source)}, {"min", w.min}, {"max", w.max}}}});
   }

@@ -132,6 +132,9 @@ inline Expected<Mesh> isosurface(const std::function<double(const Eigen::Vector3
       neighbours[t[c]].push_back(t[(c + 1) % 3]);
       neighbours[t[c]].push_back(t[(c + 2) % 3]);
     }
+  std::vector<std::vector<int>> vertex_faces(points.size());
+  for (size_t t = 0; t < tris.size(); ++t)
+    for (int c = 0; c < 3; ++c) vertex_faces[tris[t][c]].push_back(static_cast<int>(t));
   for (auto& nb : neighbours) {
     std::sort(nb.begin(), nb.end());
     nb.erase(std::unique(nb.begin(), nb.end()), nb.end());
@@ -162,7 +165,22 @@ inline Expected<Mesh> isosurface(const std::function<double(const Eigen::Vector3
       for (int w : neighbours[v]) avg += mesh.V.row(w).transpose();
       avg /= static_cast<double>(neighbours[v].size());
       const Eigen::Vector3d p = mesh.V.row(static_cast<Eigen::Index>(v)).transpose();
-      next.row(static_cast<Eigen::Index>(v)) = project(p + options.relax_step * (avg - p)).transpose();
+      const Eigen::Vector3d moved = project(p + options.relax_step * (avg - p));
+      // Where a part is thinner than a cell (a tail's tip) the average can pull a vertex across
+      // its neighbours, and the surface would fold through itself: a move that turns any face
+      // around the vertex by more than 60° (its neighbours where they were) is not made.
+      bool folds = false;
+      for (int t : vertex_faces[v]) {
+        Eigen::Vector3d before[3], after[3];
+        for (int c = 0; c < 3; ++c) {
+          before[c] = mesh.V.row(tris[t][c]).transpose();
+          after[c] = tris[t][c] == static_cast<int>(v) ? moved : before[c];
+        }
+        const Eigen::Vector3d n0 = (before[1] - before[0]).cross(before[2] - before[0]),
+                              n1 = (after[1] - after[0]).cross(after[2] - after[0]);
+        folds |= !(n0.dot(n1) > 0.5 * n0.norm() * n1.norm());
+      }
+      if (!folds) next.row(static_cast<Eigen::Index>(v)) = moved.transpose();
     }
     mesh.V = next;
   }

@@ -23,12 +23,15 @@
 #include "icomp/core/mesh.hpp"
 #include "icomp/core/topology.hpp"
 #include "icomp/spatial/aabb_tree.hpp"
+#include "icomp/spatial/self_intersection.hpp"
 
 namespace icomp {
 
 // One component's side of a border.
 struct BorderComponent {
-  const Mesh* mesh = nullptr;  // the open component (partition_mesh output), its own coordinates
+  // The component in its own coordinates: open (partition_mesh output), or with other borders'
+  // caps already added (add_patches), which this border's cap and connector then keep clear of.
+  const Mesh* mesh = nullptr;
   std::vector<int> loop;       // its loop on this border: component vertex ids (ComponentLoop::loop)
   Eigen::Matrix4d frame = Eigen::Matrix4d::Identity();  // rigid: border frame → component coordinates
   int slot = -1;               // the border's slot_a or slot_b
@@ -66,6 +69,7 @@ struct SealedBorder {
   Eigen::MatrixXd interior_points; // #S by 3 shared cap points, border frame
   int cap_crossings = 0;           // BorderSealing::cap_crossings: places a cap still crosses its own component
   double cap_crossing_from_rim = 0;
+  int folded_components = 0;       // components left out of the cap's bounds (BorderSealing::folded)
   std::vector<CapPatch> patches;   // parallel to BorderInput::components
 };
 
@@ -140,9 +144,10 @@ struct BorderSealing {
   std::vector<int> forward;            // per component: 1 when its faces traverse loop[i] → loop[i+1]
   Eigen::MatrixXd samples;             // candidate interior points of the cap's domain
   RbfCap cap;
-  int cap_crossings = 0;               // places a component's cap still crosses its own surface
+  int cap_crossings = 0;               // places a component's cap still crosses its own surface (folded ones aside)
   double cap_crossing_from_rim = 0;    // the farthest of them from its rim (model units)
   int refinement_rounds = 0;           // refits (adding points where a cap crossed a surface) behind the cap kept
+  std::vector<char> folded;            // per component: its open surface passes through itself, so it did not bound the cap
 };
 
 // Which of `samples` every component's cap uses as shared interior points: inside every loop and at
@@ -177,15 +182,16 @@ inline constexpr double kSharedPointClearance = 0.15;
 
 // Where a component's cap, without connector (its loop triangulated with the shared points
 // `keep` of `prepared.samples`, lifted onto the cap), crosses that component's own surface farther
-// than `rim_tolerance` from its loop: the crossing points (border frame) and their distances from the
-// loop. The cap's bounds hold at
-// the samples only; between them, and on the chords from the rim to the first points, a surface
-// that turns in under the cap can still be crossed.
+// than `rim_tolerance` from its loop, folded components (BorderSealing::folded) aside: the crossing
+// points (border frame) and their distances from the loop. The cap's bounds hold at the samples
+// only; between them, and on the chords from the rim to the first points, a surface that turns in
+// under the cap can still be crossed.
 inline Expected<std::vector<std::pair<Eigen::Vector3d, double>>> cap_self_crossings(const BorderSealing& prepared,
                                                                                      const std::vector<int>& keep,
                                                                                      double rim_tolerance, const std::string& who) {
   std::vector<std::pair<Eigen::Vector3d, double>> crossings;
   for (size_t k = 0; k < prepared.loops.size(); ++k) {
+    if (k < prepared.folded.size() && prepared.folded[k]) continue;
     const Eigen::MatrixXd& loop = prepared.loops[k];
     const int nb = static_cast<int>(loop.rows()), ns = static_cast<int>(keep.size());
     Eigen::MatrixXd P(nb + ns, 3);
@@ -228,6 +234,8 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
   out.loops.resize(K);
   out.trees.resize(K);
   out.forward.resize(K);
+  out.folded.assign(K, 0);
+  std::vector<std::vector<EdgeFaceCrossing>> folds(K);  // per component, border frame
   for (size_t k = 0; k < K; ++k) {
     const BorderComponent& bc = in.components[k];
     const std::string cwho = who + ", component " + std::to_string(k) +
@@ -242,6 +250,7 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
     ICOMP_TRY_ASSIGN(const Eigen::Matrix4d inverse, seal_detail::checked_inverse(bc.frame, cwho));
     const Eigen::MatrixXd Vc = transform_points(inverse, bc.mesh->V);
     out.trees[k] = TriangleTree(Vc, bc.mesh->F);
+    folds[k] = edge_face_crossings(Vc, bc.mesh->F, out.trees[k]);
     out.topology.push_back(build_topology(*bc.mesh));
     Eigen::MatrixXd& loop = out.loops[k];
     loop.resize(static_cast<Eigen::Index>(bc.loop.size()), 3);
@@ -270,8 +279,27 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
       return make_error(ErrorCode::InvalidArgument, cwho + ": lies on the wrong side of the border frame (its +z must "
                                                            "point from slot_a's part into slot_b's)");
   }
+  // A component whose own surface already passes through itself near this border (a deformation
+  // folded it over the opening) does not bound the cap: it will not print as one solid whatever
+  // the cap does, and its folds, hidden among the other meshes, pulled the shared cap through the
+  // sound parts (FourLeg's 383 ear: 25 of its border's 48 crossings were in other meshes' heads).
+  // Near: over the loop's bounding box widened by a quarter of its diameter, within half of it of
+  // the plane.
+  {
+    const Eigen::MatrixXd loop2d = in.common_loop.leftCols(2);
+    const Eigen::Array2d lo = loop2d.colwise().minCoeff().transpose().array(), hi = loop2d.colwise().maxCoeff().transpose().array();
+    const double diameter = (hi - lo).matrix().norm();
+    for (size_t k = 0; k < K; ++k)
+      for (const EdgeFaceCrossing& x : folds[k])
+        out.folded[k] |= (x.point.head<2>().array() >= lo - 0.25 * diameter).all() &&
+                         (x.point.head<2>().array() <= hi + 0.25 * diameter).all() && std::abs(x.point.z()) <= 0.5 * diameter;
+  }
   std::vector<const TriangleTree*> below, above;
-  for (size_t k = 0; k < K; ++k) (in.components[k].slot == in.slot_a ? below : above).push_back(&out.trees[k]);
+  for (size_t k = 0; k < K; ++k) {
+    if (!out.folded[k]) (in.components[k].slot == in.slot_a ? below : above).push_back(&out.trees[k]);
+  }
+  if (below.empty() && above.empty())  // every one folded: bound by all rather than by none
+    for (size_t k = 0; k < K; ++k) (in.components[k].slot == in.slot_a ? below : above).push_back(&out.trees[k]);
   out.samples = cap_interior_points(in.common_loop, options.cap);
   ICOMP_TRY_ASSIGN(out.cap, fit_cap(in.common_loop, below, above, out.samples, options.cap, in.name));
   // Where a component's cap crosses its own surface, that point becomes a bound sample and a
@@ -351,6 +379,7 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const BorderSea
   out.cap = prepared.cap;
   out.cap_crossings = prepared.cap_crossings;
   out.cap_crossing_from_rim = prepared.cap_crossing_from_rim;
+  out.folded_components = static_cast<int>(std::count(prepared.folded.begin(), prepared.folded.end(), 1));
   const Eigen::MatrixXd loop2d = in.common_loop.leftCols(2);
   const double step = cap_sample_step(in.common_loop, options.cap);
   if (options.add_connectors) {
@@ -530,9 +559,8 @@ inline BorderSealing with_sides_exchanged(const BorderSealing& prepared) {
   return out;
 }
 
-// The component with every patch added (in order), checked to be a closed oriented 2-manifold with
-// positive volume; the error lists every problem.
-inline Expected<Mesh> close_component(const Mesh& open, const std::vector<const CapPatch*>& patches) {
+// The component with the patches added (in order), unchecked: what it is once sealed so far.
+inline Expected<Mesh> add_patches(const Mesh& open, const std::vector<const CapPatch*>& patches) {
   Mesh m = open;
   Eigen::Index nv = open.V.rows(), nf = open.F.rows();
   for (const CapPatch* p : patches) nv += p->V.rows(), nf += p->F.rows();
@@ -557,6 +585,13 @@ inline Expected<Mesh> close_component(const Mesh& open, const std::vector<const 
     const int fill = open.labels.size() ? open.labels(0) : 0;
     for (Eigen::Index i = open.F.rows(); i < nf; ++i) m.labels(i) = fill;
   }
+  return m;
+}
+
+// The component with every patch added (in order), checked to be a closed oriented 2-manifold with
+// positive volume; the error lists every problem.
+inline Expected<Mesh> close_component(const Mesh& open, const std::vector<const CapPatch*>& patches) {
+  ICOMP_TRY_ASSIGN(Mesh m, add_patches(open, patches));
   const WatertightReport report = check_watertight(m);
   if (!report.ok())
     return make_error(ErrorCode::Topology, (open.name.empty() ? std::string("component") : open.name) +

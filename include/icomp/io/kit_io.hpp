@@ -30,7 +30,8 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
   json meshes = json::array(), borders = json::array(), components = json::array(), stages = json::array();
   for (const MeshReport& m : r.meshes)
     meshes.push_back({{"name", m.name}, {"vertices", m.vertices}, {"faces", m.faces}, {"arap_energy", m.arap_energy},
-                      {"max_displacement_rel", m.max_displacement_rel}, {"mean_displacement_rel", m.mean_displacement_rel}});
+                      {"max_displacement_rel", m.max_displacement_rel}, {"mean_displacement_rel", m.mean_displacement_rel},
+                      {"self_crossings", m.self_crossings}});
   for (const BorderReport& b : r.borders)
     borders.push_back({{"name", b.name}, {"meshes", b.meshes}, {"E_dis_initial", b.E_dis_initial},
                        {"E_dis_final", b.E_dis_final}, {"contour_iterations", b.contour_iterations},
@@ -39,13 +40,13 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
                        {"seam_normal_angle_deg_before", b.seam_normal_angle_deg_before},
                        {"seam_normal_angle_deg_after", b.seam_normal_angle_deg_after}, {"has_connector", b.has_connector},
                        {"connector_size_mm", b.connector_size_mm}, {"cap_crossings", b.cap_crossings},
-                       {"cap_crossing_from_rim_mm", b.cap_crossing_from_rim_mm},
+                       {"cap_crossing_from_rim_mm", b.cap_crossing_from_rim_mm}, {"folded_components", b.folded_components},
                        {"warnings", b.warnings}});
   for (const ComponentReport& c : r.components) {
     const int k = build.kit.component_index(c.mesh, c.slot);
     const std::string file = k >= 0 && build.kit.components[k].files.count("stl") ? build.kit.components[k].files.at("stl") : "";
     components.push_back({{"id", c.id}, {"file", file}, {"mesh", c.mesh}, {"slot", c.slot}, {"watertight", c.watertight},
-                          {"genus", c.genus}, {"volume_mm3", c.volume_mm3}});
+                          {"genus", c.genus}, {"volume_mm3", c.volume_mm3}, {"self_crossings", c.self_crossings}});
   }
   for (const StageReport& s : r.stages) stages.push_back({{"name", s.name}, {"seconds", s.seconds}});
   json out = {{"meshes", meshes}, {"borders", borders}, {"components", components}, {"stages", stages},

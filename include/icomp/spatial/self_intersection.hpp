@@ -1,0 +1,56 @@
+// Where a triangle mesh passes through itself: every edge that crosses a face it does not touch.
+// A closed mesh can be a perfect oriented 2-manifold (what watertight.hpp and manifold-3d check)
+// and still pass through itself, e.g. where a deformation folds a surface over its neighbour;
+// a slicer then prints the overlap as solid or leaves it out. Two faces that cross generically
+// make two such edge crossings (one edge of either through the other, or two edges of one).
+#pragma once
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <tuple>
+#include <utility>
+#include <vector>
+
+#include "icomp/spatial/aabb_tree.hpp"
+
+namespace icomp {
+
+struct EdgeFaceCrossing {
+  int a = -1, b = -1;          // the edge's vertices, a < b
+  int face = -1;               // the face it passes through
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();
+};
+
+// Every edge of F (once) against every face that shares no vertex with it, the crossing strictly
+// inside both: an edge through a face's edge or corner, and faces meeting in a plane, do not
+// count (their neighbours do). Sorted by edge, then face. `tree`: TriangleTree(V, F), when the
+// caller has it.
+inline std::vector<EdgeFaceCrossing> edge_face_crossings(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                                                         const TriangleTree& tree) {
+  std::vector<std::pair<int, int>> edges;
+  edges.reserve(static_cast<size_t>(3 * F.rows()));
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int c = 0; c < 3; ++c) edges.push_back(std::minmax(F(f, c), F(f, (c + 1) % 3)));
+  std::sort(edges.begin(), edges.end());
+  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+  std::vector<EdgeFaceCrossing> out;
+  for (const auto& [a, b] : edges) {
+    const Eigen::Vector3d p = V.row(a).transpose(), q = V.row(b).transpose();
+    for (const RayHit& h : tree.all_hits(p, q - p, 1.0)) {
+      if (!(h.t > 1e-9 && h.t < 1 - 1e-9) || h.barycentric.minCoeff() <= 1e-9) continue;
+      const auto touches = [&](int v) { return F(h.face, 0) == v || F(h.face, 1) == v || F(h.face, 2) == v; };
+      if (touches(a) || touches(b)) continue;
+      out.push_back({a, b, h.face, p + h.t * (q - p)});
+    }
+  }
+  std::sort(out.begin(), out.end(), [](const EdgeFaceCrossing& x, const EdgeFaceCrossing& y) {
+    return std::tie(x.a, x.b, x.face) < std::tie(y.a, y.b, y.face);
+  });
+  return out;
+}
+
+inline std::vector<EdgeFaceCrossing> edge_face_crossings(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
+  return edge_face_crossings(V, F, TriangleTree(V, F));
+}
+
+}  // namespace icomp
