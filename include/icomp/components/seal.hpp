@@ -234,8 +234,21 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
   out.loops.resize(K);
   out.trees.resize(K);
   out.forward.resize(K);
+  // A component whose own surface already passes through itself near this border (a deformation
+  // folded it over the opening) does not bound the cap: it will not print as one solid whatever
+  // the cap does, and its folds, hidden among the other meshes, pulled the shared cap through the
+  // sound parts (FourLeg's 383 ear: 25 of its border's 48 crossings were in other meshes' heads).
+  // Near: over the loop's bounding box widened by a quarter of its diameter, within half of it of
+  // the plane.
+  Eigen::AlignedBox3d near_border;
+  {
+    const Eigen::MatrixXd loop2d = in.common_loop.leftCols(2);
+    const Eigen::Vector2d lo = loop2d.colwise().minCoeff().transpose(), hi = loop2d.colwise().maxCoeff().transpose();
+    const double d = (hi - lo).norm();
+    near_border = Eigen::AlignedBox3d(Eigen::Vector3d(lo.x() - 0.25 * d, lo.y() - 0.25 * d, -0.5 * d),
+                                      Eigen::Vector3d(hi.x() + 0.25 * d, hi.y() + 0.25 * d, 0.5 * d));
+  }
   out.folded.assign(K, 0);
-  std::vector<std::vector<EdgeFaceCrossing>> folds(K);  // per component, border frame
   for (size_t k = 0; k < K; ++k) {
     const BorderComponent& bc = in.components[k];
     const std::string cwho = who + ", component " + std::to_string(k) +
@@ -250,7 +263,8 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
     ICOMP_TRY_ASSIGN(const Eigen::Matrix4d inverse, seal_detail::checked_inverse(bc.frame, cwho));
     const Eigen::MatrixXd Vc = transform_points(inverse, bc.mesh->V);
     out.trees[k] = TriangleTree(Vc, bc.mesh->F);
-    folds[k] = edge_face_crossings(Vc, bc.mesh->F, out.trees[k]);
+    for (const EdgeFaceCrossing& x : edge_face_crossings(Vc, bc.mesh->F, out.trees[k], &near_border))
+      out.folded[k] |= near_border.contains(x.point);
     out.topology.push_back(build_topology(*bc.mesh));
     Eigen::MatrixXd& loop = out.loops[k];
     loop.resize(static_cast<Eigen::Index>(bc.loop.size()), 3);
@@ -278,21 +292,6 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
     if (below != (bc.slot == in.slot_a))
       return make_error(ErrorCode::InvalidArgument, cwho + ": lies on the wrong side of the border frame (its +z must "
                                                            "point from slot_a's part into slot_b's)");
-  }
-  // A component whose own surface already passes through itself near this border (a deformation
-  // folded it over the opening) does not bound the cap: it will not print as one solid whatever
-  // the cap does, and its folds, hidden among the other meshes, pulled the shared cap through the
-  // sound parts (FourLeg's 383 ear: 25 of its border's 48 crossings were in other meshes' heads).
-  // Near: over the loop's bounding box widened by a quarter of its diameter, within half of it of
-  // the plane.
-  {
-    const Eigen::MatrixXd loop2d = in.common_loop.leftCols(2);
-    const Eigen::Array2d lo = loop2d.colwise().minCoeff().transpose().array(), hi = loop2d.colwise().maxCoeff().transpose().array();
-    const double diameter = (hi - lo).matrix().norm();
-    for (size_t k = 0; k < K; ++k)
-      for (const EdgeFaceCrossing& x : folds[k])
-        out.folded[k] |= (x.point.head<2>().array() >= lo - 0.25 * diameter).all() &&
-                         (x.point.head<2>().array() <= hi + 0.25 * diameter).all() && std::abs(x.point.z()) <= 0.5 * diameter;
   }
   std::vector<const TriangleTree*> below, above;
   for (size_t k = 0; k < K; ++k) {

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <tuple>
 #include <utility>
@@ -24,9 +25,11 @@ struct EdgeFaceCrossing {
 // Every edge of F (once) against every face that shares no vertex with it, the crossing strictly
 // inside both: an edge through a face's edge or corner, and faces meeting in a plane, do not
 // count (their neighbours do). Sorted by edge, then face. `tree`: TriangleTree(V, F), when the
-// caller has it.
+// caller has it; `region`: when given, only edges whose bounding box meets it are tried (a
+// crossing lies on its edge, so none inside the region is missed).
 inline std::vector<EdgeFaceCrossing> edge_face_crossings(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
-                                                         const TriangleTree& tree) {
+                                                         const TriangleTree& tree,
+                                                         const Eigen::AlignedBox3d* region = nullptr) {
   std::vector<std::pair<int, int>> edges;
   edges.reserve(static_cast<size_t>(3 * F.rows()));
   for (Eigen::Index f = 0; f < F.rows(); ++f)
@@ -36,6 +39,7 @@ inline std::vector<EdgeFaceCrossing> edge_face_crossings(const Eigen::MatrixXd& 
   std::vector<EdgeFaceCrossing> out;
   for (const auto& [a, b] : edges) {
     const Eigen::Vector3d p = V.row(a).transpose(), q = V.row(b).transpose();
+    if (region && !region->intersects(Eigen::AlignedBox3d(p.cwiseMin(q), p.cwiseMax(q)))) continue;
     for (const RayHit& h : tree.all_hits(p, q - p, 1.0)) {
       if (!(h.t > 1e-9 && h.t < 1 - 1e-9) || h.barycentric.minCoeff() <= 1e-9) continue;
       const auto touches = [&](int v) { return F(h.face, 0) == v || F(h.face, 1) == v || F(h.face, 2) == v; };
