@@ -102,8 +102,14 @@ case "$case_name" in
       for (const b of r.borders) if (!Number.isInteger(b.cap_crossings)) throw new Error(b.name + ": no cap_crossings in report.json");
       console.log("cap crossings: " + r.borders.map(b => b.name + " " + b.cap_crossings +
         (b.cap_crossings ? " (<= " + b.cap_crossing_from_rim_mm.toFixed(3) + " mm from the rim)" : "")).join(", "));
-      // Not yet zero either (issue #7): parts and deformed meshes passing through themselves.
+      // A cap may touch a sound part at its rim, below the resolution of any printer, never farther in.
+      for (const b of r.borders) if (!(b.cap_crossing_from_rim_mm < 0.05)) throw new Error(b.name + ": a cap crosses a part " + b.cap_crossing_from_rim_mm + " mm inside its rim");
+      // Not yet zero either (issue #7): parts and deformed meshes passing through themselves. A
+      // part may do so only where the deformation already folded its mesh, never from sealing.
       for (const x of [...r.components, ...r.meshes]) if (!Number.isInteger(x.self_crossings)) throw new Error((x.id || x.name) + ": no self_crossings");
+      const deformed_folded = new Set(r.meshes.filter(m => m.self_crossings > 0).map(m => m.name));
+      for (const c of r.components)
+        if (c.self_crossings > 0 && !deformed_folded.has(c.mesh)) throw new Error(c.id + " passes through itself, though its deformed mesh does not");
       const folded = m => m.filter(x => x.self_crossings > 0).map(x => (x.id || x.name) + " " + x.self_crossings).join(", ");
       console.log("deformed meshes passing through themselves: " + (folded(r.meshes) || "none"));
       console.log("components passing through themselves: " + (folded(r.components) || "none"));' "$work/fourleg"
