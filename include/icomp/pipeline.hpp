@@ -719,9 +719,8 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   }
   for (int m = 0; m < num_meshes; ++m) {
     for (size_t c = 0; c < parts[m].size(); ++c) {
-      std::vector<const CapPatch*> list;
-      for (const CapPatch& p : patches[m][c]) list.push_back(&p);
-      Expected<Mesh> closed = close_component(parts[m][c].mesh, list);
+      // sealed_so_far holds the part with every patch added, in order: only the check is left.
+      Expected<Mesh> closed = close_component(sealed_so_far[m][c], {});
       const std::string slot = collection.slots[parts[m][c].slot].name;
       const std::string mesh_name = stem(collection.meshes[m].name);
       if (!closed) return closed.error().with_context(mesh_name + "/" + slot);
@@ -733,12 +732,12 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       kc.geometry.name = kc.id;
       kc.volume_mm3 = signed_volume(kc.geometry.V, kc.geometry.F);
       kc.connections = connections[m][c];
-      // close_component appends each patch's faces, in order, after the part's own.
+      // add_patches appended each patch's faces, in order, after the part's own.
       kc.face_border = Eigen::VectorXi::Constant(kc.geometry.num_faces(), -1);
       Eigen::Index face = parts[m][c].mesh.num_faces();
-      for (size_t p = 0; p < list.size(); ++p) {
-        kc.face_border.segment(face, list[p]->F.rows()).setConstant(patch_border[m][c][p]);
-        face += list[p]->F.rows();
+      for (size_t p = 0; p < patches[m][c].size(); ++p) {
+        kc.face_border.segment(face, patches[m][c][p].F.rows()).setConstant(patch_border[m][c][p]);
+        face += patches[m][c][p].F.rows();
       }
       const WatertightReport w = check_watertight(kc.geometry);
       const int self_crossings = static_cast<int>(edge_face_crossings(kc.geometry.V, kc.geometry.F).size());

@@ -14,6 +14,7 @@
 
 #include "icomp/core/error.hpp"
 #include "icomp/core/mesh.hpp"
+#include "icomp/core/topology.hpp"
 
 namespace icomp {
 
@@ -126,19 +127,7 @@ inline Expected<Mesh> isosurface(const std::function<double(const Eigen::Vector3
 
   // Relaxation: move each vertex toward its neighbours' average, then back onto f = 0 by Newton
   // steps along the gradient; the connectivity (hence watertightness) is untouched.
-  std::vector<std::vector<int>> neighbours(points.size());
-  for (const auto& t : tris)
-    for (int c = 0; c < 3; ++c) {
-      neighbours[t[c]].push_back(t[(c + 1) % 3]);
-      neighbours[t[c]].push_back(t[(c + 2) % 3]);
-    }
-  std::vector<std::vector<int>> vertex_faces(points.size());
-  for (size_t t = 0; t < tris.size(); ++t)
-    for (int c = 0; c < 3; ++c) vertex_faces[tris[t][c]].push_back(static_cast<int>(t));
-  for (auto& nb : neighbours) {
-    std::sort(nb.begin(), nb.end());
-    nb.erase(std::unique(nb.begin(), nb.end()), nb.end());
-  }
+  const Topology topology = build_topology(mesh);
   const double eps = 1e-3 * h;
   auto project = [&](Eigen::Vector3d p) {
     for (int it = 0; it < 3; ++it) {
@@ -159,28 +148,30 @@ inline Expected<Mesh> isosurface(const std::function<double(const Eigen::Vector3
   };
   for (int it = 0; it < options.relax_iterations; ++it) {
     Eigen::MatrixXd next = mesh.V;
-    for (size_t v = 0; v < neighbours.size(); ++v) {
-      if (neighbours[v].empty()) continue;
+    for (int v = 0; v < topology.num_vertices; ++v) {
+      const int first = topology.vv_start[v], last = topology.vv_start[v + 1];
+      if (first == last) continue;
       Eigen::Vector3d avg = Eigen::Vector3d::Zero();
-      for (int w : neighbours[v]) avg += mesh.V.row(w).transpose();
-      avg /= static_cast<double>(neighbours[v].size());
-      const Eigen::Vector3d p = mesh.V.row(static_cast<Eigen::Index>(v)).transpose();
+      for (int k = first; k < last; ++k) avg += mesh.V.row(topology.vv[k]).transpose();
+      avg /= static_cast<double>(last - first);
+      const Eigen::Vector3d p = mesh.V.row(v).transpose();
       const Eigen::Vector3d moved = project(p + options.relax_step * (avg - p));
       // Where a part is thinner than a cell (a tail's tip) the average can pull a vertex across
       // its neighbours, and the surface would fold through itself: a move that turns any face
       // around the vertex by more than 60° (its neighbours where they were) is not made.
       bool folds = false;
-      for (int t : vertex_faces[v]) {
+      for (int k = topology.vf_start[v]; k < topology.vf_start[v + 1]; ++k) {
+        const int t = topology.vf[k];
         Eigen::Vector3d before[3], after[3];
         for (int c = 0; c < 3; ++c) {
-          before[c] = mesh.V.row(tris[t][c]).transpose();
-          after[c] = tris[t][c] == static_cast<int>(v) ? moved : before[c];
+          before[c] = mesh.V.row(mesh.F(t, c)).transpose();
+          after[c] = mesh.F(t, c) == v ? moved : before[c];
         }
         const Eigen::Vector3d n0 = (before[1] - before[0]).cross(before[2] - before[0]),
                               n1 = (after[1] - after[0]).cross(after[2] - after[0]);
         folds |= !(n0.dot(n1) > 0.5 * n0.norm() * n1.norm());
       }
-      if (!folds) next.row(static_cast<Eigen::Index>(v)) = moved.transpose();
+      if (!folds) next.row(v) = moved.transpose();
     }
     mesh.V = next;
   }
