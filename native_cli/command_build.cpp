@@ -24,6 +24,8 @@ const char* const build_usage =
     "  --contour-smoothness B       §4 length term β keeping the contours smooth (default 0.5; 0 = the paper's flow)\n"
     "  --no-contour-cut             §4 snaps the contours to mesh vertices instead of cutting the mesh along them\n"
     "  --lambda L                   §5.1 weight of E_def against E_reg (default 0.9)\n"
+    "  --pose-weight P              §5.2 cost of turning a part away from where it pointed (default 0.03;\n"
+    "                               0 = the paper's plain ARAP, where parts may swing about their rims)\n"
     "  --print-height-mm H          assembled height of the reference mesh in mm (default 80)\n"
     "  --connector-size MM          base of the triangular connector (default 6)\n"
     "  --connector-depth MM         prism height (default 4)\n"
@@ -65,6 +67,7 @@ int run_build(const Args& args) {
     else if (a == "--contour-smoothness") {
       if (!number(0, 1e3, options.contour.smoothness)) return usage_error("--contour-smoothness needs a number ≥ 0");
     }
+    else if (a == "--pose-weight") { if (!number(0, 1e3, options.refinement.arap.pose_weight)) return usage_error("--pose-weight needs a number ≥ 0"); }
     else if (a == "--lambda") { if (!number(0, 1, options.common_loop.lambda)) return usage_error("--lambda needs a number in [0, 1]"); }
     else if (a == "--print-height-mm") { if (!number(1e-3, 1e5, options.print.print_height_mm)) return usage_error("--print-height-mm needs a positive number"); }
     else if (a == "--connector-size") { if (!number(1e-3, 1e4, options.components.connector.size)) return usage_error("--connector-size needs a positive number"); }

@@ -93,13 +93,13 @@ if(TARGET icomp_cli AND NOT EMSCRIPTEN)
     set_tests_properties(cli.${case} PROPERTIES TIMEOUT 900 RESOURCE_LOCK cli_work)
   endforeach()
   # The cases on ../shared/data share nothing with the others: a work folder each, run alongside.
-  foreach(case fourleg eval_fourleg lpsb)
+  foreach(case fourleg eval_fourleg pose_fourleg lpsb)
     add_test(NAME cli.${case} COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh" ${case}
       $<TARGET_FILE:icomp_cli> "${_cli_work}/${case}" "${PROJECT_SOURCE_DIR}")
     set_tests_properties(cli.${case} PROPERTIES TIMEOUT 900)
   endforeach()
   set_tests_properties(cli.lpsb PROPERTIES COST 200)
-  set_tests_properties(cli.fourleg cli.eval_fourleg PROPERTIES COST 100)
+  set_tests_properties(cli.fourleg cli.eval_fourleg cli.pose_fourleg PROPERTIES COST 100)
   # example → build → (deterministic, validate, assemble); usage and eval need the example only.
   set_tests_properties(cli.example PROPERTIES FIXTURES_SETUP cli_example)
   set_tests_properties(cli.eval cli.usage cli.build PROPERTIES FIXTURES_REQUIRED cli_example)

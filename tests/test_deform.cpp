@@ -3,7 +3,9 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <algorithm>
 #include <functional>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -381,6 +383,61 @@ TEST_CASE("arap bends a bar whose end is moved, keeping edge lengths, with non-i
   CHECK(mean_change < 0.5 * linear_mean);
 }
 
+// The direction of the tube's axis near its far end: the mean of ring `rings − 1` minus ring `rings − 3`.
+Eigen::Vector3d far_axis(const Eigen::MatrixXd& V, int rings, int segments) {
+  return (rows(V, ring_vertices(rings - 1, segments)).colwise().mean() -
+          rows(V, ring_vertices(rings - 3, segments)).colwise().mean()).transpose().normalized();
+}
+
+TEST_CASE("the pose term keeps a limb pointing where it did when its rim is turned, for a little more strain") {
+  // A tube pinned only at its first ring, that ring turned by 30° about x: plain ARAP turns the
+  // whole tube with it at no cost. The pose term makes turning cost, so the tube bends back toward
+  // its rest direction; the plain ARAP energy of that shape is what the pose costs.
+  const int rings = 30, segments = 16;
+  const Mesh limb = tube(rings, segments, 6.0, 0.5);
+  const std::vector<int> rim = ring_vertices(0, segments);
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(30 * M_PI / 180, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::MatrixXd pinned = transformed(rows(limb.V, rim), turn, Eigen::Vector3d::Zero());
+  ArapOptions plain, posed;
+  plain.stopping.max_iterations = posed.stopping.max_iterations = 300;
+  plain.stopping.relative_energy_tolerance = posed.stopping.relative_energy_tolerance = 1e-9;
+  posed.pose_weight = 0.03;
+  const auto plain_solver = ArapSolver::precompute(limb.V, limb.F, {rim, {}, {}}, {}, plain);
+  const auto posed_solver = ArapSolver::precompute(limb.V, limb.F, {rim, {}, {}}, {}, posed);
+  REQUIRE(plain_solver);
+  REQUIRE(posed_solver);
+  const auto free_turn = plain_solver->solve(pinned, limb.V);
+  const auto kept = posed_solver->solve(pinned, limb.V);
+  REQUIRE(free_turn);
+  REQUIRE(kept);
+  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+  const double plain_angle = std::acos(std::clamp(far_axis(free_turn->V, rings, segments).dot(z), -1.0, 1.0)) * 180 / M_PI;
+  const double posed_angle = std::acos(std::clamp(far_axis(kept->V, rings, segments).dot(z), -1.0, 1.0)) * 180 / M_PI;
+  const double plain_energy = plain_solver->deformation_energy(free_turn->V);
+  const double posed_energy = plain_solver->deformation_energy(kept->V);
+  MESSAGE("far end turned " << plain_angle << " deg plain, " << posed_angle << " deg with the pose term; ARAP energy "
+                            << plain_energy << " -> " << posed_energy << ", pose term " << kept->pose_energy);
+  CHECK(plain_angle == doctest::Approx(30).epsilon(1e-3));  // a rigid turn
+  CHECK(plain_energy < 1e-8);
+  CHECK(posed_angle < 0.5 * plain_angle);
+  CHECK(posed_energy > plain_energy);
+  CHECK(posed_energy < 0.02);
+  // The objective never rises and holds the pose term, which is ≥ 0 and zero for the plain energy.
+  for (size_t k = 1; k < kept->energy_history.size(); ++k)
+    CHECK(kept->energy_history[k] <= kept->energy_history[k - 1] * (1 + 1e-12));
+  CHECK(kept->pose_energy > 0);
+  CHECK(kept->pose_energy < kept->energy);
+  CHECK(free_turn->pose_energy == 0);
+  // The objective's part without the pose term is an ARAP energy at some rotations: not below the best.
+  CHECK(kept->energy - kept->pose_energy >= posed_energy * (1 - 1e-9));
+  // The weight must be finite and non-negative.
+  ArapOptions bad;
+  bad.pose_weight = -0.1;
+  CHECK_FALSE(ArapSolver::precompute(limb.V, limb.F, {rim, {}, {}}, {}, bad));
+  bad.pose_weight = std::numeric_limits<double>::quiet_NaN();
+  CHECK_FALSE(ArapSolver::precompute(limb.V, limb.F, {rim, {}, {}}, {}, bad));
+}
+
 TEST_CASE("arap counts the cells it fits once (hard vertex, hard neighbours) in every energy it reports") {
   // Rings 0–11 and 19–30 of a bar hard, the top ones bent a quarter turn and widened by 20 %: most
   // cells lie wholly inside the hard rings, and the widened ones hold energy of their own.
@@ -587,7 +644,9 @@ TEST_CASE("joint refinement keeps every loop on its common loop up to rigid moti
     CHECK(joint->max_displacement[m] >= joint->mean_displacement[m]);
     CHECK(joint->max_displacement[m] < 0.2);
   }
-  CHECK(total == doctest::Approx(joint->energy).epsilon(1e-12));
+  CHECK(total == doctest::Approx(joint->deformation_energy).epsilon(1e-12));
+  // What is minimized adds the pose term, and takes rotations fitted with it: never below E_def.
+  CHECK(joint->energy >= joint->deformation_energy);
   // Gauge: each refined common loop keeps the centroid of its initial version.
   for (size_t b = 0; b < scene.common_loops.size(); ++b)
     CHECK((joint->common_loops[b].colwise().mean() - scene.common_loops[b].colwise().mean()).norm() < 1e-9);
@@ -663,22 +722,83 @@ TEST_CASE("joint refinement leaves no rigid drift, so a 1e-14 change of the inpu
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (JointMesh& mesh : nudged.meshes)
     for (Eigen::Index i = 0; i < mesh.V.size(); ++i) mesh.V.data()[i] *= 1 + 1e-14 * u(rng);
-  const auto a = joint_refinement(scene.meshes, scene.common_loops, scene.bindings);
-  const auto b = joint_refinement(nudged.meshes, nudged.common_loops, nudged.bindings);
+  // With the pose term rotations cost energy and only the translation drifts; with the plain
+  // energy (pose_weight 0, the default) the rotation does too.
+  for (const double pose_weight : {0.03, 0.0}) {
+    CAPTURE(pose_weight);
+    JointRefinementOptions options;
+    options.arap.pose_weight = pose_weight;
+    const auto a = joint_refinement(scene.meshes, scene.common_loops, scene.bindings, options);
+    const auto b = joint_refinement(nudged.meshes, nudged.common_loops, nudged.bindings, options);
+    REQUIRE(a);
+    REQUIRE(b);
+    for (size_t m = 0; m < scene.meshes.size(); ++m) {
+      CAPTURE(m);
+      const Eigen::MatrixXd& rest = scene.meshes[m].V;
+      const double diagonal = (rest.colwise().maxCoeff() - rest.colwise().minCoeff()).norm();
+      CHECK((a->V[m].colwise().mean() - rest.colwise().mean()).norm() < 1e-9 * diagonal);
+      if (pose_weight == 0) {
+        // Each result sits on its rest pose: the best rigid motion back is the identity.
+        const RigidMotion back = fit_rigid_motion(a->V[m], rest);
+        CHECK((back.R - Eigen::Matrix3d::Identity()).norm() < 1e-9);
+        CHECK(back.s.norm() < 1e-9 * diagonal);
+      }
+      const double moved = (a->V[m] - b->V[m]).rowwise().norm().maxCoeff() / diagonal;
+      MESSAGE("mesh " << m << ": a 1e-14 input change moves the result by " << moved << " of the diagonal");
+      CHECK(moved < 1e-9);
+    }
+  }
+}
+
+// The angle (degrees) between the best rigid motions of the vertices `a` and of the vertices `b`
+// from rest to V: how far two ends of a part turned against each other.
+double relative_turn_degrees(const Eigen::MatrixXd& rest, const Eigen::MatrixXd& V, const std::vector<int>& a,
+                             const std::vector<int>& b) {
+  const RigidMotion ma = fit_rigid_motion(rows(rest, a), rows(V, a)), mb = fit_rigid_motion(rows(rest, b), rows(V, b));
+  return std::acos(std::clamp(((ma.R.transpose() * mb.R).trace() - 1) / 2, -1.0, 1.0)) * 180 / M_PI;
+}
+
+// An egg-shaped section: pulled toward the others' symmetric common loop, its ring shifts more on
+// one side than on the other.
+Eigen::Vector2d egg(double theta) { return (1 + 0.35 * std::cos(theta)) * circle(theta); }
+
+TEST_CASE("joint refinement with the pose term: loops stay exact, the objective never rises, the limbs turn less") {
+  // Three limbs with one border each near their base: beyond it each limb is free, as a leg is
+  // beyond its rim. Plain ARAP turns the long side against the short one when the rim changes shape.
+  std::vector<TubeSpec> specs = three_tubes();
+  specs[2].section = egg;
+  for (TubeSpec& spec : specs) spec.border_ring = {3};
+  const Scene scene = make_scene(specs, {40});
+  JointRefinementOptions plain, posed;
+  posed.arap.pose_weight = 0.03;
+  const auto a = joint_refinement(scene.meshes, scene.common_loops, scene.bindings, plain);
+  const auto b = joint_refinement(scene.meshes, scene.common_loops, scene.bindings, posed);
   REQUIRE(a);
   REQUIRE(b);
-  for (size_t m = 0; m < scene.meshes.size(); ++m) {
-    CAPTURE(m);
-    const Eigen::MatrixXd& rest = scene.meshes[m].V;
-    const double diagonal = (rest.colwise().maxCoeff() - rest.colwise().minCoeff()).norm();
-    // Each result sits on its rest pose: the best rigid motion back is the identity.
-    const RigidMotion back = fit_rigid_motion(a->V[m], rest);
-    CHECK((back.R - Eigen::Matrix3d::Identity()).norm() < 1e-9);
-    CHECK(back.s.norm() < 1e-9 * diagonal);
-    const double moved = (a->V[m] - b->V[m]).rowwise().norm().maxCoeff() / diagonal;
-    MESSAGE("mesh " << m << ": a 1e-14 input change moves the result by " << moved << " of the diagonal");
-    CHECK(moved < 1e-9);
+  for (double mismatch : b->max_loop_mismatch) CHECK(mismatch <= 1e-6);
+  CHECK(worst_loop_gap(scene, *b) <= 1e-6);
+  for (size_t k = 1; k < b->energy_history.size(); ++k)
+    CHECK(b->energy_history[k] <= b->energy_history[k - 1] * (1 + 1e-9));
+  CHECK(b->energy > b->deformation_energy);
+  double plain_turn = 0, posed_turn = 0;
+  for (size_t m = 0; m < specs.size(); ++m) {
+    std::vector<int> base, tip;
+    for (int r : {0, 1}) for (int v : ring_vertices(r, specs[m].segments)) base.push_back(v);
+    for (int r : {specs[m].rings - 2, specs[m].rings - 1}) for (int v : ring_vertices(r, specs[m].segments)) tip.push_back(v);
+    const double pa = relative_turn_degrees(scene.meshes[m].V, a->V[m], base, tip);
+    const double pb = relative_turn_degrees(scene.meshes[m].V, b->V[m], base, tip);
+    MESSAGE("limb " << m << ": tip turned against base " << pa << " deg plain, " << pb << " deg with the pose term; ARAP energy "
+                    << a->mesh_energy[m] << " -> " << b->mesh_energy[m]);
+    plain_turn += pa;
+    posed_turn += pb;
+    if (m == 2) {  // the egg: its rim changes most, and plain ARAP turns its tip by more than a degree
+      CHECK(pa > 1.0);
+      CHECK(pb < 0.5 * pa);
+    }
   }
+  CHECK(posed_turn < plain_turn);
+  // The pose costs ARAP energy: the plain run's shape is not beaten on E_def.
+  CHECK(b->deformation_energy >= a->deformation_energy * (1 - 1e-3));
 }
 
 TEST_CASE("joint refinement rejects bindings that reuse a vertex, leave the mesh or have alpha outside [0, 1]") {

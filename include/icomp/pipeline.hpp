@@ -612,7 +612,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     out.distortion.push_back(vertex_distortion(meshes[m].V, deformed.V, deformed.F));
     out.deformed.push_back(std::move(deformed));
   }
-  report.total_arap_energy = refined.energy;
+  report.total_arap_energy = refined.deformation_energy;
   out.kit.name = collection.name;
   for (const Slot& s : collection.slots) out.kit.slots.push_back({s.name, s.label, s.instance, s.optional});
   for (int m = 0; m < num_meshes; ++m) out.kit.meshes.push_back(stem(collection.meshes[m].name));

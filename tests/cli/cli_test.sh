@@ -28,6 +28,7 @@ case "$case_name" in
     expect_exit 2 "$icomp" frobnicate
     expect_exit 2 "$icomp" build
     expect_exit 2 "$icomp" build "$example" --out "$work/x" --alpha nope
+    expect_exit 2 "$icomp" build "$example" --out "$work/x" --pose-weight -1
     expect_exit 2 "$icomp" assemble "$kit" --out "$work/x.glb"
     expect_exit 1 "$icomp" inspect "$work/does-not-exist"
     grep -q "does-not-exist" "$work/last.err" ;;
@@ -133,6 +134,22 @@ case "$case_name" in
       console.log("total " + r.total.improvement_percent.toFixed(1) + "%, " + better + " of 13 meshes lower with §4");
       if (!(2 * better > r.meshes.length)) throw new Error("§4 lowers the energy for only " + better + " of 13 meshes");
       if (!(r.total.improvement_percent > 0)) throw new Error("§4 raises the total energy");' "$work/eval_fourleg.json" ;;
+  pose_fourleg)
+    # FourLeg with the pose term (--pose-weight): the plain energy lets legs swing about their rims
+    # into each other (2,141 edges through faces over the 13 deformed animals, 1,603 of them leg
+    # through leg); with the term the parts keep where they pointed.
+    data="$src/../shared/data/lpsb/FourLeg"
+    [ -d "$data" ] || { echo "skipped: no ../shared/data"; exit 0; }
+    rm -rf "$work/posed"
+    "$icomp" build "$data" --out "$work/posed" --pose-weight 0.03 --no-connectors --threads 2
+    node -e '
+      const r = JSON.parse(require("fs").readFileSync(process.argv[1] + "/report.json"));
+      if (r.components.length !== 13 * 8) throw new Error(r.components.length + " components, expected 104");
+      for (const b of r.borders) if (!(b.max_loop_mismatch_rel <= 1e-6)) throw new Error(b.name + " mismatch " + b.max_loop_mismatch_rel);
+      for (const c of r.components) if (!c.watertight) throw new Error(c.id + " not watertight");
+      const total = r.meshes.reduce((s, m) => s + m.self_crossings, 0);
+      console.log("deformed meshes passing through themselves: " + r.meshes.filter(m => m.self_crossings > 0).map(m => m.name + " " + m.self_crossings).join(", ") + "; total " + total);
+      if (!(total < 500)) throw new Error("with the pose term the deformed meshes still cross themselves at " + total + " edges");' "$work/posed" ;;
   lpsb)
     # The other Labeled-PSB categories of ../shared/data (Human, Ant, Chair, Bust), end to end with
     # the default label policy: every component watertight and accepted by manifold-3d, loops

@@ -39,6 +39,12 @@ struct ArapStopping {
 struct ArapOptions {
   ArapStopping stopping;
   CotangentOptions cotangent;
+  // λ ≥ 0 adds the pose term (λ/N) Σ_i W_i c_i ‖R_i − I‖²_F, c_i = Σ_{j∈N(i)} w_ij ‖p_i − p_j‖², to E:
+  // cells prefer their rest orientation. ARAP alone cannot see where a part points: a leg whose
+  // rim is pinned to another shape turns freely about it (FourLeg's legs turned up to 38° in §5.2,
+  // into each other). A cell turned by θ costs λ c_i · 4(1 − cos θ), as much as straining it by
+  // about θ√(2λ). 0: the plain ARAP energy.
+  double pose_weight = 0;
 };
 
 struct ArapConstraints {
@@ -62,6 +68,7 @@ struct ArapResult {
   std::vector<Eigen::Matrix3d> rotations;  // #V cell rotations R_i, fit to V (the last local step)
   std::vector<double> energy_history;      // normalized E after each iteration; [0] is the initial guess
   double energy = 0;                       // the last entry of energy_history
+  double pose_energy = 0;                  // the pose term's share of energy (0 when pose_weight is 0)
   int iterations = 0;                      // global solves performed
   bool converged = false;                  // stopped on a tolerance, not on the cap
 };
@@ -89,6 +96,8 @@ class ArapSolver {
       if (!(solver.vertex_weight_(i) > 0) || !std::isfinite(solver.vertex_weight_(i)))
         return make_error(ErrorCode::InvalidArgument,
                           "arap: vertex weight " + std::to_string(i) + " must be positive and finite");
+    if (!(options.pose_weight >= 0) || !std::isfinite(options.pose_weight))
+      return make_error(ErrorCode::InvalidArgument, "arap: the pose weight must be finite and >= 0");
     solver.build_cells(V, weights);
     ICOMP_TRY(solver.set_constraints(constraints));
     return solver;
@@ -213,11 +222,21 @@ class ArapSolver {
                          previous - energy <= stopping.relative_energy_tolerance * previous;
     }
     result.energy = energy;
+    result.pose_energy = pose_energy(result.rotations);
     result.V = X;
     return result;
   }
 
-  // Normalized ARAP energy of positions U (#V by 3) with the best rotations, soft terms excluded.
+  // The pose term of rotations R (#V): (λ/N) Σ_i W_i c_i ‖R_i − I‖²_F, already part of solve()'s energy.
+  double pose_energy(const std::vector<Eigen::Matrix3d>& R) const {
+    if (!(options_.pose_weight > 0)) return 0.0;
+    double sum = 0;
+    for (int i = 0; i < num_vertices(); ++i)
+      sum += vertex_weight_(i) * cell_rest_[i] * (R[i] - Eigen::Matrix3d::Identity()).squaredNorm();
+    return options_.pose_weight * sum / normalization_;
+  }
+
+  // Normalized ARAP energy of positions U (#V by 3) with the best rotations, soft and pose terms excluded.
   double deformation_energy(const Eigen::MatrixXd& U) const {
     std::vector<Eigen::Matrix3d> rotations(num_vertices(), Eigen::Matrix3d::Identity());  // the rotation fit starts from these
     const RowMatrix X = U;
@@ -267,6 +286,7 @@ class ArapSolver {
     rest_.assign(3 * static_cast<size_t>(start_[n]), 0.0);
     std::vector<int> fill(start_.begin(), start_.end() - 1);
     normalization_ = 0;
+    cell_rest_.assign(n, 0.0);
     for (Eigen::Index e = 0; e < weights.E.rows(); ++e)
       for (int side = 0; side < 2; ++side) {
         const int i = weights.E(e, side), j = weights.E(e, 1 - side);
@@ -276,6 +296,7 @@ class ArapSolver {
         const Eigen::Vector3d d = V.row(i) - V.row(j);
         for (int c = 0; c < 3; ++c) rest_[3 * k + c] = d(c);
         normalization_ += weights.w(e) * d.squaredNorm();
+        cell_rest_[i] += weights.w(e) * d.squaredNorm();
       }
   }
 
@@ -389,12 +410,13 @@ class ArapSolver {
     return factor_->permutationPinv() * x;
   }
 
-  // Fits every R_i to X (the local step) and returns the normalized energy E(X, R). When rhs is
+  // Fits every R_i to X (the local step) and returns the normalized energy E(X, R); objective: with
+  // the soft and pose terms (false: the plain ARAP energy, rotations fitted to it alone). When rhs is
   // given it also fills the free rows of the next global step's right-hand side
   //   b_i = Σ_j w_ij (W_i R_i + W_j R_j)(p_i − p_j).
   // With `cells`, only those cells (and their share of E) are visited.
   double local_step(const RowMatrix& X, const RowMatrix& soft_rows, std::vector<Eigen::Matrix3d>& R,
-                    RowMatrix* rhs, bool with_soft = true, const std::vector<char>* fixed_rotation = nullptr,
+                    RowMatrix* rhs, bool objective = true, const std::vector<char>* fixed_rotation = nullptr,
                     const std::vector<int>* cells = nullptr) const {
     const int count = cells ? static_cast<int>(cells->size()) : num_vertices();
     for (int c = 0; c < count; ++c) {
@@ -406,6 +428,8 @@ class ArapSolver {
         const Eigen::Vector3d d = xi - X.row(neighbor_[k]).transpose();
         S.noalias() += (weight_[k] * d) * Eigen::Map<const Eigen::RowVector3d>(&rest_[3 * k]);
       }
+      // The pose term adds λ c_i I to the covariance: argmax tr(Rᵀ(S + λ c_i I)) minimizes both.
+      if (objective && options_.pose_weight > 0) S.diagonal().array() += options_.pose_weight * cell_rest_[i];
       R[i] = closest_rotation_near(S, R[i]);  // R holds the previous step's rotations
     }
     double energy = 0;
@@ -422,8 +446,10 @@ class ArapSolver {
         cell += weight_[k] * (xi - X.row(j).transpose() - Re).squaredNorm();
         if (row >= 0) b += weight_[k] * (vertex_weight_(i) * Re + vertex_weight_(j) * (R[j] * e));
       }
+      if (objective && options_.pose_weight > 0)
+        cell += options_.pose_weight * cell_rest_[i] * (R[i] - Eigen::Matrix3d::Identity()).squaredNorm();
       energy += vertex_weight_(i) * cell;
-      if (with_soft && soft_beta_[i] > 0) energy += soft_beta_[i] * (X.row(i) - soft_rows.row(i)).squaredNorm();
+      if (objective && soft_beta_[i] > 0) energy += soft_beta_[i] * (X.row(i) - soft_rows.row(i)).squaredNorm();
       if (rhs && row >= 0) rhs->row(row) = b.transpose();
     }
     return energy / normalization_;
@@ -434,6 +460,7 @@ class ArapSolver {
   std::vector<int> start_, neighbor_;
   std::vector<double> weight_, rest_;
   double normalization_ = 1;
+  std::vector<double> cell_rest_;
   ArapConstraints constraints_;
   std::vector<char> is_hard_;
   std::vector<int> free_index_;

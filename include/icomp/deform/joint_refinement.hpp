@@ -148,6 +148,10 @@ inline ArapOptions joint_refinement_arap_defaults() {
   // within 0.01% of the same energy).
   options.stopping.max_iterations = 1;
   options.stopping.relative_energy_tolerance = 1e-6;
+  // The pose term (arap.hpp) stays off by default: the paper's plain energy. FourLeg with it at
+  // 0.03: the legs turn by at most 9° instead of 38° and leg-through-leg crossings fall from 1,603
+  // (6 of 13 animals) to 3, for 10% more ARAP energy; but the rims bend more, and caps then cross
+  // parts up to 0.17 mm inside a rim (ears), where the plain energy leaves none past 0.013 mm.
   return options;
 }
 
@@ -165,8 +169,9 @@ struct JointRefinementResult {
   std::vector<Eigen::MatrixXd> V;             // per mesh: #V by 3 deformed positions
   std::vector<Eigen::MatrixXd> common_loops;  // per border: K_b by 3 refined common loop, local frame
   std::vector<RigidMotion> motions;           // per binding: refined (R, s), local frame → mesh
-  std::vector<double> mesh_energy;            // per mesh: normalized E_def^m (see arap.hpp)
-  double energy = 0;                          // Σ_m w_m E_def^m
+  std::vector<double> mesh_energy;            // per mesh: normalized E_def^m (plain ARAP, see arap.hpp)
+  double deformation_energy = 0;              // Σ_m w_m E_def^m
+  double energy = 0;                          // what is minimized: Σ_m w_m (E_def^m + the pose term)
   std::vector<double> energy_history;         // after each outer iteration; [0]: after the first step (a),
                                               // the loops still at the initial common loops
   std::vector<double> max_displacement;       // per mesh: max ‖V' − V‖ / rest bbox diagonal
@@ -578,9 +583,13 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
   // leave there, and that drift is where rounding differences grew (a 1e-14 change of the input moved
   // deformed vertices by 5e-6 of the diagonal, all of it rigid). Every step (a) is followed by
   // fitting each mesh rigidly back onto its rest pose, its loop motions and cell rotations with it.
+  // The pose term pins the rotations, and turning them back would change it: then only the
+  // translation (the centroid) is put back.
   auto remove_rigid_drift = [&]() {
     for (int m = 0; m < num_meshes; ++m) {
-      const RigidMotion back = fit_rigid_motion(U[m], meshes[m].V);
+      RigidMotion back;
+      if (options.arap.pose_weight > 0) back.s = (meshes[m].V.colwise().mean() - U[m].colwise().mean()).transpose();
+      else back = fit_rigid_motion(U[m], meshes[m].V);
       U[m] = ((U[m] * back.R.transpose()).rowwise() + back.s.transpose()).eval();
       for (int q : mesh_bindings[m]) {
         motion[q].R = back.R * motion[q].R;
@@ -674,6 +683,10 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
 
   result.energy = energy;
   result.mesh_energy = mesh_energy;
+  for (int m = 0; m < num_meshes; ++m) {
+    if (options.arap.pose_weight > 0) result.mesh_energy[m] = solvers[m].deformation_energy(U[m]);
+    result.deformation_energy += meshes[m].weight * result.mesh_energy[m];
+  }
   result.common_loops = loops;
   result.motions = motion;
   result.max_loop_mismatch.assign(num_borders, 0.0);
