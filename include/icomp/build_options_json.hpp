@@ -1,6 +1,6 @@
 // BuildOptions from JSON, the form the CLI's flags, the wasm module and the page share:
 //   {"contour_optimization": true, "c1_continuity": true, "alpha": 0.1, "lambda": 0.9, "print_height_mm": 80,
-//    "contour_smoothness": 0.5, "contour_cut": true, "pose_weight": 0.03,
+//    "contour_smoothness": 0.5, "contour_cut": true, "pose_weight": 0,
 //    "connector": {"size": 6, "depth": 4, "bevel": 0.5, "clearance": 0.15, "mouth_chamfer": 0.4,
 //                  "min_wall": 1.2, "enabled": true},
 //    "weights": {"<mesh stem>": [one preservation weight per vertex, §7.3]}}
