@@ -136,8 +136,8 @@ case "$case_name" in
       if (!(r.total.improvement_percent > 0)) throw new Error("§4 raises the total energy");' "$work/eval_fourleg.json" ;;
   pose_fourleg)
     # FourLeg with the pose term (--pose-weight): the plain energy lets legs swing about their rims
-    # into each other (2,141 edges through faces over the 13 deformed animals, 1,603 of them leg
-    # through leg); with the term the parts keep where they pointed.
+    # into each other (the fourleg case: 2,155 edges through faces over the 13 deformed animals,
+    # most of them leg through leg); with the term the parts keep where they pointed (230).
     data="$src/../shared/data/lpsb/FourLeg"
     [ -d "$data" ] || { echo "skipped: no ../shared/data"; exit 0; }
     rm -rf "$work/posed"
