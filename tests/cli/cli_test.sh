@@ -99,12 +99,12 @@ case "$case_name" in
       for (const b of r.borders) if (!(b.max_loop_mismatch_rel <= 1e-6)) throw new Error(b.name + " mismatch " + b.max_loop_mismatch_rel);
       for (const b of r.borders) if (!(b.seam_normal_angle_deg_after < b.seam_normal_angle_deg_before)) throw new Error(b.name + ": C1 did not lower the seam angle");
       for (const c of r.components) if (!c.watertight) throw new Error(c.id + " not watertight");
-      // Not yet zero on FourLeg (issue #7): reported, so a change shows in the log.
+      // No cap crosses the surface of a part it seals (parts the deformation folded through
+      // themselves aside: they do not bound the cap, see folded_components).
       for (const b of r.borders) if (!Number.isInteger(b.cap_crossings)) throw new Error(b.name + ": no cap_crossings in report.json");
       console.log("cap crossings: " + r.borders.map(b => b.name + " " + b.cap_crossings +
         (b.cap_crossings ? " (<= " + b.cap_crossing_from_rim_mm.toFixed(3) + " mm from the rim)" : "")).join(", "));
-      // A cap may touch a sound part at its rim, below the resolution of any printer, never farther in.
-      for (const b of r.borders) if (!(b.cap_crossing_from_rim_mm < 0.05)) throw new Error(b.name + ": a cap crosses a part " + b.cap_crossing_from_rim_mm + " mm inside its rim");
+      for (const b of r.borders) if (b.cap_crossings !== 0) throw new Error(b.name + ": a cap crosses a part " + b.cap_crossing_from_rim_mm + " mm inside its rim");
       // Not yet zero either (issue #7): parts and deformed meshes passing through themselves. A
       // part may do so only where the deformation already folded its mesh, never from sealing.
       for (const x of [...r.components, ...r.meshes]) if (!Number.isInteger(x.self_crossings)) throw new Error((x.id || x.name) + ": no self_crossings");

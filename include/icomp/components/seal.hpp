@@ -148,12 +148,14 @@ struct BorderSealing {
   double cap_crossing_from_rim = 0;    // the farthest of them from its rim (model units)
   int refinement_rounds = 0;           // refits (adding points where a cap crossed a surface) behind the cap kept
   std::vector<char> folded;            // per component: its open surface passes through itself, so it did not bound the cap
+  int grid_samples = -1;               // samples[0, grid_samples) are the regular grid, later ones added where a cap crossed a surface (-1: all grid)
 };
 
 // Which of `samples` every component's cap uses as shared interior points: inside every loop and at
 // least `clearance` from it, and (with a connector) outside the hole of its mouth by `mouth_clearance`.
 inline std::vector<int> shared_cap_points(const Eigen::MatrixXd& samples, const std::vector<Eigen::MatrixXd>& loops,
-                                          double clearance, const Eigen::MatrixXd& mouth, double mouth_clearance) {
+                                          double clearance, const Eigen::MatrixXd& mouth, double mouth_clearance,
+                                          int first_added = -1, double added_clearance = 0) {
   // Shared points must lie inside every component's own boundary polygon: a loop with fewer
   // vertices than the common loop cuts chords across its bends, so a point near the common
   // curve can fall outside that component's polygon.
@@ -169,16 +171,21 @@ inline std::vector<int> shared_cap_points(const Eigen::MatrixXd& samples, const 
     const Eigen::Vector2d p = samples.row(s).transpose();
     if (mouth.rows() && (planar::inside_polygon(p, mouth, midx) || planar::distance_to_polygon(p, mouth, midx) < mouth_clearance))
       continue;
+    const double needed = first_added >= 0 && s >= first_added ? added_clearance : clearance;
     bool inside_all = true;
     for (size_t k = 0; k < loops.size() && inside_all; ++k)
-      inside_all = planar::inside_polygon(p, loops[k], loop_index[k]) && planar::distance_to_polygon(p, loops[k], loop_index[k]) >= clearance;
+      inside_all = planar::inside_polygon(p, loops[k], loop_index[k]) && planar::distance_to_polygon(p, loops[k], loop_index[k]) >= needed;
     if (inside_all) keep.push_back(static_cast<int>(s));
   }
   return keep;
 }
 
-// The shared points' clearance to every loop, as a fraction of the sample step.
+// The shared points' clearance to every loop, as a fraction of the sample step. Points added where
+// a cap crossed a surface may come much closer: a part whose surface turns in just inside its rim
+// is crossed by the patch's chords from the rim to the first grid points (FourLeg: 0.013 mm from
+// the rim, on chords 1.9 mm long), and only a shared point there splits those chords.
 inline constexpr double kSharedPointClearance = 0.15;
+inline constexpr double kAddedPointClearance = 0.002;
 
 // Where a component's cap, without connector (its loop triangulated with the shared points
 // `keep` of `prepared.samples`, lifted onto the cap), crosses that component's own surface farther
@@ -300,6 +307,7 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
   if (below.empty() && above.empty())  // every one folded: bound by all rather than by none
     for (size_t k = 0; k < K; ++k) (in.components[k].slot == in.slot_a ? below : above).push_back(&out.trees[k]);
   out.samples = cap_interior_points(in.common_loop, options.cap);
+  out.grid_samples = static_cast<int>(out.samples.rows());
   ICOMP_TRY_ASSIGN(out.cap, fit_cap(in.common_loop, below, above, out.samples, options.cap, in.name));
   // Where a component's cap crosses its own surface, that point becomes a bound sample and a
   // shared point, and the cap is fitted again; a few rounds, keeping the cap that crossed least.
@@ -312,7 +320,8 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
     double from_rim = 0;
   } best;
   for (int round = 0;; ++round) {
-    const std::vector<int> keep = shared_cap_points(out.samples, out.loops, kSharedPointClearance * step, Eigen::MatrixXd(), 0);
+    const std::vector<int> keep = shared_cap_points(out.samples, out.loops, kSharedPointClearance * step, Eigen::MatrixXd(), 0,
+                                                    out.grid_samples, kAddedPointClearance * step);
     ICOMP_TRY_ASSIGN(const auto crossings, cap_self_crossings(out, keep, rim_tolerance, who));
     if (best.crossings < 0 || static_cast<int>(crossings.size()) < best.crossings) {
       best = {out.samples, out.cap, static_cast<int>(crossings.size()), round, 0.0};
@@ -389,7 +398,7 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const BorderSea
   }
   const std::vector<int> keep = shared_cap_points(samples, loops, kSharedPointClearance * step,
                                                   out.has_connector ? out.connector.ring(out.connector.cap_hole_offset()) : Eigen::MatrixXd(),
-                                                  0.6 * step);
+                                                  0.6 * step, prepared.grid_samples, kAddedPointClearance * step);
   const int ns = static_cast<int>(keep.size());
   out.interior_points.resize(ns, 3);
   for (int s = 0; s < ns; ++s) {
