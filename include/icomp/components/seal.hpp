@@ -152,7 +152,8 @@ struct BorderSealing {
 };
 
 // Which of `samples` every component's cap uses as shared interior points: inside every loop and at
-// least `clearance` from it, and (with a connector) outside the hole of its mouth by `mouth_clearance`.
+// least `clearance` from it (samples from index `first_added` on: `added_clearance`), and (with a
+// connector) outside the hole of its mouth by `mouth_clearance`.
 inline std::vector<int> shared_cap_points(const Eigen::MatrixXd& samples, const std::vector<Eigen::MatrixXd>& loops,
                                           double clearance, const Eigen::MatrixXd& mouth, double mouth_clearance,
                                           int first_added = -1, double added_clearance = 0) {

@@ -365,7 +365,7 @@ class Bvh {
             box[i] += e * e;
           }
       }
-      // Leaf children are tested at once instead of through the stack (9% faster closest points).
+      // Leaf children are tested at once instead of through the stack (bench_spatial: 5 % more closest points a second).
       for (int i = 0; i < node.count; ++i)
         if (node.child[i] < 0 && box[i] <= bound()) leaf(~node.child[i]);
       push_children(node, box, bound(), stack, top, /*skip_leaves=*/true);
