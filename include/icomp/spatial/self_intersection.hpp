@@ -9,9 +9,9 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <tuple>
-#include <utility>
 #include <vector>
 
+#include "icomp/core/topology.hpp"
 #include "icomp/spatial/aabb_tree.hpp"
 
 namespace icomp {
@@ -24,20 +24,15 @@ struct EdgeFaceCrossing {
 
 // Every edge of F (once) against every face that shares no vertex with it, the crossing strictly
 // inside both: an edge through a face's edge or corner, and faces meeting in a plane, do not
-// count (their neighbours do). Sorted by edge, then face. `tree`: TriangleTree(V, F), when the
-// caller has it; `region`: when given, only edges whose bounding box meets it are tried (a
-// crossing lies on its edge, so none inside the region is missed).
+// count (their neighbours do). Sorted by edge, then face. `topology`: build_topology(F, #V) and
+// `tree`: TriangleTree(V, F), when the caller has them; `region`: when given, only edges whose
+// bounding box meets it are tried (a crossing lies on its edge, so none inside the region is missed).
 inline std::vector<EdgeFaceCrossing> edge_face_crossings(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
-                                                         const TriangleTree& tree,
+                                                         const Topology& topology, const TriangleTree& tree,
                                                          const Eigen::AlignedBox3d* region = nullptr) {
-  std::vector<std::pair<int, int>> edges;
-  edges.reserve(static_cast<size_t>(3 * F.rows()));
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int c = 0; c < 3; ++c) edges.push_back(std::minmax(F(f, c), F(f, (c + 1) % 3)));
-  std::sort(edges.begin(), edges.end());
-  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
   std::vector<EdgeFaceCrossing> out;
-  for (const auto& [a, b] : edges) {
+  for (int e = 0; e < topology.num_edges(); ++e) {
+    const int a = topology.E(e, 0), b = topology.E(e, 1);
     const Eigen::Vector3d p = V.row(a).transpose(), q = V.row(b).transpose();
     if (region && !region->intersects(Eigen::AlignedBox3d(p.cwiseMin(q), p.cwiseMax(q)))) continue;
     for (const RayHit& h : tree.all_hits(p, q - p, 1.0)) {
@@ -54,7 +49,7 @@ inline std::vector<EdgeFaceCrossing> edge_face_crossings(const Eigen::MatrixXd& 
 }
 
 inline std::vector<EdgeFaceCrossing> edge_face_crossings(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
-  return edge_face_crossings(V, F, TriangleTree(V, F));
+  return edge_face_crossings(V, F, build_topology(F, static_cast<int>(V.rows())), TriangleTree(V, F));
 }
 
 }  // namespace icomp
