@@ -26,6 +26,8 @@ const char* const build_usage =
     "  --lambda L                   §5.1 weight of E_def against E_reg (default 0.9)\n"
     "  --pose-weight P              §5.2 cost of turning a part away from where it pointed (default 0: the\n"
     "                               paper's plain ARAP, where parts may swing about their rims; try 0.03)\n"
+    "  --fold-rounds N              when §5.2 folds a mesh through itself, solve again up to N times with\n"
+    "                               pose weight on the parts that crossed (default 5; 0 = off)\n"
     "  --print-height-mm H          assembled height of the reference mesh in mm (default 80)\n"
     "  --connector-size MM          base of the triangular connector (default 6)\n"
     "  --connector-depth MM         prism height (default 4)\n"
@@ -68,6 +70,11 @@ int run_build(const Args& args) {
       if (!number(0, 1e3, options.contour.smoothness)) return usage_error("--contour-smoothness needs a number ≥ 0");
     }
     else if (a == "--pose-weight") { if (!number(0, 1e3, options.refinement.arap.pose_weight)) return usage_error("--pose-weight needs a number ≥ 0"); }
+    else if (a == "--fold-rounds") {
+      double n = 3;
+      if (!number(0, 10, n) || n != static_cast<int>(n)) return usage_error("--fold-rounds needs a whole number from 0 to 10");
+      options.fold_rounds = static_cast<int>(n);
+    }
     else if (a == "--lambda") { if (!number(0, 1, options.common_loop.lambda)) return usage_error("--lambda needs a number in [0, 1]"); }
     else if (a == "--print-height-mm") { if (!number(1e-3, 1e5, options.print.print_height_mm)) return usage_error("--print-height-mm needs a positive number"); }
     else if (a == "--connector-size") { if (!number(1e-3, 1e4, options.components.connector.size)) return usage_error("--connector-size needs a positive number"); }

@@ -56,6 +56,7 @@ int run_eval(const Args& args) {
   icomp::BuildOptions options;
   options.build_components = false;
   options.threads = threads;
+  options.fold_rounds = 0;  // the paper's evaluation (Fig. 25) is of §5.2's plain energy, without the fold guard's pose terms
   icomp::KitBuild runs[2];
   for (int optimized = 0; optimized < 2; ++optimized) {
     options.contour.optimize = optimized == 1;

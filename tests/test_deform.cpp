@@ -13,6 +13,7 @@
 #include "icomp/deform/arap.hpp"
 #include "icomp/deform/c1_continuity.hpp"
 #include "icomp/deform/cotangent_weights.hpp"
+#include "icomp/deform/fold_guard.hpp"
 #include "icomp/deform/joint_refinement.hpp"
 #include "icomp/deform/rotation_fit.hpp"
 #include "icomp/deform/vertex_distortion.hpp"
@@ -438,6 +439,94 @@ TEST_CASE("the pose term keeps a limb pointing where it did when its rim is turn
   CHECK_FALSE(ArapSolver::precompute(limb.V, limb.F, {rim, {}, {}}, {}, bad));
 }
 
+TEST_CASE("per-vertex pose weights: uniform ones are the uniform weight, zero is plain ARAP, and only weighted cells keep their pose") {
+  const int rings = 30, segments = 16;
+  const Mesh limb = tube(rings, segments, 6.0, 0.5);
+  const std::vector<int> rim = ring_vertices(0, segments);
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(30 * M_PI / 180, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::MatrixXd pinned = transformed(rows(limb.V, rim), turn, Eigen::Vector3d::Zero());
+  ArapOptions plain, posed;
+  plain.stopping.max_iterations = posed.stopping.max_iterations = 300;
+  plain.stopping.relative_energy_tolerance = posed.stopping.relative_energy_tolerance = 1e-9;
+  posed.pose_weight = 0.03;
+  const auto uniform = ArapSolver::precompute(limb.V, limb.F, {rim, {}, {}}, {}, posed);
+  auto per_vertex = ArapSolver::precompute(limb.V, limb.F, {rim, {}, {}}, {}, plain);
+  REQUIRE(uniform);
+  REQUIRE(per_vertex);
+  const int n = static_cast<int>(limb.V.rows());
+  CHECK_FALSE(per_vertex->has_pose());
+  REQUIRE(per_vertex->set_pose_weights(Eigen::VectorXd::Constant(n, 0.03)));
+  CHECK(per_vertex->has_pose());
+  const auto a = uniform->solve(pinned, limb.V);
+  const auto b = per_vertex->solve(pinned, limb.V);
+  REQUIRE(a);
+  REQUIRE(b);
+  CHECK((a->V - b->V).cwiseAbs().maxCoeff() == 0.0);  // the same operations, cell by cell
+  CHECK(b->pose_energy == doctest::Approx(a->pose_energy).epsilon(1e-12));
+  // All zero: the plain energy, whose rigid turn costs nothing.
+  REQUIRE(per_vertex->set_pose_weights(Eigen::VectorXd::Zero(n)));
+  CHECK_FALSE(per_vertex->has_pose());
+  const auto c = per_vertex->solve(pinned, limb.V);
+  REQUIRE(c);
+  CHECK(c->pose_energy == 0);
+  CHECK(c->energy < 1e-8);
+  // Weight on the far half only: that half keeps pointing along z, and the whole limb turns less than rigidly.
+  Eigen::VectorXd far_half = Eigen::VectorXd::Zero(n);
+  for (int i = 0; i < n; ++i)
+    if (limb.V(i, 2) > 3.0) far_half(i) = 0.3;
+  REQUIRE(per_vertex->set_pose_weights(far_half));
+  const auto d = per_vertex->solve(pinned, limb.V);
+  REQUIRE(d);
+  const double angle = std::acos(std::clamp(far_axis(d->V, rings, segments).dot(Eigen::Vector3d::UnitZ()), -1.0, 1.0)) * 180 / M_PI;
+  MESSAGE("far end with pose weight on the far half: " << angle << " deg (30 plain)");
+  CHECK(angle < 5.0);
+  CHECK(d->pose_energy > 0);
+  // Bad weights are errors and leave the solver as it was.
+  CHECK_FALSE(per_vertex->set_pose_weights(Eigen::VectorXd::Constant(n - 1, 0.1)));
+  Eigen::VectorXd negative = far_half;
+  negative(5) = -1;
+  CHECK_FALSE(per_vertex->set_pose_weights(negative));
+  negative(5) = std::numeric_limits<double>::infinity();
+  CHECK_FALSE(per_vertex->set_pose_weights(negative));
+  REQUIRE(per_vertex->set_pose_weights(Eigen::VectorXd()));  // back to the uniform option: 0
+  CHECK_FALSE(per_vertex->has_pose());
+}
+
+TEST_CASE("folded_parts finds the slots whose faces or edges cross, raise_pose_weights weights exactly their vertices") {
+  // Slot 0: a square in z = 0; slot 1: a triangle standing through it; slot 2: a square far away
+  // touching nothing; slot 3: a triangle sharing a vertex with slot 0 and crossing nothing.
+  Eigen::MatrixXd V(12, 3);
+  V << 0, 0, 0, 2, 0, 0, 2, 2, 0, 0, 2, 0,        // 0-3 square
+      1, 1, -1, 1.2, 1, 1, 0.8, 1.1, 1,           // 4-6 standing triangle: edges 4-5 and 4-6 pierce the square
+      10, 0, 0, 12, 0, 0, 12, 2, 0, 10, 2, 0,     // 7-10 far square
+      -1, -1, 0;                                  // 11
+  Eigen::MatrixXi F(7, 3);
+  F << 0, 1, 2, 0, 2, 3, 4, 5, 6, 7, 8, 9, 7, 9, 10, 0, 11, 1, 9, 8, 7;
+  F.row(6) << 0, 3, 11;
+  Eigen::VectorXi slot(7);
+  slot << 0, 0, 1, 2, 2, 3, 3;
+  const FoldedParts parts = folded_parts(V, F, slot, 5);
+  MESSAGE(parts.crossings << " edge-face crossings");
+  CHECK(parts.crossings == static_cast<int>(edge_face_crossings(V, F).size()));
+  CHECK(parts.crossings >= 2);
+  CHECK(parts.folded == std::vector<char>{1, 1, 0, 0, 0});
+  Eigen::VectorXd pose = Eigen::VectorXd::Constant(12, 0.01);
+  pose(7) = 0.5;  // a weight already higher stays
+  raise_pose_weights(F, slot, parts.folded, 0.1, pose);
+  for (int v = 0; v < 12; ++v) {
+    CAPTURE(v);
+    if (v <= 6) CHECK(pose(v) == 0.1);
+    else if (v == 7) CHECK(pose(v) == 0.5);
+    else CHECK(pose(v) == 0.01);
+  }
+  // Apart, nothing is folded.
+  Eigen::MatrixXd apart = V;
+  for (int v = 4; v <= 6; ++v) apart(v, 2) += 5;
+  const FoldedParts none = folded_parts(apart, F, slot, 5);
+  CHECK(none.crossings == 0);
+  CHECK(none.folded == std::vector<char>(5, 0));
+}
+
 TEST_CASE("arap counts the cells it fits once (hard vertex, hard neighbours) in every energy it reports") {
   // Rings 0–11 and 19–30 of a bar hard, the top ones bent a quarter turn and widened by 20 %: most
   // cells lie wholly inside the hard rings, and the widened ones hold energy of their own.
@@ -799,6 +888,58 @@ TEST_CASE("joint refinement with the pose term: loops stay exact, the objective 
   CHECK(posed_turn < plain_turn);
   // The pose costs ARAP energy: the plain run's shape is not beaten on E_def.
   CHECK(b->deformation_energy >= a->deformation_energy * (1 - 1e-3));
+}
+
+TEST_CASE("joint refinement honours per-mesh pose weights, and the fold guard holds a limb's pose with its loop in place") {
+  std::vector<TubeSpec> specs = three_tubes();
+  specs[2].section = egg;
+  for (TubeSpec& spec : specs) spec.border_ring = {3};
+  const Scene scene = make_scene(specs, {40});
+  const auto plain = joint_refinement(scene.meshes, scene.common_loops, scene.bindings);
+  REQUIRE(plain);
+  std::vector<int> base, tip;
+  for (int r : {0, 1}) for (int v : ring_vertices(r, specs[2].segments)) base.push_back(v);
+  for (int r : {specs[2].rings - 2, specs[2].rings - 1}) for (int v : ring_vertices(r, specs[2].segments)) tip.push_back(v);
+  const double plain_turn = relative_turn_degrees(scene.meshes[2].V, plain->V[2], base, tip);
+  // Pose weight on the egg limb only, in the joint refinement.
+  std::vector<JointMesh> guarded = scene.meshes;
+  guarded[2].pose_weights = Eigen::VectorXd::Constant(guarded[2].V.rows(), 0.03);
+  const auto posed = joint_refinement(guarded, scene.common_loops, scene.bindings);
+  REQUIRE(posed);
+  for (double mismatch : posed->max_loop_mismatch) CHECK(mismatch <= 1e-6);
+  CHECK(posed->energy > posed->deformation_energy);  // the pose term is in the objective
+  const double posed_turn = relative_turn_degrees(scene.meshes[2].V, posed->V[2], base, tip);
+  // The fold guard's way: the plain result's loop held, the limb solved again with the pose weights.
+  const LoopBinding& binding = scene.bindings[2];
+  REQUIRE(binding.mesh == 2);
+  const auto held = hold_pose(guarded[2].V, guarded[2].F, binding.vertices, plain->V[2], {}, guarded[2].pose_weights, ArapOptions{});
+  REQUIRE(held);
+  const double held_turn = relative_turn_degrees(scene.meshes[2].V, held->V, base, tip);
+  MESSAGE("egg limb tip: " << plain_turn << " deg plain, " << posed_turn << " deg with pose weights in §5.2, " << held_turn
+                           << " deg held by the fold guard; ARAP energy " << plain->mesh_energy[2] << ", " << posed->mesh_energy[2]
+                           << ", " << held->energy);
+  CHECK(posed_turn < 0.5 * plain_turn);
+  // With the loop held, part of the turn is the loop's own tilt, which no pose weight undoes; what
+  // the weight does undo falls as it rises (the guard's rounds: ×3 each).
+  const auto heavier = hold_pose(guarded[2].V, guarded[2].F, binding.vertices, plain->V[2], {},
+                                 Eigen::VectorXd::Constant(guarded[2].V.rows(), 0.27), ArapOptions{});
+  REQUIRE(heavier);
+  const double heavier_turn = relative_turn_degrees(scene.meshes[2].V, heavier->V, base, tip);
+  MESSAGE("held with pose weight 0.27: " << heavier_turn << " deg, ARAP energy " << heavier->energy);
+  CHECK(held_turn < 0.8 * plain_turn);
+  CHECK(heavier_turn < held_turn);
+  CHECK(heavier->energy > held->energy);
+  double moved = 0;  // the loop vertices stay exactly where §5.2 put them
+  for (int v : binding.vertices) moved = std::max(moved, (held->V.row(v) - plain->V[2].row(v)).norm());
+  CHECK(moved == 0.0);
+  CHECK(held->energy >= plain->mesh_energy[2] * (1 - 1e-3));  // holding the pose costs ARAP energy
+  for (size_t k = 1; k < held->energy_history.size(); ++k) CHECK(held->energy_history[k] <= held->energy_history[k - 1] * (1 + 1e-12));
+  // Bad pose weights name the mesh.
+  guarded[1].pose_weights = Eigen::VectorXd::Constant(3, 0.1);
+  const auto bad = joint_refinement(guarded, scene.common_loops, scene.bindings);
+  REQUIRE_FALSE(bad);
+  CHECK(bad.error().message.find("pose weights") != std::string::npos);
+  CHECK_FALSE(hold_pose(guarded[1].V, guarded[1].F, scene.bindings[1].vertices, plain->V[1], {}, guarded[1].pose_weights, ArapOptions{}));
 }
 
 TEST_CASE("joint refinement rejects bindings that reuse a vertex, leave the mesh or have alpha outside [0, 1]") {

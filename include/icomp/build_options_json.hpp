@@ -1,6 +1,6 @@
 // BuildOptions from JSON, the form the CLI's flags, the wasm module and the page share:
 //   {"contour_optimization": true, "c1_continuity": true, "alpha": 0.1, "lambda": 0.9, "print_height_mm": 80,
-//    "contour_smoothness": 0.5, "contour_cut": true, "pose_weight": 0,
+//    "contour_smoothness": 0.5, "contour_cut": true, "pose_weight": 0, "fold_rounds": 5,
 //    "connector": {"size": 6, "depth": 4, "bevel": 0.5, "clearance": 0.15, "mouth_chamfer": 0.4,
 //                  "min_wall": 1.2, "enabled": true},
 //    "weights": {"<mesh stem>": [one preservation weight per vertex, §7.3]}}
@@ -54,7 +54,7 @@ inline Status apply_build_options_json(const std::string& text, BuildOptions& op
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
   if (j.is_discarded() || !j.is_object()) return make_error(ErrorCode::InvalidArgument, where + ": not a JSON object");
   ICOMP_TRY(known_keys(j, {"contour_optimization", "c1_continuity", "alpha", "lambda", "print_height_mm", "contour_smoothness", "contour_cut",
-                         "pose_weight", "connector", "weights"}, where));
+                         "pose_weight", "fold_rounds", "connector", "weights"}, where));
   ICOMP_TRY(read_bool(j, "contour_optimization", options.contour.optimize, where));
   ICOMP_TRY(read_bool(j, "c1_continuity", options.c1_continuity, where));
   ICOMP_TRY(read_number(j, "alpha", options.contour.alpha, where));
@@ -64,6 +64,12 @@ inline Status apply_build_options_json(const std::string& text, BuildOptions& op
   ICOMP_TRY(read_number(j, "pose_weight", options.refinement.arap.pose_weight, where));
   if (!(options.refinement.arap.pose_weight >= 0) || !std::isfinite(options.refinement.arap.pose_weight))
     return make_error(ErrorCode::InvalidArgument, where + ": \"pose_weight\" must be a number ≥ 0");
+  if (j.contains("fold_rounds")) {
+    const nlohmann::json& n = j["fold_rounds"];
+    if (!n.is_number_integer() || n.get<long long>() < 0 || n.get<long long>() > 10)
+      return make_error(ErrorCode::InvalidArgument, where + ": \"fold_rounds\" must be a whole number from 0 to 10");
+    options.fold_rounds = n.get<int>();
+  }
   ICOMP_TRY(read_number(j, "print_height_mm", options.print.print_height_mm, where));
   if (j.contains("connector")) {
     const nlohmann::json& c = j["connector"];

@@ -30,6 +30,7 @@
 #include "icomp/core/rotation_between.hpp"
 #include "icomp/core/topology.hpp"
 #include "icomp/deform/c1_continuity.hpp"
+#include "icomp/deform/fold_guard.hpp"
 #include "icomp/deform/joint_refinement.hpp"
 #include "icomp/deform/vertex_distortion.hpp"
 #include "icomp/loops/common_loop.hpp"
@@ -45,6 +46,11 @@ struct BuildOptions {
   ContourOptions contour;             // §4; contour.optimize = false keeps the semantic borders
   CommonLoopOptions common_loop;      // §5.1
   JointRefinementOptions refinement;  // §5.2
+  // Fold guard (deform/fold_guard.hpp): when §5.2 makes a mesh pass through itself, the parts taking
+  // part get pose weight fold_pose_weight (then ×3 per further round) and §5.2 is solved again from
+  // its result, up to fold_rounds times; the result with the fewest new crossings is kept. 0: off.
+  int fold_rounds = 5;
+  double fold_pose_weight = 0.03;
   bool refine_loops = true;           // insert every common-loop vertex into every loop (loop_refinement.hpp)
   bool c1_continuity = true;          // §7.1: matching normals across every seam after §5.2
   C1Options c1;
@@ -66,6 +72,8 @@ struct MeshReport {
   double max_displacement_rel = 0;  // max ‖V' − V‖ / bbox diagonal
   double mean_displacement_rel = 0;
   int self_crossings = 0;           // of the deformed mesh (spatial/self_intersection.hpp); the input's is in the collection
+  double fold_pose_weight = 0;      // the largest pose weight the fold guard gave its parts (0: none)
+  std::vector<std::string> fold_guarded_slots;  // the slots it gave pose weight
 };
 
 struct BorderReport {
@@ -107,6 +115,8 @@ struct BuildReport {
   double total_seconds = 0;
   double mm_per_unit = 1;       // print scale applied to the aligned collection
   double total_arap_energy = 0; // Σ_m w_m E_def^m
+  std::vector<int> fold_guard_crossings;  // new self-crossings summed over the meshes after §5.2 and after each fold-guard round
+  int fold_guard_kept = 0;                // which of them is the kept result
   std::vector<std::string> warnings;  // the collection's parts the kit leaves out, and why
 };
 
@@ -568,6 +578,73 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   refinement_options.threads = options.threads;
   ICOMP_TRY_ASSIGN(JointRefinementResult refined,
                    joint_refinement(joint, common_loops, bindings, refinement_options, progress));
+  // The fold guard: parts §5.2 folded through themselves or each other keep their pose instead.
+  const int num_slots = static_cast<int>(collection.slots.size());
+  std::vector<double> fold_weight(num_meshes, 0.0);
+  std::vector<std::vector<char>> fold_guarded(num_meshes, std::vector<char>(num_slots, 0));
+  {
+    auto new_crossings = [&](const std::vector<Eigen::MatrixXd>& V, std::vector<FoldedParts>& parts) {
+      parts.assign(num_meshes, {});
+      parallel_for(num_meshes, options.threads, [&](int m) { parts[m] = folded_parts(V[m], meshes[m].F, face_slot[m], num_slots); });
+      int total = 0;
+      for (int m = 0; m < num_meshes; ++m) {
+        const int before = m < static_cast<int>(collection.info.size()) ? collection.info[m].self_crossings : 0;
+        if (parts[m].crossings > before) total += parts[m].crossings - before;
+        else parts[m].folded.assign(parts[m].folded.size(), 0);  // no worse than its input: leave it be
+      }
+      return total;
+    };
+    std::vector<std::vector<int>> held(num_meshes);  // per mesh its loop vertices
+    for (const LoopBinding& binding : bindings) held[binding.mesh].insert(held[binding.mesh].end(), binding.vertices.begin(), binding.vertices.end());
+    std::vector<FoldedParts> parts;
+    report.fold_guard_crossings.push_back(new_crossings(refined.V, parts));
+    ArapOptions guard_arap = refinement_options.arap;
+    guard_arap.stopping = ArapStopping{};  // to convergence: §5.2's one step per outer step has no outer loop here
+    double weight = options.fold_pose_weight;
+    for (int round = 1; round <= options.fold_rounds && report.fold_guard_crossings[report.fold_guard_kept] > 0; ++round, weight *= 3) {
+      ICOMP_TRY(progress.report("refinement", 0.0));
+      std::vector<double> tried = fold_weight;
+      std::vector<std::vector<char>> tried_slots = fold_guarded;
+      std::vector<Eigen::VectorXd> kept_pose(num_meshes);
+      for (int m = 0; m < num_meshes; ++m) kept_pose[m] = joint[m].pose_weights;
+      std::vector<int> redo;
+      for (int m = 0; m < num_meshes; ++m) {
+        if (std::find(parts[m].folded.begin(), parts[m].folded.end(), 1) == parts[m].folded.end()) continue;
+        if (joint[m].pose_weights.size() == 0)
+          joint[m].pose_weights = Eigen::VectorXd::Constant(meshes[m].V.rows(), refinement_options.arap.pose_weight);
+        raise_pose_weights(meshes[m].F, face_slot[m], parts[m].folded, weight, joint[m].pose_weights);
+        for (int s = 0; s < num_slots; ++s) tried_slots[m][s] |= parts[m].folded[s];
+        tried[m] = weight;
+        redo.push_back(m);
+      }
+      std::vector<Eigen::MatrixXd> V = refined.V;
+      std::vector<double> energy = refined.mesh_energy;
+      std::vector<Status> status(redo.size());
+      parallel_for(static_cast<int>(redo.size()), options.threads, [&](int i) {
+        const int m = redo[i];
+        auto again = hold_pose(meshes[m].V, meshes[m].F, held[m], refined.V[m], joint[m].vertex_weights, joint[m].pose_weights, guard_arap);
+        if (!again) status[i] = again.error().with_context(stem(collection.meshes[m].name) + ", fold guard");
+        else V[m] = std::move(again->V), energy[m] = again->energy;
+      });
+      for (const Status& st : status) ICOMP_TRY(st);
+      std::vector<FoldedParts> parts_again;
+      report.fold_guard_crossings.push_back(new_crossings(V, parts_again));
+      if (report.fold_guard_crossings.back() >= report.fold_guard_crossings[report.fold_guard_kept]) {
+        for (int m = 0; m < num_meshes; ++m) joint[m].pose_weights = std::move(kept_pose[m]);  // §7.1 uses the kept ones
+        break;
+      }
+      report.fold_guard_kept = round;
+      refined.V = std::move(V);
+      refined.mesh_energy = std::move(energy);
+      parts = std::move(parts_again);
+      fold_weight = std::move(tried);
+      fold_guarded = std::move(tried_slots);
+    }
+    if (report.fold_guard_kept > 0) {
+      refined.deformation_energy = 0;
+      for (int m = 0; m < num_meshes; ++m) refined.deformation_energy += joint[m].weight * refined.mesh_energy[m];
+    }
+  }
   report.stages.push_back({"refinement", seconds_since(stage_start)});
 
   // §7.1: turn the surface near every seam to the meshes' mean normal there.
@@ -608,6 +685,9 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       report.warnings.push_back(mr.name + ": the deformed mesh passes through itself (" + std::to_string(mr.self_crossings) +
                                 " edges cross a face, " + std::to_string(before) + " before the deformation): a part folds, "
                                 "or two of its parts overlap when assembled as they were");
+    mr.fold_pose_weight = fold_weight[m];
+    for (int s = 0; s < num_slots; ++s)
+      if (fold_guarded[m][s]) mr.fold_guarded_slots.push_back(collection.slots[s].name);
     report.meshes.push_back(mr);
     out.distortion.push_back(vertex_distortion(meshes[m].V, deformed.V, deformed.F));
     out.deformed.push_back(std::move(deformed));

@@ -29,6 +29,7 @@ case "$case_name" in
     expect_exit 2 "$icomp" build
     expect_exit 2 "$icomp" build "$example" --out "$work/x" --alpha nope
     expect_exit 2 "$icomp" build "$example" --out "$work/x" --pose-weight -1
+    expect_exit 2 "$icomp" build "$example" --out "$work/x" --fold-rounds 1.5
     expect_exit 2 "$icomp" assemble "$kit" --out "$work/x.glb"
     expect_exit 1 "$icomp" inspect "$work/does-not-exist"
     grep -q "does-not-exist" "$work/last.err" ;;
@@ -108,6 +109,16 @@ case "$case_name" in
       // Not yet zero either (issue #7): parts and deformed meshes passing through themselves. A
       // part may do so only where the deformation already folded its mesh, never from sealing.
       for (const x of [...r.components, ...r.meshes]) if (!Number.isInteger(x.self_crossings)) throw new Error((x.id || x.name) + ": no self_crossings");
+      // The fold guard: plain 5.2 folds the animals at 2,780 edges (legs swung into legs); holding
+      // the pose of the parts that crossed leaves 19, and 21 after 7.1 (measured).
+      const g = r.fold_guard_crossings;
+      console.log("fold guard: new crossings per round " + g.join(" -> ") + ", kept round " + r.fold_guard_kept);
+      if (!(g.length >= 2 && g[0] > 1000)) throw new Error("plain 5.2 no longer folds FourLeg: the guard is untested here");
+      if (!(g[r.fold_guard_kept] < 0.05 * g[0])) throw new Error("the fold guard kept " + g[r.fold_guard_kept] + " of " + g[0] + " crossings");
+      for (let i = 0; i < g.length; ++i) if (g[i] < g[r.fold_guard_kept]) throw new Error("the fold guard did not keep its best round");
+      const total_deformed = r.meshes.reduce((s, m) => s + m.self_crossings, 0);
+      if (!(total_deformed < 100)) throw new Error("the deformed meshes cross themselves at " + total_deformed + " edges (measured 21)");
+      for (const m of r.meshes) if (m.fold_pose_weight > 0 && m.fold_guarded_slots.length === 0) throw new Error(m.name + ": pose weight but no slot");
       const deformed_folded = new Set(r.meshes.filter(m => m.self_crossings > 0).map(m => m.name));
       for (const c of r.components)
         if (c.self_crossings > 0 && !deformed_folded.has(c.mesh)) throw new Error(c.id + " passes through itself, though its deformed mesh does not");
@@ -135,13 +146,14 @@ case "$case_name" in
       if (!(2 * better > r.meshes.length)) throw new Error("§4 lowers the energy for only " + better + " of 13 meshes");
       if (!(r.total.improvement_percent > 0)) throw new Error("§4 raises the total energy");' "$work/eval_fourleg.json" ;;
   pose_fourleg)
-    # FourLeg with the pose term (--pose-weight): the plain energy lets legs swing about their rims
-    # into each other (the fourleg case: 2,155 edges through faces over the 13 deformed animals,
-    # most of them leg through leg); with the term the parts keep where they pointed (230).
+    # FourLeg with the pose term everywhere (--pose-weight) instead of the fold guard: the plain
+    # energy lets legs swing about their rims into each other (2,155 edges through faces over the
+    # 13 deformed animals, most of them leg through leg); with the term the parts keep where they
+    # pointed (230).
     data="$src/../shared/data/lpsb/FourLeg"
     [ -d "$data" ] || { echo "skipped: no ../shared/data"; exit 0; }
     rm -rf "$work/posed"
-    "$icomp" build "$data" --out "$work/posed" --pose-weight 0.03 --no-connectors --threads 2
+    "$icomp" build "$data" --out "$work/posed" --pose-weight 0.03 --fold-rounds 0 --no-connectors --threads 2
     node -e '
       const r = JSON.parse(require("fs").readFileSync(process.argv[1] + "/report.json"));
       if (r.components.length !== 13 * 8) throw new Error(r.components.length + " components, expected 104");

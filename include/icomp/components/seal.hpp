@@ -328,9 +328,9 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
       best = {out.samples, out.cap, static_cast<int>(crossings.size()), round, 0.0};
       for (const auto& c : crossings) best.from_rim = std::max(best.from_rim, c.second);
     }
-    // A refit that crossed more than the best so far means the added bounds squeeze the cap (the
-    // FourLeg ear's cap went 47 → 75 → 109 crossings): more rounds only cost time.
-    if (crossings.empty() || round == options.cap.crossing_rounds || static_cast<int>(crossings.size()) > best.crossings) break;
+    // A refit may cross more than the best so far and the next one none (FourLeg with the fold
+    // guard, leg.back_left|torso: 1 → 2 → 0), so the rounds go on to the limit, keeping the best.
+    if (crossings.empty() || round == options.cap.crossing_rounds) break;
     // The crossings farthest from the rim first, a few per round: many new bounds at once can
     // leave the cap no room, where fewer (then one) still fit.
     std::vector<std::pair<Eigen::Vector3d, double>> order = crossings;
@@ -338,9 +338,11 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
     std::vector<Eigen::Vector2d> added;
     for (const auto& crossing : order) {
       const Eigen::Vector2d x = crossing.first.head<2>();
-      bool near = false;  // one new sample per 0.25 step, none on top of an old one
+      // One new sample per 0.25 step, none within 0.02 step of an old one: near a rim that turns in
+      // under the cap, new crossings lie within 0.1 step of the last points added (FourLeg's ear).
+      bool near = false;
       for (const Eigen::Vector2d& a : added) near |= (a - x).norm() < 0.25 * step;
-      for (Eigen::Index r = 0; r < out.samples.rows() && !near; ++r) near = (out.samples.row(r).transpose() - x).norm() < 0.1 * step;
+      for (Eigen::Index r = 0; r < out.samples.rows() && !near; ++r) near = (out.samples.row(r).transpose() - x).norm() < 0.02 * step;
       if (!near && added.size() < 8) added.push_back(x);
     }
     if (added.empty()) break;

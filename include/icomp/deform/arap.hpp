@@ -99,9 +99,34 @@ class ArapSolver {
     if (!(options.pose_weight >= 0) || !std::isfinite(options.pose_weight))
       return make_error(ErrorCode::InvalidArgument, "arap: the pose weight must be finite and >= 0");
     solver.build_cells(V, weights);
+    solver.pose_weight_.assign(static_cast<size_t>(n), options.pose_weight);
+    solver.has_pose_ = options.pose_weight > 0;
     ICOMP_TRY(solver.set_constraints(constraints));
     return solver;
   }
+
+  // Per-vertex pose weights λ_i (#V, each finite and ≥ 0) in place of the uniform options.pose_weight:
+  // the pose term becomes (1/N) Σ_i λ_i W_i c_i ‖R_i − I‖²_F. Only the local step sees λ, so the
+  // factorization stays. Empty: back to the uniform weight.
+  Status set_pose_weights(const Eigen::VectorXd& lambda) {
+    const int n = num_vertices();
+    if (lambda.size() == 0) {
+      pose_weight_.assign(static_cast<size_t>(n), options_.pose_weight);
+      has_pose_ = options_.pose_weight > 0;
+      return {};
+    }
+    if (lambda.size() != n)
+      return make_error(ErrorCode::InvalidArgument, "arap: " + std::to_string(lambda.size()) + " pose weights for " +
+                                                        std::to_string(n) + " vertices");
+    for (int i = 0; i < n; ++i)
+      if (!(lambda(i) >= 0) || !std::isfinite(lambda(i)))
+        return make_error(ErrorCode::InvalidArgument, "arap: pose weight " + std::to_string(i) + " must be finite and >= 0");
+    pose_weight_.assign(lambda.data(), lambda.data() + n);
+    has_pose_ = lambda.maxCoeff() > 0;
+    return {};
+  }
+  // Some cell has a pose weight > 0 (the term pins the mesh's orientation).
+  bool has_pose() const { return has_pose_; }
 
   // Replaces the constrained set and refactors; a no-op when the set is unchanged.
   Status set_constraints(const ArapConstraints& constraints) {
@@ -227,13 +252,13 @@ class ArapSolver {
     return result;
   }
 
-  // The pose term of rotations R (#V): (λ/N) Σ_i W_i c_i ‖R_i − I‖²_F, already part of solve()'s energy.
+  // The pose term of rotations R (#V): (1/N) Σ_i λ_i W_i c_i ‖R_i − I‖²_F, already part of solve()'s energy.
   double pose_energy(const std::vector<Eigen::Matrix3d>& R) const {
-    if (!(options_.pose_weight > 0)) return 0.0;
+    if (!has_pose_) return 0.0;
     double sum = 0;
     for (int i = 0; i < num_vertices(); ++i)
-      sum += vertex_weight_(i) * cell_rest_[i] * (R[i] - Eigen::Matrix3d::Identity()).squaredNorm();
-    return options_.pose_weight * sum / normalization_;
+      sum += pose_weight_[i] * vertex_weight_(i) * cell_rest_[i] * (R[i] - Eigen::Matrix3d::Identity()).squaredNorm();
+    return sum / normalization_;
   }
 
   // Normalized ARAP energy of positions U (#V by 3) with the best rotations, soft and pose terms excluded.
@@ -429,7 +454,7 @@ class ArapSolver {
         S.noalias() += (weight_[k] * d) * Eigen::Map<const Eigen::RowVector3d>(&rest_[3 * k]);
       }
       // The pose term adds λ c_i I to the covariance: argmax tr(Rᵀ(S + λ c_i I)) minimizes both.
-      if (objective && options_.pose_weight > 0) S.diagonal().array() += options_.pose_weight * cell_rest_[i];
+      if (objective && pose_weight_[i] > 0) S.diagonal().array() += pose_weight_[i] * cell_rest_[i];
       R[i] = closest_rotation_near(S, R[i]);  // R holds the previous step's rotations
     }
     double energy = 0;
@@ -446,8 +471,8 @@ class ArapSolver {
         cell += weight_[k] * (xi - X.row(j).transpose() - Re).squaredNorm();
         if (row >= 0) b += weight_[k] * (vertex_weight_(i) * Re + vertex_weight_(j) * (R[j] * e));
       }
-      if (objective && options_.pose_weight > 0)
-        cell += options_.pose_weight * cell_rest_[i] * (R[i] - Eigen::Matrix3d::Identity()).squaredNorm();
+      if (objective && pose_weight_[i] > 0)
+        cell += pose_weight_[i] * cell_rest_[i] * (R[i] - Eigen::Matrix3d::Identity()).squaredNorm();
       energy += vertex_weight_(i) * cell;
       if (objective && soft_beta_[i] > 0) energy += soft_beta_[i] * (X.row(i) - soft_rows.row(i)).squaredNorm();
       if (rhs && row >= 0) rhs->row(row) = b.transpose();
@@ -457,6 +482,8 @@ class ArapSolver {
 
   ArapOptions options_;
   Eigen::VectorXd vertex_weight_;
+  std::vector<double> pose_weight_;  // λ_i per cell
+  bool has_pose_ = false;
   std::vector<int> start_, neighbor_;
   std::vector<double> weight_, rest_;
   double normalization_ = 1;

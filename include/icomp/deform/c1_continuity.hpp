@@ -231,6 +231,9 @@ inline Expected<C1Result> c1_continuity(const std::vector<JointMesh>& meshes, co
     for (int u : loop_vertices) weights(u) *= options.ring_weight;
     auto solver = ArapSolver::precompute(meshes[m].V, meshes[m].F, constraints, weights, options.arap);
     if (!solver) return solver.error().with_context(display_name(meshes[m], m));
+    // The pose weights §5.2 used (the fold guard's): without them the band's cells turn back to
+    // where the plain energy wants them, and folds the refinement avoided come back.
+    if (meshes[m].pose_weights.size()) ICOMP_TRY(solver->set_pose_weights(meshes[m].pose_weights));
     Eigen::MatrixXd hard_positions(static_cast<Eigen::Index>(constraints.hard.size()), 3);
     for (size_t c = 0; c < constraints.hard.size(); ++c) hard_positions.row(static_cast<Eigen::Index>(c)) = U.row(constraints.hard[c]);
     ArapStopping fit_only;

@@ -32,6 +32,7 @@ struct JointMesh {
   Eigen::MatrixXi F;               // #F by 3
   double weight = 1.0;             // w_m ∈ [0, 1] (§5.2, default 1)
   Eigen::VectorXd vertex_weights;  // #V painted preservation weights (§7.3), empty = all 1
+  Eigen::VectorXd pose_weights;    // #V pose weights λ_i (arap.hpp), empty = options.arap.pose_weight everywhere
 };
 
 // What errors call mesh m: its name, or "mesh m" when it has none.
@@ -266,6 +267,8 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
     ArapConstraints constraints;
     for (int q : mesh_bindings[m]) constraints.hard.insert(constraints.hard.end(), bindings[q].vertices.begin(), bindings[q].vertices.end());
     factored[m].emplace(ArapSolver::precompute(meshes[m].V, meshes[m].F, constraints, meshes[m].vertex_weights, options.arap));
+    if (*factored[m] && meshes[m].pose_weights.size())
+      if (Status set = (*factored[m])->set_pose_weights(meshes[m].pose_weights); !set) factored[m].emplace(set.error());
   });
   std::vector<ArapSolver> solvers;
   std::vector<Eigen::MatrixXd> U(num_meshes);
@@ -588,7 +591,7 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
   auto remove_rigid_drift = [&]() {
     for (int m = 0; m < num_meshes; ++m) {
       RigidMotion back;
-      if (options.arap.pose_weight > 0) back.s = (meshes[m].V.colwise().mean() - U[m].colwise().mean()).transpose();
+      if (solvers[m].has_pose()) back.s = (meshes[m].V.colwise().mean() - U[m].colwise().mean()).transpose();
       else back = fit_rigid_motion(U[m], meshes[m].V);
       U[m] = ((U[m] * back.R.transpose()).rowwise() + back.s.transpose()).eval();
       for (int q : mesh_bindings[m]) {
@@ -684,7 +687,7 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
   result.energy = energy;
   result.mesh_energy = mesh_energy;
   for (int m = 0; m < num_meshes; ++m) {
-    if (options.arap.pose_weight > 0) result.mesh_energy[m] = solvers[m].deformation_energy(U[m]);
+    if (solvers[m].has_pose()) result.mesh_energy[m] = solvers[m].deformation_energy(U[m]);
     result.deformation_energy += meshes[m].weight * result.mesh_energy[m];
   }
   result.common_loops = loops;

@@ -31,7 +31,8 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
   for (const MeshReport& m : r.meshes)
     meshes.push_back({{"name", m.name}, {"vertices", m.vertices}, {"faces", m.faces}, {"arap_energy", m.arap_energy},
                       {"max_displacement_rel", m.max_displacement_rel}, {"mean_displacement_rel", m.mean_displacement_rel},
-                      {"self_crossings", m.self_crossings}});
+                      {"self_crossings", m.self_crossings}, {"fold_pose_weight", m.fold_pose_weight},
+                      {"fold_guarded_slots", m.fold_guarded_slots}});
   for (const BorderReport& b : r.borders)
     borders.push_back({{"name", b.name}, {"meshes", b.meshes}, {"E_dis_initial", b.E_dis_initial},
                        {"E_dis_final", b.E_dis_final}, {"contour_iterations", b.contour_iterations},
@@ -51,7 +52,8 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
   for (const StageReport& s : r.stages) stages.push_back({{"name", s.name}, {"seconds", s.seconds}});
   json out = {{"meshes", meshes}, {"borders", borders}, {"components", components}, {"stages", stages},
               {"total_seconds", r.total_seconds}, {"mm_per_unit", r.mm_per_unit},
-              {"total_arap_energy", r.total_arap_energy}, {"warnings", r.warnings},
+              {"total_arap_energy", r.total_arap_energy}, {"fold_guard_crossings", r.fold_guard_crossings},
+              {"fold_guard_kept", r.fold_guard_kept}, {"warnings", r.warnings},
               {"combinations", static_cast<double>(count_combinations(build.kit))}};
   if (peak_memory_mb >= 0) out["peak_memory_mb"] = peak_memory_mb;
   return out;
