@@ -390,19 +390,33 @@ Eigen::Vector3d far_axis(const Eigen::MatrixXd& V, int rings, int segments) {
           rows(V, ring_vertices(rings - 3, segments)).colwise().mean()).transpose().normalized();
 }
 
+// A tube pinned only at its first ring, that ring turned by 30° about x; ARAP options run to convergence.
+struct TurnedLimb {
+  static constexpr int rings = 30, segments = 16;
+  Mesh limb = tube(rings, segments, 6.0, 0.5);
+  std::vector<int> rim = ring_vertices(0, segments);
+  Eigen::MatrixXd pinned = transformed(rows(limb.V, rim), Eigen::AngleAxisd(30 * M_PI / 180, Eigen::Vector3d::UnitX()).toRotationMatrix(),
+                                       Eigen::Vector3d::Zero());
+};
+
+ArapOptions converged_arap(double pose_weight) {
+  ArapOptions options;
+  options.stopping.max_iterations = 300;
+  options.stopping.relative_energy_tolerance = 1e-9;
+  options.pose_weight = pose_weight;
+  return options;
+}
+
 TEST_CASE("the pose term keeps a limb pointing where it did when its rim is turned, for a little more strain") {
   // A tube pinned only at its first ring, that ring turned by 30° about x: plain ARAP turns the
   // whole tube with it at no cost. The pose term makes turning cost, so the tube bends back toward
   // its rest direction; the plain ARAP energy of that shape is what the pose costs.
-  const int rings = 30, segments = 16;
-  const Mesh limb = tube(rings, segments, 6.0, 0.5);
-  const std::vector<int> rim = ring_vertices(0, segments);
-  const Eigen::Matrix3d turn = Eigen::AngleAxisd(30 * M_PI / 180, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  const Eigen::MatrixXd pinned = transformed(rows(limb.V, rim), turn, Eigen::Vector3d::Zero());
-  ArapOptions plain, posed;
-  plain.stopping.max_iterations = posed.stopping.max_iterations = 300;
-  plain.stopping.relative_energy_tolerance = posed.stopping.relative_energy_tolerance = 1e-9;
-  posed.pose_weight = 0.03;
+  const TurnedLimb scene;
+  const int rings = scene.rings, segments = scene.segments;
+  const Mesh& limb = scene.limb;
+  const std::vector<int>& rim = scene.rim;
+  const Eigen::MatrixXd& pinned = scene.pinned;
+  const ArapOptions plain = converged_arap(0), posed = converged_arap(0.03);
   const auto plain_solver = ArapSolver::precompute(limb.V, limb.F, {rim, {}, {}}, {}, plain);
   const auto posed_solver = ArapSolver::precompute(limb.V, limb.F, {rim, {}, {}}, {}, posed);
   REQUIRE(plain_solver);
@@ -440,25 +454,17 @@ TEST_CASE("the pose term keeps a limb pointing where it did when its rim is turn
 }
 
 TEST_CASE("per-vertex pose weights: uniform ones are the uniform weight, zero is plain ARAP, and only weighted cells keep their pose") {
-  const int rings = 30, segments = 16;
-  const Mesh limb = tube(rings, segments, 6.0, 0.5);
-  const std::vector<int> rim = ring_vertices(0, segments);
-  const Eigen::Matrix3d turn = Eigen::AngleAxisd(30 * M_PI / 180, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  const Eigen::MatrixXd pinned = transformed(rows(limb.V, rim), turn, Eigen::Vector3d::Zero());
-  ArapOptions plain, posed;
-  plain.stopping.max_iterations = posed.stopping.max_iterations = 300;
-  plain.stopping.relative_energy_tolerance = posed.stopping.relative_energy_tolerance = 1e-9;
-  posed.pose_weight = 0.03;
-  const auto uniform = ArapSolver::precompute(limb.V, limb.F, {rim, {}, {}}, {}, posed);
-  auto per_vertex = ArapSolver::precompute(limb.V, limb.F, {rim, {}, {}}, {}, plain);
+  const TurnedLimb t;
+  const auto uniform = ArapSolver::precompute(t.limb.V, t.limb.F, {t.rim, {}, {}}, {}, converged_arap(0.03));
+  auto per_vertex = ArapSolver::precompute(t.limb.V, t.limb.F, {t.rim, {}, {}}, {}, converged_arap(0));
   REQUIRE(uniform);
   REQUIRE(per_vertex);
-  const int n = static_cast<int>(limb.V.rows());
+  const int n = static_cast<int>(t.limb.V.rows());
   CHECK_FALSE(per_vertex->has_pose());
   REQUIRE(per_vertex->set_pose_weights(Eigen::VectorXd::Constant(n, 0.03)));
   CHECK(per_vertex->has_pose());
-  const auto a = uniform->solve(pinned, limb.V);
-  const auto b = per_vertex->solve(pinned, limb.V);
+  const auto a = uniform->solve(t.pinned, t.limb.V);
+  const auto b = per_vertex->solve(t.pinned, t.limb.V);
   REQUIRE(a);
   REQUIRE(b);
   CHECK((a->V - b->V).cwiseAbs().maxCoeff() == 0.0);  // the same operations, cell by cell
@@ -466,18 +472,18 @@ TEST_CASE("per-vertex pose weights: uniform ones are the uniform weight, zero is
   // All zero: the plain energy, whose rigid turn costs nothing.
   REQUIRE(per_vertex->set_pose_weights(Eigen::VectorXd::Zero(n)));
   CHECK_FALSE(per_vertex->has_pose());
-  const auto c = per_vertex->solve(pinned, limb.V);
+  const auto c = per_vertex->solve(t.pinned, t.limb.V);
   REQUIRE(c);
   CHECK(c->pose_energy == 0);
   CHECK(c->energy < 1e-8);
   // Weight on the far half only: that half keeps pointing along z, and the whole limb turns less than rigidly.
   Eigen::VectorXd far_half = Eigen::VectorXd::Zero(n);
   for (int i = 0; i < n; ++i)
-    if (limb.V(i, 2) > 3.0) far_half(i) = 0.3;
+    if (t.limb.V(i, 2) > 3.0) far_half(i) = 0.3;
   REQUIRE(per_vertex->set_pose_weights(far_half));
-  const auto d = per_vertex->solve(pinned, limb.V);
+  const auto d = per_vertex->solve(t.pinned, t.limb.V);
   REQUIRE(d);
-  const double angle = std::acos(std::clamp(far_axis(d->V, rings, segments).dot(Eigen::Vector3d::UnitZ()), -1.0, 1.0)) * 180 / M_PI;
+  const double angle = std::acos(std::clamp(far_axis(d->V, t.rings, t.segments).dot(Eigen::Vector3d::UnitZ()), -1.0, 1.0)) * 180 / M_PI;
   MESSAGE("far end with pose weight on the far half: " << angle << " deg (30 plain)");
   CHECK(angle < 5.0);
   CHECK(d->pose_energy > 0);
