@@ -47,8 +47,9 @@ struct BuildOptions {
   CommonLoopOptions common_loop;      // §5.1
   JointRefinementOptions refinement;  // §5.2
   // Fold guard (deform/fold_guard.hpp): when §5.2 makes a mesh pass through itself, the parts taking
-  // part get pose weight fold_pose_weight (then ×3 per further round) and §5.2 is solved again from
-  // its result, up to fold_rounds times; the result with the fewest new crossings is kept. 0: off.
+  // part get pose weight fold_pose_weight (then ×3 per further round) and that mesh is solved again
+  // with its loops held, up to fold_rounds times, while the new crossings fall; then the same on
+  // §7.1 (its band solved again with the raised weights). 0: off.
   int fold_rounds = 5;
   double fold_pose_weight = 0.03;
   bool refine_loops = true;           // insert every common-loop vertex into every loop (loop_refinement.hpp)
@@ -117,6 +118,7 @@ struct BuildReport {
   double total_arap_energy = 0; // Σ_m w_m E_def^m
   std::vector<int> fold_guard_crossings;  // new self-crossings summed over the meshes after §5.2 and after each fold-guard round
   int fold_guard_kept = 0;                // which of them is the kept result
+  std::vector<int> fold_guard_c1_crossings;  // the same after §7.1 and after each guard round on it (the last kept is the least)
   std::vector<std::string> warnings;  // the collection's parts the kit leaves out, and why
 };
 
@@ -582,22 +584,23 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   const int num_slots = static_cast<int>(collection.slots.size());
   std::vector<double> fold_weight(num_meshes, 0.0);
   std::vector<std::vector<char>> fold_guarded(num_meshes, std::vector<char>(num_slots, 0));
+  // Per mesh the crossings of V beyond its input's (0 when none), and the slots taking part.
+  auto new_crossings = [&](const std::vector<Eigen::MatrixXd>& V, std::vector<FoldedParts>& folds) {
+    folds.assign(num_meshes, {});
+    parallel_for(num_meshes, options.threads, [&](int m) { folds[m] = folded_parts(V[m], meshes[m].F, face_slot[m], num_slots); });
+    int total = 0;
+    for (int m = 0; m < num_meshes; ++m) {
+      const int before = m < static_cast<int>(collection.info.size()) ? collection.info[m].self_crossings : 0;
+      if (folds[m].crossings > before) total += folds[m].crossings - before;
+      else folds[m].folded.assign(folds[m].folded.size(), 0);  // no worse than its input: leave it be
+    }
+    return total;
+  };
+  std::vector<FoldedParts> folds;
   {
-    auto new_crossings = [&](const std::vector<Eigen::MatrixXd>& V, std::vector<FoldedParts>& parts) {
-      parts.assign(num_meshes, {});
-      parallel_for(num_meshes, options.threads, [&](int m) { parts[m] = folded_parts(V[m], meshes[m].F, face_slot[m], num_slots); });
-      int total = 0;
-      for (int m = 0; m < num_meshes; ++m) {
-        const int before = m < static_cast<int>(collection.info.size()) ? collection.info[m].self_crossings : 0;
-        if (parts[m].crossings > before) total += parts[m].crossings - before;
-        else parts[m].folded.assign(parts[m].folded.size(), 0);  // no worse than its input: leave it be
-      }
-      return total;
-    };
     std::vector<std::vector<int>> held(num_meshes);  // per mesh its loop vertices
     for (const LoopBinding& binding : bindings) held[binding.mesh].insert(held[binding.mesh].end(), binding.vertices.begin(), binding.vertices.end());
-    std::vector<FoldedParts> parts;
-    report.fold_guard_crossings.push_back(new_crossings(refined.V, parts));
+    report.fold_guard_crossings.push_back(new_crossings(refined.V, folds));
     ArapOptions guard_arap = refinement_options.arap;
     guard_arap.stopping = ArapStopping{};  // to convergence: §5.2's one step per outer step has no outer loop here
     double weight = options.fold_pose_weight;
@@ -609,11 +612,11 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       for (int m = 0; m < num_meshes; ++m) kept_pose[m] = joint[m].pose_weights;
       std::vector<int> redo;
       for (int m = 0; m < num_meshes; ++m) {
-        if (std::find(parts[m].folded.begin(), parts[m].folded.end(), 1) == parts[m].folded.end()) continue;
+        if (std::find(folds[m].folded.begin(), folds[m].folded.end(), 1) == folds[m].folded.end()) continue;
         if (joint[m].pose_weights.size() == 0)
           joint[m].pose_weights = Eigen::VectorXd::Constant(meshes[m].V.rows(), refinement_options.arap.pose_weight);
-        raise_pose_weights(meshes[m].F, face_slot[m], parts[m].folded, weight, joint[m].pose_weights);
-        for (int s = 0; s < num_slots; ++s) tried_slots[m][s] |= parts[m].folded[s];
+        raise_pose_weights(meshes[m].F, face_slot[m], folds[m].folded, weight, joint[m].pose_weights);
+        for (int s = 0; s < num_slots; ++s) tried_slots[m][s] |= folds[m].folded[s];
         tried[m] = weight;
         redo.push_back(m);
       }
@@ -627,8 +630,8 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
         else V[m] = std::move(again->V), energy[m] = again->energy;
       });
       for (const Status& st : status) ICOMP_TRY(st);
-      std::vector<FoldedParts> parts_again;
-      report.fold_guard_crossings.push_back(new_crossings(V, parts_again));
+      std::vector<FoldedParts> folds_again;
+      report.fold_guard_crossings.push_back(new_crossings(V, folds_again));
       if (report.fold_guard_crossings.back() >= report.fold_guard_crossings[report.fold_guard_kept]) {
         for (int m = 0; m < num_meshes; ++m) joint[m].pose_weights = std::move(kept_pose[m]);  // §7.1 uses the kept ones
         break;
@@ -636,7 +639,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       report.fold_guard_kept = round;
       refined.V = std::move(V);
       refined.mesh_energy = std::move(energy);
-      parts = std::move(parts_again);
+      folds = std::move(folds_again);
       fold_weight = std::move(tried);
       fold_guarded = std::move(tried_slots);
     }
@@ -652,6 +655,42 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   if (options.c1_continuity) {
     ICOMP_TRY(progress.report("seams", 0.0));
     ICOMP_TRY_ASSIGN(C1Result c1, c1_continuity(joint, bindings, refined, options.c1));
+    // The band §7.1 turns with its rims' normals can fold a part too (FourLeg: 388's ear, 390's
+    // head): the same guard, on §7.1, for the meshes it added crossings to.
+    std::vector<FoldedParts> c1_parts;
+    int c1_total = 0;
+    if (options.fold_rounds > 0) report.fold_guard_c1_crossings.push_back(c1_total = new_crossings(c1.V, c1_parts));
+    for (int round = 1; round <= options.fold_rounds && c1_total > 0; ++round) {
+      std::vector<Eigen::VectorXd> kept_pose(num_meshes);
+      std::vector<double> tried = fold_weight;
+      std::vector<std::vector<char>> tried_slots = fold_guarded;
+      bool any = false;
+      for (int m = 0; m < num_meshes; ++m) {
+        kept_pose[m] = joint[m].pose_weights;
+        if (c1_parts[m].crossings <= folds[m].crossings) continue;
+        const double weight = std::max(options.fold_pose_weight, 3 * fold_weight[m]);
+        if (joint[m].pose_weights.size() == 0)
+          joint[m].pose_weights = Eigen::VectorXd::Constant(meshes[m].V.rows(), refinement_options.arap.pose_weight);
+        raise_pose_weights(meshes[m].F, face_slot[m], c1_parts[m].folded, weight, joint[m].pose_weights);
+        for (int s = 0; s < num_slots; ++s) tried_slots[m][s] |= c1_parts[m].folded[s];
+        tried[m] = weight;
+        any = true;
+      }
+      if (!any) break;
+      ICOMP_TRY_ASSIGN(C1Result again, c1_continuity(joint, bindings, refined, options.c1));
+      std::vector<FoldedParts> again_parts;
+      const int total = new_crossings(again.V, again_parts);
+      report.fold_guard_c1_crossings.push_back(total);
+      if (total >= c1_total) {
+        for (int m = 0; m < num_meshes; ++m) joint[m].pose_weights = std::move(kept_pose[m]);
+        break;
+      }
+      c1 = std::move(again);
+      c1_parts = std::move(again_parts);
+      c1_total = total;
+      fold_weight = std::move(tried);
+      fold_guarded = std::move(tried_slots);
+    }
     for (int b = 0; b < num_borders; ++b) {
       report.borders[b].seam_normal_angle_deg_before = c1.seam_angle_before[b] * 180 / M_PI;
       report.borders[b].seam_normal_angle_deg_after = c1.seam_angle_after[b] * 180 / M_PI;

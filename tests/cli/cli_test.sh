@@ -110,14 +110,18 @@ case "$case_name" in
       // part may do so only where the deformation already folded its mesh, never from sealing.
       for (const x of [...r.components, ...r.meshes]) if (!Number.isInteger(x.self_crossings)) throw new Error((x.id || x.name) + ": no self_crossings");
       // The fold guard: plain 5.2 folds the animals at 2,780 edges (legs swung into legs); holding
-      // the pose of the parts that crossed leaves 19, and 21 after 7.1 (measured).
+      // the pose of the parts that crossed leaves 19; 7.1 adds 2 folds, and the same guard on it
+      // leaves 10 in all (measured).
       const g = r.fold_guard_crossings;
-      console.log("fold guard: new crossings per round " + g.join(" -> ") + ", kept round " + r.fold_guard_kept);
+      console.log("fold guard: new crossings per round " + g.join(" -> ") + ", kept round " + r.fold_guard_kept +
+        "; after 7.1 " + r.fold_guard_c1_crossings.join(" -> "));
       if (!(g.length >= 2 && g[0] > 1000)) throw new Error("plain 5.2 no longer folds FourLeg: the guard is untested here");
       if (!(g[r.fold_guard_kept] < 0.05 * g[0])) throw new Error("the fold guard kept " + g[r.fold_guard_kept] + " of " + g[0] + " crossings");
       for (let i = 0; i < g.length; ++i) if (g[i] < g[r.fold_guard_kept]) throw new Error("the fold guard did not keep its best round");
       const total_deformed = r.meshes.reduce((s, m) => s + m.self_crossings, 0);
-      if (!(total_deformed < 100)) throw new Error("the deformed meshes cross themselves at " + total_deformed + " edges (measured 21)");
+      if (!(total_deformed < 100)) throw new Error("the deformed meshes cross themselves at " + total_deformed + " edges (measured 10)");
+      // The FourLeg inputs cross themselves nowhere, so the final count is the least the guard on 7.1 reached.
+      if (total_deformed !== Math.min(...r.fold_guard_c1_crossings)) throw new Error("the report counts " + total_deformed + " crossings, the guard kept " + Math.min(...r.fold_guard_c1_crossings));
       for (const m of r.meshes) if (m.fold_pose_weight > 0 && m.fold_guarded_slots.length === 0) throw new Error(m.name + ": pose weight but no slot");
       const deformed_folded = new Set(r.meshes.filter(m => m.self_crossings > 0).map(m => m.name));
       for (const c of r.components)

@@ -53,7 +53,8 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
   json out = {{"meshes", meshes}, {"borders", borders}, {"components", components}, {"stages", stages},
               {"total_seconds", r.total_seconds}, {"mm_per_unit", r.mm_per_unit},
               {"total_arap_energy", r.total_arap_energy}, {"fold_guard_crossings", r.fold_guard_crossings},
-              {"fold_guard_kept", r.fold_guard_kept}, {"warnings", r.warnings},
+              {"fold_guard_kept", r.fold_guard_kept}, {"fold_guard_c1_crossings", r.fold_guard_c1_crossings},
+              {"warnings", r.warnings},
               {"combinations", static_cast<double>(count_combinations(build.kit))}};
   if (peak_memory_mb >= 0) out["peak_memory_mb"] = peak_memory_mb;
   return out;
