@@ -596,6 +596,15 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     }
     return total;
   };
+  // Raises mesh m's pose weights to `weight` on the slots `folded` and notes it in `weight_given` and `slots_given`.
+  auto guard_mesh = [&](int m, const std::vector<char>& folded, double weight, std::vector<double>& weight_given,
+                        std::vector<std::vector<char>>& slots_given) {
+    if (joint[m].pose_weights.size() == 0)
+      joint[m].pose_weights = Eigen::VectorXd::Constant(meshes[m].V.rows(), refinement_options.arap.pose_weight);
+    raise_pose_weights(meshes[m].F, face_slot[m], folded, weight, joint[m].pose_weights);
+    for (int s = 0; s < num_slots; ++s) slots_given[m][s] |= folded[s];
+    weight_given[m] = weight;
+  };
   std::vector<FoldedParts> folds;
   {
     std::vector<std::vector<int>> held(num_meshes);  // per mesh its loop vertices
@@ -613,11 +622,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       std::vector<int> redo;
       for (int m = 0; m < num_meshes; ++m) {
         if (std::find(folds[m].folded.begin(), folds[m].folded.end(), 1) == folds[m].folded.end()) continue;
-        if (joint[m].pose_weights.size() == 0)
-          joint[m].pose_weights = Eigen::VectorXd::Constant(meshes[m].V.rows(), refinement_options.arap.pose_weight);
-        raise_pose_weights(meshes[m].F, face_slot[m], folds[m].folded, weight, joint[m].pose_weights);
-        for (int s = 0; s < num_slots; ++s) tried_slots[m][s] |= folds[m].folded[s];
-        tried[m] = weight;
+        guard_mesh(m, folds[m].folded, weight, tried, tried_slots);
         redo.push_back(m);
       }
       std::vector<Eigen::MatrixXd> V = refined.V;
@@ -668,12 +673,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       for (int m = 0; m < num_meshes; ++m) {
         kept_pose[m] = joint[m].pose_weights;
         if (c1_parts[m].crossings <= folds[m].crossings) continue;
-        const double weight = std::max(options.fold_pose_weight, 3 * fold_weight[m]);
-        if (joint[m].pose_weights.size() == 0)
-          joint[m].pose_weights = Eigen::VectorXd::Constant(meshes[m].V.rows(), refinement_options.arap.pose_weight);
-        raise_pose_weights(meshes[m].F, face_slot[m], c1_parts[m].folded, weight, joint[m].pose_weights);
-        for (int s = 0; s < num_slots; ++s) tried_slots[m][s] |= c1_parts[m].folded[s];
-        tried[m] = weight;
+        guard_mesh(m, c1_parts[m].folded, std::max(options.fold_pose_weight, 3 * fold_weight[m]), tried, tried_slots);
         any = true;
       }
       if (!any) break;
