@@ -584,10 +584,21 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   const int num_slots = static_cast<int>(collection.slots.size());
   std::vector<double> fold_weight(num_meshes, 0.0);
   std::vector<std::vector<char>> fold_guarded(num_meshes, std::vector<char>(num_slots, 0));
-  // Per mesh the crossings of V beyond its input's (0 when none), and the slots taking part.
-  auto new_crossings = [&](const std::vector<Eigen::MatrixXd>& V, std::vector<FoldedParts>& folds) {
-    folds.assign(num_meshes, {});
-    parallel_for(num_meshes, options.threads, [&](int m) { folds[m] = folded_parts(V[m], meshes[m].F, face_slot[m], num_slots); });
+  // Per mesh the crossings of V beyond its input's (0 when none), and the slots taking part. With
+  // `redo`, only those meshes are counted again; the others moved not and keep what `folds` holds
+  // (counting is a fifth of a FourLeg build when every guard round counts all meshes).
+  auto new_crossings = [&](const std::vector<Eigen::MatrixXd>& V, std::vector<FoldedParts>& folds,
+                           const std::vector<int>* redo = nullptr) {
+    std::vector<int> all;
+    if (!redo) {
+      folds.assign(num_meshes, {});
+      for (int m = 0; m < num_meshes; ++m) all.push_back(m);
+      redo = &all;
+    }
+    parallel_for(static_cast<int>(redo->size()), options.threads, [&](int i) {
+      const int m = (*redo)[i];
+      folds[m] = folded_parts(V[m], meshes[m].F, face_slot[m], num_slots);
+    });
     int total = 0;
     for (int m = 0; m < num_meshes; ++m) {
       const int before = m < static_cast<int>(collection.info.size()) ? collection.info[m].self_crossings : 0;
@@ -635,8 +646,8 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
         else V[m] = std::move(again->V), energy[m] = again->energy;
       });
       for (const Status& st : status) ICOMP_TRY(st);
-      std::vector<FoldedParts> folds_again;
-      report.fold_guard_crossings.push_back(new_crossings(V, folds_again));
+      std::vector<FoldedParts> folds_again = folds;
+      report.fold_guard_crossings.push_back(new_crossings(V, folds_again, &redo));
       if (report.fold_guard_crossings.back() >= report.fold_guard_crossings[report.fold_guard_kept]) {
         for (int m = 0; m < num_meshes; ++m) joint[m].pose_weights = std::move(kept_pose[m]);  // §7.1 uses the kept ones
         break;
@@ -657,6 +668,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
 
   // §7.1: turn the surface near every seam to the meshes' mean normal there.
   stage_start = clock::now();
+  std::vector<FoldedParts> final_parts = folds;  // per mesh its crossings as deformed at the end, when the guard counted them
   if (options.c1_continuity) {
     ICOMP_TRY(progress.report("seams", 0.0));
     ICOMP_TRY_ASSIGN(C1Result c1, c1_continuity(joint, bindings, refined, options.c1));
@@ -669,17 +681,17 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       std::vector<Eigen::VectorXd> kept_pose(num_meshes);
       std::vector<double> tried = fold_weight;
       std::vector<std::vector<char>> tried_slots = fold_guarded;
-      bool any = false;
+      std::vector<int> redo;
       for (int m = 0; m < num_meshes; ++m) {
         kept_pose[m] = joint[m].pose_weights;
         if (c1_parts[m].crossings <= folds[m].crossings) continue;
         guard_mesh(m, c1_parts[m].folded, std::max(options.fold_pose_weight, 3 * fold_weight[m]), tried, tried_slots);
-        any = true;
+        redo.push_back(m);
       }
-      if (!any) break;
-      ICOMP_TRY_ASSIGN(C1Result again, c1_continuity(joint, bindings, refined, options.c1));
-      std::vector<FoldedParts> again_parts;
-      const int total = new_crossings(again.V, again_parts);
+      if (redo.empty()) break;
+      ICOMP_TRY_ASSIGN(C1Result again, c1_continuity(joint, bindings, refined, options.c1, &c1, redo));
+      std::vector<FoldedParts> again_parts = c1_parts;
+      const int total = new_crossings(again.V, again_parts, &redo);
       report.fold_guard_c1_crossings.push_back(total);
       if (total >= c1_total) {
         for (int m = 0; m < num_meshes; ++m) joint[m].pose_weights = std::move(kept_pose[m]);
@@ -691,6 +703,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       fold_weight = std::move(tried);
       fold_guarded = std::move(tried_slots);
     }
+    final_parts = std::move(c1_parts);  // empty when the guard is off: counted below
     for (int b = 0; b < num_borders; ++b) {
       report.borders[b].seam_normal_angle_deg_before = c1.seam_angle_before[b] * 180 / M_PI;
       report.borders[b].seam_normal_angle_deg_after = c1.seam_angle_after[b] * 180 / M_PI;
@@ -718,7 +731,9 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     mr.mean_displacement_rel = moved.size() ? moved.mean() / diagonal : 0.0;
     Mesh deformed = meshes[m];
     deformed.V = refined.V[m];
-    mr.self_crossings = static_cast<int>(edge_face_crossings(deformed.V, deformed.F).size());
+    mr.self_crossings = final_parts.size() == static_cast<size_t>(num_meshes)
+                            ? final_parts[m].crossings
+                            : static_cast<int>(edge_face_crossings(deformed.V, deformed.F).size());
     const int before = m < static_cast<int>(collection.info.size()) ? collection.info[m].self_crossings : 0;
     if (mr.self_crossings > before)
       report.warnings.push_back(mr.name + ": the deformed mesh passes through itself (" + std::to_string(mr.self_crossings) +

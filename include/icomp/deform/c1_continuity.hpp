@@ -170,12 +170,18 @@ inline std::vector<double> seam_angles(const std::vector<JointMesh>& meshes, con
 }
 
 // meshes and bindings as given to joint_refinement; refined: its result.
+// `earlier`: a result of this call on the same meshes, bindings and refinement in which only the
+// meshes `again` have since changed (their pose weights); every other mesh takes its band from
+// `earlier` instead of being solved again, with the same result (each mesh's band is solved alone).
 inline Expected<C1Result> c1_continuity(const std::vector<JointMesh>& meshes, const std::vector<LoopBinding>& bindings,
-                                        const JointRefinementResult& refined, const C1Options& options = {}) {
+                                        const JointRefinementResult& refined, const C1Options& options = {},
+                                        const C1Result* earlier = nullptr, const std::vector<int>& again = {}) {
   if (options.samples < 1 || options.passes < 1 || !(options.band_width > 0) || !(options.ring_weight > 0))
     return make_error(ErrorCode::InvalidArgument, "c1 continuity: samples, passes, band_width and ring_weight must be positive");
   if (refined.V.size() != meshes.size() || refined.motions.size() != bindings.size())
     return make_error(ErrorCode::InvalidArgument, "c1 continuity: the refinement result does not match the meshes and bindings");
+  if (earlier && (earlier->V.size() != meshes.size() || earlier->max_change.size() != meshes.size()))
+    return make_error(ErrorCode::InvalidArgument, "c1 continuity: the earlier result does not match the meshes");
   const std::vector<Eigen::MatrixXd>& loops = refined.common_loops;
   const int num_meshes = static_cast<int>(meshes.size());
   C1Result result;
@@ -205,6 +211,11 @@ inline Expected<C1Result> c1_continuity(const std::vector<JointMesh>& meshes, co
       if (bindings[q].mesh == m) mesh_bindings.push_back(static_cast<int>(q));
     if (mesh_bindings.empty()) {
       result.max_change.push_back(0);
+      continue;
+    }
+    if (earlier && std::find(again.begin(), again.end(), m) == again.end()) {
+      result.max_change.push_back(earlier->max_change[m]);
+      result.V[m] = earlier->V[m];
       continue;
     }
     const Eigen::MatrixXd& U = refined.V[m];
