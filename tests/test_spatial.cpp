@@ -508,7 +508,7 @@ double mean_edge_length(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
 
 }  // namespace
 
-TEST_CASE("edge-face crossings: none on a sphere, exactly brute force on interpenetrating and folded spheres") {
+TEST_CASE("edge-face crossings: none on a sphere, exactly brute force on interpenetrating and folded spheres and a triangle soup, with and without a region") {
   // Brute force: every edge (once) against every face sharing no vertex with it, crossing inside both.
   auto brute = [](const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
     std::vector<std::tuple<int, int, int>> out;
@@ -557,6 +557,35 @@ TEST_CASE("edge-face crossings: none on a sphere, exactly brute force on interpe
   const auto folded = edge_face_crossings(Vf, F);
   CHECK(folded.size() > 0);
   CHECK(listed(folded) == brute(Vf, F));
+
+  // A noisy torus crossed by random, collinear and point triangles: hundreds of crossings, found by
+  // the tree's descent against itself exactly as by trying every edge against every face.
+  std::mt19937 rng(2024);
+  Eigen::MatrixXd Vs;
+  Eigen::MatrixXi Fs;
+  test_mesh(24, 12, 300, rng, Vs, Fs);
+  const auto soup = edge_face_crossings(Vs, Fs);
+  CHECK(soup.size() > 200);
+  CHECK(listed(soup) == brute(Vs, Fs));
+  for (const EdgeFaceCrossing& x : soup) {  // the point lies on its edge
+    const Eigen::Vector3d p = Vs.row(x.a).transpose(), q = Vs.row(x.b).transpose();
+    CHECK((x.point - p).norm() + (q - x.point).norm() == doctest::Approx((q - p).norm()).epsilon(1e-9));
+  }
+  // With a region: exactly the crossings of the edges whose box meets it, on a prebuilt tree.
+  const Eigen::AlignedBox3d region(Eigen::Vector3d(-1, -1, -1), Eigen::Vector3d(1.5, 2, 0.5));
+  std::vector<std::tuple<int, int, int>> inside;
+  for (const auto& [a, b, f] : brute(Vs, Fs)) {
+    const Eigen::Vector3d p = Vs.row(a).transpose(), q = Vs.row(b).transpose();
+    if (region.intersects(Eigen::AlignedBox3d(p.cwiseMin(q), p.cwiseMax(q)))) inside.emplace_back(a, b, f);
+  }
+  CHECK(inside.size() > 20);
+  CHECK(inside.size() < soup.size());
+  CHECK(listed(edge_face_crossings(Vs, Fs, TriangleTree(Vs, Fs), &region)) == inside);
+  const Eigen::AlignedBox3d far(Eigen::Vector3d(10, 10, 10), Eigen::Vector3d(11, 11, 11));
+  CHECK(edge_face_crossings(Vs, Fs, TriangleTree(Vs, Fs), &far).empty());
+  // A single face and an empty mesh have nothing to cross.
+  CHECK(edge_face_crossings(Vs, Fs.topRows(1)).empty());
+  CHECK(edge_face_crossings(Vs, Eigen::MatrixXi(0, 3)).empty());
 }
 
 TEST_CASE("geodesic distance from a vertex on a 10k-vertex icosphere is within 1% of the great-circle distance") {

@@ -272,7 +272,7 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
     const Eigen::MatrixXd Vc = transform_points(inverse, bc.mesh->V);
     out.trees[k] = TriangleTree(Vc, bc.mesh->F);
     out.topology.push_back(build_topology(*bc.mesh));
-    for (const EdgeFaceCrossing& x : edge_face_crossings(Vc, bc.mesh->F, out.topology[k], out.trees[k], &near_border))
+    for (const EdgeFaceCrossing& x : edge_face_crossings(Vc, bc.mesh->F, out.trees[k], &near_border))
       out.folded[k] |= near_border.contains(x.point);
     Eigen::MatrixXd& loop = out.loops[k];
     loop.resize(static_cast<Eigen::Index>(bc.loop.size()), 3);

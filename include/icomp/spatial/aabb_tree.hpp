@@ -133,6 +133,13 @@ inline bool ray_triangle_intersection(const Eigen::Vector3d& origin, const Eigen
   return t >= 0.0;
 }
 
+// Barycentrics (weights of a, b, c) from the Möller–Trumbore (u, v), clamped back into the
+// triangle after the slack.
+inline Eigen::Vector3d ray_hit_barycentric(double u, double v) {
+  Eigen::Vector3d w(std::max(0.0, 1.0 - u - v), std::max(0.0, u), std::max(0.0, v));
+  return w / w.sum();
+}
+
 namespace detail {
 
 // Flat 4-wide bounding-volume hierarchy with one primitive per leaf. A node stores the boxes of its
@@ -420,6 +427,71 @@ class Bvh {
     }
   }
 
+  // Visits every unordered pair of distinct leaves whose boxes overlap (closed boxes), as
+  // visit(slot_a, slot_b), in no particular order; with `region_lo`/`region_hi`, only pairs of which
+  // at least one box meets the region. One descent of the tree against itself: a self-intersection
+  // test costs about the overlapping pairs, where a query per primitive starts at the root each time.
+  template <class Visit>
+  void overlapping_leaf_pairs(Visit&& visit, const float* region_lo = nullptr, const float* region_hi = nullptr) const {
+    if (root_ == kNone || root_ < 0) return;
+    struct Box {
+      float lo[3], hi[3];
+    };
+    auto child_box = [&](const Node& node, int i) {
+      Box b;
+      for (int k = 0; k < 3; ++k) b.lo[k] = node.lo[k][i], b.hi[k] = node.hi[k][i];
+      return b;
+    };
+    auto overlap = [](const float* alo, const float* ahi, const float* blo, const float* bhi) {
+      for (int k = 0; k < 3; ++k)
+        if (alo[k] > bhi[k] || blo[k] > ahi[k]) return false;
+      return true;
+    };
+    auto in_region = [&](const Box& b) { return !region_lo || overlap(b.lo, b.hi, region_lo, region_hi); };
+    auto size = [](const Box& b) { return (b.hi[0] - b.lo[0]) + (b.hi[1] - b.lo[1]) + (b.hi[2] - b.lo[2]); };
+    struct Pair {
+      int a, b;  // a == b: the pairs within one node
+      Box box_a, box_b;
+    };
+    Box root_box;
+    for (int k = 0; k < 3; ++k) root_box.lo[k] = root_lo_[k], root_box.hi[k] = root_hi_[k];
+    if (!in_region(root_box)) return;
+    std::vector<Pair> stack{{root_, root_, root_box, root_box}};
+    while (!stack.empty()) {
+      const Pair pair = stack.back();
+      stack.pop_back();
+      if (pair.a == pair.b) {
+        const Node& node = nodes_[pair.a];
+        for (int i = 0; i < node.count; ++i) {
+          const Box bi = child_box(node, i);
+          const bool ri = in_region(bi);
+          if (ri && node.child[i] >= 0) stack.push_back({node.child[i], node.child[i], bi, bi});
+          for (int j = i + 1; j < node.count; ++j) {
+            const Box bj = child_box(node, j);
+            if ((ri || in_region(bj)) && overlap(bi.lo, bi.hi, bj.lo, bj.hi))
+              stack.push_back({node.child[i], node.child[j], bi, bj});
+          }
+        }
+        continue;
+      }
+      if (pair.a < 0 && pair.b < 0) {
+        visit(~pair.a, ~pair.b);
+        continue;
+      }
+      // Open the inner node (the larger, when both are): its children against the other box.
+      const bool open_a = pair.a >= 0 && (pair.b < 0 || size(pair.box_a) >= size(pair.box_b));
+      const int inner = open_a ? pair.a : pair.b, other = open_a ? pair.b : pair.a;
+      const Box& other_box = open_a ? pair.box_b : pair.box_a;
+      const bool other_in = in_region(other_box);
+      const Node& node = nodes_[inner];
+      for (int i = 0; i < node.count; ++i) {
+        const Box bi = child_box(node, i);
+        if ((other_in || in_region(bi)) && overlap(bi.lo, bi.hi, other_box.lo, other_box.hi))
+          stack.push_back({node.child[i], other, bi, other_box});
+      }
+    }
+  }
+
  private:
   static constexpr int kNone = std::numeric_limits<int32_t>::max();
   struct Entry {  // a stack entry: a child's key (squared distance or ray entry) and its code
@@ -528,6 +600,22 @@ class TriangleTree {
   int num_faces() const { return static_cast<int>(triangles_.size()); }
   bool empty() const { return triangles_.empty(); }
 
+  // Every unordered pair of distinct faces whose (float, outward-rounded) boxes overlap, as
+  // visit(f, data_f, g, data_g) with each face's query data; with `region`, only pairs of which one
+  // box meets it. No particular order.
+  template <class Visit>
+  void overlapping_face_pairs(Visit&& visit, const Eigen::AlignedBox3d* region = nullptr) const {
+    const auto& order = bvh_.order();
+    auto each = [&](int a, int b) { visit(order[a], triangles_[a], order[b], triangles_[b]); };
+    if (!region) return bvh_.overlapping_leaf_pairs(each);
+    float lo[3], hi[3];
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::nextafter(static_cast<float>(region->min()[k]), -std::numeric_limits<float>::infinity());
+      hi[k] = std::nextafter(static_cast<float>(region->max()[k]), std::numeric_limits<float>::infinity());
+    }
+    bvh_.overlapping_leaf_pairs(each, lo, hi);
+  }
+
   // Turns the tree half a turn about x, (x, y, z) → (x, −y, −z), in place and without a rebuild:
   // the same as TriangleTree of the turned vertices (a proper rotation keeps each face's
   // orientation, and the negations are exact).
@@ -589,7 +677,7 @@ class TriangleTree {
           double t, u, v;
           if (!ray_triangle_intersection(origin, dir, tri.a, tri.e1, tri.e2, t, u, v)) return;
           const int f = order[slot];
-          if (t < best.t || (t == best.t && (best.face < 0 || f < best.face))) best = {t, f, barycentric(u, v)};
+          if (t < best.t || (t == best.t && (best.face < 0 || f < best.face))) best = {t, f, ray_hit_barycentric(u, v)};
         });
     if (best.face < 0) return std::nullopt;
     return best;
@@ -611,7 +699,7 @@ class TriangleTree {
           const TriangleQueryData& tri = triangles_[slot];
           double t, u, v;
           if (ray_triangle_intersection(origin, dir, tri.a, tri.e1, tri.e2, t, u, v) && t <= t_max)
-            hits.push_back({t, order[slot], barycentric(u, v)});
+            hits.push_back({t, order[slot], ray_hit_barycentric(u, v)});
         });
     std::sort(hits.begin(), hits.end(),
               [](const RayHit& x, const RayHit& y) { return x.t < y.t || (x.t == y.t && x.face < y.face); });
@@ -633,12 +721,6 @@ class TriangleTree {
   }
 
  private:
-  // Barycentrics from the Möller–Trumbore (u, v), clamped back into the triangle after the slack.
-  static Eigen::Vector3d barycentric(double u, double v) {
-    Eigen::Vector3d w(std::max(0.0, 1.0 - u - v), std::max(0.0, u), std::max(0.0, v));
-    return w / w.sum();
-  }
-
   detail::Bvh bvh_;
   std::vector<TriangleQueryData> triangles_;  // leaf slot → the face's query data
   double merge_distance_ = 0.0;
