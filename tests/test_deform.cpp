@@ -533,6 +533,36 @@ TEST_CASE("folded_parts finds the slots whose faces or edges cross, raise_pose_w
   CHECK(none.folded == std::vector<char>(5, 0));
 }
 
+TEST_CASE("blend_near takes the fraction t at the crossings, all of `to` from the radius on, and keeps shared vertices") {
+  // Twenty vertices along x; `to` lifts each by 1 in z except vertex 3, which both shapes share.
+  Eigen::MatrixXd from(20, 3), to(20, 3);
+  for (int v = 0; v < 20; ++v) {
+    from.row(v) << v, 0.1 * v, 0;
+    to.row(v) << v, 0.1 * v, v == 3 ? 0.0 : 1.0;
+  }
+  Eigen::MatrixXd near(1, 3);
+  near << 5, 0.5, 1;  // at vertex 5 of `to`
+  const double radius = 4;
+  for (const double t : {0.0, 0.25, 0.5}) {
+    CAPTURE(t);
+    const Eigen::MatrixXd out = blend_near(from, to, near, radius, t);
+    CHECK(out(5, 2) == doctest::Approx(t).epsilon(1e-14));  // at the crossing: the fraction t
+    CHECK(out.row(3) == from.row(3));                         // shared: exactly where both have it
+    for (int v = 0; v < 20; ++v) {
+      CAPTURE(v);
+      CHECK(out.row(v).head<2>() == to.row(v).head<2>());     // x, y agree in both shapes: untouched
+      const double d = (to.row(v) - near.row(0)).norm();
+      if (d >= radius) CHECK(out.row(v) == to.row(v));        // beyond the radius: `to` exactly
+      else if (v != 3) CHECK(out(v, 2) == doctest::Approx(1 - (1 - t) * std::pow(1 - d * d / (radius * radius), 2)));
+    }
+    // Nearer the crossing, farther from `to`.
+    for (int v = 5; v < 9; ++v) CHECK(out(v, 2) <= out(v + 1, 2));
+  }
+  // No points or no radius: `to` as it is.
+  CHECK(blend_near(from, to, Eigen::MatrixXd(0, 3), radius, 0.0) == to);
+  CHECK(blend_near(from, to, near, 0.0, 0.0) == to);
+}
+
 TEST_CASE("arap counts the cells it fits once (hard vertex, hard neighbours) in every energy it reports") {
   // Rings 0–11 and 19–30 of a bar hard, the top ones bent a quarter turn and widened by 20 %: most
   // cells lie wholly inside the hard rings, and the widened ones hold energy of their own.

@@ -75,6 +75,8 @@ struct MeshReport {
   int self_crossings = 0;           // of the deformed mesh (spatial/self_intersection.hpp); the input's is in the collection
   double fold_pose_weight = 0;      // the largest pose weight the fold guard gave its parts (0: none)
   std::vector<std::string> fold_guarded_slots;  // the slots it gave pose weight
+  double c1_blend = 1;              // the fraction of §7.1's shape kept where §7.1 folded it even with pose weight (1: §7.1 in full)
+  std::vector<std::string> c1_blended_slots;    // the slots of those folds, blended toward §5.2 near them
 };
 
 struct BorderReport {
@@ -582,82 +584,96 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
                    joint_refinement(joint, common_loops, bindings, refinement_options, progress));
   // The fold guard: parts §5.2 folded through themselves or each other keep their pose instead.
   const int num_slots = static_cast<int>(collection.slots.size());
+  auto input_crossings = [&](int m) { return m < static_cast<int>(collection.info.size()) ? collection.info[m].self_crossings : 0; };
+  std::vector<double> c1_blend(num_meshes, 1.0);  // per mesh the fraction of §7.1 kept near the folds it blended back
+  std::vector<std::vector<char>> c1_blended(num_meshes, std::vector<char>(num_slots, 0));
   std::vector<double> fold_weight(num_meshes, 0.0);
   std::vector<std::vector<char>> fold_guarded(num_meshes, std::vector<char>(num_slots, 0));
-  // Per mesh the crossings of V beyond its input's (0 when none), and the slots taking part. With
-  // `redo`, only those meshes are counted again; the others moved not and keep what `folds` holds
-  // (counting is a fifth of a FourLeg build when every guard round counts all meshes).
-  auto new_crossings = [&](const std::vector<Eigen::MatrixXd>& V, std::vector<FoldedParts>& folds,
-                           const std::vector<int>* redo = nullptr) {
+  // Per mesh the crossings of V and the slots taking part, for the meshes `redo` (all when null);
+  // a mesh no worse than its input gets no slot (it is left be).
+  auto count_crossings = [&](const std::vector<Eigen::MatrixXd>& V, std::vector<FoldedParts>& parts,
+                             const std::vector<int>* redo = nullptr) {
     std::vector<int> all;
     if (!redo) {
-      folds.assign(num_meshes, {});
+      parts.assign(num_meshes, {});
       for (int m = 0; m < num_meshes; ++m) all.push_back(m);
       redo = &all;
     }
     parallel_for(static_cast<int>(redo->size()), options.threads, [&](int i) {
       const int m = (*redo)[i];
-      folds[m] = folded_parts(V[m], meshes[m].F, face_slot[m], num_slots);
+      parts[m] = folded_parts(V[m], meshes[m].F, face_slot[m], num_slots);
+      if (parts[m].crossings <= input_crossings(m)) parts[m].folded.assign(parts[m].folded.size(), 0);
     });
+  };
+  auto new_crossings = [&](const std::vector<FoldedParts>& parts) {
     int total = 0;
-    for (int m = 0; m < num_meshes; ++m) {
-      const int before = m < static_cast<int>(collection.info.size()) ? collection.info[m].self_crossings : 0;
-      if (folds[m].crossings > before) total += folds[m].crossings - before;
-      else folds[m].folded.assign(folds[m].folded.size(), 0);  // no worse than its input: leave it be
-    }
+    for (int m = 0; m < num_meshes; ++m) total += std::max(parts[m].crossings - input_crossings(m), 0);
     return total;
   };
-  // Raises mesh m's pose weights to `weight` on the slots `folded` and notes it in `weight_given` and `slots_given`.
-  auto guard_mesh = [&](int m, const std::vector<char>& folded, double weight, std::vector<double>& weight_given,
-                        std::vector<std::vector<char>>& slots_given) {
-    if (joint[m].pose_weights.size() == 0)
-      joint[m].pose_weights = Eigen::VectorXd::Constant(meshes[m].V.rows(), refinement_options.arap.pose_weight);
-    raise_pose_weights(meshes[m].F, face_slot[m], folded, weight, joint[m].pose_weights);
-    for (int s = 0; s < num_slots; ++s) slots_given[m][s] |= folded[s];
-    weight_given[m] = weight;
+  auto any_folded = [](const FoldedParts& parts) { return std::find(parts.folded.begin(), parts.folded.end(), 1) != parts.folded.end(); };
+  // A mesh's guard trials: the pose weights it was last solved with (raised round by round on the
+  // slots its last trial folded), the slots raised so far and the weight last given. Each folded
+  // mesh is solved alone, so each keeps its own best trial: its shape, and its pose weights with
+  // it, change only when a trial crosses less than what it has.
+  struct GuardTrial {
+    Eigen::VectorXd pose;
+    std::vector<char> slots;
+    double weight = 0;
   };
-  std::vector<FoldedParts> folds;
+  auto raise_trial = [&](int m, GuardTrial& trial, const std::vector<char>& folded, double weight) {
+    if (trial.pose.size() == 0)
+      trial.pose = joint[m].pose_weights.size() ? joint[m].pose_weights
+                                                : Eigen::VectorXd::Constant(meshes[m].V.rows(), refinement_options.arap.pose_weight);
+    if (trial.slots.empty()) trial.slots = fold_guarded[m];
+    raise_pose_weights(meshes[m].F, face_slot[m], folded, weight, trial.pose);
+    for (int s = 0; s < num_slots; ++s) trial.slots[s] |= folded[s];
+    trial.weight = weight;
+  };
+  auto keep_trial = [&](int m, const GuardTrial& trial) {
+    joint[m].pose_weights = trial.pose;
+    fold_guarded[m] = trial.slots;
+    fold_weight[m] = trial.weight;
+  };
+  std::vector<FoldedParts> folds;  // per mesh, of its kept shape after §5.2 and the guard
   {
     std::vector<std::vector<int>> held(num_meshes);  // per mesh its loop vertices
     for (const LoopBinding& binding : bindings) held[binding.mesh].insert(held[binding.mesh].end(), binding.vertices.begin(), binding.vertices.end());
-    report.fold_guard_crossings.push_back(new_crossings(refined.V, folds));
+    count_crossings(refined.V, folds);
+    report.fold_guard_crossings.push_back(new_crossings(folds));
     ArapOptions guard_arap = refinement_options.arap;
     guard_arap.stopping = ArapStopping{};  // to convergence: §5.2's one step per outer step has no outer loop here
+    std::vector<GuardTrial> trials(num_meshes);
+    std::vector<FoldedParts> last = folds;  // per mesh, what its last trial folded
     double weight = options.fold_pose_weight;
-    for (int round = 1; round <= options.fold_rounds && report.fold_guard_crossings[report.fold_guard_kept] > 0; ++round, weight *= 3) {
+    for (int round = 1; round <= options.fold_rounds && report.fold_guard_crossings.back() > 0; ++round, weight *= 3) {
       ICOMP_TRY(progress.report("refinement", 0.0));
-      std::vector<double> tried = fold_weight;
-      std::vector<std::vector<char>> tried_slots = fold_guarded;
-      std::vector<Eigen::VectorXd> kept_pose(num_meshes);
-      for (int m = 0; m < num_meshes; ++m) kept_pose[m] = joint[m].pose_weights;
       std::vector<int> redo;
       for (int m = 0; m < num_meshes; ++m) {
-        if (std::find(folds[m].folded.begin(), folds[m].folded.end(), 1) == folds[m].folded.end()) continue;
-        guard_mesh(m, folds[m].folded, weight, tried, tried_slots);
+        if (!any_folded(folds[m]) || !any_folded(last[m])) continue;
+        raise_trial(m, trials[m], last[m].folded, weight);
         redo.push_back(m);
       }
+      if (redo.empty()) break;
       std::vector<Eigen::MatrixXd> V = refined.V;
-      std::vector<double> energy = refined.mesh_energy;
+      std::vector<double> energy(num_meshes, 0.0);
       std::vector<Status> status(redo.size());
       parallel_for(static_cast<int>(redo.size()), options.threads, [&](int i) {
         const int m = redo[i];
-        auto again = hold_pose(meshes[m].V, meshes[m].F, held[m], refined.V[m], joint[m].vertex_weights, joint[m].pose_weights, guard_arap);
+        auto again = hold_pose(meshes[m].V, meshes[m].F, held[m], refined.V[m], joint[m].vertex_weights, trials[m].pose, guard_arap);
         if (!again) status[i] = again.error().with_context(stem(collection.meshes[m].name) + ", fold guard");
         else V[m] = std::move(again->V), energy[m] = again->energy;
       });
       for (const Status& st : status) ICOMP_TRY(st);
-      std::vector<FoldedParts> folds_again = folds;
-      report.fold_guard_crossings.push_back(new_crossings(V, folds_again, &redo));
-      if (report.fold_guard_crossings.back() >= report.fold_guard_crossings[report.fold_guard_kept]) {
-        for (int m = 0; m < num_meshes; ++m) joint[m].pose_weights = std::move(kept_pose[m]);  // §7.1 uses the kept ones
-        break;
+      count_crossings(V, last, &redo);
+      for (const int m : redo) {
+        if (last[m].crossings >= folds[m].crossings) continue;
+        refined.V[m] = std::move(V[m]);
+        refined.mesh_energy[m] = energy[m];
+        folds[m] = last[m];
+        keep_trial(m, trials[m]);
       }
-      report.fold_guard_kept = round;
-      refined.V = std::move(V);
-      refined.mesh_energy = std::move(energy);
-      folds = std::move(folds_again);
-      fold_weight = std::move(tried);
-      fold_guarded = std::move(tried_slots);
+      report.fold_guard_crossings.push_back(new_crossings(folds));
+      if (report.fold_guard_crossings.back() < report.fold_guard_crossings[report.fold_guard_kept]) report.fold_guard_kept = round;
     }
     if (report.fold_guard_kept > 0) {
       refined.deformation_energy = 0;
@@ -673,35 +689,68 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     ICOMP_TRY(progress.report("seams", 0.0));
     ICOMP_TRY_ASSIGN(C1Result c1, c1_continuity(joint, bindings, refined, options.c1));
     // The band §7.1 turns with its rims' normals can fold a part too (FourLeg: 388's ear, 390's
-    // head): the same guard, on §7.1, for the meshes it added crossings to.
+    // head; the example's thin ears and tails): the same guard, on §7.1, for the meshes it added
+    // crossings to, and where that does not undo them, those parts take §7.1 only in part.
     std::vector<FoldedParts> c1_parts;
-    int c1_total = 0;
-    if (options.fold_rounds > 0) report.fold_guard_c1_crossings.push_back(c1_total = new_crossings(c1.V, c1_parts));
-    for (int round = 1; round <= options.fold_rounds && c1_total > 0; ++round) {
-      std::vector<Eigen::VectorXd> kept_pose(num_meshes);
-      std::vector<double> tried = fold_weight;
-      std::vector<std::vector<char>> tried_slots = fold_guarded;
-      std::vector<int> redo;
-      for (int m = 0; m < num_meshes; ++m) {
-        kept_pose[m] = joint[m].pose_weights;
-        if (c1_parts[m].crossings <= folds[m].crossings) continue;
-        guard_mesh(m, c1_parts[m].folded, std::max(options.fold_pose_weight, 3 * fold_weight[m]), tried, tried_slots);
-        redo.push_back(m);
+    if (options.fold_rounds > 0) {
+      count_crossings(c1.V, c1_parts);
+      report.fold_guard_c1_crossings.push_back(new_crossings(c1_parts));
+      auto added = [&](int m) { return c1_parts[m].crossings > folds[m].crossings; };
+      std::vector<GuardTrial> trials(num_meshes);
+      std::vector<FoldedParts> last = c1_parts;
+      for (int round = 1; round <= options.fold_rounds; ++round) {
+        std::vector<int> redo;
+        std::vector<Eigen::VectorXd> kept_pose(num_meshes);
+        for (int m = 0; m < num_meshes; ++m) {
+          if (!added(m) || !any_folded(last[m])) continue;
+          raise_trial(m, trials[m], last[m].folded, std::max(options.fold_pose_weight, 3 * std::max(fold_weight[m], trials[m].weight)));
+          kept_pose[m] = std::move(joint[m].pose_weights);
+          joint[m].pose_weights = trials[m].pose;  // what c1_continuity solves with
+          redo.push_back(m);
+        }
+        if (redo.empty()) break;
+        ICOMP_TRY_ASSIGN(C1Result again, c1_continuity(joint, bindings, refined, options.c1, &c1, redo));
+        count_crossings(again.V, last, &redo);
+        for (const int m : redo) {
+          if (last[m].crossings >= c1_parts[m].crossings) {
+            joint[m].pose_weights = std::move(kept_pose[m]);
+            continue;
+          }
+          c1.V[m] = std::move(again.V[m]);
+          c1.max_change[m] = again.max_change[m];
+          c1_parts[m] = last[m];
+          keep_trial(m, trials[m]);
+        }
+        report.fold_guard_c1_crossings.push_back(new_crossings(c1_parts));
       }
-      if (redo.empty()) break;
-      ICOMP_TRY_ASSIGN(C1Result again, c1_continuity(joint, bindings, refined, options.c1, &c1, redo));
-      std::vector<FoldedParts> again_parts = c1_parts;
-      const int total = new_crossings(again.V, again_parts, &redo);
-      report.fold_guard_c1_crossings.push_back(total);
-      if (total >= c1_total) {
-        for (int m = 0; m < num_meshes; ++m) joint[m].pose_weights = std::move(kept_pose[m]);
-        break;
-      }
-      c1 = std::move(again);
-      c1_parts = std::move(again_parts);
-      c1_total = total;
-      fold_weight = std::move(tried);
-      fold_guarded = std::move(tried_slots);
+      // Where that still leaves a fold, the surface near its crossings goes only part of the way
+      // from its §5.2 shape to its §7.1 shape (within §7.1's band width of them), the largest
+      // fraction (1/2, 1/4, 1/8, 0) that crosses no more than §5.2 left; the loops are the same in
+      // both shapes, so the kit stays interchangeable, with the normals there matched less.
+      std::vector<int> blend;
+      for (int m = 0; m < num_meshes; ++m)
+        if (added(m) && any_folded(c1_parts[m])) blend.push_back(m);
+      parallel_for(static_cast<int>(blend.size()), options.threads, [&](int i) {
+        const int m = blend[i];
+        const std::vector<char> slots = c1_parts[m].folded;
+        const std::vector<EdgeFaceCrossing> crossings = edge_face_crossings(c1.V[m], meshes[m].F);
+        Eigen::MatrixXd near(static_cast<Eigen::Index>(crossings.size()), 3);
+        for (size_t c = 0; c < crossings.size(); ++c) near.row(static_cast<Eigen::Index>(c)) = crossings[c].point.transpose();
+        const double radius = options.c1.band_width * bounding_box_diagonal(meshes[m].V);
+        for (const double t : {0.5, 0.25, 0.125, 0.0}) {
+          Eigen::MatrixXd V = blend_near(refined.V[m], c1.V[m], near, radius, t);
+          FoldedParts parts = folded_parts(V, meshes[m].F, face_slot[m], num_slots);
+          if (parts.crossings >= c1_parts[m].crossings) continue;
+          if (parts.crossings <= input_crossings(m)) parts.folded.assign(parts.folded.size(), 0);
+          c1.V[m] = std::move(V);
+          c1_parts[m] = std::move(parts);
+          c1_blend[m] = t;
+          c1_blended[m] = slots;
+          if (c1_parts[m].crossings <= folds[m].crossings) break;
+        }
+      });
+      if (!blend.empty()) report.fold_guard_c1_crossings.push_back(new_crossings(c1_parts));
+      measure_c1(c1, joint, bindings, refined, options.c1.samples);  // meshes mixed from several solves and blends
     }
     final_parts = std::move(c1_parts);  // empty when the guard is off: counted below
     for (int b = 0; b < num_borders; ++b) {
@@ -734,7 +783,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     mr.self_crossings = final_parts.size() == static_cast<size_t>(num_meshes)
                             ? final_parts[m].crossings
                             : static_cast<int>(edge_face_crossings(deformed.V, deformed.F).size());
-    const int before = m < static_cast<int>(collection.info.size()) ? collection.info[m].self_crossings : 0;
+    const int before = input_crossings(m);
     if (mr.self_crossings > before)
       report.warnings.push_back(mr.name + ": the deformed mesh passes through itself (" + std::to_string(mr.self_crossings) +
                                 " edges cross a face, " + std::to_string(before) + " before the deformation): a part folds, "
@@ -742,6 +791,9 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     mr.fold_pose_weight = fold_weight[m];
     for (int s = 0; s < num_slots; ++s)
       if (fold_guarded[m][s]) mr.fold_guarded_slots.push_back(collection.slots[s].name);
+    mr.c1_blend = c1_blend[m];
+    for (int s = 0; s < num_slots; ++s)
+      if (c1_blended[m][s]) mr.c1_blended_slots.push_back(collection.slots[s].name);
     report.meshes.push_back(mr);
     out.distortion.push_back(vertex_distortion(meshes[m].V, deformed.V, deformed.F));
     out.deformed.push_back(std::move(deformed));

@@ -110,8 +110,8 @@ case "$case_name" in
       // part may do so only where the deformation already folded its mesh, never from sealing.
       for (const x of [...r.components, ...r.meshes]) if (!Number.isInteger(x.self_crossings)) throw new Error((x.id || x.name) + ": no self_crossings");
       // The fold guard: plain 5.2 folds the animals at 2,780 edges (legs swung into legs); holding
-      // the pose of the parts that crossed leaves 19; 7.1 adds 2 folds, and the same guard on it
-      // leaves 10 in all (measured).
+      // the pose of the parts that crossed, each mesh keeping its best round, leaves 7; 7.1 folds
+      // more (23), the same guard on it leaves 10 and blending back near those folds 7 (measured).
       const g = r.fold_guard_crossings;
       console.log("fold guard: new crossings per round " + g.join(" -> ") + ", kept round " + r.fold_guard_kept +
         "; after 7.1 " + r.fold_guard_c1_crossings.join(" -> "));
@@ -119,7 +119,7 @@ case "$case_name" in
       if (!(g[r.fold_guard_kept] < 0.05 * g[0])) throw new Error("the fold guard kept " + g[r.fold_guard_kept] + " of " + g[0] + " crossings");
       for (let i = 0; i < g.length; ++i) if (g[i] < g[r.fold_guard_kept]) throw new Error("the fold guard did not keep its best round");
       const total_deformed = r.meshes.reduce((s, m) => s + m.self_crossings, 0);
-      if (!(total_deformed < 100)) throw new Error("the deformed meshes cross themselves at " + total_deformed + " edges (measured 10)");
+      if (!(total_deformed < 100)) throw new Error("the deformed meshes cross themselves at " + total_deformed + " edges (measured 7)");
       // The FourLeg inputs cross themselves nowhere, so the final count is the least the guard on 7.1 reached.
       if (total_deformed !== Math.min(...r.fold_guard_c1_crossings)) throw new Error("the report counts " + total_deformed + " crossings, the guard kept " + Math.min(...r.fold_guard_c1_crossings));
       for (const m of r.meshes) if (m.fold_pose_weight > 0 && m.fold_guarded_slots.length === 0) throw new Error(m.name + ": pose weight but no slot");
@@ -136,6 +136,35 @@ case "$case_name" in
         grep -qE "$line" "$work/admesh.txt" || { echo "admesh -e $f: expected '$line'"; cat "$work/admesh.txt"; exit 1; }
       done
     done ;;
+  fold_example)
+    # The built-in example as the README builds it (6 creatures, no ../shared/data): plain 5.2
+    # folds some creatures through themselves and 7.1 folds thin ears and tails; the fold guard
+    # (pose weight on the parts that crossed, then blending 7.1 back near what still folds) leaves
+    # no deformed mesh crossing itself.
+    rm -rf "$work/example6" "$work/kit6"
+    "$icomp" example "$work/example6"
+    "$icomp" build "$work/example6" --out "$work/kit6"
+    node -e '
+      const r = JSON.parse(require("fs").readFileSync(process.argv[1] + "/report.json"));
+      const g = r.fold_guard_crossings, c = r.fold_guard_c1_crossings;
+      console.log("fold guard: 5.2 " + g.join(" -> ") + ", kept round " + r.fold_guard_kept + "; 7.1 " + c.join(" -> "));
+      if (r.meshes.length !== 6) throw new Error(r.meshes.length + " meshes, expected 6");
+      if (!(g[0] > 0)) throw new Error("plain 5.2 no longer folds the example: the guard is untested here");
+      if (g[r.fold_guard_kept] !== 0) throw new Error("the guard on 5.2 left " + g[r.fold_guard_kept] + " crossings (measured 82 -> 0)");
+      if (!(c[0] > 0)) throw new Error("7.1 no longer folds the example: its guard is untested here");
+      if (c[c.length - 1] !== 0) throw new Error("the guard on 7.1 left " + c[c.length - 1] + " crossings (measured 12 -> 0)");
+      for (const m of r.meshes) if (m.self_crossings !== 0) throw new Error(m.name + " passes through itself at " + m.self_crossings + " edges");
+      for (const m of r.meshes) if (!(m.c1_blend >= 0 && m.c1_blend <= 1) || (m.c1_blend < 1) !== (m.c1_blended_slots.length > 0))
+        throw new Error(m.name + ": c1_blend " + m.c1_blend + " with slots " + m.c1_blended_slots);
+      console.log("7.1 blended back: " + (r.meshes.filter(m => m.c1_blend < 1).map(m => m.name + " " + m.c1_blend + " " + m.c1_blended_slots.join("/")).join(", ") || "none"));
+      for (const b of r.borders) if (!(b.max_loop_mismatch_rel <= 1e-6)) throw new Error(b.name + " mismatch " + b.max_loop_mismatch_rel);
+      for (const b of r.borders) if (!(b.seam_normal_angle_deg_after < b.seam_normal_angle_deg_before)) throw new Error(b.name + ": 7.1 did not lower the seam angle");
+      // A part may still pass through itself only where its border reports the cap crossing it
+      // (issue #7: the ear.right cap, 0.26 mm inside its rim).
+      const capped = new Set(r.borders.filter(b => b.cap_crossings > 0).flatMap(b => b.name.split("|")));
+      for (const x of r.components)
+        if (x.self_crossings > 0 && !capped.has(x.slot)) throw new Error(x.id + " passes through itself at " + x.self_crossings + " edges, no cap crossing reported");
+      console.log("cap crossings: " + (r.borders.filter(b => b.cap_crossings).map(b => b.name + " " + b.cap_crossings).join(", ") || "none"));' "$work/kit6" ;;
   eval_fourleg)
     # The paper's Fig. 25 on the 13 FourLeg animals: §4 lowers the ARAP energy for most meshes.
     data="$src/../shared/data/lpsb/FourLeg"

@@ -169,6 +169,22 @@ inline std::vector<double> seam_angles(const std::vector<JointMesh>& meshes, con
   return seam_angles(meshes, mesh_topologies(meshes), V, common_loops, bindings, motions, samples);
 }
 
+namespace c1_detail {
+
+inline void measure(C1Result& result, const std::vector<JointMesh>& meshes, const std::vector<Topology>& topology,
+                    const std::vector<LoopBinding>& bindings, const JointRefinementResult& refined, int samples) {
+  const std::vector<Eigen::MatrixXd>& loops = refined.common_loops;
+  result.seam_angle_after = seam_angles(meshes, topology, result.V, loops, bindings, refined.motions, samples);
+  result.max_loop_mismatch.assign(loops.size(), 0.0);
+  for (size_t q = 0; q < bindings.size(); ++q) {
+    const int m = bindings[q].mesh, b = bindings[q].border;
+    result.max_loop_mismatch[b] = std::max(result.max_loop_mismatch[b],
+                                           loop_mismatch(bindings[q], loops[b], result.V[m], bounding_box_diagonal(meshes[m].V)));
+  }
+}
+
+}  // namespace c1_detail
+
 // meshes and bindings as given to joint_refinement; refined: its result.
 // `earlier`: a result of this call on the same meshes, bindings and refinement in which only the
 // meshes `again` have since changed (their pose weights); every other mesh takes its band from
@@ -275,14 +291,15 @@ inline Expected<C1Result> c1_continuity(const std::vector<JointMesh>& meshes, co
     result.V[m] = std::move(V);
   }
 
-  result.seam_angle_after = seam_angles(meshes, topology, result.V, loops, bindings, refined.motions, options.samples);
-  result.max_loop_mismatch.assign(loops.size(), 0.0);
-  for (size_t q = 0; q < bindings.size(); ++q) {
-    const int m = bindings[q].mesh, b = bindings[q].border;
-    result.max_loop_mismatch[b] = std::max(result.max_loop_mismatch[b],
-                                           loop_mismatch(bindings[q], loops[b], result.V[m], bounding_box_diagonal(meshes[m].V)));
-  }
+  c1_detail::measure(result, meshes, topology, bindings, refined, options.samples);
   return result;
+}
+
+// result.seam_angle_after and max_loop_mismatch again, for result.V changed after c1_continuity
+// (meshes taken from several runs, or blended back toward the refinement).
+inline void measure_c1(C1Result& result, const std::vector<JointMesh>& meshes, const std::vector<LoopBinding>& bindings,
+                       const JointRefinementResult& refined, int samples) {
+  c1_detail::measure(result, meshes, mesh_topologies(meshes), bindings, refined, samples);
 }
 
 }  // namespace icomp

@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <cmath>
 #include <utility>
 #include <vector>
 
@@ -57,6 +58,23 @@ inline void raise_pose_weights(const Eigen::MatrixXi& F, const Eigen::VectorXi& 
     if (slot < 0 || slot >= static_cast<int>(folded.size()) || !folded[static_cast<size_t>(slot)]) continue;
     for (int k = 0; k < 3; ++k) pose(F(f, k)) = std::max(pose(F(f, k)), weight);
   }
+}
+
+// `to` (#V by 3) taken only part of the way from `from` near the points `near` (#P by 3, where
+// `to` crosses itself): a vertex at distance d from the nearest of them takes the fraction
+// 1 − (1 − t) (1 − (d/radius)²)² of the way from `from` to `to`, t at the points and all of it
+// from `radius` on. A vertex both shapes agree on (a loop vertex both hold) stays exactly there.
+inline Eigen::MatrixXd blend_near(const Eigen::MatrixXd& from, const Eigen::MatrixXd& to, const Eigen::MatrixXd& near,
+                                  double radius, double t) {
+  Eigen::MatrixXd out = to;
+  if (near.rows() == 0 || !(radius > 0)) return out;
+  for (Eigen::Index v = 0; v < out.rows(); ++v) {
+    const double d2 = (near.rowwise() - to.row(v)).rowwise().squaredNorm().minCoeff();
+    if (!(d2 < radius * radius)) continue;
+    const double falloff = std::pow(1 - d2 / (radius * radius), 2);
+    out.row(v) = from.row(v) + (1 - (1 - t) * falloff) * (to.row(v) - from.row(v));
+  }
+  return out;
 }
 
 // Mesh (V rest, F) deformed again from `current` (#V by 3) with the vertices `held` kept where
