@@ -27,8 +27,8 @@ struct EdgeFaceCrossing {
 // caller has it; `region`: when given, only edges whose bounding box meets it are tried (a
 // crossing lies on its edge, so none inside the region is missed).
 // An edge crossing a face lies in a face whose box overlaps that face's, so only the overlapping
-// face pairs are tried, found in one descent of the tree against itself (three times faster on
-// FourLeg's meshes than a segment query per edge, with the same ray test and the same answer).
+// face pairs are tried, found in one descent of the tree against itself (on FourLeg's 383, 34 ms
+// against 83 ms for a segment query per edge, with the same ray test and the same answer).
 inline std::vector<EdgeFaceCrossing> edge_face_crossings(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                                                          const TriangleTree& tree,
                                                          const Eigen::AlignedBox3d* region = nullptr) {
