@@ -589,8 +589,14 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   std::vector<std::vector<char>> c1_blended(num_meshes, std::vector<char>(num_slots, 0));
   std::vector<double> fold_weight(num_meshes, 0.0);
   std::vector<std::vector<char>> fold_guarded(num_meshes, std::vector<char>(num_slots, 0));
-  // Per mesh the crossings of V and the slots taking part, for the meshes `redo` (all when null);
-  // a mesh no worse than its input gets no slot (it is left be).
+  // Mesh m's crossings as Vm has them and the slots taking part; a mesh no worse than its input
+  // gets no slot (it is left be).
+  auto mesh_crossings = [&](int m, const Eigen::MatrixXd& Vm) {
+    FoldedParts parts = folded_parts(Vm, meshes[m].F, face_slot[m], num_slots);
+    if (parts.crossings <= input_crossings(m)) parts.folded.assign(parts.folded.size(), 0);
+    return parts;
+  };
+  // The same per mesh of V, for the meshes `redo` (all when null).
   auto count_crossings = [&](const std::vector<Eigen::MatrixXd>& V, std::vector<FoldedParts>& parts,
                              const std::vector<int>* redo = nullptr) {
     std::vector<int> all;
@@ -601,8 +607,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     }
     parallel_for(static_cast<int>(redo->size()), options.threads, [&](int i) {
       const int m = (*redo)[i];
-      parts[m] = folded_parts(V[m], meshes[m].F, face_slot[m], num_slots);
-      if (parts[m].crossings <= input_crossings(m)) parts[m].folded.assign(parts[m].folded.size(), 0);
+      parts[m] = mesh_crossings(m, V[m]);
     });
   };
   auto new_crossings = [&](const std::vector<FoldedParts>& parts) {
@@ -739,9 +744,8 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
         const double radius = options.c1.band_width * bounding_box_diagonal(meshes[m].V);
         for (const double t : {0.5, 0.25, 0.125, 0.0}) {
           Eigen::MatrixXd V = blend_near(refined.V[m], c1.V[m], near, radius, t);
-          FoldedParts parts = folded_parts(V, meshes[m].F, face_slot[m], num_slots);
+          FoldedParts parts = mesh_crossings(m, V);
           if (parts.crossings >= c1_parts[m].crossings) continue;
-          if (parts.crossings <= input_crossings(m)) parts.folded.assign(parts.folded.size(), 0);
           c1.V[m] = std::move(V);
           c1_parts[m] = std::move(parts);
           c1_blend[m] = t;
