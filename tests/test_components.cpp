@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <map>
+#include <numeric>
 #include <set>
 #include <cstdio>
 #include <fstream>
@@ -597,6 +598,51 @@ TEST_CASE("a component passing through itself before sealing does not bound the 
   auto sealed = seal_border(border_input(kit), *prepared, options);
   REQUIRE_MESSAGE(sealed.has_value(), icomp_test::error_text(sealed));
   CHECK(sealed->folded_components == 1);
+}
+
+TEST_CASE("unfolding moves relax a part near where the cap crosses it, never its loop or anything farther") {
+  // Tube 0's slot-0 part with a spike one ring below its rim (a vertex pushed 3 mm out and up), as a
+  // crease the deformation left; a cap crossing reported at the spike.
+  Kit2 kit = make_kit();
+  const int part = 0;
+  Mesh& m = kit.parts[part].mesh;
+  const std::vector<int>& loop = kit.parts[part].loops[0].loop;
+  const Topology topology = build_topology(m);
+  int spike = -1;
+  for (int k = topology.vv_start[loop[0]]; k < topology.vv_start[loop[0] + 1] && spike < 0; ++k)
+    if (std::find(loop.begin(), loop.end(), topology.vv[k]) == loop.end()) spike = topology.vv[k];
+  REQUIRE(spike >= 0);
+  const Eigen::Vector3d original = m.V.row(spike).transpose();
+  const Eigen::Vector3d out = Eigen::Vector3d(original.x(), original.y(), 0).normalized();
+  m.V.row(spike) = (original + 3 * out + Eigen::Vector3d(0, 0, 1)).transpose();
+  const BorderInput in = border_input(kit);
+  BorderSealing prepared;
+  const Eigen::Vector3d at = m.V.row(spike).transpose();
+  prepared.crossings.push_back({(kit.frames[part].inverse() * at.homogeneous()).head<3>(), 0.1, part});
+  std::vector<std::vector<int>> fixed(in.components.size());
+  fixed[part] = loop;
+  const double radius = 5;
+  const std::vector<VertexMove> moves = unfolding_moves(in, prepared, fixed, radius, 10);
+  REQUIRE(!moves.empty());
+  bool spike_moved = false;
+  for (const VertexMove& mv : moves) {
+    CHECK(mv.component == part);
+    CHECK(std::find(loop.begin(), loop.end(), mv.vertex) == loop.end());
+    CHECK((m.V.row(mv.vertex).transpose() - at).norm() <= radius);
+    CHECK(mv.distance == doctest::Approx((mv.position - m.V.row(mv.vertex).transpose()).norm()));
+    if (mv.vertex == spike) {
+      spike_moved = true;
+      // Smoothing takes the spike most of the way back to where its neighbours put it.
+      CHECK((mv.position - original).norm() < 0.5 * (at - original).norm());
+    }
+  }
+  CHECK(spike_moved);
+  // No crossing, or every vertex near it fixed: nothing moves.
+  CHECK(unfolding_moves(in, BorderSealing{}, fixed, radius, 10).empty());
+  std::vector<std::vector<int>> all_fixed = fixed;
+  all_fixed[part].resize(m.num_vertices());
+  std::iota(all_fixed[part].begin(), all_fixed[part].end(), 0);
+  CHECK(unfolding_moves(in, prepared, all_fixed, radius, 10).empty());
 }
 
 TEST_CASE("press fit: a negative clearance makes the prism wall sink into the socket wall by |clearance|") {

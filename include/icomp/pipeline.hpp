@@ -64,6 +64,10 @@ struct BuildOptions {
   bool fit_connectors = true;         // shrink a connector that does not fit its cap (false: that is an error)
   double connector_shrink = 0.8;      // factor per attempt
   double min_connector_size_mm = 2.0; // below this a border is sealed without a connector (and reported)
+  // Where a part's surface turns in over its cap at the rim, up to unfold_rounds rounds smooth the
+  // part within unfold_radius (of the loop's diameter) of the crossings (unfolding_moves in seal.hpp). 0: off.
+  int unfold_rounds = 3;
+  double unfold_radius = 0.3;
 };
 
 struct MeshReport {
@@ -94,6 +98,8 @@ struct BorderReport {
   int cap_crossings = 0;             // places a component's cap crosses its own surface (0 = none)
   double cap_crossing_from_rim_mm = 0;  // the farthest of them from its rim
   int folded_components = 0;         // components passing through themselves before sealing: they do not bound the cap
+  int unfolded_vertices = 0;         // part vertices moved off the cap where the surface turned in over it at the rim
+  double unfold_max_move_mm = 0;     // the farthest of those moves
   std::vector<std::string> warnings; // e.g. a connector shrunk or dropped to fit a small cap
 };
 
@@ -239,13 +245,85 @@ inline void face_cap_plane_to_vector_area(BorderInput& in) {
   for (BorderComponent& c : in.components) c.frame = c.frame * back;
 }
 
+// Where a part's surface turns in over its cap at the rim (prepared: the border's sealing, with
+// cap crossings), relaxes that crease (unfolding_moves) in the parts (sealed_so_far, through
+// owners: (mesh, component) per in.components entry) and prepares the border again; a round is
+// kept only if the cap then crosses less and no part passes through itself more.
+inline void unfold_over_caps(const BorderInput& in, const std::vector<std::pair<int, int>>& owners,
+                             const std::vector<std::vector<Component>>& parts, std::vector<std::vector<Mesh>>& sealed_so_far,
+                             Expected<BorderSealing>& prepared, const BuildOptions& options, BorderReport& r) {
+  if (!prepared || prepared->cap_crossings == 0 || options.unfold_rounds <= 0) return;
+  std::set<std::pair<int, int>> unfolded;  // (component, vertex) moved
+  std::vector<std::vector<int>> fixed(in.components.size());  // per component: its loops' vertices
+  for (size_t i = 0; i < owners.size(); ++i) {
+    const auto [m, c] = owners[i];
+    for (const ComponentLoop& cl : parts[m][c].loops) fixed[i].insert(fixed[i].end(), cl.loop.begin(), cl.loop.end());
+  }
+  const Eigen::MatrixXd loop2d = in.common_loop.leftCols(2);
+  const double radius = options.unfold_radius * (loop2d.colwise().maxCoeff() - loop2d.colwise().minCoeff()).norm();
+  for (int round = 0; round < options.unfold_rounds && prepared->cap_crossings > 0; ++round) {
+    std::vector<VertexMove> moves;
+    for (const VertexMove& mv : unfolding_moves(in, *prepared, fixed, radius)) {
+      const auto [m, c] = owners[mv.component];
+      if (mv.vertex < parts[m][c].mesh.num_vertices()) moves.push_back(mv);  // earlier borders' caps stay as they are
+    }
+    if (moves.empty()) break;
+    std::vector<int> touched;  // components the moves change
+    std::vector<Eigen::Vector3d> before;
+    for (const VertexMove& mv : moves) {
+      const auto [m, c] = owners[mv.component];
+      before.push_back(sealed_so_far[m][c].V.row(mv.vertex).transpose());
+      if (std::find(touched.begin(), touched.end(), mv.component) == touched.end()) touched.push_back(mv.component);
+    }
+    auto self_crossings = [&](int k) {
+      const Mesh& part = sealed_so_far[owners[k].first][owners[k].second];
+      return edge_face_crossings(part.V, part.F).size();
+    };
+    std::vector<size_t> crossings_before;
+    for (int k : touched) crossings_before.push_back(self_crossings(k));
+    auto place = [&](double t) {  // t of the way from before to the moves' positions
+      for (size_t i = 0; i < moves.size(); ++i) {
+        const auto [m, c] = owners[moves[i].component];
+        sealed_so_far[m][c].V.row(moves[i].vertex) = (before[i] + t * (moves[i].position - before[i])).transpose();
+      }
+    };
+    // The least of the relaxation that helps: a quarter, half, or all of each move.
+    bool kept = false;
+    for (const double t : {0.25, 0.5, 1.0}) {
+      place(t);
+      bool no_new_crossings = true;
+      for (size_t i = 0; i < touched.size() && no_new_crossings; ++i) no_new_crossings = self_crossings(touched[i]) <= crossings_before[i];
+      if (!no_new_crossings) continue;
+      Expected<BorderSealing> again = prepare_border_sealing(in, options.components);
+      if (again && again->cap_crossings < prepared->cap_crossings) {
+        prepared = std::move(again);
+        for (const VertexMove& mv : moves) {
+          unfolded.insert({mv.component, mv.vertex});
+          r.unfold_max_move_mm = std::max(r.unfold_max_move_mm, t * mv.distance);
+        }
+        r.unfolded_vertices = static_cast<int>(unfolded.size());
+        kept = true;
+        break;
+      }
+    }
+    if (!kept) {
+      place(0.0);
+      break;
+    }
+  }
+  if (r.unfolded_vertices > 0)
+    r.warnings.push_back("border '" + in.name + "': the surface of a part turned in over its cap at the rim; " +
+                         std::to_string(r.unfolded_vertices) + " of its vertices were smoothed off the cap (moved at most " +
+                         std::to_string(r.unfold_max_move_mm) + " mm)");
+}
+
 // Seals one border with the largest connector that fits, trying both ways round: the paper's
 // male on slot_b, and the male on slot_a (the socket then goes into slot_b's parts, which is the
 // better side when slot_a's parts are thin, e.g. a leg against a torso). A connector that does not
 // fit is shrunk by connector_shrink down to min_connector_size_mm; below that the border is sealed
 // without one. The report says what was done.
-inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in, const BuildOptions& options,
-                                                          BorderReport& report) {
+inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in, const Expected<BorderSealing>& prepared,
+                                                          const BuildOptions& options, BorderReport& report) {
   struct Attempt {
     Expected<SealedBorder> sealed = make_error(ErrorCode::Cancelled, "not tried");
     double size = 0;
@@ -267,7 +345,6 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
     if (a.sealed) a.size = o.add_connectors ? o.connector.size : 0.0;
     return a;
   };
-  const Expected<BorderSealing> prepared = prepare_border_sealing(in, options.components);
   Attempt best;
   if (prepared) best = search(in, *prepared);
   else best.sealed = prepared.error();
@@ -889,7 +966,9 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       continue;
     }
     face_cap_plane_to_vector_area(in);
-    ICOMP_TRY_ASSIGN(const SealedBorder sealed, seal_with_largest_connector(in, options, report.borders[b]));
+    Expected<BorderSealing> prepared = prepare_border_sealing(in, options.components);
+    unfold_over_caps(in, owners, parts, sealed_so_far, prepared, options, report.borders[b]);
+    ICOMP_TRY_ASSIGN(const SealedBorder sealed, seal_with_largest_connector(in, prepared, options, report.borders[b]));
     for (size_t i = 0; i < owners.size(); ++i) {
       const auto [m, c] = owners[i];
       ICOMP_TRY_ASSIGN(sealed_so_far[m][c], add_patches(sealed_so_far[m][c], {&sealed.patches[i]}));

@@ -159,12 +159,17 @@ case "$case_name" in
       console.log("7.1 blended back: " + (r.meshes.filter(m => m.c1_blend < 1).map(m => m.name + " " + m.c1_blend + " " + m.c1_blended_slots.join("/")).join(", ") || "none"));
       for (const b of r.borders) if (!(b.max_loop_mismatch_rel <= 1e-6)) throw new Error(b.name + " mismatch " + b.max_loop_mismatch_rel);
       for (const b of r.borders) if (!(b.seam_normal_angle_deg_after < b.seam_normal_angle_deg_before)) throw new Error(b.name + ": 7.1 did not lower the seam angle");
-      // A part may still pass through itself only where its border reports the cap crossing it
-      // (issue #7: the ear.right cap, 0.26 mm inside its rim).
-      const capped = new Set(r.borders.filter(b => b.cap_crossings > 0).flatMap(b => b.name.split("|")));
-      for (const x of r.components)
-        if (x.self_crossings > 0 && !capped.has(x.slot)) throw new Error(x.id + " passes through itself at " + x.self_crossings + " edges, no cap crossing reported");
-      console.log("cap crossings: " + (r.borders.filter(b => b.cap_crossings).map(b => b.name + " " + b.cap_crossings).join(", ") || "none"));' "$work/kit6" ;;
+      // creature_03 ear surface turns in over its cap at the rim (the cap crossed it 5 times, 0.26 mm
+      // inside the rim): sealing relaxes that crease, and then no cap crosses any part and no part
+      // passes through itself.
+      const unfolded = r.borders.filter(b => b.unfolded_vertices > 0);
+      console.log("unfolded: " + (unfolded.map(b => b.name + " " + b.unfolded_vertices + " vertices, at most " + b.unfold_max_move_mm.toFixed(3) + " mm").join(", ") || "none"));
+      if (unfolded.length === 0) throw new Error("no border needed unfolding: the unfolding is untested here");
+      for (const b of unfolded) if (!(b.unfold_max_move_mm < 1.5)) throw new Error(b.name + ": unfolding moved a vertex " + b.unfold_max_move_mm + " mm (measured 0.93)");
+      for (const b of r.borders) if (b.cap_crossings !== 0) throw new Error(b.name + ": its cap crosses a part at " + b.cap_crossings + " places");
+      for (const x of r.components) if (x.self_crossings !== 0) throw new Error(x.id + " passes through itself at " + x.self_crossings + " edges");' "$work/kit6"
+    # The relaxed parts too: closed oriented genus-0 solids (manifold-3d).
+    node "$src/tests/node/check_components.mjs" --genus 0 "$work/kit6/components" | tail -1 ;;
   eval_fourleg)
     # The paper's Fig. 25 on the 13 FourLeg animals: §4 lowers the ARAP energy for most meshes.
     data="$src/../shared/data/lpsb/FourLeg"

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <algorithm>
 #include <array>
@@ -133,6 +134,13 @@ inline Status orient_from_seed(Eigen::MatrixXi& F, int seed, const std::string& 
 
 }  // namespace seal_detail
 
+// A place where a component's cap (without connector) crosses that component's own surface.
+struct CapCrossing {
+  Eigen::Vector3d point;  // border frame
+  double from_rim = 0;    // distance from the component's loop
+  int component = -1;     // index into BorderInput::components
+};
+
 // What sealing one border needs whatever its connector: each component's loop in the border frame,
 // its surface as a closest-point tree, its topology, which way its faces run along the loop, and
 // the cap fitted to all of them. Trying connector sizes reuses it (the trees and the cap are most
@@ -146,6 +154,7 @@ struct BorderSealing {
   RbfCap cap;
   int cap_crossings = 0;               // places a component's cap still crosses its own surface (folded ones aside)
   double cap_crossing_from_rim = 0;    // the farthest of them from its rim (model units)
+  std::vector<CapCrossing> crossings;  // those places (cap_crossings of them)
   int refinement_rounds = 0;           // refits (adding points where a cap crossed a surface) behind the cap kept
   std::vector<char> folded;            // per component: its open surface passes through itself, so it did not bound the cap
   int grid_samples = -1;               // samples[0, grid_samples) are the regular grid, later ones added where a cap crossed a surface (-1: all grid)
@@ -190,14 +199,12 @@ inline constexpr double kAddedPointClearance = 0.002;
 
 // Where a component's cap, without connector (its loop triangulated with the shared points
 // `keep` of `prepared.samples`, lifted onto the cap), crosses that component's own surface farther
-// than `rim_tolerance` from its loop, folded components (BorderSealing::folded) aside: the crossing
-// points (border frame) and their distances from the loop. The cap's bounds hold at the samples
-// only; between them, and on the chords from the rim to the first points, a surface that turns in
-// under the cap can still be crossed.
-inline Expected<std::vector<std::pair<Eigen::Vector3d, double>>> cap_self_crossings(const BorderSealing& prepared,
-                                                                                     const std::vector<int>& keep,
-                                                                                     double rim_tolerance, const std::string& who) {
-  std::vector<std::pair<Eigen::Vector3d, double>> crossings;
+// than `rim_tolerance` from its loop, folded components (BorderSealing::folded) aside: those
+// places. The cap's bounds hold at the samples only; between them, and on the chords from the rim
+// to the first points, a surface that turns in under the cap can still be crossed.
+inline Expected<std::vector<CapCrossing>> cap_self_crossings(const BorderSealing& prepared, const std::vector<int>& keep,
+                                                             double rim_tolerance, const std::string& who) {
+  std::vector<CapCrossing> crossings;
   for (size_t k = 0; k < prepared.loops.size(); ++k) {
     if (k < prepared.folded.size() && prepared.folded[k]) continue;
     const Eigen::MatrixXd& loop = prepared.loops[k];
@@ -224,7 +231,7 @@ inline Expected<std::vector<std::pair<Eigen::Vector3d, double>>> cap_self_crossi
           double rim = INFINITY, unused;
           for (int v = 0; v < nb; ++v)
             rim = std::min(rim, (closest_point_on_segment(x, loop.row(v).transpose(), loop.row((v + 1) % nb).transpose(), unused) - x).norm());
-          if (rim > rim_tolerance) crossings.push_back({x, rim});
+          if (rim > rim_tolerance) crossings.push_back({x, rim, static_cast<int>(k)});
         }
       }
   }
@@ -317,27 +324,24 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
   struct Fit {
     Eigen::MatrixXd samples;
     RbfCap cap;
-    int crossings = -1, round = 0;
-    double from_rim = 0;
+    std::vector<CapCrossing> crossings;
+    int round = -1;
   } best;
   for (int round = 0;; ++round) {
     const std::vector<int> keep = shared_cap_points(out.samples, out.loops, kSharedPointClearance * step, Eigen::MatrixXd(), 0,
                                                     out.grid_samples, kAddedPointClearance * step);
     ICOMP_TRY_ASSIGN(const auto crossings, cap_self_crossings(out, keep, rim_tolerance, who));
-    if (best.crossings < 0 || static_cast<int>(crossings.size()) < best.crossings) {
-      best = {out.samples, out.cap, static_cast<int>(crossings.size()), round, 0.0};
-      for (const auto& c : crossings) best.from_rim = std::max(best.from_rim, c.second);
-    }
+    if (best.round < 0 || crossings.size() < best.crossings.size()) best = {out.samples, out.cap, crossings, round};
     // A refit may cross more than the best so far and the next one none (FourLeg with the fold
     // guard, leg.back_left|torso: 1 → 2 → 0), so the rounds go on to the limit, keeping the best.
     if (crossings.empty() || round == options.cap.crossing_rounds) break;
     // The crossings farthest from the rim first, a few per round: many new bounds at once can
     // leave the cap no room, where fewer (then one) still fit.
-    std::vector<std::pair<Eigen::Vector3d, double>> order = crossings;
-    std::stable_sort(order.begin(), order.end(), [](const auto& x, const auto& y) { return x.second > y.second; });
+    std::vector<CapCrossing> order = crossings;
+    std::stable_sort(order.begin(), order.end(), [](const CapCrossing& x, const CapCrossing& y) { return x.from_rim > y.from_rim; });
     std::vector<Eigen::Vector2d> added;
-    for (const auto& crossing : order) {
-      const Eigen::Vector2d x = crossing.first.head<2>();
+    for (const CapCrossing& crossing : order) {
+      const Eigen::Vector2d x = crossing.point.head<2>();
       // One new sample per 0.25 step, none within 0.02 step of an old one: near a rim that turns in
       // under the cap, new crossings lie within 0.1 step of the last points added (FourLeg's ear).
       bool near = false;
@@ -364,10 +368,74 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
   }
   out.samples = std::move(best.samples);
   out.cap = std::move(best.cap);
-  out.cap_crossings = best.crossings;
-  out.cap_crossing_from_rim = best.from_rim;
+  out.cap_crossings = static_cast<int>(best.crossings.size());
+  out.cap_crossing_from_rim = 0;
+  for (const CapCrossing& c : best.crossings) out.cap_crossing_from_rim = std::max(out.cap_crossing_from_rim, c.from_rim);
+  out.crossings = std::move(best.crossings);
   out.refinement_rounds = best.round;
   return out;
+}
+
+// A component vertex moved to a new position (component coordinates).
+struct VertexMove {
+  int component = -1;  // index into BorderInput::components
+  int vertex = -1;
+  Eigen::Vector3d position;
+  double distance = 0;  // how far it moved
+};
+
+// Where a component's own surface still crosses the cap (prepared.crossings), the surface turns in
+// over the cap right at its rim: a crease the deformation left, seen on the built-in example's thin
+// ears, where the faces from a vertex just outside the rim back into the part pass through the
+// cap's first triangles. No height field pinned at the rim can pass that crease; relaxing it can.
+// The component's vertices within `radius` of a crossing (model units), except those in `fixed`
+// (its loops), are smoothed `iterations` times towards the mean of their neighbours (umbrella
+// weights, half a step each time). The loops stay where they are, so every part still mates; the
+// caller keeps the moves only if the cap then crosses less.
+inline std::vector<VertexMove> unfolding_moves(const BorderInput& in, const BorderSealing& prepared,
+                                               const std::vector<std::vector<int>>& fixed, double radius, int iterations = 10) {
+  std::vector<VertexMove> moves;
+  std::vector<std::vector<Eigen::Vector3d>> points(in.components.size());
+  for (const CapCrossing& crossing : prepared.crossings) {
+    const Eigen::Matrix4d& frame = in.components[crossing.component].frame;
+    points[crossing.component].push_back((frame * crossing.point.homogeneous()).head<3>());
+  }
+  for (size_t k = 0; k < in.components.size(); ++k) {
+    if (points[k].empty()) continue;
+    const Mesh& mesh = *in.components[k].mesh;
+    const int nv = mesh.num_vertices();
+    std::vector<char> free(nv, 0);
+    for (int v = 0; v < nv; ++v)
+      for (const Eigen::Vector3d& p : points[k]) free[v] |= (mesh.V.row(v).transpose() - p).norm() <= radius;
+    for (int v : fixed[k])
+      if (v >= 0 && v < nv) free[v] = 0;
+    std::vector<std::vector<int>> neighbours(nv);
+    for (int f = 0; f < mesh.num_faces(); ++f)
+      for (int c = 0; c < 3; ++c) {
+        const int a = mesh.F(f, c), b = mesh.F(f, (c + 1) % 3);
+        if (free[a]) neighbours[a].push_back(b);
+        if (free[b]) neighbours[b].push_back(a);
+      }
+    for (std::vector<int>& n : neighbours) {  // an inner edge was seen from both its faces
+      std::sort(n.begin(), n.end());
+      n.erase(std::unique(n.begin(), n.end()), n.end());
+    }
+    Eigen::MatrixXd V = mesh.V;
+    for (int it = 0; it < iterations; ++it) {
+      const Eigen::MatrixXd previous = V;
+      for (int v = 0; v < nv; ++v) {
+        if (!free[v] || neighbours[v].empty()) continue;
+        Eigen::RowVector3d mean = Eigen::RowVector3d::Zero();
+        for (int u : neighbours[v]) mean += previous.row(u);
+        V.row(v) = 0.5 * previous.row(v) + 0.5 * mean / static_cast<double>(neighbours[v].size());
+      }
+    }
+    for (int v = 0; v < nv; ++v) {
+      const double distance = (V.row(v) - mesh.V.row(v)).norm();
+      if (free[v] && distance > 0) moves.push_back({static_cast<int>(k), v, V.row(v).transpose(), distance});
+    }
+  }
+  return moves;
 }
 
 // Builds the connector and every component's patch for one border, on its prepared sealing (from
@@ -567,6 +635,7 @@ inline BorderSealing with_sides_exchanged(const BorderSealing& prepared) {
   }
   out.samples.col(1) *= -1;
   out.cap = half_turned_about_x(prepared.cap);
+  for (CapCrossing& c : out.crossings) c.point.tail<2>() *= -1;
   return out;
 }
 
