@@ -593,6 +593,7 @@ TEST_CASE("a component passing through itself before sealing does not bound the 
   auto prepared = prepare_border_sealing(border_input(kit), options);
   REQUIRE_MESSAGE(prepared.has_value(), icomp_test::error_text(prepared));
   CHECK(prepared->folded == std::vector<char>{0, 0, 1, 0});
+  for (int k = 0; k < 4; ++k) CHECK(prepared->fold_points[k].empty() == (k != part));  // where it folds, for unfolding_moves
   CHECK(difference(prepared->cap) < 1e-9);  // the cap of the sound parts alone
   CHECK(prepared->cap_crossings == 0);
   auto sealed = seal_border(border_input(kit), *prepared, options);
@@ -637,6 +638,13 @@ TEST_CASE("unfolding moves relax a part near where the cap crosses it, never its
     }
   }
   CHECK(spike_moved);
+  // A fold of the part's own surface near the border (BorderSealing::fold_points) is relaxed alike.
+  BorderSealing folded;
+  folded.fold_points.resize(in.components.size());
+  folded.fold_points[part].push_back(prepared.crossings[0].point);
+  const std::vector<VertexMove> fold_moves = unfolding_moves(in, folded, fixed, radius, 10);
+  REQUIRE(fold_moves.size() == moves.size());
+  for (size_t i = 0; i < moves.size(); ++i) CHECK((fold_moves[i].position - moves[i].position).norm() == 0.0);
   // No crossing, or every vertex near it fixed: nothing moves.
   CHECK(unfolding_moves(in, BorderSealing{}, fixed, radius, 10).empty());
   std::vector<std::vector<int>> all_fixed = fixed;

@@ -64,8 +64,9 @@ struct BuildOptions {
   bool fit_connectors = true;         // shrink a connector that does not fit its cap (false: that is an error)
   double connector_shrink = 0.8;      // factor per attempt
   double min_connector_size_mm = 2.0; // below this a border is sealed without a connector (and reported)
-  // Where a part's surface turns in over its cap at the rim, up to unfold_rounds rounds smooth the
-  // part within unfold_radius (of the loop's diameter) of the crossings (unfolding_moves in seal.hpp). 0: off.
+  // Where a part's surface turns in over its cap at the rim, or passes through itself near a border,
+  // up to unfold_rounds rounds smooth the part within unfold_radius (of the loop's diameter) of the
+  // crossings (unfolding_moves in seal.hpp). 0: off.
   int unfold_rounds = 3;
   double unfold_radius = 0.3;
 };
@@ -98,7 +99,7 @@ struct BorderReport {
   int cap_crossings = 0;             // places a component's cap crosses its own surface (0 = none)
   double cap_crossing_from_rim_mm = 0;  // the farthest of them from its rim
   int folded_components = 0;         // components passing through themselves before sealing: they do not bound the cap
-  int unfolded_vertices = 0;         // part vertices moved off the cap where the surface turned in over it at the rim
+  int unfolded_vertices = 0;         // part vertices smoothed where a part crossed its cap or itself near the rim
   double unfold_max_move_mm = 0;     // the farthest of those moves
   std::vector<std::string> warnings; // e.g. a connector shrunk or dropped to fit a small cap
 };
@@ -245,14 +246,16 @@ inline void face_cap_plane_to_vector_area(BorderInput& in) {
   for (BorderComponent& c : in.components) c.frame = c.frame * back;
 }
 
-// Where a part's surface turns in over its cap at the rim (prepared: the border's sealing, with
-// cap crossings), relaxes that crease (unfolding_moves) in the parts (sealed_so_far, through
-// owners: (mesh, component) per in.components entry) and prepares the border again; a round is
-// kept only if the cap then crosses less and no part passes through itself more.
+// Where a part's surface turns in over its cap at the rim, or passes through itself near the border
+// (prepared: the border's sealing, with cap crossings or folded parts), relaxes that crease
+// (unfolding_moves) in the parts (sealed_so_far, through owners: (mesh, component) per
+// in.components entry) and prepares the border again; a round is kept only if neither the cap's
+// crossings, the folded parts nor any touched part's own crossings grow, and one of them falls.
 inline void unfold_over_caps(const BorderInput& in, const std::vector<std::pair<int, int>>& owners,
                              const std::vector<std::vector<Component>>& parts, std::vector<std::vector<Mesh>>& sealed_so_far,
                              Expected<BorderSealing>& prepared, const BuildOptions& options, BorderReport& r) {
-  if (!prepared || prepared->cap_crossings == 0 || options.unfold_rounds <= 0) return;
+  auto folded = [](const BorderSealing& s) { return std::count(s.folded.begin(), s.folded.end(), 1); };
+  if (!prepared || (prepared->cap_crossings == 0 && folded(*prepared) == 0) || options.unfold_rounds <= 0) return;
   std::set<std::pair<int, int>> unfolded;  // (component, vertex) moved
   std::vector<std::vector<int>> fixed(in.components.size());  // per component: its loops' vertices
   for (size_t i = 0; i < owners.size(); ++i) {
@@ -261,7 +264,7 @@ inline void unfold_over_caps(const BorderInput& in, const std::vector<std::pair<
   }
   const Eigen::MatrixXd loop2d = in.common_loop.leftCols(2);
   const double radius = options.unfold_radius * (loop2d.colwise().maxCoeff() - loop2d.colwise().minCoeff()).norm();
-  for (int round = 0; round < options.unfold_rounds && prepared->cap_crossings > 0; ++round) {
+  for (int round = 0; round < options.unfold_rounds && (prepared->cap_crossings > 0 || folded(*prepared) > 0); ++round) {
     std::vector<VertexMove> moves;
     for (const VertexMove& mv : unfolding_moves(in, *prepared, fixed, radius)) {
       const auto [m, c] = owners[mv.component];
@@ -291,11 +294,16 @@ inline void unfold_over_caps(const BorderInput& in, const std::vector<std::pair<
     bool kept = false;
     for (const double t : {0.25, 0.5, 1.0}) {
       place(t);
-      bool no_new_crossings = true;
-      for (size_t i = 0; i < touched.size() && no_new_crossings; ++i) no_new_crossings = self_crossings(touched[i]) <= crossings_before[i];
+      bool no_new_crossings = true, fewer_crossings = false;
+      for (size_t i = 0; i < touched.size() && no_new_crossings; ++i) {
+        const size_t now = self_crossings(touched[i]);
+        no_new_crossings = now <= crossings_before[i];
+        fewer_crossings |= now < crossings_before[i];
+      }
       if (!no_new_crossings) continue;
       Expected<BorderSealing> again = prepare_border_sealing(in, options.components);
-      if (again && again->cap_crossings < prepared->cap_crossings) {
+      if (again && again->cap_crossings <= prepared->cap_crossings && folded(*again) <= folded(*prepared) &&
+          (again->cap_crossings < prepared->cap_crossings || folded(*again) < folded(*prepared) || fewer_crossings)) {
         prepared = std::move(again);
         for (const VertexMove& mv : moves) {
           unfolded.insert({mv.component, mv.vertex});
@@ -312,7 +320,7 @@ inline void unfold_over_caps(const BorderInput& in, const std::vector<std::pair<
     }
   }
   if (r.unfolded_vertices > 0)
-    r.warnings.push_back("border '" + in.name + "': the surface of a part turned in over its cap at the rim; " +
+    r.warnings.push_back("border '" + in.name + "': a part's surface crossed its cap or itself near the rim; " +
                          std::to_string(r.unfolded_vertices) + " of its vertices were smoothed off the cap (moved at most " +
                          std::to_string(r.unfold_max_move_mm) + " mm)");
 }

@@ -157,6 +157,7 @@ struct BorderSealing {
   std::vector<CapCrossing> crossings;  // those places (cap_crossings of them)
   int refinement_rounds = 0;           // refits (adding points where a cap crossed a surface) behind the cap kept
   std::vector<char> folded;            // per component: its open surface passes through itself, so it did not bound the cap
+  std::vector<std::vector<Eigen::Vector3d>> fold_points;  // per folded component: where it passes through itself near the border (border frame)
   int grid_samples = -1;               // samples[0, grid_samples) are the regular grid, later ones added where a cap crossed a surface (-1: all grid)
 };
 
@@ -264,6 +265,7 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
                                       Eigen::Vector3d(hi.x() + 0.25 * d, hi.y() + 0.25 * d, 0.5 * d));
   }
   out.folded.assign(K, 0);
+  out.fold_points.resize(K);
   for (size_t k = 0; k < K; ++k) {
     const BorderComponent& bc = in.components[k];
     const std::string cwho = who + ", component " + std::to_string(k) +
@@ -280,7 +282,10 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
     out.trees[k] = TriangleTree(Vc, bc.mesh->F);
     out.topology.push_back(build_topology(*bc.mesh));
     for (const EdgeFaceCrossing& x : edge_face_crossings(Vc, bc.mesh->F, out.trees[k], &near_border))
-      out.folded[k] |= near_border.contains(x.point);
+      if (near_border.contains(x.point)) {
+        out.folded[k] = 1;
+        out.fold_points[k].push_back(x.point);
+      }
     Eigen::MatrixXd& loop = out.loops[k];
     loop.resize(static_cast<Eigen::Index>(bc.loop.size()), 3);
     for (size_t i = 0; i < bc.loop.size(); ++i) loop.row(i) = Vc.row(bc.loop[i]);
@@ -388,7 +393,9 @@ struct VertexMove {
 // over the cap right at its rim: a crease the deformation left, seen on the built-in example's thin
 // ears, where the faces from a vertex just outside the rim back into the part pass through the
 // cap's first triangles. No height field pinned at the rim can pass that crease; relaxing it can.
-// The component's vertices within `radius` of a crossing (model units), except those in `fixed`
+// The same relaxes a part the deformation left passing through itself near the border (its
+// prepared.fold_points; such a part does not bound the cap until it stops folding: Human 6's hip).
+// The component's vertices within `radius` of a crossing or fold point (model units), except those in `fixed`
 // (its loops), are smoothed `iterations` times towards the mean of their neighbours (umbrella
 // weights, half a step each time). The loops stay where they are, so every part still mates; the
 // caller keeps the moves only if the cap then crosses less.
@@ -400,6 +407,8 @@ inline std::vector<VertexMove> unfolding_moves(const BorderInput& in, const Bord
     const Eigen::Matrix4d& frame = in.components[crossing.component].frame;
     points[crossing.component].push_back((frame * crossing.point.homogeneous()).head<3>());
   }
+  for (size_t k = 0; k < prepared.fold_points.size() && k < in.components.size(); ++k)
+    for (const Eigen::Vector3d& p : prepared.fold_points[k]) points[k].push_back((in.components[k].frame * p.homogeneous()).head<3>());
   for (size_t k = 0; k < in.components.size(); ++k) {
     if (points[k].empty()) continue;
     const Mesh& mesh = *in.components[k].mesh;
@@ -636,6 +645,8 @@ inline BorderSealing with_sides_exchanged(const BorderSealing& prepared) {
   out.samples.col(1) *= -1;
   out.cap = half_turned_about_x(prepared.cap);
   for (CapCrossing& c : out.crossings) c.point.tail<2>() *= -1;
+  for (auto& points : out.fold_points)
+    for (Eigen::Vector3d& p : points) p.tail<2>() *= -1;
   return out;
 }
 
