@@ -1,6 +1,11 @@
-# One doctest executable per tests/test_<area>.cpp (a stage folder each), sharing one main and
-# one compiled tinygltf.
-# Natively ctest runs them directly; with Emscripten through node (CMAKE_CROSSCOMPILING_EMULATOR).
+# The doctest suites, tests/test_<area>.cpp (a stage folder each), make one executable, icomp_tests,
+# compiled as the three translation units suites_*.cpp include them in, plus one main and one
+# compiled tinygltf. The core is header-only: each translation unit compiles every core function it
+# uses, so with a translation unit per suite the suites from the common loops on compiled most of the
+# pipeline five times over. A cold native build (GCC, the suites and the CLI): 11.2 min of compile
+# time, 6.1 min on 2 cores, a unit per file; 6.5 and 4.3 with these units and the CLI's as one.
+# ctest runs each suite as its own test (doctest's --source-file filter), natively directly and
+# with Emscripten through node (CMAKE_CROSSCOMPILING_EMULATOR).
 add_library(icomp_test_main OBJECT main.cpp gltf_implementation.cpp)
 target_link_libraries(icomp_test_main PUBLIC icomp::icomp doctest::doctest icomp_build_flags)
 target_compile_definitions(icomp_test_main PRIVATE DOCTEST_CONFIG_COLORS_NONE)
@@ -9,42 +14,50 @@ get_filename_component(ICOMP_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/da
 set(ICOMP_TEST_OUTPUT_DIR "${CMAKE_BINARY_DIR}/test-output")
 file(MAKE_DIRECTORY "${ICOMP_TEST_OUTPUT_DIR}")
 
+# The heaviest translation unit first, so a parallel build does not end on it alone.
+set(ICOMP_TEST_UNITS suites_loops_to_kit.cpp suites_collection_to_contours.cpp suites_foundation.cpp)
+set(_included "")
+foreach(unit IN LISTS ICOMP_TEST_UNITS)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${unit}")
+  file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/${unit}" _lines REGEX "^#include \"test_[a-z_]+\\.cpp\"")
+  foreach(line IN LISTS _lines)
+    string(REGEX REPLACE "^#include \"test_([a-z_]+)\\.cpp\".*" "\\1" area "${line}")
+    list(APPEND _included ${area})
+  endforeach()
+endforeach()
 file(GLOB ICOMP_TEST_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp")
-# The pipeline suite compiles longest (about a quarter of the suites' time): defined first, it is
-# built first, so a parallel build does not end on it alone.
-list(SORT ICOMP_TEST_SOURCES)
-list(FIND ICOMP_TEST_SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/test_pipeline.cpp" _pipeline)
-if(_pipeline GREATER 0)
-  list(REMOVE_AT ICOMP_TEST_SOURCES ${_pipeline})
-  list(PREPEND ICOMP_TEST_SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/test_pipeline.cpp")
+foreach(src IN LISTS ICOMP_TEST_SOURCES)
+  get_filename_component(area "${src}" NAME_WE)
+  string(REGEX REPLACE "^test_" "" area "${area}")
+  if(NOT area IN_LIST _included)
+    message(FATAL_ERROR "tests/test_${area}.cpp is in none of ${ICOMP_TEST_UNITS}: include it in one")
+  endif()
+endforeach()
+
+add_executable(icomp_tests ${ICOMP_TEST_UNITS} $<TARGET_OBJECTS:icomp_test_main>)
+target_link_libraries(icomp_tests PRIVATE icomp::icomp doctest::doctest icomp_build_flags)
+target_compile_definitions(icomp_tests PRIVATE
+  ICOMP_SHARED_DATA_DIR="${ICOMP_SHARED_DATA_DIR}"
+  ICOMP_TEST_OUTPUT_DIR="${ICOMP_TEST_OUTPUT_DIR}"
+  ICOMP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  DOCTEST_CONFIG_COLORS_NONE)
+if(EMSCRIPTEN)
+  # .cjs: the repository's package.json says "type": "module", under which node would refuse
+  # emscripten's CommonJS loader (__dirname is not defined).
+  set_target_properties(icomp_tests PROPERTIES SUFFIX ".cjs")
+  # -O1 at link (after the build type's -O3, so it wins) skips binaryen's whole-module passes:
+  # the pipeline suite linked in 1.5 s instead of 16 s and ran as fast (10.9 s either way);
+  # the code is already optimized per object at -O3.
+  target_link_options(icomp_tests PRIVATE -sALLOW_MEMORY_GROWTH=1 -sENVIRONMENT=node
+    -sWASM_ASYNC_COMPILATION=0 -sNODERAWFS=1 -sEXIT_RUNTIME=1 -sTOTAL_STACK=8MB -O1)
 endif()
 # Relative run times (measured): ctest -j starts the costliest first.
 set(ICOMP_TEST_COST_pipeline 100)
 set(ICOMP_TEST_COST_collection 50)
 set(ICOMP_TEST_COST_contour 25)
 set(ICOMP_TEST_COST_deform 25)
-foreach(src IN LISTS ICOMP_TEST_SOURCES)
-  get_filename_component(area "${src}" NAME_WE)
-  string(REGEX REPLACE "^test_" "" area "${area}")
-  set(target icomp_test_${area})
-  add_executable(${target} ${src} $<TARGET_OBJECTS:icomp_test_main>)
-  target_link_libraries(${target} PRIVATE icomp::icomp doctest::doctest icomp_build_flags)
-  target_compile_definitions(${target} PRIVATE
-    ICOMP_SHARED_DATA_DIR="${ICOMP_SHARED_DATA_DIR}"
-    ICOMP_TEST_OUTPUT_DIR="${ICOMP_TEST_OUTPUT_DIR}"
-    ICOMP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    DOCTEST_CONFIG_COLORS_NONE)
-  if(EMSCRIPTEN)
-    # .cjs: the repository's package.json says "type": "module", under which node would refuse
-    # emscripten's CommonJS loader (__dirname is not defined).
-    set_target_properties(${target} PROPERTIES SUFFIX ".cjs")
-    # -O1 at link (after the build type's -O3, so it wins) skips binaryen's whole-module passes:
-    # the pipeline suite links in 1.5 s instead of 16 s and runs as fast (10.9 s either way);
-    # the code is already optimized per object at -O3.
-    target_link_options(${target} PRIVATE -sALLOW_MEMORY_GROWTH=1 -sENVIRONMENT=node
-      -sWASM_ASYNC_COMPILATION=0 -sNODERAWFS=1 -sEXIT_RUNTIME=1 -sTOTAL_STACK=8MB -O1)
-  endif()
-  add_test(NAME ${area} COMMAND ${target})
+foreach(area IN LISTS _included)
+  add_test(NAME ${area} COMMAND icomp_tests "--source-file=*test_${area}.cpp")
   set_tests_properties(${area} PROPERTIES TIMEOUT 900)
   if(DEFINED ICOMP_TEST_COST_${area})
     set_tests_properties(${area} PROPERTIES COST ${ICOMP_TEST_COST_${area}})

@@ -8,6 +8,8 @@
 #include "icomp/assembly/assemble.hpp"
 #include "icomp/assembly/kit.hpp"
 
+// A namespace per suite: the suites compile together (tests/CMakeLists.txt), and each has its own helpers.
+namespace icomp_tests_assembly {
 using namespace icomp;
 
 namespace {
@@ -162,3 +164,5 @@ TEST_CASE("picks naming unknown slots or meshes are clear errors; random picks a
   for (std::uint64_t s = 0; s < 64; ++s) heads.insert(random_pick(kit, s).at("head"));
   CHECK(heads.size() == 2);  // both choices occur
 }
+
+}  // namespace icomp_tests_assembly

@@ -20,6 +20,8 @@
 #include "icomp/spatial/self_intersection.hpp"
 #include "test_support.hpp"
 
+// A namespace per suite: the suites compile together (tests/CMakeLists.txt), and each has its own helpers.
+namespace icomp_tests_collection {
 using namespace icomp;
 using icomp_test::have_shared_data;
 using icomp_test::output_dir;
@@ -821,3 +823,5 @@ TEST_CASE("vertex weights from a manifest survive load_collection: a weight file
     CHECK(mentions(bad, Severity::Error, {"bad_weights.txt:2", "weight of vertex 3 of mesh a.off", "'x'"}));
   }
 }
+
+}  // namespace icomp_tests_collection

@@ -25,6 +25,8 @@
 #include "icomp/spatial/self_intersection.hpp"
 #include "test_support.hpp"
 
+// A namespace per suite: the suites compile together (tests/CMakeLists.txt), and each has its own helpers.
+namespace icomp_tests_components {
 using namespace icomp;
 
 namespace {
@@ -803,3 +805,5 @@ TEST_CASE("3mf container: stored zip entries with correct CRC-32 and a millimetr
   bad.F(0, 1) = bad.F(0, 0);
   CHECK_FALSE(threemf_bytes(bad).has_value());
 }
+
+}  // namespace icomp_tests_components

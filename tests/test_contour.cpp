@@ -21,6 +21,8 @@
 #include "icomp/io/off.hpp"
 #include "test_support.hpp"
 
+// A namespace per suite: the suites compile together (tests/CMakeLists.txt), and each has its own helpers.
+namespace icomp_tests_contour {
 using namespace icomp;
 
 namespace {
@@ -763,3 +765,5 @@ TEST_CASE("on FourLeg, E_dis of the head|torso and tail|torso borders drops and 
     CHECK(cut == static_cast<int>(in.size()));
   }
 }
+
+}  // namespace icomp_tests_contour

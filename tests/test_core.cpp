@@ -12,6 +12,8 @@
 #include "icomp/core/rotation_between.hpp"
 #include "icomp/core/topology.hpp"
 
+// A namespace per suite: the suites compile together (tests/CMakeLists.txt), and each has its own helpers.
+namespace icomp_tests_core {
 using namespace icomp;
 
 namespace {
@@ -238,3 +240,5 @@ TEST_CASE("SymmetricCyclicTridiagonal::solve matches a dense solve of the same c
   indefinite.off.setConstant(0.1);
   CHECK_FALSE(indefinite.solve(Eigen::VectorXd::Ones(5)).allFinite());
 }
+
+}  // namespace icomp_tests_core

@@ -18,6 +18,8 @@
 #include "icomp/deform/rotation_fit.hpp"
 #include "icomp/deform/vertex_distortion.hpp"
 
+// A namespace per suite: the suites compile together (tests/CMakeLists.txt), and each has its own helpers.
+namespace icomp_tests_deform {
 using namespace icomp;
 
 namespace {
@@ -1015,3 +1017,5 @@ TEST_CASE("c1 continuity lowers the normal angle across every seam and keeps the
     for (int v : binding.vertices)
       CHECK((c1->V[binding.mesh].row(v) - refined->V[binding.mesh].row(v)).norm() == 0.0);
 }
+
+}  // namespace icomp_tests_deform

@@ -16,6 +16,8 @@
 #include "icomp/io/mesh_io.hpp"
 #include "test_support.hpp"
 
+// A namespace per suite: the suites compile together (tests/CMakeLists.txt), and each has its own helpers.
+namespace icomp_tests_io {
 using namespace icomp;
 using icomp_test::error_text;
 
@@ -611,3 +613,5 @@ TEST_CASE("a .gltf file may reference a .bin beside it, but bytes in memory neve
   CHECK(contains(error_text(from_bytes), path + ": "));
   CHECK(contains(error_text(from_bytes), "io_ext.bin"));
 }
+
+}  // namespace icomp_tests_io

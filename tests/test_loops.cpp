@@ -14,6 +14,8 @@
 #include "icomp/loops/loop_refinement.hpp"
 #include "test_support.hpp"
 
+// A namespace per suite: the suites compile together (tests/CMakeLists.txt), and each has its own helpers.
+namespace icomp_tests_loops {
 using namespace icomp;
 
 namespace {
@@ -545,3 +547,5 @@ TEST_CASE("loop refinement leaves a binding that does not go once around the com
   CHECK(*added == 0);
   CHECK(binding.vertices == loop);
 }
+
+}  // namespace icomp_tests_loops

@@ -20,6 +20,8 @@
 #include "icomp/optim/kkt_factorization.hpp"
 #include "icomp/optim/quasi_newton.hpp"
 
+// A namespace per suite: the suites compile together (tests/CMakeLists.txt), and each has its own helpers.
+namespace icomp_tests_optim {
 using namespace icomp;
 
 namespace {
@@ -531,3 +533,5 @@ TEST_CASE("limited-memory BFGS solves a 2,025-variable sparse problem to the exa
   CHECK(std::abs(exact->lambda[0]) > 1e-2);
   CHECK(quasi->lambda[0] == doctest::Approx(exact->lambda[0]).epsilon(1e-4));
 }
+
+}  // namespace icomp_tests_optim

@@ -20,6 +20,8 @@
 #include "icomp/spatial/self_intersection.hpp"
 #include "test_support.hpp"
 
+// A namespace per suite: the suites compile together (tests/CMakeLists.txt), and each has its own helpers.
+namespace icomp_tests_pipeline {
 using namespace icomp;
 
 namespace {
@@ -330,3 +332,5 @@ TEST_CASE("a manifest region rule giving one mesh's tail the weight 20 (§7.3) k
   CHECK(weighted[painted] < 0.5 * plain[painted]);  // measured 0.0052 against 0.0298
   CHECK(others_weighted > others_plain);
 }
+
+}  // namespace icomp_tests_pipeline

@@ -12,6 +12,8 @@
 #include "icomp/spatial/geodesic.hpp"
 #include "icomp/spatial/self_intersection.hpp"
 
+// A namespace per suite: the suites compile together (tests/CMakeLists.txt), and each has its own helpers.
+namespace icomp_tests_spatial {
 using namespace icomp;
 using Eigen::Vector3d;
 
@@ -892,3 +894,5 @@ TEST_CASE("geodesic edge points at vertices match vertex sources; invalid source
   REQUIRE(!broken);
   CHECK(broken.error().message.find("face 3") != std::string::npos);
 }
+
+}  // namespace icomp_tests_spatial
