@@ -620,6 +620,7 @@ TEST_CASE("unfolding moves relax a part near where the cap crosses it, never its
   m.V.row(spike) = (original + 3 * out + Eigen::Vector3d(0, 0, 1)).transpose();
   const BorderInput in = border_input(kit);
   BorderSealing prepared;
+  for (const BorderComponent& component : in.components) prepared.topology.push_back(build_topology(*component.mesh));
   const Eigen::Vector3d at = m.V.row(spike).transpose();
   prepared.crossings.push_back({(kit.frames[part].inverse() * at.homogeneous()).head<3>(), 0.1, part});
   std::vector<std::vector<int>> fixed(in.components.size());
@@ -642,13 +643,16 @@ TEST_CASE("unfolding moves relax a part near where the cap crosses it, never its
   CHECK(spike_moved);
   // A fold of the part's own surface near the border (BorderSealing::fold_points) is relaxed alike.
   BorderSealing folded;
+  folded.topology = prepared.topology;
   folded.fold_points.resize(in.components.size());
   folded.fold_points[part].push_back(prepared.crossings[0].point);
   const std::vector<VertexMove> fold_moves = unfolding_moves(in, folded, fixed, radius, 10);
   REQUIRE(fold_moves.size() == moves.size());
   for (size_t i = 0; i < moves.size(); ++i) CHECK((fold_moves[i].position - moves[i].position).norm() == 0.0);
   // No crossing, or every vertex near it fixed: nothing moves.
-  CHECK(unfolding_moves(in, BorderSealing{}, fixed, radius, 10).empty());
+  BorderSealing none;
+  none.topology = prepared.topology;
+  CHECK(unfolding_moves(in, none, fixed, radius, 10).empty());
   std::vector<std::vector<int>> all_fixed = fixed;
   all_fixed[part].resize(m.num_vertices());
   std::iota(all_fixed[part].begin(), all_fixed[part].end(), 0);

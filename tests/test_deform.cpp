@@ -565,6 +565,52 @@ TEST_CASE("blend_near takes the fraction t at the crossings, all of `to` from th
   CHECK(blend_near(from, to, near, 0.0, 0.0) == to);
 }
 
+TEST_CASE("relax_part_folds smooths a vertex pushed through its own part back out, never a held vertex, and leaves other folds be") {
+  // A closed tube (radius 1, 9 rings of 24); one vertex of ring 4 pushed 2.3 across it, so its
+  // faces pass through the opposite wall: a fold within one part (one slot), the deformation's.
+  const int rings = 9, segments = 24;
+  const Mesh rest = tube(rings, segments, 8.0, 1.0);
+  const int pushed = 4 * segments;  // at (1, 0, 4)
+  Eigen::MatrixXd V = rest.V;
+  V(pushed, 0) -= 2.3;
+  const Eigen::VectorXi one_slot = Eigen::VectorXi::Zero(rest.num_faces());
+  const size_t crossings = edge_face_crossings(V, rest.F).size();
+  REQUIRE(crossings > 0);
+  const std::vector<int> held = ring_vertices(0, segments);  // as a loop would be
+  const double radius = 0.5;
+  const FoldRelaxation r = relax_part_folds(rest.V, V, rest.F, one_slot, held, radius, 3);
+  CHECK(r.crossings_before == static_cast<int>(crossings));
+  CHECK(r.crossings_after == 0);
+  CHECK(edge_face_crossings(r.V, rest.F).empty());
+  CHECK(r.vertices > 0);
+  CHECK(r.max_move == doctest::Approx((r.V - V).rowwise().norm().maxCoeff()));
+  CHECK(r.V.row(pushed).x() > V(pushed, 0) + 0.5);  // back out of the opposite wall
+  for (int v : held) CHECK(r.V.row(v) == V.row(v));
+  // Only vertices near the crossings (within the radius, at most doubled twice) move.
+  std::vector<EdgeFaceCrossing> found = edge_face_crossings(V, rest.F);
+  for (int v = 0; v < rest.num_vertices(); ++v) {
+    double nearest = std::numeric_limits<double>::infinity();
+    for (const EdgeFaceCrossing& c : found) nearest = std::min(nearest, (V.row(v).transpose() - c.point).norm());
+    if (nearest > 4 * radius) CHECK(r.V.row(v) == V.row(v));
+  }
+  // Nothing to do: the rest shape crosses there already (the user's own), the pushed vertex's
+  // faces are another part (two components once cut), or the one vertex that would fix it is held.
+  CHECK(relax_part_folds(V, V, rest.F, one_slot, held, radius, 3).vertices == 0);
+  Eigen::VectorXi two_slots = one_slot;
+  for (int f = 0; f < rest.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k)
+      if (rest.F(f, k) == pushed) two_slots(f) = 1;
+  const FoldRelaxation other_part = relax_part_folds(rest.V, V, rest.F, two_slots, held, radius, 3);
+  CHECK(other_part.crossings_before == 0);
+  CHECK(other_part.V == V);
+  std::vector<int> also_pushed = held;
+  also_pushed.push_back(pushed);
+  const FoldRelaxation stuck = relax_part_folds(rest.V, V, rest.F, one_slot, also_pushed, radius, 3);
+  CHECK(stuck.V.row(pushed) == V.row(pushed));
+  CHECK(stuck.crossings_after <= stuck.crossings_before);
+  CHECK((stuck.vertices == 0) == (stuck.crossings_after == stuck.crossings_before));
+}
+
 TEST_CASE("arap counts the cells it fits once (hard vertex, hard neighbours) in every energy it reports") {
   // Rings 0–11 and 19–30 of a bar hard, the top ones bent a quarter turn and widened by 20 %: most
   // cells lie wholly inside the hard rings, and the widened ones hold energy of their own.

@@ -69,6 +69,11 @@ struct BuildOptions {
   // crossings (unfolding_moves in seal.hpp). 0: off.
   int unfold_rounds = 3;
   double unfold_radius = 0.3;
+  // Where a deformed mesh still passes through itself within one part after the fold guard, up to
+  // relax_rounds rounds smooth it within relax_radius (of its diagonal, doubled after a round that
+  // did not help) of those crossings (relax_part_folds in deform/fold_guard.hpp). 0: off.
+  int relax_rounds = 3;
+  double relax_radius = 0.01;
 };
 
 struct MeshReport {
@@ -82,6 +87,8 @@ struct MeshReport {
   std::vector<std::string> fold_guarded_slots;  // the slots it gave pose weight
   double c1_blend = 1;              // the fraction of §7.1's shape kept where §7.1 folded it even with pose weight (1: §7.1 in full)
   std::vector<std::string> c1_blended_slots;    // the slots of those folds, blended toward §5.2 near them
+  int relaxed_vertices = 0;         // vertices smoothed where the mesh still passed through itself within a part
+  double relax_max_move_rel = 0;    // the farthest of those moves / bbox diagonal
 };
 
 struct BorderReport {
@@ -725,9 +732,9 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     fold_weight[m] = trial.weight;
   };
   std::vector<FoldedParts> folds;  // per mesh, of its kept shape after §5.2 and the guard
+  std::vector<std::vector<int>> held(num_meshes);  // per mesh its loop vertices
+  for (const LoopBinding& binding : bindings) held[binding.mesh].insert(held[binding.mesh].end(), binding.vertices.begin(), binding.vertices.end());
   {
-    std::vector<std::vector<int>> held(num_meshes);  // per mesh its loop vertices
-    for (const LoopBinding& binding : bindings) held[binding.mesh].insert(held[binding.mesh].end(), binding.vertices.begin(), binding.vertices.end());
     count_crossings(refined.V, folds);
     report.fold_guard_crossings.push_back(new_crossings(folds));
     ArapOptions guard_arap = refinement_options.arap;
@@ -775,6 +782,29 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   // §7.1: turn the surface near every seam to the meshes' mean normal there.
   stage_start = clock::now();
   std::vector<FoldedParts> final_parts = folds;  // per mesh its crossings as deformed at the end, when the guard counted them
+  // What the guard leaves passing through itself within a part is relaxed near those crossings,
+  // loops held (relax_part_folds). parts: the meshes' crossings in V, when counted (updated); true
+  // when a mesh changed.
+  std::vector<int> relaxed_vertices(num_meshes, 0);
+  std::vector<double> relax_max_move(num_meshes, 0.0);  // relative to the mesh's diagonal
+  auto relax_folds = [&](std::vector<Eigen::MatrixXd>& V, std::vector<FoldedParts>& parts) {
+    const bool counted = parts.size() == static_cast<size_t>(num_meshes);
+    std::vector<char> changed(num_meshes, 0);
+    if (options.relax_rounds <= 0) return false;
+    parallel_for(num_meshes, options.threads, [&](int m) {
+      if (counted && parts[m].crossings == 0) return;
+      const double diagonal = bounding_box_diagonal(meshes[m].V);
+      FoldRelaxation r = relax_part_folds(meshes[m].V, V[m], meshes[m].F, face_slot[m], held[m],
+                                          options.relax_radius * diagonal, options.relax_rounds);
+      if (r.vertices == 0) return;
+      V[m] = std::move(r.V);
+      relaxed_vertices[m] = r.vertices;
+      relax_max_move[m] = r.max_move / diagonal;
+      if (counted) parts[m] = mesh_crossings(m, V[m]);
+      changed[m] = 1;
+    });
+    return std::find(changed.begin(), changed.end(), 1) != changed.end();
+  };
   if (options.c1_continuity) {
     ICOMP_TRY(progress.report("seams", 0.0));
     ICOMP_TRY_ASSIGN(C1Result c1, c1_continuity(joint, bindings, refined, options.c1));
@@ -841,6 +871,10 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       if (!blend.empty()) report.fold_guard_c1_crossings.push_back(new_crossings(c1_parts));
       measure_c1(c1, joint, bindings, refined, options.c1.samples);  // meshes mixed from several solves and blends
     }
+    if (relax_folds(c1.V, c1_parts)) {
+      if (!c1_parts.empty()) report.fold_guard_c1_crossings.push_back(new_crossings(c1_parts));
+      measure_c1(c1, joint, bindings, refined, options.c1.samples);
+    }
     final_parts = std::move(c1_parts);  // empty when the guard is off: counted below
     for (int b = 0; b < num_borders; ++b) {
       report.borders[b].seam_normal_angle_deg_before = c1.seam_angle_before[b] * 180 / M_PI;
@@ -850,6 +884,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     refined.V = std::move(c1.V);
     report.stages.push_back({"seams", seconds_since(stage_start)});
   } else {
+    relax_folds(refined.V, final_parts);
     const std::vector<double> angles =
         seam_angles(joint, refined.V, refined.common_loops, bindings, refined.motions, options.c1.samples);
     for (int b = 0; b < num_borders; ++b)
@@ -883,6 +918,12 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     mr.c1_blend = c1_blend[m];
     for (int s = 0; s < num_slots; ++s)
       if (c1_blended[m][s]) mr.c1_blended_slots.push_back(collection.slots[s].name);
+    mr.relaxed_vertices = relaxed_vertices[m];
+    mr.relax_max_move_rel = relax_max_move[m];
+    if (mr.relaxed_vertices > 0)
+      report.warnings.push_back(mr.name + ": the deformation passed a part through itself; " + std::to_string(mr.relaxed_vertices) +
+                                " vertices there were smoothed (moved at most " + std::to_string(mr.relax_max_move_rel) +
+                                " of the mesh's diagonal)");
     report.meshes.push_back(mr);
     out.distortion.push_back(vertex_distortion(meshes[m].V, deformed.V, deformed.F));
     out.deformed.push_back(std::move(deformed));

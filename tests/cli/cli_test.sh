@@ -106,12 +106,11 @@ case "$case_name" in
       console.log("cap crossings: " + r.borders.map(b => b.name + " " + b.cap_crossings +
         (b.cap_crossings ? " (<= " + b.cap_crossing_from_rim_mm.toFixed(3) + " mm from the rim)" : "")).join(", "));
       for (const b of r.borders) if (b.cap_crossings !== 0) throw new Error(b.name + ": a cap crosses a part " + b.cap_crossing_from_rim_mm + " mm inside its rim");
-      // Not yet zero either (issue #7): parts and deformed meshes passing through themselves. A
-      // part may do so only where the deformation already folded its mesh, never from sealing.
       for (const x of [...r.components, ...r.meshes]) if (!Number.isInteger(x.self_crossings)) throw new Error((x.id || x.name) + ": no self_crossings");
       // The fold guard: plain 5.2 folds the animals at 2,780 edges (legs swung into legs); holding
       // the pose of the parts that crossed, each mesh keeping its best round, leaves 7; 7.1 folds
-      // more (23), the same guard on it leaves 10 and blending back near those folds 7 (measured).
+      // more (23), the same guard on it leaves 10, blending back near those folds 7, and relaxing
+      // 383 where its torso passed through itself 2 (391, leg against torso: two parts, measured).
       const g = r.fold_guard_crossings;
       console.log("fold guard: new crossings per round " + g.join(" -> ") + ", kept round " + r.fold_guard_kept +
         "; after 7.1 " + r.fold_guard_c1_crossings.join(" -> "));
@@ -119,16 +118,19 @@ case "$case_name" in
       if (!(g[r.fold_guard_kept] < 0.05 * g[0])) throw new Error("the fold guard kept " + g[r.fold_guard_kept] + " of " + g[0] + " crossings");
       for (let i = 0; i < g.length; ++i) if (g[i] < g[r.fold_guard_kept]) throw new Error("the fold guard did not keep its best round");
       const total_deformed = r.meshes.reduce((s, m) => s + m.self_crossings, 0);
-      if (!(total_deformed < 100)) throw new Error("the deformed meshes cross themselves at " + total_deformed + " edges (measured 7)");
-      // The FourLeg inputs cross themselves nowhere, so the final count is the least the guard on 7.1 reached.
+      if (!(total_deformed < 50)) throw new Error("the deformed meshes cross themselves at " + total_deformed + " edges (measured 2)");
+      // The FourLeg inputs cross themselves nowhere, so the final count is the least the guard on 7.1 (and the relaxation after it) reached.
       if (total_deformed !== Math.min(...r.fold_guard_c1_crossings)) throw new Error("the report counts " + total_deformed + " crossings, the guard kept " + Math.min(...r.fold_guard_c1_crossings));
       for (const m of r.meshes) if (m.fold_pose_weight > 0 && m.fold_guarded_slots.length === 0) throw new Error(m.name + ": pose weight but no slot");
-      const deformed_folded = new Set(r.meshes.filter(m => m.self_crossings > 0).map(m => m.name));
-      for (const c of r.components)
-        if (c.self_crossings > 0 && !deformed_folded.has(c.mesh)) throw new Error(c.id + " passes through itself, though its deformed mesh does not");
       const folded = m => m.filter(x => x.self_crossings > 0).map(x => (x.id || x.name) + " " + x.self_crossings).join(", ");
       console.log("deformed meshes passing through themselves: " + (folded(r.meshes) || "none"));
-      console.log("components passing through themselves: " + (folded(r.components) || "none"));' "$work/fourleg"
+      // 383 passed its torso through itself at 5 edges after the guard (single vertices pushed
+      // through their neighbours): relaxed there, and then no part of the kit crosses itself.
+      const relaxed = r.meshes.filter(m => m.relaxed_vertices > 0);
+      console.log("relaxed: " + (relaxed.map(m => m.name + " " + m.relaxed_vertices + " vertices, at most " + m.relax_max_move_rel.toExponential(2) + " of its diagonal").join(", ") || "none"));
+      if (relaxed.length === 0) throw new Error("no mesh needed relaxing: the relaxation is untested here");
+      for (const m of relaxed) if (!(m.relax_max_move_rel < 0.005)) throw new Error(m.name + ": relaxing moved a vertex " + m.relax_max_move_rel + " of its diagonal (measured 0.0021)");
+      if (folded(r.components)) throw new Error("components passing through themselves: " + folded(r.components));' "$work/fourleg"
     node "$src/tests/node/check_components.mjs" --genus 0 "$work/fourleg/components"
     for f in "$work/fourleg"/components/*.stl; do
       admesh -e "$f" > "$work/admesh.txt"

@@ -23,6 +23,7 @@
 #include "icomp/core/error.hpp"
 #include "icomp/core/mesh.hpp"
 #include "icomp/core/topology.hpp"
+#include "icomp/deform/relax_near.hpp"
 #include "icomp/spatial/aabb_tree.hpp"
 #include "icomp/spatial/self_intersection.hpp"
 
@@ -396,9 +397,9 @@ struct VertexMove {
 // The same relaxes a part the deformation left passing through itself near the border (its
 // prepared.fold_points; such a part does not bound the cap until it stops folding: Human 6's hip).
 // The component's vertices within `radius` of a crossing or fold point (model units), except those in `fixed`
-// (its loops), are smoothed `iterations` times towards the mean of their neighbours (umbrella
-// weights, half a step each time). The loops stay where they are, so every part still mates; the
-// caller keeps the moves only if the cap then crosses less.
+// (its loops), are smoothed `iterations` times (relax_near over prepared.topology). The loops stay
+// where they are, so every part still mates; which of the moves to keep is the caller's rule
+// (unfold_over_caps in pipeline.hpp).
 inline std::vector<VertexMove> unfolding_moves(const BorderInput& in, const BorderSealing& prepared,
                                                const std::vector<std::vector<int>>& fixed, double radius, int iterations = 10) {
   std::vector<VertexMove> moves;
@@ -412,36 +413,13 @@ inline std::vector<VertexMove> unfolding_moves(const BorderInput& in, const Bord
   for (size_t k = 0; k < in.components.size(); ++k) {
     if (points[k].empty()) continue;
     const Mesh& mesh = *in.components[k].mesh;
-    const int nv = mesh.num_vertices();
-    std::vector<char> free(nv, 0);
-    for (int v = 0; v < nv; ++v)
-      for (const Eigen::Vector3d& p : points[k]) free[v] |= (mesh.V.row(v).transpose() - p).norm() <= radius;
+    std::vector<char> held(static_cast<size_t>(mesh.num_vertices()), 0);
     for (int v : fixed[k])
-      if (v >= 0 && v < nv) free[v] = 0;
-    std::vector<std::vector<int>> neighbours(nv);
-    for (int f = 0; f < mesh.num_faces(); ++f)
-      for (int c = 0; c < 3; ++c) {
-        const int a = mesh.F(f, c), b = mesh.F(f, (c + 1) % 3);
-        if (free[a]) neighbours[a].push_back(b);
-        if (free[b]) neighbours[b].push_back(a);
-      }
-    for (std::vector<int>& n : neighbours) {  // an inner edge was seen from both its faces
-      std::sort(n.begin(), n.end());
-      n.erase(std::unique(n.begin(), n.end()), n.end());
-    }
-    Eigen::MatrixXd V = mesh.V;
-    for (int it = 0; it < iterations; ++it) {
-      const Eigen::MatrixXd previous = V;
-      for (int v = 0; v < nv; ++v) {
-        if (!free[v] || neighbours[v].empty()) continue;
-        Eigen::RowVector3d mean = Eigen::RowVector3d::Zero();
-        for (int u : neighbours[v]) mean += previous.row(u);
-        V.row(v) = 0.5 * previous.row(v) + 0.5 * mean / static_cast<double>(neighbours[v].size());
-      }
-    }
-    for (int v = 0; v < nv; ++v) {
+      if (v >= 0 && v < mesh.num_vertices()) held[static_cast<size_t>(v)] = 1;
+    const Eigen::MatrixXd V = relax_near(mesh.V, prepared.topology[k], points[k], held, radius, iterations);
+    for (int v = 0; v < mesh.num_vertices(); ++v) {
       const double distance = (V.row(v) - mesh.V.row(v)).norm();
-      if (free[v] && distance > 0) moves.push_back({static_cast<int>(k), v, V.row(v).transpose(), distance});
+      if (distance > 0) moves.push_back({static_cast<int>(k), v, V.row(v).transpose(), distance});
     }
   }
   return moves;

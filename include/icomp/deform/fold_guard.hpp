@@ -1,20 +1,25 @@
-// Fold guard: the parts of a deformed mesh that pass through themselves or another part, and the
-// pose weights (arap.hpp) that keep those parts where they pointed when the deformation is solved
-// again. The plain ARAP energy of §5.2 cannot see where a part points: with only its rim pinned to
-// another shape, a leg turns about the rim at almost no cost (FourLeg: up to 38°, into the next leg).
-// A uniform pose term stops that everywhere, but it also bends every rim; the guard spends it only
-// on the parts that crossed, and only as much as they need. The loops stay exactly where §5.2 put
-// them (hard constraints), so the kit stays interchangeable; only the folded meshes are solved again.
+// Fold guard: the parts of a deformed mesh that pass through themselves or another part, the pose
+// weights (arap.hpp) that keep those parts where they pointed when the deformation is solved again,
+// and a local relaxation for what that leaves within a part. The plain ARAP energy of §5.2 cannot
+// see where a part points: with only its rim pinned to another shape, a leg turns about the rim at
+// almost no cost (FourLeg: up to 38°, into the next leg). A uniform pose term stops that everywhere,
+// but it also bends every rim; the guard spends it only on the parts that crossed, and only as much
+// as they need. The loops stay exactly where §5.2 put them (hard constraints), so the kit stays
+// interchangeable; only the folded meshes are solved again.
 #pragma once
 
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <set>
+#include <tuple>
 #include <utility>
 #include <vector>
 
 #include "icomp/core/error.hpp"
+#include "icomp/core/topology.hpp"
 #include "icomp/deform/arap.hpp"
+#include "icomp/deform/relax_near.hpp"
 #include "icomp/spatial/self_intersection.hpp"
 
 namespace icomp {
@@ -74,6 +79,83 @@ inline Eigen::MatrixXd blend_near(const Eigen::MatrixXd& from, const Eigen::Matr
     const double falloff = std::pow(1 - d2 / (radius * radius), 2);
     out.row(v) = from.row(v) + (1 - (1 - t) * falloff) * (to.row(v) - from.row(v));
   }
+  return out;
+}
+
+// What relax_part_folds did to one mesh.
+struct FoldRelaxation {
+  Eigen::MatrixXd V;          // the shape it ends with (the one given when nothing helped)
+  int crossings_before = 0;   // crossings within a part that the rest shape does not have
+  int crossings_after = 0;
+  int vertices = 0;           // vertices moved
+  double max_move = 0;        // the farthest move (model units)
+};
+
+// A deformed mesh V may still pass through itself within one part after the guard: an edge and the
+// face it crosses both of one slot (face_slot; an edge takes the slots of its faces), which no cut
+// takes apart, unlike a part through another part (two components once cut). Seen on FourLeg's 383
+// torso: single vertices pushed through their neighbours' faces, 1.2 mm at print scale. Where it
+// has such crossings that the rest shape (#V by 3, same F) has not, the vertices within `radius` of
+// them, never one of `held` (the loops, so every part still mates), are relaxed (relax_near): a
+// quarter, half or all the way, the least that leaves fewer of them and no more of any other
+// crossing; up to `rounds` rounds, the radius doubled after a round that found nothing.
+inline FoldRelaxation relax_part_folds(const Eigen::MatrixXd& rest, const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                                       const Eigen::VectorXi& face_slot, const std::vector<int>& held, double radius,
+                                       int rounds) {
+  FoldRelaxation out;
+  out.V = V;
+  const Topology topology = build_topology(F, static_cast<int>(rest.rows()));
+  auto within_part = [&](const EdgeFaceCrossing& c) {
+    const int e = topology.edge_between(c.a, c.b);
+    for (int side = 0; side < 2 && e >= 0; ++side) {
+      const int f = topology.EF(e, side);
+      if (f >= 0 && face_slot(f) == face_slot(c.face)) return true;
+    }
+    return false;
+  };
+  using Key = std::tuple<int, int, int>;
+  std::set<Key> rest_crossings;
+  for (const EdgeFaceCrossing& c : edge_face_crossings(rest, F))
+    if (within_part(c)) rest_crossings.insert({c.a, c.b, c.face});
+  // X's crossings within a part the rest shape has not (their points in `points`), and all others.
+  auto count = [&](const Eigen::MatrixXd& X, std::vector<Eigen::Vector3d>* points) {
+    std::pair<int, int> n{0, 0};
+    for (const EdgeFaceCrossing& c : edge_face_crossings(X, F)) {
+      if (within_part(c) && !rest_crossings.count({c.a, c.b, c.face})) {
+        ++n.first;
+        if (points) points->push_back(c.point);
+      } else {
+        ++n.second;
+      }
+    }
+    return n;
+  };
+  std::vector<Eigen::Vector3d> points;
+  std::pair<int, int> now = count(V, &points);
+  out.crossings_before = out.crossings_after = now.first;
+  std::vector<char> fixed(static_cast<size_t>(V.rows()), 0);
+  for (int v : held)
+    if (v >= 0 && v < V.rows()) fixed[static_cast<size_t>(v)] = 1;
+  for (int round = 0; round < rounds && now.first > 0; ++round) {
+    const Eigen::MatrixXd relaxed = relax_near(out.V, topology, points, fixed, radius);
+    bool kept = false;
+    for (const double t : {0.25, 0.5, 1.0}) {
+      Eigen::MatrixXd X = out.V + t * (relaxed - out.V);
+      std::vector<Eigen::Vector3d> left;
+      const std::pair<int, int> n = count(X, &left);
+      if (n.first >= now.first || n.second > now.second) continue;
+      out.V = std::move(X);
+      now = n;
+      points = std::move(left);
+      kept = true;
+      break;
+    }
+    if (!kept) radius *= 2;
+  }
+  out.crossings_after = now.first;
+  const Eigen::VectorXd moved = (out.V - V).rowwise().norm();
+  out.vertices = static_cast<int>((moved.array() > 0).count());
+  out.max_move = moved.size() ? moved.maxCoeff() : 0.0;
   return out;
 }
 

@@ -33,7 +33,8 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
                       {"max_displacement_rel", m.max_displacement_rel}, {"mean_displacement_rel", m.mean_displacement_rel},
                       {"self_crossings", m.self_crossings}, {"fold_pose_weight", m.fold_pose_weight},
                       {"fold_guarded_slots", m.fold_guarded_slots}, {"c1_blend", m.c1_blend},
-                      {"c1_blended_slots", m.c1_blended_slots}});
+                      {"c1_blended_slots", m.c1_blended_slots}, {"relaxed_vertices", m.relaxed_vertices},
+                      {"relax_max_move_rel", m.relax_max_move_rel}});
   for (const BorderReport& b : r.borders)
     borders.push_back({{"name", b.name}, {"meshes", b.meshes}, {"E_dis_initial", b.E_dis_initial},
                        {"E_dis_final", b.E_dis_final}, {"contour_iterations", b.contour_iterations},
