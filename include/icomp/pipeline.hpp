@@ -82,7 +82,8 @@ struct MeshReport {
   double arap_energy = 0;           // normalized E_def^m after §5.2
   double max_displacement_rel = 0;  // max ‖V' − V‖ / bbox diagonal
   double mean_displacement_rel = 0;
-  int self_crossings = 0;           // of the deformed mesh (spatial/self_intersection.hpp); the input's is in the collection
+  int self_crossings = 0;           // of the deformed mesh (spatial/self_intersection.hpp)
+  int input_self_crossings = 0;     // of the input mesh, as the collection counted them
   double fold_pose_weight = 0;      // the largest pose weight the fold guard gave its parts (0: none)
   std::vector<std::string> fold_guarded_slots;  // the slots it gave pose weight
   double c1_blend = 1;              // the fraction of §7.1's shape kept where §7.1 folded it even with pose weight (1: §7.1 in full)
@@ -908,6 +909,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
                             ? final_parts[m].crossings
                             : static_cast<int>(edge_face_crossings(deformed.V, deformed.F).size());
     const int before = input_crossings(m);
+    mr.input_self_crossings = before;
     if (mr.self_crossings > before)
       report.warnings.push_back(mr.name + ": the deformed mesh passes through itself (" + std::to_string(mr.self_crossings) +
                                 " edges cross a face, " + std::to_string(before) + " before the deformation): a part folds, "
@@ -1061,7 +1063,10 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       const int self_crossings = static_cast<int>(edge_face_crossings(kc.geometry.V, kc.geometry.F).size());
       if (self_crossings > 0)
         report.warnings.push_back(kc.id + ": the closed component passes through itself (" + std::to_string(self_crossings) +
-                                  " edges cross a face); it may not print as one solid");
+                                  " edges cross a face); it may not print as one solid" +
+                                  (input_crossings(m) > 0 ? " (the input mesh passes through itself at " +
+                                                                std::to_string(input_crossings(m)) + " edges)"
+                                                          : std::string()));
       report.components.push_back({kc.id, kc.mesh, kc.slot, w.ok(), w.genus, kc.volume_mm3, self_crossings});
       kit.components.push_back(std::move(kc));
     }

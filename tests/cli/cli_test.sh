@@ -13,6 +13,17 @@ expect_exit() {  # expected-code command...
     echo "expected exit $want, got $got: $*"; cat "$work/last.out" "$work/last.err"; exit 1
   fi
 }
+admesh_check() {  # components-dir: every STL passes admesh -e (check only, never repair)
+  command -v admesh >/dev/null || { echo "admesh is not installed (scripts/setup.sh installs it)"; exit 1; }
+  local f line
+  for f in "$1"/*.stl; do
+    admesh -e "$f" > "$work/admesh.txt"
+    # (-e does not count parts; manifold-3d checks each file is one closed solid.)
+    for line in "Total disconnected facets\s*:\s*0\s+0" "Degenerate facets\s*:\s*0\b" "Backwards edges\s*:\s*0\b"; do
+      grep -qE "$line" "$work/admesh.txt" || { echo "admesh -e $f: expected '$line'"; cat "$work/admesh.txt"; exit 1; }
+    done
+  done
+}
 case "$case_name" in
   example)
     rm -rf "$example"
@@ -62,15 +73,7 @@ case "$case_name" in
     diff "$work/a.sum" "$work/b.sum" ;;
   validate)
     node "$src/tests/node/check_components.mjs" --genus 0 "$kit/components"
-    if command -v admesh >/dev/null; then
-      for f in "$kit"/components/*.stl; do
-        admesh -e "$f" > "$work/admesh.txt"   # -e: check only, never repair
-        # (-e does not count parts; manifold-3d above checks each file is one closed solid.)
-        for line in "Total disconnected facets\s*:\s*0\s+0" "Degenerate facets\s*:\s*0\b" "Backwards edges\s*:\s*0\b"; do
-          grep -qE "$line" "$work/admesh.txt" || { echo "admesh -e $f: expected '$line'"; cat "$work/admesh.txt"; exit 1; }
-        done
-      done
-    fi ;;
+    admesh_check "$kit/components" ;;
   assemble)
     rm -f "$work/chimera.glb" "$work/chimera.stl"
     "$icomp" assemble "$kit" --random 3 --out "$work/chimera.glb"
@@ -120,6 +123,7 @@ case "$case_name" in
       const total_deformed = r.meshes.reduce((s, m) => s + m.self_crossings, 0);
       if (!(total_deformed < 50)) throw new Error("the deformed meshes cross themselves at " + total_deformed + " edges (measured 2)");
       // The FourLeg inputs cross themselves nowhere, so the final count is the least the guard on 7.1 (and the relaxation after it) reached.
+      for (const m of r.meshes) if (m.input_self_crossings !== 0) throw new Error(m.name + ": the input passes through itself");
       if (total_deformed !== Math.min(...r.fold_guard_c1_crossings)) throw new Error("the report counts " + total_deformed + " crossings, the guard kept " + Math.min(...r.fold_guard_c1_crossings));
       for (const m of r.meshes) if (m.fold_pose_weight > 0 && m.fold_guarded_slots.length === 0) throw new Error(m.name + ": pose weight but no slot");
       const folded = m => m.filter(x => x.self_crossings > 0).map(x => (x.id || x.name) + " " + x.self_crossings).join(", ");
@@ -132,12 +136,7 @@ case "$case_name" in
       for (const m of relaxed) if (!(m.relax_max_move_rel < 0.005)) throw new Error(m.name + ": relaxing moved a vertex " + m.relax_max_move_rel + " of its diagonal (measured 0.0021)");
       if (folded(r.components)) throw new Error("components passing through themselves: " + folded(r.components));' "$work/fourleg"
     node "$src/tests/node/check_components.mjs" --genus 0 "$work/fourleg/components"
-    for f in "$work/fourleg"/components/*.stl; do
-      admesh -e "$f" > "$work/admesh.txt"
-      for line in "Total disconnected facets\s*:\s*0\s+0" "Degenerate facets\s*:\s*0\b" "Backwards edges\s*:\s*0\b"; do
-        grep -qE "$line" "$work/admesh.txt" || { echo "admesh -e $f: expected '$line'"; cat "$work/admesh.txt"; exit 1; }
-      done
-    done ;;
+    admesh_check "$work/fourleg/components" ;;
   fold_example)
     # The built-in example as the README builds it (6 creatures, no ../shared/data): plain 5.2
     # folds some creatures through themselves and 7.1 folds thin ears and tails; the fold guard
@@ -170,8 +169,9 @@ case "$case_name" in
       for (const b of unfolded) if (!(b.unfold_max_move_mm < 1.5)) throw new Error(b.name + ": unfolding moved a vertex " + b.unfold_max_move_mm + " mm (measured 0.93)");
       for (const b of r.borders) if (b.cap_crossings !== 0) throw new Error(b.name + ": its cap crosses a part at " + b.cap_crossings + " places");
       for (const x of r.components) if (x.self_crossings !== 0) throw new Error(x.id + " passes through itself at " + x.self_crossings + " edges");' "$work/kit6"
-    # The relaxed parts too: closed oriented genus-0 solids (manifold-3d).
-    node "$src/tests/node/check_components.mjs" --genus 0 "$work/kit6/components" | tail -1 ;;
+    # The relaxed parts too: closed oriented genus-0 solids (manifold-3d, gltf-validator), and admesh.
+    node "$src/tests/node/check_components.mjs" --genus 0 "$work/kit6/components" | tail -1
+    admesh_check "$work/kit6/components" ;;
   eval_fourleg)
     # The paper's Fig. 25 on the 13 FourLeg animals: §4 lowers the ARAP energy for most meshes.
     data="$src/../shared/data/lpsb/FourLeg"
@@ -214,7 +214,16 @@ case "$case_name" in
         const r = JSON.parse(require("fs").readFileSync(process.argv[1] + "/report.json"));
         if (r.components.length === 0) throw new Error("no components");
         for (const b of r.borders) if (!(b.max_loop_mismatch_rel <= 1e-6)) throw new Error(b.name + " mismatch " + b.max_loop_mismatch_rel);
-        for (const c of r.components) if (!c.watertight) throw new Error(c.file + " not watertight");' "$work/$category"
+        for (const c of r.components) if (!c.watertight) throw new Error(c.id + " not watertight");
+        // A part passes through itself only where its input mesh already did (the user geometry,
+        // kept: Bust 302 at 142 edges, Human 6 at 5), at no more edges than that mesh had
+        // (measured: 302 parts 64, 6 parts 3); what the deformation added is relaxed or cut apart.
+        const input = new Map(r.meshes.map(m => [m.name, m.input_self_crossings]));
+        const parts = new Map();
+        for (const c of r.components) parts.set(c.mesh, (parts.get(c.mesh) || 0) + c.self_crossings);
+        for (const [mesh, n] of parts)
+          if (n > 0 && !(n <= input.get(mesh))) throw new Error(mesh + ": its parts pass through themselves at " + n + " edges, its input at " + input.get(mesh));
+        console.log("parts passing through themselves: " + ([...parts].filter(([, n]) => n > 0).map(([mesh, n]) => mesh + " " + n + " (input " + input.get(mesh) + ")").join(", ") || "none"));' "$work/$category"
       node "$src/tests/node/check_components.mjs" "$work/$category/components" | tail -1
     done ;;
   *) echo "unknown case $case_name"; exit 2 ;;

@@ -31,7 +31,8 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
   for (const MeshReport& m : r.meshes)
     meshes.push_back({{"name", m.name}, {"vertices", m.vertices}, {"faces", m.faces}, {"arap_energy", m.arap_energy},
                       {"max_displacement_rel", m.max_displacement_rel}, {"mean_displacement_rel", m.mean_displacement_rel},
-                      {"self_crossings", m.self_crossings}, {"fold_pose_weight", m.fold_pose_weight},
+                      {"self_crossings", m.self_crossings}, {"input_self_crossings", m.input_self_crossings},
+                      {"fold_pose_weight", m.fold_pose_weight},
                       {"fold_guarded_slots", m.fold_guarded_slots}, {"c1_blend", m.c1_blend},
                       {"c1_blended_slots", m.c1_blended_slots}, {"relaxed_vertices", m.relaxed_vertices},
                       {"relax_max_move_rel", m.relax_max_move_rel}});
