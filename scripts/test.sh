@@ -24,21 +24,23 @@ run_ctest() {  # name builddir
   f=$(grep -oE '[0-9]+ tests failed out of [0-9]+' "$log" | tail -1 | awk '{print $1}')
   [ -n "$p" ] || { p=0; f=1; }
   passed=$((passed + p)); failed=$((failed + f))
-  summary+=("$1: $p passed, $f failed")
+  summary+=("$1: $p passed, $f failed ($(( (SECONDS - config_start) / 60 )) min $(( (SECONDS - config_start) % 60 )) s with its build)")
 }
 
 for config in "${configs[@]}"; do
   echo "=== $config ===" >&2
+  config_start=$SECONDS
   case "$config" in
     native)
       cmake -S "$root" -B "$root/build/native" -DCMAKE_BUILD_TYPE=Release -DICOMP_BUILD_BENCH=OFF "${launcher[@]}" >/dev/null
       cmake --build "$root/build/native" -j "$jobs"
       run_ctest native "$root/build/native" ;;
     check)
-      # Line tables, not full debug info: sanitizer reports keep file:line, and the heaviest suite
-      # compiles in 169 s instead of 231 s.
+      # Line tables, not full debug info: sanitizer reports keep file:line, and compiling is faster
+      # (the pipeline suite, measured alone: 169 s instead of 231 s). No NDEBUG: Eigen's index and size checks and the
+      # core's own assertions run here too (the suites' time 137 -> 155 s).
       CXX=clang++ cmake -S "$root" -B "$root/build/check" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-        -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -gline-tables-only -DNDEBUG" \
+        -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -gline-tables-only" \
         -DICOMP_SANITIZE=address,undefined -DICOMP_NO_EXCEPTIONS=ON -DICOMP_BUILD_CLI=OFF \
         -DICOMP_BUILD_BENCH=OFF "${launcher[@]}" >/dev/null
       cmake --build "$root/build/check" -j "$jobs"
