@@ -533,6 +533,12 @@ TEST_CASE("folded_parts finds the slots whose faces or edges cross, raise_pose_w
   const FoldedParts none = folded_parts(apart, F, slot, 5);
   CHECK(none.crossings == 0);
   CHECK(none.folded == std::vector<char>(5, 0));
+  // One tree refitted from shape to shape counts as a tree built on each.
+  TriangleTree tree(apart, F);
+  const FoldedParts refitted = folded_parts(V, F, slot, 5, &tree);
+  CHECK(refitted.crossings == parts.crossings);
+  CHECK(refitted.folded == parts.folded);
+  CHECK(folded_parts(apart, F, slot, 5, &tree).crossings == 0);
 }
 
 TEST_CASE("blend_near takes the fraction t at the crossings, all of `to` from the radius on, and keeps shared vertices") {

@@ -479,6 +479,46 @@ TEST_CASE("a tree turned half a turn about x answers exactly as the tree of the 
   CHECK(hits > 1000);
 }
 
+TEST_CASE("a tree refitted to moved vertices answers exactly as the tree built on them") {
+  std::mt19937 rng(23);
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  test_mesh(20, 10, 50, rng, V, F);
+  // A smooth bend of everything and a few vertices pushed far, so faces cross.
+  std::normal_distribution<double> jolt(0.0, 0.8);
+  Eigen::MatrixXd moved = V;
+  for (Eigen::Index v = 0; v < moved.rows(); ++v) moved(v, 2) += 0.3 * std::sin(moved(v, 0));
+  for (int k = 0; k < 12; ++k) moved.row(static_cast<Eigen::Index>(rng() % V.rows())) += Eigen::RowVector3d(jolt(rng), jolt(rng), jolt(rng));
+  const TriangleTree built(moved, F);
+  TriangleTree refitted(V, F);
+  refitted.refit(moved, F);
+  std::uniform_real_distribution<double> box(-4.0, 4.0);
+  int hits = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const Vector3d p(box(rng), box(rng), box(rng)), q(box(rng), box(rng), box(rng));
+    const ClosestPoint x = built.closest_point(p), y = refitted.closest_point(p);
+    CHECK(x.primitive == y.primitive);
+    CHECK(x.squared_distance == y.squared_distance);
+    CHECK(std::abs(std::sqrt(y.squared_distance) - brute_force_distance(moved, F, p)) < 1e-12);
+    const auto hx = built.all_hits(p, q - p), hy = refitted.all_hits(p, q - p);
+    REQUIRE(hx.size() == hy.size());
+    for (size_t k = 0; k < hx.size(); ++k) CHECK((hx[k].face == hy[k].face && hx[k].t == hy[k].t));
+    hits += static_cast<int>(hx.size());
+  }
+  CHECK(hits > 1000);
+  const std::vector<EdgeFaceCrossing> a = edge_face_crossings(moved, F, built), b = edge_face_crossings(moved, F, refitted);
+  CHECK(!a.empty());
+  REQUIRE(a.size() == b.size());
+  for (size_t k = 0; k < a.size(); ++k) CHECK((a[k].a == b[k].a && a[k].b == b[k].b && a[k].face == b[k].face));
+  // Refitted back, it is the tree of the first shape again.
+  refitted.refit(V, F);
+  const TriangleTree first(V, F);
+  for (int i = 0; i < 200; ++i) {
+    const Vector3d p(box(rng), box(rng), box(rng));
+    CHECK(refitted.closest_point(p).squared_distance == first.closest_point(p).squared_distance);
+  }
+}
+
 namespace {
 
 struct GeodesicError {

@@ -683,9 +683,16 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   std::vector<double> fold_weight(num_meshes, 0.0);
   std::vector<std::vector<char>> fold_guarded(num_meshes, std::vector<char>(num_slots, 0));
   // Mesh m's crossings as Vm has them and the slots taking part; a mesh no worse than its input
-  // gets no slot (it is left be).
+  // gets no slot (it is left be). Each mesh keeps one tree for it, refitted to every shape counted
+  // (a mesh is counted once per guard round and blend; building a tree costs more than the count).
+  std::vector<TriangleTree> crossing_trees(num_meshes);
+  std::vector<char> crossing_tree_built(num_meshes, 0);
   auto mesh_crossings = [&](int m, const Eigen::MatrixXd& Vm) {
-    FoldedParts parts = folded_parts(Vm, meshes[m].F, face_slot[m], num_slots);
+    if (!crossing_tree_built[m]) {
+      crossing_trees[m] = TriangleTree(Vm, meshes[m].F);
+      crossing_tree_built[m] = 1;
+    }
+    FoldedParts parts = folded_parts(Vm, meshes[m].F, face_slot[m], num_slots, &crossing_trees[m]);
     if (parts.crossings <= input_crossings(m)) parts.folded.assign(parts.folded.size(), 0);
     return parts;
   };
@@ -870,12 +877,11 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
         }
       });
       if (!blend.empty()) report.fold_guard_c1_crossings.push_back(new_crossings(c1_parts));
-      measure_c1(c1, joint, bindings, refined, options.c1.samples);  // meshes mixed from several solves and blends
     }
-    if (relax_folds(c1.V, c1_parts)) {
-      if (!c1_parts.empty()) report.fold_guard_c1_crossings.push_back(new_crossings(c1_parts));
-      measure_c1(c1, joint, bindings, refined, options.c1.samples);
-    }
+    const bool relaxed = relax_folds(c1.V, c1_parts);
+    if (relaxed && !c1_parts.empty()) report.fold_guard_c1_crossings.push_back(new_crossings(c1_parts));
+    // Meshes mixed from several solves and blends, or relaxed: measured again.
+    if (options.fold_rounds > 0 || relaxed) measure_c1(c1, joint, bindings, refined, options.c1.samples);
     final_parts = std::move(c1_parts);  // empty when the guard is off: counted below
     for (int b = 0; b < num_borders; ++b) {
       report.borders[b].seam_normal_angle_deg_before = c1.seam_angle_before[b] * 180 / M_PI;
@@ -884,6 +890,8 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     }
     refined.V = std::move(c1.V);
     report.stages.push_back({"seams", seconds_since(stage_start)});
+    crossing_trees = std::vector<TriangleTree>(num_meshes);  // counted no more: their memory back
+    crossing_tree_built.assign(num_meshes, 0);
   } else {
     relax_folds(refined.V, final_parts);
     const std::vector<double> angles =

@@ -31,11 +31,14 @@ struct FoldedParts {
 
 // V: #V by 3 (deformed), F: #F by 3, face_slot: #F slot per face in [0, num_slots) (or < 0: none).
 // A crossing involves the slot of the face it passes through and the slots of the faces on its edge.
+// `tree`: a tree of F at any positions, refitted to V here (cheaper than building one, for a mesh
+// counted again and again); without it one is built.
 inline FoldedParts folded_parts(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::VectorXi& face_slot,
-                                int num_slots) {
+                                int num_slots, TriangleTree* tree = nullptr) {
   FoldedParts out;
   out.folded.assign(static_cast<size_t>(std::max(num_slots, 0)), 0);
-  const std::vector<EdgeFaceCrossing> crossings = edge_face_crossings(V, F);
+  if (tree) tree->refit(V, F);
+  const std::vector<EdgeFaceCrossing> crossings = tree ? edge_face_crossings(V, F, *tree) : edge_face_crossings(V, F);
   out.crossings = static_cast<int>(crossings.size());
   if (crossings.empty()) return out;
   auto mark = [&](int slot) {
@@ -113,17 +116,24 @@ inline FoldRelaxation relax_part_folds(const Eigen::MatrixXd& rest, const Eigen:
     }
     return false;
   };
+  // The rest shape's own are counted only when V has some within a part at all (most meshes the
+  // guard leaves crossing, cross between parts: FourLeg's 391, leg against torso).
+  // One tree, refitted to each shape tried: a rebuild would cost more than the crossing test.
+  TriangleTree tree(V, F);
+  const std::vector<EdgeFaceCrossing> given = edge_face_crossings(V, F, tree);
+  if (std::none_of(given.begin(), given.end(), within_part)) return out;
   using Key = std::tuple<int, int, int>;
   std::set<Key> rest_crossings;
-  for (const EdgeFaceCrossing& c : edge_face_crossings(rest, F))
+  tree.refit(rest, F);
+  for (const EdgeFaceCrossing& c : edge_face_crossings(rest, F, tree))
     if (within_part(c)) rest_crossings.insert({c.a, c.b, c.face});
-  // X's crossings within a part the rest shape has not (their points in `points`), and all others.
-  auto count = [&](const Eigen::MatrixXd& X, std::vector<Eigen::Vector3d>* points) {
+  // The crossings within a part the rest shape has not (their points in `points`), and all others.
+  auto count = [&](const std::vector<EdgeFaceCrossing>& crossings, std::vector<Eigen::Vector3d>& points) {
     std::pair<int, int> n{0, 0};
-    for (const EdgeFaceCrossing& c : edge_face_crossings(X, F)) {
+    for (const EdgeFaceCrossing& c : crossings) {
       if (within_part(c) && !rest_crossings.count({c.a, c.b, c.face})) {
         ++n.first;
-        if (points) points->push_back(c.point);
+        points.push_back(c.point);
       } else {
         ++n.second;
       }
@@ -131,7 +141,7 @@ inline FoldRelaxation relax_part_folds(const Eigen::MatrixXd& rest, const Eigen:
     return n;
   };
   std::vector<Eigen::Vector3d> points;
-  std::pair<int, int> now = count(V, &points);
+  std::pair<int, int> now = count(given, points);
   out.crossings_before = out.crossings_after = now.first;
   std::vector<char> fixed(static_cast<size_t>(V.rows()), 0);
   for (int v : held)
@@ -142,7 +152,8 @@ inline FoldRelaxation relax_part_folds(const Eigen::MatrixXd& rest, const Eigen:
     for (const double t : {0.25, 0.5, 1.0}) {
       Eigen::MatrixXd X = out.V + t * (relaxed - out.V);
       std::vector<Eigen::Vector3d> left;
-      const std::pair<int, int> n = count(X, &left);
+      tree.refit(X, F);
+      const std::pair<int, int> n = count(edge_face_crossings(X, F, tree), left);
       if (n.first >= now.first || n.second > now.second) continue;
       out.V = std::move(X);
       now = n;

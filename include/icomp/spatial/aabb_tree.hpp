@@ -312,6 +312,43 @@ class Bvh {
 
   const std::vector<int>& order() const { return order_; }
 
+  // The same hierarchy over the primitives' new boxes (lo, hi, by primitive id, as many as built
+  // with): every box grown to hold what it holds now, rounded outwards as build does. A refitted
+  // tree may prune less than a rebuilt one, never wrongly, so every query answers the same; for a
+  // local deformation it costs a tenth of a build (the SAH split search is what build spends on).
+  void refit(const std::vector<std::array<double, 3>>& lo, const std::vector<std::array<double, 3>>& hi) {
+    extent_ = 0.0;
+    auto leaf_box = [&](int prim, float* box_lo, float* box_hi, int stride) {
+      for (int k = 0; k < 3; ++k) {
+        const double l = lo[prim][k], h = hi[prim][k];
+        const double pad = 1e-12 * (std::abs(l) + std::abs(h) + (h - l));  // as build pads
+        box_lo[k * stride] = round_down(l - pad);
+        box_hi[k * stride] = round_up(h + pad);
+        extent_ = std::max({extent_, std::abs(double(box_lo[k * stride])), std::abs(double(box_hi[k * stride]))});
+      }
+    };
+    if (root_ == kNone) return;
+    if (root_ < 0) return leaf_box(order_[~root_], root_lo_, root_hi_, 1);
+    // A node's children come after it (build pushes a node before splitting its parts), so from the
+    // last node back every child's box is known when its parent is refitted.
+    std::vector<std::array<float, 6>> whole(nodes_.size());  // per node: the union of its children's boxes
+    for (size_t n = nodes_.size(); n-- > 0;) {
+      Node& node = nodes_[n];
+      std::array<float, 6>& w = whole[n];
+      for (int k = 0; k < 3; ++k) w[k] = std::numeric_limits<float>::infinity(), w[3 + k] = -w[k];
+      for (int i = 0; i < node.count; ++i) {
+        const int code = node.child[i];
+        if (code < 0) {
+          leaf_box(order_[~code], &node.lo[0][i], &node.hi[0][i], kWidth);
+        } else {
+          for (int k = 0; k < 3; ++k) node.lo[k][i] = whole[code][k], node.hi[k][i] = whole[code][3 + k];
+        }
+        for (int k = 0; k < 3; ++k) w[k] = std::min(w[k], node.lo[k][i]), w[3 + k] = std::max(w[3 + k], node.hi[k][i]);
+      }
+    }
+    for (int k = 0; k < 3; ++k) root_lo_[k] = whole[root_][k], root_hi_[k] = whole[root_][3 + k];
+  }
+
   // The tree of the primitives turned half a turn about x, (x, y, z) → (x, −y, −z): the y and z
   // extents of every box change sign and swap ends, exactly (floats negate without rounding).
   void turn_half_about_x() {
@@ -599,6 +636,28 @@ class TriangleTree {
 
   int num_faces() const { return static_cast<int>(triangles_.size()); }
   bool empty() const { return triangles_.empty(); }
+
+  // The tree of the same faces F (as built with) at new vertex positions V, without a rebuild
+  // (Bvh::refit): every query answers as a tree built on V would.
+  void refit(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
+    const int n = static_cast<int>(F.rows());
+    std::vector<std::array<double, 3>> lo(n), hi(n);
+    for (int f = 0; f < n; ++f)
+      for (int k = 0; k < 3; ++k) {
+        const double x0 = V(F(f, 0), k), x1 = V(F(f, 1), k), x2 = V(F(f, 2), k);
+        lo[f][k] = std::min({x0, x1, x2});
+        hi[f][k] = std::max({x0, x1, x2});
+      }
+    bvh_.refit(lo, hi);
+    double extent = 0.0;
+    for (int slot = 0; slot < n; ++slot) {
+      const int f = bvh_.order()[slot];
+      triangles_[slot] = triangle_query_data(V.row(F(f, 0)).transpose(), V.row(F(f, 1)).transpose(),
+                                             V.row(F(f, 2)).transpose());
+      for (int c = 0; c < 3; ++c) extent = std::max(extent, V.row(F(f, c)).cwiseAbs().maxCoeff());
+    }
+    merge_distance_ = 1e-10 * std::max(extent, 1e-300);
+  }
 
   // Every unordered pair of distinct faces whose (float, outward-rounded) boxes overlap, as
   // visit(f, data_f, g, data_g) with each face's query data; with `region`, only pairs of which one
