@@ -510,12 +510,16 @@ TEST_CASE("a tree refitted to moved vertices answers exactly as the tree built o
   CHECK(!a.empty());
   REQUIRE(a.size() == b.size());
   for (size_t k = 0; k < a.size(); ++k) CHECK((a[k].a == b[k].a && a[k].b == b[k].b && a[k].face == b[k].face));
-  // Refitted back, it is the tree of the first shape again.
+  // Refitted back, it is the tree of the first shape again; a tree of other faces (here none) is
+  // built anew.
   refitted.refit(V, F);
   const TriangleTree first(V, F);
+  TriangleTree other;
+  other.refit(moved, F);
   for (int i = 0; i < 200; ++i) {
     const Vector3d p(box(rng), box(rng), box(rng));
     CHECK(refitted.closest_point(p).squared_distance == first.closest_point(p).squared_distance);
+    CHECK(other.closest_point(p).primitive == built.closest_point(p).primitive);
   }
 }
 

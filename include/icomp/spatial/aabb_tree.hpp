@@ -314,8 +314,9 @@ class Bvh {
 
   // The same hierarchy over the primitives' new boxes (lo, hi, by primitive id, as many as built
   // with): every box grown to hold what it holds now, rounded outwards as build does. A refitted
-  // tree may prune less than a rebuilt one, never wrongly, so every query answers the same; for a
-  // local deformation it costs a tenth of a build (the SAH split search is what build spends on).
+  // tree may prune less than a rebuilt one, never wrongly, so every query answers the same. It costs
+  // about a sixth of a build (FourLeg's 383, 27k faces: 5.9 against 36 ms), which is mostly the
+  // split search.
   void refit(const std::vector<std::array<double, 3>>& lo, const std::vector<std::array<double, 3>>& hi) {
     extent_ = 0.0;
     auto leaf_box = [&](int prim, float* box_lo, float* box_hi, int stride) {
@@ -638,9 +639,13 @@ class TriangleTree {
   bool empty() const { return triangles_.empty(); }
 
   // The tree of the same faces F (as built with) at new vertex positions V, without a rebuild
-  // (Bvh::refit): every query answers as a tree built on V would.
+  // (Bvh::refit): every query answers as a tree built on V would. Other faces: built anew.
   void refit(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
     const int n = static_cast<int>(F.rows());
+    if (n != num_faces()) {
+      *this = TriangleTree(V, F);
+      return;
+    }
     std::vector<std::array<double, 3>> lo(n), hi(n);
     for (int f = 0; f < n; ++f)
       for (int k = 0; k < 3; ++k) {
