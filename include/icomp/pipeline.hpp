@@ -684,14 +684,10 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   std::vector<std::vector<char>> fold_guarded(num_meshes, std::vector<char>(num_slots, 0));
   // Mesh m's crossings as Vm has them and the slots taking part; a mesh no worse than its input
   // gets no slot (it is left be). Each mesh keeps one tree for it, refitted to every shape counted
-  // (a mesh is counted once per guard round and blend; building a tree costs more than the count).
+  // (a mesh is counted once per guard round and blend; building a tree costs more than the count);
+  // the first count builds it (TriangleTree::refit of an empty tree).
   std::vector<TriangleTree> crossing_trees(num_meshes);
-  std::vector<char> crossing_tree_built(num_meshes, 0);
   auto mesh_crossings = [&](int m, const Eigen::MatrixXd& Vm) {
-    if (!crossing_tree_built[m]) {
-      crossing_trees[m] = TriangleTree(Vm, meshes[m].F);
-      crossing_tree_built[m] = 1;
-    }
     FoldedParts parts = folded_parts(Vm, meshes[m].F, face_slot[m], num_slots, &crossing_trees[m]);
     if (parts.crossings <= input_crossings(m)) parts.folded.assign(parts.folded.size(), 0);
     return parts;
@@ -891,7 +887,6 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     refined.V = std::move(c1.V);
     report.stages.push_back({"seams", seconds_since(stage_start)});
     crossing_trees = std::vector<TriangleTree>(num_meshes);  // counted no more: their memory back
-    crossing_tree_built.assign(num_meshes, 0);
   } else {
     relax_folds(refined.V, final_parts);
     const std::vector<double> angles =

@@ -180,12 +180,7 @@ class Bvh {
           l = std::min(l, lo[order_[i]][k]);
           h = std::max(h, hi[order_[i]][k]);
         }
-        // Grown by a relative 1e-12 before the outward rounding: the ray test's slack may put a hit
-        // that far outside a face's exact box.
-        const double pad = 1e-12 * (std::abs(l) + std::abs(h) + (h - l));
-        box_lo[k * stride] = round_down(l - pad);
-        box_hi[k * stride] = round_up(h + pad);
-        extent_ = std::max({extent_, std::abs(double(box_lo[k * stride])), std::abs(double(box_hi[k * stride]))});
+        store_bounds(l, h, box_lo[k * stride], box_hi[k * stride]);
       }
     };
     // Binary split of order[begin, end): the binned surface-area heuristic over the three axes,
@@ -320,13 +315,7 @@ class Bvh {
   void refit(const std::vector<std::array<double, 3>>& lo, const std::vector<std::array<double, 3>>& hi) {
     extent_ = 0.0;
     auto leaf_box = [&](int prim, float* box_lo, float* box_hi, int stride) {
-      for (int k = 0; k < 3; ++k) {
-        const double l = lo[prim][k], h = hi[prim][k];
-        const double pad = 1e-12 * (std::abs(l) + std::abs(h) + (h - l));  // as build pads
-        box_lo[k * stride] = round_down(l - pad);
-        box_hi[k * stride] = round_up(h + pad);
-        extent_ = std::max({extent_, std::abs(double(box_lo[k * stride])), std::abs(double(box_hi[k * stride]))});
-      }
+      for (int k = 0; k < 3; ++k) store_bounds(lo[prim][k], hi[prim][k], box_lo[k * stride], box_hi[k * stride]);
     };
     if (root_ == kNone) return;
     if (root_ < 0) return leaf_box(order_[~root_], root_lo_, root_hi_, 1);
@@ -588,6 +577,15 @@ class Bvh {
     if (nearest >= 0) stack[top++] = {key[nearest], node.child[nearest]};
   }
 
+  // One axis of a box, [l, h], as floats: grown by a relative 1e-12 before the outward rounding
+  // (the ray test's slack may put a hit that far outside a face's exact box); extent_ follows it.
+  void store_bounds(double l, double h, float& box_lo, float& box_hi) {
+    const double pad = 1e-12 * (std::abs(l) + std::abs(h) + (h - l));
+    box_lo = round_down(l - pad);
+    box_hi = round_up(h + pad);
+    extent_ = std::max({extent_, std::abs(double(box_lo)), std::abs(double(box_hi))});
+  }
+
   static float round_down(double x) {
     const float f = static_cast<float>(x);
     return static_cast<double>(f) <= x ? f : std::nextafter(f, -std::numeric_limits<float>::infinity());
@@ -613,26 +611,10 @@ class TriangleTree {
  public:
   TriangleTree() = default;
   TriangleTree(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
-    const int n = static_cast<int>(F.rows());
-    std::vector<std::array<double, 3>> lo(n), hi(n), centroid(n);
-    double extent = 0.0;
-    for (int f = 0; f < n; ++f)
-      for (int k = 0; k < 3; ++k) {
-        const double x0 = V(F(f, 0), k), x1 = V(F(f, 1), k), x2 = V(F(f, 2), k);
-        lo[f][k] = std::min({x0, x1, x2});
-        hi[f][k] = std::max({x0, x1, x2});
-        centroid[f][k] = (x0 + x1 + x2) / 3.0;
-        extent = std::max({extent, std::abs(x0), std::abs(x1), std::abs(x2)});
-      }
+    std::vector<std::array<double, 3>> lo, hi, centroid;
+    face_boxes(V, F, lo, hi, &centroid);
     bvh_.build(lo, hi, centroid);
-    triangles_.resize(n);
-    for (int slot = 0; slot < n; ++slot) {
-      const int f = bvh_.order()[slot];
-      triangles_[slot] = triangle_query_data(V.row(F(f, 0)).transpose(), V.row(F(f, 1)).transpose(),
-                                             V.row(F(f, 2)).transpose());
-    }
-    // Hits closer than this along the ray (in length units) are one surface crossing; see all_hits.
-    merge_distance_ = 1e-10 * std::max(extent, 1e-300);
+    set_faces(V, F);
   }
 
   int num_faces() const { return static_cast<int>(triangles_.size()); }
@@ -641,27 +623,14 @@ class TriangleTree {
   // The tree of the same faces F (as built with) at new vertex positions V, without a rebuild
   // (Bvh::refit): every query answers as a tree built on V would. Other faces: built anew.
   void refit(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
-    const int n = static_cast<int>(F.rows());
-    if (n != num_faces()) {
+    if (F.rows() != num_faces()) {
       *this = TriangleTree(V, F);
       return;
     }
-    std::vector<std::array<double, 3>> lo(n), hi(n);
-    for (int f = 0; f < n; ++f)
-      for (int k = 0; k < 3; ++k) {
-        const double x0 = V(F(f, 0), k), x1 = V(F(f, 1), k), x2 = V(F(f, 2), k);
-        lo[f][k] = std::min({x0, x1, x2});
-        hi[f][k] = std::max({x0, x1, x2});
-      }
+    std::vector<std::array<double, 3>> lo, hi;
+    face_boxes(V, F, lo, hi, nullptr);
     bvh_.refit(lo, hi);
-    double extent = 0.0;
-    for (int slot = 0; slot < n; ++slot) {
-      const int f = bvh_.order()[slot];
-      triangles_[slot] = triangle_query_data(V.row(F(f, 0)).transpose(), V.row(F(f, 1)).transpose(),
-                                             V.row(F(f, 2)).transpose());
-      for (int c = 0; c < 3; ++c) extent = std::max(extent, V.row(F(f, c)).cwiseAbs().maxCoeff());
-    }
-    merge_distance_ = 1e-10 * std::max(extent, 1e-300);
+    set_faces(V, F);
   }
 
   // Every unordered pair of distinct faces whose (float, outward-rounded) boxes overlap, as
@@ -785,6 +754,36 @@ class TriangleTree {
   }
 
  private:
+  // Per face its box and (when asked) its centroid, by face id.
+  static void face_boxes(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, std::vector<std::array<double, 3>>& lo,
+                         std::vector<std::array<double, 3>>& hi, std::vector<std::array<double, 3>>* centroid) {
+    const int n = static_cast<int>(F.rows());
+    lo.resize(n);
+    hi.resize(n);
+    if (centroid) centroid->resize(n);
+    for (int f = 0; f < n; ++f)
+      for (int k = 0; k < 3; ++k) {
+        const double x0 = V(F(f, 0), k), x1 = V(F(f, 1), k), x2 = V(F(f, 2), k);
+        lo[f][k] = std::min({x0, x1, x2});
+        hi[f][k] = std::max({x0, x1, x2});
+        if (centroid) (*centroid)[f][k] = (x0 + x1 + x2) / 3.0;
+      }
+  }
+  // Each leaf slot's query data and the ray merge distance, from V and F in the tree's leaf order.
+  void set_faces(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
+    const int n = static_cast<int>(F.rows());
+    triangles_.resize(n);
+    double extent = 0.0;
+    for (int slot = 0; slot < n; ++slot) {
+      const int f = bvh_.order()[slot];
+      triangles_[slot] = triangle_query_data(V.row(F(f, 0)).transpose(), V.row(F(f, 1)).transpose(),
+                                             V.row(F(f, 2)).transpose());
+      for (int c = 0; c < 3; ++c) extent = std::max(extent, V.row(F(f, c)).cwiseAbs().maxCoeff());
+    }
+    // Hits closer than this along the ray (in length units) are one surface crossing; see all_hits.
+    merge_distance_ = 1e-10 * std::max(extent, 1e-300);
+  }
+
   detail::Bvh bvh_;
   std::vector<TriangleQueryData> triangles_;  // leaf slot → the face's query data
   double merge_distance_ = 0.0;
