@@ -380,14 +380,17 @@ class Bvh {
       const double e = std::max(std::max(double(root_lo_[k]) - p[k], p[k] - double(root_hi_[k])), 0.0);
       d2 += e * e;
     }
-    stack[top++] = {d2, root_};
-    while (top > 0) {
-      const auto [dist, code] = stack[--top];
-      if (dist > bound()) continue;
-      if (code < 0) {
-        leaf(~code);
+    // The entry being visited: the nearest child of the last node goes on directly, not through the
+    // stack (bench_spatial, closest points near the surface: 9-13 % more a second; rays 12 %).
+    Entry current{d2, root_};
+    while (true) {
+      if (current.key > bound() || current.code < 0) {
+        if (!(current.key > bound())) leaf(~current.code);
+        if (top == 0) return;
+        current = stack[--top];
         continue;
       }
+      const int code = current.code;
       const Node& node = nodes_[code];
       double box[kWidth] = {0.0, 0.0, 0.0, 0.0};
       if (in_float_range) {
@@ -402,9 +405,9 @@ class Bvh {
           }
       }
       // One pass over the children: a leaf is tested at once instead of through the stack, a node
-      // within the bound is fetched ahead and pushed, the nearest node held back and pushed last so
-      // that it is popped next (the order push_children gives). bench_spatial, closest points near
-      // the surface: leaves at once 5 %, then the one pass 5 % and the fetch 5 % more a second.
+      // within the bound is fetched ahead and pushed, the nearest node held back to be visited next
+      // (the order push_all_but_nearest gives). bench_spatial, closest points near the surface:
+      // leaves at once 5 %, then the one pass 5 % and the fetch 5 % more a second.
       Entry nearest_node{0.0, kNone};
       for (int i = 0; i < node.count; ++i) {
         const double key = box[i];
@@ -424,7 +427,12 @@ class Bvh {
           stack[top++] = {key, child};
         }
       }
-      if (nearest_node.code != kNone) stack[top++] = nearest_node;
+      if (nearest_node.code != kNone) {
+        current = nearest_node;
+      } else {
+        if (top == 0) return;
+        current = stack[--top];
+      }
     }
   }
 
@@ -459,20 +467,26 @@ class Bvh {
     int top = 0;
     const double t_root = enter(root_lo_, root_hi_, 1, bound());
     if (!(t_root <= bound())) return;
-    stack[top++] = {t_root, root_};
-    while (top > 0) {
-      const auto [t, code] = stack[--top];
-      if (t > bound()) continue;
-      if (code < 0) {
-        leaf(~code);
-        continue;
+    Entry current{t_root, root_};  // visited next: as in nearest, not through the stack
+    while (true) {
+      if (!(current.key > bound())) {
+        if (current.code < 0) {
+          leaf(~current.code);
+        } else {
+          const Node& node = nodes_[current.code];
+          const double b = bound();
+          double box[kWidth];
+          for (int i = 0; i < kWidth; ++i)
+            box[i] = i < node.count ? enter(&node.lo[0][i], &node.hi[0][i], kWidth, b) : std::numeric_limits<double>::quiet_NaN();
+          const Entry next = push_all_but_nearest(node, box, b, stack, top);
+          if (next.code != kNone) {
+            current = next;
+            continue;
+          }
+        }
       }
-      const Node& node = nodes_[code];
-      const double b = bound();
-      double box[kWidth];
-      for (int i = 0; i < kWidth; ++i)
-        box[i] = i < node.count ? enter(&node.lo[0][i], &node.hi[0][i], kWidth, b) : std::numeric_limits<double>::quiet_NaN();
-      push_children(node, box, b, stack, top);
+      if (top == 0) return;
+      current = stack[--top];
     }
   }
 
@@ -582,9 +596,10 @@ class Bvh {
   }
 #endif
 
-  // Pushes the children whose key is within bound, the nearest last so that it is popped next
-  // (the others are pruned again when popped; fully sorting them costs more than it saves).
-  static void push_children(const Node& node, const double* key, double bound, Entry* stack, int& top) {
+  // Pushes the children whose key is within bound but the nearest, which it returns to be visited
+  // next (code kNone: none is within bound); the others are pruned again when popped, and fully
+  // sorting them costs more than it saves.
+  static Entry push_all_but_nearest(const Node& node, const double* key, double bound, Entry* stack, int& top) {
     int nearest = -1;
     for (int i = 0; i < node.count; ++i) {
       if (!(key[i] <= bound)) continue;
@@ -595,7 +610,7 @@ class Bvh {
         stack[top++] = {key[i], node.child[i]};
       }
     }
-    if (nearest >= 0) stack[top++] = {key[nearest], node.child[nearest]};
+    return nearest >= 0 ? Entry{key[nearest], node.child[nearest]} : Entry{0.0, kNone};
   }
 
   // Asks for both cache lines of a node that is about to be visited (a hint; nothing elsewhere).
