@@ -405,9 +405,9 @@ class Bvh {
           }
       }
       // One pass over the children: a leaf is tested at once instead of through the stack, a node
-      // within the bound is fetched ahead and pushed, the nearest node held back to be visited next
-      // (the order push_all_but_nearest gives). bench_spatial, closest points near the surface:
-      // leaves at once 5 %, then the one pass 5 % and the fetch 5 % more a second.
+      // within the bound is fetched ahead and pushed, the nearest node held back to be visited next.
+      // bench_spatial, closest points near the surface: leaves at once 5 %, then the one pass 5 %
+      // and the fetch 5 % more a second.
       Entry nearest_node{0.0, kNone};
       for (int i = 0; i < node.count; ++i) {
         const double key = box[i];
@@ -418,14 +418,7 @@ class Bvh {
           continue;
         }
         prefetch(&nodes_[child]);
-        if (nearest_node.code == kNone) {
-          nearest_node = {key, child};
-        } else if (key < nearest_node.key) {
-          stack[top++] = nearest_node;
-          nearest_node = {key, child};
-        } else {
-          stack[top++] = {key, child};
-        }
+        hold_nearer(nearest_node, {key, child}, stack, top);
       }
       if (nearest_node.code != kNone) {
         current = nearest_node;
@@ -600,17 +593,24 @@ class Bvh {
   // next (code kNone: none is within bound); the others are pruned again when popped, and fully
   // sorting them costs more than it saves.
   static Entry push_all_but_nearest(const Node& node, const double* key, double bound, Entry* stack, int& top) {
-    int nearest = -1;
-    for (int i = 0; i < node.count; ++i) {
-      if (!(key[i] <= bound)) continue;
-      if (nearest < 0 || key[i] < key[nearest]) {
-        if (nearest >= 0) stack[top++] = {key[nearest], node.child[nearest]};
-        nearest = i;
-      } else {
-        stack[top++] = {key[i], node.child[i]};
-      }
+    Entry nearest{0.0, kNone};
+    for (int i = 0; i < node.count; ++i)
+      if (key[i] <= bound) hold_nearer(nearest, {key[i], node.child[i]}, stack, top);
+    return nearest;
+  }
+
+  // Keeps the nearer of `held` and `entry` in `held` (the first of equals) and pushes the other; an
+  // empty `held` (code kNone) takes `entry`. Over a node's children in order: the nearest is held,
+  // the others pushed in their order.
+  static void hold_nearer(Entry& held, const Entry& entry, Entry* stack, int& top) {
+    if (held.code == kNone) {
+      held = entry;
+    } else if (entry.key < held.key) {
+      stack[top++] = held;
+      held = entry;
+    } else {
+      stack[top++] = entry;
     }
-    return nearest >= 0 ? Entry{key[nearest], node.child[nearest]} : Entry{0.0, kNone};
   }
 
   // Asks for both cache lines of a node that is about to be visited (a hint; nothing elsewhere).
