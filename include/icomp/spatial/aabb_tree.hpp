@@ -161,7 +161,8 @@ class Bvh {
     int32_t count;
   };
   // A split leaves at most 3/4 of a part on either side and a node splits at least once, so the
-  // depth is at most log_{4/3}(2^31) < 75; a visit pops one entry and pushes at most four.
+  // depth is at most log_{4/3}(2^31) < 75; a visit pushes at most three entries (the nearest
+  // child goes on without the stack), and nearest pushes none for leaves.
   static constexpr int kMaxStack = 3 * 75 + 1;
 
   // lo, hi: the primitives' boxes; centroid: their centres.
