@@ -430,6 +430,22 @@ TEST_CASE("segment tree closest point matches brute force on open and closed pol
   CHECK(SegmentTree(square, false).closest_point(Vector3d(-0.5, 0.5, 0)).squared_distance == doctest::Approx(0.5));
 }
 
+namespace {
+
+// Checks that two trees of the same surface give p the same closest face and squared distance and
+// the ray (p, dir) the same hits, face and t; returns the number of hits.
+int check_same_answers(const TriangleTree& a, const TriangleTree& b, const Vector3d& p, const Vector3d& dir) {
+  const ClosestPoint x = a.closest_point(p), y = b.closest_point(p);
+  CHECK(x.primitive == y.primitive);
+  CHECK(x.squared_distance == y.squared_distance);
+  const auto hx = a.all_hits(p, dir), hy = b.all_hits(p, dir);
+  REQUIRE(hx.size() == hy.size());
+  for (size_t k = 0; k < hx.size(); ++k) CHECK((hx[k].face == hy[k].face && hx[k].t == hy[k].t));
+  return static_cast<int>(hx.size());
+}
+
+}  // namespace
+
 TEST_CASE("aabb queries are deterministic: rebuilt trees give identical answers") {
   std::mt19937 rng(5);
   Eigen::MatrixXd V;
@@ -439,12 +455,7 @@ TEST_CASE("aabb queries are deterministic: rebuilt trees give identical answers"
   std::uniform_real_distribution<double> box(-4.0, 4.0);
   for (int i = 0; i < 500; ++i) {
     const Vector3d p(box(rng), box(rng), box(rng));
-    const ClosestPoint x = a.closest_point(p), y = b.closest_point(p);
-    CHECK(x.primitive == y.primitive);
-    CHECK(x.squared_distance == y.squared_distance);
-    const auto hx = a.all_hits(p, -p), hy = b.all_hits(p, -p);
-    REQUIRE(hx.size() == hy.size());
-    for (size_t k = 0; k < hx.size(); ++k) CHECK((hx[k].face == hy[k].face && hx[k].t == hy[k].t));
+    check_same_answers(a, b, p, -p);
   }
 }
 
@@ -464,17 +475,13 @@ TEST_CASE("a tree turned half a turn about x answers exactly as the tree of the 
   int hits = 0;
   for (int i = 0; i < 2000; ++i) {
     const Vector3d p(box(rng), box(rng), box(rng)), q(box(rng), box(rng), box(rng));
+    const int n = check_same_answers(built, half_turned, p, q - p);
+    hits += n;
     const ClosestPoint x = built.closest_point(p), y = half_turned.closest_point(p);
-    CHECK(x.primitive == y.primitive);
-    CHECK(x.squared_distance == y.squared_distance);
     CHECK(std::abs(std::sqrt(x.squared_distance) - brute_force_distance(turned, F, p)) < 1e-12);
     CHECK((x.point - y.point).norm() == 0.0);
-    const auto hx = built.all_hits(p, q - p), hy = half_turned.all_hits(p, q - p);
-    REQUIRE(hx.size() == hy.size());
-    for (size_t k = 0; k < hx.size(); ++k) CHECK((hx[k].face == hy[k].face && hx[k].t == hy[k].t));
-    hits += static_cast<int>(hx.size());
     // And the original tree sees the same hits along the ray turned back.
-    CHECK(original.all_hits(turn(p), turn(q) - turn(p)).size() == hx.size());
+    CHECK(original.all_hits(turn(p), turn(q) - turn(p)).size() == static_cast<size_t>(n));
   }
   CHECK(hits > 1000);
 }
@@ -496,14 +503,8 @@ TEST_CASE("a tree refitted to moved vertices answers exactly as the tree built o
   int hits = 0;
   for (int i = 0; i < 2000; ++i) {
     const Vector3d p(box(rng), box(rng), box(rng)), q(box(rng), box(rng), box(rng));
-    const ClosestPoint x = built.closest_point(p), y = refitted.closest_point(p);
-    CHECK(x.primitive == y.primitive);
-    CHECK(x.squared_distance == y.squared_distance);
-    CHECK(std::abs(std::sqrt(y.squared_distance) - brute_force_distance(moved, F, p)) < 1e-12);
-    const auto hx = built.all_hits(p, q - p), hy = refitted.all_hits(p, q - p);
-    REQUIRE(hx.size() == hy.size());
-    for (size_t k = 0; k < hx.size(); ++k) CHECK((hx[k].face == hy[k].face && hx[k].t == hy[k].t));
-    hits += static_cast<int>(hx.size());
+    hits += check_same_answers(built, refitted, p, q - p);
+    CHECK(std::abs(std::sqrt(refitted.closest_point(p).squared_distance) - brute_force_distance(moved, F, p)) < 1e-12);
   }
   CHECK(hits > 1000);
   const std::vector<EdgeFaceCrossing> a = edge_face_crossings(moved, F, built), b = edge_face_crossings(moved, F, refitted);

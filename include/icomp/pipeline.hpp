@@ -684,8 +684,8 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   std::vector<std::vector<char>> fold_guarded(num_meshes, std::vector<char>(num_slots, 0));
   // Mesh m's crossings as Vm has them and the slots taking part; a mesh no worse than its input
   // gets no slot (it is left be). Each mesh keeps one tree for it, refitted to every shape counted
-  // (a mesh is counted once per guard round and blend; building a tree costs more than the count);
-  // the first count builds it (TriangleTree::refit of an empty tree).
+  // (a mesh is counted once per guard round and blend, and relaxed; building a tree costs more than
+  // the count); the first count builds it (TriangleTree::refit of an empty tree).
   std::vector<TriangleTree> crossing_trees(num_meshes);
   auto mesh_crossings = [&](int m, const Eigen::MatrixXd& Vm) {
     FoldedParts parts = folded_parts(Vm, meshes[m].F, face_slot[m], num_slots, &crossing_trees[m]);
@@ -799,7 +799,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       if (counted && parts[m].crossings == 0) return;
       const double diagonal = bounding_box_diagonal(meshes[m].V);
       FoldRelaxation r = relax_part_folds(meshes[m].V, V[m], meshes[m].F, face_slot[m], held[m],
-                                          options.relax_radius * diagonal, options.relax_rounds);
+                                          options.relax_radius * diagonal, options.relax_rounds, &crossing_trees[m]);
       if (r.vertices == 0) return;
       V[m] = std::move(r.V);
       relaxed_vertices[m] = r.vertices;
@@ -886,7 +886,6 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     }
     refined.V = std::move(c1.V);
     report.stages.push_back({"seams", seconds_since(stage_start)});
-    crossing_trees = std::vector<TriangleTree>(num_meshes);  // counted no more: their memory back
   } else {
     relax_folds(refined.V, final_parts);
     const std::vector<double> angles =
@@ -894,6 +893,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     for (int b = 0; b < num_borders; ++b)
       report.borders[b].seam_normal_angle_deg_before = report.borders[b].seam_normal_angle_deg_after = angles[b] * 180 / M_PI;
   }
+  crossing_trees = std::vector<TriangleTree>(num_meshes);  // counted no more: their memory back
 
   for (int m = 0; m < num_meshes; ++m) {
     MeshReport mr;

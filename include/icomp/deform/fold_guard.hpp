@@ -37,8 +37,10 @@ inline FoldedParts folded_parts(const Eigen::MatrixXd& V, const Eigen::MatrixXi&
                                 int num_slots, TriangleTree* tree = nullptr) {
   FoldedParts out;
   out.folded.assign(static_cast<size_t>(std::max(num_slots, 0)), 0);
-  if (tree) tree->refit(V, F);
-  const std::vector<EdgeFaceCrossing> crossings = tree ? edge_face_crossings(V, F, *tree) : edge_face_crossings(V, F);
+  TriangleTree own;
+  TriangleTree& faces = tree ? *tree : own;
+  faces.refit(V, F);  // an empty tree is built
+  const std::vector<EdgeFaceCrossing> crossings = edge_face_crossings(V, F, faces);
   out.crossings = static_cast<int>(crossings.size());
   if (crossings.empty()) return out;
   auto mark = [&](int slot) {
@@ -101,10 +103,11 @@ struct FoldRelaxation {
 // has such crossings that the rest shape (#V by 3, same F) has not, the vertices within `radius` of
 // them, never one of `held` (the loops, so every part still mates), are relaxed (relax_near): a
 // quarter, half or all the way, the least that leaves fewer of them and no more of any other
-// crossing; up to `rounds` rounds, the radius doubled after a round that found nothing.
+// crossing; up to `rounds` rounds, the radius doubled after a round that found nothing. `tree`: as
+// in folded_parts (left refitted to some shape tried).
 inline FoldRelaxation relax_part_folds(const Eigen::MatrixXd& rest, const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                                        const Eigen::VectorXi& face_slot, const std::vector<int>& held, double radius,
-                                       int rounds) {
+                                       int rounds, TriangleTree* tree = nullptr) {
   FoldRelaxation out;
   out.V = V;
   const Topology topology = build_topology(F, static_cast<int>(rest.rows()));
@@ -119,13 +122,15 @@ inline FoldRelaxation relax_part_folds(const Eigen::MatrixXd& rest, const Eigen:
   // The rest shape's own are counted only when V has some within a part at all (most meshes the
   // guard leaves crossing, cross between parts: FourLeg's 391, leg against torso).
   // One tree, refitted to each shape tried: a rebuild would cost more than the crossing test.
-  TriangleTree tree(V, F);
-  const std::vector<EdgeFaceCrossing> given = edge_face_crossings(V, F, tree);
+  TriangleTree own;
+  TriangleTree& faces = tree ? *tree : own;
+  faces.refit(V, F);
+  const std::vector<EdgeFaceCrossing> given = edge_face_crossings(V, F, faces);
   if (std::none_of(given.begin(), given.end(), within_part)) return out;
   using Key = std::tuple<int, int, int>;
   std::set<Key> rest_crossings;
-  tree.refit(rest, F);
-  for (const EdgeFaceCrossing& c : edge_face_crossings(rest, F, tree))
+  faces.refit(rest, F);
+  for (const EdgeFaceCrossing& c : edge_face_crossings(rest, F, faces))
     if (within_part(c)) rest_crossings.insert({c.a, c.b, c.face});
   // The crossings within a part the rest shape has not (their points in `points`), and all others.
   auto count = [&](const std::vector<EdgeFaceCrossing>& crossings, std::vector<Eigen::Vector3d>& points) {
@@ -152,8 +157,8 @@ inline FoldRelaxation relax_part_folds(const Eigen::MatrixXd& rest, const Eigen:
     for (const double t : {0.25, 0.5, 1.0}) {
       Eigen::MatrixXd X = out.V + t * (relaxed - out.V);
       std::vector<Eigen::Vector3d> left;
-      tree.refit(X, F);
-      const std::pair<int, int> n = count(edge_face_crossings(X, F, tree), left);
+      faces.refit(X, F);
+      const std::pair<int, int> n = count(edge_face_crossings(X, F, faces), left);
       if (n.first >= now.first || n.second > now.second) continue;
       out.V = std::move(X);
       now = n;

@@ -385,48 +385,45 @@ class Bvh {
     // stack (bench_spatial, closest points near the surface: 9-13 % more a second; rays 12 %).
     Entry current{d2, root_};
     while (true) {
-      if (current.key > bound() || current.code < 0) {
-        if (!(current.key > bound())) leaf(~current.code);
-        if (top == 0) return;
-        current = stack[--top];
-        continue;
-      }
-      const int code = current.code;
-      const Node& node = nodes_[code];
-      double box[kWidth] = {0.0, 0.0, 0.0, 0.0};
-      if (in_float_range) {
-        float sum[kWidth];
-        float_box_distances(node, pf, slack, sum);
-        for (int i = 0; i < kWidth; ++i) box[i] = double(sum[i]) * (1.0 - 0x1p-20);
-      } else {
-        for (int k = 0; k < 3; ++k)
-          for (int i = 0; i < kWidth; ++i) {
-            const double e = std::max(std::max(double(node.lo[k][i]) - p[k], p[k] - double(node.hi[k][i])), 0.0);
-            box[i] += e * e;
+      const bool within = !(current.key > bound());
+      if (within && current.code < 0) leaf(~current.code);
+      if (within && current.code >= 0) {
+        const Node& node = nodes_[current.code];
+        double box[kWidth] = {0.0, 0.0, 0.0, 0.0};
+        if (in_float_range) {
+          float sum[kWidth];
+          float_box_distances(node, pf, slack, sum);
+          for (int i = 0; i < kWidth; ++i) box[i] = double(sum[i]) * (1.0 - 0x1p-20);
+        } else {
+          for (int k = 0; k < 3; ++k)
+            for (int i = 0; i < kWidth; ++i) {
+              const double e = std::max(std::max(double(node.lo[k][i]) - p[k], p[k] - double(node.hi[k][i])), 0.0);
+              box[i] += e * e;
+            }
+        }
+        // One pass over the children: a leaf is tested at once instead of through the stack, a node
+        // within the bound is fetched ahead and pushed, the nearest node held back to be visited next.
+        // bench_spatial, closest points near the surface: leaves at once 5 %, then the one pass 5 %
+        // and the fetch 5 % more a second.
+        Entry nearest_node{0.0, kNone};
+        for (int i = 0; i < node.count; ++i) {
+          const double key = box[i];
+          if (!(key <= bound())) continue;
+          const int child = node.child[i];
+          if (child < 0) {
+            leaf(~child);
+            continue;
           }
-      }
-      // One pass over the children: a leaf is tested at once instead of through the stack, a node
-      // within the bound is fetched ahead and pushed, the nearest node held back to be visited next.
-      // bench_spatial, closest points near the surface: leaves at once 5 %, then the one pass 5 %
-      // and the fetch 5 % more a second.
-      Entry nearest_node{0.0, kNone};
-      for (int i = 0; i < node.count; ++i) {
-        const double key = box[i];
-        if (!(key <= bound())) continue;
-        const int child = node.child[i];
-        if (child < 0) {
-          leaf(~child);
+          prefetch(&nodes_[child]);
+          hold_nearer(nearest_node, {key, child}, stack, top);
+        }
+        if (nearest_node.code != kNone) {
+          current = nearest_node;
           continue;
         }
-        prefetch(&nodes_[child]);
-        hold_nearer(nearest_node, {key, child}, stack, top);
       }
-      if (nearest_node.code != kNone) {
-        current = nearest_node;
-      } else {
-        if (top == 0) return;
-        current = stack[--top];
-      }
+      if (top == 0) return;
+      current = stack[--top];
     }
   }
 
@@ -463,20 +460,18 @@ class Bvh {
     if (!(t_root <= bound())) return;
     Entry current{t_root, root_};  // visited next: as in nearest, not through the stack
     while (true) {
-      if (!(current.key > bound())) {
-        if (current.code < 0) {
-          leaf(~current.code);
-        } else {
-          const Node& node = nodes_[current.code];
-          const double b = bound();
-          double box[kWidth];
-          for (int i = 0; i < kWidth; ++i)
-            box[i] = i < node.count ? enter(&node.lo[0][i], &node.hi[0][i], kWidth, b) : std::numeric_limits<double>::quiet_NaN();
-          const Entry next = push_all_but_nearest(node, box, b, stack, top);
-          if (next.code != kNone) {
-            current = next;
-            continue;
-          }
+      const bool within = !(current.key > bound());
+      if (within && current.code < 0) leaf(~current.code);
+      if (within && current.code >= 0) {
+        const Node& node = nodes_[current.code];
+        const double b = bound();
+        double box[kWidth];
+        for (int i = 0; i < kWidth; ++i)
+          box[i] = i < node.count ? enter(&node.lo[0][i], &node.hi[0][i], kWidth, b) : std::numeric_limits<double>::quiet_NaN();
+        const Entry next = push_all_but_nearest(node, box, b, stack, top);
+        if (next.code != kNone) {
+          current = next;
+          continue;
         }
       }
       if (top == 0) return;
