@@ -8,6 +8,7 @@
 #include "icomp/assembly/assemble.hpp"
 #include "icomp/io/kit_io.hpp"
 #include "icomp/io/mesh_io.hpp"
+#include "output_folder.hpp"
 
 namespace icomp_cli {
 
@@ -44,8 +45,9 @@ int run_assemble(const Args& args) {
   if (kit_dir.empty()) return usage_error("no kit folder given");
   if (out.empty()) return usage_error("no --out file given");
   if (pick_text.empty() == (seed < 0)) return usage_error("give exactly one of --pick and --random");
-  if (!force && std::filesystem::exists(out)) {
-    std::fprintf(stderr, "icomp assemble: %s exists; use --force to overwrite\n", out.c_str());
+  if (std::filesystem::is_directory(out) || (!force && std::filesystem::exists(out))) {
+    std::fprintf(stderr, "icomp assemble: %s %s\n", out.c_str(),
+                 std::filesystem::is_directory(out) ? "is a folder; give a file name" : "exists; use --force to overwrite");
     return 1;
   }
   icomp::Expected<icomp::Kit> kit = icomp::read_kit(kit_dir);
@@ -68,15 +70,16 @@ int run_assemble(const Args& args) {
     }
   }
   icomp::Expected<icomp::Mesh> chimera = icomp::assemble(*kit, pick);
-  icomp::Status written = chimera ? icomp::Status() : icomp::Status(chimera.error());
+  icomp::Expected<std::string> bytes = chimera ? icomp::Expected<std::string>(std::string()) : chimera.error();
   if (chimera && icomp::extension_of(out) == ".glb") {
     // One node per component, so viewers list and select the parts.
     icomp::GlbWriteOptions glb;
     glb.node_per_label = true;
-    written = icomp::write_glb(out, *chimera, glb);
+    bytes = icomp::write_glb_bytes(*chimera, glb);
   } else if (chimera) {
-    written = icomp::write_mesh(out, *chimera);
+    bytes = icomp::write_mesh_bytes(*chimera, out);
   }
+  icomp::Status written = bytes ? write_file_atomically(out, *bytes, force) : icomp::Status(bytes.error());
   if (!written) {
     std::fprintf(stderr, "icomp assemble: %s\n", written.error().message.c_str());
     return 1;

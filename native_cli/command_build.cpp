@@ -9,6 +9,7 @@
 #include "icomp/collection/load_collection.hpp"
 #include "icomp/io/kit_io.hpp"
 #include "icomp/pipeline.hpp"
+#include "output_folder.hpp"
 
 namespace icomp_cli {
 
@@ -17,7 +18,7 @@ const char* const build_usage =
     "  <collection>                 a collection.json manifest, a folder holding one, or a folder of\n"
     "                               meshes with label files (as for icomp inspect)\n"
     "  --out DIR                    the kit folder: kit.json, report.json, components/, heatmaps/\n"
-    "  --force                      replace DIR even when it holds something other than a kit\n"
+    "  --force                      replace DIR even when it is not empty and not a kit icomp wrote\n"
     "  --no-contour-optimization    keep the semantic borders as they are (skip §4)\n"
     "  --no-c1                      skip §7.1 (normals matched across every seam)\n"
     "  --alpha A                    §4 normal weight α (default 0.1)\n"
@@ -36,7 +37,7 @@ const char* const build_usage =
     "  --no-connectors              caps only\n"
     "  --strict-connectors          a connector that does not fit its cap is an error (default: it is\n"
     "                               shrunk, down to 2 mm, and dropped below that, with a warning)\n"
-    "  --options FILE.json          options as JSON (keys as in the README); flags given after it win\n"
+    "  --options FILE.json          options as JSON (keys as in docs/cli.md); flags given after it win\n"
     "  --threads N                  worker threads: borders in §4, meshes in §5.2 (default 1; same bytes for any N)\n\n"
     "progress goes to stderr; exit status: 0 kit written, 1 the collection or a stage failed, 2 usage error\n";
 
@@ -100,6 +101,14 @@ int run_build(const Args& args) {
   if (collection_path.empty()) return usage_error("no collection given");
   if (out.empty()) return usage_error("no --out folder given");
 
+  // The folder is checked and locked before any work: a refusal costs nothing, and no second
+  // build can write there meanwhile.
+  icomp::Expected<OutputFolder> folder = OutputFolder::claim(out, force, {collection_path});
+  if (!folder) {
+    std::fprintf(stderr, "icomp build: %s\n", folder.error().message.c_str());
+    return 1;
+  }
+  for (const std::string& note : folder->notes()) std::fprintf(stderr, "icomp build: %s\n", note.c_str());
   const icomp::Progress progress = stderr_progress("icomp build");
   icomp::Expected<icomp::Collection> collection = icomp::load_collection(collection_path, progress);
   if (!collection) {
@@ -119,7 +128,7 @@ int run_build(const Args& args) {
     return 1;
   }
   icomp::Expected<icomp::FileSet> files = icomp::kit_files(*build, peak_memory_mb());
-  icomp::Status written = files ? write_folder_atomically(*files, out, force) : icomp::Status(files.error());
+  icomp::Status written = files ? folder->write(*files) : icomp::Status(files.error());
   if (!written) {
     std::fprintf(stderr, "icomp build: %s\n", written.error().message.c_str());
     return 1;

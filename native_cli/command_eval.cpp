@@ -1,6 +1,7 @@
 // `icomp eval <collection> [--json] [--heatmap FILE.glb]`: the paper's Fig. 25 experiment — the
 // ARAP energy each mesh needs to become interchangeable, with and without §4 contour optimization.
 #include <cstdio>
+#include <optional>
 #include <string>
 
 #include "cli_support.hpp"
@@ -9,6 +10,7 @@
 #include "icomp/io/gltf.hpp"
 #include "icomp/io/kit_io.hpp"
 #include "icomp/pipeline.hpp"
+#include "output_folder.hpp"
 
 namespace icomp_cli {
 
@@ -45,6 +47,16 @@ int run_eval(const Args& args) {
     else return usage_error("more than one collection given");
   }
   if (path.empty()) return usage_error("no collection given");
+  std::optional<OutputFolder> heatmap_folder;  // claimed before the work, as build claims its --out
+  if (!heatmap_dir.empty()) {
+    icomp::Expected<OutputFolder> folder = OutputFolder::claim(heatmap_dir, false, {path});
+    if (!folder) {
+      std::fprintf(stderr, "icomp eval: %s\n", folder.error().message.c_str());
+      return 1;
+    }
+    for (const std::string& note : folder->notes()) std::fprintf(stderr, "icomp eval: %s\n", note.c_str());
+    heatmap_folder = std::move(*folder);
+  }
   const icomp::Progress progress = stderr_progress("icomp eval");
   icomp::Expected<icomp::Collection> collection = icomp::load_collection(path, progress);
   icomp::Status ok = collection ? icomp::collection_status(*collection) : icomp::Status(collection.error());
@@ -92,7 +104,7 @@ int run_eval(const Args& args) {
     std::printf("%-20s %14.6g %14.6g %11.1f%%   (%d of %zu meshes improved)\n", "total", total_without, total_with,
                 total["improvement_percent"].get<double>(), improved, n);
   }
-  if (!heatmap_dir.empty()) {
+  if (heatmap_folder) {
     icomp::FileSet files;
     icomp::Expected<icomp::FileSet> heatmaps = icomp::heatmap_files(runs[1]);
     if (!heatmaps) {
@@ -101,7 +113,7 @@ int run_eval(const Args& args) {
     }
     for (const icomp::FileEntry& f : *heatmaps)
       files.push_back({f.path.substr(f.path.find('/') + 1), f.bytes});
-    if (icomp::Status s = write_folder_atomically(files, heatmap_dir, false); !s) {
+    if (icomp::Status s = heatmap_folder->write(files); !s) {
       std::fprintf(stderr, "icomp eval: %s\n", s.error().message.c_str());
       return 1;
     }

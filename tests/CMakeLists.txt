@@ -111,6 +111,12 @@ if(TARGET icomp_cli AND NOT EMSCRIPTEN)
       $<TARGET_FILE:icomp_cli> "${_cli_work}/${case}" "${PROJECT_SOURCE_DIR}")
     set_tests_properties(cli.${case} PROPERTIES TIMEOUT 900)
   endforeach()
+  # The catalogue of bad input (docs/reliability.md): a sandbox per case, its own example.
+  add_test(NAME cli.hostile_input COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/hostile_input.sh"
+    $<TARGET_FILE:icomp_cli> "${_cli_work}/hostile_input" "${PROJECT_SOURCE_DIR}")
+  set_tests_properties(cli.hostile_input PROPERTIES TIMEOUT 900)
+  add_test(NAME docs.reliability_table COMMAND bash -c
+    "diff <(bash '${CMAKE_CURRENT_SOURCE_DIR}/cli/hostile_input.sh' --table) <(sed -n '/catalogue: begin/,/catalogue: end/p' '${PROJECT_SOURCE_DIR}/docs/reliability.md' | sed '1d;$d')")
   set_tests_properties(cli.lpsb PROPERTIES COST 200)
   set_tests_properties(cli.fourleg cli.eval_fourleg cli.pose_fourleg PROPERTIES COST 100)
   # example → build → (deterministic, validate, assemble); usage and eval need the example only.

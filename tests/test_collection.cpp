@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <map>
 #include <set>
 #include <string>
@@ -507,6 +508,41 @@ TEST_CASE("a folder and its manifest load the same collection; manifests round-t
   CHECK(back->meshes[1].labels.empty());
   CHECK(back->options.label_merges == m.options.label_merges);
   CHECK(back->options.optional_slots == m.options.optional_slots);
+}
+
+TEST_CASE("mesh ids are unique: a repeated file name takes its folder, then an index") {
+  auto named = [](std::vector<std::string> names) {
+    std::vector<Mesh> meshes(names.size());
+    for (size_t i = 0; i < names.size(); ++i) meshes[i].name = names[i];
+    return mesh_ids(meshes);
+  };
+  CHECK(named({"381.off", "382.obj"}) == std::vector<std::string>{"381", "382"});
+  CHECK(named({"a/m.off", "b/m.off", "c.off"}) == std::vector<std::string>{"a_m", "b_m", "c"});
+  CHECK(named({"m.off", "m.obj"}) == std::vector<std::string>{"m", "m-2"});
+  CHECK(named({"m.off", "m.off", "m.off"}) == std::vector<std::string>{"m", "m-2", "m-3"});
+  CHECK(named({"M.off", "m.off"}) == std::vector<std::string>{"M", "m-2"});  // one file on some file systems
+  CHECK(named({".off", "x.y.off"}) == std::vector<std::string>{".off", "x.y"});
+
+  // Loaded from a manifest naming a/m.off and b/m.off: two meshes, told apart in messages and ids.
+  const std::string dir = output_dir() + "/collection_same_names";
+  std::system(("rm -rf '" + dir + "' && mkdir -p '" + dir + "/a' '" + dir + "/b'").c_str());
+  Manifest manifest;
+  for (int k = 0; k < 2; ++k) {
+    const Mesh& m = creatures()[static_cast<size_t>(k)];
+    const std::string folder = k == 0 ? "a" : "b";
+    REQUIRE(write_mesh(dir + "/" + folder + "/m.off", m).has_value());
+    REQUIRE(write_labels(dir + "/" + folder + "/m_labels.txt", m).has_value());
+    manifest.meshes.push_back({folder + "/m.off", "", 1.0, std::nullopt, {}, {}});
+  }
+  REQUIRE(write_file(dir + "/collection.json", manifest_json(manifest)).has_value());
+  const Collection c = *load_collection(dir);
+  INFO(problems_text(c));
+  CHECK(c.buildable());
+  REQUIRE(c.meshes.size() == 2);
+  CHECK(c.meshes[0].name == "a/m.off");
+  CHECK(c.mesh_id(0) == "a_m");
+  CHECK(c.mesh_id(1) == "b_m");
+  CHECK(problems_text(c).find("a/m.off is mesh a_m in the kit: another mesh has the same file name") != std::string::npos);
 }
 
 TEST_CASE("a manifest transform replaces the fit, and an explicit merge and slot list are honoured") {

@@ -4,16 +4,21 @@
 #include <nlohmann/json.hpp>
 
 #include <dirent.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "icomp/core/topology.hpp"
+#include "icomp/io/label_name.hpp"
 #include "icomp/io/mesh_io.hpp"
+#include "icomp/io/safe_file_name.hpp"
 #include "test_support.hpp"
 
 // A namespace per suite: the suites compile together (tests/CMakeLists.txt), and each has its own helpers.
@@ -177,6 +182,74 @@ TEST_CASE("label file errors name the file, the line and the face") {
     CHECK_MESSAGE(contains(error_text(s), c.expected), error_text(s), " lacks ", c.expected);
     CHECK(m.label_names == std::vector<std::string>{"top", "bottom"});  // unchanged on error
   }
+}
+
+TEST_CASE("label names that are not text are refused where they are read, naming the file and line") {
+  struct Case { std::string text, expected; };
+  const std::vector<Case> cases = {
+      {"top\n1 2 3 4\nbot\x1btom\n5 6 7 8\n", "o_labels.txt:3: label name \"bot\\x1btom\" holds a control character"},
+      {"top\n1 2 3 4\nbot" + std::string(1, '\0') + "tom\n5 6 7 8\n", "o_labels.txt:3: label name \"bot\\x00tom\" holds a control character"},
+      {"top\n1 2 3 4\nbot\xfftom\n5 6 7 8\n", "o_labels.txt:3: label name \"bot\\xfftom\" is not UTF-8 text"},
+      {"top\n1 2 3 4\n\xc3\n5 6 7 8\n", "is not UTF-8 text"},                 // a sequence cut short
+      {"top\n1 2 3 4\n\xc0\xafx\n5 6 7 8\n", "is not UTF-8 text"},           // an overlong '/'
+      {"top\n1 2 3 4\n" + std::string(300, 'b') + "\n5 6 7 8\n", "is longer than 256 bytes"},
+  };
+  for (const Case& c : cases) {
+    Mesh m = labelled_octahedron();
+    Status s = read_labels_bytes(c.text, "o_labels.txt", m);
+    CHECK_MESSAGE(contains(error_text(s), c.expected), error_text(s), " lacks ", c.expected);
+    CHECK(error_text(s).size() < 300);  // a long name is cut in the message
+  }
+  // Labels are text: UTF-8 letters, dots, slashes and spaces are kept as they are (file names are
+  // made safe where they are written, not here).
+  Mesh m = labelled_octahedron();
+  REQUIRE(read_labels_bytes("t\xc3\xaate\n1 2 3 4\nleg/../x y\n5 6 7 8\n", "o_labels.txt", m));
+  CHECK(m.label_names == std::vector<std::string>{"t\xc3\xaate", "leg/../x y"});
+  // OBJ groups go through the same check.
+  const std::string obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\ng ok\nf 1 2 3\ng b\x07" "d\nf 1 3 2\n";
+  CHECK(contains(error_text(read_mesh_bytes(obj, "g.obj")), "g.obj:6: label name \"b\\x07d\" holds a control character"));
+}
+
+TEST_CASE("safe file names keep a small character set and never climb out of a folder") {
+  CHECK(safe_file_name("leg.front_left") == "leg.front_left");
+  CHECK(safe_file_name("a|b c\\d:e") == "a_b_c_d_e");
+  CHECK(safe_file_name("/../../ESCAPED") == "_.._.._ESCAPED");
+  CHECK(safe_file_name("..") == "_.");
+  CHECK(safe_file_name(".hidden") == "_hidden");
+  CHECK(safe_file_name(std::string("a\0b", 3)) == "a_b");
+  CHECK(safe_file_name("t\xc3\xaate") == "t__te");
+  CHECK(safe_file_name("") == "_");
+  CHECK(safe_file_name(std::string(500, 'x')).size() == 64);
+  for (const std::string& s : {std::string("/../x"), std::string(".."), std::string("a/b"), std::string("\xff/\x01")})
+    CHECK(is_contained_relative_path(safe_file_name(s)));
+
+  CHECK(is_contained_relative_path("components/a_b.stl"));
+  for (const char* bad : {"", "/etc/passwd", "../x", "a/../../x", "a//b", "a/./b", "a/", "a\\..\\b", "."})
+    CHECK_MESSAGE(!is_contained_relative_path(bad), bad);
+  CHECK(!is_contained_relative_path(std::string("a\0/b", 4)));
+
+  std::vector<std::string> renamed;
+  const std::vector<std::string> names = unique_file_names({"a", "b", "A", "a", "a-2"}, &renamed);
+  // "A" and "a" are one file on a case-insensitive file system; "a-2" is taken by a wanted name.
+  CHECK(names == std::vector<std::string>{"a", "b", "A-3", "a-4", "a-2"});
+  CHECK(renamed == std::vector<std::string>{"A -> A-3", "a -> a-4"});
+}
+
+TEST_CASE("read_file refuses folders, FIFOs, devices and files over the limit by name, without blocking") {
+  const std::string dir = icomp_test::output_dir() + "/read_file_kinds";
+  std::system(("rm -rf '" + dir + "' && mkdir -p '" + dir + "/folder.off'").c_str());
+  CHECK(contains(error_text(read_file(dir + "/folder.off")), "folder.off: is a folder, not a file"));
+#ifndef __EMSCRIPTEN__  // node's file system has no FIFOs or devices to open
+  REQUIRE(::mkfifo((dir + "/pipe.off").c_str(), 0644) == 0);
+  CHECK(contains(error_text(read_file(dir + "/pipe.off")), "pipe.off: is not a regular file"));
+  CHECK(contains(error_text(read_file("/dev/zero")), "/dev/zero: is not a regular file"));
+#endif
+  REQUIRE(write_file(dir + "/ten.txt", "0123456789"));
+  CHECK(contains(error_text(read_file(dir + "/ten.txt", 9)), "ten.txt: 10 bytes, more than the 9 an input file may have"));
+  Expected<std::string> ten = read_file(dir + "/ten.txt", 10);
+  REQUIRE(ten);
+  CHECK(*ten == "0123456789");
+  CHECK(contains(error_text(read_file(dir + "/missing.off")), "missing.off: cannot open for reading"));
 }
 
 TEST_CASE(".seg labels round trip and errors name the file and line") {

@@ -1,5 +1,5 @@
-// Module worker that owns the icomp WebAssembly module (notes/apis.md "wasm module"), so long
-// kit builds never block the page. Protocol (postMessage):
+// Module worker that owns the icomp WebAssembly module (docs/architecture.md, "The wasm module's
+// API"), so long kit builds never block the page. Protocol (postMessage):
 //   page -> worker {type:'init', moduleUrl, warm: SharedArrayBuffer|null} | {type:'example', id, count, seed} | {type:'meshInfo', id, name, bytes}
 //                  {type:'build', id, files, optionsJson, cancel: SharedArrayBuffer|null}
 //   worker -> page {type:'ready', version} | {type:'unavailable', message} | {type:'warm', state, ms}

@@ -152,13 +152,6 @@ inline double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-inline std::string stem(const std::string& name) {
-  const size_t slash = name.find_last_of("/\\");
-  std::string s = slash == std::string::npos ? name : name.substr(slash + 1);
-  const size_t dot = s.find_last_of('.');
-  return dot == std::string::npos || dot == 0 ? s : s.substr(0, dot);
-}
-
 // Per face, the border of its own slot it is nearest to (in face hops; -1 when none). The §4 zone
 // of a border is cut to the faces it owns, so two borders of one region (torso|head, torso|leg)
 // never move into the same faces and their new loops cannot cross.
@@ -462,7 +455,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   // options) replace the collection's (from its manifest) for their mesh.
   std::vector<Eigen::VectorXd> painted(num_meshes);
   for (int m = 0; m < num_meshes; ++m) {
-    const auto weights = options.vertex_weights.find(stem(meshes[m].name));
+    const auto weights = options.vertex_weights.find(collection.mesh_id(m));
     const bool from_options = weights != options.vertex_weights.end();
     if (from_options) painted[m] = weights->second;
     else if (m < static_cast<int>(collection.vertex_weights.size())) painted[m] = collection.vertex_weights[m];
@@ -586,7 +579,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
           for (int k = 0; k < 3; ++k) reached.push_back(collection.meshes[m].F(f, k));
         if (std::any_of(loop.begin(), loop.end(), [&](int v) { return v < input_vertices && others.count(v) > 0; }) ||
             std::any_of(reached.begin(), reached.end(), [&](int v) { return others.count(v) > 0 || changed[m][v]; })) {
-          br.warnings.push_back("border '" + borders[b].name + "', mesh " + stem(collection.meshes[m].name) +
+          br.warnings.push_back("border '" + borders[b].name + "', mesh " + collection.mesh_id(m) +
                                 ": the optimized loop reached another border's loop or changes; kept the original there");
           continue;
         }
@@ -761,7 +754,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       parallel_for(static_cast<int>(redo.size()), options.threads, [&](int i) {
         const int m = redo[i];
         auto again = hold_pose(meshes[m].V, meshes[m].F, held[m], refined.V[m], joint[m].vertex_weights, trials[m].pose, guard_arap);
-        if (!again) status[i] = again.error().with_context(stem(collection.meshes[m].name) + ", fold guard");
+        if (!again) status[i] = again.error().with_context(collection.mesh_id(m) + ", fold guard");
         else V[m] = std::move(again->V), energy[m] = again->energy;
       });
       for (const Status& st : status) ICOMP_TRY(st);
@@ -897,7 +890,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
 
   for (int m = 0; m < num_meshes; ++m) {
     MeshReport mr;
-    mr.name = stem(collection.meshes[m].name);
+    mr.name = collection.mesh_id(m);
     mr.vertices = meshes[m].num_vertices();
     mr.faces = meshes[m].num_faces();
     mr.arap_energy = refined.mesh_energy[m];
@@ -936,7 +929,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   report.total_arap_energy = refined.deformation_energy;
   out.kit.name = collection.name;
   for (const Slot& s : collection.slots) out.kit.slots.push_back({s.name, s.label, s.instance, s.optional});
-  for (int m = 0; m < num_meshes; ++m) out.kit.meshes.push_back(stem(collection.meshes[m].name));
+  for (int m = 0; m < num_meshes; ++m) out.kit.meshes.push_back(collection.mesh_id(m));
   for (int b = 0; b < num_borders; ++b) report.borders[b].max_loop_mismatch_rel = refined.max_loop_mismatch[b];
   if (!options.build_components) {
     report.total_seconds = seconds_since(run_start);
@@ -1045,7 +1038,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       // sealed_so_far holds the part with every patch added, in order: only the check is left.
       Expected<Mesh> closed = close_component(sealed_so_far[m][c], {});
       const std::string slot = collection.slots[parts[m][c].slot].name;
-      const std::string mesh_name = stem(collection.meshes[m].name);
+      const std::string mesh_name = collection.mesh_id(m);
       if (!closed) return closed.error().with_context(mesh_name + "/" + slot);
       KitComponent kc;
       kc.id = mesh_name + "/" + slot;

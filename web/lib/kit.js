@@ -1,4 +1,4 @@
-// Reads an icomp kit (kit.json + component files, see notes/apis.md "kit") into a resolved model
+// Reads an icomp kit (kit.json + component files, see docs/kit-format.md) into a resolved model
 // and plans its assembly: root = slot with most borders (ties: slot order); a neighbour n across
 // border b of a placed component c gets T_n = T_c · F_c,b · F_n,b^-1. No dependencies (pure JS).
 

@@ -22,6 +22,8 @@
 #include "icomp/collection/vertex_weights.hpp"
 #include "icomp/core/progress.hpp"
 #include "icomp/core/topology.hpp"
+#include "icomp/io/label_name.hpp"
+#include "icomp/io/safe_file_name.hpp"
 #include "icomp/spatial/self_intersection.hpp"
 
 namespace icomp {
@@ -63,7 +65,7 @@ inline std::string join(const std::vector<std::string>& items, const std::string
   return out;
 }
 
-inline std::string in_quotes(const std::string& s) { return "'" + s + "'"; }
+inline std::string in_quotes(const std::string& s) { return "'" + shown_name(s, 80) + "'"; }
 
 // Per mesh working state while the collection is built.
 struct Work {
@@ -126,6 +128,15 @@ inline void collection_labels(Collection& c, std::vector<collection_detail::Work
       work[m].usable = false;
       continue;
     }
+    // Readers with lines check names as they read; this holds for every source (glTF names, meshes given in memory).
+    std::string bad_name;
+    for (const std::string& n : mesh.label_names)
+      if (bad_name.empty()) bad_name = label_name_problem(n);
+    if (!bad_name.empty()) {
+      add(c, Severity::Error, mesh.name + ": " + bad_name, mesh.name);
+      work[m].usable = false;
+      continue;
+    }
     work[m].topology = build_topology(mesh);
     const ManifoldReport report = check_manifold(mesh, work[m].topology);
     c.info[m].closed_manifold = report.is_closed_manifold();
@@ -151,9 +162,14 @@ inline void collection_labels(Collection& c, std::vector<collection_detail::Work
     add(c, Severity::Error, what + " names unknown label " + in_quotes(label) + " (the meshes' labels are: " + join(known) + ")");
     return false;
   };
+  auto check_new_name = [&](const std::string& what, const std::string& name) {
+    const std::string why = label_name_problem(name);
+    if (!why.empty()) add(c, Severity::Error, what + ": " + why);
+    return why.empty();
+  };
   std::map<std::string, std::string> rename;
   for (const auto& [from, to] : o.label_renames)
-    if (check_known("rename", from)) rename[from] = to;
+    if (check_known("rename", from) && check_new_name("rename " + in_quotes(shown_name(from)), to)) rename[from] = to;
   std::map<std::string, std::string> merge;
   for (const auto& [from, to] : o.label_merges) {
     const std::string f = rename.count(from) ? rename[from] : from, t = rename.count(to) ? rename[to] : to;
@@ -792,6 +808,40 @@ inline void collection_vertex_weights(Collection& c, const std::vector<collectio
   }
 }
 
+// Per mesh a unique id, the kit's name for it: its file name without folder and extension
+// ("381.off" -> "381"). Where two meshes would get one id, each of those takes its name's folders
+// too ("a/m.off", "b/m.off" -> "a_m", "b_m"), and a clash left after that an index ("m", "m-2").
+namespace collection_detail {
+
+inline std::string without_extension(std::string s) {
+  const size_t slash = s.find_last_of("/\\"), dot = s.find_last_of('.');
+  if (dot != std::string::npos && (slash == std::string::npos ? dot > 0 : dot > slash + 1)) s.resize(dot);
+  return s;
+}
+
+inline std::string file_stem(const std::string& name) {
+  const size_t slash = name.find_last_of("/\\");
+  return without_extension(slash == std::string::npos ? name : name.substr(slash + 1));
+}
+
+}  // namespace collection_detail
+
+inline std::vector<std::string> mesh_ids(const std::vector<Mesh>& meshes) {
+  using namespace collection_detail;
+  std::vector<std::string> ids;
+  std::map<std::string, int> count;
+  for (const Mesh& mesh : meshes) ++count[file_stem(mesh.name)];
+  for (size_t m = 0; m < meshes.size(); ++m) {
+    const std::string& name = meshes[m].name;
+    ids.push_back(name.empty() ? "mesh " + std::to_string(m) : file_stem(name));
+    if (count[ids.back()] < 2) continue;
+    ids.back() = without_extension(name);
+    for (char& ch : ids.back())
+      if (ch == '/' || ch == '\\') ch = '_';
+  }
+  return unique_file_names(ids);
+}
+
 // One pass of the whole build; build_collection may repeat it with more merges.
 inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, const CollectionOptions& o,
                                                   const Progress& progress) {
@@ -802,7 +852,14 @@ inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, cons
   c.meshes = std::move(meshes);
   c.transforms.assign(nm, Eigen::Matrix4d::Identity());
   c.info.resize(nm);
-  for (int m = 0; m < nm; ++m) c.info[m].source = c.meshes[m].name;
+  const std::vector<std::string> ids = mesh_ids(c.meshes);
+  for (int m = 0; m < nm; ++m) {
+    c.info[m].source = c.meshes[m].name;
+    c.info[m].id = ids[m];
+    if (!c.meshes[m].name.empty() && ids[m] != file_stem(c.meshes[m].name))
+      add(c, Severity::Note, c.meshes[m].name + " is mesh " + ids[m] + " in the kit: another mesh has the same file name",
+          c.meshes[m].name);
+  }
   c.weights.assign(nm, 1.0);
   if (nm == 0) {
     add(c, Severity::Error, "the collection has no meshes");

@@ -83,6 +83,7 @@ inline const char* to_string(VertexWeightSource s) {
 // Per mesh facts the report prints.
 struct MeshInfo {
   std::string source;      // file it came from (or the name given to build_collection)
+  std::string id;          // unique in the collection: the kit's name for the mesh (mesh_ids)
   int genus = -1;          // -1 when the mesh is not a closed manifold
   bool closed_manifold = false;
   int self_crossings = 0;  // edges passing through a face they do not touch (spatial/self_intersection.hpp)
@@ -120,6 +121,11 @@ struct Collection {
     for (const auto& p : problems)
       if (p.severity == Severity::Error) return false;
     return !meshes.empty();
+  }
+  // The kit's name for mesh m (MeshInfo::id, unique in the collection).
+  const std::string& mesh_id(int m) const {
+    const MeshInfo& i = info[static_cast<size_t>(m)];
+    return i.id.empty() ? meshes[static_cast<size_t>(m)].name : i.id;
   }
   int slot_index(const std::string& slot_name) const {
     for (size_t s = 0; s < slots.size(); ++s)

@@ -7,6 +7,7 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -160,6 +161,7 @@ inline CollectionInput read_collection_input(const std::string& path) {
   if (in.options.name == "collection" || in.options.name.empty()) in.options.name = file_name_of(is_directory(path) ? folder : dir);
   bool any_transform = false;
   for (const auto& e : manifest->meshes) any_transform |= e.transform.has_value();
+  std::vector<std::string> given;  // per read mesh, its path as the manifest gives it
   for (const auto& e : manifest->meshes) {
     Mesh mesh;
     const std::string labels = e.labels.empty() ? std::string() : join_path(dir, e.labels);
@@ -175,9 +177,16 @@ inline CollectionInput read_collection_input(const std::string& path) {
     in.options.mesh_region_weights.push_back(e.region_weights);
     in.meshes.push_back(std::move(mesh));
     in.sources.push_back(join_path(dir, e.mesh));
+    given.push_back(e.mesh);
     in.options.weights.push_back(e.weight);
     if (any_transform) in.options.transforms.push_back(e.transform);
   }
+  // Meshes of one file name in different folders are named by their manifest path, so messages
+  // and their kit ids (mesh_ids) tell them apart.
+  std::map<std::string, int> same_name;
+  for (const Mesh& mesh : in.meshes) ++same_name[mesh.name];
+  for (size_t m = 0; m < in.meshes.size(); ++m)
+    if (same_name[in.meshes[m].name] > 1) in.meshes[m].name = given[m];
   if (!manifest->reference.empty() && in.options.reference_mesh < 0)
     in.problems.push_back({Severity::Error, manifest_path + ": options.reference names " + manifest->reference +
                                                 ", which is not one of the manifest's readable meshes", {}, {}, -1});

@@ -3,7 +3,13 @@
 // in wasm. Errors name the path.
 #pragma once
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <cerrno>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -13,28 +19,50 @@
 
 namespace icomp {
 
-inline Expected<std::string> read_file(const std::string& path) {
-  std::FILE* file = std::fopen(path.c_str(), "rb");
-  if (!file)
-    return make_error(ErrorCode::Io, path + ": cannot open for reading: " + std::strerror(errno));
-  // Read at the size the file reports, then on until EOF (pipes report none; files may grow).
-  std::string bytes;
-  if (std::fseek(file, 0, SEEK_END) == 0) {
-    const long size = std::ftell(file);
-    if (size > 0) bytes.resize(static_cast<size_t>(size));
-    std::rewind(file);
+// Input files larger than this are refused before they are read (documented in docs/reliability.md).
+inline constexpr std::uint64_t kMaxInputFileBytes = std::uint64_t(1) << 30;
+
+// Reads a whole regular file. A folder, FIFO or device is refused by name before anything is read
+// (a FIFO would block, /dev/zero never end), and so is a file over `max_bytes`.
+inline Expected<std::string> read_file(const std::string& path, std::uint64_t max_bytes = kMaxInputFileBytes) {
+  // O_NONBLOCK: opening a FIFO for reading would otherwise wait for a writer before fstat can tell.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0 && errno == EISDIR) return make_error(ErrorCode::Io, path + ": is a folder, not a file");
+  if (fd < 0) return make_error(ErrorCode::Io, path + ": cannot open for reading: " + std::strerror(errno));
+  struct stat st;
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    const bool folder = S_ISDIR(st.st_mode);
+    ::close(fd);
+    return make_error(ErrorCode::Io, path + (folder ? ": is a folder, not a file" : ": is not a regular file (a device, FIFO or socket)"));
   }
-  size_t used = std::fread(&bytes[0], 1, bytes.size(), file);
-  for (;;) {
-    if (used == bytes.size()) bytes.resize(bytes.size() + 4096);
-    const size_t n = std::fread(&bytes[used], 1, bytes.size() - used, file);
+  if (static_cast<std::uint64_t>(st.st_size) > max_bytes) {
+    ::close(fd);
+    return make_error(ErrorCode::Io, path + ": " + std::to_string(st.st_size) + " bytes, more than the " +
+                                         std::to_string(max_bytes) + " an input file may have");
+  }
+  std::string bytes(static_cast<size_t>(st.st_size), '\0');
+  size_t used = 0;
+  for (;;) {  // on to EOF (a file may grow while read), but never past the limit
+    if (used == bytes.size()) {
+      char probe;
+      if (bytes.size() >= max_bytes && ::read(fd, &probe, 1) > 0) {
+        ::close(fd);
+        return make_error(ErrorCode::Io, path + ": grew past the " + std::to_string(max_bytes) + " bytes an input file may have");
+      }
+      if (bytes.size() >= max_bytes) break;
+      bytes.resize(std::min<std::uint64_t>(max_bytes, bytes.size() + 65536));
+    }
+    const ssize_t n = ::read(fd, &bytes[used], bytes.size() - used);
+    if (n < 0 && (errno == EINTR || errno == EAGAIN)) continue;
+    if (n < 0) {
+      ::close(fd);
+      return make_error(ErrorCode::Io, path + ": read failed: " + std::strerror(errno));
+    }
     if (n == 0) break;
-    used += n;
+    used += static_cast<size_t>(n);
   }
+  ::close(fd);
   bytes.resize(used);
-  const bool failed = std::ferror(file) != 0;
-  std::fclose(file);
-  if (failed) return make_error(ErrorCode::Io, path + ": read failed");
   return bytes;
 }
 

@@ -16,6 +16,7 @@
 #include "icomp/io/file_set.hpp"
 #include "icomp/io/gltf.hpp"
 #include "icomp/io/mesh_io.hpp"
+#include "icomp/io/safe_file_name.hpp"
 #include "icomp/io/stl.hpp"
 #include "icomp/io/threemf.hpp"
 #include "icomp/pipeline.hpp"
@@ -66,11 +67,25 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
 
 namespace kit_io_detail {
 
-inline std::string component_file_stem(const KitComponent& c) {
-  std::string s = "components/" + c.mesh + "_" + c.slot;
-  for (char& ch : s)
-    if (ch == '|' || ch == ' ' || ch == '\\' || ch == ':') ch = '_';
-  return s;
+// Per component its file stem "components/<mesh>_<slot>", per mesh "heatmaps/<mesh>": names
+// from the safe character set, unique within the kit (a clash gets "-2", "-3", … and a warning).
+struct KitFileStems {
+  std::vector<std::string> components, heatmaps;
+  std::vector<std::string> warnings;
+};
+
+inline KitFileStems kit_file_stems(const Kit& kit) {
+  KitFileStems out;
+  std::vector<std::string> wanted;
+  for (const KitComponent& c : kit.components) wanted.push_back("components/" + safe_file_name(c.mesh) + "_" + safe_file_name(c.slot));
+  std::vector<std::string> renamed;
+  out.components = unique_file_names(wanted, &renamed);
+  wanted.clear();
+  for (const std::string& m : kit.meshes) wanted.push_back("heatmaps/" + safe_file_name(m));
+  out.heatmaps = unique_file_names(wanted, &renamed);
+  for (const std::string& r : renamed)
+    out.warnings.push_back("two kit files would have one name; renamed " + r + " (file names keep A-Z a-z 0-9 . _ -)");
+  return out;
 }
 
 // Blue (no distortion) → white → red (the collection's 95th-percentile distortion and above).
@@ -82,6 +97,15 @@ inline Eigen::MatrixXd heat_colors(const Eigen::VectorXd& value, double high) {
     else C.row(i) << 1.0, 2 - 2 * t, 2 - 2 * t;
   }
   return C;
+}
+
+// A kit names its component files; a name leaving the kit folder ("../", "/etc/…") is refused
+// before anything is read, and the message does not echo a long name whole.
+inline Status check_component_path(const KitComponent& c, const std::string& path, const std::string& where) {
+  if (is_contained_relative_path(path)) return {};
+  const std::string shown = path.size() > 80 ? path.substr(0, 80) + "…" : path;
+  return make_error(ErrorCode::Io, where + "/kit.json: component \"" + c.id + "\" names the file \"" + shown +
+                                       "\", which is not a path inside the kit folder");
 }
 
 }  // namespace kit_io_detail
@@ -97,24 +121,29 @@ inline Expected<FileSet> heatmap_files(const KitBuild& build) {
     std::nth_element(all.begin(), all.begin() + all.size() * 95 / 100, all.end());
     high = all[all.size() * 95 / 100];
   }
+  const KitFileStems stems = kit_file_stems(build.kit);
   FileSet files;
-  for (size_t m = 0; m < build.deformed.size() && m < build.distortion.size(); ++m) {
+  for (size_t m = 0; m < build.deformed.size() && m < build.distortion.size() && m < stems.heatmaps.size(); ++m) {
     GlbWriteOptions colors;
     colors.vertex_colors = heat_colors(build.distortion[m], high);
     Mesh heat = build.deformed[m];
     heat.V *= build.report.mm_per_unit;
     ICOMP_TRY_ASSIGN(std::string glb, write_glb_bytes(heat, colors));
-    files.push_back({"heatmaps/" + build.kit.meshes[m] + ".glb", std::move(glb)});
+    files.push_back({stems.heatmaps[m] + ".glb", std::move(glb)});
   }
   return files;
 }
 
-// Every file of the kit folder. Sets each component's `files` entries in `build.kit` first.
+// Every file of the kit folder. Sets each component's `files` entries in `build.kit` first, and
+// adds a warning to the report for each file name that had to be changed to stay unique.
 inline Expected<FileSet> kit_files(KitBuild& build, double peak_memory_mb = -1) {
   using namespace kit_io_detail;
+  const KitFileStems stems = kit_file_stems(build.kit);
+  for (const std::string& w : stems.warnings) build.report.warnings.push_back(w);
   FileSet files;
-  for (KitComponent& c : build.kit.components) {
-    const std::string stem = component_file_stem(c);
+  for (size_t k = 0; k < build.kit.components.size(); ++k) {
+    KitComponent& c = build.kit.components[k];
+    const std::string& stem = stems.components[k];
     c.files = {{"stl", stem + ".stl"}, {"glb", stem + ".glb"}, {"3mf", stem + ".3mf"}};
     files.push_back({c.files["stl"], write_stl_binary(c.geometry)});
     ICOMP_TRY_ASSIGN(std::string glb, write_glb_bytes(c.geometry));
@@ -140,6 +169,7 @@ inline Expected<Kit> kit_from_files(const std::map<std::string, std::string>& fi
     for (const char* format : {"glb", "stl"}) {
       const auto name = c.files.find(format);
       if (name == c.files.end()) continue;
+      ICOMP_TRY(kit_io_detail::check_component_path(c, name->second, where));
       const auto bytes = files.find(name->second);
       if (bytes == files.end()) continue;
       ICOMP_TRY_ASSIGN(c.geometry, read_mesh_bytes(bytes->second, where + "/" + name->second));
@@ -161,6 +191,7 @@ inline Expected<Kit> read_kit(const std::string& dir) {
     const auto stl = c.files.find("stl");
     const std::string name = glb != c.files.end() ? glb->second : stl != c.files.end() ? stl->second : "";
     if (name.empty()) continue;
+    ICOMP_TRY(kit_io_detail::check_component_path(c, name, dir));
     ICOMP_TRY_ASSIGN(files[name], read_file(dir + "/" + name));
   }
   return kit_from_files(files, dir);

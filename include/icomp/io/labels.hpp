@@ -12,6 +12,7 @@
 
 #include "icomp/core/mesh.hpp"
 #include "icomp/io/file.hpp"
+#include "icomp/io/label_name.hpp"
 #include "icomp/io/mesh_builder.hpp"
 #include "icomp/io/text_scanner.hpp"
 
@@ -24,6 +25,7 @@ inline Status read_psb_labels_bytes(std::string_view bytes, const std::string& f
   std::vector<std::string> names;
   while (in.skip_to_token(false)) {
     const std::string name(in.rest_of_line());
+    if (const std::string why = label_name_problem(name); !why.empty()) return in.error(why);
     int id = static_cast<int>(std::find(names.begin(), names.end(), name) - names.begin());
     if (id == static_cast<int>(names.size())) names.push_back(name);
     in.skip_line();
@@ -31,7 +33,7 @@ inline Status read_psb_labels_bytes(std::string_view bytes, const std::string& f
     while (in.skip_blanks(false)) {
       int64_t index;
       if (!in.read_int(index) || in.peek() == '/')
-        return in.error("label '" + name + "': expected a face index, found " + in.what_is_here());
+        return in.error("label '" + shown_name(name) + "': expected a face index, found " + in.what_is_here());
       if (index < 1 || index > nf)
         return in.error("label '" + name + "': face " + std::to_string(index) + " is out of range (" +
                         io_detail::display_name(mesh) + " has " + std::to_string(nf) + " faces, numbered from 1)");

@@ -12,6 +12,7 @@
 
 #include "icomp/core/mesh.hpp"
 #include "icomp/io/file.hpp"
+#include "icomp/io/label_name.hpp"
 #include "icomp/io/mesh_builder.hpp"
 #include "icomp/io/polygon.hpp"
 #include "icomp/io/text_scanner.hpp"
@@ -69,6 +70,7 @@ inline Expected<Mesh> read_obj_bytes(std::string_view bytes, const std::string& 
       in.skip_blanks();
       std::string name(in.rest_of_line());
       if (name.empty()) name = "default";
+      if (const std::string why = label_name_problem(name); !why.empty()) return in.error(why);
       auto& list = names[kind];
       current[kind] = static_cast<int>(std::find(list.begin(), list.end(), name) - list.begin());
       if (current[kind] == static_cast<int>(list.size())) list.push_back(name);

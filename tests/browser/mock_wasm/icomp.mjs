@@ -1,4 +1,4 @@
-// TEST DOUBLE of build/wasm/wasm/icomp.mjs (notes/apis.md "wasm module"), used only by the browser
+// TEST DOUBLE of build/wasm/wasm/icomp.mjs (docs/architecture.md, "The wasm module's API"), used only by the browser
 // tests' --mock mode while the real module is not built. It checks its inputs the way the real
 // module is expected to (mesh indices in range, weights one per vertex) and returns the hand-made
 // fixture kit; it does not compute anything from the meshes.
