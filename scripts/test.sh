@@ -14,17 +14,19 @@ launcher=(); command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUN
 # Cache hits across clones in other folders (CI builds a fresh clone): paths relative to the root.
 export CCACHE_BASEDIR="$root" CCACHE_NOHASHDIR=1
 summary=()
-passed=0; failed=0
+passed=0; failed=0; skipped=0
 
 run_ctest() {  # name builddir
   local log="$2/ctest.log"
   if ctest --test-dir "$2" --output-on-failure -j "$jobs" 2>&1 | tee "$log"; then :; fi
-  local p f
-  p=$(grep -oE '[0-9]+ tests failed out of [0-9]+' "$log" | tail -1 | awk '{print $6 - $1}')
+  local p f s
+  # Skipped tests (the `data` ones where ../shared/data is absent) count in ctest's total.
+  s=$(grep -c '(Skipped)$' "$log" || true)
+  p=$(grep -oE '[0-9]+ tests failed out of [0-9]+' "$log" | tail -1 | awk -v s="$s" '{print $6 - $1 - s}')
   f=$(grep -oE '[0-9]+ tests failed out of [0-9]+' "$log" | tail -1 | awk '{print $1}')
   [ -n "$p" ] || { p=0; f=1; }
-  passed=$((passed + p)); failed=$((failed + f))
-  summary+=("$1: $p passed, $f failed ($(( (SECONDS - config_start) / 60 )) min $(( (SECONDS - config_start) % 60 )) s with its build)")
+  passed=$((passed + p)); failed=$((failed + f)); skipped=$((skipped + s))
+  summary+=("$1: $p passed, $f failed, $s skipped ($(( (SECONDS - config_start) / 60 )) min $(( (SECONDS - config_start) % 60 )) s with its build)")
 }
 
 for config in "${configs[@]}"; do
@@ -61,5 +63,5 @@ for config in "${configs[@]}"; do
   esac
 done
 printf '%s\n' "${summary[@]}"
-echo "total: $passed passed, $failed failed"
+echo "total: $passed passed, $failed failed, $skipped skipped"
 [ "$failed" = 0 ]

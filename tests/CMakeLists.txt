@@ -8,10 +8,10 @@
 # with Emscripten through node (CMAKE_CROSSCOMPILING_EMULATOR).
 add_library(icomp_test_main OBJECT main.cpp gltf_implementation.cpp)
 target_link_libraries(icomp_test_main PUBLIC icomp::icomp doctest::doctest icomp_build_flags)
-target_compile_definitions(icomp_test_main PRIVATE DOCTEST_CONFIG_COLORS_NONE)
-
 get_filename_component(ICOMP_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
 set(ICOMP_TEST_OUTPUT_DIR "${CMAKE_BINARY_DIR}/test-output")
+target_compile_definitions(icomp_test_main PRIVATE DOCTEST_CONFIG_COLORS_NONE
+  ICOMP_SHARED_DATA_DIR="${ICOMP_SHARED_DATA_DIR}" ICOMP_TEST_OUTPUT_DIR="${ICOMP_TEST_OUTPUT_DIR}" ICOMP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 file(MAKE_DIRECTORY "${ICOMP_TEST_OUTPUT_DIR}")
 
 # The heaviest translation unit first, so a parallel build does not end on it alone.
@@ -56,9 +56,16 @@ set(ICOMP_TEST_COST_pipeline 100)
 set(ICOMP_TEST_COST_collection 50)
 set(ICOMP_TEST_COST_contour 25)
 set(ICOMP_TEST_COST_deform 25)
+# The cases that read ../shared/data (doctest suite "data") run as <area>.data, labelled `data`,
+# and are reported as skipped where the folder is absent (a fresh clone): `ctest -LE data` leaves them out.
 foreach(area IN LISTS _included)
-  add_test(NAME ${area} COMMAND icomp_tests "--source-file=*test_${area}.cpp")
+  add_test(NAME ${area} COMMAND icomp_tests "--source-file=*test_${area}.cpp" "--test-suite-exclude=data")
   set_tests_properties(${area} PROPERTIES TIMEOUT 900)
+  file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/test_${area}.cpp" _data_cases REGEX "doctest::test_suite\\(\"data\"\\)")
+  if(_data_cases)
+    add_test(NAME ${area}.data COMMAND icomp_tests "--source-file=*test_${area}.cpp" "--test-suite=data")
+    set_tests_properties(${area}.data PROPERTIES TIMEOUT 900 LABELS data SKIP_RETURN_CODE 77)
+  endif()
   if(DEFINED ICOMP_TEST_COST_${area})
     set_tests_properties(${area} PROPERTIES COST ${ICOMP_TEST_COST_${area}})
   endif()
@@ -111,6 +118,8 @@ if(TARGET icomp_cli AND NOT EMSCRIPTEN)
       $<TARGET_FILE:icomp_cli> "${_cli_work}/${case}" "${PROJECT_SOURCE_DIR}")
     set_tests_properties(cli.${case} PROPERTIES TIMEOUT 900)
   endforeach()
+  # The cases on ../shared/data exit 77 where it is absent: reported as skipped, not passed.
+  set_tests_properties(cli.fourleg cli.eval_fourleg cli.pose_fourleg cli.lpsb PROPERTIES LABELS data SKIP_RETURN_CODE 77)
   # The catalogue of bad input (docs/reliability.md): a sandbox per case, its own example.
   add_test(NAME cli.hostile_input COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/hostile_input.sh"
     $<TARGET_FILE:icomp_cli> "${_cli_work}/hostile_input" "${PROJECT_SOURCE_DIR}")

@@ -4,9 +4,13 @@
 #include <doctest/doctest.h>
 
 #include <cstdio>
+#include <cstring>
+
+#include "test_support.hpp"
 
 namespace {
 
+constexpr int kSkipped = 77;  // ctest's SKIP_RETURN_CODE for these tests
 int test_cases_selected = -1;  // set once the run ends; -1 when it did not run (--help, --list-…)
 
 struct SelectionListener : doctest::IReporter {
@@ -32,6 +36,13 @@ REGISTER_LISTENER("selection", 1, SelectionListener);
 }  // namespace
 
 int main(int argc, char** argv) {
+  // The cases of the "data" suite read ../shared/data; where it is absent they are reported as
+  // skipped (ctest's SKIP_RETURN_CODE), not as passed.
+  for (int i = 1; i < argc; ++i)
+    if (std::strcmp(argv[i], "--test-suite=data") == 0 && !icomp_test::path_exists(icomp_test::shared_data_dir() + "/lpsb")) {
+      std::printf("skipped: no %s\n", icomp_test::shared_data_dir().c_str());
+      return kSkipped;
+    }
   doctest::Context context(argc, argv);
   const int result = context.run();
   if (context.shouldExit() || result != 0) return result;

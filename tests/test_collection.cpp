@@ -231,7 +231,7 @@ TEST_CASE("example collection: ten slots named in the creatures' own frame, a tr
     if (c.info[m].reference) CHECK(bounding_box_diagonal(c.meshes[m].V) == doctest::Approx(1.0).epsilon(1e-9));
 }
 
-TEST_CASE("FourLeg: eight slots with left/right and front/back legs, seven borders with a loop in all 13 meshes") {
+TEST_CASE("FourLeg: eight slots with left/right and front/back legs, seven borders with a loop in all 13 meshes" * doctest::test_suite("data")) {
   if (!have_shared_data()) return;
   const std::vector<Mesh> input = read_category("FourLeg", ids(381, 393));
   const Collection c = *build_collection(input, {});
@@ -288,7 +288,7 @@ TEST_CASE("FourLeg: eight slots with left/right and front/back legs, seven borde
   }
 }
 
-TEST_CASE("Ant: six legs named front/middle/back per side, eleven slots, ten borders in all 10 insects") {
+TEST_CASE("Ant: six legs named front/middle/back per side, eleven slots, ten borders in all 10 insects" * doctest::test_suite("data")) {
   if (!have_shared_data()) return;
   const Collection c = *build_collection(read_category("Ant", ids(81, 90)), {});
   INFO(problems_text(c));
@@ -324,7 +324,7 @@ TEST_CASE("Ant: six legs named front/middle/back per side, eleven slots, ten bor
   }
 }
 
-TEST_CASE("Human: fused upper legs leave that mesh out of the upperleg slots; crossed legs keep consistent names") {
+TEST_CASE("Human: fused upper legs leave that mesh out of the upperleg slots; crossed legs keep consistent names" * doctest::test_suite("data")) {
   if (!have_shared_data()) return;
   const Collection c = *build_collection(read_category("Human", ids(1, 10)), {});
   INFO(problems_text(c));
@@ -343,7 +343,7 @@ TEST_CASE("Human: fused upper legs leave that mesh out of the upperleg slots; cr
   check_loops(c);
 }
 
-TEST_CASE("Chair and Bust: surplus arm patches and three-way junctions are resolved the way a user would, and said") {
+TEST_CASE("Chair and Bust: surplus arm patches and three-way junctions are resolved the way a user would, and said" * doctest::test_suite("data")) {
   if (!have_shared_data()) return;
   const Collection chair = *build_collection(read_category("Chair", ids(101, 110)), {});
   INFO(problems_text(chair));

@@ -682,7 +682,7 @@ bool label_border(const Mesh& mesh, const std::string& a, const std::string& b, 
 
 }  // namespace
 
-TEST_CASE("on Bust, a border loop that runs around pockets of the other side gives one contour") {
+TEST_CASE("on Bust, a border loop that runs around pockets of the other side gives one contour" * doctest::test_suite("data")) {
   // 302.off's face|neck loop passes through every neighbour of some neck vertices (a neck fan
   // joined to the rest of the neck only through a face whose corners are all loop vertices): with
   // the loop taken to side 0 those vertices were cut off and made contours of their own (18 and 5
@@ -723,7 +723,7 @@ TEST_CASE("on Bust, a border loop that runs around pockets of the other side giv
   CHECK(checked == 10);
 }
 
-TEST_CASE("on FourLeg, E_dis of the head|torso and tail|torso borders drops and every new loop is simple") {
+TEST_CASE("on FourLeg, E_dis of the head|torso and tail|torso borders drops and every new loop is simple" * doctest::test_suite("data")) {
   if (!icomp_test::have_shared_data()) return;
   std::vector<Mesh> meshes;
   const std::string dir = icomp_test::shared_data_dir() + "/lpsb/FourLeg/";

@@ -1070,4 +1070,90 @@ TEST_CASE("c1 continuity lowers the normal angle across every seam and keeps the
       CHECK((c1->V[binding.mesh].row(v) - refined->V[binding.mesh].row(v)).norm() == 0.0);
 }
 
+// The guard's rule on its own, with a stand-in solve: a "shape" is the pose weight it was solved
+// with, and the crossings a function of it. Mesh 0 needs 0.25 (0.03 × 3 × 3 = 0.27: three trials,
+// each kept), mesh 1 crosses only as much as its input (left be), mesh 2 gets worse with weight
+// (tried every round, never kept).
+TEST_CASE("fold guard: folded meshes are solved again with 3x the pose weight per trial, and keep only what crosses less") {
+  // Three meshes of two faces: face 0 in slot 0, face 1 in slot 1, four vertices.
+  const int n = 3;
+  std::vector<Eigen::MatrixXi> F(n, (Eigen::MatrixXi(2, 3) << 0, 1, 2, 1, 3, 2).finished());
+  std::vector<Eigen::VectorXi> face_slot(n, (Eigen::VectorXi(2) << 0, 1).finished());
+  const std::vector<int> num_vertices(n, 4), input = {0, 2, 0};
+  auto crossings_of = [](int m, double w) {
+    if (m == 0) return w >= 0.25 ? 0 : w >= 0.08 ? 7 : w >= 0.02 ? 9 : 10;
+    if (m == 1) return 2;
+    return 5 + static_cast<int>(std::round(w / 0.03));
+  };
+  std::vector<Eigen::MatrixXd> V(n, Eigen::MatrixXd::Zero(4, 3));  // column 0: the weight solved with
+  std::vector<std::vector<double>> tried(n);
+  auto count = [&](int m, const Eigen::MatrixXd& Vm) {
+    FoldedParts p;
+    p.crossings = crossings_of(m, Vm(0, 0));
+    p.folded = {static_cast<char>(p.crossings > input[m]), 0};  // slot 0 folds; cleared when no worse than the input
+    return p;
+  };
+  auto solve = [&](const std::vector<int>& redo, const std::vector<Eigen::VectorXd>& poses) -> Expected<std::vector<Eigen::MatrixXd>> {
+    std::vector<Eigen::MatrixXd> out;
+    for (size_t i = 0; i < redo.size(); ++i) {
+      REQUIRE(poses[i].size() == 4);
+      CHECK(poses[i](3) == 0.0);  // vertex 3 is on slot 1's face only: never raised
+      tried[redo[i]].push_back(poses[i](0));
+      out.push_back(Eigen::MatrixXd::Constant(4, 3, poses[i](0)));
+    }
+    return out;
+  };
+  std::vector<int> kept_meshes;
+  auto keep = [&](int m, int, Eigen::MatrixXd shape) {
+    kept_meshes.push_back(m);
+    V[m] = std::move(shape);
+  };
+  FoldGuardOptions options;
+  options.rounds = 5;
+  std::vector<FoldedParts> parts;
+  std::vector<FoldGuardState> state(n);
+  const Expected<FoldGuardRun> run = run_fold_guard(F, face_slot, num_vertices, input, input, V, options, solve, count, keep, parts, state);
+  REQUIRE(run);
+  // Mesh 0: 0.03, 0.09, 0.27 (kept each time: 9, 7, 0 crossings), then nothing left to fold.
+  REQUIRE(tried[0].size() == 3);
+  CHECK(tried[0][0] == doctest::Approx(0.03));
+  CHECK(tried[0][1] == doctest::Approx(0.09));
+  CHECK(tried[0][2] == doctest::Approx(0.27));
+  CHECK(parts[0].crossings == 0);
+  CHECK(state[0].weight == doctest::Approx(0.27));
+  CHECK(state[0].slots == std::vector<char>{1, 0});
+  CHECK(V[0](0, 0) == doctest::Approx(0.27));
+  // Mesh 1 crosses only where its input did: never solved. Mesh 2 worsens: its trials go on
+  // (each from the one before, 3x) to the last round, none kept.
+  CHECK(tried[1].empty());
+  REQUIRE(tried[2].size() == 5);
+  for (int k = 0; k < 5; ++k) CHECK(tried[2][k] == doctest::Approx(0.03 * std::pow(3.0, k)));
+  CHECK(state[2].weight == 0);
+  CHECK(parts[2].crossings == 5);
+  CHECK(V[2](0, 0) == 0);
+  CHECK(kept_meshes == std::vector<int>{0, 0, 0});
+  // Totals less the inputs' own: 10 + 0 + 5, then 9 + 5 (mesh 2 keeps its shape), 7 + 5, 0 + 5 twice.
+  CHECK(run->totals == std::vector<int>{15, 14, 12, 5, 5, 5});
+  CHECK(run->best_round == 3);
+
+  // The guard after §7.1 starts from what the first one gave: mesh 0's first trial there is 3 × 0.27.
+  std::fill(tried.begin(), tried.end(), std::vector<double>{});
+  std::vector<Eigen::MatrixXd> again(n, Eigen::MatrixXd::Zero(4, 3));  // §7.1 undid it: 10 crossings again
+  std::vector<int> allowed = {0, 2, 5};  // what the first guard left
+  const Expected<FoldGuardRun> second = run_fold_guard(F, face_slot, num_vertices, input, allowed, again, options, solve, count, keep, parts, state);
+  REQUIRE(second);
+  REQUIRE(tried[0].size() == 1);
+  CHECK(tried[0][0] == doctest::Approx(0.81));
+  CHECK(tried[2].empty());  // crosses no more than allowed
+  CHECK(second->totals == std::vector<int>{15, 5});
+
+  // rounds = 0: counted, never solved.
+  options.rounds = 0;
+  std::fill(tried.begin(), tried.end(), std::vector<double>{});
+  const Expected<FoldGuardRun> off = run_fold_guard(F, face_slot, num_vertices, input, input, again, options, solve, count, keep, parts, state);
+  REQUIRE(off);
+  CHECK(off->totals == std::vector<int>{15});
+  CHECK(tried[0].empty());
+}
+
 }  // namespace icomp_tests_deform

@@ -268,7 +268,7 @@ TEST_CASE(".seg labels round trip and errors name the file and line") {
   CHECK(contains(error_text(read_labels_bytes("0\nleg\n", "o.seg", n)), "o.seg:2: face 1: expected an integer label"));
 }
 
-TEST_CASE("all 48 Labeled-PSB meshes load with their labels as closed connected manifolds") {
+TEST_CASE("all 48 Labeled-PSB meshes load with their labels as closed connected manifolds" * doctest::test_suite("data")) {
   if (!icomp_test::have_shared_data()) return;
   const std::string root = icomp_test::shared_data_dir() + "/lpsb";
   int loaded = 0;

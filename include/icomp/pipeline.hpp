@@ -670,11 +670,12 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
                    joint_refinement(joint, common_loops, bindings, refinement_options, progress));
   // The fold guard: parts §5.2 folded through themselves or each other keep their pose instead.
   const int num_slots = static_cast<int>(collection.slots.size());
-  auto input_crossings = [&](int m) { return m < static_cast<int>(collection.info.size()) ? collection.info[m].self_crossings : 0; };
+  std::vector<int> input_crossings(num_meshes, 0);
+  for (int m = 0; m < num_meshes && m < static_cast<int>(collection.info.size()); ++m) input_crossings[m] = collection.info[m].self_crossings;
   std::vector<double> c1_blend(num_meshes, 1.0);  // per mesh the fraction of §7.1 kept near the folds it blended back
   std::vector<std::vector<char>> c1_blended(num_meshes, std::vector<char>(num_slots, 0));
-  std::vector<double> fold_weight(num_meshes, 0.0);
-  std::vector<std::vector<char>> fold_guarded(num_meshes, std::vector<char>(num_slots, 0));
+  std::vector<FoldGuardState> guarded(num_meshes);  // per mesh the pose weights the guard kept
+  for (FoldGuardState& g : guarded) g.slots.assign(num_slots, 0);
   // Mesh m's crossings as Vm has them and the slots taking part; a mesh no worse than its input
   // gets no slot (it is left be). Each mesh keeps one tree for it, refitted to every shape counted
   // (a mesh is counted once per guard round and blend, and relaxed; building a tree costs more than
@@ -682,93 +683,53 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   std::vector<TriangleTree> crossing_trees(num_meshes);
   auto mesh_crossings = [&](int m, const Eigen::MatrixXd& Vm) {
     FoldedParts parts = folded_parts(Vm, meshes[m].F, face_slot[m], num_slots, &crossing_trees[m]);
-    if (parts.crossings <= input_crossings(m)) parts.folded.assign(parts.folded.size(), 0);
+    if (parts.crossings <= input_crossings[m]) parts.folded.assign(parts.folded.size(), 0);
     return parts;
-  };
-  // The same per mesh of V, for the meshes `redo` (all when null).
-  auto count_crossings = [&](const std::vector<Eigen::MatrixXd>& V, std::vector<FoldedParts>& parts,
-                             const std::vector<int>* redo = nullptr) {
-    std::vector<int> all;
-    if (!redo) {
-      parts.assign(num_meshes, {});
-      for (int m = 0; m < num_meshes; ++m) all.push_back(m);
-      redo = &all;
-    }
-    parallel_for(static_cast<int>(redo->size()), options.threads, [&](int i) {
-      const int m = (*redo)[i];
-      parts[m] = mesh_crossings(m, V[m]);
-    });
   };
   auto new_crossings = [&](const std::vector<FoldedParts>& parts) {
     int total = 0;
-    for (int m = 0; m < num_meshes; ++m) total += std::max(parts[m].crossings - input_crossings(m), 0);
+    for (int m = 0; m < num_meshes; ++m) total += std::max(parts[m].crossings - input_crossings[m], 0);
     return total;
   };
   auto any_folded = [](const FoldedParts& parts) { return std::find(parts.folded.begin(), parts.folded.end(), 1) != parts.folded.end(); };
-  // A mesh's guard trials: the pose weights it was last solved with (raised round by round on the
-  // slots its last trial folded), the slots raised so far and the weight last given. Each folded
-  // mesh is solved alone, so each keeps its own best trial: its shape, and its pose weights with
-  // it, change only when a trial crosses less than what it has.
-  struct GuardTrial {
-    Eigen::VectorXd pose;
-    std::vector<char> slots;
-    double weight = 0;
-  };
-  auto raise_trial = [&](int m, GuardTrial& trial, const std::vector<char>& folded, double weight) {
-    if (trial.pose.size() == 0)
-      trial.pose = joint[m].pose_weights.size() ? joint[m].pose_weights
-                                                : Eigen::VectorXd::Constant(meshes[m].V.rows(), refinement_options.arap.pose_weight);
-    if (trial.slots.empty()) trial.slots = fold_guarded[m];
-    raise_pose_weights(meshes[m].F, face_slot[m], folded, weight, trial.pose);
-    for (int s = 0; s < num_slots; ++s) trial.slots[s] |= folded[s];
-    trial.weight = weight;
-  };
-  auto keep_trial = [&](int m, const GuardTrial& trial) {
-    joint[m].pose_weights = trial.pose;
-    fold_guarded[m] = trial.slots;
-    fold_weight[m] = trial.weight;
-  };
+  std::vector<Eigen::MatrixXi> faces(num_meshes);
+  std::vector<int> num_vertices(num_meshes);
+  for (int m = 0; m < num_meshes; ++m) faces[m] = meshes[m].F, num_vertices[m] = meshes[m].num_vertices();
+  FoldGuardOptions guard_options;
+  guard_options.rounds = options.fold_rounds;
+  guard_options.pose_weight = options.fold_pose_weight;
+  guard_options.base_pose_weight = refinement_options.arap.pose_weight;
+  guard_options.threads = options.threads;
+  auto keep_pose = [&](int m) { joint[m].pose_weights = guarded[m].pose; };
   std::vector<FoldedParts> folds;  // per mesh, of its kept shape after §5.2 and the guard
   std::vector<std::vector<int>> held(num_meshes);  // per mesh its loop vertices
   for (const LoopBinding& binding : bindings) held[binding.mesh].insert(held[binding.mesh].end(), binding.vertices.begin(), binding.vertices.end());
   {
-    count_crossings(refined.V, folds);
-    report.fold_guard_crossings.push_back(new_crossings(folds));
     ArapOptions guard_arap = refinement_options.arap;
     guard_arap.stopping = ArapStopping{};  // to convergence: §5.2's one step per outer step has no outer loop here
-    std::vector<GuardTrial> trials(num_meshes);
-    std::vector<FoldedParts> last = folds;  // per mesh, what its last trial folded
-    double weight = options.fold_pose_weight;
-    for (int round = 1; round <= options.fold_rounds && report.fold_guard_crossings.back() > 0; ++round, weight *= 3) {
+    std::vector<double> energy(num_meshes, 0.0);  // of the last trial's shapes
+    auto solve = [&](const std::vector<int>& redo, const std::vector<Eigen::VectorXd>& poses) -> Expected<std::vector<Eigen::MatrixXd>> {
       ICOMP_TRY(progress.report("refinement", 0.0));
-      std::vector<int> redo;
-      for (int m = 0; m < num_meshes; ++m) {
-        if (!any_folded(folds[m]) || !any_folded(last[m])) continue;
-        raise_trial(m, trials[m], last[m].folded, weight);
-        redo.push_back(m);
-      }
-      if (redo.empty()) break;
-      std::vector<Eigen::MatrixXd> V = refined.V;
-      std::vector<double> energy(num_meshes, 0.0);
+      std::vector<Eigen::MatrixXd> V(redo.size());
       std::vector<Status> status(redo.size());
       parallel_for(static_cast<int>(redo.size()), options.threads, [&](int i) {
         const int m = redo[i];
-        auto again = hold_pose(meshes[m].V, meshes[m].F, held[m], refined.V[m], joint[m].vertex_weights, trials[m].pose, guard_arap);
+        auto again = hold_pose(meshes[m].V, meshes[m].F, held[m], refined.V[m], joint[m].vertex_weights, poses[i], guard_arap);
         if (!again) status[i] = again.error().with_context(collection.mesh_id(m) + ", fold guard");
-        else V[m] = std::move(again->V), energy[m] = again->energy;
+        else V[i] = std::move(again->V), energy[m] = again->energy;
       });
       for (const Status& st : status) ICOMP_TRY(st);
-      count_crossings(V, last, &redo);
-      for (const int m : redo) {
-        if (last[m].crossings >= folds[m].crossings) continue;
-        refined.V[m] = std::move(V[m]);
-        refined.mesh_energy[m] = energy[m];
-        folds[m] = last[m];
-        keep_trial(m, trials[m]);
-      }
-      report.fold_guard_crossings.push_back(new_crossings(folds));
-      if (report.fold_guard_crossings.back() < report.fold_guard_crossings[report.fold_guard_kept]) report.fold_guard_kept = round;
-    }
+      return V;
+    };
+    auto keep = [&](int m, int, Eigen::MatrixXd V) {
+      refined.V[m] = std::move(V);
+      refined.mesh_energy[m] = energy[m];
+      keep_pose(m);
+    };
+    ICOMP_TRY_ASSIGN(const FoldGuardRun run, run_fold_guard(faces, face_slot, num_vertices, input_crossings, input_crossings,
+                                                            refined.V, guard_options, solve, mesh_crossings, keep, folds, guarded));
+    report.fold_guard_crossings = run.totals;
+    report.fold_guard_kept = run.best_round;
     if (report.fold_guard_kept > 0) {
       refined.deformation_energy = 0;
       for (int m = 0; m < num_meshes; ++m) refined.deformation_energy += joint[m].weight * refined.mesh_energy[m];
@@ -810,36 +771,32 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     // crossings to, and where that does not undo them, those parts take §7.1 only in part.
     std::vector<FoldedParts> c1_parts;
     if (options.fold_rounds > 0) {
-      count_crossings(c1.V, c1_parts);
-      report.fold_guard_c1_crossings.push_back(new_crossings(c1_parts));
+      std::vector<int> allowed(num_meshes);  // §7.1 is retried only where it added crossings to §5.2's
+      for (int m = 0; m < num_meshes; ++m) allowed[m] = folds[m].crossings;
+      C1Result again;
+      auto solve = [&](const std::vector<int>& redo, const std::vector<Eigen::VectorXd>& poses) -> Expected<std::vector<Eigen::MatrixXd>> {
+        std::vector<Eigen::VectorXd> kept_pose(redo.size());
+        for (size_t i = 0; i < redo.size(); ++i) {  // what c1_continuity solves with, for this trial only
+          kept_pose[i] = std::move(joint[redo[i]].pose_weights);
+          joint[redo[i]].pose_weights = poses[i];
+        }
+        Expected<C1Result> solved = c1_continuity(joint, bindings, refined, options.c1, &c1, redo);
+        for (size_t i = 0; i < redo.size(); ++i) joint[redo[i]].pose_weights = std::move(kept_pose[i]);
+        if (!solved) return solved.error();
+        again = std::move(*solved);
+        std::vector<Eigen::MatrixXd> V;
+        for (const int m : redo) V.push_back(again.V[m]);
+        return V;
+      };
+      auto keep = [&](int m, int, Eigen::MatrixXd V) {
+        c1.V[m] = std::move(V);
+        c1.max_change[m] = again.max_change[m];
+        keep_pose(m);
+      };
+      ICOMP_TRY_ASSIGN(const FoldGuardRun run, run_fold_guard(faces, face_slot, num_vertices, input_crossings, allowed, c1.V,
+                                                              guard_options, solve, mesh_crossings, keep, c1_parts, guarded));
+      report.fold_guard_c1_crossings = run.totals;
       auto added = [&](int m) { return c1_parts[m].crossings > folds[m].crossings; };
-      std::vector<GuardTrial> trials(num_meshes);
-      std::vector<FoldedParts> last = c1_parts;
-      for (int round = 1; round <= options.fold_rounds; ++round) {
-        std::vector<int> redo;
-        std::vector<Eigen::VectorXd> kept_pose(num_meshes);
-        for (int m = 0; m < num_meshes; ++m) {
-          if (!added(m) || !any_folded(last[m])) continue;
-          raise_trial(m, trials[m], last[m].folded, std::max(options.fold_pose_weight, 3 * std::max(fold_weight[m], trials[m].weight)));
-          kept_pose[m] = std::move(joint[m].pose_weights);
-          joint[m].pose_weights = trials[m].pose;  // what c1_continuity solves with
-          redo.push_back(m);
-        }
-        if (redo.empty()) break;
-        ICOMP_TRY_ASSIGN(C1Result again, c1_continuity(joint, bindings, refined, options.c1, &c1, redo));
-        count_crossings(again.V, last, &redo);
-        for (const int m : redo) {
-          if (last[m].crossings >= c1_parts[m].crossings) {
-            joint[m].pose_weights = std::move(kept_pose[m]);
-            continue;
-          }
-          c1.V[m] = std::move(again.V[m]);
-          c1.max_change[m] = again.max_change[m];
-          c1_parts[m] = last[m];
-          keep_trial(m, trials[m]);
-        }
-        report.fold_guard_c1_crossings.push_back(new_crossings(c1_parts));
-      }
       // Where that still leaves a fold, the surface near its crossings goes only part of the way
       // from its §5.2 shape to its §7.1 shape (within §7.1's band width of them), the largest
       // fraction (1/2, 1/4, 1/8, 0) that crosses no more than §5.2 left; the loops are the same in
@@ -904,15 +861,15 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     mr.self_crossings = final_parts.size() == static_cast<size_t>(num_meshes)
                             ? final_parts[m].crossings
                             : static_cast<int>(edge_face_crossings(deformed.V, deformed.F).size());
-    const int before = input_crossings(m);
+    const int before = input_crossings[m];
     mr.input_self_crossings = before;
     if (mr.self_crossings > before)
       report.warnings.push_back(mr.name + ": the deformed mesh passes through itself (" + std::to_string(mr.self_crossings) +
                                 " edges cross a face, " + std::to_string(before) + " before the deformation): a part folds, "
                                 "or two of its parts overlap when assembled as they were");
-    mr.fold_pose_weight = fold_weight[m];
+    mr.fold_pose_weight = guarded[m].weight;
     for (int s = 0; s < num_slots; ++s)
-      if (fold_guarded[m][s]) mr.fold_guarded_slots.push_back(collection.slots[s].name);
+      if (guarded[m].slots[s]) mr.fold_guarded_slots.push_back(collection.slots[s].name);
     mr.c1_blend = c1_blend[m];
     for (int s = 0; s < num_slots; ++s)
       if (c1_blended[m][s]) mr.c1_blended_slots.push_back(collection.slots[s].name);
@@ -1060,8 +1017,8 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       if (self_crossings > 0)
         report.warnings.push_back(kc.id + ": the closed component passes through itself (" + std::to_string(self_crossings) +
                                   " edges cross a face); it may not print as one solid" +
-                                  (input_crossings(m) > 0 ? " (the input mesh passes through itself at " +
-                                                                std::to_string(input_crossings(m)) + " edges)"
+                                  (input_crossings[m] > 0 ? " (the input mesh passes through itself at " +
+                                                                std::to_string(input_crossings[m]) + " edges)"
                                                           : std::string()));
       report.components.push_back({kc.id, kc.mesh, kc.slot, w.ok(), w.genus, kc.volume_mm3, self_crossings});
       kit.components.push_back(std::move(kc));

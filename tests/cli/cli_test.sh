@@ -94,7 +94,7 @@ case "$case_name" in
   fourleg)
     # The 13 FourLeg animals of ../shared/data, end to end, every component checked.
     data="$src/../shared/data/lpsb/FourLeg"
-    [ -d "$data" ] || { echo "skipped: no ../shared/data"; exit 0; }
+    [ -d "$data" ] || { echo "skipped: no ../shared/data"; exit 77; }
     rm -rf "$work/fourleg"
     "$icomp" build "$data" --out "$work/fourleg"
     node -e '
@@ -175,7 +175,7 @@ case "$case_name" in
   eval_fourleg)
     # The paper's Fig. 25 on the 13 FourLeg animals: §4 lowers the ARAP energy for most meshes.
     data="$src/../shared/data/lpsb/FourLeg"
-    [ -d "$data" ] || { echo "skipped: no ../shared/data"; exit 0; }
+    [ -d "$data" ] || { echo "skipped: no ../shared/data"; exit 77; }
     "$icomp" eval "$data" --json --threads 2 > "$work/eval_fourleg.json"
     node -e '
       const r = JSON.parse(require("fs").readFileSync(process.argv[1]));
@@ -191,7 +191,7 @@ case "$case_name" in
     # 13 deformed animals, most of them leg through leg); with the term the parts keep where they
     # pointed (230).
     data="$src/../shared/data/lpsb/FourLeg"
-    [ -d "$data" ] || { echo "skipped: no ../shared/data"; exit 0; }
+    [ -d "$data" ] || { echo "skipped: no ../shared/data"; exit 77; }
     rm -rf "$work/posed"
     "$icomp" build "$data" --out "$work/posed" --pose-weight 0.03 --fold-rounds 0 --no-connectors --threads 2
     node -e '
@@ -206,7 +206,7 @@ case "$case_name" in
     # The other Labeled-PSB categories of ../shared/data (Human, Ant, Chair, Bust), end to end with
     # the default label policy: every component watertight and accepted by manifold-3d, loops
     # common. (No genus check: Human 5.off's head region has a handle, so its head part has one.)
-    [ -d "$src/../shared/data/lpsb" ] || { echo "skipped: no ../shared/data"; exit 0; }
+    [ -d "$src/../shared/data/lpsb" ] || { echo "skipped: no ../shared/data"; exit 77; }
     for category in Human Ant Chair Bust; do
       rm -rf "$work/$category"
       "$icomp" build "$src/../shared/data/lpsb/$category" --out "$work/$category" --threads 2

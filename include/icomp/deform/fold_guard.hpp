@@ -11,12 +11,14 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <set>
 #include <tuple>
 #include <utility>
 #include <vector>
 
 #include "icomp/core/error.hpp"
+#include "icomp/core/parallel.hpp"
 #include "icomp/core/topology.hpp"
 #include "icomp/deform/arap.hpp"
 #include "icomp/deform/relax_near.hpp"
@@ -173,6 +175,105 @@ inline FoldRelaxation relax_part_folds(const Eigen::MatrixXd& rest, const Eigen:
   out.vertices = static_cast<int>((moved.array() > 0).count());
   out.max_move = moved.size() ? moved.maxCoeff() : 0.0;
   return out;
+}
+
+// What the fold guard has given one mesh so far: the pose weights its kept shape was solved with
+// (empty: the solve's uniform pose weight everywhere), the slots given weight, the weight last
+// kept. Carried from the guard after §5.2 to the guard after §7.1.
+struct FoldGuardState {
+  Eigen::VectorXd pose;
+  std::vector<char> slots;
+  double weight = 0;
+};
+
+struct FoldGuardOptions {
+  int rounds = 5;             // 0: off
+  double pose_weight = 0.03;  // the first weight a mesh's folded slots get
+  double base_pose_weight = 0;  // the uniform pose weight of the solve, where a mesh has no pose weights yet
+  int threads = 1;
+};
+
+// One guard: the crossings summed over the meshes (each less its input's) of the shapes given and
+// after every round (`totals`), and the round whose shapes crossed least (`best_round`, 0: the given).
+struct FoldGuardRun {
+  std::vector<int> totals;
+  int best_round = 0;
+};
+
+// The shapes of the meshes `redo`, solved again, each with the pose weights given for it (one per
+// entry of redo, #V each). Keeps what else it computed until `keep` asks for an entry.
+using FoldGuardSolve =
+    std::function<Expected<std::vector<Eigen::MatrixXd>>(const std::vector<int>& redo, const std::vector<Eigen::VectorXd>& poses)>;
+// Mesh m's crossings in the shape V (folded_parts, the slots cleared when no worse than its input).
+using FoldGuardCount = std::function<FoldedParts(int m, const Eigen::MatrixXd& V)>;
+// Entry `entry` of the last solve is mesh m's new shape V: the caller takes it, and whatever else it kept.
+using FoldGuardKeep = std::function<void(int m, int entry, Eigen::MatrixXd V)>;
+
+// The fold guard, the one rule after §5.2 and after §7.1. Counts every mesh's crossings in `V`
+// (into `parts`); then, round by round, a mesh whose shape crosses more than `allowed[m]` with a
+// slot taking part, and whose last trial folded a slot, is solved again (`solve`) with pose weight
+// raised on the slots its last trial folded: to max(pose_weight, 3 × its weight so far) on its first
+// trial, then 3 × its trial before (trials add up within one guard). A trial is kept (`keep`, the
+// state in `kept`) only when it crosses less than the shape it would replace. Stops after `rounds`
+// rounds, or when no mesh is solved again.
+inline Expected<FoldGuardRun> run_fold_guard(const std::vector<Eigen::MatrixXi>& F, const std::vector<Eigen::VectorXi>& face_slot,
+                                             const std::vector<int>& num_vertices, const std::vector<int>& input_crossings,
+                                             const std::vector<int>& allowed, const std::vector<Eigen::MatrixXd>& V,
+                                             const FoldGuardOptions& options, const FoldGuardSolve& solve,
+                                             const FoldGuardCount& count, const FoldGuardKeep& keep,
+                                             std::vector<FoldedParts>& parts, std::vector<FoldGuardState>& kept) {
+  const int num_meshes = static_cast<int>(V.size());
+  auto count_meshes = [&](const std::vector<Eigen::MatrixXd>& shapes, const std::vector<int>& which, std::vector<FoldedParts>& into) {
+    parallel_for(static_cast<int>(which.size()), options.threads, [&](int i) { into[which[i]] = count(which[i], shapes[i]); });
+  };
+  auto total = [&] {
+    int n = 0;
+    for (int m = 0; m < num_meshes; ++m) n += std::max(parts[m].crossings - input_crossings[m], 0);
+    return n;
+  };
+  auto any = [](const std::vector<char>& slots) { return std::find(slots.begin(), slots.end(), 1) != slots.end(); };
+  std::vector<int> all(num_meshes);
+  for (int m = 0; m < num_meshes; ++m) all[m] = m;
+  parts.assign(num_meshes, {});
+  count_meshes(V, all, parts);
+  FoldGuardRun run;
+  run.totals.push_back(total());
+  if (options.rounds <= 0) return run;
+  std::vector<FoldGuardState> trials(num_meshes);
+  std::vector<FoldedParts> last = parts;  // per mesh, what its last trial folded
+  for (int round = 1; round <= options.rounds; ++round) {
+    std::vector<int> redo;
+    std::vector<Eigen::VectorXd> poses;
+    for (int m = 0; m < num_meshes; ++m) {
+      if (parts[m].crossings <= allowed[m] || !any(parts[m].folded) || !any(last[m].folded)) continue;
+      FoldGuardState& trial = trials[m];
+      const double weight = trial.weight > 0 ? 3 * trial.weight : std::max(options.pose_weight, 3 * kept[m].weight);
+      if (trial.pose.size() == 0)
+        trial.pose = kept[m].pose.size() ? kept[m].pose : Eigen::VectorXd::Constant(num_vertices[m], options.base_pose_weight);
+      if (trial.slots.empty()) trial.slots = kept[m].slots;
+      trial.slots.resize(last[m].folded.size(), 0);
+      raise_pose_weights(F[m], face_slot[m], last[m].folded, weight, trial.pose);
+      for (size_t s = 0; s < trial.slots.size(); ++s) trial.slots[s] |= last[m].folded[s];
+      trial.weight = weight;
+      redo.push_back(m);
+      poses.push_back(trial.pose);
+    }
+    if (redo.empty()) break;
+    ICOMP_TRY_ASSIGN(std::vector<Eigen::MatrixXd> shapes, solve(redo, poses));
+    std::vector<FoldedParts> tried(num_meshes);
+    count_meshes(shapes, redo, tried);
+    for (size_t i = 0; i < redo.size(); ++i) {
+      const int m = redo[i];
+      last[m] = tried[m];
+      if (last[m].crossings >= parts[m].crossings) continue;
+      parts[m] = last[m];
+      kept[m] = trials[m];
+      keep(m, static_cast<int>(i), std::move(shapes[i]));
+    }
+    run.totals.push_back(total());
+    if (run.totals.back() < run.totals[run.best_round]) run.best_round = round;
+  }
+  return run;
 }
 
 // Mesh (V rest, F) deformed again from `current` (#V by 3) with the vertices `held` kept where
