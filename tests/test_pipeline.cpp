@@ -2,11 +2,13 @@
 // its output (loops, deformed meshes, closed components, assembled pairs).
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <memory>
+#include <set>
 #include <utility>
 
 #include "icomp/assembly/assemble.hpp"
@@ -265,6 +267,72 @@ TEST_CASE("example kit: no cap crosses the surface of any component on its borde
   CHECK(tested > 10000);
   INFO(first);
   CHECK(crossings == 0);
+}
+
+TEST_CASE("each stage runs on its own from the stage before it, checks its own result, and the sequence is build_kit") {
+  const Collection& c = example_collection();
+  const BuildOptions options;
+  BuildReport report;
+  Expected<StagedMeshes> staged = staged_meshes(c, options, report.warnings);
+  REQUIRE(staged);
+  const int num_borders = static_cast<int>(staged->borders.size());
+  report.borders.resize(num_borders);
+
+  // §4: every loop is a closed loop of mesh edges through distinct vertices; E_dis does not rise.
+  Expected<StagedMeshes> contours = contour_stage(c, *staged, options, report.borders);
+  REQUIRE(contours);
+  for (int b = 0; b < num_borders; ++b) {
+    CHECK(report.borders[b].E_dis_final <= report.borders[b].E_dis_initial + 1e-12);
+    for (size_t m = 0; m < c.meshes.size(); ++m) {
+      const std::vector<int>& loop = contours->borders[b].loops[m];
+      if (loop.empty()) continue;
+      std::set<int> distinct(loop.begin(), loop.end());
+      CHECK(distinct.size() == loop.size());
+      for (size_t i = 0; i < loop.size(); ++i)
+        CHECK(contours->topology[m].edge_between(loop[i], loop[(i + 1) % loop.size()]) >= 0);
+    }
+  }
+  CHECK(std::any_of(report.borders.begin(), report.borders.end(),
+                    [](const BorderReport& r) { return r.E_dis_final < r.E_dis_initial; }));  // §4 moved something
+
+  // §5.1: one binding per loop, every loop through every common-loop vertex.
+  Expected<CommonLoopStage> loops = common_loop_stage(c, *contours, options, report.borders);
+  REQUIRE(loops);
+  size_t num_loops = 0;
+  for (const Border& b : loops->staged.borders) num_loops += static_cast<size_t>(b.num_loops());
+  CHECK(loops->bindings.size() == num_loops);
+  for (int b = 0; b < num_borders; ++b) CHECK(loops->common_loops[b].rows() == report.borders[b].common_loop_vertices);
+
+  // §5.2 and the guard: every loop is its common loop up to a rigid motion; the kept round crosses least.
+  Expected<RefinementStage> refinement = refinement_stage(c, *loops, options, report);
+  REQUIRE(refinement);
+  for (double mismatch : refinement->refined.max_loop_mismatch) CHECK(mismatch <= 1e-6);
+  REQUIRE(!report.fold_guard_crossings.empty());
+  for (int n : report.fold_guard_crossings) CHECK(n >= report.fold_guard_crossings[report.fold_guard_kept]);
+
+  // §7.1: the seams' normals meet better, the loops still common.
+  Expected<SeamStage> seams = seam_stage(c, *loops, *refinement, options, report);
+  REQUIRE(seams);
+  for (int b = 0; b < num_borders; ++b) CHECK(report.borders[b].seam_normal_angle_deg_after < report.borders[b].seam_normal_angle_deg_before);
+  for (double mismatch : seams->refinement.refined.max_loop_mismatch) CHECK(mismatch <= 1e-6);
+
+  // §6 from those: the same components as the whole run gives, to the bit.
+  KitBuild staged_kit;
+  staged_kit.report = report;
+  for (size_t m = 0; m < c.meshes.size(); ++m) {
+    Mesh deformed = loops->staged.meshes[m];
+    deformed.V = seams->refinement.refined.V[m];
+    staged_kit.deformed.push_back(deformed);
+  }
+  REQUIRE(components_stage(c, *loops, seams->refinement.refined, seams->refinement.counter.input_crossings, options, staged_kit));
+  const KitBuild& whole = example_kit();
+  REQUIRE(staged_kit.kit.components.size() == whole.kit.components.size());
+  for (size_t k = 0; k < whole.kit.components.size(); ++k) {
+    CHECK(staged_kit.kit.components[k].id == whole.kit.components[k].id);
+    CHECK(staged_kit.kit.components[k].geometry.V == whole.kit.components[k].geometry.V);
+    CHECK(staged_kit.kit.components[k].geometry.F == whole.kit.components[k].geometry.F);
+  }
+  for (size_t m = 0; m < c.meshes.size(); ++m) CHECK(staged_kit.deformed[m].V == whole.deformed[m].V);
 }
 
 TEST_CASE("cancelling from the progress callback stops the run with a Cancelled error") {

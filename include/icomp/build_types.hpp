@@ -1,0 +1,127 @@
+// The data build_kit's stages share: the build options, what every stage measured (the report),
+// and the build's result. One header, so each stage (a function in its stage folder) can take and
+// fill them without including the whole pipeline.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "icomp/assembly/kit.hpp"
+#include "icomp/components/print_scale.hpp"
+#include "icomp/components/seal.hpp"
+#include "icomp/contour/contour_flow.hpp"
+#include "icomp/core/mesh.hpp"
+#include "icomp/deform/c1_continuity.hpp"
+#include "icomp/deform/joint_refinement.hpp"
+#include "icomp/loops/common_loop.hpp"
+
+namespace icomp {
+
+struct BuildOptions {
+  ContourOptions contour;             // §4; contour.optimize = false keeps the semantic borders
+  CommonLoopOptions common_loop;      // §5.1
+  JointRefinementOptions refinement;  // §5.2
+  // Fold guard (deform/fold_guard.hpp): when §5.2 makes a mesh pass through itself, the parts taking
+  // part get pose weight fold_pose_weight (then ×3 per further round) and that mesh is solved again
+  // with its loops held, up to fold_rounds times, while the new crossings fall; then the same on
+  // §7.1 (its band solved again with the raised weights). 0: off.
+  int fold_rounds = 5;
+  double fold_pose_weight = 0.03;
+  bool refine_loops = true;           // insert every common-loop vertex into every loop (loop_refinement.hpp)
+  bool c1_continuity = true;          // §7.1: matching normals across every seam after §5.2
+  C1Options c1;
+  ComponentsOptions components;       // §6 caps and connectors (millimetres)
+  PrintScaleOptions print;            // assembled print height in millimetres (default 80)
+  std::map<std::string, Eigen::VectorXd> vertex_weights;  // §7.3 painted weights per mesh name (#V)
+  int loop_frame_samples = 64;        // uniform samples a loop's local frame is fitted to
+  bool build_components = true;       // false: stop after §5.2 (evaluation needs only the deformation)
+  int threads = 1;                    // borders in §4 and meshes in §5.2 concurrently; results do not depend on it
+  bool fit_connectors = true;         // shrink a connector that does not fit its cap (false: that is an error)
+  double connector_shrink = 0.8;      // factor per attempt
+  double min_connector_size_mm = 2.0; // below this a border is sealed without a connector (and reported)
+  // Where a part's surface turns in over its cap at the rim, or passes through itself near a border,
+  // up to unfold_rounds rounds smooth the part within unfold_radius (of the loop's diameter) of the
+  // crossings (unfolding_moves in seal.hpp). 0: off.
+  int unfold_rounds = 3;
+  double unfold_radius = 0.3;
+  // Where a deformed mesh still passes through itself within one part after the fold guard, up to
+  // relax_rounds rounds smooth it within relax_radius (of its diagonal, doubled after a round that
+  // did not help) of those crossings (relax_part_folds in deform/fold_guard.hpp). 0: off.
+  int relax_rounds = 3;
+  double relax_radius = 0.01;
+};
+
+struct MeshReport {
+  std::string name;
+  int vertices = 0, faces = 0;
+  double arap_energy = 0;           // normalized E_def^m after §5.2
+  double max_displacement_rel = 0;  // max ‖V' − V‖ / bbox diagonal
+  double mean_displacement_rel = 0;
+  int self_crossings = 0;           // of the deformed mesh (spatial/self_intersection.hpp)
+  int input_self_crossings = 0;     // of the input mesh, as the collection counted them
+  double fold_pose_weight = 0;      // the largest pose weight the fold guard gave its parts (0: none)
+  std::vector<std::string> fold_guarded_slots;  // the slots it gave pose weight
+  double c1_blend = 1;              // the fraction of §7.1's shape kept where §7.1 folded it even with pose weight (1: §7.1 in full)
+  std::vector<std::string> c1_blended_slots;    // the slots of those folds, blended toward §5.2 near them
+  int relaxed_vertices = 0;         // vertices smoothed where the mesh still passed through itself within a part
+  double relax_max_move_rel = 0;    // the farthest of those moves / bbox diagonal
+};
+
+struct BorderReport {
+  std::string name;
+  int meshes = 0;
+  double E_dis_initial = 0, E_dis_final = 0;  // §4 objective before and after (snapped loops)
+  int contour_iterations = 0;
+  int common_loop_vertices = 0;
+  int loop_vertices_inserted = 0;             // mesh vertices added so every loop passes every common-loop vertex
+  double max_loop_mismatch_rel = 0;           // §5.2 interchangeability, relative to the bbox diagonal
+  double seam_normal_angle_deg_before = 0;    // §7.1: mean angle between the two sides' normals across
+  double seam_normal_angle_deg_after = 0;     //   the seam, over all pairs of meshes (after = before without C1)
+  bool has_connector = false;
+  double connector_size_mm = 0;      // 0 when the border has none
+  int cap_crossings = 0;             // places a component's cap crosses its own surface (0 = none)
+  double cap_crossing_from_rim_mm = 0;  // the farthest of them from its rim
+  int folded_components = 0;         // components passing through themselves before sealing: they do not bound the cap
+  int unfolded_vertices = 0;         // part vertices smoothed where a part crossed its cap or itself near the rim
+  double unfold_max_move_mm = 0;     // the farthest of those moves
+  std::vector<std::string> warnings; // e.g. a connector shrunk or dropped to fit a small cap
+};
+
+struct ComponentReport {
+  std::string id, mesh, slot;
+  bool watertight = false;
+  int genus = -1;
+  double volume_mm3 = 0;
+  int self_crossings = 0;  // the closed component passing through itself (0: none)
+};
+
+struct StageReport {
+  std::string name;
+  double seconds = 0;
+};
+
+struct BuildReport {
+  std::vector<MeshReport> meshes;
+  std::vector<BorderReport> borders;
+  std::vector<ComponentReport> components;
+  std::vector<StageReport> stages;
+  double total_seconds = 0;
+  double mm_per_unit = 1;       // print scale applied to the aligned collection
+  double total_arap_energy = 0; // Σ_m w_m E_def^m
+  std::vector<int> fold_guard_crossings;  // new self-crossings summed over the meshes after §5.2 and after each fold-guard round
+  int fold_guard_kept = 0;                // which of them is the kept result
+  std::vector<int> fold_guard_c1_crossings;  // the same after §7.1 and after each guard round on it (the last kept is the least)
+  std::vector<std::string> warnings;  // the collection's parts the kit leaves out, and why
+};
+
+struct KitBuild {
+  Kit kit;                              // components carry their geometry (millimetres)
+  BuildReport report;
+  std::vector<Mesh> deformed;           // per mesh, the deformed mesh in the collection frame (model units)
+  std::vector<Eigen::VectorXd> distortion;  // per mesh, per-vertex ARAP cell energy (the Fig. 23 heat map)
+};
+
+}  // namespace icomp

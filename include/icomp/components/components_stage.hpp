@@ -1,0 +1,361 @@
+// The §6 stage of build_kit: the print scale, every deformed mesh partitioned into one open
+// component per slot (partition.hpp), every border sealed with one shared RBF cap carrying the
+// largest connector that fits (seal.hpp), and each component closed and checked.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "icomp/assembly/kit.hpp"
+#include "icomp/build_types.hpp"
+#include "icomp/collection/collection.hpp"
+#include "icomp/components/partition.hpp"
+#include "icomp/components/print_scale.hpp"
+#include "icomp/components/seal.hpp"
+#include "icomp/components/watertight.hpp"
+#include "icomp/core/progress.hpp"
+#include "icomp/core/rotation_between.hpp"
+#include "icomp/deform/joint_refinement.hpp"
+#include "icomp/loops/common_loop_stage.hpp"
+#include "icomp/spatial/self_intersection.hpp"
+
+namespace icomp {
+namespace components_stage_detail {
+
+inline Eigen::Matrix4d to_matrix(const RigidMotion& motion, double scale = 1.0) {
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T.topLeftCorner<3, 3>() = motion.R;
+  T.topRightCorner<3, 1>() = scale * motion.s;
+  return T;
+}
+
+// A height-field cap needs the common loop to project to a simple polygon on the border frame's
+// xy-plane. The §5.1 frame's least-squares plane can fold a saddle-shaped loop; the plane of the
+// loop's vector area (½ Σ p_i × p_i+1) keeps the largest projected area and rarely does. When
+// the projection folds, the border frame is turned (minimal rotation, +z kept on slot_b's side)
+// to that plane; the frames and the loop change together, so the kit stays consistent.
+inline void face_cap_plane_to_vector_area(BorderInput& in) {
+  const Eigen::MatrixXd& L = in.common_loop;
+  std::vector<int> idx(static_cast<size_t>(L.rows()));
+  std::iota(idx.begin(), idx.end(), 0);
+  if (!planar::self_crossing(L, idx)) return;
+  const Eigen::Vector3d centroid = L.colwise().mean().transpose();
+  Eigen::Vector3d area = Eigen::Vector3d::Zero();
+  for (Eigen::Index i = 0; i < L.rows(); ++i) {
+    const Eigen::Vector3d p = L.row(i).transpose() - centroid, q = L.row((i + 1) % L.rows()).transpose() - centroid;
+    area += p.cross(q);
+  }
+  if (!(area.norm() > 0)) return;
+  // The collection's loops run clockwise seen from +z, so their vector area points along −z.
+  const Eigen::Vector3d normal = -area.normalized();
+  if (normal.z() <= 0) return;
+  const Eigen::Matrix3d R = rotation_between(normal, Eigen::Vector3d::UnitZ());
+  in.common_loop = (L * R.transpose()).eval();
+  Eigen::Matrix4d back = Eigen::Matrix4d::Identity();
+  back.topLeftCorner<3, 3>() = R.transpose();
+  for (BorderComponent& c : in.components) c.frame = c.frame * back;
+}
+
+// Where a part's surface turns in over its cap at the rim, or passes through itself near the border
+// (prepared: the border's sealing, with cap crossings or folded parts), relaxes that crease
+// (unfolding_moves) in the parts (sealed_so_far, through owners: (mesh, component) per
+// in.components entry) and prepares the border again; a round is kept only if neither the cap's
+// crossings, the folded parts nor any touched part's own crossings grow, and one of them falls.
+inline void unfold_over_caps(const BorderInput& in, const std::vector<std::pair<int, int>>& owners,
+                             const std::vector<std::vector<Component>>& parts, std::vector<std::vector<Mesh>>& sealed_so_far,
+                             Expected<BorderSealing>& prepared, const BuildOptions& options, BorderReport& r) {
+  auto folded = [](const BorderSealing& s) { return std::count(s.folded.begin(), s.folded.end(), 1); };
+  if (!prepared || (prepared->cap_crossings == 0 && folded(*prepared) == 0) || options.unfold_rounds <= 0) return;
+  std::set<std::pair<int, int>> unfolded;  // (component, vertex) moved
+  std::vector<std::vector<int>> fixed(in.components.size());  // per component: its loops' vertices
+  for (size_t i = 0; i < owners.size(); ++i) {
+    const auto [m, c] = owners[i];
+    for (const ComponentLoop& cl : parts[m][c].loops) fixed[i].insert(fixed[i].end(), cl.loop.begin(), cl.loop.end());
+  }
+  const Eigen::MatrixXd loop2d = in.common_loop.leftCols(2);
+  const double radius = options.unfold_radius * (loop2d.colwise().maxCoeff() - loop2d.colwise().minCoeff()).norm();
+  for (int round = 0; round < options.unfold_rounds && (prepared->cap_crossings > 0 || folded(*prepared) > 0); ++round) {
+    std::vector<VertexMove> moves;
+    for (const VertexMove& mv : unfolding_moves(in, *prepared, fixed, radius)) {
+      const auto [m, c] = owners[mv.component];
+      if (mv.vertex < parts[m][c].mesh.num_vertices()) moves.push_back(mv);  // earlier borders' caps stay as they are
+    }
+    if (moves.empty()) break;
+    std::vector<int> touched;  // components the moves change
+    std::vector<Eigen::Vector3d> before;
+    for (const VertexMove& mv : moves) {
+      const auto [m, c] = owners[mv.component];
+      before.push_back(sealed_so_far[m][c].V.row(mv.vertex).transpose());
+      if (std::find(touched.begin(), touched.end(), mv.component) == touched.end()) touched.push_back(mv.component);
+    }
+    auto self_crossings = [&](int k) {
+      const Mesh& part = sealed_so_far[owners[k].first][owners[k].second];
+      return edge_face_crossings(part.V, part.F).size();
+    };
+    std::vector<size_t> crossings_before;
+    for (int k : touched) crossings_before.push_back(self_crossings(k));
+    auto place = [&](double t) {  // t of the way from before to the moves' positions
+      for (size_t i = 0; i < moves.size(); ++i) {
+        const auto [m, c] = owners[moves[i].component];
+        sealed_so_far[m][c].V.row(moves[i].vertex) = (before[i] + t * (moves[i].position - before[i])).transpose();
+      }
+    };
+    // The least of the relaxation that helps: a quarter, half, or all of each move.
+    bool kept = false;
+    for (const double t : {0.25, 0.5, 1.0}) {
+      place(t);
+      bool no_new_crossings = true, fewer_crossings = false;
+      for (size_t i = 0; i < touched.size() && no_new_crossings; ++i) {
+        const size_t now = self_crossings(touched[i]);
+        no_new_crossings = now <= crossings_before[i];
+        fewer_crossings |= now < crossings_before[i];
+      }
+      if (!no_new_crossings) continue;
+      Expected<BorderSealing> again = prepare_border_sealing(in, options.components);
+      if (again && again->cap_crossings <= prepared->cap_crossings && folded(*again) <= folded(*prepared) &&
+          (again->cap_crossings < prepared->cap_crossings || folded(*again) < folded(*prepared) || fewer_crossings)) {
+        prepared = std::move(again);
+        for (const VertexMove& mv : moves) {
+          unfolded.insert({mv.component, mv.vertex});
+          r.unfold_max_move_mm = std::max(r.unfold_max_move_mm, t * mv.distance);
+        }
+        r.unfolded_vertices = static_cast<int>(unfolded.size());
+        kept = true;
+        break;
+      }
+    }
+    if (!kept) {
+      place(0.0);
+      break;
+    }
+  }
+  if (r.unfolded_vertices > 0)
+    r.warnings.push_back("border '" + in.name + "': a part's surface crossed its cap or itself near the rim; " +
+                         std::to_string(r.unfolded_vertices) + " of its vertices were smoothed off the cap (moved at most " +
+                         std::to_string(r.unfold_max_move_mm) + " mm)");
+}
+
+// Seals one border with the largest connector that fits, trying both ways round: the paper's
+// male on slot_b, and the male on slot_a (the socket then goes into slot_b's parts, which is the
+// better side when slot_a's parts are thin, e.g. a leg against a torso). A connector that does not
+// fit is shrunk by connector_shrink down to min_connector_size_mm; below that the border is sealed
+// without one. The report says what was done.
+inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in, const Expected<BorderSealing>& prepared,
+                                                          const BuildOptions& options, BorderReport& report) {
+  struct Attempt {
+    Expected<SealedBorder> sealed = make_error(ErrorCode::Cancelled, "not tried");
+    double size = 0;
+  };
+  // The cap and the components' trees are the same for every connector size: prepared once per side.
+  auto search = [&](const BorderInput& input, const BorderSealing& sealing) {
+    Attempt a;
+    ComponentsOptions o = options.components;
+    a.sealed = seal_border(input, sealing, o);
+    while (!a.sealed && options.fit_connectors && o.add_connectors &&
+           o.connector.size * options.connector_shrink >= options.min_connector_size_mm) {
+      ConnectorOptions& c = o.connector;
+      c.size *= options.connector_shrink;
+      c.depth *= options.connector_shrink;
+      c.bevel *= options.connector_shrink;
+      c.mouth_chamfer *= options.connector_shrink;
+      a.sealed = seal_border(input, sealing, o);
+    }
+    if (a.sealed) a.size = o.add_connectors ? o.connector.size : 0.0;
+    return a;
+  };
+  Attempt best;
+  if (prepared) best = search(in, *prepared);
+  else best.sealed = prepared.error();
+  const bool full_size = best.sealed && best.size == options.components.connector.size;
+  if (options.components.add_connectors && !full_size) {
+    const BorderInput exchanged = with_sides_exchanged(in);
+    const Expected<BorderSealing> exchanged_prepared =
+        prepared ? Expected<BorderSealing>(with_sides_exchanged(*prepared)) : prepare_border_sealing(exchanged, options.components);
+    if (exchanged_prepared) {
+      Attempt other = search(exchanged, *exchanged_prepared);
+      if (other.sealed && other.size > best.size) best = std::move(other);
+    }
+  }
+  if (!best.sealed && options.components.add_connectors && options.fit_connectors) {
+    const std::string reason = best.sealed.error().message;
+    ComponentsOptions o = options.components;
+    o.add_connectors = false;
+    best.sealed = prepared ? seal_border(in, *prepared, o) : Expected<SealedBorder>(prepared.error());
+    best.size = 0;
+    if (best.sealed) report.warnings.push_back(reason + "; sealed without a connector");
+  }
+  if (!best.sealed) return best.sealed.error();
+  report.cap_crossings = best.sealed->cap_crossings;
+  report.cap_crossing_from_rim_mm = best.sealed->cap_crossing_from_rim;
+  report.folded_components = best.sealed->folded_components;
+  if (report.folded_components > 0)
+    report.warnings.push_back("border '" + in.name + "': " + std::to_string(report.folded_components) +
+                              " of its components pass through themselves before sealing (the deformation folded them); "
+                              "the cap is fitted to the others");
+  if (best.sealed->cap_crossings > 0)
+    report.warnings.push_back("border '" + in.name + "': a cap still crosses its component's surface at " +
+                              std::to_string(best.sealed->cap_crossings) + " places, at most " +
+                              std::to_string(best.sealed->cap_crossing_from_rim) + " mm from the rim");
+  if (best.sealed->cap.margin < options.components.cap.margin)
+    report.warnings.push_back("border '" + in.name + "': the meshes leave no room for the cap's " +
+                              std::to_string(options.components.cap.margin) + " mm margin; kept " +
+                              std::to_string(best.sealed->cap.margin) + " mm");
+  if (best.size > 0 && best.size != options.components.connector.size)
+    report.warnings.push_back("border '" + in.name + "': connector reduced to " + std::to_string(best.size) +
+                              " mm to fit the cap" + (best.sealed->male_slot == in.slot_b ? "" : " (male on slot_a's side)"));
+  report.connector_size_mm = best.size;
+  return std::move(*best.sealed);
+}
+
+}  // namespace components_stage_detail
+
+// `out.deformed` holds the deformed meshes (model units); adds the kit's borders and components
+// (millimetres) to `out.kit` and what sealing measured to `out.report`.
+inline Status components_stage(const Collection& collection, const CommonLoopStage& loops, const JointRefinementResult& refined,
+                               const std::vector<int>& input_crossings, const BuildOptions& options, KitBuild& out,
+                               const Progress& progress = {}) {
+  using namespace components_stage_detail;
+  const int num_meshes = static_cast<int>(collection.meshes.size());
+  const int num_borders = static_cast<int>(loops.staged.borders.size());
+  const std::vector<Border>& borders = loops.staged.borders;
+  const std::vector<Eigen::VectorXi>& face_slot = loops.staged.face_slot;
+  const std::vector<LoopBinding>& bindings = loops.bindings;
+  BuildReport& report = out.report;
+  // Print scale: the reference mesh's deformed height becomes print_height_mm; everything after
+  // this point (caps, connectors, exports) is in millimetres.
+  ICOMP_TRY(progress.report("components", 0.0));
+  int reference = 0;
+  for (int m = 0; m < num_meshes; ++m)
+    if (m < static_cast<int>(collection.info.size()) && collection.info[m].reference) reference = m;
+  ICOMP_TRY_ASSIGN(const double mm, print_scale_factor(refined.V[reference], options.print));
+  report.mm_per_unit = mm;
+
+  // §6: partition every deformed mesh into one open component per slot.
+  std::vector<std::vector<Component>> parts(num_meshes);
+  std::vector<std::vector<int>> partition_index(num_meshes, std::vector<int>(num_borders, -1));
+  for (int m = 0; m < num_meshes; ++m) {
+    Mesh scaled = out.deformed[m];
+    scaled.V *= mm;
+    std::vector<PartitionBorder> pb;
+    for (int b = 0; b < num_borders; ++b)
+      if (!borders[b].loops[m].empty()) {
+        partition_index[m][b] = static_cast<int>(pb.size());
+        pb.push_back({borders[b].name, borders[b].slot_a, borders[b].slot_b, borders[b].loops[m]});
+      }
+    std::vector<std::string> skipped;
+    ICOMP_TRY_ASSIGN(parts[m], partition_mesh(scaled, face_slot[m], pb, &skipped));
+    for (const std::string& why : skipped) report.warnings.push_back(why + "; that component is left out of the kit");
+  }
+  auto component_of = [&](int m, int slot) -> int {
+    for (size_t i = 0; i < parts[m].size(); ++i)
+      if (parts[m][i].slot == slot) return static_cast<int>(i);
+    return -1;
+  };
+  auto motion_of = [&](int m, int b) -> const RigidMotion* {
+    for (size_t i = 0; i < bindings.size(); ++i)
+      if (bindings[i].mesh == m && bindings[i].border == b) return &refined.motions[i];
+    return nullptr;
+  };
+  // Per component: the patches that close it and its connection frames.
+  std::vector<std::vector<std::vector<CapPatch>>> patches(num_meshes);
+  std::vector<std::vector<std::vector<int>>> patch_border(num_meshes);  // index into kit.borders per patch
+  std::vector<std::vector<std::vector<KitConnection>>> connections(num_meshes);
+  // Per component, its part with the caps of the borders sealed so far: a later border's cap and
+  // connector keep clear of them as of the part's own surface (two leg caps of one torso crossed).
+  std::vector<std::vector<Mesh>> sealed_so_far(num_meshes);
+  for (int m = 0; m < num_meshes; ++m) {
+    for (const Component& part : parts[m]) sealed_so_far[m].push_back(part.mesh);
+    patches[m].resize(parts[m].size());
+    patch_border[m].resize(parts[m].size());
+    connections[m].resize(parts[m].size());
+  }
+  Kit& kit = out.kit;
+  for (int b = 0; b < num_borders; ++b) {
+    ICOMP_TRY(progress.report("components", 0.8 * b / num_borders));
+    BorderInput in;
+    in.name = borders[b].name;
+    in.slot_a = borders[b].slot_a;
+    in.slot_b = borders[b].slot_b;
+    in.common_loop = refined.common_loops[b] * mm;
+    std::vector<std::pair<int, int>> owners;  // (mesh, component) per BorderInput component
+    for (int m = 0; m < num_meshes; ++m) {
+      if (borders[b].loops[m].empty()) continue;
+      const RigidMotion* motion = motion_of(m, b);
+      for (int slot : {borders[b].slot_a, borders[b].slot_b}) {
+        const int c = component_of(m, slot);
+        if (c < 0 || !motion) continue;
+        const Component& part = parts[m][c];
+        for (const ComponentLoop& cl : part.loops) {
+          if (cl.border != partition_index[m][b]) continue;
+          in.components.push_back({&sealed_so_far[m][c], cl.loop, to_matrix(*motion, mm), slot});
+          owners.push_back({m, c});
+        }
+      }
+    }
+    if (in.components.empty()) {
+      report.warnings.push_back("border '" + in.name + "': every component on it was left out; the kit has no such border");
+      continue;
+    }
+    face_cap_plane_to_vector_area(in);
+    Expected<BorderSealing> prepared = prepare_border_sealing(in, options.components);
+    unfold_over_caps(in, owners, parts, sealed_so_far, prepared, options, report.borders[b]);
+    ICOMP_TRY_ASSIGN(const SealedBorder sealed, seal_with_largest_connector(in, prepared, options, report.borders[b]));
+    for (size_t i = 0; i < owners.size(); ++i) {
+      const auto [m, c] = owners[i];
+      ICOMP_TRY_ASSIGN(sealed_so_far[m][c], add_patches(sealed_so_far[m][c], {&sealed.patches[i]}));
+      patches[m][c].push_back(sealed.patches[i]);
+      patch_border[m][c].push_back(static_cast<int>(kit.borders.size()));
+      connections[m][c].push_back({borders[b].name, sealed.patches[i].role.empty() ? "none" : sealed.patches[i].role,
+                                   in.components[i].frame});
+    }
+    KitBorder kb;
+    kb.name = borders[b].name;
+    kb.slot_a = collection.slots[borders[b].slot_a].name;
+    kb.slot_b = collection.slots[borders[b].slot_b].name;
+    kb.male_slot = sealed.male_slot >= 0 ? collection.slots[sealed.male_slot].name : "";
+    kb.common_loop = in.common_loop;
+    kit.borders.push_back(kb);
+    report.borders[b].has_connector = sealed.has_connector;
+  }
+  for (int m = 0; m < num_meshes; ++m) {
+    for (size_t c = 0; c < parts[m].size(); ++c) {
+      // sealed_so_far holds the part with every patch added, in order: only the check is left.
+      Expected<Mesh> closed = close_component(sealed_so_far[m][c], {});
+      const std::string slot = collection.slots[parts[m][c].slot].name;
+      const std::string mesh_name = collection.mesh_id(m);
+      if (!closed) return closed.error().with_context(mesh_name + "/" + slot);
+      KitComponent kc;
+      kc.id = mesh_name + "/" + slot;
+      kc.mesh = mesh_name;
+      kc.slot = slot;
+      kc.geometry = std::move(*closed);
+      kc.geometry.name = kc.id;
+      kc.volume_mm3 = signed_volume(kc.geometry.V, kc.geometry.F);
+      kc.connections = connections[m][c];
+      // add_patches appended each patch's faces, in order, after the part's own.
+      kc.face_border = Eigen::VectorXi::Constant(kc.geometry.num_faces(), -1);
+      Eigen::Index face = parts[m][c].mesh.num_faces();
+      for (size_t p = 0; p < patches[m][c].size(); ++p) {
+        kc.face_border.segment(face, patches[m][c][p].F.rows()).setConstant(patch_border[m][c][p]);
+        face += patches[m][c][p].F.rows();
+      }
+      const WatertightReport w = check_watertight(kc.geometry);
+      const int self_crossings = static_cast<int>(edge_face_crossings(kc.geometry.V, kc.geometry.F).size());
+      if (self_crossings > 0)
+        report.warnings.push_back(kc.id + ": the closed component passes through itself (" + std::to_string(self_crossings) +
+                                  " edges cross a face); it may not print as one solid" +
+                                  (input_crossings[m] > 0 ? " (the input mesh passes through itself at " +
+                                                                std::to_string(input_crossings[m]) + " edges)"
+                                                          : std::string()));
+      report.components.push_back({kc.id, kc.mesh, kc.slot, w.ok(), w.genus, kc.volume_mm3, self_crossings});
+      kit.components.push_back(std::move(kc));
+    }
+  }
+  return {};
+}
+
+}  // namespace icomp
