@@ -1,10 +1,13 @@
 cmake_minimum_required(VERSION 3.20)
 project(icomp VERSION 0.1.0 LANGUAGES CXX)
 
-option(ICOMP_BUILD_TESTS "doctest suites (native, or under node with Emscripten)" ON)
-option(ICOMP_BUILD_CLI "the icomp command" ON)
-option(ICOMP_BUILD_BENCH "benchmark drivers printing JSON" ON)
-option(ICOMP_BUILD_WASM "embind bindings (Emscripten only)" ON)
+# Tests, the command, benchmarks and bindings build by default only when icomp is the top-level
+# project, not when a consumer adds it with add_subdirectory.
+string(COMPARE EQUAL "${CMAKE_CURRENT_SOURCE_DIR}" "${CMAKE_SOURCE_DIR}" ICOMP_TOP_LEVEL)
+option(ICOMP_BUILD_TESTS "doctest suites (native, or under node with Emscripten)" ${ICOMP_TOP_LEVEL})
+option(ICOMP_BUILD_CLI "the icomp command" ${ICOMP_TOP_LEVEL})
+option(ICOMP_BUILD_BENCH "benchmark drivers printing JSON" ${ICOMP_TOP_LEVEL})
+option(ICOMP_BUILD_WASM "embind bindings (Emscripten only)" ${ICOMP_TOP_LEVEL})
 option(ICOMP_NO_EXCEPTIONS "build everything with -fno-exceptions (checks the core needs none)" OFF)
 set(ICOMP_SANITIZE "" CACHE STRING "sanitizers to build with, e.g. address,undefined")
 
@@ -26,18 +29,6 @@ target_include_directories(icomp INTERFACE
   $<INSTALL_INTERFACE:include>)
 target_compile_features(icomp INTERFACE cxx_std_17)
 target_link_libraries(icomp INTERFACE Eigen3::Eigen glm::glm nlohmann_json::nlohmann_json tinygltf::headers)
-# Eigen's SIMD kernels (SSE2 on x86-64) sum dot products, norms and matrix products in another
-# order than its scalar code, and WebAssembly gets the scalar code (Eigen 3.4 has no wasm SIMD).
-# §4's contour flow amplifies that last-bit difference about 1e8-fold, so with SIMD a native kit
-# parted from the browser's by 1e-8 of the print height; without it both builds run the same
-# arithmetic (measured: the same §4 contours to the bit). FourLeg's bench_pipeline shows no
-# difference beyond the host's noise (back to back: 20.9 / 20.2 s and 19.7 / 19.9 s, without / with
-# SIMD). Alignment stays at 16 bytes, the ABI of Eigen types in default builds of other code.
-option(ICOMP_EIGEN_SIMD "let Eigen use SIMD natively (faster; native kits then differ from the browser's in the last bits)" OFF)
-if(NOT ICOMP_EIGEN_SIMD AND NOT EMSCRIPTEN)
-  target_compile_definitions(icomp INTERFACE EIGEN_DONT_VECTORIZE EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
-endif()
-
 # Flags every project executable shares.
 add_library(icomp_build_flags INTERFACE)
 if(ICOMP_NO_EXCEPTIONS)
@@ -56,6 +47,20 @@ if(EMSCRIPTEN)
   target_compile_options(icomp_build_flags INTERFACE -msimd128)
   target_link_options(icomp_build_flags INTERFACE -msimd128)
 endif()
+# Eigen's SIMD kernels (SSE2 on x86-64) sum dot products, norms and matrix products in another
+# order than its scalar code, and WebAssembly gets the scalar code (Eigen 3.4 has no wasm SIMD).
+# §4's contour flow amplifies that last-bit difference about 1e8-fold, so with SIMD a native kit
+# parted from the browser's by 1e-8 of the print height; without it both builds run the same
+# arithmetic (measured: the same §4 contours to the bit). FourLeg's bench_pipeline shows no
+# difference beyond the host's noise (back to back: 20.9 / 20.2 s and 19.7 / 19.9 s, without / with
+# SIMD). Alignment stays at 16 bytes, the ABI of Eigen types in default builds of other code. These
+# are icomp's own targets' settings (the CLI, the module, tests, benchmarks), not its consumers':
+# icomp::icomp leaves a consumer's Eigen as the consumer configures it.
+option(ICOMP_EIGEN_SIMD "let Eigen use SIMD natively (faster; native kits then differ from the browser's in the last bits)" OFF)
+if(NOT ICOMP_EIGEN_SIMD AND NOT EMSCRIPTEN)
+  target_compile_definitions(icomp_build_flags INTERFACE EIGEN_DONT_VECTORIZE EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
+endif()
+
 if(ICOMP_SANITIZE)
   target_compile_options(icomp_build_flags INTERFACE -fsanitize=${ICOMP_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(icomp_build_flags INTERFACE -fsanitize=${ICOMP_SANITIZE})

@@ -16,6 +16,8 @@ foreach(src IN LISTS ICOMP_BENCH_SOURCES)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE icomp::icomp icomp_build_flags)
   target_compile_definitions(${name} PRIVATE ICOMP_SHARED_DATA_DIR="${ICOMP_SHARED_DATA_DIR}")
+  # The optimizer's test problems (tests/optim_problems/) are not part of the installed API.
+  target_include_directories(${name} PRIVATE "${PROJECT_SOURCE_DIR}/tests")
   if(name MATCHES "_ipopt$")
     target_link_libraries(${name} PRIVATE PkgConfig::IPOPT)
   endif()

@@ -3,7 +3,7 @@
 // collection (its semantic borders, in their local frames as the pipeline builds them; skipped
 // without ../shared/data). Per problem the iterations, objective and median wall time of both, and
 // their ratio (target: same optimum, ours no slower). Also a scalable sparse problem (the soap film of
-// optim/minimal_surface.hpp, up to 10,000 variables). Rows named "lbfgs ..." solve the HS and soap
+// tests/optim_problems/minimal_surface.hpp, up to 10,000 variables). Rows named "lbfgs ..." solve the HS and soap
 // film NLPs without second derivatives: our limited-memory BFGS against IPOPT's
 // hessian_approximation limited-memory (both keep 6 pairs). The §5.1 NLP as stated is only piecewise
 // smooth (its loops are polylines), where secant pairs that straddle a vertex mislead any
@@ -30,8 +30,8 @@
 #include "icomp/collection/load_collection.hpp"
 #include "icomp/loops/common_loop.hpp"
 #include "icomp/pipeline.hpp"
-#include "icomp/optim/hock_schittkowski.hpp"
-#include "icomp/optim/minimal_surface.hpp"
+#include "optim_problems/hock_schittkowski.hpp"
+#include "optim_problems/minimal_surface.hpp"
 #include "icomp/optim/interior_point.hpp"
 
 using namespace icomp;

@@ -14,6 +14,7 @@ struct Command {
   const char* summary;
   int (*run)(const Args& args);
   const char* usage;  // printed by `icomp <command> --help`
+  std::string (*usage_text)() = nullptr;  // instead of `usage`, where it is made at run time
 };
 
 int run_inspect(const Args& args);
@@ -24,7 +25,7 @@ int run_eval(const Args& args);
 
 extern const char* const inspect_usage;
 extern const char* const example_usage;
-extern const char* const build_usage;
+std::string build_usage();  // its options' lines come from the option table
 extern const char* const assemble_usage;
 extern const char* const eval_usage;
 

@@ -13,7 +13,7 @@ using namespace icomp_cli;
 const Command commands[] = {
     {"inspect", "check a collection: meshes, slots, borders, slot graph and every problem", run_inspect, inspect_usage},
     {"example", "write the built-in example collection (smooth four-legged creatures)", run_example, example_usage},
-    {"build", "build a kit of interchangeable, printable components from a collection", run_build, build_usage},
+    {"build", "build a kit of interchangeable, printable components from a collection", run_build, nullptr, build_usage},
     {"assemble", "place one component per slot of a kit and write the chimera", run_assemble, assemble_usage},
     {"eval", "ARAP energy with and without contour optimization (the paper's Fig. 25)", run_eval, eval_usage},
 };
@@ -41,7 +41,7 @@ int main(int argc, char** argv) {
     if (name != c.name) continue;
     Args args(argv + 2, argv + argc);
     if (wants_help(args)) {
-      std::printf("%s", c.usage);
+      std::printf("%s", c.usage_text ? c.usage_text().c_str() : c.usage);
       return 0;
     }
     return c.run(args);

@@ -126,6 +126,8 @@ if(TARGET icomp_cli AND NOT EMSCRIPTEN)
   set_tests_properties(cli.hostile_input PROPERTIES TIMEOUT 900)
   add_test(NAME docs.reliability_table COMMAND bash -c
     "diff <(bash '${CMAKE_CURRENT_SOURCE_DIR}/cli/hostile_input.sh' --table) <(sed -n '/catalogue: begin/,/catalogue: end/p' '${PROJECT_SOURCE_DIR}/docs/reliability.md' | sed '1d;$d')")
+  add_test(NAME docs.option_table COMMAND bash -c
+    "diff <('$<TARGET_FILE:icomp_cli>' build --help-options-markdown) <(sed -n '/option table: begin/,/option table: end/p' '${PROJECT_SOURCE_DIR}/docs/cli.md' | sed '1d;$d')")
   set_tests_properties(cli.lpsb PROPERTIES COST 200)
   set_tests_properties(cli.fourleg cli.eval_fourleg cli.pose_fourleg PROPERTIES COST 100)
   # example → build → (deterministic, validate, assemble); usage and eval need the example only.

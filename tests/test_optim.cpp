@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "icomp/optim/anderson.hpp"
-#include "icomp/optim/minimal_surface.hpp"
-#include "icomp/optim/hock_schittkowski.hpp"
+#include "optim_problems/minimal_surface.hpp"
+#include "optim_problems/hock_schittkowski.hpp"
 #include "icomp/optim/interior_point.hpp"
 #include "icomp/optim/kkt_factorization.hpp"
 #include "icomp/optim/quasi_newton.hpp"

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <memory>
 #include <set>
@@ -17,6 +18,7 @@
 #include "icomp/collection/manifest.hpp"
 #include "icomp/components/watertight.hpp"
 #include "icomp/core/topology.hpp"
+#include "icomp/build_options_json.hpp"
 #include "icomp/pipeline.hpp"
 #include "icomp/spatial/aabb_tree.hpp"
 #include "icomp/spatial/self_intersection.hpp"
@@ -25,6 +27,11 @@
 // A namespace per suite: the suites compile together (tests/CMakeLists.txt), and each has its own helpers.
 namespace icomp_tests_pipeline {
 using namespace icomp;
+using icomp_test::error_text;
+
+namespace {
+bool contains(const std::string& haystack, const std::string& needle) { return haystack.find(needle) != std::string::npos; }
+}  // namespace
 
 namespace {
 
@@ -333,6 +340,61 @@ TEST_CASE("each stage runs on its own from the stage before it, checks its own r
     CHECK(staged_kit.kit.components[k].geometry.F == whole.kit.components[k].geometry.F);
   }
   for (size_t m = 0; m < c.meshes.size(); ++m) CHECK(staged_kit.deformed[m].V == whole.deformed[m].V);
+}
+
+TEST_CASE("one option table: JSON, validate() and build_kit give one message for a value out of range") {
+  for (const BuildOptionSpec& spec : build_option_table()) {
+    INFO(spec.key);
+    const std::string key = spec.key;
+    const bool nested = key.rfind("connector.", 0) == 0;
+    auto json_of = [&](const std::string& value) {
+      const std::string inner = "\"" + (nested ? key.substr(10) : key) + "\": " + value;
+      return nested ? "{\"connector\": {" + inner + "}}" : "{" + inner + "}";
+    };
+    BuildOptions options;
+    if (spec.kind == OptionKind::Switch) {
+      REQUIRE(apply_build_options_json(json_of(spec.flag_sets ? "true" : "false"), options, "o.json"));
+      CHECK(*spec.boolean(options) == spec.flag_sets);
+      CHECK(contains(error_text(apply_build_options_json(json_of("1"), options, "o.json")), "must be true or false"));
+      continue;
+    }
+    // In range: set. Below, above, not finite (a number JSON cannot hold, set in code): refused.
+    REQUIRE(apply_build_options_json(json_of(format_option_number(spec.max)), options, "o.json"));
+    CHECK(option_value_text(spec, options) == format_option_number(spec.max));
+    const double below = spec.min - 1, above = spec.max * 2 + 1;
+    for (const double bad : {below, above}) {
+      BuildOptions fresh;
+      const std::string from_json = error_text(apply_build_options_json(json_of(format_option_number(bad)), fresh, "o.json"));
+      CHECK(contains(from_json, "o.json: " + option_name(spec) + " must be"));
+      BuildOptions in_code;
+      if (spec.kind == OptionKind::Number) *spec.number(in_code) = bad;
+      else *spec.integer(in_code) = static_cast<int>(bad);
+      const std::string from_code = error_text(validate(in_code));
+      CHECK(from_json == "o.json: " + from_code);  // the same words from both
+    }
+    if (spec.kind == OptionKind::Integer)
+      CHECK(contains(error_text(apply_build_options_json(json_of("1.5"), options, "o.json")), "must be a whole number"));
+    if (spec.kind == OptionKind::Number) {
+      BuildOptions in_code;
+      *spec.number(in_code) = std::numeric_limits<double>::infinity();
+      CHECK(contains(error_text(validate(in_code)), option_name(spec) + " must be"));
+    }
+  }
+  CHECK(contains(error_text(apply_build_options_json("{\"alphaa\": 1}", *std::make_unique<BuildOptions>(), "o.json")),
+                 "o.json: unknown option \"alphaa\""));
+  CHECK(validate(BuildOptions{}));  // the defaults are in range
+  // The help lines and the markdown table hold every option.
+  const std::string help = option_help_lines(), markdown = option_table_markdown();
+  for (const BuildOptionSpec& spec : build_option_table()) {
+    if (spec.flag) CHECK(contains(help, spec.flag));
+    CHECK(contains(markdown, std::string("`") + spec.key + "`"));
+  }
+  // build_kit checks them before any work.
+  BuildOptions bad;
+  bad.components.connector.size = 0;
+  const Expected<KitBuild> refused = build_kit(example_collection(), bad);
+  REQUIRE(!refused);
+  CHECK(contains(refused.error().message, "connector.size (--connector-size) must be a number from 0.001 to 10000; got 0"));
 }
 
 TEST_CASE("cancelling from the progress callback stops the run with a Cancelled error") {

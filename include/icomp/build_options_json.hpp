@@ -2,7 +2,7 @@
 //   {"contour_optimization": true, "c1_continuity": true, "alpha": 0.1, "lambda": 0.9, "print_height_mm": 80,
 //    "contour_smoothness": 0.5, "contour_cut": true, "pose_weight": 0, "fold_rounds": 5,
 //    "connector": {"size": 6, "depth": 4, "bevel": 0.5, "clearance": 0.15, "mouth_chamfer": 0.4,
-//                  "min_wall": 1.2, "enabled": true},
+//                  "min_wall": 1.2, "enabled": true}, "fit_connectors": true, "threads": 1,
 //    "weights": {"<mesh stem>": [one preservation weight per vertex, §7.3]}}
 // Every key is optional; an unknown key or a value of the wrong type is an error naming it.
 #pragma once
@@ -16,6 +16,8 @@
 
 #include "icomp/collection/vertex_weights.hpp"
 #include "icomp/core/error.hpp"
+#include "icomp/build_option_table.hpp"
+#include "icomp/io/label_name.hpp"
 #include "icomp/pipeline.hpp"
 
 namespace icomp {
@@ -25,65 +27,45 @@ namespace options_json_detail {
 inline Status known_keys(const nlohmann::json& j, const std::set<std::string>& keys, const std::string& where) {
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!keys.count(it.key()))
-      return make_error(ErrorCode::InvalidArgument, where + ": unknown option \"" + it.key() + "\"");
-  return {};
-}
-
-inline Status read_number(const nlohmann::json& j, const char* key, double& out, const std::string& where) {
-  if (!j.contains(key)) return {};
-  if (!j[key].is_number())
-    return make_error(ErrorCode::InvalidArgument, where + ": option \"" + key + "\" must be a number");
-  out = j[key].get<double>();
-  return {};
-}
-
-inline Status read_bool(const nlohmann::json& j, const char* key, bool& out, const std::string& where) {
-  if (!j.contains(key)) return {};
-  if (!j[key].is_boolean())
-    return make_error(ErrorCode::InvalidArgument, where + ": option \"" + key + "\" must be true or false");
-  out = j[key].get<bool>();
+      return make_error(ErrorCode::InvalidArgument, where + ": unknown option \"" + shown_name(it.key()) + "\"");
   return {};
 }
 
 }  // namespace options_json_detail
 
-// Applies the options in `text` on top of `options`. `where` names the source in errors.
+// Applies the options in `text` on top of `options`. `where` names the source in errors. The keys,
+// kinds and ranges are the option table's (build_option_table.hpp), plus "weights".
 inline Status apply_build_options_json(const std::string& text, BuildOptions& options, const std::string& where) {
   using namespace options_json_detail;
   if (text.empty()) return {};
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
   if (j.is_discarded() || !j.is_object()) return make_error(ErrorCode::InvalidArgument, where + ": not a JSON object");
-  ICOMP_TRY(known_keys(j, {"contour_optimization", "c1_continuity", "alpha", "lambda", "print_height_mm", "contour_smoothness", "contour_cut",
-                         "pose_weight", "fold_rounds", "connector", "weights"}, where));
-  ICOMP_TRY(read_bool(j, "contour_optimization", options.contour.optimize, where));
-  ICOMP_TRY(read_bool(j, "c1_continuity", options.c1_continuity, where));
-  ICOMP_TRY(read_number(j, "alpha", options.contour.alpha, where));
-  ICOMP_TRY(read_number(j, "contour_smoothness", options.contour.smoothness, where));
-  ICOMP_TRY(read_bool(j, "contour_cut", options.contour.cut_mesh, where));
-  ICOMP_TRY(read_number(j, "lambda", options.common_loop.lambda, where));
-  ICOMP_TRY(read_number(j, "pose_weight", options.refinement.arap.pose_weight, where));
-  if (!(options.refinement.arap.pose_weight >= 0) || !std::isfinite(options.refinement.arap.pose_weight))
-    return make_error(ErrorCode::InvalidArgument, where + ": \"pose_weight\" must be a number ≥ 0");
-  if (j.contains("fold_rounds")) {
-    const nlohmann::json& n = j["fold_rounds"];
-    if (!n.is_number_integer() || n.get<long long>() < 0 || n.get<long long>() > 10)
-      return make_error(ErrorCode::InvalidArgument, where + ": \"fold_rounds\" must be a whole number from 0 to 10");
-    options.fold_rounds = n.get<int>();
+  std::set<std::string> top{"weights"}, connector;
+  for (const BuildOptionSpec& spec : build_option_table()) {
+    const std::string key = spec.key;
+    if (key.rfind("connector.", 0) == 0) connector.insert(key.substr(10)), top.insert("connector");
+    else top.insert(key);
   }
-  ICOMP_TRY(read_number(j, "print_height_mm", options.print.print_height_mm, where));
+  ICOMP_TRY(known_keys(j, top, where));
   if (j.contains("connector")) {
-    const nlohmann::json& c = j["connector"];
-    const std::string cw = where + ": connector";
-    if (!c.is_object()) return make_error(ErrorCode::InvalidArgument, cw + " must be an object");
-    ICOMP_TRY(known_keys(c, {"size", "depth", "bevel", "clearance", "mouth_chamfer", "min_wall", "enabled"}, cw));
-    ConnectorOptions& o = options.components.connector;
-    ICOMP_TRY(read_number(c, "size", o.size, cw));
-    ICOMP_TRY(read_number(c, "depth", o.depth, cw));
-    ICOMP_TRY(read_number(c, "bevel", o.bevel, cw));
-    ICOMP_TRY(read_number(c, "clearance", o.clearance, cw));
-    ICOMP_TRY(read_number(c, "mouth_chamfer", o.mouth_chamfer, cw));
-    ICOMP_TRY(read_number(c, "min_wall", o.min_wall, cw));
-    ICOMP_TRY(read_bool(c, "enabled", options.components.add_connectors, cw));
+    if (!j["connector"].is_object()) return make_error(ErrorCode::InvalidArgument, where + ": connector must be an object");
+    ICOMP_TRY(known_keys(j["connector"], connector, where + ": connector"));
+  }
+  for (const BuildOptionSpec& spec : build_option_table()) {
+    const std::string key = spec.key;
+    const bool nested = key.rfind("connector.", 0) == 0;
+    if (nested && !j.contains("connector")) continue;
+    const nlohmann::json& parent = nested ? j["connector"] : j;
+    const std::string name = nested ? key.substr(10) : key;
+    if (!parent.is_object() || !parent.contains(name)) continue;
+    const nlohmann::json& value = parent[name];
+    if (spec.kind == OptionKind::Switch) {
+      if (!value.is_boolean()) return make_error(ErrorCode::InvalidArgument, where + ": option \"" + key + "\" must be true or false");
+      *spec.boolean(options) = value.get<bool>();
+      continue;
+    }
+    if (!value.is_number()) return make_error(ErrorCode::InvalidArgument, where + ": option \"" + key + "\" must be a number");
+    if (Status s = set_option_number(spec, value.get<double>(), options); !s) return s.error().with_context(where);
   }
   if (j.contains("weights")) {
     const nlohmann::json& w = j["weights"];

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "icomp/assembly/kit.hpp"
+#include "icomp/build_option_table.hpp"
 #include "icomp/build_types.hpp"
 #include "icomp/collection/collection.hpp"
 #include "icomp/components/components_stage.hpp"
@@ -106,6 +107,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
                                     const Progress& progress = {}) {
   using namespace pipeline_detail;
   using clock = std::chrono::steady_clock;
+  ICOMP_TRY(validate(options));
   ICOMP_TRY(collection_status(collection));
   const auto run_start = clock::now();
   KitBuild out;
