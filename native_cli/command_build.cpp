@@ -101,9 +101,9 @@ int run_build(const Args& args) {
     std::fprintf(stderr, "icomp build: %s\n", written.error().message.c_str());
     return 1;
   }
-  for (const std::string& w : build->report.warnings) std::fprintf(stderr, "icomp build: warning: %s\n", w.c_str());
+  for (const icomp::Problem& w : build->report.warnings) std::fprintf(stderr, "icomp build: warning: %s\n", w.message.c_str());
   for (const auto& b : build->report.borders)
-    for (const std::string& w : b.warnings) std::fprintf(stderr, "icomp build: warning: %s\n", w.c_str());
+    for (const icomp::Problem& w : b.warnings) std::fprintf(stderr, "icomp build: warning: %s\n", w.message.c_str());
   int watertight = 0;
   double worst_mismatch = 0;
   for (const auto& c : build->report.components) watertight += c.watertight ? 1 : 0;

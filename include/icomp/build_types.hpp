@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "icomp/assembly/kit.hpp"
+#include "icomp/collection/collection.hpp"
 #include "icomp/components/print_scale.hpp"
 #include "icomp/components/seal.hpp"
 #include "icomp/contour/contour_flow.hpp"
@@ -87,7 +88,7 @@ struct BorderReport {
   int folded_components = 0;         // components passing through themselves before sealing: they do not bound the cap
   int unfolded_vertices = 0;         // part vertices smoothed where a part crossed its cap or itself near the rim
   double unfold_max_move_mm = 0;     // the farthest of those moves
-  std::vector<std::string> warnings; // e.g. a connector shrunk or dropped to fit a small cap
+  std::vector<Problem> warnings;     // e.g. a connector shrunk or dropped to fit a small cap
 };
 
 struct ComponentReport {
@@ -114,7 +115,7 @@ struct BuildReport {
   std::vector<int> fold_guard_crossings;  // new self-crossings summed over the meshes after §5.2 and after each fold-guard round
   int fold_guard_kept = 0;                // which of them is the kept result
   std::vector<int> fold_guard_c1_crossings;  // the same after §7.1 and after each guard round on it (the last kept is the least)
-  std::vector<std::string> warnings;  // the collection's parts the kit leaves out, and why
+  std::vector<Problem> warnings;  // the collection's parts the kit leaves out, and why
 };
 
 struct KitBuild {

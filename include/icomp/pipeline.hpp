@@ -73,9 +73,9 @@ inline void report_deformed_meshes(const Collection& collection, const CommonLoo
     const int before = input_crossings[m];
     mr.input_self_crossings = before;
     if (mr.self_crossings > before)
-      report.warnings.push_back(mr.name + ": the deformed mesh passes through itself (" + std::to_string(mr.self_crossings) +
+      report.warnings.push_back(build_warning("deformed_self_crossing", mr.name + ": the deformed mesh passes through itself (" + std::to_string(mr.self_crossings) +
                                 " edges cross a face, " + std::to_string(before) + " before the deformation): a part folds, "
-                                "or two of its parts overlap when assembled as they were");
+                                "or two of its parts overlap when assembled as they were", mr.name));
     mr.fold_pose_weight = guarded[m].weight;
     for (int s = 0; s < num_slots; ++s)
       if (guarded[m].slots[s]) mr.fold_guarded_slots.push_back(collection.slots[s].name);
@@ -85,9 +85,9 @@ inline void report_deformed_meshes(const Collection& collection, const CommonLoo
     mr.relaxed_vertices = relaxed_vertices[m];
     mr.relax_max_move_rel = relax_max_move[m];
     if (mr.relaxed_vertices > 0)
-      report.warnings.push_back(mr.name + ": the deformation passed a part through itself; " + std::to_string(mr.relaxed_vertices) +
+      report.warnings.push_back(build_warning("relaxed", mr.name + ": the deformation passed a part through itself; " + std::to_string(mr.relaxed_vertices) +
                                 " vertices there were smoothed (moved at most " + std::to_string(mr.relax_max_move_rel) +
-                                " of the mesh's diagonal)");
+                                " of the mesh's diagonal)", mr.name));
     report.meshes.push_back(mr);
     out.distortion.push_back(vertex_distortion(meshes[m].V, deformed.V, deformed.F));
     out.deformed.push_back(std::move(deformed));

@@ -29,12 +29,12 @@ struct StagedMeshes {
 // input mesh: those in the build options (painted on the page) replace the collection's (from
 // its manifest) for their mesh.
 inline Expected<StagedMeshes> staged_meshes(const Collection& collection, const BuildOptions& options,
-                                            std::vector<std::string>& warnings) {
+                                            std::vector<Problem>& warnings) {
   StagedMeshes out;
   const int num_meshes = static_cast<int>(collection.meshes.size());
   for (const Border& b : collection.borders)
     if (b.num_loops() > 0) out.borders.push_back(b);
-    else warnings.push_back("border '" + b.name + "' is a loop in no mesh; left out (the parts meeting there are too)");
+    else warnings.push_back(build_warning("border_left_out", "border '" + b.name + "' is a loop in no mesh; left out (the parts meeting there are too)", {}, b.name));
   out.face_slot = collection.face_slot;
   for (const Mesh& m : collection.meshes) out.topology.push_back(build_topology(m));
   out.meshes = collection.meshes;

@@ -61,7 +61,12 @@ case "$case_name" in
         if (!(k in r)) throw new Error("report.json lacks " + k);
       for (const b of r.borders) if (!(b.max_loop_mismatch_rel <= 1e-6)) throw new Error(b.name + " mismatch " + b.max_loop_mismatch_rel);
       for (const c of r.components) if (!c.watertight) throw new Error(c.id + " not watertight");
-      console.log(r.components.length + " components, " + r.combinations + " combinations");' "$kit"
+      // Every warning is an object saying its kind, severity and message (and what it concerns).
+      const warnings = [...r.warnings, ...r.borders.flatMap(b => b.warnings)];
+      for (const w of warnings)
+        if (typeof w !== "object" || !w.kind || !w.severity || !w.message) throw new Error("a warning without kind, severity or message: " + JSON.stringify(w));
+      for (const b of r.borders) for (const w of b.warnings) if (w.border !== b.name) throw new Error("a warning of " + b.name + " names border " + w.border);
+      console.log(r.components.length + " components, " + r.combinations + " combinations, " + warnings.length + " warnings");' "$kit"
     # A folder that is neither empty nor a kit is refused; a previous kit is replaced.
     mkdir -p "$work/precious" && echo keep > "$work/precious/notes.txt"
     expect_exit 1 "$icomp" build "$example" --out "$work/precious"

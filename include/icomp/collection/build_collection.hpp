@@ -185,8 +185,11 @@ inline void collection_labels(Collection& c, std::vector<collection_detail::Work
   for (const auto& [from, to] : rename)
     if (seen.count(to) && !merge.count(to))
       add(c, Severity::Note, "rename " + in_quotes(from) + " -> " + in_quotes(to) + " joins an existing label " + in_quotes(to));
-  for (const auto& [from, to] : merge)
+  for (const auto& [from, to] : merge) {
     add(c, Severity::Note, "label " + in_quotes(from) + " merged into " + in_quotes(final_name(to)) + " (manifest)");
+    c.problems.back().kind = "manifest_merge";
+    c.problems.back().label = from;
+  }
   std::map<std::string, int> id;
   for (int m = 0; m < nm; ++m) {
     if (!work[m].usable) continue;
@@ -863,6 +866,7 @@ inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, cons
   c.weights.assign(nm, 1.0);
   if (nm == 0) {
     add(c, Severity::Error, "the collection has no meshes");
+    c.problems.back().kind = "no_meshes";
     return c;
   }
   if (!o.weights.empty() && static_cast<int>(o.weights.size()) != nm)
@@ -1063,8 +1067,7 @@ inline Expected<Collection> build_collection(std::vector<Mesh> meshes, const Col
     // The automatic merges are explained by their own notes, not as manifest merges.
     for (const auto& from : merged)
       c.problems.erase(std::remove_if(c.problems.begin(), c.problems.end(), [&](const Problem& p) {
-                         return p.message.rfind("label '" + from + "' merged into ", 0) == 0 &&
-                                p.message.size() > 10 && p.message.compare(p.message.size() - 10, 10, "(manifest)") == 0;
+                         return p.kind == "manifest_merge" && p.label == from;
                        }), c.problems.end());
     for (auto it = notes.rbegin(); it != notes.rend(); ++it)
       c.problems.insert(c.problems.begin(), Problem{Severity::Note, *it, {}, {}, -1});

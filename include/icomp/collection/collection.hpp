@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "icomp/core/mesh.hpp"
@@ -26,16 +27,33 @@ inline const char* to_string(Severity s) {
   return "error";
 }
 
-// One finding, in plain words. `mesh` is the mesh's name (empty when the finding concerns the
-// whole collection); `slot`/`border` name the slot or border it concerns, `vertex` a vertex of
-// that mesh (-1 when none).
+// One finding, in plain words, for the collection's problems and the build's warnings alike.
+// `mesh` is the mesh's name (empty when the finding concerns the whole collection); `border`,
+// `slot` and `label` name what it concerns, `vertex` a vertex of that mesh (-1 when none). `kind`
+// says what it is for code that acts on it ("no_meshes", "connector_reduced", …): code never reads
+// the message.
 struct Problem {
+  Problem() = default;
+  Problem(Severity s, std::string text, std::string mesh_name = {}, std::string border_name = {}, int vertex_id = -1)
+      : severity(s), message(std::move(text)), mesh(std::move(mesh_name)), border(std::move(border_name)), vertex(vertex_id) {}
   Severity severity = Severity::Error;
   std::string message;
   std::string mesh;
   std::string border;
   int vertex = -1;
+  std::string kind;
+  std::string slot;
+  std::string label;
 };
+
+// A build warning (BuildReport, BorderReport).
+inline Problem build_warning(std::string kind, std::string message, std::string mesh = {}, std::string border = {},
+                             std::string slot = {}) {
+  Problem p(Severity::Warning, std::move(message), std::move(mesh), std::move(border));
+  p.kind = std::move(kind);
+  p.slot = std::move(slot);
+  return p;
+}
 
 // A slot is one (label, instance): a semantic region every mesh (or, for an optional slot, some
 // meshes) provides and that becomes an interchangeable component.

@@ -206,10 +206,10 @@ inline Expected<Collection> load_collection(const std::string& path, const Progr
   c.problems = std::move(in.problems);
   if (c.meshes.empty()) {  // build_collection said "no meshes"; the file problems say why
     bool file_errors = false;
-    for (const auto& p : c.problems) file_errors |= p.severity == Severity::Error && p.message != "the collection has no meshes";
+    for (const auto& p : c.problems) file_errors |= p.severity == Severity::Error && p.kind != "no_meshes";
     if (file_errors)
       c.problems.erase(std::remove_if(c.problems.begin(), c.problems.end(),
-                                      [](const Problem& p) { return p.message == "the collection has no meshes"; }),
+                                      [](const Problem& p) { return p.kind == "no_meshes"; }),
                        c.problems.end());
   }
   return c;

@@ -134,9 +134,9 @@ inline void unfold_over_caps(const BorderInput& in, const std::vector<std::pair<
     }
   }
   if (r.unfolded_vertices > 0)
-    r.warnings.push_back("border '" + in.name + "': a part's surface crossed its cap or itself near the rim; " +
+    r.warnings.push_back(build_warning("unfolded_over_cap", "border '" + in.name + "': a part's surface crossed its cap or itself near the rim; " +
                          std::to_string(r.unfolded_vertices) + " of its vertices were smoothed off the cap (moved at most " +
-                         std::to_string(r.unfold_max_move_mm) + " mm)");
+                         std::to_string(r.unfold_max_move_mm) + " mm)", {}, in.name));
 }
 
 // Seals one border with the largest connector that fits, trying both ways round: the paper's
@@ -186,27 +186,27 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
     o.add_connectors = false;
     best.sealed = prepared ? seal_border(in, *prepared, o) : Expected<SealedBorder>(prepared.error());
     best.size = 0;
-    if (best.sealed) report.warnings.push_back(reason + "; sealed without a connector");
+    if (best.sealed) report.warnings.push_back(build_warning("connector_dropped", reason + "; sealed without a connector", {}, in.name));
   }
   if (!best.sealed) return best.sealed.error();
   report.cap_crossings = best.sealed->cap_crossings;
   report.cap_crossing_from_rim_mm = best.sealed->cap_crossing_from_rim;
   report.folded_components = best.sealed->folded_components;
   if (report.folded_components > 0)
-    report.warnings.push_back("border '" + in.name + "': " + std::to_string(report.folded_components) +
+    report.warnings.push_back(build_warning("folded_components", "border '" + in.name + "': " + std::to_string(report.folded_components) +
                               " of its components pass through themselves before sealing (the deformation folded them); "
-                              "the cap is fitted to the others");
+                              "the cap is fitted to the others", {}, in.name));
   if (best.sealed->cap_crossings > 0)
-    report.warnings.push_back("border '" + in.name + "': a cap still crosses its component's surface at " +
+    report.warnings.push_back(build_warning("cap_crossing", "border '" + in.name + "': a cap still crosses its component's surface at " +
                               std::to_string(best.sealed->cap_crossings) + " places, at most " +
-                              std::to_string(best.sealed->cap_crossing_from_rim) + " mm from the rim");
+                              std::to_string(best.sealed->cap_crossing_from_rim) + " mm from the rim", {}, in.name));
   if (best.sealed->cap.margin < options.components.cap.margin)
-    report.warnings.push_back("border '" + in.name + "': the meshes leave no room for the cap's " +
+    report.warnings.push_back(build_warning("cap_margin_reduced", "border '" + in.name + "': the meshes leave no room for the cap's " +
                               std::to_string(options.components.cap.margin) + " mm margin; kept " +
-                              std::to_string(best.sealed->cap.margin) + " mm");
+                              std::to_string(best.sealed->cap.margin) + " mm", {}, in.name));
   if (best.size > 0 && best.size != options.components.connector.size)
-    report.warnings.push_back("border '" + in.name + "': connector reduced to " + std::to_string(best.size) +
-                              " mm to fit the cap" + (best.sealed->male_slot == in.slot_b ? "" : " (male on slot_a's side)"));
+    report.warnings.push_back(build_warning("connector_reduced", "border '" + in.name + "': connector reduced to " + std::to_string(best.size) +
+                              " mm to fit the cap" + (best.sealed->male_slot == in.slot_b ? "" : " (male on slot_a's side)"), {}, in.name));
   report.connector_size_mm = best.size;
   return std::move(*best.sealed);
 }
@@ -248,7 +248,8 @@ inline Status components_stage(const Collection& collection, const CommonLoopSta
       }
     std::vector<std::string> skipped;
     ICOMP_TRY_ASSIGN(parts[m], partition_mesh(scaled, face_slot[m], pb, &skipped));
-    for (const std::string& why : skipped) report.warnings.push_back(why + "; that component is left out of the kit");
+    for (const std::string& why : skipped)
+      report.warnings.push_back(build_warning("component_left_out", why + "; that component is left out of the kit", collection.mesh_id(m)));
   }
   auto component_of = [&](int m, int slot) -> int {
     for (size_t i = 0; i < parts[m].size(); ++i)
@@ -297,7 +298,7 @@ inline Status components_stage(const Collection& collection, const CommonLoopSta
       }
     }
     if (in.components.empty()) {
-      report.warnings.push_back("border '" + in.name + "': every component on it was left out; the kit has no such border");
+      report.warnings.push_back(build_warning("border_left_out", "border '" + in.name + "': every component on it was left out; the kit has no such border", {}, in.name));
       continue;
     }
     face_cap_plane_to_vector_area(in);
@@ -346,11 +347,11 @@ inline Status components_stage(const Collection& collection, const CommonLoopSta
       const WatertightReport w = check_watertight(kc.geometry);
       const int self_crossings = static_cast<int>(edge_face_crossings(kc.geometry.V, kc.geometry.F).size());
       if (self_crossings > 0)
-        report.warnings.push_back(kc.id + ": the closed component passes through itself (" + std::to_string(self_crossings) +
+        report.warnings.push_back(build_warning("component_self_crossing", kc.id + ": the closed component passes through itself (" + std::to_string(self_crossings) +
                                   " edges cross a face); it may not print as one solid" +
                                   (input_crossings[m] > 0 ? " (the input mesh passes through itself at " +
                                                                 std::to_string(input_crossings[m]) + " edges)"
-                                                          : std::string()));
+                                                          : std::string()), kc.mesh, {}, kc.slot));
       report.components.push_back({kc.id, kc.mesh, kc.slot, w.ok(), w.genus, kc.volume_mm3, self_crossings});
       kit.components.push_back(std::move(kc));
     }

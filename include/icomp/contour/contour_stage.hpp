@@ -183,8 +183,8 @@ inline Expected<StagedMeshes> contour_stage(const Collection& collection, Staged
       if (!options.contour.optimize || result.energy_snapped > result.energy_before) {
         br.E_dis_final = result.energy_before;
         if (options.contour.optimize)
-          br.warnings.push_back("border '" + borders[b].name +
-                                "': the new loops were less alike than the original borders; kept the originals");
+          br.warnings.push_back(build_warning("contour_kept_original", "border '" + borders[b].name +
+                                "': the new loops were less alike than the original borders; kept the originals", {}, borders[b].name));
         continue;
       }
       br.E_dis_final = result.energy_snapped;
@@ -211,13 +211,13 @@ inline Expected<StagedMeshes> contour_stage(const Collection& collection, Staged
           for (int k = 0; k < 3; ++k) reached.push_back(collection.meshes[m].F(f, k));
         if (std::any_of(loop.begin(), loop.end(), [&](int v) { return v < input_vertices && others.count(v) > 0; }) ||
             std::any_of(reached.begin(), reached.end(), [&](int v) { return others.count(v) > 0 || changed[m][v]; })) {
-          br.warnings.push_back("border '" + borders[b].name + "', mesh " + collection.mesh_id(m) +
-                                ": the optimized loop reached another border's loop or changes; kept the original there");
+          br.warnings.push_back(build_warning("contour_kept_original", "border '" + borders[b].name + "', mesh " + collection.mesh_id(m) +
+                                ": the optimized loop reached another border's loop or changes; kept the original there", collection.mesh_id(m), borders[b].name));
           continue;
         }
         for (int v : reached) changed[m][v] = 1;
         if (!individual.snapped_because.empty())
-          br.warnings.push_back(individual.snapped_because + "; the contour was snapped to mesh vertices instead");
+          br.warnings.push_back(build_warning("contour_snapped", individual.snapped_because + "; the contour was snapped to mesh vertices instead", collection.mesh_id(m), borders[b].name));
         if (!individual.cut.loop.empty()) {
           ICOMP_TRY_ASSIGN(moved[b].loops[m], apply_contour_cut(meshes[m], individual.cut, input_vertices, {&meshes[m].labels}, face_slot[m],
                                                                 {borders[b].slot_a, borders[b].slot_b}, painted[m]));

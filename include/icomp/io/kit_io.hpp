@@ -25,6 +25,21 @@ namespace icomp {
 
 // report.json: what every stage measured. Timings make it differ between runs; the kit itself
 // (kit.json and the component files) is byte-identical for the same input and options.
+// A warning as report.json has it: kind, severity and message, and what it concerns where known.
+inline nlohmann::json problem_json(const Problem& p) {
+  nlohmann::json j = {{"kind", p.kind}, {"severity", to_string(p.severity)}, {"message", p.message}};
+  if (!p.mesh.empty()) j["mesh"] = p.mesh;
+  if (!p.slot.empty()) j["slot"] = p.slot;
+  if (!p.border.empty()) j["border"] = p.border;
+  return j;
+}
+
+inline nlohmann::json problems_json(const std::vector<Problem>& problems) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const Problem& p : problems) out.push_back(problem_json(p));
+  return out;
+}
+
 inline nlohmann::json build_report_json(const KitBuild& build, double peak_memory_mb = -1) {
   using nlohmann::json;
   const BuildReport& r = build.report;
@@ -47,7 +62,7 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
                        {"connector_size_mm", b.connector_size_mm}, {"cap_crossings", b.cap_crossings},
                        {"cap_crossing_from_rim_mm", b.cap_crossing_from_rim_mm}, {"folded_components", b.folded_components},
                        {"unfolded_vertices", b.unfolded_vertices}, {"unfold_max_move_mm", b.unfold_max_move_mm},
-                       {"warnings", b.warnings}});
+                       {"warnings", problems_json(b.warnings)}});
   for (const ComponentReport& c : r.components) {
     const int k = build.kit.component_index(c.mesh, c.slot);
     const std::string file = k >= 0 && build.kit.components[k].files.count("stl") ? build.kit.components[k].files.at("stl") : "";
@@ -59,7 +74,7 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
               {"total_seconds", r.total_seconds}, {"mm_per_unit", r.mm_per_unit},
               {"total_arap_energy", r.total_arap_energy}, {"fold_guard_crossings", r.fold_guard_crossings},
               {"fold_guard_kept", r.fold_guard_kept}, {"fold_guard_c1_crossings", r.fold_guard_c1_crossings},
-              {"warnings", r.warnings},
+              {"warnings", problems_json(r.warnings)},
               {"combinations", static_cast<double>(count_combinations(build.kit))}};
   if (peak_memory_mb >= 0) out["peak_memory_mb"] = peak_memory_mb;
   return out;
@@ -71,7 +86,7 @@ namespace kit_io_detail {
 // from the safe character set, unique within the kit (a clash gets "-2", "-3", … and a warning).
 struct KitFileStems {
   std::vector<std::string> components, heatmaps;
-  std::vector<std::string> warnings;
+  std::vector<Problem> warnings;
 };
 
 inline KitFileStems kit_file_stems(const Kit& kit) {
@@ -84,7 +99,7 @@ inline KitFileStems kit_file_stems(const Kit& kit) {
   for (const std::string& m : kit.meshes) wanted.push_back("heatmaps/" + safe_file_name(m));
   out.heatmaps = unique_file_names(wanted, &renamed);
   for (const std::string& r : renamed)
-    out.warnings.push_back("two kit files would have one name; renamed " + r + " (file names keep A-Z a-z 0-9 . _ -)");
+    out.warnings.push_back(build_warning("file_renamed", "two kit files would have one name; renamed " + r + " (file names keep A-Z a-z 0-9 . _ -)"));
   return out;
 }
 
@@ -139,7 +154,7 @@ inline Expected<FileSet> heatmap_files(const KitBuild& build) {
 inline Expected<FileSet> kit_files(KitBuild& build, double peak_memory_mb = -1) {
   using namespace kit_io_detail;
   const KitFileStems stems = kit_file_stems(build.kit);
-  for (const std::string& w : stems.warnings) build.report.warnings.push_back(w);
+  for (const Problem& w : stems.warnings) build.report.warnings.push_back(w);
   FileSet files;
   for (size_t k = 0; k < build.kit.components.size(); ++k) {
     KitComponent& c = build.kit.components[k];

@@ -107,8 +107,8 @@ inline Expected<CommonLoopStage> common_loop_stage(const Collection& collection,
     if (!solved) return solved.error().with_context("border " + borders[b].name);
     const CommonLoop common = std::move(*solved);
     if (common.status != SolverStatus::Optimal)
-      border_reports[b].warnings.push_back("border '" + borders[b].name + "': the common loop solve ended with " + to_string(common.status) +
-                            " after " + std::to_string(common.iterations) + " iterations; the kit uses its last ordered point");
+      border_reports[b].warnings.push_back(build_warning("common_loop_not_optimal", "border '" + borders[b].name + "': the common loop solve ended with " + to_string(common.status) +
+                            " after " + std::to_string(common.iterations) + " iterations; the kit uses its last ordered point", {}, borders[b].name));
     common_loops[b] = common.V_c;
     for (size_t i = 0; i < which.size(); ++i) {
       const int m = which[i];
