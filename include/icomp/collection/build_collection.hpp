@@ -22,6 +22,7 @@
 #include "icomp/collection/vertex_weights.hpp"
 #include "icomp/core/progress.hpp"
 #include "icomp/core/topology.hpp"
+#include "icomp/io/file.hpp"
 #include "icomp/io/label_name.hpp"
 #include "icomp/io/safe_file_name.hpp"
 #include "icomp/spatial/self_intersection.hpp"
@@ -812,7 +813,7 @@ inline void collection_vertex_weights(Collection& c, const std::vector<collectio
 }
 
 // Per mesh a unique id, the kit's name for it: its file name without folder and extension
-// ("381.off" -> "381"). Where two meshes would get one id, each of those takes its name's folders
+// ("dir/m.off" -> "m"). Where two meshes would get one id, each of those takes its name's folders
 // too ("a/m.off", "b/m.off" -> "a_m", "b_m"), and a clash left after that an index ("m", "m-2").
 namespace collection_detail {
 
@@ -822,10 +823,7 @@ inline std::string without_extension(std::string s) {
   return s;
 }
 
-inline std::string file_stem(const std::string& name) {
-  const size_t slash = name.find_last_of("/\\");
-  return without_extension(slash == std::string::npos ? name : name.substr(slash + 1));
-}
+inline std::string file_stem(const std::string& name) { return without_extension(file_name_of(name)); }
 
 }  // namespace collection_detail
 

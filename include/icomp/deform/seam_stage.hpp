@@ -91,9 +91,10 @@ inline Expected<SeamStage> seam_stage(const Collection& collection, const Common
   if (options.c1_continuity) {
     ICOMP_TRY(progress.report("seams", 0.0));
     ICOMP_TRY_ASSIGN(C1Result c1, c1_continuity(joint, bindings, refined, options.c1));
-    // The band §7.1 turns with its rims' normals can fold a part too (FourLeg: 388's ear, 390's
-    // head; the example's thin ears and tails): the same guard, on §7.1, for the meshes it added
-    // crossings to, and where that does not undo them, those parts take §7.1 only in part.
+    // The band §7.1 turns with its rims' normals can fold a part too: a part thinner than the band
+    // (an ear, a tail) turns whole with its rim and may pass through its neighbour. The same guard,
+    // on §7.1, for the meshes it added crossings to, and where that does not undo them, those parts
+    // take §7.1 only in part.
     std::vector<FoldedParts> c1_parts;
     if (options.fold_rounds > 0) {
       std::vector<int> allowed(num_meshes);  // §7.1 is retried only where it added crossings to §5.2's

@@ -127,7 +127,7 @@ inline Status check_component_path(const KitComponent& c, const std::string& pat
 
 // heatmaps/<mesh>.glb: every deformed mesh (millimetres) coloured by its per-vertex ARAP
 // distortion, on one scale for the whole collection so meshes can be compared (Fig. 23).
-inline Expected<FileSet> heatmap_files(const KitBuild& build) {
+inline Expected<FileSet> heatmap_files(const KitBuild& build, const kit_io_detail::KitFileStems& stems) {
   using namespace kit_io_detail;
   std::vector<double> all;
   for (const Eigen::VectorXd& d : build.distortion) all.insert(all.end(), d.data(), d.data() + d.size());
@@ -136,7 +136,6 @@ inline Expected<FileSet> heatmap_files(const KitBuild& build) {
     std::nth_element(all.begin(), all.begin() + all.size() * 95 / 100, all.end());
     high = all[all.size() * 95 / 100];
   }
-  const KitFileStems stems = kit_file_stems(build.kit);
   FileSet files;
   for (size_t m = 0; m < build.deformed.size() && m < build.distortion.size() && m < stems.heatmaps.size(); ++m) {
     GlbWriteOptions colors;
@@ -147,6 +146,10 @@ inline Expected<FileSet> heatmap_files(const KitBuild& build) {
     files.push_back({stems.heatmaps[m] + ".glb", std::move(glb)});
   }
   return files;
+}
+
+inline Expected<FileSet> heatmap_files(const KitBuild& build) {
+  return heatmap_files(build, kit_io_detail::kit_file_stems(build.kit));
 }
 
 // Every file of the kit folder. Sets each component's `files` entries in `build.kit` first, and
@@ -166,7 +169,7 @@ inline Expected<FileSet> kit_files(KitBuild& build, double peak_memory_mb = -1) 
     ICOMP_TRY_ASSIGN(std::string threemf, threemf_bytes(c.geometry));
     files.push_back({c.files["3mf"], std::move(threemf)});
   }
-  ICOMP_TRY_ASSIGN(FileSet heatmaps, heatmap_files(build));
+  ICOMP_TRY_ASSIGN(FileSet heatmaps, heatmap_files(build, stems));
   for (FileEntry& f : heatmaps) files.push_back(std::move(f));
   files.push_back({"kit.json", kit_manifest_json(build.kit).dump(1) + "\n"});
   files.push_back({"report.json", build_report_json(build, peak_memory_mb).dump(1) + "\n"});
