@@ -111,6 +111,8 @@ int run_build(const Args& args) {
   std::printf("kit written to %s: %zu slots, %zu borders, %zu components (%d watertight), %.0f combinations\n",
               out.c_str(), build->kit.slots.size(), build->kit.borders.size(), build->kit.components.size(), watertight,
               static_cast<double>(icomp::count_combinations(build->kit)));
+  std::printf("coverage %.1f%%: %zu components of %d (meshes × the slots of the input)\n", 100.0 * build->report.coverage(),
+              build->report.components.size(), build->report.coverage_possible);
   std::printf("worst loop mismatch %.2e of the bbox diagonal; %.1f s, peak memory %.0f MB\n", worst_mismatch,
               build->report.total_seconds, peak_memory_mb());
   return 0;

@@ -165,4 +165,78 @@ TEST_CASE("picks naming unknown slots or meshes are clear errors; random picks a
   CHECK(heads.size() == 2);  // both choices occur
 }
 
+TEST_CASE("a component without a frame towards an optional slot is picked with that slot empty") {
+  Kit kit = chain_kit();
+  kit.components.erase(kit.components.begin() + 4);  // dog/tail: the dog has no tail
+  auto& dog_torso = kit.components[4].connections;   // and its torso no tail cap
+  dog_torso.erase(dog_torso.begin() + 1);
+  REQUIRE(kit.components[4].id == "dog/torso");
+  // Tail empty: head 2 × torso 2; cat's tail: head 2 × cat's torso.
+  CHECK(count_combinations(kit) == 4 + 2);
+  auto bad = place_components(kit, {{"head", "cat"}, {"torso", "dog"}, {"tail", "cat"}});
+  REQUIRE_FALSE(bad);
+  CHECK(bad.error().message.find("\"dog/torso\" has no cap on border \"tail|torso\"") != std::string::npos);
+  CHECK(place_components(kit, {{"head", "cat"}, {"torso", "dog"}}));
+  for (std::uint64_t seed = 0; seed < 64; ++seed) CHECK(validate_pick(kit, random_pick(kit, seed)));
+}
+
+TEST_CASE("the combination count equals the picks assemble accepts, counted by brute force") {
+  // Random kits: a chain of slots plus a cycle-closing border, some optional, components lacking
+  // frames towards optional neighbours.
+  std::uint64_t state = 12345;
+  auto next = [&state](int n) { state = state * 6364136223846793005ull + 1442695040888963407ull; return static_cast<int>((state >> 33) % n); };
+  for (int trial = 0; trial < 40; ++trial) {
+    Kit kit;
+    const int ns = 3 + next(3);
+    for (int s = 0; s < ns; ++s) kit.slots.push_back({"s" + std::to_string(s), "s" + std::to_string(s), "", next(2) == 1});
+    for (int s = 1; s < ns; ++s) {
+      const int parent = next(s);
+      kit.borders.push_back({kit.slots[parent].name + "|" + kit.slots[s].name, kit.slots[parent].name, kit.slots[s].name, "", {}});
+    }
+    if (trial % 3 == 0) kit.borders.push_back({"s0|s" + std::to_string(ns - 1) + "c", "s0", kit.slots[ns - 1].name, "", {}});
+    for (int m = 0; m < 3; ++m) kit.meshes.push_back("m" + std::to_string(m));
+    for (int s = 0; s < ns; ++s)
+      for (int m = 0; m < 3; ++m) {
+        if (kit.slots[s].optional && next(3) == 0) continue;  // that mesh has no such part
+        KitComponent c;
+        c.mesh = kit.meshes[m];
+        c.slot = kit.slots[s].name;
+        c.id = c.mesh + "/" + c.slot;
+        c.geometry = triangle_at(Eigen::Vector3d(m, s, 0));
+        for (const KitBorder& b : kit.borders) {
+          if (b.slot_a != c.slot && b.slot_b != c.slot) continue;
+          const std::string& other = b.slot_a == c.slot ? b.slot_b : b.slot_a;
+          if (kit.slots[kit.slot_index(other)].optional && next(3) == 0) continue;  // no cap there
+          c.connections.push_back({b.name, "male", rigid(0.1 * (m + s), Eigen::Vector3d(1, 0, 1), Eigen::Vector3d(m, s, 1))});
+        }
+        kit.components.push_back(c);
+      }
+    // Every pick: per slot one of its components or (optional slots) none.
+    std::uint64_t accepted = 0;
+    std::vector<int> choice(ns, 0);
+    for (;;) {
+      Pick pick;
+      for (int s = 0; s < ns; ++s)
+        if (choice[s] > 0) pick[kit.slots[s].name] = kit.meshes[choice[s] - 1];
+      bool exists = true;
+      for (const auto& [slot, mesh] : pick) exists = exists && kit.component_index(mesh, slot) >= 0;
+      if (exists && validate_pick(kit, pick)) {
+        ++accepted;
+        auto placed = place_components(kit, pick);
+        REQUIRE(placed);
+        CHECK(placed->size() == pick.size());  // every picked part reached
+      }
+      int s = 0;
+      while (s < ns && ++choice[s] > 3) choice[s++] = 0;
+      if (s == ns) break;
+    }
+    CHECK(count_combinations(kit) == accepted);
+    if (accepted > 0)
+      for (std::uint64_t seed = 0; seed < 20; ++seed) {
+        const Status valid = validate_pick(kit, random_pick(kit, seed));
+        CHECK_MESSAGE(valid, (valid ? std::string() : valid.error().message));
+      }
+  }
+}
+
 }  // namespace icomp_tests_assembly

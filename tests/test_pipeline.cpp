@@ -15,6 +15,7 @@
 #include "icomp/assembly/assemble.hpp"
 #include "icomp/collection/build_collection.hpp"
 #include "icomp/collection/example_creatures.hpp"
+#include "icomp/collection/kit_prediction.hpp"
 #include "icomp/collection/manifest.hpp"
 #include "icomp/components/watertight.hpp"
 #include "icomp/core/topology.hpp"
@@ -461,6 +462,63 @@ TEST_CASE("a manifest region rule giving one mesh's tail the weight 20 (§7.3) k
   }
   CHECK(weighted[painted] < 0.5 * plain[painted]);  // measured 0.0052 against 0.0298
   CHECK(others_weighted > others_plain);
+}
+
+TEST_CASE("a collection with parts missing in some meshes: the kit keeps them, and every counted pick assembles") {
+  ExampleOptions eo;
+  eo.count = 4;
+  std::vector<Mesh> meshes = *example_creatures(eo);
+  auto relabel = [](Mesh& mesh, const std::string& from, const std::string& to) {
+    const auto id = [&](const std::string& n) { return static_cast<int>(std::find(mesh.label_names.begin(), mesh.label_names.end(), n) - mesh.label_names.begin()); };
+    for (int f = 0; f < mesh.num_faces(); ++f)
+      if (mesh.labels(f) == id(from)) mesh.labels(f) = id(to);
+  };
+  relabel(meshes[1], "tail", "torso");  // no tail
+  relabel(meshes[2], "neck", "torso");  // no neck: its head sits on the torso
+  const Collection c = *build_collection(meshes, {});
+  REQUIRE(c.buildable());
+  const KitPrediction predicted = predict_kit(c);
+  const Expected<KitBuild> built = build_kit(c, BuildOptions{});
+  REQUIRE_MESSAGE(built.has_value(), error_text(built));
+  const Kit& kit = built->kit;
+  REQUIRE(kit.slot_index("tail") >= 0);
+  REQUIRE(kit.slot_index("neck") >= 0);
+  CHECK(kit.components.size() == predicted.kit.components.size());
+  CHECK(built->report.coverage_possible == 40);
+  // Every component has a frame on every border of its slot but those towards optional slots.
+  for (const KitComponent& k : kit.components)
+    for (const KitBorder& b : kit.borders)
+      if (b.slot_a == k.slot || b.slot_b == k.slot) {
+        const std::string& other = b.slot_a == k.slot ? b.slot_b : b.slot_a;
+        if (!kit.slots[kit.slot_index(other)].optional) CHECK_MESSAGE(has_connection(k, b.name), k.id << " on " << b.name);
+      }
+  // The count, independently: the tail is empty, or goes with a torso that has a tail cap.
+  std::uint64_t others = 1, torsos = 0, tailed = 0, tails = 0;
+  for (const KitSlot& s : kit.slots) {
+    std::uint64_t n = 0;
+    for (const KitComponent& k : kit.components)
+      if (k.slot == s.name) {
+        ++n;
+        if (s.name == "torso" && has_connection(k, "tail|torso")) ++tailed;
+      }
+    if (s.name == "torso") torsos = n;
+    else if (s.name == "tail") tails = n;
+    else others *= n;
+  }
+  CHECK(tails == 3);
+  CHECK(tailed == 2);  // the tailless torso has no tail cap; the neckless creature gives no torso
+  CHECK(count_combinations(kit) == others * (torsos + tailed * tails));
+  // Every all-from-one-mesh pick of a mesh giving every slot, and 100 random picks, assemble.
+  for (const std::string& mesh : kit.meshes) {
+    Pick own;
+    for (const KitSlot& s : kit.slots)
+      if (kit.component_index(mesh, s.name) >= 0) own[s.name] = mesh;
+    if (own.size() == kit.slots.size()) CHECK_MESSAGE(assemble(kit, own).has_value(), mesh);
+  }
+  for (std::uint64_t seed = 0; seed < 100; ++seed) {
+    const Expected<Mesh> chimera = assemble(kit, random_pick(kit, seed));
+    CHECK_MESSAGE(chimera.has_value(), error_text(chimera));
+  }
 }
 
 }  // namespace icomp_tests_pipeline

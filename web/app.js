@@ -1,7 +1,7 @@
 // The configurator page: opens kits (folder, files, zip, drag and drop), builds kits in a Web
 // Worker running the icomp wasm module, lets the user pick one component per slot, exports, and
 // paints preservation weights. Test hooks: window.__icomp (state, error, slots, ...).
-import { kitFileMap, parseKit, combinations } from './lib/kit.js';
+import { kitFileMap, parseKit, combinations, randomAssemblingPick } from './lib/kit.js';
 import { readZip, writeZip } from './lib/zip.js';
 import { parseMesh, extensionOf, MESH_EXTENSIONS } from './lib/meshparse.js';
 import { Viewer, SLOT_PALETTE } from './viewer.js';
@@ -256,7 +256,7 @@ function renderSlots() {
   hooks.combinations = total;
   $('combinations').hidden = false;
   $('combinations').textContent = `${total.toLocaleString('en-US')} combination${total === 1 ? '' : 's'}`;
-  $('combinations').title = 'Product over slots of the number of choices (an optional slot can also be left empty)';
+  $('combinations').title = 'The picks that assemble: every slot filled (an optional one may stay empty) where the parts have caps for each other';
 }
 
 function selectSlot(slot, component) {
@@ -296,10 +296,7 @@ function randomPick() {
   const kit = ui.kit;
   const before = ui.pick.join(',');
   for (let attempt = 0; attempt < 12; ++attempt) {
-    ui.pick = kit.slots.map((s) => {
-      const choices = [...s.components, ...(s.optional ? [null] : [])];
-      return choices[Math.floor(Math.random() * choices.length)] ?? null;
-    });
+    ui.pick = randomAssemblingPick(kit) ?? ui.pick;
     if (ui.pick.join(',') !== before || combinations(kit) < 2) break;
   }
   applyPick({});

@@ -116,6 +116,10 @@ struct BuildReport {
   int fold_guard_kept = 0;                // which of them is the kept result
   std::vector<int> fold_guard_c1_crossings;  // the same after §7.1 and after each guard round on it (the last kept is the least)
   std::vector<Problem> warnings;  // the collection's parts the kit leaves out, and why
+  // Coverage: the kit's components out of (usable meshes × the slots the input offers before any
+  // label is merged away).
+  int coverage_possible = 0;
+  double coverage() const;
 };
 
 struct KitBuild {
@@ -124,5 +128,9 @@ struct KitBuild {
   std::vector<Mesh> deformed;           // per mesh, the deformed mesh in the collection frame (model units)
   std::vector<Eigen::VectorXd> distortion;  // per mesh, per-vertex ARAP cell energy (the Fig. 23 heat map)
 };
+
+inline double BuildReport::coverage() const {
+  return coverage_possible > 0 ? static_cast<double>(components.size()) / coverage_possible : 0.0;
+}
 
 }  // namespace icomp

@@ -6,6 +6,7 @@
 //   deform/refinement_stage.hpp        §5.2 joint refinement and the fold guard
 //   deform/seam_stage.hpp              §7.1 seams, the guard again, blend and relaxation
 //   components/components_stage.hpp    §6 print scale, partition, caps and connectors
+//   assembly/kit_invariants.hpp        every component counted assembles
 // with progress, cancellation and a report of what each measured (build_types.hpp).
 #pragma once
 
@@ -16,9 +17,11 @@
 #include <vector>
 
 #include "icomp/assembly/kit.hpp"
+#include "icomp/assembly/kit_invariants.hpp"
 #include "icomp/build_option_table.hpp"
 #include "icomp/build_types.hpp"
 #include "icomp/collection/collection.hpp"
+#include "icomp/collection/kit_prediction.hpp"
 #include "icomp/components/components_stage.hpp"
 #include "icomp/contour/contour_stage.hpp"
 #include "icomp/core/error.hpp"
@@ -135,6 +138,8 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   stage_start = clock::now();
   ICOMP_TRY(components_stage(collection, loops, seams.refinement.refined, seams.refinement.counter.input_crossings, options, out,
                              progress));
+  ICOMP_TRY(keep_assembling_components(out.kit, report));
+  report.coverage_possible = predict_kit(collection).possible;
   ICOMP_TRY(progress.report("components", 1.0));
   stage_done("components");
   report.total_seconds = seconds_since(run_start);

@@ -7,7 +7,7 @@ import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { createIcompServer, defaultMounts, listen } from '../../web/serve.mjs';
 import { crc32, writeZip, readZip } from '../../web/lib/zip.js';
-import { kitFileMap, parseKit, planAssembly, combinations, multiply, invert, IDENTITY } from '../../web/lib/kit.js';
+import { kitFileMap, parseKit, planAssembly, combinations, pickAssembles, randomAssemblingPick, multiply, invert, IDENTITY } from '../../web/lib/kit.js';
 import { parseMesh } from '../../web/lib/meshparse.js';
 import { kitFileSet, fixtureComponents, writeStl, writeGlb } from './fixture_kit.mjs';
 
@@ -71,6 +71,31 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
   check('round head (frame = identity) lands with its neck on the blocky torso top (0, 60, 0)', close(bottom, [0, 60, 0], 1e-9) && head.id === 'round/head', bottom);
   const same = planAssembly(kit, [0, 2, 4]).placements;
   check('components of one mesh (blocky, shared coordinates) assemble in place: all transforms = I', same.every((p) => close(p.transform, IDENTITY, 1e-9)), same);
+}
+{
+  // An optional slot, and a component without a cap towards it: counted picks = picks that assemble.
+  const k = parseKit(kitFileMap(kitFileSet()));
+  const leaf = k.borders[0].slotA === 0 ? k.borders[0].slotB : k.borders[0].slotA;
+  k.slots[leaf].optional = true;
+  const lacking = k.slots[0].components[0];
+  k.components[lacking].connections.delete(k.borders[0].index);
+  const options = k.slots.map((s) => [...s.components, ...(s.optional ? [null] : [])]);
+  let assembling = 0;
+  const walk = (s, pick) => {
+    if (s === k.slots.length) { assembling += pickAssembles(k, pick) ? 1 : 0; return; }
+    for (const c of options[s]) walk(s + 1, [...pick, c]);
+  };
+  walk(0, []);
+  const brute = (() => {  // by hand: the component without the cap takes only the empty slot
+    let n = 0;
+    const seen = k.slots.map((s) => s.components.length);
+    for (const c of k.slots[0].components) n += (c === lacking ? 1 : seen[leaf] + 1) * seen.filter((_, s) => s !== 0 && s !== leaf).reduce((a, b) => a * b, 1);
+    return n;
+  })();
+  check('optional slot: combinations = picks that assemble = the count by hand', combinations(k) === assembling && assembling === brute, { combinations: combinations(k), assembling, brute });
+  let seq = 0.37;
+  const random = () => (seq = (seq * 9301 + 0.49297) % 1);
+  check('random picks assemble', Array.from({ length: 50 }, () => randomAssemblingPick(k, random)).every((p) => pickAssembles(k, p)));
 }
 {
   const m = JSON.parse(new TextDecoder().decode(kitFileSet()[0].bytes));

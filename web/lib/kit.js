@@ -103,8 +103,64 @@ export function parseKit(files) {
   return { manifest: m, units: m.units ?? 'mm', slots, borders, components, degree, files, heatmaps };
 }
 
+// The rule of icomp's assembly/kit.hpp (count_combinations): a pick fills every non-optional slot
+// and any optional ones, the filled slots are connected, and across every border between two
+// filled slots both components have a frame (a torso from an animal without a tail has no tail
+// cap, so the tail stays empty with it).
+function fitsWith(kit, component, filled) {
+  const c = kit.components[component];
+  return kit.borders.every((b) => {
+    if (b.slotA !== c.slot && b.slotB !== c.slot) return true;
+    return !filled[b.slotA === c.slot ? b.slotB : b.slotA] || c.connections.has(b.index);
+  });
+}
+
+function connected(kit, filled) {
+  const start = filled.indexOf(true);
+  if (start < 0) return false;
+  const reached = new Set([start]), queue = [start];
+  while (queue.length) {
+    const s = queue.shift();
+    for (const b of kit.borders) {
+      const t = b.slotA === s ? b.slotB : b.slotB === s ? b.slotA : -1;
+      if (t >= 0 && filled[t] && !reached.has(t)) { reached.add(t); queue.push(t); }
+    }
+  }
+  return reached.size === filled.filter(Boolean).length;
+}
+
+// Every allowed set of filled slots with the components that fit each slot there.
+function filledSets(kit) {
+  const optional = kit.slots.filter((s) => s.optional).map((s) => s.index);
+  const out = [];
+  for (let mask = 0; mask < 2 ** optional.length; ++mask) {
+    const filled = kit.slots.map((s) => !s.optional);
+    optional.forEach((s, i) => { filled[s] = !!(mask & (1 << i)); });
+    if (!connected(kit, filled)) continue;
+    const choices = kit.slots.map((s) => (filled[s.index] ? s.components.filter((c) => fitsWith(kit, c, filled)) : []));
+    out.push({ filled, choices, ways: choices.reduce((n, c, s) => (filled[s] ? n * c.length : n), 1) });
+  }
+  return out;
+}
+
 export function combinations(kit) {
-  return kit.slots.reduce((n, s) => n * (s.components.length + (s.optional ? 1 : 0)), 1);
+  return filledSets(kit).reduce((n, set) => n + set.ways, 0);
+}
+
+// Whether a pick (per slot a component index or null) assembles under that rule.
+export function pickAssembles(kit, pick) {
+  const filled = kit.slots.map((s) => pick[s.index] != null);
+  if (kit.slots.some((s) => !s.optional && !filled[s.index]) || !connected(kit, filled)) return false;
+  return kit.slots.every((s) => !filled[s.index] || fitsWith(kit, pick[s.index], filled));
+}
+
+// A uniformly random pick that assembles (random() in [0, 1)), or null when none does.
+export function randomAssemblingPick(kit, random = Math.random) {
+  const sets = filledSets(kit).filter((set) => set.ways > 0);
+  let r = random() * sets.reduce((n, set) => n + set.ways, 0);
+  const set = sets.find((x) => (r -= x.ways) < 0) ?? sets[sets.length - 1];
+  if (!set) return null;
+  return kit.slots.map((s) => (set.filled[s.index] ? set.choices[s.index][Math.floor(random() * set.choices[s.index].length)] : null));
 }
 
 // --- 4x4 column-major matrices (the kit.json convention) ---------------------------------------

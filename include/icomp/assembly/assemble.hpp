@@ -24,7 +24,9 @@ struct Placement {
 };
 
 // Checks a pick against the kit: every named slot and mesh exists and has a component; every
-// non-optional slot is picked. Errors name the slot or mesh.
+// non-optional slot is picked; the picked slots are connected; across every border between two
+// picked slots both components have a frame (count_combinations counts exactly these picks).
+// Errors name the slot, mesh, component or border.
 inline Status validate_pick(const Kit& kit, const Pick& pick) {
   for (const auto& [slot, mesh] : pick) {
     if (kit.slot_index(slot) < 0) {
@@ -43,10 +45,30 @@ inline Status validate_pick(const Kit& kit, const Pick& pick) {
   for (const KitSlot& s : kit.slots)
     if (!s.optional && !pick.count(s.name))
       return make_error(ErrorCode::InvalidArgument, "slot \"" + s.name + "\" is not picked");
+  for (const KitBorder& b : kit.borders) {
+    if (!pick.count(b.slot_a) || !pick.count(b.slot_b)) continue;
+    for (const std::string& slot : {b.slot_a, b.slot_b}) {
+      const KitComponent& c = kit.components[kit.component_index(pick.at(slot), slot)];
+      if (!has_connection(c, b.name)) {
+        const std::string& other = slot == b.slot_a ? b.slot_b : b.slot_a;
+        return make_error(ErrorCode::InvalidArgument, "component \"" + c.id + "\" has no cap on border \"" + b.name +
+                                                          "\" (its mesh has no " + other + " there): leave slot \"" + other +
+                                                          "\" empty with it, or pick another " + slot);
+      }
+    }
+  }
+  std::vector<char> filled(kit.slots.size(), 0);
+  for (const auto& [slot, mesh] : pick) filled[kit.slot_index(slot)] = 1;
+  if (pick.empty()) return make_error(ErrorCode::InvalidArgument, "nothing is picked");
+  if (!PickRules(kit).allowed(filled, kit))
+    return make_error(ErrorCode::InvalidArgument, "the picked slots do not join into one object (an empty optional slot lies between them)");
   return {};
 }
 
-// A deterministic random pick (same seed, same pick on every platform: no std distributions).
+// A uniformly random pick among those validate_pick accepts, deterministic (same seed, same pick
+// on every platform: no std distributions): a set of filled slots with probability proportional
+// to the picks it allows, then per filled slot one of the components that fit. Empty when the kit
+// allows no pick.
 inline Pick random_pick(const Kit& kit, std::uint64_t seed) {
   std::uint64_t state = seed * 0x9E3779B97F4A7C15ull + 0x2545F4914F6CDD1Dull;
   auto next = [&state]() {  // splitmix64
@@ -55,13 +77,32 @@ inline Pick random_pick(const Kit& kit, std::uint64_t seed) {
     z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
     return z ^ (z >> 31);
   };
+  const PickRules rules(kit);
+  auto fitting = [&](size_t s, const std::vector<char>& filled) {
+    std::vector<int> out;
+    for (size_t i = 0; i < kit.components.size(); ++i)
+      if (rules.slot_of[i] == static_cast<int>(s) && rules.fits(i, filled)) out.push_back(static_cast<int>(i));
+    return out;
+  };
+  std::vector<std::vector<char>> sets;
+  std::vector<double> weight;  // picks per set; double, since only their ratios matter
+  for_each_filled_set(kit, rules, [&](const std::vector<char>& filled) {
+    double ways = 1;
+    for (size_t s = 0; s < kit.slots.size(); ++s)
+      if (filled[s]) ways *= static_cast<double>(fitting(s, filled).size());
+    if (ways > 0) { sets.push_back(filled); weight.push_back(ways); }
+  });
   Pick pick;
-  for (const KitSlot& s : kit.slots) {
-    std::vector<const KitComponent*> choices;
-    for (const KitComponent& c : kit.components)
-      if (c.slot == s.name) choices.push_back(&c);
-    if (choices.empty()) continue;
-    pick[s.name] = choices[next() % choices.size()]->mesh;
+  if (sets.empty()) return pick;
+  double total = 0;
+  for (double w : weight) total += w;
+  double r = static_cast<double>(next() >> 11) * 0x1.0p-53 * total;
+  size_t chosen = 0;
+  while (chosen + 1 < sets.size() && r >= weight[chosen]) r -= weight[chosen++];
+  for (size_t s = 0; s < kit.slots.size(); ++s) {
+    if (!sets[chosen][s]) continue;
+    const std::vector<int> choices = fitting(s, sets[chosen]);
+    pick[kit.slots[s].name] = kit.components[choices[next() % choices.size()]].mesh;
   }
   return pick;
 }

@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -75,6 +76,9 @@ struct Kit {
     return -1;
   }
 };
+
+// See count_combinations.
+inline constexpr int kMaxOptionalSlots = 20;
 
 namespace detail {
 
@@ -156,6 +160,9 @@ inline Expected<Kit> parse_kit_manifest(const std::string& text, const std::stri
     slot.optional = s.contains("optional") && s["optional"].is_boolean() && s["optional"].get<bool>();
     kit.slots.push_back(slot);
   }
+  if (std::count_if(kit.slots.begin(), kit.slots.end(), [](const KitSlot& s) { return s.optional; }) > kMaxOptionalSlots)
+    return make_error(ErrorCode::Parse, filename + ": more than " + std::to_string(kMaxOptionalSlots) +
+                                            " optional slots (the combinations could not be counted)");
   for (size_t i = 0; i < borders->size(); ++i) {
     const json& b = (*borders)[i];
     const std::string where = filename + ": borders[" + std::to_string(i) + "]";
@@ -222,18 +229,113 @@ inline Expected<Kit> parse_kit_manifest(const std::string& text, const std::stri
   return kit;
 }
 
-// How many distinct objects the kit assembles: the product over slots of the number of
-// components available for that slot (an optional slot may also stay empty). Saturates at
-// UINT64_MAX rather than overflowing.
-inline std::uint64_t count_combinations(const Kit& kit) {
-  std::uint64_t total = 1;
-  for (const KitSlot& slot : kit.slots) {
-    std::uint64_t choices = slot.optional ? 1 : 0;
-    for (const KitComponent& c : kit.components) choices += c.slot == slot.name ? 1 : 0;
-    if (choices == 0) return 0;
-    if (total > UINT64_MAX / choices) return UINT64_MAX;
-    total *= choices;
+// Whether component `c` of the kit carries a connection frame (a cap) on `border`.
+inline bool has_connection(const KitComponent& c, const std::string& border) {
+  for (const KitConnection& k : c.connections)
+    if (k.border == border) return true;
+  return false;
+}
+
+// Per component, the first border of its slot it has no frame on while the slot across is not
+// optional (empty: the component can be picked).
+inline std::vector<std::string> missing_required_frames(const Kit& kit) {
+  std::vector<std::string> out;
+  for (const KitComponent& c : kit.components) {
+    out.emplace_back();
+    for (const KitBorder& b : kit.borders) {
+      if (b.slot_a != c.slot && b.slot_b != c.slot) continue;
+      const std::string& other = b.slot_a == c.slot ? b.slot_b : b.slot_a;
+      if (!kit.slots[kit.slot_index(other)].optional && !has_connection(c, b.name)) { out.back() = b.name; break; }
+    }
   }
+  return out;
+}
+
+// Which picks assemble. A pick fills every non-optional slot and any optional ones; the filled
+// slots are connected through the kit's borders; across every border between two filled slots
+// both components carry a frame. A component may lack a frame only on a border to an optional
+// slot (a torso from an animal without a tail has no tail cap): that slot then stays empty.
+//
+// A frame belongs to one component, so for a fixed set S of filled slots the choices are
+// independent: the number of picks is Σ_S Π_{s∈S} #(components of s with a frame on every border
+// from s into S), over the connected sets S holding every non-optional slot. Kits have few
+// optional slots (at most kMaxOptionalSlots: kit.json's reader and the build enforce it); the sum
+// runs over their subsets.
+struct PickRules {
+  std::vector<std::vector<int>> adjacent;         // per slot, the slots it shares a border with
+  std::vector<int> slot_of;                       // per component, its slot's index (-1: unknown)
+  std::vector<std::vector<int>> must_stay_empty;  // per component, neighbour slots it has no frame for
+  std::vector<int> optional;                      // the optional slots' indices
+
+  explicit PickRules(const Kit& kit) : adjacent(kit.slots.size()) {
+    for (size_t s = 0; s < kit.slots.size(); ++s)
+      if (kit.slots[s].optional) optional.push_back(static_cast<int>(s));
+    for (const KitBorder& b : kit.borders) {
+      const int a = kit.slot_index(b.slot_a), d = kit.slot_index(b.slot_b);
+      if (a < 0 || d < 0) continue;
+      adjacent[a].push_back(d);
+      adjacent[d].push_back(a);
+    }
+    for (const KitComponent& c : kit.components) {
+      slot_of.push_back(kit.slot_index(c.slot));
+      must_stay_empty.emplace_back();
+      for (const KitBorder& b : kit.borders) {
+        const bool is_a = b.slot_a == c.slot, is_b = b.slot_b == c.slot;
+        if ((is_a || is_b) && !has_connection(c, b.name)) must_stay_empty.back().push_back(kit.slot_index(is_a ? b.slot_b : b.slot_a));
+      }
+    }
+  }
+  // Whether component i fits when the slots in `filled` are filled.
+  bool fits(size_t i, const std::vector<char>& filled) const {
+    for (int n : must_stay_empty[i])
+      if (n >= 0 && filled[n]) return false;
+    return true;
+  }
+  // Whether the filled slots are connected and hold every non-optional slot.
+  bool allowed(const std::vector<char>& filled, const Kit& kit) const {
+    const int ns = static_cast<int>(filled.size());
+    int first = -1, count = 0;
+    for (int s = 0; s < ns; ++s) {
+      if (!filled[s] && !kit.slots[s].optional) return false;
+      if (filled[s]) { count++; if (first < 0) first = s; }
+    }
+    if (first < 0) return false;
+    std::vector<char> reached(ns, 0);
+    std::vector<int> queue{first};
+    reached[first] = 1;
+    for (size_t q = 0; q < queue.size(); ++q)
+      for (int n : adjacent[queue[q]])
+        if (filled[n] && !reached[n]) { reached[n] = 1; queue.push_back(n); }
+    return static_cast<int>(queue.size()) == count;
+  }
+};
+
+// Calls visit(filled) for every set of filled slots the kit allows (filled[s] = 1).
+template <class Visit>
+void for_each_filled_set(const Kit& kit, const PickRules& rules, Visit&& visit) {
+  const size_t k = std::min<size_t>(rules.optional.size(), kMaxOptionalSlots);
+  std::vector<char> filled(kit.slots.size());
+  for (std::uint64_t mask = 0; mask < (std::uint64_t{1} << k); ++mask) {
+    for (size_t s = 0; s < kit.slots.size(); ++s) filled[s] = !kit.slots[s].optional;
+    for (size_t i = 0; i < k; ++i) filled[rules.optional[i]] = (mask >> i) & 1;
+    if (rules.allowed(filled, kit)) visit(filled);
+  }
+}
+
+// How many distinct objects the kit assembles: exactly the number of picks validate_pick accepts.
+// Saturates at UINT64_MAX rather than overflowing.
+inline std::uint64_t count_combinations(const Kit& kit) {
+  const PickRules rules(kit);
+  std::uint64_t total = 0;
+  for_each_filled_set(kit, rules, [&](const std::vector<char>& filled) {
+    std::vector<std::uint64_t> choices(kit.slots.size(), 0);
+    for (size_t i = 0; i < kit.components.size(); ++i)
+      if (rules.slot_of[i] >= 0 && filled[rules.slot_of[i]] && rules.fits(i, filled)) ++choices[rules.slot_of[i]];
+    std::uint64_t ways = 1;
+    for (size_t s = 0; s < kit.slots.size(); ++s)
+      if (filled[s]) ways = choices[s] != 0 && ways > UINT64_MAX / choices[s] ? UINT64_MAX : ways * choices[s];
+    total = total > UINT64_MAX - ways ? UINT64_MAX : total + ways;
+  });
   return total;
 }
 

@@ -17,6 +17,7 @@
 #include "icomp/collection/canonical_frame.hpp"
 #include "icomp/collection/collection.hpp"
 #include "icomp/collection/label_instances.hpp"
+#include "icomp/collection/kit_prediction.hpp"
 #include "icomp/collection/label_regions.hpp"
 #include "icomp/collection/semantic_borders.hpp"
 #include "icomp/collection/vertex_weights.hpp"
@@ -52,7 +53,12 @@ struct CollectionOptions {
   int reference_mesh = -1;          // -1: chosen automatically (the mesh with the most labels)
   double common_size = 1.0;         // bounding-box diagonal of the reference mesh once aligned
   int tiny_patch_faces = 10;        // smaller label patches (not a label's largest) join their neighbour
-  bool merge_missing_labels = true; // a label some meshes lack merges into its longest-border neighbour
+  // A label some meshes lack (an animal without a tail): merged into the label it shares the
+  // longest border with in every mesh, optional (a pick may leave its slots empty), or left out
+  // (the meshes without it give none of the slots touching it). Labels not named here are
+  // decided by build_collection, by which keeps the more components and combinations.
+  std::map<std::string, MissingLabel> missing_labels;
+  bool merge_missing_labels = true; // false: a label some meshes lack is an error unless named above or optional
   AlignmentOptions alignment;
   CanonicalFrameOptions frame;
   InstanceOptions instances;
@@ -102,6 +108,16 @@ inline Eigen::MatrixXd apply(const Eigen::Matrix4d& T, const Eigen::MatrixXd& V)
   for (Eigen::Index i = 0; i < V.rows(); ++i)
     out.row(i) = (T.topLeftCorner<3, 3>() * V.row(i).transpose() + T.topRightCorner<3, 1>()).transpose();
   return out;
+}
+
+// Takes mesh m out of slot s's providers (its faces keep the slot: neighbouring parts still cut
+// there). Returns whether it was in.
+inline bool leave_out_of_slot(Collection& c, int m, int s) {
+  std::vector<int>& meshes = c.slots[s].meshes;
+  const auto it = std::lower_bound(meshes.begin(), meshes.end(), m);
+  if (it == meshes.end() || *it != m) return false;
+  meshes.erase(it);
+  return true;
 }
 
 // Mesh-boundary or non-manifold vertex: where an open border chain may legitimately stop.
@@ -168,6 +184,7 @@ inline void collection_labels(Collection& c, std::vector<collection_detail::Work
     if (!why.empty()) add(c, Severity::Error, what + ": " + why);
     return why.empty();
   };
+  for (const auto& [label, policy] : o.missing_labels) check_known("missing", label);
   std::map<std::string, std::string> rename;
   for (const auto& [from, to] : o.label_renames)
     if (check_known("rename", from) && check_new_name("rename " + in_quotes(shown_name(from)), to)) rename[from] = to;
@@ -249,7 +266,27 @@ inline void label_policy(Collection& c, std::vector<collection_detail::Work>& wo
                      ") into " + c.label_names[a.into_label]);
     add(c, Severity::Note, c.meshes[m].name + ": tiny patches absorbed into the surrounding label: " + join(what), c.meshes[m].name);
   }
+  // The slots the input offers before any label is merged away: per label its usual patch count.
+  {
+    std::vector<std::map<int, int>> patch_counts(nl);  // per label: patch count -> meshes
+    for (int m = 0; m < nm; ++m)
+      if (work[m].usable) {
+        Eigen::VectorXi patch;
+        std::vector<int> per_label(nl, 0);
+        for (int l : region_patches(work[m].topology, work[m].labels, patch)) ++per_label[l];
+        for (int l = 0; l < nl; ++l)
+          if (per_label[l] > 0) ++patch_counts[l][per_label[l]];
+      }
+    c.input_slots = 0;
+    for (const auto& counts : patch_counts) {
+      int mode = 0, seen = 0;
+      for (const auto& [k, n] : counts)
+        if (n > seen) { mode = k; seen = n; }
+      c.input_slots += mode;
+    }
+  }
   // Labels missing from some meshes, rarest first.
+  std::set<int> decided;
   for (int round = 0; round < nl; ++round) {
     std::vector<int> count(nl, 0);
     std::vector<std::vector<char>> present(nm);
@@ -262,18 +299,31 @@ inline void label_policy(Collection& c, std::vector<collection_detail::Work>& wo
     for (int m = 0; m < nm; ++m) usable += work[m].usable;
     int label = -1;
     for (int l = 0; l < nl; ++l)
-      if (count[l] > 0 && count[l] < usable && !is_optional(o, c.label_names[l], c.label_names[l]) &&
-          (label < 0 || count[l] < count[label]))
-        label = l;
+      if (count[l] > 0 && count[l] < usable && !decided.count(l) && (label < 0 || count[l] < count[label])) label = l;
     if (label < 0) break;
+    decided.insert(label);
+    const std::string& name = c.label_names[label];
     std::vector<int> lacking;
     for (int m = 0; m < nm; ++m)
       if (work[m].usable && !present[m][label]) lacking.push_back(m);
-    const std::string missing = in_quotes(c.label_names[label]) + " is missing in " + join(mesh_names(c, lacking)) + " (" +
+    const std::string missing = in_quotes(name) + " is missing in " + join(mesh_names(c, lacking)) + " (" +
                                 std::to_string(lacking.size()) + " of " + std::to_string(usable) + " meshes)";
-    if (!o.merge_missing_labels) {
-      add(c, Severity::Error, "label " + missing + ": merge it into a neighbour or mark it optional");
-      break;
+    const auto given = o.missing_labels.find(name);
+    if (is_optional(o, name, name) || (given != o.missing_labels.end() && given->second == MissingLabel::Optional)) {
+      c.missing.push_back({name, MissingLabel::Optional, lacking});
+      continue;
+    }
+    if (given != o.missing_labels.end() && given->second == MissingLabel::LeaveOut) {
+      c.missing.push_back({name, MissingLabel::LeaveOut, lacking});
+      continue;
+    }
+    if (given == o.missing_labels.end() && !o.merge_missing_labels) {
+      add(c, Severity::Error, "label " + missing + ": merge it into a neighbour, mark it optional or leave those meshes out of its neighbours");
+      continue;
+    }
+    if (given == o.missing_labels.end()) {  // build_collection tries merging it next
+      c.missing.push_back({name, MissingLabel::Optional, lacking});
+      continue;
     }
     std::map<int, double> border_with;
     for (int m = 0; m < nm; ++m) {
@@ -286,10 +336,14 @@ inline void label_policy(Collection& c, std::vector<collection_detail::Work>& wo
       if (target < 0 || len > border_with[target]) target = l;
     if (target < 0) {
       add(c, Severity::Error, "label " + missing + " and touches no other label, so it cannot be merged");
-      break;
+      continue;
     }
-    add(c, Severity::Note, "label " + missing + ": merged into " + in_quotes(c.label_names[target]) +
-                               " (the label it shares the longest border with) in every mesh");
+    add(c, Severity::Warning, "label " + missing + ": merged into " + in_quotes(c.label_names[target]) +
+                                  " (the label it shares the longest border with) in every mesh; the kit has no " + name +
+                                  " slot (name it under \"missing\" in a manifest to keep it)");
+    c.problems.back().kind = "label_merged";
+    c.problems.back().label = name;
+    c.missing.push_back({name, MissingLabel::Merge, lacking});
     for (int m = 0; m < nm; ++m)
       if (work[m].usable)
         for (int f = 0; f < work[m].labels.size(); ++f)
@@ -690,13 +744,44 @@ inline void collection_borders(Collection& c, const std::vector<collection_detai
                                     " of " + std::to_string(both) + " meshes it is an open arc where a third slot meets "
                                     "both; merge one of the three labels into another in a manifest", {}, b.name);
     if (without.empty()) continue;
-    if (with.size() >= without.size())
+    if (with.size() >= without.size()) {
       add(c, Severity::Warning, "border " + b.name + " is missing in " + join(mesh_names(c, without)) +
                                     ": the two slots do not touch there", {}, b.name);
-    else
-      add(c, Severity::Warning, "border " + b.name + " exists only in " + join(mesh_names(c, with)) + " (" +
-                                    std::to_string(with.size()) + " of " + std::to_string(with.size() + without.size()) +
-                                    " meshes): the slots touch there but not in the others", {}, b.name);
+      continue;
+    }
+    // A contact most meshes lack (a head on the torso where the others have a neck between) is
+    // no border of the kit: those meshes give neither slot, and the rest of their parts stay.
+    add(c, Severity::Warning, "border " + b.name + " exists only in " + join(mesh_names(c, with)) + " (" +
+                                  std::to_string(with.size()) + " of " + std::to_string(both) +
+                                  " meshes: the slots touch there but not in the others); " +
+                                  (with.size() == 1 ? "that mesh gives" : "those meshes give") + " no " +
+                                  c.slots[b.slot_a].name + " and no " + c.slots[b.slot_b].name + " component", {}, b.name);
+    c.problems.back().kind = "minority_border";
+    for (int m : with) {
+      c.borders[id].loops[m].clear();
+      leave_out_of_slot(c, m, b.slot_a);
+      leave_out_of_slot(c, m, b.slot_b);
+    }
+    c.borders[id].arc_meshes = -1;  // marks it for removal below
+  }
+  c.borders.erase(std::remove_if(c.borders.begin(), c.borders.end(), [](const Border& b) { return b.arc_meshes < 0; }),
+                  c.borders.end());
+  // Labels the manifest says to leave out: the meshes without them give none of the slots touching them.
+  for (const MissingLabelDecision& d : c.missing) {
+    if (d.policy != MissingLabel::LeaveOut) continue;
+    std::set<int> touching;
+    for (const Border& b : c.borders) {
+      const bool a_is = c.slots[b.slot_a].label == d.label, b_is = c.slots[b.slot_b].label == d.label;
+      if (a_is != b_is) touching.insert(a_is ? b.slot_b : b.slot_a);
+    }
+    for (int m : d.lacking) {
+      std::vector<std::string> names;
+      for (int s : touching)
+        if (leave_out_of_slot(c, m, s)) names.push_back(c.slots[s].name);
+      if (!names.empty())
+        add(c, Severity::Warning, c.meshes[m].name + " has no " + d.label + ", so (as the manifest says) it gives no " +
+                                      join(names) + " component", c.meshes[m].name);
+    }
   }
   // The slot graph: components, and a cycle basis from a breadth-first spanning forest.
   SlotGraph& g = c.graph;
@@ -706,6 +791,22 @@ inline void collection_borders(Collection& c, const std::vector<collection_detai
     g.adjacency[b.slot_b].push_back(b.slot_a);
   }
   for (auto& a : g.adjacency) std::sort(a.begin(), a.end());
+  // An optional slot every pick needs (a neck between the torso and the head: without it they do
+  // not join) is not optional.
+  for (int s = 0; s < ns; ++s) {
+    if (!c.slots[s].optional) continue;
+    std::vector<char> reached(ns, 0);
+    std::vector<int> queue;
+    for (int t = 0; t < ns && queue.empty(); ++t)
+      if (t != s && !c.slots[t].optional) queue.push_back(t);
+    if (queue.empty()) continue;
+    reached[queue[0]] = 1;
+    for (size_t q = 0; q < queue.size(); ++q)
+      for (int w : g.adjacency[queue[q]])
+        if (w != s && !reached[w]) { reached[w] = 1; queue.push_back(w); }
+    for (int t = 0; t < ns; ++t)
+      if (!c.slots[t].optional && !reached[t]) c.slots[s].optional = false;
+  }
   std::vector<int> parent(ns, -2), depth(ns, 0);
   for (int root = 0; root < ns; ++root) {
     if (parent[root] != -2) continue;
@@ -945,11 +1046,18 @@ inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, cons
     s.name = name;
     s.label = slot_label[name];
     s.instance = name.size() > s.label.size() ? name.substr(s.label.size() + 1) : std::string();
-    s.optional = is_optional(o, s.label, name);
+    s.optional = is_optional(o, s.label, name) ||
+                 std::any_of(c.missing.begin(), c.missing.end(), [&](const MissingLabelDecision& d) {
+                   return d.label == s.label && d.policy == MissingLabel::Optional;
+                 });
     const auto it = std::find(assignment.names.begin(), assignment.names.end(), name);
     slot_of_name[it - assignment.names.begin()] = static_cast<int>(c.slots.size());
     c.slots.push_back(s);
   }
+  const auto optional_slots = std::count_if(c.slots.begin(), c.slots.end(), [](const Slot& s) { return s.optional; });
+  if (optional_slots > kMaxOptionalSlots)
+    add(c, Severity::Error, std::to_string(optional_slots) + " optional slots: a kit counts its combinations with at most " +
+                                std::to_string(kMaxOptionalSlots) + "; merge some labels in a manifest (\"missing\": {\"label\": \"merge\"})");
   c.face_slot.assign(nm, Eigen::VectorXi());
   for (int m = 0; m < nm; ++m) {
     c.meshes[m].label_names = c.label_names;
@@ -970,7 +1078,7 @@ inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, cons
     for (int m = 0; m < nm; ++m)
       if (work[m].usable && !std::binary_search(s.meshes.begin(), s.meshes.end(), m)) lacking.push_back(m);
     if (!lacking.empty() && s.optional)
-      add(c, Severity::Note, "optional slot " + s.name + " is absent in " + join(mesh_names(c, lacking)));
+      add(c, Severity::Note, "slot " + s.name + " is absent in " + join(mesh_names(c, lacking)) + " (their meshes lack its label)");
   }
   ICOMP_TRY(progress.report("collection", 0.7));
 
@@ -1046,31 +1154,90 @@ inline bool merge_for_arcs(const Collection& c, CollectionOptions& o, std::strin
 
 }  // namespace collection_detail
 
-// The whole collection from labelled meshes (names as given; aligned copies are returned). Under
-// the default policy, a cycle of slots meeting along open arcs is resolved by a merge and rebuilt.
-inline Expected<Collection> build_collection(std::vector<Mesh> meshes, const CollectionOptions& o,
-                                             const Progress& progress = {}) {
-  CollectionOptions options = o;
+namespace collection_detail {
+
+// build_collection_once, again with a merge while a cycle of slots meets along open arcs.
+inline Expected<Collection> build_merging_arcs(const std::vector<Mesh>& meshes, CollectionOptions options,
+                                               const Progress& progress) {
   std::vector<std::string> notes, merged;
   for (int round = 0;; ++round) {
     ICOMP_TRY_ASSIGN(Collection c, build_collection_once(meshes, options, progress));
     std::string note;
     const CollectionOptions before = options;
-    if (round < 4 && o.merge_missing_labels && collection_detail::merge_for_arcs(c, options, note)) {
+    if (round < 4 && options.merge_missing_labels && merge_for_arcs(c, options, note)) {
       notes.push_back(note);
       for (const auto& [from, to] : options.label_merges)
         if (!before.label_merges.count(from)) merged.push_back(from);
       continue;
     }
-    // The automatic merges are explained by their own notes, not as manifest merges.
+    // The automatic merges are explained by their own warnings, not as manifest merges.
     for (const auto& from : merged)
       c.problems.erase(std::remove_if(c.problems.begin(), c.problems.end(), [&](const Problem& p) {
                          return p.kind == "manifest_merge" && p.label == from;
                        }), c.problems.end());
-    for (auto it = notes.rbegin(); it != notes.rend(); ++it)
-      c.problems.insert(c.problems.begin(), Problem{Severity::Note, *it, {}, {}, -1});
+    for (auto it = notes.rbegin(); it != notes.rend(); ++it) {
+      c.problems.insert(c.problems.begin(), Problem{Severity::Warning, *it, {}, {}, -1});
+      c.problems.front().kind = "label_merged";
+    }
     return c;
   }
+}
+
+// What a kit keeps, to compare label policies: components first, then combinations.
+inline std::pair<size_t, std::uint64_t> kept_by(const Collection& c) {
+  if (!c.buildable()) return {0, 0};
+  const KitPrediction p = predict_kit(c);
+  return {p.kit.components.size(), p.combinations};
+}
+
+}  // namespace collection_detail
+
+// The whole collection from labelled meshes (names as given; aligned copies are returned). Under
+// the default policy a cycle of slots meeting along open arcs is resolved by a merge, and each
+// label some meshes lack (not named in `missing_labels` or `optional_slots`) is made optional or
+// merged into its neighbour, whichever keeps more components, then more combinations (counted
+// on the collection's predicted kit, kit_prediction.hpp; rarest label first).
+inline Expected<Collection> build_collection(std::vector<Mesh> meshes, const CollectionOptions& o,
+                                             const Progress& progress = {}) {
+  using namespace collection_detail;
+  CollectionOptions options = o;
+  ICOMP_TRY_ASSIGN(Collection best, build_merging_arcs(meshes, options, progress));
+  if (!o.merge_missing_labels) return best;
+  std::pair<size_t, std::uint64_t> best_kept = kept_by(best);
+  std::vector<std::string> notes;
+  const std::vector<MissingLabelDecision> decisions = best.missing;
+  for (const MissingLabelDecision& d : decisions) {
+    if (d.policy != MissingLabel::Optional || o.missing_labels.count(d.label) || is_optional(o, d.label, d.label)) continue;
+    CollectionOptions trial = options;
+    trial.missing_labels[d.label] = MissingLabel::Merge;
+    ICOMP_TRY_ASSIGN(Collection merged, build_merging_arcs(meshes, trial, progress));
+    const std::pair<size_t, std::uint64_t> merged_kept = kept_by(merged);
+    const bool merge = merged_kept > best_kept;
+    auto said = [](const std::pair<size_t, std::uint64_t>& k) {
+      return std::to_string(k.first) + " components, " + std::to_string(k.second) + " combinations";
+    };
+    notes.push_back("label " + in_quotes(d.label) + " is missing in " + std::to_string(d.lacking.size()) + " of " +
+                    std::to_string(meshes.size()) + " meshes: " +
+                    (merge ? "merged into its neighbour (" + said(merged_kept) + ", against " + said(best_kept) + " with it optional)"
+                           : "kept, the meshes without it giving what they can (" + said(best_kept) + ", against " +
+                                 said(merged_kept) + " merging it into its neighbour)"));
+    options.missing_labels[d.label] = merge ? MissingLabel::Merge : MissingLabel::Optional;
+    if (merge) {
+      best = std::move(merged);
+      best_kept = merged_kept;
+    }
+  }
+  for (const std::string& note : notes) best.problems.push_back(Problem{Severity::Note, note, {}, {}, -1});
+  if (best.buildable()) {  // the kit's own invariants, as far as the collection can tell
+    const KitPrediction predicted = predict_kit(best);
+    for (const KitSlot& s : predicted.kit.slots)
+      if (!s.optional && std::none_of(predicted.kit.components.begin(), predicted.kit.components.end(),
+                                      [&](const KitComponent& k) { return k.slot == s.name; }))
+        best.problems.push_back(Problem{Severity::Error, "no mesh gives slot " + s.name + " with a loop on each of its borders", {}, {}, -1});
+    if (best.buildable() && predicted.combinations == 0)
+      best.problems.push_back(Problem{Severity::Error, "no pick of the components assembles", {}, {}, -1});
+  }
+  return best;
 }
 
 }  // namespace icomp

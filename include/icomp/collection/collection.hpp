@@ -119,6 +119,24 @@ struct SlotGraph {
   bool is_tree() const { return components == 1 && cycles.empty(); }
 };
 
+// What becomes of a label some meshes lack (CollectionOptions::missing_labels).
+enum class MissingLabel { Merge, Optional, LeaveOut };
+
+inline const char* to_string(MissingLabel p) {
+  switch (p) {
+    case MissingLabel::Merge: return "merge";
+    case MissingLabel::Optional: return "optional";
+    case MissingLabel::LeaveOut: return "leave_out";
+  }
+  return "merge";
+}
+
+struct MissingLabelDecision {
+  std::string label;
+  MissingLabel policy;
+  std::vector<int> lacking;  // the meshes without it
+};
+
 struct Collection {
   std::string name;
   // Aligned copies of the input meshes: V transformed by `transforms`, F unchanged, labels
@@ -134,6 +152,8 @@ struct Collection {
   std::vector<Border> borders;               // sorted by (slot_a, slot_b)
   SlotGraph graph;
   std::vector<Problem> problems;             // every finding, in the order the stages met them
+  std::vector<MissingLabelDecision> missing;  // per label some meshes lack, what was done
+  int input_slots = 0;  // slots the input offers before any label is merged away (coverage's unit)
 
   bool buildable() const {
     for (const auto& p : problems)

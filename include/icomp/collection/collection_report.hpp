@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "icomp/collection/collection.hpp"
+#include "icomp/collection/kit_prediction.hpp"
 
 namespace icomp {
 
@@ -80,8 +81,20 @@ inline nlohmann::json collection_report_json(const Collection& c) {
     if (p.vertex >= 0) jp["vertex"] = p.vertex;
     problems.push_back(jp);
   }
+  const KitPrediction predicted = predict_kit(c);
+  json per_mesh = json::array();
+  for (size_t m = 0; m < c.meshes.size(); ++m) {
+    json gives = json::array(), loses = json::array();
+    for (const KitSlot& s : predicted.kit.slots)
+      (predicted.kit.component_index(c.mesh_id(static_cast<int>(m)), s.name) >= 0 ? gives : loses).push_back(s.name);
+    per_mesh.push_back({{"mesh", c.meshes[m].name}, {"gives", gives}, {"loses", loses}});
+  }
+  json left_out = predicted.left_out;
   return {{"name", c.name},
           {"buildable", c.buildable()},
+          {"prediction", {{"components", predicted.kit.components.size()}, {"possible", predicted.possible},
+                          {"combinations", static_cast<double>(predicted.combinations)}, {"meshes", per_mesh},
+                          {"left_out", left_out}}},
           {"meshes", meshes},
           {"slots", slots},
           {"borders", borders},
@@ -138,6 +151,23 @@ inline std::string collection_report_text(const Collection& c) {
       for (int s : cycle) names += (names.empty() ? "" : " - ") + c.slots[s].name;
       out += "  cycle: " + names + "\n";
     }
+  }
+  const KitPrediction predicted = predict_kit(c);
+  std::snprintf(line, sizeof line, "\nkit (before any stage runs): %zu components of %d possible (coverage %.1f%%), %.0f combinations\n",
+                predicted.kit.components.size(), predicted.possible,
+                predicted.possible > 0 ? 100.0 * static_cast<double>(predicted.kit.components.size()) / predicted.possible : 0.0,
+                static_cast<double>(predicted.combinations));
+  out += line;
+  for (size_t m = 0; m < c.meshes.size(); ++m) {
+    std::string loses;
+    int gives = 0;
+    for (const KitSlot& s : predicted.kit.slots) {
+      if (predicted.kit.component_index(c.mesh_id(static_cast<int>(m)), s.name) >= 0) ++gives;
+      else loses += (loses.empty() ? "" : ", ") + s.name;
+    }
+    std::snprintf(line, sizeof line, "  %-24s gives %d of %zu slots%s", c.meshes[m].name.c_str(), gives,
+                  predicted.kit.slots.size(), loses.empty() ? "" : "; not ");
+    out += line + loses + "\n";
   }
   out += "\nproblems\n";
   if (c.problems.empty()) out += "  none\n";

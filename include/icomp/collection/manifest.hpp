@@ -122,7 +122,7 @@ inline Expected<Manifest> parse_manifest(std::string_view text, const std::strin
   const nlohmann::json j = nlohmann::json::parse(text.begin(), text.end(), nullptr, false);
   if (j.is_discarded()) return bad(file, "not valid JSON");
   if (!j.is_object()) return bad(file, "the manifest must be a JSON object");
-  ICOMP_TRY(only_keys(j, {"name", "meshes", "rename", "merge", "slots", "optional", "options", "version", "region_weights"},
+  ICOMP_TRY(only_keys(j, {"name", "meshes", "rename", "merge", "slots", "optional", "missing", "options", "version", "region_weights"},
                       file, "the manifest"));
   Manifest m;
   if (j.contains("version") && !(j["version"].is_number_integer() && j["version"].get<int>() == 1))
@@ -175,6 +175,17 @@ inline Expected<Manifest> parse_manifest(std::string_view text, const std::strin
   if (j.contains("rename")) ICOMP_TRY(string_map(j["rename"], file, "rename", m.options.label_renames));
   if (j.contains("merge")) ICOMP_TRY(string_map(j["merge"], file, "merge", m.options.label_merges));
   if (j.contains("optional")) ICOMP_TRY(string_list(j["optional"], file, "optional", m.options.optional_slots));
+  if (j.contains("missing")) {
+    std::map<std::string, std::string> policies;
+    ICOMP_TRY(string_map(j["missing"], file, "missing", policies));
+    for (const auto& [label, policy] : policies) {
+      bool known = false;
+      for (MissingLabel p : {MissingLabel::Merge, MissingLabel::Optional, MissingLabel::LeaveOut})
+        if (policy == to_string(p)) { m.options.missing_labels[label] = p; known = true; }
+      if (!known)
+        return bad(file, "missing." + label + " is \"" + shown_name(policy, 40) + "\"; it must be \"merge\", \"optional\" or \"leave_out\"");
+    }
+  }
   if (j.contains("slots")) {
     if (!j["slots"].is_array()) return bad(file, "\"slots\" must be an array");
     for (size_t i = 0; i < j["slots"].size(); ++i) {
@@ -250,6 +261,7 @@ inline std::string manifest_json(const Manifest& m) {
   if (!m.options.label_merges.empty()) j["merge"] = m.options.label_merges;
   if (!m.options.slots.empty()) j["slots"] = m.options.slots;
   if (!m.options.optional_slots.empty()) j["optional"] = m.options.optional_slots;
+  for (const auto& [label, policy] : m.options.missing_labels) j["missing"][label] = to_string(policy);
   if (!m.options.region_weights.empty()) j["region_weights"] = m.options.region_weights;
   return j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }

@@ -6,6 +6,8 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <algorithm>
+
 #include <string>
 #include <utility>
 #include <vector>
@@ -246,10 +248,21 @@ inline Status components_stage(const Collection& collection, const CommonLoopSta
         partition_index[m][b] = static_cast<int>(pb.size());
         pb.push_back({borders[b].name, borders[b].slot_a, borders[b].slot_b, borders[b].loops[m]});
       }
-    std::vector<std::string> skipped;
+    std::vector<SkippedPart> skipped;
     ICOMP_TRY_ASSIGN(parts[m], partition_mesh(scaled, face_slot[m], pb, &skipped));
-    for (const std::string& why : skipped)
-      report.warnings.push_back(build_warning("component_left_out", why + "; that component is left out of the kit", collection.mesh_id(m)));
+    // A mesh the collection left out of a slot (it said why) still cuts its neighbours there.
+    auto gives = [&](int slot) {
+      const std::vector<int>& givers = collection.slots[slot].meshes;
+      return std::binary_search(givers.begin(), givers.end(), m);
+    };
+    parts[m].erase(std::remove_if(parts[m].begin(), parts[m].end(), [&](const Component& part) { return !gives(part.slot); }),
+                   parts[m].end());
+    for (const SkippedPart& part : skipped)
+      if (gives(part.slot))
+        report.warnings.push_back(build_warning("component_left_out", collection.mesh_id(m) + "/" + collection.slots[part.slot].name +
+                                  " is left out of the kit: its part has an edge of " + std::to_string(part.loop_vertices) +
+                                  " vertices (through vertex " + std::to_string(part.vertex) + ") where it meets no slot "
+                                  "of the kit in a single loop", collection.mesh_id(m), {}, collection.slots[part.slot].name));
   }
   auto component_of = [&](int m, int slot) -> int {
     for (size_t i = 0; i < parts[m].size(); ++i)

@@ -58,12 +58,19 @@ inline int cyclic_match(const std::vector<int>& a, const std::vector<int>& b) {
 // present, in increasing slot order. Fails, naming the mesh, slot and border, when a loop is not a
 // boundary of its slots' faces, runs the wrong way (slot_a must be on its left), or a component
 // has a boundary loop that is no border's.
+// A slot's part left out because it has a boundary loop that is no border's.
+struct SkippedPart {
+  int slot = -1;
+  int loop_vertices = 0;  // that boundary loop's size
+  int vertex = -1;        // one of its vertices (mesh index)
+};
+
 // skipped: when given, a slot whose part has a boundary loop that is no border's (it meets faces
-// of no slot, or a border there is not a single loop) is left out with the reason recorded here
-// instead of failing the whole mesh.
+// of no slot, or a border there is not a single loop) is left out and recorded here instead of
+// failing the whole mesh.
 inline Expected<std::vector<Component>> partition_mesh(const Mesh& mesh, const Eigen::VectorXi& face_slot,
                                                        const std::vector<PartitionBorder>& borders,
-                                                       std::vector<std::string>* skipped = nullptr) {
+                                                       std::vector<SkippedPart>* skipped = nullptr) {
   ICOMP_TRY(validate_mesh(mesh));
   const std::string who = mesh.name.empty() ? std::string("mesh") : mesh.name;
   if (face_slot.size() != mesh.F.rows())
@@ -137,15 +144,14 @@ inline Expected<std::vector<Component>> partition_mesh(const Mesh& mesh, const E
       for (int v : border.loop) cl.loop.push_back(local[v]);
       c.loops.push_back(std::move(cl));
     }
-    std::string unmatched;
-    for (size_t i = 0; i < boundary.size() && unmatched.empty(); ++i)
-      if (!matched[i])
-        unmatched = who + ": slot " + std::to_string(slot) + " has a boundary loop of " +
-                    std::to_string(boundary[i].size()) + " vertices (e.g. vertex " + std::to_string(boundary[i][0]) +
-                    ") that is no border's loop";
-    if (!unmatched.empty()) {
-      if (!skipped) return make_error(ErrorCode::Topology, unmatched);
-      skipped->push_back(unmatched);
+    const auto unmatched = std::find(matched.begin(), matched.end(), 0);
+    if (unmatched != matched.end()) {
+      const std::vector<int>& loop = boundary[unmatched - matched.begin()];
+      if (!skipped)
+        return make_error(ErrorCode::Topology, who + ": the part of slot " + std::to_string(slot) + " has a boundary loop of " +
+                                                   std::to_string(loop.size()) + " vertices (e.g. vertex " + std::to_string(loop[0]) +
+                                                   ") that is no border's loop");
+      skipped->push_back({slot, static_cast<int>(loop.size()), loop[0]});
       continue;
     }
     out.push_back(std::move(c));

@@ -171,11 +171,18 @@ inline Expected<StagedMeshes> contour_stage(const Collection& collection, Staged
         border_reports[b].meshes = static_cast<int>(which[b].size());
         continue;
       }
-      if (!results[b]) return results[b].error();
-      const BorderContours& result = *results[b];
       BorderReport& br = border_reports[b];
       br.name = borders[b].name;
       br.meshes = static_cast<int>(which[b].size());
+      if (!results[b]) {
+        // §4 only makes the loops more alike; the semantic borders are loops already. A failure
+        // here (a zone the flow cannot close in one mesh) keeps them rather than losing the kit.
+        if (results[b].error().code == ErrorCode::Cancelled) return results[b].error();
+        br.warnings.push_back(build_warning("contour_failed", "border '" + borders[b].name + "': §4 could not move its loops (" +
+                                            results[b].error().message + "); kept the original borders", {}, borders[b].name));
+        continue;
+      }
+      const BorderContours& result = *results[b];
       br.E_dis_initial = result.energy_before;
       br.contour_iterations = result.iterations;
       // The new edge loops (the cut's vertex snapping, or a snapped fallback) can give back more

@@ -75,7 +75,8 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
               {"total_arap_energy", r.total_arap_energy}, {"fold_guard_crossings", r.fold_guard_crossings},
               {"fold_guard_kept", r.fold_guard_kept}, {"fold_guard_c1_crossings", r.fold_guard_c1_crossings},
               {"warnings", problems_json(r.warnings)},
-              {"combinations", static_cast<double>(count_combinations(build.kit))}};
+              {"combinations", static_cast<double>(count_combinations(build.kit))},
+              {"coverage", {{"components", r.components.size()}, {"possible", r.coverage_possible}, {"ratio", r.coverage()}}}};
   if (peak_memory_mb >= 0) out["peak_memory_mb"] = peak_memory_mb;
   return out;
 }
