@@ -18,6 +18,7 @@
 #include "icomp/collection/kit_prediction.hpp"
 #include "icomp/collection/load_collection.hpp"
 #include "icomp/collection/manifest.hpp"
+#include "icomp/collection/pinch_repair.hpp"
 #include "icomp/collection/vertex_weights.hpp"
 #include "icomp/io/mesh_io.hpp"
 #include "icomp/spatial/self_intersection.hpp"
@@ -961,6 +962,75 @@ TEST_CASE("the manifest's \"missing\" chooses per label: merge, leave_out, optio
   unknown.missing_labels["wing"] = MissingLabel::Merge;
   const Collection bad = *build_collection(meshes, unknown);
   CHECK_FALSE(bad.buildable());
+}
+
+namespace {
+// An n×n grid of cells, two triangles each (diagonals alternating, so a vertex can have 4 or 8
+// faces around it); face_slot per cell from `slot_of(i, j)`.
+struct Grid {
+  Eigen::MatrixXi F;
+  Topology topology;
+  Eigen::VectorXi face_slot;
+  int n = 0;
+  int vertex(int i, int j) const { return j * (n + 1) + i; }
+};
+template <class SlotOf>
+Grid slotted_grid(int n, SlotOf slot_of) {
+  Grid g;
+  g.n = n;
+  g.F.resize(2 * n * n, 3);
+  g.face_slot.resize(2 * n * n);
+  int f = 0;
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const int a = g.vertex(i, j), b = g.vertex(i + 1, j), c = g.vertex(i + 1, j + 1), d = g.vertex(i, j + 1);
+      if ((i + j) % 2 == 0) { g.F.row(f++) << a, b, c; g.F.row(f++) << a, c, d; }
+      else { g.F.row(f++) << a, b, d; g.F.row(f++) << b, c, d; }
+      g.face_slot(f - 2) = g.face_slot(f - 1) = slot_of(i, j);
+    }
+  g.topology = build_topology(g.F, (n + 1) * (n + 1));
+  return g;
+}
+// Sectors of one slot around v (cyclic runs), counted per slot.
+std::map<int, int> sectors_around(const Grid& g, int v) {
+  const std::vector<int> fan = pinch_detail::ordered_fan(g.F, g.topology, v);
+  std::map<int, int> count;
+  for (size_t i = 0; i < fan.size(); ++i)
+    if (g.face_slot(fan[i]) != g.face_slot(fan[(i + fan.size() - 1) % fan.size()])) ++count[g.face_slot(fan[i])];
+  return count;
+}
+}  // namespace
+
+TEST_CASE("pinches: two regions touching at one vertex, and a border through itself, are repaired with the fewest faces") {
+  // Slot 1 in the lower-left 4×4 cells, slot 2 in the upper-right: they touch at vertex (4, 4) only.
+  Grid g = slotted_grid(8, [](int i, int j) { return i < 4 && j < 4 ? 1 : i >= 4 && j >= 4 ? 2 : 0; });
+  const int v = g.vertex(4, 4);
+  REQUIRE(sectors_around(g, v)[0] == 2);  // the background visits v twice: the pinch
+  const Eigen::VectorXi before = g.face_slot;
+  const std::vector<PinchRepair> repairs = repair_pinches(g.F, g.topology, g.face_slot);
+  REQUIRE(repairs.size() == 1);
+  CHECK(repairs[0].vertex == v);
+  CHECK(repairs[0].faces.size() <= 2);  // one cell corner at most
+  for (const auto& [slot, n] : sectors_around(g, v)) CHECK(n == 1);
+  int changed = 0;
+  for (Eigen::Index f = 0; f < before.size(); ++f) changed += before(f) != g.face_slot(f);
+  CHECK(changed == static_cast<int>(repairs[0].faces.size()));
+  for (int slot : {0, 1, 2}) CHECK(pinch_detail::regions(g.topology, g.face_slot, slot) == 1);
+  // Every vertex now sees each slot in one sector at most.
+  for (int u = 0; u < g.topology.num_vertices; ++u)
+    for (const auto& [slot, n] : sectors_around(g, u)) CHECK(n <= 1);
+
+  // One slot in both blocks: its border with the background passes (4, 4) twice. The slot stays
+  // two regions (they only touched there); the vertex is then on one sector of each slot.
+  Grid self = slotted_grid(8, [](int i, int j) { return (i < 4) == (j < 4) ? 1 : 0; });
+  REQUIRE(sectors_around(self, v)[1] == 2);
+  const std::vector<PinchRepair> fixed = repair_pinches(self.F, self.topology, self.face_slot);
+  REQUIRE(fixed.size() == 1);
+  for (const auto& [slot, n] : sectors_around(self, v)) CHECK(n == 1);
+  CHECK(pinch_detail::regions(self.topology, self.face_slot, 0) <= 2);
+  // A plain border vertex and a three-slot junction are left alone.
+  Grid plain = slotted_grid(6, [](int i, int j) { return i < 3 ? 0 : j < 3 ? 1 : 2; });
+  CHECK(repair_pinches(plain.F, plain.topology, plain.face_slot).empty());
 }
 
 }  // namespace icomp_tests_collection

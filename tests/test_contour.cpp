@@ -701,10 +701,9 @@ TEST_CASE("on Bust, a border loop that runs around pockets of the other side giv
   int checked = 0;
   for (const Border& border : collection->borders)
     for (size_t m = 0; m < collection->meshes.size(); ++m) {
-      // The face's borders with the neck and the nose run around pockets. (The eye borders kept
-      // since labels some meshes lack stay slots: 308's eye.left|face loop gives an open contour,
-      // an open bug of contour_from_loop the contour stage survives by keeping that border's loops.)
-      if (border.loops[m].empty() || (border.name != "face|neck" && border.name != "face|nose")) continue;
+      // (308's eye.left|face traced open until the collection repaired its pinch: the face met
+      // one vertex on both sides of the eye.)
+      if (border.loops[m].empty()) continue;
       const Mesh& mesh = collection->meshes[m];
       const Topology topo = build_topology(mesh);
       Eigen::VectorXi side(mesh.num_faces());
@@ -723,7 +722,10 @@ TEST_CASE("on Bust, a border loop that runs around pockets of the other side giv
       }
       ++checked;
     }
-  CHECK(checked >= 8);  // both borders in all but one bust (its face meets the neck along an arc)
+  int loops = 0;
+  for (const Border& border : collection->borders) loops += border.num_loops();
+  CHECK(checked == loops);
+  CHECK(checked >= 10);
 }
 
 TEST_CASE("on FourLeg, E_dis of the head|torso and tail|torso borders drops and every new loop is simple" * doctest::test_suite("data")) {

@@ -19,6 +19,7 @@
 #include "icomp/collection/label_instances.hpp"
 #include "icomp/collection/kit_prediction.hpp"
 #include "icomp/collection/label_regions.hpp"
+#include "icomp/collection/pinch_repair.hpp"
 #include "icomp/collection/semantic_borders.hpp"
 #include "icomp/collection/vertex_weights.hpp"
 #include "icomp/core/progress.hpp"
@@ -1064,13 +1065,27 @@ inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, cons
     if (!work[m].usable) continue;
     c.meshes[m].labels = work[m].labels;
     c.face_slot[m] = Eigen::VectorXi::Constant(c.meshes[m].num_faces(), -1);
-    std::set<int> provided;
     for (int f = 0; f < c.meshes[m].num_faces(); ++f) {
       const int n = assignment.face_name[m](f);
-      if (n < 0 || slot_of_name[n] < 0) continue;
-      c.face_slot[m](f) = slot_of_name[n];
-      provided.insert(slot_of_name[n]);
+      if (n >= 0 && slot_of_name[n] >= 0) c.face_slot[m](f) = slot_of_name[n];
     }
+    for (const PinchRepair& r : repair_pinches(c.meshes[m].F, work[m].topology, c.face_slot[m])) {
+      const int label = label_id_of(c, c.slots[r.to_slot].label);
+      for (int f : r.faces) work[m].labels(f) = label;
+      c.meshes[m].labels = work[m].labels;
+      std::vector<std::string> faces;
+      for (int f : r.faces) faces.push_back(std::to_string(f));
+      const std::string from = r.from_slot >= 0 ? c.slots[r.from_slot].name : std::string("(no slot)");
+      const std::string& to = c.slots[r.to_slot].name;
+      add(c, Severity::Note, c.meshes[m].name + ": " + to + " met vertex " + std::to_string(r.vertex) + " twice, on both sides of " +
+                                 from + " (parts touching at a single vertex, or a border through itself); " +
+                                 std::to_string(r.faces.size()) + " face(s) of " + from + " there became " + to + " (faces " +
+                                 join(faces) + ")", c.meshes[m].name, {}, r.vertex);
+      c.problems.back().kind = "pinch_repaired";
+    }
+    std::set<int> provided;
+    for (int f = 0; f < c.meshes[m].num_faces(); ++f)
+      if (c.face_slot[m](f) >= 0) provided.insert(c.face_slot[m](f));
     for (int s : provided) c.slots[s].meshes.push_back(m);
   }
   for (const auto& s : c.slots) {
