@@ -521,4 +521,31 @@ TEST_CASE("a collection with parts missing in some meshes: the kit keeps them, a
   }
 }
 
+TEST_CASE("a stage failing on one mesh leaves that mesh out with a warning naming it and the cause; the rest builds") {
+  Collection broken = example_collection();
+  const int bad = 1;
+  // Mesh 1's loop on the second border is given its first border's loop, which does not separate
+  // that border's slots (the loop refinement of §5.1 finds it first).
+  broken.borders[1].loops[bad] = broken.borders[0].loops[bad];
+  const Expected<KitBuild> built = build_kit(broken, BuildOptions{});
+  REQUIRE_MESSAGE(built.has_value(), error_text(built));
+  const std::string id = broken.mesh_id(bad);
+  bool warned = false;
+  for (const Problem& w : built->report.warnings)
+    warned |= w.kind == "mesh_left_out" && w.mesh == id && contains(w.message, broken.meshes[bad].name + " is left out of the kit: ") &&
+              contains(w.message, "does not have one face on each side");
+  CHECK(warned);
+  CHECK(std::find(built->kit.meshes.begin(), built->kit.meshes.end(), id) == built->kit.meshes.end());
+  for (const KitComponent& k : built->kit.components) CHECK(k.mesh != id);
+  CHECK(built->kit.components.size() == (broken.meshes.size() - 1) * broken.slots.size());
+  CHECK(count_combinations(built->kit) > 0);
+  // With only two meshes there is nothing to go on with: the error stands, naming the mesh.
+  Collection two = without_mesh(without_mesh(broken, 3), 2);
+  REQUIRE(two.meshes.size() == 2);
+  const Expected<KitBuild> failed = build_kit(two, BuildOptions{});
+  REQUIRE_FALSE(failed.has_value());
+  CHECK(failed.error().mesh == bad);
+  CHECK_MESSAGE(contains(failed.error().message, broken.meshes[bad].name), failed.error().message);
+}
+
 }  // namespace icomp_tests_pipeline

@@ -102,16 +102,8 @@ inline void report_deformed_meshes(const Collection& collection, const CommonLoo
   for (int b = 0; b < num_borders; ++b) report.borders[b].max_loop_mismatch_rel = refined.max_loop_mismatch[b];
 }
 
-}  // namespace pipeline_detail
-
-// The whole run. Stage names reported to `progress`: "contours", "common loops", "refinement",
-// "seams" (§7.1, unless switched off), "components". Fails (with every reason) when the collection is not buildable.
-inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOptions& options,
-                                    const Progress& progress = {}) {
-  using namespace pipeline_detail;
+inline Expected<KitBuild> build_kit_once(const Collection& collection, const BuildOptions& options, const Progress& progress) {
   using clock = std::chrono::steady_clock;
-  ICOMP_TRY(validate(options));
-  ICOMP_TRY(collection_status(collection));
   const auto run_start = clock::now();
   KitBuild out;
   BuildReport& report = out.report;
@@ -139,11 +131,41 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   ICOMP_TRY(components_stage(collection, loops, seams.refinement.refined, seams.refinement.counter.input_crossings, options, out,
                              progress));
   ICOMP_TRY(keep_assembling_components(out.kit, report));
-  report.coverage_possible = predict_kit(collection).possible;
   ICOMP_TRY(progress.report("components", 1.0));
   stage_done("components");
   report.total_seconds = seconds_since(run_start);
   return out;
+}
+
+}  // namespace pipeline_detail
+
+// The whole run. Stage names reported to `progress`: "contours", "common loops", "refinement",
+// "seams" (§7.1, unless switched off), "components". Fails (with every reason) when the collection
+// is not buildable. A stage failing on one mesh (an error that names it) leaves that mesh out, with
+// a warning giving the cause, and the run starts again without it, as long as two meshes remain.
+inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOptions& options,
+                                    const Progress& progress = {}) {
+  using namespace pipeline_detail;
+  ICOMP_TRY(validate(options));
+  ICOMP_TRY(collection_status(collection));
+  Collection working = collection;
+  std::vector<Problem> left_out;
+  for (;;) {
+    Expected<KitBuild> built = build_kit_once(working, options, progress);
+    if (!built) {
+      const Error& e = built.error();
+      if (e.mesh < 0 || e.mesh >= static_cast<int>(working.meshes.size()) || e.code == ErrorCode::Cancelled ||
+          working.meshes.size() <= 2)
+        return e;
+      left_out.push_back(build_warning("mesh_left_out", working.meshes[e.mesh].name + " is left out of the kit: " + e.message,
+                                       working.mesh_id(e.mesh)));
+      working = without_mesh(working, e.mesh);
+      continue;
+    }
+    built->report.warnings.insert(built->report.warnings.begin(), left_out.begin(), left_out.end());
+    built->report.coverage_possible = predict_kit(collection).possible;
+    return built;
+  }
 }
 
 }  // namespace icomp

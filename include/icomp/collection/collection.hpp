@@ -177,6 +177,28 @@ struct Collection {
   }
 };
 
+// The collection without mesh m (its parts, loops and facts), for a run that goes on without it.
+inline Collection without_mesh(const Collection& c, int m) {
+  Collection out = c;
+  auto drop = [m](auto& per_mesh) {
+    if (m < static_cast<int>(per_mesh.size())) per_mesh.erase(per_mesh.begin() + m);
+  };
+  drop(out.meshes);
+  drop(out.transforms);
+  drop(out.weights);
+  drop(out.vertex_weights);
+  drop(out.info);
+  drop(out.face_slot);
+  for (Border& b : out.borders) drop(b.loops);
+  for (Slot& s : out.slots) {
+    std::vector<int> kept;
+    for (int n : s.meshes)
+      if (n != m) kept.push_back(n > m ? n - 1 : n);
+    s.meshes = kept;
+  }
+  return out;
+}
+
 // One Error listing every error-severity problem (for callers that only need pass/fail).
 inline Status collection_status(const Collection& c) {
   std::string msg;

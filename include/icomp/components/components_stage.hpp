@@ -249,7 +249,9 @@ inline Status components_stage(const Collection& collection, const CommonLoopSta
         pb.push_back({borders[b].name, borders[b].slot_a, borders[b].slot_b, borders[b].loops[m]});
       }
     std::vector<SkippedPart> skipped;
-    ICOMP_TRY_ASSIGN(parts[m], partition_mesh(scaled, face_slot[m], pb, &skipped));
+    Expected<std::vector<Component>> partitioned = partition_mesh(scaled, face_slot[m], pb, &skipped);
+    if (!partitioned) return partitioned.error().about_mesh(m);
+    parts[m] = std::move(*partitioned);
     // A mesh the collection left out of a slot (it said why) still cuts its neighbours there.
     auto gives = [&](int slot) {
       const std::vector<int>& givers = collection.slots[slot].meshes;
@@ -341,7 +343,7 @@ inline Status components_stage(const Collection& collection, const CommonLoopSta
       Expected<Mesh> closed = close_component(sealed_so_far[m][c], {});
       const std::string slot = collection.slots[parts[m][c].slot].name;
       const std::string mesh_name = collection.mesh_id(m);
-      if (!closed) return closed.error().with_context(mesh_name + "/" + slot);
+      if (!closed) return closed.error().with_context(mesh_name + "/" + slot).about_mesh(m);
       KitComponent kc;
       kc.id = mesh_name + "/" + slot;
       kc.mesh = mesh_name;

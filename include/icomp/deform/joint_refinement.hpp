@@ -164,6 +164,7 @@ struct JointRefinementOptions {
   ArapOptions arap = joint_refinement_arap_defaults();  // per mesh; arap.stopping bounds each step (a)
   int threads = 1;                          // meshes factored and deformed concurrently; same result
   int anderson_window = 5;                  // outer steps Anderson acceleration combines (0: plain alternation)
+  std::vector<std::string> border_names;    // per common loop, for messages (empty: counted from 1)
 };
 
 struct JointRefinementResult {
@@ -185,7 +186,11 @@ struct JointRefinementResult {
 namespace joint_detail {
 
 inline Status validate(const std::vector<JointMesh>& meshes, const std::vector<Eigen::MatrixXd>& common_loops,
-                       const std::vector<LoopBinding>& bindings) {
+                       const std::vector<LoopBinding>& bindings, const std::vector<std::string>& border_names) {
+  auto border_name = [&](int b) {
+    return b >= 0 && b < static_cast<int>(border_names.size()) ? "border " + border_names[b] : "border " + std::to_string(b + 1) +
+                                                                                                  " of " + std::to_string(common_loops.size());
+  };
   for (size_t m = 0; m < meshes.size(); ++m) {
     const std::string who = display_name(meshes[m], static_cast<int>(m));
     if (!(meshes[m].weight >= 0 && meshes[m].weight <= 1))
@@ -195,23 +200,26 @@ inline Status validate(const std::vector<JointMesh>& meshes, const std::vector<E
   }
   for (size_t b = 0; b < common_loops.size(); ++b)
     if (common_loops[b].rows() < 3 || common_loops[b].cols() != 3)
-      return make_error(ErrorCode::InvalidArgument, "border " + std::to_string(b) + ": the common loop must be K by 3, K >= 3");
+      return make_error(ErrorCode::InvalidArgument, border_name(static_cast<int>(b)) + ": the common loop must be K by 3, K >= 3");
   std::vector<std::vector<char>> used(meshes.size());
   for (size_t m = 0; m < meshes.size(); ++m) used[m].assign(meshes[m].V.rows(), 0);
   for (const LoopBinding& binding : bindings) {
-    const std::string who = "mesh " + std::to_string(binding.mesh) + ", border " + std::to_string(binding.border);
+    const bool known = binding.mesh >= 0 && binding.mesh < static_cast<int>(meshes.size());
+    const std::string who = (known ? display_name(meshes[binding.mesh], binding.mesh) : "mesh " + std::to_string(binding.mesh)) +
+                            ", " + border_name(binding.border);
     if (binding.mesh < 0 || binding.mesh >= static_cast<int>(meshes.size()) || binding.border < 0 ||
         binding.border >= static_cast<int>(common_loops.size()))
-      return make_error(ErrorCode::InvalidArgument, who + ": no such mesh or border");
+      return make_error(ErrorCode::InvalidArgument, who + ": no such mesh or border").about_mesh(binding.mesh);
     const int K = static_cast<int>(common_loops[binding.border].rows());
     if (binding.segment.size() != binding.vertices.size() || binding.alpha.size() != binding.vertices.size())
-      return make_error(ErrorCode::InvalidArgument, who + ": one segment and one alpha per loop vertex are needed");
+      return make_error(ErrorCode::InvalidArgument, who + ": one segment and one alpha per loop vertex are needed").about_mesh(binding.mesh);
     for (size_t i = 0; i < binding.vertices.size(); ++i) {
       const int v = binding.vertices[i];
       if (v < 0 || v >= static_cast<int>(used[binding.mesh].size()))
-        return make_error(ErrorCode::InvalidArgument, who + ": loop vertex " + std::to_string(v) + " is not in the mesh");
+        return make_error(ErrorCode::InvalidArgument, who + ": loop vertex " + std::to_string(v) + " is not in the mesh").about_mesh(binding.mesh);
       if (used[binding.mesh][v])
-        return make_error(ErrorCode::InvalidArgument, who + ": vertex " + std::to_string(v) + " is on two loops");
+        return make_error(ErrorCode::InvalidArgument, who + ": vertex " + std::to_string(v) +
+                                                          " is on two loops (two borders meet at it)").about_mesh(binding.mesh);
       used[binding.mesh][v] = 1;
       if (binding.segment[i] < 0 || binding.segment[i] >= K || !(binding.alpha[i] >= 0 && binding.alpha[i] <= 1))
         return make_error(ErrorCode::InvalidArgument,
@@ -230,7 +238,7 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
                                                         const std::vector<LoopBinding>& bindings,
                                                         const JointRefinementOptions& options = {},
                                                         const Progress& progress = {}) {
-  ICOMP_TRY(joint_detail::validate(meshes, common_loops, bindings));
+  ICOMP_TRY(joint_detail::validate(meshes, common_loops, bindings, options.border_names));
   const int num_meshes = static_cast<int>(meshes.size());
   const int num_borders = static_cast<int>(common_loops.size());
   const int num_bindings = static_cast<int>(bindings.size());

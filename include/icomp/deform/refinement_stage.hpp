@@ -96,6 +96,7 @@ inline Expected<RefinementStage> refinement_stage(const Collection& collection, 
   ICOMP_TRY(progress.report("refinement", 0.0));
   JointRefinementOptions refinement_options = options.refinement;
   refinement_options.threads = options.threads;
+  for (const Border& b : loops.staged.borders) refinement_options.border_names.push_back(b.name);
   ICOMP_TRY_ASSIGN(out.refined, joint_refinement(joint, common_loops, bindings, refinement_options, progress));
   JointRefinementResult& refined = out.refined;
   // The fold guard: parts §5.2 folded through themselves or each other keep their pose instead.

@@ -113,7 +113,9 @@ inline Expected<CommonLoopStage> common_loop_stage(const Collection& collection,
     for (size_t i = 0; i < which.size(); ++i) {
       const int m = which[i];
       const std::string who = collection.meshes[m].name + ", border " + borders[b].name;
-      ICOMP_TRY_ASSIGN(LoopCorrespondence correspondence, correspond_by_arclength(local[i], common.t[i], who));
+      Expected<LoopCorrespondence> corresponding = correspond_by_arclength(local[i], common.t[i], who);
+      if (!corresponding) return corresponding.error().about_mesh(m);
+      LoopCorrespondence& correspondence = *corresponding;
       LoopBinding binding;
       binding.mesh = m;
       binding.border = b;
@@ -130,9 +132,10 @@ inline Expected<CommonLoopStage> common_loop_stage(const Collection& collection,
   // polyline (loop_refinement.hpp); the meshes gain those vertices.
   if (options.refine_loops)
     for (LoopBinding& binding : bindings) {
-      ICOMP_TRY_ASSIGN(const int added,
-                       refine_loop_at_common_vertices(meshes[binding.mesh], face_slot[binding.mesh], painted[binding.mesh],
-                                                      binding, static_cast<int>(common_loops[binding.border].rows())));
+      const Expected<int> refined = refine_loop_at_common_vertices(meshes[binding.mesh], face_slot[binding.mesh], painted[binding.mesh],
+                                                                   binding, static_cast<int>(common_loops[binding.border].rows()));
+      if (!refined) return refined.error().about_mesh(binding.mesh);
+      const int added = *refined;
       borders[binding.border].loops[binding.mesh] = binding.vertices;
       border_reports[binding.border].loop_vertices_inserted += added;
     }
