@@ -1,4 +1,4 @@
-// `icomp example <DIR> [--count N] [--seed S] [--format off|obj] [--force]`: writes the built-in
+// `icomp example <DIR> [--count N] [--seed S] [--format off|obj] [--messy] [--force]`: writes the built-in
 // example collection (meshes, label files, collection.json) into DIR.
 #include <sys/stat.h>
 
@@ -15,10 +15,12 @@
 namespace icomp_cli {
 
 const char* const example_usage =
-    "usage: icomp example <DIR> [--count N] [--seed S] [--format off|obj] [--force]\n\n"
+    "usage: icomp example <DIR> [--count N] [--seed S] [--format off|obj] [--messy] [--force]\n\n"
     "  writes N (default 6) smooth four-legged creatures with part labels (torso, head, neck, leg,\n"
     "  tail, ear) into DIR as <name>.off + <name>_labels.txt (or OBJ with one group per label) and a\n"
     "  collection.json manifest; the same seed gives the same creatures\n"
+    "  --messy       as real collections are: creature 1 without its tail, 2 without its neck, 3 with\n"
+    "                its ears labelled head, every creature turned, scaled and moved at random\n"
     "  --force       overwrite existing files\n\n"
     "exit status: 0 written, 1 cannot write, 2 usage error\n";
 
@@ -47,6 +49,7 @@ int run_example(const Args& args) {
     const std::string& a = args[i];
     long long v = 0;
     if (a == "--force") force = true;
+    else if (a == "--messy") options.messy = true;
     else if ((a == "--count" || a == "--seed" || a == "--format") && i + 1 < args.size()) {
       const std::string& value = args[++i];
       if (a == "--format") {

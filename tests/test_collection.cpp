@@ -15,6 +15,7 @@
 #include "icomp/collection/build_collection.hpp"
 #include "icomp/collection/collection_report.hpp"
 #include "icomp/collection/example_creatures.hpp"
+#include "icomp/collection/example_defects.hpp"
 #include "icomp/collection/kit_prediction.hpp"
 #include "icomp/collection/load_collection.hpp"
 #include "icomp/collection/manifest.hpp"
@@ -876,22 +877,15 @@ TEST_CASE("vertex weights from a manifest survive load_collection: a weight file
 }
 
 namespace {
-// The faces of label `from` take label `to` (a creature drawn without its tail or its neck).
-void relabel(Mesh& mesh, const std::string& from, const std::string& to) {
-  const auto id = [&](const std::string& n) { return static_cast<int>(std::find(mesh.label_names.begin(), mesh.label_names.end(), n) - mesh.label_names.begin()); };
-  for (int f = 0; f < mesh.num_faces(); ++f)
-    if (mesh.labels(f) == id(from)) mesh.labels(f) = id(to);
-}
-
 // Five creatures: two without a tail (its faces are torso), one without a neck (its head sits
 // on the torso).
 std::vector<Mesh> creatures_missing_parts() {
   ExampleOptions eo;
   eo.count = 5;
   std::vector<Mesh> meshes = *example_creatures(eo);
-  relabel(meshes[1], "tail", "torso");
-  relabel(meshes[3], "tail", "torso");
-  relabel(meshes[2], "neck", "torso");
+  relabel_faces(meshes[1], "tail", "torso");
+  relabel_faces(meshes[3], "tail", "torso");
+  relabel_faces(meshes[2], "neck", "torso");
   return meshes;
 }
 

@@ -15,6 +15,7 @@
 #include "icomp/assembly/assemble.hpp"
 #include "icomp/collection/build_collection.hpp"
 #include "icomp/collection/example_creatures.hpp"
+#include "icomp/collection/example_defects.hpp"
 #include "icomp/collection/kit_prediction.hpp"
 #include "icomp/collection/manifest.hpp"
 #include "icomp/components/watertight.hpp"
@@ -468,13 +469,8 @@ TEST_CASE("a collection with parts missing in some meshes: the kit keeps them, a
   ExampleOptions eo;
   eo.count = 4;
   std::vector<Mesh> meshes = *example_creatures(eo);
-  auto relabel = [](Mesh& mesh, const std::string& from, const std::string& to) {
-    const auto id = [&](const std::string& n) { return static_cast<int>(std::find(mesh.label_names.begin(), mesh.label_names.end(), n) - mesh.label_names.begin()); };
-    for (int f = 0; f < mesh.num_faces(); ++f)
-      if (mesh.labels(f) == id(from)) mesh.labels(f) = id(to);
-  };
-  relabel(meshes[1], "tail", "torso");  // no tail
-  relabel(meshes[2], "neck", "torso");  // no neck: its head sits on the torso
+  relabel_faces(meshes[1], "tail", "torso");  // no tail
+  relabel_faces(meshes[2], "neck", "torso");  // no neck: its head sits on the torso
   const Collection c = *build_collection(meshes, {});
   REQUIRE(c.buildable());
   const KitPrediction predicted = predict_kit(c);

@@ -116,6 +116,26 @@ case "$case_name" in
     grep -q nosuchmesh "$work/last.err"
     expect_exit 1 "$icomp" assemble "$kit" --random 3 --out "$work/chimera.glb"   # exists: refused
     "$icomp" assemble "$kit" --random 4 --out "$work/chimera.stl" ;;
+  messy)
+    # The messy example (a creature without its tail, one without its neck, one whose ears are
+    # labelled head, all turned, scaled and moved at random): inspect says it can be built, build
+    # writes a kit keeping tail, neck and ears as slots, and every counted pick assembles.
+    rm -rf "$work/messy" "$work/messy_kit"
+    "$icomp" example "$work/messy" --messy --count 5
+    "$icomp" inspect "$work/messy" > "$work/messy_inspect.txt"
+    grep -q "the collection can be built" "$work/messy_inspect.txt"
+    "$icomp" build "$work/messy" --out "$work/messy_kit" --threads 2 > "$work/messy_build.txt"
+    grep -q "^coverage " "$work/messy_build.txt"
+    node -e '
+      const k = JSON.parse(require("fs").readFileSync(process.argv[1] + "/kit.json"));
+      for (const s of ["tail", "neck", "ear.left", "ear.right"]) if (!k.slots.some(x => x.name === s)) throw new Error("no " + s + " slot");
+      // The inspect prediction is what build wrote (no stage dropped a component here).
+      const predicted = require("fs").readFileSync(process.argv[2], "utf8").match(/kit \(before any stage runs\): (\d+) components/);
+      if (!predicted || Number(predicted[1]) !== k.components.length) throw new Error("inspect predicted " + (predicted && predicted[1]) + ", build wrote " + k.components.length);
+      const r = JSON.parse(require("fs").readFileSync(process.argv[1] + "/report.json"));
+      for (const c of r.components) if (!c.watertight) throw new Error(c.id + " not watertight");
+      for (const b of r.borders) if (!(b.max_loop_mismatch_rel <= 1e-6)) throw new Error(b.name + " mismatch " + b.max_loop_mismatch_rel);' "$work/messy_kit" "$work/messy_inspect.txt"
+    assembles_every_pick "$work/messy_kit" ;;
   fourleg)
     # The 13 FourLeg animals of ../shared/data, end to end, every component checked.
     data="$src/../shared/data/lpsb/FourLeg"

@@ -44,6 +44,7 @@ struct ExampleOptions {
   double cell_size = 0.095;      // marching-tetrahedra grid spacing (sets ~6k-8k faces each)
   int relax_iterations = 8;
   int min_patch_faces = 10;      // label islands smaller than this join their neighbour
+  bool messy = false;            // with the defects of example_defects.hpp (example_collection_files)
 };
 
 // The part labels every creature carries, in label-id order.

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "icomp/collection/example_creatures.hpp"
+#include "icomp/collection/example_defects.hpp"
 #include "icomp/collection/manifest.hpp"
 #include "icomp/io/file_set.hpp"
 #include "icomp/io/labels.hpp"
@@ -13,11 +14,12 @@
 
 namespace icomp {
 
-// format: "off" or "obj".
+// format: "off" or "obj". options.messy: with the defects of example_defects.hpp.
 inline Expected<FileSet> example_collection_files(const ExampleOptions& options, const std::string& format = "off") {
   if (format != "off" && format != "obj")
     return make_error(ErrorCode::InvalidArgument, "example: format must be off or obj, not '" + format + "'");
   ICOMP_TRY_ASSIGN(std::vector<Mesh> meshes, example_creatures(options));
+  if (options.messy) ICOMP_TRY(make_creatures_messy(meshes, options.seed));
   Manifest manifest;
   manifest.options.name = "creatures";
   FileSet files;

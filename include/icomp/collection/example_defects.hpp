@@ -1,0 +1,48 @@
+// The built-in example made messy, as real collections are: a creature drawn without its tail
+// (its faces labelled torso), one without a neck (its head sits on the torso), one whose ears are
+// labelled head, and every creature turned by a random rotation, scaled and moved. `icomp example
+// --messy` writes it; the tests build it and check the kit's invariants.
+#pragma once
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "icomp/collection/example_creatures.hpp"
+#include "icomp/core/error.hpp"
+#include "icomp/core/mesh.hpp"
+
+namespace icomp {
+
+// The faces of label `from` take label `to` (both among the mesh's label names).
+inline void relabel_faces(Mesh& mesh, const std::string& from, const std::string& to) {
+  const auto id = [&](const std::string& n) {
+    return static_cast<int>(std::find(mesh.label_names.begin(), mesh.label_names.end(), n) - mesh.label_names.begin());
+  };
+  const int a = id(from), b = id(to);
+  if (a >= static_cast<int>(mesh.label_names.size()) || b >= static_cast<int>(mesh.label_names.size())) return;
+  for (int f = 0; f < mesh.num_faces(); ++f)
+    if (mesh.labels(f) == a) mesh.labels(f) = b;
+}
+
+// The defects, applied in place; needs at least four creatures (the first keeps every part).
+inline Status make_creatures_messy(std::vector<Mesh>& meshes, uint64_t seed) {
+  if (meshes.size() < 4) return make_error(ErrorCode::InvalidArgument, "example: --messy needs at least 4 creatures");
+  relabel_faces(meshes[1], "tail", "torso");
+  relabel_faces(meshes[2], "neck", "torso");
+  relabel_faces(meshes[3], "ear", "head");
+  creature_detail::Random random{seed * 0x2545F4914F6CDD1Dull + 17};
+  for (Mesh& m : meshes) {
+    const Eigen::Vector3d axis = Eigen::Vector3d(random.uniform(-1, 1), random.uniform(-1, 1), random.uniform(-1, 1)).normalized();
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(random.uniform(0, 6.283185307179586), axis).toRotationMatrix();
+    const double scale = std::exp(random.uniform(std::log(0.5), std::log(2.0)));
+    const Eigen::RowVector3d shift(random.uniform(-3, 3), random.uniform(-3, 3), random.uniform(-3, 3));
+    m.V = ((m.V * R.transpose()) * scale).rowwise() + shift;
+  }
+  return {};
+}
+
+}  // namespace icomp
