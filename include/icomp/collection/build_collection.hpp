@@ -1063,7 +1063,6 @@ inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, cons
   for (int m = 0; m < nm; ++m) {
     c.meshes[m].label_names = c.label_names;
     if (!work[m].usable) continue;
-    c.meshes[m].labels = work[m].labels;
     c.face_slot[m] = Eigen::VectorXi::Constant(c.meshes[m].num_faces(), -1);
     for (int f = 0; f < c.meshes[m].num_faces(); ++f) {
       const int n = assignment.face_name[m](f);
@@ -1072,7 +1071,6 @@ inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, cons
     for (const PinchRepair& r : repair_pinches(c.meshes[m].F, work[m].topology, c.face_slot[m])) {
       const int label = label_id_of(c, c.slots[r.to_slot].label);
       for (int f : r.faces) work[m].labels(f) = label;
-      c.meshes[m].labels = work[m].labels;
       std::vector<std::string> faces;
       for (int f : r.faces) faces.push_back(std::to_string(f));
       const std::string from = r.from_slot >= 0 ? c.slots[r.from_slot].name : std::string("(no slot)");
@@ -1083,6 +1081,7 @@ inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, cons
                                  join(faces) + ")", c.meshes[m].name, {}, r.vertex);
       c.problems.back().kind = "pinch_repaired";
     }
+    c.meshes[m].labels = work[m].labels;  // after the pinch repairs, which change some
     std::set<int> provided;
     for (int f = 0; f < c.meshes[m].num_faces(); ++f)
       if (c.face_slot[m](f) >= 0) provided.insert(c.face_slot[m](f));
