@@ -78,12 +78,7 @@ inline Pick random_pick(const Kit& kit, std::uint64_t seed) {
     return z ^ (z >> 31);
   };
   const PickRules rules(kit);
-  auto fitting = [&](size_t s, const std::vector<char>& filled) {
-    std::vector<int> out;
-    for (size_t i = 0; i < kit.components.size(); ++i)
-      if (rules.slot_of[i] == static_cast<int>(s) && rules.fits(i, filled)) out.push_back(static_cast<int>(i));
-    return out;
-  };
+  auto fitting = [&](size_t s, const std::vector<char>& filled) { return rules.fitting(static_cast<int>(s), filled); };
   std::vector<std::vector<char>> sets;
   std::vector<double> weight;  // picks per set; double, since only their ratios matter
   for_each_filled_set(kit, rules, [&](const std::vector<char>& filled) {

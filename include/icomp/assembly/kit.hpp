@@ -291,6 +291,13 @@ struct PickRules {
       if (n >= 0 && filled[n]) return false;
     return true;
   }
+  // The components of slot s that fit when the slots in `filled` are filled.
+  std::vector<int> fitting(int s, const std::vector<char>& filled) const {
+    std::vector<int> out;
+    for (size_t i = 0; i < slot_of.size(); ++i)
+      if (slot_of[i] == s && fits(i, filled)) out.push_back(static_cast<int>(i));
+    return out;
+  }
   // Whether the filled slots are connected and hold every non-optional slot.
   bool allowed(const std::vector<char>& filled, const Kit& kit) const {
     const int ns = static_cast<int>(filled.size());
@@ -328,15 +335,32 @@ inline std::uint64_t count_combinations(const Kit& kit) {
   const PickRules rules(kit);
   std::uint64_t total = 0;
   for_each_filled_set(kit, rules, [&](const std::vector<char>& filled) {
-    std::vector<std::uint64_t> choices(kit.slots.size(), 0);
-    for (size_t i = 0; i < kit.components.size(); ++i)
-      if (rules.slot_of[i] >= 0 && filled[rules.slot_of[i]] && rules.fits(i, filled)) ++choices[rules.slot_of[i]];
     std::uint64_t ways = 1;
-    for (size_t s = 0; s < kit.slots.size(); ++s)
-      if (filled[s]) ways = choices[s] != 0 && ways > UINT64_MAX / choices[s] ? UINT64_MAX : ways * choices[s];
+    for (size_t s = 0; s < kit.slots.size(); ++s) {
+      if (!filled[s]) continue;
+      const std::uint64_t choices = rules.fitting(static_cast<int>(s), filled).size();
+      ways = choices != 0 && ways > UINT64_MAX / choices ? UINT64_MAX : ways * choices;
+    }
     total = total > UINT64_MAX - ways ? UINT64_MAX : total + ways;
   });
   return total;
+}
+
+// Why the kit cannot be written, or empty: a non-optional slot without a component, more optional
+// slots than can be counted, or no pick that assembles (kit_invariants.hpp; the collection checks
+// its predicted kit the same way).
+inline std::string kit_invariant_problem(const Kit& kit) {
+  int optional = 0;
+  for (const KitSlot& s : kit.slots) {
+    optional += s.optional;
+    if (!s.optional && std::none_of(kit.components.begin(), kit.components.end(), [&](const KitComponent& c) { return c.slot == s.name; }))
+      return "no mesh gives slot " + s.name + " with a loop on each of its borders";
+  }
+  if (optional > kMaxOptionalSlots)
+    return std::to_string(optional) + " optional slots; a kit can count its combinations with at most " +
+           std::to_string(kMaxOptionalSlots);
+  if (count_combinations(kit) == 0) return "no pick of the kit's components assembles";
+  return {};
 }
 
 }  // namespace icomp

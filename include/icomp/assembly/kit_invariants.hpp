@@ -31,18 +31,8 @@ inline Status keep_assembling_components(Kit& kit, BuildReport& report) {
                             report.components.end());
   }
   kit.components = std::move(kept);
-  int optional = 0;
-  for (const KitSlot& s : kit.slots) {
-    optional += s.optional;
-    const bool has = std::any_of(kit.components.begin(), kit.components.end(), [&](const KitComponent& c) { return c.slot == s.name; });
-    if (!has && !s.optional)
-      return make_error(ErrorCode::Collection, "slot " + s.name + " has no component left (see the warnings for why each was left out)");
-  }
-  if (optional > kMaxOptionalSlots)
-    return make_error(ErrorCode::Collection, std::to_string(optional) + " optional slots; a kit can count its combinations with at most " +
-                                                 std::to_string(kMaxOptionalSlots));
-  if (count_combinations(kit) == 0)
-    return make_error(ErrorCode::Collection, "no pick of the kit's components assembles");
+  const std::string problem = kit_invariant_problem(kit);
+  if (!problem.empty()) return make_error(ErrorCode::Collection, problem + " (see the warnings for what was left out)");
   return {};
 }
 

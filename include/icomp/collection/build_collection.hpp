@@ -1243,13 +1243,8 @@ inline Expected<Collection> build_collection(std::vector<Mesh> meshes, const Col
   }
   for (const std::string& note : notes) best.problems.push_back(Problem{Severity::Note, note, {}, {}, -1});
   if (best.buildable()) {  // the kit's own invariants, as far as the collection can tell
-    const KitPrediction predicted = predict_kit(best);
-    for (const KitSlot& s : predicted.kit.slots)
-      if (!s.optional && std::none_of(predicted.kit.components.begin(), predicted.kit.components.end(),
-                                      [&](const KitComponent& k) { return k.slot == s.name; }))
-        best.problems.push_back(Problem{Severity::Error, "no mesh gives slot " + s.name + " with a loop on each of its borders", {}, {}, -1});
-    if (best.buildable() && predicted.combinations == 0)
-      best.problems.push_back(Problem{Severity::Error, "no pick of the components assembles", {}, {}, -1});
+    const std::string problem = kit_invariant_problem(predict_kit(best).kit);
+    if (!problem.empty()) best.problems.push_back(Problem{Severity::Error, problem, {}, {}, -1});
   }
   return best;
 }
