@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <map>
+#include <random>
 #include <set>
 #include <string>
 #include <vector>
@@ -16,6 +17,7 @@
 #include "icomp/collection/collection_report.hpp"
 #include "icomp/collection/example_creatures.hpp"
 #include "icomp/collection/example_defects.hpp"
+#include "icomp/collection/isosurface.hpp"
 #include "icomp/collection/kit_prediction.hpp"
 #include "icomp/collection/load_collection.hpp"
 #include "icomp/collection/manifest.hpp"
@@ -233,6 +235,176 @@ TEST_CASE("example collection: ten slots named in the creatures' own frame, a tr
   // The reference has bounding-box diagonal common_size.
   for (size_t m = 0; m < c.meshes.size(); ++m)
     if (c.info[m].reference) CHECK(bounding_box_diagonal(c.meshes[m].V) == doctest::Approx(1.0).epsilon(1e-9));
+}
+
+namespace {
+
+// Every label renamed to a word no hint knows, the same renaming in every mesh.
+std::vector<Mesh> with_unknown_names(std::vector<Mesh> meshes) {
+  for (Mesh& m : meshes)
+    for (std::string& name : m.label_names) name = "x" + std::string(name.rbegin(), name.rend());
+  return meshes;
+}
+
+// Each mesh turned, scaled and moved by its own seeded similarity; the rotations of each are returned.
+std::vector<Eigen::Matrix3d> turn(std::vector<Mesh>& meshes, uint64_t seed) {
+  std::vector<Eigen::Matrix3d> rotations;
+  std::mt19937_64 random(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (Mesh& m : meshes) {
+    const Eigen::Vector3d axis = Eigen::Vector3d(u(random), u(random), u(random)).normalized();
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(M_PI * (1 + u(random)), axis).toRotationMatrix();
+    const double scale = std::exp(0.6 * u(random));
+    m.V = ((m.V * R.transpose()) * scale).rowwise() + Eigen::RowVector3d(u(random), u(random), u(random)) * 3;
+    rotations.push_back(R);
+  }
+  return rotations;
+}
+
+const Problem* frame_note(const Collection& c) {
+  for (const auto& p : c.problems)
+    if (p.kind == "frame") return &p;
+  return nullptr;
+}
+
+double largest_gap(const Collection& a, const Collection& b) {
+  double gap = 0;
+  for (size_t m = 0; m < a.meshes.size(); ++m) gap = std::max(gap, (a.meshes[m].V - b.meshes[m].V).cwiseAbs().maxCoeff());
+  return gap;
+}
+
+}  // namespace
+
+TEST_CASE("a frame from the geometry alone: unknown label names and turned meshes give the frame of the unturned ones") {
+  const std::vector<Mesh> plain = with_unknown_names(creatures());
+  const Collection a = *build_collection(plain, {});
+  INFO(problems_text(a));
+  REQUIRE(a.buildable());
+  const Problem* note = frame_note(a);
+  REQUIRE(note != nullptr);
+  // No hint knows these names: the axes come from the geometry, and the note says which part of it.
+  CHECK(note->message.find("labels") == std::string::npos);
+  for (uint64_t seed : {1u, 2u, 3u}) {
+    std::vector<Mesh> turned = plain;
+    turn(turned, seed);
+    const Collection b = *build_collection(turned, {});
+    INFO("seed " << seed << "\n" << problems_text(b));
+    REQUIRE(b.buildable());
+    CHECK(slot_names(a) == slot_names(b));
+    REQUIRE(frame_note(b) != nullptr);
+    CHECK(frame_note(b)->message == note->message);
+    // Canonical coordinates of every mesh agree to 1e-6 of the reference's size (1).
+    CHECK(largest_gap(a, b) < 1e-6);
+  }
+}
+
+namespace {
+
+// A bust: a head on a neck on a block wider and deeper than the head, standing on +Y; faces
+// labelled by height with the three names given (bottom to top).
+Mesh bust(double head_radius, double base_width, const std::vector<std::string>& names, const std::string& name) {
+  const double base_top = 0.5, neck_top = 0.9;
+  const Eigen::Vector3d head(0, neck_top + 0.8 * head_radius, 0), half(base_width / 2, base_top / 2, 0.5);
+  const auto sdf = [&](const Eigen::Vector3d& p) {
+    const Eigen::Vector3d q = (p - Eigen::Vector3d(0, base_top / 2, 0)).cwiseAbs() - half;
+    const double block = q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
+    const double neck = std::max(Eigen::Vector2d(p.x(), p.z()).norm() - 0.2, std::abs(p.y() - 0.7) - 0.35);
+    return std::min({block, neck, (p - head).norm() - head_radius});
+  };
+  IsosurfaceOptions iso;
+  iso.cell_size = 0.06;
+  Mesh m = *isosurface(sdf, Eigen::Vector3d(-base_width, -0.3, -1), Eigen::Vector3d(base_width, 3, 1), iso);
+  m.name = name;
+  m.label_names = names;
+  m.labels.resize(m.F.rows());
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+    const double y = (m.V(m.F(f, 0), 1) + m.V(m.F(f, 1), 1) + m.V(m.F(f, 2), 1)) / 3;
+    m.labels(f) = y < base_top ? 0 : y < neck_top ? 1 : 2;
+  }
+  return m;
+}
+
+std::vector<Mesh> busts(const std::vector<std::string>& names) {
+  return {bust(0.55, 1.8, names, "bust_a"), bust(0.6, 2.0, names, "bust_b"), bust(0.5, 1.7, names, "bust_c")};
+}
+
+// The angle between the generator's +Y and the canonical up (+Y) of mesh m, in degrees.
+double up_error(const Collection& c, int m) {
+  const Eigen::Matrix3d L = c.transforms[m].topLeftCorner<3, 3>();
+  const Eigen::Vector3d up = (L / std::cbrt(L.determinant())) * Eigen::Vector3d::UnitY();
+  return std::acos(std::clamp(up.y(), -1.0, 1.0)) * 180 / M_PI;
+}
+
+}  // namespace
+
+TEST_CASE("busts whose labels no hint knows stand on their base, however they are turned; hints that disagree lose") {
+  const std::vector<Mesh> plain = busts({"xplinth", "xstalk", "xknob"});
+  const Collection a = *build_collection(plain, {});
+  INFO(problems_text(a));
+  REQUIRE(a.buildable());
+  REQUIRE(frame_note(a) != nullptr);
+  CHECK(frame_note(a)->message.find("up from the side the reference rests on") != std::string::npos);
+  for (int m = 0; m < 3; ++m) CHECK(up_error(a, m) < 2.0);
+  std::vector<Mesh> turned = plain;
+  turn(turned, 5);
+  const Collection b = *build_collection(turned, {});
+  REQUIRE(b.buildable());
+  CHECK(largest_gap(a, b) < 1e-6);
+
+  // "hair" is a hint for up; here it names the base, which the busts clearly stand on.
+  const Collection c = *build_collection(busts({"hair", "neck", "knob"}), {});
+  INFO(problems_text(c));
+  REQUIRE(c.buildable());
+  CHECK(mentions(c, Severity::Warning, {"label hints point up", "bust_a clearly rests on", "\"up\""}));
+  for (int m = 0; m < 3; ++m) CHECK(up_error(c, m) < 2.0);
+}
+
+TEST_CASE("the manifest's up and front fix the frame, in the reference mesh's own coordinates") {
+  std::vector<Mesh> turned = creatures();
+  const std::vector<Eigen::Matrix3d> R = turn(turned, 11);
+  const int ref = 0;  // the first creature has every label, so it is the reference
+  CollectionOptions given;
+  given.frame.up = R[ref] * Eigen::Vector3d::UnitY();
+  given.frame.front = R[ref] * Eigen::Vector3d(0, 0.3, 1);  // not perpendicular to up: made so
+  const Collection b = *build_collection(turned, given);
+  INFO(problems_text(b));
+  REQUIRE(b.buildable());
+  REQUIRE(b.info[ref].reference);
+  REQUIRE(frame_note(b) != nullptr);
+  CHECK(frame_note(b)->message.find("up from manifest, front from manifest") != std::string::npos);
+  // The generator draws in the canonical frame, so the turn is exactly undone: rotation part identity.
+  const Eigen::Matrix3d L = b.transforms[ref].topLeftCorner<3, 3>();
+  const Eigen::Matrix3d back = L / std::cbrt(L.determinant()) * R[ref];
+  CHECK((back - Eigen::Matrix3d::Identity()).norm() < 1e-9);
+  CHECK(slot_names(b) == slot_names(*build_collection(creatures(), {})));
+
+  SUBCASE("parsed from JSON: an axis or a vector; bad values named") {
+    const Expected<Manifest> m = parse_manifest(R"({"meshes": ["a.off"], "up": "-z", "front": [1, 0, 0.5]})", "m.json");
+    REQUIRE(m.has_value());
+    CHECK(*m->options.frame.up == Eigen::Vector3d(0, 0, -1));
+    CHECK(*m->options.frame.front == Eigen::Vector3d(1, 0, 0.5));
+    const Expected<Manifest> back_again = parse_manifest(manifest_json(*m), "back.json");
+    REQUIRE(back_again.has_value());
+    CHECK(*back_again->options.frame.up == Eigen::Vector3d(0, 0, -1));
+    CHECK(*back_again->options.frame.front == Eigen::Vector3d(1, 0, 0.5));
+    for (const auto& [text, words] : std::vector<std::pair<std::string, std::string>>{
+             {R"("up": "W")", "\"up\" must be an axis"},
+             {R"("up": [0, 0, 0])", "\"up\" must not be the zero vector"},
+             {R"("front": [1, "x", 0])", "\"front\" must be an axis"},
+             {R"("up": "+Y", "front": [0, -2, 0])", "must not be parallel"}}) {
+      const Expected<Manifest> bad = parse_manifest(R"({"meshes": ["a.off"], )" + text + "}", "bad.json");
+      REQUIRE(!bad.has_value());
+      CHECK(bad.error().message.find("bad.json") != std::string::npos);
+      CHECK(bad.error().message.find(words) != std::string::npos);
+    }
+  }
+  SUBCASE("with given transforms the input's frame is kept, so up and front are an error") {
+    CollectionOptions fixed = given;
+    fixed.transforms.assign(turned.size(), Eigen::Matrix4d::Identity());
+    const Collection c = *build_collection(turned, fixed);
+    CHECK(!c.buildable());
+    CHECK(mentions(c, Severity::Error, {"\"up\" and \"front\"", "given mesh transforms"}));
+  }
 }
 
 TEST_CASE("FourLeg: ten slots with left/right and front/back legs, a neck and a tail some animals lack, a tree of nine borders" * doctest::test_suite("data")) {

@@ -410,20 +410,26 @@ inline void align_meshes(Collection& c, std::vector<collection_detail::Work>& wo
   }
   // The shared up/front frame and common size, unless the user fixed the frame.
   if (!o.align || any_given) {
+    if (o.frame.up || o.frame.front)
+      add(c, Severity::Error, std::string("\"up\" and \"front\" orient the aligned collection; with ") +
+                                  (any_given ? "given mesh transforms" : "alignment off") +
+                                  " the input's own frame is kept, so leave them out");
     for (int m = 0; m < nm; ++m)
       if (work[m].usable) c.meshes[m].V = apply(c.transforms[m], c.meshes[m].V);
     return;
   }
   std::vector<Mesh> aligned;
+  CanonicalFrameOptions frame_options = o.frame;
   for (int m = 0; m < nm; ++m) {
     if (!work[m].usable) continue;
+    if (m == ref) frame_options.reference = static_cast<int>(aligned.size());
     Mesh a;
     a.V = apply(c.transforms[m], c.meshes[m].V);
     a.F = c.meshes[m].F;
     a.labels = work[m].labels;
     aligned.push_back(std::move(a));
   }
-  CanonicalFrame frame = canonical_frame(aligned, c.label_names, o.frame);
+  CanonicalFrame frame = canonical_frame(aligned, c.label_names, frame_options);
   {
     const Eigen::MatrixXd ref_V = apply(frame.transform.matrix() * c.transforms[ref], c.meshes[ref].V);
     const double diag = bounding_box_diagonal(ref_V);
@@ -437,10 +443,22 @@ inline void align_meshes(Collection& c, std::vector<collection_detail::Work>& wo
     c.transforms[m] = frame.transform.matrix() * c.transforms[m];
     c.meshes[m].V = apply(c.transforms[m], c.meshes[m].V);
   }
+  add(c, Severity::Note, "frame: up from " + frame.up_from + ", front from " + frame.front_from +
+                             ", left and right from the symmetry plane (" + c.meshes[ref].name +
+                             " is the reference; a manifest's \"up\" and \"front\" fix them)");
+  c.problems.back().kind = "frame";
   if (frame.up_from == "shape" || frame.front_from == "shape")
     add(c, Severity::Note, "the " + std::string(frame.up_from == "shape" ? "up" : "front") +
                                " direction was guessed from the shape (no label said where it is); instance names "
                                "may read mirrored, but they agree across meshes");
+  if (frame.hints_disagree) {
+    const double apart = std::acos(std::clamp(frame.hinted_up.normalized().y(), -1.0, 1.0)) * 180.0 / M_PI;
+    add(c, Severity::Warning, "the label hints point up " + std::to_string(static_cast<int>(std::lround(apart))) +
+                                  "° away from the side " + c.meshes[ref].name +
+                                  " clearly rests on; up is taken from how it rests (give \"up\" in the manifest "
+                                  "to decide)");
+    c.problems.back().kind = "frame_hints_disagree";
+  }
 }
 
 // Residual of every mesh's regions against the reference's, in aligned units.

@@ -1,6 +1,10 @@
 // The collection's shared up/front frame (§4 fixes loop frames "by the meshes' shared up/front
 // axes"): +X the object's left, +Y up, +Z front (the glTF convention). Left/right is the normal of
-// the bilateral symmetry plane; up and front come from label hints (legs are down, the head is front).
+// the bilateral symmetry plane. Up and front are, in this order of precedence: given (a manifest's
+// "up" and "front"), from label hints (legs are down, the head is front), from the side the reference
+// rests on (resting_side.hpp), or from the shape's own moments. Only the given directions and the
+// label hints depend on anything but the geometry, so a turned copy of a collection whose names
+// mean nothing to the hints gets the turned frame.
 #pragma once
 
 #include <Eigen/Core>
@@ -8,10 +12,12 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "icomp/collection/alignment.hpp"
+#include "icomp/collection/resting_side.hpp"
 #include "icomp/core/mesh.hpp"
 
 namespace icomp {
@@ -29,12 +35,25 @@ struct CanonicalFrameOptions {
   std::vector<std::string> back_labels = {"tail", "back", "backsupport"};
   int symmetry_samples = 600;  // face centroids per mesh compared under each candidate reflection
   int symmetry_meshes = 4;     // meshes voting for the symmetry plane
+  // Directions fixed by the user, in the aligned (= the reference mesh's own) coordinates; front
+  // is made perpendicular to up.
+  std::optional<Eigen::Vector3d> up, front;
+  int reference = 0;  // the mesh whose resting side can decide up
+  RestingSideOptions resting;
+  // The resting side decides up only when it is clear: it holds the shape at least this well
+  // (RestingSide::hold) and this many times better than any standing side more than 30° away.
+  double resting_min_hold = 0.05;
+  double resting_clear_ratio = 2.0;
 };
 
 struct CanonicalFrame {
   Similarity transform;   // aligned (reference) coordinates -> canonical coordinates
   double symmetry_error = 0;  // mean label-aware reflection distance / shape size (0 = mirror-symmetric)
   std::string up_from, front_from;  // what decided each axis, for the report
+  // Set when the label hints point up more than 90° away from the side the reference clearly
+  // rests on (the geometry decided): the two directions, canonical coordinates.
+  bool hints_disagree = false;
+  Eigen::Vector3d hinted_up = Eigen::Vector3d::Zero();
 };
 
 namespace frame_detail {
@@ -175,24 +194,69 @@ inline CanonicalFrame canonical_frame(const std::vector<Mesh>& meshes, const std
   int k = 0;
   for (int a = 2; a >= 0; --a)
     if (a != best_axis) sag[k++] = es.eigenvectors().col(a);
-  Eigen::Vector3d up, front;
   const double tiny = 0.02 * size;
-  const Eigen::Vector3d axis = in_plane(upright_axis(meshes, label_names, options));
-  if (u.norm() > tiny && axis.norm() > 0.5 && std::abs(axis.normalized().dot(u.normalized())) > 0.5) {
-    up = axis.normalized();
-    if (up.dot(u) < 0) up = -up;
-    frame.up_from = "upright labels";
-  } else if (u.norm() > tiny) {
-    up = u.normalized();
-    frame.up_from = "labels";
+  Eigen::Vector3d up = Eigen::Vector3d::Zero(), front = Eigen::Vector3d::Zero();
+  if (options.up && options.up->norm() > 0) {
+    up = options.up->normalized();
+    frame.up_from = "manifest";
+  } else {
+    Eigen::Vector3d hinted = Eigen::Vector3d::Zero();
+    std::string hinted_from;
+    const Eigen::Vector3d axis = in_plane(upright_axis(meshes, label_names, options));
+    if (u.norm() > tiny && axis.norm() > 0.5 && std::abs(axis.normalized().dot(u.normalized())) > 0.5) {
+      hinted = axis.normalized();
+      if (hinted.dot(u) < 0) hinted = -hinted;
+      hinted_from = "upright labels";
+    } else if (u.norm() > tiny) {
+      hinted = u.normalized();
+      hinted_from = "labels";
+    }
+    // The side the reference rests on, searched from a direction the shape itself fixes.
+    RestingSide rest;
+    if (options.reference >= 0 && options.reference < static_cast<int>(meshes.size())) {
+      const Mesh& ref = meshes[static_cast<size_t>(options.reference)];
+      const RegionMoments rm = shape_moments(ref.V, ref.F);
+      const double ref_size = std::sqrt(std::max(rm.covariance.trace(), 1e-300));
+      const Eigen::Vector3d start = sag[0] * skew_sign(meshes, c, sag[0]);
+      rest = resting_side(ref.V, rm.centroid, normal, start, ref_size, options.resting);
+    }
+    const bool rest_clear = rest.found && rest.hold >= options.resting_min_hold &&
+                            rest.hold >= options.resting_clear_ratio * rest.runner_up;
+    if (hinted.norm() > 0 && rest_clear && hinted.dot(rest.up) < 0) {
+      up = rest.up;
+      frame.up_from = "the side the reference rests on (the label hints point the other way)";
+      frame.hints_disagree = true;
+      frame.hinted_up = hinted;
+    } else if (hinted.norm() > 0) {
+      up = hinted;
+      frame.up_from = hinted_from;
+    } else if (rest_clear) {
+      up = rest.up;
+      frame.up_from = "the side the reference rests on";
+    }
   }
-  if (u.norm() > tiny) {
+  if (options.front && options.front->norm() > 0) {
+    const Eigen::Vector3d given = options.front->normalized();
+    if (up.norm() > 0) {
+      front = (given - given.dot(up) * up).normalized();
+    } else {
+      front = given;
+      Eigen::Vector3d side = normal - normal.dot(front) * front;  // the symmetry normal, made perpendicular to front
+      if (side.norm() < 1e-6) side = sag[0] - sag[0].dot(front) * front;
+      up = front.cross(side).normalized();
+      up *= skew_sign(meshes, c, up);
+      frame.up_from = "shape";
+    }
+    frame.front_from = "manifest";
+  } else if (up.norm() > 0) {
     const Eigen::Vector3d fo = f - f.dot(up) * up;
     if (fo.norm() > tiny && fo.norm() > 0.25 * f.norm()) {
       front = fo.normalized();
       frame.front_from = "labels";
     } else {
-      front = normal.cross(up).normalized();
+      Eigen::Vector3d side = normal - normal.dot(up) * up;  // the symmetry normal, made perpendicular to up
+      if (side.norm() < 1e-6) side = sag[0] - sag[0].dot(up) * up;
+      front = side.cross(up).normalized();
       front *= skew_sign(meshes, c, front);
       frame.front_from = "shape";
     }
@@ -216,6 +280,7 @@ inline CanonicalFrame canonical_frame(const std::vector<Mesh>& meshes, const std
   frame.transform.rotation = R;
   frame.transform.scale = 1.0;
   frame.transform.translation = -R * c;
+  frame.hinted_up = R * frame.hinted_up;
   return frame;
 }
 

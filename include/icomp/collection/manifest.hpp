@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 
 #include <Eigen/Core>
+#include <cctype>
+#include <cmath>
 #include <map>
 #include <optional>
 #include <set>
@@ -87,6 +89,33 @@ inline Status weight_map(const nlohmann::json& j, const std::string& file, const
   return {};
 }
 
+// An axis ("+Y", "-z", "X") or a vector [x, y, z], non-zero and finite.
+inline Status direction(const nlohmann::json& j, const std::string& file, const std::string& where,
+                                Eigen::Vector3d& out) {
+  const std::string expected = "\"" + where + "\" must be an axis such as \"+Y\" or \"-Z\", or a vector [x, y, z]";
+  if (j.is_string()) {
+    std::string a = j.get<std::string>();
+    double sign = 1;
+    if (!a.empty() && (a[0] == '+' || a[0] == '-')) {
+      sign = a[0] == '-' ? -1 : 1;
+      a = a.substr(1);
+    }
+    if (a.size() != 1) return bad(file, expected);
+    const char axis = static_cast<char>(std::toupper(static_cast<unsigned char>(a[0])));
+    if (axis < 'X' || axis > 'Z') return bad(file, expected);
+    out = Eigen::Vector3d::Zero();
+    out(axis - 'X') = sign;
+    return {};
+  }
+  if (!j.is_array() || j.size() != 3) return bad(file, expected);
+  for (int i = 0; i < 3; ++i) {
+    if (!j[i].is_number() || !std::isfinite(j[i].get<double>())) return bad(file, expected);
+    out(i) = j[i].get<double>();
+  }
+  if (!(out.norm() > 1e-12)) return bad(file, "\"" + where + "\" must not be the zero vector");
+  return {};
+}
+
 inline Expected<Eigen::Matrix4d> matrix4(const nlohmann::json& j, const std::string& file, const std::string& where) {
   // 16 numbers row-major, or 4 rows of 4.
   std::vector<double> v;
@@ -122,7 +151,8 @@ inline Expected<Manifest> parse_manifest(std::string_view text, const std::strin
   const nlohmann::json j = nlohmann::json::parse(text.begin(), text.end(), nullptr, false);
   if (j.is_discarded()) return bad(file, "not valid JSON");
   if (!j.is_object()) return bad(file, "the manifest must be a JSON object");
-  ICOMP_TRY(only_keys(j, {"name", "meshes", "rename", "merge", "slots", "optional", "missing", "options", "version", "region_weights"},
+  ICOMP_TRY(only_keys(j, {"name", "meshes", "rename", "merge", "slots", "optional", "missing", "options", "version",
+                          "region_weights", "up", "front"},
                       file, "the manifest"));
   Manifest m;
   if (j.contains("version") && !(j["version"].is_number_integer() && j["version"].get<int>() == 1))
@@ -206,6 +236,15 @@ inline Expected<Manifest> parse_manifest(std::string_view text, const std::strin
       }
     }
   }
+  for (const char* key : {"up", "front"})
+    if (j.contains(key)) {
+      Eigen::Vector3d d;
+      ICOMP_TRY(direction(j[key], file, key, d));
+      (std::string(key) == "up" ? m.options.frame.up : m.options.frame.front) = d;
+    }
+  if (m.options.frame.up && m.options.frame.front &&
+      std::abs(m.options.frame.up->normalized().dot(m.options.frame.front->normalized())) > 0.99)
+    return bad(file, "\"up\" and \"front\" must not be parallel");
   if (j.contains("options")) {
     const nlohmann::json& o = j["options"];
     if (!o.is_object()) return bad(file, "\"options\" must be an object");
@@ -263,6 +302,9 @@ inline std::string manifest_json(const Manifest& m) {
   if (!m.options.optional_slots.empty()) j["optional"] = m.options.optional_slots;
   for (const auto& [label, policy] : m.options.missing_labels) j["missing"][label] = to_string(policy);
   if (!m.options.region_weights.empty()) j["region_weights"] = m.options.region_weights;
+  if (m.options.frame.up) j["up"] = {m.options.frame.up->x(), m.options.frame.up->y(), m.options.frame.up->z()};
+  if (m.options.frame.front)
+    j["front"] = {m.options.frame.front->x(), m.options.frame.front->y(), m.options.frame.front->z()};
   return j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }
 
