@@ -20,7 +20,8 @@ const char* const example_usage =
     "  tail, ear) into DIR as <name>.off + <name>_labels.txt (or OBJ with one group per label) and a\n"
     "  collection.json manifest; the same seed gives the same creatures\n"
     "  --messy       as real collections are: creature 1 without its tail, 2 without its neck, 3 with\n"
-    "                its ears labelled head, every creature turned, scaled and moved at random\n"
+    "                its ears labelled head, 4 with a surplus ear patch on its snout, every creature\n"
+    "                turned, scaled and moved at random\n"
     "  --force       overwrite existing files\n\n"
     "exit status: 0 written, 1 cannot write, 2 usage error\n";
 

@@ -26,6 +26,13 @@ admesh_check() {  # components-dir: every STL passes admesh -e (check only, neve
 }
 # The kit's own invariant, from outside: every all-from-one-mesh pick of a mesh giving every slot
 # and 100 random picks assemble; report.json's coverage counts the components written.
+names_not_indices() {  # file...: what icomp told names meshes, slots, borders and edges, never by an internal number
+  # (An edge given by its two vertices, "edge 15-9130", is the mesh's own numbering.)
+  if grep -HniP '\b(mesh|slot|border|edge|component|loop) #?[0-9]+\b(?![-–])' "$@"; then
+    echo "a message above names a mesh, slot, border, edge or component by an internal number"; return 1
+  fi
+}
+
 assembles_every_pick() {  # kit-dir
   local picks seed
   picks=$(node -e '
@@ -118,17 +125,22 @@ case "$case_name" in
     "$icomp" assemble "$kit" --random 4 --out "$work/chimera.stl" ;;
   messy)
     # The messy example (a creature without its tail, one without its neck, one whose ears are
-    # labelled head, all turned, scaled and moved at random): inspect says it can be built, build
-    # writes a kit keeping tail, neck and ears as slots, and every counted pick assembles.
+    # labelled head, one with a surplus ear patch, all turned, scaled and moved at random): inspect
+    # says it can be built, build writes a kit keeping tail, neck and ears as slots (the surplus
+    # patch joins the head, and that creature still gives both ears), messages name things by name,
+    # and every counted pick assembles.
     rm -rf "$work/messy" "$work/messy_kit"
     "$icomp" example "$work/messy" --messy --count 5
     "$icomp" inspect "$work/messy" > "$work/messy_inspect.txt"
     grep -q "the collection can be built" "$work/messy_inspect.txt"
-    "$icomp" build "$work/messy" --out "$work/messy_kit" --threads 2 > "$work/messy_build.txt"
+    grep -q "creature_04.off has 3 (merged the unmatched 24-face patch into 'head')" "$work/messy_inspect.txt"
+    "$icomp" build "$work/messy" --out "$work/messy_kit" --threads 2 > "$work/messy_build.txt" 2>&1
     grep -q "^coverage " "$work/messy_build.txt"
+    names_not_indices "$work/messy_inspect.txt" "$work/messy_build.txt" "$work/messy_kit/report.json"
     node -e '
       const k = JSON.parse(require("fs").readFileSync(process.argv[1] + "/kit.json"));
       for (const s of ["tail", "neck", "ear.left", "ear.right"]) if (!k.slots.some(x => x.name === s)) throw new Error("no " + s + " slot");
+      for (const s of ["ear.left", "ear.right", "head"]) if (!k.components.some(c => c.mesh === "creature_04" && c.slot === s)) throw new Error("creature_04 gives no " + s);
       // The inspect prediction is what build wrote (no stage dropped a component here).
       const predicted = require("fs").readFileSync(process.argv[2], "utf8").match(/kit \(before any stage runs\): (\d+) components/);
       if (!predicted || Number(predicted[1]) !== k.components.length) throw new Error("inspect predicted " + (predicted && predicted[1]) + ", build wrote " + k.components.length);
@@ -141,7 +153,8 @@ case "$case_name" in
     data="$src/../shared/data/lpsb/FourLeg"
     [ -d "$data" ] || { echo "skipped: no ../shared/data"; exit 77; }
     rm -rf "$work/fourleg"
-    "$icomp" build "$data" --out "$work/fourleg"
+    "$icomp" build "$data" --out "$work/fourleg" 2>&1 | tee "$work/fourleg.build.txt"
+    names_not_indices "$work/fourleg.build.txt" "$work/fourleg/report.json"
     assembles_every_pick "$work/fourleg"
     node -e '
       const r = JSON.parse(require("fs").readFileSync(process.argv[1] + "/report.json"));
@@ -260,7 +273,9 @@ case "$case_name" in
     [ -d "$src/../shared/data/lpsb" ] || { echo "skipped: no ../shared/data"; exit 77; }
     for category in Human Ant Chair Bust; do
       rm -rf "$work/$category"
-      "$icomp" build "$src/../shared/data/lpsb/$category" --out "$work/$category" --threads 2
+      "$icomp" inspect "$src/../shared/data/lpsb/$category" > "$work/$category.inspect.txt" 2>&1
+      "$icomp" build "$src/../shared/data/lpsb/$category" --out "$work/$category" --threads 2 2>&1 | tee "$work/$category.build.txt"
+      names_not_indices "$work/$category.inspect.txt" "$work/$category.build.txt" "$work/$category/report.json"
       node -e '
         const r = JSON.parse(require("fs").readFileSync(process.argv[1] + "/report.json"));
         if (r.components.length === 0) throw new Error("no components");

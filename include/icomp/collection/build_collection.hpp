@@ -361,7 +361,8 @@ inline void align_meshes(Collection& c, std::vector<collection_detail::Work>& wo
   for (int m = 0; m < nm; ++m) any_given |= m < static_cast<int>(o.transforms.size()) && o.transforms[m].has_value();
   int ref = o.reference_mesh;
   if (ref >= nm || (ref >= 0 && !work[ref].usable)) {
-    add(c, Severity::Error, "reference mesh " + std::to_string(ref) + " is not a usable mesh of the collection");
+    add(c, Severity::Error, "the reference mesh (number " + std::to_string(ref + 1) + " of the " + std::to_string(nm) +
+                                " given) is not a usable mesh of the collection");
     ref = -1;
   }
   if (ref < 0)

@@ -1,7 +1,8 @@
 // The built-in example made messy, as real collections are: a creature drawn without its tail
 // (its faces labelled torso), one without a neck (its head sits on the torso), one whose ears are
-// labelled head, and every creature turned by a random rotation, scaled and moved. `icomp example
-// --messy` writes it; the tests build it and check the kit's invariants.
+// labelled head, one with a surplus ear patch on its snout (a horn labelled ear), and every creature
+// turned by a random rotation, scaled and moved. `icomp example --messy` writes it; the tests
+// build it and check the kit's invariants.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -14,6 +15,7 @@
 #include "icomp/collection/example_creatures.hpp"
 #include "icomp/core/error.hpp"
 #include "icomp/core/mesh.hpp"
+#include "icomp/core/topology.hpp"
 
 namespace icomp {
 
@@ -28,12 +30,46 @@ inline void relabel_faces(Mesh& mesh, const std::string& from, const std::string
     if (mesh.labels(f) == a) mesh.labels(f) = b;
 }
 
-// The defects, applied in place; needs at least four creatures (the first keeps every part).
+// About `faces` faces of label `from` around its face farthest along `direction`, grown by
+// shared edges, take label `to`: a patch of `to` where the mesh has none (a horn labelled ear).
+inline void paint_patch(Mesh& mesh, const std::string& from, const std::string& to, const Eigen::Vector3d& direction,
+                        int faces) {
+  const auto id = [&](const std::string& n) {
+    return static_cast<int>(std::find(mesh.label_names.begin(), mesh.label_names.end(), n) - mesh.label_names.begin());
+  };
+  const int a = id(from), b = id(to);
+  if (a >= static_cast<int>(mesh.label_names.size()) || b >= static_cast<int>(mesh.label_names.size())) return;
+  int seed = -1;
+  double best = -INFINITY;
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    if (mesh.labels(f) != a) continue;
+    const double d = (mesh.V.row(mesh.F(f, 0)) + mesh.V.row(mesh.F(f, 1)) + mesh.V.row(mesh.F(f, 2))).dot(direction);
+    if (d > best) best = d, seed = f;
+  }
+  if (seed < 0) return;
+  const Topology topo = build_topology(mesh);
+  std::vector<int> queue = {seed};
+  std::vector<char> taken(static_cast<size_t>(mesh.num_faces()), 0);
+  taken[static_cast<size_t>(seed)] = 1;
+  for (size_t i = 0; i < queue.size() && static_cast<int>(queue.size()) < faces; ++i)
+    for (int k = 0; k < 3; ++k) {
+      const int g = topo.opposite_face(topo.FE(queue[i], k), queue[i]);
+      if (g >= 0 && !taken[static_cast<size_t>(g)] && mesh.labels(g) == a && static_cast<int>(queue.size()) < faces) {
+        taken[static_cast<size_t>(g)] = 1;
+        queue.push_back(g);
+      }
+    }
+  for (int f : queue) mesh.labels(f) = b;
+}
+
+// The defects, applied in place; needs at least four creatures (the first keeps every part; the
+// fifth, when there is one, gets the surplus ear).
 inline Status make_creatures_messy(std::vector<Mesh>& meshes, uint64_t seed) {
   if (meshes.size() < 4) return make_error(ErrorCode::InvalidArgument, "example: --messy needs at least 4 creatures");
   relabel_faces(meshes[1], "tail", "torso");
   relabel_faces(meshes[2], "neck", "torso");
   relabel_faces(meshes[3], "ear", "head");
+  if (meshes.size() > 4) paint_patch(meshes[4], "head", "ear", Eigen::Vector3d::UnitZ(), 24);
   creature_detail::Random random{seed * 0x2545F4914F6CDD1Dull + 17};
   for (Mesh& m : meshes) {
     const Eigen::Vector3d axis = Eigen::Vector3d(random.uniform(-1, 1), random.uniform(-1, 1), random.uniform(-1, 1)).normalized();

@@ -237,6 +237,8 @@ inline Status components_stage(const Collection& collection, const CommonLoopSta
   report.mm_per_unit = mm;
 
   // §6: partition every deformed mesh into one open component per slot.
+  std::vector<std::string> slot_names;
+  for (const Slot& slot : collection.slots) slot_names.push_back(slot.name);
   std::vector<std::vector<Component>> parts(num_meshes);
   std::vector<std::vector<int>> partition_index(num_meshes, std::vector<int>(num_borders, -1));
   for (int m = 0; m < num_meshes; ++m) {
@@ -249,7 +251,7 @@ inline Status components_stage(const Collection& collection, const CommonLoopSta
         pb.push_back({borders[b].name, borders[b].slot_a, borders[b].slot_b, borders[b].loops[m]});
       }
     std::vector<SkippedPart> skipped;
-    Expected<std::vector<Component>> partitioned = partition_mesh(scaled, face_slot[m], pb, &skipped);
+    Expected<std::vector<Component>> partitioned = partition_mesh(scaled, face_slot[m], pb, &skipped, slot_names);
     if (!partitioned) return partitioned.error().about_mesh(m);
     parts[m] = std::move(*partitioned);
     // A mesh the collection left out of a slot (it said why) still cuts its neighbours there.

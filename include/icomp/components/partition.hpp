@@ -67,12 +67,18 @@ struct SkippedPart {
 
 // skipped: when given, a slot whose part has a boundary loop that is no border's (it meets faces
 // of no slot, or a border there is not a single loop) is left out and recorded here instead of
-// failing the whole mesh.
+// failing the whole mesh. slot_names, when given (one per slot id), name the slots in messages and
+// in the parts' mesh names.
 inline Expected<std::vector<Component>> partition_mesh(const Mesh& mesh, const Eigen::VectorXi& face_slot,
                                                        const std::vector<PartitionBorder>& borders,
-                                                       std::vector<SkippedPart>* skipped = nullptr) {
+                                                       std::vector<SkippedPart>* skipped = nullptr,
+                                                       const std::vector<std::string>& slot_names = {}) {
   ICOMP_TRY(validate_mesh(mesh));
   const std::string who = mesh.name.empty() ? std::string("mesh") : mesh.name;
+  auto slot_name = [&](int slot) {
+    return slot >= 0 && slot < static_cast<int>(slot_names.size()) ? slot_names[static_cast<size_t>(slot)]
+                                                                    : "#" + std::to_string(slot);
+  };
   if (face_slot.size() != mesh.F.rows())
     return make_error(ErrorCode::InvalidArgument, who + ": " + std::to_string(face_slot.size()) +
                                                       " face slots for " + std::to_string(mesh.F.rows()) + " faces");
@@ -95,7 +101,7 @@ inline Expected<std::vector<Component>> partition_mesh(const Mesh& mesh, const E
   for (const auto& [slot, faces] : slot_faces) {
     Component c;
     c.slot = slot;
-    c.mesh.name = who + ":slot" + std::to_string(slot);
+    c.mesh.name = who + "/" + slot_name(slot);
     std::vector<int> local(mesh.num_vertices(), -1);
     for (int f : faces)
       for (int k = 0; k < 3; ++k) local[mesh.F(f, k)] = 0;
@@ -130,7 +136,7 @@ inline Expected<std::vector<Component>> partition_mesh(const Mesh& mesh, const E
       int found = -1, direction = 0;
       for (size_t i = 0; i < boundary.size() && found < 0; ++i)
         if ((direction = partition_detail::cyclic_match(border.loop, boundary[i])) != 0) found = static_cast<int>(i);
-      const std::string where = who + ": border '" + border.name + "' (slot " + std::to_string(slot) + ")";
+      const std::string where = who + ": border '" + border.name + "' around slot " + slot_name(slot);
       if (found < 0)
         return make_error(ErrorCode::Topology, where + ": the loop is not a boundary of the slot's faces "
                                                        "(its edges must separate slot_a's faces from slot_b's)");
@@ -148,7 +154,7 @@ inline Expected<std::vector<Component>> partition_mesh(const Mesh& mesh, const E
     if (unmatched != matched.end()) {
       const std::vector<int>& loop = boundary[unmatched - matched.begin()];
       if (!skipped)
-        return make_error(ErrorCode::Topology, who + ": the part of slot " + std::to_string(slot) + " has a boundary loop of " +
+        return make_error(ErrorCode::Topology, who + ": the part of slot " + slot_name(slot) + " has a boundary loop of " +
                                                    std::to_string(loop.size()) + " vertices (e.g. vertex " + std::to_string(loop[0]) +
                                                    ") that is no border's loop");
       skipped->push_back({slot, static_cast<int>(loop.size()), loop[0]});

@@ -77,6 +77,13 @@ struct SealedBorder {
 
 namespace seal_detail {
 
+// A component in messages: by its mesh's name (the pipeline names parts "mesh/slot"), by its
+// place in the border's list only when it has none.
+inline std::string component_text(const std::string& who, const BorderComponent& bc, size_t k) {
+  return who + ", component " +
+         (bc.mesh && !bc.mesh->name.empty() ? "'" + bc.mesh->name + "'" : "#" + std::to_string(k + 1) + " (unnamed)");
+}
+
 inline Expected<Eigen::Matrix4d> checked_inverse(const Eigen::Matrix4d& F, const std::string& who) {
   const Eigen::Matrix3d R = F.topLeftCorner<3, 3>();
   const double err = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
@@ -148,6 +155,7 @@ struct CapCrossing {
 // of the cost).
 struct BorderSealing {
   std::vector<Eigen::MatrixXd> loops;  // per component, #loop by 3, border frame
+  std::vector<std::string> names;      // per component, how messages name it
   std::vector<TriangleTree> trees;     // per component, its surface in the border frame
   std::vector<Topology> topology;      // per component
   std::vector<int> forward;            // per component: 1 when its faces traverse loop[i] → loop[i+1]
@@ -205,7 +213,7 @@ inline constexpr double kAddedPointClearance = 0.002;
 // places. The cap's bounds hold at the samples only; between them, and on the chords from the rim
 // to the first points, a surface that turns in under the cap can still be crossed.
 inline Expected<std::vector<CapCrossing>> cap_self_crossings(const BorderSealing& prepared, const std::vector<int>& keep,
-                                                             double rim_tolerance, const std::string& who) {
+                                                             double rim_tolerance) {
   std::vector<CapCrossing> crossings;
   for (size_t k = 0; k < prepared.loops.size(); ++k) {
     if (k < prepared.folded.size() && prepared.folded[k]) continue;
@@ -221,7 +229,7 @@ inline Expected<std::vector<CapCrossing>> cap_self_crossings(const BorderSealing
     std::iota(outer.begin(), outer.end(), 0);
     std::iota(steiner.begin(), steiner.end(), nb);
     ICOMP_TRY_ASSIGN(const Eigen::MatrixXi T, triangulate_domain(P.leftCols(2), outer, {}, steiner,
-                                                                 who + ", component " + std::to_string(k) + " cap"));
+                                                                 prepared.names[k] + " cap"));
     for (Eigen::Index t = 0; t < T.rows(); ++t)
       for (int c = 0; c < 3; ++c) {
         const int i = T(t, c), j = T(t, (c + 1) % 3);
@@ -269,11 +277,11 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
   out.fold_points.resize(K);
   for (size_t k = 0; k < K; ++k) {
     const BorderComponent& bc = in.components[k];
-    const std::string cwho = who + ", component " + std::to_string(k) +
-                             (bc.mesh && !bc.mesh->name.empty() ? " ('" + bc.mesh->name + "')" : std::string());
+    const std::string cwho = seal_detail::component_text(who, bc, k);
+    out.names.push_back(cwho);
     if (!bc.mesh) return make_error(ErrorCode::InvalidArgument, cwho + ": no mesh");
     if (bc.slot != in.slot_a && bc.slot != in.slot_b)
-      return make_error(ErrorCode::InvalidArgument, cwho + ": slot " + std::to_string(bc.slot) + " is neither side of the border");
+      return make_error(ErrorCode::InvalidArgument, cwho + ": its slot is neither side of the border");
     if (bc.loop.size() < 3) return make_error(ErrorCode::InvalidArgument, cwho + ": the loop has fewer than 3 vertices");
     for (int v : bc.loop)
       if (v < 0 || v >= bc.mesh->num_vertices())
@@ -336,7 +344,7 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
   for (int round = 0;; ++round) {
     const std::vector<int> keep = shared_cap_points(out.samples, out.loops, kSharedPointClearance * step, Eigen::MatrixXd(), 0,
                                                     out.grid_samples, kAddedPointClearance * step);
-    ICOMP_TRY_ASSIGN(const auto crossings, cap_self_crossings(out, keep, rim_tolerance, who));
+    ICOMP_TRY_ASSIGN(const auto crossings, cap_self_crossings(out, keep, rim_tolerance));
     if (best.round < 0 || crossings.size() < best.crossings.size()) best = {out.samples, out.cap, crossings, round};
     // A refit may cross more than the best so far and the next one none (FourLeg with the fold
     // guard, leg.back_left|torso: 1 → 2 → 0), so the rounds go on to the limit, keeping the best.
@@ -466,7 +474,7 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const BorderSea
 
   for (size_t k = 0; k < K; ++k) {
     const BorderComponent& bc = in.components[k];
-    const std::string cwho = who + ", component " + std::to_string(k) + (bc.mesh->name.empty() ? std::string() : " ('" + bc.mesh->name + "')");
+    const std::string cwho = seal_detail::component_text(who, bc, k);
     const bool is_male = bc.slot == in.slot_b;
     const int nb = static_cast<int>(bc.loop.size());
     // Rings of the connector: the hole outline on the cap, then rings away from the cap; the last

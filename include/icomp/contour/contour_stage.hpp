@@ -218,7 +218,7 @@ inline Expected<StagedMeshes> contour_stage(const Collection& collection, Staged
           for (int k = 0; k < 3; ++k) reached.push_back(collection.meshes[m].F(f, k));
         if (std::any_of(loop.begin(), loop.end(), [&](int v) { return v < input_vertices && others.count(v) > 0; }) ||
             std::any_of(reached.begin(), reached.end(), [&](int v) { return others.count(v) > 0 || changed[m][v]; })) {
-          br.warnings.push_back(build_warning("contour_kept_original", "border '" + borders[b].name + "', mesh " + collection.mesh_id(m) +
+          br.warnings.push_back(build_warning("contour_kept_original", "border '" + borders[b].name + "', mesh '" + collection.mesh_id(m) + "'" +
                                 ": the optimized loop reached another border's loop or changes; kept the original there", collection.mesh_id(m), borders[b].name));
           continue;
         }

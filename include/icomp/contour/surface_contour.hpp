@@ -46,6 +46,11 @@ inline bool contour_edge_crosses(const Topology& topo, const SurfaceContour& c, 
 
 namespace contour_detail {
 
+// An edge in messages: by its two vertices (the mesh's own numbering), never by the topology's edge id.
+inline std::string edge_text(const Topology& topo, int e) {
+  return "between vertices " + std::to_string(topo.E(e, 0)) + " and " + std::to_string(topo.E(e, 1));
+}
+
 // In a face with mixed sides, the contour enters through `from` and leaves through `to` so that
 // side 0 is on its left: from the edge after the lone side-0 corner (CCW) to the edge before it,
 // the other way round for a lone side-1 corner. Returns false when the face is not mixed.
@@ -87,7 +92,7 @@ inline Status order_contour(const Mesh& mesh, const Topology& topo, SurfaceConto
         face = f;
       }
     }
-    if (next < 0) return make_error(ErrorCode::Topology, "contour is open at edge " + std::to_string(e));
+    if (next < 0) return make_error(ErrorCode::Topology, "contour is open at the edge " + contour_detail::edge_text(topo, e));
     c.edges.push_back(e);
     c.faces.push_back(face);
     e = next;
@@ -119,10 +124,10 @@ inline Status check_contour(const Mesh& mesh, const Topology& topo, const Surfac
   std::vector<char> seen(topo.num_edges(), 0);
   for (int i = 0; i < c.size(); ++i) {
     const int e = c.edges[i];
-    if (seen[e]) return make_error(ErrorCode::Topology, "contour visits edge " + std::to_string(e) + " twice");
+    if (seen[e]) return make_error(ErrorCode::Topology, "contour visits the edge " + contour_detail::edge_text(topo, e) + " twice");
     seen[e] = 1;
     if (!(c.t[e] >= 0.0 && c.t[e] <= 1.0))
-      return make_error(ErrorCode::Topology, "contour parameter out of [0, 1] on edge " + std::to_string(e));
+      return make_error(ErrorCode::Topology, "contour parameter out of [0, 1] on the edge " + contour_detail::edge_text(topo, e));
     if (!zone.empty() && !zone[c.faces[i]])
       return make_error(ErrorCode::Topology, "contour leaves the zone at face " + std::to_string(c.faces[i]));
   }

@@ -105,7 +105,8 @@ inline Expected<LoopBinding> make_loop_binding(int mesh, int border, const std::
                                                const Eigen::MatrixXd& mesh_V, const Eigen::MatrixXd& loop_local,
                                                const Eigen::MatrixXd& correspondence,
                                                const Eigen::MatrixXd& common_loop) {
-  const std::string who = "mesh " + std::to_string(mesh) + ", border " + std::to_string(border);
+  // The caller knows the mesh and border by name and adds them (Error::with_context).
+  const std::string who = "loop binding";
   if (loop_local.rows() != static_cast<Eigen::Index>(vertices.size()) || vertices.size() < 3)
     return make_error(ErrorCode::InvalidArgument, who + ": the loop needs at least 3 vertices, one local position each");
   if (common_loop.rows() != correspondence.rows())
