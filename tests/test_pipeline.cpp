@@ -517,31 +517,67 @@ TEST_CASE("a collection with parts missing in some meshes: the kit keeps them, a
   }
 }
 
-TEST_CASE("a stage failing on one mesh leaves that mesh out with a warning naming it and the cause; the rest builds") {
+TEST_CASE("a stage failing on one border of one mesh leaves that mesh out of that border's slots only; the rest builds") {
   Collection broken = example_collection();
   const int bad = 1;
   // Mesh 1's loop on the second border is given its first border's loop, which does not separate
   // that border's slots (the loop refinement of §5.1 finds it first).
   broken.borders[1].loops[bad] = broken.borders[0].loops[bad];
+  const std::string slot_a = broken.slots[broken.borders[1].slot_a].name, slot_b = broken.slots[broken.borders[1].slot_b].name;
   const Expected<KitBuild> built = build_kit(broken, BuildOptions{});
   REQUIRE_MESSAGE(built.has_value(), error_text(built));
   const std::string id = broken.mesh_id(bad);
   bool warned = false;
   for (const Problem& w : built->report.warnings)
-    warned |= w.kind == "mesh_left_out" && w.mesh == id && contains(w.message, broken.meshes[bad].name + " is left out of the kit: ") &&
+    warned |= w.kind == "mesh_left_out_of_slots" && w.mesh == id && w.border == broken.borders[1].name &&
+              contains(w.message, broken.meshes[bad].name + " gives neither " + slot_a + " nor " + slot_b) &&
               contains(w.message, "does not have one face on each side");
   CHECK(warned);
-  CHECK(std::find(built->kit.meshes.begin(), built->kit.meshes.end(), id) == built->kit.meshes.end());
-  for (const KitComponent& k : built->kit.components) CHECK(k.mesh != id);
-  CHECK(built->kit.components.size() == (broken.meshes.size() - 1) * broken.slots.size());
-  CHECK(count_combinations(built->kit) > 0);
-  // With only two meshes there is nothing to go on with: the error stands, naming the mesh.
+  // Every other mesh gives every slot; the broken one every slot but those two.
+  std::set<std::string> given;
+  for (const KitComponent& k : built->kit.components)
+    if (k.mesh == id) given.insert(k.slot);
+  CHECK(given.size() == broken.slots.size() - 2);
+  CHECK(given.count(slot_a) == 0);
+  CHECK(given.count(slot_b) == 0);
+  CHECK(built->kit.components.size() == broken.meshes.size() * broken.slots.size() - 2);
+  CHECK(kit_invariant_problem(built->kit).empty());
+  for (uint64_t seed = 1; seed <= 20; ++seed) {
+    const Expected<Mesh> chimera = assemble(built->kit, random_pick(built->kit, seed));
+    CHECK_MESSAGE(chimera.has_value(), error_text(chimera));
+  }
+  // With two meshes the same holds: the other still gives those slots.
+  Collection two = without_mesh(without_mesh(broken, 3), 2);
+  REQUIRE(two.meshes.size() == 2);
+  const Expected<KitBuild> small = build_kit(two, BuildOptions{});
+  REQUIRE_MESSAGE(small.has_value(), error_text(small));
+  CHECK(small->kit.components.size() == 2 * two.slots.size() - 2);
+}
+
+TEST_CASE("two meshes failing on one border: each gives its other parts while another mesh gives that border's slots; else the error stands") {
+  Collection broken = example_collection();
+  const int bad = 1;
+  // Meshes 0 and 1 broken on the same border. With only these two, once mesh 0 is out of that
+  // border's slots, leaving mesh 1 out too would leave them empty, and one mesh is no kit.
+  for (int m : {0, 1}) broken.borders[1].loops[m] = broken.borders[0].loops[m];
   Collection two = without_mesh(without_mesh(broken, 3), 2);
   REQUIRE(two.meshes.size() == 2);
   const Expected<KitBuild> failed = build_kit(two, BuildOptions{});
   REQUIRE_FALSE(failed.has_value());
   CHECK(failed.error().mesh == bad);
   CHECK_MESSAGE(contains(failed.error().message, broken.meshes[bad].name), failed.error().message);
+  // With a third mesh giving those slots, both broken meshes give all their other parts.
+  Collection three = without_mesh(broken, 3);
+  const Expected<KitBuild> built = build_kit(three, BuildOptions{});
+  REQUIRE_MESSAGE(built.has_value(), error_text(built));
+  int parts_left_out = 0;
+  for (const Problem& w : built->report.warnings) {
+    CHECK(w.kind != "mesh_left_out");
+    parts_left_out += w.kind == "mesh_left_out_of_slots";
+  }
+  CHECK(parts_left_out == 2);
+  CHECK(built->kit.components.size() == 3 * three.slots.size() - 4);
+  CHECK(kit_invariant_problem(built->kit).empty());
 }
 
 }  // namespace icomp_tests_pipeline

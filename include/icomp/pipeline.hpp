@@ -12,7 +12,9 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <chrono>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -137,12 +139,42 @@ inline Expected<KitBuild> build_kit_once(const Collection& collection, const Bui
   return out;
 }
 
+// An error about one border or one slot of a mesh: that mesh no longer gives the slot (a closing
+// that failed), or the border's two slots, and its loop there is dropped (a loop the stages could
+// not use); its other parts stay. No when that would leave a slot without any mesh giving it, or
+// change nothing (the mesh is then left out as a whole).
+inline std::optional<Problem> leave_out_part(Collection& c, const Error& e) {
+  const int m = e.mesh;
+  const std::string& file = c.meshes[static_cast<size_t>(m)].name;
+  auto gives = [&](int s) { return std::binary_search(c.slots[s].meshes.begin(), c.slots[s].meshes.end(), m); };
+  auto others_give = [&](int s) { return c.slots[s].meshes.size() > (gives(s) ? 1u : 0u); };
+  if (!e.slot.empty()) {
+    const int s = c.slot_index(e.slot);
+    if (s < 0 || !gives(s) || !others_give(s)) return std::nullopt;
+    leave_out_of_slot(c, m, s);
+    Problem w = build_warning("mesh_left_out_of_slots", file + " gives no " + e.slot + ": " + e.message, c.mesh_id(m), {}, e.slot);
+    return w;
+  }
+  if (e.border.empty()) return std::nullopt;
+  const auto b = std::find_if(c.borders.begin(), c.borders.end(), [&](const Border& x) { return x.name == e.border; });
+  if (b == c.borders.end() || m >= static_cast<int>(b->loops.size()) || b->loops[m].empty()) return std::nullopt;
+  if (!others_give(b->slot_a) || !others_give(b->slot_b)) return std::nullopt;
+  b->loops[m].clear();
+  leave_out_of_slot(c, m, b->slot_a);
+  leave_out_of_slot(c, m, b->slot_b);
+  return build_warning("mesh_left_out_of_slots",
+                       file + " gives neither " + c.slots[b->slot_a].name + " nor " + c.slots[b->slot_b].name +
+                           " (its loop on border " + e.border + " is left out; its other parts stay): " + e.message,
+                       c.mesh_id(m), e.border);
+}
+
 }  // namespace pipeline_detail
 
 // The whole run. Stage names reported to `progress`: "contours", "common loops", "refinement",
 // "seams" (§7.1, unless switched off), "components". Fails (with every reason) when the collection
-// is not buildable. A stage failing on one mesh (an error that names it) leaves that mesh out, with
-// a warning giving the cause, and the run starts again without it, as long as two meshes remain.
+// is not buildable. A stage failing on one border or slot of one mesh leaves that mesh out of just
+// those slots; failing on a mesh as a whole leaves the mesh out, as long as two meshes remain.
+// Either is a warning giving the cause, and the run starts again.
 inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOptions& options,
                                     const Progress& progress = {}) {
   using namespace pipeline_detail;
@@ -154,9 +186,12 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     Expected<KitBuild> built = build_kit_once(working, options, progress);
     if (!built) {
       const Error& e = built.error();
-      if (e.mesh < 0 || e.mesh >= static_cast<int>(working.meshes.size()) || e.code == ErrorCode::Cancelled ||
-          working.meshes.size() <= 2)
-        return e;
+      if (e.mesh < 0 || e.mesh >= static_cast<int>(working.meshes.size()) || e.code == ErrorCode::Cancelled) return e;
+      if (std::optional<Problem> w = leave_out_part(working, e)) {
+        left_out.push_back(std::move(*w));
+        continue;
+      }
+      if (working.meshes.size() <= 2) return e;
       left_out.push_back(build_warning("mesh_left_out", working.meshes[e.mesh].name + " is left out of the kit: " + e.message,
                                        working.mesh_id(e.mesh)));
       working = without_mesh(working, e.mesh);

@@ -111,15 +111,6 @@ inline Eigen::MatrixXd apply(const Eigen::Matrix4d& T, const Eigen::MatrixXd& V)
   return out;
 }
 
-// Takes mesh m out of slot s's providers (its faces keep the slot: neighbouring parts still cut
-// there). Returns whether it was in.
-inline bool leave_out_of_slot(Collection& c, int m, int s) {
-  std::vector<int>& meshes = c.slots[s].meshes;
-  const auto it = std::lower_bound(meshes.begin(), meshes.end(), m);
-  if (it == meshes.end() || *it != m) return false;
-  meshes.erase(it);
-  return true;
-}
 
 // Mesh-boundary or non-manifold vertex: where an open border chain may legitimately stop.
 inline std::vector<char> rim_vertices(const Topology& t) {

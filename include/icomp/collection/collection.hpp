@@ -199,6 +199,16 @@ inline Collection without_mesh(const Collection& c, int m) {
   return out;
 }
 
+// Mesh m no longer gives slot s (its faces keep the slot, so its neighbours are still cut there).
+// Returns whether it gave it.
+inline bool leave_out_of_slot(Collection& c, int m, int s) {
+  std::vector<int>& meshes = c.slots[static_cast<size_t>(s)].meshes;
+  const auto it = std::lower_bound(meshes.begin(), meshes.end(), m);
+  if (it == meshes.end() || *it != m) return false;
+  meshes.erase(it);
+  return true;
+}
+
 // One Error listing every error-severity problem (for callers that only need pass/fail).
 inline Status collection_status(const Collection& c) {
   std::string msg;

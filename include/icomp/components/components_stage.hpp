@@ -345,7 +345,7 @@ inline Status components_stage(const Collection& collection, const CommonLoopSta
       Expected<Mesh> closed = close_component(sealed_so_far[m][c], {});
       const std::string slot = collection.slots[parts[m][c].slot].name;
       const std::string mesh_name = collection.mesh_id(m);
-      if (!closed) return closed.error().with_context(mesh_name + "/" + slot).about_mesh(m);
+      if (!closed) return closed.error().with_context(mesh_name + "/" + slot).about_mesh(m).about_slot(slot);
       KitComponent kc;
       kc.id = mesh_name + "/" + slot;
       kc.mesh = mesh_name;

@@ -37,22 +37,26 @@ inline const char* to_string(ErrorCode code) {
 struct Error {
   ErrorCode code = ErrorCode::InvalidArgument;
   std::string message;
-  // The collection mesh the error is about, where a stage knows it (-1: the whole run). build_kit
-  // leaves such a mesh out and goes on with the others.
+  // The collection mesh the error is about, where a stage knows it (-1: the whole run), and the
+  // border or slot of that mesh it is about, by name, where only that part failed. build_kit
+  // leaves that mesh out of just those slots (or out of the kit) and goes on with the others.
   int mesh = -1;
+  std::string border, slot;
 
   // Prefixes context ("file.off: ") so errors raised deep inside keep naming their input.
-  Error with_context(const std::string& context) const { return {code, context + ": " + message, mesh}; }
-  Error about_mesh(int m) const { return {code, message, m}; }
+  Error with_context(const std::string& context) const { return {code, context + ": " + message, mesh, border, slot}; }
+  Error about_mesh(int m) const { return {code, message, m, border, slot}; }
+  Error about_border(const std::string& name) const { return {code, message, mesh, name, slot}; }
+  Error about_slot(const std::string& name) const { return {code, message, mesh, border, name}; }
 };
 
-inline Error make_error(ErrorCode code, std::string message) { return {code, std::move(message), -1}; }
+inline Error make_error(ErrorCode code, std::string message) { return {code, std::move(message), -1, {}, {}}; }
 
 // What Expected::error() gives for a value where assert is compiled out (NDEBUG): a fixed error
 // instead of whatever the value's storage holds, so that a check that reads error() of a result it
 // expected to fail fails, rather than reading garbage.
 inline const Error& error_of_a_value() {
-  static const Error none{ErrorCode::InvalidArgument, "(no error: the result holds a value)", -1};
+  static const Error none{ErrorCode::InvalidArgument, "(no error: the result holds a value)", -1, {}, {}};
   return none;
 }
 

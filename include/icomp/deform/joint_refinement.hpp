@@ -212,19 +212,23 @@ inline Status validate(const std::vector<JointMesh>& meshes, const std::vector<E
         binding.border >= static_cast<int>(common_loops.size()))
       return make_error(ErrorCode::InvalidArgument, who + ": no such mesh or border").about_mesh(binding.mesh);
     const int K = static_cast<int>(common_loops[binding.border].rows());
+    // Only this mesh's loop on this border is wrong: said so, so that the build can leave the
+    // mesh out of just that border's slots.
+    const std::string border_named =
+        binding.border < static_cast<int>(border_names.size()) ? border_names[static_cast<size_t>(binding.border)] : std::string();
+    auto fail = [&](const std::string& what) {
+      return make_error(ErrorCode::InvalidArgument, who + ": " + what).about_mesh(binding.mesh).about_border(border_named);
+    };
     if (binding.segment.size() != binding.vertices.size() || binding.alpha.size() != binding.vertices.size())
-      return make_error(ErrorCode::InvalidArgument, who + ": one segment and one alpha per loop vertex are needed").about_mesh(binding.mesh);
+      return fail("one segment and one alpha per loop vertex are needed");
     for (size_t i = 0; i < binding.vertices.size(); ++i) {
       const int v = binding.vertices[i];
       if (v < 0 || v >= static_cast<int>(used[binding.mesh].size()))
-        return make_error(ErrorCode::InvalidArgument, who + ": loop vertex " + std::to_string(v) + " is not in the mesh").about_mesh(binding.mesh);
-      if (used[binding.mesh][v])
-        return make_error(ErrorCode::InvalidArgument, who + ": vertex " + std::to_string(v) +
-                                                          " is on two loops (two borders meet at it)").about_mesh(binding.mesh);
+        return fail("loop vertex " + std::to_string(v) + " is not in the mesh");
+      if (used[binding.mesh][v]) return fail("vertex " + std::to_string(v) + " is on two loops (two borders meet at it)");
       used[binding.mesh][v] = 1;
       if (binding.segment[i] < 0 || binding.segment[i] >= K || !(binding.alpha[i] >= 0 && binding.alpha[i] <= 1))
-        return make_error(ErrorCode::InvalidArgument,
-                          who + ": loop vertex " + std::to_string(v) + " needs segment in [0, K) and alpha in [0, 1]");
+        return fail("loop vertex " + std::to_string(v) + " needs segment in [0, K) and alpha in [0, 1]");
     }
   }
   return {};

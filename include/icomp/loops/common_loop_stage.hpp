@@ -114,7 +114,7 @@ inline Expected<CommonLoopStage> common_loop_stage(const Collection& collection,
       const int m = which[i];
       const std::string who = collection.meshes[m].name + ", border " + borders[b].name;
       Expected<LoopCorrespondence> corresponding = correspond_by_arclength(local[i], common.t[i], who);
-      if (!corresponding) return corresponding.error().about_mesh(m);
+      if (!corresponding) return corresponding.error().about_mesh(m).about_border(borders[b].name);
       LoopCorrespondence& correspondence = *corresponding;
       LoopBinding binding;
       binding.mesh = m;
@@ -134,7 +134,7 @@ inline Expected<CommonLoopStage> common_loop_stage(const Collection& collection,
     for (LoopBinding& binding : bindings) {
       const Expected<int> refined = refine_loop_at_common_vertices(meshes[binding.mesh], face_slot[binding.mesh], painted[binding.mesh],
                                                                    binding, static_cast<int>(common_loops[binding.border].rows()));
-      if (!refined) return refined.error().about_mesh(binding.mesh);
+      if (!refined) return refined.error().about_mesh(binding.mesh).about_border(borders[binding.border].name);
       const int added = *refined;
       borders[binding.border].loops[binding.mesh] = binding.vertices;
       border_reports[binding.border].loop_vertices_inserted += added;
