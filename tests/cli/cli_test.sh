@@ -148,6 +148,33 @@ case "$case_name" in
       for (const c of r.components) if (!c.watertight) throw new Error(c.id + " not watertight");
       for (const b of r.borders) if (!(b.max_loop_mismatch_rel <= 1e-6)) throw new Error(b.name + " mismatch " + b.max_loop_mismatch_rel);' "$work/messy_kit" "$work/messy_inspect.txt"
     assembles_every_pick "$work/messy_kit" ;;
+  inspect_agrees)
+    # inspect says "can be built" (exit 0) exactly when build writes a kit: on collections that
+    # build (three creatures, the messy five, a single creature: a kit of its own parts), and on
+    # ones the collection itself refuses (a label holding a control character; a labels file short
+    # of a line; a mesh sharing no label with the others).
+    agree() {  # name collection-dir
+      local ic=0 bc=0
+      "$icomp" inspect "$2" > "$work/agree_$1.inspect.txt" 2>&1 || ic=$?
+      rm -rf "$work/agree_$1_kit"
+      "$icomp" build "$2" --out "$work/agree_$1_kit" --threads 2 > "$work/agree_$1.build.txt" 2>&1 || bc=$?
+      echo "$1: inspect $ic, build $bc"
+      [ "$ic" = "$bc" ] || { cat "$work/agree_$1.inspect.txt" "$work/agree_$1.build.txt"; return 1; }
+      if [ "$bc" = 0 ]; then
+        grep -q "the collection can be built" "$work/agree_$1.inspect.txt"
+        [ -s "$work/agree_$1_kit/kit.json" ]
+      else
+        [ ! -e "$work/agree_$1_kit/kit.json" ]
+      fi
+      names_not_indices "$work/agree_$1.inspect.txt" "$work/agree_$1.build.txt"
+    }
+    fresh() { rm -rf "$work/agree_$1"; "$icomp" example "$work/agree_$1" --count "$2" ${3:-} > /dev/null; rm -f "$work/agree_$1/collection.json"; }
+    fresh good 3; agree good "$work/agree_good"
+    fresh messy 5 --messy; agree messy "$work/agree_messy"
+    fresh one 1; agree one "$work/agree_one"
+    fresh control 3; sed -i '1s/^/\x1b/' "$work/agree_control/creature_01_labels.txt"; agree control "$work/agree_control"
+    fresh short 3; sed -i '$d' "$work/agree_short/creature_02_labels.txt"; agree short "$work/agree_short"
+    fresh stranger 3; sed -i -E 's/^[a-z]+$/x&/' "$work/agree_stranger/creature_02_labels.txt"; agree stranger "$work/agree_stranger" ;;
   fourleg)
     # The 13 FourLeg animals of ../shared/data, end to end, every component checked.
     data="$src/../shared/data/lpsb/FourLeg"
