@@ -1,4 +1,4 @@
-// `icomp example <DIR> [--count N] [--seed S] [--format off|obj] [--messy] [--force]`: writes the built-in
+// `icomp example <DIR> [--count N] [--seed S] [--format off|obj] [--messy] [--unknown-names] [--force]`: writes the built-in
 // example collection (meshes, label files, collection.json) into DIR.
 #include <sys/stat.h>
 
@@ -15,13 +15,16 @@
 namespace icomp_cli {
 
 const char* const example_usage =
-    "usage: icomp example <DIR> [--count N] [--seed S] [--format off|obj] [--messy] [--force]\n\n"
+    "usage: icomp example <DIR> [--count N] [--seed S] [--format off|obj] [--messy] [--unknown-names]\n"
+    "                     [--force]\n\n"
     "  writes N (default 6) smooth four-legged creatures with part labels (torso, head, neck, leg,\n"
     "  tail, ear) into DIR as <name>.off + <name>_labels.txt (or OBJ with one group per label) and a\n"
     "  collection.json manifest; the same seed gives the same creatures\n"
-    "  --messy       as real collections are: creature 1 without its tail, 2 without its neck, 3 with\n"
-    "                its ears labelled head, 4 with a surplus ear patch on its snout, every creature\n"
-    "                turned, scaled and moved at random\n"
+    "  --messy       as real collections are: creature 1 without its tail, 2 without its neck and with\n"
+    "                its tail tip pushed back through its tail, 3 with its ears labelled head, 4 with a\n"
+    "                surplus ear patch on its snout, every creature turned, scaled and moved at random\n"
+    "  --unknown-names  labels named corpus, caput, collum, crus, cauda, auris: words no frame hint\n"
+    "                knows, so the frame comes from the shape\n"
     "  --force       overwrite existing files\n\n"
     "exit status: 0 written, 1 cannot write, 2 usage error\n";
 
@@ -51,6 +54,7 @@ int run_example(const Args& args) {
     long long v = 0;
     if (a == "--force") force = true;
     else if (a == "--messy") options.messy = true;
+    else if (a == "--unknown-names") options.unknown_names = true;
     else if ((a == "--count" || a == "--seed" || a == "--format") && i + 1 < args.size()) {
       const std::string& value = args[++i];
       if (a == "--format") {

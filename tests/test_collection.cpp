@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "icomp/assembly/kit.hpp"
 #include "icomp/collection/build_collection.hpp"
 #include "icomp/collection/collection_report.hpp"
 #include "icomp/collection/example_creatures.hpp"
@@ -604,6 +605,51 @@ TEST_CASE("a mesh that passes through itself is reported by name with an edge an
                                         "through face " + std::to_string(crossings[0].face)}));
   CHECK(c.buildable());
   CHECK(collection_report_json(c)["meshes"][1]["self_crossings"] == crossings.size());
+}
+
+TEST_CASE("fused instances: a creature whose front legs are one patch gives no leg, nor the torso they meet, but its other parts") {
+  std::vector<Mesh> meshes = creatures();
+  Mesh& m = meshes[2];
+  const int leg = label_id(m, "leg"), torso = label_id(m, "torso");
+  // The hips of its front legs (z > 0): the highest point of each. The torso's underside between
+  // them (below the hips, across their band of z) takes label leg: both legs and that strip are
+  // one patch.
+  Eigen::Vector3d hip[2] = {Eigen::Vector3d::Constant(-1e9), Eigen::Vector3d::Constant(-1e9)};
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    if (m.labels(f) == leg)
+      for (int k = 0; k < 3; ++k) {
+        const Eigen::Vector3d p = m.V.row(m.F(f, k)).transpose();
+        if (p.z() > 0 && p.y() > hip[p.x() > 0 ? 1 : 0].y()) hip[p.x() > 0 ? 1 : 0] = p;
+      }
+  REQUIRE(hip[0].y() > -1e9);
+  REQUIRE(hip[1].y() > -1e9);
+  const double band = 0.5 * (hip[1] - hip[0]).norm();
+  int painted = 0;
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+    if (m.labels(f) != torso) continue;
+    const Eigen::Vector3d g = (m.V.row(m.F(f, 0)) + m.V.row(m.F(f, 1)) + m.V.row(m.F(f, 2))).transpose() / 3;
+    if (g.y() < std::max(hip[0].y(), hip[1].y()) && std::abs(g.z() - 0.5 * (hip[0].z() + hip[1].z())) < 0.5 * band &&
+        g.x() > hip[0].x() && g.x() < hip[1].x())
+      m.labels(f) = leg, ++painted;
+  }
+  REQUIRE(painted > 0);
+  const Collection c = *build_collection(meshes, {});
+  INFO(problems_text(c));
+  REQUIRE(c.buildable());
+  CHECK(mentions(c, Severity::Warning, {"label 'leg' usually forms 4 patches", "creature_02 has 3", "fused",
+                                        "left out of the 'leg' slots"}));
+  for (const Slot& slot : c.slots) {
+    const bool gives = std::binary_search(slot.meshes.begin(), slot.meshes.end(), 2);
+    CHECK_MESSAGE(gives == (slot.label != "leg"), slot.name);
+  }
+  // The kit it predicts assembles: the others give all 10 parts; creature 2 its head, neck, tail
+  // and ears. Not its torso: that has no loop on the borders to the leg slots every pick fills.
+  const KitPrediction p = predict_kit(c);
+  CHECK(p.kit.components.size() == 5 * 10 + 5);
+  bool torso_said = false;
+  for (const std::string& why : p.left_out) torso_said |= why.rfind("creature_02/torso: no loop on border", 0) == 0;
+  CHECK(torso_said);
+  CHECK(kit_invariant_problem(p.kit).empty());
 }
 
 TEST_CASE("bad collections give clear errors naming the file, mesh, label or border") {

@@ -152,8 +152,7 @@ inline std::optional<Problem> leave_out_part(Collection& c, const Error& e) {
     const int s = c.slot_index(e.slot);
     if (s < 0 || !gives(s) || !others_give(s)) return std::nullopt;
     leave_out_of_slot(c, m, s);
-    Problem w = build_warning("mesh_left_out_of_slots", file + " gives no " + e.slot + ": " + e.message, c.mesh_id(m), {}, e.slot);
-    return w;
+    return build_warning("mesh_left_out_of_slots", file + " gives no " + e.slot + ": " + e.message, c.mesh_id(m), {}, e.slot);
   }
   if (e.border.empty()) return std::nullopt;
   const auto b = std::find_if(c.borders.begin(), c.borders.end(), [&](const Border& x) { return x.name == e.border; });

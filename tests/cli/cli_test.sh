@@ -147,7 +147,23 @@ case "$case_name" in
       const r = JSON.parse(require("fs").readFileSync(process.argv[1] + "/report.json"));
       for (const c of r.components) if (!c.watertight) throw new Error(c.id + " not watertight");
       for (const b of r.borders) if (!(b.max_loop_mismatch_rel <= 1e-6)) throw new Error(b.name + " mismatch " + b.max_loop_mismatch_rel);' "$work/messy_kit" "$work/messy_inspect.txt"
-    assembles_every_pick "$work/messy_kit" ;;
+    grep -q "creature_02.off passes through itself" "$work/messy_inspect.txt"
+    assembles_every_pick "$work/messy_kit"
+    # The same with labels no frame hint knows: the frame comes from the shape (the note says so),
+    # and the kit has as many components, under the new names, and assembles.
+    rm -rf "$work/messy_unknown" "$work/messy_unknown_kit"
+    "$icomp" example "$work/messy_unknown" --messy --unknown-names --count 5
+    "$icomp" inspect "$work/messy_unknown" > "$work/messy_unknown_inspect.txt"
+    grep -q "frame: up from shape\|frame: up from the side the reference rests on" "$work/messy_unknown_inspect.txt"
+    "$icomp" build "$work/messy_unknown" --out "$work/messy_unknown_kit" --threads 2 > "$work/messy_unknown_build.txt" 2>&1
+    names_not_indices "$work/messy_unknown_inspect.txt" "$work/messy_unknown_build.txt" "$work/messy_unknown_kit/report.json"
+    node -e '
+      const named = JSON.parse(require("fs").readFileSync(process.argv[1] + "/kit.json"));
+      const k = JSON.parse(require("fs").readFileSync(process.argv[2] + "/kit.json"));
+      const labels = new Set(k.slots.map(s => s.name.split(".")[0]));
+      for (const l of ["corpus", "caput", "collum", "crus", "cauda", "auris"]) if (!labels.has(l)) throw new Error("no " + l + " slot");
+      if (k.components.length !== named.components.length) throw new Error(k.components.length + " components, " + named.components.length + " with the usual names");' "$work/messy_kit" "$work/messy_unknown_kit"
+    assembles_every_pick "$work/messy_unknown_kit" ;;
   inspect_agrees)
     # inspect says "can be built" (exit 0) exactly when build writes a kit: on collections that
     # build (three creatures, the messy five, a single creature: a kit of its own parts), and on

@@ -45,6 +45,7 @@ struct ExampleOptions {
   int relax_iterations = 8;
   int min_patch_faces = 10;      // label islands smaller than this join their neighbour
   bool messy = false;            // with the defects of example_defects.hpp (example_collection_files)
+  bool unknown_names = false;    // every label named by a word no frame hint knows (example_defects.hpp)
 };
 
 // The part labels every creature carries, in label-id order.

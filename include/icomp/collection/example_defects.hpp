@@ -1,8 +1,10 @@
 // The built-in example made messy, as real collections are: a creature drawn without its tail
 // (its faces labelled torso), one without a neck (its head sits on the torso), one whose ears are
-// labelled head, one with a surplus ear patch on its snout (a horn labelled ear), and every creature
-// turned by a random rotation, scaled and moved. `icomp example --messy` writes it; the tests
-// build it and check the kit's invariants.
+// labelled head, one with a surplus ear patch on its snout (a horn labelled ear), one whose tail tip
+// is pushed back through its tail (an input that passes through itself), and every creature turned
+// by a random rotation, scaled and moved. `icomp example --messy` writes it, `--unknown-names`
+// names the labels by words no frame hint knows; the tests build them and check the kit's
+// invariants.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -10,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "icomp/collection/example_creatures.hpp"
@@ -62,12 +65,40 @@ inline void paint_patch(Mesh& mesh, const std::string& from, const std::string& 
   for (int f : queue) mesh.labels(f) = b;
 }
 
+// The vertices within `radius` of the tip of label `label` (its vertex farthest along -direction)
+// move by `push` along direction: the tip folds back through the part.
+inline void push_tip_through(Mesh& mesh, const std::string& label, const Eigen::Vector3d& direction, double radius,
+                             double push) {
+  const int l = static_cast<int>(std::find(mesh.label_names.begin(), mesh.label_names.end(), label) - mesh.label_names.begin());
+  Eigen::Index tip = -1;
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f)
+    if (mesh.labels(f) == l)
+      for (int k = 0; k < 3; ++k)
+        if (tip < 0 || mesh.V.row(mesh.F(f, k)).dot(direction) < mesh.V.row(tip).dot(direction)) tip = mesh.F(f, k);
+  if (tip < 0) return;
+  const Eigen::RowVector3d start = mesh.V.row(tip);
+  for (Eigen::Index v = 0; v < mesh.V.rows(); ++v)
+    if ((mesh.V.row(v) - start).norm() < radius) mesh.V.row(v) += push * direction.transpose();
+}
+
+// Every label named by a Latin word for the part, which no frame hint knows: the frame then comes
+// from the shape alone (canonical_frame.hpp).
+inline void give_unknown_names(std::vector<Mesh>& meshes) {
+  const std::vector<std::pair<std::string, std::string>> words = {{"torso", "corpus"}, {"head", "caput"}, {"neck", "collum"},
+                                                                  {"leg", "crus"},     {"tail", "cauda"}, {"ear", "auris"}};
+  for (Mesh& m : meshes)
+    for (std::string& name : m.label_names)
+      for (const auto& [from, to] : words)
+        if (name == from) name = to;
+}
+
 // The defects, applied in place; needs at least four creatures (the first keeps every part; the
 // fifth, when there is one, gets the surplus ear).
 inline Status make_creatures_messy(std::vector<Mesh>& meshes, uint64_t seed) {
   if (meshes.size() < 4) return make_error(ErrorCode::InvalidArgument, "example: --messy needs at least 4 creatures");
   relabel_faces(meshes[1], "tail", "torso");
   relabel_faces(meshes[2], "neck", "torso");
+  push_tip_through(meshes[2], "tail", Eigen::Vector3d::UnitZ(), 0.12, 0.3);
   relabel_faces(meshes[3], "ear", "head");
   if (meshes.size() > 4) paint_patch(meshes[4], "head", "ear", Eigen::Vector3d::UnitZ(), 24);
   creature_detail::Random random{seed * 0x2545F4914F6CDD1Dull + 17};

@@ -14,12 +14,13 @@
 
 namespace icomp {
 
-// format: "off" or "obj". options.messy: with the defects of example_defects.hpp.
+// format: "off" or "obj". options.messy, options.unknown_names: with the defects of example_defects.hpp.
 inline Expected<FileSet> example_collection_files(const ExampleOptions& options, const std::string& format = "off") {
   if (format != "off" && format != "obj")
     return make_error(ErrorCode::InvalidArgument, "example: format must be off or obj, not '" + format + "'");
   ICOMP_TRY_ASSIGN(std::vector<Mesh> meshes, example_creatures(options));
   if (options.messy) ICOMP_TRY(make_creatures_messy(meshes, options.seed));
+  if (options.unknown_names) give_unknown_names(meshes);
   Manifest manifest;
   manifest.options.name = "creatures";
   FileSet files;

@@ -166,16 +166,6 @@ struct JointRefinementOptions {
   int threads = 1;                          // meshes factored and deformed concurrently; same result
   int anderson_window = 5;                  // outer steps Anderson acceleration combines (0: plain alternation)
   std::vector<std::string> border_names;    // per common loop, for messages (empty: counted from 1)
-  // Step (b)'s linear solve by conjugate gradients preconditioned with an earlier factorization:
-  // done when the residual is this small relative to the right-hand side, else refactored.
-  double common_loop_cg_tolerance = 1e-10;
-  int common_loop_cg_iterations = 40;
-  // The proximal weight μ/max diag(H) of step (b), ½μ‖z − z_prev‖², which fixes the translation
-  // gauge. It vanishes at a fixed point, so it does not move the result; it bounds H's condition
-  // number, which is what lets an earlier factor precondition the next H (at 1e-9 the gauge
-  // direction, turning with R, stalled the iterations at a residual of 1e-6; FourLeg's energy at
-  // 1e-5: 0.19897 against 0.19913).
-  double common_loop_proximal = 1e-5;
 };
 
 struct JointRefinementResult {
@@ -195,31 +185,6 @@ struct JointRefinementResult {
 };
 
 namespace joint_detail {
-
-// Conjugate gradients on H z = g (H symmetric positive definite) from the given z, preconditioned
-// by the factor of a nearby matrix. True when ‖g − H z‖ ≤ tolerance · ‖g‖ within max_iterations.
-inline bool preconditioned_cg(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::LLT<Eigen::MatrixXd>& factor,
-                              Eigen::VectorXd& z, double tolerance, int max_iterations) {
-  const double goal = tolerance * g.norm();
-  Eigen::VectorXd r = g - H * z;
-  if (!(r.norm() > goal)) return r.allFinite();
-  Eigen::VectorXd y = factor.solve(r), p = y, Hp(z.size());
-  double ry = r.dot(y);
-  for (int it = 0; it < max_iterations; ++it) {
-    Hp.noalias() = H * p;
-    const double pHp = p.dot(Hp);
-    if (!(pHp > 0) || !(ry > 0)) return false;
-    const double step = ry / pHp;
-    z += step * p;
-    r -= step * Hp;
-    if (r.norm() <= goal) return z.allFinite();
-    y = factor.solve(r);
-    const double ry_next = r.dot(y);
-    p = y + (ry_next / ry) * p;
-    ry = ry_next;
-  }
-  return false;
-}
 
 inline Status validate(const std::vector<JointMesh>& meshes, const std::vector<Eigen::MatrixXd>& common_loops,
                        const std::vector<LoopBinding>& bindings, const std::vector<std::string>& border_names) {
@@ -418,18 +383,13 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
   // all common loop vertices, all translations s and all interiors. Eliminating the interiors
   // (x_f = A_ff⁻¹(b_f − A_fl x_l)) leaves Σ_m κ_m (x_lᵀ S_m x_l − 2 b̃_mᵀ x_l), b̃ = b_l − A_lf A_ff⁻¹ b_f,
   // with x_u = R (α v_k + (1 − α) v_{k+1}) + s: one dense least-squares solve for (V_c, s), then
-  // the interiors. A small proximal term (common_loop_proximal) fixes the translation gauge (V_c + t, s − R t).
+  // the interiors. A tiny proximal term fixes the translation gauge (V_c + t, s − R t).
   const int num_common = offset[num_borders];
   const int dimension = 3 * (num_common + num_bindings);
   // Kept across iterations: a fresh dense H (and its factor) each time costs page faults.
   Eigen::MatrixXd H(dimension, dimension);
   Eigen::VectorXd g(dimension);
   Eigen::LLT<Eigen::MatrixXd> llt(dimension);
-  // H changes between iterations only through the loop rotations R_q, which change less and less:
-  // the Cholesky factor of an earlier H preconditions conjugate gradients on the new one, a few
-  // O(d²) steps instead of an O(d³) factorization (FourLeg, d ≈ 1300: the factorizations were a
-  // sixth of the whole build). A fresh factor is taken when the old one stops working.
-  bool have_factor = false;
   auto solve_common_loops = [&]() -> Status {
     H.setZero();
     g.setZero();
@@ -542,23 +502,15 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
     for (int b = 0; b < num_borders; ++b)
       for (Eigen::Index k = 0; k < loops[b].rows(); ++k) current.segment<3>(3 * (offset[b] + k)) = loops[b].row(k).transpose();
     for (int q = 0; q < num_bindings; ++q) current.segment<3>(3 * (num_common + q)) = motion[q].s;
-    const double mu = options.common_loop_proximal * std::max(H.diagonal().cwiseAbs().maxCoeff(), std::numeric_limits<double>::min());
+    const double mu = 1e-9 * std::max(H.diagonal().cwiseAbs().maxCoeff(), std::numeric_limits<double>::min());
     H.diagonal().array() += mu;
     g += mu * current;
     // H is positive definite with the proximal term; the blocked Cholesky is several times faster
     // than the pivoting LDLT, which stays as the fallback for a numerically indefinite H.
+    llt.compute(H);
     Eigen::VectorXd z;
-    bool solved = false;
-    if (have_factor) {
-      z = current;
-      solved = joint_detail::preconditioned_cg(H, g, llt, z, options.common_loop_cg_tolerance, options.common_loop_cg_iterations);
-    }
-    if (!solved) {
-      llt.compute(H);
-      have_factor = llt.info() == Eigen::Success;
-      if (have_factor) z = llt.solve(g);
-    }
-    if (!solved && (llt.info() != Eigen::Success || !z.allFinite())) {
+    if (llt.info() == Eigen::Success) z = llt.solve(g);
+    if (llt.info() != Eigen::Success || !z.allFinite()) {
       const Eigen::LDLT<Eigen::MatrixXd> ldlt(H);
       z = ldlt.solve(g);
       if (ldlt.info() != Eigen::Success) z.setConstant(std::numeric_limits<double>::quiet_NaN());
