@@ -586,16 +586,7 @@ TEST_CASE("a mesh that passes through itself is reported by name with an edge an
   std::vector<Mesh> meshes = creatures();
   Mesh& m = meshes[1];
   // The tip of the tail pushed back through the tail: a fold.
-  const int tail = label_id(m, "tail");
-  Eigen::Index tip = -1;
-  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
-    if (m.labels(f) == tail)
-      for (int c = 0; c < 3; ++c)
-        if (tip < 0 || m.V(m.F(f, c), 2) < m.V(tip, 2)) tip = m.F(f, c);
-  REQUIRE(tip >= 0);
-  const Eigen::RowVector3d start = m.V.row(tip);
-  for (Eigen::Index v = 0; v < m.V.rows(); ++v)
-    if ((m.V.row(v) - start).norm() < 0.12) m.V(v, 2) += 0.3;
+  push_tip_through(m, "tail", Eigen::Vector3d::UnitZ(), 0.12, 0.3);
   const auto crossings = edge_face_crossings(m.V, m.F);
   REQUIRE(!crossings.empty());
   const Collection c = *build_collection(meshes, {});

@@ -22,13 +22,16 @@
 
 namespace icomp {
 
+// The id of label `name` in the mesh, or -1.
+inline int label_index(const Mesh& mesh, const std::string& name) {
+  const auto it = std::find(mesh.label_names.begin(), mesh.label_names.end(), name);
+  return it == mesh.label_names.end() ? -1 : static_cast<int>(it - mesh.label_names.begin());
+}
+
 // The faces of label `from` take label `to` (both among the mesh's label names).
 inline void relabel_faces(Mesh& mesh, const std::string& from, const std::string& to) {
-  const auto id = [&](const std::string& n) {
-    return static_cast<int>(std::find(mesh.label_names.begin(), mesh.label_names.end(), n) - mesh.label_names.begin());
-  };
-  const int a = id(from), b = id(to);
-  if (a >= static_cast<int>(mesh.label_names.size()) || b >= static_cast<int>(mesh.label_names.size())) return;
+  const int a = label_index(mesh, from), b = label_index(mesh, to);
+  if (a < 0 || b < 0) return;
   for (int f = 0; f < mesh.num_faces(); ++f)
     if (mesh.labels(f) == a) mesh.labels(f) = b;
 }
@@ -37,11 +40,8 @@ inline void relabel_faces(Mesh& mesh, const std::string& from, const std::string
 // shared edges, take label `to`: a patch of `to` where the mesh has none (a horn labelled ear).
 inline void paint_patch(Mesh& mesh, const std::string& from, const std::string& to, const Eigen::Vector3d& direction,
                         int faces) {
-  const auto id = [&](const std::string& n) {
-    return static_cast<int>(std::find(mesh.label_names.begin(), mesh.label_names.end(), n) - mesh.label_names.begin());
-  };
-  const int a = id(from), b = id(to);
-  if (a >= static_cast<int>(mesh.label_names.size()) || b >= static_cast<int>(mesh.label_names.size())) return;
+  const int a = label_index(mesh, from), b = label_index(mesh, to);
+  if (a < 0 || b < 0) return;
   int seed = -1;
   double best = -INFINITY;
   for (int f = 0; f < mesh.num_faces(); ++f) {
@@ -69,7 +69,7 @@ inline void paint_patch(Mesh& mesh, const std::string& from, const std::string& 
 // move by `push` along direction: the tip folds back through the part.
 inline void push_tip_through(Mesh& mesh, const std::string& label, const Eigen::Vector3d& direction, double radius,
                              double push) {
-  const int l = static_cast<int>(std::find(mesh.label_names.begin(), mesh.label_names.end(), label) - mesh.label_names.begin());
+  const int l = label_index(mesh, label);
   Eigen::Index tip = -1;
   for (Eigen::Index f = 0; f < mesh.F.rows(); ++f)
     if (mesh.labels(f) == l)
