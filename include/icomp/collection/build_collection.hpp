@@ -111,7 +111,6 @@ inline Eigen::MatrixXd apply(const Eigen::Matrix4d& T, const Eigen::MatrixXd& V)
   return out;
 }
 
-
 // Mesh-boundary or non-manifold vertex: where an open border chain may legitimately stop.
 inline std::vector<char> rim_vertices(const Topology& t) {
   std::vector<char> rim(t.num_vertices, 0);
