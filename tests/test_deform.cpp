@@ -1032,7 +1032,7 @@ TEST_CASE("joint refinement honours per-mesh pose weights, and the fold guard ho
   CHECK_FALSE(hold_pose(guarded[1].V, guarded[1].F, scene.bindings[1].vertices, plain->V[1], {}, guarded[1].pose_weights, ArapOptions{}));
 }
 
-TEST_CASE("joint refinement rejects bindings that reuse a vertex, leave the mesh or have alpha outside [0, 1]") {
+TEST_CASE("joint refinement rejects bindings that reuse a vertex, leave the mesh, have alpha outside [0, 1] or bind a border twice") {
   const Scene scene = make_scene(three_tubes(), {40, 36});
   std::vector<LoopBinding> bad = scene.bindings;
   bad.push_back(scene.bindings[0]);
@@ -1046,6 +1046,19 @@ TEST_CASE("joint refinement rejects bindings that reuse a vertex, leave the mesh
   bad = scene.bindings;
   bad[0].border = 7;
   CHECK_FALSE(joint_refinement(scene.meshes, scene.common_loops, bad));
+  // Two loops of one mesh on one border: the translation elimination assumes one per (mesh, border).
+  bool found = false;
+  for (size_t q = 0; q < scene.bindings.size() && !found; ++q)
+    for (size_t q2 = q + 1; q2 < scene.bindings.size() && !found; ++q2)
+      if (scene.bindings[q].mesh == scene.bindings[q2].mesh && scene.bindings[q].border != scene.bindings[q2].border) {
+        bad = scene.bindings;
+        bad[q2].border = bad[q].border;
+        const auto twice = joint_refinement(scene.meshes, scene.common_loops, bad);
+        REQUIRE_FALSE(twice);
+        CHECK(twice.error().message.find("second loop on this border") != std::string::npos);
+        found = true;
+      }
+  CHECK(found);
 }
 
 TEST_CASE("c1 continuity lowers the normal angle across every seam and keeps the loops exact") {

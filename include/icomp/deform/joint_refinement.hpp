@@ -202,8 +202,11 @@ inline Status validate(const std::vector<JointMesh>& meshes, const std::vector<E
   for (size_t b = 0; b < common_loops.size(); ++b)
     if (common_loops[b].rows() < 3 || common_loops[b].cols() != 3)
       return make_error(ErrorCode::InvalidArgument, border_name(static_cast<int>(b)) + ": the common loop must be K by 3, K >= 3");
-  std::vector<std::vector<char>> used(meshes.size());
-  for (size_t m = 0; m < meshes.size(); ++m) used[m].assign(meshes[m].V.rows(), 0);
+  std::vector<std::vector<char>> used(meshes.size()), bound(meshes.size());
+  for (size_t m = 0; m < meshes.size(); ++m) {
+    used[m].assign(meshes[m].V.rows(), 0);
+    bound[m].assign(common_loops.size(), 0);
+  }
   for (const LoopBinding& binding : bindings) {
     const bool known = binding.mesh >= 0 && binding.mesh < static_cast<int>(meshes.size());
     const std::string who = (known ? display_name(meshes[binding.mesh], binding.mesh) : "mesh " + std::to_string(binding.mesh)) +
@@ -219,6 +222,8 @@ inline Status validate(const std::vector<JointMesh>& meshes, const std::vector<E
     auto fail = [&](const std::string& what) {
       return make_error(ErrorCode::InvalidArgument, who + ": " + what).about_mesh(binding.mesh).about_border(border_named);
     };
+    if (bound[binding.mesh][binding.border]) return fail("the mesh has a second loop on this border");
+    bound[binding.mesh][binding.border] = 1;
     if (binding.segment.size() != binding.vertices.size() || binding.alpha.size() != binding.vertices.size())
       return fail("one segment and one alpha per loop vertex are needed");
     for (size_t i = 0; i < binding.vertices.size(); ++i) {
@@ -382,10 +387,87 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
   // (b) with the cell rotations and the loop rotations R fixed, the energy is quadratic jointly in
   // all common loop vertices, all translations s and all interiors. Eliminating the interiors
   // (x_f = A_ff⁻¹(b_f − A_fl x_l)) leaves Σ_m κ_m (x_lᵀ S_m x_l − 2 b̃_mᵀ x_l), b̃ = b_l − A_lf A_ff⁻¹ b_f,
-  // with x_u = R (α v_k + (1 − α) v_{k+1}) + s: one dense least-squares solve for (V_c, s), then
-  // the interiors. A tiny proximal term fixes the translation gauge (V_c + t, s − R t).
+  // with x_u = R (α v_k + (1 − α) v_{k+1}) + s. A tiny proximal term μ‖· − current‖² on every
+  // unknown fixes the translation gauge (V_c + t, s − R t) and a mesh's own translation.
+  //
+  // The translations enter unrotated, so per mesh they are eliminated in closed form, once: with
+  // 1_B (h by n_m) marking which binding each loop row belongs to, G = S 1_B and A = κ 1_Bᵀ S 1_B + μ I
+  // (one scalar matrix for all three coordinates), the optimal translations are
+  // Σ = A⁻¹(κ 1_Bᵀ b̃ + μ s_current − κ Gᵀ Y) for the rotated loop points Y = R C v, and what is left for
+  // the common loops is the quadratic form of S̃ = κ S − κ² G A⁻¹ Gᵀ with b̂ = κ b̃ − κ G A⁻¹ r,
+  // r = κ 1_Bᵀ b̃ + μ s_current. The same minimizer as the joint solve over (V_c, s); the dense
+  // factorization, cubic in its size, only spans the common loop vertices.
   const int num_common = offset[num_borders];
-  const int dimension = 3 * (num_common + num_bindings);
+  const int dimension = 3 * num_common;
+  // Per mesh, the run of hard rows (c) each of its bindings' loop vertices takes: the hard
+  // constraints were listed binding by binding (the factorization above).
+  std::vector<std::vector<int>> first(num_meshes);
+  for (int m = 0; m < num_meshes; ++m) {
+    first[m].assign(mesh_bindings[m].size() + 1, 0);
+    for (size_t i = 0; i < mesh_bindings[m].size(); ++i)
+      first[m][i + 1] = first[m][i] + static_cast<int>(bindings[mesh_bindings[m][i]].vertices.size());
+  }
+  auto kappa_of = [&](int m) { return meshes[m].weight / solvers[m].normalization(); };
+  auto contributes = [&](int m) { return meshes[m].weight != 0 && !solvers[m].constraints().hard.empty(); };
+  // μ is 1e-9 of the largest diagonal entry of the joint (V_c, s) matrix; with one binding per
+  // (mesh, border) that diagonal does not depend on the rotations (RᵀR = I), so it is found once.
+  double mu = 0;
+  {
+    Eigen::VectorXd diagonal = Eigen::VectorXd::Zero(num_common);
+    double largest = 0;
+    for (int m = 0; m < num_meshes; ++m) {
+      if (!contributes(m)) continue;
+      const double kappa = kappa_of(m);
+      for (size_t i = 0; i < mesh_bindings[m].size(); ++i) {
+        const LoopBinding& binding = bindings[mesh_bindings[m][i]];
+        const int K = static_cast<int>(loops[binding.border].rows());
+        double translation = 0;
+        for (int c = first[m][i]; c < first[m][i + 1]; ++c)
+          for (int c2 = first[m][i]; c2 < first[m][i + 1]; ++c2) {
+            const double entry = kappa * schur[m](c, c2);
+            translation += entry;
+            const int p = c - first[m][i], p2 = c2 - first[m][i];
+            const int k[2] = {binding.segment[p], (binding.segment[p] + 1) % K};
+            const int k2[2] = {binding.segment[p2], (binding.segment[p2] + 1) % K};
+            const double a[2] = {binding.alpha[p], 1 - binding.alpha[p]};
+            const double a2[2] = {binding.alpha[p2], 1 - binding.alpha[p2]};
+            for (int x = 0; x < 2; ++x)
+              for (int y = 0; y < 2; ++y)
+                if (k[x] == k2[y]) diagonal(offset[binding.border] + k[x]) += a[x] * a2[y] * entry;
+          }
+        largest = std::max(largest, std::abs(translation));
+      }
+    }
+    if (num_common > 0) largest = std::max(largest, diagonal.cwiseAbs().maxCoeff());
+    mu = 1e-9 * std::max(largest, std::numeric_limits<double>::min());
+  }
+  std::vector<Eigen::MatrixXd> reduced(num_meshes), spread(num_meshes);  // S̃ (h by h), G (h by n_m)
+  std::vector<Eigen::LLT<Eigen::MatrixXd>> translation_llt(num_meshes);   // of A (n_m by n_m)
+  parallel_for(num_meshes, options.threads, [&](int m) {
+    if (!contributes(m)) return;
+    const double kappa = kappa_of(m);
+    const int n = static_cast<int>(mesh_bindings[m].size()), h = static_cast<int>(schur[m].rows());
+    Eigen::MatrixXd& G = spread[m];
+    G = Eigen::MatrixXd::Zero(h, n);
+    for (int i = 0; i < n; ++i)
+      for (int c2 = first[m][i]; c2 < first[m][i + 1]; ++c2) G.col(i) += schur[m].col(c2);
+    Eigen::MatrixXd A = Eigen::MatrixXd::Identity(n, n) * mu;
+    for (int i = 0; i < n; ++i)
+      for (int c = first[m][i]; c < first[m][i + 1]; ++c) A.row(i) += kappa * G.row(c);
+    translation_llt[m].compute(A);
+    reduced[m] = kappa * schur[m] - kappa * kappa * G * translation_llt[m].solve(G.transpose());
+    schur[m] = Eigen::MatrixXd();  // S̃ replaces it from here on
+  });
+  for (int m = 0; m < num_meshes; ++m)
+    if (contributes(m) && translation_llt[m].info() != Eigen::Success)
+      return make_error(ErrorCode::Numerical, mesh_name(m) + ": joint refinement: the translation elimination failed");
+  // Per mesh: 1_Bᵀ X, summing each binding's run of rows.
+  auto sum_runs = [&](int m, const Eigen::MatrixXd& X) {
+    Eigen::MatrixXd out = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(mesh_bindings[m].size()), X.cols());
+    for (size_t i = 0; i < mesh_bindings[m].size(); ++i)
+      for (int c = first[m][i]; c < first[m][i + 1]; ++c) out.row(static_cast<Eigen::Index>(i)) += X.row(c);
+    return out;
+  };
   // Kept across iterations: a fresh dense H (and its factor) each time costs page faults.
   Eigen::MatrixXd H(dimension, dimension);
   Eigen::VectorXd g(dimension);
@@ -393,9 +475,9 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
   auto solve_common_loops = [&]() -> Status {
     H.setZero();
     g.setZero();
-    std::vector<Eigen::MatrixXd> b_free(num_meshes), b_tilde(num_meshes);
+    std::vector<Eigen::MatrixXd> b_free(num_meshes), b_hat(num_meshes), r(num_meshes);
     // Per mesh (independent, the costly part): b_i = Σ_j w_ij (W_i R_i + W_j R_j)(p_i − p_j), the
-    // ARAP right-hand side of every vertex, and b̃ on its loop vertices.
+    // ARAP right-hand side of every vertex, then b̃ on its loop vertices and from it b̂ and r.
     parallel_for(num_meshes, options.threads, [&](int m) {
       const ArapSolver& solver = solvers[m];
       const auto& start = solver.spoke_start();
@@ -413,46 +495,37 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
       b_free[m].resize(solver.num_free(), 3);
       for (int i = 0; i < n; ++i)
         if (solver.free_row(i) >= 0) b_free[m].row(solver.free_row(i)) = b.row(i);
-      if (meshes[m].weight == 0 || h == 0) return;
+      if (!contributes(m)) return;
       const Eigen::MatrixXd y = solver.solve_free(b_free[m]);
-      b_tilde[m].resize(h, 3);
+      Eigen::MatrixXd b_tilde(h, 3);
       for (int c = 0; c < h; ++c) {
-        b_tilde[m].row(c) = b.row(hard[c]);
+        b_tilde.row(c) = b.row(hard[c]);
         for (int k = start[hard[c]]; k < start[hard[c] + 1]; ++k)
-          if (solver.free_row(neighbor[k]) >= 0) b_tilde[m].row(c) += solver.spoke_stiffness(hard[c], k) * y.row(solver.free_row(neighbor[k]));
+          if (solver.free_row(neighbor[k]) >= 0) b_tilde.row(c) += solver.spoke_stiffness(hard[c], k) * y.row(solver.free_row(neighbor[k]));
       }
-    });
-    // Loop vertex c of binding q is x_c = R_q (C_q z_q) + s_q, where C_q (h_q by K_b) holds α and
-    // 1 − α on the columns of its two common loop vertices. The energy's quadratic part
-    // Σ x_cᵀ S_cc' x_c' then splits into blocks per pair of bindings (q, q') of one mesh: the scalar
-    // matrix P = [C_q 1]ᵀ S_qq' [C_q' 1] times the 3 by 3 products of R_q, R_q' and I, so the
-    // cost is quadratic in loop vertices with scalars, not with 3 by 3 matrix products.
-    for (int m = 0; m < num_meshes; ++m) {
-      const ArapSolver& solver = solvers[m];
-      const std::vector<int>& hard = solver.constraints().hard;
-      const int h = static_cast<int>(hard.size());
-      if (meshes[m].weight == 0 || h == 0) continue;
-      const double kappa = meshes[m].weight / solver.normalization();
-      // The hard constraints were listed binding by binding (the factorization above), so each
-      // binding's loop vertices are one contiguous run of rows.
-      std::vector<int> first(mesh_bindings[m].size() + 1, 0);
+      const double kappa = kappa_of(m);
+      r[m] = kappa * sum_runs(m, b_tilde);
       for (size_t i = 0; i < mesh_bindings[m].size(); ++i)
-        first[i + 1] = first[i] + static_cast<int>(bindings[mesh_bindings[m][i]].vertices.size());
-      // Column j < K of [C_q 1] is common vertex j, column K the translation.
-      auto unknown = [&](int q, int j) {
-        const int K = static_cast<int>(loops[bindings[q].border].rows());
-        return j < K ? offset[bindings[q].border] + j : num_common + q;
-      };
+        r[m].row(static_cast<Eigen::Index>(i)) += mu * motion[mesh_bindings[m][i]].s.transpose();
+      b_hat[m] = kappa * b_tilde - kappa * spread[m] * translation_llt[m].solve(r[m]);
+    });
+    // Loop vertex c of binding q is R_q (C_q z_q) (+ s_q, eliminated), where C_q (h_q by K_b) holds
+    // α and 1 − α on the columns of its two common loop vertices. The quadratic part then splits
+    // into blocks per pair of bindings (q, q') of one mesh: the scalar matrix P = C_qᵀ S̃_qq' C_q'
+    // times R_qᵀ R_q', so the cost is quadratic in loop vertices with scalars, not with 3 by 3
+    // matrix products.
+    for (int m = 0; m < num_meshes; ++m) {
+      if (!contributes(m)) continue;
+      const std::vector<int>& run = first[m];
       for (size_t i = 0; i < mesh_bindings[m].size(); ++i) {
         const int q = mesh_bindings[m][i];
         const int K = static_cast<int>(loops[bindings[q].border].rows());
-        for (int c = first[i]; c < first[i + 1]; ++c) {
-          const int position = c - first[i];
-          const Eigen::Vector3d rotated = motion[q].R.transpose() * b_tilde[m].row(c).transpose();
+        for (int c = run[i]; c < run[i + 1]; ++c) {
+          const int position = c - run[i];
+          const Eigen::Vector3d rotated = motion[q].R.transpose() * b_hat[m].row(c).transpose();
           const int k = bindings[q].segment[position];
-          g.segment<3>(3 * (offset[bindings[q].border] + k)) += kappa * bindings[q].alpha[position] * rotated;
-          g.segment<3>(3 * (offset[bindings[q].border] + (k + 1) % K)) += kappa * (1 - bindings[q].alpha[position]) * rotated;
-          g.segment<3>(3 * (num_common + q)) += kappa * b_tilde[m].row(c).transpose();
+          g.segment<3>(3 * (offset[bindings[q].border] + k)) += bindings[q].alpha[position] * rotated;
+          g.segment<3>(3 * (offset[bindings[q].border] + (k + 1) % K)) += (1 - bindings[q].alpha[position]) * rotated;
         }
       }
       for (size_t i = 0; i < mesh_bindings[m].size(); ++i) {
@@ -463,46 +536,36 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
           const int q2 = mesh_bindings[m][i2];
           const LoopBinding& bq2 = bindings[q2];
           const int K2 = static_cast<int>(loops[bq2.border].rows());
-          // T = S_qq' [C_q' 1], then P = [C_q 1]ᵀ T.
-          Eigen::MatrixXd T = Eigen::MatrixXd::Zero(first[i + 1] - first[i], K2 + 1);
-          for (int c2 = first[i2]; c2 < first[i2 + 1]; ++c2) {
-            const int position = c2 - first[i2];
+          // T = S̃_qq' C_q', then P = C_qᵀ T.
+          Eigen::MatrixXd T = Eigen::MatrixXd::Zero(run[i + 1] - run[i], K2);
+          for (int c2 = run[i2]; c2 < run[i2 + 1]; ++c2) {
+            const int position = c2 - run[i2];
             const int k = bq2.segment[position], k1 = (k + 1) % K2;
             const double alpha = bq2.alpha[position];
-            for (int c = first[i]; c < first[i + 1]; ++c) {
-              const double entry = schur[m](c, c2);
-              T(c - first[i], k) += alpha * entry;
-              T(c - first[i], k1) += (1 - alpha) * entry;
-              T(c - first[i], K2) += entry;
+            for (int c = run[i]; c < run[i + 1]; ++c) {
+              const double entry = reduced[m](c, c2);
+              T(c - run[i], k) += alpha * entry;
+              T(c - run[i], k1) += (1 - alpha) * entry;
             }
           }
-          Eigen::MatrixXd P = Eigen::MatrixXd::Zero(K + 1, K2 + 1);
-          for (int c = first[i]; c < first[i + 1]; ++c) {
-            const int position = c - first[i];
+          Eigen::MatrixXd P = Eigen::MatrixXd::Zero(K, K2);
+          for (int c = run[i]; c < run[i + 1]; ++c) {
+            const int position = c - run[i];
             const int k = bq.segment[position], k1 = (k + 1) % K;
-            P.row(k) += bq.alpha[position] * T.row(c - first[i]);
-            P.row(k1) += (1 - bq.alpha[position]) * T.row(c - first[i]);
-            P.row(K) += T.row(c - first[i]);
+            P.row(k) += bq.alpha[position] * T.row(c - run[i]);
+            P.row(k1) += (1 - bq.alpha[position]) * T.row(c - run[i]);
           }
-          // T_jᵀ T_j' for the four kinds of column pair: (vertex, vertex), (vertex, s), (s, vertex), (s, s).
-          const Eigen::Matrix3d& R = motion[q].R;
-          const Eigen::Matrix3d& R2 = motion[q2].R;
-          const Eigen::Matrix3d RR = R.transpose() * R2, Rt = R.transpose();
-          for (int j = 0; j <= K; ++j)
-            for (int j2 = 0; j2 <= K2; ++j2) {
-              const double entry = kappa * P(j, j2);
-              if (entry == 0) continue;
-              const Eigen::Matrix3d block = j < K ? (j2 < K2 ? RR : Rt) : (j2 < K2 ? R2 : Eigen::Matrix3d::Identity());
-              H.block<3, 3>(3 * unknown(q, j), 3 * unknown(q2, j2)) += entry * block;
-            }
+          const Eigen::Matrix3d RR = motion[q].R.transpose() * motion[q2].R;
+          for (int j = 0; j < K; ++j)
+            for (int j2 = 0; j2 < K2; ++j2)
+              if (P(j, j2) != 0)
+                H.block<3, 3>(3 * (offset[bq.border] + j), 3 * (offset[bq2.border] + j2)) += P(j, j2) * RR;
         }
       }
     }
     Eigen::VectorXd current(dimension);
     for (int b = 0; b < num_borders; ++b)
       for (Eigen::Index k = 0; k < loops[b].rows(); ++k) current.segment<3>(3 * (offset[b] + k)) = loops[b].row(k).transpose();
-    for (int q = 0; q < num_bindings; ++q) current.segment<3>(3 * (num_common + q)) = motion[q].s;
-    const double mu = 1e-9 * std::max(H.diagonal().cwiseAbs().maxCoeff(), std::numeric_limits<double>::min());
     H.diagonal().array() += mu;
     g += mu * current;
     // H is positive definite with the proximal term; the blocked Cholesky is several times faster
@@ -519,10 +582,21 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
       return make_error(ErrorCode::Numerical, "joint refinement: the common loop least-squares solve failed");
     for (int b = 0; b < num_borders; ++b)
       for (Eigen::Index k = 0; k < loops[b].rows(); ++k) loops[b].row(k) = z.segment<3>(3 * (offset[b] + k)).transpose();
-    for (int q = 0; q < num_bindings; ++q) {
-      motion[q].s = z.segment<3>(3 * (num_common + q));
-      place_loop(q);
+    // The translations for the new loops: Σ = A⁻¹(r − κ Gᵀ Y).
+    for (int m = 0; m < num_meshes; ++m) {
+      if (!contributes(m)) continue;
+      Eigen::MatrixXd Y(reduced[m].rows(), 3);
+      for (size_t i = 0; i < mesh_bindings[m].size(); ++i) {
+        const int q = mesh_bindings[m][i];
+        for (int c = first[m][i]; c < first[m][i + 1]; ++c) Y.row(c) = (motion[q].R * local_point(q, c - first[m][i])).transpose();
+      }
+      const Eigen::MatrixXd translations = translation_llt[m].solve(r[m] - kappa_of(m) * spread[m].transpose() * Y);
+      if (!translations.allFinite())
+        return make_error(ErrorCode::Numerical, mesh_name(m) + ": joint refinement: the loop translation solve failed");
+      for (size_t i = 0; i < mesh_bindings[m].size(); ++i)
+        motion[mesh_bindings[m][i]].s = translations.row(static_cast<Eigen::Index>(i)).transpose();
     }
+    for (int q = 0; q < num_bindings; ++q) place_loop(q);
     // The interiors' optimum for the new loops: the ARAP global step.
     std::vector<char> finite(num_meshes, 1);
     parallel_for(num_meshes, options.threads, [&](int m) {
