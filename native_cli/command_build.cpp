@@ -101,6 +101,13 @@ int run_build(const Args& args) {
     std::fprintf(stderr, "icomp build: %s\n", written.error().message.c_str());
     return 1;
   }
+  int collection_notes = 0;
+  for (const icomp::Problem& p : build->report.collection)
+    if (p.severity == icomp::Severity::Note) ++collection_notes;
+    else std::fprintf(stderr, "icomp build: warning: %s\n", p.message.c_str());
+  if (collection_notes > 0)
+    std::fprintf(stderr, "icomp build: %d note(s) on the collection (repairs and choices): report.json \"collection\", or icomp inspect\n",
+                 collection_notes);
   for (const icomp::Problem& w : build->report.warnings) std::fprintf(stderr, "icomp build: warning: %s\n", w.message.c_str());
   for (const auto& b : build->report.borders)
     for (const icomp::Problem& w : b.warnings) std::fprintf(stderr, "icomp build: warning: %s\n", w.message.c_str());

@@ -582,6 +582,44 @@ TEST_CASE("tiny spurious patches are absorbed into the surrounding label and rep
   CHECK(c.slots.size() == 10);
 }
 
+TEST_CASE("a head painted across its neck onto the torso at one vertex is repaired there, reported with kind, mesh and vertex") {
+  std::vector<Mesh> meshes = creatures();
+  Mesh& m = meshes[3];
+  const int neck = label_id(m, "neck"), head = label_id(m, "head"), torso = label_id(m, "torso");
+  const Eigen::VectorXi before = m.labels;
+  const int v = pinch_across(m, "head", "neck", "torso");
+  REQUIRE(v >= 0);
+  // The generator made a pinch: around v the neck shows in two separate sectors, head and torso
+  // both touch v, and no head face shares an edge with a torso face.
+  const Topology t = build_topology(m);
+  bool head_at_v = false, torso_at_v = false;
+  for (int i = t.vf_start[v]; i < t.vf_start[v + 1]; ++i) {
+    head_at_v = head_at_v || m.labels(t.vf[i]) == head;
+    torso_at_v = torso_at_v || m.labels(t.vf[i]) == torso;
+  }
+  CHECK(head_at_v);
+  CHECK(torso_at_v);
+  for (int f = 0; f < m.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int g = t.opposite_face(t.FE(f, k), f);
+      if (g >= 0 && m.labels(f) == head) CHECK(m.labels(g) != torso);
+    }
+  int painted = 0;
+  for (int f = 0; f < m.num_faces(); ++f) painted += before(f) == neck && m.labels(f) == head;
+  CHECK(painted >= 1);
+  const Collection c = *build_collection(meshes, {});
+  REQUIRE(c.buildable());
+  int repairs_at_v = 0;
+  for (const Problem& p : c.problems) {
+    CHECK_MESSAGE(!p.kind.empty(), "a problem without a kind: " << p.message);
+    if (p.kind == "pinch_repaired" && p.vertex == v && p.mesh == m.name) ++repairs_at_v;
+  }
+  CHECK(repairs_at_v == 1);
+  // After the repair the creature still gives every slot, the neck among them.
+  for (const Slot& slot : c.slots) CHECK(std::find(slot.meshes.begin(), slot.meshes.end(), 3) != slot.meshes.end());
+  CHECK(c.slots.size() == 10);
+}
+
 TEST_CASE("a mesh that passes through itself is reported by name with an edge and face, and still builds") {
   std::vector<Mesh> meshes = creatures();
   Mesh& m = meshes[1];

@@ -116,6 +116,7 @@ struct BuildReport {
   int fold_guard_kept = 0;                // which of them is the kept result
   std::vector<int> fold_guard_c1_crossings;  // the same after §7.1 and after each guard round on it (the last kept is the least)
   std::vector<Problem> warnings;  // the collection's parts the kit leaves out, and why
+  std::vector<Problem> collection;  // what reading the collection found and repaired (inspect's list)
   // Coverage: the kit's components out of (usable meshes × the slots the input offers before any
   // label is merged away).
   int coverage_possible = 0;

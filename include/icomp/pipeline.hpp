@@ -198,6 +198,7 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
     }
     built->report.warnings.insert(built->report.warnings.begin(), left_out.begin(), left_out.end());
     built->report.coverage_possible = predict_kit(collection).possible;
+    built->report.collection = collection.problems;
     return built;
   }
 }

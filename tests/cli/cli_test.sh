@@ -124,8 +124,9 @@ case "$case_name" in
     expect_exit 1 "$icomp" assemble "$kit" --random 3 --out "$work/chimera.glb"   # exists: refused
     "$icomp" assemble "$kit" --random 4 --out "$work/chimera.stl" ;;
   messy)
-    # The messy example (a creature without its tail, one without its neck, one whose ears are
-    # labelled head, one with a surplus ear patch, all turned, scaled and moved at random): inspect
+    # The messy example (a creature without its tail and with its head touching its torso at one
+    # vertex, one without its neck, one whose ears are labelled head, one with a surplus ear patch,
+    # all turned, scaled and moved at random): inspect
     # says it can be built, build writes a kit keeping tail, neck and ears as slots (the surplus
     # patch joins the head, and that creature still gives both ears), messages name things by name,
     # and every counted pick assembles.
@@ -148,6 +149,16 @@ case "$case_name" in
       for (const c of r.components) if (!c.watertight) throw new Error(c.id + " not watertight");
       for (const b of r.borders) if (!(b.max_loop_mismatch_rel <= 1e-6)) throw new Error(b.name + " mismatch " + b.max_loop_mismatch_rel);' "$work/messy_kit" "$work/messy_inspect.txt"
     grep -q "creature_02.off passes through itself" "$work/messy_inspect.txt"
+    # Creature 1's head touches its torso at one vertex across the neck: inspect names the repair,
+    # and report.json keeps the same finding (every collection finding with its kind).
+    pinch=$(grep -o "creature_01.off: neck met vertex [0-9]* twice" "$work/messy_inspect.txt")
+    [ -n "$pinch" ]
+    grep -q "note(s) on the collection" "$work/messy_build.txt"
+    node -e '
+      const r = JSON.parse(require("fs").readFileSync(process.argv[1] + "/report.json"));
+      for (const p of r.collection) if (!p.kind) throw new Error("a collection finding without a kind: " + p.message);
+      const pinch = r.collection.filter(p => p.kind === "pinch_repaired" && p.mesh === "creature_01.off");
+      if (pinch.length !== 1 || !process.argv[2].includes("vertex " + pinch[0].vertex + " ")) throw new Error("report.json: " + JSON.stringify(pinch) + ", inspect: " + process.argv[2]);' "$work/messy_kit" "$pinch"
     assembles_every_pick "$work/messy_kit"
     # The same with labels no frame hint knows: the frame comes from the shape (the note says so),
     # and the kit has as many components, under the new names, and assembles.

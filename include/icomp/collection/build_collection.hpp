@@ -82,9 +82,10 @@ struct Work {
   Eigen::VectorXi labels;  // collection-wide label ids
 };
 
-inline void add(Collection& c, Severity s, const std::string& message, const std::string& mesh = {},
+inline void add(Collection& c, const char* kind, Severity s, const std::string& message, const std::string& mesh = {},
                 const std::string& border = {}, int vertex = -1) {
   c.problems.push_back({s, message, mesh, border, vertex});
+  c.problems.back().kind = kind;
 }
 
 inline std::vector<std::string> mesh_names(const Collection& c, const std::vector<int>& ids) {
@@ -130,9 +131,9 @@ inline void collection_labels(Collection& c, std::vector<collection_detail::Work
     Mesh& mesh = c.meshes[m];
     if (mesh.name.empty()) mesh.name = "mesh " + std::to_string(m);
     const Status valid = validate_mesh(mesh);
-    if (!valid) { add(c, Severity::Error, valid.error().message, mesh.name); work[m].usable = false; continue; }
+    if (!valid) { add(c, "mesh_invalid", Severity::Error, valid.error().message, mesh.name); work[m].usable = false; continue; }
     if (!mesh.has_labels()) {
-      add(c, Severity::Error, mesh.name + " has no face labels (give it a label file, or use OBJ groups / glTF primitives)", mesh.name);
+      add(c, "no_labels", Severity::Error, mesh.name + " has no face labels (give it a label file, or use OBJ groups / glTF primitives)", mesh.name);
       work[m].usable = false;
       continue;
     }
@@ -141,7 +142,7 @@ inline void collection_labels(Collection& c, std::vector<collection_detail::Work
     for (const std::string& n : mesh.label_names)
       if (bad_name.empty()) bad_name = label_name_problem(n);
     if (!bad_name.empty()) {
-      add(c, Severity::Error, mesh.name + ": " + bad_name, mesh.name);
+      add(c, "bad_label_name", Severity::Error, mesh.name + ": " + bad_name, mesh.name);
       work[m].usable = false;
       continue;
     }
@@ -152,12 +153,12 @@ inline void collection_labels(Collection& c, std::vector<collection_detail::Work
     if (!report.is_closed_manifold()) {
       std::string d = report.describe(mesh.name);
       while (!d.empty() && d.back() == '\n') d.pop_back();
-      add(c, Severity::Warning, mesh.name + " is not a closed manifold; borders crossing these places are unusable: " + d, mesh.name);
+      add(c, "not_manifold", Severity::Warning, mesh.name + " is not a closed manifold; borders crossing these places are unusable: " + d, mesh.name);
     }
     const std::vector<EdgeFaceCrossing> crossings = edge_face_crossings(mesh.V, mesh.F);
     c.info[m].self_crossings = static_cast<int>(crossings.size());
     if (!crossings.empty())
-      add(c, Severity::Warning, mesh.name + " passes through itself: " + std::to_string(crossings.size()) +
+      add(c, "input_self_crossing", Severity::Warning, mesh.name + " passes through itself: " + std::to_string(crossings.size()) +
                                     " edges cross a face (e.g. edge " + std::to_string(crossings[0].a) + "-" +
                                     std::to_string(crossings[0].b) + " through face " + std::to_string(crossings[0].face) +
                                     "); components cut from there will not print as one solid", mesh.name);
@@ -167,12 +168,12 @@ inline void collection_labels(Collection& c, std::vector<collection_detail::Work
     if (seen.count(label)) return true;
     std::vector<std::string> known;
     for (const auto& [n, m] : seen) known.push_back(n);
-    add(c, Severity::Error, what + " names unknown label " + in_quotes(label) + " (the meshes' labels are: " + join(known) + ")");
+    add(c, "manifest_unknown_label", Severity::Error, what + " names unknown label " + in_quotes(label) + " (the meshes' labels are: " + join(known) + ")");
     return false;
   };
   auto check_new_name = [&](const std::string& what, const std::string& name) {
     const std::string why = label_name_problem(name);
-    if (!why.empty()) add(c, Severity::Error, what + ": " + why);
+    if (!why.empty()) add(c, "manifest_invalid", Severity::Error, what + ": " + why);
     return why.empty();
   };
   for (const auto& [label, policy] : o.missing_labels) check_known("missing", label);
@@ -193,10 +194,9 @@ inline void collection_labels(Collection& c, std::vector<collection_detail::Work
   };
   for (const auto& [from, to] : rename)
     if (seen.count(to) && !merge.count(to))
-      add(c, Severity::Note, "rename " + in_quotes(from) + " -> " + in_quotes(to) + " joins an existing label " + in_quotes(to));
+      add(c, "manifest_rename_joins", Severity::Note, "rename " + in_quotes(from) + " -> " + in_quotes(to) + " joins an existing label " + in_quotes(to));
   for (const auto& [from, to] : merge) {
-    add(c, Severity::Note, "label " + in_quotes(from) + " merged into " + in_quotes(final_name(to)) + " (manifest)");
-    c.problems.back().kind = "manifest_merge";
+    add(c, "manifest_merge", Severity::Note, "label " + in_quotes(from) + " merged into " + in_quotes(final_name(to)) + " (manifest)");
     c.problems.back().label = from;
   }
   std::map<std::string, int> id;
@@ -242,7 +242,7 @@ inline void label_policy(Collection& c, std::vector<collection_detail::Work>& wo
         std::vector<std::string> names;
         for (int l = 0; l < nl; ++l)
           if (mine[l]) names.push_back(c.label_names[l]);
-        add(c, Severity::Error, c.meshes[m].name + " has no label in common with the other meshes (its labels: " +
+        add(c, "no_common_label", Severity::Error, c.meshes[m].name + " has no label in common with the other meshes (its labels: " +
                                     join(names) + "); is it from another collection?", c.meshes[m].name);
         work[m].usable = false;
       }
@@ -255,7 +255,7 @@ inline void label_policy(Collection& c, std::vector<collection_detail::Work>& wo
     for (const auto& a : absorbed)
       what.push_back(c.label_names[a.label] + " (" + std::to_string(a.faces) + " faces at face " + std::to_string(a.first_face) +
                      ") into " + c.label_names[a.into_label]);
-    add(c, Severity::Note, c.meshes[m].name + ": tiny patches absorbed into the surrounding label: " + join(what), c.meshes[m].name);
+    add(c, "tiny_patches_absorbed", Severity::Note, c.meshes[m].name + ": tiny patches absorbed into the surrounding label: " + join(what), c.meshes[m].name);
   }
   // The slots the input offers before any label is merged away: per label its usual patch count.
   {
@@ -309,7 +309,7 @@ inline void label_policy(Collection& c, std::vector<collection_detail::Work>& wo
       continue;
     }
     if (given == o.missing_labels.end() && !o.merge_missing_labels) {
-      add(c, Severity::Error, "label " + missing + ": merge it into a neighbour, mark it optional or leave those meshes out of its neighbours");
+      add(c, "label_missing_unresolved", Severity::Error, "label " + missing + ": merge it into a neighbour, mark it optional or leave those meshes out of its neighbours");
       continue;
     }
     if (given == o.missing_labels.end()) {  // build_collection tries merging it next
@@ -326,13 +326,12 @@ inline void label_policy(Collection& c, std::vector<collection_detail::Work>& wo
     for (const auto& [l, len] : border_with)
       if (target < 0 || len > border_with[target]) target = l;
     if (target < 0) {
-      add(c, Severity::Error, "label " + missing + " and touches no other label, so it cannot be merged");
+      add(c, "label_missing_unmergeable", Severity::Error, "label " + missing + " and touches no other label, so it cannot be merged");
       continue;
     }
-    add(c, Severity::Warning, "label " + missing + ": merged into " + in_quotes(c.label_names[target]) +
+    add(c, "label_merged", Severity::Warning, "label " + missing + ": merged into " + in_quotes(c.label_names[target]) +
                                   " (the label it shares the longest border with) in every mesh; the kit has no " + name +
                                   " slot (name it under \"missing\" in a manifest to keep it)");
-    c.problems.back().kind = "label_merged";
     c.problems.back().label = name;
     c.missing.push_back({name, MissingLabel::Merge, lacking});
     for (int m = 0; m < nm; ++m)
@@ -351,7 +350,7 @@ inline void align_meshes(Collection& c, std::vector<collection_detail::Work>& wo
   for (int m = 0; m < nm; ++m) any_given |= m < static_cast<int>(o.transforms.size()) && o.transforms[m].has_value();
   int ref = o.reference_mesh;
   if (ref >= nm || (ref >= 0 && !work[ref].usable)) {
-    add(c, Severity::Error, "the reference mesh (number " + std::to_string(ref + 1) + " of the " + std::to_string(nm) +
+    add(c, "reference_invalid", Severity::Error, "the reference mesh (number " + std::to_string(ref + 1) + " of the " + std::to_string(nm) +
                                 " given) is not a usable mesh of the collection");
     ref = -1;
   }
@@ -386,7 +385,7 @@ inline void align_meshes(Collection& c, std::vector<collection_detail::Work>& wo
       const Eigen::Matrix4d& T = *o.transforms[m];
       const double det = T.topLeftCorner<3, 3>().determinant();
       if (!(det > 0)) {
-        add(c, Severity::Error, c.meshes[m].name + ": the given transform " +
+        add(c, "transform_invalid", Severity::Error, c.meshes[m].name + ": the given transform " +
                                     (det < 0 ? std::string("reflects (determinant < 0), which would turn the mesh inside out")
                                              : std::string("is singular")), c.meshes[m].name);
         continue;
@@ -402,7 +401,7 @@ inline void align_meshes(Collection& c, std::vector<collection_detail::Work>& wo
   // The shared up/front frame and common size, unless the user fixed the frame.
   if (!o.align || any_given) {
     if (o.frame.up || o.frame.front)
-      add(c, Severity::Error, std::string("\"up\" and \"front\" orient the aligned collection; with ") +
+      add(c, "frame_with_given_transforms", Severity::Error, std::string("\"up\" and \"front\" orient the aligned collection; with ") +
                                   (any_given ? "given mesh transforms" : "alignment off") +
                                   " the input's own frame is kept, so leave them out");
     for (int m = 0; m < nm; ++m)
@@ -434,21 +433,19 @@ inline void align_meshes(Collection& c, std::vector<collection_detail::Work>& wo
     c.transforms[m] = frame.transform.matrix() * c.transforms[m];
     c.meshes[m].V = apply(c.transforms[m], c.meshes[m].V);
   }
-  add(c, Severity::Note, "frame: up from " + frame.up_from + ", front from " + frame.front_from +
+  add(c, "frame", Severity::Note, "frame: up from " + frame.up_from + ", front from " + frame.front_from +
                              ", left and right from the symmetry plane (" + c.meshes[ref].name +
                              " is the reference; a manifest's \"up\" and \"front\" fix them)");
-  c.problems.back().kind = "frame";
   if (frame.up_from == "shape" || frame.front_from == "shape")
-    add(c, Severity::Note, "the " + std::string(frame.up_from == "shape" ? "up" : "front") +
+    add(c, "frame_guessed", Severity::Note, "the " + std::string(frame.up_from == "shape" ? "up" : "front") +
                                " direction was guessed from the shape (no label said where it is); instance names "
                                "may read mirrored, but they agree across meshes");
   if (frame.hints_disagree) {
     const double apart = std::acos(std::clamp(frame.hinted_up.normalized().y(), -1.0, 1.0)) * 180.0 / M_PI;
-    add(c, Severity::Warning, "the label hints point up " + std::to_string(static_cast<int>(std::lround(apart))) +
+    add(c, "frame_hints_disagree", Severity::Warning, "the label hints point up " + std::to_string(static_cast<int>(std::lround(apart))) +
                                   "° away from the side " + c.meshes[ref].name +
                                   " clearly rests on; up is taken from how it rests (give \"up\" in the manifest "
                                   "to decide)");
-    c.problems.back().kind = "frame_hints_disagree";
   }
 }
 
@@ -645,13 +642,13 @@ inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::
     const std::string usual = "label " + in_quotes(label) + " usually forms " + std::to_string(k[l]) + " patch" +
                               (k[l] == 1 ? "" : "es") + " (in " + std::to_string(histogram[l][k[l]]) + " meshes), but ";
     if (!more.empty())
-      add(c, Severity::Note, usual + join(more, "; ") + ": the surplus patches joined the neighbour they share the longest border with");
+      add(c, "surplus_patches_merged", Severity::Note, usual + join(more, "; ") + ": the surplus patches joined the neighbour they share the longest border with");
     if (!fewer.empty())
-      add(c, Severity::Warning, usual + join(fewer, "; ") + " (touching parts fused into one patch): " +
+      add(c, "fused_patches", Severity::Warning, usual + join(fewer, "; ") + " (touching parts fused into one patch): " +
                                     (fewer.size() == 1 ? "that mesh is" : "those meshes are") + " left out of the " +
                                     in_quotes(label) + " slots");
     if (!bridging.empty())
-      add(c, Severity::Warning, usual + join(bridging, "; ") + ", and a surplus patch touches several other parts, so it "
+      add(c, "surplus_patch_bridging", Severity::Warning, usual + join(bridging, "; ") + ", and a surplus patch touches several other parts, so it "
                                     "cannot simply join one: " + (bridging.size() == 1 ? "that mesh is" : "those meshes are") +
                                     " left out of the " + in_quotes(label) + " slots (or merge or split the patches in a manifest)");
   }
@@ -703,13 +700,13 @@ inline void collection_borders(Collection& c, const std::vector<collection_detai
       const std::string where = "border " + b.name + " of " + who;
       if (mb.is_simple_loop()) { b.loops[m] = std::move(mb.closed_chains[0]); continue; }
       if (!mb.pinch_vertices.empty())
-        add(c, Severity::Error, where + " pinches through vertex " + std::to_string(mb.pinch_vertices[0]) +
+        add(c, "border_pinched", Severity::Error, where + " pinches through vertex " + std::to_string(mb.pinch_vertices[0]) +
                                     " (the two slots touch there at a single vertex); relabel a face near it", who, b.name,
             mb.pinch_vertices[0]);
       if (mb.closed_chains.size() > 1) {
         std::vector<std::string> sizes;
         for (const auto& ch : mb.closed_chains) sizes.push_back(std::to_string(ch.size()));
-        add(c, Severity::Error, where + " forms " + std::to_string(mb.closed_chains.size()) + " separate loops (" +
+        add(c, "border_separate_loops", Severity::Error, where + " forms " + std::to_string(mb.closed_chains.size()) + " separate loops (" +
                                     join(sizes) + " vertices, the first through vertex " +
                                     std::to_string(mb.closed_chains[1][0]) + "): the slots touch in several places",
             who, b.name, mb.closed_chains[1][0]);
@@ -717,7 +714,7 @@ inline void collection_borders(Collection& c, const std::vector<collection_detai
       for (const auto& ch : mb.open_chains) {
         const int end = ch.back();
         if (rim[ch.front()] || rim[end]) {
-          add(c, Severity::Error, where + " is not closed: it runs into the mesh boundary (or a non-manifold edge) at vertex " +
+          add(c, "border_open", Severity::Error, where + " is not closed: it runs into the mesh boundary (or a non-manifold edge) at vertex " +
                                       std::to_string(rim[end] ? end : ch.front()), who, b.name, rim[end] ? end : ch.front());
         } else {
           // An open arc ends where a third slot meets both: the three slots form a cycle.
@@ -730,7 +727,7 @@ inline void collection_borders(Collection& c, const std::vector<collection_detai
           std::vector<std::string> names;
           for (int s : third) names.push_back(s >= 0 ? c.slots[s].name : std::string("(no slot)"));
           if (&ch == &mb.open_chains.front()) ++b.arc_meshes;
-          add(c, Severity::Warning, where + " is an open arc from vertex " + std::to_string(ch.front()) + " to " +
+          add(c, "border_open_arc", Severity::Warning, where + " is an open arc from vertex " + std::to_string(ch.front()) + " to " +
                                         std::to_string(end) + ", not a loop: " + join(names) +
                                         " meets both slots there, so the slots form a cycle (needs §7.2 cyclic connectivity)",
               who, b.name, ch.front());
@@ -750,23 +747,22 @@ inline void collection_borders(Collection& c, const std::vector<collection_detai
     }
     const int both = static_cast<int>(with.size() + without.size());
     if (b.num_loops() == 0 && b.arc_meshes > 0 && 2 * b.arc_meshes >= both)
-      add(c, Severity::Error, "border " + b.name + " has no closed loop in any mesh: in " + std::to_string(b.arc_meshes) +
+      add(c, "border_never_closed", Severity::Error, "border " + b.name + " has no closed loop in any mesh: in " + std::to_string(b.arc_meshes) +
                                     " of " + std::to_string(both) + " meshes it is an open arc where a third slot meets "
                                     "both; merge one of the three labels into another in a manifest", {}, b.name);
     if (without.empty()) continue;
     if (with.size() >= without.size()) {
-      add(c, Severity::Warning, "border " + b.name + " is missing in " + join(mesh_names(c, without)) +
+      add(c, "border_missing", Severity::Warning, "border " + b.name + " is missing in " + join(mesh_names(c, without)) +
                                     ": the two slots do not touch there", {}, b.name);
       continue;
     }
     // A contact most meshes lack (a head on the torso where the others have a neck between) is
     // no border of the kit: those meshes give neither slot, and the rest of their parts stay.
-    add(c, Severity::Warning, "border " + b.name + " exists only in " + join(mesh_names(c, with)) + " (" +
+    add(c, "minority_border", Severity::Warning, "border " + b.name + " exists only in " + join(mesh_names(c, with)) + " (" +
                                   std::to_string(with.size()) + " of " + std::to_string(both) +
                                   " meshes: the slots touch there but not in the others); " +
                                   (with.size() == 1 ? "that mesh gives" : "those meshes give") + " no " +
                                   c.slots[b.slot_a].name + " and no " + c.slots[b.slot_b].name + " component", {}, b.name);
-    c.problems.back().kind = "minority_border";
     for (int m : with) {
       c.borders[id].loops[m].clear();
       leave_out_of_slot(c, m, b.slot_a);
@@ -789,7 +785,7 @@ inline void collection_borders(Collection& c, const std::vector<collection_detai
       for (int s : touching)
         if (leave_out_of_slot(c, m, s)) names.push_back(c.slots[s].name);
       if (!names.empty())
-        add(c, Severity::Warning, c.meshes[m].name + " has no " + d.label + ", so (as the manifest says) it gives no " +
+        add(c, "optional_label_missing", Severity::Warning, c.meshes[m].name + " has no " + d.label + ", so (as the manifest says) it gives no " +
                                       join(names) + " component", c.meshes[m].name);
     }
   }
@@ -841,14 +837,14 @@ inline void collection_borders(Collection& c, const std::vector<collection_detai
     g.cycles.push_back(cycle);
     std::vector<std::string> names;
     for (int s : cycle) names.push_back(c.slots[s].name);
-    add(c, Severity::Warning, "slots " + join(names) + " form a cycle (each touches the next and the last touches the "
+    add(c, "slot_cycle", Severity::Warning, "slots " + join(names) + " form a cycle (each touches the next and the last touches the "
                                   "first), not a tree: cyclic connectivity (§7.2) must keep their loops consistent");
   }
   if (g.components > 1) {
     std::vector<std::string> names;
     for (int s = 0; s < ns; ++s)
       if (parent[s] == -1 && s != 0) names.push_back(c.slots[s].name);
-    add(c, Severity::Error, "the slot graph falls apart into " + std::to_string(g.components) +
+    add(c, "slot_graph_disconnected", Severity::Error, "the slot graph falls apart into " + std::to_string(g.components) +
                                 " pieces: no border connects " + join(names) + " to " + c.slots[0].name);
   }
 }
@@ -862,9 +858,9 @@ inline void collection_vertex_weights(Collection& c, const std::vector<collectio
   c.vertex_weights.assign(nm, Eigen::VectorXd());
   const int given_count = static_cast<int>(o.vertex_weights.size()), own_count = static_cast<int>(o.mesh_region_weights.size());
   if (given_count != 0 && given_count != nm)
-    add(c, Severity::Error, std::to_string(given_count) + " vertex weight vectors for " + std::to_string(nm) + " meshes");
+    add(c, "weights_count", Severity::Error, std::to_string(given_count) + " vertex weight vectors for " + std::to_string(nm) + " meshes");
   if (own_count != 0 && own_count != nm)
-    add(c, Severity::Error, std::to_string(own_count) + " sets of region weight rules for " + std::to_string(nm) + " meshes");
+    add(c, "region_weights_count", Severity::Error, std::to_string(own_count) + " sets of region weight rules for " + std::to_string(nm) + " meshes");
   // A rule for a label no face carries any more would silently do nothing.
   std::set<std::string> present;
   for (int m = 0; m < nm; ++m)
@@ -876,12 +872,12 @@ inline void collection_vertex_weights(Collection& c, const std::vector<collectio
       if (!is_vertex_weight(w)) {
         std::string shown;
         io_detail::append_double(shown, w);
-        add(c, Severity::Error, whose + " gives label " + in_quotes(label) + " the weight " + shown +
+        add(c, "region_weight_invalid", Severity::Error, whose + " gives label " + in_quotes(label) + " the weight " + shown +
                                     "; weights must be finite and >= 0", mesh);
         valid = false;
       }
       if (!present.count(label)) {
-        add(c, Severity::Error, whose + " names label " + in_quotes(label) + ", which no mesh has (the collection's labels: " +
+        add(c, "region_weight_unknown_label", Severity::Error, whose + " names label " + in_quotes(label) + ", which no mesh has (the collection's labels: " +
                                     join(std::vector<std::string>(present.begin(), present.end())) + ")", mesh);
         valid = false;
       }
@@ -897,17 +893,17 @@ inline void collection_vertex_weights(Collection& c, const std::vector<collectio
     if (!rules_valid(own, "region_weights of " + mesh.name, mesh.name)) continue;
     if (given.size() > 0) {
       if (!own.empty()) {
-        add(c, Severity::Error, mesh.name + ": both per-vertex weights and region_weights rules are given; keep one", mesh.name);
+        add(c, "weights_both_given", Severity::Error, mesh.name + ": both per-vertex weights and region_weights rules are given; keep one", mesh.name);
         continue;
       }
       if (given.size() != mesh.num_vertices()) {
-        add(c, Severity::Error, mesh.name + ": " + std::to_string(given.size()) + " vertex weights for " +
+        add(c, "vertex_weights_count", Severity::Error, mesh.name + ": " + std::to_string(given.size()) + " vertex weights for " +
                                     std::to_string(mesh.num_vertices()) + " vertices", mesh.name);
         continue;
       }
       const Eigen::Index bad = std::find_if_not(given.data(), given.data() + given.size(), is_vertex_weight) - given.data();
       if (bad < given.size()) {
-        add(c, Severity::Error, mesh.name + ": the weight of vertex " + std::to_string(bad) + " must be finite and >= 0",
+        add(c, "vertex_weight_invalid", Severity::Error, mesh.name + ": the weight of vertex " + std::to_string(bad) + " must be finite and >= 0",
             mesh.name, {}, static_cast<int>(bad));
         continue;
       }
@@ -969,23 +965,22 @@ inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, cons
     c.info[m].source = c.meshes[m].name;
     c.info[m].id = ids[m];
     if (!c.meshes[m].name.empty() && ids[m] != file_stem(c.meshes[m].name))
-      add(c, Severity::Note, c.meshes[m].name + " is mesh " + ids[m] + " in the kit: another mesh has the same file name",
+      add(c, "mesh_renamed", Severity::Note, c.meshes[m].name + " is mesh " + ids[m] + " in the kit: another mesh has the same file name",
           c.meshes[m].name);
   }
   c.weights.assign(nm, 1.0);
   if (nm == 0) {
-    add(c, Severity::Error, "the collection has no meshes");
-    c.problems.back().kind = "no_meshes";
+    add(c, "no_meshes", Severity::Error, "the collection has no meshes");
     return c;
   }
   if (!o.weights.empty() && static_cast<int>(o.weights.size()) != nm)
-    add(c, Severity::Error, std::to_string(o.weights.size()) + " weights for " + std::to_string(nm) + " meshes");
+    add(c, "mesh_weights_count", Severity::Error, std::to_string(o.weights.size()) + " weights for " + std::to_string(nm) + " meshes");
   for (int m = 0; m < nm && m < static_cast<int>(o.weights.size()); ++m) {
     if (o.weights[m] >= 0 && o.weights[m] <= 1) c.weights[m] = o.weights[m];
-    else add(c, Severity::Error, c.meshes[m].name + ": weight " + std::to_string(o.weights[m]) + " is outside [0, 1]", c.meshes[m].name);
+    else add(c, "mesh_weight_invalid", Severity::Error, c.meshes[m].name + ": weight " + std::to_string(o.weights[m]) + " is outside [0, 1]", c.meshes[m].name);
   }
   if (!o.transforms.empty() && static_cast<int>(o.transforms.size()) != nm)
-    add(c, Severity::Error, std::to_string(o.transforms.size()) + " transforms for " + std::to_string(nm) + " meshes");
+    add(c, "transforms_count", Severity::Error, std::to_string(o.transforms.size()) + " transforms for " + std::to_string(nm) + " meshes");
   std::vector<Work> work(nm);
   collection_labels(c, work, o);
   ICOMP_TRY(progress.report("collection", 0.1));
@@ -1042,14 +1037,14 @@ inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, cons
     for (const auto& s : order)
       if (std::find(o.slots.begin(), o.slots.end(), s) == o.slots.end()) unlisted.push_back(s);
     if (!unknown.empty())
-      add(c, Severity::Error, "the manifest's slot list names slots no mesh has: " + join(unknown) + " (found: " + join(order) + ")");
+      add(c, "manifest_unknown_slots", Severity::Error, "the manifest's slot list names slots no mesh has: " + join(unknown) + " (found: " + join(order) + ")");
     if (!unlisted.empty())
-      add(c, Severity::Error, "the manifest's slot list leaves out slots the meshes have: " + join(unlisted));
+      add(c, "manifest_unlisted_slots", Severity::Error, "the manifest's slot list leaves out slots the meshes have: " + join(unlisted));
     if (unknown.empty() && unlisted.empty()) order = o.slots;
   }
   for (const auto& opt : o.optional_slots)
     if (!found.count(opt) && std::none_of(slot_label.begin(), slot_label.end(), [&](const auto& kv) { return kv.second == opt; }))
-      add(c, Severity::Error, "optional names " + in_quotes(opt) + ", which is neither a slot nor a label (slots: " + join(order) + ")");
+      add(c, "optional_unknown", Severity::Error, "optional names " + in_quotes(opt) + ", which is neither a slot nor a label (slots: " + join(order) + ")");
   std::vector<int> slot_of_name(assignment.names.size(), -1);
   for (const auto& name : order) {
     Slot s;
@@ -1066,7 +1061,7 @@ inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, cons
   }
   const auto optional_slots = std::count_if(c.slots.begin(), c.slots.end(), [](const Slot& s) { return s.optional; });
   if (optional_slots > kMaxOptionalSlots)
-    add(c, Severity::Error, std::to_string(optional_slots) + " optional slots: a kit counts its combinations with at most " +
+    add(c, "too_many_optional", Severity::Error, std::to_string(optional_slots) + " optional slots: a kit counts its combinations with at most " +
                                 std::to_string(kMaxOptionalSlots) + "; merge some labels in a manifest (\"missing\": {\"label\": \"merge\"})");
   c.face_slot.assign(nm, Eigen::VectorXi());
   for (int m = 0; m < nm; ++m) {
@@ -1084,11 +1079,10 @@ inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, cons
       for (int f : r.faces) faces.push_back(std::to_string(f));
       const std::string from = r.from_slot >= 0 ? c.slots[r.from_slot].name : std::string("(no slot)");
       const std::string& to = c.slots[r.to_slot].name;
-      add(c, Severity::Note, c.meshes[m].name + ": " + to + " met vertex " + std::to_string(r.vertex) + " twice, on both sides of " +
+      add(c, "pinch_repaired", Severity::Note, c.meshes[m].name + ": " + to + " met vertex " + std::to_string(r.vertex) + " twice, on both sides of " +
                                  from + " (parts touching at a single vertex, or a border through itself); " +
                                  std::to_string(r.faces.size()) + " face(s) of " + from + " there became " + to + " (faces " +
                                  join(faces) + ")", c.meshes[m].name, {}, r.vertex);
-      c.problems.back().kind = "pinch_repaired";
     }
     c.meshes[m].labels = work[m].labels;  // after the pinch repairs, which change some
     std::set<int> provided;
@@ -1101,7 +1095,7 @@ inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, cons
     for (int m = 0; m < nm; ++m)
       if (work[m].usable && !std::binary_search(s.meshes.begin(), s.meshes.end(), m)) lacking.push_back(m);
     if (!lacking.empty() && s.optional)
-      add(c, Severity::Note, "slot " + s.name + " is absent in " + join(mesh_names(c, lacking)) + " (their meshes lack its label)");
+      add(c, "slot_absent", Severity::Note, "slot " + s.name + " is absent in " + join(mesh_names(c, lacking)) + " (their meshes lack its label)");
   }
   ICOMP_TRY(progress.report("collection", 0.7));
 
@@ -1198,10 +1192,8 @@ inline Expected<Collection> build_merging_arcs(const std::vector<Mesh>& meshes, 
       c.problems.erase(std::remove_if(c.problems.begin(), c.problems.end(), [&](const Problem& p) {
                          return p.kind == "manifest_merge" && p.label == from;
                        }), c.problems.end());
-    for (auto it = notes.rbegin(); it != notes.rend(); ++it) {
-      c.problems.insert(c.problems.begin(), Problem{Severity::Warning, *it, {}, {}, -1});
-      c.problems.front().kind = "label_merged";
-    }
+    for (auto it = notes.rbegin(); it != notes.rend(); ++it)
+      c.problems.insert(c.problems.begin(), collection_problem("label_merged", Severity::Warning, *it));
     return c;
   }
 }
@@ -1250,10 +1242,10 @@ inline Expected<Collection> build_collection(std::vector<Mesh> meshes, const Col
       best_kept = merged_kept;
     }
   }
-  for (const std::string& note : notes) best.problems.push_back(Problem{Severity::Note, note, {}, {}, -1});
+  for (const std::string& note : notes) best.problems.push_back(collection_problem("missing_label_choice", Severity::Note, note));
   if (best.buildable()) {  // the kit's own invariants, as far as the collection can tell
     const std::string problem = kit_invariant_problem(predict_kit(best).kit);
-    if (!problem.empty()) best.problems.push_back(Problem{Severity::Error, problem, {}, {}, -1});
+    if (!problem.empty()) best.problems.push_back(collection_problem("kit_invariant", Severity::Error, problem));
   }
   return best;
 }

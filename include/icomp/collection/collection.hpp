@@ -46,6 +46,13 @@ struct Problem {
   std::string label;
 };
 
+// A finding of reading or preparing the collection (Collection::problems).
+inline Problem collection_problem(std::string kind, Severity s, std::string message, std::string mesh = {}) {
+  Problem p(s, std::move(message), std::move(mesh));
+  p.kind = std::move(kind);
+  return p;
+}
+
 // A build warning (BuildReport, BorderReport).
 inline Problem build_warning(std::string kind, std::string message, std::string mesh = {}, std::string border = {},
                              std::string slot = {}) {

@@ -75,7 +75,7 @@ inline nlohmann::json collection_report_json(const Collection& c) {
   }
   json problems = json::array();
   for (const auto& p : c.problems) {
-    json jp = {{"severity", to_string(p.severity)}, {"message", p.message}};
+    json jp = {{"kind", p.kind}, {"severity", to_string(p.severity)}, {"message", p.message}};
     if (!p.mesh.empty()) jp["mesh"] = p.mesh;
     if (!p.border.empty()) jp["border"] = p.border;
     if (p.vertex >= 0) jp["vertex"] = p.vertex;

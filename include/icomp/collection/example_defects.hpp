@@ -1,5 +1,6 @@
 // The built-in example made messy, as real collections are: a creature drawn without its tail
-// (its faces labelled torso), one without a neck (its head sits on the torso), one whose ears are
+// (its faces labelled torso) and with a strip of its neck painted head, so that its head touches
+// its torso at one vertex (a pinch), one without a neck (its head sits on the torso), one whose ears are
 // labelled head, one with a surplus ear patch on its snout (a horn labelled ear), one whose tail tip
 // is pushed back through its tail (an input that passes through itself), and every creature turned
 // by a random rotation, scaled and moved. `icomp example --messy` writes it, `--unknown-names`
@@ -81,6 +82,56 @@ inline void push_tip_through(Mesh& mesh, const std::string& label, const Eigen::
     if ((mesh.V.row(v) - start).norm() < radius) mesh.V.row(v) += push * direction.transpose();
 }
 
+// A single-vertex pinch: the shortest strip of `band` faces from `from` towards `to` takes label
+// `from`, ending at the first face that touches `to` at a vertex without sharing an edge with it,
+// so `from` and `to` meet at that one vertex (a head touching the torso across its neck, as real
+// paintings do) and `band` visits it in two sectors. Returns the vertex, or -1 where no such strip
+// exists.
+inline int pinch_across(Mesh& mesh, const std::string& from, const std::string& band, const std::string& to) {
+  const int a = label_index(mesh, from), n = label_index(mesh, band), b = label_index(mesh, to);
+  if (a < 0 || n < 0 || b < 0) return -1;
+  const Topology topo = build_topology(mesh);
+  std::vector<char> on_to(static_cast<size_t>(mesh.num_vertices()), 0);
+  for (int f = 0; f < mesh.num_faces(); ++f)
+    if (mesh.labels(f) == b)
+      for (int k = 0; k < 3; ++k) on_to[static_cast<size_t>(mesh.F(f, k))] = 1;
+  auto neighbours = [&](int f, int label) {
+    int count = 0;
+    for (int k = 0; k < 3; ++k) {
+      const int g = topo.opposite_face(topo.FE(f, k), f);
+      if (g >= 0 && mesh.labels(g) == label) ++count;
+    }
+    return count;
+  };
+  auto touching = [&](int f) {
+    int vertex = -1;
+    for (int k = 0; k < 3; ++k)
+      if (on_to[static_cast<size_t>(mesh.F(f, k))]) vertex = vertex < 0 ? mesh.F(f, k) : -2;
+    return vertex;  // the one vertex on `to`, -1 for none, -2 for more than one
+  };
+  // Breadth first over band faces that touch `to` nowhere, from those sharing an edge with `from`.
+  std::vector<int> parent(static_cast<size_t>(mesh.num_faces()), -2), queue;
+  for (int f = 0; f < mesh.num_faces(); ++f)
+    if (mesh.labels(f) == n && neighbours(f, a) > 0 && touching(f) == -1) {
+      parent[static_cast<size_t>(f)] = -1;
+      queue.push_back(f);
+    }
+  for (size_t i = 0; i < queue.size(); ++i)
+    for (int k = 0; k < 3; ++k) {
+      const int g = topo.opposite_face(topo.FE(queue[i], k), queue[i]);
+      if (g < 0 || mesh.labels(g) != n || parent[static_cast<size_t>(g)] != -2) continue;
+      const int vertex = touching(g);
+      if (vertex == -2 || (vertex >= 0 && neighbours(g, b) > 0)) continue;
+      parent[static_cast<size_t>(g)] = queue[i];
+      if (vertex >= 0) {
+        for (int f = g; f >= 0; f = parent[static_cast<size_t>(f)]) mesh.labels(f) = a;
+        return vertex;
+      }
+      queue.push_back(g);
+    }
+  return -1;
+}
+
 // Every label named by a Latin word for the part, which no frame hint knows: the frame then comes
 // from the shape alone (canonical_frame.hpp).
 inline void give_unknown_names(std::vector<Mesh>& meshes) {
@@ -97,6 +148,8 @@ inline void give_unknown_names(std::vector<Mesh>& meshes) {
 inline Status make_creatures_messy(std::vector<Mesh>& meshes, uint64_t seed) {
   if (meshes.size() < 4) return make_error(ErrorCode::InvalidArgument, "example: --messy needs at least 4 creatures");
   relabel_faces(meshes[1], "tail", "torso");
+  if (pinch_across(meshes[1], "head", "neck", "torso") < 0)
+    return make_error(ErrorCode::Numerical, "example: --messy found no strip of neck to pinch the head to the torso");
   relabel_faces(meshes[2], "neck", "torso");
   push_tip_through(meshes[2], "tail", Eigen::Vector3d::UnitZ(), 0.12, 0.3);
   relabel_faces(meshes[3], "ear", "head");

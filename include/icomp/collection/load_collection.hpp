@@ -86,24 +86,24 @@ inline std::string sibling_labels(const std::string& mesh_path) {
 inline bool read_labelled(const std::string& mesh_path, std::string labels_path, Mesh& out, std::vector<Problem>& problems) {
   Expected<Mesh> mesh = read_mesh(mesh_path);
   if (!mesh) {
-    problems.push_back({Severity::Error, mesh.error().message, file_name_of(mesh_path), {}, -1});
+    problems.push_back(collection_problem("mesh_unreadable", Severity::Error, mesh.error().message, file_name_of(mesh_path)));
     return false;
   }
   if (labels_path.empty() && !mesh->has_labels()) labels_path = sibling_labels(mesh_path);
   if (!labels_path.empty()) {
     const Status s = read_labels(labels_path, *mesh);
     if (!s) {
-      problems.push_back({Severity::Error, s.error().message, mesh->name, {}, -1});
+      problems.push_back(collection_problem("labels_unreadable", Severity::Error, s.error().message, mesh->name));
       return false;
     }
   }
   if (!mesh->has_labels()) {
     const std::string stem = stem_of(mesh_path);
-    problems.push_back({Severity::Error,
+    problems.push_back(collection_problem("no_labels", Severity::Error,
                         mesh_path + ": no face labels: expected " + file_name_of(stem) + "_labels.txt or " +
                             file_name_of(stem) + ".seg next to it" +
                             (carries_labels(extension_of(mesh_path)) ? ", or groups in the file itself" : ""),
-                        mesh->name, {}, -1});
+                        mesh->name));
     return false;
   }
   out = std::move(*mesh);
@@ -122,7 +122,7 @@ inline CollectionInput read_collection_input(const std::string& path) {
   } else if (is_file(path)) {
     manifest_path = path;
   } else {
-    in.problems.push_back({Severity::Error, path + ": no such file or folder", {}, {}, -1});
+    in.problems.push_back(collection_problem("no_such_path", Severity::Error, path + ": no such file or folder"));
     return in;
   }
   std::string folder = path;
@@ -131,7 +131,7 @@ inline CollectionInput read_collection_input(const std::string& path) {
     in.options.name = file_name_of(folder);
     Expected<std::vector<std::string>> names = list_files(folder);
     if (!names) {
-      in.problems.push_back({Severity::Error, names.error().message, {}, {}, -1});
+      in.problems.push_back(collection_problem("folder_unreadable", Severity::Error, names.error().message));
       return in;
     }
     for (const auto& n : *names) {
@@ -143,17 +143,17 @@ inline CollectionInput read_collection_input(const std::string& path) {
       }
     }
     if (in.meshes.empty() && in.problems.empty())
-      in.problems.push_back({Severity::Error, folder + ": no mesh files (.obj .off .ply .stl .gltf .glb) in this folder", {}, {}, -1});
+      in.problems.push_back(collection_problem("no_mesh_files", Severity::Error, folder + ": no mesh files (.obj .off .ply .stl .gltf .glb) in this folder"));
     return in;
   }
   Expected<std::string> text = read_file(manifest_path);
   if (!text) {
-    in.problems.push_back({Severity::Error, text.error().message, {}, {}, -1});
+    in.problems.push_back(collection_problem("manifest_unreadable", Severity::Error, text.error().message));
     return in;
   }
   Expected<Manifest> manifest = parse_manifest(*text, manifest_path);
   if (!manifest) {
-    in.problems.push_back({Severity::Error, manifest.error().message, {}, {}, -1});
+    in.problems.push_back(collection_problem("manifest_invalid", Severity::Error, manifest.error().message));
     return in;
   }
   const std::string dir = directory_of(manifest_path);
@@ -172,7 +172,7 @@ inline CollectionInput read_collection_input(const std::string& path) {
     if (!e.vertex_weights.empty()) {
       Expected<Eigen::VectorXd> weights = read_vertex_weights(join_path(dir, e.vertex_weights), mesh.name, mesh.num_vertices());
       if (weights) in.options.vertex_weights.back() = std::move(*weights);
-      else in.problems.push_back({Severity::Error, weights.error().message, mesh.name, {}, -1});
+      else in.problems.push_back(collection_problem("vertex_weights_unreadable", Severity::Error, weights.error().message, mesh.name));
     }
     in.options.mesh_region_weights.push_back(e.region_weights);
     in.meshes.push_back(std::move(mesh));
@@ -188,8 +188,8 @@ inline CollectionInput read_collection_input(const std::string& path) {
   for (size_t m = 0; m < in.meshes.size(); ++m)
     if (same_name[in.meshes[m].name] > 1) in.meshes[m].name = given[m];
   if (!manifest->reference.empty() && in.options.reference_mesh < 0)
-    in.problems.push_back({Severity::Error, manifest_path + ": options.reference names " + manifest->reference +
-                                                ", which is not one of the manifest's readable meshes", {}, {}, -1});
+    in.problems.push_back(collection_problem("reference_invalid", Severity::Error, manifest_path + ": options.reference names " + manifest->reference +
+                                                ", which is not one of the manifest's readable meshes"));
   return in;
 }
 

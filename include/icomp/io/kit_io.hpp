@@ -31,6 +31,7 @@ inline nlohmann::json problem_json(const Problem& p) {
   if (!p.mesh.empty()) j["mesh"] = p.mesh;
   if (!p.slot.empty()) j["slot"] = p.slot;
   if (!p.border.empty()) j["border"] = p.border;
+  if (p.vertex >= 0) j["vertex"] = p.vertex;
   return j;
 }
 
@@ -74,7 +75,7 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
               {"total_seconds", r.total_seconds}, {"mm_per_unit", r.mm_per_unit},
               {"total_arap_energy", r.total_arap_energy}, {"fold_guard_crossings", r.fold_guard_crossings},
               {"fold_guard_kept", r.fold_guard_kept}, {"fold_guard_c1_crossings", r.fold_guard_c1_crossings},
-              {"warnings", problems_json(r.warnings)},
+              {"warnings", problems_json(r.warnings)}, {"collection", problems_json(r.collection)},
               {"combinations", static_cast<double>(count_combinations(build.kit))},
               {"coverage", {{"components", r.components.size()}, {"possible", r.coverage_possible}, {"ratio", r.coverage()}}}};
   if (peak_memory_mb >= 0) out["peak_memory_mb"] = peak_memory_mb;
