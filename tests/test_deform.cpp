@@ -892,6 +892,109 @@ TEST_CASE("joint refinement on two threads gives exactly the one-thread result")
   for (size_t l = 0; l < a->common_loops.size(); ++l) CHECK(a->common_loops[l] == b->common_loops[l]);
 }
 
+// E(X, R) of arap.hpp for positions X (#V by 3) and cell rotations R (#V) as given, not refitted:
+// what every block step of the joint refinement minimizes (pose and soft terms left out).
+double energy_with_rotations(const ArapSolver& solver, const Eigen::MatrixXd& X, const std::vector<Eigen::Matrix3d>& R) {
+  const auto& start = solver.spoke_start();
+  const auto& neighbor = solver.spoke_neighbor();
+  double sum = 0;
+  for (int i = 0; i < solver.num_vertices(); ++i)
+    for (int k = start[i]; k < start[i + 1]; ++k) {
+      const Eigen::Vector3d d = (X.row(i) - X.row(neighbor[k])).transpose() - R[i] * solver.rest_edge(k);
+      sum += solver.vertex_weights()(i) * solver.spoke_weight()[k] * d.squaredNorm();
+    }
+  return sum / solver.normalization();
+}
+
+// Every output of two joint refinements compared with ==.
+void check_same_refinement(const JointRefinementResult& a, const JointRefinementResult& b) {
+  CHECK(a.energy == b.energy);
+  CHECK(a.deformation_energy == b.deformation_energy);
+  CHECK(a.mesh_energy == b.mesh_energy);
+  CHECK(a.max_displacement == b.max_displacement);
+  CHECK(a.mean_displacement == b.mean_displacement);
+  CHECK(a.max_loop_mismatch == b.max_loop_mismatch);
+  REQUIRE(a.V.size() == b.V.size());
+  for (size_t m = 0; m < a.V.size(); ++m) CHECK(a.V[m] == b.V[m]);
+  REQUIRE(a.common_loops.size() == b.common_loops.size());
+  for (size_t l = 0; l < a.common_loops.size(); ++l) CHECK(a.common_loops[l] == b.common_loops[l]);
+  REQUIRE(a.motions.size() == b.motions.size());
+  for (size_t q = 0; q < a.motions.size(); ++q) {
+    CHECK(a.motions[q].R == b.motions[q].R);
+    CHECK(a.motions[q].s == b.motions[q].s);
+  }
+}
+
+TEST_CASE("the joint refinement solver's steps each lower the energy, and stepping it is the one-call result bit for bit") {
+  const Scene scene = make_scene(three_tubes(), {40, 36});
+  // The plain alternation for exactly three outer steps (tolerance 0): the steps below are solve()'s.
+  JointRefinementOptions options;
+  options.anderson_window = 0;
+  options.max_iterations = 3;
+  options.relative_energy_tolerance = 0;
+  auto stepped = JointRefinementSolver::precompute(scene.meshes, scene.common_loops, scene.bindings, options);
+  REQUIRE(stepped);
+  std::vector<ArapSolver> arap;  // only their cells and weights are read; the constraint is a placeholder
+  for (const JointMesh& mesh : scene.meshes) {
+    auto solver = ArapSolver::precompute(mesh.V, mesh.F, {{0}, {}, {}}, Eigen::VectorXd(), options.arap);
+    REQUIRE(solver);
+    arap.push_back(std::move(*solver));
+  }
+  auto energy = [&] {  // Σ_m w_m E(U_m, R_m) of the solver's state, its cell rotations as they stand
+    double total = 0;
+    for (size_t m = 0; m < arap.size(); ++m)
+      total += scene.meshes[m].weight * energy_with_rotations(arap[m], stepped->V()[m], stepped->rotations()[m]);
+    return total;
+  };
+  const auto deformed = stepped->deform_meshes(options.arap.stopping);
+  REQUIRE(deformed);
+  CHECK(*deformed == doctest::Approx(energy()).epsilon(1e-12));
+  stepped->remove_rigid_drift();
+  // Each step minimizes exactly in its block; the slack is for rounding only.
+  const double slack = 1 + 1e-12;
+  for (int iteration = 0; iteration < options.max_iterations; ++iteration) {
+    CAPTURE(iteration);
+    const double start = energy();
+    REQUIRE(stepped->solve_common_loops());
+    const double loops_solved = energy();
+    stepped->fit_loop_motions();
+    const double motions_fitted = energy();
+    stepped->fix_gauge();
+    // The gauge moves the common loops and the motions together: no vertex moves, no loop vertex
+    // leaves its placement.
+    CHECK(energy() == motions_fitted);
+    CHECK(worst_loop_gap(scene, stepped->result()) <= 1e-9);
+    const auto step = stepped->deform_meshes(options.arap.stopping);
+    REQUIRE(step);
+    const double after = energy();
+    CHECK(*step == doctest::Approx(after).epsilon(1e-12));  // what step (a) reports is the state's energy
+    stepped->remove_rigid_drift();
+    CHECK(energy() == doctest::Approx(after).epsilon(1e-12));  // a rigid motion of mesh and rotations together
+    MESSAGE("outer step " << iteration << " from " << start << ", relative decrease: loops " << 1 - loops_solved / start
+                          << ", motions " << 1 - motions_fitted / loops_solved << ", ARAP " << 1 - after / motions_fitted);
+    CHECK(loops_solved <= start * slack);
+    CHECK(motions_fitted <= loops_solved * slack);
+    CHECK(after <= motions_fitted * slack);
+    CHECK(after < start);
+  }
+  const auto one_call = joint_refinement(scene.meshes, scene.common_loops, scene.bindings, options);
+  REQUIRE(one_call);
+  CHECK(one_call->iterations == options.max_iterations);
+  CHECK_FALSE(one_call->converged);
+  check_same_refinement(stepped->result(), *one_call);
+  // With the default options (Anderson acceleration on), a fresh solver's solve() is joint_refinement.
+  auto fresh = JointRefinementSolver::precompute(scene.meshes, scene.common_loops, scene.bindings);
+  REQUIRE(fresh);
+  const auto solved = fresh->solve();
+  const auto direct = joint_refinement(scene.meshes, scene.common_loops, scene.bindings);
+  REQUIRE(solved);
+  REQUIRE(direct);
+  CHECK(solved->iterations == direct->iterations);
+  CHECK(solved->converged == direct->converged);
+  CHECK(solved->energy_history == direct->energy_history);
+  check_same_refinement(*solved, *direct);
+}
+
 TEST_CASE("joint refinement leaves no rigid drift, so a 1e-14 change of the input changes the result by rounding") {
   // Moving a mesh and its loop placements rigidly changes no energy; unpinned, that drift soaked up
   // rounding differences (5e-6 of the diagonal on the built-in example for a 1e-14 input change).

@@ -241,397 +241,118 @@ inline Status validate(const std::vector<JointMesh>& meshes, const std::vector<E
 
 }  // namespace joint_detail
 
-// meshes: rest shapes; common_loops: per border the K_b by 3 initial common loop (§5.1) in the
-// border's local frame; bindings: one per (mesh, border) the mesh has, with its initial (R, s).
-inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointMesh>& meshes,
-                                                        const std::vector<Eigen::MatrixXd>& common_loops,
-                                                        const std::vector<LoopBinding>& bindings,
-                                                        const JointRefinementOptions& options = {},
-                                                        const Progress& progress = {}) {
-  ICOMP_TRY(joint_detail::validate(meshes, common_loops, bindings, options.border_names));
-  const int num_meshes = static_cast<int>(meshes.size());
-  const int num_borders = static_cast<int>(common_loops.size());
-  const int num_bindings = static_cast<int>(bindings.size());
-
-  std::vector<int> offset(num_borders + 1, 0);  // border b's v_k is stacked unknown offset[b] + k
-  for (int b = 0; b < num_borders; ++b) offset[b + 1] = offset[b] + static_cast<int>(common_loops[b].rows());
-  std::vector<Eigen::MatrixXd> loops = common_loops;
-  std::vector<RigidMotion> motion(num_bindings);
-  for (int q = 0; q < num_bindings; ++q) motion[q] = bindings[q].motion;
-  // Per mesh: which binding (and position in it) owns each loop vertex, -1 for interior vertices.
-  std::vector<std::vector<int>> owner(num_meshes), owner_position(num_meshes);
-  std::vector<std::vector<int>> mesh_bindings(num_meshes);
-  for (int m = 0; m < num_meshes; ++m) {
-    owner[m].assign(meshes[m].V.rows(), -1);
-    owner_position[m].assign(meshes[m].V.rows(), -1);
+// The joint refinement as a solver object, as ArapSolver is: precompute() validates the input and
+// does the once-only work (each mesh's ARAP factorization, its Schur complement onto the loop
+// vertices, the closed-form elimination of the loop translations). The iterate (positions, common
+// loops, loop motions, cell rotations) is its state, each step of the alternation is one method,
+// and solve() runs them from the current state. joint_refinement below is precompute + solve.
+class JointRefinementSolver {
+ public:
+  // meshes: rest shapes; common_loops: per border the K_b by 3 initial common loop (§5.1) in the
+  // border's local frame; bindings: one per (mesh, border) the mesh has, with its initial (R, s).
+  static Expected<JointRefinementSolver> precompute(const std::vector<JointMesh>& meshes,
+                                                    const std::vector<Eigen::MatrixXd>& common_loops,
+                                                    const std::vector<LoopBinding>& bindings,
+                                                    const JointRefinementOptions& options = {}) {
+    ICOMP_TRY(joint_detail::validate(meshes, common_loops, bindings, options.border_names));
+    JointRefinementSolver solver(meshes, common_loops, bindings, options);
+    ICOMP_TRY(solver.factor_meshes());
+    ICOMP_TRY(solver.eliminate_translations(solver.loop_schur_complements()));
+    return solver;
   }
-  for (int q = 0; q < num_bindings; ++q) {
-    mesh_bindings[bindings[q].mesh].push_back(q);
-    for (size_t i = 0; i < bindings[q].vertices.size(); ++i) {
-      owner[bindings[q].mesh][bindings[q].vertices[i]] = q;
-      owner_position[bindings[q].mesh][bindings[q].vertices[i]] = static_cast<int>(i);
+
+  // The alternation from the current state (for a fresh solver: the rest shapes, the initial loops
+  // and motions): one step (a), then up to options.max_iterations outer steps (b) + (a).
+  Expected<JointRefinementResult> solve(const Progress& progress = {}) {
+    const bool accelerate = options_.anderson_window > 0 && options_.refine_common_loops;
+    AndersonMixer anderson(options_.anderson_window);
+    std::vector<double> history;
+    int iterations = 0;
+    bool converged = false;
+    ICOMP_TRY_ASSIGN(double energy, deform_meshes(options_.arap.stopping));
+    remove_rigid_drift();
+    history.push_back(energy);
+    while (iterations < options_.max_iterations) {
+      ICOMP_TRY(progress.report("joint refinement", static_cast<double>(iterations) / options_.max_iterations));
+      Eigen::VectorXd x;
+      if (accelerate) x = pack();
+      if (options_.refine_common_loops) {
+        ICOMP_TRY(solve_common_loops());
+        fit_loop_motions();
+        fix_gauge();
+      }
+      const double previous = energy;
+      ICOMP_TRY_ASSIGN(energy, deform_meshes(options_.arap.stopping));
+      remove_rigid_drift();
+      ++iterations;
+      if (previous - energy <= options_.relative_energy_tolerance * previous) {
+        history.push_back(energy);
+        converged = true;
+        break;
+      }
+      if (accelerate) {
+        ICOMP_TRY_ASSIGN(energy, anderson_step(anderson, x, energy));
+      }
+      history.push_back(energy);
     }
+    JointRefinementResult out = result();
+    out.energy_history = std::move(history);
+    out.iterations = iterations;
+    out.converged = converged;
+    return out;
   }
-  auto local_point = [&](int q, int i) -> Eigen::Vector3d {
-    const LoopBinding& binding = bindings[q];
-    const Eigen::MatrixXd& loop = loops[binding.border];
-    const int k = binding.segment[i], k1 = (k + 1) % static_cast<int>(loop.rows());
-    return (binding.alpha[i] * loop.row(k) + (1 - binding.alpha[i]) * loop.row(k1)).transpose();
-  };
-
-  auto mesh_name = [&](int m) { return display_name(meshes[m], m); };
-  std::vector<std::optional<Expected<ArapSolver>>> factored(num_meshes);
-  parallel_for(num_meshes, options.threads, [&](int m) {
-    ArapConstraints constraints;
-    for (int q : mesh_bindings[m]) constraints.hard.insert(constraints.hard.end(), bindings[q].vertices.begin(), bindings[q].vertices.end());
-    factored[m].emplace(ArapSolver::precompute(meshes[m].V, meshes[m].F, constraints, meshes[m].vertex_weights, options.arap));
-    if (*factored[m] && meshes[m].pose_weights.size())
-      if (Status set = (*factored[m])->set_pose_weights(meshes[m].pose_weights); !set) factored[m].emplace(set.error());
-  });
-  std::vector<ArapSolver> solvers;
-  std::vector<Eigen::MatrixXd> U(num_meshes);
-  std::vector<std::vector<Eigen::Matrix3d>> rotations(num_meshes);
-  std::vector<double> mesh_energy(num_meshes, 0.0);
-  for (int m = 0; m < num_meshes; ++m) {
-    if (!*factored[m]) return factored[m]->error().with_context(mesh_name(m));
-    solvers.push_back(std::move(**factored[m]));
-    U[m] = meshes[m].V;
-  }
-  auto place_loop = [&](int q) {
-    for (size_t i = 0; i < bindings[q].vertices.size(); ++i)
-      U[bindings[q].mesh].row(bindings[q].vertices[i]) = motion[q].apply(local_point(q, static_cast<int>(i))).transpose();
-  };
 
   // (a) every mesh's ARAP with its loop vertices as hard constraints; returns Σ_m w_m E_def^m.
-  auto deform_meshes = [&](const ArapStopping& stopping) -> Expected<double> {
-    std::vector<Status> status(num_meshes);
-    parallel_for(num_meshes, options.threads, [&](int m) {
-      for (int q : mesh_bindings[m]) place_loop(q);
-      const std::vector<int>& hard = solvers[m].constraints().hard;
+  Expected<double> deform_meshes(const ArapStopping& stopping) {
+    std::vector<Status> status(num_meshes_);
+    parallel_for(num_meshes_, options_.threads, [&](int m) {
+      for (int q : mesh_bindings_[m]) place_loop(q);
+      const std::vector<int>& hard = solvers_[m].constraints().hard;
       Eigen::MatrixXd hard_positions(static_cast<Eigen::Index>(hard.size()), 3);
-      for (size_t c = 0; c < hard.size(); ++c) hard_positions.row(static_cast<Eigen::Index>(c)) = U[m].row(hard[c]);
-      auto result = solvers[m].solve(hard_positions, U[m], Eigen::MatrixXd(), stopping, {}, rotations[m]);
+      for (size_t c = 0; c < hard.size(); ++c) hard_positions.row(static_cast<Eigen::Index>(c)) = U_[m].row(hard[c]);
+      auto result = solvers_[m].solve(hard_positions, U_[m], Eigen::MatrixXd(), stopping, {}, rotations_[m]);
       if (!result) {
         status[m] = result.error().with_context(mesh_name(m));
         return;
       }
-      U[m] = std::move(result->V);
-      rotations[m] = std::move(result->rotations);
-      mesh_energy[m] = result->energy;
+      U_[m] = std::move(result->V);
+      rotations_[m] = std::move(result->rotations);
+      mesh_energy_[m] = result->energy;
     });
-    double total = 0;  // summed in mesh order: the same with any thread count
-    for (int m = 0; m < num_meshes; ++m) {
-      ICOMP_TRY(status[m]);
-      total += meshes[m].weight * mesh_energy[m];
-    }
-    return total;
-  };
-
-  // Calls f(u, j, kappa, r) once per edge (u, j) touching a loop vertex u of binding q: the two
-  // directed ARAP terms of the edge sum to kappa ‖x_u − x_j − r‖² + const for fixed cell rotations
-  // (kappa includes 1/N but not w_m, which does not change the per-binding minimizer).
-  auto for_loop_edges = [&](int q, auto&& f) {
-    const int m = bindings[q].mesh;
-    const ArapSolver& solver = solvers[m];
-    const auto& start = solver.spoke_start();
-    const auto& neighbor = solver.spoke_neighbor();
-    const auto& weight = solver.spoke_weight();
-    const Eigen::VectorXd& W = solver.vertex_weights();
-    const double scale = 1.0 / solver.normalization();
-    for (int u : bindings[q].vertices)
-      for (int k = start[u]; k < start[u + 1]; ++k) {
-        const int j = neighbor[k];
-        if (owner[m][j] == q && j < u) continue;  // an edge along the loop, seen from j
-        const double c_uj = W(u) * weight[k], c_ju = W(j) * weight[k];
-        const Eigen::Vector3d e = solver.rest_edge(k);
-        const Eigen::Vector3d r = (c_uj * (rotations[m][u] * e) + c_ju * (rotations[m][j] * e)) / (c_uj + c_ju);
-        f(u, j, scale * (c_uj + c_ju), r);
-      }
-  };
-
-  // Per mesh, the Schur complement S = A_ll − A_lf A_ff⁻¹ A_fl of its global ARAP matrix onto the
-  // loop vertices (rows in the solver's hard order): the stiffness a loop feels when the interior
-  // follows it optimally. It depends only on the constrained set, so it is computed once.
-  std::vector<Eigen::MatrixXd> schur(num_meshes);
-  std::vector<std::vector<int>> loop_row(num_meshes);
-  parallel_for(num_meshes, options.threads, [&](int m) {
-    const ArapSolver& solver = solvers[m];
-    const std::vector<int>& hard = solver.constraints().hard;
-    const int h = static_cast<int>(hard.size());
-    const auto& start = solver.spoke_start();
-    const auto& neighbor = solver.spoke_neighbor();
-    loop_row[m].assign(meshes[m].V.rows(), -1);
-    for (int c = 0; c < h; ++c) loop_row[m][hard[c]] = c;
-    Eigen::MatrixXd& S = schur[m];
-    S = Eigen::MatrixXd::Zero(h, h);
-    for (int c = 0; c < h; ++c)
-      for (int k = start[hard[c]]; k < start[hard[c] + 1]; ++k) {
-        S(c, c) += solver.spoke_stiffness(hard[c], k);
-        if (loop_row[m][neighbor[k]] >= 0) S(c, loop_row[m][neighbor[k]]) -= solver.spoke_stiffness(hard[c], k);
-      }
-    const int batch = 32;  // columns of A_fl solved at once: bounded memory on large meshes
-    for (int c0 = 0; c0 < h; c0 += batch) {
-      const int cols = std::min(batch, h - c0);
-      Eigen::MatrixXd B = Eigen::MatrixXd::Zero(solver.num_free(), cols);
-      for (int c = c0; c < c0 + cols; ++c)
-        for (int k = start[hard[c]]; k < start[hard[c] + 1]; ++k)
-          if (solver.free_row(neighbor[k]) >= 0) B(solver.free_row(neighbor[k]), c - c0) -= solver.spoke_stiffness(hard[c], k);
-      const Eigen::MatrixXd Y = solver.solve_free(B);
-      for (int r = 0; r < h; ++r)
-        for (int k = start[hard[r]]; k < start[hard[r] + 1]; ++k)
-          if (solver.free_row(neighbor[k]) >= 0)
-            S.block(r, c0, 1, cols) += solver.spoke_stiffness(hard[r], k) * Y.row(solver.free_row(neighbor[k]));
-    }
-  });
-
-  // (b) with the cell rotations and the loop rotations R fixed, the energy is quadratic jointly in
-  // all common loop vertices, all translations s and all interiors. Eliminating the interiors
-  // (x_f = A_ff⁻¹(b_f − A_fl x_l)) leaves Σ_m κ_m (x_lᵀ S_m x_l − 2 b̃_mᵀ x_l), b̃ = b_l − A_lf A_ff⁻¹ b_f,
-  // with x_u = R (α v_k + (1 − α) v_{k+1}) + s. A tiny proximal term μ‖· − current‖² on every
-  // unknown fixes the translation gauge (V_c + t, s − R t) and a mesh's own translation.
-  //
-  // The translations enter unrotated, so per mesh they are eliminated in closed form, once: with
-  // 1_B (h by n_m) marking which binding each loop row belongs to, G = S 1_B and A = κ 1_Bᵀ S 1_B + μ I
-  // (one scalar matrix for all three coordinates), the optimal translations are
-  // Σ = A⁻¹(κ 1_Bᵀ b̃ + μ s_current − κ Gᵀ Y) for the rotated loop points Y = R C v, and what is left for
-  // the common loops is the quadratic form of S̃ = κ S − κ² G A⁻¹ Gᵀ with b̂ = κ b̃ − κ G A⁻¹ r,
-  // r = κ 1_Bᵀ b̃ + μ s_current. The same minimizer as the joint solve over (V_c, s); the dense
-  // factorization, cubic in its size, only spans the common loop vertices.
-  const int num_common = offset[num_borders];
-  const int dimension = 3 * num_common;
-  // Per mesh, the run of hard rows (c) each of its bindings' loop vertices takes: the hard
-  // constraints were listed binding by binding (the factorization above).
-  std::vector<std::vector<int>> first(num_meshes);
-  for (int m = 0; m < num_meshes; ++m) {
-    first[m].assign(mesh_bindings[m].size() + 1, 0);
-    for (size_t i = 0; i < mesh_bindings[m].size(); ++i)
-      first[m][i + 1] = first[m][i] + static_cast<int>(bindings[mesh_bindings[m][i]].vertices.size());
+    for (int m = 0; m < num_meshes_; ++m) ICOMP_TRY(status[m]);
+    return energy();
   }
-  auto kappa_of = [&](int m) { return meshes[m].weight / solvers[m].normalization(); };
-  auto contributes = [&](int m) { return meshes[m].weight != 0 && !solvers[m].constraints().hard.empty(); };
-  // μ is 1e-9 of the largest diagonal entry of the joint (V_c, s) matrix; with one binding per
-  // (mesh, border) that diagonal does not depend on the rotations (RᵀR = I), so it is found once.
-  double mu = 0;
-  {
-    Eigen::VectorXd diagonal = Eigen::VectorXd::Zero(num_common);
-    double largest = 0;
-    for (int m = 0; m < num_meshes; ++m) {
+
+  // (b1) the common loops, their translations and the interiors that minimize the energy for the
+  // current cell rotations and loop rotations R (the elimination in eliminate_translations).
+  Status solve_common_loops() {
+    H_.setZero();
+    g_.setZero();
+    std::vector<Eigen::MatrixXd> b_free(num_meshes_), b_hat(num_meshes_), r(num_meshes_);
+    parallel_for(num_meshes_, options_.threads, [&](int m) { reduced_right_hand_side(m, b_free[m], b_hat[m], r[m]); });
+    for (int m = 0; m < num_meshes_; ++m) {
       if (!contributes(m)) continue;
-      const double kappa = kappa_of(m);
-      for (size_t i = 0; i < mesh_bindings[m].size(); ++i) {
-        const LoopBinding& binding = bindings[mesh_bindings[m][i]];
-        const int K = static_cast<int>(loops[binding.border].rows());
-        double translation = 0;
-        for (int c = first[m][i]; c < first[m][i + 1]; ++c)
-          for (int c2 = first[m][i]; c2 < first[m][i + 1]; ++c2) {
-            const double entry = kappa * schur[m](c, c2);
-            translation += entry;
-            const int p = c - first[m][i], p2 = c2 - first[m][i];
-            const int k[2] = {binding.segment[p], (binding.segment[p] + 1) % K};
-            const int k2[2] = {binding.segment[p2], (binding.segment[p2] + 1) % K};
-            const double a[2] = {binding.alpha[p], 1 - binding.alpha[p]};
-            const double a2[2] = {binding.alpha[p2], 1 - binding.alpha[p2]};
-            for (int x = 0; x < 2; ++x)
-              for (int y = 0; y < 2; ++y)
-                if (k[x] == k2[y]) diagonal(offset[binding.border] + k[x]) += a[x] * a2[y] * entry;
-          }
-        largest = std::max(largest, std::abs(translation));
-      }
+      add_linear_terms(m, b_hat[m]);
+      add_quadratic_terms(m);
     }
-    if (num_common > 0) largest = std::max(largest, diagonal.cwiseAbs().maxCoeff());
-    mu = 1e-9 * std::max(largest, std::numeric_limits<double>::min());
+    ICOMP_TRY(solve_loop_system());
+    ICOMP_TRY(solve_translations(r));
+    for (int q = 0; q < num_bindings_; ++q) place_loop(q);
+    return solve_interiors(b_free);
   }
-  std::vector<Eigen::MatrixXd> reduced(num_meshes), spread(num_meshes);  // S̃ (h by h), G (h by n_m)
-  std::vector<Eigen::LLT<Eigen::MatrixXd>> translation_llt(num_meshes);   // of A (n_m by n_m)
-  parallel_for(num_meshes, options.threads, [&](int m) {
-    if (!contributes(m)) return;
-    const double kappa = kappa_of(m);
-    const int n = static_cast<int>(mesh_bindings[m].size()), h = static_cast<int>(schur[m].rows());
-    Eigen::MatrixXd& G = spread[m];
-    G = Eigen::MatrixXd::Zero(h, n);
-    for (int i = 0; i < n; ++i)
-      for (int c2 = first[m][i]; c2 < first[m][i + 1]; ++c2) G.col(i) += schur[m].col(c2);
-    Eigen::MatrixXd A = Eigen::MatrixXd::Identity(n, n) * mu;
-    for (int i = 0; i < n; ++i)
-      for (int c = first[m][i]; c < first[m][i + 1]; ++c) A.row(i) += kappa * G.row(c);
-    translation_llt[m].compute(A);
-    reduced[m] = kappa * schur[m] - kappa * kappa * G * translation_llt[m].solve(G.transpose());
-    schur[m] = Eigen::MatrixXd();  // S̃ replaces it from here on
-  });
-  for (int m = 0; m < num_meshes; ++m)
-    if (contributes(m) && translation_llt[m].info() != Eigen::Success)
-      return make_error(ErrorCode::Numerical, mesh_name(m) + ": joint refinement: the translation elimination failed");
-  // Per mesh: 1_Bᵀ X, summing each binding's run of rows.
-  auto sum_runs = [&](int m, const Eigen::MatrixXd& X) {
-    Eigen::MatrixXd out = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(mesh_bindings[m].size()), X.cols());
-    for (size_t i = 0; i < mesh_bindings[m].size(); ++i)
-      for (int c = first[m][i]; c < first[m][i + 1]; ++c) out.row(static_cast<Eigen::Index>(i)) += X.row(c);
-    return out;
-  };
-  // Kept across iterations: a fresh dense H (and its factor) each time costs page faults.
-  Eigen::MatrixXd H(dimension, dimension);
-  Eigen::VectorXd g(dimension);
-  Eigen::LLT<Eigen::MatrixXd> llt(dimension);
-  auto solve_common_loops = [&]() -> Status {
-    H.setZero();
-    g.setZero();
-    std::vector<Eigen::MatrixXd> b_free(num_meshes), b_hat(num_meshes), r(num_meshes);
-    // Per mesh (independent, the costly part): b_i = Σ_j w_ij (W_i R_i + W_j R_j)(p_i − p_j), the
-    // ARAP right-hand side of every vertex, then b̃ on its loop vertices and from it b̂ and r.
-    parallel_for(num_meshes, options.threads, [&](int m) {
-      const ArapSolver& solver = solvers[m];
-      const auto& start = solver.spoke_start();
-      const auto& neighbor = solver.spoke_neighbor();
-      const auto& weight = solver.spoke_weight();
-      const Eigen::VectorXd& W = solver.vertex_weights();
-      const std::vector<int>& hard = solver.constraints().hard;
-      const int n = static_cast<int>(meshes[m].V.rows()), h = static_cast<int>(hard.size());
-      Eigen::MatrixXd b = Eigen::MatrixXd::Zero(n, 3);
-      for (int i = 0; i < n; ++i)
-        for (int k = start[i]; k < start[i + 1]; ++k) {
-          const Eigen::Vector3d e = solver.rest_edge(k);
-          b.row(i) += (weight[k] * (W(i) * (rotations[m][i] * e) + W(neighbor[k]) * (rotations[m][neighbor[k]] * e))).transpose();
-        }
-      b_free[m].resize(solver.num_free(), 3);
-      for (int i = 0; i < n; ++i)
-        if (solver.free_row(i) >= 0) b_free[m].row(solver.free_row(i)) = b.row(i);
-      if (!contributes(m)) return;
-      const Eigen::MatrixXd y = solver.solve_free(b_free[m]);
-      Eigen::MatrixXd b_tilde(h, 3);
-      for (int c = 0; c < h; ++c) {
-        b_tilde.row(c) = b.row(hard[c]);
-        for (int k = start[hard[c]]; k < start[hard[c] + 1]; ++k)
-          if (solver.free_row(neighbor[k]) >= 0) b_tilde.row(c) += solver.spoke_stiffness(hard[c], k) * y.row(solver.free_row(neighbor[k]));
-      }
-      const double kappa = kappa_of(m);
-      r[m] = kappa * sum_runs(m, b_tilde);
-      for (size_t i = 0; i < mesh_bindings[m].size(); ++i)
-        r[m].row(static_cast<Eigen::Index>(i)) += mu * motion[mesh_bindings[m][i]].s.transpose();
-      b_hat[m] = kappa * b_tilde - kappa * spread[m] * translation_llt[m].solve(r[m]);
-    });
-    // Loop vertex c of binding q is R_q (C_q z_q) (+ s_q, eliminated), where C_q (h_q by K_b) holds
-    // α and 1 − α on the columns of its two common loop vertices. The quadratic part then splits
-    // into blocks per pair of bindings (q, q') of one mesh: the scalar matrix P = C_qᵀ S̃_qq' C_q'
-    // times R_qᵀ R_q', so the cost is quadratic in loop vertices with scalars, not with 3 by 3
-    // matrix products.
-    for (int m = 0; m < num_meshes; ++m) {
-      if (!contributes(m)) continue;
-      const std::vector<int>& run = first[m];
-      for (size_t i = 0; i < mesh_bindings[m].size(); ++i) {
-        const int q = mesh_bindings[m][i];
-        const int K = static_cast<int>(loops[bindings[q].border].rows());
-        for (int c = run[i]; c < run[i + 1]; ++c) {
-          const int position = c - run[i];
-          const Eigen::Vector3d rotated = motion[q].R.transpose() * b_hat[m].row(c).transpose();
-          const int k = bindings[q].segment[position];
-          g.segment<3>(3 * (offset[bindings[q].border] + k)) += bindings[q].alpha[position] * rotated;
-          g.segment<3>(3 * (offset[bindings[q].border] + (k + 1) % K)) += (1 - bindings[q].alpha[position]) * rotated;
-        }
-      }
-      for (size_t i = 0; i < mesh_bindings[m].size(); ++i) {
-        const int q = mesh_bindings[m][i];
-        const LoopBinding& bq = bindings[q];
-        const int K = static_cast<int>(loops[bq.border].rows());
-        for (size_t i2 = 0; i2 < mesh_bindings[m].size(); ++i2) {
-          const int q2 = mesh_bindings[m][i2];
-          const LoopBinding& bq2 = bindings[q2];
-          const int K2 = static_cast<int>(loops[bq2.border].rows());
-          // T = S̃_qq' C_q', then P = C_qᵀ T.
-          Eigen::MatrixXd T = Eigen::MatrixXd::Zero(run[i + 1] - run[i], K2);
-          for (int c2 = run[i2]; c2 < run[i2 + 1]; ++c2) {
-            const int position = c2 - run[i2];
-            const int k = bq2.segment[position], k1 = (k + 1) % K2;
-            const double alpha = bq2.alpha[position];
-            for (int c = run[i]; c < run[i + 1]; ++c) {
-              const double entry = reduced[m](c, c2);
-              T(c - run[i], k) += alpha * entry;
-              T(c - run[i], k1) += (1 - alpha) * entry;
-            }
-          }
-          Eigen::MatrixXd P = Eigen::MatrixXd::Zero(K, K2);
-          for (int c = run[i]; c < run[i + 1]; ++c) {
-            const int position = c - run[i];
-            const int k = bq.segment[position], k1 = (k + 1) % K;
-            P.row(k) += bq.alpha[position] * T.row(c - run[i]);
-            P.row(k1) += (1 - bq.alpha[position]) * T.row(c - run[i]);
-          }
-          const Eigen::Matrix3d RR = motion[q].R.transpose() * motion[q2].R;
-          for (int j = 0; j < K; ++j)
-            for (int j2 = 0; j2 < K2; ++j2)
-              if (P(j, j2) != 0)
-                H.block<3, 3>(3 * (offset[bq.border] + j), 3 * (offset[bq2.border] + j2)) += P(j, j2) * RR;
-        }
-      }
-    }
-    Eigen::VectorXd current(dimension);
-    for (int b = 0; b < num_borders; ++b)
-      for (Eigen::Index k = 0; k < loops[b].rows(); ++k) current.segment<3>(3 * (offset[b] + k)) = loops[b].row(k).transpose();
-    H.diagonal().array() += mu;
-    g += mu * current;
-    // H is positive definite with the proximal term; the blocked Cholesky is several times faster
-    // than the pivoting LDLT, which stays as the fallback for a numerically indefinite H.
-    llt.compute(H);
-    Eigen::VectorXd z;
-    if (llt.info() == Eigen::Success) z = llt.solve(g);
-    if (llt.info() != Eigen::Success || !z.allFinite()) {
-      const Eigen::LDLT<Eigen::MatrixXd> ldlt(H);
-      z = ldlt.solve(g);
-      if (ldlt.info() != Eigen::Success) z.setConstant(std::numeric_limits<double>::quiet_NaN());
-    }
-    if (!z.allFinite())
-      return make_error(ErrorCode::Numerical, "joint refinement: the common loop least-squares solve failed");
-    for (int b = 0; b < num_borders; ++b)
-      for (Eigen::Index k = 0; k < loops[b].rows(); ++k) loops[b].row(k) = z.segment<3>(3 * (offset[b] + k)).transpose();
-    // The translations for the new loops: Σ = A⁻¹(r − κ Gᵀ Y).
-    for (int m = 0; m < num_meshes; ++m) {
-      if (!contributes(m)) continue;
-      Eigen::MatrixXd Y(reduced[m].rows(), 3);
-      for (size_t i = 0; i < mesh_bindings[m].size(); ++i) {
-        const int q = mesh_bindings[m][i];
-        for (int c = first[m][i]; c < first[m][i + 1]; ++c) Y.row(c) = (motion[q].R * local_point(q, c - first[m][i])).transpose();
-      }
-      const Eigen::MatrixXd translations = translation_llt[m].solve(r[m] - kappa_of(m) * spread[m].transpose() * Y);
-      if (!translations.allFinite())
-        return make_error(ErrorCode::Numerical, mesh_name(m) + ": joint refinement: the loop translation solve failed");
-      for (size_t i = 0; i < mesh_bindings[m].size(); ++i)
-        motion[mesh_bindings[m][i]].s = translations.row(static_cast<Eigen::Index>(i)).transpose();
-    }
-    for (int q = 0; q < num_bindings; ++q) place_loop(q);
-    // The interiors' optimum for the new loops: the ARAP global step.
-    std::vector<char> finite(num_meshes, 1);
-    parallel_for(num_meshes, options.threads, [&](int m) {
-      const ArapSolver& solver = solvers[m];
-      const auto& start = solver.spoke_start();
-      const auto& neighbor = solver.spoke_neighbor();
-      Eigen::MatrixXd rhs = b_free[m];
-      for (int i = 0; i < static_cast<int>(meshes[m].V.rows()); ++i) {
-        const int row = solver.free_row(i);
-        if (row < 0) continue;
-        for (int k = start[i]; k < start[i + 1]; ++k)
-          if (loop_row[m][neighbor[k]] >= 0) rhs.row(row) += solver.spoke_stiffness(i, k) * U[m].row(neighbor[k]);
-      }
-      const Eigen::MatrixXd x = solver.solve_free(rhs);
-      finite[m] = x.allFinite();
-      for (int i = 0; i < static_cast<int>(meshes[m].V.rows()); ++i)
-        if (solver.free_row(i) >= 0) U[m].row(i) = x.row(solver.free_row(i));
-    });
-    for (int m = 0; m < num_meshes; ++m)
-      if (!finite[m]) return make_error(ErrorCode::Numerical, mesh_name(m) + ": joint refinement: the interior solve failed");
-    return {};
-  };
 
   // (b2) per (mesh, border) the exact minimizer over (R, s) for fixed V_c, interiors and cell
   // rotations: Σ κ ‖R p + σ s − y‖² with σ = 1 for edges to the outside of the loop (p = the loop
   // point, y = x_j + r) and σ = 0 for edges along the loop (p = difference of loop points, y = r).
-  auto fit_loop_motions = [&]() {
-    for (int q = 0; q < num_bindings; ++q) {
-      const int m = bindings[q].mesh;
+  void fit_loop_motions() {
+    for (int q = 0; q < num_bindings_; ++q) {
+      const int m = bindings_[q].mesh;
       struct Term { Eigen::Vector3d p, y; double kappa; bool translated; };
       std::vector<Term> terms;
       for_loop_edges(q, [&](int u, int j, double kappa, const Eigen::Vector3d& r) {
-        const Eigen::Vector3d pu = local_point(q, owner_position[m][u]);
-        if (owner[m][j] == q) terms.push_back({pu - local_point(q, owner_position[m][j]), r, kappa, false});
-        else terms.push_back({pu, U[m].row(j).transpose() + r, kappa, true});
+        const Eigen::Vector3d pu = local_point(q, owner_position_[m][u]);
+        if (owner_[m][j] == q) terms.push_back({pu - local_point(q, owner_position_[m][j]), r, kappa, false});
+        else terms.push_back({pu, U_[m].row(j).transpose() + r, kappa, true});
       });
       double total = 0;
       Eigen::Vector3d p_mean = Eigen::Vector3d::Zero(), y_mean = Eigen::Vector3d::Zero();
@@ -648,25 +369,25 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
       for (const Term& t : terms)
         M += t.translated ? Eigen::Matrix3d(t.kappa * (t.y - y_mean) * (t.p - p_mean).transpose())
                           : Eigen::Matrix3d(t.kappa * t.y * t.p.transpose());
-      motion[q].R = closest_rotation_svd(M);
-      motion[q].s = y_mean - motion[q].R * p_mean;
+      motion_[q].R = closest_rotation_svd(M);
+      motion_[q].s = y_mean - motion_[q].R * p_mean;
       place_loop(q);
     }
-  };
+  }
 
   // Gauge: V_c → Q V_c + t with R → R Qᵀ, s → s − R Qᵀ t leaves every loop vertex in place; choose
   // (Q, t) so each common loop keeps the pose (centroid and orientation) of its initial version.
-  auto fix_gauge = [&]() {
-    for (int b = 0; b < num_borders; ++b) {
-      const RigidMotion back = fit_rigid_motion(loops[b], common_loops[b]);
-      loops[b] = ((loops[b] * back.R.transpose()).rowwise() + back.s.transpose()).eval();
-      for (int q = 0; q < num_bindings; ++q)
-        if (bindings[q].border == b) {
-          motion[q].R = motion[q].R * back.R.transpose();
-          motion[q].s -= motion[q].R * back.s;
+  void fix_gauge() {
+    for (int b = 0; b < num_borders_; ++b) {
+      const RigidMotion back = fit_rigid_motion(loops_[b], initial_loops_[b]);
+      loops_[b] = ((loops_[b] * back.R.transpose()).rowwise() + back.s.transpose()).eval();
+      for (int q = 0; q < num_bindings_; ++q)
+        if (bindings_[q].border == b) {
+          motion_[q].R = motion_[q].R * back.R.transpose();
+          motion_[q].s -= motion_[q].R * back.s;
         }
     }
-  };
+  }
 
   // Nothing here pins where a mesh sits: moving a mesh together with its loop placements rigidly
   // changes no energy, so each mesh drifts along those six directions by whatever the iterations
@@ -675,124 +396,529 @@ inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointM
   // fitting each mesh rigidly back onto its rest pose, its loop motions and cell rotations with it.
   // The pose term pins the rotations, and turning them back would change it: then only the
   // translation (the centroid) is put back.
-  auto remove_rigid_drift = [&]() {
-    for (int m = 0; m < num_meshes; ++m) {
+  void remove_rigid_drift() {
+    for (int m = 0; m < num_meshes_; ++m) {
       RigidMotion back;
-      if (solvers[m].has_pose()) back.s = (meshes[m].V.colwise().mean() - U[m].colwise().mean()).transpose();
-      else back = fit_rigid_motion(U[m], meshes[m].V);
-      U[m] = ((U[m] * back.R.transpose()).rowwise() + back.s.transpose()).eval();
-      for (int q : mesh_bindings[m]) {
-        motion[q].R = back.R * motion[q].R;
-        motion[q].s = back.R * motion[q].s + back.s;
+      if (solvers_[m].has_pose()) back.s = (meshes_[m].V.colwise().mean() - U_[m].colwise().mean()).transpose();
+      else back = fit_rigid_motion(U_[m], meshes_[m].V);
+      U_[m] = ((U_[m] * back.R.transpose()).rowwise() + back.s.transpose()).eval();
+      for (int q : mesh_bindings_[m]) {
+        motion_[q].R = back.R * motion_[q].R;
+        motion_[q].s = back.R * motion_[q].s + back.s;
       }
-      for (Eigen::Matrix3d& r : rotations[m]) r = back.R * r;
+      for (Eigen::Matrix3d& r : rotations_[m]) r = back.R * r;
     }
-  };
+  }
+
+  // The current state as a result; energy_history, iterations and converged are left to solve().
+  JointRefinementResult result() const {
+    JointRefinementResult out;
+    out.energy = energy();
+    out.mesh_energy = mesh_energy_;
+    for (int m = 0; m < num_meshes_; ++m) {
+      if (solvers_[m].has_pose()) out.mesh_energy[m] = solvers_[m].deformation_energy(U_[m]);
+      out.deformation_energy += meshes_[m].weight * out.mesh_energy[m];
+    }
+    out.common_loops = loops_;
+    out.motions = motion_;
+    out.max_loop_mismatch.assign(num_borders_, 0.0);
+    for (int m = 0; m < num_meshes_; ++m) {
+      const double diagonal = bounding_box_diagonal(meshes_[m].V);
+      const Eigen::VectorXd displacement = (U_[m] - meshes_[m].V).rowwise().norm() / diagonal;
+      out.max_displacement.push_back(displacement.maxCoeff());
+      out.mean_displacement.push_back(displacement.mean());
+    }
+    for (int q = 0; q < num_bindings_; ++q) {
+      const int m = bindings_[q].mesh, b = bindings_[q].border;
+      out.max_loop_mismatch[b] = std::max(out.max_loop_mismatch[b],
+                                          loop_mismatch(bindings_[q], loops_[b], U_[m], bounding_box_diagonal(meshes_[m].V)));
+    }
+    out.V = U_;
+    return out;
+  }
+
+  // Σ_m w_m E_m (with the pose term) of the energies the last step (a) left.
+  double energy() const {
+    double total = 0;  // summed in mesh order: the same with any thread count
+    for (int m = 0; m < num_meshes_; ++m) total += meshes_[m].weight * mesh_energy_[m];
+    return total;
+  }
+  // The state: per mesh #V by 3 positions and #V cell rotations (empty before the first step (a)),
+  // per border the K_b by 3 common loop in its local frame, per binding (R, s).
+  const std::vector<Eigen::MatrixXd>& V() const { return U_; }
+  const std::vector<std::vector<Eigen::Matrix3d>>& rotations() const { return rotations_; }
+  const std::vector<Eigen::MatrixXd>& common_loops() const { return loops_; }
+  const std::vector<RigidMotion>& motions() const { return motion_; }
+
+ private:
+  JointRefinementSolver(const std::vector<JointMesh>& meshes, const std::vector<Eigen::MatrixXd>& common_loops,
+                        const std::vector<LoopBinding>& bindings, const JointRefinementOptions& options)
+      : options_(options), meshes_(meshes), bindings_(bindings), initial_loops_(common_loops), loops_(common_loops) {
+    num_meshes_ = static_cast<int>(meshes.size());
+    num_borders_ = static_cast<int>(common_loops.size());
+    num_bindings_ = static_cast<int>(bindings.size());
+    offset_.assign(num_borders_ + 1, 0);
+    for (int b = 0; b < num_borders_; ++b) offset_[b + 1] = offset_[b] + static_cast<int>(common_loops[b].rows());
+    num_common_ = offset_[num_borders_];
+    motion_.resize(num_bindings_);
+    for (int q = 0; q < num_bindings_; ++q) motion_[q] = bindings[q].motion;
+    owner_.resize(num_meshes_);
+    owner_position_.resize(num_meshes_);
+    mesh_bindings_.resize(num_meshes_);
+    for (int m = 0; m < num_meshes_; ++m) {
+      owner_[m].assign(meshes[m].V.rows(), -1);
+      owner_position_[m].assign(meshes[m].V.rows(), -1);
+    }
+    for (int q = 0; q < num_bindings_; ++q) {
+      mesh_bindings_[bindings[q].mesh].push_back(q);
+      for (size_t i = 0; i < bindings[q].vertices.size(); ++i) {
+        owner_[bindings[q].mesh][bindings[q].vertices[i]] = q;
+        owner_position_[bindings[q].mesh][bindings[q].vertices[i]] = static_cast<int>(i);
+      }
+    }
+    first_.resize(num_meshes_);
+    for (int m = 0; m < num_meshes_; ++m) {
+      first_[m].assign(mesh_bindings_[m].size() + 1, 0);
+      for (size_t i = 0; i < mesh_bindings_[m].size(); ++i)
+        first_[m][i + 1] = first_[m][i] + static_cast<int>(bindings[mesh_bindings_[m][i]].vertices.size());
+    }
+    U_.resize(num_meshes_);
+    for (int m = 0; m < num_meshes_; ++m) U_[m] = meshes[m].V;
+    rotations_.resize(num_meshes_);
+    mesh_energy_.assign(num_meshes_, 0.0);
+    for (const JointMesh& mesh : meshes) rotation_scale_ += bounding_box_diagonal(mesh.V) / num_meshes_;
+    const int dimension = 3 * num_common_;
+    H_.resize(dimension, dimension);
+    g_.resize(dimension);
+    llt_ = Eigen::LLT<Eigen::MatrixXd>(dimension);
+  }
+
+  // Each mesh's ARAP solver, its loop vertices hard constraints listed binding by binding.
+  Status factor_meshes() {
+    std::vector<std::optional<Expected<ArapSolver>>> factored(num_meshes_);
+    parallel_for(num_meshes_, options_.threads, [&](int m) {
+      ArapConstraints constraints;
+      for (int q : mesh_bindings_[m])
+        constraints.hard.insert(constraints.hard.end(), bindings_[q].vertices.begin(), bindings_[q].vertices.end());
+      factored[m].emplace(ArapSolver::precompute(meshes_[m].V, meshes_[m].F, constraints, meshes_[m].vertex_weights, options_.arap));
+      if (*factored[m] && meshes_[m].pose_weights.size())
+        if (Status set = (*factored[m])->set_pose_weights(meshes_[m].pose_weights); !set) factored[m].emplace(set.error());
+    });
+    for (int m = 0; m < num_meshes_; ++m) {
+      if (!*factored[m]) return factored[m]->error().with_context(mesh_name(m));
+      solvers_.push_back(std::move(**factored[m]));
+    }
+    return {};
+  }
+
+  // Per mesh, the Schur complement S = A_ll − A_lf A_ff⁻¹ A_fl of its global ARAP matrix onto the
+  // loop vertices (rows in the solver's hard order): the stiffness a loop feels when the interior
+  // follows it optimally. It depends only on the constrained set, so it is computed once.
+  std::vector<Eigen::MatrixXd> loop_schur_complements() {
+    std::vector<Eigen::MatrixXd> schur(num_meshes_);
+    loop_row_.resize(num_meshes_);
+    parallel_for(num_meshes_, options_.threads, [&](int m) {
+      const ArapSolver& solver = solvers_[m];
+      const std::vector<int>& hard = solver.constraints().hard;
+      const int h = static_cast<int>(hard.size());
+      const auto& start = solver.spoke_start();
+      const auto& neighbor = solver.spoke_neighbor();
+      loop_row_[m].assign(meshes_[m].V.rows(), -1);
+      for (int c = 0; c < h; ++c) loop_row_[m][hard[c]] = c;
+      Eigen::MatrixXd& S = schur[m];
+      S = Eigen::MatrixXd::Zero(h, h);
+      for (int c = 0; c < h; ++c)
+        for (int k = start[hard[c]]; k < start[hard[c] + 1]; ++k) {
+          S(c, c) += solver.spoke_stiffness(hard[c], k);
+          if (loop_row_[m][neighbor[k]] >= 0) S(c, loop_row_[m][neighbor[k]]) -= solver.spoke_stiffness(hard[c], k);
+        }
+      const int batch = 32;  // columns of A_fl solved at once: bounded memory on large meshes
+      for (int c0 = 0; c0 < h; c0 += batch) {
+        const int cols = std::min(batch, h - c0);
+        Eigen::MatrixXd B = Eigen::MatrixXd::Zero(solver.num_free(), cols);
+        for (int c = c0; c < c0 + cols; ++c)
+          for (int k = start[hard[c]]; k < start[hard[c] + 1]; ++k)
+            if (solver.free_row(neighbor[k]) >= 0) B(solver.free_row(neighbor[k]), c - c0) -= solver.spoke_stiffness(hard[c], k);
+        const Eigen::MatrixXd Y = solver.solve_free(B);
+        for (int r = 0; r < h; ++r)
+          for (int k = start[hard[r]]; k < start[hard[r] + 1]; ++k)
+            if (solver.free_row(neighbor[k]) >= 0)
+              S.block(r, c0, 1, cols) += solver.spoke_stiffness(hard[r], k) * Y.row(solver.free_row(neighbor[k]));
+      }
+    });
+    return schur;
+  }
+
+  // (b) with the cell rotations and the loop rotations R fixed, the energy is quadratic jointly in
+  // all common loop vertices, all translations s and all interiors. Eliminating the interiors
+  // (x_f = A_ff⁻¹(b_f − A_fl x_l)) leaves Σ_m κ_m (x_lᵀ S_m x_l − 2 b̃_mᵀ x_l), b̃ = b_l − A_lf A_ff⁻¹ b_f,
+  // with x_u = R (α v_k + (1 − α) v_{k+1}) + s. A tiny proximal term μ‖· − current‖² on every
+  // unknown fixes the translation gauge (V_c + t, s − R t) and a mesh's own translation.
+  //
+  // The translations enter unrotated, so per mesh they are eliminated in closed form, once: with
+  // 1_B (h by n_m) marking which binding each loop row belongs to, G = S 1_B and A = κ 1_Bᵀ S 1_B + μ I
+  // (one scalar matrix for all three coordinates), the optimal translations are
+  // Σ = A⁻¹(κ 1_Bᵀ b̃ + μ s_current − κ Gᵀ Y) for the rotated loop points Y = R C v, and what is left for
+  // the common loops is the quadratic form of S̃ = κ S − κ² G A⁻¹ Gᵀ with b̂ = κ b̃ − κ G A⁻¹ r,
+  // r = κ 1_Bᵀ b̃ + μ s_current. The same minimizer as the joint solve over (V_c, s); the dense
+  // factorization, cubic in its size, only spans the common loop vertices.
+  Status eliminate_translations(std::vector<Eigen::MatrixXd> schur) {
+    mu_ = proximal_weight(schur);
+    reduced_.resize(num_meshes_);
+    spread_.resize(num_meshes_);
+    translation_llt_.resize(num_meshes_);
+    parallel_for(num_meshes_, options_.threads, [&](int m) {
+      if (!contributes(m)) return;
+      const double kappa = kappa_of(m);
+      const int n = static_cast<int>(mesh_bindings_[m].size()), h = static_cast<int>(schur[m].rows());
+      Eigen::MatrixXd& G = spread_[m];
+      G = Eigen::MatrixXd::Zero(h, n);
+      for (int i = 0; i < n; ++i)
+        for (int c2 = first_[m][i]; c2 < first_[m][i + 1]; ++c2) G.col(i) += schur[m].col(c2);
+      Eigen::MatrixXd A = Eigen::MatrixXd::Identity(n, n) * mu_;
+      for (int i = 0; i < n; ++i)
+        for (int c = first_[m][i]; c < first_[m][i + 1]; ++c) A.row(i) += kappa * G.row(c);
+      translation_llt_[m].compute(A);
+      reduced_[m] = kappa * schur[m] - kappa * kappa * G * translation_llt_[m].solve(G.transpose());
+      schur[m] = Eigen::MatrixXd();  // S̃ replaces it from here on
+    });
+    for (int m = 0; m < num_meshes_; ++m)
+      if (contributes(m) && translation_llt_[m].info() != Eigen::Success)
+        return make_error(ErrorCode::Numerical, mesh_name(m) + ": joint refinement: the translation elimination failed");
+    return {};
+  }
+
+  // μ is 1e-9 of the largest diagonal entry of the joint (V_c, s) matrix; with one binding per
+  // (mesh, border) that diagonal does not depend on the rotations (RᵀR = I), so it is found once.
+  double proximal_weight(const std::vector<Eigen::MatrixXd>& schur) const {
+    Eigen::VectorXd diagonal = Eigen::VectorXd::Zero(num_common_);
+    double largest = 0;
+    for (int m = 0; m < num_meshes_; ++m) {
+      if (!contributes(m)) continue;
+      const double kappa = kappa_of(m);
+      for (size_t i = 0; i < mesh_bindings_[m].size(); ++i) {
+        const LoopBinding& binding = bindings_[mesh_bindings_[m][i]];
+        const int K = static_cast<int>(loops_[binding.border].rows());
+        double translation = 0;
+        for (int c = first_[m][i]; c < first_[m][i + 1]; ++c)
+          for (int c2 = first_[m][i]; c2 < first_[m][i + 1]; ++c2) {
+            const double entry = kappa * schur[m](c, c2);
+            translation += entry;
+            const int p = c - first_[m][i], p2 = c2 - first_[m][i];
+            const int k[2] = {binding.segment[p], (binding.segment[p] + 1) % K};
+            const int k2[2] = {binding.segment[p2], (binding.segment[p2] + 1) % K};
+            const double a[2] = {binding.alpha[p], 1 - binding.alpha[p]};
+            const double a2[2] = {binding.alpha[p2], 1 - binding.alpha[p2]};
+            for (int x = 0; x < 2; ++x)
+              for (int y = 0; y < 2; ++y)
+                if (k[x] == k2[y]) diagonal(offset_[binding.border] + k[x]) += a[x] * a2[y] * entry;
+          }
+        largest = std::max(largest, std::abs(translation));
+      }
+    }
+    if (num_common_ > 0) largest = std::max(largest, diagonal.cwiseAbs().maxCoeff());
+    return 1e-9 * std::max(largest, std::numeric_limits<double>::min());
+  }
+
+  // Per mesh (independent, the costly part of step (b1)): b_i = Σ_j w_ij (W_i R_i + W_j R_j)(p_i − p_j),
+  // the ARAP right-hand side of every vertex, then b̃ on its loop vertices and from it b̂ and r.
+  void reduced_right_hand_side(int m, Eigen::MatrixXd& b_free, Eigen::MatrixXd& b_hat, Eigen::MatrixXd& r) const {
+    const ArapSolver& solver = solvers_[m];
+    const auto& start = solver.spoke_start();
+    const auto& neighbor = solver.spoke_neighbor();
+    const auto& weight = solver.spoke_weight();
+    const Eigen::VectorXd& W = solver.vertex_weights();
+    const std::vector<int>& hard = solver.constraints().hard;
+    const int n = static_cast<int>(meshes_[m].V.rows()), h = static_cast<int>(hard.size());
+    Eigen::MatrixXd b = Eigen::MatrixXd::Zero(n, 3);
+    for (int i = 0; i < n; ++i)
+      for (int k = start[i]; k < start[i + 1]; ++k) {
+        const Eigen::Vector3d e = solver.rest_edge(k);
+        b.row(i) += (weight[k] * (W(i) * (rotations_[m][i] * e) + W(neighbor[k]) * (rotations_[m][neighbor[k]] * e))).transpose();
+      }
+    b_free.resize(solver.num_free(), 3);
+    for (int i = 0; i < n; ++i)
+      if (solver.free_row(i) >= 0) b_free.row(solver.free_row(i)) = b.row(i);
+    if (!contributes(m)) return;
+    const Eigen::MatrixXd y = solver.solve_free(b_free);
+    Eigen::MatrixXd b_tilde(h, 3);
+    for (int c = 0; c < h; ++c) {
+      b_tilde.row(c) = b.row(hard[c]);
+      for (int k = start[hard[c]]; k < start[hard[c] + 1]; ++k)
+        if (solver.free_row(neighbor[k]) >= 0) b_tilde.row(c) += solver.spoke_stiffness(hard[c], k) * y.row(solver.free_row(neighbor[k]));
+    }
+    const double kappa = kappa_of(m);
+    r = kappa * sum_runs(m, b_tilde);
+    for (size_t i = 0; i < mesh_bindings_[m].size(); ++i)
+      r.row(static_cast<Eigen::Index>(i)) += mu_ * motion_[mesh_bindings_[m][i]].s.transpose();
+    b_hat = kappa * b_tilde - kappa * spread_[m] * translation_llt_[m].solve(r);
+  }
+
+  // Loop vertex c of binding q is R_q (C_q z_q) (+ s_q, eliminated), where C_q (h_q by K_b) holds
+  // α and 1 − α on the columns of its two common loop vertices. Mesh m's linear part: C_qᵀ R_qᵀ b̂ into g.
+  void add_linear_terms(int m, const Eigen::MatrixXd& b_hat) {
+    const std::vector<int>& run = first_[m];
+    for (size_t i = 0; i < mesh_bindings_[m].size(); ++i) {
+      const int q = mesh_bindings_[m][i];
+      const int K = static_cast<int>(loops_[bindings_[q].border].rows());
+      for (int c = run[i]; c < run[i + 1]; ++c) {
+        const int position = c - run[i];
+        const Eigen::Vector3d rotated = motion_[q].R.transpose() * b_hat.row(c).transpose();
+        const int k = bindings_[q].segment[position];
+        g_.segment<3>(3 * (offset_[bindings_[q].border] + k)) += bindings_[q].alpha[position] * rotated;
+        g_.segment<3>(3 * (offset_[bindings_[q].border] + (k + 1) % K)) += (1 - bindings_[q].alpha[position]) * rotated;
+      }
+    }
+  }
+
+  // With C_q as above, the quadratic part splits into blocks per pair of bindings (q, q') of one
+  // mesh: the scalar matrix P = C_qᵀ S̃_qq' C_q' times R_qᵀ R_q', so the cost is quadratic in loop
+  // vertices with scalars, not with 3 by 3 matrix products.
+  void add_quadratic_terms(int m) {
+    const std::vector<int>& run = first_[m];
+    for (size_t i = 0; i < mesh_bindings_[m].size(); ++i) {
+      const int q = mesh_bindings_[m][i];
+      const LoopBinding& bq = bindings_[q];
+      const int K = static_cast<int>(loops_[bq.border].rows());
+      for (size_t i2 = 0; i2 < mesh_bindings_[m].size(); ++i2) {
+        const int q2 = mesh_bindings_[m][i2];
+        const LoopBinding& bq2 = bindings_[q2];
+        const int K2 = static_cast<int>(loops_[bq2.border].rows());
+        // T = S̃_qq' C_q', then P = C_qᵀ T.
+        Eigen::MatrixXd T = Eigen::MatrixXd::Zero(run[i + 1] - run[i], K2);
+        for (int c2 = run[i2]; c2 < run[i2 + 1]; ++c2) {
+          const int position = c2 - run[i2];
+          const int k = bq2.segment[position], k1 = (k + 1) % K2;
+          const double alpha = bq2.alpha[position];
+          for (int c = run[i]; c < run[i + 1]; ++c) {
+            const double entry = reduced_[m](c, c2);
+            T(c - run[i], k) += alpha * entry;
+            T(c - run[i], k1) += (1 - alpha) * entry;
+          }
+        }
+        Eigen::MatrixXd P = Eigen::MatrixXd::Zero(K, K2);
+        for (int c = run[i]; c < run[i + 1]; ++c) {
+          const int position = c - run[i];
+          const int k = bq.segment[position], k1 = (k + 1) % K;
+          P.row(k) += bq.alpha[position] * T.row(c - run[i]);
+          P.row(k1) += (1 - bq.alpha[position]) * T.row(c - run[i]);
+        }
+        const Eigen::Matrix3d RR = motion_[q].R.transpose() * motion_[q2].R;
+        for (int j = 0; j < K; ++j)
+          for (int j2 = 0; j2 < K2; ++j2)
+            if (P(j, j2) != 0)
+              H_.block<3, 3>(3 * (offset_[bq.border] + j), 3 * (offset_[bq2.border] + j2)) += P(j, j2) * RR;
+      }
+    }
+  }
+
+  // The common loops from H z = g, with the proximal term around the current ones.
+  Status solve_loop_system() {
+    Eigen::VectorXd current(3 * num_common_);
+    for (int b = 0; b < num_borders_; ++b)
+      for (Eigen::Index k = 0; k < loops_[b].rows(); ++k) current.segment<3>(3 * (offset_[b] + k)) = loops_[b].row(k).transpose();
+    H_.diagonal().array() += mu_;
+    g_ += mu_ * current;
+    // H is positive definite with the proximal term; the blocked Cholesky is several times faster
+    // than the pivoting LDLT, which stays as the fallback for a numerically indefinite H.
+    llt_.compute(H_);
+    Eigen::VectorXd z;
+    if (llt_.info() == Eigen::Success) z = llt_.solve(g_);
+    if (llt_.info() != Eigen::Success || !z.allFinite()) {
+      const Eigen::LDLT<Eigen::MatrixXd> ldlt(H_);
+      z = ldlt.solve(g_);
+      if (ldlt.info() != Eigen::Success) z.setConstant(std::numeric_limits<double>::quiet_NaN());
+    }
+    if (!z.allFinite())
+      return make_error(ErrorCode::Numerical, "joint refinement: the common loop least-squares solve failed");
+    for (int b = 0; b < num_borders_; ++b)
+      for (Eigen::Index k = 0; k < loops_[b].rows(); ++k) loops_[b].row(k) = z.segment<3>(3 * (offset_[b] + k)).transpose();
+    return {};
+  }
+
+  // The translations for the new loops: Σ = A⁻¹(r − κ Gᵀ Y).
+  Status solve_translations(const std::vector<Eigen::MatrixXd>& r) {
+    for (int m = 0; m < num_meshes_; ++m) {
+      if (!contributes(m)) continue;
+      Eigen::MatrixXd Y(reduced_[m].rows(), 3);
+      for (size_t i = 0; i < mesh_bindings_[m].size(); ++i) {
+        const int q = mesh_bindings_[m][i];
+        for (int c = first_[m][i]; c < first_[m][i + 1]; ++c) Y.row(c) = (motion_[q].R * local_point(q, c - first_[m][i])).transpose();
+      }
+      const Eigen::MatrixXd translations = translation_llt_[m].solve(r[m] - kappa_of(m) * spread_[m].transpose() * Y);
+      if (!translations.allFinite())
+        return make_error(ErrorCode::Numerical, mesh_name(m) + ": joint refinement: the loop translation solve failed");
+      for (size_t i = 0; i < mesh_bindings_[m].size(); ++i)
+        motion_[mesh_bindings_[m][i]].s = translations.row(static_cast<Eigen::Index>(i)).transpose();
+    }
+    return {};
+  }
+
+  // The interiors' optimum for the new loops: the ARAP global step.
+  Status solve_interiors(const std::vector<Eigen::MatrixXd>& b_free) {
+    std::vector<char> finite(num_meshes_, 1);
+    parallel_for(num_meshes_, options_.threads, [&](int m) {
+      const ArapSolver& solver = solvers_[m];
+      const auto& start = solver.spoke_start();
+      const auto& neighbor = solver.spoke_neighbor();
+      Eigen::MatrixXd rhs = b_free[m];
+      for (int i = 0; i < static_cast<int>(meshes_[m].V.rows()); ++i) {
+        const int row = solver.free_row(i);
+        if (row < 0) continue;
+        for (int k = start[i]; k < start[i + 1]; ++k)
+          if (loop_row_[m][neighbor[k]] >= 0) rhs.row(row) += solver.spoke_stiffness(i, k) * U_[m].row(neighbor[k]);
+      }
+      const Eigen::MatrixXd x = solver.solve_free(rhs);
+      finite[m] = x.allFinite();
+      for (int i = 0; i < static_cast<int>(meshes_[m].V.rows()); ++i)
+        if (solver.free_row(i) >= 0) U_[m].row(i) = x.row(solver.free_row(i));
+    });
+    for (int m = 0; m < num_meshes_; ++m)
+      if (!finite[m]) return make_error(ErrorCode::Numerical, mesh_name(m) + ": joint refinement: the interior solve failed");
+    return {};
+  }
 
   // Anderson acceleration of the outer fixed-point map x → G(x) (one (b)+(a) alternation), on the
   // state x = (every mesh's positions, the common loops, the loop motions), as in AA-ARAP (Peng et
   // al. 2018): the next state is the combination of recent G(x) whose residuals G(x) − x cancel
   // best. It is kept only when its energy is below that of the plain step G(x_k), so the energy
-  // still never rises; otherwise the plain step is taken and the history restarts.
-  const ArapStopping evaluate_only{0, 0.0, options.arap.stopping.absolute_energy_tolerance};
-  double rotation_scale = 0;  // R's entries are weighed like positions a loop's size away
-  for (const JointMesh& mesh : meshes) rotation_scale += bounding_box_diagonal(mesh.V) / num_meshes;
-  auto pack = [&]() {
-    Eigen::Index size = 12 * static_cast<Eigen::Index>(num_bindings) + 3 * num_common;
-    for (const Eigen::MatrixXd& u : U) size += u.size();
+  // still never rises; otherwise the plain step is taken and the history restarts. x: the state
+  // packed before the step, energy: the plain step's; returns the energy of the state kept.
+  Expected<double> anderson_step(AndersonMixer& anderson, const Eigen::VectorXd& x, double energy) {
+    const Eigen::VectorXd g = pack();
+    const std::optional<Eigen::VectorXd> mixed = anderson.mix(x, g);
+    if (!mixed) return energy;
+    const std::vector<Eigen::MatrixXd> plain_U = U_, plain_loops = loops_;
+    const std::vector<RigidMotion> plain_motion = motion_;
+    const std::vector<std::vector<Eigen::Matrix3d>> plain_rotations = rotations_;
+    const std::vector<double> plain_energy = mesh_energy_;
+    unpack(*mixed);
+    const ArapStopping evaluate_only{0, 0.0, options_.arap.stopping.absolute_energy_tolerance};
+    ICOMP_TRY_ASSIGN(const double mixed_energy, deform_meshes(evaluate_only));
+    if (mixed_energy < energy) return mixed_energy;
+    U_ = plain_U;
+    loops_ = plain_loops;
+    motion_ = plain_motion;
+    rotations_ = plain_rotations;
+    mesh_energy_ = plain_energy;
+    anderson.restart();
+    return energy;
+  }
+
+  Eigen::VectorXd pack() const {
+    Eigen::Index size = 12 * static_cast<Eigen::Index>(num_bindings_) + 3 * num_common_;
+    for (const Eigen::MatrixXd& u : U_) size += u.size();
     Eigen::VectorXd x(size);
     Eigen::Index at = 0;
-    for (const Eigen::MatrixXd& u : U) { x.segment(at, u.size()) = u.reshaped(); at += u.size(); }
-    for (const Eigen::MatrixXd& loop : loops) { x.segment(at, loop.size()) = loop.reshaped(); at += loop.size(); }
-    for (const RigidMotion& mq : motion) {
-      x.segment<9>(at) = rotation_scale * mq.R.reshaped();
+    for (const Eigen::MatrixXd& u : U_) { x.segment(at, u.size()) = u.reshaped(); at += u.size(); }
+    for (const Eigen::MatrixXd& loop : loops_) { x.segment(at, loop.size()) = loop.reshaped(); at += loop.size(); }
+    for (const RigidMotion& mq : motion_) {
+      x.segment<9>(at) = rotation_scale_ * mq.R.reshaped();
       x.segment<3>(at + 9) = mq.s;
       at += 12;
     }
     return x;
-  };
-  auto unpack = [&](const Eigen::VectorXd& x) {
+  }
+
+  void unpack(const Eigen::VectorXd& x) {
     Eigen::Index at = 0;
-    for (Eigen::MatrixXd& u : U) { u.reshaped() = x.segment(at, u.size()); at += u.size(); }
-    for (Eigen::MatrixXd& loop : loops) { loop.reshaped() = x.segment(at, loop.size()); at += loop.size(); }
-    for (RigidMotion& mq : motion) {
-      mq.R = closest_rotation_svd(Eigen::Matrix3d(x.segment<9>(at).reshaped(3, 3) / rotation_scale));
+    for (Eigen::MatrixXd& u : U_) { u.reshaped() = x.segment(at, u.size()); at += u.size(); }
+    for (Eigen::MatrixXd& loop : loops_) { loop.reshaped() = x.segment(at, loop.size()); at += loop.size(); }
+    for (RigidMotion& mq : motion_) {
+      mq.R = closest_rotation_svd(Eigen::Matrix3d(x.segment<9>(at).reshaped(3, 3) / rotation_scale_));
       mq.s = x.segment<3>(at + 9);
       at += 12;
     }
-  };
-  AndersonMixer anderson(options.anderson_window);
+  }
 
-  JointRefinementResult result;
-  ICOMP_TRY_ASSIGN(double energy, deform_meshes(options.arap.stopping));
-  remove_rigid_drift();
-  result.energy_history.push_back(energy);
-  while (result.iterations < options.max_iterations) {
-    ICOMP_TRY(progress.report("joint refinement", static_cast<double>(result.iterations) / options.max_iterations));
-    const bool accelerate = options.anderson_window > 0 && options.refine_common_loops;
-    Eigen::VectorXd x;
-    if (accelerate) x = pack();
-    if (options.refine_common_loops) {
-      ICOMP_TRY(solve_common_loops());
-      fit_loop_motions();
-      fix_gauge();
-    }
-    const double previous = energy;
-    ICOMP_TRY_ASSIGN(energy, deform_meshes(options.arap.stopping));
-    remove_rigid_drift();
-    ++result.iterations;
-    if (previous - energy <= options.relative_energy_tolerance * previous) {
-      result.energy_history.push_back(energy);
-      result.converged = true;
-      break;
-    }
-    if (accelerate) {
-      const Eigen::VectorXd g = pack();
-      const std::optional<Eigen::VectorXd> mixed = anderson.mix(x, g);
-      if (mixed) {
-        const std::vector<Eigen::MatrixXd> plain_U = U, plain_loops = loops;
-        const std::vector<RigidMotion> plain_motion = motion;
-        const std::vector<std::vector<Eigen::Matrix3d>> plain_rotations = rotations;
-        const std::vector<double> plain_energy = mesh_energy;
-        unpack(*mixed);
-        ICOMP_TRY_ASSIGN(const double mixed_energy, deform_meshes(evaluate_only));
-        if (mixed_energy < energy) {
-          energy = mixed_energy;
-        } else {
-          U = plain_U;
-          loops = plain_loops;
-          motion = plain_motion;
-          rotations = plain_rotations;
-          mesh_energy = plain_energy;
-          anderson.restart();
-        }
+  // Calls f(u, j, kappa, r) once per edge (u, j) touching a loop vertex u of binding q: the two
+  // directed ARAP terms of the edge sum to kappa ‖x_u − x_j − r‖² + const for fixed cell rotations
+  // (kappa includes 1/N but not w_m, which does not change the per-binding minimizer).
+  template <class Function>
+  void for_loop_edges(int q, Function&& f) const {
+    const int m = bindings_[q].mesh;
+    const ArapSolver& solver = solvers_[m];
+    const auto& start = solver.spoke_start();
+    const auto& neighbor = solver.spoke_neighbor();
+    const auto& weight = solver.spoke_weight();
+    const Eigen::VectorXd& W = solver.vertex_weights();
+    const double scale = 1.0 / solver.normalization();
+    for (int u : bindings_[q].vertices)
+      for (int k = start[u]; k < start[u + 1]; ++k) {
+        const int j = neighbor[k];
+        if (owner_[m][j] == q && j < u) continue;  // an edge along the loop, seen from j
+        const double c_uj = W(u) * weight[k], c_ju = W(j) * weight[k];
+        const Eigen::Vector3d e = solver.rest_edge(k);
+        const Eigen::Vector3d r = (c_uj * (rotations_[m][u] * e) + c_ju * (rotations_[m][j] * e)) / (c_uj + c_ju);
+        f(u, j, scale * (c_uj + c_ju), r);
       }
-    }
-    result.energy_history.push_back(energy);
   }
 
-  result.energy = energy;
-  result.mesh_energy = mesh_energy;
-  for (int m = 0; m < num_meshes; ++m) {
-    if (solvers[m].has_pose()) result.mesh_energy[m] = solvers[m].deformation_energy(U[m]);
-    result.deformation_energy += meshes[m].weight * result.mesh_energy[m];
+  // Loop vertex i of binding q in the border's local frame: α v_k + (1 − α) v_{k+1} on the current loop.
+  Eigen::Vector3d local_point(int q, int i) const {
+    const LoopBinding& binding = bindings_[q];
+    const Eigen::MatrixXd& loop = loops_[binding.border];
+    const int k = binding.segment[i], k1 = (k + 1) % static_cast<int>(loop.rows());
+    return (binding.alpha[i] * loop.row(k) + (1 - binding.alpha[i]) * loop.row(k1)).transpose();
   }
-  result.common_loops = loops;
-  result.motions = motion;
-  result.max_loop_mismatch.assign(num_borders, 0.0);
-  for (int m = 0; m < num_meshes; ++m) {
-    const double diagonal = bounding_box_diagonal(meshes[m].V);
-    const Eigen::VectorXd displacement = (U[m] - meshes[m].V).rowwise().norm() / diagonal;
-    result.max_displacement.push_back(displacement.maxCoeff());
-    result.mean_displacement.push_back(displacement.mean());
+
+  // Binding q's loop vertices placed at R (α v_k + (1 − α) v_{k+1}) + s in their mesh.
+  void place_loop(int q) {
+    for (size_t i = 0; i < bindings_[q].vertices.size(); ++i)
+      U_[bindings_[q].mesh].row(bindings_[q].vertices[i]) = motion_[q].apply(local_point(q, static_cast<int>(i))).transpose();
   }
-  for (int q = 0; q < num_bindings; ++q) {
-    const int m = bindings[q].mesh, b = bindings[q].border;
-    result.max_loop_mismatch[b] = std::max(result.max_loop_mismatch[b],
-                                           loop_mismatch(bindings[q], loops[b], U[m], bounding_box_diagonal(meshes[m].V)));
+
+  // Per mesh: 1_Bᵀ X, summing each binding's run of rows.
+  Eigen::MatrixXd sum_runs(int m, const Eigen::MatrixXd& X) const {
+    Eigen::MatrixXd out = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(mesh_bindings_[m].size()), X.cols());
+    for (size_t i = 0; i < mesh_bindings_[m].size(); ++i)
+      for (int c = first_[m][i]; c < first_[m][i + 1]; ++c) out.row(static_cast<Eigen::Index>(i)) += X.row(c);
+    return out;
   }
-  result.V = std::move(U);
-  return result;
+
+  std::string mesh_name(int m) const { return display_name(meshes_[m], m); }
+  double kappa_of(int m) const { return meshes_[m].weight / solvers_[m].normalization(); }
+  bool contributes(int m) const { return meshes_[m].weight != 0 && !solvers_[m].constraints().hard.empty(); }
+
+  JointRefinementOptions options_;
+  std::vector<JointMesh> meshes_;
+  std::vector<LoopBinding> bindings_;
+  std::vector<Eigen::MatrixXd> initial_loops_;  // the gauge keeps each common loop's pose
+  int num_meshes_ = 0, num_borders_ = 0, num_bindings_ = 0;
+  int num_common_ = 0;                      // Σ_b K_b
+  std::vector<int> offset_;                 // border b's v_k is stacked unknown offset_[b] + k
+  // Per mesh: which binding (and position in it) owns each loop vertex, -1 for interior vertices.
+  std::vector<std::vector<int>> owner_, owner_position_;
+  std::vector<std::vector<int>> mesh_bindings_;
+  // Per mesh, the run of hard rows (c) each of its bindings' loop vertices takes: the hard
+  // constraints were listed binding by binding (factor_meshes).
+  std::vector<std::vector<int>> first_;
+  std::vector<ArapSolver> solvers_;
+  std::vector<std::vector<int>> loop_row_;  // per mesh and vertex: its hard row, -1 off the loops
+  double mu_ = 0;                           // the proximal weight (proximal_weight)
+  std::vector<Eigen::MatrixXd> reduced_, spread_;          // S̃ (h by h), G (h by n_m)
+  std::vector<Eigen::LLT<Eigen::MatrixXd>> translation_llt_;  // of A (n_m by n_m)
+  // Kept across iterations: a fresh dense H (and its factor) each time costs page faults.
+  Eigen::MatrixXd H_;
+  Eigen::VectorXd g_;
+  Eigen::LLT<Eigen::MatrixXd> llt_;
+  double rotation_scale_ = 0;  // R's entries are weighed like positions a loop's size away (pack)
+  // The state.
+  std::vector<Eigen::MatrixXd> U_;
+  std::vector<Eigen::MatrixXd> loops_;
+  std::vector<RigidMotion> motion_;
+  std::vector<std::vector<Eigen::Matrix3d>> rotations_;
+  std::vector<double> mesh_energy_;
+};
+
+// One call: precompute and solve from the rest shapes (JointRefinementSolver above).
+inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointMesh>& meshes,
+                                                        const std::vector<Eigen::MatrixXd>& common_loops,
+                                                        const std::vector<LoopBinding>& bindings,
+                                                        const JointRefinementOptions& options = {},
+                                                        const Progress& progress = {}) {
+  ICOMP_TRY_ASSIGN(JointRefinementSolver solver, JointRefinementSolver::precompute(meshes, common_loops, bindings, options));
+  return solver.solve(progress);
 }
 
 }  // namespace icomp
