@@ -636,7 +636,7 @@ TEST_CASE("a mesh that passes through itself is reported by name with an edge an
   CHECK(collection_report_json(c)["meshes"][1]["self_crossings"] == crossings.size());
 }
 
-TEST_CASE("fused instances: a creature whose front legs are one patch gives no leg, nor the torso they meet, but its other parts") {
+TEST_CASE("fused instances: a creature whose front legs are one patch gives its back legs and a torso carrying the front ones") {
   std::vector<Mesh> meshes = creatures();
   Mesh& m = meshes[2];
   const int leg = label_id(m, "leg"), torso = label_id(m, "torso");
@@ -665,19 +665,69 @@ TEST_CASE("fused instances: a creature whose front legs are one patch gives no l
   const Collection c = *build_collection(meshes, {});
   INFO(problems_text(c));
   REQUIRE(c.buildable());
-  CHECK(mentions(c, Severity::Warning, {"label 'leg' usually forms 4 patches", "creature_02 has 3", "fused",
-                                        "left out of the 'leg' slots"}));
+  CHECK(mentions(c, Severity::Warning, {"label 'leg' usually forms 4 patches", "creature_02 has 3", "joined its neighbour",
+                                        "gives no leg.front_", "leg.front_left", "leg.front_right"}));
+  CHECK(mentions(c, Severity::Note, {"fewer patches of a label than most", "they give the instances they have"}));
+  // The fused patch (both front legs and the strip) joined the torso; the back legs are matched.
   for (const Slot& slot : c.slots) {
     const bool gives = std::binary_search(slot.meshes.begin(), slot.meshes.end(), 2);
-    CHECK_MESSAGE(gives == (slot.label != "leg"), slot.name);
+    const bool front = slot.name == "leg.front_left" || slot.name == "leg.front_right";
+    CHECK_MESSAGE(gives == !front, slot.name);
+    CHECK_MESSAGE(slot.optional == front, slot.name);
   }
-  // The kit it predicts assembles: the others give all 10 parts; creature 2 its head, neck, tail
-  // and ears. Not its torso: that has no loop on the borders to the leg slots every pick fills.
+  // The kit it predicts assembles: the others give all 10 parts, creature 2 all but its front legs
+  // (a pick with its torso leaves the front leg slots empty: the torso carries its own).
   const KitPrediction p = predict_kit(c);
-  CHECK(p.kit.components.size() == 5 * 10 + 5);
+  CHECK(p.kit.components.size() == 5 * 10 + 8);
+  CHECK(kit_invariant_problem(p.kit).empty());
+  // Without keep_matched_instances the creature is left out of every leg slot and so of its torso,
+  // which has no loop on the borders to the leg slots every pick fills: 3 components fewer.
+  CollectionOptions leave_out;
+  leave_out.keep_matched_instances = false;
+  const Collection without = *build_collection(meshes, leave_out);
+  REQUIRE(without.buildable());
+  CHECK(mentions(without, Severity::Warning, {"creature_02 has 3", "fused", "left out of the 'leg' slots"}));
+  const KitPrediction q = predict_kit(without);
+  CHECK(q.kit.components.size() == 5 * 10 + 5);
   bool torso_said = false;
-  for (const std::string& why : p.left_out) torso_said |= why.rfind("creature_02/torso: no loop on border", 0) == 0;
+  for (const std::string& why : q.left_out) torso_said |= why.rfind("creature_02/torso: no loop on border", 0) == 0;
   CHECK(torso_said);
+  CHECK(p.combinations > q.combinations);
+}
+
+TEST_CASE("an absent instance: a creature drawn with three legs gives them, and that leg's slot is optional") {
+  std::vector<Mesh> meshes = creatures();
+  Mesh& m = meshes[4];
+  const int leg = label_id(m, "leg"), torso = label_id(m, "torso");
+  // Its leg patch nearest +x +z (one of the four) is painted torso.
+  const Topology t = build_topology(m);
+  Eigen::VectorXi patch;
+  const std::vector<int> patch_label = region_patches(t, m.labels, patch);
+  int chosen = -1;
+  double best = -1e9;
+  for (int f = 0; f < m.num_faces(); ++f)
+    if (m.labels(f) == leg) {
+      const double score = m.V(m.F(f, 0), 0) + m.V(m.F(f, 0), 2);
+      if (score > best) best = score, chosen = patch(f);
+    }
+  REQUIRE(chosen >= 0);
+  for (int f = 0; f < m.num_faces(); ++f)
+    if (patch(f) == chosen) m.labels(f) = torso;
+  const Collection c = *build_collection(meshes, {});
+  INFO(problems_text(c));
+  REQUIRE(c.buildable());
+  int absent = 0;
+  for (const Slot& slot : c.slots) {
+    const bool gives = std::binary_search(slot.meshes.begin(), slot.meshes.end(), 4);
+    if (!gives) {
+      ++absent;
+      CHECK(slot.label == "leg");
+      CHECK(slot.optional);
+    }
+  }
+  CHECK(absent == 1);
+  const KitPrediction p = predict_kit(c);
+  CHECK(p.kit.components.size() == 5 * 10 + 9);
   CHECK(kit_invariant_problem(p.kit).empty());
 }
 
@@ -714,6 +764,12 @@ TEST_CASE("bad collections give clear errors naming the file, mesh, label or bor
     REQUIRE(!nested.has_value());
     CHECK(nested.error().message.find("\"wieght\" in meshes[0]") != std::string::npos);
     CHECK(!parse_manifest("{not json", "m.json").has_value());
+    const Expected<Manifest> kept = parse_manifest(R"({"meshes": ["a.off"], "options": {"keep_matched_instances": false}})", "m.json");
+    REQUIRE(kept.has_value());
+    CHECK(kept->options.keep_matched_instances == std::optional<bool>(false));
+    const Expected<Manifest> word = parse_manifest(R"({"meshes": ["a.off"], "options": {"keep_matched_instances": "yes"}})", "m.json");
+    REQUIRE(!word.has_value());
+    CHECK(word.error().message.find("options.keep_matched_instances must be true or false") != std::string::npos);
   }
   SUBCASE("a border that forms two loops") {
     const Collection c = *build_collection({banded_torus(32, 12)}, {});

@@ -180,11 +180,13 @@ TEST_CASE("partition splits a tube along its ring into two components bounded by
   auto wrong_way = partition_mesh(t.mesh, t.face_slot, {{"a|b", 0, 1, reversed}});
   REQUIRE_FALSE(wrong_way.has_value());
   CHECK(wrong_way.error().message.find("'a|b'") != std::string::npos);
+  CHECK(wrong_way.error().border == "a|b");  // so a build leaves the mesh out of that border's slots only
   std::vector<int> off_ring = t.loop;
   off_ring[3] += kRing;  // a vertex of the next ring: no longer the slots' boundary
   auto wrong_loop = partition_mesh(t.mesh, t.face_slot, {{"a|b", 0, 1, off_ring}});
   REQUIRE_FALSE(wrong_loop.has_value());
   CHECK(wrong_loop.error().message.find("'a|b'") != std::string::npos);
+  CHECK(wrong_loop.error().border == "a|b");
 }
 
 TEST_CASE("triangulated domain with a hole and interior points covers exactly the polygon area") {

@@ -125,8 +125,8 @@ case "$case_name" in
     "$icomp" assemble "$kit" --random 4 --out "$work/chimera.stl" ;;
   messy)
     # The messy example (a creature without its tail and with its head touching its torso at one
-    # vertex, one without its neck, one whose ears are labelled head, one with a surplus ear patch,
-    # all turned, scaled and moved at random): inspect
+    # vertex, one without its neck, one whose ears are labelled head and front legs fused, one with
+    # a surplus ear patch, all turned, scaled and moved at random): inspect
     # says it can be built, build writes a kit keeping tail, neck and ears as slots (the surplus
     # patch joins the head, and that creature still gives both ears), messages name things by name,
     # and every counted pick assembles.
@@ -142,6 +142,9 @@ case "$case_name" in
       const k = JSON.parse(require("fs").readFileSync(process.argv[1] + "/kit.json"));
       for (const s of ["tail", "neck", "ear.left", "ear.right"]) if (!k.slots.some(x => x.name === s)) throw new Error("no " + s + " slot");
       for (const s of ["ear.left", "ear.right", "head"]) if (!k.components.some(c => c.mesh === "creature_04" && c.slot === s)) throw new Error("creature_04 gives no " + s);
+      // Creature 3 has its front legs fused into one patch: it gives its back legs and its torso.
+      for (const s of ["torso", "leg.back_left", "leg.back_right"]) if (!k.components.some(c => c.mesh === "creature_03" && c.slot === s)) throw new Error("creature_03 gives no " + s);
+      for (const s of ["leg.front_left", "leg.front_right"]) if (!k.slots.find(x => x.name === s).optional) throw new Error(s + " is not optional");
       // The inspect prediction is what build wrote (no stage dropped a component here).
       const predicted = require("fs").readFileSync(process.argv[2], "utf8").match(/kit \(before any stage runs\): (\d+) components/);
       if (!predicted || Number(predicted[1]) !== k.components.length) throw new Error("inspect predicted " + (predicted && predicted[1]) + ", build wrote " + k.components.length);

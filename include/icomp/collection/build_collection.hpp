@@ -60,6 +60,11 @@ struct CollectionOptions {
   // decided by build_collection, by which keeps the more components and combinations.
   std::map<std::string, MissingLabel> missing_labels;
   bool merge_missing_labels = true; // false: a label some meshes lack is an error unless named above or optional
+  // A mesh with fewer patches of a label than most (an instance absent, or touching instances
+  // painted as one patch): it gives the instances its patches are, a patch covering several joins
+  // its only neighbour, and the slots it lacks become optional. false: it is left out of all of
+  // that label's slots. Unset: build_collection keeps whichever keeps more (kept_by).
+  std::optional<bool> keep_matched_instances;
   AlignmentOptions alignment;
   CanonicalFrameOptions frame;
   InstanceOptions instances;
@@ -472,6 +477,7 @@ struct LabelPatches {
   Eigen::VectorXi patch;                  // #F
   std::vector<int> patch_label;
   std::vector<Eigen::Vector3d> centroid;  // per patch
+  std::vector<double> area_fraction;      // per patch: its share of the mesh's area
 };
 
 inline LabelPatches label_patches(const Mesh& mesh, const Topology& t, const Eigen::VectorXi& labels) {
@@ -488,8 +494,14 @@ inline LabelPatches label_patches(const Mesh& mesh, const Topology& t, const Eig
     area[p] += A;
     lp.centroid[p] += A * (a + b + c) / 3.0;
   }
-  for (size_t p = 0; p < area.size(); ++p)
+  double total = 0;
+  for (size_t p = 0; p < area.size(); ++p) {
     if (area[p] > 0) lp.centroid[p] /= area[p];
+    total += area[p];
+  }
+  lp.area_fraction.assign(area.size(), 0.0);
+  for (size_t p = 0; p < area.size(); ++p)
+    if (total > 0) lp.area_fraction[p] = area[p] / total;
   return lp;
 }
 
@@ -497,12 +509,134 @@ inline LabelPatches label_patches(const Mesh& mesh, const Topology& t, const Eig
 struct SlotAssignment {
   std::vector<std::string> names;          // slot names, in order of first use
   std::vector<Eigen::VectorXi> face_name;  // per mesh, #F index into names, -1 = in no slot
+  std::set<std::string> absent;            // slots some mesh lacks an instance of (made optional)
 };
 
+namespace collection_detail {
+
+// One label's instances, as the mesh they are named on has them.
+struct InstanceReference {
+  std::string label;
+  std::vector<std::string> names;          // per instance, "" for a label's only one
+  std::vector<Eigen::Vector3d> centroids;  // per instance
+  std::vector<double> area_fraction;       // per instance: its patch's share of that mesh's area
+  std::vector<std::set<int>> neighbours;   // per instance: the slot names of its named neighbours
+  double spread2 = 0;                      // the squared largest distance between two instances
+  std::string slot_name(int i) const { return names[i].empty() ? label : label + "." + names[i]; }
+};
+
+// How one mesh's patches of a label stand for the reference instances.
+struct PatchMatch {
+  std::vector<int> instance;  // per patch of the label in this mesh: the instance it is, -1 none
+  std::vector<int> joins;     // per patch: the neighbouring patch it joins (surplus or fused), -1 none
+  std::vector<int> absent;    // the instances no patch of this mesh is
+  std::vector<int> fused;     // the patches (their positions) that cover several instances
+  bool bridging = false;      // a surplus or fused patch touches several other parts: none is named
+};
+
+// A patch at least this much larger than the instance it is nearest to covers several: touching
+// instances painted as one patch (the legs and the strip between them).
+constexpr double kFusedAreaRatio = 1.6;
+
+// The instances of `label` as the patches `mine` of the mesh they are named on have them.
+inline InstanceReference instance_reference(const std::string& label, const std::vector<int>& mine, const LabelPatches& lp,
+                                            const std::vector<std::pair<int, int>>& adjacent,
+                                            const std::vector<int>& patch_name, const InstanceOptions& options) {
+  InstanceReference reference;
+  reference.label = label;
+  for (int p : mine) reference.centroids.push_back(lp.centroid[p]);
+  reference.names = instance_names(reference.centroids, options);
+  for (int p : mine) reference.area_fraction.push_back(lp.area_fraction[p]);
+  for (const auto& a : reference.centroids)
+    for (const auto& b : reference.centroids) reference.spread2 = std::max(reference.spread2, (a - b).squaredNorm());
+  // Named neighbours of each reference instance: matching a mesh's patch to instance i is
+  // cheaper for every already-named neighbour it shares with instance i.
+  reference.neighbours.resize(mine.size());
+  for (size_t i = 0; i < mine.size(); ++i)
+    for (const auto& [p, r] : adjacent)
+      if (p == mine[i] && patch_name[r] >= 0) reference.neighbours[i].insert(patch_name[r]);
+  return reference;
+}
+
+// Matches the patches `mine` of one mesh to the reference instances by position (a patch sharing
+// an already named neighbour with an instance is nearer to it). With more patches than instances
+// the unmatched ones join their only neighbour; with fewer, each patch is the instance it is
+// nearest to, except one much larger than that instance, which is fused and joins its only
+// neighbour; the instances no patch is are absent in this mesh.
+inline PatchMatch match_patches(const InstanceReference& ref, const LabelPatches& lp, const std::vector<int>& mine,
+                                const std::vector<std::pair<int, int>>& adjacent, const std::vector<int>& patch_name,
+                                const InstanceOptions& options) {
+  const int k = static_cast<int>(ref.centroids.size()), n = static_cast<int>(mine.size());
+  Eigen::MatrixXd cost(k, n);
+  for (int i = 0; i < k; ++i)
+    for (int j = 0; j < n; ++j) {
+      cost(i, j) = (ref.centroids[i] - lp.centroid[mine[j]]).squaredNorm();
+      for (const auto& [p, r] : adjacent)
+        if (p == mine[j] && patch_name[r] >= 0 && ref.neighbours[i].count(patch_name[r])) cost(i, j) -= 4 * ref.spread2;
+    }
+  PatchMatch out;
+  out.instance = match_instances(cost, options);
+  out.joins.assign(n, -1);
+  auto only_neighbour = [&](int p) {
+    std::set<int> around;
+    for (const auto& [q, r] : adjacent)
+      if (q == p) around.insert(r);
+    return around.size() == 1 ? *around.begin() : -1;
+  };
+  if (n < k)
+    for (int j = 0; j < n; ++j)
+      if (lp.area_fraction[mine[j]] > kFusedAreaRatio * ref.area_fraction[out.instance[j]]) {
+        out.fused.push_back(j);
+        out.instance[j] = -1;
+      }
+  // A surplus or fused patch may join its neighbour only when it has exactly one: merging a
+  // patch that bridges two slots would make them touch where no other mesh has them touch.
+  for (int j = 0; j < n; ++j) {
+    if (out.instance[j] >= 0) continue;
+    out.joins[j] = only_neighbour(mine[j]);
+    out.bridging = out.bridging || out.joins[j] < 0;
+  }
+  std::vector<char> stood_for(k, 0);
+  for (int j = 0; j < n; ++j)
+    if (out.instance[j] >= 0) stood_for[out.instance[j]] = 1;
+  for (int i = 0; i < k; ++i)
+    if (!stood_for[i]) out.absent.push_back(i);
+  return out;
+}
+
+// Labels in breadth-first order from the single-instance ones (k: per label its usual patch
+// count), so a foot is matched after the lower leg it hangs from and can follow it (positions
+// alone confuse crossed legs).
+inline std::vector<int> match_order(const std::vector<int>& k, const std::vector<LabelPatches>& lp,
+                                    const std::vector<std::vector<std::pair<int, int>>>& adjacent) {
+  const int nl = static_cast<int>(k.size()), nm = static_cast<int>(lp.size());
+  std::vector<int> order;
+  std::vector<char> queued(nl, 0);
+  for (int l = 0; l < nl; ++l)
+    if (k[l] == 1) { order.push_back(l); queued[l] = 1; }
+  for (size_t q = 0; q < order.size() || order.size() < static_cast<size_t>(nl); ++q) {
+    if (q == order.size()) {  // a part not reachable from a single-instance label
+      for (int l = 0; l < nl; ++l)
+        if (!queued[l]) { order.push_back(l); queued[l] = 1; break; }
+    }
+    const int a = order[q];
+    for (int m = 0; m < nm; ++m)
+      for (const auto& [p, r] : adjacent[m]) {
+        if (lp[m].patch_label[p] != a) continue;
+        const int b = lp[m].patch_label[r];
+        if (!queued[b]) { order.push_back(b); queued[b] = 1; }
+      }
+  }
+  return order;
+}
+
+}  // namespace collection_detail
+
 // Stage 4: instances and slots. Per label the usual patch count k (the mode over meshes) defines
-// k instances named on the reference mesh; other meshes' patches are matched by position. A
-// surplus patch joins the neighbouring patch it shares the longest border with (its label and
-// slot); a mesh with fewer patches (touching parts fused) is left out of that label's slots.
+// k instances named on the reference mesh; other meshes' patches are matched by position
+// (match_patches). A surplus patch joins its only neighbour (its label and slot); a mesh with
+// fewer patches gives the instances they are, and the rest are absent in it (or, without
+// keep_matched_instances, it is left out of that label's slots).
 // `final` reports the findings and relabels surplus patches; otherwise this is a trial matching.
 inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::Work>& work, const CollectionOptions& o,
                                   bool final) {
@@ -553,100 +687,64 @@ inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::
     for (int m = 0; m < nm && name_mesh[l] < 0; ++m)
       if (static_cast<int>(patches[l][m].size()) == k[l]) name_mesh[l] = m;
   }
-  // Labels in breadth-first order from the single-instance ones, so a foot is matched after the
-  // lower leg it hangs from and can follow it (positions alone confuse crossed legs).
-  std::vector<int> order;
-  {
-    std::vector<char> queued(nl, 0);
-    for (int l = 0; l < nl; ++l)
-      if (k[l] == 1) { order.push_back(l); queued[l] = 1; }
-    for (size_t q = 0; q < order.size() || order.size() < static_cast<size_t>(nl); ++q) {
-      if (q == order.size()) {  // a part not reachable from a single-instance label
-        for (int l = 0; l < nl; ++l)
-          if (!queued[l]) { order.push_back(l); queued[l] = 1; break; }
-      }
-      const int a = order[q];
-      for (int m = 0; m < nm; ++m)
-        for (const auto& [p, r] : adjacent[m]) {
-          if (lp[m].patch_label[p] != a) continue;
-          const int b = lp[m].patch_label[r];
-          if (!queued[b]) { order.push_back(b); queued[b] = 1; }
-        }
-    }
-  }
+  const std::vector<int> order = match_order(k, lp, adjacent);
   for (int l : order) {
     if (histogram[l].empty()) continue;
     const std::string& label = c.label_names[l];
     const int nmesh = name_mesh[l];
-    std::vector<Eigen::Vector3d> ref_centroids;
-    for (int p : patches[l][nmesh]) ref_centroids.push_back(lp[nmesh].centroid[p]);
-    const std::vector<std::string> names = instance_names(ref_centroids, o.instances);
-    double spread2 = 0;
-    for (const auto& a : ref_centroids)
-      for (const auto& b : ref_centroids) spread2 = std::max(spread2, (a - b).squaredNorm());
-    // Named neighbours of each reference instance: matching a mesh's patch to instance i is
-    // cheaper for every already-named neighbour it shares with instance i.
-    std::vector<std::set<int>> ref_neighbours(k[l]);
-    for (int i = 0; i < k[l]; ++i)
-      for (const auto& [p, r] : adjacent[nmesh])
-        if (p == patches[l][nmesh][i] && patch_name[nmesh][r] >= 0) ref_neighbours[i].insert(patch_name[nmesh][r]);
+    const InstanceReference reference =
+        instance_reference(label, patches[l][nmesh], lp[nmesh], adjacent[nmesh], patch_name[nmesh], o.instances);
     std::vector<std::string> fewer, more, bridging;
     for (int m = 0; m < nm; ++m) {
       const std::vector<int>& mine = patches[l][m];
       const int n = static_cast<int>(mine.size());
       if (n == 0) continue;
-      if (n < k[l]) {
+      if (n < k[l] && !o.keep_matched_instances.value_or(true)) {
         fewer.push_back(c.meshes[m].name + " has " + std::to_string(n));
         continue;
       }
-      Eigen::MatrixXd cost(k[l], n);
-      for (int i = 0; i < k[l]; ++i)
-        for (int j = 0; j < n; ++j) {
-          cost(i, j) = (ref_centroids[i] - lp[m].centroid[mine[j]]).squaredNorm();
-          for (const auto& [p, r] : adjacent[m])
-            if (p == mine[j] && patch_name[m][r] >= 0 && ref_neighbours[i].count(patch_name[m][r])) cost(i, j) -= 4 * spread2;
-        }
-      const std::vector<int> match = match_instances(cost, o.instances);
-      // A surplus patch may join its neighbour only when it has exactly one: merging a patch that
-      // bridges two slots would make them touch where no other mesh has them touch.
-      std::vector<int> into(n, -1);
-      bool mergeable = true;
-      for (int j = 0; j < n; ++j) {
-        if (match[j] >= 0) continue;
-        std::set<int> around;
-        for (const auto& [p, r] : adjacent[m])
-          if (p == mine[j]) around.insert(r);
-        if (around.size() == 1) into[j] = *around.begin();
-        else mergeable = false;
-      }
-      if (!mergeable) {
+      const PatchMatch match = match_patches(reference, lp[m], mine, adjacent[m], patch_name[m], o.instances);
+      if (match.bridging) {
         bridging.push_back(c.meshes[m].name + " has " + std::to_string(n));
         continue;
       }
       std::vector<std::string> extra;
       for (int j = 0; j < n; ++j) {
         const int p = mine[j];
-        if (match[j] >= 0) {
-          patch_name[m][p] = id_of(names[match[j]].empty() ? label : label + "." + names[match[j]]);
+        if (match.instance[j] >= 0) {
+          patch_name[m][p] = id_of(reference.slot_name(match.instance[j]));
           continue;
         }
-        surplus_into[m][p] = into[j];
+        surplus_into[m][p] = match.joins[j];
         int faces = 0;
         for (int f = 0; f < c.meshes[m].num_faces(); ++f) faces += lp[m].patch(f) == p;
-        extra.push_back(std::to_string(faces) + "-face patch into " + in_quotes(c.label_names[lp[m].patch_label[into[j]]]));
+        extra.push_back(std::to_string(faces) + "-face patch into " + in_quotes(c.label_names[lp[m].patch_label[match.joins[j]]]));
       }
-      if (!extra.empty())
+      if (n < k[l]) {
+        std::vector<std::string> lacks;
+        for (int i : match.absent) {
+          lacks.push_back(reference.slot_name(i));
+          out.absent.insert(reference.slot_name(i));
+        }
+        fewer.push_back(c.meshes[m].name + " has " + std::to_string(n) +
+                        (extra.empty() ? "" : " (a patch covering several joined its neighbour: the " + join(extra, ", ") + ")") +
+                        " and gives no " + join(lacks));
+      } else if (!extra.empty()) {
         more.push_back(c.meshes[m].name + " has " + std::to_string(n) + " (merged the unmatched " + join(extra, ", ") + ")");
+      }
     }
     if (!final) continue;
     const std::string usual = "label " + in_quotes(label) + " usually forms " + std::to_string(k[l]) + " patch" +
                               (k[l] == 1 ? "" : "es") + " (in " + std::to_string(histogram[l][k[l]]) + " meshes), but ";
     if (!more.empty())
       add(c, "surplus_patches_merged", Severity::Note, usual + join(more, "; ") + ": the surplus patches joined the neighbour they share the longest border with");
-    if (!fewer.empty())
+    if (!fewer.empty() && !o.keep_matched_instances.value_or(true))
       add(c, "fused_patches", Severity::Warning, usual + join(fewer, "; ") + " (touching parts fused into one patch): " +
                                     (fewer.size() == 1 ? "that mesh is" : "those meshes are") + " left out of the " +
                                     in_quotes(label) + " slots");
+    else if (!fewer.empty())
+      add(c, "fewer_instances", Severity::Warning, usual + join(fewer, "; ") +
+                                    ": those slots are optional, and a pick with that mesh's other parts leaves them empty");
     if (!bridging.empty())
       add(c, "surplus_patch_bridging", Severity::Warning, usual + join(bridging, "; ") + ", and a surplus patch touches several other parts, so it "
                                     "cannot simply join one: " + (bridging.size() == 1 ? "that mesh is" : "those meshes are") +
@@ -667,75 +765,55 @@ inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::
   return out;
 }
 
-// Stage 5: borders of every mesh, their problems, and the slot graph.
-inline void collection_borders(Collection& c, const std::vector<collection_detail::Work>& work) {
-  using namespace collection_detail;
-  const int nm = static_cast<int>(c.meshes.size());
-  const int ns = static_cast<int>(c.slots.size());
-  std::map<std::pair<int, int>, int> border_id;
-  std::vector<std::vector<MeshBorder>> per_mesh(nm);
-  for (int m = 0; m < nm; ++m) {
-    if (!work[m].usable) continue;
-    per_mesh[m] = mesh_borders(c.meshes[m], work[m].topology, c.face_slot[m]);
-    for (const auto& mb : per_mesh[m]) border_id.emplace(std::make_pair(mb.slot_a, mb.slot_b), 0);
+namespace collection_detail {
+
+// Why border b of mesh m is not one simple loop (mb is how it runs there): a pinch, several
+// loops, a run into the mesh boundary (errors), or open arcs where a third slot meets both (a
+// cycle of slots, a warning; counted in b.arc_meshes).
+inline void report_border_shape(Collection& c, const Work& work, int m, const MeshBorder& mb, Border& b) {
+  const std::vector<char> rim = rim_vertices(work.topology);
+  const std::string& who = c.meshes[m].name;
+  const std::string where = "border " + b.name + " of " + who;
+  if (!mb.pinch_vertices.empty())
+    add(c, "border_pinched", Severity::Error, where + " pinches through vertex " + std::to_string(mb.pinch_vertices[0]) +
+                                " (the two slots touch there at a single vertex); relabel a face near it", who, b.name,
+        mb.pinch_vertices[0]);
+  if (mb.closed_chains.size() > 1) {
+    std::vector<std::string> sizes;
+    for (const auto& ch : mb.closed_chains) sizes.push_back(std::to_string(ch.size()));
+    add(c, "border_separate_loops", Severity::Error, where + " forms " + std::to_string(mb.closed_chains.size()) + " separate loops (" +
+                                join(sizes) + " vertices, the first through vertex " +
+                                std::to_string(mb.closed_chains[1][0]) + "): the slots touch in several places",
+        who, b.name, mb.closed_chains[1][0]);
   }
-  for (auto& [key, id] : border_id) {
-    id = static_cast<int>(c.borders.size());
-    Border b;
-    b.slot_a = key.first;
-    b.slot_b = key.second;
-    b.name = c.slots[key.first].name + "|" + c.slots[key.second].name;
-    b.loops.assign(nm, {});
-    c.borders.push_back(std::move(b));
-  }
-  std::vector<std::vector<char>> has(c.borders.size(), std::vector<char>(nm, 0));
-  for (int m = 0; m < nm; ++m) {
-    if (!work[m].usable) continue;
-    const std::vector<char> rim = rim_vertices(work[m].topology);
-    const std::string& who = c.meshes[m].name;
-    for (auto& mb : per_mesh[m]) {
-      const int id = border_id[{mb.slot_a, mb.slot_b}];
-      Border& b = c.borders[id];
-      has[id][m] = 1;
-      const std::string where = "border " + b.name + " of " + who;
-      if (mb.is_simple_loop()) { b.loops[m] = std::move(mb.closed_chains[0]); continue; }
-      if (!mb.pinch_vertices.empty())
-        add(c, "border_pinched", Severity::Error, where + " pinches through vertex " + std::to_string(mb.pinch_vertices[0]) +
-                                    " (the two slots touch there at a single vertex); relabel a face near it", who, b.name,
-            mb.pinch_vertices[0]);
-      if (mb.closed_chains.size() > 1) {
-        std::vector<std::string> sizes;
-        for (const auto& ch : mb.closed_chains) sizes.push_back(std::to_string(ch.size()));
-        add(c, "border_separate_loops", Severity::Error, where + " forms " + std::to_string(mb.closed_chains.size()) + " separate loops (" +
-                                    join(sizes) + " vertices, the first through vertex " +
-                                    std::to_string(mb.closed_chains[1][0]) + "): the slots touch in several places",
-            who, b.name, mb.closed_chains[1][0]);
-      }
-      for (const auto& ch : mb.open_chains) {
-        const int end = ch.back();
-        if (rim[ch.front()] || rim[end]) {
-          add(c, "border_open", Severity::Error, where + " is not closed: it runs into the mesh boundary (or a non-manifold edge) at vertex " +
-                                      std::to_string(rim[end] ? end : ch.front()), who, b.name, rim[end] ? end : ch.front());
-        } else {
-          // An open arc ends where a third slot meets both: the three slots form a cycle.
-          std::set<int> third;
-          for (int v : {ch.front(), end})
-            for (int i = work[m].topology.vf_start[v]; i < work[m].topology.vf_start[v + 1]; ++i) {
-              const int s = c.face_slot[m](work[m].topology.vf[i]);
-              if (s != mb.slot_a && s != mb.slot_b) third.insert(s);
-            }
-          std::vector<std::string> names;
-          for (int s : third) names.push_back(s >= 0 ? c.slots[s].name : std::string("(no slot)"));
-          if (&ch == &mb.open_chains.front()) ++b.arc_meshes;
-          add(c, "border_open_arc", Severity::Warning, where + " is an open arc from vertex " + std::to_string(ch.front()) + " to " +
-                                        std::to_string(end) + ", not a loop: " + join(names) +
-                                        " meets both slots there, so the slots form a cycle (needs §7.2 cyclic connectivity)",
-              who, b.name, ch.front());
+  for (const auto& ch : mb.open_chains) {
+    const int end = ch.back();
+    if (rim[ch.front()] || rim[end]) {
+      add(c, "border_open", Severity::Error, where + " is not closed: it runs into the mesh boundary (or a non-manifold edge) at vertex " +
+                                  std::to_string(rim[end] ? end : ch.front()), who, b.name, rim[end] ? end : ch.front());
+    } else {
+      // An open arc ends where a third slot meets both: the three slots form a cycle.
+      std::set<int> third;
+      for (int v : {ch.front(), end})
+        for (int i = work.topology.vf_start[v]; i < work.topology.vf_start[v + 1]; ++i) {
+          const int s = c.face_slot[m](work.topology.vf[i]);
+          if (s != mb.slot_a && s != mb.slot_b) third.insert(s);
         }
-      }
+      std::vector<std::string> names;
+      for (int s : third) names.push_back(s >= 0 ? c.slots[s].name : std::string("(no slot)"));
+      if (&ch == &mb.open_chains.front()) ++b.arc_meshes;
+      add(c, "border_open_arc", Severity::Warning, where + " is an open arc from vertex " + std::to_string(ch.front()) + " to " +
+                                    std::to_string(end) + ", not a loop: " + join(names) +
+                                    " meets both slots there, so the slots form a cycle (needs §7.2 cyclic connectivity)",
+          who, b.name, ch.front());
     }
   }
-  // Borders some meshes have and others (having both slots) lack.
+}
+
+// Borders some meshes have and others (having both slots) lack: a contact most meshes lack is no
+// border of the kit (the meshes with it give neither slot); has[border][mesh] says who has it.
+inline void drop_minority_borders(Collection& c, const std::vector<Work>& work, const std::vector<std::vector<char>>& has) {
+  const int nm = static_cast<int>(c.meshes.size());
   for (size_t id = 0; id < c.borders.size(); ++id) {
     const Border& b = c.borders[id];
     std::vector<int> with, without;
@@ -772,7 +850,10 @@ inline void collection_borders(Collection& c, const std::vector<collection_detai
   }
   c.borders.erase(std::remove_if(c.borders.begin(), c.borders.end(), [](const Border& b) { return b.arc_meshes < 0; }),
                   c.borders.end());
-  // Labels the manifest says to leave out: the meshes without them give none of the slots touching them.
+}
+
+// Labels the manifest says to leave out: the meshes without them give none of the slots touching them.
+inline void leave_out_lacking_meshes(Collection& c) {
   for (const MissingLabelDecision& d : c.missing) {
     if (d.policy != MissingLabel::LeaveOut) continue;
     std::set<int> touching;
@@ -789,7 +870,12 @@ inline void collection_borders(Collection& c, const std::vector<collection_detai
                                       join(names) + " component", c.meshes[m].name);
     }
   }
-  // The slot graph: components, and a cycle basis from a breadth-first spanning forest.
+}
+
+// The slot graph: adjacency, which optional slots every pick needs, components, and a cycle basis
+// from a breadth-first spanning forest.
+inline void slot_graph(Collection& c) {
+  const int ns = static_cast<int>(c.slots.size());
   SlotGraph& g = c.graph;
   g.adjacency.assign(ns, {});
   for (const auto& b : c.borders) {
@@ -847,6 +933,43 @@ inline void collection_borders(Collection& c, const std::vector<collection_detai
     add(c, "slot_graph_disconnected", Severity::Error, "the slot graph falls apart into " + std::to_string(g.components) +
                                 " pieces: no border connects " + join(names) + " to " + c.slots[0].name);
   }
+}
+
+}  // namespace collection_detail
+
+// Stage 5: borders of every mesh, their problems, and the slot graph.
+inline void collection_borders(Collection& c, const std::vector<collection_detail::Work>& work) {
+  using namespace collection_detail;
+  const int nm = static_cast<int>(c.meshes.size());
+  std::map<std::pair<int, int>, int> border_id;
+  std::vector<std::vector<MeshBorder>> per_mesh(nm);
+  for (int m = 0; m < nm; ++m) {
+    if (!work[m].usable) continue;
+    per_mesh[m] = mesh_borders(c.meshes[m], work[m].topology, c.face_slot[m]);
+    for (const auto& mb : per_mesh[m]) border_id.emplace(std::make_pair(mb.slot_a, mb.slot_b), 0);
+  }
+  for (auto& [key, id] : border_id) {
+    id = static_cast<int>(c.borders.size());
+    Border b;
+    b.slot_a = key.first;
+    b.slot_b = key.second;
+    b.name = c.slots[key.first].name + "|" + c.slots[key.second].name;
+    b.loops.assign(nm, {});
+    c.borders.push_back(std::move(b));
+  }
+  std::vector<std::vector<char>> has(c.borders.size(), std::vector<char>(nm, 0));
+  for (int m = 0; m < nm; ++m) {
+    if (!work[m].usable) continue;
+    for (auto& mb : per_mesh[m]) {
+      const int id = border_id[{mb.slot_a, mb.slot_b}];
+      has[id][m] = 1;
+      if (mb.is_simple_loop()) c.borders[id].loops[m] = std::move(mb.closed_chains[0]);
+      else report_border_shape(c, work[m], m, mb, c.borders[id]);
+    }
+  }
+  drop_minority_borders(c, work, has);
+  leave_out_lacking_meshes(c);
+  slot_graph(c);
 }
 
 // Stage 6: every mesh's painted §7.3 vertex weights, from given values or from region rules
@@ -951,6 +1074,123 @@ inline std::vector<std::string> mesh_ids(const std::vector<Mesh>& meshes) {
 }
 
 // One pass of the whole build; build_collection may repeat it with more merges.
+// Stage 3b: the alignment fitted again on instance centroids (more, and non-collinear: four legs
+// pin the rotation); input: every mesh's input coordinates.
+inline void refit_on_instances(Collection& c, std::vector<collection_detail::Work>& work, const CollectionOptions& o,
+                               const std::vector<Eigen::MatrixXd>& input) {
+  using namespace collection_detail;
+  const int nm = static_cast<int>(c.meshes.size());
+  const SlotAssignment first = label_slots(c, work, o, false);
+  int ref = 0;
+  for (int m = 0; m < nm; ++m)
+    if (c.info[m].reference) ref = m;
+  const std::vector<RegionFeature> ref_features =
+      region_features(c.meshes[ref].V, c.meshes[ref].F, first.face_name[ref], first.names);
+  const RegionMoments ref_shape = shape_moments(c.meshes[ref].V, c.meshes[ref].F);
+  for (int m = 0; m < nm; ++m) {
+    if (!work[m].usable || m == ref) continue;
+    const Eigen::MatrixXi& F = c.meshes[m].F;
+    const AlignmentFit fit = fit_alignment(region_features(input[m], F, first.face_name[m], first.names),
+                                           ref_features, shape_moments(input[m], F), ref_shape, o.alignment);
+    c.transforms[m] = fit.transform.matrix();
+    c.meshes[m].V = apply(c.transforms[m], input[m]);
+  }
+}
+
+// Where a slot meets a vertex of mesh m in two sectors, the fewest faces there change slot
+// (pinch_repair.hpp); each repair is a note naming the vertex and the faces.
+inline void repair_mesh_pinches(Collection& c, collection_detail::Work& work, int m) {
+  using namespace collection_detail;
+  for (const PinchRepair& r : repair_pinches(c.meshes[m].F, work.topology, c.face_slot[m])) {
+    const int label = label_id_of(c, c.slots[r.to_slot].label);
+    for (int f : r.faces) work.labels(f) = label;
+    std::vector<std::string> faces;
+    for (int f : r.faces) faces.push_back(std::to_string(f));
+    const std::string from = r.from_slot >= 0 ? c.slots[r.from_slot].name : std::string("(no slot)");
+    const std::string& to = c.slots[r.to_slot].name;
+    add(c, "pinch_repaired", Severity::Note, c.meshes[m].name + ": " + to + " met vertex " + std::to_string(r.vertex) + " twice, on both sides of " +
+                               from + " (parts touching at a single vertex, or a border through itself); " +
+                               std::to_string(r.faces.size()) + " face(s) of " + from + " there became " + to + " (faces " +
+                               join(faces) + ")", c.meshes[m].name, {}, r.vertex);
+  }
+}
+
+// Stage 4b: the slots, every slot name some mesh has, sorted (or in the manifest's order), each
+// face's slot, pinches repaired, and which meshes give each slot.
+inline void collection_slots(Collection& c, std::vector<collection_detail::Work>& work, const CollectionOptions& o,
+                             const SlotAssignment& assignment) {
+  using namespace collection_detail;
+  const int nm = static_cast<int>(c.meshes.size());
+  std::set<std::string> found;
+  std::map<std::string, std::string> slot_label;
+  for (int m = 0; m < nm; ++m) {
+    if (!work[m].usable) continue;
+    for (int f = 0; f < c.meshes[m].num_faces(); ++f) {
+      const int n = assignment.face_name[m](f);
+      if (n < 0) continue;
+      found.insert(assignment.names[n]);
+      slot_label[assignment.names[n]] = c.label_names[work[m].labels(f)];
+    }
+  }
+  std::vector<std::string> order(found.begin(), found.end());
+  if (!o.slots.empty()) {
+    std::vector<std::string> unknown, unlisted;
+    for (const auto& s : o.slots)
+      if (!found.count(s)) unknown.push_back(s);
+    for (const auto& s : order)
+      if (std::find(o.slots.begin(), o.slots.end(), s) == o.slots.end()) unlisted.push_back(s);
+    if (!unknown.empty())
+      add(c, "manifest_unknown_slots", Severity::Error, "the manifest's slot list names slots no mesh has: " + join(unknown) + " (found: " + join(order) + ")");
+    if (!unlisted.empty())
+      add(c, "manifest_unlisted_slots", Severity::Error, "the manifest's slot list leaves out slots the meshes have: " + join(unlisted));
+    if (unknown.empty() && unlisted.empty()) order = o.slots;
+  }
+  for (const auto& opt : o.optional_slots)
+    if (!found.count(opt) && std::none_of(slot_label.begin(), slot_label.end(), [&](const auto& kv) { return kv.second == opt; }))
+      add(c, "optional_unknown", Severity::Error, "optional names " + in_quotes(opt) + ", which is neither a slot nor a label (slots: " + join(order) + ")");
+  std::vector<int> slot_of_name(assignment.names.size(), -1);
+  for (const auto& name : order) {
+    Slot s;
+    s.name = name;
+    s.label = slot_label[name];
+    s.instance = name.size() > s.label.size() ? name.substr(s.label.size() + 1) : std::string();
+    s.optional = is_optional(o, s.label, name) || assignment.absent.count(name) > 0 ||
+                 std::any_of(c.missing.begin(), c.missing.end(), [&](const MissingLabelDecision& d) {
+                   return d.label == s.label && d.policy == MissingLabel::Optional;
+                 });
+    const auto it = std::find(assignment.names.begin(), assignment.names.end(), name);
+    slot_of_name[it - assignment.names.begin()] = static_cast<int>(c.slots.size());
+    c.slots.push_back(s);
+  }
+  const auto optional_slots = std::count_if(c.slots.begin(), c.slots.end(), [](const Slot& s) { return s.optional; });
+  if (optional_slots > kMaxOptionalSlots)
+    add(c, "too_many_optional", Severity::Error, std::to_string(optional_slots) + " optional slots: a kit counts its combinations with at most " +
+                                std::to_string(kMaxOptionalSlots) + "; merge some labels in a manifest (\"missing\": {\"label\": \"merge\"})");
+  c.face_slot.assign(nm, Eigen::VectorXi());
+  for (int m = 0; m < nm; ++m) {
+    c.meshes[m].label_names = c.label_names;
+    if (!work[m].usable) continue;
+    c.face_slot[m] = Eigen::VectorXi::Constant(c.meshes[m].num_faces(), -1);
+    for (int f = 0; f < c.meshes[m].num_faces(); ++f) {
+      const int n = assignment.face_name[m](f);
+      if (n >= 0 && slot_of_name[n] >= 0) c.face_slot[m](f) = slot_of_name[n];
+    }
+    repair_mesh_pinches(c, work[m], m);
+    c.meshes[m].labels = work[m].labels;  // after the pinch repairs, which change some
+    std::set<int> provided;
+    for (int f = 0; f < c.meshes[m].num_faces(); ++f)
+      if (c.face_slot[m](f) >= 0) provided.insert(c.face_slot[m](f));
+    for (int s : provided) c.slots[s].meshes.push_back(m);
+  }
+  for (const auto& s : c.slots) {
+    std::vector<int> lacking;
+    for (int m = 0; m < nm; ++m)
+      if (work[m].usable && !std::binary_search(s.meshes.begin(), s.meshes.end(), m)) lacking.push_back(m);
+    if (!lacking.empty() && s.optional)
+      add(c, "slot_absent", Severity::Note, "slot " + s.name + " is absent in " + join(mesh_names(c, lacking)) + " (their meshes lack it)");
+  }
+}
+
 inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, const CollectionOptions& o,
                                                   const Progress& progress) {
   using namespace collection_detail;
@@ -997,106 +1237,11 @@ inline Expected<Collection> build_collection_once(std::vector<Mesh> meshes, cons
   align_meshes(c, work, o, features);
   ICOMP_TRY(progress.report("collection", 0.4));
   const bool refit = o.align && std::none_of(o.transforms.begin(), o.transforms.end(), [](const auto& t) { return t.has_value(); });
-  if (refit) {
-    const SlotAssignment first = label_slots(c, work, o, false);
-    int ref = 0;
-    for (int m = 0; m < nm; ++m)
-      if (c.info[m].reference) ref = m;
-    const std::vector<RegionFeature> ref_features =
-        region_features(c.meshes[ref].V, c.meshes[ref].F, first.face_name[ref], first.names);
-    const RegionMoments ref_shape = shape_moments(c.meshes[ref].V, c.meshes[ref].F);
-    for (int m = 0; m < nm; ++m) {
-      if (!work[m].usable || m == ref) continue;
-      const Eigen::MatrixXi& F = c.meshes[m].F;
-      const AlignmentFit fit = fit_alignment(region_features(input[m], F, first.face_name[m], first.names),
-                                             ref_features, shape_moments(input[m], F), ref_shape, o.alignment);
-      c.transforms[m] = fit.transform.matrix();
-      c.meshes[m].V = apply(c.transforms[m], input[m]);
-    }
-  }
+  if (refit) refit_on_instances(c, work, o, input);
   const SlotAssignment assignment = label_slots(c, work, o, true);
   ICOMP_TRY(progress.report("collection", 0.6));
 
-  // Slots: every slot name some mesh has, sorted (or in the manifest's order).
-  std::set<std::string> found;
-  std::map<std::string, std::string> slot_label;
-  for (int m = 0; m < nm; ++m) {
-    if (!work[m].usable) continue;
-    for (int f = 0; f < c.meshes[m].num_faces(); ++f) {
-      const int n = assignment.face_name[m](f);
-      if (n < 0) continue;
-      found.insert(assignment.names[n]);
-      slot_label[assignment.names[n]] = c.label_names[work[m].labels(f)];
-    }
-  }
-  std::vector<std::string> order(found.begin(), found.end());
-  if (!o.slots.empty()) {
-    std::vector<std::string> unknown, unlisted;
-    for (const auto& s : o.slots)
-      if (!found.count(s)) unknown.push_back(s);
-    for (const auto& s : order)
-      if (std::find(o.slots.begin(), o.slots.end(), s) == o.slots.end()) unlisted.push_back(s);
-    if (!unknown.empty())
-      add(c, "manifest_unknown_slots", Severity::Error, "the manifest's slot list names slots no mesh has: " + join(unknown) + " (found: " + join(order) + ")");
-    if (!unlisted.empty())
-      add(c, "manifest_unlisted_slots", Severity::Error, "the manifest's slot list leaves out slots the meshes have: " + join(unlisted));
-    if (unknown.empty() && unlisted.empty()) order = o.slots;
-  }
-  for (const auto& opt : o.optional_slots)
-    if (!found.count(opt) && std::none_of(slot_label.begin(), slot_label.end(), [&](const auto& kv) { return kv.second == opt; }))
-      add(c, "optional_unknown", Severity::Error, "optional names " + in_quotes(opt) + ", which is neither a slot nor a label (slots: " + join(order) + ")");
-  std::vector<int> slot_of_name(assignment.names.size(), -1);
-  for (const auto& name : order) {
-    Slot s;
-    s.name = name;
-    s.label = slot_label[name];
-    s.instance = name.size() > s.label.size() ? name.substr(s.label.size() + 1) : std::string();
-    s.optional = is_optional(o, s.label, name) ||
-                 std::any_of(c.missing.begin(), c.missing.end(), [&](const MissingLabelDecision& d) {
-                   return d.label == s.label && d.policy == MissingLabel::Optional;
-                 });
-    const auto it = std::find(assignment.names.begin(), assignment.names.end(), name);
-    slot_of_name[it - assignment.names.begin()] = static_cast<int>(c.slots.size());
-    c.slots.push_back(s);
-  }
-  const auto optional_slots = std::count_if(c.slots.begin(), c.slots.end(), [](const Slot& s) { return s.optional; });
-  if (optional_slots > kMaxOptionalSlots)
-    add(c, "too_many_optional", Severity::Error, std::to_string(optional_slots) + " optional slots: a kit counts its combinations with at most " +
-                                std::to_string(kMaxOptionalSlots) + "; merge some labels in a manifest (\"missing\": {\"label\": \"merge\"})");
-  c.face_slot.assign(nm, Eigen::VectorXi());
-  for (int m = 0; m < nm; ++m) {
-    c.meshes[m].label_names = c.label_names;
-    if (!work[m].usable) continue;
-    c.face_slot[m] = Eigen::VectorXi::Constant(c.meshes[m].num_faces(), -1);
-    for (int f = 0; f < c.meshes[m].num_faces(); ++f) {
-      const int n = assignment.face_name[m](f);
-      if (n >= 0 && slot_of_name[n] >= 0) c.face_slot[m](f) = slot_of_name[n];
-    }
-    for (const PinchRepair& r : repair_pinches(c.meshes[m].F, work[m].topology, c.face_slot[m])) {
-      const int label = label_id_of(c, c.slots[r.to_slot].label);
-      for (int f : r.faces) work[m].labels(f) = label;
-      std::vector<std::string> faces;
-      for (int f : r.faces) faces.push_back(std::to_string(f));
-      const std::string from = r.from_slot >= 0 ? c.slots[r.from_slot].name : std::string("(no slot)");
-      const std::string& to = c.slots[r.to_slot].name;
-      add(c, "pinch_repaired", Severity::Note, c.meshes[m].name + ": " + to + " met vertex " + std::to_string(r.vertex) + " twice, on both sides of " +
-                                 from + " (parts touching at a single vertex, or a border through itself); " +
-                                 std::to_string(r.faces.size()) + " face(s) of " + from + " there became " + to + " (faces " +
-                                 join(faces) + ")", c.meshes[m].name, {}, r.vertex);
-    }
-    c.meshes[m].labels = work[m].labels;  // after the pinch repairs, which change some
-    std::set<int> provided;
-    for (int f = 0; f < c.meshes[m].num_faces(); ++f)
-      if (c.face_slot[m](f) >= 0) provided.insert(c.face_slot[m](f));
-    for (int s : provided) c.slots[s].meshes.push_back(m);
-  }
-  for (const auto& s : c.slots) {
-    std::vector<int> lacking;
-    for (int m = 0; m < nm; ++m)
-      if (work[m].usable && !std::binary_search(s.meshes.begin(), s.meshes.end(), m)) lacking.push_back(m);
-    if (!lacking.empty() && s.optional)
-      add(c, "slot_absent", Severity::Note, "slot " + s.name + " is absent in " + join(mesh_names(c, lacking)) + " (their meshes lack its label)");
-  }
+  collection_slots(c, work, o, assignment);
   ICOMP_TRY(progress.report("collection", 0.7));
 
   std::vector<std::vector<RegionFeature>> final_features(nm);
@@ -1220,6 +1365,9 @@ inline Expected<Collection> build_collection(std::vector<Mesh> meshes, const Col
   if (!o.merge_missing_labels) return best;
   std::pair<size_t, std::uint64_t> best_kept = kept_by(best);
   std::vector<std::string> notes;
+  auto said = [](const std::pair<size_t, std::uint64_t>& k) {
+    return std::to_string(k.first) + " components, " + std::to_string(k.second) + " combinations";
+  };
   const std::vector<MissingLabelDecision> decisions = best.missing;
   for (const MissingLabelDecision& d : decisions) {
     if (d.policy != MissingLabel::Optional || o.missing_labels.count(d.label) || is_optional(o, d.label, d.label)) continue;
@@ -1228,9 +1376,6 @@ inline Expected<Collection> build_collection(std::vector<Mesh> meshes, const Col
     ICOMP_TRY_ASSIGN(Collection merged, build_merging_arcs(meshes, trial, progress));
     const std::pair<size_t, std::uint64_t> merged_kept = kept_by(merged);
     const bool merge = merged_kept > best_kept;
-    auto said = [](const std::pair<size_t, std::uint64_t>& k) {
-      return std::to_string(k.first) + " components, " + std::to_string(k.second) + " combinations";
-    };
     notes.push_back("label " + in_quotes(d.label) + " is missing in " + std::to_string(d.lacking.size()) + " of " +
                     std::to_string(meshes.size()) + " meshes: " +
                     (merge ? "merged into its neighbour (" + said(merged_kept) + ", against " + said(best_kept) + " with it optional)"
@@ -1241,6 +1386,24 @@ inline Expected<Collection> build_collection(std::vector<Mesh> meshes, const Col
       best = std::move(merged);
       best_kept = merged_kept;
     }
+  }
+  if (!o.keep_matched_instances && std::any_of(best.problems.begin(), best.problems.end(),
+                                              [](const Problem& p) { return p.kind == "fewer_instances"; })) {
+    CollectionOptions trial = options;
+    trial.keep_matched_instances = false;
+    ICOMP_TRY_ASSIGN(Collection left_out, build_merging_arcs(meshes, trial, progress));
+    const std::pair<size_t, std::uint64_t> left_out_kept = kept_by(left_out);
+    const bool leave_out = left_out_kept > best_kept;
+    const std::string choice =
+        leave_out ? "left out of that label's slots (" + said(left_out_kept) + ", against " + said(best_kept) + " giving the instances they have)"
+                  : "they give the instances they have (" + said(best_kept) + ", against " + said(left_out_kept) +
+                        " leaving them out of that label's slots)";
+    if (leave_out) {
+      best = std::move(left_out);
+      best_kept = left_out_kept;
+    }
+    best.problems.push_back(collection_problem("fewer_instances_choice", Severity::Note,
+                                               "meshes with fewer patches of a label than most: " + choice));
   }
   for (const std::string& note : notes) best.problems.push_back(collection_problem("missing_label_choice", Severity::Note, note));
   if (best.buildable()) {  // the kit's own invariants, as far as the collection can tell

@@ -1,11 +1,12 @@
 // The built-in example made messy, as real collections are: a creature drawn without its tail
 // (its faces labelled torso) and with a strip of its neck painted head, so that its head touches
-// its torso at one vertex (a pinch), one without a neck (its head sits on the torso), one whose ears are
-// labelled head, one with a surplus ear patch on its snout (a horn labelled ear), one whose tail tip
-// is pushed back through its tail (an input that passes through itself), and every creature turned
-// by a random rotation, scaled and moved. `icomp example --messy` writes it, `--unknown-names`
-// names the labels by words no frame hint knows; the tests build them and check the kit's
-// invariants.
+// its torso at one vertex (a pinch); one without a neck (its head sits on the torso) and with its
+// tail tip pushed back through its tail (an input that passes through itself); one whose ears are
+// labelled head and whose front legs are one patch with a strip of torso between them (fused
+// instances); one with a surplus ear patch on its snout (a horn labelled ear); and every creature
+// turned by a random rotation, scaled and moved. `icomp example --messy` writes it,
+// `--unknown-names` names the labels by words no frame hint knows; the tests build them and check
+// the kit's invariants.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -17,6 +18,7 @@
 #include <vector>
 
 #include "icomp/collection/example_creatures.hpp"
+#include "icomp/collection/label_regions.hpp"
 #include "icomp/core/error.hpp"
 #include "icomp/core/mesh.hpp"
 #include "icomp/core/topology.hpp"
@@ -132,6 +134,56 @@ inline int pinch_across(Mesh& mesh, const std::string& from, const std::string& 
   return -1;
 }
 
+// Touching instances painted as one patch: the two patches of `label` farthest along `direction`
+// (a creature's front legs) and the shortest strip of `between` faces joining them by shared edges
+// all take label `label`. Returns the number of strip faces, or -1 where no strip joins them.
+inline int fuse_instances(Mesh& mesh, const std::string& label, const std::string& between, const Eigen::Vector3d& direction) {
+  const int a = label_index(mesh, label), n = label_index(mesh, between);
+  if (a < 0 || n < 0) return -1;
+  const Topology topo = build_topology(mesh);
+  Eigen::VectorXi patch;
+  const std::vector<int> patch_label = region_patches(topo, mesh.labels, patch);
+  std::vector<double> reach(patch_label.size(), -INFINITY);
+  for (int f = 0; f < mesh.num_faces(); ++f)
+    if (patch(f) >= 0 && patch_label[static_cast<size_t>(patch(f))] == a)
+      reach[static_cast<size_t>(patch(f))] = std::max(reach[static_cast<size_t>(patch(f))], mesh.V.row(mesh.F(f, 0)).dot(direction));
+  std::vector<int> order;
+  for (size_t p = 0; p < patch_label.size(); ++p)
+    if (patch_label[p] == a) order.push_back(static_cast<int>(p));
+  if (order.size() < 2) return -1;
+  std::sort(order.begin(), order.end(), [&](int x, int y) { return reach[static_cast<size_t>(x)] > reach[static_cast<size_t>(y)]; });
+  const int from = order[0], to = order[1];
+  auto next_to = [&](int f, int p) {
+    for (int k = 0; k < 3; ++k) {
+      const int g = topo.opposite_face(topo.FE(f, k), f);
+      if (g >= 0 && patch(g) == p) return true;
+    }
+    return false;
+  };
+  // Breadth first over `between` faces from those next to one patch, to one next to the other.
+  std::vector<int> parent(static_cast<size_t>(mesh.num_faces()), -2), queue;
+  for (int f = 0; f < mesh.num_faces(); ++f)
+    if (mesh.labels(f) == n && next_to(f, from)) {
+      parent[static_cast<size_t>(f)] = -1;
+      queue.push_back(f);
+    }
+  for (size_t i = 0; i < queue.size(); ++i) {
+    const int f = queue[i];
+    if (next_to(f, to)) {
+      int strip = 0;
+      for (int g = f; g >= 0; g = parent[static_cast<size_t>(g)], ++strip) mesh.labels(g) = a;
+      return strip;
+    }
+    for (int k = 0; k < 3; ++k) {
+      const int g = topo.opposite_face(topo.FE(f, k), f);
+      if (g < 0 || mesh.labels(g) != n || parent[static_cast<size_t>(g)] != -2) continue;
+      parent[static_cast<size_t>(g)] = f;
+      queue.push_back(g);
+    }
+  }
+  return -1;
+}
+
 // Every label named by a Latin word for the part, which no frame hint knows: the frame then comes
 // from the shape alone (canonical_frame.hpp).
 inline void give_unknown_names(std::vector<Mesh>& meshes) {
@@ -153,6 +205,8 @@ inline Status make_creatures_messy(std::vector<Mesh>& meshes, uint64_t seed) {
   relabel_faces(meshes[2], "neck", "torso");
   push_tip_through(meshes[2], "tail", Eigen::Vector3d::UnitZ(), 0.12, 0.3);
   relabel_faces(meshes[3], "ear", "head");
+  if (fuse_instances(meshes[3], "leg", "torso", Eigen::Vector3d::UnitZ()) < 0)
+    return make_error(ErrorCode::Numerical, "example: --messy found no strip of torso joining two legs");
   if (meshes.size() > 4) paint_patch(meshes[4], "head", "ear", Eigen::Vector3d::UnitZ(), 24);
   creature_detail::Random random{seed * 0x2545F4914F6CDD1Dull + 17};
   for (Mesh& m : meshes) {

@@ -248,7 +248,8 @@ inline Expected<Manifest> parse_manifest(std::string_view text, const std::strin
   if (j.contains("options")) {
     const nlohmann::json& o = j["options"];
     if (!o.is_object()) return bad(file, "\"options\" must be an object");
-    ICOMP_TRY(only_keys(o, {"align", "reference", "common_size", "tiny_patch_faces", "merge_missing_labels"}, file, "options"));
+    ICOMP_TRY(only_keys(o, {"align", "reference", "common_size", "tiny_patch_faces", "merge_missing_labels", "keep_matched_instances"},
+                        file, "options"));
     if (o.contains("align")) {
       if (!o["align"].is_boolean()) return bad(file, "options.align must be true or false");
       m.options.align = o["align"].get<bool>();
@@ -271,6 +272,10 @@ inline Expected<Manifest> parse_manifest(std::string_view text, const std::strin
     if (o.contains("merge_missing_labels")) {
       if (!o["merge_missing_labels"].is_boolean()) return bad(file, "options.merge_missing_labels must be true or false");
       m.options.merge_missing_labels = o["merge_missing_labels"].get<bool>();
+    }
+    if (o.contains("keep_matched_instances")) {
+      if (!o["keep_matched_instances"].is_boolean()) return bad(file, "options.keep_matched_instances must be true or false");
+      m.options.keep_matched_instances = o["keep_matched_instances"].get<bool>();
     }
   }
   return m;

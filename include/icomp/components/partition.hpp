@@ -85,7 +85,8 @@ inline Expected<std::vector<Component>> partition_mesh(const Mesh& mesh, const E
   for (size_t b = 0; b < borders.size(); ++b) {
     const PartitionBorder& border = borders[b];
     if (border.loop.size() < 3)
-      return make_error(ErrorCode::InvalidArgument, who + ": border '" + border.name + "' loop has fewer than 3 vertices");
+      return make_error(ErrorCode::InvalidArgument, who + ": border '" + border.name + "' loop has fewer than 3 vertices")
+          .about_border(border.name);
     if (border.slot_a < 0 || border.slot_b < 0 || border.slot_a == border.slot_b)
       return make_error(ErrorCode::InvalidArgument, who + ": border '" + border.name + "' needs two different slots");
     for (int v : border.loop)
@@ -137,13 +138,17 @@ inline Expected<std::vector<Component>> partition_mesh(const Mesh& mesh, const E
       for (size_t i = 0; i < boundary.size() && found < 0; ++i)
         if ((direction = partition_detail::cyclic_match(border.loop, boundary[i])) != 0) found = static_cast<int>(i);
       const std::string where = who + ": border '" + border.name + "' around slot " + slot_name(slot);
+      // Only this border's loop is wrong for the part: said so, so that the build can leave the
+      // mesh out of just that border's slots.
       if (found < 0)
         return make_error(ErrorCode::Topology, where + ": the loop is not a boundary of the slot's faces "
-                                                       "(its edges must separate slot_a's faces from slot_b's)");
+                                                       "(its edges must separate slot_a's faces from slot_b's)")
+            .about_border(border.name);
       // Around slot_a the boundary runs with the loop; around slot_b against it.
       if (direction != (border.slot_a == slot ? 1 : -1))
         return make_error(ErrorCode::Topology, where + ": the loop runs with slot_a's faces on its right; "
-                                                       "reverse it");
+                                                       "reverse it")
+            .about_border(border.name);
       matched[found] = 1;
       ComponentLoop cl;
       cl.border = static_cast<int>(b);
