@@ -213,45 +213,36 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
   return std::move(*best.sealed);
 }
 
-}  // namespace components_stage_detail
+// Every deformed mesh's open components, and per mesh and border that border's index among the
+// mesh's partition borders (-1: the border has no loop in the mesh).
+struct PartitionedMeshes {
+  std::vector<std::vector<Component>> parts;
+  std::vector<std::vector<int>> partition_index;
+};
 
-// `out.deformed` holds the deformed meshes (model units); adds the kit's borders and components
-// (millimetres) to `out.kit` and what sealing measured to `out.report`.
-inline Status components_stage(const Collection& collection, const CommonLoopStage& loops, const JointRefinementResult& refined,
-                               const std::vector<int>& input_crossings, const BuildOptions& options, KitBuild& out,
-                               const Progress& progress = {}) {
-  using namespace components_stage_detail;
+// §6: partition every deformed mesh (scaled by mm) into one open component per slot.
+inline Expected<PartitionedMeshes> partition_meshes(const Collection& collection, const StagedMeshes& staged,
+                                                    const std::vector<Mesh>& deformed, double mm, std::vector<Problem>& warnings) {
   const int num_meshes = static_cast<int>(collection.meshes.size());
-  const int num_borders = static_cast<int>(loops.staged.borders.size());
-  const std::vector<Border>& borders = loops.staged.borders;
-  const std::vector<Eigen::VectorXi>& face_slot = loops.staged.face_slot;
-  const std::vector<LoopBinding>& bindings = loops.bindings;
-  BuildReport& report = out.report;
-  // Print scale: the reference mesh's deformed height becomes print_height_mm; everything after
-  // this point (caps, connectors, exports) is in millimetres.
-  ICOMP_TRY(progress.report("components", 0.0));
-  int reference = 0;
-  for (int m = 0; m < num_meshes; ++m)
-    if (m < static_cast<int>(collection.info.size()) && collection.info[m].reference) reference = m;
-  ICOMP_TRY_ASSIGN(const double mm, print_scale_factor(refined.V[reference], options.print));
-  report.mm_per_unit = mm;
-
-  // §6: partition every deformed mesh into one open component per slot.
+  const int num_borders = static_cast<int>(staged.borders.size());
+  const std::vector<Border>& borders = staged.borders;
   std::vector<std::string> slot_names;
   for (const Slot& slot : collection.slots) slot_names.push_back(slot.name);
-  std::vector<std::vector<Component>> parts(num_meshes);
-  std::vector<std::vector<int>> partition_index(num_meshes, std::vector<int>(num_borders, -1));
+  PartitionedMeshes out;
+  std::vector<std::vector<Component>>& parts = out.parts;
+  parts.resize(num_meshes);
+  out.partition_index.assign(num_meshes, std::vector<int>(num_borders, -1));
   for (int m = 0; m < num_meshes; ++m) {
-    Mesh scaled = out.deformed[m];
+    Mesh scaled = deformed[m];
     scaled.V *= mm;
     std::vector<PartitionBorder> pb;
     for (int b = 0; b < num_borders; ++b)
       if (!borders[b].loops[m].empty()) {
-        partition_index[m][b] = static_cast<int>(pb.size());
+        out.partition_index[m][b] = static_cast<int>(pb.size());
         pb.push_back({borders[b].name, borders[b].slot_a, borders[b].slot_b, borders[b].loops[m]});
       }
     std::vector<SkippedPart> skipped;
-    Expected<std::vector<Component>> partitioned = partition_mesh(scaled, face_slot[m], pb, &skipped, slot_names);
+    Expected<std::vector<Component>> partitioned = partition_mesh(scaled, staged.face_slot[m], pb, &skipped, slot_names);
     if (!partitioned) return partitioned.error().about_mesh(m);
     parts[m] = std::move(*partitioned);
     // A mesh the collection left out of a slot (it said why) still cuts its neighbours there.
@@ -263,104 +254,151 @@ inline Status components_stage(const Collection& collection, const CommonLoopSta
                    parts[m].end());
     for (const SkippedPart& part : skipped)
       if (gives(part.slot))
-        report.warnings.push_back(build_warning("component_left_out", collection.mesh_id(m) + "/" + collection.slots[part.slot].name +
-                                  " is left out of the kit: its part has an edge of " + std::to_string(part.loop_vertices) +
-                                  " vertices (through vertex " + std::to_string(part.vertex) + ") where it meets no slot "
-                                  "of the kit in a single loop", collection.mesh_id(m), {}, collection.slots[part.slot].name));
+        warnings.push_back(build_warning("component_left_out", collection.mesh_id(m) + "/" + collection.slots[part.slot].name +
+                           " is left out of the kit: its part has an edge of " + std::to_string(part.loop_vertices) +
+                           " vertices (through vertex " + std::to_string(part.vertex) + ") where it meets no slot "
+                           "of the kit in a single loop", collection.mesh_id(m), {}, collection.slots[part.slot].name));
   }
-  auto component_of = [&](int m, int slot) -> int {
-    for (size_t i = 0; i < parts[m].size(); ++i)
-      if (parts[m][i].slot == slot) return static_cast<int>(i);
-    return -1;
-  };
-  auto motion_of = [&](int m, int b) -> const RigidMotion* {
-    for (size_t i = 0; i < bindings.size(); ++i)
-      if (bindings[i].mesh == m && bindings[i].border == b) return &refined.motions[i];
-    return nullptr;
-  };
-  // Per component: the patches that close it and its connection frames.
-  std::vector<std::vector<std::vector<CapPatch>>> patches(num_meshes);
-  std::vector<std::vector<std::vector<int>>> patch_border(num_meshes);  // index into kit.borders per patch
-  std::vector<std::vector<std::vector<KitConnection>>> connections(num_meshes);
+  return out;
+}
+
+// Per component (mesh, then its component): the patches that close it and its connection frames.
+struct ComponentSealing {
+  std::vector<std::vector<std::vector<CapPatch>>> patches;
+  std::vector<std::vector<std::vector<int>>> patch_border;  // index into kit.borders per patch
+  std::vector<std::vector<std::vector<KitConnection>>> connections;
   // Per component, its part with the caps of the borders sealed so far: a later border's cap and
   // connector keep clear of them as of the part's own surface (two leg caps of one torso crossed).
-  std::vector<std::vector<Mesh>> sealed_so_far(num_meshes);
-  for (int m = 0; m < num_meshes; ++m) {
-    for (const Component& part : parts[m]) sealed_so_far[m].push_back(part.mesh);
-    patches[m].resize(parts[m].size());
-    patch_border[m].resize(parts[m].size());
-    connections[m].resize(parts[m].size());
+  std::vector<std::vector<Mesh>> sealed_so_far;
+};
+
+// Every component open, no border sealed yet.
+inline ComponentSealing start_sealing(const std::vector<std::vector<Component>>& parts) {
+  const size_t num_meshes = parts.size();
+  ComponentSealing s;
+  s.patches.resize(num_meshes);
+  s.patch_border.resize(num_meshes);
+  s.connections.resize(num_meshes);
+  s.sealed_so_far.resize(num_meshes);
+  for (size_t m = 0; m < num_meshes; ++m) {
+    for (const Component& part : parts[m]) s.sealed_so_far[m].push_back(part.mesh);
+    s.patches[m].resize(parts[m].size());
+    s.patch_border[m].resize(parts[m].size());
+    s.connections[m].resize(parts[m].size());
   }
-  Kit& kit = out.kit;
-  for (int b = 0; b < num_borders; ++b) {
-    ICOMP_TRY(progress.report("components", 0.8 * b / num_borders));
-    BorderInput in;
-    in.name = borders[b].name;
-    in.slot_a = borders[b].slot_a;
-    in.slot_b = borders[b].slot_b;
-    in.common_loop = refined.common_loops[b] * mm;
-    std::vector<std::pair<int, int>> owners;  // (mesh, component) per BorderInput component
-    for (int m = 0; m < num_meshes; ++m) {
-      if (borders[b].loops[m].empty()) continue;
-      const RigidMotion* motion = motion_of(m, b);
-      for (int slot : {borders[b].slot_a, borders[b].slot_b}) {
-        const int c = component_of(m, slot);
-        if (c < 0 || !motion) continue;
-        const Component& part = parts[m][c];
-        for (const ComponentLoop& cl : part.loops) {
-          if (cl.border != partition_index[m][b]) continue;
-          in.components.push_back({&sealed_so_far[m][c], cl.loop, to_matrix(*motion, mm), slot});
-          owners.push_back({m, c});
-        }
+  return s;
+}
+
+// The index of a mesh's component in `slot`, or -1.
+inline int component_of(const std::vector<Component>& parts, int slot) {
+  for (size_t i = 0; i < parts.size(); ++i)
+    if (parts[i].slot == slot) return static_cast<int>(i);
+  return -1;
+}
+
+// The refined rigid motion of mesh m's loop on border b, or null.
+inline const RigidMotion* motion_of(const std::vector<LoopBinding>& bindings, const JointRefinementResult& refined, int m, int b) {
+  for (size_t i = 0; i < bindings.size(); ++i)
+    if (bindings[i].mesh == m && bindings[i].border == b) return &refined.motions[i];
+  return nullptr;
+}
+
+// Border b's sealing input in millimetres: its common loop and every component on either side
+// (its part sealed so far) with a motion; owners gets (mesh, component) per BorderInput component.
+inline BorderInput border_input(const CommonLoopStage& loops, const JointRefinementResult& refined, int b, double mm,
+                                const PartitionedMeshes& partition, ComponentSealing& sealing,
+                                std::vector<std::pair<int, int>>& owners) {
+  const Border& border = loops.staged.borders[b];
+  BorderInput in;
+  in.name = border.name;
+  in.slot_a = border.slot_a;
+  in.slot_b = border.slot_b;
+  in.common_loop = refined.common_loops[b] * mm;
+  for (int m = 0; m < static_cast<int>(partition.parts.size()); ++m) {
+    if (border.loops[m].empty()) continue;
+    const RigidMotion* motion = motion_of(loops.bindings, refined, m, b);
+    for (int slot : {border.slot_a, border.slot_b}) {
+      const int c = component_of(partition.parts[m], slot);
+      if (c < 0 || !motion) continue;
+      const Component& part = partition.parts[m][c];
+      for (const ComponentLoop& cl : part.loops) {
+        if (cl.border != partition.partition_index[m][b]) continue;
+        in.components.push_back({&sealing.sealed_so_far[m][c], cl.loop, to_matrix(*motion, mm), slot});
+        owners.push_back({m, c});
       }
     }
-    if (in.components.empty()) {
-      report.warnings.push_back(build_warning("border_left_out", "border '" + in.name + "': every component on it was left out; the kit has no such border", {}, in.name));
-      continue;
-    }
-    face_cap_plane_to_vector_area(in);
-    Expected<BorderSealing> prepared = prepare_border_sealing(in, options.components);
-    unfold_over_caps(in, owners, parts, sealed_so_far, prepared, options, report.borders[b]);
-    ICOMP_TRY_ASSIGN(const SealedBorder sealed, seal_with_largest_connector(in, prepared, options, report.borders[b]));
-    for (size_t i = 0; i < owners.size(); ++i) {
-      const auto [m, c] = owners[i];
-      ICOMP_TRY_ASSIGN(sealed_so_far[m][c], add_patches(sealed_so_far[m][c], {&sealed.patches[i]}));
-      patches[m][c].push_back(sealed.patches[i]);
-      patch_border[m][c].push_back(static_cast<int>(kit.borders.size()));
-      connections[m][c].push_back({borders[b].name, sealed.patches[i].role.empty() ? "none" : sealed.patches[i].role,
-                                   in.components[i].frame});
-    }
-    KitBorder kb;
-    kb.name = borders[b].name;
-    kb.slot_a = collection.slots[borders[b].slot_a].name;
-    kb.slot_b = collection.slots[borders[b].slot_b].name;
-    kb.male_slot = sealed.male_slot >= 0 ? collection.slots[sealed.male_slot].name : "";
-    kb.common_loop = in.common_loop;
-    kit.borders.push_back(kb);
-    report.borders[b].has_connector = sealed.has_connector;
   }
-  for (int m = 0; m < num_meshes; ++m) {
-    for (size_t c = 0; c < parts[m].size(); ++c) {
-      // sealed_so_far holds the part with every patch added, in order: only the check is left.
-      Expected<Mesh> closed = close_component(sealed_so_far[m][c], {});
-      const std::string slot = collection.slots[parts[m][c].slot].name;
-      const std::string mesh_name = collection.mesh_id(m);
-      if (!closed) return closed.error().with_context(mesh_name + "/" + slot).about_mesh(m).about_slot(slot);
-      KitComponent kc;
-      kc.id = mesh_name + "/" + slot;
-      kc.mesh = mesh_name;
-      kc.slot = slot;
-      kc.geometry = std::move(*closed);
-      kc.geometry.name = kc.id;
-      kc.volume_mm3 = signed_volume(kc.geometry.V, kc.geometry.F);
-      kc.connections = connections[m][c];
-      // add_patches appended each patch's faces, in order, after the part's own.
-      kc.face_border = Eigen::VectorXi::Constant(kc.geometry.num_faces(), -1);
-      Eigen::Index face = parts[m][c].mesh.num_faces();
-      for (size_t p = 0; p < patches[m][c].size(); ++p) {
-        kc.face_border.segment(face, patches[m][c][p].F.rows()).setConstant(patch_border[m][c][p]);
-        face += patches[m][c][p].F.rows();
-      }
+  return in;
+}
+
+// Seals border b, adds its patches to its components (sealing) and the border to the kit.
+inline Status seal_kit_border(const Collection& collection, const CommonLoopStage& loops, const JointRefinementResult& refined, int b,
+                              double mm, const PartitionedMeshes& partition, const BuildOptions& options, ComponentSealing& sealing,
+                              Kit& kit, BuildReport& report) {
+  const Border& border = loops.staged.borders[b];
+  std::vector<std::pair<int, int>> owners;  // (mesh, component) per BorderInput component
+  BorderInput in = border_input(loops, refined, b, mm, partition, sealing, owners);
+  if (in.components.empty()) {
+    report.warnings.push_back(build_warning("border_left_out", "border '" + in.name + "': every component on it was left out; the kit has no such border", {}, in.name));
+    return {};
+  }
+  face_cap_plane_to_vector_area(in);
+  Expected<BorderSealing> prepared = prepare_border_sealing(in, options.components);
+  unfold_over_caps(in, owners, partition.parts, sealing.sealed_so_far, prepared, options, report.borders[b]);
+  ICOMP_TRY_ASSIGN(const SealedBorder sealed, seal_with_largest_connector(in, prepared, options, report.borders[b]));
+  for (size_t i = 0; i < owners.size(); ++i) {
+    const auto [m, c] = owners[i];
+    ICOMP_TRY_ASSIGN(sealing.sealed_so_far[m][c], add_patches(sealing.sealed_so_far[m][c], {&sealed.patches[i]}));
+    sealing.patches[m][c].push_back(sealed.patches[i]);
+    sealing.patch_border[m][c].push_back(static_cast<int>(kit.borders.size()));
+    sealing.connections[m][c].push_back({border.name, sealed.patches[i].role.empty() ? "none" : sealed.patches[i].role,
+                                         in.components[i].frame});
+  }
+  KitBorder kb;
+  kb.name = border.name;
+  kb.slot_a = collection.slots[border.slot_a].name;
+  kb.slot_b = collection.slots[border.slot_b].name;
+  kb.male_slot = sealed.male_slot >= 0 ? collection.slots[sealed.male_slot].name : "";
+  kb.common_loop = in.common_loop;
+  kit.borders.push_back(kb);
+  report.borders[b].has_connector = sealed.has_connector;
+  return {};
+}
+
+// Component c of mesh m as the kit holds it: its part with every patch, checked closed.
+inline Expected<KitComponent> kit_component(const Collection& collection, int m, size_t c, const PartitionedMeshes& partition,
+                                            const ComponentSealing& sealing) {
+  const Component& part = partition.parts[m][c];
+  // sealed_so_far holds the part with every patch added, in order: only the check is left.
+  Expected<Mesh> closed = close_component(sealing.sealed_so_far[m][c], {});
+  const std::string slot = collection.slots[part.slot].name;
+  const std::string mesh_name = collection.mesh_id(m);
+  if (!closed) return closed.error().with_context(mesh_name + "/" + slot).about_mesh(m).about_slot(slot);
+  KitComponent kc;
+  kc.id = mesh_name + "/" + slot;
+  kc.mesh = mesh_name;
+  kc.slot = slot;
+  kc.geometry = std::move(*closed);
+  kc.geometry.name = kc.id;
+  kc.volume_mm3 = signed_volume(kc.geometry.V, kc.geometry.F);
+  kc.connections = sealing.connections[m][c];
+  // add_patches appended each patch's faces, in order, after the part's own.
+  kc.face_border = Eigen::VectorXi::Constant(kc.geometry.num_faces(), -1);
+  Eigen::Index face = part.mesh.num_faces();
+  for (size_t p = 0; p < sealing.patches[m][c].size(); ++p) {
+    kc.face_border.segment(face, sealing.patches[m][c][p].F.rows()).setConstant(sealing.patch_border[m][c][p]);
+    face += sealing.patches[m][c][p].F.rows();
+  }
+  return kc;
+}
+
+// Every component closed and added to the kit, with its report (and a warning where it passes
+// through itself).
+inline Status close_components(const Collection& collection, const PartitionedMeshes& partition, const ComponentSealing& sealing,
+                               const std::vector<int>& input_crossings, Kit& kit, BuildReport& report) {
+  for (int m = 0; m < static_cast<int>(partition.parts.size()); ++m) {
+    for (size_t c = 0; c < partition.parts[m].size(); ++c) {
+      ICOMP_TRY_ASSIGN(KitComponent kc, kit_component(collection, m, c, partition, sealing));
       const WatertightReport w = check_watertight(kc.geometry);
       const int self_crossings = static_cast<int>(edge_face_crossings(kc.geometry.V, kc.geometry.F).size());
       if (self_crossings > 0)
@@ -374,6 +412,36 @@ inline Status components_stage(const Collection& collection, const CommonLoopSta
     }
   }
   return {};
+}
+
+}  // namespace components_stage_detail
+
+// `out.deformed` holds the deformed meshes (model units); adds the kit's borders and components
+// (millimetres) to `out.kit` and what sealing measured to `out.report`.
+inline Status components_stage(const Collection& collection, const CommonLoopStage& loops, const JointRefinementResult& refined,
+                               const std::vector<int>& input_crossings, const BuildOptions& options, KitBuild& out,
+                               const Progress& progress = {}) {
+  using namespace components_stage_detail;
+  const int num_meshes = static_cast<int>(collection.meshes.size());
+  const int num_borders = static_cast<int>(loops.staged.borders.size());
+  BuildReport& report = out.report;
+  // Print scale: the reference mesh's deformed height becomes print_height_mm; everything after
+  // this point (caps, connectors, exports) is in millimetres.
+  ICOMP_TRY(progress.report("components", 0.0));
+  int reference = 0;
+  for (int m = 0; m < num_meshes; ++m)
+    if (m < static_cast<int>(collection.info.size()) && collection.info[m].reference) reference = m;
+  ICOMP_TRY_ASSIGN(const double mm, print_scale_factor(refined.V[reference], options.print));
+  report.mm_per_unit = mm;
+
+  // §6: partition every deformed mesh into one open component per slot.
+  ICOMP_TRY_ASSIGN(const PartitionedMeshes partition, partition_meshes(collection, loops.staged, out.deformed, mm, report.warnings));
+  ComponentSealing sealing = start_sealing(partition.parts);
+  for (int b = 0; b < num_borders; ++b) {
+    ICOMP_TRY(progress.report("components", 0.8 * b / num_borders));
+    ICOMP_TRY(seal_kit_border(collection, loops, refined, b, mm, partition, options, sealing, out.kit, report));
+  }
+  return close_components(collection, partition, sealing, input_crossings, out.kit, report);
 }
 
 }  // namespace icomp

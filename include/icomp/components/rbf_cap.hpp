@@ -112,6 +112,154 @@ inline Eigen::MatrixXd cap_interior_points(const Eigen::MatrixXd& common_loop, c
   return grid_inside(common_loop.leftCols(2), step, 0.6 * step);
 }
 
+namespace rbf_detail {
+
+// The RBF centres, divided by cap.scale: a grid inside the loop, then loop vertices (evenly
+// subsampled).
+inline Eigen::MatrixXd cap_centres(const Eigen::MatrixXd& loop2d, double diameter, double scale, const CapOptions& options) {
+  const int L = static_cast<int>(loop2d.rows());
+  const Eigen::MatrixXd grid = grid_inside(loop2d, options.centre_spacing * diameter, 0.25 * options.centre_spacing * diameter);
+  const int loop_centres = std::min(L, options.max_loop_centres);
+  Eigen::MatrixXd centres(grid.rows() + loop_centres, 2);
+  centres.topRows(grid.rows()) = grid / scale;
+  for (int k = 0; k < loop_centres; ++k)
+    centres.row(grid.rows() + k) = loop2d.row(static_cast<int>((static_cast<long>(k) * L) / loop_centres)) / scale;
+  return centres;
+}
+
+// The row of (x, y) in the design matrix: φ to every centre, then 1, x, y (normalised).
+inline Eigen::RowVectorXd design_row(const RbfCap& cap, double x, double y) {
+  const int C = static_cast<int>(cap.centres.rows()), n = C + 3;
+  Eigen::RowVectorXd row(n);
+  const double px = x / cap.scale, py = y / cap.scale;
+  for (int j = 0; j < C; ++j) row(j) = cap.phi(std::hypot(px - cap.centres(j, 0), py - cap.centres(j, 1)));
+  row(C) = 1;
+  row(C + 1) = px;
+  row(C + 2) = py;
+  return row;
+}
+
+// Per sample: its design row (G), the ray-cast bounds on the cap (model units, ±∞ where none)
+// and how many samples have at least one.
+struct SampleBounds {
+  Eigen::MatrixXd G;
+  Eigen::VectorXd top, bottom;
+  int bound_samples = 0;
+};
+
+// Bounds from rays cast along ±z from the frame's plane (s, 0), against every mesh (§6). The
+// cap must pass above slot_a's surfaces and below slot_b's: walking up from the plane, slot_a
+// surfaces met before the first slot_b one push the cap up (a rim that is not planar can put
+// them above the plane), and the first slot_b surface caps it; walking down, the same with the
+// sides exchanged. Taking the nearest surface either way as the bound, whatever its side, put the
+// cap on the wrong side of such a surface.
+inline SampleBounds ray_cast_bounds(const RbfCap& cap, const Eigen::MatrixXd& samples, const std::vector<const TriangleTree*>& below,
+                                    const std::vector<const TriangleTree*>& above) {
+  const int S = static_cast<int>(samples.rows()), n = static_cast<int>(cap.centres.rows()) + 3;
+  SampleBounds b;
+  b.G.resize(S, n);
+  b.top = Eigen::VectorXd::Constant(S, INFINITY);
+  b.bottom = Eigen::VectorXd::Constant(S, -INFINITY);
+  std::vector<std::pair<double, bool>> hits;  // (distance from the plane, on slot_a's side)
+  for (int s = 0; s < S; ++s) {
+    b.G.row(s) = design_row(cap, samples(s, 0), samples(s, 1));
+    const Eigen::Vector3d origin(samples(s, 0), samples(s, 1), 0.0);
+    for (const double dir : {1.0, -1.0}) {
+      hits.clear();
+      for (const bool side_a : {true, false})
+        for (const TriangleTree* tree : side_a ? below : above)
+          for (const RayHit& h : tree->all_hits(origin, Eigen::Vector3d(0, 0, dir))) hits.push_back({h.t, side_a});
+      std::sort(hits.begin(), hits.end());
+      for (const auto& [t, side_a] : hits) {
+        const double z = dir * t;
+        if (side_a) b.bottom(s) = std::max(b.bottom(s), z);
+        else b.top(s) = std::min(b.top(s), z);
+        if (side_a != (dir > 0)) break;  // the other side's surface ends the walk
+      }
+    }
+    if (std::isfinite(b.top(s)) || std::isfinite(b.bottom(s))) ++b.bound_samples;
+  }
+  return b;
+}
+
+// The QP's bounds on G x (normalised) keeping the margin `wanted` to the meshes.
+inline void bounds_with_margin(const SampleBounds& b, double wanted, double scale, Eigen::VectorXd& lower, Eigen::VectorXd& upper) {
+  for (int s = 0; s < static_cast<int>(b.top.size()); ++s) {
+    // Where the meshes leave less than two margins of room, keep the cap midway between them;
+    // where they leave none (they cross each other there), the sample bounds nothing.
+    const double room = b.top(s) - b.bottom(s);
+    if (!(room > 0)) {
+      upper(s) = INFINITY;
+      lower(s) = -INFINITY;
+      continue;
+    }
+    const double margin = std::min(wanted, 0.25 * room);
+    upper(s) = std::isfinite(b.top(s)) ? (b.top(s) - margin) / scale : INFINITY;
+    lower(s) = std::isfinite(b.bottom(s)) ? (b.bottom(s) + margin) / scale : -INFINITY;
+  }
+}
+
+// The constrained fit from x: its solution, whether any bound was needed, and why the solver
+// failed ("" when it did not).
+struct BoundedFit {
+  Eigen::VectorXd x;
+  bool constrained = false;
+  std::string failure;
+};
+
+// min ½ xᵀHx + gᵀx subject to lower ≤ G x ≤ upper, from x (Hs: H's lower triangle, sparse).
+inline Expected<BoundedFit> fit_within_bounds(const Eigen::MatrixXd& H, const Eigen::SparseMatrix<double>& Hs, const Eigen::VectorXd& g,
+                                              const Eigen::MatrixXd& G, const Eigen::VectorXd& lower, const Eigen::VectorXd& upper,
+                                              const Eigen::VectorXd& x, const InteriorPointOptions& solver) {
+  const int S = static_cast<int>(G.rows()), n = static_cast<int>(G.cols());
+  BoundedFit fit;
+  fit.x = x;
+  const double tol = 1e-9;
+  auto violated = [&](const Eigen::VectorXd& v, std::vector<char>& in_set) {
+    bool any = false;
+    const Eigen::VectorXd gx = G * v;
+    for (int s = 0; s < S; ++s)
+      if (!in_set[s] && (gx(s) < lower(s) - tol || gx(s) > upper(s) + tol)) in_set[s] = 1, any = true;
+    return any;
+  };
+  // Constraint generation: solve with the bounds violated so far until none is violated.
+  std::vector<char> working(S, 0);
+  while (fit.failure.empty() && violated(fit.x, working)) {
+    fit.constrained = true;
+    std::vector<int> rows;
+    for (int s = 0; s < S; ++s)
+      if (working[s]) rows.push_back(s);
+    const int m = static_cast<int>(rows.size());
+    Eigen::MatrixXd Gw(m, n);
+    NlpProblem qp;
+    qp.num_variables = n;
+    qp.g_lower.resize(m);
+    qp.g_upper.resize(m);
+    for (int r = 0; r < m; ++r) {
+      Gw.row(r) = G.row(rows[r]);
+      qp.g_lower(r) = lower(rows[r]);
+      qp.g_upper(r) = upper(rows[r]);
+    }
+    const Eigen::SparseMatrix<double> Gs = Gw.sparseView(0.0, 0.0);
+    qp.objective = [&](const Eigen::VectorXd& v, double& f) { f = 0.5 * v.dot(H * v) + g.dot(v); return true; };
+    qp.gradient = [&](const Eigen::VectorXd& v, Eigen::VectorXd& grad) { grad = H * v + g; return true; };
+    qp.constraints = [&](const Eigen::VectorXd& v, Eigen::VectorXd& c) { c = Gw * v; return true; };
+    qp.jacobian = [&](const Eigen::VectorXd&, Eigen::SparseMatrix<double>& J) { J = Gs; return true; };
+    qp.hessian = [&](const Eigen::VectorXd&, double sigma, const Eigen::VectorXd&, Eigen::SparseMatrix<double>& Hl) {
+      Hl = sigma * Hs;
+      return true;
+    };
+    ICOMP_TRY_ASSIGN(const NlpResult result, solve_interior_point(qp, fit.x, solver));
+    if (result.status != SolverStatus::Optimal && !(result.constraint_violation < 1e-7))
+      fit.failure = std::string(to_string(result.status)) + ": " + result.message;
+    else
+      fit.x = result.x;
+  }
+  return fit;
+}
+
+}  // namespace rbf_detail
+
 // common_loop: #L by 3, the border's common loop in its frame (roughly in the xy-plane). below,
 // above: every mesh of slot_a's side (−z) and of slot_b's side (+z), in the same frame. samples:
 // #S by 2 interior points where the bounds apply (cap_interior_points). `border` names the border
@@ -119,6 +267,7 @@ inline Eigen::MatrixXd cap_interior_points(const Eigen::MatrixXd& common_loop, c
 inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::vector<const TriangleTree*>& below,
                                 const std::vector<const TriangleTree*>& above, const Eigen::MatrixXd& samples,
                                 const CapOptions& options, const std::string& border) {
+  using namespace rbf_detail;
   const std::string who = "border '" + border + "'";
   const int L = static_cast<int>(common_loop.rows());
   if (L < 3 || common_loop.cols() != 3)
@@ -138,27 +287,13 @@ inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::v
   cap.kernel = options.kernel;
   const double diameter = (loop2d.colwise().maxCoeff() - loop2d.colwise().minCoeff()).norm();
   cap.scale = 0.5 * diameter;
-  const Eigen::MatrixXd grid = grid_inside(loop2d, options.centre_spacing * diameter, 0.25 * options.centre_spacing * diameter);
-  const int loop_centres = std::min(L, options.max_loop_centres);
-  cap.centres.resize(grid.rows() + loop_centres, 2);
-  cap.centres.topRows(grid.rows()) = grid / cap.scale;
-  for (int k = 0; k < loop_centres; ++k)
-    cap.centres.row(grid.rows() + k) = loop2d.row(static_cast<int>((static_cast<long>(k) * L) / loop_centres)) / cap.scale;
+  cap.centres = cap_centres(loop2d, diameter, cap.scale, options);
   const int C = static_cast<int>(cap.centres.rows()), n = C + 3;
 
-  auto design_row = [&](double x, double y) {
-    Eigen::RowVectorXd row(n);
-    const double px = x / cap.scale, py = y / cap.scale;
-    for (int j = 0; j < C; ++j) row(j) = cap.phi(std::hypot(px - cap.centres(j, 0), py - cap.centres(j, 1)));
-    row(C) = 1;
-    row(C + 1) = px;
-    row(C + 2) = py;
-    return row;
-  };
   Eigen::MatrixXd A(L, n);
   Eigen::VectorXd z(L);
   for (int i = 0; i < L; ++i) {
-    A.row(i) = design_row(common_loop(i, 0), common_loop(i, 1));
+    A.row(i) = design_row(cap, common_loop(i, 0), common_loop(i, 1));
     z(i) = common_loop(i, 2) / cap.scale;
   }
   // f(x) = (‖Ax − z‖² + μ‖w‖²) / μ = ½ xᵀHx + gᵀx + const; dividing by μ gives the weakly
@@ -171,34 +306,9 @@ inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::v
   if (ldlt.info() != Eigen::Success || !x.allFinite())
     return make_error(ErrorCode::Numerical, who + ": the cap's least-squares fit is singular (degenerate loop?)");
 
-  // Bounds from rays cast along ±z from the frame's plane (s, 0), against every mesh (§6). The
-  // cap must pass above slot_a's surfaces and below slot_b's: walking up from the plane, slot_a
-  // surfaces met before the first slot_b one push the cap up (a rim that is not planar can put
-  // them above the plane), and the first slot_b surface caps it; walking down, the same with the
-  // sides exchanged. Taking the nearest surface either way as the bound, whatever its side, put the
-  // cap on the wrong side of such a surface.
   const int S = static_cast<int>(samples.rows());
-  Eigen::MatrixXd G(S, n);
-  Eigen::VectorXd top = Eigen::VectorXd::Constant(S, INFINITY), bottom = Eigen::VectorXd::Constant(S, -INFINITY);
-  std::vector<std::pair<double, bool>> hits;  // (distance from the plane, on slot_a's side)
-  for (int s = 0; s < S; ++s) {
-    G.row(s) = design_row(samples(s, 0), samples(s, 1));
-    const Eigen::Vector3d origin(samples(s, 0), samples(s, 1), 0.0);
-    for (const double dir : {1.0, -1.0}) {
-      hits.clear();
-      for (const bool side_a : {true, false})
-        for (const TriangleTree* tree : side_a ? below : above)
-          for (const RayHit& h : tree->all_hits(origin, Eigen::Vector3d(0, 0, dir))) hits.push_back({h.t, side_a});
-      std::sort(hits.begin(), hits.end());
-      for (const auto& [t, side_a] : hits) {
-        const double z = dir * t;
-        if (side_a) bottom(s) = std::max(bottom(s), z);
-        else top(s) = std::min(top(s), z);
-        if (side_a != (dir > 0)) break;  // the other side's surface ends the walk
-      }
-    }
-    if (std::isfinite(top(s)) || std::isfinite(bottom(s))) ++cap.bound_samples;
-  }
+  const SampleBounds bounds = ray_cast_bounds(cap, samples, below, above);
+  cap.bound_samples = bounds.bound_samples;
   const Eigen::VectorXd unconstrained = x;
   Eigen::VectorXd lower(S), upper(S);
   // The QP's Hessian never changes: built once for every constraint-generation round.
@@ -208,69 +318,17 @@ inline Expected<RbfCap> fit_cap(const Eigen::MatrixXd& common_loop, const std::v
   std::vector<double> margins{options.margin};
   if (options.margin > 0) margins.insert(margins.end(), {0.25 * options.margin, 0.0});
   for (const double wanted : margins) {
-    x = unconstrained;
     cap.margin = wanted;
-    for (int s = 0; s < S; ++s) {
-      // Where the meshes leave less than two margins of room, keep the cap midway between them;
-      // where they leave none (they cross each other there), the sample bounds nothing.
-      const double room = top(s) - bottom(s);
-      if (!(room > 0)) {
-        upper(s) = INFINITY;
-        lower(s) = -INFINITY;
-        continue;
-      }
-      const double margin = std::min(wanted, 0.25 * room);
-      upper(s) = std::isfinite(top(s)) ? (top(s) - margin) / cap.scale : INFINITY;
-      lower(s) = std::isfinite(bottom(s)) ? (bottom(s) + margin) / cap.scale : -INFINITY;
-    }
-    const double tol = 1e-9;
-    auto violated = [&](const Eigen::VectorXd& v, std::vector<char>& in_set) {
-      bool any = false;
-      const Eigen::VectorXd gx = G * v;
-      for (int s = 0; s < S; ++s)
-        if (!in_set[s] && (gx(s) < lower(s) - tol || gx(s) > upper(s) + tol)) in_set[s] = 1, any = true;
-      return any;
-    };
-    // Constraint generation: solve with the bounds violated so far until none is violated.
-    std::vector<char> working(S, 0);
-    std::string failure;
-    while (failure.empty() && violated(x, working)) {
-      cap.constrained = true;
-      std::vector<int> rows;
-      for (int s = 0; s < S; ++s)
-        if (working[s]) rows.push_back(s);
-      const int m = static_cast<int>(rows.size());
-      Eigen::MatrixXd Gw(m, n);
-      NlpProblem qp;
-      qp.num_variables = n;
-      qp.g_lower.resize(m);
-      qp.g_upper.resize(m);
-      for (int r = 0; r < m; ++r) {
-        Gw.row(r) = G.row(rows[r]);
-        qp.g_lower(r) = lower(rows[r]);
-        qp.g_upper(r) = upper(rows[r]);
-      }
-      const Eigen::SparseMatrix<double> Gs = Gw.sparseView(0.0, 0.0);
-      qp.objective = [&](const Eigen::VectorXd& v, double& f) { f = 0.5 * v.dot(H * v) + g.dot(v); return true; };
-      qp.gradient = [&](const Eigen::VectorXd& v, Eigen::VectorXd& grad) { grad = H * v + g; return true; };
-      qp.constraints = [&](const Eigen::VectorXd& v, Eigen::VectorXd& c) { c = Gw * v; return true; };
-      qp.jacobian = [&](const Eigen::VectorXd&, Eigen::SparseMatrix<double>& J) { J = Gs; return true; };
-      qp.hessian = [&](const Eigen::VectorXd&, double sigma, const Eigen::VectorXd&, Eigen::SparseMatrix<double>& Hl) {
-        Hl = sigma * Hs;
-        return true;
-      };
-      ICOMP_TRY_ASSIGN(const NlpResult result, solve_interior_point(qp, x, options.solver));
-      if (result.status != SolverStatus::Optimal && !(result.constraint_violation < 1e-7))
-        failure = std::string(to_string(result.status)) + ": " + result.message;
-      else
-        x = result.x;
-    }
-    if (failure.empty()) break;
+    bounds_with_margin(bounds, wanted, cap.scale, lower, upper);
+    ICOMP_TRY_ASSIGN(const BoundedFit fit, fit_within_bounds(H, Hs, g, bounds.G, lower, upper, unconstrained, options.solver));
+    cap.constrained = cap.constrained || fit.constrained;
+    x = fit.x;
+    if (fit.failure.empty()) break;
     if (wanted == margins.back())
-      return make_error(ErrorCode::Numerical, who + ": the cap's constrained fit failed (" + failure +
+      return make_error(ErrorCode::Numerical, who + ": the cap's constrained fit failed (" + fit.failure +
                                                   "); the meshes leave no room for a cap between them");
   }
-  const Eigen::VectorXd gx = G * x;
+  const Eigen::VectorXd gx = bounds.G * x;
   for (int s = 0; s < S; ++s)
     if (std::abs(gx(s) - lower(s)) < 1e-5 || std::abs(gx(s) - upper(s)) < 1e-5) ++cap.active_bounds;
   cap.weights = x.head(C);

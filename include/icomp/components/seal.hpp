@@ -248,93 +248,117 @@ inline Expected<std::vector<CapCrossing>> cap_self_crossings(const BorderSealing
   return crossings;
 }
 
-inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, const ComponentsOptions& options) {
-  using seal_detail::transform_points;
-  const std::string who = "border '" + in.name + "'";
-  if (in.components.empty()) return make_error(ErrorCode::InvalidArgument, who + ": no components");
-  if (in.slot_a < 0 || in.slot_b < 0 || in.slot_a == in.slot_b)
-    return make_error(ErrorCode::InvalidArgument, who + ": needs two different slots");
-  const size_t K = in.components.size();
-  BorderSealing out;
-  out.loops.resize(K);
-  out.trees.resize(K);
-  out.forward.resize(K);
-  // A component whose own surface already passes through itself near this border (a deformation
-  // folded it over the opening) does not bound the cap: it will not print as one solid whatever
-  // the cap does, and its folds, hidden among the other meshes, pulled the shared cap through the
-  // sound parts (FourLeg's 383 ear: 25 of its border's 48 crossings were in other meshes' heads).
-  // Near: over the loop's bounding box widened by a quarter of its diameter, within half of it of
-  // the plane.
-  Eigen::AlignedBox3d near_border;
-  {
-    const Eigen::MatrixXd loop2d = in.common_loop.leftCols(2);
-    const Eigen::Vector2d lo = loop2d.colwise().minCoeff().transpose(), hi = loop2d.colwise().maxCoeff().transpose();
-    const double d = (hi - lo).norm();
-    near_border = Eigen::AlignedBox3d(Eigen::Vector3d(lo.x() - 0.25 * d, lo.y() - 0.25 * d, -0.5 * d),
-                                      Eigen::Vector3d(hi.x() + 0.25 * d, hi.y() + 0.25 * d, 0.5 * d));
-  }
-  out.folded.assign(K, 0);
-  out.fold_points.resize(K);
-  for (size_t k = 0; k < K; ++k) {
-    const BorderComponent& bc = in.components[k];
-    const std::string cwho = seal_detail::component_text(who, bc, k);
-    out.names.push_back(cwho);
-    if (!bc.mesh) return make_error(ErrorCode::InvalidArgument, cwho + ": no mesh");
-    if (bc.slot != in.slot_a && bc.slot != in.slot_b)
-      return make_error(ErrorCode::InvalidArgument, cwho + ": its slot is neither side of the border");
-    if (bc.loop.size() < 3) return make_error(ErrorCode::InvalidArgument, cwho + ": the loop has fewer than 3 vertices");
-    for (int v : bc.loop)
-      if (v < 0 || v >= bc.mesh->num_vertices())
-        return make_error(ErrorCode::InvalidArgument, cwho + ": loop vertex " + std::to_string(v) + " is out of range");
-    ICOMP_TRY_ASSIGN(const Eigen::Matrix4d inverse, seal_detail::checked_inverse(bc.frame, cwho));
-    const Eigen::MatrixXd Vc = transform_points(inverse, bc.mesh->V);
-    out.trees[k] = TriangleTree(Vc, bc.mesh->F);
-    out.topology.push_back(build_topology(*bc.mesh));
-    for (const EdgeFaceCrossing& x : edge_face_crossings(Vc, bc.mesh->F, out.trees[k], &near_border))
-      if (near_border.contains(x.point)) {
-        out.folded[k] = 1;
-        out.fold_points[k].push_back(x.point);
-      }
-    Eigen::MatrixXd& loop = out.loops[k];
-    loop.resize(static_cast<Eigen::Index>(bc.loop.size()), 3);
-    for (size_t i = 0; i < bc.loop.size(); ++i) loop.row(i) = Vc.row(bc.loop[i]);
-    const int first_edge = out.topology[k].edge_between(bc.loop[0], bc.loop[1]);
-    out.forward[k] = -1;
-    for (int side = 0; side < 2 && first_edge >= 0; ++side) {
-      const int f = out.topology[k].EF(first_edge, side);
-      for (int c = 0; c < 3 && f >= 0; ++c) {
-        const int a = bc.mesh->F(f, c), b = bc.mesh->F(f, (c + 1) % 3);
-        if (a == bc.loop[0] && b == bc.loop[1]) out.forward[k] = 1;
-        if (a == bc.loop[1] && b == bc.loop[0] && out.forward[k] < 0) out.forward[k] = 0;
-      }
+namespace seal_detail {
+
+// Near a border: over its common loop's bounding box widened by a quarter of the loop's diameter,
+// within half of it of the plane.
+inline Eigen::AlignedBox3d near_border_box(const Eigen::MatrixXd& common_loop) {
+  const Eigen::MatrixXd loop2d = common_loop.leftCols(2);
+  const Eigen::Vector2d lo = loop2d.colwise().minCoeff().transpose(), hi = loop2d.colwise().maxCoeff().transpose();
+  const double d = (hi - lo).norm();
+  return Eigen::AlignedBox3d(Eigen::Vector3d(lo.x() - 0.25 * d, lo.y() - 0.25 * d, -0.5 * d),
+                             Eigen::Vector3d(hi.x() + 0.25 * d, hi.y() + 0.25 * d, 0.5 * d));
+}
+
+// One component's entries of a BorderSealing (names, loops, trees, topology, forward, folded,
+// fold_points).
+struct SealingComponent {
+  std::string name;
+  Eigen::MatrixXd loop;
+  TriangleTree tree;
+  Topology topology;
+  int forward = -1;
+  char folded = 0;
+  std::vector<Eigen::Vector3d> fold_points;
+};
+
+// Component k of the border, checked and seen in the border frame.
+inline Expected<SealingComponent> prepare_sealing_component(const BorderInput& in, size_t k, const std::string& who,
+                                                            const Eigen::AlignedBox3d& near_border) {
+  const BorderComponent& bc = in.components[k];
+  SealingComponent out;
+  out.name = component_text(who, bc, k);
+  const std::string& cwho = out.name;
+  if (!bc.mesh) return make_error(ErrorCode::InvalidArgument, cwho + ": no mesh");
+  if (bc.slot != in.slot_a && bc.slot != in.slot_b)
+    return make_error(ErrorCode::InvalidArgument, cwho + ": its slot is neither side of the border");
+  if (bc.loop.size() < 3) return make_error(ErrorCode::InvalidArgument, cwho + ": the loop has fewer than 3 vertices");
+  for (int v : bc.loop)
+    if (v < 0 || v >= bc.mesh->num_vertices())
+      return make_error(ErrorCode::InvalidArgument, cwho + ": loop vertex " + std::to_string(v) + " is out of range");
+  ICOMP_TRY_ASSIGN(const Eigen::Matrix4d inverse, checked_inverse(bc.frame, cwho));
+  const Eigen::MatrixXd Vc = transform_points(inverse, bc.mesh->V);
+  out.tree = TriangleTree(Vc, bc.mesh->F);
+  out.topology = build_topology(*bc.mesh);
+  for (const EdgeFaceCrossing& x : edge_face_crossings(Vc, bc.mesh->F, out.tree, &near_border))
+    if (near_border.contains(x.point)) {
+      out.folded = 1;
+      out.fold_points.push_back(x.point);
     }
-    if (out.forward[k] < 0) return make_error(ErrorCode::Topology, cwho + ": the loop's first edge is not an edge of the component");
-    // The cap's outward normal is +z exactly when the boundary runs clockwise seen from +z.
-    std::vector<int> idx(bc.loop.size());
-    std::iota(idx.begin(), idx.end(), 0);
-    const double area = planar::signed_area(loop, idx) * (out.forward[k] ? 1 : -1);
-    if (const auto crossing = planar::self_crossing(loop, idx))
-      return make_error(ErrorCode::Topology, cwho + ": the loop does not project to a simple polygon in the border "
-                                                    "frame's plane (edges " + std::to_string(crossing->first) + " and " +
-                                                    std::to_string(crossing->second) + " cross)");
-    const bool below = area < 0;
-    if (below != (bc.slot == in.slot_a))
-      return make_error(ErrorCode::InvalidArgument, cwho + ": lies on the wrong side of the border frame (its +z must "
-                                                           "point from slot_a's part into slot_b's)");
+  Eigen::MatrixXd& loop = out.loop;
+  loop.resize(static_cast<Eigen::Index>(bc.loop.size()), 3);
+  for (size_t i = 0; i < bc.loop.size(); ++i) loop.row(i) = Vc.row(bc.loop[i]);
+  const int first_edge = out.topology.edge_between(bc.loop[0], bc.loop[1]);
+  out.forward = -1;
+  for (int side = 0; side < 2 && first_edge >= 0; ++side) {
+    const int f = out.topology.EF(first_edge, side);
+    for (int c = 0; c < 3 && f >= 0; ++c) {
+      const int a = bc.mesh->F(f, c), b = bc.mesh->F(f, (c + 1) % 3);
+      if (a == bc.loop[0] && b == bc.loop[1]) out.forward = 1;
+      if (a == bc.loop[1] && b == bc.loop[0] && out.forward < 0) out.forward = 0;
+    }
   }
-  std::vector<const TriangleTree*> below, above;
-  for (size_t k = 0; k < K; ++k) {
-    if (!out.folded[k]) (in.components[k].slot == in.slot_a ? below : above).push_back(&out.trees[k]);
+  if (out.forward < 0) return make_error(ErrorCode::Topology, cwho + ": the loop's first edge is not an edge of the component");
+  // The cap's outward normal is +z exactly when the boundary runs clockwise seen from +z.
+  std::vector<int> idx(bc.loop.size());
+  std::iota(idx.begin(), idx.end(), 0);
+  const double area = planar::signed_area(loop, idx) * (out.forward ? 1 : -1);
+  if (const auto crossing = planar::self_crossing(loop, idx))
+    return make_error(ErrorCode::Topology, cwho + ": the loop does not project to a simple polygon in the border "
+                                                  "frame's plane (edges " + std::to_string(crossing->first) + " and " +
+                                                  std::to_string(crossing->second) + " cross)");
+  const bool below = area < 0;
+  if (below != (bc.slot == in.slot_a))
+    return make_error(ErrorCode::InvalidArgument, cwho + ": lies on the wrong side of the border frame (its +z must "
+                                                         "point from slot_a's part into slot_b's)");
+  return out;
+}
+
+// Where the caps crossed their surfaces, the new samples (at most 8): the crossings farthest from
+// the rim first, a few per round: many new bounds at once can leave the cap no room, where fewer
+// (then one) still fit.
+inline std::vector<Eigen::Vector2d> samples_at_crossings(const std::vector<CapCrossing>& crossings, const Eigen::MatrixXd& samples,
+                                                         double step) {
+  std::vector<CapCrossing> order = crossings;
+  std::stable_sort(order.begin(), order.end(), [](const CapCrossing& x, const CapCrossing& y) { return x.from_rim > y.from_rim; });
+  std::vector<Eigen::Vector2d> added;
+  for (const CapCrossing& crossing : order) {
+    const Eigen::Vector2d x = crossing.point.head<2>();
+    // One new sample per 0.25 step, none within 0.02 step of an old one: near a rim that turns in
+    // under the cap, new crossings lie within 0.1 step of the last points added (FourLeg's ear).
+    bool near = false;
+    for (const Eigen::Vector2d& a : added) near |= (a - x).norm() < 0.25 * step;
+    for (Eigen::Index r = 0; r < samples.rows() && !near; ++r) near = (samples.row(r).transpose() - x).norm() < 0.02 * step;
+    if (!near && added.size() < 8) added.push_back(x);
   }
-  if (below.empty() && above.empty())  // every one folded: bound by all rather than by none
-    for (size_t k = 0; k < K; ++k) (in.components[k].slot == in.slot_a ? below : above).push_back(&out.trees[k]);
-  out.samples = cap_interior_points(in.common_loop, options.cap);
-  out.grid_samples = static_cast<int>(out.samples.rows());
-  ICOMP_TRY_ASSIGN(out.cap, fit_cap(in.common_loop, below, above, out.samples, options.cap, in.name));
-  // Where a component's cap crosses its own surface, that point becomes a bound sample and a
-  // shared point, and the cap is fitted again; a few rounds, keeping the cap that crossed least.
-  const double step = cap_sample_step(in.common_loop, options.cap);
-  const double rim_tolerance = 1e-6 * step / options.cap.sample_spacing;  // 1e-6 of the loop's diameter
+  return added;
+}
+
+// `samples` with the first `count` of `added` after them.
+inline Eigen::MatrixXd with_added_samples(const Eigen::MatrixXd& samples, const std::vector<Eigen::Vector2d>& added, size_t count) {
+  Eigen::MatrixXd out(samples.rows() + static_cast<Eigen::Index>(count), 2);
+  out.topRows(samples.rows()) = samples;
+  for (size_t i = 0; i < count; ++i) out.row(samples.rows() + static_cast<Eigen::Index>(i)) = added[i].transpose();
+  return out;
+}
+
+// Where a component's cap crosses its own surface, that point becomes a bound sample and a
+// shared point, and the cap is fitted again; a few rounds, keeping the cap that crossed least.
+// `out` holds the components and the first fit; its samples, cap and crossing counts become the best fit's.
+inline Status refit_where_caps_cross(const BorderInput& in, const std::vector<const TriangleTree*>& below,
+                                     const std::vector<const TriangleTree*>& above, const CapOptions& options, BorderSealing& out) {
+  const double step = cap_sample_step(in.common_loop, options);
+  const double rim_tolerance = 1e-6 * step / options.sample_spacing;  // 1e-6 of the loop's diameter
   struct Fit {
     Eigen::MatrixXd samples;
     RbfCap cap;
@@ -348,33 +372,14 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
     if (best.round < 0 || crossings.size() < best.crossings.size()) best = {out.samples, out.cap, crossings, round};
     // A refit may cross more than the best so far and the next one none (FourLeg with the fold
     // guard, leg.back_left|torso: 1 → 2 → 0), so the rounds go on to the limit, keeping the best.
-    if (crossings.empty() || round == options.cap.crossing_rounds) break;
-    // The crossings farthest from the rim first, a few per round: many new bounds at once can
-    // leave the cap no room, where fewer (then one) still fit.
-    std::vector<CapCrossing> order = crossings;
-    std::stable_sort(order.begin(), order.end(), [](const CapCrossing& x, const CapCrossing& y) { return x.from_rim > y.from_rim; });
-    std::vector<Eigen::Vector2d> added;
-    for (const CapCrossing& crossing : order) {
-      const Eigen::Vector2d x = crossing.point.head<2>();
-      // One new sample per 0.25 step, none within 0.02 step of an old one: near a rim that turns in
-      // under the cap, new crossings lie within 0.1 step of the last points added (FourLeg's ear).
-      bool near = false;
-      for (const Eigen::Vector2d& a : added) near |= (a - x).norm() < 0.25 * step;
-      for (Eigen::Index r = 0; r < out.samples.rows() && !near; ++r) near = (out.samples.row(r).transpose() - x).norm() < 0.02 * step;
-      if (!near && added.size() < 8) added.push_back(x);
-    }
+    if (crossings.empty() || round == options.crossing_rounds) break;
+    const std::vector<Eigen::Vector2d> added = samples_at_crossings(crossings, out.samples, step);
     if (added.empty()) break;
-    auto with_added = [&](size_t count) {
-      Eigen::MatrixXd samples(out.samples.rows() + static_cast<Eigen::Index>(count), 2);
-      samples.topRows(out.samples.rows()) = out.samples;
-      for (size_t i = 0; i < count; ++i) samples.row(out.samples.rows() + static_cast<Eigen::Index>(i)) = added[i].transpose();
-      return samples;
-    };
-    Eigen::MatrixXd samples = with_added(added.size());
-    Expected<RbfCap> refit = fit_cap(in.common_loop, below, above, samples, options.cap, in.name);
+    Eigen::MatrixXd samples = with_added_samples(out.samples, added, added.size());
+    Expected<RbfCap> refit = fit_cap(in.common_loop, below, above, samples, options, in.name);
     if (!refit && added.size() > 1) {
-      samples = with_added(1);
-      refit = fit_cap(in.common_loop, below, above, samples, options.cap, in.name);
+      samples = with_added_samples(out.samples, added, 1);
+      refit = fit_cap(in.common_loop, below, above, samples, options, in.name);
     }
     if (!refit) break;  // the meshes leave no room for the added bounds: keep the best cap that fitted
     out.samples = std::move(samples);
@@ -387,6 +392,48 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
   for (const CapCrossing& c : best.crossings) out.cap_crossing_from_rim = std::max(out.cap_crossing_from_rim, c.from_rim);
   out.crossings = std::move(best.crossings);
   out.refinement_rounds = best.round;
+  return {};
+}
+
+}  // namespace seal_detail
+
+inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, const ComponentsOptions& options) {
+  const std::string who = "border '" + in.name + "'";
+  if (in.components.empty()) return make_error(ErrorCode::InvalidArgument, who + ": no components");
+  if (in.slot_a < 0 || in.slot_b < 0 || in.slot_a == in.slot_b)
+    return make_error(ErrorCode::InvalidArgument, who + ": needs two different slots");
+  const size_t K = in.components.size();
+  BorderSealing out;
+  out.loops.resize(K);
+  out.trees.resize(K);
+  out.forward.resize(K);
+  // A component whose own surface already passes through itself near this border (a deformation
+  // folded it over the opening) does not bound the cap: it will not print as one solid whatever
+  // the cap does, and its folds, hidden among the other meshes, pulled the shared cap through the
+  // sound parts (FourLeg's 383 ear: 25 of its border's 48 crossings were in other meshes' heads).
+  const Eigen::AlignedBox3d near_border = seal_detail::near_border_box(in.common_loop);
+  out.folded.assign(K, 0);
+  out.fold_points.resize(K);
+  for (size_t k = 0; k < K; ++k) {
+    ICOMP_TRY_ASSIGN(seal_detail::SealingComponent component, seal_detail::prepare_sealing_component(in, k, who, near_border));
+    out.names.push_back(std::move(component.name));
+    out.loops[k] = std::move(component.loop);
+    out.trees[k] = std::move(component.tree);
+    out.topology.push_back(std::move(component.topology));
+    out.forward[k] = component.forward;
+    out.folded[k] = component.folded;
+    out.fold_points[k] = std::move(component.fold_points);
+  }
+  std::vector<const TriangleTree*> below, above;
+  for (size_t k = 0; k < K; ++k) {
+    if (!out.folded[k]) (in.components[k].slot == in.slot_a ? below : above).push_back(&out.trees[k]);
+  }
+  if (below.empty() && above.empty())  // every one folded: bound by all rather than by none
+    for (size_t k = 0; k < K; ++k) (in.components[k].slot == in.slot_a ? below : above).push_back(&out.trees[k]);
+  out.samples = cap_interior_points(in.common_loop, options.cap);
+  out.grid_samples = static_cast<int>(out.samples.rows());
+  ICOMP_TRY_ASSIGN(out.cap, fit_cap(in.common_loop, below, above, out.samples, options.cap, in.name));
+  ICOMP_TRY(seal_detail::refit_where_caps_cross(in, below, above, options.cap, out));
   return out;
 }
 
@@ -433,17 +480,191 @@ inline std::vector<VertexMove> unfolding_moves(const BorderInput& in, const Bord
   return moves;
 }
 
+namespace seal_detail {
+
+// A ring of the connector: its outline (#R by 2, border frame) and z per vertex.
+using ConnectorRing = std::pair<Eigen::MatrixXd, Eigen::VectorXd>;
+
+// Rings of the connector: the hole outline on the cap, then rings away from the cap; the last
+// one is closed by a flat face (prism top or socket floor). z per ring vertex, border frame.
+// Both sides cut the cap at the same outline (the wider of prism and socket mouth), so their
+// caps are triangulated alike outside it; a side whose own ring lies inside that outline
+// gets a strip on the cap surface down to it. Cut at its own ring, the male's cap triangles
+// spanned the socket mouth as chords, and the female's mouth vertices, on the curved cap,
+// poked up to 0.17 mm into the male.
+inline std::vector<ConnectorRing> connector_rings(const Connector& c, const RbfCap& cap, bool is_male) {
+  std::vector<ConnectorRing> rings;
+  auto on_cap = [&](const Eigen::MatrixXd& ring) {
+    Eigen::VectorXd z(ring.rows());
+    for (Eigen::Index i = 0; i < ring.rows(); ++i) z(i) = cap.height(ring(i, 0), ring(i, 1));
+    return ConnectorRing{ring, z};
+  };
+  const double own = is_male ? 0.0 : c.mouth_offset();
+  rings.push_back(on_cap(c.ring(c.cap_hole_offset())));
+  if (own != c.cap_hole_offset()) rings.push_back(on_cap(c.ring(own)));
+  const Eigen::VectorXd zh = rings.back().second;  // copied: the pushes below move `rings`
+  const Eigen::Index nr = zh.size();
+  if (is_male) {
+    rings.push_back({c.ring(0), Eigen::VectorXd::Constant(nr, c.z_top + c.bevel)});
+    if (c.bevel > 0) rings.push_back({c.ring(-c.bevel), Eigen::VectorXd::Constant(nr, c.z_top)});
+  } else {
+    if (c.mouth_chamfer > 0) rings.push_back({c.ring(c.clearance), (zh.array() - c.mouth_chamfer).matrix()});
+    rings.push_back({c.ring(c.clearance), Eigen::VectorXd::Constant(nr, c.z_floor)});
+  }
+  return rings;
+}
+
+// A component's cap domain, triangulated: points (#P by 2: its loop, the hole ring, the interior
+// points, the diagonals' points `extra`) and triangles T.
+struct CapDomain {
+  Eigen::MatrixXd P2;
+  Eigen::MatrixXi T;
+  std::vector<Eigen::Vector2d> extra;
+};
+
+// loop: the component's loop in the border frame (#B by 3) and `loop_ids` its component vertex
+// ids; hole: the connector's hole ring (#H by 2, none: 0 rows); interior_points: #S by 3.
+inline Expected<CapDomain> triangulate_cap_domain(const Eigen::MatrixXd& loop, const std::vector<int>& loop_ids,
+                                                  const Eigen::MatrixXd& hole_ring, const Eigen::MatrixXd& interior_points,
+                                                  const Topology& component, const std::string& cwho) {
+  const int nb = static_cast<int>(loop_ids.size()), nh = static_cast<int>(hole_ring.rows());
+  const int ns = static_cast<int>(interior_points.rows());
+  std::vector<int> outer(nb), hole(nh);
+  std::iota(outer.begin(), outer.end(), 0);
+  std::iota(hole.begin(), hole.end(), nb);
+  std::vector<std::vector<int>> holes;
+  if (nh) holes.push_back(hole);
+  // A cap edge between two loop vertices that are already joined by an edge of the component
+  // (where the loop turns around a single face) would give that edge four faces. Such a
+  // diagonal gets a point of its own at its midpoint, on the cap surface, and the domain is
+  // triangulated again; the point splits the edge, and no flip can bring the edge back.
+  CapDomain d;
+  for (int round = 0;; ++round) {
+    const int ne = static_cast<int>(d.extra.size());
+    d.P2.resize(nb + nh + ns + ne, 2);
+    d.P2.topRows(nb) = loop.leftCols(2);
+    if (nh) d.P2.middleRows(nb, nh) = hole_ring;
+    for (int s = 0; s < ns; ++s) d.P2.row(nb + nh + s) = interior_points.row(s).head(2);
+    for (int e = 0; e < ne; ++e) d.P2.row(nb + nh + ns + e) = d.extra[e].transpose();
+    std::vector<int> steiner(ns + ne);
+    std::iota(steiner.begin(), steiner.end(), nb + nh);
+    ICOMP_TRY_ASSIGN(d.T, triangulate_domain(d.P2, outer, holes, steiner, cwho + " cap"));
+    const size_t before = d.extra.size();
+    for (Eigen::Index t = 0; t < d.T.rows(); ++t)
+      for (int c = 0; c < 3; ++c) {
+        const int i = d.T(t, c), j = d.T(t, (c + 1) % 3);
+        if (i >= nb || j >= nb || i > j || j == i + 1 || (i == 0 && j == nb - 1)) continue;
+        if (component.edge_between(loop_ids[i], loop_ids[j]) >= 0)
+          d.extra.push_back(0.5 * (d.P2.row(i) + d.P2.row(j)).transpose());
+      }
+    if (d.extra.size() == before) break;
+    if (round == 8)
+      return make_error(ErrorCode::Numerical, cwho + ": the cap keeps joining loop vertices that are already "
+                                                     "joined by an edge of the component");
+  }
+  return d;
+}
+
+// A patch's vertices before they are mapped into the component (border frame) and its faces.
+struct PatchGeometry {
+  Eigen::MatrixXd local;  // boundary, hole ring, interior points, the diagonals' points, further rings
+  std::vector<std::array<int, 3>> faces;
+};
+
+// The cap domain lifted onto the cap, with the connector's walls between its rings and the last
+// ring closed; loop: the component's loop in the border frame, its first nb rows.
+inline Expected<PatchGeometry> patch_geometry(const Eigen::MatrixXd& loop, int nb, const std::vector<ConnectorRing>& rings,
+                                              const CapDomain& domain, const Eigen::MatrixXd& interior_points, const RbfCap& cap,
+                                              const std::string& cwho) {
+  const int nh = rings.empty() ? 0 : static_cast<int>(rings[0].first.rows());
+  const int ns = static_cast<int>(interior_points.rows()), ne = static_cast<int>(domain.extra.size());
+  const std::vector<Eigen::Vector2d>& extra = domain.extra;
+  // Local vertices: boundary, hole ring, interior points, the diagonals' points, further rings
+  // (border frame).
+  int nv = nb + nh + ns + ne;
+  for (size_t r = 1; r < rings.size(); ++r) nv += nh;
+  PatchGeometry g;
+  Eigen::MatrixXd& local = g.local;
+  local.resize(nv, 3);
+  local.topRows(nb) = loop;
+  for (int i = 0; i < nh; ++i) local.row(nb + i) << domain.P2(nb + i, 0), domain.P2(nb + i, 1), rings[0].second(i);
+  for (int s = 0; s < ns; ++s) local.row(nb + nh + s) = interior_points.row(s);
+  for (int e = 0; e < ne; ++e) local.row(nb + nh + ns + e) << extra[e].x(), extra[e].y(), cap.height(extra[e].x(), extra[e].y());
+  std::vector<std::array<int, 3>>& faces = g.faces;
+  for (Eigen::Index t = 0; t < domain.T.rows(); ++t) faces.push_back({domain.T(t, 0), domain.T(t, 1), domain.T(t, 2)});
+  int ring_start = nb, next = nb + nh + ns + ne;
+  for (size_t r = 1; r < rings.size(); ++r) {
+    for (int i = 0; i < nh; ++i) local.row(next + i) << rings[r].first(i, 0), rings[r].first(i, 1), rings[r].second(i);
+    for (int i = 0; i < nh; ++i) {
+      const int a = ring_start + i, b = ring_start + (i + 1) % nh, c = next + (i + 1) % nh, d = next + i;
+      faces.push_back({a, b, c});
+      faces.push_back({a, c, d});
+    }
+    ring_start = next;
+    next += nh;
+  }
+  if (nh) {
+    std::vector<int> last(nh);
+    std::iota(last.begin(), last.end(), 0);
+    ICOMP_TRY_ASSIGN(const Eigen::MatrixXi lid, triangulate_domain(rings.back().first, last, {}, {}, cwho + " connector"));
+    for (Eigen::Index t = 0; t < lid.rows(); ++t) faces.push_back({ring_start + lid(t, 0), ring_start + lid(t, 1), ring_start + lid(t, 2)});
+  }
+  return g;
+}
+
+// The patch's faces, oriented to run along the component's boundary edge the other way (forward:
+// the component's faces traverse loop[0] → loop[1]).
+inline Status orient_patch_faces(const std::vector<std::array<int, 3>>& faces, bool forward, const std::string& cwho,
+                                 Eigen::MatrixXi& F) {
+  F.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  int seed = -1;
+  for (size_t f = 0; f < faces.size(); ++f)
+    for (int c = 0; c < 3; ++c) {
+      F(f, c) = faces[f][c];
+      const int a = faces[f][c], b = faces[f][(c + 1) % 3];
+      if (seed < 0 && ((a == 0 && b == 1) || (a == 1 && b == 0))) seed = static_cast<int>(f);
+    }
+  if (seed < 0) return make_error(ErrorCode::Numerical, cwho + ": the cap does not use the loop's first edge");
+  // The patch runs along the component's boundary edge the other way.
+  bool seed_forward = false;
+  for (int c = 0; c < 3; ++c) seed_forward |= F(seed, c) == 0 && F(seed, (c + 1) % 3) == 1;
+  if (seed_forward == forward) std::swap(F(seed, 1), F(seed, 2));
+  return orient_from_seed(F, seed, cwho);
+}
+
+// Component k's patch: its cap (with the connector's hole and walls when the border has one),
+// mapped into the component's coordinates.
+inline Expected<CapPatch> component_patch(const BorderInput& in, const BorderSealing& prepared, const SealedBorder& out, size_t k,
+                                          const std::string& who) {
+  const BorderComponent& bc = in.components[k];
+  const std::string cwho = component_text(who, bc, k);
+  const bool is_male = bc.slot == in.slot_b;
+  const std::vector<ConnectorRing> rings = out.has_connector ? connector_rings(out.connector, out.cap, is_male) : std::vector<ConnectorRing>();
+  ICOMP_TRY_ASSIGN(const CapDomain domain, triangulate_cap_domain(prepared.loops[k], bc.loop,
+                                                                  rings.empty() ? Eigen::MatrixXd() : rings[0].first,
+                                                                  out.interior_points, prepared.topology[k], cwho));
+  const int nb = static_cast<int>(bc.loop.size());
+  ICOMP_TRY_ASSIGN(const PatchGeometry geometry, patch_geometry(prepared.loops[k], nb, rings, domain, out.interior_points, out.cap, cwho));
+  CapPatch patch;
+  patch.boundary = bc.loop;
+  patch.role = out.has_connector ? (is_male ? "male" : "female") : "";
+  patch.first_interior = rings.empty() ? 0 : static_cast<int>(rings[0].first.rows());
+  patch.num_interior = static_cast<int>(out.interior_points.rows());
+  ICOMP_TRY(orient_patch_faces(geometry.faces, static_cast<bool>(prepared.forward[k]), cwho, patch.F));
+  patch.V = transform_points(bc.frame, geometry.local.bottomRows(geometry.local.rows() - nb));
+  return patch;
+}
+
+}  // namespace seal_detail
+
 // Builds the connector and every component's patch for one border, on its prepared sealing (from
 // prepare_border_sealing with the same input and cap options).
 inline Expected<SealedBorder> seal_border(const BorderInput& in, const BorderSealing& prepared, const ComponentsOptions& options) {
-  using seal_detail::transform_points;
   const std::string who = "border '" + in.name + "'";
   if (options.add_connectors) ICOMP_TRY(validate_connector_options(options.connector, in.name));
   const size_t K = in.components.size();
   if (prepared.loops.size() != K)
     return make_error(ErrorCode::InvalidArgument, who + ": the prepared sealing is of another border");
-  const std::vector<Eigen::MatrixXd>& loops = prepared.loops;
-  const std::vector<int>& forward = prepared.forward;
   std::vector<const TriangleTree*> female, male;
   for (size_t k = 0; k < K; ++k) (in.components[k].slot == in.slot_a ? female : male).push_back(&prepared.trees[k]);
   const Eigen::MatrixXd& samples = prepared.samples;
@@ -462,7 +683,7 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const BorderSea
     out.connector = search.connector;
     out.has_connector = true;
   }
-  const std::vector<int> keep = shared_cap_points(samples, loops, kSharedPointClearance * step,
+  const std::vector<int> keep = shared_cap_points(samples, prepared.loops, kSharedPointClearance * step,
                                                   out.has_connector ? out.connector.ring(out.connector.cap_hole_offset()) : Eigen::MatrixXd(),
                                                   0.6 * step, prepared.grid_samples, kAddedPointClearance * step);
   const int ns = static_cast<int>(keep.size());
@@ -471,127 +692,8 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const BorderSea
     const double x = samples(keep[s], 0), y = samples(keep[s], 1);
     out.interior_points.row(s) << x, y, out.cap.height(x, y);
   }
-
   for (size_t k = 0; k < K; ++k) {
-    const BorderComponent& bc = in.components[k];
-    const std::string cwho = seal_detail::component_text(who, bc, k);
-    const bool is_male = bc.slot == in.slot_b;
-    const int nb = static_cast<int>(bc.loop.size());
-    // Rings of the connector: the hole outline on the cap, then rings away from the cap; the last
-    // one is closed by a flat face (prism top or socket floor). z per ring vertex, border frame.
-    // Both sides cut the cap at the same outline (the wider of prism and socket mouth), so their
-    // caps are triangulated alike outside it; a side whose own ring lies inside that outline
-    // gets a strip on the cap surface down to it. Cut at its own ring, the male's cap triangles
-    // spanned the socket mouth as chords, and the female's mouth vertices, on the curved cap,
-    // poked up to 0.17 mm into the male.
-    std::vector<std::pair<Eigen::MatrixXd, Eigen::VectorXd>> rings;
-    if (out.has_connector) {
-      const Connector& c = out.connector;
-      auto on_cap = [&](const Eigen::MatrixXd& ring) {
-        Eigen::VectorXd z(ring.rows());
-        for (Eigen::Index i = 0; i < ring.rows(); ++i) z(i) = out.cap.height(ring(i, 0), ring(i, 1));
-        return std::pair<Eigen::MatrixXd, Eigen::VectorXd>{ring, z};
-      };
-      const double own = is_male ? 0.0 : c.mouth_offset();
-      rings.push_back(on_cap(c.ring(c.cap_hole_offset())));
-      if (own != c.cap_hole_offset()) rings.push_back(on_cap(c.ring(own)));
-      const Eigen::VectorXd zh = rings.back().second;  // copied: the pushes below move `rings`
-      const Eigen::Index nr = zh.size();
-      if (is_male) {
-        rings.push_back({c.ring(0), Eigen::VectorXd::Constant(nr, c.z_top + c.bevel)});
-        if (c.bevel > 0) rings.push_back({c.ring(-c.bevel), Eigen::VectorXd::Constant(nr, c.z_top)});
-      } else {
-        if (c.mouth_chamfer > 0) rings.push_back({c.ring(c.clearance), (zh.array() - c.mouth_chamfer).matrix()});
-        rings.push_back({c.ring(c.clearance), Eigen::VectorXd::Constant(nr, c.z_floor)});
-      }
-    }
-    const int nh = rings.empty() ? 0 : static_cast<int>(rings[0].first.rows());
-    std::vector<int> outer(nb), hole(nh);
-    std::iota(outer.begin(), outer.end(), 0);
-    std::iota(hole.begin(), hole.end(), nb);
-    std::vector<std::vector<int>> holes;
-    if (nh) holes.push_back(hole);
-    // A cap edge between two loop vertices that are already joined by an edge of the component
-    // (where the loop turns around a single face) would give that edge four faces. Such a
-    // diagonal gets a point of its own at its midpoint, on the cap surface, and the domain is
-    // triangulated again; the point splits the edge, and no flip can bring the edge back.
-    const Topology& component = prepared.topology[k];
-    std::vector<Eigen::Vector2d> extra;
-    Eigen::MatrixXd P2;
-    Eigen::MatrixXi T;
-    for (int round = 0;; ++round) {
-      const int ne = static_cast<int>(extra.size());
-      P2.resize(nb + nh + ns + ne, 2);
-      P2.topRows(nb) = loops[k].leftCols(2);
-      if (nh) P2.middleRows(nb, nh) = rings[0].first;
-      for (int s = 0; s < ns; ++s) P2.row(nb + nh + s) = out.interior_points.row(s).head(2);
-      for (int e = 0; e < ne; ++e) P2.row(nb + nh + ns + e) = extra[e].transpose();
-      std::vector<int> steiner(ns + ne);
-      std::iota(steiner.begin(), steiner.end(), nb + nh);
-      ICOMP_TRY_ASSIGN(T, triangulate_domain(P2, outer, holes, steiner, cwho + " cap"));
-      const size_t before = extra.size();
-      for (Eigen::Index t = 0; t < T.rows(); ++t)
-        for (int c = 0; c < 3; ++c) {
-          const int i = T(t, c), j = T(t, (c + 1) % 3);
-          if (i >= nb || j >= nb || i > j || j == i + 1 || (i == 0 && j == nb - 1)) continue;
-          if (component.edge_between(bc.loop[i], bc.loop[j]) >= 0)
-            extra.push_back(0.5 * (P2.row(i) + P2.row(j)).transpose());
-        }
-      if (extra.size() == before) break;
-      if (round == 8)
-        return make_error(ErrorCode::Numerical, cwho + ": the cap keeps joining loop vertices that are already "
-                                                       "joined by an edge of the component");
-    }
-    const int ne = static_cast<int>(extra.size());
-
-    // Local vertices: boundary, hole ring, interior points, the diagonals' points, further rings
-    // (border frame).
-    int nv = nb + nh + ns + ne;
-    for (size_t r = 1; r < rings.size(); ++r) nv += nh;
-    Eigen::MatrixXd local(nv, 3);
-    local.topRows(nb) = loops[k];
-    for (int i = 0; i < nh; ++i) local.row(nb + i) << P2(nb + i, 0), P2(nb + i, 1), rings[0].second(i);
-    for (int s = 0; s < ns; ++s) local.row(nb + nh + s) = out.interior_points.row(s);
-    for (int e = 0; e < ne; ++e) local.row(nb + nh + ns + e) << extra[e].x(), extra[e].y(), out.cap.height(extra[e].x(), extra[e].y());
-    std::vector<std::array<int, 3>> faces;
-    for (Eigen::Index t = 0; t < T.rows(); ++t) faces.push_back({T(t, 0), T(t, 1), T(t, 2)});
-    int ring_start = nb, next = nb + nh + ns + ne;
-    for (size_t r = 1; r < rings.size(); ++r) {
-      for (int i = 0; i < nh; ++i) local.row(next + i) << rings[r].first(i, 0), rings[r].first(i, 1), rings[r].second(i);
-      for (int i = 0; i < nh; ++i) {
-        const int a = ring_start + i, b = ring_start + (i + 1) % nh, c = next + (i + 1) % nh, d = next + i;
-        faces.push_back({a, b, c});
-        faces.push_back({a, c, d});
-      }
-      ring_start = next;
-      next += nh;
-    }
-    if (nh) {
-      std::vector<int> last(nh);
-      std::iota(last.begin(), last.end(), 0);
-      ICOMP_TRY_ASSIGN(const Eigen::MatrixXi lid, triangulate_domain(rings.back().first, last, {}, {}, cwho + " connector"));
-      for (Eigen::Index t = 0; t < lid.rows(); ++t) faces.push_back({ring_start + lid(t, 0), ring_start + lid(t, 1), ring_start + lid(t, 2)});
-    }
-    CapPatch patch;
-    patch.boundary = bc.loop;
-    patch.role = out.has_connector ? (is_male ? "male" : "female") : "";
-    patch.first_interior = nh;
-    patch.num_interior = ns;
-    patch.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
-    int seed = -1;
-    for (size_t f = 0; f < faces.size(); ++f)
-      for (int c = 0; c < 3; ++c) {
-        patch.F(f, c) = faces[f][c];
-        const int a = faces[f][c], b = faces[f][(c + 1) % 3];
-        if (seed < 0 && ((a == 0 && b == 1) || (a == 1 && b == 0))) seed = static_cast<int>(f);
-      }
-    if (seed < 0) return make_error(ErrorCode::Numerical, cwho + ": the cap does not use the loop's first edge");
-    // The patch runs along the component's boundary edge the other way.
-    bool seed_forward = false;
-    for (int c = 0; c < 3; ++c) seed_forward |= patch.F(seed, c) == 0 && patch.F(seed, (c + 1) % 3) == 1;
-    if (seed_forward == static_cast<bool>(forward[k])) std::swap(patch.F(seed, 1), patch.F(seed, 2));
-    ICOMP_TRY(seal_detail::orient_from_seed(patch.F, seed, cwho));
-    patch.V = transform_points(bc.frame, local.bottomRows(nv - nb));
+    ICOMP_TRY_ASSIGN(CapPatch patch, seal_detail::component_patch(in, prepared, out, k, who));
     out.patches.push_back(std::move(patch));
   }
   return out;

@@ -54,43 +54,50 @@ struct ContourCut {
   std::vector<int> moved_faces;     // whole input faces whose side the cut changed
 };
 
-// snap: edge fraction within which a contour point goes to the edge's end (0 ≤ snap < 0.5).
-// region_side: the #F sides the contour was built from (faces at −1 must not be touched).
-inline Expected<ContourCut> cut_along_contour(const Mesh& mesh, const Topology& topo, const SurfaceContour& contour,
-                                              const Eigen::VectorXi& region_side, double snap, const std::string& who) {
-  const int nv = mesh.num_vertices(), nf = mesh.num_faces();
-  if (!(snap >= 0 && snap < 0.5)) return make_error(ErrorCode::InvalidArgument, who + ": cut snap fraction must lie in [0, 0.5)");
-  if (contour.size() < 3) return make_error(ErrorCode::Topology, who + ": contour has fewer than 3 vertices");
-  // Vertices on the cut.
+namespace contour_detail {
+
+// A corner on the cut reads as `kOnCut` among the sides 0 and 1.
+inline constexpr int kOnCut = 2;
+
+// Vertices on the cut: an edge end within `snap` of the contour point on that edge.
+inline std::vector<char> ends_within_snap(const Topology& topo, const SurfaceContour& contour, double snap, int nv) {
   std::vector<char> on_cut(nv, 0);
   for (int e : contour.edges) {
     const double t = contour.t[e];
     if (t <= snap) on_cut[topo.E(e, 0)] = 1;
     if (t >= 1 - snap) on_cut[topo.E(e, 1)] = 1;
   }
-  // Each contour point: a vertex on the cut, else a new vertex on its edge (numbered at the end).
+  return on_cut;
+}
+
+// Each contour point, in point_of[its edge]: a vertex on the cut, else nv (a new vertex on its edge).
+inline void place_contour_points(const Topology& topo, const SurfaceContour& contour, const std::vector<char>& on_cut, int nv,
+                                 std::vector<int>& point_of) {
+  const int num_points = contour.size();
+  for (int e : contour.edges) {
+    const int a = topo.E(e, 0), b = topo.E(e, 1);
+    point_of[e] = on_cut[a] && on_cut[b] ? -1 : on_cut[a] ? a : on_cut[b] ? b : nv;  // nv: a new vertex
+  }
+  // Both ends on the cut (each from another edge): the point joins the end its neighbour along
+  // the contour went to — one always did, since the faces beside the edge are crossed through
+  // an edge of a or b — so the loop does not run along this edge.
+  for (int i = 0; i < num_points; ++i) {
+    const int e = contour.edges[i];
+    if (point_of[e] != -1) continue;
+    const int a = topo.E(e, 0), b = topo.E(e, 1);
+    const int previous = point_of[contour.edges[(i + num_points - 1) % num_points]];
+    const int next = point_of[contour.edges[(i + 1) % num_points]];
+    point_of[e] = previous == a || previous == b ? previous : next == a || next == b ? next : contour.t[e] < 0.5 ? a : b;
+  }
+}
+
+// The contour points (#E, -1 off the contour) once every vertex the contour passes near twice is
+// taken off the cut: such a vertex would pinch the loop there.
+inline std::vector<int> contour_point_ids(const Topology& topo, const SurfaceContour& contour, int nv, std::vector<char>& on_cut) {
   const int num_points = contour.size();
   std::vector<int> point_of(topo.num_edges(), -1);
-  auto place_points = [&] {
-    for (int e : contour.edges) {
-      const int a = topo.E(e, 0), b = topo.E(e, 1);
-      point_of[e] = on_cut[a] && on_cut[b] ? -1 : on_cut[a] ? a : on_cut[b] ? b : nv;  // nv: a new vertex
-    }
-    // Both ends on the cut (each from another edge): the point joins the end its neighbour along
-    // the contour went to — one always did, since the faces beside the edge are crossed through
-    // an edge of a or b — so the loop does not run along this edge.
-    for (int i = 0; i < num_points; ++i) {
-      const int e = contour.edges[i];
-      if (point_of[e] != -1) continue;
-      const int a = topo.E(e, 0), b = topo.E(e, 1);
-      const int previous = point_of[contour.edges[(i + num_points - 1) % num_points]];
-      const int next = point_of[contour.edges[(i + 1) % num_points]];
-      point_of[e] = previous == a || previous == b ? previous : next == a || next == b ? next : contour.t[e] < 0.5 ? a : b;
-    }
-  };
-  // A vertex the contour passes near twice would pinch the loop there: it stays off the cut.
   for (int round = 0; round < num_points; ++round) {
-    place_points();
+    place_contour_points(topo, contour, on_cut, nv, point_of);
     std::vector<int> runs(nv, 0);
     for (int i = 0; i < num_points; ++i) {
       const int p = point_of[contour.edges[i]], previous = point_of[contour.edges[(i + num_points - 1) % num_points]];
@@ -101,7 +108,12 @@ inline Expected<ContourCut> cut_along_contour(const Mesh& mesh, const Topology& 
       if (runs[v] > 1) on_cut[v] = 0, changed = true;
     if (!changed) break;
   }
-  // A contour point left off the cut this close to an edge end would make a sliver (or worse).
+  return point_of;
+}
+
+// A contour point left off the cut this close to an edge end would make a sliver (or worse).
+inline Status check_no_slivers(const Topology& topo, const SurfaceContour& contour, const std::vector<char>& on_cut, double snap,
+                               const std::string& who) {
   const double sliver = std::min(0.02, snap);
   for (int e : contour.edges) {
     const double t = contour.t[e];
@@ -109,28 +121,91 @@ inline Expected<ContourCut> cut_along_contour(const Mesh& mesh, const Topology& 
       return make_error(ErrorCode::Topology, who + ": the contour passes twice through vertex " +
                                                  std::to_string(t < 0.5 ? topo.E(e, 0) : topo.E(e, 1)));
   }
-  ContourCut cut;
+  return {};
+}
+
+// The new vertices in contour order; their points (nv in point_of) take their ids #V + i.
+inline std::vector<CutVertex> new_cut_vertices(const Topology& topo, const SurfaceContour& contour, int nv, std::vector<int>& point_of) {
+  std::vector<CutVertex> vertices;
   for (int e : contour.edges)
     if (point_of[e] == nv) {
-      point_of[e] = nv + static_cast<int>(cut.vertices.size());
-      cut.vertices.push_back({topo.E(e, 0), topo.E(e, 1), contour.t[e]});
+      point_of[e] = nv + static_cast<int>(vertices.size());
+      vertices.push_back({topo.E(e, 0), topo.E(e, 1), contour.t[e]});
     }
-  // The loop: contour points in order, a vertex on the cut once per run.
+  return vertices;
+}
+
+// The loop: contour points in order, a vertex on the cut once per run.
+inline std::vector<int> cut_loop(const SurfaceContour& contour, const std::vector<int>& point_of) {
+  std::vector<int> loop;
   for (int e : contour.edges) {
     const int p = point_of[e];
-    if (cut.loop.empty() || cut.loop.back() != p) cut.loop.push_back(p);
+    if (loop.empty() || loop.back() != p) loop.push_back(p);
   }
-  while (cut.loop.size() > 1 && cut.loop.front() == cut.loop.back()) cut.loop.pop_back();
-  if (cut.loop.size() < 3) return make_error(ErrorCode::Topology, who + ": the cut loop has fewer than 3 vertices");
+  while (loop.size() > 1 && loop.front() == loop.back()) loop.pop_back();
+  return loop;
+}
+
+// A face with corners on both sides, split along the cut (s: its corners' sides, kOnCut on the
+// cut); the new vertices' ids are ≥ #V.
+inline Expected<CutFace> split_face(const Mesh& mesh, const Topology& topo, const std::vector<int>& point_of,
+                                    const std::vector<CutVertex>& vertices, int f, const std::array<int, 3>& corner,
+                                    const std::array<int, 3>& s, const std::string& who) {
+  const int nv = mesh.num_vertices();
+  // The edge opposite corner k is FE(f, k); its contour point:
+  auto point_opposite = [&](int k) { return point_of[topo.FE(f, k)]; };
+  CutFace piece;
+  piece.face = f;
+  for (int k = 0; k < 3; ++k) {
+    const int k1 = (k + 1) % 3, k2 = (k + 2) % 3;
+    if (s[k] == kOnCut) {  // corner k on the cut, the other two on different sides: split the opposite edge
+      const int p = point_opposite(k);
+      if (p < nv) return make_error(ErrorCode::Topology, who + ": face " + std::to_string(f) + " is cut through two corners");
+      piece.count = 2;
+      piece.pieces[0] = {corner[k], corner[k1], p};
+      piece.pieces[1] = {corner[k], p, corner[k2]};
+      piece.side[0] = s[k1];
+      piece.side[1] = s[k2];
+      break;
+    }
+  }
+  for (int k = 0; k < 3 && piece.count == 0; ++k) {
+    const int k1 = (k + 1) % 3, k2 = (k + 2) % 3;
+    if (s[k] != s[k1] && s[k] != s[k2]) {  // lone corner k: its two edges are cut
+      const int p = point_opposite(k2), q = point_opposite(k1);  // on edges (k, k1) and (k, k2)
+      if (p < nv || q < nv) return make_error(ErrorCode::Topology, who + ": face " + std::to_string(f) + " has an inconsistent cut");
+      auto position = [&](int id) -> Eigen::RowVector3d {
+        const CutVertex& c = vertices[id - nv];
+        return (1 - c.t) * mesh.V.row(c.a) + c.t * mesh.V.row(c.b);
+      };
+      piece.count = 3;
+      piece.pieces[0] = {corner[k], p, q};
+      if ((position(p) - mesh.V.row(corner[k2])).squaredNorm() <= (position(q) - mesh.V.row(corner[k1])).squaredNorm()) {
+        piece.pieces[1] = {p, corner[k1], corner[k2]};
+        piece.pieces[2] = {p, corner[k2], q};
+      } else {
+        piece.pieces[1] = {p, corner[k1], q};
+        piece.pieces[2] = {q, corner[k1], corner[k2]};
+      }
+      piece.side = {s[k], s[k1], s[k1]};
+      break;
+    }
+  }
+  if (piece.count == 0) return make_error(ErrorCode::Topology, who + ": face " + std::to_string(f) + " has no consistent cut");
+  return piece;
+}
+
+// Sides of the faces (cut.side, cut.moved_faces); split faces (cut.faces). Needs cut.vertices and
+// cut.loop.
+inline Status split_faces(const Mesh& mesh, const Topology& topo, const SurfaceContour& contour, const Eigen::VectorXi& region_side,
+                          const std::vector<char>& on_cut, const std::vector<int>& point_of, const std::string& who, ContourCut& cut) {
   // The contour runs with side 0 on its left, so does the loop: a face with all corners on the cut
   // that holds a loop edge in its own orientation is on side 0, one holding it reversed on side 1.
   std::set<std::pair<int, int>> loop_edges;
   for (size_t i = 0; i < cut.loop.size(); ++i) loop_edges.insert({cut.loop[i], cut.loop[(i + 1) % cut.loop.size()]});
-  // Sides of the faces; split faces. A corner on the cut reads as `kOnCut`.
-  constexpr int kOnCut = 2;
   cut.side = region_side;
-  for (int f = 0; f < nf; ++f) {
-    int s[3], corner[3];
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    std::array<int, 3> s, corner;
     bool outside = region_side(f) < 0;
     for (int k = 0; k < 3; ++k) {
       corner[k] = mesh.F(f, k);
@@ -166,81 +241,53 @@ inline Expected<ContourCut> cut_along_contour(const Mesh& mesh, const Topology& 
       }
       continue;
     }
-    // The edge opposite corner k is FE(f, k); its contour point:
-    auto point_opposite = [&](int k) { return point_of[topo.FE(f, k)]; };
-    CutFace piece;
-    piece.face = f;
-    for (int k = 0; k < 3; ++k) {
-      const int k1 = (k + 1) % 3, k2 = (k + 2) % 3;
-      if (s[k] == kOnCut) {  // corner k on the cut, the other two on different sides: split the opposite edge
-        const int p = point_opposite(k);
-        if (p < nv) return make_error(ErrorCode::Topology, who + ": face " + std::to_string(f) + " is cut through two corners");
-        piece.count = 2;
-        piece.pieces[0] = {corner[k], corner[k1], p};
-        piece.pieces[1] = {corner[k], p, corner[k2]};
-        piece.side[0] = s[k1];
-        piece.side[1] = s[k2];
-        break;
-      }
-    }
-    for (int k = 0; k < 3 && piece.count == 0; ++k) {
-      const int k1 = (k + 1) % 3, k2 = (k + 2) % 3;
-      if (s[k] != s[k1] && s[k] != s[k2]) {  // lone corner k: its two edges are cut
-        const int p = point_opposite(k2), q = point_opposite(k1);  // on edges (k, k1) and (k, k2)
-        if (p < nv || q < nv) return make_error(ErrorCode::Topology, who + ": face " + std::to_string(f) + " has an inconsistent cut");
-        auto position = [&](int id) -> Eigen::RowVector3d {
-          const CutVertex& c = cut.vertices[id - nv];
-          return (1 - c.t) * mesh.V.row(c.a) + c.t * mesh.V.row(c.b);
-        };
-        piece.count = 3;
-        piece.pieces[0] = {corner[k], p, q};
-        if ((position(p) - mesh.V.row(corner[k2])).squaredNorm() <= (position(q) - mesh.V.row(corner[k1])).squaredNorm()) {
-          piece.pieces[1] = {p, corner[k1], corner[k2]};
-          piece.pieces[2] = {p, corner[k2], q};
-        } else {
-          piece.pieces[1] = {p, corner[k1], q};
-          piece.pieces[2] = {q, corner[k1], corner[k2]};
-        }
-        piece.side = {s[k], s[k1], s[k1]};
-        break;
-      }
-    }
-    if (piece.count == 0) return make_error(ErrorCode::Topology, who + ": face " + std::to_string(f) + " has no consistent cut");
+    ICOMP_TRY_ASSIGN(const CutFace piece, split_face(mesh, topo, point_of, cut.vertices, f, corner, s, who));
     cut.side(f) = piece.side[0];
     cut.faces.push_back(piece);
   }
+  return {};
+}
 
-  // Check on the cut mesh: the side boundary is exactly the loop, in the loop's direction.
-  Mesh cut_mesh;
+// The input's faces with the cut's pieces (the new vertices' rows are left unset: only the faces
+// are read) and every face's side.
+inline void cut_faces_with_sides(const Mesh& mesh, const ContourCut& cut, Mesh& cut_mesh, Eigen::VectorXi& side) {
+  const int nv = mesh.num_vertices(), nf = mesh.num_faces();
   cut_mesh.V.resize(nv + static_cast<int>(cut.vertices.size()), 3);
   cut_mesh.V.topRows(nv) = mesh.V;
   cut_mesh.F = mesh.F;
-  Eigen::VectorXi side = cut.side;
-  {
-    int extra = 0;
-    for (const CutFace& c : cut.faces) extra += c.count - 1;
-    cut_mesh.F.conservativeResize(nf + extra, 3);
-    side.conservativeResize(nf + extra);
-    int next = nf;
-    for (const CutFace& c : cut.faces)
-      for (int i = 0; i < c.count; ++i) {
-        const int row = i == 0 ? c.face : next++;
-        for (int k = 0; k < 3; ++k) cut_mesh.F(row, k) = c.pieces[i][k];
-        side(row) = c.side[i];
-      }
-  }
+  side = cut.side;
+  int extra = 0;
+  for (const CutFace& c : cut.faces) extra += c.count - 1;
+  cut_mesh.F.conservativeResize(nf + extra, 3);
+  side.conservativeResize(nf + extra);
+  int next = nf;
+  for (const CutFace& c : cut.faces)
+    for (int i = 0; i < c.count; ++i) {
+      const int row = i == 0 ? c.face : next++;
+      for (int k = 0; k < 3; ++k) cut_mesh.F(row, k) = c.pieces[i][k];
+      side(row) = c.side[i];
+    }
+}
+
+inline int open_edge_count(const Topology& t) {
+  int count = 0;
+  for (int e = 0; e < t.num_edges(); ++e) count += t.edge_face_count[e] != 2;
+  return count;
+}
+
+// Check on the cut mesh: the side boundary is exactly the loop, in the loop's direction (true) or
+// against it (false).
+inline Expected<bool> loop_runs_forward(const Mesh& mesh, const Topology& topo, const ContourCut& cut, const std::string& who) {
+  Mesh cut_mesh;
+  Eigen::VectorXi side;
+  cut_faces_with_sides(mesh, cut, cut_mesh, side);
   const Topology cut_topo = build_topology(cut_mesh);
-  auto open_edges = [](const Topology& t) {
-    int count = 0;
-    for (int e = 0; e < t.num_edges(); ++e) count += t.edge_face_count[e] != 2;
-    return count;
-  };
-  if (open_edges(cut_topo) != open_edges(topo))
+  if (open_edge_count(cut_topo) != open_edge_count(topo))
     return make_error(ErrorCode::Topology, who + ": cutting along the contour would open the surface (" +
-                                               std::to_string(open_edges(cut_topo) - open_edges(topo)) + " edges without two faces)");
+                                               std::to_string(open_edge_count(cut_topo) - open_edge_count(topo)) + " edges without two faces)");
   std::vector<std::pair<int, int>> half;
   std::vector<int> degree;
-  contour_detail::border_half_edges(cut_mesh, cut_topo, side, half, degree);
+  border_half_edges(cut_mesh, cut_topo, side, half, degree);
   std::vector<int> next(cut_mesh.num_vertices(), -1);
   for (const auto& h : half) {
     if (degree[h.first] != 2 || degree[h.second] != 2)
@@ -257,6 +304,28 @@ inline Expected<ContourCut> cut_along_contour(const Mesh& mesh, const Topology& 
   if (!forward && !backward)
     return make_error(ErrorCode::Topology, who + ": the cut's side boundary (" + std::to_string(half.size()) +
                                                " edges) is not the contour's loop (" + std::to_string(n) + " vertices)");
+  return forward;
+}
+
+}  // namespace contour_detail
+
+// snap: edge fraction within which a contour point goes to the edge's end (0 ≤ snap < 0.5).
+// region_side: the #F sides the contour was built from (faces at −1 must not be touched).
+inline Expected<ContourCut> cut_along_contour(const Mesh& mesh, const Topology& topo, const SurfaceContour& contour,
+                                              const Eigen::VectorXi& region_side, double snap, const std::string& who) {
+  using namespace contour_detail;
+  const int nv = mesh.num_vertices();
+  if (!(snap >= 0 && snap < 0.5)) return make_error(ErrorCode::InvalidArgument, who + ": cut snap fraction must lie in [0, 0.5)");
+  if (contour.size() < 3) return make_error(ErrorCode::Topology, who + ": contour has fewer than 3 vertices");
+  std::vector<char> on_cut = ends_within_snap(topo, contour, snap, nv);
+  std::vector<int> point_of = contour_point_ids(topo, contour, nv, on_cut);
+  ICOMP_TRY(check_no_slivers(topo, contour, on_cut, snap, who));
+  ContourCut cut;
+  cut.vertices = new_cut_vertices(topo, contour, nv, point_of);
+  cut.loop = cut_loop(contour, point_of);
+  if (cut.loop.size() < 3) return make_error(ErrorCode::Topology, who + ": the cut loop has fewer than 3 vertices");
+  ICOMP_TRY(split_faces(mesh, topo, contour, region_side, on_cut, point_of, who, cut));
+  ICOMP_TRY_ASSIGN(const bool forward, loop_runs_forward(mesh, topo, cut, who));
   if (!forward) std::reverse(cut.loop.begin(), cut.loop.end());
   return cut;
 }

@@ -104,17 +104,38 @@ class PlyBody {
   bool binary_, big_endian_;
 };
 
-}  // namespace io_detail
-
-inline Expected<Mesh> read_ply_bytes(std::string_view bytes, const std::string& filename) {
-  using namespace io_detail;
-  TextScanner in(bytes, filename);
-  if (!in.skip_to_token(false)) return in.error("empty file (expected 'ply')");
-  if (in.token() != "ply") return in.error("expected 'ply' header");
-  in.skip_line();
+// What the header says: the body's format, its elements, and the label names of its comments.
+struct PlyHeader {
   std::string format;
   std::vector<PlyElement> elements;
   std::map<int64_t, std::string> comment_names;  // "comment label <id> <name>"
+};
+
+// A "property" line's type and name, after the keyword.
+inline Expected<PlyProperty> read_ply_property(TextScanner& in) {
+  PlyProperty p;
+  std::string_view type = in.token();
+  if (type == "list") {
+    in.skip_blanks(false);
+    p.count_type = ply_type(in.token());
+    in.skip_blanks(false);
+    type = in.token();
+    if (p.count_type == PlyType::Invalid || p.count_type == PlyType::Float32 || p.count_type == PlyType::Float64)
+      return in.error("property list: bad count type");
+  }
+  p.type = ply_type(type);
+  if (p.type == PlyType::Invalid) return in.error("unknown property type '" + std::string(type.substr(0, 24)) + "'");
+  in.skip_blanks(false);
+  p.name = std::string(in.token());
+  return p;
+}
+
+// The header from "ply" to "end_header"; leaves `in` at the body.
+inline Expected<PlyHeader> read_ply_header(TextScanner& in) {
+  if (!in.skip_to_token(false)) return in.error("empty file (expected 'ply')");
+  if (in.token() != "ply") return in.error("expected 'ply' header");
+  in.skip_line();
+  PlyHeader h;
   for (;;) {
     if (!in.skip_to_token(false)) return in.error("file ends inside the header (no 'end_header')");
     const std::string_view keyword = in.token();
@@ -125,14 +146,14 @@ inline Expected<Mesh> read_ply_bytes(std::string_view bytes, const std::string& 
       break;
     }
     if (keyword == "format") {
-      format = std::string(in.token());
-      if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
-        return in.error("unknown format '" + format.substr(0, 24) + "'");
+      h.format = std::string(in.token());
+      if (h.format != "ascii" && h.format != "binary_little_endian" && h.format != "binary_big_endian")
+        return in.error("unknown format '" + h.format.substr(0, 24) + "'");
     } else if (keyword == "comment") {
       if (in.token() == "label") {
         int64_t id;
         if (in.skip_blanks(false) && in.read_int(id) && in.skip_blanks(false))
-          comment_names[id] = std::string(in.rest_of_line());
+          h.comment_names[id] = std::string(in.rest_of_line());
       }
     } else if (keyword == "element") {
       PlyElement e;
@@ -140,125 +161,176 @@ inline Expected<Mesh> read_ply_bytes(std::string_view bytes, const std::string& 
       e.line = in.line();
       if (!in.skip_blanks(false) || !in.read_int(e.count) || e.count < 0)
         return in.error("element " + e.name + ": expected a count, found " + in.what_is_here());
-      elements.push_back(std::move(e));
+      h.elements.push_back(std::move(e));
     } else if (keyword == "property") {
-      if (elements.empty()) return in.error("property before any element");
-      PlyProperty p;
-      std::string_view type = in.token();
-      if (type == "list") {
-        in.skip_blanks(false);
-        p.count_type = ply_type(in.token());
-        in.skip_blanks(false);
-        type = in.token();
-        if (p.count_type == PlyType::Invalid || p.count_type == PlyType::Float32 || p.count_type == PlyType::Float64)
-          return in.error("property list: bad count type");
-      }
-      p.type = ply_type(type);
-      if (p.type == PlyType::Invalid) return in.error("unknown property type '" + std::string(type.substr(0, 24)) + "'");
-      in.skip_blanks(false);
-      p.name = std::string(in.token());
-      elements.back().properties.push_back(std::move(p));
+      if (h.elements.empty()) return in.error("property before any element");
+      ICOMP_TRY_ASSIGN(PlyProperty p, read_ply_property(in));
+      h.elements.back().properties.push_back(std::move(p));
     } else if (keyword != "obj_info") {
       return in.error("unexpected '" + std::string(keyword.substr(0, 24)) + "' in the header");
     }
     in.skip_line();
   }
-  if (format.empty()) return in.error("the header has no 'format' line");
-  PlyBody body(in, bytes, format != "ascii", format == "binary_big_endian");
+  if (h.format.empty()) return in.error("the header has no 'format' line");
+  return h;
+}
 
+// The mesh as the body's elements give it: positions, triangles (polygons fanned) and the label
+// property per triangle.
+struct PlyMeshData {
   std::vector<double> xyz;
-  std::vector<int> triangles, corners, face_values;
+  std::vector<int> triangles;
   std::vector<int> triangle_values;  // the label property per triangle
   bool have_vertices = false, have_labels = false;
-  for (const PlyElement& e : elements) {
-    // Each element takes at least its scalar bytes (binary) or 2 characters per value (text).
-    size_t least = 0;
-    for (const PlyProperty& p : e.properties)
-      least += body.binary() ? ply_size(p.is_list() ? p.count_type : p.type) : 2;
-    if (e.count > 0 && (least == 0 || uint64_t(e.count) > body.remaining() / least + 1))
-      return make_error(ErrorCode::Parse, filename + ":" + std::to_string(e.line) + ": element " + e.name +
-                                              " claims " + std::to_string(e.count) + " entries but only " +
-                                              std::to_string(body.remaining()) + " bytes follow");
-    const bool is_vertex = e.name == "vertex", is_face = e.name == "face";
-    int axis[3] = {-1, -1, -1}, indices = -1, label = -1;
-    for (int k = 0; k < static_cast<int>(e.properties.size()); ++k) {
-      const PlyProperty& p = e.properties[static_cast<size_t>(k)];
-      if (is_vertex && !p.is_list() && (p.name == "x" || p.name == "y" || p.name == "z")) axis[p.name[0] - 'x'] = k;
-      if (is_face && p.is_list() && (p.name == "vertex_indices" || p.name == "vertex_index")) indices = k;
-      if (is_face && !p.is_list() && p.name == "label") label = k;
-    }
-    if (is_vertex) {
-      if (axis[0] < 0 || axis[1] < 0 || axis[2] < 0)
-        return make_error(ErrorCode::Parse, filename + ":" + std::to_string(e.line) + ": vertex element lacks x, y or z");
-      xyz.reserve(static_cast<size_t>(3 * e.count));
-      have_vertices = true;
-    }
-    if (is_face) {
-      if (indices < 0)
-        return make_error(ErrorCode::Parse, filename + ":" + std::to_string(e.line) + ": face element has no vertex_indices list");
-      if (!have_vertices)
-        return make_error(ErrorCode::Parse, filename + ":" + std::to_string(e.line) + ": face element before the vertex element");
-      triangles.reserve(static_cast<size_t>(3 * e.count));
-      have_labels = label >= 0;
-    }
-    const int64_t nv = static_cast<int64_t>(xyz.size() / 3);
-    for (int64_t i = 0; i < e.count; ++i) {
-      auto what = [&e, i] { return e.name + " " + std::to_string(i); };
-      double position[3] = {0, 0, 0}, label_value = 0;
-      corners.clear();
-      for (int k = 0; k < static_cast<int>(e.properties.size()); ++k) {
-        const PlyProperty& p = e.properties[static_cast<size_t>(k)];
-        double value;
-        if (!p.is_list()) {
-          if (!body.read(p.type, value)) return body.error(what() + ": expected property " + p.name);
-          if (k == axis[0] || k == axis[1] || k == axis[2]) {
-            if (!std::isfinite(value)) return body.error(what() + " has a non-finite coordinate");
-            position[p.name[0] - 'x'] = value;
-          }
-          if (k == label) label_value = value;
-          continue;
-        }
-        double n;
-        if (!body.read(p.count_type, n) || n < 0 || n != std::floor(n))
-          return body.error(what() + ": expected the length of list " + p.name);
-        if (n * double(body.binary() ? ply_size(p.type) : 2) > double(body.remaining()) + 1)
-          return body.error(what() + ": list " + p.name + " claims " + std::to_string(int64_t(n)) +
-                            " items, more than the file holds");
-        for (int64_t j = 0; j < int64_t(n); ++j) {
-          if (!body.read(p.type, value)) return body.error(what() + ": expected item " + std::to_string(j + 1) + " of " + p.name);
-          if (k != indices) continue;
-          if (value < 0 || value >= double(nv) || value != std::floor(value))
-            return body.error(what() + " has index " + std::to_string(int64_t(value)) + " but the mesh has " +
-                              std::to_string(nv) + " vertices");
-          corners.push_back(static_cast<int>(value));
-        }
+};
+
+// Which of an element's properties the mesh reads (-1: none): a vertex's x, y, z, a face's
+// vertex_indices list and label.
+struct PlyColumns {
+  int axis[3] = {-1, -1, -1};
+  int indices = -1, label = -1;
+};
+
+inline PlyColumns ply_columns(const PlyElement& e) {
+  const bool is_vertex = e.name == "vertex", is_face = e.name == "face";
+  PlyColumns c;
+  for (int k = 0; k < static_cast<int>(e.properties.size()); ++k) {
+    const PlyProperty& p = e.properties[static_cast<size_t>(k)];
+    if (is_vertex && !p.is_list() && (p.name == "x" || p.name == "y" || p.name == "z")) c.axis[p.name[0] - 'x'] = k;
+    if (is_face && p.is_list() && (p.name == "vertex_indices" || p.name == "vertex_index")) c.indices = k;
+    if (is_face && !p.is_list() && p.name == "label") c.label = k;
+  }
+  return c;
+}
+
+// Checks an element before its entries are read: that the bytes left can hold it, and that a
+// vertex element has x, y and z, a face element its list, after the vertices.
+inline Status check_ply_element(const PlyElement& e, const PlyColumns& c, const PlyBody& body, bool have_vertices,
+                                const std::string& filename) {
+  // Each element takes at least its scalar bytes (binary) or 2 characters per value (text).
+  size_t least = 0;
+  for (const PlyProperty& p : e.properties)
+    least += body.binary() ? ply_size(p.is_list() ? p.count_type : p.type) : 2;
+  if (e.count > 0 && (least == 0 || uint64_t(e.count) > body.remaining() / least + 1))
+    return make_error(ErrorCode::Parse, filename + ":" + std::to_string(e.line) + ": element " + e.name +
+                                            " claims " + std::to_string(e.count) + " entries but only " +
+                                            std::to_string(body.remaining()) + " bytes follow");
+  const std::string where = filename + ":" + std::to_string(e.line);
+  if (e.name == "vertex" && (c.axis[0] < 0 || c.axis[1] < 0 || c.axis[2] < 0))
+    return make_error(ErrorCode::Parse, where + ": vertex element lacks x, y or z");
+  if (e.name == "face") {
+    if (c.indices < 0) return make_error(ErrorCode::Parse, where + ": face element has no vertex_indices list");
+    if (!have_vertices) return make_error(ErrorCode::Parse, where + ": face element before the vertex element");
+  }
+  return {};
+}
+
+// One entry's values the mesh reads: its position (a vertex), its corners and label (a face).
+struct PlyEntry {
+  double position[3] = {0, 0, 0};
+  double label_value = 0;
+  std::vector<int> corners;
+};
+
+inline std::string ply_entry_name(const PlyElement& e, int64_t i) { return e.name + " " + std::to_string(i); }
+
+// Reads entry i of element e (nv: the vertices read so far), every property of it, into `entry`.
+inline Status read_ply_entry(const PlyElement& e, int64_t i, const PlyColumns& c, int64_t nv, PlyBody& body, PlyEntry& entry) {
+  auto what = [&e, i] { return ply_entry_name(e, i); };
+  for (int k = 0; k < static_cast<int>(e.properties.size()); ++k) {
+    const PlyProperty& p = e.properties[static_cast<size_t>(k)];
+    double value;
+    if (!p.is_list()) {
+      if (!body.read(p.type, value)) return body.error(what() + ": expected property " + p.name);
+      if (k == c.axis[0] || k == c.axis[1] || k == c.axis[2]) {
+        if (!std::isfinite(value)) return body.error(what() + " has a non-finite coordinate");
+        entry.position[p.name[0] - 'x'] = value;
       }
-      if (is_vertex) xyz.insert(xyz.end(), position, position + 3);
-      if (is_face) {
-        const size_t before = triangles.size();
-        const std::string why = fan_triangulate(xyz, corners, triangles);
-        if (!why.empty()) return body.error(what() + " " + why);
-        if (label_value < INT32_MIN || label_value > INT32_MAX || label_value != std::floor(label_value))
-          return body.error(what() + " has label " + std::to_string(label_value) + ", not an integer");
-        triangle_values.insert(triangle_values.end(), (triangles.size() - before) / 3, static_cast<int>(label_value));
-      }
+      if (k == c.label) entry.label_value = value;
+      continue;
+    }
+    double n;
+    if (!body.read(p.count_type, n) || n < 0 || n != std::floor(n))
+      return body.error(what() + ": expected the length of list " + p.name);
+    if (n * double(body.binary() ? ply_size(p.type) : 2) > double(body.remaining()) + 1)
+      return body.error(what() + ": list " + p.name + " claims " + std::to_string(int64_t(n)) +
+                        " items, more than the file holds");
+    for (int64_t j = 0; j < int64_t(n); ++j) {
+      if (!body.read(p.type, value)) return body.error(what() + ": expected item " + std::to_string(j + 1) + " of " + p.name);
+      if (k != c.indices) continue;
+      if (value < 0 || value >= double(nv) || value != std::floor(value))
+        return body.error(what() + " has index " + std::to_string(int64_t(value)) + " but the mesh has " +
+                          std::to_string(nv) + " vertices");
+      entry.corners.push_back(static_cast<int>(value));
     }
   }
-  if (!have_vertices) return make_error(ErrorCode::Parse, filename + ": no vertex element");
+  return {};
+}
+
+// Reads every entry of element e into the mesh data (a vertex element's positions, a face
+// element's triangles and labels; other elements are read past).
+inline Status read_ply_element(const PlyElement& e, PlyBody& body, const std::string& filename, PlyMeshData& data) {
+  const PlyColumns c = ply_columns(e);
+  ICOMP_TRY(check_ply_element(e, c, body, data.have_vertices, filename));
+  const bool is_vertex = e.name == "vertex", is_face = e.name == "face";
+  if (is_vertex) {
+    data.xyz.reserve(static_cast<size_t>(3 * e.count));
+    data.have_vertices = true;
+  }
+  if (is_face) {
+    data.triangles.reserve(static_cast<size_t>(3 * e.count));
+    data.have_labels = c.label >= 0;
+  }
+  const int64_t nv = static_cast<int64_t>(data.xyz.size() / 3);
+  PlyEntry entry;
+  for (int64_t i = 0; i < e.count; ++i) {
+    entry.position[0] = entry.position[1] = entry.position[2] = 0;
+    entry.label_value = 0;
+    entry.corners.clear();
+    ICOMP_TRY(read_ply_entry(e, i, c, nv, body, entry));
+    if (is_vertex) data.xyz.insert(data.xyz.end(), entry.position, entry.position + 3);
+    if (is_face) {
+      const size_t before = data.triangles.size();
+      const std::string why = fan_triangulate(data.xyz, entry.corners, data.triangles);
+      if (!why.empty()) return body.error(ply_entry_name(e, i) + " " + why);
+      const double label_value = entry.label_value;
+      if (label_value < INT32_MIN || label_value > INT32_MAX || label_value != std::floor(label_value))
+        return body.error(ply_entry_name(e, i) + " has label " + std::to_string(label_value) + ", not an integer");
+      data.triangle_values.insert(data.triangle_values.end(), (data.triangles.size() - before) / 3, static_cast<int>(label_value));
+    }
+  }
+  return {};
+}
+
+// The label property's distinct values, in increasing order, become labels 0, 1, ...; each is
+// named by its "comment label" line, or else by its value.
+inline void ply_labels(const std::vector<int>& triangle_values, const std::map<int64_t, std::string>& comment_names,
+                       std::vector<int>& labels, std::vector<std::string>& names) {
+  std::vector<int> distinct = triangle_values;
+  std::sort(distinct.begin(), distinct.end());
+  distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
+  for (int v : distinct) {
+    auto it = comment_names.find(v);
+    names.push_back(it == comment_names.end() ? std::to_string(v) : it->second);
+  }
+  for (int v : triangle_values)
+    labels.push_back(static_cast<int>(std::lower_bound(distinct.begin(), distinct.end(), v) - distinct.begin()));
+}
+
+}  // namespace io_detail
+
+inline Expected<Mesh> read_ply_bytes(std::string_view bytes, const std::string& filename) {
+  using namespace io_detail;
+  TextScanner in(bytes, filename);
+  ICOMP_TRY_ASSIGN(const PlyHeader header, read_ply_header(in));
+  PlyBody body(in, bytes, header.format != "ascii", header.format == "binary_big_endian");
+  PlyMeshData data;
+  for (const PlyElement& e : header.elements) ICOMP_TRY(read_ply_element(e, body, filename, data));
+  if (!data.have_vertices) return make_error(ErrorCode::Parse, filename + ": no vertex element");
   std::vector<int> labels;
   std::vector<std::string> names;
-  if (have_labels && !triangle_values.empty()) {
-    std::vector<int> distinct = triangle_values;
-    std::sort(distinct.begin(), distinct.end());
-    distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
-    for (int v : distinct) {
-      auto it = comment_names.find(v);
-      names.push_back(it == comment_names.end() ? std::to_string(v) : it->second);
-    }
-    for (int v : triangle_values)
-      labels.push_back(static_cast<int>(std::lower_bound(distinct.begin(), distinct.end(), v) - distinct.begin()));
-  }
-  return build_mesh(file_name_of(filename), xyz, triangles, labels, std::move(names));
+  if (data.have_labels && !data.triangle_values.empty()) ply_labels(data.triangle_values, header.comment_names, labels, names);
+  return build_mesh(file_name_of(filename), data.xyz, data.triangles, labels, std::move(names));
 }
 
 inline Expected<Mesh> read_ply(const std::string& path) {
