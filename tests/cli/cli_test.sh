@@ -40,6 +40,13 @@ assembles_every_pick() {  # kit-dir
     const r = JSON.parse(require("fs").readFileSync(process.argv[1] + "/report.json"));
     if (r.coverage.components !== k.components.length) throw new Error("coverage counts " + r.coverage.components + " of " + k.components.length + " components");
     if (!(r.coverage.ratio > 0 && r.coverage.ratio <= 1)) throw new Error("coverage ratio " + r.coverage.ratio);
+    // Without optional slots every pick of one component per slot assembles: the count is the
+    // product. With them it is exactly the picks assemble accepts (test_assembly.cpp counts those
+    // by brute force), at most the product with an empty choice per optional slot.
+    const per_slot = k.slots.map(s => k.components.filter(c => c.slot === s.name).length + (s.optional ? 1 : 0));
+    const product = per_slot.reduce((a, b) => a * b, 1);
+    if (k.slots.every(s => !s.optional) ? r.combinations !== product : !(r.combinations > 0 && r.combinations <= product))
+      throw new Error(r.combinations + " combinations; per slot " + per_slot.join(" x ") + " = " + product);
     // A mesh giving every non-optional slot: the pick of all it gives (its optional slots too).
     for (const m of k.meshes) {
       const gives = s => k.components.some(c => c.mesh === m && c.slot === s.name);
