@@ -530,7 +530,6 @@ struct PatchMatch {
   std::vector<int> instance;  // per patch of the label in this mesh: the instance it is, -1 none
   std::vector<int> joins;     // per patch: the neighbouring patch it joins (surplus or fused), -1 none
   std::vector<int> absent;    // the instances no patch of this mesh is
-  std::vector<int> fused;     // the patches (their positions) that cover several instances
   bool bridging = false;      // a surplus or fused patch touches several other parts: none is named
 };
 
@@ -585,10 +584,7 @@ inline PatchMatch match_patches(const InstanceReference& ref, const LabelPatches
   };
   if (n < k)
     for (int j = 0; j < n; ++j)
-      if (lp.area_fraction[mine[j]] > kFusedAreaRatio * ref.area_fraction[out.instance[j]]) {
-        out.fused.push_back(j);
-        out.instance[j] = -1;
-      }
+      if (lp.area_fraction[mine[j]] > kFusedAreaRatio * ref.area_fraction[out.instance[j]]) out.instance[j] = -1;
   // A surplus or fused patch may join its neighbour only when it has exactly one: merging a
   // patch that bridges two slots would make them touch where no other mesh has them touch.
   for (int j = 0; j < n; ++j) {
