@@ -335,7 +335,8 @@ inline std::vector<Eigen::Vector2d> samples_at_crossings(const std::vector<CapCr
   for (const CapCrossing& crossing : order) {
     const Eigen::Vector2d x = crossing.point.head<2>();
     // One new sample per 0.25 step, none within 0.02 step of an old one: near a rim that turns in
-    // under the cap, new crossings lie within 0.1 step of the last points added (FourLeg's ear).
+    // under the cap, new crossings lie within 0.1 step of the last points added (thin parts whose
+    // rim curls inwards, such as ears).
     bool near = false;
     for (const Eigen::Vector2d& a : added) near |= (a - x).norm() < 0.25 * step;
     for (Eigen::Index r = 0; r < samples.rows() && !near; ++r) near = (samples.row(r).transpose() - x).norm() < 0.02 * step;
@@ -410,7 +411,7 @@ inline Expected<BorderSealing> prepare_border_sealing(const BorderInput& in, con
   // A component whose own surface already passes through itself near this border (a deformation
   // folded it over the opening) does not bound the cap: it will not print as one solid whatever
   // the cap does, and its folds, hidden among the other meshes, pulled the shared cap through the
-  // sound parts (FourLeg's 383 ear: 25 of its border's 48 crossings were in other meshes' heads).
+  // sound parts (a folded ear once put half its border's crossings into the other meshes' heads).
   const Eigen::AlignedBox3d near_border = seal_detail::near_border_box(in.common_loop);
   out.folded.assign(K, 0);
   out.fold_points.resize(K);
