@@ -31,6 +31,7 @@
 #include "icomp/deform/refinement_stage.hpp"
 #include "icomp/deform/seam_stage.hpp"
 #include "icomp/deform/vertex_distortion.hpp"
+#include "icomp/io/label_name.hpp"
 #include "icomp/loops/common_loop_stage.hpp"
 #include "icomp/spatial/self_intersection.hpp"
 #include "icomp/staged_meshes.hpp"
@@ -179,8 +180,31 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   using namespace pipeline_detail;
   ICOMP_TRY(validate(options));
   ICOMP_TRY(collection_status(collection));
+  // Painted weights for a mesh id the collection lacks would be dropped unseen.
+  for (const auto& [id, weights] : options.vertex_weights) {
+    std::string ids;
+    bool found = false;
+    for (int m = 0; m < static_cast<int>(collection.meshes.size()); ++m) {
+      found |= collection.mesh_id(m) == id;
+      ids += (m ? ", " : "") + collection.mesh_id(m);
+    }
+    if (!found)
+      return make_error(ErrorCode::InvalidArgument, "weights of mesh \"" + shown_name(id) +
+                                                        "\": the collection has no mesh of that id (its meshes: " + ids + ")");
+  }
   Collection working = collection;
   std::vector<Problem> left_out;
+  // A mesh giving no slot (the label policy left every part of it out) has nothing for the stages
+  // to build, and they would fail on it: it leaves the kit at once, as inspect's prediction has it.
+  for (int m = static_cast<int>(working.meshes.size()) - 1; m >= 0 && working.meshes.size() > 1; --m) {
+    const bool gives = std::any_of(working.slots.begin(), working.slots.end(), [m](const Slot& s) {
+      return std::binary_search(s.meshes.begin(), s.meshes.end(), m);
+    });
+    if (gives) continue;
+    left_out.insert(left_out.begin(), build_warning("mesh_left_out", working.meshes[m].name + " is left out of the kit: it gives no slot",
+                                                    working.mesh_id(m)));
+    working = without_mesh(working, m);
+  }
   for (;;) {
     Expected<KitBuild> built = build_kit_once(working, options, progress);
     if (!built) {

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The catalogue of bad input (issue #38): each case makes its input at test time in a sandbox of
-# its own, runs one icomp command there and checks
-#   - the exit code (0, 1 or 2: never a crash, never a hang — every command runs under a timeout),
+# its own, runs one icomp command there (a bad collection: inspect, then build) and checks
+#   - the exit code (0, 1 or 2: never a crash, never a hang — every command runs under a timeout
+#     and a 4 GiB memory limit); inspect's and build's must both be the case's,
 #   - the words its message must contain (stderr, or stdout for inspect's report; case-insensitive),
 #   - that nothing in the sandbox changed except under the paths the case allows the command to
 #     write (its --out): no file of the "user's" removed or altered, nothing written elsewhere, no
@@ -48,6 +49,40 @@ catalogue=(
   "assemble_force_replaces|assemble --force over an earlier chimera|0|-"
   "heatmap_trailing_slash|eval --heatmap hm/|0|-"
   "heatmap_foreign_folder|eval --heatmap a folder with a file of the user's|1|not written by icomp"
+  "off_vertex_count_huge|an OFF whose header claims 10^12 vertices, 29 bytes following|1|header claims 1000000000000 vertices;creature_00.off:2"
+  "off_truncated|an OFF cut off in the middle of its vertices|1|found end of file;creature_00.off:"
+  "off_nan_coordinate|an OFF vertex \`nan 0 0\`|1|vertex 0 has a non-finite coordinate;creature_00.off:3"
+  "off_inf_coordinate|an OFF vertex \`0 inf 0\`|1|vertex 0 has a non-finite coordinate;creature_00.off:3"
+  "off_face_index_out_of_range|an OFF face naming vertex #V, one past the last|1|face 0 has index 3824 but the mesh has 3824 vertices"
+  "obj_face_index_out_of_range|an OBJ face naming vertex 4 of 3|1|face 1 has index 4 but the mesh has 3 vertices;m.obj:5"
+  "mesh_empty_file|an empty mesh file|1|empty file;creature_00.off"
+  "ply_list_length_huge|a binary PLY face whose vertex list claims 2^32−1 items|1|claims 4294967295 items;creature_00.ply"
+  "stl_count_larger|a binary STL whose header claims 100 triangles more than it holds|1|header claims 7744 triangles but the file holds 7644"
+  "stl_count_smaller|a binary STL whose header claims 100 triangles fewer than it holds (the rest would be dropped unseen)|1|header claims 7544 triangles but the file holds 7644"
+  "glb_chunk_past_end|a GLB whose BIN chunk length runs 1 MiB past the end of the file|1|BIN Chunk data length exceeds the GLB size;creature_00.glb"
+  "labels_face_out_of_range|a _labels.txt naming face 99999 of 7644|1|face 99999 is out of range;creature_00_labels.txt:"
+  "seg_too_few_lines|a .seg file 10 lines short of the mesh's faces|1|7634 labels for the 7644 faces;creature_00.seg"
+  "labels_no_common_label|two meshes whose labels share none|1|no label in common with the other meshes"
+  "plain_folder_fifo|a FIFO pipe.off in a plain folder: skipped, never opened|0|-"
+  "plain_folder_dev_zero|a link zero.off to /dev/zero in a plain folder: skipped, never read|0|-"
+  "gltf_buffer_uri_escapes|a .gltf buffer uri \`../../…/etc/passwd\` (the message shows neither its content nor its size)|1|not a path inside the glTF file's folder;creature_00.gltf"
+  "gltf_buffer_uri_absolute|a .gltf buffer uri \`/etc/passwd\`|1|not a path inside the glTF file's folder;creature_00.gltf"
+  "gltf_buffer_link_escapes|a .gltf buffer file that is a link to /etc/passwd|1|not a path inside the glTF file's folder;creature_00.gltf"
+  "gltf_buffer_file_inside|a .gltf whose buffer is a file in a folder beside it (allowed)|0|-"
+  "gltf_extras_nested_deep|a .gltf primitive's extras nested 20,000 arrays deep (would overflow the stack)|1|JSON nested deeper than 64 levels;creature_00.gltf"
+  "gltf_exponential_instancing|60 glTF nodes each listing the next twice: 2^60 instances of the mesh (would fill memory)|1|more than 10000000 triangles;creature_00.gltf"
+  "glb_node_matrix_zero|a GLB node matrix of zeros: every vertex at one point|1|has all its vertices at one point;creature_00.glb"
+  "off_all_vertices_one_point|an OFF whose vertices all lie at one point|1|has all its vertices at one point;creature_00.off"
+  "coordinates_huge|every coordinate times 1e200 (squares overflow)|1|has coordinates up to 2.66735e+200;icomp computes with coordinates within"
+  "coordinates_tiny|every coordinate times 1e-200 (squares vanish)|1|spans only 3.50331e-200;at least 1e-30"
+  "transform_huge|a manifest transform scaling a mesh by 1e200|1|creature_00.off after its given transform has coordinates up to"
+  "manifest_common_size_huge|manifest options.common_size 1e300|1|options.common_size must be a number from 1e-06 to 1e+06;collection.json"
+  "manifest_common_size_tiny|manifest options.common_size 1e-300|1|options.common_size must be a number from 1e-06 to 1e+06;collection.json"
+  "options_connector_size_zero|--options with connector size 0: the flag's message (the flag exits 2)|1|connector.size (--connector-size) must be a number from 0.001 to 10000;got 0;o.json"
+  "options_weights_unknown_mesh|--options weights for a mesh id the collection lacks (would be dropped unseen)|1|weights of mesh;nosuch;no mesh of that id;creature_00, creature_01"
+  "options_weights_wrong_count|--options 3 weights for a mesh of 3824 vertices|1|3 painted weights for 3824 vertices;creature_00.off"
+  "off_65536_separate_triangles|an OFF of 65,536 separate triangles beside a creature: done in seconds, the soup gives no slot and is left out|0|left out of the 'torso' slots"
+  "off_extra_disconnected_piece|a separate tetrahedron labelled torso in one of three creatures: build leaves that creature out|0|left out of the 'torso' slots"
 )
 
 if [ "${1:-}" = "--table" ]; then
@@ -74,7 +109,8 @@ fi
 box="" here=""
 new_box() {
   box="$work/cases/$1"
-  rm -rf "$box"
+  rm -rf "$box" "$work/inspect_said"
+  : > "$work/inspect_said"
   here="$box/w/x/y"
   mkdir -p "$here"
   cp -r "$base" "$here/in"
@@ -82,6 +118,11 @@ new_box() {
 snapshot() {  # regular files by content; folders, links and FIFOs by name (reading a FIFO would block)
   (cd "$box" && find . -type f -print0 | sort -z | xargs -0 -r sha256sum; find . ! -type f | sort | sed 's/^/dir /')
 }
+
+# Every command gets at most 4 GiB of address space, so input that makes icomp allocate without bound
+# fails its case instead of the machine (not under sanitizers, which reserve terabytes of it).
+memory_limit="ulimit -v 4194304"
+if grep -qa -e __asan_init -e __tsan_init -e __msan_init "$icomp"; then memory_limit=":"; fi
 
 fail_reason=""
 # run "ALLOWED ..." command...: ALLOWED are paths relative to $here the command may write; the exit
@@ -92,10 +133,11 @@ run() {
   shift
   local before after
   before=$(snapshot)
-  (cd "$here" && timeout 120 "$@" >"$work/stdout" 2>"$work/stderr")
+  (cd "$here" && $memory_limit && timeout 120 "$@" >"$work/stdout" 2>"$work/stderr")
   local got=$?
   after=$(snapshot)
   if [ "$got" = 124 ]; then fail_reason="hung (killed after 120 s)"; return 1; fi
+  if [ "$got" -gt 128 ]; then fail_reason="crashed (signal $((got - 128))): $(tail -c 300 "$work/stderr")"; return 1; fi
   if [ "$got" != "$want" ]; then fail_reason="exit $got, expected $want: $(head -c 600 "$work/stderr")"; return 1; fi
   if [ "$words" != "-" ]; then
     local w
@@ -291,6 +333,171 @@ case_heatmap_trailing_slash() {
   [ "$(ls "$here/hm" | grep -c '\.glb$')" = 2 ] || { fail_reason="expected 2 heat maps in hm/"; return 1; }
 }
 case_heatmap_foreign_folder() { mkdir -p "$here/hm"; echo keep > "$here/hm/notes.txt"; run "" "$icomp" eval in --heatmap hm; }
+
+# Bad meshes and label files: inspect and build must both give the case's exit code and words (inspect's
+# verdict is build's), and a build that fails writes nothing.
+inspect_and_build() {
+  run "" "$icomp" inspect in || { fail_reason="inspect: $fail_reason"; return 1; }
+  cat "$work/stdout" "$work/stderr" > "$work/inspect_said"
+  local allowed=""
+  [ "$want" = 0 ] && allowed=kit
+  run "$allowed" "$icomp" build in --out kit || { fail_reason="build: $fail_reason"; return 1; }
+}
+edit_off() {  # file, JavaScript changing l (the lines; nv, nf the header's counts)
+  node -e 'const fs=require("fs");const f=process.argv[1];const l=fs.readFileSync(f,"utf8").split("\n");
+    const [nv,nf]=l[1].split(" ").map(Number);'"$2"';fs.writeFileSync(f,l.join("\n"))' "$1"
+}
+use_mesh() { sed -i "s|\"creature_00.off\"|\"$1\"|" "$here/in/collection.json"; rm "$here/in/creature_00.off"; }  # file name
+# creature_as KIND FILE ARG: creature_00.off written as in/FILE of KIND (stl: the header's count off by ARG; glb: ARG
+# bin_past_end or zero_matrix; gltf: ARG uri:<uri>, file:<path> for the buffer, extras_deep or instancing), in its place.
+creature_as() {
+  node -e 'const fs=require("fs"),path=require("path");const [off,kind,out,arg]=process.argv.slice(1);
+    const t=fs.readFileSync(off,"utf8").split(/\s+/).filter(Boolean);let i=1;const nv=+t[i++],nf=+t[i++];i++;
+    const V=[],F=[];for(let k=0;k<nv;k++){V.push([+t[i],+t[i+1],+t[i+2]]);i+=3}
+    for(let k=0;k<nf;k++){F.push([+t[i+1],+t[i+2],+t[i+3]]);i+=4}
+    const f32=(a)=>{const b=Buffer.alloc(4*a.length);a.forEach((x,k)=>b.writeFloatLE(x,4*k));return b};
+    const u32=(a)=>{const b=Buffer.alloc(4*a.length);a.forEach((x,k)=>b.writeUInt32LE(x,4*k));return b};
+    const pos=f32(V.flat()),idx=u32(F.flat()),data=Buffer.concat([pos,idx]);
+    const gltf=(node)=>({asset:{version:"2.0"},scene:0,scenes:[{nodes:[0]}],nodes:[node],
+      meshes:[{name:"m",primitives:[{attributes:{POSITION:0},indices:1,extras:{label:"torso"}}]}],
+      accessors:[{bufferView:0,componentType:5126,type:"VEC3",count:nv},{bufferView:1,componentType:5125,type:"SCALAR",count:3*nf}],
+      bufferViews:[{buffer:0,byteOffset:0,byteLength:pos.length},{buffer:0,byteOffset:pos.length,byteLength:idx.length}],
+      buffers:[{byteLength:data.length}]});
+    if(kind==="stl"){const b=Buffer.alloc(84+50*nf);b.write("binary STL",0);b.writeUInt32LE(nf+(+arg),80);
+      F.forEach((f,k)=>f.forEach((v,c)=>f32(V[v]).copy(b,84+50*k+12+12*c)));fs.writeFileSync(out,b);
+    }else if(kind==="glb"){const g=gltf(arg==="zero_matrix"?{mesh:0,matrix:new Array(16).fill(0)}:{mesh:0});
+      let js=Buffer.from(JSON.stringify(g));js=Buffer.concat([js,Buffer.alloc((4-js.length%4)%4,32)]);
+      const bin=Buffer.concat([data,Buffer.alloc((4-data.length%4)%4)]);
+      const body=Buffer.concat([u32([js.length,0x4E4F534A]),js,u32([bin.length+(arg==="bin_past_end"?1<<20:0),0x004E4942]),bin]);
+      fs.writeFileSync(out,Buffer.concat([Buffer.from("glTF"),u32([2,12+body.length]),body]));
+    }else{const g=gltf({mesh:0});
+      if(arg.startsWith("uri:"))g.buffers[0].uri=arg.slice(4);
+      else if(arg.startsWith("file:")){const f=path.join(path.dirname(out),arg.slice(5));fs.mkdirSync(path.dirname(f),{recursive:true});
+        fs.writeFileSync(f,data);g.buffers[0].uri=arg.slice(5)}
+      else g.buffers[0].uri="data:application/octet-stream;base64,"+data.toString("base64");
+      if(arg==="instancing"){g.nodes=[];for(let k=0;k<60;k++)g.nodes.push({children:[k+1,k+1]});g.nodes.push({mesh:0})}
+      let text=JSON.stringify(g);
+      if(arg==="extras_deep")text=text.replace("\"extras\":{","\"extras\":{\"deep\":"+"[".repeat(20000)+"]".repeat(20000)+",");
+      fs.writeFileSync(out,text)}' "$here/in/creature_00.off" "$1" "$here/in/$2" "${3:-}"
+  use_mesh "$2"
+}
+scale_coordinates() { for m in creature_00 creature_01; do edit_off "$here/in/$m.off" "for(let k=2;k<2+nv;k++)l[k]=l[k].split(\" \").map(x=>+x*$1).join(\" \")"; done; }
+set_manifest() {  # JavaScript changing j, the manifest
+  node -e 'const fs=require("fs");const f=process.argv[1];const j=JSON.parse(fs.readFileSync(f));'"$1"';fs.writeFileSync(f,JSON.stringify(j))' "$here/in/collection.json"
+}
+message_has_no() {  # text [grep option, e.g. -w]: fails when what inspect or build said holds it
+  ! cat "$work/inspect_said" "$work/stdout" "$work/stderr" | grep -qF ${2:-} -- "$1" ||
+    { fail_reason="the message shows '$1': $(head -c 300 "$work/stderr")"; return 1; }
+}
+
+case_off_vertex_count_huge() { printf 'OFF\n1000000000000 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n' > "$here/in/creature_00.off"; inspect_and_build; }
+case_off_truncated() { head -c 200000 "$here/in/creature_00.off" > "$here/cut" && mv "$here/cut" "$here/in/creature_00.off"; inspect_and_build; }
+case_off_nan_coordinate() { edit_off "$here/in/creature_00.off" 'l[2]="nan 0 0"'; inspect_and_build; }
+case_off_inf_coordinate() { edit_off "$here/in/creature_00.off" 'l[2]="0 inf 0"'; inspect_and_build; }
+case_off_face_index_out_of_range() { edit_off "$here/in/creature_00.off" 'l[2+nv]="3 0 1 "+nv'; inspect_and_build; }
+case_obj_face_index_out_of_range() {
+  printf 'v 0 0 0\nv 1 0 0\nv 0 1 0\ng torso\nf 1 2 4\n' > "$here/in/m.obj"
+  manifest "$here/in" '"m.obj"' '{"mesh": "creature_01.off", "labels": "creature_01_labels.txt"}'
+  inspect_and_build
+}
+case_mesh_empty_file() { : > "$here/in/creature_00.off"; inspect_and_build; }
+case_ply_list_length_huge() {
+  { printf 'ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n'
+    printf 'element face 1\nproperty list uint int vertex_indices\nend_header\n'
+    node -e 'const b=Buffer.alloc(52);[0,0,0,1,0,0,0,1,0].forEach((x,k)=>b.writeFloatLE(x,4*k));b.writeUInt32LE(4294967295,36);
+      [0,1,2].forEach((x,k)=>b.writeInt32LE(x,40+4*k));process.stdout.write(b)'; } > "$here/in/creature_00.ply"
+  use_mesh creature_00.ply
+  inspect_and_build
+}
+case_stl_count_larger() { creature_as stl creature_00.stl 100; inspect_and_build; }
+case_stl_count_smaller() { creature_as stl creature_00.stl -100; inspect_and_build; }
+case_glb_chunk_past_end() { creature_as glb creature_00.glb bin_past_end; inspect_and_build; }
+case_labels_face_out_of_range() { printf 'head\n99999\n' >> "$here/in/creature_00_labels.txt"; inspect_and_build; }
+case_seg_too_few_lines() {
+  node -e 'const fs=require("fs");const [lab,seg]=process.argv.slice(1);const L=fs.readFileSync(lab,"utf8").split("\n");const v=[];
+    for(let k=0;k+1<L.length;k+=2) for(const x of L[k+1].split(" ").filter(Boolean)) v[+x-1]=k/2;
+    fs.writeFileSync(seg,v.slice(0,v.length-10).join("\n")+"\n")' "$here/in/creature_00_labels.txt" "$here/in/creature_00.seg"
+  rm "$here/in/creature_00_labels.txt" "$here/in/collection.json"
+  inspect_and_build
+}
+case_labels_no_common_label() { sed -i 's/^[a-z]*$/other_&/' "$here/in/creature_00_labels.txt"; inspect_and_build; }
+plain_folder_skips() {  # the name of the file that is no mesh: inspect lists the two creatures only, build makes their kit
+  run "" "$icomp" inspect in || { fail_reason="inspect: $fail_reason"; return 1; }
+  grep -q "^collection in: 2 meshes" "$work/stdout" && ! grep -qF "$1" "$work/stdout" ||
+    { fail_reason="inspect: $(head -1 "$work/stdout")"; return 1; }
+  run kit "$icomp" build in --out kit || { fail_reason="build: $fail_reason"; return 1; }
+  [ "$(kit_meshes "$here/kit")" = "creature_00,creature_01" ] || { fail_reason="kit meshes: $(kit_meshes "$here/kit")"; return 1; }
+}
+case_plain_folder_fifo() { rm "$here/in/collection.json"; mkfifo "$here/in/pipe.off"; plain_folder_skips pipe.off; }
+case_plain_folder_dev_zero() { rm "$here/in/collection.json"; ln -s /dev/zero "$here/in/zero.off"; plain_folder_skips zero.off; }
+case_gltf_buffer_uri_escapes() {
+  creature_as gltf creature_00.gltf "uri:$(printf '../%.0s' {1..40})etc/passwd"
+  inspect_and_build && message_has_no "root:" && message_has_no "$(stat -c %s /etc/passwd)" -w
+}
+case_gltf_buffer_uri_absolute() {
+  creature_as gltf creature_00.gltf uri:/etc/passwd
+  inspect_and_build && message_has_no "root:" && message_has_no "$(stat -c %s /etc/passwd)" -w
+}
+case_gltf_buffer_link_escapes() {
+  creature_as gltf creature_00.gltf file:creature_00.bin
+  ln -sf /etc/passwd "$here/in/creature_00.bin"
+  inspect_and_build && message_has_no "root:" && message_has_no "$(stat -c %s /etc/passwd)" -w
+}
+case_gltf_buffer_file_inside() {
+  creature_as gltf creature_00.gltf file:buffers/creature_00.bin
+  inspect_and_build && [ "$(count_components "$here/kit")" = 20 ] || { [ -n "$fail_reason" ] || fail_reason="expected 20 components"; return 1; }
+}
+case_gltf_extras_nested_deep() { creature_as gltf creature_00.gltf extras_deep; inspect_and_build; }
+case_gltf_exponential_instancing() { creature_as gltf creature_00.gltf instancing; inspect_and_build; }
+case_glb_node_matrix_zero() { creature_as glb creature_00.glb zero_matrix; inspect_and_build; }
+case_off_all_vertices_one_point() { edit_off "$here/in/creature_00.off" 'for(let k=2;k<2+nv;k++)l[k]="0.5 0.5 0.5"'; inspect_and_build; }
+case_coordinates_huge() { scale_coordinates 1e200; inspect_and_build; }
+case_coordinates_tiny() { scale_coordinates 1e-200; inspect_and_build; }
+case_transform_huge() { set_manifest 'j.meshes[0].transform=[[1e200,0,0,0],[0,1e200,0,0],[0,0,1e200,0],[0,0,0,1]]'; inspect_and_build; }
+case_manifest_common_size_huge() { set_manifest 'j.options={common_size:1e300}'; inspect_and_build; }
+case_manifest_common_size_tiny() { set_manifest 'j.options={common_size:1e-300}'; inspect_and_build; }
+case_options_connector_size_zero() {
+  echo '{"connector": {"size": 0}}' > "$here/o.json"
+  run "" "$icomp" build in --out kit --options o.json || return 1
+  local from_json; from_json=$(grep -o "connector.size.*" "$work/stderr")
+  want=2 words="connector.size (--connector-size) must be a number from 0.001 to 10000;got 0"
+  run "" "$icomp" build in --out kit --connector-size 0 || { fail_reason="the flag: $fail_reason"; return 1; }
+  [ "$(grep -o "connector.size.*" "$work/stderr" | head -1)" = "$from_json" ] ||
+    { fail_reason="the flag says '$(grep -o "connector.size.*" "$work/stderr" | head -1)', --options '$from_json'"; return 1; }
+}
+case_options_weights_unknown_mesh() {
+  echo '{"weights": {"nosuch": [1, 1, 1]}}' > "$here/o.json"
+  run "" "$icomp" build in --out kit --options o.json
+}
+case_options_weights_wrong_count() {
+  echo '{"weights": {"creature_00": [1, 1, 1]}}' > "$here/o.json"
+  run "" "$icomp" build in --out kit --options o.json
+}
+case_off_65536_separate_triangles() {  # the soup, its halves labelled torso and head
+  node -e 'const fs=require("fs");const [off,lab]=process.argv.slice(1);const n=65536,v=[],f=[];
+    for(let k=0;k<n;k++){const x=2*(k%256),y=2*Math.floor(k/256);v.push(x+" "+y+" 0",(x+1)+" "+y+" 0",x+" "+(y+1)+" 0");f.push("3 "+3*k+" "+(3*k+1)+" "+(3*k+2))}
+    fs.writeFileSync(off,"OFF\n"+3*n+" "+n+" 0\n"+v.join("\n")+"\n"+f.join("\n")+"\n");
+    const ids=(a,b)=>Array.from({length:b-a},(_,k)=>a+k+1).join(" ");
+    fs.writeFileSync(lab,"torso\n"+ids(0,n/2)+"\nhead\n"+ids(n/2,n)+"\n")' "$here/in/creature_00.off" "$here/in/creature_00_labels.txt"
+  local start=$SECONDS
+  inspect_and_build || return 1
+  ((SECONDS - start <= 30)) || { fail_reason="inspect and build took $((SECONDS - start)) s"; return 1; }
+  grep -q "creature_00.off is left out of the kit: it gives no slot" "$work/stderr" && [ "$(count_components "$here/kit")" = 10 ] ||
+    { fail_reason="expected the soup left out and 10 components: $(grep -i "left out" "$work/stderr" | head -3)"; return 1; }
+}
+case_off_extra_disconnected_piece() {
+  cp "$here/in/creature_01.off" "$here/in/creature_02.off"; cp "$here/in/creature_01_labels.txt" "$here/in/creature_02_labels.txt"
+  rm "$here/in/collection.json"
+  local nf; nf=$(sed -n 2p "$here/in/creature_00.off" | cut -d' ' -f2)
+  edit_off "$here/in/creature_00.off" 'const V=l.slice(2,2+nv),F=l.slice(2+nv,2+nv+nf);V.push("5 5 5","6 5 5","5 6 5","5 5 6");
+    for(const [a,b,c] of [[0,2,1],[0,1,3],[0,3,2],[1,2,3]])F.push("3 "+(nv+a)+" "+(nv+b)+" "+(nv+c));
+    l.length=0;l.push("OFF",(nv+4)+" "+(nf+4)+" 0",...V,...F,"")'
+  node -e 'const fs=require("fs");const f=process.argv[1];const L=fs.readFileSync(f,"utf8").split("\n");const i=L.indexOf("torso");
+    const nf=+process.argv[2];L[i+1]+=" "+[1,2,3,4].map(k=>nf+k).join(" ");fs.writeFileSync(f,L.join("\n"))' "$here/in/creature_00_labels.txt" "$nf"
+  inspect_and_build || return 1
+  grep -q "creature_00.off is left out of the kit" "$work/stderr" && [ "$(count_components "$here/kit")" = 20 ] ||
+    { fail_reason="expected creature_00 left out and 20 components, got $(count_components "$here/kit")"; return 1; }
+}
 
 selected=("$@")
 passed=0 failed=0

@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <optional>
 #include <set>
@@ -31,6 +32,8 @@
 
 namespace icomp {
 
+inline constexpr double kMinCommonSize = 1e-6, kMaxCommonSize = 1e6;  // CollectionOptions::common_size
+
 struct CollectionOptions {
   std::string name = "collection";
   // Label policy, applied in this order before anything else. A rename gives a label a new name;
@@ -52,7 +55,7 @@ struct CollectionOptions {
   std::vector<std::string> optional_slots;  // slot or label names some meshes may lack
   bool align = true;                // false: keep the input coordinates
   int reference_mesh = -1;          // -1: chosen automatically (the mesh with the most labels)
-  double common_size = 1.0;         // bounding-box diagonal of the reference mesh once aligned
+  double common_size = 1.0;         // bounding-box diagonal of the reference mesh once aligned (kMinCommonSize to kMaxCommonSize)
   int tiny_patch_faces = 10;        // smaller label patches (not a label's largest) join their neighbour
   // A label some meshes lack (an animal without a tail): merged into the label it shares the
   // longest border with in every mesh, optional (a pick may leave its slots empty), or left out
@@ -117,6 +120,27 @@ inline Eigen::MatrixXd apply(const Eigen::Matrix4d& T, const Eigen::MatrixXd& V)
   return out;
 }
 
+// Coordinates the stages compute with: beyond ±1e30, or spanning less than 1e-30, their squares
+// and higher products overflow or vanish in double precision (a crash or a kit of NaN), and a
+// mesh whose vertices all lie at one point has nothing to build from. Why V is outside, or "".
+inline constexpr double kMaxCoordinate = 1e30, kMinExtent = 1e-30;
+inline std::string coordinate_range_problem(const Eigen::MatrixXd& V) {
+  if (V.rows() == 0) return "";
+  char text[64];
+  const double largest = V.cwiseAbs().maxCoeff();
+  if (!(largest <= kMaxCoordinate)) {
+    std::snprintf(text, sizeof text, "%g", largest);
+    return std::string("has coordinates up to ") + text + "; icomp computes with coordinates within ±1e30 (scale the mesh down)";
+  }
+  const double extent = (V.colwise().maxCoeff() - V.colwise().minCoeff()).maxCoeff();  // no squares: they may vanish
+  if (extent == 0) return "has all its vertices at one point";
+  if (extent < kMinExtent) {
+    std::snprintf(text, sizeof text, "%g", extent);
+    return std::string("spans only ") + text + " (its bounding box's longest side); icomp needs at least 1e-30 (scale the mesh up)";
+  }
+  return "";
+}
+
 // Mesh-boundary or non-manifold vertex: where an open border chain may legitimately stop.
 inline std::vector<char> rim_vertices(const Topology& t) {
   std::vector<char> rim(t.num_vertices, 0);
@@ -131,12 +155,22 @@ inline std::vector<char> rim_vertices(const Topology& t) {
 inline void collection_labels(Collection& c, std::vector<collection_detail::Work>& work, const CollectionOptions& o) {
   using namespace collection_detail;
   const int nm = static_cast<int>(c.meshes.size());
+  if (!(o.common_size >= kMinCommonSize && o.common_size <= kMaxCommonSize)) {
+    char text[64];
+    std::snprintf(text, sizeof text, "%g", o.common_size);
+    add(c, "options_invalid", Severity::Error, std::string("options.common_size must be a number from 1e-06 to 1e+06; got ") + text);
+  }
   std::map<std::string, int> seen;  // label -> first mesh having it
   for (int m = 0; m < nm; ++m) {
     Mesh& mesh = c.meshes[m];
     if (mesh.name.empty()) mesh.name = "mesh " + std::to_string(m);
     const Status valid = validate_mesh(mesh);
     if (!valid) { add(c, "mesh_invalid", Severity::Error, valid.error().message, mesh.name); work[m].usable = false; continue; }
+    if (const std::string why = coordinate_range_problem(mesh.V); !why.empty()) {
+      add(c, "mesh_out_of_range", Severity::Error, mesh.name + " " + why, mesh.name);
+      work[m].usable = false;
+      continue;
+    }
     if (!mesh.has_labels()) {
       add(c, "no_labels", Severity::Error, mesh.name + " has no face labels (give it a label file, or use OBJ groups / glTF primitives)", mesh.name);
       work[m].usable = false;
@@ -409,8 +443,14 @@ inline void align_meshes(Collection& c, std::vector<collection_detail::Work>& wo
       add(c, "frame_with_given_transforms", Severity::Error, std::string("\"up\" and \"front\" orient the aligned collection; with ") +
                                   (any_given ? "given mesh transforms" : "alignment off") +
                                   " the input's own frame is kept, so leave them out");
-    for (int m = 0; m < nm; ++m)
-      if (work[m].usable) c.meshes[m].V = apply(c.transforms[m], c.meshes[m].V);
+    for (int m = 0; m < nm; ++m) {
+      if (!work[m].usable) continue;
+      c.meshes[m].V = apply(c.transforms[m], c.meshes[m].V);
+      if (const std::string why = coordinate_range_problem(c.meshes[m].V); !why.empty()) {
+        add(c, "mesh_out_of_range", Severity::Error, c.meshes[m].name + " after its given transform " + why, c.meshes[m].name);
+        work[m].usable = false;
+      }
+    }
     return;
   }
   std::vector<Mesh> aligned;
@@ -1081,9 +1121,10 @@ inline void refit_on_instances(Collection& c, std::vector<collection_detail::Wor
   using namespace collection_detail;
   const int nm = static_cast<int>(c.meshes.size());
   const SlotAssignment first = label_slots(c, work, o, false);
-  int ref = 0;
+  int ref = -1;
   for (int m = 0; m < nm; ++m)
     if (c.info[m].reference) ref = m;
+  if (ref < 0 || !work[ref].usable) return;  // no reference to fit to (an error says why)
   const std::vector<RegionFeature> ref_features =
       region_features(c.meshes[ref].V, c.meshes[ref].F, first.face_name[ref], first.names);
   const RegionMoments ref_shape = shape_moments(c.meshes[ref].V, c.meshes[ref].F);

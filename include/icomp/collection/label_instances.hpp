@@ -93,6 +93,17 @@ inline std::vector<int> match_instances(const Eigen::MatrixXd& cost, const Insta
   const int take = std::min(k, n), big = std::max(k, n);
   double count = 1;  // injective maps from the smaller side into the bigger
   for (int i = 0; i < take; ++i) count *= big - i;
+  if (take == 1 && count <= options.exhaustive_limit) {  // the search below, same order, without its O(big²)
+    int best_j = -1;
+    double best = std::numeric_limits<double>::infinity();
+    for (int j = 0; j < big; ++j) {
+      const double total = n >= k ? cost(0, j) : cost(j, 0);
+      if (best_j < 0 || total < best - 1e-12 * (1 + std::abs(best))) { best = total; best_j = j; }
+    }
+    if (n >= k) result[best_j] = 0;
+    else result[0] = best_j;
+    return result;
+  }
   if (count <= options.exhaustive_limit) {
     std::vector<int> perm(big);
     std::iota(perm.begin(), perm.end(), 0);

@@ -259,8 +259,9 @@ inline Expected<Manifest> parse_manifest(std::string_view text, const std::strin
       m.reference = o["reference"].get<std::string>();
     }
     if (o.contains("common_size")) {
-      if (!o["common_size"].is_number() || !(o["common_size"].get<double>() > 0))
-        return bad(file, "options.common_size must be a positive number");
+      if (!o["common_size"].is_number() || !(o["common_size"].get<double>() >= kMinCommonSize) ||
+          !(o["common_size"].get<double>() <= kMaxCommonSize))
+        return bad(file, "options.common_size must be a number from 1e-06 to 1e+06");
       m.options.common_size = o["common_size"].get<double>();
     }
     if (o.contains("tiny_patch_faces")) {

@@ -312,7 +312,7 @@ class JointRefinementSolver {
       for (size_t c = 0; c < hard.size(); ++c) hard_positions.row(static_cast<Eigen::Index>(c)) = U_[m].row(hard[c]);
       auto result = solvers_[m].solve(hard_positions, U_[m], Eigen::MatrixXd(), stopping, {}, rotations_[m]);
       if (!result) {
-        status[m] = result.error().with_context(mesh_name(m));
+        status[m] = result.error().with_context(mesh_name(m)).about_mesh(m);
         return;
       }
       U_[m] = std::move(result->V);
@@ -505,7 +505,7 @@ class JointRefinementSolver {
         if (Status set = (*factored[m])->set_pose_weights(meshes_[m].pose_weights); !set) factored[m].emplace(set.error());
     });
     for (int m = 0; m < num_meshes_; ++m) {
-      if (!*factored[m]) return factored[m]->error().with_context(mesh_name(m));
+      if (!*factored[m]) return factored[m]->error().with_context(mesh_name(m)).about_mesh(m);
       solvers_.push_back(std::move(**factored[m]));
     }
     return {};

@@ -36,6 +36,7 @@
 
 #include <cstdint>
 #include <algorithm>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <map>
@@ -53,7 +54,9 @@
 
 #include "icomp/core/mesh.hpp"
 #include "icomp/io/file.hpp"
+#include "icomp/io/label_name.hpp"
 #include "icomp/io/mesh_builder.hpp"
+#include "icomp/io/safe_file_name.hpp"
 
 namespace icomp {
 namespace io_detail {
@@ -69,6 +72,29 @@ inline Status check_glb_container(std::string_view bytes, const std::string& fil
     return fail("GLB header claims " + std::to_string(length) + " bytes but the file has " + std::to_string(bytes.size()));
   if (20 + json_length > length) return fail("GLB JSON chunk of " + std::to_string(json_length) + " bytes overruns the file");
   if (load_le32(bytes.data() + 16) != 0x4E4F534A) return fail("GLB's first chunk is not JSON");
+  return {};
+}
+
+// tinygltf turns extras and extensions into Values recursively, a stack frame per level, so deeply
+// nested JSON (20,000 arrays) would overflow the stack: it is refused before tinygltf reads it.
+inline constexpr int kMaxGltfJsonDepth = 64;
+inline Status check_json_depth(std::string_view json, const std::string& filename) {
+  int depth = 0;
+  bool in_string = false;
+  for (size_t i = 0; i < json.size(); ++i) {
+    const char c = json[i];
+    if (in_string) {
+      if (c == '\\') ++i;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxGltfJsonDepth)
+        return make_error(ErrorCode::Parse, filename + ": JSON nested deeper than " + std::to_string(kMaxGltfJsonDepth) + " levels");
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
   return {};
 }
 
@@ -118,6 +144,11 @@ inline glm::dmat4 node_matrix(const tinygltf::Node& node) {
   return m;
 }
 
+// Nodes may list one child many times, so a small file can instance a mesh 2^60 times: the scene
+// is refused once it visits more nodes, or makes more vertices or triangles, than these.
+inline constexpr int kMaxGltfNodeVisits = 1000000;
+inline constexpr size_t kMaxGltfElements = 10000000;
+
 class GltfMeshBuilder {
  public:
   GltfMeshBuilder(const tinygltf::Model& model, std::string filename) : model_(model), filename_(std::move(filename)) {}
@@ -126,6 +157,9 @@ class GltfMeshBuilder {
     if (index < 0 || index >= static_cast<int>(model_.nodes.size()))
       return make_error(ErrorCode::Parse, filename_ + ": node " + std::to_string(index) + " does not exist");
     if (depth > 64) return make_error(ErrorCode::Parse, filename_ + ": node hierarchy deeper than 64 (a cycle?)");
+    if (++node_visits_ > kMaxGltfNodeVisits)
+      return make_error(ErrorCode::Parse, filename_ + ": the scene instances more than " + std::to_string(kMaxGltfNodeVisits) +
+                                              " nodes (nodes listing the same child many times?)");
     const tinygltf::Node& node = model_.nodes[static_cast<size_t>(index)];
     const glm::dmat4 transform = parent * node_matrix(node);
     if (node.mesh >= 0) ICOMP_TRY(add_mesh(node.mesh, transform));
@@ -180,6 +214,8 @@ class GltfMeshBuilder {
     // Primitives sharing a POSITION accessor in one mesh instance share its vertices.
     const auto key = std::make_pair(instance_, position->second);
     auto found = first_vertex_.find(key);
+    if (found == first_vertex_.end() && xyz_.size() / 3 + positions.count > kMaxGltfElements)
+      return too_many("vertices");
     if (found == first_vertex_.end()) {
       found = first_vertex_.emplace(key, static_cast<int>(xyz_.size() / 3)).first;
       for (size_t i = 0; i < positions.count; ++i) {
@@ -223,6 +259,7 @@ class GltfMeshBuilder {
       labels_.push_back(label);
     };
     const size_t n = indices.size();
+    if (triangles_.size() / 3 + n > kMaxGltfElements) return too_many("triangles");
     if (mode == TINYGLTF_MODE_TRIANGLES) {
       if (n % 3 != 0) return make_error(ErrorCode::Parse, what + ": " + std::to_string(n) + " indices, not a multiple of 3");
       for (size_t i = 0; i + 2 < n; i += 3) emit(indices[i], indices[i + 1], indices[i + 2]);
@@ -235,8 +272,14 @@ class GltfMeshBuilder {
     return {};
   }
 
+  Status too_many(const char* what) const {
+    return make_error(ErrorCode::Parse, filename_ + ": the scene makes more than " + std::to_string(kMaxGltfElements) + " " +
+                                            what + " (a mesh instanced by many nodes?)");
+  }
+
   const tinygltf::Model& model_;
   std::string filename_;
+  int node_visits_ = 0;
   int instance_ = 0;
   std::map<std::pair<int, int>, int> first_vertex_;
   std::vector<double> xyz_;
@@ -267,21 +310,78 @@ inline tinygltf::FsCallbacks no_file_access() {
   return fs;
 }
 
+// Reading a .gltf from a file: a buffer's uri may name a file, but only a relative path inside
+// the glTF file's folder (no '..', not absolute, no link leading out of it), read as every input
+// file is (regular files of at most kMaxInputFileBytes). tinygltf also looks a uri up in the
+// current folder; that is not followed.
+struct GltfFolder {
+  std::string prefix;   // the glTF file's folder with a trailing '/' ("./" for the current one)
+  std::string refused;  // the first uri refused
+};
+
+inline tinygltf::FsCallbacks files_inside(GltfFolder& folder) {
+  tinygltf::FsCallbacks fs;
+  fs.FileExists = [](const std::string& path, void* user) {
+    GltfFolder& f = *static_cast<GltfFolder*>(user);
+    if (path.compare(0, f.prefix.size(), f.prefix) != 0) return false;  // the current folder's lookup
+    const std::string uri = path.substr(f.prefix.size());
+    struct stat st;
+    if (::lstat(path.c_str(), &st) != 0 && is_contained_relative_path(uri)) return false;  // not found
+    // The uri as written, and the file it resolves to through links, must both lie inside.
+    bool inside = is_contained_relative_path(uri);
+    if (inside) {
+      char* real = ::realpath(path.c_str(), nullptr);
+      char* folder = ::realpath(f.prefix.c_str(), nullptr);
+      std::string base = folder ? folder : "";
+      if (!base.empty() && base.back() != '/') base += '/';
+      inside = real && !base.empty() && std::string(real).compare(0, base.size(), base) == 0;
+      std::free(real);
+      std::free(folder);
+    }
+    if (!inside && f.refused.empty()) f.refused = uri;
+    return inside;  // read_file then refuses what is not a regular file
+  };
+  fs.ExpandFilePath = [](const std::string& path, void*) { return path; };
+  fs.ReadWholeFile = [](std::vector<unsigned char>* out, std::string* err, const std::string& path, void*) {
+    Expected<std::string> bytes = read_file(path);
+    if (!bytes) {
+      if (err) *err = bytes.error().message;
+      return false;
+    }
+    out->assign(bytes->begin(), bytes->end());
+    return true;
+  };
+  fs.WriteWholeFile = [](std::string* err, const std::string&, const std::vector<unsigned char>&, void*) {
+    if (err) *err = "no file access";
+    return false;
+  };
+  fs.user_data = &folder;
+  return fs;
+}
+
 inline Expected<Mesh> read_gltf(std::string_view bytes, const std::string& filename, bool allow_files) {
   tinygltf::Model model;
   tinygltf::TinyGLTF loader;
-  if (!allow_files) loader.SetFsCallbacks(no_file_access());
+  GltfFolder folder;
+  folder.prefix = directory_of(filename).empty() ? std::string(".") : directory_of(filename);
+  if (folder.prefix.back() != '/') folder.prefix += '/';
+  loader.SetFsCallbacks(allow_files ? files_inside(folder) : no_file_access());
   std::string err, warn;
   bool loaded;
   if (extension_of(filename) == ".glb") {
     ICOMP_TRY(check_glb_container(bytes, filename));
+    ICOMP_TRY(check_json_depth(bytes.substr(20, load_le32(bytes.data() + 12)), filename));
     loaded = loader.LoadBinaryFromMemory(&model, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
-                                         static_cast<unsigned int>(bytes.size()), directory_of(filename));
+                                         static_cast<unsigned int>(bytes.size()), folder.prefix);
   } else {
     if (bytes.empty()) return make_error(ErrorCode::Parse, filename + ": empty file");
+    ICOMP_TRY(check_json_depth(bytes, filename));
     loaded = loader.LoadASCIIFromString(&model, &err, &warn, bytes.data(), static_cast<unsigned int>(bytes.size()),
-                                        directory_of(filename));
+                                        folder.prefix);
   }
+  if (!folder.refused.empty())
+    return make_error(ErrorCode::Parse, filename + ": buffer uri \"" + shown_name(folder.refused) +
+                                            "\" is not a path inside the glTF file's folder");
   if (!loaded) {
     while (!err.empty() && (err.back() == '\n' || err.back() == ' ')) err.pop_back();
     return make_error(ErrorCode::Parse, filename + ": " + (err.empty() ? std::string("not a valid glTF") : err));

@@ -22,7 +22,8 @@ inline Expected<Mesh> read_stl_binary_bytes(std::string_view bytes, const std::s
     return make_error(ErrorCode::Parse, filename + ": truncated binary STL (" + std::to_string(bytes.size()) +
                                             " bytes, the header alone takes 84)");
   const uint64_t count = load_le32(bytes.data() + 80);
-  if (84 + 50 * count > bytes.size())
+  // Fewer triangles than whole records would drop the rest unseen; a few trailing bytes are tolerated.
+  if (84 + 50 * count > bytes.size() || (bytes.size() - 84) / 50 > count)
     return make_error(ErrorCode::Parse, filename + ": header claims " + std::to_string(count) +
                                             " triangles but the file holds " +
                                             std::to_string((bytes.size() - 84) / 50));
