@@ -120,6 +120,17 @@ int run_build(const Args& args) {
               static_cast<double>(icomp::count_combinations(build->kit)));
   std::printf("coverage %.1f%%: %zu components of %d (meshes × the slots of the input)\n", 100.0 * build->report.coverage(),
               build->report.components.size(), build->report.coverage_possible);
+  for (const icomp::CycleReport& c : build->report.cycles) {
+    std::string slots;
+    for (const auto& cycle : c.cycles) {
+      std::string one;
+      for (const std::string& s : cycle) one += (one.empty() ? "" : " - ") + s;
+      slots += (slots.empty() ? "" : "; ") + one;
+    }
+    const double before = c.arap_energy_before, after = c.arap_energy_after;
+    std::printf("cycle closed (§7.2): %s; ARAP energy %.4g -> %.4g (%+.1f%%)\n", slots.c_str(), before, after,
+                before > 0 ? 100.0 * (after - before) / before : 0.0);
+  }
   std::printf("worst loop mismatch %.2e of the bbox diagonal; %.1f s, peak memory %.0f MB\n", worst_mismatch,
               build->report.total_seconds, peak_memory_mb());
   return 0;

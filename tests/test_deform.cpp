@@ -995,6 +995,146 @@ TEST_CASE("the joint refinement solver's steps each lower the energy, and steppi
   check_same_refinement(*solved, *direct);
 }
 
+// Three tubes, each with three rings as borders 0, 1, 2 at heights that differ from tube to tube,
+// taken as the cycle of slots P (borders 2 and 0), Q (0 and 1), R (1 and 2) that §7.2 closes.
+std::vector<TubeSpec> cycle_tubes() {
+  return {{25, 24, 4.0, 1.0, circle, {5, 12, 19}, {0.3, -0.2, 0.1}, {0, 0, 0}},
+          {21, 32, 3.5, 0.9, ellipse, {4, 11, 16}, {-0.5, 0.4, 0.2}, {3, 1, 0}},
+          {25, 28, 4.4, 1.1, rounded_square, {6, 12, 20}, {0.1, 0.6, -0.4}, {-3, 0.5, 1}}};
+}
+
+// Independent of the solver's grouping: pick a mesh for each of P, Q, R, place P's part where it
+// is, Q's through border 0 (T_Q = F_P,0 F_Q,0⁻¹), R's through border 1, and measure how far apart
+// border 2's common loop lands through R and through P. The worst over all 27 picks, relative to
+// the largest rest diagonal.
+double worst_cycle_gap(const Scene& scene, const JointRefinementResult& result) {
+  auto frame = [&](int m, int b) {
+    for (size_t q = 0; q < scene.bindings.size(); ++q)
+      if (scene.bindings[q].mesh == m && scene.bindings[q].border == b) {
+        Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+        T.linear() = result.motions[q].R;
+        T.translation() = result.motions[q].s;
+        return T;
+      }
+    FAIL("no binding");
+    return Eigen::Isometry3d::Identity();
+  };
+  double diagonal = 0, worst = 0;
+  const int n = static_cast<int>(scene.meshes.size());
+  for (const JointMesh& mesh : scene.meshes) diagonal = std::max(diagonal, bounding_box_diagonal(mesh.V));
+  for (int p = 0; p < n; ++p)
+    for (int q = 0; q < n; ++q)
+      for (int r = 0; r < n; ++r) {
+        const Eigen::Isometry3d TQ = frame(p, 0) * frame(q, 0).inverse();
+        const Eigen::Isometry3d TR = TQ * frame(q, 1) * frame(r, 1).inverse();
+        const Eigen::MatrixXd& loop = result.common_loops[2];
+        for (Eigen::Index k = 0; k < loop.rows(); ++k) {
+          const Eigen::Vector3d x = loop.row(k).transpose();
+          worst = std::max(worst, ((TR * frame(r, 2)) * x - frame(p, 2) * x).norm() / diagonal);
+        }
+      }
+  return worst;
+}
+
+TEST_CASE("closing a cycle (§7.2): every pick of three parts closes, loops stay exact, for a little more energy") {
+  const Scene scene = make_scene(cycle_tubes(), {40, 40, 40});
+  const auto tree = joint_refinement(scene.meshes, scene.common_loops, scene.bindings);
+  REQUIRE(tree);
+  JointRefinementOptions options;
+  options.cycles = {{2, 0, 1}};
+  const auto closed = joint_refinement(scene.meshes, scene.common_loops, scene.bindings, options);
+  REQUIRE(closed);
+  const double open_gap = worst_cycle_gap(scene, *tree), closed_gap = worst_cycle_gap(scene, *closed);
+  MESSAGE("worst gap over 27 picks, relative to the diagonal: tree-shaped " << open_gap << ", closed " << closed_gap
+                                                                            << "; energy " << tree->deformation_energy << " -> "
+                                                                            << closed->deformation_energy);
+  CHECK(open_gap > 1e-2);  // the rings sit at other heights in each tube: without §7.2 picks do not close
+  CHECK(closed_gap <= 1e-7);
+  // Each mesh's loops are still its common loops up to one rigid motion per loop.
+  CHECK(worst_loop_gap(scene, *closed) <= 1e-9);
+  for (double mismatch : closed->max_loop_mismatch) CHECK(mismatch <= 1e-6);
+  // The relative motion between two loops of the cycle is the same in every mesh.
+  auto relative = [&](int m, int a, int b) {
+    const RigidMotion *A = nullptr, *B = nullptr;
+    for (size_t q = 0; q < scene.bindings.size(); ++q) {
+      if (scene.bindings[q].mesh == m && scene.bindings[q].border == a) A = &closed->motions[q];
+      if (scene.bindings[q].mesh == m && scene.bindings[q].border == b) B = &closed->motions[q];
+    }
+    REQUIRE((A && B));
+    return RigidMotion{A->R.transpose() * B->R, A->R.transpose() * (B->s - A->s)};
+  };
+  for (int m = 1; m < 3; ++m)
+    for (auto [a, b] : {std::pair{0, 1}, std::pair{1, 2}}) {
+      CHECK((relative(m, a, b).R - relative(0, a, b).R).norm() <= 1e-9);
+      CHECK((relative(m, a, b).s - relative(0, a, b).s).norm() <= 1e-9 * bounding_box_diagonal(scene.meshes[0].V));
+    }
+  // One group closed; it costs energy (the loops may no longer sit where each mesh had them), and
+  // the report is the tree-shaped solve's energy and the final one.
+  REQUIRE(closed->cycles.size() == 1);
+  CHECK(closed->cycles[0].borders == std::vector<int>{0, 1, 2});
+  CHECK(closed->cycles[0].energy_before == doctest::Approx(tree->deformation_energy).epsilon(1e-12));
+  CHECK(closed->cycles[0].energy_after == doctest::Approx(closed->deformation_energy).epsilon(1e-12));
+  CHECK(closed->deformation_energy > tree->deformation_energy);
+  // Each common loop is handed back near the pose it had (its own frame), not in the cycle's.
+  for (int b = 0; b < 3; ++b)
+    CHECK((closed->common_loops[b].colwise().mean() - scene.common_loops[b].colwise().mean()).norm() <
+          0.05 * bounding_box_diagonal(scene.meshes[0].V));
+}
+
+TEST_CASE("with a cycle closed, every step of the alternation still lowers the energy") {
+  const Scene scene = make_scene(cycle_tubes(), {40, 40, 40});
+  JointRefinementOptions options;
+  options.cycles = {{0, 1}, {1, 2}};  // two cycles sharing border 1: closed together
+  CHECK(cycle_groups(options.cycles, 3) == std::vector<std::vector<int>>{{0, 1, 2}});
+  CHECK(cycle_groups({{0, 2}, {3, 4}}, 5) == std::vector<std::vector<int>>{{0, 2}, {3, 4}});
+  options.anderson_window = 0;
+  auto solver = JointRefinementSolver::precompute(scene.meshes, scene.common_loops, scene.bindings, options);
+  REQUIRE(solver);
+  REQUIRE(solver->solve());
+  std::vector<ArapSolver> arap;
+  for (const JointMesh& mesh : scene.meshes) {
+    auto s = ArapSolver::precompute(mesh.V, mesh.F, {{0}, {}, {}}, Eigen::VectorXd(), options.arap);
+    REQUIRE(s);
+    arap.push_back(std::move(*s));
+  }
+  auto energy = [&] {
+    double total = 0;
+    for (size_t m = 0; m < arap.size(); ++m) total += energy_with_rotations(arap[m], solver->V()[m], solver->rotations()[m]);
+    return total;
+  };
+  REQUIRE(solver->close_cycle({0, 1, 2}));
+  // Closing keeps the loops on their common loops, with one motion per mesh for all three.
+  CHECK(worst_loop_gap(scene, solver->result()) <= 1e-9);
+  REQUIRE(solver->deform_meshes(options.arap.stopping));
+  const double slack = 1 + 1e-12;
+  for (int iteration = 0; iteration < 4; ++iteration) {
+    CAPTURE(iteration);
+    const double start = energy();
+    REQUIRE(solver->solve_common_loops());
+    const double loops_solved = energy();
+    solver->fit_loop_motions();
+    const double motions_fitted = energy();
+    solver->fix_gauge();
+    CHECK(energy() == doctest::Approx(motions_fitted).epsilon(1e-12));
+    REQUIRE(solver->deform_meshes(options.arap.stopping));
+    const double after = energy();
+    CHECK(loops_solved <= start * slack);
+    CHECK(motions_fitted <= loops_solved * slack);
+    CHECK(after <= motions_fitted * slack);
+    for (int m = 0; m < 3; ++m) {
+      const auto& motions = solver->motions();
+      std::vector<const RigidMotion*> own;
+      for (size_t q = 0; q < scene.bindings.size(); ++q)
+        if (scene.bindings[q].mesh == m) own.push_back(&motions[q]);
+      for (const RigidMotion* other : own) {
+        CHECK(other->R == own.front()->R);
+        CHECK(other->s == own.front()->s);
+      }
+    }
+  }
+  CHECK(worst_cycle_gap(scene, solver->result()) <= 1e-7);
+}
+
 TEST_CASE("joint refinement leaves no rigid drift, so a 1e-14 change of the input changes the result by rounding") {
   // Moving a mesh and its loop placements rigidly changes no energy; unpinned, that drift soaked up
   // rounding differences (5e-6 of the diagonal on the built-in example for a 1e-14 input change).

@@ -33,6 +33,7 @@ struct BuildOptions {
   double fold_pose_weight = 0.03;
   bool refine_loops = true;           // insert every common-loop vertex into every loop (loop_refinement.hpp)
   bool c1_continuity = true;          // §7.1: matching normals across every seam after §5.2
+  bool close_cycles = true;           // §7.2: every cycle of the slot graph closes for any pick (deform/joint_refinement.hpp)
   C1Options c1;
   ComponentsOptions components;       // §6 caps and connectors (millimetres)
   PrintScaleOptions print;            // assembled print height in millimetres (default 80)
@@ -104,7 +105,18 @@ struct StageReport {
   double seconds = 0;
 };
 
+// A group of cycles of the slot graph closed by §7.2 (cycles sharing a border are closed together):
+// the slots of each cycle, the borders whose loops now move as one in every mesh, and what it cost.
+struct CycleReport {
+  std::vector<std::vector<std::string>> cycles;  // per cycle, its slots in order
+  std::vector<std::string> borders;
+  double arap_energy_before = 0;  // Σ_m w_m E_def^m before closing this group (after the groups before it)
+  double arap_energy_after = 0;
+  int iterations = 0;             // outer §5.2 iterations after closing it
+};
+
 struct BuildReport {
+  std::vector<CycleReport> cycles;
   std::vector<MeshReport> meshes;
   std::vector<BorderReport> borders;
   std::vector<ComponentReport> components;

@@ -959,8 +959,9 @@ inline void slot_graph(Collection& c) {
     g.cycles.push_back(cycle);
     std::vector<std::string> names;
     for (int s : cycle) names.push_back(c.slots[s].name);
-    add(c, "slot_cycle", Severity::Warning, "slots " + join(names) + " form a cycle (each touches the next and the last touches the "
-                                  "first), not a tree: cyclic connectivity (§7.2) must keep their loops consistent");
+    add(c, "slot_cycle", Severity::Note, "slots " + join(names) + " form a cycle (each touches the next and the last touches the "
+                                  "first); the build closes it (§7.2): in every mesh the loops along it move as one rigid body, "
+                                  "so any pick of these slots fits together all round");
   }
   if (g.components > 1) {
     std::vector<std::string> names;

@@ -166,6 +166,19 @@ struct JointRefinementOptions {
   int threads = 1;                          // meshes factored and deformed concurrently; same result
   int anderson_window = 5;                  // outer steps Anderson acceleration combines (0: plain alternation)
   std::vector<std::string> border_names;    // per common loop, for messages (empty: counted from 1)
+  // §7.2 cyclic connectivity: per cycle of the slot graph, the borders along it (indices into the
+  // common loops). Cycles sharing a border are closed together (cycle_groups). After the tree-shaped
+  // solve, each group in turn is closed: in every mesh its loops move as one rigid body, so the
+  // relative transforms between them are common to all meshes and any pick closes the cycle.
+  std::vector<std::vector<int>> cycles;
+};
+
+// One group of cycles closed (§7.2): its borders, and the deformation energy Σ_m w_m E_def^m
+// before and after closing it, so energy_after − energy_before is what closing it cost.
+struct CycleClosure {
+  std::vector<int> borders;
+  double energy_before = 0, energy_after = 0;
+  int iterations = 0;
 };
 
 struct JointRefinementResult {
@@ -180,9 +193,41 @@ struct JointRefinementResult {
   std::vector<double> max_displacement;       // per mesh: max ‖V' − V‖ / rest bbox diagonal
   std::vector<double> mean_displacement;      // per mesh: mean ‖V' − V‖ / rest bbox diagonal
   std::vector<double> max_loop_mismatch;      // per border: max over its bindings of loop_mismatch / rest diagonal
+  std::vector<CycleClosure> cycles;           // per group of cycles closed, in the order closed
   int iterations = 0;
   bool converged = false;
 };
+
+// The groups of borders that must move rigidly together: the union of the cycles' borders, cycles
+// that share a border joined (a union-find over borders). Each group sorted, groups by first border.
+inline std::vector<std::vector<int>> cycle_groups(const std::vector<std::vector<int>>& cycles, int num_borders) {
+  std::vector<int> parent(num_borders);
+  for (int b = 0; b < num_borders; ++b) parent[b] = b;
+  auto root = [&](int b) {
+    while (parent[b] != b) b = parent[b] = parent[parent[b]];
+    return b;
+  };
+  std::vector<char> on_cycle(num_borders, 0);
+  for (const std::vector<int>& cycle : cycles)
+    for (int b : cycle)
+      if (b >= 0 && b < num_borders) {
+        on_cycle[b] = 1;
+        const int a = root(cycle.front()), c = root(b);
+        if (a != c) parent[std::max(a, c)] = std::min(a, c);
+      }
+  std::vector<std::vector<int>> groups;
+  std::vector<int> group_of(num_borders, -1);
+  for (int b = 0; b < num_borders; ++b) {
+    if (!on_cycle[b]) continue;
+    const int r = root(b);
+    if (group_of[r] < 0) {
+      group_of[r] = static_cast<int>(groups.size());
+      groups.emplace_back();
+    }
+    groups[group_of[r]].push_back(b);
+  }
+  return groups;
+}
 
 namespace joint_detail {
 
@@ -255,10 +300,121 @@ class JointRefinementSolver {
                                                     const std::vector<LoopBinding>& bindings,
                                                     const JointRefinementOptions& options = {}) {
     ICOMP_TRY(joint_detail::validate(meshes, common_loops, bindings, options.border_names));
+    for (const std::vector<int>& cycle : options.cycles)
+      for (int b : cycle)
+        if (b < 0 || b >= static_cast<int>(common_loops.size()))
+          return make_error(ErrorCode::InvalidArgument, "joint refinement: a cycle names border " + std::to_string(b) + " of " +
+                                                            std::to_string(common_loops.size()));
     JointRefinementSolver solver(meshes, common_loops, bindings, options);
     ICOMP_TRY(solver.factor_meshes());
-    ICOMP_TRY(solver.eliminate_translations(solver.loop_schur_complements()));
+    std::vector<Eigen::MatrixXd> schur = solver.loop_schur_complements();
+    // Closing a cycle changes which loops share a translation, so the elimination is redone then.
+    if (!options.cycles.empty()) solver.schur_ = schur;
+    ICOMP_TRY(solver.eliminate_translations(std::move(schur)));
     return solver;
+  }
+
+  // §5.2 with §7.2: the alternation from the current state (solve), then per group of cycles
+  // (cycle_groups of options.cycles) the group closed (close_cycle) and the alternation again.
+  Expected<JointRefinementResult> refine(const Progress& progress = {}) {
+    ICOMP_TRY_ASSIGN(JointRefinementResult out, solve(progress));
+    if (!options_.refine_common_loops) return out;
+    for (const std::vector<int>& group : cycle_groups(options_.cycles, num_borders_)) {
+      CycleClosure closure;
+      closure.borders = group;
+      closure.energy_before = out.deformation_energy;
+      ICOMP_TRY(close_cycle(group));
+      ICOMP_TRY_ASSIGN(JointRefinementResult closed, solve(progress));
+      closure.energy_after = closed.deformation_energy;
+      closure.iterations = closed.iterations;
+      closed.iterations += out.iterations;
+      closed.energy_history.insert(closed.energy_history.begin(), out.energy_history.begin(), out.energy_history.end());
+      closed.cycles = std::move(out.cycles);
+      closed.cycles.push_back(std::move(closure));
+      out = std::move(closed);
+    }
+    return out;
+  }
+
+  // §7.2 for one group of borders: from here on, each mesh's loops on these borders share one rigid
+  // motion. The group's common loops are first placed as they sit in one mesh (the one with the most
+  // of the group's borders; a border it lacks as it sits in a mesh with a border already placed,
+  // through that mesh's fit), the shared motion of every mesh is the rigid fit of its loops' current
+  // positions, and result() hands each loop back in its own frame (cycle_frame_).
+  Status close_cycle(const std::vector<int>& group) {
+    std::vector<char> in_group(num_borders_, 0);
+    for (int b : group) in_group[b] = 1;
+    // The loops' positions in mesh m's coordinates and on the (placed) common loops, stacked.
+    auto fit_mesh = [&](int m, const std::vector<char>& placed) {
+      Eigen::MatrixXd from(0, 3), to(0, 3);
+      for (int q : mesh_bindings_[m]) {
+        if (!in_group[bindings_[q].border] || !placed[bindings_[q].border]) continue;
+        const Eigen::Index n = static_cast<Eigen::Index>(bindings_[q].vertices.size()), at = from.rows();
+        from.conservativeResize(at + n, 3);
+        to.conservativeResize(at + n, 3);
+        for (Eigen::Index i = 0; i < n; ++i) {
+          from.row(at + i) = local_point(q, static_cast<int>(i)).transpose();
+          to.row(at + i) = U_[m].row(bindings_[q].vertices[static_cast<size_t>(i)]);
+        }
+      }
+      return fit_rigid_motion(from, to);
+    };
+    int reference = -1, most = 0;
+    for (int m = 0; m < num_meshes_; ++m) {
+      int count = 0;
+      for (int q : mesh_bindings_[m]) count += in_group[bindings_[q].border];
+      if (count > most) most = count, reference = m;
+    }
+    if (reference < 0) return {};
+    std::vector<char> placed(num_borders_, 0);
+    auto place = [&](int b, const RigidMotion& frame) {  // loops_[b] → frame(loops_[b]), motions keep the loop vertices
+      loops_[b] = ((loops_[b] * frame.R.transpose()).rowwise() + frame.s.transpose()).eval();
+      initial_loops_[b] = loops_[b];
+      cycle_frame_[b] = RigidMotion{frame.R * cycle_frame_[b].R, frame.R * cycle_frame_[b].s + frame.s};
+      placed[b] = 1;
+    };
+    for (int q : mesh_bindings_[reference])
+      if (in_group[bindings_[q].border]) place(bindings_[q].border, motion_[q]);
+    for (bool grew = true; grew;) {
+      grew = false;
+      for (int m = 0; m < num_meshes_; ++m) {
+        std::vector<int> missing;
+        bool anchored = false;
+        for (int q : mesh_bindings_[m]) {
+          if (!in_group[bindings_[q].border]) continue;
+          if (placed[bindings_[q].border]) anchored = true;
+          else missing.push_back(q);
+        }
+        if (!anchored || missing.empty()) continue;
+        const RigidMotion mesh_fit = fit_mesh(m, placed);
+        const Eigen::Matrix3d back = mesh_fit.R.transpose();
+        for (int q : missing)  // frame = mesh_fit⁻¹ ∘ motion_q
+          place(bindings_[q].border, RigidMotion{back * motion_[q].R, back * (motion_[q].s - mesh_fit.s)});
+        grew = true;
+      }
+    }
+    // A border no mesh links to the others' loops constrains nothing against them: it stays free.
+    for (int b : group) in_group[b] = placed[b];
+    for (int m = 0; m < num_meshes_; ++m) {
+      int slot = -1;
+      for (size_t i = 0; i < mesh_bindings_[m].size(); ++i) {
+        const int q = mesh_bindings_[m][i];
+        if (!in_group[bindings_[q].border]) continue;
+        if (slot < 0) slot = slot_of_[m][i];
+        else slot_of_[m][i] = slot;
+      }
+      if (slot < 0) continue;
+      renumber_slots(m);
+      const RigidMotion shared = fit_mesh(m, placed);
+      for (int q : mesh_bindings_[m])
+        if (in_group[bindings_[q].border]) {
+          motion_[q] = shared;
+          place_loop(q);
+        }
+    }
+    for (int b : group)
+      if (in_group[b]) group_of_border_[b] = group.front();
+    return eliminate_translations(schur_);
   }
 
   // The alternation from the current state (for a fresh solver: the rest shapes, the initial loops
@@ -345,47 +501,86 @@ class JointRefinementSolver {
   // rotations: Σ κ ‖R p + σ s − y‖² with σ = 1 for edges to the outside of the loop (p = the loop
   // point, y = x_j + r) and σ = 0 for edges along the loop (p = difference of loop points, y = r).
   void fit_loop_motions() {
-    for (int q = 0; q < num_bindings_; ++q) {
-      const int m = bindings_[q].mesh;
-      struct Term { Eigen::Vector3d p, y; double kappa; bool translated; };
-      std::vector<Term> terms;
-      for_loop_edges(q, [&](int u, int j, double kappa, const Eigen::Vector3d& r) {
-        const Eigen::Vector3d pu = local_point(q, owner_position_[m][u]);
-        if (owner_[m][j] == q) terms.push_back({pu - local_point(q, owner_position_[m][j]), r, kappa, false});
-        else terms.push_back({pu, U_[m].row(j).transpose() + r, kappa, true});
-      });
-      double total = 0;
-      Eigen::Vector3d p_mean = Eigen::Vector3d::Zero(), y_mean = Eigen::Vector3d::Zero();
-      for (const Term& t : terms)
-        if (t.translated) {
-          total += t.kappa;
-          p_mean += t.kappa * t.p;
-          y_mean += t.kappa * t.y;
+    struct Term { Eigen::Vector3d p, y; double kappa; bool translated; };
+    std::vector<Term> terms;
+    for (int m = 0; m < num_meshes_; ++m)
+      for (int slot = 0; slot < slot_count_[m]; ++slot) {
+        // The loops sharing this motion: one, or a closed cycle's (§7.2), whose edges between
+        // each other are differences as edges along one loop are, each counted once.
+        terms.clear();
+        int first = -1;
+        for (size_t i = 0; i < mesh_bindings_[m].size(); ++i) {
+          if (slot_of_[m][i] != slot) continue;
+          const int q = mesh_bindings_[m][i];
+          if (first < 0) first = q;
+          for_loop_edges(q, [&](int u, int j, double kappa, const Eigen::Vector3d& r) {
+            const int other = owner_[m][j];
+            const bool shared = other >= 0 && other != q && slot_of_[m][binding_index_[other]] == slot;
+            if (shared && j < u) return;
+            const Eigen::Vector3d pu = local_point(q, owner_position_[m][u]);
+            if (other == q || shared) terms.push_back({pu - local_point(other, owner_position_[m][j]), r, kappa, false});
+            else terms.push_back({pu, U_[m].row(j).transpose() + r, kappa, true});
+          });
         }
-      if (!(total > 0)) continue;
-      p_mean /= total;
-      y_mean /= total;
-      Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
-      for (const Term& t : terms)
-        M += t.translated ? Eigen::Matrix3d(t.kappa * (t.y - y_mean) * (t.p - p_mean).transpose())
-                          : Eigen::Matrix3d(t.kappa * t.y * t.p.transpose());
-      motion_[q].R = closest_rotation_svd(M);
-      motion_[q].s = y_mean - motion_[q].R * p_mean;
-      place_loop(q);
-    }
+        double total = 0;
+        Eigen::Vector3d p_mean = Eigen::Vector3d::Zero(), y_mean = Eigen::Vector3d::Zero();
+        for (const Term& t : terms)
+          if (t.translated) {
+            total += t.kappa;
+            p_mean += t.kappa * t.p;
+            y_mean += t.kappa * t.y;
+          }
+        if (!(total > 0)) continue;
+        p_mean /= total;
+        y_mean /= total;
+        Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+        for (const Term& t : terms)
+          M += t.translated ? Eigen::Matrix3d(t.kappa * (t.y - y_mean) * (t.p - p_mean).transpose())
+                            : Eigen::Matrix3d(t.kappa * t.y * t.p.transpose());
+        RigidMotion fitted;
+        fitted.R = closest_rotation_svd(M);
+        fitted.s = y_mean - fitted.R * p_mean;
+        for (size_t i = 0; i < mesh_bindings_[m].size(); ++i)
+          if (slot_of_[m][i] == slot) {
+            motion_[mesh_bindings_[m][i]] = fitted;
+            place_loop(mesh_bindings_[m][i]);
+          }
+      }
   }
 
   // Gauge: V_c → Q V_c + t with R → R Qᵀ, s → s − R Qᵀ t leaves every loop vertex in place; choose
   // (Q, t) so each common loop keeps the pose (centroid and orientation) of its initial version.
+  // The loops of a closed cycle share their motions, so they take one (Q, t), fitted on all of them.
   void fix_gauge() {
     for (int b = 0; b < num_borders_; ++b) {
-      const RigidMotion back = fit_rigid_motion(loops_[b], initial_loops_[b]);
-      loops_[b] = ((loops_[b] * back.R.transpose()).rowwise() + back.s.transpose()).eval();
-      for (int q = 0; q < num_bindings_; ++q)
-        if (bindings_[q].border == b) {
-          motion_[q].R = motion_[q].R * back.R.transpose();
-          motion_[q].s -= motion_[q].R * back.s;
+      if (group_of_border_[b] >= 0 && group_of_border_[b] != b) continue;  // done with its group's first border
+      std::vector<int> moved{b};
+      if (group_of_border_[b] == b)
+        for (int b2 = b + 1; b2 < num_borders_; ++b2)
+          if (group_of_border_[b2] == b) moved.push_back(b2);
+      RigidMotion back;
+      if (moved.size() == 1) {
+        back = fit_rigid_motion(loops_[b], initial_loops_[b]);
+      } else {
+        Eigen::Index rows = 0;
+        for (int b2 : moved) rows += loops_[b2].rows();
+        Eigen::MatrixXd now(rows, 3), initial(rows, 3);
+        rows = 0;
+        for (int b2 : moved) {
+          now.middleRows(rows, loops_[b2].rows()) = loops_[b2];
+          initial.middleRows(rows, loops_[b2].rows()) = initial_loops_[b2];
+          rows += loops_[b2].rows();
         }
+        back = fit_rigid_motion(now, initial);
+      }
+      for (int b2 : moved) {
+        loops_[b2] = ((loops_[b2] * back.R.transpose()).rowwise() + back.s.transpose()).eval();
+        for (int q = 0; q < num_bindings_; ++q)
+          if (bindings_[q].border == b2) {
+            motion_[q].R = motion_[q].R * back.R.transpose();
+            motion_[q].s -= motion_[q].R * back.s;
+          }
+      }
     }
   }
 
@@ -419,8 +614,21 @@ class JointRefinementSolver {
       if (solvers_[m].has_pose()) out.mesh_energy[m] = solvers_[m].deformation_energy(U_[m]);
       out.deformation_energy += meshes_[m].weight * out.mesh_energy[m];
     }
+    // A closed cycle's loops were solved in a frame of the cycle's (close_cycle): each is handed back
+    // in its own frame, its motions composed with the frame change, so every loop vertex stays put.
     out.common_loops = loops_;
     out.motions = motion_;
+    for (int b = 0; b < num_borders_; ++b) {
+      if (group_of_border_[b] < 0) continue;
+      const RigidMotion& frame = cycle_frame_[b];
+      out.common_loops[b] = ((loops_[b].rowwise() - frame.s.transpose()) * frame.R).eval();
+    }
+    for (int q = 0; q < num_bindings_; ++q) {
+      const int b = bindings_[q].border;
+      if (group_of_border_[b] < 0) continue;
+      out.motions[q].s = motion_[q].R * cycle_frame_[b].s + motion_[q].s;
+      out.motions[q].R = motion_[q].R * cycle_frame_[b].R;
+    }
     out.max_loop_mismatch.assign(num_borders_, 0.0);
     for (int m = 0; m < num_meshes_; ++m) {
       const double diagonal = bounding_box_diagonal(meshes_[m].V);
@@ -444,7 +652,8 @@ class JointRefinementSolver {
     return total;
   }
   // The state: per mesh #V by 3 positions and #V cell rotations (empty before the first step (a)),
-  // per border the K_b by 3 common loop in its local frame, per binding (R, s).
+  // per border the K_b by 3 common loop in its local frame, per binding (R, s); a closed cycle's
+  // loops and motions in the cycle's frame (result() hands them back in their own).
   const std::vector<Eigen::MatrixXd>& V() const { return U_; }
   const std::vector<std::vector<Eigen::Matrix3d>>& rotations() const { return rotations_; }
   const std::vector<Eigen::MatrixXd>& common_loops() const { return loops_; }
@@ -477,6 +686,18 @@ class JointRefinementSolver {
       }
     }
     first_.resize(num_meshes_);
+    slot_of_.resize(num_meshes_);
+    slot_count_.assign(num_meshes_, 0);
+    binding_index_.assign(num_bindings_, -1);
+    group_of_border_.assign(num_borders_, -1);
+    cycle_frame_.assign(num_borders_, RigidMotion{});
+    for (int m = 0; m < num_meshes_; ++m) {
+      slot_count_[m] = static_cast<int>(mesh_bindings_[m].size());
+      for (int i = 0; i < slot_count_[m]; ++i) {
+        slot_of_[m].push_back(i);
+        binding_index_[mesh_bindings_[m][i]] = i;
+      }
+    }
     for (int m = 0; m < num_meshes_; ++m) {
       first_[m].assign(mesh_bindings_[m].size() + 1, 0);
       for (size_t i = 0; i < mesh_bindings_[m].size(); ++i)
@@ -555,8 +776,9 @@ class JointRefinementSolver {
   // with x_u = R (α v_k + (1 − α) v_{k+1}) + s. A tiny proximal term μ‖· − current‖² on every
   // unknown fixes the translation gauge (V_c + t, s − R t) and a mesh's own translation.
   //
-  // The translations enter unrotated, so per mesh they are eliminated in closed form, once: with
-  // 1_B (h by n_m) marking which binding each loop row belongs to, G = S 1_B and A = κ 1_Bᵀ S 1_B + μ I
+  // The translations enter unrotated, so per mesh they are eliminated in closed form, once (again
+  // when a cycle is closed): with 1_B (h by n_m) marking which motion (a binding's, or a closed
+  // cycle's shared one) each loop row belongs to, G = S 1_B and A = κ 1_Bᵀ S 1_B + μ I
   // (one scalar matrix for all three coordinates), the optimal translations are
   // Σ = A⁻¹(κ 1_Bᵀ b̃ + μ s_current − κ Gᵀ Y) for the rotated loop points Y = R C v, and what is left for
   // the common loops is the quadratic form of S̃ = κ S − κ² G A⁻¹ Gᵀ with b̂ = κ b̃ − κ G A⁻¹ r,
@@ -570,14 +792,15 @@ class JointRefinementSolver {
     parallel_for(num_meshes_, options_.threads, [&](int m) {
       if (!contributes(m)) return;
       const double kappa = kappa_of(m);
-      const int n = static_cast<int>(mesh_bindings_[m].size()), h = static_cast<int>(schur[m].rows());
+      const int n = slot_count_[m], h = static_cast<int>(schur[m].rows());
+      const int loops = static_cast<int>(mesh_bindings_[m].size());
       Eigen::MatrixXd& G = spread_[m];
       G = Eigen::MatrixXd::Zero(h, n);
-      for (int i = 0; i < n; ++i)
-        for (int c2 = first_[m][i]; c2 < first_[m][i + 1]; ++c2) G.col(i) += schur[m].col(c2);
+      for (int i = 0; i < loops; ++i)
+        for (int c2 = first_[m][i]; c2 < first_[m][i + 1]; ++c2) G.col(slot_of_[m][i]) += schur[m].col(c2);
       Eigen::MatrixXd A = Eigen::MatrixXd::Identity(n, n) * mu_;
-      for (int i = 0; i < n; ++i)
-        for (int c = first_[m][i]; c < first_[m][i + 1]; ++c) A.row(i) += kappa * G.row(c);
+      for (int i = 0; i < loops; ++i)
+        for (int c = first_[m][i]; c < first_[m][i + 1]; ++c) A.row(slot_of_[m][i]) += kappa * G.row(c);
       translation_llt_[m].compute(A);
       reduced_[m] = kappa * schur[m] - kappa * kappa * G * translation_llt_[m].solve(G.transpose());
       schur[m] = Eigen::MatrixXd();  // S̃ replaces it from here on
@@ -613,6 +836,16 @@ class JointRefinementSolver {
               for (int y = 0; y < 2; ++y)
                 if (k[x] == k2[y]) diagonal(offset_[binding.border] + k[x]) += a[x] * a2[y] * entry;
           }
+        if (slot_size(m, slot_of_[m][i]) == 1) largest = std::max(largest, std::abs(translation));
+      }
+      for (int slot = 0; slot < slot_count_[m]; ++slot) {  // a translation shared by a closed cycle's loops
+        if (slot_size(m, slot) == 1) continue;
+        double translation = 0;
+        for (size_t i = 0; i < mesh_bindings_[m].size(); ++i)
+          for (size_t i2 = 0; i2 < mesh_bindings_[m].size(); ++i2)
+            if (slot_of_[m][i] == slot && slot_of_[m][i2] == slot)
+              translation += kappa * schur[m].block(first_[m][i], first_[m][i2], first_[m][i + 1] - first_[m][i],
+                                                    first_[m][i2 + 1] - first_[m][i2]).sum();
         largest = std::max(largest, std::abs(translation));
       }
     }
@@ -650,7 +883,7 @@ class JointRefinementSolver {
     const double kappa = kappa_of(m);
     r = kappa * sum_runs(m, b_tilde);
     for (size_t i = 0; i < mesh_bindings_[m].size(); ++i)
-      r.row(static_cast<Eigen::Index>(i)) += mu_ * motion_[mesh_bindings_[m][i]].s.transpose();
+      if (slot_leader(m, static_cast<int>(i))) r.row(slot_of_[m][i]) += mu_ * motion_[mesh_bindings_[m][i]].s.transpose();
     b_hat = kappa * b_tilde - kappa * spread_[m] * translation_llt_[m].solve(r);
   }
 
@@ -749,7 +982,7 @@ class JointRefinementSolver {
       if (!translations.allFinite())
         return make_error(ErrorCode::Numerical, mesh_name(m) + ": joint refinement: the loop translation solve failed");
       for (size_t i = 0; i < mesh_bindings_[m].size(); ++i)
-        motion_[mesh_bindings_[m][i]].s = translations.row(static_cast<Eigen::Index>(i)).transpose();
+        motion_[mesh_bindings_[m][i]].s = translations.row(slot_of_[m][i]).transpose();
     }
     return {};
   }
@@ -868,12 +1101,33 @@ class JointRefinementSolver {
       U_[bindings_[q].mesh].row(bindings_[q].vertices[i]) = motion_[q].apply(local_point(q, static_cast<int>(i))).transpose();
   }
 
-  // Per mesh: 1_Bᵀ X, summing each binding's run of rows.
+  // Per mesh: 1_Bᵀ X, summing the rows of each motion's loops (a binding's run, or a closed cycle's runs).
   Eigen::MatrixXd sum_runs(int m, const Eigen::MatrixXd& X) const {
-    Eigen::MatrixXd out = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(mesh_bindings_[m].size()), X.cols());
+    Eigen::MatrixXd out = Eigen::MatrixXd::Zero(slot_count_[m], X.cols());
     for (size_t i = 0; i < mesh_bindings_[m].size(); ++i)
-      for (int c = first_[m][i]; c < first_[m][i + 1]; ++c) out.row(static_cast<Eigen::Index>(i)) += X.row(c);
+      for (int c = first_[m][i]; c < first_[m][i + 1]; ++c) out.row(slot_of_[m][i]) += X.row(c);
     return out;
+  }
+
+  // Mesh m's loops sharing motion `slot` (a binding alone, or a closed cycle's loops, §7.2).
+  int slot_size(int m, int slot) const {
+    return static_cast<int>(std::count(slot_of_[m].begin(), slot_of_[m].end(), slot));
+  }
+  // Whether binding i of mesh m is the first of its motion's loops.
+  bool slot_leader(int m, int i) const {
+    for (int i2 = 0; i2 < i; ++i2)
+      if (slot_of_[m][i2] == slot_of_[m][i]) return false;
+    return true;
+  }
+  // After loops were joined into one motion: motions numbered 0.. in the order of their first loop.
+  void renumber_slots(int m) {
+    std::vector<int> number(mesh_bindings_[m].size(), -1);
+    int next = 0;
+    for (int& slot : slot_of_[m]) {
+      if (number[slot] < 0) number[slot] = next++;
+      slot = number[slot];
+    }
+    slot_count_[m] = next;
   }
 
   std::string mesh_name(int m) const { return display_name(meshes_[m], m); }
@@ -893,6 +1147,14 @@ class JointRefinementSolver {
   // Per mesh, the run of hard rows (c) each of its bindings' loop vertices takes: the hard
   // constraints were listed binding by binding (factor_meshes).
   std::vector<std::vector<int>> first_;
+  // Per mesh and binding (in mesh_bindings_ order): the motion (R, s) it takes, numbered per mesh.
+  // One each, until a cycle is closed (§7.2): then the cycle's loops of a mesh share one.
+  std::vector<std::vector<int>> slot_of_;
+  std::vector<int> slot_count_;
+  std::vector<int> binding_index_;          // per binding: its index in its mesh's mesh_bindings_
+  std::vector<int> group_of_border_;        // per border: the first border of its closed cycle group, or -1
+  std::vector<RigidMotion> cycle_frame_;    // per border: its frame → the frame it is solved in (identity off cycles)
+  std::vector<Eigen::MatrixXd> schur_;      // per mesh S, kept when cycles are to be closed
   std::vector<ArapSolver> solvers_;
   std::vector<std::vector<int>> loop_row_;  // per mesh and vertex: its hard row, -1 off the loops
   double mu_ = 0;                           // the proximal weight (proximal_weight)
@@ -911,14 +1173,14 @@ class JointRefinementSolver {
   std::vector<double> mesh_energy_;
 };
 
-// One call: precompute and solve from the rest shapes (JointRefinementSolver above).
+// One call: precompute and refine from the rest shapes, closing options.cycles (JointRefinementSolver above).
 inline Expected<JointRefinementResult> joint_refinement(const std::vector<JointMesh>& meshes,
                                                         const std::vector<Eigen::MatrixXd>& common_loops,
                                                         const std::vector<LoopBinding>& bindings,
                                                         const JointRefinementOptions& options = {},
                                                         const Progress& progress = {}) {
   ICOMP_TRY_ASSIGN(JointRefinementSolver solver, JointRefinementSolver::precompute(meshes, common_loops, bindings, options));
-  return solver.solve(progress);
+  return solver.refine(progress);
 }
 
 }  // namespace icomp

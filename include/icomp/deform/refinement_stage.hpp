@@ -53,6 +53,27 @@ struct FoldCounter {
   }
 };
 
+// The cycles of the slot graph (§7.2) as borders of the kit: per cycle, the border between each
+// slot and the next. A cycle with a border the kit left out (a loop in no mesh) has no seam to
+// close there, so it is left as it is. slot_cycles: per cycle its slot ids in order.
+inline std::vector<std::vector<int>> cycle_borders(const std::vector<std::vector<int>>& slot_cycles, const std::vector<Border>& borders,
+                                                   std::vector<std::vector<int>>* kept_cycles = nullptr) {
+  std::vector<std::vector<int>> out;
+  for (const std::vector<int>& cycle : slot_cycles) {
+    std::vector<int> along;
+    for (size_t i = 0; i < cycle.size(); ++i) {
+      const int a = cycle[i], b = cycle[(i + 1) % cycle.size()];
+      for (size_t k = 0; k < borders.size(); ++k)
+        if ((borders[k].slot_a == a && borders[k].slot_b == b) || (borders[k].slot_a == b && borders[k].slot_b == a))
+          along.push_back(static_cast<int>(k));
+    }
+    if (along.size() != cycle.size()) continue;
+    out.push_back(std::move(along));
+    if (kept_cycles) kept_cycles->push_back(cycle);
+  }
+  return out;
+}
+
 inline FoldGuardOptions fold_guard_options(const BuildOptions& options) {
   FoldGuardOptions guard;
   guard.rounds = options.fold_rounds;
@@ -97,8 +118,23 @@ inline Expected<RefinementStage> refinement_stage(const Collection& collection, 
   JointRefinementOptions refinement_options = options.refinement;
   refinement_options.threads = options.threads;
   for (const Border& b : loops.staged.borders) refinement_options.border_names.push_back(b.name);
+  std::vector<std::vector<int>> slot_cycles;
+  if (options.close_cycles) refinement_options.cycles = cycle_borders(collection.graph.cycles, loops.staged.borders, &slot_cycles);
   ICOMP_TRY_ASSIGN(out.refined, joint_refinement(joint, common_loops, bindings, refinement_options, progress));
   JointRefinementResult& refined = out.refined;
+  for (const CycleClosure& closed : refined.cycles) {
+    CycleReport r;
+    for (int b : closed.borders) r.borders.push_back(loops.staged.borders[b].name);
+    for (size_t c = 0; c < slot_cycles.size(); ++c)
+      if (std::find(closed.borders.begin(), closed.borders.end(), refinement_options.cycles[c].front()) != closed.borders.end()) {
+        r.cycles.emplace_back();
+        for (int slot : slot_cycles[c]) r.cycles.back().push_back(collection.slots[slot].name);
+      }
+    r.arap_energy_before = closed.energy_before;
+    r.arap_energy_after = closed.energy_after;
+    r.iterations = closed.iterations;
+    report.cycles.push_back(std::move(r));
+  }
   // The fold guard: parts §5.2 folded through themselves or each other keep their pose instead.
   FoldCounter& counter = out.counter;
   counter = FoldCounter(collection, loops.staged);
