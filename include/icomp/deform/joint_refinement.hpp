@@ -321,9 +321,9 @@ class JointRefinementSolver {
     if (!options_.refine_common_loops) return out;
     for (const std::vector<int>& group : cycle_groups(options_.cycles, num_borders_)) {
       CycleClosure closure;
-      closure.borders = group;
       closure.energy_before = out.deformation_energy;
-      ICOMP_TRY(close_cycle(group));
+      ICOMP_TRY_ASSIGN(closure.borders, close_cycle(group));
+      if (closure.borders.size() < 2) continue;  // nothing joins its loops: nothing was closed
       ICOMP_TRY_ASSIGN(JointRefinementResult closed, solve(progress));
       closure.energy_after = closed.deformation_energy;
       closure.iterations = closed.iterations;
@@ -340,8 +340,9 @@ class JointRefinementSolver {
   // motion. The group's common loops are first placed as they sit in one mesh (the one with the most
   // of the group's borders; a border it lacks as it sits in a mesh with a border already placed,
   // through that mesh's fit), the shared motion of every mesh is the rigid fit of its loops' current
-  // positions, and result() hands each loop back in its own frame (cycle_frame_).
-  Status close_cycle(const std::vector<int>& group) {
+  // positions, and result() hands each loop back in its own frame (cycle_frame_). Returns the
+  // borders closed: those of the group some mesh links to the others.
+  Expected<std::vector<int>> close_cycle(const std::vector<int>& group) {
     std::vector<char> in_group(num_borders_, 0);
     for (int b : group) in_group[b] = 1;
     // The loops' positions in mesh m's coordinates and on the (placed) common loops, stacked.
@@ -365,7 +366,7 @@ class JointRefinementSolver {
       for (int q : mesh_bindings_[m]) count += in_group[bindings_[q].border];
       if (count > most) most = count, reference = m;
     }
-    if (reference < 0) return {};
+    if (reference < 0) return std::vector<int>{};
     std::vector<char> placed(num_borders_, 0);
     auto place = [&](int b, const RigidMotion& frame) {  // loops_[b] → frame(loops_[b]), motions keep the loop vertices
       loops_[b] = ((loops_[b] * frame.R.transpose()).rowwise() + frame.s.transpose()).eval();
@@ -412,9 +413,12 @@ class JointRefinementSolver {
           place_loop(q);
         }
     }
+    std::vector<int> closed;
     for (int b : group)
-      if (in_group[b]) group_of_border_[b] = group.front();
-    return eliminate_translations(schur_);
+      if (in_group[b]) closed.push_back(b);
+    for (int b : closed) group_of_border_[b] = closed.front();
+    ICOMP_TRY(eliminate_translations(schur_));
+    return closed;
   }
 
   // The alternation from the current state (for a fresh solver: the rest shapes, the initial loops
