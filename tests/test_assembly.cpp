@@ -1,12 +1,16 @@
-// Kit manifest round trip, combination counting, picks and rigid placement through connection frames.
+// Kit manifest round trip, combination counting, picks, rigid placement through connection frames
+// and the seam gaps of the placed chimera.
 #include <doctest/doctest.h>
 
 #include <Eigen/Geometry>
 
+#include <cmath>
 #include <set>
 
 #include "icomp/assembly/assemble.hpp"
 #include "icomp/assembly/kit.hpp"
+#include "icomp/assembly/seam_gap.hpp"
+#include "icomp/components/connector.hpp"
 
 // A namespace per suite: the suites compile together (tests/CMakeLists.txt), and each has its own helpers.
 namespace icomp_tests_assembly {
@@ -237,6 +241,183 @@ TEST_CASE("the combination count equals the picks assemble accepts, counted by b
         CHECK_MESSAGE(valid, (valid ? std::string() : valid.error().message));
       }
   }
+}
+
+namespace {
+
+Eigen::Matrix4d translation(const Eigen::Vector3d& t) { return rigid(0, Eigen::Vector3d::UnitZ(), t); }
+
+// Three slots a, b, c, each bordering the other two (a cycle: an arm touching seat and back), two
+// meshes. Every border b has one pose G_b in a shared assembly frame, the same for both meshes (the
+// consistency §7.2 asks for); every component is stored in its own coordinates, P_c⁻¹ · assembly,
+// so its frame is F_c,b = P_c⁻¹ · G_b and any pick closes every border. Common loop: a 10 mm square.
+Kit cycle_kit() {
+  Kit kit;
+  kit.name = "cycle";
+  kit.slots = {{"a", "a", "", false}, {"b", "b", "", false}, {"c", "c", "", false}};
+  Eigen::MatrixXd square(4, 3);
+  square << -5, -5, 0, 5, -5, 0, 5, 5, 0, -5, 5, 0;
+  kit.borders = {{"a|b", "a", "b", "b", square}, {"a|c", "a", "c", "c", square}, {"b|c", "b", "c", "c", square}};
+  const std::map<std::string, Eigen::Matrix4d> pose{
+      {"a|b", rigid(0.4, Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 20, 0))},
+      {"a|c", rigid(-0.7, Eigen::Vector3d(0, 1, 1), Eigen::Vector3d(15, 5, 3))},
+      {"b|c", rigid(1.1, Eigen::Vector3d(1, 1, 0), Eigen::Vector3d(12, 25, -4))}};
+  kit.meshes = {"m0", "m1"};
+  int n = 0;
+  for (const std::string mesh : {"m0", "m1"})
+    for (const KitSlot& s : kit.slots) {
+      KitComponent c;
+      c.mesh = mesh;
+      c.slot = s.name;
+      c.id = mesh + "/" + s.name;
+      c.geometry = triangle_at(Eigen::Vector3d(n, 0, 0));
+      const Eigen::Matrix4d P = rigid(0.3 + 0.5 * n, Eigen::Vector3d(n, 1, 2), Eigen::Vector3d(-n, 2 * n, 7));
+      ++n;
+      for (const KitBorder& b : kit.borders)
+        if (b.slot_a == s.name || b.slot_b == s.name) c.connections.push_back({b.name, "male", P.inverse() * pose.at(b.name)});
+      kit.components.push_back(c);
+    }
+  return kit;
+}
+
+std::vector<Pick> every_pick(const Kit& kit) {
+  std::vector<Pick> picks{{}};
+  for (const KitSlot& s : kit.slots) {
+    std::vector<Pick> grown;
+    for (const Pick& p : picks)
+      for (const std::string& m : kit.meshes) {
+        if (kit.component_index(m, s.name) < 0) continue;
+        Pick q = p;
+        q[s.name] = m;
+        grown.push_back(q);
+      }
+    picks = grown;
+  }
+  return picks;
+}
+
+std::vector<SeamGap> gaps_of(const Kit& kit, const Pick& pick) {
+  auto placed = place_components(kit, pick);
+  REQUIRE(placed);
+  return seam_gaps(kit, *placed);
+}
+
+KitConnection& connection_of(Kit& kit, const std::string& id, const std::string& border) {
+  for (KitComponent& c : kit.components)
+    if (c.id == id)
+      for (KitConnection& k : c.connections)
+        if (k.border == border) return k;
+  FAIL("no connection " << id << " " << border);
+  return kit.components[0].connections[0];
+}
+
+}  // namespace
+
+TEST_CASE("seam gaps: a tree-shaped kit closes every border of every pick to rounding (1e-12 mm)") {
+  const Kit kit = chain_kit();
+  for (std::uint64_t seed = 0; seed < 16; ++seed) {
+    const Pick pick = random_pick(kit, seed);
+    const std::vector<SeamGap> gaps = gaps_of(kit, pick);
+    CHECK(gaps.size() == (pick.count("tail") ? 2u : 1u));  // a border per pair of picked slots
+    for (const SeamGap& g : gaps) {
+      CHECK_FALSE(g.closes_cycle);
+      CHECK(g.gap_mm < 1e-12);
+      CHECK_FALSE(over_clearance(g, kit));
+    }
+  }
+}
+
+TEST_CASE("seam gaps: a cycle whose frames agree closes for all 8 picks (1e-12 mm); the closing border is named") {
+  const Kit kit = cycle_kit();
+  const std::vector<Pick> picks = every_pick(kit);
+  REQUIRE(picks.size() == 8);
+  for (const Pick& pick : picks) {
+    const std::vector<SeamGap> gaps = gaps_of(kit, pick);
+    REQUIRE(gaps.size() == 3);
+    // Root a (ties: slot order); b and c are placed across a|b and a|c, so b|c closes the cycle.
+    CHECK_FALSE(gaps[0].closes_cycle);
+    CHECK_FALSE(gaps[1].closes_cycle);
+    CHECK(gaps[2].closes_cycle);
+    CHECK(kit.borders[gaps[2].border].name == "b|c");
+    for (const SeamGap& g : gaps) CHECK(g.gap_mm < 1e-12);
+  }
+}
+
+TEST_CASE("seam gaps: a frame moved on the closing border opens that seam by exactly the move") {
+  // kit.json is in millimetres (kit units = mm), so the gap is the offset's norm × 1.
+  Kit kit = cycle_kit();
+  const Eigen::Vector3d offset(0.3, -0.4, 1.2);  // norm 1.3, in the border frame
+  KitConnection& moved = connection_of(kit, "m1/c", "b|c");
+  moved.frame = moved.frame * translation(offset);
+  for (const Pick& pick : every_pick(kit)) {
+    INFO(pick.at("b") << " " << pick.at("c"));
+    const std::vector<SeamGap> gaps = gaps_of(kit, pick);
+    REQUIRE(gaps.size() == 3);
+    CHECK(gaps[0].gap_mm < 1e-12);
+    CHECK(gaps[1].gap_mm < 1e-12);
+    const double expected = pick.at("c") == "m1" ? offset.norm() : 0.0;
+    CHECK(std::abs(gaps[2].gap_mm - expected) < 1e-12);
+    CHECK(over_clearance(gaps[2], kit) == (expected > 0));
+  }
+}
+
+TEST_CASE("seam gaps: a frame turned about the border's axis opens the seam at the loop's corners") {
+  // Turning the frame by θ about its z axis moves a loop vertex at distance r from the axis by
+  // 2 r sin(θ/2); the square's corners are at r = 5√2.
+  Kit kit = cycle_kit();
+  const double theta = 0.05;
+  KitConnection& turned = connection_of(kit, "m0/b", "b|c");
+  turned.frame = turned.frame * rigid(theta, Eigen::Vector3d::UnitZ(), Eigen::Vector3d::Zero());
+  const std::vector<SeamGap> gaps = gaps_of(kit, {{"a", "m1"}, {"b", "m0"}, {"c", "m1"}});
+  REQUIRE(gaps.size() == 3);
+  CHECK(std::abs(gaps[2].gap_mm - 2 * 5 * std::sqrt(2.0) * std::sin(theta / 2)) < 1e-12);
+  // Moved on a tree border instead, the part placed across it moves with it: the tree border still
+  // closes, and the cycle's closing border carries the error.
+  Kit tree_moved = cycle_kit();
+  KitConnection& on_tree = connection_of(tree_moved, "m0/b", "a|b");
+  on_tree.frame = on_tree.frame * translation(Eigen::Vector3d(0, 0, 2));
+  const std::vector<SeamGap> shifted = gaps_of(tree_moved, {{"a", "m1"}, {"b", "m0"}, {"c", "m1"}});
+  CHECK(shifted[0].gap_mm < 1e-12);
+  CHECK(std::abs(shifted[2].gap_mm - 2) < 1e-12);
+}
+
+TEST_CASE("seam gaps: only borders between two picked slots; the JSON names border, slots, cycle, gap and clearance") {
+  Kit kit = chain_kit();
+  const Pick no_tail{{"head", "dog"}, {"torso", "cat"}};
+  std::vector<SeamGap> gaps = gaps_of(kit, no_tail);
+  REQUIRE(gaps.size() == 1);
+  CHECK(kit.borders[gaps[0].border].name == "head|torso");
+  // The clearance the kit records decides what is over it: |clearance| (a press fit takes up as much).
+  gaps[0].gap_mm = 0.2;
+  kit.clearance_mm = 0.25;
+  CHECK_FALSE(over_clearance(gaps[0], kit));
+  kit.clearance_mm = -0.1;
+  CHECK(over_clearance(gaps[0], kit));
+  const nlohmann::json j = seam_gaps_json(kit, gaps);
+  REQUIRE(j.size() == 1);
+  CHECK(j[0]["border"] == "head|torso");
+  CHECK(j[0]["slots"] == nlohmann::json::array({"head", "torso"}));
+  CHECK(j[0]["closes_cycle"] == false);
+  CHECK(j[0]["gap_mm"] == 0.2);
+  CHECK(j[0]["over_clearance"] == true);
+}
+
+TEST_CASE("kit.json records the connectors' clearance; a kit without it reads as ConnectorOptions' default") {
+  CHECK(Kit{}.clearance_mm == ConnectorOptions{}.clearance);
+  Kit kit = chain_kit();
+  kit.clearance_mm = 0.3;
+  nlohmann::json j = kit_manifest_json(kit);
+  auto parsed = parse_kit_manifest(j.dump(), "kit.json");
+  REQUIRE(parsed);
+  CHECK(parsed->clearance_mm == 0.3);
+  j.erase("clearance_mm");
+  parsed = parse_kit_manifest(j.dump(), "kit.json");
+  REQUIRE(parsed);
+  CHECK(parsed->clearance_mm == ConnectorOptions{}.clearance);
+  j["clearance_mm"] = "loose";
+  parsed = parse_kit_manifest(j.dump(), "k.json");
+  REQUIRE_FALSE(parsed);
+  CHECK(parsed.error().message.find("k.json: \"clearance_mm\"") != std::string::npos);
 }
 
 }  // namespace icomp_tests_assembly

@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "icomp/assembly/assemble.hpp"
+#include "icomp/assembly/seam_gap.hpp"
 #include "icomp/collection/build_collection.hpp"
 #include "icomp/collection/example_creatures.hpp"
 #include "icomp/collection/example_defects.hpp"
@@ -210,6 +211,27 @@ TEST_CASE("example kit: mating components of different creatures meet on the com
   MESSAGE(pairs << " mating pairs: common loop within " << worst_touch << " mm of both parts, deepest overlap "
                 << worst_overlap << " mm");
   CHECK(pairs == 3 * static_cast<int>(kit.borders.size()));
+}
+
+TEST_CASE("example kit: its slot graph is a tree, and every seam of 40 random picks closes to rounding (1e-11 mm)") {
+  const Kit& kit = example_kit().kit;
+  CHECK(kit.clearance_mm == BuildOptions{}.components.connector.clearance);  // recorded in kit.json
+  double worst = 0;
+  for (std::uint64_t seed = 0; seed < 40; ++seed) {
+    const Pick pick = random_pick(kit, seed);
+    auto placed = place_components(kit, pick);
+    REQUIRE_MESSAGE(placed.has_value(), icomp_test::error_text(placed));
+    const std::vector<SeamGap> gaps = seam_gaps(kit, *placed);
+    CHECK(gaps.size() == kit.borders.size());  // every slot is filled: every border is a seam
+    for (const SeamGap& g : gaps) {
+      INFO(kit.borders[g.border].name);
+      CHECK_FALSE(g.closes_cycle);
+      CHECK_FALSE(over_clearance(g, kit));
+      worst = std::max(worst, g.gap_mm);
+    }
+  }
+  MESSAGE("largest seam gap over 40 random picks: " << worst << " mm");  // measured 2.2e-14 mm
+  CHECK(worst < 1e-11);  // 1e-13 of the 80 mm print height
 }
 
 TEST_CASE("example kit: no cap crosses the surface of any component on its border") {

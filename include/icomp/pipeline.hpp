@@ -126,6 +126,7 @@ inline Expected<KitBuild> build_kit_once(const Collection& collection, const Bui
   ICOMP_TRY_ASSIGN(const SeamStage seams, seam_stage(collection, loops, std::move(refinement), options, report, progress));
   if (options.c1_continuity) stage_done("seams");
   report_deformed_meshes(collection, loops, seams, out);
+  out.kit.clearance_mm = options.components.connector.clearance;
   if (!options.build_components) {
     report.total_seconds = seconds_since(run_start);
     return out;

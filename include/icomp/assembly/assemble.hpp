@@ -21,6 +21,7 @@ using Pick = std::map<std::string, std::string>;  // slot name → mesh name
 struct Placement {
   int component = -1;                               // index into Kit::components
   Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  // component coordinates → assembly
+  int border = -1;  // the border (index into Kit::borders) it was placed across; -1 for the root
 };
 
 // Checks a pick against the kit: every named slot and mesh exists and has a component; every
@@ -104,7 +105,8 @@ inline Pick random_pick(const Kit& kit, std::uint64_t seed) {
 
 // Places the picked components: the root is the picked slot with the most borders (ties: slot
 // order) at identity; a neighbour n across border b of a placed component c gets
-// T_n = T_c · F_c,b · F_n,b⁻¹, so both border frames coincide.
+// T_n = T_c · F_c,b · F_n,b⁻¹, so both border frames coincide. The borders used form a spanning
+// tree of the picked slots; a border closing a cycle (§7.2) is not used (seam_gap.hpp measures it).
 inline Expected<std::vector<Placement>> place_components(const Kit& kit, const Pick& pick) {
   ICOMP_TRY(validate_pick(kit, pick));
   std::vector<int> chosen(kit.slots.size(), -1);
@@ -124,12 +126,13 @@ inline Expected<std::vector<Placement>> place_components(const Kit& kit, const P
   std::vector<Placement> placed;
   if (root < 0) return placed;
   std::vector<Eigen::Matrix4d> transform(kit.slots.size(), Eigen::Matrix4d::Identity());
+  std::vector<int> via(kit.slots.size(), -1);
   std::vector<char> done(kit.slots.size(), 0);
   std::vector<int> queue{root};
   done[root] = 1;
   for (size_t head = 0; head < queue.size(); ++head) {
     const int s = queue[head];
-    placed.push_back({chosen[s], transform[s]});
+    placed.push_back({chosen[s], transform[s], via[s]});
     for (const KitBorder& b : kit.borders) {
       const bool is_a = b.slot_a == kit.slots[s].name, is_b = b.slot_b == kit.slots[s].name;
       if (!is_a && !is_b) continue;
@@ -141,6 +144,7 @@ inline Expected<std::vector<Placement>> place_components(const Kit& kit, const P
         return make_error(ErrorCode::Parse, "border \"" + b.name + "\": component \"" +
                                                 kit.components[fc ? chosen[n] : chosen[s]].id + "\" has no connection frame");
       transform[n] = transform[s] * fc->frame * fn->frame.inverse();
+      via[n] = kit.border_index(b.name);
       done[n] = 1;
       queue.push_back(n);
     }
@@ -149,8 +153,7 @@ inline Expected<std::vector<Placement>> place_components(const Kit& kit, const P
 }
 
 // One mesh of all placed components, labelled by slot (label_names = the kit's slot names).
-inline Expected<Mesh> assemble(const Kit& kit, const Pick& pick) {
-  ICOMP_TRY_ASSIGN(std::vector<Placement> placed, place_components(kit, pick));
+inline Expected<Mesh> assemble(const Kit& kit, const std::vector<Placement>& placed) {
   Mesh out;
   out.name = "chimera";
   for (const KitSlot& s : kit.slots) out.label_names.push_back(s.name);
@@ -176,6 +179,12 @@ inline Expected<Mesh> assemble(const Kit& kit, const Pick& pick) {
     f0 += c.geometry.F.rows();
   }
   return out;
+}
+
+// Same, placing the pick first.
+inline Expected<Mesh> assemble(const Kit& kit, const Pick& pick) {
+  ICOMP_TRY_ASSIGN(std::vector<Placement> placed, place_components(kit, pick));
+  return assemble(kit, placed);
 }
 
 }  // namespace icomp

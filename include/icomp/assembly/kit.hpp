@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -54,6 +55,10 @@ struct KitComponent {
 
 struct Kit {
   std::string name;
+  // The connectors' fit clearance (mm) the components were built with (ConnectorOptions::clearance):
+  // a seam may open by |clearance_mm| and still go together (seam_gap.hpp). kit.json "clearance_mm";
+  // a kit.json written before it was recorded reads as ConnectorOptions' default.
+  double clearance_mm = 0.15;
   std::vector<KitSlot> slots;
   std::vector<KitBorder> borders;
   std::vector<std::string> meshes;
@@ -126,7 +131,7 @@ inline nlohmann::json kit_manifest_json(const Kit& kit) {
   json meshes = json::array();
   for (const std::string& m : kit.meshes) meshes.push_back({{"name", m}});
   return {{"format", "icomp-kit"}, {"version", 1}, {"units", "mm"}, {"name", kit.name},
-          {"slots", slots}, {"borders", borders}, {"meshes", meshes}, {"components", components}};
+          {"clearance_mm", kit.clearance_mm}, {"slots", slots}, {"borders", borders}, {"meshes", meshes}, {"components", components}};
 }
 
 // Parses kit.json (without component geometry). `filename` names the file in errors.
@@ -141,6 +146,11 @@ inline Expected<Kit> parse_kit_manifest(const std::string& text, const std::stri
     return make_error(ErrorCode::Parse, filename + ": unsupported kit version (this icomp reads version 1)");
   Kit kit;
   if (j.contains("name") && j["name"].is_string()) kit.name = j["name"].get<std::string>();
+  if (j.contains("clearance_mm")) {
+    if (!j["clearance_mm"].is_number() || !std::isfinite(j["clearance_mm"].get<double>()))
+      return make_error(ErrorCode::Parse, filename + ": \"clearance_mm\" is not a number");
+    kit.clearance_mm = j["clearance_mm"].get<double>();
+  }
   auto array = [&](const char* key) -> const json* {
     return j.contains(key) && j[key].is_array() ? &j[key] : nullptr;
   };
