@@ -1,11 +1,14 @@
-// `icomp assemble DIR (--pick slot=mesh,... | --random SEED) --out FILE`: places one component per
-// slot through the kit's connection frames and writes the chimera (.glb, .stl, .obj, .ply, .off).
+// `icomp assemble DIR (--pick slot=mesh,... | --random SEED) --out FILE [--json]`: places one
+// component per slot through the kit's connection frames and writes the chimera (.glb, .stl, .obj,
+// .ply, .off); --json prints what is known about the chimera (its pick, its seam gaps).
+#include <algorithm>
 #include <cstdio>
 #include <string>
 
 #include "cli_support.hpp"
 #include "commands.hpp"
 #include "icomp/assembly/assemble.hpp"
+#include "icomp/assembly/seam_gap.hpp"
 #include "icomp/io/kit_io.hpp"
 #include "icomp/io/mesh_io.hpp"
 #include "output_folder.hpp"
@@ -13,17 +16,32 @@
 namespace icomp_cli {
 
 const char* const assemble_usage =
-    "usage: icomp assemble <kit folder> (--pick slot=mesh,... | --random SEED) --out FILE\n\n"
+    "usage: icomp assemble <kit folder> (--pick slot=mesh,... | --random SEED) --out FILE [--json]\n\n"
     "  --pick slot=mesh,...   the component of `mesh` for each `slot` (every non-optional slot)\n"
     "  --random SEED          a random pick; the same seed gives the same chimera\n"
     "  --out FILE             .glb (one primitive per slot), .stl, .obj, .ply or .off, in millimetres\n"
-    "  --force                overwrite FILE\n\n"
+    "  --force                overwrite FILE\n"
+    "  --json                 print one JSON object with keys kit, out, pick, clearance_mm, seams (per\n"
+    "                         border between two picked slots: border, slots, closes_cycle, gap_mm,\n"
+    "                         over_clearance) and max_seam_gap_mm\n\n"
     "exit status: 0 written, 1 the kit or the pick cannot be used, 2 usage error\n";
+
+// What --json prints: the chimera's facts as sibling keys (more, such as interference, go beside seams).
+nlohmann::json assembly_json(const icomp::Kit& kit, const std::string& kit_dir, const std::string& out,
+                             const icomp::Pick& pick, const std::vector<icomp::Placement>& placed) {
+  const std::vector<icomp::SeamGap> gaps = icomp::seam_gaps(kit, placed);
+  double largest = 0;
+  for (const icomp::SeamGap& g : gaps) largest = std::max(largest, g.gap_mm);
+  nlohmann::json picked = nlohmann::json::object();
+  for (const auto& [slot, mesh] : pick) picked[slot] = mesh;
+  return {{"kit", kit_dir}, {"out", out}, {"pick", picked}, {"clearance_mm", kit.clearance_mm},
+          {"seams", icomp::seam_gaps_json(kit, gaps)}, {"max_seam_gap_mm", largest}};
+}
 
 int run_assemble(const Args& args) {
   std::string kit_dir, out, pick_text;
   long long seed = -1;
-  bool force = false;
+  bool force = false, json = false;
   auto usage_error = [](const std::string& message) {
     std::fprintf(stderr, "icomp assemble: %s\n\n%s", message.c_str(), assemble_usage);
     return 2;
@@ -38,6 +56,7 @@ int run_assemble(const Args& args) {
       seed = static_cast<long long>(v);
     } else if (a == "--out" && has_value) out = args[++i];
     else if (a == "--force") force = true;
+    else if (a == "--json") json = true;
     else if (!a.empty() && a[0] == '-') return usage_error("unknown or incomplete option '" + a + "'");
     else if (kit_dir.empty()) kit_dir = a;
     else return usage_error("more than one kit given");
@@ -69,7 +88,8 @@ int run_assemble(const Args& args) {
       start = comma + 1;
     }
   }
-  icomp::Expected<icomp::Mesh> chimera = icomp::assemble(*kit, pick);
+  const icomp::Expected<std::vector<icomp::Placement>> placed = icomp::place_components(*kit, pick);
+  icomp::Expected<icomp::Mesh> chimera = placed ? icomp::assemble(*kit, *placed) : icomp::Expected<icomp::Mesh>(placed.error());
   icomp::Expected<std::string> bytes = chimera ? icomp::Expected<std::string>(std::string()) : chimera.error();
   if (chimera && icomp::extension_of(out) == ".glb") {
     // One node per component, so viewers list and select the parts.
@@ -83,6 +103,10 @@ int run_assemble(const Args& args) {
   if (!written) {
     std::fprintf(stderr, "icomp assemble: %s\n", written.error().message.c_str());
     return 1;
+  }
+  if (json) {
+    std::printf("%s\n", assembly_json(*kit, kit_dir, out, pick, *placed).dump(2, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
+    return 0;
   }
   std::string picked;
   for (const auto& [slot, mesh] : pick) picked += (picked.empty() ? "" : ",") + slot + "=" + mesh;

@@ -129,7 +129,30 @@ case "$case_name" in
     expect_exit 1 "$icomp" assemble "$kit" --pick "$slot=nosuchmesh" --out "$work/bad.stl"
     grep -q nosuchmesh "$work/last.err"
     expect_exit 1 "$icomp" assemble "$kit" --random 3 --out "$work/chimera.glb"   # exists: refused
-    "$icomp" assemble "$kit" --random 4 --out "$work/chimera.stl" ;;
+    "$icomp" assemble "$kit" --random 4 --out "$work/chimera.stl"
+    # --json: one object on stdout, a seam per border between two picked slots; the example's slot
+    # graph is a tree, so every seam closes to rounding.
+    for seed in 4 5 6; do
+      "$icomp" assemble "$kit" --random "$seed" --out "$work/chimera.stl" --force --json > "$work/assemble.json"
+      python3 -c '
+import json, sys
+r = json.load(open(sys.argv[1])); kit = json.load(open(sys.argv[2] + "/kit.json"))
+for key in ("kit", "out", "pick", "clearance_mm", "seams", "max_seam_gap_mm"):
+    assert key in r, "no " + key
+assert r["clearance_mm"] == kit["clearance_mm"], r["clearance_mm"]
+want = [b["name"] for b in kit["borders"] if b["slot_a"] in r["pick"] and b["slot_b"] in r["pick"]]
+assert [s["border"] for s in r["seams"]] == want, (r["seams"], want)
+for s in r["seams"]:
+    b = next(b for b in kit["borders"] if b["name"] == s["border"])
+    assert s["slots"] == [b["slot_a"], b["slot_b"]], s
+    assert s["closes_cycle"] is False and s["over_clearance"] is False and 0 <= s["gap_mm"] < 1e-11, s
+assert r["max_seam_gap_mm"] == max(s["gap_mm"] for s in r["seams"])
+print("assemble --json: %d seams, largest gap %.3g mm" % (len(r["seams"]), r["max_seam_gap_mm"]))' "$work/assemble.json" "$kit"
+    done
+    # A bad pick with --json: the same message on stderr, nothing on stdout.
+    expect_exit 1 "$icomp" assemble "$kit" --pick "$slot=nosuchmesh" --out "$work/bad.stl" --json
+    grep -q nosuchmesh "$work/last.err"
+    [ ! -s "$work/last.out" ] || { echo "assemble --json printed on a bad pick:"; cat "$work/last.out"; exit 1; } ;;
   messy)
     # The messy example (a creature without its tail and with its head touching its torso at one
     # vertex, one without its neck, one whose ears are labelled head and front legs fused, one with
