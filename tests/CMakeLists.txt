@@ -86,7 +86,7 @@ endif()
 if(ICOMP_NODE AND EXISTS "${PROJECT_SOURCE_DIR}/node_modules/playwright-core")
   add_test(NAME browser.lib COMMAND ${ICOMP_NODE} "${PROJECT_SOURCE_DIR}/tests/browser/lib_test.mjs")
   if(EMSCRIPTEN AND ICOMP_BUILD_WASM AND EXISTS /usr/bin/chromium)
-    foreach(t open_kit bad_kit layout bad_upload build_example paint cancel)
+    foreach(t open_kit seam_gap bad_kit layout bad_upload build_example paint cancel)
       add_test(NAME browser.${t} COMMAND ${ICOMP_NODE} "${PROJECT_SOURCE_DIR}/tests/browser/browser_test.mjs"
         --test ${t} --out "${ICOMP_TEST_OUTPUT_DIR}/browser/${t}" --wasm-dir "${CMAKE_BINARY_DIR}/wasm")
       set_tests_properties(browser.${t} PROPERTIES TIMEOUT 1800 RUN_SERIAL ON)

@@ -1,7 +1,7 @@
 // The configurator page: opens kits (folder, files, zip, drag and drop), builds kits in a Web
 // Worker running the icomp wasm module, lets the user pick one component per slot, exports, and
 // paints preservation weights. Test hooks: window.__icomp (state, error, slots, ...).
-import { kitFileMap, parseKit, combinations, randomAssemblingPick } from './lib/kit.js';
+import { kitFileMap, parseKit, combinations, randomAssemblingPick, seamGaps } from './lib/kit.js';
 import { readZip, writeZip } from './lib/zip.js';
 import { parseMesh, extensionOf, MESH_EXTENSIONS } from './lib/meshparse.js';
 import { Viewer, SLOT_PALETTE } from './viewer.js';
@@ -12,7 +12,7 @@ const MODULE_URL = new URL(params.get('wasm') ?? '/wasm/icomp.mjs', location.hre
 
 const hooks = window.__icomp = {
   state: 'idle', error: null, activity: null, wasm: 'loading', wasmMessage: null, version: null,
-  slots: [], combinations: 0, kit: null, placements: [], problems: [], lastSwap: null, renders: 0,
+  slots: [], combinations: 0, kit: null, placements: [], problems: [], seamGaps: [], lastSwap: null, renders: 0,
   inputs: [], paint: { active: false, mesh: null }, progress: null, lastBuildOptions: null, lastDownload: null,
   buildMs: null, warm: 'off', warmMs: null,
 };
@@ -271,6 +271,7 @@ function applyPick({ fit = false }) {
   const swapMs = performance.now() - t0;
   hooks.problems = r.problems;
   if (r.problems.length) showError('Some components could not be placed', r.problems.join('\n'));
+  showSeamGaps(seamGaps(ui.kit, viewer.placements));
   hooks.placements = viewer.placedBoxes().map((b) => ({ ...b, slotName: ui.kit.slots[b.slot].name, mesh: ui.kit.components[b.component].mesh }));
   hooks.slots = ui.kit.slots.map((s) => ({
     index: s.index, name: s.name, label: s.label, optional: s.optional,
@@ -290,6 +291,26 @@ function applyPick({ fit = false }) {
     $('render-time').textContent = `updated in ${swap.ms.toFixed(1)} ms`;
     $('render-time').title = `swap + render ${swap.ms.toFixed(1)} ms; on screen after ${swap.frameMs.toFixed(0)} ms`;
   }));
+}
+
+// A notice naming every seam of the chimera that opens wider than the connectors' fit takes up
+// (a border closing a cycle of the slot graph whose frames disagree, §7.2); none when all close.
+function showSeamGaps(gaps) {
+  const kit = ui.kit, over = gaps.filter((g) => g.overClearance);
+  hooks.seamGaps = gaps.map((g) => ({ border: kit.borders[g.border].name, closesCycle: g.closesCycle, gapMm: g.gapMm, overClearance: g.overClearance }));
+  const notice = $('seam-notice');
+  notice.textContent = '';
+  notice.hidden = !over.length;
+  if (!over.length) return;
+  const title = document.createElement('strong');
+  title.textContent = `${over.length === 1 ? 'A seam does' : `${over.length} seams do`} not close (clearance ${Math.abs(kit.clearanceMm).toFixed(2)} mm)`;
+  const list = document.createElement('ul');
+  for (const g of over) {
+    const li = document.createElement('li');
+    li.textContent = `${kit.borders[g.border].name}: ${g.gapMm.toFixed(2)} mm gap${g.closesCycle ? ' (closes a cycle of parts)' : ''}`;
+    list.append(li);
+  }
+  notice.append(title, list);
 }
 
 function randomPick() {

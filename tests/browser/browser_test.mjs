@@ -3,8 +3,8 @@
 //   node tests/browser/browser_test.mjs --test NAME [--out DIR] [--wasm-dir DIR] [--mock] [--timeout-min N] [--warm]
 //   --warm: build_example first waits for the engine's idle warm-up to finish (web/worker.js warmUp);
 //   without it the example is asked for at once, which stops the warm-up (a cold first build).
-// NAME: open_kit | bad_kit | layout | build_example | bad_upload | paint | cancel | all
-//   open_kit, bad_kit, layout  need no wasm (they use the hand-made fixture kit);
+// NAME: open_kit | seam_gap | bad_kit | layout | build_example | bad_upload | paint | cancel | all
+//   open_kit, seam_gap, bad_kit, layout  need no wasm (they use the hand-made fixture kit);
 //   build_example, bad_upload, paint, cancel need build/wasm/wasm/icomp.mjs (or --mock: the JS test double in
 //   tests/browser/mock_wasm, which only exercises the page's worker/progress/error paths).
 // Prints one JSON summary; exit 0 = pass, 1 = fail, 77 = skipped (wasm module not built; ctest: SKIP_RETURN_CODE 77).
@@ -27,7 +27,7 @@ const require = createRequire(join(REPO, 'package.json'));
 const argv = process.argv.slice(2);
 const opt = (k, d) => { const i = argv.indexOf(k); return i >= 0 ? argv[i + 1] : d; };
 const flag = (k) => argv.includes(k);
-const TESTS = ['open_kit', 'bad_kit', 'layout', 'build_example', 'bad_upload', 'paint', 'cancel'];
+const TESTS = ['open_kit', 'seam_gap', 'bad_kit', 'layout', 'build_example', 'bad_upload', 'paint', 'cancel'];
 const NEEDS_WASM = new Set(['build_example', 'bad_upload', 'paint', 'cancel']);
 const which = opt('--test', 'all');
 if (which !== 'all' && !TESTS.includes(which)) { console.error(`unknown --test ${which}; one of ${TESTS.join(', ')}, all`); process.exit(2); }
@@ -218,6 +218,30 @@ const suite = {
     st = await waitState(page, ['ready', 'error'], 60000);
     const viaUrl = await page.evaluate(() => ({ combinations: window.__icomp.combinations, kit: window.__icomp.kit }));
     t.ok('kit opens from ?kit=URL (with its heat maps)', st.state === 'ready' && viaUrl.combinations === 8 && viaUrl.kit.hasHeat, { st, viaUrl });
+  },
+
+  // The fixture with a cycle (fixture_kit.mjs cycleKitFileSet): its head|legs border opens by 4 mm
+  // when the head is not from the torso's mesh, and the page says so.
+  async seam_gap(page, t) {
+    const kitDir = join(OUT, 'fixture-cycle-kit');
+    rmSync(kitDir, { recursive: true, force: true });
+    writeFixtureKit(kitDir, { cycle: true });
+    await page.setInputFiles('#kit-folder', kitDir);
+    const st = await waitState(page, ['ready', 'error'], 60000);
+    t.ok('cycle fixture kit opens', st.state === 'ready', st);
+    const notice = async () => ({ hidden: await page.isHidden('[data-testid="seam-notice"]'), text: await page.textContent('[data-testid="seam-notice"]'),
+                                  gaps: await page.evaluate(() => window.__icomp.seamGaps) });
+    let n = await notice();
+    t.ok('all from one mesh: three seams, all closed, no notice', n.hidden && n.gaps.length === 3 && n.gaps.every((g) => g.gapMm < 1e-9), n);
+    await changeSlot(page, 'head', 'round');
+    n = await notice();
+    const closing = n.gaps.find((g) => g.border === 'head|legs');
+    t.ok('round head on the blocky torso: head|legs closes the cycle, 4 mm apart (1e-9)', closing?.closesCycle && Math.abs(closing.gapMm - 4) < 1e-9, n.gaps);
+    t.ok('the notice names the border and the gap in mm', !n.hidden && /head\|legs: 4\.00 mm gap/.test(n.text) && /clearance 0\.15 mm/.test(n.text), n.text);
+    await shot(page, t, 'seam_gap-1280-notice');
+    await changeSlot(page, 'torso', 'round');
+    n = await notice();
+    t.ok('round torso and head: every seam closes again, the notice goes', n.hidden && n.gaps.every((g) => g.gapMm < 1e-9), n);
   },
 
   async bad_kit(page, t) {

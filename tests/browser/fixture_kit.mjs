@@ -221,6 +221,31 @@ export function kitFileSet() {
   return files;
 }
 
+// The fixture with a cycle: a third border, head|legs (a square loop), posed at T(0, 30, 0) in each
+// mesh's own assembly, so a chimera of one mesh closes it. The torsos' necks differ (blocky at
+// y = 60, round at y = 64) while their hips agree, so with the head on the other mesh's torso the
+// border closing the cycle opens by exactly 4 mm. `move` translates blocky/legs' head|legs frame
+// (in the border frame); `clearanceMm` is written as kit.json's clearance_mm.
+export const NECK_HEIGHT = { blocky: 60, round: 64 };
+export function cycleKitFileSet({ move = null, clearanceMm = undefined } = {}) {
+  const files = kitFileSet();
+  const kit = JSON.parse(new TextDecoder().decode(files[0].bytes));
+  kit.borders.push({ name: 'head|legs', slot_a: 'head', slot_b: 'legs', common_loop: [[-5, -5, 0], [5, -5, 0], [5, 5, 0], [-5, 5, 0]], male_slot: 'head' });
+  const comps = fixtureComponents();
+  for (const c of comps.filter((x) => x.slot !== 'torso')) {
+    const torso = comps.find((t) => t.mesh === c.mesh && t.slot === 'torso');
+    const on = c.slot === 'head' ? 'neck' : 'hip';
+    const placed = mul(torso.frames[on], invertRigid(c.frames[on]));   // where its own mesh's torso puts it
+    let frame = mul(invertRigid(placed), T(0, 30, 0));
+    if (move && c.id === 'blocky/legs') frame = mul(frame, T(...move));
+    kit.components.find((k) => k.id === c.id).connections.push({ border: 'head|legs', role: c.slot === 'head' ? 'male' : 'female', frame });
+  }
+  if (clearanceMm !== undefined) kit.clearance_mm = clearanceMm;
+  kit.name = 'fixture-cycle';
+  files[0] = { name: 'kit.json', bytes: enc.encode(JSON.stringify(kit, null, 1) + '\n') };
+  return files;
+}
+
 // A whole-mesh collection matching the kit (for the mock module's exampleCollection): each source
 // mesh as an OFF with LPSB-style labels (label name line, then 1-based face indices).
 export function fixtureCollection() {

@@ -7,9 +7,9 @@ import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { createIcompServer, defaultMounts, listen } from '../../web/serve.mjs';
 import { crc32, writeZip, readZip } from '../../web/lib/zip.js';
-import { kitFileMap, parseKit, planAssembly, combinations, pickAssembles, randomAssemblingPick, multiply, invert, IDENTITY } from '../../web/lib/kit.js';
+import { kitFileMap, parseKit, planAssembly, combinations, pickAssembles, randomAssemblingPick, multiply, invert, IDENTITY, seamGaps, DEFAULT_CLEARANCE_MM } from '../../web/lib/kit.js';
 import { parseMesh } from '../../web/lib/meshparse.js';
-import { kitFileSet, fixtureComponents, writeStl, writeGlb } from './fixture_kit.mjs';
+import { kitFileSet, cycleKitFileSet, NECK_HEIGHT, fixtureComponents, writeStl, writeGlb } from './fixture_kit.mjs';
 
 const enc = new TextEncoder();
 const checks = [];
@@ -110,6 +110,37 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
   const r = planAssembly(parseKit(map), [0, 3, 4]);
   check('a missing frame leaves that slot unplaced and is reported', r.placements.length === 2 && /torso\|head: round\/head/.test(r.problems[0]), r);
   check('kit-level heat maps are found per mesh', kit.heatmaps.get('blocky') === 'heatmaps/blocky.glb' && !kit.heatmaps.has('round'));
+}
+
+// ---- seam gaps (icomp's assembly/seam_gap.hpp)
+{
+  // The fixture's slot graph is a tree: every border of every pick closes.
+  const picks = [];
+  for (const t of kit.slots[0].components) for (const h of kit.slots[1].components) for (const l of kit.slots[2].components) picks.push([t, h, l]);
+  let worst = 0, seams = 0, cycles = 0;
+  for (const pick of picks) for (const g of seamGaps(kit, planAssembly(kit, pick).placements)) { worst = Math.max(worst, g.gapMm); seams++; cycles += g.closesCycle; }
+  check('tree fixture: all 8 picks, both seams close (gap 0 to 1e-9 mm), none closes a cycle', seams === 16 && cycles === 0 && worst <= 1e-9, { seams, cycles, worst });
+  check('a kit.json without clearance_mm reads as icomp\'s default clearance, 0.15 mm', kit.clearanceMm === DEFAULT_CLEARANCE_MM && DEFAULT_CLEARANCE_MM === 0.15);
+
+  // The cycle fixture: head|legs closes the cycle, and opens by |neck(torso) − neck(head's mesh)|.
+  const cycleKit = (files) => parseKit(kitFileMap(files));
+  const ck = cycleKit(cycleKitFileSet());
+  let off = 0, closing = 0;
+  for (const pick of picks) {
+    const gaps = seamGaps(ck, planAssembly(ck, pick).placements);
+    const last = gaps.find((g) => ck.borders[g.border].name === 'head|legs');
+    const expected = Math.abs(NECK_HEIGHT[ck.components[pick[0]].mesh] - NECK_HEIGHT[ck.components[pick[1]].mesh]);
+    closing += gaps.length === 3 && gaps.filter((g) => g.closesCycle).length === 1 && last.closesCycle;
+    off = Math.max(off, Math.abs(last.gapMm - expected), ...gaps.filter((g) => g !== last).map((g) => g.gapMm));
+  }
+  check('cycle fixture: head|legs closes the cycle in all 8 picks; its gap is 4 mm where torso and head come from different meshes, else 0 (1e-9)', closing === 8 && off <= 1e-9, { closing, off });
+
+  // One frame moved by a known translation on the closing border opens the all-blocky pick by its length.
+  const mk = cycleKit(cycleKitFileSet({ move: [0.3, 0.4, 1.2], clearanceMm: 1.25 }));   // |(0.3, 0.4, 1.2)| = 1.3
+  const gaps = seamGaps(mk, planAssembly(mk, [0, 2, 4]).placements);
+  const g = gaps.find((x) => mk.borders[x.border].name === 'head|legs');
+  check('a frame moved by (0.3, 0.4, 1.2) on the closing border: gap 1.3 mm (1e-9), over the kit\'s 1.25 mm clearance', Math.abs(g.gapMm - 1.3) <= 1e-9 && g.overClearance && gaps.filter((x) => x.overClearance).length === 1, gaps);
+  check('a clearance_mm that is not a number is named', throwsWith(() => cycleKit(cycleKitFileSet({ clearanceMm: 'loose' })), /kit\.json: "clearance_mm" is not a number/) === true);
 }
 
 // ---- mesh parsing (vertex order must match the file for painted weights)

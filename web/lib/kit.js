@@ -1,6 +1,7 @@
 // Reads an icomp kit (kit.json + component files, see docs/kit-format.md) into a resolved model
 // and plans its assembly: root = slot with most borders (ties: slot order); a neighbour n across
-// border b of a placed component c gets T_n = T_c · F_c,b · F_n,b^-1. No dependencies (pure JS).
+// border b of a placed component c gets T_n = T_c · F_c,b · F_n,b^-1; and measures the seam gaps
+// as icomp's assembly/seam_gap.hpp does. No dependencies (pure JS).
 
 const dec = new TextDecoder();
 
@@ -32,6 +33,10 @@ export function lookupFile(files, path) {
   const b = baseName(clean), hits = [...files.keys()].filter((k) => baseName(k) === b);
   return hits.length === 1 ? hits[0] : null;
 }
+
+// A kit.json written before kits recorded their connectors' clearance: icomp's default
+// (ConnectorOptions::clearance, as Kit::clearance_mm reads it).
+export const DEFAULT_CLEARANCE_MM = 0.15;
 
 function isMatrix(a) { return Array.isArray(a) && a.length === 16 && a.every(Number.isFinite); }
 
@@ -100,7 +105,9 @@ export function parseKit(files) {
     if (path) heatmaps.set(mesh, path);
   }
   const degree = slots.map((s) => borders.filter((b) => b.slotA === s.index || b.slotB === s.index).length);
-  return { manifest: m, units: m.units ?? 'mm', slots, borders, components, degree, files, heatmaps };
+  if (m.clearance_mm !== undefined && !Number.isFinite(m.clearance_mm)) fail('"clearance_mm" is not a number');
+  const clearanceMm = m.clearance_mm ?? DEFAULT_CLEARANCE_MM;
+  return { manifest: m, units: m.units ?? 'mm', clearanceMm, slots, borders, components, degree, files, heatmaps };
 }
 
 // The rule of icomp's assembly/kit.hpp (count_combinations): a pick fills every non-optional slot
@@ -232,4 +239,30 @@ export function planAssembly(kit, pick) {
     }
   }
   return { placements: result, problems };
+}
+
+// Per border whose two slots are both placed, in kit order: {border, slotA, slotB, closesCycle,
+// gapMm, overClearance}. gapMm is the largest distance between the border's common loop mapped
+// through each side, T_a · F_a,b and T_b · F_b,b (the frame origin stands in for a border without a
+// loop); closesCycle: not a border planAssembly placed across (a cycle of the slot graph, §7.2);
+// overClearance: gapMm > |kit.clearanceMm|, wider than the connectors' fit takes up.
+export function seamGaps(kit, placements) {
+  const at = new Map(placements.map((p) => [p.slot, p]));
+  const tree = new Set(placements.filter((p) => p.via).map((p) => p.via.border));
+  const out = [];
+  for (const b of kit.borders) {
+    const pa = at.get(b.slotA), pb = at.get(b.slotB);
+    const fa = pa && kit.components[pa.component].connections.get(b.index)?.frame;
+    const fb = pb && kit.components[pb.component].connections.get(b.index)?.frame;
+    if (!fa || !fb) continue;
+    const A = multiply(pa.transform, fa), B = multiply(pb.transform, fb);
+    let gapMm = 0;
+    for (const [x, y, z] of b.commonLoop.length ? b.commonLoop : [[0, 0, 0]]) {
+      const d = [0, 1, 2].map((i) => (A[i] - B[i]) * x + (A[4 + i] - B[4 + i]) * y + (A[8 + i] - B[8 + i]) * z + (A[12 + i] - B[12 + i]));
+      gapMm = Math.max(gapMm, Math.hypot(...d));
+    }
+    out.push({ border: b.index, slotA: b.slotA, slotB: b.slotB, closesCycle: !tree.has(b.index), gapMm,
+               overClearance: gapMm > Math.abs(kit.clearanceMm) });
+  }
+  return out;
 }
