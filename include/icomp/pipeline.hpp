@@ -20,6 +20,7 @@
 
 #include "icomp/assembly/kit.hpp"
 #include "icomp/assembly/kit_invariants.hpp"
+#include "icomp/assembly/seam_gap.hpp"
 #include "icomp/build_option_table.hpp"
 #include "icomp/build_types.hpp"
 #include "icomp/collection/collection.hpp"
@@ -135,6 +136,11 @@ inline Expected<KitBuild> build_kit_once(const Collection& collection, const Bui
   ICOMP_TRY(components_stage(collection, loops, seams.refinement.refined, seams.refinement.counter.input_crossings, options, out,
                              progress));
   ICOMP_TRY(keep_assembling_components(out.kit, report));
+  // 0.01 mm: far below any printer's clearance, far above the rounding of frames solved to 1e-9.
+  if (const std::string open = cycle_closure_problem(out.kit, 0.01); !open.empty()) {
+    if (options.close_cycles) return make_error(ErrorCode::Numerical, "the kit does not close its cycles of parts: " + open);
+    report.warnings.push_back(build_warning("cycle_open", "--no-close-cycles: " + open));
+  }
   ICOMP_TRY(progress.report("components", 1.0));
   stage_done("components");
   report.total_seconds = seconds_since(run_start);

@@ -9,6 +9,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
 #include <vector>
 
 #include "icomp/assembly/assemble.hpp"
@@ -72,6 +74,92 @@ inline nlohmann::json seam_gaps_json(const Kit& kit, const std::vector<SeamGap>&
                    {"gap_mm", g.gap_mm},
                    {"over_clearance", over_clearance(g, kit)}});
   return out;
+}
+
+// The kit's borders that lie on a cycle of its slot graph, grouped: borders share a group when one
+// cycle passes through both (the union of the fundamental cycles of a spanning tree, cycles that
+// share a border joined). Per border its group, -1 for a border on no cycle (a bridge).
+inline std::vector<int> kit_cycle_groups(const Kit& kit) {
+  const int ns = static_cast<int>(kit.slots.size()), nb = static_cast<int>(kit.borders.size());
+  std::vector<int> group(nb, -1), parent(ns, -1), parent_border(ns, -1), depth(ns, -1);
+  std::vector<int> root(nb);
+  for (int b = 0; b < nb; ++b) root[b] = b;
+  auto find = [&](int b) {
+    while (root[b] != b) b = root[b] = root[root[b]];
+    return b;
+  };
+  for (int start = 0; start < ns; ++start) {  // a BFS forest of the slot graph
+    if (depth[start] >= 0) continue;
+    depth[start] = 0;
+    std::vector<int> queue{start};
+    for (size_t head = 0; head < queue.size(); ++head)
+      for (int b = 0; b < nb; ++b) {
+        const int sa = kit.slot_index(kit.borders[b].slot_a), sb = kit.slot_index(kit.borders[b].slot_b);
+        if (sa < 0 || sb < 0 || (sa != queue[head] && sb != queue[head])) continue;
+        const int other = sa == queue[head] ? sb : sa;
+        if (depth[other] >= 0) continue;
+        depth[other] = depth[queue[head]] + 1;
+        parent[other] = queue[head];
+        parent_border[other] = b;
+        queue.push_back(other);
+      }
+  }
+  std::vector<char> on_cycle(nb, 0);
+  for (int b = 0; b < nb; ++b) {
+    int u = kit.slot_index(kit.borders[b].slot_a), v = kit.slot_index(kit.borders[b].slot_b);
+    if (u < 0 || v < 0 || parent_border[u] == b || parent_border[v] == b) continue;
+    on_cycle[b] = 1;  // b closes a cycle: join it with every tree border on the path between its slots
+    while (u != v) {
+      int& deeper = depth[u] >= depth[v] ? u : v;
+      const int e = parent_border[deeper];
+      on_cycle[e] = 1;
+      root[find(e)] = find(b);
+      deeper = parent[deeper];
+    }
+  }
+  for (int b = 0; b < nb; ++b)
+    if (on_cycle[b]) group[b] = find(b);
+  return group;
+}
+
+// §7.2's promise, checked on the kit alone: every pick closes every cycle. It does when, in every
+// slot, the motion between two of its borders on one cycle is the same for all its components —
+// then any pick's way round a cycle is the way round of one mesh, which closes. Returns what breaks
+// it (the slot, the borders, the two components and by how much, in mm over the second border's
+// common loop), or "" when every such pair agrees to within tolerance_mm.
+inline std::string cycle_closure_problem(const Kit& kit, double tolerance_mm) {
+  const std::vector<int> group = kit_cycle_groups(kit);
+  auto frame = [&](const KitComponent& c, const std::string& border) -> const Eigen::Matrix4d* {
+    for (const KitConnection& k : c.connections)
+      if (k.border == border) return &k.frame;
+    return nullptr;
+  };
+  for (const KitSlot& slot : kit.slots)
+    for (size_t b1 = 0; b1 < kit.borders.size(); ++b1)
+      for (size_t b2 = b1 + 1; b2 < kit.borders.size(); ++b2) {
+        const KitBorder &x = kit.borders[b1], &y = kit.borders[b2];
+        if (group[b1] < 0 || group[b1] != group[b2]) continue;
+        if ((x.slot_a != slot.name && x.slot_b != slot.name) || (y.slot_a != slot.name && y.slot_b != slot.name)) continue;
+        const KitComponent* first = nullptr;
+        Eigen::Matrix4d first_relative;
+        for (const KitComponent& c : kit.components) {
+          if (c.slot != slot.name) continue;
+          const Eigen::Matrix4d *fx = frame(c, x.name), *fy = frame(c, y.name);
+          if (!fx || !fy) continue;
+          const Eigen::Matrix4d relative = fx->inverse() * *fy;
+          if (!first) { first = &c, first_relative = relative; continue; }
+          const Eigen::Matrix<double, 3, 4> D = (relative - first_relative).topRows<3>();
+          const Eigen::MatrixXd loop = y.common_loop.rows() ? y.common_loop : Eigen::MatrixXd::Zero(1, 3);
+          const double apart = ((loop * D.leftCols<3>().transpose()).rowwise() + D.col(3).transpose()).rowwise().norm().maxCoeff();
+          if (apart > tolerance_mm) {
+            char text[64];
+            std::snprintf(text, sizeof text, "%.3g", apart);
+            return "slot " + slot.name + ": borders " + x.name + " and " + y.name + " lie on one cycle, but " + c.id +
+                   " places them " + text + " mm apart from where " + first->id + " does, so a pick of the two does not close it";
+          }
+        }
+      }
+  return {};
 }
 
 }  // namespace icomp
