@@ -127,9 +127,8 @@ int run_build(const Args& args) {
       for (const std::string& s : cycle) one += (one.empty() ? "" : " - ") + s;
       slots += (slots.empty() ? "" : "; ") + one;
     }
-    const double before = c.arap_energy_before, after = c.arap_energy_after;
-    std::printf("cycle closed (§7.2): %s; ARAP energy %.4g -> %.4g (%+.1f%%)\n", slots.c_str(), before, after,
-                before > 0 ? 100.0 * (after - before) / before : 0.0);
+    std::printf("cycle closed (§7.2): %s (%zu borders move as one in every mesh; --no-close-cycles builds it as a tree)\n",
+                slots.c_str(), c.borders.size());
   }
   std::printf("worst loop mismatch %.2e of the bbox diagonal; %.1f s, peak memory %.0f MB\n", worst_mismatch,
               build->report.total_seconds, peak_memory_mb());

@@ -2,6 +2,7 @@
 # Sets up the machine and runs every test icomp has:
 #   native   Release build, all doctest suites, CLI tests, browser tests (ctest)
 #   check    clang + AddressSanitizer + UndefinedBehaviorSanitizer + -fno-exceptions: the same suites
+#            but those on ../shared/data
 #   wasm     the same suites built with em++ and run under node (ctest's emulator)
 #   consumer `cmake --install`, then a downstream project does find_package(icomp)
 # Usage: scripts/test.sh [native|check|wasm|consumer ...]   (default: all)
@@ -16,9 +17,9 @@ export CCACHE_BASEDIR="$root" CCACHE_NOHASHDIR=1
 summary=()
 passed=0; failed=0; skipped=0
 
-run_ctest() {  # name builddir
+run_ctest() {  # name builddir [ctest arguments]
   local log="$2/ctest.log"
-  if ctest --test-dir "$2" --output-on-failure -j "$jobs" 2>&1 | tee "$log"; then :; fi
+  if ctest --test-dir "$2" --output-on-failure -j "$jobs" "${@:3}" 2>&1 | tee "$log"; then :; fi
   local p f s
   # Skipped tests (the `data` ones where ../shared/data is absent) count in ctest's total.
   s=$(grep -c '(Skipped)$' "$log" || true)
@@ -46,7 +47,9 @@ for config in "${configs[@]}"; do
         -DICOMP_SANITIZE=address,undefined -DICOMP_NO_EXCEPTIONS=ON -DICOMP_BUILD_CLI=OFF \
         -DICOMP_BUILD_BENCH=OFF "${launcher[@]}" >/dev/null
       cmake --build "$root/build/check" -j "$jobs"
-      ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 run_ctest check "$root/build/check" ;;
+      # The suites on generated data only: the `data` ones (third-party meshes, minutes under the
+      # sanitizers) run natively and under wasm.
+      ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 run_ctest check "$root/build/check" -LE data ;;
     wasm)
       emcmake cmake -S "$root" -B "$root/build/wasm" -DCMAKE_BUILD_TYPE=Release \
         -DCMAKE_CROSSCOMPILING_EMULATOR=/usr/bin/node -DICOMP_BUILD_BENCH=OFF -DICOMP_BUILD_CLI=OFF "${launcher[@]}" >/dev/null

@@ -121,9 +121,14 @@ if(TARGET icomp_cli AND NOT EMSCRIPTEN)
   # The cases on ../shared/data exit 77 where it is absent: reported as skipped, not passed.
   set_tests_properties(cli.fourleg cli.eval_fourleg cli.pose_fourleg cli.lpsb PROPERTIES LABELS data SKIP_RETURN_CODE 77)
   # The catalogue of bad input (docs/reliability.md): a sandbox per case, its own example.
-  add_test(NAME cli.hostile_input COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/hostile_input.sh"
-    $<TARGET_FILE:icomp_cli> "${_cli_work}/hostile_input" "${PROJECT_SOURCE_DIR}")
-  set_tests_properties(cli.hostile_input PROPERTIES TIMEOUT 900)
+  # The catalogue in three shards (every third row each, a work folder each), so ctest -j runs them
+  # side by side: as one test it was the suite's longest (222 s of a 338 s native run).
+  foreach(shard 0 1 2)
+    math(EXPR _n "${shard} + 1")
+    add_test(NAME cli.hostile_input.${_n} COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/hostile_input.sh"
+      $<TARGET_FILE:icomp_cli> "${_cli_work}/hostile_input_${_n}" "${PROJECT_SOURCE_DIR}" --shard ${shard}/3)
+    set_tests_properties(cli.hostile_input.${_n} PROPERTIES TIMEOUT 900 COST 80)
+  endforeach()
   add_test(NAME docs.reliability_table COMMAND bash -c
     "diff <(bash '${CMAKE_CURRENT_SOURCE_DIR}/cli/hostile_input.sh' --table) <(sed -n '/catalogue: begin/,/catalogue: end/p' '${PROJECT_SOURCE_DIR}/docs/reliability.md' | sed '1d;$d')")
   add_test(NAME docs.option_table COMMAND bash -c

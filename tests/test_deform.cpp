@@ -1068,13 +1068,12 @@ TEST_CASE("closing a cycle (§7.2): every pick of three parts closes, loops stay
       CHECK((relative(m, a, b).R - relative(0, a, b).R).norm() <= 1e-9);
       CHECK((relative(m, a, b).s - relative(0, a, b).s).norm() <= 1e-9 * bounding_box_diagonal(scene.meshes[0].V));
     }
-  // One group closed; it costs energy (the loops may no longer sit where each mesh had them), and
-  // the report is the tree-shaped solve's energy and the final one.
+  // One group closed; it costs energy: the rings must now sit at the same heights in every tube.
   REQUIRE(closed->cycles.size() == 1);
   CHECK(closed->cycles[0].borders == std::vector<int>{0, 1, 2});
-  CHECK(closed->cycles[0].energy_before == doctest::Approx(tree->deformation_energy).epsilon(1e-12));
-  CHECK(closed->cycles[0].energy_after == doctest::Approx(closed->deformation_energy).epsilon(1e-12));
   CHECK(closed->deformation_energy > tree->deformation_energy);
+  for (size_t k = 1; k < closed->energy_history.size(); ++k)
+    CHECK(closed->energy_history[k] <= closed->energy_history[k - 1] * (1 + 1e-9));
   // Each common loop is handed back near the pose it had (its own frame), not in the cycle's.
   for (int b = 0; b < 3; ++b)
     CHECK((closed->common_loops[b].colwise().mean() - scene.common_loops[b].colwise().mean()).norm() <

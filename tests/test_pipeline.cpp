@@ -16,6 +16,7 @@
 #include "icomp/assembly/seam_gap.hpp"
 #include "icomp/collection/build_collection.hpp"
 #include "icomp/collection/example_creatures.hpp"
+#include "icomp/collection/example_files.hpp"
 #include "icomp/collection/example_defects.hpp"
 #include "icomp/collection/kit_prediction.hpp"
 #include "icomp/collection/manifest.hpp"
@@ -232,6 +233,104 @@ TEST_CASE("example kit: its slot graph is a tree, and every seam of 40 random pi
   }
   MESSAGE("largest seam gap over 40 random picks: " << worst << " mm");  // measured 2.2e-14 mm
   CHECK(worst < 1e-11);  // 1e-13 of the 80 mm print height
+}
+
+namespace {
+
+// The generated armchairs (example_chairs.hpp): arms touching seat and back, so the slot graph has
+// cycles that §7.2 closes; `close` false builds them as if the graph were a tree.
+const KitBuild& chair_kit(bool close) {
+  static std::map<bool, KitBuild> built;
+  if (!built.count(close)) {
+    ExampleOptions eo;
+    eo.kind = ExampleKind::Chairs;
+    eo.count = 3;
+    auto meshes = example_meshes(eo);
+    REQUIRE(meshes);
+    CollectionOptions co;
+    co.name = "chairs";
+    auto c = build_collection(*meshes, co);
+    REQUIRE(c);
+    BuildOptions options;
+    options.close_cycles = close;
+    auto kit = build_kit(*c, options);
+    REQUIRE_MESSAGE(kit.has_value(), error_text(kit));
+    built.emplace(close, std::move(*kit));
+  }
+  return built.at(close);
+}
+
+// The largest seam gap (mm) of a pick, every border of it, cycle-closing ones included.
+double largest_seam_gap(const Kit& kit, const Pick& pick, int* closing = nullptr) {
+  auto placed = place_components(kit, pick);
+  REQUIRE_MESSAGE(placed.has_value(), error_text(placed));
+  double worst = 0;
+  for (const SeamGap& g : seam_gaps(kit, *placed)) {
+    worst = std::max(worst, g.gap_mm);
+    if (closing) *closing += g.closes_cycle;
+  }
+  return worst;
+}
+
+}  // namespace
+
+TEST_CASE("chair kit (§7.2): arms touching seat and back fit every seat and back; every seam of every pick closes") {
+  const KitBuild& closed = chair_kit(true);
+  const Kit& kit = closed.kit;
+  // Every slot, the arms included, with every chair's component.
+  for (const char* slot : {"arm.left", "arm.right", "seat", "back"}) {
+    INFO(slot);
+    REQUIRE(kit.slot_index(slot) >= 0);
+    CHECK(std::count_if(kit.components.begin(), kit.components.end(), [&](const KitComponent& c) { return c.slot == slot; }) == 3);
+  }
+  REQUIRE(closed.report.cycles.size() == 1);  // the two cycles share the seat|back border: one group
+  CHECK(closed.report.cycles[0].cycles.size() == 2);
+  CHECK(closed.report.cycles[0].borders.size() == 5);
+  for (const BorderReport& b : closed.report.borders) CHECK(b.max_loop_mismatch_rel <= 1e-6);
+  for (const KitComponent& c : kit.components) {
+    INFO(c.id);
+    const WatertightReport w = check_watertight(c.geometry);
+    CHECK(w.ok());
+    CHECK(w.genus == 0);
+  }
+  // Every all-from-one-chair pick and 100 random picks: every seam within 0.05 mm.
+  double worst = 0;
+  int closing = 0;
+  for (const std::string& mesh : kit.meshes) {
+    Pick pick;
+    for (const KitSlot& slot : kit.slots) pick[slot.name] = mesh;
+    worst = std::max(worst, largest_seam_gap(kit, pick, &closing));
+  }
+  for (std::uint64_t seed = 0; seed < 100; ++seed) worst = std::max(worst, largest_seam_gap(kit, random_pick(kit, seed), &closing));
+  CHECK(closing > 0);  // the placements leave cycle-closing borders to measure
+  MESSAGE("chairs, §7.2: largest seam gap over 103 picks " << worst << " mm; ARAP energy " << closed.report.total_arap_energy
+                                                           << " (as a tree: " << chair_kit(false).report.total_arap_energy << ")");
+  CHECK(worst <= 0.05);
+  CHECK(cycle_closure_problem(kit, 0.01).empty());
+  // Built as a tree, the same chairs gape: what §7.2 is for.
+  const Kit& open = chair_kit(false).kit;
+  double open_worst = 0;
+  for (std::uint64_t seed = 0; seed < 100; ++seed) open_worst = std::max(open_worst, largest_seam_gap(open, random_pick(open, seed)));
+  MESSAGE("as a tree: largest seam gap " << open_worst << " mm");
+  CHECK(open_worst > 0.5);
+  CHECK_FALSE(cycle_closure_problem(open, 0.01).empty());
+  CHECK(std::any_of(chair_kit(false).report.warnings.begin(), chair_kit(false).report.warnings.end(),
+                    [](const Problem& p) { return p.kind == "cycle_open"; }));
+}
+
+TEST_CASE("example kit: a tree-shaped collection builds the same kit, bit for bit, with §7.2 off") {
+  BuildOptions options;
+  options.close_cycles = false;
+  auto open = build_kit(example_collection(), options);
+  REQUIRE(open);
+  const Kit& a = example_kit().kit;
+  const Kit& b = open->kit;
+  CHECK(kit_manifest_json(a) == kit_manifest_json(b));
+  REQUIRE(a.components.size() == b.components.size());
+  for (size_t i = 0; i < a.components.size(); ++i) {
+    CHECK(a.components[i].geometry.V == b.components[i].geometry.V);
+    CHECK(a.components[i].geometry.F == b.components[i].geometry.F);
+  }
 }
 
 TEST_CASE("example kit: no cap crosses the surface of any component on its border") {

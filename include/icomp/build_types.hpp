@@ -106,13 +106,11 @@ struct StageReport {
 };
 
 // A group of cycles of the slot graph closed by §7.2 (cycles sharing a border are closed together):
-// the slots of each cycle, the borders whose loops now move as one in every mesh, and what it cost.
+// the slots of each cycle, and the borders whose loops move as one in every mesh. What closing
+// cost: total_arap_energy against a build with close_cycles off.
 struct CycleReport {
   std::vector<std::vector<std::string>> cycles;  // per cycle, its slots in order
   std::vector<std::string> borders;
-  double arap_energy_before = 0;  // Σ_m w_m E_def^m before closing this group (after the groups before it)
-  double arap_energy_after = 0;
-  int iterations = 0;             // outer §5.2 iterations after closing it
 };
 
 struct BuildReport {

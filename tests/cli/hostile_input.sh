@@ -8,7 +8,9 @@
 #     write (its --out): no file of the "user's" removed or altered, nothing written elsewhere, no
 #     debris (lock files, .tmp-/.old- folders) left behind,
 #   - that no file named ESCAPED* appeared anywhere under the work folder.
-# Usage: hostile_input.sh <icomp> <work dir> <source dir> [case ...]   (no case: all)
+# Usage: hostile_input.sh <icomp> <work dir> <source dir> [--shard I/N] [case ...]   (no case: all;
+#        --shard I/N: only the catalogue's rows I, I+N, I+2N, … counted from 0, so N runs with a
+#        work folder each share the catalogue; ctest runs it as cli.hostile_input.1 … .N)
 #        hostile_input.sh --table     the catalogue as the markdown table docs/reliability.md holds
 set -uo pipefail
 
@@ -98,6 +100,12 @@ fi
 
 icomp=$1 work=$2 src=$3
 shift 3
+shard=0 shards=1
+if [ "${1:-}" = "--shard" ]; then
+  [[ "${2:-}" =~ ^([0-9]+)/([1-9][0-9]*)$ ]] && ((BASH_REMATCH[1] < BASH_REMATCH[2])) || { echo "--shard I/N with 0 <= I < N"; exit 2; }
+  shard=${BASH_REMATCH[1]} shards=${BASH_REMATCH[2]}
+  shift 2
+fi
 mkdir -p "$work"
 base="$work/base"
 if [ ! -s "$base/collection.json" ]; then
@@ -500,9 +508,11 @@ case_off_extra_disconnected_piece() {
 }
 
 selected=("$@")
-passed=0 failed=0
+passed=0 failed=0 row_index=-1
 for row in "${catalogue[@]}"; do
   IFS='|' read -r name what code words <<<"$row"
+  row_index=$((row_index + 1))
+  ((row_index % shards == shard)) || continue
   if ((${#selected[@]})) && [[ ! " ${selected[*]} " == *" $name "* ]]; then continue; fi
   new_box "$name"
   fail_reason="" want=$code

@@ -167,18 +167,15 @@ struct JointRefinementOptions {
   int anderson_window = 5;                  // outer steps Anderson acceleration combines (0: plain alternation)
   std::vector<std::string> border_names;    // per common loop, for messages (empty: counted from 1)
   // §7.2 cyclic connectivity: per cycle of the slot graph, the borders along it (indices into the
-  // common loops). Cycles sharing a border are closed together (cycle_groups). After the tree-shaped
-  // solve, each group in turn is closed: in every mesh its loops move as one rigid body, so the
-  // relative transforms between them are common to all meshes and any pick closes the cycle.
+  // common loops). Cycles sharing a border are closed together (cycle_groups): in every mesh the
+  // group's loops move as one rigid body, so the relative transforms between them are common to all
+  // meshes and any pick closes the cycle.
   std::vector<std::vector<int>> cycles;
 };
 
-// One group of cycles closed (§7.2): its borders, and the deformation energy Σ_m w_m E_def^m
-// before and after closing it, so energy_after − energy_before is what closing it cost.
+// One group of cycles closed (§7.2): the borders whose loops share one motion in every mesh.
 struct CycleClosure {
   std::vector<int> borders;
-  double energy_before = 0, energy_after = 0;
-  int iterations = 0;
 };
 
 struct JointRefinementResult {
@@ -314,25 +311,20 @@ class JointRefinementSolver {
     return solver;
   }
 
-  // §5.2 with §7.2: the alternation from the current state (solve), then per group of cycles
-  // (cycle_groups of options.cycles) the group closed (close_cycle) and the alternation again.
+  // §5.2 with §7.2: every group of cycles (cycle_groups of options.cycles) closed (close_cycle),
+  // then the alternation from there (solve). Closing first, from the §5.1 loops, is the paper's
+  // order; it also converged lower and faster than closing after a tree-shaped solve (Chair: ARAP
+  // energy 0.02325 in 20.7 s of refinement, against 0.02364 in 39.4 s).
   Expected<JointRefinementResult> refine(const Progress& progress = {}) {
+    std::vector<CycleClosure> closed;
+    if (options_.refine_common_loops)
+      for (const std::vector<int>& group : cycle_groups(options_.cycles, num_borders_)) {
+        CycleClosure closure;
+        ICOMP_TRY_ASSIGN(closure.borders, close_cycle(group));
+        if (closure.borders.size() >= 2) closed.push_back(std::move(closure));  // else nothing joins its loops
+      }
     ICOMP_TRY_ASSIGN(JointRefinementResult out, solve(progress));
-    if (!options_.refine_common_loops) return out;
-    for (const std::vector<int>& group : cycle_groups(options_.cycles, num_borders_)) {
-      CycleClosure closure;
-      closure.energy_before = out.deformation_energy;
-      ICOMP_TRY_ASSIGN(closure.borders, close_cycle(group));
-      if (closure.borders.size() < 2) continue;  // nothing joins its loops: nothing was closed
-      ICOMP_TRY_ASSIGN(JointRefinementResult closed, solve(progress));
-      closure.energy_after = closed.deformation_energy;
-      closure.iterations = closed.iterations;
-      closed.iterations += out.iterations;
-      closed.energy_history.insert(closed.energy_history.begin(), out.energy_history.begin(), out.energy_history.end());
-      closed.cycles = std::move(out.cycles);
-      closed.cycles.push_back(std::move(closure));
-      out = std::move(closed);
-    }
+    out.cycles = std::move(closed);
     return out;
   }
 

@@ -130,9 +130,6 @@ inline Expected<RefinementStage> refinement_stage(const Collection& collection, 
         r.cycles.emplace_back();
         for (int slot : slot_cycles[c]) r.cycles.back().push_back(collection.slots[slot].name);
       }
-    r.arap_energy_before = closed.energy_before;
-    r.arap_energy_after = closed.energy_after;
-    r.iterations = closed.iterations;
     report.cycles.push_back(std::move(r));
   }
   // The fold guard: parts §5.2 folded through themselves or each other keep their pose instead.

@@ -73,8 +73,7 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
   for (const StageReport& s : r.stages) stages.push_back({{"name", s.name}, {"seconds", s.seconds}});
   json cycles = json::array();
   for (const CycleReport& c : r.cycles)
-    cycles.push_back({{"cycles", c.cycles}, {"borders", c.borders}, {"arap_energy_before", c.arap_energy_before},
-                      {"arap_energy_after", c.arap_energy_after}, {"iterations", c.iterations}});
+    cycles.push_back({{"cycles", c.cycles}, {"borders", c.borders}});
   json out = {{"meshes", meshes}, {"borders", borders}, {"components", components}, {"stages", stages},
               {"total_seconds", r.total_seconds}, {"mm_per_unit", r.mm_per_unit},
               {"total_arap_energy", r.total_arap_energy}, {"cycles", cycles}, {"fold_guard_crossings", r.fold_guard_crossings},
