@@ -1,5 +1,5 @@
-// `icomp example <DIR> [--count N] [--seed S] [--format off|obj] [--messy] [--unknown-names] [--force]`: writes the built-in
-// example collection (meshes, label files, collection.json) into DIR.
+// `icomp example <DIR> [--kind creatures|chairs] [--count N] [--seed S] [--format off|obj] [--messy] [--unknown-names]
+// [--force]`: writes the built-in example collection (meshes, label files, collection.json) into DIR.
 #include <sys/stat.h>
 
 #include <cstdio>
@@ -15,11 +15,13 @@
 namespace icomp_cli {
 
 const char* const example_usage =
-    "usage: icomp example <DIR> [--count N] [--seed S] [--format off|obj] [--messy] [--unknown-names]\n"
-    "                     [--force]\n\n"
+    "usage: icomp example <DIR> [--kind creatures|chairs] [--count N] [--seed S] [--format off|obj]\n"
+    "                     [--messy] [--unknown-names] [--force]\n\n"
     "  writes N (default 6) smooth four-legged creatures with part labels (torso, head, neck, leg,\n"
     "  tail, ear) into DIR as <name>.off + <name>_labels.txt (or OBJ with one group per label) and a\n"
     "  collection.json manifest; the same seed gives the same creatures\n"
+    "  --kind chairs  armchairs instead (seat, back, arm, leg), each arm touching seat and back, so\n"
+    "                the slots form two cycles (§7.2)\n"
     "  --messy       as real collections are: creature 1 without its tail and with a strip of its\n"
     "                neck painted head (head and torso touch at one vertex), 2 without its neck and with\n"
     "                its tail tip pushed back through its tail, 3 with its ears labelled head and its\n"
@@ -27,6 +29,7 @@ const char* const example_usage =
     "                creature turned, scaled and moved at random\n"
     "  --unknown-names  labels named corpus, caput, collum, crus, cauda, auris: words no frame hint\n"
     "                knows, so the frame comes from the shape\n"
+    "                (--messy and --unknown-names: creatures only)\n"
     "  --force       overwrite existing files\n\n"
     "exit status: 0 written, 1 cannot write, 2 usage error\n";
 
@@ -57,9 +60,15 @@ int run_example(const Args& args) {
     if (a == "--force") force = true;
     else if (a == "--messy") options.messy = true;
     else if (a == "--unknown-names") options.unknown_names = true;
-    else if ((a == "--count" || a == "--seed" || a == "--format") && i + 1 < args.size()) {
+    else if ((a == "--count" || a == "--seed" || a == "--format" || a == "--kind") && i + 1 < args.size()) {
       const std::string& value = args[++i];
-      if (a == "--format") {
+      if (a == "--kind") {
+        if (value != "creatures" && value != "chairs") {
+          std::fprintf(stderr, "icomp example: --kind must be creatures or chairs\n");
+          return 2;
+        }
+        options.kind = value == "chairs" ? icomp::ExampleKind::Chairs : icomp::ExampleKind::Creatures;
+      } else if (a == "--format") {
         if (value != "off" && value != "obj") {
           std::fprintf(stderr, "icomp example: --format must be off or obj\n");
           return 2;
@@ -82,6 +91,10 @@ int run_example(const Args& args) {
   }
   if (dir.empty()) {
     std::fprintf(stderr, "icomp example: no folder given\n\n%s", example_usage);
+    return 2;
+  }
+  if (options.kind != icomp::ExampleKind::Creatures && (options.messy || options.unknown_names)) {
+    std::fprintf(stderr, "icomp example: --messy and --unknown-names are for the creatures only\n\n%s", example_usage);
     return 2;
   }
   icomp::Expected<icomp::FileSet> files = icomp::example_collection_files(options, format);
@@ -111,7 +124,7 @@ int run_example(const Args& args) {
       return 1;
     }
   }
-  std::printf("wrote %d creatures and collection.json to %s\n", options.count, dir.c_str());
+  std::printf("wrote %d %s and collection.json to %s\n", options.count, icomp::to_string(options.kind), dir.c_str());
   return 0;
 }
 

@@ -113,7 +113,7 @@ if(TARGET icomp_cli AND NOT EMSCRIPTEN)
     set_tests_properties(cli.${case} PROPERTIES TIMEOUT 900 RESOURCE_LOCK cli_work)
   endforeach()
   # The cases that share nothing with the others (their own example, or ../shared/data): a work folder each, run alongside.
-  foreach(case fold_example fourleg eval_fourleg pose_fourleg lpsb)
+  foreach(case chairs fold_example fourleg eval_fourleg pose_fourleg lpsb)
     add_test(NAME cli.${case} COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh" ${case}
       $<TARGET_FILE:icomp_cli> "${_cli_work}/${case}" "${PROJECT_SOURCE_DIR}")
     set_tests_properties(cli.${case} PROPERTIES TIMEOUT 900)

@@ -18,6 +18,7 @@
 #include "icomp/collection/collection_report.hpp"
 #include "icomp/collection/example_creatures.hpp"
 #include "icomp/collection/example_defects.hpp"
+#include "icomp/collection/example_files.hpp"
 #include "icomp/collection/isosurface.hpp"
 #include "icomp/collection/kit_prediction.hpp"
 #include "icomp/collection/load_collection.hpp"
@@ -1177,6 +1178,123 @@ TEST_CASE("vertex weights from a manifest survive load_collection: a weight file
     CHECK(!bad.buildable());
     CHECK(mentions(bad, Severity::Error, {"bad_weights.txt:2", "weight of vertex 3 of mesh a.off", "'x'"}));
   }
+}
+
+namespace {
+const std::vector<Mesh>& chairs() {
+  static const std::vector<Mesh> meshes = [] {
+    ExampleOptions eo;
+    eo.kind = ExampleKind::Chairs;
+    return *example_meshes(eo);
+  }();
+  return meshes;
+}
+}  // namespace
+
+TEST_CASE("example chairs are closed genus-2 manifolds: one seat, one back, two arms, four legs") {
+  const auto& meshes = chairs();
+  REQUIRE(meshes.size() == 6);
+  for (const auto& m : meshes) {
+    CAPTURE(m.name);
+    const Topology t = build_topology(m);
+    const ManifoldReport r = check_manifold(m, t);
+    CHECK(r.is_closed_manifold());
+    CHECK(r.components == 1);
+    CHECK(r.genus() == 2);  // each arm, from seat to back, is a handle
+    CHECK(signed_volume(m.V, m.F) > 0);
+    CHECK(m.num_faces() >= 3000);  // as small as the creatures
+    CHECK(m.num_faces() <= 9000);
+    CHECK(m.label_names == chair_label_names());
+    CHECK(edge_face_crossings(m.V, m.F).empty());
+    Eigen::VectorXi patch;
+    std::map<std::string, int> count;
+    for (int l : region_patches(t, m.labels, patch)) ++count[m.label_names[l]];
+    const std::map<std::string, int> expected = {{"seat", 1}, {"back", 1}, {"arm", 2}, {"leg", 4}};
+    CHECK(count == expected);
+    // Patch borders: four legs and two arms on the seat, two arms and the seat on the back.
+    const auto borders = mesh_borders(m, t, patch);
+    CHECK(borders.size() == 9);
+    for (const auto& b : borders) CHECK(b.is_simple_loop());
+  }
+  // Deterministic from the seed; the chairs of a family differ, and another seed gives others.
+  const Mesh again = *make_chair(random_chair(1, 2), "again");
+  CHECK(again.V == meshes[2].V);
+  CHECK(again.F == meshes[2].F);
+  CHECK(meshes[0].V.rows() != meshes[1].V.rows());
+  ExampleOptions other;
+  other.kind = ExampleKind::Chairs;
+  other.seed = 7;
+  other.count = 1;
+  CHECK((*example_meshes(other))[0].V.rows() != meshes[0].V.rows());
+}
+
+TEST_CASE("example chairs: eight slots, every arm border a closed loop in every mesh, and two cycles through seat and back") {
+  const Collection c = *build_collection(chairs(), {});
+  INFO(problems_text(c));
+  CHECK(c.buildable());
+  const std::vector<std::string> expected = {"arm.left", "arm.right", "back", "leg.back_left", "leg.back_right",
+                                             "leg.front_left", "leg.front_right", "seat"};
+  CHECK(slot_names(c) == expected);
+  for (const Slot& s : c.slots) {  // no mesh left out of any slot
+    CAPTURE(s.name);
+    CHECK_FALSE(s.optional);
+    CHECK(s.meshes.size() == chairs().size());
+  }
+  CHECK(c.borders.size() == 9);
+  for (const std::string name : {"arm.left|back", "arm.left|seat", "arm.right|back", "arm.right|seat", "back|seat"})
+    CHECK(c.border_index(name) >= 0);
+  for (const auto& b : c.borders) {
+    CAPTURE(b.name);
+    CHECK(b.num_loops() == 6);  // Border::loops non-empty in every mesh: a closed loop, no open arc
+    CHECK(b.arc_meshes == 0);
+  }
+  check_loops(c);
+  // 9 borders between 8 slots: two independent cycles, each through the seat and the back, and
+  // between them through both arms (the basis may pair them as arm–seat–back and
+  // arm–seat–arm–back); no leg is on a cycle, and each cycle is reported.
+  CHECK(c.graph.components == 1);
+  REQUIRE(c.graph.cycles.size() == 2);
+  std::set<std::string> on_cycles;
+  for (const auto& cycle : c.graph.cycles) {
+    std::set<std::string> names;
+    for (int s : cycle) names.insert(c.slots[s].name);
+    CHECK(names.count("seat") == 1);
+    CHECK(names.count("back") == 1);
+    on_cycles.insert(names.begin(), names.end());
+  }
+  CHECK(on_cycles == std::set<std::string>{"arm.left", "arm.right", "back", "seat"});
+  int cycle_warnings = 0;
+  for (const Problem& p : c.problems) cycle_warnings += p.kind == "slot_cycle";
+  CHECK(cycle_warnings == 2);
+  CHECK(predict_kit(c).kit.components.size() == 8 * 6);
+  // Built in the canonical frame (+X left, +Z front): names match the generator's coordinates.
+  for (size_t m = 0; m < c.meshes.size(); ++m) {
+    CAPTURE(m);
+    bool found = false;
+    const Mesh& input = chairs()[m];
+    const Eigen::Vector3d arm = centroid_of(input.V, input.F, c.face_slot[m], c.slot_index("arm.left"), found);
+    CHECK((found && arm.x() > 0));
+    const Eigen::Vector3d leg = centroid_of(input.V, input.F, c.face_slot[m], c.slot_index("leg.front_right"), found);
+    CHECK((found && leg.x() < 0 && leg.z() > 0));
+  }
+}
+
+TEST_CASE("example files: chairs as the creatures are written, the defects only for creatures") {
+  ExampleOptions eo;
+  eo.kind = ExampleKind::Chairs;
+  eo.count = 2;
+  const FileSet files = *example_collection_files(eo);
+  std::set<std::string> paths;
+  for (const auto& f : files) paths.insert(f.path);
+  CHECK(paths == std::set<std::string>{"chair_00.off", "chair_00_labels.txt", "chair_01.off", "chair_01_labels.txt",
+                                       "collection.json"});
+  for (const auto& f : files)
+    if (f.path == "collection.json") CHECK(f.bytes.find("\"chairs\"") != std::string::npos);
+  eo.messy = true;
+  CHECK_FALSE(example_collection_files(eo).has_value());
+  eo.messy = false;
+  eo.unknown_names = true;
+  CHECK_FALSE(example_collection_files(eo).has_value());
 }
 
 namespace {

@@ -68,6 +68,19 @@ case "$case_name" in
     rm -rf "$work/nested"
     "$icomp" example "$work/nested/deeper/creatures" --count 2    # missing parents are created
     [ -s "$work/nested/deeper/creatures/collection.json" ] ;;
+  chairs)
+    # The second example: armchairs whose arms touch seat and back, so the slots form two cycles.
+    rm -rf "$work/chairs"
+    "$icomp" example "$work/chairs" --kind chairs --count 3 | grep -q "wrote 3 chairs"
+    "$icomp" inspect "$work/chairs" > "$work/chairs_inspect.txt"
+    grep -q "8 slots, 9 borders" "$work/chairs_inspect.txt"
+    grep -q "slot graph: 1 component(s), 2 cycle(s)" "$work/chairs_inspect.txt"
+    "$icomp" inspect "$work/chairs" --json | node -e '
+      const j = JSON.parse(require("fs").readFileSync(0));
+      if (j.graph.cycles.length !== 2 || j.graph.is_tree) throw new Error("cycles: " + JSON.stringify(j.graph));'
+    expect_exit 2 "$icomp" example "$work/chairs_x" --kind sofas
+    expect_exit 2 "$icomp" example "$work/chairs_x" --kind chairs --messy
+    grep -q "creatures only" "$work/last.err" ;;
   usage)
     expect_exit 2 "$icomp"
     expect_exit 2 "$icomp" frobnicate

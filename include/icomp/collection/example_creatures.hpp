@@ -1,6 +1,7 @@
 // The built-in example collection: a family of smooth four-legged creatures (head, neck, torso,
 // four legs, tail, two ears) in the spirit of the paper's animal kit (§8), each a smooth union of
 // capsules and ellipsoids meshed by marching tetrahedra and labelled by its nearest primitive.
+// The chairs of example_chairs.hpp (capsules and rounded boxes) are made by the same primitive_union_mesh.
 #pragma once
 
 #include <Eigen/Core>
@@ -38,14 +39,20 @@ struct CreatureParams {
   double blend = 0.08;          // smooth-union radius
 };
 
+// Which family the built-in example draws: these creatures, or the armchairs of example_chairs.hpp.
+enum class ExampleKind { Creatures, Chairs };
+
+inline const char* to_string(ExampleKind k) { return k == ExampleKind::Chairs ? "chairs" : "creatures"; }
+
 struct ExampleOptions {
-  int count = 6;                 // creatures in the family
-  uint64_t seed = 1;             // same seed, same creatures
+  ExampleKind kind = ExampleKind::Creatures;  // example_meshes (example_files.hpp) draws this family
+  int count = 6;                 // shapes in the family
+  uint64_t seed = 1;             // same seed, same shapes
   double cell_size = 0.095;      // marching-tetrahedra grid spacing (sets ~6k-8k faces each)
   int relax_iterations = 8;
   int min_patch_faces = 10;      // label islands smaller than this join their neighbour
-  bool messy = false;            // with the defects of example_defects.hpp (example_collection_files)
-  bool unknown_names = false;    // every label named by a word no frame hint knows (example_defects.hpp)
+  bool messy = false;            // with the defects of example_defects.hpp (example_collection_files; creatures only)
+  bool unknown_names = false;    // every label named by a word no frame hint knows (example_defects.hpp; creatures only)
 };
 
 // The part labels every creature carries, in label-id order.
@@ -93,21 +100,53 @@ struct Ellipsoid {
   }
 };
 
+// A box of half-sizes `half` along the orthonormal columns of `axes`, grown by `rounding` all
+// round (rounded edges and corners). Its distance is exact, so even a thin slab meshes cleanly.
+struct RoundedBox {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero(), half = Eigen::Vector3d::Ones();
+  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();
+  double rounding = 0;
+  double distance(const Eigen::Vector3d& p) const {
+    const Eigen::Vector3d q = (axes.transpose() * (p - centre)).cwiseAbs() - half;
+    return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0) - rounding;
+  }
+};
+
 struct Primitive {
+  enum class Shape { Ellipsoid, Capsule, RoundedBox };
   int label = 0;
-  bool is_capsule = false;
+  Shape shape = Shape::Ellipsoid;
   Capsule capsule;
   Ellipsoid ellipsoid;
-  double distance(const Eigen::Vector3d& p) const { return is_capsule ? capsule.distance(p) : ellipsoid.distance(p); }
+  RoundedBox box;
+  double distance(const Eigen::Vector3d& p) const {
+    if (shape == Shape::Capsule) return capsule.distance(p);
+    return shape == Shape::RoundedBox ? box.distance(p) : ellipsoid.distance(p);
+  }
+  // Grows the axis-aligned box [lo, hi] to hold the primitive.
+  void extend_bounds(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const {
+    if (shape == Shape::Capsule) {
+      const double r = std::max(capsule.ra, capsule.rb);
+      lo = lo.cwiseMin(capsule.a.cwiseMin(capsule.b) - Eigen::Vector3d::Constant(r));
+      hi = hi.cwiseMax(capsule.a.cwiseMax(capsule.b) + Eigen::Vector3d::Constant(r));
+    } else if (shape == Shape::RoundedBox) {
+      const Eigen::Vector3d extent = box.axes.cwiseAbs() * box.half + Eigen::Vector3d::Constant(box.rounding);
+      lo = lo.cwiseMin(box.centre - extent);
+      hi = hi.cwiseMax(box.centre + extent);
+    } else {
+      lo = lo.cwiseMin(ellipsoid.centre - ellipsoid.radii);
+      hi = hi.cwiseMax(ellipsoid.centre + ellipsoid.radii);
+    }
+  }
 };
 
 inline std::vector<Primitive> creature_primitives(const CreatureParams& c) {
   std::vector<Primitive> prims;
   auto capsule = [&](int label, Eigen::Vector3d a, Eigen::Vector3d b, double ra, double rb) {
-    prims.push_back({label, true, {a, b, ra, rb}, {}});
+    prims.push_back({label, Primitive::Shape::Capsule, {a, b, ra, rb}, {}, {}});
   };
   auto ellipsoid = [&](int label, Eigen::Vector3d centre, Eigen::Vector3d radii) {
-    prims.push_back({label, false, {}, {centre, radii}});
+    prims.push_back({label, Primitive::Shape::Ellipsoid, {}, {centre, radii}, {}});
   };
   const double torso_y = c.leg_length + c.body_height;
   const Eigen::Vector3d torso(0, torso_y, 0);
@@ -164,37 +203,29 @@ inline CreatureParams random_creature(uint64_t seed, int index) {
   return c;
 }
 
-// The creature's signed distance function (negative inside).
-inline double creature_distance(const std::vector<creature_detail::Primitive>& prims, double blend,
+// The smooth union's signed distance function (negative inside).
+inline double primitive_union_distance(const std::vector<creature_detail::Primitive>& prims, double blend,
                                 const Eigen::Vector3d& p) {
   double d = prims[0].distance(p);
   for (size_t i = 1; i < prims.size(); ++i) d = creature_detail::smooth_min(d, prims[i].distance(p), blend);
   return d;
 }
 
-// One creature: closed, manifold, genus 0, labelled per face by its nearest primitive.
-inline Expected<Mesh> make_creature(const CreatureParams& params, const std::string& name,
-                                    const ExampleOptions& options = {}) {
-  const auto prims = creature_detail::creature_primitives(params);
+// The smooth union of `prims` meshed by marching tetrahedra, each face labelled by its nearest
+// primitive (label ids index `label_names`), small label islands absorbed: every example shape.
+inline Expected<Mesh> primitive_union_mesh(const std::vector<creature_detail::Primitive>& prims, double blend,
+                                           const std::vector<std::string>& label_names, const std::string& name,
+                                           const ExampleOptions& options) {
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e30), hi = Eigen::Vector3d::Constant(-1e30);
-  for (const auto& p : prims) {
-    if (p.is_capsule) {
-      const double r = std::max(p.capsule.ra, p.capsule.rb);
-      lo = lo.cwiseMin(p.capsule.a.cwiseMin(p.capsule.b) - Eigen::Vector3d::Constant(r));
-      hi = hi.cwiseMax(p.capsule.a.cwiseMax(p.capsule.b) + Eigen::Vector3d::Constant(r));
-    } else {
-      lo = lo.cwiseMin(p.ellipsoid.centre - p.ellipsoid.radii);
-      hi = hi.cwiseMax(p.ellipsoid.centre + p.ellipsoid.radii);
-    }
-  }
-  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(params.blend + 2 * options.cell_size);
+  for (const auto& p : prims) p.extend_bounds(lo, hi);
+  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(blend + 2 * options.cell_size);
   IsosurfaceOptions iso;
   iso.cell_size = options.cell_size;
   iso.relax_iterations = options.relax_iterations;
-  const auto sdf = [&](const Eigen::Vector3d& p) { return creature_distance(prims, params.blend, p); };
+  const auto sdf = [&](const Eigen::Vector3d& p) { return primitive_union_distance(prims, blend, p); };
   ICOMP_TRY_ASSIGN(Mesh mesh, isosurface(sdf, lo - margin, hi + margin, iso));
   mesh.name = name;
-  mesh.label_names = creature_label_names();
+  mesh.label_names = label_names;
   mesh.labels.resize(mesh.F.rows());
   for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
     const Eigen::Vector3d g = (mesh.V.row(mesh.F(f, 0)) + mesh.V.row(mesh.F(f, 1)) + mesh.V.row(mesh.F(f, 2))) / 3.0;
@@ -209,6 +240,13 @@ inline Expected<Mesh> make_creature(const CreatureParams& params, const std::str
   // Nearest-primitive regions leave the odd one- or two-face island where three parts blend.
   absorb_small_patches(mesh, build_topology(mesh), mesh.labels, options.min_patch_faces);
   return mesh;
+}
+
+// One creature: closed, manifold, genus 0, labelled per face by its nearest primitive.
+inline Expected<Mesh> make_creature(const CreatureParams& params, const std::string& name,
+                                    const ExampleOptions& options = {}) {
+  return primitive_union_mesh(creature_detail::creature_primitives(params), params.blend, creature_label_names(), name,
+                              options);
 }
 
 // The family: `count` creatures named creature_00, creature_01, ...
