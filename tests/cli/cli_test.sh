@@ -48,14 +48,34 @@ assembles_every_pick() {  # kit-dir
     if (k.slots.every(s => !s.optional) ? r.combinations !== product : !(r.combinations > 0 && r.combinations <= product))
       throw new Error(r.combinations + " combinations; per slot " + per_slot.join(" x ") + " = " + product);
     // A mesh giving every non-optional slot: the pick of all it gives (its optional slots too).
-    for (const m of k.meshes) {
+    for (const m of k.meshes.map(x => x.name)) {
       const gives = s => k.components.some(c => c.mesh === m && c.slot === s.name);
       if (k.slots.every(s => s.optional || gives(s))) console.log(k.slots.filter(gives).map(s => s.name + "=" + m).join(","));
     }' "$1")
+  # Each pick's seams (assemble --json) kept, and checked at once: every border of every pick,
+  # those closing a cycle of the slot graph (§7.2) too, closes to 0.05 mm.
+  rm -rf "$work/seams"; mkdir -p "$work/seams"
+  local n=0
   if [ -n "$picks" ]; then
-    while read -r pick; do "$icomp" assemble "$1" --pick "$pick" --out "$work/own.stl" --force > /dev/null; done <<< "$picks"
+    while read -r pick; do
+      n=$((n + 1)); "$icomp" assemble "$1" --pick "$pick" --out "$work/own.stl" --force --json > "$work/seams/$n.json"
+    done <<< "$picks"
   fi
-  for seed in $(seq 1 100); do "$icomp" assemble "$1" --random "$seed" --out "$work/random.stl" --force > /dev/null; done
+  for seed in $(seq 1 100); do
+    n=$((n + 1)); "$icomp" assemble "$1" --random "$seed" --out "$work/random.stl" --force --json > "$work/seams/$n.json"
+  done
+  node -e '
+    const fs = require("fs"), dir = process.argv[1];
+    let worst = 0, closing = 0, seams = 0;
+    for (const f of fs.readdirSync(dir)) {
+      const a = JSON.parse(fs.readFileSync(dir + "/" + f));
+      for (const s of a.seams) {
+        seams++; closing += s.closes_cycle ? 1 : 0; worst = Math.max(worst, s.gap_mm);
+        if (!(s.gap_mm <= 0.05)) throw new Error(f + ": seam " + s.border + " gapes " + s.gap_mm + " mm");
+      }
+    }
+    console.log(seams + " seams (" + closing + " closing a cycle), the widest " + worst.toExponential(2) + " mm");' "$work/seams"
+  [ -n "$picks" ] || { echo "$1: no mesh gives every slot: no all-from-one-mesh pick"; }
   echo "$1: $(grep -c . <<< "$picks") all-from-one-mesh picks and 100 random picks assemble"
 }
 case "$case_name" in
@@ -78,6 +98,14 @@ case "$case_name" in
     "$icomp" inspect "$work/chairs" --json | node -e '
       const j = JSON.parse(require("fs").readFileSync(0));
       if (j.graph.cycles.length !== 2 || j.graph.is_tree) throw new Error("cycles: " + JSON.stringify(j.graph));'
+    grep -q "the build closes it (§7.2)" "$work/chairs_inspect.txt"
+    # §7.2: the kit closes both cycles; every component passes the validators, every seam of the
+    # all-from-one-chair picks and 100 random ones closes.
+    rm -rf "$work/chairs_kit"
+    "$icomp" build "$work/chairs" --out "$work/chairs_kit" > "$work/chairs_build.txt"
+    grep -q "cycle closed (§7.2): " "$work/chairs_build.txt"
+    node "$src/tests/node/check_components.mjs" --genus 0 "$work/chairs_kit/components" | tail -1
+    assembles_every_pick "$work/chairs_kit"
     expect_exit 2 "$icomp" example "$work/chairs_x" --kind sofas
     expect_exit 2 "$icomp" example "$work/chairs_x" --kind chairs --messy
     grep -q "creatures only" "$work/last.err" ;;
@@ -399,7 +427,12 @@ print("assemble --json: %d seams, largest gap %.3g mm" % (len(r["seams"]), r["ma
         console.log("parts passing through themselves: " + ([...parts].filter(([, n]) => n > 0).map(([mesh, n]) => mesh + " " + n + " (input " + input.get(mesh) + ")").join(", ") || "none"));' "$work/$category"
       node "$src/tests/node/check_components.mjs" "$work/$category/components" | tail -1
       assembles_every_pick "$work/$category"
-    done ;;
+    done
+    # Chair: its arms touch seat and back (a cycle, §7.2): the arm slots are in the kit.
+    node -e '
+      const k = JSON.parse(require("fs").readFileSync(process.argv[1] + "/kit.json"));
+      for (const slot of ["arm.left", "arm.right"])
+        if (!k.components.some(c => c.slot === slot)) throw new Error("no component in slot " + slot);' "$work/Chair" ;;
   *) echo "unknown case $case_name"; exit 2 ;;
 esac
 echo "cli.$case_name: ok"

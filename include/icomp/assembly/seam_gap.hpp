@@ -141,7 +141,7 @@ inline std::string cycle_closure_problem(const Kit& kit, double tolerance_mm) {
         if (group[b1] < 0 || group[b1] != group[b2]) continue;
         if ((x.slot_a != slot.name && x.slot_b != slot.name) || (y.slot_a != slot.name && y.slot_b != slot.name)) continue;
         const KitComponent* first = nullptr;
-        Eigen::Matrix4d first_relative;
+        Eigen::Matrix4d first_relative = Eigen::Matrix4d::Identity();
         for (const KitComponent& c : kit.components) {
           if (c.slot != slot.name) continue;
           const Eigen::Matrix4d *fx = frame(c, x.name), *fy = frame(c, y.name);
