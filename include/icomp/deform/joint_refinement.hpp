@@ -313,8 +313,9 @@ class JointRefinementSolver {
 
   // §5.2 with §7.2: every group of cycles (cycle_groups of options.cycles) closed (close_cycle),
   // then the alternation from there (solve). Closing first, from the §5.1 loops, is the paper's
-  // order; it also converged lower and faster than closing after a tree-shaped solve (Chair: ARAP
-  // energy 0.02325 in 20.7 s of refinement, against 0.02364 in 39.4 s).
+  // order; it also ended lower and sooner than closing after a tree-shaped solve (Chair, both
+  // stopped at 100 outer steps: ARAP energy 0.02325 against 0.02364, in half the time). Starting
+  // from a generalized-Procrustes layout of the loops instead of one mesh's did not help (0.02411).
   Expected<JointRefinementResult> refine(const Progress& progress = {}) {
     std::vector<CycleClosure> closed;
     if (options_.refine_common_loops)
