@@ -58,8 +58,15 @@ set(ICOMP_TEST_COST_contour 25)
 set(ICOMP_TEST_COST_deform 25)
 # The cases that read ../shared/data (doctest suite "data") run as <area>.data, labelled `data`,
 # and are reported as skipped where the folder is absent (a fresh clone): `ctest -LE data` leaves them out.
+# Cases in the doctest suite "heavy" (each builds one more kit) are left out of the sanitizer
+# build: natively they are 14.6 of the pipeline suite's 28 s, and it took 10.5 minutes under ASan + UBSan. They run natively and
+# under wasm.
+set(_exclude "data")
+if(ICOMP_SANITIZE)
+  set(_exclude "data,heavy")
+endif()
 foreach(area IN LISTS _included)
-  add_test(NAME ${area} COMMAND icomp_tests "--source-file=*test_${area}.cpp" "--test-suite-exclude=data")
+  add_test(NAME ${area} COMMAND icomp_tests "--source-file=*test_${area}.cpp" "--test-suite-exclude=${_exclude}")
   set_tests_properties(${area} PROPERTIES TIMEOUT 900)
   file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/test_${area}.cpp" _data_cases REGEX "doctest::test_suite\\(\"data\"\\)")
   if(_data_cases)

@@ -274,7 +274,7 @@ double largest_seam_gap(const Kit& kit, const Pick& pick, int* closing = nullptr
 
 }  // namespace
 
-TEST_CASE("chair kit (§7.2): arms touching seat and back fit every seat and back; every seam of every pick closes") {
+TEST_CASE("chair kit (§7.2): arms touching seat and back fit every seat and back; every seam of every pick closes" * doctest::test_suite("heavy")) {
   const KitBuild& closed = chair_kit(true);
   const Kit& kit = closed.kit;
   // Every slot, the arms included, with every chair's component.
@@ -318,7 +318,7 @@ TEST_CASE("chair kit (§7.2): arms touching seat and back fit every seat and bac
                     [](const Problem& p) { return p.kind == "cycle_open"; }));
 }
 
-TEST_CASE("example kit: a tree-shaped collection builds the same kit, bit for bit, with §7.2 off") {
+TEST_CASE("example kit: a tree-shaped collection builds the same kit, bit for bit, with §7.2 off" * doctest::test_suite("heavy")) {
   BuildOptions options;
   options.close_cycles = false;
   auto open = build_kit(example_collection(), options);
@@ -531,7 +531,7 @@ TEST_CASE("cancelling from the progress callback stops the run with a Cancelled 
 // as a whole read as more distorted; test_deform now checks vertex_distortion on its own.
 // Weighting one mesh's tail makes the common tail loop follow that tail: its distortion falls and
 // the other meshes' tails take it over.
-TEST_CASE("a manifest region rule giving one mesh's tail the weight 20 (§7.3) keeps that tail's shape") {
+TEST_CASE("a manifest region rule giving one mesh's tail the weight 20 (§7.3) keeps that tail's shape" * doctest::test_suite("heavy")) {
   ExampleOptions eo;
   eo.count = 3;
   const std::vector<Mesh> meshes = *example_creatures(eo);
@@ -586,7 +586,7 @@ TEST_CASE("a manifest region rule giving one mesh's tail the weight 20 (§7.3) k
   CHECK(others_weighted > others_plain);
 }
 
-TEST_CASE("a collection with parts missing in some meshes: the kit keeps them, and every counted pick assembles") {
+TEST_CASE("a collection with parts missing in some meshes: the kit keeps them, and every counted pick assembles" * doctest::test_suite("heavy")) {
   ExampleOptions eo;
   eo.count = 4;
   std::vector<Mesh> meshes = *example_creatures(eo);
@@ -675,7 +675,7 @@ TEST_CASE("a stage failing on one border of one mesh leaves that mesh out of tha
   CHECK(small->kit.components.size() == 2 * two.slots.size() - 2);
 }
 
-TEST_CASE("two meshes failing on one border: each gives its other parts while another mesh gives that border's slots; else the error stands") {
+TEST_CASE("two meshes failing on one border: each gives its other parts while another mesh gives that border's slots; else the error stands" * doctest::test_suite("heavy")) {
   Collection broken = example_collection();
   const int bad = 1;
   // Meshes 0 and 1 broken on the same border. With only these two, once mesh 0 is out of that
