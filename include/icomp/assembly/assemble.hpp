@@ -111,11 +111,7 @@ inline Expected<std::vector<Placement>> place_components(const Kit& kit, const P
   ICOMP_TRY(validate_pick(kit, pick));
   std::vector<int> chosen(kit.slots.size(), -1);
   for (const auto& [slot, mesh] : pick) chosen[kit.slot_index(slot)] = kit.component_index(mesh, slot);
-  auto frame_of = [&](int component, const std::string& border) -> const KitConnection* {
-    for (const KitConnection& k : kit.components[component].connections)
-      if (k.border == border) return &k;
-    return nullptr;
-  };
+  auto frame_of = [&](int component, const std::string& border) { return connection_on(kit.components[component], border); };
   int root = -1, root_degree = -1;
   for (size_t s = 0; s < kit.slots.size(); ++s) {
     if (chosen[s] < 0) continue;

@@ -240,11 +240,14 @@ inline Expected<Kit> parse_kit_manifest(const std::string& text, const std::stri
 }
 
 // Whether component `c` of the kit carries a connection frame (a cap) on `border`.
-inline bool has_connection(const KitComponent& c, const std::string& border) {
+// The component's connection on `border`, or null.
+inline const KitConnection* connection_on(const KitComponent& c, const std::string& border) {
   for (const KitConnection& k : c.connections)
-    if (k.border == border) return true;
-  return false;
+    if (k.border == border) return &k;
+  return nullptr;
 }
+
+inline bool has_connection(const KitComponent& c, const std::string& border) { return connection_on(c, border) != nullptr; }
 
 // Per component, the first border of its slot it has no frame on while the slot across is not
 // optional (empty: the component can be picked).

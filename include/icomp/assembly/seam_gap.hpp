@@ -37,9 +37,8 @@ inline std::vector<SeamGap> seam_gaps(const Kit& kit, const std::vector<Placemen
     if (p.border >= 0) tree_border[p.border] = 1;
   }
   auto side = [&](const Placement& p, const KitBorder& b) -> const Eigen::Matrix4d* {
-    for (const KitConnection& k : kit.components[p.component].connections)
-      if (k.border == b.name) return &k.frame;
-    return nullptr;
+    const KitConnection* k = connection_on(kit.components[p.component], b.name);
+    return k ? &k->frame : nullptr;
   };
   std::vector<SeamGap> out;
   for (size_t i = 0; i < kit.borders.size(); ++i) {
@@ -129,10 +128,9 @@ inline std::vector<int> kit_cycle_groups(const Kit& kit) {
 // common loop), or "" when every such pair agrees to within tolerance_mm.
 inline std::string cycle_closure_problem(const Kit& kit, double tolerance_mm) {
   const std::vector<int> group = kit_cycle_groups(kit);
-  auto frame = [&](const KitComponent& c, const std::string& border) -> const Eigen::Matrix4d* {
-    for (const KitConnection& k : c.connections)
-      if (k.border == border) return &k.frame;
-    return nullptr;
+  auto frame = [](const KitComponent& c, const std::string& border) -> const Eigen::Matrix4d* {
+    const KitConnection* k = connection_on(c, border);
+    return k ? &k->frame : nullptr;
   };
   for (const KitSlot& slot : kit.slots)
     for (size_t b1 = 0; b1 < kit.borders.size(); ++b1)
