@@ -43,6 +43,10 @@ int run_build(const Args& args) {
       if (s.flag && a == s.flag) spec = &s;
     if (spec && spec->kind == icomp::OptionKind::Switch) {
       *spec->boolean(options) = spec->flag_sets;
+    } else if (spec && spec->kind == icomp::OptionKind::Choice) {
+      if (!has_value) return usage_error(std::string(spec->flag) + " needs one of " + spec->choices);
+      if (icomp::Status s = icomp::check_option_choice(*spec, args[i + 1]); !s) return usage_error(s.error().message);
+      *spec->text(options) = args[++i];
     } else if (spec) {
       double v = 0;
       if (!has_value || !parse_double(args[i + 1], -HUGE_VAL, HUGE_VAL, v))

@@ -4,6 +4,7 @@
 // out-of-range value gets the same message wherever it came from.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -18,6 +19,7 @@ enum class OptionKind {
   Number,   // a double in [min, max]
   Integer,  // a whole number in [min, max]
   Switch,   // a bool; the flag (no value) sets it to `flag_sets`
+  Choice,   // one of the words in `choices` ("auto|prism|…")
 };
 
 struct BuildOptionSpec {
@@ -31,7 +33,21 @@ struct BuildOptionSpec {
   double* (*number)(BuildOptions&) = nullptr;
   int* (*integer)(BuildOptions&) = nullptr;
   bool* (*boolean)(BuildOptions&) = nullptr;
+  std::string* (*text)(BuildOptions&) = nullptr;
+  const char* choices = nullptr;
 };
+
+// The words a choice option takes, and whether `word` is one of them.
+inline std::vector<std::string> option_choices(const BuildOptionSpec& spec) {
+  std::vector<std::string> out;
+  std::string word;
+  for (const char* c = spec.choices; c && *c; ++c) {
+    if (*c == '|') out.push_back(word), word.clear();
+    else word += *c;
+  }
+  if (!word.empty()) out.push_back(word);
+  return out;
+}
 
 // The table. Ranges: what the stages can work with (a connector of 0 mm cannot be placed), and
 // bounds far beyond any sensible value that keep the arithmetic finite (1e300 would overflow).
@@ -67,11 +83,30 @@ inline const std::vector<BuildOptionSpec>& build_option_table() {
        "assembled height of the reference mesh in mm", [](BuildOptions& o) { return &o.print.print_height_mm; }},
       {"connector.enabled", "--no-connectors", "", K::Switch, 0, 0, false, "caps only", nullptr, nullptr,
        [](BuildOptions& o) { return &o.components.add_connectors; }},
+      {"connector.kind", "--connector", "KIND", K::Choice, 0, 0, false,
+       "per border: auto (the first of prism, peg, pin that fits with its walls), prism, peg (keyed round peg), pin "
+       "(holes in both caps for a separate pin), magnet (pockets for disc magnets) or none; per border in JSON "
+       "connector.borders",
+       nullptr, nullptr, nullptr, [](BuildOptions& o) { return &o.connector_kind; }, "auto|prism|peg|pin|magnet|none"},
       {"connector.size", "--connector-size", "MM", K::Number, 1e-3, 1e4, false, "base of the triangular connector",
        [](BuildOptions& o) { return &o.components.connector.size; }},
       {"connector.depth", "--connector-depth", "MM", K::Number, 1e-3, 1e4, false, "prism height",
        [](BuildOptions& o) { return &o.components.connector.depth; }},
-      {"connector.bevel", nullptr, "MM", K::Number, 0, 1e4, false, "bevel of the prism's edges",
+      {"connector.peg_diameter", "--peg-diameter", "MM", K::Number, 1e-3, 1e4, false, "diameter of the keyed round peg",
+       [](BuildOptions& o) { return &o.components.connector.peg_diameter; }},
+      {"connector.peg_flat", nullptr, "MM", K::Number, 1e-4, 1e4, false, "how deep the peg's key (its flat) cuts into its circle",
+       [](BuildOptions& o) { return &o.components.connector.peg_flat; }},
+      {"connector.peg_depth", nullptr, "MM", K::Number, 1e-3, 1e4, false, "peg height",
+       [](BuildOptions& o) { return &o.components.connector.peg_depth; }},
+      {"connector.pin_diameter", "--pin-diameter", "MM", K::Number, 1e-3, 1e4, false, "diameter of the separate pin (filament)",
+       [](BuildOptions& o) { return &o.components.connector.pin_diameter; }},
+      {"connector.pin_length", "--pin-length", "MM", K::Number, 1e-3, 1e4, false, "length of the pin to cut; each cap holds half",
+       [](BuildOptions& o) { return &o.components.connector.pin_length; }},
+      {"connector.magnet_diameter", "--magnet-diameter", "MM", K::Number, 1e-3, 1e4, false, "disc magnet diameter",
+       [](BuildOptions& o) { return &o.components.connector.magnet_diameter; }},
+      {"connector.magnet_thickness", "--magnet-thickness", "MM", K::Number, 1e-3, 1e4, false, "disc magnet thickness",
+       [](BuildOptions& o) { return &o.components.connector.magnet_thickness; }},
+      {"connector.bevel", nullptr, "MM", K::Number, 0, 1e4, false, "bevel of the prism's and the peg's top",
        [](BuildOptions& o) { return &o.components.connector.bevel; }},
       {"connector.clearance", "--clearance", "MM", K::Number, -1e3, 1e3, false,
        "fit clearance, > 0 slip fit, < 0 press fit", [](BuildOptions& o) { return &o.components.connector.clearance; }},
@@ -108,6 +143,7 @@ inline std::string option_value_text(const BuildOptionSpec& spec, const BuildOpt
     case OptionKind::Number: return format_option_number(*spec.number(o));
     case OptionKind::Integer: return std::to_string(*spec.integer(o));
     case OptionKind::Switch: return *spec.boolean(o) ? "true" : "false";
+    case OptionKind::Choice: return *spec.text(o);
   }
   return "";
 }
@@ -118,6 +154,12 @@ inline Error option_range_error(const BuildOptionSpec& spec, double value) {
   return make_error(ErrorCode::InvalidArgument, option_name(spec) + " must be " + range + format_option_number(spec.min) +
                                                     " to " + format_option_number(spec.max) + "; got " +
                                                     format_option_number(value));
+}
+
+inline Status check_option_choice(const BuildOptionSpec& spec, const std::string& value) {
+  const std::vector<std::string> words = option_choices(spec);
+  if (std::find(words.begin(), words.end(), value) != words.end()) return {};
+  return make_error(ErrorCode::InvalidArgument, option_name(spec) + " must be one of " + spec.choices + "; got \"" + value + "\"");
 }
 
 inline Status check_option_number(const BuildOptionSpec& spec, double value) {
@@ -140,8 +182,18 @@ inline Status validate(const BuildOptions& options) {
   BuildOptions& o = const_cast<BuildOptions&>(options);  // the accessors only read here
   for (const BuildOptionSpec& spec : build_option_table()) {
     if (spec.kind == OptionKind::Switch) continue;
+    if (spec.kind == OptionKind::Choice) {
+      ICOMP_TRY(check_option_choice(spec, *spec.text(o)));
+      continue;
+    }
     ICOMP_TRY(check_option_number(spec, spec.kind == OptionKind::Number ? *spec.number(o) : static_cast<double>(*spec.integer(o))));
   }
+  for (const BuildOptionSpec& spec : build_option_table())
+    if (spec.text == nullptr) continue;
+    else if (std::string(spec.key) == "connector.kind")
+      for (const auto& [border, kind] : options.border_connectors)
+        if (Status s = check_option_choice(spec, kind); !s)
+          return make_error(ErrorCode::InvalidArgument, "connector.borders: border \"" + border + "\": " + s.error().message);
   for (const auto& [mesh, weights] : options.vertex_weights)
     for (Eigen::Index i = 0; i < weights.size(); ++i)
       if (!std::isfinite(weights(i)) || weights(i) < 0)
@@ -160,7 +212,8 @@ inline std::string option_help_lines(int width = 31) {
     if (static_cast<int>(left.size()) < width) left.resize(static_cast<size_t>(width), ' ');
     else left += "  ";
     out += left + spec.help;
-    if (spec.kind != OptionKind::Switch) out += " (default " + option_value_text(spec, defaults) + ")";
+    if (spec.kind == OptionKind::Choice) out += " (" + std::string(spec.choices) + "; default " + option_value_text(spec, defaults) + ")";
+    else if (spec.kind != OptionKind::Switch) out += " (default " + option_value_text(spec, defaults) + ")";
     out += "\n";
   }
   return out;
@@ -171,8 +224,8 @@ inline std::string option_table_markdown() {
   const BuildOptions defaults;
   std::string out = "| flag | JSON key | default | allowed | what it does |\n|---|---|---|---|---|\n";
   for (const BuildOptionSpec& spec : build_option_table()) {
-    std::string allowed = spec.kind == OptionKind::Switch
-                              ? std::string("flag sets ") + (spec.flag_sets ? "true" : "false")
+    std::string allowed = spec.kind == OptionKind::Switch   ? std::string("flag sets ") + (spec.flag_sets ? "true" : "false")
+                          : spec.kind == OptionKind::Choice ? std::string(spec.choices)
                               : format_option_number(spec.min) + " … " + format_option_number(spec.max) +
                                     (spec.kind == OptionKind::Integer ? ", whole" : "");
     out += std::string("| ") + (spec.flag ? std::string("`") + spec.flag + (spec.kind == OptionKind::Switch ? "" : std::string(" ") + spec.metavar) + "`" : "—") +

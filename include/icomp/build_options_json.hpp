@@ -1,8 +1,9 @@
 // BuildOptions from JSON, the form the CLI's flags, the wasm module and the page share:
 //   {"contour_optimization": true, "c1_continuity": true, "alpha": 0.1, "lambda": 0.9, "print_height_mm": 80,
 //    "contour_smoothness": 0.5, "contour_cut": true, "pose_weight": 0, "fold_rounds": 5,
-//    "connector": {"size": 6, "depth": 4, "bevel": 0.5, "clearance": 0.15, "mouth_chamfer": 0.4,
-//                  "min_wall": 1.2, "enabled": true}, "fit_connectors": true, "threads": 1,
+//    "connector": {"kind": "auto", "size": 6, "depth": 4, "bevel": 0.5, "clearance": 0.15, "mouth_chamfer": 0.4,
+//                  "min_wall": 1.2, "enabled": true, "peg_diameter": 4, "pin_length": 8, …,
+//                  "borders": {"<border name>": "pin"}}, "fit_connectors": true, "threads": 1,
 //    "weights": {"<mesh stem>": [one preservation weight per vertex, §7.3]}}
 // Every key is optional; an unknown key or a value of the wrong type is an error naming it.
 #pragma once
@@ -40,7 +41,7 @@ inline Status apply_build_options_json(const std::string& text, BuildOptions& op
   if (text.empty()) return {};
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
   if (j.is_discarded() || !j.is_object()) return make_error(ErrorCode::InvalidArgument, where + ": not a JSON object");
-  std::set<std::string> top{"weights"}, connector;
+  std::set<std::string> top{"weights"}, connector{"borders"};
   for (const BuildOptionSpec& spec : build_option_table()) {
     const std::string key = spec.key;
     if (key.rfind("connector.", 0) == 0) connector.insert(key.substr(10)), top.insert("connector");
@@ -59,6 +60,12 @@ inline Status apply_build_options_json(const std::string& text, BuildOptions& op
     const std::string name = nested ? key.substr(10) : key;
     if (!parent.is_object() || !parent.contains(name)) continue;
     const nlohmann::json& value = parent[name];
+    if (spec.kind == OptionKind::Choice) {
+      if (!value.is_string()) return make_error(ErrorCode::InvalidArgument, where + ": option \"" + key + "\" must be one of " + spec.choices);
+      if (Status s = check_option_choice(spec, value.get<std::string>()); !s) return s.error().with_context(where);
+      *spec.text(options) = value.get<std::string>();
+      continue;
+    }
     if (spec.kind == OptionKind::Switch) {
       if (!value.is_boolean()) return make_error(ErrorCode::InvalidArgument, where + ": option \"" + key + "\" must be true or false");
       *spec.boolean(options) = value.get<bool>();
@@ -66,6 +73,20 @@ inline Status apply_build_options_json(const std::string& text, BuildOptions& op
     }
     if (!value.is_number()) return make_error(ErrorCode::InvalidArgument, where + ": option \"" + key + "\" must be a number");
     if (Status s = set_option_number(spec, value.get<double>(), options); !s) return s.error().with_context(where);
+  }
+  if (j.contains("connector") && j["connector"].contains("borders")) {
+    const nlohmann::json& borders = j["connector"]["borders"];
+    const std::string bw = where + ": connector.borders";
+    if (!borders.is_object()) return make_error(ErrorCode::InvalidArgument, bw + " must map border names to connector kinds");
+    const BuildOptionSpec* kind = nullptr;
+    for (const BuildOptionSpec& spec : build_option_table())
+      if (std::string(spec.key) == "connector.kind") kind = &spec;
+    for (auto it = borders.begin(); it != borders.end(); ++it) {
+      const std::string who = bw + ": border \"" + shown_name(it.key()) + "\"";
+      if (!it.value().is_string()) return make_error(ErrorCode::InvalidArgument, who + " must be one of " + kind->choices);
+      if (Status s = check_option_choice(*kind, it.value().get<std::string>()); !s) return s.error().with_context(who);
+      options.border_connectors[it.key()] = it.value().get<std::string>();
+    }
   }
   if (j.contains("weights")) {
     const nlohmann::json& w = j["weights"];

@@ -41,6 +41,10 @@ struct BuildOptions {
   int loop_frame_samples = 64;        // uniform samples a loop's local frame is fitted to
   bool build_components = true;       // false: stop after §5.2 (evaluation needs only the deformation)
   int threads = 1;                    // borders in §4 and meshes in §5.2 concurrently; results do not depend on it
+  // Per border the connector: auto (the first of prism, peg, pin that fits with its walls), prism,
+  // peg, pin, magnet or none; border_connectors overrides it for the borders it names.
+  std::string connector_kind = "auto";
+  std::map<std::string, std::string> border_connectors;
   bool fit_connectors = true;         // shrink a connector that does not fit its cap (false: that is an error)
   double connector_shrink = 0.8;      // factor per attempt
   double min_connector_size_mm = 2.0; // below this a border is sealed without a connector (and reported)
@@ -83,7 +87,8 @@ struct BorderReport {
   double seam_normal_angle_deg_before = 0;    // §7.1: mean angle between the two sides' normals across
   double seam_normal_angle_deg_after = 0;     //   the seam, over all pairs of meshes (after = before without C1)
   bool has_connector = false;
-  double connector_size_mm = 0;      // 0 when the border has none
+  std::string connector_kind;        // connector_kind_name of the connector it got, "" for none
+  double connector_size_mm = 0;      // its connector_size (the prism's base, a diameter); 0 when the border has none
   int cap_crossings = 0;             // places a component's cap crosses its own surface (0 = none)
   double cap_crossing_from_rim_mm = 0;  // the farthest of them from its rim
   int folded_components = 0;         // components passing through themselves before sealing: they do not bound the cap

@@ -199,6 +199,14 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
       return make_error(ErrorCode::InvalidArgument, "weights of mesh \"" + shown_name(id) +
                                                         "\": the collection has no mesh of that id (its meshes: " + ids + ")");
   }
+  // A connector choice for a border the collection lacks would be dropped unseen too.
+  for (const auto& [border, kind] : options.border_connectors)
+    if (collection.border_index(border) < 0) {
+      std::string names;
+      for (const Border& b : collection.borders) names += (names.empty() ? "" : ", ") + b.name;
+      return make_error(ErrorCode::InvalidArgument, "connector.borders: the collection has no border \"" + shown_name(border) +
+                                                        "\" (its borders: " + names + ")");
+    }
   Collection working = collection;
   std::vector<Problem> left_out;
   // A mesh giving no slot (the label policy left every part of it out) has nothing for the stages

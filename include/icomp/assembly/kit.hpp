@@ -15,6 +15,7 @@
 
 #include "icomp/core/error.hpp"
 #include "icomp/core/mesh.hpp"
+#include "icomp/io/label_name.hpp"
 
 namespace icomp {
 
@@ -25,18 +26,27 @@ struct KitSlot {
   bool optional = false;
 };
 
+// The connector a border's seam holds (components/connector.hpp). kind: "prism", "peg", "pin",
+// "magnet", or "" (none). size_mm: the prism's base, the peg's, pin's or magnet's diameter;
+// length_mm: the pin to cut (each cap holds half) or the magnet's thickness; 0 for keyed kinds.
+struct KitConnector {
+  std::string kind;
+  double size_mm = 0, length_mm = 0;
+};
+
 struct KitBorder {
   std::string name;            // "head|torso"
   std::string slot_a, slot_b;  // slot_a < slot_b in slot order; the border frame's +z points into slot_b
-  std::string male_slot;       // which side carries the male connector
+  std::string male_slot;       // which side carries the male connector ("" for a pin, a magnet or none)
   Eigen::MatrixXd common_loop; // K by 3, border frame, millimetres
+  KitConnector connector;
 };
 
 // A component's connection on one border. frame maps the border frame (common loop in the
 // xy-plane, centroid at the origin, +z from slot_a into slot_b) into the component's coordinates.
 struct KitConnection {
   std::string border;
-  std::string role;  // "male" or "female"
+  std::string role;  // "male", "female", "pin_hole", "magnet_north", "magnet_south" (the pole facing the seam) or "none"
   Eigen::Matrix4d frame = Eigen::Matrix4d::Identity();
 };
 
@@ -113,8 +123,11 @@ inline nlohmann::json kit_manifest_json(const Kit& kit) {
   for (const KitSlot& s : kit.slots)
     slots.push_back({{"name", s.name}, {"label", s.label}, {"instance", s.instance}, {"optional", s.optional}});
   for (const KitBorder& b : kit.borders)
-    borders.push_back({{"name", b.name}, {"slot_a", b.slot_a}, {"slot_b", b.slot_b},
-                       {"male_slot", b.male_slot}, {"common_loop", detail::matrix_rows_json(b.common_loop)}});
+    borders.push_back({{"name", b.name}, {"slot_a", b.slot_a}, {"slot_b", b.slot_b}, {"male_slot", b.male_slot},
+                       {"connector", b.connector.kind.empty() ? json(nullptr)
+                                                              : json{{"kind", b.connector.kind}, {"size_mm", b.connector.size_mm},
+                                                                     {"length_mm", b.connector.length_mm}}},
+                       {"common_loop", detail::matrix_rows_json(b.common_loop)}});
   for (const KitComponent& c : kit.components) {
     json connections = json::array();
     for (const KitConnection& k : c.connections) {
@@ -183,6 +196,23 @@ inline Expected<Kit> parse_kit_manifest(const std::string& text, const std::stri
     ICOMP_TRY_ASSIGN(border.male_slot, detail::json_string(b, "male_slot", where));
     if (kit.slot_index(border.slot_a) < 0 || kit.slot_index(border.slot_b) < 0)
       return make_error(ErrorCode::Parse, where + ": names a slot the kit does not list");
+    // A kit.json from before connector kinds has none: its connectors were prisms.
+    if (!b.contains("connector")) {
+      if (!border.male_slot.empty()) border.connector.kind = "prism";
+    } else if (!b["connector"].is_null()) {
+      const json& c = b["connector"];
+      ICOMP_TRY_ASSIGN(border.connector.kind, detail::json_string(c, "kind", where + ".connector"));
+      if (border.connector.kind != "prism" && border.connector.kind != "peg" && border.connector.kind != "pin" &&
+          border.connector.kind != "magnet")
+        return make_error(ErrorCode::Parse, where + ".connector: kind \"" + shown_name(border.connector.kind) +
+                                                "\" is not prism, peg, pin or magnet");
+      for (const char* key : {"size_mm", "length_mm"}) {
+        if (!c.contains(key) || !c[key].is_number() || !(c[key].get<double>() >= 0) || !std::isfinite(c[key].get<double>()))
+          return make_error(ErrorCode::Parse, where + ".connector: \"" + key + "\" must be a number ≥ 0");
+      }
+      border.connector.size_mm = c["size_mm"].get<double>();
+      border.connector.length_mm = c["length_mm"].get<double>();
+    }
     if (b.contains("common_loop") && b["common_loop"].is_array()) {
       const json& loop = b["common_loop"];
       border.common_loop.resize(static_cast<Eigen::Index>(loop.size()), 3);

@@ -141,55 +141,96 @@ inline void unfold_over_caps(const BorderInput& in, const std::vector<std::pair<
                          std::to_string(r.unfold_max_move_mm) + " mm)", {}, in.name));
 }
 
-// Seals one border with the largest connector that fits, trying both ways round: the paper's
-// male on slot_b, and the male on slot_a (the socket then goes into slot_b's parts, which is the
-// better side when slot_a's parts are thin, e.g. a leg against a torso). A connector that does not
-// fit is shrunk by connector_shrink down to min_connector_size_mm; below that the border is sealed
-// without one. The report says what was done.
+// The kinds a border's connector choice (BuildOptions::connector_kind or its per-border entry)
+// tries, in order: auto takes the first of prism, peg, pin that fits with its walls.
+inline std::vector<ConnectorKind> connector_kinds_to_try(const std::string& choice) {
+  if (choice == "auto") return {ConnectorKind::Prism, ConnectorKind::Peg, ConnectorKind::Pin};
+  if (const std::optional<ConnectorKind> kind = connector_kind_from_name(choice)) return {*kind};
+  return {};  // "none"
+}
+
+inline const std::string& border_connector_choice(const BuildOptions& options, const std::string& border) {
+  const auto it = options.border_connectors.find(border);
+  return it != options.border_connectors.end() ? it->second : options.connector_kind;
+}
+
+// Seals one border with the first connector kind of its choice that fits (connector_kinds_to_try).
+// A keyed kind is tried both ways round: the paper's male on slot_b, and the male on slot_a (the
+// socket then goes into slot_b's parts, the better side when slot_a's parts are thin, e.g. a leg
+// against a torso), and shrunk by connector_shrink while it does not fit: down to
+// min_connector_size_mm, or under auto, while it stays as thick as the next kind at its full size
+// (its inscribed radius; a smaller prism is a weaker key than the peg). A border no kind fits is
+// sealed without one, and the warning says what each kind missed by. The report says what was done.
 inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in, const Expected<BorderSealing>& prepared,
                                                           const BuildOptions& options, BorderReport& report) {
   struct Attempt {
     Expected<SealedBorder> sealed = make_error(ErrorCode::Cancelled, "not tried");
     double size = 0;
   };
-  // The cap and the components' trees are the same for every connector size: prepared once per side.
-  auto search = [&](const BorderInput& input, const BorderSealing& sealing) {
+  const std::string& choice = border_connector_choice(options, in.name);
+  const std::vector<ConnectorKind> kinds = options.components.add_connectors ? connector_kinds_to_try(choice) : std::vector<ConnectorKind>{};
+  auto inscribed = [](const ConnectorOptions& o) { return make_connector(o, Eigen::Vector2d::Zero(), Eigen::Vector2d::UnitX(), 1e9).inradius; };
+  // The cap and the components' trees are the same for every connector: prepared once per side.
+  auto search = [&](const BorderInput& input, const BorderSealing& sealing, ConnectorOptions c, double floor_inradius) {
     Attempt a;
     ComponentsOptions o = options.components;
+    o.connector = c;
     a.sealed = seal_border(input, sealing, o);
-    while (!a.sealed && options.fit_connectors && o.add_connectors &&
-           o.connector.size * options.connector_shrink >= options.min_connector_size_mm) {
-      ConnectorOptions& c = o.connector;
-      c.size *= options.connector_shrink;
-      c.depth *= options.connector_shrink;
-      c.bevel *= options.connector_shrink;
-      c.mouth_chamfer *= options.connector_shrink;
+    while (!a.sealed && is_keyed(c.kind) && options.fit_connectors) {
+      const ConnectorOptions next = shrunk(o.connector, options.connector_shrink);
+      if (connector_size(next) < options.min_connector_size_mm || inscribed(next) < floor_inradius) break;
+      o.connector = next;
       a.sealed = seal_border(input, sealing, o);
     }
-    if (a.sealed) a.size = o.add_connectors ? o.connector.size : 0.0;
+    if (a.sealed) a.size = connector_size(o.connector);
     return a;
   };
   Attempt best;
-  if (prepared) best = search(in, *prepared);
-  else best.sealed = prepared.error();
-  const bool full_size = best.sealed && best.size == options.components.connector.size;
-  if (options.components.add_connectors && !full_size) {
-    const BorderInput exchanged = with_sides_exchanged(in);
-    const Expected<BorderSealing> exchanged_prepared =
-        prepared ? Expected<BorderSealing>(with_sides_exchanged(*prepared)) : prepare_border_sealing(exchanged, options.components);
-    if (exchanged_prepared) {
-      Attempt other = search(exchanged, *exchanged_prepared);
-      if (other.sealed && other.size > best.size) best = std::move(other);
+  std::vector<std::string> misses;  // per kind tried, why it did not fit
+  std::optional<BorderInput> exchanged;
+  std::optional<Expected<BorderSealing>> exchanged_prepared;
+  for (size_t t = 0; t < kinds.size() && !best.sealed; ++t) {
+    ConnectorOptions c = options.components.connector;
+    c.kind = kinds[t];
+    double floor_inradius = 0;
+    if (choice == "auto" && t + 1 < kinds.size() && is_keyed(kinds[t + 1])) {
+      ConnectorOptions next = c;
+      next.kind = kinds[t + 1];
+      floor_inradius = inscribed(next);
     }
+    if (!prepared) {
+      best.sealed = prepared.error();
+      break;
+    }
+    Attempt a = search(in, *prepared, c, floor_inradius);
+    const bool full_size = a.sealed && a.size == connector_size(c);
+    if (is_keyed(c.kind) && !full_size) {
+      if (!exchanged) {
+        exchanged = with_sides_exchanged(in);
+        exchanged_prepared = Expected<BorderSealing>(with_sides_exchanged(*prepared));
+      }
+      if (*exchanged_prepared) {
+        Attempt other = search(*exchanged, **exchanged_prepared, c, floor_inradius);
+        if (other.sealed && (!a.sealed || other.size > a.size)) a = std::move(other);
+      }
+    }
+    if (a.sealed) best = std::move(a);
+    else misses.push_back(a.sealed.error().message), best.sealed = a.sealed.error();
   }
-  if (!best.sealed && options.components.add_connectors && options.fit_connectors) {
-    const std::string reason = best.sealed.error().message;
+  if (!best.sealed && !kinds.empty() && options.fit_connectors && prepared) {
     ComponentsOptions o = options.components;
     o.add_connectors = false;
-    best.sealed = prepared ? seal_border(in, *prepared, o) : Expected<SealedBorder>(prepared.error());
+    best.sealed = seal_border(in, *prepared, o);
     best.size = 0;
-    if (best.sealed) report.warnings.push_back(build_warning("connector_dropped", reason + "; sealed without a connector", {}, in.name));
+    std::string reason = "border '" + in.name + "': no connector fits (tried " + choice + "):";
+    for (const std::string& m : misses) reason += "\n  " + m.substr(m.find(": ") + 2);
+    if (best.sealed) report.warnings.push_back(build_warning("connector_dropped", reason + "\n  sealed without a connector", {}, in.name));
+  } else if (kinds.empty() && prepared) {
+    ComponentsOptions o = options.components;
+    o.add_connectors = false;
+    best.sealed = seal_border(in, *prepared, o);
   }
+  if (!best.sealed && !prepared) best.sealed = prepared.error();
   if (!best.sealed) return best.sealed.error();
   report.cap_crossings = best.sealed->cap_crossings;
   report.cap_crossing_from_rim_mm = best.sealed->cap_crossing_from_rim;
@@ -206,10 +247,19 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
     report.warnings.push_back(build_warning("cap_margin_reduced", "border '" + in.name + "': the meshes leave no room for the cap's " +
                               std::to_string(options.components.cap.margin) + " mm margin; kept " +
                               std::to_string(best.sealed->cap.margin) + " mm", {}, in.name));
-  if (best.size > 0 && best.size != options.components.connector.size)
-    report.warnings.push_back(build_warning("connector_reduced", "border '" + in.name + "': connector reduced to " + std::to_string(best.size) +
-                              " mm to fit the cap" + (best.sealed->male_slot == in.slot_b ? "" : " (male on slot_a's side)"), {}, in.name));
-  report.connector_size_mm = best.size;
+  const SealedBorder& sealed = *best.sealed;
+  if (sealed.has_connector) {
+    ConnectorOptions full = options.components.connector;
+    full.kind = sealed.connector.kind;
+    report.connector_kind = connector_kind_name(sealed.connector.kind);
+    if (best.size != connector_size(full))
+      report.warnings.push_back(build_warning("connector_reduced", "border '" + in.name + "': " + report.connector_kind + " reduced to " +
+                                mm_text(best.size) + " to fit the cap" + (sealed.male_slot == in.slot_b ? "" : " (male on slot_a's side)"), {}, in.name));
+    if (!misses.empty())
+      report.warnings.push_back(build_warning("connector_kind", "border '" + in.name + "': " + report.connector_kind + " chosen (" + choice +
+                                "); " + misses.back().substr(misses.back().find(": ") + 2), {}, in.name));
+  }
+  report.connector_size_mm = sealed.has_connector ? best.size : 0.0;
   return std::move(*best.sealed);
 }
 
@@ -358,7 +408,14 @@ inline Status seal_kit_border(const Collection& collection, const CommonLoopStag
   kb.name = border.name;
   kb.slot_a = collection.slots[border.slot_a].name;
   kb.slot_b = collection.slots[border.slot_b].name;
-  kb.male_slot = sealed.male_slot >= 0 ? collection.slots[sealed.male_slot].name : "";
+  kb.male_slot = sealed.has_connector && is_keyed(sealed.connector.kind) ? collection.slots[sealed.male_slot].name : "";
+  if (sealed.has_connector) {
+    kb.connector.kind = connector_kind_name(sealed.connector.kind);
+    kb.connector.size_mm = sealed.connector.size;
+    const ConnectorOptions& o = options.components.connector;
+    if (sealed.connector.kind == ConnectorKind::Pin) kb.connector.length_mm = o.pin_length;
+    if (sealed.connector.kind == ConnectorKind::Magnet) kb.connector.length_mm = o.magnet_thickness;
+  }
   kb.common_loop = in.common_loop;
   kit.borders.push_back(kb);
   report.borders[b].has_connector = sealed.has_connector;

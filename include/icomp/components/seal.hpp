@@ -59,7 +59,7 @@ struct CapPatch {
   std::vector<int> boundary;  // the component's loop vertex ids; their positions are kept as they are
   Eigen::MatrixXd V;          // #N by 3 new vertices, component coordinates
   Eigen::MatrixXi F;          // faces; index i < #boundary is boundary[i], otherwise row i − #boundary of V
-  std::string role;           // "male", "female" or "" (no connector)
+  std::string role;           // connection_role (connector.hpp), or "" (no connector)
   int first_interior = 0, num_interior = 0;  // rows of V holding the border's shared interior points
 };
 
@@ -67,7 +67,7 @@ struct SealedBorder {
   RbfCap cap;
   bool has_connector = false;
   Connector connector;             // border frame
-  int male_slot = -1;              // slot_b carries the male prism
+  int male_slot = -1;              // slot_b carries the male (keyed kinds; the slot_b side otherwise)
   Eigen::MatrixXd interior_points; // #S by 3 shared cap points, border frame
   int cap_crossings = 0;           // BorderSealing::cap_crossings: places a cap still crosses its own component
   double cap_crossing_from_rim = 0;
@@ -500,17 +500,20 @@ inline std::vector<ConnectorRing> connector_rings(const Connector& c, const RbfC
     for (Eigen::Index i = 0; i < ring.rows(); ++i) z(i) = cap.height(ring(i, 0), ring(i, 1));
     return ConnectorRing{ring, z};
   };
-  const double own = is_male ? 0.0 : c.mouth_offset();
+  // A pin's or magnet's side of slot_b (is_male) gets a hole as slot_a's does, rising instead.
+  const bool male = is_male && is_keyed(c.kind);
+  const double own = male ? 0.0 : c.mouth_offset();
   rings.push_back(on_cap(c.ring(c.cap_hole_offset())));
   if (own != c.cap_hole_offset()) rings.push_back(on_cap(c.ring(own)));
   const Eigen::VectorXd zh = rings.back().second;  // copied: the pushes below move `rings`
   const Eigen::Index nr = zh.size();
-  if (is_male) {
+  if (male) {
     rings.push_back({c.ring(0), Eigen::VectorXd::Constant(nr, c.z_top + c.bevel)});
     if (c.bevel > 0) rings.push_back({c.ring(-c.bevel), Eigen::VectorXd::Constant(nr, c.z_top)});
   } else {
-    if (c.mouth_chamfer > 0) rings.push_back({c.ring(c.clearance), (zh.array() - c.mouth_chamfer).matrix()});
-    rings.push_back({c.ring(c.clearance), Eigen::VectorXd::Constant(nr, c.z_floor)});
+    const double sign = is_male ? 1.0 : -1.0;
+    if (c.mouth_chamfer > 0) rings.push_back({c.ring(c.clearance), (zh.array() + sign * c.mouth_chamfer).matrix()});
+    rings.push_back({c.ring(c.clearance), Eigen::VectorXd::Constant(nr, is_male ? c.z_top : c.z_floor)});
   }
   return rings;
 }
@@ -648,7 +651,7 @@ inline Expected<CapPatch> component_patch(const BorderInput& in, const BorderSea
   ICOMP_TRY_ASSIGN(const PatchGeometry geometry, patch_geometry(prepared.loops[k], nb, rings, domain, out.interior_points, out.cap, cwho));
   CapPatch patch;
   patch.boundary = bc.loop;
-  patch.role = out.has_connector ? (is_male ? "male" : "female") : "";
+  patch.role = out.has_connector ? connection_role(out.connector.kind, is_male) : "";
   patch.first_interior = rings.empty() ? 0 : static_cast<int>(rings[0].first.rows());
   patch.num_interior = static_cast<int>(out.interior_points.rows());
   ICOMP_TRY(orient_patch_faces(geometry.faces, static_cast<bool>(prepared.forward[k]), cwho, patch.F));
