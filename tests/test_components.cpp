@@ -690,6 +690,137 @@ TEST_CASE("press fit: a negative clearance makes the prism wall sink into the so
   CHECK(edge_points >= 6);
 }
 
+// Distance from p to the closed polygon P (#P by 2), negative inside.
+double signed_polygon_distance(const Eigen::Vector2d& p, const Eigen::MatrixXd& P) {
+  std::vector<int> idx(static_cast<size_t>(P.rows()));
+  for (size_t i = 0; i < idx.size(); ++i) idx[i] = static_cast<int>(i);
+  const double d = planar::distance_to_polygon(p, P, idx);
+  return planar::inside_polygon(p, P, idx) ? -d : d;
+}
+
+TEST_CASE("every connector kind seals closed solids; sockets and holes are the connector plus the clearance; walls keep min_wall") {
+  Kit2 kit = make_kit();
+  const BorderInput in = border_input(kit);
+  for (ConnectorKind kind : {ConnectorKind::Prism, ConnectorKind::Peg, ConnectorKind::Pin, ConnectorKind::Magnet}) {
+    const std::string kind_name = connector_kind_name(kind);
+    CAPTURE(kind_name);
+    ComponentsOptions options;
+    options.connector.kind = kind;
+    auto sealed = seal_border(in, options);
+    REQUIRE_MESSAGE(sealed.has_value(), icomp_test::error_text(sealed));
+    REQUIRE(sealed->has_connector);
+    const Connector& c = sealed->connector;
+    CHECK(c.kind == kind);
+    const double clearance = options.connector.clearance, min_wall = options.connector.min_wall;
+    std::vector<Mesh> closed;
+    for (size_t k = 0; k < kit.parts.size(); ++k) {
+      CHECK(sealed->patches[k].role == connection_role(kind, kit.parts[k].slot == 1));
+      auto m = close_component(kit.parts[k].mesh, {&sealed->patches[k]});
+      REQUIRE_MESSAGE(m.has_value(), icomp_test::error_text(m));
+      const WatertightReport r = check_watertight(*m);
+      CHECK(r.ok());
+      CHECK(r.genus == 0);  // blind holes, never through
+      CHECK(r.components == 1);
+      closed.push_back(std::move(*m));
+    }
+    // Every wall face of the hole lies at the clearance outside the matching face of the inserted
+    // shape (the male, the pin, the magnet): both ends of each hole edge, from the line of the
+    // inserted shape's edge of the same index.
+    const Eigen::MatrixXd inserted = c.ring(0), hole = c.ring(clearance);
+    const Eigen::Index nr = inserted.rows();
+    double worst = 0;
+    for (Eigen::Index i = 0; i < nr; ++i) {
+      const Eigen::Vector2d a = inserted.row(i).transpose(), b = inserted.row((i + 1) % nr).transpose();
+      const Eigen::Vector2d outward = Eigen::Vector2d(b.y() - a.y(), a.x() - b.x()).normalized();  // CCW outline
+      for (const Eigen::Index j : {i, (i + 1) % nr})
+        worst = std::max(worst, std::abs(outward.dot(hole.row(j).transpose() - a) - clearance));
+    }
+    CHECK(worst < 0.01);
+    // The closed solids themselves: from the connector's axis at mid-depth, a ray towards each
+    // hole wall vertex meets the part's surface first at that vertex.
+    double lowest = INFINITY, highest = -INFINITY;
+    for (const Eigen::Vector2d& q : c.mouth_area_points()) {
+      lowest = std::min(lowest, sealed->cap.height(q.x(), q.y()));
+      highest = std::max(highest, sealed->cap.height(q.x(), q.y()));
+    }
+    for (size_t k = 0; k < kit.parts.size(); ++k) {
+      const bool slot_b = kit.parts[k].slot == 1;
+      if (slot_b && is_keyed(kind)) continue;  // the male: checked against the socket below
+      const TriangleTree tree(apply(kit.frames[k].inverse(), closed[k].V), closed[k].F);
+      const double end = slot_b ? c.z_top : c.z_floor, mouth = slot_b ? highest : lowest;
+      const Eigen::Vector3d axis_point(c.position.x(), c.position.y(), 0.5 * (mouth + end));
+      double ray_error = 0;
+      for (Eigen::Index i = 0; i < nr; ++i) {
+        const Eigen::Vector3d to(hole(i, 0) - c.position.x(), hole(i, 1) - c.position.y(), 0);
+        const auto hit = tree.first_hit(axis_point, to.normalized(), 10 * to.norm());
+        REQUIRE(hit.has_value());
+        ray_error = std::max(ray_error, std::abs(hit->t - to.norm()));
+      }
+      CHECK(ray_error < 0.01);
+      const double expected = kind == ConnectorKind::Pin ? 0.5 * options.connector.pin_length + std::abs(clearance)
+                              : kind == ConnectorKind::Magnet ? options.connector.magnet_thickness + std::abs(clearance)
+                                                              : (kind == ConnectorKind::Prism ? options.connector.depth : options.connector.peg_depth) +
+                                                                    std::abs(clearance);
+      CHECK(std::abs(end - mouth) == doctest::Approx(expected).epsilon(1e-9));
+      // Walls: every point of the hole's surface (walls and end, sampled densely) keeps min_wall
+      // of material to the part's own outer surface.
+      const TriangleTree outer(apply(kit.frames[k].inverse(), kit.parts[k].mesh.V), kit.parts[k].mesh.F);
+      double thinnest = INFINITY;
+      for (Eigen::Index i = 0; i < hole.rows(); ++i)
+        for (int l = 0; l <= 10; ++l) {
+          const double z = mouth + (end - mouth) * (0.05 + 0.95 * l / 10.0);
+          thinnest = std::min(thinnest, std::sqrt(outer.closest_point(Eigen::Vector3d(hole(i, 0), hole(i, 1), z)).squared_distance));
+          const Eigen::Vector2d floor = c.position + (l / 10.0) * (hole.row(i).transpose() - c.position);
+          thinnest = std::min(thinnest, std::sqrt(outer.closest_point(Eigen::Vector3d(floor.x(), floor.y(), end)).squared_distance));
+        }
+      CHECK_MESSAGE(thinnest >= min_wall - 0.05, "thinnest wall " << thinnest << " mm");
+    }
+    // Assembled: a keyed male sits in every socket |clearance| off its walls and top; a pin's or
+    // magnet's two holes are coaxial (the axis found on each part's own surface).
+    for (size_t a = 0; a < kit.parts.size(); ++a)
+      for (size_t b = 0; b < kit.parts.size(); ++b) {
+        if (kit.parts[a].slot != 0 || kit.parts[b].slot != 1) continue;
+        const Eigen::Matrix4d a_to_b = kit.frames[b] * kit.frames[a].inverse();
+        if (is_keyed(kind)) {
+          const TriangleTree socket(apply(a_to_b, closed[a].V), closed[a].F);
+          const double z = 0.5 * (lowest - c.mouth_chamfer + c.z_top + c.bevel);
+          for (Eigen::Index i = 0; i < inserted.rows(); ++i) {
+            const Eigen::Vector3d p = apply(kit.frames[b], Eigen::RowVector3d(inserted(i, 0), inserted(i, 1), z)).row(0).transpose();
+            CHECK(std::abs(std::sqrt(socket.closest_point(p).squared_distance) - clearance) < 0.01);
+            CHECK_FALSE(point_inside(socket, p));
+          }
+          const Eigen::Vector3d tip = apply(kit.frames[b], Eigen::RowVector3d(c.position.x(), c.position.y(), c.z_top)).row(0).transpose();
+          CHECK(std::abs(std::sqrt(socket.closest_point(tip).squared_distance) - std::abs(clearance)) < 0.01);
+        } else {
+          // Each hole's axis: the centroid of the part's vertices on its end plane inside the hole.
+          auto axis_of = [&](size_t k, double end) {
+            const Eigen::MatrixXd local = apply(kit.frames[k].inverse(), closed[k].V);
+            Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+            int n = 0;
+            for (Eigen::Index v = 0; v < local.rows(); ++v)
+              if (std::abs(local(v, 2) - end) < 1e-9 && signed_polygon_distance(local.row(v).head<2>().transpose(), hole) < 1e-6)
+                sum += local.row(v).head<2>().transpose(), ++n;
+            REQUIRE(n >= 12);
+            return Eigen::Vector2d(sum / n);
+          };
+          CHECK((axis_of(a, c.z_floor) - axis_of(b, c.z_top)).norm() < 0.01);
+        }
+      }
+    if (is_keyed(kind)) {
+      // Keyed: turned about its axis by more than the clearance's play (a few degrees), the male
+      // no longer fits its socket: it pokes through the socket's wall somewhere, by over 0.1 mm.
+      for (int degrees = 20; degrees <= 340; degrees += 2) {
+        const double t = degrees * M_PI / 180;
+        const Eigen::Matrix2d turn = (Eigen::Matrix2d() << std::cos(t), -std::sin(t), std::sin(t), std::cos(t)).finished();
+        double poke = -INFINITY;
+        for (Eigen::Index i = 0; i < inserted.rows(); ++i)
+          poke = std::max(poke, signed_polygon_distance(c.position + turn * (inserted.row(i).transpose() - c.position), hole));
+        CHECK_MESSAGE(poke > 0.1, "turned by " << degrees << "°");
+      }
+    }
+  }
+}
+
 TEST_CASE("bad connector parameters and a connector larger than the cap give errors naming the border") {
   Kit2 kit = make_kit();
   const BorderInput in = border_input(kit);
@@ -703,7 +834,7 @@ TEST_CASE("bad connector parameters and a connector larger than the cap give err
   ComponentsOptions o;
   o.connector.size = 40;
   o.connector.depth = 6;
-  fails_with(o, "larger than the cap");
+  fails_with(o, "short by");
   o = {};
   o.connector.clearance = 1.5;
   fails_with(o, "absurd");

@@ -182,9 +182,9 @@ inline Status validate_connector_options(const ConnectorOptions& o, const std::s
         return bad("peg_flat " + mm(o.peg_flat) + " must be between 5% and 80% of the radius " + mm(r) +
                    ": a flat that small would not key, one that large leaves no peg");
       // The fillets keep the offsets exact only while the bevel's inset stays inside them.
-      if (o.bevel >= 0.5 * peg_fillet(o))
+      if (o.bevel >= 0.75 * peg_fillet(o))
         return bad("bevel " + mm(o.bevel) + " is too large for peg_diameter " + mm(o.peg_diameter) + " (must stay below " +
-                   mm(0.5 * peg_fillet(o)) + ")");
+                   mm(0.75 * peg_fillet(o)) + ")");
       if (std::abs(o.clearance) > 0.2 * (r - o.peg_flat))
         return bad("clearance " + mm(o.clearance) + " is absurd for peg_diameter " + mm(o.peg_diameter) +
                    " (|clearance| must stay below " + mm(0.2 * (r - o.peg_flat)) + ")");
