@@ -2,6 +2,7 @@
 // collection, writing DIR/kit.json, DIR/report.json, DIR/components/ and DIR/heatmaps/.
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <string>
 
 #include "cli_support.hpp"
@@ -124,6 +125,18 @@ int run_build(const Args& args) {
               static_cast<double>(icomp::count_combinations(build->kit)));
   std::printf("coverage %.1f%%: %zu components of %d (meshes × the slots of the input)\n", 100.0 * build->report.coverage(),
               build->report.components.size(), build->report.coverage_possible);
+  {
+    // Which connector every border got, and the print heights at which they all would get one.
+    std::map<std::string, int> kinds;
+    for (const icomp::KitBorder& b : build->kit.borders) ++kinds[b.connector.kind.empty() ? "none" : b.connector.kind];
+    std::string line;
+    for (const auto& [kind, count] : kinds) line += (line.empty() ? "" : ", ") + kind + " " + std::to_string(count);
+    const icomp::KitPrintHeights heights = icomp::kit_print_heights(build->report.borders);
+    auto height = [](double mm) { return std::isfinite(mm) ? icomp::mm_text(mm) : std::string("none up to 16 times the height"); };
+    std::printf("connectors: %s; print height %s: every border keyed from %s, every border with at least a pin from %s\n",
+                line.c_str(), icomp::mm_text(build->report.print_height_mm).c_str(), height(heights.keyed_mm).c_str(),
+                height(heights.any_mm).c_str());
+  }
   for (const icomp::CycleReport& c : build->report.cycles) {
     std::string slots;
     for (const auto& cycle : c.cycles) {

@@ -5,6 +5,8 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
+#include <cmath>
 #include <map>
 #include <string>
 #include <vector>
@@ -46,6 +48,7 @@ struct BuildOptions {
   std::string connector_kind = "auto";
   std::map<std::string, std::string> border_connectors;
   bool fit_connectors = true;         // shrink a connector that does not fit its cap (false: that is an error)
+  bool connector_print_heights = true;  // per border and kind, the smallest print height it fits at (BorderReport)
   double connector_shrink = 0.8;      // factor per attempt
   double min_connector_size_mm = 2.0; // below this a border is sealed without a connector (and reported)
   // Where a part's surface turns in over its cap at the rim, or passes through itself near a border,
@@ -88,6 +91,9 @@ struct BorderReport {
   double seam_normal_angle_deg_after = 0;     //   the seam, over all pairs of meshes (after = before without C1)
   bool has_connector = false;
   std::string connector_kind;        // connector_kind_name of the connector it got, "" for none
+  std::vector<std::string> connector_misses;  // per kind tried before (or instead of) it, by how much it missed
+  // Per kind, the smallest print height (mm) at which it would fit, estimated (+∞: not even 16 times taller).
+  std::map<std::string, double> fits_from_print_height_mm;
   double connector_size_mm = 0;      // its connector_size (the prism's base, a diameter); 0 when the border has none
   int cap_crossings = 0;             // places a component's cap crosses its own surface (0 = none)
   double cap_crossing_from_rim_mm = 0;  // the farthest of them from its rim
@@ -126,6 +132,7 @@ struct BuildReport {
   std::vector<StageReport> stages;
   double total_seconds = 0;
   double mm_per_unit = 1;       // print scale applied to the aligned collection
+  double print_height_mm = 0;   // the assembled height it was built for (BuildOptions::print)
   double total_arap_energy = 0; // Σ_m w_m E_def^m
   std::vector<int> fold_guard_crossings;  // new self-crossings summed over the meshes after §5.2 and after each fold-guard round
   int fold_guard_kept = 0;                // which of them is the kept result
@@ -137,6 +144,30 @@ struct BuildReport {
   int coverage_possible = 0;
   double coverage() const;
 };
+
+// The smallest print heights (mm, estimated) at which every border of the kit gets a keyed connector
+// (prism or peg) and at which every border gets at least a pin; +∞ when some border gets none even
+// 16 times taller, or when the build fitted no connectors.
+struct KitPrintHeights {
+  double keyed_mm = INFINITY, any_mm = INFINITY;
+};
+
+inline KitPrintHeights kit_print_heights(const std::vector<BorderReport>& borders) {
+  KitPrintHeights out{0, 0};
+  bool any = false;
+  for (const BorderReport& b : borders) {
+    if (b.fits_from_print_height_mm.empty()) continue;  // left out of the kit, or no connectors asked for
+    any = true;
+    auto at = [&](const char* kind) {
+      const auto it = b.fits_from_print_height_mm.find(kind);
+      return it == b.fits_from_print_height_mm.end() ? INFINITY : it->second;
+    };
+    const double keyed = std::min(at("prism"), at("peg"));
+    out.keyed_mm = std::max(out.keyed_mm, keyed);
+    out.any_mm = std::max(out.any_mm, std::min(keyed, at("pin")));
+  }
+  return any ? out : KitPrintHeights{};
+}
 
 struct KitBuild {
   Kit kit;                              // components carry their geometry (millimetres)

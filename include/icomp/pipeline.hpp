@@ -128,6 +128,7 @@ inline Expected<KitBuild> build_kit_once(const Collection& collection, const Bui
   if (options.c1_continuity) stage_done("seams");
   report_deformed_meshes(collection, loops, seams, out);
   out.kit.clearance_mm = options.components.connector.clearance;
+  report.print_height_mm = options.print.print_height_mm;
   if (!options.build_components) {
     report.total_seconds = seconds_since(run_start);
     return out;

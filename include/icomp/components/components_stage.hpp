@@ -143,6 +143,9 @@ inline void unfold_over_caps(const BorderInput& in, const std::vector<std::pair<
 
 // The kinds a border's connector choice (BuildOptions::connector_kind or its per-border entry)
 // tries, in order: auto takes the first of prism, peg, pin that fits with its walls.
+// The shortest pin a border gets, in pin diameters; a hole of half that depth still holds it.
+constexpr double kMinPinLengthDiameters = 2.5;
+
 inline std::vector<ConnectorKind> connector_kinds_to_try(const std::string& choice) {
   if (choice == "auto") return {ConnectorKind::Prism, ConnectorKind::Peg, ConnectorKind::Pin};
   if (const std::optional<ConnectorKind> kind = connector_kind_from_name(choice)) return {*kind};
@@ -152,6 +155,25 @@ inline std::vector<ConnectorKind> connector_kinds_to_try(const std::string& choi
 inline const std::string& border_connector_choice(const BuildOptions& options, const std::string& border) {
   const auto it = options.border_connectors.find(border);
   return it != options.border_connectors.end() ? it->second : options.connector_kind;
+}
+
+// Whether connector o has a valid position on the border as prepared (its cap and components).
+inline bool connector_fits(const BorderInput& in, const BorderSealing& prepared, const ComponentsOptions& options,
+                           const ConnectorOptions& o) {
+  std::vector<const TriangleTree*> female, male;
+  for (size_t k = 0; k < in.components.size(); ++k) (in.components[k].slot == in.slot_a ? female : male).push_back(&prepared.trees[k]);
+  return place_connector(in.common_loop.leftCols(2), prepared.cap, female, male, o, cap_sample_step(in.common_loop, options.cap), in.name)
+      .has_value();
+}
+
+// A pin's or magnet's hole first with the mouth chamfer, then without: a hand-inserted pin needs
+// no lead-in, and without it the hole fits a cap holding a circle of its radius, the clearance and
+// min_wall.
+inline std::vector<ConnectorOptions> connector_variants(const ConnectorOptions& o) {
+  if (is_keyed(o.kind) || o.mouth_chamfer == 0) return {o};
+  ConnectorOptions plain = o;
+  plain.mouth_chamfer = 0;
+  return {o, plain};
 }
 
 // Seals one border with the first connector kind of its choice that fits (connector_kinds_to_try).
@@ -176,9 +198,13 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
     ComponentsOptions o = options.components;
     o.connector = c;
     a.sealed = seal_border(input, sealing, o);
-    while (!a.sealed && is_keyed(c.kind) && options.fit_connectors) {
+    while (!a.sealed && c.kind != ConnectorKind::Magnet && options.fit_connectors) {
       const ConnectorOptions next = shrunk(o.connector, options.connector_shrink);
-      if (connector_size(next) < options.min_connector_size_mm || inscribed(next) < floor_inradius) break;
+      // Too small to be worth it (a pin shorter than kMinPinLengthDiameters diameters holds
+      // nothing), or its clearance no longer makes sense at that size.
+      if (is_keyed(c.kind) && (connector_size(next) < options.min_connector_size_mm || inscribed(next) < floor_inradius)) break;
+      if (c.kind == ConnectorKind::Pin && next.pin_length < kMinPinLengthDiameters * next.pin_diameter) break;
+      if (!validate_connector_options(next, input.name)) break;
       o.connector = next;
       a.sealed = seal_border(input, sealing, o);
     }
@@ -187,6 +213,7 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
   };
   Attempt best;
   std::vector<std::string> misses;  // per kind tried, why it did not fit
+  std::string dropped_reason;       // set when no kind fits
   std::optional<BorderInput> exchanged;
   std::optional<Expected<BorderSealing>> exchanged_prepared;
   for (size_t t = 0; t < kinds.size() && !best.sealed; ++t) {
@@ -202,7 +229,9 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
       best.sealed = prepared.error();
       break;
     }
-    Attempt a = search(in, *prepared, c, floor_inradius);
+    Attempt a;
+    for (const ConnectorOptions& variant : connector_variants(c))
+      if (!a.sealed) a = search(in, *prepared, variant, floor_inradius);
     const bool full_size = a.sealed && a.size == connector_size(c);
     if (is_keyed(c.kind) && !full_size) {
       if (!exchanged) {
@@ -222,9 +251,8 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
     o.add_connectors = false;
     best.sealed = seal_border(in, *prepared, o);
     best.size = 0;
-    std::string reason = "border '" + in.name + "': no connector fits (tried " + choice + "):";
-    for (const std::string& m : misses) reason += "\n  " + m.substr(m.find(": ") + 2);
-    if (best.sealed) report.warnings.push_back(build_warning("connector_dropped", reason + "\n  sealed without a connector", {}, in.name));
+    dropped_reason = "border '" + in.name + "': no connector fits (tried " + choice + "):";
+    for (const std::string& m : misses) dropped_reason += "\n  " + m.substr(m.find(": ") + 2);
   } else if (kinds.empty() && prepared) {
     ComponentsOptions o = options.components;
     o.add_connectors = false;
@@ -248,16 +276,49 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
                               std::to_string(options.components.cap.margin) + " mm margin; kept " +
                               std::to_string(best.sealed->cap.margin) + " mm", {}, in.name));
   const SealedBorder& sealed = *best.sealed;
+  report.connector_misses.clear();
+  for (const std::string& m : misses) report.connector_misses.push_back(m.substr(m.find(": ") + 2));
+  // Per kind, the smallest print height at which it would fit (either way round for a keyed kind).
+  if (options.components.add_connectors && options.connector_print_heights && prepared) {
+    for (ConnectorKind kind : {ConnectorKind::Prism, ConnectorKind::Peg, ConnectorKind::Pin, ConnectorKind::Magnet}) {
+      ConnectorOptions c = options.components.connector;
+      c.kind = kind;
+      c.max_positions = 24;  // an estimate: the most central positions decide it
+      auto fits = [&](const ConnectorOptions& scaled) {
+        for (const ConnectorOptions& variant : connector_variants(scaled)) {
+          if (connector_fits(in, *prepared, options.components, variant)) return true;
+          if (is_keyed(kind) && exchanged && *exchanged_prepared &&
+              connector_fits(*exchanged, **exchanged_prepared, options.components, variant))
+            return true;
+        }
+        return false;
+      };
+      if (is_keyed(kind) && !exchanged) {
+        exchanged = with_sides_exchanged(in);
+        exchanged_prepared = Expected<BorderSealing>(with_sides_exchanged(*prepared));
+      }
+      report.fits_from_print_height_mm[connector_kind_name(kind)] =
+          smallest_fitting_print_height(c, options.print.print_height_mm, fits);
+    }
+  }
   if (sealed.has_connector) {
     ConnectorOptions full = options.components.connector;
     full.kind = sealed.connector.kind;
     report.connector_kind = connector_kind_name(sealed.connector.kind);
+    if (sealed.connector.kind == ConnectorKind::Pin && sealed.connector.length != full.pin_length)
+      report.warnings.push_back(build_warning("connector_reduced", "border '" + in.name + "': pin shortened to " +
+                                mm_text(sealed.connector.length) + " so its holes keep their walls", {}, in.name));
     if (best.size != connector_size(full))
       report.warnings.push_back(build_warning("connector_reduced", "border '" + in.name + "': " + report.connector_kind + " reduced to " +
                                 mm_text(best.size) + " to fit the cap" + (sealed.male_slot == in.slot_b ? "" : " (male on slot_a's side)"), {}, in.name));
-    if (!misses.empty())
-      report.warnings.push_back(build_warning("connector_kind", "border '" + in.name + "': " + report.connector_kind + " chosen (" + choice +
-                                "); " + misses.back().substr(misses.back().find(": ") + 2), {}, in.name));
+  }
+  if (!dropped_reason.empty()) {
+    std::string heights;
+    for (const auto& [kind, mm] : report.fits_from_print_height_mm)
+      if (std::isfinite(mm)) heights += (heights.empty() ? "" : ", ") + kind + " from " + mm_text(mm);
+    report.warnings.push_back(build_warning("connector_dropped", dropped_reason + "\n  sealed without a connector" +
+                                            (heights.empty() ? std::string() : "; at a larger print height it would fit: " + heights),
+                                            {}, in.name));
   }
   report.connector_size_mm = sealed.has_connector ? best.size : 0.0;
   return std::move(*best.sealed);
@@ -412,9 +473,7 @@ inline Status seal_kit_border(const Collection& collection, const CommonLoopStag
   if (sealed.has_connector) {
     kb.connector.kind = connector_kind_name(sealed.connector.kind);
     kb.connector.size_mm = sealed.connector.size;
-    const ConnectorOptions& o = options.components.connector;
-    if (sealed.connector.kind == ConnectorKind::Pin) kb.connector.length_mm = o.pin_length;
-    if (sealed.connector.kind == ConnectorKind::Magnet) kb.connector.length_mm = o.magnet_thickness;
+    kb.connector.length_mm = sealed.connector.length;
   }
   kb.common_loop = in.common_loop;
   kit.borders.push_back(kb);

@@ -79,6 +79,7 @@ struct ConnectorOptions {
   double mouth_chamfer = 0.4;     // 45° chamfer at a hole's mouth
   double min_wall = 1.2;          // material kept between a connector and every component's surface
   double candidate_spacing = 0.5; // step of the candidate position grid over the cap
+  int max_positions = 0;          // positions given the 3D checks, the most central first (0: all); estimates use few
 };
 
 // The size a kind is named by in reports: the prism's base, the peg's, pin's or magnet's diameter.
@@ -92,10 +93,12 @@ inline double connector_size(const ConnectorOptions& o) {
   return 0;
 }
 
-// A keyed connector shrunk by f (its shape kept; a pin or magnet is stock and does not shrink).
+// A connector shrunk by f: a keyed one keeps its shape, a pin keeps its diameter (it is stock) and
+// gets shorter, a magnet is stock and stays as it is.
 inline ConnectorOptions shrunk(ConnectorOptions o, double f) {
   if (o.kind == ConnectorKind::Prism) o.size *= f, o.depth *= f;
   if (o.kind == ConnectorKind::Peg) o.peg_diameter *= f, o.peg_flat *= f, o.peg_depth *= f;
+  if (o.kind == ConnectorKind::Pin) o.pin_length *= f;  // a shorter pin: its holes reach less deep into thin parts
   if (is_keyed(o.kind)) o.bevel *= f, o.mouth_chamfer *= f;
   return o;
 }
@@ -113,6 +116,7 @@ struct Connector {
   Eigen::Vector2d axis = Eigen::Vector2d::UnitX();     // unit: incentre → apex; centre → away from the peg's flat
   double inradius = 0;                                 // of the outline about `position`
   double size = 0;                                     // connector_size of the options it was made with
+  double length = 0;                                   // the pin's length, the magnet's thickness (0: keyed)
   // The inserted shape's outline (the male, the pin, the magnet), subdivided, relative to
   // `position` (CCW), and per point the direction its offsets move it: ring(d) is the outline
   // offset outward by d, on every side at once.
@@ -235,6 +239,7 @@ inline Connector make_connector(const ConnectorOptions& o, const Eigen::Vector2d
   c.position = position;
   c.axis = axis.normalized();
   c.size = connector_size(o);
+  c.length = o.kind == ConnectorKind::Pin ? o.pin_length : o.kind == ConnectorKind::Magnet ? o.magnet_thickness : 0.0;
   c.clearance = o.clearance;
   c.bevel = is_keyed(o.kind) ? o.bevel : 0.0;
   c.mouth_chamfer = o.mouth_chamfer;
@@ -382,6 +387,7 @@ inline Expected<ConnectorSearch> place_connector(const Eigen::MatrixXd& loop2d, 
       ++search.rejected_2d;
       continue;
     }
+    if (o.max_positions > 0 && search.rejected_3d >= o.max_positions) break;
     set_connector_depths(c, cap, o);
     // 3D: socket walls and floor inside every female part with min_wall of material around them;
     // the prism away from every male part, which has min_wall of material under its base.
@@ -483,6 +489,42 @@ inline Expected<ConnectorSearch> place_connector(const Eigen::MatrixXd& loop2d, 
                         (is_keyed(o.kind) ? ", under the male " : ", the other cap's hole wall ") +
                         std::to_string(search.rejected_male_base) + (is_keyed(o.kind) ? ", the male " : ", its end ") +
                         std::to_string(search.rejected_prism) + ")");
+}
+
+// Every length of the connector (its shape, clearance, chamfers, min_wall) divided by f: what a
+// kit built f times taller asks of the caps it has now. The candidate grid stays as it is.
+inline ConnectorOptions lengths_divided(ConnectorOptions o, double f) {
+  for (double* v : {&o.size, &o.depth, &o.bevel, &o.peg_diameter, &o.peg_flat, &o.peg_depth, &o.pin_diameter, &o.pin_length,
+                    &o.magnet_diameter, &o.magnet_thickness, &o.clearance, &o.mouth_chamfer, &o.min_wall})
+    *v /= f;
+  return o;
+}
+
+// The smallest print height at which the connector `o` fits, estimated on the kit at hand built at
+// `print_height_mm`: every length of the kit grows with the print height, so the kit f times taller
+// holds the connector iff this one holds it with its lengths divided by f (lengths_divided). The
+// cap's fit does not quite scale (its margin is in mm): the figure is an estimate, bisected to
+// within `precision` (relative) in [print_height / 16, print_height · 16]. fits(o) tells whether o
+// has a valid position. Returns +∞ when it does not fit even 16 times taller.
+template <class Fits>
+double smallest_fitting_print_height(const ConnectorOptions& o, double print_height_mm, const Fits& fits, double precision = 0.1) {
+  // Bracket from the height at hand outwards by doubling (most connectors fit within a factor of
+  // two of it), then bisect: factors lo (does not fit, or the floor) and hi (fits).
+  double lo = 1, hi = 1;
+  if (fits(o)) {
+    for (lo = 0.5; lo > 1.0 / 16 && fits(lengths_divided(o, lo)); lo *= 0.5) hi = lo;
+    if (lo <= 1.0 / 16) return hi * print_height_mm;
+  } else {
+    for (hi = 2; !fits(lengths_divided(o, hi)); hi *= 2) {
+      lo = hi;
+      if (hi >= 16) return INFINITY;
+    }
+  }
+  while (hi / lo > 1 + precision) {
+    const double mid = std::sqrt(lo * hi);
+    (fits(lengths_divided(o, mid)) ? hi : lo) = mid;
+  }
+  return hi * print_height_mm;
 }
 
 }  // namespace icomp

@@ -41,6 +41,15 @@ inline nlohmann::json problems_json(const std::vector<Problem>& problems) {
   return out;
 }
 
+// A height (mm) as JSON: null for +∞ (does not fit at any height tried).
+inline nlohmann::json height_json(double mm) { return std::isfinite(mm) ? nlohmann::json(mm) : nlohmann::json(nullptr); }
+
+inline nlohmann::json print_heights_json(const std::map<std::string, double>& heights) {
+  nlohmann::json out = nlohmann::json::object();
+  for (const auto& [kind, mm] : heights) out[kind] = height_json(mm);
+  return out;
+}
+
 inline nlohmann::json build_report_json(const KitBuild& build, double peak_memory_mb = -1) {
   using nlohmann::json;
   const BuildReport& r = build.report;
@@ -60,7 +69,8 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
                        {"max_loop_mismatch_rel", b.max_loop_mismatch_rel},
                        {"seam_normal_angle_deg_before", b.seam_normal_angle_deg_before},
                        {"seam_normal_angle_deg_after", b.seam_normal_angle_deg_after}, {"has_connector", b.has_connector},
-                       {"connector_kind", b.connector_kind}, {"connector_size_mm", b.connector_size_mm}, {"cap_crossings", b.cap_crossings},
+                       {"connector_kind", b.connector_kind}, {"connector_size_mm", b.connector_size_mm},
+                       {"connector_misses", b.connector_misses}, {"fits_from_print_height_mm", print_heights_json(b.fits_from_print_height_mm)}, {"cap_crossings", b.cap_crossings},
                        {"cap_crossing_from_rim_mm", b.cap_crossing_from_rim_mm}, {"folded_components", b.folded_components},
                        {"unfolded_vertices", b.unfolded_vertices}, {"unfold_max_move_mm", b.unfold_max_move_mm},
                        {"warnings", problems_json(b.warnings)}});
@@ -81,6 +91,10 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
               {"warnings", problems_json(r.warnings)}, {"collection", problems_json(r.collection)},
               {"combinations", static_cast<double>(count_combinations(build.kit))},
               {"coverage", {{"components", r.components.size()}, {"possible", r.coverage_possible}, {"ratio", r.coverage()}}}};
+  const KitPrintHeights heights = kit_print_heights(r.borders);
+  out["print_height_mm"] = r.print_height_mm;
+  out["connector_print_heights_mm"] = {{"every_border_keyed", height_json(heights.keyed_mm)},
+                                       {"every_border_connected", height_json(heights.any_mm)}};
   if (peak_memory_mb >= 0) out["peak_memory_mb"] = peak_memory_mb;
   return out;
 }
