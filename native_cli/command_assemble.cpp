@@ -8,6 +8,7 @@
 #include "cli_support.hpp"
 #include "commands.hpp"
 #include "icomp/assembly/assemble.hpp"
+#include "icomp/assembly/inserts.hpp"
 #include "icomp/assembly/seam_gap.hpp"
 #include "icomp/io/kit_io.hpp"
 #include "icomp/io/mesh_io.hpp"
@@ -23,7 +24,9 @@ const char* const assemble_usage =
     "  --force                overwrite FILE\n"
     "  --json                 print one JSON object with keys kit, out, pick, clearance_mm, seams (per\n"
     "                         border between two picked slots: border, slots, closes_cycle, gap_mm,\n"
-    "                         over_clearance) and max_seam_gap_mm\n\n"
+    "                         over_clearance), max_seam_gap_mm and inserts (the pins to cut and the\n"
+    "                         magnets to fit: border, kind, count, diameter_mm, length_mm or\n"
+    "                         thickness_mm and the pole facing the seam per slot)\n\n"
     "exit status: 0 written, 1 the kit or the pick cannot be used, 2 usage error\n";
 
 // What --json prints: the chimera's facts as sibling keys (more, such as interference, go beside seams).
@@ -35,7 +38,8 @@ nlohmann::json assembly_json(const icomp::Kit& kit, const std::string& kit_dir, 
   nlohmann::json picked = nlohmann::json::object();
   for (const auto& [slot, mesh] : pick) picked[slot] = mesh;
   return {{"kit", kit_dir}, {"out", out}, {"pick", picked}, {"clearance_mm", kit.clearance_mm},
-          {"seams", icomp::seam_gaps_json(kit, gaps)}, {"max_seam_gap_mm", largest}};
+          {"seams", icomp::seam_gaps_json(kit, gaps)}, {"max_seam_gap_mm", largest},
+          {"inserts", icomp::inserts_json(kit, icomp::chimera_inserts(kit, gaps))}};
 }
 
 int run_assemble(const Args& args) {
@@ -111,6 +115,16 @@ int run_assemble(const Args& args) {
   std::string picked;
   for (const auto& [slot, mesh] : pick) picked += (picked.empty() ? "" : ",") + slot + "=" + mesh;
   std::printf("assembled %s\n  --pick %s\n", out.c_str(), picked.c_str());
+  // The pins to cut and the magnets to fit, the list a user takes to the workbench.
+  for (const icomp::Insert& i : icomp::chimera_inserts(*kit, icomp::seam_gaps(*kit, *placed))) {
+    const icomp::KitBorder& b = kit->borders[static_cast<size_t>(i.border)];
+    if (i.kind == "pin")
+      std::printf("  pin for %s: %d x %s long, %s filament\n", b.name.c_str(), i.count, icomp::mm_text(i.length_mm).c_str(),
+                  icomp::mm_text(i.diameter_mm).c_str());
+    else
+      std::printf("  magnets for %s: %d x %s x %s, north facing the seam in %s, south in %s\n", b.name.c_str(), i.count,
+                  icomp::mm_text(i.diameter_mm).c_str(), icomp::mm_text(i.length_mm).c_str(), b.slot_a.c_str(), b.slot_b.c_str());
+  }
   return 0;
 }
 

@@ -41,8 +41,8 @@ Kit chain_kit() {
   Kit kit;
   kit.name = "chain";
   kit.slots = {{"head", "head", "", false}, {"tail", "tail", "", true}, {"torso", "torso", "", false}};
-  kit.borders = {{"head|torso", "head", "torso", "torso", Eigen::MatrixXd::Random(5, 3)},
-                 {"tail|torso", "tail", "torso", "torso", Eigen::MatrixXd::Random(4, 3)}};
+  kit.borders = {{"head|torso", "head", "torso", "torso", Eigen::MatrixXd::Random(5, 3), {}},
+                 {"tail|torso", "tail", "torso", "torso", Eigen::MatrixXd::Random(4, 3), {}}};
   kit.meshes = {"cat", "dog"};
   int n = 0;
   for (const std::string mesh : {"cat", "dog"}) {
@@ -195,9 +195,9 @@ TEST_CASE("the combination count equals the picks assemble accepts, counted by b
     for (int s = 0; s < ns; ++s) kit.slots.push_back({"s" + std::to_string(s), "s" + std::to_string(s), "", next(2) == 1});
     for (int s = 1; s < ns; ++s) {
       const int parent = next(s);
-      kit.borders.push_back({kit.slots[parent].name + "|" + kit.slots[s].name, kit.slots[parent].name, kit.slots[s].name, "", {}});
+      kit.borders.push_back({kit.slots[parent].name + "|" + kit.slots[s].name, kit.slots[parent].name, kit.slots[s].name, "", {}, {}});
     }
-    if (trial % 3 == 0) kit.borders.push_back({"s0|s" + std::to_string(ns - 1) + "c", "s0", kit.slots[ns - 1].name, "", {}});
+    if (trial % 3 == 0) kit.borders.push_back({"s0|s" + std::to_string(ns - 1) + "c", "s0", kit.slots[ns - 1].name, "", {}, {}});
     for (int m = 0; m < 3; ++m) kit.meshes.push_back("m" + std::to_string(m));
     for (int s = 0; s < ns; ++s)
       for (int m = 0; m < 3; ++m) {
@@ -257,7 +257,7 @@ Kit cycle_kit() {
   kit.slots = {{"a", "a", "", false}, {"b", "b", "", false}, {"c", "c", "", false}};
   Eigen::MatrixXd square(4, 3);
   square << -5, -5, 0, 5, -5, 0, 5, 5, 0, -5, 5, 0;
-  kit.borders = {{"a|b", "a", "b", "b", square}, {"a|c", "a", "c", "c", square}, {"b|c", "b", "c", "c", square}};
+  kit.borders = {{"a|b", "a", "b", "b", square, {}}, {"a|c", "a", "c", "c", square, {}}, {"b|c", "b", "c", "c", square, {}}};
   const std::map<std::string, Eigen::Matrix4d> pose{
       {"a|b", rigid(0.4, Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 20, 0))},
       {"a|c", rigid(-0.7, Eigen::Vector3d(0, 1, 1), Eigen::Vector3d(15, 5, 3))},

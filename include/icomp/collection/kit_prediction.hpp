@@ -27,7 +27,7 @@ inline KitPrediction predict_kit(const Collection& c) {
   kit.name = c.name;
   for (const Slot& s : c.slots) kit.slots.push_back({s.name, s.label, s.instance, s.optional});
   for (const Border& b : c.borders)
-    if (b.num_loops() > 0) kit.borders.push_back({b.name, c.slots[b.slot_a].name, c.slots[b.slot_b].name, "", {}});
+    if (b.num_loops() > 0) kit.borders.push_back({b.name, c.slots[b.slot_a].name, c.slots[b.slot_b].name, "", {}, {}});
   int usable = 0;
   for (size_t m = 0; m < c.meshes.size(); ++m) {
     kit.meshes.push_back(c.mesh_id(static_cast<int>(m)));
