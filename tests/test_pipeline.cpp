@@ -141,8 +141,66 @@ TEST_CASE("example kit: every component is one closed oriented genus-0 solid wit
       for (const KitConnection& k : c.connections) {
         if (k.border != b.name || k.role == "none") continue;
         INFO(c.id << " on " << b.name);
-        CHECK(k.role == (c.slot == b.male_slot ? "male" : "female"));
+        if (b.connector.kind == "prism" || b.connector.kind == "peg") CHECK(k.role == (c.slot == b.male_slot ? "male" : "female"));
+        else if (b.connector.kind == "pin") CHECK(k.role == "pin_hole");
+        else CHECK(k.role == (c.slot == b.slot_a ? "magnet_north" : "magnet_south"));
       }
+}
+
+TEST_CASE("example kit: connectors of every kind auto chose; the print heights reported agree with what fits") {
+  const KitBuild& build = example_kit();
+  const Kit& kit = build.kit;
+  const double height = build.report.print_height_mm;
+  int connected = 0;
+  for (size_t b = 0; b < kit.borders.size(); ++b) {
+    const KitBorder& kb = kit.borders[b];
+    const BorderReport* r = nullptr;
+    for (const BorderReport& one : build.report.borders)
+      if (one.name == kb.name) r = &one;
+    REQUIRE(r != nullptr);
+    INFO(kb.name);
+    CHECK(r->connector_kind == kb.connector.kind);
+    CHECK(r->has_connector == !kb.connector.kind.empty());
+    connected += r->has_connector;
+    REQUIRE(r->fits_from_print_height_mm.size() == 4);
+    // auto's order: a kind clearly fitting at this height (10% inside the estimate's precision) is
+    // taken unless one before it was; the kind taken at its full size fits by the estimate too.
+    const std::vector<std::string> order{"prism", "peg", "pin"};
+    const auto chosen = std::find(order.begin(), order.end(), kb.connector.kind);
+    for (auto it = order.begin(); it != order.end(); ++it)
+      if (r->fits_from_print_height_mm.at(*it) < height / 1.1) CHECK(chosen <= it);
+    ConnectorOptions full;
+    if (kb.connector.kind == "prism" || kb.connector.kind == "peg") {
+      full.kind = *connector_kind_from_name(kb.connector.kind);
+      if (kb.connector.size_mm == connector_size(full)) CHECK(r->fits_from_print_height_mm.at(kb.connector.kind) <= height * 1.1);
+    }
+    // A border left without says what every kind missed by and where it would fit.
+    if (!r->has_connector) {
+      CHECK(r->connector_misses.size() == 3);
+      bool warned = false;
+      for (const Problem& w : r->warnings) warned |= w.message.find("no connector fits") != std::string::npos &&
+                                                     w.message.find("would fit") != std::string::npos;
+      CHECK(warned);
+    }
+  }
+  // The built-in example had 6 of its 9 borders with a (prism) connector before the peg and the pin.
+  CHECK(connected >= static_cast<int>(kit.borders.size()) - 1);
+  const KitPrintHeights heights = kit_print_heights(build.report.borders);
+  CHECK(std::isfinite(heights.any_mm));
+  CHECK(heights.keyed_mm >= heights.any_mm);
+}
+
+TEST_CASE("example kit built at the print height reported for a connector on every border: every border gets one" * doctest::test_suite("heavy")) {
+  const double at = kit_print_heights(example_kit().report.borders).any_mm;
+  REQUIRE(std::isfinite(at));
+  BuildOptions options;
+  options.print.print_height_mm = at * 1.1;  // the estimate's precision
+  auto built = build_kit(example_collection(), options);
+  REQUIRE_MESSAGE(built, error_text(built));
+  for (const BorderReport& r : built->report.borders) {
+    INFO(r.name);
+    CHECK(r.has_connector);
+  }
 }
 
 // Whether p is inside the closed mesh of `tree` (ray parity; p away from the surface).
@@ -479,6 +537,21 @@ TEST_CASE("one option table: JSON, validate() and build_kit give one message for
       REQUIRE(apply_build_options_json(json_of(spec.flag_sets ? "true" : "false"), options, "o.json"));
       CHECK(*spec.boolean(options) == spec.flag_sets);
       CHECK(contains(error_text(apply_build_options_json(json_of("1"), options, "o.json")), "must be true or false"));
+      continue;
+    }
+    if (spec.kind == OptionKind::Choice) {
+      // Every word taken, from JSON and in code; any other word, or a number, refused with the words.
+      for (const std::string& word : option_choices(spec)) {
+        REQUIRE(apply_build_options_json(json_of("\"" + word + "\""), options, "o.json"));
+        CHECK(option_value_text(spec, options) == word);
+        CHECK(validate(options));
+      }
+      const std::string from_json = error_text(apply_build_options_json(json_of("\"wedge\""), options, "o.json"));
+      CHECK(contains(from_json, "o.json: " + option_name(spec) + " must be one of " + spec.choices + "; got \"wedge\""));
+      BuildOptions in_code;
+      *spec.text(in_code) = "wedge";
+      CHECK(from_json == "o.json: " + error_text(validate(in_code)));
+      CHECK(contains(error_text(apply_build_options_json(json_of("3"), options, "o.json")), "must be one of"));
       continue;
     }
     // In range: set. Below, above, not finite (a number JSON cannot hold, set in code): refused.
