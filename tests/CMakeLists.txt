@@ -114,7 +114,7 @@ endif()
 # The icomp command on the built-in example (natively).
 if(TARGET icomp_cli AND NOT EMSCRIPTEN)
   set(_cli_work "${ICOMP_TEST_OUTPUT_DIR}/cli")
-  foreach(case example eval usage build deterministic validate assemble messy inspect_agrees)
+  foreach(case example eval usage build deterministic validate assemble connectors messy inspect_agrees)
     add_test(NAME cli.${case} COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh" ${case}
       $<TARGET_FILE:icomp_cli> "${_cli_work}" "${PROJECT_SOURCE_DIR}")
     set_tests_properties(cli.${case} PROPERTIES TIMEOUT 900 RESOURCE_LOCK cli_work)

@@ -154,6 +154,54 @@ case "$case_name" in
   validate)
     node "$src/tests/node/check_components.mjs" --genus 0 "$kit/components"
     admesh_check "$kit/components" ;;
+  connectors)
+    # Kinds chosen per border: pins everywhere, a magnet on the neck, none on the tail; the kit says
+    # so, assemble lists the pins to cut and the magnets to fit, and bad choices are refused.
+    [ -d "$example" ] || "$icomp" example "$example" --count 4
+    printf '{"connector": {"kind": "pin", "magnet_diameter": 3, "magnet_thickness": 1, "borders": {"tail|torso": "none", "head|neck": "magnet"}}}' > "$work/kinds.json"
+    rm -rf "$work/kinds_kit"
+    "$icomp" build "$example" --out "$work/kinds_kit" --options "$work/kinds.json" | tee "$work/kinds.txt"
+    grep -q "^connectors: " "$work/kinds.txt"
+    "$icomp" assemble "$work/kinds_kit" --random 5 --out "$work/kinds.stl" --force --json > "$work/kinds_assemble.json"
+    node -e '
+      const fs = require("fs"), dir = process.argv[1];
+      const k = JSON.parse(fs.readFileSync(dir + "/kit.json")), r = JSON.parse(fs.readFileSync(dir + "/report.json"));
+      const a = JSON.parse(fs.readFileSync(process.argv[2]));
+      const kind = (name) => { const b = k.borders.find(b => b.name === name); return b.connector ? b.connector.kind : "none"; };
+      if (kind("tail|torso") !== "none") throw new Error("tail|torso: " + kind("tail|torso"));
+      if (kind("head|neck") !== "magnet") throw new Error("head|neck: " + kind("head|neck"));
+      for (const b of k.borders) {
+        if (!["pin", "none", "magnet"].includes(kind(b.name))) throw new Error(b.name + ": " + kind(b.name) + " was not asked for");
+        if (b.male_slot !== "") throw new Error(b.name + ": a male slot without a keyed connector");
+      }
+      for (const c of k.components) for (const x of c.connections) {
+        const want = kind(x.border) === "pin" ? "pin_hole" : kind(x.border) === "none" ? "none"
+          : (c.slot === k.borders.find(b => b.name === x.border).slot_a ? "magnet_north" : "magnet_south");
+        if (x.role !== want) throw new Error(c.id + " on " + x.border + ": role " + x.role + ", not " + want);
+      }
+      for (const b of r.borders) {
+        if ((b.connector_kind || "none") !== kind(b.name)) throw new Error(b.name + ": report and kit disagree");
+        for (const kk of ["prism", "peg", "pin", "magnet"]) if (!(kk in b.fits_from_print_height_mm)) throw new Error(b.name + ": no height for " + kk);
+      }
+      if (!("every_border_keyed" in r.connector_print_heights_mm)) throw new Error("no kit print heights");
+      // One pin per pin seam of the chimera, two magnets per magnet seam, nothing else.
+      const expected = a.seams.filter(s => ["pin", "magnet"].includes(kind(s.border)));
+      if (a.inserts.length !== expected.length) throw new Error(a.inserts.length + " inserts for " + expected.length + " seams");
+      for (const i of a.inserts) {
+        const b = k.borders.find(b => b.name === i.border);
+        if (i.kind !== b.connector.kind || i.count !== (i.kind === "pin" ? 1 : 2) || i.diameter_mm !== b.connector.size_mm)
+          throw new Error("insert " + JSON.stringify(i));
+        if (i.kind === "pin" && !(i.length_mm === b.connector.length_mm && i.length_mm > 0)) throw new Error("pin " + JSON.stringify(i));
+        if (i.kind === "magnet" && i.facing_seam[b.slot_a] !== "north") throw new Error("magnet " + JSON.stringify(i));
+      }
+      console.log(a.inserts.length + " inserts: " + a.inserts.map(i => i.border + " " + i.kind).join(", "));' "$work/kinds_kit" "$work/kinds_assemble.json"
+    "$icomp" assemble "$work/kinds_kit" --random 5 --out "$work/kinds.stl" --force | grep -q "x .* long, .* filament\|magnets for"
+    # A kind that is none, and a border the collection lacks, are refused with the words and names.
+    expect_exit 2 "$icomp" build "$example" --out "$work/kinds_bad" --connector wedge
+    grep -q "must be one of auto|prism|peg|pin|magnet|none" "$work/last.err"
+    printf '{"connector": {"borders": {"tail|head": "pin"}}}' > "$work/kinds_bad.json"
+    expect_exit 1 "$icomp" build "$example" --out "$work/kinds_bad" --options "$work/kinds_bad.json"
+    grep -q 'no border "tail|head"' "$work/last.err" ;;
   assemble)
     rm -f "$work/chimera.glb" "$work/chimera.stl"
     "$icomp" assemble "$kit" --random 3 --out "$work/chimera.glb"
