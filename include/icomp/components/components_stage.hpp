@@ -283,7 +283,8 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
     for (ConnectorKind kind : {ConnectorKind::Prism, ConnectorKind::Peg, ConnectorKind::Pin, ConnectorKind::Magnet}) {
       ConnectorOptions c = options.components.connector;
       c.kind = kind;
-      c.max_positions = 24;  // an estimate: the most central positions decide it
+      c.max_positions = 24;  // an estimate: the most central positions decide it, and no message is read
+      c.explain = false;
       auto fits = [&](const ConnectorOptions& scaled) {
         for (const ConnectorOptions& variant : connector_variants(scaled)) {
           if (connector_fits(in, *prepared, options.components, variant)) return true;

@@ -80,6 +80,7 @@ struct ConnectorOptions {
   double min_wall = 1.2;          // material kept between a connector and every component's surface
   double candidate_spacing = 0.5; // step of the candidate position grid over the cap
   int max_positions = 0;          // positions given the 3D checks, the most central first (0: all); estimates use few
+  bool explain = true;            // measure the thinnest wall for the error message (closest-point queries)
 };
 
 // The size a kind is named by in reports: the prism's base, the peg's, pin's or magnet's diameter.
@@ -366,20 +367,35 @@ inline Expected<ConnectorSearch> place_connector(const Eigen::MatrixXd& loop2d, 
   ConnectorSearch search;
   double best_room = 0;  // largest inscribed distance seen, for the error message
   double thinnest_wall = 0;  // over positions the walls failed at, the best of their thinnest walls
+  // One shape, moved to each candidate. Its mouth lies between two circles about its centre: the
+  // inscribed one (radius inradius + mouth offset) and the one through its farthest point.
+  const Connector shape = make_connector(o, Eigen::Vector2d::Zero(), axis, segment);
+  const double inner = shape.inradius + shape.mouth_offset();
+  double outer = 0;
+  for (const Eigen::Vector2d& q : shape.mouth_area_points()) outer = std::max(outer, q.norm());
   for (const Eigen::Vector2d& p : candidates) {
     ++search.candidates;
-    Connector c = make_connector(o, p, axis, segment);
-    best_room = std::max(best_room, planar::distance_to_polygon(p, loop2d, idx));
-    // 2D: the socket mouth inside the cap, min_wall from its rim.
+    Connector c = shape;
+    c.position = p;
+    const double room = planar::distance_to_polygon(p, loop2d, idx);
+    best_room = std::max(best_room, room);
+    // 2D: the socket mouth inside the cap, min_wall from its rim. The distance between the mouth's
+    // and the loop's outlines is at a vertex of one of them, so the vertex tests below are exact;
+    // the circles decide most candidates at once: the inscribed one too close to the rim, or the
+    // outer one far enough from it.
+    if (room < inner + o.min_wall) {
+      ++search.rejected_2d;
+      continue;
+    }
     const Eigen::MatrixXd mouth = c.ring(c.mouth_offset());
     bool fits = true;
-    for (Eigen::Index i = 0; i < mouth.rows() && fits; ++i) {
+    for (Eigen::Index i = 0; i < mouth.rows() && fits && room < outer + o.min_wall; ++i) {
       const Eigen::Vector2d q = mouth.row(i).transpose();
       fits = planar::inside_polygon(q, loop2d, idx) && planar::distance_to_polygon(q, loop2d, idx) >= o.min_wall;
     }
     std::vector<int> midx(mouth.rows());
     std::iota(midx.begin(), midx.end(), 0);
-    for (Eigen::Index i = 0; i < loop2d.rows() && fits; ++i) {
+    for (Eigen::Index i = 0; i < loop2d.rows() && fits && room < outer + o.min_wall; ++i) {
       const Eigen::Vector2d q = loop2d.row(i).transpose();
       fits = !planar::inside_polygon(q, mouth, midx) && planar::distance_to_polygon(q, mouth, midx) >= o.min_wall;
     }
@@ -455,7 +471,7 @@ inline Expected<ConnectorSearch> place_connector(const Eigen::MatrixXd& loop2d, 
         return d;
       };
       // Measured at the most central few only: it is for the message and costs closest-point queries.
-      if (search.rejected_3d < 8)
+      if (o.explain && search.rejected_3d < 3)
         thinnest_wall = std::max(thinnest_wall, std::min(nearest(female, -1, c.z_floor, socket),
                                                        is_keyed(c.kind) ? nearest(male, 0, c.z_top, base) : nearest(male, +1, c.z_top, socket)));
       ++search.rejected_3d;
