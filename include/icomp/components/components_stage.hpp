@@ -141,11 +141,11 @@ inline void unfold_over_caps(const BorderInput& in, const std::vector<std::pair<
                          std::to_string(r.unfold_max_move_mm) + " mm)", {}, in.name));
 }
 
-// The kinds a border's connector choice (BuildOptions::connector_kind or its per-border entry)
-// tries, in order: auto takes the first of prism, peg, pin that fits with its walls.
 // The shortest pin a border gets, in pin diameters; a hole of half that depth still holds it.
 constexpr double kMinPinLengthDiameters = 2.5;
 
+// The kinds a border's connector choice (BuildOptions::connector_kind or its per-border entry)
+// tries, in order: auto takes the first of prism, peg, pin that fits with its walls.
 inline std::vector<ConnectorKind> connector_kinds_to_try(const std::string& choice) {
   if (choice == "auto") return {ConnectorKind::Prism, ConnectorKind::Peg, ConnectorKind::Pin};
   if (const std::optional<ConnectorKind> kind = connector_kind_from_name(choice)) return {*kind};
@@ -243,8 +243,8 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
         if (other.sealed && (!a.sealed || other.size > a.size)) a = std::move(other);
       }
     }
-    if (a.sealed) best = std::move(a);
-    else misses.push_back(a.sealed.error().message), best.sealed = a.sealed.error();
+    if (!a.sealed) misses.push_back(a.sealed.error().message);
+    best = std::move(a);
   }
   if (!best.sealed && !kinds.empty() && options.fit_connectors && prepared) {
     ComponentsOptions o = options.components;
