@@ -125,6 +125,13 @@ inline const std::vector<BuildOptionSpec>& build_option_table() {
   return table;
 }
 
+// The table's entry for `key`, or nullptr.
+inline const BuildOptionSpec* find_option_spec(const std::string& key) {
+  for (const BuildOptionSpec& spec : build_option_table())
+    if (key == spec.key) return &spec;
+  return nullptr;
+}
+
 // "alpha (--alpha)" or "connector.bevel": how messages name an option.
 inline std::string option_name(const BuildOptionSpec& spec) {
   return spec.flag ? std::string(spec.key) + " (" + spec.flag + ")" : std::string(spec.key);
@@ -188,12 +195,9 @@ inline Status validate(const BuildOptions& options) {
     }
     ICOMP_TRY(check_option_number(spec, spec.kind == OptionKind::Number ? *spec.number(o) : static_cast<double>(*spec.integer(o))));
   }
-  for (const BuildOptionSpec& spec : build_option_table())
-    if (spec.text == nullptr) continue;
-    else if (std::string(spec.key) == "connector.kind")
-      for (const auto& [border, kind] : options.border_connectors)
-        if (Status s = check_option_choice(spec, kind); !s)
-          return make_error(ErrorCode::InvalidArgument, "connector.borders: border \"" + border + "\": " + s.error().message);
+  for (const auto& [border, kind] : options.border_connectors)
+    if (Status s = check_option_choice(*find_option_spec("connector.kind"), kind); !s)
+      return make_error(ErrorCode::InvalidArgument, "connector.borders: border \"" + border + "\": " + s.error().message);
   for (const auto& [mesh, weights] : options.vertex_weights)
     for (Eigen::Index i = 0; i < weights.size(); ++i)
       if (!std::isfinite(weights(i)) || weights(i) < 0)

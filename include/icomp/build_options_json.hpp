@@ -78,9 +78,7 @@ inline Status apply_build_options_json(const std::string& text, BuildOptions& op
     const nlohmann::json& borders = j["connector"]["borders"];
     const std::string bw = where + ": connector.borders";
     if (!borders.is_object()) return make_error(ErrorCode::InvalidArgument, bw + " must map border names to connector kinds");
-    const BuildOptionSpec* kind = nullptr;
-    for (const BuildOptionSpec& spec : build_option_table())
-      if (std::string(spec.key) == "connector.kind") kind = &spec;
+    const BuildOptionSpec* kind = find_option_spec("connector.kind");
     for (auto it = borders.begin(); it != borders.end(); ++it) {
       const std::string who = bw + ": border \"" + shown_name(it.key()) + "\"";
       if (!it.value().is_string()) return make_error(ErrorCode::InvalidArgument, who + " must be one of " + kind->choices);

@@ -157,15 +157,6 @@ inline const std::string& border_connector_choice(const BuildOptions& options, c
   return it != options.border_connectors.end() ? it->second : options.connector_kind;
 }
 
-// Whether connector o has a valid position on the border as prepared (its cap and components).
-inline bool connector_fits(const BorderInput& in, const BorderSealing& prepared, const ComponentsOptions& options,
-                           const ConnectorOptions& o) {
-  std::vector<const TriangleTree*> female, male;
-  for (size_t k = 0; k < in.components.size(); ++k) (in.components[k].slot == in.slot_a ? female : male).push_back(&prepared.trees[k]);
-  return place_connector(in.common_loop.leftCols(2), prepared.cap, female, male, o, cap_sample_step(in.common_loop, options.cap), in.name)
-      .has_value();
-}
-
 // A pin's or magnet's hole first with the mouth chamfer, then without: a hand-inserted pin needs
 // no lead-in, and without it the hole fits a cap holding a circle of its radius, the clearance and
 // min_wall.
@@ -287,9 +278,9 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
       c.explain = false;
       auto fits = [&](const ConnectorOptions& scaled) {
         for (const ConnectorOptions& variant : connector_variants(scaled)) {
-          if (connector_fits(in, *prepared, options.components, variant)) return true;
+          if (place_border_connector(in, *prepared, options.components.cap, variant)) return true;
           if (is_keyed(kind) && exchanged && *exchanged_prepared &&
-              connector_fits(*exchanged, **exchanged_prepared, options.components, variant))
+              place_border_connector(*exchanged, **exchanged_prepared, options.components.cap, variant))
             return true;
         }
         return false;

@@ -661,6 +661,15 @@ inline Expected<CapPatch> component_patch(const BorderInput& in, const BorderSea
 
 }  // namespace seal_detail
 
+// The connector `connector` placed on one border as prepared: slot_a's components hold its socket
+// (or hole), slot_b's its male (or the other hole).
+inline Expected<ConnectorSearch> place_border_connector(const BorderInput& in, const BorderSealing& prepared, const CapOptions& cap,
+                                                        const ConnectorOptions& connector) {
+  std::vector<const TriangleTree*> female, male;
+  for (size_t k = 0; k < in.components.size(); ++k) (in.components[k].slot == in.slot_a ? female : male).push_back(&prepared.trees[k]);
+  return place_connector(in.common_loop.leftCols(2), prepared.cap, female, male, connector, cap_sample_step(in.common_loop, cap), in.name);
+}
+
 // Builds the connector and every component's patch for one border, on its prepared sealing (from
 // prepare_border_sealing with the same input and cap options).
 inline Expected<SealedBorder> seal_border(const BorderInput& in, const BorderSealing& prepared, const ComponentsOptions& options) {
@@ -669,8 +678,6 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const BorderSea
   const size_t K = in.components.size();
   if (prepared.loops.size() != K)
     return make_error(ErrorCode::InvalidArgument, who + ": the prepared sealing is of another border");
-  std::vector<const TriangleTree*> female, male;
-  for (size_t k = 0; k < K; ++k) (in.components[k].slot == in.slot_a ? female : male).push_back(&prepared.trees[k]);
   const Eigen::MatrixXd& samples = prepared.samples;
 
   SealedBorder out;
@@ -679,11 +686,9 @@ inline Expected<SealedBorder> seal_border(const BorderInput& in, const BorderSea
   out.cap_crossings = prepared.cap_crossings;
   out.cap_crossing_from_rim = prepared.cap_crossing_from_rim;
   out.folded_components = static_cast<int>(std::count(prepared.folded.begin(), prepared.folded.end(), 1));
-  const Eigen::MatrixXd loop2d = in.common_loop.leftCols(2);
   const double step = cap_sample_step(in.common_loop, options.cap);
   if (options.add_connectors) {
-    ICOMP_TRY_ASSIGN(const ConnectorSearch search,
-                     place_connector(loop2d, out.cap, female, male, options.connector, step, in.name));
+    ICOMP_TRY_ASSIGN(const ConnectorSearch search, place_border_connector(in, prepared, options.cap, options.connector));
     out.connector = search.connector;
     out.has_connector = true;
   }
