@@ -1,7 +1,7 @@
 // The configurator page: opens kits (folder, files, zip, drag and drop), builds kits in a Web
 // Worker running the icomp wasm module, lets the user pick one component per slot, exports, and
 // paints preservation weights. Test hooks: window.__icomp (state, error, slots, ...).
-import { kitFileMap, parseKit, combinations, randomAssemblingPick, seamGaps } from './lib/kit.js';
+import { kitFileMap, kitFilePaths, parseKit, readKitManifest, combinations, randomAssemblingPick, seamGaps } from './lib/kit.js';
 import { readZip, writeZip } from './lib/zip.js';
 import { parseMesh, extensionOf, MESH_EXTENSIONS } from './lib/meshparse.js';
 import { Viewer, SLOT_PALETTE } from './viewer.js';
@@ -669,20 +669,18 @@ window.addEventListener('unhandledrejection', (ev) => showError('Unexpected erro
 async function openKitFromUrl(base) {
   const root = new URL(base.endsWith('/') ? base : `${base}/`, location.href);
   const fetchBytes = async (path, required) => {
-    const r = await fetch(new URL(path, root));
-    if (!r.ok) { if (required) throw new Error(`${new URL(path, root).pathname}: HTTP ${r.status}`); return null; }
+    const url = new URL(path.split('/').map(encodeURIComponent).join('/'), root);   // "a:b", "?", "#" stay file names
+    const r = await fetch(url);
+    if (!r.ok) { if (required) throw new Error(`${url.pathname}: HTTP ${r.status}`); return null; }
     return new Uint8Array(await r.arrayBuffer());
   };
   setBusy('Downloading kit…');
   try {
     const manifestBytes = await fetchBytes('kit.json', true);
-    let manifest;
-    try { manifest = JSON.parse(new TextDecoder().decode(manifestBytes)); } catch (e) { throw new Error(`kit.json is not valid JSON: ${e.message}`); }
-    const paths = new Set();
-    for (const c of manifest.components ?? []) for (const p of Object.values(c.files ?? {})) if (typeof p === 'string') paths.add(p);
-    for (const m of manifest.meshes ?? []) if (m?.name) paths.add(`heatmaps/${m.name}.glb`);
+    // Only paths inside the kit folder are fetched (kit.js refuses "../", "/etc/…" as icomp does).
+    const paths = kitFilePaths(readKitManifest(manifestBytes));
     const files = [{ name: 'kit.json', bytes: manifestBytes }];
-    await Promise.all([...paths].map(async (p) => {
+    await Promise.all(paths.map(async (p) => {
       const bytes = await fetchBytes(p, !p.startsWith('heatmaps/'));
       if (bytes) files.push({ name: p, bytes });
     }));

@@ -5,8 +5,12 @@
 //   /web/    -> web/                      (the page: /web/index.html; / redirects here)
 //   /three/  -> node_modules/three/       (three.js build/ and examples/jsm/, used via an import map)
 //   /wasm/   -> the wasm build dir        (icomp.mjs + icomp.wasm; default build/wasm/wasm)
+// Hostile requests: only Host 127.0.0.1, localhost or [::1] (any port) is answered (else 403, against
+// DNS rebinding); only regular files are served, and only when their real path (links resolved) is
+// inside the real path of their folder (else 403/404); a read that fails gives 500, never a crash.
 import { createServer } from 'node:http';
-import { createReadStream, statSync } from 'node:fs';
+import { constants as FS, statSync } from 'node:fs';
+import { open, realpath } from 'node:fs/promises';
 import { dirname, extname, join, resolve, sep } from 'node:path';
 import { fileURLToPath } from 'node:url';
 
@@ -28,28 +32,63 @@ export function defaultMounts(wasmDir = join(REPO, 'build', 'wasm', 'wasm')) {
           ['/wasm/', resolve(wasmDir)]];
 }
 
+// O_NONBLOCK: opening a FIFO returns at once (then refused as not a regular file) instead of waiting
+// for a writer; it changes nothing for regular files.
+const READ = FS.O_RDONLY | FS.O_NONBLOCK;
+// Only these Host headers are answered: a page on another name that resolves to 127.0.0.1 (DNS
+// rebinding) must not read the served folders.
+const LOCAL_HOST = /^(?:127\.0\.0\.1|localhost|\[::1\])(?::\d{1,5})?$/i;
+
 export function createIcompServer(mounts = defaultMounts()) {
   const sorted = [...mounts].sort((a, b) => b[0].length - a[0].length);
-  return createServer((req, res) => {
-    let pathname;
-    try { pathname = decodeURIComponent(new URL(req.url, 'http://localhost').pathname); }
-    catch { res.writeHead(400).end('bad URL'); return; }
-    if (pathname === '/' || pathname === '/web') {
-      res.writeHead(302, { Location: '/web/index.html' }).end(); return;
+  // requireHostHeader off: a request without Host gets this server's 403 below, not node's bare 400.
+  return createServer({ requireHostHeader: false }, (req, res) => {
+    let done;
+    try { done = handle(sorted, req, res); } catch (e) { done = Promise.reject(e); }
+    done.catch((e) => serverError(res, e));
+  });
+}
+
+async function handle(sorted, req, res) {
+  if (!LOCAL_HOST.test(req.headers.host ?? '')) {
+    text(res, 403, 'forbidden: this server answers only Host 127.0.0.1, localhost or [::1]\n'); return;
+  }
+  let pathname;
+  try { pathname = decodeURIComponent(new URL(req.url, 'http://localhost').pathname); }
+  catch { text(res, 400, 'bad URL\n'); return; }
+  if (pathname === '/' || pathname === '/web') {
+    res.writeHead(302, { Location: '/web/index.html' }).end(); return;
+  }
+  if (req.method !== 'GET' && req.method !== 'HEAD') { res.writeHead(405).end(); return; }
+  const mount = sorted.find(([prefix]) => pathname.startsWith(prefix));
+  if (!mount) { notFound(res, pathname); return; }
+  const root = mount[1];
+  const file = resolve(root, '.' + pathname.slice(mount[0].length - 1));
+  if (!inside(root, file)) { res.writeHead(403).end(); return; }
+  // The real file must lie inside the real root: a link leading out of a served folder is refused.
+  let real;
+  try {
+    const realRoot = await realpath(root);
+    real = await realpath(file);
+    if (!inside(realRoot, real)) { text(res, 403, `forbidden: ${pathname} leads out of its folder\n`); return; }
+  } catch (e) { (isMissing(e) ? notFound(res, pathname) : serverError(res, e)); return; }
+  let fh;
+  try {
+    fh = await open(real, READ);
+    let st = await fh.stat();
+    if (st.isDirectory()) {
+      await fh.close(); fh = null;
+      const index = join(real, 'index.html');
+      const realIndex = await realpath(index);
+      if (!inside(await realpath(root), realIndex)) { text(res, 403, `forbidden: ${pathname} leads out of its folder\n`); return; }
+      fh = await open(realIndex, READ);
+      st = await fh.stat();
+      real = realIndex;
     }
-    if (req.method !== 'GET' && req.method !== 'HEAD') { res.writeHead(405).end(); return; }
-    const mount = sorted.find(([prefix]) => pathname.startsWith(prefix));
-    if (!mount) { notFound(res, pathname); return; }
-    const root = mount[1];
-    let file = resolve(root, '.' + pathname.slice(mount[0].length - 1));
-    if (file !== root && !file.startsWith(root + sep)) { res.writeHead(403).end(); return; }
-    let st;
-    try {
-      st = statSync(file);
-      if (st.isDirectory()) { file = join(file, 'index.html'); st = statSync(file); }
-    } catch { notFound(res, pathname); return; }
+    // Only regular files: a folder named index.html, a FIFO (would block) or a device is not served.
+    if (!st.isFile()) { await fh.close(); notFound(res, pathname); return; }
     res.writeHead(200, {
-      'Content-Type': MIME[extname(file).toLowerCase()] ?? 'application/octet-stream',
+      'Content-Type': MIME[extname(real).toLowerCase()] ?? 'application/octet-stream',
       'Content-Length': st.size,
       'Cache-Control': 'no-cache',
       // Cross-origin isolation lets the worker share a cancel flag (SharedArrayBuffer) with the page
@@ -58,13 +97,38 @@ export function createIcompServer(mounts = defaultMounts()) {
       'Cross-Origin-Embedder-Policy': 'require-corp',
       'X-Content-Type-Options': 'nosniff',
     });
-    if (req.method === 'HEAD') { res.end(); return; }
-    createReadStream(file).pipe(res);
-  });
+    if (req.method === 'HEAD') { await fh.close(); res.end(); return; }
+    const stream = fh.createReadStream({ start: 0, end: Math.max(0, st.size - 1), autoClose: true });
+    fh = null;   // the stream closes it
+    stream.on('error', (e) => serverError(res, e));
+    res.on('close', () => stream.destroy());
+    if (st.size === 0) { stream.destroy(); res.end(); return; }
+    stream.pipe(res);
+  } catch (e) {
+    if (fh) await fh.close().catch(() => {});
+    (isMissing(e) ? notFound(res, pathname) : serverError(res, e));
+  }
 }
 
-function notFound(res, pathname) {
-  res.writeHead(404, { 'Content-Type': 'text/plain; charset=utf-8' }).end(`not found: ${pathname}\n`);
+function inside(root, file) { return file === root || file.startsWith(root.endsWith(sep) ? root : root + sep); }
+
+function isMissing(e) {
+  return ['ENOENT', 'ENOTDIR', 'ELOOP', 'ENAMETOOLONG', 'ERR_INVALID_ARG_VALUE', 'ERR_INVALID_ARG_TYPE'].includes(e?.code);
+}
+
+function text(res, status, body) {
+  res.writeHead(status, { 'Content-Type': 'text/plain; charset=utf-8' }).end(body);
+}
+
+function notFound(res, pathname) { text(res, 404, `not found: ${pathname}\n`); }
+
+// A read that fails (unreadable file, I/O error) or any exception in the handler: 500 while the
+// headers are unsent, else the connection is cut (the client sees a short body); never a crash.
+function serverError(res, e) {
+  if (!res.headersSent) {
+    const why = e?.code === 'EACCES' || e?.code === 'EPERM' ? 'cannot read the file (permission denied)' : 'cannot read the file';
+    try { text(res, 500, `server error: ${why}\n`); } catch { res.destroy(); }
+  } else res.destroy();
 }
 
 export async function listen(server, port = 0) {

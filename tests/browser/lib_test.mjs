@@ -1,10 +1,16 @@
 #!/usr/bin/env node
 // Node checks of the page's pure modules (web/lib): zip writer/reader, kit parsing and assembly
-// planning, mesh parsing for painting. No browser.   node tests/browser/lib_test.mjs
+// planning, mesh parsing for painting, hostile mesh and kit files, the page's server (web/serve.mjs)
+// and hostile requests to it. No browser.   node tests/browser/lib_test.mjs
+// Prints one JSON summary (checks that cannot run here are listed under "skipped"); exit 1 on a failure.
 import { deflateRawSync } from 'node:zlib';
-import { mkdtempSync, rmSync, writeFileSync } from 'node:fs';
+import { Worker } from 'node:worker_threads';
+import { chmodSync, mkdirSync, mkdtempSync, rmSync, symlinkSync, writeFileSync } from 'node:fs';
+import { execFileSync, spawn } from 'node:child_process';
+import { request } from 'node:http';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
+import { fileURLToPath } from 'node:url';
 import { createIcompServer, defaultMounts, listen } from '../../web/serve.mjs';
 import { crc32, writeZip, readZip } from '../../web/lib/zip.js';
 import { kitFileMap, parseKit, planAssembly, combinations, pickAssembles, randomAssemblingPick, multiply, invert, IDENTITY, seamGaps, DEFAULT_CLEARANCE_MM } from '../../web/lib/kit.js';
@@ -14,6 +20,8 @@ import { kitFileSet, cycleKitFileSet, NECK_HEIGHT, fixtureComponents, writeStl, 
 const enc = new TextEncoder();
 const checks = [];
 const check = (name, ok, detail) => checks.push({ name, ok: !!ok, ...(ok ? {} : { detail }) });
+const skipped = [];   // checks that could not run here (not counted as passed): {name, reason}
+const skip = (name, reason) => skipped.push({ name, reason });
 const throwsWith = (fn, re) => { try { fn(); return false; } catch (e) { return re.test(e.message) ? true : e.message; } };
 const close = (a, b, tol = 1e-9) => a.length === b.length && a.every((x, i) => Math.abs(x - b[i]) <= tol);
 const apply = (M, [x, y, z]) => [0, 1, 2].map((i) => M[i] * x + M[4 + i] * y + M[8 + i] * z + M[12 + i]);
@@ -160,6 +168,94 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
   check('unsupported format is named', throwsWith(() => parseMesh('x.3ds', new Uint8Array(4)), /x\.3ds: cannot preview \.3ds/) === true);
 }
 
+// ---- hostile files: a thrown Error "<file>: what is wrong" within 2 s, never a hang, an
+// out-of-memory (each runs in a worker with a 512 MB heap) or a RangeError
+{
+  const LIB = new URL('../../web/lib/', import.meta.url).href;
+  const WORKER = new URL('./hostile_parse_worker.mjs', import.meta.url);
+  const runHostile = (data) => new Promise((done) => {
+    const w = new Worker(WORKER, { workerData: { libDir: LIB, ...data }, resourceLimits: { maxOldGenerationSizeMb: 512 } });
+    const timer = setTimeout(() => { w.terminate(); done({ hang: true }); }, 20000);
+    w.once('message', (m) => { clearTimeout(timer); w.terminate(); done(m); });
+    w.once('error', (e) => { clearTimeout(timer); done({ crashed: `${e.code ?? e.name}: ${e.message}` }); });
+  });
+  const hostile = async (name, data, ...res) => {
+    const r = await runHostile(data);
+    const ok = r.thrown && r.thrown.type === 'Error' && res.every((re) => re.test(r.thrown.message)) && r.ms < 2000;
+    check(name, ok, r);
+  };
+  const mesh = (name, bytes) => ({ kind: 'mesh', name, bytes });
+  const geo = fixtureComponents()[0].geo;
+
+  const off = (body) => enc.encode(`OFF\n${body}`);
+  await hostile('hostile mesh: OFF header claims 10^12 vertices, 29 bytes follow', mesh('huge.off', enc.encode('OFF\n1000000000000 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n   ')),
+    /^huge\.off: /, /1000000000000 vertices/);
+  await hostile('hostile mesh: OFF vertex `nan 0 0`', mesh('nan.off', off('3 1 0\nnan 0 0\n1 0 0\n0 1 0\n3 0 1 2\n')), /^nan\.off: /, /vertex 0 has a non-finite coordinate/);
+  const stl = writeStl(geo, 'box'), faces = geo.F.length;
+  const stlMore = stl.slice(); new DataView(stlMore.buffer).setUint32(80, faces + 100, true);
+  const stlFewer = stl.slice(); new DataView(stlFewer.buffer).setUint32(80, faces - 2, true);
+  await hostile('hostile mesh: binary STL header claims 100 triangles more than it holds', mesh('more.stl', stlMore), /^more\.stl: /, new RegExp(`header claims ${faces + 100} triangles but the file holds ${faces}`));
+  await hostile('hostile mesh: binary STL header claims 2 triangles fewer than it holds', mesh('fewer.stl', stlFewer), /^fewer\.stl: /, new RegExp(`header claims ${faces - 2} triangles but the file holds ${faces}`));
+  const solidStl = stlMore.slice(); solidStl.set(enc.encode('solid box'), 0);
+  await hostile('hostile mesh: binary STL starting "solid" with a wrong triangle count', mesh('solid.stl', solidStl), /^solid\.stl: /, /header claims \d+ triangles but the file holds/);
+  {
+    const head = 'ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uint int vertex_indices\nend_header\n';
+    const h = enc.encode(head), b = new Uint8Array(h.length + 36 + 4 + 12), dv = new DataView(b.buffer);
+    b.set(h); [0, 0, 0, 1, 0, 0, 0, 1, 0].forEach((x, i) => dv.setFloat32(h.length + 4 * i, x, true));
+    dv.setUint32(h.length + 36, 0xffffffff, true); [0, 1, 2].forEach((x, i) => dv.setInt32(h.length + 40 + 4 * i, x, true));
+    await hostile('hostile mesh: binary PLY face list claims 2^32-1 items', mesh('list.ply', b), /^list\.ply: /, /claims 4294967295 items/);
+    const big = enc.encode(head.replace('element vertex 3', 'element vertex 1000000000000'));
+    const b2 = new Uint8Array(big.length + 52); b2.set(big);
+    await hostile('hostile mesh: binary PLY header claims 10^12 vertices', mesh('verts.ply', b2), /^verts\.ply: /, /vertex claims 1000000000000 items/);
+    const empty = enc.encode(head.replace('element vertex 3', 'element junk 1000000000000000\nelement vertex 3').replace('property list uint int', 'property list uchar int'));
+    const b3 = new Uint8Array(empty.length + 36 + 13), d3 = new DataView(b3.buffer);
+    b3.set(empty); [0, 0, 0, 1, 0, 0, 0, 1, 0].forEach((x, i) => d3.setFloat32(empty.length + 4 * i, x, true));
+    b3[empty.length + 36] = 3; [0, 1, 2].forEach((x, i) => d3.setInt32(empty.length + 37 + 4 * i, x, true));
+    const r3 = await runHostile(mesh('junk.ply', b3));
+    check('hostile mesh: binary PLY with an element of 10^15 items and no properties reads at once', r3.thrown === null && r3.ms < 2000, r3);
+    const ascii = enc.encode('ply\nformat ascii 1.0\nelement vertex 1000000000000\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n');
+    await hostile('hostile mesh: ASCII PLY header claims 10^12 vertices', mesh('ascii.ply', ascii), /^ascii\.ply: /, /vertex claims 1000000000000 items/);
+  }
+  {
+    const glb = writeGlb(geo, { name: 'box' }), dv = new DataView(glb.buffer);
+    const binHead = 20 + dv.getUint32(12, true);
+    dv.setUint32(binHead, dv.getUint32(binHead, true) + (1 << 20), true);
+    await hostile('hostile mesh: GLB BIN chunk length runs 1 MiB past the end of the file', mesh('past.glb', glb), /^past\.glb: /, /BIN chunk data length \(\d+ bytes\) runs past the end of the file/);
+    const g2 = writeGlb(geo, { name: 'box' }), d2 = new DataView(g2.buffer), jl = d2.getUint32(12, true);
+    const gltf = JSON.parse(new TextDecoder().decode(g2.subarray(20, 20 + jl)));
+    gltf.accessors[0].count = 1e12;
+    const j = enc.encode(JSON.stringify(gltf).padEnd(Math.ceil((JSON.stringify(gltf).length) / 4) * 4, ' ')), rest = g2.subarray(20 + jl);
+    const g3 = new Uint8Array(20 + j.length + rest.length), d3 = new DataView(g3.buffer);
+    g3.set(g2.subarray(0, 20)); g3.set(j, 20); g3.set(rest, 20 + j.length);
+    d3.setUint32(8, g3.length, true); d3.setUint32(12, j.length, true);
+    await hostile('hostile mesh: GLB accessor claims 10^12 vertices', mesh('count.glb', g3), /^count\.glb: /, /accessor 0 \(1000000000000 items\) runs past the end of the BIN chunk/);
+  }
+  for (const ext of ['off', 'obj', 'ply', 'stl', 'glb']) await hostile(`hostile mesh: an empty .${ext} file`, mesh(`empty.${ext}`, new Uint8Array()), new RegExp(`^empty\\.${ext}: is an empty file`));
+  for (const ext of ['off', 'obj', 'ply', 'stl', 'glb']) await hostile(`hostile mesh: 5 MB of zero bytes as .${ext}`, mesh(`zeros.${ext}`, new Uint8Array(5 << 20)), new RegExp(`^zeros\\.${ext}: \\S`));
+
+  const m = JSON.parse(new TextDecoder().decode(kitFileSet()[0].bytes));
+  const kitWith = (bytes) => { const map = kitFileMap(kitFileSet()); map.set('kit.json', bytes); return { kind: 'kit', files: [...map] }; };
+  const json = (mutate) => { const k = structuredClone(m); mutate(k); return enc.encode(JSON.stringify(k)); };
+  const deep = '['.repeat(20000) + ']'.repeat(20000);
+  await hostile('hostile kit: kit.json nested 20,000 arrays deep', kitWith(enc.encode(deep)), /^kit\.json: JSON nested deeper than 64 levels/);
+  await hostile('hostile kit: a kit.json field nested 20,000 arrays deep', kitWith(enc.encode(JSON.stringify(m).replace(/^\{/, `{"extras": ${deep}, `))), /^kit\.json: JSON nested deeper than 64 levels/);
+  for (const [what, path] of [['../../../etc/passwd', '../../../etc/passwd'], ['/etc/passwd', '/etc/passwd'], ['components/../../x.glb', 'components/../../x.glb']]) {
+    await hostile(`hostile kit: component file ${what}`, kitWith(json((k) => { k.components[0].files.glb = path; })),
+      /^kit\.json: component "blocky\/torso" names the file/, /not a path inside the kit folder/);
+  }
+  await hostile('hostile kit: component file /etc/passwd, fetched by URL (?kit=): refused before fetching', { kind: 'kitPaths', bytes: json((k) => { k.components[1].files.stl = '/etc/passwd'; }) },
+    /^kit\.json: component "[^"]+" names the file "\/etc\/passwd", which is not a path inside the kit folder/);
+  {
+    const bad = json((k) => { k.slots[0].label = 'TORSO_LABEL'; });
+    const i = new TextDecoder().decode(bad).indexOf('TORSO_LABEL');
+    bad[i] = 0xff; bad[i + 1] = 0xfe;
+    await hostile('hostile kit: kit.json that is not UTF-8', kitWith(bad), /^kit\.json is not UTF-8 text/);
+  }
+  await hostile('hostile kit: 21 optional slots (2^21 fillings to count)', kitWith(json((k) => {
+    for (let s = 0; s < 21; ++s) k.slots.push({ name: `extra${s}`, optional: true });
+  })), /^kit\.json: 21 optional slots/);
+}
+
 // ---- serve.mjs
 {
   const dir = mkdtempSync(join(tmpdir(), 'icomp-serve-'));
@@ -175,10 +271,128 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
   check('serve: / redirects to the page', (await get('/')).location === '/web/index.html');
   check('serve: COOP/COEP headers (cross-origin isolation)', (await get('/web/index.html')).coep === 'require-corp');
   check('serve: no escape from a mount (encoded ..)', (await get('/wasm/%2e%2e/%2e%2e/package.json')).status === 404 && (await get('/web/..%2f..%2fpackage.json')).status >= 400);
+  // Host header (DNS rebinding): node's fetch cannot set Host, node:http can.
+  const port = server.address().port;
+  const hostStatus = async (host) => (await rawGet(port, '/web/index.html', host)).status;
+  for (const [what, host] of [['Host: evil.example', 'evil.example'], ['Host: evil.example:PORT', `evil.example:${port}`], ['Host: 127.0.0.1.evil.example', '127.0.0.1.evil.example'], ['no Host header', null]]) {
+    const st = await hostStatus(host);
+    check(`serve: a request with ${what} is refused (403)`, st === 403, st);
+  }
+  const served = await Promise.all([`localhost:${port}`, `[::1]:${port}`, '127.0.0.1', 'LocalHost'].map(hostStatus));
+  check('serve: Host: localhost:PORT, [::1]:PORT, 127.0.0.1 and LocalHost are served', served.every((st) => st === 200), served);
   server.close();
+  rmSync(dir, { recursive: true, force: true });
+}
+{
+  // Hostile files in a --mount folder, against `node web/serve.mjs` in a child process (a crash or
+  // a hang is then a failed check, not this test's end). As root the child runs as nobody, so that
+  // a chmod 000 file is unreadable to it; when that cannot be arranged the check says skipped.
+  const root = process.getuid?.() === 0;
+  const dir = mkdtempSync(join(tmpdir(), 'icomp-serve-hostile-'));
+  const m = join(dir, 'm');
+  mkdirSync(join(m, 'kit', 'index.html'), { recursive: true });       // a folder named index.html
+  mkdirSync(join(m, 'real'), { recursive: true });
+  mkdirSync(join(dir, 'outside-dir'));
+  writeFileSync(join(m, 'ok.txt'), 'ok\n');
+  writeFileSync(join(m, 'real', 'inner.txt'), 'inner\n');
+  writeFileSync(join(dir, 'outside.txt'), 'OUTSIDE SECRET\n');
+  writeFileSync(join(dir, 'outside-dir', 'f.txt'), 'OUTSIDE SECRET\n');
+  writeFileSync(join(m, 'secret.bin'), 'SECRET\n');
+  chmodSync(join(m, 'secret.bin'), 0o000);
+  symlinkSync(join(dir, 'outside.txt'), join(m, 'out.txt'));
+  symlinkSync('/etc/passwd', join(m, 'passwd'));
+  symlinkSync(join(dir, 'outside-dir'), join(m, 'outdir'));
+  symlinkSync('ok.txt', join(m, 'in.txt'));
+  symlinkSync('real', join(m, 'indir'));
+  let fifo = false;
+  try { execFileSync('mkfifo', [join(m, 'pipe.txt')]); fifo = true; } catch { /* no mkfifo */ }
+  for (const d of [dir, m, join(m, 'kit'), join(m, 'real'), join(dir, 'outside-dir')]) chmodSync(d, 0o755);
+  // A server that died is started again before the next case (and counted), so each case is judged alone.
+  let child = null, deaths = 0, dropped = false;
+  const dead = () => !child?.port || child.proc.exitCode !== null || child.proc.signalCode !== null;
+  const live = async () => {
+    if (!dead() && (await rawGet(child.port, '/m/ok.txt')).body !== 'ok\n') {   // dying: wait for its exit
+      await new Promise((ok) => { child.proc.once('exit', ok); child.proc.kill('SIGKILL'); setTimeout(ok, 3000); });
+      child.port = 0;
+    }
+    if (dead()) {
+      if (child) { deaths++; child.proc?.kill(); }
+      child = await startServer(['--port', '0', '--wasm-dir', dir, '--mount', `/m/=${m}`], root ? { uid: 65534, gid: 65534 } : {});
+      dropped = !!child.dropped;
+    }
+    return child.port;
+  };
+  const at = async (path, method) => rawGet(await live(), path, undefined, method);
+  const alive = async () => { await new Promise((ok) => setTimeout(ok, 50)); return !dead() && (await rawGet(child.port, '/m/ok.txt')).body === 'ok\n'; };
+  await live();
+  if (!child.port) check('serve (child): starts', false, child);
+  else {
+    const refused = (r) => [403, 404].includes(r.status) && !/SECRET|root:/.test(r.body ?? '');
+    const dirIndex = await at('/m/kit/');
+    check('serve: a folder named index.html in a mounted folder: 404/500, and the next request is answered', [404, 500].includes(dirIndex.status) && await alive(), dirIndex);
+    const direct = await at('/m/kit/index.html');
+    check('serve: a request naming that index.html folder itself: 404/500, still alive', [404, 500].includes(direct.status) && await alive(), direct);
+    await live();
+    if (root && !dropped) skip('serve: an unreadable (chmod 000) file gives 500/403/404, and the next request is answered', 'running as root and the server could not be started as nobody: root reads chmod 000 files');
+    else {
+      const r = await at('/m/secret.bin');
+      check('serve: an unreadable (chmod 000) file gives 500/403/404, and the next request is answered', [403, 404, 500].includes(r.status) && !/SECRET/.test(r.body ?? '') && await alive(), r);
+    }
+    if (fifo) {
+      const r = await at('/m/pipe.txt');
+      check('serve: a FIFO in a mounted folder: 404 at once (never waits for a writer), still alive', r.status === 404 && await alive(), r);
+    } else skip('serve: a FIFO in a mounted folder: 404 at once (never waits for a writer), still alive', 'mkfifo not available');
+    for (const [what, path] of [['a link to a file outside the mount', '/m/out.txt'], ['a link to /etc/passwd', '/m/passwd'], ['a file in a linked folder outside the mount', '/m/outdir/f.txt']]) {
+      const r = await at(path);
+      check(`serve: ${what} is refused (403/404)`, refused(r) && await alive(), r);
+    }
+    const inLink = await at('/m/in.txt'), inDir = await at('/m/indir/inner.txt');
+    check('serve: links that stay inside the mount are served (a file link, a folder link)', inLink.status === 200 && inLink.body === 'ok\n' && inDir.status === 200 && inDir.body === 'inner\n', { inLink, inDir });
+    const head = await at('/m/ok.txt', 'HEAD');
+    check('serve: HEAD of a mounted file: 200, Content-Length, no body', head.status === 200 && head.headers['content-length'] === '3' && head.body === '', head);
+    check('serve (child): never exited during the hostile requests', deaths === 0 && !dead(), { deaths, stderr: child.stderr?.().slice(0, 300) });
+  }
+  child.proc?.kill();
   rmSync(dir, { recursive: true, force: true });
 }
 
 const ok = checks.every((c) => c.ok);
-console.log(JSON.stringify({ test: 'lib', ok, passed: checks.filter((c) => c.ok).length, total: checks.length, failed: checks.filter((c) => !c.ok) }, null, 1));
+console.log(JSON.stringify({ test: 'lib', ok, passed: checks.filter((c) => c.ok).length, total: checks.length, failed: checks.filter((c) => !c.ok), skipped }, null, 1));
 process.exitCode = ok ? 0 : 1;
+
+// One request through node:http (it can set Host; host null: no Host header at all). Never throws:
+// a connection error or no answer within 3 s is a status of its own.
+function rawGet(port, path, host = `127.0.0.1:${port}`, method = 'GET') {
+  return new Promise((done) => {
+    const req = request({ host: '127.0.0.1', port, path, method, setHost: false, headers: host === null ? {} : { Host: host } }, (res) => {
+      let body = '';
+      res.setEncoding('utf8');
+      res.on('data', (d) => { body += d; });
+      res.on('end', () => { clearTimeout(timer); done({ status: res.statusCode, headers: res.headers, body: body.slice(0, 200) }); });
+      res.on('error', (e) => { clearTimeout(timer); done({ status: `response error: ${e.message}` }); });
+    });
+    const timer = setTimeout(() => { req.destroy(); done({ status: 'no answer within 3 s' }); }, 3000);
+    req.on('error', (e) => { clearTimeout(timer); done({ status: `connection error: ${e.code ?? e.message}` }); });
+    req.end();
+  });
+}
+
+// `node web/serve.mjs ARGS` (as uid/gid when given and allowed); resolves with its port once it prints its URL.
+function startServer(args, ids) {
+  const SERVE = fileURLToPath(new URL('../../web/serve.mjs', import.meta.url));
+  const attempt = (opts) => new Promise((done) => {
+    let out = '', err = '', proc;
+    try { proc = spawn(process.execPath, [SERVE, ...args], { stdio: ['ignore', 'pipe', 'pipe'], ...opts }); } catch (e) { done({ error: e.message }); return; }
+    const timer = setTimeout(() => done({ proc, error: 'no URL printed within 10 s', stderr: () => err }), 10000);
+    proc.on('error', (e) => { clearTimeout(timer); done({ error: e.message }); });
+    proc.stderr.on('data', (d) => { err += d; });
+    proc.stdout.on('data', (d) => {
+      out += d;
+      const mm = /http:\/\/127\.0\.0\.1:(\d+)\//.exec(out);
+      if (mm) { clearTimeout(timer); done({ proc, port: Number(mm[1]), dropped: !!opts.uid, stderr: () => err }); }
+    });
+    proc.on('exit', (code) => { clearTimeout(timer); done({ proc, error: `exited ${code}`, stderr: () => err }); });
+  });
+  return attempt(ids).then((r) => (r.port || !ids.uid ? r : (r.proc?.kill(), attempt({}))));
+}
+

@@ -3,7 +3,63 @@
 // border b of a placed component c gets T_n = T_c · F_c,b · F_n,b^-1; and measures the seam gaps
 // as icomp's assembly/seam_gap.hpp does. No dependencies (pure JS).
 
-const dec = new TextDecoder();
+const utf8 = new TextDecoder('utf-8', { fatal: true });
+
+// As icomp reads kits (io/kit_io.hpp, io/gltf.hpp): kit.json must be UTF-8 JSON nested at most
+// 64 levels deep, its component files relative paths inside the kit folder (no "..", ".", empty
+// part or backslash, not absolute), and at most 20 of its slots optional (kMaxOptionalSlots).
+export const MAX_JSON_DEPTH = 64;
+export const MAX_OPTIONAL_SLOTS = 20;
+
+export function isKitPath(p) {
+  if (typeof p !== 'string' || !p || p[0] === '/') return false;
+  return p.split('/').every((part) => part && part !== '.' && part !== '..' && !/[\\\0]/.test(part));
+}
+
+// Whether JSON text nests arrays/objects deeper than `limit` (strings skipped); no recursion.
+export function jsonNestedDeeper(text, limit = MAX_JSON_DEPTH) {
+  let depth = 0, inString = false;
+  for (let i = 0; i < text.length; ++i) {
+    const c = text.charCodeAt(i);
+    if (inString) { if (c === 92) ++i; else if (c === 34) inString = false; }
+    else if (c === 34) inString = true;
+    else if (c === 91 || c === 123) { if (++depth > limit) return true; }
+    else if (c === 93 || c === 125) --depth;
+  }
+  return false;
+}
+
+// kit.json bytes -> its JSON value; throws an Error naming the file (not UTF-8, too deep, not JSON).
+export function readKitManifest(bytes, name = 'kit.json') {
+  let text;
+  try { text = utf8.decode(bytes); } catch { throw new Error(`${name} is not UTF-8 text`); }
+  if (jsonNestedDeeper(text)) throw new Error(`${name}: JSON nested deeper than ${MAX_JSON_DEPTH} levels`);
+  try { return JSON.parse(text); } catch (e) { throw new Error(`${name} is not valid JSON: ${e.message}`); }
+}
+
+function componentPathProblem(id, path) {
+  const shown = path.length > 80 ? `${path.slice(0, 80)}…` : path;
+  return `component ${JSON.stringify(String(id))} names the file ${JSON.stringify(shown)}, which is not a path inside the kit folder`;
+}
+
+// The files a kit.json names (component files, and heatmaps/<mesh>.glb where that is a path inside
+// the kit), for fetching a kit over HTTP. A component file outside the kit folder is refused.
+export function kitFilePaths(m, name = 'kit.json') {
+  const paths = new Set();
+  for (const [i, c] of (Array.isArray(m?.components) ? m.components : []).entries()) {
+    if (!c?.files || typeof c.files !== 'object') continue;
+    for (const p of Object.values(c.files)) {
+      if (typeof p !== 'string') continue;
+      if (!isKitPath(p)) throw new Error(`${name}: ${componentPathProblem(c.id ?? `component${i}`, p)}`);
+      paths.add(p);
+    }
+  }
+  for (const mesh of Array.isArray(m?.meshes) ? m.meshes : []) {
+    const p = `heatmaps/${mesh?.name}.glb`;
+    if (typeof mesh?.name === 'string' && isKitPath(p)) paths.add(p);
+  }
+  return [...paths];
+}
 
 function baseName(p) { return p.slice(p.lastIndexOf('/') + 1); }
 
@@ -44,10 +100,9 @@ function isMatrix(a) { return Array.isArray(a) && a.length === 16 && a.every(Num
 export function parseKit(files) {
   const bytes = files.get('kit.json');
   if (!bytes) throw new Error('kit.json is missing');
-  let m;
-  try { m = JSON.parse(dec.decode(bytes)); } catch (e) { throw new Error(`kit.json is not valid JSON: ${e.message}`); }
+  const m = readKitManifest(bytes);
   const fail = (msg) => { throw new Error(`kit.json: ${msg}`); };
-  if (!m || typeof m !== 'object') fail('top level must be an object');
+  if (!m || typeof m !== 'object' || Array.isArray(m)) fail('top level must be an object');
   if (m.format !== 'icomp-kit') fail(`"format" is ${JSON.stringify(m.format)}, expected "icomp-kit"`);
   if (m.version !== 1) fail(`unsupported version ${JSON.stringify(m.version)} (this page reads version 1)`);
   for (const k of ['slots', 'borders', 'components']) if (!Array.isArray(m[k])) fail(`"${k}" must be an array`);
@@ -56,6 +111,8 @@ export function parseKit(files) {
     if (!s || typeof s.name !== 'string') fail(`slots[${i}] has no name`);
     return { index: i, name: s.name, label: s.label ?? s.name, instance: s.instance ?? 0, optional: !!s.optional, components: [] };
   });
+  const optional = slots.filter((s) => s.optional).length;
+  if (optional > MAX_OPTIONAL_SLOTS) fail(`${optional} optional slots; a kit can count its combinations with at most ${MAX_OPTIONAL_SLOTS}`);
   const slotIndex = (ref, where) => {
     const i = typeof ref === 'number' ? ref : slots.findIndex((s) => s.name === ref);
     if (!Number.isInteger(i) || i < 0 || i >= slots.length) fail(`${where} refers to slot ${JSON.stringify(ref)}, which is not in "slots"`);
@@ -78,6 +135,9 @@ export function parseKit(files) {
     const where = `component ${JSON.stringify(id)}`;
     const slot = slotIndex(c?.slot, `${where}.slot`);
     const f = c.files ?? {};
+    if (typeof f !== 'object' || Array.isArray(f)) fail(`${where}: "files" must be an object`);
+    for (const p of Object.values(f)) if (typeof p === 'string' && !isKitPath(p)) fail(componentPathProblem(id, p));
+    if (c.connections !== undefined && !Array.isArray(c.connections)) fail(`${where}: "connections" must be an array`);
     const glb = lookupFile(files, f.glb);
     if (!glb) fail(`${where}: its GLB ${JSON.stringify(f.glb ?? null)} is not among the files given`);
     const heatRef = f.heatmap ?? f.heatmap_glb ?? f.heat;
