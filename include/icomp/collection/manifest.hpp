@@ -113,6 +113,7 @@ inline Status direction(const nlohmann::json& j, const std::string& file, const 
     out(i) = j[i].get<double>();
   }
   if (!(out.norm() > 1e-12)) return bad(file, "\"" + where + "\" must not be the zero vector");
+  if (!std::isfinite(out.squaredNorm())) return bad(file, "\"" + where + "\" is too long a vector (its length overflows)");
   return {};
 }
 

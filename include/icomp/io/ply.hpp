@@ -253,13 +253,13 @@ inline Status read_ply_entry(const PlyElement& e, int64_t i, const PlyColumns& c
     if (!body.read(p.count_type, n) || n < 0 || n != std::floor(n))
       return body.error(what() + ": expected the length of list " + p.name);
     if (n * double(body.binary() ? ply_size(p.type) : 2) > double(body.remaining()) + 1)
-      return body.error(what() + ": list " + p.name + " claims " + std::to_string(int64_t(n)) +
+      return body.error(what() + ": list " + p.name + " claims " + (n < 1e18 ? std::to_string(int64_t(n)) : std::to_string(n)) +
                         " items, more than the file holds");
     for (int64_t j = 0; j < int64_t(n); ++j) {
       if (!body.read(p.type, value)) return body.error(what() + ": expected item " + std::to_string(j + 1) + " of " + p.name);
       if (k != c.indices) continue;
       if (value < 0 || value >= double(nv) || value != std::floor(value))
-        return body.error(what() + " has index " + std::to_string(int64_t(value)) + " but the mesh has " +
+        return body.error(what() + " has index " + (std::abs(value) < 1e18 ? std::to_string(int64_t(value)) : std::to_string(value)) + " but the mesh has " +
                           std::to_string(nv) + " vertices");
       entry.corners.push_back(static_cast<int>(value));
     }
