@@ -102,13 +102,23 @@ if(ICOMP_NODE AND EXISTS "${PROJECT_SOURCE_DIR}/node_modules/playwright-core")
 endif()
 
 # libFuzzer target over every reader (clang only). In the sanitizer build ctest runs a short,
-# seeded campaign; run it longer by hand: build/check/tests/fuzz_readers -max_len=8192
+# seeded campaign per reader, fuzz.<reader> (-reader=<reader>, 30000 runs each from the seed corpus
+# fuzz.seeds writes; 27 s in all, serially); bench/fuzz_campaign.sh runs each for 1M executions. By hand:
+# build/check/tests/fuzz_readers -reader=ply -max_len=65536 DIR (no -reader: every reader on each input).
 if(CMAKE_CXX_COMPILER_ID MATCHES "Clang" AND ICOMP_SANITIZE AND NOT EMSCRIPTEN)
   add_executable(fuzz_readers fuzz/fuzz_readers.cpp)
   target_link_libraries(fuzz_readers PRIVATE icomp::icomp icomp_build_flags)
   target_compile_options(fuzz_readers PRIVATE -fsanitize=fuzzer)
   target_link_options(fuzz_readers PRIVATE -fsanitize=fuzzer)
-  add_test(NAME fuzz.readers COMMAND fuzz_readers -runs=30000 -seed=1 -max_len=4096)
+  # Written afresh each run (libFuzzer adds what it finds to the corpus it is given).
+  set(_fuzz_seeds "${ICOMP_TEST_OUTPUT_DIR}/fuzz_seeds")
+  add_test(NAME fuzz.seeds COMMAND fuzz_readers "-write_seeds=${_fuzz_seeds}")
+  set_tests_properties(fuzz.seeds PROPERTIES FIXTURES_SETUP fuzz_seeds)
+  foreach(reader off obj ply stl glb gltf labels_txt seg manifest kit_json)
+    add_test(NAME fuzz.${reader} COMMAND fuzz_readers -reader=${reader} -runs=30000 -seed=1 -max_len=4096
+             "${_fuzz_seeds}/${reader}")
+    set_tests_properties(fuzz.${reader} PROPERTIES FIXTURES_REQUIRED fuzz_seeds TIMEOUT 300)
+  endforeach()
 endif()
 
 # The icomp command on the built-in example (natively).
