@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <optional>
 #include <set>
@@ -305,7 +306,7 @@ inline void label_policy(Collection& c, std::vector<collection_detail::Work>& wo
         std::vector<int> per_label(nl, 0);
         for (int l : region_patches(work[m].topology, work[m].labels, patch)) ++per_label[l];
         for (int l = 0; l < nl; ++l)
-          if (per_label[l] > 0) ++patch_counts[l][per_label[l]];
+          if (per_label[l] > 0 && per_label[l] <= o.instances.max_instances) ++patch_counts[l][per_label[l]];
       }
     c.input_slots = 0;
     for (const auto& counts : patch_counts) {
@@ -565,6 +566,15 @@ struct InstanceReference {
   std::string slot_name(int i) const { return names[i].empty() ? label : label + "." + names[i]; }
 };
 
+// The patches next to patch `p`: its run in `adjacent`, the sorted list of both orders of every
+// adjacent pair, so matching stays linear in the adjacencies rather than scanning them per patch.
+inline std::pair<std::vector<std::pair<int, int>>::const_iterator, std::vector<std::pair<int, int>>::const_iterator>
+patch_neighbours(const std::vector<std::pair<int, int>>& adjacent, int p) {
+  constexpr int lowest = std::numeric_limits<int>::min();
+  return {std::lower_bound(adjacent.begin(), adjacent.end(), std::pair<int, int>{p, lowest}),
+          std::lower_bound(adjacent.begin(), adjacent.end(), std::pair<int, int>{p + 1, lowest})};
+}
+
 // How one mesh's patches of a label stand for the reference instances.
 struct PatchMatch {
   std::vector<int> instance;  // per patch of the label in this mesh: the instance it is, -1 none
@@ -591,9 +601,11 @@ inline InstanceReference instance_reference(const std::string& label, const std:
   // Named neighbours of each reference instance: matching a mesh's patch to instance i is
   // cheaper for every already-named neighbour it shares with instance i.
   reference.neighbours.resize(mine.size());
-  for (size_t i = 0; i < mine.size(); ++i)
-    for (const auto& [p, r] : adjacent)
-      if (p == mine[i] && patch_name[r] >= 0) reference.neighbours[i].insert(patch_name[r]);
+  for (size_t i = 0; i < mine.size(); ++i) {
+    const auto [first, last] = patch_neighbours(adjacent, mine[i]);
+    for (auto it = first; it != last; ++it)
+      if (patch_name[it->second] >= 0) reference.neighbours[i].insert(patch_name[it->second]);
+  }
   return reference;
 }
 
@@ -607,20 +619,20 @@ inline PatchMatch match_patches(const InstanceReference& ref, const LabelPatches
                                 const InstanceOptions& options) {
   const int k = static_cast<int>(ref.centroids.size()), n = static_cast<int>(mine.size());
   Eigen::MatrixXd cost(k, n);
-  for (int i = 0; i < k; ++i)
-    for (int j = 0; j < n; ++j) {
+  for (int j = 0; j < n; ++j) {
+    const auto [first, last] = patch_neighbours(adjacent, mine[j]);
+    for (int i = 0; i < k; ++i) {
       cost(i, j) = (ref.centroids[i] - lp.centroid[mine[j]]).squaredNorm();
-      for (const auto& [p, r] : adjacent)
-        if (p == mine[j] && patch_name[r] >= 0 && ref.neighbours[i].count(patch_name[r])) cost(i, j) -= 4 * ref.spread2;
+      for (auto it = first; it != last; ++it)
+        if (patch_name[it->second] >= 0 && ref.neighbours[i].count(patch_name[it->second])) cost(i, j) -= 4 * ref.spread2;
     }
+  }
   PatchMatch out;
   out.instance = match_instances(cost, options);
   out.joins.assign(n, -1);
   auto only_neighbour = [&](int p) {
-    std::set<int> around;
-    for (const auto& [q, r] : adjacent)
-      if (q == p) around.insert(r);
-    return around.size() == 1 ? *around.begin() : -1;
+    const auto [first, last] = patch_neighbours(adjacent, p);
+    return last - first == 1 ? first->second : -1;  // `adjacent` holds each pair once per order
   };
   if (n < k)
     for (int j = 0; j < n; ++j)
@@ -646,6 +658,14 @@ inline PatchMatch match_patches(const InstanceReference& ref, const LabelPatches
 inline std::vector<int> match_order(const std::vector<int>& k, const std::vector<LabelPatches>& lp,
                                     const std::vector<std::vector<std::pair<int, int>>>& adjacent) {
   const int nl = static_cast<int>(k.size()), nm = static_cast<int>(lp.size());
+  // Per label, its neighbouring labels in the order the meshes' adjacencies first name them.
+  std::vector<std::vector<int>> next_to(nl);
+  std::set<std::pair<int, int>> seen;
+  for (int m = 0; m < nm; ++m)
+    for (const auto& [p, r] : adjacent[m]) {
+      const int a = lp[m].patch_label[p], b = lp[m].patch_label[r];
+      if (seen.insert({a, b}).second) next_to[a].push_back(b);
+    }
   std::vector<int> order;
   std::vector<char> queued(nl, 0);
   for (int l = 0; l < nl; ++l)
@@ -655,13 +675,8 @@ inline std::vector<int> match_order(const std::vector<int>& k, const std::vector
       for (int l = 0; l < nl; ++l)
         if (!queued[l]) { order.push_back(l); queued[l] = 1; break; }
     }
-    const int a = order[q];
-    for (int m = 0; m < nm; ++m)
-      for (const auto& [p, r] : adjacent[m]) {
-        if (lp[m].patch_label[p] != a) continue;
-        const int b = lp[m].patch_label[r];
-        if (!queued[b]) { order.push_back(b); queued[b] = 1; }
-      }
+    for (int b : next_to[order[q]])
+      if (!queued[b]) { order.push_back(b); queued[b] = 1; }
   }
   return order;
 }
@@ -711,6 +726,15 @@ inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::
     }
     std::sort(adjacent[m].begin(), adjacent[m].end());
   }
+  // A mesh whose label is fragmented into more patches than any part layout has gives none of
+  // that label's slots: matching it would cost the square of its patches, for no slot at all.
+  std::vector<std::vector<std::string>> fragmented(nl);
+  for (int l = 0; l < nl; ++l)
+    for (int m = 0; m < nm; ++m)
+      if (static_cast<int>(patches[l][m].size()) > o.instances.max_instances) {
+        fragmented[l].push_back(c.meshes[m].name + " has " + std::to_string(patches[l][m].size()));
+        patches[l][m].clear();
+      }
   for (int l = 0; l < nl; ++l) {
     for (int m = 0; m < nm; ++m)
       if (!patches[l][m].empty()) ++histogram[l][static_cast<int>(patches[l][m].size())];
@@ -725,8 +749,14 @@ inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::
   }
   const std::vector<int> order = match_order(k, lp, adjacent);
   for (int l : order) {
-    if (histogram[l].empty()) continue;
     const std::string& label = c.label_names[l];
+    if (final && !fragmented[l].empty())
+      add(c, "fragmented_label", Severity::Warning, "label " + in_quotes(label) + " forms more than " +
+                                    std::to_string(o.instances.max_instances) + " separate patches in a mesh (" +
+                                    join(fragmented[l], "; ") + "): a triangle soup or a noisy segmentation, not parts, so " +
+                                    (fragmented[l].size() == 1 ? "that mesh is" : "those meshes are") + " left out of the " +
+                                    in_quotes(label) + " slots (weld its pieces, or paint the label as one connected patch)");
+    if (histogram[l].empty()) continue;
     const int nmesh = name_mesh[l];
     const InstanceReference reference =
         instance_reference(label, patches[l][nmesh], lp[nmesh], adjacent[nmesh], patch_name[nmesh], o.instances);
@@ -752,8 +782,7 @@ inline SlotAssignment label_slots(Collection& c, std::vector<collection_detail::
           continue;
         }
         surplus_into[m][p] = match.joins[j];
-        int faces = 0;
-        for (int f = 0; f < c.meshes[m].num_faces(); ++f) faces += lp[m].patch(f) == p;
+        const int faces = static_cast<int>((lp[m].patch.array() == p).count());
         extra.push_back(std::to_string(faces) + "-face patch into " + in_quotes(c.label_names[lp[m].patch_label[match.joins[j]]]));
       }
       if (n < k[l]) {

@@ -16,6 +16,10 @@ namespace icomp {
 struct InstanceOptions {
   double side_margin = 0.15;      // |x| of a side instance must exceed this fraction of the group's spread
   int exhaustive_limit = 50000;   // assignments tried exhaustively; larger problems are matched greedily
+  // A mesh whose label forms more patches than this is fragmented (a triangle soup, a noisy
+  // segmentation), not a part layout: matching is quadratic in the patches, so it is left out of
+  // that label's slots instead. Real part layouts stay far below (a centipede's legs).
+  int max_instances = 64;
 };
 
 namespace instance_detail {
