@@ -5,13 +5,16 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "icomp/core/error.hpp"
 #include "icomp/core/progress.hpp"
+#include "icomp/io/file.hpp"
 
 namespace icomp_cli {
 
@@ -20,6 +23,30 @@ inline bool parse_double(const std::string& s, double lo, double hi, double& out
   const double v = std::strtod(s.c_str(), &end);
   if (s.empty() || *end != '\0' || !(v >= lo && v <= hi)) return false;
   out = v;
+  return true;
+}
+
+// The usage lines of the reading flags (parse_read_flag), as literals so the commands' usage
+// texts can stay literals too.
+#define ICOMP_CLI_ALLOW_OUTSIDE_USAGE \
+  "  --allow-outside   read manifest files outside the manifest's folder (absolute paths, ../, links)\n"
+#define ICOMP_CLI_MAX_INPUT_USAGE "  --max-input-mb N  read input files of up to N MiB (default 1024, at most 65536)\n"
+static_assert(icomp::kMaxInputFileBytes == std::uint64_t(1024) << 20, "ICOMP_CLI_MAX_INPUT_USAGE states the default");
+
+// --allow-outside (when `outside`) and --max-input-mb N: true when args[i] is one of them, with
+// i moved past its value; `error` is set when the value is wrong.
+inline bool parse_read_flag(const std::vector<std::string>& args, size_t& i, bool outside, bool& allow_outside,
+                            std::uint64_t& max_bytes, std::string& error) {
+  if (outside && args[i] == "--allow-outside") {
+    allow_outside = true;
+    return true;
+  }
+  if (args[i] != "--max-input-mb") return false;
+  double mb = 0;
+  if (i + 1 >= args.size() || !parse_double(args[i + 1], 1, 65536, mb) || mb != static_cast<double>(static_cast<int>(mb)))
+    error = "--max-input-mb needs a whole number of MiB from 1 to 65536";
+  else max_bytes = static_cast<std::uint64_t>(mb) << 20;
+  ++i;
   return true;
 }
 

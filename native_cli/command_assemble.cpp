@@ -2,6 +2,7 @@
 // component per slot through the kit's connection frames and writes the chimera (.glb, .stl, .obj,
 // .ply, .off); --json prints what is known about the chimera (its pick, its seam gaps).
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <string>
 
@@ -17,7 +18,7 @@
 namespace icomp_cli {
 
 const char* const assemble_usage =
-    "usage: icomp assemble <kit folder> (--pick slot=mesh,... | --random SEED) --out FILE [--json]\n\n"
+    "usage: icomp assemble <kit folder> (--pick slot=mesh,... | --random SEED) --out FILE [--json] [--max-input-mb N]\n\n"
     "  --pick slot=mesh,...   the component of `mesh` for each `slot` (every non-optional slot)\n"
     "  --random SEED          a random pick; the same seed gives the same chimera\n"
     "  --out FILE             .glb (one primitive per slot), .stl, .obj, .ply or .off, in millimetres\n"
@@ -26,7 +27,8 @@ const char* const assemble_usage =
     "                         border between two picked slots: border, slots, closes_cycle, gap_mm,\n"
     "                         over_clearance), max_seam_gap_mm and inserts (the pins to cut and the\n"
     "                         magnets to fit: border, kind, count, diameter_mm, length_mm or\n"
-    "                         thickness_mm and the pole facing the seam per slot)\n\n"
+    "                         thickness_mm and the pole facing the seam per slot)\n"
+    ICOMP_CLI_MAX_INPUT_USAGE "\n"
     "exit status: 0 written, 1 the kit or the pick cannot be used, 2 usage error\n";
 
 // What --json prints: the chimera's facts as sibling keys (more, such as interference, go beside seams).
@@ -43,7 +45,8 @@ nlohmann::json assembly_json(const icomp::Kit& kit, const std::string& kit_dir, 
 }
 
 int run_assemble(const Args& args) {
-  std::string kit_dir, out, pick_text;
+  std::string kit_dir, out, pick_text, error;
+  std::uint64_t max_bytes = icomp::kMaxInputFileBytes;
   long long seed = -1;
   bool force = false, json = false;
   auto usage_error = [](const std::string& message) {
@@ -53,7 +56,10 @@ int run_assemble(const Args& args) {
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     const bool has_value = i + 1 < args.size();
-    if (a == "--pick" && has_value) pick_text = args[++i];
+    bool unused_allow_outside = false;  // a kit's files are always inside it
+    if (parse_read_flag(args, i, false, unused_allow_outside, max_bytes, error)) {
+      if (!error.empty()) return usage_error(error);
+    } else if (a == "--pick" && has_value) pick_text = args[++i];
     else if (a == "--random" && has_value) {
       double v = 0;
       if (!parse_double(args[++i], 0, 9e15, v) || v != static_cast<long long>(v)) return usage_error("--random needs a whole number ≥ 0");
@@ -73,7 +79,7 @@ int run_assemble(const Args& args) {
                  std::filesystem::is_directory(out) ? "is a folder; give a file name" : "exists; use --force to overwrite");
     return 1;
   }
-  icomp::Expected<icomp::Kit> kit = icomp::read_kit(kit_dir);
+  icomp::Expected<icomp::Kit> kit = icomp::read_kit(kit_dir, max_bytes);
   if (!kit) {
     std::fprintf(stderr, "icomp assemble: %s\n", kit.error().message.c_str());
     return 1;

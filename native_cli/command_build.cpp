@@ -22,15 +22,19 @@ std::string build_usage() {
          "  <collection>                 a collection.json manifest, a folder holding one, or a folder of\n"
          "                               meshes with label files (as for icomp inspect)\n"
          "  --out DIR                    the kit folder: kit.json, report.json, components/, heatmaps/\n"
-         "  --force                      replace DIR even when it is not empty and not a kit icomp wrote\n" +
+         "  --force                      replace DIR even when it is not empty and not a kit icomp wrote\n"
+         "  --allow-outside              read manifest files outside the manifest's folder (absolute paths, ../, links)\n"
+         "  --max-input-mb N             read input files of up to N MiB (default " +
+         std::to_string(icomp::kMaxInputFileBytes >> 20) + ", at most 65536)\n" +
          icomp::option_help_lines() +
          "  --options FILE.json          options as JSON (keys in docs/cli.md); flags given after it win\n\n"
          "progress goes to stderr; exit status: 0 kit written, 1 the collection or a stage failed, 2 usage error\n";
 }
 
 int run_build(const Args& args) {
-  std::string collection_path, out;
+  std::string collection_path, out, error;
   bool force = false;
+  icomp::CollectionReadOptions read;
   icomp::BuildOptions options;
   auto usage_error = [](const std::string& message) {
     std::fprintf(stderr, "icomp build: %s\n\n%s", message.c_str(), build_usage().c_str());
@@ -42,7 +46,9 @@ int run_build(const Args& args) {
     const icomp::BuildOptionSpec* spec = nullptr;
     for (const icomp::BuildOptionSpec& s : icomp::build_option_table())
       if (s.flag && a == s.flag) spec = &s;
-    if (spec && spec->kind == icomp::OptionKind::Switch) {
+    if (parse_read_flag(args, i, true, read.allow_outside, read.max_file_bytes, error)) {
+      if (!error.empty()) return usage_error(error);
+    } else if (spec && spec->kind == icomp::OptionKind::Switch) {
       *spec->boolean(options) = spec->flag_sets;
     } else if (spec && spec->kind == icomp::OptionKind::Choice) {
       if (!has_value) return usage_error(std::string(spec->flag) + " needs one of " + spec->choices);
@@ -58,7 +64,7 @@ int run_build(const Args& args) {
     else if (a == "--out" && has_value) out = args[++i];
     else if (a == "--options" && has_value) {
       const std::string file = args[++i];
-      icomp::Expected<std::string> text = icomp::read_file(file);
+      icomp::Expected<std::string> text = icomp::read_file(file, read.max_file_bytes);
       icomp::Status s = text ? icomp::apply_build_options_json(*text, options, file) : icomp::Status(text.error());
       if (!s) {
         std::fprintf(stderr, "icomp build: %s\n", s.error().message.c_str());
@@ -83,7 +89,7 @@ int run_build(const Args& args) {
   }
   for (const std::string& note : folder->notes()) std::fprintf(stderr, "icomp build: %s\n", note.c_str());
   const icomp::Progress progress = stderr_progress("icomp build");
-  icomp::Expected<icomp::Collection> collection = icomp::load_collection(collection_path, progress);
+  icomp::Expected<icomp::Collection> collection = icomp::load_collection(collection_path, progress, read);
   if (!collection) {
     end_progress_line();
     std::fprintf(stderr, "icomp build: %s\n", collection.error().message.c_str());
@@ -92,6 +98,9 @@ int run_build(const Args& args) {
   if (icomp::Status s = icomp::collection_status(*collection); !s) {
     end_progress_line();
     std::fprintf(stderr, "icomp build: %s cannot be built:\n%s\n", collection_path.c_str(), s.error().message.c_str());
+    // The errors often follow from warnings (meshes or labels left out); they say what to mend.
+    for (const auto& p : collection->problems)
+      if (p.severity == icomp::Severity::Warning) std::fprintf(stderr, "  warning: %s\n", p.message.c_str());
     return 1;
   }
   icomp::Expected<icomp::KitBuild> build = icomp::build_kit(*collection, options, progress);

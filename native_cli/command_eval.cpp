@@ -15,17 +15,19 @@
 namespace icomp_cli {
 
 const char* const eval_usage =
-    "usage: icomp eval <collection> [--json] [--heatmap DIR] [--threads N]\n\n"
+    "usage: icomp eval <collection> [--json] [--heatmap DIR] [--threads N] [--allow-outside] [--max-input-mb N]\n\n"
     "  builds the collection twice up to the joint refinement (§5.2), with and without contour\n"
     "  optimization (§4), and prints per mesh the ARAP energy both ways and the improvement in %\n"
     "  --json         print one JSON object {meshes: [...], total: {...}}\n"
     "  --heatmap DIR  write DIR/<mesh>.glb: the optimized deformation, per-vertex ARAP energy as colour\n"
-    "  --threads N    worker threads (default 1; the energies do not depend on it)\n\n"
+    "  --threads N    worker threads (default 1; the energies do not depend on it)\n"
+    ICOMP_CLI_ALLOW_OUTSIDE_USAGE ICOMP_CLI_MAX_INPUT_USAGE "\n"
     "exit status: 0 done, 1 the collection or a stage failed, 2 usage error\n";
 
 int run_eval(const Args& args) {
-  std::string path, heatmap_dir;
+  std::string path, heatmap_dir, error;
   bool json = false;
+  icomp::CollectionReadOptions read;
   int threads = 1;
   auto usage_error = [](const std::string& message) {
     std::fprintf(stderr, "icomp eval: %s\n\n%s", message.c_str(), eval_usage);
@@ -33,7 +35,9 @@ int run_eval(const Args& args) {
   };
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    if (a == "--json") json = true;
+    if (parse_read_flag(args, i, true, read.allow_outside, read.max_file_bytes, error)) {
+      if (!error.empty()) return usage_error(error);
+    } else if (a == "--json") json = true;
     else if (a == "--heatmap" && i + 1 < args.size()) heatmap_dir = args[++i];
     else if (a == "--threads") {
       double n = 0;
@@ -58,7 +62,7 @@ int run_eval(const Args& args) {
     heatmap_folder = std::move(*folder);
   }
   const icomp::Progress progress = stderr_progress("icomp eval");
-  icomp::Expected<icomp::Collection> collection = icomp::load_collection(path, progress);
+  icomp::Expected<icomp::Collection> collection = icomp::load_collection(path, progress, read);
   icomp::Status ok = collection ? icomp::collection_status(*collection) : icomp::Status(collection.error());
   if (!ok) {
     end_progress_line();

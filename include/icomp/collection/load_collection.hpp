@@ -7,6 +7,8 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <cstdint>
+#include <cstdlib>
 #include <map>
 #include <string>
 #include <vector>
@@ -25,6 +27,12 @@ struct CollectionInput {
   std::vector<std::string> sources;  // per mesh, the path it was read from
   CollectionOptions options;
   std::vector<Problem> problems;
+};
+
+// What a reader may do beyond the defaults (docs/reliability.md): the user's say, never the files'.
+struct CollectionReadOptions {
+  bool allow_outside = false;                         // manifest paths may leave the manifest's folder
+  std::uint64_t max_file_bytes = kMaxInputFileBytes;  // the size limit of every file read
 };
 
 namespace load_detail {
@@ -83,15 +91,16 @@ inline std::string sibling_labels(const std::string& mesh_path) {
 }
 
 // Reads one mesh and its labels; a problem (Error) on failure.
-inline bool read_labelled(const std::string& mesh_path, std::string labels_path, Mesh& out, std::vector<Problem>& problems) {
-  Expected<Mesh> mesh = read_mesh(mesh_path);
+inline bool read_labelled(const std::string& mesh_path, std::string labels_path, Mesh& out, std::vector<Problem>& problems,
+                          std::uint64_t max_bytes) {
+  Expected<Mesh> mesh = read_mesh(mesh_path, max_bytes);
   if (!mesh) {
     problems.push_back(collection_problem("mesh_unreadable", Severity::Error, mesh.error().message, file_name_of(mesh_path)));
     return false;
   }
   if (labels_path.empty() && !mesh->has_labels()) labels_path = sibling_labels(mesh_path);
   if (!labels_path.empty()) {
-    const Status s = read_labels(labels_path, *mesh);
+    const Status s = read_labels(labels_path, *mesh, max_bytes);
     if (!s) {
       problems.push_back(collection_problem("labels_unreadable", Severity::Error, s.error().message, mesh->name));
       return false;
@@ -110,10 +119,39 @@ inline bool read_labelled(const std::string& mesh_path, std::string labels_path,
   return true;
 }
 
+// A manifest names its files relative to its folder; one that leads out of it (an absolute path,
+// "..", a link to elsewhere) is refused unless the user allows it, before anything is read, so a
+// collection someone sent cannot make icomp read (and quote in errors) other files on the machine.
+// A path that does not exist is left to the reader to report.
+inline Status check_inside_folder(const std::string& manifest_path, const std::string& dir, const std::string& key,
+                                  const std::string& rel) {
+  bool inside = !rel.empty() && rel.front() != '/';
+  for (size_t start = 0; inside && start <= rel.size();) {
+    const size_t end = std::min(rel.find('/', start), rel.size());
+    inside = rel.compare(start, end - start, "..") != 0;
+    start = end + 1;
+  }
+  if (inside) {
+    char* real = ::realpath(join_path(dir, rel).c_str(), nullptr);
+    char* folder = ::realpath(dir.c_str(), nullptr);
+    if (real && folder) {
+      std::string base = folder;
+      if (base.back() != '/') base += '/';
+      inside = std::string(real).compare(0, base.size(), base) == 0;
+    }
+    std::free(real);
+    std::free(folder);
+  }
+  if (inside) return {};
+  const std::string shown = rel.size() > 80 ? rel.substr(0, 80) + "…" : rel;
+  return make_error(ErrorCode::Io, manifest_path + ": \"" + key + "\": \"" + shown + "\" is not a path inside the manifest's folder " +
+                                       dir + " (icomp reads files outside it only with --allow-outside)");
+}
+
 }  // namespace load_detail
 
 // Reads a manifest file, a folder holding collection.json, or a plain folder of labelled meshes.
-inline CollectionInput read_collection_input(const std::string& path) {
+inline CollectionInput read_collection_input(const std::string& path, const CollectionReadOptions& read = {}) {
   using namespace load_detail;
   CollectionInput in;
   std::string manifest_path;
@@ -137,7 +175,7 @@ inline CollectionInput read_collection_input(const std::string& path) {
     for (const auto& n : *names) {
       if (!is_mesh_extension(extension_of(n))) continue;
       Mesh mesh;
-      if (read_labelled(join_path(folder, n), "", mesh, in.problems)) {
+      if (read_labelled(join_path(folder, n), "", mesh, in.problems, read.max_file_bytes)) {
         in.meshes.push_back(std::move(mesh));
         in.sources.push_back(join_path(folder, n));
       }
@@ -146,7 +184,7 @@ inline CollectionInput read_collection_input(const std::string& path) {
       in.problems.push_back(collection_problem("no_mesh_files", Severity::Error, folder + ": no mesh files (.obj .off .ply .stl .gltf .glb) in this folder"));
     return in;
   }
-  Expected<std::string> text = read_file(manifest_path);
+  Expected<std::string> text = read_file(manifest_path, read.max_file_bytes);
   if (!text) {
     in.problems.push_back(collection_problem("manifest_unreadable", Severity::Error, text.error().message));
     return in;
@@ -163,14 +201,24 @@ inline CollectionInput read_collection_input(const std::string& path) {
   for (const auto& e : manifest->meshes) any_transform |= e.transform.has_value();
   std::vector<std::string> given;  // per read mesh, its path as the manifest gives it
   for (const auto& e : manifest->meshes) {
+    if (!read.allow_outside) {
+      Status inside = check_inside_folder(manifest_path, dir, "mesh", e.mesh);
+      if (inside && !e.labels.empty()) inside = check_inside_folder(manifest_path, dir, "labels", e.labels);
+      if (inside && !e.vertex_weights.empty()) inside = check_inside_folder(manifest_path, dir, "vertex_weights", e.vertex_weights);
+      if (!inside) {
+        in.problems.push_back(collection_problem("path_outside", Severity::Error, inside.error().message, file_name_of(e.mesh)));
+        continue;
+      }
+    }
     Mesh mesh;
     const std::string labels = e.labels.empty() ? std::string() : join_path(dir, e.labels);
-    if (!read_labelled(join_path(dir, e.mesh), labels, mesh, in.problems)) continue;
+    if (!read_labelled(join_path(dir, e.mesh), labels, mesh, in.problems, read.max_file_bytes)) continue;
     if (!manifest->reference.empty() && (e.mesh == manifest->reference || mesh.name == manifest->reference))
       in.options.reference_mesh = static_cast<int>(in.meshes.size());
     in.options.vertex_weights.emplace_back();
     if (!e.vertex_weights.empty()) {
-      Expected<Eigen::VectorXd> weights = read_vertex_weights(join_path(dir, e.vertex_weights), mesh.name, mesh.num_vertices());
+      Expected<Eigen::VectorXd> weights =
+          read_vertex_weights(join_path(dir, e.vertex_weights), mesh.name, mesh.num_vertices(), read.max_file_bytes);
       if (weights) in.options.vertex_weights.back() = std::move(*weights);
       else in.problems.push_back(collection_problem("vertex_weights_unreadable", Severity::Error, weights.error().message, mesh.name));
     }
@@ -195,10 +243,11 @@ inline CollectionInput read_collection_input(const std::string& path) {
 
 // Reads and builds. File problems come first in Collection::problems; meshes that could not be
 // read are left out (and make the collection unbuildable).
-inline Expected<Collection> load_collection(const std::string& path, const Progress& progress = {}) {
+inline Expected<Collection> load_collection(const std::string& path, const Progress& progress = {},
+                                           const CollectionReadOptions& read = {}) {
   if (!load_detail::is_directory(path) && !load_detail::is_file(path))
     return make_error(ErrorCode::Io, path + ": no such file or folder");
-  CollectionInput in = read_collection_input(path);
+  CollectionInput in = read_collection_input(path, read);
   const std::vector<std::string> sources = in.sources;
   ICOMP_TRY_ASSIGN(Collection c, build_collection(std::move(in.meshes), in.options, progress));
   for (size_t m = 0; m < c.info.size() && m < sources.size(); ++m) c.info[m].source = sources[m];

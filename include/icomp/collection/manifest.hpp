@@ -268,7 +268,7 @@ inline Expected<Manifest> parse_manifest(std::string_view text, const std::strin
     if (o.contains("tiny_patch_faces")) {
       if (!o["tiny_patch_faces"].is_number_integer() || o["tiny_patch_faces"].get<int64_t>() < 0 ||
           o["tiny_patch_faces"].get<int64_t>() > 1000000)
-        return bad(file, "options.tiny_patch_faces must be a non-negative integer");
+        return bad(file, "options.tiny_patch_faces must be an integer from 0 to 1000000");
       m.options.tiny_patch_faces = o["tiny_patch_faces"].get<int>();
     }
     if (o.contains("merge_missing_labels")) {

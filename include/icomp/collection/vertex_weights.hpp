@@ -49,8 +49,9 @@ inline Expected<Eigen::VectorXd> parse_vertex_weights(std::string_view text, con
   return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(values.data(), static_cast<Eigen::Index>(values.size())));
 }
 
-inline Expected<Eigen::VectorXd> read_vertex_weights(const std::string& path, const std::string& mesh_name, int num_vertices) {
-  ICOMP_TRY_ASSIGN(const std::string text, read_file(path));
+inline Expected<Eigen::VectorXd> read_vertex_weights(const std::string& path, const std::string& mesh_name, int num_vertices,
+                                                     std::uint64_t max_bytes = kMaxInputFileBytes) {
+  ICOMP_TRY_ASSIGN(const std::string text, read_file(path, max_bytes));
   return parse_vertex_weights(text, path, mesh_name, num_vertices);
 }
 

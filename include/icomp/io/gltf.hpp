@@ -317,6 +317,7 @@ inline tinygltf::FsCallbacks no_file_access() {
 struct GltfFolder {
   std::string prefix;   // the glTF file's folder with a trailing '/' ("./" for the current one)
   std::string refused;  // the first uri refused
+  std::uint64_t max_bytes = kMaxInputFileBytes;  // a buffer file's size limit
 };
 
 inline tinygltf::FsCallbacks files_inside(GltfFolder& folder) {
@@ -342,8 +343,8 @@ inline tinygltf::FsCallbacks files_inside(GltfFolder& folder) {
     return inside;  // read_file then refuses what is not a regular file
   };
   fs.ExpandFilePath = [](const std::string& path, void*) { return path; };
-  fs.ReadWholeFile = [](std::vector<unsigned char>* out, std::string* err, const std::string& path, void*) {
-    Expected<std::string> bytes = read_file(path);
+  fs.ReadWholeFile = [](std::vector<unsigned char>* out, std::string* err, const std::string& path, void* user) {
+    Expected<std::string> bytes = read_file(path, static_cast<GltfFolder*>(user)->max_bytes);
     if (!bytes) {
       if (err) *err = bytes.error().message;
       return false;
@@ -359,10 +360,12 @@ inline tinygltf::FsCallbacks files_inside(GltfFolder& folder) {
   return fs;
 }
 
-inline Expected<Mesh> read_gltf(std::string_view bytes, const std::string& filename, bool allow_files) {
+inline Expected<Mesh> read_gltf(std::string_view bytes, const std::string& filename, bool allow_files,
+                               std::uint64_t max_bytes = kMaxInputFileBytes) {
   tinygltf::Model model;
   tinygltf::TinyGLTF loader;
   GltfFolder folder;
+  folder.max_bytes = max_bytes;
   folder.prefix = directory_of(filename).empty() ? std::string(".") : directory_of(filename);
   if (folder.prefix.back() != '/') folder.prefix += '/';
   loader.SetFsCallbacks(allow_files ? files_inside(folder) : no_file_access());
@@ -412,9 +415,10 @@ inline Expected<Mesh> read_gltf_bytes(std::string_view bytes, const std::string&
 }
 
 // From a file: a .gltf may also reference .bin buffers next to it.
-inline Expected<Mesh> read_gltf(const std::string& path) {
-  ICOMP_TRY_ASSIGN(const std::string bytes, read_file(path));
-  return io_detail::read_gltf(bytes, path, true);
+// `max_bytes` limits the file and each buffer file (kMaxInputFileBytes by default).
+inline Expected<Mesh> read_gltf(const std::string& path, std::uint64_t max_bytes = kMaxInputFileBytes) {
+  ICOMP_TRY_ASSIGN(const std::string bytes, read_file(path, max_bytes));
+  return io_detail::read_gltf(bytes, path, true, max_bytes);
 }
 
 struct GlbWriteOptions {

@@ -218,9 +218,9 @@ inline Expected<Kit> kit_from_files(const std::map<std::string, std::string>& fi
   return kit;
 }
 
-// Reads kit.json and the component files it names from a folder.
-inline Expected<Kit> read_kit(const std::string& dir) {
-  ICOMP_TRY_ASSIGN(std::string manifest, read_file(dir + "/kit.json"));
+// Reads kit.json and the component files it names from a folder; a file over `max_bytes` is refused.
+inline Expected<Kit> read_kit(const std::string& dir, std::uint64_t max_bytes = kMaxInputFileBytes) {
+  ICOMP_TRY_ASSIGN(std::string manifest, read_file(dir + "/kit.json", max_bytes));
   ICOMP_TRY_ASSIGN(Kit listing, parse_kit_manifest(manifest, dir + "/kit.json"));
   std::map<std::string, std::string> files{{"kit.json", manifest}};
   for (const KitComponent& c : listing.components) {
@@ -229,7 +229,7 @@ inline Expected<Kit> read_kit(const std::string& dir) {
     const std::string name = glb != c.files.end() ? glb->second : stl != c.files.end() ? stl->second : "";
     if (name.empty()) continue;
     ICOMP_TRY(kit_io_detail::check_component_path(c, name, dir));
-    ICOMP_TRY_ASSIGN(files[name], read_file(dir + "/" + name));
+    ICOMP_TRY_ASSIGN(files[name], read_file(dir + "/" + name, max_bytes));
   }
   return kit_from_files(files, dir);
 }

@@ -97,8 +97,8 @@ inline Status read_labels_bytes(std::string_view bytes, const std::string& filen
   return read_psb_labels_bytes(bytes, filename, mesh);
 }
 
-inline Status read_labels(const std::string& path, Mesh& mesh) {
-  ICOMP_TRY_ASSIGN(const std::string bytes, read_file(path));
+inline Status read_labels(const std::string& path, Mesh& mesh, std::uint64_t max_bytes = kMaxInputFileBytes) {
+  ICOMP_TRY_ASSIGN(const std::string bytes, read_file(path, max_bytes));
   return read_labels_bytes(bytes, path, mesh);
 }
 

@@ -34,10 +34,10 @@ inline Expected<Mesh> read_mesh_bytes(std::string_view bytes, const std::string&
                     filename + ": unknown mesh format '" + ext + "' (expected .obj .off .ply .stl .gltf .glb)");
 }
 
-// Mesh.name is the file name without its directory.
-inline Expected<Mesh> read_mesh(const std::string& path) {
-  if (extension_of(path) == ".gltf") return read_gltf(path);  // may reference .bin files beside it
-  ICOMP_TRY_ASSIGN(const std::string bytes, read_file(path));
+// Mesh.name is the file name without its directory. A file (or glTF buffer) over `max_bytes` is refused.
+inline Expected<Mesh> read_mesh(const std::string& path, std::uint64_t max_bytes = kMaxInputFileBytes) {
+  if (extension_of(path) == ".gltf") return read_gltf(path, max_bytes);  // may reference .bin files beside it
+  ICOMP_TRY_ASSIGN(const std::string bytes, read_file(path, max_bytes));
   return read_mesh_bytes(bytes, path);
 }
 
