@@ -83,7 +83,15 @@ catalogue=(
   "options_connector_size_zero|--options with connector size 0: the flag's message (the flag exits 2)|1|connector.size (--connector-size) must be a number from 0.001 to 10000;got 0;o.json"
   "options_weights_unknown_mesh|--options weights for a mesh id the collection lacks (would be dropped unseen)|1|weights of mesh;nosuch;no mesh of that id;creature_00, creature_01"
   "options_weights_wrong_count|--options 3 weights for a mesh of 3824 vertices|1|3 painted weights for 3824 vertices;creature_00.off"
+  "manifest_mesh_outside|a manifest mesh entry ../../outside/m.off, leaving the manifest's folder|1|\"mesh\": \"../../outside/m.off\" is not a path inside the manifest's folder;--allow-outside"
+  "manifest_mesh_absolute|a manifest mesh entry /etc/passwd (the message never quotes it)|1|\"mesh\": \"/etc/passwd\" is not a path inside the manifest's folder"
+  "manifest_labels_link_outside|a manifest labels entry that is a link to a file outside the folder|1|\"labels\": \"link_labels.txt\" is not a path inside the manifest's folder"
+  "manifest_outside_allowed|the ../ mesh entry with --allow-outside: read and built|0|-"
+  "input_over_size_limit|--max-input-mb 1 and a 1.7 MB mesh in the collection|1|bytes, more than the 1048576 an input file may have;soup.off"
+  "max_input_mb_zero|--max-input-mb 0|2|--max-input-mb needs a whole number of MiB from 1 to 65536"
   "off_65536_separate_triangles|an OFF of 65,536 separate triangles beside a creature: done in seconds, the soup gives no slot and is left out|0|left out of the 'torso' slots"
+  "labels_fragmented_every_mesh|every mesh a soup of 16,000 separate triangles, halves labelled torso and head (matching 8,000 patches a label was quadratic: 94 s, 1.6 GB)|1|forms more than 64 separate patches;s1.off has 8000;left out of the 'torso' slots"
+  "off_million_separate_triangles|an OFF of 1,000,000 separate triangles beside two creatures: inspected in seconds under 4 GiB|0|forms more than 64 separate patches;soup.off has 500000"
   "off_extra_disconnected_piece|a separate tetrahedron labelled torso in one of three creatures: build leaves that creature out|0|left out of the 'torso' slots"
 )
 
@@ -481,17 +489,63 @@ case_options_weights_wrong_count() {
   echo '{"weights": {"creature_00": [1, 1, 1]}}' > "$here/o.json"
   run "" "$icomp" build in --out kit --options o.json
 }
-case_off_65536_separate_triangles() {  # the soup, its halves labelled torso and head
-  node -e 'const fs=require("fs");const [off,lab]=process.argv.slice(1);const n=65536,v=[],f=[];
-    for(let k=0;k<n;k++){const x=2*(k%256),y=2*Math.floor(k/256);v.push(x+" "+y+" 0",(x+1)+" "+y+" 0",x+" "+(y+1)+" 0");f.push("3 "+3*k+" "+(3*k+1)+" "+(3*k+2))}
+soup_off() {  # OFF file, its label file, N: N separate triangles on a grid, the first half torso, the rest head
+  node -e 'const fs=require("fs");const [off,lab,count]=process.argv.slice(1);const n=+count,w=Math.ceil(Math.sqrt(n)),v=[],f=[];
+    for(let k=0;k<n;k++){const x=2*(k%w),y=2*Math.floor(k/w);v.push(x+" "+y+" 0",(x+1)+" "+y+" 0",x+" "+(y+1)+" 0");f.push("3 "+3*k+" "+(3*k+1)+" "+(3*k+2))}
     fs.writeFileSync(off,"OFF\n"+3*n+" "+n+" 0\n"+v.join("\n")+"\n"+f.join("\n")+"\n");
     const ids=(a,b)=>Array.from({length:b-a},(_,k)=>a+k+1).join(" ");
-    fs.writeFileSync(lab,"torso\n"+ids(0,n/2)+"\nhead\n"+ids(n/2,n)+"\n")' "$here/in/creature_00.off" "$here/in/creature_00_labels.txt"
+    fs.writeFileSync(lab,"torso\n"+ids(0,n/2)+"\nhead\n"+ids(n/2,n)+"\n")' "$1" "$2" "$3"
+}
+outside_manifest() {  # the first creature's mesh moved out of the collection, the manifest naming it by ../
+  mkdir -p "$box/w/x/outside"; mv "$here/in/creature_00.off" "$box/w/x/outside/m.off"
+  sed -i 's|"creature_00.off"|"../../outside/m.off"|' "$here/in/collection.json"
+}
+case_manifest_mesh_outside() { outside_manifest; inspect_and_build; }
+case_manifest_mesh_absolute() {
+  sed -i 's|"creature_00.off"|"/etc/passwd"|' "$here/in/collection.json"
+  inspect_and_build || return 1
+  ! grep -q "root:" "$work/stderr" "$work/inspect_said" || { fail_reason="the message quotes /etc/passwd"; return 1; }
+}
+case_manifest_labels_link_outside() {
+  mkdir -p "$box/w/outside"; mv "$here/in/creature_00_labels.txt" "$box/w/outside/l.txt"
+  ln -s "$box/w/outside/l.txt" "$here/in/link_labels.txt"
+  sed -i 's|"creature_00_labels.txt"|"link_labels.txt"|' "$here/in/collection.json"
+  grep -q link_labels "$here/in/collection.json" || { fail_reason="the manifest names no labels file"; return 1; }
+  inspect_and_build
+}
+case_manifest_outside_allowed() {
+  outside_manifest
+  run kit "$icomp" build in --out kit --allow-outside && [ "$(count_components "$here/kit")" = 20 ] ||
+    { [ -n "$fail_reason" ] || fail_reason="expected 20 components, got $(count_components "$here/kit")"; return 1; }
+}
+case_input_over_size_limit() {
+  rm "$here/in/collection.json"
+  soup_off "$here/in/soup.off" "$here/in/soup_labels.txt" 30000
+  run "" "$icomp" inspect in --max-input-mb 1
+}
+case_max_input_mb_zero() { run "" "$icomp" inspect in --max-input-mb 0; }
+case_off_65536_separate_triangles() {
+  soup_off "$here/in/creature_00.off" "$here/in/creature_00_labels.txt" 65536
   local start=$SECONDS
   inspect_and_build || return 1
   ((SECONDS - start <= 30)) || { fail_reason="inspect and build took $((SECONDS - start)) s"; return 1; }
   grep -q "creature_00.off is left out of the kit: it gives no slot" "$work/stderr" && [ "$(count_components "$here/kit")" = 10 ] ||
     { fail_reason="expected the soup left out and 10 components: $(grep -i "left out" "$work/stderr" | head -3)"; return 1; }
+}
+case_labels_fragmented_every_mesh() {
+  rm -r "$here/in"; mkdir "$here/in"
+  soup_off "$here/in/s1.off" "$here/in/s1_labels.txt" 16000
+  soup_off "$here/in/s2.off" "$here/in/s2_labels.txt" 16000
+  local start=$SECONDS
+  inspect_and_build || return 1
+  ((SECONDS - start <= 20)) || { fail_reason="inspect and build took $((SECONDS - start)) s"; return 1; }
+}
+case_off_million_separate_triangles() {  # inspect only: a build would read the 57 MB again to leave it out again
+  rm "$here/in/collection.json"
+  soup_off "$here/in/soup.off" "$here/in/soup_labels.txt" 1000000
+  local start=$SECONDS
+  run "" "$icomp" inspect in || return 1
+  ((SECONDS - start <= 60)) || { fail_reason="inspect took $((SECONDS - start)) s"; return 1; }
 }
 case_off_extra_disconnected_piece() {
   cp "$here/in/creature_01.off" "$here/in/creature_02.off"; cp "$here/in/creature_01_labels.txt" "$here/in/creature_02_labels.txt"
