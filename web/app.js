@@ -1,7 +1,8 @@
 // The configurator page: opens kits (folder, files, zip, drag and drop), builds kits in a Web
 // Worker running the icomp wasm module, lets the user pick one component per slot, exports, and
 // paints preservation weights. Test hooks: window.__icomp (state, error, slots, ...).
-import { kitFileMap, kitFilePaths, parseKit, readKitManifest, combinations, randomAssemblingPick, seamGaps } from './lib/kit.js';
+import { kitFileMap, kitFilePaths, parseKit, readKitManifest, combinations, randomAssemblingPick, seamGaps, seamConnectors, insertsSummary,
+         printHeights, connectorText, mmText, CONNECTOR_KINDS } from './lib/kit.js';
 import { readZip, writeZip } from './lib/zip.js';
 import { parseMesh, extensionOf, MESH_EXTENSIONS } from './lib/meshparse.js';
 import { Viewer, SLOT_PALETTE } from './viewer.js';
@@ -12,7 +13,7 @@ const MODULE_URL = new URL(params.get('wasm') ?? '/wasm/icomp.mjs', location.hre
 
 const hooks = window.__icomp = {
   state: 'idle', error: null, activity: null, wasm: 'loading', wasmMessage: null, version: null,
-  slots: [], combinations: 0, kit: null, placements: [], problems: [], seamGaps: [], lastSwap: null, renders: 0,
+  slots: [], combinations: 0, kit: null, placements: [], problems: [], seamGaps: [], seamConnectors: [], inserts: null, print: null, lastSwap: null, renders: 0,
   inputs: [], paint: { active: false, mesh: null }, progress: null, lastBuildOptions: null, lastDownload: null,
   buildMs: null, warm: 'off', warmMs: null,
 };
@@ -173,6 +174,7 @@ async function openKit(fileSet, label) {
     viewer.setUp($('up-axis').value);
     if (viewer.heatOn) await setToggle('toggle-heat', false);
     renderSlots();
+    renderPrint();
     applyPick({ fit: true });
     $('empty-state').hidden = true;
     $('build-card').open = false;        // the slots matter now; the build inputs stay one click away
@@ -272,6 +274,7 @@ function applyPick({ fit = false }) {
   hooks.problems = r.problems;
   if (r.problems.length) showError('Some components could not be placed', r.problems.join('\n'));
   showSeamGaps(seamGaps(ui.kit, viewer.placements));
+  renderSeams(seamConnectors(ui.kit, viewer.placements));
   hooks.placements = viewer.placedBoxes().map((b) => ({ ...b, slotName: ui.kit.slots[b.slot].name, mesh: ui.kit.components[b.component].mesh }));
   hooks.slots = ui.kit.slots.map((s) => ({
     index: s.index, name: s.name, label: s.label, optional: s.optional,
@@ -307,10 +310,114 @@ function showSeamGaps(gaps) {
   const list = document.createElement('ul');
   for (const g of over) {
     const li = document.createElement('li');
-    li.textContent = `${kit.borders[g.border].name}: ${g.gapMm.toFixed(2)} mm gap${g.closesCycle ? ' (closes a cycle of parts)' : ''}`;
+    li.textContent = `${kit.borders[g.border].name}: ${g.gapMm.toFixed(2)} mm gap${g.closesCycle ? ' (closes a cycle of parts)' : ''} · connector: ${connectorText(kit.borders[g.border].connector)}`;
     list.append(li);
   }
   notice.append(title, list);
+}
+
+// The Seams card: per seam of the chimera its connector kind (kit.json borders[].connector), and
+// what goes into it by hand: a pin, or a magnet per cap with the pole it turns to the seam.
+function renderSeams(seams) {
+  const kit = ui.kit, inserts = insertsSummary(seams);
+  hooks.seamConnectors = seams.map((x) => ({ border: x.name, kind: x.connector?.kind ?? 'none', text: x.text, roles: x.roles,
+                                             insert: x.insert ? { kind: x.insert.kind, count: x.insert.count, text: x.insert.text, poles: x.insert.poles ?? null } : null }));
+  hooks.inserts = inserts;
+  const list = $('seam-list');
+  list.textContent = '';
+  $('seams-card').hidden = !seams.length;
+  for (const x of seams) {
+    const li = document.createElement('li');
+    li.dataset.testid = `seam-${slug(x.name)}`;
+    li.dataset.kind = x.connector?.kind ?? 'none';
+    const name = document.createElement('span');
+    name.className = 'seam-name';
+    name.textContent = x.name;
+    name.title = `border ${x.name}: ${kit.slots[x.slotA].name} and ${kit.slots[x.slotB].name}`;
+    const kind = document.createElement('span');
+    kind.className = `seam-kind kind-${li.dataset.kind}`;
+    kind.dataset.testid = `seam-kind-${slug(x.name)}`;
+    kind.textContent = x.text;
+    kind.title = !x.connector ? 'no connector: glue the seam' : x.connector.kind === 'pin' ? 'a blind hole in both caps for a pin cut from filament (diameter × length)'
+      : x.connector.kind === 'magnet' ? 'a pocket in both caps for a disc magnet (diameter × thickness)' : `keyed: a male ${x.connector.kind} on one side, its socket on the other`;
+    li.append(name, kind);
+    if (x.insert) {
+      const ins = document.createElement('span');
+      ins.className = 'seam-insert';
+      ins.dataset.testid = `seam-insert-${slug(x.name)}`;
+      ins.textContent = x.insert.kind === 'pin'
+        ? `insert 1 pin: ${mmText(x.insert.sizeMm)} mm filament cut to ${mmText(x.insert.lengthMm)} mm`
+        : `insert a magnet per cap, pole to the seam: ${x.insert.poles.map((p) => `${p.slot} ${p.pole}`).join(', ')}`;
+      li.append(ins);
+    }
+    list.append(li);
+  }
+  const pill = $('inserts');
+  const parts = [inserts.pins ? `${inserts.pins} pin${inserts.pins === 1 ? '' : 's'}` : '', inserts.magnets ? `${inserts.magnets} magnet${inserts.magnets === 1 ? '' : 's'}` : ''].filter(Boolean);
+  pill.hidden = !parts.length;
+  pill.textContent = parts.length ? `insert ${parts.join(' · ')}` : '';
+  pill.title = inserts.items.map((it) => it.text).join('\n');
+}
+
+// The Print card, from report.json when the kit has one: the height the kit was built for, the
+// smallest heights at which every seam gets a keyed connector / at least a pin, and per border
+// without a connector the height each kind would fit from. Nothing without a report.
+function renderPrint() {
+  const p = printHeights(ui.kit.report, ui.kit);
+  hooks.print = p;
+  const card = $('print-card'), box = $('print-info');
+  box.textContent = '';
+  card.hidden = !p;
+  if (!p) return;
+  const built = $('print-built');
+  built.hidden = p.builtForMm === undefined;
+  built.textContent = p.builtForMm === undefined ? '' : `built for ${mmText(p.builtForMm)} mm`;
+  built.title = 'the assembled height the kit was built for (icomp build --print-height-mm)';
+  const never = p.builtForMm === undefined ? 'not even at 16 times the height' : `not up to ${mmText(16 * p.builtForMm)} mm`;
+  const heightText = (mm) => (mm === null ? never : `from ${mmText(mm)} mm`);
+  const line = (testid, label, mm) => {
+    if (mm === undefined) return;
+    const row = document.createElement('p');
+    row.className = 'print-line';
+    row.dataset.testid = testid;
+    const b = document.createElement('strong');
+    b.textContent = heightText(mm);
+    row.append(document.createTextNode(`${label} `), b);
+    box.append(row);
+  };
+  line('print-keyed', 'Every seam keyed', p.keyedMm);
+  line('print-connected', 'Every seam joined (at least a pin)', p.connectedMm);
+  if (p.unconnected.length) {
+    const head = document.createElement('p');
+    head.className = 'print-sub';
+    head.textContent = 'Seams without a connector would fit one from:';
+    const list = document.createElement('ul');
+    list.className = 'print-fits';
+    for (const u of p.unconnected) {
+      const li = document.createElement('li');
+      li.dataset.testid = `print-fits-${slug(u.name)}`;
+      li.title = u.misses.length ? `what each kind missed by at this height:\n${u.misses.join('\n')}` : '';
+      const name = document.createElement('span');
+      name.className = 'seam-name';
+      name.textContent = u.name;
+      const fits = document.createElement('span');
+      fits.className = 'fits';
+      CONNECTOR_KINDS.filter((k) => u.fits[k] !== undefined).forEach((k, i) => {
+        const f = document.createElement('span');
+        f.className = 'fit';
+        f.textContent = `${k} ${u.fits[k] === null ? '—' : `${mmText(u.fits[k])} mm`}`;
+        if (i) fits.append(' · ');
+        fits.append(f);
+      });
+      li.append(name, fits);
+      list.append(li);
+    }
+    const foot = document.createElement('p');
+    foot.className = 'print-note';
+    foot.textContent = `— ${never}. Rebuild with --print-height-mm to fit one.`;
+    box.append(head, list);
+    if (p.unconnected.some((u) => Object.values(u.fits).includes(null))) box.append(foot);
+  }
 }
 
 function randomPick() {
@@ -680,6 +787,8 @@ async function openKitFromUrl(base) {
     // Only paths inside the kit folder are fetched (kit.js refuses "../", "/etc/…" as icomp does).
     const paths = kitFilePaths(readKitManifest(manifestBytes));
     const files = [{ name: 'kit.json', bytes: manifestBytes }];
+    const report = await fetchBytes('report.json', false);   // optional: the Print card
+    if (report) files.push({ name: 'report.json', bytes: report });
     await Promise.all(paths.map(async (p) => {
       const bytes = await fetchBytes(p, !p.startsWith('heatmaps/'));
       if (bytes) files.push({ name: p, bytes });

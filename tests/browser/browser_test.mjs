@@ -121,6 +121,25 @@ async function changeSlot(page, slotName, mesh) {
 
 const boxOf = (placements, slotName) => placements.find((p) => p.slotName === slotName);
 
+// What the Seams and Print cards show: per seam (data-testid seam-<border slug>) its connector text
+// and insert line, the inserts pill, and the Print card's lines (null when a card is hidden).
+async function connectorCards(page) {
+  return page.evaluate(() => {
+    const q = (sel) => document.querySelector(sel);
+    const shown = (sel) => { const e = q(sel); return e && !e.hidden && e.getClientRects().length > 0; };
+    const text = (sel) => (shown(sel) ? q(sel).textContent : null);
+    const seams = shown('[data-testid="seams-card"]') ? [...document.querySelectorAll('[data-testid="seam-list"] li')].map((li) => ({
+      id: li.dataset.testid, kind: li.dataset.kind, name: li.querySelector('.seam-name')?.textContent,
+      text: li.querySelector('.seam-kind')?.textContent, insert: li.querySelector('.seam-insert')?.textContent ?? null })) : null;
+    const print = shown('[data-testid="print-card"]') ? {
+      built: text('[data-testid="print-built"]'), keyed: text('[data-testid="print-keyed"]'), connected: text('[data-testid="print-connected"]'),
+      fits: Object.fromEntries([...document.querySelectorAll('[data-testid^="print-fits-"]')].map((li) => [li.dataset.testid.slice(11), li.textContent])),
+      text: q('[data-testid="print-info"]').textContent } : null;
+    return { seams, inserts: text('[data-testid="inserts"]'), print, hook: { seams: window.__icomp.seamConnectors, print: window.__icomp.print } };
+  });
+}
+const seamText = (cards, id) => cards.seams?.find((x) => x.id === `seam-${id}`) ?? {};
+
 async function openFixtureFolder(page, t) {
   const kitDir = join(OUT, 'fixture-kit');
   rmSync(kitDir, { recursive: true, force: true });
@@ -148,6 +167,15 @@ const suite = {
     };
     let s = stacked(h.placements);
     t.ok('blocky assembly: parts meet at the borders', s.headOnTorso < 0.5 && s.legsUnderTorso < 0.5 && s.headCentred < 0.5, s);
+    // connectors: the neck a keyed peg, the hip a magnet pair (north on the torso's side)
+    let cards = await connectorCards(page);
+    t.ok('Seams card: torso|head shows "peg 4 mm", no insert', seamText(cards, 'torso_head').text === 'peg 4 mm' && seamText(cards, 'torso_head').insert === null, cards.seams);
+    t.ok('Seams card: torso|legs shows "magnet 5 × 2 mm" and a magnet per cap, torso N and legs S to the seam',
+      seamText(cards, 'torso_legs').text === 'magnet 5 × 2 mm' && /magnet per cap, pole to the seam: torso N, legs S$/.test(seamText(cards, 'torso_legs').insert ?? ''), cards.seams);
+    t.ok('the inserts pill counts 2 magnets', cards.inserts === 'insert 2 magnets', cards.inserts);
+    t.ok('Print card from report.json: built for 120 mm, keyed from 165 mm, joined from 110 mm, no unconnected seams',
+      cards.print?.built === 'built for 120 mm' && cards.print.keyed === 'Every seam keyed from 165 mm' &&
+      cards.print.connected === 'Every seam joined (at least a pin) from 110 mm' && !Object.keys(cards.print.fits).length, cards.print);
     await shot(page, t, 'open_kit-1280-initial');
 
     const a = await changeSlot(page, 'head', 'round'), b = await changeSlot(page, 'legs', 'round');
@@ -194,16 +222,20 @@ const suite = {
     const after = (await page.evaluate(() => window.__icomp.slots.map((x) => x.selected))).join();
     t.ok('random picks another combination', before !== after, { before, after });
 
-    // the same kit as loose files (no folder) and as a zip
-    const flat = kitFileSet().map((f) => { const p = join(OUT, 'fixture-flat', f.name.split('/').pop()); mkdirSync(dirname(p), { recursive: true }); writeFileSync(p, f.bytes); return p; });
+    // the same kit as loose files (no folder, and without its report.json) and as a zip
+    const flat = kitFileSet().filter((f) => f.name !== 'report.json').map((f) => { const p = join(OUT, 'fixture-flat', f.name.split('/').pop()); mkdirSync(dirname(p), { recursive: true }); writeFileSync(p, f.bytes); return p; });
     await page.setInputFiles('#kit-files', flat);
     let st = await waitState(page, ['ready', 'error'], 60000);
     t.ok('kit opens from loose files (multi-file input)', st.state === 'ready', st);
+    cards = await connectorCards(page);
+    t.ok('without report.json: no Print card and no error, the Seams card still shows the kinds',
+      cards.print === null && cards.hook.print === null && st.state === 'ready' && seamText(cards, 'torso_head').text === 'peg 4 mm', { cards, st });
     const zipPath = join(OUT, 'fixture-kit.zip');
     writeFileSync(zipPath, writeZip(kitFileSet()));
     await page.setInputFiles('#kit-files', zipPath);
     st = await waitState(page, ['ready', 'error'], 60000);
     t.ok('kit opens from a zip', st.state === 'ready' && (await page.evaluate(() => window.__icomp.combinations)) === 8, st);
+    t.ok('the zip\'s report.json brings the Print card back', (await connectorCards(page)).print?.keyed === 'Every seam keyed from 165 mm');
     // drag and drop (a synthetic drop carrying the zip as a File)
     await page.evaluate((bytes) => {
       const dt = new DataTransfer();
@@ -218,6 +250,7 @@ const suite = {
     st = await waitState(page, ['ready', 'error'], 60000);
     const viaUrl = await page.evaluate(() => ({ combinations: window.__icomp.combinations, kit: window.__icomp.kit }));
     t.ok('kit opens from ?kit=URL (with its heat maps)', st.state === 'ready' && viaUrl.combinations === 8 && viaUrl.kit.hasHeat, { st, viaUrl });
+    t.ok('?kit=URL fetches report.json too: the Print card shows', (await connectorCards(page)).print?.connected === 'Every seam joined (at least a pin) from 110 mm');
   },
 
   // The fixture with a cycle (fixture_kit.mjs cycleKitFileSet): its head|legs border opens by 4 mm
@@ -233,12 +266,26 @@ const suite = {
                                   gaps: await page.evaluate(() => window.__icomp.seamGaps) });
     let n = await notice();
     t.ok('all from one mesh: three seams, all closed, no notice', n.hidden && n.gaps.length === 3 && n.gaps.every((g) => g.gapMm < 1e-9), n);
+    // connectors of the cycle fixture: a keyed peg, a pin and none; report.json's print heights
+    const cards = await connectorCards(page);
+    t.ok('Seams card lists the three seams: peg 4 mm, pin 1.75 × 8 mm, none',
+      cards.seams?.length === 3 && seamText(cards, 'torso_head').text === 'peg 4 mm' && seamText(cards, 'torso_legs').text === 'pin 1.75 × 8 mm' &&
+      seamText(cards, 'head_legs').text === 'none' && seamText(cards, 'head_legs').kind === 'none', cards.seams);
+    t.ok('the pin seam says what to insert: 1 pin, 1.75 mm filament cut to 8 mm', seamText(cards, 'torso_legs').insert === 'insert 1 pin: 1.75 mm filament cut to 8 mm' &&
+      cards.inserts === 'insert 1 pin', { seam: seamText(cards, 'torso_legs'), inserts: cards.inserts });
+    t.ok('Print card: every seam keyed from 260 mm, joined from 150 mm',
+      cards.print?.keyed === 'Every seam keyed from 260 mm' && cards.print.connected === 'Every seam joined (at least a pin) from 150 mm', cards.print);
+    t.ok('Print card: head|legs (no connector) fits prism —, peg 260, pin 150, magnet 140 mm; "—" explained',
+      cards.print?.fits.head_legs === 'head|legsprism — · peg 260 mm · pin 150 mm · magnet 140 mm' && /— not up to 1920 mm/.test(cards.print.text), cards.print);
     await changeSlot(page, 'head', 'round');
     n = await notice();
     const closing = n.gaps.find((g) => g.border === 'head|legs');
     t.ok('round head on the blocky torso: head|legs closes the cycle, 4 mm apart (1e-9)', closing?.closesCycle && Math.abs(closing.gapMm - 4) < 1e-9, n.gaps);
     t.ok('the notice names the border and the gap in mm', !n.hidden && /head\|legs: 4\.00 mm gap/.test(n.text) && /clearance 0\.15 mm/.test(n.text), n.text);
+    t.ok('the notice says the seam has no connector', /head\|legs: .*connector: none/.test(n.text), n.text);
     await shot(page, t, 'seam_gap-1280-notice');
+    await page.locator('[data-testid="print-card"]').scrollIntoViewIfNeeded();
+    await shot(page, t, 'seam_gap-1280-print');
     await changeSlot(page, 'torso', 'round');
     n = await notice();
     t.ok('round torso and head: every seam closes again, the notice goes', n.hidden && n.gaps.every((g) => g.gapMm < 1e-9), n);

@@ -3,7 +3,8 @@
 // (torso|head, torso|legs), 2 source meshes. "blocky" is laid out like a real kit (all its
 // components in that mesh's coordinates, plus a whole-mesh heat map heatmaps/blocky.glb); "round"
 // stores every component in its OWN local coordinates (and carries COLOR_0), so only correct use of
-// the connection frames stacks its parts on the others.
+// the connection frames stacks its parts on the others. Its borders carry connectors of different
+// kinds (FIXTURE_CONNECTORS), and report.json the print heights they would fit from.
 // Pure ES module (browser, worker and node). kitFileSet() -> [{name, bytes}].
 import { writeZip } from '../../web/lib/zip.js';
 
@@ -186,6 +187,45 @@ export function fixtureComponents() {
 }
 const BORDER_NAMES = { neck: 'torso|head', hip: 'torso|legs' };
 
+// Connectors (kit.json borders[].connector and the connections' roles, docs/kit-format.md): the neck
+// has a keyed peg (male on the torso), the hip a magnet pair (north on slot_a's side, the torso);
+// cycleKitFileSet turns the hip into a pin and leaves head|legs without a connector.
+export const FIXTURE_CONNECTORS = {
+  'torso|head': { kind: 'peg', size_mm: 4, length_mm: 0 },
+  'torso|legs': { kind: 'magnet', size_mm: 5, length_mm: 2 },
+};
+const roleOf = (connector, slot, slotA, maleSlot) => {
+  if (!connector) return 'none';
+  if (connector.kind === 'pin') return 'pin_hole';
+  if (connector.kind === 'magnet') return slot === slotA ? 'magnet_north' : 'magnet_south';
+  return slot === maleSlot ? 'male' : 'female';
+};
+// report.json's print heights as `icomp build` writes them (made-up numbers, consistent with the
+// rule of build_types.hpp kit_print_heights): per border the height each kind would fit from.
+export const FIXTURE_PRINT_HEIGHT_MM = 120;
+const FITS = {
+  'torso|head': { magnet: 72, peg: 96, pin: 60, prism: 150 },
+  'torso|legs': { magnet: 100, peg: 165, pin: 110, prism: 210 },
+  'head|legs': { magnet: 140, peg: 260, pin: 150, prism: null },
+};
+function fixtureReport(kit, components) {
+  const fits = kit.borders.map((b) => FITS[b.name]);
+  const keyed = Math.max(...fits.map((f) => Math.min(f.prism ?? Infinity, f.peg ?? Infinity)));
+  const any = Math.max(...fits.map((f) => Math.min(f.prism ?? Infinity, f.peg ?? Infinity, f.pin ?? Infinity)));
+  const asJson = (x) => (Number.isFinite(x) ? x : null);
+  return {
+    generator: 'icomp browser-test fixture', components,
+    borders: kit.borders.map((b) => ({
+      name: b.name, meshes: 2, has_connector: !!b.connector, connector_kind: b.connector?.kind ?? '', connector_size_mm: b.connector?.size_mm ?? 0,
+      connector_misses: b.connector ? [] : ['prism: needs 9.4 mm of room, the cap has 3.2 mm', 'peg: needs 6.1 mm of room, the cap has 3.2 mm', 'pin: the thinnest wall is 0.4 mm'],
+      fits_from_print_height_mm: FITS[b.name],
+    })),
+    print_height_mm: FIXTURE_PRINT_HEIGHT_MM,
+    connector_print_heights_mm: { every_border_keyed: asJson(keyed), every_border_connected: asJson(any) },
+  };
+}
+const reportFile = (kit, components) => ({ name: 'report.json', bytes: enc.encode(JSON.stringify(fixtureReport(kit, components)) + '\n') });
+
 export function kitFileSet() {
   const comps = fixtureComponents();
   const files = [];
@@ -201,7 +241,7 @@ export function kitFileSet() {
       id: c.id, mesh: c.mesh, slot: c.slot,
       files: { stl: `${c.stem}.stl`, glb: `${c.stem}.glb`, '3mf': `${c.stem}.3mf` },
       volume_mm3: Math.round(volume(c.geo) * 1000) / 1000,
-      connections: Object.entries(c.frames).map(([border, frame]) => ({ border: BORDER_NAMES[border], role: c.slot === 'torso' ? 'male' : 'female', frame })),
+      connections: Object.entries(c.frames).map(([border, frame]) => ({ border: BORDER_NAMES[border], role: roleOf(FIXTURE_CONNECTORS[BORDER_NAMES[border]], c.slot, 'torso', 'torso'), frame })),
     };
   });
   const blocky = merge(...comps.filter((c) => c.mesh === 'blocky').map((c) => c.geo));
@@ -211,13 +251,13 @@ export function kitFileSet() {
     slots: [{ name: 'torso', label: 'torso', instance: '', optional: false },
             { name: 'head', label: 'head', instance: '', optional: false },
             { name: 'legs', label: 'leg', instance: '', optional: false }],
-    borders: [{ name: 'torso|head', slot_a: 'torso', slot_b: 'head', common_loop: NECK_LOOP, male_slot: 'torso' },
-              { name: 'torso|legs', slot_a: 'torso', slot_b: 'legs', common_loop: HIP_LOOP, male_slot: 'torso' }],
+    borders: [{ name: 'torso|head', slot_a: 'torso', slot_b: 'head', common_loop: NECK_LOOP, male_slot: 'torso', connector: FIXTURE_CONNECTORS['torso|head'] },
+              { name: 'torso|legs', slot_a: 'torso', slot_b: 'legs', common_loop: HIP_LOOP, male_slot: '', connector: FIXTURE_CONNECTORS['torso|legs'] }],
     meshes: [{ name: 'blocky' }, { name: 'round' }],
     components,
   };
   files.unshift({ name: 'kit.json', bytes: enc.encode(JSON.stringify(kit, null, 1) + '\n') });
-  files.push({ name: 'report.json', bytes: enc.encode(JSON.stringify({ generator: 'icomp browser-test fixture', components: comps.length }) + '\n') });
+  files.push(reportFile(kit, comps.length));
   return files;
 }
 
@@ -230,7 +270,11 @@ export const NECK_HEIGHT = { blocky: 60, round: 64 };
 export function cycleKitFileSet({ move = null, clearanceMm = undefined } = {}) {
   const files = kitFileSet();
   const kit = JSON.parse(new TextDecoder().decode(files[0].bytes));
-  kit.borders.push({ name: 'head|legs', slot_a: 'head', slot_b: 'legs', common_loop: [[-5, -5, 0], [5, -5, 0], [5, 5, 0], [-5, 5, 0]], male_slot: 'head' });
+  // the hip joined by a pin here, and the border closing the cycle without a connector
+  const hip = kit.borders.find((b) => b.name === 'torso|legs');
+  hip.connector = { kind: 'pin', size_mm: 1.75, length_mm: 8 };
+  for (const k of kit.components) for (const con of k.connections) if (con.border === 'torso|legs') con.role = 'pin_hole';
+  kit.borders.push({ name: 'head|legs', slot_a: 'head', slot_b: 'legs', common_loop: [[-5, -5, 0], [5, -5, 0], [5, 5, 0], [-5, 5, 0]], male_slot: '', connector: null });
   const comps = fixtureComponents();
   for (const c of comps.filter((x) => x.slot !== 'torso')) {
     const torso = comps.find((t) => t.mesh === c.mesh && t.slot === 'torso');
@@ -238,11 +282,12 @@ export function cycleKitFileSet({ move = null, clearanceMm = undefined } = {}) {
     const placed = mul(torso.frames[on], invertRigid(c.frames[on]));   // where its own mesh's torso puts it
     let frame = mul(invertRigid(placed), T(0, 30, 0));
     if (move && c.id === 'blocky/legs') frame = mul(frame, T(...move));
-    kit.components.find((k) => k.id === c.id).connections.push({ border: 'head|legs', role: c.slot === 'head' ? 'male' : 'female', frame });
+    kit.components.find((k) => k.id === c.id).connections.push({ border: 'head|legs', role: 'none', frame });
   }
   if (clearanceMm !== undefined) kit.clearance_mm = clearanceMm;
   kit.name = 'fixture-cycle';
   files[0] = { name: 'kit.json', bytes: enc.encode(JSON.stringify(kit, null, 1) + '\n') };
+  files[files.findIndex((f) => f.name === 'report.json')] = reportFile(kit, comps.length);
   return files;
 }
 

@@ -13,7 +13,8 @@ import { join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { createIcompServer, defaultMounts, listen } from '../../web/serve.mjs';
 import { crc32, writeZip, readZip } from '../../web/lib/zip.js';
-import { kitFileMap, parseKit, planAssembly, combinations, pickAssembles, randomAssemblingPick, multiply, invert, IDENTITY, seamGaps, DEFAULT_CLEARANCE_MM } from '../../web/lib/kit.js';
+import { kitFileMap, parseKit, planAssembly, combinations, pickAssembles, randomAssemblingPick, multiply, invert, IDENTITY, seamGaps, DEFAULT_CLEARANCE_MM,
+         connectorText, mmText, seamConnectors, insertsSummary, printHeights, readKitReport } from '../../web/lib/kit.js';
 import { parseMesh } from '../../web/lib/meshparse.js';
 import { kitFileSet, cycleKitFileSet, NECK_HEIGHT, fixtureComponents, writeStl, writeGlb } from './fixture_kit.mjs';
 
@@ -149,6 +150,63 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
   const g = gaps.find((x) => mk.borders[x.border].name === 'head|legs');
   check('a frame moved by (0.3, 0.4, 1.2) on the closing border: gap 1.3 mm (1e-9), over the kit\'s 1.25 mm clearance', Math.abs(g.gapMm - 1.3) <= 1e-9 && g.overClearance && gaps.filter((x) => x.overClearance).length === 1, gaps);
   check('a clearance_mm that is not a number is named', throwsWith(() => cycleKit(cycleKitFileSet({ clearanceMm: 'loose' })), /kit\.json: "clearance_mm" is not a number/) === true);
+}
+
+// ---- connectors (kit.json borders[].connector, roles) and print heights (report.json)
+{
+  check('mmText: at most two decimals, no trailing zeros', [4, 1.75, 0.5, 2.004, 12.3456].map(mmText).join() === '4,1.75,0.5,2,12.35');
+  const texts = [{ kind: 'prism', sizeMm: 6, lengthMm: 0 }, { kind: 'peg', sizeMm: 4, lengthMm: 0 }, { kind: 'pin', sizeMm: 1.75, lengthMm: 8 },
+                 { kind: 'magnet', sizeMm: 5, lengthMm: 2 }, null, { kind: 'prism', sizeMm: null, lengthMm: 0 }].map(connectorText);
+  check('connectorText: "prism 6 mm", "peg 4 mm", "pin 1.75 × 8 mm", "magnet 5 × 2 mm", "none", a legacy "prism"',
+    texts.join('|') === 'prism 6 mm|peg 4 mm|pin 1.75 × 8 mm|magnet 5 × 2 mm|none|prism', texts);
+  const kit = parseKit(kitFileMap(kitFileSet())), ck = parseKit(kitFileMap(cycleKitFileSet()));
+  check('fixture borders read their connectors: peg 4 mm, magnet 5 × 2 mm; cycle fixture: peg, pin 1.75 × 8 mm, none',
+    kit.borders.map((b) => connectorText(b.connector)).join('|') === 'peg 4 mm|magnet 5 × 2 mm' &&
+    ck.borders.map((b) => connectorText(b.connector)).join('|') === 'peg 4 mm|pin 1.75 × 8 mm|none', [kit.borders, ck.borders].map((k) => k.map((b) => b.connector)));
+  const m = JSON.parse(new TextDecoder().decode(kitFileSet()[0].bytes));
+  const withManifest = (mutate) => { const k = structuredClone(m); mutate(k); const map = kitFileMap(kitFileSet()); map.set('kit.json', enc.encode(JSON.stringify(k))); return map; };
+  const legacy = parseKit(withManifest((k) => { for (const b of k.borders) delete b.connector; }));
+  check('a kit.json from before connector kinds: a prism where male_slot is set, none where it is empty',
+    legacy.borders.map((b) => connectorText(b.connector)).join('|') === 'prism|none', legacy.borders.map((b) => b.connector));
+  check('an unknown connector kind is named, as icomp refuses it', throwsWith(() => parseKit(withManifest((k) => { k.borders[1].connector.kind = 'glue'; })),
+    /kit\.json: borders\[1\] \(torso\|legs\)\.connector: kind "glue" is not prism, peg, pin or magnet/) === true);
+  check('a connector size that is not a number ≥ 0 is named', throwsWith(() => parseKit(withManifest((k) => { k.borders[0].connector.size_mm = -1; })),
+    /borders\[0\] \(torso\|head\)\.connector: "size_mm" must be a number ≥ 0/) === true);
+
+  // what the chimera needs inserted
+  const all = (k, pick) => seamConnectors(k, planAssembly(k, pick).placements);
+  const s1 = all(kit, [0, 2, 4]);
+  check('seamConnectors: both seams, the neck keyed (no insert), the hip a magnet per cap, torso N and legs S to the seam (their roles)',
+    s1.length === 2 && s1[0].text === 'peg 4 mm' && s1[0].insert === null && s1[0].roles.join() === 'male,female' &&
+    s1[1].insert?.kind === 'magnet' && s1[1].insert.count === 2 && s1[1].insert.poles.map((p) => `${p.slot} ${p.pole}`).join() === 'torso N,legs S', s1);
+  const flipped = parseKit(withManifest((k) => { for (const c of k.components) for (const con of c.connections) if (con.border === 'torso|legs') con.role = con.role === 'magnet_north' ? 'magnet_south' : 'magnet_north'; }));
+  check('the poles come from the components\' roles (swapped roles: torso S, legs N)', all(flipped, [0, 2, 4])[1].insert.poles.map((p) => p.pole).join() === 'S,N');
+  const s2 = all(ck, [1, 3, 5]);
+  check('cycle fixture: three seams; the pin seam inserts 1 pin 1.75 × 8 mm, the none seam nothing',
+    s2.map((x) => x.text).join('|') === 'peg 4 mm|pin 1.75 × 8 mm|none' && s2[1].insert?.text === '1 pin 1.75 × 8 mm' && s2[1].roles.join() === 'pin_hole,pin_hole' && s2[2].insert === null, s2);
+  const sum = insertsSummary([...s1, ...s1, ...s2]);
+  check('insertsSummary groups alike inserts: 4 magnets 5 × 2 mm, 1 pin 1.75 × 8 mm', sum.magnets === 4 && sum.pins === 1 &&
+    sum.items.map((i) => i.text).join('|') === '4 magnets 5 × 2 mm|1 pin 1.75 × 8 mm', sum);
+  const opt = parseKit(kitFileMap(kitFileSet()));
+  opt.slots[2].optional = true;
+  check('a seam towards an empty optional slot is not listed', all(opt, [0, 2, null]).map((x) => x.name).join() === 'torso|head');
+
+  // report.json's print heights
+  const p1 = printHeights(kit.report, kit), p2 = printHeights(ck.report, ck);
+  check('printHeights (fixture report.json): built for 120 mm, every seam keyed from 165 mm, joined from 110 mm, no seam without a connector',
+    p1?.builtForMm === 120 && p1.keyedMm === 165 && p1.connectedMm === 110 && p1.unconnected.length === 0, p1);
+  check('printHeights (cycle fixture): keyed from 260 mm, joined from 150 mm; head|legs (none) fits prism never (null), peg 260, pin 150, magnet 140 mm, with its misses',
+    p2?.keyedMm === 260 && p2.connectedMm === 150 && p2.unconnected.length === 1 && p2.unconnected[0].name === 'head|legs' &&
+    JSON.stringify(p2.unconnected[0].fits) === '{"prism":null,"peg":260,"pin":150,"magnet":140}' && p2.unconnected[0].misses.length === 3, p2);
+  const noReport = parseKit(kitFileMap(kitFileSet().filter((f) => f.name !== 'report.json')));
+  check('no report.json: kit.report is null, printHeights is null', noReport.report === null && printHeights(noReport.report, noReport) === null);
+  check('a report.json that is not JSON, or says nothing about print heights, gives null (no error)',
+    readKitReport(enc.encode('{oops')) === null && readKitReport(new Uint8Array([0xff, 0xfe])) === null &&
+    printHeights(readKitReport(enc.encode('{"total_seconds": 3}')), kit) === null);
+  check('kit print heights that are null (not even at 16 times) stay null; a report without them leaves them undefined',
+    (() => { const r = printHeights({ print_height_mm: 80, connector_print_heights_mm: { every_border_keyed: null, every_border_connected: 95 } }, kit);
+             const o = printHeights({ print_height_mm: 80 }, kit);
+             return r.keyedMm === null && r.connectedMm === 95 && o.builtForMm === 80 && o.keyedMm === undefined && o.connectedMm === undefined; })());
 }
 
 // ---- mesh parsing (vertex order must match the file for painted weights)

@@ -1,7 +1,8 @@
 // Reads an icomp kit (kit.json + component files, see docs/kit-format.md) into a resolved model
 // and plans its assembly: root = slot with most borders (ties: slot order); a neighbour n across
 // border b of a placed component c gets T_n = T_c · F_c,b · F_n,b^-1; and measures the seam gaps
-// as icomp's assembly/seam_gap.hpp does. No dependencies (pure JS).
+// as icomp's assembly/seam_gap.hpp does; says which connector each seam has, what goes into it by
+// hand, and what report.json says about print heights. No dependencies (pure JS).
 
 const utf8 = new TextDecoder('utf-8', { fatal: true });
 
@@ -96,6 +97,110 @@ export const DEFAULT_CLEARANCE_MM = 0.15;
 
 function isMatrix(a) { return Array.isArray(a) && a.length === 16 && a.every(Number.isFinite); }
 
+// --- connectors (kit.json borders[].connector, docs/kit-format.md) -----------------------------
+export const CONNECTOR_KINDS = Object.freeze(['prism', 'peg', 'pin', 'magnet']);
+export const KEYED_KINDS = Object.freeze(['prism', 'peg']);
+
+// A border's connector as Kit reads it (assembly/kit.hpp): null for none; a kit.json written before
+// connectors had kinds has no "connector" and a prism wherever male_slot is set (its size unknown).
+function borderConnector(b, where, fail) {
+  if (!b || !('connector' in b)) return typeof b?.male_slot === 'string' && b.male_slot ? { kind: 'prism', sizeMm: null, lengthMm: 0 } : null;
+  const c = b.connector;
+  if (c === null) return null;
+  if (typeof c !== 'object' || Array.isArray(c)) fail(`${where}.connector must be an object or null`);
+  if (!CONNECTOR_KINDS.includes(c.kind)) fail(`${where}.connector: kind ${JSON.stringify(c.kind ?? null)} is not prism, peg, pin or magnet`);
+  for (const k of ['size_mm', 'length_mm']) if (!(Number.isFinite(c[k]) && c[k] >= 0)) fail(`${where}.connector: "${k}" must be a number ≥ 0`);
+  return { kind: c.kind, sizeMm: c.size_mm, lengthMm: c.length_mm };
+}
+
+// Millimetres as the page shows them: at most two decimals, no trailing zeros (4, 1.75, 0.5).
+export function mmText(x) { return Number.isFinite(x) ? String(Math.round(x * 100) / 100) : '?'; }
+
+// "peg 4 mm", "prism 6 mm", "pin 1.75 × 8 mm" (diameter × length), "magnet 5 × 2 mm" (diameter ×
+// thickness), "none"; a prism of a kit from before connector kinds: "prism".
+export function connectorText(c) {
+  if (!c) return 'none';
+  if (c.sizeMm == null) return c.kind;
+  return c.kind === 'pin' || c.kind === 'magnet' ? `${c.kind} ${mmText(c.sizeMm)} × ${mmText(c.lengthMm)} mm` : `${c.kind} ${mmText(c.sizeMm)} mm`;
+}
+
+// What goes into a seam by hand: one pin (cut to length_mm, half in each cap) for a pin, a magnet in
+// each cap for a magnet, the pole it turns to the seam from its component's role (magnet_north /
+// magnet_south; a role that says neither: north on slot_a's side, as icomp writes them).
+function seamInsert(kit, b, roleA, roleB) {
+  const c = b.connector;
+  if (c?.kind === 'pin') return { kind: 'pin', count: 1, sizeMm: c.sizeMm, lengthMm: c.lengthMm, text: `1 pin ${mmText(c.sizeMm)} × ${mmText(c.lengthMm)} mm` };
+  if (c?.kind !== 'magnet') return null;
+  const pole = (role, fallback) => (role === 'magnet_north' ? 'N' : role === 'magnet_south' ? 'S' : fallback);
+  const poles = [{ slot: kit.slots[b.slotA].name, pole: pole(roleA, 'N') }, { slot: kit.slots[b.slotB].name, pole: pole(roleB, 'S') }];
+  return { kind: 'magnet', count: 2, sizeMm: c.sizeMm, lengthMm: c.lengthMm, poles,
+           text: `2 magnets ${mmText(c.sizeMm)} × ${mmText(c.lengthMm)} mm, ${poles.map((p) => `${p.slot}: ${p.pole} to the seam`).join(', ')}` };
+}
+
+// Per border whose two slots are both placed (placements from planAssembly), in kit order:
+// {border, name, slotA, slotB, connector, text, roles: [slot_a side, slot_b side], insert}; insert is
+// null for a keyed kind or none.
+export function seamConnectors(kit, placements) {
+  const at = new Map(placements.map((p) => [p.slot, p]));
+  const out = [];
+  for (const b of kit.borders) {
+    const pa = at.get(b.slotA), pb = at.get(b.slotB);
+    if (!pa || !pb) continue;
+    const roles = [pa, pb].map((p) => kit.components[p.component].connections.get(b.index)?.role ?? null);
+    out.push({ border: b.index, name: b.name, slotA: b.slotA, slotB: b.slotB, connector: b.connector, text: connectorText(b.connector),
+               roles, insert: seamInsert(kit, b, roles[0], roles[1]) });
+  }
+  return out;
+}
+
+// The inserts of a whole chimera, alike ones counted together: {pins, magnets, items: [{kind,
+// count, sizeMm, lengthMm, text}]}, e.g. "2 pins 1.75 × 8 mm", "4 magnets 5 × 2 mm".
+export function insertsSummary(seams) {
+  const items = new Map();
+  for (const s of seams) {
+    const i = s.insert;
+    if (!i) continue;
+    const key = `${i.kind} ${i.sizeMm} ${i.lengthMm}`;
+    const it = items.get(key) ?? { kind: i.kind, count: 0, sizeMm: i.sizeMm, lengthMm: i.lengthMm };
+    it.count += i.count;
+    items.set(key, it);
+  }
+  const list = [...items.values()].map((it) => ({ ...it, text: `${it.count} ${it.kind}${it.count === 1 ? '' : 's'} ${mmText(it.sizeMm)} × ${mmText(it.lengthMm)} mm` }));
+  const total = (kind) => list.filter((it) => it.kind === kind).reduce((n, it) => n + it.count, 0);
+  return { pins: total('pin'), magnets: total('magnet'), items: list };
+}
+
+// report.json bytes -> its JSON value, or null (absent, not UTF-8, not JSON, too deep): the report
+// only informs, so a kit opens without it.
+export function readKitReport(bytes) {
+  if (!bytes) return null;
+  try { const r = readKitManifest(bytes, 'report.json'); return r && typeof r === 'object' && !Array.isArray(r) ? r : null; } catch { return null; }
+}
+
+// What report.json says about print heights (docs/kit-format.md): {builtForMm, keyedMm, connectedMm,
+// unconnected: [{border, name, fits: {prism, peg, pin, magnet}, misses}]}; a height is a number,
+// null (not even at 16 times the built height) or undefined (the report does not say). unconnected:
+// the kit's borders without a connector for which the report estimates heights. null when the report
+// says nothing about print heights.
+export function printHeights(report, kit) {
+  if (!report || typeof report !== 'object') return null;
+  const height = (o, k) => (o && typeof o === 'object' && k in o ? (Number.isFinite(o[k]) ? o[k] : null) : undefined);
+  const h = report.connector_print_heights_mm;
+  const builtForMm = Number.isFinite(report.print_height_mm) && report.print_height_mm > 0 ? report.print_height_mm : undefined;
+  const keyedMm = height(h, 'every_border_keyed'), connectedMm = height(h, 'every_border_connected');
+  const byName = new Map((Array.isArray(report.borders) ? report.borders : []).filter((b) => b && typeof b.name === 'string').map((b) => [b.name, b]));
+  const unconnected = [];
+  for (const b of kit?.borders ?? []) {
+    const r = byName.get(b.name);
+    const f = r?.fits_from_print_height_mm;
+    if (b.connector || !f || typeof f !== 'object' || !CONNECTOR_KINDS.some((k) => k in f)) continue;
+    unconnected.push({ border: b.index, name: b.name, fits: Object.fromEntries(CONNECTOR_KINDS.map((k) => [k, height(f, k)])),
+                       misses: Array.isArray(r.connector_misses) ? r.connector_misses.filter((m) => typeof m === 'string') : [] });
+  }
+  if (builtForMm === undefined && keyedMm === undefined && connectedMm === undefined && !unconnected.length) return null;
+  return { builtForMm, keyedMm, connectedMm, unconnected };
+}
+
 // Map(path -> bytes) -> resolved kit. Throws Error naming kit.json and the offending entry.
 export function parseKit(files) {
   const bytes = files.get('kit.json');
@@ -123,7 +228,7 @@ export function parseKit(files) {
     const slotA = slotIndex(b?.slot_a, `borders[${i}] (${name}).slot_a`), slotB = slotIndex(b?.slot_b, `borders[${i}] (${name}).slot_b`);
     if (slotA === slotB) fail(`border ${name} joins slot ${slots[slotA].name} to itself`);
     const loop = Array.isArray(b.common_loop) ? b.common_loop.filter((p) => Array.isArray(p) && p.length === 3 && p.every(Number.isFinite)) : [];
-    return { index: i, name, slotA, slotB, commonLoop: loop, maleSlot: b.male_slot ?? null };
+    return { index: i, name, slotA, slotB, commonLoop: loop, maleSlot: b.male_slot ?? null, connector: borderConnector(b, `borders[${i}] (${name})`, fail) };
   });
   const borderIndex = (ref, where) => {
     const i = typeof ref === 'number' ? ref : borders.findIndex((b) => b.name === ref);
@@ -167,7 +272,8 @@ export function parseKit(files) {
   const degree = slots.map((s) => borders.filter((b) => b.slotA === s.index || b.slotB === s.index).length);
   if (m.clearance_mm !== undefined && !Number.isFinite(m.clearance_mm)) fail('"clearance_mm" is not a number');
   const clearanceMm = m.clearance_mm ?? DEFAULT_CLEARANCE_MM;
-  return { manifest: m, units: m.units ?? 'mm', clearanceMm, slots, borders, components, degree, files, heatmaps };
+  const report = readKitReport(files.get(lookupFile(files, 'report.json')));
+  return { manifest: m, units: m.units ?? 'mm', clearanceMm, slots, borders, components, degree, files, heatmaps, report };
 }
 
 // The rule of icomp's assembly/kit.hpp (count_combinations): a pick fills every non-optional slot
