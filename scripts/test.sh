@@ -2,7 +2,8 @@
 # Sets up the machine and runs every test icomp has:
 #   native   Release build, all doctest suites, CLI tests, browser tests (ctest)
 #   check    clang + AddressSanitizer + UndefinedBehaviorSanitizer + -fno-exceptions: the same suites
-#            but those on ../shared/data
+#            but those on ../shared/data, the fuzz targets' short runs, and the icomp command on the
+#            catalogue of bad input (its other tests run natively)
 #   wasm     the same suites built with em++ and run under node (ctest's emulator)
 #   consumer `cmake --install`, then a downstream project does find_package(icomp)
 # Usage: scripts/test.sh [native|check|wasm|consumer ...]   (default: all)
@@ -44,7 +45,7 @@ for config in "${configs[@]}"; do
       # core's own assertions run here too (the suites' time 137 -> 155 s).
       CXX=clang++ cmake -S "$root" -B "$root/build/check" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
         -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -gline-tables-only" \
-        -DICOMP_SANITIZE=address,undefined -DICOMP_NO_EXCEPTIONS=ON -DICOMP_BUILD_CLI=OFF \
+        -DICOMP_SANITIZE=address,undefined -DICOMP_NO_EXCEPTIONS=ON \
         -DICOMP_BUILD_BENCH=OFF "${launcher[@]}" >/dev/null
       cmake --build "$root/build/check" -j "$jobs"
       # The suites on generated data only: the `data` ones (third-party meshes, minutes under the

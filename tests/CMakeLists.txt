@@ -121,9 +121,10 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "Clang" AND ICOMP_SANITIZE AND NOT EMSCRIPTEN)
   endforeach()
 endif()
 
-# The icomp command on the built-in example (natively).
-if(TARGET icomp_cli AND NOT EMSCRIPTEN)
-  set(_cli_work "${ICOMP_TEST_OUTPUT_DIR}/cli")
+# The icomp command on the built-in example (natively; in the sanitizer build only the catalogue
+# of bad input, whose point is that no input crashes it).
+set(_cli_work "${ICOMP_TEST_OUTPUT_DIR}/cli")
+if(TARGET icomp_cli AND NOT EMSCRIPTEN AND NOT ICOMP_SANITIZE)
   foreach(case example eval usage build deterministic validate assemble connectors messy inspect_agrees)
     add_test(NAME cli.${case} COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh" ${case}
       $<TARGET_FILE:icomp_cli> "${_cli_work}" "${PROJECT_SOURCE_DIR}")
@@ -137,15 +138,6 @@ if(TARGET icomp_cli AND NOT EMSCRIPTEN)
   endforeach()
   # The cases on ../shared/data exit 77 where it is absent: reported as skipped, not passed.
   set_tests_properties(cli.fourleg cli.eval_fourleg cli.pose_fourleg cli.lpsb PROPERTIES LABELS data SKIP_RETURN_CODE 77)
-  # The catalogue of bad input (docs/reliability.md): a sandbox per case, its own example.
-  # The catalogue in three shards (every third row each, a work folder each), so ctest -j runs them
-  # side by side: as one test it was the suite's longest (222 s of a 338 s native run).
-  foreach(shard 0 1 2)
-    math(EXPR _n "${shard} + 1")
-    add_test(NAME cli.hostile_input.${_n} COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/hostile_input.sh"
-      $<TARGET_FILE:icomp_cli> "${_cli_work}/hostile_input_${_n}" "${PROJECT_SOURCE_DIR}" --shard ${shard}/3)
-    set_tests_properties(cli.hostile_input.${_n} PROPERTIES TIMEOUT 900 COST 80)
-  endforeach()
   add_test(NAME docs.reliability_table COMMAND bash -c
     "diff <(bash '${CMAKE_CURRENT_SOURCE_DIR}/cli/hostile_input.sh' --table) <(sed -n '/catalogue: begin/,/catalogue: end/p' '${PROJECT_SOURCE_DIR}/docs/reliability.md' | sed '1d;$d')")
   add_test(NAME docs.option_table COMMAND bash -c
@@ -157,4 +149,15 @@ if(TARGET icomp_cli AND NOT EMSCRIPTEN)
   set_tests_properties(cli.eval cli.usage cli.build PROPERTIES FIXTURES_REQUIRED cli_example)
   set_tests_properties(cli.build PROPERTIES FIXTURES_SETUP cli_kit)
   set_tests_properties(cli.deterministic cli.validate cli.assemble PROPERTIES FIXTURES_REQUIRED "cli_example;cli_kit")
+endif()
+if(TARGET icomp_cli AND NOT EMSCRIPTEN)
+  # The catalogue of bad input (docs/reliability.md): a sandbox per case, its own example.
+  # The catalogue in three shards (every third row each, a work folder each), so ctest -j runs them
+  # side by side: as one test it was the suite's longest (222 s of a 338 s native run).
+  foreach(shard 0 1 2)
+    math(EXPR _n "${shard} + 1")
+    add_test(NAME cli.hostile_input.${_n} COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/hostile_input.sh"
+      $<TARGET_FILE:icomp_cli> "${_cli_work}/hostile_input_${_n}" "${PROJECT_SOURCE_DIR}" --shard ${shard}/3)
+    set_tests_properties(cli.hostile_input.${_n} PROPERTIES TIMEOUT 900 COST 80)
+  endforeach()
 endif()

@@ -91,7 +91,7 @@ catalogue=(
   "max_input_mb_zero|--max-input-mb 0|2|--max-input-mb needs a whole number of MiB from 1 to 65536"
   "off_65536_separate_triangles|an OFF of 65,536 separate triangles beside a creature: done in seconds, the soup gives no slot and is left out|0|left out of the 'torso' slots"
   "labels_fragmented_every_mesh|every mesh a soup of 16,000 separate triangles, halves labelled torso and head (matching 8,000 patches a label was quadratic: 94 s, 1.6 GB)|1|forms more than 64 separate patches;s1.off has 8000;left out of the 'torso' slots"
-  "off_million_separate_triangles|an OFF of 1,000,000 separate triangles beside two creatures: inspected in seconds under 4 GiB|0|forms more than 64 separate patches;soup.off has 500000"
+  "off_million_separate_triangles|an OFF of 1,000,000 separate triangles beside two creatures: inspected in seconds under 4 GiB (under sanitizers 125,000)|0|forms more than 64 separate patches;soup.off has"
   "off_extra_disconnected_piece|a separate tetrahedron labelled torso in one of three creatures: build leaves that creature out|0|left out of the 'torso' slots"
 )
 
@@ -138,7 +138,13 @@ snapshot() {  # regular files by content; folders, links and FIFOs by name (read
 # Every command gets at most 4 GiB of address space, so input that makes icomp allocate without bound
 # fails its case instead of the machine (not under sanitizers, which reserve terabytes of it).
 memory_limit="ulimit -v 4194304"
-if grep -qa -e __asan_init -e __tsan_init -e __msan_init "$icomp"; then memory_limit=":"; fi
+# Under sanitizers (scripts/test.sh check) icomp runs about 20 times slower: time limits grow 8
+# times, and builds skip §4, §7.1, the fold guard and the connectors (70 s -> 27 s a build), which
+# the sanitized suites run on their own; what the catalogue checks there is reading and writing.
+slow=1 fast_build=()
+if grep -qa -e __asan_init -e __tsan_init -e __msan_init "$icomp"; then
+  memory_limit=":" slow=8 fast_build=(--no-contour-optimization --no-c1 --no-connectors --fold-rounds 0)
+fi
 
 fail_reason=""
 # run "ALLOWED ..." command...: ALLOWED are paths relative to $here the command may write; the exit
@@ -147,12 +153,13 @@ want="" words=""
 run() {
   local allowed=$1
   shift
+  [ "${2:-}" != build ] || set -- "$@" "${fast_build[@]}"
   local before after
   before=$(snapshot)
-  (cd "$here" && $memory_limit && timeout 120 "$@" >"$work/stdout" 2>"$work/stderr")
+  (cd "$here" && $memory_limit && timeout $((120 * slow)) "$@" >"$work/stdout" 2>"$work/stderr")
   local got=$?
   after=$(snapshot)
-  if [ "$got" = 124 ]; then fail_reason="hung (killed after 120 s)"; return 1; fi
+  if [ "$got" = 124 ]; then fail_reason="hung (killed after $((120 * slow)) s)"; return 1; fi
   if [ "$got" -gt 128 ]; then fail_reason="crashed (signal $((got - 128))): $(tail -c 300 "$work/stderr")"; return 1; fi
   if [ "$got" != "$want" ]; then fail_reason="exit $got, expected $want: $(head -c 600 "$work/stderr")"; return 1; fi
   if [ "$words" != "-" ]; then
@@ -207,7 +214,7 @@ kit_files_are_safe() {  # kit folder: every file kit.json names exists inside it
 }
 count_components() { node -e 'console.log(JSON.parse(require("fs").readFileSync(process.argv[1]+"/kit.json")).components.length)' "$1"; }
 kit_meshes() { node -e 'console.log(JSON.parse(require("fs").readFileSync(process.argv[1]+"/kit.json")).meshes.map(m => m.name).join(","))' "$1"; }
-build_kit_at() { (cd "$here" && "$icomp" build in --out "$1" >/dev/null 2>&1); }  # a previous kit, made outside the checked run
+build_kit_at() { (cd "$here" && "$icomp" build in --out "$1" "${fast_build[@]}" >/dev/null 2>&1); }  # a previous kit, made outside the checked run
 
 case_label_escapes_labels_file() {
   rename_label "$here/in/creature_00_labels.txt" head '"/../../../../../../ESCAPED"'
@@ -528,7 +535,7 @@ case_off_65536_separate_triangles() {
   soup_off "$here/in/creature_00.off" "$here/in/creature_00_labels.txt" 65536
   local start=$SECONDS
   inspect_and_build || return 1
-  ((SECONDS - start <= 30)) || { fail_reason="inspect and build took $((SECONDS - start)) s"; return 1; }
+  ((SECONDS - start <= 30 * slow)) || { fail_reason="inspect and build took $((SECONDS - start)) s"; return 1; }
   grep -q "creature_00.off is left out of the kit: it gives no slot" "$work/stderr" && [ "$(count_components "$here/kit")" = 10 ] ||
     { fail_reason="expected the soup left out and 10 components: $(grep -i "left out" "$work/stderr" | head -3)"; return 1; }
 }
@@ -538,14 +545,14 @@ case_labels_fragmented_every_mesh() {
   soup_off "$here/in/s2.off" "$here/in/s2_labels.txt" 16000
   local start=$SECONDS
   inspect_and_build || return 1
-  ((SECONDS - start <= 20)) || { fail_reason="inspect and build took $((SECONDS - start)) s"; return 1; }
+  ((SECONDS - start <= 20 * slow)) || { fail_reason="inspect and build took $((SECONDS - start)) s"; return 1; }
 }
 case_off_million_separate_triangles() {  # inspect only: a build would read the 57 MB again to leave it out again
   rm "$here/in/collection.json"
-  soup_off "$here/in/soup.off" "$here/in/soup_labels.txt" 1000000
+  soup_off "$here/in/soup.off" "$here/in/soup_labels.txt" $((1000000 / slow))
   local start=$SECONDS
   run "" "$icomp" inspect in || return 1
-  ((SECONDS - start <= 60)) || { fail_reason="inspect took $((SECONDS - start)) s"; return 1; }
+  ((SECONDS - start <= 60 * slow)) || { fail_reason="inspect took $((SECONDS - start)) s"; return 1; }
 }
 case_off_extra_disconnected_piece() {
   cp "$here/in/creature_01.off" "$here/in/creature_02.off"; cp "$here/in/creature_01_labels.txt" "$here/in/creature_02_labels.txt"
