@@ -20,6 +20,8 @@ catalogue=(
   "label_escapes_rename|a manifest rename to \`../../../../../../ESCAPED\`|0|-"
   "label_control_character|a label name holding an escape character (\\\\x1b)|1|control character;creature_00_labels.txt:"
   "label_not_utf8|a label name with bytes that are not UTF-8|1|not UTF-8;creature_00_labels.txt:"
+  "label_escapes_obj_group|an OBJ group named /../../../../../../ESCAPED (the mesh files alone)|0|-"
+  "label_nul_byte|a label name holding a NUL byte (every file name would end there)|1|control character;creature_00_labels.txt:"
   "label_too_long|a 100,000-byte label name (the message cuts it)|1|longer than 256 bytes"
   "rename_to_control_character|a manifest rename to a name with a newline|1|rename;control character"
   "same_file_name_two_folders|a/m.off and b/m.off in one manifest|0|-"
@@ -58,6 +60,7 @@ catalogue=(
   "off_face_index_out_of_range|an OFF face naming vertex #V, one past the last|1|face 0 has index 3824 but the mesh has 3824 vertices"
   "obj_face_index_out_of_range|an OBJ face naming vertex 4 of 3|1|face 1 has index 4 but the mesh has 3 vertices;m.obj:5"
   "mesh_empty_file|an empty mesh file|1|empty file;creature_00.off"
+  "ply_index_huge|an ASCII PLY face naming vertex 1e300 (the message once converted it to int64: undefined behaviour)|1|face 0 has index 1e+300 but the mesh has 3 vertices;m.ply:13"
   "ply_list_length_huge|a binary PLY face whose vertex list claims 2^32−1 items|1|claims 4294967295 items;creature_00.ply"
   "stl_count_larger|a binary STL whose header claims 100 triangles more than it holds|1|header claims 7744 triangles but the file holds 7644"
   "stl_count_smaller|a binary STL whose header claims 100 triangles fewer than it holds (the rest would be dropped unseen)|1|header claims 7544 triangles but the file holds 7644"
@@ -264,7 +267,13 @@ case_same_file_listed_twice() {
 case_same_stem_two_formats() {
   rm "$here/in/collection.json"
   mv "$here/in/creature_00.off" "$here/in/m.off"; mv "$here/in/creature_00_labels.txt" "$here/in/m_labels.txt"
-  # The second creature as an OBJ of the same stem, its labels as g groups.
+  creature_obj "$here/in/creature_01.off" "$here/in/creature_01_labels.txt" "$here/in/m.obj"  # the same stem
+  rm "$here/in/creature_01.off" "$here/in/creature_01_labels.txt"
+  run kit "$icomp" build in --out kit || return 1
+  kit_files_are_safe "$here/kit" && [ "$(count_components "$here/kit")" = 20 ] ||
+    { fail_reason="expected 20 components with distinct files, got $(count_components "$here/kit") ($(kit_meshes "$here/kit"))"; return 1; }
+}
+creature_obj() {  # OFF, its label file, OBJ to write with the labels as g groups
   node -e 'const fs=require("fs");const [off,lab,out]=process.argv.slice(1);
     const t=fs.readFileSync(off,"utf8").split(/\s+/).filter(Boolean);let i=1;const nv=+t[i++],nf=+t[i++];i++;
     const v=[];for(let k=0;k<nv;k++){v.push("v "+t[i]+" "+t[i+1]+" "+t[i+2]);i+=3}
@@ -272,11 +281,25 @@ case_same_stem_two_formats() {
     const L=fs.readFileSync(lab,"utf8").split("\n");const name=new Array(nf);
     for(let k=0;k+1<L.length;k+=2) for(const x of L[k+1].split(/\s+/).filter(Boolean)) name[+x-1]=L[k];
     const o=[...v];let cur="";for(let k=0;k<nf;k++){if(name[k]!==cur){cur=name[k];o.push("g "+cur)}o.push("f "+f[k].join(" "))}
-    fs.writeFileSync(out,o.join("\n")+"\n")' "$here/in/creature_01.off" "$here/in/creature_01_labels.txt" "$here/in/m.obj"
-  rm "$here/in/creature_01.off" "$here/in/creature_01_labels.txt"
-  run kit "$icomp" build in --out kit || return 1
-  kit_files_are_safe "$here/kit" && [ "$(count_components "$here/kit")" = 20 ] ||
-    { fail_reason="expected 20 components with distinct files, got $(count_components "$here/kit") ($(kit_meshes "$here/kit"))"; return 1; }
+    fs.writeFileSync(out,o.join("\n")+"\n")' "$1" "$2" "$3"
+}
+case_label_escapes_obj_group() {  # the mesh file alone: OBJ groups, no label file
+  local m
+  for m in creature_00 creature_01; do
+    creature_obj "$here/in/$m.off" "$here/in/${m}_labels.txt" "$here/in/$m.obj"
+    sed -i 's|^g head$|g /../../../../../../ESCAPED|' "$here/in/$m.obj"
+    rm "$here/in/$m.off" "$here/in/${m}_labels.txt"
+  done
+  rm "$here/in/collection.json"
+  grep -q "ESCAPED" "$here/in/creature_00.obj" || { fail_reason="no group renamed"; return 1; }
+  run kit "$icomp" build in --out kit && kit_files_are_safe "$here/kit" && [ "$(count_components "$here/kit")" = 20 ] ||
+    { [ -n "$fail_reason" ] || fail_reason="kit files unsafe or components lost"; return 1; }
+}
+case_label_nul_byte() { rename_label "$here/in/creature_00_labels.txt" head '"he\u0000ad"'; run kit "$icomp" build in --out kit; }
+case_ply_index_huge() {  # the message once converted 1e300 to int64 (undefined behaviour)
+  printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 1e300\n' > "$here/in/m.ply"
+  manifest "$here/in" '"m.ply"' '{"mesh": "creature_01.off", "labels": "creature_01_labels.txt"}'
+  inspect_and_build
 }
 case_out_holds_foreign_kit_json() {
   mkdir -p "$here/thesis/src"; echo "chapter 1" > "$here/thesis/thesis.tex"; echo "int main(){}" > "$here/thesis/src/a.c"

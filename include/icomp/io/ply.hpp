@@ -5,7 +5,9 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <map>
 #include <string>
@@ -234,6 +236,15 @@ struct PlyEntry {
 
 inline std::string ply_entry_name(const PlyElement& e, int64_t i) { return e.name + " " + std::to_string(i); }
 
+// A number read from the file, for a message: whole ones as integers, others (1e300, 2.5, nan) as
+// %g, never through a conversion to int64 that is undefined out of its range.
+inline std::string number_text(double v) {
+  if (std::abs(v) < 1e18 && v == std::floor(v)) return std::to_string(static_cast<int64_t>(v));
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", v);
+  return text;
+}
+
 // Reads entry i of element e (nv: the vertices read so far), every property of it, into `entry`.
 inline Status read_ply_entry(const PlyElement& e, int64_t i, const PlyColumns& c, int64_t nv, PlyBody& body, PlyEntry& entry) {
   auto what = [&e, i] { return ply_entry_name(e, i); };
@@ -253,13 +264,13 @@ inline Status read_ply_entry(const PlyElement& e, int64_t i, const PlyColumns& c
     if (!body.read(p.count_type, n) || n < 0 || n != std::floor(n))
       return body.error(what() + ": expected the length of list " + p.name);
     if (n * double(body.binary() ? ply_size(p.type) : 2) > double(body.remaining()) + 1)
-      return body.error(what() + ": list " + p.name + " claims " + (n < 1e18 ? std::to_string(int64_t(n)) : std::to_string(n)) +
+      return body.error(what() + ": list " + p.name + " claims " + number_text(n) +
                         " items, more than the file holds");
     for (int64_t j = 0; j < int64_t(n); ++j) {
       if (!body.read(p.type, value)) return body.error(what() + ": expected item " + std::to_string(j + 1) + " of " + p.name);
       if (k != c.indices) continue;
       if (value < 0 || value >= double(nv) || value != std::floor(value))
-        return body.error(what() + " has index " + (std::abs(value) < 1e18 ? std::to_string(int64_t(value)) : std::to_string(value)) + " but the mesh has " +
+        return body.error(what() + " has index " + number_text(value) + " but the mesh has " +
                           std::to_string(nv) + " vertices");
       entry.corners.push_back(static_cast<int>(value));
     }
