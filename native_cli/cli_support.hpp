@@ -29,7 +29,7 @@ inline bool parse_double(const std::string& s, double lo, double hi, double& out
 // The usage lines of the reading flags (parse_read_flag), as literals so the commands' usage
 // texts can stay literals too.
 #define ICOMP_CLI_ALLOW_OUTSIDE_USAGE \
-  "  --allow-outside   read manifest files outside the manifest's folder (absolute paths, ../, links)\n"
+  "  --allow-outside   read manifest files and glTF buffers outside their folder (absolute, ../, links)\n"
 #define ICOMP_CLI_MAX_INPUT_USAGE "  --max-input-mb N  read input files of up to N MiB (default 1024, at most 65536)\n"
 static_assert(icomp::kMaxInputFileBytes == std::uint64_t(1024) << 20, "ICOMP_CLI_MAX_INPUT_USAGE states the default");
 

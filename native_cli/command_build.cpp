@@ -23,7 +23,7 @@ std::string build_usage() {
          "                               meshes with label files (as for icomp inspect)\n"
          "  --out DIR                    the kit folder: kit.json, report.json, components/, heatmaps/\n"
          "  --force                      replace DIR even when it is not empty and not a kit icomp wrote\n"
-         "  --allow-outside              read manifest files outside the manifest's folder (absolute paths, ../, links)\n"
+         "  --allow-outside              read manifest files and glTF buffers outside their folder (absolute, ../, links)\n"
          "  --max-input-mb N             read input files of up to N MiB (default " +
          std::to_string(icomp::kMaxInputFileBytes >> 20) + ", at most 65536)\n" +
          icomp::option_help_lines() +

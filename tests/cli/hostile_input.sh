@@ -73,6 +73,7 @@ catalogue=(
   "gltf_buffer_uri_escapes|a .gltf buffer uri \`../../…/etc/passwd\` (the message shows neither its content nor its size)|1|not a path inside the glTF file's folder;creature_00.gltf"
   "gltf_buffer_uri_absolute|a .gltf buffer uri \`/etc/passwd\`|1|not a path inside the glTF file's folder;creature_00.gltf"
   "gltf_buffer_link_escapes|a .gltf buffer file that is a link to /etc/passwd|1|not a path inside the glTF file's folder;creature_00.gltf"
+  "gltf_buffer_outside_allowed|a .gltf buffer uri ../../outside/creature_00.bin with --allow-outside: read and built|0|-"
   "gltf_buffer_file_inside|a .gltf whose buffer is a file in a folder beside it (allowed)|0|-"
   "gltf_extras_nested_deep|a .gltf primitive's extras nested 20,000 arrays deep (would overflow the stack)|1|JSON nested deeper than 64 levels;creature_00.gltf"
   "gltf_exponential_instancing|60 glTF nodes each listing the next twice: 2^60 instances of the mesh (would fill memory)|1|more than 10000000 triangles;creature_00.gltf"
@@ -492,6 +493,12 @@ case_gltf_buffer_link_escapes() {
 case_gltf_buffer_file_inside() {
   creature_as gltf creature_00.gltf file:buffers/creature_00.bin
   inspect_and_build && [ "$(count_components "$here/kit")" = 20 ] || { [ -n "$fail_reason" ] || fail_reason="expected 20 components"; return 1; }
+}
+case_gltf_buffer_outside_allowed() {
+  creature_as gltf creature_00.gltf file:../../outside/creature_00.bin
+  [ -f "$box/w/x/outside/creature_00.bin" ] || { fail_reason="the buffer is not outside the collection"; return 1; }
+  run kit "$icomp" build in --out kit --allow-outside && [ "$(count_components "$here/kit")" = 20 ] ||
+    { [ -n "$fail_reason" ] || fail_reason="expected 20 components"; return 1; }
 }
 case_gltf_extras_nested_deep() { creature_as gltf creature_00.gltf extras_deep; inspect_and_build; }
 case_gltf_exponential_instancing() { creature_as gltf creature_00.gltf instancing; inspect_and_build; }

@@ -31,7 +31,7 @@ struct CollectionInput {
 
 // What a reader may do beyond the defaults (docs/reliability.md): the user's say, never the files'.
 struct CollectionReadOptions {
-  bool allow_outside = false;                         // manifest paths may leave the manifest's folder
+  bool allow_outside = false;                         // manifest paths and glTF buffer uris may leave their folder
   std::uint64_t max_file_bytes = kMaxInputFileBytes;  // the size limit of every file read
 };
 
@@ -92,15 +92,15 @@ inline std::string sibling_labels(const std::string& mesh_path) {
 
 // Reads one mesh and its labels; a problem (Error) on failure.
 inline bool read_labelled(const std::string& mesh_path, std::string labels_path, Mesh& out, std::vector<Problem>& problems,
-                          std::uint64_t max_bytes) {
-  Expected<Mesh> mesh = read_mesh(mesh_path, max_bytes);
+                          const CollectionReadOptions& read) {
+  Expected<Mesh> mesh = read_mesh(mesh_path, read.max_file_bytes, read.allow_outside);
   if (!mesh) {
     problems.push_back(collection_problem("mesh_unreadable", Severity::Error, mesh.error().message, file_name_of(mesh_path)));
     return false;
   }
   if (labels_path.empty() && !mesh->has_labels()) labels_path = sibling_labels(mesh_path);
   if (!labels_path.empty()) {
-    const Status s = read_labels(labels_path, *mesh, max_bytes);
+    const Status s = read_labels(labels_path, *mesh, read.max_file_bytes);
     if (!s) {
       problems.push_back(collection_problem("labels_unreadable", Severity::Error, s.error().message, mesh->name));
       return false;
@@ -175,7 +175,7 @@ inline CollectionInput read_collection_input(const std::string& path, const Coll
     for (const auto& n : *names) {
       if (!is_mesh_extension(extension_of(n))) continue;
       Mesh mesh;
-      if (read_labelled(join_path(folder, n), "", mesh, in.problems, read.max_file_bytes)) {
+      if (read_labelled(join_path(folder, n), "", mesh, in.problems, read)) {
         in.meshes.push_back(std::move(mesh));
         in.sources.push_back(join_path(folder, n));
       }
@@ -212,7 +212,7 @@ inline CollectionInput read_collection_input(const std::string& path, const Coll
     }
     Mesh mesh;
     const std::string labels = e.labels.empty() ? std::string() : join_path(dir, e.labels);
-    if (!read_labelled(join_path(dir, e.mesh), labels, mesh, in.problems, read.max_file_bytes)) continue;
+    if (!read_labelled(join_path(dir, e.mesh), labels, mesh, in.problems, read)) continue;
     if (!manifest->reference.empty() && (e.mesh == manifest->reference || mesh.name == manifest->reference))
       in.options.reference_mesh = static_cast<int>(in.meshes.size());
     in.options.vertex_weights.emplace_back();

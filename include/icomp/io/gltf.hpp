@@ -318,6 +318,7 @@ struct GltfFolder {
   std::string prefix;   // the glTF file's folder with a trailing '/' ("./" for the current one)
   std::string refused;  // the first uri refused
   std::uint64_t max_bytes = kMaxInputFileBytes;  // a buffer file's size limit
+  bool allow_outside = false;  // the user's --allow-outside: buffer uris may leave the folder
 };
 
 inline tinygltf::FsCallbacks files_inside(GltfFolder& folder) {
@@ -327,7 +328,8 @@ inline tinygltf::FsCallbacks files_inside(GltfFolder& folder) {
     if (path.compare(0, f.prefix.size(), f.prefix) != 0) return false;  // the current folder's lookup
     const std::string uri = path.substr(f.prefix.size());
     struct stat st;
-    if (::lstat(path.c_str(), &st) != 0 && is_contained_relative_path(uri)) return false;  // not found
+    if (::lstat(path.c_str(), &st) != 0 && (f.allow_outside || is_contained_relative_path(uri))) return false;  // not found
+    if (f.allow_outside) return true;
     // The uri as written, and the file it resolves to through links, must both lie inside.
     bool inside = is_contained_relative_path(uri);
     if (inside) {
@@ -361,11 +363,12 @@ inline tinygltf::FsCallbacks files_inside(GltfFolder& folder) {
 }
 
 inline Expected<Mesh> read_gltf(std::string_view bytes, const std::string& filename, bool allow_files,
-                               std::uint64_t max_bytes = kMaxInputFileBytes) {
+                               std::uint64_t max_bytes = kMaxInputFileBytes, bool allow_outside = false) {
   tinygltf::Model model;
   tinygltf::TinyGLTF loader;
   GltfFolder folder;
   folder.max_bytes = max_bytes;
+  folder.allow_outside = allow_outside;
   folder.prefix = directory_of(filename).empty() ? std::string(".") : directory_of(filename);
   if (folder.prefix.back() != '/') folder.prefix += '/';
   loader.SetFsCallbacks(allow_files ? files_inside(folder) : no_file_access());
@@ -415,10 +418,12 @@ inline Expected<Mesh> read_gltf_bytes(std::string_view bytes, const std::string&
 }
 
 // From a file: a .gltf may also reference .bin buffers next to it.
-// `max_bytes` limits the file and each buffer file (kMaxInputFileBytes by default).
-inline Expected<Mesh> read_gltf(const std::string& path, std::uint64_t max_bytes = kMaxInputFileBytes) {
+// `max_bytes` limits the file and each buffer file (kMaxInputFileBytes by default); buffer uris
+// leaving the file's folder are refused unless `allow_outside` (the user's --allow-outside).
+inline Expected<Mesh> read_gltf(const std::string& path, std::uint64_t max_bytes = kMaxInputFileBytes,
+                                bool allow_outside = false) {
   ICOMP_TRY_ASSIGN(const std::string bytes, read_file(path, max_bytes));
-  return io_detail::read_gltf(bytes, path, true, max_bytes);
+  return io_detail::read_gltf(bytes, path, true, max_bytes, allow_outside);
 }
 
 struct GlbWriteOptions {

@@ -34,9 +34,11 @@ inline Expected<Mesh> read_mesh_bytes(std::string_view bytes, const std::string&
                     filename + ": unknown mesh format '" + ext + "' (expected .obj .off .ply .stl .gltf .glb)");
 }
 
-// Mesh.name is the file name without its directory. A file (or glTF buffer) over `max_bytes` is refused.
-inline Expected<Mesh> read_mesh(const std::string& path, std::uint64_t max_bytes = kMaxInputFileBytes) {
-  if (extension_of(path) == ".gltf") return read_gltf(path, max_bytes);  // may reference .bin files beside it
+// Mesh.name is the file name without its directory. A file (or glTF buffer) over `max_bytes` is
+// refused, and so is a glTF buffer outside the file's folder unless `allow_outside`.
+inline Expected<Mesh> read_mesh(const std::string& path, std::uint64_t max_bytes = kMaxInputFileBytes,
+                                bool allow_outside = false) {
+  if (extension_of(path) == ".gltf") return read_gltf(path, max_bytes, allow_outside);  // may reference .bin files beside it
   ICOMP_TRY_ASSIGN(const std::string bytes, read_file(path, max_bytes));
   return read_mesh_bytes(bytes, path);
 }
