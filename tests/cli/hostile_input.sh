@@ -82,6 +82,7 @@ catalogue=(
   "coordinates_huge|every coordinate times 1e200 (squares overflow)|1|has coordinates up to 2.66735e+200;icomp computes with coordinates within"
   "coordinates_tiny|every coordinate times 1e-200 (squares vanish)|1|spans only 3.50331e-200;at least 1e-30"
   "transform_huge|a manifest transform scaling a mesh by 1e200|1|creature_00.off after its given transform has coordinates up to"
+  "manifest_up_overflows|a manifest up vector [1e200, 1e200, 1e200], whose length overflows (it normalized to zero, and the given up was lost)|1|too long a vector;collection.json"
   "manifest_common_size_huge|manifest options.common_size 1e300|1|options.common_size must be a number from 1e-06 to 1e+06;collection.json"
   "manifest_common_size_tiny|manifest options.common_size 1e-300|1|options.common_size must be a number from 1e-06 to 1e+06;collection.json"
   "options_connector_size_zero|--options with connector size 0: the flag's message (the flag exits 2)|1|connector.size (--connector-size) must be a number from 0.001 to 10000;got 0;o.json"
@@ -561,6 +562,12 @@ case_input_over_size_limit() {
   run "" "$icomp" inspect in --max-input-mb 1
 }
 case_max_input_mb_zero() { run "" "$icomp" inspect in --max-input-mb 0; }
+case_manifest_up_overflows() {
+  extra_manifest=', "up": [1e200, 1e200, 1e200]'
+  manifest "$here/in" '{"mesh": "creature_00.off", "labels": "creature_00_labels.txt"}' '{"mesh": "creature_01.off", "labels": "creature_01_labels.txt"}'
+  extra_manifest=""
+  inspect_and_build
+}
 case_off_65536_separate_triangles() {
   soup_off "$here/in/creature_00.off" "$here/in/creature_00_labels.txt" 65536
   local start=$SECONDS

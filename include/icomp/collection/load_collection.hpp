@@ -8,7 +8,6 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <cstdlib>
 #include <map>
 #include <string>
 #include <vector>
@@ -131,17 +130,8 @@ inline Status check_inside_folder(const std::string& manifest_path, const std::s
     inside = rel.compare(start, end - start, "..") != 0;
     start = end + 1;
   }
-  if (inside) {
-    char* real = ::realpath(join_path(dir, rel).c_str(), nullptr);
-    char* folder = ::realpath(dir.c_str(), nullptr);
-    if (real && folder) {
-      std::string base = folder;
-      if (base.back() != '/') base += '/';
-      inside = std::string(real).compare(0, base.size(), base) == 0;
-    }
-    std::free(real);
-    std::free(folder);
-  }
+  struct stat st;
+  if (inside && ::stat(join_path(dir, rel).c_str(), &st) == 0) inside = resolves_inside(join_path(dir, rel), dir);
   if (inside) return {};
   const std::string shown = rel.size() > 80 ? rel.substr(0, 80) + "…" : rel;
   return make_error(ErrorCode::Io, manifest_path + ": \"" + key + "\": \"" + shown + "\" is not a path inside the manifest's folder " +

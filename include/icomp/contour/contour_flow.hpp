@@ -309,7 +309,9 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
       } else {
         GeodesicSolver built;
         if (!meshes[i].geodesic) {
-          ICOMP_TRY_ASSIGN(built, GeodesicSolver::build(mc.mesh->V, mc.mesh->F));
+          Expected<GeodesicSolver> solver = GeodesicSolver::build(mc.mesh->V, mc.mesh->F);
+          if (!solver) return solver.error().with_context(mc.who);
+          built = std::move(*solver);
         }
         const GeodesicSolver& geodesic = meshes[i].geodesic ? *meshes[i].geodesic : built;
         auto zone = intermediate_zone(*mc.mesh, geodesic, meshes[i].side, meshes[i].loop, options.zone);

@@ -82,7 +82,9 @@ inline Expected<BorderZones> border_zones(const Collection& collection, const St
   for (int m = 0; m < num_meshes && options.contour.optimize; ++m) {
     ICOMP_TRY(progress.report("contours", 0.0));
     const std::vector<int> owner = nearest_border(topology[m], face_slot[m], borders, m);
-    ICOMP_TRY_ASSIGN(const GeodesicSolver geodesic, GeodesicSolver::build(collection.meshes[m].V, collection.meshes[m].F));
+    Expected<GeodesicSolver> built = GeodesicSolver::build(collection.meshes[m].V, collection.meshes[m].F);
+    if (!built) return built.error().with_context(collection.meshes[m].name);
+    const GeodesicSolver& geodesic = *built;
     // A vertex touching faces of two different borders' cells is a wall for both, so two
     // borders of a narrow region (a short neck) keep at least one face between their loops.
     const Mesh& mesh = collection.meshes[m];

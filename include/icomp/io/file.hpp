@@ -11,6 +11,7 @@
 #include <cerrno>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <string_view>
@@ -64,6 +65,22 @@ inline Expected<std::string> read_file(const std::string& path, std::uint64_t ma
   ::close(fd);
   bytes.resize(used);
   return bytes;
+}
+
+// True when `path` resolves, through every link, to a place inside the real location of `folder`;
+// false when either cannot be resolved (a missing file, a dangling link).
+inline bool resolves_inside(const std::string& path, const std::string& folder) {
+  char* real = ::realpath(path.c_str(), nullptr);
+  char* base = ::realpath(folder.c_str(), nullptr);
+  bool inside = false;
+  if (real && base) {
+    std::string prefix = base;
+    if (prefix.back() != '/') prefix += '/';
+    inside = std::string(real).compare(0, prefix.size(), prefix) == 0;
+  }
+  std::free(real);
+  std::free(base);
+  return inside;
 }
 
 inline Status write_file(const std::string& path, std::string_view bytes) {

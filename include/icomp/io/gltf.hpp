@@ -331,16 +331,7 @@ inline tinygltf::FsCallbacks files_inside(GltfFolder& folder) {
     if (::lstat(path.c_str(), &st) != 0 && (f.allow_outside || is_contained_relative_path(uri))) return false;  // not found
     if (f.allow_outside) return true;
     // The uri as written, and the file it resolves to through links, must both lie inside.
-    bool inside = is_contained_relative_path(uri);
-    if (inside) {
-      char* real = ::realpath(path.c_str(), nullptr);
-      char* folder = ::realpath(f.prefix.c_str(), nullptr);
-      std::string base = folder ? folder : "";
-      if (!base.empty() && base.back() != '/') base += '/';
-      inside = real && !base.empty() && std::string(real).compare(0, base.size(), base) == 0;
-      std::free(real);
-      std::free(folder);
-    }
+    const bool inside = is_contained_relative_path(uri) && resolves_inside(path, f.prefix);
     if (!inside && f.refused.empty()) f.refused = uri;
     return inside;  // read_file then refuses what is not a regular file
   };
