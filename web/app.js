@@ -161,7 +161,7 @@ async function openKit(fileSet, label) {
   try {
     let files = fileSet;
     const zips = files.filter((f) => /\.zip$/i.test(f.name));
-    if (!files.some((f) => baseName(f.name) === 'kit.json') && zips.length === 1) files = await readZip(zips[0].bytes, zips[0].name);
+    if (!files.some((f) => baseName(f.name) === 'kit.json') && zips.length === 1) files = readZip(zips[0].bytes, zips[0].name);
     const kit = parseKit(kitFileMap(files));
     const { hasHeat } = await viewer.loadKit(kit, (done, total) => setBusy(`Loading components ${done}/${total}…`));
     exitPaintUi();
@@ -179,7 +179,7 @@ async function openKit(fileSet, label) {
     $('empty-state').hidden = true;
     $('build-card').open = false;        // the slots matter now; the build inputs stay one click away
     $('kit-name').textContent = label;
-    hooks.kit = { label, slots: kit.slots.length, borders: kit.borders.length, components: kit.components.length, hasHeat };
+    hooks.kit = { label, slots: kit.slots.length, borders: kit.borders.length, components: kit.components.length, hasHeat, files: [...kit.files.keys()] };
     info(`${kit.components.length} components in ${kit.slots.length} slots · ${kit.borders.length} borders · units ${kit.units}`);
     setState('ready');
   } catch (e) {
@@ -465,6 +465,18 @@ function download(name, bytes, mime) {
   info(`Saved ${name} (${(bytes.length / 1024).toFixed(1)} KiB)`);
 }
 
+// Deflating a large kit blocks for about a second (FourLeg, 41 MB: 0.8 s in node), so the busy
+// overlay is put on screen first; the timeout stands in for a frame that a hidden tab never draws.
+async function downloadZip(name, files) {
+  setBusy(`Packing ${name}…`);
+  try {
+    await new Promise((ok) => { requestAnimationFrame(() => setTimeout(ok, 0)); setTimeout(ok, 100); });
+    download(name, writeZip(files), 'application/zip');
+  } finally {
+    setBusy(null);
+  }
+}
+
 function chimeraName() {
   return 'chimera-' + ui.kit.slots.map((s) => (ui.pick[s.index] === null ? 'none' : slug(ui.kit.components[ui.pick[s.index]].mesh.replace(/\.[a-z0-9]+$/i, '')))).join('-');
 }
@@ -484,10 +496,10 @@ $('export-components').addEventListener('click', () => guarded("Couldn't export 
   const files = [];
   for (const c of ui.kit.components) for (const p of [c.stl, c.threeMf]) if (p) files.push({ name: p, bytes: ui.kit.files.get(p) });
   if (!files.length) throw new Error('this kit lists no STL or 3MF files for its components');
-  download('kit-components.zip', writeZip(files), 'application/zip');
+  await downloadZip('kit-components.zip', files);
 }));
 $('export-kit').addEventListener('click', () => guarded("Couldn't export the kit", async () => {
-  download('kit.zip', writeZip([...ui.kit.files].map(([name, bytes]) => ({ name, bytes }))), 'application/zip');
+  await downloadZip('kit.zip', [...ui.kit.files].map(([name, bytes]) => ({ name, bytes })));
 }));
 $('banner-close').addEventListener('click', () => clearError());
 

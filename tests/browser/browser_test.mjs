@@ -18,6 +18,7 @@ import { createIcompServer, defaultMounts, listen } from '../../web/serve.mjs';
 import { writeFixtureKit } from './make_fixture_kit.mjs';
 import { kitFileSet } from './fixture_kit.mjs';
 import { readZip, writeZip } from '../../web/lib/zip.js';
+import { checkWithZipTools, zipToolsAccept } from './zip_tools.mjs';
 
 const HERE = dirname(fileURLToPath(import.meta.url));
 const REPO = resolve(HERE, '..', '..');
@@ -121,6 +122,16 @@ async function changeSlot(page, slotName, mesh) {
 
 const boxOf = (placements, slotName) => placements.find((p) => p.slotName === slotName);
 
+// An exported archive (saved under OUT by downloadFrom) must open in Python's zipfile and unzip -t.
+function archiveOpensInTools(t, download, names) {
+  const r = checkWithZipTools(join(OUT, download.name));
+  t.ok(`${download.name}: Python zipfile opens it, testzip() is None, the ${names.length} names as expected, every 3MF inside opens too`,
+    !r.python.error && r.python.bad === null && [...r.python.names].sort().join() === [...names].sort().join() &&
+    Object.values(r.python.nested).every((x) => !x.error && x.bad === null), r.python.error ? r.python : { names: r.python.names, bad: r.python.bad, nested: r.python.nested });
+  t.ok(`${download.name}: unzip -t exits 0`, r.unzip.status === 0, r.unzip);
+  return zipToolsAccept(r, names);
+}
+
 // What the Seams and Print cards show: per seam (data-testid seam-<border slug>) its connector text
 // and insert line, the inserts pill, and the Print card's lines (null when a card is hidden).
 async function connectorCards(page) {
@@ -213,9 +224,13 @@ const suite = {
     const nTri = new DataView(stl.bytes.buffer).getUint32(80, true);
     t.ok('exported STL is binary with 12 + 288 + 12 triangles', stl.bytes.length === 84 + 50 * nTri && nTri === 312, { nTri, size: stl.bytes.length });
     const parts = await downloadFrom(page, '#export-components');
-    const entries = await readZip(parts.bytes, parts.name);
+    const entries = readZip(parts.bytes, parts.name);
     t.ok('parts zip holds 6 STL + 6 3MF files, byte-identical to the kit', entries.length === 12 && entries.every((e) => /\.(stl|3mf)$/.test(e.name)) &&
       entries.every((e) => Buffer.compare(Buffer.from(e.bytes), readFileSync(join(OUT, 'fixture-kit', e.name))) === 0), entries.map((e) => e.name));
+    const kitNames = kitFileSet().map((f) => f.name);
+    archiveOpensInTools(t, parts, kitNames.filter((n) => /\.(stl|3mf)$/.test(n)));
+    const kitZip = await downloadFrom(page, '#export-kit');
+    archiveOpensInTools(t, kitZip, kitNames);
 
     const before = (await page.evaluate(() => window.__icomp.slots.map((x) => x.selected))).join();
     await page.click('#random');
@@ -409,6 +424,14 @@ const suite = {
     const glb = await downloadFrom(page, '#export-glb');
     const v = await validateGlb(glb.bytes, glb.name);
     t.ok('exported GLB validates with 0 errors', v.errors === 0, v);
+    // the archives of a kit icomp built (its own STL and 3MF writers)
+    const kitFiles = await page.evaluate(() => window.__icomp.kit.files);
+    const t1 = Date.now();
+    const parts = await downloadFrom(page, '#export-components');
+    t.metrics.partsZip = { ms: Date.now() - t1, bytes: parts.bytes.length };
+    archiveOpensInTools(t, parts, kitFiles.filter((n) => /^components\/.*\.(stl|3mf)$/.test(n)));
+    const kitZip = await downloadFrom(page, '#export-kit');
+    archiveOpensInTools(t, kitZip, kitFiles);
   },
 
   async bad_upload(page, t) {

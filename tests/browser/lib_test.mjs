@@ -1,5 +1,5 @@
 #!/usr/bin/env node
-// Node checks of the page's pure modules (web/lib): zip writer/reader, kit parsing and assembly
+// Node checks of the page's pure modules (web/lib): zip writer/reader (and other tools opening its archives), kit parsing and assembly
 // planning, mesh parsing for painting, hostile mesh and kit files, the page's server (web/serve.mjs)
 // and hostile requests to it. No browser.   node tests/browser/lib_test.mjs
 // Prints one JSON summary (checks that cannot run here are listed under "skipped"); exit 1 on a failure.
@@ -16,7 +16,8 @@ import { crc32, writeZip, readZip } from '../../web/lib/zip.js';
 import { kitFileMap, parseKit, planAssembly, combinations, pickAssembles, randomAssemblingPick, multiply, invert, IDENTITY, seamGaps, DEFAULT_CLEARANCE_MM,
          connectorText, mmText, seamConnectors, insertsSummary, printHeights, readKitReport } from '../../web/lib/kit.js';
 import { parseMesh } from '../../web/lib/meshparse.js';
-import { kitFileSet, cycleKitFileSet, NECK_HEIGHT, fixtureComponents, writeStl, writeGlb } from './fixture_kit.mjs';
+import { kitFileSet, cycleKitFileSet, NECK_HEIGHT, fixtureComponents, writeStl, writeGlb, write3mf } from './fixture_kit.mjs';
+import { checkWithZipTools, zipToolsAccept } from './zip_tools.mjs';
 
 const enc = new TextEncoder();
 const checks = [];
@@ -29,9 +30,29 @@ const apply = (M, [x, y, z]) => [0, 1, 2].map((i) => M[i] * x + M[4 + i] * y + M
 
 // ---- zip
 check('CRC-32 of "123456789" is the standard check value 0xCBF43926', crc32(enc.encode('123456789')) === 0xcbf43926);
-const files = [{ name: 'a.txt', bytes: enc.encode('hello') }, { name: 'dir/b.bin', bytes: Uint8Array.from({ length: 1000 }, (_, i) => (i * 7) & 255) }, { name: 'empty', bytes: new Uint8Array() }];
-const back = await readZip(writeZip(files));
-check('STORED zip round-trips names and bytes', back.length === 3 && back.every((f, i) => f.name === files[i].name && Buffer.compare(Buffer.from(f.bytes), Buffer.from(files[i].bytes)) === 0));
+const files = [{ name: 'a.txt', bytes: enc.encode('hello') }, { name: 'dir/b.bin', bytes: Uint8Array.from({ length: 1000 }, (_, i) => (i * 7) & 255) }, { name: 'empty', bytes: new Uint8Array() },
+               { name: 'components/part.stl', bytes: enc.encode('solid part\n'.repeat(400)) }, { name: 'components/part.3mf', bytes: write3mf(fixtureComponents()[0].geo) }, { name: 'naïve ü.txt', bytes: enc.encode('utf-8 name') }];
+const written = writeZip(files);
+const back = readZip(written);
+check('zip round-trips names, bytes and order (deflated and stored entries)', back.length === files.length && back.every((f, i) => f.name === files[i].name && Buffer.compare(Buffer.from(f.bytes), Buffer.from(files[i].bytes)) === 0), back.map((f) => f.name));
+{
+  // The writer's archives must open in other tools; the 3MF (a zip) rides inside stored.
+  const dir = mkdtempSync(join(tmpdir(), 'icomp-zip-'));
+  const path = join(dir, 'page.zip');
+  writeFileSync(path, written);
+  const r = checkWithZipTools(path);
+  if (r.unzip.missing) skip('zip: unzip -t accepts the writer\'s archive', r.unzip.missing);
+  check('zip: Python zipfile opens the writer\'s archive, testzip() is None, names as written, the 3MF inside opens too',
+    !r.python.error && r.python.bad === null && r.python.names.join('|') === files.map((f) => f.name).join('|') && r.python.nested['components/part.3mf']?.bad === null, r.python);
+  if (!r.unzip.missing) check('zip: unzip -t accepts the writer\'s archive (exit 0)', r.unzip.status === 0, r.unzip);
+  // The #37 archive: a central-directory size 12 bytes too large. Both tools must refuse it, or the checks above prove nothing.
+  const broken = written.slice(), dv = new DataView(broken.buffer), e = broken.length - 22;
+  dv.setUint32(e + 12, dv.getUint32(e + 12, true) + 12, true);
+  writeFileSync(join(dir, 'broken.zip'), broken);
+  const rb = checkWithZipTools(join(dir, 'broken.zip'));
+  check('zip: the tools refuse an archive whose central-directory size is 12 bytes too large (issue #37)', !zipToolsAccept(rb, files.map((f) => f.name)) && !!rb.python.error && (rb.unzip.missing || rb.unzip.status !== 0), rb);
+  rmSync(dir, { recursive: true, force: true });
+}
 {
   // hand-built DEFLATE entry (method 8), as written by common zip tools
   const data = enc.encode('kit '.repeat(500)), comp = deflateRawSync(data), name = enc.encode('kit.txt');
@@ -46,12 +67,20 @@ check('STORED zip round-trips names and bytes', back.length === 3 && back.every(
   const e = cd + 46 + name.length;
   dv.setUint32(e, 0x06054b50, true); dv.setUint16(e + 8, 1, true); dv.setUint16(e + 10, 1, true);
   dv.setUint32(e + 12, 46 + name.length, true); dv.setUint32(e + 16, cd, true);
-  const r = await readZip(z);
+  const r = readZip(z);
   check('DEFLATE entries are inflated', r.length === 1 && new TextDecoder().decode(r[0].bytes) === 'kit '.repeat(500));
   z[30 + name.length + 3] ^= 0xff;
   let msg = '';
-  try { await readZip(z, 'broken.zip'); } catch (err) { msg = err.message; }
-  check('a damaged entry is reported with the archive name', /^broken\.zip: /.test(msg), msg);
+  try { readZip(z, 'broken.zip'); } catch (err) { msg = err.message; }
+  check('a damaged entry is reported with the archive and entry names', /^broken\.zip: kit\.txt: /.test(msg), msg);
+  const stored = writeZip([{ name: 'image.png', bytes: enc.encode('PNG-like bytes, stored as they are') }]);
+  stored[30 + 'image.png'.length] ^= 0xff;   // its first data byte: damage to a stored entry shows only in its CRC
+  msg = '';
+  try { readZip(stored, 'stored.zip'); } catch (err) { msg = err.message; }
+  check('a damaged stored entry is caught by its CRC-32 (fflate does not check it)', msg === 'stored.zip: image.png: CRC mismatch (damaged archive)', msg);
+  msg = '';
+  try { readZip(enc.encode('PK, but not a zip archive at all; some padding to pass 22 bytes'), 'text.zip'); } catch (err) { msg = err.message; }
+  check('a file that is not a zip is named as such', /^text\.zip: not a zip archive/.test(msg), msg);
 }
 
 // ---- kit
@@ -325,7 +354,8 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
   check('serve: listens on 127.0.0.1 only', server.address().address === '127.0.0.1', server.address());
   check('serve: .wasm is application/wasm', (await get('/wasm/icomp.wasm')).type === 'application/wasm');
   check('serve: .mjs is JavaScript, HEAD works', /^text\/javascript/.test((await get('/wasm/icomp.mjs', 'HEAD')).type));
-  check('serve: three.js and the page are served', (await get('/three/build/three.module.js')).status === 200 && (await get('/web/index.html')).status === 200);
+  check('serve: three.js, fflate and the page are served', (await get('/three/build/three.module.js')).status === 200 && /^text\/javascript/.test((await get('/fflate/esm/browser.js')).type ?? '') &&
+    (await get('/web/index.html')).status === 200);
   check('serve: / redirects to the page', (await get('/')).location === '/web/index.html');
   check('serve: COOP/COEP headers (cross-origin isolation)', (await get('/web/index.html')).coep === 'require-corp');
   check('serve: no escape from a mount (encoded ..)', (await get('/wasm/%2e%2e/%2e%2e/package.json')).status === 404 && (await get('/web/..%2f..%2fpackage.json')).status >= 400);

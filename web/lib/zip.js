@@ -1,6 +1,7 @@
-// Minimal ZIP support for kits: a STORED (uncompressed) writer with CRC-32, and a reader for
-// STORED and DEFLATE entries (DEFLATE through the platform's DecompressionStream). Runs in
-// browsers, workers and node (no imports).
+// ZIP archives for kits, through fflate (npm, served to the page at /fflate/, see web/serve.mjs):
+// a writer (DEFLATE, or STORED for files that are compressed already) and a reader that also checks
+// every entry's CRC-32, which fflate does not. Runs in browsers, workers and node.
+import { unzipSync, zipSync } from 'fflate';
 
 const CRC_TABLE = (() => {
   const t = new Uint32Array(256);
@@ -18,78 +19,76 @@ export function crc32(bytes) {
   return (c ^ 0xffffffff) >>> 0;
 }
 
-// files: [{name, bytes: Uint8Array}] -> Uint8Array of a zip archive (all entries STORED).
-// Names are stored as UTF-8 (flag bit 11). A fixed DOS date keeps the output deterministic.
+// Deflating a 3MF (itself a zip), a zip or an image again costs time and saves nothing.
+const COMPRESSED = /\.(3mf|zip|png|jpe?g|webp|gz|ktx2)$/i;
+// Level 1 gives almost all of level 6's saving on kit files (FourLeg: 41.1 -> 29.9 MB against
+// 29.8 MB) in 85% of the time (0.81 s against 0.96 s in node).
+const LEVEL = 1;
+// A fixed date keeps the archive a function of its files (2016-01-01 00:00, DOS time is local).
+const MTIME = new Date(2016, 0, 1);
+// fflate 0.8.3 writes no ZIP64 records; past these limits the archive would be wrong, not refused.
+const MAX_BYTES = 0xffffffff, MAX_ENTRIES = 0xffff;
+
+// files: [{name, bytes: Uint8Array}] -> Uint8Array of a zip archive, entries in the given order
+// (fflate orders names that are array indices, "381", first). A leading "/" is dropped.
 export function writeZip(files) {
-  const enc = new TextEncoder();
-  const DOS_TIME = 0, DOS_DATE = (2016 - 1980) << 9 | 1 << 5 | 1;   // 2016-01-01 00:00
-  const entries = files.map((f) => {
+  const entries = Object.create(null);
+  let size = 0;
+  for (const f of files) {
+    const name = f.name.replace(/^\/+/, '');
+    if (!name) throw new Error('zip: a file has an empty name');
+    if (name in entries) throw new Error(`zip: ${name} is listed twice`);
     const bytes = f.bytes instanceof Uint8Array ? f.bytes : new Uint8Array(f.bytes);
-    return { name: enc.encode(f.name.replace(/^\/+/, '')), bytes, crc: crc32(bytes) };
+    size += bytes.length + 2 * name.length + 76;
+    entries[name] = [bytes, { level: COMPRESSED.test(name) ? 0 : LEVEL, mtime: MTIME }];
+  }
+  if (size > MAX_BYTES || files.length > MAX_ENTRIES) throw new Error('zip: archive too large (more than 4 GiB or 65,535 files; no ZIP64 support)');
+  return zipSync(entries);
+}
+
+// Uint8Array of a zip archive -> [{name, bytes}] in archive order (directories skipped). Errors
+// name the archive, and the entry when one is damaged.
+export function readZip(bytes, archiveName = 'archive.zip') {
+  const fail = (msg) => { throw new Error(`${archiveName}: ${msg}`); };
+  const order = [];
+  let files;
+  try {
+    files = unzipSync(bytes, { filter: (f) => { order.push(f.name); return !f.name.endsWith('/'); } });
+  } catch (e) {
+    // fflate checks the archive's records before it hands an entry to the filter (code 13) and
+    // inflates after, so any other error belongs to the last entry named.
+    if (e?.code === 13 || !order.length) fail(`not a zip archive, or a damaged one (${e?.message ?? e})`);
+    fail(`${order.at(-1)}: ${e?.code === 14 ? e.message : `damaged entry (${e?.message ?? e})`}`);
+  }
+  const crcs = centralDirectoryCrcs(bytes);
+  if (crcs.length !== order.length) fail('damaged archive (the central directory does not match its entry count)');
+  const out = [];
+  order.forEach((name, i) => {
+    if (name.endsWith('/') || order.lastIndexOf(name) !== i) return;   // fflate keeps the last of equal names
+    if (crc32(files[name]) !== crcs[i]) fail(`${name}: CRC mismatch (damaged archive)`);
+    out.push({ name, bytes: files[name] });
   });
-  let size = 22;
-  for (const e of entries) size += 30 + e.name.length + e.bytes.length + 46 + e.name.length;
-  if (size > 0xffffffff || entries.length > 0xffff) throw new Error('zip: archive too large (no ZIP64 support)');
-  const out = new Uint8Array(size), dv = new DataView(out.buffer);
-  let p = 0;
-  const u16 = (v) => { dv.setUint16(p, v, true); p += 2; }, u32 = (v) => { dv.setUint32(p, v >>> 0, true); p += 4; };
-  for (const e of entries) {
-    e.offset = p;
-    u32(0x04034b50); u16(20); u16(0x0800); u16(0); u16(DOS_TIME); u16(DOS_DATE);
-    u32(e.crc); u32(e.bytes.length); u32(e.bytes.length); u16(e.name.length); u16(0);
-    out.set(e.name, p); p += e.name.length;
-    out.set(e.bytes, p); p += e.bytes.length;
-  }
-  const cdStart = p;
-  for (const e of entries) {
-    u32(0x02014b50); u16(20); u16(20); u16(0x0800); u16(0); u16(DOS_TIME); u16(DOS_DATE);
-    u32(e.crc); u32(e.bytes.length); u32(e.bytes.length); u16(e.name.length); u16(0); u16(0);
-    u16(0); u16(0); u32(0); u32(e.offset);
-    out.set(e.name, p); p += e.name.length;
-  }
-  u32(0x06054b50); u16(0); u16(0); u16(entries.length); u16(entries.length);
-  u32(p - cdStart); u32(cdStart); u16(0);
   return out;
 }
 
-async function inflateRaw(bytes) {
-  if (typeof DecompressionStream === 'undefined') throw new Error('zip: this browser cannot inflate DEFLATE entries');
-  const stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream('deflate-raw'));
-  return new Uint8Array(await new Response(stream).arrayBuffer());
-}
-
-// Uint8Array of a zip archive -> [{name, bytes}] (directories skipped). Errors name the archive.
-export async function readZip(bytes, archiveName = 'archive.zip') {
+// The CRC-32 of every central directory entry, in order (ZIP64 end records included). fflate has
+// already walked the same records, so they are known to lie inside the archive.
+function centralDirectoryCrcs(bytes) {
   const dv = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
-  const fail = (msg) => { throw new Error(`${archiveName}: ${msg}`); };
-  let eocd = -1;
-  for (let i = bytes.length - 22; i >= Math.max(0, bytes.length - 22 - 0xffff); --i) {
-    if (dv.getUint32(i, true) === 0x06054b50) { eocd = i; break; }
+  let e = bytes.length - 22;
+  while (e > 0 && dv.getUint32(e, true) !== 0x06054b50) --e;
+  let count = dv.getUint16(e + 8, true), p = dv.getUint32(e + 16, true);
+  if (e >= 20 && dv.getUint32(e - 20, true) === 0x07064b50) {
+    const z = Number(dv.getBigUint64(e - 12, true));
+    if (z + 56 <= bytes.length && dv.getUint32(z, true) === 0x06064b50) {
+      count = Number(dv.getBigUint64(z + 32, true));
+      p = Number(dv.getBigUint64(z + 48, true));
+    }
   }
-  if (eocd < 0) fail('not a zip archive (no end-of-central-directory record)');
-  const count = dv.getUint16(eocd + 10, true);
-  let p = dv.getUint32(eocd + 16, true);
-  const dec = new TextDecoder();
-  const files = [];
-  for (let i = 0; i < count; ++i) {
-    if (p + 46 > bytes.length || dv.getUint32(p, true) !== 0x02014b50) fail(`central directory entry ${i} is corrupt`);
-    const method = dv.getUint16(p + 10, true), crc = dv.getUint32(p + 16, true);
-    const csize = dv.getUint32(p + 20, true), usize = dv.getUint32(p + 24, true);
-    const nlen = dv.getUint16(p + 28, true), xlen = dv.getUint16(p + 30, true), clen = dv.getUint16(p + 32, true);
-    const local = dv.getUint32(p + 42, true);
-    const name = dec.decode(bytes.subarray(p + 46, p + 46 + nlen));
-    p += 46 + nlen + xlen + clen;
-    if (name.endsWith('/')) continue;
-    if (local + 30 > bytes.length || dv.getUint32(local, true) !== 0x04034b50) fail(`${name}: local header is corrupt`);
-    const start = local + 30 + dv.getUint16(local + 26, true) + dv.getUint16(local + 28, true);
-    if (start + csize > bytes.length) fail(`${name}: entry runs past the end of the archive`);
-    const raw = bytes.subarray(start, start + csize);
-    let data;
-    if (method === 0) data = raw.slice();
-    else if (method === 8) data = await inflateRaw(raw);
-    else fail(`${name}: unsupported compression method ${method}`);
-    if (data.length !== usize || crc32(data) !== crc) fail(`${name}: CRC or size mismatch (damaged archive)`);
-    files.push({ name, bytes: data });
+  const crcs = [];
+  for (let i = 0; i < count && p + 46 <= bytes.length && dv.getUint32(p, true) === 0x02014b50; ++i) {
+    crcs.push(dv.getUint32(p + 16, true));
+    p += 46 + dv.getUint16(p + 28, true) + dv.getUint16(p + 30, true) + dv.getUint16(p + 32, true);
   }
-  return files;
+  return crcs;
 }
