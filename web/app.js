@@ -2,10 +2,10 @@
 // Worker running the icomp wasm module, lets the user pick one component per slot, exports, and
 // paints preservation weights. Test hooks: window.__icomp (state, error, slots, ...).
 import { kitFileMap, kitFilePaths, parseKit, readKitManifest, combinations, randomAssemblingPick, seamGaps, seamConnectors, insertsSummary,
-         printHeights, connectorText, mmText, CONNECTOR_KINDS } from './lib/kit.js';
+         printHeights, connectorText, mmText, CONNECTOR_KINDS, pickHash, pickFromHash } from './lib/kit.js';
 import { readZip, writeZip } from './lib/zip.js';
 import { parseMesh, extensionOf, MESH_EXTENSIONS } from './lib/meshparse.js';
-import { Viewer, SLOT_PALETTE } from './viewer.js';
+import { Viewer, SLOT_PALETTE, PAINT_MAX, paintRampCss } from './viewer.js';
 
 const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(location.search);
@@ -15,15 +15,19 @@ const hooks = window.__icomp = {
   state: 'idle', error: null, activity: null, wasm: 'loading', wasmMessage: null, version: null,
   slots: [], combinations: 0, kit: null, placements: [], problems: [], seamGaps: [], seamConnectors: [], inserts: null, print: null, lastSwap: null, renders: 0,
   inputs: [], paint: { active: false, mesh: null }, progress: null, lastBuildOptions: null, lastDownload: null,
-  buildMs: null, warm: 'off', warmMs: null,
+  buildMs: null, warm: 'off', warmMs: null, pickHash: null, history: { undo: 0, redo: 0 }, notice: null, copiedLink: null,
 };
 
 const ui = {
   state: 'idle',
   kit: null, kitLabel: '', pick: [],
-  inputs: [],              // {name, bytes, kind: 'mesh'|'labels'|'other', mesh, parseError, weights}
+  past: [], future: [],    // picks before and after the current one (undo / redo), for this kit
+  // A pick named by the URL (#pick=…, on load or a hash the user changed) that waits for a kit.
+  linkHash: /(^#|&)pick=/.test(location.hash) ? location.hash : null,
+  inputs: [],              // {name, bytes, kind: 'mesh'|'labels'|'other', mesh, parseError, weights, strokes: {past, future}}
   heatAvailable: false,
 };
+const HISTORY_LIMIT = 200;
 
 // ---------------------------------------------------------------- state, banner, busy
 function setState(s) {
@@ -31,7 +35,8 @@ function setState(s) {
   hooks.state = s;
   document.body.dataset.state = s;
   const hasKit = !!ui.kit;
-  for (const id of ['random', 'toggle-seams', 'reset-view', 'export-glb', 'export-stl', 'export-components', 'export-kit']) $(id).disabled = !hasKit || s === 'building';
+  for (const id of ['random', 'toggle-seams', 'reset-view', 'copy-link', 'export-glb', 'export-stl', 'export-components', 'export-kit']) $(id).disabled = !hasKit || s === 'building';
+  refreshHistoryButtons();
   $('toggle-heat').disabled = !hasKit || !ui.heatAvailable || s === 'building';
   $('toggle-heat').title = hasKit && !ui.heatAvailable ? 'This kit carries no heat map (no vertex colours in its GLBs)' : '';
   refreshBuildButtons();
@@ -48,9 +53,19 @@ function showError(title, err) {
   console.error(`${title}: ${message}`);
 }
 
+// A warning that leaves the page as it is (its state unchanged): the banner's yellow variant.
+function showNotice(title, message) {
+  $('banner').classList.add('info');
+  $('banner-title').textContent = title;
+  $('banner-text').textContent = message;
+  $('banner').hidden = false;
+  hooks.notice = message;
+}
+
 function clearError() {
   $('banner').hidden = true;
   hooks.error = null;
+  hooks.notice = null;
   if (ui.state === 'error') setState(ui.kit ? 'ready' : 'idle');
 }
 
@@ -170,6 +185,11 @@ async function openKit(fileSet, label) {
     ui.kitLabel = label;
     ui.heatAvailable = hasHeat;
     ui.pick = kit.slots.map((s) => (s.components.length ? s.components[0] : null));
+    ui.past = [];
+    ui.future = [];
+    const linked = ui.linkHash ? pickFromHash(kit, ui.linkHash, ui.pick) : null;
+    ui.linkHash = null;
+    if (linked) ui.pick = linked.pick;
     $('up-axis').value = kit.manifest.up === 'z' ? 'z' : 'y';
     viewer.setUp($('up-axis').value);
     if (viewer.heatOn) await setToggle('toggle-heat', false);
@@ -182,6 +202,7 @@ async function openKit(fileSet, label) {
     hooks.kit = { label, slots: kit.slots.length, borders: kit.borders.length, components: kit.components.length, hasHeat, files: [...kit.files.keys()] };
     info(`${kit.components.length} components in ${kit.slots.length} slots · ${kit.borders.length} borders · units ${kit.units}`);
     setState('ready');
+    if (linked?.problems.length) showNotice("Part of the link's pick is not in this kit", `${linked.problems.join('\n')}\n(those slots keep their first component)`);
   } catch (e) {
     showError("Couldn't open the kit", e);
   } finally {
@@ -262,8 +283,72 @@ function renderSlots() {
 }
 
 function selectSlot(slot, component) {
-  ui.pick[slot] = component;
+  changePick(ui.pick.map((c, s) => (s === slot ? component : c)));
+}
+
+// Every change of pick goes through here, so that it can be undone.
+function changePick(next) {
+  if (next.every((c, s) => c === ui.pick[s])) { applyPick({}); return; }
+  ui.past.push(ui.pick);
+  if (ui.past.length > HISTORY_LIMIT) ui.past.shift();
+  ui.future = [];
+  ui.pick = next;
   applyPick({});
+}
+
+function undoPick() {
+  if (!ui.kit || !ui.past.length || ui.state === 'building') return;
+  ui.future.push(ui.pick);
+  ui.pick = ui.past.pop();
+  applyPick({});
+}
+
+function redoPick() {
+  if (!ui.kit || !ui.future.length || ui.state === 'building') return;
+  ui.past.push(ui.pick);
+  ui.pick = ui.future.pop();
+  applyPick({});
+}
+
+function refreshHistoryButtons() {
+  const busy = ui.state === 'building';
+  $('undo').disabled = busy || !ui.kit || !ui.past.length;
+  $('redo').disabled = busy || !ui.kit || !ui.future.length;
+  hooks.history = { undo: ui.past.length, redo: ui.future.length };
+  const rec = viewer?.paint?.rec;
+  $('paint-undo').disabled = !rec?.strokes.past.length;
+  $('paint-redo').disabled = !rec?.strokes.future.length;
+  if (rec) hooks.paint.strokes = { undo: rec.strokes.past.length, redo: rec.strokes.future.length };
+}
+
+// The URL always names the current pick (replaceState: no history entry per pick, and no
+// hashchange), so the address bar, Copy link and a reload all give this chimera back.
+function writePickHash() {
+  const hash = pickHash(ui.kit, ui.pick);
+  history.replaceState(history.state, '', `${location.pathname}${location.search}#${hash}`);
+  hooks.pickHash = hash;
+}
+
+// A hash the user typed or pasted (not one writePickHash wrote): applied at once to an open kit
+// (an undoable change), or kept for the next kit that opens.
+window.addEventListener('hashchange', () => {
+  if (!ui.kit || ui.state === 'building') { ui.linkHash = location.hash; return; }
+  const linked = pickFromHash(ui.kit, location.hash, ui.pick);
+  if (!linked) return;
+  changePick(linked.pick);
+  if (linked.problems.length) showNotice("Part of the link's pick is not in this kit", `${linked.problems.join('\n')}\n(those slots keep their component)`);
+});
+
+async function copyLink() {
+  const url = location.href;
+  const where = params.get('kit') ? 'it opens this kit with this pick' : 'it restores this pick once the same kit is open';
+  try {
+    await navigator.clipboard.writeText(url);
+    hooks.copiedLink = url;
+    info(`Link copied: ${where}.`);
+  } catch (e) {
+    showNotice("Couldn't copy the link", `The browser refused the clipboard (${e?.message ?? e}). Copy it from the address bar; ${where}:\n${url}`);
+  }
 }
 
 function applyPick({ fit = false }) {
@@ -288,6 +373,8 @@ function applyPick({ fit = false }) {
   const swap = { ms: swapMs, frameMs: null, at: t0 };
   hooks.lastSwap = swap;
   hooks.renders = viewer.renderCount;
+  writePickHash();
+  refreshHistoryButtons();
   // The frame carrying the new chimera is on screen two animation frames later.
   requestAnimationFrame(() => requestAnimationFrame(() => {
     swap.frameMs = performance.now() - t0;
@@ -423,11 +510,12 @@ function renderPrint() {
 function randomPick() {
   const kit = ui.kit;
   const before = ui.pick.join(',');
+  let next = ui.pick;
   for (let attempt = 0; attempt < 12; ++attempt) {
-    ui.pick = randomAssemblingPick(kit) ?? ui.pick;
-    if (ui.pick.join(',') !== before || combinations(kit) < 2) break;
+    next = randomAssemblingPick(kit) ?? ui.pick;
+    if (next.join(',') !== before || combinations(kit) < 2) break;
   }
-  applyPick({});
+  changePick(next);
 }
 
 // ---------------------------------------------------------------- toolbar
@@ -486,6 +574,9 @@ async function guarded(title, fn) {
 }
 
 $('random').addEventListener('click', () => randomPick());
+$('undo').addEventListener('click', () => undoPick());
+$('redo').addEventListener('click', () => redoPick());
+$('copy-link').addEventListener('click', () => copyLink());
 $('toggle-seams').addEventListener('click', () => setToggle('toggle-seams', $('toggle-seams').getAttribute('aria-pressed') !== 'true'));
 $('toggle-heat').addEventListener('click', () => setToggle('toggle-heat', $('toggle-heat').getAttribute('aria-pressed') !== 'true'));
 $('reset-view').addEventListener('click', () => viewer.fitCamera());
@@ -710,9 +801,15 @@ for (const l of document.querySelectorAll('label[role="button"]')) {
 // ---------------------------------------------------------------- paint mode
 function enterPaintUi(rec) {
   if (!viewer) return;
+  rec.strokes ??= { past: [], future: [] };
   viewer.enterPaint(rec, () => {
     hooks.paint.painted = rec.weights ? rec.weights.reduce((n, w) => n + (w !== 1), 0) : 0;
-    if (!document.querySelector(`[data-testid="input-${slug(rec.name)}"] .painted`)) renderInputs();
+    if (!!document.querySelector(`[data-testid="input-${slug(rec.name)}"] .painted`) !== !!rec.weights) renderInputs();
+  }, (step) => {
+    rec.strokes.past.push(step);
+    if (rec.strokes.past.length > HISTORY_LIMIT) rec.strokes.past.shift();
+    rec.strokes.future = [];
+    refreshHistoryButtons();
   });
   viewer.setBrush({ radiusPct: Number($('brush-radius').value), value: Number($('brush-weight').value), erase: $('brush-erase').checked });
   $('paint-mesh-name').textContent = rec.name;
@@ -720,6 +817,7 @@ function enterPaintUi(rec) {
   $('empty-state').hidden = true;
   $('heat-legend').hidden = true;
   hooks.paint = { active: true, mesh: rec.name, painted: rec.weights ? rec.weights.reduce((n, w) => n + (w !== 1), 0) : 0 };
+  refreshHistoryButtons();
   info(`Painting ${rec.name}: higher weight = that region keeps its shape when components are made compatible (§7.3).`);
 }
 
@@ -731,13 +829,51 @@ function exitPaintUi() {
   $('heat-legend').hidden = !viewer.heatOn;
   hooks.paint = { active: false, mesh: null };
   renderInputs();
+  refreshHistoryButtons();
 }
 
+// Undo / redo of the strokes (drags, Fill, Clear) on the mesh being painted; each mesh keeps its own.
+function replayStroke(undo) {
+  const rec = viewer?.paint?.rec;
+  const from = undo ? rec?.strokes.past : rec?.strokes.future, to = undo ? rec?.strokes.future : rec?.strokes.past;
+  if (!from?.length) return;
+  const step = from.pop();
+  to.push(step);
+  viewer.replayStroke(step, undo);
+  refreshHistoryButtons();
+}
+
+// Ctrl+Z undoes, Ctrl+Shift+Z and Ctrl+Y redo (Cmd on a Mac): strokes while painting, else picks.
+// A text or number field keeps the browser's own undo of its text.
+window.addEventListener('keydown', (ev) => {
+  const key = ev.key.toLowerCase();
+  if (!(ev.ctrlKey || ev.metaKey) || ev.altKey || (key !== 'z' && key !== 'y')) return;
+  const el = document.activeElement;
+  if (el?.isContentEditable || el?.tagName === 'TEXTAREA' || (el?.tagName === 'INPUT' && !['range', 'checkbox', 'radio', 'button', 'file'].includes(el.type))) return;
+  ev.preventDefault();
+  const redo = key === 'y' || ev.shiftKey;
+  if (viewer?.paint) replayStroke(!redo);
+  else if (redo) redoPick();
+  else undoPick();
+});
+
+// The legend's ramp is drawn from the same colour function as the painted mesh.
+$('paint-ramp').style.background = paintRampCss();
+for (const tick of document.querySelectorAll('#paint-legend [data-weight]')) tick.style.left = `${100 * Number(tick.dataset.weight) / PAINT_MAX}%`;
+function showBrushOnLegend() {
+  const w = $('brush-erase').checked ? 1 : Number($('brush-weight').value);
+  $('paint-marker').style.left = `${100 * w / PAINT_MAX}%`;
+  $('paint-marker').title = `brush: weight ${w}`;
+}
+showBrushOnLegend();
+
 $('brush-radius').addEventListener('input', () => { $('brush-radius-out').textContent = `${$('brush-radius').value}%`; viewer.setBrush({ radiusPct: Number($('brush-radius').value) }); });
-$('brush-weight').addEventListener('input', () => { $('brush-weight-out').textContent = $('brush-weight').value; viewer.setBrush({ value: Number($('brush-weight').value) }); });
-$('brush-erase').addEventListener('change', () => viewer.setBrush({ erase: $('brush-erase').checked }));
+$('brush-weight').addEventListener('input', () => { $('brush-weight-out').textContent = $('brush-weight').value; viewer.setBrush({ value: Number($('brush-weight').value) }); showBrushOnLegend(); });
+$('brush-erase').addEventListener('change', () => { viewer.setBrush({ erase: $('brush-erase').checked }); showBrushOnLegend(); });
 $('paint-fill').addEventListener('click', () => viewer.fillPaint(Number($('brush-weight').value)));
-$('paint-clear').addEventListener('click', () => { viewer.fillPaint(1); renderInputs(); });
+$('paint-clear').addEventListener('click', () => viewer.fillPaint(1));
+$('paint-undo').addEventListener('click', () => replayStroke(true));
+$('paint-redo').addEventListener('click', () => replayStroke(false));
 $('paint-done').addEventListener('click', () => exitPaintUi());
 
 // ---------------------------------------------------------------- drag and drop

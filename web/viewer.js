@@ -29,10 +29,23 @@ class LoopCurve extends THREE.Curve {
   }
 }
 
+// Painted weights 0..PAINT_MAX: blue below the default 1 (free to change), grey at 1, orange above.
+export const PAINT_MAX = 20;
 function paintColour(w, out, i) {
   const base = [0.80, 0.82, 0.86], hi = [0.93, 0.30, 0.10], lo = [0.22, 0.45, 0.95];
-  const t = w >= 1 ? Math.min(1, (w - 1) / 19) : Math.min(1, 1 - w), to = w >= 1 ? hi : lo;
+  const t = w >= 1 ? Math.min(1, (w - 1) / (PAINT_MAX - 1)) : Math.min(1, 1 - w), to = w >= 1 ? hi : lo;
   for (let k = 0; k < 3; ++k) out[i * 3 + k] = base[k] + (to[k] - base[k]) * Math.sqrt(t);
+}
+
+// The paint colours as a CSS gradient over weights 0..PAINT_MAX, for the legend. The colours are
+// linear (the mesh's vertex colours), so they go through the sRGB curve three.js applies on output.
+export function paintRampCss() {
+  const c = new Float32Array(3), srgb = (x) => Math.round(255 * (x <= 0.0031308 ? 12.92 * x : 1.055 * x ** (1 / 2.4) - 0.055));
+  const stops = [0, 0.25, 0.5, 0.75, 1, 2, 4, 7, 10, 14, PAINT_MAX].map((w) => {
+    paintColour(w, c, 0);
+    return `rgb(${srgb(c[0])} ${srgb(c[1])} ${srgb(c[2])}) ${(100 * w / PAINT_MAX).toFixed(2)}%`;
+  });
+  return `linear-gradient(90deg, ${stops.join(', ')})`;
 }
 
 export class Viewer {
@@ -412,8 +425,10 @@ export class Viewer {
   }
 
   // ---- paint mode ----
-  // rec: {name, mesh: {positions, indices}, weights: Float32Array|null}; onPaint(rec) after each stroke step.
-  enterPaint(rec, onPaint) {
+  // rec: {name, mesh: {positions, indices}, weights: Float32Array|null}; onPaint(rec) after each stroke
+  // step; onStroke(step) after each whole stroke (a drag, Fill or Clear) that changed a weight, with
+  // what replayStroke needs to undo or redo it.
+  enterPaint(rec, onPaint, onStroke) {
     this.exitPaint();
     const g = new THREE.BufferGeometry();
     g.setAttribute('position', new THREE.BufferAttribute(rec.mesh.positions, 3));
@@ -431,7 +446,7 @@ export class Viewer {
     cursor.visible = false;
     this.chimera.visible = this.seams.visible = false;
     this.modelRoot.add(mesh, cursor);
-    this.paint = { rec, mesh, cursor, diag, radiusPct: 8, value: 10, erase: false, down: false, onPaint, ray: new THREE.Raycaster() };
+    this.paint = { rec, mesh, cursor, diag, radiusPct: 8, value: 10, erase: false, down: false, onPaint, onStroke, stroke: null, ray: new THREE.Raycaster() };
     this.controls.mouseButtons = { LEFT: null, MIDDLE: THREE.MOUSE.DOLLY, RIGHT: THREE.MOUSE.ROTATE };
     this.canvas.style.cursor = 'crosshair';
     this.onPointer ??= (ev) => this.paintPointer(ev);
@@ -450,8 +465,12 @@ export class Viewer {
   paintPointer(ev) {
     const P = this.paint;
     if (!P) return;
-    if (ev.type === 'pointerdown' && ev.button === 0) { P.down = true; this.canvas.setPointerCapture?.(ev.pointerId); }
-    if (ev.type === 'pointerup' || ev.type === 'pointerleave') P.down = false;
+    if (ev.type === 'pointerdown' && ev.button === 0) {
+      P.down = true;
+      P.stroke = { wasNull: !P.rec.weights, before: new Map() };
+      this.canvas.setPointerCapture?.(ev.pointerId);
+    }
+    if (ev.type === 'pointerup' || ev.type === 'pointerleave') { P.down = false; this.endStroke(); }
     const r = this.canvas.getBoundingClientRect();
     const ndc = new THREE.Vector2((ev.clientX - r.left) / r.width * 2 - 1, -((ev.clientY - r.top) / r.height) * 2 + 1);
     P.ray.setFromCamera(ndc, this.camera);
@@ -477,18 +496,53 @@ export class Viewer {
     const nearest = face ? [face.a, face.b, face.c].reduce((a, b) => (d2(b) < d2(a) ? b : a)) : -1;
     let changed = 0;
     for (let i = 0; i < n; ++i) {
-      if ((i === nearest || d2(i) <= r2) && w[i] !== value) { w[i] = value; paintColour(value, col.array, i); ++changed; }
+      if ((i === nearest || d2(i) <= r2) && w[i] !== value) {
+        if (P.stroke && !P.stroke.before.has(i)) P.stroke.before.set(i, w[i]);
+        w[i] = value; paintColour(value, col.array, i); ++changed;
+      }
     }
     if (changed) { col.needsUpdate = true; P.onPaint?.(P.rec); }
+  }
+
+  // A drag's step lists only the vertices it changed: {wasNull, isNull, indices, before, after}
+  // (wasNull/isNull: the mesh carried no weights before/after, i.e. all 1 and not "painted").
+  endStroke() {
+    const P = this.paint, st = P?.stroke;
+    if (!st) return;
+    P.stroke = null;
+    if (!st.before.size) return;
+    const indices = Uint32Array.from(st.before.keys());
+    P.onStroke?.({ wasNull: st.wasNull, isNull: false, indices, before: Float32Array.from(st.before.values()),
+                   after: Float32Array.from(indices, (i) => P.rec.weights[i]) });
   }
 
   fillPaint(value) {
     const P = this.paint;
     if (!P) return;
-    const n = P.rec.mesh.positions.length / 3;
+    const n = P.rec.mesh.positions.length / 3, old = P.rec.weights;
+    if (!old && value === 1) return;
     P.rec.weights = value === 1 ? null : new Float32Array(n).fill(value);
     const col = P.mesh.geometry.attributes.color;
     for (let i = 0; i < n; ++i) paintColour(value, col.array, i);
+    col.needsUpdate = true;
+    P.onPaint?.(P.rec);
+    P.onStroke?.({ wasNull: !old, isNull: value === 1, indices: Uint32Array.from({ length: n }, (_, i) => i),
+                   before: old ? old.slice() : new Float32Array(n).fill(1), after: new Float32Array(n).fill(value) });
+    this.render();
+  }
+
+  // Undoes (undo = true) or redoes a step onStroke reported for the mesh being painted.
+  replayStroke(step, undo) {
+    const P = this.paint;
+    if (!P) return;
+    const n = P.rec.mesh.positions.length / 3, values = undo ? step.before : step.after;
+    if (undo ? step.wasNull : step.isNull) P.rec.weights = null;
+    else {
+      P.rec.weights ??= new Float32Array(n).fill(1);
+      step.indices.forEach((v, k) => { P.rec.weights[v] = values[k]; });
+    }
+    const col = P.mesh.geometry.attributes.color;
+    for (let i = 0; i < n; ++i) paintColour(P.rec.weights ? P.rec.weights[i] : 1, col.array, i);
     col.needsUpdate = true;
     P.onPaint?.(P.rec);
     this.render();
@@ -497,6 +551,7 @@ export class Viewer {
   exitPaint() {
     const P = this.paint;
     if (!P) return;
+    this.endStroke();
     for (const t of ['pointerdown', 'pointermove', 'pointerup', 'pointerleave']) this.canvas.removeEventListener(t, this.onPointer);
     this.modelRoot.remove(P.mesh, P.cursor);
     P.mesh.geometry.dispose();

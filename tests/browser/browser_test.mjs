@@ -3,8 +3,8 @@
 //   node tests/browser/browser_test.mjs --test NAME [--out DIR] [--wasm-dir DIR] [--mock] [--timeout-min N] [--warm]
 //   --warm: build_example first waits for the engine's idle warm-up to finish (web/worker.js warmUp);
 //   without it the example is asked for at once, which stops the warm-up (a cold first build).
-// NAME: open_kit | seam_gap | bad_kit | layout | build_example | bad_upload | paint | cancel | all
-//   open_kit, seam_gap, bad_kit, layout  need no wasm (they use the hand-made fixture kit);
+// NAME: open_kit | seam_gap | bad_kit | layout | pick_url | build_example | bad_upload | paint | cancel | all
+//   open_kit, seam_gap, bad_kit, layout, pick_url  need no wasm (they use the hand-made fixture kit);
 //   build_example, bad_upload, paint, cancel need build/wasm/wasm/icomp.mjs (or --mock: the JS test double in
 //   tests/browser/mock_wasm, which only exercises the page's worker/progress/error paths).
 // Prints one JSON summary; exit 0 = pass, 1 = fail, 77 = skipped (wasm module not built; ctest: SKIP_RETURN_CODE 77).
@@ -28,7 +28,7 @@ const require = createRequire(join(REPO, 'package.json'));
 const argv = process.argv.slice(2);
 const opt = (k, d) => { const i = argv.indexOf(k); return i >= 0 ? argv[i + 1] : d; };
 const flag = (k) => argv.includes(k);
-const TESTS = ['open_kit', 'seam_gap', 'bad_kit', 'layout', 'build_example', 'bad_upload', 'paint', 'cancel'];
+const TESTS = ['open_kit', 'seam_gap', 'bad_kit', 'layout', 'pick_url', 'build_example', 'bad_upload', 'paint', 'cancel'];
 const NEEDS_WASM = new Set(['build_example', 'bad_upload', 'paint', 'cancel']);
 const which = opt('--test', 'all');
 if (which !== 'all' && !TESTS.includes(which)) { console.error(`unknown --test ${which}; one of ${TESTS.join(', ')}, all`); process.exit(2); }
@@ -372,6 +372,87 @@ const suite = {
     t.ok('every control has an accessible name', unlabeled.length === 0, unlabeled);
   },
 
+  // The pick in the URL (#pick=slot:mesh,…): written on every pick, restored by a reload, by a link
+  // opened before the kit, and by a hash changed while the kit is open; undo / redo of picks.
+  async pick_url(page, t) {
+    const kitDir = join(OUT, 'fixture-kit');
+    rmSync(kitDir, { recursive: true, force: true });
+    writeFixtureKit(kitDir);
+    await page.goto(`${BASE}/web/index.html?kit=/out/fixture-kit/`);
+    let st = await waitState(page, ['ready', 'error'], 60000);
+    t.ok('fixture kit opens from ?kit=', st.state === 'ready', st);
+    const now = () => page.evaluate(() => ({ hash: location.hash, picked: window.__icomp.slots.map((s) => s.selected).join(), history: window.__icomp.history,
+      placements: window.__icomp.placements, undo: document.getElementById('undo').disabled, redo: document.getElementById('redo').disabled, state: window.__icomp.state }));
+    let h = await now();
+    t.ok('the URL names the first pick: #pick=torso:blocky,head:blocky,legs:blocky; nothing to undo', h.hash === '#pick=torso:blocky,head:blocky,legs:blocky' && h.undo && h.redo, h);
+    await changeSlot(page, 'head', 'round');
+    await changeSlot(page, 'legs', 'round');
+    h = await now();
+    t.ok('every pick rewrites the URL: #pick=torso:blocky,head:round,legs:round', h.hash === '#pick=torso:blocky,head:round,legs:round' && h.history.undo === 2 && !h.undo, h);
+    const before = h;
+    await page.reload();
+    st = await waitState(page, ['ready', 'error'], 60000);
+    h = await now();
+    const same = (a, b) => a.length === b.length && a.every((p, i) => p.slotName === b[i].slotName && p.mesh === b[i].mesh &&
+      [...p.min, ...p.max].every((x, k) => Math.abs(x - [...b[i].min, ...b[i].max][k]) < 1e-6));
+    t.ok('a reload of that URL gives the same chimera back (picks and placed boxes to 1e-6 mm)', st.state === 'ready' && h.picked === 'blocky,round,round' &&
+      same(h.placements, before.placements) && h.hash === before.hash, { picked: h.picked, hash: h.hash, placements: h.placements });
+    t.ok('a reloaded link starts a fresh history', h.undo && h.redo, h.history);
+    await changeSlot(page, 'torso', 'round');
+    await changeSlot(page, 'head', 'blocky');
+    await page.click('#undo');
+    h = await now();
+    t.ok('Undo returns to the previous pick (head round again), and the URL follows', h.picked === 'round,round,round' && h.hash === '#pick=torso:round,head:round,legs:round' && !h.redo, h);
+    await page.locator('#view').click({ position: { x: 5, y: 5 } });   // focus off the selects: the keys go to the page
+    await page.keyboard.press('Control+z');
+    h = await now();
+    t.ok('Ctrl+Z undoes the pick before (torso blocky), and nothing is left to undo', h.picked === 'blocky,round,round' && h.undo && h.history.redo === 2, h);
+    await page.keyboard.press('Control+Shift+z');
+    h = await now();
+    t.ok('Ctrl+Shift+Z redoes it (torso round)', h.picked === 'round,round,round', h);
+    await page.keyboard.press('Control+y');
+    h = await now();
+    t.ok('Ctrl+Y redoes the next (head blocky); nothing left to redo', h.picked === 'round,blocky,round' && h.redo && h.hash === '#pick=torso:round,head:blocky,legs:round', h);
+    await page.keyboard.press('Control+z');
+    await changeSlot(page, 'legs', 'blocky');
+    h = await now();
+    t.ok('a new pick after an undo drops the redo', h.picked === 'round,round,blocky' && h.redo && h.history.redo === 0, h);
+    await page.click('#random');
+    await page.click('#undo');
+    t.ok('Random is undone like any pick', (await now()).picked === 'round,round,blocky');
+
+    // Copy link puts the page's URL (with the pick) on the clipboard
+    await page.context().grantPermissions(['clipboard-read', 'clipboard-write'], { origin: BASE });
+    await page.click('#copy-link');
+    await page.waitForFunction(() => window.__icomp.copiedLink || window.__icomp.notice, null, { timeout: 5000 });
+    const clip = await page.evaluate(async () => ({ copied: window.__icomp.copiedLink, clipboard: await navigator.clipboard.readText(), href: location.href, notice: window.__icomp.notice }));
+    t.ok('Copy link puts this URL, ?kit= and #pick= included, on the clipboard', clip.clipboard === clip.href && clip.copied === clip.href &&
+      clip.href.endsWith('?kit=/out/fixture-kit/#pick=torso:round,head:round,legs:blocky'), clip);
+
+    // a hash changed while the kit is open is applied at once (undoable); one naming what the kit lacks says so
+    await page.evaluate(() => { location.hash = '#pick=head:blocky'; });
+    await page.waitForFunction(() => window.__icomp.slots[1].selected === 'blocky', null, { timeout: 5000 }).catch(() => {});
+    h = await now();
+    t.ok('a hash naming one slot changes that slot only, and rewrites the URL in full', h.picked === 'round,blocky,blocky' && h.hash === '#pick=torso:round,head:blocky,legs:blocky', h);
+    await page.click('#undo');
+    t.ok('... and is undone like a pick', (await now()).picked === 'round,round,blocky');
+    await page.evaluate(() => { location.hash = '#pick=tail:blocky,head:nosuch,legs:round'; });
+    await page.waitForFunction(() => window.__icomp.notice, null, { timeout: 5000 }).catch(() => {});
+    const bad = await page.evaluate(() => ({ notice: window.__icomp.notice, state: window.__icomp.state, error: window.__icomp.error, picked: window.__icomp.slots.map((s) => s.selected).join(),
+      banner: !document.getElementById('banner').hidden && document.getElementById('banner').classList.contains('info') }));
+    t.ok('a hash naming a slot and a mesh the kit lacks: a notice names both, the rest applies, no error', bad.banner && bad.state === 'ready' && !bad.error &&
+      /slot "tail" is not in this kit/.test(bad.notice) && /head has no component from mesh "nosuch"/.test(bad.notice) && bad.picked === 'round,round,round', bad);
+    await shot(page, t, 'pick_url-notice');
+
+    // a link opened before its kit: the pick waits for the kit (here opened from a folder)
+    await page.goto(`${BASE}/web/index.html#pick=torso:round,head:blocky,legs:round`);
+    await page.waitForFunction(() => window.__icomp?.pageReady, null, { timeout: 30000 });
+    await page.setInputFiles('#kit-folder', kitDir);
+    st = await waitState(page, ['ready', 'error'], 60000);
+    h = await now();
+    t.ok('a #pick= link opened before the kit: the kit opens with that pick', st.state === 'ready' && h.picked === 'round,blocky,round' && h.hash === '#pick=torso:round,head:blocky,legs:round', h);
+  },
+
   async build_example(page, t) {
     await page.waitForFunction(() => window.__icomp.wasm !== 'loading', null, { timeout: 60000 });
     const wasm = await page.evaluate(() => ({ wasm: window.__icomp.wasm, message: window.__icomp.wasmMessage, version: window.__icomp.version }));
@@ -479,6 +560,46 @@ const suite = {
     const painted = await page.evaluate(() => window.__icomp.paint.painted);
     t.ok('dragging over the mesh paints vertices', painted > 0, painted);
     await shot(page, t, 'paint-mode');
+    // the legend: the weight scale 0..20 with words, the brush's weight (10) marked half way
+    const legend = await page.evaluate(() => {
+      const l = document.querySelector('[data-testid="paint-legend"]'), ramp = document.getElementById('paint-ramp').getBoundingClientRect();
+      const marker = document.getElementById('paint-marker').getBoundingClientRect();
+      return { visible: !!l && l.getClientRects().length > 0, label: l?.getAttribute('aria-label'), ticks: [...l.querySelectorAll('.tick')].map((x) => x.textContent).join(),
+               words: l.querySelector('.paint-legend-words')?.textContent, title: l.querySelector('.paint-legend-title')?.textContent, gradient: getComputedStyle(document.getElementById('paint-ramp')).backgroundImage.slice(0, 40),
+               markerAt: (marker.left + marker.width / 2 - ramp.left) / ramp.width };
+    });
+    t.ok('paint legend shows the weight scale 0–20 (ticks, words, a gradient) and the brush weight 10 at its middle',
+      legend.visible && legend.ticks === '0,1,5,10,15,20' && /free to change.*keeps its shape/.test(legend.words) && /1 = default/.test(legend.title) && /^linear-gradient/.test(legend.gradient) &&
+      /Weight scale/.test(legend.label) && Math.abs(legend.markerAt - 0.5) < 0.02, legend);
+    // undo / redo of strokes: Ctrl+Z, Ctrl+Shift+Z, Ctrl+Y and the paint bar's buttons
+    const paintState = () => page.evaluate(() => ({ painted: window.__icomp.paint.painted, strokes: window.__icomp.paint.strokes,
+      undo: document.getElementById('paint-undo').disabled, redo: document.getElementById('paint-redo').disabled,
+      listed: window.__icomp.inputs.find((i) => i.name === window.__icomp.paint.mesh)?.painted }));
+    await page.mouse.move(cx + 60, cy - 30);
+    await page.mouse.down();
+    for (let i = 0; i <= 6; ++i) await page.mouse.move(cx + 60 + 5 * i, cy - 30 + 3 * i);
+    await page.mouse.up();
+    const two = await paintState();
+    t.ok('a second stroke paints more vertices; two strokes to undo', two.painted > painted && two.strokes?.undo === 2 && !two.undo && two.redo, two);
+    await page.keyboard.press('Control+z');
+    let ps = await paintState();
+    t.ok('Ctrl+Z undoes the second stroke only (back to the first stroke\'s vertices)', ps.painted === painted && ps.strokes.undo === 1 && ps.strokes.redo === 1, ps);
+    await page.keyboard.press('Control+z');
+    ps = await paintState();
+    t.ok('Ctrl+Z again: no weight painted, the mesh no longer listed as painted', ps.painted === 0 && !ps.listed && ps.undo && ps.strokes.redo === 2, ps);
+    await page.keyboard.press('Control+Shift+z');
+    await page.keyboard.press('Control+y');
+    ps = await paintState();
+    t.ok('Ctrl+Shift+Z and Ctrl+Y redo both strokes', ps.painted === two.painted && ps.listed && ps.redo && ps.strokes.undo === 2, ps);
+    await page.click('#paint-fill');
+    const filled = await paintState();
+    await page.click('[data-testid="paint-undo"]');
+    ps = await paintState();
+    t.ok('Fill paints every vertex, and the Undo button takes it back to the two strokes', filled.painted === target.vertices && ps.painted === two.painted, { filled, ps });
+    await page.click('[data-testid="paint-redo"]');
+    const redone = await paintState();
+    await page.click('[data-testid="paint-undo"]');
+    t.ok('the Redo button re-applies the fill (undone again after)', redone.painted === target.vertices && (await paintState()).painted === two.painted, redone);
     await page.click('[data-testid="paint-done"]');
     t.ok('mesh is marked painted', (await page.evaluate(() => window.__icomp.inputs)).find((i) => i.name === target.name).painted);
     await page.click('#build-kit');

@@ -14,7 +14,7 @@ import { fileURLToPath } from 'node:url';
 import { createIcompServer, defaultMounts, listen } from '../../web/serve.mjs';
 import { crc32, writeZip, readZip } from '../../web/lib/zip.js';
 import { kitFileMap, parseKit, planAssembly, combinations, pickAssembles, randomAssemblingPick, multiply, invert, IDENTITY, seamGaps, DEFAULT_CLEARANCE_MM,
-         connectorText, mmText, seamConnectors, insertsSummary, printHeights, readKitReport } from '../../web/lib/kit.js';
+         connectorText, mmText, seamConnectors, insertsSummary, printHeights, readKitReport, pickHash, pickFromHash } from '../../web/lib/kit.js';
 import { parseMesh } from '../../web/lib/meshparse.js';
 import { kitFileSet, cycleKitFileSet, NECK_HEIGHT, fixtureComponents, writeStl, writeGlb, write3mf } from './fixture_kit.mjs';
 import { checkWithZipTools, zipToolsAccept } from './zip_tools.mjs';
@@ -148,6 +148,31 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
   const r = planAssembly(parseKit(map), [0, 3, 4]);
   check('a missing frame leaves that slot unplaced and is reported', r.placements.length === 2 && /torso\|head: round\/head/.test(r.problems[0]), r);
   check('kit-level heat maps are found per mesh', kit.heatmaps.get('blocky') === 'heatmaps/blocky.glb' && !kit.heatmaps.has('round'));
+}
+
+// ---- the pick in the URL (#pick=slot:mesh,…)
+{
+  const k = parseKit(kitFileMap(kitFileSet()));
+  const first = k.slots.map((s) => s.components[0]);
+  const round = k.slots.map((s) => s.components.find((c) => k.components[c].mesh === 'round'));
+  check('pickHash names each slot with its mesh: pick=torso:round,head:round,legs:round', pickHash(k, round) === 'pick=torso:round,head:round,legs:round', pickHash(k, round));
+  const every = [];
+  for (const t of k.slots[0].components) for (const h of k.slots[1].components) for (const l of k.slots[2].components) every.push([t, h, l]);
+  check('pickFromHash(pickHash(pick)) is the pick, for all 8 picks, from any starting pick',
+    every.every((p) => { const r = pickFromHash(k, `#${pickHash(k, p)}`, first); return r.problems.length === 0 && r.pick.join() === p.join(); }));
+  const r = pickFromHash(k, '#view=1&pick=head:round,tail:x,legs:nosuch,torso', first);
+  check('pickFromHash: a slot it does not name keeps its pick; a missing slot, mesh or component is a problem, in words',
+    r.pick.join() === [first[0], round[1], first[2]].join() &&
+    r.problems.join('|') === 'slot "tail" is not in this kit|legs has no component from mesh "nosuch"|"torso" names no component (expected torso:<mesh>)', r);
+  check('pickFromHash: no "pick=" in the hash gives null', pickFromHash(k, '#other=1', first) === null && pickFromHash(k, '', first) === null);
+  const opt = parseKit(kitFileMap(kitFileSet()));
+  opt.slots[2].optional = true;
+  opt.slots[0].name = 'bo,dy:1';   // separators inside a name are percent-encoded
+  const empty = [first[0], first[1], null];
+  const hash = pickHash(opt, empty), back = pickFromHash(opt, hash, first);
+  check('an empty optional slot is "legs:" and comes back empty; names with "," and ":" round-trip encoded',
+    hash === 'pick=bo%2Cdy%3A1:blocky,head:blocky,legs:' && back.pick.join() === empty.join() && !back.problems.length, { hash, back });
+  check('a required slot cannot be emptied by a link', pickFromHash(k, '#pick=torso:', first).problems[0] === 'torso cannot be left empty');
 }
 
 // ---- seam gaps (icomp's assembly/seam_gap.hpp)

@@ -336,6 +336,39 @@ export function randomAssemblingPick(kit, random = Math.random) {
   return kit.slots.map((s) => (set.filled[s.index] ? set.choices[s.index][Math.floor(random() * set.choices[s.index].length)] : null));
 }
 
+// --- a pick in the page's URL: #pick=head:384,leg.front_left:388,tail: (slot name : mesh, nothing
+// after the colon for an empty optional slot); names are percent-encoded, so ',' ':' '&' stay apart.
+export function pickHash(kit, pick) {
+  const part = (s) => `${encodeURIComponent(s.name)}:${pick[s.index] == null ? '' : encodeURIComponent(kit.components[pick[s.index]].mesh)}`;
+  return `pick=${kit.slots.map(part).join(',')}`;
+}
+
+// The pick a URL hash names, or null when the hash holds no "pick=". Slots it does not name keep
+// their component in `base`; every entry that does not fit this kit is a problem (in words) and is
+// skipped: a slot not in the kit, a mesh with no component in that slot, an empty required slot.
+export function pickFromHash(kit, hash, base) {
+  const field = String(hash).replace(/^#/, '').split('&').find((f) => f.startsWith('pick='));
+  if (field === undefined) return null;
+  const pick = base.slice(), problems = [];
+  const decode = (x) => { try { return decodeURIComponent(x); } catch { return x; } };
+  for (const entry of field.slice(5).split(',').filter(Boolean)) {
+    const colon = entry.indexOf(':');
+    const name = decode(colon < 0 ? entry : entry.slice(0, colon)), mesh = colon < 0 ? null : decode(entry.slice(colon + 1));
+    const slot = kit.slots.find((s) => s.name === name);
+    if (!slot) { problems.push(`slot "${name}" is not in this kit`); continue; }
+    if (mesh === null) { problems.push(`"${name}" names no component (expected ${name}:<mesh>)`); continue; }
+    if (mesh === '') {
+      if (slot.optional) pick[slot.index] = null;
+      else problems.push(`${name} cannot be left empty`);
+      continue;
+    }
+    const c = slot.components.find((ci) => kit.components[ci].mesh === mesh);
+    if (c === undefined) problems.push(`${name} has no component from mesh "${mesh}"`);
+    else pick[slot.index] = c;
+  }
+  return { pick, problems };
+}
+
 // --- 4x4 column-major matrices (the kit.json convention) ---------------------------------------
 export function multiply(a, b) {
   const r = new Array(16).fill(0);
