@@ -2,7 +2,7 @@
 // Worker running the icomp wasm module, lets the user pick one component per slot, exports, and
 // paints preservation weights. Test hooks: window.__icomp (state, error, slots, ...).
 import { kitFileMap, kitFilePaths, parseKit, readKitManifest, combinations, randomAssemblingPick, seamGaps, seamConnectors, insertsSummary,
-         printHeights, connectorText, mmText, CONNECTOR_KINDS, pickHash, pickFromHash } from './lib/kit.js';
+         printHeights, connectorText, mmText, CONNECTOR_KINDS, pickHash, pickFromHash, slotWords } from './lib/kit.js';
 import { readZip, writeZip } from './lib/zip.js';
 import { parseMesh, extensionOf, MESH_EXTENSIONS } from './lib/meshparse.js';
 import { Viewer, SLOT_PALETTE, PAINT_MAX, paintRampCss } from './viewer.js';
@@ -246,7 +246,7 @@ function renderSlots() {
     sel.id = selId;
     sel.dataset.testid = `slot-select-${slug(s.name)}`;
     sel.dataset.slot = String(s.index);
-    sel.setAttribute('aria-label', `Component for ${s.name}`);
+    sel.setAttribute('aria-label', `Component for the ${slotWords(s)}`);
     if (s.optional) sel.append(new Option('— none —', ''));
     for (const ci of s.components) {
       const c = kit.components[ci];
@@ -261,7 +261,7 @@ function renderSlots() {
       b.type = 'button';
       b.className = 'button ghost';
       b.textContent = d < 0 ? '‹' : '›';
-      b.setAttribute('aria-label', `${label} ${s.name}`);
+      b.setAttribute('aria-label', `${label} ${slotWords(s)}`);
       b.dataset.testid = `slot-${d < 0 ? 'prev' : 'next'}-${slug(s.name)}`;
       b.disabled = n < 2;
       b.addEventListener('click', () => {
@@ -420,7 +420,7 @@ function renderSeams(seams) {
     const name = document.createElement('span');
     name.className = 'seam-name';
     name.textContent = x.name;
-    name.title = `border ${x.name}: ${kit.slots[x.slotA].name} and ${kit.slots[x.slotB].name}`;
+    name.title = `border ${x.name}: the seam between the ${slotWords(kit.slots[x.slotA])} and the ${slotWords(kit.slots[x.slotB])}`;
     const kind = document.createElement('span');
     kind.className = `seam-kind kind-${li.dataset.kind}`;
     kind.dataset.testid = `seam-kind-${slug(x.name)}`;

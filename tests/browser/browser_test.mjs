@@ -493,6 +493,14 @@ const suite = {
     if (st.state !== 'ready') return;
     await shot(page, t, 'build_example-built');
     const h = await page.evaluate(() => window.__icomp);
+    // the slot controls are named in words: "Previous back-left leg", not "Previous leg.back_left"
+    const labels = await page.evaluate(() => [...document.querySelectorAll('.slot')].map((row) => ({
+      slot: row.dataset.testid, select: row.querySelector('select').getAttribute('aria-label'),
+      prev: row.querySelector('[data-testid^="slot-prev-"]').getAttribute('aria-label'), next: row.querySelector('[data-testid^="slot-next-"]').getAttribute('aria-label') })));
+    const instanced = h.slots.filter((s) => s.name.includes('.'));
+    t.ok('slot controls have labels in words: no "." or "_" from slot names; "Previous <words>", "Next <words>", "Component for the <words>"',
+      labels.length === h.slots.length && instanced.length > 0 && labels.every((l) => /^Previous [a-z0-9 -]+$/i.test(l.prev) && l.next === l.prev.replace(/^Previous/, 'Next') &&
+        l.select === `Component for the ${l.prev.slice(9)}`), { instanced: instanced.map((s) => s.name), labels });
     const multi = h.slots.filter((s) => s.options.length > 1);
     t.ok('at least two slots offer a choice', multi.length >= 2, h.slots.map((s) => `${s.name}:${s.options.length}`));
     const swaps = [];

@@ -14,7 +14,7 @@ import { fileURLToPath } from 'node:url';
 import { createIcompServer, defaultMounts, listen } from '../../web/serve.mjs';
 import { crc32, writeZip, readZip } from '../../web/lib/zip.js';
 import { kitFileMap, parseKit, planAssembly, combinations, pickAssembles, randomAssemblingPick, multiply, invert, IDENTITY, seamGaps, DEFAULT_CLEARANCE_MM,
-         connectorText, mmText, seamConnectors, insertsSummary, printHeights, readKitReport, pickHash, pickFromHash } from '../../web/lib/kit.js';
+         connectorText, mmText, seamConnectors, insertsSummary, printHeights, readKitReport, pickHash, pickFromHash, slotWords } from '../../web/lib/kit.js';
 import { parseMesh } from '../../web/lib/meshparse.js';
 import { kitFileSet, cycleKitFileSet, NECK_HEIGHT, fixtureComponents, writeStl, writeGlb, write3mf } from './fixture_kit.mjs';
 import { checkWithZipTools, zipToolsAccept } from './zip_tools.mjs';
@@ -148,6 +148,18 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
   const r = planAssembly(parseKit(map), [0, 3, 4]);
   check('a missing frame leaves that slot unplaced and is reported', r.placements.length === 2 && /torso\|head: round\/head/.test(r.problems[0]), r);
   check('kit-level heat maps are found per mesh', kit.heatmaps.get('blocky') === 'heatmaps/blocky.glb' && !kit.heatmaps.has('round'));
+}
+
+// ---- slot names in words (aria labels)
+{
+  const cases = [['leg.back_left', 'back-left leg'], ['arm.right', 'right arm'], ['head', 'head'], ['earhorn.left', 'left earhorn'], ['front_paw', 'front paw'],
+                 ['leg.2', 'leg 2'], ['antenna.top_front_right', 'top-front-right antenna'], ['wing_tip.left', 'left wing tip']];
+  const got = cases.map(([name]) => slotWords(name));
+  check('slotWords: leg.back_left -> "back-left leg", arm.right -> "right arm", head -> "head", and more', got.every((g, i) => g === cases[i][1]), got);
+  const fromKit = [{ name: 'leg.front_left', label: 'leg', instance: 'front_left' }, { name: 'l.arm.right', label: 'l.arm', instance: 'right' },
+                   { name: 'legs', label: 'leg', instance: 0 }, { name: 'tail', label: 'tail', instance: '' }].map(slotWords);
+  check('slotWords of a parsed slot uses its label and instance (a label with a dot; no instance: the name)',
+    fromKit.join('|') === 'front-left leg|right l.arm|legs|tail', fromKit);
 }
 
 // ---- the pick in the URL (#pick=slot:mesh,…)

@@ -336,6 +336,23 @@ export function randomAssemblingPick(kit, random = Math.random) {
   return kit.slots.map((s) => (set.filled[s.index] ? set.choices[s.index][Math.floor(random() * set.choices[s.index].length)] : null));
 }
 
+// A slot's name in words, for labels read aloud: "leg.back_left" -> "back-left leg", "arm.right" ->
+// "right arm", "head" -> "head", "front_paw" -> "front paw", "leg.2" -> "leg 2". A slot from
+// parseKit gives its label and instance as kit.json records them (a label may hold a dot); a bare
+// name splits at its last dot, as icomp joins label and instance.
+export function slotWords(slot) {
+  const name = typeof slot === 'string' ? slot : String(slot.name);
+  const dot = name.lastIndexOf('.');
+  const hasInstance = typeof slot === 'object' && typeof slot.instance === 'string' && slot.instance !== '';
+  const label = hasInstance ? String(slot.label ?? name) : dot > 0 ? name.slice(0, dot) : name;
+  const instance = hasInstance ? slot.instance : dot > 0 ? name.slice(dot + 1) : '';
+  const words = (x) => x.split(/[_\s]+/).filter(Boolean);
+  const what = words(label).join(' ') || name;
+  if (!words(instance).length) return what;
+  if (/^\d+$/.test(instance)) return `${what} ${instance}`;
+  return `${words(instance).join('-')} ${what}`;
+}
+
 // --- a pick in the page's URL: #pick=head:384,leg.front_left:388,tail: (slot name : mesh, nothing
 // after the colon for an empty optional slot); names are percent-encoded, so ',' ':' '&' stay apart.
 export function pickHash(kit, pick) {
