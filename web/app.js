@@ -15,7 +15,7 @@ const hooks = window.__icomp = {
   state: 'idle', error: null, activity: null, wasm: 'loading', wasmMessage: null, version: null,
   slots: [], combinations: 0, kit: null, placements: [], problems: [], seamGaps: [], seamConnectors: [], inserts: null, print: null, lastSwap: null, renders: 0,
   inputs: [], paint: { active: false, mesh: null }, progress: null, lastBuildOptions: null, lastDownload: null,
-  buildMs: null, warm: 'off', warmMs: null, pickHash: null, history: { undo: 0, redo: 0 }, notice: null, copiedLink: null,
+  buildMs: null, warm: 'off', warmMs: null, kitsOpened: 0, pickHash: null, history: { undo: 0, redo: 0 }, notice: null, copiedLink: null,
 };
 
 const ui = {
@@ -199,6 +199,7 @@ async function openKit(fileSet, label) {
     $('empty-state').hidden = true;
     $('build-card').open = false;        // the slots matter now; the build inputs stay one click away
     $('kit-name').textContent = label;
+    hooks.kitsOpened++;
     hooks.kit = { label, slots: kit.slots.length, borders: kit.borders.length, components: kit.components.length, hasHeat, files: [...kit.files.keys()] };
     info(`${kit.components.length} components in ${kit.slots.length} slots · ${kit.borders.length} borders · units ${kit.units}`);
     setState('ready');

@@ -13,6 +13,7 @@ import { createServer } from 'node:http';
 import { constants as FS, statSync } from 'node:fs';
 import { open, realpath } from 'node:fs/promises';
 import { dirname, extname, join, resolve, sep } from 'node:path';
+import { pipeline } from 'node:stream';
 import { fileURLToPath } from 'node:url';
 
 const REPO = resolve(dirname(fileURLToPath(import.meta.url)), '..');
@@ -101,10 +102,10 @@ async function handle(sorted, req, res) {
     if (req.method === 'HEAD') { await fh.close(); res.end(); return; }
     const stream = fh.createReadStream({ start: 0, end: Math.max(0, st.size - 1), autoClose: true });
     fh = null;   // the stream closes it
-    stream.on('error', (e) => serverError(res, e));
-    res.on('close', () => stream.destroy());
     if (st.size === 0) { stream.destroy(); res.end(); return; }
-    stream.pipe(res);
+    // pipeline destroys the file stream, closing the file, however the response ends: also when the
+    // client left before this point (a reload), which stream.pipe plus res.on('close') never saw.
+    pipeline(stream, res, (e) => { if (e) serverError(res, e); });
   } catch (e) {
     if (fh) await fh.close().catch(() => {});
     (isMissing(e) ? notFound(res, pathname) : serverError(res, e));

@@ -236,7 +236,7 @@ export class Viewer {
       base.vertexColors = false;               // glTF multiplies COLOR_0 into the base colour; the heat map is a separate mode
       base.side = THREE.FrontSide;
       const heat = o.geometry.attributes.color ? new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.85, metalness: 0 }) : null;
-      meshes.push({ mesh: o, base, heat });
+      meshes.push({ mesh: o, base, heat, loaded: orig });
       o.material = base;
     });
     prep(group, false);
@@ -245,13 +245,29 @@ export class Viewer {
     return { group, heatGroup, meshes, slot: comp.slot, hasHeat: !!heatGroup || meshes.some((m) => m.heat) };
   }
 
+  // Frees what the kit's objects hold on the GPU and in three.js's caches: the geometries of the
+  // component and heat-map GLBs (with the colours ensureHeat added), every material (as loaded, the
+  // clones prepareEntry made, the heat and per-slot seam ones) and their textures, the seam tubes.
   clear() {
     this.exitPaint();
     for (const h of this.holders) this.chimera.remove(h);
     this.holders = [];
     this.placements = [];
-    for (const e of this.entries.values()) e.group.traverse((o) => { if (o.isMesh) { o.geometry.dispose(); } });
+    const freed = new Set();
+    const free = (x) => { if (x && !freed.has(x)) { freed.add(x); x.dispose(); } };
+    const freeMaterial = (m) => {
+      if (!m || freed.has(m)) return;
+      for (const v of Object.values(m)) if (v?.isTexture) free(v);
+      free(m);
+    };
+    for (const e of this.entries.values()) {
+      for (const root of [e.group, e.heatGroup]) root?.traverse((o) => { if (o.isMesh) { free(o.geometry); [o.material].flat().forEach(freeMaterial); } });
+      for (const m of e.meshes) [m.base, m.heat, m.loaded].forEach(freeMaterial);
+    }
     this.entries.clear();
+    for (const m of this.seamMaterials ?? []) freeMaterial(m);
+    this.seamMaterials = [];
+    this.heatTransferred = null;
     this.clearSeams();
     this.kit = null;
     this.render();
@@ -554,8 +570,7 @@ export class Viewer {
     this.endStroke();
     for (const t of ['pointerdown', 'pointermove', 'pointerup', 'pointerleave']) this.canvas.removeEventListener(t, this.onPointer);
     this.modelRoot.remove(P.mesh, P.cursor);
-    P.mesh.geometry.dispose();
-    P.cursor.geometry.dispose();
+    for (const o of [P.mesh, P.cursor]) { o.geometry.dispose(); o.material.dispose(); }
     this.paint = null;
     this.controls.mouseButtons = { LEFT: THREE.MOUSE.ROTATE, MIDDLE: THREE.MOUSE.DOLLY, RIGHT: THREE.MOUSE.PAN };
     this.canvas.style.cursor = '';

@@ -151,12 +151,93 @@ async function connectorCards(page) {
 }
 const seamText = (cards, id) => cards.seams?.find((x) => x.id === `seam-${id}`) ?? {};
 
+// What three.js holds on the GPU (renderer.info.memory) and, of the viewer's own ground (floor, grid,
+// blob: made once, kept for every kit), the geometries and textures it has drawn: a hidden one was
+// never uploaded (the floor in software rendering, else the blob).
+async function gpuMemory(page) {
+  return page.evaluate(() => {
+    const v = window.__icomp.viewer, ground = [v.floor, v.grid, v.blob].filter((o) => o.visible);
+    return { ...v.renderer.info.memory, groundGeometries: ground.length, groundTextures: ground.filter((o) => o.material.map).length };
+  });
+}
+
+// Viewer.clear() must free everything a kit brought. The fixture with one component carrying its
+// own heat-map GLB (files.heatmap, shown instead of its mesh under the heat map), heat map and seams
+// on: every geometry, material and texture reachable from the kit's objects gets disposed, the GPU
+// then holds what it held before the first kit plus the viewer's ground and three.js's DFG LUT (a
+// texture the renderer keeps once a MeshStandardMaterial was drawn), and a second open and clear
+// leaves the GPU exactly as the first did.
+async function viewerClearFreesAll(page, t, before) {
+  const dir = join(OUT, 'fixture-kit-heat-file');
+  rmSync(dir, { recursive: true, force: true });
+  for (const f of kitFileSet()) {
+    let bytes = f.bytes;
+    if (f.name === 'kit.json') {
+      const m = JSON.parse(new TextDecoder().decode(bytes));
+      m.components.find((c) => c.id === 'round/legs').files.heatmap = 'heatmaps/blocky.glb';
+      bytes = new TextEncoder().encode(JSON.stringify(m));
+    }
+    mkdirSync(dirname(join(dir, f.name)), { recursive: true });
+    writeFileSync(join(dir, f.name), bytes);
+  }
+  const press = async (id, on) => { if ((await page.getAttribute(id, 'aria-pressed')) !== String(on)) await page.click(id); };
+  const cycle = async () => {
+    await openThrough(page, '#kit-folder', dir);
+    await changeSlot(page, 'legs', 'round');
+    await press('#toggle-seams', true);
+    await press('#toggle-heat', true);
+    await page.waitForFunction(() => window.__icomp.heat === true && window.__icomp.seams === true, null, { timeout: 30000 });
+    const open = await gpuMemory(page);
+    const r = await page.evaluate(() => {
+      const v = window.__icomp.viewer, made = new Set();
+      const add = (m) => { if (!m) return; made.add(m); for (const x of Object.values(m)) if (x?.isTexture) made.add(x); };
+      for (const e of v.entries.values()) {
+        for (const root of [e.group, e.heatGroup]) root?.traverse((o) => { if (o.isMesh) { made.add(o.geometry); [o.material].flat().forEach(add); } });
+        for (const m of e.meshes) { add(m.base); add(m.heat); }
+      }
+      v.seamMaterials.forEach(add);
+      v.seams.children.forEach((m) => made.add(m.geometry));
+      const entries = [...v.entries.values()];
+      const kinds = { geometries: 0, materials: 0, textures: 0, heatGroupsShown: entries.filter((e) => e.heatGroup?.parent).length,
+                      heatMaterials: entries.reduce((n, e) => n + e.meshes.filter((m) => m.heat).length, 0), tubes: v.seams.children.length };
+      const left = new Set(made);
+      for (const x of made) {
+        kinds[x.isTexture ? 'textures' : x.isMaterial ? 'materials' : 'geometries']++;
+        x.addEventListener('dispose', () => left.delete(x));
+      }
+      v.clear();
+      return { kinds, notDisposed: [...left].map((x) => `${x.type} ${x.name || x.uuid.slice(0, 8)}`) };
+    });
+    return { open, r, after: await gpuMemory(page) };
+  };
+  const first = await cycle(), second = await cycle();
+  t.metrics.gpuMemory = { before, open: first.open, afterClear: first.after, afterSecondClear: second.after, made: first.r.kinds };
+  t.ok('Viewer.clear() disposes every geometry, material and texture of the kit (a shown heat-map GLB, heat materials, seam tubes included)',
+    first.r.kinds.heatGroupsShown === 1 && first.r.kinds.heatMaterials > 0 && first.r.kinds.tubes > 0 && first.r.notDisposed.length === 0 && second.r.notDisposed.length === 0,
+    { first: first.r, second: second.r });
+  const { after } = first;
+  t.ok('after Viewer.clear() the GPU holds what it held before the first kit, plus the ground and the DFG LUT',
+    first.open.geometries > after.geometries && after.geometries === before.geometries + after.groundGeometries &&
+    after.textures === before.textures + after.groundTextures + 1, t.metrics.gpuMemory);
+  t.ok('a second open and clear leaves the GPU as the first did', second.after.geometries === after.geometries && second.after.textures === after.textures, t.metrics.gpuMemory);
+  await press('#toggle-heat', false);
+  await press('#toggle-seams', false);
+}
+
+// Opens a kit through a file input and waits until the page has opened it or failed: the state
+// is 'ready' before and after a second kit, so the count of kits opened tells that it arrived.
+async function openThrough(page, selector, files) {
+  const n = await page.evaluate(() => window.__icomp.kitsOpened);
+  await page.setInputFiles(selector, files);
+  await page.waitForFunction((n) => window.__icomp.kitsOpened > n || window.__icomp.state === 'error', n, { timeout: 60000, polling: 50 });
+  return page.evaluate(() => ({ state: window.__icomp.state, error: window.__icomp.error }));
+}
+
 async function openFixtureFolder(page, t) {
   const kitDir = join(OUT, 'fixture-kit');
   rmSync(kitDir, { recursive: true, force: true });
   writeFixtureKit(kitDir);
-  await page.setInputFiles('#kit-folder', kitDir);
-  const st = await waitState(page, ['ready', 'error'], 60000);
+  const st = await openThrough(page, '#kit-folder', kitDir);
   t.ok('fixture kit folder opens', st.state === 'ready', st);
   return kitDir;
 }
@@ -164,6 +245,7 @@ async function openFixtureFolder(page, t) {
 // ------------------------------------------------------------------ sub-tests
 const suite = {
   async open_kit(page, t) {
+    const memoryBefore = await gpuMemory(page);
     await openFixtureFolder(page, t);
     const h = await page.evaluate(() => window.__icomp);
     t.ok('three slot panels', h.slots.length === 3 && (await page.locator('.slot').count()) === 3, h.slots.map((s) => s.name));
@@ -232,6 +314,9 @@ const suite = {
     const kitZip = await downloadFrom(page, '#export-kit');
     archiveOpensInTools(t, kitZip, kitNames);
 
+    await viewerClearFreesAll(page, t, memoryBefore);
+    await openFixtureFolder(page, t);
+
     const before = (await page.evaluate(() => window.__icomp.slots.map((x) => x.selected))).join();
     await page.click('#random');
     const after = (await page.evaluate(() => window.__icomp.slots.map((x) => x.selected))).join();
@@ -239,16 +324,14 @@ const suite = {
 
     // the same kit as loose files (no folder, and without its report.json) and as a zip
     const flat = kitFileSet().filter((f) => f.name !== 'report.json').map((f) => { const p = join(OUT, 'fixture-flat', f.name.split('/').pop()); mkdirSync(dirname(p), { recursive: true }); writeFileSync(p, f.bytes); return p; });
-    await page.setInputFiles('#kit-files', flat);
-    let st = await waitState(page, ['ready', 'error'], 60000);
+    let st = await openThrough(page, '#kit-files', flat);
     t.ok('kit opens from loose files (multi-file input)', st.state === 'ready', st);
     cards = await connectorCards(page);
     t.ok('without report.json: no Print card and no error, the Seams card still shows the kinds',
       cards.print === null && cards.hook.print === null && st.state === 'ready' && seamText(cards, 'torso_head').text === 'peg 4 mm', { cards, st });
     const zipPath = join(OUT, 'fixture-kit.zip');
     writeFileSync(zipPath, writeZip(kitFileSet()));
-    await page.setInputFiles('#kit-files', zipPath);
-    st = await waitState(page, ['ready', 'error'], 60000);
+    st = await openThrough(page, '#kit-files', zipPath);
     t.ok('kit opens from a zip', st.state === 'ready' && (await page.evaluate(() => window.__icomp.combinations)) === 8, st);
     t.ok('the zip\'s report.json brings the Print card back', (await connectorCards(page)).print?.keyed === 'Every seam keyed from 165 mm');
     // drag and drop (a synthetic drop carrying the zip as a File)

@@ -5,7 +5,7 @@
 // Prints one JSON summary (checks that cannot run here are listed under "skipped"); exit 1 on a failure.
 import { deflateRawSync } from 'node:zlib';
 import { Worker } from 'node:worker_threads';
-import { chmodSync, mkdirSync, mkdtempSync, rmSync, symlinkSync, writeFileSync } from 'node:fs';
+import { chmodSync, existsSync, mkdirSync, mkdtempSync, readdirSync, readFileSync, rmSync, symlinkSync, writeFileSync } from 'node:fs';
 import { execFileSync, spawn } from 'node:child_process';
 import { request } from 'node:http';
 import { tmpdir } from 'node:os';
@@ -380,6 +380,32 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
   })), /^kit\.json: 21 optional slots/);
 }
 
+// ---- no dangling references: every repository path the page's and these tests' sources name
+// exists (docs/…, bench/…, web/…; web/README.md's lib/… paths are under web/), and a section
+// quoted after a docs page ("docs/architecture.md, \"The wasm module's API\"") is a heading there.
+{
+  const REPO = fileURLToPath(new URL('../../', import.meta.url));
+  const sources = [...['web', 'web/lib', 'tests/browser', 'tests/browser/mock_wasm'].flatMap((d) => readdirSync(join(REPO, d)).filter((f) => /\.(m?js|html|css|md)$/.test(f)).map((f) => `${d}/${f}`))];
+  const missing = [], sections = [];
+  let named = 0;
+  for (const src of sources) {
+    const text = readFileSync(join(REPO, src), 'utf8');
+    const inWeb = src === 'web/README.md';
+    for (const m of text.matchAll(/(?<![\w/.-])((?:docs|notes|bench|scripts|tests|web|toolchain|native_cli|include|wasm|src)\/[\w./-]*[\w-]\.(?:md|mjs|js|hpp|cpp|sh|txt|json|html)|lib\/[\w-]+\.js)(?![\w/])/g)) {
+      const path = m[1].startsWith('lib/') ? (inWeb ? `web/${m[1]}` : null) : m[1];
+      if (!path || /^wasm\/icomp\.m?js$/.test(path)) continue;   // the URL /wasm/icomp.mjs, not a path
+      named++;
+      if (!existsSync(join(REPO, path))) missing.push(`${src}: ${path}`);
+    }
+    for (const m of text.matchAll(/(docs\/[\w-]+\.md),? "([^"]+)"/g)) {
+      sections.push(m[0]);
+      const doc = existsSync(join(REPO, m[1])) ? readFileSync(join(REPO, m[1]), 'utf8') : '';
+      if (!doc.split('\n').some((line) => /^#+ /.test(line) && line.replace(/^#+ /, '').trim() === m[2].replace(/\s*\n\s*(?:\/\/)?\s*/g, ' '))) missing.push(`${src}: ${m[1]} has no heading "${m[2]}"`);
+    }
+  }
+  check(`no dangling references in the page and its tests: ${named} paths and ${sections.length} sections named, all exist`, named > 20 && sections.length > 0 && !missing.length, { missing, sources });
+}
+
 // ---- serve.mjs
 {
   const dir = mkdtempSync(join(tmpdir(), 'icomp-serve-'));
@@ -405,6 +431,23 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
   }
   const served = await Promise.all([`localhost:${port}`, `[::1]:${port}`, '127.0.0.1', 'LocalHost'].map(hostStatus));
   check('serve: Host: localhost:PORT, [::1]:PORT, 127.0.0.1 and LocalHost are served', served.every((st) => st === 200), served);
+  // A client that leaves before the answer (a page reload) must not leave the file open: the old
+  // stream.pipe left 15 of 40 open until garbage collection.
+  if (!existsSync('/proc/self/fd')) skip('serve: 40 requests the client drops at once leave no file open', 'no /proc/self/fd here');
+  else {
+    const fds = () => readdirSync('/proc/self/fd').length, open0 = fds();
+    for (let i = 0; i < 40; ++i) {
+      await new Promise((done) => {
+        const req = request({ host: '127.0.0.1', port, path: '/three/build/three.module.js', agent: false, headers: { Host: `127.0.0.1:${port}` } });
+        const timer = setTimeout(() => { req.destroy(); done(); }, 2000);
+        req.on('error', () => { clearTimeout(timer); done(); });
+        req.on('socket', (sock) => sock.on('connect', () => setImmediate(() => { clearTimeout(timer); req.destroy(); done(); })));
+        req.end();
+      });
+    }
+    await new Promise((ok) => setTimeout(ok, 300));
+    check('serve: 40 requests the client drops at once leave no file open', fds() <= open0, { before: open0, after: fds() });
+  }
   server.close();
   rmSync(dir, { recursive: true, force: true });
 }
