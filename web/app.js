@@ -4,7 +4,8 @@
 import { kitFileMap, kitFilePaths, parseKit, readKitManifest, combinations, randomAssemblingPick, seamGaps, seamConnectors, insertsSummary,
          printHeights, connectorText, mmText, CONNECTOR_KINDS, pickHash, pickFromHash, slotWords } from './lib/kit.js';
 import { readZip, writeZip } from './lib/zip.js';
-import { parseMesh, extensionOf, MESH_EXTENSIONS } from './lib/meshparse.js';
+import { parseMesh, extensionOf, binaryFileProblem, MESH_EXTENSIONS } from './lib/meshparse.js';
+import { isStagingName } from './lib/names.js';
 import { Viewer, SLOT_PALETTE, PAINT_MAX, paintRampCss } from './viewer.js';
 
 const $ = (id) => document.getElementById(id);
@@ -180,7 +181,8 @@ async function openKit(fileSet, label) {
     const kit = parseKit(kitFileMap(files));
     const { hasHeat } = await viewer.loadKit(kit, (done, total) => setBusy(`Loading components ${done}/${total}…`));
     exitPaintUi();
-    if (kit.manifest.name && kit.manifest.name !== label) label = `${kit.manifest.name} · ${label}`;
+    // a kit built here from files without a manifest is named after the engine's staging folder
+    if (kit.manifest.name && kit.manifest.name !== label && !isStagingName(kit.manifest.name)) label = `${kit.manifest.name} · ${label}`;
     ui.kit = kit;
     ui.kitLabel = label;
     ui.heatAvailable = hasHeat;
@@ -596,28 +598,57 @@ $('export-kit').addEventListener('click', () => guarded("Couldn't export the kit
 $('banner-close').addEventListener('click', () => clearError());
 
 // ---------------------------------------------------------------- build inputs
+// The input list is locked while a build runs: the build has the files it was given, and the kit
+// it opens is described by them.
 function refreshBuildButtons() {
   const busy = ui.state === 'building';
   const ok = engine.ready && !busy;
   $('load-example').disabled = !ok;
   $('build-kit').disabled = !ok || !ui.inputs.some((f) => f.kind === 'mesh');
   $('clear-inputs').hidden = !ui.inputs.length || busy;
+  $('mesh-files').disabled = busy;
+  $('add-meshes').setAttribute('aria-disabled', String(busy));
+  for (const b of $('input-list').querySelectorAll('button')) b.disabled = busy;
 }
 
 function addInputs(fileSet) {
+  if (ui.state === 'building') {
+    const names = fileSet.map((f) => baseName(f.name));
+    showNotice('The inputs are locked during a build', `${names.join(', ')} not added: add ${names.length === 1 ? 'it' : 'them'} once the build is done or cancelled.`);
+    return;
+  }
+  const added = [];
   for (const f of fileSet) {
     const name = baseName(f.name), ext = extensionOf(name);
     const kind = MESH_EXTENSIONS.includes(ext) || ext === 'gltf' ? 'mesh' : ['txt', 'seg'].includes(ext) ? 'labels' : 'other';
-    const rec = { name, bytes: f.bytes, kind, mesh: null, parseError: null, weights: null };
+    const binary = f.bytes.length ? binaryFileProblem(name, f.bytes) : null;
+    const rec = { name, bytes: f.bytes, kind, mesh: null, parseError: null, weights: null, binary: binary && `${name}: ${binary}` };
     if (kind === 'mesh') {
       try { rec.mesh = parseMesh(name, f.bytes); } catch (e) { rec.parseError = e.message; }
     }
     const i = ui.inputs.findIndex((x) => x.name === name);
     if (i >= 0) ui.inputs[i] = rec; else ui.inputs.push(rec);
-    if (kind === 'mesh') checkWithEngine(rec);
+    added.push(rec);
+    // icomp's reader would only quote the binary bytes back; binaryFileProblem says what the file is
+    if (kind === 'mesh' && !binary) checkWithEngine(rec);
   }
   renderInputs();
+  const binaries = added.filter((r) => r.binary);
+  if (binaries.length) showError(binaries.length === 1 ? `Can't use ${binaries[0].name}` : `Can't use ${binaries.length} of the files`, binaries.map((r) => r.binary).join('\n'));
 }
+
+// A number field's value, within the field's own min and max: a value outside them is refused
+// with a message (and the field marked), never clamped behind the user's back.
+function fieldNumber(id, what) {
+  const el = $(id), text = el.value.trim(), n = Number(text);
+  const min = el.min === '' ? -Infinity : Number(el.min), max = el.max === '' ? Infinity : Number(el.max);
+  const ok = text !== '' && Number.isInteger(n) && n >= min && n <= max;
+  el.setAttribute('aria-invalid', String(!ok));
+  if (ok) return n;
+  el.focus();
+  throw new Error(`${what} must be a whole number from ${min} to ${max}${text === '' ? ' (the field is empty or not a number)' : `, not ${text}`}.`);
+}
+for (const id of ['example-count', 'example-seed']) $(id).addEventListener('input', () => $(id).removeAttribute('aria-invalid'));
 
 // Reads an uploaded mesh with icomp's own reader (when the engine is loaded): a file icomp cannot
 // read is reported at once, and painting is offered only when both readers agree on the vertices.
@@ -651,7 +682,8 @@ function renderInputs() {
     name.title = rec.name;
     const meta = document.createElement('span');
     meta.className = 'file-meta';
-    if (rec.engineError) { meta.textContent = 'unreadable'; meta.classList.add('file-warn'); meta.title = rec.engineError; }
+    if (rec.binary) { meta.textContent = 'not readable'; meta.classList.add('file-warn'); meta.title = rec.binary; }
+    else if (rec.engineError) { meta.textContent = 'unreadable'; meta.classList.add('file-warn'); meta.title = rec.engineError; }
     else if (rec.kind === 'mesh' && rec.info) {
       meta.textContent = `${rec.info.vertices.toLocaleString('en-US')} v · ${rec.info.faces.toLocaleString('en-US')} f`;
       meta.title = [rec.info.labels?.length ? `labels: ${rec.info.labels.join(', ')}` : '', rec.info.closed_manifold === false ? 'not a closed manifold' : '', rec.info.self_crossings > 0 ? `passes through itself (${rec.info.self_crossings} edges cross a face)` : '', rec.parseError ?? ''].filter(Boolean).join('\n');
@@ -682,11 +714,16 @@ function renderInputs() {
     x.className = 'icon-button';
     x.textContent = '×';
     x.setAttribute('aria-label', `Remove ${rec.name}`);
-    x.addEventListener('click', () => { ui.inputs = ui.inputs.filter((r) => r !== rec); if (viewer?.paint?.rec === rec) exitPaintUi(); renderInputs(); });
+    x.addEventListener('click', () => {
+      if (ui.state === 'building') return;
+      ui.inputs = ui.inputs.filter((r) => r !== rec);
+      if (viewer?.paint?.rec === rec) exitPaintUi();
+      renderInputs();
+    });
     li.append(x);
     list.append(li);
   }
-  hooks.inputs = ui.inputs.map((r) => ({ name: r.name, kind: r.kind, vertices: r.mesh ? r.mesh.positions.length / 3 : null, parseError: r.parseError,
+  hooks.inputs = ui.inputs.map((r) => ({ name: r.name, kind: r.kind, vertices: r.mesh ? r.mesh.positions.length / 3 : null, parseError: r.parseError, binary: r.binary,
     engineError: r.engineError ?? null, engineVertices: r.info?.vertices ?? null, painted: !!r.weights }));
   refreshBuildButtons();
 }
@@ -695,7 +732,7 @@ async function loadExample() {
   clearError();
   setBusy('Generating the example collection…');
   try {
-    const count = Number($('example-count').value) || 3, seed = Number($('example-seed').value) || 0;
+    const count = fieldNumber('example-count', 'Meshes'), seed = fieldNumber('example-seed', 'Seed');
     const r = await engine.request('example', { count, seed });
     ui.inputs = [];
     addInputs(r.files);
@@ -711,6 +748,12 @@ let cancelFlag = null, cancelTimer = null, cancelRequested = false;
 
 async function buildKit() {
   clearError();
+  const binaries = ui.inputs.filter((r) => r.binary);
+  if (binaries.length) {
+    showError("Couldn't build the kit", `${binaries.map((r) => r.binary).join('\n')}\nRemove ${binaries.length === 1 ? 'it' : 'them'} to build.`);
+    return;
+  }
+  const meshes = ui.inputs.filter((f) => f.kind === 'mesh').length;
   const files = ui.inputs.map((f) => ({ name: f.name, bytes: f.bytes.slice() }));
   const weights = {};
   // keyed by the mesh's stem ("381" for 381.off): the name icomp gives a mesh in the kit
@@ -740,7 +783,7 @@ async function buildKit() {
     hooks.activity = null;
     bar.style.width = '100%';
     label.textContent = `Built in ${(r.ms / 1000).toFixed(1)} s`;
-    await openKit(r.files, `Kit built in the browser (${ui.inputs.filter((f) => f.kind === 'mesh').length} meshes)`);
+    await openKit(r.files, `Kit built in the browser (${meshes} meshes)`);
   } catch (e) {
     hooks.activity = null;
     if (cancelRequested) {

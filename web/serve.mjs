@@ -4,7 +4,7 @@
 // URL layout (mirrors the repository so relative imports between these trees keep working):
 //   /web/    -> web/                      (the page: /web/index.html; / redirects here)
 //   /three/  -> node_modules/three/       (three.js build/ and examples/jsm/, used via an import map)
-//   /fflate/ -> node_modules/fflate/      (zip writing and reading, web/lib/zip.js; import map 'fflate')
+//   /node_modules/fflate/ -> node_modules/fflate/   (zip writing and reading: web/lib/zip.js imports it by path)
 //   /wasm/   -> the wasm build dir        (icomp.mjs + icomp.wasm; default build/wasm/wasm)
 // Hostile requests: only Host 127.0.0.1, localhost or [::1] (any port) is answered (else 403, against
 // DNS rebinding); only regular files are served, and only when their real path (links resolved) is
@@ -31,7 +31,7 @@ const MIME = {
 // mounts: [[urlPrefix ending in '/', absolute directory], ...]; longest prefix wins.
 export function defaultMounts(wasmDir = join(REPO, 'build', 'wasm', 'wasm')) {
   return [['/web/', join(REPO, 'web')], ['/three/', join(REPO, 'node_modules', 'three')],
-          ['/fflate/', join(REPO, 'node_modules', 'fflate')], ['/wasm/', resolve(wasmDir)]];
+          ['/node_modules/fflate/', join(REPO, 'node_modules', 'fflate')], ['/wasm/', resolve(wasmDir)]];
 }
 
 // O_NONBLOCK: opening a FIFO returns at once (then refused as not a regular file) instead of waiting

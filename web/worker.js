@@ -5,6 +5,8 @@
 //   worker -> page {type:'ready', version} | {type:'unavailable', message} | {type:'warm', state, ms}
 //                  {type:'progress', id, stage, fraction} | {type:'result', id, files, ms} | {type:'error', id, message}
 // A file set is [{name, bytes: Uint8Array}]; results are copied out of wasm memory and transferred.
+// Error messages name the files as the page does (lib/names.js), never by their staged path.
+import { userFacingText } from './lib/names.js';
 
 let icomp = null;
 let warmFlag = null;  // Int32Array on the page's SharedArrayBuffer: nonzero once the page has asked for anything
@@ -32,6 +34,10 @@ async function warmUp() {
 }
 
 function errorMessage(e) {
+  return userFacingText(rawErrorMessage(e));
+}
+
+function rawErrorMessage(e) {
   if (e instanceof Error) return e.message || String(e);
   if (typeof e === 'number' && icomp?.getExceptionMessage) {
     try { return String(icomp.getExceptionMessage(e)); } catch { /* fall through */ }

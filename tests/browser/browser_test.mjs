@@ -580,9 +580,9 @@ const suite = {
     const labels = await page.evaluate(() => [...document.querySelectorAll('.slot')].map((row) => ({
       slot: row.dataset.testid, select: row.querySelector('select').getAttribute('aria-label'),
       prev: row.querySelector('[data-testid^="slot-prev-"]').getAttribute('aria-label'), next: row.querySelector('[data-testid^="slot-next-"]').getAttribute('aria-label') })));
-    const instanced = h.slots.filter((s) => s.name.includes('.'));
+    const instanced = h.slots.filter((s) => s.name.includes('.'));   // none in the test double's fixture kit (--mock)
     t.ok('slot controls have labels in words: no "." or "_" from slot names; "Previous <words>", "Next <words>", "Component for the <words>"',
-      labels.length === h.slots.length && instanced.length > 0 && labels.every((l) => /^Previous [a-z0-9 -]+$/i.test(l.prev) && l.next === l.prev.replace(/^Previous/, 'Next') &&
+      labels.length === h.slots.length && (instanced.length > 0 || MOCK) && labels.every((l) => /^Previous [a-z0-9 -]+$/i.test(l.prev) && l.next === l.prev.replace(/^Previous/, 'Next') &&
         l.select === `Component for the ${l.prev.slice(9)}`), { instanced: instanced.map((s) => s.name), labels });
     const multi = h.slots.filter((s) => s.options.length > 1);
     t.ok('at least two slots offer a choice', multi.length >= 2, h.slots.map((s) => `${s.name}:${s.options.length}`));
@@ -609,8 +609,41 @@ const suite = {
   async bad_upload(page, t) {
     await page.waitForFunction(() => window.__icomp.wasm !== 'loading', null, { timeout: 60000 });
     if (!t.ok('wasm module loads in the worker', (await page.evaluate(() => window.__icomp.wasm)) === 'ready')) return;
+    const banner = () => page.evaluate(() => ({ state: window.__icomp.state, error: window.__icomp.error, notice: window.__icomp.notice,
+      shown: !document.getElementById('banner').hidden, text: document.getElementById('banner-text').textContent, inputs: window.__icomp.inputs }));
+    // the example's fields: a value outside the field's own limits is refused with a message, not clamped
+    for (const [id, value, re] of [['#example-count', '0', /^Meshes must be a whole number from 2 to 12, not 0\.$/], ['#example-count', '50', /^Meshes must be a whole number from 2 to 12, not 50\.$/],
+                                   ['#example-seed', '-1', /^Seed must be a whole number from 0 to 4294967295, not -1\.$/], ['#example-seed', '1.5', /^Seed must be a whole number from 0 to 4294967295, not 1\.5\.$/]]) {
+      await page.fill(id, value);
+      await page.click('#load-example');
+      await page.waitForFunction(() => window.__icomp.state === 'error' || window.__icomp.inputs.length, null, { timeout: 30000 });
+      const b = await banner();
+      const field = await page.evaluate((id) => ({ value: document.querySelector(id).value, invalid: document.querySelector(id).getAttribute('aria-invalid'),
+        focused: document.activeElement === document.querySelector(id) }), id);
+      t.ok(`${id} = ${value}: refused with a message naming the field and its limits; the value stays, the field is marked and focused, no example made`,
+        b.state === 'error' && b.shown && re.test(b.text) && field.value === value && field.invalid === 'true' && field.focused && b.inputs.length === 0, { b, field });
+      await page.click('#banner-close');
+      await page.fill(id, id === '#example-count' ? '2' : '1');
+    }
     const dir = join(OUT, 'bad-upload');
     mkdirSync(dir, { recursive: true });
+    // a PNG renamed .off: named as a binary file, its bytes never shown; the build refuses it before the engine sees it
+    writeFileSync(join(dir, 'picture.off'), await page.screenshot());
+    await page.setInputFiles('#mesh-files', join(dir, 'picture.off'));
+    await page.waitForFunction(() => window.__icomp.inputs.length === 1, null, { timeout: 10000 });
+    let b = await banner();
+    const said = 'picture.off: a binary file (a PNG image), not an OFF text file';
+    t.metrics.binaryMessage = b.text;
+    t.ok('a PNG renamed .off is reported at once as "a binary file (a PNG image), not an OFF text file", without its bytes',
+      b.state === 'error' && b.text === said && b.inputs[0].binary === said && /^picture\.off: is a binary file \(a PNG image\)/.test(b.inputs[0].parseError) &&
+      !/[\ufffd\u0000-\u0008]|PNG\r/.test(b.text + b.inputs[0].parseError) && b.inputs[0].engineError === null, b);
+    await page.click('#banner-close');
+    await page.click('#build-kit');
+    b = await banner();
+    t.ok('Build refuses it with the same words (the engine never reads it)', b.state === 'error' && b.text.startsWith(said) && /Remove it to build\.$/.test(b.text) &&
+      (await page.evaluate(() => window.__icomp.lastBuildOptions)) === null, b);
+    await page.click('#banner-close');
+    await page.click('[aria-label="Remove picture.off"]');
     // a tetrahedron whose last face names vertex 7 of 4
     writeFileSync(join(dir, 'bad.off'), 'OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 1 2 3\n3 0 3 7\n');
     writeFileSync(join(dir, 'bad_labels.txt'), 'torso\n1 2\nhead\n3 4\n');
@@ -628,9 +661,40 @@ const suite = {
     const text = await page.textContent('[data-testid="error-text"]');
     t.metrics.errorMessage = text;
     t.ok('build fails with an error banner', st.state === 'error' && (await page.isVisible('[data-testid="error-banner"]')), st);
-    t.ok('the message comes from the engine and names the file', /bad\.off/.test(text) && text.length > 12, text);
+    t.ok('the message comes from the engine and names the file by its name, not its staged path (/input-N/)', /^bad\.off:(10:)? face 3/.test(text) && !/input-\d/.test(text + (early.error ?? '')), { text, early: early.error });
     t.ok('page is not blank (header, sidebar, view visible)', (await page.isVisible('.app-header')) && (await page.isVisible('#build-card')) && (await page.isVisible('#view')));
     await shot(page, t, 'bad_upload-error');
+
+    // while a build runs the input list is locked; a kit built from files without a manifest is not named "input-N"
+    await page.click('#banner-close');
+    await page.click('#clear-inputs');
+    await page.click('#load-example');
+    await page.waitForFunction(() => window.__icomp.inputs.some((i) => i.name === 'collection.json'), null, { timeout: 120000 });
+    await page.click('[aria-label="Remove collection.json"]');
+    const listed = (await banner()).inputs.map((i) => i.name);
+    await page.click('#build-kit');
+    await page.waitForFunction(() => window.__icomp.state === 'building' && window.__icomp.progress, null, { timeout: 60000, polling: 20 });
+    const locked = await page.evaluate(() => {
+      const buttons = [...document.querySelectorAll('#input-list button')];
+      buttons.find((x) => x.getAttribute('aria-label')?.startsWith('Remove'))?.click();   // a disabled button ignores the click
+      return { buttons: buttons.length, enabled: buttons.filter((x) => !x.disabled).map((x) => x.getAttribute('aria-label')), fileInput: document.getElementById('mesh-files').disabled,
+               clear: document.getElementById('clear-inputs').hidden, add: document.getElementById('add-meshes').getAttribute('aria-disabled'), inputs: window.__icomp.inputs.length };
+    });
+    await page.evaluate(() => {
+      const dt = new DataTransfer();
+      dt.items.add(new File(['OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n'], 'extra.off'));
+      document.getElementById('viewport').dispatchEvent(new DragEvent('drop', { dataTransfer: dt, bubbles: true, cancelable: true }));
+    });
+    await page.waitForFunction(() => window.__icomp.notice || window.__icomp.state !== 'building', null, { timeout: 10000 });
+    const during = await banner();
+    t.ok('during a build the input list is locked: no remove or paint button works, no file input, no Clear, a dropped mesh is refused with a notice naming it',
+      locked.buttons > 0 && !locked.enabled.length && locked.fileInput && locked.clear && locked.add === 'true' && locked.inputs === listed.length &&
+      during.state === 'building' && /^extra\.off not added: add it once the build is done or cancelled\.$/.test(during.notice ?? '') && during.inputs.length === listed.length, { locked, during, listed });
+    const built = await waitState(page, ['ready', 'error'], BUILD_TIMEOUT);
+    const kitName = await page.textContent('[data-testid="kit-name"]');
+    t.ok('the kit built from files without a manifest is named for what it is, not after the staging folder', built.state === 'ready' && !/input-\d/.test(kitName) &&
+      kitName === `${MOCK ? 'fixture · ' : ''}Kit built in the browser (2 meshes)`, { built, kitName });
+    t.ok('after the build the input list is unlocked', await page.evaluate(() => [...document.querySelectorAll('#input-list button')].every((x) => !x.disabled) && !document.getElementById('mesh-files').disabled));
   },
 
   async paint(page, t) {

@@ -15,7 +15,8 @@ import { createIcompServer, defaultMounts, listen } from '../../web/serve.mjs';
 import { crc32, writeZip, readZip } from '../../web/lib/zip.js';
 import { kitFileMap, parseKit, planAssembly, combinations, pickAssembles, randomAssemblingPick, multiply, invert, IDENTITY, seamGaps, DEFAULT_CLEARANCE_MM,
          connectorText, mmText, seamConnectors, insertsSummary, printHeights, readKitReport, pickHash, pickFromHash, slotWords } from '../../web/lib/kit.js';
-import { parseMesh } from '../../web/lib/meshparse.js';
+import { parseMesh, binaryFileProblem } from '../../web/lib/meshparse.js';
+import { userFacingText, isStagingName } from '../../web/lib/names.js';
 import { kitFileSet, cycleKitFileSet, NECK_HEIGHT, fixtureComponents, writeStl, writeGlb, write3mf } from './fixture_kit.mjs';
 import { checkWithZipTools, zipToolsAccept } from './zip_tools.mjs';
 
@@ -290,6 +291,30 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
   check('GLB: flat-shaded box has 36 vertices / 12 faces', glb.positions.length === 108 && glb.indices.length === 36);
   check('bad OFF index is reported with the file and face', throwsWith(() => parseMesh('bad.off', enc.encode('OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 9\n')), /^bad\.off: face 0 refers to vertex 9/) === true);
   check('unsupported format is named', throwsWith(() => parseMesh('x.3ds', new Uint8Array(4)), /x\.3ds: cannot preview \.3ds/) === true);
+  // binary bytes where text is expected: named as such, never quoted
+  const png = Uint8Array.from([0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a, 0, 0, 0, 13, 0x49, 0x48, 0x44, 0x52, 0, 0, 0, 1, 0, 0, 0, 1, 8, 6, 0, 0, 0]);
+  const said = ['a.off', 'a.obj', 'a.ply', 'a_labels.txt', 'c.json', 'a.stl', 'a.glb'].map((n) => binaryFileProblem(n, png));
+  check('binaryFileProblem: a PNG as OFF, OBJ, PLY, labels, JSON, STL, GLB is named a PNG image, not the format', said.join('|') ===
+    'a binary file (a PNG image), not an OFF text file|a binary file (a PNG image), not an OBJ text file|a binary file (a PNG image), not a PLY file|' +
+    'a binary file (a PNG image), not a label text file|a binary file (a PNG image), not a JSON text file|a PNG image, not an STL file|a PNG image, not a GLB file', said);
+  const noise = Uint8Array.from({ length: 4000 }, (_, i) => (i * 7919 + 13) % 256);
+  const latin1 = Uint8Array.from([...enc.encode('# cr'), 0xe9, 0xe9, ...enc.encode(' par un outil\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n')]);
+  const plyHead = enc.encode('ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n');
+  const binPly = new Uint8Array(plyHead.length + 49); binPly.set(plyHead);
+  check('binaryFileProblem: bytes without a known start are "a binary file"; text, Latin-1 comments, a binary PLY body and a binary STL pass',
+    binaryFileProblem('n.off', noise) === 'a binary file, not an OFF text file' && binaryFileProblem('ok.off', enc.encode('OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n')) === null &&
+    binaryFileProblem('l.obj', latin1) === null && binaryFileProblem('b.ply', binPly) === null && binaryFileProblem('box.stl', writeStl(geo, 'box')) === null &&
+    binaryFileProblem('box.glb', writeGlb(geo, { name: 'box' })) === null);
+  check('parseMesh says the same for a PNG renamed .off', throwsWith(() => parseMesh('picture.off', png), /^picture\.off: is a binary file \(a PNG image\), not an OFF text file$/) === true);
+}
+
+// ---- the engine's words with the user's file names (lib/names.js)
+{
+  const said = userFacingText('/input-2/bad.off:10: face 3 has index 7; input-1: no mesh has labels; /input-12/input-1.off: found \'\ufffdPNG\u001a\'');
+  check('userFacingText: staged paths become file names, the staging folder "the uploaded files", unprintable characters "?"',
+    said === "bad.off:10: face 3 has index 7; the uploaded files: no mesh has labels; input-1.off: found '?PNG?'", said);
+  check('isStagingName: input-3 is the staging folder, input-3.off, creatures and my-input-3 are not',
+    isStagingName('input-3') && !isStagingName('input-3.off') && !isStagingName('creatures') && !isStagingName('my-input-3'));
 }
 
 // ---- hostile files: a thrown Error "<file>: what is wrong" within 2 s, never a hang, an
@@ -417,7 +442,7 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
   check('serve: listens on 127.0.0.1 only', server.address().address === '127.0.0.1', server.address());
   check('serve: .wasm is application/wasm', (await get('/wasm/icomp.wasm')).type === 'application/wasm');
   check('serve: .mjs is JavaScript, HEAD works', /^text\/javascript/.test((await get('/wasm/icomp.mjs', 'HEAD')).type));
-  check('serve: three.js, fflate and the page are served', (await get('/three/build/three.module.js')).status === 200 && /^text\/javascript/.test((await get('/fflate/esm/browser.js')).type ?? '') &&
+  check('serve: three.js, fflate and the page are served', (await get('/three/build/three.module.js')).status === 200 && /^text\/javascript/.test((await get('/node_modules/fflate/esm/browser.js')).type ?? '') &&
     (await get('/web/index.html')).status === 200);
   check('serve: / redirects to the page', (await get('/')).location === '/web/index.html');
   check('serve: COOP/COEP headers (cross-origin isolation)', (await get('/web/index.html')).coep === 'require-corp');

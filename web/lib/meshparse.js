@@ -15,11 +15,42 @@ export function extensionOf(name) { const m = /\.([^./]+)$/.exec(name); return m
 // More than this many vertices or triangles (icomp's own glTF bound) is refused.
 export const MAX_PREVIEW_ELEMENTS = 1e7;
 
+// What a text format's file must be, by extension (PLY: its header; its body may be binary).
+const TEXT_FORMATS = { off: 'an OFF text file', obj: 'an OBJ text file', ply: 'a PLY file', gltf: 'a glTF (JSON) text file', json: 'a JSON text file',
+                       txt: 'a label text file', seg: 'a label text file' };
+const MAGIC = [['\x89PNG\r\n\x1a\n', 'a PNG image'], ['\xff\xd8\xff', 'a JPEG image'], ['GIF8', 'a GIF image'], ['%PDF', 'a PDF document'],
+               ['PK\x03\x04', 'a zip archive'], ['glTF', 'a GLB (binary glTF)'], ['\x1f\x8b', 'a gzip file'], ['RIFF', 'a RIFF (WebP, WAV, AVI) file'], ['\x7fELF', 'a program']];
+
+// Null, or why the file is not the kind its extension says: "a binary file (a PNG image), not an
+// OFF text file" for a text format starting like a known binary format or holding binary bytes (a
+// NUL, or more than 1% control characters in its first 8 KiB; PLY: before "end_header"), and "a
+// PNG image, not an STL file" for a binary format holding another known one. A file's bytes never
+// go into the message: they are not text.
+export function binaryFileProblem(name, bytes) {
+  const ext = extensionOf(name), head = bytes.subarray(0, 8192);
+  const starts = (magic) => magic.length <= head.length && [...magic].every((c, i) => head[i] === c.charCodeAt(0));
+  const known = MAGIC.find(([magic]) => starts(magic))?.[1];
+  if (TEXT_FORMATS[ext]) {
+    const text = ext === 'ply' && starts('ply') ? head.subarray(0, Math.max(0, findHeaderEnd(head))) : head;
+    let controls = 0, nul = false;
+    for (const b of text) {
+      if (b === 0) nul = true;
+      else if ((b < 32 && b !== 9 && b !== 10 && b !== 11 && b !== 12 && b !== 13) || b === 127) ++controls;
+    }
+    if (!nul && controls <= text.length / 100 && !known) return null;
+    return `a binary file${known ? ` (${known})` : ''}, not ${TEXT_FORMATS[ext]}`;
+  }
+  if ((ext === 'stl' || ext === 'glb') && known && !(ext === 'glb' && known.startsWith('a GLB'))) return `${known}, not ${ext === 'stl' ? 'an STL' : 'a GLB'} file`;
+  return null;
+}
+
 export function parseMesh(name, bytes) {
   const ext = extensionOf(name);
   const fail = (msg) => { throw new Error(`${name}: ${msg}`); };
   if (!MESH_EXTENSIONS.includes(ext)) fail(`cannot preview .${ext} files (supported: ${MESH_EXTENSIONS.join(', ')})`);
   if (!bytes?.length) fail('is an empty file');
+  const binary = binaryFileProblem(name, bytes);
+  if (binary) fail(`is ${binary}`);
   try { return parseChecked(ext, bytes, fail); } catch (e) {
     if (e instanceof RangeError) fail(`cannot be read (${e.message})`);  // a bound missed below: still a message
     throw e;

@@ -1,7 +1,8 @@
-// ZIP archives for kits, through fflate (npm, served to the page at /fflate/, see web/serve.mjs):
-// a writer (DEFLATE, or STORED for files that are compressed already) and a reader that also checks
-// every entry's CRC-32, which fflate does not. Runs in browsers, workers and node.
-import { unzipSync, zipSync } from 'fflate';
+// ZIP archives for kits, through fflate (npm): a writer (DEFLATE, or STORED for files that are
+// compressed already) and a reader that also checks every entry's CRC-32, which fflate does not.
+// Runs in browsers, workers and node: fflate is imported by its path in the repository, which
+// web/serve.mjs serves at the same URL (an import map would not reach a worker).
+import { unzipSync, zipSync } from '../../node_modules/fflate/esm/browser.js';
 
 const CRC_TABLE = (() => {
   const t = new Uint32Array(256);
