@@ -5,3 +5,4 @@
 #include "command_build.cpp"
 #include "command_assemble.cpp"
 #include "command_eval.cpp"
+#include "command_subset.cpp"

@@ -1,10 +1,11 @@
-// Pieces the build, assemble and eval commands share: a progress printer for stderr (a bar on a
+// Pieces the commands share: a progress printer for stderr (a bar on a
 // terminal, plain lines otherwise), number parsing and peak memory. Writing results: output_folder.hpp.
 #pragma once
 
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -22,6 +23,14 @@ inline bool parse_double(const std::string& s, double lo, double hi, double& out
   char* end = nullptr;
   const double v = std::strtod(s.c_str(), &end);
   if (s.empty() || *end != '\0' || !(v >= lo && v <= hi)) return false;
+  out = v;
+  return true;
+}
+
+inline bool parse_int(const std::string& s, long long lo, long long hi, long long& out) {
+  char* end = nullptr;
+  const long long v = std::strtoll(s.c_str(), &end, 10);
+  if (s.empty() || *end != '\0' || v < lo || v > hi) return false;
   out = v;
   return true;
 }
@@ -56,22 +65,39 @@ inline double peak_memory_mb() {
   return usage.ru_maxrss / 1024.0;  // Linux reports KiB
 }
 
-// Prints "stage  42%" lines (or a redrawn bar on a terminal) when the stage or the whole percent changes.
+// "about 12 s left" for a stage `fraction` done after `elapsed` seconds, assuming it goes on at
+// the same pace; "" while too little is done to tell.
+inline std::string time_left_text(double fraction, double elapsed) {
+  if (!(fraction >= 0.05 && fraction < 1) || elapsed < 2) return "";
+  const double left = elapsed * (1 - fraction) / fraction;
+  char text[48];
+  if (left < 90) std::snprintf(text, sizeof text, "about %.0f s left", left);
+  else if (left < 5400) std::snprintf(text, sizeof text, "about %.0f min left", left / 60);
+  else std::snprintf(text, sizeof text, "about %.1f h left", left / 3600);
+  return text;
+}
+
+// Prints "stage  42%" lines (or a redrawn bar on a terminal) when the stage or the whole percent
+// changes, with the stage's time left once it can be estimated (time_left_text).
 inline icomp::Progress stderr_progress(const std::string& command) {
+  using clock = std::chrono::steady_clock;
   const bool tty = ::isatty(2) != 0;
   auto last_stage = std::make_shared<std::string>();
   auto last_percent = std::make_shared<int>(-1);
+  auto stage_start = std::make_shared<clock::time_point>(clock::now());
   return icomp::Progress([=](const std::string& stage, double fraction) {
     const int percent = static_cast<int>(fraction * 100);
     if (stage == *last_stage && (tty ? percent == *last_percent : percent / 25 == *last_percent / 25)) return true;
+    if (stage != *last_stage) *stage_start = clock::now();
+    const std::string left = time_left_text(fraction, std::chrono::duration<double>(clock::now() - *stage_start).count());
     if (tty) {
       const int width = 30, filled = percent * width / 100;
       // A new stage starts a new line, so each finished stage's bar stays on screen.
       if (stage != *last_stage && !last_stage->empty()) std::fprintf(stderr, "\n");
-      std::fprintf(stderr, "\r%s: %-14s [%s%s] %3d%%", command.c_str(), stage.c_str(), std::string(filled, '#').c_str(),
-                   std::string(width - filled, '.').c_str(), percent);
+      std::fprintf(stderr, "\r%s: %-14s [%s%s] %3d%% %-20s", command.c_str(), stage.c_str(), std::string(filled, '#').c_str(),
+                   std::string(width - filled, '.').c_str(), percent, left.c_str());
     } else {
-      std::fprintf(stderr, "%s: %s %d%%\n", command.c_str(), stage.c_str(), percent);
+      std::fprintf(stderr, "%s: %s %d%%%s\n", command.c_str(), stage.c_str(), percent, left.empty() ? "" : (" (" + left + ")").c_str());
     }
     std::fflush(stderr);
     *last_stage = stage;

@@ -35,14 +35,6 @@ const char* const example_usage =
 
 namespace {
 
-bool parse_int(const std::string& s, long long lo, long long hi, long long& out) {
-  char* end = nullptr;
-  const long long v = std::strtoll(s.c_str(), &end, 10);
-  if (s.empty() || *end != '\0' || v < lo || v > hi) return false;
-  out = v;
-  return true;
-}
-
 bool exists(const std::string& path) {
   struct stat st;
   return ::stat(path.c_str(), &st) == 0;

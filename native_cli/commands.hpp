@@ -22,12 +22,16 @@ int run_example(const Args& args);
 int run_build(const Args& args);
 int run_assemble(const Args& args);
 int run_eval(const Args& args);
+int run_dissim(const Args& args);
+int run_subset(const Args& args);
 
 extern const char* const inspect_usage;
 extern const char* const example_usage;
 std::string build_usage();  // its options' lines come from the option table
 extern const char* const assemble_usage;
 extern const char* const eval_usage;
+extern const char* const dissim_usage;
+extern const char* const subset_usage;
 
 // True when args ask for help.
 inline bool wants_help(const Args& args) {

@@ -4,7 +4,7 @@
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 apt_packages=(cmake g++ clang make libeigen3-dev libglm-dev libtinygltf-dev doctest-dev
-              nlohmann-json3-dev libstb-dev emscripten nodejs chromium admesh ccache)
+              nlohmann-json3-dev libstb-dev emscripten nodejs chromium admesh ccache unzip python3)
 missing=()
 for p in "${apt_packages[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
@@ -16,7 +16,8 @@ if ((${#missing[@]})); then
   DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get -o DPkg::Lock::Timeout=600 install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 if [ ! -d "$here/node_modules/manifold-3d" ] || [ ! -d "$here/node_modules/three" ] \
-   || [ ! -d "$here/node_modules/gltf-validator" ] || [ ! -d "$here/node_modules/playwright-core" ]; then
+   || [ ! -d "$here/node_modules/gltf-validator" ] || [ ! -d "$here/node_modules/playwright-core" ] \
+   || [ ! -d "$here/node_modules/fflate" ]; then
   echo "setup: installing npm packages" >&2
   (cd "$here" && npm install --no-audit --no-fund --silent)
 fi

@@ -93,7 +93,7 @@ endif()
 if(ICOMP_NODE AND EXISTS "${PROJECT_SOURCE_DIR}/node_modules/playwright-core")
   add_test(NAME browser.lib COMMAND ${ICOMP_NODE} "${PROJECT_SOURCE_DIR}/tests/browser/lib_test.mjs")
   if(EMSCRIPTEN AND ICOMP_BUILD_WASM AND EXISTS /usr/bin/chromium)
-    foreach(t open_kit seam_gap bad_kit layout bad_upload build_example paint cancel)
+    foreach(t open_kit seam_gap bad_kit layout bad_upload build_example paint cancel pick_url)
       add_test(NAME browser.${t} COMMAND ${ICOMP_NODE} "${PROJECT_SOURCE_DIR}/tests/browser/browser_test.mjs"
         --test ${t} --out "${ICOMP_TEST_OUTPUT_DIR}/browser/${t}" --wasm-dir "${CMAKE_BINARY_DIR}/wasm")
       set_tests_properties(browser.${t} PROPERTIES TIMEOUT 1800 RUN_SERIAL ON)
@@ -131,7 +131,7 @@ if(TARGET icomp_cli AND NOT EMSCRIPTEN AND NOT ICOMP_SANITIZE)
     set_tests_properties(cli.${case} PROPERTIES TIMEOUT 900 RESOURCE_LOCK cli_work)
   endforeach()
   # The cases that share nothing with the others (their own example, or ../shared/data): a work folder each, run alongside.
-  foreach(case chairs fold_example fourleg eval_fourleg pose_fourleg lpsb)
+  foreach(case chairs fold_example fourleg eval_fourleg pose_fourleg lpsb subset)
     add_test(NAME cli.${case} COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh" ${case}
       $<TARGET_FILE:icomp_cli> "${_cli_work}/${case}" "${PROJECT_SOURCE_DIR}")
     set_tests_properties(cli.${case} PROPERTIES TIMEOUT 900)

@@ -3,6 +3,7 @@
 // and the flow on FourLeg borders.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <random>
@@ -618,6 +619,56 @@ TEST_CASE("flow moves two tubes' loops to cross-sections of matching radius, E_d
   CHECK(s->meshes[0].loop == a.loop);
   CHECK(s->meshes[1].side == b.side);
   CHECK(s->energy_after == s->energy_before);
+}
+
+TEST_CASE("the nearest-pairs objective of large borders: each contour's most alike others, and a flow over those pairs that descends") {
+  // Circles of radii 0.30, 0.31, 0.50, 0.51, 0.70, 0.71: each one's most alike is its twin.
+  std::vector<FramedContour> circles;
+  for (double r : {0.30, 0.50, 0.70, 0.31, 0.51, 0.71}) {
+    Eigen::MatrixXd P(48, 3);
+    for (int i = 0; i < 48; ++i) P.row(i) << r * std::cos(2 * M_PI * i / 48), r * std::sin(2 * M_PI * i / 48), 0;
+    circles.push_back(frame_contour(P, Eigen::MatrixXd::Zero(48, 3), 64, Eigen::Vector3d::UnitY()));
+  }
+  // Each one's nearest is its twin; the spanning tree joins the twins 0.31-0.50 and 0.51-0.70.
+  CHECK(contour_detail::nearest_pairs(circles, 0.0, 1) == ContourPairs{{0, 3}, {1, 3}, {1, 4}, {2, 4}, {2, 5}});
+  const ContourPairs two = contour_detail::nearest_pairs(circles, 0.0, 2);
+  CHECK(two.size() < 15);
+  CHECK(std::count(two.begin(), two.end(), std::pair<int, int>{0, 5}) == 0);  // 0.30 and 0.71: nobody's nearest
+  // The same sum over all pairs or over the list, for the list of every pair.
+  ContourPairs every;
+  for (int p = 0; p < 6; ++p)
+    for (int q = p + 1; q < 6; ++q) every.push_back({p, q});
+  CHECK(dissimilarity_energy(circles, 0.05, nullptr, &every) == doctest::Approx(dissimilarity_energy(circles, 0.05)).epsilon(1e-12));
+
+  // Six tubes in two families of radius: with all_pairs_up_to 3 the flow compares each with its 2
+  // most alike (within its family) and the spanning tree's pair between the families; its
+  // objective never rises, and E_dis over every pair falls too.
+  std::vector<Tube> tubes;
+  for (int i = 0; i < 6; ++i) {
+    const double r0 = (i % 2 ? 0.45 : 0.55) + 0.01 * i;
+    tubes.push_back(make_tube([r0](double z) { return r0 + 0.2 * z; }, 41, 32 + 2 * i, "t" + std::to_string(i)));
+  }
+  std::vector<ContourInput> in;
+  for (const Tube& t : tubes) in.emplace_back(t.mesh, t.side, t.loop);
+  ContourOptions options;
+  options.border_name = "tubes";
+  options.alpha = 0;
+  options.all_pairs_up_to = 3;
+  options.neighbours = 2;
+  auto r = optimize_border_contours(in, options);
+  REQUIRE(r);
+  CHECK(r->nearest_pairs);
+  CHECK(r->compared_pairs <= 6 * 2);
+  CHECK(r->compared_pairs < 15);
+  for (size_t i = 1; i < r->energy_history.size(); ++i) CHECK(r->energy_history[i] <= r->energy_history[i - 1]);
+  CHECK(r->energy_after < 0.5 * r->energy_before);  // E_dis over all 15 pairs (energy_before/after always are)
+  MESSAGE("6 tubes, " << r->compared_pairs << " pairs: E_dis (all pairs) " << r->energy_before << " -> " << r->energy_after);
+  // Up to all_pairs_up_to meshes the paper's objective runs.
+  options.all_pairs_up_to = 6;
+  auto all = optimize_border_contours(in, options);
+  REQUIRE(all);
+  CHECK_FALSE(all->nearest_pairs);
+  CHECK(all->compared_pairs == 15);
 }
 
 TEST_CASE("the normal term (alpha > 0) improves normal agreement over alpha = 0") {

@@ -84,6 +84,10 @@ struct BorderReport {
   int meshes = 0;
   double E_dis_initial = 0, E_dis_final = 0;  // §4 objective before and after (snapped loops)
   int contour_iterations = 0;
+  // Which §4 objective ran: every pair of the border's contours, or each against its nearest
+  // (ContourOptions::neighbours, for borders of more than all_pairs_up_to meshes), and how many pairs.
+  std::string contour_objective = "all pairs";
+  int contour_pairs = 0;
   int common_loop_vertices = 0;
   int loop_vertices_inserted = 0;             // mesh vertices added so every loop passes every common-loop vertex
   double max_loop_mismatch_rel = 0;           // §5.2 interchangeability, relative to the bbox diagonal

@@ -376,7 +376,23 @@ print("assemble --json: %d seams, largest gap %.3g mm" % (len(r["seams"]), r["ma
       for (const m of relaxed) if (!(m.relax_max_move_rel < 0.005)) throw new Error(m.name + ": relaxing moved a vertex " + m.relax_max_move_rel + " of its diagonal (measured 0.0021)");
       if (folded(r.components)) throw new Error("components passing through themselves: " + folded(r.components));' "$work/fourleg"
     node "$src/tests/node/check_components.mjs" --genus 0 "$work/fourleg/components"
-    admesh_check "$work/fourleg/components" ;;
+    admesh_check "$work/fourleg/components"
+    # §7.4: the 4 most compatible animals deform less in a kit of their own than they did in the
+    # kit of all 13 (mean ARAP energy per mesh, report.json).
+    "$icomp" subset "$data" -k 4 --threads 2 --json --out "$work/fourleg-subset-4.json" --force > "$work/fourleg-subset.json"
+    rm -rf "$work/fourleg4"
+    "$icomp" build "$work/fourleg-subset-4.json" --allow-outside --threads 2 --out "$work/fourleg4" > /dev/null 2>&1
+    node -e '
+      const fs = require("fs");
+      const j = JSON.parse(fs.readFileSync(process.argv[1]));
+      const all = JSON.parse(fs.readFileSync(process.argv[2] + "/report.json")), four = JSON.parse(fs.readFileSync(process.argv[3] + "/report.json"));
+      const energy = (r, m) => r.meshes.find(x => x.name === m).arap_energy;
+      const mean = (r) => j.subset.reduce((s, m) => s + energy(r, m), 0) / j.subset.length;
+      console.log("subset " + j.subset.join(", ") + " (largest D_shape " + j.max_d_shape.toPrecision(4) + ", " + j.nodes + " nodes): mean ARAP energy " +
+        mean(four).toPrecision(4) + " in their own kit, " + mean(all).toPrecision(4) + " in the kit of all 13");
+      if (!j.optimal || j.subset.length !== 4) throw new Error("no optimal subset of 4");
+      if (!(mean(four) < mean(all))) throw new Error("the subset deforms no less in its own kit");' \
+      "$work/fourleg-subset.json" "$work/fourleg" "$work/fourleg4" ;;
   fold_example)
     # The built-in example as the README builds it (6 creatures, no ../shared/data): plain 5.2
     # folds some creatures through themselves and 7.1 folds thin ears and tails; the fold guard
@@ -481,6 +497,73 @@ print("assemble --json: %d seams, largest gap %.3g mm" % (len(r["seams"]), r["ma
       const k = JSON.parse(require("fs").readFileSync(process.argv[1] + "/kit.json"));
       for (const slot of ["arm.left", "arm.right"])
         if (!k.components.some(c => c.slot === slot)) throw new Error("no component in slot " + slot);' "$work/Chair" ;;
+  subset)
+    # §7.4 on a generated collection: the pair matrix computed in 1 shard, in 7 shards run as
+    # background processes, and in memory gives the same bytes; a lost shard is named and a rerun
+    # of all 7 computes only it; the subset's manifest builds.
+    rm -rf "$work/creatures" "$work/d1" "$work/d7"
+    "$icomp" example "$work/creatures" --count 5 --seed 3 > /dev/null
+    "$icomp" dissim "$work/creatures" --shard 1/1 --out "$work/d1" > /dev/null
+    for i in 1 2 3 4 5 6 7; do "$icomp" dissim "$work/creatures" --shard $i/7 --out "$work/d7" > "$work/d7.$i.out" 2>&1 & done
+    wait
+    ls "$work/d7" | sort > "$work/d7.files"
+    diff "$work/d7.files" <(for i in 1 2 3 4 5 6 7; do echo "dissim-$i-of-7.json"; done)
+    for d in d1 d7; do
+      "$icomp" subset "$work/creatures" -k 3 --dissim "$work/$d" --json --out "$work/subset-3.json" --force > "$work/$d.subset.json"
+    done
+    "$icomp" subset "$work/creatures" -k 3 --json --out "$work/subset-3.json" --force > "$work/memory.subset.json"
+    cmp "$work/d1.subset.json" "$work/d7.subset.json"
+    cmp "$work/d1.subset.json" "$work/memory.subset.json"
+    node -e '
+      const j = JSON.parse(require("fs").readFileSync(process.argv[1]));
+      const D = j.matrix.d_shape, n = D.length;
+      if (n !== 5 || j.subset.length !== 3 || !j.optimal) throw new Error("subset " + JSON.stringify(j.subset));
+      // Brute force over the printed matrix: no 3 meshes have a smaller largest pair.
+      let best = Infinity;
+      for (let a = 0; a < n; ++a) for (let b = a + 1; b < n; ++b) for (let c = b + 1; c < n; ++c)
+        best = Math.min(best, Math.max(D[a][b], D[a][c], D[b][c]));
+      if (best !== j.max_d_shape) throw new Error("max D_shape " + j.max_d_shape + ", brute force " + best);
+      for (let a = 0; a < n; ++a) { if (D[a][a] !== 0) throw new Error("diagonal");
+        for (let b = 0; b < n; ++b) if (D[a][b] !== D[b][a] || !(D[a][b] >= 0)) throw new Error("not symmetric"); }' "$work/d1.subset.json"
+    "$icomp" inspect "$work/subset-3.json" > "$work/subset.inspect.txt"
+    grep -q "3 meshes" "$work/subset.inspect.txt"
+    # Shard 3 lost: named, with the command that brings it back; nothing is recomputed.
+    rm "$work/d7/dissim-3-of-7.json"
+    expect_exit 1 "$icomp" subset "$work/creatures" -k 3 --dissim "$work/d7" --out "$work/subset-3.json" --force
+    grep -q "pairs are in no shard" "$work/last.err"
+    grep -q "of shard 3/7" "$work/last.err"
+    touch -d "2001-01-01" "$work"/d7/*.json
+    for i in 1 2 3 4 5 6 7; do "$icomp" dissim "$work/creatures" --shard $i/7 --out "$work/d7" > "$work/d7.$i.out" 2>&1; done
+    [ "$(grep -l "already" "$work"/d7.*.out | wc -l)" = 6 ] || { cat "$work"/d7.*.out; exit 1; }
+    grep -q "written to" "$work/d7.3.out"
+    [ "$(find "$work/d7" -name '*.json' -newermt 2002-01-01 | wc -l)" = 1 ]
+    "$icomp" subset "$work/creatures" -k 3 --dissim "$work/d7" --json --out "$work/subset-3.json" --force > "$work/d7.subset.json"
+    cmp "$work/d1.subset.json" "$work/d7.subset.json"
+    # A file of the user's in a shard's place is kept, not overwritten.
+    rm -rf "$work/d2"; mkdir "$work/d2"
+    echo "my notes" > "$work/d2/dissim-1-of-2.json"
+    expect_exit 1 "$icomp" dissim "$work/creatures" --shard 1/2 --out "$work/d2"
+    grep -q "is not shard 1/2 of this collection" "$work/last.err"
+    [ "$(cat "$work/d2/dissim-1-of-2.json")" = "my notes" ]
+    expect_exit 1 "$icomp" subset "$work/creatures" -k 3 --dissim "$work/d2"   # and subset names it
+    grep -q "d2/dissim-1-of-2.json: not a JSON object" "$work/last.err"
+    # Shards of another collection are refused by fingerprint.
+    rm -rf "$work/other"
+    "$icomp" example "$work/other" --count 5 --seed 4 > /dev/null
+    expect_exit 1 "$icomp" subset "$work/other" -k 3 --dissim "$work/d1"
+    grep -q "computed from another collection" "$work/last.err"
+    expect_exit 1 "$icomp" subset "$work/creatures" -k 6
+    expect_exit 2 "$icomp" dissim "$work/creatures" --shard 8/7 --out "$work/d7"
+    expect_exit 1 "$icomp" subset "$work/creatures" -k 3 --out "$work/subset-3.json"   # exists, no --force
+    grep -q "exists; use --force" "$work/last.err"
+    # The subset builds, and its kit holds exactly its meshes.
+    rm -rf "$work/kit3"
+    "$icomp" build "$work/subset-3.json" --out "$work/kit3" > /dev/null 2>&1
+    node -e '
+      const k = JSON.parse(require("fs").readFileSync(process.argv[1] + "/kit.json"));
+      const j = JSON.parse(require("fs").readFileSync(process.argv[2]));
+      if (JSON.stringify(k.meshes.map(m => m.name).sort()) !== JSON.stringify([...j.subset].sort()))
+        throw new Error("kit meshes " + JSON.stringify(k.meshes.map(m => m.name)) + ", subset " + JSON.stringify(j.subset));' "$work/kit3" "$work/d1.subset.json" ;;
   *) echo "unknown case $case_name"; exit 2 ;;
 esac
 echo "cli.$case_name: ok"

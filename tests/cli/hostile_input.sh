@@ -613,10 +613,10 @@ for row in "${catalogue[@]}"; do
   ((row_index % shards == shard)) || continue
   if ((${#selected[@]})) && [[ ! " ${selected[*]} " == *" $name "* ]]; then continue; fi
   new_box "$name"
-  fail_reason="" want=$code
+  fail_reason="" want=$code case_start=$SECONDS
   grep -qF -- "case_$name()" "$0" || { echo "FAIL $name: no case_$name"; failed=$((failed + 1)); continue; }
   if "case_$name"; then
-    passed=$((passed + 1)); echo "ok   $name"
+    passed=$((passed + 1)); echo "ok   $name ($((SECONDS - case_start)) s)"
     rm -rf "$box"
   else
     failed=$((failed + 1)); echo "FAIL $name: ${fail_reason:-a check failed}"

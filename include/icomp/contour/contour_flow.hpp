@@ -8,7 +8,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <string>
+#include <set>
 #include <vector>
 
 #include "icomp/contour/contour_cut.hpp"
@@ -62,6 +64,16 @@ struct ContourOptions {
   // the cut fails its checks, the contour snapped to mesh vertices (snap.hpp).
   bool cut_mesh = true;
   double cut_snap = 0.25;       // contour points this close to an edge end (edge fraction) go to that end
+  // §7.4 compares many pairs of one border, so their D must share one λ (> 0: this λ, not α·l), and
+  // it needs only the energies: measure_only skips the cut (the loops stay the original borders).
+  double fixed_lambda = 0;
+  bool measure_only = false;
+  // E_dis compares every pair of contours (the paper), O(n²) per step. A border of more than
+  // all_pairs_up_to meshes compares each contour with its `neighbours` most alike ones instead
+  // (by the initial D(c_p,c_q) + D(c_q,c_p); plus a spanning tree, so they stay one family:
+  // contour_detail::nearest_pairs), so a step costs O(n·neighbours); 0 keeps all pairs.
+  int neighbours = 8;
+  int all_pairs_up_to = 24;
   std::string border_name = "border";  // names the border in errors
 };
 
@@ -80,6 +92,8 @@ struct BorderContours {
   std::vector<IndividualLoop> meshes;
   double lambda = 0;
   double energy_before = 0;     // E_dis of the original loops (polylines through their vertices)
+  int compared_pairs = 0;       // the pairs of contours E_dis sums over (n(n−1)/2 for all pairs)
+  bool nearest_pairs = false;   // true: each contour against its ContourOptions::neighbours most alike
   double energy_after = 0;      // E_dis of the final contours
   double energy_snapped = 0;    // E_dis of the new edge loops (cut along the contours, or snapped)
   double normal_agreement_before = 1, normal_agreement_after = 1;  // see normal_agreement()
@@ -159,9 +173,9 @@ inline double closed_length(const Eigen::MatrixXd& P) {
 // is β·λ·(n−1)/L⁰_p. Adds the term's gradient to each contour's point gradient.
 inline double energy_and_gradient(const std::vector<MeshContour>& m, const std::vector<SurfaceContour>& c,
                                   const std::vector<FramedContour>& framed, double lambda, const std::vector<double>& length_weight,
-                                  std::vector<Eigen::VectorXd>& gt) {
+                                  std::vector<Eigen::VectorXd>& gt, const ContourPairs* pairs = nullptr) {
   std::vector<ContourGradient> g;
-  double e = dissimilarity_energy(framed, lambda, &g);
+  double e = dissimilarity_energy(framed, lambda, &g, pairs);
   gt.resize(m.size());
   for (size_t i = 0; i < m.size(); ++i) {
     const Eigen::MatrixXd& P = framed[i].points;
@@ -242,6 +256,44 @@ inline double loop_energy(const std::vector<MeshContour>& m, const std::vector<c
   return dissimilarity_energy(framed, lambda);
 }
 
+// Each contour with its k most alike others (by D(c_p,c_q) + D(c_q,c_p), ties to the lower index),
+// and the pairs of the minimum spanning tree of those values: nearest neighbours alone can split
+// the contours into families that each converge to a shape of their own, while the kit needs one.
+// The union of those pairs, p < q, sorted. O(n²) comparisons once; the flow's steps cost O(n·k).
+inline ContourPairs nearest_pairs(const std::vector<FramedContour>& framed, double lambda, int k) {
+  const int n = static_cast<int>(framed.size());
+  Eigen::MatrixXd d = Eigen::MatrixXd::Zero(n, n);
+  for (int p = 0; p < n; ++p)
+    for (int q = p + 1; q < n; ++q)
+      d(p, q) = d(q, p) = directed_dissimilarity(framed[p], framed[q], lambda) + directed_dissimilarity(framed[q], framed[p], lambda);
+  std::set<std::pair<int, int>> chosen;
+  std::vector<int> others;
+  for (int p = 0; p < n; ++p) {
+    others.clear();
+    for (int q = 0; q < n; ++q)
+      if (q != p) others.push_back(q);
+    const int take = std::min(k, static_cast<int>(others.size()));
+    std::partial_sort(others.begin(), others.begin() + take, others.end(),
+                      [&](int a, int b) { return d(p, a) < d(p, b) || (d(p, a) == d(p, b) && a < b); });
+    for (int i = 0; i < take; ++i) chosen.insert({std::min(p, others[i]), std::max(p, others[i])});
+  }
+  // Prim's tree over the complete graph (O(n²), as the comparisons).
+  std::vector<char> in_tree(n, 0);
+  std::vector<double> best(n, std::numeric_limits<double>::infinity());
+  std::vector<int> parent(n, -1);
+  if (n > 0) best[0] = 0;
+  for (int added = 0; added < n; ++added) {
+    int next = -1;
+    for (int q = 0; q < n; ++q)
+      if (!in_tree[q] && (next < 0 || best[q] < best[next])) next = q;
+    in_tree[next] = 1;
+    if (parent[next] >= 0) chosen.insert({std::min(next, parent[next]), std::max(next, parent[next])});
+    for (int q = 0; q < n; ++q)
+      if (!in_tree[q] && d(next, q) < best[q]) { best[q] = d(next, q); parent[q] = next; }
+  }
+  return ContourPairs(chosen.begin(), chosen.end());
+}
+
 inline double median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -259,7 +311,7 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
   const std::string& border = options.border_name;
   if (options.sample_count < 3 || options.stop_window < 1 || !(options.initial_step > 0) || !(options.min_step > 0) ||
       !(options.step_shrink > 0 && options.step_shrink < 1) || !(options.step_growth >= 1) || options.max_iterations < 0 ||
-      !(options.alpha >= 0) || !(options.smoothness >= 0) || !(options.cut_snap >= 0 && options.cut_snap < 0.5) || !(options.zone.area_fraction > 0 && options.zone.area_fraction <= 1))
+      !(options.alpha >= 0) || !(options.smoothness >= 0) || !(options.cut_snap >= 0 && options.cut_snap < 0.5) || !(options.fixed_lambda >= 0 && std::isfinite(options.fixed_lambda)) || options.neighbours < 0 || options.all_pairs_up_to < 1 || !(options.zone.area_fraction > 0 && options.zone.area_fraction <= 1))
     return make_error(ErrorCode::InvalidArgument, border + ": contour options out of range");
   BorderContours result;
   const size_t n = meshes.size();
@@ -279,7 +331,7 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
     for (size_t k = 0; k < in.loop.size(); ++k) loop_points.row(k) = in.mesh->V.row(in.loop[k]);
     diagonals.push_back(bounding_box_diagonal(loop_points));
   }
-  result.lambda = options.alpha * contour_detail::median(diagonals);
+  result.lambda = options.fixed_lambda > 0 ? options.fixed_lambda : options.alpha * contour_detail::median(diagonals);
   // One up axis for the whole border, from the mean side-0 → side-1 direction of its loops.
   Eigen::Vector3d mean_direction = Eigen::Vector3d::Zero();
   for (size_t i = 0; i < n; ++i)
@@ -288,12 +340,25 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
 
   std::vector<Eigen::VectorXd> gt;
   std::vector<FramedContour> framed = contour_detail::frame_all(m, contours, options.sample_count, up, options.frame);
+  // The pairs E_dis compares (null: all), and per contour how many it is in: the length term
+  // weighs as many pairs as the contour's dissimilarity has.
+  ContourPairs pair_list;
+  const bool nearest = options.neighbours > 0 && static_cast<int>(n) > options.all_pairs_up_to;
+  if (nearest) pair_list = contour_detail::nearest_pairs(framed, result.lambda, options.neighbours);
+  const ContourPairs* pairs = nearest ? &pair_list : nullptr;
+  result.nearest_pairs = nearest;
+  result.compared_pairs = nearest ? static_cast<int>(pair_list.size()) : static_cast<int>(n * (n - 1) / 2);
+  std::vector<double> partners(n, nearest ? 0.0 : double(n - 1));
+  for (const auto& [p, q] : pair_list) {
+    partners[p] += 1;
+    partners[q] += 1;
+  }
   std::vector<double> length_weight(n, 0.0);
   for (size_t i = 0; i < n; ++i) {
     const double initial_length = contour_detail::closed_length(framed[i].points);
-    if (initial_length > 0) length_weight[i] = options.smoothness * result.lambda * double(n - 1) / initial_length;
+    if (initial_length > 0) length_weight[i] = options.smoothness * result.lambda * partners[i] / initial_length;
   }
-  double energy = contour_detail::energy_and_gradient(m, contours, framed, result.lambda, length_weight, gt);
+  double energy = contour_detail::energy_and_gradient(m, contours, framed, result.lambda, length_weight, gt, pairs);
   result.normal_agreement_before = normal_agreement(framed);
   result.energy_history.push_back(energy);
   std::vector<const std::vector<int>*> loops;
@@ -322,7 +387,7 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
     }
     // E_dis + λ·(#ordered pairs) ≥ 0 (n_p·n_q ≤ 1): the relative stopping test uses this shift
     // because E_dis itself is often negative once the normal term dominates.
-    const double shift = result.lambda * static_cast<double>(n * (n - 1));
+    const double shift = result.lambda * 2.0 * result.compared_pairs;
     std::vector<double> per_iteration{energy + shift};
     double step = options.initial_step;
     for (int iteration = 1; iteration <= options.max_iterations; ++iteration) {
@@ -339,7 +404,7 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
         for (size_t i = 0; i < n; ++i) ICOMP_TRY(contour_detail::euler_step(m[i], trial[i], gt[i], step, allow_flips, flips));
         trial_energy = contour_detail::energy_and_gradient(
             m, trial, contour_detail::frame_all(m, trial, options.sample_count, up, options.frame), result.lambda, length_weight,
-            trial_gt);
+            trial_gt, pairs);
         if (trial_energy <= energy || flips == 0) break;
       }
       if (trial_energy <= energy) {
@@ -372,7 +437,7 @@ inline Expected<BorderContours> optimize_border_contours(const std::vector<Conto
     out.contour = contour_points(*mc.mesh, mc.topo, contours[i]);
     for (int f = 0; f < static_cast<int>(mc.zone.size()); ++f)
       if (mc.zone[f]) out.zone_faces.push_back(f);
-    if (options.optimize) {
+    if (options.optimize && !options.measure_only) {
       Expected<ContourCut> cut = make_error(ErrorCode::InvalidArgument, "not cut");
       if (options.cut_mesh) {
         cut = cut_along_contour(*mc.mesh, mc.topo, contours[i], meshes[i].side, options.cut_snap, mc.who);

@@ -187,6 +187,8 @@ inline Expected<StagedMeshes> contour_stage(const Collection& collection, Staged
       const BorderContours& result = *results[b];
       br.E_dis_initial = result.energy_before;
       br.contour_iterations = result.iterations;
+      br.contour_objective = result.nearest_pairs ? std::to_string(options.contour.neighbours) + " nearest" : "all pairs";
+      br.contour_pairs = result.compared_pairs;
       // The new edge loops (the cut's vertex snapping, or a snapped fallback) can give back more
       // than the flow gained; then the semantic borders are the better loops and stay.
       if (!options.contour.optimize || result.energy_snapped > result.energy_before) {

@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <utility>
 #include <vector>
 
 #include "icomp/contour/local_frame.hpp"
@@ -244,22 +245,34 @@ inline double directed_dissimilarity(const FramedContour& p, const FramedContour
   return sum * weight;
 }
 
-// E_dis(C) = Σ_{p<q} D(c_p, c_q) + D(c_q, c_p) (§4). gradients: null, or filled with one complete
-// gradient per contour.
+// Which contours E_dis compares: every pair (null), or these pairs (p < q each), as the k-nearest
+// objective of large collections uses (contour_flow.hpp, ContourOptions::neighbours).
+using ContourPairs = std::vector<std::pair<int, int>>;
+
+// E_dis(C) = Σ_{p<q} D(c_p, c_q) + D(c_q, c_p) (§4), over `pairs` when given. gradients: null, or
+// filled with one complete gradient per contour.
 inline double dissimilarity_energy(const std::vector<FramedContour>& contours, double lambda,
-                                   std::vector<ContourGradient>* gradients = nullptr) {
+                                   std::vector<ContourGradient>* gradients = nullptr, const ContourPairs* pairs = nullptr) {
   double e = 0;
   const size_t n = contours.size();
   if (gradients) {
     gradients->resize(n);
     for (size_t p = 0; p < n; ++p) (*gradients)[p].reset(contours[p]);
   }
-  for (size_t p = 0; p < n; ++p)
-    for (size_t q = 0; q < n; ++q) {
-      if (p == q) continue;
-      e += gradients ? directed_dissimilarity(contours[p], contours[q], lambda, &(*gradients)[p], &(*gradients)[q])
-                     : directed_dissimilarity(contours[p], contours[q], lambda);
+  auto directed = [&](size_t p, size_t q) {
+    e += gradients ? directed_dissimilarity(contours[p], contours[q], lambda, &(*gradients)[p], &(*gradients)[q])
+                   : directed_dissimilarity(contours[p], contours[q], lambda);
+  };
+  if (pairs) {
+    for (const auto& [p, q] : *pairs) {
+      directed(p, q);
+      directed(q, p);
     }
+  } else {
+    for (size_t p = 0; p < n; ++p)
+      for (size_t q = 0; q < n; ++q)
+        if (p != q) directed(p, q);
+  }
   if (gradients)
     for (size_t p = 0; p < n; ++p) finish_gradient(contours[p], (*gradients)[p]);
   return e;

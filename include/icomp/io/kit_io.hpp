@@ -65,6 +65,7 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
   for (const BorderReport& b : r.borders)
     borders.push_back({{"name", b.name}, {"meshes", b.meshes}, {"E_dis_initial", b.E_dis_initial},
                        {"E_dis_final", b.E_dis_final}, {"contour_iterations", b.contour_iterations},
+                       {"contour_objective", b.contour_objective}, {"contour_pairs", b.contour_pairs},
                        {"common_loop_vertices", b.common_loop_vertices}, {"loop_vertices_inserted", b.loop_vertices_inserted},
                        {"max_loop_mismatch_rel", b.max_loop_mismatch_rel},
                        {"seam_normal_angle_deg_before", b.seam_normal_angle_deg_before},
