@@ -6,6 +6,7 @@ import { kitFileMap, kitFilePaths, parseKit, readKitManifest, combinations, rand
 import { readZip, writeZip } from './lib/zip.js';
 import { parseMesh, extensionOf, binaryFileProblem, MESH_EXTENSIONS } from './lib/meshparse.js';
 import { isStagingName } from './lib/names.js';
+import { BuildProgress, BUILD_STAGES, bytesText } from './lib/progress.js';
 import { Viewer, SLOT_PALETTE, PAINT_MAX, paintRampCss } from './viewer.js';
 
 const $ = (id) => document.getElementById(id);
@@ -17,11 +18,13 @@ const hooks = window.__icomp = {
   slots: [], combinations: 0, kit: null, placements: [], problems: [], seamGaps: [], seamConnectors: [], inserts: null, print: null, lastSwap: null, renders: 0,
   inputs: [], paint: { active: false, mesh: null }, progress: null, lastBuildOptions: null, lastDownload: null,
   buildMs: null, warm: 'off', warmMs: null, kitsOpened: 0, pickHash: null, history: { undo: 0, redo: 0 }, notice: null, copiedLink: null,
+  download: null,
 };
 
 const ui = {
   state: 'idle',
   kit: null, kitLabel: '', pick: [],
+  remote: null,            // {root: URL, deferred: Set(path)}: a kit opened by URL, its files not fetched yet
   past: [], future: [],    // picks before and after the current one (undo / redo), for this kit
   // A pick named by the URL (#pick=…, on load or a hash the user changed) that waits for a kit.
   linkHash: /(^#|&)pick=/.test(location.hash) ? location.hash : null,
@@ -169,22 +172,26 @@ async function filesFromInput(fileList) {
   return Promise.all([...fileList].map(async (f) => ({ name: f.webkitRelativePath || f.name, bytes: new Uint8Array(await f.arrayBuffer()) })));
 }
 
-async function openKit(fileSet, label) {
+// remote: {root, deferred} for a kit opened by URL (openKitFromUrl), whose deferred files are
+// fetched when an export needs them; null for a kit whose files are all here.
+async function openKit(fileSet, label, remote = null) {
   clearError();
   if (!viewer) { showError("Couldn't open the kit", 'the 3D view is not available'); return; }
   setState('building');
   setBusy('Opening kit…');
+  $('empty-state').hidden = true;      // "No kit open" would contradict the busy notice
   try {
     let files = fileSet;
     const zips = files.filter((f) => /\.zip$/i.test(f.name));
     if (!files.some((f) => baseName(f.name) === 'kit.json') && zips.length === 1) files = readZip(zips[0].bytes, zips[0].name);
-    const kit = parseKit(kitFileMap(files));
+    const kit = parseKit(kitFileMap(files), { deferred: remote?.deferred });
     const { hasHeat } = await viewer.loadKit(kit, (done, total) => setBusy(`Loading components ${done}/${total}…`));
     exitPaintUi();
     // a kit built here from files without a manifest is named after the engine's staging folder
     if (kit.manifest.name && kit.manifest.name !== label && !isStagingName(kit.manifest.name)) label = `${kit.manifest.name} · ${label}`;
     ui.kit = kit;
     ui.kitLabel = label;
+    ui.remote = remote;
     ui.heatAvailable = hasHeat;
     ui.pick = kit.slots.map((s) => (s.components.length ? s.components[0] : null));
     ui.past = [];
@@ -202,12 +209,14 @@ async function openKit(fileSet, label) {
     $('build-card').open = false;        // the slots matter now; the build inputs stay one click away
     $('kit-name').textContent = label;
     hooks.kitsOpened++;
-    hooks.kit = { label, slots: kit.slots.length, borders: kit.borders.length, components: kit.components.length, hasHeat, files: [...kit.files.keys()] };
+    hooks.kit = { label, slots: kit.slots.length, borders: kit.borders.length, components: kit.components.length, hasHeat, files: [...kit.files.keys()],
+                  deferred: remote ? [...remote.deferred] : [] };
     info(`${kit.components.length} components in ${kit.slots.length} slots · ${kit.borders.length} borders · units ${kit.units}`);
     setState('ready');
     if (linked?.problems.length) showNotice("Part of the link's pick is not in this kit", `${linked.problems.join('\n')}\n(those slots keep their first component)`);
   } catch (e) {
     showError("Couldn't open the kit", e);
+    $('empty-state').hidden = !!ui.kit || !!viewer.paint;
   } finally {
     setBusy(null);
   }
@@ -587,12 +596,13 @@ $('up-axis').addEventListener('change', () => viewer?.setUp($('up-axis').value))
 $('export-glb').addEventListener('click', () => guarded("Couldn't export GLB", async () => download(`${chimeraName()}.glb`, await viewer.exportGlb(), 'model/gltf-binary')));
 $('export-stl').addEventListener('click', () => guarded("Couldn't export STL", async () => download(`${chimeraName()}.stl`, viewer.exportStl(), 'model/stl')));
 $('export-components').addEventListener('click', () => guarded("Couldn't export the components", async () => {
-  const files = [];
-  for (const c of ui.kit.components) for (const p of [c.stl, c.threeMf]) if (p) files.push({ name: p, bytes: ui.kit.files.get(p) });
-  if (!files.length) throw new Error('this kit lists no STL or 3MF files for its components');
-  await downloadZip('kit-components.zip', files);
+  const paths = ui.kit.components.flatMap((c) => [c.stl, c.threeMf]).filter(Boolean);
+  if (!paths.length) throw new Error('this kit lists no STL or 3MF files for its components');
+  await fetchDeferred(paths);
+  await downloadZip('kit-components.zip', paths.map((p) => ({ name: p, bytes: ui.kit.files.get(p) })));
 }));
 $('export-kit').addEventListener('click', () => guarded("Couldn't export the kit", async () => {
+  await fetchDeferred([...(ui.remote?.deferred ?? [])]);
   await downloadZip('kit.zip', [...ui.kit.files].map(([name, bytes]) => ({ name, bytes })));
 }));
 $('banner-close').addEventListener('click', () => clearError());
@@ -768,14 +778,19 @@ async function buildKit() {
   $('progress').hidden = false;
   $('cancel-build').hidden = false;
   bar.style.width = '0%';
+  bar.setAttribute('aria-valuenow', '0');
   label.textContent = 'Starting…';
   cancelFlag = typeof SharedArrayBuffer !== 'undefined' && crossOriginIsolated ? new SharedArrayBuffer(4) : null;
+  // icomp's fraction restarts at 0 with every stage; the bar shows the whole run (lib/progress.js)
+  const overall = new BuildProgress(BUILD_STAGES);
   const onProgress = (stage, fraction) => {
-    const pct = Math.max(0, Math.min(100, fraction * 100));
-    bar.style.width = `${pct}%`;
-    bar.setAttribute('aria-valuenow', String(Math.round(pct)));
-    label.textContent = `${stage} — ${pct.toFixed(0)}% · ${((performance.now() - t0) / 1000).toFixed(1)} s`;
-    hooks.progress = { stage, fraction };
+    const p = overall.update(stage, fraction), pct = Math.round(100 * p.overall);
+    const step = p.index >= 0 ? ` · stage ${p.index + 1} of ${p.count}` : '';
+    label.textContent = `${stage.charAt(0).toUpperCase()}${stage.slice(1)}${step} — ${pct}% · ${((performance.now() - t0) / 1000).toFixed(1)} s`;
+    bar.style.width = `${100 * p.overall}%`;
+    bar.setAttribute('aria-valuetext', `${pct}%, ${stage}`);
+    bar.setAttribute('aria-valuenow', String(pct));
+    hooks.progress = { stage, fraction, overall: p.overall, index: p.index };
   };
   try {
     const r = await engine.request('build', { files, optionsJson, cancel: cancelFlag }, onProgress, files.map((f) => f.bytes.buffer));
@@ -783,6 +798,7 @@ async function buildKit() {
     hooks.activity = null;
     bar.style.width = '100%';
     label.textContent = `Built in ${(r.ms / 1000).toFixed(1)} s`;
+    bar.setAttribute('aria-valuenow', '100');
     await openKit(r.files, `Kit built in the browser (${meshes} meshes)`);
   } catch (e) {
     hooks.activity = null;
@@ -965,29 +981,80 @@ window.addEventListener('error', (ev) => { if (ev.error || ev.message) showError
 window.addEventListener('unhandledrejection', (ev) => showError('Unexpected error', ev.reason?.message ?? String(ev.reason)));
 
 // ?kit=/url/of/kit/folder/ opens a kit served over HTTP (e.g. node web/serve.mjs --mount /kits/=DIR).
-async function openKitFromUrl(base) {
-  const root = new URL(base.endsWith('/') ? base : `${base}/`, location.href);
-  const fetchBytes = async (path, required) => {
+// Viewing needs kit.json, report.json (the Print card) and the GLBs; the STL and 3MF files (about
+// 23 of FourLeg's 33.5 MB) are fetched when an export needs them (fetchDeferred).
+const isViewFile = (p) => /\.glb$/i.test(p);
+
+// Fetches kit-relative paths under root with the progress in the busy notice and hooks.download:
+// the share of files done, a file in flight counted by its bytes read (of its Content-Length).
+// Returns [{name, bytes}] of those found; a missing file fails when required(path).
+async function fetchKitFiles(root, paths, what, required = () => true) {
+  const state = { what, files: paths.length, done: 0, bytes: 0, fraction: 0 };
+  const partial = new Map();
+  const show = () => {
+    state.fraction = paths.length ? (state.done + [...partial.values()].reduce((n, f) => n + f, 0)) / paths.length : 1;
+    hooks.download = { ...state };
+    setBusy(`${what}… ${Math.floor(100 * state.fraction)}% (${state.done} of ${paths.length} files, ${bytesText(state.bytes)})`);
+  };
+  show();
+  const one = async (path) => {
     const url = new URL(path.split('/').map(encodeURIComponent).join('/'), root);   // "a:b", "?", "#" stay file names
     const r = await fetch(url);
-    if (!r.ok) { if (required) throw new Error(`${url.pathname}: HTTP ${r.status}`); return null; }
-    return new Uint8Array(await r.arrayBuffer());
+    if (!r.ok) { if (required(path)) throw new Error(`${url.pathname}: HTTP ${r.status}`); ++state.done; show(); return null; }
+    const length = Number(r.headers.get('content-length')) || 0, chunks = [];
+    let got = 0;
+    for (const reader = r.body.getReader(); ;) {
+      const { done, value } = await reader.read();
+      if (done) break;
+      chunks.push(value);
+      got += value.length;
+      state.bytes += value.length;
+      if (length) partial.set(path, Math.min(1, got / length));
+      show();
+    }
+    partial.delete(path);
+    ++state.done;
+    show();
+    const bytes = new Uint8Array(got);
+    let at = 0;
+    for (const c of chunks) { bytes.set(c, at); at += c.length; }
+    return { name: path, bytes };
   };
+  return (await Promise.all(paths.map(one))).filter(Boolean);
+}
+
+// Brings the deferred files among `paths` of a kit opened by URL into the kit (kept for the next export).
+async function fetchDeferred(paths) {
+  const missing = [...new Set(paths)].filter((p) => !ui.kit.files.has(p));
+  if (!missing.length) return;
+  if (!ui.remote) throw new Error(`the kit has no ${missing.slice(0, 3).join(', ')}${missing.length > 3 ? ', …' : ''}`);
+  const { root } = ui.remote;
+  try {
+    for (const f of await fetchKitFiles(root, missing, `Downloading ${missing.length} file${missing.length === 1 ? '' : 's'}`)) {
+      ui.kit.files.set(f.name, f.bytes);
+      ui.remote.deferred.delete(f.name);
+    }
+  } finally {
+    setBusy(null);
+  }
+  hooks.kit = { ...hooks.kit, files: [...ui.kit.files.keys()], deferred: [...ui.remote.deferred] };
+}
+
+async function openKitFromUrl(base) {
+  const root = new URL(base.endsWith('/') ? base : `${base}/`, location.href);
+  $('empty-state').hidden = true;
   setBusy('Downloading kit…');
   try {
-    const manifestBytes = await fetchBytes('kit.json', true);
+    const [manifest] = await fetchKitFiles(root, ['kit.json'], 'Downloading kit.json');
     // Only paths inside the kit folder are fetched (kit.js refuses "../", "/etc/…" as icomp does).
-    const paths = kitFilePaths(readKitManifest(manifestBytes));
-    const files = [{ name: 'kit.json', bytes: manifestBytes }];
-    const report = await fetchBytes('report.json', false);   // optional: the Print card
-    if (report) files.push({ name: 'report.json', bytes: report });
-    await Promise.all(paths.map(async (p) => {
-      const bytes = await fetchBytes(p, !p.startsWith('heatmaps/'));
-      if (bytes) files.push({ name: p, bytes });
-    }));
-    await openKit(files, root.pathname.replace(/\/$/, '').split('/').pop() || 'kit');
+    const paths = kitFilePaths(readKitManifest(manifest.bytes));
+    const view = paths.filter(isViewFile);
+    // report.json is optional (the Print card), and so is a heat map
+    const files = [manifest, ...await fetchKitFiles(root, ['report.json', ...view], 'Downloading kit', (p) => p !== 'report.json' && !p.startsWith('heatmaps/'))];
+    await openKit(files, root.pathname.replace(/\/$/, '').split('/').pop() || 'kit', { root, deferred: new Set(paths.filter((p) => !isViewFile(p))) });
   } catch (e) {
     showError("Couldn't open the kit", e);
+    $('empty-state').hidden = !!ui.kit;
   } finally {
     setBusy(null);
   }

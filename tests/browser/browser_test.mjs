@@ -18,6 +18,7 @@ import { createIcompServer, defaultMounts, listen } from '../../web/serve.mjs';
 import { writeFixtureKit } from './make_fixture_kit.mjs';
 import { kitFileSet } from './fixture_kit.mjs';
 import { readZip, writeZip } from '../../web/lib/zip.js';
+import { kitFilePaths, readKitManifest } from '../../web/lib/kit.js';
 import { checkWithZipTools, zipToolsAccept } from './zip_tools.mjs';
 
 const HERE = dirname(fileURLToPath(import.meta.url));
@@ -343,12 +344,40 @@ const suite = {
     await page.waitForFunction(() => document.getElementById('kit-name').textContent.includes('dropped-kit.zip') && window.__icomp.state !== 'building', null, { timeout: 60000 });
     st = await waitState(page, ['ready', 'error'], 60000);
     t.ok('kit opens when a zip is dropped on the view', st.state === 'ready', st);
-    // a kit folder served over HTTP: ?kit=URL
+    // a kit folder served over HTTP: ?kit=URL. Viewing fetches kit.json, report.json and the GLBs
+    // (slowed down here, so the download's notice can be seen); STL and 3MF files wait for an export.
+    const namedGlbs = kitFilePaths(readKitManifest(readFileSync(join(OUT, 'fixture-kit', 'kit.json')))).filter((n) => n.endsWith('.glb'));
+    const requested = [];
+    const onRequest = (r) => { const u = new URL(r.url()); if (u.pathname.startsWith('/out/fixture-kit/')) requested.push(decodeURIComponent(u.pathname.slice(17))); };
+    page.on('request', onRequest);
+    await page.route('**/out/fixture-kit/**/*.glb', async (route) => { await new Promise((ok) => setTimeout(ok, 400)); await route.continue(); });
     await page.goto(`${BASE}/web/index.html?kit=/out/fixture-kit/`);
+    await page.waitForFunction(() => window.__icomp?.download?.what === 'Downloading kit', null, { timeout: 30000, polling: 20 });
+    const loading = await page.evaluate(() => ({ busy: !document.getElementById('busy-overlay').hidden && document.getElementById('busy-text').textContent,
+      emptyStateShown: !document.getElementById('empty-state').hidden, download: window.__icomp.download }));
+    t.ok('while the kit downloads: "Downloading kit… N% (i of n files, size)" and no "No kit open" under it',
+      /^Downloading kit… \d+% \(\d+ of \d+ files, \d/.test(loading.busy || '') && !loading.emptyStateShown && loading.download.files === 1 + namedGlbs.length, loading);
     st = await waitState(page, ['ready', 'error'], 60000);
-    const viaUrl = await page.evaluate(() => ({ combinations: window.__icomp.combinations, kit: window.__icomp.kit }));
+    await page.unroute('**/out/fixture-kit/**/*.glb');
+    const viaUrl = await page.evaluate(() => ({ combinations: window.__icomp.combinations, kit: window.__icomp.kit, download: window.__icomp.download }));
     t.ok('kit opens from ?kit=URL (with its heat maps)', st.state === 'ready' && viaUrl.combinations === 8 && viaUrl.kit.hasHeat, { st, viaUrl });
     t.ok('?kit=URL fetches report.json too: the Print card shows', (await connectorCards(page)).print?.connected === 'Every seam joined (at least a pin) from 110 mm');
+    const viewing = ['kit.json', 'report.json', ...namedGlbs].sort();
+    t.ok('?kit=URL fetches exactly kit.json, report.json and the GLBs kit.json names (each once; a missing heat map is no error), no .stl or .3mf', [...requested].sort().join() === viewing.join() &&
+      viaUrl.download.fraction === 1, { requested, viewing, download: viaUrl.download });
+    const urlParts = await downloadFrom(page, '#export-components');
+    const fetchedLater = requested.slice(viewing.length);
+    const solids = kitNames.filter((n) => /\.(stl|3mf)$/.test(n));
+    t.ok('Parts .zip of a kit opened by URL fetches the STL and 3MF files then, each once', [...fetchedLater].sort().join() === [...solids].sort().join(), { fetchedLater, solids });
+    const urlEntries = readZip(urlParts.bytes, urlParts.name);
+    t.ok('... and its zip holds them byte-identical to the kit', urlEntries.length === solids.length &&
+      urlEntries.every((e) => Buffer.compare(Buffer.from(e.bytes), readFileSync(join(OUT, 'fixture-kit', e.name))) === 0), urlEntries.map((e) => e.name));
+    archiveOpensInTools(t, urlParts, solids);
+    const urlKit = await downloadFrom(page, '#export-kit');
+    t.ok('Kit .zip after that fetches nothing more and holds every file of the kit', requested.length === viewing.length + solids.length &&
+      readZip(urlKit.bytes, urlKit.name).every((e) => Buffer.compare(Buffer.from(e.bytes), readFileSync(join(OUT, 'fixture-kit', e.name))) === 0), requested);
+    archiveOpensInTools(t, urlKit, kitNames);
+    page.off('request', onRequest);
   },
 
   // The fixture with a cycle (fixture_kit.mjs cycleKitFileSet): its head|legs border opens by 4 mm
@@ -551,6 +580,13 @@ const suite = {
     await page.waitForFunction(() => window.__icomp.inputs.some((i) => i.kind === 'mesh') || window.__icomp.state === 'error', null, { timeout: 120000 });
     const inputs = await page.evaluate(() => window.__icomp.inputs);
     t.ok('example collection arrives with meshes', inputs.some((i) => i.kind === 'mesh'), inputs.map((i) => i.name));
+    // every value the progress bar takes, with the words under it
+    await page.evaluate(() => {
+      const bar = document.getElementById('progress-bar'), label = document.getElementById('progress-label');
+      window.__bar = [];
+      new MutationObserver(() => window.__bar.push({ value: Number(bar.getAttribute('aria-valuenow')), label: label.textContent }))
+        .observe(bar, { attributes: true, attributeFilter: ['aria-valuenow'] });
+    });
     const t0 = Date.now();
     await page.click('#build-kit');
     // while the worker builds, the page must stay responsive and the progress bar must move
@@ -570,6 +606,12 @@ const suite = {
     t.metrics.warmState = await page.evaluate(() => window.__icomp.warm);
     t.ok('kit builds in the worker', st.state === 'ready', st);
     t.ok('progress was reported', seen.size >= 2, [...seen].slice(0, 12));
+    const bar = await page.evaluate(() => window.__bar);
+    const stagesNamed = [...new Set(bar.map((b) => b.label.match(/^(.+?) · stage \d+ of 7 — /)?.[1]).filter(Boolean))];
+    t.metrics.progressBar = { values: bar.length, stages: stagesNamed };
+    t.ok('one progress bar for the whole build: it never goes back (no restart at each stage), names the stage ("Contours · stage 2 of 7 — 25% · 1.2 s") and reaches 100',
+      bar.length > 3 && bar.every((b, i) => !i || b.value >= bar[i - 1].value) && bar.at(-1).value === 100 && stagesNamed.length >= 5 &&
+      bar.filter((b) => / · stage /.test(b.label)).every((b) => new RegExp(`— ${b.value}% · `).test(b.label)), { stagesNamed, first: bar.slice(0, 8), last: bar.slice(-4) });
     lag.sort((a, b) => a - b);
     t.metrics.evalLagMs = { samples: lag.length, median: lag[lag.length >> 1], max: lag.at(-1) };
     t.ok('page stays responsive during the build (eval round trip < 1 s)', lag.length > 0 && lag.at(-1) < 1000, t.metrics.evalLagMs);

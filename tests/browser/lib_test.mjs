@@ -17,6 +17,7 @@ import { kitFileMap, parseKit, planAssembly, combinations, pickAssembles, random
          connectorText, mmText, seamConnectors, insertsSummary, printHeights, readKitReport, pickHash, pickFromHash, slotWords } from '../../web/lib/kit.js';
 import { parseMesh, binaryFileProblem } from '../../web/lib/meshparse.js';
 import { userFacingText, isStagingName } from '../../web/lib/names.js';
+import { BuildProgress, BUILD_STAGES, bytesText } from '../../web/lib/progress.js';
 import { kitFileSet, cycleKitFileSet, NECK_HEIGHT, fixtureComponents, writeStl, writeGlb, write3mf } from './fixture_kit.mjs';
 import { checkWithZipTools, zipToolsAccept } from './zip_tools.mjs';
 
@@ -161,6 +162,24 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
                    { name: 'legs', label: 'leg', instance: 0 }, { name: 'tail', label: 'tail', instance: '' }].map(slotWords);
   check('slotWords of a parsed slot uses its label and instance (a label with a dot; no instance: the name)',
     fromKit.join('|') === 'front-left leg|right l.arm|legs|tail', fromKit);
+}
+
+// ---- one progress bar over the build's stages (lib/progress.js)
+{
+  const p = new BuildProgress(BUILD_STAGES), seen = [];
+  const reports = [['collection', 0.1], ['collection', 1], ['contours', 0], ['contour flow: head|torso', 0.5], ['contours', 0.5], ['common loops', 0],
+                   ['refinement', 0], ['joint refinement', 0.5], ['refinement', 0], ['seams', 0], ['not a stage', 0.9], ['components', 0.8], ['components', 1]];
+  for (const [stage, f] of reports) seen.push(p.update(stage, f).overall);
+  const total = BUILD_STAGES.reduce((n, s) => n + s.weight, 0), share = (k) => BUILD_STAGES.slice(0, k).reduce((n, s) => n + s.weight, 0) / total;
+  check('BuildProgress: the stages\' fractions map onto one bar that never goes back and ends at 1 (stage 2 at 0.5 = its start + half its share)',
+    seen.every((x, i) => !i || x >= seen[i - 1]) && Math.abs(seen.at(-1) - 1) < 1e-12 && Math.abs(seen[4] - (share(1) + share(2)) / 2) < 1e-12 &&
+    seen[3] === seen[2] && seen[8] === seen[7] && seen[10] === seen[9], seen);
+  check('BuildProgress: a sub-stage is found inside its stage, an unknown stage in none',
+    p.update('contour flow: a|b', 0).index === 1 && p.update('not a stage', 0).index === -1, null);
+  const again = new BuildProgress(BUILD_STAGES);
+  again.update('seams', 1);
+  check('BuildProgress: a run that starts again (a mesh left out) keeps the bar where it was', again.update('contours', 0).overall === share(6), again.overall);
+  check('bytesText: 840 KB, 12.4 MB', bytesText(840e3) === '840 KB' && bytesText(12.4e6) === '12.4 MB', [bytesText(840e3), bytesText(12.4e6)]);
 }
 
 // ---- the pick in the URL (#pick=slot:mesh,…)

@@ -202,7 +202,9 @@ export function printHeights(report, kit) {
 }
 
 // Map(path -> bytes) -> resolved kit. Throws Error naming kit.json and the offending entry.
-export function parseKit(files) {
+// deferred: kit paths not among `files` that the caller fetches when they are needed (the STL and
+// 3MF files of a kit opened by URL, fetched on export); a component names them all the same.
+export function parseKit(files, { deferred = new Set() } = {}) {
   const bytes = files.get('kit.json');
   if (!bytes) throw new Error('kit.json is missing');
   const m = readKitManifest(bytes);
@@ -235,6 +237,7 @@ export function parseKit(files) {
     if (!Number.isInteger(i) || i < 0 || i >= borders.length) fail(`${where} refers to border ${JSON.stringify(ref)}, which is not in "borders"`);
     return i;
   };
+  const later = (p) => (typeof p === 'string' && deferred.has(p) ? p : null);
   const components = m.components.map((c, i) => {
     const id = c?.id ?? `component${i}`;
     const where = `component ${JSON.stringify(id)}`;
@@ -255,7 +258,7 @@ export function parseKit(files) {
     }
     const comp = {
       index: i, id: String(id), mesh: String(c.mesh ?? id), slot, volume: c.volume_mm3 ?? null, connections,
-      glb, heat, stl: lookupFile(files, f.stl), threeMf: lookupFile(files, f['3mf']),
+      glb, heat, stl: lookupFile(files, f.stl) ?? later(f.stl), threeMf: lookupFile(files, f['3mf']) ?? later(f['3mf']),
     };
     slots[slot].components.push(i);
     return comp;

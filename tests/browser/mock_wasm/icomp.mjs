@@ -29,14 +29,14 @@ export default async function createIcomp() {
         if (!vertexCount.has(name)) throw new Error(`options.weights: no input mesh named ${name}`);
         if (w.length !== vertexCount.get(name)) throw new Error(`options.weights: ${name} has ${vertexCount.get(name)} vertices but ${w.length} weights`);
       }
-      const stages = ['reading meshes', 'aligning', 'optimizing contours', 'deforming components', 'sealing caps', 'writing kit'];
-      for (const [i, s] of stages.entries()) {
+      // icomp's stages (pipeline.hpp), each reporting its own fraction from 0 to 1
+      const stages = ['collection', 'contours', 'common loops', 'refinement', 'joint refinement', 'seams', 'components'];
+      for (const s of stages) {
         for (let k = 0; k <= 4; ++k) {
-          if (onProgress(s, (i + k / 4) / stages.length) === false) throw new Error('build cancelled');
-          busy(40);
+          if (onProgress(s, k / 4) === false) throw new Error('build cancelled');
+          busy(35);
         }
       }
-      onProgress('done', 1);
       const kit = kitFileSet().filter((f) => f.name !== 'report.json');
       kit.push({ name: 'report.json', bytes: enc.encode(JSON.stringify({ generator: 'mock', options, inputs: meshes.map((f) => f.name) }) + '\n') });
       return kit;
