@@ -18,7 +18,7 @@ const hooks = window.__icomp = {
   slots: [], combinations: 0, kit: null, placements: [], problems: [], seamGaps: [], seamConnectors: [], inserts: null, print: null, lastSwap: null, renders: 0,
   inputs: [], paint: { active: false, mesh: null }, progress: null, lastBuildOptions: null, lastDownload: null,
   buildMs: null, warm: 'off', warmMs: null, kitsOpened: 0, pickHash: null, history: { undo: 0, redo: 0 }, notice: null, copiedLink: null,
-  download: null,
+  download: null, thumbnails: null, highlight: null, activeSlot: null,
 };
 
 const ui = {
@@ -192,6 +192,7 @@ async function openKit(fileSet, label, remote = null) {
     ui.kit = kit;
     ui.kitLabel = label;
     ui.remote = remote;
+    hooks.highlight = hooks.activeSlot = null;
     ui.heatAvailable = hasHeat;
     ui.pick = kit.slots.map((s) => (s.components.length ? s.components[0] : null));
     ui.past = [];
@@ -262,8 +263,8 @@ function renderSlots() {
     if (s.optional) sel.append(new Option('— none —', ''));
     for (const ci of s.components) {
       const c = kit.components[ci];
-      const o = new Option(c.mesh.replace(/\.[a-z0-9]+$/i, ''), String(ci));
-      o.title = `${c.id}${c.volume ? ` · ${Math.round(c.volume).toLocaleString()} mm³` : ''}`;
+      const o = new Option(c.name, String(ci));
+      o.title = componentTitle(c);
       sel.append(o);
     }
     sel.value = ui.pick[s.index] === null ? '' : String(ui.pick[s.index]);
@@ -284,15 +285,104 @@ function renderSlots() {
       return b;
     };
     pickRow.append(step(-1, 'Previous'), sel, step(1, 'Next'));
-    row.append(head, count, pickRow);
+    row.append(head, count, pickRow, choiceStrip(s));
+    // pointing at or into a slot's controls lights its part up in the view
+    row.addEventListener('mouseenter', () => highlightSlot(s.index));
+    row.addEventListener('mouseleave', () => highlightSlot(document.activeElement?.closest?.('.slot') ? Number(document.activeElement.closest('.slot').dataset.slot) : null));
+    row.addEventListener('focusin', () => highlightSlot(s.index));
+    row.addEventListener('focusout', (ev) => { if (!row.contains(ev.relatedTarget)) highlightSlot(null); });
+    row.dataset.slot = String(s.index);
     list.append(row);
   }
+  makeThumbnails(kit);
   const total = combinations(kit);
   hooks.combinations = total;
   $('combinations').hidden = false;
   $('combinations').textContent = `${total.toLocaleString('en-US')} combination${total === 1 ? '' : 's'}`;
   $('combinations').title = 'The picks that assemble: every slot filled (an optional one may stay empty) where the parts have caps for each other';
 }
+
+const componentTitle = (c) => `${c.id}${c.volume ? ` · ${Math.round(c.volume).toLocaleString('en-US')} mm³` : ''}`;
+
+// A slot's components as pictures (a radio group: one Tab stop, arrow keys move the pick), each
+// with its name; the pictures arrive as makeThumbnails renders them.
+function choiceStrip(s) {
+  const kit = ui.kit, strip = document.createElement('div');
+  strip.className = 'choices';
+  strip.setAttribute('role', 'radiogroup');
+  strip.setAttribute('aria-label', `Components for the ${slotWords(s)}`);
+  strip.dataset.testid = `choices-${slug(s.name)}`;
+  const options = [...(s.optional ? [null] : []), ...s.components];
+  for (const ci of options) {
+    const b = document.createElement('button');
+    b.type = 'button';
+    b.className = 'choice';
+    b.setAttribute('role', 'radio');
+    b.dataset.component = ci === null ? '' : String(ci);
+    const c = ci === null ? null : kit.components[ci];
+    b.dataset.testid = `choice-${slug(s.name)}-${c ? slug(c.name) : 'none'}`;
+    b.title = c ? componentTitle(c) : 'leave the slot empty';
+    const pic = document.createElement(c ? 'img' : 'span');
+    pic.className = 'thumb';
+    if (c) { pic.alt = ''; pic.width = pic.height = 40; pic.dataset.component = String(ci); }
+    const name = document.createElement('span');
+    name.className = 'choice-name';
+    name.textContent = c ? c.name : 'none';
+    b.append(pic, name);
+    b.addEventListener('click', () => selectSlot(s.index, ci));
+    b.addEventListener('keydown', (ev) => {
+      const d = { ArrowRight: 1, ArrowDown: 1, ArrowLeft: -1, ArrowUp: -1 }[ev.key];
+      if (!d) return;
+      ev.preventDefault();
+      const next = options[(options.indexOf(ui.pick[s.index]) + d + options.length) % options.length];
+      selectSlot(s.index, next);
+      strip.querySelector(`[data-component="${next ?? ''}"]`)?.focus();
+    });
+    strip.append(b);
+  }
+  return strip;
+}
+
+function syncChoices(s) {
+  for (const b of document.querySelectorAll(`[data-testid="choices-${slug(s.name)}"] .choice`)) {
+    const on = b.dataset.component === (ui.pick[s.index] === null ? '' : String(ui.pick[s.index]));
+    b.setAttribute('aria-checked', String(on));
+    b.tabIndex = on ? 0 : -1;
+  }
+}
+
+// Renders the thumbnails of a kit's components a few at a time while the page is idle (each is an
+// offscreen render of the component's GLB, cached by the viewer), slot by slot in the slots' order.
+async function makeThumbnails(kit) {
+  const order = kit.slots.flatMap((s) => s.components);
+  hooks.thumbnails = { done: 0, total: order.length };
+  for (const ci of order) {
+    await new Promise((ok) => (self.requestIdleCallback ? requestIdleCallback(ok, { timeout: 200 }) : setTimeout(ok, 0)));
+    if (ui.kit !== kit || viewer.kit !== kit) return;
+    const url = viewer.thumbnail(ci);
+    for (const img of document.querySelectorAll(`img.thumb[data-component="${ci}"]`)) img.src = url;
+    hooks.thumbnails = { done: hooks.thumbnails.done + 1, total: order.length };
+  }
+  viewer.endThumbnails();
+}
+
+function highlightSlot(slot) {
+  if (!ui.kit || viewer.highlighted === slot) return;
+  viewer.setHighlight(slot);
+  hooks.highlight = slot === null ? null : ui.kit.slots[slot].name;
+}
+
+// A click on a part in the view makes its slot the one being picked: its picker gets the focus.
+function focusSlot(slot) {
+  if (!ui.kit || ui.state === 'building') return;
+  const s = ui.kit.slots[slot], sel = $(`slot-select-${s.index}`);
+  $('build-card').open = false;
+  sel.closest('.slot').scrollIntoView({ block: 'nearest', behavior: 'smooth' });
+  sel.focus({ preventScroll: true });
+  hooks.activeSlot = s.name;
+  info(`${slotWords(s)[0].toUpperCase()}${slotWords(s).slice(1)}: ${ui.pick[slot] === null ? 'empty' : ui.kit.components[ui.pick[slot]].name} · choose another below`);
+}
+if (viewer) viewer.onPartClick = (slot) => focusSlot(slot);
 
 function selectSlot(slot, component) {
   changePick(ui.pick.map((c, s) => (s === slot ? component : c)));
@@ -375,12 +465,13 @@ function applyPick({ fit = false }) {
   hooks.placements = viewer.placedBoxes().map((b) => ({ ...b, slotName: ui.kit.slots[b.slot].name, mesh: ui.kit.components[b.component].mesh }));
   hooks.slots = ui.kit.slots.map((s) => ({
     index: s.index, name: s.name, label: s.label, optional: s.optional,
-    options: s.components.map((ci) => ui.kit.components[ci].mesh),
+    options: s.components.map((ci) => ui.kit.components[ci].mesh), names: s.components.map((ci) => ui.kit.components[ci].name),
     selected: ui.pick[s.index] === null ? null : ui.kit.components[ui.pick[s.index]].mesh,
   }));
   for (const s of ui.kit.slots) {
     const sel = $(`slot-select-${s.index}`);
     if (sel) sel.value = ui.pick[s.index] === null ? '' : String(ui.pick[s.index]);
+    syncChoices(s);
   }
   const swap = { ms: swapMs, frameMs: null, at: t0 };
   hooks.lastSwap = swap;
@@ -578,7 +669,7 @@ async function downloadZip(name, files) {
 }
 
 function chimeraName() {
-  return 'chimera-' + ui.kit.slots.map((s) => (ui.pick[s.index] === null ? 'none' : slug(ui.kit.components[ui.pick[s.index]].mesh.replace(/\.[a-z0-9]+$/i, '')))).join('-');
+  return 'chimera-' + ui.kit.slots.map((s) => (ui.pick[s.index] === null ? 'none' : slug(ui.kit.components[ui.pick[s.index]].name))).join('-');
 }
 
 async function guarded(title, fn) {

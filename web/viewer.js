@@ -11,6 +11,7 @@ import { planAssembly } from './lib/kit.js';
 export const SLOT_PALETTE = ['#4c6ef5', '#f08c00', '#12b886', '#e64980', '#7950f2', '#fab005', '#15aabf', '#82c91e', '#fa5252', '#a0522d', '#20c997', '#be4bdb'];
 const BACKGROUND = 0xeceff4;
 const SEAM_COLOUR = 0xff2d55;
+const HIGHLIGHT = 0x4263eb;
 
 // Closed polyline parametrized by arc length (border loops have corners; a spline would round them).
 class LoopCurve extends THREE.Curve {
@@ -109,6 +110,19 @@ export class Viewer {
     this.heatOn = false;
     this.renderCount = 0;
     this.paint = null;
+    this.thumbs = new Map();                    // component index -> PNG data URL (thumbnail)
+    this.highlighted = null;                    // slot index drawn highlighted, or null
+    this.onPartClick = null;                    // (slot index) => void, for a click on a placed part
+
+    // A click (not a drag that orbits) on a part names its slot.
+    canvas.addEventListener('pointerdown', (ev) => { this.down = ev.button === 0 ? { x: ev.clientX, y: ev.clientY } : null; });
+    canvas.addEventListener('pointerup', (ev) => {
+      const d = this.down;
+      this.down = null;
+      if (!d || this.paint || Math.hypot(ev.clientX - d.x, ev.clientY - d.y) > 4) return;
+      const slot = this.slotAt(ev.clientX, ev.clientY);
+      if (slot !== null) this.onPartClick?.(slot);
+    });
 
     new ResizeObserver(() => this.resize()).observe(container);
     this.resize();
@@ -262,13 +276,16 @@ export class Viewer {
     };
     for (const e of this.entries.values()) {
       for (const root of [e.group, e.heatGroup]) root?.traverse((o) => { if (o.isMesh) { free(o.geometry); [o.material].flat().forEach(freeMaterial); } });
-      for (const m of e.meshes) [m.base, m.heat, m.loaded].forEach(freeMaterial);
+      for (const m of e.meshes) [m.base, m.heat, m.loaded, m.lit?.material].forEach(freeMaterial);
     }
     this.entries.clear();
     for (const m of this.seamMaterials ?? []) freeMaterial(m);
     this.seamMaterials = [];
     this.heatTransferred = null;
     this.clearSeams();
+    this.thumbs.clear();
+    this.endThumbnails();
+    this.highlighted = null;
     this.kit = null;
     this.render();
   }
@@ -293,9 +310,21 @@ export class Viewer {
     return { ms: performance.now() - t0, problems };
   }
 
+  // The highlight of a slot's part is a copy of its material, lit from within (emissive), so that
+  // the material the other parts share (a slot's seam colour) stays as it is.
   applyMaterials(e) {
+    const lit = this.highlighted === e.slot;
     for (const m of e.meshes) {
-      m.mesh.material = this.heatOn && m.heat ? m.heat : this.seamsOn ? this.seamMaterials[e.slot] : m.base;
+      const shown = this.heatOn && m.heat ? m.heat : this.seamsOn ? this.seamMaterials[e.slot] : m.base;
+      if (!lit) { m.mesh.material = shown; continue; }
+      if (m.lit?.source !== shown) {
+        m.lit?.material.dispose();
+        const material = shown.clone();
+        material.emissive = new THREE.Color(HIGHLIGHT);
+        material.emissiveIntensity = 0.45;
+        m.lit = { source: shown, material };
+      }
+      m.mesh.material = m.lit.material;
     }
   }
 
@@ -402,6 +431,92 @@ export class Viewer {
     this.controls.target.copy(centre);
     this.controls.update();
     this.render();
+  }
+
+  // The slot whose placed part is under the client point (x, y), or null.
+  slotAt(x, y) {
+    const r = this.canvas.getBoundingClientRect();
+    const ray = new THREE.Raycaster();
+    ray.setFromCamera(new THREE.Vector2((x - r.left) / r.width * 2 - 1, -((y - r.top) / r.height) * 2 + 1), this.camera);
+    this.modelRoot.updateMatrixWorld(true);
+    const hit = ray.intersectObjects(this.holders.filter((h) => h.visible), true)[0];
+    return hit ? this.holders.findIndex((h) => h.getObjectById(hit.object.id)) : null;
+  }
+
+  // Draws the part of one slot (or none: null) lit from within, whichever material it shows.
+  setHighlight(slot) {
+    this.highlighted = slot;
+    for (const p of this.placements) this.applyMaterials(this.entries.get(p.component));
+    this.requestRender();     // on the next frame: a pick that follows the focus renders only once
+  }
+
+  // A picture of one component alone (its own material, seen from the default view's direction, on
+  // a transparent background) as a PNG data URL, made once per component and kit. The render
+  // target lives until endThumbnails() (or clear()), so that the GPU keeps nothing a kit did not bring.
+  thumbnail(ci, size = 64) {
+    const cached = this.thumbs.get(ci);
+    if (cached) return cached;
+    const e = this.entries.get(ci);
+    if (!e) return null;
+    const px = size * 2;                        // drawn at twice the size, then scaled down: smoother edges
+    if (!this.thumbTarget) {
+      this.thumbTarget = new THREE.WebGLRenderTarget(px, px);
+      this.thumbScene = new THREE.Scene();
+      const sun = new THREE.DirectionalLight(0xffffff, 2.2);
+      sun.position.set(0.6, 1, 0.8);
+      this.thumbScene.add(new THREE.HemisphereLight(0xffffff, 0x9aa3b2, 1.6), sun);
+      this.thumbCamera = new THREE.PerspectiveCamera(30, 1, 0.1, 1000);
+    }
+    e.group.updateMatrixWorld(true);
+    const toGroup = e.group.matrixWorld.clone().invert(), root = new THREE.Group();
+    root.rotation.x = this.modelRoot.rotation.x;
+    for (const m of e.meshes) {
+      const copy = new THREE.Mesh(m.mesh.geometry, m.base);
+      copy.matrixAutoUpdate = false;
+      copy.matrix.copy(toGroup.clone().multiply(m.mesh.matrixWorld));
+      root.add(copy);
+    }
+    this.thumbScene.add(root);
+    root.updateMatrixWorld(true);
+    const sphere = new THREE.Box3().setFromObject(root).getBoundingSphere(new THREE.Sphere());
+    const cam = this.thumbCamera, d = sphere.radius / Math.sin(THREE.MathUtils.degToRad(cam.fov / 2)) * 1.05;
+    cam.position.copy(sphere.center).addScaledVector(new THREE.Vector3(0.55, 0.38, 1).normalize(), d);
+    cam.near = d / 100; cam.far = d * 100;
+    cam.lookAt(sphere.center);
+    cam.updateProjectionMatrix();
+    const clear = this.renderer.getClearColor(new THREE.Color()), alpha = this.renderer.getClearAlpha();
+    this.renderer.setRenderTarget(this.thumbTarget);
+    this.renderer.setClearColor(0x000000, 0);
+    this.renderer.clear();
+    this.renderer.render(this.thumbScene, cam);
+    const pixels = new Uint8Array(px * px * 4);
+    this.renderer.readRenderTargetPixels(this.thumbTarget, 0, 0, px, px, pixels);
+    this.renderer.setRenderTarget(null);
+    this.renderer.setClearColor(clear, alpha);
+    this.thumbScene.remove(root);
+    // a render target holds linear colours (three.js converts to sRGB only on the way to the screen),
+    // and its rows run bottom-up
+    const big = document.createElement('canvas');
+    big.width = big.height = px;
+    const img = big.getContext('2d').createImageData(px, px);
+    const srgb = new Uint8Array(256).map((_, v) => { const x = v / 255; return Math.round(255 * (x <= 0.0031308 ? 12.92 * x : 1.055 * x ** (1 / 2.4) - 0.055)); });
+    for (let y = 0; y < px; ++y) for (let x = 0; x < px; ++x) {
+      const from = ((px - 1 - y) * px + x) * 4, to = (y * px + x) * 4;
+      for (let k = 0; k < 3; ++k) img.data[to + k] = srgb[pixels[from + k]];
+      img.data[to + 3] = pixels[from + 3];
+    }
+    big.getContext('2d').putImageData(img, 0, 0);
+    const out = document.createElement('canvas');
+    out.width = out.height = size;
+    out.getContext('2d').drawImage(big, 0, 0, size, size);
+    const url = out.toDataURL('image/png');
+    this.thumbs.set(ci, url);
+    return url;
+  }
+
+  endThumbnails() {
+    this.thumbTarget?.dispose();
+    this.thumbTarget = null;
   }
 
   // ---- export (kit coordinates, millimetres) ----

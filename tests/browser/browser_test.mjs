@@ -225,6 +225,98 @@ async function viewerClearFreesAll(page, t, before) {
   await press('#toggle-seams', false);
 }
 
+// Where a placed part's bounding-box centre lands on the screen (client pixels); fx moves the point
+// along x within the box (the fixture's legs are two blocks with a gap at their centre).
+async function projectedCentre(page, slotName, fx = 0.5) {
+  return page.evaluate(({ slotName, fx }) => {
+    const v = window.__icomp.viewer, b = window.__icomp.placements.find((p) => p.slotName === slotName);
+    const c = v.camera.position.clone().set(b.min[0] + fx * (b.max[0] - b.min[0]), (b.min[1] + b.max[1]) / 2, (b.min[2] + b.max[2]) / 2).project(v.camera);
+    const r = v.canvas.getBoundingClientRect();
+    return { x: r.left + (c.x + 1) / 2 * r.width, y: r.top + (1 - c.y) / 2 * r.height };
+  }, { slotName, fx });
+}
+
+// Readable choices on the fixture kit (blocky everywhere): per slot a strip of the components by
+// name with a thumbnail the page rendered (cached); pointing at a slot's choices lights its part up
+// in the view (an emissive copy of its material); a click on a part in the view selects its slot.
+async function choicesAndPicking(page, t) {
+  await page.waitForFunction(() => window.__icomp.thumbnails?.done === window.__icomp.thumbnails?.total, null, { timeout: 30000 });
+  const strips = await page.evaluate(async () => {
+    const out = {};
+    for (const strip of document.querySelectorAll('[data-testid^="choices-"]')) {
+      const choices = [];
+      for (const b of strip.querySelectorAll('.choice')) {
+        const img = b.querySelector('img');
+        let opaque = null;
+        if (img?.src) {
+          await img.decode();
+          const c = document.createElement('canvas');
+          c.width = img.naturalWidth; c.height = img.naturalHeight;
+          const g = c.getContext('2d');
+          g.drawImage(img, 0, 0);
+          const d = g.getImageData(0, 0, c.width, c.height).data;
+          let n = 0;
+          for (let i = 3; i < d.length; i += 4) n += d[i] > 0;
+          opaque = n / (c.width * c.height);
+        }
+        choices.push({ name: b.textContent, checked: b.getAttribute('aria-checked'), src: img?.src.slice(0, 22), url: img?.src, opaque, size: img ? [img.naturalWidth, img.naturalHeight] : null });
+      }
+      out[strip.dataset.testid] = { label: strip.getAttribute('aria-label'), choices };
+    }
+    const v = window.__icomp.viewer;
+    return { out, cached: v.thumbs.size, again: [...v.thumbs].every(([ci, url]) => v.thumbnail(ci) === url) };
+  });
+  const all = Object.values(strips.out).flatMap((x) => x.choices);
+  t.metrics.thumbnails = all.map((c) => ({ name: c.name, opaque: c.opaque && +c.opaque.toFixed(3), size: c.size }));
+  t.ok('each slot lists its components by name (blocky, round), the picked one checked; strips named "Components for the <slot>"',
+    Object.keys(strips.out).join() === 'choices-torso,choices-head,choices-legs' && Object.values(strips.out).every((x) => x.choices.map((c) => `${c.name}:${c.checked}`).join() === 'blocky:true,round:false' &&
+      /^Components for the (torso|head|legs)$/.test(x.label)), strips.out);
+  t.ok('every choice shows a 64 px PNG thumbnail the page rendered, with the part on 10–95% of it, the two components of a slot unlike',
+    all.every((c) => c.src === 'data:image/png;base64,' && c.size.join() === '64,64' && c.opaque > 0.1 && c.opaque < 0.95) &&
+    Object.values(strips.out).every((x) => x.choices[0].url !== x.choices[1].url), t.metrics.thumbnails);
+  t.ok('thumbnails are cached: one per component, the same on a second request', strips.cached === 6 && strips.again, strips.cached);
+  await shot(page, t, 'open_kit-1280-choices');
+
+  const lit = () => page.evaluate(() => {
+    const v = window.__icomp.viewer, out = { highlight: window.__icomp.highlight };
+    for (const p of v.placements) {
+      const m = v.entries.get(p.component).meshes[0].mesh.material;
+      out[v.kit.slots[p.slot].name] = m.emissive.getHex() ? m.emissiveIntensity : 0;
+    }
+    return out;
+  });
+  await page.hover('[data-testid="choice-head-round"]');
+  let l = await lit();
+  t.ok('hovering a head choice lights the head up in the view (emissive), and only the head', l.highlight === 'head' && l.head > 0 && l.torso === 0 && l.legs === 0, l);
+  const box = await page.locator('#view').boundingBox();
+  await page.mouse.move(box.x + box.width - 5, box.y + box.height - 5);
+  l = await lit();
+  t.ok('leaving the choices puts the highlight out', l.highlight === null && l.head === 0, l);
+
+  await page.click('[data-testid="choice-legs-round"]');
+  let picked = await page.evaluate(() => window.__icomp.slots.map((s) => s.selected).join());
+  await page.keyboard.press('ArrowLeft');
+  const back = await page.evaluate(() => ({ picked: window.__icomp.slots.map((s) => s.selected).join(), focus: document.activeElement?.dataset.testid }));
+  t.ok('clicking a choice picks it; ArrowLeft on the strip picks the one before and keeps the focus on it',
+    picked === 'blocky,blocky,round' && back.picked === 'blocky,blocky,blocky' && back.focus === 'choice-legs-blocky', { picked, back });
+  await page.mouse.move(box.x + box.width - 5, box.y + box.height - 5);
+
+  const clicked = {};
+  for (const slot of ['head', 'legs', 'torso']) {
+    const c = await projectedCentre(page, slot, slot === 'legs' ? 0.2 : 0.5);
+    await page.mouse.click(c.x, c.y);
+    clicked[slot] = await page.evaluate(() => ({ active: window.__icomp.activeSlot, focus: document.activeElement?.dataset.testid }));
+  }
+  t.ok('a click on a part\'s projected centre (one leg\'s for the legs) selects its slot: its picker gets the focus', Object.entries(clicked).every(([slot, c]) => c.active === slot && c.focus === `slot-select-${slot}`), clicked);
+  const c = await projectedCentre(page, 'head');
+  await page.mouse.move(c.x, c.y);
+  await page.mouse.down();
+  await page.mouse.move(c.x + 40, c.y + 10, { steps: 5 });
+  await page.mouse.up();
+  t.ok('a drag that starts on a part orbits and selects nothing', (await page.evaluate(() => window.__icomp.activeSlot)) === 'torso');
+  await page.click('#reset-view');
+}
+
 // Opens a kit through a file input and waits until the page has opened it or failed: the state
 // is 'ready' before and after a second kit, so the count of kits opened tells that it arrived.
 async function openThrough(page, selector, files) {
@@ -271,6 +363,7 @@ const suite = {
       cards.print?.built === 'built for 120 mm' && cards.print.keyed === 'Every seam keyed from 165 mm' &&
       cards.print.connected === 'Every seam joined (at least a pin) from 110 mm' && !Object.keys(cards.print.fits).length, cards.print);
     await shot(page, t, 'open_kit-1280-initial');
+    await choicesAndPicking(page, t);
 
     const a = await changeSlot(page, 'head', 'round'), b = await changeSlot(page, 'legs', 'round');
     t.metrics.slotChange = [a, b];

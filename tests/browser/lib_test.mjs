@@ -152,6 +152,20 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
   check('kit-level heat maps are found per mesh', kit.heatmaps.get('blocky') === 'heatmaps/blocky.glb' && !kit.heatmaps.has('round'));
 }
 
+// ---- names of the choices: the mesh kit.json gives, else the GLB's stem without the slot
+{
+  const files = kitFileMap(kitFileSet());
+  const m = JSON.parse(new TextDecoder().decode(files.get('kit.json')));
+  const named = parseKit(files).components.map((c) => c.name);
+  for (const c of m.components) delete c.mesh;
+  const unnamed = new Map(files).set('kit.json', enc.encode(JSON.stringify(m)));
+  const fromStem = parseKit(unnamed).components.map((c) => `${c.name}<${c.id}`);
+  check('component names: the mesh from kit.json (blocky, round), else the GLB stem without "_<slot>"',
+    named.join() === 'blocky,round,blocky,round,blocky,round' &&
+    parseKit(unnamed).components.every((c, i) => c.name === m.components[i].files.glb.split('/').pop().replace(/\.glb$/, '').replace(/_(torso|head|legs)$/, '')) &&
+    !fromStem.some((x) => /_(torso|head|legs)</.test(x)), { named, fromStem });
+}
+
 // ---- slot names in words (aria labels)
 {
   const cases = [['leg.back_left', 'back-left leg'], ['arm.right', 'right arm'], ['head', 'head'], ['earhorn.left', 'left earhorn'], ['front_paw', 'front paw'],

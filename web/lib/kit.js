@@ -201,6 +201,15 @@ export function printHeights(report, kit) {
   return { builtForMm, keyedMm, connectedMm, unconnected };
 }
 
+// A component's name shown to the user when kit.json gives it no mesh: the stem of its GLB without
+// the slot that icomp appends (components/<mesh>_<slot>.glb, docs/kit-format.md).
+function fileStemName(path, slotName) {
+  if (typeof path !== 'string') return null;
+  const stem = baseName(path).replace(/\.[^.]+$/, ''), suffix = `_${slotName.replace(/[^A-Za-z0-9._-]/g, '_')}`;
+  const name = stem.endsWith(suffix) ? stem.slice(0, -suffix.length) : stem;
+  return name || null;
+}
+
 // Map(path -> bytes) -> resolved kit. Throws Error naming kit.json and the offending entry.
 // deferred: kit paths not among `files` that the caller fetches when they are needed (the STL and
 // 3MF files of a kit opened by URL, fetched on export); a component names them all the same.
@@ -256,8 +265,11 @@ export function parseKit(files, { deferred = new Set() } = {}) {
       if (!isMatrix(con.frame)) fail(`${where}: the frame for border ${borders[b].name} must be 16 finite numbers (column-major 4x4)`);
       connections.set(b, { role: con.role ?? null, frame: con.frame.slice() });
     }
+    const mesh = String(c.mesh ?? id);
+    // shown to the user: the mesh as kit.json names it (its id, the source file's stem), else the GLB's stem
+    const name = typeof c.mesh === 'string' && c.mesh ? c.mesh : fileStemName(f.glb, slots[slot].name) ?? mesh;
     const comp = {
-      index: i, id: String(id), mesh: String(c.mesh ?? id), slot, volume: c.volume_mm3 ?? null, connections,
+      index: i, id: String(id), mesh, name, slot, volume: c.volume_mm3 ?? null, connections,
       glb, heat, stl: lookupFile(files, f.stl) ?? later(f.stl), threeMf: lookupFile(files, f['3mf']) ?? later(f['3mf']),
     };
     slots[slot].components.push(i);
