@@ -6,12 +6,21 @@ import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { GLTFExporter } from 'three/addons/exporters/GLTFExporter.js';
 import { STLExporter } from 'three/addons/exporters/STLExporter.js';
+import { mergeVertices, toCreasedNormals } from 'three/addons/utils/BufferGeometryUtils.js';
 import { planAssembly } from './lib/kit.js';
 
 export const SLOT_PALETTE = ['#4c6ef5', '#f08c00', '#12b886', '#e64980', '#7950f2', '#fab005', '#15aabf', '#82c91e', '#fa5252', '#a0522d', '#20c997', '#be4bdb'];
 const BACKGROUND = 0xeceff4;
 const SEAM_COLOUR = 0xff2d55;
 const HIGHLIGHT = 0x4263eb;
+// icomp writes component GLBs without normals or a material: glTF's default material is metallic
+// (metalness 1), which renders a face turned from the lights pure black. A GLB without a material
+// is shown in this neutral grey, every part non-metallic.
+const NEUTRAL = 0xc3c8d0;
+const ROUGHNESS = 0.6;
+// Normals are smooth within a part and creased where its faces meet at more than this angle (a
+// cap's rim, a connector's edges).
+const CREASE_ANGLE = THREE.MathUtils.degToRad(40);
 
 // Closed polyline parametrized by arc length (border loops have corners; a spline would round them).
 class LoopCurve extends THREE.Curve {
@@ -163,7 +172,7 @@ export class Viewer {
     await Promise.all(kit.components.map(async (c) => {
       const gltf = await parse(c.glb, `component ${c.id}`);
       const heatGltf = c.heat ? await parse(c.heat, `heat map of ${c.id}`) : null;
-      entries.set(c.index, this.prepareEntry(gltf.scene, heatGltf?.scene ?? null, c));
+      entries.set(c.index, this.prepareEntry(gltf.scene, heatGltf?.scene ?? null, c, !!gltf.parser.json.materials?.length));
       onProgress(++done, kit.components.length);
     }));
     this.clear();
@@ -237,18 +246,19 @@ export class Viewer {
     return report;
   }
 
-  prepareEntry(group, heatGroup, comp) {
+  // hasMaterial: the component's GLB defines a material (its colour and texture are kept).
+  prepareEntry(group, heatGroup, comp, hasMaterial) {
     const meshes = [];
     const prep = (root, isHeat) => root.traverse((o) => {
       if (!o.isMesh) return;
       o.castShadow = true;
       o.receiveShadow = true;
-      if (!o.geometry.attributes.normal) o.geometry.computeVertexNormals();
+      if (!o.geometry.attributes.normal) o.geometry = creasedNormals(o.geometry);
       if (isHeat) { o.material = new THREE.MeshStandardMaterial({ vertexColors: !!o.geometry.attributes.color, roughness: 0.85, metalness: 0 }); return; }
       const orig = Array.isArray(o.material) ? o.material[0] : o.material;
-      const base = orig.clone();
-      base.vertexColors = false;               // glTF multiplies COLOR_0 into the base colour; the heat map is a separate mode
-      base.side = THREE.FrontSide;
+      // glTF multiplies COLOR_0 into the base colour; the heat map is a separate mode
+      const base = new THREE.MeshStandardMaterial({ color: hasMaterial ? orig.color : NEUTRAL, map: hasMaterial ? orig.map : null,
+                                                    roughness: ROUGHNESS, metalness: 0, side: THREE.FrontSide, name: orig.name });
       const heat = o.geometry.attributes.color ? new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.85, metalness: 0 }) : null;
       meshes.push({ mesh: o, base, heat, loaded: orig });
       o.material = base;
@@ -525,6 +535,13 @@ export class Viewer {
     const toKit = this.modelRoot.matrixWorld.clone().invert();
     const root = new THREE.Group();
     root.name = 'chimera';
+    // the page's colour per slot, non-metallic (the viewer's grey says nothing in another tool): one
+    // material per slot, and one for the heat map's vertex colours
+    const heat = new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.85, metalness: 0, name: 'heat map' }), bySlot = new Map();
+    const slotMaterial = (slot) => {
+      if (!bySlot.has(slot)) bySlot.set(slot, new THREE.MeshStandardMaterial({ color: SLOT_PALETTE[slot % SLOT_PALETTE.length], roughness: ROUGHNESS, metalness: 0, name: this.kit.slots[slot].name }));
+      return bySlot.get(slot);
+    };
     for (const p of this.placements) {
       const e = this.entries.get(p.component), comp = this.kit.components[p.component];
       for (const m of e.meshes) {
@@ -535,7 +552,7 @@ export class Viewer {
         if (m.mesh.geometry.index) g.setIndex(m.mesh.geometry.index.clone());
         g.applyMatrix4(M);
         if (M.determinant() < 0) flipWinding(g);
-        const mat = this.heatOn && m.heat ? new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.85, metalness: 0 }) : m.base.clone();
+        const mat = this.heatOn && m.heat ? heat : slotMaterial(p.slot);
         const out = new THREE.Mesh(g, mat);
         out.name = `${this.kit.slots[p.slot].name}: ${comp.mesh} (${comp.id})`;
         root.add(out);
@@ -764,6 +781,15 @@ function isSoftwareRenderer() {
   } catch {
     return false;
   }
+}
+
+// The geometry with creased vertex normals (toCreasedNormals splits every vertex), welded again
+// where position and normal agree, so that a part stays one indexed mesh split only at its creases.
+function creasedNormals(g) {
+  const creased = toCreasedNormals(g, CREASE_ANGLE);
+  const welded = mergeVertices(creased);
+  for (const x of new Set([g, creased])) if (x !== welded) x.dispose();
+  return welded;
 }
 
 function flipWinding(g) {

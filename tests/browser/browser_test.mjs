@@ -79,6 +79,26 @@ async function coverage(page) {
   });
 }
 
+// Of the canvas: the share of pixels inside the model's silhouette (differing clearly from the
+// background, sampled at the top-left corner), and how many of those are black (every channel < 20).
+async function blackPixels(page) {
+  await page.evaluate(() => new Promise((ok) => requestAnimationFrame(() => requestAnimationFrame(ok))));
+  return page.evaluate(() => {
+    const c = document.getElementById('view'), tmp = document.createElement('canvas');
+    tmp.width = c.width; tmp.height = c.height;
+    const g = tmp.getContext('2d');
+    g.drawImage(c, 0, 0);
+    const d = g.getImageData(0, 0, c.width, c.height).data, bg = [d[0], d[1], d[2]];
+    let inside = 0, black = 0;
+    for (let i = 0; i < d.length; i += 4) {
+      if (Math.abs(d[i] - bg[0]) + Math.abs(d[i + 1] - bg[1]) + Math.abs(d[i + 2] - bg[2]) <= 40) continue;
+      inside++;
+      if (d[i] < 20 && d[i + 1] < 20 && d[i + 2] < 20) black++;
+    }
+    return { silhouette: inside / (c.width * c.height), black };
+  });
+}
+
 async function shot(page, t, name, fullPage = false) {
   const p = join(OUT, `${name}.png`);
   await page.screenshot({ path: p, fullPage });
@@ -710,6 +730,29 @@ const suite = {
     t.ok('page stays responsive during the build (eval round trip < 1 s)', lag.length > 0 && lag.at(-1) < 1000, t.metrics.evalLagMs);
     if (st.state !== 'ready') return;
     await shot(page, t, 'build_example-built');
+    // icomp's GLBs carry no normals and no material: the viewer gives them creased normals and a
+    // grey non-metallic material, so no face of the default view renders black. The control: the
+    // same view with glTF's default material (white, metalness 1) has black pixels, and the check sees them.
+    await page.evaluate(() => document.activeElement?.blur());
+    const shade = await blackPixels(page);
+    const metallic = await page.evaluate(() => {
+      const v = window.__icomp.viewer, kinds = new Set();
+      for (const p of v.placements) for (const x of v.entries.get(p.component).meshes) kinds.add(`${x.mesh.material.type} metalness ${x.mesh.material.metalness} roughness ${x.mesh.material.roughness} normals ${!!x.mesh.geometry.attributes.normal}`);
+      return [...kinds];
+    });
+    await page.evaluate(() => {
+      const v = window.__icomp.viewer, base = v.entries.values().next().value.meshes[0].base, gltfDefault = base.clone();
+      gltfDefault.color.set(0xffffff); gltfDefault.metalness = 1; gltfDefault.roughness = 1;
+      for (const p of v.placements) for (const x of v.entries.get(p.component).meshes) x.mesh.material = gltfDefault;
+      v.render();
+      window.__gltfDefault = gltfDefault;
+    });
+    const control = await blackPixels(page);
+    await page.evaluate(() => { const v = window.__icomp.viewer; v.setSeams(v.seamsOn); window.__gltfDefault.dispose(); });
+    t.metrics.blackPixels = { shown: shade, gltfDefaultMaterial: control, materials: metallic };
+    t.ok('the default view of a kit icomp built has no black pixel inside the model\'s silhouette (every part non-metallic, roughness 0.6, with normals)',
+      shade.silhouette > 0.03 && shade.black === 0 && metallic.every((k) => /^MeshStandardMaterial metalness 0 roughness 0.6 normals true$/.test(k)), t.metrics.blackPixels);
+    t.ok('control: with glTF\'s default material (metalness 1) the same view has black pixels', control.black > 100, control);
     const h = await page.evaluate(() => window.__icomp);
     // the slot controls are named in words: "Previous back-left leg", not "Previous leg.back_left"
     const labels = await page.evaluate(() => [...document.querySelectorAll('.slot')].map((row) => ({
@@ -730,7 +773,14 @@ const suite = {
     await shot(page, t, 'build_example-changed');
     const glb = await downloadFrom(page, '#export-glb');
     const v = await validateGlb(glb.bytes, glb.name);
-    t.ok('exported GLB validates with 0 errors', v.errors === 0, v);
+    const gj = glbJson(glb.bytes);
+    const slotColours = gj.materials?.map((m) => m.pbrMetallicRoughness?.baseColorFactor?.map((x) => x.toFixed(3)).join(' '));
+    t.ok('exported GLB validates with 0 errors and 0 warnings', v.errors === 0 && v.warnings === 0, v);
+    t.ok('exported GLB: every primitive has NORMAL, every material metallicFactor 0 (roughness 0.6), one colour per slot',
+      gj.meshes.every((m) => m.primitives.every((p) => p.attributes.NORMAL !== undefined)) &&
+      gj.materials.every((m) => m.pbrMetallicRoughness?.metallicFactor === 0 && Math.abs(m.pbrMetallicRoughness.roughnessFactor - 0.6) < 1e-6) &&
+      gj.materials.map((m) => m.name).sort().join() === h.slots.map((s) => s.name).sort().join() && new Set(slotColours).size === Math.min(h.slots.length, 12),
+      { materials: gj.materials, meshes: gj.meshes.map((m) => m.primitives.map((p) => Object.keys(p.attributes))) });
     // the archives of a kit icomp built (its own STL and 3MF writers)
     const kitFiles = await page.evaluate(() => window.__icomp.kit.files);
     const t1 = Date.now();
