@@ -39,6 +39,7 @@ function setState(s) {
   hooks.state = s;
   document.body.dataset.state = s;
   const hasKit = !!ui.kit;
+  document.body.classList.toggle('has-kit', hasKit);
   for (const id of ['random', 'toggle-seams', 'reset-view', 'copy-link', 'export-glb', 'export-stl', 'export-components', 'export-kit']) $(id).disabled = !hasKit || s === 'building';
   refreshHistoryButtons();
   $('toggle-heat').disabled = !hasKit || !ui.heatAvailable || s === 'building';
@@ -705,6 +706,7 @@ function refreshBuildButtons() {
   const busy = ui.state === 'building';
   const ok = engine.ready && !busy;
   $('load-example').disabled = !ok;
+  $('empty-example').disabled = !ok;
   $('build-kit').disabled = !ok || !ui.inputs.some((f) => f.kind === 'mesh');
   $('clear-inputs').hidden = !ui.inputs.length || busy;
   $('mesh-files').disabled = busy;
@@ -920,6 +922,12 @@ function cancelBuild() {
 }
 
 $('load-example').addEventListener('click', () => loadExample());
+// The empty state's shortcut: the example's meshes, built at once (the Build card shows the progress).
+$('empty-example').addEventListener('click', async () => {
+  $('build-card').open = true;
+  await loadExample();
+  if (ui.inputs.some((f) => f.kind === 'mesh') && ui.state !== 'error') await buildKit();
+});
 $('build-kit').addEventListener('click', () => buildKit());
 $('cancel-build').addEventListener('click', () => cancelBuild());
 $('clear-inputs').addEventListener('click', () => { exitPaintUi(); ui.inputs = []; renderInputs(); });

@@ -561,6 +561,19 @@ const suite = {
   },
 
   async layout(page, t) {
+    // no kit open: the empty state offers the ways in, within the viewport
+    for (const [w, h] of [[800, 1000], [390, 844]]) {
+      await page.setViewportSize({ width: w, height: h });
+      await page.waitForTimeout(200);
+      const entry = await page.evaluate(() => [...document.querySelectorAll('#empty-state .button')].map((b) => {
+        const r = b.getBoundingClientRect(), at = document.elementFromPoint(r.left + r.width / 2, r.top + r.height / 2);
+        return { id: b.dataset.testid, top: r.top, bottom: r.bottom, left: r.left, right: r.right, height: r.height, reachable: b === at || b.contains(at) };
+      }));
+      t.ok(`${w}x${h}, no kit open: the empty state's Open a kit folder…, Files or .zip… and Build the example are on screen, uncovered, ≥ 44 px high`,
+        entry.map((b) => b.id).join() === 'empty-open-folder,empty-open-files,empty-example' &&
+        entry.every((b) => b.top >= 0 && b.bottom <= h && b.left >= 0 && b.right <= w && b.height >= 44 && b.reachable), entry);
+    }
+    await page.setViewportSize({ width: 1280, height: 800 });
     await openFixtureFolder(page, t);
     const measure = () => page.evaluate(() => {
       const r = (sel) => document.querySelector(sel).getBoundingClientRect();
@@ -595,6 +608,48 @@ const suite = {
       return !(e.getAttribute('aria-label') || e.textContent.trim() || e.labels?.length);
     }).map((e) => e.id || e.outerHTML.slice(0, 60)));
     t.ok('every control has an accessible name', unlabeled.length === 0, unlabeled);
+
+    // phone, tablet, desktop: the view stays in sight while any picker has the focus, touch targets,
+    // nothing cut off (the kit's name included)
+    for (const [w, h] of [[390, 844], [800, 1000], [1280, 800]]) {
+      await page.setViewportSize({ width: w, height: h });
+      await page.evaluate(() => window.scrollTo(0, 0));
+      await page.waitForTimeout(300);
+      const sized = await page.evaluate(() => {
+        const shown = (e) => { const r = e.getBoundingClientRect(); return r.width > 0 && r.height > 0 && getComputedStyle(e).visibility !== 'hidden'; };
+        const name = (e) => e.dataset.testid || e.id || e.getAttribute('aria-label') || e.textContent.trim().slice(0, 24);
+        const small = [...document.querySelectorAll('button, select, [role="button"], input[type="number"], summary')].filter(shown)
+          .filter((e) => e.getBoundingClientRect().height < 43.5).map((e) => `${name(e)}: ${e.getBoundingClientRect().height.toFixed(1)} px`);
+        const clipped = [...document.querySelectorAll('body *')].filter(shown).filter((e) => {
+          const cs = getComputedStyle(e);
+          return (cs.overflowX === 'hidden' || cs.overflowX === 'clip' || cs.textOverflow === 'ellipsis') &&
+            [...e.childNodes].some((n) => n.nodeType === Node.TEXT_NODE && n.textContent.trim()) && e.scrollWidth > e.clientWidth;
+        }).map((e) => `${name(e)}: ${e.scrollWidth} > ${e.clientWidth}`);
+        const k = document.getElementById('kit-name'), kr = k.getBoundingClientRect();
+        return { small, clipped, kitName: { text: k.textContent, scrollW: k.scrollWidth, clientW: k.clientWidth, left: kr.left, right: kr.right },
+                 scrollW: document.documentElement.scrollWidth, innerW: innerWidth };
+      });
+      t.ok(`${w}x${h}: no horizontal overflow; the kit's name whole on screen; no text cut off`, sized.scrollW <= sized.innerW && !sized.clipped.length &&
+        sized.kitName.text.length > 10 && sized.kitName.scrollW <= sized.kitName.clientW && sized.kitName.left >= 0 && sized.kitName.right <= w, sized);
+      if (w <= 800) t.ok(`${w}x${h}: every button, select and number field is at least 44 px high`, !sized.small.length, sized.small);
+      const pickers = await page.evaluate(() => [...document.querySelectorAll('[data-testid^="slot-select-"], .choice[aria-checked="true"]')].map((e) => `[data-testid="${e.dataset.testid}"]`));
+      const seen = [];
+      for (const sel of pickers) {
+        await page.focus(sel);
+        await page.waitForTimeout(120);
+        seen.push(await page.evaluate((sel) => {
+          const e = document.querySelector(sel), r = e.getBoundingClientRect(), c = document.getElementById('view').getBoundingClientRect();
+          const at = document.elementFromPoint(r.left + r.width / 2, r.top + r.height / 2);
+          return { picker: e.dataset.testid, focused: document.activeElement === e, pickerOnScreen: r.top >= 0 && r.bottom <= innerHeight && (e === at || e.contains(at)),
+                   canvasShown: Math.max(0, Math.min(c.bottom, innerHeight) - Math.max(c.top, 0)), canvasHeight: c.height };
+        }, sel));
+      }
+      t.ok(`${w}x${h}: while each of the ${pickers.length} pickers has the focus, it is on screen and uncovered, and the whole 3D view (≥ 200 px high) too`,
+        pickers.length === 6 && seen.every((x) => x.focused && x.pickerOnScreen && x.canvasHeight >= 200 && x.canvasShown >= x.canvasHeight - 1), seen);
+      await page.focus(pickers.at(-1));
+      await shot(page, t, `layout-${w}x${h}-picking`);
+    }
+    await page.setViewportSize({ width: 1280, height: 800 });
   },
 
   // The pick in the URL (#pick=slot:mesh,…): written on every pick, restored by a reload, by a link
