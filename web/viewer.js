@@ -133,6 +133,8 @@ export class Viewer {
       if (slot !== null) this.onPartClick?.(slot);
     });
 
+    canvas.addEventListener('keydown', (ev) => this.onKey(ev));
+
     new ResizeObserver(() => this.resize()).observe(container);
     this.resize();
   }
@@ -439,6 +441,33 @@ export class Viewer {
     this.camera.far = d * 100;
     this.camera.updateProjectionMatrix();
     this.controls.target.copy(centre);
+    this.controls.update();
+    this.render();
+  }
+
+  // The camera from the keyboard, as the mouse moves it: arrow keys orbit about the target (15° a
+  // press), + and − zoom (by 1.25), Home goes back to the view that fits the model.
+  onKey(ev) {
+    if (ev.ctrlKey || ev.metaKey || ev.altKey) return;
+    const step = THREE.MathUtils.degToRad(15), zoom = { '+': 1 / 1.25, '=': 1 / 1.25, '-': 1.25, '−': 1.25, _: 1.25 }[ev.key];
+    const orbit = { ArrowLeft: [-step, 0], ArrowRight: [step, 0], ArrowUp: [0, -step], ArrowDown: [0, step] }[ev.key];
+    if (ev.key === 'Home') this.fitCamera();
+    else if (orbit || zoom) this.moveCamera(orbit?.[0] ?? 0, orbit?.[1] ?? 0, zoom ?? 1);
+    else return;
+    ev.preventDefault();      // the page does not scroll
+  }
+
+  // Turns the camera about the orbit target by dTheta (about the vertical) and dPhi (towards the
+  // poles, kept 1° short of them), and scales its distance.
+  moveCamera(dTheta, dPhi, scale) {
+    const target = this.controls.target, offset = this.camera.position.clone().sub(target);
+    const s = new THREE.Spherical().setFromVector3(offset);
+    const pole = THREE.MathUtils.degToRad(1);
+    s.theta += dTheta;
+    s.phi = THREE.MathUtils.clamp(s.phi + dPhi, pole, Math.PI - pole);
+    s.radius = THREE.MathUtils.clamp(s.radius * scale, this.controls.minDistance, this.controls.maxDistance);
+    this.camera.position.copy(target).add(new THREE.Vector3().setFromSpherical(s));
+    this.camera.lookAt(target);
     this.controls.update();
     this.render();
   }

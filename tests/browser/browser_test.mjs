@@ -609,6 +609,51 @@ const suite = {
     }).map((e) => e.id || e.outerHTML.slice(0, 60)));
     t.ok('every control has an accessible name', unlabeled.length === 0, unlabeled);
 
+    // every control is reached by Tab (a radio group of choices is one stop, its checked choice)
+    const focusables = await page.evaluate(() => {
+      const name = (e) => e.dataset.testid || e.id || e.getAttribute('aria-label') || e.textContent.trim().slice(0, 24);
+      // checkVisibility: a closed <details>'s content is laid out but not rendered (content-visibility)
+      const shown = (e) => { const r = e.getBoundingClientRect(); return r.width > 1 && r.height > 1 && e.checkVisibility({ visibilityProperty: true }); };
+      return [...document.querySelectorAll('a[href], button, select, input, summary, [tabindex]')]
+        .filter((e) => !e.disabled && e.tabIndex >= 0 && e.type !== 'file' && shown(e)).map(name);
+    });
+    await page.evaluate(() => { document.activeElement?.blur(); window.scrollTo(0, 0); });
+    const tabbed = [];
+    for (let i = 0; i < focusables.length + 10; ++i) {
+      await page.keyboard.press('Tab');
+      tabbed.push(await page.evaluate(() => { const e = document.activeElement; return e && e !== document.body ? e.dataset.testid || e.id || e.getAttribute('aria-label') || e.textContent.trim().slice(0, 24) : null; }));
+    }
+    const missed = focusables.filter((n) => !tabbed.includes(n));
+    t.ok(`Tab reaches every one of the ${focusables.length} controls on screen, the 3D view included`, focusables.length > 20 && focusables.includes('canvas') && !missed.length, { missed, tabbed });
+
+    // the camera from the keyboard: arrows orbit 15°, + and − zoom by 1.25, Home fits the view again
+    for (let i = 0; i < 60 && (await page.evaluate(() => document.activeElement?.id)) !== 'view'; ++i) await page.keyboard.press('Tab');
+    const camera = () => page.evaluate(() => {
+      const v = window.__icomp.viewer, o = v.camera.position.clone().sub(v.controls.target), d = o.length();
+      const e = document.activeElement, cs = getComputedStyle(e);
+      return { p: v.camera.position.toArray(), d, az: Math.atan2(o.x, o.z), el: Math.asin(o.y / d), focus: e.id, ring: `${cs.outlineStyle} ${cs.outlineWidth}`, scrollY };
+    });
+    await page.keyboard.press('Home');
+    const c0 = await camera();
+    await page.keyboard.press('ArrowLeft');
+    const c1 = await camera();
+    await page.keyboard.press('ArrowUp');
+    const c2 = await camera();
+    await page.keyboard.press('+');
+    const c3 = await camera();
+    await page.keyboard.press('-');
+    const c4 = await camera();
+    await page.keyboard.press('Home');
+    const c5 = await camera();
+    const deg = (r) => r * 180 / Math.PI, turn = (a, b) => deg(Math.atan2(Math.sin(b - a), Math.cos(b - a)));
+    t.metrics.keyboardCamera = [c0, c1, c2, c3, c4, c5].map((c) => ({ az: +deg(c.az).toFixed(3), el: +deg(c.el).toFixed(3), d: +c.d.toFixed(3) }));
+    t.ok('Tab reaches the 3D view, with a visible focus ring (an outline)', c0.focus === 'view' && /^solid [1-9]/.test(c0.ring), c0);
+    t.ok('ArrowLeft turns the camera 15° about the model at the same distance; ArrowUp raises it 15°', Math.abs(Math.abs(turn(c0.az, c1.az)) - 15) < 1e-6 &&
+      Math.abs(c1.d - c0.d) < 1e-9 * c0.d && Math.abs(deg(c2.el - c1.el) - 15) < 1e-6, t.metrics.keyboardCamera);
+    t.ok('+ zooms in by 1.25 and − back out; the page does not scroll', Math.abs(c3.d - c2.d / 1.25) < 1e-9 * c2.d && Math.abs(c4.d - c2.d) < 1e-9 * c2.d &&
+      [c1, c2, c3, c4].every((c) => c.scrollY === c0.scrollY), t.metrics.keyboardCamera);
+    t.ok('Home puts the camera back where it was fitted', c5.p.every((x, i) => Math.abs(x - c0.p[i]) < 1e-6 * c0.d) && Math.hypot(...c1.p.map((x, i) => x - c0.p[i])) > 0.1 * c0.d, { c0: c0.p, c1: c1.p, c5: c5.p });
+
     // phone, tablet, desktop: the view stays in sight while any picker has the focus, touch targets,
     // nothing cut off (the kit's name included)
     for (const [w, h] of [[390, 844], [800, 1000], [1280, 800]]) {
@@ -616,7 +661,7 @@ const suite = {
       await page.evaluate(() => window.scrollTo(0, 0));
       await page.waitForTimeout(300);
       const sized = await page.evaluate(() => {
-        const shown = (e) => { const r = e.getBoundingClientRect(); return r.width > 0 && r.height > 0 && getComputedStyle(e).visibility !== 'hidden'; };
+        const shown = (e) => { const r = e.getBoundingClientRect(); return r.width > 0 && r.height > 0 && e.checkVisibility({ visibilityProperty: true }); };
         const name = (e) => e.dataset.testid || e.id || e.getAttribute('aria-label') || e.textContent.trim().slice(0, 24);
         const small = [...document.querySelectorAll('button, select, [role="button"], input[type="number"], summary')].filter(shown)
           .filter((e) => e.getBoundingClientRect().height < 43.5).map((e) => `${name(e)}: ${e.getBoundingClientRect().height.toFixed(1)} px`);
