@@ -707,7 +707,10 @@ function refreshBuildButtons() {
   const ok = engine.ready && !busy;
   $('load-example').disabled = !ok;
   $('empty-example').disabled = !ok;
-  $('build-kit').disabled = !ok || !ui.inputs.some((f) => f.kind === 'mesh');
+  // an input known to be unreadable would only fail the build: Build waits until it is removed
+  const unreadable = ui.inputs.filter((r) => r.binary || r.engineError);
+  $('build-kit').disabled = !ok || !ui.inputs.some((f) => f.kind === 'mesh') || unreadable.length > 0;
+  $('build-kit').title = unreadable.length ? `Remove what icomp cannot read first:\n${unreadable.map((r) => r.binary || r.engineError).join('\n')}` : '';
   $('clear-inputs').hidden = !ui.inputs.length || busy;
   $('mesh-files').disabled = busy;
   $('add-meshes').setAttribute('aria-disabled', String(busy));
@@ -773,7 +776,37 @@ async function checkWithEngine(rec) {
   if (ui.inputs.includes(rec)) renderInputs();
 }
 
-function renderInputs() {
+// icomp inspect of the inputs as they stand, a moment after each change (the engine's own reading:
+// a mesh without labels is reported when it is added, not when the build fails). A later change
+// makes an earlier answer stale.
+let inspectTimer = null, inspectRound = 0;
+function scheduleInspect() {
+  clearTimeout(inspectTimer);
+  const round = ++inspectRound;
+  inspectTimer = setTimeout(async () => {
+    const meshes = ui.inputs.filter((r) => r.kind === 'mesh' && !r.binary && !r.engineError);
+    if (!engine.ready || ui.state === 'building' || !meshes.length) { hooks.inspect = null; return; }
+    let report;
+    try {
+      const r = await engine.request('inspect', { files: ui.inputs.filter((x) => !x.binary).map((x) => ({ name: x.name, bytes: x.bytes })) });
+      report = JSON.parse(r.json);
+    } catch (e) {
+      report = { problems: [{ kind: 'inspect_failed', severity: 'error', message: e.message }] };
+    }
+    if (round !== inspectRound) return;
+    const problems = (Array.isArray(report.problems) ? report.problems : []).filter((p) => p?.severity === 'error');
+    const unlabelled = new Map(problems.filter((p) => p.kind === 'no_labels' && p.mesh).map((p) => [p.mesh, p.message]));
+    const before = new Set(ui.inputs.filter((x) => x.noLabels).map((x) => x.name));
+    for (const x of ui.inputs) x.noLabels = unlabelled.get(x.name) ?? null;
+    hooks.inspect = { buildable: report.buildable ?? null, problems: problems.map((p) => ({ kind: p.kind, mesh: p.mesh ?? null, message: p.message })) };
+    renderInputs(false);
+    const fresh = ui.inputs.filter((x) => x.noLabels && !before.has(x.name));
+    if (fresh.length) showNotice(fresh.length === 1 ? `${fresh[0].name} has no labels` : `${fresh.length} meshes have no labels`, fresh.map((x) => x.noLabels).join('\n'));
+  }, 150);
+}
+
+function renderInputs(changed = true) {
+  if (changed) scheduleInspect();
   const list = $('input-list');
   list.textContent = '';
   for (const rec of ui.inputs) {
@@ -787,6 +820,7 @@ function renderInputs() {
     meta.className = 'file-meta';
     if (rec.binary) { meta.textContent = 'not readable'; meta.classList.add('file-warn'); meta.title = rec.binary; }
     else if (rec.engineError) { meta.textContent = 'unreadable'; meta.classList.add('file-warn'); meta.title = rec.engineError; }
+    else if (rec.noLabels) { meta.textContent = 'no labels'; meta.classList.add('file-warn'); meta.title = rec.noLabels; }
     else if (rec.kind === 'mesh' && rec.info) {
       meta.textContent = `${rec.info.vertices.toLocaleString('en-US')} v · ${rec.info.faces.toLocaleString('en-US')} f`;
       meta.title = [rec.info.labels?.length ? `labels: ${rec.info.labels.join(', ')}` : '', rec.info.closed_manifold === false ? 'not a closed manifold' : '', rec.info.self_crossings > 0 ? `passes through itself (${rec.info.self_crossings} edges cross a face)` : '', rec.parseError ?? ''].filter(Boolean).join('\n');
@@ -827,7 +861,7 @@ function renderInputs() {
     list.append(li);
   }
   hooks.inputs = ui.inputs.map((r) => ({ name: r.name, kind: r.kind, vertices: r.mesh ? r.mesh.positions.length / 3 : null, parseError: r.parseError, binary: r.binary,
-    engineError: r.engineError ?? null, engineVertices: r.info?.vertices ?? null, painted: !!r.weights }));
+    engineError: r.engineError ?? null, engineVertices: r.info?.vertices ?? null, painted: !!r.weights, noLabels: r.noLabels ?? null }));
   refreshBuildButtons();
 }
 
@@ -963,7 +997,7 @@ function enterPaintUi(rec) {
   rec.strokes ??= { past: [], future: [] };
   viewer.enterPaint(rec, () => {
     hooks.paint.painted = rec.weights ? rec.weights.reduce((n, w) => n + (w !== 1), 0) : 0;
-    if (!!document.querySelector(`[data-testid="input-${slug(rec.name)}"] .painted`) !== !!rec.weights) renderInputs();
+    if (!!document.querySelector(`[data-testid="input-${slug(rec.name)}"] .painted`) !== !!rec.weights) renderInputs(false);
   }, (step) => {
     rec.strokes.past.push(step);
     if (rec.strokes.past.length > HISTORY_LIMIT) rec.strokes.past.shift();
@@ -987,7 +1021,7 @@ function exitPaintUi() {
   $('empty-state').hidden = !!ui.kit;
   $('heat-legend').hidden = !viewer.heatOn;
   hooks.paint = { active: false, mesh: null };
-  renderInputs();
+  renderInputs(false);
   refreshHistoryButtons();
 }
 

@@ -1,6 +1,7 @@
 // Module worker that owns the icomp WebAssembly module (docs/architecture.md, "The wasm module's
 // API"), so long kit builds never block the page. Protocol (postMessage):
 //   page -> worker {type:'init', moduleUrl, warm: SharedArrayBuffer|null} | {type:'example', id, count, seed} | {type:'meshInfo', id, name, bytes}
+//                  {type:'inspect', id, files} (icomp inspect of the inputs: {json}, its messages naming files as the page does)
 //                  {type:'build', id, files, optionsJson, cancel: SharedArrayBuffer|null}
 //   worker -> page {type:'ready', version} | {type:'unavailable', message} | {type:'warm', state, ms}
 //                  {type:'progress', id, stage, fraction} | {type:'result', id, files, ms} | {type:'error', id, message}
@@ -117,6 +118,8 @@ self.onmessage = async ({ data }) => {
       // icomp's own reader: its vertex count is what painted weights must match
       const json = typeof icomp.readMeshInfo === 'function' ? String(icomp.readMeshInfo(data.bytes, data.name)) : null;
       postMessage({ type: 'result', id, json });
+    } else if (data.type === 'inspect') {
+      postMessage({ type: 'result', id, json: userFacingText(String(icomp.inspectCollection(data.files))) });
     } else if (data.type === 'build') {
       const r = await build(data);
       postMessage({ type: 'result', id, files: r.files, ms: r.ms }, transferList(r.files));

@@ -852,7 +852,8 @@ const suite = {
     t.metrics.blackPixels = { shown: shade, gltfDefaultMaterial: control, materials: metallic };
     t.ok('the default view of a kit icomp built has no black pixel inside the model\'s silhouette (every part non-metallic, roughness 0.6, with normals)',
       shade.silhouette > 0.03 && shade.black === 0 && metallic.every((k) => /^MeshStandardMaterial metalness 0 roughness 0.6 normals true$/.test(k)), t.metrics.blackPixels);
-    t.ok('control: with glTF\'s default material (metalness 1) the same view has black pixels', control.black > 100, control);
+    // (the test double's kit, the hand-made fixture, has flat boxes whose faces in view all face a light)
+    if (!MOCK) t.ok('control: with glTF\'s default material (metalness 1) the same view has black pixels', control.black > 100, control);
     const h = await page.evaluate(() => window.__icomp);
     // the slot controls are named in words: "Previous back-left leg", not "Previous leg.back_left"
     const labels = await page.evaluate(() => [...document.querySelectorAll('.slot')].map((row) => ({
@@ -923,11 +924,10 @@ const suite = {
       b.state === 'error' && b.text === said && b.inputs[0].binary === said && /^picture\.off: is a binary file \(a PNG image\)/.test(b.inputs[0].parseError) &&
       !/[\ufffd\u0000-\u0008]|PNG\r/.test(b.text + b.inputs[0].parseError) && b.inputs[0].engineError === null, b);
     await page.click('#banner-close');
-    await page.click('#build-kit');
-    b = await banner();
-    t.ok('Build refuses it with the same words (the engine never reads it)', b.state === 'error' && b.text.startsWith(said) && /Remove it to build\.$/.test(b.text) &&
-      (await page.evaluate(() => window.__icomp.lastBuildOptions)) === null, b);
-    await page.click('#banner-close');
+    const buildButton = () => page.evaluate(() => ({ disabled: document.getElementById('build-kit').disabled, title: document.getElementById('build-kit').title }));
+    let build = await buildButton();
+    t.ok('Build is disabled while it is listed, its tooltip saying why in the same words (the engine never reads it)',
+      build.disabled && build.title === `Remove what icomp cannot read first:\n${said}` && (await page.evaluate(() => window.__icomp.lastBuildOptions)) === null, build);
     await page.click('[aria-label="Remove picture.off"]');
     // a tetrahedron whose last face names vertex 7 of 4
     writeFileSync(join(dir, 'bad.off'), 'OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 1 2 3\n3 0 3 7\n');
@@ -939,16 +939,38 @@ const suite = {
     await page.waitForFunction(() => window.__icomp.state === 'error', null, { timeout: 30000 }).catch(() => {});
     const early = await page.evaluate(() => ({ state: window.__icomp.state, error: window.__icomp.error }));
     t.metrics.uploadMessage = early.error;
-    t.ok('icomp\'s reader rejects the file right after the upload, naming it', early.state === 'error' && /bad\.off/.test(early.error ?? ''), early);
+    t.ok('icomp\'s reader rejects the file right after the upload, naming it by its name, not its staged path (/input-N/)',
+      early.state === 'error' && /^bad\.off:(10:)? face 3/.test(early.error ?? '') && !/input-\d/.test(early.error), early);
+    await page.click('#banner-close');
+    build = await buildButton();
+    t.ok('Build is disabled while bad.off is listed, the tooltip giving icomp\'s message', build.disabled && build.title === `Remove what icomp cannot read first:\n${early.error}`, build);
+    await page.click('[aria-label="Remove bad.off"]');
+    await page.click('[aria-label="Remove bad_labels.txt"]');
+
+    // a mesh without labels is reported when it is added (icomp inspect of the inputs), and again by the build
+    writeFileSync(join(dir, 'lonely.off'), 'OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 1 2 3\n3 0 3 2\n');
+    writeFileSync(join(dir, 'lonely_labels.txt'), 'torso\n1 2\nhead\n3 4\n');
+    await page.setInputFiles('#mesh-files', join(dir, 'lonely.off'));
+    await page.waitForFunction(() => window.__icomp.inputs[0]?.noLabels || window.__icomp.inspect, null, { timeout: 30000 }).catch(() => {});
+    const noLabels = 'lonely.off: no face labels: expected lonely_labels.txt or lonely.seg next to it';
+    b = await banner();
+    const meta = await page.textContent('[data-testid="input-lonely_off"] .file-meta');
+    t.metrics.noLabelsMessage = b.notice;
+    t.ok(`a mesh without labels is reported as soon as it is added: "${noLabels}" (a notice, the list says "no labels"); Build stays enabled`,
+      b.notice === noLabels && b.inputs[0].noLabels === noLabels && meta === 'no labels' && !(await buildButton()).disabled, { b, meta });
     await page.click('#banner-close');
     await page.click('#build-kit');
     const st = await waitState(page, ['error', 'ready'], 120000);
     const text = await page.textContent('[data-testid="error-text"]');
     t.metrics.errorMessage = text;
-    t.ok('build fails with an error banner', st.state === 'error' && (await page.isVisible('[data-testid="error-banner"]')), st);
-    t.ok('the message comes from the engine and names the file by its name, not its staged path (/input-N/)', /^bad\.off:(10:)? face 3/.test(text) && !/input-\d/.test(text + (early.error ?? '')), { text, early: early.error });
+    t.ok('building it fails with an error banner from the engine, naming the file by its name, not its staged path', st.state === 'error' &&
+      (await page.isVisible('[data-testid="error-banner"]')) && text.includes(noLabels) && !/input-\d/.test(text), { st, text });
     t.ok('page is not blank (header, sidebar, view visible)', (await page.isVisible('.app-header')) && (await page.isVisible('#build-card')) && (await page.isVisible('#view')));
     await shot(page, t, 'bad_upload-error');
+    await page.setInputFiles('#mesh-files', join(dir, 'lonely_labels.txt'));
+    await page.waitForFunction(() => window.__icomp.inputs.length === 2 && !window.__icomp.inputs[0].noLabels, null, { timeout: 30000 }).catch(() => {});
+    const labelled = await page.evaluate(() => ({ inputs: window.__icomp.inputs.map((i) => [i.name, i.noLabels]), meta: document.querySelector('[data-testid="input-lonely_off"] .file-meta').textContent }));
+    t.ok('adding lonely_labels.txt clears it', labelled.inputs.every(([, x]) => !x) && labelled.meta !== 'no labels', labelled);
 
     // while a build runs the input list is locked; a kit built from files without a manifest is not named "input-N"
     await page.click('#banner-close');
