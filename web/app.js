@@ -1,7 +1,7 @@
 // The configurator page: opens kits (folder, files, zip, drag and drop), builds kits in a Web
 // Worker running the icomp wasm module, lets the user pick one component per slot, exports, and
 // paints preservation weights. Test hooks: window.__icomp (state, error, slots, ...).
-import { kitFileMap, kitFilePaths, parseKit, readKitManifest, combinations, randomAssemblingPick, seamGaps, seamConnectors, insertsSummary,
+import { kitFileMap, kitFilePaths, parseKit, readKitManifest, combinations, randomAssemblingPick, firstAssemblingPick, seamGaps, seamConnectors, insertsSummary,
          printHeights, connectorText, mmText, CONNECTOR_KINDS, pickHash, pickFromHash, slotWords } from './lib/kit.js';
 import { readZip, writeZip } from './lib/zip.js';
 import { parseMesh, extensionOf, binaryFileProblem, MESH_EXTENSIONS } from './lib/meshparse.js';
@@ -195,7 +195,7 @@ async function openKit(fileSet, label, remote = null) {
     ui.remote = remote;
     hooks.highlight = hooks.activeSlot = null;
     ui.heatAvailable = hasHeat;
-    ui.pick = kit.slots.map((s) => (s.components.length ? s.components[0] : null));
+    ui.pick = firstAssemblingPick(kit) ?? kit.slots.map((s) => s.components[0] ?? null);
     ui.past = [];
     ui.future = [];
     const linked = ui.linkHash ? pickFromHash(kit, ui.linkHash, ui.pick) : null;

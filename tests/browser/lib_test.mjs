@@ -13,7 +13,7 @@ import { join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { createIcompServer, defaultMounts, listen } from '../../web/serve.mjs';
 import { crc32, writeZip, readZip } from '../../web/lib/zip.js';
-import { kitFileMap, parseKit, planAssembly, combinations, pickAssembles, randomAssemblingPick, multiply, invert, IDENTITY, seamGaps, DEFAULT_CLEARANCE_MM,
+import { kitFileMap, parseKit, planAssembly, combinations, pickAssembles, randomAssemblingPick, firstAssemblingPick, multiply, invert, IDENTITY, seamGaps, DEFAULT_CLEARANCE_MM,
          connectorText, mmText, seamConnectors, insertsSummary, printHeights, readKitReport, pickHash, pickFromHash, slotWords } from '../../web/lib/kit.js';
 import { parseMesh, binaryFileProblem } from '../../web/lib/meshparse.js';
 import { userFacingText, isStagingName } from '../../web/lib/names.js';
@@ -136,6 +136,11 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
   let seq = 0.37;
   const random = () => (seq = (seq * 9301 + 0.49297) % 1);
   check('random picks assemble', Array.from({ length: 50 }, () => randomAssemblingPick(k, random)).every((p) => pickAssembles(k, p)));
+  // the first components do not assemble here (the first torso has no cap towards the optional slot)
+  const opening = firstAssemblingPick(k), plain = parseKit(kitFileMap(kitFileSet()));
+  check('the pick a kit opens with assembles: the first components when they do, else every slot filled where that can be, with the first that fits',
+    !pickAssembles(k, k.slots.map((s) => s.components[0])) && pickAssembles(k, opening) && opening.every((c) => c !== null) && opening[0] !== lacking &&
+    firstAssemblingPick(plain).join() === plain.slots.map((s) => s.components[0]).join(), { opening });
 }
 {
   const m = JSON.parse(new TextDecoder().decode(kitFileSet()[0].bytes));

@@ -342,6 +342,18 @@ export function pickAssembles(kit, pick) {
   return kit.slots.every((s) => !filled[s.index] || fitsWith(kit, pick[s.index], filled));
 }
 
+// The pick a kit opens with: every slot's first component when that assembles; else, of the sets of
+// filled slots that assemble, one filling the most slots (ties: the first), each slot with its first
+// component that fits there (a torso from an animal without a tail has no tail cap: the tail stays
+// empty). null when no pick assembles.
+export function firstAssemblingPick(kit) {
+  const first = kit.slots.map((s) => s.components[0] ?? null);
+  if (pickAssembles(kit, first)) return first;
+  const count = (set) => set.filled.filter(Boolean).length;
+  const best = filledSets(kit).filter((set) => set.ways > 0).reduce((a, b) => (!a || count(b) > count(a) ? b : a), null);
+  return best ? kit.slots.map((s) => (best.filled[s.index] ? best.choices[s.index][0] : null)) : null;
+}
+
 // A uniformly random pick that assembles (random() in [0, 1)), or null when none does.
 export function randomAssemblingPick(kit, random = Math.random) {
   const sets = filledSets(kit).filter((set) => set.ways > 0);
