@@ -10,7 +10,9 @@
 #include "commands.hpp"
 #include "icomp/assembly/assemble.hpp"
 #include "icomp/assembly/inserts.hpp"
+#include "icomp/assembly/interference.hpp"
 #include "icomp/assembly/seam_gap.hpp"
+#include "icomp/assembly/stability.hpp"
 #include "icomp/io/kit_io.hpp"
 #include "icomp/io/mesh_io.hpp"
 #include "output_folder.hpp"
@@ -27,21 +29,42 @@ const char* const assemble_usage =
     "                         border between two picked slots: border, slots, closes_cycle, gap_mm,\n"
     "                         over_clearance), max_seam_gap_mm and inserts (the pins to cut and the\n"
     "                         magnets to fit: border, kind, count, diameter_mm, length_mm or\n"
-    "                         thickness_mm and the pole facing the seam per slot)\n"
+    "                         thickness_mm and the pole facing the seam per slot), placements\n"
+    "                         (component, 4x4 transform row-major), stability (stands, margin_mm,\n"
+    "                         contacts, centre_of_mass_mm, tips_side) and interference (every pair of\n"
+    "                         components enclosing common volume: a, b, volume_mm3, thickness_mm,\n"
+    "                         interferes when over 1 mm³)\n"
     ICOMP_CLI_MAX_INPUT_USAGE "\n"
     "exit status: 0 written, 1 the kit or the pick cannot be used, 2 usage error\n";
 
-// What --json prints: the chimera's facts as sibling keys (more, such as interference, go beside seams).
-nlohmann::json assembly_json(const icomp::Kit& kit, const std::string& kit_dir, const std::string& out,
-                             const icomp::Pick& pick, const std::vector<icomp::Placement>& placed) {
+// What --json prints: the chimera's facts as sibling keys.
+nlohmann::json assembly_json(const icomp::Kit& kit, const std::string& kit_dir, const std::string& out, const icomp::Pick& pick,
+                             const std::vector<icomp::Placement>& placed, const icomp::Stability& stability,
+                             const std::vector<icomp::Overlap>& overlaps) {
   const std::vector<icomp::SeamGap> gaps = icomp::seam_gaps(kit, placed);
   double largest = 0;
   for (const icomp::SeamGap& g : gaps) largest = std::max(largest, g.gap_mm);
   nlohmann::json picked = nlohmann::json::object();
   for (const auto& [slot, mesh] : pick) picked[slot] = mesh;
+  nlohmann::json placements = nlohmann::json::array();
+  for (const icomp::Placement& p : placed) {
+    nlohmann::json m = nlohmann::json::array();
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) m.push_back(p.transform(r, c));
+    placements.push_back({{"component", kit.components[p.component].id}, {"transform", m}});
+  }
+  const Eigen::Vector3d& com = stability.centre_of_mass;
+  nlohmann::json standing = {{"stands", stability.stands}, {"margin_mm", stability.margin_mm}, {"contacts", stability.contacts},
+                             {"volume_mm3", stability.volume_mm3}, {"centre_of_mass_mm", {com.x(), com.y(), com.z()}},
+                             {"tips_side", stability.tips_side}};
+  nlohmann::json interference = nlohmann::json::array();
+  for (const icomp::Overlap& o : overlaps)
+    interference.push_back({{"a", kit.components[placed[o.a].component].id}, {"b", kit.components[placed[o.b].component].id},
+                            {"volume_mm3", o.volume_mm3}, {"thickness_mm", o.thickness_mm}, {"interferes", o.interferes}});
   return {{"kit", kit_dir}, {"out", out}, {"pick", picked}, {"clearance_mm", kit.clearance_mm},
           {"seams", icomp::seam_gaps_json(kit, gaps)}, {"max_seam_gap_mm", largest},
-          {"inserts", icomp::inserts_json(kit, icomp::chimera_inserts(kit, gaps))}};
+          {"inserts", icomp::inserts_json(kit, icomp::chimera_inserts(kit, gaps))}, {"placements", placements},
+          {"stability", standing}, {"interference", interference}};
 }
 
 int run_assemble(const Args& args) {
@@ -114,13 +137,32 @@ int run_assemble(const Args& args) {
     std::fprintf(stderr, "icomp assemble: %s\n", written.error().message.c_str());
     return 1;
   }
+  const icomp::Expected<icomp::Stability> stability = icomp::chimera_stability(*kit, *placed);
+  if (!stability) {
+    std::fprintf(stderr, "icomp assemble: %s\n", stability.error().message.c_str());
+    return 1;
+  }
+  const std::vector<icomp::Overlap> overlaps = icomp::chimera_overlaps(*kit, *placed);
   if (json) {
-    std::printf("%s\n", assembly_json(*kit, kit_dir, out, pick, *placed).dump(2, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
+    std::printf("%s\n", assembly_json(*kit, kit_dir, out, pick, *placed, *stability, overlaps)
+                            .dump(2, ' ', false, nlohmann::json::error_handler_t::replace)
+                            .c_str());
     return 0;
   }
   std::string picked;
   for (const auto& [slot, mesh] : pick) picked += (picked.empty() ? "" : ",") + slot + "=" + mesh;
   std::printf("assembled %s\n  --pick %s\n", out.c_str(), picked.c_str());
+  if (stability->stands)
+    std::printf("  stands: its centre of mass is %s inside its footprint (%d points on the ground)\n",
+                icomp::mm_text(stability->margin_mm).c_str(), stability->contacts);
+  else
+    std::printf("  tips over to the %s: its centre of mass is %s beyond its footprint\n", stability->tips_side.c_str(),
+                icomp::mm_text(-stability->margin_mm).c_str());
+  for (const icomp::Overlap& o : overlaps)
+    if (o.interferes)
+      std::printf("  %s and %s pass through each other: %s³ in common, %s deep\n", kit->components[(*placed)[o.a].component].id.c_str(),
+                  kit->components[(*placed)[o.b].component].id.c_str(), icomp::mm_text(o.volume_mm3).c_str(),
+                  icomp::mm_text(o.thickness_mm).c_str());
   // The pins to cut and the magnets to fit, the list a user takes to the workbench.
   for (const icomp::Insert& i : icomp::chimera_inserts(*kit, icomp::seam_gaps(*kit, *placed))) {
     const icomp::KitBorder& b = kit->borders[static_cast<size_t>(i.border)];

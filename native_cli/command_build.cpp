@@ -131,7 +131,7 @@ int run_build(const Args& args) {
   for (const auto& b : build->report.borders) worst_mismatch = std::max(worst_mismatch, b.max_loop_mismatch_rel);
   std::printf("kit written to %s: %zu slots, %zu borders, %zu components (%d watertight), %.0f combinations\n",
               out.c_str(), build->kit.slots.size(), build->kit.borders.size(), build->kit.components.size(), watertight,
-              static_cast<double>(icomp::count_combinations(build->kit)));
+              icomp::combination_count(build->kit));
   std::printf("coverage %.1f%%: %zu components of %d (meshes × the slots of the input)\n", 100.0 * build->report.coverage(),
               build->report.components.size(), build->report.coverage_possible);
   {
@@ -156,6 +156,10 @@ int run_build(const Args& args) {
     std::printf("cycle closed (§7.2): %s (%zu borders move as one in every mesh; --no-close-cycles builds it as a tree)\n",
                 slots.c_str(), c.borders.size());
   }
+  if (build->report.stability_samples > 0)
+    std::printf("stability: %d of %d random picks stand on their own (%.1f%%; icomp assemble --json says why one tips)\n",
+                build->report.stability_standing, build->report.stability_samples,
+                100.0 * build->report.stability_standing / build->report.stability_samples);
   std::printf("worst loop mismatch %.2e of the bbox diagonal; %.1f s, peak memory %.0f MB\n", worst_mismatch,
               build->report.total_seconds, peak_memory_mb());
   return 0;

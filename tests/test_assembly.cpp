@@ -1,5 +1,5 @@
-// Kit manifest round trip, combination counting, picks, rigid placement through connection frames
-// and the seam gaps of the placed chimera.
+// Kit manifest round trip, combination counting, picks, rigid placement through connection frames,
+// the seam gaps of the placed chimera, and whether it stands and its parts pass through each other.
 #include <doctest/doctest.h>
 
 #include <Eigen/Geometry>
@@ -8,9 +8,12 @@
 #include <set>
 
 #include "icomp/assembly/assemble.hpp"
+#include "icomp/assembly/interference.hpp"
 #include "icomp/assembly/kit.hpp"
 #include "icomp/assembly/seam_gap.hpp"
+#include "icomp/assembly/stability.hpp"
 #include "icomp/components/connector.hpp"
+#include "icomp/spatial/aabb_tree.hpp"
 
 // A namespace per suite: the suites compile together (tests/CMakeLists.txt), and each has its own helpers.
 namespace icomp_tests_assembly {
@@ -418,6 +421,139 @@ TEST_CASE("kit.json records the connectors' clearance; a kit without it reads as
   parsed = parse_kit_manifest(j.dump(), "k.json");
   REQUIRE_FALSE(parsed);
   CHECK(parsed.error().message.find("k.json: \"clearance_mm\"") != std::string::npos);
+}
+
+
+namespace {
+
+// An axis-aligned box [lo, hi] as a closed, outward-facing mesh of 12 triangles.
+Mesh box_mesh(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, const std::string& name = "box") {
+  Mesh m;
+  m.name = name;
+  m.V.resize(8, 3);
+  for (int i = 0; i < 8; ++i) m.V.row(i) << (i & 1 ? hi.x() : lo.x()), (i & 2 ? hi.y() : lo.y()), (i & 4 ? hi.z() : lo.z());
+  m.F.resize(12, 3);
+  m.F << 0, 2, 1, 1, 2, 3,  4, 5, 6, 5, 7, 6,  0, 1, 4, 1, 5, 4,  2, 6, 3, 3, 6, 7,  0, 4, 2, 2, 4, 6,  1, 3, 5, 3, 7, 5;
+  return m;
+}
+
+Overlap overlap_of(const Mesh& a, const Mesh& b, const Eigen::Matrix4d& ta = Eigen::Matrix4d::Identity(),
+                   const Eigen::Matrix4d& tb = Eigen::Matrix4d::Identity()) {
+  const TriangleTree tree_a(a.V, a.F), tree_b(b.V, b.F);
+  return solid_overlap({&a, &tree_a, ta}, {&b, &tree_b, tb});
+}
+
+}  // namespace
+
+TEST_CASE("solid properties: a box's volume and centroid, outward faces positive, far from the origin too") {
+  const Mesh box = box_mesh({1, 2, 3}, {3, 6, 11});
+  const SolidProperties p = solid_properties(box.V, box.F);
+  CHECK(p.volume == doctest::Approx(2 * 4 * 8).epsilon(1e-12));
+  CHECK((p.centroid - Eigen::Vector3d(2, 4, 7)).norm() < 1e-12);
+  const Mesh far = box_mesh({1e6 + 1, 2, 3}, {1e6 + 3, 6, 11});
+  const SolidProperties q = solid_properties(far.V, far.F);
+  CHECK(q.volume == doctest::Approx(64).epsilon(1e-9));
+  CHECK(std::abs(q.centroid.x() - (1e6 + 2)) < 1e-6);
+}
+
+TEST_CASE("stability: an L that tips onto its arm's side by a known distance, and blocks that stand with a known margin") {
+  // +Y up, +Z front, +X left. A column 10 wide with an arm on top reaching 60 along +X: the centre
+  // of mass is at x = (4000·5 + 6000·30) / 10000 = 20, 10 beyond the column's foot.
+  const Mesh column = box_mesh({0, 0, 0}, {10, 40, 10}, "column"), arm = box_mesh({0, 40, 0}, {60, 50, 10}, "arm");
+  const Eigen::Matrix4d I = Eigen::Matrix4d::Identity();
+  auto l = stability({&column, &arm}, {I, I});
+  REQUIRE(l);
+  CHECK_FALSE(l->stands);
+  CHECK(l->margin_mm == doctest::Approx(-10).epsilon(1e-9));
+  CHECK(l->tips_side == "left");
+  CHECK((l->tips_towards - Eigen::Vector3d::UnitX()).norm() < 1e-9);
+  CHECK((l->centre_of_mass - Eigen::Vector3d(20, 35, 5)).norm() < 1e-9);  // y = (4000·20 + 6000·45) / 10000
+  CHECK(l->contacts == 4);  // the column's foot corners
+  CHECK(l->support_polygon.size() == 4);
+  // Turned 90° about up, the same L tips to the back... (its arm then reaches along −Z).
+  const Eigen::Matrix4d turn = [] {
+    Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
+    M.topLeftCorner<3, 3>() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    return M;
+  }();
+  auto turned = stability({&column, &arm}, {turn, turn});
+  REQUIRE(turned);
+  CHECK(turned->tips_side == "back");
+  CHECK(turned->margin_mm == doctest::Approx(-10).epsilon(1e-9));
+  // A 20 × 10 × 30 block with a second one on top shifted by 10 along x: centre of mass at x = 15,
+  // z = 15 over the 20 × 30 foot: 5 mm from its +x edge.
+  const Mesh base = box_mesh({0, 0, 0}, {20, 10, 30}), top = box_mesh({10, 10, 0}, {30, 20, 30});
+  auto blocks = stability({&base, &top}, {I, I});
+  REQUIRE(blocks);
+  CHECK(blocks->stands);
+  CHECK(std::abs(blocks->margin_mm - 5) < 0.1);
+  CHECK(blocks->tips_side.empty());
+  auto alone = stability({&base}, {I});
+  REQUIRE(alone);
+  CHECK(std::abs(alone->margin_mm - 10) < 0.1);
+  // Legs of unequal length: the short one is 3 mm off the ground (beyond the tolerance), and a
+  // weight over it puts the centre of mass beyond the other three feet's triangle (x + z = 42).
+  struct Part { Eigen::Vector3d lo, hi; };
+  const std::vector<Part> parts = {{{0, 10, 0}, {40, 14, 40}},  {{30, 14, 30}, {40, 24, 40}}, {{0, 0, 0}, {2, 10, 2}},
+                                   {{38, 0, 0}, {40, 10, 2}},   {{0, 0, 38}, {2, 10, 40}},    {{38, 3, 38}, {40, 10, 40}}};
+  std::vector<Mesh> boxes;
+  Eigen::Vector3d moment = Eigen::Vector3d::Zero();
+  double mass = 0;
+  for (const Part& p : parts) {
+    boxes.push_back(box_mesh(p.lo, p.hi));
+    const double v = (p.hi - p.lo).prod();
+    mass += v;
+    moment += v * (p.lo + p.hi) / 2;
+  }
+  const Eigen::Vector3d com = moment / mass;
+  std::vector<const Mesh*> table;
+  for (const Mesh& m : boxes) table.push_back(&m);
+  const std::vector<Eigen::Matrix4d> still(boxes.size(), I);
+  auto wobbly = stability(table, still);
+  REQUIRE(wobbly);
+  CHECK((wobbly->centre_of_mass - com).norm() < 1e-9);
+  CHECK_FALSE(wobbly->stands);
+  CHECK(wobbly->contacts == 12);  // 4 foot corners of each of the three touching legs
+  CHECK(wobbly->margin_mm == doctest::Approx(-(com.x() + com.z() - 42) / std::sqrt(2.0)).epsilon(1e-9));
+  CHECK(wobbly->tips_towards.dot(Eigen::Vector3d(1, 0, 1).normalized()) == doctest::Approx(1).epsilon(1e-9));
+  StabilityOptions lenient;
+  lenient.contact_tolerance_mm = 8;  // the short leg counts as touching: the foot is the 40 × 40 square
+  auto lenient_result = stability(table, still, lenient);
+  REQUIRE(lenient_result);
+  CHECK(lenient_result->stands);
+  CHECK(lenient_result->contacts == 16);
+  CHECK(std::abs(lenient_result->margin_mm - (40 - std::max(com.x(), com.z()))) < 0.1);
+  // Not a solid: refused, naming it.
+  const Mesh flipped = [&] { Mesh m = column; m.F.col(0).swap(m.F.col(1)); m.name = "inside_out"; return m; }();
+  auto refused = stability({&flipped}, {I});
+  REQUIRE_FALSE(refused);
+  CHECK(refused.error().message.find("inside_out") != std::string::npos);
+}
+
+TEST_CASE("interference: boxes overlapping by a known volume, nested, turned, and touching across a face or within a clearance") {
+  const Mesh a = box_mesh({0, 0, 0}, {10, 10, 10}), b = box_mesh({6, 3, -2}, {16, 13, 8});
+  const Overlap o = overlap_of(a, b);
+  CHECK(o.interferes);
+  CHECK(o.volume_mm3 == doctest::Approx(4 * 7 * 8).epsilon(1e-3));
+  CHECK(o.thickness_mm == doctest::Approx(8).epsilon(1e-6));  // along the overlap's longest side
+  // Both turned together: the same volume, the grid no longer along the boxes' sides.
+  Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
+  turn.topLeftCorner<3, 3>() = (Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized())).toRotationMatrix();
+  turn.topRightCorner<3, 1>() = Eigen::Vector3d(5, -7, 2);
+  CHECK(overlap_of(a, b, turn, turn).volume_mm3 == doctest::Approx(224).epsilon(0.02));
+  // One inside the other (no surface crossing at all).
+  CHECK(overlap_of(a, box_mesh({2, 2, 2}, {4, 4, 4})).volume_mm3 == doctest::Approx(8).epsilon(1e-3));
+  // A face shared (as caps of two components meeting at a border), or 0.1 mm apart: nothing.
+  const Overlap touching = overlap_of(a, box_mesh({10, 0, 0}, {20, 10, 10}));
+  CHECK_FALSE(touching.interferes);
+  CHECK(touching.volume_mm3 < 1e-6);
+  CHECK(overlap_of(a, box_mesh({10.1, 0, 0}, {20, 10, 10})).volume_mm3 == 0);
+  // Far apart: boxes do not meet, nothing sampled.
+  CHECK(overlap_of(a, box_mesh({30, 0, 0}, {40, 10, 10})).volume_mm3 == 0);
+  // A thin sliver of 0.5 mm³: found, under the threshold.
+  const Overlap sliver = overlap_of(a, box_mesh({9.95, 0, 0}, {20, 10, 1}));
+  CHECK(sliver.volume_mm3 == doctest::Approx(0.5).epsilon(0.05));
+  CHECK_FALSE(sliver.interferes);
 }
 
 }  // namespace icomp_tests_assembly

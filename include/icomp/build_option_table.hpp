@@ -70,7 +70,7 @@ inline const std::vector<BuildOptionSpec>& build_option_table() {
       {"contour_neighbours", "--contour-neighbours", "K", K::Integer, 0, 1000, false,
        "§4 on a border of more meshes than --all-pairs-up-to: each contour against its K most alike (0 = every pair)",
        nullptr, [](BuildOptions& o) { return &o.contour.neighbours; }},
-      {"all_pairs_up_to", "--all-pairs-up-to", "N", K::Integer, 1, 1000000, false,
+      {"all_pairs_up_to", "--all-pairs-up-to", "N", K::Integer, 1, 100000, false,
        "§4 compares every pair of a border's contours (the paper) up to N meshes",
        nullptr, [](BuildOptions& o) { return &o.contour.all_pairs_up_to; }},
       {"contour_cut", "--no-contour-cut", "", K::Switch, 0, 0, false,
@@ -124,6 +124,9 @@ inline const std::vector<BuildOptionSpec>& build_option_table() {
        "a connector that does not fit its cap is an error (default: it is shrunk, down to 2 mm, and dropped below "
        "that, with a warning)",
        nullptr, nullptr, [](BuildOptions& o) { return &o.fit_connectors; }},
+      {"stability_samples", "--stability-samples", "N", K::Integer, 0, 100000, false,
+       "random picks whose stability estimates the share of combinations that stand (0: none)", nullptr,
+       [](BuildOptions& o) { return &o.stability_samples; }},
       {"threads", "--threads", "N", K::Integer, 1, 256, false,
        "worker threads: borders in §4, meshes in §5.2 (same bytes for any N)", nullptr,
        [](BuildOptions& o) { return &o.threads; }},

@@ -42,6 +42,9 @@ struct BuildOptions {
   std::map<std::string, Eigen::VectorXd> vertex_weights;  // §7.3 painted weights per mesh name (#V)
   int loop_frame_samples = 64;        // uniform samples a loop's local frame is fitted to
   bool build_components = true;       // false: stop after §5.2 (evaluation needs only the deformation)
+  // Random picks whose stability (assembly/stability.hpp) estimates the share of the kit's
+  // combinations that stand (BuildReport::stability_*); 0: not estimated.
+  int stability_samples = 10000;
   int threads = 1;                    // borders in §4 and meshes in §5.2 concurrently; results do not depend on it
   // Per border the connector: auto (the first of prism, peg, pin that fits with its walls), prism,
   // peg, pin, magnet or none; border_connectors overrides it for the borders it names.
@@ -147,6 +150,8 @@ struct BuildReport {
   // label is merged away).
   int coverage_possible = 0;
   double coverage() const;
+  // Of stability_samples random picks, how many stand on their own (gravity along +Y).
+  int stability_samples = 0, stability_standing = 0;
 };
 
 // The smallest print heights (mm, estimated) at which every border of the kit gets a keyed connector

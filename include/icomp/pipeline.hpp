@@ -21,6 +21,7 @@
 #include "icomp/assembly/kit.hpp"
 #include "icomp/assembly/kit_invariants.hpp"
 #include "icomp/assembly/seam_gap.hpp"
+#include "icomp/assembly/stability.hpp"
 #include "icomp/build_option_table.hpp"
 #include "icomp/build_types.hpp"
 #include "icomp/collection/collection.hpp"
@@ -137,6 +138,11 @@ inline Expected<KitBuild> build_kit_once(const Collection& collection, const Bui
   ICOMP_TRY(components_stage(collection, loops, seams.refinement.refined, seams.refinement.counter.input_crossings, options, out,
                              progress));
   ICOMP_TRY(keep_assembling_components(out.kit, report));
+  if (options.stability_samples > 0) {
+    ICOMP_TRY_ASSIGN(const StandingShare standing, standing_share(out.kit, options.stability_samples));
+    report.stability_samples = standing.samples;
+    report.stability_standing = standing.standing;
+  }
   // 0.01 mm: far below any printer's clearance, far above the rounding of frames solved to 1e-9.
   if (const std::string open = cycle_closure_problem(out.kit, 0.01); !open.empty()) {
     if (options.close_cycles) return make_error(ErrorCode::Numerical, "the kit does not close its cycles of parts: " + open);
@@ -224,16 +230,26 @@ inline Expected<KitBuild> build_kit(const Collection& collection, const BuildOpt
   for (;;) {
     Expected<KitBuild> built = build_kit_once(working, options, progress);
     if (!built) {
-      const Error& e = built.error();
-      if (e.mesh < 0 || e.mesh >= static_cast<int>(working.meshes.size()) || e.code == ErrorCode::Cancelled) return e;
-      if (std::optional<Problem> w = leave_out_part(working, e)) {
-        left_out.push_back(std::move(*w));
-        continue;
+      const Error& first = built.error();
+      if (first.mesh < 0 || first.mesh >= static_cast<int>(working.meshes.size()) || first.code == ErrorCode::Cancelled) return first;
+      // The stage's failures, one per mesh: parts left out first (mesh indices stay), then whole
+      // meshes from the last, so the earlier indices still name their meshes.
+      std::vector<Error> failures{first};
+      for (const Error& e : first.more)
+        if (e.mesh >= 0 && e.mesh < static_cast<int>(working.meshes.size()) && e.mesh != first.mesh) failures.push_back(e);
+      std::vector<int> whole;
+      for (const Error& e : failures) {
+        if (std::optional<Problem> w = leave_out_part(working, e)) left_out.push_back(std::move(*w));
+        else if (std::find(whole.begin(), whole.end(), e.mesh) == whole.end()) whole.push_back(e.mesh);
       }
-      if (working.meshes.size() <= 2) return e;
-      left_out.push_back(build_warning("mesh_left_out", working.meshes[e.mesh].name + " is left out of the kit: " + e.message,
-                                       working.mesh_id(e.mesh)));
-      working = without_mesh(working, e.mesh);
+      std::sort(whole.begin(), whole.end());
+      if (!whole.empty() && working.meshes.size() - whole.size() < 2) return failures[0];
+      for (int m : whole) {
+        const Error& e = *std::find_if(failures.begin(), failures.end(), [m](const Error& x) { return x.mesh == m; });
+        left_out.push_back(build_warning("mesh_left_out", working.meshes[m].name + " is left out of the kit: " + e.message,
+                                         working.mesh_id(m)));
+      }
+      for (auto m = whole.rbegin(); m != whole.rend(); ++m) working = without_mesh(working, *m);
       continue;
     }
     built->report.warnings.insert(built->report.warnings.begin(), left_out.begin(), left_out.end());

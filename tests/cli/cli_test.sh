@@ -237,7 +237,19 @@ for s in r["seams"]:
     assert s["closes_cycle"] is False and s["over_clearance"] is False and 0 <= s["gap_mm"] < 1e-11, s
 assert r["max_seam_gap_mm"] == max(s["gap_mm"] for s in r["seams"])
 print("assemble --json: %d seams, largest gap %.3g mm" % (len(r["seams"]), r["max_seam_gap_mm"]))' "$work/assemble.json" "$kit"
+      cp "$work/assemble.json" "$work/assemble.$seed.json"
     done
+    # Interference and stability (#35) against manifold-3d and a support polygon recomputed in node.
+    node "$src/tests/node/check_interference.mjs" "$kit" "$work"/assemble.[456].json
+    python3 -c '
+import json, sys
+r = json.load(open(sys.argv[1]))
+s = r["stability"]
+assert isinstance(s["stands"], bool) and s["contacts"] > 0 and s["volume_mm3"] > 0, s
+assert (s["margin_mm"] > 0) == s["stands"] and (s["tips_side"] == "") == s["stands"], s
+rep = json.load(open(sys.argv[2] + "/report.json"))["stability"]
+assert rep["samples"] == 10000 and 0 <= rep["standing"] <= rep["samples"], rep
+print("stability: this pick %s (margin %.2f mm); %d of %d random picks stand" % ("stands" if s["stands"] else "tips " + s["tips_side"], s["margin_mm"], rep["standing"], rep["samples"]))' "$work/assemble.6.json" "$kit"
     # A bad pick with --json: the same message on stderr, nothing on stdout.
     expect_exit 1 "$icomp" assemble "$kit" --pick "$slot=nosuchmesh" --out "$work/bad.stl" --json
     grep -q nosuchmesh "$work/last.err"
@@ -392,7 +404,12 @@ print("assemble --json: %d seams, largest gap %.3g mm" % (len(r["seams"]), r["ma
         mean(four).toPrecision(4) + " in their own kit, " + mean(all).toPrecision(4) + " in the kit of all 13");
       if (!j.optimal || j.subset.length !== 4) throw new Error("no optimal subset of 4");
       if (!(mean(four) < mean(all))) throw new Error("the subset deforms no less in its own kit");' \
-      "$work/fourleg-subset.json" "$work/fourleg" "$work/fourleg4" ;;
+      "$work/fourleg-subset.json" "$work/fourleg" "$work/fourleg4"
+    # #35: interference and stability of 50 random FourLeg chimeras against manifold-3d.
+    for seed in $(seq 1 50); do
+      "$icomp" assemble "$work/fourleg" --random "$seed" --out "$work/fourleg-chimera.stl" --force --json > "$work/fourleg-assemble.$seed.json"
+    done
+    node "$src/tests/node/check_interference.mjs" "$work/fourleg" "$work"/fourleg-assemble.*.json ;;
   fold_example)
     # The built-in example as the README builds it (6 creatures, no ../shared/data): plain 5.2
     # folds some creatures through themselves and 7.1 folds thin ears and tails; the fold guard

@@ -98,6 +98,7 @@ catalogue=(
   "labels_fragmented_every_mesh|every mesh a soup of 16,000 separate triangles, halves labelled torso and head (matching 8,000 patches a label was quadratic: 94 s, 1.6 GB)|1|forms more than 64 separate patches;s1.off has 8000;left out of the 'torso' slots"
   "off_million_separate_triangles|an OFF of 1,000,000 separate triangles beside two creatures: inspected in seconds under 4 GiB (under sanitizers 125,000)|0|forms more than 64 separate patches;soup.off has"
   "off_extra_disconnected_piece|a separate tetrahedron labelled torso in one of three creatures: build leaves that creature out|0|left out of the 'torso' slots"
+  "off_two_meshes_disconnected_pieces|two of five meshes each with a separate tetrahedron labelled torso: both left out after one failed run, not one run each|0|-"
 )
 
 if [ "${1:-}" = "--table" ]; then
@@ -591,15 +592,35 @@ case_off_million_separate_triangles() {  # inspect only: a build would read the 
   run "" "$icomp" inspect in || return 1
   ((SECONDS - start <= 60 * slow)) || { fail_reason="inspect took $((SECONDS - start)) s"; return 1; }
 }
-case_off_extra_disconnected_piece() {
-  cp "$here/in/creature_01.off" "$here/in/creature_02.off"; cp "$here/in/creature_01_labels.txt" "$here/in/creature_02_labels.txt"
-  rm "$here/in/collection.json"
-  local nf; nf=$(sed -n 2p "$here/in/creature_00.off" | cut -d' ' -f2)
-  edit_off "$here/in/creature_00.off" 'const V=l.slice(2,2+nv),F=l.slice(2+nv,2+nv+nf);V.push("5 5 5","6 5 5","5 6 5","5 5 6");
+# The tetrahedron of case_off_extra_disconnected_piece added to mesh $1.
+add_floating_tetrahedron() {
+  local nf; nf=$(sed -n 2p "$here/in/$1.off" | cut -d' ' -f2)
+  edit_off "$here/in/$1.off" 'const V=l.slice(2,2+nv),F=l.slice(2+nv,2+nv+nf);V.push("5 5 5","6 5 5","5 6 5","5 5 6");
     for(const [a,b,c] of [[0,2,1],[0,1,3],[0,3,2],[1,2,3]])F.push("3 "+(nv+a)+" "+(nv+b)+" "+(nv+c));
     l.length=0;l.push("OFF",(nv+4)+" "+(nf+4)+" 0",...V,...F,"")'
   node -e 'const fs=require("fs");const f=process.argv[1];const L=fs.readFileSync(f,"utf8").split("\n");const i=L.indexOf("torso");
-    const nf=+process.argv[2];L[i+1]+=" "+[1,2,3,4].map(k=>nf+k).join(" ");fs.writeFileSync(f,L.join("\n"))' "$here/in/creature_00_labels.txt" "$nf"
+    const nf=+process.argv[2];L[i+1]+=" "+[1,2,3,4].map(k=>nf+k).join(" ");fs.writeFileSync(f,L.join("\n"))' "$here/in/$1_labels.txt" "$nf"
+}
+case_off_two_meshes_disconnected_pieces() {
+  # Three clean copies keep one torso patch the usual count.
+  for k in 2 3 4; do
+    cp "$here/in/creature_0$((k % 2)).off" "$here/in/creature_0$k.off"; cp "$here/in/creature_0$((k % 2))_labels.txt" "$here/in/creature_0${k}_labels.txt"
+  done
+  rm "$here/in/collection.json"
+  add_floating_tetrahedron creature_00
+  add_floating_tetrahedron creature_01
+  inspect_and_build || return 1
+  grep -q "creature_00.off is left out of the kit" "$work/stderr" && grep -q "creature_01.off is left out of the kit" "$work/stderr" &&
+    [ "$(count_components "$here/kit")" = 30 ] ||
+    { fail_reason="expected creature_00 and creature_01 left out and 30 components, got $(count_components "$here/kit")"; return 1; }
+  # The stages ran twice: once failing on both meshes, once without them (progress starts each run at "contours").
+  local runs; runs=$(grep -c "contours 0%" "$work/stderr")
+  [ "$runs" = 2 ] || { fail_reason="the stages ran $runs times, not 2"; return 1; }
+}
+case_off_extra_disconnected_piece() {
+  cp "$here/in/creature_01.off" "$here/in/creature_02.off"; cp "$here/in/creature_01_labels.txt" "$here/in/creature_02_labels.txt"
+  rm "$here/in/collection.json"
+  add_floating_tetrahedron creature_00
   inspect_and_build || return 1
   grep -q "creature_00.off is left out of the kit" "$work/stderr" && [ "$(count_components "$here/kit")" = 20 ] ||
     { fail_reason="expected creature_00 left out and 20 components, got $(count_components "$here/kit")"; return 1; }

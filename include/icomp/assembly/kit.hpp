@@ -9,8 +9,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "icomp/core/error.hpp"
@@ -372,22 +374,36 @@ void for_each_filled_set(const Kit& kit, const PickRules& rules, Visit&& visit) 
   }
 }
 
-// How many distinct objects the kit assembles: exactly the number of picks validate_pick accepts.
-// Saturates at UINT64_MAX rather than overflowing.
-inline std::uint64_t count_combinations(const Kit& kit) {
+namespace kit_detail {
+
+// Σ over the allowed filled sets of Π over filled slots of the fitting components, in T: an
+// unsigned count saturates at its largest value rather than overflowing, a double rounds.
+template <class T>
+T count_picks(const Kit& kit) {
+  constexpr T most = std::numeric_limits<T>::max();
   const PickRules rules(kit);
-  std::uint64_t total = 0;
+  T total = 0;
   for_each_filled_set(kit, rules, [&](const std::vector<char>& filled) {
-    std::uint64_t ways = 1;
+    T ways = 1;
     for (size_t s = 0; s < kit.slots.size(); ++s) {
       if (!filled[s]) continue;
-      const std::uint64_t choices = rules.fitting(static_cast<int>(s), filled).size();
-      ways = choices != 0 && ways > UINT64_MAX / choices ? UINT64_MAX : ways * choices;
+      const T choices = static_cast<T>(rules.fitting(static_cast<int>(s), filled).size());
+      ways = std::is_integral_v<T> && choices != 0 && ways > most / choices ? most : ways * choices;
     }
-    total = total > UINT64_MAX - ways ? UINT64_MAX : total + ways;
+    total = std::is_integral_v<T> && total > most - ways ? most : total + ways;
   });
   return total;
 }
+
+}  // namespace kit_detail
+
+// How many distinct objects the kit assembles: exactly the number of picks validate_pick accepts.
+// Saturates at UINT64_MAX rather than overflowing.
+inline std::uint64_t count_combinations(const Kit& kit) { return kit_detail::count_picks<std::uint64_t>(kit); }
+
+// The same as a double, exact up to 2^53 and rounded beyond: what reports print, where the exact
+// count saturates (96 creatures in 10 slots make 96^10 ≈ 6.6e19).
+inline double combination_count(const Kit& kit) { return kit_detail::count_picks<double>(kit); }
 
 // Why the kit cannot be written, or empty: a non-optional slot without a component, more optional
 // slots than can be counted, or no pick that assembles (kit_invariants.hpp; the collection checks

@@ -6,6 +6,7 @@
 
 #include <cassert>
 #include <string>
+#include <vector>
 #include <type_traits>
 #include <utility>
 
@@ -42,21 +43,24 @@ struct Error {
   // leaves that mesh out of just those slots (or out of the kit) and goes on with the others.
   int mesh = -1;
   std::string border, slot;
+  // Other meshes the same stage failed on, each as its own error: build_kit leaves them all out in
+  // one go instead of running the stages again for every one (a 100-mesh build met four in turn).
+  std::vector<Error> more;
 
   // Prefixes context ("file.off: ") so errors raised deep inside keep naming their input.
-  Error with_context(const std::string& context) const { return {code, context + ": " + message, mesh, border, slot}; }
-  Error about_mesh(int m) const { return {code, message, m, border, slot}; }
-  Error about_border(const std::string& name) const { return {code, message, mesh, name, slot}; }
-  Error about_slot(const std::string& name) const { return {code, message, mesh, border, name}; }
+  Error with_context(const std::string& context) const { return {code, context + ": " + message, mesh, border, slot, more}; }
+  Error about_mesh(int m) const { return {code, message, m, border, slot, more}; }
+  Error about_border(const std::string& name) const { return {code, message, mesh, name, slot, more}; }
+  Error about_slot(const std::string& name) const { return {code, message, mesh, border, name, more}; }
 };
 
-inline Error make_error(ErrorCode code, std::string message) { return {code, std::move(message), -1, {}, {}}; }
+inline Error make_error(ErrorCode code, std::string message) { return {code, std::move(message), -1, {}, {}, {}}; }
 
 // What Expected::error() gives for a value where assert is compiled out (NDEBUG): a fixed error
 // instead of whatever the value's storage holds, so that a check that reads error() of a result it
 // expected to fail fails, rather than reading garbage.
 inline const Error& error_of_a_value() {
-  static const Error none{ErrorCode::InvalidArgument, "(no error: the result holds a value)", -1, {}, {}};
+  static const Error none{ErrorCode::InvalidArgument, "(no error: the result holds a value)", -1, {}, {}, {}};
   return none;
 }
 

@@ -472,7 +472,13 @@ class JointRefinementSolver {
       rotations_[m] = std::move(result->rotations);
       mesh_energy_[m] = result->energy;
     });
-    for (int m = 0; m < num_meshes_; ++m) ICOMP_TRY(status[m]);
+    std::optional<Error> failed;
+    for (int m = 0; m < num_meshes_; ++m) {
+      if (status[m]) continue;
+      if (failed) failed->more.push_back(status[m].error());
+      else failed = status[m].error();
+    }
+    if (failed) return *failed;
     return energy();
   }
 
@@ -722,10 +728,15 @@ class JointRefinementSolver {
       if (*factored[m] && meshes_[m].pose_weights.size())
         if (Status set = (*factored[m])->set_pose_weights(meshes_[m].pose_weights); !set) factored[m].emplace(set.error());
     });
+    std::optional<Error> failed;
     for (int m = 0; m < num_meshes_; ++m) {
-      if (!*factored[m]) return factored[m]->error().with_context(mesh_name(m)).about_mesh(m);
-      solvers_.push_back(std::move(**factored[m]));
+      if (*factored[m]) continue;
+      const Error e = factored[m]->error().with_context(mesh_name(m)).about_mesh(m);
+      if (failed) failed->more.push_back(e);
+      else failed = e;
     }
+    if (failed) return *failed;
+    for (int m = 0; m < num_meshes_; ++m) solvers_.push_back(std::move(**factored[m]));
     return {};
   }
 

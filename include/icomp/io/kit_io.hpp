@@ -90,10 +90,12 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
               {"total_arap_energy", r.total_arap_energy}, {"cycles", cycles}, {"fold_guard_crossings", r.fold_guard_crossings},
               {"fold_guard_kept", r.fold_guard_kept}, {"fold_guard_c1_crossings", r.fold_guard_c1_crossings},
               {"warnings", problems_json(r.warnings)}, {"collection", problems_json(r.collection)},
-              {"combinations", static_cast<double>(count_combinations(build.kit))},
+              {"combinations", combination_count(build.kit)},
               {"coverage", {{"components", r.components.size()}, {"possible", r.coverage_possible}, {"ratio", r.coverage()}}}};
   const KitPrintHeights heights = kit_print_heights(r.borders);
   out["print_height_mm"] = r.print_height_mm;
+  out["stability"] = {{"samples", r.stability_samples}, {"standing", r.stability_standing},
+                      {"share", r.stability_samples ? double(r.stability_standing) / r.stability_samples : 0.0}};
   out["connector_print_heights_mm"] = {{"every_border_keyed", height_json(heights.keyed_mm)},
                                        {"every_border_connected", height_json(heights.any_mm)}};
   if (peak_memory_mb >= 0) out["peak_memory_mb"] = peak_memory_mb;
