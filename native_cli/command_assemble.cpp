@@ -2,6 +2,7 @@
 // component per slot through the kit's connection frames and writes the chimera (.glb, .stl, .obj,
 // .ply, .off); --json prints what is known about the chimera (its pick, its seam gaps).
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <string>
@@ -31,7 +32,7 @@ const char* const assemble_usage =
     "                         magnets to fit: border, kind, count, diameter_mm, length_mm or\n"
     "                         thickness_mm and the pole facing the seam per slot), placements\n"
     "                         (component, 4x4 transform row-major), stability (stands, margin_mm,\n"
-    "                         contacts, centre_of_mass_mm, tips_side) and interference (every pair of\n"
+    "                         contacts, centre_of_mass_mm, tilt_deg, tips_side) and interference (every pair of\n"
     "                         components enclosing common volume: a, b, volume_mm3, thickness_mm,\n"
     "                         interferes when over 1 mm³)\n"
     ICOMP_CLI_MAX_INPUT_USAGE "\n"
@@ -55,7 +56,7 @@ nlohmann::json assembly_json(const icomp::Kit& kit, const std::string& kit_dir, 
   }
   const Eigen::Vector3d& com = stability.centre_of_mass;
   nlohmann::json standing = {{"stands", stability.stands}, {"margin_mm", stability.margin_mm}, {"contacts", stability.contacts},
-                             {"volume_mm3", stability.volume_mm3}, {"centre_of_mass_mm", {com.x(), com.y(), com.z()}},
+                             {"volume_mm3", stability.volume_mm3}, {"centre_of_mass_mm", {com.x(), com.y(), com.z()}}, {"tilt_deg", stability.tilt_deg},
                              {"tips_side", stability.tips_side}};
   nlohmann::json interference = nlohmann::json::array();
   for (const icomp::Overlap& o : overlaps)
@@ -153,7 +154,8 @@ int run_assemble(const Args& args) {
   for (const auto& [slot, mesh] : pick) picked += (picked.empty() ? "" : ",") + slot + "=" + mesh;
   std::printf("assembled %s\n  --pick %s\n", out.c_str(), picked.c_str());
   if (stability->stands)
-    std::printf("  stands: its centre of mass is %s inside its footprint (%d points on the ground)\n",
+    std::printf("  stands%s: its centre of mass is %s inside its footprint (%d points on the ground)\n",
+                stability->tilt_deg > 0.05 ? (", leaning " + std::to_string(static_cast<int>(std::lround(stability->tilt_deg))) + "°").c_str() : "",
                 icomp::mm_text(stability->margin_mm).c_str(), stability->contacts);
   else
     std::printf("  tips over to the %s: its centre of mass is %s beyond its footprint\n", stability->tips_side.c_str(),

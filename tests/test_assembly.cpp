@@ -492,7 +492,9 @@ TEST_CASE("stability: an L that tips onto its arm's side by a known distance, an
   REQUIRE(alone);
   CHECK(std::abs(alone->margin_mm - 10) < 0.1);
   // Legs of unequal length: the short one is 3 mm off the ground (beyond the tolerance), and a
-  // weight over it puts the centre of mass beyond the other three feet's triangle (x + z = 42).
+  // weight over it puts the centre of mass beyond the other three feet's triangle (x + z = 42):
+  // it leans onto the short leg, about the b–c feet's edge, until that leg's far corner touches,
+  // atan2(3, (80 − 42)/√2) = 6.37°, and rests there.
   struct Part { Eigen::Vector3d lo, hi; };
   const std::vector<Part> parts = {{{0, 10, 0}, {40, 14, 40}},  {{30, 14, 30}, {40, 24, 40}}, {{0, 0, 0}, {2, 10, 2}},
                                    {{38, 0, 0}, {40, 10, 2}},   {{0, 0, 38}, {2, 10, 40}},    {{38, 3, 38}, {40, 10, 40}}};
@@ -509,9 +511,28 @@ TEST_CASE("stability: an L that tips onto its arm's side by a known distance, an
   std::vector<const Mesh*> table;
   for (const Mesh& m : boxes) table.push_back(&m);
   const std::vector<Eigen::Matrix4d> still(boxes.size(), I);
-  auto wobbly = stability(table, still);
+  auto leaning = stability(table, still);
+  REQUIRE(leaning);
+  CHECK((leaning->centre_of_mass - com).norm() < 1e-9);
+  CHECK(leaning->stands);
+  CHECK(leaning->tilt_deg == doctest::Approx(std::atan2(3.0, 38.0 / std::sqrt(2.0)) * 180 / M_PI).epsilon(1e-6));
+  // It rests on the plane through the b–c edge's ends and the short leg's far corner: the centre
+  // of mass projects inside, at least as far from the edge of what touches (whole feet, within
+  // the tolerance) as from that triangle's pivot edge, computed here.
+  const Eigen::Vector3d pa(40, 0, 2), pb(2, 0, 40), pc(40, 3, 40);
+  Eigen::Vector3d plane = (pb - pa).cross(pc - pa).normalized();
+  if (plane.y() < 0) plane = -plane;
+  CHECK(std::acos(plane.y()) * 180 / M_PI == doctest::Approx(leaning->tilt_deg).epsilon(1e-6));
+  const Eigen::Vector3d q = com - (com - pa).dot(plane) * plane, edge = (pb - pa).normalized();
+  const double to_pivot = ((q - pa) - (q - pa).dot(edge) * edge).norm();
+  CHECK(to_pivot > 2);
+  CHECK(leaning->margin_mm >= to_pivot - 1e-9);
+  CHECK(leaning->margin_mm < 40 - std::max(com.x(), com.z()));
+  // Allowed to lean 5° at most, it falls over towards the short leg.
+  StabilityOptions stiff;
+  stiff.max_tilt_deg = 5;
+  auto wobbly = stability(table, still, stiff);
   REQUIRE(wobbly);
-  CHECK((wobbly->centre_of_mass - com).norm() < 1e-9);
   CHECK_FALSE(wobbly->stands);
   CHECK(wobbly->contacts == 12);  // 4 foot corners of each of the three touching legs
   CHECK(wobbly->margin_mm == doctest::Approx(-(com.x() + com.z() - 42) / std::sqrt(2.0)).epsilon(1e-9));
@@ -521,6 +542,7 @@ TEST_CASE("stability: an L that tips onto its arm's side by a known distance, an
   auto lenient_result = stability(table, still, lenient);
   REQUIRE(lenient_result);
   CHECK(lenient_result->stands);
+  CHECK(lenient_result->tilt_deg == 0);
   CHECK(lenient_result->contacts == 16);
   CHECK(std::abs(lenient_result->margin_mm - (40 - std::max(com.x(), com.z()))) < 0.1);
   // Not a solid: refused, naming it.

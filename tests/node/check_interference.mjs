@@ -5,9 +5,9 @@
 //   - the verdicts agree: icomp lists a pair as interfering exactly when manifold-3d's common volume
 //     is over 1 mm³, with a band of ±10 % around that threshold where either verdict is accepted;
 //   - where both volumes are over 1 mm³ they agree within 10 %;
-//   - the centre of mass (manifold-3d's volumes and the components' own centroids) agrees within
-//     0.01 mm, and `stands` agrees with the centre's projection against the support polygon
-//     recomputed here from the lowest points.
+//   - the centre of mass (recomputed from the placed STL triangles) agrees within 0.01 mm, and a
+//     chimera stands upright (icomp: stands, tilt 0) exactly when the centre's projection lies in
+//     the support polygon recomputed here from the lowest points.
 // Prints a summary line; exit code 0 iff every check passes on at least one chimera.
 import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
@@ -43,10 +43,10 @@ function solid(id) {
   }
   return cache.get(id);
 }
-// Row-major 4×4 → manifold's column-major 4×3.
-const affine = (m) => [m[0], m[4], m[8], m[1], m[5], m[9], m[2], m[6], m[10], m[3], m[7], m[11]];
+// Row-major 4×4 → manifold's column-major Mat4.
+const affine = (m) => [0, 1, 2, 3].flatMap((c) => [m[c], m[4 + c], m[8 + c], m[12 + c]]);
 
-let failures = 0, pairs = 0, interfering = 0, chimeras = 0, worstRel = 0, stands = 0;
+let failures = 0, pairs = 0, interfering = 0, chimeras = 0, worstRel = 0, stands = 0, settled = 0;
 const fail = (msg) => { console.log('FAIL ' + msg); ++failures; };
 for (const file of files) {
   const j = JSON.parse(readFileSync(file, 'utf8'));
@@ -110,9 +110,13 @@ for (const file of files) {
     const q = hull[(i + 1) % hull.length];
     return (q[0] - p[0]) * (c[1] - p[1]) - (q[1] - p[1]) * (c[0] - p[0]) > 0;
   });
-  if (inside !== j.stability.stands && Math.abs(j.stability.margin_mm) > 0.05)
-    fail(`${file}: icomp says it ${j.stability.stands ? 'stands' : 'tips'} (margin ${j.stability.margin_mm} mm), the recomputed polygon says ${inside ? 'stands' : 'tips'}`);
+  // Standing upright (no lean) is what this polygon decides; a chimera icomp lets lean onto
+  // uneven feet must not stand upright here.
+  const upright = j.stability.stands && j.stability.tilt_deg === 0;
+  if (inside !== upright && Math.abs(j.stability.margin_mm) > 0.05)
+    fail(`${file}: icomp says it ${j.stability.stands ? 'stands' : 'tips'} (leaning ${j.stability.tilt_deg}°, margin ${j.stability.margin_mm} mm), the recomputed upright polygon says ${inside ? 'stands' : 'does not stand'} upright`);
   if (inside) ++stands;
+  if (j.stability.stands) ++settled;
 }
-console.log(`${chimeras} chimeras, ${pairs} pairs: ${interfering} interfering by manifold-3d, volumes within ${(100 * worstRel).toFixed(1)} % where both > 1 mm³; ${stands} stand; ${failures} failures`);
+console.log(`${chimeras} chimeras, ${pairs} pairs: ${interfering} interfering by manifold-3d, volumes within ${(100 * worstRel).toFixed(1)} % where both > 1 mm³; ${stands} stand upright, ${settled} stand leaning at most 10°; ${failures} failures`);
 process.exit(failures === 0 && chimeras > 0 ? 0 : 1);

@@ -3,6 +3,10 @@
 // ground contact (the points within a tolerance of the lowest, gravity along the kit's up axis),
 // the support polygon (their convex hull) and the margin from the centre of mass's projection to
 // the polygon's edge: positive inside (it stands), negative outside (it tips, towards that side).
+// Real feet are never level to a tolerance (the re-assembled FourLeg animals all touched with one
+// or two hooves), so an object not standing upright is let settle as on a table (settle): it
+// stands when it comes to rest leaning by at most max_tilt_deg; the margin is then measured on the
+// plane it rests on.
 #pragma once
 
 #include <Eigen/Core>
@@ -17,6 +21,7 @@
 
 #include "icomp/assembly/assemble.hpp"
 #include "icomp/assembly/kit.hpp"
+#include "icomp/core/convex_hull_2d.hpp"
 #include "icomp/core/error.hpp"
 #include "icomp/core/mesh.hpp"
 
@@ -48,6 +53,7 @@ struct StabilityOptions {
   Eigen::Vector3d up = Eigen::Vector3d::UnitY();     // the kit's up (icomp aligns collections to +Y up, +Z front)
   Eigen::Vector3d front = Eigen::Vector3d::UnitZ();  // names the side it tips to
   double contact_tolerance_mm = 0.5;  // points this close to the lowest touch the ground
+  double max_tilt_deg = 10;           // resting on its feet tilted by more than this counts as falling over
 };
 
 struct Stability {
@@ -56,7 +62,8 @@ struct Stability {
   int contacts = 0;      // vertices touching the ground
   double volume_mm3 = 0;
   Eigen::Vector3d centre_of_mass = Eigen::Vector3d::Zero();
-  std::vector<Eigen::Vector3d> support_polygon;  // on the ground plane, counter-clockwise seen from above
+  double tilt_deg = 0;   // how far it leans once it rests (uneven feet), from the upright
+  std::vector<Eigen::Vector3d> support_polygon;  // on the ground plane it rests on, counter-clockwise seen from above
   Eigen::Vector3d tips_towards = Eigen::Vector3d::Zero();  // unit, horizontal; zero when it stands
   std::string tips_side;  // "front", "back", "left" or "right" (the kit's), "" when it stands
 };
@@ -65,34 +72,90 @@ namespace stability_detail {
 
 using Point2 = Eigen::Vector2d;
 
-inline double cross2(const Point2& o, const Point2& a, const Point2& b) {
-  return (a - o).x() * (b - o).y() - (a - o).y() * (b - o).x();
-}
-
-// Andrew's monotone chain: the hull counter-clockwise, collinear points dropped.
-inline std::vector<Point2> convex_hull(std::vector<Point2> p) {
-  std::sort(p.begin(), p.end(), [](const Point2& a, const Point2& b) { return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y()); });
-  p.erase(std::unique(p.begin(), p.end()), p.end());
-  if (p.size() < 3) return p;
-  std::vector<Point2> h(2 * p.size());
-  size_t k = 0;
-  for (size_t i = 0; i < p.size(); ++i) {
-    while (k >= 2 && cross2(h[k - 2], h[k - 1], p[i]) <= 0) --k;
-    h[k++] = p[i];
-  }
-  for (size_t i = p.size() - 1, t = k + 1; i > 0; --i) {
-    while (k >= t && cross2(h[k - 2], h[k - 1], p[i - 1]) <= 0) --k;
-    h[k++] = p[i - 1];
-  }
-  h.resize(k - 1);
-  return h;
-}
-
 inline Point2 closest_on_segment(const Point2& p, const Point2& a, const Point2& b) {
   const Point2 d = b - a;
   const double len2 = d.squaredNorm();
   const double t = len2 > 0 ? std::clamp((p - a).dot(d) / len2, 0.0, 1.0) : 0.0;
   return a + t * d;
+}
+
+// Put on a table with `up` up, the object rests on its lowest points; while the centre of mass
+// projects (along the table's normal) outside their convex hull it rolls over the hull's nearest
+// edge or corner, in the object's frame the table plane turning about that pivot until the next
+// point touches. It stands when it comes to rest with the table tilted by at most max_tilt from
+// the upright (uneven feet make it lean on three of them); it tips when it would roll further.
+// Fills `out`'s contact, polygon, margin, tilt and tipping fields.
+inline void settle(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& com, const Eigen::Vector3d& up,
+                   const Eigen::Vector3d& front, const StabilityOptions& options, Stability& out) {
+  Eigen::Vector3d n = up;  // the table's normal in the object's frame
+  const double max_cos = std::cos(options.max_tilt_deg * M_PI / 180);
+  auto frame = [](const Eigen::Vector3d& normal, const Eigen::Vector3d& towards) {
+    Eigen::Vector3d a = towards - towards.dot(normal) * normal;
+    if (a.norm() < 1e-9) a = normal.unitOrthogonal();
+    a.normalize();
+    return std::make_pair(a, Eigen::Vector3d(normal.cross(a)));
+  };
+  bool first = true;
+  for (int round = 0; round < 32; ++round) {
+    double low = std::numeric_limits<double>::infinity();
+    for (const Eigen::Vector3d& p : points) low = std::min(low, p.dot(n));
+    const auto [e1, e2] = frame(n, front);
+    std::vector<Point2> contacts;
+    for (const Eigen::Vector3d& p : points)
+      if (p.dot(n) <= low + options.contact_tolerance_mm) contacts.push_back({p.dot(e1), p.dot(e2)});
+    const std::vector<Point2> hull = convex_hull_2d(contacts);
+    const Point2 c{com.dot(e1), com.dot(e2)};
+    Point2 nearest = hull.empty() ? c : hull[0];
+    double distance = (c - nearest).norm();
+    bool inside = hull.size() >= 3;
+    for (size_t i = 0; i < hull.size(); ++i) {
+      const Point2& a = hull[i];
+      const Point2& b = hull[(i + 1) % hull.size()];
+      const Point2 q = closest_on_segment(c, a, b);
+      if ((c - q).norm() < distance) { distance = (c - q).norm(); nearest = q; }
+      if (hull.size() >= 3 && cross2(a, b, c) <= 0) inside = false;
+    }
+    if (first || (inside && distance > 0)) {
+      out.contacts = static_cast<int>(contacts.size());
+      out.support_polygon.clear();
+      for (const Point2& h : hull) out.support_polygon.push_back(h.x() * e1 + h.y() * e2 + low * n);
+      out.margin_mm = inside && distance > 0 ? distance : -distance;
+      out.tilt_deg = std::acos(std::clamp(n.dot(up), -1.0, 1.0)) * 180 / M_PI;
+    }
+    if (first && !(inside && distance > 0)) {
+      // Which way it starts to roll, in the collection's frame, for the report.
+      const Point2 d = (c - nearest).norm() > 0 ? Point2((c - nearest).normalized()) : Point2(1, 0);
+      const Eigen::Vector3d left = up.cross(front.normalized());
+      out.tips_towards = (d.x() * e1 + d.y() * e2).normalized();
+      const double f = out.tips_towards.dot(front.normalized()), l = out.tips_towards.dot(left);
+      out.tips_side = std::abs(f) >= std::abs(l) ? (f > 0 ? "front" : "back") : (l > 0 ? "left" : "right");
+    }
+    first = false;
+    if (inside && distance > 0) {  // at rest, and (checked after each roll) within max_tilt of upright
+      out.stands = true;
+      out.tips_towards.setZero();
+      out.tips_side.clear();
+      return;
+    }
+    // Roll over the pivot (the nearest point of the hull) towards the centre of mass: the table
+    // plane turns about the axis through the pivot perpendicular to the rolling direction, and
+    // the first point it meets is the one of smallest angle atan2(height, distance ahead).
+    const Point2 roll2 = (c - nearest).norm() > 0 ? Point2((c - nearest).normalized()) : Point2(1, 0);
+    const Eigen::Vector3d roll = (roll2.x() * e1 + roll2.y() * e2).normalized();
+    const Eigen::Vector3d pivot = nearest.x() * e1 + nearest.y() * e2 + low * n;
+    double best = std::numeric_limits<double>::infinity();
+    for (const Eigen::Vector3d& p : points) {
+      const double ahead = (p - pivot).dot(roll), above = (p - pivot).dot(n);
+      if (ahead > 1e-9) best = std::min(best, std::atan2(std::max(0.0, above), ahead));
+    }
+    if (!std::isfinite(best) || best <= 1e-12) best = std::isfinite(best) ? 1e-6 : M_PI / 2;
+    n = (std::cos(best) * n - std::sin(best) * roll).normalized();
+    if (n.dot(up) < max_cos - 1e-12) {
+      out.stands = false;  // it rolls beyond the upright's reach: it falls over
+      return;
+    }
+  }
+  out.stands = false;
 }
 
 }  // namespace stability_detail
@@ -105,16 +168,16 @@ inline Expected<Stability> stability(const std::vector<const Mesh*>& solids, con
   using namespace stability_detail;
   if (solids.size() != transforms.size() || solids.size() != properties.size())
     return make_error(ErrorCode::InvalidArgument, "stability: one transform and one set of properties per solid");
-  if (!(options.up.norm() > 0) || !(options.contact_tolerance_mm >= 0))
-    return make_error(ErrorCode::InvalidArgument, "stability: up must be a direction and the contact tolerance ≥ 0");
+  if (!(options.up.norm() > 0) || !(options.contact_tolerance_mm >= 0) || !(options.max_tilt_deg >= 0 && options.max_tilt_deg < 90))
+    return make_error(ErrorCode::InvalidArgument, "stability: up must be a direction, the contact tolerance ≥ 0 and the tilt in [0, 90)");
   const Eigen::Vector3d up = options.up.normalized();
   Eigen::Vector3d front = options.front - options.front.dot(up) * up;
   if (front.norm() < 1e-9) front = up.unitOrthogonal();
   front.normalize();
-  const Eigen::Vector3d left = up.cross(front);  // +X for +Y up, +Z front
   Stability out;
   Eigen::Vector3d moment = Eigen::Vector3d::Zero();
   double lowest = std::numeric_limits<double>::infinity();
+  Eigen::AlignedBox3d box;
   // Height of every vertex: up · (R v + t) = (Rᵀ up) · v + up · t, without placing the vertices.
   std::vector<Eigen::VectorXd> height(solids.size());
   for (size_t i = 0; i < solids.size(); ++i) {
@@ -126,41 +189,24 @@ inline Expected<Stability> stability(const std::vector<const Mesh*>& solids, con
     moment += properties[i].volume * (R * properties[i].centroid + t);
     height[i] = (solids[i]->V * (R.transpose() * up)).array() + up.dot(t);
     if (height[i].size()) lowest = std::min(lowest, height[i].minCoeff());
+    if (solids[i]->V.rows()) {
+      const Eigen::Vector3d lo = solids[i]->V.colwise().minCoeff().transpose(), hi = solids[i]->V.colwise().maxCoeff().transpose();
+      for (int c = 0; c < 8; ++c) box.extend(R * Eigen::AlignedBox3d(lo, hi).corner(static_cast<Eigen::AlignedBox3d::CornerType>(c)) + t);
+    }
   }
   if (!(out.volume_mm3 > 0)) return make_error(ErrorCode::InvalidArgument, "stability: nothing to stand");
   out.centre_of_mass = moment / out.volume_mm3;
-  std::vector<Point2> contacts;
+  // The points that can touch the table while it leans by at most max_tilt: no higher above the
+  // lowest than the object is wide times tan(max_tilt) (plus the tolerance).
+  const double reach = box.sizes().norm() * std::tan(options.max_tilt_deg * M_PI / 180) + options.contact_tolerance_mm;
+  std::vector<Eigen::Vector3d> candidates;
   for (size_t i = 0; i < solids.size(); ++i) {
     const Eigen::Matrix3d R = transforms[i].topLeftCorner<3, 3>();
     const Eigen::Vector3d t = transforms[i].topRightCorner<3, 1>();
     for (Eigen::Index v = 0; v < height[i].size(); ++v)
-      if (height[i](v) <= lowest + options.contact_tolerance_mm) {
-        const Eigen::Vector3d p = R * solids[i]->V.row(v).transpose() + t;
-        contacts.push_back({p.dot(front), p.dot(left)});
-      }
+      if (height[i](v) <= lowest + reach) candidates.push_back(R * solids[i]->V.row(v).transpose() + t);
   }
-  out.contacts = static_cast<int>(contacts.size());
-  const std::vector<Point2> hull = convex_hull(contacts);
-  const Point2 c{out.centre_of_mass.dot(front), out.centre_of_mass.dot(left)};
-  for (const Point2& h : hull) out.support_polygon.push_back(h.x() * front + h.y() * left + lowest * up);
-  // Distance to the boundary (nearest point on an edge, or the point itself), and whether inside.
-  Point2 nearest = hull.empty() ? c : hull[0];
-  double distance = (c - nearest).norm();
-  bool inside = hull.size() >= 3;
-  for (size_t i = 0; i < hull.size(); ++i) {
-    const Point2& a = hull[i];
-    const Point2& b = hull[(i + 1) % hull.size()];
-    const Point2 q = closest_on_segment(c, a, b);
-    if ((c - q).norm() < distance) { distance = (c - q).norm(); nearest = q; }
-    if (hull.size() >= 3 && cross2(a, b, c) <= 0) inside = false;
-  }
-  out.stands = inside && distance > 0;
-  out.margin_mm = out.stands ? distance : -distance;
-  if (!out.stands) {
-    const Point2 d = (c - nearest).norm() > 0 ? Point2((c - nearest).normalized()) : Point2(1, 0);
-    out.tips_towards = (d.x() * front + d.y() * left).normalized();
-    out.tips_side = std::abs(d.x()) >= std::abs(d.y()) ? (d.x() > 0 ? "front" : "back") : (d.y() > 0 ? "left" : "right");
-  }
+  settle(candidates, out.centre_of_mass, up, front, options, out);
   return out;
 }
 

@@ -16,6 +16,7 @@
 #include "icomp/core/topology.hpp"
 #include "icomp/core/error.hpp"
 #include "icomp/core/mesh.hpp"
+#include "icomp/core/splitmix.hpp"
 
 namespace icomp {
 
@@ -63,17 +64,7 @@ inline const std::vector<std::string>& creature_label_names() {
 
 namespace creature_detail {
 
-// splitmix64: a tiny PRNG with a fixed, platform-independent sequence.
-struct Random {
-  uint64_t state;
-  uint64_t next() {
-    uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  double uniform(double lo, double hi) { return lo + (hi - lo) * static_cast<double>(next() >> 11) * 0x1.0p-53; }
-};
+using Random = SplitMix64;
 
 inline double smooth_min(double a, double b, double k) {
   const double h = std::max(k - std::abs(a - b), 0.0) / k;

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "icomp/core/mesh.hpp"
+#include "icomp/core/splitmix.hpp"
 
 namespace icomp {
 
@@ -22,22 +23,6 @@ struct ShapeDistributionOptions {
   double max_ratio = 3.0;
   uint64_t seed = 1;     // same seed, same histogram: the sampling is platform-independent
 };
-
-namespace diversity_detail {
-
-// splitmix64: the same numbers on every platform (std's distributions are not).
-struct SplitMix {
-  uint64_t state;
-  uint64_t next() {
-    uint64_t z = (state += 0x9e3779b97f4a7c15ull);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-    return z ^ (z >> 31);
-  }
-  double uniform() { return static_cast<double>(next() >> 11) * (1.0 / 9007199254740992.0); }  // [0, 1)
-};
-
-}  // namespace diversity_detail
 
 // The D2 histogram of a mesh (sums to 1); empty for a mesh without area.
 inline Eigen::VectorXd shape_distribution(const Mesh& mesh, const ShapeDistributionOptions& options = {}) {
@@ -50,12 +35,12 @@ inline Eigen::VectorXd shape_distribution(const Mesh& mesh, const ShapeDistribut
     cumulative[f] = total;
   }
   if (!(total > 0) || options.points < 2 || options.pairs < 1 || options.bins < 1) return {};
-  diversity_detail::SplitMix random{options.seed};
+  SplitMix64 random{options.seed};
   Eigen::MatrixXd points(options.points, 3);
   for (int i = 0; i < options.points; ++i) {
-    const double pick = random.uniform() * total;
+    const double pick = random.uniform(0, 1) * total;
     const int f = std::min(nf - 1, static_cast<int>(std::upper_bound(cumulative.begin(), cumulative.end(), pick) - cumulative.begin()));
-    double u = random.uniform(), v = random.uniform();
+    double u = random.uniform(0, 1), v = random.uniform(0, 1);
     if (u + v > 1) { u = 1 - u; v = 1 - v; }
     points.row(i) = (1 - u - v) * mesh.V.row(mesh.F(f, 0)) + u * mesh.V.row(mesh.F(f, 1)) + v * mesh.V.row(mesh.F(f, 2));
   }
