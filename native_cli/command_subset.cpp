@@ -110,19 +110,29 @@ std::string manifest_of(const std::string& collection) {
 // other key kept; a reference mesh left out is dropped), or for a plain folder a list of the
 // chosen mesh files. Paths are relative to `target`'s folder.
 icomp::Expected<std::string> subset_manifest(const icomp::Collection& c, const std::string& collection_path,
-                                             const std::vector<int>& members, const fs::path& target, int k) {
-  const fs::path target_dir = fs::absolute(target).parent_path();
+                                             const std::vector<int>& members, const fs::path& target, int k, bool& leads_out) {
+  // The error-code forms throughout: this code is built without exceptions too.
+  std::error_code ec;
+  auto absolute = [&ec](const fs::path& p) {
+    const fs::path a = fs::absolute(p, ec);
+    return ec ? p : a;
+  };
+  auto canonical = [&](const fs::path& p) {
+    const fs::path c = fs::weakly_canonical(absolute(p), ec);
+    return (ec ? absolute(p) : c).string();
+  };
+  const fs::path target_dir = absolute(target).parent_path();
+  // A path leading out of the manifest's folder is read only with --allow-outside (#38).
+  leads_out = false;
   auto relative = [&](const std::string& source) {
-    std::error_code ec;
-    const fs::path r = fs::relative(fs::absolute(source), target_dir, ec);
-    return ec ? fs::absolute(source).string() : r.generic_string();
+    const fs::path r = fs::relative(absolute(source), target_dir, ec);
+    const std::string path = ec || r.empty() ? absolute(source).string() : r.generic_string();
+    leads_out |= path.rfind("..", 0) == 0 || fs::path(path).is_absolute();
+    return path;
   };
   std::vector<std::string> chosen;
-  for (int m : members) chosen.push_back(fs::weakly_canonical(fs::absolute(c.info[m].source)).string());
-  auto is_chosen = [&](const fs::path& p) {
-    const std::string canonical = fs::weakly_canonical(fs::absolute(p)).string();
-    return std::find(chosen.begin(), chosen.end(), canonical) != chosen.end();
-  };
+  for (int m : members) chosen.push_back(canonical(c.info[m].source));
+  auto is_chosen = [&](const fs::path& p) { return std::find(chosen.begin(), chosen.end(), canonical(p)) != chosen.end(); };
   nlohmann::json out;
   const std::string manifest = manifest_of(collection_path);
   if (manifest.empty()) {
@@ -412,7 +422,8 @@ int run_subset(const Args& args) {
   }
   // The manifest is checked (it loads, and its collection can be built with k meshes) before it
   // takes its name.
-  icomp::Expected<std::string> manifest = subset_manifest(c, a.collection, best->members, out, static_cast<int>(k));
+  bool leads_out = false;
+  icomp::Expected<std::string> manifest = subset_manifest(c, a.collection, best->members, out, static_cast<int>(k), leads_out);
   const std::string temporary = (fs::path(out).parent_path() / ("." + fs::path(out).filename().string() + ".tmp-" + std::to_string(::getpid()))).string();
   icomp::Status written = manifest ? icomp::write_file(temporary, *manifest) : icomp::Status(manifest.error());
   if (written) {
@@ -454,7 +465,7 @@ int run_subset(const Args& args) {
     std::printf("largest pairwise D_shape %.6g%s; %lld search nodes%s\n", best->max_dissimilarity,
                 diversity > 0 ? (", score " + std::to_string(best->score) + " with diversity " + std::to_string(best->min_diversity)).c_str() : "",
                 best->nodes, best->optimal ? " (optimal)" : " (node limit reached: best found, not proven optimal)");
-    std::printf("manifest written to %s (icomp build %s --out KIT)\n", out.c_str(), out.c_str());
+    std::printf("manifest written to %s (icomp build %s%s --out KIT)\n", out.c_str(), out.c_str(), leads_out ? " --allow-outside" : "");
   }
   return 0;
 }
