@@ -657,7 +657,7 @@ function download(name, bytes, mime) {
   info(`Saved ${name} (${(bytes.length / 1024).toFixed(1)} KiB)`);
 }
 
-// Deflating a large kit blocks for about a second (FourLeg, 41 MB: 0.8 s in node), so the busy
+// Deflating a large kit blocks for about a second (a 41 MB kit: 0.8 s in node), so the busy
 // overlay is put on screen first; the timeout stands in for a frame that a hidden tab never draws.
 async function downloadZip(name, files) {
   setBusy(`Packing ${name}…`);
@@ -1114,8 +1114,8 @@ window.addEventListener('error', (ev) => { if (ev.error || ev.message) showError
 window.addEventListener('unhandledrejection', (ev) => showError('Unexpected error', ev.reason?.message ?? String(ev.reason)));
 
 // ?kit=/url/of/kit/folder/ opens a kit served over HTTP (e.g. node web/serve.mjs --mount /kits/=DIR).
-// Viewing needs kit.json, report.json (the Print card) and the GLBs; the STL and 3MF files (about
-// 23 of FourLeg's 33.5 MB) are fetched when an export needs them (fetchDeferred).
+// Viewing needs kit.json, report.json (the Print card) and the GLBs; the STL and 3MF files (most
+// of a kit's bytes) are fetched when an export needs them (fetchDeferred).
 const isViewFile = (p) => /\.glb$/i.test(p);
 
 // Fetches kit-relative paths under root with the progress in the busy notice and hooks.download:

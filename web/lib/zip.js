@@ -22,7 +22,7 @@ export function crc32(bytes) {
 
 // Deflating a 3MF (itself a zip), a zip or an image again costs time and saves nothing.
 const COMPRESSED = /\.(3mf|zip|png|jpe?g|webp|gz|ktx2)$/i;
-// Level 1 gives almost all of level 6's saving on kit files (FourLeg: 41.1 -> 29.9 MB against
+// Level 1 gives almost all of level 6's saving on kit files (a 41.1 MB kit: 29.9 MB against
 // 29.8 MB) in 85% of the time (0.81 s against 0.96 s in node).
 const LEVEL = 1;
 // A fixed date keeps the archive a function of its files (2016-01-01 00:00, DOS time is local).

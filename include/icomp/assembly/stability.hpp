@@ -3,8 +3,8 @@
 // ground contact (the points within a tolerance of the lowest, gravity along the kit's up axis),
 // the support polygon (their convex hull) and the margin from the centre of mass's projection to
 // the polygon's edge: positive inside (it stands), negative outside (it tips, towards that side).
-// Real feet are never level to a tolerance (the re-assembled FourLeg animals all touched with one
-// or two hooves), so an object not standing upright is let settle as on a table (settle): it
+// Real feet are never level to a tolerance (scanned or sculpted legs end at different heights, so
+// one or two feet touch first: the unequal-legs test), so an object not standing upright is let settle as on a table (settle): it
 // stands when it comes to rest leaning by at most max_tilt_deg; the margin is then measured on the
 // plane it rests on.
 #pragma once
