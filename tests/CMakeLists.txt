@@ -100,6 +100,19 @@ if(ICOMP_NODE AND EXISTS "${PROJECT_SOURCE_DIR}/node_modules/playwright-core")
     endforeach()
   endif()
 endif()
+# The page's placements (web/lib/kit.js planAssembly) against `icomp assemble --json`'s (issue #37):
+# on kits built from the generated creatures and chairs, and the creatures' kit cut into groups of
+# slots; and on the FourLeg kit of ../shared/data that cli.fourleg builds (its work folder's
+# fourleg/; built here when absent), which exits 77 where ../shared/data is absent.
+if(ICOMP_NODE AND TARGET icomp_cli AND NOT EMSCRIPTEN AND NOT ICOMP_SANITIZE)
+  add_test(NAME node.placements_match_cli COMMAND ${ICOMP_NODE} "${PROJECT_SOURCE_DIR}/tests/node/placements_match_cli.mjs"
+    $<TARGET_FILE:icomp_cli> "${ICOMP_TEST_OUTPUT_DIR}/placements_match_cli")
+  add_test(NAME node.placements_match_cli_fourleg COMMAND ${ICOMP_NODE} "${PROJECT_SOURCE_DIR}/tests/node/placements_match_cli.mjs"
+    $<TARGET_FILE:icomp_cli> "${ICOMP_TEST_OUTPUT_DIR}/placements_match_cli_fourleg"
+    --kit "${ICOMP_TEST_OUTPUT_DIR}/cli/fourleg/fourleg" --data "${ICOMP_SHARED_DATA_DIR}/lpsb/FourLeg")
+  set_tests_properties(node.placements_match_cli node.placements_match_cli_fourleg PROPERTIES TIMEOUT 900)
+  set_tests_properties(node.placements_match_cli_fourleg PROPERTIES LABELS data SKIP_RETURN_CODE 77 DEPENDS cli.fourleg)
+endif()
 
 # libFuzzer target over every reader (clang only). In the sanitizer build ctest runs a short,
 # seeded campaign per reader, fuzz.<reader> (-reader=<reader>, 30000 runs each from the seed corpus

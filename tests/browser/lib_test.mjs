@@ -154,6 +154,28 @@ check('combinations = product of components per slot = 8', combinations(kit) ===
   const map = kitFileMap(kitFileSet()); map.set('kit.json', enc.encode(JSON.stringify(tree)));
   const r = planAssembly(parseKit(map), [0, 3, 4]);
   check('a missing frame leaves that slot unplaced and is reported', r.placements.length === 2 && /torso\|head: round\/head/.test(r.problems[0]), r);
+  // A pick whose slots fall into two groups (torso|legs taken out, every slot optional): icomp
+  // refuses it (the picked slots do not join into one object); the page places the root's group
+  // only, never the legs as a second root at identity on top of the torso.
+  const apart = structuredClone(m);
+  apart.borders = apart.borders.filter((b) => b.name !== 'torso|legs');
+  for (const s of apart.slots) s.optional = true;
+  for (const c of apart.components) c.connections = c.connections.filter((con) => con.border !== 'torso|legs');
+  const am = kitFileMap(kitFileSet()); am.set('kit.json', enc.encode(JSON.stringify(apart)));
+  const ak = parseKit(am), both = planAssembly(ak, [0, 3, 4]), legsAlone = planAssembly(ak, [null, null, 4]);
+  check('slots in two groups: the root\'s group placed, the other named as not placed (icomp refuses the pick)',
+    !pickAssembles(ak, [0, 3, 4]) && both.placements.map((p) => ak.slots[p.slot].name).join() === 'torso,head' &&
+    both.problems.length === 1 && /^legs not placed: no placed part joins it to torso/.test(both.problems[0]), both);
+  check('slots in two groups: one group picked alone assembles, its root at identity',
+    pickAssembles(ak, [null, null, 4]) && legsAlone.placements.length === 1 && close(legsAlone.placements[0].transform, IDENTITY) && !legsAlone.problems.length, legsAlone);
+  // A border closing a cycle where one side has no frame: placed through the others, and reported.
+  const cm = JSON.parse(new TextDecoder().decode(cycleKitFileSet()[0].bytes));
+  const legs = cm.components.find((c) => c.id === 'blocky/legs');
+  legs.connections = legs.connections.filter((con) => con.border !== 'head|legs');
+  const cmap = kitFileMap(cycleKitFileSet()); cmap.set('kit.json', enc.encode(JSON.stringify(cm)));
+  const ckit = parseKit(cmap), open = planAssembly(ckit, [0, 2, 4]);
+  check('a cycle\'s closing border without a frame on one side: every part placed, the border reported',
+    !pickAssembles(ckit, [0, 2, 4]) && open.placements.length === 3 && open.problems.length === 1 && /^border head\|legs: blocky\/legs has no usable connection frame/.test(open.problems[0]), open);
   check('kit-level heat maps are found per mesh', kit.heatmaps.get('blocky') === 'heatmaps/blocky.glb' && !kit.heatmaps.has('round'));
 }
 

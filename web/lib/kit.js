@@ -449,37 +449,55 @@ export const IDENTITY = Object.freeze([1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0,
 
 // pick: array (per slot) of a component index or null (optional slot left empty).
 // Returns [{slot, component, transform: [16], via: {border, from: slot} | null}] in placement order,
-// plus the problems met (a missing frame leaves that neighbour unplaced rather than misplaced).
+// plus the problems met. Placed as icomp's place_components (assembly/assemble.hpp) places them: the
+// root is the picked slot with the most borders (ties: slot order) at identity; a walk breadth
+// first from it, each slot's borders in kit order, gives a picked neighbour n across border b of a
+// placed c T_n = T_c · F_c,b · F_n,b^-1. A pick icomp refuses (pickAssembles false) is placed as far
+// as that walk reaches, with a problem for what it does not: a missing frame leaves that neighbour
+// unplaced rather than misplaced, and so are the slots that no placed part joins to the root (an
+// empty optional slot between them, or a kit whose slot graph falls apart): never a second root at
+// identity, which put the parts of another group on top of the root's.
 export function planAssembly(kit, pick) {
   const chosen = kit.slots.map((s) => pick[s.index] ?? null);
-  const order = kit.slots.map((s) => s.index).filter((i) => chosen[i] !== null)
-    .sort((a, b) => kit.degree[b] - kit.degree[a] || a - b);
-  const placed = new Map(), result = [], problems = [], broken = new Set();
-  for (const root of order) {
-    if (placed.has(root) || broken.has(root)) continue;
-    placed.set(root, IDENTITY.slice());
-    result.push({ slot: root, component: chosen[root], transform: IDENTITY.slice(), via: null });
-    const queue = [root];
-    while (queue.length) {
-      const s = queue.shift(), c = kit.components[chosen[s]];
-      for (const b of kit.borders) {
-        if (b.slotA !== s && b.slotB !== s) continue;
-        const t = b.slotA === s ? b.slotB : b.slotA;
-        if (chosen[t] === null || placed.has(t)) continue;
-        const n = kit.components[chosen[t]];
-        const fc = c.connections.get(b.index)?.frame, fn = n.connections.get(b.index)?.frame;
-        const fnInv = fn && invert(fn);
-        if (!fc || !fnInv) {
-          problems.push(`border ${b.name}: ${!fc ? c.id : n.id} has no usable connection frame`);
-          broken.add(t);
-          continue;
-        }
-        const T = multiply(multiply(placed.get(s), fc), fnInv);
-        placed.set(t, T);
-        result.push({ slot: t, component: chosen[t], transform: T, via: { border: b.index, from: s } });
-        queue.push(t);
+  let root = -1;
+  for (const s of kit.slots) if (chosen[s.index] !== null && (root < 0 || kit.degree[s.index] > kit.degree[root])) root = s.index;
+  const result = [], problems = [];
+  if (root < 0) return { placements: result, problems };
+  const placed = new Map([[root, IDENTITY.slice()]]), broken = new Set();
+  result.push({ slot: root, component: chosen[root], transform: IDENTITY.slice(), via: null });
+  const queue = [root];
+  while (queue.length) {
+    const s = queue.shift(), c = kit.components[chosen[s]];
+    for (const b of kit.borders) {
+      if (b.slotA !== s && b.slotB !== s) continue;
+      const t = b.slotA === s ? b.slotB : b.slotA;
+      if (chosen[t] === null || placed.has(t)) continue;
+      const n = kit.components[chosen[t]];
+      const fc = c.connections.get(b.index)?.frame, fn = n.connections.get(b.index)?.frame;
+      const fnInv = fn && invert(fn);
+      if (!fc || !fnInv) {
+        problems.push(`border ${b.name}: ${!fc ? c.id : n.id} has no usable connection frame`);
+        broken.add(t);
+        continue;
       }
+      const T = multiply(multiply(placed.get(s), fc), fnInv);
+      placed.set(t, T);
+      result.push({ slot: t, component: chosen[t], transform: T, via: { border: b.index, from: s } });
+      queue.push(t);
     }
+  }
+  // A border closing a cycle between two placed parts, one of them without a frame there (icomp
+  // refuses that pick too; seamGaps cannot measure it).
+  const tree = new Set(result.filter((p) => p.via).map((p) => p.via.border));
+  for (const b of kit.borders) {
+    if (tree.has(b.index) || !placed.has(b.slotA) || !placed.has(b.slotB)) continue;
+    const lacking = [b.slotA, b.slotB].map((s) => kit.components[chosen[s]]).find((c) => !c.connections.has(b.index));
+    if (lacking) problems.push(`border ${b.name}: ${lacking.id} has no usable connection frame`);
+  }
+  const away = kit.slots.filter((s) => chosen[s.index] !== null && !placed.has(s.index) && !broken.has(s.index)).map((s) => s.name);
+  if (away.length) {
+    problems.push(`${away.join(', ')} not placed: no placed part joins ${away.length === 1 ? 'it' : 'them'} to ${kit.slots[root].name} ` +
+                  '(the picked slots do not join into one object)');
   }
   return { placements: result, problems };
 }
