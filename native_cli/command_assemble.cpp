@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "cli_support.hpp"
 #include "commands.hpp"
@@ -24,7 +25,7 @@ const char* const assemble_usage =
     "usage: icomp assemble <kit folder> (--pick slot=mesh,... | --random SEED) --out FILE [--json] [--max-input-mb N]\n\n"
     "  --pick slot=mesh,...   the component of `mesh` for each `slot` (every non-optional slot)\n"
     "  --random SEED          a random pick; the same seed gives the same chimera\n"
-    "  --out FILE             .glb (one primitive per slot), .stl, .obj, .ply or .off, in millimetres\n"
+    "  --out FILE             .glb (one node per slot, a colour each), .stl, .obj, .ply or .off, in millimetres\n"
     "  --force                overwrite FILE\n"
     "  --json                 print one JSON object with keys kit, out, pick, clearance_mm, seams (per\n"
     "                         border between two picked slots: border, slots, closes_cycle, gap_mm,\n"
@@ -66,6 +67,22 @@ nlohmann::json assembly_json(const icomp::Kit& kit, const std::string& kit_dir, 
           {"seams", icomp::seam_gaps_json(kit, gaps)}, {"max_seam_gap_mm", largest},
           {"inserts", icomp::inserts_json(kit, icomp::chimera_inserts(kit, gaps))}, {"placements", placements},
           {"stability", standing}, {"interference", interference}};
+}
+
+// A colour per part that tells neighbours apart: hues a golden angle apart, soft (saturation 0.45,
+// value 0.85), in the linear RGB glTF wants.
+std::vector<Eigen::Vector3d> part_colors(size_t count) {
+  std::vector<Eigen::Vector3d> colors;
+  for (size_t i = 0; i < count; ++i) {
+    const double h = std::fmod(0.1 + 0.618033988749895 * double(i), 1.0) * 6, s = 0.45, v = 0.85;
+    const double c = v * s, x = c * (1 - std::fabs(std::fmod(h, 2.0) - 1)), m = v - c;
+    const int sector = static_cast<int>(h) % 6;
+    const double rgb[6][3] = {{c, x, 0}, {x, c, 0}, {0, c, x}, {0, x, c}, {x, 0, c}, {c, 0, x}};
+    Eigen::Vector3d srgb(rgb[sector][0] + m, rgb[sector][1] + m, rgb[sector][2] + m);
+    for (int k = 0; k < 3; ++k) srgb[k] = srgb[k] <= 0.04045 ? srgb[k] / 12.92 : std::pow((srgb[k] + 0.055) / 1.055, 2.4);
+    colors.push_back(srgb);
+  }
+  return colors;
 }
 
 int run_assemble(const Args& args) {
@@ -126,9 +143,10 @@ int run_assemble(const Args& args) {
   icomp::Expected<icomp::Mesh> chimera = placed ? icomp::assemble(*kit, *placed) : icomp::Expected<icomp::Mesh>(placed.error());
   icomp::Expected<std::string> bytes = chimera ? icomp::Expected<std::string>(std::string()) : chimera.error();
   if (chimera && icomp::extension_of(out) == ".glb") {
-    // One node per component, so viewers list and select the parts.
+    // One node per component, so viewers list and select the parts, each in a colour of its own.
     icomp::GlbWriteOptions glb;
     glb.node_per_label = true;
+    glb.label_colors = part_colors(chimera->label_names.size());
     bytes = icomp::write_glb_bytes(*chimera, glb);
   } else if (chimera) {
     bytes = icomp::write_mesh_bytes(*chimera, out);

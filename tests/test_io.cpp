@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "icomp/core/creased_normals.hpp"
 #include "icomp/core/topology.hpp"
 #include "icomp/io/label_name.hpp"
 #include "icomp/io/mesh_io.hpp"
@@ -373,16 +374,20 @@ TEST_CASE("GLB round trip keeps positions to float precision, labels from primit
   CHECK(contains(error_text(write_glb_bytes(m, options)), "torus: vertex colours must be #V by 3 or 4"));
 }
 
+// The JSON chunk of a GLB: its length at byte 12, its text from byte 20.
+nlohmann::json glb_json(const std::string& bytes) {
+  uint32_t length = 0;
+  std::memcpy(&length, bytes.data() + 12, 4);
+  return nlohmann::json::parse(bytes.substr(20, length));
+}
+
 TEST_CASE("GLB with a node per label: one named node each, the same triangles and labels") {
   const Mesh m = labelled_torus(12, 8);
   GlbWriteOptions options;
   options.node_per_label = true;
   auto bytes = write_glb_bytes(m, options);
   REQUIRE_MESSAGE(bytes, error_text(bytes));
-  // The JSON chunk: length at byte 12, text from byte 20.
-  uint32_t length = 0;
-  std::memcpy(&length, bytes->data() + 12, 4);
-  const nlohmann::json gltf = nlohmann::json::parse(bytes->substr(20, length));
+  const nlohmann::json gltf = glb_json(*bytes);
   REQUIRE(gltf["nodes"].size() == m.label_names.size());
   REQUIRE(gltf["scenes"][0]["nodes"].size() == m.label_names.size());
   for (size_t n = 0; n < m.label_names.size(); ++n) CHECK(gltf["nodes"][n]["name"] == m.label_names[n]);
@@ -400,6 +405,105 @@ TEST_CASE("GLB with a node per label: one named node each, the same triangles an
         CHECK((back->V.row(back->F(f_back, k)) - m.V.row(m.F(f, k))).cwiseAbs().maxCoeff() < 3 * 1.2e-7);
       ++f_back;
     }
+}
+
+TEST_CASE("creased normals: smooth and analytic over a fine torus, split at every octahedron edge and between smoothing groups") {
+  const Mesh torus = labelled_torus(48, 24);
+  const CreasedNormals smooth = creased_normals(torus.V, torus.F, 40);
+  REQUIRE(smooth.V.rows() == torus.V.rows());  // adjacent faces meet at 15° at most: no crease
+  CHECK(smooth.F == torus.F);
+  double worst = 1;
+  for (int i = 0; i < 48; ++i)
+    for (int j = 0; j < 24; ++j) {
+      const double u = 2 * M_PI * i / 48, v = 2 * M_PI * j / 24;
+      const Eigen::RowVector3d analytic(std::cos(v) * std::cos(u), std::cos(v) * std::sin(u), std::sin(v));
+      CHECK(std::abs(smooth.N.row(i * 24 + j).norm() - 1) < 1e-12);
+      worst = std::min(worst, smooth.N.row(i * 24 + j).dot(analytic));
+    }
+  CHECK(worst > 0.995);  // within 5.7° of the surface's own normal
+
+  // A regular octahedron: faces meet at 109.5°, so every corner is a fan of its own, with its face's normal.
+  Eigen::MatrixXd V(6, 3);
+  V << 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1;
+  Eigen::MatrixXi F(8, 3);
+  F << 0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4, 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5;
+  const CreasedNormals sharp = creased_normals(V, F, 40);
+  REQUIRE(sharp.V.rows() == 24);
+  for (int f = 0; f < 8; ++f) {
+    const Eigen::RowVector3d centre = (V.row(F(f, 0)) + V.row(F(f, 1)) + V.row(F(f, 2))) / 3;
+    for (int k = 0; k < 3; ++k) {
+      CHECK((sharp.N.row(sharp.F(f, k)) - centre.normalized()).norm() < 1e-12);
+      CHECK(sharp.V.row(sharp.F(f, k)) == V.row(F(f, k)));
+      CHECK(sharp.source(sharp.F(f, k)) == F(f, k));
+    }
+  }
+  // With a crease angle past 109.5° the octahedron is one fan per vertex again.
+  CHECK(creased_normals(V, F, 120).V.rows() == 6);
+
+  // Smoothing groups (here the torus's four labels): no vertex is shared by faces of two groups,
+  // the copies sit where the originals do, and only the vertices on group borders are copied.
+  const CreasedNormals grouped = creased_normals(torus.V, torus.F, 40, torus.labels);
+  std::vector<int> group_of(static_cast<size_t>(grouped.V.rows()), -1);
+  bool shared_across = false;
+  for (int f = 0; f < torus.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      int& g = group_of[static_cast<size_t>(grouped.F(f, k))];
+      if (g >= 0 && g != torus.labels(f)) shared_across = true;
+      g = torus.labels(f);
+      CHECK(grouped.V.row(grouped.F(f, k)) == torus.V.row(torus.F(f, k)));
+    }
+  CHECK_FALSE(shared_across);
+  // Four border rings of 24 or 48 vertices crossing at 4: a ring vertex between two groups gets one
+  // copy, a crossing among four three.
+  CHECK(grouped.V.rows() == torus.V.rows() + 2 * (24 - 2) + 2 * (48 - 2) + 4 * 3);
+
+  // A degenerate face (three collinear corners) still gets unit normals.
+  Eigen::MatrixXd flat(3, 3);
+  flat << 0, 0, 0, 1, 0, 0, 2, 0, 0;
+  const CreasedNormals degenerate = creased_normals(flat, Eigen::MatrixXi(Eigen::RowVector3i(0, 1, 2)), 40);
+  for (int v = 0; v < 3; ++v) CHECK(std::abs(degenerate.N.row(v).norm() - 1) < 1e-12);
+}
+
+TEST_CASE("GLB carries NORMAL on every primitive and a non-metallic material, and reads back welded to the same mesh") {
+  Mesh m = labelled_torus(12, 8);  // coarse: adjacent faces meet at 45°, creased at 40°
+  auto bytes = write_glb_bytes(m);
+  REQUIRE_MESSAGE(bytes, error_text(bytes));
+  const nlohmann::json gltf = glb_json(*bytes);
+  REQUIRE(gltf["materials"].size() == 1);
+  CHECK(gltf["materials"][0]["pbrMetallicRoughness"]["metallicFactor"] == 0.0);
+  for (const nlohmann::json& p : gltf["meshes"][0]["primitives"]) {
+    REQUIRE(p["attributes"].contains("NORMAL"));
+    CHECK(p["material"] == 0);
+    const nlohmann::json& normal = gltf["accessors"][p["attributes"]["NORMAL"].get<int>()];
+    CHECK(normal["count"] == gltf["accessors"][p["attributes"]["POSITION"].get<int>()]["count"]);
+    CHECK(normal["count"].get<int>() > m.num_vertices());  // split along the creases
+  }
+  auto back = read_mesh_bytes(*bytes, "t.glb");
+  REQUIRE_MESSAGE(back, error_text(back));
+  CHECK(back->num_vertices() == m.num_vertices());
+  CHECK((back->V - m.V).cwiseAbs().maxCoeff() < 3 * 1.2e-7);
+
+  // One material per label in the colours given; without normals the vertices stay as they are.
+  GlbWriteOptions options;
+  options.normals = false;
+  options.node_per_label = true;
+  options.label_colors = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0.5, 0.5, 0.5}};
+  bytes = write_glb_bytes(m, options);
+  REQUIRE_MESSAGE(bytes, error_text(bytes));
+  const nlohmann::json coloured = glb_json(*bytes);
+  REQUIRE(coloured["materials"].size() == 4);
+  for (size_t g = 0; g < 4; ++g) {
+    const nlohmann::json& material = coloured["materials"][g];
+    CHECK(material["name"] == m.label_names[g]);
+    CHECK(material["pbrMetallicRoughness"]["baseColorFactor"][1] == options.label_colors[g].y());
+    CHECK(coloured["meshes"][g]["primitives"][0]["material"] == static_cast<int>(g));
+    CHECK_FALSE(coloured["meshes"][g]["primitives"][0]["attributes"].contains("NORMAL"));
+  }
+  options.label_colors.pop_back();
+  CHECK(contains(error_text(write_glb_bytes(m, options)), "torus: label colours must be one per label"));
+  options.label_colors.clear();
+  options.smooth_groups = Eigen::VectorXi::Zero(3);
+  CHECK(contains(error_text(write_glb_bytes(m, options)), "torus: smoothing groups must be one per face"));
 }
 
 TEST_CASE("an unlabelled mesh round-trips through GLB without inventing labels") {

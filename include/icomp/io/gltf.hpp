@@ -34,6 +34,7 @@
 #include <tiny_gltf.h>
 #endif
 
+#include <array>
 #include <cstdint>
 #include <algorithm>
 #include <cstdlib>
@@ -52,6 +53,7 @@
 #include <glm/gtc/quaternion.hpp>
 #include <glm/gtc/type_ptr.hpp>
 
+#include "icomp/core/creased_normals.hpp"
 #include "icomp/core/mesh.hpp"
 #include "icomp/io/file.hpp"
 #include "icomp/io/label_name.hpp"
@@ -420,17 +422,50 @@ inline Expected<Mesh> read_gltf(const std::string& path, std::uint64_t max_bytes
 struct GlbWriteOptions {
   Eigen::MatrixXd vertex_colors;  // #V by 3 (RGB) or 4 (RGBA) in [0, 1], written as COLOR_0; empty for none
   bool node_per_label = false;    // each label its own node and mesh (e.g. one per assembled component)
+  // NORMAL per vertex (creased_normals.hpp): without normals a viewer shades flat or computes its
+  // own, and glTF's default material is fully metallic, which renders faces turned from the lights
+  // black. Vertices are split where normals are, so a reader welding coincident positions gets the
+  // mesh back.
+  bool normals = true;
+  double crease_deg = 40;
+  Eigen::VectorXi smooth_groups;  // per face; faces of two groups never share a normal (empty: one group)
+  // One non-metallic material per label in these linear RGB colours; empty: one neutral grey (white
+  // under vertex colours, which glTF multiplies by it).
+  std::vector<Eigen::Vector3d> label_colors;
 };
 
-// A GLB holding one mesh: float32 positions shared by one uint32-indexed primitive per label
-// (extras {"label": name}); faces come back grouped by label, each label's in their order. With
-// node_per_label every label is a node of its own (named by the label) with only its vertices.
-inline Expected<std::string> write_glb_bytes(const Mesh& mesh, const GlbWriteOptions& options = {}) {
-  ICOMP_TRY(validate_mesh(mesh));
-  const Eigen::MatrixXd& colors = options.vertex_colors;
-  if (colors.size() && (colors.rows() != mesh.V.rows() || (colors.cols() != 3 && colors.cols() != 4)))
-    return make_error(ErrorCode::InvalidArgument, io_detail::display_name(mesh) + ": vertex colours must be #V by 3 or 4");
-  if (mesh.F.rows() == 0) return make_error(ErrorCode::InvalidArgument, io_detail::display_name(mesh) + ": no faces to write");
+// The neutral grey of a component without a colour of its own (the page's, linear RGB).
+inline const Eigen::Vector3d kNeutralPartColor{0.552, 0.578, 0.631};
+
+// A GLB holding one mesh: float32 positions (and normals) shared by one uint32-indexed primitive
+// per label (extras {"label": name}); faces come back grouped by label, each label's in their
+// order. With node_per_label every label is a node of its own (named by the label) with only its
+// vertices.
+inline Expected<std::string> write_glb_bytes(const Mesh& input, const GlbWriteOptions& options = {}) {
+  ICOMP_TRY(validate_mesh(input));
+  if (options.vertex_colors.size() && (options.vertex_colors.rows() != input.V.rows() ||
+                                       (options.vertex_colors.cols() != 3 && options.vertex_colors.cols() != 4)))
+    return make_error(ErrorCode::InvalidArgument, io_detail::display_name(input) + ": vertex colours must be #V by 3 or 4");
+  if (input.F.rows() == 0) return make_error(ErrorCode::InvalidArgument, io_detail::display_name(input) + ": no faces to write");
+  if (options.smooth_groups.size() && options.smooth_groups.size() != input.F.rows())
+    return make_error(ErrorCode::InvalidArgument, io_detail::display_name(input) + ": smoothing groups must be one per face");
+  if (!options.label_colors.empty() && options.label_colors.size() != (input.has_labels() ? input.label_names.size() : 1))
+    return make_error(ErrorCode::InvalidArgument, io_detail::display_name(input) + ": label colours must be one per label");
+  Mesh split;
+  Eigen::MatrixXd split_colors, normals;
+  if (options.normals) {
+    CreasedNormals creased = creased_normals(input.V, input.F, options.crease_deg, options.smooth_groups);
+    split = input;
+    split.V = std::move(creased.V);
+    split.F = std::move(creased.F);
+    normals = std::move(creased.N);
+    if (options.vertex_colors.size()) {
+      split_colors.resize(split.V.rows(), options.vertex_colors.cols());
+      for (Eigen::Index v = 0; v < split.V.rows(); ++v) split_colors.row(v) = options.vertex_colors.row(creased.source(v));
+    }
+  }
+  const Mesh& mesh = options.normals ? split : input;
+  const Eigen::MatrixXd& colors = options.normals ? split_colors : options.vertex_colors;
   tinygltf::Model model;
   model.asset.version = "2.0";
   model.asset.generator = "icomp";
@@ -469,6 +504,14 @@ inline Expected<std::string> write_glb_bytes(const Mesh& mesh, const GlbWriteOpt
                                       TINYGLTF_TYPE_VEC3, vertices.size());
     model.accessors[static_cast<size_t>(position)].minValues = lo;
     model.accessors[static_cast<size_t>(position)].maxValues = hi;
+    int normal = -1;
+    if (normals.size()) {
+      const size_t nbegin = data.size();
+      for (int v : vertices)
+        for (int c = 0; c < 3; ++c) io_detail::store_le_float(data, static_cast<float>(normals(v, c)));
+      normal = add_accessor(add_view(nbegin, TINYGLTF_TARGET_ARRAY_BUFFER), TINYGLTF_COMPONENT_TYPE_FLOAT,
+                            TINYGLTF_TYPE_VEC3, vertices.size());
+    }
     int color = -1;
     if (colors.size()) {
       const size_t cbegin = data.size();
@@ -478,8 +521,20 @@ inline Expected<std::string> write_glb_bytes(const Mesh& mesh, const GlbWriteOpt
       color = add_accessor(add_view(cbegin, TINYGLTF_TARGET_ARRAY_BUFFER), TINYGLTF_COMPONENT_TYPE_FLOAT,
                            colors.cols() == 3 ? TINYGLTF_TYPE_VEC3 : TINYGLTF_TYPE_VEC4, vertices.size());
     }
-    return std::pair<int, int>{position, color};
+    return std::array<int, 3>{position, normal, color};
   };
+  auto add_material = [&](const std::string& name, const Eigen::Vector3d& color) {
+    tinygltf::Material material;
+    material.name = name;
+    material.pbrMetallicRoughness.baseColorFactor = {color.x(), color.y(), color.z(), 1.0};
+    material.pbrMetallicRoughness.metallicFactor = 0.0;
+    material.pbrMetallicRoughness.roughnessFactor = 0.6;
+    model.materials.push_back(std::move(material));
+    return static_cast<int>(model.materials.size()) - 1;
+  };
+  int shared_material = -1;
+  if (options.label_colors.empty())
+    shared_material = add_material("part", colors.size() ? Eigen::Vector3d(1, 1, 1) : kNeutralPartColor);
   auto add_node = [&](tinygltf::Mesh m) {
     tinygltf::Node node;
     node.mesh = static_cast<int>(model.meshes.size());
@@ -490,15 +545,15 @@ inline Expected<std::string> write_glb_bytes(const Mesh& mesh, const GlbWriteOpt
   const int groups = mesh.has_labels() ? static_cast<int>(mesh.label_names.size()) : 1;
   std::vector<int> all(static_cast<size_t>(mesh.V.rows()));
   std::iota(all.begin(), all.end(), 0);
-  std::pair<int, int> shared{-1, -1};
+  std::array<int, 3> shared{-1, -1, -1};
   if (!options.node_per_label || !mesh.has_labels()) shared = add_vertices(all);
   tinygltf::Mesh out;
   out.name = mesh.name;
   std::vector<int> local(static_cast<size_t>(mesh.V.rows()), -1);
   for (int g = 0; g < groups; ++g) {
-    std::pair<int, int> attributes = shared;
+    std::array<int, 3> attributes = shared;
     std::vector<int> used;
-    if (shared.first < 0) {  // this label's own vertices, in first-use order
+    if (shared[0] < 0) {  // this label's own vertices, in first-use order
       std::fill(local.begin(), local.end(), -1);
       for (Eigen::Index f = 0; f < mesh.F.rows(); ++f)
         if (mesh.labels(f) == g)
@@ -514,12 +569,17 @@ inline Expected<std::string> write_glb_bytes(const Mesh& mesh, const GlbWriteOpt
     for (Eigen::Index f = 0; f < mesh.F.rows(); ++f)
       if (!mesh.has_labels() || mesh.labels(f) == g)
         for (int k = 0; k < 3; ++k)
-          io_detail::store_le32(data, static_cast<uint32_t>(shared.first < 0 ? local[mesh.F(f, k)] : mesh.F(f, k)));
+          io_detail::store_le32(data, static_cast<uint32_t>(shared[0] < 0 ? local[mesh.F(f, k)] : mesh.F(f, k)));
     if (data.size() == begin) continue;  // glTF forbids empty accessors
     tinygltf::Primitive primitive;
     primitive.mode = TINYGLTF_MODE_TRIANGLES;
-    primitive.attributes["POSITION"] = attributes.first;
-    if (attributes.second >= 0) primitive.attributes["COLOR_0"] = attributes.second;
+    primitive.attributes["POSITION"] = attributes[0];
+    if (attributes[1] >= 0) primitive.attributes["NORMAL"] = attributes[1];
+    if (attributes[2] >= 0) primitive.attributes["COLOR_0"] = attributes[2];
+    primitive.material = shared_material >= 0
+                             ? shared_material
+                             : add_material(mesh.has_labels() ? mesh.label_names[static_cast<size_t>(g)] : mesh.name,
+                                            options.label_colors[static_cast<size_t>(g)]);
     primitive.indices = add_accessor(add_view(begin, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
                                      TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, (data.size() - begin) / 4);
     if (mesh.has_labels()) {
@@ -527,7 +587,7 @@ inline Expected<std::string> write_glb_bytes(const Mesh& mesh, const GlbWriteOpt
       extras["label"] = tinygltf::Value(mesh.label_names[static_cast<size_t>(g)]);
       primitive.extras = tinygltf::Value(std::move(extras));
     }
-    if (shared.first < 0) {
+    if (shared[0] < 0) {
       tinygltf::Mesh part;
       part.name = mesh.label_names[static_cast<size_t>(g)];
       part.primitives.push_back(std::move(primitive));
@@ -536,7 +596,7 @@ inline Expected<std::string> write_glb_bytes(const Mesh& mesh, const GlbWriteOpt
       out.primitives.push_back(std::move(primitive));
     }
   }
-  if (shared.first >= 0) add_node(std::move(out));
+  if (shared[0] >= 0) add_node(std::move(out));
   tinygltf::Buffer buffer;
   buffer.data.assign(data.begin(), data.end());
   model.buffers.push_back(std::move(buffer));

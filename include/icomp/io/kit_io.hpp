@@ -186,7 +186,9 @@ inline Expected<FileSet> kit_files(KitBuild& build, double peak_memory_mb = -1) 
     const std::string& stem = stems.components[k];
     c.files = {{"stl", stem + ".stl"}, {"glb", stem + ".glb"}, {"3mf", stem + ".3mf"}};
     files.push_back({c.files["stl"], write_stl_binary(c.geometry)});
-    ICOMP_TRY_ASSIGN(std::string glb, write_glb_bytes(c.geometry));
+    GlbWriteOptions glb_options;
+    glb_options.smooth_groups = c.face_border;  // a cap meets its part at a crease, however shallow
+    ICOMP_TRY_ASSIGN(std::string glb, write_glb_bytes(c.geometry, glb_options));
     files.push_back({c.files["glb"], std::move(glb)});
     ICOMP_TRY_ASSIGN(std::string threemf, threemf_bytes(c.geometry));
     files.push_back({c.files["3mf"], std::move(threemf)});
