@@ -126,6 +126,29 @@ if [ ! -s "$base/collection.json" ]; then
   rm -rf "$base"
   "$icomp" example "$base" --count 2 >/dev/null || { echo "icomp example failed"; exit 1; }
 fi
+# Two small creatures (256 faces: a head, a neck and a torso; named and listed as the example's), for
+# the cases whose build or eval must succeed: what they check (names, paths, where the kit goes, which
+# meshes are left out) does not depend on the shapes, and a build of the example's two takes 27 s under
+# sanitizers, of these 0.6 s. The neck keeps a border when a case takes the torso away, so a floating
+# piece is what the stages fail on, as in a creature (off_extra_disconnected_piece). Written again every
+# run, as is the kit of them that cases starting from a previous kit copy (previous_kit_at).
+small="$work/small" previous_kit="$work/previous_kit"
+rm -rf "$small" "$previous_kit"
+mkdir -p "$small"
+node -e 'const fs=require("fs"),dir=process.argv[1],S=16,R=9;
+  [[0.6,0.5,1.5],[0.7,0.55,1.2]].forEach(([a,b,c],m)=>{  // a UV spheroid each, in bands from the top
+    const v=[[0,0,c]],f=[],band=[],id=(r,s)=>1+(r-1)*S+s%S,last=1+(R-1)*S;
+    for(let r=1;r<R;r++)for(let s=0;s<S;s++){const t=Math.PI*r/R,p=2*Math.PI*s/S;v.push([a*Math.sin(t)*Math.cos(p),b*Math.sin(t)*Math.sin(p),c*Math.cos(t)])}
+    v.push([0,0,-c]);
+    for(let s=0;s<S;s++){f.push([0,id(1,s),id(1,s+1)]);band.push(0)}
+    for(let r=1;r<R-1;r++)for(let s=0;s<S;s++){f.push([id(r,s),id(r+1,s),id(r+1,s+1)],[id(r,s),id(r+1,s+1),id(r,s+1)]);band.push(r,r)}
+    for(let s=0;s<S;s++){f.push([last,id(R-1,s+1),id(R-1,s)]);band.push(R-1)}
+    const name=dir+"/creature_0"+m,part={head:[],neck:[],torso:[]};
+    band.forEach((b,k)=>part[b<2?"head":b<4?"neck":"torso"].push(k+1));
+    fs.writeFileSync(name+".off","OFF\n"+v.length+" "+f.length+" 0\n"+v.map(p=>p.map(x=>+x.toFixed(6)).join(" ")).join("\n")+"\n"+f.map(t=>"3 "+t.join(" ")).join("\n")+"\n");
+    fs.writeFileSync(name+"_labels.txt",Object.entries(part).map(([l,x])=>l+"\n"+x.join(" ")+"\n").join(""))});
+  fs.writeFileSync(dir+"/collection.json",JSON.stringify({version:1,name:"small",meshes:[0,1].map(m=>({mesh:"creature_0"+m+".off",labels:"creature_0"+m+"_labels.txt"}))}))' "$small" ||
+  { echo "the small creatures could not be written"; exit 1; }
 
 # The sandbox: the command runs in $box/w/x/y, so paths climbing out of the kit still land in $box.
 box="" here=""
@@ -220,19 +243,26 @@ kit_files_are_safe() {  # kit folder: every file kit.json names exists inside it
 }
 count_components() { node -e 'console.log(JSON.parse(require("fs").readFileSync(process.argv[1]+"/kit.json")).components.length)' "$1"; }
 kit_meshes() { node -e 'console.log(JSON.parse(require("fs").readFileSync(process.argv[1]+"/kit.json")).meshes.map(m => m.name).join(","))' "$1"; }
-build_kit_at() { (cd "$here" && "$icomp" build in --out "$1" "${fast_build[@]}" >/dev/null 2>&1); }  # a previous kit, made outside the checked run
+use_small_creatures() { rm -r "$here/in" && cp -r "$small" "$here/in"; }
+previous_kit_at() {  # a kit of the small creatures icomp wrote before, made outside the checked run: built once a run
+  [ -e "$previous_kit/.icomp-kit" ] || (cd "$work" && "$icomp" build small --out previous_kit "${fast_build[@]}" >/dev/null 2>&1) ||
+    { fail_reason="the previous kit could not be built"; return 1; }
+  cp -r "$previous_kit" "$here/$1"
+}
 
 case_label_escapes_labels_file() {
+  use_small_creatures
   rename_label "$here/in/creature_00_labels.txt" head '"/../../../../../../ESCAPED"'
   rename_label "$here/in/creature_01_labels.txt" head '"/../../../../../../ESCAPED"'
-  run kit "$icomp" build in --out kit && kit_files_are_safe "$here/kit" && [ "$(count_components "$here/kit")" = 20 ] ||
+  run kit "$icomp" build in --out kit && kit_files_are_safe "$here/kit" && [ "$(count_components "$here/kit")" = 6 ] ||
     { [ -n "$fail_reason" ] || fail_reason="kit files unsafe or components lost"; return 1; }
 }
 case_label_escapes_rename() {
+  use_small_creatures
   extra_manifest=', "rename": {"head": "../../../../../../ESCAPED"}'
   manifest "$here/in" '{"mesh": "creature_00.off", "labels": "creature_00_labels.txt"}' '{"mesh": "creature_01.off", "labels": "creature_01_labels.txt"}'
   extra_manifest=""
-  run kit "$icomp" build in --out kit && kit_files_are_safe "$here/kit" && [ "$(count_components "$here/kit")" = 20 ] ||
+  run kit "$icomp" build in --out kit && kit_files_are_safe "$here/kit" && [ "$(count_components "$here/kit")" = 6 ] ||
     { [ -n "$fail_reason" ] || fail_reason="kit files unsafe or components lost"; return 1; }
 }
 case_label_control_character() { rename_label "$here/in/creature_00_labels.txt" head '"he\u001bad"'; run kit "$icomp" build in --out kit; }
@@ -253,28 +283,31 @@ case_rename_to_control_character() {
   run kit "$icomp" build in --out kit
 }
 case_same_file_name_two_folders() {
+  use_small_creatures
   mkdir -p "$here/in/a" "$here/in/b"
   mv "$here/in/creature_00.off" "$here/in/a/m.off"; mv "$here/in/creature_00_labels.txt" "$here/in/a/m_labels.txt"
   mv "$here/in/creature_01.off" "$here/in/b/m.off"; mv "$here/in/creature_01_labels.txt" "$here/in/b/m_labels.txt"
   manifest "$here/in" '"a/m.off"' '"b/m.off"'
   run kit "$icomp" build in --out kit || return 1
-  kit_files_are_safe "$here/kit" && [ "$(count_components "$here/kit")" = 20 ] && [ "$(kit_meshes "$here/kit")" = "a_m,b_m" ] ||
-    { fail_reason="expected 20 components of meshes a_m,b_m, got $(count_components "$here/kit") of $(kit_meshes "$here/kit")"; return 1; }
+  kit_files_are_safe "$here/kit" && [ "$(count_components "$here/kit")" = 6 ] && [ "$(kit_meshes "$here/kit")" = "a_m,b_m" ] ||
+    { fail_reason="expected 6 components of meshes a_m,b_m, got $(count_components "$here/kit") of $(kit_meshes "$here/kit")"; return 1; }
 }
 case_same_file_listed_twice() {
+  use_small_creatures
   manifest "$here/in" '"creature_00.off"' '"creature_00.off"'
   run kit "$icomp" build in --out kit || return 1
   kit_files_are_safe "$here/kit" && [ "$(kit_meshes "$here/kit")" = "creature_00,creature_00-2" ] ||
     { fail_reason="expected meshes creature_00,creature_00-2, got $(kit_meshes "$here/kit")"; return 1; }
 }
 case_same_stem_two_formats() {
+  use_small_creatures
   rm "$here/in/collection.json"
   mv "$here/in/creature_00.off" "$here/in/m.off"; mv "$here/in/creature_00_labels.txt" "$here/in/m_labels.txt"
   creature_obj "$here/in/creature_01.off" "$here/in/creature_01_labels.txt" "$here/in/m.obj"  # the same stem
   rm "$here/in/creature_01.off" "$here/in/creature_01_labels.txt"
   run kit "$icomp" build in --out kit || return 1
-  kit_files_are_safe "$here/kit" && [ "$(count_components "$here/kit")" = 20 ] ||
-    { fail_reason="expected 20 components with distinct files, got $(count_components "$here/kit") ($(kit_meshes "$here/kit"))"; return 1; }
+  kit_files_are_safe "$here/kit" && [ "$(count_components "$here/kit")" = 6 ] ||
+    { fail_reason="expected 6 components with distinct files, got $(count_components "$here/kit") ($(kit_meshes "$here/kit"))"; return 1; }
 }
 creature_obj() {  # OFF, its label file, OBJ to write with the labels as g groups
   node -e 'const fs=require("fs");const [off,lab,out]=process.argv.slice(1);
@@ -287,6 +320,7 @@ creature_obj() {  # OFF, its label file, OBJ to write with the labels as g group
     fs.writeFileSync(out,o.join("\n")+"\n")' "$1" "$2" "$3"
 }
 case_label_escapes_obj_group() {  # the mesh file alone: OBJ groups, no label file
+  use_small_creatures
   local m
   for m in creature_00 creature_01; do
     creature_obj "$here/in/$m.off" "$here/in/${m}_labels.txt" "$here/in/$m.obj"
@@ -295,7 +329,7 @@ case_label_escapes_obj_group() {  # the mesh file alone: OBJ groups, no label fi
   done
   rm "$here/in/collection.json"
   grep -q "ESCAPED" "$here/in/creature_00.obj" || { fail_reason="no group renamed"; return 1; }
-  run kit "$icomp" build in --out kit && kit_files_are_safe "$here/kit" && [ "$(count_components "$here/kit")" = 20 ] ||
+  run kit "$icomp" build in --out kit && kit_files_are_safe "$here/kit" && [ "$(count_components "$here/kit")" = 6 ] ||
     { [ -n "$fail_reason" ] || fail_reason="kit files unsafe or components lost"; return 1; }
 }
 case_label_nul_byte() { rename_label "$here/in/creature_00_labels.txt" head '"he\u0000ad"'; run kit "$icomp" build in --out kit; }
@@ -317,33 +351,39 @@ case_out_is_parent_of_collection_forced() { run "" "$icomp" build in --out . --f
 case_out_is_a_file() { echo keep > "$here/kit"; run "" "$icomp" build in --out kit; }
 case_out_is_root() { run "" "$icomp" build in --out /; }
 case_out_trailing_slash() {
+  use_small_creatures
   run kit "$icomp" build in --out kit/ && run kit "$icomp" build in --out kit/ && kit_files_are_safe "$here/kit" ||
     { [ -n "$fail_reason" ] || fail_reason="kit incomplete"; return 1; }
 }
-case_out_trailing_dot() { run kit "$icomp" build in --out kit/. && kit_files_are_safe "$here/kit"; }
+case_out_trailing_dot() { use_small_creatures; run kit "$icomp" build in --out kit/. && kit_files_are_safe "$here/kit"; }
 case_out_previous_kit_replaced() {
-  build_kit_at kit && echo stale > "$here/kit/components/stale.stl"
+  use_small_creatures
+  previous_kit_at kit && echo stale > "$here/kit/components/stale.stl"
   run kit "$icomp" build in --out kit || return 1
   [ ! -e "$here/kit/components/stale.stl" ] && kit_files_are_safe "$here/kit" || { fail_reason="the previous kit was not replaced whole"; return 1; }
 }
-case_out_old_kit_without_marker() { build_kit_at kit && rm "$here/kit/.icomp-kit"; run "" "$icomp" build in --out kit; }
+case_out_old_kit_without_marker() { use_small_creatures; previous_kit_at kit && rm "$here/kit/.icomp-kit"; run "" "$icomp" build in --out kit; }
 case_out_leftover_tmp() {
-  build_kit_at kit && cp -r "$here/kit" "$here/kit.tmp-999999"
+  use_small_creatures
+  previous_kit_at kit && cp -r "$here/kit" "$here/kit.tmp-999999"
   run "kit kit.tmp-999999" "$icomp" build in --out kit || return 1
   [ ! -e "$here/kit.tmp-999999" ] || { fail_reason="the dead build's kit.tmp-999999 is still there"; return 1; }
 }
 case_out_leftover_old_restored() {
-  build_kit_at kit && mv "$here/kit" "$here/kit.old-999999"
+  use_small_creatures
+  previous_kit_at kit && mv "$here/kit" "$here/kit.old-999999"
   run "kit kit.old-999999" "$icomp" build in --out kit || return 1
   grep -q "put back" "$work/stderr" && [ ! -e "$here/kit.old-999999" ] && kit_files_are_safe "$here/kit" ||
     { fail_reason="kit.old-999999 not put back: $(head -c 300 "$work/stderr")"; return 1; }
 }
 case_out_foreign_tmp_name_kept() {
+  use_small_creatures
   mkdir -p "$here/kit.tmp-123"; echo keep > "$here/kit.tmp-123/notes.txt"
   run kit "$icomp" build in --out kit
 }
 case_out_locked() {
-  build_kit_at kit
+  use_small_creatures
+  previous_kit_at kit
   flock "$here/.kit.icomp-lock" sleep 20 &
   local holder=$!
   sleep 0.5
@@ -362,22 +402,23 @@ edit_first_component_file() {  # kit folder, new glb path (the stl entry removed
     k.components[0].files={glb:process.argv[2]};fs.writeFileSync(f,JSON.stringify(k))' "$1" "$2"
 }
 case_kit_component_escapes() {
-  build_kit_at kit && edit_first_component_file "$here/kit" "../../../../../etc/passwd"
+  previous_kit_at kit && edit_first_component_file "$here/kit" "../../../../../etc/passwd"
   run "" "$icomp" assemble kit --random 1 --out c.glb || return 1
   ! grep -q "root:" "$work/stderr" || { fail_reason="the message quotes the outside file"; return 1; }
 }
 case_kit_component_absolute() {
-  build_kit_at kit && edit_first_component_file "$here/kit" "/etc/passwd"
+  previous_kit_at kit && edit_first_component_file "$here/kit" "/etc/passwd"
   run "" "$icomp" assemble kit --random 1 --out c.glb
 }
-case_assemble_out_is_folder() { build_kit_at kit && mkdir "$here/c.glb"; run "" "$icomp" assemble kit --random 1 --out c.glb; }
-case_assemble_out_exists() { build_kit_at kit && echo keep > "$here/c.glb"; run "" "$icomp" assemble kit --random 1 --out c.glb; }
+case_assemble_out_is_folder() { previous_kit_at kit && mkdir "$here/c.glb"; run "" "$icomp" assemble kit --random 1 --out c.glb; }
+case_assemble_out_exists() { previous_kit_at kit && echo keep > "$here/c.glb"; run "" "$icomp" assemble kit --random 1 --out c.glb; }
 case_assemble_force_replaces() {
-  build_kit_at kit && echo old > "$here/c.stl"
+  previous_kit_at kit && echo old > "$here/c.stl"
   run c.stl "$icomp" assemble kit --random 1 --out c.stl --force || return 1
   [ "$(head -c 3 "$here/c.stl")" != "old" ] || { fail_reason="c.stl not replaced"; return 1; }
 }
 case_heatmap_trailing_slash() {
+  use_small_creatures
   run hm "$icomp" eval in --heatmap hm/ || return 1
   [ "$(ls "$here/hm" | grep -c '\.glb$')" = 2 ] || { fail_reason="expected 2 heat maps in hm/"; return 1; }
 }
@@ -477,8 +518,8 @@ plain_folder_skips() {  # the name of the file that is no mesh: inspect lists th
   run kit "$icomp" build in --out kit || { fail_reason="build: $fail_reason"; return 1; }
   [ "$(kit_meshes "$here/kit")" = "creature_00,creature_01" ] || { fail_reason="kit meshes: $(kit_meshes "$here/kit")"; return 1; }
 }
-case_plain_folder_fifo() { rm "$here/in/collection.json"; mkfifo "$here/in/pipe.off"; plain_folder_skips pipe.off; }
-case_plain_folder_dev_zero() { rm "$here/in/collection.json"; ln -s /dev/zero "$here/in/zero.off"; plain_folder_skips zero.off; }
+case_plain_folder_fifo() { use_small_creatures; rm "$here/in/collection.json"; mkfifo "$here/in/pipe.off"; plain_folder_skips pipe.off; }
+case_plain_folder_dev_zero() { use_small_creatures; rm "$here/in/collection.json"; ln -s /dev/zero "$here/in/zero.off"; plain_folder_skips zero.off; }
 case_gltf_buffer_uri_escapes() {
   creature_as gltf creature_00.gltf "uri:$(printf '../%.0s' {1..40})etc/passwd"
   inspect_and_build && message_has_no "root:" && message_has_no "$(stat -c %s /etc/passwd)" -w
@@ -493,14 +534,16 @@ case_gltf_buffer_link_escapes() {
   inspect_and_build && message_has_no "root:" && message_has_no "$(stat -c %s /etc/passwd)" -w
 }
 case_gltf_buffer_file_inside() {
+  use_small_creatures
   creature_as gltf creature_00.gltf file:buffers/creature_00.bin
-  inspect_and_build && [ "$(count_components "$here/kit")" = 20 ] || { [ -n "$fail_reason" ] || fail_reason="expected 20 components"; return 1; }
+  inspect_and_build && [ "$(count_components "$here/kit")" = 6 ] || { [ -n "$fail_reason" ] || fail_reason="expected 6 components"; return 1; }
 }
 case_gltf_buffer_outside_allowed() {
+  use_small_creatures
   creature_as gltf creature_00.gltf file:../../outside/creature_00.bin
   [ -f "$box/w/x/outside/creature_00.bin" ] || { fail_reason="the buffer is not outside the collection"; return 1; }
-  run kit "$icomp" build in --out kit --allow-outside && [ "$(count_components "$here/kit")" = 20 ] ||
-    { [ -n "$fail_reason" ] || fail_reason="expected 20 components"; return 1; }
+  run kit "$icomp" build in --out kit --allow-outside && [ "$(count_components "$here/kit")" = 6 ] ||
+    { [ -n "$fail_reason" ] || fail_reason="expected 6 components"; return 1; }
 }
 case_gltf_extras_nested_deep() { creature_as gltf creature_00.gltf extras_deep; inspect_and_build; }
 case_gltf_exponential_instancing() { creature_as gltf creature_00.gltf instancing; inspect_and_build; }
@@ -553,9 +596,10 @@ case_manifest_labels_link_outside() {
   inspect_and_build
 }
 case_manifest_outside_allowed() {
+  use_small_creatures
   outside_manifest
-  run kit "$icomp" build in --out kit --allow-outside && [ "$(count_components "$here/kit")" = 20 ] ||
-    { [ -n "$fail_reason" ] || fail_reason="expected 20 components, got $(count_components "$here/kit")"; return 1; }
+  run kit "$icomp" build in --out kit --allow-outside && [ "$(count_components "$here/kit")" = 6 ] ||
+    { [ -n "$fail_reason" ] || fail_reason="expected 6 components, got $(count_components "$here/kit")"; return 1; }
 }
 case_input_over_size_limit() {
   rm "$here/in/collection.json"
@@ -570,12 +614,13 @@ case_manifest_up_overflows() {
   inspect_and_build
 }
 case_off_65536_separate_triangles() {
+  use_small_creatures
   soup_off "$here/in/creature_00.off" "$here/in/creature_00_labels.txt" 65536
   local start=$SECONDS
   inspect_and_build || return 1
   ((SECONDS - start <= 30 * slow)) || { fail_reason="inspect and build took $((SECONDS - start)) s"; return 1; }
-  grep -q "creature_00.off is left out of the kit: it gives no slot" "$work/stderr" && [ "$(count_components "$here/kit")" = 10 ] ||
-    { fail_reason="expected the soup left out and 10 components: $(grep -i "left out" "$work/stderr" | head -3)"; return 1; }
+  grep -q "creature_00.off is left out of the kit: it gives no slot" "$work/stderr" && [ "$(count_components "$here/kit")" = 3 ] ||
+    { fail_reason="expected the soup left out and 3 components: $(grep -i "left out" "$work/stderr" | head -3)"; return 1; }
 }
 case_labels_fragmented_every_mesh() {
   rm -r "$here/in"; mkdir "$here/in"
@@ -602,6 +647,7 @@ add_floating_tetrahedron() {
     const nf=+process.argv[2];L[i+1]+=" "+[1,2,3,4].map(k=>nf+k).join(" ");fs.writeFileSync(f,L.join("\n"))' "$here/in/$1_labels.txt" "$nf"
 }
 case_off_two_meshes_disconnected_pieces() {
+  use_small_creatures
   # Three clean copies keep one torso patch the usual count.
   for k in 2 3 4; do
     cp "$here/in/creature_0$((k % 2)).off" "$here/in/creature_0$k.off"; cp "$here/in/creature_0$((k % 2))_labels.txt" "$here/in/creature_0${k}_labels.txt"
@@ -611,19 +657,20 @@ case_off_two_meshes_disconnected_pieces() {
   add_floating_tetrahedron creature_01
   inspect_and_build || return 1
   grep -q "creature_00.off is left out of the kit" "$work/stderr" && grep -q "creature_01.off is left out of the kit" "$work/stderr" &&
-    [ "$(count_components "$here/kit")" = 30 ] ||
-    { fail_reason="expected creature_00 and creature_01 left out and 30 components, got $(count_components "$here/kit")"; return 1; }
+    [ "$(count_components "$here/kit")" = 9 ] ||
+    { fail_reason="expected creature_00 and creature_01 left out and 9 components, got $(count_components "$here/kit")"; return 1; }
   # The stages ran twice: once failing on both meshes, once without them (progress starts each run at "contours").
   local runs; runs=$(grep -c "contours 0%" "$work/stderr")
   [ "$runs" = 2 ] || { fail_reason="the stages ran $runs times, not 2"; return 1; }
 }
 case_off_extra_disconnected_piece() {
+  use_small_creatures
   cp "$here/in/creature_01.off" "$here/in/creature_02.off"; cp "$here/in/creature_01_labels.txt" "$here/in/creature_02_labels.txt"
   rm "$here/in/collection.json"
   add_floating_tetrahedron creature_00
   inspect_and_build || return 1
-  grep -q "creature_00.off is left out of the kit" "$work/stderr" && [ "$(count_components "$here/kit")" = 20 ] ||
-    { fail_reason="expected creature_00 left out and 20 components, got $(count_components "$here/kit")"; return 1; }
+  grep -q "creature_00.off is left out of the kit" "$work/stderr" && [ "$(count_components "$here/kit")" = 6 ] ||
+    { fail_reason="expected creature_00 left out and 6 components, got $(count_components "$here/kit")"; return 1; }
 }
 
 selected=("$@")
