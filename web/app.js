@@ -18,7 +18,7 @@ const hooks = window.__icomp = {
   slots: [], combinations: 0, kit: null, placements: [], problems: [], seamGaps: [], seamConnectors: [], inserts: null, print: null, lastSwap: null, renders: 0,
   inputs: [], paint: { active: false, mesh: null }, progress: null, lastBuildOptions: null, lastDownload: null,
   buildMs: null, warm: 'off', warmMs: null, kitsOpened: 0, pickHash: null, history: { undo: 0, redo: 0 }, notice: null, copiedLink: null,
-  download: null, thumbnails: null, highlight: null, activeSlot: null,
+  download: null, thumbnails: null, highlight: null, activeSlot: null, openTiming: null, wasmReadyMs: null,
 };
 
 const ui = {
@@ -135,6 +135,7 @@ const engine = {
     if (m.type === 'ready') {
       this.ready = true;
       hooks.wasm = 'ready';
+      hooks.wasmReadyMs = performance.now();
       hooks.version = m.version;
       const pill = $('engine-status');
       pill.textContent = `Engine ${m.version}`;
@@ -163,7 +164,10 @@ const engine = {
     });
   },
 };
-engine.start();
+// A kit given by URL (?kit=) is shown first: the engine (the module's download and compilation,
+// then its warm-up build) starts once the kit is open (openKitFromUrl), so that it does not compete
+// with the opening for the processor.
+if (!params.get('kit')) engine.start();
 
 // ---------------------------------------------------------------- opening kits
 const baseName = (p) => p.slice(p.lastIndexOf('/') + 1);
@@ -175,18 +179,26 @@ async function filesFromInput(fileList) {
 
 // remote: {root, deferred} for a kit opened by URL (openKitFromUrl), whose deferred files are
 // fetched when an export needs them; null for a kit whose files are all here.
-async function openKit(fileSet, label, remote = null) {
+// timing: the opening's phases so far (openKitFromUrl's downloads), hooks.openTiming.
+// pending: Map(path -> Promise<{name, bytes} | null>) of the GLBs still downloading (their bytes
+// ARRIVING in fileSet; release() asks for them): the chimera is shown without them, then each
+// component is added as its files arrive, its choices enabled; the kit is 'ready' once all are here.
+async function openKit(fileSet, label, remote = null, timing = { start: performance.now() }, pending = null, release = () => {}) {
+  hooks.openTiming = timing;
+  let superseded = false;          // another kit opened while this one's files were arriving
   clearError();
   if (!viewer) { showError("Couldn't open the kit", 'the 3D view is not available'); return; }
   setState('building');
-  setBusy('Opening kit…');
+  if (!pending) setBusy('Opening kit…');        // else the download's progress stays in the notice
   $('empty-state').hidden = true;      // "No kit open" would contradict the busy notice
   try {
     let files = fileSet;
     const zips = files.filter((f) => /\.zip$/i.test(f.name));
     if (!files.some((f) => baseName(f.name) === 'kit.json') && zips.length === 1) files = readZip(zips[0].bytes, zips[0].name);
     const kit = parseKit(kitFileMap(files), { deferred: remote?.deferred });
-    const { hasHeat } = await viewer.loadKit(kit, (done, total) => setBusy(`Loading components ${done}/${total}…`));
+    const here = (c) => [c.glb, c.heat].every((p) => !p || kit.files.get(p) !== ARRIVING);
+    let { hasHeat, loadMs } = await viewer.loadKit(kit, (done, total) => { if (!pending) setBusy(`Loading components ${done}/${total}…`); }, here);
+    Object.assign(timing, { loaded: performance.now(), loadMs });
     exitPaintUi();
     // a kit built here from files without a manifest is named after the engine's staging folder
     if (kit.manifest.name && kit.manifest.name !== label && !isStagingName(kit.manifest.name)) label = `${kit.manifest.name} · ${label}`;
@@ -195,21 +207,50 @@ async function openKit(fileSet, label, remote = null) {
     ui.remote = remote;
     hooks.highlight = hooks.activeSlot = null;
     ui.heatAvailable = hasHeat;
+    let t0 = performance.now();
     ui.pick = firstAssemblingPick(kit) ?? kit.slots.map((s) => s.components[0] ?? null);
+    timing.firstPickMs = performance.now() - t0;
     ui.past = [];
     ui.future = [];
     const linked = ui.linkHash ? pickFromHash(kit, ui.linkHash, ui.pick) : null;
     ui.linkHash = null;
     if (linked) ui.pick = linked.pick;
+    // the pick's components are here (openKitFromUrl asked for them first), or are awaited now
+    const missing = ui.pick.filter((ci) => ci !== null && !viewer.entries.has(ci)).map((ci) => kit.components[ci]);
+    if (missing.length) { release(); await receiveComponents(kit, pending, missing); }
     $('up-axis').value = kit.manifest.up === 'z' ? 'z' : 'y';
     viewer.setUp($('up-axis').value);
     if (viewer.heatOn) await setToggle('toggle-heat', false);
+    t0 = performance.now();
     renderSlots();
     renderPrint();
+    timing.slotsMs = performance.now() - t0;
     applyPick({ fit: true });
+    timing.swap = hooks.lastSwap;     // its frameMs comes two animation frames later
+    timing.normalsMs = viewer.normalsMs;     // of the components shown
     $('empty-state').hidden = true;
     $('build-card').open = false;        // the slots matter now; the build inputs stay one click away
     $('kit-name').textContent = label;
+    if (pending?.size) {
+      // the other components, once the chimera's frame is on screen
+      await new Promise((ok) => requestAnimationFrame(() => requestAnimationFrame(() => setTimeout(ok, 0))));
+      release();
+      try {
+        await receiveComponents(kit, pending, kit.components.filter((c) => !viewer.entries.has(c.index)), true);
+      } catch (e) {
+        if (ui.kit === kit) closeKit();
+        throw e;
+      }
+      if (ui.kit !== kit) { superseded = true; return; }
+      hasHeat = viewer.hasHeat();
+      ui.heatAvailable = hasHeat;
+      timing.allLoaded = performance.now();
+    }
+    // a link the user changed meanwhile (hashchange kept it: the kit was still arriving)
+    const later = pending && ui.linkHash ? pickFromHash(kit, ui.linkHash, ui.pick) : null;
+    ui.linkHash = pending ? null : ui.linkHash;
+    if (later) changePick(later.pick);
+    makeThumbnails(kit);
     hooks.kitsOpened++;
     hooks.kit = { label, slots: kit.slots.length, borders: kit.borders.length, components: kit.components.length, hasHeat, files: [...kit.files.keys()],
                   deferred: remote ? [...remote.deferred] : [] };
@@ -220,8 +261,56 @@ async function openKit(fileSet, label, remote = null) {
     showError("Couldn't open the kit", e);
     $('empty-state').hidden = !!ui.kit || !!viewer.paint;
   } finally {
-    setBusy(null);
+    if (!superseded) setBusy(null);
   }
+}
+
+// Waits for the files of `comps` among `pending` (a kit opened by URL), puts them into the kit and
+// adds the components to the view as they arrive, enabling their choices; with heatMaps, also the
+// source meshes' heat maps (kit.heatmaps, for the Heat map view). A file that is required and
+// missing, or a GLB that does not parse, fails.
+async function receiveComponents(kit, pending, comps, heatMaps = false) {
+  const arrivals = new Map();     // path -> its arrival, once
+  const arrive = (path) => {
+    if (!arrivals.has(path)) arrivals.set(path, pending.get(path).then((f) => {
+      pending.delete(path);
+      if (f) kit.files.set(path, f.bytes);
+      else {        // an optional file that is not there: a heat map
+        kit.files.delete(path);
+        for (const [mesh, p] of kit.heatmaps) if (p === path) kit.heatmaps.delete(mesh);
+        for (const c of kit.components) if (c.heat === path) c.heat = null;
+      }
+    }));
+    return arrivals.get(path);
+  };
+  const waiting = (p) => p && pending?.has(p);
+  await Promise.all([
+    ...(heatMaps ? [...kit.heatmaps.values()].filter(waiting).map(arrive) : []),
+    ...comps.map(async (c) => {
+      await Promise.all([c.glb, c.heat].filter(waiting).map(arrive));
+      if (viewer.entries.has(c.index) || ui.kit !== kit) return;
+      if (await viewer.loadComponents(kit, [c])) enableChoices(c.index);
+    }),
+  ]);
+}
+
+// A component's option and choice can be picked once its GLB is here.
+function enableChoices(ci) {
+  for (const el of document.querySelectorAll(`option[value="${ci}"], .choice[data-component="${ci}"]`)) { el.disabled = false; el.classList.remove('arriving'); }
+}
+
+// After a kit's files failed to arrive: no kit is open.
+function closeKit() {
+  viewer.clear();
+  ui.kit = null;
+  ui.remote = null;
+  hooks.kit = null;
+  hooks.slots = [];
+  hooks.placements = [];
+  $('slot-list').textContent = '';
+  $('kit-name').textContent = '';
+  for (const id of ['combinations', 'seams-card', 'print-card', 'seam-notice']) $(id).hidden = true;
+  info('');
 }
 
 // ---------------------------------------------------------------- slots
@@ -266,6 +355,7 @@ function renderSlots() {
       const c = kit.components[ci];
       const o = new Option(c.name, String(ci));
       o.title = componentTitle(c);
+      o.disabled = !viewer.entries.has(ci);       // its GLB is still downloading (enableChoices)
       sel.append(o);
     }
     sel.value = ui.pick[s.index] === null ? '' : String(ui.pick[s.index]);
@@ -295,7 +385,6 @@ function renderSlots() {
     row.dataset.slot = String(s.index);
     list.append(row);
   }
-  makeThumbnails(kit);
   const total = combinations(kit);
   hooks.combinations = total;
   $('combinations').hidden = false;
@@ -303,7 +392,9 @@ function renderSlots() {
   $('combinations').title = 'The picks that assemble: every slot filled (an optional one may stay empty) where the parts have caps for each other';
 }
 
-const componentTitle = (c) => `${c.id}${c.volume ? ` · ${Math.round(c.volume).toLocaleString('en-US')} mm³` : ''}`;
+// one formatter for every title (toLocaleString makes one per call: a tenth of FourLeg's slot list)
+const THOUSANDS = new Intl.NumberFormat('en-US', { maximumFractionDigits: 0 });
+const componentTitle = (c) => `${c.id}${c.volume ? ` · ${THOUSANDS.format(Math.round(c.volume))} mm³` : ''}`;
 
 // A slot's components as pictures (a radio group: one Tab stop, arrow keys move the pick), each
 // with its name; the pictures arrive as makeThumbnails renders them.
@@ -323,6 +414,7 @@ function choiceStrip(s) {
     const c = ci === null ? null : kit.components[ci];
     b.dataset.testid = `choice-${slug(s.name)}-${c ? slug(c.name) : 'none'}`;
     b.title = c ? componentTitle(c) : 'leave the slot empty';
+    if (c && !viewer.entries.has(ci)) { b.disabled = true; b.classList.add('arriving'); }    // until its GLB is here (enableChoices)
     const pic = document.createElement(c ? 'img' : 'span');
     pic.className = 'thumb';
     if (c) { pic.alt = ''; pic.width = pic.height = 40; pic.dataset.component = String(ci); }
@@ -355,8 +447,10 @@ function syncChoices(s) {
 // Renders the thumbnails of a kit's components a few at a time while the page is idle (each is an
 // offscreen render of the component's GLB, cached by the viewer), slot by slot in the slots' order.
 async function makeThumbnails(kit) {
-  const order = kit.slots.flatMap((s) => s.components);
+  const order = kit.slots.flatMap((s) => s.components), timing = hooks.openTiming;
   hooks.thumbnails = { done: 0, total: order.length };
+  // the chimera's first frame goes first (applyPick shows it two animation frames after this)
+  await new Promise((ok) => requestAnimationFrame(() => requestAnimationFrame(() => setTimeout(ok, 0))));
   for (const ci of order) {
     await new Promise((ok) => (self.requestIdleCallback ? requestIdleCallback(ok, { timeout: 200 }) : setTimeout(ok, 0)));
     if (ui.kit !== kit || viewer.kit !== kit) return;
@@ -365,6 +459,7 @@ async function makeThumbnails(kit) {
     hooks.thumbnails = { done: hooks.thumbnails.done + 1, total: order.length };
   }
   viewer.endThumbnails();
+  if (timing) Object.assign(timing, { thumbnails: performance.now(), allNormalsMs: viewer.normalsMs });
 }
 
 function highlightSlot(slot) {
@@ -389,9 +484,10 @@ function selectSlot(slot, component) {
   changePick(ui.pick.map((c, s) => (s === slot ? component : c)));
 }
 
-// Every change of pick goes through here, so that it can be undone.
+// Every change of pick goes through here, so that it can be undone. A component whose GLB is still
+// downloading (a kit opened by URL) cannot be picked yet: its choices are disabled until then.
 function changePick(next) {
-  if (next.every((c, s) => c === ui.pick[s])) { applyPick({}); return; }
+  if (next.every((c, s) => c === ui.pick[s]) || next.some((c) => c !== null && !viewer.entries.has(c))) { applyPick({}); return; }
   ui.past.push(ui.pick);
   if (ui.past.length > HISTORY_LIMIT) ui.past.shift();
   ui.future = [];
@@ -1117,11 +1213,21 @@ window.addEventListener('unhandledrejection', (ev) => showError('Unexpected erro
 // Viewing needs kit.json, report.json (the Print card) and the GLBs; the STL and 3MF files (most
 // of a kit's bytes) are fetched when an export needs them (fetchDeferred).
 const isViewFile = (p) => /\.glb$/i.test(p);
+// The bytes of a file of a kit opened by URL that is still downloading (openKit's pending).
+const ARRIVING = new Uint8Array(0);
 
 // Fetches kit-relative paths under root with the progress in the busy notice and hooks.download:
 // the share of files done, a file in flight counted by its bytes read (of its Content-Length).
 // Returns [{name, bytes}] of those found; a missing file fails when required(path).
 async function fetchKitFiles(root, paths, what, required = () => true) {
+  return startKitFiles(root, paths, what, required).all;
+}
+
+// fetchKitFiles's downloads, started in the order of `paths` (with `urgent`: those in it at once and
+// at a high priority, the others once `later` resolves): {each: Map(path -> Promise<{name, bytes} |
+// null>), all: Promise<[{name, bytes}]>}. The progress counts them all from the start. The promises
+// may be left unawaited: a failure is seen by whoever awaits them, never unhandled.
+function startKitFiles(root, paths, what, required = () => true, urgent = null, later = null) {
   const state = { what, files: paths.length, done: 0, bytes: 0, fraction: 0 };
   const partial = new Map();
   const show = () => {
@@ -1132,7 +1238,8 @@ async function fetchKitFiles(root, paths, what, required = () => true) {
   show();
   const one = async (path) => {
     const url = new URL(path.split('/').map(encodeURIComponent).join('/'), root);   // "a:b", "?", "#" stay file names
-    const r = await fetch(url);
+    if (urgent && !urgent.has(path)) await later;
+    const r = await prefetched(url.href) ?? await fetch(url, urgent ? { priority: urgent.has(path) ? 'high' : 'low' } : {});
     if (!r.ok) { if (required(path)) throw new Error(`${url.pathname}: HTTP ${r.status}`); ++state.done; show(); return null; }
     const length = Number(r.headers.get('content-length')) || 0, chunks = [];
     let got = 0;
@@ -1153,7 +1260,20 @@ async function fetchKitFiles(root, paths, what, required = () => true) {
     for (const c of chunks) { bytes.set(c, at); at += c.length; }
     return { name: path, bytes };
   };
-  return (await Promise.all(paths.map(one))).filter(Boolean);
+  const each = new Map(paths.map((p) => [p, one(p)]));
+  const all = Promise.all(each.values()).then((files) => files.filter(Boolean));
+  for (const p of [...each.values(), all]) p.catch(() => {});
+  return { each, all };
+}
+
+// The response index.html's prefetch asked for (once: a later fetch asks again), or null.
+function prefetched(url) {
+  const pre = window.__kitPrefetch;
+  if (!pre) return null;
+  pre.taken.add(url);
+  const r = pre.responses.get(url) ?? null;
+  pre.responses.delete(url);
+  return r;
 }
 
 // Brings the deferred files among `paths` of a kit opened by URL into the kit (kept for the next export).
@@ -1173,23 +1293,52 @@ async function fetchDeferred(paths) {
   hooks.kit = { ...hooks.kit, files: [...ui.kit.files.keys()], deferred: [...ui.remote.deferred] };
 }
 
+// The GLBs a kit opened by URL shows first: those of the pick it opens with (as openKit chooses it:
+// the link's pick, else the first that assembles), heat maps of components included.
+function openingGlbs(kit) {
+  const base = firstAssemblingPick(kit) ?? kit.slots.map((s) => s.components[0] ?? null);
+  const pick = (ui.linkHash && pickFromHash(kit, ui.linkHash, base)?.pick) || base;
+  return pick.filter((ci) => ci !== null).flatMap((ci) => [kit.components[ci].glb, kit.components[ci].heat]).filter(Boolean);
+}
+
 async function openKitFromUrl(base) {
+  const timing = { start: performance.now() };
+  hooks.openTiming = timing;
   const root = new URL(base.endsWith('/') ? base : `${base}/`, location.href);
   $('empty-state').hidden = true;
   setBusy('Downloading kit…');
   try {
     const [manifest] = await fetchKitFiles(root, ['kit.json'], 'Downloading kit.json');
+    timing.kitJson = performance.now();
     // Only paths inside the kit folder are fetched (kit.js refuses "../", "/etc/…" as icomp does).
     const paths = kitFilePaths(readKitManifest(manifest.bytes));
     const view = paths.filter(isViewFile);
+    // The chimera first: its GLBs are asked for at once and at a high priority, with report.json (the
+    // Print card), and openKit shows it as soon as they are here; the other GLBs are asked for once
+    // its frame is on screen (openKit's pending, `release`), so that their responses do not hold up
+    // the page meanwhile. The kit is read from kit.json alone to know which those are (every GLB ARRIVING).
+    const skeleton = [manifest, ...view.map((p) => ({ name: p, bytes: ARRIVING }))];
+    let first = [];
+    try { first = openingGlbs(parseKit(kitFileMap(skeleton))); } catch { /* openKit names the problem */ }
+    const urgent = new Set([...first, 'report.json']);
+    let release;
+    const later = new Promise((ok) => { release = ok; });
     // report.json is optional (the Print card), and so is a heat map
-    const files = [manifest, ...await fetchKitFiles(root, ['report.json', ...view], 'Downloading kit', (p) => p !== 'report.json' && !p.startsWith('heatmaps/'))];
-    await openKit(files, root.pathname.replace(/\/$/, '').split('/').pop() || 'kit', { root, deferred: new Set(paths.filter((p) => !isViewFile(p))) });
+    const download = startKitFiles(root, [...first, 'report.json', ...view.filter((p) => !urgent.has(p))], 'Downloading kit',
+                                   (p) => p !== 'report.json' && !p.startsWith('heatmaps/'), urgent, later);
+    const here = new Map();
+    for (const p of ['report.json', ...first]) here.set(p, await download.each.get(p));
+    timing.downloaded = performance.now();
+    const files = [manifest, ...[...here.values()].filter(Boolean), ...view.filter((p) => !urgent.has(p)).map((p) => ({ name: p, bytes: ARRIVING }))];
+    const pending = new Map(view.filter((p) => !urgent.has(p)).map((p) => [p, download.each.get(p)]));
+    await openKit(files, root.pathname.replace(/\/$/, '').split('/').pop() || 'kit', { root, deferred: new Set(paths.filter((p) => !isViewFile(p))) }, timing, pending, release);
   } catch (e) {
     showError("Couldn't open the kit", e);
     $('empty-state').hidden = !!ui.kit;
   } finally {
-    setBusy(null);
+    if (hooks.openTiming === timing) setBusy(null);      // else another kit is opening meanwhile
+    // every component is here (openKit returns once they are), the chimera on screen
+    requestAnimationFrame(() => requestAnimationFrame(() => { if (!engine.worker) engine.start(); }));
   }
 }
 

@@ -6,7 +6,6 @@ import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { GLTFExporter } from 'three/addons/exporters/GLTFExporter.js';
 import { STLExporter } from 'three/addons/exporters/STLExporter.js';
-import { mergeVertices, toCreasedNormals } from 'three/addons/utils/BufferGeometryUtils.js';
 import { planAssembly } from './lib/kit.js';
 
 export const SLOT_PALETTE = ['#4c6ef5', '#f08c00', '#12b886', '#e64980', '#7950f2', '#fab005', '#15aabf', '#82c91e', '#fa5252', '#a0522d', '#20c997', '#be4bdb'];
@@ -112,6 +111,7 @@ export class Viewer {
     this.scene.add(this.modelRoot);
 
     this.kit = null;
+    this.normalsMs = 0;
     this.entries = new Map();                   // component index -> {group, heatGroup, meshes, hasHeat}
     this.holders = [];                          // per slot
     this.placements = [];
@@ -137,6 +137,41 @@ export class Viewer {
 
     new ResizeObserver(() => this.resize()).observe(container);
     this.resize();
+    this.warmShaders();
+  }
+
+  // Compiles the programs a kit's first frame draws with (a part's material under these lights, the
+  // ground) while the kit is still downloading: otherwise that frame waits for them. A software
+  // rasterizer (SwiftShader) also builds its code for a program only when it first draws with it
+  // (about a second): there a stand-in part is drawn once into one pixel, and the empty view drawn
+  // over it, with the ground's grid and blob (so their geometries and texture, and three.js's DFG LUT,
+  // are on the GPU before any kit). The stand-in's material is kept, and with it the program the
+  // parts share. this.warmed: a promise of whether that drawing happened.
+  warmShaders() {
+    const g = new THREE.BufferGeometry();
+    g.setAttribute('position', new THREE.Float32BufferAttribute([-1, -1, 0, 1, -1, 0, 0, 1, 0], 3));
+    g.setAttribute('normal', new THREE.Float32BufferAttribute([0, 0, 1, 0, 0, 1, 0, 0, 1], 3));
+    this.warmMaterial = new THREE.MeshStandardMaterial({ color: NEUTRAL, roughness: ROUGHNESS, metalness: 0, side: THREE.FrontSide });
+    const part = new THREE.Mesh(g, this.warmMaterial);
+    part.castShadow = part.receiveShadow = true;
+    this.scene.add(part);
+    const compiled = this.renderer.compileAsync(this.scene, this.camera).catch(() => {});
+    this.scene.remove(part);
+    if (!this.software) { this.warmed = compiled.finally(() => g.dispose()).then(() => false); return; }
+    this.warmed = compiled.then(() => {
+      const probe = new THREE.Scene(), cam = new THREE.PerspectiveCamera(90, 1, 0.1, 10);
+      const grid = new THREE.LineSegments(this.grid.geometry, this.grid.material), blob = new THREE.Mesh(this.blob.geometry, this.blob.material);
+      probe.add(part, grid, blob, ...this.scene.children.filter((o) => o.isLight).map((l) => l.clone()));
+      cam.position.set(0, 0, 2);
+      const size = this.renderer.getSize(new THREE.Vector2());
+      this.renderer.setScissorTest(true);
+      this.renderer.setScissor(size.x / 2, size.y / 2, 1, 1);
+      this.renderer.render(probe, cam);
+      this.renderer.setScissorTest(false);
+      this.render();
+      g.dispose();
+      return true;
+    });
   }
 
   resize() {
@@ -158,25 +193,13 @@ export class Viewer {
     this.renderCount++;
   }
 
-  // Parses every component GLB once. onProgress(done, total). Replaces the current kit only on success.
-  async loadKit(kit, onProgress = () => {}) {
-    const loader = new GLTFLoader();
-    const parse = async (path, what) => {
-      const b = kit.files.get(path);
-      try {
-        return await loader.parseAsync(b.buffer.slice(b.byteOffset, b.byteOffset + b.byteLength), '');
-      } catch (e) {
-        throw new Error(`${path} (${what}) is not a readable GLB: ${e?.message ?? e}`);
-      }
-    };
-    let done = 0;
-    const entries = new Map();
-    await Promise.all(kit.components.map(async (c) => {
-      const gltf = await parse(c.glb, `component ${c.id}`);
-      const heatGltf = c.heat ? await parse(c.heat, `heat map of ${c.id}`) : null;
-      entries.set(c.index, this.prepareEntry(gltf.scene, heatGltf?.scene ?? null, c, !!gltf.parser.json.materials?.length));
-      onProgress(++done, kit.components.length);
-    }));
+  // Parses the component GLBs once: every one, or those only(component) accepts, whose files are
+  // here (a kit opened by URL shows its opening chimera first; loadComponents adds the others as
+  // they arrive). onProgress(done, total). Replaces the current kit only on success.
+  async loadKit(kit, onProgress = () => {}, only = () => true) {
+    const t0 = performance.now();
+    const entries = await this.parseComponents(kit, kit.components.filter(only), onProgress);
+    const loadMs = performance.now() - t0;
     this.clear();
     this.kit = kit;
     this.entries = entries;
@@ -189,7 +212,44 @@ export class Viewer {
       this.chimera.add(h);
       return h;
     });
-    return { hasHeat: kit.heatmaps.size > 0 || [...entries.values()].some((e) => e.hasHeat) };
+    this.normalsMs = 0;        // the time ensureNormals took for this kit so far
+    // loadMs: parsing and preparing the GLBs
+    return { hasHeat: this.hasHeat(), loadMs };
+  }
+
+  hasHeat() {
+    return !!this.kit && (this.kit.heatmaps.size > 0 || [...this.entries.values()].some((e) => e.hasHeat));
+  }
+
+  // Parses and prepares the GLBs of `comps` (and their heat-map GLBs): Map(component index -> entry).
+  async parseComponents(kit, comps, onProgress = () => {}) {
+    const loader = new GLTFLoader();
+    const parse = async (path, what) => {
+      const b = kit.files.get(path);
+      try {
+        return await loader.parseAsync(b.buffer.slice(b.byteOffset, b.byteOffset + b.byteLength), '');
+      } catch (e) {
+        throw new Error(`${path} (${what}) is not a readable GLB: ${e?.message ?? e}`);
+      }
+    };
+    let done = 0;
+    const entries = new Map();
+    await Promise.all(comps.map(async (c) => {
+      const gltf = await parse(c.glb, `component ${c.id}`);
+      const heatGltf = c.heat ? await parse(c.heat, `heat map of ${c.id}`) : null;
+      entries.set(c.index, this.prepareEntry(gltf.scene, heatGltf?.scene ?? null, c, !!gltf.parser.json.materials?.length));
+      onProgress(++done, comps.length);
+    }));
+    return entries;
+  }
+
+  // Adds components of the shown kit that loadKit left out, once their files are here; false (and
+  // nothing kept) when another kit has replaced it meanwhile.
+  async loadComponents(kit, comps) {
+    const entries = await this.parseComponents(kit, comps);
+    if (this.kit !== kit) { freeEntries(entries.values(), new Set()); return false; }
+    for (const [ci, e] of entries) this.entries.set(ci, e);
+    return true;
   }
 
   // Colours every component lacking COLOR_0 from its source mesh's heat-map GLB: each vertex takes
@@ -249,13 +309,15 @@ export class Viewer {
   }
 
   // hasMaterial: the component's GLB defines a material (its colour and texture are kept).
+  // Meshes without normals get them on their first use (ensureNormals): the opening chimera is shown
+  // before the normals of the kit's other components are made.
   prepareEntry(group, heatGroup, comp, hasMaterial) {
-    const meshes = [];
+    const meshes = [], lacking = [];
     const prep = (root, isHeat) => root.traverse((o) => {
       if (!o.isMesh) return;
       o.castShadow = true;
       o.receiveShadow = true;
-      if (!o.geometry.attributes.normal) o.geometry = creasedNormals(o.geometry);
+      if (!o.geometry.attributes.normal) lacking.push(o);
       if (isHeat) { o.material = new THREE.MeshStandardMaterial({ vertexColors: !!o.geometry.attributes.color, roughness: 0.85, metalness: 0 }); return; }
       const orig = Array.isArray(o.material) ? o.material[0] : o.material;
       // glTF multiplies COLOR_0 into the base colour; the heat map is a separate mode
@@ -268,7 +330,18 @@ export class Viewer {
     prep(group, false);
     if (heatGroup) prep(heatGroup, true);
     group.name = comp.id;
-    return { group, heatGroup, meshes, slot: comp.slot, hasHeat: !!heatGroup || meshes.some((m) => m.heat) };
+    return { group, heatGroup, meshes, lacking, slot: comp.slot, hasHeat: !!heatGroup || meshes.some((m) => m.heat) };
+  }
+
+  // Gives a component's meshes (and its heat-map meshes) their creased normals, once, before they
+  // are first drawn or exported.
+  ensureNormals(e) {
+    if (!e?.lacking.length) return e;
+    const t0 = performance.now();
+    for (const o of e.lacking) o.geometry = creasedNormals(o.geometry);
+    e.lacking = [];
+    this.normalsMs += performance.now() - t0;
+    return e;
   }
 
   // Frees what the kit's objects hold on the GPU and in three.js's caches: the geometries of the
@@ -280,18 +353,9 @@ export class Viewer {
     this.holders = [];
     this.placements = [];
     const freed = new Set();
-    const free = (x) => { if (x && !freed.has(x)) { freed.add(x); x.dispose(); } };
-    const freeMaterial = (m) => {
-      if (!m || freed.has(m)) return;
-      for (const v of Object.values(m)) if (v?.isTexture) free(v);
-      free(m);
-    };
-    for (const e of this.entries.values()) {
-      for (const root of [e.group, e.heatGroup]) root?.traverse((o) => { if (o.isMesh) { free(o.geometry); [o.material].flat().forEach(freeMaterial); } });
-      for (const m of e.meshes) [m.base, m.heat, m.loaded, m.lit?.material].forEach(freeMaterial);
-    }
+    freeEntries(this.entries.values(), freed);
     this.entries.clear();
-    for (const m of this.seamMaterials ?? []) freeMaterial(m);
+    for (const m of this.seamMaterials ?? []) freeMaterial(m, freed);
     this.seamMaterials = [];
     this.heatTransferred = null;
     this.clearSeams();
@@ -308,7 +372,7 @@ export class Viewer {
     const { placements, problems } = planAssembly(this.kit, pick);
     for (const h of this.holders) { h.clear(); h.visible = false; }
     for (const p of placements) {
-      const h = this.holders[p.slot], e = this.entries.get(p.component);
+      const h = this.holders[p.slot], e = this.ensureNormals(this.entries.get(p.component));
       h.matrix.fromArray(p.transform);
       h.matrixWorldNeedsUpdate = true;
       h.add(this.heatOn && e.heatGroup ? e.heatGroup : e.group);
@@ -495,7 +559,7 @@ export class Viewer {
   thumbnail(ci, size = 64) {
     const cached = this.thumbs.get(ci);
     if (cached) return cached;
-    const e = this.entries.get(ci);
+    const e = this.ensureNormals(this.entries.get(ci));
     if (!e) return null;
     const px = size * 2;                        // drawn at twice the size, then scaled down: smoother edges
     if (!this.thumbTarget) {
@@ -741,6 +805,23 @@ export class Viewer {
   }
 }
 
+// Disposes what entries (prepareEntry) hold: geometries, materials and their textures, each once
+// (`freed` remembers what was disposed already).
+function freeEntries(entries, freed) {
+  for (const e of entries) {
+    for (const root of [e.group, e.heatGroup]) root?.traverse((o) => { if (o.isMesh) { free(o.geometry, freed); [o.material].flat().forEach((m) => freeMaterial(m, freed)); } });
+    for (const m of e.meshes) [m.base, m.heat, m.loaded, m.lit?.material].forEach((x) => freeMaterial(x, freed));
+  }
+}
+
+function free(x, freed) { if (x && !freed.has(x)) { freed.add(x); x.dispose(); } }
+
+function freeMaterial(m, freed) {
+  if (!m || freed.has(m)) return;
+  for (const v of Object.values(m)) if (v?.isTexture) free(v, freed);
+  free(m, freed);
+}
+
 // Nearest point queries on a uniform grid (cells hold ~2 points): rings of cells are searched
 // outwards until the ring is farther than the best point found.
 class NearestGrid {
@@ -812,13 +893,94 @@ function isSoftwareRenderer() {
   }
 }
 
-// The geometry with creased vertex normals (toCreasedNormals splits every vertex), welded again
-// where position and normal agree, so that a part stays one indexed mesh split only at its creases.
+// Creased vertex normals of a triangle list, as three.js's toCreasedNormals followed by
+// mergeVertices gave them, in one pass over typed arrays (those two took most of a kit's opening:
+// 9 of 13 s of FourLeg's main thread under a profiler, mostly mergeVertices' string keys).
+// positions: xyz per vertex; index: 3 vertex indices per face, or null for a plain list. Vertices
+// at the same position (quantized to 1/100 unit, as toCreasedNormals does) share their faces; each
+// face corner gets the mean of the unit normals of the faces around its vertex within creaseAngle
+// of its own face's, and corners of one source vertex with the same normal stay one vertex.
+// Returns {source: the source vertex of each new vertex, normals, index}.
+export function creasedNormalArrays(positions, index, creaseAngle = CREASE_ANGLE) {
+  const corners = index ? index.length : positions.length / 3, faces = Math.floor(corners / 3);
+  const vertexCount = positions.length / 3, creaseDot = Math.cos(creaseAngle);
+  const at = index ? (c) => index[c] : (c) => c;
+  const fn = new Float64Array(faces * 3);
+  for (let f = 0; f < faces; ++f) {
+    const a = 3 * at(3 * f), b = 3 * at(3 * f + 1), c = 3 * at(3 * f + 2);
+    const v1x = positions[c] - positions[b], v1y = positions[c + 1] - positions[b + 1], v1z = positions[c + 2] - positions[b + 2];
+    const v2x = positions[a] - positions[b], v2y = positions[a + 1] - positions[b + 1], v2z = positions[a + 2] - positions[b + 2];
+    const nx = v1y * v2z - v1z * v2y, ny = v1z * v2x - v1x * v2z, nz = v1x * v2y - v1y * v2x;
+    const inv = 1 / (Math.sqrt(nx * nx + ny * ny + nz * nz) || 1);
+    fn[3 * f] = nx * inv; fn[3 * f + 1] = ny * inv; fn[3 * f + 2] = nz * inv;
+  }
+  // an id per quantized position, for the vertices the faces use (open addressing; slots hold id + 1)
+  const idOf = new Int32Array(vertexCount).fill(-1), mult = (1 + 1e-10) * 1e2;
+  let size = 1;
+  while (size < corners * 2) size <<= 1;
+  const table = new Int32Array(size), quant = new Float64Array(Math.min(vertexCount, corners) * 3 + 3);
+  let ids = 0;
+  for (let c = 0; c < faces * 3; ++c) {
+    const v = at(c);
+    if (idOf[v] >= 0) continue;
+    const qx = Math.trunc(positions[3 * v] * mult), qy = Math.trunc(positions[3 * v + 1] * mult), qz = Math.trunc(positions[3 * v + 2] * mult);
+    for (let slot = (Math.imul(qx, 73856093) ^ Math.imul(qy, 19349663) ^ Math.imul(qz, 83492791)) & (size - 1); ; slot = (slot + 1) & (size - 1)) {
+      const id = table[slot] - 1;
+      if (id < 0) { quant[3 * ids] = qx; quant[3 * ids + 1] = qy; quant[3 * ids + 2] = qz; table[slot] = ids + 1; idOf[v] = ids++; break; }
+      if (quant[3 * id] === qx && quant[3 * id + 1] === qy && quant[3 * id + 2] === qz) { idOf[v] = id; break; }
+    }
+  }
+  // the faces around each position id
+  const start = new Int32Array(ids + 1);
+  for (let c = 0; c < faces * 3; ++c) ++start[idOf[at(c)] + 1];
+  for (let i = 0; i < ids; ++i) start[i + 1] += start[i];
+  const around = new Int32Array(faces * 3), fill = start.slice(0, ids);
+  for (let c = 0; c < faces * 3; ++c) around[fill[idOf[at(c)]]++] = Math.floor(c / 3);
+  // each corner's normal; the new vertices of a source vertex are a list (first, next)
+  const first = new Int32Array(vertexCount).fill(-1), next = new Int32Array(faces * 3);
+  const source = new Uint32Array(faces * 3), normals = new Float32Array(faces * 9), out = new Uint32Array(faces * 3);
+  let made = 0;
+  for (let c = 0; c < faces * 3; ++c) {
+    const f3 = 3 * Math.floor(c / 3), nx = fn[f3], ny = fn[f3 + 1], nz = fn[f3 + 2], v = at(c), id = idOf[v];
+    let sx = 0, sy = 0, sz = 0;
+    for (let k = start[id], end = start[id + 1]; k < end; ++k) {
+      const o = 3 * around[k], ox = fn[o], oy = fn[o + 1], oz = fn[o + 2];
+      if (nx * ox + ny * oy + nz * oz > creaseDot) { sx += ox; sy += oy; sz += oz; }
+    }
+    const inv = 1 / (Math.sqrt(sx * sx + sy * sy + sz * sz) || 1);
+    const x = Math.fround(sx * inv), y = Math.fround(sy * inv), z = Math.fround(sz * inv);
+    let w = first[v];
+    while (w >= 0 && !(normals[3 * w] === x && normals[3 * w + 1] === y && normals[3 * w + 2] === z)) w = next[w];
+    if (w < 0) {
+      w = made++;
+      source[w] = v; normals[3 * w] = x; normals[3 * w + 1] = y; normals[3 * w + 2] = z;
+      next[w] = first[v]; first[v] = w;
+    }
+    out[c] = w;
+  }
+  return { source: source.slice(0, made), normals: normals.slice(0, 3 * made), index: out };
+}
+
+// The geometry with creased vertex normals (creasedNormalArrays): one indexed mesh, split only at
+// its creases, every other attribute (colours, texture coordinates) carried over.
 function creasedNormals(g) {
-  const creased = toCreasedNormals(g, CREASE_ANGLE);
-  const welded = mergeVertices(creased);
-  for (const x of new Set([g, creased])) if (x !== welded) x.dispose();
-  return welded;
+  const pos = g.attributes.position;
+  const positions = pos.isInterleavedBufferAttribute || pos.itemSize !== 3 || pos.normalized
+    ? Float64Array.from({ length: pos.count * 3 }, (_, i) => pos.getComponent(Math.floor(i / 3), i % 3)) : pos.array;
+  const { source, normals, index } = creasedNormalArrays(positions, g.index?.array ?? null);
+  const out = new THREE.BufferGeometry();
+  for (const [name, a] of Object.entries(g.attributes)) {
+    const n = a.itemSize, values = new (a.isInterleavedBufferAttribute ? a.data.array.constructor : a.array.constructor)(source.length * n);
+    if (a.isInterleavedBufferAttribute) source.forEach((v, i) => { for (let k = 0; k < n; ++k) values[i * n + k] = a.data.array[v * a.data.stride + a.offset + k]; });
+    else for (let i = 0; i < source.length; ++i) for (let k = 0, from = source[i] * n; k < n; ++k) values[i * n + k] = a.array[from + k];
+    out.setAttribute(name, new THREE.BufferAttribute(values, n, a.normalized));
+  }
+  out.setAttribute('normal', new THREE.BufferAttribute(normals, 3));
+  out.setIndex(new THREE.BufferAttribute(source.length > 65535 ? index : Uint16Array.from(index), 1));
+  out.name = g.name;
+  out.userData = g.userData;
+  g.dispose();
+  return out;
 }
 
 function flipWinding(g) {

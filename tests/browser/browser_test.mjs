@@ -174,11 +174,13 @@ const seamText = (cards, id) => cards.seams?.find((x) => x.id === `seam-${id}`) 
 
 // What three.js holds on the GPU (renderer.info.memory) and, of the viewer's own ground (floor, grid,
 // blob: made once, kept for every kit), the geometries and textures it has drawn: a hidden one was
-// never uploaded (the floor in software rendering, else the blob).
+// never uploaded (the floor in software rendering, else the blob). warmed: the viewer drew the ground
+// and a standard material before any kit (Viewer.warmShaders, software rendering), so that those
+// are on the GPU from the start.
 async function gpuMemory(page) {
-  return page.evaluate(() => {
-    const v = window.__icomp.viewer, ground = [v.floor, v.grid, v.blob].filter((o) => o.visible);
-    return { ...v.renderer.info.memory, groundGeometries: ground.length, groundTextures: ground.filter((o) => o.material.map).length };
+  return page.evaluate(async () => {
+    const v = window.__icomp.viewer, ground = [v.floor, v.grid, v.blob].filter((o) => o.visible), warmed = await v.warmed;
+    return { ...v.renderer.info.memory, groundGeometries: ground.length, groundTextures: ground.filter((o) => o.material.map).length, warmed };
   });
 }
 
@@ -237,9 +239,11 @@ async function viewerClearFreesAll(page, t, before) {
     first.r.kinds.heatGroupsShown === 1 && first.r.kinds.heatMaterials > 0 && first.r.kinds.tubes > 0 && first.r.notDisposed.length === 0 && second.r.notDisposed.length === 0,
     { first: first.r, second: second.r });
   const { after } = first;
-  t.ok('after Viewer.clear() the GPU holds what it held before the first kit, plus the ground and the DFG LUT',
-    first.open.geometries > after.geometries && after.geometries === before.geometries + after.groundGeometries &&
-    after.textures === before.textures + after.groundTextures + 1, t.metrics.gpuMemory);
+  // the ground and the DFG LUT come with the first kit, unless the viewer's warm-up drew them already
+  const added = before.warmed ? { geometries: 0, textures: 0 } : { geometries: after.groundGeometries, textures: after.groundTextures + 1 };
+  t.ok('after Viewer.clear() the GPU holds what it held before the first kit, plus the ground and the DFG LUT (unless the warm-up drew them before)',
+    first.open.geometries > after.geometries && after.geometries === before.geometries + added.geometries &&
+    after.textures === before.textures + added.textures, t.metrics.gpuMemory);
   t.ok('a second open and clear leaves the GPU as the first did', second.after.geometries === after.geometries && second.after.textures === after.textures, t.metrics.gpuMemory);
   await press('#toggle-heat', false);
   await press('#toggle-seams', false);
