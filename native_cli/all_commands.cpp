@@ -6,3 +6,4 @@
 #include "command_assemble.cpp"
 #include "command_eval.cpp"
 #include "command_subset.cpp"
+#include "command_plate.cpp"

@@ -1,14 +1,16 @@
 // Pieces the commands share: a progress printer for stderr (a bar on a
-// terminal, plain lines otherwise), number parsing and peak memory. Writing results: output_folder.hpp.
+// terminal, plain lines otherwise), number and pick parsing and peak memory. Writing results: output_folder.hpp.
 #pragma once
 
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -32,6 +34,23 @@ inline bool parse_int(const std::string& s, long long lo, long long hi, long lon
   const long long v = std::strtoll(s.c_str(), &end, 10);
   if (s.empty() || *end != '\0' || v < lo || v > hi) return false;
   out = v;
+  return true;
+}
+
+// --pick slot=mesh,slot=mesh,… into `pick` (slot → mesh); false with `error` set on a malformed entry.
+inline bool parse_pick(const std::string& text, std::map<std::string, std::string>& pick, std::string& error) {
+  size_t start = 0;
+  while (start <= text.size()) {
+    const size_t comma = std::min(text.find(',', start), text.size());
+    const std::string item = text.substr(start, comma - start);
+    const size_t eq = item.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == item.size()) {
+      error = "--pick entries are slot=mesh, got '" + item + "'";
+      return false;
+    }
+    pick[item.substr(0, eq)] = item.substr(eq + 1);
+    start = comma + 1;
+  }
   return true;
 }
 

@@ -24,6 +24,7 @@ int run_assemble(const Args& args);
 int run_eval(const Args& args);
 int run_dissim(const Args& args);
 int run_subset(const Args& args);
+int run_plate(const Args& args);
 
 extern const char* const inspect_usage;
 extern const char* const example_usage;
@@ -32,6 +33,7 @@ extern const char* const assemble_usage;
 extern const char* const eval_usage;
 extern const char* const dissim_usage;
 extern const char* const subset_usage;
+extern const char* const plate_usage;
 
 // True when args ask for help.
 inline bool wants_help(const Args& args) {

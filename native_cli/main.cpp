@@ -1,5 +1,5 @@
 // `icomp <command> ...`: dispatches to one function per command (inspect, example, build, assemble,
-// eval, dissim, subset). Exit codes: 0 success, 1 unusable input, 2 usage error.
+// plate, eval, dissim, subset). Exit codes: 0 success, 1 unusable input, 2 usage error.
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -15,6 +15,7 @@ const Command commands[] = {
     {"example", "write the built-in example collection (smooth four-legged creatures)", run_example, example_usage},
     {"build", "build a kit of interchangeable, printable components from a collection", run_build, nullptr, build_usage},
     {"assemble", "place one component per slot of a kit and write the chimera", run_assemble, assemble_usage},
+    {"plate", "a chimera's (or a kit's) parts turned to print and packed on beds, as one 3MF", run_plate, plate_usage},
     {"eval", "ARAP energy with and without contour optimization (the paper's Fig. 25)", run_eval, eval_usage},
     {"dissim", "one shard of the D_shape pair matrix of a collection (§7.4), for any machine", run_dissim, dissim_usage},
     {"subset", "the k most compatible meshes of a collection (§7.4), written as a manifest", run_subset, subset_usage},

@@ -254,6 +254,37 @@ print("stability: this pick %s (margin %.2f mm); %d of %d random picks stand" % 
     expect_exit 1 "$icomp" assemble "$kit" --pick "$slot=nosuchmesh" --out "$work/bad.stl" --json
     grep -q nosuchmesh "$work/last.err"
     [ ! -s "$work/last.out" ] || { echo "assemble --json printed on a bad pick:"; cat "$work/last.out"; exit 1; } ;;
+  plate)
+    # Print plates (#35): every component of the example kit on 120 mm beds, then one chimera's on
+    # the default bed; each 3MF read by an independent reader (Python's zipfile and ElementTree)
+    # and by check_components.mjs (manifold-3d: every object a closed solid).
+    rm -f "$work"/plate*.3mf
+    parts=$(node -e 'console.log(JSON.parse(require("fs").readFileSync(process.argv[1] + "/kit.json")).components.length)' "$kit")
+    "$icomp" plate "$kit" --all --bed 120x120 --gap 3 --out "$work/plate_all.3mf" --json > "$work/plate.json"
+    python3 "$src/tests/cli/check_plate_3mf.py" "$work/plate_all.3mf" "$kit" 120 120 3 "$parts"
+    python3 -c '
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["plates"] >= 2 and len(r["parts"]) == int(sys.argv[2]), (r["plates"], len(r["parts"]))
+on_cap = sum(p["rests_on"] != "surface" for p in r["parts"])
+assert on_cap > 0, "no part rests on a cap"
+print("plate --all: %d parts on %d plates, %d on a cap" % (len(r["parts"]), r["plates"], on_cap))' "$work/plate.json" "$parts"
+    node "$src/tests/node/check_components.mjs" --genus 0 "$work/plate_all.3mf"
+    "$icomp" plate "$kit" --random 3 --out "$work/plate_pick.3mf"
+    slots=$(node -e 'console.log(JSON.parse(require("fs").readFileSync(process.argv[1] + "/kit.json")).slots.length)' "$kit")
+    python3 "$src/tests/cli/check_plate_3mf.py" "$work/plate_pick.3mf" "$kit" 220 220 3 "$slots"
+    # Refusals: a bed smaller than a part (named), a malformed bed, a file that is not .3mf, an
+    # existing file without --force (kept as it was).
+    expect_exit 1 "$icomp" plate "$kit" --all --bed 10x10 --out "$work/plate_small.3mf"
+    grep -q "more than the 10.0 x 10.0 mm bed" "$work/last.err"
+    [ ! -e "$work/plate_small.3mf" ]
+    expect_exit 2 "$icomp" plate "$kit" --all --bed 120 --out "$work/plate_bad.3mf"
+    grep -q "WIDTHxDEPTH" "$work/last.err"
+    expect_exit 2 "$icomp" plate "$kit" --all --out "$work/plate.stl"
+    expect_exit 2 "$icomp" plate "$kit" --all --random 3 --out "$work/plate_two.3mf"
+    before=$(sha256sum < "$work/plate_pick.3mf")
+    expect_exit 1 "$icomp" plate "$kit" --random 4 --out "$work/plate_pick.3mf"
+    [ "$(sha256sum < "$work/plate_pick.3mf")" = "$before" ] ;;
   messy)
     # The messy example (a creature without its tail and with its head touching its torso at one
     # vertex, one without its neck, one whose ears are labelled head and front legs fused, one with

@@ -4,7 +4,7 @@
 // Every .stl, .glb and .3mf (directories are scanned, not recursively) must weld with manifold-3d's
 // mesh.merge() into a manifold with status NoError and positive volume (and genus N when given);
 // every .glb must also pass gltf-validator with 0 errors; every .3mf must be a zip whose entries
-// match their CRC-32 and whose model is in millimetres. Exit code 0 iff every file passes and at
+// match their CRC-32 and whose model is in millimetres, each of its objects checked on its own. Exit code 0 iff every file passes and at
 // least one file was checked.
 import { readFileSync, readdirSync, statSync } from 'node:fs';
 import { createRequire } from 'node:module';
@@ -107,10 +107,15 @@ function read3mf(bytes) {
     if (!entries.has(need)) throw new Error(`3mf: missing ${need}`);
   const xml = new TextDecoder().decode(entries.get('3D/3dmodel.model'));
   if (!/<model[^>]*\bunit="millimeter"/.test(xml)) throw new Error('3mf: model unit is not millimeter');
-  const v = [...xml.matchAll(/<vertex\s+x="([^"]+)"\s+y="([^"]+)"\s+z="([^"]+)"\s*\/>/g)].flatMap((m) => [+m[1], +m[2], +m[3]]);
-  const t = [...xml.matchAll(/<triangle\s+v1="(\d+)"\s+v2="(\d+)"\s+v3="(\d+)"\s*\/>/g)].flatMap((m) => [+m[1], +m[2], +m[3]]);
-  if (!v.length || !t.length) throw new Error('3mf: no vertices or triangles');
-  return { positions: Float32Array.from(v), triangles: Uint32Array.from(t) };
+  // One solid per <object> (a print plate holds many), each indexing its own vertices.
+  const objects = [...xml.matchAll(/<object\b[^>]*>([\s\S]*?)<\/object>/g)].map((o) => {
+    const v = [...o[1].matchAll(/<vertex\s+x="([^"]+)"\s+y="([^"]+)"\s+z="([^"]+)"\s*\/>/g)].flatMap((m) => [+m[1], +m[2], +m[3]]);
+    const t = [...o[1].matchAll(/<triangle\s+v1="(\d+)"\s+v2="(\d+)"\s+v3="(\d+)"\s*\/>/g)].flatMap((m) => [+m[1], +m[2], +m[3]]);
+    if (!v.length || !t.length) throw new Error('3mf: an object without vertices or triangles');
+    return { positions: Float32Array.from(v), triangles: Uint32Array.from(t) };
+  });
+  if (!objects.length) throw new Error('3mf: no objects');
+  return objects;
 }
 
 function checkManifold({ positions, triangles }) {
@@ -158,12 +163,17 @@ for (const file of files) {
       if (report.issues.numErrors !== 0)
         problems.push(`gltf-validator: ${report.issues.numErrors} errors (${report.issues.messages.filter((m) => m.severity === 0).map((m) => `${m.code} ${m.pointer ?? ''}`).slice(0, 3).join('; ')})`);
     }
-    result = checkManifold(ext === '.stl' ? readStl(bytes) : ext === '.glb' ? readGlb(bytes) : read3mf(bytes));
-    if (result.status !== 'NoError') problems.push(`manifold-3d status ${result.status}`);
-    else {
-      if (!(result.volume > 0)) problems.push(`volume ${result.volume} is not positive`);
-      if (genus !== undefined && result.genus !== genus) problems.push(`genus ${result.genus}, expected ${genus}`);
-    }
+    const solids = ext === '.stl' ? [readStl(bytes)] : ext === '.glb' ? [readGlb(bytes)] : read3mf(bytes);
+    solids.forEach((solid, i) => {
+      const r = checkManifold(solid);
+      const which = solids.length > 1 ? `object ${i + 1}: ` : '';
+      if (r.status !== 'NoError') problems.push(`${which}manifold-3d status ${r.status}`);
+      else {
+        if (!(r.volume > 0)) problems.push(`${which}volume ${r.volume} is not positive`);
+        if (genus !== undefined && r.genus !== genus) problems.push(`${which}genus ${r.genus}, expected ${genus}`);
+      }
+      result = solids.length > 1 ? { objects: solids.length, last: r } : r;
+    });
   } catch (e) {
     problems.push(e.message);
   }

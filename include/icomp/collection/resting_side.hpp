@@ -32,34 +32,11 @@ struct RestingSide {
   double runner_up = 0;     // hold of the best standing side more than 30° from this one
 };
 
-namespace resting_detail {
-
-inline double polygon_area(const std::vector<Eigen::Vector2d>& h) {
-  double a = 0;
-  for (size_t i = 0; i < h.size(); ++i) a += cross2(Eigen::Vector2d::Zero(), h[i], h[(i + 1) % h.size()]);
-  return 0.5 * a;
-}
-
-// Signed distance from q to the boundary of the convex CCW polygon h (> 0 inside).
-inline double inside_margin(const std::vector<Eigen::Vector2d>& h, const Eigen::Vector2d& q) {
-  if (h.size() < 3) return -1;
-  double m = INFINITY;
-  for (size_t i = 0; i < h.size(); ++i) {
-    const Eigen::Vector2d e = h[(i + 1) % h.size()] - h[i];
-    const double len = e.norm();
-    if (len > 0) m = std::min(m, cross2(h[i], h[(i + 1) % h.size()], q) / len);
-  }
-  return m;
-}
-
-}  // namespace resting_detail
-
 // V: the shape's points; centre: its centre of mass; normal: its symmetry plane's normal; axis: a
 // direction in that plane fixed by the shape itself (the start of the search, so that the result
 // does not depend on how the shape is turned); size: its length scale.
 inline RestingSide resting_side(const Eigen::MatrixXd& V, const Eigen::Vector3d& centre, const Eigen::Vector3d& normal,
                                 const Eigen::Vector3d& axis, double size, const RestingSideOptions& options = {}) {
-  using namespace resting_detail;
   RestingSide best;
   if (V.rows() < 3 || !(size > 0)) return best;
   const Eigen::Vector3d n = normal.normalized();

@@ -1,9 +1,11 @@
-// The plane's convex hull, for the footprints a shape rests on (resting_side.hpp, stability.hpp).
+// The plane's convex hull, its area and how far a point lies inside it: the footprints a shape
+// rests on (resting_side.hpp, stability.hpp, print_plate.hpp).
 #pragma once
 
 #include <Eigen/Core>
 
 #include <algorithm>
+#include <cmath>
 #include <vector>
 
 namespace icomp {
@@ -32,6 +34,25 @@ inline std::vector<Eigen::Vector2d> convex_hull_2d(std::vector<Eigen::Vector2d> 
   }
   h.resize(k - 1);
   return h;
+}
+
+// Signed area (> 0 counter-clockwise).
+inline double polygon_area(const std::vector<Eigen::Vector2d>& h) {
+  double a = 0;
+  for (size_t i = 0; i < h.size(); ++i) a += cross2(Eigen::Vector2d::Zero(), h[i], h[(i + 1) % h.size()]);
+  return 0.5 * a;
+}
+
+// Signed distance from q to the boundary of the convex CCW polygon h (> 0 inside).
+inline double inside_margin(const std::vector<Eigen::Vector2d>& h, const Eigen::Vector2d& q) {
+  if (h.size() < 3) return -1;
+  double m = INFINITY;
+  for (size_t i = 0; i < h.size(); ++i) {
+    const Eigen::Vector2d e = h[(i + 1) % h.size()] - h[i];
+    const double len = e.norm();
+    if (len > 0) m = std::min(m, cross2(h[i], h[(i + 1) % h.size()], q) / len);
+  }
+  return m;
 }
 
 }  // namespace icomp

@@ -1,6 +1,7 @@
 // 3MF export of printable components (§6): an OPC zip container written here (STORED entries with
 // CRC-32, no compression library) holding 3D/3dmodel.model (unit="millimeter"), [Content_Types].xml
-// and _rels/.rels. One mesh object per input mesh, all placed by the build at identity.
+// and _rels/.rels. One mesh object per input mesh, placed by the build at identity or by the given
+// build items (print plates: print_plate.hpp).
 #pragma once
 
 #include <array>
@@ -8,7 +9,10 @@
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "icomp/core/error.hpp"
 #include "icomp/core/mesh.hpp"
@@ -98,12 +102,34 @@ inline std::string xml_escape(const std::string& s) {
   return out;
 }
 
-// The 3D/3dmodel.model document: coordinates are written as they are, in millimetres.
-inline Expected<std::string> threemf_model_xml(const std::vector<Mesh>& meshes) {
+// A build item: one placement of an object (an index into the meshes) and its metadata, whose
+// names are written in icomp's namespace (kThreemfIcompNamespace, prefix "icomp:").
+struct ThreemfItem {
+  int object = 0;
+  Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  // object coordinates → build coordinates (mm)
+  std::vector<std::pair<std::string, std::string>> metadata;
+};
+
+inline constexpr const char* kThreemfIcompNamespace = "urn:icomp:3mf:2026";
+
+// The 3D/3dmodel.model document: coordinates are written as they are, in millimetres. Without
+// items the build places every mesh once, at identity.
+inline Expected<std::string> threemf_model_xml(const std::vector<Mesh>& meshes, const std::vector<ThreemfItem>& items = {}) {
+  bool any_metadata = false;
+  for (const ThreemfItem& item : items) {
+    if (item.object < 0 || item.object >= static_cast<int>(meshes.size()))
+      return make_error(ErrorCode::InvalidArgument, "3mf: a build item names object " + std::to_string(item.object) + " of " +
+                                                        std::to_string(meshes.size()));
+    if (!item.transform.allFinite() || item.transform.row(3) != Eigen::RowVector4d(0, 0, 0, 1))
+      return make_error(ErrorCode::InvalidArgument, "3mf: a build item's transform is not affine");
+    any_metadata = any_metadata || !item.metadata.empty();
+  }
   std::string x =
       "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
       "<model unit=\"millimeter\" xml:lang=\"en-US\" "
-      "xmlns=\"http://schemas.microsoft.com/3dmanufacturing/core/2015/02\">\n <resources>\n";
+      "xmlns=\"http://schemas.microsoft.com/3dmanufacturing/core/2015/02\"";
+  if (any_metadata) x += std::string(" xmlns:icomp=\"") + kThreemfIcompNamespace + "\"";
+  x += ">\n <resources>\n";
   char buf[96];
   for (size_t m = 0; m < meshes.size(); ++m) {
     const Mesh& mesh = meshes[m];
@@ -129,15 +155,35 @@ inline Expected<std::string> threemf_model_xml(const std::vector<Mesh>& meshes) 
     x += "    </triangles>\n   </mesh>\n  </object>\n";
   }
   x += " </resources>\n <build>\n";
-  for (size_t m = 0; m < meshes.size(); ++m) x += "  <item objectid=\"" + std::to_string(m + 1) + "\"/>\n";
+  if (items.empty())
+    for (size_t m = 0; m < meshes.size(); ++m) x += "  <item objectid=\"" + std::to_string(m + 1) + "\"/>\n";
+  for (const ThreemfItem& item : items) {
+    // 3MF's matrix acts on row vectors: m00 m01 m02 m10 … m32 is our column-vector matrix transposed.
+    const Eigen::Matrix4d& T = item.transform;
+    std::string transform;
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 3; ++r) {
+        std::snprintf(buf, sizeof buf, "%s%.17g", transform.empty() ? "" : " ", T(r, c));
+        transform += buf;
+      }
+    x += "  <item objectid=\"" + std::to_string(item.object + 1) + "\" transform=\"" + transform + "\"";
+    if (item.metadata.empty()) {
+      x += "/>\n";
+      continue;
+    }
+    x += ">\n   <metadatagroup>\n";
+    for (const auto& [name, value] : item.metadata)
+      x += "    <metadata name=\"icomp:" + xml_escape(name) + "\">" + xml_escape(value) + "</metadata>\n";
+    x += "   </metadatagroup>\n  </item>\n";
+  }
   x += " </build>\n</model>\n";
   return x;
 }
 
 // A complete .3mf file in memory (for wasm downloads).
-inline Expected<std::string> threemf_bytes(const std::vector<Mesh>& meshes) {
+inline Expected<std::string> threemf_bytes(const std::vector<Mesh>& meshes, const std::vector<ThreemfItem>& items = {}) {
   if (meshes.empty()) return make_error(ErrorCode::InvalidArgument, "3mf: no meshes to write");
-  ICOMP_TRY_ASSIGN(std::string model, threemf_model_xml(meshes));
+  ICOMP_TRY_ASSIGN(std::string model, threemf_model_xml(meshes, items));
   const std::string content_types =
       "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
       "<Types xmlns=\"http://schemas.openxmlformats.org/package/2006/content-types\">\n"
