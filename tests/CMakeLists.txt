@@ -98,6 +98,12 @@ if(ICOMP_NODE AND EXISTS "${PROJECT_SOURCE_DIR}/node_modules/playwright-core")
         --test ${t} --out "${ICOMP_TEST_OUTPUT_DIR}/browser/${t}" --wasm-dir "${CMAKE_BINARY_DIR}/wasm")
       set_tests_properties(browser.${t} PROPERTIES TIMEOUT 1800 RUN_SERIAL ON)
     endforeach()
+    # the page's stability, interference marks, filtered Random and print plates against the native
+    # CLI on a kit it builds (ICOMP_NATIVE_CLI, wasm/CMakeLists.txt); 77 = skipped without it
+    add_test(NAME browser.chimera_checks COMMAND ${ICOMP_NODE} "${PROJECT_SOURCE_DIR}/tests/browser/browser_test.mjs"
+      --test chimera_checks --out "${ICOMP_TEST_OUTPUT_DIR}/browser/chimera_checks" --wasm-dir "${CMAKE_BINARY_DIR}/wasm"
+      --cli "${ICOMP_NATIVE_CLI}")
+    set_tests_properties(browser.chimera_checks PROPERTIES TIMEOUT 1800 RUN_SERIAL ON SKIP_RETURN_CODE 77)
   endif()
 endif()
 # The page's placements (web/lib/kit.js planAssembly) against `icomp assemble --json`'s (issue #37):

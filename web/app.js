@@ -2,7 +2,7 @@
 // Worker running the icomp wasm module, lets the user pick one component per slot, exports, and
 // paints preservation weights. Test hooks: window.__icomp (state, error, slots, ...).
 import { kitFileMap, kitFilePaths, parseKit, readKitManifest, combinations, randomAssemblingPick, firstAssemblingPick, seamGaps, seamConnectors, insertsSummary,
-         printHeights, connectorText, mmText, CONNECTOR_KINDS, pickHash, pickFromHash, slotWords } from './lib/kit.js';
+         printHeights, connectorText, mmText, CONNECTOR_KINDS, pickHash, pickFromHash, slotWords, lookupFile } from './lib/kit.js';
 import { readZip, writeZip } from './lib/zip.js';
 import { parseMesh, extensionOf, binaryFileProblem, MESH_EXTENSIONS } from './lib/meshparse.js';
 import { isStagingName } from './lib/names.js';
@@ -19,6 +19,7 @@ const hooks = window.__icomp = {
   inputs: [], paint: { active: false, mesh: null }, progress: null, lastBuildOptions: null, lastDownload: null,
   buildMs: null, warm: 'off', warmMs: null, kitsOpened: 0, pickHash: null, history: { undo: 0, redo: 0 }, notice: null, copiedLink: null,
   download: null, thumbnails: null, highlight: null, activeSlot: null, openTiming: null, wasmReadyMs: null,
+  session: 'none', sessionMs: null, sessionError: null, chimera: { status: 'off' }, randomFit: null, plate: null,
 };
 
 const ui = {
@@ -32,6 +33,13 @@ const ui = {
   heatAvailable: false,
 };
 const HISTORY_LIMIT = 200;
+// The chimera's checks (stands / tips over, parts passing through each other) come from the
+// engine's KitSession of the open kit (worker.js): kit is the kit it was made for, session a
+// promise of its token; round numbers the pick asked about, so that an answer for an earlier pick
+// is dropped; cached: the report randomFit already made for the pick it draws.
+const checks = { kit: null, token: 0, session: null, timer: null, round: 0, cached: null };
+const REPORT_DEBOUNCE_MS = 120;
+const RANDOM_FIT_TRIES = 500;
 
 // ---------------------------------------------------------------- state, banner, busy
 function setState(s) {
@@ -41,6 +49,7 @@ function setState(s) {
   const hasKit = !!ui.kit;
   document.body.classList.toggle('has-kit', hasKit);
   for (const id of ['random', 'toggle-seams', 'reset-view', 'copy-link', 'export-glb', 'export-stl', 'export-components', 'export-kit']) $(id).disabled = !hasKit || s === 'building';
+  refreshCheckControls();
   refreshHistoryButtons();
   $('toggle-heat').disabled = !hasKit || !ui.heatAvailable || s === 'building';
   $('toggle-heat').title = hasKit && !ui.heatAvailable ? 'This kit carries no heat map (no vertex colours in its GLBs)' : '';
@@ -96,6 +105,8 @@ const engine = {
   start() {
     this.ready = false;
     hooks.wasm = 'loading';
+    checks.kit = checks.session = null;     // a new worker has no session yet (startSession on 'ready')
+    hooks.session = 'none';
     this.worker = new Worker(new URL('./worker.js', import.meta.url), { type: 'module' });
     this.worker.onmessage = ({ data }) => this.onMessage(data);
     this.worker.onerror = (e) => {
@@ -130,6 +141,8 @@ const engine = {
     note.textContent = `Building kits here needs the WebAssembly engine — ${message} Opening kits works without it.`;
     note.hidden = false;
     refreshBuildButtons();
+    refreshCheckControls();
+    if (ui.kit) showChimera({ status: 'off', message });
   },
   onMessage(m) {
     if (m.type === 'ready') {
@@ -143,6 +156,7 @@ const engine = {
       pill.title = 'icomp WebAssembly module loaded in a worker';
       $('engine-note').hidden = true;
       refreshBuildButtons();
+      startSession();
       return;
     }
     if (m.type === 'unavailable') { this.unavailable(m.message); return; }
@@ -203,6 +217,7 @@ async function openKit(fileSet, label, remote = null, timing = { start: performa
     // a kit built here from files without a manifest is named after the engine's staging folder
     if (kit.manifest.name && kit.manifest.name !== label && !isStagingName(kit.manifest.name)) label = `${kit.manifest.name} · ${label}`;
     ui.kit = kit;
+    ui.kitComplete = null;           // its checks wait until every file is here (startSession)
     ui.kitLabel = label;
     ui.remote = remote;
     hooks.highlight = hooks.activeSlot = null;
@@ -251,6 +266,8 @@ async function openKit(fileSet, label, remote = null, timing = { start: performa
     ui.linkHash = pending ? null : ui.linkHash;
     if (later) changePick(later.pick);
     makeThumbnails(kit);
+    ui.kitComplete = kit;
+    startSession();
     hooks.kitsOpened++;
     hooks.kit = { label, slots: kit.slots.length, borders: kit.borders.length, components: kit.components.length, hasHeat, files: [...kit.files.keys()],
                   deferred: remote ? [...remote.deferred] : [] };
@@ -303,13 +320,15 @@ function enableChoices(ci) {
 function closeKit() {
   viewer.clear();
   ui.kit = null;
+  ui.kitComplete = null;
   ui.remote = null;
   hooks.kit = null;
+  showChimera({ status: 'off' });
   hooks.slots = [];
   hooks.placements = [];
   $('slot-list').textContent = '';
   $('kit-name').textContent = '';
-  for (const id of ['combinations', 'seams-card', 'print-card', 'seam-notice']) $(id).hidden = true;
+  for (const id of ['combinations', 'seams-card', 'print-card', 'seam-notice', 'plate-card', 'chimera-status']) $(id).hidden = true;
   info('');
 }
 
@@ -575,6 +594,7 @@ function applyPick({ fit = false }) {
   hooks.renders = viewer.renderCount;
   writePickHash();
   refreshHistoryButtons();
+  scheduleReport();
   // The frame carrying the new chimera is on screen two animation frames later.
   requestAnimationFrame(() => requestAnimationFrame(() => {
     swap.frameMs = performance.now() - t0;
@@ -708,6 +728,7 @@ function renderPrint() {
 }
 
 function randomPick() {
+  if ($('random-fit').checked) return randomFittingPick();
   const kit = ui.kit;
   const before = ui.pick.join(',');
   let next = ui.pick;
@@ -716,6 +737,213 @@ function randomPick() {
     if (next.join(',') !== before || combinations(kit) < 2) break;
   }
   changePick(next);
+}
+
+// ---------------------------------------------------------------- chimera checks (KitSession)
+// The pick as the engine takes it: slot name -> mesh, every filled slot (an empty optional one absent).
+function pickObject(kit, pick) {
+  const out = {};
+  for (const s of kit.slots) if (pick[s.index] != null) out[s.name] = kit.components[pick[s.index]].mesh;
+  return out;
+}
+
+// The page's pick (per slot a component index or null) of an engine's pick (slot -> mesh).
+function pickFromObject(kit, obj) {
+  return kit.slots.map((s) => (obj[s.name] === undefined ? null : s.components.find((ci) => kit.components[ci].mesh === obj[s.name]) ?? null));
+}
+
+// What the KitSession reads: kit.json and each component's GLB, under the paths kit.json gives
+// (a kit opened from loose files may hold them under other names: lookupFile). No STL or 3MF.
+function kitSessionFiles(kit) {
+  const manifest = readKitManifest(kit.files.get('kit.json'));
+  const files = [{ name: 'kit.json', bytes: kit.files.get('kit.json') }];
+  for (const c of manifest.components ?? []) {
+    const path = c?.files?.glb, key = lookupFile(kit.files, path), bytes = key && kit.files.get(key);
+    if (bytes?.length) files.push({ name: path, bytes });
+  }
+  return files;
+}
+
+// Once a kit's files are all here and the engine is loaded: its KitSession in the worker (once per
+// kit and worker), then the report of the pick on screen.
+function startSession() {
+  const kit = ui.kitComplete;
+  if (!kit || kit !== ui.kit || !engine.ready || (checks.kit === kit && checks.session)) return;
+  checks.kit = kit;
+  checks.cached = null;
+  const token = ++checks.token, t0 = performance.now();
+  hooks.session = 'creating';
+  hooks.sessionError = null;
+  checks.session = engine.request('session', { token, files: kitSessionFiles(kit) }).then((r) => {
+    if (checks.token === token) { hooks.session = 'ready'; hooks.sessionMs = r.ms; hooks.sessionWallMs = performance.now() - t0; }
+    return token;
+  }, (e) => {
+    if (checks.token === token) { hooks.session = 'failed'; hooks.sessionError = e.message; }
+    throw e;
+  });
+  checks.session.catch(() => {});
+  refreshCheckControls();
+  checks.key = null;
+  scheduleReport(0);
+}
+
+// The session's token for the open kit, once it is made; fails with why there is none.
+async function sessionToken() {
+  startSession();
+  if (!checks.session || checks.kit !== ui.kit) throw new Error(hooks.wasm === 'unavailable' ? hooks.wasmMessage ?? 'the WebAssembly engine is not available'
+    : ui.kitComplete !== ui.kit ? 'the kit is still arriving' : 'the WebAssembly engine is still loading');
+  return checks.session;
+}
+
+function refreshCheckControls() {
+  const usable = !!ui.kit && ui.state !== 'building' && hooks.wasm !== 'unavailable';
+  $('random-fit').disabled = !usable;
+  $('random').disabled = !ui.kit || ui.state === 'building' || hooks.randomFit?.status === 'searching';
+  $('plate-card').hidden = !ui.kit;
+  for (const id of ['export-plate', 'export-plate-all']) $(id).disabled = !usable;
+}
+
+// Asks for the report of the pick on screen a moment after the last change (REPORT_DEBOUNCE_MS);
+// the marks of the pick before go at once, and an answer for a pick no longer shown is dropped.
+function scheduleReport(delay = REPORT_DEBOUNCE_MS) {
+  const kit = ui.kit;
+  if (!kit) return;
+  const pick = ui.pick.slice(), key = pickHash(kit, pick);
+  const status = hooks.chimera?.status;
+  if (checks.key === key && checks.keyKit === kit && ['checking', 'done', 'failed'].includes(status)) return;     // the same pick again
+  clearTimeout(checks.timer);
+  const round = ++checks.round;
+  checks.key = key;
+  checks.keyKit = kit;
+  viewer?.setInterference([]);
+  if (hooks.wasm === 'unavailable') { showChimera({ status: 'off', message: hooks.wasmMessage }); return; }
+  if (!checks.session || checks.kit !== kit) { showChimera({ status: 'waiting', pick: pickObject(kit, pick) }); checks.key = null; return; }
+  if (checks.cached?.kit === kit && checks.cached.key === key) { showReport(kit, checks.cached.report, { ms: checks.cached.ms, wallMs: 0, cached: true }); return; }
+  showChimera({ status: 'checking', pick: pickObject(kit, pick) });
+  checks.timer = setTimeout(async () => {
+    const t0 = performance.now();
+    try {
+      const token = await checks.session;
+      const r = await engine.request('report', { token, pickJson: JSON.stringify(pickObject(kit, pick)) });
+      if (round !== checks.round || ui.kit !== kit) return;
+      showReport(kit, JSON.parse(r.json), { ms: r.ms, wallMs: performance.now() - t0 });
+    } catch (e) {
+      if (round !== checks.round || ui.kit !== kit) return;
+      showChimera({ status: 'failed', pick: pickObject(kit, pick), message: e.message });
+    }
+  }, delay);
+}
+
+const capitalized = (text) => text.charAt(0).toUpperCase() + text.slice(1);
+const TIPS_SIDE = { front: 'to the front', back: 'to the back', left: 'to the left', right: 'to the right' };
+
+// The engine's report of a chimera, shown: stands / tips over with the margin, the interfering
+// pairs in words, those parts marked red in the view.
+function showReport(kit, report, timing) {
+  const st = report.stability ?? {};
+  const slotOf = (id) => { const c = kit.components.find((x) => x.id === id); return c ? kit.slots[c.slot] : null; };
+  const pairs = (report.interference ?? []).filter((o) => o.interferes).map((o) => {
+    const sa = slotOf(o.a), sb = slotOf(o.b);
+    const words = (s, id) => (s ? slotWords(s) : id);
+    return { a: o.a, b: o.b, slotA: sa?.name ?? null, slotB: sb?.name ?? null, volumeMm3: o.volume_mm3, thicknessMm: o.thickness_mm,
+             text: `${capitalized(words(sa, o.a))} and ${words(sb, o.b)} pass through each other: ${o.volume_mm3.toFixed(1)} mm³` };
+  });
+  const marked = [...new Set(pairs.flatMap((p) => [p.slotA, p.slotB]).filter((n) => n !== null))];
+  const text = st.stands ? `Stands (margin ${st.margin_mm.toFixed(1)} mm)`
+    : `Tips over${TIPS_SIDE[st.tips_side] ? ` ${TIPS_SIDE[st.tips_side]}` : ''} (${(-st.margin_mm).toFixed(1)} mm beyond its footprint)`;
+  viewer?.setInterference(marked.map((n) => kit.slots.find((s) => s.name === n).index));
+  showChimera({
+    status: 'done', pick: report.pick, stands: !!st.stands, marginMm: st.margin_mm, tipsSide: st.tips_side ?? '', tiltDeg: st.tilt_deg, contacts: st.contacts,
+    volumeMm3: st.volume_mm3, centreOfMassMm: st.centre_of_mass_mm, text, interference: pairs, marked, ms: timing.ms, wallMs: timing.wallMs, cached: !!timing.cached,
+  });
+}
+
+// The status card over the view and hooks.chimera: status 'off' (no engine or no kit: hidden),
+// 'waiting' (the kit's files still arriving, or the engine loading), 'checking', 'done', 'failed'.
+function showChimera(c) {
+  hooks.chimera = { stands: null, marginMm: null, tipsSide: null, interference: [], marked: [], text: null, message: null, ...c };
+  const card = $('chimera-status'), line = $('chimera-stability'), list = $('chimera-interference');
+  card.hidden = c.status === 'off' || !ui.kit || !!viewer?.paint;
+  list.textContent = '';
+  if (c.status === 'done') {
+    card.dataset.verdict = c.stands ? 'stands' : 'tips';
+    line.textContent = c.text;
+    line.title = `${c.contacts} points on the table · leaning ${c.tiltDeg.toFixed(1)}° · ${c.volumeMm3.toFixed(0)} mm³ · checked in ${c.ms.toFixed(0)} ms`;
+    for (const p of c.interference) {
+      const li = document.createElement('li');
+      li.textContent = p.text;
+      li.title = `${p.a} and ${p.b}: up to ${p.thicknessMm.toFixed(2)} mm deep`;
+      li.dataset.testid = `interference-${slug(p.slotA ?? p.a)}-${slug(p.slotB ?? p.b)}`;
+      list.append(li);
+    }
+    if (!c.interference.length) {
+      const li = document.createElement('li');
+      li.className = 'fits';
+      li.textContent = 'No parts pass through each other';
+      list.append(li);
+    }
+  } else {
+    card.dataset.verdict = c.status === 'failed' ? 'unknown' : 'checking';
+    line.textContent = c.status === 'failed' ? `Stability not known: ${c.message}` : c.status === 'checking' ? 'Checking whether it stands and fits…'
+      : 'Stability and fit: once the kit and the engine are loaded…';
+    line.title = '';
+  }
+}
+
+// Random with "Only picks that stand and fit": the engine draws random picks from a seed of the
+// page's own generator until one stands with no parts passing through each other (RANDOM_FIT_TRIES);
+// when none does, a notice says so and the pick stays.
+async function randomFittingPick() {
+  const kit = ui.kit, seed = Math.floor(Math.random() * 2 ** 31), t0 = performance.now();
+  hooks.randomFit = { status: 'searching', seed, tries: null, found: null, pick: null, ms: null };
+  refreshCheckControls();
+  setBusy('Looking for a pick that stands and fits…');
+  try {
+    const token = await sessionToken();
+    const r = await engine.request('randomFit', { token, seed, maxTries: RANDOM_FIT_TRIES });
+    const out = JSON.parse(r.json);
+    hooks.randomFit = { status: 'done', seed, tries: out.tries, found: !!out.pick, pick: out.pick, ms: r.ms, wallMs: performance.now() - t0 };
+    if (ui.kit !== kit) return;
+    if (!out.pick) {
+      showNotice('No pick stands and fits', `None of ${out.tries} random picks (seeds ${seed} to ${seed + out.tries - 1}) stands on its own with no parts passing through each other; the pick stays as it is.`);
+      return;
+    }
+    const next = pickFromObject(kit, out.pick);
+    checks.cached = { kit, key: pickHash(kit, next), report: out.report, ms: r.ms };
+    changePick(next);
+  } catch (e) {
+    hooks.randomFit = { ...hooks.randomFit, status: 'failed', message: e.message };
+    showNotice("Couldn't draw a pick that stands and fits", `${e.message}\n(the pick stays as it is)`);
+  } finally {
+    setBusy(null);
+    if (hooks.randomFit?.status === 'searching') hooks.randomFit.status = 'failed';
+    refreshCheckControls();
+  }
+}
+
+// The kit's name for file names: kit.json's name, else the label the page shows it under.
+function kitFileStem() {
+  const name = ui.kit.manifest.name && !isStagingName(ui.kit.manifest.name) ? ui.kit.manifest.name : ui.kitLabel.split(' · ')[0];
+  return slug(name || 'kit').replace(/^_+|_+$/g, '') || 'kit';
+}
+
+// Print plates (icomp plate) of the chimera on screen, or of every component (all), from the engine's session.
+async function exportPlate(all) {
+  const bedX = fieldNumber('plate-bed-x', 'Bed width', { whole: false, unit: 'mm' });
+  const bedY = fieldNumber('plate-bed-y', 'Bed depth', { whole: false, unit: 'mm' });
+  const gap = fieldNumber('plate-gap', 'Gap', { whole: false, unit: 'mm' });
+  const kit = ui.kit, pickJson = all ? '' : JSON.stringify(pickObject(kit, ui.pick)), t0 = performance.now();
+  setBusy(all ? 'Laying every component on print plates…' : 'Laying the chimera on print plates…');
+  try {
+    const token = await sessionToken();
+    const r = await engine.request('plates', { token, pickJson, bedX, bedY, gap });
+    if (ui.kit !== kit) return;
+    const name = `${kitFileStem()}${all ? '-all' : ''}-plate.3mf`;
+    hooks.plate = { name, all, bedX, bedY, gap, pick: all ? null : pickObject(kit, ui.pick), size: r.bytes.length, ms: r.ms, wallMs: performance.now() - t0 };
+    download(name, r.bytes, 'model/3mf');
+  } finally {
+    setBusy(null);
+  }
 }
 
 // ---------------------------------------------------------------- toolbar
@@ -793,6 +1021,9 @@ $('export-kit').addEventListener('click', () => guarded("Couldn't export the kit
   await fetchDeferred([...(ui.remote?.deferred ?? [])]);
   await downloadZip('kit.zip', [...ui.kit.files].map(([name, bytes]) => ({ name, bytes })));
 }));
+$('export-plate').addEventListener('click', () => guarded("Couldn't export the print plate", () => exportPlate(false)));
+$('export-plate-all').addEventListener('click', () => guarded("Couldn't export the print plate", () => exportPlate(true)));
+for (const id of ['plate-bed-x', 'plate-bed-y', 'plate-gap']) $(id).addEventListener('input', () => $(id).removeAttribute('aria-invalid'));
 $('banner-close').addEventListener('click', () => clearError());
 
 // ---------------------------------------------------------------- build inputs
@@ -841,14 +1072,14 @@ function addInputs(fileSet) {
 
 // A number field's value, within the field's own min and max: a value outside them is refused
 // with a message (and the field marked), never clamped behind the user's back.
-function fieldNumber(id, what) {
+function fieldNumber(id, what, { whole = true, unit = '' } = {}) {
   const el = $(id), text = el.value.trim(), n = Number(text);
   const min = el.min === '' ? -Infinity : Number(el.min), max = el.max === '' ? Infinity : Number(el.max);
-  const ok = text !== '' && Number.isInteger(n) && n >= min && n <= max;
+  const ok = text !== '' && Number.isFinite(n) && (!whole || Number.isInteger(n)) && n >= min && n <= max;
   el.setAttribute('aria-invalid', String(!ok));
   if (ok) return n;
   el.focus();
-  throw new Error(`${what} must be a whole number from ${min} to ${max}${text === '' ? ' (the field is empty or not a number)' : `, not ${text}`}.`);
+  throw new Error(`${what} must be a ${whole ? 'whole number' : 'number'} from ${min} to ${max}${unit ? ` ${unit}` : ''}${text === '' ? ' (the field is empty or not a number)' : `, not ${text}`}.`);
 }
 for (const id of ['example-count', 'example-seed']) $(id).addEventListener('input', () => $(id).removeAttribute('aria-invalid'));
 
@@ -1105,6 +1336,7 @@ function enterPaintUi(rec) {
   $('paint-bar').hidden = false;
   $('empty-state').hidden = true;
   $('heat-legend').hidden = true;
+  $('chimera-status').hidden = true;
   hooks.paint = { active: true, mesh: rec.name, painted: rec.weights ? rec.weights.reduce((n, w) => n + (w !== 1), 0) : 0 };
   refreshHistoryButtons();
   info(`Painting ${rec.name}: higher weight = that region keeps its shape when components are made compatible (§7.3).`);
@@ -1116,6 +1348,7 @@ function exitPaintUi() {
   $('paint-bar').hidden = true;
   $('empty-state').hidden = !!ui.kit;
   $('heat-legend').hidden = !viewer.heatOn;
+  $('chimera-status').hidden = !ui.kit || hooks.chimera.status === 'off';
   hooks.paint = { active: false, mesh: null };
   renderInputs(false);
   refreshHistoryButtons();

@@ -12,6 +12,8 @@ export const SLOT_PALETTE = ['#4c6ef5', '#f08c00', '#12b886', '#e64980', '#7950f
 const BACKGROUND = 0xeceff4;
 const SEAM_COLOUR = 0xff2d55;
 const HIGHLIGHT = 0x4263eb;
+// parts that pass through each other (setInterference): lit red from within
+const CLASH = 0xe03131;
 // icomp writes component GLBs without normals or a material: glTF's default material is metallic
 // (metalness 1), which renders a face turned from the lights pure black. A GLB without a material
 // is shown in this neutral grey, every part non-metallic.
@@ -121,6 +123,7 @@ export class Viewer {
     this.paint = null;
     this.thumbs = new Map();                    // component index -> PNG data URL (thumbnail)
     this.highlighted = null;                    // slot index drawn highlighted, or null
+    this.interfering = new Set();               // slot indices drawn as passing through another part (red)
     this.onPartClick = null;                    // (slot index) => void, for a click on a placed part
 
     // A click (not a drag that orbits) on a part names its slot.
@@ -362,6 +365,7 @@ export class Viewer {
     this.thumbs.clear();
     this.endThumbnails();
     this.highlighted = null;
+    this.interfering = new Set();
     this.kit = null;
     this.render();
   }
@@ -387,21 +391,31 @@ export class Viewer {
   }
 
   // The highlight of a slot's part is a copy of its material, lit from within (emissive), so that
-  // the material the other parts share (a slot's seam colour) stays as it is.
+  // the material the other parts share (a slot's seam colour) stays as it is. A part passing
+  // through another (setInterference) is lit red the same way; the highlight goes over it.
   applyMaterials(e) {
-    const lit = this.highlighted === e.slot;
+    const glow = this.highlighted === e.slot ? HIGHLIGHT : this.interfering.has(e.slot) ? CLASH : null;
     for (const m of e.meshes) {
       const shown = this.heatOn && m.heat ? m.heat : this.seamsOn ? this.seamMaterials[e.slot] : m.base;
-      if (!lit) { m.mesh.material = shown; continue; }
-      if (m.lit?.source !== shown) {
+      if (glow === null) { m.mesh.material = shown; continue; }
+      if (m.lit?.source !== shown || m.lit.glow !== glow) {
         m.lit?.material.dispose();
         const material = shown.clone();
-        material.emissive = new THREE.Color(HIGHLIGHT);
-        material.emissiveIntensity = 0.45;
-        m.lit = { source: shown, material };
+        material.emissive = new THREE.Color(glow);
+        material.emissiveIntensity = glow === CLASH ? 0.55 : 0.45;
+        m.lit = { source: shown, glow, material };
       }
       m.mesh.material = m.lit.material;
     }
+  }
+
+  // Marks the parts of these slots (indices) as passing through another part; [] clears the marks.
+  setInterference(slots) {
+    const next = new Set(slots);
+    if (next.size === this.interfering.size && [...next].every((s) => this.interfering.has(s))) return;
+    this.interfering = next;
+    for (const p of this.placements) this.applyMaterials(this.entries.get(p.component));
+    this.requestRender();
   }
 
   placedBoxes() {

@@ -3,6 +3,10 @@
 //   page -> worker {type:'init', moduleUrl, warm: SharedArrayBuffer|null} | {type:'example', id, count, seed} | {type:'meshInfo', id, name, bytes}
 //                  {type:'inspect', id, files} (icomp inspect of the inputs: {json}, its messages naming files as the page does)
 //                  {type:'build', id, files, optionsJson, cancel: SharedArrayBuffer|null}
+//                  {type:'session', id, token, files} (a KitSession of a kit's files: kit.json and the GLBs; {ms})
+//                  {type:'report', id, token, pickJson} ({json: KitSession.report, ms})
+//                  {type:'randomFit', id, token, seed, maxTries} ({json: KitSession.randomFittingPick, ms})
+//                  {type:'plates', id, token, pickJson, bedX, bedY, gap} ({bytes: the print plates' 3MF, ms})
 //   worker -> page {type:'ready', version} | {type:'unavailable', message} | {type:'warm', state, ms}
 //                  {type:'progress', id, stage, fraction} | {type:'result', id, files, ms} | {type:'error', id, message}
 // A file set is [{name, bytes: Uint8Array}]; results are copied out of wasm memory and transferred.
@@ -10,7 +14,10 @@
 import { userFacingText } from './lib/names.js';
 
 let icomp = null;
-let warmFlag = null;  // Int32Array on the page's SharedArrayBuffer: nonzero once the page has asked for anything
+let warmFlag = null;
+// The kit the page asks about chimera after chimera (KitSession: read once), and the page's token
+// for it: a question about another kit's session is refused, never answered from this one.
+let session = null, sessionToken = null;  // Int32Array on the page's SharedArrayBuffer: nonzero once the page has asked for anything
 
 // V8 compiles a wasm function when it is first called and optimizes it once it is hot, so the
 // first kit build in a fresh worker was about 1.4× slower than the next one (node: 3.5 s against
@@ -61,6 +68,11 @@ function toFileSet(value, what) {
     if (!bytes) throw new Error(`${what} returned ${f.name} without bytes`);
     return { name: f.name, bytes };
   });
+}
+
+function currentSession(token) {
+  if (!session || token !== sessionToken) throw new Error('the kit is not ready for checks yet (no session for it in the engine)');
+  return session;
 }
 
 function transferList(files) { return files.map((f) => f.bytes.buffer); }
@@ -123,6 +135,28 @@ self.onmessage = async ({ data }) => {
     } else if (data.type === 'build') {
       const r = await build(data);
       postMessage({ type: 'result', id, files: r.files, ms: r.ms }, transferList(r.files));
+    } else if (data.type === 'session') {
+      try { session?.delete?.(); } catch { /* already gone */ }
+      session = null;
+      sessionToken = null;
+      if (typeof icomp.KitSession !== 'function') throw new Error('this build of the WebAssembly module has no KitSession');
+      const t0 = performance.now();
+      session = new icomp.KitSession(data.files);
+      sessionToken = data.token;
+      postMessage({ type: 'result', id, ms: performance.now() - t0 });
+    } else if (data.type === 'report') {
+      const t0 = performance.now();
+      const json = String(currentSession(data.token).report(data.pickJson));
+      postMessage({ type: 'result', id, json, ms: performance.now() - t0 });
+    } else if (data.type === 'randomFit') {
+      const t0 = performance.now();
+      const json = String(currentSession(data.token).randomFittingPick(data.seed, data.maxTries));
+      postMessage({ type: 'result', id, json, ms: performance.now() - t0 });
+    } else if (data.type === 'plates') {
+      const t0 = performance.now();
+      const out = currentSession(data.token).plates(data.pickJson, data.bedX, data.bedY, data.gap);
+      const bytes = out instanceof Uint8Array ? out.slice() : new Uint8Array(out);
+      postMessage({ type: 'result', id, bytes, ms: performance.now() - t0 }, [bytes.buffer]);
     } else throw new Error(`unknown request ${data.type}`);
   } catch (e) {
     postMessage({ type: 'error', id, message: errorMessage(e) });

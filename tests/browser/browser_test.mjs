@@ -3,10 +3,13 @@
 //   node tests/browser/browser_test.mjs --test NAME [--out DIR] [--wasm-dir DIR] [--mock] [--timeout-min N] [--warm]
 //   --warm: build_example first waits for the engine's idle warm-up to finish (web/worker.js warmUp);
 //   without it the example is asked for at once, which stops the warm-up (a cold first build).
-// NAME: open_kit | seam_gap | bad_kit | layout | pick_url | build_example | bad_upload | paint | cancel | all
+// NAME: open_kit | seam_gap | bad_kit | layout | pick_url | build_example | bad_upload | paint | cancel | chimera_checks | all
 //   open_kit, seam_gap, bad_kit, layout, pick_url  need no wasm (they use the hand-made fixture kit);
 //   build_example, bad_upload, paint, cancel need build/wasm/wasm/icomp.mjs (or --mock: the JS test double in
 //   tests/browser/mock_wasm, which only exercises the page's worker/progress/error paths).
+//   chimera_checks needs the wasm module and the native CLI (--cli PATH, default $ICOMP_NATIVE_CLI or
+//   build/native/native_cli/icomp), which builds the kit and judges the page's answers; with --mock it
+//   checks the page against the double's made-up answers on the fixture kit instead.
 // Prints one JSON summary; exit 0 = pass, 1 = fail, 77 = skipped (wasm module not built; ctest: SKIP_RETURN_CODE 77).
 import { chromium } from 'playwright-core';
 import { mkdtempSync, mkdirSync, rmSync, readFileSync, writeFileSync, existsSync } from 'node:fs';
@@ -20,6 +23,7 @@ import { kitFileSet } from './fixture_kit.mjs';
 import { readZip, writeZip } from '../../web/lib/zip.js';
 import { kitFilePaths, readKitManifest } from '../../web/lib/kit.js';
 import { checkWithZipTools, zipToolsAccept } from './zip_tools.mjs';
+import { spawnSync } from 'node:child_process';
 
 const HERE = dirname(fileURLToPath(import.meta.url));
 const REPO = resolve(HERE, '..', '..');
@@ -29,8 +33,8 @@ const require = createRequire(join(REPO, 'package.json'));
 const argv = process.argv.slice(2);
 const opt = (k, d) => { const i = argv.indexOf(k); return i >= 0 ? argv[i + 1] : d; };
 const flag = (k) => argv.includes(k);
-const TESTS = ['open_kit', 'seam_gap', 'bad_kit', 'layout', 'pick_url', 'build_example', 'bad_upload', 'paint', 'cancel'];
-const NEEDS_WASM = new Set(['build_example', 'bad_upload', 'paint', 'cancel']);
+const TESTS = ['open_kit', 'seam_gap', 'bad_kit', 'layout', 'pick_url', 'build_example', 'bad_upload', 'paint', 'cancel', 'chimera_checks'];
+const NEEDS_WASM = new Set(['build_example', 'bad_upload', 'paint', 'cancel', 'chimera_checks']);
 const which = opt('--test', 'all');
 if (which !== 'all' && !TESTS.includes(which)) { console.error(`unknown --test ${which}; one of ${TESTS.join(', ')}, all`); process.exit(2); }
 const OUT = resolve(opt('--out', join(tmpdir(), 'icomp-browser-test')));
@@ -38,13 +42,14 @@ const WASM_DIR = resolve(opt('--wasm-dir', join(REPO, 'build', 'wasm', 'wasm')))
 const MOCK = flag('--mock');
 const WAIT_WARM = flag('--warm');
 const BUILD_TIMEOUT = Number(opt('--timeout-min', '20')) * 60000;
+const CLI = resolve(opt('--cli', process.env.ICOMP_NATIVE_CLI || join(REPO, 'build', 'native', 'native_cli', 'icomp')));
 mkdirSync(OUT, { recursive: true });
 
 const wasmBuilt = existsSync(join(WASM_DIR, 'icomp.mjs'));
 const selected = which === 'all' ? TESTS : [which];
-const runnable = selected.filter((t) => !NEEDS_WASM.has(t) || MOCK || wasmBuilt);
+const runnable = selected.filter((t) => (!NEEDS_WASM.has(t) || MOCK || wasmBuilt) && (t !== 'chimera_checks' || MOCK || existsSync(CLI)));
 if (!runnable.length) {
-  console.log(JSON.stringify({ test: which, skipped: true, reason: `wasm module not built (${join(WASM_DIR, 'icomp.mjs')}); use --mock for the test double` }));
+  console.log(JSON.stringify({ test: which, skipped: true, reason: `wasm module not built (${join(WASM_DIR, 'icomp.mjs')}) or no native icomp (${CLI}); use --mock for the test double` }));
   process.exit(77);
 }
 
@@ -357,6 +362,109 @@ async function openFixtureFolder(page, t) {
   const st = await openThrough(page, '#kit-folder', kitDir);
   t.ok('fixture kit folder opens', st.state === 'ready', st);
   return kitDir;
+}
+
+
+// ------------------------------------------------------------------ chimera checks (KitSession)
+// A pick (slot -> mesh) as one comparable string, slots in order.
+const pickKey = (pick) => Object.entries(pick ?? {}).sort((x, y) => (x[0] < y[0] ? -1 : 1)).map(([s, m]) => `${s}=${m}`).join(',');
+
+// Sets the page's pick through the URL (a hash the user pasted) and waits for the report of that
+// pick: the status card's text and list, the hook, and per placed part the emissive colour of its
+// material in the view.
+async function chimeraShown(page, pick, timeout = 120000) {
+  if (pick) await page.evaluate((p) => { location.hash = `#pick=${Object.entries(p).map(([s, m]) => `${encodeURIComponent(s)}:${encodeURIComponent(m)}`).join(',')}`; }, pick);
+  const key = pick ? pickKey(pick) : null;
+  await page.waitForFunction((key) => {
+    const c = window.__icomp.chimera;
+    if (!c || !['done', 'failed'].includes(c.status) || !c.pick) return false;
+    return key === null || Object.entries(c.pick).sort((x, y) => (x[0] < y[0] ? -1 : 1)).map(([s, m]) => `${s}=${m}`).join(',') === key;
+  }, key, { timeout, polling: 100 });
+  await page.evaluate(() => new Promise((ok) => requestAnimationFrame(() => requestAnimationFrame(ok))));
+  return page.evaluate(() => {
+    const v = window.__icomp.viewer, card = document.getElementById('chimera-status');
+    const glow = {};
+    for (const p of v.placements) glow[v.kit.slots[p.slot].name] = v.entries.get(p.component).meshes[0].mesh.material.emissive.getHex();
+    return { hook: window.__icomp.chimera, shown: !card.hidden && card.getClientRects().length > 0, verdict: card.dataset.verdict,
+             line: document.getElementById('chimera-stability').textContent,
+             items: [...document.querySelectorAll('#chimera-interference li:not(.fits)')].map((li) => li.textContent), glow };
+  });
+}
+const RED = 0xe03131;
+const redSlots = (c) => Object.entries(c.glow).filter(([, g]) => g === RED).map(([s]) => s).sort();
+
+function cli(args) {
+  const r = spawnSync(CLI, args, { encoding: 'utf8', timeout: 120000, maxBuffer: 64 << 20 });
+  if (r.status !== 0) throw new Error(`icomp ${args.join(' ')}: exit ${r.status}: ${(r.stderr || '').slice(-400)}`);
+  return r.stdout;
+}
+const cliAssemble = (kitDir, how) => JSON.parse(cli(['assemble', kitDir, ...(typeof how === 'number' ? ['--random', String(how)] : ['--pick', Object.entries(how).map(([s, m]) => `${s}=${m}`).join(',')]),
+  '--out', join(OUT, 'cli-chimera.glb'), '--force', '--json']));
+const cliFits = (r) => r.stability.stands && r.interference.every((o) => !o.interferes);
+const TIPS_WORDS = { front: 'to the front', back: 'to the back', left: 'to the left', right: 'to the right' };
+const expectedLine = (st) => (st.stands ? `Stands (margin ${st.margin_mm.toFixed(1)} mm)` : `Tips over ${TIPS_WORDS[st.tips_side]} (${(-st.margin_mm).toFixed(1)} mm beyond its footprint)`);
+
+// The kit chimera_checks opens: the built-in example's 3 creatures built by the native CLI, with one
+// component's frame moved so that a part sinks into its neighbour: creature_01's tail 12 mm along
+// one of its frame's axes (the first of the six directions after which icomp assemble reports an
+// interfering pair for creature_00's parts with that tail). Returns {dir, interfering: pick}.
+function chimeraKit(t) {
+  const work = join(OUT, 'chimera-kit'), coll = join(work, 'collection'), built = join(work, 'built'), dir = join(work, 'kit');
+  rmSync(work, { recursive: true, force: true });
+  const t0 = Date.now();
+  cli(['example', coll, '--count', '3', '--seed', '1']);
+  cli(['build', coll, '--out', built]);
+  t.metrics.kitBuildS = (Date.now() - t0) / 1000;
+  const manifest = JSON.parse(readFileSync(join(built, 'kit.json'), 'utf8'));
+  const tail = manifest.components.find((c) => c.slot === 'tail' && c.mesh === 'creature_01');
+  const pick = Object.fromEntries(manifest.slots.map((s) => [s.name, s.name === 'tail' ? 'creature_01' : 'creature_00']));
+  for (const axis of [2, 0, 1]) for (const sign of [-1, 1]) {
+    const m = JSON.parse(JSON.stringify(manifest));
+    const f = m.components.find((c) => c.id === tail.id).connections[0].frame;
+    for (let r = 0; r < 3; ++r) f[12 + r] += sign * 12 * f[4 * axis + r];
+    rmSync(dir, { recursive: true, force: true });
+    for (const p of [...kitFilePaths(manifest), 'report.json'].filter((x) => existsSync(join(built, x)))) {
+      mkdirSync(dirname(join(dir, p)), { recursive: true });
+      writeFileSync(join(dir, p), readFileSync(join(built, p)));
+    }
+    writeFileSync(join(dir, 'kit.json'), JSON.stringify(m, null, 1));
+    const r = cliAssemble(dir, pick);
+    if (r.interference.some((o) => o.interferes)) { t.metrics.movedTail = { axis, sign, mm: 12 }; return { dir, manifest: m, interfering: pick }; }
+  }
+  throw new Error('moving the tail 12 mm along its frame axes never made icomp assemble report an interfering pair');
+}
+
+
+// chimera_checks --mock: the page against the double's made-up answers (mock_wasm/icomp.mjs
+// KitSession) on the fixture kit: legs "round" tip over, a round torso and head pass through each other.
+async function chimeraChecksMock(page, t) {
+  await openFixtureFolder(page, t);
+  await page.waitForFunction(() => window.__icomp.session === 'ready', null, { timeout: 60000 });
+  let c = await chimeraShown(page, null);
+  t.ok('the opening pick: "Stands (margin 4.2 mm)", nothing listed or marked', c.shown && c.line === 'Stands (margin 4.2 mm)' && c.hook.stands === true && c.hook.marginMm === 4.2 &&
+    !c.items.length && !redSlots(c).length, c);
+  c = await chimeraShown(page, { torso: 'blocky', head: 'blocky', legs: 'round' });
+  t.ok('legs round: "Tips over to the left (12.3 mm beyond its footprint)"', c.line === 'Tips over to the left (12.3 mm beyond its footprint)' && c.verdict === 'tips' && c.hook.tipsSide === 'left', c);
+  c = await chimeraShown(page, { torso: 'round', head: 'round', legs: 'blocky' });
+  t.ok('torso and head round: "Torso and head pass through each other: 5.8 mm³", those two parts red in the view',
+    c.items.join('|') === 'Torso and head pass through each other: 5.8 mm³' && redSlots(c).join() === 'head,torso' && [...c.hook.marked].sort().join() === 'head,torso', c);
+  await shot(page, t, 'chimera_checks-mock-interference');
+  c = await chimeraShown(page, { torso: 'round', head: 'blocky', legs: 'blocky' });
+  t.ok('the next pick takes the marks away', !redSlots(c).length && !c.items.length, c);
+  await page.check('#random-fit');
+  const drawn = [];
+  for (let k = 0; k < 4; ++k) {
+    await page.click('#random');
+    await page.waitForFunction(() => window.__icomp.randomFit && window.__icomp.randomFit.status !== 'searching', null, { timeout: 30000 });
+    const rf = await page.evaluate(() => window.__icomp.randomFit);
+    drawn.push(rf.pick && (await chimeraShown(page, rf.pick)).hook);
+  }
+  t.ok('Random, filtered: every pick drawn stands (legs blocky) and is not round in both torso and head',
+    drawn.every((h) => h && h.stands && h.pick.legs === 'blocky' && !(h.pick.torso === 'round' && h.pick.head === 'round') && !h.interference.length), drawn.map((h) => h?.pick));
+  await page.uncheck('#random-fit');
+  const plate = await downloadFrom(page, '#export-plate');
+  const r = checkWithZipTools(join(OUT, plate.name));
+  t.ok('Print plate (.3mf) downloads fixture-plate.3mf (no kit name: the folder\'s), a zip Python opens', /-plate\.3mf$/.test(plate.name) && !r.python.error && r.python.names.includes('3D/3dmodel.model'), { name: plate.name, python: r.python });
 }
 
 // ------------------------------------------------------------------ sub-tests
@@ -1076,6 +1184,128 @@ const suite = {
     t.ok('kit builds with the painted weights', st.state === 'ready', st);
   },
 
+  // Stands / tips over, interfering parts marked and listed, the Random filter and the print plate,
+  // all from the engine's KitSession in the worker, against the native CLI on the same kit.
+  async chimera_checks(page, t) {
+    if (MOCK) return chimeraChecksMock(page, t);
+    const kit = chimeraKit(t);
+    await page.goto(`${BASE}/web/index.html?kit=/out/chimera-kit/kit/`);
+    const st = await waitState(page, ['ready', 'error'], 120000);
+    if (!t.ok('the CLI-built kit opens from ?kit=', st.state === 'ready', st)) return;
+    await page.waitForFunction(() => ['ready', 'failed'].includes(window.__icomp.session), null, { timeout: 120000 });
+    const session = await page.evaluate(() => ({ session: window.__icomp.session, error: window.__icomp.sessionError, ms: window.__icomp.sessionMs }));
+    t.metrics.sessionMs = session.ms;
+    if (!t.ok('a KitSession is made in the worker once every GLB is here', session.session === 'ready', session)) return;
+    const first = await chimeraShown(page, null);
+    t.ok('the opening pick gets its report without any change of pick', first.hook.status === 'done' && first.shown, first.hook);
+
+    // a few picks: the CLI's random seeds, until two stand and two tip over
+    const picks = [];
+    for (let seed = 0; seed < 30 && (picks.filter((p) => p.r.stability.stands).length < 2 || picks.filter((p) => !p.r.stability.stands).length < 2); ++seed) {
+      const r = cliAssemble(kit.dir, seed);
+      if (r.interference.some((o) => o.interferes)) continue;
+      if (picks.filter((p) => p.r.stability.stands === r.stability.stands).length < 2) picks.push({ seed, r });
+    }
+    const latency = [];
+    for (const { seed, r } of picks) {
+      const c = await chimeraShown(page, r.pick);
+      latency.push(c.hook.ms);
+      t.ok(`seed ${seed}: the page's stability equals icomp assemble --json's (stands ${r.stability.stands}, margin ${r.stability.margin_mm.toFixed(3)} mm, to 1e-6)`,
+        c.hook.status === 'done' && c.hook.stands === r.stability.stands && Math.abs(c.hook.marginMm - r.stability.margin_mm) <= 1e-6 &&
+        c.hook.tipsSide === r.stability.tips_side && Math.abs(c.hook.tiltDeg - r.stability.tilt_deg) <= 1e-6, { page: c.hook, cli: r.stability });
+      t.ok(`seed ${seed}: the card shows "${expectedLine(r.stability)}", no pair listed, nothing marked`,
+        c.shown && c.line === expectedLine(r.stability) && c.verdict === (r.stability.stands ? 'stands' : 'tips') && !c.items.length && !redSlots(c).length, c);
+    }
+    t.metrics.reportMs = latency;
+    t.ok('both verdicts were tried (2 picks that stand, 2 that tip over)', picks.filter((p) => p.r.stability.stands).length === 2 && picks.filter((p) => !p.r.stability.stands).length === 2,
+      picks.map((p) => ({ seed: p.seed, stands: p.r.stability.stands })));
+    await shot(page, t, 'chimera_checks-stands');
+
+    // the pick with a part sunk into its neighbour
+    const r = cliAssemble(kit.dir, kit.interfering), pairs = r.interference.filter((o) => o.interferes);
+    const slotOfId = (id) => kit.manifest.components.find((c) => c.id === id).slot;
+    const words = (name) => { const d = name.lastIndexOf('.'); return d > 0 ? `${name.slice(d + 1).replace(/_/g, '-')} ${name.slice(0, d)}` : name.replace(/_/g, ' '); };
+    const cap = (x) => x.charAt(0).toUpperCase() + x.slice(1);
+    const expectedItems = pairs.map((o) => `${cap(words(slotOfId(o.a)))} and ${words(slotOfId(o.b))} pass through each other: ${o.volume_mm3.toFixed(1)} mm³`);
+    const expectedRed = [...new Set(pairs.flatMap((o) => [slotOfId(o.a), slotOfId(o.b)]))].sort();
+    let c = await chimeraShown(page, kit.interfering);
+    t.ok(`the interfering pick: the page lists icomp's ${pairs.length} interfering pair(s) (${expectedItems.join('; ')}) in words, volumes as the CLI's`,
+      c.items.join('|') === expectedItems.join('|') && c.hook.interference.length === pairs.length &&
+      c.hook.interference.every((p, i) => p.a === pairs[i].a && p.b === pairs[i].b && Math.abs(p.volumeMm3 - pairs[i].volume_mm3) <= 1e-6), { page: c.items, hook: c.hook.interference, cli: pairs });
+    t.ok(`exactly those parts are marked red in the view (${expectedRed.join(', ')}) and in the hook`,
+      redSlots(c).join() === expectedRed.join() && [...c.hook.marked].sort().join() === expectedRed.join(), { red: redSlots(c), marked: c.hook.marked, glow: c.glow });
+    t.ok('... and its stability is the CLI\'s too', c.hook.stands === r.stability.stands && Math.abs(c.hook.marginMm - r.stability.margin_mm) <= 1e-6, { page: c.hook, cli: r.stability });
+    await shot(page, t, 'chimera_checks-interference');
+    // the marks go with the pick; a stale answer never overwrites a newer pick's
+    const standing = picks.find((p) => p.r.stability.stands).r.pick;
+    await page.evaluate(({ a, b }) => {
+      const hash = (p) => `#pick=${Object.entries(p).map(([s, m]) => `${encodeURIComponent(s)}:${encodeURIComponent(m)}`).join(',')}`;
+      location.hash = hash(a);
+      setTimeout(() => { location.hash = hash(b); }, 400);     // while a's report is being made
+    }, { a: picks.find((p) => !p.r.stability.stands).r.pick, b: standing });
+    await page.waitForTimeout(450);
+    c = await chimeraShown(page, standing);
+    await page.waitForTimeout(800);
+    const later = await chimeraShown(page, standing);
+    t.ok('two quick picks: the card ends on the second\'s report (the first\'s answer dropped), and the marks of the interfering pick are gone',
+      later.hook.stands === true && pickKey(later.hook.pick) === pickKey(standing) && later.line === c.line && !redSlots(later).length && !later.items.length, { c: c.hook, later: later.hook });
+
+    // Random with "Only picks that stand and fit": each pick it draws, the CLI confirms
+    await page.check('#random-fit');
+    const drawn = [];
+    for (let k = 0; k < 3; ++k) {
+      const before = await page.evaluate(() => window.__icomp.pickHash);
+      await page.click('#random');
+      await page.waitForFunction(() => window.__icomp.randomFit && window.__icomp.randomFit.status !== 'searching', null, { timeout: 600000, polling: 200 });
+      const rf = await page.evaluate(() => window.__icomp.randomFit);
+      if (!rf.found) { drawn.push({ rf, cli: null }); continue; }
+      const shown = await chimeraShown(page, rf.pick);
+      const cr = cliAssemble(kit.dir, rf.pick);
+      drawn.push({ rf: { seed: rf.seed, tries: rf.tries, ms: rf.ms }, before, pick: rf.pick, page: { stands: shown.hook.stands, marginMm: shown.hook.marginMm, pairs: shown.hook.interference.length },
+                   cli: { stands: cr.stability.stands, marginMm: cr.stability.margin_mm, interfering: cr.interference.filter((o) => o.interferes).length } });
+    }
+    t.metrics.randomFit = drawn;
+    t.ok('Random, filtered: 3 picks drawn, each of which icomp assemble confirms stands and has no interfering pair (and the page shows it so)',
+      drawn.every((d) => d.cli && d.cli.stands && d.cli.interfering === 0 && d.page.stands && d.page.pairs === 0 && Math.abs(d.page.marginMm - d.cli.marginMm) <= 1e-6), drawn);
+    await page.click('#undo');
+    t.ok('a filtered Random is undone like any pick', (await page.evaluate(() => window.__icomp.pickHash)) === drawn.at(-1).before, drawn.at(-1).before);
+    await page.uncheck('#random-fit');
+
+    // the print plate of the chimera on screen, and of every component
+    await chimeraShown(page, kit.interfering);
+    await page.fill('#plate-bed-x', '0');
+    await page.click('#export-plate');
+    const refused = await page.evaluate(() => ({ error: window.__icomp.error, invalid: document.getElementById('plate-bed-x').getAttribute('aria-invalid'), download: window.__icomp.lastDownload }));
+    t.ok('a bed width of 0 is refused with a message naming the field and its range; nothing downloads',
+      /^Bed width must be a number from 1 to 100000 mm, not 0\.$/.test(refused.error ?? '') && refused.invalid === 'true' && refused.download === null, refused);
+    await page.click('#banner-close');
+    await page.fill('#plate-bed-x', '220');
+    await page.fill('#plate-gap', '1001');
+    await page.click('#export-plate');
+    const gapRefused = await page.evaluate(() => window.__icomp.error);
+    t.ok('a gap of 1001 is refused: "Gap must be a number from 0 to 1000 mm, not 1001."', gapRefused === 'Gap must be a number from 0 to 1000 mm, not 1001.', gapRefused);
+    await page.click('#banner-close');
+    await page.fill('#plate-bed-x', '200');
+    await page.fill('#plate-bed-y', '180');
+    await page.fill('#plate-gap', '4');
+    const parts = Object.keys(kit.interfering).length;
+    const plate = await downloadFrom(page, '#export-plate');
+    const plateHook = await page.evaluate(() => window.__icomp.plate);
+    t.metrics.plate = plateHook;
+    const check = spawnSync('python3', [join(REPO, 'tests', 'cli', 'check_plate_3mf.py'), join(OUT, plate.name), kit.dir, '200', '180', '4', String(parts)], { encoding: 'utf8', timeout: 120000 });
+    t.ok(`Print plate (.3mf) downloads ${kit.manifest.name}-plate.3mf; check_plate_3mf.py (Python zipfile + ElementTree) accepts it: ${parts} parts on 200 × 180 mm beds, 4 mm apart`,
+      plate.name === `${kit.manifest.name}-plate.3mf` && check.status === 0 && pickKey(plateHook.pick) === pickKey(kit.interfering), { name: plate.name, status: check.status, out: (check.stdout + check.stderr).slice(-600) });
+    await page.fill('#plate-bed-x', '220');
+    await page.fill('#plate-bed-y', '220');
+    await page.fill('#plate-gap', '3');
+    const all = await downloadFrom(page, '#export-plate-all');
+    const checkAll = spawnSync('python3', [join(REPO, 'tests', 'cli', 'check_plate_3mf.py'), join(OUT, all.name), kit.dir, '220', '220', '3', String(kit.manifest.components.length)], { encoding: 'utf8', timeout: 120000 });
+    t.ok(`Every component downloads ${kit.manifest.name}-all-plate.3mf, which check_plate_3mf.py accepts with the kit's ${kit.manifest.components.length} parts on 220 × 220 mm beds, 3 mm apart`,
+      all.name === `${kit.manifest.name}-all-plate.3mf` && checkAll.status === 0, { name: all.name, status: checkAll.status, out: (checkAll.stdout + checkAll.stderr).slice(-600) });
+    const pageState = await page.evaluate(() => ({ state: window.__icomp.state, error: window.__icomp.error }));
+    t.ok('the page ends ready, without an error', pageState.state === 'ready' && !pageState.error, pageState);
+  },
+
   async cancel(page, t) {
     await page.waitForFunction(() => window.__icomp.wasm !== 'loading', null, { timeout: 60000 });
     if (!t.ok('wasm module loads in the worker', (await page.evaluate(() => window.__icomp.wasm)) === 'ready')) return;
@@ -1111,7 +1341,7 @@ try {
     executablePath: '/usr/bin/chromium', headless: true, args, viewport: { width: 1280, height: 800 }, acceptDownloads: true,
   });
   for (const name of selected) {
-    if (!runnable.includes(name)) { results.push({ test: name, skipped: true, reason: 'wasm module not built' }); continue; }
+    if (!runnable.includes(name)) { results.push({ test: name, skipped: true, reason: name === 'chimera_checks' && wasmBuilt ? `no native icomp at ${CLI}` : 'wasm module not built' }); continue; }
     const t = new Check(), logs = [];
     const page = await ctx.newPage();
     await page.setViewportSize({ width: 1280, height: 800 });
