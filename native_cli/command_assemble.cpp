@@ -11,6 +11,7 @@
 #include "cli_support.hpp"
 #include "commands.hpp"
 #include "icomp/assembly/assemble.hpp"
+#include "icomp/assembly/chimera_report.hpp"
 #include "icomp/assembly/inserts.hpp"
 #include "icomp/assembly/interference.hpp"
 #include "icomp/assembly/seam_gap.hpp"
@@ -38,36 +39,6 @@ const char* const assemble_usage =
     "                         interferes when over 1 mm³)\n"
     ICOMP_CLI_MAX_INPUT_USAGE "\n"
     "exit status: 0 written, 1 the kit or the pick cannot be used, 2 usage error\n";
-
-// What --json prints: the chimera's facts as sibling keys.
-nlohmann::json assembly_json(const icomp::Kit& kit, const std::string& kit_dir, const std::string& out, const icomp::Pick& pick,
-                             const std::vector<icomp::Placement>& placed, const icomp::Stability& stability,
-                             const std::vector<icomp::Overlap>& overlaps) {
-  const std::vector<icomp::SeamGap> gaps = icomp::seam_gaps(kit, placed);
-  double largest = 0;
-  for (const icomp::SeamGap& g : gaps) largest = std::max(largest, g.gap_mm);
-  nlohmann::json picked = nlohmann::json::object();
-  for (const auto& [slot, mesh] : pick) picked[slot] = mesh;
-  nlohmann::json placements = nlohmann::json::array();
-  for (const icomp::Placement& p : placed) {
-    nlohmann::json m = nlohmann::json::array();
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) m.push_back(p.transform(r, c));
-    placements.push_back({{"component", kit.components[p.component].id}, {"transform", m}});
-  }
-  const Eigen::Vector3d& com = stability.centre_of_mass;
-  nlohmann::json standing = {{"stands", stability.stands}, {"margin_mm", stability.margin_mm}, {"contacts", stability.contacts},
-                             {"volume_mm3", stability.volume_mm3}, {"centre_of_mass_mm", {com.x(), com.y(), com.z()}}, {"tilt_deg", stability.tilt_deg},
-                             {"tips_side", stability.tips_side}};
-  nlohmann::json interference = nlohmann::json::array();
-  for (const icomp::Overlap& o : overlaps)
-    interference.push_back({{"a", kit.components[placed[o.a].component].id}, {"b", kit.components[placed[o.b].component].id},
-                            {"volume_mm3", o.volume_mm3}, {"thickness_mm", o.thickness_mm}, {"interferes", o.interferes}});
-  return {{"kit", kit_dir}, {"out", out}, {"pick", picked}, {"clearance_mm", kit.clearance_mm},
-          {"seams", icomp::seam_gaps_json(kit, gaps)}, {"max_seam_gap_mm", largest},
-          {"inserts", icomp::inserts_json(kit, icomp::chimera_inserts(kit, gaps))}, {"placements", placements},
-          {"stability", standing}, {"interference", interference}};
-}
 
 // A colour per part that tells neighbours apart: hues a golden angle apart, soft (saturation 0.45,
 // value 0.85), in the linear RGB glTF wants.
@@ -127,18 +98,7 @@ int run_assemble(const Args& args) {
   }
   icomp::Pick pick;
   if (seed >= 0) pick = icomp::random_pick(*kit, static_cast<std::uint64_t>(seed));
-  else {
-    size_t start = 0;
-    while (start <= pick_text.size()) {
-      const size_t comma = std::min(pick_text.find(',', start), pick_text.size());
-      const std::string item = pick_text.substr(start, comma - start);
-      const size_t eq = item.find('=');
-      if (eq == std::string::npos || eq == 0 || eq + 1 == item.size())
-        return usage_error("--pick entries are slot=mesh, got '" + item + "'");
-      pick[item.substr(0, eq)] = item.substr(eq + 1);
-      start = comma + 1;
-    }
-  }
+  else if (!parse_pick(pick_text, pick, error)) return usage_error(error);
   const icomp::Expected<std::vector<icomp::Placement>> placed = icomp::place_components(*kit, pick);
   icomp::Expected<icomp::Mesh> chimera = placed ? icomp::assemble(*kit, *placed) : icomp::Expected<icomp::Mesh>(placed.error());
   icomp::Expected<std::string> bytes = chimera ? icomp::Expected<std::string>(std::string()) : chimera.error();
@@ -156,18 +116,23 @@ int run_assemble(const Args& args) {
     std::fprintf(stderr, "icomp assemble: %s\n", written.error().message.c_str());
     return 1;
   }
+  if (json) {
+    icomp::Expected<nlohmann::json> report = icomp::chimera_report_json(*kit, pick, *placed);
+    if (!report) {
+      std::fprintf(stderr, "icomp assemble: %s\n", report.error().message.c_str());
+      return 1;
+    }
+    (*report)["kit"] = kit_dir;
+    (*report)["out"] = out;
+    std::printf("%s\n", report->dump(2, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
+    return 0;
+  }
   const icomp::Expected<icomp::Stability> stability = icomp::chimera_stability(*kit, *placed);
   if (!stability) {
     std::fprintf(stderr, "icomp assemble: %s\n", stability.error().message.c_str());
     return 1;
   }
   const std::vector<icomp::Overlap> overlaps = icomp::chimera_overlaps(*kit, *placed);
-  if (json) {
-    std::printf("%s\n", assembly_json(*kit, kit_dir, out, pick, *placed, *stability, overlaps)
-                            .dump(2, ' ', false, nlohmann::json::error_handler_t::replace)
-                            .c_str());
-    return 0;
-  }
   std::string picked;
   for (const auto& [slot, mesh] : pick) picked += (picked.empty() ? "" : ",") + slot + "=" + mesh;
   std::printf("assembled %s\n  --pick %s\n", out.c_str(), picked.c_str());

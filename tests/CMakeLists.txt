@@ -144,7 +144,7 @@ endif()
 # of bad input, whose point is that no input crashes it).
 set(_cli_work "${ICOMP_TEST_OUTPUT_DIR}/cli")
 if(TARGET icomp_cli AND NOT EMSCRIPTEN AND NOT ICOMP_SANITIZE)
-  foreach(case example eval usage build deterministic validate assemble connectors messy inspect_agrees)
+  foreach(case example eval usage build deterministic validate assemble plate connectors messy inspect_agrees)
     add_test(NAME cli.${case} COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh" ${case}
       $<TARGET_FILE:icomp_cli> "${_cli_work}" "${PROJECT_SOURCE_DIR}")
     set_tests_properties(cli.${case} PROPERTIES TIMEOUT 900 RESOURCE_LOCK cli_work)
@@ -167,7 +167,7 @@ if(TARGET icomp_cli AND NOT EMSCRIPTEN AND NOT ICOMP_SANITIZE)
   set_tests_properties(cli.example PROPERTIES FIXTURES_SETUP cli_example)
   set_tests_properties(cli.eval cli.usage cli.build PROPERTIES FIXTURES_REQUIRED cli_example)
   set_tests_properties(cli.build PROPERTIES FIXTURES_SETUP cli_kit)
-  set_tests_properties(cli.deterministic cli.validate cli.assemble PROPERTIES FIXTURES_REQUIRED "cli_example;cli_kit")
+  set_tests_properties(cli.deterministic cli.validate cli.assemble cli.plate PROPERTIES FIXTURES_REQUIRED "cli_example;cli_kit")
 endif()
 if(TARGET icomp_cli AND NOT EMSCRIPTEN)
   # The catalogue of bad input (docs/reliability.md): a sandbox per case, its own example.

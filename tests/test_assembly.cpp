@@ -6,13 +6,17 @@
 
 #include <cmath>
 #include <set>
+#include <sstream>
 
 #include "icomp/assembly/assemble.hpp"
 #include "icomp/assembly/interference.hpp"
 #include "icomp/assembly/kit.hpp"
+#include "icomp/assembly/print_plate.hpp"
 #include "icomp/assembly/seam_gap.hpp"
+#include "icomp/assembly/sibling_interference.hpp"
 #include "icomp/assembly/stability.hpp"
 #include "icomp/components/connector.hpp"
+#include "icomp/core/splitmix.hpp"
 #include "icomp/spatial/aabb_tree.hpp"
 
 // A namespace per suite: the suites compile together (tests/CMakeLists.txt), and each has its own helpers.
@@ -440,7 +444,7 @@ Mesh box_mesh(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, const std::s
 Overlap overlap_of(const Mesh& a, const Mesh& b, const Eigen::Matrix4d& ta = Eigen::Matrix4d::Identity(),
                    const Eigen::Matrix4d& tb = Eigen::Matrix4d::Identity()) {
   const TriangleTree tree_a(a.V, a.F), tree_b(b.V, b.F);
-  return solid_overlap({&a, &tree_a, ta}, {&b, &tree_b, tb});
+  return solid_overlap({&a, &tree_a, ta, {}}, {&b, &tree_b, tb, {}});
 }
 
 }  // namespace
@@ -576,6 +580,269 @@ TEST_CASE("interference: boxes overlapping by a known volume, nested, turned, an
   const Overlap sliver = overlap_of(a, box_mesh({9.95, 0, 0}, {20, 10, 1}));
   CHECK(sliver.volume_mm3 == doctest::Approx(0.5).epsilon(0.05));
   CHECK_FALSE(sliver.interferes);
+}
+
+namespace {
+
+// A border frame whose +z is `z` (the rest any right-handed completion), at `origin`.
+Eigen::Matrix4d frame_along(const Eigen::Vector3d& z, const Eigen::Vector3d& origin) {
+  Eigen::Matrix4d F = Eigen::Matrix4d::Identity();
+  F.topLeftCorner<3, 3>() = rotation_between(Eigen::Vector3d::UnitZ(), z);
+  F.topRightCorner<3, 1>() = origin;
+  return F;
+}
+
+// Slots a – b – c, borders a|b and b|c; `parts` boxes in slot b, each its own mesh.
+Kit plate_kit(const std::vector<Mesh>& parts) {
+  Kit kit;
+  kit.name = "plates";
+  kit.slots = {{"a", "a", "", true}, {"b", "b", "", false}, {"c", "c", "", true}};
+  kit.borders = {{"a|b", "a", "b", "", Eigen::MatrixXd::Zero(3, 3), {}}, {"b|c", "b", "c", "b", Eigen::MatrixXd::Zero(3, 3), {}}};
+  for (size_t k = 0; k < parts.size(); ++k) {
+    KitComponent c;
+    c.mesh = "m" + std::to_string(k);
+    c.slot = "b";
+    c.id = c.mesh + "/b";
+    c.geometry = parts[k];
+    kit.meshes.push_back(c.mesh);
+    kit.components.push_back(c);
+  }
+  return kit;
+}
+
+}  // namespace
+
+TEST_CASE("print pose: a part lies on its pin-hole cap with its male connector up, and never on a male connector") {
+  // A 10 x 30 x 20 box in slot b: a pin hole on a|b at its -Y face (b is a|b's slot_b, so the cap
+  // faces the frame's -z), a male on b|c at its +Y face. Its two largest faces (30 x 20) would
+  // hold it best by area, but print the male connector sideways.
+  Kit kit = plate_kit({box_mesh({0, 0, 0}, {10, 30, 20})});
+  KitComponent& c = kit.components[0];
+  c.connections = {{"a|b", "pin_hole", frame_along({0, 1, 0}, {5, 0, 10})}, {"b|c", "male", frame_along({0, 1, 0}, {5, 30, 10})}};
+  PrintPose pose = print_pose(kit, c);
+  CHECK(pose.rests_on == "a|b");
+  CHECK((pose.rotation * Eigen::Vector3d(0, -1, 0) - Eigen::Vector3d(0, 0, -1)).norm() < 1e-12);  // the cap on the bed
+  CHECK((pose.rotation * Eigen::Vector3d(0, 1, 0) - Eigen::Vector3d(0, 0, 1)).norm() < 1e-12);   // the male up
+  CHECK(pose.contact_area_mm2 == doctest::Approx(200).epsilon(1e-9));
+  CHECK(pose.margin_mm == doctest::Approx(5).epsilon(1e-9));
+  CHECK(pose.males_down == 0);
+  CHECK(pose.males_sideways == 0);
+
+  // Turned the other way round (the male on -Y, the hole on +Y): still the hole down, the male up.
+  c.connections = {{"a|b", "pin_hole", frame_along({0, -1, 0}, {5, 30, 10})}, {"b|c", "male", frame_along({0, -1, 0}, {5, 0, 10})}};
+  pose = print_pose(kit, c);
+  CHECK(pose.rests_on == "a|b");
+  CHECK((pose.rotation * Eigen::Vector3d(0, 1, 0) - Eigen::Vector3d(0, 0, -1)).norm() < 1e-12);
+
+  // Only a male connector (on +X): it points up, the part on its opposite face.
+  c.connections = {{"b|c", "male", frame_along({1, 0, 0}, {10, 15, 10})}};
+  pose = print_pose(kit, c);
+  CHECK(pose.rests_on.empty());
+  CHECK((pose.rotation * Eigen::Vector3d(1, 0, 0) - Eigen::Vector3d(0, 0, 1)).norm() < 1e-12);
+  CHECK(pose.males_down == 0);
+}
+
+TEST_CASE("print plates: boxes packed on as many beds as it takes, inside each, a gap apart, resting on it") {
+  std::vector<Mesh> parts;
+  SplitMix64 random{7};
+  for (int k = 0; k < 40; ++k) {
+    const double w = random.uniform(5, 60), d = random.uniform(5, 60), h = random.uniform(5, 35);
+    parts.push_back(box_mesh({-3, 1, 2}, {-3 + w, 1 + d, 2 + h}, "box"));
+  }
+  const Kit kit = plate_kit(parts);
+  std::vector<int> all(parts.size());
+  for (size_t k = 0; k < parts.size(); ++k) all[k] = static_cast<int>(k);
+  PlateOptions o;
+  o.bed_x_mm = o.bed_y_mm = 150;
+  o.gap_mm = 3;
+  const Expected<PlateLayout> layout = lay_out_plates(kit, all, o);
+  REQUIRE_MESSAGE(layout, layout.error().message);
+  CHECK(layout->plates >= 2);
+  CHECK(plate_layout_problem(kit, *layout, o) == "");
+  // Independently of the packer: each part's placed box (a box turned by quarter turns stays axis
+  // aligned) is on its bed, rests on it, and is at least the gap from every other on its bed.
+  std::vector<Eigen::AlignedBox3d> placed;
+  for (const PlatedPart& p : layout->parts) {
+    Eigen::AlignedBox3d box;
+    const Mesh& m = kit.components[static_cast<size_t>(p.component)].geometry;
+    for (Eigen::Index i = 0; i < m.V.rows(); ++i) box.extend((p.transform * m.V.row(i).transpose().homogeneous()).head<3>());
+    CHECK(std::abs(box.min().z()) < 1e-9);
+    CHECK(box.min().x() >= o.gap_mm / 2 - 1e-9);
+    CHECK(box.min().y() >= o.gap_mm / 2 - 1e-9);
+    CHECK(box.max().x() <= o.bed_x_mm - o.gap_mm / 2 + 1e-9);
+    CHECK(box.max().y() <= o.bed_y_mm - o.gap_mm / 2 + 1e-9);
+    CHECK(p.plate < layout->plates);
+    placed.push_back(box);
+  }
+  for (size_t i = 0; i < placed.size(); ++i)
+    for (size_t j = i + 1; j < placed.size(); ++j) {
+      if (layout->parts[i].plate != layout->parts[j].plate) continue;
+      const double apart = std::max({placed[j].min().x() - placed[i].max().x(), placed[i].min().x() - placed[j].max().x(),
+                                     placed[j].min().y() - placed[i].max().y(), placed[i].min().y() - placed[j].max().y()});
+      CHECK(apart >= o.gap_mm - 1e-9);
+    }
+  // The check itself sees a part moved onto another, or off the bed.
+  PlateLayout moved = *layout;
+  size_t other = 1;
+  while (moved.parts[other].plate != moved.parts[0].plate) ++other;
+  moved.parts[0].transform.topRightCorner<2, 1>() = moved.parts[other].transform.topRightCorner<2, 1>();
+  CHECK(plate_layout_problem(kit, moved, o).find("under the gap") != std::string::npos);
+  moved = *layout;
+  moved.parts[0].transform(0, 3) += o.bed_x_mm;
+  CHECK(plate_layout_problem(kit, moved, o) == "m0/b lies partly off its bed");
+
+  // A part larger than the bed is named; one that fits only turned a quarter is turned.
+  const Kit big = plate_kit({box_mesh({0, 0, 0}, {300, 10, 10}), box_mesh({0, 0, 0}, {140, 90, 5})});
+  o.bed_x_mm = 100;
+  CHECK(lay_out_plates(big, {0}, o).error().message.find("m0/b needs") != std::string::npos);
+  const Expected<PlateLayout> turned = lay_out_plates(big, {1}, o);
+  REQUIRE_MESSAGE(turned, turned.error().message);
+  CHECK(plate_layout_problem(big, *turned, o) == "");
+}
+
+TEST_CASE("print plates 3MF: an object per part named by its component, its transform and plate in the build items") {
+  const Kit kit = plate_kit({box_mesh({0, 0, 0}, {100, 100, 10}), box_mesh({0, 0, 0}, {100, 100, 10}), box_mesh({0, 0, 0}, {20, 30, 40})});
+  PlateOptions o;
+  o.bed_x_mm = o.bed_y_mm = 110;
+  const Expected<PlateLayout> layout = lay_out_plates(kit, {0, 1, 2}, o);
+  REQUIRE_MESSAGE(layout, layout.error().message);
+  CHECK(layout->plates == 3);  // two 103 mm squares and a part beside neither
+  const Expected<std::string> bytes = plates_3mf(kit, *layout, o);
+  REQUIRE_MESSAGE(bytes, bytes.error().message);
+  // STORED entries: the model document is in the bytes as it is.
+  const size_t begin = bytes->find("<model "), end = bytes->find("</model>");
+  REQUIRE(begin != std::string::npos);
+  const std::string xml = bytes->substr(begin, end - begin);
+  CHECK(xml.find("xmlns:icomp=\"urn:icomp:3mf:2026\"") != std::string::npos);
+  for (size_t k = 0; k < 3; ++k) {
+    const PlatedPart& p = layout->parts[k];
+    CHECK(xml.find("name=\"m" + std::to_string(k) + "/b\"") != std::string::npos);
+    const std::string item = "<item objectid=\"" + std::to_string(k + 1) + "\" transform=\"";
+    const size_t at = xml.find(item);
+    REQUIRE(at != std::string::npos);
+    std::istringstream numbers(xml.substr(at + item.size(), xml.find('"', at + item.size()) - at - item.size()));
+    Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 3; ++r) numbers >> T(r, c);
+    Eigen::Matrix4d expected = p.transform;
+    expected(0, 3) += p.plate * (o.bed_x_mm + o.plate_spacing_mm);
+    CHECK((T - expected).cwiseAbs().maxCoeff() < 1e-12);
+    const size_t plate = xml.find("<metadata name=\"icomp:plate\">", at);
+    REQUIRE(plate != std::string::npos);
+    CHECK(std::stoi(xml.substr(plate + 29)) == p.plate + 1);
+  }
+}
+
+namespace {
+
+Eigen::Matrix4d shifted(double x) {
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T(0, 3) = x;
+  return T;
+}
+
+// Slots h (the hub), a and b on h, c on a: siblings a and b through h, h and c through a. Per
+// mesh m: a box each; the hub's frame on a|h moves a along +x by hub_shift[m], so whether a and b
+// pass through each other depends on the hub too.
+Kit sibling_kit() {
+  Kit kit;
+  kit.name = "siblings";
+  kit.slots = {{"a", "a", "", false}, {"b", "b", "", false}, {"c", "c", "", true}, {"h", "h", "", false}};
+  kit.borders = {{"a|c", "a", "c", "", Eigen::MatrixXd::Zero(3, 3), {}},
+                 {"a|h", "a", "h", "", Eigen::MatrixXd::Zero(3, 3), {}},
+                 {"b|h", "b", "h", "", Eigen::MatrixXd::Zero(3, 3), {}}};
+  const double hub_shift[] = {0, 3, 8}, a_length[] = {4, 9, 14}, b_start[] = {12, 16, 22}, c_back[] = {1, 6, 12};
+  for (int m = 0; m < 3; ++m) {
+    const std::string mesh = "m" + std::to_string(m);
+    kit.meshes.push_back(mesh);
+    auto add = [&](const std::string& slot, const Mesh& geometry, std::vector<KitConnection> connections) {
+      KitComponent c;
+      c.id = mesh + "/" + slot;
+      c.mesh = mesh;
+      c.slot = slot;
+      c.geometry = geometry;
+      c.connections = std::move(connections);
+      kit.components.push_back(c);
+    };
+    add("h", box_mesh({0, 0, 0}, {10, 10, 10}), {{"a|h", "none", shifted(10 + hub_shift[m])}, {"b|h", "none", Eigen::Matrix4d::Identity()}});
+    // a from x = 0 in its own frame, so on the hub it spans [10 + shift, 10 + shift + length].
+    add("a", box_mesh({0, 0, 0}, {a_length[m], 10, 10}), {{"a|h", "none", Eigen::Matrix4d::Identity()}, {"a|c", "none", shifted(a_length[m])}});
+    add("b", box_mesh({b_start[m], 0, 0}, {40, 10, 10}), {{"b|h", "none", Eigen::Matrix4d::Identity()}});
+    // c reaches back over a by c_back[m] from a's far end (and past it: a touches h there).
+    if (m != 1) add("c", box_mesh({-c_back[m], 2, 2}, {5, 8, 8}), {{"a|c", "none", Eigen::Matrix4d::Identity()}});
+  }
+  // m1's a has no frame towards c: with it, c stays empty (the kit's optional-slot rule).
+  for (KitComponent& c : kit.components)
+    if (c.id == "m1/a") c.connections.pop_back();
+  return kit;
+}
+
+}  // namespace
+
+TEST_CASE("sibling interference: the table and its exact share against every pick assembled and measured") {
+  const Kit kit = sibling_kit();
+  const SiblingTable table_value = sibling_table(kit);
+  const SiblingTable* table = &table_value;
+  REQUIRE(table->pairs.size() == 2);  // (a, b) through h; (c, h) through a
+  CHECK(table->triples == 3 * 3 * 3 + 2 * 2 * 3);  // hubs a with a frame towards c: m0 and m2
+  // Every pick the kit allows, assembled (assemble.hpp) and its sibling pairs measured on the
+  // chimera itself (chimera_overlaps), against the table's lookup and its count.
+  const PickRules rules(kit);
+  double picks = 0, clear = 0;
+  int lookups_checked = 0;
+  for_each_filled_set(kit, rules, [&](const std::vector<char>& filled) {
+    std::vector<std::vector<int>> choices(kit.slots.size());
+    for (size_t s = 0; s < kit.slots.size(); ++s) choices[s] = filled[s] ? rules.fitting(static_cast<int>(s), filled) : std::vector<int>{-1};
+    std::vector<size_t> at(kit.slots.size(), 0);
+    for (bool more = true; more;) {
+      Pick pick;
+      std::vector<int> component_of_slot(kit.slots.size(), -1);
+      for (size_t s = 0; s < kit.slots.size(); ++s)
+        if (choices[s][at[s]] >= 0) {
+          component_of_slot[s] = choices[s][at[s]];
+          pick[kit.slots[s].name] = kit.components[static_cast<size_t>(choices[s][at[s]])].mesh;
+        }
+      const Expected<std::vector<Placement>> placed = place_components(kit, pick);
+      REQUIRE_MESSAGE(placed, placed.error().message);
+      bool siblings_interfere = false;
+      for (const Overlap& o : chimera_overlaps(kit, *placed)) {
+        const std::string sa = kit.components[(*placed)[o.a].component].slot, sb = kit.components[(*placed)[o.b].component].slot;
+        const bool siblings = (sa == "a" && sb == "b") || (sa == "b" && sb == "a") || (sa == "c" && sb == "h") || (sa == "h" && sb == "c");
+        siblings_interfere = siblings_interfere || (siblings && o.interferes);
+      }
+      CHECK(has_sibling_interference(*table, component_of_slot) == siblings_interfere);
+      ++lookups_checked;
+      picks += 1;
+      clear += siblings_interfere ? 0 : 1;
+      more = false;
+      for (size_t s = 0; s < kit.slots.size() && !more; ++s) {
+        if (++at[s] < choices[s].size()) more = true;
+        else at[s] = 0;
+      }
+    }
+  });
+  const SiblingShare share = sibling_share(kit, *table);
+  CHECK(share.exact);
+  CHECK(share.combinations == picks);
+  CHECK(share.clear == clear);
+  CHECK(picks == static_cast<double>(count_combinations(kit)));
+  // The constructed sizes make some picks interfere and others not, through both hubs.
+  CHECK(clear > 0);
+  CHECK(clear < picks);
+  int interfering_pairs = 0;
+  for (const auto& entries : table->interfering) interfering_pairs += !entries.empty();
+  CHECK(interfering_pairs == 2);
+  MESSAGE(lookups_checked << " picks assembled: " << clear << " free of sibling interference");
+  // The pick-by-pick count (what a slot graph with cycles gets) agrees with the tree's programme.
+  double one_by_one = 0;
+  std::int64_t budget = 1000000;
+  for_each_filled_set(kit, rules, [&](const std::vector<char>& filled) {
+    one_by_one += sibling_detail::count_picks_one_by_one(kit, *table, rules, filled, budget);
+  });
+  CHECK(one_by_one == clear);
+  // A visit budget too small gives up rather than miscounting.
+  CHECK_FALSE(sibling_share(kit, *table, 3).exact);
+  CHECK(sibling_share(kit, *table, 3).clear == 0);
 }
 
 }  // namespace icomp_tests_assembly

@@ -15,6 +15,7 @@
 
 #include "icomp/components/partition.hpp"
 #include "icomp/components/print_scale.hpp"
+#include "icomp/components/printed_pin.hpp"
 #include "icomp/components/rbf_cap.hpp"
 #include "icomp/components/seal.hpp"
 #include "icomp/components/triangulate.hpp"
@@ -941,6 +942,31 @@ TEST_CASE("3mf container: stored zip entries with correct CRC-32 and a millimetr
   Mesh bad = tet;
   bad.F(0, 1) = bad.F(0, 0);
   CHECK_FALSE(threemf_bytes(bad).has_value());
+}
+
+TEST_CASE("printed pin: a closed genus-0 solid of the pin's diameter and length, its volume the polygonal frustums' and prism's") {
+  const int n = 32;
+  const double d = 1.75, L = 6.4;
+  const Expected<Mesh> pin = printed_pin(d, L, n);
+  REQUIRE_MESSAGE(pin, pin.error().message);
+  const WatertightReport r = check_watertight(*pin);
+  CHECK(r.problems == "");
+  CHECK(r.closed);
+  CHECK(r.manifold);
+  CHECK(r.oriented);
+  CHECK(r.genus == 0);
+  CHECK(r.components == 1);
+  // Regular n-gons of circumradius ρ have area n/2 ρ² sin(2π/n); a frustum between two similar
+  // ones, h/3 (A1 + A2 + √(A1 A2)).
+  const double c = 0.3, R = d / 2, area = 0.5 * n * std::sin(2 * M_PI / n);
+  const double big = area * R * R, small = area * (R - c) * (R - c);
+  const double expected = big * (L - 2 * c) + 2 * c / 3 * (big + small + std::sqrt(big * small));
+  CHECK(r.volume == doctest::Approx(expected).epsilon(1e-12));
+  CHECK(pin->V.col(2).minCoeff() == 0);
+  CHECK(pin->V.col(2).maxCoeff() == doctest::Approx(L));
+  CHECK(pin->V.leftCols(2).rowwise().norm().maxCoeff() == doctest::Approx(R));
+  CHECK_FALSE(printed_pin(0, 5).has_value());
+  CHECK_FALSE(printed_pin(1.75, -1).has_value());
 }
 
 }  // namespace icomp_tests_components

@@ -8,6 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <map>
 #include <string>
@@ -18,6 +20,8 @@
 #include "icomp/io/gltf.hpp"
 
 #include "icomp/assembly/assemble.hpp"
+#include "icomp/assembly/chimera_report.hpp"
+#include "icomp/assembly/print_plate.hpp"
 #include "icomp/build_options_json.hpp"
 #include "icomp/collection/collection_report.hpp"
 #include "icomp/collection/example_files.hpp"
@@ -90,7 +94,7 @@ std::string stage_files(const std::vector<icomp::FileEntry>& files) {
     const size_t slash = f.path.find_last_of('/');
     const std::string name = slash == std::string::npos ? f.path : f.path.substr(slash + 1);
     if (name.empty() || name == "." || name == "..")
-      throw_js_error({icomp::ErrorCode::InvalidArgument, "file set: \"" + f.path + "\" is not a file name"});
+      throw_js_error(icomp::make_error(icomp::ErrorCode::InvalidArgument, "file set: \"" + f.path + "\" is not a file name"));
     ok_or_throw(icomp::write_file(dir + "/" + name, f.bytes));
   }
   return dir;
@@ -149,21 +153,86 @@ val build_kit(const val& file_set, const std::string& options_json, const val& o
   return files_to_js(value_or_throw(icomp::kit_files(build)));
 }
 
-val assemble(const val& kit_file_set, const std::string& pick_json, const std::string& format) {
+icomp::Kit kit_from_js(const val& kit_file_set) {
   std::map<std::string, std::string> files;
   for (icomp::FileEntry& f : files_from_js(kit_file_set)) files[f.path] = std::move(f.bytes);
-  const icomp::Kit kit = value_or_throw(icomp::kit_from_files(files, "kit"));
+  return value_or_throw(icomp::kit_from_files(files, "kit"));
+}
+
+icomp::Pick pick_from_json(const std::string& pick_json) {
   const nlohmann::json j = nlohmann::json::parse(pick_json, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) throw_js_error({icomp::ErrorCode::InvalidArgument, "pick: not a JSON object"});
+  if (j.is_discarded() || !j.is_object()) throw_js_error(icomp::make_error(icomp::ErrorCode::InvalidArgument, "pick: not a JSON object"));
   icomp::Pick pick;
   for (auto it = j.begin(); it != j.end(); ++it) {
     if (!it.value().is_string())
-      throw_js_error({icomp::ErrorCode::InvalidArgument, "pick: slot \"" + it.key() + "\" must name a mesh"});
+      throw_js_error(icomp::make_error(icomp::ErrorCode::InvalidArgument, "pick: slot \"" + it.key() + "\" must name a mesh"));
     pick[it.key()] = it.value().get<std::string>();
   }
-  const icomp::Mesh chimera = value_or_throw(icomp::assemble(kit, pick));
+  return pick;
+}
+
+val assemble(const val& kit_file_set, const std::string& pick_json, const std::string& format) {
+  const icomp::Kit kit = kit_from_js(kit_file_set);
+  const icomp::Mesh chimera = value_or_throw(icomp::assemble(kit, pick_from_json(pick_json)));
   return bytes_to_js(value_or_throw(icomp::write_mesh_bytes(chimera, "chimera." + format)));
 }
+
+// A kit read once for the questions the page asks of one chimera after another: its report (the
+// same JSON as `icomp assemble --json`, without kit and out), a random pick that stands and whose
+// parts do not pass through each other, and its print plates (`icomp plate`).
+class KitSession {
+ public:
+  explicit KitSession(const val& kit_file_set) : kit_(kit_from_js(kit_file_set)) {}
+
+  std::string report(const std::string& pick_json) const {
+    const icomp::Pick pick = pick_from_json(pick_json);
+    const std::vector<icomp::Placement> placed = value_or_throw(icomp::place_components(kit_, pick));
+    return value_or_throw(icomp::chimera_report_json(kit_, pick, placed)).dump();
+  }
+
+  // {"pick", "tries", "report"} of the first of up to max_tries random picks (seeds seed, seed+1,
+  // …, as icomp assemble --random) that stands and has no interfering pair; "pick" is null when
+  // none of them does.
+  std::string random_fitting_pick(double seed, int max_tries) const {
+    nlohmann::json out = {{"pick", nullptr}, {"tries", 0}, {"report", nullptr}};
+    for (int t = 0; t < std::max(1, max_tries); ++t) {
+      const icomp::Pick pick = icomp::random_pick(kit_, static_cast<std::uint64_t>(seed) + static_cast<std::uint64_t>(t));
+      out["tries"] = t + 1;
+      const icomp::Expected<std::vector<icomp::Placement>> placed = icomp::place_components(kit_, pick);
+      if (!placed) continue;
+      const nlohmann::json report = value_or_throw(icomp::chimera_report_json(kit_, pick, *placed));
+      bool fits = report["stability"]["stands"].get<bool>();
+      for (const nlohmann::json& o : report["interference"]) fits = fits && !o["interferes"].get<bool>();
+      if (!fits) continue;
+      out["pick"] = report["pick"];
+      out["report"] = report;
+      break;
+    }
+    return out.dump();
+  }
+
+  // The 3MF of `icomp plate`: pick_json a pick, or "" for every component of the kit.
+  val plates(const std::string& pick_json, double bed_x_mm, double bed_y_mm, double gap_mm) const {
+    std::vector<int> components;
+    if (pick_json.empty()) {
+      for (size_t k = 0; k < kit_.components.size(); ++k) components.push_back(static_cast<int>(k));
+    } else {
+      for (const icomp::Placement& p : value_or_throw(icomp::place_components(kit_, pick_from_json(pick_json))))
+        components.push_back(p.component);
+    }
+    icomp::PlateOptions options;
+    options.bed_x_mm = bed_x_mm;
+    options.bed_y_mm = bed_y_mm;
+    options.gap_mm = gap_mm;
+    const icomp::PlateLayout layout = value_or_throw(icomp::lay_out_plates(kit_, components, options));
+    const std::string problem = icomp::plate_layout_problem(kit_, layout, options);
+    if (!problem.empty()) throw_js_error(icomp::make_error(icomp::ErrorCode::Numerical, "print plates: the layout is wrong: " + problem));
+    return bytes_to_js(value_or_throw(icomp::plates_3mf(kit_, layout, options)));
+  }
+
+ private:
+  icomp::Kit kit_;
+};
 
 }  // namespace
 
@@ -175,4 +244,9 @@ EMSCRIPTEN_BINDINGS(icomp) {
   emscripten::function("inspectCollection", &inspect_collection);
   emscripten::function("buildKit", &build_kit);
   emscripten::function("assemble", &assemble);
+  emscripten::class_<KitSession>("KitSession")
+      .constructor<const val&>()
+      .function("report", &KitSession::report)
+      .function("randomFittingPick", &KitSession::random_fitting_pick)
+      .function("plates", &KitSession::plates);
 }

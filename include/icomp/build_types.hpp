@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <array>
 #include <map>
 #include <string>
 #include <vector>
@@ -45,6 +46,10 @@ struct BuildOptions {
   // Random picks whose stability (assembly/stability.hpp) estimates the share of the kit's
   // combinations that stand (BuildReport::stability_*); 0: not estimated.
   int stability_samples = 10000;
+  // Every pair of sibling slots measured for every (neighbour, sibling, sibling) component triple
+  // (assembly/sibling_interference.hpp), and the exact share of combinations where siblings pass
+  // through each other (BuildReport::sibling).
+  bool sibling_interference = true;
   int threads = 1;                    // borders in §4 and meshes in §5.2 concurrently; results do not depend on it
   // Per border the connector: auto (the first of prism, peg, pin that fits with its walls), prism,
   // peg, pin, magnet or none; border_connectors overrides it for the borders it names.
@@ -152,6 +157,16 @@ struct BuildReport {
   double coverage() const;
   // Of stability_samples random picks, how many stand on their own (gravity along +Y).
   int stability_samples = 0, stability_standing = 0;
+  // The sibling table (BuildOptions::sibling_interference): pairs of sibling slots, component
+  // triples, those whose placed boxes overlap (measured), those that interfere; of the kit's
+  // combinations, those free of sibling interference (exact; sibling_exact false: the count gave up).
+  struct Sibling {
+    bool measured = false, exact = false;
+    long long pairs = 0, triples = 0, boxes_overlapping = 0, interfering = 0;
+    double combinations = 0, clear = 0;
+    double seconds = 0;  // measuring and counting (part of the components stage)
+    std::vector<std::array<std::string, 3>> interfering_triples;  // component ids: neighbour, sibling, sibling
+  } sibling;
 };
 
 // The smallest print heights (mm, estimated) at which every border of the kit gets a keyed connector

@@ -21,6 +21,7 @@
 #include "icomp/assembly/kit.hpp"
 #include "icomp/assembly/kit_invariants.hpp"
 #include "icomp/assembly/seam_gap.hpp"
+#include "icomp/assembly/sibling_interference.hpp"
 #include "icomp/assembly/stability.hpp"
 #include "icomp/build_option_table.hpp"
 #include "icomp/build_types.hpp"
@@ -142,6 +143,26 @@ inline Expected<KitBuild> build_kit_once(const Collection& collection, const Bui
     ICOMP_TRY_ASSIGN(const StandingShare standing, standing_share(out.kit, options.stability_samples));
     report.stability_samples = standing.samples;
     report.stability_standing = standing.standing;
+  }
+  if (options.sibling_interference) {
+    const auto sibling_start = clock::now();
+    const SiblingTable table = sibling_table(out.kit, {}, options.threads);
+    const SiblingShare share = sibling_share(out.kit, table);
+    BuildReport::Sibling& s = report.sibling;
+    s.measured = true;
+    s.exact = share.exact;
+    s.pairs = static_cast<long long>(table.pairs.size());
+    s.triples = table.triples;
+    s.boxes_overlapping = table.boxes_overlapping;
+    for (const auto& entries : table.interfering) {
+      s.interfering += static_cast<long long>(entries.size());
+      for (const std::array<int, 3>& e : entries)
+        s.interfering_triples.push_back({out.kit.components[static_cast<size_t>(e[0])].id, out.kit.components[static_cast<size_t>(e[1])].id,
+                                         out.kit.components[static_cast<size_t>(e[2])].id});
+    }
+    s.combinations = share.combinations;
+    s.clear = share.clear;
+    s.seconds = seconds_since(sibling_start);
   }
   // 0.01 mm: far below any printer's clearance, far above the rounding of frames solved to 1e-9.
   if (const std::string open = cycle_closure_problem(out.kit, 0.01); !open.empty()) {

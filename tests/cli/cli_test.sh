@@ -196,6 +196,24 @@ case "$case_name" in
       }
       console.log(a.inserts.length + " inserts: " + a.inserts.map(i => i.border + " " + i.kind).join(", "));' "$work/kinds_kit" "$work/kinds_assemble.json"
     "$icomp" assemble "$work/kinds_kit" --random 5 --out "$work/kinds.stl" --force | grep -q "x .* long, .* filament\|magnets for"
+    # Every pin border's printed pin: named in kit.json, its diameter and length, a closed genus-0 solid.
+    python3 -c '
+import json, struct, sys
+d = sys.argv[1]; k = json.load(open(d + "/kit.json")); n = 0
+for b in k["borders"]:
+    c = b["connector"]
+    if not c or c["kind"] != "pin":
+        assert not c or "printed_pin" not in c, b["name"]
+        continue
+    f = c["printed_pin"]; assert sorted(f) == ["3mf", "glb", "stl"], f
+    raw = open(d + "/" + f["stl"], "rb").read(); t = struct.unpack_from("<I", raw, 80)[0]
+    pts = [struct.unpack_from("<3f", raw, 84 + 50 * i + 12 + 12 * j) for i in range(t) for j in range(3)]
+    r = max((x * x + y * y) ** 0.5 for x, y, z in pts); z0 = min(p[2] for p in pts); z1 = max(p[2] for p in pts)
+    assert abs(2 * r - c["size_mm"]) < 1e-4 and abs(z1 - z0 - c["length_mm"]) < 1e-4, (b["name"], 2 * r, z1 - z0, c)
+    n += 1
+assert n > 0, "no pin border"
+print("printed pins: %d, each its border'"'"'s diameter and length" % n)' "$work/kinds_kit"
+    node "$src/tests/node/check_components.mjs" --genus 0 "$work/kinds_kit/pins"
     # A kind that is none, and a border the collection lacks, are refused with the words and names.
     expect_exit 2 "$icomp" build "$example" --out "$work/kinds_bad" --connector wedge
     grep -q "must be one of auto|prism|peg|pin|magnet|none" "$work/last.err"

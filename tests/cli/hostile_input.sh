@@ -168,11 +168,11 @@ snapshot() {  # regular files by content; folders, links and FIFOs by name (read
 # fails its case instead of the machine (not under sanitizers, which reserve terabytes of it).
 memory_limit="ulimit -v 4194304"
 # Under sanitizers (scripts/test.sh check) icomp runs about 20 times slower: time limits grow 8
-# times, and builds skip §4, §7.1, the fold guard, the connectors and the stability estimate (70 s -> 27 s a build), which
+# times, and builds skip §4, §7.1, the fold guard, the connectors, the stability estimate and the sibling table (70 s -> 27 s a build), which
 # the sanitized suites run on their own; what the catalogue checks there is reading and writing.
 slow=1 fast_build=()
 if grep -qa -e __asan_init -e __tsan_init -e __msan_init "$icomp"; then
-  memory_limit=":" slow=8 fast_build=(--no-contour-optimization --no-c1 --no-connectors --fold-rounds 0 --stability-samples 0)
+  memory_limit=":" slow=8 fast_build=(--no-contour-optimization --no-c1 --no-connectors --fold-rounds 0 --stability-samples 0 --no-sibling-table)
 fi
 
 fail_reason=""

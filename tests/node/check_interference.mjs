@@ -5,6 +5,8 @@
 //   - the verdicts agree: icomp lists a pair as interfering exactly when manifold-3d's common volume
 //     is over 1 mm³, with a band of ±10 % around that threshold where either verdict is accepted;
 //   - where both volumes are over 1 mm³ they agree within 10 %;
+//   - where the kit's report.json has the build's sibling table, two siblings (slots sharing a
+//     placed neighbour) are listed there exactly when manifold-3d finds them interfering (same band);
 //   - the centre of mass (recomputed from the placed STL triangles) agrees within 0.01 mm, and a
 //     chimera stands upright (icomp: stands, tilt 0) exactly when the centre's projection lies in
 //     the support polygon recomputed here from the lowest points.
@@ -46,6 +48,18 @@ function solid(id) {
 // Row-major 4×4 → manifold's column-major Mat4.
 const affine = (m) => [0, 1, 2, 3].flatMap((c) => [m[c], m[4 + c], m[8 + c], m[12 + c]]);
 
+// The build's sibling table (report.json sibling_interference, when the kit has one): two placed
+// slots sharing a placed neighbour interfere exactly when (neighbour, one, other) is listed.
+let report = null;
+try { report = JSON.parse(readFileSync(join(kitDir, 'report.json'), 'utf8')); } catch { /* a kit without a report */ }
+const table = report?.sibling_interference?.interfering_triples
+  ? new Set(report.sibling_interference.interfering_triples.map(([h, a, b]) => [h, ...[a, b].sort()].join(' ')))
+  : null;
+const neighbours = new Map(kit.slots.map((s) => [s.name, new Set()]));
+for (const b of kit.borders) { neighbours.get(b.slot_a).add(b.slot_b); neighbours.get(b.slot_b).add(b.slot_a); }
+const slotOf = new Map(kit.components.map((c) => [c.id, c.slot]));
+let siblingPairs = 0;
+
 let failures = 0, pairs = 0, interfering = 0, chimeras = 0, worstRel = 0, stands = 0, settled = 0;
 const fail = (msg) => { console.log('FAIL ' + msg); ++failures; };
 for (const file of files) {
@@ -63,6 +77,16 @@ for (const file of files) {
       if (theirs > 1) ++interfering;
       const nearThreshold = Math.abs(theirs - 1) <= 0.1;
       if (ourVerdict !== theirs > 1 && !nearThreshold) fail(`${where}: icomp says ${ourVerdict ? '' : 'not '}interfering (${ourVolume.toFixed(3)} mm³), manifold-3d ${theirs.toFixed(3)} mm³`);
+      if (table) {
+        const sa = slotOf.get(placed[a].id), sb = slotOf.get(placed[b].id);
+        const hubs = placed.filter((h) => neighbours.get(slotOf.get(h.id)).has(sa) && neighbours.get(slotOf.get(h.id)).has(sb));
+        if (hubs.length) {
+          ++siblingPairs;
+          const listedInTable = hubs.some((h) => table.has([h.id, ...[placed[a].id, placed[b].id].sort()].join(' ')));
+          if (listedInTable !== theirs > 1 && !nearThreshold)
+            fail(`${where}: the build's sibling table says ${listedInTable ? '' : 'not '}interfering, manifold-3d ${theirs.toFixed(3)} mm³`);
+        }
+      }
       if (theirs > 1 && ourVolume > 1) {
         const rel = Math.abs(ourVolume - theirs) / theirs;
         worstRel = Math.max(worstRel, rel);
@@ -118,5 +142,5 @@ for (const file of files) {
   if (inside) ++stands;
   if (j.stability.stands) ++settled;
 }
-console.log(`${chimeras} chimeras, ${pairs} pairs: ${interfering} interfering by manifold-3d, volumes within ${(100 * worstRel).toFixed(1)} % where both > 1 mm³; ${stands} stand upright, ${settled} stand leaning at most 10°; ${failures} failures`);
+console.log(`${chimeras} chimeras, ${pairs} pairs (${table ? siblingPairs + ' of them siblings, checked against the build\'s sibling table' : 'no sibling table'}): ${interfering} interfering by manifold-3d, volumes within ${(100 * worstRel).toFixed(1)} % where both > 1 mm³; ${stands} stand upright, ${settled} stand leaning at most 10°; ${failures} failures`);
 process.exit(failures === 0 && chimeras > 0 ? 0 : 1);

@@ -145,3 +145,51 @@ test('with §4: the same kit, STL within one float32 step, frames and loops with
   assert.ok(d.stl <= STL_TOLERANCE, `STL ${d.stl}`);
   assert.ok(d.exact <= 1e-9, `frames and loops ${d.exact}`);
 });
+
+// The page's questions about one chimera (KitSession: report, randomFittingPick, plates) get the
+// answers the CLI gives: `icomp assemble --json` and `icomp plate` on the same kit.
+test('KitSession answers as icomp assemble --json and icomp plate do', () => {
+  const out = path.join(work, 'native-session');
+  const files = [...nativeKit('native-session', []).entries()].map(([name, bytes]) => ({ name, bytes }));
+  const session = new icomp.KitSession(files);
+  const cliJson = (args) => JSON.parse(execFileSync(cli, args, { encoding: 'utf8' }));
+  let worst = 0;
+  for (let seed = 1; seed <= 4; ++seed) {
+    const cliReport = cliJson(['assemble', out, '--random', String(seed), '--out', path.join(work, `chimera-${seed}.stl`), '--force', '--json']);
+    const report = JSON.parse(session.report(JSON.stringify(cliReport.pick)));
+    assert.deepEqual(report.pick, cliReport.pick);
+    assert.deepEqual(report.placements.map((p) => p.component), cliReport.placements.map((p) => p.component));
+    report.placements.forEach((p, i) => p.transform.forEach((x, k) => { worst = Math.max(worst, Math.abs(x - cliReport.placements[i].transform[k])); }));
+    assert.equal(report.stability.stands, cliReport.stability.stands);
+    assert.ok(Math.abs(report.stability.margin_mm - cliReport.stability.margin_mm) < 1e-6);
+    assert.deepEqual(report.interference.map((o) => `${o.a} ${o.b} ${o.interferes}`), cliReport.interference.map((o) => `${o.a} ${o.b} ${o.interferes}`));
+    assert.deepEqual(report.seams.map((s) => s.border), cliReport.seams.map((s) => s.border));
+  }
+  assert.ok(worst < 1e-9, `placements differ by ${worst}`);
+  // A random pick that fits and stands, confirmed by the CLI.
+  const fitting = JSON.parse(session.randomFittingPick(1, 300));
+  assert.ok(fitting.tries >= 1 && fitting.tries <= 300);
+  if (fitting.pick !== null) {
+    const pick = Object.entries(fitting.pick).map(([s, m]) => `${s}=${m}`).join(',');
+    const check = cliJson(['assemble', out, '--pick', pick, '--out', path.join(work, 'fitting.stl'), '--force', '--json']);
+    assert.equal(check.stability.stands, true);
+    assert.ok(check.interference.every((o) => !o.interferes));
+  }
+  console.log(`KitSession: placements within ${worst.toExponential(2)} mm of icomp assemble's; a fitting pick after ${fitting.tries} tries` +
+              (fitting.pick === null ? ' (none found)' : ''));
+  // The plates: the same objects and placements as icomp plate's, and the independent reader agrees.
+  const wasmPlate = path.join(work, 'plate-wasm.3mf'), cliPlate = path.join(work, 'plate-cli.3mf');
+  fs.writeFileSync(wasmPlate, session.plates('', 120, 120, 3));
+  execFileSync(cli, ['plate', out, '--all', '--bed', '120x120', '--gap', '3', '--out', cliPlate, '--force']);
+  const items = (file) => [...fs.readFileSync(file).toString('latin1').matchAll(/<item objectid="(\d+)" transform="([^"]+)"/g)]
+    .map((m) => [m[1], m[2].split(' ').map(Number)]);
+  const a = items(wasmPlate), b = items(cliPlate);
+  assert.equal(a.length, JSON.parse(fs.readFileSync(path.join(out, 'kit.json'), 'utf8')).components.length);
+  assert.deepEqual(a.map((x) => x[0]), b.map((x) => x[0]));
+  let plateWorst = 0;
+  a.forEach(([, m], i) => m.forEach((x, k) => { plateWorst = Math.max(plateWorst, Math.abs(x - b[i][1][k])); }));
+  assert.ok(plateWorst < 1e-6, `plate transforms differ by ${plateWorst}`);
+  const parts = a.length;
+  execFileSync('python3', [path.join(path.dirname(new URL(import.meta.url).pathname), '../cli/check_plate_3mf.py'), wasmPlate, out, '120', '120', '3', String(parts)],
+               { stdio: 'inherit' });
+});

@@ -26,6 +26,9 @@ struct OverlapOptions {
   int coarse_lines = 24;        // per side of the overlap box: the first look
   int fine_lines = 96;          // per side, where the first look found common volume
   double min_volume_mm3 = 1.0;  // a pair interferes above this (smaller: the sampling's noise)
+  // Only the verdict is wanted (the sibling table): no fine look where the first finds clearly
+  // less than half or more than twice min_volume_mm3.
+  bool verdict_only = false;
 };
 
 struct Overlap {
@@ -40,13 +43,20 @@ struct PlacedSolid {
   const Mesh* mesh = nullptr;
   const TriangleTree* tree = nullptr;
   Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();
+  Eigen::AlignedBox3d local_box;  // the mesh's box in its own coordinates; empty: made from its vertices
 };
 
 namespace interference_detail {
 
+inline Eigen::AlignedBox3d local_box(const Mesh& mesh) {
+  Eigen::AlignedBox3d box;
+  for (Eigen::Index v = 0; v < mesh.V.rows(); ++v) box.extend(Eigen::Vector3d(mesh.V.row(v).transpose()));
+  return box;
+}
+
 inline Eigen::AlignedBox3d placed_box(const PlacedSolid& s) {
-  Eigen::AlignedBox3d local, out;
-  for (Eigen::Index v = 0; v < s.mesh->V.rows(); ++v) local.extend(Eigen::Vector3d(s.mesh->V.row(v).transpose()));
+  const Eigen::AlignedBox3d local = s.local_box.isEmpty() ? local_box(*s.mesh) : s.local_box;
+  Eigen::AlignedBox3d out;
   if (local.isEmpty()) return out;
   for (int corner = 0; corner < 8; ++corner)
     out.extend(Eigen::Vector3d(s.transform.topLeftCorner<3, 3>() * local.corner(static_cast<Eigen::AlignedBox3d::CornerType>(corner)) +
@@ -124,7 +134,8 @@ inline Overlap solid_overlap(const PlacedSolid& A, const PlacedSolid& B, const O
   double volume = 0, thickness = 0;
   sample(A, B, box, reach, options.coarse_lines, volume, thickness);
   // Caps touching caps give rounding-sized common stretches: no second look for those.
-  if (volume > 1e-3 * options.min_volume_mm3) sample(A, B, box, reach, options.fine_lines, volume, thickness);
+  const bool decided = options.verdict_only && (volume < 0.5 * options.min_volume_mm3 || volume > 2 * options.min_volume_mm3);
+  if (volume > 1e-3 * options.min_volume_mm3 && !decided) sample(A, B, box, reach, options.fine_lines, volume, thickness);
   out.volume_mm3 = volume;
   out.thickness_mm = thickness;
   out.interferes = volume > options.min_volume_mm3;
@@ -135,13 +146,17 @@ inline Overlap solid_overlap(const PlacedSolid& A, const PlacedSolid& B, const O
 // threshold, listed with their volume; `interferes` says which pass it), in placement order.
 inline std::vector<Overlap> chimera_overlaps(const Kit& kit, const std::vector<Placement>& placed, const OverlapOptions& options = {}) {
   std::vector<TriangleTree> trees;
+  std::vector<Eigen::AlignedBox3d> boxes;
   trees.reserve(placed.size());
-  for (const Placement& p : placed) trees.emplace_back(kit.components[p.component].geometry.V, kit.components[p.component].geometry.F);
+  for (const Placement& p : placed) {
+    trees.emplace_back(kit.components[p.component].geometry.V, kit.components[p.component].geometry.F);
+    boxes.push_back(interference_detail::local_box(kit.components[p.component].geometry));
+  }
   std::vector<Overlap> out;
   for (size_t a = 0; a < placed.size(); ++a)
     for (size_t b = a + 1; b < placed.size(); ++b) {
-      const PlacedSolid A{&kit.components[placed[a].component].geometry, &trees[a], placed[a].transform};
-      const PlacedSolid B{&kit.components[placed[b].component].geometry, &trees[b], placed[b].transform};
+      const PlacedSolid A{&kit.components[placed[a].component].geometry, &trees[a], placed[a].transform, boxes[a]};
+      const PlacedSolid B{&kit.components[placed[b].component].geometry, &trees[b], placed[b].transform, boxes[b]};
       Overlap o = solid_overlap(A, B, options);
       if (o.volume_mm3 <= 1e-3 * options.min_volume_mm3) continue;
       o.a = static_cast<int>(a);

@@ -18,6 +18,7 @@
 #include "icomp/core/error.hpp"
 #include "icomp/core/mesh.hpp"
 #include "icomp/io/label_name.hpp"
+#include "icomp/io/safe_file_name.hpp"
 
 namespace icomp {
 
@@ -34,6 +35,9 @@ struct KitSlot {
 struct KitConnector {
   std::string kind;
   double size_mm = 0, length_mm = 0;
+  // A pin's printable part (components/printed_pin.hpp) instead of cut filament: format → path
+  // relative to kit.json ("pins/<border>.stl"); empty for other kinds.
+  std::map<std::string, std::string> printed_pin;
 };
 
 struct KitBorder {
@@ -119,6 +123,16 @@ inline Expected<std::string> json_string(const nlohmann::json& object, const cha
 
 }  // namespace detail
 
+inline nlohmann::json connector_json(const KitConnector& c) {
+  nlohmann::json out = {{"kind", c.kind}, {"size_mm", c.size_mm}, {"length_mm", c.length_mm}};
+  if (!c.printed_pin.empty()) {
+    nlohmann::json files = nlohmann::json::object();
+    for (const auto& [format, path] : c.printed_pin) files[format] = path;
+    out["printed_pin"] = files;
+  }
+  return out;
+}
+
 inline nlohmann::json kit_manifest_json(const Kit& kit) {
   using nlohmann::json;
   json slots = json::array(), borders = json::array(), components = json::array();
@@ -126,9 +140,7 @@ inline nlohmann::json kit_manifest_json(const Kit& kit) {
     slots.push_back({{"name", s.name}, {"label", s.label}, {"instance", s.instance}, {"optional", s.optional}});
   for (const KitBorder& b : kit.borders)
     borders.push_back({{"name", b.name}, {"slot_a", b.slot_a}, {"slot_b", b.slot_b}, {"male_slot", b.male_slot},
-                       {"connector", b.connector.kind.empty() ? json(nullptr)
-                                                              : json{{"kind", b.connector.kind}, {"size_mm", b.connector.size_mm},
-                                                                     {"length_mm", b.connector.length_mm}}},
+                       {"connector", b.connector.kind.empty() ? json(nullptr) : connector_json(b.connector)},
                        {"common_loop", detail::matrix_rows_json(b.common_loop)}});
   for (const KitComponent& c : kit.components) {
     json connections = json::array();
@@ -214,6 +226,16 @@ inline Expected<Kit> parse_kit_manifest(const std::string& text, const std::stri
       }
       border.connector.size_mm = c["size_mm"].get<double>();
       border.connector.length_mm = c["length_mm"].get<double>();
+      if (c.contains("printed_pin")) {
+        const json& files = c["printed_pin"];
+        if (!files.is_object()) return make_error(ErrorCode::Parse, where + ".connector: \"printed_pin\" must map formats to files");
+        for (auto f = files.begin(); f != files.end(); ++f) {
+          if (!f.value().is_string() || !is_contained_relative_path(f.value().get<std::string>()))
+            return make_error(ErrorCode::Parse, where + ".connector.printed_pin: \"" + shown_name(f.key()) +
+                                                    "\" must name a file inside the kit folder");
+          border.connector.printed_pin[f.key()] = f.value().get<std::string>();
+        }
+      }
     }
     if (b.contains("common_loop") && b["common_loop"].is_array()) {
       const json& loop = b["common_loop"];

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "icomp/assembly/kit.hpp"
+#include "icomp/components/printed_pin.hpp"
 #include "icomp/core/error.hpp"
 #include "icomp/io/file.hpp"
 #include "icomp/io/file_set.hpp"
@@ -96,6 +97,13 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
   out["print_height_mm"] = r.print_height_mm;
   out["stability"] = {{"samples", r.stability_samples}, {"standing", r.stability_standing},
                       {"share", r.stability_samples ? double(r.stability_standing) / r.stability_samples : 0.0}};
+  if (r.sibling.measured) {
+    const BuildReport::Sibling& s = r.sibling;
+    out["sibling_interference"] = {{"pairs", s.pairs}, {"triples", s.triples}, {"measured", s.boxes_overlapping},
+                                   {"interfering", s.interfering}, {"exact", s.exact}, {"combinations", s.combinations},
+                                   {"free", s.clear}, {"seconds", s.seconds}, {"interfering_triples", s.interfering_triples},
+                                   {"share", s.exact && s.combinations > 0 ? json(1.0 - s.clear / s.combinations) : json(nullptr)}};
+  }
   out["connector_print_heights_mm"] = {{"every_border_keyed", height_json(heights.keyed_mm)},
                                        {"every_border_connected", height_json(heights.any_mm)}};
   if (peak_memory_mb >= 0) out["peak_memory_mb"] = peak_memory_mb;
@@ -108,6 +116,7 @@ namespace kit_io_detail {
 // from the safe character set, unique within the kit (a clash gets "-2", "-3", … and a warning).
 struct KitFileStems {
   std::vector<std::string> components, heatmaps;
+  std::vector<std::string> pins;  // per border ("" where its connector is not a pin)
   std::vector<Problem> warnings;
 };
 
@@ -120,6 +129,16 @@ inline KitFileStems kit_file_stems(const Kit& kit) {
   wanted.clear();
   for (const std::string& m : kit.meshes) wanted.push_back("heatmaps/" + safe_file_name(m));
   out.heatmaps = unique_file_names(wanted, &renamed);
+  wanted.clear();
+  std::vector<size_t> pin_border;
+  for (size_t b = 0; b < kit.borders.size(); ++b)
+    if (kit.borders[b].connector.kind == "pin") {
+      wanted.push_back("pins/" + safe_file_name(kit.borders[b].name));
+      pin_border.push_back(b);
+    }
+  const std::vector<std::string> pins = unique_file_names(wanted, &renamed);
+  out.pins.assign(kit.borders.size(), "");
+  for (size_t i = 0; i < pins.size(); ++i) out.pins[pin_border[i]] = pins[i];
   for (const std::string& r : renamed)
     out.warnings.push_back(build_warning("file_renamed", "two kit files would have one name; renamed " + r + " (file names keep A-Z a-z 0-9 . _ -)"));
   return out;
@@ -192,6 +211,19 @@ inline Expected<FileSet> kit_files(KitBuild& build, double peak_memory_mb = -1) 
     files.push_back({c.files["glb"], std::move(glb)});
     ICOMP_TRY_ASSIGN(std::string threemf, threemf_bytes(c.geometry));
     files.push_back({c.files["3mf"], std::move(threemf)});
+  }
+  // A pin per pin border to print instead of cutting filament: its diameter and length.
+  for (size_t b = 0; b < build.kit.borders.size(); ++b) {
+    KitConnector& pin = build.kit.borders[b].connector;
+    if (stems.pins[b].empty()) continue;
+    ICOMP_TRY_ASSIGN(Mesh part, printed_pin(pin.size_mm, pin.length_mm));
+    part.name = build.kit.borders[b].name + " pin";
+    pin.printed_pin = {{"stl", stems.pins[b] + ".stl"}, {"glb", stems.pins[b] + ".glb"}, {"3mf", stems.pins[b] + ".3mf"}};
+    files.push_back({pin.printed_pin["stl"], write_stl_binary(part)});
+    ICOMP_TRY_ASSIGN(std::string glb, write_glb_bytes(part));
+    files.push_back({pin.printed_pin["glb"], std::move(glb)});
+    ICOMP_TRY_ASSIGN(std::string threemf, threemf_bytes(part));
+    files.push_back({pin.printed_pin["3mf"], std::move(threemf)});
   }
   ICOMP_TRY_ASSIGN(FileSet heatmaps, heatmap_files(build, stems));
   for (FileEntry& f : heatmaps) files.push_back(std::move(f));
