@@ -37,6 +37,21 @@ inline bool parse_int(const std::string& s, long long lo, long long hi, long lon
   return true;
 }
 
+// The chimera a command is about: --pick slot=mesh,… (text) or --random SEED (seed ≥ 0).
+struct PickChoice {
+  std::string text;
+  long long seed = -1;
+};
+
+// True when args[i] is --pick or --random with its value (i moved past it); `error` is set when
+// the seed is not a whole number ≥ 0.
+inline bool parse_pick_flag(const std::vector<std::string>& args, size_t& i, PickChoice& choice, std::string& error) {
+  if (i + 1 >= args.size() || (args[i] != "--pick" && args[i] != "--random")) return false;
+  if (args[i] == "--pick") choice.text = args[++i];
+  else if (!parse_int(args[++i], 0, 9000000000000000LL, choice.seed)) error = "--random needs a whole number ≥ 0";
+  return true;
+}
+
 // --pick slot=mesh,slot=mesh,… into `pick` (slot → mesh); false with `error` set on a malformed entry.
 inline bool parse_pick(const std::string& text, std::map<std::string, std::string>& pick, std::string& error) {
   size_t start = 0;

@@ -57,9 +57,9 @@ std::vector<Eigen::Vector3d> part_colors(size_t count) {
 }
 
 int run_assemble(const Args& args) {
-  std::string kit_dir, out, pick_text, error;
+  std::string kit_dir, out, error;
   std::uint64_t max_bytes = icomp::kMaxInputFileBytes;
-  long long seed = -1;
+  PickChoice choice;
   bool force = false, json = false;
   auto usage_error = [](const std::string& message) {
     std::fprintf(stderr, "icomp assemble: %s\n\n%s", message.c_str(), assemble_usage);
@@ -71,11 +71,8 @@ int run_assemble(const Args& args) {
     bool unused_allow_outside = false;  // a kit's files are always inside it
     if (parse_read_flag(args, i, false, unused_allow_outside, max_bytes, error)) {
       if (!error.empty()) return usage_error(error);
-    } else if (a == "--pick" && has_value) pick_text = args[++i];
-    else if (a == "--random" && has_value) {
-      double v = 0;
-      if (!parse_double(args[++i], 0, 9e15, v) || v != static_cast<long long>(v)) return usage_error("--random needs a whole number ≥ 0");
-      seed = static_cast<long long>(v);
+    } else if (parse_pick_flag(args, i, choice, error)) {
+      if (!error.empty()) return usage_error(error);
     } else if (a == "--out" && has_value) out = args[++i];
     else if (a == "--force") force = true;
     else if (a == "--json") json = true;
@@ -85,10 +82,9 @@ int run_assemble(const Args& args) {
   }
   if (kit_dir.empty()) return usage_error("no kit folder given");
   if (out.empty()) return usage_error("no --out file given");
-  if (pick_text.empty() == (seed < 0)) return usage_error("give exactly one of --pick and --random");
-  if (std::filesystem::is_directory(out) || (!force && std::filesystem::exists(out))) {
-    std::fprintf(stderr, "icomp assemble: %s %s\n", out.c_str(),
-                 std::filesystem::is_directory(out) ? "is a folder; give a file name" : "exists; use --force to overwrite");
+  if (choice.text.empty() == (choice.seed < 0)) return usage_error("give exactly one of --pick and --random");
+  if (const std::string problem = output_file_problem(out, force); !problem.empty()) {
+    std::fprintf(stderr, "icomp assemble: %s %s\n", out.c_str(), problem.c_str());
     return 1;
   }
   icomp::Expected<icomp::Kit> kit = icomp::read_kit(kit_dir, max_bytes);
@@ -97,8 +93,8 @@ int run_assemble(const Args& args) {
     return 1;
   }
   icomp::Pick pick;
-  if (seed >= 0) pick = icomp::random_pick(*kit, static_cast<std::uint64_t>(seed));
-  else if (!parse_pick(pick_text, pick, error)) return usage_error(error);
+  if (choice.seed >= 0) pick = icomp::random_pick(*kit, static_cast<std::uint64_t>(choice.seed));
+  else if (!parse_pick(choice.text, pick, error)) return usage_error(error);
   const icomp::Expected<std::vector<icomp::Placement>> placed = icomp::place_components(*kit, pick);
   icomp::Expected<icomp::Mesh> chimera = placed ? icomp::assemble(*kit, *placed) : icomp::Expected<icomp::Mesh>(placed.error());
   icomp::Expected<std::string> bytes = chimera ? icomp::Expected<std::string>(std::string()) : chimera.error();

@@ -38,9 +38,9 @@ const char* const plate_usage =
     "exit status: 0 written, 1 the kit, the pick or the bed cannot be used, 2 usage error\n";
 
 int run_plate(const Args& args) {
-  std::string kit_dir, out, pick_text, error;
+  std::string kit_dir, out, error;
   std::uint64_t max_bytes = icomp::kMaxInputFileBytes;
-  long long seed = -1;
+  PickChoice choice;
   bool all = false, force = false, json = false;
   icomp::PlateOptions options;
   auto usage_error = [](const std::string& message) {
@@ -53,9 +53,8 @@ int run_plate(const Args& args) {
     bool unused_allow_outside = false;  // a kit's files are always inside it
     if (parse_read_flag(args, i, false, unused_allow_outside, max_bytes, error)) {
       if (!error.empty()) return usage_error(error);
-    } else if (a == "--pick" && has_value) pick_text = args[++i];
-    else if (a == "--random" && has_value) {
-      if (!parse_int(args[++i], 0, 9000000000000000LL, seed)) return usage_error("--random needs a whole number ≥ 0");
+    } else if (parse_pick_flag(args, i, choice, error)) {
+      if (!error.empty()) return usage_error(error);
     } else if (a == "--all") all = true;
     else if (a == "--bed" && has_value) {
       const std::string& v = args[++i];
@@ -75,11 +74,9 @@ int run_plate(const Args& args) {
   if (kit_dir.empty()) return usage_error("no kit folder given");
   if (out.empty()) return usage_error("no --out file given");
   if (icomp::extension_of(out) != ".3mf") return usage_error("--out must name a .3mf file, got '" + out + "'");
-  if (int(!pick_text.empty()) + int(seed >= 0) + int(all) != 1) return usage_error("give exactly one of --pick, --random and --all");
-  std::error_code ec;
-  const bool is_folder = std::filesystem::is_directory(out, ec);
-  if (is_folder || (!force && std::filesystem::exists(out, ec))) {
-    std::fprintf(stderr, "icomp plate: %s %s\n", out.c_str(), is_folder ? "is a folder; give a file name" : "exists; use --force to overwrite");
+  if (int(!choice.text.empty()) + int(choice.seed >= 0) + int(all) != 1) return usage_error("give exactly one of --pick, --random and --all");
+  if (const std::string problem = output_file_problem(out, force); !problem.empty()) {
+    std::fprintf(stderr, "icomp plate: %s %s\n", out.c_str(), problem.c_str());
     return 1;
   }
   icomp::Expected<icomp::Kit> kit = icomp::read_kit(kit_dir, max_bytes);
@@ -92,8 +89,8 @@ int run_plate(const Args& args) {
     for (size_t k = 0; k < kit->components.size(); ++k) components.push_back(static_cast<int>(k));
   } else {
     icomp::Pick pick;
-    if (seed >= 0) pick = icomp::random_pick(*kit, static_cast<std::uint64_t>(seed));
-    else if (!parse_pick(pick_text, pick, error)) return usage_error(error);
+    if (choice.seed >= 0) pick = icomp::random_pick(*kit, static_cast<std::uint64_t>(choice.seed));
+    else if (!parse_pick(choice.text, pick, error)) return usage_error(error);
     const icomp::Expected<std::vector<icomp::Placement>> placed = icomp::place_components(*kit, pick);
     if (!placed) {
       std::fprintf(stderr, "icomp plate: %s\n", placed.error().message.c_str());

@@ -366,9 +366,9 @@ int run_subset(const Args& args) {
     const fs::path dir = manifest.empty() ? fs::path(a.collection) : fs::path(manifest).parent_path();
     out = (dir / ("subset-" + std::to_string(k) + ".json")).string();
   }
-  if (fs::is_directory(out, ec) || (!a.force && fs::exists(out, ec))) {
+  if (const std::string problem = output_file_problem(out, a.force); !problem.empty()) {
     end_progress_line();
-    std::fprintf(stderr, "icomp subset: %s: %s\n", out.c_str(), fs::is_directory(out, ec) ? "is a folder; give a file name" : "exists; use --force to overwrite");
+    std::fprintf(stderr, "icomp subset: %s: %s\n", out.c_str(), problem.c_str());
     return 1;
   }
   icomp::BuildOptions options;

@@ -251,13 +251,21 @@ class OutputFolder {
   std::vector<std::string> notes_;
 };
 
+// Why one output file cannot go to `path` ("is a folder; …", "exists; …" without `force`), or "":
+// the commands ask before any work, write_file_atomically again when it writes.
+inline std::string output_file_problem(const std::string& path, bool force) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) return "is a folder; give a file name";
+  if (!force && std::filesystem::exists(path, ec)) return "exists; use --force to overwrite";
+  return "";
+}
+
 // Writes one file through a temporary sibling renamed over it, so `path` is either the old file or
 // the complete new one. Refuses a folder, and an existing file unless `force`.
 inline icomp::Status write_file_atomically(const std::string& path, const std::string& bytes, bool force) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  if (fs::is_directory(path, ec)) return output_detail::io_error(path + ": is a folder; give a file name");
-  if (!force && fs::exists(path, ec)) return output_detail::io_error(path + ": exists; use --force to overwrite");
+  if (const std::string problem = output_file_problem(path, force); !problem.empty()) return output_detail::io_error(path + ": " + problem);
   const fs::path target(path);
   if (!target.parent_path().empty()) fs::create_directories(target.parent_path(), ec);
   const std::string temporary = (target.parent_path() / ("." + target.filename().string() + ".tmp-" + std::to_string(::getpid()))).string();
