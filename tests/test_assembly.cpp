@@ -634,6 +634,12 @@ TEST_CASE("print pose: a part lies on its pin-hole cap with its male connector u
   CHECK(pose.rests_on == "a|b");
   CHECK((pose.rotation * Eigen::Vector3d(0, 1, 0) - Eigen::Vector3d(0, 0, -1)).norm() < 1e-12);
 
+  // A cap facing -Y but sunk 5 mm into the part (something reaches lower than it): turned down it
+  // is not what the part rests on.
+  c.connections = {{"a|b", "pin_hole", frame_along({0, 1, 0}, {5, 5, 10})}};
+  pose = print_pose(kit, c);
+  CHECK(pose.rests_on.empty());
+
   // Only a male connector (on +X): it points up, the part on its opposite face.
   c.connections = {{"b|c", "male", frame_along({1, 0, 0}, {10, 15, 10})}};
   pose = print_pose(kit, c);

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <map>
@@ -194,13 +195,17 @@ class KitSession {
   // …, as icomp assemble --random) that stands and has no interfering pair; "pick" is null when
   // none of them does.
   std::string random_fitting_pick(double seed, int max_tries) const {
+    if (!(seed >= 0 && seed <= 9e15) || seed != std::floor(seed))
+      throw_js_error(icomp::make_error(icomp::ErrorCode::InvalidArgument, "randomFittingPick: the seed must be a whole number from 0 to 9e15"));
     nlohmann::json out = {{"pick", nullptr}, {"tries", 0}, {"report", nullptr}};
     for (int t = 0; t < std::max(1, max_tries); ++t) {
       const icomp::Pick pick = icomp::random_pick(kit_, static_cast<std::uint64_t>(seed) + static_cast<std::uint64_t>(t));
       out["tries"] = t + 1;
       const icomp::Expected<std::vector<icomp::Placement>> placed = icomp::place_components(kit_, pick);
       if (!placed) continue;
-      const nlohmann::json report = value_or_throw(icomp::chimera_report_json(kit_, pick, *placed));
+      const icomp::Expected<nlohmann::json> reported = icomp::chimera_report_json(kit_, pick, *placed);
+      if (!reported) continue;  // a pick whose stability cannot be told is not one that fits
+      const nlohmann::json& report = *reported;
       bool fits = report["stability"]["stands"].get<bool>();
       for (const nlohmann::json& o : report["interference"]) fits = fits && !o["interferes"].get<bool>();
       if (!fits) continue;

@@ -26,8 +26,8 @@ struct OverlapOptions {
   int coarse_lines = 24;        // per side of the overlap box: the first look
   int fine_lines = 96;          // per side, where the first look found common volume
   double min_volume_mm3 = 1.0;  // a pair interferes above this (smaller: the sampling's noise)
-  // Only the verdict is wanted (the sibling table): no fine look where the first finds clearly
-  // less than half or more than twice min_volume_mm3.
+  // Only the verdict is wanted (the sibling table): no fine look where at least 8 of the first
+  // look's lines found common volume and together more than twice min_volume_mm3.
   bool verdict_only = false;
 };
 
@@ -80,7 +80,7 @@ inline bool inside_intervals(const PlacedSolid& s, const Eigen::Vector3d& origin
 // Common volume and longest common stretch of A and B on a lines × lines grid across `box`, the
 // lines along its longest side (so the grid is finest across the other two).
 inline void sample(const PlacedSolid& A, const PlacedSolid& B, const Eigen::AlignedBox3d& box, const Eigen::AlignedBox3d& reach,
-                   int lines, double& volume, double& thickness) {
+                   int lines, double& volume, double& thickness, int* hits = nullptr) {
   const Eigen::Vector3d size = box.sizes();
   int axis = 0;
   for (int k = 1; k < 3; ++k)
@@ -95,6 +95,7 @@ inline void sample(const PlacedSolid& A, const PlacedSolid& B, const Eigen::Alig
   volume = 0;
   thickness = 0;
   int usable = 0, tried = 0;
+  if (hits) *hits = 0;
   double length_sum = 0;
   for (int i = 0; i < lines; ++i)
     for (int j = 0; j < lines; ++j) {
@@ -116,6 +117,7 @@ inline void sample(const PlacedSolid& A, const PlacedSolid& B, const Eigen::Alig
           }
         }
       length_sum += line * dir(axis);
+      if (hits && line > 0) ++*hits;
     }
   // Lines that grazed an edge count as the mean of the others.
   if (usable > 0) volume = length_sum / usable * tried * du * dv;
@@ -132,9 +134,12 @@ inline Overlap solid_overlap(const PlacedSolid& A, const PlacedSolid& B, const O
   if (box.isEmpty() || box.volume() <= 0) return out;
   const Eigen::AlignedBox3d reach = box_a.merged(box_b);
   double volume = 0, thickness = 0;
-  sample(A, B, box, reach, options.coarse_lines, volume, thickness);
-  // Caps touching caps give rounding-sized common stretches: no second look for those.
-  const bool decided = options.verdict_only && (volume < 0.5 * options.min_volume_mm3 || volume > 2 * options.min_volume_mm3);
+  int hits = 0;
+  sample(A, B, box, reach, options.coarse_lines, volume, thickness, &hits);
+  // Caps touching caps give rounding-sized common stretches: no second look for those. Where only
+  // the verdict is wanted, none either when many lines found well over the threshold (a few lines
+  // through a small blob each stand for a whole grid cell, so they decide nothing).
+  const bool decided = options.verdict_only && hits >= 8 && volume > 2 * options.min_volume_mm3;
   if (volume > 1e-3 * options.min_volume_mm3 && !decided) sample(A, B, box, reach, options.fine_lines, volume, thickness);
   out.volume_mm3 = volume;
   out.thickness_mm = thickness;

@@ -68,13 +68,15 @@ inline Eigen::Vector3d outward_normal(const Kit& kit, const KitComponent& c, con
   return z;
 }
 
+// cap: the border whose cap faces `down`, with its centre (the border frame's origin), or "".
 inline PrintPose evaluate_pose(const Kit& kit, const KitComponent& c, const Eigen::Vector3d& down, const std::string& cap,
-                               const Eigen::Vector3d& centroid, const PlateOptions& o) {
+                               const Eigen::Vector3d& cap_centre, const Eigen::Vector3d& centroid, const PlateOptions& o) {
   PrintPose pose;
   pose.rotation = rotation_between(down, -Eigen::Vector3d::UnitZ());
-  pose.rests_on = cap;
   const Eigen::MatrixXd P = c.geometry.V * pose.rotation.transpose();
   const double bottom = P.col(2).minCoeff();
+  // A cap turned to face down rests on the bed only if nothing of the part reaches lower.
+  if (!cap.empty() && (pose.rotation * cap_centre).z() <= bottom + o.contact_tolerance_mm) pose.rests_on = cap;
   std::vector<Eigen::Vector2d> contacts, all(static_cast<size_t>(P.rows()));
   for (Eigen::Index i = 0; i < P.rows(); ++i) {
     all[static_cast<size_t>(i)] = P.row(i).head<2>().transpose();
@@ -138,21 +140,26 @@ inline Eigen::Matrix3d smallest_box_yaw(const std::vector<Eigen::Vector2d>& poin
 inline PrintPose print_pose(const Kit& kit, const KitComponent& c, const PlateOptions& options = {}) {
   using namespace plate_detail;
   const Eigen::Vector3d centroid = solid_properties(c.geometry.V, c.geometry.F).centroid;
-  std::vector<std::pair<Eigen::Vector3d, std::string>> candidates;
+  struct Candidate {
+    Eigen::Vector3d down;
+    std::string cap;
+    Eigen::Vector3d cap_centre = Eigen::Vector3d::Zero();
+  };
+  std::vector<Candidate> candidates;
   for (const KitConnection& connection : c.connections) {
     const Eigen::Vector3d n = outward_normal(kit, c, connection);
-    if (connection.role == "male") candidates.emplace_back(-n, "");
-    else candidates.emplace_back(n, connection.border);
+    if (connection.role == "male") candidates.push_back({-n, "", Eigen::Vector3d::Zero()});
+    else candidates.push_back({n, connection.border, connection.frame.topRightCorner<3, 1>()});
   }
   const Eigen::RowVector3d mean = c.geometry.V.colwise().mean();
   const Eigen::MatrixXd centred = c.geometry.V.rowwise() - mean;
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> axes(centred.transpose() * centred);
   for (int k = 2; k >= 0; --k)
-    for (double sign : {-1.0, 1.0}) candidates.emplace_back(sign * axes.eigenvectors().col(k), "");
+    for (double sign : {-1.0, 1.0}) candidates.push_back({sign * axes.eigenvectors().col(k), "", Eigen::Vector3d::Zero()});
   PrintPose best;
   bool have = false;
-  for (const auto& [down, cap] : candidates) {
-    const PrintPose pose = evaluate_pose(kit, c, down, cap, centroid, options);
+  for (const Candidate& candidate : candidates) {
+    const PrintPose pose = evaluate_pose(kit, c, candidate.down, candidate.cap, candidate.cap_centre, centroid, options);
     if (!have || better_pose(pose, best)) best = pose;
     have = true;
   }

@@ -171,7 +171,14 @@ inline double count_tree(const Kit& kit, const SiblingTable& table, const PickRu
   std::vector<std::vector<double>> W(ns);  // W[c][i * |D_parent| + j]
   for (size_t k = order.size(); k-- > 0;) {
     const int c = order[k], p = parent[static_cast<size_t>(c)];
-    const std::vector<int>& children = parent_children[static_cast<size_t>(c)];
+    // Children in no interfering pair through c (with a sibling or with c's parent) only multiply
+    // the count: the search runs over the others.
+    std::vector<int> children, free_children;
+    for (int g : parent_children[static_cast<size_t>(c)]) {
+      bool involved = p >= 0 && pair_of[c][g][p] >= 0;
+      for (int x : parent_children[static_cast<size_t>(c)]) involved = involved || pair_of[c][g][x] >= 0;
+      (involved ? children : free_children).push_back(g);
+    }
     const std::vector<int> none{-1};
     const std::vector<int>& parent_domain = p >= 0 ? domain[static_cast<size_t>(p)] : none;
     W[static_cast<size_t>(c)].assign(domain[static_cast<size_t>(c)].size() * parent_domain.size(), 0);
@@ -201,7 +208,14 @@ inline double count_tree(const Kit& kit, const SiblingTable& table, const PickRu
             self(self, d + 1, weight * w);
           }
         };
-        visit(visit, 0, 1.0);
+        double free_ways = 1;
+        for (int g : free_children) {
+          double sum = 0;
+          for (size_t v = 0; v < domain[static_cast<size_t>(g)].size(); ++v)
+            sum += W[static_cast<size_t>(g)][v * domain[static_cast<size_t>(c)].size() + i];
+          free_ways *= sum;
+        }
+        if (free_ways > 0) visit(visit, 0, free_ways);
         if (budget < 0) return -1;
         W[static_cast<size_t>(c)][i * parent_domain.size() + j] = total;
       }

@@ -24,9 +24,9 @@ struct CreasedNormals {
 };
 
 // groups: one smoothing group per face, or empty for one group. Normals weight each face by its
-// corner angle, so that how a fan is triangulated does not tilt them; a fan of degenerate faces
-// (no direction at all) gets the mean of its non-degenerate neighbours' or, failing that, +Y, since
-// a normal must be of unit length.
+// corner angle, so that how a fan is triangulated does not tilt them; a corner of a degenerate face
+// (no direction at all) is a fan of its own and gets the mean normal of the faces around its
+// vertex or, failing that, +Y, since a normal must be of unit length.
 inline CreasedNormals creased_normals(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, double crease_deg,
                                       const Eigen::VectorXi& groups = {}) {
   const int nv = static_cast<int>(V.rows()), nf = static_cast<int>(F.rows());
@@ -55,8 +55,9 @@ inline CreasedNormals creased_normals(const Eigen::MatrixXd& V, const Eigen::Mat
     if (t.edge_face_count[e] != 2) continue;  // a rim or a non-manifold edge splits
     const int f = t.EF(e, 0), g = t.EF(e, 1);
     if (groups.size() && groups(f) != groups(g)) continue;
-    const bool degenerate = face_normal.row(f).isZero() || face_normal.row(g).isZero();
-    if (!degenerate && face_normal.row(f).dot(face_normal.row(g)) < cos_crease) continue;
+    // A face without a direction joins no fan: through it, corners either side of a crease would meet.
+    if (face_normal.row(f).isZero() || face_normal.row(g).isZero()) continue;
+    if (face_normal.row(f).dot(face_normal.row(g)) < cos_crease) continue;
     for (int end = 0; end < 2; ++end) {
       const int v = t.E(e, end);
       int cf = -1, cg = -1;

@@ -216,7 +216,9 @@ inline Expected<FileSet> kit_files(KitBuild& build, double peak_memory_mb = -1) 
   for (size_t b = 0; b < build.kit.borders.size(); ++b) {
     KitConnector& pin = build.kit.borders[b].connector;
     if (stems.pins[b].empty()) continue;
-    ICOMP_TRY_ASSIGN(Mesh part, printed_pin(pin.size_mm, pin.length_mm));
+    Expected<Mesh> made = printed_pin(pin.size_mm, pin.length_mm);
+    if (!made) return made.error().with_context("border " + build.kit.borders[b].name);
+    Mesh part = std::move(*made);
     part.name = build.kit.borders[b].name + " pin";
     pin.printed_pin = {{"stl", stems.pins[b] + ".stl"}, {"glb", stems.pins[b] + ".glb"}, {"3mf", stems.pins[b] + ".3mf"}};
     files.push_back({pin.printed_pin["stl"], write_stl_binary(part)});
