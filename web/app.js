@@ -411,7 +411,7 @@ function renderSlots() {
   $('combinations').title = 'The picks that assemble: every slot filled (an optional one may stay empty) where the parts have caps for each other';
 }
 
-// one formatter for every title (toLocaleString makes one per call: a tenth of FourLeg's slot list)
+// one formatter for every title: toLocaleString makes a formatter per call, a tenth of a large kit's slot list
 const THOUSANDS = new Intl.NumberFormat('en-US', { maximumFractionDigits: 0 });
 const componentTitle = (c) => `${c.id}${c.volume ? ` · ${THOUSANDS.format(Math.round(c.volume))} mm³` : ''}`;
 

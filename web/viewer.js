@@ -909,7 +909,7 @@ function isSoftwareRenderer() {
 
 // Creased vertex normals of a triangle list, as three.js's toCreasedNormals followed by
 // mergeVertices gave them, in one pass over typed arrays (those two took most of a kit's opening:
-// 9 of 13 s of FourLeg's main thread under a profiler, mostly mergeVertices' string keys).
+// 9 of 13 s of the main thread under a profiler on a 13-mesh kit, mostly mergeVertices' string keys).
 // positions: xyz per vertex; index: 3 vertex indices per face, or null for a plain list. Vertices
 // at the same position (quantized to 1/100 unit, as toCreasedNormals does) share their faces; each
 // face corner gets the mean of the unit normals of the faces around its vertex within creaseAngle
