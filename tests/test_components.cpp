@@ -13,6 +13,7 @@
 #include <sstream>
 #include <sys/stat.h>
 
+#include "icomp/components/components_stage.hpp"
 #include "icomp/components/partition.hpp"
 #include "icomp/components/print_scale.hpp"
 #include "icomp/components/printed_pin.hpp"
@@ -36,9 +37,9 @@ constexpr int kRing = 48;  // vertices per ring of the test tubes
 constexpr double kRadius = 12.0;
 
 // Shape of the border ring (mm): a lopsided, non-planar closed curve, the same in every tube.
-Eigen::Vector3d ring_point(double theta, double scale, double z) {
+Eigen::Vector3d ring_point(double theta, double scale, double z, double wave = 0.8) {
   const double r = kRadius * scale * (1 + 0.1 * std::cos(theta) + 0.05 * std::sin(2 * theta));
-  return {r * std::cos(theta), r * std::sin(theta), z + 0.8 * std::sin(2 * theta)};
+  return {r * std::cos(theta), r * std::sin(theta), z + wave * std::sin(2 * theta)};
 }
 
 // A closed tube (capsule): rings at heights z[k] scaled by s[k], closed by a pole at each end.
@@ -50,13 +51,13 @@ struct Tube {
   std::vector<int> loop;
 };
 
-Tube make_tube(const std::vector<double>& z, const std::vector<double>& s, int border_ring, const std::string& name) {
+Tube make_tube(const std::vector<double>& z, const std::vector<double>& s, int border_ring, const std::string& name, double wave = 0.8) {
   Tube t;
   const int K = static_cast<int>(z.size());
   t.mesh.name = name;
   t.mesh.V.resize(K * kRing + 2, 3);
   for (int k = 0; k < K; ++k)
-    for (int j = 0; j < kRing; ++j) t.mesh.V.row(k * kRing + j) = ring_point(2 * M_PI * j / kRing, s[k], z[k]).transpose();
+    for (int j = 0; j < kRing; ++j) t.mesh.V.row(k * kRing + j) = ring_point(2 * M_PI * j / kRing, s[k], z[k], wave).transpose();
   const int bottom = K * kRing, top = bottom + 1;
   t.mesh.V.row(bottom) << 0, 0, z.front() - 4;
   t.mesh.V.row(top) << 0, 0, z.back() + 4;
@@ -101,10 +102,19 @@ struct Kit2 {
   std::vector<Eigen::Matrix4d> frames;
 };
 
-Kit2 make_kit() {
+// A tube's rings: heights, scales, which one is the border (its scale 1, at height 0), and how
+// far every ring waves up and down (ring_point).
+struct TubeRings {
+  std::vector<double> z, s;
+  int border_ring = 0;
+  double wave = 0.8;
+};
+
+Kit2 make_kit(const TubeRings& r0 = {{-24, -18, -12, -6, -2, 0, 2, 6, 12, 18}, {0.6, 0.9, 1.1, 1.15, 1.05, 1.0, 1.0, 1.1, 0.95, 0.6}, 5},
+              const TubeRings& r1 = {{-14, -9, -4, -1.5, 0, 1.5, 4, 9, 22}, {0.5, 0.95, 1.25, 1.05, 1.0, 0.95, 0.8, 1.2, 0.5}, 4}) {
   Kit2 kit;
-  Tube t0 = make_tube({-24, -18, -12, -6, -2, 0, 2, 6, 12, 18}, {0.6, 0.9, 1.1, 1.15, 1.05, 1.0, 1.0, 1.1, 0.95, 0.6}, 5, "tube0");
-  Tube t1 = make_tube({-14, -9, -4, -1.5, 0, 1.5, 4, 9, 22}, {0.5, 0.95, 1.25, 1.05, 1.0, 0.95, 0.8, 1.2, 0.5}, 4, "tube1");
+  Tube t0 = make_tube(r0.z, r0.s, r0.border_ring, "tube0", r0.wave);
+  Tube t1 = make_tube(r1.z, r1.s, r1.border_ring, "tube1", r1.wave);
   // The common frame: the ring's centroid at the origin (rings are identical before the motion).
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (int v : t0.loop) centroid += t0.mesh.V.row(v).transpose();
@@ -702,11 +712,33 @@ double signed_polygon_distance(const Eigen::Vector2d& p, const Eigen::MatrixXd& 
 TEST_CASE("every connector kind seals closed solids; sockets and holes are the connector plus the clearance; walls keep min_wall") {
   Kit2 kit = make_kit();
   const BorderInput in = border_input(kit);
+  // Each kind as given, and the peg as the build shrinks it for a small cap (4 mm to 2.05 mm: its
+  // flat kept four clearances deep) and as it makes it for a part thin below its cap (half as tall).
+  struct Case {
+    std::string name;
+    ConnectorOptions connector;
+    int min_turn_degrees = 20;  // turned by at least this much, a keyed male pokes through its socket's wall
+  };
+  std::vector<Case> cases;
   for (ConnectorKind kind : {ConnectorKind::Prism, ConnectorKind::Peg, ConnectorKind::Pin, ConnectorKind::Magnet}) {
-    const std::string kind_name = connector_kind_name(kind);
-    CAPTURE(kind_name);
+    ConnectorOptions o;
+    o.kind = kind;
+    cases.push_back({connector_kind_name(kind), o});
+  }
+  ConnectorOptions small_peg;
+  small_peg.kind = ConnectorKind::Peg;
+  small_peg = shrunk(small_peg, 0.8 * 0.8 * 0.8);
+  REQUIRE(small_peg.peg_flat == doctest::Approx(kPegKeyClearances * small_peg.clearance));  // raised from 0.41 mm
+  cases.push_back({"small peg", small_peg, 30});
+  ConnectorOptions shallow_peg;
+  shallow_peg.kind = ConnectorKind::Peg;
+  shallow_peg.peg_depth *= 0.5;
+  cases.push_back({"shallow peg", shallow_peg});
+  for (const Case& test : cases) {
+    const ConnectorKind kind = test.connector.kind;
+    CAPTURE(test.name);
     ComponentsOptions options;
-    options.connector.kind = kind;
+    options.connector = test.connector;
     auto sealed = seal_border(in, options);
     REQUIRE_MESSAGE(sealed.has_value(), icomp_test::error_text(sealed));
     REQUIRE(sealed->has_connector);
@@ -810,7 +842,7 @@ TEST_CASE("every connector kind seals closed solids; sockets and holes are the c
     if (is_keyed(kind)) {
       // Keyed: turned about its axis by more than the clearance's play (a few degrees), the male
       // no longer fits its socket: it pokes through the socket's wall somewhere, by over 0.1 mm.
-      for (int degrees = 20; degrees <= 340; degrees += 2) {
+      for (int degrees = test.min_turn_degrees; degrees <= 360 - test.min_turn_degrees; degrees += 2) {
         const double t = degrees * M_PI / 180;
         const Eigen::Matrix2d turn = (Eigen::Matrix2d() << std::cos(t), -std::sin(t), std::sin(t), std::cos(t)).finished();
         double poke = -INFINITY;
@@ -820,6 +852,90 @@ TEST_CASE("every connector kind seals closed solids; sockets and holes are the c
       }
     }
   }
+}
+
+TEST_CASE("parts thin a little below their cap on both sides get a peg half as tall, its walls kept, where no full-depth one fits") {
+  // Both tubes stay wide for 3.2 mm on either side of the (flat) border and then narrow to an
+  // eighth of their radius, a shelf: a 4 mm peg's socket (3.15 mm deep, min_wall beyond) reaches
+  // past the shelf on either side, one half as tall does not.
+  const TubeRings r0 = {{-14, -6, -4.0, -3.2, -1.5, 0, 1.5, 3.2, 4.0, 6, 14}, {0.5, 0.125, 0.125, 1.0, 1.0, 1.0, 1.0, 1.0, 0.125, 0.125, 0.5}, 5, 0.0};
+  const TubeRings r1 = {{-12, -5, -4.0, -3.2, -1, 0, 1, 3.2, 4.0, 5, 12}, {0.6, 0.125, 0.125, 1.05, 1.0, 1.0, 1.0, 1.05, 0.125, 0.125, 0.6}, 5, 0.0};
+  Kit2 kit = make_kit(r0, r1);
+  const BorderInput in = border_input(kit);
+  BuildOptions options;
+  options.connector_kind = "peg";
+  options.min_connector_size_mm = 3.5;  // a smaller, shallower peg is not what this tests
+  options.connector_print_heights = false;
+  auto prepared = prepare_border_sealing(in, options.components);
+  REQUIRE_MESSAGE(prepared.has_value(), icomp_test::error_text(prepared));
+  // Independently of the stage: the full-depth peg fits neither way round.
+  ConnectorOptions full = options.components.connector;
+  full.kind = ConnectorKind::Peg;
+  const BorderInput exchanged = with_sides_exchanged(in);
+  const BorderSealing turned = with_sides_exchanged(*prepared);
+  CHECK_FALSE(place_border_connector(in, *prepared, options.components.cap, full).has_value());
+  CHECK_FALSE(place_border_connector(exchanged, turned, options.components.cap, full).has_value());
+  const Expected<BorderSealing> ready(*prepared);
+  BorderReport report;
+  auto sealed = components_stage_detail::seal_with_largest_connector(in, ready, options, report);
+  REQUIRE_MESSAGE(sealed.has_value(), icomp_test::error_text(sealed));
+  REQUIRE(sealed->has_connector);
+  CHECK(report.connector_kind == "peg");
+  CHECK(report.connector_size_mm == doctest::Approx(full.peg_diameter));
+  CHECK(report.connector_depth_mm == doctest::Approx(components_stage_detail::kShallowKeyDepth * full.peg_depth));
+  bool told = false;
+  for (const Problem& w : report.warnings) told = told || w.message.find("half as tall") != std::string::npos;
+  CHECK(told);
+  // The socket: its depth the male's and the clearance; every point of its walls and floor keeps
+  // min_wall to its part's outer surface; every part a closed solid.
+  const Connector& c = sealed->connector;
+  const Eigen::MatrixXd hole = c.ring(c.clearance);
+  double lowest = INFINITY;
+  for (const Eigen::Vector2d& q : c.mouth_area_points()) lowest = std::min(lowest, sealed->cap.height(q.x(), q.y()));
+  CHECK(lowest - c.z_floor == doctest::Approx(components_stage_detail::kShallowKeyDepth * full.peg_depth + full.clearance).epsilon(1e-9));
+  const int female_slot = sealed->male_slot == in.slot_b ? in.slot_a : in.slot_b;
+  for (size_t k = 0; k < kit.parts.size(); ++k) {
+    check_closed_solid(kit.parts[k].mesh, sealed->patches[k]);
+    if (kit.parts[k].slot != female_slot) continue;
+    // The socket in the border frame turned for slot_b's side (with_sides_exchanged) is measured in its own frame.
+    const Eigen::Matrix4d frame = female_slot == in.slot_a ? kit.frames[k] : exchanged.components[k].frame;
+    const TriangleTree outer(apply(frame.inverse(), kit.parts[k].mesh.V), kit.parts[k].mesh.F);
+    double thinnest = INFINITY;
+    for (Eigen::Index i = 0; i < hole.rows(); ++i)
+      for (int l = 0; l <= 10; ++l) {
+        const double z = lowest + (c.z_floor - lowest) * (0.05 + 0.95 * l / 10.0);
+        thinnest = std::min(thinnest, std::sqrt(outer.closest_point(Eigen::Vector3d(hole(i, 0), hole(i, 1), z)).squared_distance));
+        const Eigen::Vector2d floor = c.position + (l / 10.0) * (hole.row(i).transpose() - c.position);
+        thinnest = std::min(thinnest, std::sqrt(outer.closest_point(Eigen::Vector3d(floor.x(), floor.y(), c.z_floor)).squared_distance));
+      }
+    CHECK_MESSAGE(thinnest >= full.min_wall - 0.05, "thinnest wall " << thinnest << " mm");
+  }
+}
+
+TEST_CASE("a peg's key stays four clearances deep however small it is shrunk, and a shallower key is refused by name") {
+  ConnectorOptions o;
+  o.kind = ConnectorKind::Peg;
+  for (double f = 1; f > 0.3; f *= 0.8) {
+    const ConnectorOptions s = shrunk(o, f);
+    CAPTURE(f);
+    CHECK(s.peg_diameter == doctest::Approx(f * o.peg_diameter));
+    CHECK(s.peg_flat >= kPegKeyClearances * o.clearance - 1e-12);
+    CHECK(s.peg_flat >= f * o.peg_flat - 1e-12);
+    // Turned half a turn, centred in its socket, the peg's round side overlaps the socket's flat by
+    // the flat's depth less the clearance: at least three clearances.
+    if (validate_connector_options(s, "b")) {
+      const Connector c = make_connector(s, Eigen::Vector2d::Zero(), Eigen::Vector2d::UnitX(), 0.05);
+      const Eigen::MatrixXd inserted = c.ring(0), hole = c.ring(s.clearance);
+      double poke = -INFINITY;
+      for (Eigen::Index i = 0; i < inserted.rows(); ++i) poke = std::max(poke, signed_polygon_distance(-inserted.row(i).transpose(), hole));
+      CHECK(poke >= (kPegKeyClearances - 1) * s.clearance - 0.01);
+    }
+  }
+  o.peg_flat = 0.5;  // under four clearances of 0.15 mm
+  const Status bad = validate_connector_options(o, "tail|torso");
+  REQUIRE_FALSE(bad);
+  CHECK(bad.error().message.find("tail|torso") != std::string::npos);
+  CHECK(bad.error().message.find("too shallow a key") != std::string::npos);
 }
 
 TEST_CASE("bad connector parameters and a connector larger than the cap give errors naming the border") {

@@ -176,15 +176,21 @@ TEST_CASE("example kit: connectors of every kind auto chose; the print heights r
     }
     // A border left without says what every kind missed by and where it would fit.
     if (!r->has_connector) {
-      CHECK(r->connector_misses.size() == 3);
+      // Per kind (the keyed ones per way round and depth), a line starting with its name.
+      for (const std::string kind : {"prism", "peg", "pin"}) {
+        int lines = 0;
+        for (const std::string& m : r->connector_misses) lines += m.rfind(kind + " ", 0) == 0 || m.rfind("the male on slot_a's side: " + kind + " ", 0) == 0;
+        CHECK_MESSAGE(lines == (kind == "pin" ? 1 : 4), kind);
+      }
       bool warned = false;
       for (const Problem& w : r->warnings) warned |= w.message.find("no connector fits") != std::string::npos &&
                                                      w.message.find("would fit") != std::string::npos;
       CHECK(warned);
     }
   }
-  // The built-in example had 6 of its 9 borders with a (prism) connector before the peg and the pin.
-  CHECK(connected >= static_cast<int>(kit.borders.size()) - 1);
+  // The built-in example had 6 of its 9 borders with a (prism) connector before the peg and the
+  // pin, 8 before a shrunk peg kept its key four clearances deep; now every border has one.
+  CHECK(connected == static_cast<int>(kit.borders.size()));
   const KitPrintHeights heights = kit_print_heights(build.report.borders);
   CHECK(std::isfinite(heights.any_mm));
   CHECK(heights.keyed_mm >= heights.any_mm);

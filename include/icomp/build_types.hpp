@@ -107,6 +107,7 @@ struct BorderReport {
   // Per kind, the smallest print height (mm) at which it would fit, estimated (+∞: not even 16 times taller).
   std::map<std::string, double> fits_from_print_height_mm;
   double connector_size_mm = 0;      // its connector_size (the prism's base, a diameter); 0 when the border has none
+  double connector_depth_mm = 0;     // a keyed connector's height above its cap (the socket is that and the clearance deep); else 0
   int cap_crossings = 0;             // places a component's cap crosses its own surface (0 = none)
   double cap_crossing_from_rim_mm = 0;  // the farthest of them from its rim
   int folded_components = 0;         // components passing through themselves before sealing: they do not bound the cap

@@ -393,6 +393,7 @@ print("plate --all: %d parts on %d plates, %d on a cap" % (len(r["parts"]), r["p
     "$icomp" build "$data" --out "$work/fourleg" 2>&1 | tee "$work/fourleg.build.txt"
     names_not_indices "$work/fourleg.build.txt" "$work/fourleg/report.json"
     assembles_every_pick "$work/fourleg"
+    node "$src/tests/node/check_connected_borders.mjs" "$work/fourleg"
     node -e '
       const r = JSON.parse(require("fs").readFileSync(process.argv[1] + "/report.json"));
       const k = JSON.parse(require("fs").readFileSync(process.argv[1] + "/kit.json"));
@@ -467,6 +468,9 @@ print("plate --all: %d parts on %d plates, %d on a cap" % (len(r["parts"]), r["p
     rm -rf "$work/example6" "$work/kit6"
     "$icomp" example "$work/example6"
     "$icomp" build "$work/example6" --out "$work/kit6"
+    # #34: every border whose cap has room for a pin's hole carries a connector (the tail's small
+    # cap a peg: the key of a small peg stays four clearances deep).
+    node "$src/tests/node/check_connected_borders.mjs" "$work/kit6"
     node -e '
       const r = JSON.parse(require("fs").readFileSync(process.argv[1] + "/report.json"));
       const g = r.fold_guard_crossings, c = r.fold_guard_c1_crossings;
@@ -557,6 +561,7 @@ print("plate --all: %d parts on %d plates, %d on a cap" % (len(r["parts"]), r["p
         console.log("parts passing through themselves: " + ([...parts].filter(([, n]) => n > 0).map(([mesh, n]) => mesh + " " + n + " (input " + input.get(mesh) + ")").join(", ") || "none"));' "$work/$category"
       node "$src/tests/node/check_components.mjs" "$work/$category/components" | tail -1
       assembles_every_pick "$work/$category"
+      [ "$category" != Ant ] || node "$src/tests/node/check_connected_borders.mjs" "$work/$category"
     done
     # Chair: its arms touch seat and back (a cycle, §7.2): the arm slots are in the kit.
     node -e '

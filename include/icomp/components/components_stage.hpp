@@ -157,14 +157,28 @@ inline const std::string& border_connector_choice(const BuildOptions& options, c
   return it != options.border_connectors.end() ? it->second : options.connector_kind;
 }
 
+// The shallow keyed variant's depth, as a share of the full one.
+constexpr double kShallowKeyDepth = 0.5;
+
 // A pin's or magnet's hole first with the mouth chamfer, then without: a hand-inserted pin needs
 // no lead-in, and without it the hole fits a cap holding a circle of its radius, the clearance and
-// min_wall.
+// min_wall. A keyed kind at its depth, then half as deep: its socket then reaches half as far into
+// the part, for parts that are thin a little below their cap (a leg leaving the cap aslant).
 inline std::vector<ConnectorOptions> connector_variants(const ConnectorOptions& o) {
-  if (is_keyed(o.kind) || o.mouth_chamfer == 0) return {o};
+  if (is_keyed(o.kind)) {
+    ConnectorOptions shallow = o;
+    (o.kind == ConnectorKind::Prism ? shallow.depth : shallow.peg_depth) *= kShallowKeyDepth;
+    return {o, shallow};
+  }
+  if (o.mouth_chamfer == 0) return {o};
   ConnectorOptions plain = o;
   plain.mouth_chamfer = 0;
   return {o, plain};
+}
+
+// How deep a keyed connector rises above its cap (0 for the other kinds).
+inline double keyed_depth(const ConnectorOptions& o) {
+  return o.kind == ConnectorKind::Prism ? o.depth : o.kind == ConnectorKind::Peg ? o.peg_depth : 0.0;
 }
 
 // Seals one border with the first connector kind of its choice that fits (connector_kinds_to_try).
@@ -178,7 +192,7 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
                                                           const BuildOptions& options, BorderReport& report) {
   struct Attempt {
     Expected<SealedBorder> sealed = make_error(ErrorCode::Cancelled, "not tried");
-    double size = 0;
+    double size = 0, depth = 0;  // connector_size and keyed_depth of the options it was sealed with
   };
   const std::string& choice = border_connector_choice(options, in.name);
   const std::vector<ConnectorKind> kinds = options.components.add_connectors ? connector_kinds_to_try(choice) : std::vector<ConnectorKind>{};
@@ -199,7 +213,7 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
       o.connector = next;
       a.sealed = seal_border(input, sealing, o);
     }
-    if (a.sealed) a.size = connector_size(o.connector);
+    if (a.sealed) a.size = connector_size(o.connector), a.depth = keyed_depth(o.connector);
     return a;
   };
   Attempt best;
@@ -221,20 +235,29 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
       break;
     }
     Attempt a;
-    for (const ConnectorOptions& variant : connector_variants(c))
-      if (!a.sealed) a = search(in, *prepared, variant, floor_inradius);
-    const bool full_size = a.sealed && a.size == connector_size(c);
-    if (is_keyed(c.kind) && !full_size) {
-      if (!exchanged) {
-        exchanged = with_sides_exchanged(in);
-        exchanged_prepared = Expected<BorderSealing>(with_sides_exchanged(*prepared));
+    const std::vector<ConnectorOptions> variants = connector_variants(c);
+    for (const ConnectorOptions& variant : variants) {
+      if (a.sealed) break;
+      a = search(in, *prepared, variant, floor_inradius);
+      if (is_keyed(c.kind) && !(a.sealed && a.size == connector_size(c))) {
+        if (!exchanged) {
+          exchanged = with_sides_exchanged(in);
+          exchanged_prepared = Expected<BorderSealing>(with_sides_exchanged(*prepared));
+        }
+        if (*exchanged_prepared) {
+          Attempt other = search(*exchanged, **exchanged_prepared, variant, floor_inradius);
+          if (other.sealed && (!a.sealed || other.size > a.size)) a = std::move(other);
+          else if (!a.sealed) {
+            // Both ways round missed: say how each did (the first with the paper's male on slot_b).
+            const std::string& m = other.sealed.error().message;
+            misses.push_back(a.sealed.error().message);
+            a.sealed = make_error(other.sealed.error().code, "border '" + in.name + "': the male on slot_a's side: " + m.substr(m.find(": ") + 2));
+          }
+        }
       }
-      if (*exchanged_prepared) {
-        Attempt other = search(*exchanged, **exchanged_prepared, c, floor_inradius);
-        if (other.sealed && (!a.sealed || other.size > a.size)) a = std::move(other);
-      }
+      // A pin's variants differ in the chamfer alone: the last one's miss says it all.
+      if (!a.sealed && (is_keyed(c.kind) || &variant == &variants.back())) misses.push_back(a.sealed.error().message);
     }
-    if (!a.sealed) misses.push_back(a.sealed.error().message);
     best = std::move(a);
   }
   if (!best.sealed && !kinds.empty() && options.fit_connectors && prepared) {
@@ -300,10 +323,14 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
     if (sealed.connector.kind == ConnectorKind::Pin && sealed.connector.length != full.pin_length)
       report.warnings.push_back(build_warning("connector_reduced", "border '" + in.name + "': pin shortened to " +
                                 mm_text(sealed.connector.length) + " so its holes keep their walls", {}, in.name));
-    if (best.size != connector_size(full))
+    const double full_depth = keyed_depth(full) * best.size / connector_size(full);  // the depth shrinking alone gives
+    const bool shallow = is_keyed(full.kind) && best.depth < full_depth * (1 - 1e-9);
+    if (best.size != connector_size(full) || shallow)
       report.warnings.push_back(build_warning("connector_reduced", "border '" + in.name + "': " + report.connector_kind + " reduced to " +
-                                mm_text(best.size) + " to fit the cap" + (sealed.male_slot == in.slot_b ? "" : " (male on slot_a's side)"), {}, in.name));
+                                mm_text(best.size) + (shallow ? ", " + mm_text(best.depth) + " tall (half as tall: a part is thin below its cap)" : "") +
+                                " to fit the cap" + (sealed.male_slot == in.slot_b ? "" : " (male on slot_a's side)"), {}, in.name));
   }
+  report.connector_depth_mm = sealed.has_connector ? best.depth : 0.0;
   if (!dropped_reason.empty()) {
     std::string heights;
     for (const auto& [kind, mm] : report.fits_from_print_height_mm)

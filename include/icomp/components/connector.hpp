@@ -94,11 +94,21 @@ inline double connector_size(const ConnectorOptions& o) {
   return 0;
 }
 
+// A peg's flat cuts at least this many clearances deep. In its socket (the D offset by c) a peg
+// moves by c each way, so turned half a turn its round side meets the socket's flat with an
+// overlap of flat − 2c: four clearances leave it 2c, as much as the play it fits with.
+constexpr double kPegKeyClearances = 4.0;
+
 // A connector shrunk by f: a keyed one keeps its shape, a pin keeps its diameter (it is stock) and
 // gets shorter, a magnet is stock and stays as it is.
 inline ConnectorOptions shrunk(ConnectorOptions o, double f) {
   if (o.kind == ConnectorKind::Prism) o.size *= f, o.depth *= f;
-  if (o.kind == ConnectorKind::Peg) o.peg_diameter *= f, o.peg_flat *= f, o.peg_depth *= f;
+  if (o.kind == ConnectorKind::Peg) {
+    // The clearance is the printer's and does not shrink: the key (the flat) stays at least
+    // kPegKeyClearances clearances deep, so a small peg still goes in one way only.
+    o.peg_diameter *= f, o.peg_depth *= f;
+    o.peg_flat = std::max(o.peg_flat * f, kPegKeyClearances * std::abs(o.clearance));
+  }
   if (o.kind == ConnectorKind::Pin) o.pin_length *= f;  // a shorter pin: its holes reach less deep into thin parts
   if (is_keyed(o.kind)) o.bevel *= f, o.mouth_chamfer *= f;
   return o;
@@ -190,9 +200,13 @@ inline Status validate_connector_options(const ConnectorOptions& o, const std::s
       if (o.bevel >= 0.75 * peg_fillet(o))
         return bad("bevel " + mm(o.bevel) + " is too large for peg_diameter " + mm(o.peg_diameter) + " (must stay below " +
                    mm(0.75 * peg_fillet(o)) + ")");
-      if (std::abs(o.clearance) > 0.2 * (r - o.peg_flat))
+      if (std::abs(o.clearance) > 0.2 * r)
         return bad("clearance " + mm(o.clearance) + " is absurd for peg_diameter " + mm(o.peg_diameter) +
-                   " (|clearance| must stay below " + mm(0.2 * (r - o.peg_flat)) + ")");
+                   " (|clearance| must stay below " + mm(0.2 * r) + ")");
+      if (std::abs(o.clearance) * kPegKeyClearances > o.peg_flat * (1 + 1e-9))
+        return bad("peg_flat " + mm(o.peg_flat) + " is too shallow a key for clearance " + mm(o.clearance) +
+                   " (it must cut at least " + mm(kPegKeyClearances * std::abs(o.clearance)) +
+                   " deep, four clearances, or the peg turned half a turn would still go in its socket)");
       if (o.peg_depth <= o.bevel + o.mouth_chamfer + std::abs(o.clearance))
         return bad("peg_depth " + mm(o.peg_depth) + " must exceed bevel + mouth_chamfer + |clearance|");
       return {};
@@ -270,14 +284,16 @@ inline Connector make_connector(const ConnectorOptions& o, const Eigen::Vector2d
     const double phi = std::atan2(vc, uc);  // where the fillets meet the circle
     c.inradius = r - o.peg_flat;
     const double pi = 3.14159265358979323846;
-    append_arc(uv, normal_uv, Eigen::Vector2d::Zero(), r, -phi, phi, pieces((r + grow) * 2 * phi, segment));
-    append_arc(uv, normal_uv, Eigen::Vector2d(uc, vc), rho, phi, pi, pieces((rho + grow) * (pi - phi), segment));
+    // At most 15° an arc piece, so the offset rings stay within 0.01 mm of exact on a small peg too.
+    auto arc_pieces = [&](double radius, double angle) { return std::max(pieces((radius + grow) * angle, segment), pieces(angle, pi / 12)); };
+    append_arc(uv, normal_uv, Eigen::Vector2d::Zero(), r, -phi, phi, arc_pieces(r, 2 * phi));
+    append_arc(uv, normal_uv, Eigen::Vector2d(uc, vc), rho, phi, pi, arc_pieces(rho, pi - phi));
     const int nf = pieces(2 * vc, segment);
     for (int i = 0; i < nf; ++i) {
       uv.emplace_back(flat_u, vc - 2 * vc * i / nf);
       normal_uv.emplace_back(-1, 0);
     }
-    append_arc(uv, normal_uv, Eigen::Vector2d(uc, -vc), rho, pi, 2 * pi - phi, pieces((rho + grow) * (pi - phi), segment));
+    append_arc(uv, normal_uv, Eigen::Vector2d(uc, -vc), rho, pi, 2 * pi - phi, arc_pieces(rho, pi - phi));
   } else {
     const double r = 0.5 * (o.kind == ConnectorKind::Pin ? o.pin_diameter : o.magnet_diameter);
     c.inradius = r;
@@ -332,10 +348,14 @@ struct ConnectorSearch {
 
 // Chooses the most central valid position (closest to the loop's area centroid) for the border.
 // loop2d: #L by 2 common loop; female / male: the components of slot_a / slot_b in the common frame.
+// female_names / male_names (optional, one per tree) name the part with the thinnest wall in the
+// error message.
 inline Expected<ConnectorSearch> place_connector(const Eigen::MatrixXd& loop2d, const RbfCap& cap,
                                                  const std::vector<const TriangleTree*>& female,
                                                  const std::vector<const TriangleTree*>& male,
-                                                 const ConnectorOptions& o, double segment, const std::string& border) {
+                                                 const ConnectorOptions& o, double segment, const std::string& border,
+                                                 const std::vector<std::string>& female_names = {},
+                                                 const std::vector<std::string>& male_names = {}) {
   ICOMP_TRY(validate_connector_options(o, border));
   const std::string who = "border '" + border + "'";
   std::vector<int> idx(loop2d.rows());
@@ -367,6 +387,7 @@ inline Expected<ConnectorSearch> place_connector(const Eigen::MatrixXd& loop2d, 
   ConnectorSearch search;
   double best_room = 0;  // largest inscribed distance seen, for the error message
   double thinnest_wall = 0;  // over positions the walls failed at, the best of their thinnest walls
+  std::string thinnest_at;   // where that position's wall is thinnest: the part and the depth below its cap
   // One shape, moved to each candidate. Its mouth lies between two circles about its centre: the
   // inscribed one (radius inradius + mouth offset) and the one through its farthest point.
   const Connector shape = make_connector(o, Eigen::Vector2d::Zero(), axis, segment);
@@ -459,21 +480,36 @@ inline Expected<ConnectorSearch> place_connector(const Eigen::MatrixXd& loop2d, 
     if (is_keyed(c.kind))
       under = under && depth_ok(male, Eigen::Vector3d(c.position.x(), c.position.y(), hc), Eigen::Vector3d::UnitZ(), o.min_wall);
     if (!(wall && floor && under && prism)) {
-      // How thin the walls get (for the message): the closest surface to the points checked.
-      auto nearest = [&](const std::vector<const TriangleTree*>& parts, double sign, double end, const Eigen::MatrixXd& ring) {
-        double d = INFINITY;
+      // How thin the walls get (for the message): the closest surface to the points checked, and
+      // whose surface it is, how deep below the cap.
+      struct Wall {
+        double d = INFINITY, depth = 0;
+        const std::string* part = nullptr;
+      };
+      auto nearest = [&](const std::vector<const TriangleTree*>& parts, const std::vector<std::string>& names, double sign,
+                         double end, const Eigen::MatrixXd& ring) {
+        Wall w;
         for (Eigen::Index i = 0; i < ring.rows(); ++i)
           for (int l = 0; l <= 3; ++l) {
-            const double zs = cap.height(ring(i, 0), ring(i, 1)) + sign * c.mouth_chamfer;
+            const double h = cap.height(ring(i, 0), ring(i, 1)), zs = h + sign * c.mouth_chamfer;
             const Eigen::Vector3d q(ring(i, 0), ring(i, 1), zs + (end - zs) * l / 3.0);
-            for (const TriangleTree* t : parts) d = std::min(d, std::sqrt(t->closest_point(q).squared_distance));
+            for (size_t k = 0; k < parts.size(); ++k) {
+              const double d = std::sqrt(parts[k]->closest_point(q).squared_distance);
+              if (d < w.d) w = {d, std::abs(q.z() - h), k < names.size() ? &names[k] : nullptr};
+            }
           }
-        return d;
+        return w;
       };
       // Measured at the most central few only: it is for the message and costs closest-point queries.
-      if (o.explain && search.rejected_3d < 3)
-        thinnest_wall = std::max(thinnest_wall, std::min(nearest(female, -1, c.z_floor, socket),
-                                                       is_keyed(c.kind) ? nearest(male, 0, c.z_top, base) : nearest(male, +1, c.z_top, socket)));
+      if (o.explain && search.rejected_3d < 3) {
+        const Wall a = nearest(female, female_names, -1, c.z_floor, socket);
+        const Wall b = is_keyed(c.kind) ? nearest(male, male_names, 0, c.z_top, base) : nearest(male, male_names, +1, c.z_top, socket);
+        const Wall& w = a.d <= b.d ? a : b;
+        if (w.d >= thinnest_wall) {
+          thinnest_wall = w.d;
+          thinnest_at = w.part ? " (in " + *w.part + ", " + mm_text(w.depth) + " below its cap)" : "";
+        }
+      }
       ++search.rejected_3d;
       search.rejected_socket_wall += !wall;
       search.rejected_socket_floor += wall && !floor;
@@ -499,7 +535,7 @@ inline Expected<ConnectorSearch> place_connector(const Eigen::MatrixXd& loop2d, 
   return make_error(ErrorCode::Collection,
                     who + ": " + what + " fits the cap at " + std::to_string(search.rejected_3d) + " of " +
                         std::to_string(search.candidates) + " positions, but its thinnest wall at the most central of them is " +
-                        mm_text(thinnest_wall) + " where min_wall is " + mm_text(o.min_wall) + " (short by " +
+                        mm_text(thinnest_wall) + thinnest_at + " where min_wall is " + mm_text(o.min_wall) + " (short by " +
                         mm_text(o.min_wall - thinnest_wall) + "; too thin at: hole wall " +
                         std::to_string(search.rejected_socket_wall) + ", hole end " + std::to_string(search.rejected_socket_floor) +
                         (is_keyed(o.kind) ? ", under the male " : ", the other cap's hole wall ") +

@@ -666,8 +666,15 @@ inline Expected<CapPatch> component_patch(const BorderInput& in, const BorderSea
 inline Expected<ConnectorSearch> place_border_connector(const BorderInput& in, const BorderSealing& prepared, const CapOptions& cap,
                                                         const ConnectorOptions& connector) {
   std::vector<const TriangleTree*> female, male;
-  for (size_t k = 0; k < in.components.size(); ++k) (in.components[k].slot == in.slot_a ? female : male).push_back(&prepared.trees[k]);
-  return place_connector(in.common_loop.leftCols(2), prepared.cap, female, male, connector, cap_sample_step(in.common_loop, cap), in.name);
+  std::vector<std::string> female_names, male_names;
+  for (size_t k = 0; k < in.components.size(); ++k) {
+    const bool a = in.components[k].slot == in.slot_a;
+    (a ? female : male).push_back(&prepared.trees[k]);
+    const BorderComponent& bc = in.components[k];
+    (a ? female_names : male_names).push_back(bc.mesh && !bc.mesh->name.empty() ? bc.mesh->name : "component #" + std::to_string(k + 1));
+  }
+  return place_connector(in.common_loop.leftCols(2), prepared.cap, female, male, connector, cap_sample_step(in.common_loop, cap), in.name,
+                         female_names, male_names);
 }
 
 // Builds the connector and every component's patch for one border, on its prepared sealing (from

@@ -72,6 +72,7 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
                        {"seam_normal_angle_deg_before", b.seam_normal_angle_deg_before},
                        {"seam_normal_angle_deg_after", b.seam_normal_angle_deg_after}, {"has_connector", b.has_connector},
                        {"connector_kind", b.connector_kind}, {"connector_size_mm", b.connector_size_mm},
+                       {"connector_depth_mm", b.connector_depth_mm},
                        {"connector_misses", b.connector_misses}, {"fits_from_print_height_mm", print_heights_json(b.fits_from_print_height_mm)}, {"cap_crossings", b.cap_crossings},
                        {"cap_crossing_from_rim_mm", b.cap_crossing_from_rim_mm}, {"folded_components", b.folded_components},
                        {"unfolded_vertices", b.unfolded_vertices}, {"unfold_max_move_mm", b.unfold_max_move_mm},
