@@ -849,6 +849,22 @@ TEST_CASE("sibling interference: the table and its exact share against every pic
   // A visit budget too small gives up rather than miscounting.
   CHECK_FALSE(sibling_share(kit, *table, 3).exact);
   CHECK(sibling_share(kit, *table, 3).clear == 0);
+  // The estimate from random picks (what a kit of millions of triples gets) lies within four
+  // standard errors of the exact share, and finds only triples of the full table.
+  SiblingShare estimate;
+  const SiblingTable sampled = sampled_sibling_table(kit, 4000, 1, estimate);
+  REQUIRE(estimate.samples == 4000);
+  CHECK_FALSE(estimate.exact);
+  CHECK(estimate.combinations == picks);
+  CHECK(estimate.standard_error > 0);
+  MESSAGE("estimated share free " << estimate.clear / picks << " ± " << estimate.standard_error << ", exact " << clear / picks);
+  CHECK(std::abs(estimate.clear / picks - clear / picks) <= 4 * estimate.standard_error);
+  REQUIRE(sampled.pairs.size() == table->pairs.size());
+  CHECK(sampled.triples <= table->triples);
+  for (size_t p = 0; p < sampled.pairs.size(); ++p)
+    for (const std::array<int, 3>& key : sampled.interfering[p])
+      CHECK(std::binary_search(table->interfering[p].begin(), table->interfering[p].end(), key));
+  CHECK(sibling_triple_count(kit) >= table->triples);  // it counts components without a frame there too
 }
 
 }  // namespace icomp_tests_assembly

@@ -12,6 +12,7 @@
 #include "icomp/loops/loop_correspondence.hpp"
 #include "icomp/loops/loop_ears.hpp"
 #include "icomp/loops/loop_refinement.hpp"
+#include "optim_problems/blob_loops.hpp"
 #include "test_support.hpp"
 
 // A namespace per suite: the suites compile together (tests/CMakeLists.txt), and each has its own helpers.
@@ -20,16 +21,7 @@ using namespace icomp;
 
 namespace {
 
-// A closed blob r(θ) = 1 + a·cos 3θ + b·sin 2θ with a z bump, n vertices at uneven angles.
-Eigen::MatrixXd blob(int n, double a, double b, double z, double jitter) {
-  Eigen::MatrixXd L(n, 3);
-  for (int i = 0; i < n; ++i) {
-    const double u = 2 * M_PI * i / n, th = u + jitter * (2 * M_PI / n) * std::sin(3 * u);
-    const double r = 1 + a * std::cos(3 * th) + b * std::sin(2 * th);
-    L.row(i) << r * std::cos(th), r * std::sin(th), z * std::sin(2 * th);
-  }
-  return L;
-}
+using icomp_problems::blob;
 
 Eigen::MatrixXd rotate_rows(const Eigen::MatrixXd& L, int s) {
   Eigen::MatrixXd R(L.rows(), 3);
@@ -275,6 +267,49 @@ TEST_CASE("the fixed-segment Hessian is the gradient's derivative, and a loop's 
     CAPTURE(m);
     CHECK((e.loop_hessian(m).dense() - H.block(m * e.K(), m * e.K(), e.K(), e.K())).norm() < 1e-12 * H.norm());
   }
+}
+
+TEST_CASE("the mean coupling as a low-rank term: the same Hessian and derivatives, the same common loop") {
+  // Twelve blobs, each its own shape, size of sampling and start.
+  std::vector<Eigen::MatrixXd> loops;
+  for (int i = 0; i < 12; ++i)
+    loops.push_back(rotate_rows(blob(7 + (5 * i) % 11, 0.05 * (i % 5), 0.04 * (i % 4), 0.1 * (i % 3), 0.3 - 0.05 * i), i % 5));
+  CommonLoopOptions options;
+  options.K = 10;
+  auto s = common_loop_detail::setup(loops, options);
+  REQUIRE(s);
+  common_loop_detail::Energy& e = *s->energy;
+  e.assign_segments(s->t0);
+  // hessian() = its blocks alone + U·C·Uᵀ, entry by entry.
+  Eigen::MatrixXd U;
+  const Eigen::MatrixXd C_inverse = e.mean_coupling_low_rank(1.0, U);
+  CHECK(U.cols() == 3 * options.K);
+  const Eigen::MatrixXd full(e.hessian()), blocks(e.hessian(false));
+  CHECK((full - (blocks + U * C_inverse.inverse() * U.transpose())).cwiseAbs().maxCoeff() < 1e-12 * full.cwiseAbs().maxCoeff());
+  // The NLP with the low-rank term passes the derivative check (fixed segments: the energy is then
+  // smooth; following them, a step across a segment end changes the tangents).
+  {
+    const NlpProblem nlp = common_loop_detail::common_loop_problem(s->energy, s->epsilon, true, true);
+    auto check = check_derivatives(nlp, s->t0, Eigen::VectorXd::Zero(nlp.num_constraints()));
+    REQUIRE_MESSAGE(check, icomp_test::error_text(check));
+    CHECK(check->gradient < 1e-6);
+    CHECK(check->hessian < 1e-5);
+    MESSAGE("derivative check, low-rank Hessian: " << check->hessian);
+  }
+  // The whole §5.1 solve either way: the same loop and energy (the KKT solves differ by rounding).
+  CommonLoopOptions sparse = options, low_rank = options;
+  sparse.mean_coupling = CommonLoopOptions::MeanCoupling::Sparse;
+  low_rank.mean_coupling = CommonLoopOptions::MeanCoupling::LowRank;
+  auto a = initial_common_loop(loops, sparse);
+  auto b = initial_common_loop(loops, low_rank);
+  REQUIRE(a);
+  REQUIRE(b);
+  CHECK(a->status == SolverStatus::Optimal);
+  CHECK(b->status == SolverStatus::Optimal);
+  CHECK(b->energy == doctest::Approx(a->energy).epsilon(1e-8));
+  CHECK((b->V_c - a->V_c).cwiseAbs().maxCoeff() < 1e-6);
+  MESSAGE("12 loops, K = 10: energy " << a->energy << " sparse, " << b->energy << " low rank; " << a->iterations << " and "
+                                      << b->iterations << " iterations");
 }
 
 TEST_CASE("a round's polished solution is its QP's KKT point") {

@@ -130,6 +130,13 @@ inline const std::vector<BuildOptionSpec>& build_option_table() {
       {"sibling_interference", "--no-sibling-table", "", K::Switch, 0, 0, false,
        "skip measuring every sibling pair of components and the share of combinations where siblings pass through each other",
        nullptr, nullptr, [](BuildOptions& o) { return &o.sibling_interference; }},
+      {"sibling_exact_up_to", "--sibling-exact-up-to", "N", K::Integer, 0, 100000000, false,
+       "measure every sibling component triple and count the share exactly up to this many triples; past it, estimate the "
+       "share from --sibling-samples random picks",
+       nullptr, [](BuildOptions& o) { return &o.sibling_exact_up_to; }},
+      {"sibling_samples", "--sibling-samples", "N", K::Integer, 1, 1000000, false,
+       "random picks whose sibling triples estimate the share where the kit has more triples than --sibling-exact-up-to",
+       nullptr, [](BuildOptions& o) { return &o.sibling_samples; }},
       {"threads", "--threads", "N", K::Integer, 1, 256, false,
        "worker threads: borders in §4, meshes in §5.2 (same bytes for any N)", nullptr,
        [](BuildOptions& o) { return &o.threads; }},
@@ -151,7 +158,9 @@ inline std::string option_name(const BuildOptionSpec& spec) {
 
 inline std::string format_option_number(double v) {
   char text[32];
-  std::snprintf(text, sizeof text, "%g", v);
+  // A whole number in full (1e+08 would not read as the integer option it bounds); others shortest.
+  if (std::isfinite(v) && std::abs(v) < 1e15 && v == std::floor(v)) std::snprintf(text, sizeof text, "%.0f", v);
+  else std::snprintf(text, sizeof text, "%g", v);
   return text;
 }
 

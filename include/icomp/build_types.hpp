@@ -50,6 +50,11 @@ struct BuildOptions {
   // (assembly/sibling_interference.hpp), and the exact share of combinations where siblings pass
   // through each other (BuildReport::sibling).
   bool sibling_interference = true;
+  // Past this many triples (FourLeg's 13 animals have 24 thousand, a hundred creatures 17 million:
+  // the table grows with the cube of the collection), the share is estimated from sibling_samples
+  // random picks, each pick's triples measured (sampled_sibling_table).
+  int sibling_exact_up_to = 100000;
+  int sibling_samples = 2000;
   int threads = 1;                    // borders in §4 and meshes in §5.2 concurrently; results do not depend on it
   // Per border the connector: auto (the first of prism, peg, pin that fits with its walls), prism,
   // peg, pin, magnet or none; border_connectors overrides it for the borders it names.
@@ -165,6 +170,8 @@ struct BuildReport {
     bool measured = false, exact = false;
     long long pairs = 0, triples = 0, boxes_overlapping = 0, interfering = 0;
     double combinations = 0, clear = 0;
+    int samples = 0;            // > 0: clear estimated from that many random picks (triples: those met)
+    double standard_error = 0;  // of the estimated share
     double seconds = 0;  // measuring and counting (part of the components stage)
     std::vector<std::array<std::string, 3>> interfering_triples;  // component ids: neighbour, sibling, sibling
   } sibling;

@@ -146,11 +146,19 @@ inline Expected<KitBuild> build_kit_once(const Collection& collection, const Bui
   }
   if (options.sibling_interference) {
     const auto sibling_start = clock::now();
-    const SiblingTable table = sibling_table(out.kit, {}, options.threads);
-    const SiblingShare share = sibling_share(out.kit, table);
+    SiblingShare share;
+    SiblingTable table;
+    if (sibling_triple_count(out.kit) <= options.sibling_exact_up_to) {
+      table = sibling_table(out.kit, {}, options.threads);
+      share = sibling_share(out.kit, table);
+    } else {
+      table = sampled_sibling_table(out.kit, options.sibling_samples, 1, share);
+    }
     BuildReport::Sibling& s = report.sibling;
     s.measured = true;
     s.exact = share.exact;
+    s.samples = share.samples;
+    s.standard_error = share.standard_error;
     s.pairs = static_cast<long long>(table.pairs.size());
     s.triples = table.triples;
     s.boxes_overlapping = table.boxes_overlapping;

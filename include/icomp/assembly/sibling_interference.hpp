@@ -11,11 +11,14 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
+#include <map>
 #include <set>
 #include <string>
 #include <vector>
 
+#include "icomp/assembly/assemble.hpp"
 #include "icomp/assembly/interference.hpp"
 #include "icomp/assembly/kit.hpp"
 #include "icomp/core/parallel.hpp"
@@ -56,57 +59,86 @@ inline std::vector<SiblingPair> sibling_pairs(const Kit& kit) {
   return out;
 }
 
-// Every sibling pair's triples measured with solid_overlap (our AABB tree's line crossings); a
-// triple whose placed boxes do not overlap cannot interfere and is not measured. Pairs are spread
-// over `threads`; the table is the same for any count.
-inline SiblingTable sibling_table(const Kit& kit, OverlapOptions options = {}, int threads = 1) {
-  options.verdict_only = true;
-  SiblingTable table;
-  table.pairs = sibling_pairs(kit);
-  table.interfering.resize(table.pairs.size());
+namespace sibling_detail {
+
+// The kit's components as solids to place on a hub and measure: one AABB tree and box each.
+struct SiblingMeter {
+  const Kit& kit;
+  OverlapOptions options;
   std::vector<TriangleTree> trees;
   std::vector<Eigen::AlignedBox3d> boxes;
-  trees.reserve(kit.components.size());
-  for (const KitComponent& c : kit.components) {
-    trees.emplace_back(c.geometry.V, c.geometry.F);
-    boxes.push_back(interference_detail::local_box(c.geometry));
+
+  SiblingMeter(const Kit& k, OverlapOptions o) : kit(k), options(o) {
+    options.verdict_only = true;
+    trees.reserve(kit.components.size());
+    for (const KitComponent& c : kit.components) {
+      trees.emplace_back(c.geometry.V, c.geometry.F);
+      boxes.push_back(interference_detail::local_box(c.geometry));
+    }
   }
-  auto of_slot = [&](int s) {
+  std::vector<int> of_slot(int s) const {
     std::vector<int> out;
     for (size_t k = 0; k < kit.components.size(); ++k)
       if (kit.slot_index(kit.components[k].slot) == s) out.push_back(static_cast<int>(k));
     return out;
-  };
-  // A sibling placed on the hub (at identity) across border `name`: T = F_hub · F_sibling⁻¹.
-  auto placed_on = [&](int hub, int sibling, const std::string& name, Eigen::Matrix4d& T) {
+  }
+  // Component `sibling` placed on `hub` (at identity) across border `name`: T = F_hub · F_sibling⁻¹;
+  // false when either has no frame there.
+  bool placed_on(int hub, int sibling, const std::string& name, PlacedSolid& out) const {
     const KitConnection* h = connection_on(kit.components[static_cast<size_t>(hub)], name);
     const KitConnection* s = connection_on(kit.components[static_cast<size_t>(sibling)], name);
     if (!h || !s) return false;
-    T = h->frame * s->frame.inverse();
+    out = {&kit.components[static_cast<size_t>(sibling)].geometry, &trees[static_cast<size_t>(sibling)], h->frame * s->frame.inverse(),
+           boxes[static_cast<size_t>(sibling)]};
     return true;
-  };
+  }
+  // Whether two placed siblings interfere; `overlapping` counts the pairs whose boxes overlap (the
+  // ones measured: boxes apart cannot interfere).
+  bool interferes(const PlacedSolid& A, const PlacedSolid& B, std::int64_t& overlapping) const {
+    if (interference_detail::placed_box(A).intersection(interference_detail::placed_box(B)).isEmpty()) return false;
+    ++overlapping;
+    return solid_overlap(A, B, options).interferes;
+  }
+};
+
+}  // namespace sibling_detail
+
+// Every (hub, a, b) component triple of every sibling pair, without measuring any: what
+// sibling_table would measure.
+inline std::int64_t sibling_triple_count(const Kit& kit) {
+  std::vector<std::int64_t> per_slot(kit.slots.size(), 0);
+  for (const KitComponent& c : kit.components)
+    if (const int s = kit.slot_index(c.slot); s >= 0) ++per_slot[static_cast<size_t>(s)];
+  std::int64_t n = 0;
+  for (const SiblingPair& p : sibling_pairs(kit))
+    n += per_slot[static_cast<size_t>(p.hub)] * per_slot[static_cast<size_t>(p.a)] * per_slot[static_cast<size_t>(p.b)];
+  return n;
+}
+
+// Every sibling pair's triples measured with solid_overlap (our AABB tree's line crossings); a
+// triple whose placed boxes do not overlap cannot interfere and is not measured. Pairs are spread
+// over `threads`; the table is the same for any count.
+inline SiblingTable sibling_table(const Kit& kit, OverlapOptions options = {}, int threads = 1) {
+  const sibling_detail::SiblingMeter meter(kit, options);
+  SiblingTable table;
+  table.pairs = sibling_pairs(kit);
+  table.interfering.resize(table.pairs.size());
   std::vector<std::int64_t> triples(table.pairs.size(), 0), overlapping(table.pairs.size(), 0);
   parallel_for(static_cast<int>(table.pairs.size()), threads, [&](int p) {
     const SiblingPair& pair = table.pairs[static_cast<size_t>(p)];
-    const std::vector<int> hubs = of_slot(pair.hub), as = of_slot(pair.a), bs = of_slot(pair.b);
+    const std::vector<int> hubs = meter.of_slot(pair.hub), as = meter.of_slot(pair.a), bs = meter.of_slot(pair.b);
     for (int h : hubs) {
-      std::vector<std::pair<int, Eigen::Matrix4d>> placed_a, placed_b;
-      Eigen::Matrix4d T;
+      std::vector<std::pair<int, PlacedSolid>> placed_a, placed_b;
+      PlacedSolid placed;
       for (int a : as)
-        if (placed_on(h, a, pair.hub_border_a, T)) placed_a.emplace_back(a, T);
+        if (meter.placed_on(h, a, pair.hub_border_a, placed)) placed_a.emplace_back(a, placed);
       for (int b : bs)
-        if (placed_on(h, b, pair.hub_border_b, T)) placed_b.emplace_back(b, T);
-      for (const auto& [a, Ta] : placed_a) {
-        const PlacedSolid A{&kit.components[static_cast<size_t>(a)].geometry, &trees[static_cast<size_t>(a)], Ta, boxes[static_cast<size_t>(a)]};
-        const Eigen::AlignedBox3d box_a = interference_detail::placed_box(A);
-        for (const auto& [b, Tb] : placed_b) {
+        if (meter.placed_on(h, b, pair.hub_border_b, placed)) placed_b.emplace_back(b, placed);
+      for (const auto& [a, A] : placed_a)
+        for (const auto& [b, B] : placed_b) {
           ++triples[static_cast<size_t>(p)];
-          const PlacedSolid B{&kit.components[static_cast<size_t>(b)].geometry, &trees[static_cast<size_t>(b)], Tb, boxes[static_cast<size_t>(b)]};
-          if (box_a.intersection(interference_detail::placed_box(B)).isEmpty()) continue;
-          ++overlapping[static_cast<size_t>(p)];
-          if (solid_overlap(A, B, options).interferes) table.interfering[static_cast<size_t>(p)].push_back({h, a, b});
+          if (meter.interferes(A, B, overlapping[static_cast<size_t>(p)])) table.interfering[static_cast<size_t>(p)].push_back({h, a, b});
         }
-      }
     }
   });
   for (size_t p = 0; p < table.pairs.size(); ++p) {
@@ -133,7 +165,9 @@ inline bool has_sibling_interference(const SiblingTable& table, const std::vecto
 struct SiblingShare {
   double combinations = 0;  // the kit's combinations (combination_count)
   double clear = 0;         // of them, the ones without sibling interference
-  bool exact = false;       // false: the count gave up after max_visits (clear is then 0)
+  bool exact = false;       // false: the count gave up after max_visits (clear is then 0), or it is estimated
+  int samples = 0;          // > 0: clear estimated from that many random picks (sampled_sibling_share)
+  double standard_error = 0;  // of the estimated share, √(p(1 − p)/samples)
 };
 
 namespace sibling_detail {
@@ -325,6 +359,53 @@ inline SiblingShare sibling_share(const Kit& kit, const SiblingTable& table, std
   out.exact = budget >= 0;
   out.clear = out.exact ? clear : 0;
   return out;
+}
+
+// For a kit with more triples than measuring them all is worth (a collection of a hundred has
+// millions): the share estimated from `samples` random picks (random_pick, seeds seed … seed +
+// samples − 1), each pick's sibling triples measured as sibling_table measures them, each triple
+// once. The table returned holds the pairs, the triples met and measured, and the interfering ones
+// among them; `share` is the estimate (exact false, samples and standard_error set).
+inline SiblingTable sampled_sibling_table(const Kit& kit, int samples, std::uint64_t seed, SiblingShare& share,
+                                          OverlapOptions options = {}) {
+  const sibling_detail::SiblingMeter meter(kit, options);
+  SiblingTable table;
+  table.pairs = sibling_pairs(kit);
+  table.interfering.resize(table.pairs.size());
+  std::vector<std::map<std::array<int, 3>, bool>> verdicts(table.pairs.size());
+  share = {};
+  share.combinations = combination_count(kit);
+  int clear = 0;
+  for (int i = 0; i < samples; ++i) {
+    const Pick pick = random_pick(kit, seed + static_cast<std::uint64_t>(i));
+    std::vector<int> component_of_slot(kit.slots.size(), -1);
+    for (const auto& [slot, mesh] : pick) component_of_slot[static_cast<size_t>(kit.slot_index(slot))] = kit.component_index(mesh, slot);
+    bool interferes = false;
+    for (size_t p = 0; p < table.pairs.size(); ++p) {
+      const SiblingPair& pair = table.pairs[p];
+      const std::array<int, 3> key{component_of_slot[static_cast<size_t>(pair.hub)], component_of_slot[static_cast<size_t>(pair.a)],
+                                   component_of_slot[static_cast<size_t>(pair.b)]};
+      if (key[0] < 0 || key[1] < 0 || key[2] < 0) continue;
+      auto [it, fresh] = verdicts[p].try_emplace(key, false);
+      if (fresh) {
+        ++table.triples;
+        PlacedSolid A, B;
+        it->second = meter.placed_on(key[0], key[1], pair.hub_border_a, A) && meter.placed_on(key[0], key[2], pair.hub_border_b, B) &&
+                     meter.interferes(A, B, table.boxes_overlapping);
+        if (it->second) table.interfering[p].push_back(key);
+      }
+      interferes = interferes || it->second;
+    }
+    clear += interferes ? 0 : 1;
+  }
+  for (auto& entries : table.interfering) std::sort(entries.begin(), entries.end());
+  share.samples = samples;
+  if (samples > 0) {
+    const double free_share = static_cast<double>(clear) / samples;
+    share.clear = free_share * share.combinations;
+    share.standard_error = std::sqrt(free_share * (1 - free_share) / samples);
+  }
+  return table;
 }
 
 }  // namespace icomp

@@ -299,8 +299,11 @@ inline Expected<SealedBorder> seal_with_largest_connector(const BorderInput& in,
       c.kind = kind;
       c.max_positions = 24;  // an estimate: the most central positions decide it, and no message is read
       c.explain = false;
+      // A keyed kind as designed (at its depth): the shallow variant is a fallback, not a size.
       auto fits = [&](const ConnectorOptions& scaled) {
-        for (const ConnectorOptions& variant : connector_variants(scaled)) {
+        std::vector<ConnectorOptions> variants = connector_variants(scaled);
+        if (is_keyed(kind)) variants.resize(1);
+        for (const ConnectorOptions& variant : variants) {
           if (place_border_connector(in, *prepared, options.components.cap, variant)) return true;
           if (is_keyed(kind) && exchanged && *exchanged_prepared &&
               place_border_connector(*exchanged, **exchanged_prepared, options.components.cap, variant))

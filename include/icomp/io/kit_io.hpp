@@ -103,7 +103,8 @@ inline nlohmann::json build_report_json(const KitBuild& build, double peak_memor
     out["sibling_interference"] = {{"pairs", s.pairs}, {"triples", s.triples}, {"measured", s.boxes_overlapping},
                                    {"interfering", s.interfering}, {"exact", s.exact}, {"combinations", s.combinations},
                                    {"free", s.clear}, {"seconds", s.seconds}, {"interfering_triples", s.interfering_triples},
-                                   {"share", s.exact && s.combinations > 0 ? json(1.0 - s.clear / s.combinations) : json(nullptr)}};
+                                   {"samples", s.samples}, {"share_standard_error", s.standard_error},
+                                   {"share", (s.exact || s.samples > 0) && s.combinations > 0 ? json(1.0 - s.clear / s.combinations) : json(nullptr)}};
   }
   out["connector_print_heights_mm"] = {{"every_border_keyed", height_json(heights.keyed_mm)},
                                        {"every_border_connected", height_json(heights.any_mm)}};

@@ -36,6 +36,11 @@ struct CommonLoopOptions {
   // a second sweep of rounds (as long as the first on bench_optim_ipopt's M=8 K=128), and gains
   // below it change the loops imperceptibly (there, 2 moves of 4e-6 each; FourLeg's are ~1e-4).
   double switch_min_gain = 1e-5;
+  // How the Hessian's mean coupling, which links every pair of meshes at every common vertex, joins
+  // the KKT solves: as sparse entries (a factorization grows about as K·M³), or as a low-rank term
+  // of 3K columns by the Woodbury identity (about as M·K²). Auto takes the low-rank term from
+  // M² ≥ kLowRankMeshesSquaredPerVertex·K on, where it is measured no slower (docs/benchmarks.md).
+  enum class MeanCoupling { Auto, Sparse, LowRank } mean_coupling = MeanCoupling::Auto;
   // A tight KKT tolerance drives mu low enough that every active segment end is seen as one.
   InteriorPointOptions solver = tight_solver_options();
 
@@ -227,13 +232,15 @@ class Energy {
   // τ[m',k] dt[m',k]) / √P, and Σ_m (δ_mm' − 1/M)(δ_mm'' − 1/M) = δ_m'm'' − 1/M, so JᵀJ couples
   // (m',j) with (m'',j) by 2 c τ[m',j]·τ[m'',j] and with (m'',j+1) by −c τ[m',j]·τ[m'',j+1],
   // c = (δ_m'm'' − 1/M) / P.
-  Eigen::SparseMatrix<double> hessian() const {
+  // Without mean_coupling, the (a == b) blocks alone (−1/M left out of c): the rest is
+  // mean_coupling_low_rank's term.
+  Eigen::SparseMatrix<double> hessian(bool mean_coupling = true) const {
     const int n = M_ * K_;
     std::vector<Eigen::Triplet<double>> entries;
-    entries.reserve(static_cast<size_t>(3) * M_ * M_ * K_ + 3 * n);
+    entries.reserve(static_cast<size_t>(3) * (mean_coupling ? M_ : 1) * M_ * K_ + 3 * n);
     for (int a = 0; a < M_; ++a)
-      for (int b = 0; b < M_; ++b) {
-        const double c = 2 * lambda_ * ((a == b) - 1.0 / M_) / P_;
+      for (int b = mean_coupling ? 0 : a; b < (mean_coupling ? M_ : a + 1); ++b) {
+        const double c = 2 * lambda_ * ((a == b) - (mean_coupling ? 1.0 / M_ : 0.0)) / P_;
         for (int j = 0; j < K_; ++j) {
           const Eigen::Vector3d& ta = loops_[a].tangent(segment[var(a, j)]);
           const double same = 2 * c * ta.dot(loops_[b].tangent(segment[var(b, j)]));
@@ -252,6 +259,24 @@ class Energy {
     Eigen::SparseMatrix<double> H(n, n);
     H.setFromTriplets(entries.begin(), entries.end());
     return H;
+  }
+
+  // The −1/M part of hessian() as U·C·Uᵀ, C = c'·I with c' = −2λ/(P·M): with g_j = Σ_m τ[m,j] dt[m,j]
+  // (3 numbers per j), that part's quadratic form is c'·Σ_j ‖g_{j+1} − g_j‖², so column (j, d) of U
+  // is the row of g_{j+1,d} − g_{j,d}: 3K columns, however many meshes. Returns C⁻¹ for sigma.
+  Eigen::MatrixXd mean_coupling_low_rank(double sigma, Eigen::MatrixXd& U) const {
+    U.setZero(static_cast<Eigen::Index>(M_) * K_, 3 * K_);
+    for (int m = 0; m < M_; ++m)
+      for (int j = 0; j < K_; ++j) {
+        const Eigen::Vector3d& here = loops_[m].tangent(segment[var(m, j)]);
+        const Eigen::Vector3d& next = loops_[m].tangent(segment[var(m, j + 1)]);
+        for (int d = 0; d < 3; ++d) {
+          U(var(m, j + 1), 3 * j + d) += next[d];
+          U(var(m, j), 3 * j + d) -= here[d];
+        }
+      }
+    const double c = -2 * lambda_ / (P_ * M_);
+    return Eigen::MatrixXd::Identity(3 * K_, 3 * K_) / (sigma * c);
   }
 
  private:
@@ -292,7 +317,9 @@ inline Eigen::VectorXd initial_parameters(const Energy& e) {
 // The §5.1 NLP. With fixed_segments, parameters are bounded to their current segments and every
 // callback is smooth (one round); otherwise each evaluation re-assigns the segments from t, the
 // piecewise-smooth problem as the paper states it, with the segment tangents as derivatives.
-inline NlpProblem common_loop_problem(const std::shared_ptr<Energy>& e, double epsilon, bool fixed_segments) {
+// low_rank: the Hessian's mean coupling given as hessian_low_rank (Energy::mean_coupling_low_rank),
+// for many meshes: the KKT matrix's sparse part then has no block coupling every pair of meshes.
+inline NlpProblem common_loop_problem(const std::shared_ptr<Energy>& e, double epsilon, bool fixed_segments, bool low_rank = false) {
   const int M = e->M(), K = e->K(), n = M * K;
   NlpProblem p;
   p.num_variables = n;
@@ -343,17 +370,34 @@ inline NlpProblem common_loop_problem(const std::shared_ptr<Energy>& e, double e
   };
   if (fixed_segments) {
     // Constant while the segments are fixed: built once per round.
-    auto hessian = std::make_shared<const Eigen::SparseMatrix<double>>(e->hessian());
+    auto hessian = std::make_shared<const Eigen::SparseMatrix<double>>(e->hessian(!low_rank));
     p.hessian = [hessian](const Eigen::VectorXd&, double sigma, const Eigen::VectorXd&, Eigen::SparseMatrix<double>& H) {
       H = sigma * *hessian;
       return true;
     };
+    if (low_rank) {
+      auto U = std::make_shared<Eigen::MatrixXd>();
+      const Eigen::MatrixXd C_inverse = e->mean_coupling_low_rank(1.0, *U);
+      p.hessian_low_rank = [U, C_inverse](const Eigen::VectorXd&, double sigma, const Eigen::VectorXd&, Eigen::MatrixXd& u,
+                                          Eigen::MatrixXd& c_inverse) {
+        u = *U;
+        c_inverse = C_inverse / sigma;
+        return true;
+      };
+    }
   } else {
-    p.hessian = [e, follow](const Eigen::VectorXd& t, double sigma, const Eigen::VectorXd&, Eigen::SparseMatrix<double>& H) {
+    p.hessian = [e, follow, low_rank](const Eigen::VectorXd& t, double sigma, const Eigen::VectorXd&, Eigen::SparseMatrix<double>& H) {
       follow(t);
-      H = sigma * e->hessian();
+      H = sigma * e->hessian(!low_rank);
       return true;
     };
+    if (low_rank)
+      p.hessian_low_rank = [e, follow](const Eigen::VectorXd& t, double sigma, const Eigen::VectorXd&, Eigen::MatrixXd& U,
+                                       Eigen::MatrixXd& C_inverse) {
+        follow(t);
+        C_inverse = e->mean_coupling_low_rank(sigma, U);
+        return true;
+      };
   }
   return p;
 }
@@ -594,6 +638,8 @@ inline bool polish_round_solution(const Energy& e, const NlpProblem& nlp, const 
   // The round's own Hessian (built once for its fixed segments), not a second assembly.
   Eigen::SparseMatrix<double> H;
   if (!nlp.hessian(r.x, 1.0, r.lambda, H)) return false;
+  Eigen::MatrixXd low_rank, low_rank_core_inverse;
+  if (nlp.hessian_low_rank && !nlp.hessian_low_rank(r.x, 1.0, r.lambda, low_rank, low_rank_core_inverse)) return false;
   double damping = 0;
   for (int c = 0; c < n; ++c) damping = std::max(damping, 1e-9 * std::abs(H.coeff(c, c)));
   for (int attempt = 0; attempt < 8; ++attempt) {
@@ -622,7 +668,16 @@ inline bool polish_round_solution(const Energy& e, const NlpProblem& nlp, const 
       if (free_index[i] >= 0) g_free[free_index[i]] = g[i];
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(H_free);
     if (ldlt.info() != Eigen::Success) return false;
-    const Eigen::VectorXd d = ldlt.solve(-g_free);
+    Eigen::VectorXd d = ldlt.solve(-g_free);
+    if (low_rank.cols() > 0) {
+      // (H_FF + U_F·C·U_Fᵀ)⁻¹ by the Woodbury identity: d − Z (C⁻¹ + U_Fᵀ Z)⁻¹ U_Fᵀ d, Z = H_FF⁻¹ U_F.
+      Eigen::MatrixXd U_free(free_count, low_rank.cols());
+      for (int i = 0; i < n; ++i)
+        if (free_index[i] >= 0) U_free.row(free_index[i]) = low_rank.row(i);
+      const Eigen::MatrixXd Z = ldlt.solve(U_free);
+      const Eigen::MatrixXd capacitance = low_rank_core_inverse + U_free.transpose() * Z;
+      d -= Z * capacitance.partialPivLu().solve(U_free.transpose() * d);
+    }
     if (!d.allFinite()) return false;
     bool inside = true;
     for (int i = 0; i < n; ++i) {
@@ -649,6 +704,16 @@ inline bool polish_round_solution(const Energy& e, const NlpProblem& nlp, const 
   return false;
 }
 
+// M² against K where the low-rank mean coupling stops being slower (bench: M = 40 at K = 40 and
+// M = 70 at K = 64 ran as fast either way), with a margin.
+constexpr double kLowRankMeshesSquaredPerVertex = 80;
+
+inline bool use_low_rank(const Energy& e, const CommonLoopOptions& o) {
+  using C = CommonLoopOptions::MeanCoupling;
+  if (o.mean_coupling != C::Auto) return o.mean_coupling == C::LowRank;
+  return static_cast<double>(e.M()) * e.M() >= kLowRankMeshesSquaredPerVertex * e.K();
+}
+
 // Fixed-segment rounds from t (each a convex QP, polished) until no parameter at a segment end
 // slides on, max_rounds pass, or a solve falls short; adds its rounds and iterations to `out` and
 // sets out.status (on a shortfall t keeps the last ordered point).
@@ -657,7 +722,7 @@ inline Status fixed_segment_rounds(const Setup& s, const CommonLoopOptions& opti
   const int K = e.K(), n = e.M() * K;
   for (int round = 1;; ++round) {
     ++out.rounds;
-    const NlpProblem nlp = common_loop_problem(s.energy, s.epsilon, true);
+    const NlpProblem nlp = common_loop_problem(s.energy, s.epsilon, true, use_low_rank(e, options));
     ICOMP_TRY_ASSIGN(NlpResult r, solve_interior_point(nlp, t, options.solver));
     out.iterations += r.iterations;
     out.status = r.status;
@@ -730,7 +795,8 @@ inline Expected<CommonLoop> initial_common_loop(const std::vector<Eigen::MatrixX
   {
     InteriorPointOptions free_options = options.solver;
     free_options.max_iterations = options.free_phase_iterations;
-    ICOMP_TRY_ASSIGN(NlpResult r, solve_interior_point(common_loop_problem(s.energy, s.epsilon, false), t, free_options));
+    ICOMP_TRY_ASSIGN(NlpResult r,
+                     solve_interior_point(common_loop_problem(s.energy, s.epsilon, false, use_low_rank(e, options)), t, free_options));
     out.iterations += r.iterations;
     e.assign_segments(t);
     const double e0 = e.value(t);

@@ -283,10 +283,20 @@ class Solver {
       for (int i = 0; i < n_; ++i) W_.emplace_back(i, i, lbfgs_->sigma());
       low_rank_.setZero(N_ + m_, lbfgs_->low_rank().cols());
       low_rank_.topRows(n_) = lbfgs_->low_rank();
+      low_rank_core_inverse_ = -lbfgs_->middle();
       return true;
     }
     Eigen::SparseMatrix<double> H(n_, n_);
     if (!p_.hessian(w_.head(n_), sf_, sg_.cwiseProduct(y_), H) || H.rows() != n_ || H.cols() != n_) return false;
+    if (p_.hessian_low_rank) {
+      Eigen::MatrixXd U;
+      if (!p_.hessian_low_rank(w_.head(n_), sf_, sg_.cwiseProduct(y_), U, low_rank_core_inverse_) || U.rows() != n_ ||
+          low_rank_core_inverse_.rows() != U.cols() || low_rank_core_inverse_.cols() != U.cols() || !U.allFinite() ||
+          !low_rank_core_inverse_.allFinite())
+        return false;
+      low_rank_.setZero(N_ + m_, U.cols());
+      low_rank_.topRows(n_) = U;
+    }
     for (int k = 0; k < H.outerSize(); ++k)
       for (Eigen::SparseMatrix<double>::InnerIterator it(H, k); it; ++it) {
         if (!std::isfinite(it.value())) return false;
@@ -444,7 +454,7 @@ class Solver {
     K.setFromTriplets(t.begin(), t.end());
     bool factored;
     if (with_hessian && low_rank_.cols() > 0) {
-      factored = kkt_->factor(K, low_rank_, -lbfgs_->middle());
+      factored = kkt_->factor(K, low_rank_, low_rank_core_inverse_);
     } else {
       factored = kkt_->factor(K);
     }
@@ -787,7 +797,9 @@ class Solver {
   std::vector<Eigen::Triplet<double>> W_;
   std::unique_ptr<DampedBfgs> bfgs_;
   std::unique_ptr<LimitedMemoryBfgs> lbfgs_;
-  Eigen::MatrixXd low_rank_;  // U = [V; 0] of lbfgs_'s term in the KKT matrix (evaluate_hessian)
+  // U = [V; 0] of a low-rank term U·C·Uᵀ of the KKT matrix (lbfgs_'s, or the problem's
+  // hessian_low_rank), and C⁻¹ (evaluate_hessian).
+  Eigen::MatrixXd low_rank_, low_rank_core_inverse_;
   std::unique_ptr<KktFactorization> kkt_;
   Eigen::VectorXd d_, dy_, dzl_, dzu_;
   int tiny_steps_ = 0;

@@ -71,18 +71,23 @@ class KktFactorization {
     const Inertia of_core = small_inertia(-C_inverse);
     if (of_core.zero > 0) return false;
     C_lu_.compute(C_inverse);
-    const auto solve_lower = [this](const Eigen::VectorXd& r) { return base_solve(r); };
-    const auto times_lower = [this](const Eigen::VectorXd& x) { return base_multiply(x); };
-    Z_.resize(U.rows(), U.cols());
-    for (Eigen::Index j = 0; j < U.cols(); ++j) Z_.col(j) = refined(solve_lower, times_lower, U.col(j), 3);
-    const Eigen::MatrixXd T = C_inverse + U.transpose() * Z_;
+    // U is mostly zero rows (a term on the variables alone, or a mean's few entries per column):
+    // kept sparse for the products with it. Z = lower⁻¹U for all columns at once, refined as solve() is.
+    U_ = U.sparseView();
+    Z_ = base_solve(U);
+    const double u_norm = std::max(1e-300, U.lpNorm<Eigen::Infinity>());
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::MatrixXd R = U - lower_.selfadjointView<Eigen::Lower>() * Z_;
+      if (!(R.lpNorm<Eigen::Infinity>() > 1e-15 * u_norm)) break;
+      Z_ += base_solve(R);
+    }
+    const Eigen::MatrixXd T = C_inverse + U_.transpose() * Z_;
     if (!T.allFinite()) return false;
     const Inertia of_capacitance = small_inertia(-T);
     inertia_.positive += of_capacitance.positive - of_core.positive;
     inertia_.negative += of_capacitance.negative - of_core.negative;
     inertia_.zero += of_capacitance.zero;
     T_lu_.compute(T);
-    U_ = U;
     return true;
   }
 
@@ -127,8 +132,8 @@ class KktFactorization {
     return in;
   }
 
-  Eigen::VectorXd base_solve(const Eigen::VectorXd& rhs) const {
-    return use_dense_ ? Eigen::VectorXd(dense_.solve(rhs)) : Eigen::VectorXd(sparse_.solve(rhs));
+  Eigen::MatrixXd base_solve(const Eigen::MatrixXd& rhs) const {
+    return use_dense_ ? Eigen::MatrixXd(dense_.solve(rhs)) : Eigen::MatrixXd(sparse_.solve(rhs));
   }
   Eigen::VectorXd base_multiply(const Eigen::VectorXd& x) const { return lower_.selfadjointView<Eigen::Lower>() * x; }
   // Sherman–Morrison–Woodbury: A⁻¹b = lower⁻¹b − Z·T⁻¹·Uᵀ·lower⁻¹b with Z = lower⁻¹U.
@@ -154,7 +159,8 @@ class KktFactorization {
   Eigen::LDLT<Eigen::MatrixXd, Eigen::Lower> dense_;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> sparse_;
   std::vector<int> pattern_outer_, pattern_inner_;
-  Eigen::MatrixXd U_, Z_;                                 // low-rank term: U and lower⁻¹U
+  Eigen::SparseMatrix<double> U_;                         // low-rank term: U
+  Eigen::MatrixXd Z_;                                     // and lower⁻¹U
   Eigen::FullPivLU<Eigen::MatrixXd> C_lu_, T_lu_;        // C⁻¹ and the capacitance T
   Inertia inertia_;
 };

@@ -36,6 +36,13 @@ struct NlpProblem {
   std::function<bool(const Eigen::VectorXd& x, double sigma, const Eigen::VectorXd& lambda,
                      Eigen::SparseMatrix<double>& hessian)>
       hessian;
+  // Optional, with `hessian`: a further term U·C·Uᵀ of the Hessian (U num_variables by r, C
+  // symmetric r by r and given as its inverse, for this sigma and lambda), for a Hessian that is
+  // sparse but for a term of low rank (a mean over many blocks): the KKT solves then factor the
+  // sparse part alone and add the term by the Woodbury identity.
+  std::function<bool(const Eigen::VectorXd& x, double sigma, const Eigen::VectorXd& lambda, Eigen::MatrixXd& U,
+                     Eigen::MatrixXd& C_inverse)>
+      hessian_low_rank;
 
   int num_constraints() const { return static_cast<int>(g_lower.size()); }
 };
@@ -52,6 +59,8 @@ inline Status validate_nlp(const NlpProblem& p) {
     return make_error(ErrorCode::InvalidArgument, "nlp: objective and gradient callbacks are required");
   if (m > 0 && (!p.constraints || !p.jacobian))
     return make_error(ErrorCode::InvalidArgument, "nlp: constraints and jacobian callbacks are required when #g > 0");
+  if (p.hessian_low_rank && !p.hessian)
+    return make_error(ErrorCode::InvalidArgument, "nlp: hessian_low_rank is a term added to hessian, which is missing");
   for (int i = 0; i < n; ++i) {
     const double l = p.x_lower.size() ? p.x_lower[i] : -INFINITY, u = p.x_upper.size() ? p.x_upper[i] : INFINITY;
     if (std::isnan(l) || std::isnan(u) || l > u)
@@ -86,6 +95,12 @@ inline Expected<DerivativeCheck> check_derivatives(const NlpProblem& p, const Ei
     if (!p.hessian(x, 1.0, lambda, H)) return fail("hessian");
     Hd = Eigen::MatrixXd(H).triangularView<Eigen::Lower>();
     Hd = Hd + Hd.transpose() - Eigen::MatrixXd(Hd.diagonal().asDiagonal());
+    if (p.hessian_low_rank) {
+      Eigen::MatrixXd U, C_inverse;
+      if (!p.hessian_low_rank(x, 1.0, lambda, U, C_inverse) || U.rows() != n || C_inverse.rows() != U.cols())
+        return fail("hessian_low_rank");
+      Hd += U * C_inverse.inverse() * U.transpose();
+    }
   }
   for (int j = 0; j < n; ++j) {
     Eigen::VectorXd xp = x, xm = x;
