@@ -165,7 +165,8 @@ struct BuildReport {
   int stability_samples = 0, stability_standing = 0;
   // The sibling table (BuildOptions::sibling_interference): pairs of sibling slots, component
   // triples, those whose placed boxes overlap (measured), those that interfere; of the kit's
-  // combinations, those free of sibling interference (exact; sibling_exact false: the count gave up).
+  // combinations, those free of sibling interference (exact; false: the count gave up, or past
+  // BuildOptions::sibling_exact_up_to triples it is estimated from `samples` random picks).
   struct Sibling {
     bool measured = false, exact = false;
     long long pairs = 0, triples = 0, boxes_overlapping = 0, interfering = 0;

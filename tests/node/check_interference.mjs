@@ -49,10 +49,11 @@ function solid(id) {
 const affine = (m) => [0, 1, 2, 3].flatMap((c) => [m[c], m[4 + c], m[8 + c], m[12 + c]]);
 
 // The build's sibling table (report.json sibling_interference, when the kit has one): two placed
-// slots sharing a placed neighbour interfere exactly when (neighbour, one, other) is listed.
+// slots sharing a placed neighbour interfere exactly when (neighbour, one, other) is listed. A
+// table estimated from random picks (samples > 0) lists only the triples those picks met.
 let report = null;
 try { report = JSON.parse(readFileSync(join(kitDir, 'report.json'), 'utf8')); } catch { /* a kit without a report */ }
-const table = report?.sibling_interference?.interfering_triples
+const table = report?.sibling_interference?.interfering_triples && !(report.sibling_interference.samples > 0)
   ? new Set(report.sibling_interference.interfering_triples.map(([h, a, b]) => [h, ...[a, b].sort()].join(' ')))
   : null;
 const neighbours = new Map(kit.slots.map((s) => [s.name, new Set()]));
