@@ -50,9 +50,9 @@ struct BuildOptions {
   // (assembly/sibling_interference.hpp), and the exact share of combinations where siblings pass
   // through each other (BuildReport::sibling).
   bool sibling_interference = true;
-  // Past this many triples (FourLeg's 13 animals have 24 thousand, a hundred creatures 17 million:
-  // the table grows with the cube of the collection), the share is estimated from sibling_samples
-  // random picks, each pick's triples measured (sampled_sibling_table).
+  // Past this many triples the share is estimated from sibling_samples random picks, each pick's
+  // triples measured (sampled_sibling_table): the triples grow with the cube of the collection
+  // (meshes per slot, times two siblings), the random picks do not.
   int sibling_exact_up_to = 100000;
   int sibling_samples = 2000;
   int threads = 1;                    // borders in §4 and meshes in §5.2 concurrently; results do not depend on it

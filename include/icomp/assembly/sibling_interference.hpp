@@ -149,14 +149,20 @@ inline SiblingTable sibling_table(const Kit& kit, OverlapOptions options = {}, i
   return table;
 }
 
+// The (hub, a, b) components a pick puts in the pair's slots (component_of_slot: -1 for an empty
+// slot); false when one of them is empty.
+inline bool sibling_key(const SiblingPair& pair, const std::vector<int>& component_of_slot, std::array<int, 3>& key) {
+  key = {component_of_slot[static_cast<size_t>(pair.hub)], component_of_slot[static_cast<size_t>(pair.a)],
+         component_of_slot[static_cast<size_t>(pair.b)]};
+  return key[0] >= 0 && key[1] >= 0 && key[2] >= 0;
+}
+
 // Whether the pick (the component in each slot, -1 for an empty one) has two siblings passing
 // through each other.
 inline bool has_sibling_interference(const SiblingTable& table, const std::vector<int>& component_of_slot) {
   for (size_t p = 0; p < table.pairs.size(); ++p) {
-    const SiblingPair& pair = table.pairs[p];
-    const std::array<int, 3> key{component_of_slot[static_cast<size_t>(pair.hub)], component_of_slot[static_cast<size_t>(pair.a)],
-                                 component_of_slot[static_cast<size_t>(pair.b)]};
-    if (key[0] < 0 || key[1] < 0 || key[2] < 0) continue;
+    std::array<int, 3> key;
+    if (!sibling_key(table.pairs[p], component_of_slot, key)) continue;
     if (std::binary_search(table.interfering[p].begin(), table.interfering[p].end(), key)) return true;
   }
   return false;
@@ -383,9 +389,8 @@ inline SiblingTable sampled_sibling_table(const Kit& kit, int samples, std::uint
     bool interferes = false;
     for (size_t p = 0; p < table.pairs.size(); ++p) {
       const SiblingPair& pair = table.pairs[p];
-      const std::array<int, 3> key{component_of_slot[static_cast<size_t>(pair.hub)], component_of_slot[static_cast<size_t>(pair.a)],
-                                   component_of_slot[static_cast<size_t>(pair.b)]};
-      if (key[0] < 0 || key[1] < 0 || key[2] < 0) continue;
+      std::array<int, 3> key;
+      if (!sibling_key(pair, component_of_slot, key)) continue;
       auto [it, fresh] = verdicts[p].try_emplace(key, false);
       if (fresh) {
         ++table.triples;
